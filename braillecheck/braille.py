@@ -1,0 +1,159 @@
+"""Braille text formats: North American ASCII braille (BRF), Unicode braille, PEF.
+
+A cell is represented as a 6-bit integer: bit k-1 set when dot k is raised
+(dot 1 = 1, dot 2 = 2, dot 3 = 4, dot 4 = 8, dot 5 = 16, dot 6 = 32), exactly the
+offset of the Unicode braille character from U+2800.
+A page is a list of lines, each a list of cell values.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from .errors import BrailleCheckError
+
+#: North American ASCII braille, indexed by the 6-dot cell value.
+BRF_TABLE = " A1B'K2L@CIF/MSP\"E3H9O6R^DJG>NTQ,*5<-U8V.%[$+X!&;:4\\0Z7(_?W]#Y)="
+_BRF_TO_CELL = {ch: i for i, ch in enumerate(BRF_TABLE)}
+_BRF_TO_CELL.update({ch.lower(): i for ch, i in list(_BRF_TO_CELL.items()) if ch.isalpha()})
+_BRF_TO_CELL.update({"`": 8, "{": 42, "|": 51, "}": 59, "~": 24})
+
+PEF_NS = "http://www.daisy.org/ns/2008/pef"
+
+Page = list[list[int]]
+
+
+def cell_dots(cell: int) -> list[int]:
+    """Dot numbers (1-6) raised in a cell value."""
+    return [k + 1 for k in range(6) if cell >> k & 1]
+
+
+def dots_cell(dots) -> int:
+    value = 0
+    for d in dots:
+        value |= 1 << (int(d) - 1)
+    return value
+
+
+def cell_to_brf(cell: int) -> str:
+    return BRF_TABLE[cell & 63]
+
+
+def cell_to_unicode(cell: int) -> str:
+    return chr(0x2800 + (cell & 63))
+
+
+def page_to_brf(page: Page) -> str:
+    return "\n".join("".join(cell_to_brf(c) for c in line).rstrip() for line in page)
+
+
+def page_to_unicode(page: Page) -> str:
+    return "\n".join("".join(cell_to_unicode(c) for c in line) for line in page)
+
+
+def parse_brf(text: str, source: str = "BRF") -> list[Page]:
+    """Parse BRF text into pages (form feed separates pages)."""
+    pages: list[Page] = []
+    for page_text in text.replace("\r\n", "\n").replace("\r", "\n").split("\f"):
+        lines = page_text.split("\n")
+        while lines and not lines[-1].strip():
+            lines.pop()
+        page: Page = []
+        for lineno, line in enumerate(lines, 1):
+            row = []
+            for ch in line:
+                if ch not in _BRF_TO_CELL:
+                    raise BrailleCheckError(
+                        f"{source}: line {lineno}: character {ch!r} is not North American ASCII braille"
+                    )
+                row.append(_BRF_TO_CELL[ch])
+            page.append(row)
+        pages.append(page)
+    while len(pages) > 1 and not any(pages[-1]):
+        pages.pop()
+    return pages
+
+
+def parse_unicode(text: str, source: str = "text") -> list[Page]:
+    pages: list[Page] = []
+    for page_text in text.replace("\r\n", "\n").split("\f"):
+        lines = page_text.split("\n")
+        while lines and not lines[-1].strip():
+            lines.pop()
+        page: Page = []
+        for lineno, line in enumerate(lines, 1):
+            row = []
+            for ch in line:
+                if ch == " ":
+                    row.append(0)
+                elif 0x2800 <= ord(ch) <= 0x283F:
+                    row.append(ord(ch) - 0x2800)
+                elif 0x2840 <= ord(ch) <= 0x28FF:
+                    raise BrailleCheckError(f"{source}: line {lineno}: 8-dot braille {ch!r} is not supported")
+                else:
+                    raise BrailleCheckError(f"{source}: line {lineno}: {ch!r} is not a Unicode braille character")
+            page.append(row)
+        pages.append(page)
+    return pages
+
+
+def parse_pef(text: str, source: str = "PEF") -> list[Page]:
+    """Parse a PEF 1.0 document: every <page> of every volume/section, rows as lines."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise BrailleCheckError(f"{source}: not valid XML ({exc})")
+    ns = {"p": PEF_NS}
+    pages = root.findall(".//p:page", ns)
+    if not pages and root.tag.split("}")[-1] == "pef":
+        pages = [el for el in root.iter() if el.tag.split("}")[-1] == "page"]
+    if root.tag.split("}")[-1] != "pef":
+        raise BrailleCheckError(f"{source}: root element is <{root.tag}>, not a PEF <pef> document")
+    out: list[Page] = []
+    for page_el in pages:
+        rows = [el for el in page_el.iter() if el.tag.split("}")[-1] == "row"]
+        page = [parse_unicode((row.text or "").rstrip("\n"), source)[0][0] if (row.text or "") else [] for row in rows]
+        out.append(page)
+    if not out:
+        raise BrailleCheckError(f"{source}: PEF document has no <page>")
+    return out
+
+
+def load_pages(path: str | Path) -> list[Page]:
+    """Load a braille job: .brf, .pef or a text file of Unicode braille."""
+    p = Path(path)
+    if not p.is_file():
+        raise BrailleCheckError(f"{p}: no such file")
+    raw = p.read_bytes()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")
+    text = text.lstrip("\ufeff")
+    suffix = p.suffix.lower()
+    if suffix == ".pef" or text.lstrip().startswith("<?xml") or text.lstrip().startswith("<pef"):
+        return parse_pef(text, str(p))
+    if any(0x2800 <= ord(ch) <= 0x28FF for ch in text):
+        return parse_unicode(text, str(p))
+    return parse_brf(text, str(p))
+
+
+def page_to_pef(pages: list[Page], title: str = "braillecheck") -> str:
+    cols = max((len(line) for page in pages for line in page), default=1)
+    rows = max((len(page) for page in pages), default=1)
+    parts = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<pef version="2008-1" xmlns="{PEF_NS}">',
+        "<head><meta xmlns:dc=\"http://purl.org/dc/elements/1.1/\">",
+        f"<dc:format>application/x-pef+xml</dc:format><dc:identifier>{title}</dc:identifier>",
+        "</meta></head>",
+        f'<body><volume cols="{cols}" rows="{rows}" rowgap="0" duplex="false"><section>',
+    ]
+    for page in pages:
+        parts.append("<page>")
+        for line in page:
+            parts.append("<row>" + "".join(cell_to_unicode(c) for c in line) + "</row>")
+        parts.append("</page>")
+    parts.append("</section></volume></body></pef>")
+    return "\n".join(parts) + "\n"

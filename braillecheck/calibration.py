@@ -1,0 +1,365 @@
+"""Camera calibration (Zhang's method via OpenCV) and the inspection plane.
+
+    detect_board  -> sub-pixel inner corners of one view
+    calibrate     -> CalibrationResult (camera model, errors, quality verdict)
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import glob
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .camera import CameraModel
+from .errors import BrailleCheckError
+from .fileio import IMAGE_SUFFIXES, image_size, read_gray
+
+#: Detection runs on a copy no larger than this (pixels, long side); corners are
+#: then refined at full resolution. Keeps 12 MP views fast.
+DETECT_MAX_SIDE_PX = 2000
+
+
+def parse_board(spec: str) -> tuple[int, int]:
+    """'9x6' -> (9, 6): inner corners along the columns and rows, as OpenCV's patternSize."""
+    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", str(spec))
+    if not m:
+        raise BrailleCheckError(f"--board '{spec}': expected COLSxROWS of inner corners, e.g. 9x6")
+    cols, rows = int(m.group(1)), int(m.group(2))
+    if cols < 2 or rows < 2:
+        raise BrailleCheckError(f"--board '{spec}': a board needs at least 2x2 inner corners")
+    if cols > 200 or rows > 200:
+        raise BrailleCheckError(f"--board '{spec}': more than 200 corners per side is not a real board")
+    if cols == rows:
+        pass  # allowed; orientation is then ambiguous, which calibration does not mind
+    return cols, rows
+
+
+def collect_images(items, what: str = "view") -> list[Path]:
+    """Expand files, folders and glob patterns into a sorted list of image files."""
+    out: list[Path] = []
+    for item in items:
+        s = str(item)
+        p = Path(s)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
+            if not found:
+                raise BrailleCheckError(f"{p}: folder holds no images")
+            out.extend(found)
+        elif any(ch in s for ch in "*?["):
+            found = sorted(Path(q) for q in glob.glob(s) if Path(q).is_file())
+            if not found:
+                raise BrailleCheckError(f"{s}: pattern matches no file")
+            out.extend(found)
+        else:
+            if not p.exists():
+                raise BrailleCheckError(f"{p}: no such {what} file")
+            out.append(p)
+    seen, unique = set(), []
+    for p in out:
+        key = os.path.abspath(p)
+        if key not in seen:
+            seen.add(key)
+            unique.append(p)
+    return unique
+
+
+def to_u8(gray: np.ndarray) -> np.ndarray:
+    return np.clip(np.round(gray * 255), 0, 255).astype(np.uint8)
+
+
+def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
+    """Inner corners (N, 2) in full-resolution pixels, or (None, reason)."""
+    import cv2
+
+    h, w = gray_u8.shape
+    scale = min(1.0, DETECT_MAX_SIDE_PX / max(h, w))
+    small = gray_u8 if scale == 1.0 else cv2.resize(gray_u8, (round(w * scale), round(h * scale)),
+                                                    interpolation=cv2.INTER_AREA)
+    sx, sy = small.shape[1] / w, small.shape[0] / h
+    ok, corners = cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+    method = "sb"
+    if not ok:
+        ok, corners = cv2.findChessboardCorners(
+            small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        method = "classic"
+        if not ok:
+            return None, "board not found"
+    c = corners.reshape(-1, 2).astype(np.float64)
+    c[:, 0] = (c[:, 0] + 0.5) / sx - 0.5
+    c[:, 1] = (c[:, 1] + 0.5) / sy - 0.5
+    # refine at full resolution in every case: on real photographs cornerSubPix after
+    # findChessboardCornersSB lowers the RMS (OpenCV's left01-13: 0.26 -> 0.19 px)
+    grid = c.reshape(pattern[1], pattern[0], 2)
+    spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
+                  np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
+    half = int(np.clip(spacing * 0.3, 2, 25))  # window must not reach the next corner
+    refined = cv2.cornerSubPix(gray_u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
+                               (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
+    c = refined.reshape(-1, 2).astype(np.float64)
+    return c, method
+
+
+@dataclass
+class ViewResult:
+    path: str
+    used: bool
+    reason: str = ""
+    corners_px: np.ndarray | None = None
+    rms_px: float | None = None
+    method: str = ""
+
+
+@dataclass
+class CalibrationResult:
+    camera: CameraModel
+    views: list[ViewResult]
+    std_intrinsics: dict
+    coverage: np.ndarray  # 10 x 10 counts of corners per frame cell
+    verdict: list[tuple[str, bool, str]]  # (check, ok, detail)
+    warnings: list[str] = field(default_factory=list)
+    reference: dict | None = None
+    pattern: tuple[int, int] = (0, 0)
+    square_mm: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return all(ok for _, ok, _ in self.verdict)
+
+    def summary(self) -> dict:
+        K = self.camera.camera_matrix
+        out = {
+            "rms_px": self.camera.rms_px,
+            "fx_px": K[0, 0], "fy_px": K[1, 1], "cx_px": K[0, 2], "cy_px": K[1, 2],
+            "distortion": self.camera.dist_coeffs.tolist(),
+            "std": self.std_intrinsics,
+            "views_used": sum(v.used for v in self.views),
+            "views_total": len(self.views),
+            "rejected": {v.path: v.reason for v in self.views if not v.used},
+            "verdict": [{"check": c, "ok": ok, "detail": d} for c, ok, d in self.verdict],
+            "warnings": self.warnings,
+        }
+        if self.reference:
+            out["reference"] = self.reference
+        return out
+
+
+_STD_NAMES = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"]
+
+
+def calibration_flags(radial_terms: int = 3, tangential: bool = True, fix_aspect: bool = False,
+                      rational: bool = False) -> int:
+    import cv2
+
+    if radial_terms not in (1, 2, 3):
+        raise BrailleCheckError(f"--radial {radial_terms}: choose 1, 2 or 3 radial terms")
+    flags = 0
+    if rational:
+        flags |= cv2.CALIB_RATIONAL_MODEL
+    if radial_terms <= 2:
+        flags |= cv2.CALIB_FIX_K3
+    if radial_terms <= 1:
+        flags |= cv2.CALIB_FIX_K2
+    if not tangential:
+        flags |= cv2.CALIB_ZERO_TANGENT_DIST
+    if fix_aspect:
+        flags |= cv2.CALIB_FIX_ASPECT_RATIO
+    return flags
+
+
+def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10) -> np.ndarray:
+    w, h = size
+    cov = np.zeros((n, n), dtype=int)
+    for c in all_corners:
+        ix = np.clip((c[:, 0] / w * n).astype(int), 0, n - 1)
+        iy = np.clip((c[:, 1] / h * n).astype(int), 0, n - 1)
+        np.add.at(cov, (iy, ix), 1)
+    return cov
+
+
+def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
+              progress=None, min_views: int = 3) -> CalibrationResult:
+    """Calibrate from checkerboard views (paths); optional reference view of the inspection plane."""
+    import cv2
+
+    if not (square_mm > 0) or not math.isfinite(square_mm):
+        raise BrailleCheckError(f"--square {square_mm}: the square size must be a positive number of mm")
+    paths = collect_images(views)
+    if not paths:
+        raise BrailleCheckError("no calibration views given")
+    cols, rows = pattern
+    obj = np.zeros((cols * rows, 3), np.float32)
+    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    results: list[ViewResult] = []
+    # views must share one image size; a minority of odd-sized views is set aside, a tie is an error
+    sizes = {}
+    for p in paths:
+        if p.is_dir():
+            raise BrailleCheckError(f"{p}: is a folder, expected a view image")
+        sizes[p] = image_size(p) if p.exists() else None
+    counts: dict = {}
+    for sz in sizes.values():
+        if sz is not None:
+            counts[sz] = counts.get(sz, 0) + 1
+    ranked = sorted(counts.items(), key=lambda kv: -kv[1])
+    if len(ranked) > 1 and ranked[0][1] == ranked[1][1]:
+        listing = ", ".join(f"{w}x{h} px ({n} views)" for (w, h), n in ranked)
+        raise BrailleCheckError(f"the views have different sizes ({listing}); all views must come from one camera setting")
+    size = ranked[0][0] if ranked else None
+    for i, p in enumerate(paths):
+        if sizes[p] is not None and sizes[p] != size:
+            w, h = sizes[p]
+            results.append(ViewResult(str(p), False, f"image is {w}x{h} px, the other views are {size[0]}x{size[1]} px"))
+        else:
+            gray = read_gray(p, "view")
+            size = size or (gray.shape[1], gray.shape[0])
+            corners, method = detect_board(to_u8(gray), pattern)
+            if corners is None:
+                results.append(ViewResult(str(p), False, f"{cols}x{rows} board not found"))
+            else:
+                results.append(ViewResult(str(p), True, corners_px=corners, method=method))
+        if progress:
+            progress(i + 1, len(paths), p.name)
+    used = [r for r in results if r.used]
+    if not used:
+        raise BrailleCheckError(f"the {cols}x{rows} board was not found in any of the {len(paths)} views "
+                                "(check --board: it counts inner corners)")
+    if len(used) < min_views:
+        raise BrailleCheckError(f"the board was found in only {len(used)} view(s); calibration needs at least "
+                                f"{min_views} (10 or more recommended)")
+
+    def run(rs):
+        ret = cv2.calibrateCameraExtended([obj] * len(rs), [r.corners_px.astype(np.float32).reshape(-1, 1, 2) for r in rs],
+                                          size, None, None, flags=flags,
+                                          criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
+        return ret
+
+    ret = run(used)
+    # reject views whose error is far above the others, and calibrate again
+    errs = np.asarray(ret[7]).ravel()
+    med = float(np.median(errs))
+    bad = [r for r, e in zip(used, errs) if e > max(3.0 * med, med + 0.3)]
+    if bad and len(used) - len(bad) >= min_views:
+        for r, e in zip(used, errs):
+            if r in bad:
+                r.used = False
+                r.reason = f"outlier: view error {e:.2f} px vs median {med:.2f} px"
+        used = [r for r in used if r.used]
+        ret = run(used)
+    rms, K, D, rvecs, tvecs, std_in, _std_ex, per_view = ret
+    for r, e in zip(used, np.asarray(per_view).ravel()):
+        r.rms_px = float(e)
+    std = np.asarray(std_in).ravel()
+    std_d = {f"{n}_std": float(v) for n, v in zip(_STD_NAMES, std)}
+
+    # ill-posed sets: all boards nearly parallel to each other leave the focal length undetermined
+    normals = np.array([cv2.Rodrigues(rv)[0][:, 2] for rv in rvecs])
+    spread = max(math.degrees(math.acos(np.clip(abs(a @ b), -1, 1))) for a in normals for b in normals)
+    if spread < 5.0:
+        raise BrailleCheckError(
+            f"ill-posed view set: all {len(used)} boards are within {spread:.1f} deg of each other; "
+            "tilt the board by 20-40 deg in different directions")
+
+    cov = _coverage([r.corners_px for r in used], size)
+    verdict = []
+    verdict.append(("rms", bool(rms < 0.5), f"RMS reprojection error {rms:.3f} px (limit 0.5 px)"))
+    for name, idx, val in (("fx", 0, K[0, 0]), ("fy", 1, K[1, 1]), ("cx", 2, K[0, 2]), ("cy", 3, K[1, 2])):
+        rel = 1.96 * std[idx] / abs(val) if val else float("inf")
+        verdict.append((f"{name}_uncertainty", bool(rel < 0.05), f"{name} = {val:.2f} px +- {1.96 * std[idx]:.2f} (95 %), "
+                        f"{rel * 100:.2f} % (limit 5 %)"))
+    verdict.append(("views", len(used) >= 8, f"{len(used)} views used (8 or more recommended)"))
+    outer = np.concatenate([cov[0, :], cov[-1, :], cov[1:-1, 0], cov[1:-1, -1]])
+    covered = float((cov > 0).mean())
+    warnings = []
+    if (outer > 0).mean() < 0.5:
+        warnings.append(f"corners reached only {int((outer > 0).sum())} of the {outer.size} outer cells of the frame: "
+                        "distortion near the image border is extrapolated; add views with the board near the edges")
+    verdict.append(("coverage", bool(covered >= 0.5), f"corners covered {covered * 100:.0f} % of a 10x10 grid of the frame"))
+    if len(used) < 8:
+        warnings.append(f"only {len(used)} views used; 10-20 views give a more reliable calibration")
+
+    meta = {
+        "calibration_time": _dt.datetime.now().isoformat(timespec="seconds"),
+        "board_width": cols, "board_height": rows, "square_size_mm": float(square_mm),
+        "calibration_flags": int(flags), "n_views": len(used),
+        "per_view_reprojection_errors": [float(r.rms_px) for r in used],
+        "std_deviations_intrinsics": std,
+        "views_used": [os.path.basename(r.path) for r in used],
+        "views_rejected": [f"{os.path.basename(r.path)}: {r.reason}" for r in results if not r.used],
+    }
+    camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
+    result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
+    if reference is not None:
+        result.reference = set_reference_plane(camera, reference, pattern, square_mm)
+    return result
+
+
+def _upright_plane(camera: CameraModel, rvec, tvec):
+    """Turn the plane frame by a multiple of 90 deg about its normal so that its X axis
+    runs to the right and its Y axis down in the image (whichever corner the detector
+    started from). The rectified image is then upright as the camera sees the sheet."""
+    import cv2
+
+    R, _ = cv2.Rodrigues(rvec)
+    p0 = _project(camera, R, tvec, np.zeros(2))
+    px = _project(camera, R, tvec, np.array([1.0, 0.0]))
+    ang = np.degrees(np.arctan2(px[1] - p0[1], px[0] - p0[0]))
+    k = int(np.round(ang / 90.0)) % 4
+    if k:
+        a = -np.radians(90.0 * k)
+        Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+        R = R @ Rz
+    rv, _ = cv2.Rodrigues(R)
+    return rv
+
+
+def _project(camera: CameraModel, R, tvec, xy):
+    import cv2
+
+    obj = np.array([[xy[0], xy[1], 0.0]])
+    rv, _ = cv2.Rodrigues(R)
+    p, _ = cv2.projectPoints(obj, rv, np.asarray(tvec, float), camera.camera_matrix, camera.dist_coeffs)
+    return p.reshape(2)
+
+
+def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float) -> dict:
+    """Find the board in the reference view and store its pose as the inspection plane."""
+    import cv2
+
+    p = Path(reference)
+    gray = read_gray(p, "reference view")
+    if (gray.shape[1], gray.shape[0]) != camera.image_size:
+        raise BrailleCheckError(f"{p}: reference view is {gray.shape[1]}x{gray.shape[0]} px, "
+                                f"the calibration is for {camera.image_width_px}x{camera.image_height_px} px")
+    corners, _ = detect_board(to_u8(gray), pattern)
+    if corners is None:
+        raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view")
+    cols, rows = pattern
+    obj = np.zeros((cols * rows, 3), np.float64)
+    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    img = corners.reshape(-1, 1, 2).astype(np.float64)
+    ok, rvec, tvec = cv2.solvePnP(obj, img, camera.camera_matrix, camera.dist_coeffs, flags=cv2.SOLVEPNP_IPPE)
+    if not ok:
+        raise BrailleCheckError(f"{p}: could not compute the pose of the reference board")
+    rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec,
+                                      (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
+    proj, _ = cv2.projectPoints(obj, rvec, tvec, camera.camera_matrix, camera.dist_coeffs)
+    err = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - corners) ** 2, axis=1))))
+    rvec = _upright_plane(camera, rvec, tvec)
+    camera.plane_rvec = rvec.ravel()
+    camera.plane_tvec = tvec.ravel()
+    info = {
+        "file": str(p),
+        "rms_px": err,
+        "tilt_deg": camera.plane_tilt_deg(),
+        "px_per_mm_centre": camera.plane_scale_px_per_mm(),
+        "distance_mm": float(np.linalg.norm(tvec)),
+    }
+    camera.meta["reference_view"] = os.path.basename(str(p))
+    camera.meta["reference_rms_px"] = err
+    return info

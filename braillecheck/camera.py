@@ -1,0 +1,283 @@
+"""Camera model (pinhole + Brown-Conrady distortion) and the inspection plane.
+
+The inspection plane is the plane of the reference board. Plane coordinates
+(X_mm, Y_mm) are the board's own frame: origin at the first inner corner, X along
+the board's columns, Y along its rows, in millimetres.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BrailleCheckError
+
+#: Iterate point undistortion to convergence (OpenCV's default is a fixed 5
+#: iterations, which leaves visible error in the corners of wide lenses).
+UNDISTORT_CRITERIA = (3, 200, 1e-10)  # COUNT + EPS, max iterations, epsilon (px)
+
+
+@dataclass
+class CameraModel:
+    image_width_px: int
+    image_height_px: int
+    camera_matrix: np.ndarray
+    dist_coeffs: np.ndarray
+    plane_rvec: np.ndarray | None = None
+    plane_tvec: np.ndarray | None = None
+    rms_px: float | None = None
+    meta: dict = field(default_factory=dict)
+    source: str = ""
+
+    def __post_init__(self):
+        self.camera_matrix = np.asarray(self.camera_matrix, dtype=np.float64).reshape(3, 3)
+        self.dist_coeffs = np.asarray(self.dist_coeffs, dtype=np.float64).ravel()
+        if self.plane_rvec is not None:
+            self.plane_rvec = np.asarray(self.plane_rvec, dtype=np.float64).reshape(3)
+            self.plane_tvec = np.asarray(self.plane_tvec, dtype=np.float64).reshape(3)
+        self.validate()
+
+    # -- checks -----------------------------------------------------------------
+    def validate(self) -> None:
+        where = self.source or "calibration"
+        K = self.camera_matrix
+        if not np.all(np.isfinite(K)) or not np.all(np.isfinite(self.dist_coeffs)):
+            raise BrailleCheckError(f"{where}: camera matrix or distortion has non-finite values")
+        if abs(np.linalg.det(K)) < 1e-9 or K[0, 0] <= 0 or K[1, 1] <= 0 or abs(K[2, 2] - 1) > 1e-6:
+            raise BrailleCheckError(f"{where}: camera_matrix is not a valid (invertible) camera matrix")
+        if self.dist_coeffs.size not in (0, 4, 5, 8, 12, 14):
+            raise BrailleCheckError(
+                f"{where}: distortion_coefficients has {self.dist_coeffs.size} values (expected 4, 5, 8, 12 or 14)"
+            )
+        if self.image_width_px <= 0 or self.image_height_px <= 0:
+            raise BrailleCheckError(f"{where}: image size {self.image_width_px}x{self.image_height_px} is not valid")
+
+    @property
+    def has_plane(self) -> bool:
+        return self.plane_rvec is not None
+
+    @property
+    def image_size(self) -> tuple[int, int]:
+        return (self.image_width_px, self.image_height_px)
+
+    def scaled_to(self, width_px: int, height_px: int) -> "CameraModel":
+        """The same camera for an image resized by an exact integer factor."""
+        fx = width_px / self.image_width_px
+        fy = height_px / self.image_height_px
+        K = self.camera_matrix.copy()
+        K[0, :] *= fx
+        K[1, :] *= fy
+        # pixel centres: x' = s (x + 0.5) - 0.5
+        K[0, 2] += 0.5 * fx - 0.5
+        K[1, 2] += 0.5 * fy - 0.5
+        return CameraModel(width_px, height_px, K, self.dist_coeffs, self.plane_rvec, self.plane_tvec,
+                           self.rms_px, dict(self.meta), self.source)
+
+    # -- geometry ---------------------------------------------------------------
+    def _plane_rt(self):
+        import cv2
+
+        if not self.has_plane:
+            raise BrailleCheckError(
+                f"{self.source or 'calibration'}: has no inspection plane; calibrate with --reference "
+                "or inspect with --dpi / --px-per-mm"
+            )
+        R, _ = cv2.Rodrigues(self.plane_rvec)
+        return R, self.plane_tvec
+
+    def plane_to_pixel(self, xy_mm: np.ndarray) -> np.ndarray:
+        """Project plane points (N, 2) in mm to distorted image pixels (N, 2)."""
+        import cv2
+
+        xy = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+        obj = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
+        self._plane_rt()
+        px, _ = cv2.projectPoints(obj, self.plane_rvec, self.plane_tvec, self.camera_matrix, self.dist_coeffs)
+        return px.reshape(-1, 2)
+
+    def undistort_normalized(self, px: np.ndarray) -> np.ndarray:
+        """Pixels (N, 2) to ideal normalised coordinates, iterated to convergence."""
+        import cv2
+
+        pts = np.asarray(px, dtype=np.float64).reshape(-1, 1, 2)
+        if len(pts) == 0:
+            return np.zeros((0, 2))
+        out = cv2.undistortPoints(pts, self.camera_matrix, self.dist_coeffs, criteria=UNDISTORT_CRITERIA)
+        return out.reshape(-1, 2)
+
+    def pixel_to_plane(self, px: np.ndarray) -> np.ndarray:
+        """Image pixels (N, 2) to plane coordinates in mm (N, 2)."""
+        R, t = self._plane_rt()
+        n = self.undistort_normalized(px)
+        rays = np.concatenate([n, np.ones((len(n), 1))], axis=1)
+        # camera point X_c = R [X, Y, 0] + t = lam * ray  ->  plane point = R^T (lam ray - t)
+        normal = R[:, 2]
+        lam = (normal @ t) / (rays @ normal)
+        pc = rays * lam[:, None] - t
+        pw = pc @ R  # R^T applied row-wise
+        return pw[:, :2]
+
+    def plane_scale_px_per_mm(self, at_px=None) -> float:
+        """Local scale (px per mm on the plane) around an image point (default: centre)."""
+        if at_px is None:
+            at_px = ((self.image_width_px - 1) / 2, (self.image_height_px - 1) / 2)
+        c = self.pixel_to_plane(np.array([at_px]))[0]
+        d = 0.5
+        pts = np.array([c + [-d, 0], c + [d, 0], c + [0, -d], c + [0, d]])
+        p = self.plane_to_pixel(pts)
+        return float((np.linalg.norm(p[1] - p[0]) + np.linalg.norm(p[3] - p[2])) / (4 * d))
+
+    def plane_tilt_deg(self) -> float:
+        R, _ = self._plane_rt()
+        return float(np.degrees(np.arccos(min(1.0, abs(R[2, 2])))))
+
+    # -- files ------------------------------------------------------------------
+    def save(self, path: str | Path) -> None:
+        """Write OpenCV FileStorage YAML atomically."""
+        import cv2
+
+        from .fileio import atomic_path
+
+        with atomic_path(path) as tmp:
+            fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
+            if not fs.isOpened():
+                raise OSError(f"cannot open {tmp} for writing")
+            fs.write("calibration_time", self.meta.get("calibration_time", _dt.datetime.now().isoformat(timespec="seconds")))
+            fs.write("image_width", int(self.image_width_px))
+            fs.write("image_height", int(self.image_height_px))
+            fs.write("camera_matrix", self.camera_matrix)
+            fs.write("distortion_coefficients", self.dist_coeffs.reshape(1, -1))
+            if self.rms_px is not None:
+                fs.write("avg_reprojection_error", float(self.rms_px))
+            for key, value in self.meta.items():
+                if key == "calibration_time":
+                    continue
+                _fs_write(fs, key, value)
+            if self.has_plane:
+                fs.write("plane_rvec", self.plane_rvec.reshape(3, 1))
+                fs.write("plane_tvec", self.plane_tvec.reshape(3, 1))
+                fs.write("plane_tilt_deg", self.plane_tilt_deg())
+                fs.write("plane_px_per_mm", self.plane_scale_px_per_mm())
+            fs.release()
+
+
+def _fs_write(fs, key: str, value) -> None:
+    if isinstance(value, np.ndarray):
+        fs.write(key, value.astype(np.float64) if value.dtype.kind == "f" else value)
+    elif isinstance(value, bool):
+        fs.write(key, int(value))
+    elif isinstance(value, (int, np.integer)):
+        fs.write(key, int(value))
+    elif isinstance(value, (float, np.floating)):
+        fs.write(key, float(value))
+    elif isinstance(value, str):
+        fs.write(key, value)
+    elif isinstance(value, (list, tuple)):
+        arr = np.asarray(value)
+        if arr.dtype.kind in "fiu" and arr.size:
+            fs.write(key, arr.astype(np.float64).reshape(1, -1))
+        else:
+            fs.write(key, "\n".join(str(v) for v in value))
+
+
+# ---------------------------------------------------------------------------------
+# Reading: OpenCV FileStorage YAML (ours and OpenCV's samples) and ROS camera_info.
+# ---------------------------------------------------------------------------------
+
+def _yaml_loader():
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    def opencv_matrix(loader, node):
+        m = loader.construct_mapping(node, deep=True)
+        try:
+            rows, cols = int(m["rows"]), int(m["cols"])
+            data = np.asarray(m["data"], dtype=np.float64)
+            return data.reshape(rows, cols)
+        except (KeyError, ValueError, TypeError) as exc:
+            raise yaml.YAMLError(f"bad opencv-matrix ({exc})")
+
+    def opencv_nd_matrix(loader, node):
+        m = loader.construct_mapping(node, deep=True)
+        try:
+            return np.asarray(m["data"], dtype=np.float64).reshape([int(v) for v in m["sizes"]])
+        except (KeyError, ValueError, TypeError) as exc:
+            raise yaml.YAMLError(f"bad opencv-nd-matrix ({exc})")
+
+    Loader.add_constructor("!opencv-matrix", opencv_matrix)
+    Loader.add_constructor("!opencv-nd-matrix", opencv_nd_matrix)
+    return Loader
+
+
+def _as_matrix(value, key: str, where: str) -> np.ndarray:
+    if isinstance(value, dict) and "data" in value:
+        try:
+            rows = int(value.get("rows", 1))
+            cols = int(value.get("cols", len(value["data"])))
+            return np.asarray(value["data"], dtype=np.float64).reshape(rows, cols)
+        except (ValueError, TypeError):
+            raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (ValueError, TypeError):
+        raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+
+
+def load_camera(path: str | Path) -> CameraModel:
+    """Read a calibration: braillecheck/OpenCV FileStorage YAML or ROS camera_info YAML."""
+    import yaml
+
+    p = Path(path)
+    where = str(p)
+    if not p.exists():
+        raise BrailleCheckError(f"{where}: no such calibration file")
+    if p.is_dir():
+        raise BrailleCheckError(f"{where}: is a folder, expected a calibration file")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})")
+    if not text.strip():
+        raise BrailleCheckError(f"{where}: empty calibration file")
+    text = re.sub(r"^\s*%YAML[: ]?\d\.\d[^\n]*\n", "", text)
+    text = text.replace("!!opencv-matrix", "!opencv-matrix").replace("!!opencv-nd-matrix", "!opencv-nd-matrix")
+    try:
+        data = yaml.load(text, Loader=_yaml_loader())
+    except yaml.YAMLError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "syntax error"
+        raise BrailleCheckError(f"{where}: not a valid YAML calibration file ({first})")
+    if not isinstance(data, dict):
+        raise BrailleCheckError(f"{where}: not a calibration file (expected a YAML mapping)")
+    for key in ("camera_matrix", "distortion_coefficients", "image_width", "image_height"):
+        if key not in data:
+            alt = {"distortion_coefficients": "distortion_coefficients"}.get(key)
+            raise BrailleCheckError(f"{where}: missing required key '{alt or key}'")
+    K = _as_matrix(data["camera_matrix"], "camera_matrix", where)
+    if K.size != 9:
+        raise BrailleCheckError(f"{where}: key 'camera_matrix' must be 3x3")
+    D = _as_matrix(data["distortion_coefficients"], "distortion_coefficients", where).ravel()
+    try:
+        w, h = int(data["image_width"]), int(data["image_height"])
+    except (TypeError, ValueError):
+        raise BrailleCheckError(f"{where}: image_width / image_height must be whole numbers")
+    rvec = tvec = None
+    if "plane_rvec" in data or "plane_tvec" in data:
+        if "plane_rvec" not in data or "plane_tvec" not in data:
+            raise BrailleCheckError(f"{where}: missing required key '{'plane_tvec' if 'plane_rvec' in data else 'plane_rvec'}'")
+        rvec = _as_matrix(data["plane_rvec"], "plane_rvec", where).ravel()
+        tvec = _as_matrix(data["plane_tvec"], "plane_tvec", where).ravel()
+        if rvec.size != 3 or tvec.size != 3:
+            raise BrailleCheckError(f"{where}: plane_rvec and plane_tvec must have 3 values each")
+    rms = data.get("avg_reprojection_error")
+    meta = {k: v for k, v in data.items() if k in ("calibration_time", "board_width", "board_height", "square_size_mm",
+                                                   "n_views", "distortion_model", "camera_name")}
+    model = data.get("distortion_model")
+    if model not in (None, "plumb_bob", "rational_polynomial"):
+        raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported (plumb_bob or rational_polynomial)")
+    return CameraModel(w, h, K, D, rvec, tvec, float(rms) if isinstance(rms, (int, float)) else None, meta, where)

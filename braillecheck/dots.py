@@ -1,0 +1,405 @@
+"""Dot detection: from a rectified (metric) image to dot centres and diameters in mm.
+
+Two detectors share one refinement:
+
+* ``threshold`` (the original method): threshold a dot-ness map (Otsu, adaptive or a
+  fixed value), remove objects smaller than a given area in mm^2, label connected
+  components (8-connectivity) and take their centroids;
+* ``matched`` (default for embossed dots): correlate the local contrast with the
+  light-and-shadow signature of a bump under raking light (an odd kernel along the
+  light direction), so that the highlight and the shadow of one dot make a single
+  response; bumps respond positively and the other side's pits negatively.
+
+Every candidate is then refined the same way: along 32 rays from its centre the
+outer half-maximum of the local contrast marks the dot's base edge; a robust circle
+fit through those edge points gives the centre and the base diameter. Rays that see
+a cast shadow or a highlight crossover are rejected as outliers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .errors import BrailleCheckError
+
+LIGHTS = {"top": (0.0, -1.0), "bottom": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+
+
+@dataclass
+class DotOptions:
+    mode: str = "auto"  # auto | embossed | ink
+    detector: str = "auto"  # auto | matched | threshold
+    threshold: str = "otsu"  # otsu | adaptive | a number in (0, 1)
+    min_dot_mm: float = 0.5  # smallest dot diameter considered a dot
+    nominal_diameter_mm: float = 1.45
+    min_pitch_mm: float = 2.0  # two dots are never closer than this
+    light: str = "auto"  # auto | top | bottom | left | right | an angle in degrees
+    weighted_centroid: bool = False
+
+
+def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_mm: float = 6.0) -> np.ndarray:
+    """Relative deviation from the local paper level: img / background - 1 (0 on paper)."""
+    import cv2
+
+    work = img.copy()
+    fill = float(np.median(img[valid])) if valid.any() else 0.5
+    work[~valid] = fill
+    # the median of a ~6 mm window ignores dots (they cover well under half of any window)
+    f = max(1, int(round(px_per_mm / 2.0)))  # work at ~2 px/mm
+    small = cv2.resize(work, (max(1, work.shape[1] // f), max(1, work.shape[0] // f)), interpolation=cv2.INTER_AREA)
+    k = int(round(window_mm * px_per_mm / f)) | 1
+    k = max(3, min(k, 255))
+    s8 = np.clip(small / max(fill * 2, 1e-6) * 255, 0, 255).astype(np.uint8)
+    bg8 = cv2.medianBlur(s8, k)
+    bg = bg8.astype(np.float32) / 255 * max(fill * 2, 1e-6)
+    bg = cv2.GaussianBlur(bg, (0, 0), k / 4)
+    bg = cv2.resize(bg, (work.shape[1], work.shape[0]), interpolation=cv2.INTER_LINEAR)
+    out = work / np.maximum(bg, 1e-4) - 1.0
+    out[~valid] = 0.0
+    return out.astype(np.float32)
+
+
+def _odd_kernels(radius_px: float):
+    """Kernels (x * disc, y * disc) / norm: their combination cos*Kx + sin*Ky is the bump signature."""
+    r = int(np.ceil(radius_px * 1.25))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1].astype(np.float32)
+    rr = np.hypot(xx, yy)
+    w = np.clip(radius_px * 1.15 - rr, 0, 1)  # soft disc a little larger than the dot
+    kx, ky = xx * w, yy * w
+    norm = np.sqrt((kx * kx).sum())
+    return kx / norm, ky / norm
+
+
+def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: str = "auto"):
+    """Unit vector (in image x, y) pointing towards the light, and how it was found."""
+    import cv2
+
+    if light in LIGHTS:
+        return np.array(LIGHTS[light]), f"given ({light})", None
+    try:
+        ang = float(light)
+        a = np.radians(ang)
+        return np.array([np.cos(a), np.sin(a)]), f"given ({ang:g} deg)", None
+    except ValueError:
+        if light != "auto":
+            raise BrailleCheckError(f"--light '{light}': use auto, top, bottom, left, right or an angle in degrees")
+    kx, ky = _odd_kernels(nominal_diameter_mm / 2 * px_per_mm)
+    rx = cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE)
+    ry = cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE)
+    # towards the light the bump is bright: the response vector points to the light for bumps,
+    # away from it for pits. The axis is the doubled-angle mean over strong responses.
+    mag2 = rx * rx + ry * ry
+    strong = mag2 > np.percentile(mag2, 99.0)
+    z = ((rx + 1j * ry)[strong]) ** 2
+    axis = np.angle(z.sum()) / 2
+    u = np.array([np.cos(axis), np.sin(axis)])
+    # the sign: this side's dots (bumps) are the majority of strong local maxima
+    resp = rx * u[0] + ry * u[1]
+    r = nominal_diameter_mm / 2 * px_per_mm
+    pos, neg = _count_peaks(resp, px_per_mm, r), _count_peaks(-resp, px_per_mm, r)
+    if neg > pos:
+        u = -u
+    return u, f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image)", (rx, ry)
+
+
+def _count_peaks(resp: np.ndarray, px_per_mm: float, radius_px: float) -> int:
+    """Count main lobes of the signed response: maxima of |resp| (side lobes are weaker) with resp > 0."""
+    import cv2
+
+    k = max(3, int(radius_px * 3.2) | 1)
+    a = np.abs(resp)
+    mx = cv2.dilate(a, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    thr = 6 * _noise_sigma(resp)
+    return int(((a >= mx) & (resp > thr)).sum())
+
+
+def _noise_sigma(a: np.ndarray) -> float:
+    v = a[::3, ::3].ravel()
+    return float(1.4826 * np.median(np.abs(v - np.median(v)))) + 1e-9
+
+
+def _threshold_mask(score: np.ndarray, valid: np.ndarray, method: str, px_per_mm: float) -> np.ndarray:
+    import cv2
+    from skimage.filters import threshold_otsu
+
+    if method == "otsu":
+        vals = score[valid]
+        vals = vals[vals > 0]
+        if vals.size < 10:
+            return np.zeros_like(valid)
+        t = threshold_otsu(vals)
+        t = max(t, 5 * _noise_sigma(score))
+        return (score > t) & valid
+    if method == "adaptive":
+        block = int(px_per_mm * 4) | 1
+        local = cv2.GaussianBlur(score, (block, block), 0)
+        return (score > local + 5 * _noise_sigma(score)) & valid
+    try:
+        value = float(method)
+    except ValueError:
+        raise BrailleCheckError(f"--threshold '{method}': use otsu, adaptive or a number between 0 and 1")
+    if not 0 < value < 1:
+        raise BrailleCheckError(f"--threshold {value}: a fixed threshold is a grey level between 0 and 1")
+    return None  # fixed thresholds apply to the grey image itself (handled by the caller)
+
+
+def _components(mask: np.ndarray, score: np.ndarray, px_per_mm: float, min_dot_mm: float, weighted: bool):
+    from skimage.measure import label, regionprops
+    from skimage.morphology import remove_small_objects
+
+    min_area_px = np.pi * (min_dot_mm / 2) ** 2 * px_per_mm**2 * 0.5
+    mask = remove_small_objects(mask, max_size=max(1, int(min_area_px)))
+    lab = label(mask, connectivity=2)
+    props = regionprops(lab, intensity_image=np.clip(score, 0, None))
+    out = []
+    for p in props:
+        cy, cx = p.centroid_weighted if weighted else p.centroid
+        out.append((cx, cy, p.area))
+    return np.array(out, dtype=np.float64).reshape(-1, 3)
+
+
+def _refine(contrast_abs: np.ndarray, centres: np.ndarray, radius_px: float, n_rays: int = 32, iterations: int = 3,
+            shadow_dir=None, shadow_half_angle_deg: float = 55.0):
+    """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
+
+    `shadow_dir` (N, 2): for bumps, the direction away from the light, where the cast
+    shadow hides the base edge; rays within the half angle of it are not used.
+    Returns (centres (N, 2), radii (N,), n_inliers (N,)); NaN where the fit failed.
+    """
+    from scipy.ndimage import map_coordinates
+
+    N = len(centres)
+    if N == 0:
+        return centres.reshape(0, 2), np.zeros(0), np.zeros(0, int)
+    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    step = 0.25
+    r_max = radius_px * 1.9
+    rs = np.arange(0, r_max, step)
+    c = centres.copy()
+    radii = np.full(N, np.nan)
+    inl = np.zeros(N, int)
+    for _ in range(iterations):
+        X = c[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
+        Y = c[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
+        prof = map_coordinates(contrast_abs, [Y.ravel(), X.ravel()], order=1, mode="nearest").reshape(X.shape)
+        inner = rs >= radius_px * 0.25
+        p = np.where(inner[None, None, :], prof, 0)
+        jmax = p.argmax(axis=2)
+        pmax = np.take_along_axis(p, jmax[..., None], 2)[..., 0]
+        half = pmax / 2
+        below = (p < half[..., None]) & (np.arange(len(rs))[None, None, :] > jmax[..., None])
+        has = below.any(axis=2)
+        j1 = np.where(has, below.argmax(axis=2), len(rs) - 1)
+        j0 = np.maximum(j1 - 1, 0)
+        p1 = np.take_along_axis(p, j1[..., None], 2)[..., 0]
+        p0 = np.take_along_axis(p, j0[..., None], 2)[..., 0]
+        frac = np.clip((p0 - half) / np.maximum(p0 - p1, 1e-9), 0, 1)
+        r_edge = rs[j0] + frac * step
+        ok = has & (pmax > 0)
+        if shadow_dir is not None:
+            cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
+            ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
+        ex = c[:, 0, None] + r_edge * np.cos(theta)[None, :]
+        ey = c[:, 1, None] + r_edge * np.sin(theta)[None, :]
+        cc, rr, nin = _robust_circles(ex, ey, ok)
+        good = np.isfinite(rr)
+        c[good] = cc[good]
+        radii = rr
+        inl = nin
+    return c, radii, inl
+
+
+def _fit_circles(x, y, w):
+    """Weighted algebraic (Kasa) circle fits, one per row. Returns (cx, cy, r)."""
+    A11 = (w * x * x).sum(1); A12 = (w * x * y).sum(1); A13 = (w * x).sum(1)
+    A22 = (w * y * y).sum(1); A23 = (w * y).sum(1); A33 = w.sum(1)
+    z = x * x + y * y
+    b1 = (w * x * z).sum(1); b2 = (w * y * z).sum(1); b3 = (w * z).sum(1)
+    A = np.stack([np.stack([A11, A12, A13], -1), np.stack([A12, A22, A23], -1), np.stack([A13, A23, A33], -1)], -2)
+    b = np.stack([b1, b2, b3], -1)
+    det = np.linalg.det(A)
+    okm = np.abs(det) > 1e-12
+    sol = np.full((len(x), 3), np.nan)
+    if okm.any():
+        sol[okm] = np.linalg.solve(A[okm], b[okm][..., None])[..., 0]
+    cx, cy = sol[:, 0] / 2, sol[:, 1] / 2
+    r = np.sqrt(np.clip(sol[:, 2] + cx * cx + cy * cy, 0, None))
+    return cx, cy, r
+
+
+def _robust_circles(ex, ey, ok):
+    """Fit, keep the 60 % best edge points, refit, reject beyond 2.5 robust sigma, refit."""
+    w = ok.astype(np.float64)
+    ex0 = np.where(ok, ex, 0.0)
+    ey0 = np.where(ok, ey, 0.0)
+    # centre the coordinates per dot for numerical stability
+    mx = (ex0 * w).sum(1) / np.maximum(w.sum(1), 1)
+    my = (ey0 * w).sum(1) / np.maximum(w.sum(1), 1)
+    x, y = ex0 - mx[:, None], ey0 - my[:, None]
+    cx, cy, r = _fit_circles(x, y, w)
+    res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
+    res = np.where(ok, res, np.inf)
+    k = np.maximum((ok.sum(1) * 0.75).astype(int), 3)
+    order = np.sort(res, axis=1)
+    cut = np.take_along_axis(order, (k - 1)[:, None], 1)
+    w = (ok & (res <= cut)).astype(np.float64)
+    cx, cy, r = _fit_circles(x, y, w)
+    res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
+    res = np.where(ok, res, np.inf)
+    inl_res = np.where(w > 0, res, np.nan)
+    sigma = 1.4826 * np.nanmedian(inl_res, axis=1)
+    sigma = np.maximum(sigma, 0.15)
+    w = (ok & (res <= 2.5 * sigma[:, None] + 0.1)).astype(np.float64)
+    cx, cy, r = _fit_circles(x, y, w)
+    n = w.sum(1).astype(int)
+    bad = n < 8
+    r[bad] = np.nan
+    return np.stack([cx + mx, cy + my], 1), r, n
+
+
+def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: DotOptions | None = None):
+    """Detect dots in a rectified image. Returns (DataFrame, info dict).
+
+    The DataFrame has one row per dot: x_rect_px, y_rect_px (pixel centres at integers),
+    diameter_mm, response (signed: > 0 this side's bumps, < 0 the other side's pits or
+    ink), side ('recto' or 'verso'), contrast.
+    """
+    import cv2
+
+    opts = opts or DotOptions()
+    if opts.min_dot_mm <= 0:
+        raise BrailleCheckError(f"--min-dot-mm {opts.min_dot_mm}: must be positive")
+    info: dict = {}
+    contrast = local_contrast(rect, valid, px_per_mm)
+    mode = opts.mode
+    if mode == "auto":
+        hi = float(np.percentile(contrast[valid], 99.95)) if valid.any() else 0.0
+        lo = float(np.percentile(contrast[valid], 0.05)) if valid.any() else 0.0
+        mode = "ink" if -lo > 3.0 * max(hi, 1e-6) else "embossed"
+    info["mode"] = mode
+    detector = opts.detector
+    if detector == "auto":
+        detector = "threshold" if mode == "ink" else "matched"
+    info["detector"] = detector
+    radius_px = opts.nominal_diameter_mm / 2 * px_per_mm
+    sign = None
+    if mode == "ink":
+        score = -contrast
+    else:
+        u, how, resp = light_direction(contrast, px_per_mm, opts.nominal_diameter_mm, opts.light)
+        info["light"] = how
+        info["light_vector"] = [float(u[0]), float(u[1])]
+        if resp is None:
+            kx, ky = _odd_kernels(radius_px)
+            resp = (cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE),
+                    cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE))
+        sign = resp[0] * u[0] + resp[1] * u[1]
+        score = np.abs(sign) if detector == "matched" else np.abs(cv2.GaussianBlur(contrast, (0, 0), radius_px / 3))
+    score = np.where(valid, score, 0).astype(np.float32)
+    fixed = None
+    mask = _threshold_mask(score, valid, opts.threshold, px_per_mm)
+    if mask is None:  # fixed grey-level threshold of the original method
+        fixed = float(opts.threshold)
+        mask = ((rect < fixed) if mode == "ink" else (np.abs(contrast) > fixed)) & valid
+    if mode != "ink" and detector == "threshold":
+        # both crescents of an embossed dot: close the gap so the dot is found as a whole
+        k = max(3, int(radius_px) | 1)
+        mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE,
+                                cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))).astype(bool)
+    comps = _components(mask, score, px_per_mm, opts.min_dot_mm, opts.weighted_centroid)
+    info["candidates"] = int(len(comps))
+    if len(comps) > 200_000:
+        raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
+    centres = comps[:, :2]
+    if detector == "matched" and len(centres):
+        # a matched-filter blob may hold two touching dots: seed from the local maxima inside it
+        centres = _peaks(score, mask, px_per_mm, opts.min_pitch_mm)
+    cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
+    shadow_dir = None
+    if sign is not None and len(centres):
+        from scipy.ndimage import map_coordinates
+
+        s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
+        # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
+        shadow_dir = np.where((s0 > 0)[:, None], -u[None, :], 0.0)
+        centres, s0 = _drop_side_lobes(centres, s0, u, radius_px)
+        shadow_dir = np.where((s0 > 0)[:, None], -u[None, :], 0.0)
+    cen, rad, nin = _refine(cabs, centres, radius_px, shadow_dir=shadow_dir)
+    keep = np.isfinite(rad) & (rad * 2 / px_per_mm >= opts.min_dot_mm)
+    cen, rad = cen[keep], rad[keep]
+    if sign is not None and len(cen):
+        from scipy.ndimage import map_coordinates
+
+        s = map_coordinates(sign, [cen[:, 1], cen[:, 0]], order=1)
+    else:
+        s = -np.ones(len(cen))
+    from scipy.ndimage import map_coordinates
+
+    con = map_coordinates(contrast, [cen[:, 1], cen[:, 0]], order=1) if len(cen) else np.zeros(0)
+    df = pd.DataFrame({
+        "x_rect_px": cen[:, 0], "y_rect_px": cen[:, 1],
+        "diameter_mm": rad * 2 / px_per_mm,
+        "response": s, "contrast": con,
+    })
+    df["side"] = np.where((df["response"] >= 0) | (mode == "ink"), "recto", "verso")
+    df = _merge_close(df, px_per_mm * opts.min_pitch_mm * 0.5)
+    info["dots"] = int(len(df))
+    return df.reset_index(drop=True), info
+
+
+def _drop_side_lobes(centres, resp, u, radius_px):
+    """Drop weak responses of the opposite sign that sit on a strong one's light axis.
+
+    The odd matched filter answers a bump with a main lobe and two opposite-sign side
+    lobes about 1.5 radii away along the light axis (and a pit likewise).
+    """
+    from scipy.spatial import cKDTree
+
+    if len(centres) < 2:
+        return centres, resp
+    tree = cKDTree(centres)
+    pairs = tree.query_pairs(radius_px * 2.6, output_type="ndarray")
+    drop = np.zeros(len(centres), bool)
+    for a, b in pairs:
+        if np.sign(resp[a]) == np.sign(resp[b]):
+            continue
+        d = centres[b] - centres[a]
+        along = abs(d @ u) / (np.hypot(*d) + 1e-9)
+        if along < 0.8:
+            continue
+        strong, weak = (a, b) if abs(resp[a]) >= abs(resp[b]) else (b, a)
+        if abs(resp[weak]) < 0.75 * abs(resp[strong]):
+            drop[weak] = True
+    return centres[~drop], resp[~drop]
+
+
+def _peaks(score, mask, px_per_mm, min_pitch_mm):
+    import cv2
+
+    k = max(3, int(px_per_mm * min_pitch_mm * 0.6) | 1)
+    mx = cv2.dilate(score, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    pk = (score >= mx) & mask & (score > 0)
+    ys, xs = np.nonzero(pk)
+    return np.stack([xs, ys], 1).astype(np.float64)
+
+
+def _merge_close(df: pd.DataFrame, dist_px: float) -> pd.DataFrame:
+    """Two detections closer than half the smallest pitch are one dot: keep the stronger."""
+    if len(df) < 2:
+        return df
+    from scipy.spatial import cKDTree
+
+    pts = df[["x_rect_px", "y_rect_px"]].to_numpy()
+    pairs = cKDTree(pts).query_pairs(dist_px, output_type="ndarray")
+    if len(pairs) == 0:
+        return df
+    strength = np.abs(df["response"].to_numpy())
+    drop = set()
+    for a, b in pairs:
+        if a in drop or b in drop:
+            continue
+        drop.add(b if strength[a] >= strength[b] else a)
+    return df.drop(index=list(drop))

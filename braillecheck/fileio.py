@@ -1,0 +1,201 @@
+"""Reading images safely and writing files atomically."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import struct
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BrailleCheckError
+
+#: Refuse images with more pixels than this before decoding them (overridable
+#: with the environment variable BRAILLECHECK_MAX_PIXELS).
+DEFAULT_MAX_PIXELS = 400_000_000
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".pgm", ".ppm", ".webp")
+
+
+def max_pixels() -> int:
+    value = os.environ.get("BRAILLECHECK_MAX_PIXELS")
+    if value:
+        try:
+            return int(value)
+        except ValueError:
+            raise BrailleCheckError(f"BRAILLECHECK_MAX_PIXELS={value!r} is not a whole number")
+    return DEFAULT_MAX_PIXELS
+
+
+def _header_size(data: bytes) -> tuple[int, int] | None:
+    """Width and height from a PNG, JPEG or TIFF header, without decoding."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) >= 24:
+        w, h = struct.unpack(">II", data[16:24])
+        return w, h
+    if data[:2] == b"\xff\xd8":
+        i = 2
+        while i + 9 < len(data):
+            if data[i] != 0xFF:
+                i += 1
+                continue
+            marker = data[i + 1]
+            if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+                i += 2
+                continue
+            seg_len = struct.unpack(">H", data[i + 2 : i + 4])[0]
+            if marker in (0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF):
+                h, w = struct.unpack(">HH", data[i + 5 : i + 9])
+                return w, h
+            i += 2 + seg_len
+    return None
+
+
+def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:
+    """Read an image file as a float32 grey image in [0, 1].
+
+    Accepts 8- and 16-bit, grey, colour and RGBA images (alpha is dropped).
+    Raises BrailleCheckError with a one-line message for anything else.
+    """
+    import cv2
+
+    p = Path(path)
+    if not p.exists():
+        raise BrailleCheckError(f"{p}: no such file")
+    if p.is_dir():
+        raise BrailleCheckError(f"{p}: is a folder, expected an {what} file")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise BrailleCheckError(f"{p}: cannot read ({exc.strerror})")
+    if not data:
+        raise BrailleCheckError(f"{p}: empty file")
+    size = _header_size(data)
+    limit = max_pixels()
+    if size is not None and size[0] * size[1] > limit:
+        raise BrailleCheckError(
+            f"{p}: {size[0]}x{size[1]} px is more than the limit of {limit:,} px "
+            "(set BRAILLECHECK_MAX_PIXELS to raise it)"
+        )
+    if data[:4] in (b"II*\x00", b"MM\x00*"):
+        try:
+            pages = cv2.imcount(str(p))
+        except cv2.error:
+            pages = 1
+        if pages > 1:
+            raise BrailleCheckError(f"{p}: multi-page TIFF ({pages} pages); give one image per file")
+    buf = np.frombuffer(data, dtype=np.uint8)
+    try:
+        img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    except cv2.error:
+        img = None
+    if img is None:
+        raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
+    if _looks_truncated(data, p):
+        raise BrailleCheckError(f"{p}: image file is truncated")
+    if img.ndim == 3:
+        if img.shape[2] == 4:
+            img = img[:, :, :3]
+        if img.shape[2] == 3:
+            img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+        else:
+            img = img[:, :, 0]
+    if img.dtype == np.uint8:
+        out = img.astype(np.float32) / 255.0
+    elif img.dtype == np.uint16:
+        out = img.astype(np.float32) / 65535.0
+    elif img.dtype in (np.float32, np.float64):
+        out = np.clip(img.astype(np.float32), 0, None)
+        top = float(out.max()) if out.size else 1.0
+        if top > 1.0:
+            out /= top
+    else:
+        raise BrailleCheckError(f"{p}: unsupported pixel type {img.dtype}")
+    if min(out.shape[:2]) < 16:
+        raise BrailleCheckError(f"{p}: image is only {out.shape[1]}x{out.shape[0]} px, too small to inspect")
+    return out
+
+
+def _looks_truncated(data: bytes, p: Path) -> bool:
+    """OpenCV decodes truncated files partially (grey fill); catch the common cases."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n":
+        return b"IEND" not in data[-64:]
+    if data[:2] == b"\xff\xd8":
+        return data.rstrip(b"\x00")[-2:] != b"\xff\xd9"
+    return False
+
+
+def image_size(path: str | os.PathLike) -> tuple[int, int]:
+    """(width, height) from the file header when possible, else by decoding."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(256 * 1024)
+    except OSError:
+        head = b""
+    size = _header_size(head) if head else None
+    if size is not None:
+        return size
+    img = read_gray(p)
+    return img.shape[1], img.shape[0]
+
+
+@contextlib.contextmanager
+def atomic_path(target: str | os.PathLike):
+    """Yield a temporary path next to `target`; rename it over `target` on success.
+
+    On any error the temporary file is removed and `target` is left untouched.
+    """
+    target = Path(target)
+    directory = target.parent if str(target.parent) else Path(".")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BrailleCheckError(f"{directory}: cannot create output folder ({exc.strerror})")
+    if not os.access(directory, os.W_OK):
+        raise BrailleCheckError(f"{directory}: output folder is not writable")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=directory)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, target)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise BrailleCheckError(f"{target}: cannot write ({exc.strerror or exc})") from exc
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(target: str | os.PathLike, text: str) -> None:
+    with atomic_path(target) as tmp:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def write_bytes(target: str | os.PathLike, data: bytes) -> None:
+    with atomic_path(target) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def write_csv(target: str | os.PathLike, frame) -> None:
+    write_text(target, frame.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
+
+
+def write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92) -> None:
+    import cv2
+
+    ext = Path(target).suffix.lower() or ".png"
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if ext in (".jpg", ".jpeg") else []
+    ok, buf = cv2.imencode(ext, image, params)
+    if not ok:
+        raise BrailleCheckError(f"{target}: cannot encode image")
+    write_bytes(target, buf.tobytes())

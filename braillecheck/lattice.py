@@ -1,0 +1,265 @@
+"""Lattice: the sheet's rotation and pitches, and line / cell / dot number for every dot.
+
+Input: dot centres on the plane (mm). Output: the same dots with `line`, `cell`
+(0-based, position along the line) and `dot` (1-6), and a fitted ideal lattice
+(origin, rotation, dot / cell / line pitches) for the deviation of each dot.
+
+Method:
+1. the dot pitch is the median nearest-neighbour distance; the rotation is the
+   4-fold circular mean of the directions to neighbours at about that distance;
+2. dot rows are clusters of the rotated y coordinate; rows are labelled (line,
+   row 0-2) by a Viterbi pass whose transitions expect the dot pitch within a line and
+   the line pitch between lines (blank lines allowed);
+3. the cell pitch is the mode of x distances within rows; the columns follow from
+   the phase of x modulo the cell pitch (two slots, a dot pitch apart), refined by
+   least squares;
+4. a robust (soft-L1) least-squares fit of the whole lattice gives the ideal
+   position of every dot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .errors import BrailleCheckError, InspectionFailed
+
+
+@dataclass
+class LatticeFit:
+    origin_mm: np.ndarray  # plane position of dot 1, cell 0, line 0
+    rotation_deg: float  # direction of the lines on the plane
+    dot_pitch_h_mm: float
+    dot_pitch_v_mm: float
+    cell_pitch_mm: float
+    line_pitch_mm: float
+    n_lines: int
+    n_cells: int
+    unassigned: int = 0
+
+    def ideal(self, line, cell, dot) -> np.ndarray:
+        """Plane positions (mm) of lattice sites."""
+        col = (np.asarray(dot) - 1) // 3
+        row = (np.asarray(dot) - 1) % 3
+        u = np.asarray(cell) * self.cell_pitch_mm + col * self.dot_pitch_h_mm
+        v = np.asarray(line) * self.line_pitch_mm + row * self.dot_pitch_v_mm
+        return self.to_plane(np.stack([u, v], -1))
+
+    def to_plane(self, uv: np.ndarray) -> np.ndarray:
+        t = np.radians(self.rotation_deg)
+        R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        return uv @ R.T + self.origin_mm
+
+    def to_sheet(self, xy: np.ndarray) -> np.ndarray:
+        t = np.radians(self.rotation_deg)
+        R = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        return (np.asarray(xy) - self.origin_mm) @ R
+
+    def as_dict(self) -> dict:
+        return {"origin_mm": [float(v) for v in self.origin_mm], "rotation_deg": self.rotation_deg,
+                "dot_pitch_h_mm": self.dot_pitch_h_mm, "dot_pitch_v_mm": self.dot_pitch_v_mm,
+                "cell_pitch_mm": self.cell_pitch_mm, "line_pitch_mm": self.line_pitch_mm,
+                "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned}
+
+
+@dataclass
+class LatticePrior:
+    """Search ranges (mm). The defaults cover every standard braille profile with room."""
+
+    dot_pitch_mm: tuple = (1.8, 3.4)
+    cell_pitch_mm: tuple = (4.5, 9.5)
+    line_pitch_mm: tuple = (7.0, 15.0)
+    nominal_cell_pitch_mm: float = 6.0
+    nominal_line_pitch_mm: float = 10.0
+
+
+def _kde_mode(values, weights, lo, hi, bandwidth=0.08, step=0.01):
+    values = np.asarray(values)
+    weights = np.asarray(weights, dtype=float)
+    sel = (values >= lo - 3 * bandwidth) & (values <= hi + 3 * bandwidth)
+    if not sel.any():
+        return None
+    grid = np.arange(lo, hi + step, step)
+    v, w = values[sel], weights[sel]
+    dens = np.zeros_like(grid)
+    for chunk in range(0, len(v), 4000):
+        dv = grid[:, None] - v[None, chunk:chunk + 4000]
+        dens += (np.exp(-0.5 * (dv / bandwidth) ** 2) * w[None, chunk:chunk + 4000]).sum(1)
+    return float(grid[np.argmax(dens)])
+
+
+def _rows(v, tol):
+    order = np.argsort(v)
+    vs = v[order]
+    breaks = np.nonzero(np.diff(vs) > tol)[0] + 1
+    labels = np.zeros(len(v), int)
+    groups = np.split(np.arange(len(v)), breaks)
+    for gi, g in enumerate(groups):
+        labels[order[g]] = gi
+    centres = np.array([np.median(vs[g]) for g in groups])
+    counts = np.array([len(g) for g in groups])
+    return labels, centres, counts
+
+
+def _viterbi_rows(centres, counts, dpv, lp):
+    """Label each row cluster (line, row 0-2) with the cheapest consistent sequence."""
+    n = len(centres)
+    INF = 1e18
+    cost = np.zeros(3)  # any first slot
+    back = []
+    sd, sl = 0.18 * dpv, 0.12 * lp
+    for k in range(1, n):
+        g = centres[k] - centres[k - 1]
+        new = np.full(3, INF)
+        arg = np.zeros((3, 2), int)  # previous slot, lines advanced
+        for r2 in range(3):
+            for r1 in range(3):
+                best, bm = INF, 0
+                if r2 > r1:
+                    c = ((g - (r2 - r1) * dpv) / sd) ** 2
+                    if c < best:
+                        best, bm = c, 0
+                m = max(1, int(round((g - (r2 - r1) * dpv) / lp)))
+                for mm in (m, m + 1):
+                    if mm < 1:
+                        continue
+                    c = ((g - mm * lp - (r2 - r1) * dpv) / sl) ** 2 + 0.5 * (mm - 1)
+                    if c < best:
+                        best, bm = c, mm
+                tot = cost[r1] + best
+                if tot < new[r2]:
+                    new[r2] = tot
+                    arg[r2] = (r1, bm)
+        cost = new
+        back.append(arg)
+    slots = np.zeros(n, int)
+    adv = np.zeros(n, int)
+    slots[-1] = int(np.argmin(cost))
+    for k in range(n - 1, 0, -1):
+        r1, m = back[k - 1][slots[k]]
+        adv[k] = m
+        slots[k - 1] = r1
+    lines = np.cumsum(adv)
+    return lines, slots
+
+
+def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[pd.DataFrame, LatticeFit]:
+    """Assign (line, cell, dot) to every dot. Returns (assignments, fit)."""
+    from scipy.optimize import least_squares
+    from scipy.spatial import cKDTree
+
+    prior = prior or LatticePrior()
+    pts = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+    n = len(pts)
+    if n == 0:
+        raise InspectionFailed("no dots found on the sheet")
+    if n < 6:
+        raise InspectionFailed(f"only {n} dots found: too few to fit a braille lattice (need 6 or more)")
+    tree = cKDTree(pts)
+    dist, idx = tree.query(pts, k=min(9, n))
+    nn = dist[:, 1]
+    lo, hi = prior.dot_pitch_mm
+    nn_ok = nn[(nn >= lo * 0.8) & (nn <= hi * 1.2)]
+    if len(nn_ok) < 3:
+        raise InspectionFailed("the dots do not form a braille lattice (no neighbours at a dot pitch of "
+                               f"{lo}-{hi} mm)")
+    dp0 = float(np.median(nn_ok))
+    # rotation: 4-fold mean of neighbour directions at about one dot pitch
+    i_idx = np.repeat(np.arange(n), dist.shape[1] - 1)
+    j_idx = idx[:, 1:].ravel()
+    dd = dist[:, 1:].ravel()
+    sel = (dd > 0.75 * dp0) & (dd < 1.3 * dp0) & (j_idx < n)
+    vec = pts[j_idx[sel]] - pts[i_idx[sel]]
+    ang = np.arctan2(vec[:, 1], vec[:, 0])
+    theta = float(np.angle(np.exp(4j * ang).sum()) / 4)
+    c, s = np.cos(theta), np.sin(theta)
+    uv = pts @ np.array([[c, -s], [s, c]])  # rotate by -theta
+    du = uv[j_idx[sel], 0] - uv[i_idx[sel], 0]
+    dv = uv[j_idx[sel], 1] - uv[i_idx[sel], 1]
+    hsel = np.abs(dv) < 0.3 * dp0
+    vsel = np.abs(du) < 0.3 * dp0
+    dph = float(np.median(np.abs(du[hsel]))) if hsel.sum() >= 2 else dp0
+    dpv = float(np.median(np.abs(dv[vsel]))) if vsel.sum() >= 2 else dp0
+    # rows and lines
+    row_label, row_v, row_n = _rows(uv[:, 1], 0.4 * dpv)
+    diffs, wts = [], []
+    for a in range(len(row_v)):
+        d = row_v[a + 1:] - row_v[a]
+        diffs.append(d)
+        wts.append(row_n[a] * row_n[a + 1:])
+    diffs = np.concatenate(diffs) if diffs else np.zeros(0)
+    wts = np.concatenate(wts) if wts else np.zeros(0)
+    lp = _kde_mode(diffs, wts, *prior.line_pitch_mm) if len(diffs) else None
+    if lp is None:
+        lp = prior.nominal_line_pitch_mm
+    line_of_row, slot_of_row = _viterbi_rows(row_v, row_n, dpv, lp)
+    line = line_of_row[row_label]
+    row = slot_of_row[row_label]
+    # columns and cells: x distances within the same line and row
+    key = line * 3 + row
+    order = np.lexsort((uv[:, 0], key))
+    du_list, w_list = [], []
+    for k in np.unique(key):
+        xs = np.sort(uv[key == k, 0])
+        if len(xs) > 1:
+            d = (xs[None, :] - xs[:, None])[np.triu_indices(len(xs), 1)]
+            du_list.append(d)
+    del order
+    du_all = np.concatenate(du_list) if du_list else np.zeros(0)
+    cp = _kde_mode(du_all, np.ones_like(du_all), *prior.cell_pitch_mm) if len(du_all) else None
+    if cp is None:
+        cp = prior.nominal_cell_pitch_mm
+    u = uv[:, 0]
+    phases = np.arange(0, cp, 0.01)
+    res = np.mod(u[None, :] - phases[:, None], cp)
+    bw = 0.15
+
+    def circ(d):
+        d = np.mod(d + cp / 2, cp) - cp / 2
+        return np.exp(-0.5 * (d / bw) ** 2)
+
+    score = (circ(res) + circ(res - dph)).sum(1)
+    phi = float(phases[np.argmax(score)])
+    for _ in range(3):
+        r0 = np.mod(u - phi + cp / 2, cp) - cp / 2
+        r1 = np.mod(u - phi - dph + cp / 2, cp) - cp / 2
+        col = (np.abs(r1) < np.abs(r0)).astype(int)
+        cell = np.round((u - phi - col * dph) / cp).astype(int)
+        A = np.stack([np.ones(n), cell, col], 1)
+        sol, *_ = np.linalg.lstsq(A, u, rcond=None)
+        phi, cp, dph = float(sol[0]), float(sol[1]), float(sol[2])
+    cell = cell - cell.min()
+    line = line - line.min()
+    dot = col * 3 + row + 1
+    # global robust fit of the ideal lattice
+    def model(p):
+        ox, oy, t, cpp, dh, lpp, dv_ = p
+        uu = cell * cpp + col * dh
+        vv = line * lpp + row * dv_
+        ct, st = np.cos(t), np.sin(t)
+        return np.concatenate([ox + ct * uu - st * vv - pts[:, 0], oy + st * uu + ct * vv - pts[:, 1]])
+
+    v0 = np.median(uv[:, 1] - line * lp - row * dpv)
+    u0 = np.median(u - cell * cp - col * dph)
+    o = np.array([c * u0 - s * v0, s * u0 + c * v0])
+    p0 = np.array([o[0], o[1], theta, cp, dph, lp, dpv])
+    fit = least_squares(model, p0, loss="soft_l1", f_scale=0.05, x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])
+    ox, oy, t, cp, dph, lp, dpv = fit.x
+    lat = LatticeFit(np.array([ox, oy]), float(np.degrees(t)), float(dph), float(dpv), float(cp), float(lp),
+                     int(line.max()) + 1, int(cell.max()) + 1)
+    out = pd.DataFrame({"line": line, "cell": cell, "dot": dot})
+    ideal = lat.ideal(line, cell, dot)
+    dev = np.hypot(*(pts - ideal).T)
+    out["deviation_mm"] = dev
+    # two dots on one lattice site: the one farther from the site is not assigned
+    dup = out.duplicated(["line", "cell", "dot"], keep=False)
+    if dup.any():
+        worst = out[dup].sort_values("deviation_mm").duplicated(["line", "cell", "dot"], keep="first")
+        bad = worst[worst].index
+        out.loc[bad, ["line", "cell", "dot"]] = -1
+        lat.unassigned = int(len(bad))
+    if lat.cell_pitch_mm <= lat.dot_pitch_h_mm * 1.2:
+        raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
+    return out, lat

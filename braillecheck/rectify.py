@@ -1,0 +1,106 @@
+"""Rectification: undistort and map the inspection plane onto a metric grid in one remap.
+
+A rectified image has a known scale `px_per_mm`; its pixel (row i, column j) has
+its centre at plane coordinates X = x0_mm + (j + 0.5) / s, Y = y0_mm + (i + 0.5) / s.
+For a scanner (`--dpi`) the input image already is such a grid (x0 = y0 = 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import CameraModel
+from .errors import BrailleCheckError
+
+#: The largest rectified image we make (pixels); keeps a bad plane from eating memory.
+MAX_RECTIFIED_PX = 80_000_000
+
+
+@dataclass
+class Rectifier:
+    px_per_mm: float
+    x0_mm: float
+    y0_mm: float
+    width_px: int
+    height_px: int
+    camera: CameraModel | None = None  # None: scanner mode, the image is the grid
+    map_x: np.ndarray | None = None
+    map_y: np.ndarray | None = None
+    valid: np.ndarray | None = None
+
+    @classmethod
+    def for_scanner(cls, width_px: int, height_px: int, px_per_mm: float) -> "Rectifier":
+        if not (px_per_mm > 0) or not np.isfinite(px_per_mm):
+            raise BrailleCheckError(f"scale {px_per_mm} px/mm must be a positive number")
+        return cls(float(px_per_mm), 0.0, 0.0, width_px, height_px)
+
+    @classmethod
+    def for_camera(cls, camera: CameraModel, px_per_mm: float | None = None, border_px: int = 2) -> "Rectifier":
+        import cv2
+
+        if not camera.has_plane:
+            raise BrailleCheckError(f"{camera.source or 'calibration'}: has no inspection plane (calibrate with "
+                                    "--reference REF.png), or inspect a scan with --dpi / --px-per-mm")
+        W, H = camera.image_size
+        s = float(px_per_mm or round(camera.plane_scale_px_per_mm(), 2))
+        # the plane area seen by the image: map the image border onto the plane
+        n = 200
+        t = np.linspace(0, 1, n)
+        b = border_px
+        edge = np.concatenate([
+            np.stack([b + t * (W - 1 - 2 * b), np.full(n, b)], 1),
+            np.stack([np.full(n, W - 1 - b), b + t * (H - 1 - 2 * b)], 1),
+            np.stack([b + t * (W - 1 - 2 * b), np.full(n, H - 1 - b)], 1),
+            np.stack([np.full(n, b), b + t * (H - 1 - 2 * b)], 1),
+        ])
+        xy = camera.pixel_to_plane(edge)
+        if not np.all(np.isfinite(xy)):
+            raise BrailleCheckError("the inspection plane is not in front of the camera everywhere in the image")
+        (x0, y0), (x1, y1) = xy.min(0), xy.max(0)
+        w, h = int(np.ceil((x1 - x0) * s)), int(np.ceil((y1 - y0) * s))
+        if w * h > MAX_RECTIFIED_PX or w < 8 or h < 8:
+            raise BrailleCheckError(f"the rectified sheet would be {w}x{h} px; check the calibration's plane and scale")
+        jj = (np.arange(w, dtype=np.float64) + 0.5) / s + x0
+        ii = (np.arange(h, dtype=np.float64) + 0.5) / s + y0
+        gx, gy = np.meshgrid(jj, ii)
+        px = camera.plane_to_pixel(np.stack([gx.ravel(), gy.ravel()], 1))
+        map_x = px[:, 0].reshape(h, w).astype(np.float32)
+        map_y = px[:, 1].reshape(h, w).astype(np.float32)
+        valid = (map_x >= 0) & (map_x <= W - 1) & (map_y >= 0) & (map_y <= H - 1)
+        # plane points behind the camera project to garbage; mark them invalid too
+        R, _ = cv2.Rodrigues(camera.plane_rvec)
+        depth = (np.stack([gx, gy], -1) @ R[2, :2]) + camera.plane_tvec[2]
+        valid &= depth > 0
+        return cls(s, float(x0), float(y0), w, h, camera, map_x, map_y, valid)
+
+    def rectify(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rectified float32 image, valid mask)."""
+        import cv2
+
+        if self.camera is None:
+            return image.astype(np.float32, copy=False), np.ones(image.shape[:2], dtype=bool)
+        W, H = self.camera.image_size
+        if image.shape[1] != W or image.shape[0] != H:
+            raise BrailleCheckError(f"image is {image.shape[1]}x{image.shape[0]} px but the calibration is for {W}x{H} px")
+        out = cv2.remap(image.astype(np.float32, copy=False), self.map_x, self.map_y, cv2.INTER_CUBIC,
+                        borderMode=cv2.BORDER_REPLICATE)
+        return out, self.valid
+
+    def rect_px_to_plane(self, xy_px: np.ndarray) -> np.ndarray:
+        """Rectified pixel coordinates (pixel centres at integers) to plane mm."""
+        xy = np.asarray(xy_px, dtype=np.float64).reshape(-1, 2)
+        return np.stack([self.x0_mm + (xy[:, 0] + 0.5) / self.px_per_mm,
+                         self.y0_mm + (xy[:, 1] + 0.5) / self.px_per_mm], 1)
+
+    def plane_to_rect_px(self, xy_mm: np.ndarray) -> np.ndarray:
+        xy = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+        return np.stack([(xy[:, 0] - self.x0_mm) * self.px_per_mm - 0.5,
+                         (xy[:, 1] - self.y0_mm) * self.px_per_mm - 0.5], 1)
+
+    def plane_to_input_px(self, xy_mm: np.ndarray) -> np.ndarray:
+        """Plane mm to the input image's pixels (exact forward camera model)."""
+        if self.camera is None:
+            return self.plane_to_rect_px(xy_mm)
+        return self.camera.plane_to_pixel(xy_mm)

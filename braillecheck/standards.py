@@ -1,0 +1,116 @@
+"""Braille standard profiles: nominal dimensions and tolerances (mm), one YAML file each."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from .errors import BrailleCheckError
+
+QUANTITIES = ("dot_pitch_mm", "cell_pitch_mm", "line_pitch_mm", "dot_diameter_mm")
+
+
+@dataclass
+class Tolerance:
+    nominal: float
+    min: float
+    max: float
+    source: str = ""
+    note: str = ""
+
+
+@dataclass
+class Profile:
+    name: str
+    title: str
+    dot_pitch_mm: Tolerance
+    cell_pitch_mm: Tolerance
+    line_pitch_mm: Tolerance
+    dot_diameter_mm: Tolerance
+    max_position_deviation_mm: float
+    sources: list = field(default_factory=list)
+    path: str = ""
+
+    def as_dict(self) -> dict:
+        d = {"name": self.name, "title": self.title, "sources": self.sources, "file": self.path,
+             "max_position_deviation_mm": self.max_position_deviation_mm}
+        for q in QUANTITIES:
+            t = getattr(self, q)
+            d[q] = {"nominal": t.nominal, "min": t.min, "max": t.max, "source": t.source, "note": t.note}
+        return d
+
+
+def known_profiles() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("braillecheck.profiles").iterdir() if p.name.endswith(".yaml"))
+
+
+def _num(value, where, key):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise BrailleCheckError(f"{where}: '{key}' must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise BrailleCheckError(f"{where}: '{key}' must be finite")
+    if value < 0:
+        raise BrailleCheckError(f"{where}: '{key}' must not be negative ({value})")
+    return float(value)
+
+
+def parse_profile(data, where: str) -> Profile:
+    if not isinstance(data, dict):
+        raise BrailleCheckError(f"{where}: a standard profile is a YAML mapping")
+    tols = {}
+    for q in QUANTITIES:
+        if q not in data:
+            raise BrailleCheckError(f"{where}: missing required key '{q}'")
+        t = data[q]
+        if not isinstance(t, dict):
+            raise BrailleCheckError(f"{where}: '{q}' must be a mapping with nominal, min and max")
+        for k in ("nominal", "min", "max"):
+            if k not in t:
+                raise BrailleCheckError(f"{where}: '{q}' lacks '{k}'")
+        nominal, lo, hi = (_num(t[k], where, f"{q}.{k}") for k in ("nominal", "min", "max"))
+        if lo > hi:
+            raise BrailleCheckError(f"{where}: '{q}': min {lo} is greater than max {hi}")
+        if not lo <= nominal <= hi:
+            raise BrailleCheckError(f"{where}: '{q}': nominal {nominal} is outside [{lo}, {hi}]")
+        if hi == 0:
+            raise BrailleCheckError(f"{where}: '{q}': max must be positive")
+        tols[q] = Tolerance(nominal, lo, hi, str(t.get("source", "")), str(t.get("note", "")))
+    pos = data.get("position_deviation_mm", {"max": 0.2})
+    if not isinstance(pos, dict) or "max" not in pos:
+        raise BrailleCheckError(f"{where}: 'position_deviation_mm' must be a mapping with 'max'")
+    pmax = _num(pos["max"], where, "position_deviation_mm.max")
+    if tols["cell_pitch_mm"].min <= tols["dot_pitch_mm"].max:
+        raise BrailleCheckError(f"{where}: the cell pitch must be larger than the dot pitch")
+    sources = data.get("sources", [])
+    if isinstance(sources, str):
+        sources = [sources]
+    return Profile(str(data.get("name", Path(where).stem)), str(data.get("title", data.get("name", ""))),
+                   tols["dot_pitch_mm"], tols["cell_pitch_mm"], tols["line_pitch_mm"], tols["dot_diameter_mm"],
+                   pmax, list(map(str, sources)), where)
+
+
+def load_profile(name_or_path: str) -> Profile:
+    """A shipped profile by name (e.g. 'marburg-medium') or a user's YAML file."""
+    import yaml
+
+    p = Path(name_or_path)
+    if p.suffix.lower() in (".yaml", ".yml") or p.exists():
+        if not p.is_file():
+            raise BrailleCheckError(f"{p}: no such profile file")
+        where = str(p)
+        text = p.read_text(encoding="utf-8", errors="replace")
+    else:
+        if name_or_path not in known_profiles():
+            raise BrailleCheckError(f"unknown standard '{name_or_path}' (known: {', '.join(known_profiles())}, "
+                                    "or a YAML file)")
+        where = f"{name_or_path}.yaml"
+        text = resources.files("braillecheck.profiles").joinpath(where).read_text(encoding="utf-8")
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        at = f" at line {line + 1}" if line is not None else ""
+        raise BrailleCheckError(f"{where}: not valid YAML{at}")
+    return parse_profile(data, where)

@@ -1,0 +1,696 @@
+"""Synthetic scenes with exact ground truth.
+
+Everything is rendered through a known pinhole camera with Brown-Conrady
+distortion (k1, k2, p1, p2, k3): every sub-pixel sample of the sensor is mapped
+to its ideal ray through the exact inverse of the distortion model (iterated to
+1e-9 px), intersected with the plane of the object (checkerboard or sheet), and
+the scene is evaluated there analytically. Nothing is approximated by a
+homography of the distorted image.
+
+Scene model of a sheet (all lengths in mm, in the sheet frame: x along the
+lines to the right, y down the page, origin at dot 1 of cell 0 of line 0):
+
+* embossed dots are spherical caps (base diameter d, height h) shaded by a
+  raking light (Lambert + ambient) with attached and cast shadows computed
+  exactly by ray-sphere intersection;
+* interpoint pits are the same caps pushed into the paper from the back;
+* ink dots are flat dark discs;
+* the paper has a smooth albedo texture.
+The sensor adds blur, vignetting, shot and read noise, 8-bit quantisation and
+optionally JPEG compression.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .braille import Page, cell_dots, page_to_brf, parse_brf
+from .errors import BrailleCheckError
+
+# ----------------------------------------------------------------------------- camera
+
+
+@dataclass(frozen=True)
+class SynthCamera:
+    name: str
+    width_px: int
+    height_px: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    dist: tuple  # k1, k2, p1, p2, k3
+    sheet_distance_mm: float  # distance at which a sheet is photographed
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
+
+    @property
+    def D(self) -> np.ndarray:
+        return np.array(self.dist, dtype=np.float64)
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "image_width": self.width_px,
+            "image_height": self.height_px,
+            "camera_matrix": self.K.tolist(),
+            "distortion_coefficients": list(self.dist),
+            "sheet_distance_mm": self.sheet_distance_mm,
+        }
+
+
+#: Presets, as (focal length / width, distortion, sheet distance in mm).
+#: Both view about 160 x 120 mm of the sheet at ~10 px/mm for a 1600 px wide sensor.
+CAMERA_PRESETS = {
+    "bench": dict(f_rel=1.6, dist=(-0.16, 0.11, 0.0006, -0.0004, 0.0), sheet_distance_mm=256.0),
+    "wide": dict(f_rel=0.75, dist=(-0.32, 0.12, 0.0010, -0.0008, -0.02), sheet_distance_mm=120.0),
+}
+
+
+def make_camera(preset: str = "bench", width_px: int = 1600, height_px: int = 1200) -> SynthCamera:
+    if preset not in CAMERA_PRESETS:
+        raise BrailleCheckError(f"unknown camera preset '{preset}' (known: {', '.join(CAMERA_PRESETS)})")
+    if width_px < 64 or height_px < 48:
+        raise BrailleCheckError(f"image size {width_px}x{height_px} is too small for a synthetic scene")
+    p = CAMERA_PRESETS[preset]
+    f = p["f_rel"] * width_px
+    # a slightly off-centre principal point and a tiny aspect difference, as real cameras have
+    return SynthCamera(preset, width_px, height_px, f, f * 1.0008, (width_px - 1) / 2 + 0.013 * width_px,
+                       (height_px - 1) / 2 - 0.009 * height_px, p["dist"], p["sheet_distance_mm"] * width_px / 1600)
+
+
+@lru_cache(maxsize=4)
+def _sample_rays(camera: SynthCamera, ss: int) -> np.ndarray:
+    """Ideal normalised coordinates of every sub-pixel sample: (H*ss, W*ss, 2) float64.
+
+    Pixel (i, j) covers [j-0.5, j+0.5] x [i-0.5, i+0.5]; samples at the centres of an
+    ss x ss sub-grid. The distortion is inverted to convergence (criteria 200 it., 1e-10 px).
+    """
+    import cv2
+
+    W, H = camera.width_px, camera.height_px
+    offs = (np.arange(ss) + 0.5) / ss - 0.5
+    xs = (np.arange(W)[:, None] + offs[None, :]).ravel()
+    ys = (np.arange(H)[:, None] + offs[None, :]).ravel()
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.stack([gx, gy], -1).reshape(-1, 1, 2)
+    n = cv2.undistortPoints(pts, camera.K, camera.D, criteria=(3, 200, 1e-10))
+    n = n.reshape(H * ss, W * ss, 2)
+    n.setflags(write=False)
+    return n
+
+
+def _rodrigues(rvec) -> np.ndarray:
+    import cv2
+
+    R, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64).reshape(3, 1))
+    return R
+
+
+def plane_coords(camera: SynthCamera, rvec, tvec, ss: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Plane (X, Y) in mm hit by every sample ray, and a validity mask (plane in front)."""
+    n = _sample_rays(camera, ss)
+    R = _rodrigues(rvec)
+    t = np.asarray(tvec, dtype=np.float64).reshape(3)
+    H = np.column_stack([R[:, 0], R[:, 1], t])  # [X, Y, 1] -> camera point
+    Hi = np.linalg.inv(H)
+    x, y = n[..., 0], n[..., 1]
+    w = Hi[2, 0] * x + Hi[2, 1] * y + Hi[2, 2]
+    X = (Hi[0, 0] * x + Hi[0, 1] * y + Hi[0, 2]) / w
+    Y = (Hi[1, 0] * x + Hi[1, 1] * y + Hi[1, 2]) / w
+    # depth along the ray: lambda = 1 / w (ray = (x, y, 1)); in front when positive
+    valid = w > 0
+    return X, Y, valid
+
+
+def project(camera: SynthCamera, rvec, tvec, xy_mm: np.ndarray) -> np.ndarray:
+    import cv2
+
+    xy = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+    obj = np.concatenate([xy, np.zeros((len(xy), 1))], 1)
+    px, _ = cv2.projectPoints(obj, np.asarray(rvec, float), np.asarray(tvec, float), camera.K, camera.D)
+    return px.reshape(-1, 2)
+
+
+def _downsample(samples: np.ndarray, ss: int) -> np.ndarray:
+    H, W = samples.shape[0] // ss, samples.shape[1] // ss
+    return samples.reshape(H, ss, W, ss).mean(axis=(1, 3))
+
+
+# ----------------------------------------------------------------------------- sensor
+
+
+@dataclass
+class SensorModel:
+    white_level: float = 0.82  # paper white in full scale
+    blur_sigma_px: float = 0.55
+    vignetting: float = 0.18  # relative fall-off at the image corner
+    read_noise: float = 0.004  # full scale
+    shot_noise: float = 0.006  # full scale at white
+    jpeg_quality: int | None = None
+
+
+def _sensor(radiance: np.ndarray, sensor: SensorModel, rng: np.random.Generator) -> np.ndarray:
+    import cv2
+
+    img = radiance.astype(np.float32)
+    if sensor.blur_sigma_px > 0:
+        img = cv2.GaussianBlur(img, (0, 0), sensor.blur_sigma_px)
+    H, W = img.shape
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    r2 = ((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2)
+    img = img * (1 - sensor.vignetting * r2) * sensor.white_level
+    noise = np.sqrt(sensor.read_noise**2 + sensor.shot_noise**2 * np.clip(img, 0, None) / sensor.white_level)
+    img = img + rng.standard_normal(img.shape).astype(np.float32) * noise
+    return np.clip(np.round(img * 255), 0, 255).astype(np.uint8)
+
+
+def encode(img: np.ndarray, path: Path, jpeg_quality: int | None = None) -> None:
+    from .fileio import write_image
+
+    write_image(path, img, jpeg_quality or 92)
+
+
+# ----------------------------------------------------------------------------- board
+
+
+@dataclass(frozen=True)
+class Board:
+    cols: int = 9  # inner corners along X
+    rows: int = 6  # inner corners along Y
+    square_mm: float = 12.0
+
+    def object_points(self) -> np.ndarray:
+        g = np.mgrid[0 : self.cols, 0 : self.rows].T.reshape(-1, 2).astype(np.float64)
+        return g * self.square_mm
+
+    @property
+    def centre_mm(self) -> np.ndarray:
+        return np.array([(self.cols - 1) / 2, (self.rows - 1) / 2]) * self.square_mm
+
+    def outline_mm(self, margin_sq: float = 1.6) -> np.ndarray:
+        s = self.square_mm
+        x0, y0 = -margin_sq * s, -margin_sq * s
+        x1, y1 = (self.cols - 1 + margin_sq) * s, (self.rows - 1 + margin_sq) * s
+        return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+
+
+def board_radiance(board: Board, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    s = board.square_mm
+    ix = np.floor(X / s).astype(np.int64)
+    iy = np.floor(Y / s).astype(np.int64)
+    inside = (ix >= -1) & (ix <= board.cols - 1) & (iy >= -1) & (iy <= board.rows - 1)
+    black = ((ix + iy) % 2 == 0) & inside
+    margin = (X > -1.6 * s) & (X < (board.cols - 1 + 1.6) * s) & (Y > -1.6 * s) & (Y < (board.rows - 1 + 1.6) * s)
+    out = np.where(margin, 0.95, 0.45)  # white board on a grey table
+    out = np.where(black, 0.06, out)
+    return out
+
+
+def render_board(camera: SynthCamera, board: Board, rvec, tvec, sensor: SensorModel, rng, ss: int = 3) -> np.ndarray:
+    X, Y, valid = plane_coords(camera, rvec, tvec, ss)
+    rad = np.where(valid, board_radiance(board, X, Y), 0.3)
+    return _sensor(_downsample(rad, ss), sensor, rng)
+
+
+def look_at_pose(camera: SynthCamera, centre_mm, tilt_x_deg, tilt_y_deg, roll_deg, distance_mm, offset_xy=(0.0, 0.0)):
+    """Pose (rvec, tvec) that puts plane point `centre_mm` at camera point (ox, oy, distance)."""
+    import cv2
+
+    ax, ay, az = (math.radians(v) for v in (tilt_x_deg, tilt_y_deg, roll_deg))
+    Rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
+    Ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0], [-math.sin(ay), 0, math.cos(ay)]])
+    Rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
+    R = Rx @ Ry @ Rz
+    c = np.array([centre_mm[0], centre_mm[1], 0.0])
+    t = np.array([offset_xy[0], offset_xy[1], distance_mm]) - R @ c
+    rvec, _ = cv2.Rodrigues(R)
+    return rvec.ravel(), t
+
+
+def calibration_poses(camera: SynthCamera, board: Board, n_views: int, rng, max_tilt_deg: float = 35.0):
+    """Varied board poses fully inside the frame: tilts up to +-max_tilt, varied distance and position."""
+    poses = []
+    W, H = camera.width_px, camera.height_px
+    z0 = camera.sheet_distance_mm
+    span = board.outline_mm(1.1)
+    tries = 0
+    while len(poses) < n_views:
+        tries += 1
+        if tries > 20000:
+            raise BrailleCheckError("could not place the board in the frame; use a smaller --square or fewer corners")
+        k = len(poses)
+        # alternate the dominant tilt axis and sign so the set is well conditioned
+        tx = rng.uniform(-max_tilt_deg, max_tilt_deg)
+        ty = rng.uniform(-max_tilt_deg, max_tilt_deg)
+        if k % 4 == 0:
+            tx = math.copysign(rng.uniform(0.6, 1.0) * max_tilt_deg, tx)
+        elif k % 4 == 1:
+            ty = math.copysign(rng.uniform(0.6, 1.0) * max_tilt_deg, ty)
+        roll = rng.uniform(-25, 25)
+        dist = z0 * rng.uniform(0.85, 1.6)
+        # aim at a random point of the frame so corners reach the image border
+        u = rng.uniform(0.15, 0.85) * W
+        v = rng.uniform(0.15, 0.85) * H
+        ox = (u - camera.cx) / camera.fx * dist
+        oy = (v - camera.cy) / camera.fy * dist
+        rvec, tvec = look_at_pose(camera, board.centre_mm, tx, ty, roll, dist, (ox, oy))
+        R = _rodrigues(rvec)
+        cam_pts = (R[:, :2] @ span.T).T + tvec
+        if np.any(cam_pts[:, 2] < 0.3 * z0):
+            continue
+        px = project(camera, rvec, tvec, span)
+        if np.any(px[:, 0] < 2) or np.any(px[:, 0] > W - 3) or np.any(px[:, 1] < 2) or np.any(px[:, 1] > H - 3):
+            continue
+        # inner corners must be at least ~12 px apart to be detectable
+        corners = project(camera, rvec, tvec, board.object_points())
+        g = corners.reshape(board.rows, board.cols, 2)
+        step = min(np.linalg.norm(np.diff(g, axis=1), axis=2).min(), np.linalg.norm(np.diff(g, axis=0), axis=2).min())
+        if step < 12:
+            continue
+        poses.append((rvec, tvec))
+    return poses
+
+
+# ----------------------------------------------------------------------------- sheet
+
+
+@dataclass
+class SheetSpec:
+    """A braille sheet: geometry (mm) and how it is printed."""
+
+    pages_text: str = ""  # BRF of the front side
+    back_text: str = ""  # BRF of the back side (interpoint pits), optional
+    dot_pitch_mm: float = 2.5
+    cell_pitch_mm: float = 6.0
+    line_pitch_mm: float = 10.0
+    dot_diameter_mm: float = 1.45
+    dot_height_mm: float = 0.45
+    diameter_jitter_mm: float = 0.03
+    height_jitter_mm: float = 0.03
+    position_jitter_mm: float = 0.005
+    ink: bool = False
+    light: str = "top"  # where the raking light comes from, in the sheet frame
+    light_elevation_deg: float = 35.0
+    ambient: float = 0.3
+    rotation_deg: float = 1.5  # sheet rotation on the plane
+    defects: list = field(default_factory=list)
+
+
+DEFECT_KINDS = {
+    # kind: (violation kind it must produce, default parameters)
+    "displaced_dot": ("position", dict(line=1, cell=3, dot=1, dx_mm=0.35, dy_mm=0.0)),
+    "shifted_line": ("line", dict(line=2, dy_mm=0.5)),
+    "shifted_cells": ("cell", dict(line=0, cell=6, dx_mm=0.45)),
+    "missing_dot": ("missing_dot", dict(line=1, cell=1, dot=1)),
+    "undersized_dot": ("dot_diameter", dict(line=3, cell=2, dot=1, diameter_mm=0.9)),
+    "extra_dot": ("extra_dot", dict(line=1, cell=0, dot=6)),
+}
+
+
+def parse_defect(spec: str) -> dict:
+    """'displaced_dot' or 'displaced_dot:line=1,cell=3,dot=4,dx_mm=0.3' -> dict."""
+    kind, _, rest = spec.partition(":")
+    kind = kind.strip()
+    if kind not in DEFECT_KINDS:
+        raise BrailleCheckError(f"unknown defect '{kind}' (known: {', '.join(DEFECT_KINDS)})")
+    params = dict(DEFECT_KINDS[kind][1])
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq or key not in params:
+            raise BrailleCheckError(f"defect '{spec}': unknown parameter '{key}' (known: {', '.join(params)})")
+        try:
+            params[key] = int(value) if isinstance(params[key], int) else float(value)
+        except ValueError:
+            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is not a number")
+    return {"kind": kind, **params}
+
+
+LIGHT_DIRECTIONS = {"top": (0.0, -1.0), "bottom": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+
+
+def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
+    """All dots of a sheet in the sheet frame (mm), with defects applied."""
+    front = parse_brf(spec.pages_text)[0] if spec.pages_text else []
+    back = parse_brf(spec.back_text)[0] if spec.back_text else []
+    dp, cp, lp = spec.dot_pitch_mm, spec.cell_pitch_mm, spec.line_pitch_mm
+    dots = []
+    defects = [dict(d) for d in spec.defects]
+    missing = {(d["line"], d["cell"], d["dot"]) for d in defects if d["kind"] == "missing_dot"}
+    extra = [(d["line"], d["cell"], d["dot"]) for d in defects if d["kind"] == "extra_dot"]
+
+    def add(side, line, cell, dot, x, y):
+        dots.append(dict(side=side, line=line, cell=cell, dot=dot, x_mm=x, y_mm=y,
+                         diameter_mm=spec.dot_diameter_mm + rng.normal(0, spec.diameter_jitter_mm / 2) if spec.diameter_jitter_mm else spec.dot_diameter_mm,
+                         height_mm=spec.dot_height_mm + rng.uniform(-1, 1) * spec.height_jitter_mm))
+
+    present = set()
+    for li, line in enumerate(front):
+        for ci, cell in enumerate(line):
+            for d in cell_dots(cell):
+                present.add((li, ci, d))
+    for key in extra:
+        present.add(key)
+    for (li, ci, d) in sorted(present):
+        if (li, ci, d) in missing:
+            continue
+        col, row = (d - 1) // 3, (d - 1) % 3
+        add("recto", li, ci, d, ci * cp + col * dp, li * lp + row * dp)
+    ncols = max((len(line) for line in front), default=0)
+    ncols = max(ncols, max((len(line) for line in back), default=0))
+    for li, line in enumerate(back):
+        for ci, cell in enumerate(line):
+            for d in cell_dots(cell):
+                col, row = (d - 1) // 3, (d - 1) % 3
+                # mirrored: the back page seen from the front, offset by half a dot pitch
+                x = dp / 2 + (ncols - 1 - ci) * cp + (1 - col) * dp
+                y = dp / 2 + li * lp + row * dp
+                add("verso", li, ci, d, x, y)
+    for d in dots:
+        d["x_mm"] += rng.normal(0, spec.position_jitter_mm) if spec.position_jitter_mm else 0.0
+        d["y_mm"] += rng.normal(0, spec.position_jitter_mm) if spec.position_jitter_mm else 0.0
+    for df in defects:
+        for d in dots:
+            if d["side"] != "recto":
+                continue
+            k = df["kind"]
+            if k == "displaced_dot" and (d["line"], d["cell"], d["dot"]) == (df["line"], df["cell"], df["dot"]):
+                d["x_mm"] += df["dx_mm"]
+                d["y_mm"] += df["dy_mm"]
+            elif k == "shifted_line" and d["line"] == df["line"]:
+                d["y_mm"] += df["dy_mm"]
+            elif k == "shifted_cells" and d["line"] == df["line"] and d["cell"] >= df["cell"]:
+                d["x_mm"] += df["dx_mm"]
+            elif k == "undersized_dot" and (d["line"], d["cell"], d["dot"]) == (df["line"], df["cell"], df["dot"]):
+                d["diameter_mm"] = df["diameter_mm"]
+    return dots
+
+
+def _paper_texture(extent_mm, rng, res_mm: float = 0.25, amp: float = 0.02):
+    """A smooth random albedo field over the plane region, as (grid, origin, res)."""
+    import cv2
+
+    (x0, y0), (x1, y1) = extent_mm
+    nx = int((x1 - x0) / res_mm) + 3
+    ny = int((y1 - y0) / res_mm) + 3
+    field_ = rng.standard_normal((ny, nx)).astype(np.float32)
+    fine = cv2.GaussianBlur(field_, (0, 0), 1.2)
+    coarse = cv2.GaussianBlur(rng.standard_normal((ny, nx)).astype(np.float32), (0, 0), 25)
+    tex = fine / (fine.std() + 1e-9) * 0.6 + coarse / (coarse.std() + 1e-9) * 0.4
+    return 1.0 + amp * tex, (x0, y0), res_mm
+
+
+def _sample_texture(tex, X, Y):
+    from scipy.ndimage import map_coordinates
+
+    grid, (x0, y0), res = tex
+    coords = np.stack([(Y - y0) / res, (X - x0) / res])
+    return map_coordinates(grid, coords.reshape(2, -1), order=1, mode="nearest").reshape(X.shape)
+
+
+def _shade_dot(X, Y, cx, cy, radius, height, light, ambient, pit: bool):
+    """Relative radiance (flat paper = 1) of one spherical cap and its cast shadow."""
+    a, h = radius, height
+    R = (a * a + h * h) / (2 * h)
+    dx, dy = X - cx, Y - cy
+    r2 = dx * dx + dy * dy
+    inside = r2 < a * a
+    lx, ly, lz = light
+    flat = ambient + (1 - ambient)
+    out = np.full(X.shape, flat)
+    s = np.sqrt(np.clip(R * R - r2, 1e-12, None))
+    if not pit:
+        # bump: z = s - (R - h); outward normal (dx, dy, s) / R
+        ndotl = (dx * lx + dy * ly + s * lz) / R
+        lit = np.clip(ndotl, 0, None) / lz
+        cap = ambient + (1 - ambient) * lit
+        # cast shadow on the flat paper around the bump (ray towards the light hits the sphere above z = 0)
+        cz = -(R - h)
+        qx, qy, qz = dx, dy, -cz  # q - C with q on the paper
+        b = qx * lx + qy * ly + qz * lz
+        c = qx * qx + qy * qy + qz * qz - R * R
+        disc = b * b - c
+        t2 = -b + np.sqrt(np.clip(disc, 0, None))
+        shadow = (~inside) & (disc > 0) & (t2 > 0)
+        out = np.where(shadow, ambient, out)
+        out = np.where(inside, cap, out)
+    else:
+        # pit: z = (R - h) - s; upward normal points to the sphere centre: (-dx, -dy, s) / R
+        ndotl = (-dx * lx - dy * ly + s * lz) / R
+        cz = R - h
+        qz = (cz - s) - cz  # q_z - C_z = -s
+        qx, qy = dx, dy
+        tstar = -2 * (qx * lx + qy * ly + qz * lz)
+        zhit = (cz - s) + tstar * lz
+        shadowed = (ndotl <= 0) | ((tstar > 0) & (zhit < 0))
+        lit = np.where(shadowed, 0.0, np.clip(ndotl, 0, None) / lz)
+        cap = ambient + (1 - ambient) * lit
+        out = np.where(inside, cap, out)
+    return out
+
+
+def _light_vector(spec: SheetSpec) -> tuple[float, float, float]:
+    """Unit vector towards the light, in the plane frame."""
+    th = math.radians(spec.rotation_deg)
+    lx_s, ly_s = LIGHT_DIRECTIONS[spec.light]
+    lxy = (math.cos(th) * lx_s - math.sin(th) * ly_s, math.sin(th) * lx_s + math.cos(th) * ly_s)
+    el = math.radians(spec.light_elevation_deg)
+    return (lxy[0] * math.cos(el), lxy[1] * math.cos(el), math.sin(el))
+
+
+def _dot_reach_mm(spec: SheetSpec, d: dict) -> float:
+    """How far from its centre a dot changes the image (base radius plus cast shadow)."""
+    r = d["diameter_mm"] / 2
+    shadow = 0.0 if spec.ink else d["height_mm"] / math.tan(math.radians(spec.light_elevation_deg))
+    return r + shadow + 0.3
+
+
+def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor, rng, ss: int) -> np.ndarray:
+    """Radiance of paper, dots and pits at every sample; `boxes` bounds each dot in sample indices."""
+    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2), (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
+    X = np.where(valid, X, 0.0)
+    Y = np.where(valid, Y, 0.0)
+    albedo = _sample_texture(_paper_texture(ext, rng), X, Y)
+    shade = np.ones_like(X)
+    ink = np.ones_like(X)
+    light = _light_vector(spec)
+    Hs, Ws = X.shape
+    for d, (y0, y1, x0, x1) in zip(dots, boxes):
+        y0, x0 = max(0, y0), max(0, x0)
+        y1, x1 = min(Hs, y1), min(Ws, x1)
+        if x1 <= x0 or y1 <= y0:
+            continue
+        Xs, Ys = X[y0:y1, x0:x1], Y[y0:y1, x0:x1]
+        r = d["diameter_mm"] / 2
+        if spec.ink and d["side"] == "recto":
+            inside = (Xs - d["plane_x_mm"]) ** 2 + (Ys - d["plane_y_mm"]) ** 2 < r * r
+            ink[y0:y1, x0:x1] = np.where(inside, 0.12, ink[y0:y1, x0:x1])
+        else:
+            s = _shade_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], r, d["height_mm"], light, spec.ambient,
+                           pit=(d["side"] == "verso"))
+            cur = shade[y0:y1, x0:x1]
+            shade[y0:y1, x0:x1] = np.where(np.abs(s - 1) > np.abs(cur - 1), s, cur)
+    rad = np.where(valid, albedo * shade * ink, 0.3)
+    return _sensor(_downsample(rad, ss), sensor, rng)
+
+
+def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: list[dict], sensor: SensorModel,
+                 rng: np.random.Generator, ss: int = 3) -> np.ndarray:
+    """Render sheet dots (given in plane coordinates) lying on the plane (rvec, tvec)."""
+    X, Y, valid = plane_coords(camera, rvec, tvec, ss)
+    boxes = []
+    if dots_plane:
+        centres = np.array([[d["plane_x_mm"], d["plane_y_mm"]] for d in dots_plane])
+        px = project(camera, rvec, tvec, centres)
+        # local sample density (samples per mm) near each dot, from a finite difference
+        px_dx = project(camera, rvec, tvec, centres + [1.0, 0.0])
+        px_dy = project(camera, rvec, tvec, centres + [0.0, 1.0])
+        scale = np.maximum(np.linalg.norm(px_dx - px, axis=1), np.linalg.norm(px_dy - px, axis=1)) * ss
+        for d, c, sc in zip(dots_plane, px, scale):
+            reach = _dot_reach_mm(spec, d) * sc * 1.3
+            cxs, cys = (c[0] + 0.5) * ss - 0.5, (c[1] + 0.5) * ss - 0.5
+            boxes.append((int(cys - reach), int(cys + reach + 2), int(cxs - reach), int(cxs + reach + 2)))
+    return _shade_samples(X, Y, valid, spec, dots_plane, boxes, sensor, rng, ss)
+
+
+# ----------------------------------------------------------------------------- scenes
+
+DEFAULT_TEXT = (
+    "  ,BRAILLE ,QUALITY\n"
+    ",A SAMPLE SHEET = MEA\n"
+    "SUR+ DOT1 CELL & L9E\n"
+    "PITCH$ 9 MILLIMETRES4\n"
+    "#ABC #DEF #GHI ,XYZ\n"
+    "=(_?W]#Y)=%[$+X!&;:4\n"
+    ",EMBOSS] BY A TE/ PR\n"
+)
+DEFAULT_BACK_TEXT = (
+    "  ,BACK SIDE ,TEXT\n"
+    "9T]POT 9T P\\S SH[ TH\n"
+    "OU< Z PITS #ABCD #EF\n"
+    ",AN>H] L9E ( DOTS OF\n"
+    "=)Y#]W?_(7Z0\\4:;&!X+\n"
+    "PAGE TWO SIDE2 ,END4\n"
+    "LA/ L9E ON ?E BACK\n"
+)
+
+
+def write_truth(path: Path, truth: dict) -> None:
+    from .fileio import write_text
+
+    write_text(path, json.dumps(truth, indent=1, default=_json_default))
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o))
+
+
+def generate(outdir: str | Path, *, seed: int = 0, preset: str = "bench", width_px: int = 1600,
+             height_px: int = 1200, n_views: int = 12, board: Board | None = None,
+             sheets: list[tuple[str, SheetSpec]] | None = None, plane_tilt_deg=(4.0, -3.0),
+             sensor: SensorModel | None = None, ss: int = 3, progress=None) -> dict:
+    """Render calibration views, a reference view and sheets; write truth.json. Returns the truth."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    camera = make_camera(preset, width_px, height_px)
+    board = board or Board()
+    sensor = sensor or SensorModel()
+    if sheets is None:
+        sheets = [("sheet", SheetSpec(pages_text=DEFAULT_TEXT))]
+    ext = ".jpg" if sensor.jpeg_quality else ".png"
+    steps = n_views + 1 + len(sheets)
+    done = 0
+
+    def tick(label):
+        nonlocal done
+        done += 1
+        if progress:
+            progress(done, steps, label)
+
+    truth: dict = {"seed": seed, "camera": camera.to_dict(), "board": {"cols": board.cols, "rows": board.rows,
+                   "square_mm": board.square_mm}, "views": [], "sheets": []}
+    (outdir / "views").mkdir(exist_ok=True)
+    for i, (rvec, tvec) in enumerate(calibration_poses(camera, board, n_views, rng)):
+        img = render_board(camera, board, rvec, tvec, sensor, rng, ss)
+        name = f"views/view{i + 1:02d}{ext}"
+        encode(img, outdir / name, sensor.jpeg_quality)
+        corners = project(camera, rvec, tvec, board.object_points())
+        truth["views"].append({"file": name, "rvec": rvec.tolist(), "tvec": list(map(float, tvec)),
+                               "corners_px": corners.tolist()})
+        tick(name)
+    # the inspection plane: the reference board lies flat where the sheets will lie
+    prvec, ptvec = look_at_pose(camera, board.centre_mm, plane_tilt_deg[0], plane_tilt_deg[1], 0.0,
+                                camera.sheet_distance_mm)
+    img = render_board(camera, board, prvec, ptvec, sensor, rng, ss)
+    encode(img, outdir / f"reference{ext}", sensor.jpeg_quality)
+    truth["reference"] = {"file": f"reference{ext}", "rvec": prvec.tolist(), "tvec": list(map(float, ptvec)),
+                          "corners_px": project(camera, prvec, ptvec, board.object_points()).tolist()}
+    tick("reference")
+    for name, spec in sheets:
+        truth["sheets"].append(_render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss))
+        tick(name)
+    write_truth(outdir / "truth.json", truth)
+    return truth
+
+
+def _render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss):
+    dots = sheet_dots(spec, rng)
+    th = math.radians(spec.rotation_deg)
+    Rs = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    # centre the text block on the plane point seen at the image centre
+    if dots:
+        xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots])
+        mid = (xy.min(0) + xy.max(0)) / 2
+    else:
+        mid = np.zeros(2)
+    centre_plane = _pixel_to_plane_exact(camera, prvec, ptvec, ((camera.width_px - 1) / 2, (camera.height_px - 1) / 2))
+    origin = centre_plane - Rs @ mid
+    for d in dots:
+        p = origin + Rs @ np.array([d["x_mm"], d["y_mm"]])
+        d["plane_x_mm"], d["plane_y_mm"] = float(p[0]), float(p[1])
+    if dots:
+        px = project(camera, prvec, ptvec, np.array([[d["plane_x_mm"], d["plane_y_mm"]] for d in dots]))
+        for d, p in zip(dots, px):
+            d["x_px"], d["y_px"] = float(p[0]), float(p[1])
+        outside = [d for d in dots if not (0 <= d["x_px"] < camera.width_px and 0 <= d["y_px"] < camera.height_px)]
+        if outside:
+            raise BrailleCheckError(f"sheet '{name}': {len(outside)} dots fall outside the image; use a shorter text")
+    img = render_sheet(camera, prvec, ptvec, spec, dots, sensor, rng, ss)
+    fname = f"{name}{ext}"
+    encode(img, outdir / fname, sensor.jpeg_quality)
+    from .fileio import write_text
+
+    write_text(outdir / f"{name}.brf", spec.pages_text)
+    if spec.back_text:
+        write_text(outdir / f"{name}.back.brf", spec.back_text)
+    defects = []
+    for df in spec.defects:
+        defects.append({**df, "violation_kind": DEFECT_KINDS[df["kind"]][0]})
+    return {"name": name, "file": fname, "brf": f"{name}.brf", "ink": spec.ink, "light": spec.light,
+            "light_elevation_deg": spec.light_elevation_deg,
+            "rotation_deg": spec.rotation_deg, "origin_plane_mm": origin.tolist(),
+            "dot_pitch_mm": spec.dot_pitch_mm, "cell_pitch_mm": spec.cell_pitch_mm,
+            "line_pitch_mm": spec.line_pitch_mm, "dot_diameter_mm": spec.dot_diameter_mm,
+            "defects": defects, "dots": dots}
+
+
+def _pixel_to_plane_exact(camera, rvec, tvec, px):
+    import cv2
+
+    n = cv2.undistortPoints(np.array([[px]], dtype=np.float64), camera.K, camera.D, criteria=(3, 200, 1e-12)).reshape(2)
+    R = _rodrigues(rvec)
+    H = np.column_stack([R[:, 0], R[:, 1], np.asarray(tvec, float)])
+    p = np.linalg.solve(H, np.array([n[0], n[1], 1.0]))
+    return p[:2] / p[2]
+
+
+def render_scanner_sheet(outdir: str | Path, name: str, spec: SheetSpec, *, dpi: float = 200.0, seed: int = 0,
+                         margin_mm: float = 12.0, sensor: SensorModel | None = None, ss: int = 3) -> dict:
+    """A flatbed-scanner view of a sheet: an ideal orthographic camera at `dpi`."""
+    rng = np.random.default_rng(seed)
+    sensor = sensor or SensorModel(vignetting=0.0, blur_sigma_px=0.7)
+    dots = sheet_dots(spec, rng)
+    xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots]) if dots else np.zeros((1, 2))
+    s = dpi / 25.4
+    W = int((xy[:, 0].max() - xy[:, 0].min() + 2 * margin_mm) * s)
+    H = int((xy[:, 1].max() - xy[:, 1].min() + 2 * margin_mm) * s)
+    th = math.radians(spec.rotation_deg)
+    Rs = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    origin = np.array([W / 2 / s, H / 2 / s]) - Rs @ ((xy.min(0) + xy.max(0)) / 2)
+    for d in dots:
+        p = origin + Rs @ np.array([d["x_mm"], d["y_mm"]])
+        d["plane_x_mm"], d["plane_y_mm"] = float(p[0]), float(p[1])
+        # pixel centres at (i + 0.5) / s mm
+        d["x_px"], d["y_px"] = float(p[0] * s - 0.5), float(p[1] * s - 0.5)
+    # an orthographic "camera": plane coordinates of every sample directly
+    offs = (np.arange(ss) + 0.5) / ss
+    xs = ((np.arange(W)[:, None] + offs[None, :]).ravel()) / s
+    ys = ((np.arange(H)[:, None] + offs[None, :]).ravel()) / s
+    X, Y = np.meshgrid(xs, ys)
+    step = 1 / (s * ss)
+    boxes = []
+    for d in dots:
+        reach = _dot_reach_mm(spec, d) / step
+        ci, cj = d["plane_y_mm"] / step, d["plane_x_mm"] / step
+        boxes.append((int(ci - reach), int(ci + reach + 2), int(cj - reach), int(cj + reach + 2)))
+    img = _shade_samples(X, Y, np.ones(X.shape, bool), spec, dots, boxes, sensor, rng, ss)
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    ext = ".jpg" if sensor.jpeg_quality else ".png"
+    encode(img, outdir / f"{name}{ext}", sensor.jpeg_quality)
+    return {"name": name, "file": f"{name}{ext}", "dpi": dpi, "ink": spec.ink, "light": spec.light,
+            "rotation_deg": spec.rotation_deg, "dots": dots,
+            "defects": [{**df, "violation_kind": DEFECT_KINDS[df["kind"]][0]} for df in spec.defects]}
