@@ -90,14 +90,37 @@ class CameraModel:
         return R, self.plane_tvec
 
     def plane_to_pixel(self, xy_mm: np.ndarray) -> np.ndarray:
-        """Project plane points (N, 2) in mm to distorted image pixels (N, 2)."""
+        """Project plane points (N, 2) in mm to distorted image pixels (N, 2).
+
+        The same model as cv2.projectPoints (checked to 1e-9 px in the tests), evaluated in
+        numpy for the 4/5/8-coefficient models: projectPoints also computes Jacobians and
+        takes ~1.2 s per megapixel, which dominated building a rectification map.
+        """
         import cv2
 
         xy = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
-        obj = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
-        self._plane_rt()
-        px, _ = cv2.projectPoints(obj, self.plane_rvec, self.plane_tvec, self.camera_matrix, self.dist_coeffs)
-        return px.reshape(-1, 2)
+        R, t = self._plane_rt()
+        D = self.dist_coeffs
+        if D.size > 8:
+            obj = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
+            px, _ = cv2.projectPoints(obj, self.plane_rvec, self.plane_tvec, self.camera_matrix, D)
+            return px.reshape(-1, 2)
+        X = R[0, 0] * xy[:, 0] + R[0, 1] * xy[:, 1] + t[0]
+        Y = R[1, 0] * xy[:, 0] + R[1, 1] * xy[:, 1] + t[1]
+        Z = R[2, 0] * xy[:, 0] + R[2, 1] * xy[:, 1] + t[2]
+        return self.normalized_to_pixel(X / Z, Y / Z)
+
+    def normalized_to_pixel(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Apply Brown-Conrady distortion (k1 k2 p1 p2 [k3 [k4 k5 k6]]) and the camera matrix."""
+        d = np.zeros(8)
+        d[: min(8, self.dist_coeffs.size)] = self.dist_coeffs[:8]
+        k1, k2, p1, p2, k3, k4, k5, k6 = d
+        r2 = x * x + y * y
+        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        K = self.camera_matrix
+        return np.stack([K[0, 0] * xd + K[0, 1] * yd + K[0, 2], K[1, 1] * yd + K[1, 2]], axis=1)
 
     def undistort_normalized(self, px: np.ndarray) -> np.ndarray:
         """Pixels (N, 2) to ideal normalised coordinates, iterated to convergence."""

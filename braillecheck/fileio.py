@@ -157,6 +157,9 @@ def atomic_path(target: str | os.PathLike):
         raise BrailleCheckError(f"{directory}: output folder is not writable")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=directory)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file should be as readable as any other
     try:
         yield Path(tmp)
         os.replace(tmp, target)

@@ -71,8 +71,7 @@ class Rectifier:
         valid = (map_x >= 0) & (map_x <= W - 1) & (map_y >= 0) & (map_y <= H - 1)
         # plane points behind the camera project to garbage; mark them invalid too
         R, _ = cv2.Rodrigues(camera.plane_rvec)
-        depth = (np.stack([gx, gy], -1) @ R[2, :2]) + camera.plane_tvec[2]
-        valid &= depth > 0
+        valid &= (R[2, 0] * gx + R[2, 1] * gy + camera.plane_tvec[2]) > 0
         return cls(s, float(x0), float(y0), w, h, camera, map_x, map_y, valid)
 
     def rectify(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

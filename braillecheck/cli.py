@@ -1,0 +1,293 @@
+"""Command line: a thin layer over the Python API.
+
+Exit codes: 0 ok, 1 the inspection found violations (or a sheet failed), 2 bad
+input or usage, 130 interrupted. User errors are one line on stderr; --debug
+shows the traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+from . import __version__
+from .errors import BrailleCheckError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
+                  help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
+                       "report tolerance violations.\n\nExit codes: 0 ok, 1 violations found, 2 bad input.")
+
+_state = {"debug": False}
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"braillecheck {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Show the version."),
+          debug: bool = typer.Option(False, "--debug", help="Show tracebacks for errors.")):
+    _state["debug"] = debug
+
+
+def _progress():
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from rich.console import Console
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TextColumn("{task.fields[item]}"), console=Console(stderr=True), transient=False,
+                    disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
+
+
+def _err_console():
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+# ------------------------------------------------------------------------------------- synth
+
+def _parse_size(spec: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in spec.lower().split("x"))
+    except ValueError:
+        raise BrailleCheckError(f"--size '{spec}': expected WIDTHxHEIGHT, e.g. 1600x1200")
+    if w < 64 or h < 48 or w * h > 60_000_000:
+        raise BrailleCheckError(f"--size '{spec}': choose between 64x48 and 60 MP")
+    return w, h
+
+
+@app.command()
+def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene into."),
+          seed: int = typer.Option(0, help="Random seed: everything is deterministic for a seed."),
+          camera: str = typer.Option("bench", help="Camera preset: bench (moderate barrel) or wide (strong)."),
+          size: str = typer.Option("1600x1200", help="Image size WIDTHxHEIGHT in px."),
+          views: int = typer.Option(12, help="Number of checkerboard views."),
+          board: str = typer.Option("9x6", help="Inner corners COLSxROWS."),
+          square: float = typer.Option(12.0, help="Square size in mm."),
+          text: Optional[Path] = typer.Option(None, help="BRF, PEF or Unicode-braille file of the front side."),
+          back: Optional[Path] = typer.Option(None, help="Back side text: its dots show as interpoint pits."),
+          ink: bool = typer.Option(False, "--ink", help="Ink-printed dots instead of embossed ones."),
+          defect: List[str] = typer.Option([], help="Inject a defect into a second sheet 'defects' "
+                                           "(repeatable): displaced_dot, shifted_line, shifted_cells, missing_dot, "
+                                           "undersized_dot, extra_dot; parameters as KIND:line=1,cell=3,dot=1."),
+          standard_defects: bool = typer.Option(False, "--defects", help="Add a 'defects' sheet with one defect of "
+                                                "every geometric kind."),
+          jpeg: Optional[int] = typer.Option(None, help="Write JPEG at this quality instead of PNG."),
+          light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
+          tilt: float = typer.Option(4.0, help="Tilt of the inspection plane to the optical axis, deg."),
+          supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
+          ):
+    """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
+    from . import braille, synth as S
+
+    if views < 0 or views > 200:
+        raise BrailleCheckError(f"--views {views}: choose 0-200")
+    if supersample < 1 or supersample > 8:
+        raise BrailleCheckError(f"--supersample {supersample}: choose 1-8")
+    if jpeg is not None and not 1 <= jpeg <= 100:
+        raise BrailleCheckError(f"--jpeg {jpeg}: quality is 1-100")
+    if light not in S.LIGHT_DIRECTIONS:
+        raise BrailleCheckError(f"--light {light}: use top, bottom, left or right")
+    from .calibration import parse_board
+
+    cols, rows = parse_board(board)
+    if not square > 0:
+        raise BrailleCheckError(f"--square {square}: must be positive")
+    w, h = _parse_size(size)
+    front = braille.page_to_brf(braille.load_pages(text)[0]) if text else S.DEFAULT_TEXT
+    back_text = braille.page_to_brf(braille.load_pages(back)[0]) if back else ""
+    base = S.SheetSpec(pages_text=front, back_text=back_text, ink=ink, light=light)
+    sheets = [("sheet", base)]
+    defects = [S.parse_defect(d) for d in defect]
+    if standard_defects:
+        defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
+    if defects:
+        import dataclasses
+
+        sheets.append(("defects", dataclasses.replace(base, defects=defects)))
+    with _progress() as prog:
+        task = prog.add_task("rendering", total=views + 1 + len(sheets), item="")
+        truth = S.generate(outdir, seed=seed, preset=camera, width_px=w, height_px=h, n_views=views,
+                           board=S.Board(cols, rows, square), sheets=sheets, plane_tilt_deg=(tilt, -0.75 * tilt),
+                           sensor=S.SensorModel(jpeg_quality=jpeg), ss=supersample,
+                           progress=lambda i, n, label: prog.update(task, completed=i, item=label))
+    n = sum(len(s["dots"]) for s in truth["sheets"])
+    typer.echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
+               f"truth in {outdir / 'truth.json'}")
+
+
+# --------------------------------------------------------------------------------- calibrate
+
+@app.command()
+def calibrate(views: List[str] = typer.Argument(..., help="View images: files, folders or globs."),
+              board: str = typer.Option(..., help="Inner corners COLSxROWS, as OpenCV's patternSize (e.g. 9x6)."),
+              square: float = typer.Option(..., help="Square size in mm."),
+              output: Path = typer.Option(Path("camera.yaml"), "--output", "-o", help="Calibration file to write."),
+              reference: Optional[Path] = typer.Option(None, help="A view of the board lying flat where the sheets "
+                                                       "will lie: defines the inspection plane."),
+              pattern: str = typer.Option("chessboard", help="Calibration pattern (chessboard)."),
+              radial: int = typer.Option(3, help="Radial distortion terms: 1, 2 or 3."),
+              no_tangential: bool = typer.Option(False, "--no-tangential", help="Assume no tangential distortion."),
+              fix_aspect: bool = typer.Option(False, "--fix-aspect", help="Fix fx/fy."),
+              rational: bool = typer.Option(False, "--rational", help="Rational distortion model (k4-k6)."),
+              report: Optional[Path] = typer.Option(None, help="Write a self-contained HTML calibration report."),
+              plots: Optional[Path] = typer.Option(None, help="Write the report's plots as PNGs into this folder."),
+              ):
+    """Calibrate the camera from checkerboard views (Zhang's method) and, with --reference, the inspection plane."""
+    from .calibration import calibrate as run, calibration_flags, parse_board
+
+    if pattern != "chessboard":
+        raise BrailleCheckError(f"--pattern {pattern}: only 'chessboard' is supported")
+    size = parse_board(board)
+    if not square > 0:
+        raise BrailleCheckError(f"--square {square}: the square size must be a positive number of mm")
+    _check_writable(output)
+    flags = calibration_flags(radial, not no_tangential, fix_aspect, rational)
+    with _progress() as prog:
+        task = prog.add_task("detecting", total=None, item="")
+        result = run(views, size, square, reference=reference, flags=flags,
+                     progress=lambda i, n, name: prog.update(task, completed=i, total=n, item=name))
+    result.camera.save(output)
+    con = _err_console()
+    s = result.summary()
+    typer.echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "
+               f"fx {s['fx_px']:.2f} fy {s['fy_px']:.2f} cx {s['cx_px']:.2f} cy {s['cy_px']:.2f} px")
+    for v in result.views:
+        if not v.used:
+            con.print(f"  not used: {v.path}: {v.reason}")
+    for check, ok, detail in result.verdict:
+        con.print(f"  {'ok  ' if ok else 'FAIL'} {detail}")
+    for w in result.warnings:
+        con.print(f"  warning: {w}")
+    if result.reference:
+        r = result.reference
+        typer.echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
+                   f"{r['px_per_mm_centre']:.3f} px/mm at the image centre (reference RMS {r['rms_px']:.3f} px)")
+    if report or plots:
+        from .calib_report import write_calibration_report
+
+        write_calibration_report(result, report, plots)
+        if report:
+            typer.echo(f"report: {report}")
+    typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
+
+
+def _check_writable(path: Path):
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise BrailleCheckError(f"{path}: is a folder, expected a file name")
+    if parent.exists() and not os.access(parent, os.W_OK):
+        raise BrailleCheckError(f"{parent}: output folder is not writable")
+    if parent.exists() and not parent.is_dir():
+        raise BrailleCheckError(f"{parent}: is not a folder")
+
+
+# ----------------------------------------------------------------------------------- inspect
+
+@app.command()
+def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, folders or globs."),
+            calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
+            dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
+            px_per_mm: Optional[float] = typer.Option(None, help="Scanner mode: the scale in px/mm."),
+            standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
+            out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
+            threshold: str = typer.Option("otsu", help="otsu, adaptive or a fixed grey level (e.g. 0.5451)."),
+            min_dot_mm: float = typer.Option(0.5, help="Smallest dot diameter in mm; smaller objects are removed."),
+            ink: bool = typer.Option(False, "--ink", help="Ink-printed dots."),
+            embossed: bool = typer.Option(False, "--embossed", help="Embossed dots (default: decide from the image)."),
+            detector: str = typer.Option("auto", help="auto, matched (light-and-shadow filter) or threshold."),
+            light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right."),
+            side: str = typer.Option("recto", help="recto (this side), verso (the other side's pits) or both."),
+            weighted: bool = typer.Option(False, "--weighted-centroid", help="Intensity-weighted centroids."),
+            jobs: int = typer.Option(1, help="Sheets inspected in parallel processes."),
+            report: Optional[Path] = typer.Option(None, help="Also write the HTML QA report here."),
+            ):
+    """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
+    from .batch import run_batch
+    from .calibration import collect_images
+    from .dots import DotOptions
+
+    if ink and embossed:
+        raise BrailleCheckError("give only one of --ink and --embossed")
+    if detector not in ("auto", "matched", "threshold"):
+        raise BrailleCheckError(f"--detector {detector}: use auto, matched or threshold")
+    if jobs < 1:
+        raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
+    paths = collect_images(sheets, "sheet")
+    opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
+                      threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted)
+    settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
+                    standard=standard, dot_options=opts, side=side)
+    code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
+                     err=_err_console())
+    raise typer.Exit(code)
+
+
+# ------------------------------------------------------------------------------------ report
+
+@app.command()
+def report(results: List[Path] = typer.Argument(..., help="Inspection output folders, or their parent."),
+           html_out: Path = typer.Option(..., "--html", help="The self-contained HTML report to write."),
+           csv: Optional[Path] = typer.Option(None, help="One combined CSV of all violations, with the sheet name."),
+           title: str = typer.Option("braillecheck QA report", help="Title of the report."),
+           ):
+    """Write a self-contained HTML QA report (and a combined CSV) from inspection results."""
+    from .report import find_results, write_report
+
+    folders = find_results(results)
+    write_report(folders, html_out, csv, title)
+    typer.echo(f"report of {len(folders)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else ""))
+
+
+# -------------------------------------------------------------------------------------- demo
+
+@app.command()
+def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the demo's results.")):
+    """Run the whole job on the bundled data: calibrate, inspect the sample sheets, write the report."""
+    from .demo import run_demo
+
+    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_err_console()))
+
+
+# -------------------------------------------------------------------------------------- main
+
+def main(argv=None):
+    """Entry point: maps errors to exit codes and one-line messages."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except BrailleCheckError as exc:
+        if _state["debug"]:
+            raise
+        sys.stderr.write(f"braillecheck: error: {exc}\n")
+        sys.exit(exc.exit_code)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        sys.stderr.write("braillecheck: interrupted\n")
+        sys.exit(130)
+    except Exception as exc:  # click usage errors and the unexpected
+        import click
+
+        if isinstance(exc, click.exceptions.Abort):
+            sys.stderr.write("braillecheck: interrupted\n")
+            sys.exit(130)
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            sys.exit(2)
+        if _state["debug"]:
+            raise
+        sys.stderr.write(f"braillecheck: internal error: {type(exc).__name__}: {exc} (run with --debug for details)\n")
+        sys.exit(3)
+    sys.exit(0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,71 @@
+"""`braillecheck demo`: calibrate the bundled camera, inspect the sample sheets, write the report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .errors import BrailleCheckError
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def bundled_paths():
+    cal = REPO / "calibration"
+    samples = REPO / "sample_data"
+    views = cal / "views"
+    ref = next(iter(sorted(cal.glob("reference.*"))), None)
+    sheets = sorted(p for p in samples.glob("*") if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    if views.is_dir() and ref is not None and sheets:
+        return views, ref, sheets
+    return None
+
+
+def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
+    from .batch import run_batch
+    from .calibration import calibrate
+
+    outdir = Path(outdir)
+    found = bundled_paths()
+    if found is None:
+        echo("bundled calibration/ and sample_data/ not found next to the package (installed without the "
+             "repository?); rendering a synthetic set with `synth` instead")
+        from . import synth as S
+
+        gen = outdir / "generated"
+        S.generate(gen, seed=7, n_views=12, sheets=[("sheet-clean", S.SheetSpec(pages_text=S.DEFAULT_TEXT)),
+                                                    ("sheet-defects", S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[
+                                                        S.parse_defect(k) for k in ("displaced_dot", "shifted_line",
+                                                                                    "shifted_cells", "undersized_dot")]))])
+        found = (gen / "views", gen / "reference.png", [gen / "sheet-clean.png", gen / "sheet-defects.png"])
+    views, ref, sheets = found
+    meta = _board_of(views.parent)
+    echo(f"1/3 calibrating from {views} (board {meta[0]}x{meta[1]}, {meta[2]} mm squares), reference {ref.name}")
+    result = calibrate([views], (meta[0], meta[1]), meta[2], reference=ref)
+    cam_path = outdir / "camera.yaml"
+    result.camera.save(cam_path)
+    s = result.summary()
+    echo(f"    RMS {s['rms_px']:.3f} px from {s['views_used']} views; plane tilt {result.reference['tilt_deg']:.2f} deg, "
+         f"{result.reference['px_per_mm_centre']:.2f} px/mm -> {cam_path}")
+    echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium")
+    report = outdir / "qa-report.html"
+    try:
+        code = run_batch(sheets, dict(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
+                         progress=progress, echo=lambda m: echo("    " + m), err=err)
+    except BrailleCheckError:
+        raise
+    echo(f"3/3 report: {report}")
+    echo("demo done: the clean sheet passes and the defective sheet's violations are listed "
+         "(exit code 1 means violations were found, as intended for the defective sample)")
+    return 0 if code in (0, 1) else code
+
+
+def _board_of(folder: Path):
+    """Board geometry from calibration/board.txt ('9x6 12.0'), else the synth default."""
+    f = folder / "board.txt"
+    if f.exists():
+        parts = f.read_text().split()
+        from .calibration import parse_board
+
+        cols, rows = parse_board(parts[0])
+        return cols, rows, float(parts[1])
+    return 9, 6, 12.0

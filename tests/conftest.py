@@ -1,0 +1,86 @@
+"""Shared fixtures: synthetic scenes with exact truth, rendered once per test session."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "datasets"
+if not SHARED.exists():  # CI clones into another folder with shared/ beside it
+    SHARED = Path(os.environ.get("BRAILLECHECK_SHARED", str(Path.cwd().parent / "shared"))) / "datasets"
+
+DEFECTS = ["displaced_dot", "shifted_line", "shifted_cells", "undersized_dot"]
+
+
+@pytest.fixture(scope="session")
+def shared_datasets():
+    return SHARED
+
+
+def _render(root: Path, preset: str, seed: int) -> dict:
+    base = S.SheetSpec(pages_text=S.DEFAULT_TEXT)
+    sheets = [
+        ("clean", base),
+        ("defects", dataclasses.replace(base, defects=[S.parse_defect(k) for k in DEFECTS])),
+        ("ink", dataclasses.replace(base, ink=True)),
+    ]
+    truth = S.generate(root, seed=seed, preset=preset, n_views=12, sheets=sheets, plane_tilt_deg=(4.0, -3.0))
+    return truth
+
+
+@pytest.fixture(scope="session", params=["bench", "wide"])
+def scene(request, tmp_path_factory):
+    """A calibration set, a reference view and three sheets (clean, defects, ink) for one camera preset."""
+    root = tmp_path_factory.mktemp(f"scene_{request.param}")
+    truth = _render(root, request.param, seed={"bench": 3, "wide": 5}[request.param])
+    return root, truth
+
+
+@pytest.fixture(scope="session")
+def calibrated(scene):
+    from braillecheck.calibration import calibrate
+
+    root, truth = scene
+    b = truth["board"]
+    result = calibrate([root / "views"], (b["cols"], b["rows"]), b["square_mm"], reference=root / "reference.png")
+    result.camera.save(root / "camera.yaml")
+    return root, truth, result
+
+
+def truth_frame(sheet: dict, side: str = "recto") -> pd.DataFrame:
+    t = pd.DataFrame(sheet["dots"])
+    return t[t["side"] == side].reset_index(drop=True)
+
+
+def rigid_fit(a: np.ndarray, b: np.ndarray):
+    """Best rotation + translation (no scale) taking a onto b. Returns (residuals, scale of a similarity fit)."""
+    ca, cb = a.mean(0), b.mean(0)
+    A, B = a - ca, b - cb
+    U, S_, Vt = np.linalg.svd(A.T @ B)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.diag([1, d])
+    R = (U @ D @ Vt).T
+    res = A @ R.T + cb - b
+    scale = (S_ * np.diag(D)).sum() / (A**2).sum()
+    return res, scale
+
+
+def camera_truth(truth: dict):
+    from braillecheck.camera import CameraModel
+
+    c = truth["camera"]
+    ref = truth["reference"]
+    return CameraModel(c["image_width"], c["image_height"], np.array(c["camera_matrix"]),
+                       np.array(c["distortion_coefficients"]), np.array(ref["rvec"]), np.array(ref["tvec"]))
+
+
+def write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data))

@@ -1,0 +1,97 @@
+"""The renderer against its own truth."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from braillecheck import synth as S
+from conftest import truth_frame
+
+
+def test_ink_dot_centroids_land_on_projected_truth(scene):
+    root, truth = scene
+    sheet = next(s for s in truth["sheets"] if s["name"] == "ink")
+    img = cv2.imread(str(root / sheet["file"]), cv2.IMREAD_GRAYSCALE).astype(np.float64)
+    dots = truth_frame(sheet)
+    errs = []
+    for d in dots.itertuples():
+        x, y = d.x_px, d.y_px
+        r = 14
+        x0, y0 = int(x) - r, int(y) - r
+        patch = img[y0:y0 + 2 * r + 1, x0:x0 + 2 * r + 1]
+        paper = np.median(np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]]))
+        w = np.clip(paper - patch, 0, None)
+        yy, xx = np.mgrid[0:patch.shape[0], 0:patch.shape[1]]
+        w = np.where((xx + x0 - x) ** 2 + (yy + y0 - y) ** 2 < 11 ** 2, w, 0)
+        cx, cy = (w * (xx + x0)).sum() / w.sum(), (w * (yy + y0)).sum() / w.sum()
+        errs.append(np.hypot(cx - x, cy - y))
+    errs = np.array(errs)
+    assert len(errs) > 300
+    assert np.median(errs) < 0.05, np.median(errs)
+    assert np.percentile(errs, 95) < 0.08
+
+
+def test_calibrate_camera_on_rendered_views_recovers_the_camera(scene):
+    root, truth = scene
+    b = truth["board"]
+    obj = np.zeros((b["cols"] * b["rows"], 3), np.float32)
+    obj[:, :2] = np.mgrid[0:b["cols"], 0:b["rows"]].T.reshape(-1, 2) * b["square_mm"]
+    O, I = [], []
+    for v in truth["views"]:
+        g = cv2.imread(str(root / v["file"]), cv2.IMREAD_GRAYSCALE)
+        ok, c = cv2.findChessboardCornersSB(g, (b["cols"], b["rows"]), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+        assert ok, v["file"]
+        O.append(obj)
+        I.append(c)
+    W, H = truth["camera"]["image_width"], truth["camera"]["image_height"]
+    rms, K, D, *_ = cv2.calibrateCamera(O, I, (W, H), None, None)
+    Kt = np.array(truth["camera"]["camera_matrix"])
+    assert abs(K[0, 0] / Kt[0, 0] - 1) < 0.002
+    assert abs(K[1, 1] / Kt[1, 1] - 1) < 0.002
+    assert abs(K[0, 2] - Kt[0, 2]) < 2
+    assert abs(K[1, 2] - Kt[1, 2]) < 2
+
+
+def test_true_corners_are_where_the_board_is_rendered(scene):
+    """The detector finds the rendered corners at the truth's projected positions."""
+    root, truth = scene
+    b = truth["board"]
+    v = truth["views"][0]
+    g = cv2.imread(str(root / v["file"]), cv2.IMREAD_GRAYSCALE)
+    ok, c = cv2.findChessboardCornersSB(g, (b["cols"], b["rows"]), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+    c = c.reshape(-1, 2)
+    t = np.array(v["corners_px"])
+    err = min(np.abs(c - t).max(), np.abs(c[::-1] - t).max())
+    assert err < 0.3
+
+
+def test_rendering_is_deterministic_for_a_seed(tmp_path):
+    a = S.render_scanner_sheet(tmp_path / "a", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=4)
+    b = S.render_scanner_sheet(tmp_path / "b", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=4)
+    assert (tmp_path / "a" / "s.png").read_bytes() == (tmp_path / "b" / "s.png").read_bytes()
+    assert json.dumps(a["dots"]) == json.dumps(b["dots"])
+    c = S.render_scanner_sheet(tmp_path / "c", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=5)
+    assert (tmp_path / "c" / "s.png").read_bytes() != (tmp_path / "a" / "s.png").read_bytes()
+
+
+def test_truth_json_lists_every_dot_and_defect(scene):
+    root, truth = scene
+    saved = json.loads((root / "truth.json").read_text())
+    assert saved["camera"]["camera_matrix"] == truth["camera"]["camera_matrix"]
+    defects = next(s for s in saved["sheets"] if s["name"] == "defects")
+    assert {d["kind"] for d in defects["defects"]} == {"displaced_dot", "shifted_line", "shifted_cells", "undersized_dot"}
+    for d in defects["dots"][:5]:
+        assert {"line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm"} <= set(d)
+
+
+def test_unknown_defect_and_preset_are_clear_errors():
+    from braillecheck.errors import BrailleCheckError
+
+    with pytest.raises(BrailleCheckError, match="unknown defect"):
+        S.parse_defect("smudge")
+    with pytest.raises(BrailleCheckError, match="unknown parameter"):
+        S.parse_defect("displaced_dot:colour=3")
+    with pytest.raises(BrailleCheckError, match="unknown camera preset"):
+        S.make_camera("fisheye")
