@@ -93,7 +93,7 @@ def run_batch(paths, settings: dict, out: Path, *, jobs: int = 1, report=None, p
     results.sort(key=lambda r: order.get(r["file"], 0))
     for r in results:
         if r["status"] == "error":
-            (err.print if err else echo)(f"{r['file']}: error: {r['error']}")
+            (err or echo)(f"braillecheck: error: {r['error']}")
         else:
             echo(f"{r['file']}: {r['status'].upper()} ({r['dots']} dots, {r['violations']} violations) -> {r['outdir']}")
     done = [r for r in results if r["status"] != "error"]

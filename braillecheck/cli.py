@@ -46,10 +46,9 @@ def _progress():
                     disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
 
 
-def _err_console():
-    from rich.console import Console
-
-    return Console(stderr=True, highlight=False)
+def _err_line(message: str) -> None:
+    """One unwrapped line on stderr."""
+    sys.stderr.write(message.rstrip("\n") + "\n")
 
 
 # ------------------------------------------------------------------------------------- synth
@@ -156,17 +155,16 @@ def calibrate(views: List[str] = typer.Argument(..., help="View images: files, f
         result = run(views, size, square, reference=reference, flags=flags,
                      progress=lambda i, n, name: prog.update(task, completed=i, total=n, item=name))
     result.camera.save(output)
-    con = _err_console()
     s = result.summary()
     typer.echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "
                f"fx {s['fx_px']:.2f} fy {s['fy_px']:.2f} cx {s['cx_px']:.2f} cy {s['cy_px']:.2f} px")
     for v in result.views:
         if not v.used:
-            con.print(f"  not used: {v.path}: {v.reason}")
+            _err_line(f"  not used: {v.path}: {v.reason}")
     for check, ok, detail in result.verdict:
-        con.print(f"  {'ok  ' if ok else 'FAIL'} {detail}")
+        _err_line(f"  {'ok  ' if ok else 'FAIL'} {detail}")
     for w in result.warnings:
-        con.print(f"  warning: {w}")
+        _err_line(f"  warning: {w}")
     if result.reference:
         r = result.reference
         typer.echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
@@ -227,7 +225,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                     standard=standard, dot_options=opts, side=side)
     code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
-                     err=_err_console())
+                     err=_err_line)
     raise typer.Exit(code)
 
 
@@ -254,7 +252,7 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
     """Run the whole job on the bundled data: calibrate, inspect the sample sheets, write the report."""
     from .demo import run_demo
 
-    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_err_console()))
+    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_err_line))
 
 
 # -------------------------------------------------------------------------------------- main
@@ -262,7 +260,9 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
 def main(argv=None):
     """Entry point: maps errors to exit codes and one-line messages."""
     try:
-        app(args=argv, standalone_mode=False)
+        rv = app(args=argv, standalone_mode=False)  # without standalone mode click returns Exit codes
+        if isinstance(rv, int) and rv:
+            sys.exit(rv)
     except BrailleCheckError as exc:
         if _state["debug"]:
             raise
@@ -273,13 +273,11 @@ def main(argv=None):
     except KeyboardInterrupt:
         sys.stderr.write("braillecheck: interrupted\n")
         sys.exit(130)
-    except Exception as exc:  # click usage errors and the unexpected
-        import click
-
-        if isinstance(exc, click.exceptions.Abort):
+    except Exception as exc:  # usage errors (typer's click exceptions) and the unexpected
+        if type(exc).__name__ == "Abort":
             sys.stderr.write("braillecheck: interrupted\n")
             sys.exit(130)
-        if isinstance(exc, click.ClickException):
+        if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # a usage error: click prints it
             exc.show()
             sys.exit(2)
         if _state["debug"]:

@@ -84,7 +84,7 @@ def make_camera(preset: str = "bench", width_px: int = 1600, height_px: int = 12
     f = p["f_rel"] * width_px
     # a slightly off-centre principal point and a tiny aspect difference, as real cameras have
     return SynthCamera(preset, width_px, height_px, f, f * 1.0008, (width_px - 1) / 2 + 0.013 * width_px,
-                       (height_px - 1) / 2 - 0.009 * height_px, p["dist"], p["sheet_distance_mm"] * width_px / 1600)
+                       (height_px - 1) / 2 - 0.009 * height_px, p["dist"], p["sheet_distance_mm"])
 
 
 @lru_cache(maxsize=4)
@@ -302,17 +302,19 @@ class SheetSpec:
     light_elevation_deg: float = 35.0
     ambient: float = 0.3
     rotation_deg: float = 1.5  # sheet rotation on the plane
+    paper_texture: float = 0.02  # relative amplitude of the paper's albedo texture
     defects: list = field(default_factory=list)
 
 
 DEFECT_KINDS = {
     # kind: (violation kind it must produce, default parameters)
-    "displaced_dot": ("position", dict(line=1, cell=3, dot=1, dx_mm=0.35, dy_mm=0.0)),
+    # (defaults fit DEFAULT_TEXT: each names a dot that exists, and a pitch that can be measured)
+    "displaced_dot": ("position", dict(line=1, cell=4, dot=1, dx_mm=0.35, dy_mm=0.0)),
     "shifted_line": ("line", dict(line=2, dy_mm=0.5)),
-    "shifted_cells": ("cell", dict(line=0, cell=6, dx_mm=0.45)),
+    "shifted_cells": ("cell", dict(line=4, cell=6, dx_mm=0.45)),
     "missing_dot": ("missing_dot", dict(line=1, cell=1, dot=1)),
-    "undersized_dot": ("dot_diameter", dict(line=3, cell=2, dot=1, diameter_mm=0.9)),
-    "extra_dot": ("extra_dot", dict(line=1, cell=0, dot=6)),
+    "undersized_dot": ("dot_diameter", dict(line=3, cell=0, dot=1, diameter_mm=0.9)),
+    "extra_dot": ("extra_dot", dict(line=1, cell=1, dot=4)),
 }
 
 
@@ -357,6 +359,17 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
         for ci, cell in enumerate(line):
             for d in cell_dots(cell):
                 present.add((li, ci, d))
+    for df in defects:
+        k = df["kind"]
+        where = f"defect {k} at line {df['line']}"
+        if k in ("displaced_dot", "missing_dot", "undersized_dot") and (df["line"], df["cell"], df["dot"]) not in present:
+            raise BrailleCheckError(f"{where}, cell {df['cell']}: the text has no dot {df['dot']} there")
+        if k == "extra_dot" and (df["line"], df["cell"], df["dot"]) in present:
+            raise BrailleCheckError(f"{where}, cell {df['cell']}: dot {df['dot']} is already printed there")
+        if k == "shifted_line" and not any(p[0] == df["line"] for p in present):
+            raise BrailleCheckError(f"{where}: the line has no dots")
+        if k == "shifted_cells" and not any(p[0] == df["line"] and p[1] >= df["cell"] for p in present):
+            raise BrailleCheckError(f"{where}: no dots from cell {df['cell']} on")
     for key in extra:
         present.add(key)
     for (li, ci, d) in sorted(present):
@@ -478,7 +491,7 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2), (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
     X = np.where(valid, X, 0.0)
     Y = np.where(valid, Y, 0.0)
-    albedo = _sample_texture(_paper_texture(ext, rng), X, Y)
+    albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
     shade = np.ones_like(X)
     ink = np.ones_like(X)
     light = _light_vector(spec)

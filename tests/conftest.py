@@ -84,3 +84,14 @@ def camera_truth(truth: dict):
 
 def write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data))
+
+
+@pytest.fixture(scope="session")
+def inspected(calibrated):
+    from braillecheck.pipeline import Inspector
+
+    root, truth, result = calibrated
+    ins = Inspector(calibration=root / "camera.yaml")
+    return root, truth, {s["name"]: ins.inspect(root / s["file"]) for s in truth["sheets"]}
+
+

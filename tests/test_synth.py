@@ -10,10 +10,14 @@ from braillecheck import synth as S
 from conftest import truth_frame
 
 
-def test_ink_dot_centroids_land_on_projected_truth(scene):
+def test_ink_dot_centroids_land_on_projected_truth(scene, tmp_path):
+    """A noiseless ink sheet: every dot's centroid is where the true camera projects its centre."""
     root, truth = scene
-    sheet = next(s for s in truth["sheets"] if s["name"] == "ink")
-    img = cv2.imread(str(root / sheet["file"]), cv2.IMREAD_GRAYSCALE).astype(np.float64)
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, ink=True, paper_texture=0.0)
+    quiet = S.SensorModel(read_noise=0.0, shot_noise=0.0, vignetting=0.0)
+    t2 = S.generate(tmp_path, seed=1, preset=truth["camera"]["name"], n_views=0, sheets=[("ink", spec)], sensor=quiet)
+    sheet = t2["sheets"][0]
+    img = cv2.imread(str(tmp_path / sheet["file"]), cv2.IMREAD_GRAYSCALE).astype(np.float64)
     dots = truth_frame(sheet)
     errs = []
     for d in dots.itertuples():
@@ -29,8 +33,7 @@ def test_ink_dot_centroids_land_on_projected_truth(scene):
         errs.append(np.hypot(cx - x, cy - y))
     errs = np.array(errs)
     assert len(errs) > 300
-    assert np.median(errs) < 0.05, np.median(errs)
-    assert np.percentile(errs, 95) < 0.08
+    assert errs.max() < 0.05, errs.max()
 
 
 def test_calibrate_camera_on_rendered_views_recovers_the_camera(scene):
@@ -59,12 +62,13 @@ def test_true_corners_are_where_the_board_is_rendered(scene):
     root, truth = scene
     b = truth["board"]
     v = truth["views"][0]
+    from braillecheck.calibration import detect_board
+
     g = cv2.imread(str(root / v["file"]), cv2.IMREAD_GRAYSCALE)
-    ok, c = cv2.findChessboardCornersSB(g, (b["cols"], b["rows"]), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-    c = c.reshape(-1, 2)
+    c, _ = detect_board(g, (b["cols"], b["rows"]))
     t = np.array(v["corners_px"])
-    err = min(np.abs(c - t).max(), np.abs(c[::-1] - t).max())
-    assert err < 0.3
+    e = min((np.hypot(*(c - t).T), np.hypot(*(c[::-1] - t).T)), key=lambda a: a.mean())
+    assert np.median(e) < 0.06 and e.max() < 0.3, (np.median(e), e.max())
 
 
 def test_rendering_is_deterministic_for_a_seed(tmp_path):

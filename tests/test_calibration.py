@@ -1,0 +1,222 @@
+"""Calibration accuracy against synthetic truth and OpenCV's published results; file formats; bad input."""
+
+import numpy as np
+import pytest
+
+from braillecheck.calibration import calibrate, parse_board
+from braillecheck.camera import CameraModel, load_camera
+from braillecheck.errors import BrailleCheckError
+from conftest import camera_truth, truth_frame
+
+
+def test_intrinsics_match_truth(calibrated):
+    root, truth, result = calibrated
+    K = result.camera.camera_matrix
+    Kt = np.array(truth["camera"]["camera_matrix"])
+    assert abs(K[0, 0] / Kt[0, 0] - 1) < 0.003
+    assert abs(K[1, 1] / Kt[1, 1] - 1) < 0.003
+    assert abs(K[0, 2] - Kt[0, 2]) < 3
+    assert abs(K[1, 2] - Kt[1, 2]) < 3
+    assert result.camera.rms_px <= 0.25
+    assert all(v.used for v in result.views)
+    assert result.ok
+
+
+def test_undistortion_matches_true_model_inside_covered_area(calibrated):
+    from scipy.spatial import Delaunay
+
+    root, truth, result = calibrated
+    est = result.camera
+    tru = camera_truth(truth)
+    corners = np.concatenate([v.corners_px for v in result.views if v.used])
+    W, H = est.image_size
+    gx, gy = np.meshgrid(np.linspace(0, W - 1, 60), np.linspace(0, H - 1, 45))
+    pts = np.stack([gx.ravel(), gy.ravel()], 1)
+    inside = Delaunay(corners).find_simplex(pts) >= 0
+    pts = pts[inside]
+    assert len(pts) > 500
+
+    def ideal_px(cam, p):
+        n = cam.undistort_normalized(p)
+        K = cam.camera_matrix
+        return np.stack([n[:, 0] * K[0, 0] + K[0, 2], n[:, 1] * K[1, 1] + K[1, 2]], 1)
+
+    err = np.hypot(*(ideal_px(est, pts) - ideal_px(tru, pts)).T)
+    assert err.max() < 0.2, err.max()
+
+
+def test_plane_locates_points_within_10_micrometres(calibrated):
+    root, truth, result = calibrated
+    est = result.camera
+    tru = camera_truth(truth)
+    sheet = next(s for s in truth["sheets"] if s["name"] == "clean")
+    t = truth_frame(sheet)
+    plane_true = t[["plane_x_mm", "plane_y_mm"]].to_numpy()
+    px = tru.plane_to_pixel(plane_true)
+    plane_est = est.pixel_to_plane(px)
+    # the estimated frame is the board's own: the detector may have started from the opposite
+    # corner (a half turn about the board centre), and the frame is then turned about its
+    # origin by k x 90 deg to be upright. Both are exact: no fitted translation hides an error.
+    b = truth["board"]
+    far = np.array([(b["cols"] - 1) * b["square_mm"], (b["rows"] - 1) * b["square_mm"]])
+    best = np.inf
+    for start in (plane_true, far - plane_true):
+        for k in range(4):
+            a = np.radians(90 * k)
+            R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+            best = min(best, np.sqrt(np.mean(np.sum((plane_est - start @ R.T) ** 2, 1))))
+    assert best < 0.01, best
+
+
+def test_plane_to_pixel_matches_opencv_projectpoints(calibrated):
+    import cv2
+
+    root, truth, result = calibrated
+    cam = result.camera
+    xy = np.random.default_rng(0).uniform(-50, 150, (500, 2))
+    obj = np.concatenate([xy, np.zeros((500, 1))], 1)
+    ref, _ = cv2.projectPoints(obj, cam.plane_rvec, cam.plane_tvec, cam.camera_matrix, cam.dist_coeffs)
+    assert np.abs(cam.plane_to_pixel(xy) - ref.reshape(-1, 2)).max() < 1e-6
+    px = cam.plane_to_pixel(xy)
+    W, H = cam.image_size
+    inside = (px[:, 0] >= 0) & (px[:, 0] < W) & (px[:, 1] >= 0) & (px[:, 1] < H)
+    assert inside.sum() > 50
+    back = cam.pixel_to_plane(px[inside])
+    assert np.abs(back - xy[inside]).max() < 1e-6
+
+
+def test_calibration_file_is_opencv_filestorage_and_round_trips(calibrated, tmp_path):
+    import cv2
+
+    root, truth, result = calibrated
+    path = tmp_path / "cam.yaml"
+    result.camera.save(path)
+    fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
+    K = fs.getNode("camera_matrix").mat()
+    D = fs.getNode("distortion_coefficients").mat()
+    assert np.allclose(K, result.camera.camera_matrix)
+    assert np.allclose(D.ravel(), result.camera.dist_coeffs)
+    assert fs.getNode("image_width").real() == result.camera.image_width_px
+    assert abs(fs.getNode("avg_reprojection_error").real() - result.camera.rms_px) < 1e-12
+    assert fs.getNode("plane_rvec").mat() is not None
+    fs.release()
+    again = load_camera(path)
+    assert np.allclose(again.plane_tvec, result.camera.plane_tvec)
+    assert not list(tmp_path.glob(".*tmp*"))
+
+
+def test_real_opencv_left_views(shared_datasets):
+    folder = shared_datasets / "opencv-left"
+    if not folder.is_dir():
+        pytest.skip("../shared/datasets/opencv-left not present")
+    result = calibrate(sorted(folder.glob("*.jpg")), (9, 6), 25.0)
+    used = sum(v.used for v in result.views)
+    assert len(result.views) == 13 and used >= 12
+    K = result.camera.camera_matrix
+    assert result.camera.rms_px <= 0.25
+    assert abs(K[0, 0] / 532.810 - 1) < 0.01 and abs(K[1, 1] / 532.933 - 1) < 0.01
+    assert abs(K[0, 2] - 342.495) < 3 and abs(K[1, 2] - 233.888) < 3
+
+
+OPENCV_SAMPLE = """%YAML:1.0
+image_width: 640
+image_height: 480
+camera_matrix: !!opencv-matrix
+   rows: 3
+   cols: 3
+   dt: d
+   data: [ 535.9, 0., 342.28, 0., 535.9, 235.57, 0., 0., 1. ]
+distortion_coefficients: !!opencv-matrix
+   rows: 5
+   cols: 1
+   dt: d
+   data: [ -0.266, -0.0386, 0.00178, -0.00028, 0.238 ]
+avg_reprojection_error: 0.3926
+"""
+
+ROS_INFO = """image_width: 640
+image_height: 480
+camera_name: left
+camera_matrix:
+  rows: 3
+  cols: 3
+  data: [532.8, 0.0, 342.5, 0.0, 532.9, 233.9, 0.0, 0.0, 1.0]
+distortion_model: plumb_bob
+distortion_coefficients:
+  rows: 1
+  cols: 5
+  data: [-0.281, 0.029, 0.0012, -0.00014, 0.155]
+rectification_matrix:
+  rows: 3
+  cols: 3
+  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]
+projection_matrix:
+  rows: 3
+  cols: 4
+  data: [532.8, 0, 342.5, 0, 0, 532.9, 233.9, 0, 0, 0, 1, 0]
+"""
+
+
+def test_reads_opencv_sample_and_ros_camera_info(tmp_path):
+    (tmp_path / "a.yml").write_text(OPENCV_SAMPLE)
+    (tmp_path / "b.yaml").write_text(ROS_INFO)
+    a = load_camera(tmp_path / "a.yml")
+    b = load_camera(tmp_path / "b.yaml")
+    assert a.camera_matrix[0, 0] == 535.9 and a.dist_coeffs[4] == 0.238 and not a.has_plane
+    assert b.camera_matrix[1, 1] == 532.9 and b.dist_coeffs.size == 5
+
+
+@pytest.mark.parametrize("text,message", [
+    (OPENCV_SAMPLE.replace("camera_matrix", "camera_mat"), "missing required key 'camera_matrix'"),
+    (OPENCV_SAMPLE.replace("image_height: 480\n", ""), "missing required key 'image_height'"),
+    ("camera_matrix: [1, 2\n", "not a valid YAML"),
+    ("just text", "expected a YAML mapping"),
+    (OPENCV_SAMPLE.replace("535.9, 0., 342.28", "0., 0., 342.28"), "not a valid"),
+])
+def test_bad_calibration_files(tmp_path, text, message):
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    with pytest.raises(BrailleCheckError, match=message):
+        load_camera(p)
+
+
+@pytest.mark.parametrize("spec", ["0x0", "1x5", "axb", "9", "9x", "-3x4"])
+def test_bad_board_specs(spec):
+    with pytest.raises(BrailleCheckError, match="--board"):
+        parse_board(spec)
+
+
+def test_views_without_board_and_bad_square(tmp_path):
+    import cv2
+
+    img = np.full((240, 320), 200, np.uint8)
+    for i in range(4):
+        cv2.imwrite(str(tmp_path / f"v{i}.png"), img)
+    with pytest.raises(BrailleCheckError, match="not found in any"):
+        calibrate([tmp_path], (9, 6), 10.0)
+    with pytest.raises(BrailleCheckError, match="positive"):
+        calibrate([tmp_path], (9, 6), 0.0)
+
+
+def test_reference_without_board_is_an_error(calibrated, tmp_path):
+    import cv2
+
+    root, truth, result = calibrated
+    W, H = result.camera.image_size
+    blank = tmp_path / "blank.png"
+    cv2.imwrite(str(blank), np.full((H, W), 180, np.uint8))
+    b = truth["board"]
+    with pytest.raises(BrailleCheckError, match="not found in the reference view"):
+        calibrate([root / "views"], (b["cols"], b["rows"]), b["square_mm"], reference=blank)
+
+
+def test_nearly_parallel_views_are_refused(scene, tmp_path):
+    """Views of one fronto-parallel pose: the focal length is undetermined, an error, not a bad model."""
+    import shutil
+
+    root, truth = scene
+    for i in range(4):
+        shutil.copy(root / "reference.png", tmp_path / f"r{i}.png")
+    b = truth["board"]
+    with pytest.raises(BrailleCheckError, match="ill-posed"):
+        calibrate([tmp_path], (b["cols"], b["rows"]), b["square_mm"])

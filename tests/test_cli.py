@@ -1,0 +1,95 @@
+"""The command line: exit codes, one-line errors, files written, through the real entry point."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import __version__
+from braillecheck.cli import main
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def test_version_and_help(capsys):
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and __version__ in out
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "inspect" in out and "calibrate" in out
+
+
+def test_usage_error_is_exit_2(capsys):
+    code, _, err = run(capsys, "inspect")
+    assert code == 2
+
+
+def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
+    root, truth, _ = calibrated
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "clean.png", "--calibration", root / "camera.yaml", "--out", out)
+    assert code == 0, err
+    for f in ("dots.csv", "measurements.csv", "violations.csv", "summary.json", "overlay.png"):
+        assert (out / "clean" / f).is_file()
+    dots = pd.read_csv(out / "clean" / "dots.csv")
+    assert list(dots.columns) == ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm",
+                                  "deviation_mm"]
+    meas = pd.read_csv(out / "clean" / "measurements.csv")
+    assert list(meas.columns) == ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm",
+                                  "min_mm", "max_mm", "ok"]
+    s = json.loads((out / "clean" / "summary.json").read_text())
+    assert s["pass"] is True and s["counts"]["dots"] == len(dots)
+    code, stdout, err = run(capsys, "inspect", root / "defects.png", root / "clean.png", "--calibration",
+                            root / "camera.yaml", "--out", out)
+    assert code == 1
+    combined = pd.read_csv(out / "violations.csv")
+    assert set(combined["sheet"]) == {"defects"}
+
+
+@pytest.mark.parametrize("args,message", [
+    (["inspect", "nope.png", "--dpi", "200"], "no such sheet file"),
+    (["inspect", "{img}", "--dpi", "200", "--standard", "nope"], "unknown standard"),
+    (["inspect", "{img}"], "give the scale"),
+    (["inspect", "{txt}", "--dpi", "200"], "not a readable image"),
+    (["calibrate", "{img}", "--board", "0x0", "--square", "10"], "--board"),
+    (["calibrate", "{img}", "--board", "9x6", "--square", "-1"], "positive"),
+])
+def test_bad_input_is_one_line_exit_2(capsys, tmp_path, args, message):
+    import cv2
+
+    img = tmp_path / "img.png"
+    cv2.imwrite(str(img), np.full((100, 120), 200, np.uint8))
+    txt = tmp_path / "text.png"
+    txt.write_text("this is not an image")
+    args = [a.format(img=img, txt=txt) for a in args]
+    code, out, err = run(capsys, *args)
+    assert code == 2
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_blank_sheet_exit_1(capsys, tmp_path):
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((300, 300), 200, np.uint8))
+    code, out, err = run(capsys, "inspect", tmp_path / "blank.png", "--dpi", "200", "--out", tmp_path / "o")
+    assert code == 1 and "no recto dots" in err
+    assert not (tmp_path / "o" / "blank" / "dots.csv").exists()
+
+
+def test_synth_and_calibrate_commands(capsys, tmp_path):
+    code, out, err = run(capsys, "synth", tmp_path / "s", "--views", "6", "--size", "800x600", "--seed", "2")
+    assert code == 0, err
+    truth = json.loads((tmp_path / "s" / "truth.json").read_text())
+    assert len(truth["views"]) == 6
+    code, out, err = run(capsys, "calibrate", tmp_path / "s" / "views", "--board", "9x6", "--square", "12",
+                         "--reference", tmp_path / "s" / "reference.png", "--output", tmp_path / "cam.yaml",
+                         "--report", tmp_path / "calib.html")
+    assert code == 0, err
+    assert "RMS" in out and (tmp_path / "cam.yaml").is_file()
+    assert "<img" in (tmp_path / "calib.html").read_text()

@@ -1,0 +1,151 @@
+"""Inspection accuracy against synthetic truth (both cameras, embossed and ink), defects, scanner mode."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial import cKDTree
+
+from braillecheck import synth as S
+from braillecheck.errors import BrailleCheckError, InspectionFailed
+from braillecheck.measure import measure
+from braillecheck.pipeline import Inspector, inspect_sheet
+from conftest import rigid_fit, truth_frame
+
+
+def _match(res, sheet):
+    t = truth_frame(sheet)
+    det = res.dots[["x_px", "y_px"]].to_numpy()
+    tp = t[["x_px", "y_px"]].to_numpy()
+    d, i = cKDTree(det).query(tp)
+    ok = d < 0.6 * 10  # 0.6 mm at ~10 px/mm
+    return t, det, i, ok
+
+
+@pytest.mark.parametrize("name", ["clean", "ink"])
+def test_detection_recall_precision_and_position_accuracy(inspected, name):
+    root, truth, results = inspected
+    sheet = next(s for s in truth["sheets"] if s["name"] == name)
+    res = results[name]
+    t, det, i, ok = _match(res, sheet)
+    recall = ok.mean()
+    precision = len(set(i[ok])) / len(det)
+    assert recall >= 0.995 and precision >= 0.995, (recall, precision)
+    m = res.dots.iloc[i[ok]]
+    resid, scale = rigid_fit(m[["x_mm", "y_mm"]].to_numpy(), t.loc[ok, ["x_mm", "y_mm"]].to_numpy())
+    rms = np.sqrt(np.mean(np.sum(resid**2, 1)))
+    assert rms <= 0.015, rms
+    assert abs(scale - 1) < 3e-4, scale
+    # labels agree with the truth (same line, cell and dot number)
+    assert (m["line"].to_numpy() == t.loc[ok, "line"].to_numpy()).all()
+    assert (m["cell"].to_numpy() == t.loc[ok, "cell"].to_numpy()).all()
+    assert (m["dot"].to_numpy() == t.loc[ok, "dot"].to_numpy()).all()
+    # diameters within 0.1 mm
+    derr = m["diameter_mm"].to_numpy() - t.loc[ok, "diameter_mm"].to_numpy()
+    assert np.abs(derr).max() < 0.1, np.abs(derr).max()
+
+
+@pytest.mark.parametrize("name", ["clean", "ink"])
+def test_pitches_match_truth(inspected, name):
+    root, truth, results = inspected
+    sheet = next(s for s in truth["sheets"] if s["name"] == name)
+    res = results[name]
+    t = truth_frame(sheet).rename(columns={"x_mm": "plane_x_mm_", "y_mm": "plane_y_mm_"})
+    t = t.assign(dot_id=np.arange(len(t)), plane_x_mm=t["plane_x_mm_"], plane_y_mm=t["plane_y_mm_"], deviation_mm=0.0)
+    true_m = measure(t)
+    got = res.measurements
+    keys = ["kind", "line", "cell", "dot_a", "dot_b"]
+    pitch = ["dot_horizontal", "dot_vertical", "cell", "line"]
+    j = got[got.kind.isin(pitch)].merge(true_m[true_m.kind.isin(pitch)], on=keys, suffixes=("", "_true"))
+    assert len(j) > 500
+    assert len(j) == (true_m.kind.isin(pitch)).sum()
+    err = np.abs(j["value_mm"] - j["value_mm_true"])
+    assert np.percentile(err, 95) <= 0.02, np.percentile(err, 95)
+
+
+@pytest.mark.parametrize("name", ["clean", "ink"])
+def test_clean_sheet_has_no_violations(inspected, name):
+    root, truth, results = inspected
+    res = results[name]
+    assert res.passed, res.violations.head()
+    assert res.summary["counts"]["lines"] == 7
+
+
+def test_every_injected_defect_is_found_where_it_was_put(inspected):
+    root, truth, results = inspected
+    sheet = next(s for s in truth["sheets"] if s["name"] == "defects")
+    v = results["defects"].violations
+    assert not results["defects"].passed
+    for d in sheet["defects"]:
+        kind = d["violation_kind"]
+        rows = v[v["kind"] == kind]
+        if d["kind"] == "shifted_line":
+            hit = rows[(rows["line"] == d["line"]) | (rows["line"] == d["line"] - 1)]
+        elif d["kind"] == "shifted_cells":
+            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"] - 1)]
+        else:
+            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"]) & (rows["dot_a"] == d["dot"])]
+        assert len(hit) >= 1, (d, rows.head())
+    # violations appear only where a defect was injected
+    near = np.zeros(len(v), bool)
+    for d in sheet["defects"]:
+        near |= (v["line"] - d["line"]).abs().le(1) if d["kind"] == "shifted_line" else (v["line"] == d["line"]) & (
+            (v["cell"] - d.get("cell", 0)).abs().le(1) if d["kind"] != "shifted_cells" else v["cell"] >= d["cell"] - 1)
+    assert near.all(), v[~near]
+
+
+def test_scanner_mode_measures_a_flat_scan(tmp_path):
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=-0.8)
+    t = S.render_scanner_sheet(tmp_path, "scan", spec, dpi=254, seed=3)
+    res = inspect_sheet(tmp_path / t["file"], dpi=254)
+    truth = pd.DataFrame(t["dots"])
+    d, i = cKDTree(res.dots[["x_px", "y_px"]].to_numpy()).query(truth[["x_px", "y_px"]].to_numpy())
+    assert (d < 3).mean() >= 0.995
+    resid, scale = rigid_fit(res.dots[["x_mm", "y_mm"]].to_numpy()[i], truth[["x_mm", "y_mm"]].to_numpy())
+    assert np.sqrt(np.mean(np.sum(resid**2, 1))) < 0.015
+    assert abs(scale - 1) < 3e-4
+    assert res.passed
+
+
+def test_blank_sheet_is_a_failing_inspection_not_a_crash(tmp_path):
+    import cv2
+
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((400, 600), 200, np.uint8))
+    with pytest.raises(InspectionFailed, match="no .*dots"):
+        inspect_sheet(tmp_path / "blank.png", dpi=200)
+
+
+def test_too_few_dots(tmp_path):
+    spec = S.SheetSpec(pages_text="A\n")
+    t = S.render_scanner_sheet(tmp_path, "a", spec, dpi=200, seed=1)
+    with pytest.raises(InspectionFailed, match="too few"):
+        inspect_sheet(tmp_path / t["file"], dpi=200)
+
+
+def test_unknown_standard_and_bad_profile(tmp_path):
+    with pytest.raises(BrailleCheckError, match="unknown standard"):
+        Inspector(dpi=200, standard="braille-2099")
+    p = tmp_path / "p.yaml"
+    p.write_text("dot_pitch_mm: {nominal: 2.5, min: 2.6, max: 2.4}\n")
+    with pytest.raises(BrailleCheckError, match="missing required key|greater than max"):
+        Inspector(dpi=200, standard=str(p))
+    p.write_text("dot_pitch_mm: [oops\n")
+    with pytest.raises(BrailleCheckError, match="not valid YAML"):
+        Inspector(dpi=200, standard=str(p))
+
+
+def test_calibration_without_plane_needs_dpi(tmp_path):
+    from test_calibration import OPENCV_SAMPLE
+
+    p = tmp_path / "c.yml"
+    p.write_text(OPENCV_SAMPLE)
+    with pytest.raises(BrailleCheckError, match="no inspection plane"):
+        Inspector(calibration=p)
+
+
+def test_image_of_another_size_is_refused(calibrated, tmp_path):
+    import cv2
+
+    root, truth, result = calibrated
+    cv2.imwrite(str(tmp_path / "small.png"), np.full((301, 401), 200, np.uint8))
+    with pytest.raises(BrailleCheckError, match="calibration"):
+        Inspector(calibration=root / "camera.yaml").inspect(tmp_path / "small.png")
