@@ -52,13 +52,19 @@ def page_to_unicode(page: Page) -> str:
     return "\n".join("".join(cell_to_unicode(c) for c in line) for line in page)
 
 
-def parse_brf(text: str, source: str = "BRF") -> list[Page]:
-    """Parse BRF text into pages (form feed separates pages)."""
-    pages: list[Page] = []
+def _page_lines(text: str):
+    """Lines of each page (form feed separates pages), trailing blank lines dropped."""
     for page_text in text.replace("\r\n", "\n").replace("\r", "\n").split("\f"):
         lines = page_text.split("\n")
         while lines and not lines[-1].strip():
             lines.pop()
+        yield lines
+
+
+def parse_brf(text: str, source: str = "BRF") -> list[Page]:
+    """Parse BRF text into pages (form feed separates pages)."""
+    pages: list[Page] = []
+    for lines in _page_lines(text):
         page: Page = []
         for lineno, line in enumerate(lines, 1):
             row = []
@@ -77,10 +83,7 @@ def parse_brf(text: str, source: str = "BRF") -> list[Page]:
 
 def parse_unicode(text: str, source: str = "text") -> list[Page]:
     pages: list[Page] = []
-    for page_text in text.replace("\r\n", "\n").split("\f"):
-        lines = page_text.split("\n")
-        while lines and not lines[-1].strip():
-            lines.pop()
+    for lines in _page_lines(text):
         page: Page = []
         for lineno, line in enumerate(lines, 1):
             row = []
