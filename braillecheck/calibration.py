@@ -35,8 +35,6 @@ def parse_board(spec: str) -> tuple[int, int]:
         raise BrailleCheckError(f"--board '{spec}': a board needs at least 2x2 inner corners")
     if cols > 200 or rows > 200:
         raise BrailleCheckError(f"--board '{spec}': more than 200 corners per side is not a real board")
-    if cols == rows:
-        pass  # allowed; orientation is then ambiguous, which calibration does not mind
     return cols, rows
 
 

@@ -323,9 +323,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         from scipy.ndimage import map_coordinates
 
         s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
-        # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
-        shadow_dir = np.where((s0 > 0)[:, None], -u[None, :], 0.0)
         centres, s0 = _drop_side_lobes(centres, s0, u, radius_px)
+        # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
         shadow_dir = np.where((s0 > 0)[:, None], -u[None, :], 0.0)
     cen, rad, nin = _refine(cabs, centres, radius_px, shadow_dir=shadow_dir)
     keep = np.isfinite(rad) & (rad * 2 / px_per_mm >= opts.min_dot_mm)
