@@ -32,7 +32,7 @@ def apply_profile(measurements: pd.DataFrame, profile: Profile) -> pd.DataFrame:
     m["nominal_mm"], m["min_mm"], m["max_mm"] = nominal, lo, hi
     v = m["value_mm"].to_numpy()
     m["ok"] = (v >= lo - 1e-9) & (v <= hi + 1e-9)
-    return m[COLUMNS]
+    return m[[c for c in m.columns if c not in COLUMNS] + COLUMNS]  # leading extras (e.g. side) kept
 
 
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:

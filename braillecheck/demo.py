@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .errors import BrailleCheckError
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -48,11 +47,8 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
          f"{result.reference['px_per_mm_centre']:.2f} px/mm -> {cam_path}")
     echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium")
     report = outdir / "qa-report.html"
-    try:
-        code = run_batch(sheets, dict(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
-                         progress=progress, echo=lambda m: echo("    " + m), err=err)
-    except BrailleCheckError:
-        raise
+    code = run_batch(sheets, dict(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
+                     progress=progress, echo=lambda m: echo("    " + m), err=err)
     echo(f"3/3 report: {report}")
     echo("demo done: the clean sheet passes and the defective sheet's violations are listed "
          "(exit code 1 means violations were found, as intended for the defective sample)")

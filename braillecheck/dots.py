@@ -268,6 +268,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     ink), side ('recto' or 'verso'), contrast.
     """
     import cv2
+    from scipy.ndimage import map_coordinates
 
     opts = opts or DotOptions()
     if opts.min_dot_mm <= 0:
@@ -320,8 +321,6 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
     shadow_dir = None
     if sign is not None and len(centres):
-        from scipy.ndimage import map_coordinates
-
         s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
         centres, s0 = _drop_side_lobes(centres, s0, u, radius_px)
         # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
@@ -330,13 +329,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     keep = np.isfinite(rad) & (rad * 2 / px_per_mm >= opts.min_dot_mm)
     cen, rad = cen[keep], rad[keep]
     if sign is not None and len(cen):
-        from scipy.ndimage import map_coordinates
-
         s = map_coordinates(sign, [cen[:, 1], cen[:, 0]], order=1)
     else:
         s = -np.ones(len(cen))
-    from scipy.ndimage import map_coordinates
-
     con = map_coordinates(contrast, [cen[:, 1], cen[:, 0]], order=1) if len(cen) else np.zeros(0)
     df = pd.DataFrame({
         "x_rect_px": cen[:, 0], "y_rect_px": cen[:, 1],

@@ -103,7 +103,7 @@ def _rows(v, tol):
     return labels, centres, counts
 
 
-def _viterbi_rows(centres, counts, dpv, lp):
+def _viterbi_rows(centres, dpv, lp):
     """Label each row cluster (line, row 0-2) with the cheapest consistent sequence."""
     n = len(centres)
     INF = 1e18
@@ -194,19 +194,17 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     lp = _kde_mode(diffs, wts, *prior.line_pitch_mm) if len(diffs) else None
     if lp is None:
         lp = prior.nominal_line_pitch_mm
-    line_of_row, slot_of_row = _viterbi_rows(row_v, row_n, dpv, lp)
+    line_of_row, slot_of_row = _viterbi_rows(row_v, dpv, lp)
     line = line_of_row[row_label]
     row = slot_of_row[row_label]
     # columns and cells: x distances within the same line and row
     key = line * 3 + row
-    order = np.lexsort((uv[:, 0], key))
-    du_list, w_list = [], []
+    du_list = []
     for k in np.unique(key):
         xs = np.sort(uv[key == k, 0])
         if len(xs) > 1:
             d = (xs[None, :] - xs[:, None])[np.triu_indices(len(xs), 1)]
             du_list.append(d)
-    del order
     du_all = np.concatenate(du_list) if du_list else np.zeros(0)
     cp = _kde_mode(du_all, np.ones_like(du_all), *prior.cell_pitch_mm) if len(du_all) else None
     if cp is None:

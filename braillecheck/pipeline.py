@@ -18,7 +18,7 @@ from .dots import DotOptions, detect_dots
 from .errors import BrailleCheckError, InspectionFailed
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_lattice
-from .measure import COLUMNS, KINDS, measure
+from .measure import KINDS, measure
 from .rectify import Rectifier
 from .standards import Profile, load_profile
 
@@ -150,8 +150,7 @@ class Inspector:
                 m.insert(0, "side", side)
             meas.append(m)
         measurements = pd.concat(meas, ignore_index=True)
-        measurements = apply_profile(measurements, self.profile) if self.side != "both" else pd.concat(
-            [measurements[["side"]], apply_profile(measurements.drop(columns="side"), self.profile)], axis=1)
+        measurements = apply_profile(measurements, self.profile)
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0

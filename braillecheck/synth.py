@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .braille import Page, cell_dots, page_to_brf, parse_brf
+from .braille import cell_dots, parse_brf
 from .errors import BrailleCheckError
 
 # ----------------------------------------------------------------------------- camera

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from braillecheck.calibration import calibrate, parse_board
-from braillecheck.camera import CameraModel, load_camera
+from braillecheck.camera import load_camera
 from braillecheck.errors import BrailleCheckError
 from conftest import camera_truth, truth_frame
 

@@ -76,7 +76,7 @@ def test_rendering_is_deterministic_for_a_seed(tmp_path):
     b = S.render_scanner_sheet(tmp_path / "b", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=4)
     assert (tmp_path / "a" / "s.png").read_bytes() == (tmp_path / "b" / "s.png").read_bytes()
     assert json.dumps(a["dots"]) == json.dumps(b["dots"])
-    c = S.render_scanner_sheet(tmp_path / "c", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=5)
+    S.render_scanner_sheet(tmp_path / "c", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=5)
     assert (tmp_path / "c" / "s.png").read_bytes() != (tmp_path / "a" / "s.png").read_bytes()
 
 
