@@ -92,7 +92,7 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     # towards the light the bump is bright: the response vector points to the light for bumps,
     # away from it for pits. The axis is the doubled-angle mean over strong responses.
     mag2 = rx * rx + ry * ry
-    strong = mag2 > np.percentile(mag2, 99.0)
+    strong = mag2 > np.percentile(mag2[::2, ::2], 99.0)
     z = ((rx + 1j * ry)[strong]) ** 2
     axis = np.angle(z.sum()) / 2
     u = np.array([np.cos(axis), np.sin(axis)])
@@ -111,7 +111,7 @@ def _count_peaks(resp: np.ndarray, px_per_mm: float, radius_px: float) -> int:
 
     k = max(3, int(radius_px * 3.2) | 1)
     a = np.abs(resp)
-    mx = cv2.dilate(a, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    mx = cv2.dilate(a, np.ones((k, k), np.uint8))  # square window: O(1) per pixel in OpenCV
     thr = 6 * _noise_sigma(resp)
     return int(((a >= mx) & (resp > thr)).sum())
 
@@ -260,6 +260,19 @@ def _robust_circles(ex, ey, ok):
     return np.stack([cx + mx, cy + my], 1), r, n
 
 
+#: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
+#: then refined at full resolution. Keeps 12 MP sheets fast without losing accuracy.
+DETECT_PX_PER_MM = 8.0
+
+
+def _shrink(img: np.ndarray, f: int) -> np.ndarray:
+    import cv2
+
+    if f == 1:
+        return img
+    return cv2.resize(img, (img.shape[1] // f, img.shape[0] // f), interpolation=cv2.INTER_AREA)
+
+
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: DotOptions | None = None):
     """Detect dots in a rectified image. Returns (DataFrame, info dict).
 
@@ -275,61 +288,70 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         raise BrailleCheckError(f"--min-dot-mm {opts.min_dot_mm}: must be positive")
     info: dict = {}
     contrast = local_contrast(rect, valid, px_per_mm)
+    # --- candidates, on a copy at about DETECT_PX_PER_MM
+    f = max(1, int(px_per_mm // DETECT_PX_PER_MM))
+    s_mm = px_per_mm / f
+    con_s = _shrink(contrast, f)
+    valid_s = _shrink(valid.astype(np.float32), f) > 0.999
+    info["detection_px_per_mm"] = float(s_mm)
+    sample = con_s[valid_s][::3]
     mode = opts.mode
     if mode == "auto":
-        hi = float(np.percentile(contrast[valid], 99.95)) if valid.any() else 0.0
-        lo = float(np.percentile(contrast[valid], 0.05)) if valid.any() else 0.0
+        hi = float(np.percentile(sample, 99.95)) if sample.size else 0.0
+        lo = float(np.percentile(sample, 0.05)) if sample.size else 0.0
         mode = "ink" if -lo > 3.0 * max(hi, 1e-6) else "embossed"
     info["mode"] = mode
     detector = opts.detector
     if detector == "auto":
         detector = "threshold" if mode == "ink" else "matched"
     info["detector"] = detector
+    radius_s = opts.nominal_diameter_mm / 2 * s_mm
     radius_px = opts.nominal_diameter_mm / 2 * px_per_mm
     sign = None
     if mode == "ink":
-        score = -contrast
+        score = -con_s
     else:
-        u, how, resp = light_direction(contrast, px_per_mm, opts.nominal_diameter_mm, opts.light)
+        u, how, resp = light_direction(con_s, s_mm, opts.nominal_diameter_mm, opts.light)
         info["light"] = how
         info["light_vector"] = [float(u[0]), float(u[1])]
         if resp is None:
-            kx, ky = _odd_kernels(radius_px)
-            resp = (cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE),
-                    cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE))
+            kx, ky = _odd_kernels(radius_s)
+            resp = (cv2.filter2D(con_s, -1, kx, borderType=cv2.BORDER_REPLICATE),
+                    cv2.filter2D(con_s, -1, ky, borderType=cv2.BORDER_REPLICATE))
         sign = resp[0] * u[0] + resp[1] * u[1]
-        score = np.abs(sign) if detector == "matched" else np.abs(cv2.GaussianBlur(contrast, (0, 0), radius_px / 3))
-    score = np.where(valid, score, 0).astype(np.float32)
-    fixed = None
-    mask = _threshold_mask(score, valid, opts.threshold, px_per_mm)
+        score = np.abs(sign) if detector == "matched" else np.abs(cv2.GaussianBlur(con_s, (0, 0), radius_s / 3))
+    score = np.where(valid_s, score, 0).astype(np.float32)
+    mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
     if mask is None:  # fixed grey-level threshold of the original method
         fixed = float(opts.threshold)
-        mask = ((rect < fixed) if mode == "ink" else (np.abs(contrast) > fixed)) & valid
+        mask = ((_shrink(rect, f) < fixed) if mode == "ink" else (np.abs(con_s) > fixed)) & valid_s
     if mode != "ink" and detector == "threshold":
         # both crescents of an embossed dot: close the gap so the dot is found as a whole
-        k = max(3, int(radius_px) | 1)
+        k = max(3, int(radius_s) | 1)
         mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE,
                                 cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))).astype(bool)
-    comps = _components(mask, score, px_per_mm, opts.min_dot_mm, opts.weighted_centroid)
+    comps = _components(mask, score, s_mm, opts.min_dot_mm, opts.weighted_centroid)
     info["candidates"] = int(len(comps))
     if len(comps) > 200_000:
         raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
     centres = comps[:, :2]
     if detector == "matched" and len(centres):
         # a matched-filter blob may hold two touching dots: seed from the local maxima inside it
-        centres = _peaks(score, mask, px_per_mm, opts.min_pitch_mm)
-    cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
-    shadow_dir = None
+        centres = _peaks(score, mask, s_mm, opts.min_pitch_mm)
+    s0 = None
     if sign is not None and len(centres):
         s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
-        centres, s0 = _drop_side_lobes(centres, s0, u, radius_px)
-        # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
-        shadow_dir = np.where((s0 > 0)[:, None], -u[None, :], 0.0)
+        centres, s0 = _drop_side_lobes(centres, s0, u, radius_s)
+    centres = centres * f + (f - 1) / 2  # detection copy -> full-resolution pixel centres
+    # --- refinement at full resolution
+    cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
+    # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
+    shadow_dir = None if s0 is None else np.where((s0 > 0)[:, None], -u[None, :], 0.0)
     cen, rad, nin = _refine(cabs, centres, radius_px, shadow_dir=shadow_dir)
     keep = np.isfinite(rad) & (rad * 2 / px_per_mm >= opts.min_dot_mm)
     cen, rad = cen[keep], rad[keep]
     if sign is not None and len(cen):
-        s = map_coordinates(sign, [cen[:, 1], cen[:, 0]], order=1)
+        s = map_coordinates(sign, [(cen[:, 1] - (f - 1) / 2) / f, (cen[:, 0] - (f - 1) / 2) / f], order=1)
     else:
         s = -np.ones(len(cen))
     con = map_coordinates(contrast, [cen[:, 1], cen[:, 0]], order=1) if len(cen) else np.zeros(0)
@@ -374,7 +396,7 @@ def _peaks(score, mask, px_per_mm, min_pitch_mm):
     import cv2
 
     k = max(3, int(px_per_mm * min_pitch_mm * 0.6) | 1)
-    mx = cv2.dilate(score, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+    mx = cv2.dilate(score, np.ones((k, k), np.uint8))
     pk = (score >= mx) & mask & (score > 0)
     ys, xs = np.nonzero(pk)
     return np.stack([xs, ys], 1).astype(np.float64)

@@ -165,9 +165,13 @@ class Inspector:
         return LatticePrior(nominal_cell_pitch_mm=p.cell_pitch_mm.nominal, nominal_line_pitch_mm=p.line_pitch_mm.nominal)
 
     def _summary(self, name, dots, meas, viol, fits, rectifier, info, timings, note):
-        import cv2
-        import scipy
-        import skimage
+        from importlib.metadata import PackageNotFoundError, version
+
+        def _v(dist):
+            try:
+                return version(dist)
+            except PackageNotFoundError:
+                return None
 
         def stats(kind):
             v = meas.loc[meas["kind"] == kind, "value_mm"]
@@ -205,8 +209,8 @@ class Inspector:
             "notes": [note] if note else [],
             "timings_s": {k[:-2]: round(v, 4) for k, v in timings.items()},
             "versions": {"braillecheck": __version__, "python": platform.python_version(), "numpy": np.__version__,
-                         "opencv": cv2.__version__, "scipy": scipy.__version__, "scikit-image": skimage.__version__,
-                         "pandas": pd.__version__},
+                         "opencv": _v("opencv-python-headless"), "scipy": _v("scipy"),
+                         "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
 

@@ -62,16 +62,18 @@ class Rectifier:
         w, h = int(np.ceil((x1 - x0) * s)), int(np.ceil((y1 - y0) * s))
         if w * h > MAX_RECTIFIED_PX or w < 8 or h < 8:
             raise BrailleCheckError(f"the rectified sheet would be {w}x{h} px; check the calibration's plane and scale")
-        jj = (np.arange(w, dtype=np.float64) + 0.5) / s + x0
-        ii = (np.arange(h, dtype=np.float64) + 0.5) / s + y0
-        gx, gy = np.meshgrid(jj, ii)
-        px = camera.plane_to_pixel(np.stack([gx.ravel(), gy.ravel()], 1))
-        map_x = px[:, 0].reshape(h, w).astype(np.float32)
-        map_y = px[:, 1].reshape(h, w).astype(np.float32)
+        # rectified pixel (j, i) -> plane (X, Y) -> camera ray: one homography G. OpenCV's
+        # initUndistortRectifyMap computes exactly the distorted-pixel map for the virtual camera
+        # G (as R^-1 with P = I), for every distortion model, ~20x faster than projecting points.
+        R, _ = cv2.Rodrigues(camera.plane_rvec)
+        A = np.array([[1 / s, 0, x0 + 0.5 / s], [0, 1 / s, y0 + 0.5 / s], [0, 0, 1.0]])
+        G = np.column_stack([R[:, 0], R[:, 1], camera.plane_tvec]) @ A
+        map_x, map_y = cv2.initUndistortRectifyMap(camera.camera_matrix, camera.dist_coeffs, np.linalg.inv(G),
+                                                   np.eye(3), (w, h), cv2.CV_32FC1)
         valid = (map_x >= 0) & (map_x <= W - 1) & (map_y >= 0) & (map_y <= H - 1)
         # plane points behind the camera project to garbage; mark them invalid too
-        R, _ = cv2.Rodrigues(camera.plane_rvec)
-        valid &= (R[2, 0] * gx + R[2, 1] * gy + camera.plane_tvec[2]) > 0
+        depth = G[2, 0] * np.arange(w)[None, :] + G[2, 1] * np.arange(h)[:, None] + G[2, 2]
+        valid &= depth > 0
         return cls(s, float(x0), float(y0), w, h, camera, map_x, map_y, valid)
 
     def rectify(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -220,3 +220,20 @@ def test_nearly_parallel_views_are_refused(scene, tmp_path):
     b = truth["board"]
     with pytest.raises(BrailleCheckError, match="ill-posed"):
         calibrate([tmp_path], (b["cols"], b["rows"]), b["square_mm"])
+
+
+def test_rectification_map_is_the_exact_forward_model(calibrated):
+    """The map from initUndistortRectifyMap equals projecting each rectified pixel's plane point."""
+    from braillecheck.rectify import Rectifier
+
+    root, truth, result = calibrated
+    r = Rectifier.for_camera(result.camera)
+    rng = np.random.default_rng(1)
+    i = rng.integers(0, r.height_px, 2000)
+    j = rng.integers(0, r.width_px, 2000)
+    keep = r.valid[i, j]
+    plane = r.rect_px_to_plane(np.stack([j, i], 1)[keep])
+    px = result.camera.plane_to_pixel(plane)
+    got = np.stack([r.map_x[i, j][keep], r.map_y[i, j][keep]], 1)
+    assert keep.sum() > 1000
+    assert np.abs(got - px).max() < 1e-3
