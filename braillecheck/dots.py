@@ -89,31 +89,62 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     kx, ky = _odd_kernels(nominal_diameter_mm / 2 * px_per_mm)
     rx = cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE)
     ry = cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE)
-    # towards the light the bump is bright: the response vector points to the light for bumps,
-    # away from it for pits. The axis is the doubled-angle mean over strong responses.
-    mag2 = rx * rx + ry * ry
-    strong = mag2 > np.percentile(mag2[::2, ::2], 99.0)
-    z = ((rx + 1j * ry)[strong]) ** 2
+    # towards the light a bump is bright: its response vector (rx, ry) points to the light, a
+    # pit's away from it. The axis is the mode of the response directions (mod 180 deg) at the
+    # peaks of the response magnitude: every dot shares it, while the long edges of stains, folds
+    # and page borders spread over all directions and would pull a mean. It is then refined by
+    # the doubled-angle mean of the peaks within 20 deg of the mode.
+    r = nominal_diameter_mm / 2 * px_per_mm
+    k = max(3, int(r * 3.2) | 1)
+    mag = np.hypot(rx, ry)
+    mx = cv2.dilate(mag, np.ones((k, k), np.uint8))
+    ys, xs = np.nonzero((mag >= mx) & (mag > 6 * _noise_sigma(rx)))
+    if len(xs) == 0:
+        return np.array([0.0, -1.0]), "auto (no dots seen; assumed top)", (rx, ry)
+    ang = np.mod(np.degrees(np.arctan2(ry[ys, xs], rx[ys, xs])), 180.0)
+    w = mag[ys, xs]
+    hist = np.bincount(np.minimum((ang / 5).astype(int), 35), weights=w, minlength=36)
+    hist = hist + np.roll(hist, 1) + np.roll(hist, -1)
+    mode = (np.argmax(hist) + 0.5) * 5
+    near = np.abs((ang - mode + 90) % 180 - 90) < 20
+    z = ((rx[ys, xs] + 1j * ry[ys, xs])[near]) ** 2
     axis = np.angle(z.sum()) / 2
     u = np.array([np.cos(axis), np.sin(axis)])
-    # the sign: this side's dots (bumps) are the majority of strong local maxima
+    # the sign. Bumps look brighter than pits (on DSBI's real scans bumps are brighter than the
+    # paper and pits darker; in the Lambertian renderer both are darker, pits more so). When both
+    # polarities are well represented that decides; otherwise this side's dots are the majority.
     resp = rx * u[0] + ry * u[1]
-    r = nominal_diameter_mm / 2 * px_per_mm
-    pos, neg = _count_peaks(resp, px_per_mm, r), _count_peaks(-resp, px_per_mm, r)
-    if neg > pos:
+    pts = np.concatenate([_peak_positions(resp, r), _peak_positions(-resp, r)])
+    vals = resp[pts[:, 1], pts[:, 0]]
+    pts, vals = _drop_side_lobes(pts.astype(np.float64), vals, u, r)
+    pts = pts.astype(int)
+    pos, neg = pts[vals > 0], pts[vals < 0]
+    how = "majority"
+    if min(len(pos), len(neg)) >= 20:
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(r * 1.6) | 1,) * 2).astype(np.float32)
+        mean = cv2.filter2D(contrast, -1, disc / disc.sum(), borderType=cv2.BORDER_REPLICATE)
+        bp = float(np.median(mean[pos[:, 1], pos[:, 0]]))
+        bn = float(np.median(mean[neg[:, 1], neg[:, 0]]))
+        if abs(bp - bn) > 0.02:
+            how = "brighter dots are bumps"
+            if bn > bp:
+                u = -u
+    if how == "majority" and len(neg) > len(pos):
         u = -u
-    return u, f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image)", (rx, ry)
+    return u, f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image; sign: {how})", (rx, ry)
 
 
-def _count_peaks(resp: np.ndarray, px_per_mm: float, radius_px: float) -> int:
-    """Count main lobes of the signed response: maxima of |resp| (side lobes are weaker) with resp > 0."""
+def _peak_positions(resp: np.ndarray, radius_px: float) -> np.ndarray:
+    """Main lobes of the signed response: maxima of |resp| (side lobes are weaker) with resp > 0.
+    Returns (N, 2) integer x, y."""
     import cv2
 
     k = max(3, int(radius_px * 3.2) | 1)
     a = np.abs(resp)
     mx = cv2.dilate(a, np.ones((k, k), np.uint8))  # square window: O(1) per pixel in OpenCV
     thr = 6 * _noise_sigma(resp)
-    return int(((a >= mx) & (resp > thr)).sum())
+    ys, xs = np.nonzero((a >= mx) & (resp > thr))
+    return np.stack([xs, ys], 1)
 
 
 def _noise_sigma(a: np.ndarray) -> float:
@@ -348,10 +379,16 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if s0 is None else np.where((s0 > 0)[:, None], -u[None, :], 0.0)
     cen, rad, nin = _refine(cabs, centres, radius_px, shadow_dir=shadow_dir)
-    keep = np.isfinite(rad) & (rad * 2 / px_per_mm >= opts.min_dot_mm)
+    # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
+    # position and gets no diameter (NaN) rather than a made-up one
+    moved = np.hypot(*(cen - centres).T) > 0.6 * radius_px if len(cen) else np.zeros(0, bool)
+    untrusted = ~np.isfinite(rad) | moved
+    cen = np.where(untrusted[:, None], centres, cen)
+    rad = np.where(untrusted, np.nan, rad)
+    keep = ~(np.isfinite(rad) & (rad * 2 / px_per_mm < opts.min_dot_mm))
     cen, rad = cen[keep], rad[keep]
-    if sign is not None and len(cen):
-        s = map_coordinates(sign, [(cen[:, 1] - (f - 1) / 2) / f, (cen[:, 0] - (f - 1) / 2) / f], order=1)
+    if s0 is not None:
+        s = s0[keep]  # the side from the seed: the filter's peak is where its sign is clearest
     else:
         s = -np.ones(len(cen))
     con = map_coordinates(contrast, [cen[:, 1], cen[:, 0]], order=1) if len(cen) else np.zeros(0)

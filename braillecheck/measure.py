@@ -49,8 +49,9 @@ def measure(dots: pd.DataFrame) -> pd.DataFrame:
     pairs = pd.DataFrame(rows, columns=["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm"])
     per_dot = []
     for r in d.itertuples(index=False):
-        per_dot.append(("dot_diameter", int(r.line), int(r.cell), int(r.dot), int(r.dot), int(r.dot_id),
-                        int(r.dot_id), float(r.diameter_mm)))
+        if np.isfinite(r.diameter_mm):  # NaN: the base edge could not be measured
+            per_dot.append(("dot_diameter", int(r.line), int(r.cell), int(r.dot), int(r.dot), int(r.dot_id),
+                            int(r.dot_id), float(r.diameter_mm)))
         per_dot.append(("position", int(r.line), int(r.cell), int(r.dot), int(r.dot), int(r.dot_id),
                         int(r.dot_id), float(r.deviation_mm)))
     per = pd.DataFrame(per_dot, columns=pairs.columns)

@@ -1,0 +1,199 @@
+"""Dot detection on DSBI: real 200 dpi scans of double-sided embossed Braille.
+
+    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--pages N] [--csv out.csv]
+
+Per page and overall: precision, recall and F1 of the dots of the chosen side (a
+detection matches an annotation within 0.6 mm, one to one), how many of the other
+side's dots were reported as this side's, the median measured dot, cell and line
+pitch against the annotation grid's, and the time per page.
+Default folder: ../shared/datasets/dsbi-train next to the repository.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT = REPO.parent / "shared" / "datasets" / "dsbi-train"
+DPI = 200.0
+PX_PER_MM = DPI / 25.4
+MATCH_MM = 0.6
+
+
+def _affine(w, h, angle_deg):
+    import cv2
+
+    a = math.radians(angle_deg)
+    W2 = h * abs(math.sin(a)) + w * abs(math.cos(a))
+    H2 = w * abs(math.sin(a)) + h * abs(math.cos(a))
+    M = cv2.getRotationMatrix2D((w / 2, h / 2), angle_deg, 1)
+    M[0, 2] += round((W2 - w) / 2)
+    M[1, 2] += round((H2 - h) / 2)
+    return cv2.invertAffineTransform(M)
+
+
+def load_annotation(path: Path, image_size) -> dict:
+    """Dots (N, 2) in the original scan's pixels, with line/cell/dot, and the grid pitches (px)."""
+    lines = path.read_text().splitlines()
+    out = {"xy": np.zeros((0, 2)), "line": np.zeros(0, int), "cell": np.zeros(0, int), "dot": np.zeros(0, int),
+           "grid": None}
+    if len(lines) < 3 or not lines[1].strip():
+        return out
+    angle = float(lines[0])
+    v = np.array(lines[1].split(), float)
+    h = np.array(lines[2].split(), float)
+    pts, meta = [], []
+    for row in lines[3:]:
+        if not row.strip():
+            continue
+        a = list(map(int, row.split()))
+        r, c = a[0], a[1]
+        for k in range(6):
+            if a[2 + k]:
+                pts.append((v[2 * (c - 1) + (k >= 3)], h[3 * (r - 1) + k % 3]))
+                meta.append((r - 1, c - 1, k + 1))
+    if not pts:
+        return out
+    Mi = _affine(image_size[0], image_size[1], angle)
+    p = np.asarray(pts, float)
+    xy = p @ Mi[:, :2].T + Mi[:, 2]
+    meta = np.asarray(meta)
+    return {"xy": xy, "line": meta[:, 0], "cell": meta[:, 1], "dot": meta[:, 2], "grid": (v, h)}
+
+
+def grid_pitches_mm(grid) -> dict:
+    """Median pitches of the annotation grid: within a cell (x pairs, y triples), cell to cell, line to line."""
+    v, h = grid
+    v = v.reshape(-1, 2)
+    h = h.reshape(-1, 3)
+    return {"dot_horizontal": float(np.median(v[:, 1] - v[:, 0])) / PX_PER_MM,
+            "dot_vertical": float(np.median(np.diff(h, axis=1))) / PX_PER_MM,
+            "cell": float(np.median(np.diff(v[:, 0]))) / PX_PER_MM,
+            "line": float(np.median(np.diff(h[:, 0]))) / PX_PER_MM}
+
+
+def match(det: np.ndarray, truth: np.ndarray, tol_px: float):
+    """One-to-one matching within tol, greedily by distance. Returns matched (det, truth) index pairs."""
+    from scipy.spatial import cKDTree
+
+    if len(det) == 0 or len(truth) == 0:
+        return np.zeros((0, 2), int)
+    pairs = cKDTree(det).query_ball_tree(cKDTree(truth), tol_px)
+    rows, cols, d = [], [], []
+    for i, js in enumerate(pairs):
+        for j in js:
+            rows.append(i)
+            cols.append(j)
+            d.append(np.hypot(*(det[i] - truth[j])) + 1e-6)
+    if not rows:
+        return np.zeros((0, 2), int)
+    # with dots >= 1 mm apart and a tolerance of 0.6 mm conflicts are rare
+    order = np.argsort(d)
+    used_i, used_j, out = set(), set(), []
+    for k in order:
+        i, j = rows[k], cols[k]
+        if i in used_i or j in used_j:
+            continue
+        used_i.add(i)
+        used_j.add(j)
+        out.append((i, j))
+    return np.asarray(out, int)
+
+
+def pages(folder: Path):
+    listing = folder / "train.txt"
+    names = [l.strip() for l in listing.read_text().splitlines() if l.strip()] if listing.exists() else \
+        sorted(str(p.relative_to(folder)) for p in folder.glob("*/*.jpg"))
+    for n in names:
+        img = folder / n
+        yield img, img.with_name(img.stem + "+recto.txt"), img.with_name(img.stem + "+verso.txt")
+
+
+def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True):
+    import cv2
+
+    from braillecheck.pipeline import Inspector
+    from braillecheck.dots import DotOptions
+    from braillecheck.errors import BrailleCheckError
+
+    ins = Inspector(dpi=DPI, side=side, dot_options=DotOptions(light=light, mode="embossed"))
+    rows = []
+    for k, (img, rec, ver) in enumerate(pages(folder)):
+        if limit is not None and k >= limit:
+            break
+        im = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE)
+        size = (im.shape[1], im.shape[0])
+        this = load_annotation(rec if side == "recto" else ver, size)
+        other = load_annotation(ver if side == "recto" else rec, size)
+        t = time.perf_counter()
+        try:
+            res = ins.inspect(img)
+            det = res.dots[["x_px", "y_px"]].to_numpy()
+            measured = res.summary["measured"]
+        except BrailleCheckError as exc:
+            det, measured = np.zeros((0, 2)), {}
+            if verbose:
+                print(f"{img.name}: {exc}", file=sys.stderr)
+        dt = time.perf_counter() - t
+        tol = MATCH_MM * PX_PER_MM
+        m = match(det, this["xy"], tol)
+        tp = len(m)
+        unmatched = np.setdiff1d(np.arange(len(det)), m[:, 0] if len(m) else [])
+        wrong_side = len(match(det[unmatched], other["xy"], tol)) if len(unmatched) else 0
+        n_t = len(this["xy"])
+        prec = tp / len(det) if len(det) else (1.0 if n_t == 0 else 0.0)
+        rec_ = tp / n_t if n_t else (1.0 if len(det) == 0 else float("nan"))
+        off = np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp else np.array([np.nan, np.nan])
+        row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
+               "other_side_as_this": wrong_side, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
+        if this["grid"] is not None and measured:
+            g = grid_pitches_mm(this["grid"])
+            for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+                if measured.get(kind):
+                    row[f"{kind}_mm"] = measured[kind]["median_mm"]
+                    row[f"{kind}_grid_mm"] = g[kind]
+        rows.append(row)
+        if verbose:
+            print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
+                  f"other-side-as-this {wrong_side:3d} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
+    return rows
+
+
+def main():
+    import pandas as pd
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("folder", nargs="?", default=str(DEFAULT))
+    ap.add_argument("--side", default="recto", choices=["recto", "verso"])
+    ap.add_argument("--pages", type=int, default=None)
+    ap.add_argument("--light", default="auto")
+    ap.add_argument("--csv", default=None)
+    a = ap.parse_args()
+    folder = Path(a.folder)
+    if not folder.is_dir():
+        sys.exit(f"{folder}: DSBI folder not found")
+    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light))
+    tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
+    P, R = tp / det, tp / tru
+    print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
+          f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
+          f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
+    for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+        if f"{kind}_mm" in df:
+            d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
+            print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
+                  f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
+    worst = df.assign(f1=2 * df.tp / (df.detected + df.truth).clip(lower=1)).sort_values("f1").head(5)
+    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "precision", "recall", "other_side_as_this"]].to_string(index=False))
+    if a.csv:
+        df.to_csv(a.csv, index=False)
+
+
+if __name__ == "__main__":
+    main()
