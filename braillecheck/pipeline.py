@@ -187,6 +187,8 @@ class Inspector:
             "sheet": name,
             "standard": self.profile.name,
             "standard_title": self.profile.title,
+            "standard_sources": self.profile.sources,
+            "standard_file": self.profile.path,
             "side": self.side,
             "pass": bool(len(viol) == 0),
             "counts": {
