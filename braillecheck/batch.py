@@ -16,9 +16,13 @@ from .errors import BrailleCheckError
 _worker = {}
 
 
-def _init(settings):
+def _init(settings, worker: bool = False):
     from .pipeline import Inspector
 
+    if worker:  # one OpenCV thread per worker process: the processes are the parallelism
+        import cv2
+
+        cv2.setNumThreads(1)
     _worker["inspector"] = Inspector(**settings)
 
 
@@ -73,7 +77,7 @@ def run_batch(paths, settings: dict, out: Path, *, jobs: int = 1, report=None, p
             import multiprocessing as mp
 
             with ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn"), initializer=_init,
-                                     initargs=(settings,)) as ex:
+                                     initargs=(settings, True)) as ex:
                 futs = {ex.submit(_inspect_one, str(p), str(d)): p for p, d in zip(paths, dirs)}
                 try:
                     for f in as_completed(futs):

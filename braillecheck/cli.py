@@ -224,8 +224,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted)
     settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                     standard=standard, dot_options=opts, side=side)
-    code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
-                     err=_err_line)
+    try:
+        code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
+                         err=_err_line)
+    except KeyboardInterrupt:  # click would turn it into a silent Abort
+        _err_line("braillecheck: interrupted: finished sheets keep their results, the current one wrote nothing")
+        raise typer.Exit(130)
     raise typer.Exit(code)
 
 
