@@ -205,6 +205,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right."),
             side: str = typer.Option("recto", help="recto (this side), verso (the other side's pits) or both."),
             weighted: bool = typer.Option(False, "--weighted-centroid", help="Intensity-weighted centroids."),
+            expect: Optional[Path] = typer.Option(None, help="The job sent to the embosser (BRF, PEF or Unicode "
+                                                  "braille): report missing and extra dots."),
+            page: int = typer.Option(1, help="Page of the --expect job to compare with (1-based)."),
+            orientation: str = typer.Option("auto", help="How the sheet lies in the image: auto, 0, 90, 180, 270."),
             jobs: int = typer.Option(1, help="Sheets inspected in parallel processes."),
             report: Optional[Path] = typer.Option(None, help="Also write the HTML QA report here."),
             ):
@@ -223,7 +227,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted)
     settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
-                    standard=standard, dot_options=opts, side=side)
+                    standard=standard, dot_options=opts, side=side,
+                    expect=str(expect) if expect else None, page=page, orientation=orientation)
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
                          err=_err_line)

@@ -228,14 +228,36 @@ def _refine(contrast_abs: np.ndarray, centres: np.ndarray, radius_px: float, n_r
         p1 = np.take_along_axis(p, j1[..., None], 2)[..., 0]
         p0 = np.take_along_axis(p, j0[..., None], 2)[..., 0]
         frac = np.clip((p0 - half) / np.maximum(p0 - p1, 1e-9), 0, 1)
-        r_edge = rs[j0] + frac * step
+        r_half = rs[j0] + frac * step
+        # The base edge is where the profile falls fastest. The half-maximum crossing alone is biased
+        # outwards by blur: the profile peaks at the edge, so blur lowers the peak more than the step.
+        # Search the steepest descent between the peak and just beyond the half-maximum crossing.
+        g = np.diff(p, axis=2)  # g[j] is the slope between samples j and j + 1
+        jj = np.arange(g.shape[2])[None, None, :]
+        win = (jj >= jmax[..., None]) & (jj <= (j1 + int(round(1.5 / step)))[..., None])
+        gw = np.where(win, g, np.inf)
+        jm = np.clip(gw.argmin(axis=2), 1, g.shape[2] - 2)
+        gm = np.take_along_axis(g, jm[..., None], 2)[..., 0]
+        ga = np.take_along_axis(g, (jm - 1)[..., None], 2)[..., 0]
+        gb = np.take_along_axis(g, (jm + 1)[..., None], 2)[..., 0]
+        den = ga - 2 * gm + gb
+        off = np.where(np.abs(den) > 1e-12, np.clip(0.5 * (ga - gb) / np.where(np.abs(den) > 1e-12, den, 1), -0.5, 0.5), 0)
+        r_steep = rs[jm] + step / 2 + off * step
         ok = has & (pmax > 0)
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        ex = c[:, 0, None] + r_edge * np.cos(theta)[None, :]
-        ey = c[:, 1, None] + r_edge * np.sin(theta)[None, :]
+        # the centre from the half-maximum edge points (precise); the radius from the steepest
+        # descent (unbiased by blur), as the median over the rays that agree with the circle
+        ex = c[:, 0, None] + r_half * np.cos(theta)[None, :]
+        ey = c[:, 1, None] + r_half * np.sin(theta)[None, :]
         cc, rr, nin = _robust_circles(ex, ey, ok)
+        dist = np.hypot(ex - cc[:, 0:1], ey - cc[:, 1:2])
+        agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
+        shift = np.where(agree, r_steep - r_half, np.nan)
+        with np.errstate(all="ignore"):
+            corr = np.nanmedian(np.where(agree.any(1)[:, None], shift, 0.0), axis=1)
+        rr = rr + np.where(np.isfinite(corr), corr, 0.0)
         good = np.isfinite(rr)
         c[good] = cc[good]
         radii = rr

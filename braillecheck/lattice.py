@@ -261,3 +261,60 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     if lat.cell_pitch_mm <= lat.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
     return out, lat
+
+
+def _turn(xy: np.ndarray, quarter_turns: int) -> np.ndarray:
+    """Turn plane points by -90 deg per quarter turn (y down: counter-clockwise on the image)."""
+    a = -np.pi / 2 * quarter_turns
+    R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    return np.asarray(xy) @ R.T
+
+
+def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientation: str = "auto"):
+    """fit_lattice for a sheet that may lie turned by 90, 180 or 270 deg.
+
+    A braille cell is 2 dots wide and 3 tall and lines are further apart than cells,
+    so of the two axis choices the one whose lattice fits the dots better is the
+    right one (median deviation). Upside down is told from the dots themselves: in
+    braille text the top row (dots 1, 4) is used more than the bottom row (dots 3, 6),
+    and lines start together at the left margin and end raggedly. `orientation` may
+    force 0, 90, 180 or 270.
+    Returns (assignments, fit, turned_xy, rotation_deg, how).
+    """
+    if orientation not in ("auto", "0", "90", "180", "270"):
+        raise BrailleCheckError(f"--orientation {orientation}: use auto, 0, 90, 180 or 270")
+    if orientation != "auto":
+        k = int(orientation) // 90
+        xy = _turn(xy_mm, k)
+        out, fit = fit_lattice(xy, prior)
+        return out, fit, xy, 90 * k, "given"
+    best = None
+    for k in (0, 1):
+        xy = _turn(xy_mm, k)
+        try:
+            out, fit = fit_lattice(xy, prior)
+        except InspectionFailed:
+            if k == 0:
+                raise
+            continue
+        except BrailleCheckError:
+            continue
+        score = float(np.median(out["deviation_mm"]))
+        if best is None or score < best[0]:
+            best = (score, k, out, fit, xy)
+    if best is None:
+        raise BrailleCheckError("the dots do not form a braille lattice in any orientation")
+    _, k, out, fit, xy = best
+    a = out[out["line"] >= 0]
+    top = int(a["dot"].isin([1, 4]).sum())
+    bottom = int(a["dot"].isin([3, 6]).sum())
+    first = a.groupby("line")["cell"].min()
+    last = a.groupby("line")["cell"].max()
+    left_aligned = float(first.std() if len(first) > 1 else 0.0) <= float(last.std() if len(last) > 1 else 0.0)
+    upside_down = bottom > 1.15 * top or (bottom > top and not left_aligned)
+    how = (f"top row {top} dots, bottom row {bottom}; lines {'start' if left_aligned else 'end'} together")
+    if upside_down:
+        k += 2
+        xy = _turn(xy_mm, k)
+        out, fit = fit_lattice(xy, prior)
+    return out, fit, xy, 90 * (k % 4), how

@@ -17,11 +17,12 @@ from .check import apply_profile, violations as select_violations
 from .dots import DotOptions, detect_dots
 from .errors import BrailleCheckError, InspectionFailed
 from .fileio import read_gray
-from .lattice import LatticePrior, fit_lattice
+from .lattice import LatticePrior, fit_oriented
 from .measure import KINDS, measure
 from .rectify import Rectifier
 from .standards import Profile, load_profile
 
+CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm"]
 
 
@@ -47,7 +48,8 @@ class Inspector:
 
     def __init__(self, *, calibration: str | Path | CameraModel | None = None, px_per_mm: float | None = None,
                  dpi: float | None = None, standard: str | Profile = "marburg-medium",
-                 dot_options: DotOptions | None = None, side: str = "recto", rectified_px_per_mm: float | None = None):
+                 dot_options: DotOptions | None = None, side: str = "recto", rectified_px_per_mm: float | None = None,
+                 expect: str | Path | None = None, page: int = 1, orientation: str = "auto"):
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
             raise BrailleCheckError("give the scale: --calibration camera.yaml, --dpi N or --px-per-mm N")
@@ -70,6 +72,17 @@ class Inspector:
         self.dot_options = dot_options or DotOptions()
         self.dot_options.nominal_diameter_mm = self.profile.dot_diameter_mm.nominal
         self.side = side
+        self.orientation = orientation
+        self.expect_file = str(expect) if expect is not None else None
+        self.expected = None
+        if expect is not None:
+            from .braille import load_pages
+
+            pages = load_pages(expect)
+            if not 1 <= page <= len(pages):
+                raise BrailleCheckError(f"{expect}: --page {page} does not exist (the job has {len(pages)} page(s))")
+            self.expected = pages[page - 1]
+            self.page = page
         self.rectified_px_per_mm = rectified_px_per_mm
         self._rectifiers: dict = {}
         self.notes: list[str] = []
@@ -119,7 +132,7 @@ class Inspector:
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
         sides = ["recto", "verso"] if self.side == "both" else [self.side]
-        parts, fits = [], {}
+        parts, fits, orientation = [], {}, {}
         for side in sides:
             sel = found[found["side"] == side].copy()
             xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
@@ -127,7 +140,8 @@ class Inspector:
                 xy = xy * [-1.0, 1.0]  # seen from the back: mirrored
             if len(sel) == 0:
                 raise InspectionFailed(f"{name}: no {side} dots found on the sheet")
-            assign, fit = fit_lattice(xy, self._prior())
+            assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), self.orientation)
+            orientation[side] = {"rotation_deg": turned_deg, "how": how}
             sel = sel.reset_index(drop=True)
             for c in ("line", "cell", "dot", "deviation_mm"):
                 sel[c] = assign[c].to_numpy()
@@ -151,11 +165,25 @@ class Inspector:
             meas.append(m)
         measurements = pd.concat(meas, ignore_index=True)
         measurements = apply_profile(measurements, self.profile)
+        content = None
+        if self.expected is not None:
+            from .content import compare
+
+            side = "recto" if self.side == "both" else self.side
+            rows, content = compare(dots[dots["side"] == side], self.expected)
+            content.update(expect=self.expect_file, page=self.page)
+            if self.side == "both":
+                rows.insert(0, "side", side)
+            measurements = pd.concat([measurements, rows], ignore_index=True) if len(rows) else measurements
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
+        summary["orientation"] = orientation
+        if content is not None:
+            summary["content"] = content
+            summary["counts"]["wrong_cells"] = content["wrong_cells"]
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane)
@@ -181,7 +209,7 @@ class Inspector:
                     "std_mm": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
                     "min_mm": float(v.min()), "max_mm": float(v.max())}
 
-        by_kind = {k: int((viol["kind"] == k).sum()) for k in KINDS}
+        by_kind = {k: int((viol["kind"] == k).sum()) for k in KINDS + CONTENT_KINDS}
         assigned = dots[dots["line"] >= 0]
         summary = {
             "sheet": name,

@@ -678,10 +678,11 @@ def render_scanner_sheet(outdir: str | Path, name: str, spec: SheetSpec, *, dpi:
     dots = sheet_dots(spec, rng)
     xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots]) if dots else np.zeros((1, 2))
     s = dpi / 25.4
-    W = int((xy[:, 0].max() - xy[:, 0].min() + 2 * margin_mm) * s)
-    H = int((xy[:, 1].max() - xy[:, 1].min() + 2 * margin_mm) * s)
     th = math.radians(spec.rotation_deg)
     Rs = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    turned = xy @ Rs.T  # the page as it lies on the scanner
+    W = int((turned[:, 0].max() - turned[:, 0].min() + 2 * margin_mm) * s)
+    H = int((turned[:, 1].max() - turned[:, 1].min() + 2 * margin_mm) * s)
     origin = np.array([W / 2 / s, H / 2 / s]) - Rs @ ((xy.min(0) + xy.max(0)) / 2)
     for d in dots:
         p = origin + Rs @ np.array([d["x_mm"], d["y_mm"]])

@@ -1,0 +1,131 @@
+"""Content check against the job sent to the embosser, and orientation of the sheet."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import braille as B
+from braillecheck import synth as S
+from braillecheck.pipeline import Inspector
+
+TEXT = S.DEFAULT_TEXT
+LINES = TEXT.rstrip("\n").split("\n")
+
+
+def _swap(line_no, cell_no, ch):
+    lines = list(LINES)
+    s = lines[line_no]
+    lines[line_no] = s[:cell_no] + ch + s[cell_no + 1:]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory):
+    d = tmp_path_factory.mktemp("content")
+    (d / "job.brf").write_text(TEXT)
+    (d / "job.pef").write_text(B.page_to_pef(B.parse_brf(TEXT)))
+    return d
+
+
+def render(d, name, **changes):
+    spec = dataclasses.replace(S.SheetSpec(pages_text=TEXT), **changes)
+    t = S.render_scanner_sheet(d, name, spec, dpi=200, seed=4)
+    return d / t["file"], pd.DataFrame(t["dots"])
+
+
+def content_rows(res):
+    v = res.violations
+    return v[v["kind"].isin(["missing_dot", "extra_dot", "wrong_job"])]
+
+
+def test_clean_sheet_has_no_content_errors(job):
+    img, _ = render(job, "clean")
+    for expect in ("job.brf", "job.pef"):
+        res = Inspector(dpi=200, expect=job / expect).inspect(img)
+        c = res.summary["content"]
+        assert c["match"] and c["wrong_cells"] == 0 and content_rows(res).empty
+        assert (c["line_offset"], c["cell_offset"], c["rotated_180"]) == (0, 0, False)
+
+
+@pytest.mark.parametrize("case", ["dropped", "added", "swapped", "line_missing"])
+def test_content_defects_found_at_the_right_place(job, case):
+    if case == "dropped":
+        img, _ = render(job, case, defects=[S.parse_defect("missing_dot:line=2,cell=5,dot=1")])
+        want = {("missing_dot", 2, 5, 1)}
+    elif case == "added":
+        img, _ = render(job, case, defects=[S.parse_defect("extra_dot:line=4,cell=8,dot=6")])
+        want = {("extra_dot", 4, 8, 6)}
+    elif case == "swapped":
+        # line 1 cell 1 is 'A' (dot 1): print 'L' (dots 1 2 3) instead
+        img, _ = render(job, case, pages_text=_swap(1, 1, "L"))
+        want = {("extra_dot", 1, 1, 2), ("extra_dot", 1, 1, 3)}
+    else:
+        missing = "\n".join("" if i == 3 else l for i, l in enumerate(LINES)) + "\n"
+        img, _ = render(job, case, pages_text=missing)
+        cells = B.parse_brf(TEXT)[0][3]
+        want = {("missing_dot", 3, c, d) for c, v in enumerate(cells) for d in B.cell_dots(v)}
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    got = {(r.kind, r.line, r.cell, r.dot_a) for r in content_rows(res).itertuples()}
+    assert got == want
+    c = res.summary["content"]
+    assert c["match"] and c["wrong_cells"] == len({(k[1], k[2]) for k in want})
+    if case == "swapped":
+        cell = c["cells"][0]
+        assert (cell["expected_brf"], cell["detected_brf"]) == ("A", "L")
+        assert (cell["expected_unicode"], cell["detected_unicode"]) == ("\u2801", "\u2807")
+
+
+def test_sheet_rotated_180_is_registered_and_checked(job):
+    img, _ = render(job, "r180", rotation_deg=180.6, defects=[S.parse_defect("missing_dot:line=2,cell=5,dot=1")])
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    assert res.summary["orientation"]["recto"]["rotation_deg"] == 180
+    got = {(r.kind, r.line, r.cell, r.dot_a) for r in content_rows(res).itertuples()}
+    assert got == {("missing_dot", 2, 5, 1)}
+    # forced upright, the registration finds the half turn itself and reports it in the sheet's frame
+    res = Inspector(dpi=200, expect=job / "job.brf", orientation="0").inspect(img)
+    assert res.summary["content"]["rotated_180"] is True
+    assert len(content_rows(res)) == 1
+
+
+def test_wrong_job_is_one_mismatch_not_thousands_of_errors(job, tmp_path):
+    img, _ = render(job, "other", pages_text=S.DEFAULT_BACK_TEXT)
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    rows = content_rows(res)
+    assert list(rows["kind"]) == ["wrong_job"]
+    assert res.summary["content"]["match"] is False and not res.passed
+
+
+@pytest.mark.parametrize("rot", [90.4, 180.4, 270.4])
+def test_orientation_without_expect(job, rot):
+    img, truth = render(job, f"rot{int(rot)}", rotation_deg=rot)
+    res = Inspector(dpi=200).inspect(img)
+    assert res.summary["orientation"]["recto"]["rotation_deg"] == int(rot // 90) * 90
+    from scipy.spatial import cKDTree
+
+    d, i = cKDTree(res.dots[["x_px", "y_px"]].to_numpy()).query(truth[["x_px", "y_px"]].to_numpy())
+    m = res.dots.iloc[i]
+    assert (d < 3).all()
+    assert (m[["line", "cell", "dot"]].to_numpy() == truth[["line", "cell", "dot"]].to_numpy()).all()
+    assert res.passed
+
+
+def test_cli_expect_and_page(job, tmp_path, capsys):
+    from braillecheck.cli import main
+
+    img, _ = render(job, "cli", defects=[S.parse_defect("missing_dot:line=2,cell=5,dot=1")])
+    (tmp_path / "two.brf").write_text(S.DEFAULT_BACK_TEXT + "\f" + TEXT)
+    with pytest.raises(SystemExit) as e:
+        main(["inspect", str(img), "--dpi", "200", "--expect", str(tmp_path / "two.brf"), "--page", "2",
+              "--out", str(tmp_path / "o")])
+    assert e.value.code == 1
+    v = pd.read_csv(tmp_path / "o" / "cli" / "violations.csv")
+    assert v[v.kind == "missing_dot"][["line", "cell", "dot_a"]].values.tolist() == [[2, 5, 1]]
+    s = json.loads((tmp_path / "o" / "cli" / "summary.json").read_text())
+    assert s["counts"]["wrong_cells"] == 1 and s["content"]["page"] == 2
+    with pytest.raises(SystemExit) as e:
+        main(["inspect", str(img), "--dpi", "200", "--expect", str(tmp_path / "two.brf"), "--page", "3"])
+    assert e.value.code == 2
+    assert "--page 3" in capsys.readouterr().err
