@@ -134,7 +134,8 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         t = time.perf_counter()
         try:
             res = ins.inspect(img)
-            det = res.dots[["x_px", "y_px"]].to_numpy()
+            # dots the lattice could not place (line -1: stray marks, stains) are not reported as braille
+            det = res.dots.loc[res.dots["line"] >= 0, ["x_px", "y_px"]].to_numpy()
             measured = res.summary["measured"]
         except BrailleCheckError as exc:
             det, measured = np.zeros((0, 2)), {}

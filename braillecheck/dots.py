@@ -40,6 +40,34 @@ class DotOptions:
     weighted_centroid: bool = False
 
 
+def paper_mask(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> np.ndarray:
+    """The sheet itself: the largest connected region at paper brightness, holes (stains) filled,
+    shrunk by a margin. Scanner lids, dark page edges and the table around a sheet are left out,
+    so that their edges are not taken for dots."""
+    import cv2
+    from scipy.ndimage import binary_fill_holes
+
+    f = max(1, int(round(px_per_mm)))  # work at ~1 px/mm
+    h, w = img.shape
+    small = cv2.resize(np.where(valid, img, 0).astype(np.float32), (max(1, w // f), max(1, h // f)),
+                       interpolation=cv2.INTER_AREA)
+    vs = cv2.resize(valid.astype(np.float32), (small.shape[1], small.shape[0]), interpolation=cv2.INTER_AREA) > 0.99
+    if not vs.any():
+        return valid
+    level = float(np.median(small[vs]))
+    smooth = cv2.medianBlur(np.clip(small / max(2 * level, 1e-6) * 255, 0, 255).astype(np.uint8), 5)
+    paper = (np.abs(smooth.astype(np.float32) / 127.5 - 1.0) < 0.2) & vs
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(paper.astype(np.uint8), connectivity=8)
+    if n <= 1:
+        return valid
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    sheet = binary_fill_holes(lab == biggest)
+    k = max(1, int(round(margin_mm * px_per_mm / f)))
+    sheet = cv2.erode(sheet.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
+    full = cv2.resize(sheet, (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    return valid & full
+
+
 def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_mm: float = 6.0) -> np.ndarray:
     """Relative deviation from the local paper level: img / background - 1 (0 on paper)."""
     import cv2
@@ -110,26 +138,17 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     z = ((rx[ys, xs] + 1j * ry[ys, xs])[near]) ** 2
     axis = np.angle(z.sum()) / 2
     u = np.array([np.cos(axis), np.sin(axis)])
-    # the sign. Bumps look brighter than pits (on DSBI's real scans bumps are brighter than the
-    # paper and pits darker; in the Lambertian renderer both are darker, pits more so). When both
-    # polarities are well represented that decides; otherwise this side's dots are the majority.
+    # the sign: a bump lit from one side looks, to first order, like a pit lit from the other,
+    # so the image alone does not tell them apart. This side's dots are taken to be the majority
+    # of the main lobes (after side-lobe suppression). On interpoint sheets with as many pits as
+    # bumps this is a guess: give --light there (cues tried and rejected on DSBI: see README).
     resp = rx * u[0] + ry * u[1]
     pts = np.concatenate([_peak_positions(resp, r), _peak_positions(-resp, r)])
     vals = resp[pts[:, 1], pts[:, 0]]
     pts, vals = _drop_side_lobes(pts.astype(np.float64), vals, u, r)
-    pts = pts.astype(int)
-    pos, neg = pts[vals > 0], pts[vals < 0]
-    how = "majority"
-    if min(len(pos), len(neg)) >= 20:
-        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (int(r * 1.6) | 1,) * 2).astype(np.float32)
-        mean = cv2.filter2D(contrast, -1, disc / disc.sum(), borderType=cv2.BORDER_REPLICATE)
-        bp = float(np.median(mean[pos[:, 1], pos[:, 0]]))
-        bn = float(np.median(mean[neg[:, 1], neg[:, 0]]))
-        if abs(bp - bn) > 0.02:
-            how = "brighter dots are bumps"
-            if bn > bp:
-                u = -u
-    if how == "majority" and len(neg) > len(pos):
+    npos, nneg = int((vals > 0).sum()), int((vals < 0).sum())
+    how = f"majority, {max(npos, nneg)} of {npos + nneg} main lobes"
+    if nneg > npos:
         u = -u
     return u, f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image; sign: {how})", (rx, ry)
 
@@ -340,6 +359,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     if opts.min_dot_mm <= 0:
         raise BrailleCheckError(f"--min-dot-mm {opts.min_dot_mm}: must be positive")
     info: dict = {}
+    valid = paper_mask(rect, valid, px_per_mm)
+    info["sheet_area_share"] = round(float(valid.mean()), 4)
     contrast = local_contrast(rect, valid, px_per_mm)
     # --- candidates, on a copy at about DETECT_PX_PER_MM
     f = max(1, int(px_per_mm // DETECT_PX_PER_MM))

@@ -27,6 +27,11 @@ import pandas as pd
 from .errors import BrailleCheckError, InspectionFailed
 
 
+import os as _os
+
+_DEBUG = bool(_os.environ.get("BRAILLECHECK_DEBUG_LATTICE"))
+
+
 @dataclass
 class LatticeFit:
     origin_mm: np.ndarray  # plane position of dot 1, cell 0, line 0
@@ -38,6 +43,7 @@ class LatticeFit:
     n_lines: int
     n_cells: int
     unassigned: int = 0
+    quality: float = 0.0  # share of dots within 0.3 mm of their row and of their cell column
 
     def ideal(self, line, cell, dot) -> np.ndarray:
         """Plane positions (mm) of lattice sites."""
@@ -61,7 +67,8 @@ class LatticeFit:
         return {"origin_mm": [float(v) for v in self.origin_mm], "rotation_deg": self.rotation_deg,
                 "dot_pitch_h_mm": self.dot_pitch_h_mm, "dot_pitch_v_mm": self.dot_pitch_v_mm,
                 "cell_pitch_mm": self.cell_pitch_mm, "line_pitch_mm": self.line_pitch_mm,
-                "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned}
+                "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned,
+                "quality": self.quality}
 
 
 @dataclass
@@ -76,6 +83,12 @@ class LatticePrior:
 
 
 def _kde_mode(values, weights, lo, hi, bandwidth=0.08, step=0.01):
+    peaks = _kde_peaks(values, weights, lo, hi, 1, bandwidth, step)
+    return peaks[0] if peaks else None
+
+
+def _kde_peaks(values, weights, lo, hi, k=3, bandwidth=0.08, step=0.01):
+    """The k highest local maxima of a Gaussian kernel density of values in [lo, hi]."""
     values = np.asarray(values)
     weights = np.asarray(weights, dtype=float)
     sel = (values >= lo - 3 * bandwidth) & (values <= hi + 3 * bandwidth)
@@ -87,7 +100,48 @@ def _kde_mode(values, weights, lo, hi, bandwidth=0.08, step=0.01):
     for chunk in range(0, len(v), 4000):
         dv = grid[:, None] - v[None, chunk:chunk + 4000]
         dens += (np.exp(-0.5 * (dv / bandwidth) ** 2) * w[None, chunk:chunk + 4000]).sum(1)
-    return float(grid[np.argmax(dens)])
+    inner = np.nonzero((dens[1:-1] >= dens[:-2]) & (dens[1:-1] > dens[2:]))[0] + 1
+    cand = list(inner) + [0, len(grid) - 1]
+    cand = sorted(set(cand), key=lambda i: -dens[i])[:k]
+    return [float(grid[i]) for i in cand if dens[i] > 0]
+
+
+def _density(values, weights, grid, bandwidth):
+    dens = np.zeros_like(grid)
+    for chunk in range(0, len(values), 4000):
+        dv = grid[:, None] - values[None, chunk:chunk + 4000]
+        dens += (np.exp(-0.5 * (dv / bandwidth) ** 2) * weights[None, chunk:chunk + 4000]).sum(1)
+    return dens
+
+
+def _comb_line_pitch(diffs, wts, dpv, rng, bandwidth=0.1, step=0.01):
+    lo, hi = rng
+    grid = np.arange(lo, hi + step, step)
+    d = np.asarray(diffs, float)
+    w = np.asarray(wts, float)
+    sel = (d > lo - dpv - 0.5) & (d < hi + dpv + 0.5)
+    if not sel.any():
+        return None
+    d, w = d[sel], w[sel]
+    score = _density(d, w, grid, bandwidth) + 0.5 * (_density(d, w, grid - dpv, bandwidth) +
+                                                   _density(d, w, grid + dpv, bandwidth))
+    return float(grid[np.argmax(score)]) if score.max() > 0 else None
+
+
+def _sharpest_rows(pts: np.ndarray, theta0: float, span_deg: float = 2.0, bin_mm: float = 0.1) -> float:
+    def sharpness(t):
+        v = -np.sin(t) * pts[:, 0] + np.cos(t) * pts[:, 1]
+        h = np.bincount(((v - v.min()) / bin_mm).astype(int))
+        h = h[:-1] + h[1:]  # bins shifted by half: less sensitive to where the edges fall
+        return float((h.astype(float) ** 2).sum())
+
+    best = theta0
+    for step in (0.1, 0.02, 0.005):
+        grid = best + np.radians(np.arange(-span_deg, span_deg + 1e-9, step)) if step == 0.1 else \
+            best + np.radians(np.arange(-5 * step * 1.0, 5 * step + 1e-9, step) * 1.0)
+        scores = [sharpness(t) for t in grid]
+        best = float(grid[int(np.argmax(scores))])
+    return best
 
 
 def _rows(v, tol):
@@ -103,46 +157,66 @@ def _rows(v, tol):
     return labels, centres, counts
 
 
-def _viterbi_rows(centres, dpv, lp):
-    """Label each row cluster (line, row 0-2) with the cheapest consistent sequence."""
+def _transition(g, r1, r2, dpv, lp):
+    """Cost and lines advanced for the gap g from a row in slot r1 to the next row in slot r2."""
+    sd, sl = 0.18 * dpv, 0.06 * lp  # line pitch varies from line to line by well under 6 %
+    best, bm = np.inf, 0
+    if r2 > r1:
+        best = ((g - (r2 - r1) * dpv) / sd) ** 2
+    m = max(1, int(round((g - (r2 - r1) * dpv) / lp)))
+    for mm in (m, m + 1):
+        c = ((g - mm * lp - (r2 - r1) * dpv) / sl) ** 2 + 0.5 * (mm - 1)
+        if c < best:
+            best, bm = c, mm
+    return best, bm
+
+
+def _viterbi_rows(centres, dpv, lp, counts=None, skip_cost_per_dot: float = 2.0, lookback: int = 4):
+    """Label each row cluster (line, slot 0-2) with the cheapest consistent sequence.
+
+    A row may be skipped (left unlabelled) at a cost that grows with its number of dots, so a
+    row of a few stray detections between two lines does not shift the labels of what follows.
+    Returns (lines, slots, cost) with -1 for skipped rows.
+    """
     n = len(centres)
-    INF = 1e18
-    cost = np.zeros(3)  # any first slot
-    back = []
-    sd, sl = 0.18 * dpv, 0.12 * lp
-    for k in range(1, n):
-        g = centres[k] - centres[k - 1]
-        new = np.full(3, INF)
-        arg = np.zeros((3, 2), int)  # previous slot, lines advanced
-        for r2 in range(3):
-            for r1 in range(3):
-                best, bm = INF, 0
-                if r2 > r1:
-                    c = ((g - (r2 - r1) * dpv) / sd) ** 2
-                    if c < best:
-                        best, bm = c, 0
-                m = max(1, int(round((g - (r2 - r1) * dpv) / lp)))
-                for mm in (m, m + 1):
-                    if mm < 1:
+    counts = np.ones(n) if counts is None else np.asarray(counts, float)
+    skip = skip_cost_per_dot * counts
+    before = np.concatenate([[0.0], np.cumsum(skip)])  # before[k] = cost of skipping rows < k
+    cost = np.full((n, 3), np.inf)
+    back = np.full((n, 3, 3), -1)  # previous row, previous slot, lines advanced
+    for k in range(n):
+        cost[k, :] = before[k]  # the sequence may start here
+        for j in range(max(0, k - lookback), k):
+            g = centres[k] - centres[j]
+            between = before[k] - before[j + 1]
+            for r2 in range(3):
+                for r1 in range(3):
+                    if not np.isfinite(cost[j, r1]):
                         continue
-                    c = ((g - mm * lp - (r2 - r1) * dpv) / sl) ** 2 + 0.5 * (mm - 1)
-                    if c < best:
-                        best, bm = c, mm
-                tot = cost[r1] + best
-                if tot < new[r2]:
-                    new[r2] = tot
-                    arg[r2] = (r1, bm)
-        cost = new
-        back.append(arg)
-    slots = np.zeros(n, int)
-    adv = np.zeros(n, int)
-    slots[-1] = int(np.argmin(cost))
-    for k in range(n - 1, 0, -1):
-        r1, m = back[k - 1][slots[k]]
-        adv[k] = m
-        slots[k - 1] = r1
-    lines = np.cumsum(adv)
-    return lines, slots
+                    c, m = _transition(g, r1, r2, dpv, lp)
+                    tot = cost[j, r1] + c + between
+                    if tot < cost[k, r2]:
+                        cost[k, r2] = tot
+                        back[k, r2] = (j, r1, m)
+    total = cost + (before[-1] - before[1:])[:, None]  # skip everything after the last labelled row
+    k, sl = np.unravel_index(np.argmin(total), total.shape)
+    lines = np.full(n, -1)
+    slots = np.full(n, -1)
+    chain = []
+    while k >= 0:
+        chain.append((k, sl))
+        j, r1, m = back[k, sl]
+        if j < 0:
+            break
+        chain[-1] = (k, sl, m)
+        k, sl = j, r1
+    line = 0
+    for item in reversed(chain):
+        k, sl = item[0], item[1]
+        if len(item) == 3:
+            line += item[2]
+        lines[k], slots[k] = line, sl
+    return lines, slots, float(total.min())
 
 
 def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[pd.DataFrame, LatticeFit]:
@@ -174,14 +248,20 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     vec = pts[j_idx[sel]] - pts[i_idx[sel]]
     ang = np.arctan2(vec[:, 1], vec[:, 0])
     theta = float(np.angle(np.exp(4j * ang).sum()) / 4)
+    # Refine over long baselines: the angle at which the dots' y coordinates pile up into the
+    # sharpest rows. Neighbour directions alone are short baselines (one dot pitch), biased by
+    # pixel-quantised centres: on a 200 dpi scan a 0.8 deg skew is 0.3 px per dot pitch.
+    theta = _sharpest_rows(pts, theta)
     c, s = np.cos(theta), np.sin(theta)
     uv = pts @ np.array([[c, -s], [s, c]])  # rotate by -theta
     du = uv[j_idx[sel], 0] - uv[i_idx[sel], 0]
     dv = uv[j_idx[sel], 1] - uv[i_idx[sel], 1]
     hsel = np.abs(dv) < 0.3 * dp0
     vsel = np.abs(du) < 0.3 * dp0
-    dph = float(np.median(np.abs(du[hsel]))) if hsel.sum() >= 2 else dp0
-    dpv = float(np.median(np.abs(dv[vsel]))) if vsel.sum() >= 2 else dp0
+    # the mode, not the median: neighbours across the gap between cells (cell pitch - dot pitch)
+    # and stray detections would pull a median
+    dph = (_kde_mode(np.abs(du[hsel]), np.ones(int(hsel.sum())), lo, hi, bandwidth=0.05) if hsel.sum() >= 2 else None) or dp0
+    dpv = (_kde_mode(np.abs(dv[vsel]), np.ones(int(vsel.sum())), lo, hi, bandwidth=0.05) if vsel.sum() >= 2 else None) or dp0
     # rows and lines
     row_label, row_v, row_n = _rows(uv[:, 1], 0.4 * dpv)
     diffs, wts = [], []
@@ -191,12 +271,32 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
         wts.append(row_n[a] * row_n[a + 1:])
     diffs = np.concatenate(diffs) if diffs else np.zeros(0)
     wts = np.concatenate(wts) if wts else np.zeros(0)
-    lp = _kde_mode(diffs, wts, *prior.line_pitch_mm) if len(diffs) else None
+    # the line pitch: row-to-row distances pile up at Lp (same row slot: three pairs per pair of
+    # lines) and at Lp - Dp and Lp + Dp (two pairs each). A comb D(L) + (D(L - Dp) + D(L + Dp)) / 2
+    # over their density peaks at Lp, where the density's own maximum may sit on a side peak.
+    lp = _comb_line_pitch(diffs, wts, dpv, prior.line_pitch_mm) if len(diffs) else None
     if lp is None:
         lp = prior.nominal_line_pitch_mm
-    line_of_row, slot_of_row = _viterbi_rows(row_v, dpv, lp)
+    # rows of a few stray detections (stains, fibres) would break the row sequence: the labelling
+    # may skip rows, at a cost per dot; a skipped row joins a labelled row within 0.4 dot pitch,
+    # or stays unassigned
+    line_of_row, slot_of_row, _ = _viterbi_rows(row_v, dpv, lp, counts=row_n)
+    lab_idx = np.nonzero(line_of_row >= 0)[0]
+    for k in np.nonzero(line_of_row < 0)[0]:
+        if not len(lab_idx):
+            break
+        j = lab_idx[np.argmin(np.abs(row_v[lab_idx] - row_v[k]))]
+        if abs(row_v[j] - row_v[k]) < 0.4 * dpv:
+            line_of_row[k], slot_of_row[k] = line_of_row[j], slot_of_row[j]
     line = line_of_row[row_label]
     row = slot_of_row[row_label]
+    stray = line < 0
+    if stray.all():
+        raise InspectionFailed("the dots do not form braille lines")
+    all_pts, n_all = pts, n
+    keep_idx = np.nonzero(~stray)[0]
+    pts, uv, line, row, row_label = pts[keep_idx], uv[keep_idx], line[keep_idx], row[keep_idx], row_label[keep_idx]
+    n = len(pts)
     # columns and cells: x distances within the same line and row
     key = line * 3 + row
     du_list = []
@@ -225,9 +325,19 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
         r1 = np.mod(u - phi - dph + cp / 2, cp) - cp / 2
         col = (np.abs(r1) < np.abs(r0)).astype(int)
         cell = np.round((u - phi - col * dph) / cp).astype(int)
-        A = np.stack([np.ones(n), cell, col], 1)
-        sol, *_ = np.linalg.lstsq(A, u, rcond=None)
-        phi, cp, dph = float(sol[0]), float(sol[1]), float(sol[2])
+        # phase and cell pitch by least squares; the dot pitch stays at its mode (a joint fit
+        # can slide dots between the two column slots and drift)
+        A = np.stack([np.ones(n), cell], 1)
+        sol, *_ = np.linalg.lstsq(A, u - col * dph, rcond=None)
+        phi, cp = float(sol[0]), float(sol[1])
+        if _DEBUG:
+            print("lattice:", dict(dp0=dp0, theta=theta, dph=dph, dpv=dpv, lp=lp, cp=cp, phi=phi))
+    u_res = u - (phi + cell * cp + col * dph)
+    v_res = uv[:, 1] - row_v[row_label]
+    if _DEBUG:
+        print("lattice residuals: |u| pct", np.percentile(np.abs(u_res), [50, 75, 90]).round(3),
+              "|v| pct", np.percentile(np.abs(v_res), [50, 75, 90]).round(3))
+    quality = float(np.mean((np.abs(u_res) < 0.3) & (np.abs(v_res) < 0.3)))
     cell = cell - cell.min()
     line = line - line.min()
     dot = col * 3 + row + 1
@@ -246,18 +356,23 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     fit = least_squares(model, p0, loss="soft_l1", f_scale=0.05, x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])
     ox, oy, t, cp, dph, lp, dpv = fit.x
     lat = LatticeFit(np.array([ox, oy]), float(np.degrees(t)), float(dph), float(dpv), float(cp), float(lp),
-                     int(line.max()) + 1, int(cell.max()) + 1)
-    out = pd.DataFrame({"line": line, "cell": cell, "dot": dot})
+                     int(line.max()) + 1, int(cell.max()) + 1, quality=quality)
     ideal = lat.ideal(line, cell, dot)
-    dev = np.hypot(*(pts - ideal).T)
-    out["deviation_mm"] = dev
+    out = pd.DataFrame({"line": np.full(n_all, -1), "cell": np.full(n_all, -1), "dot": np.full(n_all, -1),
+                        "deviation_mm": np.full(n_all, np.nan)})
+    out.loc[keep_idx, "line"] = line
+    out.loc[keep_idx, "cell"] = cell
+    out.loc[keep_idx, "dot"] = dot
+    out.loc[keep_idx, "deviation_mm"] = np.hypot(*(pts - ideal).T)
+    lat.unassigned = int(n_all - n)
+    del all_pts
     # two dots on one lattice site: the one farther from the site is not assigned
-    dup = out.duplicated(["line", "cell", "dot"], keep=False)
+    dup = out.duplicated(["line", "cell", "dot"], keep=False) & (out["line"] >= 0)
     if dup.any():
         worst = out[dup].sort_values("deviation_mm").duplicated(["line", "cell", "dot"], keep="first")
         bad = worst[worst].index
         out.loc[bad, ["line", "cell", "dot"]] = -1
-        lat.unassigned = int(len(bad))
+        lat.unassigned += int(len(bad))
     if lat.cell_pitch_mm <= lat.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
     return out, lat
@@ -274,8 +389,8 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
     """fit_lattice for a sheet that may lie turned by 90, 180 or 270 deg.
 
     A braille cell is 2 dots wide and 3 tall and lines are further apart than cells,
-    so of the two axis choices the one whose lattice fits the dots better is the
-    right one (median deviation). Upside down is told from the dots themselves: in
+    so of the two axis choices the right one puts more dots on a row and on a cell
+    column (LatticeFit.quality). Upside down is told from the dots themselves: in
     braille text the top row (dots 1, 4) is used more than the bottom row (dots 3, 6),
     and lines start together at the left margin and end raggedly. `orientation` may
     force 0, 90, 180 or 270.
@@ -299,7 +414,10 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
             continue
         except BrailleCheckError:
             continue
-        score = float(np.median(out["deviation_mm"]))
+        # how many dots sit on a row and a cell column; how closely the lattice fits; a braille
+        # cell's dot pitch is the same across and down (a turned reading of a perfect lattice also
+        # puts every dot on a row and column, but with unequal pitches and larger deviations)
+        score = -(fit.quality - float(np.nanmedian(out["deviation_mm"])) - abs(fit.dot_pitch_h_mm - fit.dot_pitch_v_mm))
         if best is None or score < best[0]:
             best = (score, k, out, fit, xy)
     if best is None:
