@@ -426,7 +426,13 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(cen - centres).T) > 0.6 * radius_px if len(cen) else np.zeros(0, bool)
     untrusted = ~np.isfinite(rad) | moved
-    cen = np.where(untrusted[:, None], centres, cen)
+    # the filter's peak sits off the dot's centre along the light axis by about the same amount
+    # for every dot of a sheet: a seed that keeps its place gets the median offset of the others
+    if (~untrusted).sum() >= 10:
+        seed_bias = np.median(cen[~untrusted] - centres[~untrusted], axis=0)
+    else:
+        seed_bias = np.zeros(2)
+    cen = np.where(untrusted[:, None], centres + seed_bias, cen)
     rad = np.where(untrusted, np.nan, rad)
     keep = ~(np.isfinite(rad) & (rad * 2 / px_per_mm < opts.min_dot_mm))
     cen, rad = cen[keep], rad[keep]
