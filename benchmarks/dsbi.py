@@ -111,7 +111,7 @@ def pages(folder: Path):
     names = [l.strip() for l in listing.read_text().splitlines() if l.strip()] if listing.exists() else \
         sorted(str(p.relative_to(folder)) for p in folder.glob("*/*.jpg"))
     for n in names:
-        img = folder / n
+        img = Path(n) if Path(n).is_absolute() else folder / n
         yield img, img.with_name(img.stem + "+recto.txt"), img.with_name(img.stem + "+verso.txt")
 
 

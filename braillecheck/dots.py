@@ -18,6 +18,7 @@ a cast shadow or a highlight crossover are rejected as outliers.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -274,7 +275,8 @@ def _refine(contrast_abs: np.ndarray, centres: np.ndarray, radius_px: float, n_r
         dist = np.hypot(ex - cc[:, 0:1], ey - cc[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
             corr = np.nanmedian(np.where(agree.any(1)[:, None], shift, 0.0), axis=1)
         rr = rr + np.where(np.isfinite(corr), corr, 0.0)
         good = np.isfinite(rr)
@@ -322,7 +324,9 @@ def _robust_circles(ex, ey, ok):
     res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
     res = np.where(ok, res, np.inf)
     inl_res = np.where(w > 0, res, np.nan)
-    sigma = 1.4826 * np.nanmedian(inl_res, axis=1)
+    with warnings.catch_warnings():  # rows without inliers give NaN: those fits fail below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma = 1.4826 * np.nanmedian(inl_res, axis=1)
     sigma = np.maximum(sigma, 0.15)
     w = (ok & (res <= 2.5 * sigma[:, None] + 0.1)).astype(np.float64)
     cx, cy, r = _fit_circles(x, y, w)

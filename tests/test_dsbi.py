@@ -1,0 +1,47 @@
+"""Real 200 dpi scans of interpoint braille (DSBI), read from ../shared when present.
+
+These guard the real-data results against regressions; they do not claim the issue's
+99 % target (see the closing note and benchmarks/dsbi.py for the full numbers)."""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import dsbi  # noqa: E402
+
+PAGES = ["Massage/M+8", "Math/math+5", "Shaver Yang Fengting/SYF+4"]
+
+
+@pytest.fixture(scope="module")
+def folder(shared_datasets):
+    f = shared_datasets / "dsbi-train"
+    if not f.is_dir():
+        pytest.skip("../shared/datasets/dsbi-train not present")
+    return f
+
+
+@pytest.fixture(scope="module")
+def rows(folder, tmp_path_factory):
+    # a small folder view with just the chosen pages
+    sub = tmp_path_factory.mktemp("dsbi")
+    (sub / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in PAGES) + "\n")
+    return {r["page"]: r for r in dsbi.evaluate(sub, "recto", light="top", verbose=False)}
+
+
+def test_annotation_mapping_lands_on_detected_dots(rows):
+    for r in rows.values():
+        assert abs(r["offset_x_mm"]) < 0.15 and abs(r["offset_y_mm"]) < 0.25, r
+
+
+def test_recto_detection_on_real_scans(rows):
+    for page, r in rows.items():
+        assert r["precision"] >= 0.90 and r["recall"] >= 0.93, (page, r["precision"], r["recall"])
+        assert r["other_side_as_this"] <= 0.01 * r["truth"], page
+
+
+def test_pitches_agree_with_the_annotation_grid(rows):
+    for page, r in rows.items():
+        for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+            assert abs(r[f"{kind}_mm"] - r[f"{kind}_grid_mm"]) < 0.15, (page, kind)
