@@ -27,11 +27,6 @@ import pandas as pd
 from .errors import BrailleCheckError, InspectionFailed
 
 
-import os as _os
-
-_DEBUG = bool(_os.environ.get("BRAILLECHECK_DEBUG_LATTICE"))
-
-
 @dataclass
 class LatticeFit:
     origin_mm: np.ndarray  # plane position of dot 1, cell 0, line 0
@@ -293,7 +288,7 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     stray = line < 0
     if stray.all():
         raise InspectionFailed("the dots do not form braille lines")
-    all_pts, n_all = pts, n
+    n_all = n
     keep_idx = np.nonzero(~stray)[0]
     pts, uv, line, row, row_label = pts[keep_idx], uv[keep_idx], line[keep_idx], row[keep_idx], row_label[keep_idx]
     n = len(pts)
@@ -330,13 +325,8 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
         A = np.stack([np.ones(n), cell], 1)
         sol, *_ = np.linalg.lstsq(A, u - col * dph, rcond=None)
         phi, cp = float(sol[0]), float(sol[1])
-        if _DEBUG:
-            print("lattice:", dict(dp0=dp0, theta=theta, dph=dph, dpv=dpv, lp=lp, cp=cp, phi=phi))
     u_res = u - (phi + cell * cp + col * dph)
     v_res = uv[:, 1] - row_v[row_label]
-    if _DEBUG:
-        print("lattice residuals: |u| pct", np.percentile(np.abs(u_res), [50, 75, 90]).round(3),
-              "|v| pct", np.percentile(np.abs(v_res), [50, 75, 90]).round(3))
     quality = float(np.mean((np.abs(u_res) < 0.3) & (np.abs(v_res) < 0.3)))
     cell = cell - cell.min()
     line = line - line.min()
@@ -365,7 +355,6 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     out.loc[keep_idx, "dot"] = dot
     out.loc[keep_idx, "deviation_mm"] = np.hypot(*(pts - ideal).T)
     lat.unassigned = int(n_all - n)
-    del all_pts
     # two dots on one lattice site: the one farther from the site is not assigned
     dup = out.duplicated(["line", "cell", "dot"], keep=False) & (out["line"] >= 0)
     if dup.any():

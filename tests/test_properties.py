@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from braillecheck import braille as B
 from braillecheck.calibration import parse_board
@@ -117,7 +117,6 @@ def test_lattice_recovers_labels(theta, dp, cp, lp, seed, missing):
 
 @pytest.fixture(scope="module")
 def seeds(tmp_path_factory):
-    import cv2
 
     from braillecheck import synth as S
 

@@ -3,7 +3,6 @@ exit code 2, no traceback, and no partial output (earlier good output untouched)
 
 import errno
 import json
-import os
 import struct
 import zlib
 
