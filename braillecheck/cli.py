@@ -245,13 +245,19 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
            html_out: Path = typer.Option(..., "--html", help="The self-contained HTML report to write."),
            csv: Optional[Path] = typer.Option(None, help="One combined CSV of all violations, with the sheet name."),
            title: str = typer.Option("braillecheck QA report", help="Title of the report."),
+           pdf: Optional[Path] = typer.Option(None, help="Also write the report as a PDF."),
            ):
     """Write a self-contained HTML QA report (and a combined CSV) from inspection results."""
     from .report import find_results, write_report
 
     folders = find_results(results)
     write_report(folders, html_out, csv, title)
-    typer.echo(f"report of {len(folders)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else ""))
+    if pdf:
+        from .report import write_pdf
+
+        write_pdf(folders, pdf, title)
+    typer.echo(f"report of {len(folders)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
+               + (f", PDF: {pdf}" if pdf else ""))
 
 
 # -------------------------------------------------------------------------------------- demo

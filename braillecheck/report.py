@@ -205,3 +205,59 @@ def write_report(folders, html_path, csv_path=None, title: str = "braillecheck Q
     write_text(html_path, page)
     if csv_path:
         write_csv(csv_path, combined)
+
+
+def write_pdf(folders, pdf_path, title: str = "braillecheck QA report") -> None:
+    """The same report as a PDF (matplotlib only): a summary page, then one page per sheet with
+    its overlay, pitch histograms against the tolerance band, and its first violations."""
+    import io as _io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_pdf import PdfPages
+
+    from .fileio import write_bytes
+
+    sheets = [_load(Path(f)) for f in folders]
+    if not sheets:
+        raise BrailleCheckError("no inspection results to report")
+    buf = _io.BytesIO()
+    with PdfPages(buf) as pdf:
+        fig = plt.figure(figsize=(8.27, 11.69))
+        fig.text(0.08, 0.95, title, fontsize=16, weight="bold")
+        rows = [[s["summary"]["sheet"], "PASS" if s["summary"]["pass"] else "FAIL", s["summary"]["counts"]["dots"],
+                 s["summary"]["counts"]["violations"]] for s in sheets]
+        ax = fig.add_axes([0.08, 0.1, 0.84, 0.8])
+        ax.axis("off")
+        table = ax.table(cellText=rows[:60], colLabels=["sheet", "verdict", "dots", "violations"], loc="upper left")
+        table.auto_set_font_size(False)
+        table.set_fontsize(8)
+        pdf.savefig(fig)
+        plt.close(fig)
+        for s in sheets:
+            sm = s["summary"]
+            fig = plt.figure(figsize=(8.27, 11.69))
+            fig.text(0.08, 0.96, f"{sm['sheet']}: {'PASS' if sm['pass'] else 'FAIL'} ({sm['counts']['violations']} violations,"
+                     f" standard {sm['standard']})", fontsize=12, weight="bold")
+            if s["overlay"]:
+                ax = fig.add_axes([0.05, 0.55, 0.9, 0.38])
+                ax.imshow(mpimg.imread(_io.BytesIO(s["overlay"]), format="png"))
+                ax.axis("off")
+            for i, (kind, label) in enumerate(_HIST[:4]):
+                v = s["measurements"][s["measurements"]["kind"] == kind]
+                ax = fig.add_axes([0.08 + (i % 2) * 0.47, 0.3 - (i // 2) * 0.2, 0.38, 0.14])
+                if not v.empty:
+                    lo, hi = v["min_mm"].iloc[0], v["max_mm"].iloc[0]
+                    ax.axvspan(lo, hi, color="tab:green", alpha=0.15)
+                    ax.hist(v["value_mm"], bins=40, color="tab:blue")
+                ax.set_title(label, fontsize=8)
+                ax.tick_params(labelsize=6)
+            lines = [f"{r.kind} line {r.line} cell {r.cell} dot {r.dot_a}-{r.dot_b}: {r.value_mm:.3f} mm"
+                     for r in s["violations"].head(12).itertuples()]
+            fig.text(0.08, 0.02, "\n".join(lines) or "no violations", fontsize=6, va="bottom", family="monospace")
+            pdf.savefig(fig)
+            plt.close(fig)
+    write_bytes(pdf_path, buf.getvalue())

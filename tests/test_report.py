@@ -80,3 +80,14 @@ def test_chromium_renders_the_report(report_dir, tmp_path):
 
     img = cv2.imread(str(shot))
     assert img is not None and img.std() > 10
+
+
+def test_pdf_report(report_dir, tmp_path, capsys):
+    from braillecheck.cli import main
+
+    out, results = report_dir
+    with pytest.raises(SystemExit) as e:
+        main(["report", str(out), "--html", str(tmp_path / "r.html"), "--pdf", str(tmp_path / "r.pdf")])
+    assert e.value.code == 0
+    data = (tmp_path / "r.pdf").read_bytes()
+    assert data.startswith(b"%PDF") and data.count(b"/Type /Page") >= 1 + len(results)
