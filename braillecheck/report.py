@@ -248,7 +248,7 @@ def write_pdf(folders, pdf_path, title: str = "braillecheck QA report") -> None:
                 ax.axis("off")
             for i, (kind, label) in enumerate(_HIST[:4]):
                 v = s["measurements"][s["measurements"]["kind"] == kind]
-                ax = fig.add_axes([0.08 + (i % 2) * 0.47, 0.3 - (i // 2) * 0.2, 0.38, 0.14])
+                ax = fig.add_axes([0.08 + (i % 2) * 0.47, 0.38 - (i // 2) * 0.17, 0.38, 0.11])
                 if not v.empty:
                     lo, hi = v["min_mm"].iloc[0], v["max_mm"].iloc[0]
                     ax.axvspan(lo, hi, color="tab:green", alpha=0.15)

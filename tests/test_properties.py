@@ -166,3 +166,22 @@ def test_fuzzed_pngs_and_calibrations_fail_cleanly(seeds, tmp_path):
             outcomes["clean error"] += 1
     assert sum(outcomes.values()) == 400
     assert outcomes["clean error"] > 0
+
+
+@FAST
+@given(st.dictionaries(st.sampled_from(["image_width", "image_height", "camera_matrix", "distortion_coefficients",
+                                        "plane_rvec", "plane_tvec", "distortion_model"]),
+                       st.one_of(numbers, st.lists(st.one_of(st.floats(-1e4, 1e4), st.integers(-5, 5)), max_size=12),
+                                 st.fixed_dictionaries({"rows": st.integers(0, 4), "cols": st.integers(0, 4),
+                                                        "data": st.lists(st.floats(-1e4, 1e4), max_size=12)})),
+                       max_size=7))
+def test_calibration_yaml_loads_or_refuses(tmp_path_factory, data):
+    import yaml
+
+    p = tmp_path_factory.mktemp("cal") / "c.yaml"
+    p.write_text(yaml.safe_dump(data))
+    try:
+        cam = load_camera(p)
+    except BrailleCheckError:
+        return
+    assert cam.camera_matrix.shape == (3, 3) and cam.image_width_px > 0
