@@ -50,8 +50,8 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     code = run_batch(sheets, dict(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
                      progress=progress, echo=lambda m: echo("    " + m), err=err)
     echo(f"3/3 report: {report}")
-    echo("demo done: the clean sheet passes and the defective sheet's violations are listed "
-         "(exit code 1 means violations were found, as intended for the defective sample)")
+    echo(f"demo done: open {report}; each sheet's measurements and violations are CSV files in "
+         f"{outdir}/<sheet>/ (the defective sample is meant to fail)")
     return 0 if code in (0, 1) else code
 
 
