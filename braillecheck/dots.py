@@ -39,6 +39,8 @@ class DotOptions:
     min_pitch_mm: float = 2.0  # two dots are never closer than this
     light: str = "auto"  # auto | top | bottom | left | right | an angle in degrees
     weighted_centroid: bool = False
+    centre: str = "peak"  # peak | circle: how a dot's centre is measured (see _peak_centres)
+    min_strength: float = 0.4  # matched detector: a dot answers at least this share of the sheet's typical dot
 
 
 def paper_mask(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> np.ndarray:
@@ -89,6 +91,19 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     out = work / np.maximum(bg, 1e-4) - 1.0
     out[~valid] = 0.0
     return out.astype(np.float32)
+
+
+def _half_responses(contrast: np.ndarray, u, radius_px: float):
+    """Weighted mean contrast over the half of a disc towards the light (lit) and the half away
+    from it (far), weights growing linearly with the distance along the light axis: lit - far
+    is the odd matched filter of `_odd_kernels` along u."""
+    import cv2
+
+    kx, ky = _odd_kernels(radius_px)
+    k = kx * u[0] + ky * u[1]
+    lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
+    far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
+    return lit, far
 
 
 def _odd_kernels(radius_px: float):
@@ -396,30 +411,55 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             kx, ky = _odd_kernels(radius_s)
             resp = (cv2.filter2D(con_s, -1, kx, borderType=cv2.BORDER_REPLICATE),
                     cv2.filter2D(con_s, -1, ky, borderType=cv2.BORDER_REPLICATE))
-        sign = resp[0] * u[0] + resp[1] * u[1]
-        score = np.abs(sign) if detector == "matched" else np.abs(cv2.GaussianBlur(con_s, (0, 0), radius_s / 3))
+        if detector == "matched":
+            lit, far = _half_responses(con_s, u, radius_s)
+            sign = lit - far
+            # a bump shows a highlight towards the light and a pit away from it: the edge of a
+            # stroke of ink, a stain or the page, and the dark side of a pit's shadow, have none
+            score = np.clip(np.maximum(np.minimum(lit, sign), np.minimum(far, -sign)), 0, None)
+        else:
+            sign = resp[0] * u[0] + resp[1] * u[1]
+            score = np.abs(cv2.GaussianBlur(con_s, (0, 0), radius_s / 3))
     score = np.where(valid_s, score, 0).astype(np.float32)
-    mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
-    if mask is None:  # fixed grey-level threshold of the original method
-        fixed = float(opts.threshold)
-        mask = ((_shrink(rect, f) < fixed) if mode == "ink" else (np.abs(con_s) > fixed)) & valid_s
-    if mode != "ink" and detector == "threshold":
-        # both crescents of an embossed dot: close the gap so the dot is found as a whole
-        k = max(3, int(radius_s) | 1)
-        mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE,
-                                cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))).astype(bool)
-    comps = _components(mask, score, s_mm, opts.min_dot_mm, opts.weighted_centroid)
-    info["candidates"] = int(len(comps))
-    if len(comps) > 200_000:
-        raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
-    centres = comps[:, :2]
-    if detector == "matched" and len(centres):
-        # a matched-filter blob may hold two touching dots: seed from the local maxima inside it
-        centres = _peaks(score, mask, s_mm, opts.min_pitch_mm)
     s0 = None
-    if sign is not None and len(centres):
-        s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
-        centres, s0 = _drop_side_lobes(centres, s0, u, radius_s)
+    if detector == "matched":
+        # generous candidates (3 sigma of the response noise, each sign on its own: a faint bump
+        # beside a strong pit is a maximum of its own sign only), then every candidate's strength
+        # from a joint fit of the sheet's own dot templates (_explain): a side lobe or a shadow
+        # explained by a stronger neighbour gets no strength of its own
+        inner = cv2.erode(valid_s.astype(np.uint8), np.ones((2 * int(radius_s * 1.25) + 1,) * 2, np.uint8)) > 0
+        mask = (score > 3 * _noise_sigma(sign)) & inner
+        centres = np.concatenate([_peaks(sign, mask, s_mm, opts.min_pitch_mm),
+                                  _peaks(-sign, mask, s_mm, opts.min_pitch_mm)])
+        info["candidates"] = int(len(centres))
+        if len(centres) > 200_000:
+            raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
+        s0 = sign[centres[:, 1].astype(int), centres[:, 0].astype(int)] if len(centres) else np.zeros(0)
+        peak_s = _subpixel_peaks(sign, centres, s0)
+        strength = _explain(con_s, peak_s, s0, radius_s)
+        keep = strength >= opts.min_strength
+        centres, s0, peak_s = centres[keep], s0[keep], peak_s[keep]
+    else:
+        mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
+        if mask is None:  # fixed grey-level threshold of the original method
+            fixed = float(opts.threshold)
+            mask = ((_shrink(rect, f) < fixed) if mode == "ink" else (np.abs(con_s) > fixed)) & valid_s
+        if mode != "ink":
+            # both crescents of an embossed dot: close the gap so the dot is found as a whole
+            k = max(3, int(radius_s) | 1)
+            mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE,
+                                    cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))).astype(bool)
+        comps = _components(mask, score, s_mm, opts.min_dot_mm, opts.weighted_centroid)
+        info["candidates"] = int(len(comps))
+        if len(comps) > 200_000:
+            raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
+        centres = comps[:, :2]
+        if sign is not None and len(centres):
+            s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
+            centres, s0 = _drop_side_lobes(centres, s0, u, radius_s)
+    peak = None
+    if detector == "matched" and len(centres):
+        peak = peak_s * f + (f - 1) / 2
     centres = centres * f + (f - 1) / 2  # detection copy -> full-resolution pixel centres
     # --- refinement at full resolution
     cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
@@ -437,6 +477,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     else:
         seed_bias = np.zeros(2)
     cen = np.where(untrusted[:, None], centres + seed_bias, cen)
+    if peak is not None and opts.centre == "peak":
+        cen = _peak_centres(peak, cen, untrusted, s0)
     rad = np.where(untrusted, np.nan, rad)
     keep = ~(np.isfinite(rad) & (rad * 2 / px_per_mm < opts.min_dot_mm))
     cen, rad = cen[keep], rad[keep]
@@ -454,6 +496,112 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     df = _merge_close(df, px_per_mm * opts.min_pitch_mm * 0.5)
     info["dots"] = int(len(df))
     return df.reset_index(drop=True), info
+
+
+def _explain(contrast, centres, s0, radius_px):
+    """Strength of every candidate, in units of the sheet's typical dot of its sign.
+
+    The sheet's own templates, the median contrast patch of its strong bumps and of its strong
+    pits, are fitted to the contrast image jointly at all candidates (non-negative least squares
+    on amplitudes: contrast ~ sum_i a_i T_i(x - p_i)). Where a strong pit's shadow looks like a
+    faint bump beside it, the pit's template already explains it and the bump's amplitude goes to
+    zero; a real faint dot beside a strong one keeps the part of the image only it explains.
+    """
+    import scipy.sparse as sparse
+    from scipy.ndimage import map_coordinates
+    from scipy.signal import correlate2d
+    from scipy.spatial import cKDTree
+
+    n = len(centres)
+    if n == 0:
+        return np.zeros(0)
+    h = int(np.ceil(2.2 * radius_px))
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    sgn = np.where(s0 >= 0, 1, -1)
+    strength = np.abs(s0)
+    top = float(np.percentile(strength, 90))
+    templates = {}
+    for sg in (1, -1):
+        sel = sgn == sg
+        if sel.sum() < 20:
+            continue
+        strong = sel & (strength >= max(0.5 * np.percentile(strength[sel], 90), 0.35 * top))
+        if strong.sum() < 20:
+            continue
+        idx = np.nonzero(strong)[0][:3000]
+        P = map_coordinates(contrast, [centres[idx, 1, None, None] + yy, centres[idx, 0, None, None] + xx],
+                            order=1, mode="constant")
+        templates[sg] = np.median(P, axis=0)
+    if not templates:  # too few dots to learn from: strength relative to the strongest candidate
+        return strength / max(float(strength.max()), 1e-12)
+    # a side with too few strong dots of its own (a one-sided sheet) borrows the mirror image of
+    # the other: to first order a pit is a bump with light and shadow swapped
+    for sg in (1, -1):
+        other = templates.get(-sg)
+        mine = templates.get(sg)
+        if other is not None and (mine is None or np.corrcoef(mine.ravel(), -other.ravel())[0, 1] < 0.3):
+            templates[sg] = -other
+    T = {sg: t.astype(np.float64) for sg, t in templates.items()}
+    P = map_coordinates(contrast, [centres[:, 1, None, None] + yy, centres[:, 0, None, None] + xx],
+                        order=1, mode="constant")
+    b = np.where(sgn == 1, np.einsum("nij,ij->n", P, T[1]), np.einsum("nij,ij->n", P, T[-1]))
+    pairs = cKDTree(centres).query_pairs(2 * h, output_type="ndarray")
+    I = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
+    J = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(n)])
+    d = centres[J] - centres[I]
+    vals = np.zeros(len(I))
+    for a in (1, -1):
+        for c in (1, -1):
+            m = (sgn[I] == a) & (sgn[J] == c)
+            if m.any():  # <T_a(x - p_i), T_c(x - p_j)> is the templates' cross-correlation at p_j - p_i
+                C = correlate2d(T[a], T[c], mode="full")
+                vals[m] = map_coordinates(C, [d[m, 1] + 2 * h, d[m, 0] + 2 * h], order=1, mode="constant")
+    G = sparse.csr_matrix((vals, (I, J)), shape=(n, n))
+    # accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0
+    L = float(np.abs(G).sum(axis=1).max())
+    a = np.zeros(n)
+    y = a.copy()
+    t = 1.0
+    for _ in range(300):
+        a_new = np.maximum(y - (G @ y - b) / L, 0)
+        t_new = (1 + np.sqrt(1 + 4 * t * t)) / 2
+        y = a_new + (t - 1) / t_new * (a_new - a)
+        a, t = a_new, t_new
+    # a = 1: as strong as the template (the median strong dot of that sign)
+    return a
+
+
+def _subpixel_peaks(resp, centres, s0):
+    """Sub-pixel maxima of the signed response (minima for negative seeds) by a parabola
+    through the 3 x 3 neighbourhood of each integer seed, separately along x and y."""
+    h, w = resp.shape
+    x = np.clip(centres[:, 0].astype(int), 1, w - 2)
+    y = np.clip(centres[:, 1].astype(int), 1, h - 2)
+    sg = np.where(s0 >= 0, 1.0, -1.0)
+    c = resp[y, x] * sg
+    l, r = resp[y, x - 1] * sg, resp[y, x + 1] * sg
+    u, d = resp[y - 1, x] * sg, resp[y + 1, x] * sg
+    dx = np.clip(0.5 * (l - r) / np.where(l - 2 * c + r < -1e-12, l - 2 * c + r, -np.inf), -0.5, 0.5)
+    dy = np.clip(0.5 * (u - d) / np.where(u - 2 * c + d < -1e-12, u - 2 * c + d, -np.inf), -0.5, 0.5)
+    return np.stack([x + dx, y + dy], 1).astype(np.float64)
+
+
+def _peak_centres(peak, circle, untrusted, s0):
+    """Dot centres from the matched filter's peak, shifted by the sheet's median offset between
+    the peak and the fitted circle, per side (bumps and pits shade differently).
+
+    The peak integrates the whole dot and is the steadier estimate on real paper; the circle fit
+    is exact on clean images but follows fibres and the cast shadow's ragged edge on real scans.
+    The offset between the two is a property of the lighting and the dot shape, the same over a
+    sheet, so the median over many dots removes the peak's bias without adding the circle's noise.
+    """
+    out = peak.copy()
+    for side in (s0 >= 0, s0 < 0):
+        good = side & ~untrusted
+        ref = good if good.sum() >= 10 else ~untrusted
+        if ref.sum() >= 10:
+            out[side] = peak[side] + np.median(circle[ref] - peak[ref], axis=0)
+    return out
 
 
 def _drop_side_lobes(centres, resp, u, radius_px):

@@ -37,7 +37,7 @@ def test_annotation_mapping_lands_on_detected_dots(rows):
 
 def test_recto_detection_on_real_scans(rows):
     for page, r in rows.items():
-        assert r["precision"] >= 0.90 and r["recall"] >= 0.93, (page, r["precision"], r["recall"])
+        assert r["precision"] >= 0.97 and r["recall"] >= 0.97, (page, r["precision"], r["recall"])
         assert r["other_side_as_this"] <= 0.01 * r["truth"], page
 
 
