@@ -150,9 +150,24 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         n_t = len(this["xy"])
         prec = tp / len(det) if len(det) else (1.0 if n_t == 0 else 0.0)
         rec_ = tp / n_t if n_t else (1.0 if len(det) == 0 else float("nan"))
+        # the same after registering the annotations onto the detections (rotation, translation and
+        # scale, cv2.estimateAffinePartial2D with LMedS over nearest pairs within 1.5 mm): separates
+        # the detector's errors from annotation grids that are shifted or turned against the page
+        reg_tp = tp
+        if tp >= 10 and n_t:
+            from scipy.spatial import cKDTree
+
+            d_nn, j_nn = cKDTree(det).query(this["xy"])
+            near = d_nn < 1.5 * PX_PER_MM
+            if near.sum() >= 10:
+                A, _ = cv2.estimateAffinePartial2D(this["xy"][near].astype(np.float32),
+                                                   det[j_nn[near]].astype(np.float32), method=cv2.LMEDS)
+                if A is not None:
+                    moved = this["xy"] @ A[:, :2].T + A[:, 2]
+                    reg_tp = len(match(det, moved, tol))
         off = np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp else np.array([np.nan, np.nan])
         row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
-               "other_side_as_this": wrong_side, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
+               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
         if this["grid"] is not None and measured:
             g = grid_pitches_mm(this["grid"])
             for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
@@ -162,7 +177,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         rows.append(row)
         if verbose:
             print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
-                  f"other-side-as-this {wrong_side:3d} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
+                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
     return rows
 
 
@@ -185,13 +200,17 @@ def main():
     print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
           f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
           f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
+    tpr = df.tp_registered.sum()
+    Pr, Rr = tpr / det, tpr / tru
+    print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "
+          f"recall {Rr * 100:.2f} %, F1 {2 * Pr * Rr / (Pr + Rr) * 100:.2f} %")
     for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
         if f"{kind}_mm" in df:
             d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
             print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
                   f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
     worst = df.assign(f1=2 * df.tp / (df.detected + df.truth).clip(lower=1)).sort_values("f1").head(5)
-    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "precision", "recall", "other_side_as_this"]].to_string(index=False))
+    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "precision", "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
         df.to_csv(a.csv, index=False)
 

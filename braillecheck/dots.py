@@ -235,7 +235,6 @@ def _refine(contrast_abs: np.ndarray, centres: np.ndarray, radius_px: float, n_r
     shadow hides the base edge; rays within the half angle of it are not used.
     Returns (centres (N, 2), radii (N,), n_inliers (N,)); NaN where the fit failed.
     """
-    from scipy.ndimage import map_coordinates
 
     N = len(centres)
     if N == 0:
@@ -250,7 +249,7 @@ def _refine(contrast_abs: np.ndarray, centres: np.ndarray, radius_px: float, n_r
     for _ in range(iterations):
         X = c[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
         Y = c[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-        prof = map_coordinates(contrast_abs, [Y.ravel(), X.ravel()], order=1, mode="nearest").reshape(X.shape)
+        prof = _sample(contrast_abs, X, Y, replicate=True)
         inner = rs >= radius_px * 0.25
         p = np.where(inner[None, None, :], prof, 0)
         jmax = p.argmax(axis=2)
@@ -460,12 +459,15 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     peak = None
     if detector == "matched" and len(centres):
         peak = peak_s * f + (f - 1) / 2
-    centres = centres * f + (f - 1) / 2  # detection copy -> full-resolution pixel centres
+    # detection copy -> full-resolution pixel centres; the matched filter's sub-pixel peak is
+    # close enough to the centre that two refinement passes converge
+    centres = peak if peak is not None else centres * f + (f - 1) / 2
+    passes = 2 if peak is not None else 3
     # --- refinement at full resolution
     cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if s0 is None else np.where((s0 > 0)[:, None], -u[None, :], 0.0)
-    cen, rad, nin = _refine(cabs, centres, radius_px, shadow_dir=shadow_dir)
+    cen, rad, nin = _refine(cabs, centres, radius_px, iterations=passes, shadow_dir=shadow_dir)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(cen - centres).T) > 0.6 * radius_px if len(cen) else np.zeros(0, bool)
@@ -498,6 +500,24 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     return df.reset_index(drop=True), info
 
 
+def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False) -> np.ndarray:
+    """Bilinear samples of img at (X, Y) (pixel centres at integers), any shape; outside the
+    image the border value (replicate) or 0. cv2.remap, in chunks of rows it can take."""
+    import cv2
+
+    shape = X.shape
+    n = int(np.prod(shape[:1])) if X.ndim > 1 else 1
+    X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
+    Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
+    out = np.empty(X2.shape, np.float32)
+    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
+    src = np.ascontiguousarray(img, dtype=np.float32)
+    for a in range(0, n, 30000):
+        out[a:a + 30000] = cv2.remap(src, X2[a:a + 30000], Y2[a:a + 30000], cv2.INTER_LINEAR, borderMode=border,
+                                     borderValue=0)
+    return out.reshape(shape).astype(np.float64)
+
+
 def _explain(contrast, centres, s0, radius_px):
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
@@ -509,7 +529,7 @@ def _explain(contrast, centres, s0, radius_px):
     """
     import scipy.sparse as sparse
     from scipy.ndimage import map_coordinates
-    from scipy.signal import correlate2d
+    from scipy.ndimage import correlate
     from scipy.spatial import cKDTree
 
     n = len(centres)
@@ -529,8 +549,7 @@ def _explain(contrast, centres, s0, radius_px):
         if strong.sum() < 20:
             continue
         idx = np.nonzero(strong)[0][:3000]
-        P = map_coordinates(contrast, [centres[idx, 1, None, None] + yy, centres[idx, 0, None, None] + xx],
-                            order=1, mode="constant")
+        P = _sample(contrast, centres[idx, 0, None, None] + xx, centres[idx, 1, None, None] + yy)
         templates[sg] = np.median(P, axis=0)
     if not templates:  # too few dots to learn from: strength relative to the strongest candidate
         return strength / max(float(strength.max()), 1e-12)
@@ -542,8 +561,7 @@ def _explain(contrast, centres, s0, radius_px):
         if other is not None and (mine is None or np.corrcoef(mine.ravel(), -other.ravel())[0, 1] < 0.3):
             templates[sg] = -other
     T = {sg: t.astype(np.float64) for sg, t in templates.items()}
-    P = map_coordinates(contrast, [centres[:, 1, None, None] + yy, centres[:, 0, None, None] + xx],
-                        order=1, mode="constant")
+    P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
     b = np.where(sgn == 1, np.einsum("nij,ij->n", P, T[1]), np.einsum("nij,ij->n", P, T[-1]))
     pairs = cKDTree(centres).query_pairs(2 * h, output_type="ndarray")
     I = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
@@ -554,7 +572,9 @@ def _explain(contrast, centres, s0, radius_px):
         for c in (1, -1):
             m = (sgn[I] == a) & (sgn[J] == c)
             if m.any():  # <T_a(x - p_i), T_c(x - p_j)> is the templates' cross-correlation at p_j - p_i
-                C = correlate2d(T[a], T[c], mode="full")
+                # the full 2-D cross-correlation (scipy.signal.correlate2d(T_a, T_c, "full"), without
+                # importing scipy.signal: 0.5 s at start-up)
+                C = correlate(np.pad(T[a], 2 * h), T[c], mode="constant")[h:h + 4 * h + 1, h:h + 4 * h + 1]
                 vals[m] = map_coordinates(C, [d[m, 1] + 2 * h, d[m, 0] + 2 * h], order=1, mode="constant")
     G = sparse.csr_matrix((vals, (I, J)), shape=(n, n))
     # accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0
