@@ -197,7 +197,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             px_per_mm: Optional[float] = typer.Option(None, help="Scanner mode: the scale in px/mm."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
-            threshold: str = typer.Option("otsu", help="otsu, adaptive or a fixed grey level (e.g. 0.5451)."),
+            threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
+                                          "grey level (e.g. 0.5451)."),
+            min_strength: float = typer.Option(0.4, help="Matched detector: keep dots at least this strong, as a "
+                                               "share of the sheet's typical dot."),
             min_dot_mm: float = typer.Option(0.5, help="Smallest dot diameter in mm; smaller objects are removed."),
             ink: bool = typer.Option(False, "--ink", help="Ink-printed dots."),
             embossed: bool = typer.Option(False, "--embossed", help="Embossed dots (default: decide from the image)."),
@@ -223,9 +226,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise BrailleCheckError(f"--detector {detector}: use auto, matched or threshold")
     if jobs < 1:
         raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
+    if not 0 < min_strength < 10:
+        raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
     paths = collect_images(sheets, "sheet")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
-                      threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted)
+                      threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
+                      min_strength=min_strength)
     settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                     standard=standard, dot_options=opts, side=side,
                     expect=str(expect) if expect else None, page=page, orientation=orientation)

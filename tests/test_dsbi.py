@@ -45,3 +45,11 @@ def test_pitches_agree_with_the_annotation_grid(rows):
     for page, r in rows.items():
         for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
             assert abs(r[f"{kind}_mm"] - r[f"{kind}_grid_mm"]) < 0.15, (page, kind)
+
+
+def test_verso_detection_on_a_real_scan(folder, tmp_path):
+    # the other side's dots (pits seen from this side), on a page whose verso annotations line up
+    (tmp_path / "train.txt").write_text(str(folder / "Math/math+4") + ".jpg\n")
+    (r,) = dsbi.evaluate(tmp_path, "verso", light="top", verbose=False)
+    assert r["precision"] >= 0.97 and r["recall"] >= 0.97, (r["precision"], r["recall"])
+    assert r["other_side_as_this"] <= 0.01 * r["truth"]

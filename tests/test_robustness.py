@@ -258,6 +258,7 @@ def test_two_jobs_give_the_same_results(capsys, scan, tmp_path):
     (["synth", "{tmp}/s", "--size", "10x10"], "--size"),
     (["synth", "{tmp}/s", "--defect", "smudge"], "unknown defect"),
     (["demo", "{blocker}/sub"], "cannot"),
+    (["inspect", "{blocker}", "--dpi", "200", "--min-strength", "0"], "--min-strength"),
 ])
 def test_other_commands_bad_input(capsys, tmp_path, args, message):
     blocker = tmp_path / "blocker"
