@@ -406,10 +406,6 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         u, how, resp = light_direction(con_s, s_mm, opts.nominal_diameter_mm, opts.light)
         info["light"] = how
         info["light_vector"] = [float(u[0]), float(u[1])]
-        if resp is None:
-            kx, ky = _odd_kernels(radius_s)
-            resp = (cv2.filter2D(con_s, -1, kx, borderType=cv2.BORDER_REPLICATE),
-                    cv2.filter2D(con_s, -1, ky, borderType=cv2.BORDER_REPLICATE))
         if detector == "matched":
             lit, far = _half_responses(con_s, u, radius_s)
             sign = lit - far
@@ -417,6 +413,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             # stroke of ink, a stain or the page, and the dark side of a pit's shadow, have none
             score = np.clip(np.maximum(np.minimum(lit, sign), np.minimum(far, -sign)), 0, None)
         else:
+            if resp is None:
+                kx, ky = _odd_kernels(radius_s)
+                resp = (cv2.filter2D(con_s, -1, kx, borderType=cv2.BORDER_REPLICATE),
+                        cv2.filter2D(con_s, -1, ky, borderType=cv2.BORDER_REPLICATE))
             sign = resp[0] * u[0] + resp[1] * u[1]
             score = np.abs(cv2.GaussianBlur(con_s, (0, 0), radius_s / 3))
     score = np.where(valid_s, score, 0).astype(np.float32)
