@@ -437,7 +437,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         peak_s = _subpixel_peaks(sign, centres, s0)
         strength = _explain(con_s, peak_s, s0, radius_s)
         keep = strength >= opts.min_strength
-        centres, s0, peak_s = centres[keep], s0[keep], peak_s[keep]
+        centres, s0 = peak_s[keep], s0[keep]
     else:
         mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
         if mask is None:  # fixed grey-level threshold of the original method
@@ -456,12 +456,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         if sign is not None and len(centres):
             s0 = map_coordinates(sign, [centres[:, 1], centres[:, 0]], order=1)
             centres, s0 = _drop_side_lobes(centres, s0, u, radius_s)
-    peak = None
-    if detector == "matched" and len(centres):
-        peak = peak_s * f + (f - 1) / 2
     # detection copy -> full-resolution pixel centres; the matched filter's sub-pixel peak is
     # close enough to the centre that two refinement passes converge
-    centres = peak if peak is not None else centres * f + (f - 1) / 2
+    centres = centres * f + (f - 1) / 2
+    peak = centres if detector == "matched" and len(centres) else None
     passes = 2 if peak is not None else 3
     # --- refinement at full resolution
     cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
@@ -506,7 +504,7 @@ def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fal
     import cv2
 
     shape = X.shape
-    n = int(np.prod(shape[:1])) if X.ndim > 1 else 1
+    n = shape[0] if X.ndim > 1 else 1
     X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
     Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
     out = np.empty(X2.shape, np.float32)
@@ -528,8 +526,7 @@ def _explain(contrast, centres, s0, radius_px):
     zero; a real faint dot beside a strong one keeps the part of the image only it explains.
     """
     import scipy.sparse as sparse
-    from scipy.ndimage import map_coordinates
-    from scipy.ndimage import correlate
+    from scipy.ndimage import correlate, map_coordinates
     from scipy.spatial import cKDTree
 
     n = len(centres)
@@ -540,6 +537,7 @@ def _explain(contrast, centres, s0, radius_px):
     sgn = np.where(s0 >= 0, 1, -1)
     strength = np.abs(s0)
     top = float(np.percentile(strength, 90))
+    P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
     templates = {}
     for sg in (1, -1):
         sel = sgn == sg
@@ -548,9 +546,7 @@ def _explain(contrast, centres, s0, radius_px):
         strong = sel & (strength >= max(0.5 * np.percentile(strength[sel], 90), 0.35 * top))
         if strong.sum() < 20:
             continue
-        idx = np.nonzero(strong)[0][:3000]
-        P = _sample(contrast, centres[idx, 0, None, None] + xx, centres[idx, 1, None, None] + yy)
-        templates[sg] = np.median(P, axis=0)
+        templates[sg] = np.median(P[np.nonzero(strong)[0][:3000]], axis=0)
     if not templates:  # too few dots to learn from: strength relative to the strongest candidate
         return strength / max(float(strength.max()), 1e-12)
     # a side with too few strong dots of its own (a one-sided sheet) borrows the mirror image of
@@ -561,7 +557,6 @@ def _explain(contrast, centres, s0, radius_px):
         if other is not None and (mine is None or np.corrcoef(mine.ravel(), -other.ravel())[0, 1] < 0.3):
             templates[sg] = -other
     T = {sg: t.astype(np.float64) for sg, t in templates.items()}
-    P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
     b = np.where(sgn == 1, np.einsum("nij,ij->n", P, T[1]), np.einsum("nij,ij->n", P, T[-1]))
     pairs = cKDTree(centres).query_pairs(2 * h, output_type="ndarray")
     I = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
