@@ -66,7 +66,10 @@ def paper_mask(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     sheet = binary_fill_holes(lab == biggest)
     k = max(1, int(round(margin_mm * px_per_mm / f)))
-    sheet = cv2.erode(sheet.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
+    # the image's own border counts as the sheet's edge: a sheet cut off by the image (a torn or
+    # perforated edge a few pixels wide is lost in the downsampling) keeps the same margin
+    sheet = cv2.erode(sheet.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)),
+                      borderType=cv2.BORDER_CONSTANT, borderValue=0)
     full = cv2.resize(sheet, (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
     return valid & full
 
@@ -435,7 +438,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
         s0 = sign[centres[:, 1].astype(int), centres[:, 0].astype(int)] if len(centres) else np.zeros(0)
         peak_s = _subpixel_peaks(sign, centres, s0)
-        strength = _explain(con_s, peak_s, s0, radius_s)
+        strength = _explain(con_s, peak_s, s0, radius_s, s_mm)
         keep = strength >= opts.min_strength
         centres, s0 = peak_s[keep], s0[keep]
     else:
@@ -516,7 +519,7 @@ def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fal
     return out.reshape(shape).astype(np.float64)
 
 
-def _explain(contrast, centres, s0, radius_px):
+def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 1.6, comparable: float = 0.6):
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -524,9 +527,14 @@ def _explain(contrast, centres, s0, radius_px):
     on amplitudes: contrast ~ sum_i a_i T_i(x - p_i)). Where a strong pit's shadow looks like a
     faint bump beside it, the pit's template already explains it and the bump's amplitude goes to
     zero; a real faint dot beside a strong one keeps the part of the image only it explains.
+
+    The templates are learned only from candidates with no candidate of the other sign within
+    `exclusive_mm` whose filter response is at least `comparable` times theirs: a bump and a pit
+    cannot overlap on paper (on DSBI 99.9 % of annotated recto dots are 1.09 mm or more from the
+    nearest verso dot), so such a pair is one dot and its opposite-sign lobe. On a sheet with
+    many more pits than bumps the strong 'bumps' are otherwise largely the pits' lobes, and the
+    bump template learns to explain pits (DSBI M+6: recto precision 88 % -> 94 %).
     """
-    import scipy.sparse as sparse
-    from scipy.ndimage import correlate, map_coordinates
     from scipy.spatial import cKDTree
 
     n = len(centres)
@@ -536,27 +544,58 @@ def _explain(contrast, centres, s0, radius_px):
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
     sgn = np.where(s0 >= 0, 1, -1)
     strength = np.abs(s0)
-    top = float(np.percentile(strength, 90))
     P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
+    clean = np.ones(n, bool)
+    pr = cKDTree(centres).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
+    if len(pr):
+        i, j = pr[:, 0], pr[:, 1]
+        opp = sgn[i] != sgn[j]
+        i, j = i[opp], j[opp]
+        clean[i[strength[j] >= comparable * strength[i]]] = False
+        clean[j[strength[i] >= comparable * strength[j]]] = False
+    T = _learn_templates(P, sgn, strength, clean)
+    if T is None:  # too few dots to learn from: strength relative to the strongest candidate
+        return strength / max(float(strength.max()), 1e-12)
+    return _fit_amplitudes(P, T, centres, sgn, h)
+
+
+def _learn_templates(P, sgn, strength, usable, strong_share: float = 0.5, n_min: int = 20):
+    """The median patch of each sign's strong usable candidates ({+1: bumps, -1: pits}), or None.
+
+    'Strong': at least `strong_share` of the sign's 90th percentile and 0.35 of all candidates'.
+    A side with too few strong dots of its own (a one-sided sheet), or whose template does not
+    look like the other side's with light and shadow swapped, borrows the mirror image of the
+    other: to first order a pit is a bump with light and shadow swapped.
+    """
+    top = float(np.percentile(strength[usable], 90)) if usable.any() else 0.0
     templates = {}
     for sg in (1, -1):
-        sel = sgn == sg
-        if sel.sum() < 20:
+        sel = (sgn == sg) & usable
+        if sel.sum() < n_min:
             continue
-        strong = sel & (strength >= max(0.5 * np.percentile(strength[sel], 90), 0.35 * top))
-        if strong.sum() < 20:
+        strong = sel & (strength >= max(strong_share * np.percentile(strength[sel], 90), 0.35 * top))
+        if strong.sum() < n_min:
             continue
         templates[sg] = np.median(P[np.nonzero(strong)[0][:3000]], axis=0)
-    if not templates:  # too few dots to learn from: strength relative to the strongest candidate
-        return strength / max(float(strength.max()), 1e-12)
-    # a side with too few strong dots of its own (a one-sided sheet) borrows the mirror image of
-    # the other: to first order a pit is a bump with light and shadow swapped
+    if not templates:
+        return None
     for sg in (1, -1):
         other = templates.get(-sg)
         mine = templates.get(sg)
         if other is not None and (mine is None or np.corrcoef(mine.ravel(), -other.ravel())[0, 1] < 0.3):
             templates[sg] = -other
-    T = {sg: t.astype(np.float64) for sg, t in templates.items()}
+    return {sg: t.astype(np.float64) for sg, t in templates.items()}
+
+
+def _fit_amplitudes(P, T, centres, sgn, h):
+    """Non-negative amplitudes a minimising |contrast - sum_i a_i T_sgn_i(x - p_i)|^2 over the
+    candidates' patches. The Gram matrix is the templates' cross-correlation at the candidates'
+    offsets (sparse: patches further apart than their size do not overlap); FISTA solves it."""
+    import scipy.sparse as sparse
+    from scipy.ndimage import correlate, map_coordinates
+    from scipy.spatial import cKDTree
+
+    n = len(centres)
     b = np.where(sgn == 1, np.einsum("nij,ij->n", P, T[1]), np.einsum("nij,ij->n", P, T[-1]))
     pairs = cKDTree(centres).query_pairs(2 * h, output_type="ndarray")
     I = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
