@@ -269,7 +269,12 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     # the line pitch: row-to-row distances pile up at Lp (same row slot: three pairs per pair of
     # lines) and at Lp - Dp and Lp + Dp (two pairs each). A comb D(L) + (D(L - Dp) + D(L + Dp)) / 2
     # over their density peaks at Lp, where the density's own maximum may sit on a side peak.
-    lp = _comb_line_pitch(diffs, wts, dpv, prior.line_pitch_mm) if len(diffs) else None
+    # The gap between one line's last row and the next line's first row is wider than a dot pitch,
+    # or the lines would read as one: the standards in profiles/ leave 2.0-2.3 dot pitches, DSBI's
+    # hand-embossed pages 1.6. Without this floor, lines exactly 4 dot pitches apart (rows on one
+    # regular grid, every 4th row empty) also fit a line pitch of 3 dot pitches (DSBI OPD+1).
+    lp_range = (max(prior.line_pitch_mm[0], 3.3 * dpv), prior.line_pitch_mm[1])
+    lp = _comb_line_pitch(diffs, wts, dpv, lp_range) if len(diffs) and lp_range[0] < lp_range[1] else None
     if lp is None:
         lp = prior.nominal_line_pitch_mm
     # rows of a few stray detections (stains, fibres) would break the row sequence: the labelling
@@ -304,17 +309,10 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     cp = _kde_mode(du_all, np.ones_like(du_all), *prior.cell_pitch_mm) if len(du_all) else None
     if cp is None:
         cp = prior.nominal_cell_pitch_mm
-    u = uv[:, 0]
-    phases = np.arange(0, cp, 0.01)
-    res = np.mod(u[None, :] - phases[:, None], cp)
-    bw = 0.15
-
-    def circ(d):
-        d = np.mod(d + cp / 2, cp) - cp / 2
-        return np.exp(-0.5 * (d / bw) ** 2)
-
-    score = (circ(res) + circ(res - dph)).sum(1)
-    phi = float(phases[np.argmax(score)])
+    # the columns' phase, and their shear: on some scans the columns are not quite perpendicular
+    # to the rows (DSBI M+3: a phase smeared over the page picked the wrong column of each cell)
+    phi, shear = _column_phase(uv[:, 0], uv[:, 1] - np.median(uv[:, 1]), cp, dph)
+    u = uv[:, 0] - (uv[:, 1] - np.median(uv[:, 1])) * shear
     for _ in range(3):
         r0 = np.mod(u - phi + cp / 2, cp) - cp / 2
         r1 = np.mod(u - phi - dph + cp / 2, cp) - cp / 2
@@ -365,6 +363,34 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     if lat.cell_pitch_mm <= lat.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
     return out, lat
+
+
+def _column_phase(u, v, cp, dph, bandwidth=0.15, max_shear_deg=1.5, step_deg=0.05, bin_mm=0.02):
+    """Phase of the cells' first column (u mod cp) and the columns' shear (du/dv), as the maximum
+    over both of sum_i k(u_i - v_i * shear - phase), k a pair of circular Gaussians a dot pitch
+    apart. Per shear: a histogram of u mod cp, circularly correlated with k by FFT."""
+    nb = max(8, int(round(cp / bin_mm)))
+    b = cp / nb
+    x = np.arange(nb) * b
+
+    def circ(d):
+        d = np.mod(d + cp / 2, cp) - cp / 2
+        return np.exp(-0.5 * (d / bandwidth) ** 2)
+
+    K = np.conj(np.fft.rfft(circ(x) + circ(x - dph)))
+    shears = np.tan(np.radians(np.arange(-round(max_shear_deg / step_deg), round(max_shear_deg / step_deg) + 1) * step_deg))
+    out = []
+    for sh in shears:
+        h = np.bincount((np.mod(u - v * sh, cp) / b).astype(int) % nb, minlength=nb)
+        score = np.fft.irfft(np.fft.rfft(h) * K, nb)
+        k = int(np.argmax(score))
+        out.append((float(score[k]), (k + 0.5) * b, float(sh)))
+    scores = np.array([o[0] for o in out])
+    i = int(np.argmax(scores))
+    zero = len(shears) // 2
+    if scores[zero] >= 0.99 * scores[i]:  # shear only where it clearly sharpens the columns
+        i = zero
+    return out[i][1], out[i][2]
 
 
 def _turn(xy: np.ndarray, quarter_turns: int) -> np.ndarray:
