@@ -67,15 +67,23 @@ def load_annotation(path: Path, image_size) -> dict:
     return {"xy": xy, "line": meta[:, 0], "cell": meta[:, 1], "dot": meta[:, 2], "grid": (v, h)}
 
 
-def grid_pitches_mm(grid) -> dict:
-    """Median pitches of the annotation grid: within a cell (x pairs, y triples), cell to cell, line to line."""
-    v, h = grid
+def grid_pitches_mm(ann) -> dict:
+    """Median pitches of the annotation grid over the grid lines that carry annotated dots: within
+    a cell (x pairs, y triples), cell to cell and line to line between neighbours that both do.
+    (The annotators' grids run on past the text with regular filler lines, 78 px apart on some
+    pages whose text lines are 86 px apart.)"""
+    v, h = ann["grid"]
     v = v.reshape(-1, 2)
     h = h.reshape(-1, 3)
-    return {"dot_horizontal": float(np.median(v[:, 1] - v[:, 0])) / PX_PER_MM,
-            "dot_vertical": float(np.median(np.diff(h, axis=1))) / PX_PER_MM,
-            "cell": float(np.median(np.diff(v[:, 0]))) / PX_PER_MM,
-            "line": float(np.median(np.diff(h[:, 0]))) / PX_PER_MM}
+    lines = np.unique(ann["line"])
+    cells = np.unique(ann["cell"])
+    lines, cells = lines[lines < len(h)], cells[cells < len(v)]
+    nxt_l = lines[np.isin(lines + 1, lines)]
+    nxt_c = cells[np.isin(cells + 1, cells)]
+    return {"dot_horizontal": float(np.median(v[cells, 1] - v[cells, 0])) / PX_PER_MM,
+            "dot_vertical": float(np.median(np.diff(h[lines], axis=1))) / PX_PER_MM,
+            "cell": float(np.median(v[nxt_c + 1, 0] - v[nxt_c, 0])) / PX_PER_MM if len(nxt_c) else float("nan"),
+            "line": float(np.median(h[nxt_l + 1, 0] - h[nxt_l, 0])) / PX_PER_MM if len(nxt_l) else float("nan")}
 
 
 def match(det: np.ndarray, truth: np.ndarray, tol_px: float):
@@ -169,7 +177,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
                "other_side_as_this": wrong_side, "tp_registered": reg_tp, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
         if this["grid"] is not None and measured:
-            g = grid_pitches_mm(this["grid"])
+            g = grid_pitches_mm(this)
             for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
                 if measured.get(kind):
                     row[f"{kind}_mm"] = measured[kind]["median_mm"]
