@@ -438,7 +438,33 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
         s0 = sign[centres[:, 1].astype(int), centres[:, 0].astype(int)] if len(centres) else np.zeros(0)
         peak_s = _subpixel_peaks(sign, centres, s0)
-        strength = _explain(con_s, peak_s, s0, radius_s, s_mm)
+        strength, T = _explain(con_s, peak_s, s0, radius_s, s_mm)
+        if T is not None:
+            # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
+            # maximum of its own): candidates again on what the fitted dots leave unexplained,
+            # then one joint fit of all with the same templates
+            sgn0 = np.where(s0 >= 0, 1, -1)
+            resid = con_s - _render(con_s.shape, peak_s, strength, sgn0, T)
+            lit_r, far_r = _half_responses(resid, u, radius_s)
+            sign_r = lit_r - far_r
+            score_r = np.where(valid_s, np.maximum(np.minimum(lit_r, sign_r), np.minimum(far_r, -sign_r)), 0)
+            mask_r = (score_r > 3 * _noise_sigma(sign_r)) & inner
+            new = np.concatenate([_peaks(sign_r, mask_r, s_mm, opts.min_pitch_mm),
+                                  _peaks(-sign_r, mask_r, s_mm, opts.min_pitch_mm)])
+            if len(new):
+                s_new = sign_r[new[:, 1].astype(int), new[:, 0].astype(int)]
+                p_new = _subpixel_peaks(sign_r, new, s_new)
+                from scipy.spatial import cKDTree
+
+                # not a second candidate for a dot already there (same sign, closer than half the
+                # smallest pitch): that is the residual of an imperfect template fit
+                d_nn, j_nn = cKDTree(peak_s).query(p_new)
+                fresh = ~((d_nn < 0.5 * opts.min_pitch_mm * s_mm) & (np.sign(s0[j_nn]) == np.sign(s_new)))
+                info["candidates_from_residual"] = int(fresh.sum())
+                if fresh.any():
+                    peak_s = np.concatenate([peak_s, p_new[fresh]])
+                    s0 = np.concatenate([s0, s_new[fresh]])
+                    strength, _ = _explain(con_s, peak_s, s0, radius_s, s_mm, templates=T)
         keep = strength >= opts.min_strength
         centres, s0 = peak_s[keep], s0[keep]
     else:
@@ -519,7 +545,8 @@ def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fal
     return out.reshape(shape).astype(np.float64)
 
 
-def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 1.6, comparable: float = 0.6):
+def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 1.6, comparable: float = 0.6,
+             templates=None):
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -539,12 +566,14 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
 
     n = len(centres)
     if n == 0:
-        return np.zeros(0)
+        return np.zeros(0), templates
     h = int(np.ceil(2.2 * radius_px))
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
     sgn = np.where(s0 >= 0, 1, -1)
     strength = np.abs(s0)
     P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
+    if templates is not None:
+        return _fit_amplitudes(P, templates, centres, sgn, h), templates
     clean = np.ones(n, bool)
     pr = cKDTree(centres).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pr):
@@ -555,8 +584,32 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
         clean[j[strength[i] >= comparable * strength[j]]] = False
     T = _learn_templates(P, sgn, strength, clean)
     if T is None:  # too few dots to learn from: strength relative to the strongest candidate
-        return strength / max(float(strength.max()), 1e-12)
-    return _fit_amplitudes(P, T, centres, sgn, h)
+        return strength / max(float(strength.max()), 1e-12), None
+    return _fit_amplitudes(P, T, centres, sgn, h), T
+
+
+def _render(shape, centres, amp, sgn, T):
+    """The fitted model sum_i a_i T_sgn_i(x - p_i) as an image: bilinear impulses at the
+    candidates, convolved with each sign's template."""
+    import cv2
+
+    out = np.zeros(shape, np.float32)
+    for sg in (1, -1):
+        m = (sgn == sg) & (amp > 0)
+        if not m.any():
+            continue
+        canvas = np.zeros(shape, np.float64)
+        x, y, a = centres[m, 0], centres[m, 1], amp[m]
+        x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+        fx, fy = x - x0, y - y0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            xi, yi = x0 + dx, y0 + dy
+            ok = (xi >= 0) & (xi < shape[1]) & (yi >= 0) & (yi < shape[0])
+            np.add.at(canvas, (yi[ok], xi[ok]), (a * w)[ok])
+        # filter2D correlates: the flipped template makes it a convolution
+        out += cv2.filter2D(canvas.astype(np.float32), -1, np.ascontiguousarray(T[sg][::-1, ::-1], dtype=np.float32),
+                            borderType=cv2.BORDER_CONSTANT)
+    return out
 
 
 def _learn_templates(P, sgn, strength, usable, strong_share: float = 0.5, n_min: int = 20):

@@ -294,6 +294,7 @@ class SheetSpec:
     line_pitch_mm: float = 10.0
     dot_diameter_mm: float = 1.45
     dot_height_mm: float = 0.45
+    back_height_mm: float | None = None  # depth of the interpoint pits (default: dot_height_mm)
     diameter_jitter_mm: float = 0.03
     height_jitter_mm: float = 0.03
     position_jitter_mm: float = 0.005
@@ -352,7 +353,8 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
     def add(side, line, cell, dot, x, y):
         dots.append(dict(side=side, line=line, cell=cell, dot=dot, x_mm=x, y_mm=y,
                          diameter_mm=spec.dot_diameter_mm + rng.normal(0, spec.diameter_jitter_mm / 2) if spec.diameter_jitter_mm else spec.dot_diameter_mm,
-                         height_mm=spec.dot_height_mm + rng.uniform(-1, 1) * spec.height_jitter_mm))
+                         height_mm=(spec.back_height_mm if side == "verso" and spec.back_height_mm is not None
+                                    else spec.dot_height_mm) + rng.uniform(-1, 1) * spec.height_jitter_mm))
 
     present = set()
     for li, line in enumerate(front):

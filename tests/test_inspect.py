@@ -108,6 +108,34 @@ def test_scanner_mode_measures_a_flat_scan(tmp_path):
     assert res.passed
 
 
+@pytest.fixture(scope="module")
+def shallow_interpoint(tmp_path_factory):
+    # interpoint pits a quarter as deep as the bumps, each 1.8 mm from a bump: beside the bump's
+    # shadow a pit is no maximum of its own, and only the pass over the fit's residual finds it
+    tmp = tmp_path_factory.mktemp("interpoint")
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_TEXT, back_height_mm=0.12, rotation_deg=0.6)
+    t = S.render_scanner_sheet(tmp, "ip", spec, dpi=200, seed=5)
+    return tmp / t["file"], pd.DataFrame(t["dots"])
+
+
+@pytest.mark.parametrize("side", ["recto", "verso"])
+def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, side):
+    path, truth = shallow_interpoint
+    res = inspect_sheet(path, dpi=200, side=side)
+    tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()
+    other = truth.loc[truth.side != side, ["x_px", "y_px"]].to_numpy()
+    det = res.dots[["x_px", "y_px"]].to_numpy()
+    tol_px = 0.6 * 200 / 25.4
+    d_truth, _ = cKDTree(det).query(tr)
+    d_det, _ = cKDTree(tr).query(det)
+    d_other, _ = cKDTree(other).query(det)
+    assert (d_truth < tol_px).mean() >= 0.99  # recall
+    assert (d_det < tol_px).mean() >= 0.99  # precision
+    assert (d_other < tol_px).sum() == 0  # no dot of the other side reported as this side's
+    rms_mm = np.sqrt(np.mean(d_truth[d_truth < tol_px] ** 2)) / (200 / 25.4)
+    assert rms_mm < 0.05
+
+
 def test_blank_sheet_is_a_failing_inspection_not_a_crash(tmp_path):
     import cv2
 
