@@ -1,6 +1,6 @@
 """Dot detection on DSBI: real 200 dpi scans of double-sided embossed Braille.
 
-    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--pages N] [--csv out.csv]
+    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N] [--csv out.csv]
 
 Per page and overall: precision, recall and F1 of the dots of the chosen side (a
 detection matches an annotation within 0.6 mm, one to one), how many of the other
@@ -123,14 +123,18 @@ def pages(folder: Path):
         yield img, img.with_name(img.stem + "+recto.txt"), img.with_name(img.stem + "+verso.txt")
 
 
-def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True):
+def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True,
+             min_strength: float | None = None):
     import cv2
 
     from braillecheck.pipeline import Inspector
     from braillecheck.dots import DotOptions
     from braillecheck.errors import BrailleCheckError
 
-    ins = Inspector(dpi=DPI, side=side, dot_options=DotOptions(light=light, mode="embossed"))
+    opts = DotOptions(light=light, mode="embossed")
+    if min_strength is not None:
+        opts.min_strength = min_strength
+    ins = Inspector(dpi=DPI, side=side, dot_options=opts)
     rows = []
     for k, (img, rec, ver) in enumerate(pages(folder)):
         if limit is not None and k >= limit:
@@ -197,12 +201,13 @@ def main():
     ap.add_argument("--side", default="recto", choices=["recto", "verso"])
     ap.add_argument("--pages", type=int, default=None)
     ap.add_argument("--light", default="auto")
+    ap.add_argument("--min-strength", type=float, default=None)
     ap.add_argument("--csv", default=None)
     a = ap.parse_args()
     folder = Path(a.folder)
     if not folder.is_dir():
         sys.exit(f"{folder}: DSBI folder not found")
-    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light))
+    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength))
     tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
     P, R = tp / det, tp / tru
     print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
