@@ -438,7 +438,16 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
         s0 = sign[centres[:, 1].astype(int), centres[:, 0].astype(int)] if len(centres) else np.zeros(0)
         peak_s = _subpixel_peaks(sign, centres, s0)
-        strength, T = _explain(con_s, peak_s, s0, radius_s, s_mm)
+        strength, T, learned = _explain(con_s, peak_s, s0, radius_s, s_mm)
+        if T is not None and opts.light == "auto":
+            flip, how = _bump_sign_from_templates(T, learned)
+            if flip:  # the other sign's dots are the bumps: the light comes from the other side
+                u, s0 = -u, -s0
+                T = {1: T[-1], -1: T[1]}
+                info["light_vector"] = [float(u[0]), float(u[1])]
+            if how:
+                info["light"] = (f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image; "
+                                 f"sign: {how})")
         if T is not None:
             # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
             # maximum of its own): candidates again on what the fitted dots leave unexplained,
@@ -464,7 +473,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
                 if fresh.any():
                     peak_s = np.concatenate([peak_s, p_new[fresh]])
                     s0 = np.concatenate([s0, s_new[fresh]])
-                    strength, _ = _explain(con_s, peak_s, s0, radius_s, s_mm, templates=T)
+                    strength, _, _ = _explain(con_s, peak_s, s0, radius_s, s_mm, templates=T)
         keep = strength >= opts.min_strength
         centres, s0 = peak_s[keep], s0[keep]
     else:
@@ -566,14 +575,14 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
 
     n = len(centres)
     if n == 0:
-        return np.zeros(0), templates
+        return np.zeros(0), templates, {1: 0, -1: 0}
     h = int(np.ceil(2.2 * radius_px))
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
     sgn = np.where(s0 >= 0, 1, -1)
     strength = np.abs(s0)
     P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
     if templates is not None:
-        return _fit_amplitudes(P, templates, centres, sgn, h), templates
+        return _fit_amplitudes(P, templates, centres, sgn, h), templates, {1: 0, -1: 0}
     clean = np.ones(n, bool)
     pr = cKDTree(centres).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pr):
@@ -582,10 +591,10 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
         i, j = i[opp], j[opp]
         clean[i[strength[j] >= comparable * strength[i]]] = False
         clean[j[strength[i] >= comparable * strength[j]]] = False
-    T = _learn_templates(P, sgn, strength, clean)
+    T, learned = _learn_templates(P, sgn, strength, clean)
     if T is None:  # too few dots to learn from: strength relative to the strongest candidate
-        return strength / max(float(strength.max()), 1e-12), None
-    return _fit_amplitudes(P, T, centres, sgn, h), T
+        return strength / max(float(strength.max()), 1e-12), None, learned
+    return _fit_amplitudes(P, T, centres, sgn, h), T, learned
 
 
 def _render(shape, centres, amp, sgn, T):
@@ -612,8 +621,48 @@ def _render(shape, centres, amp, sgn, T):
     return out
 
 
+def _template_radius_px(T, floor: float = 0.2) -> float:
+    """RMS radius of a template's energy about its centroid, above a floor of its peak (so that a
+    template learned from few noisy patches is not made wide by its noise)."""
+    a = np.abs(T)
+    w = np.clip(a - floor * a.max(), 0, None) ** 2
+    h = T.shape[0] // 2
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    cy, cx = (w * yy).sum() / w.sum(), (w * xx).sum() / w.sum()
+    return float(np.sqrt((w * ((yy - cy) ** 2 + (xx - cx) ** 2)).sum() / w.sum()))
+
+
+#: strong dots each sign needs before its template's width is trusted to tell bumps from pits
+SIGN_CUE_MIN_DOTS = 40
+
+
+def _bump_sign_from_templates(T, learned) -> tuple[bool, str]:
+    """Whether the dots of negative response are this side's bumps, from the width of each sign's
+    learned template. Returns (flip, how); how is '' when the cue does not apply.
+
+    To first order a bump lit from one side looks like a pit lit from the other (the crater
+    illusion), which is why the light's sign is hard. The second-order difference: a bump casts
+    its shadow onto the paper beyond its base, and the die's cavity makes it wider than the pin's
+    dent on the other face, while a pit's shading stays inside its rim. So where both kinds of dot
+    are on the sheet, the wider template is the bumps'. On DSBI's 24 pages with 40 or more strong
+    dots of each kind it is the bumps' on all 24, by 0.2-1.3 px (0.03-0.17 mm) of RMS radius.
+    A sheet with one kind of dot only keeps the majority rule of light_direction.
+
+    This is an empirical cue, not a law: in braillecheck's own renderer, pits of the bumps' diameter
+    but a quarter of their depth make the wider template (their gentle slopes shade the whole
+    dent), and the sign comes out wrong. Where the light is known, give it (--light).
+    """
+    if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
+        return False, ""
+    rp, rn = _template_radius_px(T[1]), _template_radius_px(T[-1])
+    flip = rn > rp
+    wide, narrow = (rn, rp) if flip else (rp, rn)
+    return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
+
+
 def _learn_templates(P, sgn, strength, usable, strong_share: float = 0.5, n_min: int = 20):
-    """The median patch of each sign's strong usable candidates ({+1: bumps, -1: pits}), or None.
+    """The median patch of each sign's strong usable candidates ({+1: bumps, -1: pits}), or None,
+    and how many strong candidates each was learned from (0: borrowed).
 
     'Strong': at least `strong_share` of the sign's 90th percentile and 0.35 of all candidates'.
     A side with too few strong dots of its own (a one-sided sheet), or whose template does not
@@ -621,7 +670,7 @@ def _learn_templates(P, sgn, strength, usable, strong_share: float = 0.5, n_min:
     other: to first order a pit is a bump with light and shadow swapped.
     """
     top = float(np.percentile(strength[usable], 90)) if usable.any() else 0.0
-    templates = {}
+    templates, learned = {}, {1: 0, -1: 0}
     for sg in (1, -1):
         sel = (sgn == sg) & usable
         if sel.sum() < n_min:
@@ -630,14 +679,16 @@ def _learn_templates(P, sgn, strength, usable, strong_share: float = 0.5, n_min:
         if strong.sum() < n_min:
             continue
         templates[sg] = np.median(P[np.nonzero(strong)[0][:3000]], axis=0)
+        learned[sg] = int(strong.sum())
     if not templates:
-        return None
+        return None, learned
     for sg in (1, -1):
         other = templates.get(-sg)
         mine = templates.get(sg)
         if other is not None and (mine is None or np.corrcoef(mine.ravel(), -other.ravel())[0, 1] < 0.3):
             templates[sg] = -other
-    return {sg: t.astype(np.float64) for sg, t in templates.items()}
+            learned[sg] = 0
+    return {sg: t.astype(np.float64) for sg, t in templates.items()}, learned
 
 
 def _fit_amplitudes(P, T, centres, sgn, h):

@@ -27,7 +27,7 @@ def rows(folder, tmp_path_factory):
     # a small folder view with just the chosen pages
     sub = tmp_path_factory.mktemp("dsbi")
     (sub / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in PAGES) + "\n")
-    return {r["page"]: r for r in dsbi.evaluate(sub, "recto", light="top", verbose=False)}
+    return {r["page"]: r for r in dsbi.evaluate(sub, "recto", light="auto", verbose=False)}
 
 
 def test_annotation_mapping_lands_on_detected_dots(rows):
@@ -37,7 +37,7 @@ def test_annotation_mapping_lands_on_detected_dots(rows):
 
 def test_recto_detection_on_real_scans(rows):
     for page, r in rows.items():
-        assert r["precision"] >= 0.97 and r["recall"] >= 0.97, (page, r["precision"], r["recall"])
+        assert r["precision"] >= 0.98 and r["recall"] >= 0.98, (page, r["precision"], r["recall"])
         assert r["other_side_as_this"] <= 0.01 * r["truth"], page
 
 
@@ -53,3 +53,13 @@ def test_verso_detection_on_a_real_scan(folder, tmp_path):
     (r,) = dsbi.evaluate(tmp_path, "verso", light="top", verbose=False)
     assert r["precision"] >= 0.97 and r["recall"] >= 0.97, (r["precision"], r["recall"])
     assert r["other_side_as_this"] <= 0.01 * r["truth"]
+
+
+# more pits than bumps among the strong dots: a majority rule takes the pits for bumps lit from below
+@pytest.mark.parametrize("page", ["Massage/M+6", "Math/math+6", "Math/math+8"])
+def test_light_sign_found_where_pits_outnumber_bumps(folder, page):
+    from braillecheck.pipeline import Inspector
+
+    res = Inspector(dpi=dsbi.DPI).inspect(folder / f"{page}.jpg")
+    light = res.summary["detection"]["light_vector"]
+    assert light[1] < -0.95, res.summary["detection"]["light"]  # from the top, as on every DSBI scan

@@ -7,6 +7,7 @@ from scipy.spatial import cKDTree
 
 from braillecheck import synth as S
 from braillecheck.errors import BrailleCheckError, InspectionFailed
+from braillecheck.dots import DotOptions
 from braillecheck.measure import measure
 from braillecheck.pipeline import Inspector, inspect_sheet
 from conftest import rigid_fit, truth_frame
@@ -121,7 +122,9 @@ def shallow_interpoint(tmp_path_factory):
 @pytest.mark.parametrize("side", ["recto", "verso"])
 def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, side):
     path, truth = shallow_interpoint
-    res = inspect_sheet(path, dpi=200, side=side)
+    # the light is given: pits this shallow are wider than the bumps, and would fool the automatic
+    # light sign (dots._bump_sign_from_templates)
+    res = inspect_sheet(path, dpi=200, side=side, dot_options=DotOptions(light="top"))
     tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()
     other = truth.loc[truth.side != side, ["x_px", "y_px"]].to_numpy()
     det = res.dots[["x_px", "y_px"]].to_numpy()
