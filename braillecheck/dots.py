@@ -124,15 +124,17 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     """Unit vector (in image x, y) pointing towards the light, and how it was found."""
     import cv2
 
+    given = None
     if light in LIGHTS:
-        return np.array(LIGHTS[light]), f"given ({light})", None
-    try:
-        ang = float(light)
-        a = np.radians(ang)
-        return np.array([np.cos(a), np.sin(a)]), f"given ({ang:g} deg)", None
-    except ValueError:
-        if light != "auto":
-            raise BrailleCheckError(f"--light '{light}': use auto, top, bottom, left, right or an angle in degrees")
+        given = np.array(LIGHTS[light])
+    else:
+        try:
+            ang = float(light)
+            a = np.radians(ang)
+            return np.array([np.cos(a), np.sin(a)]), f"given ({ang:g} deg)", None
+        except ValueError:
+            if light != "auto":
+                raise BrailleCheckError(f"--light '{light}': use auto, top, bottom, left, right or an angle in degrees")
     kx, ky = _odd_kernels(nominal_diameter_mm / 2 * px_per_mm)
     rx = cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE)
     ry = cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE)
@@ -147,6 +149,8 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     mx = cv2.dilate(mag, np.ones((k, k), np.uint8))
     ys, xs = np.nonzero((mag >= mx) & (mag > 6 * _noise_sigma(rx)))
     if len(xs) == 0:
+        if given is not None:
+            return given, f"given ({light})", (rx, ry)
         return np.array([0.0, -1.0]), "auto (no dots seen; assumed top)", (rx, ry)
     ang = np.mod(np.degrees(np.arctan2(ry[ys, xs], rx[ys, xs])), 180.0)
     w = mag[ys, xs]
@@ -157,6 +161,13 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     z = ((rx[ys, xs] + 1j * ry[ys, xs])[near]) ** 2
     axis = np.angle(z.sum()) / 2
     u = np.array([np.cos(axis), np.sin(axis)])
+    if given is not None:
+        # a named side gives the sign and roughly the axis: the axis itself is measured, within
+        # 20 deg of it (a scanner's lamp is rarely square to the page: 3 deg off on DSBI's scans)
+        if abs(u @ given) < np.cos(np.radians(20)):
+            return given, f"given ({light}; the dots' own axis is more than 20 deg away, not used)", (rx, ry)
+        u = u if u @ given > 0 else -u
+        return u, f"given ({light}), axis measured at {np.degrees(np.arctan2(u[1], u[0])):.1f} deg", (rx, ry)
     # the sign: a bump lit from one side looks, to first order, like a pit lit from the other,
     # so the image alone does not tell them apart. This side's dots are taken to be the majority
     # of the main lobes (after side-lobe suppression). On interpoint sheets with as many pits as

@@ -139,6 +139,18 @@ def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, s
     assert rms_mm < 0.05
 
 
+def test_named_light_gives_the_sign_and_the_axis_is_measured(tmp_path):
+    # the sheet lies turned by 6 deg on the scanner, and its light with it: "top" is 6 deg off
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=6.0)
+    t = S.render_scanner_sheet(tmp_path, "turned", spec, dpi=200, seed=2)
+    res = inspect_sheet(tmp_path / t["file"], dpi=200, dot_options=DotOptions(light="top"))
+    lx, ly = res.summary["detection"]["light_vector"]
+    assert abs(np.degrees(np.arctan2(ly, lx)) - (-90 + 6.0)) < 1.0, res.summary["detection"]["light"]
+    # an angle is taken as given
+    res = inspect_sheet(tmp_path / t["file"], dpi=200, dot_options=DotOptions(light="-90"))
+    assert np.allclose(res.summary["detection"]["light_vector"], [0, -1], atol=1e-9)
+
+
 def test_blank_sheet_is_a_failing_inspection_not_a_crash(tmp_path):
     import cv2
 
