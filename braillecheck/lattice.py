@@ -75,6 +75,9 @@ class LatticePrior:
     line_pitch_mm: tuple = (7.0, 15.0)
     nominal_cell_pitch_mm: float = 6.0
     nominal_line_pitch_mm: float = 10.0
+    #: a detection farther than this from the site its line's neighbours predict is not assigned
+    #: (0.4 of a dot pitch: beyond it a dot can no longer be told to belong to its site)
+    stray_mm: float = 1.0
 
 
 def _kde_mode(values, weights, lo, hi, bandwidth=0.08, step=0.01):
@@ -353,6 +356,14 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     out.loc[keep_idx, "dot"] = dot
     out.loc[keep_idx, "deviation_mm"] = np.hypot(*(pts - ideal).T)
     lat.unassigned = int(n_all - n)
+    # a detection far from where its own line's neighbours put its site (a stain or fibre the rows
+    # took in) is no braille dot of this lattice: it stays in the table, unassigned. Its line's
+    # neighbours, not the global fit: on real sheets lines and cells wander by 0.5 mm and more.
+    local = _local_deviation(line, cell, col, row, lat.to_sheet(pts), lat.cell_pitch_mm)
+    far = np.nonzero(local > prior.stray_mm)[0]
+    if len(far):
+        out.loc[keep_idx[far], ["line", "cell", "dot"]] = -1
+        lat.unassigned += int(len(far))
     # two dots on one lattice site: the one farther from the site is not assigned
     dup = out.duplicated(["line", "cell", "dot"], keep=False) & (out["line"] >= 0)
     if dup.any():
@@ -391,6 +402,31 @@ def _column_phase(u, v, cp, dph, bandwidth=0.15, max_shear_deg=1.5, step_deg=0.0
     if scores[zero] >= 0.99 * scores[i]:  # shear only where it clearly sharpens the columns
         i = zero
     return out[i][1], out[i][2]
+
+
+def _local_deviation(line, cell, col, row, uv, cp, reach_cells: int = 4) -> np.ndarray:
+    """Distance (mm) of each dot from the position its own line's neighbours within `reach_cells`
+    cells predict: the median over neighbours in the same column slot of u_j + (cell_i - cell_j) cp
+    across, and over neighbours in the same row of v_j down. NaN with no such neighbours."""
+    out = np.full(len(line), np.nan)
+    order = np.argsort(line, kind="stable")
+    bounds = np.flatnonzero(np.diff(line[order])) + 1
+    for idx in np.split(order, bounds):
+        if len(idx) < 2:
+            continue
+        dc = cell[idx][:, None] - cell[idx][None, :]
+        near = (np.abs(dc) <= reach_cells) & ~np.eye(len(idx), dtype=bool)
+        same_col = near & (col[idx][:, None] == col[idx][None, :])
+        same_row = near & (row[idx][:, None] == row[idx][None, :])
+        pu = np.where(same_col, uv[idx, 0][None, :] + dc * cp, np.nan)
+        pv = np.where(same_row, uv[idx, 1][None, :], np.nan)
+        ok = same_col.any(1) & same_row.any(1)
+        if not ok.any():
+            continue
+        mu = np.nanmedian(pu[ok], axis=1)
+        mv = np.nanmedian(pv[ok], axis=1)
+        out[idx[ok]] = np.hypot(uv[idx[ok], 0] - mu, uv[idx[ok], 1] - mv)
+    return out
 
 
 def _turn(xy: np.ndarray, quarter_turns: int) -> np.ndarray:

@@ -185,3 +185,21 @@ def test_calibration_yaml_loads_or_refuses(tmp_path_factory, data):
     except BrailleCheckError:
         return
     assert cam.camera_matrix.shape == (3, 3) and cam.image_width_px > 0
+
+
+def test_stray_marks_are_left_unassigned_and_displaced_dots_are_not():
+    # a lattice with some empty cells, one dot displaced by 0.35 mm (a defect to measure), and
+    # marks 1.2-1.25 mm from the nearest site, in empty cells (stains): only the marks are left out
+    dp, cp, lp = 2.5, 6.0, 10.0
+    empty = {(1, 3), (2, 7), (3, 5)}
+    pts = [(ci * cp + col * dp, li * lp + row * dp) for li in range(5) for ci in range(12)
+           for col in (0, 1) for row in (0, 1, 2) if (li, ci) not in empty]
+    pts = np.array(pts, float)
+    displaced = 40
+    pts[displaced] += (0.35, 0.0)
+    marks = np.array([(3 * cp + 1.1, 1 * lp + 0.6), (7 * cp + dp + 0.7, 2 * lp + dp + 1.0), (5 * cp - 0.9, 3 * lp + 0.8)])
+    out, fit = fit_lattice(np.vstack([pts, marks]))
+    assert (out["line"].to_numpy()[len(pts):] == -1).all()
+    assert (out["line"].to_numpy()[:len(pts)] >= 0).all()
+    assert abs(out["deviation_mm"].iloc[displaced] - 0.35) < 0.05
+    assert fit.unassigned == len(marks)
