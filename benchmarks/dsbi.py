@@ -42,7 +42,7 @@ def load_annotation(path: Path, image_size) -> dict:
     """Dots (N, 2) in the original scan's pixels, with line/cell/dot, and the grid pitches (px)."""
     lines = path.read_text().splitlines()
     out = {"xy": np.zeros((0, 2)), "line": np.zeros(0, int), "cell": np.zeros(0, int), "dot": np.zeros(0, int),
-           "grid": None}
+           "grid": None, "grid_col": np.zeros(0, int), "grid_row": np.zeros(0, int)}
     if len(lines) < 3 or not lines[1].strip():
         return out
     angle = float(lines[0])
@@ -57,14 +57,15 @@ def load_annotation(path: Path, image_size) -> dict:
         for k in range(6):
             if a[2 + k]:
                 pts.append((v[2 * (c - 1) + (k >= 3)], h[3 * (r - 1) + k % 3]))
-                meta.append((r - 1, c - 1, k + 1))
+                meta.append((r - 1, c - 1, k + 1, 2 * (c - 1) + (k >= 3), 3 * (r - 1) + k % 3))
     if not pts:
         return out
     Mi = _affine(image_size[0], image_size[1], angle)
     p = np.asarray(pts, float)
     xy = p @ Mi[:, :2].T + Mi[:, 2]
     meta = np.asarray(meta)
-    return {"xy": xy, "line": meta[:, 0], "cell": meta[:, 1], "dot": meta[:, 2], "grid": (v, h)}
+    return {"xy": xy, "line": meta[:, 0], "cell": meta[:, 1], "dot": meta[:, 2], "grid": (v, h),
+            "grid_col": meta[:, 3], "grid_row": meta[:, 4]}
 
 
 def grid_pitches_mm(ann) -> dict:
@@ -84,6 +85,30 @@ def grid_pitches_mm(ann) -> dict:
             "dot_vertical": float(np.median(np.diff(h[lines], axis=1))) / PX_PER_MM,
             "cell": float(np.median(v[nxt_c + 1, 0] - v[nxt_c, 0])) / PX_PER_MM if len(nxt_c) else float("nan"),
             "line": float(np.median(h[nxt_l + 1, 0] - h[nxt_l, 0])) / PX_PER_MM if len(nxt_l) else float("nan")}
+
+
+def register_grid_lines(det: np.ndarray, ann: dict, reach_px: float, min_dots: int = 3) -> np.ndarray:
+    """The annotations with each grid column moved by the median x offset, and each grid row by
+    the median y offset, of its dots' nearest detections within reach (lines with fewer than
+    min_dots such dots stay). The annotators drew one grid line per dot column and row, and
+    some lines lie half a dot off the dots they carry; a detector's own errors are per dot, and
+    a line's median over tens of dots does not absorb them."""
+    from scipy.spatial import cKDTree
+
+    xy = ann["xy"].copy()
+    if len(det) == 0 or len(xy) == 0:
+        return xy
+    for _ in range(2):
+        d, j = cKDTree(det).query(xy)
+        near = d < reach_px
+        off = det[j] - xy
+        for key, axis in (("grid_col", 0), ("grid_row", 1)):
+            g = ann[key]
+            for line in np.unique(g[near]):
+                on = near & (g == line)
+                if on.sum() >= min_dots:
+                    xy[g == line, axis] += np.median(off[on, axis])
+    return xy
 
 
 def match(det: np.ndarray, truth: np.ndarray, tol_px: float):
@@ -177,9 +202,11 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                 if A is not None:
                     moved = this["xy"] @ A[:, :2].T + A[:, 2]
                     reg_tp = len(match(det, moved, tol))
+        # the same after moving each annotation grid column and row onto its dots (register_grid_lines)
+        grid_tp = len(match(det, register_grid_lines(det, this, 1.0 * PX_PER_MM), tol)) if tp else 0
         off = np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp else np.array([np.nan, np.nan])
         row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
-               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
+               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
         if this["grid"] is not None and measured:
             g = grid_pitches_mm(this)
             for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
@@ -189,7 +216,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         rows.append(row)
         if verbose:
             print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
-                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
+                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
     return rows
 
 
@@ -217,13 +244,17 @@ def main():
     Pr, Rr = tpr / det, tpr / tru
     print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "
           f"recall {Rr * 100:.2f} %, F1 {2 * Pr * Rr / (Pr + Rr) * 100:.2f} %")
+    tpg = df.tp_grid_lines.sum()
+    Pg, Rg = tpg / det, tpg / tru
+    print(f"  after moving each annotation grid line onto its dots: precision {Pg * 100:.2f} %, "
+          f"recall {Rg * 100:.2f} %, F1 {2 * Pg * Rg / (Pg + Rg) * 100:.2f} %")
     for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
         if f"{kind}_mm" in df:
             d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
             print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
                   f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
     worst = df.assign(f1=2 * df.tp / (df.detected + df.truth).clip(lower=1)).sort_values("f1").head(5)
-    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "precision", "recall", "other_side_as_this"]].to_string(index=False))
+    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision", "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
         df.to_csv(a.csv, index=False)
 
