@@ -449,42 +449,28 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
         s0 = sign[centres[:, 1].astype(int), centres[:, 0].astype(int)] if len(centres) else np.zeros(0)
         peak_s = _subpixel_peaks(sign, centres, s0)
-        strength, T, learned = _explain(con_s, peak_s, s0, radius_s, s_mm)
-        if T is not None and opts.light == "auto":
-            flip, how = _bump_sign_from_templates(T, learned)
+        fit = _explain(con_s, peak_s, s0, radius_s, s_mm)
+        if fit.templates is not None and opts.light == "auto":
+            flip, how = _bump_sign_from_templates(fit.templates, fit.learned)
             if flip:  # the other sign's dots are the bumps: the light comes from the other side
                 u, s0 = -u, -s0
-                T = {1: T[-1], -1: T[1]}
+                fit.swap_signs()
                 info["light_vector"] = [float(u[0]), float(u[1])]
             if how:
                 info["light"] = (f"auto ({np.degrees(np.arctan2(u[1], u[0])):.0f} deg in the rectified image; "
                                  f"sign: {how})")
-        if T is not None:
+        if fit.templates is not None:
             # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
             # maximum of its own): candidates again on what the fitted dots leave unexplained,
             # then one joint fit of all with the same templates
-            sgn0 = np.where(s0 >= 0, 1, -1)
-            resid = con_s - _render(con_s.shape, peak_s, strength, sgn0, T)
-            lit_r, far_r = _half_responses(resid, u, radius_s)
-            sign_r = lit_r - far_r
-            score_r = np.where(valid_s, np.maximum(np.minimum(lit_r, sign_r), np.minimum(far_r, -sign_r)), 0)
-            mask_r = (score_r > 3 * _noise_sigma(sign_r)) & inner
-            new = np.concatenate([_peaks(sign_r, mask_r, s_mm, opts.min_pitch_mm),
-                                  _peaks(-sign_r, mask_r, s_mm, opts.min_pitch_mm)])
-            if len(new):
-                s_new = sign_r[new[:, 1].astype(int), new[:, 0].astype(int)]
-                p_new = _subpixel_peaks(sign_r, new, s_new)
-                from scipy.spatial import cKDTree
-
-                # not a second candidate for a dot already there (same sign, closer than half the
-                # smallest pitch): that is the residual of an imperfect template fit
-                d_nn, j_nn = cKDTree(peak_s).query(p_new)
-                fresh = ~((d_nn < 0.5 * opts.min_pitch_mm * s_mm) & (np.sign(s0[j_nn]) == np.sign(s_new)))
-                info["candidates_from_residual"] = int(fresh.sum())
-                if fresh.any():
-                    peak_s = np.concatenate([peak_s, p_new[fresh]])
-                    s0 = np.concatenate([s0, s_new[fresh]])
-                    strength, _, _ = _explain(con_s, peak_s, s0, radius_s, s_mm, templates=T)
+            p_new, s_new = _residual_candidates(con_s, valid_s, inner, u, radius_s, peak_s, s0, fit, s_mm,
+                                                opts.min_pitch_mm)
+            info["candidates_from_residual"] = int(len(p_new))
+            if len(p_new):
+                peak_s = np.concatenate([peak_s, p_new])
+                s0 = np.concatenate([s0, s_new])
+                fit = _explain(con_s, peak_s, s0, radius_s, s_mm, previous=fit)
+        strength = fit.amplitude
         keep = strength >= opts.min_strength
         centres, s0 = peak_s[keep], s0[keep]
     else:
@@ -565,8 +551,26 @@ def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fal
     return out.reshape(shape).astype(np.float64)
 
 
+@dataclass
+class _TemplateFit:
+    """What _explain found: every candidate's amplitude, the sheet's templates ({+1: bumps,
+    -1: pits}, or None when there were too few dots to learn from), how many strong dots each
+    was learned from (0: borrowed), and the candidates' contrast patches."""
+
+    amplitude: np.ndarray
+    templates: dict | None
+    learned: dict
+    patches: np.ndarray
+
+    def swap_signs(self):
+        """The same fit with the light from the other side: bumps and pits trade places."""
+        if self.templates is not None:
+            self.templates = {1: self.templates[-1], -1: self.templates[1]}
+        self.learned = {1: self.learned.get(-1, 0), -1: self.learned.get(1, 0)}
+
+
 def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 1.6, comparable: float = 0.6,
-             templates=None):
+             previous: _TemplateFit | None = None) -> _TemplateFit:
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -581,19 +585,25 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
     nearest verso dot), so such a pair is one dot and its opposite-sign lobe. On a sheet with
     many more pits than bumps the strong 'bumps' are otherwise largely the pits' lobes, and the
     bump template learns to explain pits (DSBI M+6: recto precision 88 % -> 94 %).
+
+    `previous`: a fit of the first candidates of `centres`; its templates are kept, its patches
+    reused, and all candidates are fitted again.
     """
     from scipy.spatial import cKDTree
 
     n = len(centres)
-    if n == 0:
-        return np.zeros(0), templates, {1: 0, -1: 0}
     h = int(np.ceil(2.2 * radius_px))
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    if n == 0:
+        return _TemplateFit(np.zeros(0), None, {1: 0, -1: 0}, np.zeros((0, 2 * h + 1, 2 * h + 1)))
     sgn = np.where(s0 >= 0, 1, -1)
     strength = np.abs(s0)
-    P = _sample(contrast, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
-    if templates is not None:
-        return _fit_amplitudes(P, templates, centres, sgn, h), templates, {1: 0, -1: 0}
+    done = 0 if previous is None else len(previous.patches)
+    P = _sample(contrast, centres[done:, 0, None, None] + xx, centres[done:, 1, None, None] + yy)
+    if previous is not None:
+        P = np.concatenate([previous.patches, P])
+        return _TemplateFit(_fit_amplitudes(P, previous.templates, centres, sgn, h), previous.templates,
+                            previous.learned, P)
     clean = np.ones(n, bool)
     pr = cKDTree(centres).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pr):
@@ -604,8 +614,30 @@ def _explain(contrast, centres, s0, radius_px, px_per_mm, exclusive_mm: float = 
         clean[j[strength[i] >= comparable * strength[j]]] = False
     T, learned = _learn_templates(P, sgn, strength, clean)
     if T is None:  # too few dots to learn from: strength relative to the strongest candidate
-        return strength / max(float(strength.max()), 1e-12), None, learned
-    return _fit_amplitudes(P, T, centres, sgn, h), T, learned
+        return _TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, P)
+    return _TemplateFit(_fit_amplitudes(P, T, centres, sgn, h), T, learned, P)
+
+
+def _residual_candidates(con_s, valid_s, inner, u, radius_px, centres, s0, fit, px_per_mm, min_pitch_mm):
+    """Candidates (sub-pixel centres, signed responses) on the contrast the fitted dots leave
+    unexplained, found as the first ones were; none that is the same sign and closer than half
+    the smallest pitch to a candidate already there (that is an imperfect template fit's rest)."""
+    from scipy.spatial import cKDTree
+
+    sgn = np.where(s0 >= 0, 1, -1)
+    resid = con_s - _render(con_s.shape, centres, fit.amplitude, sgn, fit.templates)
+    lit, far = _half_responses(resid, u, radius_px)
+    sign = lit - far
+    score = np.where(valid_s, np.maximum(np.minimum(lit, sign), np.minimum(far, -sign)), 0)
+    mask = (score > 3 * _noise_sigma(sign)) & inner
+    new = np.concatenate([_peaks(sign, mask, px_per_mm, min_pitch_mm), _peaks(-sign, mask, px_per_mm, min_pitch_mm)])
+    if not len(new):
+        return np.zeros((0, 2)), np.zeros(0)
+    s_new = sign[new[:, 1].astype(int), new[:, 0].astype(int)]
+    p_new = _subpixel_peaks(sign, new, s_new)
+    d_nn, j_nn = cKDTree(centres).query(p_new)
+    fresh = ~((d_nn < 0.5 * min_pitch_mm * px_per_mm) & (np.sign(s0[j_nn]) == np.sign(s_new)))
+    return p_new[fresh], s_new[fresh]
 
 
 def _render(shape, centres, amp, sgn, T):
