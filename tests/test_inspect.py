@@ -139,6 +139,25 @@ def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, s
     assert rms_mm < 0.05
 
 
+@pytest.mark.parametrize("light", ["top", "left"])
+def test_interpoint_sheet_with_the_light_found_automatically(tmp_path, light):
+    # as many pits as bumps: the sign comes from the templates' widths (dots._bump_sign_from_templates)
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_TEXT, light=light, rotation_deg=0.8)
+    t = S.render_scanner_sheet(tmp_path, "ip", spec, dpi=200, seed=4)
+    truth = pd.DataFrame(t["dots"])
+    res = inspect_sheet(tmp_path / t["file"], dpi=200, side="both")
+    assert "wider template" in res.summary["detection"]["light"]
+    lx, ly = res.summary["detection"]["light_vector"]
+    expect = {"top": (0, -1), "left": (-1, 0)}[light]
+    assert lx * expect[0] + ly * expect[1] > 0.98
+    tol_px = 0.6 * 200 / 25.4
+    for side in ("recto", "verso"):
+        tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()
+        det = res.dots.loc[res.dots.side == side, ["x_px", "y_px"]].to_numpy()
+        assert (cKDTree(det).query(tr)[0] < tol_px).mean() >= 0.99, side
+        assert (cKDTree(tr).query(det)[0] < tol_px).mean() >= 0.99, side
+
+
 def test_named_light_gives_the_sign_and_the_axis_is_measured(tmp_path):
     # the sheet lies turned by 6 deg on the scanner, and its light with it: "top" is 6 deg off
     spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=6.0)
