@@ -180,6 +180,13 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
                      f"{lat.get('dot_pitch_h_mm', float('nan')):.3f} / {lat.get('dot_pitch_v_mm', float('nan')):.3f} mm, "
                      f"cell pitch {lat.get('cell_pitch_mm', float('nan')):.3f} mm, line pitch "
                      f"{lat.get('line_pitch_mm', float('nan')):.3f} mm</p>")
+        det = sm.get("detection", {})
+        how = [f"{det.get('mode', '?')} dots, {det.get('detector', '?')} detector"]
+        if det.get("light"):
+            how.append(f"light: {det['light']}")
+        stray = sm["counts"].get("unassigned_dots", 0)
+        how.append(f"{stray} detection(s) off the lattice (stray marks; in dots.csv with line -1)")
+        parts.append("<p>" + html.escape("; ".join(how)) + "</p>")
         chart = _pitch_chart(sm, profile_rows)
         if chart:
             parts.append(f"<img alt='pitches against tolerance' src='{data_uri(chart)}'>")

@@ -1,5 +1,6 @@
 """The QA report: valid, complete, self-contained HTML; combined CSV; a real browser renders it."""
 
+import html
 import re
 import shutil
 import subprocess
@@ -53,6 +54,11 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
     for name, res in results.items():
         assert f"sheet-{name}" in page
         assert f"Violations ({len(res.violations)})" in page
+        # how the dots were found, and how many detections the lattice left out
+        light = res.summary["detection"].get("light")  # embossed sheets only
+        assert light is None or f"light: {html.escape(light)}" in page
+        assert f"{res.summary['detection']['mode']} dots, {res.summary['detection']['detector']} detector" in page
+        assert f"{res.summary['counts']['unassigned_dots']} detection(s) off the lattice" in page
 
 
 def test_combined_csv_is_the_concatenation(report_dir):
