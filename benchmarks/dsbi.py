@@ -105,9 +105,10 @@ def register_grid_lines(det: np.ndarray, ann: dict, reach_px: float, min_dots: i
         for key, axis in (("grid_col", 0), ("grid_row", 1)):
             g = ann[key]
             for line in np.unique(g[near]):
-                on = near & (g == line)
+                mine = g == line
+                on = near & mine
                 if on.sum() >= min_dots:
-                    xy[g == line, axis] += np.median(off[on, axis])
+                    xy[mine, axis] += np.median(off[on, axis])
     return xy
 
 

@@ -314,8 +314,9 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
         cp = prior.nominal_cell_pitch_mm
     # the columns' phase, and their shear: on some scans the columns are not quite perpendicular
     # to the rows (DSBI M+3: a phase smeared over the page picked the wrong column of each cell)
-    phi, shear = _column_phase(uv[:, 0], uv[:, 1] - np.median(uv[:, 1]), cp, dph)
-    u = uv[:, 0] - (uv[:, 1] - np.median(uv[:, 1])) * shear
+    v_mid = uv[:, 1] - np.median(uv[:, 1])
+    phi, shear = _column_phase(uv[:, 0], v_mid, cp, dph)
+    u = uv[:, 0] - v_mid * shear
     for _ in range(3):
         r0 = np.mod(u - phi + cp / 2, cp) - cp / 2
         r1 = np.mod(u - phi - dph + cp / 2, cp) - cp / 2
@@ -390,18 +391,17 @@ def _column_phase(u, v, cp, dph, bandwidth=0.15, max_shear_deg=1.5, step_deg=0.0
 
     K = np.conj(np.fft.rfft(circ(x) + circ(x - dph)))
     shears = np.tan(np.radians(np.arange(-round(max_shear_deg / step_deg), round(max_shear_deg / step_deg) + 1) * step_deg))
-    out = []
-    for sh in shears:
+    scores, phases = np.zeros(len(shears)), np.zeros(len(shears))
+    for i, sh in enumerate(shears):
         h = np.bincount((np.mod(u - v * sh, cp) / b).astype(int) % nb, minlength=nb)
         score = np.fft.irfft(np.fft.rfft(h) * K, nb)
         k = int(np.argmax(score))
-        out.append((float(score[k]), (k + 0.5) * b, float(sh)))
-    scores = np.array([o[0] for o in out])
+        scores[i], phases[i] = score[k], (k + 0.5) * b
     i = int(np.argmax(scores))
     zero = len(shears) // 2
     if scores[zero] >= 0.99 * scores[i]:  # shear only where it clearly sharpens the columns
         i = zero
-    return out[i][1], out[i][2]
+    return float(phases[i]), float(shears[i])
 
 
 def _local_deviation(line, cell, col, row, uv, cp, reach_cells: int = 4) -> np.ndarray:
