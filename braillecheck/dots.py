@@ -842,13 +842,18 @@ def _peaks(score, mask, px_per_mm, min_pitch_mm):
 
 
 def _merge_close(df: pd.DataFrame, dist_px: float) -> pd.DataFrame:
-    """Two detections closer than half the smallest pitch are one dot: keep the stronger."""
+    """Two detections of one side closer than half the smallest pitch are one dot: keep the
+    stronger. A bump and a pit are two dots however close they look: on interpoint sheets a
+    pit lies about 1.1 mm from its nearest bump, and a pit's fitted centre is pulled a few
+    tenths of a millimetre towards a bump beside it."""
     if len(df) < 2:
         return df
     from scipy.spatial import cKDTree
 
     pts = df[["x_rect_px", "y_rect_px"]].to_numpy()
     pairs = cKDTree(pts).query_pairs(dist_px, output_type="ndarray")
+    side = df["side"].to_numpy()
+    pairs = pairs[side[pairs[:, 0]] == side[pairs[:, 1]]] if len(pairs) else pairs
     if len(pairs) == 0:
         return df
     strength = np.abs(df["response"].to_numpy())
@@ -857,4 +862,4 @@ def _merge_close(df: pd.DataFrame, dist_px: float) -> pd.DataFrame:
         if a in drop or b in drop:
             continue
         drop.add(b if strength[a] >= strength[b] else a)
-    return df.drop(index=list(drop))
+    return df.drop(index=df.index[list(drop)])
