@@ -142,10 +142,30 @@ def _sharpest_rows(pts: np.ndarray, theta0: float, span_deg: float = 2.0, bin_mm
     return best
 
 
-def _rows(v, tol):
+def _rows(v, tol, valley: float = 0.1):
+    """Row clusters of the coordinates v: split where neighbours are more than tol apart, and
+    inside a cluster at a density valley below `valley` of both peaks beside it that lie more
+    than tol apart: a few stray detections between two rows would otherwise chain them into one."""
     order = np.argsort(v)
     vs = v[order]
-    breaks = np.nonzero(np.diff(vs) > tol)[0] + 1
+    breaks = list(np.nonzero(np.diff(vs) > tol)[0] + 1)
+    bw = tol / 4
+    for lo, hi in zip([0] + breaks, breaks + [len(vs)]):
+        seg = vs[lo:hi]
+        if len(seg) < 3 or seg[-1] - seg[0] <= 2 * tol:
+            continue
+        grid = np.arange(seg[0], seg[-1] + bw / 4, bw / 4)
+        dens = _density(seg, np.ones(len(seg)), grid, bw)
+        left = np.maximum.accumulate(dens)
+        right = np.maximum.accumulate(dens[::-1])[::-1]
+        idx = np.arange(len(dens))
+        ia = np.maximum.accumulate(np.where(dens >= left, idx, 0))  # where the highest peak so far is
+        ib = np.minimum.accumulate(np.where(dens >= right, idx, len(dens))[::-1])[::-1]
+        mn = np.nonzero((dens[1:-1] <= dens[:-2]) & (dens[1:-1] < dens[2:]))[0] + 1
+        for k in mn:
+            if dens[k] < valley * min(left[k], right[k]) and grid[ib[k]] - grid[ia[k]] > tol:
+                breaks.append(lo + int(np.searchsorted(seg, grid[k])))
+    breaks = sorted(set(breaks))
     labels = np.zeros(len(v), int)
     groups = np.split(np.arange(len(v)), breaks)
     for gi, g in enumerate(groups):

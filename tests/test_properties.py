@@ -203,3 +203,19 @@ def test_stray_marks_are_left_unassigned_and_displaced_dots_are_not():
     assert (out["line"].to_numpy()[:len(pts)] >= 0).all()
     assert abs(out["deviation_mm"].iloc[displaced] - 0.35) < 0.05
     assert fit.unassigned == len(marks)
+
+
+def test_marks_between_two_rows_do_not_chain_them_into_one():
+    # two marks in the gap between a line's first and second rows, each less than the row
+    # tolerance (0.4 dot pitch) from the next: clustered by gaps alone, the two rows and the
+    # marks became one row, and the whole line was left unassigned (DSBI M+10 verso, line 18)
+    dp, cp, lp = 2.5, 6.0, 10.0
+    pts = np.array([(ci * cp + col * dp, li * lp + row * dp) for li in range(5) for ci in range(12)
+                    for col in (0, 1) for row in (0, 1, 2)], float)
+    marks = np.array([(4 * cp + 0.5 * dp, 2 * lp + 0.85), (7 * cp + 0.5 * dp, 2 * lp + 1.65)])
+    out, fit = fit_lattice(np.vstack([pts, marks]))
+    line = out["line"].to_numpy()
+    assert (line[len(pts):] == -1).all()
+    truth = np.repeat(np.arange(5), 12 * 6)
+    assert (line[:len(pts)] - line[0] == truth).all()
+    assert fit.unassigned == len(marks)
