@@ -6,6 +6,12 @@ Per page and overall: precision, recall and F1 of the dots of the chosen side (a
 detection matches an annotation within 0.6 mm, one to one), how many of the other
 side's dots were reported as this side's, the median measured dot, cell and line
 pitch against the annotation grid's, and the time per page.
+
+What the raw match misses is broken down: near misses (a detection and an annotation,
+both unmatched, 0.6-1.2 mm apart), annotations with no detection within 1.2 mm, and
+detections with no annotation within 1.2 mm. With --crops DIR a sample of each kind is
+written as a montage of zoomed crops (annotations +, detections o) to judge by eye which
+of the two is on the dot.
 Default folder: ../shared/datasets/dsbi-train next to the repository.
 """
 
@@ -69,10 +75,17 @@ def load_annotation(path: Path, image_size) -> dict:
 
 
 def grid_pitches_mm(ann) -> dict:
-    """Median pitches of the annotation grid over the grid lines that carry annotated dots: within
-    a cell (x pairs, y triples), cell to cell and line to line between neighbours that both do.
+    """Pitches of the annotation grid over the grid lines that carry annotated dots: within a
+    cell (x pairs, y triples), cell to cell and line to line between neighbours that both do.
     (The annotators' grids run on past the text with regular filler lines, 78 px apart on some
-    pages whose text lines are 86 px apart.)"""
+    pages whose text lines are 86 px apart.) The grid lines are integer pixels, so a median of
+    their differences is an integer or a half (0.064 mm steps); the mean of the middle 80 %
+    is not quantised and still leaves out odd gaps."""
+    from scipy.stats import trim_mean
+
+    def typical(x):
+        return trim_mean(np.ravel(x), 0.1)
+
     v, h = ann["grid"]
     v = v.reshape(-1, 2)
     h = h.reshape(-1, 3)
@@ -81,10 +94,10 @@ def grid_pitches_mm(ann) -> dict:
     lines, cells = lines[lines < len(h)], cells[cells < len(v)]
     nxt_l = lines[np.isin(lines + 1, lines)]
     nxt_c = cells[np.isin(cells + 1, cells)]
-    return {"dot_horizontal": float(np.median(v[cells, 1] - v[cells, 0])) / PX_PER_MM,
-            "dot_vertical": float(np.median(np.diff(h[lines], axis=1))) / PX_PER_MM,
-            "cell": float(np.median(v[nxt_c + 1, 0] - v[nxt_c, 0])) / PX_PER_MM if len(nxt_c) else float("nan"),
-            "line": float(np.median(h[nxt_l + 1, 0] - h[nxt_l, 0])) / PX_PER_MM if len(nxt_l) else float("nan")}
+    return {"dot_horizontal": float(typical(v[cells, 1] - v[cells, 0])) / PX_PER_MM,
+            "dot_vertical": float(typical(np.diff(h[lines], axis=1))) / PX_PER_MM,
+            "cell": float(typical(v[nxt_c + 1, 0] - v[nxt_c, 0])) / PX_PER_MM if len(nxt_c) else float("nan"),
+            "line": float(typical(h[nxt_l + 1, 0] - h[nxt_l, 0])) / PX_PER_MM if len(nxt_l) else float("nan")}
 
 
 def register_grid_lines(det: np.ndarray, ann: dict, reach_px: float, min_dots: int = 3) -> np.ndarray:
@@ -140,6 +153,89 @@ def match(det: np.ndarray, truth: np.ndarray, tol_px: float):
     return np.asarray(out, int)
 
 
+NEAR_MM = 1.2
+
+
+def breakdown(det: np.ndarray, truth: np.ndarray, m: np.ndarray, all_det: np.ndarray | None = None) -> dict:
+    """What the raw match leaves over, by kind (index arrays): `near` pairs (det, truth) of an
+    unmatched detection and an unmatched annotation within NEAR_MM, one to one; `missed_far`
+    annotations with no detection (of any kind, all_det) within NEAR_MM; `false_far` detections
+    with no annotation within NEAR_MM."""
+    from scipy.spatial import cKDTree
+
+    fn = np.setdiff1d(np.arange(len(truth)), m[:, 1] if len(m) else [])
+    fp = np.setdiff1d(np.arange(len(det)), m[:, 0] if len(m) else [])
+    near = match(det[fp], truth[fn], NEAR_MM * PX_PER_MM) if len(fn) and len(fp) else np.zeros((0, 2), int)
+    near = np.stack([fp[near[:, 0]], fn[near[:, 1]]], 1) if len(near) else np.zeros((0, 2), int)
+    fn_rest = np.setdiff1d(fn, near[:, 1])
+    fp_rest = np.setdiff1d(fp, near[:, 0])
+    pool = det if all_det is None else all_det
+    far_t = (cKDTree(pool).query(truth[fn_rest])[0] >= NEAR_MM * PX_PER_MM) if len(pool) and len(fn_rest) else \
+        np.ones(len(fn_rest), bool)
+    far_d = (cKDTree(truth).query(det[fp_rest])[0] >= NEAR_MM * PX_PER_MM) if len(truth) and len(fp_rest) else \
+        np.ones(len(fp_rest), bool)
+    return {"near": near, "missed_far": fn_rest[far_t], "false_far": fp_rest[far_d]}
+
+
+def write_crops(out_dir: Path, items: list, side: str, per_kind: int = 24, seed: int = 0, half_mm: float = 4.0,
+                zoom: int = 5):
+    """Montages of zoomed crops, one per kind of leftover: the annotations of this side (green +),
+    of the other side (blue x), detections placed on the lattice (red o) and not (yellow o); the
+    item itself circled. items: (kind, page image, point, annotations, other side, dets, placed)."""
+    import cv2
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    h = round(half_mm * PX_PER_MM)
+    for kind in sorted({it[0] for it in items}):
+        mine = [it for it in items if it[0] == kind]
+        pick = rng.choice(len(mine), min(per_kind, len(mine)), replace=False)
+        tiles, cache = [], {}
+        for n, k in enumerate(sorted(pick)):
+            _, img, (pt_t, pt_d), ann, other, dets, placed = mine[k]
+            if img not in cache:
+                cache = {img: cv2.imread(str(img), cv2.IMREAD_GRAYSCALE)}
+            im = cache[img]
+            c0 = pt_t if pt_t is not None else pt_d
+            x, y = round(float(c0[0])), round(float(c0[1]))
+            crop = im[max(0, y - h):y + h, max(0, x - h):x + h]
+            if crop.shape != (2 * h, 2 * h):
+                continue
+            crop = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX)
+            t = cv2.cvtColor(cv2.resize(crop, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_CUBIC), cv2.COLOR_GRAY2BGR)
+
+            def at(p, x=x, y=y):
+                return int((p[0] - x + h) * zoom), int((p[1] - y + h) * zoom)
+
+            def inside(p, x=x, y=y):
+                u, v = at(p, x, y)
+                return 0 <= u < 2 * h * zoom and 0 <= v < 2 * h * zoom
+
+            for p in ann:
+                if inside(p):
+                    cv2.drawMarker(t, at(p), (0, 200, 0), cv2.MARKER_CROSS, 12, 1)
+            for p in other:
+                if inside(p):
+                    cv2.drawMarker(t, at(p), (255, 100, 0), cv2.MARKER_TILTED_CROSS, 10, 1)
+            for p, ok in zip(dets, placed):
+                if inside(p):
+                    cv2.circle(t, at(p), 4, (0, 0, 255) if ok else (0, 255, 255), 1)
+            if pt_t is not None:
+                cv2.circle(t, at(pt_t), 22, (0, 200, 0), 1)
+            if pt_d is not None:
+                cv2.circle(t, at(pt_d), 26, (0, 0, 255), 1)
+            cv2.putText(t, f"{n} {Path(img).stem}", (3, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 255, 255), 1)
+            tiles.append(t)
+        if not tiles:
+            continue
+        while len(tiles) % 6:
+            tiles.append(np.zeros_like(tiles[0]))
+        sheet = np.vstack([np.hstack(tiles[i:i + 6]) for i in range(0, len(tiles), 6)])
+        path = out_dir / f"{side}_{kind}.png"
+        cv2.imwrite(str(path), sheet)
+        print(f"  {len(mine)} {kind}: {min(per_kind, len(mine))} of them in {path}")
+
+
 def pages(folder: Path):
     listing = folder / "train.txt"
     names = [l.strip() for l in listing.read_text().splitlines() if l.strip()] if listing.exists() else \
@@ -150,12 +246,14 @@ def pages(folder: Path):
 
 
 def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True,
-             min_strength: float | None = None):
+             min_strength: float | None = None, crops: list | None = None):
+    """One row per page. `crops`: a list to which every leftover of the raw match is appended
+    for write_crops."""
     import cv2
 
-    from braillecheck.pipeline import Inspector
     from braillecheck.dots import DotOptions
     from braillecheck.errors import BrailleCheckError
+    from braillecheck.pipeline import Inspector
 
     opts = DotOptions(light=light, mode="embossed")
     if min_strength is not None:
@@ -173,10 +271,12 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         try:
             res = ins.inspect(img)
             # dots the lattice could not place (line -1: stray marks, stains) are not reported as braille
-            det = res.dots.loc[res.dots["line"] >= 0, ["x_px", "y_px"]].to_numpy()
+            placed = res.dots["line"].to_numpy() >= 0
+            all_det = res.dots[["x_px", "y_px"]].to_numpy()
+            det = all_det[placed]
             measured = res.summary["measured"]
         except BrailleCheckError as exc:
-            det, measured = np.zeros((0, 2)), {}
+            det, measured, all_det, placed = np.zeros((0, 2)), {}, np.zeros((0, 2)), np.zeros(0, bool)
             if verbose:
                 print(f"{img.name}: {exc}", file=sys.stderr)
         dt = time.perf_counter() - t
@@ -206,8 +306,16 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         # the same after moving each annotation grid column and row onto its dots (register_grid_lines)
         grid_tp = len(match(det, register_grid_lines(det, this, 1.0 * PX_PER_MM), tol)) if tp else 0
         off = np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp else np.array([np.nan, np.nan])
+        left = breakdown(det, this["xy"], m, all_det)
         row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
-               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt, "offset_x_mm": off[0], "offset_y_mm": off[1]}
+               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt,
+               "offset_x_mm": off[0], "offset_y_mm": off[1], "near_misses": len(left["near"]),
+               "missed_far": len(left["missed_far"]), "false_far": len(left["false_far"])}
+        if crops is not None:
+            ctx = (this["xy"], other["xy"], all_det, placed)
+            crops += [("near_miss", img, (this["xy"][j], det[i])) + ctx for i, j in left["near"]]
+            crops += [("missed_far", img, (this["xy"][j], None)) + ctx for j in left["missed_far"]]
+            crops += [("false_far", img, (None, det[i])) + ctx for i in left["false_far"]]
         if this["grid"] is not None and measured:
             g = grid_pitches_mm(this)
             for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
@@ -231,11 +339,14 @@ def main():
     ap.add_argument("--light", default="auto")
     ap.add_argument("--min-strength", type=float, default=None)
     ap.add_argument("--csv", default=None)
+    ap.add_argument("--crops", default=None, metavar="DIR",
+                    help="write montages of a sample of each kind of leftover of the raw match here")
     a = ap.parse_args()
     folder = Path(a.folder)
     if not folder.is_dir():
         sys.exit(f"{folder}: DSBI folder not found")
-    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength))
+    crops = [] if a.crops else None
+    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops))
     tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
     P, R = tp / det, tp / tru
     print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
@@ -249,6 +360,10 @@ def main():
     Pg, Rg = tpg / det, tpg / tru
     print(f"  after moving each annotation grid line onto its dots: precision {Pg * 100:.2f} %, "
           f"recall {Rg * 100:.2f} %, F1 {2 * Pg * Rg / (Pg + Rg) * 100:.2f} %")
+    nm, mf, ff = df.near_misses.sum(), df.missed_far.sum(), df.false_far.sum()
+    print(f"  left over by the raw match: {nm} near misses (a detection and an annotation 0.6-{NEAR_MM} mm apart, "
+          f"{nm / tru * 100:.2f} % of the annotations), {mf} annotations with no detection within {NEAR_MM} mm "
+          f"({mf / tru * 100:.2f} %), {ff} detections with no annotation within {NEAR_MM} mm ({ff / det * 100:.2f} %)")
     for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
         if f"{kind}_mm" in df:
             d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
@@ -258,6 +373,8 @@ def main():
     print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision", "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
         df.to_csv(a.csv, index=False)
+    if crops:
+        write_crops(Path(a.crops), crops, a.side)
 
 
 if __name__ == "__main__":
