@@ -96,17 +96,23 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     return out.astype(np.float32)
 
 
-def _half_responses(contrast: np.ndarray, u, radius_px: float):
+def _half_responses(contrast: np.ndarray, u, radius_px: float, resp=None):
     """Weighted mean contrast over the half of a disc towards the light (lit) and the half away
     from it (far), weights growing linearly with the distance along the light axis: lit - far
-    is the odd matched filter of `_odd_kernels` along u."""
+    is the odd matched filter of `_odd_kernels` along u. `resp`: that filter's x and y responses
+    (from light_direction), if already at hand; lit - far is then their combination along u,
+    and only lit + far is filtered."""
     import cv2
 
     kx, ky = _odd_kernels(radius_px)
     k = kx * u[0] + ky * u[1]
-    lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
-    far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
-    return lit, far
+    if resp is None:
+        lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
+        far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
+        return lit, far
+    odd = resp[0] * np.float32(u[0]) + resp[1] * np.float32(u[1])
+    both = cv2.filter2D(contrast, -1, np.abs(k), borderType=cv2.BORDER_REPLICATE)
+    return (both + odd) * 0.5, (both - odd) * 0.5
 
 
 def _odd_kernels(radius_px: float):
@@ -421,7 +427,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         info["light"] = how
         info["light_vector"] = [float(u[0]), float(u[1])]
         if detector == "matched":
-            lit, far = _half_responses(con_s, u, radius_s)
+            lit, far = _half_responses(con_s, u, radius_s, resp)
             sign = lit - far
             # a bump shows a highlight towards the light and a pit away from it: the edge of a
             # stroke of ink, a stain or the page, and the dark side of a pit's shadow, have none
