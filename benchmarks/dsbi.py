@@ -259,6 +259,17 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
     if min_strength is not None:
         opts.min_strength = min_strength
     ins = Inspector(dpi=DPI, side=side, dot_options=opts)
+    # one untimed inspection first: the first call in a process also pays for imports and
+    # start-up (bench_inspect.py times a whole process), which is not a page's own time
+    first = next(iter(pages(folder)), None)
+    if first is not None:
+        t = time.perf_counter()
+        try:
+            ins.inspect(first[0])
+        except BrailleCheckError:
+            pass
+        if verbose:
+            print(f"warm-up (first call in the process, not counted): {time.perf_counter() - t:.2f} s")
     rows = []
     for k, (img, rec, ver) in enumerate(pages(folder)):
         if limit is not None and k >= limit:
