@@ -340,6 +340,92 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
     return rows
 
 
+def mirror_fit(src: np.ndarray, dst: np.ndarray, max_shift_mm: float = 15.0) -> np.ndarray:
+    """src mirrored left to right and mapped onto dst: a coarse search (turn within 2 deg in
+    0.5 deg steps, shift from the peak of the nearest-neighbour offsets), then an affine fit to
+    nearest pairs within 0.6 mm, repeated (cv2.estimateAffine2D, LMedS). Returns src mapped."""
+    import cv2
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(dst)
+    m = src * [-1.0, 1.0]
+    best = None
+    reach = max_shift_mm * PX_PER_MM
+    for ang in np.arange(-2.0, 2.01, 0.5):
+        t = math.radians(ang)
+        R = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]])
+        cand = (m - m.mean(0)) @ R.T + dst.mean(0)
+        d, j = tree.query(cand, distance_upper_bound=reach)
+        ok = np.isfinite(d)
+        if ok.sum() < 10:
+            continue
+        off = dst[j[ok]] - cand[ok]
+        H, xe, ye = np.histogram2d(off[:, 0], off[:, 1], bins=120, range=[[-reach, reach]] * 2)
+        k = np.unravel_index(H.argmax(), H.shape)
+        if best is None or H[k] > best[0]:
+            best = (H[k], cand + [(xe[k[0]] + xe[k[0] + 1]) / 2, (ye[k[1]] + ye[k[1] + 1]) / 2])
+    if best is None:
+        return np.full_like(src, np.nan)
+    cur = best[1]
+    for _ in range(8):
+        d, j = tree.query(cur)
+        ok = d < MATCH_MM * PX_PER_MM
+        if ok.sum() < 10:
+            break
+        A, _ = cv2.estimateAffine2D(cur[ok].astype(np.float32), dst[j[ok]].astype(np.float32), method=cv2.LMEDS)
+        if A is None:
+            break
+        cur = cur @ A[:, :2].T + A[:, 2]
+    return cur
+
+
+def cross_face(folder: Path, light: str = "top", limit: int | None = None):
+    """The same physical dots on both scans of a sheet: page 2k-1's bumps are page 2k's pits of
+    the same book, and the other way round. Each page is inspected once with side both; one face's
+    lattice-placed bumps, mirrored, are mapped onto the other face's pits by an affine fit, and the
+    pairs within 0.6 mm give the residual: our bump error minus our pit error, plus whatever the
+    sheet changed between the scans. No annotation takes part. One row per pair of faces."""
+    import re
+
+    from scipy.spatial import cKDTree
+
+    from braillecheck.dots import DotOptions
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.pipeline import Inspector
+
+    ins = Inspector(dpi=DPI, side="both", dot_options=DotOptions(light=light, mode="embossed"))
+    found = {}
+    for k, (img, _, _) in enumerate(pages(folder)):
+        if limit is not None and k >= limit:
+            break
+        try:
+            d = ins.inspect(img).dots
+        except BrailleCheckError:
+            continue
+        d = d[d["line"] >= 0]
+        found[img.stem] = {s: d.loc[d["side"] == s, ["x_px", "y_px"]].to_numpy() for s in ("recto", "verso")}
+    rows = []
+    for name, faces in found.items():
+        mm = re.fullmatch(r"(.*\+)(\d+)", name)
+        if not mm:
+            continue
+        n = int(mm.group(2))
+        other = f"{mm.group(1)}{n + 1 if n % 2 else n - 1}"
+        if other not in found:
+            continue
+        bumps, pits = faces["recto"], found[other]["verso"]
+        if len(bumps) < 50 or len(pits) < 50:
+            continue
+        moved = mirror_fit(bumps, pits)
+        d, j = cKDTree(pits).query(moved)
+        ok = d < MATCH_MM * PX_PER_MM
+        r = (pits[j[ok]] - moved[ok]) / PX_PER_MM
+        rows.append({"bumps_of": name, "pits_of": other, "bumps": len(bumps), "pits": len(pits), "pairs": int(ok.sum()),
+                     "rms_x_mm": float(np.sqrt(np.mean(r[:, 0] ** 2))), "rms_y_mm": float(np.sqrt(np.mean(r[:, 1] ** 2))),
+                     "median_mm": float(np.median(np.hypot(r[:, 0], r[:, 1])))})
+    return rows
+
+
 def main():
     import pandas as pd
 
@@ -352,10 +438,25 @@ def main():
     ap.add_argument("--csv", default=None)
     ap.add_argument("--crops", default=None, metavar="DIR",
                     help="write montages of a sample of each kind of leftover of the raw match here")
+    ap.add_argument("--cross-face", action="store_true",
+                    help="instead: how well the two scans of each sheet agree on its dots (no annotations)")
     a = ap.parse_args()
     folder = Path(a.folder)
     if not folder.is_dir():
         sys.exit(f"{folder}: DSBI folder not found")
+    if a.cross_face:
+        cf = pd.DataFrame(cross_face(folder, "top" if a.light == "auto" else a.light, a.pages))
+        if cf.empty:
+            sys.exit("no pair of faces of one sheet among these pages")
+        print(cf.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+        w = cf.pairs / cf.pairs.sum()
+        print(f"\ncross-face, {len(cf)} pairs of faces, {cf.pairs.sum()} dots seen as bumps on one scan and pits on the other: "
+              f"RMS difference across the page {np.sqrt((w * cf.rms_x_mm ** 2).sum()):.3f} mm, down the page "
+              f"{np.sqrt((w * cf.rms_y_mm ** 2).sum()):.3f} mm (the light comes from the top); "
+              f"{cf.pairs.sum() / cf[['bumps', 'pits']].min(axis=1).sum() * 100:.1f} % of the dots paired within {MATCH_MM} mm")
+        if a.csv:
+            cf.to_csv(a.csv, index=False)
+        return
     crops = [] if a.crops else None
     df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops))
     tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
