@@ -478,6 +478,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
                 fit = _explain(con_s, peak_s, s0, radius_s, s_mm, previous=fit)
         strength = fit.amplitude
         keep = strength >= opts.min_strength
+        if fit.templates is not None:
+            # each dot where the sheet's own template fits it best, not where the generic odd
+            # filter peaks (_template_positions)
+            peak_s = _template_positions(con_s, peak_s, strength, np.where(s0 >= 0, 1, -1), fit.templates, keep,
+                                         weight_radius_px=1.5 * radius_s, max_shift_px=0.5 * radius_s)
+            info["centres"] = "template fit"
         centres, s0 = peak_s[keep], s0[keep]
     else:
         mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
@@ -539,7 +545,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     return df.reset_index(drop=True), info
 
 
-def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False) -> np.ndarray:
+def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
     """Bilinear samples of img at (X, Y) (pixel centres at integers), any shape; outside the
     image the border value (replicate) or 0. cv2.remap, in chunks of rows it can take."""
     import cv2
@@ -552,8 +558,8 @@ def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fal
     border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
     src = np.ascontiguousarray(img, dtype=np.float32)
     for a in range(0, n, 30000):
-        out[a:a + 30000] = cv2.remap(src, X2[a:a + 30000], Y2[a:a + 30000], cv2.INTER_LINEAR, borderMode=border,
-                                     borderValue=0)
+        out[a:a + 30000] = cv2.remap(src, X2[a:a + 30000], Y2[a:a + 30000], cv2.INTER_CUBIC if cubic else cv2.INTER_LINEAR,
+                                     borderMode=border, borderValue=0)
     return out.reshape(shape).astype(np.float64)
 
 
@@ -644,6 +650,64 @@ def _residual_candidates(con_s, valid_s, inner, u, radius_px, centres, s0, fit, 
     d_nn, j_nn = cKDTree(centres).query(p_new)
     fresh = ~((d_nn < 0.5 * min_pitch_mm * px_per_mm) & (np.sign(s0[j_nn]) == np.sign(s_new)))
     return p_new[fresh], s_new[fresh]
+
+
+def _template_positions(contrast, centres, amp, sgn, T, which, weight_radius_px: float, iterations: int = 2,
+                        max_shift_px: float = 3.0):
+    """Sub-pixel positions of the candidates `which`: where amplitude times the sheet's template
+    of their sign, shifted, best fits the contrast left by all the other fitted dots, within
+    weight_radius_px of the dot (Gauss-Newton on amplitude and shift, `iterations` steps of at
+    most 1 px each). Returns all centres, with those refined; one whose fit moves it more than
+    max_shift_px keeps its filter peak.
+
+    The odd filter is one fixed shape for every sheet; the template is this sheet's median dot,
+    highlight, shadow and all. On the 15 machine-embossed DSBI pages the same physical dots, seen
+    as bumps on one face's scan and as pits on the other's, then agree to 0.054 mm RMS across the
+    light (0.071 mm from the filter's peaks) and 0.056 mm along it (0.057 mm), the two scans
+    mapped onto each other by an affine fit (benchmarks/dsbi.py --cross-face). On braillecheck's
+    own renderings, where every dot is alike, the two are within 0.001 mm of each other (RMS over
+    interpoint scans lit at 20-50 deg: 0.0057 / 0.0078 mm across / along the light, against
+    0.0060 / 0.0071 mm from the filter's peaks).
+    """
+    h = T[1].shape[0] // 2
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
+    wdisc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
+    resid = contrast - _render(contrast.shape, centres, amp, sgn, T)
+    out = centres.copy()
+    for sg in (1, -1):
+        idx = np.nonzero(which & (sgn == sg) & (amp > 0))[0]
+        if not len(idx):
+            continue
+        Ts = T[sg]
+        gy, gx = np.gradient(Ts)
+        # the Jacobian of a * T(x - shift) in (a, shift) is (T, -a dT/dx, -a dT/dy): the same
+        # three images for every dot, scaled by its amplitude
+        K = np.stack([Ts * wdisc, gx * wdisc, gy * wdisc]).reshape(3, -1)
+        G = K @ K.T
+        c0, a0 = centres[idx], amp[idx]
+        q, a = c0.copy(), a0.copy()
+        for it in range(iterations):
+            d = q - c0
+            # the contrast at the dot with every other fitted dot taken away: the residual plus
+            # this dot's own rendered part (at c0), both seen from the patch grid around q
+            # (bicubic: bilinear samples of a shifted patch are smoothed by an amount that depends on
+            # the sub-pixel phase, and pull the fit towards whole pixels)
+            own = Ts[None] if it == 0 else _sample(Ts, xx + d[:, 0, None, None] + h, yy + d[:, 1, None, None] + h,
+                                                   cubic=True)
+            data = _sample(resid, q[:, 0, None, None] + xx, q[:, 1, None, None] + yy, cubic=True) + a0[:, None, None] * own
+            e = (data - a[:, None, None] * Ts).reshape(len(idx), -1)
+            g = e @ K.T  # (n, 3): <e, T>, <e, dT/dx>, <e, dT/dy>
+            S = np.stack([np.ones_like(a), -a, -a], 1)
+            A = S[:, :, None] * G[None] * S[:, None, :]
+            b = S * g
+            ok = np.abs(np.linalg.det(A)) > 1e-12
+            step = np.zeros((len(idx), 3))
+            step[ok] = np.linalg.solve(A[ok], b[ok, :, None])[..., 0]
+            a = a + step[:, 0]
+            q = q + np.clip(step[:, 1:], -1.0, 1.0)
+        far = np.hypot(*(q - c0).T) > max_shift_px
+        out[idx] = np.where(far[:, None], c0, q)
+    return out
 
 
 def _render(shape, centres, amp, sgn, T):

@@ -44,7 +44,7 @@ def test_recto_detection_on_real_scans(rows):
 def test_pitches_agree_with_the_annotation_grid(rows):
     for page, r in rows.items():
         for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
-            assert abs(r[f"{kind}_mm"] - r[f"{kind}_grid_mm"]) < 0.15, (page, kind)
+            assert abs(r[f"{kind}_mm"] - r[f"{kind}_grid_mm"]) < 0.1, (page, kind)
 
 
 def test_verso_detection_on_a_real_scan(folder, tmp_path):
@@ -63,3 +63,13 @@ def test_light_sign_found_where_pits_outnumber_bumps(folder, page):
     res = Inspector(dpi=dsbi.DPI).inspect(folder / f"{page}.jpg")
     light = res.summary["detection"]["light_vector"]
     assert light[1] < -0.95, res.summary["detection"]["light"]  # from the top, as on every DSBI scan
+
+
+def test_both_scans_of_a_sheet_agree_on_its_dots(folder, tmp_path):
+    # math+1's bumps are math+2's pits: the same physical dots on two scans, no annotation involved
+    (tmp_path / "train.txt").write_text("".join(str(folder / f"Math/math+{k}") + ".jpg\n" for k in (1, 2)))
+    rows = dsbi.cross_face(tmp_path)
+    assert {(r["bumps_of"], r["pits_of"]) for r in rows} == {("math+1", "math+2"), ("math+2", "math+1")}
+    for r in rows:
+        assert r["pairs"] >= 0.99 * min(r["bumps"], r["pits"]), r
+        assert r["rms_x_mm"] < 0.05 and r["rms_y_mm"] < 0.05, r  # 0.055 mm across with the filter peaks
