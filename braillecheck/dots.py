@@ -10,10 +10,15 @@ Two detectors share one refinement:
   light direction), so that the highlight and the shadow of one dot make a single
   response; bumps respond positively and the other side's pits negatively.
 
-Every candidate is then refined the same way: along 32 rays from its centre the
-outer half-maximum of the local contrast marks the dot's base edge; a robust circle
-fit through those edge points gives the centre and the base diameter. Rays that see
-a cast shadow or a highlight crossover are rejected as outliers.
+The matched detector's candidates get their strength from a joint fit of the sheet's
+own learned dot templates (_explain), and each kept dot's position from a shift of
+its template (_template_positions). Every dot is then refined the same way: along
+32 rays from its centre the outer half-maximum of the local contrast marks the dot's
+base edge; a robust circle fit through those edge points gives the base diameter
+(and the centre, for the threshold detector or ``centre="circle"``; the matched
+detector keeps its template position, moved by the sheet's median offset to the
+circles, see _peak_centres). Rays that see a cast shadow or a highlight crossover
+are rejected as outliers.
 """
 
 from __future__ import annotations
