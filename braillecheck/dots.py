@@ -421,6 +421,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     detector = opts.detector
     if detector == "auto":
         detector = "threshold" if mode == "ink" else "matched"
+    if detector == "matched" and mode == "ink":
+        raise BrailleCheckError("the matched detector finds embossed dots by their highlight and shadow; "
+                                "ink dots have neither: use --detector threshold (or auto)")
     info["detector"] = detector
     radius_s = opts.nominal_diameter_mm / 2 * s_mm
     radius_px = opts.nominal_diameter_mm / 2 * px_per_mm
@@ -465,6 +468,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             flip, how = _bump_sign_from_templates(fit.templates, fit.learned)
             if flip:  # the other sign's dots are the bumps: the light comes from the other side
                 u, s0 = -u, -s0
+                lit, far = far, lit
                 fit.swap_signs()
                 info["light_vector"] = [float(u[0]), float(u[1])]
             if how:
@@ -489,6 +493,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
             peak_s = _template_positions(con_s, peak_s, strength, np.where(s0 >= 0, 1, -1), fit.templates, keep,
                                          weight_radius_px=1.5 * radius_s, max_shift_px=0.5 * radius_s)
             info["centres"] = "template fit"
+        keep &= ~_pits_without_shadow(lit, peak_s, s0, keep)
         centres, s0 = peak_s[keep], s0[keep]
     else:
         mask = _threshold_mask(score, valid_s, opts.threshold, s_mm)
@@ -655,6 +660,25 @@ def _residual_candidates(con_s, valid_s, inner, u, radius_px, centres, s0, fit, 
     d_nn, j_nn = cKDTree(centres).query(p_new)
     fresh = ~((d_nn < 0.5 * min_pitch_mm * px_per_mm) & (np.sign(s0[j_nn]) == np.sign(s_new)))
     return p_new[fresh], s_new[fresh]
+
+
+def _pits_without_shadow(lit, centres, s0, kept, min_share: float = 0.1):
+    """Kept pits whose half towards the light is not darker than the paper by at least
+    min_share of the sheet's typical pit. A pit's wall towards the light is in shadow, inside
+    the pit, whatever lies around it; what looks like a pit's lit half without that shadow is
+    mostly a bump's highlight seen from just above it (DSBI verso: 49 such detections more than
+    1.2 mm from any pit, against 16 real pits this faint). Bumps are not held to it: a bump's
+    shadow falls on the paper beyond its base, where a pit's lit wall can fill it."""
+    from scipy.ndimage import map_coordinates
+
+    pits = kept & (s0 < 0)
+    if pits.sum() < 20:
+        return np.zeros(len(centres), bool)
+    dark = map_coordinates(lit, [centres[:, 1], centres[:, 0]], order=1)
+    typical = float(np.median(dark[pits]))
+    if typical >= 0:
+        return np.zeros(len(centres), bool)
+    return pits & (dark / typical < min_share)
 
 
 def _template_positions(contrast, centres, amp, sgn, T, which, weight_radius_px: float, iterations: int = 2,

@@ -267,3 +267,12 @@ def test_other_commands_bad_input(capsys, tmp_path, args, message):
     code, _, err = run(capsys, *args)
     assert code == 2, err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_matched_detector_on_ink_is_refused(capsys, scan, tmp_path):
+    # ink dots have no highlight and shadow for the matched filter (this crashed with a TypeError)
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "inspect", scan / "good.png", "--dpi", "200", "--ink", "--detector", "matched",
+                       "--out", out)
+    assert code == 2 and "--detector threshold" in err and err.count("\n") == 1 and "Traceback" not in err, err
+    assert not out.exists() or not any(out.iterdir())
