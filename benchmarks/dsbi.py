@@ -481,7 +481,8 @@ def main():
             d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
             print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
                   f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
-    worst = df.assign(f1=2 * df.tp / (df.detected + df.truth).clip(lower=1)).sort_values("f1").head(5)
+    both = df.detected + df.truth
+    worst = df.assign(f1=np.where(both > 0, 2 * df.tp / both.clip(lower=1), 1.0)).sort_values("f1").head(5)
     print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision", "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
         df.to_csv(a.csv, index=False)

@@ -39,6 +39,7 @@ class LatticeFit:
     n_cells: int
     unassigned: int = 0
     quality: float = 0.0  # share of dots within 0.3 mm of their row and of their cell column
+    undetermined: list = None  # pitches no pair of dots spans (one line, cell, column or row)
 
     def ideal(self, line, cell, dot) -> np.ndarray:
         """Plane positions (mm) of lattice sites."""
@@ -59,11 +60,14 @@ class LatticeFit:
         return (np.asarray(xy) - self.origin_mm) @ R
 
     def as_dict(self) -> dict:
-        return {"origin_mm": [float(v) for v in self.origin_mm], "rotation_deg": self.rotation_deg,
-                "dot_pitch_h_mm": self.dot_pitch_h_mm, "dot_pitch_v_mm": self.dot_pitch_v_mm,
-                "cell_pitch_mm": self.cell_pitch_mm, "line_pitch_mm": self.line_pitch_mm,
-                "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned,
-                "quality": self.quality}
+        out = {"origin_mm": [float(v) for v in self.origin_mm], "rotation_deg": self.rotation_deg,
+               "dot_pitch_h_mm": self.dot_pitch_h_mm, "dot_pitch_v_mm": self.dot_pitch_v_mm,
+               "cell_pitch_mm": self.cell_pitch_mm, "line_pitch_mm": self.line_pitch_mm,
+               "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned,
+               "quality": self.quality}
+        for k in self.undetermined or ():
+            out[k] = None
+        return out
 
 
 @dataclass
@@ -78,6 +82,10 @@ class LatticePrior:
     #: a detection farther than this from the site its line's neighbours predict is not assigned
     #: (0.4 of a dot pitch: beyond it a dot can no longer be told to belong to its site)
     stray_mm: float = 1.0
+    #: below this share of dots on the lattice's rows and cell columns, the detections are not
+    #: braille (stains on a page with no dots of this side: 0.18 and 0.21 on DSBI M+2 recto and
+    #: M+1 verso; the worst real page, hand-embossed and stained, is 0.66)
+    min_quality: float = 0.35
 
 
 def _kde_mode(values, weights, lo, hi, bandwidth=0.08, step=0.01):
@@ -350,6 +358,9 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     u_res = u - (phi + cell * cp + col * dph)
     v_res = uv[:, 1] - row_v[row_label]
     quality = float(np.mean((np.abs(u_res) < 0.3) & (np.abs(v_res) < 0.3)))
+    if quality < prior.min_quality:
+        raise InspectionFailed(f"the {n_all} dots do not form a braille lattice (only {quality:.0%} of them on its "
+                               f"rows and cell columns, {prior.min_quality:.0%} needed)")
     cell = cell - cell.min()
     line = line - line.min()
     dot = col * 3 + row + 1
@@ -366,9 +377,14 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     o = np.array([c * u0 - s * v0, s * u0 + c * v0])
     p0 = np.array([o[0], o[1], theta, cp, dph, lp, dpv])
     fit = least_squares(model, p0, loss="soft_l1", f_scale=0.05, x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])
-    ox, oy, t, cp, dph, lp, dpv = fit.x
+    # a pitch no pair of dots spans (one line, one cell, one column or one row) is not determined
+    # by the fit: it keeps its first estimate for the ideal sites and is reported as unknown
+    spans = [True, True, True, cell.max() > 0, (col > 0).any(), line.max() > 0, (row > 0).any()]
+    ox, oy, t, cp, dph, lp, dpv = np.where(spans, fit.x, p0)
     lat = LatticeFit(np.array([ox, oy]), float(np.degrees(t)), float(dph), float(dpv), float(cp), float(lp),
-                     int(line.max()) + 1, int(cell.max()) + 1, quality=quality)
+                     int(line.max()) + 1, int(cell.max()) + 1, quality=quality,
+                     undetermined=[k for k, ok in zip(("cell_pitch_mm", "dot_pitch_h_mm", "line_pitch_mm",
+                                                      "dot_pitch_v_mm"), spans[3:]) if not ok])
     ideal = lat.ideal(line, cell, dot)
     out = pd.DataFrame({"line": np.full(n_all, -1), "cell": np.full(n_all, -1), "dot": np.full(n_all, -1),
                         "deviation_mm": np.full(n_all, np.nan)})
@@ -474,14 +490,13 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         xy = _turn(xy_mm, k)
         out, fit = fit_lattice(xy, prior)
         return out, fit, xy, 90 * k, "given"
-    best = None
+    best, failed = None, None
     for k in (0, 1):
         xy = _turn(xy_mm, k)
         try:
             out, fit = fit_lattice(xy, prior)
-        except InspectionFailed:
-            if k == 0:
-                raise
+        except InspectionFailed as exc:  # may still fit turned by 90 deg
+            failed = failed or exc
             continue
         except BrailleCheckError:
             continue
@@ -492,6 +507,8 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         if best is None or score < best[0]:
             best = (score, k, out, fit, xy)
     if best is None:
+        if failed is not None:
+            raise failed
         raise BrailleCheckError("the dots do not form a braille lattice in any orientation")
     _, k, out, fit, xy = best
     a = out[out["line"] >= 0]

@@ -132,15 +132,29 @@ class Inspector:
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
         sides = ["recto", "verso"] if self.side == "both" else [self.side]
-        parts, fits, orientation = [], {}, {}
+        parts, fits, orientation, absent = [], {}, {}, {}
         for side in sides:
             sel = found[found["side"] == side].copy()
             xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
             if side == "verso":
                 xy = xy * [-1.0, 1.0]  # seen from the back: mirrored
-            if len(sel) == 0:
-                raise InspectionFailed(f"{name}: no {side} dots found on the sheet")
-            assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), self.orientation)
+            try:
+                if len(sel) == 0:
+                    raise InspectionFailed(f"no {side} dots found on the sheet")
+                assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), self.orientation)
+            except InspectionFailed as exc:
+                if self.side != "both":
+                    raise InspectionFailed(f"{name}: {exc}") from None
+                # --side both on a sheet with one side only: that side's detections (stains, if
+                # any) are kept, unassigned, and the other side is measured
+                absent[side] = str(exc)
+                orientation[side] = {"rotation_deg": None, "how": f"no {side} braille: {exc}"}
+                sel = sel.reset_index(drop=True)
+                sel[["line", "cell", "dot"]] = -1
+                sel["deviation_mm"] = sel["x_mm"] = sel["y_mm"] = np.nan
+                sel["side"] = side
+                parts.append(sel)
+                continue
             orientation[side] = {"rotation_deg": turned_deg, "how": how}
             sel = sel.reset_index(drop=True)
             for c in ("line", "cell", "dot", "deviation_mm"):
@@ -150,6 +164,8 @@ class Inspector:
             sel["side"] = side
             fits[side] = fit
             parts.append(sel)
+        if len(absent) == len(sides):
+            raise InspectionFailed(f"{name}: " + "; ".join(absent.values()))
         dots = pd.concat(parts, ignore_index=True)
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
@@ -181,6 +197,7 @@ class Inspector:
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
+        summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         if content is not None:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]

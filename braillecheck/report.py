@@ -176,10 +176,14 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
             parts.append(f"<p>Overlay (violations in red):</p><img alt='overlay of {html.escape(sm['sheet'])}' "
                          f"src='{data_uri(s['overlay'])}'>")
         lat = next(iter(sm["lattice"].values()), {})
-        parts.append(f"<p>fitted lattice: rotation {lat.get('rotation_deg', float('nan')):.3f} deg, dot pitch "
-                     f"{lat.get('dot_pitch_h_mm', float('nan')):.3f} / {lat.get('dot_pitch_v_mm', float('nan')):.3f} mm, "
-                     f"cell pitch {lat.get('cell_pitch_mm', float('nan')):.3f} mm, line pitch "
-                     f"{lat.get('line_pitch_mm', float('nan')):.3f} mm</p>")
+
+        def mm(key, lat=lat):  # a pitch no pair of dots spans (one line, say) is null in summary.json
+            v = lat.get(key)
+            return f"{v:.3f}" if isinstance(v, (int, float)) else "n/a"
+
+        parts.append(f"<p>fitted lattice: rotation {mm('rotation_deg')} deg, dot pitch "
+                     f"{mm('dot_pitch_h_mm')} / {mm('dot_pitch_v_mm')} mm, "
+                     f"cell pitch {mm('cell_pitch_mm')} mm, line pitch {mm('line_pitch_mm')} mm</p>")
         det = sm.get("detection", {})
         how = [f"{det.get('mode', '?')} dots, {det.get('detector', '?')} detector"]
         if det.get("light"):

@@ -213,3 +213,15 @@ def test_image_of_another_size_is_refused(calibrated, tmp_path):
     cv2.imwrite(str(tmp_path / "small.png"), np.full((301, 401), 200, np.uint8))
     with pytest.raises(BrailleCheckError, match="calibration"):
         Inspector(calibration=root / "camera.yaml").inspect(tmp_path / "small.png")
+
+
+def test_side_both_on_a_one_sided_sheet_measures_the_side_there_is(tmp_path):
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=0.5)
+    t = S.render_scanner_sheet(tmp_path, "one", spec, dpi=200, seed=6)
+    res = inspect_sheet(tmp_path / t["file"], dpi=200, side="both", dot_options=DotOptions(light="top"))
+    assert set(res.summary["lattice"]) == {"recto"}
+    assert any(n.startswith("no verso braille") for n in res.summary["notes"]), res.summary["notes"]
+    recto = res.dots[res.dots.side == "recto"]
+    assert (recto.line >= 0).mean() > 0.99 and len(recto) >= 0.99 * len(t["dots"])
+    assert (res.dots.loc[res.dots.side == "verso", "line"] == -1).all()
+    assert res.passed

@@ -219,3 +219,21 @@ def test_marks_between_two_rows_do_not_chain_them_into_one():
     truth = np.repeat(np.arange(5), 12 * 6)
     assert (line[:len(pts)] - line[0] == truth).all()
     assert fit.unassigned == len(marks)
+
+
+def test_scattered_marks_are_not_a_lattice():
+    # 60 marks scattered over a page (stains on a sheet with no dots of this side): no braille
+    from braillecheck.errors import InspectionFailed
+
+    rng = np.random.default_rng(3)
+    with pytest.raises(InspectionFailed, match="do not form a braille lattice"):
+        fit_lattice(rng.uniform(0, 200, (60, 2)))
+
+
+def test_a_single_line_leaves_the_line_pitch_unknown():
+    dp, cp = 2.5, 6.0
+    pts = np.array([(ci * cp + col * dp, row * dp) for ci in range(10) for col in (0, 1) for row in (0, 1, 2)], float)
+    out, fit = fit_lattice(pts)
+    assert (out["line"] == 0).all() and fit.n_lines == 1
+    assert fit.as_dict()["line_pitch_mm"] is None
+    assert abs(fit.as_dict()["cell_pitch_mm"] - cp) < 1e-3
