@@ -1,6 +1,8 @@
 """Dot detection on DSBI: real 200 dpi scans of double-sided embossed Braille.
 
     python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N] [--csv out.csv]
+                              [--detector threshold] [--crops DIR]
+    python benchmarks/dsbi.py --cross-face
 
 Per page and overall: precision, recall and F1 of the dots of the chosen side (a
 detection matches an annotation within 0.6 mm, one to one), how many of the other
@@ -246,7 +248,7 @@ def pages(folder: Path):
 
 
 def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True,
-             min_strength: float | None = None, crops: list | None = None):
+             min_strength: float | None = None, crops: list | None = None, detector: str = "auto"):
     """One row per page. `crops`: a list to which every leftover of the raw match is appended
     for write_crops."""
     import cv2
@@ -258,6 +260,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
     opts = DotOptions(light=light, mode="embossed")
     if min_strength is not None:
         opts.min_strength = min_strength
+    opts.detector = detector
     ins = Inspector(dpi=DPI, side=side, dot_options=opts)
     # one untimed inspection first: the first call in a process also pays for imports and
     # start-up (bench_inspect.py times a whole process), which is not a page's own time
@@ -436,6 +439,8 @@ def main():
     ap.add_argument("--light", default="auto")
     ap.add_argument("--min-strength", type=float, default=None)
     ap.add_argument("--csv", default=None)
+    ap.add_argument("--detector", default="auto", choices=["auto", "matched", "threshold"],
+                    help="threshold: the original method's (Otsu on the contrast, components, centroids)")
     ap.add_argument("--crops", default=None, metavar="DIR",
                     help="write montages of a sample of each kind of leftover of the raw match here")
     ap.add_argument("--cross-face", action="store_true",
@@ -458,7 +463,8 @@ def main():
             cf.to_csv(a.csv, index=False)
         return
     crops = [] if a.crops else None
-    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops))
+    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops,
+                               detector=a.detector))
     tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
     P, R = tp / det, tp / tru
     print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
