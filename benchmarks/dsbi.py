@@ -387,7 +387,12 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
     the same book, and the other way round. Each page is inspected once with side both; one face's
     lattice-placed bumps, mirrored, are mapped onto the other face's pits by an affine fit, and the
     pairs within 0.6 mm give the residual: our bump error minus our pit error, plus whatever the
-    sheet changed between the scans. No annotation takes part. One row per pair of faces."""
+    sheet changed between the scans. No annotation takes part in that. One row per pair of faces.
+
+    The recto annotations' near misses on the bump page (a detection and an annotation 0.6-1.2 mm
+    apart, see breakdown) are then looked up on the other scan: `near_misses_confirmed` counts
+    those whose detection the other scan's pit confirms within 0.2 mm, i.e. two independent scans
+    agree on where the dot is and the annotation does not."""
     import re
 
     from scipy.spatial import cKDTree
@@ -398,7 +403,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
 
     ins = Inspector(dpi=DPI, side="both", dot_options=DotOptions(light=light, mode="embossed"))
     found = {}
-    for k, (img, _, _) in enumerate(pages(folder)):
+    annotated = {}
+    for k, (img, rec, _) in enumerate(pages(folder)):
         if limit is not None and k >= limit:
             break
         try:
@@ -407,6 +413,11 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
             continue
         d = d[d["line"] >= 0]
         found[img.stem] = {s: d.loc[d["side"] == s, ["x_px", "y_px"]].to_numpy() for s in ("recto", "verso")}
+        if rec.exists():
+            import cv2
+
+            h, w = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE).shape
+            annotated[img.stem] = load_annotation(rec, (w, h))["xy"]
     rows = []
     for name, faces in found.items():
         mm = re.fullmatch(r"(.*\+)(\d+)", name)
@@ -423,9 +434,13 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
         d, j = cKDTree(pits).query(moved)
         ok = d < MATCH_MM * PX_PER_MM
         r = (pits[j[ok]] - moved[ok]) / PX_PER_MM
+        ann = annotated.get(name, np.zeros((0, 2)))
+        near = breakdown(bumps, ann, match(bumps, ann, MATCH_MM * PX_PER_MM))["near"] if len(ann) else np.zeros((0, 2), int)
+        confirmed = int((d[near[:, 0]] < 0.2 * PX_PER_MM).sum()) if len(near) else 0
         rows.append({"bumps_of": name, "pits_of": other, "bumps": len(bumps), "pits": len(pits), "pairs": int(ok.sum()),
                      "rms_x_mm": float(np.sqrt(np.mean(r[:, 0] ** 2))), "rms_y_mm": float(np.sqrt(np.mean(r[:, 1] ** 2))),
-                     "median_mm": float(np.median(np.hypot(r[:, 0], r[:, 1])))})
+                     "median_mm": float(np.median(np.hypot(r[:, 0], r[:, 1]))), "near_misses": len(near),
+                     "near_misses_confirmed": confirmed})
     return rows
 
 
@@ -459,6 +474,8 @@ def main():
               f"RMS difference across the page {np.sqrt((w * cf.rms_x_mm ** 2).sum()):.3f} mm, down the page "
               f"{np.sqrt((w * cf.rms_y_mm ** 2).sum()):.3f} mm (the light comes from the top); "
               f"{cf.pairs.sum() / cf[['bumps', 'pits']].min(axis=1).sum() * 100:.1f} % of the dots paired within {MATCH_MM} mm")
+        print(f"recto annotations 0.6-1.2 mm from our bump (near misses): {cf.near_misses.sum()}; of these the other scan's "
+              f"pit confirms our position within 0.2 mm for {cf.near_misses_confirmed.sum()}")
         if a.csv:
             cf.to_csv(a.csv, index=False)
         return
