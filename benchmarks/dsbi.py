@@ -392,7 +392,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
     The recto annotations' near misses on the bump page (a detection and an annotation 0.6-1.2 mm
     apart, see breakdown) are then looked up on the other scan: `near_misses_confirmed` counts
     those whose detection the other scan's pit confirms within 0.2 mm, i.e. two independent scans
-    agree on where the dot is and the annotation does not."""
+    agree on where the dot is and the annotation does not; the pit page's verso near misses are
+    checked the same way against the bumps."""
     import re
 
     from scipy.spatial import cKDTree
@@ -403,8 +404,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
 
     ins = Inspector(dpi=DPI, side="both", dot_options=DotOptions(light=light, mode="embossed"))
     found = {}
-    annotated = {}
-    for k, (img, rec, _) in enumerate(pages(folder)):
+    annotated, annotated_v = {}, {}
+    for k, (img, rec, ver) in enumerate(pages(folder)):
         if limit is not None and k >= limit:
             break
         try:
@@ -418,6 +419,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
 
             h, w = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE).shape
             annotated[img.stem] = load_annotation(rec, (w, h))["xy"]
+            if ver.exists():
+                annotated_v[img.stem] = load_annotation(ver, (w, h))["xy"]
     rows = []
     for name, faces in found.items():
         mm = re.fullmatch(r"(.*\+)(\d+)", name)
@@ -437,10 +440,16 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
         ann = annotated.get(name, np.zeros((0, 2)))
         near = breakdown(bumps, ann, match(bumps, ann, MATCH_MM * PX_PER_MM))["near"] if len(ann) else np.zeros((0, 2), int)
         confirmed = int((d[near[:, 0]] < 0.2 * PX_PER_MM).sum()) if len(near) else 0
+        # and the other way: the pit page's verso near misses, confirmed by a bump mapped onto them
+        ann_v = annotated_v.get(other, np.zeros((0, 2)))
+        near_v = breakdown(pits, ann_v, match(pits, ann_v, MATCH_MM * PX_PER_MM))["near"] if len(ann_v) else \
+            np.zeros((0, 2), int)
+        confirmed_v = int((cKDTree(moved).query(pits[near_v[:, 0]])[0] < 0.2 * PX_PER_MM).sum()) if len(near_v) else 0
         rows.append({"bumps_of": name, "pits_of": other, "bumps": len(bumps), "pits": len(pits), "pairs": int(ok.sum()),
                      "rms_x_mm": float(np.sqrt(np.mean(r[:, 0] ** 2))), "rms_y_mm": float(np.sqrt(np.mean(r[:, 1] ** 2))),
                      "median_mm": float(np.median(np.hypot(r[:, 0], r[:, 1]))), "near_misses": len(near),
-                     "near_misses_confirmed": confirmed})
+                     "near_misses_confirmed": confirmed, "verso_near_misses": len(near_v),
+                     "verso_near_misses_confirmed": confirmed_v})
     return rows
 
 
@@ -475,7 +484,9 @@ def main():
               f"{np.sqrt((w * cf.rms_y_mm ** 2).sum()):.3f} mm (the light comes from the top); "
               f"{cf.pairs.sum() / cf[['bumps', 'pits']].min(axis=1).sum() * 100:.1f} % of the dots paired within {MATCH_MM} mm")
         print(f"recto annotations 0.6-1.2 mm from our bump (near misses): {cf.near_misses.sum()}; of these the other scan's "
-              f"pit confirms our position within 0.2 mm for {cf.near_misses_confirmed.sum()}")
+              f"pit confirms our position within 0.2 mm for {cf.near_misses_confirmed.sum()}; verso annotations 0.6-1.2 mm "
+              f"from our pit: {cf.verso_near_misses.sum()}, confirmed by the other scan's bump for "
+              f"{cf.verso_near_misses_confirmed.sum()}")
         if a.csv:
             cf.to_csv(a.csv, index=False)
         return
