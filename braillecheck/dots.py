@@ -556,8 +556,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
 
 
 def _sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
-    """Bilinear samples of img at (X, Y) (pixel centres at integers), any shape; outside the
-    image the border value (replicate) or 0. cv2.remap, in chunks of rows it can take."""
+    """Bilinear (or bicubic) samples of img at (X, Y) (pixel centres at integers), any shape;
+    outside the image the border value (replicate) or 0. cv2.remap, in chunks of rows it can take."""
     import cv2
 
     shape = X.shape
