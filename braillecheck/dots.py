@@ -388,12 +388,15 @@ def _shrink(img: np.ndarray, f: int) -> np.ndarray:
     return cv2.resize(img, (img.shape[1] // f, img.shape[0] // f), interpolation=cv2.INTER_AREA)
 
 
-def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: DotOptions | None = None):
+def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: DotOptions | None = None,
+                sides=("recto", "verso")):
     """Detect dots in a rectified image. Returns (DataFrame, info dict).
 
     The DataFrame has one row per dot: x_rect_px, y_rect_px (pixel centres at integers),
     diameter_mm, response (signed: > 0 this side's bumps, < 0 the other side's pits or
-    ink), side ('recto' or 'verso'), contrast.
+    ink), side ('recto' or 'verso'), contrast. Only the dots of `sides` get the full-resolution
+    refinement (diameter, centre offset); the others keep their detection-copy centres and no
+    diameter, for overlays (the two sides' dots do not interact after the template fit).
     """
     import cv2
     from scipy.ndimage import map_coordinates
@@ -518,7 +521,15 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
     centres = centres * f + (f - 1) / 2
     peak = centres if detector == "matched" and len(centres) else None
     passes = 2 if peak is not None else 3
-    # --- refinement at full resolution
+    # --- refinement at full resolution, of the inspected sides' dots
+    if s0 is not None and mode != "ink" and set(sides) != {"recto", "verso"}:
+        mine = (s0 >= 0) if "recto" in sides else (s0 < 0)
+    else:
+        mine = np.ones(len(centres), bool)
+    others = (centres[~mine], s0[~mine] if s0 is not None else None)
+    centres = centres[mine]
+    s0 = s0[mine] if s0 is not None else None
+    peak = peak[mine] if peak is not None else None
     cabs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if s0 is None else np.where((s0 > 0)[:, None], -u[None, :], 0.0)
@@ -543,6 +554,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float, opts: Dot
         s = s0[keep]  # the side from the seed: the filter's peak is where its sign is clearest
     else:
         s = -np.ones(len(cen))
+    if len(others[0]):
+        cen = np.concatenate([cen, others[0]])
+        rad = np.concatenate([rad, np.full(len(others[0]), np.nan)])
+        s = np.concatenate([s, others[1]])
     con = map_coordinates(contrast, [cen[:, 1], cen[:, 0]], order=1) if len(cen) else np.zeros(0)
     df = pd.DataFrame({
         "x_rect_px": cen[:, 0], "y_rect_px": cen[:, 1],

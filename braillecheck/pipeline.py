@@ -126,12 +126,12 @@ class Inspector:
         rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_options)
+        sides = ["recto", "verso"] if self.side == "both" else [self.side]
+        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_options, sides=sides)
         timings["dots_s"] = time.perf_counter() - t
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
-        sides = ["recto", "verso"] if self.side == "both" else [self.side]
         parts, fits, orientation, absent = [], {}, {}, {}
         for side in sides:
             sel = found[found["side"] == side].copy()

@@ -225,3 +225,14 @@ def test_side_both_on_a_one_sided_sheet_measures_the_side_there_is(tmp_path):
     assert (recto.line >= 0).mean() > 0.99 and len(recto) >= 0.99 * len(t["dots"])
     assert (res.dots.loc[res.dots.side == "verso", "line"] == -1).all()
     assert res.passed
+
+
+def test_one_side_is_measured_as_with_both(shallow_interpoint):
+    # only the inspected side's dots are refined at full resolution; the sides do not interact
+    path, _ = shallow_interpoint
+    opts = DotOptions(light="top")
+    both = inspect_sheet(path, dpi=200, side="both", dot_options=opts).dots
+    for side in ("recto", "verso"):
+        one = inspect_sheet(path, dpi=200, side=side, dot_options=opts).dots
+        mine = both[both.side == side].drop(columns=["side", "dot_id"]).reset_index(drop=True)
+        pd.testing.assert_frame_equal(one.drop(columns=["dot_id"]).reset_index(drop=True), mine)
