@@ -396,6 +396,7 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
     checked the same way against the bumps."""
     import re
 
+    import cv2
     from scipy.spatial import cKDTree
 
     from braillecheck.dots import DotOptions
@@ -415,8 +416,6 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
         d = d[d["line"] >= 0]
         found[img.stem] = {s: d.loc[d["side"] == s, ["x_px", "y_px"]].to_numpy() for s in ("recto", "verso")}
         if rec.exists():
-            import cv2
-
             h, w = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE).shape
             annotated[img.stem] = load_annotation(rec, (w, h))["xy"]
             if ver.exists():
