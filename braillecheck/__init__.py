@@ -4,8 +4,8 @@ The pipeline, one module per stage (data flows one way)::
 
     calibration  -> camera model + inspection plane      (calibration.py, camera.py)
     rectify      -> metric image of the inspection plane  (rectify.py)
-    dots         -> dot centres and diameters in mm       (dots.py)
-    lattice      -> line / cell / dot number per dot      (lattice.py)
+    dots         -> dot centres and diameters in mm       (dots/)
+    lattice      -> line / cell / dot number per dot      (lattice/)
     measure      -> pitches, diameters, deviations        (measure.py)
     check        -> tolerance violations                  (check.py)
     report       -> CSV, JSON, overlay, HTML              (output.py, report.py)

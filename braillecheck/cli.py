@@ -51,6 +51,31 @@ def _err_line(message: str) -> None:
     sys.stderr.write(message.rstrip("\n") + "\n")
 
 
+def _error_line(message: str) -> None:
+    """An error on stderr, in one line, the library's parameter names given as this command's flags."""
+    _err_line(as_flags(message))
+
+
+#: the library's parameter names (Inspector, DotOptions, calibrate) and the flags that set them
+FLAGS = {"calibration": "--calibration", "dpi": "--dpi", "px_per_mm": "--px-per-mm", "standard": "--standard",
+         "side": "--side", "expect": "--expect", "page": "--page", "orientation": "--orientation",
+         "light": "--light", "threshold": "--threshold", "detector": "--detector", "min_dot_mm": "--min-dot-mm",
+         "min_strength": "--min-strength", "board": "--board", "square_mm": "--square",
+         "radial_terms": "--radial", "reference": "--reference"}
+_PARAM = None
+
+
+def as_flags(message: str) -> str:
+    """A library message with every ``name=value`` of a known parameter written as ``--flag value``."""
+    import re
+
+    global _PARAM
+    if _PARAM is None:
+        _PARAM = re.compile(r"\b(" + "|".join(FLAGS) + r")=('([^']*)'|[^\s,;:)]+)")
+    return _PARAM.sub(lambda m: f"{FLAGS[m.group(1)]} {m.group(3) if m.group(3) is not None else m.group(2)}",
+                      message)
+
+
 # ------------------------------------------------------------------------------------- synth
 
 def _parse_size(spec: str) -> tuple[int, int]:
@@ -237,7 +262,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                     expect=str(expect) if expect else None, page=page, orientation=orientation)
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
-                         err=_err_line)
+                         err=_error_line)
     except KeyboardInterrupt:  # click would turn it into a silent Abort
         _err_line("braillecheck: interrupted: finished sheets keep their results, the current one wrote nothing")
         raise typer.Exit(130)
@@ -287,7 +312,7 @@ def main(argv=None):
     except BrailleCheckError as exc:
         if _state["debug"]:
             raise
-        sys.stderr.write(f"braillecheck: error: {exc}\n")
+        _error_line(f"braillecheck: error: {exc}")
         sys.exit(exc.exit_code)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)

@@ -4,10 +4,16 @@
 class BrailleCheckError(Exception):
     """A problem with the user's input (a file, an option, a setting).
 
-    The message should name the file or option and the problem, in one line.
+    The message should name the file or parameter and the problem, in one line. A problem with a
+    parameter names it as the library spells it (``light='sideways': ...``) and keeps it in
+    `param`; the CLI translates parameter names into its own flags.
     """
 
     exit_code = 2
+
+    def __init__(self, message: str = "", *, param: str | None = None):
+        super().__init__(message)
+        self.param = param
 
 
 class InspectionFailed(BrailleCheckError):

@@ -2,7 +2,7 @@
 
 import pandas as pd
 
-from braillecheck.dots import _merge_close
+from braillecheck.dots.peaks import merge_close
 
 
 def test_close_detections_merge_within_a_side_only():
@@ -10,14 +10,14 @@ def test_close_detections_merge_within_a_side_only():
     # way); two bumps 0.6 mm apart are one dot, the stronger kept
     df = pd.DataFrame({"x_rect_px": [100.0, 107.2, 300.0, 304.8], "y_rect_px": [50.0, 50.0, 80.0, 80.0],
                        "response": [2.2, -2.1, 1.5, 0.9], "side": ["recto", "verso", "recto", "recto"]})
-    out = _merge_close(df, 8.0)
+    out = merge_close(df, 8.0)
     assert list(out.index) == [0, 1, 2]
 
 
 def test_a_pit_needs_its_shadowed_wall():
     import numpy as np
 
-    from braillecheck.dots import _pits_without_shadow
+    from braillecheck.dots.templates import pits_without_shadow
 
     # the light-side half response at 30 pits (shadowed: -1), one 'pit' that is only a lit half
     # (a bump's highlight seen from above it: 0) and one bump (its lit half is bright: +1)
@@ -26,5 +26,5 @@ def test_a_pit_needs_its_shadowed_wall():
     for k, (x, y) in enumerate(centres.astype(int)):
         lit[y, x] = -1.0 if k < 30 else (0.0 if k == 30 else 1.0)
     s0 = np.r_[-np.ones(31), 1.0]
-    out = _pits_without_shadow(lit, centres, s0, np.ones(32, bool))
+    out = pits_without_shadow(lit, centres, s0, np.ones(32, bool))
     assert np.nonzero(out)[0].tolist() == [30]

@@ -123,7 +123,7 @@ def shallow_interpoint(tmp_path_factory):
 def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, side):
     path, truth = shallow_interpoint
     # the light is given: pits this shallow are wider than the bumps, and would fool the automatic
-    # light sign (dots._bump_sign_from_templates)
+    # light sign (dots.light.bump_sign_from_templates)
     res = inspect_sheet(path, dpi=200, side=side, dot_options=DotOptions(light="top"))
     tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()
     other = truth.loc[truth.side != side, ["x_px", "y_px"]].to_numpy()
@@ -141,7 +141,7 @@ def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, s
 
 @pytest.mark.parametrize("light", ["top", "left"])
 def test_interpoint_sheet_with_the_light_found_automatically(tmp_path, light):
-    # as many pits as bumps: the sign comes from the templates' widths (dots._bump_sign_from_templates)
+    # as many pits as bumps: the sign comes from the templates' widths (dots.light.bump_sign_from_templates)
     spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_TEXT, light=light, rotation_deg=0.8)
     t = S.render_scanner_sheet(tmp_path, "ip", spec, dpi=200, seed=4)
     truth = pd.DataFrame(t["dots"])

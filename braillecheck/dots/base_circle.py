@@ -1,0 +1,258 @@
+"""The dots' base circles: edge points along rays, robust circle fits, centres and diameters.
+
+Along 32 rays from a dot's centre the outer half-maximum of the local contrast marks the dot's
+base edge; a robust circle fit through those edge points gives the centre, and the steepest
+descent of the profile the radius. Rays that see a cast shadow or a highlight crossover are
+rejected as outliers.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import cv2
+import numpy as np
+
+from .filters import sample
+
+
+def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
+                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0):
+    """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
+
+    Parameters
+    ----------
+    contrast_abs : numpy.ndarray
+        |local contrast|, lightly blurred, at full resolution.
+    centres_px : numpy.ndarray
+        (N, 2) starting centres, pixels.
+    radius_px : float
+        Nominal dot radius, pixels (rays reach 1.9 of it).
+    n_rays, iterations : int
+        Rays per dot; fit passes (each starting from the last centres).
+    shadow_dir : numpy.ndarray, optional
+        (N, 2) for bumps, the direction away from the light, where the cast shadow hides the base
+        edge; rays within `shadow_half_angle_deg` of it are not used (a zero vector: all rays).
+
+    Returns
+    -------
+    centres_px : numpy.ndarray
+        (N, 2) fitted centres, pixels.
+    radii_px : numpy.ndarray
+        (N,) base radii, pixels; NaN where the fit failed.
+    n_inliers : numpy.ndarray
+        (N,) edge points the last fit used.
+    """
+    n = len(centres_px)
+    if n == 0:
+        return centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int)
+    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    step = 0.25
+    rs = np.arange(0, radius_px * 1.9, step)
+    centres = centres_px.copy()
+    radii = np.full(n, np.nan)
+    inliers = np.zeros(n, int)
+    for _ in range(iterations):
+        X = centres[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
+        Y = centres[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
+        profiles = sample(contrast_abs, X, Y, replicate=True)
+        profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+        r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
+        ok = has_edge & (peak > 0)
+        if shadow_dir is not None:
+            cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
+            ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
+        # the centre from the half-maximum edge points (precise); the radius from the steepest
+        # descent (unbiased by blur), as the median over the rays that agree with the circle
+        ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
+        ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
+        fitted, rr, n_in = robust_circles(ex, ey, ok)
+        dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
+        agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
+        shift = np.where(agree, r_steep - r_half, np.nan)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            correction = np.nanmedian(np.where(agree.any(1)[:, None], shift, 0.0), axis=1)
+        rr = rr + np.where(np.isfinite(correction), correction, 0.0)
+        good = np.isfinite(rr)
+        centres[good] = fitted[good]
+        radii = rr
+        inliers = n_in
+    return centres, radii, inliers
+
+
+def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
+    """Edge radii of ray profiles (N, rays, samples at radii `rs`, `step` apart, pixels).
+
+    Returns (r_half, r_steep, has_edge, peak): the outer half-maximum crossing beyond the peak,
+    the steepest descent between the peak and 1.5 px beyond that crossing (sub-sample, by a
+    parabola), whether the profile falls below half its peak at all, and the peak value.
+    """
+    j_max = profiles.argmax(axis=2)
+    peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
+    half = peak / 2
+    below = (profiles < half[..., None]) & (np.arange(len(rs))[None, None, :] > j_max[..., None])
+    has_edge = below.any(axis=2)
+    j1 = np.where(has_edge, below.argmax(axis=2), len(rs) - 1)
+    j0 = np.maximum(j1 - 1, 0)
+    p1 = np.take_along_axis(profiles, j1[..., None], 2)[..., 0]
+    p0 = np.take_along_axis(profiles, j0[..., None], 2)[..., 0]
+    frac = np.clip((p0 - half) / np.maximum(p0 - p1, 1e-9), 0, 1)
+    r_half = rs[j0] + frac * step
+    # The base edge is where the profile falls fastest. The half-maximum crossing alone is biased
+    # outwards by blur: the profile peaks at the edge, so blur lowers the peak more than the step.
+    slope = np.diff(profiles, axis=2)  # slope[j] is between samples j and j + 1
+    jj = np.arange(slope.shape[2])[None, None, :]
+    window = (jj >= j_max[..., None]) & (jj <= (j1 + int(round(1.5 / step)))[..., None])
+    jm = np.clip(np.where(window, slope, np.inf).argmin(axis=2), 1, slope.shape[2] - 2)
+    gm = np.take_along_axis(slope, jm[..., None], 2)[..., 0]
+    ga = np.take_along_axis(slope, (jm - 1)[..., None], 2)[..., 0]
+    gb = np.take_along_axis(slope, (jm + 1)[..., None], 2)[..., 0]
+    den = ga - 2 * gm + gb
+    curved = np.abs(den) > 1e-12
+    offset = np.where(curved, np.clip(0.5 * (ga - gb) / np.where(curved, den, 1), -0.5, 0.5), 0)
+    r_steep = rs[jm] + step / 2 + offset * step
+    return r_half, r_steep, has_edge, peak
+
+
+def fit_circles(x: np.ndarray, y: np.ndarray, w: np.ndarray):
+    """Weighted algebraic (Kasa) circle fits, one per row of the (N, M) point arrays.
+
+    Returns (cx, cy, r), each (N,), in the units of x and y; NaN where singular.
+    """
+    A11 = (w * x * x).sum(1); A12 = (w * x * y).sum(1); A13 = (w * x).sum(1)  # noqa: E702
+    A22 = (w * y * y).sum(1); A23 = (w * y).sum(1); A33 = w.sum(1)  # noqa: E702
+    z = x * x + y * y
+    b1 = (w * x * z).sum(1); b2 = (w * y * z).sum(1); b3 = (w * z).sum(1)  # noqa: E702
+    A = np.stack([np.stack([A11, A12, A13], -1), np.stack([A12, A22, A23], -1), np.stack([A13, A23, A33], -1)], -2)
+    b = np.stack([b1, b2, b3], -1)
+    det = np.linalg.det(A)
+    solvable = np.abs(det) > 1e-12
+    sol = np.full((len(x), 3), np.nan)
+    if solvable.any():
+        sol[solvable] = np.linalg.solve(A[solvable], b[solvable][..., None])[..., 0]
+    cx, cy = sol[:, 0] / 2, sol[:, 1] / 2
+    r = np.sqrt(np.clip(sol[:, 2] + cx * cx + cy * cy, 0, None))
+    return cx, cy, r
+
+
+def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
+    """Robust circle per row of edge points: fit, keep the best 75 %, refit, reject beyond 2.5 sigma, refit.
+
+    Parameters
+    ----------
+    ex, ey : numpy.ndarray
+        (N, M) edge point coordinates, pixels.
+    ok : numpy.ndarray
+        (N, M) which points may be used.
+
+    Returns
+    -------
+    centres : numpy.ndarray
+        (N, 2) pixels.
+    radii : numpy.ndarray
+        (N,) pixels; NaN with fewer than 8 inliers.
+    n_inliers : numpy.ndarray
+        (N,) int.
+    """
+    w = ok.astype(np.float64)
+    ex0 = np.where(ok, ex, 0.0)
+    ey0 = np.where(ok, ey, 0.0)
+    # centre the coordinates per dot for numerical stability
+    mx = (ex0 * w).sum(1) / np.maximum(w.sum(1), 1)
+    my = (ey0 * w).sum(1) / np.maximum(w.sum(1), 1)
+    x, y = ex0 - mx[:, None], ey0 - my[:, None]
+    cx, cy, r = fit_circles(x, y, w)
+    res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
+    res = np.where(ok, res, np.inf)
+    k = np.maximum((ok.sum(1) * 0.75).astype(int), 3)
+    cut = np.take_along_axis(np.sort(res, axis=1), (k - 1)[:, None], 1)
+    w = (ok & (res <= cut)).astype(np.float64)
+    cx, cy, r = fit_circles(x, y, w)
+    res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
+    res = np.where(ok, res, np.inf)
+    inlier_res = np.where(w > 0, res, np.nan)
+    with warnings.catch_warnings():  # rows without inliers give NaN: those fits fail below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma = 1.4826 * np.nanmedian(inlier_res, axis=1)
+    sigma = np.maximum(sigma, 0.15)
+    w = (ok & (res <= 2.5 * sigma[:, None] + 0.1)).astype(np.float64)
+    cx, cy, r = fit_circles(x, y, w)
+    n = w.sum(1).astype(int)
+    r[n < 8] = np.nan
+    return np.stack([cx + mx, cy + my], 1), r, n
+
+
+def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarray, response: np.ndarray):
+    """Dot centres from the filter's (template) peak, shifted by the sheet's median peak-to-circle offset.
+
+    Per side (bumps and pits shade differently). The peak integrates the whole dot and is the
+    steadier estimate on real paper; the circle fit is exact on clean images but follows fibres
+    and the cast shadow's ragged edge on real scans. The offset between the two is a property of
+    the lighting and the dot shape, the same over a sheet, so the median over many dots removes
+    the peak's bias without adding the circle's noise. Returns (N, 2) pixels.
+    """
+    out = peak_px.copy()
+    for side in (response >= 0, response < 0):
+        good = side & ~untrusted
+        reference = good if good.sum() >= 10 else ~untrusted
+        if reference.sum() >= 10:
+            out[side] = peak_px[side] + np.median(circle_px[reference] - peak_px[reference], axis=0)
+    return out
+
+
+def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
+                nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True):
+    """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
+
+    Parameters
+    ----------
+    contrast : numpy.ndarray
+        Local contrast at full resolution.
+    seeds_px : numpy.ndarray
+        (N, 2) seed centres, full-resolution pixels.
+    response : numpy.ndarray or None
+        (N,) signed filter responses (> 0 bumps: their cast shadow, away from the light, hides the
+        base edge); None for ink.
+    light_unit : array_like or None
+        Unit vector towards the light.
+    px_per_mm : float
+        Scale of `contrast`, pixels per mm.
+    nominal_diameter_mm, min_dot_mm : float
+        The profile's nominal dot diameter; the smallest diameter that is a dot, mm.
+    peak_px : numpy.ndarray, optional
+        (N, 2) the matched filter's (template) peaks: the seeds are close enough to the centre that
+        two passes converge, and with `centre_from_peak` the centre is the peak moved by the sheet's
+        median offset to the circles (:func:`peak_centres`).
+
+    Returns
+    -------
+    centres_px : numpy.ndarray
+        (M, 2) full-resolution pixels.
+    radii_px : numpy.ndarray
+        (M,) base radii, pixels; NaN where the fit failed or wandered off its seed.
+    keep : numpy.ndarray
+        (N,) bool, the seeds kept.
+    """
+    radius_px = nominal_diameter_mm / 2 * px_per_mm
+    contrast_abs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
+    # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
+    shadow_dir = None if response is None else np.where((response > 0)[:, None], -light_unit[None, :], 0.0)
+    passes = 2 if peak_px is not None else 3
+    fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir)
+    # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
+    # position and gets no diameter (NaN) rather than a made-up one
+    moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
+    untrusted = ~np.isfinite(radii) | moved
+    # the filter's peak sits off the dot's centre along the light axis by about the same amount
+    # for every dot of a sheet: a seed that keeps its place gets the median offset of the others
+    if (~untrusted).sum() >= 10:
+        seed_bias = np.median(fitted[~untrusted] - seeds_px[~untrusted], axis=0)
+    else:
+        seed_bias = np.zeros(2)
+    centres = np.where(untrusted[:, None], seeds_px + seed_bias, fitted)
+    if peak_px is not None and centre_from_peak:
+        centres = peak_centres(peak_px, centres, untrusted, response)
+    radii = np.where(untrusted, np.nan, radii)
+    keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))
+    return centres[keep], radii[keep], keep

@@ -1,0 +1,143 @@
+"""Dot detection as a list of stages: from a rectified (metric) image to dot centres and diameters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy.ndimage import map_coordinates
+
+from ..errors import BrailleCheckError
+from ..options import Detector, DotOptions, DotSettings, Mode
+from .base_circle import refine_dots
+from .contrast import local_contrast, paper_mask
+from .filters import shrink
+from .light import light_direction
+from .matched import matched_candidates
+from .peaks import merge_close
+from .threshold import threshold_candidates
+
+#: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
+#: then refined at full resolution. Keeps 12 MP sheets fast without losing accuracy.
+DETECT_PX_PER_MM = 8.0
+
+
+def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
+                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso")):
+    """Detect dots in a rectified image.
+
+    Parameters
+    ----------
+    rect : numpy.ndarray
+        Rectified grey image, float in [0, 1], on a metric grid.
+    valid : numpy.ndarray
+        Boolean mask of the pixels that carry image data.
+    px_per_mm : float
+        Scale of `rect`, pixels per mm.
+    opts : DotOptions or DotSettings, optional
+        Detection options (parsed here if given as DotOptions).
+    sides : sequence of str
+        The faces inspected (``recto``, ``verso``): only their dots get the full-resolution
+        refinement (diameter, centre offset); the others keep their detection-copy centres and no
+        diameter, for overlays (the two sides' dots do not interact after the template fit).
+
+    Returns
+    -------
+    dots : pandas.DataFrame
+        One row per dot: x_rect_px, y_rect_px (pixel centres at integers), diameter_mm, response
+        (signed: > 0 this side's bumps, < 0 the other side's pits or ink), contrast, side
+        (``recto`` or ``verso``).
+    info : dict
+        How the dots were found (mode, detector, light, candidates...), for the summary.
+    """
+    settings = DotSettings.parse(opts)
+    info: dict = {}
+    sheet = paper_mask(rect, valid, px_per_mm)
+    info["sheet_area_share"] = round(float(sheet.mean()), 4)
+    contrast = local_contrast(rect, sheet, px_per_mm)
+    # candidates are found on a copy at about DETECT_PX_PER_MM
+    factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))
+    small_px_per_mm = px_per_mm / factor
+    small_contrast = shrink(contrast, factor)
+    small_sheet = shrink(sheet.astype(np.float32), factor) > 0.999
+    info["detection_px_per_mm"] = float(small_px_per_mm)
+    mode = choose_mode(small_contrast[small_sheet][::3], settings.mode)
+    info["mode"] = mode.value
+    detector = choose_detector(settings.detector, mode)
+    info["detector"] = detector.value
+    light_unit = responses = None
+    if mode is not Mode.INK:
+        light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
+                                                               settings.nominal_diameter_mm, settings.light)
+        info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
+    if detector is Detector.MATCHED:
+        seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
+                                                         responses, settings, info)
+    else:
+        seeds, response, info["candidates"] = threshold_candidates(rect, small_contrast, small_sheet, factor,
+                                                                   small_px_per_mm, settings, mode is Mode.INK,
+                                                                   light_unit, responses)
+    # detection copy -> full-resolution pixel centres
+    seeds = seeds * factor + (factor - 1) / 2
+    inspected = _inspected(response, mode, sides, len(seeds))
+    others_px, others_response = seeds[~inspected], (response[~inspected] if response is not None else None)
+    response = response[inspected] if response is not None else None
+    peak_px = seeds[inspected] if detector is Detector.MATCHED and len(seeds) else None
+    centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
+                                       settings.nominal_diameter_mm, settings.min_dot_mm, peak_px,
+                                       centre_from_peak=settings.centre.value == "peak")
+    # the side from the seed: the filter's peak is where its sign is clearest
+    response = response[kept] if response is not None else -np.ones(len(centres))
+    if len(others_px):
+        centres = np.concatenate([centres, others_px])
+        radii = np.concatenate([radii, np.full(len(others_px), np.nan)])
+        response = np.concatenate([response, others_response])
+    dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
+    dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
+    info["dots"] = int(len(dots))
+    return dots.reset_index(drop=True), info
+
+
+def choose_mode(contrast_sample: np.ndarray, mode: Mode) -> Mode:
+    """Ink or embossed: a sheet whose darkest contrast is over 3 times its brightest is ink.
+
+    `contrast_sample`: local contrast values on the sheet (any subsample). A given mode is kept.
+    """
+    if mode is not Mode.AUTO:
+        return mode
+    hi = float(np.percentile(contrast_sample, 99.95)) if contrast_sample.size else 0.0
+    lo = float(np.percentile(contrast_sample, 0.05)) if contrast_sample.size else 0.0
+    return Mode.INK if -lo > 3.0 * max(hi, 1e-6) else Mode.EMBOSSED
+
+
+def choose_detector(detector: Detector, mode: Mode) -> Detector:
+    """The threshold detector for ink, the matched one for embossed dots; a given one is kept.
+
+    Raises BrailleCheckError for the matched detector on ink (it needs highlight and shadow).
+    """
+    if detector is Detector.AUTO:
+        return Detector.THRESHOLD if mode is Mode.INK else Detector.MATCHED
+    if detector is Detector.MATCHED and mode is Mode.INK:
+        raise BrailleCheckError("the matched detector finds embossed dots by their highlight and shadow; "
+                                "ink dots have neither: use detector='threshold' (or 'auto')", param="detector")
+    return detector
+
+
+def _inspected(response, mode: Mode, sides, n: int) -> np.ndarray:
+    """Which detections belong to the inspected sides (all of them for ink or both sides)."""
+    if response is not None and mode is not Mode.INK and set(sides) != {"recto", "verso"}:
+        return (response >= 0) if "recto" in sides else (response < 0)
+    return np.ones(n, bool)
+
+
+def dot_table(centres_px: np.ndarray, radii_px: np.ndarray, response: np.ndarray, contrast: np.ndarray,
+              px_per_mm: float, mode: Mode) -> pd.DataFrame:
+    """The detections as a table (see :func:`detect_dots`); the contrast is sampled at each centre."""
+    sampled = (map_coordinates(contrast, [centres_px[:, 1], centres_px[:, 0]], order=1) if len(centres_px)
+               else np.zeros(0))
+    dots = pd.DataFrame({
+        "x_rect_px": centres_px[:, 0], "y_rect_px": centres_px[:, 1],
+        "diameter_mm": radii_px * 2 / px_per_mm,
+        "response": response, "contrast": sampled,
+    })
+    dots["side"] = np.where((dots["response"] >= 0) | (mode is Mode.INK), "recto", "verso")
+    return dots

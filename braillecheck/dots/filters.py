@@ -1,0 +1,109 @@
+"""Image helpers shared by the detection stages: the odd matched filter, noise level, sampling."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def odd_kernels(radius_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """The two components of the odd matched filter for a dot of `radius_px`.
+
+    Parameters
+    ----------
+    radius_px : float
+        Nominal dot radius in pixels of the image to be filtered.
+
+    Returns
+    -------
+    kx, ky : numpy.ndarray
+        ``x * disc`` and ``y * disc`` over a soft disc a little larger than the dot, normalised;
+        ``cos(a) * kx + sin(a) * ky`` is the signature of a bump lit from angle `a`.
+    """
+    r = int(np.ceil(radius_px * 1.25))
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1].astype(np.float32)
+    rr = np.hypot(xx, yy)
+    w = np.clip(radius_px * 1.15 - rr, 0, 1)  # soft disc a little larger than the dot
+    kx, ky = xx * w, yy * w
+    norm = np.sqrt((kx * kx).sum())
+    return kx / norm, ky / norm
+
+
+def odd_responses(contrast: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """The x and y responses of the odd matched filter (:func:`odd_kernels`) to `contrast`."""
+    kx, ky = odd_kernels(radius_px)
+    return (cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE),
+            cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE))
+
+
+def half_responses(contrast: np.ndarray, light_unit, radius_px: float, responses=None):
+    """Weighted mean contrast over the half of a disc towards the light and the half away from it.
+
+    Parameters
+    ----------
+    contrast : numpy.ndarray
+        Local contrast (float32, 0 on paper).
+    light_unit : array_like
+        Unit vector (image x, y) towards the light.
+    radius_px : float
+        Nominal dot radius, pixels.
+    responses : tuple of numpy.ndarray, optional
+        The odd filter's x and y responses (:func:`odd_responses`) if already at hand; the lit
+        minus far difference is then their combination along `light_unit`, and only lit + far
+        is filtered.
+
+    Returns
+    -------
+    lit, far : numpy.ndarray
+        Weights grow linearly with the distance along the light axis: ``lit - far`` is the odd
+        matched filter along `light_unit`.
+    """
+    kx, ky = odd_kernels(radius_px)
+    k = kx * light_unit[0] + ky * light_unit[1]
+    if responses is None:
+        lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
+        far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
+        return lit, far
+    odd = responses[0] * np.float32(light_unit[0]) + responses[1] * np.float32(light_unit[1])
+    both = cv2.filter2D(contrast, -1, np.abs(k), borderType=cv2.BORDER_REPLICATE)
+    return (both + odd) * 0.5, (both - odd) * 0.5
+
+
+def embossed_score(lit: np.ndarray, far: np.ndarray, response: np.ndarray) -> np.ndarray:
+    """Dot-ness of an embossed dot, >= 0: a bump shows a highlight towards the light and a pit away
+    from it. The edge of a stroke of ink, a stain or the page, and the dark side of a pit's shadow,
+    have none."""
+    return np.clip(np.maximum(np.minimum(lit, response), np.minimum(far, -response)), 0, None)
+
+
+def noise_sigma(values: np.ndarray) -> float:
+    """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
+    v = values[::3, ::3].ravel()
+    return float(1.4826 * np.median(np.abs(v - np.median(v)))) + 1e-9
+
+
+def shrink(img: np.ndarray, factor: int) -> np.ndarray:
+    """`img` reduced by an integer `factor` (area average); the image itself for factor 1."""
+    if factor == 1:
+        return img
+    return cv2.resize(img, (img.shape[1] // factor, img.shape[0] // factor), interpolation=cv2.INTER_AREA)
+
+
+def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
+    """Bilinear (or bicubic) samples of `img` at pixel positions (X, Y), any shape.
+
+    Pixel centres are at integers; outside the image the border value (`replicate`) or 0.
+    cv2.remap, in chunks of rows it can take. Returns float64 of the shape of X.
+    """
+    shape = X.shape
+    n = shape[0] if X.ndim > 1 else 1
+    X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
+    Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
+    out = np.empty(X2.shape, np.float32)
+    border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
+    src = np.ascontiguousarray(img, dtype=np.float32)
+    interpolation = cv2.INTER_CUBIC if cubic else cv2.INTER_LINEAR
+    for a in range(0, n, 30000):
+        out[a:a + 30000] = cv2.remap(src, X2[a:a + 30000], Y2[a:a + 30000], interpolation, borderMode=border,
+                                     borderValue=0)
+    return out.reshape(shape).astype(np.float64)

@@ -1,0 +1,153 @@
+"""Stage 2 of dot detection: the light's direction, and which sign of the response is a bump."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..options import Light
+from .filters import noise_sigma, odd_responses
+from .peaks import drop_side_lobes, local_maxima, odd_window_px
+
+#: strong dots each sign needs before its template's width is trusted to tell bumps from pits
+SIGN_CUE_MIN_DOTS = 40
+
+
+def _angle_deg(unit) -> float:
+    return float(np.degrees(np.arctan2(unit[1], unit[0])))
+
+
+def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto"):
+    """The unit vector (image x, y) pointing towards the light, and how it was found.
+
+    Parameters
+    ----------
+    contrast : numpy.ndarray
+        Local contrast (:func:`~braillecheck.dots.contrast.local_contrast`).
+    px_per_mm : float
+        Scale of `contrast`, pixels per mm.
+    nominal_diameter_mm : float
+        Nominal dot diameter, mm (sizes the odd matched filter).
+    light : Light or str
+        ``auto``, a named side (sign and rough axis) or an exact angle (taken as given).
+
+    Returns
+    -------
+    light_unit : numpy.ndarray
+        (2,) unit vector towards the light.
+    how : str
+        The rule that decided, for the summary.
+    responses : tuple of numpy.ndarray or None
+        The odd filter's x and y responses (for reuse), None for a given angle.
+    """
+    light = Light.parse(light)
+    if light.name == "angle":
+        a = np.radians(light.angle_deg)
+        return np.array([np.cos(a), np.sin(a)]), f"given ({light.angle_deg:g} deg)", None
+    given = None if light.is_auto else np.array(light.named_direction)
+    radius_px = nominal_diameter_mm / 2 * px_per_mm
+    responses = odd_responses(contrast, radius_px)
+    axis_unit = _dots_axis(*responses, radius_px)
+    if axis_unit is None:
+        if given is not None:
+            return given, f"given ({light})", responses
+        return np.array([0.0, -1.0]), "auto (no dots seen; assumed top)", responses
+    if given is not None:
+        # a named side gives the sign and roughly the axis: the axis itself is measured, within
+        # 20 deg of it (a scanner's lamp is rarely square to the page: 3 deg off on DSBI's scans)
+        if abs(axis_unit @ given) < np.cos(np.radians(20)):
+            return given, f"given ({light}; the dots' own axis is more than 20 deg away, not used)", responses
+        light_unit = axis_unit if axis_unit @ given > 0 else -axis_unit
+        return light_unit, f"given ({light}), axis measured at {_angle_deg(light_unit):.1f} deg", responses
+    light_unit, how = _majority_sign(responses, axis_unit, radius_px)
+    return light_unit, f"auto ({_angle_deg(light_unit):.0f} deg in the rectified image; sign: {how})", responses
+
+
+def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float):
+    """The light's axis (a unit vector, sign arbitrary) from the odd filter's x and y responses, or
+    None when no dot stands out of the noise.
+
+    Towards the light a bump is bright: its response vector points to the light, a pit's away from
+    it. The axis is the mode of the response directions (mod 180 deg) at the peaks of the response
+    magnitude: every dot shares it, while the long edges of stains, folds and page borders spread
+    over all directions and would pull a mean. It is then refined by the doubled-angle mean of the
+    peaks within 20 deg of the mode.
+    """
+    magnitude = np.hypot(response_x, response_y)
+    peaks = local_maxima(magnitude, magnitude > 6 * noise_sigma(response_x), odd_window_px(radius_px * 3.2))
+    xs, ys = peaks[:, 0], peaks[:, 1]
+    if len(xs) == 0:
+        return None
+    angle_deg = np.mod(np.degrees(np.arctan2(response_y[ys, xs], response_x[ys, xs])), 180.0)
+    hist = np.bincount(np.minimum((angle_deg / 5).astype(int), 35), weights=magnitude[ys, xs], minlength=36)
+    hist = hist + np.roll(hist, 1) + np.roll(hist, -1)
+    mode_deg = (np.argmax(hist) + 0.5) * 5
+    near = np.abs((angle_deg - mode_deg + 90) % 180 - 90) < 20
+    doubled = ((response_x[ys, xs] + 1j * response_y[ys, xs])[near]) ** 2
+    axis = np.angle(doubled.sum()) / 2
+    return np.array([np.cos(axis), np.sin(axis)])
+
+
+def _majority_sign(responses, axis_unit: np.ndarray, radius_px: float):
+    """The light's sign by majority: returns (light_unit, how).
+
+    A bump lit from one side looks, to first order, like a pit lit from the other, so the image
+    alone does not tell them apart. This side's dots are taken to be the majority of the main
+    lobes (after side-lobe suppression). On interpoint sheets with as many pits as bumps this is a
+    guess, settled later by the templates' widths (:func:`bump_sign_from_templates`).
+    """
+    response = responses[0] * axis_unit[0] + responses[1] * axis_unit[1]
+    window_px = odd_window_px(radius_px * 3.2)
+    threshold = 6 * noise_sigma(response)
+    magnitude = np.abs(response)
+    points = np.concatenate([local_maxima(magnitude, response > threshold, window_px),
+                             local_maxima(np.abs(-response), -response > 6 * noise_sigma(-response), window_px)])
+    values = response[points[:, 1], points[:, 0]]
+    points, values = drop_side_lobes(points.astype(np.float64), values, axis_unit, radius_px)
+    n_pos, n_neg = int((values > 0).sum()), int((values < 0).sum())
+    how = f"majority, {max(n_pos, n_neg)} of {n_pos + n_neg} main lobes"
+    return (-axis_unit if n_neg > n_pos else axis_unit), how
+
+
+def template_radius_px(template: np.ndarray, floor: float = 0.2) -> float:
+    """RMS radius (pixels) of a template's energy about its centroid, above `floor` of its peak (so
+    that a template learned from few noisy patches is not made wide by its noise)."""
+    a = np.abs(template)
+    w = np.clip(a - floor * a.max(), 0, None) ** 2
+    h = template.shape[0] // 2
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    cy, cx = (w * yy).sum() / w.sum(), (w * xx).sum() / w.sum()
+    return float(np.sqrt((w * ((yy - cy) ** 2 + (xx - cx) ** 2)).sum() / w.sum()))
+
+
+def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]:
+    """Whether the dots of negative response are this side's bumps, from each sign's template width.
+
+    To first order a bump lit from one side looks like a pit lit from the other (the crater
+    illusion), which is why the light's sign is hard. The second-order difference: a bump casts
+    its shadow onto the paper beyond its base, and the die's cavity makes it wider than the pin's
+    dent on the other face, while a pit's shading stays inside its rim. So where both kinds of dot
+    are on the sheet (:data:`SIGN_CUE_MIN_DOTS` strong ones each), the wider template is the bumps'.
+    A sheet with one kind of dot only keeps the majority rule of :func:`light_direction`.
+    This is an empirical cue, not a law (see README, "Orientation, light and interpoint sheets");
+    where the light is known, give it.
+
+    Parameters
+    ----------
+    templates : dict
+        {+1: template of the positive responses, -1: of the negative ones}.
+    learned : dict
+        How many strong dots each template was learned from.
+
+    Returns
+    -------
+    flip : bool
+        True when the negative-response dots are the bumps.
+    how : str
+        The rule, for the summary; '' when the cue does not apply.
+    """
+    if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
+        return False, ""
+    r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    flip = r_neg > r_pos
+    wide, narrow = (r_neg, r_pos) if flip else (r_pos, r_neg)
+    return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"

@@ -1,0 +1,93 @@
+"""The matched detector: embossed dots by their light-and-shadow signature, strengths from a template fit.
+
+The local contrast is correlated with the signature of a bump under raking light (an odd kernel
+along the light direction), so that the highlight and the shadow of one dot make a single
+response; bumps respond positively and the other side's pits negatively. Generous candidates
+then get their strength from a joint fit of the sheet's own learned dot templates.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .filters import embossed_score, half_responses, noise_sigma
+from .light import bump_sign_from_templates
+from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
+from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
+
+
+def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
+                       responses, settings, info: dict):
+    """The matched detector's dots at the detection scale.
+
+    Parameters
+    ----------
+    contrast, valid : numpy.ndarray
+        Local contrast and sheet mask at the detection scale.
+    px_per_mm : float
+        The detection scale, pixels per mm.
+    light_unit : numpy.ndarray
+        (2,) unit vector towards the light (:func:`~braillecheck.dots.light.light_direction`).
+    responses : tuple or None
+        The odd filter's x, y responses, if at hand.
+    settings : DotSettings
+        Nominal diameter, smallest pitch, minimum strength, and the light (auto: its sign may be
+        turned by the templates' widths).
+    info : dict
+        Detection notes for the summary; updated (candidates, light, centres).
+
+    Returns
+    -------
+    centres_px : numpy.ndarray
+        (N, 2) detection-scale pixels of the kept dots (template-fit positions).
+    response : numpy.ndarray
+        (N,) their signed filter responses (> 0 this side's bumps, < 0 the other side's pits).
+    light_unit : numpy.ndarray
+        The light's unit vector, turned round where the templates showed the other sign's dots to
+        be the bumps.
+    """
+    radius_px = settings.nominal_diameter_mm / 2 * px_per_mm
+    lit, far = half_responses(contrast, light_unit, radius_px, responses)
+    odd = lit - far
+    score = np.where(valid, embossed_score(lit, far, odd), 0).astype(np.float32)
+    # generous candidates (3 sigma of the response noise, each sign on its own), then every
+    # candidate's strength from a joint fit of the sheet's own dot templates: a side lobe or a
+    # shadow explained by a stronger neighbour gets no strength of its own
+    inner = cv2.erode(valid.astype(np.uint8), np.ones((2 * int(radius_px * 1.25) + 1,) * 2, np.uint8)) > 0
+    mask = (score > 3 * noise_sigma(odd)) & inner
+    seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
+    info["candidates"] = int(len(seeds))
+    check_candidate_count(len(seeds))
+    response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)] if len(seeds) else np.zeros(0)
+    centres = subpixel_peaks(odd, seeds, response)
+    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm)
+    if fit.templates is not None and settings.light.is_auto:
+        flip, how = bump_sign_from_templates(fit.templates, fit.learned)
+        if flip:  # the other sign's dots are the bumps: the light comes from the other side
+            light_unit, response = -light_unit, -response
+            lit, far = far, lit
+            fit.swap_signs()
+            info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
+        if how:
+            info["light"] = (f"auto ({np.degrees(np.arctan2(light_unit[1], light_unit[0])):.0f} deg in the "
+                             f"rectified image; sign: {how})")
+    if fit.templates is not None:
+        # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
+        # maximum of its own): candidates again on what the fitted dots leave unexplained, then
+        # one joint fit of all with the same templates
+        new_px, new_response = residual_candidates(contrast, valid, inner, light_unit, radius_px, centres, response,
+                                                   fit, px_per_mm, settings.min_pitch_mm)
+        info["candidates_from_residual"] = int(len(new_px))
+        if len(new_px):
+            centres = np.concatenate([centres, new_px])
+            response = np.concatenate([response, new_response])
+            fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, previous=fit)
+    keep = fit.amplitude >= settings.min_strength
+    if fit.templates is not None:
+        # each dot where the sheet's own template fits it best, not where the generic odd filter peaks
+        centres = template_positions(contrast, centres, fit.amplitude, np.where(response >= 0, 1, -1), fit.templates,
+                                     keep, weight_radius_px=1.5 * radius_px, max_shift_px=0.5 * radius_px)
+        info["centres"] = "template fit"
+    keep &= ~pits_without_shadow(lit, centres, response, keep)
+    return centres[keep], response[keep], light_unit

@@ -1,0 +1,144 @@
+"""Local maxima of a filter response, their sub-pixel positions, and close pairs of detections."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
+
+from ..errors import BrailleCheckError
+
+#: more dot candidates than this on one sheet: not a braille sheet
+MAX_CANDIDATES = 200_000
+
+
+def check_candidate_count(n: int) -> None:
+    """Refuse a sheet with more than :data:`MAX_CANDIDATES` dot candidates."""
+    if n > MAX_CANDIDATES:
+        raise BrailleCheckError("more than 200,000 dot candidates: this does not look like a braille sheet")
+
+
+def odd_window_px(size_px: float) -> int:
+    """An odd window width of about `size_px` pixels, at least 3."""
+    return max(3, int(size_px) | 1)
+
+
+def local_maxima(values: np.ndarray, keep: np.ndarray, window_px: int) -> np.ndarray:
+    """Pixels that are the maximum of their square window and where `keep` holds.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        The image whose maxima are sought (float32).
+    keep : numpy.ndarray
+        Boolean mask of the pixels that may be maxima (e.g. above a noise threshold).
+    window_px : int
+        Odd width of the square window (cv2.dilate: O(1) per pixel).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2) integer x, y of the maxima, in row-major order.
+    """
+    window_max = cv2.dilate(values, np.ones((window_px, window_px), np.uint8))
+    ys, xs = np.nonzero((values >= window_max) & keep)
+    return np.stack([xs, ys], 1)
+
+
+def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.ndarray:
+    """Maxima of `response` and of `-response` (each sign on its own: a faint bump beside a strong pit
+    is a maximum of its own sign only) within `mask`, as float64 x, y (N, 2): positives first."""
+    return np.concatenate([local_maxima(response, mask & (response > 0), window_px),
+                           local_maxima(-response, mask & (-response > 0), window_px)]).astype(np.float64)
+
+
+def subpixel_peaks(response: np.ndarray, seeds_px: np.ndarray, seed_response: np.ndarray) -> np.ndarray:
+    """Sub-pixel extrema of `response` near integer seeds.
+
+    A parabola through the 3 x 3 neighbourhood of each seed, separately along x and y, at most
+    half a pixel from the seed; maxima for seeds of positive `seed_response`, minima otherwise.
+    Returns float64 x, y (N, 2), pixels.
+    """
+    h, w = response.shape
+    x = np.clip(seeds_px[:, 0].astype(int), 1, w - 2)
+    y = np.clip(seeds_px[:, 1].astype(int), 1, h - 2)
+    sign = np.where(seed_response >= 0, 1.0, -1.0)
+    centre = response[y, x] * sign
+    left, right = response[y, x - 1] * sign, response[y, x + 1] * sign
+    up, down = response[y - 1, x] * sign, response[y + 1, x] * sign
+    curv_x = left - 2 * centre + right
+    curv_y = up - 2 * centre + down
+    dx = np.clip(0.5 * (left - right) / np.where(curv_x < -1e-12, curv_x, -np.inf), -0.5, 0.5)
+    dy = np.clip(0.5 * (up - down) / np.where(curv_y < -1e-12, curv_y, -np.inf), -0.5, 0.5)
+    return np.stack([x + dx, y + dy], 1).astype(np.float64)
+
+
+def weaker_of_close_pairs(points: np.ndarray, strength: np.ndarray, reach_px: float, accept=None,
+                          max_ratio: float | None = None, greedy: bool = False) -> np.ndarray:
+    """Which detections lose to a stronger one close by.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        (N, 2) positions, pixels.
+    strength : numpy.ndarray
+        (N,) strength of each detection (larger wins; a tie goes to the first of the pair).
+    reach_px : float
+        Pairs closer than this are compared.
+    accept : callable, optional
+        ``accept(pairs) -> bool mask`` selecting which of the (M, 2) index pairs count.
+    max_ratio : float, optional
+        The weaker loses only when weaker than this share of the stronger.
+    greedy : bool
+        Pairs are taken in turn and a pair with a detection already dropped is skipped (one dot
+        seen twice keeps one detection); otherwise every pair counts.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N,) bool, True for the detections to drop.
+    """
+    drop = np.zeros(len(points), bool)
+    if len(points) < 2:
+        return drop
+    pairs = cKDTree(points).query_pairs(reach_px, output_type="ndarray")
+    if len(pairs) and accept is not None:
+        pairs = pairs[accept(pairs)]
+    for a, b in pairs:
+        if greedy and (drop[a] or drop[b]):
+            continue
+        strong, weak = (a, b) if strength[a] >= strength[b] else (b, a)
+        if max_ratio is None or strength[weak] < max_ratio * strength[strong]:
+            drop[weak] = True
+    return drop
+
+
+def drop_side_lobes(points: np.ndarray, response: np.ndarray, light_unit, radius_px: float):
+    """Drop weak responses of the opposite sign that sit on a strong one's light axis.
+
+    The odd matched filter answers a bump with a main lobe and two opposite-sign side lobes
+    about 1.5 radii away along the light axis (and a pit likewise). Returns (points, response)
+    without them.
+    """
+    def on_light_axis(pairs):
+        a, b = pairs[:, 0], pairs[:, 1]
+        d = points[b] - points[a]
+        along = np.abs(d @ light_unit) / (np.hypot(d[:, 0], d[:, 1]) + 1e-9)
+        return (np.sign(response[a]) != np.sign(response[b])) & (along >= 0.8)
+
+    drop = weaker_of_close_pairs(points, np.abs(response), radius_px * 2.6, on_light_axis, max_ratio=0.75)
+    return points[~drop], response[~drop]
+
+
+def merge_close(dots: pd.DataFrame, dist_px: float) -> pd.DataFrame:
+    """Two detections of one side closer than `dist_px` are one dot: keep the stronger.
+
+    A bump and a pit are two dots however close they look: on interpoint sheets a pit lies about
+    1.1 mm from its nearest bump, and a pit's fitted centre is pulled a few tenths of a millimetre
+    towards a bump beside it. `dots` needs x_rect_px, y_rect_px, side and response.
+    """
+    side = dots["side"].to_numpy()
+    drop = weaker_of_close_pairs(dots[["x_rect_px", "y_rect_px"]].to_numpy(), np.abs(dots["response"].to_numpy()),
+                                 dist_px, lambda pairs: side[pairs[:, 0]] == side[pairs[:, 1]], greedy=True)
+    return dots[~drop] if drop.any() else dots

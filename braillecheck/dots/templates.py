@@ -1,0 +1,333 @@
+"""The matched detector's dot model: the sheet's own dot templates, fitted jointly at all candidates.
+
+Every candidate's strength comes from a joint non-negative fit of the sheet's learned templates
+(:func:`fit_templates`), and each kept dot's position from a shift of its template
+(:func:`template_positions`). Dots hidden by a stronger neighbour's lobe are found on what the
+fitted dots leave unexplained (:func:`residual_candidates`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sparse
+from scipy.ndimage import correlate, map_coordinates
+from scipy.spatial import cKDTree
+
+from .filters import embossed_score, half_responses, noise_sigma, sample
+from .peaks import odd_window_px, signed_maxima, subpixel_peaks
+
+
+def _signs(response: np.ndarray) -> np.ndarray:
+    """+1 for candidates of positive (or zero) response, -1 for negative ones."""
+    return np.where(response >= 0, 1, -1)
+
+
+@dataclass
+class TemplateFit:
+    """What :func:`fit_templates` found.
+
+    Attributes
+    ----------
+    amplitude : numpy.ndarray
+        (N,) every candidate's strength, in units of its sign's template (the sheet's typical dot).
+    templates : dict or None
+        {+1: bump template, -1: pit template} (contrast patches), None when there were too few
+        dots to learn from.
+    learned : dict
+        How many strong dots each template was learned from (0: borrowed from the other sign).
+    patches : numpy.ndarray
+        (N, P, P) the candidates' contrast patches.
+    """
+
+    amplitude: np.ndarray
+    templates: dict | None
+    learned: dict
+    patches: np.ndarray
+
+    def swap_signs(self):
+        """The same fit with the light from the other side: bumps and pits trade places."""
+        if self.templates is not None:
+            self.templates = {1: self.templates[-1], -1: self.templates[1]}
+        self.learned = {1: self.learned.get(-1, 0), -1: self.learned.get(1, 0)}
+
+
+def patch_half_width_px(radius_px: float) -> int:
+    """Half width (pixels) of the square patch a template covers: 2.2 dot radii."""
+    return int(np.ceil(2.2 * radius_px))
+
+
+def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.ndarray, radius_px: float,
+                  px_per_mm: float, exclusive_mm: float = 1.6, comparable: float = 0.6,
+                  previous: TemplateFit | None = None) -> TemplateFit:
+    """Strength of every candidate, in units of the sheet's typical dot of its sign.
+
+    The sheet's own templates, the median contrast patch of its strong bumps and of its strong
+    pits, are fitted to the contrast image jointly at all candidates (non-negative least squares
+    on amplitudes: contrast ~ sum_i a_i T_i(x - p_i)). Where a strong pit's shadow looks like a
+    faint bump beside it, the pit's template already explains it and the bump's amplitude goes to
+    zero; a real faint dot beside a strong one keeps the part of the image only it explains.
+
+    The templates are learned only from candidates with no candidate of the other sign within
+    `exclusive_mm` whose filter response is at least `comparable` times theirs: a bump and a pit
+    cannot overlap on paper, so such a pair is one dot and its opposite-sign lobe (otherwise, on
+    a sheet with many more pits than bumps, the bump template learns to explain pits).
+
+    Parameters
+    ----------
+    contrast : numpy.ndarray
+        Local contrast at the detection scale.
+    centres_px : numpy.ndarray
+        (N, 2) sub-pixel candidate positions, pixels.
+    response : numpy.ndarray
+        (N,) their signed filter responses (> 0 bumps, < 0 pits).
+    radius_px : float
+        Nominal dot radius, pixels.
+    px_per_mm : float
+        Scale, pixels per mm.
+    previous : TemplateFit, optional
+        A fit of the first candidates of `centres_px`; its templates are kept, its patches reused,
+        and all candidates are fitted again.
+
+    Returns
+    -------
+    TemplateFit
+    """
+    n = len(centres_px)
+    h = patch_half_width_px(radius_px)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+    if n == 0:
+        return TemplateFit(np.zeros(0), None, {1: 0, -1: 0}, np.zeros((0, 2 * h + 1, 2 * h + 1)))
+    signs = _signs(response)
+    strength = np.abs(response)
+    done = 0 if previous is None else len(previous.patches)
+    patches = sample(contrast, centres_px[done:, 0, None, None] + xx, centres_px[done:, 1, None, None] + yy)
+    if previous is not None:
+        patches = np.concatenate([previous.patches, patches])
+        return TemplateFit(fit_amplitudes(patches, previous.templates, centres_px, signs, h), previous.templates,
+                           previous.learned, patches)
+    clean = np.ones(n, bool)
+    pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        opposite = signs[i] != signs[j]
+        i, j = i[opposite], j[opposite]
+        clean[i[strength[j] >= comparable * strength[i]]] = False
+        clean[j[strength[i] >= comparable * strength[j]]] = False
+    templates, learned = learn_templates(patches, signs, strength, clean)
+    if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
+        return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
+    return TemplateFit(fit_amplitudes(patches, templates, centres_px, signs, h), templates, learned, patches)
+
+
+def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray, usable: np.ndarray,
+                    strong_share: float = 0.5, n_min: int = 20):
+    """The median patch of each sign's strong usable candidates.
+
+    'Strong': at least `strong_share` of the sign's 90th percentile of `strength` and 0.35 of all
+    candidates'. A side with too few (`n_min`) strong dots of its own (a one-sided sheet), or whose
+    template does not look like the other side's with light and shadow swapped, borrows the mirror
+    image of the other: to first order a pit is a bump with light and shadow swapped.
+
+    Returns
+    -------
+    templates : dict or None
+        {+1: bumps, -1: pits} float64 patches, or None when neither sign has enough strong dots.
+    learned : dict
+        How many strong candidates each template was learned from (0: borrowed).
+    """
+    top = float(np.percentile(strength[usable], 90)) if usable.any() else 0.0
+    templates, learned = {}, {1: 0, -1: 0}
+    for sign in (1, -1):
+        selected = (signs == sign) & usable
+        if selected.sum() < n_min:
+            continue
+        strong = selected & (strength >= max(strong_share * np.percentile(strength[selected], 90), 0.35 * top))
+        if strong.sum() < n_min:
+            continue
+        templates[sign] = np.median(patches[np.nonzero(strong)[0][:3000]], axis=0)
+        learned[sign] = int(strong.sum())
+    if not templates:
+        return None, learned
+    for sign in (1, -1):
+        other = templates.get(-sign)
+        own = templates.get(sign)
+        if other is not None and (own is None or np.corrcoef(own.ravel(), -other.ravel())[0, 1] < 0.3):
+            templates[sign] = -other
+            learned[sign] = 0
+    return {sign: t.astype(np.float64) for sign, t in templates.items()}, learned
+
+
+def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
+                   half_width_px: int) -> np.ndarray:
+    """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
+
+    The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
+    patches further apart than their size do not overlap); FISTA solves it. Returns (N,)
+    amplitudes, 1 being as strong as the template (the median strong dot of that sign).
+    """
+    h = half_width_px
+    n = len(centres_px)
+    b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
+                 np.einsum("nij,ij->n", patches, templates[-1]))
+    pairs = cKDTree(centres_px).query_pairs(2 * h, output_type="ndarray")
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(n)])
+    offsets = centres_px[cols] - centres_px[rows]
+    values = np.zeros(len(rows))
+    for a in (1, -1):
+        for c in (1, -1):
+            m = (signs[rows] == a) & (signs[cols] == c)
+            if m.any():  # <T_a(x - p_i), T_c(x - p_j)> is the templates' cross-correlation at p_j - p_i
+                # the full 2-D cross-correlation (scipy.signal.correlate2d(T_a, T_c, "full"), without
+                # importing scipy.signal: 0.5 s at start-up)
+                cross = correlate(np.pad(templates[a], 2 * h), templates[c], mode="constant")[h:h + 4 * h + 1,
+                                                                                             h:h + 4 * h + 1]
+                values[m] = map_coordinates(cross, [offsets[m, 1] + 2 * h, offsets[m, 0] + 2 * h], order=1,
+                                            mode="constant")
+    gram = sparse.csr_matrix((values, (rows, cols)), shape=(n, n))
+    # accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0
+    lipschitz = float(np.abs(gram).sum(axis=1).max())
+    a = np.zeros(n)
+    y = a.copy()
+    t = 1.0
+    for _ in range(300):
+        a_new = np.maximum(y - (gram @ y - b) / lipschitz, 0)
+        t_new = (1 + np.sqrt(1 + 4 * t * t)) / 2
+        y = a_new + (t - 1) / t_new * (a_new - a)
+        a, t = a_new, t_new
+    return a
+
+
+def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
+                 templates: dict) -> np.ndarray:
+    """The fitted model ``sum_i a_i T_sign_i(x - p_i)`` as a float32 image of `shape`: bilinear
+    impulses at the candidates, convolved with each sign's template."""
+    out = np.zeros(shape, np.float32)
+    for sign in (1, -1):
+        m = (signs == sign) & (amplitude > 0)
+        if not m.any():
+            continue
+        canvas = np.zeros(shape, np.float64)
+        x, y, a = centres_px[m, 0], centres_px[m, 1], amplitude[m]
+        x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+        fx, fy = x - x0, y - y0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            xi, yi = x0 + dx, y0 + dy
+            ok = (xi >= 0) & (xi < shape[1]) & (yi >= 0) & (yi < shape[0])
+            np.add.at(canvas, (yi[ok], xi[ok]), (a * w)[ok])
+        # filter2D correlates: the flipped template makes it a convolution
+        kernel = np.ascontiguousarray(templates[sign][::-1, ::-1], dtype=np.float32)
+        out += cv2.filter2D(canvas.astype(np.float32), -1, kernel, borderType=cv2.BORDER_CONSTANT)
+    return out
+
+
+def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
+                        centres_px: np.ndarray, response: np.ndarray, fit: TemplateFit, px_per_mm: float,
+                        min_pitch_mm: float):
+    """Candidates on the contrast the fitted dots leave unexplained, found as the first ones were.
+
+    None is kept that is the same sign and closer than half the smallest pitch to a candidate
+    already there (that is an imperfect template fit's rest).
+
+    Returns
+    -------
+    centres_px : numpy.ndarray
+        (M, 2) sub-pixel positions, pixels.
+    response : numpy.ndarray
+        (M,) their signed filter responses.
+    """
+    residual = contrast - render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
+    lit, far = half_responses(residual, light_unit, radius_px)
+    odd = lit - far
+    score = np.where(valid, embossed_score(lit, far, odd), 0)
+    mask = (score > 3 * noise_sigma(odd)) & inner
+    seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * min_pitch_mm * 0.6))
+    if not len(seeds):
+        return np.zeros((0, 2)), np.zeros(0)
+    seed_response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)]
+    new_px = subpixel_peaks(odd, seeds, seed_response)
+    d_nn, j_nn = cKDTree(centres_px).query(new_px)
+    fresh = ~((d_nn < 0.5 * min_pitch_mm * px_per_mm) & (np.sign(response[j_nn]) == np.sign(seed_response)))
+    return new_px[fresh], seed_response[fresh]
+
+
+def pits_without_shadow(lit: np.ndarray, centres_px: np.ndarray, response: np.ndarray, kept: np.ndarray,
+                        min_share: float = 0.1) -> np.ndarray:
+    """Kept pits whose half towards the light is not darker than the paper by `min_share` of the typical pit.
+
+    A pit's wall towards the light is in shadow, inside the pit, whatever lies around it; what
+    looks like a pit's lit half without that shadow is mostly a bump's highlight seen from just
+    above it. Bumps are not held to it: a bump's shadow falls on the paper beyond its base, where
+    a pit's lit wall can fill it. Returns (N,) bool, True for the pits to drop (none with fewer
+    than 20 kept pits).
+    """
+    pits = kept & (response < 0)
+    if pits.sum() < 20:
+        return np.zeros(len(centres_px), bool)
+    dark = map_coordinates(lit, [centres_px[:, 1], centres_px[:, 0]], order=1)
+    typical = float(np.median(dark[pits]))
+    if typical >= 0:
+        return np.zeros(len(centres_px), bool)
+    return pits & (dark / typical < min_share)
+
+
+def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
+                       templates: dict, which: np.ndarray, weight_radius_px: float, iterations: int = 2,
+                       max_shift_px: float = 3.0) -> np.ndarray:
+    """Sub-pixel positions where each dot's own template, shifted, best fits the contrast.
+
+    The candidates `which` are moved to where amplitude times the sheet's template of their sign,
+    shifted, best fits the contrast left by all the other fitted dots, within `weight_radius_px` of
+    the dot (Gauss-Newton on amplitude and shift, `iterations` steps of at most 1 px each). The odd
+    filter is one fixed shape for every sheet; the template is this sheet's median dot, highlight,
+    shadow and all (measured gains: benchmarks/README.md).
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 2) all centres, pixels, with those of `which` refined; one whose fit moves it more
+        than `max_shift_px` keeps its filter peak.
+    """
+    h = templates[1].shape[0] // 2
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
+    weight_disc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
+    residual = contrast - render_model(contrast.shape, centres_px, amplitude, signs, templates)
+    out = centres_px.copy()
+    for sign in (1, -1):
+        idx = np.nonzero(which & (signs == sign) & (amplitude > 0))[0]
+        if not len(idx):
+            continue
+        template = templates[sign]
+        grad_y, grad_x = np.gradient(template)
+        # the Jacobian of a * T(x - shift) in (a, shift) is (T, -a dT/dx, -a dT/dy): the same
+        # three images for every dot, scaled by its amplitude
+        basis = np.stack([template * weight_disc, grad_x * weight_disc, grad_y * weight_disc]).reshape(3, -1)
+        gram = basis @ basis.T
+        start, amp_start = centres_px[idx], amplitude[idx]
+        pos, amp = start.copy(), amp_start.copy()
+        for it in range(iterations):
+            shift = pos - start
+            # the contrast at the dot with every other fitted dot taken away: the residual plus
+            # this dot's own rendered part (at its start), both seen from the patch grid around pos
+            # (bicubic: bilinear samples of a shifted patch are smoothed by an amount that depends on
+            # the sub-pixel phase, and pull the fit towards whole pixels)
+            own = template[None] if it == 0 else sample(template, xx + shift[:, 0, None, None] + h,
+                                                        yy + shift[:, 1, None, None] + h, cubic=True)
+            data = (sample(residual, pos[:, 0, None, None] + xx, pos[:, 1, None, None] + yy, cubic=True)
+                    + amp_start[:, None, None] * own)
+            err = (data - amp[:, None, None] * template).reshape(len(idx), -1)
+            g = err @ basis.T  # (n, 3): <e, T>, <e, dT/dx>, <e, dT/dy>
+            scale = np.stack([np.ones_like(amp), -amp, -amp], 1)
+            normal = scale[:, :, None] * gram[None] * scale[:, None, :]
+            rhs = scale * g
+            ok = np.abs(np.linalg.det(normal)) > 1e-12
+            step = np.zeros((len(idx), 3))
+            step[ok] = np.linalg.solve(normal[ok], rhs[ok, :, None])[..., 0]
+            amp = amp + step[:, 0]
+            pos = pos + np.clip(step[:, 1:], -1.0, 1.0)
+        far = np.hypot(*(pos - start).T) > max_shift_px
+        out[idx] = np.where(far[:, None], start, pos)
+    return out

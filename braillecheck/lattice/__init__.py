@@ -1,0 +1,26 @@
+"""Lattice: the sheet's rotation and pitches, and line / cell / dot number for every dot.
+
+Input: dot centres on the plane (mm). Output: the same dots with `line`, `cell` (0-based,
+position along the line) and `dot` (1-6), and a fitted ideal lattice (origin, rotation, dot /
+cell / line pitches) for the deviation of each dot. :func:`fit_lattice` runs the stages:
+
+1. :mod:`.pitch`: the dot pitch is the median nearest-neighbour distance; the rotation is the
+   4-fold circular mean of the directions to neighbours at about that distance, refined to the
+   sharpest rows;
+2. :mod:`.rows`: dot rows are clusters of the rotated y coordinate; rows are labelled (line,
+   row 0-2) by a Viterbi pass whose transitions expect the dot pitch within a line and the line
+   pitch between lines (blank lines allowed);
+3. :mod:`.columns`: the cell pitch is the mode of x distances within rows; the columns follow
+   from the phase of x modulo the cell pitch (two slots, a dot pitch apart), refined by least
+   squares;
+4. :mod:`.fit`: a robust (soft-L1) least-squares fit of the whole lattice gives the ideal
+   position of every dot; strays are unassigned.
+
+:func:`fit_oriented` (:mod:`.orientation`) tries the sheet turned by 90 deg and upside down.
+"""
+
+from .fit import fit_lattice
+from .model import LatticeFit, LatticePrior
+from .orientation import fit_oriented, quarter_turn
+
+__all__ = ["LatticeFit", "LatticePrior", "fit_lattice", "fit_oriented", "quarter_turn"]

@@ -1,0 +1,94 @@
+"""How the sheet lies: turned by 0, 90, 180 or 270 deg, told from the dots."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import BrailleCheckError, InspectionFailed
+from ..geometry import rotation_2d
+from ..options import Orientation
+from .fit import fit_lattice
+from .model import LatticePrior
+
+
+def quarter_turn(xy_mm: np.ndarray, quarter_turns: int) -> np.ndarray:
+    """Plane points turned by -90 deg per quarter turn (y down: counter-clockwise on the image)."""
+    return np.asarray(xy_mm) @ rotation_2d(-np.pi / 2 * quarter_turns).T
+
+
+def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientation: Orientation | str = "auto"):
+    """:func:`fit_lattice` for a sheet that may lie turned by 90, 180 or 270 deg.
+
+    A braille cell is 2 dots wide and 3 tall and lines are further apart than cells, so of the two
+    axis choices the right one puts more dots on a row and on a cell column (LatticeFit.quality).
+    Upside down is told from the dots themselves (:func:`upside_down`).
+
+    Parameters
+    ----------
+    xy_mm : numpy.ndarray
+        (N, 2) dot centres on the plane, mm.
+    prior : LatticePrior, optional
+    orientation : Orientation or str
+        ``auto``, or a forced ``0``, ``90``, ``180`` or ``270``.
+
+    Returns
+    -------
+    assignments : pandas.DataFrame
+        As :func:`fit_lattice`, for the turned points.
+    fit : LatticeFit
+    turned_xy_mm : numpy.ndarray
+        The points as the lattice was fitted to them.
+    rotation_deg : int
+        The turn applied: 0, 90, 180 or 270.
+    how : str
+        Why, for the summary.
+    """
+    orientation = Orientation.parse(orientation)
+    if not orientation.is_auto:
+        k = orientation.quarter_turns
+        xy = quarter_turn(xy_mm, k)
+        out, fit = fit_lattice(xy, prior)
+        return out, fit, xy, 90 * k, "given"
+    best, failed = None, None
+    for k in (0, 1):
+        xy = quarter_turn(xy_mm, k)
+        try:
+            out, fit = fit_lattice(xy, prior)
+        except InspectionFailed as exc:  # may still fit turned by 90 deg
+            failed = failed or exc
+            continue
+        except BrailleCheckError:
+            continue
+        # how many dots sit on a row and a cell column; how closely the lattice fits; a braille
+        # cell's dot pitch is the same across and down (a turned reading of a perfect lattice also
+        # puts every dot on a row and column, but with unequal pitches and larger deviations)
+        score = -(fit.quality - float(np.nanmedian(out["deviation_mm"])) - abs(fit.dot_pitch_h_mm - fit.dot_pitch_v_mm))
+        if best is None or score < best[0]:
+            best = (score, k, out, fit, xy)
+    if best is None:
+        if failed is not None:
+            raise failed
+        raise BrailleCheckError("the dots do not form a braille lattice in any orientation")
+    _, k, out, fit, xy = best
+    flip, how = upside_down(out)
+    if flip:
+        k += 2
+        xy = quarter_turn(xy_mm, k)
+        out, fit = fit_lattice(xy, prior)
+    return out, fit, xy, 90 * (k % 4), how
+
+
+def upside_down(assignments) -> tuple[bool, str]:
+    """Whether a sheet's assigned dots read upside down, and why.
+
+    In braille text the top row (dots 1, 4) is used more than the bottom row (dots 3, 6), and lines
+    start together at the left margin and end raggedly.
+    """
+    a = assignments[assignments["line"] >= 0]
+    top = int(a["dot"].isin([1, 4]).sum())
+    bottom = int(a["dot"].isin([3, 6]).sum())
+    first = a.groupby("line")["cell"].min()
+    last = a.groupby("line")["cell"].max()
+    left_aligned = float(first.std() if len(first) > 1 else 0.0) <= float(last.std() if len(last) > 1 else 0.0)
+    flip = bottom > 1.15 * top or (bottom > top and not left_aligned)
+    return flip, f"top row {top} dots, bottom row {bottom}; lines {'start' if left_aligned else 'end'} together"

@@ -1,0 +1,197 @@
+"""Lattice stage 2: dot rows, the line pitch, and each row's line and slot (0-2) in its cell."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InspectionFailed
+from .density import density
+
+
+def cluster_rows(v: np.ndarray, tol: float, valley: float = 0.1):
+    """Row clusters of the coordinates `v` (mm across the lines).
+
+    Split where neighbours are more than `tol` apart, and inside a cluster at a density valley
+    below `valley` of both peaks beside it that lie more than `tol` apart: a few stray detections
+    between two rows would otherwise chain them into one.
+
+    Returns
+    -------
+    labels : numpy.ndarray
+        (N,) row index of each value, rows in increasing v.
+    centres : numpy.ndarray
+        Median v of each row.
+    counts : numpy.ndarray
+        Values in each row.
+    """
+    order = np.argsort(v)
+    vs = v[order]
+    breaks = list(np.nonzero(np.diff(vs) > tol)[0] + 1)
+    bw = tol / 4
+    for lo, hi in zip([0] + breaks, breaks + [len(vs)], strict=True):
+        seg = vs[lo:hi]
+        if len(seg) < 3 or seg[-1] - seg[0] <= 2 * tol:
+            continue
+        grid = np.arange(seg[0], seg[-1] + bw / 4, bw / 4)
+        dens = density(seg, np.ones(len(seg)), grid, bw)
+        left = np.maximum.accumulate(dens)
+        right = np.maximum.accumulate(dens[::-1])[::-1]
+        idx = np.arange(len(dens))
+        ia = np.maximum.accumulate(np.where(dens >= left, idx, 0))  # where the highest peak so far is
+        ib = np.minimum.accumulate(np.where(dens >= right, idx, len(dens))[::-1])[::-1]
+        minima = np.nonzero((dens[1:-1] <= dens[:-2]) & (dens[1:-1] < dens[2:]))[0] + 1
+        for k in minima:
+            if dens[k] < valley * min(left[k], right[k]) and grid[ib[k]] - grid[ia[k]] > tol:
+                breaks.append(lo + int(np.searchsorted(seg, grid[k])))
+    breaks = sorted(set(breaks))
+    labels = np.zeros(len(v), int)
+    groups = np.split(np.arange(len(v)), breaks)
+    for gi, g in enumerate(groups):
+        labels[order[g]] = gi
+    centres = np.array([np.median(vs[g]) for g in groups])
+    counts = np.array([len(g) for g in groups])
+    return labels, centres, counts
+
+
+def comb_line_pitch(diffs_mm, weights, dot_pitch_v_mm: float, range_mm: tuple, bandwidth: float = 0.1,
+                    step: float = 0.01):
+    """The line pitch (mm) from row-to-row distances, or None.
+
+    Row-to-row distances pile up at Lp (same row slot: three pairs per pair of lines) and at
+    Lp - Dp and Lp + Dp (two pairs each). A comb D(L) + (D(L - Dp) + D(L + Dp)) / 2 over their
+    weighted density peaks at Lp, where the density's own maximum may sit on a side peak.
+    """
+    lo, hi = range_mm
+    grid = np.arange(lo, hi + step, step)
+    d = np.asarray(diffs_mm, float)
+    w = np.asarray(weights, float)
+    near = (d > lo - dot_pitch_v_mm - 0.5) & (d < hi + dot_pitch_v_mm + 0.5)
+    if not near.any():
+        return None
+    d, w = d[near], w[near]
+    score = density(d, w, grid, bandwidth) + 0.5 * (density(d, w, grid - dot_pitch_v_mm, bandwidth) +
+                                                    density(d, w, grid + dot_pitch_v_mm, bandwidth))
+    return float(grid[np.argmax(score)]) if score.max() > 0 else None
+
+
+def line_pitch(row_v_mm: np.ndarray, row_counts: np.ndarray, dot_pitch_v_mm: float, prior) -> float:
+    """The line pitch (mm) from the rows (:func:`comb_line_pitch`); the prior's nominal one if none fits.
+
+    The gap between one line's last row and the next line's first row is wider than a dot pitch,
+    or the lines would read as one: the search starts at 3.3 dot pitches (without this floor,
+    lines exactly 4 dot pitches apart, rows on one regular grid with every 4th row empty, also fit
+    a line pitch of 3 dot pitches).
+    """
+    diffs, weights = [], []
+    for a in range(len(row_v_mm)):
+        diffs.append(row_v_mm[a + 1:] - row_v_mm[a])
+        weights.append(row_counts[a] * row_counts[a + 1:])
+    diffs = np.concatenate(diffs) if diffs else np.zeros(0)
+    weights = np.concatenate(weights) if weights else np.zeros(0)
+    search_mm = (max(prior.line_pitch_mm[0], 3.3 * dot_pitch_v_mm), prior.line_pitch_mm[1])
+    found = (comb_line_pitch(diffs, weights, dot_pitch_v_mm, search_mm)
+             if len(diffs) and search_mm[0] < search_mm[1] else None)
+    return prior.nominal_line_pitch_mm if found is None else found
+
+
+def transition(gap_mm: float, slot_from: int, slot_to: int, dot_pitch_v_mm: float, line_pitch_mm: float):
+    """Cost and lines advanced for the gap from a row in `slot_from` to the next row in `slot_to`."""
+    sd_mm, sl_mm = 0.18 * dot_pitch_v_mm, 0.06 * line_pitch_mm  # line pitch varies from line to line by well under 6 %
+    best, best_lines = np.inf, 0
+    if slot_to > slot_from:
+        best = ((gap_mm - (slot_to - slot_from) * dot_pitch_v_mm) / sd_mm) ** 2
+    m = max(1, int(round((gap_mm - (slot_to - slot_from) * dot_pitch_v_mm) / line_pitch_mm)))
+    for lines in (m, m + 1):
+        c = ((gap_mm - lines * line_pitch_mm - (slot_to - slot_from) * dot_pitch_v_mm) / sl_mm) ** 2 + 0.5 * (lines - 1)
+        if c < best:
+            best, best_lines = c, lines
+    return best, best_lines
+
+
+def viterbi_rows(centres_mm, dot_pitch_v_mm: float, line_pitch_mm: float, counts=None,
+                 skip_cost_per_dot: float = 2.0, lookback: int = 4):
+    """Label each row cluster (line, slot 0-2) with the cheapest consistent sequence.
+
+    A row may be skipped (left unlabelled) at a cost that grows with its number of dots, so a
+    row of a few stray detections between two lines does not shift the labels of what follows.
+    Returns (lines, slots, cost) with -1 for skipped rows.
+    """
+    n = len(centres_mm)
+    counts = np.ones(n) if counts is None else np.asarray(counts, float)
+    skip = skip_cost_per_dot * counts
+    before = np.concatenate([[0.0], np.cumsum(skip)])  # before[k] = cost of skipping rows < k
+    cost = np.full((n, 3), np.inf)
+    back = np.full((n, 3, 3), -1)  # previous row, previous slot, lines advanced
+    for k in range(n):
+        cost[k, :] = before[k]  # the sequence may start here
+        for j in range(max(0, k - lookback), k):
+            gap = centres_mm[k] - centres_mm[j]
+            between = before[k] - before[j + 1]
+            for r2 in range(3):
+                for r1 in range(3):
+                    if not np.isfinite(cost[j, r1]):
+                        continue
+                    c, m = transition(gap, r1, r2, dot_pitch_v_mm, line_pitch_mm)
+                    total = cost[j, r1] + c + between
+                    if total < cost[k, r2]:
+                        cost[k, r2] = total
+                        back[k, r2] = (j, r1, m)
+    total = cost + (before[-1] - before[1:])[:, None]  # skip everything after the last labelled row
+    k, slot = np.unravel_index(np.argmin(total), total.shape)
+    lines = np.full(n, -1)
+    slots = np.full(n, -1)
+    chain = []
+    while k >= 0:
+        chain.append((k, slot))
+        j, r1, m = back[k, slot]
+        if j < 0:
+            break
+        chain[-1] = (k, slot, m)
+        k, slot = j, r1
+    line = 0
+    for item in reversed(chain):
+        k, slot = item[0], item[1]
+        if len(item) == 3:
+            line += item[2]
+        lines[k], slots[k] = line, slot
+    return lines, slots, float(total.min())
+
+
+def label_rows(v_mm: np.ndarray, dot_pitch_v_mm: float, prior):
+    """Rows of the dots and each dot's line and slot in its cell (0-2).
+
+    Rows are clusters of v within 0.4 dot pitch (:func:`cluster_rows`); the line pitch comes from
+    them (:func:`line_pitch`); a Viterbi pass labels them (:func:`viterbi_rows`). Rows of a few
+    stray detections (stains, fibres) would break the row sequence: the labelling may skip rows,
+    at a cost per dot; a skipped row joins a labelled row within 0.4 dot pitch, or stays unassigned.
+
+    Parameters
+    ----------
+    v_mm : numpy.ndarray
+        (N,) dot coordinates across the lines, mm.
+    dot_pitch_v_mm : float
+        The dot pitch down a cell, mm.
+    prior : LatticePrior
+
+    Returns
+    -------
+    line, slot, row : numpy.ndarray
+        (N,) each dot's line (-1: on no labelled row), slot 0-2, and row cluster.
+    row_v_mm : numpy.ndarray
+        Median v of each row cluster, mm.
+    line_pitch_mm : float
+    """
+    row, row_v, row_n = cluster_rows(v_mm, 0.4 * dot_pitch_v_mm)
+    pitch = line_pitch(row_v, row_n, dot_pitch_v_mm, prior)
+    line_of_row, slot_of_row, _ = viterbi_rows(row_v, dot_pitch_v_mm, pitch, counts=row_n)
+    labelled = np.nonzero(line_of_row >= 0)[0]
+    for k in np.nonzero(line_of_row < 0)[0]:
+        if not len(labelled):
+            break
+        j = labelled[np.argmin(np.abs(row_v[labelled] - row_v[k]))]
+        if abs(row_v[j] - row_v[k]) < 0.4 * dot_pitch_v_mm:
+            line_of_row[k], slot_of_row[k] = line_of_row[j], slot_of_row[j]
+    line = line_of_row[row]
+    if (line < 0).all():
+        raise InspectionFailed("the dots do not form braille lines")
+    return line, slot_of_row[row], row, row_v, pitch

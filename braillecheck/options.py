@@ -1,0 +1,248 @@
+"""The inspection's settings, parsed once into typed values.
+
+Strings from a user (``light="top"``, ``threshold="0.45"``, ``orientation="90"``...) are turned
+into the values below in one place, here, when an :class:`~braillecheck.pipeline.Inspector` is
+made (or :func:`~braillecheck.dots.detect_dots` is called with plain :class:`DotOptions`); the
+stages receive only parsed values. An invalid value raises :class:`BrailleCheckError` naming the
+library's parameter (``light='sideways'``); the CLI translates parameter names into its flags.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+from .errors import BrailleCheckError
+
+#: unit vectors (image x to the right, y down) pointing towards a light on each side of the image
+LIGHT_DIRECTIONS = {"top": (0.0, -1.0), "bottom": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+
+
+def bad_value(param: str, value, problem: str) -> BrailleCheckError:
+    """The error for an invalid parameter: ``param='value': problem``, with `param` kept on it."""
+    return BrailleCheckError(f"{param}={value!r}: {problem}", param=param)
+
+
+class _Choice(str, Enum):
+    """A string choice; str() and format() give the plain value."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+    @classmethod
+    def parse(cls, value, param: str):
+        """The member named by `value` (a member or its string), else an error naming `param`."""
+        try:
+            return cls(value)
+        except ValueError:
+            names = [m.value for m in cls]
+            raise bad_value(param, value, f"use {', '.join(names[:-1])} or {names[-1]}") from None
+
+
+class Mode(_Choice):
+    """What the dots are: found automatically, embossed (bumps and pits) or printed ink."""
+
+    AUTO = "auto"
+    EMBOSSED = "embossed"
+    INK = "ink"
+
+
+class Detector(_Choice):
+    """How candidates are found: by the light-and-shadow matched filter or by thresholding."""
+
+    AUTO = "auto"
+    MATCHED = "matched"
+    THRESHOLD = "threshold"
+
+
+class Side(_Choice):
+    """Which face's dots are measured: this side's bumps, the other side's pits, or both."""
+
+    RECTO = "recto"
+    VERSO = "verso"
+    BOTH = "both"
+
+    def sides(self) -> tuple[str, ...]:
+        """The faces inspected, as the detector's side labels."""
+        return ("recto", "verso") if self is Side.BOTH else (self.value,)
+
+
+@dataclass(frozen=True)
+class Light:
+    """The light's direction: found from the image (auto), a named side of the image
+    (sign and rough axis; the axis is measured within 20 deg of it), or an exact angle.
+
+    Attributes
+    ----------
+    name : str
+        ``auto``, ``top``, ``bottom``, ``left``, ``right`` or ``angle``.
+    angle_deg : float or None
+        For ``angle``: degrees, image x to the right, y down.
+    """
+
+    name: str = "auto"
+    angle_deg: float | None = None
+
+    @classmethod
+    def parse(cls, value) -> Light:
+        if isinstance(value, Light):
+            return value
+        text = str(value).strip()
+        if text in ("auto", *LIGHT_DIRECTIONS):
+            return cls(text)
+        try:
+            angle = float(text)
+        except ValueError:
+            raise bad_value("light", value, "use auto, top, bottom, left, right or an angle in degrees") from None
+        if not math.isfinite(angle):
+            raise bad_value("light", value, "an angle in degrees must be finite")
+        return cls("angle", angle)
+
+    @property
+    def is_auto(self) -> bool:
+        return self.name == "auto"
+
+    @property
+    def named_direction(self) -> tuple[float, float] | None:
+        """Unit vector towards a named side (image x, y), or None."""
+        return LIGHT_DIRECTIONS.get(self.name)
+
+    def __str__(self) -> str:
+        return f"{self.angle_deg:g}" if self.name == "angle" else self.name
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """The threshold detector's method: Otsu, adaptive, or a fixed grey level in (0, 1)."""
+
+    method: str = "otsu"  # otsu | adaptive | fixed
+    level: float | None = None
+
+    @classmethod
+    def parse(cls, value) -> Threshold:
+        if isinstance(value, Threshold):
+            return value
+        text = str(value).strip()
+        if text in ("otsu", "adaptive"):
+            return cls(text)
+        try:
+            level = float(text)
+        except ValueError:
+            raise bad_value("threshold", value, "use otsu, adaptive or a number between 0 and 1") from None
+        if not 0 < level < 1:
+            raise bad_value("threshold", value, "a fixed threshold is a grey level between 0 and 1")
+        return cls("fixed", level)
+
+
+@dataclass(frozen=True)
+class Orientation:
+    """How the sheet lies: found from the dots (None) or a given number of quarter turns (0-3)."""
+
+    quarter_turns: int | None = None
+
+    @classmethod
+    def parse(cls, value) -> Orientation:
+        if isinstance(value, Orientation):
+            return value
+        text = str(value).strip()
+        if text == "auto":
+            return cls(None)
+        if text not in ("0", "90", "180", "270"):
+            raise bad_value("orientation", value, "use auto, 0, 90, 180 or 270")
+        return cls(int(text) // 90)
+
+    @property
+    def is_auto(self) -> bool:
+        return self.quarter_turns is None
+
+
+@dataclass
+class DotOptions:
+    """How dots are detected, as a user gives it (strings); parsed into :class:`DotSettings`.
+
+    Attributes
+    ----------
+    mode : str
+        ``auto``, ``embossed`` or ``ink``.
+    detector : str
+        ``auto`` (matched for embossed dots, threshold for ink), ``matched`` or ``threshold``.
+    threshold : str
+        The threshold detector's ``otsu``, ``adaptive`` or a fixed grey level in (0, 1).
+    min_dot_mm : float
+        Smallest dot diameter considered a dot, mm.
+    nominal_diameter_mm : float
+        Nominal dot diameter, mm (an Inspector sets it from its profile).
+    min_pitch_mm : float
+        Two dots are never closer than this, mm.
+    light : str
+        ``auto``, ``top``, ``bottom``, ``left``, ``right`` or an angle in degrees (image x to the
+        right, y down).
+    weighted_centroid : bool
+        Threshold detector: centroids weighted by the dot-ness.
+    centre : str
+        ``peak`` or ``circle``: how a matched dot's centre is measured.
+    min_strength : float
+        Matched detector: a dot answers at least this share of the sheet's typical dot.
+    """
+
+    mode: str = "auto"
+    detector: str = "auto"
+    threshold: str = "otsu"
+    min_dot_mm: float = 0.5
+    nominal_diameter_mm: float = 1.45
+    min_pitch_mm: float = 2.0
+    light: str = "auto"
+    weighted_centroid: bool = False
+    centre: str = "peak"
+    min_strength: float = 0.4
+
+
+class CentreMethod(_Choice):
+    """How a matched dot's centre is measured: the template peak (with the sheet's median offset
+    to the base circles) or the base circle itself."""
+
+    PEAK = "peak"
+    CIRCLE = "circle"
+
+
+@dataclass(frozen=True)
+class DotSettings:
+    """Parsed, validated :class:`DotOptions` (see there for the meaning)."""
+
+    mode: Mode
+    detector: Detector
+    threshold: Threshold
+    light: Light
+    centre: CentreMethod
+    min_dot_mm: float
+    nominal_diameter_mm: float
+    min_pitch_mm: float
+    weighted_centroid: bool
+    min_strength: float
+
+    @classmethod
+    def parse(cls, opts: DotOptions | DotSettings | None) -> DotSettings:
+        """Settings from a DotOptions (None: the defaults; a DotSettings is returned as is)."""
+        if isinstance(opts, DotSettings):
+            return opts
+        opts = opts if opts is not None else DotOptions()
+        mode = Mode.parse(opts.mode, "mode")
+        detector = Detector.parse(opts.detector, "detector")
+        if detector is Detector.MATCHED and mode is Mode.INK:
+            raise BrailleCheckError("the matched detector finds embossed dots by their highlight and shadow; "
+                                    "ink dots have neither: use detector='threshold' (or 'auto')", param="detector")
+        for name in ("min_dot_mm", "nominal_diameter_mm", "min_pitch_mm"):
+            value = getattr(opts, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise bad_value(name, value, "must be positive")
+        if not (opts.min_strength > 0 and math.isfinite(opts.min_strength)):
+            raise bad_value("min_strength", opts.min_strength, "a share of the typical dot, above 0 (e.g. 0.4)")
+        return cls(mode=mode, detector=detector, threshold=Threshold.parse(opts.threshold),
+                   light=Light.parse(opts.light), centre=CentreMethod.parse(opts.centre, "centre"),
+                   min_dot_mm=float(opts.min_dot_mm), nominal_diameter_mm=float(opts.nominal_diameter_mm),
+                   min_pitch_mm=float(opts.min_pitch_mm), weighted_centroid=bool(opts.weighted_centroid),
+                   min_strength=float(opts.min_strength))
