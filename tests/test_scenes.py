@@ -1,0 +1,138 @@
+"""Capture conditions (braillecheck.scenes): the renderer's truth, and a few conditions through the pipeline."""
+
+import numpy as np
+import pytest
+
+from braillecheck import scenes as SC
+from braillecheck.errors import BrailleCheckError
+
+
+def _quiet_ink(name):
+    """The condition with ink dots on a noiseless, untextured, unvignetted sheet: dots are dark discs."""
+    return SC.condition_by_name(name).replace(ink=True, noise=0.0, vignetting=0.0, texture=0.0, jpeg=None)
+
+
+def _centroid_errors(scene):
+    """Distance (px) from each whole dot's dark-weighted centroid in the image to where truth says it is."""
+    img = scene.image.astype(np.float64)
+    H, W = img.shape
+    errs = []
+    for d in scene.truth["dots"]:
+        if not d["in_frame"]:
+            continue
+        x, y, sc = d["x_px"], d["y_px"], d["scale_px_per_mm"]
+        r = int(np.ceil(1.2 * sc)) + 2
+        x0, y0 = int(x) - r, int(y) - r
+        if x0 < 0 or y0 < 0 or x0 + 2 * r + 1 > W or y0 + 2 * r + 1 > H:
+            continue
+        patch = img[y0:y0 + 2 * r + 1, x0:x0 + 2 * r + 1]
+        paper = np.median(np.concatenate([patch[0], patch[-1], patch[:, 0], patch[:, -1]]))
+        yy, xx = np.mgrid[0:patch.shape[0], 0:patch.shape[1]]
+        w = np.where((xx + x0 - x) ** 2 + (yy + y0 - y) ** 2 < (1.1 * sc) ** 2, np.clip(paper - patch, 0, None), 0)
+        errs.append(np.hypot((w * (xx + x0)).sum() / w.sum() - x, (w * (yy + y0)).sum() / w.sum() - y))
+    return np.array(errs)
+
+
+@pytest.mark.parametrize("name", ["curl_150", "tilt_15", "cut_by_edge", "k1_-0.4"])
+def test_rendered_dots_land_where_truth_projects_them(name):
+    """Curl, a 15 deg perspective, a sheet cut by the frame's edge, strong barrel distortion: every
+    whole dot's centroid is within 0.07 px of its true image position (what is left is the 3 x 3
+    sub-sampling: it halves at 6 x 6)."""
+    scene = SC.render_condition(_quiet_ink(name), seed=2)
+    e = _centroid_errors(scene)
+    assert len(e) >= 0.97 * sum(d["in_frame"] for d in scene.truth["dots"]) > 300
+    assert e.max() < 0.07 and np.median(e) < 0.03, (e.max(), np.median(e))
+    if name == "cut_by_edge":
+        cut = [d for d in scene.truth["dots"] if not d["in_frame"]]
+        assert cut and all(d["x_px"] > scene.image.shape[1] - 3 * d["scale_px_per_mm"] for d in cut)
+        assert scene.truth["paper_share"] < 0.7
+
+
+def test_curl_bows_the_lines_in_the_image_and_not_on_the_sheet():
+    scene = SC.render_condition(SC.condition_by_name("curl_150").replace(rotation_deg=0.0, tilt_deg=(0.0, 0.0)),
+                                seed=1)
+    flat = SC.render_condition(SC.NOMINAL.replace(rotation_deg=0.0, tilt_deg=(0.0, 0.0)), seed=1)
+
+    def bow(sc, key):
+        d = [x for x in sc.truth["dots"] if x["line"] == 0 and x["dot"] == 1]
+        xs = np.array([x["x_" + key] for x in d])
+        ys = np.array([x["y_" + key] for x in d])
+        return np.ptp(ys - np.polyval(np.polyfit(xs, ys, 1), xs))
+
+    assert bow(scene, "mm") < 0.05 and bow(flat, "mm") < 0.05  # straight on the sheet (jitter only)
+    assert bow(scene, "px") > 3 * bow(flat, "px") + 2  # the curled sheet's line is bowed in the image
+
+
+def test_faces_sides_and_line_geometry_in_truth():
+    back = SC.render_condition(SC.condition_by_name("back_face"), seed=1).truth
+    assert back["sides"] == ["verso"] and len(back["dots"]) > 300  # a one-sided sheet from its back: pits only
+    ip = SC.render_condition(SC.condition_by_name("interpoint"), seed=1).truth
+    assert ip["sides"] == ["recto", "verso"]
+    shifted = SC.render_condition(SC.condition_by_name("line_shift_skew"), seed=1).truth
+    geo = {g["line"]: g for g in shifted["line_geometry"]}
+    assert len(geo) == 7 and any(abs(g["shift_mm"]) > 0.02 for g in geo.values())
+    # the truth carries the shift: a line's dot 1 sits at line * pitch + its shift (+ its skew's part)
+    nominal = SC.render_condition(SC.NOMINAL, seed=1).truth
+    for a, b in zip(nominal["dots"], shifted["dots"]):
+        assert (a["line"], a["cell"], a["dot"]) == (b["line"], b["cell"], b["dot"])
+    d = [(a, b) for a, b in zip(nominal["dots"], shifted["dots"]) if a["line"] == 3 and a["cell"] == 0]
+    assert d and all(abs((b["y_mm"] - a["y_mm"]) - geo[3]["shift_mm"]) < 0.02 for a, b in d)
+
+
+def test_conditions_render_deterministically_and_reject_bad_parameters():
+    c = SC.condition_by_name("hard_uneven").replace(width_px=400, height_px=300)
+    a, b = SC.render_condition(c, seed=4), SC.render_condition(c, seed=4)
+    assert np.array_equal(a.image, b.image)
+    assert not np.array_equal(a.image, SC.render_condition(c, seed=5).image)
+    with pytest.raises(BrailleCheckError, match="unknown capture condition"):
+        SC.condition_by_name("underwater")
+    with pytest.raises(BrailleCheckError, match="unknown background"):
+        SC.render_condition(SC.NOMINAL.replace(background="marble", width_px=200, height_px=150))
+
+
+def test_the_matrix_covers_the_issues_ranges():
+    m = SC.capture_matrix()
+    shares = [SC.scale_for(c) ** 2 * SC.PAPER_SIZE_MM[0] * SC.PAPER_SIZE_MM[1] / (c.width_px * c.height_px)
+              for c in m if c.px_per_mm is None]
+    assert min(shares) <= 0.2 + 1e-9 and max(shares) >= 1.0
+    assert {c.background for c in m} == set(SC.BACKGROUNDS)
+    assert {c.tint for c in m} == set(SC.TINTS)
+    assert min(c.k1 for c in m) <= -0.4 and max(c.k1 for c in m) >= -0.05
+    assert min(c.light_elevation_deg for c in m) <= 15 and any(c.light_elevation_deg >= 60 for c in m)
+    assert {c.jpeg for c in m} >= {70, 95}
+    assert any(c.curl_radius_mm for c in m) and any(not c.calibrated for c in m)
+    assert any(c.face == "back" for c in m) and any(c.interpoint for c in m)
+
+
+# ------------------------------------------------------------------ the pipeline on a few conditions
+# Seeds 11-12 are kept for these tests (the benchmark tunes on 1-3 and reports on 101+).
+
+XFAIL_TODAY = {
+    "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
+    "flat_light": "#15 item 5: flat light is refused, but the message does not say the light is missing",
+}
+
+
+def _meets(name, seed):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import capture_matrix as CM
+
+    cond = SC.condition_by_name(name)
+    row = CM.run_one((cond, seed, None))
+    return CM.summarise(cond, [row]), row
+
+
+def _case(name):
+    marks = [pytest.mark.xfail(strict=True, reason=XFAIL_TODAY[name])] if name in XFAIL_TODAY else []
+    return pytest.param(name, marks=marks, id=name)
+
+
+@pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "defects", "back_face", "flat_light")])
+def test_capture_condition_through_the_pipeline(name):
+    """The condition meets #15's bar (recall, precision, rms, pitch p95, no violations on a clean
+    sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""
+    s, row = _meets(name, 11)
+    assert s["meets"], s
