@@ -6,14 +6,18 @@ with exact truth, inspected through the Python API, and scored.
 
 Per condition (pooled over the seeds): recall and precision (a detection placed on the lattice
 matches a true dot within 0.6 mm, one to one; dots cut by the frame's edge count neither way),
-position rms (mm, sheet frame, after a rigid fit, or a similarity fit where only the scale was
-given: the sheet's origin is arbitrary), pitch p95 (mm: each measured pitch against the true
-distance of the two true dots it joins), violations on a clean sheet, injected defects reported
-where they were put, inspection time (wall, measured under load, and CPU), and the outcome (ok,
-or refused with the message). `meets` says whether the condition meets #15's bar (recall and
-precision >= 99.5 %, rms <= 0.015 mm, pitch p95 <= 0.02 mm, 0 violations when clean, all
-defects found; a condition whose right answer is a refusal meets it by refusing with a message
-that names the cause).
+the share of cells read right (each dot found with its dot number in the right cell, at the
+line / cell offset most dots share: a wrong turn reads none), position rms (mm, sheet frame,
+after a rigid fit, or a similarity fit where only the scale was given: the sheet's origin is
+arbitrary), pitch p95 (mm: each measured pitch against the true distance of the two true dots it
+joins), stray detections (not placed on the lattice), violations on a clean sheet, injected
+defects reported where they were put, time (render CPU; inspection wall, measured under load,
+and CPU), and the outcome (ok, or refused with the message).
+
+`meets` is #15's bar: recall and precision >= 99.5 %, rms <= 0.015 mm, pitch p95 <= 0.02 mm,
+0 violations when clean, all defects found. Where only the scale was given, #16's bar instead:
+recall and precision >= 99.5 % and >= 99 % of the cells read right. A condition whose right
+answer is a refusal (flat light) meets it by refusing with a message that names the cause.
 
 Camera scenes are inspected with the true camera model and the table plane as the calibration
 (what a perfect calibration gives): the calibration's own accuracy is benchmarked in
@@ -36,7 +40,7 @@ import numpy as np
 from braillecheck import scenes as SC
 from braillecheck.errors import BrailleCheckError
 
-COLUMNS = ["condition", "px_per_mm", "share", "outcome", "recall", "precision", "rms_mm", "pitch_p95_mm", "stray",
+COLUMNS = ["condition", "px_per_mm", "share", "outcome", "recall", "precision", "cells", "rms_mm", "pitch_p95_mm", "stray",
            "violations", "defects", "render_s", "inspect_s", "inspect_cpu_s", "meets", "message"]
 
 
@@ -87,17 +91,20 @@ def summarise(cond, rows: list[dict]) -> dict:
     nan = float("nan")
     if ok:
         tp, nt, nd = (sum(r[k] for r in ok) for k in ("tp", "n_true", "n_det"))
+        cells = sum(r["cells_ok"] for r in ok) / max(1, sum(r["n_cells"] for r in ok))
         res = np.concatenate([np.asarray(r["resid"], float) for r in ok])
         pe = np.concatenate([np.asarray(r["pitch_err"], float) for r in ok])
-        s.update(recall=tp / nt if nt else nan, precision=tp / nd if nd else nan,
+        s.update(recall=tp / nt if nt else nan, precision=tp / nd if nd else nan, cells=cells,
                  rms_mm=float(np.sqrt(np.mean(res**2))) if len(res) else nan,
                  pitch_p95_mm=float(np.percentile(pe, 95)) if len(pe) else nan,
                  stray=sum(r["stray"] for r in ok), violations=sum(r["violations"] for r in ok),
                  defects=f"{sum(r['defects_found'] for r in ok)}/{sum(r['defects'] for r in ok)}" if cond.defects else "")
     else:
-        s.update(recall=nan, precision=nan, rms_mm=nan, pitch_p95_mm=nan, stray="", violations="", defects="")
+        s.update(recall=nan, precision=nan, cells=nan, rms_mm=nan, pitch_p95_mm=nan, stray="", violations="", defects="")
     if cond.expect == "refuse":
         s["meets"] = not ok and all(cond.refusal_names.lower() in r["message"].lower() for r in rows)
+    elif not cond.calibrated:  # #16: read the cells; absolute pitches cannot be measured
+        s["meets"] = bool(len(ok) == n and s["recall"] >= 0.995 and s["precision"] >= 0.995 and s["cells"] >= 0.99)
     else:
         s["meets"] = bool(len(ok) == n and s["recall"] >= 0.995 and s["precision"] >= 0.995 and s["rms_mm"] <= 0.015
                           and s["pitch_p95_mm"] <= 0.02 and (not cond.clean or s["violations"] == 0)
@@ -109,7 +116,7 @@ def _fmt(v, col):
     if isinstance(v, float):
         if math.isnan(v):
             return "-"
-        if col in ("recall", "precision", "share"):
+        if col in ("recall", "precision", "share", "cells"):
             return f"{100 * v:.1f} %"
         if col in ("rms_mm", "pitch_p95_mm"):
             return f"{v:.3f}"
@@ -121,7 +128,7 @@ def _fmt(v, col):
 
 def markdown(table: list[dict]) -> str:
     cols = [c for c in COLUMNS if c not in ("message",)]
-    head = ["condition", "px/mm", "share", "outcome", "recall", "precision", "rms mm", "pitch p95 mm", "stray",
+    head = ["condition", "px/mm", "share", "outcome", "recall", "precision", "cells read", "rms mm", "pitch p95 mm", "stray",
             "viol.", "defects", "render s", "inspect s", "inspect CPU s", "meets"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in table:

@@ -133,7 +133,7 @@ def capture_matrix() -> list[Condition]:
         n.replace(name="elevation_60", light_elevation_deg=60.0),
         n.replace(name="gradient_2to1", gradient=2.0),
         n.replace(name="vignetting", vignetting=0.5),
-        n.replace(name="hotspot", hotspot=0.6),
+        n.replace(name="hotspot", hotspot=0.25),  # the paper stays below white; the bumps' highlights clip
         n.replace(name="defocus", defocus_mm=0.2),
         n.replace(name="motion_blur", motion_mm=0.3),
         n.replace(name="noise_x4", noise=4.0),
@@ -658,6 +658,31 @@ def _defects_found(viol, defects) -> int:
     return n
 
 
+def _cells_read(ds, ts, matches) -> tuple[int, int]:
+    """Cells read right: (count, of the true cells wholly in the frame). A cell is read right when
+    each of its dots is found with the right dot number, in the same reported cell, at the
+    line / cell offset most matched dots share (the report numbers from its first line and cell),
+    and that reported cell holds no other dot. A sheet turned the wrong way reads no cell right."""
+    from collections import Counter
+
+    if not matches:
+        return 0, int(ts.loc[ts["in_frame"], ["line", "cell"]].drop_duplicates().shape[0])
+    dl, dc, dd = (ds[k].to_numpy() for k in ("line", "cell", "dot"))
+    tl, tc, td = (ts[k].to_numpy() for k in ("line", "cell", "dot"))
+    off = Counter((int(dl[i] - tl[j]), int(dc[i] - tc[j])) for i, j in matches).most_common(1)[0][0]
+    found = {j: i for i, j in matches}
+    per_cell = Counter(zip(dl.tolist(), dc.tolist()))
+    whole = ts.groupby(["line", "cell"])["in_frame"].all()
+    ok = 0
+    for (li, ci), idx in ts.groupby(["line", "cell"]).indices.items():
+        if not whole[(li, ci)]:
+            continue
+        want = (li + off[0], ci + off[1])
+        good = all(j in found and (dl[found[j]], dc[found[j]]) == want and dd[found[j]] == td[j] for j in idx)
+        ok += good and per_cell[want] == len(idx)
+    return ok, int(whole.sum())
+
+
 def evaluate(scene: Scene, result) -> dict:
     """Score an InspectionResult against the scene's truth.
 
@@ -666,7 +691,7 @@ def evaluate(scene: Scene, result) -> dict:
     placed), recall, precision, position residuals (mm, sheet frame, after a rigid fit, or a
     similarity fit when the scale was not calibrated: the sheet's origin is arbitrary), pitch
     errors (mm: each measured pitch against the true distance of the two true dots it joins),
-    violations, defects_found / defects.
+    violations, defects_found / defects, cells_ok / n_cells (see _cells_read).
     """
     import pandas as pd
 
@@ -703,11 +728,16 @@ def evaluate(scene: Scene, result) -> dict:
         txy = ts[["x_mm", "y_mm"]].to_numpy()
         for i, j in m:
             id_to_truth[int(ids[i])] = txy[j]
+        c_ok, c_n = _cells_read(ds, ts, m)
+        out["cells_ok"] = out.get("cells_ok", 0) + c_ok
+        out["n_cells"] = out.get("n_cells", 0) + c_n
     meas = result.measurements
     pm = meas[meas["kind"].isin(PITCH_KINDS)]
     for a, b, v in zip(pm["id_a"], pm["id_b"], pm["value_mm"]):
         if a in id_to_truth and b in id_to_truth:
             out["pitch_err"].append(abs(v - float(np.hypot(*(id_to_truth[a] - id_to_truth[b])))))
+    out.setdefault("cells_ok", 0)
+    out.setdefault("n_cells", 0)
     out["recall"] = out["tp"] / out["n_true"] if out["n_true"] else float("nan")
     out["precision"] = out["tp"] / out["n_det"] if out["n_det"] else float("nan")
     return out

@@ -49,9 +49,9 @@ def test_rendered_dots_land_where_truth_projects_them(name):
 
 
 def test_curl_bows_the_lines_in_the_image_and_not_on_the_sheet():
-    scene = SC.render_condition(SC.condition_by_name("curl_150").replace(rotation_deg=0.0, tilt_deg=(0.0, 0.0)),
-                                seed=1)
-    flat = SC.render_condition(SC.NOMINAL.replace(rotation_deg=0.0, tilt_deg=(0.0, 0.0)), seed=1)
+    small = dict(rotation_deg=0.0, tilt_deg=(0.0, 0.0), k1=0.0, width_px=800, height_px=600)
+    scene = SC.render_condition(SC.condition_by_name("curl_150").replace(**small), seed=1)
+    flat = SC.render_condition(SC.NOMINAL.replace(**small), seed=1)
 
     def bow(sc, key):
         d = [x for x in sc.truth["dots"] if x["line"] == 0 and x["dot"] == 1]
@@ -60,19 +60,22 @@ def test_curl_bows_the_lines_in_the_image_and_not_on_the_sheet():
         return np.ptp(ys - np.polyval(np.polyfit(xs, ys, 1), xs))
 
     assert bow(scene, "mm") < 0.05 and bow(flat, "mm") < 0.05  # straight on the sheet (jitter only)
-    assert bow(scene, "px") > 3 * bow(flat, "px") + 2  # the curled sheet's line is bowed in the image
+    assert bow(flat, "px") < 0.2 < 4 < bow(scene, "px")  # the curled sheet's line is bowed in the image
 
 
 def test_faces_sides_and_line_geometry_in_truth():
-    back = SC.render_condition(SC.condition_by_name("back_face"), seed=1).truth
+    def truth(name):  # small frames: only the truth is looked at
+        return SC.render_condition(SC.condition_by_name(name).replace(width_px=640, height_px=480), seed=1).truth
+
+    back = truth("back_face")
     assert back["sides"] == ["verso"] and len(back["dots"]) > 300  # a one-sided sheet from its back: pits only
-    ip = SC.render_condition(SC.condition_by_name("interpoint"), seed=1).truth
+    ip = truth("interpoint")
     assert ip["sides"] == ["recto", "verso"]
-    shifted = SC.render_condition(SC.condition_by_name("line_shift_skew"), seed=1).truth
+    shifted = truth("line_shift_skew")
     geo = {g["line"]: g for g in shifted["line_geometry"]}
     assert len(geo) == 7 and any(abs(g["shift_mm"]) > 0.02 for g in geo.values())
     # the truth carries the shift: a line's dot 1 sits at line * pitch + its shift (+ its skew's part)
-    nominal = SC.render_condition(SC.NOMINAL, seed=1).truth
+    nominal = truth("nominal")
     for a, b in zip(nominal["dots"], shifted["dots"]):
         assert (a["line"], a["cell"], a["dot"]) == (b["line"], b["cell"], b["dot"])
     d = [(a, b) for a, b in zip(nominal["dots"], shifted["dots"]) if a["line"] == 3 and a["cell"] == 0]
@@ -110,6 +113,8 @@ def test_the_matrix_covers_the_issues_ranges():
 XFAIL_TODAY = {
     "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
     "flat_light": "#15 item 5: flat light is refused, but the message does not say the light is missing",
+    "gradient_2to1": "#15 item 2: the paper is a band around the median brightness; a 2:1 gradient loses dots",
+    "handheld": "#16: a handheld photo (5 px/mm, perspective, uneven light, scale only) is refused",
 }
 
 
@@ -130,7 +135,8 @@ def _case(name):
     return pytest.param(name, marks=marks, id=name)
 
 
-@pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "defects", "back_face", "flat_light")])
+@pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "defects", "back_face", "flat_light",
+                                                                 "gradient_2to1", "handheld")])
 def test_capture_condition_through_the_pipeline(name):
     """The condition meets #15's bar (recall, precision, rms, pitch p95, no violations on a clean
     sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""
