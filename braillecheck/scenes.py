@@ -18,7 +18,7 @@ sensor constants):
 * paper, fibres, tint, the table and the illumination are evaluated once per pixel; the dots
   are shaded on a 3 x 3 sub-pixel grid in a box around each dot only (the sheet coordinates of
   the sub-samples come from bilinear interpolation of the per-pixel map, which is exact to
-  1e-5 mm for these smooth maps), and each pixel's dot shading is multiplied in;
+  2e-4 mm for these smooth maps, the worst in the corners at k1 -0.4), and each pixel's dot shading is multiplied in;
 * the sensor adds blur (optics, defocus, motion), vignetting, noise, 8-bit quantisation and
   JPEG compression.
 A 2 MP scene renders in about 2 s of CPU.

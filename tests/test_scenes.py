@@ -142,3 +142,26 @@ def test_capture_condition_through_the_pipeline(name):
     sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""
     s, row = _meets(name, 11)
     assert s["meets"], s
+
+
+@pytest.mark.parametrize("name", ["k1_-0.4", "curl_150"])
+def test_sub_sample_sheet_coordinates_are_exact(name):
+    """The dots are shaded at sheet coordinates interpolated bilinearly from the per-pixel map;
+    against rays cast exactly through the same points they agree to 2e-4 mm."""
+    import cv2
+    from scipy.ndimage import map_coordinates
+
+    from braillecheck import synth as S
+
+    cond = SC.condition_by_name(name)  # at the condition's own size: the error grows with the pixel's size
+    W, H = cond.width_px, cond.height_px
+    cam = S.SynthCamera(name, W, H, cond.f_rel * W, cond.f_rel * W, W / 2, H / 2, (cond.k1, 0, 0, 0, 0), 0.0)
+    rvec, tvec = SC._pose(cond, cam, SC.scale_for(cond), (cam.cx, cam.cy))
+    geo = SC._Geometry(cond, (58.0, 32.0), rvec, tvec)
+    X, Y, _, hit, _ = geo.intersect(S._sample_rays(cam, 1))
+    pts = np.random.default_rng(0).uniform([20, 20], [W - 20, H - 20], (500, 2))
+    n = cv2.undistortPoints(pts.reshape(-1, 1, 2), cam.K, cam.D, criteria=(3, 200, 1e-12)).reshape(1, -1, 2)
+    Xe, Ye, _, he, _ = geo.intersect(n)
+    ok = he[0] & hit[pts[:, 1].astype(int), pts[:, 0].astype(int)]
+    err = np.hypot(map_coordinates(X, pts.T[::-1], order=1) - Xe[0], map_coordinates(Y, pts.T[::-1], order=1) - Ye[0])
+    assert ok.sum() > 400 and err[ok].max() < 2e-4, err[ok].max()
