@@ -12,18 +12,17 @@ from pathlib import Path
 import pandas as pd
 
 from .errors import BrailleCheckError
+from .options import InspectSettings
 
 _worker = {}
 
 
-def _init(settings, worker: bool = False):
-    from .pipeline import Inspector
-
+def _init(settings: InspectSettings, worker: bool = False):
     if worker:  # one OpenCV thread per worker process: the processes are the parallelism
         import cv2
 
         cv2.setNumThreads(1)
-    _worker["inspector"] = Inspector(**settings)
+    _worker["inspector"] = settings.inspector()
 
 
 def _inspect_one(path: str, outdir: str) -> dict:
@@ -49,14 +48,33 @@ def _sheet_dirs(paths, out: Path) -> list[Path]:
     return dirs
 
 
-def run_batch(paths, settings: dict, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
+def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
               err=None) -> int:
-    """Inspect every sheet; returns the exit code (0 all pass, 1 any violation or failed sheet, 2 all unreadable)."""
-    from .fileio import write_csv, write_text
-    from .pipeline import Inspector
+    """Inspect every sheet, one output folder each.
 
-    # validate the shared settings once, before any work (bad calibration or profile: exit 2)
-    Inspector(**settings)
+    Parameters
+    ----------
+    paths : list of pathlib.Path
+        The sheet images.
+    settings : InspectSettings
+        The Inspector's settings (validated once, before any work: bad calibration or profile raise).
+    out : pathlib.Path
+        Output folder; one sub-folder per sheet, a combined violations.csv and batch.json for several.
+    jobs : int
+        Worker processes (spawned; each builds its own Inspector from `settings`).
+    report : pathlib.Path, optional
+        Also write the HTML QA report here.
+    progress, echo, err : callable, optional
+        A progress-bar factory, and where result lines and error lines go.
+
+    Returns
+    -------
+    int
+        The exit code: 0 all pass, 1 any violation or failed sheet, 2 all unreadable.
+    """
+    from .fileio import write_csv, write_text
+
+    settings.inspector()
     out = Path(out)
     dirs = _sheet_dirs(paths, out)
     results: list[dict] = []

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .fileio import write_bytes, write_text
+from .geometry import board_object_points
 from .plots import data_uri, figure, png_bytes
 
 
@@ -50,9 +51,7 @@ def calibration_plots(result) -> dict[str, bytes]:
     ax.set_title("lens distortion field", fontsize=9)
     plots["distortion.png"] = png_bytes(fig)
     worst = sorted(used, key=lambda v: -v.rms_px)[:2]
-    cols, rows = result.pattern
-    obj = np.zeros((cols * rows, 3))
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * result.square_mm
+    obj = board_object_points(*result.pattern, result.square_mm)
     for i, v in enumerate(worst):
         ok, rv, tv = cv2.solvePnP(obj, v.corners_px.reshape(-1, 1, 2), K, cam.dist_coeffs)
         proj, _ = cv2.projectPoints(obj, rv, tv, K, cam.dist_coeffs)

@@ -19,6 +19,8 @@ import numpy as np
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
+from .geometry import board_object_points, rotation_z
+from .options import bad_value
 
 #: Detection runs on a copy no larger than this (pixels, long side); corners are
 #: then refined at full resolution. Keeps 12 MP views fast.
@@ -29,12 +31,12 @@ def parse_board(spec: str) -> tuple[int, int]:
     """'9x6' -> (9, 6): inner corners along the columns and rows, as OpenCV's patternSize."""
     m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*", str(spec))
     if not m:
-        raise BrailleCheckError(f"--board '{spec}': expected COLSxROWS of inner corners, e.g. 9x6")
+        raise bad_value("board", spec, "expected COLSxROWS of inner corners, e.g. 9x6")
     cols, rows = int(m.group(1)), int(m.group(2))
     if cols < 2 or rows < 2:
-        raise BrailleCheckError(f"--board '{spec}': a board needs at least 2x2 inner corners")
+        raise bad_value("board", spec, "a board needs at least 2x2 inner corners")
     if cols > 200 or rows > 200:
-        raise BrailleCheckError(f"--board '{spec}': more than 200 corners per side is not a real board")
+        raise bad_value("board", spec, "more than 200 corners per side is not a real board")
     return cols, rows
 
 
@@ -155,7 +157,7 @@ def calibration_flags(radial_terms: int = 3, tangential: bool = True, fix_aspect
     import cv2
 
     if radial_terms not in (1, 2, 3):
-        raise BrailleCheckError(f"--radial {radial_terms}: choose 1, 2 or 3 radial terms")
+        raise bad_value("radial_terms", radial_terms, "choose 1, 2 or 3 radial terms")
     flags = 0
     if rational:
         flags |= cv2.CALIB_RATIONAL_MODEL
@@ -186,13 +188,12 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     import cv2
 
     if not (square_mm > 0) or not math.isfinite(square_mm):
-        raise BrailleCheckError(f"--square {square_mm}: the square size must be a positive number of mm")
+        raise bad_value("square_mm", square_mm, "the square size must be a positive number of mm")
     paths = collect_images(views)
     if not paths:
         raise BrailleCheckError("no calibration views given")
     cols, rows = pattern
-    obj = np.zeros((cols * rows, 3), np.float32)
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    obj = board_object_points(cols, rows, square_mm, np.float32)
     results: list[ViewResult] = []
     # views must share one image size; a minority of odd-sized views is set aside, a tie is an error
     sizes = {}
@@ -309,9 +310,7 @@ def _upright_plane(camera: CameraModel, rvec, tvec):
     ang = np.degrees(np.arctan2(px[1] - p0[1], px[0] - p0[0]))
     k = int(np.round(ang / 90.0)) % 4
     if k:
-        a = -np.radians(90.0 * k)
-        Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
-        R = R @ Rz
+        R = R @ rotation_z(-np.radians(90.0 * k))
     rv, _ = cv2.Rodrigues(R)
     return rv
 
@@ -337,9 +336,7 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
     corners, _ = detect_board(to_u8(gray), pattern)
     if corners is None:
         raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view")
-    cols, rows = pattern
-    obj = np.zeros((cols * rows, 3), np.float64)
-    obj[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    obj = board_object_points(*pattern, square_mm)
     img = corners.reshape(-1, 1, 2).astype(np.float64)
     ok, rvec, tvec = cv2.solvePnP(obj, img, camera.camera_matrix, camera.dist_coeffs, flags=cv2.SOLVEPNP_IPPE)
     if not ok:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BrailleCheckError
+from .errors import BrailleCheckError, no_plane_error
 
 #: Iterate point undistortion to convergence (OpenCV's default is a fixed 5
 #: iterations, which leaves visible error in the corners of wide lenses).
@@ -82,10 +82,7 @@ class CameraModel:
         import cv2
 
         if not self.has_plane:
-            raise BrailleCheckError(
-                f"{self.source or 'calibration'}: has no inspection plane; calibrate with --reference "
-                "or inspect with --dpi / --px-per-mm"
-            )
+            raise no_plane_error(self.source)
         R, _ = cv2.Rodrigues(self.plane_rvec)
         return R, self.plane_tvec
 

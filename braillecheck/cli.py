@@ -243,23 +243,23 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
     from .calibration import collect_images
-    from .dots import DotOptions
+    from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side
 
     if ink and embossed:
         raise BrailleCheckError("give only one of --ink and --embossed")
-    if detector not in ("auto", "matched", "threshold"):
-        raise BrailleCheckError(f"--detector {detector}: use auto, matched or threshold")
     if jobs < 1:
         raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
     if not 0 < min_strength < 10:
         raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
-    paths = collect_images(sheets, "sheet")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
                       min_strength=min_strength)
-    settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
-                    standard=standard, dot_options=opts, side=side,
-                    expect=str(expect) if expect else None, page=page, orientation=orientation)
+    DotSettings.parse(opts)  # bad option values fail before the images are searched
+    settings = InspectSettings(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
+                               standard=standard, dot_options=opts, side=Side.parse(side, "side"),
+                               expect=str(expect) if expect else None, page=page,
+                               orientation=Orientation.parse(orientation))
+    paths = collect_images(sheets, "sheet")
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
                          err=_error_line)

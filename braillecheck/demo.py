@@ -22,6 +22,7 @@ def bundled_paths():
 def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     from .batch import run_batch
     from .calibration import calibrate
+    from .options import InspectSettings
 
     outdir = Path(outdir)
     found = bundled_paths()
@@ -47,7 +48,7 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
          f"{result.reference['px_per_mm_centre']:.2f} px/mm -> {cam_path}")
     echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium")
     report = outdir / "qa-report.html"
-    code = run_batch(sheets, dict(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
+    code = run_batch(sheets, InspectSettings(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
                      progress=progress, echo=lambda m: echo("    " + m), err=err)
     echo(f"3/3 report: {report}")
     echo(f"demo done: open {report}; each sheet's measurements and violations are CSV files in "

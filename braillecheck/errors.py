@@ -1,5 +1,7 @@
 """Errors a user can act on. The CLI prints them as one line and exits with 2."""
 
+from __future__ import annotations
+
 
 class BrailleCheckError(Exception):
     """A problem with the user's input (a file, an option, a setting).
@@ -23,3 +25,9 @@ class InspectionFailed(BrailleCheckError):
     """
 
     exit_code = 1
+
+
+def no_plane_error(source: str | None) -> BrailleCheckError:
+    """The error for a calibration without an inspection plane (`source`: its file, if known)."""
+    return BrailleCheckError(f"{source or 'calibration'}: has no inspection plane; calibrate with reference=REF.png, "
+                             "or inspect a scan with dpi=N or px_per_mm=N", param="calibration")

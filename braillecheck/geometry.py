@@ -32,3 +32,32 @@ def to_frame(xy: np.ndarray, origin: np.ndarray, angle_rad: float) -> np.ndarray
 def from_frame(uv: np.ndarray, origin: np.ndarray, angle_rad: float) -> np.ndarray:
     """Inverse of :func:`to_frame`: plane points of frame coordinates `uv` (N, 2)."""
     return np.asarray(uv) @ rotation_2d(angle_rad).T + origin
+
+
+def rotation_z(angle_rad: float) -> np.ndarray:
+    """The 3 x 3 rotation about the z axis by `angle_rad` (the plane's :func:`rotation_2d`, z kept)."""
+    out = np.eye(3)
+    out[:2, :2] = rotation_2d(angle_rad)
+    return out
+
+
+def board_object_points(cols: int, rows: int, square_mm: float, dtype=np.float64) -> np.ndarray:
+    """A checkerboard's inner corners on its own plane (z = 0), mm, in OpenCV's order (x fastest).
+
+    Parameters
+    ----------
+    cols, rows : int
+        Inner corners along x and y (OpenCV's patternSize).
+    square_mm : float
+        Square size, mm.
+    dtype : numpy dtype
+        float32 for cv2.calibrateCamera, float64 elsewhere.
+
+    Returns
+    -------
+    numpy.ndarray
+        (cols * rows, 3) points; ``[:, :2]`` are the plane coordinates.
+    """
+    out = np.zeros((cols * rows, 3), dtype)
+    out[:, :2] = np.mgrid[0:cols, 0:rows].T.reshape(-1, 2) * square_mm
+    return out

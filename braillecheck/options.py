@@ -10,7 +10,7 @@ library's parameter (``light='sideways'``); the CLI translates parameter names i
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import Enum
 
 from .errors import BrailleCheckError
@@ -246,3 +246,29 @@ class DotSettings:
                    min_dot_mm=float(opts.min_dot_mm), nominal_diameter_mm=float(opts.nominal_diameter_mm),
                    min_pitch_mm=float(opts.min_pitch_mm), weighted_centroid=bool(opts.weighted_centroid),
                    min_strength=float(opts.min_strength))
+
+
+@dataclass(frozen=True)
+class InspectSettings:
+    """What an :class:`~braillecheck.pipeline.Inspector` is made from, as one picklable value.
+
+    The CLI builds it from its flags and hands it to :func:`~braillecheck.batch.run_batch`, which
+    makes one Inspector per process from it (:meth:`inspector`). The fields are the Inspector's
+    keyword arguments (see there); paths are strings so that the value pickles to worker processes.
+    """
+
+    calibration: str | None = None
+    dpi: float | None = None
+    px_per_mm: float | None = None
+    standard: str = "marburg-medium"
+    dot_options: DotOptions | None = None
+    side: Side = Side.RECTO
+    expect: str | None = None
+    page: int = 1
+    orientation: Orientation = Orientation()
+
+    def inspector(self):
+        """A new Inspector with these settings (validates them: BrailleCheckError naming the parameter)."""
+        from .pipeline import Inspector
+
+        return Inspector(**{f.name: getattr(self, f.name) for f in fields(self)})

@@ -3,6 +3,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import time
 from dataclasses import dataclass, field
@@ -15,10 +16,11 @@ from . import __version__
 from .camera import CameraModel, load_camera
 from .check import apply_profile, violations as select_violations
 from .dots import DotOptions, detect_dots
-from .errors import BrailleCheckError, InspectionFailed
+from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
 from .measure import KINDS, measure
+from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
 from .standards import Profile, load_profile
 
@@ -52,27 +54,27 @@ class Inspector:
                  expect: str | Path | None = None, page: int = 1, orientation: str = "auto"):
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
-            raise BrailleCheckError("give the scale: --calibration camera.yaml, --dpi N or --px-per-mm N")
+            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N",
+                                    param="calibration")
         if given > 1:
-            raise BrailleCheckError("give only one of --calibration, --dpi and --px-per-mm")
+            raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
         if dpi is not None:
             if not (dpi > 0):
-                raise BrailleCheckError(f"--dpi {dpi}: must be positive")
+                raise bad_value("dpi", dpi, "must be positive")
             px_per_mm = dpi / 25.4
         if px_per_mm is not None and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
-            raise BrailleCheckError(f"--px-per-mm {px_per_mm}: must be positive")
-        if side not in ("recto", "verso", "both"):
-            raise BrailleCheckError(f"--side {side}: use recto, verso or both")
+            raise bad_value("px_per_mm", px_per_mm, "must be positive")
+        self.side = Side.parse(side, "side")
+        self.orientation = Orientation.parse(orientation)
         self.camera = load_camera(calibration) if isinstance(calibration, (str, Path)) else calibration
         if self.camera is not None and not self.camera.has_plane:
-            raise BrailleCheckError(f"{self.camera.source or 'calibration'}: has no inspection plane; calibrate with "
-                                    "--reference REF.png, or inspect a scan with --dpi / --px-per-mm")
+            raise no_plane_error(self.camera.source)
         self.px_per_mm = px_per_mm
         self.profile = standard if isinstance(standard, Profile) else load_profile(standard)
-        self.dot_options = dot_options or DotOptions()
-        self.dot_options.nominal_diameter_mm = self.profile.dot_diameter_mm.nominal
-        self.side = side
-        self.orientation = orientation
+        # a copy: the caller's options stay as they were
+        self.dot_options = dataclasses.replace(dot_options or DotOptions(),
+                                               nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
+        self.dot_settings = DotSettings.parse(self.dot_options)
         self.expect_file = str(expect) if expect is not None else None
         self.expected = None
         if expect is not None:
@@ -80,7 +82,8 @@ class Inspector:
 
             pages = load_pages(expect)
             if not 1 <= page <= len(pages):
-                raise BrailleCheckError(f"{expect}: --page {page} does not exist (the job has {len(pages)} page(s))")
+                raise BrailleCheckError(f"{expect}: page={page} does not exist (the job has {len(pages)} page(s))",
+                                        param="page")
             self.expected = pages[page - 1]
             self.page = page
         self.rectified_px_per_mm = rectified_px_per_mm
@@ -126,8 +129,8 @@ class Inspector:
         rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        sides = ["recto", "verso"] if self.side == "both" else [self.side]
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_options, sides=sides)
+        sides = list(self.side.sides())
+        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_settings, sides=sides)
         timings["dots_s"] = time.perf_counter() - t
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
@@ -185,7 +188,7 @@ class Inspector:
         if self.expected is not None:
             from .content import compare
 
-            side = "recto" if self.side == "both" else self.side
+            side = "recto" if self.side == "both" else self.side.value
             rows, content = compare(dots[dots["side"] == side], self.expected)
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
@@ -234,7 +237,7 @@ class Inspector:
             "standard_title": self.profile.title,
             "standard_sources": self.profile.sources,
             "standard_file": self.profile.path,
-            "side": self.side,
+            "side": self.side.value,
             "pass": bool(len(viol) == 0),
             "counts": {
                 "dots": int(len(dots)),

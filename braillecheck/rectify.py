@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import CameraModel
-from .errors import BrailleCheckError
+from .errors import BrailleCheckError, no_plane_error
 
 #: The largest rectified image we make (pixels); keeps a bad plane from eating memory.
 MAX_RECTIFIED_PX = 80_000_000
@@ -41,8 +41,7 @@ class Rectifier:
         import cv2
 
         if not camera.has_plane:
-            raise BrailleCheckError(f"{camera.source or 'calibration'}: has no inspection plane (calibrate with "
-                                    "--reference REF.png), or inspect a scan with --dpi / --px-per-mm")
+            raise no_plane_error(camera.source)
         W, H = camera.image_size
         s = float(px_per_mm or round(camera.plane_scale_px_per_mm(), 2))
         # the plane area seen by the image: map the image border onto the plane

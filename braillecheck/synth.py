@@ -32,6 +32,8 @@ import numpy as np
 
 from .braille import cell_dots, parse_brf
 from .errors import BrailleCheckError
+from .geometry import board_object_points, rotation_2d
+from .options import LIGHT_DIRECTIONS as OPTION_LIGHT_DIRECTIONS
 
 # ----------------------------------------------------------------------------- camera
 
@@ -189,8 +191,7 @@ class Board:
     square_mm: float = 12.0
 
     def object_points(self) -> np.ndarray:
-        g = np.mgrid[0 : self.cols, 0 : self.rows].T.reshape(-1, 2).astype(np.float64)
-        return g * self.square_mm
+        return board_object_points(self.cols, self.rows, self.square_mm)[:, :2]
 
     @property
     def centre_mm(self) -> np.ndarray:
@@ -337,7 +338,7 @@ def parse_defect(spec: str) -> dict:
     return {"kind": kind, **params}
 
 
-LIGHT_DIRECTIONS = {"top": (0.0, -1.0), "bottom": (0.0, 1.0), "left": (-1.0, 0.0), "right": (1.0, 0.0)}
+LIGHT_DIRECTIONS = OPTION_LIGHT_DIRECTIONS  # the same sides as the inspection's light="top" etc.
 
 
 def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
@@ -476,7 +477,7 @@ def _light_vector(spec: SheetSpec) -> tuple[float, float, float]:
     """Unit vector towards the light, in the plane frame."""
     th = math.radians(spec.rotation_deg)
     lx_s, ly_s = LIGHT_DIRECTIONS[spec.light]
-    lxy = (math.cos(th) * lx_s - math.sin(th) * ly_s, math.sin(th) * lx_s + math.cos(th) * ly_s)
+    lxy = rotation_2d(th) @ np.array([lx_s, ly_s])
     el = math.radians(spec.light_elevation_deg)
     return (lxy[0] * math.cos(el), lxy[1] * math.cos(el), math.sin(el))
 
@@ -624,7 +625,7 @@ def generate(outdir: str | Path, *, seed: int = 0, preset: str = "bench", width_
 def _render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss):
     dots = sheet_dots(spec, rng)
     th = math.radians(spec.rotation_deg)
-    Rs = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    Rs = rotation_2d(th)
     # centre the text block on the plane point seen at the image centre
     if dots:
         xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots])
@@ -681,7 +682,7 @@ def render_scanner_sheet(outdir: str | Path, name: str, spec: SheetSpec, *, dpi:
     xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots]) if dots else np.zeros((1, 2))
     s = dpi / 25.4
     th = math.radians(spec.rotation_deg)
-    Rs = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+    Rs = rotation_2d(th)
     turned = xy @ Rs.T  # the page as it lies on the scanner
     W = int((turned[:, 0].max() - turned[:, 0].min() + 2 * margin_mm) * s)
     H = int((turned[:, 1].max() - turned[:, 1].min() + 2 * margin_mm) * s)

@@ -182,7 +182,7 @@ def test_bad_calibration_files(tmp_path, text, message):
 
 @pytest.mark.parametrize("spec", ["0x0", "1x5", "axb", "9", "9x", "-3x4"])
 def test_bad_board_specs(spec):
-    with pytest.raises(BrailleCheckError, match="--board"):
+    with pytest.raises(BrailleCheckError, match="board="):
         parse_board(spec)
 
 

@@ -23,7 +23,7 @@ def test_board_spec_parses_or_refuses(spec):
     try:
         cols, rows = parse_board(spec)
     except BrailleCheckError as exc:
-        assert "--board" in str(exc)
+        assert "board=" in str(exc)
     else:
         assert cols >= 2 and rows >= 2
 
