@@ -10,26 +10,42 @@ The pipeline, one module per stage (data flows one way)::
     check        -> tolerance violations                  (check.py)
     report       -> CSV, JSON, overlay, HTML              (output.py, report.py)
 
-The Python API (``braillecheck.inspect_sheet``, ``braillecheck.calibrate``)
-returns pandas DataFrames; the CLI (``cli.py``) is a thin layer over it.
+The Python API (names in ``__all__``) returns pandas DataFrames; the CLI (``cli.py``) is a thin
+layer over it::
+
+    import braillecheck as bc
+
+    result = bc.inspect_sheet("page.png", dpi=200, standard="marburg-medium")
+    result.dots            # one row per dot: line, cell, dot, x_mm, y_mm, diameter_mm, ...
+    result.violations      # the measurements out of tolerance
 """
 
 __version__ = "0.1.0"
 
-from .errors import BrailleCheckError  # noqa: E402,F401
+from .errors import BrailleCheckError, InspectionFailed  # noqa: E402
+
+#: public name -> module that defines it (imported on first use: ``import braillecheck`` stays cheap)
+_API = {
+    "Inspector": "pipeline", "inspect_sheet": "pipeline", "InspectionResult": "pipeline",
+    "calibrate": "calibration", "CalibrationResult": "calibration",
+    "CameraModel": "camera", "load_camera": "camera",
+    "Profile": "standards", "load_profile": "standards",
+    "DotOptions": "options", "InspectSettings": "options",
+    "write_result": "output", "write_report": "report",
+}
+
+__all__ = ["BrailleCheckError", "CalibrationResult", "CameraModel", "DotOptions", "InspectSettings",
+           "InspectionFailed", "InspectionResult", "Inspector", "Profile", "__version__", "calibrate",
+           "inspect_sheet", "load_camera", "load_profile", "write_report", "write_result"]
 
 
-def __getattr__(name):  # lazy public API, keeps `import braillecheck` cheap
-    if name in ("inspect_sheet", "InspectionResult"):
-        from . import pipeline
+def __getattr__(name):
+    if name in _API:
+        from importlib import import_module
 
-        return getattr(pipeline, name)
-    if name == "calibrate":
-        from .calibration import calibrate
+        return getattr(import_module(f".{_API[name]}", __name__), name)
+    raise AttributeError(f"module 'braillecheck' has no attribute {name!r}")
 
-        return calibrate
-    if name == "CameraModel":
-        from .camera import CameraModel
 
-        return CameraModel
-    raise AttributeError(name)
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -117,6 +117,23 @@ class ViewResult:
 
 @dataclass
 class CalibrationResult:
+    """What :func:`calibrate` found.
+
+    Attributes
+    ----------
+    camera : CameraModel
+        The calibrated camera (with the inspection plane when a reference view was given).
+    views : list of ViewResult
+        Every view, used or not and why.
+    std_intrinsics : dict
+        Standard deviations of the intrinsics (pixels).
+    coverage : numpy.ndarray
+        10 x 10 counts of corners per frame cell.
+    verdict : list of tuple
+        (check, ok, detail) of each quality check.
+    warnings : list of str
+    """
+
     camera: CameraModel
     views: list[ViewResult]
     std_intrinsics: dict
@@ -184,7 +201,31 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
               progress=None, min_views: int = 3) -> CalibrationResult:
-    """Calibrate from checkerboard views (paths); optional reference view of the inspection plane."""
+    """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
+
+    Parameters
+    ----------
+    views : list
+        View images: files, folders or globs.
+    pattern : tuple of int
+        Inner corners (cols, rows), as OpenCV's patternSize.
+    square_mm : float
+        Square size, mm.
+    reference : str or pathlib.Path, optional
+        A view of the board lying flat where the sheets will lie: defines the inspection plane.
+    flags : int
+        OpenCV calibration flags (:func:`calibration_flags`).
+    progress : callable, optional
+        ``progress(i, n, name)`` per view.
+    min_views : int
+        Views with a board needed.
+
+    Returns
+    -------
+    CalibrationResult
+        The camera (``.camera``, save with ``.camera.save(path)``), every view's outcome, and a
+        verdict on the calibration's quality.
+    """
     import cv2
 
     if not (square_mm > 0) or not math.isfinite(square_mm):

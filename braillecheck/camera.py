@@ -23,6 +23,26 @@ UNDISTORT_CRITERIA = (3, 200, 1e-10)  # COUNT + EPS, max iterations, epsilon (px
 
 @dataclass
 class CameraModel:
+    """A calibrated camera and, optionally, the plane the sheets lie on.
+
+    Attributes
+    ----------
+    image_width_px, image_height_px : int
+        The image size the calibration is for.
+    camera_matrix : numpy.ndarray
+        3 x 3 intrinsics, pixels.
+    dist_coeffs : numpy.ndarray
+        OpenCV distortion coefficients (k1, k2, p1, p2, k3, ...).
+    plane_rvec, plane_tvec : numpy.ndarray or None
+        Pose of the inspection plane (Rodrigues vector; translation in mm), None without a plane.
+    rms_px : float or None
+        The calibration's reprojection RMS, pixels.
+    meta : dict
+        Board, flags, time and other facts of the calibration.
+    source : str
+        The file it was read from.
+    """
+
     image_width_px: int
     image_height_px: int
     camera_matrix: np.ndarray
@@ -250,7 +270,23 @@ def _as_matrix(value, key: str, where: str) -> np.ndarray:
 
 
 def load_camera(path: str | Path) -> CameraModel:
-    """Read a calibration: braillecheck/OpenCV FileStorage YAML or ROS camera_info YAML."""
+    """Read a calibration: braillecheck/OpenCV FileStorage YAML or ROS camera_info YAML.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The calibration file.
+
+    Returns
+    -------
+    CameraModel
+        Intrinsics (pixels), distortion and, when the file has one, the inspection plane.
+
+    Raises
+    ------
+    BrailleCheckError
+        The file is missing, unreadable or not a valid calibration.
+    """
     import yaml
 
     p = Path(path)

@@ -52,6 +52,22 @@ def overlay_image(result: InspectionResult, max_side_px: int = 2400) -> np.ndarr
 
 
 def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = True) -> Path:
+    """Write a sheet's dots.csv, measurements.csv, violations.csv, summary.json (and overlay.png).
+
+    Parameters
+    ----------
+    result : InspectionResult
+    outdir : str or pathlib.Path
+        The sheet's output folder (made if missing); every file is written to a temporary name
+        and renamed.
+    overlay : bool
+        Also write overlay.png.
+
+    Returns
+    -------
+    pathlib.Path
+        `outdir`.
+    """
     outdir = Path(outdir)
     write_csv(outdir / "dots.csv", result.dots)
     write_csv(outdir / "measurements.csv", result.measurements)

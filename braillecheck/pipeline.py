@@ -30,6 +30,27 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 
 @dataclass
 class InspectionResult:
+    """One inspected sheet.
+
+    Attributes
+    ----------
+    sheet : str
+        The sheet's name (the image's stem).
+    dots : pandas.DataFrame
+        One row per dot: dot_id, line, cell, dot (line -1: not on the lattice), x_mm, y_mm (sheet
+        frame, mm), x_px, y_px (input image pixels), diameter_mm, deviation_mm (and side with
+        ``side="both"``); the columns of dots.csv.
+    measurements : pandas.DataFrame
+        Every pitch, diameter and position measured (mm), with its nominal value, limits and ok.
+    violations : pandas.DataFrame
+        The rows of `measurements` that fail.
+    summary : dict
+        What summary.json holds: counts, pass, lattice fit, pitch statistics, detection notes.
+    rectified, rectifier, all_dots, dot_plane
+        The rectified image and its mapping, every detection and the inspected dots on the plane
+        (mm), for overlays.
+    """
+
     sheet: str
     dots: pd.DataFrame
     measurements: pd.DataFrame
@@ -42,11 +63,41 @@ class InspectionResult:
 
     @property
     def passed(self) -> bool:
+        """True when the sheet has no violation."""
         return bool(self.summary["pass"])
 
 
 class Inspector:
-    """Holds what is shared between sheets (camera, rectification maps, profile)."""
+    """Inspects sheets against a standard; holds what they share (camera, rectification maps, profile).
+
+    Every setting is checked here, once: a bad value raises :class:`BrailleCheckError` naming the
+    parameter before any sheet is read.
+
+    Parameters
+    ----------
+    calibration : str, pathlib.Path or CameraModel, optional
+        A camera calibration with an inspection plane (camera photos).
+    px_per_mm, dpi : float, optional
+        The scale of a flatbed scan instead (give exactly one of calibration, px_per_mm, dpi).
+    standard : str or Profile
+        A profile name (``marburg-medium``, ``nls-800``, ``ada-2010``, ``california-sign``) or YAML file.
+    dot_options : DotOptions, optional
+        How dots are detected; not changed (the nominal diameter is taken from the profile on a copy).
+    side : str
+        ``recto`` (this side's bumps), ``verso`` (the other side's pits, mirrored) or ``both``.
+    rectified_px_per_mm : float, optional
+        Scale of the rectified image of a camera photo (default: the photo's own at the plane).
+    expect : str or pathlib.Path, optional
+        The job (BRF, PEF or Unicode braille) to check the content against; `page` of it (1-based).
+    orientation : str
+        ``auto`` or how the sheet lies: ``0``, ``90``, ``180``, ``270``.
+
+    Examples
+    --------
+    >>> ins = Inspector(dpi=200)                                # doctest: +SKIP
+    >>> result = ins.inspect("page.png")                        # doctest: +SKIP
+    >>> result.violations[["kind", "line", "cell", "value_mm"]]  # doctest: +SKIP
+    """
 
     def __init__(self, *, calibration: str | Path | CameraModel | None = None, px_per_mm: float | None = None,
                  dpi: float | None = None, standard: str | Profile = "marburg-medium",
@@ -113,6 +164,26 @@ class Inspector:
         return r, note
 
     def inspect(self, image, name: str | None = None) -> InspectionResult:
+        """Inspect one sheet.
+
+        Parameters
+        ----------
+        image : str, pathlib.Path or numpy.ndarray
+            The sheet's photo or scan (a path, or a grey image: float in [0, 1] or 0-255).
+        name : str, optional
+            The sheet's name in the results (default: the file's stem, or "sheet").
+
+        Returns
+        -------
+        InspectionResult
+
+        Raises
+        ------
+        InspectionFailed
+            The sheet cannot be inspected (no dots, no braille lattice).
+        BrailleCheckError
+            The image cannot be read or does not fit the calibration.
+        """
         t0 = time.perf_counter()
         timings = {}
         if isinstance(image, (str, Path)):
@@ -267,6 +338,18 @@ class Inspector:
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",
                   dot_options: DotOptions | None = None, side: str = "recto") -> InspectionResult:
-    """Inspect one sheet. See Inspector for the options."""
+    """Inspect one sheet: ``Inspector(...).inspect(image)``.
+
+    Parameters
+    ----------
+    image : str, pathlib.Path or numpy.ndarray
+        The sheet's photo or scan.
+    calibration, px_per_mm, dpi, standard, dot_options, side
+        As for :class:`Inspector`.
+
+    Returns
+    -------
+    InspectionResult
+    """
     return Inspector(calibration=calibration, px_per_mm=px_per_mm, dpi=dpi, standard=standard,
                      dot_options=dot_options, side=side).inspect(image)

@@ -212,6 +212,19 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
 
 
 def write_report(folders, html_path, csv_path=None, title: str = "braillecheck QA report") -> None:
+    """Write a self-contained HTML QA report of inspection output folders (and a combined CSV).
+
+    Parameters
+    ----------
+    folders : list of pathlib.Path
+        Folders written by :func:`~braillecheck.output.write_result`.
+    html_path : str or pathlib.Path
+        The HTML file to write.
+    csv_path : str or pathlib.Path, optional
+        One CSV of every sheet's violations, with a sheet column.
+    title : str
+        The report's title.
+    """
     page, combined = build_report(folders, title)
     write_text(html_path, page)
     if csv_path:

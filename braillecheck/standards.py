@@ -23,6 +23,8 @@ class Tolerance:
 
 @dataclass
 class Profile:
+    """A braille standard's nominal values and tolerances (mm), with the sources they come from."""
+
     name: str
     title: str
     dot_pitch_mm: Tolerance
@@ -92,7 +94,19 @@ def parse_profile(data, where: str) -> Profile:
 
 
 def load_profile(name_or_path: str) -> Profile:
-    """A shipped profile by name (e.g. 'marburg-medium') or a user's YAML file."""
+    """A braille standard's tolerances: a shipped profile by name or a user's YAML file.
+
+    Parameters
+    ----------
+    name_or_path : str
+        ``marburg-medium``, ``nls-800``, ``ada-2010``, ``california-sign``, or a YAML file with the
+        same keys.
+
+    Returns
+    -------
+    Profile
+        Nominal values and limits (mm) of dot, cell and line pitch, dot diameter and position.
+    """
     import yaml
 
     p = Path(name_or_path)

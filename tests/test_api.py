@@ -1,0 +1,35 @@
+"""The public Python API: its names, and the README's example run as written."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+import braillecheck as bc
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_public_names_resolve_and_are_documented():
+    import inspect
+
+    for name in bc.__all__:
+        obj = getattr(bc, name)
+        if inspect.isfunction(obj):
+            assert obj.__doc__ and "Parameters" in obj.__doc__, name
+        elif inspect.isclass(obj):
+            assert obj.__doc__ and obj.__doc__ != type.__doc__, name
+    with pytest.raises(AttributeError):
+        bc.no_such_name  # noqa: B018
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    section = README.read_text().split("## Python API", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    found, rendered, violations = map(int, re.search(r"(\d+) dots \((\d+) rendered\), (\d+) violations", out).groups())
+    assert found == rendered and violations == 0, out
+    assert {"dots.csv", "measurements.csv", "violations.csv", "summary.json"} <= {
+        p.name for p in (tmp_path / "api-demo" / "out").iterdir()}
