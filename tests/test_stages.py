@@ -1,0 +1,173 @@
+"""Unit tests of the detection and lattice stages on tiny arrays with known answers."""
+
+import numpy as np
+import pytest
+
+from braillecheck.dots.base_circle import fit_circles, robust_circles
+from braillecheck.dots.contrast import local_contrast
+from braillecheck.dots.filters import half_responses, noise_sigma, odd_kernels
+from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
+from braillecheck.dots.peaks import drop_side_lobes, local_maxima, subpixel_peaks, weaker_of_close_pairs
+from braillecheck.dots.templates import fit_amplitudes, render_model
+from braillecheck.geometry import board_object_points, from_frame, rotation_2d, to_frame
+from braillecheck.lattice import LatticeFit, quarter_turn
+from braillecheck.lattice.columns import assign_columns, column_phase
+from braillecheck.lattice.density import kde_mode
+from braillecheck.lattice.rows import cluster_rows, viterbi_rows
+
+# ----------------------------------------------------------------------------------- peaks
+
+def test_local_maxima_on_a_9x9_array():
+    a = np.zeros((9, 9), np.float32)
+    a[2, 3], a[6, 6], a[6, 4] = 5.0, 3.0, 2.0  # (x 4, y 6) is 2 px from the stronger (x 6, y 6)
+    peaks = local_maxima(a, a > 1, 3)
+    assert peaks.tolist() == [[3, 2], [4, 6], [6, 6]]  # x, y in row-major order
+    peaks = local_maxima(a, a > 1, 5)  # a 5 x 5 window: (4, 6) is beside the stronger (6, 6)
+    assert peaks.tolist() == [[3, 2], [6, 6]]
+
+
+def test_subpixel_peak_of_a_parabola():
+    y, x = np.mgrid[0:9, 0:9].astype(np.float64)
+    resp = 10 - (x - 4.3) ** 2 - (y - 3.8) ** 2
+    got = subpixel_peaks(resp, np.array([[4.0, 4.0]]), np.array([1.0]))
+    assert got[0] == pytest.approx([4.3, 3.8], abs=1e-9)
+    got = subpixel_peaks(-resp, np.array([[4.0, 4.0]]), np.array([-1.0]))  # a minimum for a negative seed
+    assert got[0] == pytest.approx([4.3, 3.8], abs=1e-9)
+
+
+def test_close_pairs_greedy_and_not():
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    strength = np.array([3.0, 2.0, 1.0])
+    # every pair counts: 1 loses to 0, 2 loses to 1
+    assert weaker_of_close_pairs(pts, strength, 1.5).tolist() == [False, True, True]
+    # greedy: 1 loses to 0; the pair (1, 2) then no longer counts, 2 stays
+    assert weaker_of_close_pairs(pts, strength, 1.5, greedy=True).tolist() == [False, True, False]
+    # only a clearly weaker one loses
+    assert weaker_of_close_pairs(pts, strength, 1.5, max_ratio=0.6).tolist() == [False, False, True]
+
+
+def test_side_lobes_only_along_the_light_and_of_the_other_sign():
+    light = np.array([0.0, -1.0])
+    pts = np.array([[10.0, 10.0], [10.0, 13.0], [13.0, 10.0], [30.0, 30.0], [30.0, 33.0]])
+    resp = np.array([2.0, -0.5, -0.5, 2.0, 0.5])  # a lobe above, one beside, a same-sign neighbour
+    kept, r = drop_side_lobes(pts, resp, light, radius_px=2.0)
+    assert kept.tolist() == [[10.0, 10.0], [13.0, 10.0], [30.0, 30.0], [30.0, 33.0]]
+
+
+# --------------------------------------------------------------------------------- filters
+
+def test_odd_filter_answers_a_bump_towards_its_light():
+    kx, ky = odd_kernels(3.0)
+    assert kx.shape == (9, 9) and np.sum(kx * kx) == pytest.approx(1.0)
+    img = np.zeros((21, 21), np.float32)
+    img[7:10, 9:12] = 1.0  # highlight above (light at the top: y negative)
+    img[11:14, 9:12] = -1.0  # shadow below
+    lit, far = half_responses(img, (0.0, -1.0), 3.0)
+    assert (lit - far)[10, 10] > 0.5 * np.abs(lit - far).max()
+    lit, far = half_responses(img, (0.0, 1.0), 3.0)  # the same dot lit from below reads as a pit
+    assert (lit - far)[10, 10] < 0
+
+
+def test_noise_sigma_of_gaussian_noise():
+    rng = np.random.default_rng(0)
+    assert noise_sigma(rng.normal(0, 0.3, (300, 300))) == pytest.approx(0.3, rel=0.05)
+
+
+def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():
+    img = np.full((60, 60), 0.8, np.float32)
+    img[30, 30] = 0.4
+    c = local_contrast(img, np.ones_like(img, bool), px_per_mm=4.0)
+    assert abs(c[10, 10]) < 0.01 and c[30, 30] == pytest.approx(-0.5, abs=0.02)
+
+
+# ------------------------------------------------------------------------------ base circle
+
+def test_circle_fit_on_synthetic_edge_points():
+    t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
+    ex = (5.0 + 2.5 * np.cos(t))[None]
+    ey = (-3.0 + 2.5 * np.sin(t))[None]
+    cx, cy, r = fit_circles(ex, ey, np.ones_like(ex))
+    assert (cx[0], cy[0], r[0]) == pytest.approx((5.0, -3.0, 2.5), abs=1e-9)
+    # four outliers (a cast shadow's ragged edge) do not move the robust fit
+    ex2, ey2 = ex.copy(), ey.copy()
+    ex2[0, :4] += 1.5
+    centre, radius, n = robust_circles(ex2, ey2, np.ones_like(ex2, bool))
+    assert centre[0] == pytest.approx([5.0, -3.0], abs=1e-6) and radius[0] == pytest.approx(2.5, abs=1e-6)
+    assert n[0] == 28
+    # too few usable points: no radius
+    ok = np.zeros_like(ex2, bool)
+    ok[0, :5] = True
+    assert np.isnan(robust_circles(ex2, ey2, ok)[1][0])
+
+
+# ------------------------------------------------------------------------------- templates
+
+def test_joint_amplitudes_explain_overlapping_dots():
+    t = np.zeros((7, 7))
+    t[2:5, 2:5] = 1.0
+    templates = {1: t, -1: -t}
+    centres = np.array([[10.0, 10.0], [13.0, 10.0], [30.0, 30.0]])
+    signs = np.array([1, 1, -1])
+    truth = np.array([2.0, 0.5, 1.0])
+    img = render_model((40, 40), centres, truth, signs, templates)
+    yy, xx = np.mgrid[-3:4, -3:4]
+    patches = np.stack([img[int(y) + yy, int(x) + xx] for x, y in centres]).astype(np.float64)
+    amp = fit_amplitudes(patches, templates, centres, signs, 3)
+    assert amp == pytest.approx(truth, abs=1e-3)
+
+
+def test_template_width_tells_the_bumps():
+    narrow, wide = np.zeros((11, 11)), np.zeros((11, 11))
+    narrow[4:7, 4:7] = 1.0
+    wide[2:9, 2:9] = 1.0
+    assert template_radius_px(wide) > template_radius_px(narrow)
+    assert bump_sign_from_templates({1: narrow, -1: -wide}, {1: 50, -1: 50})[0] is True
+    assert bump_sign_from_templates({1: wide, -1: -narrow}, {1: 50, -1: 50})[0] is False
+    assert bump_sign_from_templates({1: narrow, -1: -wide}, {1: 50, -1: 10}) == (False, "")  # too few pits
+
+
+# --------------------------------------------------------------------------------- lattice
+
+def test_rows_split_at_gaps_and_valleys():
+    v = np.array([0.0, 0.05, -0.04, 2.5, 2.52, 2.49, 5.0, 5.1])
+    labels, centres, counts = cluster_rows(v, tol=1.0)
+    assert labels.tolist() == [0, 0, 0, 1, 1, 1, 2, 2]
+    assert centres == pytest.approx([0.0, 2.5, 5.05]) and counts.tolist() == [3, 3, 2]
+
+
+def test_viterbi_labels_rows_of_two_lines_and_skips_a_stray_row():
+    # two lines of three rows (dot pitch 2.5, line pitch 10) and a stray row of one dot between them
+    centres = np.array([0.0, 2.5, 5.0, 7.3, 10.0, 12.5, 15.0])
+    counts = np.array([10, 10, 10, 1, 10, 10, 10])
+    lines, slots, _ = viterbi_rows(centres, 2.5, 10.0, counts=counts)
+    assert lines.tolist() == [0, 0, 0, -1, 1, 1, 1] and slots.tolist() == [0, 1, 2, -1, 0, 1, 2]
+
+
+def test_column_phase_and_cells():
+    cells = np.repeat(np.arange(5), 2)
+    col = np.tile([0, 1], 5)
+    u = 1.3 + cells * 6.0 + col * 2.5
+    phase, shear = column_phase(u, np.zeros_like(u), 6.0, 2.5)
+    assert phase == pytest.approx(1.3, abs=0.02) and shear == 0.0
+    cell, column, _, residual, pitch, phase = assign_columns(u, np.zeros_like(u), 6.1, 2.5)
+    assert (cell - cell.min()).tolist() == cells.tolist() and column.tolist() == col.tolist()
+    assert pitch == pytest.approx(6.0, abs=1e-9) and np.abs(residual).max() < 1e-9
+
+
+def test_kde_mode_ignores_a_minority():
+    assert kde_mode([2.5, 2.51, 2.49, 2.5, 3.5], np.ones(5), 1.8, 3.4, bandwidth=0.05) == pytest.approx(2.5, abs=0.01)
+
+
+def test_lattice_frame_round_trip_and_sites():
+    fit = LatticeFit(np.array([10.0, 20.0]), 30.0, 2.5, 2.5, 6.0, 10.0, 1, 1)
+    site = fit.ideal(1, 2, 6)  # line 1, cell 2, dot 6: u = 2 * 6 + 2.5, v = 10 + 2 * 2.5
+    assert fit.to_sheet(site[None])[0] == pytest.approx([14.5, 15.0], abs=1e-12)
+    assert quarter_turn(np.array([[1.0, 0.0]]), 1)[0] == pytest.approx([0.0, -1.0], abs=1e-12)
+
+
+def test_geometry_helpers():
+    assert rotation_2d(np.pi / 2) @ np.array([1.0, 0.0]) == pytest.approx([0.0, 1.0], abs=1e-12)
+    xy = np.array([[3.0, 4.0], [-1.0, 2.0]])
+    assert from_frame(to_frame(xy, np.array([1.0, 1.0]), 0.4), np.array([1.0, 1.0]), 0.4) == pytest.approx(xy)
+    obj = board_object_points(3, 2, 10.0, np.float32)
+    assert obj.dtype == np.float32 and obj[:4].tolist() == [[0, 0, 0], [10, 0, 0], [20, 0, 0], [0, 10, 0]]
