@@ -3,6 +3,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import time
 from dataclasses import dataclass, field
@@ -15,10 +16,11 @@ from . import __version__
 from .camera import CameraModel, load_camera
 from .check import apply_profile, violations as select_violations
 from .dots import DotOptions, detect_dots
-from .errors import BrailleCheckError, InspectionFailed
+from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
 from .measure import KINDS, measure
+from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
 from .standards import Profile, load_profile
 
@@ -28,6 +30,27 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 
 @dataclass
 class InspectionResult:
+    """One inspected sheet.
+
+    Attributes
+    ----------
+    sheet : str
+        The sheet's name (the image's stem).
+    dots : pandas.DataFrame
+        One row per dot: dot_id, line, cell, dot (line -1: not on the lattice), x_mm, y_mm (sheet
+        frame, mm), x_px, y_px (input image pixels), diameter_mm, deviation_mm (and side with
+        ``side="both"``); the columns of dots.csv.
+    measurements : pandas.DataFrame
+        Every pitch, diameter and position measured (mm), with its nominal value, limits and ok.
+    violations : pandas.DataFrame
+        The rows of `measurements` that fail.
+    summary : dict
+        What summary.json holds: counts, pass, lattice fit, pitch statistics, detection notes.
+    rectified, rectifier, all_dots, dot_plane
+        The rectified image and its mapping, every detection and the inspected dots on the plane
+        (mm), for overlays.
+    """
+
     sheet: str
     dots: pd.DataFrame
     measurements: pd.DataFrame
@@ -40,11 +63,41 @@ class InspectionResult:
 
     @property
     def passed(self) -> bool:
+        """True when the sheet has no violation."""
         return bool(self.summary["pass"])
 
 
 class Inspector:
-    """Holds what is shared between sheets (camera, rectification maps, profile)."""
+    """Inspects sheets against a standard; holds what they share (camera, rectification maps, profile).
+
+    Every setting is checked here, once: a bad value raises :class:`BrailleCheckError` naming the
+    parameter before any sheet is read.
+
+    Parameters
+    ----------
+    calibration : str, pathlib.Path or CameraModel, optional
+        A camera calibration with an inspection plane (camera photos).
+    px_per_mm, dpi : float, optional
+        The scale of a flatbed scan instead (give exactly one of calibration, px_per_mm, dpi).
+    standard : str or Profile
+        A profile name (``marburg-medium``, ``nls-800``, ``ada-2010``, ``california-sign``) or YAML file.
+    dot_options : DotOptions, optional
+        How dots are detected; not changed (the nominal diameter is taken from the profile on a copy).
+    side : str
+        ``recto`` (this side's bumps), ``verso`` (the other side's pits, mirrored) or ``both``.
+    rectified_px_per_mm : float, optional
+        Scale of the rectified image of a camera photo (default: the photo's own at the plane).
+    expect : str or pathlib.Path, optional
+        The job (BRF, PEF or Unicode braille) to check the content against; `page` of it (1-based).
+    orientation : str
+        ``auto`` or how the sheet lies: ``0``, ``90``, ``180``, ``270``.
+
+    Examples
+    --------
+    >>> ins = Inspector(dpi=200)                                # doctest: +SKIP
+    >>> result = ins.inspect("page.png")                        # doctest: +SKIP
+    >>> result.violations[["kind", "line", "cell", "value_mm"]]  # doctest: +SKIP
+    """
 
     def __init__(self, *, calibration: str | Path | CameraModel | None = None, px_per_mm: float | None = None,
                  dpi: float | None = None, standard: str | Profile = "marburg-medium",
@@ -52,27 +105,27 @@ class Inspector:
                  expect: str | Path | None = None, page: int = 1, orientation: str = "auto"):
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
-            raise BrailleCheckError("give the scale: --calibration camera.yaml, --dpi N or --px-per-mm N")
+            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N",
+                                    param="calibration")
         if given > 1:
-            raise BrailleCheckError("give only one of --calibration, --dpi and --px-per-mm")
+            raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
         if dpi is not None:
             if not (dpi > 0):
-                raise BrailleCheckError(f"--dpi {dpi}: must be positive")
+                raise bad_value("dpi", dpi, "must be positive")
             px_per_mm = dpi / 25.4
         if px_per_mm is not None and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
-            raise BrailleCheckError(f"--px-per-mm {px_per_mm}: must be positive")
-        if side not in ("recto", "verso", "both"):
-            raise BrailleCheckError(f"--side {side}: use recto, verso or both")
+            raise bad_value("px_per_mm", px_per_mm, "must be positive")
+        self.side = Side.parse(side, "side")
+        self.orientation = Orientation.parse(orientation)
         self.camera = load_camera(calibration) if isinstance(calibration, (str, Path)) else calibration
         if self.camera is not None and not self.camera.has_plane:
-            raise BrailleCheckError(f"{self.camera.source or 'calibration'}: has no inspection plane; calibrate with "
-                                    "--reference REF.png, or inspect a scan with --dpi / --px-per-mm")
+            raise no_plane_error(self.camera.source)
         self.px_per_mm = px_per_mm
         self.profile = standard if isinstance(standard, Profile) else load_profile(standard)
-        self.dot_options = dot_options or DotOptions()
-        self.dot_options.nominal_diameter_mm = self.profile.dot_diameter_mm.nominal
-        self.side = side
-        self.orientation = orientation
+        # a copy: the caller's options stay as they were
+        self.dot_options = dataclasses.replace(dot_options or DotOptions(),
+                                               nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
+        self.dot_settings = DotSettings.parse(self.dot_options)
         self.expect_file = str(expect) if expect is not None else None
         self.expected = None
         if expect is not None:
@@ -80,7 +133,8 @@ class Inspector:
 
             pages = load_pages(expect)
             if not 1 <= page <= len(pages):
-                raise BrailleCheckError(f"{expect}: --page {page} does not exist (the job has {len(pages)} page(s))")
+                raise BrailleCheckError(f"{expect}: page={page} does not exist (the job has {len(pages)} page(s))",
+                                        param="page")
             self.expected = pages[page - 1]
             self.page = page
         self.rectified_px_per_mm = rectified_px_per_mm
@@ -110,6 +164,26 @@ class Inspector:
         return r, note
 
     def inspect(self, image, name: str | None = None) -> InspectionResult:
+        """Inspect one sheet.
+
+        Parameters
+        ----------
+        image : str, pathlib.Path or numpy.ndarray
+            The sheet's photo or scan (a path, or a grey image: float in [0, 1] or 0-255).
+        name : str, optional
+            The sheet's name in the results (default: the file's stem, or "sheet").
+
+        Returns
+        -------
+        InspectionResult
+
+        Raises
+        ------
+        InspectionFailed
+            The sheet cannot be inspected (no dots, no braille lattice).
+        BrailleCheckError
+            The image cannot be read or does not fit the calibration.
+        """
         t0 = time.perf_counter()
         timings = {}
         if isinstance(image, (str, Path)):
@@ -126,8 +200,8 @@ class Inspector:
         rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        sides = ["recto", "verso"] if self.side == "both" else [self.side]
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_options, sides=sides)
+        sides = list(self.side.sides())
+        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_settings, sides=sides)
         timings["dots_s"] = time.perf_counter() - t
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
@@ -185,7 +259,7 @@ class Inspector:
         if self.expected is not None:
             from .content import compare
 
-            side = "recto" if self.side == "both" else self.side
+            side = "recto" if self.side == "both" else self.side.value
             rows, content = compare(dots[dots["side"] == side], self.expected)
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
@@ -234,7 +308,7 @@ class Inspector:
             "standard_title": self.profile.title,
             "standard_sources": self.profile.sources,
             "standard_file": self.profile.path,
-            "side": self.side,
+            "side": self.side.value,
             "pass": bool(len(viol) == 0),
             "counts": {
                 "dots": int(len(dots)),
@@ -264,6 +338,18 @@ class Inspector:
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",
                   dot_options: DotOptions | None = None, side: str = "recto") -> InspectionResult:
-    """Inspect one sheet. See Inspector for the options."""
+    """Inspect one sheet: ``Inspector(...).inspect(image)``.
+
+    Parameters
+    ----------
+    image : str, pathlib.Path or numpy.ndarray
+        The sheet's photo or scan.
+    calibration, px_per_mm, dpi, standard, dot_options, side
+        As for :class:`Inspector`.
+
+    Returns
+    -------
+    InspectionResult
+    """
     return Inspector(calibration=calibration, px_per_mm=px_per_mm, dpi=dpi, standard=standard,
                      dot_options=dot_options, side=side).inspect(image)
