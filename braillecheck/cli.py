@@ -37,13 +37,20 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
 
 
 def _progress():
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """A rich bar with the time left on a terminal; nothing when stderr is piped (the per-item lines say it)."""
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
+                               TimeRemainingColumn)
 
     from rich.console import Console
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TextColumn("{task.fields[item]}"), console=Console(stderr=True), transient=False,
+                    TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.fields[item]}"),
+                    console=Console(stderr=True), transient=False,
                     disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
+
+
+def _piped() -> bool:
+    return not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS")
 
 
 def _err_line(message: str) -> None:
@@ -112,12 +119,22 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         import dataclasses
 
         sheets.append(("defects", dataclasses.replace(base, defects=defects)))
+    piped = _piped()
+
+    def said(i, n, label, prog=None, task=None):
+        if prog is not None:
+            prog.update(task, completed=i, item=label)
+        if piped:  # no bar: one line per item, so a log shows what is going on
+            _err_line(f"rendering: {i}/{n} done ({label})")
+
+    if piped:
+        _err_line(f"rendering {views} calibration views, a reference view and {len(sheets)} sheet(s) into {outdir}")
     with _progress() as prog:
         task = prog.add_task("rendering", total=views + 1 + len(sheets), item="")
         truth = S.generate(outdir, seed=seed, preset=camera, width_px=w, height_px=h, n_views=views,
                            board=S.Board(cols, rows, square), sheets=sheets, plane_tilt_deg=(tilt, -0.75 * tilt),
                            sensor=S.SensorModel(jpeg_quality=jpeg), ss=supersample,
-                           progress=lambda i, n, label: prog.update(task, completed=i, item=label))
+                           progress=lambda i, n, label: said(i, n, label, prog, task))
     n = sum(len(s["dots"]) for s in truth["sheets"])
     typer.echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
                f"truth in {outdir / 'truth.json'}")
@@ -178,6 +195,24 @@ def calibrate(views: List[str] = typer.Argument(..., help="View images: files, f
     typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
 
 
+def _check_creatable(path: Path, option: str, folder: bool = False):
+    """Fail at once (exit 2) when `path` cannot be written: before any work is done."""
+    path = Path(path)
+    if not folder and path.is_dir():
+        raise BrailleCheckError(f"{option} {path}: is a folder, expected a file name")
+    if folder and path.exists() and not path.is_dir():
+        raise BrailleCheckError(f"{option} {path}: cannot write there: it is a file, not a folder")
+    probe = path if folder else path.parent
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is not writable")
+
+
 def _check_writable(path: Path):
     parent = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
@@ -214,6 +249,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             orientation: str = typer.Option("auto", help="How the sheet lies in the image: auto, 0, 90, 180, 270."),
             jobs: int = typer.Option(1, help="Sheets inspected in parallel processes."),
             report: Optional[Path] = typer.Option(None, help="Also write the HTML QA report here."),
+            pdf: Optional[Path] = typer.Option(None, help="Also write the report as an A4 PDF."),
+            job: Optional[str] = typer.Option(None, help="Job (order) name, shown in summary.json and the report."),
+            operator: Optional[str] = typer.Option(None, help="Who ran the inspection, shown in the report."),
+            dask: Optional[str] = typer.Option(None, help="Run the sheets on a Dask distributed cluster at this "
+                                               "scheduler ADDRESS (pip install 'braillecheck[dask]'); the workers "
+                                               "must see the sheets and the --out folder."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
@@ -228,6 +269,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
     if not 0 < min_strength < 10:
         raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
+    for opt, p in (("--report", report), ("--pdf", pdf)):
+        if p is not None:
+            _check_creatable(p, opt)
+    _check_creatable(out, "--out", folder=True)
     paths = collect_images(sheets, "sheet")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
@@ -236,10 +281,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                     standard=standard, dot_options=opts, side=side,
                     expect=str(expect) if expect else None, page=page, orientation=orientation)
     try:
-        code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
-                         err=_err_line)
+        code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
+                         echo=typer.echo, err=_err_line, debug=_state["debug"],
+                         meta={"job": job, "operator": operator}, dask=dask)
     except KeyboardInterrupt:  # click would turn it into a silent Abort
-        _err_line("braillecheck: interrupted: finished sheets keep their results, the current one wrote nothing")
+        _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
+                  "inspected are listed in batch.json and the report")
         raise typer.Exit(130)
     raise typer.Exit(code)
 
@@ -251,18 +298,20 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
            html_out: Path = typer.Option(..., "--html", help="The self-contained HTML report to write."),
            csv: Optional[Path] = typer.Option(None, help="One combined CSV of all violations, with the sheet name."),
            title: str = typer.Option("braillecheck QA report", help="Title of the report."),
-           pdf: Optional[Path] = typer.Option(None, help="Also write the report as a PDF."),
+           pdf: Optional[Path] = typer.Option(None, help="Also write the report as an A4 PDF."),
+           job: Optional[str] = typer.Option(None, help="Job (order) name for the report."),
+           operator: Optional[str] = typer.Option(None, help="Who ran the inspection."),
            ):
     """Write a self-contained HTML QA report (and a combined CSV) from inspection results."""
-    from .report import find_results, write_report
+    from .report import find_records, write_report
 
-    folders = find_results(results)
-    write_report(folders, html_out, csv, title)
-    if pdf:
-        from .report import write_pdf
-
-        write_pdf(folders, pdf, title)
-    typer.echo(f"report of {len(folders)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
+    for opt, p in (("--html", html_out), ("--csv", csv), ("--pdf", pdf)):
+        if p is not None:
+            _check_creatable(p, opt)
+    records = find_records(results)
+    meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
+    write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
+    typer.echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
                + (f", PDF: {pdf}" if pdf else ""))
 
 
@@ -285,8 +334,10 @@ def main(argv=None):
         if isinstance(rv, int) and rv:
             sys.exit(rv)
     except BrailleCheckError as exc:
-        if _state["debug"]:
-            raise
+        if _state["debug"]:  # the traceback, and still the exit code of bad input
+            import traceback
+
+            traceback.print_exc()
         sys.stderr.write(f"braillecheck: error: {exc}\n")
         sys.exit(exc.exit_code)
     except typer.Exit as exc:

@@ -37,6 +37,7 @@ class InspectionResult:
     rectifier: Rectifier = field(repr=False, default=None)
     all_dots: pd.DataFrame = field(repr=False, default=None)  # every detection, plane mm, both sides
     dot_plane: pd.DataFrame = field(repr=False, default=None)  # plane mm of the inspected dots, by dot_id
+    findings: pd.DataFrame = field(repr=False, default=None)  # violations grouped by cause (findings.py)
 
     @property
     def passed(self) -> bool:
@@ -202,8 +203,12 @@ class Inspector:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
+        from .findings import find_findings  # violations grouped into their likely causes
+
+        findings, _ = find_findings(dots[out_cols], measurements, viol, summary)
+        summary["counts"]["findings"] = int(len(findings))
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
-                                dot_plane)
+                                dot_plane, findings)
 
     def _prior(self) -> LatticePrior:
         p = self.profile

@@ -1,9 +1,15 @@
-"""`braillecheck report`: one self-contained HTML QA report (and a combined CSV) from
-inspection output folders. Images and plots are embedded as data URIs; the page
-loads nothing from the network."""
+"""`braillecheck report`: one self-contained HTML QA report (and a combined CSV, and a PDF)
+of a batch. Images are embedded as data URIs (overlays and crops as JPEG, plots as
+PNG); the page loads nothing from the network and prints on A4.
+
+Every input of the batch is listed with its path and state (pass, fail, could not
+be inspected and why, not inspected because the batch was interrupted). Lines,
+cells and dots are counted from 1 everywhere in the report, as people count them
+(the CSV files keep their 0-based ``line`` and ``cell`` columns)."""
 
 from __future__ import annotations
 
+import datetime as _dt
 import html
 import json
 from pathlib import Path
@@ -11,12 +17,44 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import __version__
 from .errors import BrailleCheckError
 from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
+STATE_TEXT = {"pass": "PASS", "fail": "FAIL", "error": "could not be inspected",
+              "not_inspected": "not inspected (batch interrupted)"}
+#: Rows of a sheet's violations table shown in the report (the rest: "and N more", in violations.csv).
+MAX_VIOLATION_ROWS = 100
+#: Overlays are embedded as JPEG at most this wide.
+OVERLAY_WIDTH_PX = 1400
+
+CSS = """
+body{font-family:sans-serif;margin:1.5em;max-width:1100px;font-size:14px}
+table.t{border-collapse:collapse;font-size:12px;max-width:100%}
+table.t td,table.t th{border:1px solid #ccc;padding:2px 5px;vertical-align:top}
+td.path,span.path{word-break:break-all;font-family:monospace;font-size:11px}
+.pass{color:#080;font-weight:bold}.fail{color:#c00;font-weight:bold}.error,.not_inspected{color:#a60;font-weight:bold}
+img{max-width:100%}img.crop{width:160px;image-rendering:auto}
+section{margin-top:2em;border-top:2px solid #ddd}
+.banner{background:#fee;border:2px solid #c00;padding:.5em;font-weight:bold}
+dl.meta{display:grid;grid-template-columns:max-content auto;gap:2px 12px}dl.meta dt{font-weight:bold}
+dl.meta dd{margin:0;word-break:break-all}
+.plots img{width:32%}
+@media print, (max-width: 800px){
+ @page{size:A4;margin:12mm}
+ body{margin:0;max-width:none;font-size:10pt}
+ table.t{font-size:8pt;width:100%;table-layout:auto}
+ table.t td,table.t th{padding:1px 3px;word-break:break-word}
+ img.crop{width:110px}
+ .plots img{width:48%}
+ section{page-break-before:always;break-before:page}
+ h2,h3{break-after:avoid}
+ tr{break-inside:avoid}
+}
+"""
 
 
 def find_results(items) -> list[Path]:
@@ -31,11 +69,43 @@ def find_results(items) -> list[Path]:
         if (p / "summary.json").is_file():
             out.append(p)
         else:
-            kids = sorted(q for q in p.iterdir() if (q / "summary.json").is_file())
-            if not kids:
+            kids = sorted(q for q in p.iterdir() if (q / "summary.json").is_file() and not q.name.startswith("."))
+            if not kids and not (p / "batch.json").is_file():
                 raise BrailleCheckError(f"{p}: holds no inspection results (no summary.json)")
             out.extend(kids)
     return out
+
+
+def find_records(items) -> list[dict]:
+    """Sheet records of the given result folders: from a batch's batch.json where there is one (so sheets
+    that could not be inspected or were not inspected are listed too), else one per folder."""
+    records = []
+    for it in items:
+        p = Path(it)
+        if p.is_dir() and (p / "batch.json").is_file():
+            try:
+                batch = json.loads((p / "batch.json").read_text())
+            except (OSError, ValueError) as exc:
+                raise BrailleCheckError(f"{p / 'batch.json'}: unreadable ({exc})")
+            for r in batch.get("sheets", []):
+                r = dict(r)
+                if r.get("state") in ("pass", "fail"):
+                    r["outdir"] = str(p / r["id"])
+                records.append(r)
+            continue
+        for f in find_results([p]):
+            records.append(_record_of(f))
+    return records
+
+
+def _record_of(folder: Path) -> dict:
+    folder = Path(folder)
+    try:
+        s = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})")
+    return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)), "state": "pass" if s["pass"] else "fail",
+            "outdir": str(folder), "exit_code": 0 if s["pass"] else 1}
 
 
 def _load(folder: Path) -> dict:
@@ -44,11 +114,40 @@ def _load(folder: Path) -> dict:
         meas = pd.read_csv(folder / "measurements.csv")
         viol = pd.read_csv(folder / "violations.csv")
         dots = pd.read_csv(folder / "dots.csv")
+        findings = pd.read_csv(folder / "findings.csv", keep_default_na=False, na_values=[""]) \
+            if (folder / "findings.csv").is_file() else None
     except (OSError, ValueError) as exc:
         raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})")
+    if findings is None:  # results of an older braillecheck
+        from .findings import find_findings
+
+        findings, _ = find_findings(dots, meas, viol, summary)
     overlay = (folder / "overlay.png").read_bytes() if (folder / "overlay.png").is_file() else None
+    crops = {}
+    for c in sorted((folder / "crops").glob("finding-*.jpg")) if (folder / "crops").is_dir() else []:
+        crops[int(c.stem.split("-")[1])] = c.read_bytes()
     return {"folder": folder, "summary": summary, "measurements": meas, "violations": viol, "dots": dots,
-            "overlay": overlay}
+            "findings": findings, "overlay": overlay, "crops": crops}
+
+
+def _jpeg_uri(png: bytes, width_px: int = OVERLAY_WIDTH_PX, quality: int = 72) -> str:
+    import base64
+
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        return data_uri(png)
+    if img.shape[1] > width_px:
+        img = cv2.resize(img, None, fx=width_px / img.shape[1], fy=width_px / img.shape[1], interpolation=cv2.INTER_AREA)
+    ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return "data:image/jpeg;base64," + base64.b64encode(buf.tobytes()).decode("ascii")
+
+
+def _b64(data: bytes, mime: str) -> str:
+    import base64
+
+    return f"data:{mime};base64," + base64.b64encode(data).decode("ascii")
 
 
 def _hist(meas: pd.DataFrame, kind: str, title: str) -> bytes | None:
@@ -111,70 +210,177 @@ def _pitch_chart(summary: dict, profile_rows: list) -> bytes | None:
     return png_bytes(fig)
 
 
-def _table(df: pd.DataFrame, max_rows: int = 500) -> str:
-    if df.empty:
+def people_numbering(v: pd.DataFrame) -> pd.DataFrame:
+    """A violations table with line and cell counted from 1 (for people); -1 (none) stays blank."""
+    v = v.copy()
+    for c in ("line", "cell"):
+        if c in v.columns:
+            v[c] = [int(x) + 1 if pd.notna(x) and int(x) >= 0 else "" for x in v[c]]
+    for c in ("value_mm", "nominal_mm", "min_mm", "max_mm"):  # content rows have no measured value
+        if c in v.columns:
+            v[c] = [f"{x:.3f}" if pd.notna(x) else "" for x in v[c]]
+    return v
+
+
+def _violation_table(v: pd.DataFrame, max_rows: int = MAX_VIOLATION_ROWS) -> str:
+    if v.empty:
         return "<p>none</p>"
-    shown = df.head(max_rows)
-    more = f"<p>{len(df) - max_rows} more rows in violations.csv</p>" if len(df) > max_rows else ""
-    return shown.to_html(index=False, float_format=lambda v: f"{v:.3f}", classes="t", border=0) + more
+    cols = [c for c in ("side", "kind", "line", "cell", "dot_a", "dot_b", "value_mm", "nominal_mm", "min_mm", "max_mm")
+            if c in v.columns]
+    shown = people_numbering(v[cols].head(max_rows)).rename(columns={"dot_a": "dot", "dot_b": "to dot"})
+    more = (f"<p><b>and {len(v) - max_rows} more</b> ({len(v)} violations in all; every row is in the sheet's "
+            "violations.csv)</p>") if len(v) > max_rows else ""
+    return shown.to_html(index=False, classes="t", border=0, escape=True) + more
 
 
-def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, pd.DataFrame]:
-    sheets = [_load(Path(f)) for f in folders]
-    if not sheets:
+def _where(f) -> str:
+    parts = []
+    if f.line:
+        parts.append(f"line {f.line}")
+    if f.cell:
+        parts.append(f"cell {f.cell}" + (f"-{f.cell_last}" if f.cell_last and f.cell_last != f.cell else ""))
+    if f.dot:
+        parts.append(f"dot {f.dot}")
+    return ", ".join(parts) or "whole sheet"
+
+
+def _findings_table(s: dict) -> str:
+    f = s["findings"]
+    if f is None or f.empty:
+        return "<p>no findings</p>" if s["violations"].empty else "<p>(findings not available)</p>"
+    rows = ["<table class='t findings'><tr><th>#</th><th>cause</th><th>where</th><th>size (mm)</th>"
+            "<th>what</th><th>violations</th><th>place</th></tr>"]
+    from .findings import CAUSE_TITLES
+
+    for r in f.itertuples():
+        crop = s["crops"].get(int(r.finding))
+        img = (f"<img class='crop' alt='finding {r.finding}' src='{_b64(crop, 'image/jpeg')}'>" if crop else "")
+        size = f"{r.size_mm:+.2f}" if pd.notna(r.size_mm) else ""
+        rows.append(f"<tr><td>{r.finding}</td><td>{html.escape(CAUSE_TITLES.get(r.cause, r.cause))}</td>"
+                    f"<td>{html.escape(_where(r))}</td><td>{size}</td><td>{html.escape(str(r.description))}</td>"
+                    f"<td>{r.violations}</td><td>{img}</td></tr>")
+    rows.append("</table>")
+    return "".join(rows)
+
+
+def _meta_block(sheets, records, meta, generated) -> list[str]:
+    first = sheets[0]["summary"] if sheets else {}
+    items = [("date", generated), ("braillecheck", __version__)]
+    for k in ("job", "operator"):
+        items.append((k, (meta or {}).get(k) or first.get("meta", {}).get(k) or "(not given)"))
+    if first:
+        items.append(("standard", f"{first['standard']}: {first.get('standard_title', '')}"))
+        if first.get("mode") == "camera":
+            rms = first.get("calibration_rms_px")
+            items.append(("calibration", f"{first.get('calibration')} (RMS {rms:.3f} px, made "
+                                         f"{first.get('calibration_time') or 'n/a'})" if rms is not None
+                          else str(first.get("calibration"))))
+        else:
+            items.append(("calibration", f"scanner mode, {first['px_per_mm']:.3f} px/mm (no lens model)"))
+        exp = (first.get("content") or {}).get("expect")
+        if exp:
+            items.append(("expected content", f"{exp}, page {(first.get('content') or {}).get('page', 1)}"))
+    items.append(("inputs", f"{len(records)} file(s)"))
+    return ["<dl class='meta'>"] + [f"<dt>{html.escape(k)}</dt><dd>{html.escape(str(v))}</dd>" for k, v in items] + \
+        ["</dl>"]
+
+
+def build_report(records, title: str = "braillecheck QA report", *, meta: dict | None = None,
+                 interrupted: bool | None = None) -> tuple[str, pd.DataFrame]:
+    """The report's HTML and the combined violations table.
+
+    Parameters
+    ----------
+    records : list of dict or list of Path
+        Sheet records of a batch (id, path, state, reason, outdir), or result folders.
+    title : str
+    meta : dict, optional
+        ``job`` and ``operator`` (and anything else worth a line).
+    interrupted : bool, optional
+        The batch was interrupted (default: any record is not_inspected).
+    """
+    from .batch import combined_violations
+
+    records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
+    if not records:
         raise BrailleCheckError("no inspection results to report")
+    loaded = {}
+    for r in records:
+        if r.get("state") in ("pass", "fail") and r.get("outdir"):
+            loaded[r["id"]] = _load(Path(r["outdir"]))
+    sheets = list(loaded.values())
+    if interrupted is None:
+        interrupted = any(r["state"] == "not_inspected" for r in records)
+    generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
-             "<style>body{font-family:sans-serif;margin:2em;max-width:1200px}table.t{border-collapse:collapse;"
-             "font-size:12px}table.t td,table.t th{border:1px solid #ccc;padding:2px 6px}.pass{color:#080;"
-             "font-weight:bold}.fail{color:#c00;font-weight:bold}img{max-width:100%}section{margin-top:2em;"
-             "border-top:2px solid #ddd}</style></head><body>",
-             f"<h1>{html.escape(title)}</h1>"]
-    kinds = ["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position", "missing_dot", "extra_dot"]
-    rows = []
-    combined = []
-    for s in sheets:
-        sm = s["summary"]
-        vk = sm["counts"]["violations_by_kind"]
-        rows.append([sm["sheet"], "PASS" if sm["pass"] else "FAIL", sm["counts"]["dots"], sm["counts"]["cells"],
-                     sm["counts"]["lines"]] + [vk.get(k, 0) for k in kinds])
-        v = s["violations"].copy()
-        v.insert(0, "sheet", sm["sheet"])
-        combined.append(v)
-    summ = pd.DataFrame(rows, columns=["sheet", "verdict", "dots", "cells", "lines"] + kinds)
-    n_fail = int((summ["verdict"] == "FAIL").sum())
-    parts.append(f"<p>{len(sheets)} sheet(s): <span class='pass'>{len(sheets) - n_fail} pass</span>, "
-                 f"<span class='fail'>{n_fail} fail</span>.</p>")
-    parts.append("<h2>Summary</h2>" + summ.to_html(index=False, classes="t", border=0))
-    first = sheets[0]["summary"]
-    parts.append("<h2>Calibration and standard</h2><ul>")
-    if first.get("mode") == "camera":
-        parts.append(f"<li>calibration file: {html.escape(str(first.get('calibration')))}, RMS "
-                     f"{first.get('calibration_rms_px') or float('nan'):.3f} px, made "
-                     f"{html.escape(str(first.get('calibration_time')))}</li>")
-    else:
-        parts.append("<li>scanner mode (no lens model)</li>")
-    parts.append(f"<li>scale: {first['px_per_mm']:.3f} px/mm (rectified)</li>")
-    parts.append(f"<li>standard: {html.escape(first['standard'])} — {html.escape(first.get('standard_title', ''))}</li>")
-    parts.append("</ul>")
+             f"<style>{CSS}</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
+    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
+    if interrupted:
+        parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of {len(records)} "
+                     "sheet(s) were not inspected. This report is incomplete.</p>")
+    text = [f"<span class='pass'>{counts['pass']} pass</span>", f"<span class='fail'>{counts['fail']} fail</span>"]
+    if counts["error"]:
+        text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
+    if counts["not_inspected"]:
+        text.append(f"<span class='not_inspected'>{counts['not_inspected']} not inspected</span>")
+    parts.append(f"<p>{len(records)} sheet(s): " + ", ".join(text) + ".</p>")
+    parts += _meta_block(sheets, records, meta, generated)
+    rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
+            "<th>violations</th></tr>"]
+    for r in records:
+        s = loaded.get(r["id"])
+        st = r["state"]
+        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}"
+                                              if st in ("error", "not_inspected") else "")
+        link = f"<a href='#sheet-{html.escape(r['id'])}'>{html.escape(r['id'])}</a>" if s else html.escape(r["id"])
+        n = (s["summary"]["counts"]["dots"], len(s["findings"]) if s["findings"] is not None else "",
+             s["summary"]["counts"]["violations"]) if s else ("", "", "")
+        rows.append(f"<tr><td>{link}</td><td class='path'>{html.escape(r['path'])}</td><td class='{st}'>{cell}</td>"
+                    f"<td>{n[0]}</td><td>{n[1]}</td><td>{n[2]}</td></tr>")
+    rows.append("</table>")
+    parts.append("<h2>Summary</h2>" + "".join(rows))
     profile_rows = []
-    m0 = sheets[0]["measurements"]
-    for k in ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position"):
-        r = m0[m0["kind"] == k]
-        if not r.empty:
-            profile_rows.append((k, float(r["nominal_mm"].iloc[0]), float(r["min_mm"].iloc[0]), float(r["max_mm"].iloc[0])))
-    prof = pd.DataFrame(profile_rows, columns=["kind", "nominal_mm", "min_mm", "max_mm"])
-    parts.append(prof.to_html(index=False, classes="t", border=0))
-    src = first.get("standard_sources") or []
-    if src:
-        parts.append("<p>sources: " + "; ".join(html.escape(x) for x in src) + "</p>")
-    for s in sheets:
+    if sheets:
+        first = sheets[0]["summary"]
+        parts.append("<h2>Calibration and standard</h2><ul>")
+        if first.get("mode") == "camera":
+            rms = first.get("calibration_rms_px")
+            parts.append(f"<li>calibration file: <span class='path'>{html.escape(str(first.get('calibration')))}"
+                         f"</span>, RMS {rms if rms is not None else float('nan'):.3f} px, made "
+                         f"{html.escape(str(first.get('calibration_time')))}</li>")
+        else:
+            parts.append("<li>scanner mode (no lens model)</li>")
+        parts.append(f"<li>scale: {first['px_per_mm']:.3f} px/mm (rectified)</li>")
+        parts.append(f"<li>standard: {html.escape(first['standard'])}: "
+                     f"{html.escape(first.get('standard_title', ''))}</li></ul>")
+        m0 = sheets[0]["measurements"]
+        for k in ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position"):
+            r = m0[m0["kind"] == k]
+            if not r.empty:
+                profile_rows.append((k, float(r["nominal_mm"].iloc[0]), float(r["min_mm"].iloc[0]),
+                                     float(r["max_mm"].iloc[0])))
+        prof = pd.DataFrame(profile_rows, columns=["kind", "nominal_mm", "min_mm", "max_mm"])
+        parts.append(prof.to_html(index=False, classes="t", border=0))
+        src = first.get("standard_sources") or []
+        if src:
+            parts.append("<p>sources: " + "; ".join(html.escape(x) for x in src) + "</p>")
+    parts.append("<p>Lines, cells and dots are counted from 1 in this report (line 1 is the top line, cell 1 the "
+                 "first of a line); the CSV files count line and cell from 0.</p>")
+    for r in records:
+        s = loaded.get(r["id"])
+        if s is None:
+            continue
         sm = s["summary"]
         cls = "pass" if sm["pass"] else "fail"
-        parts.append(f"<section id='sheet-{html.escape(sm['sheet'])}'><h2>{html.escape(sm['sheet'])} "
-                     f"<span class='{cls}'>{'PASS' if sm['pass'] else 'FAIL'}</span></h2>")
+        parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
+                     f"<span class='{cls}'>{'PASS' if sm['pass'] else 'FAIL'}</span></h2>"
+                     f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
+        parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
+                     f"explaining {len(s['violations'])} violation(s)</h3>" + _findings_table(s))
+        parts += _content_block(sm)
         if s["overlay"]:
-            parts.append(f"<p>Overlay (violations in red):</p><img alt='overlay of {html.escape(sm['sheet'])}' "
-                         f"src='{data_uri(s['overlay'])}'>")
+            parts.append(f"<p>Overlay (numbers: findings above):</p><img alt='overlay of {html.escape(r['id'])}' "
+                         f"src='{_jpeg_uri(s['overlay'])}'>")
         lat = next(iter(sm["lattice"].values()), {})
 
         def mm(key, lat=lat):  # a pitch no pair of dots spans (one line, say) is null in summary.json
@@ -191,36 +397,143 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
         stray = sm["counts"].get("unassigned_dots", 0)
         how.append(f"{stray} detection(s) off the lattice (stray marks; in dots.csv with line -1)")
         parts.append("<p>" + html.escape("; ".join(how)) + "</p>")
+        for note in sm.get("notes", []):
+            parts.append(f"<p>note: {html.escape(str(note))}</p>")
         chart = _pitch_chart(sm, profile_rows)
         if chart:
             parts.append(f"<img alt='pitches against tolerance' src='{data_uri(chart)}'>")
-        parts.append("<div>")
+        parts.append("<div class='plots'>")
         for kind, label in _HIST:
             png = _hist(s["measurements"], kind, label)
             if png:
-                parts.append(f"<img style='width:32%' alt='histogram {kind}' src='{data_uri(png)}'>")
+                parts.append(f"<img alt='histogram {kind}' src='{data_uri(png)}'>")
         parts.append("</div>")
         limit = float(profile_rows[-1][3]) if profile_rows and profile_rows[-1][0] == "position" else 0.2
         dm = _deviation_map(s["dots"], limit)
         if dm:
             parts.append(f"<p>Deviation of each dot from its ideal lattice position:</p>"
                          f"<img alt='deviation map' src='{data_uri(dm)}'>")
-        parts.append(f"<h3>Violations ({len(s['violations'])})</h3>" + _table(s["violations"]))
+        parts.append(f"<h3>Violations ({len(s['violations'])})</h3>" + _violation_table(s["violations"]))
         parts.append("</section>")
-    parts.append("<footer><p>made by braillecheck</p></footer></body></html>")
-    return "\n".join(parts), pd.concat(combined, ignore_index=True)
+    parts.append(f"<footer><p>made by braillecheck {html.escape(__version__)} on {html.escape(generated)}</p></footer>"
+                 "</body></html>")
+    return "\n".join(parts), combined_violations(records)
 
 
-def write_report(folders, html_path, csv_path=None, title: str = "braillecheck QA report") -> None:
-    page, combined = build_report(folders, title)
-    write_text(html_path, page)
+def _content_block(sm: dict) -> list[str]:
+    c = sm.get("content")
+    if not c:
+        return []
+    out = [f"<h3>Content against {html.escape(str(c.get('expect')))} page {c.get('page', 1)}</h3>"]
+    if not c.get("match", True):
+        out.append(f"<p class='fail'>Wrong job: only {100 * c.get('agreement', 0):.0f} % of the dots agree with the "
+                   "job at the best line and cell offset (60 % needed). This sheet is probably another job's, or "
+                   "--expect / --page name the wrong file or page; no per-dot comparison is made.</p>")
+        return out
+    out.append(f"<p>{100 * c.get('agreement', 0):.1f} % of the dots agree; offset {c.get('line_offset', 0)} line(s), "
+               f"{c.get('cell_offset', 0)} cell(s){', sheet upside down' if c.get('rotated_180') else ''}; "
+               f"{c.get('wrong_cells', 0)} wrong cell(s).</p>")
+    cells = c.get("cells") or []
+    if cells:
+        rows = [{"line": w["line"] + 1, "cell": w["cell"] + 1, "expected": f"{w['expected_unicode']} ({w['expected_brf']})",
+                 "printed": f"{w['detected_unicode']} ({w['detected_brf']})",
+                 "missing dots": " ".join(map(str, w["missing_dots"])), "extra dots": " ".join(map(str, w["extra_dots"]))}
+                for w in cells[:MAX_VIOLATION_ROWS]]
+        out.append(pd.DataFrame(rows).to_html(index=False, classes="t", border=0))
+        if len(cells) > MAX_VIOLATION_ROWS:
+            out.append(f"<p><b>and {len(cells) - MAX_VIOLATION_ROWS} more</b> wrong cells (summary.json)</p>")
+    return out
+
+
+def write_report(records, html_path=None, csv_path=None, title: str = "braillecheck QA report", *,
+                 meta: dict | None = None, interrupted: bool | None = None, pdf_path=None) -> None:
+    """Write the HTML report (and the combined CSV, and the PDF) of sheet records or result folders."""
+    records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
+    page, combined = build_report(records, title, meta=meta, interrupted=interrupted)
+    if html_path:
+        write_text(html_path, page)
     if csv_path:
         write_csv(csv_path, combined)
+    if pdf_path:
+        write_pdf(records, pdf_path, title, meta=meta)
 
 
-def write_pdf(folders, pdf_path, title: str = "braillecheck QA report") -> None:
-    """The same report as a PDF (matplotlib only): a summary page, then one page per sheet with
-    its overlay, pitch histograms against the tolerance band, and its first violations."""
+def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None = None, lines_per_page: int = 70):
+    """The PDF's pages as (heading, text lines, overlay PNG or None): what write_pdf draws."""
+    records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
+    sheets = {r["id"]: _load(Path(r["outdir"])) for r in records if r.get("state") in ("pass", "fail") and r.get("outdir")}
+    if not records:
+        raise BrailleCheckError("no inspection results to report")
+    generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
+    first = next(iter(sheets.values()))["summary"] if sheets else {}
+    lines = [f"date: {generated}", f"braillecheck {__version__}",
+             f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
+             f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
+    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
+    lines.append(f"{len(records)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not "
+                 f"be inspected, {counts['not_inspected']} not inspected" + (" (BATCH INTERRUPTED: incomplete)"
+                                                                             if counts["not_inspected"] else ""))
+    lines.append("")
+    for r in records:
+        s = sheets.get(r["id"])
+        extra = (f"{s['summary']['counts']['violations']} violations, {len(s['findings'])} findings" if s
+                 else str(r.get("reason", "")))
+        lines.append(f"{STATE_TEXT[r['state']]:<12} {r['id']}: {r['path']}  {extra}")
+    lines.append("")
+    lines.append("Calibration")
+    if first:
+        if first.get("mode") == "camera":
+            lines.append(f"  calibration file {first.get('calibration')}, RMS {first.get('calibration_rms_px') or 0:.3f} px, "
+                         f"made {first.get('calibration_time')}")
+        else:
+            lines.append("  scanner mode (no lens model)")
+        lines.append(f"  scale {first['px_per_mm']:.3f} px/mm (rectified)")
+        lines.append("Standard")
+        lines.append(f"  {first['standard']}: {first.get('standard_title', '')}")
+        m0 = next(iter(sheets.values()))["measurements"]
+        for k in ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position"):
+            rr = m0[m0["kind"] == k]
+            if not rr.empty:
+                lines.append(f"  {k:<15} nominal {rr['nominal_mm'].iloc[0]:.2f} mm, {rr['min_mm'].iloc[0]:.2f}-"
+                             f"{rr['max_mm'].iloc[0]:.2f} mm")
+        for src in first.get("standard_sources") or []:
+            lines.append(f"  source: {src}")
+    lines.append("")
+    lines.append("Lines, cells and dots are counted from 1 (the CSV files count line and cell from 0).")
+    pages = _paginate(title, lines, lines_per_page)
+    for r in records:
+        s = sheets.get(r["id"])
+        if s is None:
+            continue
+        sm = s["summary"]
+        head = f"{r['id']}: {'PASS' if sm['pass'] else 'FAIL'} ({sm['counts']['violations']} violations, standard {sm['standard']})"
+        body = [f"input: {r['path']}", f"findings ({len(s['findings'])}):"]
+        for f in s["findings"].itertuples():
+            body.append(f"  {f.finding:>3}. {f.description}  [{f.violations} violation(s)]")
+        v = s["violations"]
+        body.append("")
+        body.append(f"violations ({len(v)}):")
+        shown = people_numbering(v.head(MAX_VIOLATION_ROWS))
+        for row in shown.itertuples():
+            body.append(f"  {row.kind} line {row.line} cell {row.cell} dot {row.dot_a}-{row.dot_b}: {row.value_mm} mm")
+        if len(v) > MAX_VIOLATION_ROWS:
+            body.append(f"  and {len(v) - MAX_VIOLATION_ROWS} more (every row is in violations.csv)")
+        sheet_pages = _paginate(head, body, lines_per_page - 30)
+        sheet_pages[0] = (sheet_pages[0][0], sheet_pages[0][1], s["overlay"])
+        pages += sheet_pages
+    return pages
+
+
+def _paginate(head, lines, n):
+    pages = []
+    for i in range(0, max(len(lines), 1), n):
+        pages.append((head if i == 0 else f"{head} (continued)", lines[i:i + n], None))
+    return pages
+
+
+def write_pdf(records, pdf_path, title: str = "braillecheck QA report", meta: dict | None = None) -> None:
+    """The report as an A4 PDF (matplotlib only): the batch with every input and its state, calibration and
+    standard, then per sheet its overlay, every finding and its violations (the first rows, "and N more")."""
     import io as _io
 
     import matplotlib
@@ -232,43 +545,19 @@ def write_pdf(folders, pdf_path, title: str = "braillecheck QA report") -> None:
 
     from .fileio import write_bytes
 
-    sheets = [_load(Path(f)) for f in folders]
-    if not sheets:
-        raise BrailleCheckError("no inspection results to report")
+    pages = pdf_pages(records, title, meta)
     buf = _io.BytesIO()
-    with PdfPages(buf) as pdf:
-        fig = plt.figure(figsize=(8.27, 11.69))
-        fig.text(0.08, 0.95, title, fontsize=16, weight="bold")
-        rows = [[s["summary"]["sheet"], "PASS" if s["summary"]["pass"] else "FAIL", s["summary"]["counts"]["dots"],
-                 s["summary"]["counts"]["violations"]] for s in sheets]
-        ax = fig.add_axes([0.08, 0.1, 0.84, 0.8])
-        ax.axis("off")
-        table = ax.table(cellText=rows[:60], colLabels=["sheet", "verdict", "dots", "violations"], loc="upper left")
-        table.auto_set_font_size(False)
-        table.set_fontsize(8)
-        pdf.savefig(fig)
-        plt.close(fig)
-        for s in sheets:
-            sm = s["summary"]
+    with PdfPages(buf, metadata={"Title": title, "Creator": f"braillecheck {__version__}"}) as pdf:
+        for head, lines, overlay in pages:
             fig = plt.figure(figsize=(8.27, 11.69))
-            fig.text(0.08, 0.96, f"{sm['sheet']}: {'PASS' if sm['pass'] else 'FAIL'} ({sm['counts']['violations']} violations,"
-                     f" standard {sm['standard']})", fontsize=12, weight="bold")
-            if s["overlay"]:
+            fig.text(0.06, 0.965, head, fontsize=11, weight="bold")
+            top = 0.94
+            if overlay is not None:
                 ax = fig.add_axes([0.05, 0.55, 0.9, 0.38])
-                ax.imshow(mpimg.imread(_io.BytesIO(s["overlay"]), format="png"))
+                ax.imshow(mpimg.imread(_io.BytesIO(overlay), format="png"))
                 ax.axis("off")
-            for i, (kind, label) in enumerate(_HIST[:4]):
-                v = s["measurements"][s["measurements"]["kind"] == kind]
-                ax = fig.add_axes([0.08 + (i % 2) * 0.47, 0.38 - (i // 2) * 0.17, 0.38, 0.11])
-                if not v.empty:
-                    lo, hi = v["min_mm"].iloc[0], v["max_mm"].iloc[0]
-                    ax.axvspan(lo, hi, color="tab:green", alpha=0.15)
-                    ax.hist(v["value_mm"], bins=40, color="tab:blue")
-                ax.set_title(label, fontsize=8)
-                ax.tick_params(labelsize=6)
-            lines = [f"{r.kind} line {r.line} cell {r.cell} dot {r.dot_a}-{r.dot_b}: {r.value_mm:.3f} mm"
-                     for r in s["violations"].head(12).itertuples()]
-            fig.text(0.08, 0.02, "\n".join(lines) or "no violations", fontsize=6, va="bottom", family="monospace")
+                top = 0.53
+            fig.text(0.06, top, "\n".join(lines), fontsize=6.5, va="top", family="monospace", wrap=True)
             pdf.savefig(fig)
             plt.close(fig)
     write_bytes(pdf_path, buf.getvalue())

@@ -231,9 +231,9 @@ def test_interrupt_in_a_batch(capsys, scan, tmp_path, monkeypatch):
 def test_batch_keeps_going_past_an_unreadable_sheet(capsys, scan, tmp_path):
     out = tmp_path / "o"
     code, stdout, err = run(capsys, "inspect", scan / "text.png", scan / "good.png", "--dpi", "200", "--out", out)
-    assert code == 1
+    assert code == 2  # the worst sheet's: an unreadable file is bad input
     assert "text.png" in err and (out / "good" / "summary.json").is_file()
-    assert json.loads((out / "batch.json").read_text())["sheets"][0]["status"] == "error"
+    assert json.loads((out / "batch.json").read_text())["sheets"][0]["state"] == "error"
 
 
 def test_two_jobs_give_the_same_results(capsys, scan, tmp_path):

@@ -1,0 +1,336 @@
+"""Findings: a sheet's tolerance violations grouped into their likely causes.
+
+A shifted line makes every pitch to its neighbours and every dot's position fail:
+dozens of rows in ``violations.csv`` for one fault. This module explains them. It
+looks at each assigned dot's offset from its ideal lattice site (sheet frame, mm)
+and, in this order, finds
+
+* ``dot_displaced``: one dot away from where its line and cells put it;
+* ``cells_shifted``: cells k..m of a line moved together along the line;
+* ``line_shifted``, ``line_skewed``, ``line_bent``: a whole line moved across, tilted
+  against the others, or curved (the simplest of the three models that fits);
+* ``sheet_scale``: the median of a pitch itself out of tolerance (a wrong scale or
+  pitch setting of the embosser), which makes that pitch fail everywhere;
+* ``small_dot`` / ``large_dot``: a dot diameter out of tolerance;
+* ``dot_missing`` / ``dot_extra`` / ``wrong_job``: the content check (``--expect``).
+
+A violation is explained by at most one finding; what no cause explains stays an
+``other`` finding per kind and line. A finding that explains no violation is not
+reported.
+
+Numbering: findings count lines, cells and dots as people do, from 1 (line 1 is the
+top line, cell 1 the first cell of a line; dot numbers are braille's 1-6). The
+data files (``dots.csv``, ``measurements.csv``, ``violations.csv``) keep their
+0-based ``line`` and ``cell`` columns.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+COLUMNS = ["finding", "cause", "side", "line", "cell", "cell_last", "dot", "size_mm", "dx_mm", "dy_mm", "value_mm",
+           "nominal_mm", "violations", "x_mm", "y_mm", "x0_mm", "y0_mm", "x1_mm", "y1_mm", "dot_ids", "description"]
+
+CAUSE_TITLES = {
+    "dot_displaced": "dot displaced", "cells_shifted": "cells shifted", "line_shifted": "line shifted",
+    "line_skewed": "line skewed", "line_bent": "line bent", "sheet_scale": "sheet scale off",
+    "small_dot": "small dot", "large_dot": "large dot", "dot_missing": "dot missing", "dot_extra": "extra dot",
+    "wrong_job": "wrong job", "other": "other",
+}
+
+_PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot pitch down (1-2)",
+                "cell": "cell pitch", "line": "line pitch", "dot_diameter": "dot diameter", "position": "dot position"}
+
+
+def _tol(meas: pd.DataFrame, kind: str):
+    r = meas[meas["kind"] == kind]
+    if r.empty or not np.isfinite(r["nominal_mm"].iloc[0]):
+        return None
+    return float(r["nominal_mm"].iloc[0]), float(r["min_mm"].iloc[0]), float(r["max_mm"].iloc[0])
+
+
+def _dir(v: float, pos: str, neg: str) -> str:
+    return pos if v >= 0 else neg
+
+
+def find_findings(dots: pd.DataFrame, measurements: pd.DataFrame, violations: pd.DataFrame, summary: dict
+                  ) -> tuple[pd.DataFrame, pd.Series]:
+    """Group the violations of one sheet into findings.
+
+    Parameters
+    ----------
+    dots : DataFrame
+        ``dots.csv`` (0-based line/cell, dot 1-6, sheet frame x_mm/y_mm, diameter_mm; optional side).
+    measurements, violations : DataFrame
+        ``measurements.csv`` (for the tolerances) and ``violations.csv``.
+    summary : dict
+        The sheet's summary (``lattice``: fitted pitches per side; ``content``: the --expect check).
+
+    Returns
+    -------
+    findings : DataFrame
+        Columns :data:`COLUMNS`; line, cell, cell_last and dot 1-based (0 where it does not apply);
+        sizes in mm; x_mm/y_mm the place (sheet frame), x0..y1 its extent; dot_ids of the dots involved.
+    explained_by : Series
+        For every row of `violations` (same index), the finding number explaining it.
+    """
+    explained = pd.Series(0, index=violations.index, dtype=int)
+    found: list[dict] = []
+    sides = sorted(dots["side"].unique()) if "side" in dots.columns else [None]
+    for side in sides:
+        d = dots if side is None else dots[dots["side"] == side]
+        v = violations if side is None or "side" not in violations.columns else violations[violations["side"] == side]
+        m = measurements if side is None or "side" not in measurements.columns else \
+            measurements[measurements["side"] == side]
+        lat = (summary.get("lattice") or {}).get(side or "recto") or next(iter((summary.get("lattice") or {}).values()),
+                                                                          {})
+        _side_findings(d, m, v, lat, side, summary, found, explained)
+    out = pd.DataFrame(found, columns=[c for c in COLUMNS if c != "finding"])
+    keep = [i for i, f in enumerate(found) if (explained == f["_n"]).any() or f["cause"] in ("dot_missing", "dot_extra",
+                                                                                                "wrong_job")]
+    out = out.iloc[keep].reset_index(drop=True) if len(out) else out
+    old = [found[i]["_n"] for i in keep]
+    new_of = {o: k + 1 for k, o in enumerate(old)}
+    explained = explained.map(lambda n: new_of.get(n, 0)).astype(int)
+    counts = explained[explained > 0].value_counts()
+    out.insert(0, "finding", np.arange(1, len(out) + 1))
+    out["violations"] = [int(counts.get(k, 0)) for k in out["finding"]]
+    for c in ("line", "cell", "cell_last", "dot"):
+        out[c] = out[c].fillna(0).astype(int)
+    return out[COLUMNS], explained
+
+
+def _side_findings(d, meas, viol, lat, side, summary, found, explained):
+    counter = [len(found)]
+
+    def add(cause, description, ids=(), claims=(), **kw):
+        counter[0] += 1
+        n = counter[0]
+        pts = d[d["dot_id"].isin(list(ids))]
+        if len(pts):
+            x0, y0, x1, y1 = pts["x_mm"].min(), pts["y_mm"].min(), pts["x_mm"].max(), pts["y_mm"].max()
+        else:
+            x0 = y0 = x1 = y1 = np.nan
+        row = {"cause": cause, "side": side or "recto", "line": 0, "cell": 0, "cell_last": 0, "dot": 0,
+               "size_mm": np.nan, "dx_mm": np.nan, "dy_mm": np.nan, "value_mm": np.nan, "nominal_mm": np.nan,
+               "violations": 0, "x_mm": kw.pop("x_mm", (x0 + x1) / 2), "y_mm": kw.pop("y_mm", (y0 + y1) / 2),
+               "x0_mm": x0, "y0_mm": y0, "x1_mm": x1, "y1_mm": y1,
+               "dot_ids": " ".join(str(int(i)) for i in sorted(ids)), "description": description, "_n": n}
+        row.update(kw)
+        found.append(row)
+        free = [i for i in claims if explained.get(i, 0) == 0]
+        explained.loc[free] = n
+        return n
+
+    def unclaimed(mask):
+        idx = viol.index[mask.to_numpy()] if hasattr(mask, "to_numpy") else viol.index[mask]
+        return [i for i in idx if explained.get(i, 0) == 0]
+
+    a = d[d["line"] >= 0].copy()
+    pos_t = _tol(meas, "position")
+    thr = 0.5 * (pos_t[2] if pos_t else 0.2)  # an offset worth a finding: half the position tolerance
+    # ---- content check: per dot, or the whole sheet being another job
+    content = summary.get("content") or {}
+    for r in viol[viol["kind"] == "wrong_job"].itertuples():
+        add("wrong_job", f"wrong job: only {100 * content.get('agreement', 0):.0f} % of the dots agree with "
+            f"{content.get('expect', 'the job')} page {content.get('page', 1)} (60 % needed): another job's sheet, "
+            "or the wrong --expect / --page", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
+    ideal = _Ideal(lat, meas)
+    for r in viol[viol["kind"].isin(["missing_dot", "extra_dot"])].itertuples():
+        where = f"line {r.line + 1}, cell {r.cell + 1}, dot {r.dot_a}"
+        x, y = ideal(r.line, r.cell, r.dot_a)
+        if r.kind == "missing_dot":
+            add("dot_missing", f"dot missing: {where} (the job has it, the sheet does not)", claims=[r.Index],
+                line=r.line + 1, cell=r.cell + 1, dot=r.dot_a, x_mm=x, y_mm=y, x0_mm=x, x1_mm=x, y0_mm=y, y1_mm=y)
+        else:
+            add("dot_extra", f"extra dot: {where} (printed, not in the job)", ids=[r.id_a] if r.id_a >= 0 else [],
+                claims=[r.Index], line=r.line + 1, cell=r.cell + 1, dot=r.dot_a)
+    if a.empty:
+        _leftovers(viol, explained, add)
+        return
+    col, row = (a["dot"] - 1) // 3, (a["dot"] - 1) % 3
+    a["rx"] = a["x_mm"] - (a["cell"] * ideal.cp + col * ideal.dph)
+    a["ry"] = a["y_mm"] - (a["line"] * ideal.lp + row * ideal.dpv)
+    ref_x = float(a.groupby(["line", "cell"])["rx"].median().median())
+    ref_y = float(a.groupby("line")["ry"].median().median())
+    a["ex"] = 0.0
+    a["ey"] = 0.0
+    line_models, runs = {}, []
+    for line, g in a.groupby("line"):
+        # ---- along the line: runs of cells moved together
+        # (a cell whose own dots disagree, as one displaced dot among two, says nothing about its cell)
+        per = g.groupby("cell")["rx"]
+        cx = (per.median() - ref_x)[(per.max() - per.min()) <= thr]
+        segs = _segments(cx.index.to_numpy(), cx.to_numpy(), thr)
+        first, last = int(g["cell"].min()), int(g["cell"].max())
+        for k, (lo, hi, off) in enumerate(segs):  # runs reach to the next run (and the line's ends)
+            lo = first if k == 0 else lo
+            hi = last if k == len(segs) - 1 else segs[k + 1][0] - 1
+            sel = (a["line"] == line) & a["cell"].between(lo, hi)
+            a.loc[sel, "ex"] = off
+            if abs(off) > thr:
+                runs.append((line, lo, hi, off, len(segs) == 1))
+        # ---- across: shift, skew or bend of the whole line
+        line_models[line] = _line_model(g["x_mm"].to_numpy(), g["ry"].to_numpy() - ref_y, thr)
+        a.loc[g.index, "ey"] = line_models[line]["pred"]
+    a["res"] = np.hypot(a["rx"] - ref_x - a["ex"], a["ry"] - ref_y - a["ey"])
+    # ---- single dots away from where their line and cells put them
+    by_id = a.set_index("dot_id")
+    for r in a[a["res"] > thr].itertuples():
+        mine = (viol["id_a"] == r.dot_id) | (viol["id_b"] == r.dot_id)
+        mine &= viol["kind"].isin(["position", "dot_horizontal", "dot_vertical", "cell", "line"])
+        claims = unclaimed(mine)
+        if not claims:
+            continue
+        dx, dy = r.rx - ref_x - r.ex, r.ry - ref_y - r.ey
+        add("dot_displaced", f"dot {r.dot} of line {r.line + 1}, cell {r.cell + 1} displaced {np.hypot(dx, dy):.2f} mm "
+            f"({abs(dx):.2f} mm {_dir(dx, 'right', 'left')}, {abs(dy):.2f} mm {_dir(dy, 'down', 'up')})",
+            ids=[r.dot_id], claims=claims, line=r.line + 1, cell=r.cell + 1, dot=r.dot,
+            size_mm=float(np.hypot(dx, dy)), dx_mm=float(dx), dy_mm=float(dy))
+    # ---- runs of cells
+    for line, lo, hi, off, whole in runs:
+        ids = a.loc[(a["line"] == line) & a["cell"].between(lo, hi), "dot_id"].tolist()
+        claims = unclaimed((viol["line"] == line) & (
+            ((viol["kind"] == "cell") & viol["cell"].isin([lo - 1, hi]))
+            | ((viol["kind"] == "position") & viol["id_a"].isin(ids))))
+        what = f"line {line + 1} shifted" if whole else (
+            f"cells {lo + 1}-{hi + 1} of line {line + 1} shifted" if hi > lo else f"cell {lo + 1} of line {line + 1} shifted")
+        add("line_shifted" if whole else "cells_shifted", f"{what} {abs(off):.2f} mm {_dir(off, 'right', 'left')} "
+            "(along the line)", ids=ids, claims=claims, line=line + 1, cell=lo + 1, cell_last=hi + 1,
+            size_mm=float(off), dx_mm=float(off), dy_mm=0.0)
+    # ---- lines across
+    for line, mdl in line_models.items():
+        if mdl["kind"] is None:
+            continue
+        ids = a.loc[a["line"] == line, "dot_id"].tolist()
+        claims = unclaimed(((viol["kind"] == "line") & viol["line"].isin([line - 1, line]))
+                           | ((viol["kind"] == "position") & viol["id_a"].isin(ids)))
+        s = mdl["size"]
+        if mdl["kind"] == "line_shifted":
+            text = f"line {line + 1} shifted {abs(s):.2f} mm {_dir(s, 'down', 'up')}"
+        elif mdl["kind"] == "line_skewed":
+            text = (f"line {line + 1} skewed: its end {abs(s):.2f} mm {_dir(s, 'lower', 'higher')} than its start "
+                    f"(shifted {abs(mdl['shift']):.2f} mm {_dir(mdl['shift'], 'down', 'up')} on average)")
+        else:
+            text = (f"line {line + 1} bent: its middle {abs(s):.2f} mm {_dir(s, 'lower', 'higher')} than its ends")
+        add(mdl["kind"], text, ids=ids, claims=claims, line=line + 1, size_mm=float(s), dx_mm=0.0,
+            dy_mm=float(mdl["shift"]))
+    # ---- a pitch off everywhere: scale
+    for kind in ("cell", "line", "dot_horizontal", "dot_vertical"):
+        t = _tol(meas, kind)
+        vals = meas.loc[meas["kind"] == kind, "value_mm"]
+        if t is None or len(vals) < 3:
+            continue
+        nom, lo, hi = t
+        med = float(vals.median())
+        if lo <= med <= hi:
+            continue
+        high = med > hi
+        claims = unclaimed((viol["kind"] == kind) & ((viol["value_mm"] > hi) if high else (viol["value_mm"] < lo)))
+        add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.3f} mm, {100 * (med / nom - 1):+.1f} % "
+            f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
+            "scale (calibration, --dpi)", ids=a["dot_id"].tolist(), claims=claims, size_mm=med - nom, value_mm=med,
+            nominal_mm=nom)
+    # ---- dot sizes: per dot, or the whole sheet
+    t = _tol(meas, "dot_diameter")
+    dv = viol[viol["kind"] == "dot_diameter"]
+    n_meas = int((meas["kind"] == "dot_diameter").sum())
+    if t is not None and len(dv) >= max(10, 0.25 * n_meas):
+        nom, lo, hi = t
+        small = dv[dv["value_mm"] < lo]
+        for sub, cause, word in ((small, "small_dot", "small"), (dv[dv["value_mm"] > hi], "large_dot", "large")):
+            if len(sub):
+                med = float(sub["value_mm"].median())
+                add(cause, f"{len(sub)} dots too {word} across the sheet (median {med:.2f} mm, tolerance {lo:.2f}-"
+                    f"{hi:.2f}): check the embosser's dot force or the paper", ids=sub["id_a"].tolist(),
+                    claims=list(sub.index), size_mm=med - nom, value_mm=med, nominal_mm=nom)
+    elif t is not None:
+        nom, lo, hi = t
+        for r in dv.itertuples():
+            cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
+            add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
+                f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
+                claims=[r.Index], line=r.line + 1, cell=r.cell + 1, dot=r.dot_a, size_mm=r.value_mm - nom,
+                value_mm=r.value_mm, nominal_mm=nom)
+    _ = by_id
+    _leftovers(viol, explained, add, d)
+
+
+def _leftovers(viol, explained, add, d=None):
+    rest = viol[(explained.reindex(viol.index).fillna(0) == 0).to_numpy()]
+    rest = rest[~rest["kind"].isin(["missing_dot", "extra_dot", "wrong_job"])]
+    for (kind, line), g in rest.groupby(["kind", "line"]):
+        worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]
+        ids = set(g["id_a"]) | set(g["id_b"])
+        add("other", f"{_PITCH_LABEL.get(kind, kind)} out of tolerance in line {line + 1}: {len(g)} place(s), worst "
+            f"{worst['value_mm']:.3f} mm in cell {int(worst['cell']) + 1} (nominal {worst['nominal_mm']:.2f}, "
+            f"tolerance {worst['min_mm']:.2f}-{worst['max_mm']:.2f})", ids=ids, claims=list(g.index), line=line + 1,
+            cell=int(worst["cell"]) + 1, value_mm=float(worst["value_mm"]), nominal_mm=float(worst["nominal_mm"]),
+            size_mm=float(worst["value_mm"] - worst["nominal_mm"]))
+
+
+class _Ideal:
+    """Ideal lattice site (sheet frame, mm) from the fitted pitches (nominal where undetermined)."""
+
+    def __init__(self, lat: dict, meas: pd.DataFrame):
+        def get(key, kind, default):
+            v = lat.get(key)
+            if isinstance(v, (int, float)) and np.isfinite(v):
+                return float(v)
+            t = _tol(meas, kind)
+            return t[0] if t else default
+
+        self.cp = get("cell_pitch_mm", "cell", 6.0)
+        self.lp = get("line_pitch_mm", "line", 10.0)
+        self.dph = get("dot_pitch_h_mm", "dot_horizontal", 2.5)
+        self.dpv = get("dot_pitch_v_mm", "dot_vertical", 2.5)
+
+    def __call__(self, line, cell, dot):
+        col, row = (int(dot) - 1) // 3, (int(dot) - 1) % 3
+        return float(cell * self.cp + col * self.dph), float(line * self.lp + row * self.dpv)
+
+
+def _segments(cells: np.ndarray, off: np.ndarray, thr: float, depth: int = 3):
+    """Split a line's per-cell offsets (mm) into runs of equal offset: [(first cell, last cell, offset)]."""
+    def med(x):
+        return float(np.median(x)) if len(x) else 0.0
+
+    if len(cells) == 0:
+        return []
+    best = None
+    if depth > 0 and len(cells) >= 2:
+        for k in range(1, len(cells)):
+            step = abs(med(off[k:]) - med(off[:k]))
+            if step > thr and (best is None or step > best[0]):
+                best = (step, k)
+    if best is None:
+        return [(int(cells[0]), int(cells[-1]), med(off))]
+    k = best[1]
+    return _segments(cells[:k], off[:k], thr, depth - 1) + _segments(cells[k:], off[k:], thr, depth - 1)
+
+
+def _line_model(x: np.ndarray, ry: np.ndarray, thr: float) -> dict:
+    """The simplest of shift / skew / bend that fits a line's offsets across (mm); kind None: in place."""
+    xc = x - x.mean() if len(x) else x
+    span = float(x.max() - x.min()) if len(x) else 0.0
+    shift = float(np.median(ry)) if len(ry) else 0.0
+    res0 = ry - shift
+    pred = np.full(len(ry), shift)
+    out = {"kind": None, "shift": shift, "size": shift, "pred": pred}
+    if len(ry) >= 6 and span > 0:
+        good = np.abs(res0 - np.median(res0)) < 3 * thr + 0.2 * np.abs(xc) / max(span, 1e-9)
+        b1 = np.polyfit(xc[good], ry[good], 1) if good.sum() >= 3 else None
+        b2 = np.polyfit(xc[good], ry[good], 2) if good.sum() >= 6 else None
+        # bent: sag of the parabola over half the line; skewed: rise over the line
+        sag = float(b2[0] * (span / 2) ** 2) if b2 is not None else 0.0
+        rise = float(b1[0] * span) if b1 is not None else 0.0
+        if abs(sag) > thr and abs(sag) > 0.5 * abs(rise):
+            p = np.polyval(b2, xc)
+            return {"kind": "line_bent", "shift": float(np.mean(p)), "size": -sag, "pred": p}
+        if abs(rise) > thr:
+            p = np.polyval(b1, xc)
+            return {"kind": "line_skewed", "shift": float(b1[1]), "size": rise, "pred": p}
+    if abs(shift) > thr:
+        out["kind"] = "line_shifted"
+    return out

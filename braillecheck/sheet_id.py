@@ -1,0 +1,67 @@
+"""Sheet ids: one unique, readable name per input file, derived from its path.
+
+The id names the sheet's output folder and is its key in the combined CSV, in
+``batch.json``, in ``summary.json`` and in the report. It is the file's stem, with
+as many of its parent folders in front (joined by ``-``) as it takes to tell it
+from every other input of the batch: ``a/page1.png`` and ``b/page1.png`` become
+``a-page1`` and ``b-page1``; a file whose stem is unique keeps its stem.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+from pathlib import Path
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+
+
+def _clean(part: str) -> str:
+    s = _UNSAFE.sub("_", part).strip("._") or "_"
+    return s
+
+
+def sheet_ids(paths) -> list[str]:
+    """Unique ids, in the order of `paths` (a list of file paths).
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        The batch's input files.
+
+    Returns
+    -------
+    list of str
+        One id per path: safe as a folder name (letters, digits, ``._+-``), unique in the batch.
+    """
+    full = [Path(p).absolute() for p in paths]
+    parts = [[_clean(q) for q in p.parent.parts[1:]] + [_clean(p.stem)] for p in full]
+    depth = [1] * len(full)
+
+    def ident(i):
+        return "-".join(parts[i][-depth[i]:])
+
+    for _ in range(max((len(p) for p in parts), default=1)):
+        ids = [ident(i) for i in range(len(full))]
+        groups: dict = {}
+        for i, s in enumerate(ids):
+            groups.setdefault(s, []).append(i)
+        clash = [g for g in groups.values() if len(g) > 1]
+        if not clash:
+            return ids
+        for g in clash:
+            # same stem in one folder (page1.png and page1.jpg): the extension tells them apart
+            suffixes = {full[i].suffix.lower() for i in g}
+            same_dir = len({full[i].parent for i in g}) == 1
+            for i in g:
+                if same_dir and len(suffixes) == len(g):
+                    parts[i][-1] = _clean(full[i].name)
+                elif depth[i] < len(parts[i]):
+                    depth[i] += 1
+    ids = [ident(i) for i in range(len(full))]
+    seen: dict = {}
+    for i, s in enumerate(ids):  # what cleaning made equal: a short hash of the full path
+        if ids.count(s) > 1:
+            ids[i] = f"{s}-{hashlib.sha1(str(full[i]).encode()).hexdigest()[:8]}"
+        seen[s] = True
+    return ids

@@ -1,0 +1,211 @@
+"""Batches a production line can trust: every input accounted for, unique sheet ids, a sheet's
+folder complete or absent, Ctrl-C honoured within a second (issue 19, cases 1-4 and 10)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.cli import main
+
+SHEET_FILES = {"dots.csv", "measurements.csv", "violations.csv", "findings.csv", "summary.json", "overlay.png"}
+SHORT_TEXT = ",A SAMPLE SHEET\nMEASUR+ DOTS\n#ABC #DEF\n"
+
+
+@pytest.fixture(scope="module")
+def scans(tmp_path_factory):
+    """Two small 150 dpi scans: a clean one and one with a shifted line."""
+    root = tmp_path_factory.mktemp("scans")
+    clean = S.render_scanner_sheet(root, "clean", S.SheetSpec(pages_text=SHORT_TEXT), dpi=150, seed=1)
+    bad = S.render_scanner_sheet(root, "bad", S.SheetSpec(pages_text=SHORT_TEXT, defects=[
+        S.parse_defect("shifted_line:line=1,dy_mm=0.5")]), dpi=150, seed=2)
+    import cv2
+
+    cv2.imwrite(str(root / "white.png"), np.full((200, 300), 230, np.uint8))
+    (root / "not-an-image.png").write_text("this is not an image")
+    return root, root / clean["file"], root / bad["file"]
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def test_sheet_ids_are_unique_and_derived_from_the_path():
+    from braillecheck.sheet_id import sheet_ids
+
+    ids = sheet_ids([Path("a/page1.png"), Path("b/page1.png"), Path("b/page2.png")])
+    assert ids == ["a-page1", "b-page1", "page2"]
+    # the same file gets the same id whatever comes with it in the batch
+    assert sheet_ids([Path("x/scan.jpg")]) == ["scan"]
+    assert len(set(sheet_ids([Path("p.png"), Path("p.jpg")]))) == 2
+    deep = sheet_ids([Path("r/a/x/p.png"), Path("r/b/x/p.png")])
+    assert deep == ["a-x-p", "b-x-p"]
+    # characters a folder name cannot safely hold are replaced, and ids stay unique
+    odd = sheet_ids([Path("a b/p?.png"), Path("a_b/p?.png")])
+    assert len(set(odd)) == 2 and all("/" not in i and "?" not in i and " " not in i for i in odd)
+
+
+def test_every_input_is_accounted_for_in_report_csv_and_json(scans, capsys, tmp_path):
+    # case 1: sheets that fail to inspect must not vanish from the report and the combined CSV
+    root, clean, bad = scans
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "white.png", root / "not-an-image.png", clean,
+                            "--dpi", 150, "--out", out, "--report", out / "qa.html")
+    assert code == 2  # the worst: an unreadable file is bad input
+    batch = json.loads((out / "batch.json").read_text())
+    states = {Path(s["path"]).name: s["state"] for s in batch["sheets"]}
+    assert states == {"white.png": "error", "not-an-image.png": "error", "clean.png": "pass"}
+    why = {Path(s["path"]).name: s["reason"] for s in batch["sheets"]}
+    assert "not a readable image" in why["not-an-image.png"] and "no recto dots" in why["white.png"]
+    combined = pd.read_csv(out / "violations.csv")
+    assert set(combined["path"]) == {str(root / n) for n in ("white.png", "not-an-image.png", "clean.png")}
+    assert set(combined["state"]) == {"error", "pass"}
+    page = (out / "qa.html").read_text()
+    assert "3 sheet(s)" in page and "1 pass" in page and "2 could not be inspected" in page
+    for name in ("white.png", "not-an-image.png", "clean.png"):
+        assert str(root / name) in page
+    assert "not a readable image" in page
+
+
+def test_two_sheets_of_one_name_in_two_folders_stay_apart(scans, capsys, tmp_path):
+    # case 3: folders a/page1.png (clean) and b/page1.png (a shifted line)
+    root, clean, bad = scans
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a" / "page1.png").write_bytes(clean.read_bytes())
+    (tmp_path / "b" / "page1.png").write_bytes(bad.read_bytes())
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", tmp_path / "a" / "page1.png", tmp_path / "b" / "page1.png",
+                            "--dpi", 150, "--out", out, "--report", out / "qa.html")
+    assert code == 1
+    assert (out / "a-page1" / "summary.json").is_file() and (out / "b-page1" / "summary.json").is_file()
+    sa = json.loads((out / "a-page1" / "summary.json").read_text())
+    sb = json.loads((out / "b-page1" / "summary.json").read_text())
+    assert sa["sheet"] == "a-page1" and sa["pass"] and sa["input"] == str(tmp_path / "a" / "page1.png")
+    assert sb["sheet"] == "b-page1" and not sb["pass"]
+    combined = pd.read_csv(out / "violations.csv")
+    v = combined[combined["kind"].notna()]
+    assert set(v["sheet"]) == {"b-page1"} and set(v["path"]) == {str(tmp_path / "b" / "page1.png")}
+    batch = json.loads((out / "batch.json").read_text())
+    assert [s["id"] for s in batch["sheets"]] == ["a-page1", "b-page1"]
+    page = (out / "qa.html").read_text()
+    assert "id='sheet-a-page1'" in page and "id='sheet-b-page1'" in page
+    assert str(tmp_path / "b" / "page1.png") in page
+
+
+def _interrupt(cmd, cwd, after_lines: int, env=None):
+    """Run the CLI, send SIGINT once `after_lines` sheets have finished; returns (code, out, err, stop_s)."""
+    env = dict(os.environ, **(env or {}))
+    env.pop("BRAILLECHECK_PROGRESS", None)
+    p = subprocess.Popen([sys.executable, "-m", "braillecheck.cli"] + cmd, cwd=cwd, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, env=env)
+    lines = []
+    while len([ln for ln in lines if ln.startswith(("PASS", "FAIL"))]) < after_lines:
+        ln = p.stdout.readline()
+        if not ln:
+            break
+        lines.append(ln)
+    t0 = time.perf_counter()
+    p.send_signal(signal.SIGINT)
+    # "stopped" is printed as soon as no sheet is being inspected any more (workers included)
+    stop_s = None
+    for ln in p.stdout:
+        lines.append(ln)
+        if ln.startswith("stopped") and stop_s is None:
+            stop_s = time.perf_counter() - t0
+    code = p.wait(timeout=60)
+    return code, "".join(lines), p.stderr.read(), stop_s
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_interrupted_batch_accounts_for_every_sheet_and_leaves_no_half_folder(scans, tmp_path, jobs):
+    # cases 2 and 4: after Ctrl-C every sheet folder is complete or absent, batch.json and the report
+    # say which sheets were not inspected, and the batch stops within a second (workers too)
+    root, clean, bad = scans
+    inputs = []
+    for i in range(10):
+        d = tmp_path / "in" / f"box{i}"
+        d.mkdir(parents=True)
+        (d / "page.png").write_bytes((bad if i % 2 else clean).read_bytes())
+        inputs.append(d / "page.png")
+    out = tmp_path / "out"
+    code, stdout, err, stop_s = _interrupt(["inspect", *map(str, inputs), "--dpi", "150", "--out", str(out),
+                                            "--jobs", str(jobs), "--report", str(out / "qa.html")],
+                                           cwd=tmp_path, after_lines=2)
+    assert code == 130, err
+    assert "Traceback" not in err
+    assert stop_s is not None and stop_s < 1.5, (stop_s, stdout)  # under load: 1 s asked, 0.5 s margin
+    batch = json.loads((out / "batch.json").read_text())
+    assert batch["interrupted"] is True
+    assert [s["path"] for s in batch["sheets"]] == list(map(str, inputs))
+    done = [s for s in batch["sheets"] if s["state"] in ("pass", "fail")]
+    missing = [s for s in batch["sheets"] if s["state"] == "not_inspected"]
+    assert len(done) >= 2 and missing and len(done) + len(missing) == 10
+    time.sleep(1.0)  # nothing more appears after the process has gone
+    folders = [p for p in out.iterdir() if p.is_dir()]
+    assert sorted(p.name for p in folders) == sorted(s["id"] for s in done), (folders, done)
+    for f in folders:
+        assert {p.name for p in f.iterdir() if p.is_file()} >= SHEET_FILES, f
+    assert not [p for p in out.iterdir() if p.name.startswith(".")], list(out.iterdir())
+    page = (out / "qa.html").read_text()
+    assert "interrupted" in page and f"{len(missing)} not inspected" in page
+    for s in missing:
+        assert s["path"] in page
+    combined = pd.read_csv(out / "violations.csv")
+    assert set(combined["path"]) == set(map(str, inputs))
+    assert "not inspected" in err or "interrupted" in err
+
+
+def test_report_to_an_impossible_path_fails_before_the_batch(scans, capsys, tmp_path):
+    root, clean, bad = scans
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, stdout, err = run(capsys, "inspect", clean, "--dpi", 150, "--out", tmp_path / "out",
+                            "--report", blocker / "qa.html")
+    assert code == 2 and "--report" in err and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_debug_shows_the_traceback_of_a_sheet_error_and_keeps_exit_2(scans, capsys, tmp_path):
+    root, clean, bad = scans
+    code, stdout, err = run(capsys, "--debug", "inspect", root / "not-an-image.png", clean, "--dpi", 150,
+                            "--out", tmp_path / "o")
+    assert code == 2
+    assert "Traceback" in err and "not a readable image" in err
+    code, stdout, err = run(capsys, "--debug", "inspect", tmp_path / "nope.png", "--dpi", 150)
+    assert code == 2 and "no such" in err
+
+
+def test_progress_lines_as_sheets_finish_when_piped(scans, tmp_path):
+    root, clean, bad = scans
+    env = dict(os.environ)
+    env.pop("BRAILLECHECK_PROGRESS", None)
+    p = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", str(clean), str(bad), "--dpi", "150",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=300)
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith(("PASS", "FAIL"))]
+    assert len(lines) == 2, p.stdout
+    assert lines[0].startswith("PASS") and str(clean) in lines[0] and " s" in lines[0]
+    assert lines[1].startswith("FAIL") and str(bad) in lines[1]
+
+
+def test_synth_says_what_it_does_when_piped(tmp_path):
+    env = dict(os.environ)
+    env.pop("BRAILLECHECK_PROGRESS", None)
+    p = subprocess.run([sys.executable, "-m", "braillecheck.cli", "synth", str(tmp_path / "s"), "--views", "2",
+                        "--size", "400x300", "--supersample", "1"], capture_output=True, text=True, env=env,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "rendering" in p.stderr and "view" in p.stderr
