@@ -89,6 +89,8 @@ def find_findings(dots: pd.DataFrame, measurements: pd.DataFrame, violations: pd
     out = pd.DataFrame(found, columns=[c for c in COLUMNS if c != "finding"])
     keep = [i for i, f in enumerate(found) if (explained == f["_n"]).any() or f["cause"] in ("dot_missing", "dot_extra",
                                                                                                 "wrong_job")]
+    # in reading order: sheet-wide findings first, then by line, cell and dot
+    keep.sort(key=lambda i: (found[i]["side"], found[i]["line"] or 0, found[i]["cell"] or 0, found[i]["dot"] or 0))
     out = out.iloc[keep].reset_index(drop=True) if len(out) else out
     old = [found[i]["_n"] for i in keep]
     new_of = {o: k + 1 for k, o in enumerate(old)}
@@ -175,6 +177,30 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         line_models[line] = _line_model(g["x_mm"].to_numpy(), g["ry"].to_numpy() - ref_y, thr)
         a.loc[g.index, "ey"] = line_models[line]["pred"]
     a["res"] = np.hypot(a["rx"] - ref_x - a["ex"], a["ry"] - ref_y - a["ey"])
+    # ---- dot sizes: per dot, or the whole sheet
+    t = _tol(meas, "dot_diameter")
+    dv = viol[viol["kind"] == "dot_diameter"]
+    n_meas = int((meas["kind"] == "dot_diameter").sum())
+    if t is not None and len(dv) >= max(10, 0.25 * n_meas):
+        nom, lo, hi = t
+        small = dv[dv["value_mm"] < lo]
+        for sub, cause, word in ((small, "small_dot", "small"), (dv[dv["value_mm"] > hi], "large_dot", "large")):
+            if len(sub):
+                med = float(sub["value_mm"].median())
+                add(cause, f"{len(sub)} dots too {word} across the sheet (median {med:.2f} mm, tolerance {lo:.2f}-"
+                    f"{hi:.2f}): check the embosser's dot force or the paper", ids=sub["id_a"].tolist(),
+                    claims=list(sub.index), size_mm=med - nom, value_mm=med, nominal_mm=nom)
+    elif t is not None:
+        nom, lo, hi = t
+        for r in dv.itertuples():
+            cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
+            mine = ((viol["id_a"] == r.id_a) | (viol["id_b"] == r.id_a)) & viol["kind"].isin(
+                ["dot_horizontal", "dot_vertical", "cell", "line"])
+            off_site = ((viol["kind"] == "position") & (viol["id_a"] == r.id_a)).any()
+            add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
+                f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
+                claims=[r.Index] + ([] if off_site else unclaimed(mine)), line=r.line + 1, cell=r.cell + 1, dot=r.dot_a, size_mm=r.value_mm - nom,
+                value_mm=r.value_mm, nominal_mm=nom)
     # ---- single dots away from where their line and cells put them
     by_id = a.set_index("dot_id")
     for r in a[a["res"] > thr].itertuples():
@@ -232,27 +258,6 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
             "scale (calibration, --dpi)", ids=a["dot_id"].tolist(), claims=claims, size_mm=med - nom, value_mm=med,
             nominal_mm=nom)
-    # ---- dot sizes: per dot, or the whole sheet
-    t = _tol(meas, "dot_diameter")
-    dv = viol[viol["kind"] == "dot_diameter"]
-    n_meas = int((meas["kind"] == "dot_diameter").sum())
-    if t is not None and len(dv) >= max(10, 0.25 * n_meas):
-        nom, lo, hi = t
-        small = dv[dv["value_mm"] < lo]
-        for sub, cause, word in ((small, "small_dot", "small"), (dv[dv["value_mm"] > hi], "large_dot", "large")):
-            if len(sub):
-                med = float(sub["value_mm"].median())
-                add(cause, f"{len(sub)} dots too {word} across the sheet (median {med:.2f} mm, tolerance {lo:.2f}-"
-                    f"{hi:.2f}): check the embosser's dot force or the paper", ids=sub["id_a"].tolist(),
-                    claims=list(sub.index), size_mm=med - nom, value_mm=med, nominal_mm=nom)
-    elif t is not None:
-        nom, lo, hi = t
-        for r in dv.itertuples():
-            cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
-            add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
-                f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
-                claims=[r.Index], line=r.line + 1, cell=r.cell + 1, dot=r.dot_a, size_mm=r.value_mm - nom,
-                value_mm=r.value_mm, nominal_mm=nom)
     _ = by_id
     _leftovers(viol, explained, add, d)
 

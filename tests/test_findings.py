@@ -1,0 +1,204 @@
+"""Findings: violations grouped into their causes, against synthetic truth and the bundled defects sheet
+(issue 19, cases 5, 6, 7 and 9)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CAUSE = {"displaced_dot": "dot_displaced", "shifted_line": "line_shifted", "shifted_cells": "cells_shifted",
+         "undersized_dot": "small_dot"}
+
+
+def _text(page: str) -> str:
+    """The report without its embedded images."""
+    import re
+
+    return re.sub(r"data:image/[a-z]+;base64,[A-Za-z0-9+/=]+", "", page)
+
+
+def _check_findings(findings: pd.DataFrame, defects: list):
+    """One finding per injected defect, at its place (1-based in findings), of the right size."""
+    assert len(findings) == len(defects), findings[["cause", "line", "cell", "dot", "description"]]
+    for d in defects:
+        f = findings[findings["cause"] == CAUSE[d["kind"]]]
+        assert len(f) == 1, (d, findings)
+        f = f.iloc[0]
+        assert f["line"] == d["line"] + 1, (d, f)
+        if d["kind"] in ("displaced_dot", "undersized_dot"):
+            assert (f["cell"], f["dot"]) == (d["cell"] + 1, d["dot"]), (d, f)
+        if d["kind"] == "displaced_dot":
+            assert abs(f["size_mm"] - np.hypot(d["dx_mm"], d["dy_mm"])) < 0.05
+        if d["kind"] == "shifted_line":
+            assert abs(f["size_mm"] - d["dy_mm"]) < 0.05 and "down" in f["description"]
+        if d["kind"] == "shifted_cells":
+            assert f["cell"] == d["cell"] + 1 and abs(f["size_mm"] - d["dx_mm"]) < 0.05
+            assert f"cells {d['cell'] + 1}-" in f["description"]
+        if d["kind"] == "undersized_dot":
+            assert abs(f["value_mm"] - d["diameter_mm"]) < 0.1
+    assert findings["violations"].sum() >= len(defects)
+
+
+def test_four_injected_defects_are_four_findings_in_the_right_places(inspected):
+    root, truth, results = inspected
+    sheet = next(s for s in truth["sheets"] if s["name"] == "defects")
+    res = results["defects"]
+    _check_findings(res.findings, sheet["defects"])
+    # every violation is explained by one of them
+    from braillecheck.findings import find_findings
+
+    f, explained = find_findings(res.dots, res.measurements, res.violations, res.summary)
+    assert (explained > 0).all()
+    assert results["clean"].findings.empty
+
+
+@pytest.fixture(scope="module")
+def bundled(tmp_path_factory):
+    """The bundled sample camera calibrated, and both bundled sheets inspected and written."""
+    from braillecheck.calibration import calibrate
+    from braillecheck.output import write_result
+    from braillecheck.pipeline import Inspector
+
+    tmp = tmp_path_factory.mktemp("bundled")
+    cal = calibrate([REPO / "calibration" / "views"], (9, 6), 12.0, reference=REPO / "calibration" / "reference.jpg")
+    cal.camera.save(tmp / "camera.yaml")
+    ins = Inspector(calibration=tmp / "camera.yaml", expect=REPO / "sample_data" / "sheet-clean.brf")
+    res = {n: ins.inspect(REPO / "sample_data" / f"sheet-{n}.jpg", name=n) for n in ("clean", "defects")}
+    for n, r in res.items():
+        write_result(r, tmp / n)
+    return tmp, res
+
+
+def test_bundled_truth_matches_the_bundled_images(bundled):
+    # case 9: truth.json must describe the bundled images (it put the shifted cells on line 0)
+    tmp, res = bundled
+    truth = json.loads((REPO / "sample_data" / "truth.json").read_text())
+    for s in truth["sheets"]:
+        assert (REPO / "sample_data" / s["file"]).is_file(), s["file"]
+    sheet = next(s for s in truth["sheets"] if s["name"] == "defects")
+    got = res["defects"].dots
+    want = pd.DataFrame(sheet["dots"])
+    want = want[want["side"] == "recto"]
+    m = got.merge(want, on=["line", "cell", "dot"], suffixes=("", "_t"))
+    assert len(m) == len(want) == len(got)
+    # each dot where truth puts it, relative to the sheet's first dot (the frames differ by a rigid motion)
+    from conftest import rigid_fit
+
+    resid, _ = rigid_fit(m[["x_mm", "y_mm"]].to_numpy(), m[["x_mm_t", "y_mm_t"]].to_numpy())
+    err = np.sqrt((resid ** 2).sum(1))
+    assert err.max() < 0.2 and np.median(err) < 0.02  # the line-0 truth was 0.45 mm off on 13 cells
+    # and the truth's defects are the findings
+    defects = [d for d in sheet["defects"]]
+    f = res["defects"].findings
+    _check_findings(f[~f["cause"].isin(["dot_missing", "dot_extra"])], defects)
+
+
+def test_findings_csv_and_expect_results_where_people_look(bundled):
+    # case 5: --expect's missing dots drawn and listed without NaN rows; case 7: findings.csv
+    tmp, res = bundled
+    f = pd.read_csv(tmp / "defects" / "findings.csv")
+    assert {"finding", "cause", "line", "cell", "dot", "size_mm", "description"} <= set(f.columns)
+    assert (f["finding"] == np.arange(1, len(f) + 1)).all()
+    # the defects sheet has the clean sheet's text: no missing dots there, but the job check ran
+    assert res["defects"].summary["content"]["match"]
+    from braillecheck.report import build_report
+
+    page, _ = build_report([tmp / "clean", tmp / "defects"])
+    page = _text(page)
+    assert "NaN" not in page and "nan" not in page
+    for r in f.itertuples():
+        assert r.description in page.replace("&#x27;", "'")
+
+
+def test_missing_dots_are_findings_drawn_on_the_overlay(bundled, tmp_path):
+    # case 5: a dot the job has and the sheet lacks is a finding, drawn where the lattice puts it
+    from braillecheck import braille
+    from braillecheck.output import overlay_layout_image
+    from braillecheck.pipeline import Inspector
+
+    tmp, res = bundled
+    page = [list(line) for line in braille.load_pages(REPO / "sample_data" / "sheet-clean.brf")[0]]
+    c = next(i for i, v in enumerate(page[0]) if v and not v & 4)
+    page[0][c] |= 4  # the job has dot 3 here, the sheet has not
+    job = tmp_path / "job.txt"
+    job.write_text(braille.page_to_unicode(page) + "\n")
+    r = Inspector(calibration=tmp / "camera.yaml", expect=job).inspect(REPO / "sample_data" / "sheet-clean.jpg")
+    miss = r.findings[r.findings["cause"] == "dot_missing"]
+    assert len(miss) == 1, r.findings
+    f = miss.iloc[0]
+    assert (f["line"], f["dot"]) == (1, 3) and "dot missing: line 1" in f["description"]
+    img, lay = overlay_layout_image(r)
+    assert len(lay.missing_px) == 1
+    # drawn where dot 3 of that cell is: two dot pitches below the cell's dot 1
+    d = r.dots.set_index(["line", "cell", "dot"])
+    key = (0, int(f["cell"]) - 1, 1)
+    if key in d.index:
+        one = r.dot_plane.loc[[int(d.loc[key, "dot_id"])]].to_numpy()
+        x1, y1 = (r.rectifier.plane_to_rect_px(one)[0] + 0.5) * lay.scale - 0.5
+        xm, ym = lay.missing_px[0]
+        px_mm = r.rectifier.px_per_mm * lay.scale
+        assert abs(xm - x1) < 0.3 * px_mm and abs((ym - y1) / px_mm - 5.0) < 0.3
+
+
+def test_wrong_job_is_explained(bundled, tmp_path):
+    from braillecheck.pipeline import Inspector
+    from braillecheck.report import build_report
+    from braillecheck.output import write_result
+
+    tmp, res = bundled
+    job = tmp_path / "other.txt"
+    job.write_text("\u283f" * 30 + "\n" + "\u2809" * 30 + "\n")
+    r = Inspector(calibration=tmp / "camera.yaml", expect=job).inspect(REPO / "sample_data" / "sheet-clean.jpg")
+    assert list(r.findings["cause"]) == ["wrong_job"]
+    assert "wrong job" in r.findings.iloc[0]["description"] and "%" in r.findings.iloc[0]["description"]
+    write_result(r, tmp_path / "w")
+    page, _ = build_report([tmp_path / "w"])
+    page = _text(page)
+    assert "Wrong job" in page
+    assert "NaN" not in page and "nan" not in page
+
+
+def test_overlay_labels_only_findings_without_overlap_and_frames_only_their_line(inspected):
+    # case 6: labels only for findings, placed without overlap, 1-based; a shifted line frames its own dots
+    from braillecheck.output import overlay_layout_image
+
+    root, truth, results = inspected
+    res = results["defects"]
+    img, lay = overlay_layout_image(res)
+    assert [n for n, *_ in lay.labels] == list(res.findings["finding"])
+    boxes = [b for *_, b in lay.labels]
+    for i, a in enumerate(boxes):
+        assert 0 <= a[0] < a[2] < img.shape[1] and 0 <= a[1] < a[3] < img.shape[0]
+        for b in boxes[i + 1:]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1], (a, b)
+    line = res.findings[res.findings["cause"] == "line_shifted"].iloc[0]
+    framed = lay.framed_ids[int(line["finding"])]
+    d = res.dots.set_index("dot_id")
+    assert set(d.loc[list(framed), "line"]) == {line["line"] - 1}
+    assert framed == set(d.index[d["line"] == line["line"] - 1])
+    label = next(t for n, t, _ in lay.labels if n == line["finding"])
+    assert f"line {line['line']} shifted" in label
+
+
+def test_overlay_stays_legible_on_a_real_page(shared_datasets):
+    # case 6 on a real 200 dpi DSBI scan (about 2000 dots): one label per finding, none overlapping
+    pages = sorted((shared_datasets / "dsbi-train").rglob("*.jpg"), key=lambda p: -p.stat().st_size)[:1] \
+        if shared_datasets.exists() else []
+    if not pages:
+        pytest.skip("DSBI not available in ../shared/datasets")
+    from braillecheck.output import overlay_layout_image
+    from braillecheck.pipeline import Inspector
+
+    res = Inspector(dpi=200, dot_options=None).inspect(pages[0])
+    img, lay = overlay_layout_image(res)
+    assert len(res.dots) > 1000
+    assert len(lay.labels) <= len(res.findings) and len(lay.labels) >= min(len(res.findings), 20)
+    boxes = [b for *_, b in lay.labels]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
