@@ -1,10 +1,14 @@
-"""The QA report: valid, complete, self-contained HTML; combined CSV; a real browser renders it."""
+"""The QA report: valid, complete, self-contained HTML; combined CSV; a real browser renders it and
+prints it on A4; at most about 1 MB a sheet; the PDF complete (issue 19, case 8)."""
 
 import html
+import json
+import os
 import re
 import shutil
 import subprocess
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -19,7 +23,8 @@ def report_dir(inspected, tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     for name, res in results.items():
         write_result(res, out / name)
-    write_report(find_results([out]), out / "qa.html", out / "qa.csv", title="QA test")
+    write_report(find_results([out]), out / "qa.html", out / "qa.csv", title="QA test",
+                 meta={"job": "order 4711", "operator": "A. Tester"})
     return out, results
 
 
@@ -49,11 +54,17 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
     p = _Collect()
     p.feed(page)
     assert not p.stack
-    assert p.srcs and all(s.startswith("data:image/png;base64,") for s in p.srcs)
-    assert not p.hrefs and not re.search(r"https?://", page.replace("http://www.daisy.org", ""))
+    assert p.srcs and all(s.startswith(("data:image/png;base64,", "data:image/jpeg;base64,")) for s in p.srcs)
+    assert all(h.startswith("#") for h in p.hrefs) and not re.search(r"https?://", page.replace("http://www.daisy.org", ""))
     for name, res in results.items():
         assert f"sheet-{name}" in page
         assert f"Violations ({len(res.violations)})" in page
+        assert f"Findings ({len(res.findings)})" in page
+        # the findings table comes first in the sheet's section, each finding with its crop
+        sec = page[page.index(f"id='sheet-{name}'"):]
+        assert sec.index("Findings (") < sec.index("Overlay") < sec.index("Violations (")
+        for f in res.findings.itertuples():
+            assert f"alt='finding {f.finding}'" in sec.split("</section>")[0]
         # how the dots were found, and how many detections the lattice left out
         light = res.summary["detection"].get("light")  # embossed sheets only
         assert light is None or f"light: {html.escape(light)}" in page
@@ -61,39 +72,113 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
         assert f"{res.summary['counts']['unassigned_dots']} detection(s) off the lattice" in page
 
 
-def test_combined_csv_is_the_concatenation(report_dir):
+def test_combined_csv_lists_every_sheet_and_every_violation(report_dir):
     out, results = report_dir
     combined = pd.read_csv(out / "qa.csv")
+    assert list(combined.columns[:4]) == ["sheet", "path", "state", "reason"]
     parts = []
     for folder in find_results([out]):
         v = pd.read_csv(folder / "violations.csv")
+        if v.empty:
+            v = pd.DataFrame([{}])
         v.insert(0, "sheet", folder.name)
         parts.append(v)
-    pd.testing.assert_frame_equal(combined, pd.concat(parts, ignore_index=True), check_dtype=False)
+    expect = pd.concat(parts, ignore_index=True)
+    pd.testing.assert_frame_equal(combined.drop(columns=["path", "state", "reason"]), expect, check_dtype=False)
+    for name, res in results.items():
+        rows = combined[combined["sheet"] == name]
+        assert set(rows["state"]) == {"pass" if res.passed else "fail"}
 
 
-def test_chromium_renders_the_report(report_dir, tmp_path):
+def test_report_metadata_size_and_cut_tables(report_dir):
+    from braillecheck import __version__
+
+    out, results = report_dir
+    page = (out / "qa.html").read_text()
+    for text in ("order 4711", "A. Tester", f"braillecheck</dt><dd>{__version__}", "camera.yaml", "marburg-medium",
+                 "Calibration and standard"):
+        assert text in page, text
+    assert re.search(r"<dt>date</dt><dd>\d{4}-\d\d-\d\dT\d\d:\d\d", page)
+    for name in results:
+        summary = json.loads((out / name / "summary.json").read_text())
+        assert summary["sheet"] == name
+    # at most about 1 MB a sheet (overlays and crops as JPEG)
+    assert len(page.encode()) <= 1_000_000 * len(results), len(page)
+    # a long violations table is cut with the count of what is left out
+    from braillecheck.report import MAX_VIOLATION_ROWS
+
+    big = {n: r for n, r in results.items() if len(r.violations) > MAX_VIOLATION_ROWS}
+    for n, r in big.items():
+        assert f"and {len(r.violations) - MAX_VIOLATION_ROWS} more" in page
+    # people count from 1: the first violation row of the defects sheet shows line + 1
+    assert "counted from 1" in page
+
+
+def _chromium():
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     if not exe:
+        if os.environ.get("CI") == "true":  # CI installs it (.ci/run): not being able to run this is a failure
+            pytest.fail("chromium is not installed: .ci/run must install it (apt-get install chromium)")
         pytest.skip("chromium not installed")
-    out, _ = report_dir
+    return exe
+
+
+def _run_chromium(exe, tmp_path, *args):
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / ('u' + str(len(list(tmp_path.iterdir()))))}"]
+    return subprocess.run([exe, *flags, *args], check=True, timeout=180, capture_output=True, text=True)
+
+
+def test_chromium_renders_the_report_and_it_fits_a4(report_dir, tmp_path):
+    exe = _chromium()
+    out, results = report_dir
     shot = tmp_path / "shot.png"
-    subprocess.run([exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                    "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'u'}",
-                    f"--screenshot={shot}", "--window-size=1200,2000", f"file://{out / 'qa.html'}"],
-                   check=True, timeout=120, capture_output=True)
+    _run_chromium(exe, tmp_path, f"--screenshot={shot}", "--window-size=1200,2000", f"file://{out / 'qa.html'}")
     import cv2
 
     img = cv2.imread(str(shot))
     assert img is not None and img.std() > 10
+    # A4 less 12 mm margins is 186 mm = 703 CSS px: the print rules apply there too, and nothing may stick out
+    probe = tmp_path / "probe.html"
+    page = (out / "qa.html").read_text()
+    script = ("<script>window.addEventListener('load',function(){var w=0;document.querySelectorAll('table,img,dl')"
+              ".forEach(function(e){w=Math.max(w,e.getBoundingClientRect().right)});document.body.setAttribute("
+              "'data-fit',JSON.stringify({scroll:document.documentElement.scrollWidth,view:window.innerWidth,"
+              "right:Math.ceil(w)}))});</script>")
+    probe.write_text(page.replace("</body>", script + "</body>"))
+    dom = _run_chromium(exe, tmp_path, "--window-size=703,1000", "--dump-dom", "--virtual-time-budget=5000",
+                        f"file://{probe}").stdout
+    m = re.search(r'data-fit="([^"]+)"', dom)
+    assert m, dom[-500:]
+    fit = json.loads(html.unescape(m.group(1)))
+    assert fit["scroll"] <= fit["view"] and fit["right"] <= fit["view"], fit
+    # and it prints: a PDF with the summary and a page (at least) per sheet
+    pdf = tmp_path / "r.pdf"
+    _run_chromium(exe, tmp_path, f"--print-to-pdf={pdf}", "--no-pdf-header-footer", f"file://{out / 'qa.html'}")
+    data = pdf.read_bytes()
+    assert data.startswith(b"%PDF") and len(re.findall(rb"/Type\s*/Page[^s]", data)) >= 1 + len(results)
 
 
 def test_pdf_report(report_dir, tmp_path, capsys):
     from braillecheck.cli import main
+    from braillecheck.report import MAX_VIOLATION_ROWS, pdf_pages
 
     out, results = report_dir
     with pytest.raises(SystemExit) as e:
-        main(["report", str(out), "--html", str(tmp_path / "r.html"), "--pdf", str(tmp_path / "r.pdf")])
+        main(["report", str(out), "--html", str(tmp_path / "r.html"), "--pdf", str(tmp_path / "r.pdf"),
+              "--job", "order 4711", "--operator", "A. Tester"])
     assert e.value.code == 0
     data = (tmp_path / "r.pdf").read_bytes()
     assert data.startswith(b"%PDF") and data.count(b"/Type /Page") >= 1 + len(results)
+    # what the pages say: every finding, the violation count with what was cut, calibration and standard
+    pages = pdf_pages(find_results([out]), meta={"job": "order 4711", "operator": "A. Tester"})
+    text = "\n".join(h + "\n" + "\n".join(lines) for h, lines, _ in pages)
+    for head in ("Calibration", "Standard", "job: order 4711", "operator: A. Tester", "date: ", "braillecheck "):
+        assert head in text, head
+    for name, res in results.items():
+        assert f"{name}: {'PASS' if res.passed else 'FAIL'} ({len(res.violations)} violations" in text
+        for f in res.findings.itertuples():
+            assert f.description in text
+        if len(res.violations) > MAX_VIOLATION_ROWS:
+            assert f"and {len(res.violations) - MAX_VIOLATION_ROWS} more" in text
