@@ -91,13 +91,17 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     return rec
 
 
-def _dask_one(path, sheet_id, out, meta, debug, settings):
-    """A Dask task: the Inspector is built once per worker (per settings) and kept."""
+def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):
+    """A Dask task: the Inspector is built once per worker (per settings) and kept. A task that finishes
+    after the batch was interrupted (`stop_file` exists) removes its own temporary folder."""
     key = repr(sorted((k, repr(v)) for k, v in settings.items()))
     if _worker.get("key") != key:
         _init(settings)
         _worker["key"] = key
-    return _inspect_one(path, sheet_id, out, meta, debug)
+    rec = _inspect_one(path, sheet_id, out, meta, debug)
+    if rec.get("tmp") and Path(stop_file).exists():
+        shutil.rmtree(rec.pop("tmp"), ignore_errors=True)
+    return rec
 
 
 def _commit(rec: dict, out: Path) -> None:
@@ -331,17 +335,22 @@ def _run_dask(address, paths, ids, out, meta, debug, settings, finished):
         raise BrailleCheckError("--dask needs the dask extra: pip install 'braillecheck[dask]'") from None
     index = {sid: i for i, sid in enumerate(ids)}
     try:
-        client = address if hasattr(address, "submit") else Client(address, timeout="10s")
+        client = address if hasattr(address, "submit") else Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:
         raise BrailleCheckError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     own = client is not address
-    futures = [client.submit(_dask_one, str(p), sid, str(out.absolute()), meta, debug, settings, pure=False,
-                             key=f"braillecheck-{sid}-{uuid.uuid4().hex[:8]}") for p, sid in zip(paths, ids)]
+    stop = out.absolute() / f".interrupted-{uuid.uuid4().hex[:8]}"
+    futures = [client.submit(_dask_one, str(p), sid, str(out.absolute()), meta, debug, settings, str(stop),
+                             pure=False, key=f"braillecheck-{sid}-{uuid.uuid4().hex[:8]}")
+               for p, sid in zip(paths, ids)]
     try:
         for fut in as_completed(futures):
             rec = fut.result()
             finished(index[rec["id"]], rec)
     except BaseException:
+        # tasks not started are cancelled; one already running cannot be stopped from here, and removes
+        # its own temporary folder when it sees the stop file (nothing of it is ever renamed)
+        stop.touch()
         client.cancel(futures)
         raise
     finally:

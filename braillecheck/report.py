@@ -42,14 +42,12 @@ section{margin-top:2em;border-top:2px solid #ddd}
 .banner{background:#fee;border:2px solid #c00;padding:.5em;font-weight:bold}
 dl.meta{display:grid;grid-template-columns:max-content auto;gap:2px 12px}dl.meta dt{font-weight:bold}
 dl.meta dd{margin:0;word-break:break-all}
-.plots img{width:32%}
 @media print, (max-width: 800px){
  @page{size:A4;margin:12mm}
  body{margin:0;max-width:none;font-size:10pt}
  table.t{font-size:8pt;width:100%;table-layout:auto}
  table.t td,table.t th{padding:1px 3px;word-break:break-word}
  img.crop{width:110px}
- .plots img{width:48%}
  section{page-break-before:always;break-before:page}
  h2,h3{break-after:avoid}
  tr{break-inside:avoid}
@@ -150,25 +148,35 @@ def _b64(data: bytes, mime: str) -> str:
     return f"data:{mime};base64," + base64.b64encode(data).decode("ascii")
 
 
-def _hist(meas: pd.DataFrame, kind: str, title: str) -> bytes | None:
-    v = meas[meas["kind"] == kind]
-    if v.empty:
+def _hists(meas: pd.DataFrame) -> bytes | None:
+    """One figure with a histogram per measured kind against its tolerance band (one savefig: fast)."""
+    kinds = [(k, t) for k, t in _HIST if (meas["kind"] == k).any()]
+    if not kinds:
         return None
-    fig, ax = figure(4.2, 2.6)
-    lo, hi, nom = v["min_mm"].iloc[0], v["max_mm"].iloc[0], v["nominal_mm"].iloc[0]
-    span = max(hi - lo, 1e-3)
-    vals = v["value_mm"].to_numpy()
-    left, right = min(vals.min(), lo - 0.5 * span), max(vals.max(), hi + 0.5 * span)
-    ax.axvspan(lo, hi, color="tab:green", alpha=0.15, label="tolerance")
-    ax.axvline(nom, color="tab:green", lw=1)
-    ax.hist(vals, bins=np.linspace(left, right, 50), color="tab:blue")
-    bad = vals[(vals < lo) | (vals > hi)]
-    if len(bad):
-        ax.hist(bad, bins=np.linspace(left, right, 50), color="tab:red", label="violations")
-    ax.set_title(f"{title} (n={len(vals)})", fontsize=9)
-    ax.set_xlabel("mm", fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.legend(fontsize=7)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(9.0, 2.3 * ((len(kinds) + 2) // 3)), dpi=90)
+    for i, (kind, title) in enumerate(kinds):
+        ax = fig.add_subplot((len(kinds) + 2) // 3, 3, i + 1)
+        v = meas[meas["kind"] == kind]
+        lo, hi, nom = v["min_mm"].iloc[0], v["max_mm"].iloc[0], v["nominal_mm"].iloc[0]
+        span = max(hi - lo, 1e-3)
+        vals = v["value_mm"].to_numpy()
+        left, right = min(vals.min(), lo - 0.5 * span), max(vals.max(), hi + 0.5 * span)
+        ax.axvspan(lo, hi, color="tab:green", alpha=0.15, label="tolerance")
+        ax.axvline(nom, color="tab:green", lw=1)
+        bins = np.linspace(left, right, 50)
+        ax.stairs(np.histogram(vals, bins)[0], bins, fill=True, color="tab:blue")  # one artist, not 50 bars
+        bad = vals[(vals < lo) | (vals > hi)]
+        if len(bad):
+            ax.stairs(np.histogram(bad, bins)[0], bins, fill=True, color="tab:red", label="violations")
+        ax.set_title(f"{title} (n={len(vals)})", fontsize=8)
+        ax.set_xlabel("mm", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.legend(fontsize=6)
     return png_bytes(fig)
 
 
@@ -402,12 +410,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         chart = _pitch_chart(sm, profile_rows)
         if chart:
             parts.append(f"<img alt='pitches against tolerance' src='{data_uri(chart)}'>")
-        parts.append("<div class='plots'>")
-        for kind, label in _HIST:
-            png = _hist(s["measurements"], kind, label)
-            if png:
-                parts.append(f"<img alt='histogram {kind}' src='{data_uri(png)}'>")
-        parts.append("</div>")
+        png = _hists(s["measurements"])
+        if png:
+            parts.append(f"<img alt='histograms of the measurements against their tolerance' src='{data_uri(png)}'>")
         limit = float(profile_rows[-1][3]) if profile_rows and profile_rows[-1][0] == "position" else 0.2
         dm = _deviation_map(s["dots"], limit)
         if dm:
