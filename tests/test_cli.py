@@ -48,7 +48,8 @@ def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
                             root / "camera.yaml", "--out", out)
     assert code == 1
     combined = pd.read_csv(out / "violations.csv")
-    assert set(combined["sheet"]) == {"defects"}
+    assert set(combined.loc[combined["kind"].notna(), "sheet"]) == {"defects"}
+    assert set(combined["sheet"]) == {"defects", "clean"}  # every input is listed, with its state
 
 
 @pytest.mark.parametrize("args,message", [
