@@ -46,6 +46,9 @@ def _progress():
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                     TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.fields[item]}"),
                     console=Console(stderr=True), transient=False,
+                    # a line printed while the bar runs goes above it on the terminal, but stays on stdout
+                    # when stdout is piped (| tee log)
+                    redirect_stdout=sys.stdout.isatty(),
                     disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
 
 

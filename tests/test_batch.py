@@ -209,3 +209,13 @@ def test_synth_says_what_it_does_when_piped(tmp_path):
                        timeout=300)
     assert p.returncode == 0, p.stderr
     assert "rendering" in p.stderr and "view" in p.stderr
+
+
+def test_progress_bar_shows_the_time_left(scans, tmp_path):
+    # the bar is on where a terminal is (BRAILLECHECK_PROGRESS forces it here): with an ETA column
+    root, clean, bad = scans
+    env = dict(os.environ, BRAILLECHECK_PROGRESS="1", COLUMNS="160")
+    p = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", str(clean), str(bad), "--dpi", "150",
+                        "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 1, p.stderr
+    assert "ETA" in p.stderr and "2/2" in p.stderr
