@@ -338,8 +338,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         s = loaded.get(r["id"])
         st = r["state"]
-        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}"
-                                              if st in ("error", "not_inspected") else "")
+        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}" if st == "error" else "")
         link = f"<a href='#sheet-{html.escape(r['id'])}'>{html.escape(r['id'])}</a>" if s else html.escape(r["id"])
         n = (s["summary"]["counts"]["dots"], len(s["findings"]) if s["findings"] is not None else "",
              s["summary"]["counts"]["violations"]) if s else ("", "", "")
@@ -482,7 +481,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     for r in records:
         s = sheets.get(r["id"])
         extra = (f"{s['summary']['counts']['violations']} violations, {len(s['findings'])} findings" if s
-                 else str(r.get("reason", "")))
+                 else str(r.get("reason", "")) if r["state"] == "error" else "")
         lines.append(f"{STATE_TEXT[r['state']]:<12} {r['id']}: {r['path']}  {extra}")
     lines.append("")
     lines.append("Calibration")
