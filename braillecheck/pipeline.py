@@ -109,10 +109,15 @@ class Inspector:
         self._rectifiers[key] = (r, note)
         return r, note
 
-    def inspect(self, image, name: str | None = None) -> InspectionResult:
+    def inspect(self, image, name: str | None = None, rectified: tuple | None = None) -> InspectionResult:
+        """Inspect one sheet image. `rectified`: (rect, valid, rectifier, note) when the image is
+        already on the rectified grid (photometric.inspect_lit passes its relit image so)."""
         t0 = time.perf_counter()
         timings = {}
-        if isinstance(image, (str, Path)):
+        if rectified is not None:
+            img = None
+            name = name or "sheet"
+        elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
             img = read_gray(image, "sheet image")
         else:
@@ -122,8 +127,11 @@ class Inspector:
             name = name or "sheet"
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()
-        rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
-        rect, valid = rectifier.rectify(img)
+        if rectified is not None:
+            rect, valid, rectifier, note = rectified
+        else:
+            rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
+            rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
         sides = ["recto", "verso"] if self.side == "both" else [self.side]

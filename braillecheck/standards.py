@@ -32,6 +32,11 @@ class Profile:
     max_position_deviation_mm: float
     sources: list = field(default_factory=list)
     path: str = ""
+    # dot height (photometric stereo, --lights): per-dot limits, percentile rules
+    # [{percent, min}] ("at most percent % of the readings below min mm"), required shape
+    dot_height_mm: Tolerance | None = None
+    dot_height_percentiles: list = field(default_factory=list)
+    dot_shape: str = ""
 
     def as_dict(self) -> dict:
         d = {"name": self.name, "title": self.title, "sources": self.sources, "file": self.path,
@@ -39,6 +44,10 @@ class Profile:
         for q in QUANTITIES:
             t = getattr(self, q)
             d[q] = {"nominal": t.nominal, "min": t.min, "max": t.max, "source": t.source, "note": t.note}
+        if self.dot_height_mm is not None:
+            t = self.dot_height_mm
+            d["dot_height_mm"] = {"nominal": t.nominal, "min": t.min, "max": t.max if math.isfinite(t.max) else None,
+                                  "source": t.source, "note": t.note, "percentiles": self.dot_height_percentiles}
         return d
 
 
@@ -86,9 +95,40 @@ def parse_profile(data, where: str) -> Profile:
     sources = data.get("sources", [])
     if isinstance(sources, str):
         sources = [sources]
-    return Profile(str(data.get("name", Path(where).stem)), str(data.get("title", data.get("name", ""))),
+    prof = Profile(str(data.get("name", Path(where).stem)), str(data.get("title", data.get("name", ""))),
                    tols["dot_pitch_mm"], tols["cell_pitch_mm"], tols["line_pitch_mm"], tols["dot_diameter_mm"],
                    pmax, list(map(str, sources)), where)
+    _parse_height(data, where, prof)
+    return prof
+
+
+def _parse_height(data: dict, where: str, prof: Profile) -> None:
+    """Optional dot_height_mm: {nominal, min, max (optional: none), source, note,
+    percentiles: [{percent, min}]} and dot_shape: domed."""
+    t = data.get("dot_height_mm")
+    if t is None:
+        return
+    if not isinstance(t, dict) or "nominal" not in t:
+        raise BrailleCheckError(f"{where}: 'dot_height_mm' must be a mapping with nominal (and min, max)")
+    nominal = _num(t["nominal"], where, "dot_height_mm.nominal")
+    lo = _num(t.get("min", 0.0), where, "dot_height_mm.min")
+    hi = _num(t["max"], where, "dot_height_mm.max") if t.get("max") is not None else math.inf
+    if lo > hi:
+        raise BrailleCheckError(f"{where}: 'dot_height_mm': min {lo} is greater than max {hi}")
+    rules = []
+    for i, r in enumerate(t.get("percentiles") or []):
+        if not isinstance(r, dict) or "percent" not in r or "min" not in r:
+            raise BrailleCheckError(f"{where}: dot_height_mm.percentiles[{i}] needs percent and min")
+        pct = _num(r["percent"], where, f"dot_height_mm.percentiles[{i}].percent")
+        if not 0 <= pct < 100:
+            raise BrailleCheckError(f"{where}: dot_height_mm.percentiles[{i}].percent must be in [0, 100)")
+        rules.append({"percent": pct, "min": _num(r["min"], where, f"dot_height_mm.percentiles[{i}].min")})
+    prof.dot_height_mm = Tolerance(nominal, lo, hi, str(t.get("source", "")), str(t.get("note", "")))
+    prof.dot_height_percentiles = rules
+    shape = str(data.get("dot_shape", "") or "")
+    if shape not in ("", "domed"):
+        raise BrailleCheckError(f"{where}: dot_shape '{shape}': only 'domed' is known")
+    prof.dot_shape = shape
 
 
 def load_profile(name_or_path: str) -> Profile:

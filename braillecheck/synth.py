@@ -316,7 +316,15 @@ DEFECT_KINDS = {
     "missing_dot": ("missing_dot", dict(line=1, cell=1, dot=1)),
     "undersized_dot": ("dot_diameter", dict(line=3, cell=0, dot=1, diameter_mm=0.9)),
     "extra_dot": ("extra_dot", dict(line=1, cell=1, dot=4)),
+    # height defects (seen with several lights, braillecheck.height): a low dot, a dot pressed
+    # flat (a spherical cap of the sheet's height cut off at height_mm), a burst dot (a crater
+    # of depth_share of its height in its top) and a dot that barely rose from the paper
+    "low_dot": ("dot_height", dict(line=2, cell=2, dot=1, height_mm=0.12)),
+    "flat_dot": ("dot_height", dict(line=3, cell=3, dot=1, height_mm=0.2)),
+    "burst_dot": ("dot_shape", dict(line=4, cell=2, dot=1, depth_share=0.5)),
+    "missing_height": ("dot_height", dict(line=5, cell=1, dot=1, height_mm=0.07)),
 }
+HEIGHT_DEFECTS = ("low_dot", "flat_dot", "burst_dot", "missing_height")
 
 
 def parse_defect(spec: str) -> dict:
@@ -354,7 +362,8 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
         dots.append(dict(side=side, line=line, cell=cell, dot=dot, x_mm=x, y_mm=y,
                          diameter_mm=spec.dot_diameter_mm + rng.normal(0, spec.diameter_jitter_mm / 2) if spec.diameter_jitter_mm else spec.dot_diameter_mm,
                          height_mm=(spec.back_height_mm if side == "verso" and spec.back_height_mm is not None
-                                    else spec.dot_height_mm) + rng.uniform(-1, 1) * spec.height_jitter_mm))
+                                    else spec.dot_height_mm) + rng.uniform(-1, 1) * spec.height_jitter_mm,
+                         shape="dome"))
 
     present = set()
     for li, line in enumerate(front):
@@ -364,7 +373,7 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
     for df in defects:
         k = df["kind"]
         where = f"defect {k} at line {df['line']}"
-        if k in ("displaced_dot", "missing_dot", "undersized_dot") and (df["line"], df["cell"], df["dot"]) not in present:
+        if k in ("displaced_dot", "missing_dot", "undersized_dot") + HEIGHT_DEFECTS and (df["line"], df["cell"], df["dot"]) not in present:
             raise BrailleCheckError(f"{where}, cell {df['cell']}: the text has no dot {df['dot']} there")
         if k == "extra_dot" and (df["line"], df["cell"], df["dot"]) in present:
             raise BrailleCheckError(f"{where}, cell {df['cell']}: dot {df['dot']} is already printed there")
@@ -406,7 +415,78 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
                 d["x_mm"] += df["dx_mm"]
             elif k == "undersized_dot" and (d["line"], d["cell"], d["dot"]) == (df["line"], df["cell"], df["dot"]):
                 d["diameter_mm"] = df["diameter_mm"]
+            elif k in HEIGHT_DEFECTS and (d["line"], d["cell"], d["dot"]) == (df["line"], df["cell"], df["dot"]):
+                _height_defect(d, df)
     return dots
+
+
+def _height_defect(d: dict, df: dict) -> None:
+    """Apply a height defect to one dot: its truth height_mm is the top of the dot over the paper."""
+    k = df["kind"]
+    d["dome_height_mm"] = d["height_mm"]
+    if k in ("low_dot", "missing_height"):
+        d["height_mm"] = df["height_mm"]
+    elif k == "flat_dot":
+        d["shape"] = "flat"
+        d["height_mm"] = min(df["height_mm"], d["dome_height_mm"])
+    elif k == "burst_dot":
+        d["shape"] = "burst"
+        d["crater_share"] = df["depth_share"]
+        d["height_mm"] = _burst_top(d["diameter_mm"] / 2, d["dome_height_mm"], df["depth_share"])
+
+
+def _burst_profile(r, a, h0, depth_share):
+    """Height and slope d z / d r of a burst dot: a cap (base radius a, height h0) with a crater
+    of depth depth_share * h0 and radius 0.45 a in its top."""
+    R = (a * a + h0 * h0) / (2 * h0)
+    s = np.sqrt(np.clip(R * R - r * r, 1e-12, None))
+    z = s - (R - h0)
+    dz = -r / s
+    rc, D = 0.45 * a, depth_share * h0
+    u = np.clip(1 - (r / rc) ** 2, 0, None)
+    return z - D * u * u, dz + D * 4 * u * r / (rc * rc)
+
+
+def _burst_top(a, h0, depth_share) -> float:
+    r = np.linspace(0, a, 2001)
+    return float(_burst_profile(r, a, h0, depth_share)[0].max())
+
+
+def _shade_shaped_dot(X, Y, cx, cy, d, light, ambient):
+    """Relative radiance of a flat-topped or burst bump (see _height_defect) and its cast shadow.
+
+    Attached shading from the exact normal; the cast shadow on the paper is that of the solid
+    (a flat dot: the sphere cut at its top; a burst dot: its uncut sphere, the crater's rim
+    being nearly as high). Shadows the crater casts into itself are not modelled."""
+    a, h0 = d["diameter_mm"] / 2, d["dome_height_mm"]
+    R = (a * a + h0 * h0) / (2 * h0)
+    dx, dy = X - cx, Y - cy
+    r = np.sqrt(dx * dx + dy * dy)
+    inside = r < a
+    lx, ly, lz = light
+    if d["shape"] == "flat":
+        s = np.sqrt(np.clip(R * R - r * r, 1e-12, None))
+        dz = np.where(s - (R - h0) > d["height_mm"], 0.0, -r / s)
+        top = d["height_mm"]
+    else:
+        dz = _burst_profile(r, a, h0, d["crater_share"])[1]
+        top = h0
+    rr = np.maximum(r, 1e-9)
+    nx, ny = -dz * dx / rr, -dz * dy / rr
+    ndotl = (nx * lx + ny * ly + lz) / np.sqrt(1 + dz * dz)
+    cap = ambient + (1 - ambient) * np.clip(ndotl, 0, None) / lz
+    cz = -(R - h0)
+    qx, qy, qz = dx, dy, -cz
+    b = qx * lx + qy * ly + qz * lz
+    c = qx * qx + qy * qy + qz * qz - R * R
+    disc = b * b - c
+    sq = np.sqrt(np.clip(disc, 0, None))
+    t1, t2 = -b - sq, -b + sq
+    # the ray from the paper towards the light meets the solid if it is inside the sphere
+    # somewhere below the solid's top
+    shadow = (~inside) & (disc > 0) & (t2 > 0) & (np.maximum(t1, 0) * lz < top)
+    out = np.where(shadow, ambient, 1.0)
+    return np.where(inside, cap, out)
 
 
 def _paper_texture(extent_mm, rng, res_mm: float = 0.25, amp: float = 0.02):
@@ -481,22 +561,27 @@ def _light_vector(spec: SheetSpec) -> tuple[float, float, float]:
     return (lxy[0] * math.cos(el), lxy[1] * math.cos(el), math.sin(el))
 
 
-def _dot_reach_mm(spec: SheetSpec, d: dict) -> float:
+def _dot_reach_mm(spec: SheetSpec, d: dict, elevation_deg: float | None = None) -> float:
     """How far from its centre a dot changes the image (base radius plus cast shadow)."""
     r = d["diameter_mm"] / 2
-    shadow = 0.0 if spec.ink else d["height_mm"] / math.tan(math.radians(spec.light_elevation_deg))
+    el = spec.light_elevation_deg if elevation_deg is None else elevation_deg
+    shadow = 0.0 if spec.ink else d.get("dome_height_mm", d["height_mm"]) / math.tan(math.radians(el))
     return r + shadow + 0.3
 
 
-def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor, rng, ss: int) -> np.ndarray:
-    """Radiance of paper, dots and pits at every sample; `boxes` bounds each dot in sample indices."""
+def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor, rng, ss: int,
+                   light=None, albedo=None) -> np.ndarray:
+    """Radiance of paper, dots and pits at every sample; `boxes` bounds each dot in sample indices.
+    `light`: unit vector towards the light in the plane frame (default: the spec's raking light);
+    `albedo`: the paper's albedo at every sample (default: a new texture from rng)."""
     ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2), (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
     X = np.where(valid, X, 0.0)
     Y = np.where(valid, Y, 0.0)
-    albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
+    if albedo is None:
+        albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
     shade = np.ones_like(X)
     ink = np.ones_like(X)
-    light = _light_vector(spec)
+    light = _light_vector(spec) if light is None else tuple(light)
     Hs, Ws = X.shape
     for d, (y0, y1, x0, x1) in zip(dots, boxes):
         y0, x0 = max(0, y0), max(0, x0)
@@ -508,6 +593,8 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
         if spec.ink and d["side"] == "recto":
             inside = (Xs - d["plane_x_mm"]) ** 2 + (Ys - d["plane_y_mm"]) ** 2 < r * r
             ink[y0:y1, x0:x1] = np.where(inside, 0.12, ink[y0:y1, x0:x1])
+        elif d.get("shape", "dome") != "dome" and d["side"] == "recto":
+            s = _shade_shaped_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], d, light, spec.ambient)
         else:
             s = _shade_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], r, d["height_mm"], light, spec.ambient,
                            pit=(d["side"] == "verso"))
@@ -518,7 +605,8 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
 
 
 def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: list[dict], sensor: SensorModel,
-                 rng: np.random.Generator, ss: int = 3) -> np.ndarray:
+                 rng: np.random.Generator, ss: int = 3, light=None, albedo=None,
+                 elevation_deg: float | None = None) -> np.ndarray:
     """Render sheet dots (given in plane coordinates) lying on the plane (rvec, tvec)."""
     X, Y, valid = plane_coords(camera, rvec, tvec, ss)
     boxes = []
@@ -530,10 +618,10 @@ def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: l
         px_dy = project(camera, rvec, tvec, centres + [0.0, 1.0])
         scale = np.maximum(np.linalg.norm(px_dx - px, axis=1), np.linalg.norm(px_dy - px, axis=1)) * ss
         for d, c, sc in zip(dots_plane, px, scale):
-            reach = _dot_reach_mm(spec, d) * sc * 1.3
+            reach = _dot_reach_mm(spec, d, elevation_deg) * sc * 1.3
             cxs, cys = (c[0] + 0.5) * ss - 0.5, (c[1] + 0.5) * ss - 0.5
             boxes.append((int(cys - reach), int(cys + reach + 2), int(cxs - reach), int(cxs + reach + 2)))
-    return _shade_samples(X, Y, valid, spec, dots_plane, boxes, sensor, rng, ss)
+    return _shade_samples(X, Y, valid, spec, dots_plane, boxes, sensor, rng, ss, light, albedo)
 
 
 # ----------------------------------------------------------------------------- scenes

@@ -25,3 +25,9 @@ dot_diameter_mm:
 position_deviation_mm:
   max: 0.2
   note: braillecheck's choice; the ADA table gives ranges of pitch only
+dot_height_mm:
+  nominal: 0.75
+  min: 0.6
+  max: 0.9
+  source: ADA 2010 Table 703.3.1 (dot height 0.025-0.037 in, about 0.6-0.9 mm)
+dot_shape: domed  # ADA 2010 703.3.1: braille dots shall be domed or rounded

@@ -27,3 +27,9 @@ dot_diameter_mm:
 position_deviation_mm:
   max: 0.2
   note: braillecheck's choice
+dot_height_mm:
+  nominal: 0.75
+  min: 0.6
+  max: 0.9
+  source: CBC 11B-703.3.1 (dot height 0.025-0.037 in, as ADA 2010)
+dot_shape: domed  # CBC 11B-703.3: domed or rounded dots

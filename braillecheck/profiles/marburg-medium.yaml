@@ -31,3 +31,12 @@ position_deviation_mm:
   note: >-
     braillecheck's choice: a dot may sit at most 0.2 mm from its ideal lattice position,
     the same as the cell and line pitch tolerance
+dot_height_mm:
+  nominal: 0.5
+  min: 0.4
+  max: 0.8
+  source: DIN 32976 (paper braille; nominal dot height 0.5 mm as commonly cited)
+  note: >-
+    The text of DIN 32976 was not at hand when this was written: the nominal is the commonly
+    cited value and min / max are braillecheck's choice. Braille on medicine packaging
+    (EN ISO 17351) has its own, lower limits: use the en-iso-17351 profile there.

@@ -29,3 +29,9 @@ dot_diameter_mm:
 position_deviation_mm:
   max: 0.2
   note: braillecheck's choice, as for the other profiles
+dot_height_mm:
+  nominal: 0.48
+  min: 0.38
+  max: 0.58
+  source: NLS Specification 800, 3.2.1 (nominal 0.019 in, uniform within a transcription)
+  note: tolerance +-0.1 mm is braillecheck's choice; the specification gives the nominal only

@@ -1,0 +1,259 @@
+"""One sheet, N images under known lights: registration, normals, heights, inspection.
+
+Camera (``--calibration``): the camera and the sheet stay put; every image is rectified
+with the same maps. The dots are detected on each image (with that image's light) only
+to check that they line up: a sheet that moved between shots is refused.
+
+Scanner (``--dpi``/``--px-per-mm``): the lamp is fixed and the sheet is turned between
+scans. Each scan's dots are detected (with the first light's direction: the lamp, as the
+scanner sees it), matched to the first scan's under a turn of 0, 90, 180 or 270 deg and
+a similarity fitted to them (OpenCV, RANSAC); each scan is warped onto the first. The
+light a scan saw, in the first scan's frame, is the lamp turned by the registration's
+angle: that angle is used (an entry of ``--lights`` more than 20 deg from it is an
+error).
+
+Then (height.py) the normals from all N, the height map, and each dot's height and
+shape. The dots themselves are found, as for one image, on an image relit from the
+normals: lit from the first light's azimuth at RELIGHT_ELEVATION_DEG, with no cast
+shadows and no albedo (ink, stains and paper texture do not show), so that a low dot
+shades about as clearly as a tall one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .errors import BrailleCheckError
+from .lights import Light
+
+#: The relit detection image's light elevation: low, so that a 0.1 mm dot's slopes shade
+#: strongly while a tall dot's far side saturates to the ambient level.
+RELIGHT_ELEVATION_DEG = 15.0
+#: A sheet that moved between camera shots by more than this (at any dot) is refused.
+MAX_MOVE_MM = 0.1
+#: Image values at or above this (full scale 1) are taken as clipped.
+SATURATED = 0.985
+#: After registration, scans whose matched dots still disagree by more than this (rms) are refused.
+MAX_REGISTRATION_RMS_MM = 0.12
+
+
+def _detect(rect, valid, px_per_mm, opts, light: str):
+    from .dots import detect_dots
+
+    o = dataclasses.replace(opts, light=light, mode="embossed", detector="matched")
+    found, _ = detect_dots(rect, valid, px_per_mm, o, sides=("recto",))
+    return found[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
+
+
+def register_dots(ref_px: np.ndarray, mov_px: np.ndarray, px_per_mm: float, turns_deg=(0,), centre=None,
+                  match_mm: float = 0.6):
+    """Similarity taking the dots `mov_px` onto `ref_px` (both (N, 2) px).
+
+    Tries each turn in turns_deg (about `centre`), finds the translation by voting on all
+    pairwise differences (0.25 mm bins), then refines a similarity on the nearest pairs
+    within match_mm (cv2.estimateAffinePartial2D, RANSAC). Returns (2x3 matrix,
+    matched share of the smaller set, rms residual in mm, turn in deg of the fitted
+    matrix).
+    """
+    import cv2
+    from scipy.spatial import cKDTree
+
+    if len(ref_px) < 6 or len(mov_px) < 6:
+        raise BrailleCheckError(f"too few dots to register the images ({len(ref_px)} and {len(mov_px)})")
+    centre = np.zeros(2) if centre is None else np.asarray(centre, float)
+    tree = cKDTree(ref_px)
+    best = None
+    tol = match_mm * px_per_mm
+    for turn in turns_deg:
+        a = np.radians(turn)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        m = (mov_px - centre) @ R.T + centre
+        sub_r = ref_px[:: max(1, len(ref_px) // 600)]
+        sub_m = m[:: max(1, len(m) // 600)]
+        diff = (sub_r[:, None, :] - sub_m[None, :, :]).reshape(-1, 2)
+        b = 0.25 * px_per_mm
+        key = np.round(diff / b).astype(np.int64)
+        uniq, counts = np.unique(key, axis=0, return_counts=True)
+        t0 = uniq[np.argmax(counts)] * b
+        M = np.hstack([R, (centre - R @ centre + t0)[:, None]])
+        for _ in range(3):
+            moved = mov_px @ M[:, :2].T + M[:, 2]
+            dist, idx = tree.query(moved, distance_upper_bound=tol)
+            ok = np.isfinite(dist)
+            if ok.sum() < 6:
+                break
+            M2, inl = cv2.estimateAffinePartial2D(mov_px[ok], ref_px[idx[ok]], method=cv2.RANSAC,
+                                                  ransacReprojThreshold=0.25 * px_per_mm)
+            if M2 is None:
+                break
+            M = M2
+        moved = mov_px @ M[:, :2].T + M[:, 2]
+        dist, idx = tree.query(moved, distance_upper_bound=tol)
+        ok = np.isfinite(dist)
+        share = ok.sum() / min(len(ref_px), len(mov_px))
+        rms = float(np.sqrt(np.mean(dist[ok] ** 2)) / px_per_mm) if ok.any() else np.inf
+        if best is None or share > best[1] + 1e-9:
+            best = (M, float(share), rms, float(np.degrees(np.arctan2(M[1, 0], M[0, 0]))))
+    return best
+
+
+def _angle_diff(a: float, b: float) -> float:
+    return float((a - b + 180) % 360 - 180)
+
+
+def inspect_lit(inspector, images, lights: list[Light], name: str | None = None, names=None):
+    """Inspect one sheet from N images under known lights; returns an InspectionResult with
+    height_mm and shape in its dots, dot_height rows in its measurements, and
+    ``result.height_map`` (the rectified height map, mm over the paper).
+
+    Parameters
+    ----------
+    inspector : pipeline.Inspector (its scale, profile and dot options are used).
+    images : N image files (or float arrays in [0, 1]), one per light.
+    lights : N lights (lights.parse_lights), in the rectified (camera) or first scan's frame.
+    """
+    import cv2
+
+    from . import height as HT
+    from .dots import local_contrast, paper_mask
+    from .fileio import read_gray
+
+    t0 = time.perf_counter()
+    if len(images) != len(lights):
+        raise BrailleCheckError(f"{len(images)} images but --lights has {len(lights)} entries: give one light "
+                                "per image, in the same order")
+    labels = names or [str(p) if isinstance(p, (str, Path)) else f"image {i + 1}" for i, p in enumerate(images)]
+    imgs = []
+    for p, lab in zip(images, labels):
+        img = read_gray(p, "sheet image") if isinstance(p, (str, Path)) else np.asarray(p, np.float32)
+        if img.max() > 1.5:
+            img = img / 255.0
+        imgs.append(img.astype(np.float32))
+    name = name or (Path(images[0]).stem if isinstance(images[0], (str, Path)) else "sheet")
+    camera = inspector.camera is not None
+    if camera:
+        for img, lab in zip(imgs[1:], labels[1:]):
+            if img.shape != imgs[0].shape:
+                raise BrailleCheckError(f"{lab}: is {img.shape[1]}x{img.shape[0]} px but {labels[0]} is "
+                                        f"{imgs[0].shape[1]}x{imgs[0].shape[0]} px: the images of one sheet "
+                                        "come from one camera")
+    rectifier, note = inspector.rectifier_for(imgs[0].shape[1], imgs[0].shape[0])
+    s = rectifier.px_per_mm
+    rects, valid = [], None
+    for img in imgs:
+        if camera:
+            r, v = rectifier.rectify(img)
+        else:
+            r, v = img, np.ones(img.shape, bool)
+        rects.append(r)
+        valid = v if valid is None else valid
+    # --- registration / the sheet did not move
+    opts = inspector.dot_options
+    registration = []
+    ref = _detect(rects[0], valid, s, opts, lights[0].detector_light)
+    used_lights = [lights[0]]
+    for k in range(1, len(rects)):
+        lt = lights[k]
+        if camera:
+            mov = _detect(rects[k], valid, s, opts, lt.detector_light)
+            M, share, rms, turn = register_dots(ref, mov, s, (0,))
+            # how far the fitted motion moves the dots of the sheet
+            moved = ref @ M[:, :2].T + M[:, 2] - ref
+            worst = float(np.abs(np.hypot(*moved.T)).max() / s) if len(ref) else 0.0
+            if share < 0.8 or worst > MAX_MOVE_MM:
+                raise BrailleCheckError(f"{labels[k]}: the dots do not line up with {labels[0]}'s (moved by up to "
+                                        f"{worst:.2f} mm, {share:.0%} of the dots matched): the sheet or the camera "
+                                        "moved between shots; take the images again without touching either")
+            registration.append({"image": labels[k], "matched_share": round(share, 4), "moved_mm": round(worst, 4)})
+            used_lights.append(lt)
+        else:
+            mov = _detect(rects[k], np.ones(rects[k].shape, bool), s, opts, lights[0].detector_light)
+            c = np.array([rects[k].shape[1] - 1, rects[k].shape[0] - 1]) / 2
+            M, share, rms, turn = register_dots(ref, mov, s, (0, 90, 180, 270), centre=c)
+            if share < 0.6 or rms > MAX_REGISTRATION_RMS_MM:
+                raise BrailleCheckError(f"{labels[k]}: its dots do not match {labels[0]}'s ({share:.0%} matched, "
+                                        f"{rms:.2f} mm rms after registration): not the same sheet, or it moved "
+                                        "or bent during the scan")
+            expect = _angle_diff(lt.azimuth_deg, lights[0].azimuth_deg)
+            if abs(_angle_diff(turn, expect)) > 20:
+                raise BrailleCheckError(f"{labels[k]}: the sheet is turned by {turn:.0f} deg against {labels[0]}, "
+                                        f"but --lights says its light comes from {lt.label} ({expect:.0f} deg from "
+                                        "the first): with a fixed lamp the two must agree")
+            rects[k] = cv2.warpAffine(rects[k], M, (rects[0].shape[1], rects[0].shape[0]), flags=cv2.INTER_CUBIC,
+                                      borderMode=cv2.BORDER_REPLICATE)
+            cover = cv2.warpAffine(np.ones(imgs[k].shape, np.uint8), M, (rects[0].shape[1], rects[0].shape[0]),
+                                   flags=cv2.INTER_NEAREST, borderValue=0)
+            valid = valid & (cover > 0)
+            used_lights.append(Light((lights[0].azimuth_deg + turn) % 360, lt.elevation_deg, lt.label))
+            registration.append({"image": labels[k], "matched_share": round(share, 4), "rms_mm": round(rms, 4),
+                                 "turn_deg": round(turn, 3), "shift_px": [round(float(M[0, 2]), 2),
+                                                                          round(float(M[1, 2]), 2)]})
+    t_reg = time.perf_counter() - t0
+    # --- normals and the height map
+    t = time.perf_counter()
+    sheet = paper_mask(rects[0], valid, s)
+    ratios = np.stack([local_contrast(r, valid, s) + 1.0 for r in rects])
+    ambient = HT.estimate_ambient(ratios, sheet)
+    L = np.array([lt.vector for lt in used_lights])
+    # a clipped highlight is no measurement: those pixels (and their neighbours, which the
+    # rectification's interpolation mixed with them) are left out for that light
+    kernel = np.ones((3, 3), np.uint8)
+    usable = np.stack([cv2.dilate((r >= SATURATED).astype(np.uint8), kernel) == 0 for r in rects])
+    saturated_share = [round(float(1 - u[sheet].mean()), 5) if sheet.any() else 0.0 for u in usable]
+    n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable)
+    ok &= valid
+    p, q = HT.gradients(n, ok)
+    p[~valid], q[~valid] = 0.0, 0.0
+    hmap = HT.integrate(p, q, s)
+    t_height = time.perf_counter() - t
+    # --- the dots, found on the relit image
+    az = np.radians(used_lights[0].azimuth_deg)
+    e = np.radians(RELIGHT_ELEVATION_DEG)
+    lv = np.array([np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), np.sin(e)])
+    relit = 0.3 + 0.7 * np.clip(n @ lv, 0, None) / lv[2]
+    relit = np.where(valid, 0.75 * relit / max(float(np.median(relit[sheet])) if sheet.any() else 1.0, 1e-6), 0.3)
+    relit = relit.astype(np.float32)
+    ins = inspector
+    saved = ins.dot_options
+    ins.dot_options = dataclasses.replace(saved, light=f"{used_lights[0].azimuth_deg:g}", mode="embossed")
+    try:
+        res = ins.inspect(None, name=name, rectified=(relit, valid, rectifier, note))
+    finally:
+        ins.dot_options = saved
+    # --- per-dot heights and shapes
+    plane = res.dot_plane.loc[res.dots["dot_id"]].to_numpy()
+    centres = rectifier.plane_to_rect_px(plane)
+    hd = HT.dot_heights(hmap, centres, s, res.dots["diameter_mm"].to_numpy(),
+                        ins.profile.dot_diameter_mm.nominal, valid=sheet)
+    res.dots["height_mm"] = hd["height_mm"].to_numpy()
+    res.dots["shape"] = [HT.dot_shape(pr, h) for pr, h in zip(hd["profile"], hd["height_mm"])]
+    from .height_check import add_height_rows
+
+    add_height_rows(res, ins.profile)
+    res.summary["photometric"] = {
+        "images": labels, "mode": "camera" if camera else "scanner",
+        "lights": [lt.as_dict() for lt in used_lights],
+        "lights_given": [lt.as_dict() for lt in lights],
+        "ambient_share": round(ambient, 4),
+        "registration": registration,
+        "detection_image": (f"relit from the normals: light from {used_lights[0].azimuth_deg:g} deg at "
+                            f"{RELIGHT_ELEVATION_DEG:g} deg elevation, no shadows, no albedo"),
+        "saturated_share": saturated_share,
+        "normals_solved_share": round(float(ok[sheet].mean()) if sheet.any() else 0.0, 4),
+        "paper_rms_mm_median": (round(float(np.nanmedian(hd["paper_rms_mm"])), 5) if len(hd) else None),
+        "timings_s": {"register": round(t_reg, 3), "normals_and_height_map": round(t_height, 3),
+                      "total": round(time.perf_counter() - t0, 3)},
+    }
+    worst = max(saturated_share)
+    if worst > 0.005:
+        res.summary["notes"].append(f"{worst:.1%} of the sheet is clipped white in at least one image: those pixels "
+                                    "lose that light; expose so that the brightest flank stays below full scale")
+    res.height_map = hmap
+    res.height_valid = sheet
+    res.relit = relit
+    return res
