@@ -214,6 +214,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             orientation: str = typer.Option("auto", help="How the sheet lies in the image: auto, 0, 90, 180, 270."),
             jobs: int = typer.Option(1, help="Sheets inspected in parallel processes."),
             report: Optional[Path] = typer.Option(None, help="Also write the HTML QA report here."),
+            lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
+                                                 "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
+                                                 "left, right or an angle as --light; elevation above the sheet, "
+                                                 "default 35): measures every dot's height."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
@@ -235,6 +239,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     settings = dict(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                     standard=standard, dot_options=opts, side=side,
                     expect=str(expect) if expect else None, page=page, orientation=orientation)
+    if lights is not None:
+        from .photometric import run_lit
+
+        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, echo=typer.echo))
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, progress=_progress, echo=typer.echo,
                          err=_err_line)

@@ -267,7 +267,7 @@ def dot_heights(height_mm: np.ndarray, centres_px: np.ndarray, px_per_mm: float,
         top = float(np.max(rel[inner])) if inner.any() else np.nan
         prof = []
         for f in (0.0, 0.25, 0.5, 0.75):
-            band = np.abs(rr - f * a) <= max(0.6 / px_per_mm, 0.08 * a)
+            band = np.abs(rr - f * a) <= max(0.75 / px_per_mm, 0.08 * a)
             prof.append(float(np.mean(rel[band])) if band.any() else np.nan)
         rows.append((top, prof, float(np.sqrt(np.mean(res**2)))))
     return pd.DataFrame(rows, columns=["height_mm", "profile", "paper_rms_mm"])

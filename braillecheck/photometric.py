@@ -34,6 +34,10 @@ from .lights import Light
 #: The relit detection image's light elevation: low, so that a 0.1 mm dot's slopes shade
 #: strongly while a tall dot's far side saturates to the ambient level.
 RELIGHT_ELEVATION_DEG = 15.0
+#: On the relit image (no albedo, no cast shadows, the noise of N images averaged) a dot is
+#: kept down to this share of the sheet's typical dot (one image: DotOptions.min_strength),
+#: so that low, flattened and burst dots are found and measured.
+LIT_MIN_STRENGTH = 0.15
 #: A sheet that moved between camera shots by more than this (at any dot) is refused.
 MAX_MOVE_MM = 0.1
 #: Image values at or above this (full scale 1) are taken as clipped.
@@ -220,7 +224,8 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     relit = relit.astype(np.float32)
     ins = inspector
     saved = ins.dot_options
-    ins.dot_options = dataclasses.replace(saved, light=f"{used_lights[0].azimuth_deg:g}", mode="embossed")
+    ins.dot_options = dataclasses.replace(saved, light=f"{used_lights[0].azimuth_deg:g}", mode="embossed",
+                                          min_strength=min(saved.min_strength, LIT_MIN_STRENGTH))
     try:
         res = ins.inspect(None, name=name, rectified=(relit, valid, rectifier, note))
     finally:
@@ -257,3 +262,51 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     res.height_valid = sheet
     res.relit = relit
     return res
+
+
+def height_map_image(result, max_mm: float | None = None) -> np.ndarray:
+    """The rectified height map over the local paper as a colour image (BGR, viridis, 0 to
+    max_mm, default the tallest dot), for height_map.png."""
+    import cv2
+    from scipy.ndimage import median_filter
+
+    h = result.height_map
+    f = max(1, int(round(result.rectifier.px_per_mm / 2)))  # the paper level at ~2 px/mm
+    small = cv2.resize(h, (max(1, h.shape[1] // f), max(1, h.shape[0] // f)), interpolation=cv2.INTER_AREA)
+    paper = median_filter(small, size=int(round(6 * result.rectifier.px_per_mm / f)) | 1)
+    rel = h - cv2.resize(paper, (h.shape[1], h.shape[0]), interpolation=cv2.INTER_LINEAR)
+    top = max_mm or max(float(np.nanmax(result.dots["height_mm"])) if len(result.dots) else 0.0, 0.1)
+    g = np.clip(rel / top * 255, 0, 255).astype(np.uint8)
+    img = cv2.applyColorMap(g, cv2.COLORMAP_VIRIDIS)
+    img[~result.height_valid] = 0
+    return img
+
+
+def run_lit(paths, settings: dict, lights_spec: str, out, *, report=None, echo=print) -> int:
+    """The CLI's `inspect --lights`: the images are one sheet. Writes OUT/<first image>/ with
+    the usual files (dots.csv gains height_mm and shape) and height_map.png; returns the
+    exit code (0 pass, 1 violations)."""
+    from .fileio import write_image
+    from .lights import parse_lights
+    from .output import write_result
+    from .pipeline import Inspector
+
+    lights = parse_lights(lights_spec)
+    if len(paths) != len(lights):
+        raise BrailleCheckError(f"{len(paths)} images but --lights has {len(lights)} entries: with --lights the "
+                                "images are one sheet, one image per light, in the same order")
+    ins = Inspector(**settings)
+    res = inspect_lit(ins, [str(p) for p in paths], lights)
+    outdir = Path(out) / res.sheet
+    write_result(res, outdir)
+    write_image(outdir / "height_map.png", height_map_image(res))
+    h = res.summary["height"]
+    echo(f"{paths[0]} (+{len(paths) - 1} images): {'PASS' if res.passed else 'FAIL'} ({len(res.dots)} dots, "
+         f"height median {h['median_mm']:.3f} mm, {len(h['low_dots'])} below {h['low_limit_mm']:g} mm, "
+         f"{len(res.violations)} violations) -> {outdir}")
+    if report:
+        from .report import write_report
+
+        write_report([outdir], report)
+        echo(f"report: {report}")
+    return 0 if res.passed else 1

@@ -205,6 +205,9 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
         if dm:
             parts.append(f"<p>Deviation of each dot from its ideal lattice position:</p>"
                          f"<img alt='deviation map' src='{data_uri(dm)}'>")
+        from .height_plots import report_section  # heights (--lights): map and histogram
+
+        parts.append(report_section(s))
         parts.append(f"<h3>Violations ({len(s['violations'])})</h3>" + _table(s["violations"]))
         parts.append("</section>")
     parts.append("<footer><p>made by braillecheck</p></footer></body></html>")

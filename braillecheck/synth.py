@@ -320,8 +320,8 @@ DEFECT_KINDS = {
     # flat (a spherical cap of the sheet's height cut off at height_mm), a burst dot (a crater
     # of depth_share of its height in its top) and a dot that barely rose from the paper
     "low_dot": ("dot_height", dict(line=2, cell=2, dot=1, height_mm=0.12)),
-    "flat_dot": ("dot_height", dict(line=3, cell=3, dot=1, height_mm=0.2)),
-    "burst_dot": ("dot_shape", dict(line=4, cell=2, dot=1, depth_share=0.5)),
+    "flat_dot": ("dot_shape", dict(line=3, cell=3, dot=1, height_mm=0.3)),
+    "burst_dot": ("dot_shape", dict(line=4, cell=2, dot=1, depth_share=0.35)),
     "missing_height": ("dot_height", dict(line=5, cell=1, dot=1, height_mm=0.07)),
 }
 HEIGHT_DEFECTS = ("low_dot", "flat_dot", "burst_dot", "missing_height")
@@ -427,8 +427,10 @@ def _height_defect(d: dict, df: dict) -> None:
     if k in ("low_dot", "missing_height"):
         d["height_mm"] = df["height_mm"]
     elif k == "flat_dot":
+        # pressed flat: a cap 1.6 times as high as what is left, cut off at height_mm
         d["shape"] = "flat"
-        d["height_mm"] = min(df["height_mm"], d["dome_height_mm"])
+        d["height_mm"] = df["height_mm"]
+        d["dome_height_mm"] = 1.6 * df["height_mm"]
     elif k == "burst_dot":
         d["shape"] = "burst"
         d["crater_share"] = df["depth_share"]
@@ -437,12 +439,12 @@ def _height_defect(d: dict, df: dict) -> None:
 
 def _burst_profile(r, a, h0, depth_share):
     """Height and slope d z / d r of a burst dot: a cap (base radius a, height h0) with a crater
-    of depth depth_share * h0 and radius 0.45 a in its top."""
+    of depth depth_share * h0 and radius 0.4 a in its top."""
     R = (a * a + h0 * h0) / (2 * h0)
     s = np.sqrt(np.clip(R * R - r * r, 1e-12, None))
     z = s - (R - h0)
     dz = -r / s
-    rc, D = 0.45 * a, depth_share * h0
+    rc, D = 0.4 * a, depth_share * h0
     u = np.clip(1 - (r / rc) ** 2, 0, None)
     return z - D * u * u, dz + D * 4 * u * r / (rc * rc)
 
@@ -593,11 +595,12 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
         if spec.ink and d["side"] == "recto":
             inside = (Xs - d["plane_x_mm"]) ** 2 + (Ys - d["plane_y_mm"]) ** 2 < r * r
             ink[y0:y1, x0:x1] = np.where(inside, 0.12, ink[y0:y1, x0:x1])
-        elif d.get("shape", "dome") != "dome" and d["side"] == "recto":
-            s = _shade_shaped_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], d, light, spec.ambient)
         else:
-            s = _shade_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], r, d["height_mm"], light, spec.ambient,
-                           pit=(d["side"] == "verso"))
+            if d.get("shape", "dome") != "dome" and d["side"] == "recto":
+                s = _shade_shaped_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], d, light, spec.ambient)
+            else:
+                s = _shade_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], r, d["height_mm"], light, spec.ambient,
+                               pit=(d["side"] == "verso"))
             cur = shade[y0:y1, x0:x1]
             shade[y0:y1, x0:x1] = np.where(np.abs(s - 1) > np.abs(cur - 1), s, cur)
     rad = np.where(valid, albedo * shade * ink, 0.3)
