@@ -77,7 +77,8 @@ def add_height_rows(result, profile) -> None:
     tol = getattr(profile, "dot_height_mm", None)
     rules = getattr(profile, "dot_height_percentiles", []) or []
     limit = max([tol.min if tol is not None else 0.0] + [r["min"] for r in rules])
-    low = result.dots[on & (h < limit)]
+    # listed: every dot below the limit, also those off the lattice (line -1, no measurement row)
+    low = result.dots[np.isfinite(h) & (h < limit)]
     s["height"] = {
         "n": int(on.sum()),
         "median_mm": float(np.median(h[on])) if on.any() else None,

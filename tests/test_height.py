@@ -1,0 +1,184 @@
+"""Dot height by photometric stereo (--lights): parsing, normals, integration, the percentile
+rule, and end to end against synthetic truth (synth_lit)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.errors import BrailleCheckError
+from braillecheck.height import integrate, normals
+from braillecheck.height_check import height_rows, percentile_reading
+from braillecheck.lights import DEFAULT_ELEVATION_DEG, light_matrix, parse_lights
+from braillecheck.standards import known_profiles, load_profile
+
+SHORT_TEXT = ",HEIGHT TE/\n#ABC ,XYZ\n"
+
+
+def test_parse_lights_directions_and_default_elevation():
+    lts = parse_lights("top:35,left,bottom:20,45:30")
+    assert [round(lt.azimuth_deg) for lt in lts] == [270, 180, 90, 45]
+    assert lts[1].elevation_deg == DEFAULT_ELEVATION_DEG
+    v = lts[0].vector  # from the top: -y in the image, up out of the sheet
+    assert v[1] < -0.8 and v[2] == pytest.approx(np.sin(np.radians(35)))
+    assert np.allclose(np.linalg.norm(light_matrix(lts), axis=1), 1)
+
+
+@pytest.mark.parametrize("bad", ["top", "top:35,,left", "up:30,left", "top:95,left", "top:x,left", "top,bottom"])
+def test_parse_lights_rejects(bad):
+    with pytest.raises(BrailleCheckError):
+        parse_lights(bad)
+
+
+def test_integrate_recovers_a_bump_and_a_ramp():
+    s = 10.0
+    yy, xx = np.mgrid[0:160, 0:200] / s
+    g = np.exp(-((xx - 10) ** 2 + (yy - 8) ** 2) / (2 * 0.5**2))
+    z = 0.4 * g + 0.01 * xx
+    p = 0.4 * g * (-(xx - 10) / 0.25) + 0.01
+    q = 0.4 * g * (-(yy - 8) / 0.25)
+    h = integrate(p, q, s)
+    err = (h - h.mean()) - (z - z.mean())
+    assert np.abs(err).max() < 0.004
+
+
+def _ratios(n, L, a, rho):
+    ndl = np.einsum("hwc,kc->khw", n, L)
+    return rho[None] * (a + (1 - a) * np.clip(ndl, 0, None) / L[:, 2][:, None, None])
+
+
+@pytest.mark.parametrize("spec", ["top,left,bottom,right", "top:30,left:40,bottom:35", "top,left"])
+def test_normals_exact_with_ambient_and_albedo(spec):
+    rng = np.random.default_rng(1)
+    L = light_matrix(parse_lights(spec))
+    t = rng.uniform(0, np.radians(25), (30, 30))
+    ph = rng.uniform(0, 2 * np.pi, (30, 30))
+    n = np.stack([np.sin(t) * np.cos(ph), np.sin(t) * np.sin(ph), np.cos(t)], -1)
+    # with 2 lights the albedo cannot be separated: it is 1 (the paper level divided out)
+    rho = np.ones((30, 30)) if len(L) == 2 else rng.uniform(0.9, 1.1, (30, 30))
+    got, ok, albedo = normals(_ratios(n, L, 0.3, rho), L, 0.3)
+    use = ok & (np.einsum("hwc,kc->khw", n, L) > 0.2).all(0)
+    assert use.mean() > 0.8
+    ang = np.degrees(np.arccos(np.clip((got * n).sum(-1), -1, 1)))[use]
+    assert ang.max() < 0.05
+    if len(L) >= 3:
+        assert np.abs(albedo - rho)[use].max() < 1e-3
+
+
+def test_percentile_rule_is_the_share_rule():
+    rng = np.random.default_rng(2)
+    for _ in range(200):
+        n = int(rng.integers(20, 400))
+        h = rng.uniform(0.05, 0.3, n)
+        for share, t in ((0.05, 0.12), (0.01, 0.10)):
+            assert (percentile_reading(h, share) >= t) == ((h < t).sum() <= share * n)
+
+
+def test_profiles_have_height_limits_with_sources():
+    for name in known_profiles():
+        p = load_profile(name)
+        assert p.dot_height_mm is not None and p.dot_height_mm.source, name
+    iso = load_profile("en-iso-17351")
+    assert iso.dot_height_mm.nominal == pytest.approx(0.20)
+    assert [(r["percent"], r["min"]) for r in iso.dot_height_percentiles] == [(5, 0.12), (1, 0.10)]
+    ada = load_profile("ada-2010")
+    assert (ada.dot_height_mm.min, ada.dot_height_mm.max) == (0.6, 0.9) and ada.dot_shape == "domed"
+
+
+def test_height_rows_iso_and_per_dot_limits():
+    dots = pd.DataFrame({"dot_id": range(100), "line": 0, "cell": range(100), "dot": 1,
+                         "height_mm": [0.09] * 2 + [0.11] * 3 + [0.2] * 95, "shape": "domed"})
+    iso = height_rows(dots, load_profile("en-iso-17351"))
+    p5 = iso[iso["kind"] == "dot_height_p5"].iloc[0]
+    p1 = iso[iso["kind"] == "dot_height_p1"].iloc[0]
+    assert bool(p5["ok"]) and not bool(p1["ok"])  # 5 % below 0.12 is allowed; 2 % below 0.10 is not
+    nls = height_rows(dots, load_profile("nls-800"))
+    per = nls[nls["kind"] == "dot_height"]
+    assert (~per["ok"]).sum() == 100  # all below 0.38 mm
+
+
+# ------------------------------------------------------------------------- end to end
+
+
+@pytest.fixture(scope="module")
+def lit_scan(tmp_path_factory):
+    from braillecheck import synth_lit as SL
+
+    root = tmp_path_factory.mktemp("lit_scan")
+    spec = S.SheetSpec(pages_text=SHORT_TEXT, dot_height_mm=0.5, height_jitter_mm=0.4,
+                       defects=[S.parse_defect("low_dot:line=0,cell=1,dot=1,height_mm=0.1")])
+    truth = SL.render_lit_scanner(root, spec, seed=4)
+    return root, truth
+
+
+def _match(res, truth):
+    from scipy.spatial import cKDTree
+
+    tr = pd.DataFrame(truth["lit"]["dots"])
+    tree = cKDTree(res.dots[["x_px", "y_px"]].to_numpy())
+    dist, idx = tree.query(tr[["x_px", "y_px"]].to_numpy())
+    return tr, dist, idx
+
+
+def test_scanner_four_turned_scans_heights_against_truth(lit_scan):
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root, truth = lit_scan
+    ins = Inspector(dpi=200, standard="nls-800")
+    res = inspect_lit(ins, [str(root / f) for f in truth["lit"]["files"]], parse_lights("top,left,bottom,right"))
+    tr, dist, idx = _match(res, truth)
+    assert (dist < 0.5 * res.rectifier.px_per_mm).all()
+    e = res.dots["height_mm"].to_numpy()[idx] - tr["height_mm"].to_numpy()
+    # measured at 200 dpi: within 0.02 mm rms up to 0.5 mm; taller dots read low (their
+    # flanks are steeper than the lights and the pixels resolve; see README "Dot height")
+    upto = tr["height_mm"].to_numpy() <= 0.5
+    assert upto.sum() >= 20 and np.sqrt(np.mean(e[upto] ** 2)) < 0.02
+    # the registration found each scan's turn; the lights used follow it
+    turns = [r["turn_deg"] for r in res.summary["photometric"]["registration"]]
+    want = [s["turn_deg"] for s in truth["lit"]["scans"][1:]]
+    assert np.allclose(np.array(turns) % 360, -np.array(want) % 360, atol=0.3)
+    # every dot below NLS 800's minimum is reported (a dot_height violation when it is on the lattice)
+    low = set(np.nonzero(tr["height_mm"].to_numpy() < ins.profile.dot_height_mm.min - 0.03)[0])
+    reported = {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    assert len(low) >= 5 and {int(res.dots["dot_id"].iloc[idx[j]]) for j in low} <= reported
+    bad_ids = set(res.violations.loc[res.violations["kind"] == "dot_height", "id_a"])
+    on = {int(res.dots["dot_id"].iloc[idx[j]]) for j in low if res.dots["line"].iloc[idx[j]] >= 0}
+    assert on and on <= bad_ids
+
+
+def test_scanner_wrong_lights_order_is_refused(lit_scan):
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root, truth = lit_scan
+    files = [str(root / f) for f in truth["lit"]["files"]]
+    with pytest.raises(BrailleCheckError, match="turned by"):
+        inspect_lit(Inspector(dpi=200), files, parse_lights("top,right,bottom,left"))
+
+
+def test_cli_bad_input_exit_2(lit_scan, tmp_path):
+    import subprocess
+    import sys
+
+    root, truth = lit_scan
+    files = [str(root / f) for f in truth["lit"]["files"]]
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *args], capture_output=True,
+                              text=True)
+
+    r = run(*files[:3], "--dpi", "200", "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "3 images but --lights has 4" in r.stderr
+    assert not (tmp_path / "o").exists()
+    # a scan of another sheet: its dots do not match
+    other = tmp_path / "other"
+    from braillecheck import synth_lit as SL
+
+    SL.render_lit_scanner(other, S.SheetSpec(pages_text=",O?ER SHEET\n#DEF\n"), seed=9, turns_deg=(0, 90))
+    r = run(files[0], str(other / "scan_2.png"), "--dpi", "200", "--lights", "top,left", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "do not match" in r.stderr, r.stderr
