@@ -50,8 +50,16 @@ def score(res, truth_dots, low_limit):
     missed = [int(j) for j in low_true if not (ok[j] and int(d["dot_id"].iloc[idx[j]]) in reported)]
     false_low = len(reported) - (len(low_true) - len(missed))
     ed = e[good & dome]
-    return dict(found=f"{int(ok.sum())}/{len(tr)}", rms_mm=float(np.sqrt(np.mean(ed**2))), bias_mm=float(ed.mean()),
-                max_mm=float(np.abs(ed).max()), low_true=len(low_true), low_missed=len(missed), low_false=false_low)
+    out = dict(found=f"{int(ok.sum())}/{len(tr)}", rms_mm=float(np.sqrt(np.mean(ed**2))), bias_mm=float(ed.mean()))
+    # rms by true height: where the 0.02 mm target holds
+    for lo, hi in BINS:
+        sel = good & dome & (true >= lo) & (true < hi)
+        out[f"rms_{lo:g}-{hi:g}"] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else float("nan")
+    out.update(low_true=len(low_true), low_missed=len(missed), low_false=false_low)
+    return out
+
+
+BINS = ((0.05, 0.3), (0.3, 0.5), (0.5, 0.7), (0.7, 0.95))
 
 
 def main(argv=None):
@@ -93,8 +101,9 @@ def main(argv=None):
             rows.append(dict(scene="scanner 200 dpi", lights=4, elevation_error_deg=de, cpu_s=time.process_time() - t, **r))
             print(rows[-1], file=sys.stderr)
     df = pd.DataFrame(rows)
-    print(f"per-dot height error (domed dots, truth heights 0.1-0.9 mm); low dots: truth below {low:g} mm "
-          f"({a.profile}), missed = not reported, false = reported but not low")
+    print(f"per-dot height error in mm (domed dots, true heights 0.1-0.9 mm; rms_A-B: dots whose true height is "
+          f"in [A, B)); low: true height below {low:g} mm ({a.profile}), missed = not reported, false = reported "
+          "but not below; cpu_s: process CPU time of inspect_lit")
     print(df.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
 
 

@@ -49,7 +49,7 @@ MAX_REGISTRATION_RMS_MM = 0.12
 def _detect(rect, valid, px_per_mm, opts, light: str):
     from .dots import detect_dots
 
-    o = dataclasses.replace(opts, light=light, mode="embossed", detector="matched")
+    o = dataclasses.replace(opts, light=light, mode="embossed", detector="matched", centre="circle")
     found, _ = detect_dots(rect, valid, px_per_mm, o, sides=("recto",))
     return found[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
 

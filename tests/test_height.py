@@ -182,3 +182,42 @@ def test_cli_bad_input_exit_2(lit_scan, tmp_path):
     SL.render_lit_scanner(other, S.SheetSpec(pages_text=",O?ER SHEET\n#DEF\n"), seed=9, turns_deg=(0, 90))
     r = run(files[0], str(other / "scan_2.png"), "--dpi", "200", "--lights", "top,left", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "do not match" in r.stderr, r.stderr
+
+
+@pytest.fixture(scope="module")
+def lit_camera(tmp_path_factory):
+    from braillecheck import synth_lit as SL
+
+    root = tmp_path_factory.mktemp("lit_camera")
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
+                       defects=[S.parse_defect(k) for k in ("low_dot", "missing_height", "flat_dot")])
+    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right"), seed=2, moved={3: (0.3, 0.0)})
+    truth["camera_model"].save(root / "camera.yaml")
+    return root, truth
+
+
+@pytest.mark.slow
+def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
+    import subprocess
+    import sys
+
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root, truth = lit_camera
+    files = [str(root / f) for f in truth["lit"]["files"]]
+    ins = Inspector(calibration=root / "camera.yaml", standard="en-iso-17351")
+    # the first three images are of the sheet lying still (top, left, bottom)
+    res = inspect_lit(ins, files[:3], parse_lights("top,left,bottom"))
+    tr, dist, idx = _match(res, truth)
+    assert (dist < 0.5 * res.rectifier.px_per_mm).all()  # every dot found, the low ones too
+    e = res.dots["height_mm"].to_numpy()[idx] - tr["height_mm"].to_numpy()
+    dome = (tr["shape"] == "dome").to_numpy()
+    assert np.sqrt(np.mean(e[dome] ** 2)) < 0.03
+    low = {int(res.dots["dot_id"].iloc[idx[j]]) for j in np.nonzero(tr["height_mm"].to_numpy() < 0.11)[0]}
+    assert len(low) == 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    # the fourth image: the sheet moved by 0.3 mm
+    r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files, "--calibration",
+                        str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
