@@ -59,7 +59,7 @@ def estimate_ambient(ratios: np.ndarray, valid: np.ndarray | None = None) -> flo
 
 
 def normals(ratios: np.ndarray, lights: np.ndarray, ambient: float, valid: np.ndarray | None = None,
-            usable: np.ndarray | None = None):
+            usable: np.ndarray | None = None, attached: np.ndarray | None = None):
     """Surface normals from N >= 2 images under known lights.
 
     Parameters
@@ -70,6 +70,9 @@ def normals(ratios: np.ndarray, lights: np.ndarray, ambient: float, valid: np.nd
     valid : (H, W) bool, pixels to solve (others get the sheet's normal).
     usable : (N, H, W) bool, False where an image cannot be used (saturated: a clipped
         highlight is no measurement); such a light is left out there, as a shadow is.
+    attached : (H, W) bool, the dots: where only 2 lights see a pixel lit, a dark light there
+        is an attached shadow (the surface faces away from it), which picks one of the two
+        normals the 2 lights allow; off the dots a dark light is a cast shadow.
 
     Returns
     -------
@@ -140,7 +143,20 @@ def normals(ratios: np.ndarray, lights: np.ndarray, ambient: float, valid: np.nd
             t = np.sqrt(np.maximum(1 - (n0 * n0).sum(1), 0) / dd)
             na = n0 + t[:, None] * d
             nb = n0 - t[:, None] * d
-            n = np.where((na[:, 2] >= nb[:, 2])[:, None], na, nb)
+            # Of the two: on a dot (`attached`), where a dark light is an attached shadow, the
+            # one that does not face that light; elsewhere a dark light is a cast shadow, which
+            # says nothing about the slope: for two lights facing each other (the two differ only
+            # in the sign of the slope across them) that component is left at 0, otherwise the
+            # one nearer the sheet's normal is taken.
+            opposite = abs(d[2]) < 0.2 * np.sqrt(dd)
+            n = n0 if opposite else np.where((na[:, 2] >= nb[:, 2])[:, None], na, nb)
+            dark = [k for k in range(N) if not use[k]]
+            if dark and attached is not None:
+                on = attached.ravel()[idx]
+                thr = 2 * SHADOW_SHARE * L[dark, 2][None, :]
+                va = (na @ L[dark].T > thr).any(1)
+                vb = (nb @ L[dark].T > thr).any(1)
+                n = np.where((on & va & ~vb)[:, None], nb, np.where((on & vb & ~va)[:, None], na, n))
             n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-9)
             out[idx] = n
             ok[idx] = True

@@ -40,6 +40,8 @@ RELIGHT_ELEVATION_DEG = 15.0
 LIT_MIN_STRENGTH = 0.15
 #: A sheet that moved between camera shots by more than this (at any dot) is refused.
 MAX_MOVE_MM = 0.1
+#: The dots' discs where a dark light counts as an attached shadow: base radius plus this.
+ATTACHED_MARGIN_MM = 0.0
 #: Image values at or above this (full scale 1) are taken as clipped.
 SATURATED = 0.985
 #: After registration, scans whose matched dots still disagree by more than this (rms) are refused.
@@ -210,10 +212,6 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     usable = np.stack([cv2.dilate((r >= SATURATED).astype(np.uint8), kernel) == 0 for r in rects])
     saturated_share = [round(float(1 - u[sheet].mean()), 5) if sheet.any() else 0.0 for u in usable]
     n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable)
-    ok &= valid
-    p, q = HT.gradients(n, ok)
-    p[~valid], q[~valid] = 0.0, 0.0
-    hmap = HT.integrate(p, q, s)
     t_height = time.perf_counter() - t
     # --- the dots, found on the relit image
     az = np.radians(used_lights[0].azimuth_deg)
@@ -230,6 +228,23 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         res = ins.inspect(None, name=name, rectified=(relit, valid, rectifier, note))
     finally:
         ins.dot_options = saved
+    # --- the normals again, now that the dots are known (a light that leaves a pixel on a dot
+    # dark is an attached shadow there, which tells which way the surface faces), and the map
+    t = time.perf_counter()
+    attached = np.zeros(valid.shape, np.uint8)
+    if len(res.all_dots):
+        cen = rectifier.plane_to_rect_px(res.all_dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
+        dia = res.all_dots["diameter_mm"].to_numpy(float)
+        dia = np.where(np.isfinite(dia), dia, ins.profile.dot_diameter_mm.nominal)
+        for (x, y), dd in zip(cen, dia):
+            # inside the base only: just outside it a dark light is the dot's own cast shadow
+            cv2.circle(attached, (int(round(x)), int(round(y))), max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
+    n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
+    ok &= valid
+    p, q = HT.gradients(n, ok)
+    p[~valid], q[~valid] = 0.0, 0.0
+    hmap = HT.integrate(p, q, s)
+    t_height += time.perf_counter() - t
     # --- per-dot heights and shapes
     plane = res.dot_plane.loc[res.dots["dot_id"]].to_numpy()
     centres = rectifier.plane_to_rect_px(plane)
