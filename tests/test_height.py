@@ -191,7 +191,9 @@ def lit_camera(tmp_path_factory):
     root = tmp_path_factory.mktemp("lit_camera")
     spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
                        defects=[S.parse_defect(k) for k in ("low_dot", "missing_height", "flat_dot")])
-    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right"), seed=2, moved={3: (0.3, 0.0)})
+    # a fifth image: the sheet moved by 0.3 mm, lit from the right again
+    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
+                                 moved={4: (0.3, 0.0)})
     truth["camera_model"].save(root / "camera.yaml")
     return root, truth
 
@@ -207,17 +209,17 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
     root, truth = lit_camera
     files = [str(root / f) for f in truth["lit"]["files"]]
     ins = Inspector(calibration=root / "camera.yaml", standard="en-iso-17351")
-    # the first three images are of the sheet lying still (top, left, bottom)
-    res = inspect_lit(ins, files[:3], parse_lights("top,left,bottom"))
+    # the first four images are of the sheet lying still
+    res = inspect_lit(ins, files[:4], parse_lights("top,left,bottom,right"))
     tr, dist, idx = _match(res, truth)
     assert (dist < 0.5 * res.rectifier.px_per_mm).all()  # every dot found, the low ones too
     e = res.dots["height_mm"].to_numpy()[idx] - tr["height_mm"].to_numpy()
     dome = (tr["shape"] == "dome").to_numpy()
-    assert np.sqrt(np.mean(e[dome] ** 2)) < 0.03
+    assert np.sqrt(np.mean(e[dome] ** 2)) < 0.02
     low = {int(res.dots["dot_id"].iloc[idx[j]]) for j in np.nonzero(tr["height_mm"].to_numpy() < 0.11)[0]}
     assert len(low) == 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
-    # the fourth image: the sheet moved by 0.3 mm
-    r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files, "--calibration",
+    # the fifth image instead of the fourth: the sheet moved by 0.3 mm
+    r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files[:3], files[4], "--calibration",
                         str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
