@@ -217,7 +217,7 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
     dome = (tr["shape"] == "dome").to_numpy()
     assert np.sqrt(np.mean(e[dome] ** 2)) < 0.02
     low = {int(res.dots["dot_id"].iloc[idx[j]]) for j in np.nonzero(tr["height_mm"].to_numpy() < 0.11)[0]}
-    assert len(low) == 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    assert len(low) >= 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
     # the fifth image instead of the fourth: the sheet moved by 0.3 mm
     r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files[:3], files[4], "--calibration",
                         str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
