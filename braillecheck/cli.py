@@ -83,8 +83,14 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
           tilt: float = typer.Option(4.0, help="Tilt of the inspection plane to the optical axis, deg."),
           supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
+          lights: Optional[str] = typer.Option(None, help="Render the sheet once per light instead (for inspect "
+                                               "--lights): DIRECTION[:ELEVATION_DEG],... in the plane frame."),
+          height_defects: bool = typer.Option(False, "--height-defects", help="With --lights: add a low, a flattened, "
+                                              "a burst and a barely raised dot."),
           ):
     """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
+    import dataclasses
+
     from . import braille, synth as S
 
     if views < 0 or views > 200:
@@ -104,13 +110,22 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     front = braille.page_to_brf(braille.load_pages(text)[0]) if text else S.DEFAULT_TEXT
     back_text = braille.page_to_brf(braille.load_pages(back)[0]) if back else ""
     base = S.SheetSpec(pages_text=front, back_text=back_text, ink=ink, light=light)
+    if lights is not None:
+        from .lights import parse_lights
+        from .synth_lit import render_lit_camera
+
+        extra = [S.parse_defect(k) for k in S.HEIGHT_DEFECTS] if height_defects else []
+        spec = dataclasses.replace(base, defects=[S.parse_defect(d) for d in defect] + extra)
+        t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
+                              n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
+        typer.echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
+                   f"({', '.join(t['lit']['files'])}) to {outdir}; truth (heights) in {outdir / 'truth.json'}")
+        return
     sheets = [("sheet", base)]
     defects = [S.parse_defect(d) for d in defect]
     if standard_defects:
         defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
     if defects:
-        import dataclasses
-
         sheets.append(("defects", dataclasses.replace(base, defects=defects)))
     with _progress() as prog:
         task = prog.add_task("rendering", total=views + 1 + len(sheets), item="")
