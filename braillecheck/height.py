@@ -299,15 +299,15 @@ def dot_shape(profile, height_mm: float, min_height_mm: float = 0.08) -> str:
 
     From the radial profile (mean height at r = 0, 1/4, 1/2, 3/4 of the base radius): a dome
     keeps 0.70-0.90 of its top at half the radius; a flat top keeps more than 0.90 of it; a
-    burst dot's centre lies well below its rim (the ring at 1/4-1/2 radius stands over 15 %
-    above the centre).
+    burst dot's centre lies below its rim (the ring at 1/4-1/2 radius stands over 5 % of the
+    height above the centre; a dome's centre is its top).
     """
     if not np.isfinite(height_mm) or height_mm < min_height_mm:
         return ""
     p0, p25, p50, _ = profile
     if not np.all(np.isfinite([p0, p25, p50])):
         return ""
-    if max(p25, p50) > p0 + 0.15 * height_mm:
+    if max(p25, p50) > p0 + 0.05 * height_mm:
         return "burst"
     share = p50 / max(p0, 1e-6)
     if share > DOME_HALF_RADIUS_SHARE[1]:

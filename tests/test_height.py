@@ -223,3 +223,17 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
                         str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_dot_shape_from_radial_profile():
+    from braillecheck.height import dot_shape
+
+    a, h = 0.725, 0.4
+    R = (a * a + h * h) / (2 * h)
+    r = np.array([0, 0.25, 0.5, 0.75]) * a
+    dome = np.sqrt(R * R - r * r) - (R - h)
+    assert dot_shape(dome, h) == "domed"
+    assert dot_shape(np.minimum(dome * 1.6, h), h) == "flat"
+    crater = dome - 0.35 * h * np.clip(1 - (r / (0.4 * a)) ** 2, 0, None) ** 2
+    assert dot_shape(crater, float(crater.max())) == "burst"
+    assert dot_shape(dome * 0.1, 0.04) == ""
