@@ -56,6 +56,12 @@ def score(res, truth_dots, low_limit):
         sel = good & dome & (true >= lo) & (true < hi)
         out[f"rms_{lo:g}-{hi:g}"] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else float("nan")
     out.update(low_true=len(low_true), low_missed=len(missed), low_false=false_low)
+    # shapes: what the flattened and the burst dot were called, and domes called otherwise
+    shp = d["shape"].to_numpy()[idx[ok]]
+    tshape = tr["shape"].to_numpy()[ok]
+    out["flat_as"] = ",".join(shp[tshape == "flat"]) or "-"
+    out["burst_as"] = ",".join(shp[tshape == "burst"]) or "-"
+    out["domes_not_domed"] = int(((tshape == "dome") & (true >= 0.08) & (shp != "domed")).sum())
     return out
 
 
