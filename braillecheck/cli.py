@@ -118,8 +118,14 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
           tilt: float = typer.Option(4.0, help="Tilt of the inspection plane to the optical axis, deg."),
           supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
+          lights: Optional[str] = typer.Option(None, help="Render the sheet once per light instead (for inspect "
+                                               "--lights): DIRECTION[:ELEVATION_DEG],... in the plane frame."),
+          height_defects: bool = typer.Option(False, "--height-defects", help="With --lights: add a low, a flattened, "
+                                              "a burst and a barely raised dot."),
           ):
     """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
+    import dataclasses
+
     from . import braille, synth as S
 
     if views < 0 or views > 200:
@@ -139,13 +145,22 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     front = braille.page_to_brf(braille.load_pages(text)[0]) if text else S.DEFAULT_TEXT
     back_text = braille.page_to_brf(braille.load_pages(back)[0]) if back else ""
     base = S.SheetSpec(pages_text=front, back_text=back_text, ink=ink, light=light)
+    if lights is not None:
+        from .lights import parse_lights
+        from .synth_lit import render_lit_camera
+
+        extra = [S.parse_defect(k) for k in S.HEIGHT_DEFECTS] if height_defects else []
+        spec = dataclasses.replace(base, defects=[S.parse_defect(d) for d in defect] + extra)
+        t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
+                              n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
+        typer.echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
+                   f"({', '.join(t['lit']['files'])}) to {outdir}; truth (heights) in {outdir / 'truth.json'}")
+        return
     sheets = [("sheet", base)]
     defects = [S.parse_defect(d) for d in defect]
     if standard_defects:
         defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
     if defects:
-        import dataclasses
-
         sheets.append(("defects", dataclasses.replace(base, defects=defects)))
     piped = _piped()
 
@@ -283,6 +298,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             dask: Optional[str] = typer.Option(None, help="Run the sheets on a Dask distributed cluster at this "
                                                "scheduler ADDRESS (pip install 'braillecheck[dask]'); the workers "
                                                "must see the sheets and the --out folder."),
+            lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
+                                                 "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
+                                                 "left, right or an angle as --light; elevation above the sheet, "
+                                                 "default 35): measures every dot's height."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
@@ -308,6 +327,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                expect=str(expect) if expect else None, page=page,
                                orientation=Orientation.parse(orientation))
     paths = collect_images(sheets, "sheet")
+    if lights is not None:
+        from .photometric import run_lit
+
+        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, echo=typer.echo))
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],

@@ -164,7 +164,7 @@ class Inspector:
         self._rectifiers[key] = (r, note)
         return r, note
 
-    def inspect(self, image, name: str | None = None) -> InspectionResult:
+    def inspect(self, image, name: str | None = None, rectified: tuple | None = None) -> InspectionResult:
         """Inspect one sheet.
 
         Parameters
@@ -173,6 +173,9 @@ class Inspector:
             The sheet's photo or scan (a path, or a grey image: float in [0, 1] or 0-255).
         name : str, optional
             The sheet's name in the results (default: the file's stem, or "sheet").
+        rectified : tuple, optional
+            ``(rect, valid, rectifier, note)`` when the image is already on the rectified grid
+            (:func:`braillecheck.photometric.inspect_lit` passes its re-lit image so).
 
         Returns
         -------
@@ -187,7 +190,10 @@ class Inspector:
         """
         t0 = time.perf_counter()
         timings = {}
-        if isinstance(image, (str, Path)):
+        if rectified is not None:
+            img = None
+            name = name or "sheet"
+        elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
             img = read_gray(image, "sheet image")
         else:
@@ -197,8 +203,11 @@ class Inspector:
             name = name or "sheet"
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()
-        rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
-        rect, valid = rectifier.rectify(img)
+        if rectified is not None:
+            rect, valid, rectifier, note = rectified
+        else:
+            rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
+            rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
         sides = list(self.side.sides())

@@ -417,6 +417,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         if dm:
             parts.append(f"<p>Deviation of each dot from its ideal lattice position:</p>"
                          f"<img alt='deviation map' src='{data_uri(dm)}'>")
+        from .height_plots import report_section  # heights (--lights): map and histogram
+
+        parts.append(report_section(s))
         parts.append(f"<h3>Violations ({len(s['violations'])})</h3>" + _violation_table(s["violations"]))
         parts.append("</section>")
     parts.append(f"<footer><p>made by braillecheck {html.escape(__version__)} on {html.escape(generated)}</p></footer>"
