@@ -454,8 +454,25 @@ def _content_block(sm: dict) -> list[str]:
 
 def write_report(records, html_path=None, csv_path=None, title: str = "braillecheck QA report", *,
                  meta: dict | None = None, interrupted: bool | None = None, pdf_path=None) -> None:
-    """Write the HTML report (and the combined CSV, and the PDF) of sheet records or result folders."""
-    records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
+    """Write the HTML report (and the combined CSV, and the PDF) of sheet records or result folders.
+
+    Parameters
+    ----------
+    records : list of dict or pathlib.Path
+        Sheet records as :func:`~braillecheck.batch.run_batch` keeps them (id, path, state,
+        reason, outdir), or inspection output folders written by
+        :func:`~braillecheck.output.write_result`.
+    html_path, csv_path, pdf_path : str or pathlib.Path, optional
+        Where to write the HTML report, one CSV of every sheet's violations (with its id, path
+        and state, failed sheets included) and the A4 PDF.
+    title : str
+        The report's title.
+    meta : dict, optional
+        Job, operator and the like, shown in the report's header.
+    interrupted : bool, optional
+        The batch was interrupted: the report says it is incomplete.
+    """
+    records = [ if isinstance(r, dict) else _record_of(Path(r)) for r in records]
     page, combined = build_report(records, title, meta=meta, interrupted=interrupted)
     if html_path:
         write_text(html_path, page)
