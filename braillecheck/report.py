@@ -472,7 +472,7 @@ def write_report(records, html_path=None, csv_path=None, title: str = "braillech
     interrupted : bool, optional
         The batch was interrupted: the report says it is incomplete.
     """
-    records = [ if isinstance(r, dict) else _record_of(Path(r)) for r in records]
+    records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
     page, combined = build_report(records, title, meta=meta, interrupted=interrupted)
     if html_path:
         write_text(html_path, page)
