@@ -264,8 +264,26 @@ def finding_crops(result: InspectionResult, findings: pd.DataFrame | None = None
 
 
 def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = True, meta: dict | None = None) -> Path:
-    """Write a sheet's files into `outdir` (atomically each); `meta` (input path, job, operator) goes into
-    summary.json."""
+    """Write a sheet's dots.csv, measurements.csv, violations.csv, findings.csv, summary.json,
+    the finding crops and overlay.png into `outdir`.
+
+    Parameters
+    ----------
+    result : InspectionResult
+    outdir : str or pathlib.Path
+        The sheet's output folder (made if missing); every file is written to a temporary name
+        and renamed (a batch also writes the folder under a temporary name, see
+        :func:`~braillecheck.batch.run_batch`).
+    overlay : bool
+        Also write overlay.png.
+    meta : dict, optional
+        Input path, job, operator and the like: written into summary.json.
+
+    Returns
+    -------
+    pathlib.Path
+        `outdir`.
+    """
     from .findings import find_findings
 
     outdir = Path(outdir)
