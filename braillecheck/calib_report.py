@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import html
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from .errors import BrailleCheckError
 from .fileio import write_bytes, write_text
 from .plots import data_uri, figure, png_bytes
 
@@ -95,3 +97,38 @@ def write_calibration_report(result, html_path=None, plots_dir=None) -> None:
                 f"<table>{rows}</table><h2>Views not used</h2><ul>{rej}</ul><h2>Warnings</h2><ul>{warn}</ul>{ref}"
                 f"{imgs}</body></html>")
         write_text(html_path, page)
+
+
+def check_plane_only_options(views, reference, radial, no_tangential, fix_aspect, rational, report, plots) -> None:
+    """`calibrate --intrinsics`: the options that make no sense without views are errors."""
+    if views:
+        raise BrailleCheckError("give either calibration views or --intrinsics FILE (the plane only), not both")
+    if reference is None:
+        raise BrailleCheckError("--intrinsics needs --reference REF.jpg: a view of the board lying where the sheets "
+                                "will lie")
+    given = [name for name, v in (("--radial", radial is not None), ("--no-tangential", no_tangential),
+                                  ("--fix-aspect", fix_aspect), ("--rational", rational),
+                                  ("--report", report is not None), ("--plots", plots is not None)) if v]
+    if given:
+        raise BrailleCheckError(f"{', '.join(given)}: only with calibration views (--intrinsics keeps the lens model "
+                                "as it is)")
+
+
+def run_plane_only(intrinsics, reference, pattern, square_mm, plane_offset_mm, output, echo) -> int:
+    """Compute the plane for existing intrinsics, write the camera YAML; returns the exit code."""
+    from .calibration import plane_only
+
+    camera, r = plane_only(intrinsics, reference, pattern, square_mm, plane_offset_mm)
+    camera.save(output)
+    echo(f"intrinsics from {intrinsics} (fx {camera.camera_matrix[0, 0]:.2f} fy {camera.camera_matrix[1, 1]:.2f} px)"
+         + ("; its previous plane was replaced" if r["replaced_plane"] else ""))
+    echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, {r['px_per_mm_centre']:.3f} px/mm at "
+         f"the image centre (reference RMS {r['rms_px']:.3f} px), sheet {plane_offset_mm:+.2f} mm above the board")
+    if r["rms_px"] > 1.0:
+        sys.stderr.write(f"  warning: the reference view's RMS is {r['rms_px']:.2f} px: are these the intrinsics of "
+                         "this camera, at this resolution and focus?\n")
+    if not r["intrinsics_covariance"]:
+        sys.stderr.write("  note: the intrinsics carry no covariance: measurement uncertainties include the plane's "
+                         "but not the lens model's\n")
+    echo(f"wrote {output}")
+    return 0

@@ -181,7 +181,7 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
-              progress=None, min_views: int = 3) -> CalibrationResult:
+              progress=None, min_views: int = 3, plane_offset_mm: float = 0.0) -> CalibrationResult:
     """Calibrate from checkerboard views (paths); optional reference view of the inspection plane."""
     import cv2
 
@@ -290,10 +290,14 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         "views_used": [os.path.basename(r.path) for r in used],
         "views_rejected": [f"{os.path.basename(r.path)}: {r.reason}" for r in results if not r.used],
     }
+    from .uncertainty import intrinsics_covariance
+
+    meta["intrinsics_covariance"], _ = intrinsics_covariance(obj, [r.corners_px for r in used], K, D.ravel(),
+                                                             rvecs, tvecs, flags)
     camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
     result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
     if reference is not None:
-        result.reference = set_reference_plane(camera, reference, pattern, square_mm)
+        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
     return result
 
 
@@ -325,9 +329,17 @@ def _project(camera: CameraModel, R, tvec, xy):
     return p.reshape(2)
 
 
-def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float) -> dict:
-    """Find the board in the reference view and store its pose as the inspection plane."""
+def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float, plane_offset_mm: float = 0.0) -> dict:
+    """Find the board in the reference view and store its pose as the inspection plane.
+
+    plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.
+    The pose's covariance (with the intrinsics', when the camera carries it) goes into
+    camera.meta['parameter_covariance']."""
     import cv2
+
+    if not math.isfinite(plane_offset_mm) or abs(plane_offset_mm) > 100:
+        raise BrailleCheckError(f"--plane-offset-mm {plane_offset_mm}: expected a few mm (the sheet's surface above "
+                                "the board's surface; negative below)")
 
     p = Path(reference)
     gray = read_gray(p, "reference view")
@@ -348,16 +360,51 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
                                       (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
     proj, _ = cv2.projectPoints(obj, rvec, tvec, camera.camera_matrix, camera.dist_coeffs)
     err = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - corners) ** 2, axis=1))))
+    R0 = cv2.Rodrigues(rvec)[0]
     rvec = _upright_plane(camera, rvec, tvec)
     camera.plane_rvec = rvec.ravel()
     camera.plane_tvec = tvec.ravel()
+    camera.plane_offset_mm = float(plane_offset_mm)
+    # the covariance at the upright pose: the same camera points, board points turned with the frame
+    from .uncertainty import plane_covariance
+
+    Rz = R0.T @ cv2.Rodrigues(rvec)[0]
+    n_int = 4 + camera.dist_coeffs.size
+    cov_int = camera.meta.get("intrinsics_covariance")
+    cov_int = np.zeros((n_int, n_int)) if cov_int is None else np.asarray(cov_int, np.float64)
+    camera.meta["parameter_covariance"] = plane_covariance(obj @ Rz, corners, camera.camera_matrix,
+                                                           camera.dist_coeffs, rvec, tvec, cov_int)
     info = {
         "file": str(p),
         "rms_px": err,
         "tilt_deg": camera.plane_tilt_deg(),
         "px_per_mm_centre": camera.plane_scale_px_per_mm(),
         "distance_mm": float(np.linalg.norm(tvec)),
+        "plane_offset_mm": float(plane_offset_mm),
     }
     camera.meta["reference_view"] = os.path.basename(str(p))
     camera.meta["reference_rms_px"] = err
     return info
+
+
+def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float,
+               plane_offset_mm: float = 0.0) -> tuple[CameraModel, dict]:
+    """An existing calibration (braillecheck, OpenCV FileStorage or ROS camera_info YAML)
+    plus a reference view: the inspection plane only. Returns (camera, plane info).
+
+    The intrinsics are taken as they are; their uncertainty is carried into the
+    measurements only when the file holds `intrinsics_covariance` (braillecheck's own)."""
+    from .camera import load_camera
+
+    if not (square_mm > 0) or not math.isfinite(square_mm):
+        raise BrailleCheckError(f"--square {square_mm}: the square size must be a positive number of mm")
+    camera = load_camera(intrinsics)
+    camera.meta.pop("parameter_covariance", None)
+    had_plane = camera.has_plane
+    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
+    camera.meta["intrinsics_from"] = str(intrinsics)
+    if "calibration_time" not in camera.meta:
+        camera.meta["calibration_time"] = _dt.datetime.now().isoformat(timespec="seconds")
+    info["replaced_plane"] = had_plane
+    info["intrinsics_covariance"] = "intrinsics_covariance" in camera.meta
+    return camera, info

@@ -32,6 +32,9 @@ class CameraModel:
     rms_px: float | None = None
     meta: dict = field(default_factory=dict)
     source: str = ""
+    #: The sheet's surface above the reference board's surface (towards the camera), mm;
+    #: negative below. The inspection plane is the board's plane moved along its normal.
+    plane_offset_mm: float = 0.0
 
     def __post_init__(self):
         self.camera_matrix = np.asarray(self.camera_matrix, dtype=np.float64).reshape(3, 3)
@@ -74,8 +77,15 @@ class CameraModel:
         # pixel centres: x' = s (x + 0.5) - 0.5
         K[0, 2] += 0.5 * fx - 0.5
         K[1, 2] += 0.5 * fy - 0.5
+        meta = dict(self.meta)
+        for key in ("intrinsics_covariance", "parameter_covariance"):
+            if key in meta:  # fx, cx scale with the width, fy, cy with the height
+                C = np.asarray(meta[key], dtype=np.float64)
+                s = np.ones(len(C))
+                s[[0, 2]], s[[1, 3]] = fx, fy
+                meta[key] = C * s[:, None] * s[None, :]
         return CameraModel(width_px, height_px, K, self.dist_coeffs, self.plane_rvec, self.plane_tvec,
-                           self.rms_px, dict(self.meta), self.source)
+                           self.rms_px, meta, self.source, self.plane_offset_mm)
 
     # -- geometry ---------------------------------------------------------------
     def _plane_rt(self):
@@ -87,7 +97,21 @@ class CameraModel:
                 "or inspect with --dpi / --px-per-mm"
             )
         R, _ = cv2.Rodrigues(self.plane_rvec)
-        return R, self.plane_tvec
+        return R, self.sheet_tvec
+
+    @property
+    def sheet_tvec(self) -> np.ndarray:
+        """Translation of the sheet's plane: the reference board's pose moved by
+        `plane_offset_mm` along the board's normal, towards the camera when positive."""
+        import cv2
+
+        t = np.asarray(self.plane_tvec, dtype=np.float64)
+        if not self.plane_offset_mm:
+            return t
+        n = cv2.Rodrigues(self.plane_rvec)[0][:, 2]
+        if n @ t > 0:  # make n point from the plane towards the camera (at the origin)
+            n = -n
+        return t + float(self.plane_offset_mm) * n
 
     def plane_to_pixel(self, xy_mm: np.ndarray) -> np.ndarray:
         """Project plane points (N, 2) in mm to distorted image pixels (N, 2).
@@ -103,7 +127,7 @@ class CameraModel:
         D = self.dist_coeffs
         if D.size > 8:
             obj = np.concatenate([xy, np.zeros((len(xy), 1))], axis=1)
-            px, _ = cv2.projectPoints(obj, self.plane_rvec, self.plane_tvec, self.camera_matrix, D)
+            px, _ = cv2.projectPoints(obj, self.plane_rvec, t, self.camera_matrix, D)
             return px.reshape(-1, 2)
         X = R[0, 0] * xy[:, 0] + R[0, 1] * xy[:, 1] + t[0]
         Y = R[1, 0] * xy[:, 0] + R[1, 1] * xy[:, 1] + t[1]
@@ -183,6 +207,7 @@ class CameraModel:
             if self.has_plane:
                 fs.write("plane_rvec", self.plane_rvec.reshape(3, 1))
                 fs.write("plane_tvec", self.plane_tvec.reshape(3, 1))
+                fs.write("plane_offset_mm", float(self.plane_offset_mm))
                 fs.write("plane_tilt_deg", self.plane_tilt_deg())
                 fs.write("plane_px_per_mm", self.plane_scale_px_per_mm())
             fs.release()
@@ -297,10 +322,17 @@ def load_camera(path: str | Path) -> CameraModel:
         tvec = _as_matrix(data["plane_tvec"], "plane_tvec", where).ravel()
         if rvec.size != 3 or tvec.size != 3:
             raise BrailleCheckError(f"{where}: plane_rvec and plane_tvec must have 3 values each")
+    offset = data.get("plane_offset_mm", 0.0)
+    if not isinstance(offset, (int, float)) or isinstance(offset, bool) or not np.isfinite(offset):
+        raise BrailleCheckError(f"{where}: plane_offset_mm must be a number of mm")
     rms = data.get("avg_reprojection_error")
     meta = {k: v for k, v in data.items() if k in ("calibration_time", "board_width", "board_height", "square_size_mm",
                                                    "n_views", "distortion_model", "camera_name")}
     model = data.get("distortion_model")
     if model not in (None, "plumb_bob", "rational_polynomial"):
         raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported (plumb_bob or rational_polynomial)")
-    return CameraModel(w, h, K, D, rvec, tvec, float(rms) if isinstance(rms, (int, float)) else None, meta, where)
+    for key in ("std_deviations_intrinsics", "intrinsics_covariance", "parameter_covariance"):
+        if key in data:
+            meta[key] = _as_matrix(data[key], key, where)
+    return CameraModel(w, h, K, D, rvec, tvec, float(rms) if isinstance(rms, (int, float)) else None, meta, where,
+                       float(offset))

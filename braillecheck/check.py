@@ -35,5 +35,27 @@ def apply_profile(measurements: pd.DataFrame, profile: Profile) -> pd.DataFrame:
     return m[[c for c in m.columns if c not in COLUMNS] + COLUMNS]  # leading extras (e.g. side) kept
 
 
+#: Kinds with an upper limit only (the lower limit 0 is no tolerance limit).
+ONE_SIDED = ("position",)
+
+
+def decide(measurements: pd.DataFrame) -> np.ndarray:
+    """Status of every measurement in the spirit of ISO 14253-1: 'violation' outside its
+    tolerance, 'uncertain' inside it by less than its expanded uncertainty
+    (`uncertainty_mm`), 'ok' otherwise. A measurement without an uncertainty is 'ok' or
+    'violation' by its value alone."""
+    m = measurements
+    v = m["value_mm"].to_numpy(dtype=float)
+    lo = m["min_mm"].to_numpy(dtype=float)
+    hi = m["max_mm"].to_numpy(dtype=float)
+    U = m["uncertainty_mm"].to_numpy(dtype=float) if "uncertainty_mm" in m.columns else np.zeros(len(m))
+    U = np.where(np.isfinite(U), U, 0.0)
+    margin = hi - v
+    two = ~m["kind"].isin(ONE_SIDED).to_numpy()
+    margin = np.where(two, np.minimum(margin, v - lo), margin)
+    ok = m["ok"].to_numpy(dtype=bool)
+    return np.where(~ok, "violation", np.where(margin < U, "uncertain", "ok"))
+
+
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
     return measurements[~measurements["ok"].astype(bool)].reset_index(drop=True)

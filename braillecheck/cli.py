@@ -126,14 +126,19 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
 # --------------------------------------------------------------------------------- calibrate
 
 @app.command()
-def calibrate(views: List[str] = typer.Argument(..., help="View images: files, folders or globs."),
+def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View images: files, folders or globs."),
               board: str = typer.Option(..., help="Inner corners COLSxROWS, as OpenCV's patternSize (e.g. 9x6)."),
               square: float = typer.Option(..., help="Square size in mm."),
               output: Path = typer.Option(Path("camera.yaml"), "--output", "-o", help="Calibration file to write."),
               reference: Optional[Path] = typer.Option(None, help="A view of the board lying flat where the sheets "
                                                        "will lie: defines the inspection plane."),
               pattern: str = typer.Option("chessboard", help="Calibration pattern (chessboard)."),
-              radial: int = typer.Option(3, help="Radial distortion terms: 1, 2 or 3."),
+              intrinsics: Optional[Path] = typer.Option(None, help="An existing calibration (braillecheck, OpenCV "
+                                                        "FileStorage or ROS camera_info YAML): with --reference, "
+                                                        "compute the inspection plane only."),
+              plane_offset_mm: float = typer.Option(0.0, "--plane-offset-mm", help="The sheet's surface above the "
+                                                    "reference board's surface, mm (negative: below)."),
+              radial: Optional[int] = typer.Option(None, help="Radial distortion terms: 1, 2 or 3 (default 3)."),
               no_tangential: bool = typer.Option(False, "--no-tangential", help="Assume no tangential distortion."),
               fix_aspect: bool = typer.Option(False, "--fix-aspect", help="Fix fx/fy."),
               rational: bool = typer.Option(False, "--rational", help="Rational distortion model (k4-k6)."),
@@ -149,10 +154,20 @@ def calibrate(views: List[str] = typer.Argument(..., help="View images: files, f
     if not square > 0:
         raise BrailleCheckError(f"--square {square}: the square size must be a positive number of mm")
     _check_writable(output)
-    flags = calibration_flags(radial, not no_tangential, fix_aspect, rational)
+    if intrinsics is not None:
+        from .calib_report import check_plane_only_options, run_plane_only
+
+        check_plane_only_options(views, reference, radial, no_tangential, fix_aspect, rational, report, plots)
+        raise typer.Exit(run_plane_only(intrinsics, reference, size, square, plane_offset_mm, output, typer.echo))
+    if not views:
+        raise BrailleCheckError("give the calibration views (files, folders or globs), or --intrinsics FILE "
+                                "--reference REF.jpg for the plane only")
+    if plane_offset_mm and reference is None:
+        raise BrailleCheckError("--plane-offset-mm needs --reference: it moves the plane the reference view defines")
+    flags = calibration_flags(3 if radial is None else radial, not no_tangential, fix_aspect, rational)
     with _progress() as prog:
         task = prog.add_task("detecting", total=None, item="")
-        result = run(views, size, square, reference=reference, flags=flags,
+        result = run(views, size, square, reference=reference, flags=flags, plane_offset_mm=plane_offset_mm,
                      progress=lambda i, n, name: prog.update(task, completed=i, total=n, item=name))
     result.camera.save(output)
     s = result.summary()

@@ -4,6 +4,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 from __future__ import annotations
 
 import platform
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,8 @@ from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
 from .measure import KINDS, measure
 from .rectify import Rectifier
+from .sanity import scale_check
+from .uncertainty import add_uncertainty
 from .standards import Profile, load_profile
 
 CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
@@ -181,6 +184,8 @@ class Inspector:
             meas.append(m)
         measurements = pd.concat(meas, ignore_index=True)
         measurements = apply_profile(measurements, self.profile)
+        measurements, uncertainty = add_uncertainty(measurements, dots, rectifier.camera)
+        scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:
             from .content import compare
@@ -191,12 +196,17 @@ class Inspector:
             if self.side == "both":
                 rows.insert(0, "side", side)
             measurements = pd.concat([measurements, rows], ignore_index=True) if len(rows) else measurements
+        measurements["status"] = measurements["status"].fillna("violation")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         timings["total_s"] = time.perf_counter() - t0
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
+        summary.update(uncertainty=uncertainty, scale_check=scale, warnings=[scale["warning"]] if scale["warning"] else [])
+        summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
+        for w in summary["warnings"]:
+            sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         if content is not None:
             summary["content"] = content

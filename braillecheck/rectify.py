@@ -67,7 +67,7 @@ class Rectifier:
         # G (as R^-1 with P = I), for every distortion model, ~20x faster than projecting points.
         R, _ = cv2.Rodrigues(camera.plane_rvec)
         A = np.array([[1 / s, 0, x0 + 0.5 / s], [0, 1 / s, y0 + 0.5 / s], [0, 0, 1.0]])
-        G = np.column_stack([R[:, 0], R[:, 1], camera.plane_tvec]) @ A
+        G = np.column_stack([R[:, 0], R[:, 1], camera.sheet_tvec]) @ A
         map_x, map_y = cv2.initUndistortRectifyMap(camera.camera_matrix, camera.dist_coeffs, np.linalg.inv(G),
                                                    np.eye(3), (w, h), cv2.CV_32FC1)
         valid = (map_x >= 0) & (map_x <= W - 1) & (map_y >= 0) & (map_y <= H - 1)

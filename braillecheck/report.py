@@ -14,6 +14,7 @@ import pandas as pd
 from .errors import BrailleCheckError
 from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes
+from .sanity import report_html
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
@@ -184,6 +185,7 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
         parts.append(f"<p>fitted lattice: rotation {mm('rotation_deg')} deg, dot pitch "
                      f"{mm('dot_pitch_h_mm')} / {mm('dot_pitch_v_mm')} mm, "
                      f"cell pitch {mm('cell_pitch_mm')} mm, line pitch {mm('line_pitch_mm')} mm</p>")
+        parts += report_html(sm)  # the sheet's warnings (scale check) and its uncertain count
         det = sm.get("detection", {})
         how = [f"{det.get('mode', '?')} dots, {det.get('detector', '?')} detector"]
         if det.get("light"):

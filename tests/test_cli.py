@@ -41,7 +41,7 @@ def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
                                   "deviation_mm"]
     meas = pd.read_csv(out / "clean" / "measurements.csv")
     assert list(meas.columns) == ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm",
-                                  "min_mm", "max_mm", "ok"]
+                                  "min_mm", "max_mm", "ok", "uncertainty_mm", "status"]
     s = json.loads((out / "clean" / "summary.json").read_text())
     assert s["pass"] is True and s["counts"]["dots"] == len(dots)
     code, stdout, err = run(capsys, "inspect", root / "defects.png", root / "clean.png", "--calibration",

@@ -1,0 +1,350 @@
+"""Checkerboard corner detection and refinement chosen by accuracy against truth.
+
+    python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
+
+Views are rendered with `braillecheck.synth` through a known camera (exact truth for
+every corner). Two parts:
+
+1. Corner error vs truth (rms and p95, px) per method and condition: blur, noise,
+   JPEG 70-95, oblique views up to 60 deg, strong distortion (k1 = -0.40), small
+   (~14 px) and large (~90 px) squares.
+2. Calibration from 14-view sets (``calibrateCameraExtended``, default flags) on
+   held-out seeds (methods were tuned on other seeds): RMS, max undistortion-field
+   error vs truth inside the corner hull, fx / fy / cx / cy error, for a moderate
+   2000x1500 and a strong-distortion 2400x1800 camera, JPEG 92.
+
+And on OpenCV's real left*.jpg views against OpenCV's published calibration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import math
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from braillecheck import synth as S
+from braillecheck.calibration import DETECT_MAX_SIDE_PX, detect_board
+
+PATTERN = (9, 6)
+
+# ----------------------------------------------------------------------------- methods
+
+
+def legacy(u8, pattern):
+    """The pipeline before this benchmark: SB on a copy of at most 2000 px, then cornerSubPix
+    at full resolution with a window of 0.3 x the corner spacing (2-25 px half size)."""
+    h, w = u8.shape
+    scale = min(1.0, DETECT_MAX_SIDE_PX / max(h, w))
+    small = u8 if scale == 1.0 else cv2.resize(u8, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
+    sx, sy = small.shape[1] / w, small.shape[0] / h
+    ok, c = cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if not ok:
+        ok, c = cv2.findChessboardCorners(small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if not ok:
+            return None
+    c = c.reshape(-1, 2).astype(np.float64)
+    c[:, 0] = (c[:, 0] + 0.5) / sx - 0.5
+    c[:, 1] = (c[:, 1] + 0.5) / sy - 0.5
+    half = int(np.clip(_spacing(c, pattern) * 0.3, 2, 25))
+    return _subpix(u8, c, half)
+
+
+def _spacing(c, pattern):
+    g = c.reshape(pattern[1], pattern[0], 2)
+    return min(np.linalg.norm(np.diff(g, axis=1), axis=2).min(), np.linalg.norm(np.diff(g, axis=0), axis=2).min())
+
+
+def _subpix(u8, c, half):
+    r = cv2.cornerSubPix(u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
+                         (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
+    return r.reshape(-1, 2).astype(np.float64)
+
+
+SB_FLAGS = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+
+
+def sb_acc(u8, pattern):
+    ok, c = cv2.findChessboardCornersSB(u8, pattern, flags=SB_FLAGS)
+    return c.reshape(-1, 2).astype(np.float64) if ok else None
+
+
+def sb_acc_subpix(half):
+    def f(u8, pattern):
+        c = sb_acc(u8, pattern)
+        return None if c is None else _subpix(u8, c, half)
+    f.__name__ = f"sb_acc+subpix{half}"
+    return f
+
+
+def classic_subpix(u8, pattern):
+    ok, c = cv2.findChessboardCorners(u8, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    if not ok:
+        return None
+    c = c.reshape(-1, 2).astype(np.float64)
+    return _subpix(u8, c, int(np.clip(_spacing(c, pattern) * 0.25, 3, 11)))
+
+
+def current(u8, pattern):
+    """braillecheck.calibration.detect_board as it is now."""
+    c, _ = detect_board(u8, pattern)
+    return c
+
+
+METHODS = {
+    "legacy (SB small + subpix <=25)": legacy,
+    "SB ACCURACY full": sb_acc,
+    "SB ACCURACY + subpix 3": sb_acc_subpix(3),
+    "SB ACCURACY + subpix 5": sb_acc_subpix(5),
+    "classic + subpix": classic_subpix,
+    "braillecheck now": current,
+}
+
+# ----------------------------------------------------------------------------- scenes
+
+
+def camera(kind: str, w: int, h: int) -> S.SynthCamera:
+    if kind == "moderate":
+        f, dist, z = 1.2 * w, (-0.16, 0.11, 0.0006, -0.0004, 0.0), 200.0
+    else:  # strong barrel
+        f, dist, z = 0.75 * w, (-0.40, 0.16, 0.0010, -0.0008, -0.02), 120.0
+    return S.SynthCamera(kind, w, h, f, f * 1.0008, (w - 1) / 2 + 0.013 * w, (h - 1) / 2 - 0.009 * h, dist, z)
+
+
+def jpeg(u8, q):
+    if not q:
+        return u8
+    ok, buf = cv2.imencode(".jpg", u8, [cv2.IMWRITE_JPEG_QUALITY, int(q)])
+    return cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+
+
+def render(cache: Path | None, cam, board, rvec, tvec, sensor, seed, ss=2):
+    key = hashlib.sha1(repr((cam, board, np.round(rvec, 9).tolist(), np.round(tvec, 6).tolist(),
+                             sensor, seed, ss)).encode()).hexdigest()[:16]
+    if cache is not None:
+        p = cache / f"{key}.png"
+        if p.exists():
+            return cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
+    q = sensor.jpeg_quality
+    import dataclasses
+
+    img = S.render_board(cam, board, rvec, tvec, dataclasses.replace(sensor, jpeg_quality=None),
+                         np.random.default_rng(seed), ss)
+    img = jpeg(img, q)
+    if cache is not None:
+        cv2.imwrite(str(cache / f"{key}.png"), img)
+    return img
+
+
+def match(det, truth):
+    """Per-corner error: each truth corner against the detected corner nearest to it."""
+    d = np.linalg.norm(det[:, None, :] - truth[None, :, :], axis=2)
+    return d.min(axis=0)
+
+
+def oblique_pose(cam, board, tilt_deg, rng):
+    for _ in range(2000):
+        ax = rng.uniform(0, 2 * math.pi)
+        rvec, tvec = S.look_at_pose(cam, board.centre_mm, tilt_deg * math.cos(ax), tilt_deg * math.sin(ax),
+                                    rng.uniform(-20, 20), cam.sheet_distance_mm * rng.uniform(0.9, 1.3))
+        px = S.project(cam, rvec, tvec, board.outline_mm(1.1))
+        if px[:, 0].min() > 2 and px[:, 0].max() < cam.width_px - 3 and px[:, 1].min() > 2 and px[:, 1].max() < cam.height_px - 3:
+            return rvec, tvec
+    raise RuntimeError("no pose")
+
+
+def conditions(quick):
+    base = S.SensorModel(jpeg_quality=92)
+    import dataclasses as dc
+
+    c = [
+        ("reference (blur 0.55, JPEG 92)", "moderate", 12.0, base, 35.0),
+        ("blur sigma 1.2 px", "moderate", 12.0, dc.replace(base, blur_sigma_px=1.2), 35.0),
+        ("blur sigma 2.5 px", "moderate", 12.0, dc.replace(base, blur_sigma_px=2.5), 35.0),
+        ("noise x4", "moderate", 12.0, dc.replace(base, read_noise=0.016, shot_noise=0.024), 35.0),
+        ("JPEG 70", "moderate", 12.0, dc.replace(base, jpeg_quality=70), 35.0),
+        ("JPEG 95", "moderate", 12.0, dc.replace(base, jpeg_quality=95), 35.0),
+        ("oblique 50 deg", "moderate", 12.0, base, ("tilt", 50.0)),
+        ("oblique 60 deg", "moderate", 12.0, base, ("tilt", 60.0)),
+        ("strong distortion k1 -0.40", "strong", 12.0, base, 35.0),
+        ("small squares (~14 px)", "moderate", 3.5, base, 30.0),
+        ("large squares (~90 px)", "moderate", 22.0, base, 30.0),
+    ]
+    return c[:4] if quick else c
+
+
+def corner_table(cache, quick, n_views, seed0=1000):
+    rows = []
+    w, h = 1600, 1200
+    for label, cam_kind, square, sensor, tilt in conditions(quick):
+        cam = camera(cam_kind, w, h)
+        board = S.Board(9, 6, square)
+        rng = np.random.default_rng(seed0)
+        if isinstance(tilt, tuple):
+            poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
+        else:
+            poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+        errs = {m: [] for m in METHODS}
+        missed = {m: 0 for m in METHODS}
+        spacing = []
+        for i, (rv, tv) in enumerate(poses):
+            img = render(cache, cam, board, rv, tv, sensor, seed0 + i)
+            truth = S.project(cam, rv, tv, board.object_points())
+            spacing.append(_spacing(truth, PATTERN))
+            for m, f in METHODS.items():
+                c = f(img, PATTERN)
+                if c is None:
+                    missed[m] += 1
+                else:
+                    errs[m].append(match(c, truth))
+        for m in METHODS:
+            e = np.concatenate(errs[m]) if errs[m] else np.array([np.nan])
+            rows.append((label, m, float(np.sqrt(np.mean(e**2))), float(np.percentile(e, 95)), missed[m],
+                         float(np.median(spacing))))
+    return rows
+
+
+# ----------------------------------------------------------------------------- calibration
+
+
+def ideal_px(K, D, pts):
+    n = cv2.undistortPoints(pts.reshape(-1, 1, 2), K, D, criteria=(3, 200, 1e-10)).reshape(-1, 2)
+    return np.stack([n[:, 0] * K[0, 0] + K[0, 2], n[:, 1] * K[1, 1] + K[1, 2]], 1)
+
+
+def field_error(K, D, cam, corners):
+    from scipy.spatial import Delaunay
+
+    W, H = cam.width_px, cam.height_px
+    gx, gy = np.meshgrid(np.linspace(0, W - 1, 80), np.linspace(0, H - 1, 60))
+    pts = np.stack([gx.ravel(), gy.ravel()], 1)
+    pts = pts[Delaunay(np.concatenate(corners)).find_simplex(pts) >= 0]
+    return float(np.hypot(*(ideal_px(K, D, pts) - ideal_px(cam.K, cam.D, pts)).T).max())
+
+
+def calibrate_set(corner_sets, size, square):
+    obj = np.zeros((PATTERN[0] * PATTERN[1], 3), np.float32)
+    obj[:, :2] = np.mgrid[0:PATTERN[0], 0:PATTERN[1]].T.reshape(-1, 2) * square
+    ret = cv2.calibrateCameraExtended([obj] * len(corner_sets),
+                                      [c.astype(np.float32).reshape(-1, 1, 2) for c in corner_sets], size, None, None,
+                                      criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
+    return ret[0], ret[1], ret[2].ravel()
+
+
+def calib_table(cache, seeds, n_views):
+    out = []
+    for cam_kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
+        cam = camera(cam_kind, w, h)
+        board = S.Board(9, 6, 12.0)
+        sensor = S.SensorModel(jpeg_quality=92)
+        per = {m: [] for m in METHODS}
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            poses = S.calibration_poses(cam, board, n_views, rng)
+            found = {m: [] for m in METHODS}
+            for i, (rv, tv) in enumerate(poses):
+                img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i)
+                for m, f in METHODS.items():
+                    c = f(img, PATTERN)
+                    if c is not None:
+                        found[m].append(c)
+            for m in METHODS:
+                cs = found[m]
+                rms, K, D = calibrate_set(cs, (w, h), board.square_mm)
+                fe = field_error(K, D, cam, cs)
+                per[m].append((len(cs), rms, fe, abs(K[0, 0] / cam.fx - 1) * 100, abs(K[1, 1] / cam.fy - 1) * 100,
+                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy)))
+        for m in METHODS:
+            a = np.array(per[m])
+            out.append((cam_kind, m, int(a[:, 0].min()), a[:, 1].mean(), a[:, 2].mean(), a[:, 2].max(), a[:, 3].mean(),
+                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean()))
+    return out
+
+
+# ----------------------------------------------------------------------------- real views
+
+
+def real_table(folder: Path):
+    """OpenCV's left*.jpg: published calibration (OpenCV test_calibration.py, square 1, cornerSubPix 5x5): RMS 0.196 px, fx 532.81, fy 532.93."""
+    import glob
+
+    from braillecheck.calibration import calibrate
+
+    views = sorted(glob.glob(str(folder / "left*.jpg")))
+    if not views:
+        return None
+    ref = _published(folder)
+    rows = []
+    for m, f in METHODS.items():
+        sets, size = [], None
+        for v in views:
+            img = cv2.imread(v, cv2.IMREAD_GRAYSCALE)
+            if size is None:
+                size = img.shape[::-1]
+            if img.shape[::-1] != size:
+                continue
+            c = f(img, PATTERN)
+            if c is not None:
+                sets.append(c)
+        rms, K, D = calibrate_set(sets, size, 1.0)
+        rows.append((m, len(sets), rms, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0)
+    K = r.camera.camera_matrix
+    rows.append(("braillecheck calibrate (with outlier rejection)", sum(v.used for v in r.views), r.camera.rms_px,
+                 K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    return rows, ref
+
+
+def _published(folder: Path):
+    readme = folder / "README.md"
+    return readme.read_text() if readme.exists() else ""
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="fewer conditions and seeds")
+    ap.add_argument("--cache", type=Path, default=None, help="cache rendered views here (PNG)")
+    ap.add_argument("--real", type=Path, default=Path(__file__).resolve().parents[2] / "shared/datasets/opencv-left")
+    ap.add_argument("--seeds", default="1,2,3", help="held-out calibration seeds")
+    ap.add_argument("--part", default="corners,calib,real")
+    a = ap.parse_args()
+    if a.cache:
+        a.cache.mkdir(parents=True, exist_ok=True)
+    parts = a.part.split(",")
+    t0 = time.process_time()
+    if "corners" in parts:
+        rows = corner_table(a.cache, a.quick, 3 if a.quick else 5)
+        print("\n## Corner error vs truth (px), 1600x1200, 5 views per condition\n")
+        print("| condition | median spacing px | method | rms px | p95 px | not found |")
+        print("|---|---|---|---|---|---|")
+        for label, m, rms, p95, missed, sp in rows:
+            print(f"| {label} | {sp:.0f} | {m} | {rms:.3f} | {p95:.3f} | {missed} |")
+    if "calib" in parts:
+        seeds = [int(s) for s in a.seeds.split(",")]
+        rows = calib_table(a.cache, seeds[:1] if a.quick else seeds, 14)
+        print(f"\n## Calibration, 14 views per set, JPEG 92, seeds {seeds} (mean over sets; field error: max inside "
+              "the corner hull)\n")
+        print("| camera | method | views found (min) | RMS px | field err px (mean) | field err px (worst set) | "
+              "fx err % | fy err % | cx err px | cy err px |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.3f} | {r[7]:.3f} | "
+                  f"{r[8]:.2f} | {r[9]:.2f} |")
+    if "real" in parts and a.real.exists():
+        out = real_table(a.real)
+        if out:
+            rows, _ = out
+            print("\n## OpenCV left*.jpg (published, OpenCV test_calibration.py: RMS 0.196, fx 532.81, fy 532.93, cx 342.50, cy 233.89)\n")
+            print("| method | views used | RMS px | fx | fy | cx | cy |")
+            print("|---|---|---|---|---|---|---|")
+            for m, n, rms, fx, fy, cx, cy in rows:
+                print(f"| {m} | {n} | {rms:.3f} | {fx:.2f} | {fy:.2f} | {cx:.2f} | {cy:.2f} |")
+    print(f"\nCPU time {time.process_time() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,83 @@
+"""Scale sanity check on every sheet: is the calibration for this camera and set-up?
+
+A wrong calibration (another camera at the same resolution, a moved camera, the sheet
+not where the reference board lay) scales the sheet wrongly, often differently across
+and down. Every pitch then fails its tolerance and the printer gets the blame. Two
+checks on the sheet's own median pitches catch it:
+
+* the dot pitch across (dots 1-4) against the dot pitch down (dots 1-2): every braille
+  standard has one dot pitch for both;
+* every median pitch (dot across, dot down, cell, line) against the standard's nominal.
+
+A sheet off by more than `SCALE_CHECK_PCT` gets a warning (it is not a violation: a sheet
+may really be printed to another scale, or to another standard).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+#: Largest deviation (per cent) of a median pitch from the nominal, or of the across /
+#: down dot pitch ratio from 1, that passes without a warning. Chosen from measurement
+#: (benchmarks/bench_scale_check.py): correct set-ups stay within 1.3 % on DSBI's real
+#: scans and within 0.1 % on synthetic sheets, while the wrong-camera case is off by 4-18 %.
+SCALE_CHECK_PCT = 3.0
+
+_KINDS = {"dot_horizontal": "dot_pitch_mm", "dot_vertical": "dot_pitch_mm", "cell": "cell_pitch_mm",
+          "line": "line_pitch_mm"}
+_LABEL = {"dot_horizontal": "dot pitch across", "dot_vertical": "dot pitch down", "cell": "cell pitch",
+          "line": "line pitch"}
+#: fewest measurements of a kind for its median to count
+MIN_N = 5
+
+
+def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
+                mode: str = "camera") -> dict:
+    """Median pitches against each other and against the standard.
+
+    measurements: measure/check output (kind, value_mm); profile: standards.Profile;
+    mode: 'camera' or 'scanner' (names what to check in the warning).
+    Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
+    kind), across_down_pct (across / down - 1), warning (None or one line).
+    """
+    m = measurements
+    if "side" in m.columns and (m["side"] == "recto").any():
+        m = m[m["side"] == "recto"]  # one side is enough; the recto is measured on both
+    med, dev = {}, {}
+    for kind, q in _KINDS.items():
+        v = m.loc[m["kind"] == kind, "value_mm"].to_numpy(dtype=float)
+        if len(v) >= MIN_N:
+            med[kind] = float(np.median(v))
+            dev[kind] = (med[kind] / getattr(profile, q).nominal - 1) * 100
+    ratio = None
+    if "dot_horizontal" in med and "dot_vertical" in med:
+        ratio = (med["dot_horizontal"] / med["dot_vertical"] - 1) * 100
+    problems = []
+    if ratio is not None and abs(ratio) > threshold_pct:
+        problems.append(f"dot pitch across {med['dot_horizontal']:.3f} mm vs down {med['dot_vertical']:.3f} mm "
+                        f"({ratio:+.1f} %)")
+    off = [k for k, d in dev.items() if abs(d) > threshold_pct]
+    if off:
+        problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal)" for k in off))
+    warning = None
+    if problems:
+        what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
+                "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
+                "is the scanner's resolution (--dpi / --px-per-mm) right?")
+        warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: {what} "
+                   f"Or is the sheet made to another standard than {profile.name}?")
+    return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
+            "deviation_pct": dev, "across_down_pct": ratio, "warning": warning}
+
+
+def report_html(summary: dict) -> list[str]:
+    """HTML paragraphs for the QA report: the sheet's warnings and its uncertain count."""
+    import html
+
+    out = [f"<p class='fail'>warning: {html.escape(w)}</p>" for w in summary.get("warnings", [])]
+    n = summary.get("counts", {}).get("uncertain", 0)
+    if n:
+        out.append(f"<p>{n} measurement(s) <b>uncertain</b>: inside the tolerance by less than their expanded "
+                   "uncertainty (k = 2); see the status column of measurements.csv</p>")
+    return out

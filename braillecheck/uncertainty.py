@@ -1,0 +1,297 @@
+"""Measurement uncertainty: the calibration's covariance and the dots' centre noise.
+
+Parameters are ordered ``[fx, fy, cx, cy, d_1 .. d_n, r_1, r_2, r_3, t_1, t_2, t_3]``:
+the intrinsics (px, distortion dimensionless) and the inspection plane's pose (rvec in
+rad, tvec in mm). Their joint covariance comes from the Jacobians of the reprojection
+(``cv2.projectPoints``): the intrinsics' block by a Schur complement over every view's
+pose, the plane pose from the reference view, given the intrinsics (the intrinsics'
+uncertainty propagated into the pose, and the cross terms kept).
+
+A measurement's standard uncertainty combines
+
+* the calibration: the camera parameters are sampled from their covariance and the dots'
+  pixel positions are mapped onto the plane through every sample;
+* the dots' centre noise, estimated on every sheet: for a pitch, the robust spread of
+  that pitch over the sheet (it holds both centres' noise along the pitch's direction:
+  along the light a centre is noisier than across it); for a position, the median
+  distance of the dots from their fitted lattice sites. Both include the printer's own
+  scatter, so they are upper bounds for the detector's noise;
+* for a diameter: the sheet's spread of diameters and the method's bias on synthetic
+  truth (`DIAMETER_METHOD_MM`, type B).
+
+The expanded uncertainty is U = k u with k = 2 (about 95 %).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+#: Coverage factor of the expanded uncertainty (about 95 % for a normal distribution).
+K_COVERAGE = 2.0
+#: Camera parameter samples drawn for the calibration part.
+N_SAMPLES = 200
+#: Fewest values of a kind for a spread of its own.
+MIN_N = 5
+#: The base-diameter method's bias on synthetic truth (README "Accuracy": +0.03 mm), taken
+#: as a rectangular distribution of this half width (a type B component of every diameter).
+DIAMETER_METHOD_MM = 0.03
+#: median of a 2-D isotropic normal's distance from its centre, in units of its sigma per axis
+_RAYLEIGH_MEDIAN = math.sqrt(2 * math.log(2))
+
+_PAIR_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line")
+
+
+# ----------------------------------------------------------------------------- calibration covariance
+
+
+def free_intrinsics(flags: int, n_dist: int) -> np.ndarray:
+    """Boolean mask over [fx, fy, cx, cy, d_1..d_n]: the parameters calibrateCamera estimated."""
+    import cv2
+
+    free = np.ones(4 + n_dist, bool)
+    if flags & cv2.CALIB_FIX_PRINCIPAL_POINT:
+        free[2:4] = False
+    if flags & cv2.CALIB_FIX_FOCAL_LENGTH:
+        free[0:2] = False
+    names = {0: cv2.CALIB_FIX_K1, 1: cv2.CALIB_FIX_K2, 4: cv2.CALIB_FIX_K3, 5: cv2.CALIB_FIX_K4,
+             6: cv2.CALIB_FIX_K5, 7: cv2.CALIB_FIX_K6}
+    for i, f in names.items():
+        if i < n_dist and flags & f:
+            free[4 + i] = False
+    if flags & cv2.CALIB_ZERO_TANGENT_DIST and n_dist >= 4:
+        free[4 + 2:4 + 4] = False
+    return free
+
+
+def _jac(obj, rvec, tvec, K, D):
+    import cv2
+
+    p, J = cv2.projectPoints(np.asarray(obj, np.float64).reshape(-1, 1, 3), np.asarray(rvec, np.float64).reshape(3),
+                             np.asarray(tvec, np.float64).reshape(3), K, D)
+    return p.reshape(-1, 2), J[:, :6], J[:, 6:6 + 4 + D.size]
+
+
+def _reduce(Ji, K, free, flags):
+    """Columns of the free intrinsics; with a fixed aspect ratio fy = a fx is one parameter."""
+    import cv2
+
+    Ji = Ji.copy()
+    if flags & cv2.CALIB_FIX_ASPECT_RATIO:
+        Ji[:, 0] += Ji[:, 1] * K[1, 1] / K[0, 0]
+        Ji[:, 1] = 0.0
+        free = free.copy()
+        free[1] = False
+    return Ji[:, free], free
+
+
+def intrinsics_covariance(obj, image_points, K, D, rvecs, tvecs, flags: int = 0):
+    """Covariance of [fx, fy, cx, cy, d..] from a calibration (zeros for fixed parameters).
+
+    obj: (N, 3) board points, mm; image_points: list of (N, 2) px per view; rvecs, tvecs: the
+    calibrated view poses. Returns (covariance (p, p), sigma_px: residual standard deviation).
+    """
+    import cv2
+
+    D = np.asarray(D, np.float64).ravel()
+    free = free_intrinsics(flags, D.size)
+    n_int = int(free.sum())
+    M = None
+    res2, n_obs, n_pose = 0.0, 0, 0
+    for img, rv, tv in zip(image_points, rvecs, tvecs):
+        p, Je, Ji = _jac(obj, rv, tv, K, D)
+        Ji, fr = _reduce(Ji, K, free, flags)
+        res2 += float(np.sum((p - np.asarray(img, np.float64).reshape(-1, 2)) ** 2))
+        n_obs += p.size
+        n_pose += 6
+        A = Ji.T @ Ji - Ji.T @ Je @ np.linalg.solve(Je.T @ Je, Je.T @ Ji)
+        M = A if M is None else M + A
+    fr = free.copy()
+    if flags & cv2.CALIB_FIX_ASPECT_RATIO:
+        fr[1] = False
+    sigma2 = res2 / max(1, n_obs - n_pose - int(fr.sum()))
+    cov_f = sigma2 * np.linalg.pinv(M)
+    full = np.zeros((free.size, free.size))
+    idx = np.flatnonzero(fr)
+    full[np.ix_(idx, idx)] = cov_f
+    if flags & cv2.CALIB_FIX_ASPECT_RATIO:  # fy = a fx moves with fx
+        a = K[1, 1] / K[0, 0]
+        full[1, :] = a * full[0, :]
+        full[:, 1] = a * full[:, 0]
+        full[1, 1] = a * a * full[0, 0]
+    del n_int
+    return full, math.sqrt(sigma2)
+
+
+def plane_covariance(obj, image_points, K, D, rvec, tvec, cov_intrinsics):
+    """Joint covariance of [intrinsics, plane rvec, plane tvec] from the reference view.
+
+    The pose is estimated given the intrinsics: its own noise (from the reference view's
+    residuals) plus the intrinsics' uncertainty carried through, d pose = A d intrinsics.
+    """
+    D = np.asarray(D, np.float64).ravel()
+    p, Je, Ji = _jac(obj, rvec, tvec, K, D)
+    r = p - np.asarray(image_points, np.float64).reshape(-1, 2)
+    dof = max(1, p.size - 6)
+    sigma2 = float(np.sum(r**2)) / dof
+    N = Je.T @ Je
+    Ninv = np.linalg.inv(N)
+    A = -Ninv @ Je.T @ Ji
+    Ci = np.asarray(cov_intrinsics, np.float64)
+    Cpose = sigma2 * Ninv + A @ Ci @ A.T
+    Cx = A @ Ci
+    n = Ci.shape[0]
+    full = np.zeros((n + 6, n + 6))
+    full[:n, :n] = Ci
+    full[n:, n:] = Cpose
+    full[n:, :n] = Cx
+    full[:n, n:] = Cx.T
+    return full
+
+
+def sample_cameras(camera, n: int = N_SAMPLES, seed: int = 0):
+    """Cameras drawn from the calibration's covariance (camera.meta['parameter_covariance']).
+
+    Returns a list of CameraModel, or None when the calibration carries no covariance."""
+    from .camera import CameraModel
+
+    C = camera.meta.get("parameter_covariance")
+    if C is None or not camera.has_plane:
+        return None
+    C = np.asarray(C, np.float64)
+    nd = camera.dist_coeffs.size
+    if C.shape != (4 + nd + 6, 4 + nd + 6):
+        return None
+    K = camera.camera_matrix
+    mean = np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2]], camera.dist_coeffs, camera.plane_rvec,
+                           camera.plane_tvec])
+    w, V = np.linalg.eigh((C + C.T) / 2)
+    L = V * np.sqrt(np.clip(w, 0, None))
+    z = np.random.default_rng(seed).standard_normal((n, mean.size))
+    out = []
+    for s in mean + z @ L.T:
+        Ks = K.copy()
+        Ks[0, 0], Ks[1, 1], Ks[0, 2], Ks[1, 2] = s[:4]
+        out.append(CameraModel(camera.image_width_px, camera.image_height_px, Ks, s[4:4 + nd], s[4 + nd:7 + nd],
+                               s[7 + nd:], plane_offset_mm=camera.plane_offset_mm))
+    return out
+
+
+# ----------------------------------------------------------------------------- per sheet
+
+
+def centre_sigma_mm(dots: pd.DataFrame) -> float:
+    """Dot centre noise per axis (mm): the median distance of the sheet's dots from their
+    fitted lattice sites over the median of a 2-D normal's distance (sqrt(2 ln 2) sigma)."""
+    d = dots.loc[dots["line"] >= 0, "deviation_mm"].to_numpy(dtype=float)
+    d = d[np.isfinite(d)]
+    if len(d) < 5:
+        return float("nan")
+    return float(np.median(d) / _RAYLEIGH_MEDIAN)
+
+
+def robust_std_mm(values: np.ndarray) -> float:
+    """1.4826 x the median absolute deviation (mm); NaN for fewer than MIN_N values."""
+    v = values[np.isfinite(values)]
+    if len(v) < MIN_N:
+        return float("nan")
+    return float(1.4826 * np.median(np.abs(v - np.median(v))))
+
+
+def diameter_sigma_mm(dots: pd.DataFrame) -> float:
+    """Spread of the sheet's base diameters (1.4826 MAD, mm): an upper bound of the
+    diameter measurement's noise (it includes the printer's own variation)."""
+    return robust_std_mm(dots.loc[dots["line"] >= 0, "diameter_mm"].to_numpy(dtype=float))
+
+
+def calibration_std_mm(measurements: pd.DataFrame, dots: pd.DataFrame, cameras) -> np.ndarray:
+    """Standard uncertainty (mm) of every measurement due to the calibration alone.
+
+    dots: with dot_id, x_px, y_px (input image pixels), diameter_mm. Pairs: the spread of
+    their plane distance over the sampled cameras; a diameter: the spread of the plane
+    length of a segment as long as the diameter through the dot's centre (along x and y,
+    averaged); positions (deviations from the lattice): 0 (a lattice fitted to the same dots
+    moves with them)."""
+    out = np.zeros(len(measurements))
+    if not cameras or len(measurements) == 0:
+        return out
+    d = dots.set_index("dot_id")
+    ids = d.index.to_numpy()
+    px = d[["x_px", "y_px"]].to_numpy(dtype=float)
+    pos = {i: k for k, i in enumerate(ids)}
+    # local px per mm of each dot (nominal camera) sets the diameter segments' length in px
+    planes = np.stack([c.pixel_to_plane(px) for c in cameras])  # (S, N, 2)
+    kinds = measurements["kind"].to_numpy()
+    ia = np.array([pos.get(int(i), -1) for i in measurements["id_a"]])
+    ib = np.array([pos.get(int(i), -1) for i in measurements["id_b"]])
+    pair = np.isin(kinds, _PAIR_KINDS) & (ia >= 0) & (ib >= 0)
+    if pair.any():
+        dist = np.linalg.norm(planes[:, ib[pair]] - planes[:, ia[pair]], axis=2)
+        out[pair] = dist.std(axis=0, ddof=1)
+    dia = (kinds == "dot_diameter") & (ia >= 0)
+    if dia.any():
+        j = ia[dia]
+        v = measurements.loc[dia, "value_mm"].to_numpy(dtype=float)
+        # a segment of the diameter's length in pixels, centred on the dot, along x and along y
+        from .camera import CameraModel  # noqa: F401  (cameras are CameraModel)
+
+        nominal = cameras[0]
+        scale = np.array([nominal.plane_scale_px_per_mm(p) for p in px[j]])
+        half = (v * scale / 2)[:, None]
+        rel = []
+        for axis in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):
+            a, b = px[j] - half * axis, px[j] + half * axis
+            lengths = np.stack([np.linalg.norm(c.pixel_to_plane(b) - c.pixel_to_plane(a), axis=1) for c in cameras])
+            rel.append(lengths.std(axis=0, ddof=1) / lengths.mean(axis=0))
+        out[dia] = v * np.mean(rel, axis=0)
+    return out
+
+
+def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None, *, seed: int = 0,
+                    n_samples: int = N_SAMPLES) -> tuple[pd.DataFrame, dict]:
+    """Add `uncertainty_mm` (expanded, k = 2) and `status` (ok / uncertain / violation).
+
+    measurements: after check.apply_profile (value_mm, min_mm, max_mm, ok); dots: dot_id, line,
+    x_px, y_px, diameter_mm, deviation_mm (and side, when both sides are measured).
+    camera: the CameraModel (None in scanner mode: the centre noise only).
+    Returns (measurements, summary dict of what went in)."""
+    m = measurements.copy()
+    cameras = sample_cameras(camera, n_samples, seed) if camera is not None else None
+    u_cal = calibration_std_mm(m, dots, cameras)
+    u = np.zeros(len(m))
+    info = {"k": K_COVERAGE, "centre_sigma_mm": {}, "pitch_sigma_mm": {}, "diameter_sigma_mm": {},
+            "diameter_method_mm": DIAMETER_METHOD_MM}
+    sides = dots["side"].unique() if "side" in dots.columns else [None]
+    side_of = m["side"].to_numpy() if "side" in m.columns else np.array([None] * len(m))
+    kinds = m["kind"].to_numpy()
+    for side in sides:
+        sd = dots if side is None or "side" not in dots.columns else dots[dots["side"] == side]
+        sel = np.ones(len(m), bool) if "side" not in m.columns else (side_of == side)
+        sc, sdia = centre_sigma_mm(sd), diameter_sigma_mm(sd)
+        info["centre_sigma_mm"][str(side or "sheet")] = sc
+        info["diameter_sigma_mm"][str(side or "sheet")] = sdia
+        sc = 0.0 if not np.isfinite(sc) else sc
+        sdia = 0.0 if not np.isfinite(sdia) else sdia
+        for kind in _PAIR_KINDS:
+            k = sel & (kinds == kind)
+            spread = robust_std_mm(m.loc[k, "value_mm"].to_numpy(dtype=float))
+            # the sheet's own spread of this pitch (both centres' noise along the pair's
+            # direction, and the printer's own variation); two centres' noise when too few
+            u[k] = spread if np.isfinite(spread) else math.sqrt(2) * sc
+            info["pitch_sigma_mm"][f"{side or 'sheet'}:{kind}"] = float(u[k][0]) if k.any() else None
+        u[sel & (kinds == "position")] = sc
+        u[sel & (kinds == "dot_diameter")] = math.hypot(sdia, DIAMETER_METHOD_MM / math.sqrt(3))
+    u = np.sqrt(u**2 + u_cal**2)
+    m["uncertainty_mm"] = K_COVERAGE * u
+    from .check import decide
+
+    m["status"] = decide(m)
+    info["calibration"] = ("sampled from the calibration's covariance (intrinsics and plane pose)" if cameras else
+                           "not included: " + ("scanner mode (the scale given by --dpi / --px-per-mm is taken as "
+                                               "exact)" if camera is None else "the calibration file carries no "
+                                               "covariance (recalibrate with this version)"))
+    info["calibration_u_max_mm"] = float(K_COVERAGE * u_cal.max()) if len(u_cal) else 0.0
+    info["plane_offset"] = "taken as exact (its measurement's uncertainty is not included)"
+    return m, info

@@ -1,0 +1,85 @@
+"""The per-sheet scale check: a wrong calibration is warned about, a right one is not."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.camera import CameraModel
+from braillecheck.sanity import SCALE_CHECK_PCT, scale_check
+from braillecheck.standards import load_profile
+
+
+def _other_camera(truth) -> CameraModel:
+    """A perfect calibration of the other synthetic camera at the same resolution, with the
+    inspection plane it would get from its own reference view."""
+    other = {"bench": "wide", "wide": "bench"}[truth["camera"]["name"]]
+    cam = S.make_camera(other, truth["camera"]["image_width"], truth["camera"]["image_height"])
+    b = S.Board(truth["board"]["cols"], truth["board"]["rows"], truth["board"]["square_mm"])
+    rvec, tvec = S.look_at_pose(cam, b.centre_mm, 4.0, -3.0, 0.0, cam.sheet_distance_mm)
+    return CameraModel(cam.width_px, cam.height_px, cam.K, cam.D, rvec, tvec, source=f"{other}.yaml")
+
+
+@pytest.fixture(scope="module")
+def wrong(calibrated):
+    """The clean sheet inspected with the other camera's calibration (stderr captured)."""
+    import contextlib
+    import io
+
+    from braillecheck.pipeline import Inspector
+
+    root, truth, result = calibrated
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        res = Inspector(calibration=_other_camera(truth)).inspect(root / "clean.png")
+    return res, err.getvalue()
+
+
+def test_wrong_camera_is_warned_about(wrong):
+    res, err = wrong
+    sc = res.summary["scale_check"]
+    assert not sc["ok"] and res.summary["warnings"] == [sc["warning"]]
+    assert "is this calibration for this camera and set-up" in sc["warning"]
+    assert "braillecheck: warning: clean: scale check" in err
+    worst = max([abs(v) for v in sc["deviation_pct"].values()] + [abs(sc["across_down_pct"])])
+    assert worst > 2 * SCALE_CHECK_PCT
+
+
+def test_right_calibration_is_not_warned_about(inspected):
+    root, truth, results = inspected
+    for name, res in results.items():
+        sc = res.summary["scale_check"]
+        assert sc["ok"] and res.summary["warnings"] == [], (name, sc)
+        assert max(abs(v) for v in sc["deviation_pct"].values()) < 0.5  # per cent: the margin to the threshold
+        assert abs(sc["across_down_pct"]) < 0.5
+
+
+def _meas(scale_across, scale_down, n=40):
+    rows = []
+    rng = np.random.default_rng(0)
+    for kind, nominal, s in (("dot_horizontal", 2.5, scale_across), ("dot_vertical", 2.5, scale_down),
+                             ("cell", 6.0, scale_across), ("line", 10.0, scale_down)):
+        rows += [(kind, v) for v in nominal * s + rng.normal(0, 0.01, n)]
+    return pd.DataFrame(rows, columns=["kind", "value_mm"])
+
+
+@pytest.mark.parametrize("across,down,warn", [(1.0, 1.0, False), (1.01, 0.99, False), (1.04, 1.04, True),
+                                              (1.0, 1.05, True), (0.95, 0.95, True)])
+def test_scale_check_threshold(across, down, warn):
+    sc = scale_check(_meas(across, down), load_profile("marburg-medium"))
+    assert sc["ok"] is (not warn)
+    assert (sc["warning"] is not None) is warn
+
+
+def test_warning_reaches_summary_json_and_report(wrong, tmp_path):
+    from braillecheck.output import write_result
+    from braillecheck.report import build_report
+
+    res, _ = wrong
+    write_result(res, tmp_path / "clean", overlay=False)
+    s = json.loads((tmp_path / "clean" / "summary.json").read_text())
+    assert s["warnings"] and "scale check" in s["warnings"][0]
+    page, _ = build_report([tmp_path / "clean"])
+    assert "is this calibration for this camera and set-up" in page

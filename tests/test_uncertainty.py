@@ -1,0 +1,115 @@
+"""Measurement uncertainty: the calibration's covariance, its propagation, the stated
+interval's coverage against synthetic truth, and the ok / uncertain / violation status."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial import cKDTree
+
+from braillecheck.check import decide
+from braillecheck.uncertainty import K_COVERAGE, calibration_std_mm, intrinsics_covariance, plane_covariance, sample_cameras
+from conftest import truth_frame
+
+
+def test_intrinsics_covariance_matches_opencv(calibrated):
+    root, truth, result = calibrated
+    meta = result.camera.meta
+    mine = np.sqrt(np.diag(meta["intrinsics_covariance"]))
+    opencv = np.asarray(meta["std_deviations_intrinsics"]).ravel()[:mine.size]
+    assert np.allclose(mine, opencv, rtol=1e-3), (mine, opencv)
+    C = meta["parameter_covariance"]
+    assert C.shape == (15, 15) and np.all(np.linalg.eigvalsh((C + C.T) / 2) > -1e-12)
+
+
+def test_calibration_part_matches_repeated_calibrations(scene):
+    """Noise on every corner (views and reference), calibrated 40 times: the spread of a long
+    distance mapped onto the plane agrees with what the covariance of one calibration says."""
+    import cv2
+
+    from braillecheck.camera import CameraModel
+
+    root, truth = scene
+    b = truth["board"]
+    obj = np.zeros((b["cols"] * b["rows"], 3))
+    obj[:, :2] = np.mgrid[0:b["cols"], 0:b["rows"]].T.reshape(-1, 2) * b["square_mm"]
+    views = [np.array(v["corners_px"]) for v in truth["views"]]
+    ref = np.array(truth["reference"]["corners_px"])
+    size = (truth["camera"]["image_width"], truth["camera"]["image_height"])
+    dots = truth_frame(truth["sheets"][0])
+    far = dots.iloc[[dots["x_px"].idxmin(), dots["x_px"].idxmax()]]  # two dots ~130 mm apart
+    px = far[["x_px", "y_px"]].to_numpy()
+    rng = np.random.default_rng(7)
+    sigma_px = 0.1
+    lengths, predicted = [], None
+    for rep in range(40):
+        noisy = [v + rng.normal(0, sigma_px, v.shape) for v in views]
+        rn = ref + rng.normal(0, sigma_px, ref.shape)
+        rms, K, D, rv, tv = cv2.calibrateCamera([obj.astype(np.float32)] * len(noisy),
+                                                [v.astype(np.float32).reshape(-1, 1, 2) for v in noisy], size, None, None)
+        D = D.ravel()
+        ok, prv, ptv = cv2.solvePnP(obj, rn, K, D, flags=cv2.SOLVEPNP_IPPE)
+        prv, ptv = cv2.solvePnPRefineLM(obj, rn, K, D, prv, ptv)
+        cam = CameraModel(size[0], size[1], K, D, prv.ravel(), ptv.ravel())
+        lengths.append(float(np.linalg.norm(np.subtract(*cam.pixel_to_plane(px)))))
+        if predicted is None:
+            Ci, _ = intrinsics_covariance(obj, noisy, K, D, rv, tv)
+            cam.meta["parameter_covariance"] = plane_covariance(obj, rn, K, D, prv, ptv, Ci)
+            m = pd.DataFrame({"kind": ["cell"], "id_a": [0], "id_b": [1], "value_mm": [lengths[0]]})
+            d = pd.DataFrame({"dot_id": [0, 1], "x_px": px[:, 0], "y_px": px[:, 1]})
+            predicted = calibration_std_mm(m, d, sample_cameras(cam, 400, 1))[0]
+    observed = float(np.std(lengths, ddof=1))
+    assert lengths[0] > 100 and predicted > 0
+    assert 0.65 < predicted / observed < 1.5, (predicted, observed)
+
+
+def _matched(res, sheet):
+    td = truth_frame(sheet)
+    dist, idx = cKDTree(td[["x_px", "y_px"]].to_numpy()).query(res.dots[["x_px", "y_px"]].to_numpy())
+    assert np.percentile(dist, 99) < 1.0
+    tmap = dict(zip(res.dots["dot_id"], idx))
+    m = res.measurements
+    txy = td[["plane_x_mm", "plane_y_mm"]].to_numpy()
+    return m, td, tmap, txy
+
+
+def test_stated_interval_holds_the_truth_about_95_percent(inspected):
+    root, truth, results = inspected
+    sheet = next(s for s in truth["sheets"] if s["name"] == "clean")
+    res = results["clean"]
+    m, td, tmap, txy = _matched(res, sheet)
+    pitches = m[m["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line"])]
+    true = np.array([np.linalg.norm(txy[tmap[a]] - txy[tmap[b]]) for a, b in zip(pitches["id_a"], pitches["id_b"])])
+    covered = np.abs(pitches["value_mm"].to_numpy() - true) <= pitches["uncertainty_mm"].to_numpy()
+    assert 0.92 <= covered.mean() <= 1.0, covered.mean()
+    assert pitches["uncertainty_mm"].mean() < 0.05  # a fraction of the 0.1 mm dot pitch tolerance, not inflated
+    dia = m[m["kind"] == "dot_diameter"]
+    true_d = td["diameter_mm"].to_numpy()[[tmap[a] for a in dia["id_a"]]]
+    assert np.mean(np.abs(dia["value_mm"].to_numpy() - true_d) <= dia["uncertainty_mm"].to_numpy()) >= 0.85
+    s = res.summary
+    assert s["uncertainty"]["k"] == K_COVERAGE and "covariance" in s["uncertainty"]["calibration"]
+    assert s["counts"]["uncertain"] == int((m["status"] == "uncertain").sum())
+    assert (m["ok"] == (m["status"] != "violation")).all()
+
+
+def test_status_follows_iso_14253_1():
+    m = pd.DataFrame({"kind": ["cell", "cell", "cell", "cell", "position", "position"],
+                      "value_mm": [6.0, 6.18, 6.25, 5.83, 0.01, 0.19],
+                      "min_mm": [5.8, 5.8, 5.8, 5.8, 0.0, 0.0], "max_mm": [6.2, 6.2, 6.2, 6.2, 0.2, 0.2],
+                      "ok": [True, True, False, True, True, True],
+                      "uncertainty_mm": [0.03, 0.03, 0.03, 0.05, 0.03, 0.03]})
+    assert decide(m).tolist() == ["ok", "uncertain", "violation", "uncertain", "ok", "uncertain"]
+
+
+def test_scanner_mode_states_what_is_included(tmp_path):
+    from braillecheck import synth as S
+    from braillecheck.pipeline import Inspector
+
+    spec = S.SheetSpec(pages_text="the quick brown fox\njumps over the lazy dog\nbraille check", light="top")
+    info = S.render_scanner_sheet(tmp_path, "scan", spec, dpi=200.0, seed=3, ss=2)
+    res = Inspector(dpi=200.0).inspect(tmp_path / info["file"])
+    u = res.summary["uncertainty"]
+    assert u["calibration"].startswith("not included: scanner mode")
+    m = res.measurements
+    pitch = m[m["kind"] == "dot_vertical"]
+    assert len(pitch) > 10 and (pitch["uncertainty_mm"] > 0).all() and pitch["uncertainty_mm"].max() < 0.1
+    assert set(m["status"]) <= {"ok", "uncertain", "violation"}
