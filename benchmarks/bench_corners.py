@@ -101,7 +101,7 @@ METHODS = {
     "SB ACCURACY + subpix 3": sb_acc_subpix(3),
     "SB ACCURACY + subpix 5": sb_acc_subpix(5),
     "classic + subpix": classic_subpix,
-    "braillecheck now": current,
+    "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
 # ----------------------------------------------------------------------------- scenes
@@ -311,14 +311,16 @@ def main():
     ap.add_argument("--real", type=Path, default=Path(__file__).resolve().parents[2] / "shared/datasets/opencv-left")
     ap.add_argument("--seeds", default="1,2,3", help="held-out calibration seeds")
     ap.add_argument("--part", default="corners,calib,real")
+    ap.add_argument("--views", type=int, default=5, help="views per corner condition")
     a = ap.parse_args()
     if a.cache:
         a.cache.mkdir(parents=True, exist_ok=True)
     parts = a.part.split(",")
     t0 = time.process_time()
     if "corners" in parts:
-        rows = corner_table(a.cache, a.quick, 3 if a.quick else 5)
-        print("\n## Corner error vs truth (px), 1600x1200, 5 views per condition\n")
+        n = 3 if a.quick else a.views
+        rows = corner_table(a.cache, a.quick, n)
+        print(f"\n## Corner error vs truth (px), 1600x1200, {n} views per condition\n")
         print("| condition | median spacing px | method | rms px | p95 px | not found |")
         print("|---|---|---|---|---|---|")
         for label, m, rms, p95, missed, sp in rows:

@@ -71,8 +71,21 @@ def to_u8(gray: np.ndarray) -> np.ndarray:
     return np.clip(np.round(gray * 255), 0, 255).astype(np.uint8)
 
 
+#: cornerSubPix half window as a share of the smallest corner spacing (and its limits, px).
+#: Chosen by corner error against synthetic truth (benchmarks/bench_corners.py): the
+#: error falls as the window grows up to 0.4 of the spacing, for moderate and strong
+#: distortion alike; the window must stay clear of the next corner.
+SUBPIX_WINDOW_SHARE = 0.4
+SUBPIX_HALF_PX = (2, 25)
+
+
 def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
-    """Inner corners (N, 2) in full-resolution pixels, or (None, reason)."""
+    """Inner corners (N, 2) in full-resolution pixels, or (None, reason).
+
+    Found on a copy of at most DETECT_MAX_SIDE_PX (findChessboardCornersSB; then SB with
+    CALIB_CB_EXHAUSTIVE; then the classic detector for views SB cannot find), then refined
+    at full resolution by cornerSubPix with a window of SUBPIX_WINDOW_SHARE of the corner
+    spacing."""
     import cv2
 
     h, w = gray_u8.shape
@@ -80,23 +93,26 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     small = gray_u8 if scale == 1.0 else cv2.resize(gray_u8, (round(w * scale), round(h * scale)),
                                                     interpolation=cv2.INTER_AREA)
     sx, sy = small.shape[1] / w, small.shape[0] / h
-    ok, corners = cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-    method = "sb"
-    if not ok:
-        ok, corners = cv2.findChessboardCorners(
-            small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
-        method = "classic"
-        if not ok:
-            return None, "board not found"
+    attempts = (
+        ("sb", lambda: cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)),
+        ("sb-exhaustive", lambda: cv2.findChessboardCornersSB(
+            small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY)),
+        ("classic", lambda: cv2.findChessboardCorners(
+            small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)),
+    )
+    for method, attempt in attempts:
+        ok, corners = attempt()
+        if ok:
+            break
+    else:
+        return None, "board not found"
     c = corners.reshape(-1, 2).astype(np.float64)
     c[:, 0] = (c[:, 0] + 0.5) / sx - 0.5
     c[:, 1] = (c[:, 1] + 0.5) / sy - 0.5
-    # refine at full resolution in every case: on real photographs cornerSubPix after
-    # findChessboardCornersSB lowers the RMS (OpenCV's left01-13: 0.26 -> 0.19 px)
     grid = c.reshape(pattern[1], pattern[0], 2)
     spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
                   np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
-    half = int(np.clip(spacing * 0.3, 2, 25))  # window must not reach the next corner
+    half = int(np.clip(spacing * SUBPIX_WINDOW_SHARE, *SUBPIX_HALF_PX))
     refined = cv2.cornerSubPix(gray_u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
                                (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
     c = refined.reshape(-1, 2).astype(np.float64)

@@ -20,8 +20,11 @@ import pandas as pd
 
 #: Largest deviation (per cent) of a median pitch from the nominal, or of the across /
 #: down dot pitch ratio from 1, that passes without a warning. Chosen from measurement
-#: (benchmarks/bench_scale_check.py): correct set-ups stay within 1.3 % on DSBI's real
-#: scans and within 0.1 % on synthetic sheets, while the wrong-camera case is off by 4-18 %.
+#: (benchmarks/bench_scale_check.py): right scales stay within 2.4 % on DSBI's real
+#: Marburg-sized scans (OPD, SYF; the across / down ratio of SYF+4 is the largest) and
+#: within 0.1 % on synthetic sheets, while the wrong-camera case is off by 20 % or more.
+#: A scale error under 3 % (a forgotten 2.8 mm plane offset is 1.1 %) cannot be told
+#: from the print this way.
 SCALE_CHECK_PCT = 3.0
 
 _KINDS = {"dot_horizontal": "dot_pitch_mm", "dot_vertical": "dot_pitch_mm", "cell": "cell_pitch_mm",

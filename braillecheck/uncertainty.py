@@ -221,29 +221,37 @@ def calibration_std_mm(measurements: pd.DataFrame, dots: pd.DataFrame, cameras) 
     ids = d.index.to_numpy()
     px = d[["x_px", "y_px"]].to_numpy(dtype=float)
     pos = {i: k for k, i in enumerate(ids)}
-    # local px per mm of each dot (nominal camera) sets the diameter segments' length in px
-    planes = np.stack([c.pixel_to_plane(px) for c in cameras])  # (S, N, 2)
     kinds = measurements["kind"].to_numpy()
     ia = np.array([pos.get(int(i), -1) for i in measurements["id_a"]])
     ib = np.array([pos.get(int(i), -1) for i in measurements["id_b"]])
     pair = np.isin(kinds, _PAIR_KINDS) & (ia >= 0) & (ib >= 0)
-    if pair.any():
-        dist = np.linalg.norm(planes[:, ib[pair]] - planes[:, ia[pair]], axis=2)
-        out[pair] = dist.std(axis=0, ddof=1)
     dia = (kinds == "dot_diameter") & (ia >= 0)
+    # a diameter: a segment of its length in pixels centred on the dot, along x and along y
+    j = ia[dia]
+    v = measurements.loc[dia, "value_mm"].to_numpy(dtype=float)
     if dia.any():
-        j = ia[dia]
-        v = measurements.loc[dia, "value_mm"].to_numpy(dtype=float)
-        # a segment of the diameter's length in pixels, centred on the dot, along x and along y
-        from .camera import CameraModel  # noqa: F401  (cameras are CameraModel)
-
-        nominal = cameras[0]
-        scale = np.array([nominal.plane_scale_px_per_mm(p) for p in px[j]])
+        c0 = cameras[0]  # local px per mm at each dot: one pixel step along x and y on the plane
+        p0 = c0.pixel_to_plane(px[j])
+        step = (np.linalg.norm(c0.pixel_to_plane(px[j] + [1.0, 0.0]) - p0, axis=1)
+                + np.linalg.norm(c0.pixel_to_plane(px[j] + [0.0, 1.0]) - p0, axis=1)) / 2
+        scale = 1.0 / step
         half = (v * scale / 2)[:, None]
+        ex, ey = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+        ends = [px[j] - half * ex, px[j] + half * ex, px[j] - half * ey, px[j] + half * ey]
+    else:
+        ends = []
+    allpx = np.concatenate([px] + ends)
+    planes = np.stack([c.pixel_to_plane(allpx) for c in cameras])  # (S, N + 4 M, 2)
+    n, k = len(px), len(j)
+    if pair.any():
+        dots_pl = planes[:, :n]
+        dist = np.linalg.norm(dots_pl[:, ib[pair]] - dots_pl[:, ia[pair]], axis=2)
+        out[pair] = dist.std(axis=0, ddof=1)
+    if dia.any():
+        e = [planes[:, n + i * k:n + (i + 1) * k] for i in range(4)]
         rel = []
-        for axis in (np.array([1.0, 0.0]), np.array([0.0, 1.0])):
-            a, b = px[j] - half * axis, px[j] + half * axis
-            lengths = np.stack([np.linalg.norm(c.pixel_to_plane(b) - c.pixel_to_plane(a), axis=1) for c in cameras])
+        for a, b in ((e[0], e[1]), (e[2], e[3])):
+            lengths = np.linalg.norm(b - a, axis=2)
             rel.append(lengths.std(axis=0, ddof=1) / lengths.mean(axis=0))
         out[dia] = v * np.mean(rel, axis=0)
     return out
