@@ -104,6 +104,8 @@ METHODS = {
     "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
+PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full", "braillecheck now (SB small + subpix 0.4 x spacing)")
+
 # ----------------------------------------------------------------------------- scenes
 
 
@@ -235,33 +237,62 @@ def calibrate_set(corner_sets, size, square):
     return ret[0], ret[1], ret[2].ravel()
 
 
-def calib_table(cache, seeds, n_views):
+def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
+    """presets: the synth presets as `braillecheck synth` renders them (bench 2000x1500, wide
+    2400x1800, 3x3 samples per pixel), the issue's set-up; else this benchmark's cameras."""
     out = []
+    methods = methods or METHODS
     for cam_kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
-        cam = camera(cam_kind, w, h)
+        if presets:
+            cam = S.make_camera({"moderate": "bench", "strong": "wide"}[cam_kind], w, h)
+            cam_kind = f"{cam.name} preset {w}x{h} ss {ss}"
+        else:
+            cam = camera(cam_kind, w, h)
         board = S.Board(9, 6, 12.0)
         sensor = S.SensorModel(jpeg_quality=92)
-        per = {m: [] for m in METHODS}
+        per = {m: [] for m in methods}
         for seed in seeds:
             rng = np.random.default_rng(seed)
             poses = S.calibration_poses(cam, board, n_views, rng)
-            found = {m: [] for m in METHODS}
+            found = {m: [] for m in methods}
             for i, (rv, tv) in enumerate(poses):
-                img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i)
-                for m, f in METHODS.items():
+                img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i, ss)
+                for m, f in methods.items():
                     c = f(img, PATTERN)
                     if c is not None:
                         found[m].append(c)
-            for m in METHODS:
+            for m in methods:
                 cs = found[m]
                 rms, K, D = calibrate_set(cs, (w, h), board.square_mm)
                 fe = field_error(K, D, cam, cs)
                 per[m].append((len(cs), rms, fe, abs(K[0, 0] / cam.fx - 1) * 100, abs(K[1, 1] / cam.fy - 1) * 100,
                                abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy)))
-        for m in METHODS:
+        for m in methods:
             a = np.array(per[m])
             out.append((cam_kind, m, int(a[:, 0].min()), a[:, 1].mean(), a[:, 2].mean(), a[:, 2].max(), a[:, 3].mean(),
                         a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean()))
+    return out
+
+
+def window_table(cache, seed, n_views=14, shares=(0.1, 0.15, 0.2, 0.25, 0.3, 0.4), cap_px=25):
+    """Corner error vs truth of cornerSubPix by its half window (a share of the corner
+    spacing, clipped to 2-cap_px), started from the legacy detection, on one seed's
+    calibration views; and SB ACCURACY alone."""
+    out = []
+    for kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
+        cam = camera(kind, w, h)
+        board = S.Board(9, 6, 12.0)
+        sensor = S.SensorModel(jpeg_quality=92)
+        errs = {}
+        for i, (rv, tv) in enumerate(S.calibration_poses(cam, board, n_views, np.random.default_rng(seed))):
+            img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i)
+            truth = S.project(cam, rv, tv, board.object_points())
+            c0 = legacy(img, PATTERN)
+            sp = _spacing(c0, PATTERN)
+            for f in shares:
+                errs.setdefault(f, []).append(match(_subpix(img, c0, int(np.clip(sp * f, 2, cap_px))), truth))
+            errs.setdefault("SB ACCURACY alone", []).append(match(sb_acc(img, PATTERN), truth))
+        out.append((kind, {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in errs.items()}))
     return out
 
 
@@ -312,10 +343,18 @@ def main():
     ap.add_argument("--seeds", default="1,2,3", help="held-out calibration seeds")
     ap.add_argument("--part", default="corners,calib,real")
     ap.add_argument("--views", type=int, default=5, help="views per corner condition")
+    ap.add_argument("--methods", default=None, help="comma-separated method numbers (0-based, as listed) to run")
+    ap.add_argument("--presets", action="store_true", help="calibration part on the synth presets (bench, wide) "
+                    "rendered with 3x3 samples per pixel, as the issue measured; three methods")
     a = ap.parse_args()
     if a.cache:
         a.cache.mkdir(parents=True, exist_ok=True)
     parts = a.part.split(",")
+    if a.methods:
+        keep = [list(METHODS)[int(i)] for i in a.methods.split(",")]
+        for k in list(METHODS):
+            if k not in keep:
+                del METHODS[k]
     t0 = time.process_time()
     if "corners" in parts:
         n = 3 if a.quick else a.views
@@ -325,9 +364,19 @@ def main():
         print("|---|---|---|---|---|---|")
         for label, m, rms, p95, missed, sp in rows:
             print(f"| {label} | {sp:.0f} | {m} | {rms:.3f} | {p95:.3f} | {missed} |")
+    if "window" in parts:
+        seed = int(a.seeds.split(",")[0])
+        rows = window_table(a.cache, seed)
+        keys = list(rows[0][1])
+        print(f"\n## Corner error vs truth (px rms) by cornerSubPix half window / spacing, seed {seed}\n")
+        print("| camera | " + " | ".join(str(k) for k in keys) + " |")
+        print("|---|" + "---|" * len(keys))
+        for kind, d in rows:
+            print(f"| {kind} | " + " | ".join(f"{d[k]:.3f}" for k in keys) + " |")
     if "calib" in parts:
         seeds = [int(s) for s in a.seeds.split(",")]
-        rows = calib_table(a.cache, seeds[:1] if a.quick else seeds, 14)
+        rows = calib_table(a.cache, seeds[:1] if a.quick else seeds, 14, a.presets, 3 if a.presets else 2,
+                           {k: METHODS[k] for k in METHODS if not a.presets or k in PRESET_METHODS})
         print(f"\n## Calibration, 14 views per set, JPEG 92, seeds {seeds} (mean over sets; field error: max inside "
               "the corner hull)\n")
         print("| camera | method | views found (min) | RMS px | field err px (mean) | field err px (worst set) | "
