@@ -173,8 +173,8 @@ def conditions(quick):
         ("oblique 50 deg", "moderate", 12.0, base, ("tilt", 50.0)),
         ("oblique 60 deg", "moderate", 12.0, base, ("tilt", 60.0)),
         ("strong distortion k1 -0.40", "strong", 12.0, base, 35.0),
-        ("small squares (~14 px)", "moderate", 3.5, base, 30.0),
-        ("large squares (~90 px)", "moderate", 22.0, base, 30.0),
+        ("small squares (3.5 mm)", "moderate", 3.5, base, 30.0),
+        ("large squares (22 mm)", "moderate", 22.0, base, 30.0),
     ]
     return c[:4] if quick else c
 
