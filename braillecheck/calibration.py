@@ -73,8 +73,21 @@ def to_u8(gray: np.ndarray) -> np.ndarray:
     return np.clip(np.round(gray * 255), 0, 255).astype(np.uint8)
 
 
+#: cornerSubPix half window as a share of the smallest corner spacing (and its limits, px).
+#: Chosen by corner error against synthetic truth (benchmarks/bench_corners.py): the
+#: error falls as the window grows up to 0.4 of the spacing, for moderate and strong
+#: distortion alike; the window must stay clear of the next corner.
+SUBPIX_WINDOW_SHARE = 0.4
+SUBPIX_HALF_PX = (2, 25)
+
+
 def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
-    """Inner corners (N, 2) in full-resolution pixels, or (None, reason)."""
+    """Inner corners (N, 2) in full-resolution pixels, or (None, reason).
+
+    Found on a copy of at most DETECT_MAX_SIDE_PX (findChessboardCornersSB; then SB with
+    CALIB_CB_EXHAUSTIVE; then the classic detector for views SB cannot find), then refined
+    at full resolution by cornerSubPix with a window of SUBPIX_WINDOW_SHARE of the corner
+    spacing."""
     import cv2
 
     h, w = gray_u8.shape
@@ -82,23 +95,26 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     small = gray_u8 if scale == 1.0 else cv2.resize(gray_u8, (round(w * scale), round(h * scale)),
                                                     interpolation=cv2.INTER_AREA)
     sx, sy = small.shape[1] / w, small.shape[0] / h
-    ok, corners = cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-    method = "sb"
-    if not ok:
-        ok, corners = cv2.findChessboardCorners(
-            small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
-        method = "classic"
-        if not ok:
-            return None, "board not found"
+    attempts = (
+        ("sb", lambda: cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)),
+        ("sb-exhaustive", lambda: cv2.findChessboardCornersSB(
+            small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY)),
+        ("classic", lambda: cv2.findChessboardCorners(
+            small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)),
+    )
+    for method, attempt in attempts:
+        ok, corners = attempt()
+        if ok:
+            break
+    else:
+        return None, "board not found"
     c = corners.reshape(-1, 2).astype(np.float64)
     c[:, 0] = (c[:, 0] + 0.5) / sx - 0.5
     c[:, 1] = (c[:, 1] + 0.5) / sy - 0.5
-    # refine at full resolution in every case: on real photographs cornerSubPix after
-    # findChessboardCornersSB lowers the RMS (OpenCV's left01-13: 0.26 -> 0.19 px)
     grid = c.reshape(pattern[1], pattern[0], 2)
     spacing = min(np.linalg.norm(np.diff(grid, axis=1), axis=2).min(),
                   np.linalg.norm(np.diff(grid, axis=0), axis=2).min())
-    half = int(np.clip(spacing * 0.3, 2, 25))  # window must not reach the next corner
+    half = int(np.clip(spacing * SUBPIX_WINDOW_SHARE, *SUBPIX_HALF_PX))
     refined = cv2.cornerSubPix(gray_u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
                                (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
     c = refined.reshape(-1, 2).astype(np.float64)
@@ -200,7 +216,7 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
-              progress=None, min_views: int = 3) -> CalibrationResult:
+              progress=None, min_views: int = 3, plane_offset_mm: float = 0.0) -> CalibrationResult:
     """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
 
     Parameters
@@ -219,6 +235,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         ``progress(i, n, name)`` per view.
     min_views : int
         Views with a board needed.
+    plane_offset_mm : float
+        The sheet's surface above the reference board's surface (negative: below), mm; stored
+        with the plane and used when rectifying.
 
     Returns
     -------
@@ -332,10 +351,14 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         "views_used": [os.path.basename(r.path) for r in used],
         "views_rejected": [f"{os.path.basename(r.path)}: {r.reason}" for r in results if not r.used],
     }
+    from .uncertainty import intrinsics_covariance
+
+    meta["intrinsics_covariance"], _ = intrinsics_covariance(obj, [r.corners_px for r in used], K, D.ravel(),
+                                                             rvecs, tvecs, flags)
     camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
     result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
     if reference is not None:
-        result.reference = set_reference_plane(camera, reference, pattern, square_mm)
+        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
     return result
 
 
@@ -365,9 +388,17 @@ def _project(camera: CameraModel, R, tvec, xy):
     return p.reshape(2)
 
 
-def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float) -> dict:
-    """Find the board in the reference view and store its pose as the inspection plane."""
+def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float, plane_offset_mm: float = 0.0) -> dict:
+    """Find the board in the reference view and store its pose as the inspection plane.
+
+    plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.
+    The pose's covariance (with the intrinsics', when the camera carries it) goes into
+    camera.meta['parameter_covariance']."""
     import cv2
+
+    if not math.isfinite(plane_offset_mm) or abs(plane_offset_mm) > 100:
+        raise BrailleCheckError(f"--plane-offset-mm {plane_offset_mm}: expected a few mm (the sheet's surface above "
+                                "the board's surface; negative below)")
 
     p = Path(reference)
     gray = read_gray(p, "reference view")
@@ -386,16 +417,51 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
                                       (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
     proj, _ = cv2.projectPoints(obj, rvec, tvec, camera.camera_matrix, camera.dist_coeffs)
     err = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - corners) ** 2, axis=1))))
+    R0 = cv2.Rodrigues(rvec)[0]
     rvec = _upright_plane(camera, rvec, tvec)
     camera.plane_rvec = rvec.ravel()
     camera.plane_tvec = tvec.ravel()
+    camera.plane_offset_mm = float(plane_offset_mm)
+    # the covariance at the upright pose: the same camera points, board points turned with the frame
+    from .uncertainty import plane_covariance
+
+    Rz = R0.T @ cv2.Rodrigues(rvec)[0]
+    n_int = 4 + camera.dist_coeffs.size
+    cov_int = camera.meta.get("intrinsics_covariance")
+    cov_int = np.zeros((n_int, n_int)) if cov_int is None else np.asarray(cov_int, np.float64)
+    camera.meta["parameter_covariance"] = plane_covariance(obj @ Rz, corners, camera.camera_matrix,
+                                                           camera.dist_coeffs, rvec, tvec, cov_int)
     info = {
         "file": str(p),
         "rms_px": err,
         "tilt_deg": camera.plane_tilt_deg(),
         "px_per_mm_centre": camera.plane_scale_px_per_mm(),
         "distance_mm": float(np.linalg.norm(tvec)),
+        "plane_offset_mm": float(plane_offset_mm),
     }
     camera.meta["reference_view"] = os.path.basename(str(p))
     camera.meta["reference_rms_px"] = err
     return info
+
+
+def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float,
+               plane_offset_mm: float = 0.0) -> tuple[CameraModel, dict]:
+    """An existing calibration (braillecheck, OpenCV FileStorage or ROS camera_info YAML)
+    plus a reference view: the inspection plane only. Returns (camera, plane info).
+
+    The intrinsics are taken as they are; their uncertainty is carried into the
+    measurements only when the file holds `intrinsics_covariance` (braillecheck's own)."""
+    from .camera import load_camera
+
+    if not (square_mm > 0) or not math.isfinite(square_mm):
+        raise BrailleCheckError(f"--square {square_mm}: the square size must be a positive number of mm")
+    camera = load_camera(intrinsics)
+    camera.meta.pop("parameter_covariance", None)
+    had_plane = camera.has_plane
+    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
+    camera.meta["intrinsics_from"] = str(intrinsics)
+    if "calibration_time" not in camera.meta:
+        camera.meta["calibration_time"] = _dt.datetime.now().isoformat(timespec="seconds")
+    info["replaced_plane"] = had_plane
+    info["intrinsics_covariance"] = "intrinsics_covariance" in camera.meta
+    return camera, info
