@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from braillecheck import synth as S, synth_lit as SL
+from braillecheck import synth as S
+from braillecheck import synth_lit as SL
 from braillecheck.lights import Light, parse_lights
 from braillecheck.photometric import inspect_lit
 from braillecheck.pipeline import Inspector

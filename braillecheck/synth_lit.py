@@ -15,7 +15,6 @@ height_mm (top of the dot over the paper) and shape (dome, flat, burst).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 

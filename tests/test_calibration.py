@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from conftest import camera_truth, truth_frame
 
 from braillecheck.calibration import calibrate, parse_board
 from braillecheck.camera import load_camera
 from braillecheck.errors import BrailleCheckError
-from conftest import camera_truth, truth_frame
 
 
 def test_intrinsics_match_truth(calibrated):

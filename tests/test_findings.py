@@ -146,9 +146,9 @@ def test_missing_dots_are_findings_drawn_on_the_overlay(bundled, tmp_path):
 
 
 def test_wrong_job_is_explained(bundled, tmp_path):
+    from braillecheck.output import write_result
     from braillecheck.pipeline import Inspector
     from braillecheck.report import build_report
-    from braillecheck.output import write_result
 
     tmp, res = bundled
     job = tmp_path / "other.txt"

@@ -3,8 +3,6 @@ rule, and end to end against synthetic truth (synth_lit)."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pandas as pd
 import pytest

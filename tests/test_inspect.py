@@ -3,14 +3,14 @@
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import rigid_fit, truth_frame
 from scipy.spatial import cKDTree
 
 from braillecheck import synth as S
-from braillecheck.errors import BrailleCheckError, InspectionFailed
 from braillecheck.dots import DotOptions
+from braillecheck.errors import BrailleCheckError, InspectionFailed
 from braillecheck.measure import measure
 from braillecheck.pipeline import Inspector, inspect_sheet
-from conftest import rigid_fit, truth_frame
 
 
 def _match(res, sheet):

@@ -5,12 +5,12 @@ import copy
 
 import numpy as np
 import pytest
+from conftest import camera_truth
 
 from braillecheck.calibration import plane_only
 from braillecheck.camera import load_camera
 from braillecheck.cli import main
 from braillecheck.errors import BrailleCheckError
-from conftest import camera_truth
 
 ROS = """image_width: {w}
 image_height: {h}

@@ -5,9 +5,9 @@ import json
 import cv2
 import numpy as np
 import pytest
+from conftest import truth_frame
 
 from braillecheck import synth as S
-from conftest import truth_frame
 
 
 def test_ink_dot_centroids_land_on_projected_truth(scene, tmp_path):

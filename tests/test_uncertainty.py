@@ -3,12 +3,17 @@ interval's coverage against synthetic truth, and the ok / uncertain / violation 
 
 import numpy as np
 import pandas as pd
-import pytest
+from conftest import truth_frame
 from scipy.spatial import cKDTree
 
 from braillecheck.check import decide
-from braillecheck.uncertainty import K_COVERAGE, calibration_std_mm, intrinsics_covariance, plane_covariance, sample_cameras
-from conftest import truth_frame
+from braillecheck.uncertainty import (
+    K_COVERAGE,
+    calibration_std_mm,
+    intrinsics_covariance,
+    plane_covariance,
+    sample_cameras,
+)
 
 
 def test_intrinsics_covariance_matches_opencv(calibrated):
