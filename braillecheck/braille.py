@@ -106,7 +106,7 @@ def parse_pef(text: str, source: str = "PEF") -> list[Page]:
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise BrailleCheckError(f"{source}: not valid XML ({exc})")
+        raise BrailleCheckError(f"{source}: not valid XML ({exc})") from None
     ns = {"p": PEF_NS}
     pages = root.findall(".//p:page", ns)
     if not pages and root.tag.split("}")[-1] == "pef":

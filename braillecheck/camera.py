@@ -266,14 +266,14 @@ def _yaml_loader():
             data = np.asarray(m["data"], dtype=np.float64)
             return data.reshape(rows, cols)
         except (KeyError, ValueError, TypeError) as exc:
-            raise yaml.YAMLError(f"bad opencv-matrix ({exc})")
+            raise yaml.YAMLError(f"bad opencv-matrix ({exc})") from exc
 
     def opencv_nd_matrix(loader, node):
         m = loader.construct_mapping(node, deep=True)
         try:
             return np.asarray(m["data"], dtype=np.float64).reshape([int(v) for v in m["sizes"]])
         except (KeyError, ValueError, TypeError) as exc:
-            raise yaml.YAMLError(f"bad opencv-nd-matrix ({exc})")
+            raise yaml.YAMLError(f"bad opencv-nd-matrix ({exc})") from exc
 
     Loader.add_constructor("!opencv-matrix", opencv_matrix)
     Loader.add_constructor("!opencv-nd-matrix", opencv_nd_matrix)
@@ -287,11 +287,11 @@ def _as_matrix(value, key: str, where: str) -> np.ndarray:
             cols = int(value.get("cols", len(value["data"])))
             return np.asarray(value["data"], dtype=np.float64).reshape(rows, cols)
         except (ValueError, TypeError):
-            raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+            raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix") from None
     try:
         return np.asarray(value, dtype=np.float64)
     except (ValueError, TypeError):
-        raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+        raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix") from None
 
 
 def load_camera(path: str | Path) -> CameraModel:
@@ -323,7 +323,7 @@ def load_camera(path: str | Path) -> CameraModel:
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})")
+        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})") from None
     if not text.strip():
         raise BrailleCheckError(f"{where}: empty calibration file")
     text = re.sub(r"^\s*%YAML[: ]?\d\.\d[^\n]*\n", "", text)
@@ -332,7 +332,7 @@ def load_camera(path: str | Path) -> CameraModel:
         data = yaml.load(text, Loader=_yaml_loader())
     except yaml.YAMLError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "syntax error"
-        raise BrailleCheckError(f"{where}: not a valid YAML calibration file ({first})")
+        raise BrailleCheckError(f"{where}: not a valid YAML calibration file ({first})") from exc
     if not isinstance(data, dict):
         raise BrailleCheckError(f"{where}: not a calibration file (expected a YAML mapping)")
     for key in ("camera_matrix", "distortion_coefficients", "image_width", "image_height"):
@@ -346,7 +346,7 @@ def load_camera(path: str | Path) -> CameraModel:
     try:
         w, h = int(data["image_width"]), int(data["image_height"])
     except (TypeError, ValueError):
-        raise BrailleCheckError(f"{where}: image_width / image_height must be whole numbers")
+        raise BrailleCheckError(f"{where}: image_width / image_height must be whole numbers") from None
     rvec = tvec = None
     if "plane_rvec" in data or "plane_tvec" in data:
         if "plane_rvec" not in data or "plane_tvec" not in data:

@@ -25,7 +25,7 @@ def max_pixels() -> int:
         try:
             return int(value)
         except ValueError:
-            raise BrailleCheckError(f"BRAILLECHECK_MAX_PIXELS={value!r} is not a whole number")
+            raise BrailleCheckError(f"BRAILLECHECK_MAX_PIXELS={value!r} is not a whole number") from None
     return DEFAULT_MAX_PIXELS
 
 
@@ -68,7 +68,7 @@ def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:
     try:
         data = p.read_bytes()
     except OSError as exc:
-        raise BrailleCheckError(f"{p}: cannot read ({exc.strerror})")
+        raise BrailleCheckError(f"{p}: cannot read ({exc.strerror})") from None
     if not data:
         raise BrailleCheckError(f"{p}: empty file")
     size = _header_size(data)
@@ -152,7 +152,7 @@ def atomic_path(target: str | os.PathLike):
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise BrailleCheckError(f"{directory}: cannot create output folder ({exc.strerror})")
+        raise BrailleCheckError(f"{directory}: cannot create output folder ({exc.strerror})") from None
     if not os.access(directory, os.W_OK):
         raise BrailleCheckError(f"{directory}: output folder is not writable")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=directory)

@@ -85,7 +85,7 @@ def find_records(items) -> list[dict]:
             try:
                 batch = json.loads((p / "batch.json").read_text())
             except (OSError, ValueError) as exc:
-                raise BrailleCheckError(f"{p / 'batch.json'}: unreadable ({exc})")
+                raise BrailleCheckError(f"{p / 'batch.json'}: unreadable ({exc})") from None
             for r in batch.get("sheets", []):
                 r = dict(r)
                 if r.get("state") in ("pass", "fail"):
@@ -102,7 +102,7 @@ def _record_of(folder: Path) -> dict:
     try:
         s = json.loads((folder / "summary.json").read_text())
     except (OSError, ValueError) as exc:
-        raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})")
+        raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})") from None
     return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)), "state": "pass" if s["pass"] else "fail",
             "outdir": str(folder), "exit_code": 0 if s["pass"] else 1}
 
@@ -116,7 +116,7 @@ def _load(folder: Path) -> dict:
         findings = pd.read_csv(folder / "findings.csv", keep_default_na=False, na_values=[""]) \
             if (folder / "findings.csv").is_file() else None
     except (OSError, ValueError) as exc:
-        raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})")
+        raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})") from None
     if findings is None:  # results of an older braillecheck
         from .findings import find_findings
 

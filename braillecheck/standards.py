@@ -166,5 +166,5 @@ def load_profile(name_or_path: str) -> Profile:
     except yaml.YAMLError as exc:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         at = f" at line {line + 1}" if line is not None else ""
-        raise BrailleCheckError(f"{where}: not valid YAML{at}")
+        raise BrailleCheckError(f"{where}: not valid YAML{at}") from exc
     return parse_profile(data, where)

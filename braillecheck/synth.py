@@ -342,7 +342,7 @@ def parse_defect(spec: str) -> dict:
         try:
             params[key] = int(value) if isinstance(params[key], int) else float(value)
         except ValueError:
-            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is not a number")
+            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is not a number") from None
     return {"kind": kind, **params}
 
 
