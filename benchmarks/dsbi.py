@@ -240,7 +240,7 @@ def write_crops(out_dir: Path, items: list, side: str, per_kind: int = 24, seed:
 
 def pages(folder: Path):
     listing = folder / "train.txt"
-    names = [l.strip() for l in listing.read_text().splitlines() if l.strip()] if listing.exists() else \
+    names = [line.strip() for line in listing.read_text().splitlines() if line.strip()] if listing.exists() else \
         sorted(str(p.relative_to(folder)) for p in folder.glob("*/*.jpg"))
     for n in names:
         img = Path(n) if Path(n).is_absolute() else folder / n

@@ -46,21 +46,21 @@ def _flip(cells: dict) -> dict:
     L = max(k[0] for k in cells)
     C = max(k[1] for k in cells)
     out = {}
-    for (l, c), v in cells.items():
+    for (line_no, c), v in cells.items():
         w = 0
         for k in range(6):
             if v >> k & 1:
                 w |= 1 << (5 - k)
-        out[(L - l, C - c)] = w
+        out[(L - line_no, C - c)] = w
     return out
 
 
 def _occupancy(cells: dict, shape) -> np.ndarray:
     a = np.zeros(shape + (6,), np.float32)
-    for (l, c), v in cells.items():
+    for (line_no, c), v in cells.items():
         for k in range(6):
             if v >> k & 1:
-                a[l, c, k] = 1
+                a[line_no, c, k] = 1
     return a
 
 
@@ -68,7 +68,7 @@ def register(detected: dict, expected: Page) -> Registration:
     """Best line/cell offset and orientation: maximises the number of agreeing dots."""
     from scipy.signal import fftconvolve
 
-    exp = {(l, c): v for l, line in enumerate(expected) for c, v in enumerate(line) if v}
+    exp = {(line_no, c): v for line_no, line in enumerate(expected) for c, v in enumerate(line) if v}
     n_exp = sum(bin(v).count("1") for v in exp.values())
     n_det = sum(bin(v).count("1") for v in detected.values())
     best = Registration(0, 0, False, 0.0, 0)
@@ -107,13 +107,13 @@ def compare(dots: pd.DataFrame, expected: Page) -> tuple[pd.DataFrame, dict]:
     L = max(k[0] for k in detected) if detected else 0
     C = max(k[1] for k in detected) if detected else 0
     for r in flipped_dots.itertuples(index=False):
-        l, c, d = int(r.line), int(r.cell), int(r.dot)
+        line_no, c, d = int(r.line), int(r.cell), int(r.dot)
         if reg.rotated_180:
-            l, c, d = L - l, C - c, 7 - d
-        ids[(l, c, d)] = int(r.dot_id)
-    exp = {(l, c): v for l, line in enumerate(expected) for c, v in enumerate(line) if v}
+            line_no, c, d = L - line_no, C - c, 7 - d
+        ids[(line_no, c, d)] = int(r.dot_id)
+    exp = {(line_no, c): v for line_no, line in enumerate(expected) for c, v in enumerate(line) if v}
     rows, wrong = [], []
-    keys = set(exp) | {(l + reg.line_offset, c + reg.cell_offset) for (l, c) in det}
+    keys = set(exp) | {(line_no + reg.line_offset, c + reg.cell_offset) for (line_no, c) in det}
     for el, ec in sorted(keys):
         want = exp.get((el, ec), 0)
         got = det.get((el - reg.line_offset, ec - reg.cell_offset), 0)

@@ -62,7 +62,7 @@ def test_content_defects_found_at_the_right_place(job, case):
         img, _ = render(job, case, pages_text=_swap(1, 1, "L"))
         want = {("extra_dot", 1, 1, 2), ("extra_dot", 1, 1, 3)}
     else:
-        missing = "\n".join("" if i == 3 else l for i, l in enumerate(LINES)) + "\n"
+        missing = "\n".join("" if i == 3 else text for i, text in enumerate(LINES)) + "\n"
         img, _ = render(job, case, pages_text=missing)
         cells = B.parse_brf(TEXT)[0][3]
         want = {("missing_dot", 3, c, d) for c, v in enumerate(cells) for d in B.cell_dots(v)}

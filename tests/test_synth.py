@@ -41,15 +41,15 @@ def test_calibrate_camera_on_rendered_views_recovers_the_camera(scene):
     b = truth["board"]
     obj = np.zeros((b["cols"] * b["rows"], 3), np.float32)
     obj[:, :2] = np.mgrid[0:b["cols"], 0:b["rows"]].T.reshape(-1, 2) * b["square_mm"]
-    O, I = [], []
+    obj_pts, img_pts = [], []
     for v in truth["views"]:
         g = cv2.imread(str(root / v["file"]), cv2.IMREAD_GRAYSCALE)
         ok, c = cv2.findChessboardCornersSB(g, (b["cols"], b["rows"]), flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
         assert ok, v["file"]
-        O.append(obj)
-        I.append(c)
+        obj_pts.append(obj)
+        img_pts.append(c)
     W, H = truth["camera"]["image_width"], truth["camera"]["image_height"]
-    rms, K, D, *_ = cv2.calibrateCamera(O, I, (W, H), None, None)
+    rms, K, D, *_ = cv2.calibrateCamera(obj_pts, img_pts, (W, H), None, None)
     Kt = np.array(truth["camera"]["camera_matrix"])
     assert abs(K[0, 0] / Kt[0, 0] - 1) < 0.002
     assert abs(K[1, 1] / Kt[1, 1] - 1) < 0.002
