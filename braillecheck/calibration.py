@@ -102,7 +102,7 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
         ("classic", lambda: cv2.findChessboardCorners(
             small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)),
     )
-    for method, attempt in attempts:
+    for method, attempt in attempts:  # noqa: B007 (method is returned: the detector that found the board)
         ok, corners = attempt()
         if ok:
             break

@@ -93,7 +93,6 @@ def normals(ratios: np.ndarray, lights: np.ndarray, ambient: float, valid: np.nd
     lit &= np.isfinite(r)
     if usable is not None:
         lit &= usable.reshape(N, -1)
-    nlit = lit.sum(0)
     out = np.zeros((H * W, 3))
     out[:, 2] = 1.0
     albedo = np.ones(H * W)

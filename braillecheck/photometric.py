@@ -135,7 +135,7 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
                                 "per image, in the same order")
     labels = names or [str(p) if isinstance(p, (str, Path)) else f"image {i + 1}" for i, p in enumerate(images)]
     imgs = []
-    for p, lab in zip(images, labels):
+    for p, _lab in zip(images, labels):
         img = read_gray(p, "sheet image") if isinstance(p, (str, Path)) else np.asarray(p, np.float32)
         if img.max() > 1.5:
             img = img / 255.0

@@ -107,7 +107,7 @@ def test_report_metadata_size_and_cut_tables(report_dir):
     from braillecheck.report import MAX_VIOLATION_ROWS
 
     big = {n: r for n, r in results.items() if len(r.violations) > MAX_VIOLATION_ROWS}
-    for n, r in big.items():
+    for r in big.values():
         assert f"and {len(r.violations) - MAX_VIOLATION_ROWS} more" in page
     # people count from 1: the first violation row of the defects sheet shows line + 1
     assert "counted from 1" in page

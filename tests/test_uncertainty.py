@@ -46,7 +46,7 @@ def test_calibration_part_matches_repeated_calibrations(scene):
     rng = np.random.default_rng(7)
     sigma_px = 0.1
     lengths, predicted = [], None
-    for rep in range(40):
+    for _ in range(40):
         noisy = [v + rng.normal(0, sigma_px, v.shape) for v in views]
         rn = ref + rng.normal(0, sigma_px, ref.shape)
         rms, K, D, rv, tv = cv2.calibrateCamera([obj.astype(np.float32)] * len(noisy),
