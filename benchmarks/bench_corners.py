@@ -44,7 +44,8 @@ def legacy(u8, pattern):
     sx, sy = small.shape[1] / w, small.shape[0] / h
     ok, c = cv2.findChessboardCornersSB(small, pattern, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
     if not ok:
-        ok, c = cv2.findChessboardCorners(small, pattern, flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+        ok, c = cv2.findChessboardCorners(small, pattern,
+                                          flags=cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
         if not ok:
             return None
     c = c.reshape(-1, 2).astype(np.float64)
@@ -104,7 +105,8 @@ METHODS = {
     "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
-PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full", "braillecheck now (SB small + subpix 0.4 x spacing)")
+PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full",
+                  "braillecheck now (SB small + subpix 0.4 x spacing)")
 
 # ----------------------------------------------------------------------------- scenes
 
@@ -154,7 +156,8 @@ def oblique_pose(cam, board, tilt_deg, rng):
         rvec, tvec = S.look_at_pose(cam, board.centre_mm, tilt_deg * math.cos(ax), tilt_deg * math.sin(ax),
                                     rng.uniform(-20, 20), cam.sheet_distance_mm * rng.uniform(0.9, 1.3))
         px = S.project(cam, rvec, tvec, board.outline_mm(1.1))
-        if px[:, 0].min() > 2 and px[:, 0].max() < cam.width_px - 3 and px[:, 1].min() > 2 and px[:, 1].max() < cam.height_px - 3:
+        if (px[:, 0].min() > 2 and px[:, 0].max() < cam.width_px - 3
+                and px[:, 1].min() > 2 and px[:, 1].max() < cam.height_px - 3):
             return rvec, tvec
     raise RuntimeError("no pose")
 
@@ -300,7 +303,8 @@ def window_table(cache, seed, n_views=14, shares=(0.1, 0.15, 0.2, 0.25, 0.3, 0.4
 
 
 def real_table(folder: Path):
-    """OpenCV's left*.jpg: published calibration (OpenCV test_calibration.py, square 1, cornerSubPix 5x5): RMS 0.196 px, fx 532.81, fy 532.93."""
+    """OpenCV's left*.jpg: published calibration (OpenCV test_calibration.py, square 1, cornerSubPix 5x5):
+    RMS 0.196 px, fx 532.81, fy 532.93."""
     import glob
 
     from braillecheck.calibration import calibrate
@@ -389,7 +393,8 @@ def main():
         out = real_table(a.real)
         if out:
             rows, _ = out
-            print("\n## OpenCV left*.jpg (published, OpenCV test_calibration.py: RMS 0.196, fx 532.81, fy 532.93, cx 342.50, cy 233.89)\n")
+            print("\n## OpenCV left*.jpg (published, OpenCV test_calibration.py: "
+                  "RMS 0.196, fx 532.81, fy 532.93, cx 342.50, cy 233.89)\n")
             print("| method | views used | RMS px | fx | fy | cx | cy |")
             print("|---|---|---|---|---|---|---|")
             for m, n, rms, fx, fy, cx, cy in rows:

@@ -85,7 +85,8 @@ def main(argv=None):
         print(f"rendered the camera scene in {time.perf_counter() - t:.0f} s (under load)", file=sys.stderr)
         ins = Inspector(calibration=cam["camera_model"], standard=a.profile)
         prof = ins.profile
-        low = max([prof.dot_height_mm.min if prof.dot_height_mm else 0.0] + [r["min"] for r in prof.dot_height_percentiles])
+        low = max([prof.dot_height_mm.min if prof.dot_height_mm else 0.0]
+                  + [r["min"] for r in prof.dot_height_percentiles])
         files = [Path(tmp) / "cam" / f for f in cam["lit"]["files"]]
         cases = [(4, 0.0), (3, 0.0), (2, 0.0), (4, 5.0), (4, -5.0), (3, 5.0), (3, -5.0), (2, 5.0), (2, -5.0)]
         if a.quick:
@@ -105,7 +106,8 @@ def main(argv=None):
             t = time.process_time()
             res = inspect_lit(ins, [str(f) for f in files], lights)
             r = score(res, sc["lit"]["dots"], low)
-            rows.append(dict(scene="scanner 200 dpi", lights=4, elevation_error_deg=de, cpu_s=time.process_time() - t, **r))
+            rows.append(dict(scene="scanner 200 dpi", lights=4, elevation_error_deg=de,
+                             cpu_s=time.process_time() - t, **r))
             print(rows[-1], file=sys.stderr)
     df = pd.DataFrame(rows)
     print(f"per-dot height error in mm (domed dots, true heights 0.1-0.9 mm; rms_A-B: dots whose true height is "

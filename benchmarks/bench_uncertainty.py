@@ -105,7 +105,8 @@ def main():
     per_trial = p.groupby("trial")["cal_covered"].mean()
     print(f"\ncalibration part alone (true pixels through the estimated camera): {p['cal_covered'].mean() * 100:.1f} % "
           f"of {len(p)} pitches within 2 u_cal; error rms {np.sqrt((p['cal_err_mm'] ** 2).mean()) * 1000:.2f} um, "
-          f"mean 2 u_cal {p['cal_U_mm'].mean() * 1000:.2f} um; per trial {', '.join(f'{v * 100:.0f}' for v in per_trial)} %")
+          f"mean 2 u_cal {p['cal_U_mm'].mean() * 1000:.2f} um; "
+          f"per trial {', '.join(f'{v * 100:.0f}' for v in per_trial)} %")
     # normalised errors: a z-score's spread near 1 means the stated standard uncertainty is right
     z = p["cal_err_mm"] / (p["cal_U_mm"] / K_COVERAGE)
     print(f"calibration part, error / u_cal: std {z.std():.2f} (1.0 if the covariance is right)")

@@ -40,8 +40,8 @@ import numpy as np
 from braillecheck import scenes as SC
 from braillecheck.errors import BrailleCheckError
 
-COLUMNS = ["condition", "px_per_mm", "share", "outcome", "recall", "precision", "cells", "rms_mm", "pitch_p95_mm", "stray",
-           "violations", "defects", "render_s", "inspect_s", "inspect_cpu_s", "meets", "message"]
+COLUMNS = ["condition", "px_per_mm", "share", "outcome", "recall", "precision", "cells", "rms_mm", "pitch_p95_mm",
+           "stray", "violations", "defects", "render_s", "inspect_s", "inspect_cpu_s", "meets", "message"]
 
 
 def run_one(args) -> dict:
@@ -84,7 +84,8 @@ def summarise(cond, rows: list[dict]) -> dict:
     n = len(rows)
     s = dict(condition=cond.name, px_per_mm=np.mean([r["px_per_mm"] for r in rows]),
              share=np.mean([r["share"] for r in rows]), render_s=np.mean([r["render_s"] for r in rows]),
-             inspect_s=np.mean([r["inspect_s"] for r in rows]), inspect_cpu_s=np.mean([r["inspect_cpu_s"] for r in rows]))
+             inspect_s=np.mean([r["inspect_s"] for r in rows]),
+             inspect_cpu_s=np.mean([r["inspect_cpu_s"] for r in rows]))
     bad = [r for r in rows if r["outcome"] != "ok"]
     s["outcome"] = "ok" if not bad else f"{bad[0]['outcome']} {len(bad)}/{n}"
     s["message"] = bad[0]["message"] if bad else ""
@@ -98,9 +99,11 @@ def summarise(cond, rows: list[dict]) -> dict:
                  rms_mm=float(np.sqrt(np.mean(res**2))) if len(res) else nan,
                  pitch_p95_mm=float(np.percentile(pe, 95)) if len(pe) else nan,
                  stray=sum(r["stray"] for r in ok), violations=sum(r["violations"] for r in ok),
-                 defects=f"{sum(r['defects_found'] for r in ok)}/{sum(r['defects'] for r in ok)}" if cond.defects else "")
+                 defects=(f"{sum(r['defects_found'] for r in ok)}/{sum(r['defects'] for r in ok)}"
+                          if cond.defects else ""))
     else:
-        s.update(recall=nan, precision=nan, cells=nan, rms_mm=nan, pitch_p95_mm=nan, stray="", violations="", defects="")
+        s.update(recall=nan, precision=nan, cells=nan, rms_mm=nan, pitch_p95_mm=nan,
+                 stray="", violations="", defects="")
     if cond.expect == "refuse":
         s["meets"] = not ok and all(cond.refusal_names.lower() in r["message"].lower() for r in rows)
     elif not cond.calibrated:  # #16: read the cells; absolute pitches cannot be measured
@@ -128,8 +131,8 @@ def _fmt(v, col):
 
 def markdown(table: list[dict]) -> str:
     cols = [c for c in COLUMNS if c not in ("message",)]
-    head = ["condition", "px/mm", "share", "outcome", "recall", "precision", "cells read", "rms mm", "pitch p95 mm", "stray",
-            "viol.", "defects", "render s", "inspect s", "inspect CPU s", "meets"]
+    head = ["condition", "px/mm", "share", "outcome", "recall", "precision", "cells read", "rms mm", "pitch p95 mm",
+            "stray", "viol.", "defects", "render s", "inspect s", "inspect CPU s", "meets"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for s in table:
         lines.append("| " + " | ".join(_fmt(s[c], c) for c in cols) + " |")

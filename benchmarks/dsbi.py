@@ -1,7 +1,7 @@
 """Dot detection on DSBI: real 200 dpi scans of double-sided embossed Braille.
 
-    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N] [--csv out.csv]
-                              [--detector threshold] [--crops DIR]
+    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N]
+                              [--csv out.csv] [--detector threshold] [--crops DIR]
     python benchmarks/dsbi.py --cross-face
 
 Per page and overall: precision, recall and F1 of the dots of the chosen side (a
@@ -204,7 +204,8 @@ def write_crops(out_dir: Path, items: list, side: str, per_kind: int = 24, seed:
             if crop.shape != (2 * h, 2 * h):
                 continue
             crop = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX)
-            t = cv2.cvtColor(cv2.resize(crop, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_CUBIC), cv2.COLOR_GRAY2BGR)
+            t = cv2.cvtColor(cv2.resize(crop, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_CUBIC),
+                             cv2.COLOR_GRAY2BGR)
 
             def at(p, x=x, y=y):
                 return int((p[0] - x + h) * zoom), int((p[1] - y + h) * zoom)
@@ -339,7 +340,9 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         rows.append(row)
         if verbose:
             print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
-                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm {dt:.2f} s")
+                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} "
+                  f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
+                  f"{dt:.2f} s")
     return rows
 
 
@@ -437,7 +440,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
         ok = d < MATCH_MM * PX_PER_MM
         r = (pits[j[ok]] - moved[ok]) / PX_PER_MM
         ann = annotated.get(name, np.zeros((0, 2)))
-        near = breakdown(bumps, ann, match(bumps, ann, MATCH_MM * PX_PER_MM))["near"] if len(ann) else np.zeros((0, 2), int)
+        near = (breakdown(bumps, ann, match(bumps, ann, MATCH_MM * PX_PER_MM))["near"] if len(ann)
+                else np.zeros((0, 2), int))
         confirmed = int((d[near[:, 0]] < 0.2 * PX_PER_MM).sum()) if len(near) else 0
         # and the other way: the pit page's verso near misses, confirmed by a bump mapped onto them
         ann_v = annotated_v.get(other, np.zeros((0, 2)))
@@ -445,7 +449,8 @@ def cross_face(folder: Path, light: str = "top", limit: int | None = None):
             np.zeros((0, 2), int)
         confirmed_v = int((cKDTree(moved).query(pits[near_v[:, 0]])[0] < 0.2 * PX_PER_MM).sum()) if len(near_v) else 0
         rows.append({"bumps_of": name, "pits_of": other, "bumps": len(bumps), "pits": len(pits), "pairs": int(ok.sum()),
-                     "rms_x_mm": float(np.sqrt(np.mean(r[:, 0] ** 2))), "rms_y_mm": float(np.sqrt(np.mean(r[:, 1] ** 2))),
+                     "rms_x_mm": float(np.sqrt(np.mean(r[:, 0] ** 2))),
+                     "rms_y_mm": float(np.sqrt(np.mean(r[:, 1] ** 2))),
                      "median_mm": float(np.median(np.hypot(r[:, 0], r[:, 1]))), "near_misses": len(near),
                      "near_misses_confirmed": confirmed, "verso_near_misses": len(near_v),
                      "verso_near_misses_confirmed": confirmed_v})
@@ -478,12 +483,16 @@ def main():
             sys.exit("no pair of faces of one sheet among these pages")
         print(cf.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
         w = cf.pairs / cf.pairs.sum()
-        print(f"\ncross-face, {len(cf)} pairs of faces, {cf.pairs.sum()} dots seen as bumps on one scan and pits on the other: "
+        print(f"\ncross-face, {len(cf)} pairs of faces, {cf.pairs.sum()} dots seen as bumps on one scan "
+              "and pits on the other: "
               f"RMS difference across the page {np.sqrt((w * cf.rms_x_mm ** 2).sum()):.3f} mm, down the page "
               f"{np.sqrt((w * cf.rms_y_mm ** 2).sum()):.3f} mm (the light comes from the top); "
-              f"{cf.pairs.sum() / cf[['bumps', 'pits']].min(axis=1).sum() * 100:.1f} % of the dots paired within {MATCH_MM} mm")
-        print(f"recto annotations 0.6-1.2 mm from our bump (near misses): {cf.near_misses.sum()}; of these the other scan's "
-              f"pit confirms our position within 0.2 mm for {cf.near_misses_confirmed.sum()}; verso annotations 0.6-1.2 mm "
+              f"{cf.pairs.sum() / cf[['bumps', 'pits']].min(axis=1).sum() * 100:.1f} % of the dots paired "
+              f"within {MATCH_MM} mm")
+        print(f"recto annotations 0.6-1.2 mm from our bump (near misses): {cf.near_misses.sum()}; "
+              "of these the other scan's "
+              f"pit confirms our position within 0.2 mm for {cf.near_misses_confirmed.sum()}; "
+              "verso annotations 0.6-1.2 mm "
               f"from our pit: {cf.verso_near_misses.sum()}, confirmed by the other scan's bump for "
               f"{cf.verso_near_misses_confirmed.sum()}")
         if a.csv:
@@ -512,11 +521,13 @@ def main():
     for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
         if f"{kind}_mm" in df:
             d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
-            print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
+            print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, "
+                  f"grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
                   f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
     both = df.detected + df.truth
     worst = df.assign(f1=np.where(both > 0, 2 * df.tp / both.clip(lower=1), 1.0)).sort_values("f1").head(5)
-    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision", "recall", "other_side_as_this"]].to_string(index=False))
+    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision",
+                                    "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
         df.to_csv(a.csv, index=False)
     if crops:

@@ -46,7 +46,8 @@ def calibration_plots(result) -> dict[str, bytes]:
     fig, ax = figure(5.5, 4.0)
     mag = np.hypot(d[:, 0], d[:, 1]).reshape(gx.shape)
     c = ax.contourf(gx, gy, mag, levels=20, cmap="magma")
-    ax.quiver(ideal[:, 0], ideal[:, 1], d[:, 0], d[:, 1], angles="xy", scale_units="xy", scale=1, color="w", width=0.002)
+    ax.quiver(ideal[:, 0], ideal[:, 1], d[:, 0], d[:, 1], angles="xy", scale_units="xy", scale=1, color="w",
+              width=0.002)
     ax.set_xlim(0, W)
     ax.set_ylim(H, 0)
     fig.colorbar(c, ax=ax, label="distortion (px)")
@@ -78,8 +79,10 @@ def write_calibration_report(result, html_path=None, plots_dir=None) -> None:
             write_bytes(Path(plots_dir) / name, data)
     if html_path:
         s = result.summary()
-        rows = "".join(f"<tr><td>{'ok' if ok else 'FAIL'}</td><td>{html.escape(d)}</td></tr>" for _, ok, d in result.verdict)
-        rej = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>" for k, v in s["rejected"].items()) or "<li>none</li>"
+        rows = "".join(f"<tr><td>{'ok' if ok else 'FAIL'}</td><td>{html.escape(d)}</td></tr>"
+                       for _, ok, d in result.verdict)
+        rej = "".join(f"<li>{html.escape(k)}: {html.escape(v)}</li>"
+                      for k, v in s["rejected"].items()) or "<li>none</li>"
         warn = "".join(f"<li>{html.escape(w)}</li>" for w in s["warnings"]) or "<li>none</li>"
         ref = ""
         if result.reference:
@@ -87,7 +90,8 @@ def write_calibration_report(result, html_path=None, plots_dir=None) -> None:
             ref = (f"<h2>Inspection plane</h2><p>tilt {r['tilt_deg']:.3f} deg to the optical axis, "
                    f"{r['px_per_mm_centre']:.4f} px/mm at the image centre, distance {r['distance_mm']:.1f} mm, "
                    f"reference RMS {r['rms_px']:.3f} px</p>")
-        imgs = "".join(f"<h3>{html.escape(n)}</h3><img alt='{html.escape(n)}' src='{data_uri(b)}'>" for n, b in plots.items())
+        imgs = "".join(f"<h3>{html.escape(n)}</h3><img alt='{html.escape(n)}' src='{data_uri(b)}'>"
+                       for n, b in plots.items())
         page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>Calibration report</title>"
                 f"<style>body{{font-family:sans-serif;margin:2em}}td{{padding:2px 8px}}img{{max-width:100%}}</style>"
                 f"</head><body><h1>Calibration report</h1><p>RMS {s['rms_px']:.4f} px from {s['views_used']} of "

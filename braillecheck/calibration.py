@@ -268,12 +268,14 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     ranked = sorted(counts.items(), key=lambda kv: -kv[1])
     if len(ranked) > 1 and ranked[0][1] == ranked[1][1]:
         listing = ", ".join(f"{w}x{h} px ({n} views)" for (w, h), n in ranked)
-        raise BrailleCheckError(f"the views have different sizes ({listing}); all views must come from one camera setting")
+        raise BrailleCheckError(f"the views have different sizes ({listing}); "
+                                "all views must come from one camera setting")
     size = ranked[0][0] if ranked else None
     for i, p in enumerate(paths):
         if sizes[p] is not None and sizes[p] != size:
             w, h = sizes[p]
-            results.append(ViewResult(str(p), False, f"image is {w}x{h} px, the other views are {size[0]}x{size[1]} px"))
+            results.append(ViewResult(str(p), False,
+                                      f"image is {w}x{h} px, the other views are {size[0]}x{size[1]} px"))
         else:
             gray = read_gray(p, "view")
             size = size or (gray.shape[1], gray.shape[0])
@@ -293,7 +295,8 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
                                 f"{min_views} (10 or more recommended)")
 
     def run(rs):
-        ret = cv2.calibrateCameraExtended([obj] * len(rs), [r.corners_px.astype(np.float32).reshape(-1, 1, 2) for r in rs],
+        ret = cv2.calibrateCameraExtended([obj] * len(rs),
+                                          [r.corners_px.astype(np.float32).reshape(-1, 1, 2) for r in rs],
                                           size, None, None, flags=flags,
                                           criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
         return ret
@@ -329,8 +332,8 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     verdict.append(("rms", bool(rms < 0.5), f"RMS reprojection error {rms:.3f} px (limit 0.5 px)"))
     for name, idx, val in (("fx", 0, K[0, 0]), ("fy", 1, K[1, 1]), ("cx", 2, K[0, 2]), ("cy", 3, K[1, 2])):
         rel = 1.96 * std[idx] / abs(val) if val else float("inf")
-        verdict.append((f"{name}_uncertainty", bool(rel < 0.05), f"{name} = {val:.2f} px +- {1.96 * std[idx]:.2f} (95 %), "
-                        f"{rel * 100:.2f} % (limit 5 %)"))
+        verdict.append((f"{name}_uncertainty", bool(rel < 0.05),
+                        f"{name} = {val:.2f} px +- {1.96 * std[idx]:.2f} (95 %), {rel * 100:.2f} % (limit 5 %)"))
     verdict.append(("views", len(used) >= 8, f"{len(used)} views used (8 or more recommended)"))
     outer = np.concatenate([cov[0, :], cov[-1, :], cov[1:-1, 0], cov[1:-1, -1]])
     covered = float((cov > 0).mean())
@@ -338,7 +341,8 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     if (outer > 0).mean() < 0.5:
         warnings.append(f"corners reached only {int((outer > 0).sum())} of the {outer.size} outer cells of the frame: "
                         "distortion near the image border is extrapolated; add views with the board near the edges")
-    verdict.append(("coverage", bool(covered >= 0.5), f"corners covered {covered * 100:.0f} % of a 10x10 grid of the frame"))
+    verdict.append(("coverage", bool(covered >= 0.5),
+                    f"corners covered {covered * 100:.0f} % of a 10x10 grid of the frame"))
     if len(used) < 8:
         warnings.append(f"only {len(used)} views used; 10-20 views give a more reliable calibration")
 
@@ -388,7 +392,8 @@ def _project(camera: CameraModel, R, tvec, xy):
     return p.reshape(2)
 
 
-def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float, plane_offset_mm: float = 0.0) -> dict:
+def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float,
+                        plane_offset_mm: float = 0.0) -> dict:
     """Find the board in the reference view and store its pose as the inspection plane.
 
     plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.

@@ -210,7 +210,8 @@ class CameraModel:
             fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
             if not fs.isOpened():
                 raise OSError(f"cannot open {tmp} for writing")
-            fs.write("calibration_time", self.meta.get("calibration_time", _dt.datetime.now().isoformat(timespec="seconds")))
+            fs.write("calibration_time",
+                     self.meta.get("calibration_time", _dt.datetime.now().isoformat(timespec="seconds")))
             fs.write("image_width", int(self.image_width_px))
             fs.write("image_height", int(self.image_height_px))
             fs.write("camera_matrix", self.camera_matrix)
@@ -350,7 +351,8 @@ def load_camera(path: str | Path) -> CameraModel:
     rvec = tvec = None
     if "plane_rvec" in data or "plane_tvec" in data:
         if "plane_rvec" not in data or "plane_tvec" not in data:
-            raise BrailleCheckError(f"{where}: missing required key '{'plane_tvec' if 'plane_rvec' in data else 'plane_rvec'}'")
+            raise BrailleCheckError(f"{where}: missing required key "
+                                    f"'{'plane_tvec' if 'plane_rvec' in data else 'plane_rvec'}'")
         rvec = _as_matrix(data["plane_rvec"], "plane_rvec", where).ravel()
         tvec = _as_matrix(data["plane_tvec"], "plane_tvec", where).ravel()
         if rvec.size != 3 or tvec.size != 3:
@@ -363,7 +365,8 @@ def load_camera(path: str | Path) -> CameraModel:
                                                    "n_views", "distortion_model", "camera_name")}
     model = data.get("distortion_model")
     if model not in (None, "plumb_bob", "rational_polynomial"):
-        raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported (plumb_bob or rational_polynomial)")
+        raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported "
+                                "(plumb_bob or rational_polynomial)")
     for key in ("std_deviations_intrinsics", "intrinsics_covariance", "parameter_covariance"):
         if key in data:
             meta[key] = _as_matrix(data[key], key, where)

@@ -31,10 +31,11 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
         from . import synth as S
 
         gen = outdir / "generated"
-        S.generate(gen, seed=7, n_views=12, sheets=[("sheet-clean", S.SheetSpec(pages_text=S.DEFAULT_TEXT)),
-                                                    ("sheet-defects", S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[
-                                                        S.parse_defect(k) for k in ("displaced_dot", "shifted_line",
-                                                                                    "shifted_cells", "undersized_dot")]))])
+        S.generate(gen, seed=7, n_views=12, sheets=[
+            ("sheet-clean", S.SheetSpec(pages_text=S.DEFAULT_TEXT)),
+            ("sheet-defects", S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[
+                S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")])),
+        ])
         found = (gen / "views", gen / "reference.png", [gen / "sheet-clean.png", gen / "sheet-defects.png"])
     views, ref, sheets = found
     meta = _board_of(views.parent)
@@ -43,12 +44,13 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     cam_path = outdir / "camera.yaml"
     result.camera.save(cam_path)
     s = result.summary()
-    echo(f"    RMS {s['rms_px']:.3f} px from {s['views_used']} views; plane tilt {result.reference['tilt_deg']:.2f} deg, "
+    echo(f"    RMS {s['rms_px']:.3f} px from {s['views_used']} views; "
+         f"plane tilt {result.reference['tilt_deg']:.2f} deg, "
          f"{result.reference['px_per_mm_centre']:.2f} px/mm -> {cam_path}")
     echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium")
     report = outdir / "qa-report.html"
-    code = run_batch(sheets, InspectSettings(calibration=str(cam_path), standard="marburg-medium"), outdir, report=report,
-                     progress=progress, echo=lambda m: echo("    " + m), err=err)
+    code = run_batch(sheets, InspectSettings(calibration=str(cam_path), standard="marburg-medium"), outdir,
+                     report=report, progress=progress, echo=lambda m: echo("    " + m), err=err)
     echo(f"3/3 report: {report}")
     echo(f"demo done: open {report}; each sheet's measurements and violations are CSV files in "
          f"{outdir}/<sheet>/ (the defective sample is meant to fail)")

@@ -199,8 +199,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             off_site = ((viol["kind"] == "position") & (viol["id_a"] == r.id_a)).any()
             add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
                 f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
-                claims=[r.Index] + ([] if off_site else unclaimed(mine)), line=r.line + 1, cell=r.cell + 1, dot=r.dot_a, size_mm=r.value_mm - nom,
-                value_mm=r.value_mm, nominal_mm=nom)
+                claims=[r.Index] + ([] if off_site else unclaimed(mine)), line=r.line + 1, cell=r.cell + 1,
+                dot=r.dot_a, size_mm=r.value_mm - nom, value_mm=r.value_mm, nominal_mm=nom)
     # ---- single dots away from where their line and cells put them
     by_id = a.set_index("dot_id")
     for r in a[a["res"] > thr].itertuples():
@@ -221,7 +221,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             ((viol["kind"] == "cell") & viol["cell"].isin([lo - 1, hi]))
             | ((viol["kind"] == "position") & viol["id_a"].isin(ids))))
         what = f"line {line + 1} shifted" if whole else (
-            f"cells {lo + 1}-{hi + 1} of line {line + 1} shifted" if hi > lo else f"cell {lo + 1} of line {line + 1} shifted")
+            f"cells {lo + 1}-{hi + 1} of line {line + 1} shifted" if hi > lo
+            else f"cell {lo + 1} of line {line + 1} shifted")
         add("line_shifted" if whole else "cells_shifted", f"{what} {abs(off):.2f} mm {_dir(off, 'right', 'left')} "
             "(along the line)", ids=ids, claims=claims, line=line + 1, cell=lo + 1, cell_last=hi + 1,
             size_mm=float(off), dx_mm=float(off), dy_mm=0.0)

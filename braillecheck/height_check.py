@@ -91,5 +91,6 @@ def add_height_rows(result, profile) -> None:
         # every dot below the profile's lowest height limit, by line / cell / dot
         "low_dots": [{"dot_id": int(r.dot_id), "line": int(r.line), "cell": int(r.cell), "dot": int(r.dot),
                       "height_mm": round(float(r.height_mm), 4)} for r in low.itertuples(index=False)],
-        "shapes": {k: int(v) for k, v in result.dots.loc[on, "shape"].value_counts().items()} if "shape" in result.dots else {},
+        "shapes": ({k: int(v) for k, v in result.dots.loc[on, "shape"].value_counts().items()}
+                   if "shape" in result.dots else {}),
     }

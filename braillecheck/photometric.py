@@ -239,7 +239,8 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         dia = np.where(np.isfinite(dia), dia, ins.profile.dot_diameter_mm.nominal)
         for (x, y), dd in zip(cen, dia):
             # inside the base only: just outside it a dark light is the dot's own cast shadow
-            cv2.circle(attached, (int(round(x)), int(round(y))), max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
+            cv2.circle(attached, (int(round(x)), int(round(y))),
+                       max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
     n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
     ok &= valid
     p, q = HT.gradients(n, ok)

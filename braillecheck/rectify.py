@@ -83,7 +83,8 @@ class Rectifier:
             return image.astype(np.float32, copy=False), np.ones(image.shape[:2], dtype=bool)
         W, H = self.camera.image_size
         if image.shape[1] != W or image.shape[0] != H:
-            raise BrailleCheckError(f"image is {image.shape[1]}x{image.shape[0]} px but the calibration is for {W}x{H} px")
+            raise BrailleCheckError(f"image is {image.shape[1]}x{image.shape[0]} px "
+                                    f"but the calibration is for {W}x{H} px")
         out = cv2.remap(image.astype(np.float32, copy=False), self.map_x, self.map_y, cv2.INTER_CUBIC,
                         borderMode=cv2.BORDER_REPLICATE)
         return out, self.valid

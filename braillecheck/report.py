@@ -103,8 +103,8 @@ def _record_of(folder: Path) -> dict:
         s = json.loads((folder / "summary.json").read_text())
     except (OSError, ValueError) as exc:
         raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})") from None
-    return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)), "state": "pass" if s["pass"] else "fail",
-            "outdir": str(folder), "exit_code": 0 if s["pass"] else 1}
+    return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)),
+            "state": "pass" if s["pass"] else "fail", "outdir": str(folder), "exit_code": 0 if s["pass"] else 1}
 
 
 def _load(folder: Path) -> dict:
@@ -138,7 +138,8 @@ def _jpeg_uri(png: bytes, width_px: int = OVERLAY_WIDTH_PX, quality: int = 72) -
     if img is None:
         return data_uri(png)
     if img.shape[1] > width_px:
-        img = cv2.resize(img, None, fx=width_px / img.shape[1], fy=width_px / img.shape[1], interpolation=cv2.INTER_AREA)
+        img = cv2.resize(img, None, fx=width_px / img.shape[1], fy=width_px / img.shape[1],
+                         interpolation=cv2.INTER_AREA)
     ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, quality])
     return "data:image/jpeg;base64," + base64.b64encode(buf.tobytes()).decode("ascii")
 
@@ -444,9 +445,11 @@ def _content_block(sm: dict) -> list[str]:
                f"{c.get('wrong_cells', 0)} wrong cell(s).</p>")
     cells = c.get("cells") or []
     if cells:
-        rows = [{"line": w["line"] + 1, "cell": w["cell"] + 1, "expected": f"{w['expected_unicode']} ({w['expected_brf']})",
+        rows = [{"line": w["line"] + 1, "cell": w["cell"] + 1,
+                 "expected": f"{w['expected_unicode']} ({w['expected_brf']})",
                  "printed": f"{w['detected_unicode']} ({w['detected_brf']})",
-                 "missing dots": " ".join(map(str, w["missing_dots"])), "extra dots": " ".join(map(str, w["extra_dots"]))}
+                 "missing dots": " ".join(map(str, w["missing_dots"])),
+                 "extra dots": " ".join(map(str, w["extra_dots"]))}
                 for w in cells[:MAX_VIOLATION_ROWS]]
         out.append(pd.DataFrame(rows).to_html(index=False, classes="t", border=0))
         if len(cells) > MAX_VIOLATION_ROWS:
@@ -487,7 +490,8 @@ def write_report(records, html_path=None, csv_path=None, title: str = "braillech
 def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None = None, lines_per_page: int = 70):
     """The PDF's pages as (heading, text lines, overlay PNG or None): what write_pdf draws."""
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
-    sheets = {r["id"]: _load(Path(r["outdir"])) for r in records if r.get("state") in ("pass", "fail") and r.get("outdir")}
+    sheets = {r["id"]: _load(Path(r["outdir"])) for r in records
+              if r.get("state") in ("pass", "fail") and r.get("outdir")}
     if not records:
         raise BrailleCheckError("no inspection results to report")
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -509,7 +513,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     lines.append("Calibration")
     if first:
         if first.get("mode") == "camera":
-            lines.append(f"  calibration file {first.get('calibration')}, RMS {first.get('calibration_rms_px') or 0:.3f} px, "
+            lines.append(f"  calibration file {first.get('calibration')}, "
+                         f"RMS {first.get('calibration_rms_px') or 0:.3f} px, "
                          f"made {first.get('calibration_time')}")
         else:
             lines.append("  scanner mode (no lens model)")
@@ -532,7 +537,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         if s is None:
             continue
         sm = s["summary"]
-        head = f"{r['id']}: {'PASS' if sm['pass'] else 'FAIL'} ({sm['counts']['violations']} violations, standard {sm['standard']})"
+        head = (f"{r['id']}: {'PASS' if sm['pass'] else 'FAIL'} "
+                f"({sm['counts']['violations']} violations, standard {sm['standard']})")
         body = [f"input: {r['path']}", f"findings ({len(s['findings'])}):"]
         for f in s["findings"].itertuples():
             body.append(f"  {f.finding:>3}. {f.description}  [{f.violations} violation(s)]")

@@ -176,7 +176,8 @@ def condition_by_name(name: str) -> Condition:
     for c in capture_matrix():
         if c.name == name:
             return c
-    raise BrailleCheckError(f"unknown capture condition '{name}' (known: {', '.join(x.name for x in capture_matrix())})")
+    raise BrailleCheckError(f"unknown capture condition '{name}' "
+                            f"(known: {', '.join(x.name for x in capture_matrix())})")
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -539,7 +540,8 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     rad = rad * (1 - cond.vignetting * r2)
     if cond.hotspot:
         sig = 0.12 * math.hypot(W, H)
-        rad = rad + cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2) / (2 * sig * sig))
+        rad = rad + cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2)
+                                                         / (2 * sig * sig))
     img = _sensor(rad.astype(np.float32), cond, s, rng)
     if cond.jpeg:
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(cond.jpeg)])

@@ -361,7 +361,8 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
 
     def add(side, line, cell, dot, x, y):
         dots.append(dict(side=side, line=line, cell=cell, dot=dot, x_mm=x, y_mm=y,
-                         diameter_mm=spec.dot_diameter_mm + rng.normal(0, spec.diameter_jitter_mm / 2) if spec.diameter_jitter_mm else spec.dot_diameter_mm,
+                         diameter_mm=(spec.dot_diameter_mm + rng.normal(0, spec.diameter_jitter_mm / 2)
+                                      if spec.diameter_jitter_mm else spec.dot_diameter_mm),
                          height_mm=(spec.back_height_mm if side == "verso" and spec.back_height_mm is not None
                                     else spec.dot_height_mm) + rng.uniform(-1, 1) * spec.height_jitter_mm,
                          shape="dome"))
@@ -374,7 +375,8 @@ def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
     for df in defects:
         k = df["kind"]
         where = f"defect {k} at line {df['line']}"
-        if k in ("displaced_dot", "missing_dot", "undersized_dot") + HEIGHT_DEFECTS and (df["line"], df["cell"], df["dot"]) not in present:
+        if (k in ("displaced_dot", "missing_dot", "undersized_dot") + HEIGHT_DEFECTS
+                and (df["line"], df["cell"], df["dot"]) not in present):
             raise BrailleCheckError(f"{where}, cell {df['cell']}: the text has no dot {df['dot']} there")
         if k == "extra_dot" and (df["line"], df["cell"], df["dot"]) in present:
             raise BrailleCheckError(f"{where}, cell {df['cell']}: dot {df['dot']} is already printed there")
@@ -577,7 +579,8 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     """Radiance of paper, dots and pits at every sample; `boxes` bounds each dot in sample indices.
     `light`: unit vector towards the light in the plane frame (default: the spec's raking light);
     `albedo`: the paper's albedo at every sample (default: a new texture from rng)."""
-    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2), (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
+    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2),
+           (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
     X = np.where(valid, X, 0.0)
     Y = np.where(valid, Y, 0.0)
     if albedo is None:

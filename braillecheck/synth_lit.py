@@ -69,7 +69,8 @@ def render_lit_camera(outdir, spec: S.SheetSpec, lights: list[Light], *, seed: i
     dots = S.sheet_dots(spec, rng)
     placed, origin = _place_on_plane(camera, prvec, ptvec, spec, dots)
     X, Y, valid = S.plane_coords(camera, prvec, ptvec, ss)
-    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2), (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
+    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2),
+           (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
     tex = S._paper_texture(ext, rng, amp=spec.paper_texture)
     el_min = min(lt.elevation_deg for lt in lights)
     ext_name = ".jpg" if sensor.jpeg_quality else ".png"

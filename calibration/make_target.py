@@ -24,7 +24,8 @@ def main(out=Path(__file__).with_name("target-9x6-25mm.pdf")):
     for i in range(COLS + 1):
         for j in range(ROWS + 1):
             if (i + j) % 2 == 0:
-                ax.add_patch(Rectangle((x0 + i * SQUARE_MM, y0 + j * SQUARE_MM), SQUARE_MM, SQUARE_MM, color="black", lw=0))
+                ax.add_patch(Rectangle((x0 + i * SQUARE_MM, y0 + j * SQUARE_MM), SQUARE_MM, SQUARE_MM,
+                                       color="black", lw=0))
     ax.plot([x0, x0 + 100], [y0 + bh + 8, y0 + bh + 8], color="black", lw=0.8)
     ax.text(x0, y0 + bh + 14, f"braillecheck target: {COLS}x{ROWS} inner corners, {SQUARE_MM:g} mm squares. "
             "Print at 100 % (no 'fit to page'); the bar above is 100 mm: measure it and pass the measured square size "

@@ -35,7 +35,8 @@ def test_detection_recall_precision_and_position_accuracy(inspected, name):
     resid, scale = rigid_fit(m[["x_mm", "y_mm"]].to_numpy(), t.loc[ok, ["x_mm", "y_mm"]].to_numpy())
     rms = np.sqrt(np.mean(np.sum(resid**2, 1)))
     derr0 = m["diameter_mm"].to_numpy() - t.loc[ok, "diameter_mm"].to_numpy()
-    print(f"\nPOSITION {name} rms {rms:.4f} mm, scale {scale - 1:+.2e}, diameter bias {np.nanmean(derr0):+.4f} sd {np.nanstd(derr0):.4f}")
+    print(f"\nPOSITION {name} rms {rms:.4f} mm, scale {scale - 1:+.2e}, "
+          f"diameter bias {np.nanmean(derr0):+.4f} sd {np.nanstd(derr0):.4f}")
     assert rms <= 0.015, rms
     assert abs(scale - 1) < 3e-4, scale
     # labels agree with the truth (same line, cell and dot number)

@@ -47,7 +47,8 @@ def _pairwise(xy):
 
 def test_plane_offset_measured_on_the_sheet_surface(calibrated):
     """Points on a surface 2.8 mm above the board: with the offset their distances are right
-    (as right as on the board's own plane); without it they come out ~1 % long (the surface is nearer), as the issue says."""
+    (as right as on the board's own plane); without it they come out ~1 % long (the surface is nearer),
+    as the issue says."""
     root, truth, result = calibrated
     d = 2.8
     tru = _shifted_truth(truth, d)

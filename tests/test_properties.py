@@ -198,7 +198,8 @@ def test_stray_marks_are_left_unassigned_and_displaced_dots_are_not():
     pts = np.array(pts, float)
     displaced = 40
     pts[displaced] += (0.35, 0.0)
-    marks = np.array([(3 * cp + 1.1, 1 * lp + 0.6), (7 * cp + dp + 0.7, 2 * lp + dp + 1.0), (5 * cp - 0.9, 3 * lp + 0.8)])
+    marks = np.array([(3 * cp + 1.1, 1 * lp + 0.6), (7 * cp + dp + 0.7, 2 * lp + dp + 1.0),
+                      (5 * cp - 0.9, 3 * lp + 0.8)])
     out, fit = fit_lattice(np.vstack([pts, marks]))
     assert (out["line"].to_numpy()[len(pts):] == -1).all()
     assert (out["line"].to_numpy()[:len(pts)] >= 0).all()

@@ -54,7 +54,8 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
     p.feed(page)
     assert not p.stack
     assert p.srcs and all(s.startswith(("data:image/png;base64,", "data:image/jpeg;base64,")) for s in p.srcs)
-    assert all(h.startswith("#") for h in p.hrefs) and not re.search(r"https?://", page.replace("http://www.daisy.org", ""))
+    assert all(h.startswith("#") for h in p.hrefs) and not re.search(r"https?://",
+                                                                     page.replace("http://www.daisy.org", ""))
     for name, res in results.items():
         assert f"sheet-{name}" in page
         assert f"Violations ({len(res.violations)})" in page

@@ -85,7 +85,8 @@ def test_truth_json_lists_every_dot_and_defect(scene):
     saved = json.loads((root / "truth.json").read_text())
     assert saved["camera"]["camera_matrix"] == truth["camera"]["camera_matrix"]
     defects = next(s for s in saved["sheets"] if s["name"] == "defects")
-    assert {d["kind"] for d in defects["defects"]} == {"displaced_dot", "shifted_line", "shifted_cells", "undersized_dot"}
+    assert {d["kind"] for d in defects["defects"]} == {"displaced_dot", "shifted_line", "shifted_cells",
+                                                       "undersized_dot"}
     for d in defects["dots"][:5]:
         assert {"line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm"} <= set(d)
 

@@ -50,7 +50,8 @@ def test_calibration_part_matches_repeated_calibrations(scene):
         noisy = [v + rng.normal(0, sigma_px, v.shape) for v in views]
         rn = ref + rng.normal(0, sigma_px, ref.shape)
         rms, K, D, rv, tv = cv2.calibrateCamera([obj.astype(np.float32)] * len(noisy),
-                                                [v.astype(np.float32).reshape(-1, 1, 2) for v in noisy], size, None, None)
+                                                [v.astype(np.float32).reshape(-1, 1, 2) for v in noisy],
+                                                size, None, None)
         D = D.ravel()
         ok, prv, ptv = cv2.solvePnP(obj, rn, K, D, flags=cv2.SOLVEPNP_IPPE)
         prv, ptv = cv2.solvePnPRefineLM(obj, rn, K, D, prv, ptv)
