@@ -210,7 +210,8 @@ class CameraModel:
             fs = cv2.FileStorage(str(tmp), cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_FORMAT_YAML)
             if not fs.isOpened():
                 raise OSError(f"cannot open {tmp} for writing")
-            fs.write("calibration_time", self.meta.get("calibration_time", _dt.datetime.now().isoformat(timespec="seconds")))
+            fs.write("calibration_time",
+                     self.meta.get("calibration_time", _dt.datetime.now().isoformat(timespec="seconds")))
             fs.write("image_width", int(self.image_width_px))
             fs.write("image_height", int(self.image_height_px))
             fs.write("camera_matrix", self.camera_matrix)
@@ -266,14 +267,14 @@ def _yaml_loader():
             data = np.asarray(m["data"], dtype=np.float64)
             return data.reshape(rows, cols)
         except (KeyError, ValueError, TypeError) as exc:
-            raise yaml.YAMLError(f"bad opencv-matrix ({exc})")
+            raise yaml.YAMLError(f"bad opencv-matrix ({exc})") from exc
 
     def opencv_nd_matrix(loader, node):
         m = loader.construct_mapping(node, deep=True)
         try:
             return np.asarray(m["data"], dtype=np.float64).reshape([int(v) for v in m["sizes"]])
         except (KeyError, ValueError, TypeError) as exc:
-            raise yaml.YAMLError(f"bad opencv-nd-matrix ({exc})")
+            raise yaml.YAMLError(f"bad opencv-nd-matrix ({exc})") from exc
 
     Loader.add_constructor("!opencv-matrix", opencv_matrix)
     Loader.add_constructor("!opencv-nd-matrix", opencv_nd_matrix)
@@ -287,11 +288,11 @@ def _as_matrix(value, key: str, where: str) -> np.ndarray:
             cols = int(value.get("cols", len(value["data"])))
             return np.asarray(value["data"], dtype=np.float64).reshape(rows, cols)
         except (ValueError, TypeError):
-            raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+            raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix") from None
     try:
         return np.asarray(value, dtype=np.float64)
     except (ValueError, TypeError):
-        raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix")
+        raise BrailleCheckError(f"{where}: key '{key}' is not a valid matrix") from None
 
 
 def load_camera(path: str | Path) -> CameraModel:
@@ -323,7 +324,7 @@ def load_camera(path: str | Path) -> CameraModel:
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})")
+        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})") from None
     if not text.strip():
         raise BrailleCheckError(f"{where}: empty calibration file")
     text = re.sub(r"^\s*%YAML[: ]?\d\.\d[^\n]*\n", "", text)
@@ -332,7 +333,7 @@ def load_camera(path: str | Path) -> CameraModel:
         data = yaml.load(text, Loader=_yaml_loader())
     except yaml.YAMLError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "syntax error"
-        raise BrailleCheckError(f"{where}: not a valid YAML calibration file ({first})")
+        raise BrailleCheckError(f"{where}: not a valid YAML calibration file ({first})") from exc
     if not isinstance(data, dict):
         raise BrailleCheckError(f"{where}: not a calibration file (expected a YAML mapping)")
     for key in ("camera_matrix", "distortion_coefficients", "image_width", "image_height"):
@@ -346,11 +347,12 @@ def load_camera(path: str | Path) -> CameraModel:
     try:
         w, h = int(data["image_width"]), int(data["image_height"])
     except (TypeError, ValueError):
-        raise BrailleCheckError(f"{where}: image_width / image_height must be whole numbers")
+        raise BrailleCheckError(f"{where}: image_width / image_height must be whole numbers") from None
     rvec = tvec = None
     if "plane_rvec" in data or "plane_tvec" in data:
         if "plane_rvec" not in data or "plane_tvec" not in data:
-            raise BrailleCheckError(f"{where}: missing required key '{'plane_tvec' if 'plane_rvec' in data else 'plane_rvec'}'")
+            raise BrailleCheckError(f"{where}: missing required key "
+                                    f"'{'plane_tvec' if 'plane_rvec' in data else 'plane_rvec'}'")
         rvec = _as_matrix(data["plane_rvec"], "plane_rvec", where).ravel()
         tvec = _as_matrix(data["plane_tvec"], "plane_tvec", where).ravel()
         if rvec.size != 3 or tvec.size != 3:
@@ -363,7 +365,8 @@ def load_camera(path: str | Path) -> CameraModel:
                                                    "n_views", "distortion_model", "camera_name")}
     model = data.get("distortion_model")
     if model not in (None, "plumb_bob", "rational_polynomial"):
-        raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported (plumb_bob or rational_polynomial)")
+        raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported "
+                                "(plumb_bob or rational_polynomial)")
     for key in ("std_deviations_intrinsics", "intrinsics_covariance", "parameter_covariance"):
         if key in data:
             meta[key] = _as_matrix(data[key], key, where)

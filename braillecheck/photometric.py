@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from .errors import BrailleCheckError
 from .lights import Light
@@ -136,7 +135,7 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
                                 "per image, in the same order")
     labels = names or [str(p) if isinstance(p, (str, Path)) else f"image {i + 1}" for i, p in enumerate(images)]
     imgs = []
-    for p, lab in zip(images, labels):
+    for p, _lab in zip(images, labels):
         img = read_gray(p, "sheet image") if isinstance(p, (str, Path)) else np.asarray(p, np.float32)
         if img.max() > 1.5:
             img = img / 255.0
@@ -240,7 +239,8 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         dia = np.where(np.isfinite(dia), dia, ins.profile.dot_diameter_mm.nominal)
         for (x, y), dd in zip(cen, dia):
             # inside the base only: just outside it a dark light is the dot's own cast shadow
-            cv2.circle(attached, (int(round(x)), int(round(y))), max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
+            cv2.circle(attached, (int(round(x)), int(round(y))),
+                       max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
     n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
     ok &= valid
     p, q = HT.gradients(n, ok)

@@ -5,12 +5,12 @@ import copy
 
 import numpy as np
 import pytest
+from conftest import camera_truth
 
 from braillecheck.calibration import plane_only
 from braillecheck.camera import load_camera
 from braillecheck.cli import main
 from braillecheck.errors import BrailleCheckError
-from conftest import camera_truth
 
 ROS = """image_width: {w}
 image_height: {h}
@@ -47,7 +47,8 @@ def _pairwise(xy):
 
 def test_plane_offset_measured_on_the_sheet_surface(calibrated):
     """Points on a surface 2.8 mm above the board: with the offset their distances are right
-    (as right as on the board's own plane); without it they come out ~1 % long (the surface is nearer), as the issue says."""
+    (as right as on the board's own plane); without it they come out ~1 % long (the surface is nearer),
+    as the issue says."""
     root, truth, result = calibrated
     d = 2.8
     tru = _shifted_truth(truth, d)

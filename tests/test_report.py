@@ -8,7 +8,6 @@ import re
 import shutil
 import subprocess
 from html.parser import HTMLParser
-from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -55,7 +54,8 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
     p.feed(page)
     assert not p.stack
     assert p.srcs and all(s.startswith(("data:image/png;base64,", "data:image/jpeg;base64,")) for s in p.srcs)
-    assert all(h.startswith("#") for h in p.hrefs) and not re.search(r"https?://", page.replace("http://www.daisy.org", ""))
+    assert all(h.startswith("#") for h in p.hrefs) and not re.search(r"https?://",
+                                                                     page.replace("http://www.daisy.org", ""))
     for name, res in results.items():
         assert f"sheet-{name}" in page
         assert f"Violations ({len(res.violations)})" in page
@@ -108,7 +108,7 @@ def test_report_metadata_size_and_cut_tables(report_dir):
     from braillecheck.report import MAX_VIOLATION_ROWS
 
     big = {n: r for n, r in results.items() if len(r.violations) > MAX_VIOLATION_ROWS}
-    for n, r in big.items():
+    for r in big.values():
         assert f"and {len(r.violations) - MAX_VIOLATION_ROWS} more" in page
     # people count from 1: the first violation row of the defects sheet shows line + 1
     assert "counted from 1" in page

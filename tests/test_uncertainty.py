@@ -3,12 +3,17 @@ interval's coverage against synthetic truth, and the ok / uncertain / violation 
 
 import numpy as np
 import pandas as pd
-import pytest
+from conftest import truth_frame
 from scipy.spatial import cKDTree
 
 from braillecheck.check import decide
-from braillecheck.uncertainty import K_COVERAGE, calibration_std_mm, intrinsics_covariance, plane_covariance, sample_cameras
-from conftest import truth_frame
+from braillecheck.uncertainty import (
+    K_COVERAGE,
+    calibration_std_mm,
+    intrinsics_covariance,
+    plane_covariance,
+    sample_cameras,
+)
 
 
 def test_intrinsics_covariance_matches_opencv(calibrated):
@@ -41,11 +46,12 @@ def test_calibration_part_matches_repeated_calibrations(scene):
     rng = np.random.default_rng(7)
     sigma_px = 0.1
     lengths, predicted = [], None
-    for rep in range(40):
+    for _ in range(40):
         noisy = [v + rng.normal(0, sigma_px, v.shape) for v in views]
         rn = ref + rng.normal(0, sigma_px, ref.shape)
         rms, K, D, rv, tv = cv2.calibrateCamera([obj.astype(np.float32)] * len(noisy),
-                                                [v.astype(np.float32).reshape(-1, 1, 2) for v in noisy], size, None, None)
+                                                [v.astype(np.float32).reshape(-1, 1, 2) for v in noisy],
+                                                size, None, None)
         D = D.ravel()
         ok, prv, ptv = cv2.solvePnP(obj, rn, K, D, flags=cv2.SOLVEPNP_IPPE)
         prv, ptv = cv2.solvePnPRefineLM(obj, rn, K, D, prv, ptv)
