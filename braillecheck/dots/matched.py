@@ -16,6 +16,10 @@ from .light import bump_sign_from_templates
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
 from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
 
+#: candidates whose own correlation with their template is under this share of `min_strength` are
+#: not fitted jointly (amplitude 0)
+SIGNIFICANT_SHARE = 0.25
+
 
 def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
                        responses, settings, info: dict):
@@ -61,7 +65,10 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     check_candidate_count(len(seeds))
     response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)] if len(seeds) else np.zeros(0)
     centres = subpixel_peaks(odd, seeds, response)
-    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm)
+    # a candidate correlating with its template under a quarter of the weakest dot kept is noise or
+    # paper texture: it stays out of the joint fit (the fit's cost follows the dots)
+    floor = SIGNIFICANT_SHARE * settings.min_strength
+    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor)
     if fit.templates is not None and settings.light.is_auto:
         flip, how = bump_sign_from_templates(fit.templates, fit.learned)
         if flip:  # the other sign's dots are the bumps: the light comes from the other side
@@ -82,7 +89,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
         if len(new_px):
             centres = np.concatenate([centres, new_px])
             response = np.concatenate([response, new_response])
-            fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, previous=fit)
+            fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, previous=fit, floor=floor)
     keep = fit.amplitude >= settings.min_strength
     if fit.templates is not None:
         # each dot where the sheet's own template fits it best, not where the generic odd filter peaks

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import scipy.sparse as sparse
-from scipy.ndimage import correlate, map_coordinates
+from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
 from .filters import embossed_score, half_responses, noise_sigma, sample
@@ -61,7 +61,7 @@ def patch_half_width_px(radius_px: float) -> int:
 
 def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.ndarray, radius_px: float,
                   px_per_mm: float, exclusive_mm: float = 1.6, comparable: float = 0.6,
-                  previous: TemplateFit | None = None) -> TemplateFit:
+                  previous: TemplateFit | None = None, floor: float = 0.0) -> TemplateFit:
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -90,6 +90,9 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     previous : TemplateFit, optional
         A fit of the first candidates of `centres_px`; its templates are kept, its patches reused,
         and all candidates are fitted again.
+    floor : float
+        Candidates correlating with their template less than this share of the typical dot get
+        amplitude 0 without entering the joint fit (see :func:`fit_amplitudes`).
 
     Returns
     -------
@@ -106,8 +109,8 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     patches = sample(contrast, centres_px[done:, 0, None, None] + xx, centres_px[done:, 1, None, None] + yy)
     if previous is not None:
         patches = np.concatenate([previous.patches, patches])
-        return TemplateFit(fit_amplitudes(patches, previous.templates, centres_px, signs, h), previous.templates,
-                           previous.learned, patches)
+        return TemplateFit(fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor),
+                           previous.templates, previous.learned, patches)
     clean = np.ones(n, bool)
     pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pairs):
@@ -119,7 +122,7 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     templates, learned = learn_templates(patches, signs, strength, clean)
     if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
         return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
-    return TemplateFit(fit_amplitudes(patches, templates, centres_px, signs, h), templates, learned, patches)
+    return TemplateFit(fit_amplitudes(patches, templates, centres_px, signs, h, floor), templates, learned, patches)
 
 
 def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray, usable: np.ndarray,
@@ -161,17 +164,34 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                   half_width_px: int) -> np.ndarray:
+                   half_width_px: int, floor: float = 0.0) -> np.ndarray:
     """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
 
     The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
     patches further apart than their size do not overlap); FISTA solves it. Returns (N,)
     amplitudes, 1 being as strong as the template (the median strong dot of that sign).
+
+    A candidate whose patch alone correlates with its template less than `floor` times the
+    template itself (its amplitude fitted on its own) is not significant: it gets amplitude 0
+    and stays out of the joint fit, so that the fit's cost follows the dots, not the paper's
+    texture or the noise (the maxima of which are most candidates).
     """
+    b_all = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
+                     np.einsum("nij,ij->n", patches, templates[-1]))
+    norm = np.where(signs == 1, float((templates[1] ** 2).sum()), float((templates[-1] ** 2).sum()))
+    significant = np.nonzero(b_all >= floor * norm)[0] if floor > 0 else np.arange(len(centres_px))
+    out = np.zeros(len(centres_px))
+    if len(significant):
+        out[significant] = _joint_amplitudes(b_all[significant], templates, centres_px[significant],
+                                             signs[significant], half_width_px)
+    return out
+
+
+def _joint_amplitudes(b: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
+                      half_width_px: int) -> np.ndarray:
+    """FISTA for the non-negative amplitudes of :func:`fit_amplitudes`, given ``b_i = <patch_i, T_i>``."""
     h = half_width_px
     n = len(centres_px)
-    b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
-                 np.einsum("nij,ij->n", patches, templates[-1]))
     pairs = cKDTree(centres_px).query_pairs(2 * h, output_type="ndarray")
     rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(n)])
     cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(n)])
@@ -181,10 +201,10 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
         for c in (1, -1):
             m = (signs[rows] == a) & (signs[cols] == c)
             if m.any():  # <T_a(x - p_i), T_c(x - p_j)> is the templates' cross-correlation at p_j - p_i
-                # the full 2-D cross-correlation (scipy.signal.correlate2d(T_a, T_c, "full"), without
-                # importing scipy.signal: 0.5 s at start-up)
-                cross = correlate(np.pad(templates[a], 2 * h), templates[c], mode="constant")[h:h + 4 * h + 1,
-                                                                                             h:h + 4 * h + 1]
+                # the full 2-D cross-correlation (scipy.signal.correlate2d(T_a, T_c, "full"); cv2 is
+                # 30 times faster than scipy.ndimage.correlate here, and scipy.signal costs 0.5 s to import)
+                cross = cv2.filter2D(np.pad(templates[a], 2 * h), cv2.CV_64F, templates[c],
+                                     borderType=cv2.BORDER_CONSTANT)[h:h + 4 * h + 1, h:h + 4 * h + 1]
                 values[m] = map_coordinates(cross, [offsets[m, 1] + 2 * h, offsets[m, 0] + 2 * h], order=1,
                                             mode="constant")
     gram = sparse.csr_matrix((values, (rows, cols)), shape=(n, n))
@@ -203,25 +223,37 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
 
 def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
                  templates: dict) -> np.ndarray:
-    """The fitted model ``sum_i a_i T_sign_i(x - p_i)`` as a float32 image of `shape`: bilinear
-    impulses at the candidates, convolved with each sign's template."""
-    out = np.zeros(shape, np.float32)
+    """The fitted model ``sum_i a_i T_sign_i(x - p_i)`` as a float32 image of `shape`.
+
+    Each dot with a positive amplitude adds its template, shifted to its sub-pixel position
+    (bilinear: the same as bilinear impulses convolved with the template), into the image; the
+    parts outside the image are dropped. The cost grows with the number of fitted dots, not with
+    the image's area.
+    """
+    out = np.zeros(shape[0] * shape[1], np.float64)
     for sign in (1, -1):
         m = (signs == sign) & (amplitude > 0)
         if not m.any():
             continue
-        canvas = np.zeros(shape, np.float64)
+        template = np.asarray(templates[sign], np.float64)
+        p = template.shape[0]
+        h = p // 2
         x, y, a = centres_px[m, 0], centres_px[m, 1], amplitude[m]
         x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
         fx, fy = x - x0, y - y0
+        # the template at the four integer positions around each dot, bilinear weights, in one
+        # (P + 1) x (P + 1) patch whose top-left pixel is (x0 - h, y0 - h)
+        patch = np.zeros((len(x), p + 1, p + 1))
         for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
-            xi, yi = x0 + dx, y0 + dy
-            ok = (xi >= 0) & (xi < shape[1]) & (yi >= 0) & (yi < shape[0])
-            np.add.at(canvas, (yi[ok], xi[ok]), (a * w)[ok])
-        # filter2D correlates: the flipped template makes it a convolution
-        kernel = np.ascontiguousarray(templates[sign][::-1, ::-1], dtype=np.float32)
-        out += cv2.filter2D(canvas.astype(np.float32), -1, kernel, borderType=cv2.BORDER_CONSTANT)
-    return out
+            inside = (x0 + dx >= 0) & (x0 + dx < shape[1]) & (y0 + dy >= 0) & (y0 + dy < shape[0])
+            patch[:, dy:dy + p, dx:dx + p] += (a * w * inside)[:, None, None] * template
+        offs = np.arange(p + 1) - h
+        xs = x0[:, None] + offs  # (n, P + 1)
+        ys = y0[:, None] + offs
+        ok = ((xs >= 0) & (xs < shape[1]))[:, None, :] & ((ys >= 0) & (ys < shape[0]))[:, :, None]
+        index = ys[:, :, None] * shape[1] + xs[:, None, :]
+        out += np.bincount(index[ok], weights=patch[ok], minlength=out.size)
+    return out.reshape(shape).astype(np.float32)
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
