@@ -1,76 +1,189 @@
-"""Inspection speed, stage by stage, at 2 MP and 12 MP (targets on 2 cores: a 12 MP sheet
-in under 1.5 s of processing; the whole `braillecheck inspect` process on a 2 MP sheet
-in under 2 s including start-up), and sheets per second for 1 and 2 jobs.
+"""Inspection speed: braillecheck against the original method's plain script, on the same images.
 
-    python benchmarks/bench_inspect.py [--quick]
+    python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi-pages N] [--no-dsbi]
+
+For camera views of 2, 3 and 12 MP (braillecheck.scenes, the nominal capture condition at the
+size, the true camera as calibration) on textured paper (albedo fibres of 1.5 %) and smooth
+paper, it prints:
+
+* processing: ``Inspector.inspect`` in this process (after one warm-up call that builds the
+  rectification maps), the best wall time of the repeats, its CPU time (all threads), stage
+  by stage, and the detections against the scene's truth (recall, precision, rms);
+* the whole ``braillecheck inspect`` process (start-up, imports, reading, all outputs with the
+  overlay) next to the whole process of ``benchmarks/plain_threshold.py`` (undistort, threshold,
+  label, regionprops), wall and CPU (resource usage of the child), best of the repeats, and
+  the ratio;
+* the share of the run spent writing the outputs;
+* the DSBI scans (200 dpi, ``--light top``): the median and slowest time per page.
+
+The machine (CPU, cores, load average) is printed first: wall times on a loaded machine are
+not the machine's speed, CPU times are closer to it. Targets: 3 MP textured whole process
+<= 1.0 s and <= 1.5x the plain script; 12 MP <= 1.0 s of processing; DSBI median <= 0.5 s.
 """
 
+from __future__ import annotations
+
 import argparse
+import os
+import platform
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from braillecheck import synth as S
-from braillecheck.calibration import calibrate
-from braillecheck.pipeline import Inspector
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DSBI = REPO.parent / "shared" / "datasets" / "dsbi-train"
+SIZES = {"2 MP": (1600, 1200), "3 MP": (2000, 1500), "12 MP": (4000, 3000)}
+PAPERS = {"textured": dict(fibres=0.015), "smooth": dict(fibres=0.0)}
 
 
-def scene(tmp, w, h, n_sheets=1):
-    root = Path(tmp) / f"{w}x{h}"
-    sheets = [(f"sheet{i}", S.SheetSpec(pages_text=S.DEFAULT_TEXT)) for i in range(n_sheets)]
-    S.generate(root, seed=2, width_px=w, height_px=h, n_views=12, sheets=sheets, ss=1)
-    cal = calibrate([root / "views"], (9, 6), 12.0, reference=root / "reference.png")
-    cal.camera.save(root / "camera.yaml")
-    return root
+def machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    return f"{model}, {cores} cores, load average {load}; Python {platform.python_version()}"
 
 
-def stages(root, w, h, repeats=3):
+def render(tmp: Path, size: str, paper: str):
+    """One camera view: the image, its true camera as camera.yaml, and the scene (for the truth)."""
+    import cv2
+
+    from braillecheck import scenes
+
+    w, h = SIZES[size]
+    cond = scenes.NOMINAL.replace(name=f"{size} {paper}", width_px=w, height_px=h, **PAPERS[paper])
+    scene = scenes.render_condition(cond, seed=1)
+    root = tmp / f"{w}x{h}_{paper}"
+    root.mkdir()
+    cv2.imwrite(str(root / "sheet.png"), scene.image)
+    scene.camera_model().save(root / "camera.yaml")
+    return root, scene
+
+
+def child(cmd) -> tuple[float, float, int]:
+    """Wall and CPU seconds (user + system of the child and its threads) of one process, its exit code."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    rc = subprocess.run(cmd, capture_output=True).returncode
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), rc
+
+
+def best(cmd, repeats: int) -> tuple[float, float]:
+    runs = [child(cmd) for _ in range(repeats)]
+    bad = [rc for _, _, rc in runs if rc not in (0, 1)]
+    if bad:
+        raise SystemExit(f"{cmd[:3]}... exited with {bad[0]}")
+    return min(r[0] for r in runs), min(r[1] for r in runs)
+
+
+def processing(root: Path, scene, repeats: int):
+    from braillecheck import scenes
+    from braillecheck.pipeline import Inspector
+
     ins = Inspector(calibration=root / "camera.yaml")
-    ins.inspect(root / "sheet0.png")  # builds the rectification maps once (cached per image size)
-    best = None
+    ins.inspect(root / "sheet.png")  # the rectification maps are built once per image size
+    walls, cpus, result = [], [], None
     for _ in range(repeats):
-        r = ins.inspect(root / "sheet0.png")
-        if best is None or r.summary["timings_s"]["total"] < best["total"]:
-            best = r.summary["timings_s"]
-    mp = w * h / 1e6
-    parts = ", ".join(f"{k} {v * 1000:.0f} ms" for k, v in best.items() if k != "total")
-    print(f"{w}x{h} ({mp:.1f} MP): {best['total'] * 1000:.0f} ms per sheet ({mp / best['total']:.1f} MP/s): {parts}")
-    return best["total"]
+        c = time.process_time()
+        result = ins.inspect(root / "sheet.png")
+        cpus.append(time.process_time() - c)
+        walls.append(result.summary["timings_s"])
+    stages = min(walls, key=lambda s: s["total"])
+    ev = scenes.evaluate(scene, result)
+    rms = float(np.sqrt(np.mean(np.square(ev["resid"])))) if ev["resid"] else float("nan")
+    det = result.summary.get("detection", {})
+    return stages, min(cpus), ev, rms, det, result
 
 
-def process_time(root):
-    t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", str(root / "sheet0.png"), "--calibration",
-                    str(root / "camera.yaml"), "--out", str(root / "out")], check=False, capture_output=True)
-    return time.perf_counter() - t
+def output_share(root: Path, result) -> tuple[float, float]:
+    """CPU seconds of writing one result's outputs (CSV, JSON, overlay PNG), and of the overlay's encoding."""
+    from braillecheck import fileio, output
+
+    c = time.process_time()
+    output.write_result(result, root / "out_share")
+    total = time.process_time() - c
+    overlay = output.overlay_image(result)
+    c = time.process_time()
+    fileio.write_image(root / "overlay_again.png", overlay)
+    return total, time.process_time() - c
 
 
-def batch(root, jobs):
-    sheets = sorted(root.glob("sheet*.png"))
-    t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *map(str, sheets), "--calibration",
-                    str(root / "camera.yaml"), "--out", str(root / f"out{jobs}"), "--jobs", str(jobs)],
-                   check=False, capture_output=True)
-    dt = time.perf_counter() - t
-    print(f"batch of {len(sheets)} sheets, --jobs {jobs}: {len(sheets) / dt:.2f} sheets/s")
+def dsbi(n_pages: int | None):
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    listing = DSBI / "train.txt"
+    names = [x.strip() for x in listing.read_text().splitlines() if x.strip()]
+    if n_pages:
+        names = names[:n_pages]
+    ins = Inspector(dpi=200.0, dot_options=DotOptions(light="top", mode="embossed"))
+    ins.inspect(DSBI / names[0])  # warm-up, not counted
+    walls, cpus = [], []
+    for n in names:
+        c, t = time.process_time(), time.perf_counter()
+        try:
+            ins.inspect(DSBI / n)
+        except Exception as e:  # a page that fails still took its time; say so
+            print(f"  {n}: {type(e).__name__}: {e}")
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
+    return walls, cpus
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="2 MP only")
+    ap.add_argument("--quick", action="store_true", help="3 MP only, no DSBI")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--dsbi-pages", type=int, default=None)
+    ap.add_argument("--no-dsbi", action="store_true")
     a = ap.parse_args()
+    print(f"machine: {machine()}")
+    print("times: wall (CPU, all threads); whole processes best of", a.repeats)
+    sizes = ["3 MP"] if a.quick else list(SIZES)
+    ratios = {}
     with tempfile.TemporaryDirectory() as tmp:
-        root = scene(tmp, 1600, 1200, n_sheets=6)
-        stages(root, 1600, 1200)
-        print(f"whole `braillecheck inspect` process, 2 MP: {process_time(root):.2f} s (target < 2 s)")
-        batch(root, 1)
-        batch(root, 2)
-        if not a.quick:
-            root = scene(tmp, 4000, 3000)
-            t = stages(root, 4000, 3000, repeats=2)
-            print(f"target 12 MP under 1.5 s: {'met' if t < 1.5 else 'NOT met'}")
+        for size in sizes:
+            for paper in PAPERS:
+                root, scene = render(Path(tmp), size, paper)
+                stages, cpu, ev, rms, det, result = processing(root, scene, a.repeats)
+                parts = ", ".join(f"{k} {v * 1000:.0f}" for k, v in stages.items() if k != "total")
+                print(f"\n{size} ({SIZES[size][0]}x{SIZES[size][1]}), {paper} paper: {len(scene.truth['dots'])} dots; "
+                      f"{det.get('candidates')} candidates + {det.get('candidates_from_residual')} from the residual")
+                print(f"  processing   {stages['total']:.2f} s ({cpu:.2f} s CPU); ms: {parts}")
+                print(f"  accuracy     recall {ev['recall']:.4f}, precision {ev['precision']:.4f}, rms {rms:.4f} mm")
+                bc = best([sys.executable, "-m", "braillecheck.cli", "inspect", str(root / "sheet.png"),
+                           "--calibration", str(root / "camera.yaml"), "--out", str(root / "out")], a.repeats)
+                plain = best([sys.executable, str(REPO / "benchmarks" / "plain_threshold.py"), str(root / "sheet.png"),
+                              str(root / "camera.yaml"), str(root / "plain.csv")], a.repeats)
+                ratios[(size, paper)] = bc[0] / plain[0]
+                print(f"  process      braillecheck inspect {bc[0]:.2f} s ({bc[1]:.2f} s CPU); plain threshold-and-label "
+                      f"script {plain[0]:.2f} s ({plain[1]:.2f} s CPU); ratio {bc[0] / plain[0]:.2f} "
+                      f"(CPU {bc[1] / plain[1]:.2f})")
+                out_cpu, png_cpu = output_share(root, result)
+                print(f"  outputs      {out_cpu:.3f} s CPU to write (overlay PNG encoding {png_cpu:.3f} s): "
+                      f"{100 * out_cpu / bc[1]:.0f} % of the process's CPU")
+        if not a.quick and not a.no_dsbi:
+            if (DSBI / "train.txt").exists():
+                walls, cpus = dsbi(a.dsbi_pages)
+                print(f"\nDSBI, {len(walls)} pages (200 dpi, --light top): median {statistics.median(walls):.2f} s "
+                      f"({statistics.median(cpus):.2f} s CPU) per page, slowest {max(walls):.2f} s "
+                      f"({max(cpus):.2f} s CPU)")
+            else:
+                print(f"\nDSBI: not found at {DSBI}, skipped")
 
 
 if __name__ == "__main__":

@@ -36,23 +36,72 @@ def _render(root: Path, preset: str, seed: int) -> dict:
     return truth
 
 
-@pytest.fixture(scope="session", params=["bench", "wide"])
+PRESETS = {"bench": 3, "wide": 5}  # camera preset -> seed
+
+
+def _render_and_calibrate(root: Path, preset: str):
+    """One preset's scene and its calibration (run in a worker process: both presets render at once)."""
+    from braillecheck.calibration import calibrate
+
+    truth = _render(root, preset, PRESETS[preset])
+    b = truth["board"]
+    result = calibrate([root / "views"], (b["cols"], b["rows"]), b["square_mm"], reference=root / "reference.png")
+    result.camera.save(root / "camera.yaml")
+    return truth, result
+
+
+_NEEDED: set = set()  # the presets the selected tests use (pytest_collection_modifyitems)
+_FUTURES: dict = {}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        callspec = getattr(item, "callspec", None)
+        if callspec is not None and "scene" in callspec.params:
+            _NEEDED.add(callspec.params["scene"])
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _prerender(tmp_path_factory):
+    """Start rendering and calibrating the scenes the selected tests need, in worker processes, when
+    the session starts: on two cores both presets render at once, beside the tests that need neither."""
+    if not _NEEDED or os.environ.get("BRAILLECHECK_SERIAL_SCENES"):
+        yield
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    pool = ProcessPoolExecutor(min(2, len(_NEEDED)), mp_context=multiprocessing.get_context("spawn"))
+    for preset in sorted(_NEEDED):
+        root = tmp_path_factory.mktemp(f"scene_{preset}")
+        _FUTURES[preset] = (root, pool.submit(_render_and_calibrate, root, preset))
+    yield
+    pool.shutdown(cancel_futures=True)
+
+
+def _scene_and_calibration(preset: str, tmp_path_factory):
+    if preset not in _FUTURES:  # serial (BRAILLECHECK_SERIAL_SCENES) or not foreseen at collection
+        root = tmp_path_factory.mktemp(f"scene_{preset}")
+        _FUTURES[preset] = (root, None, _render_and_calibrate(root, preset))
+    entry = _FUTURES[preset]
+    if len(entry) == 2:
+        entry = _FUTURES[preset] = (entry[0], None, entry[1].result())
+    root, _, (truth, result) = entry
+    return root, truth, result
+
+
+@pytest.fixture(scope="session", params=list(PRESETS))
 def scene(request, tmp_path_factory):
     """A calibration set, a reference view and three sheets (clean, defects, ink) for one camera preset."""
-    root = tmp_path_factory.mktemp(f"scene_{request.param}")
-    truth = _render(root, request.param, seed={"bench": 3, "wide": 5}[request.param])
+    root, truth, _ = _scene_and_calibration(request.param, tmp_path_factory)
     return root, truth
 
 
 @pytest.fixture(scope="session")
-def calibrated(scene):
-    from braillecheck.calibration import calibrate
-
-    root, truth = scene
-    b = truth["board"]
-    result = calibrate([root / "views"], (b["cols"], b["rows"]), b["square_mm"], reference=root / "reference.png")
-    result.camera.save(root / "camera.yaml")
-    return root, truth, result
+def calibrated(scene, tmp_path_factory):
+    """The scene, calibrated from its views and reference view (camera.yaml written beside them)."""
+    preset = next(k for k, v in _FUTURES.items() if v[0] == scene[0])
+    return _scene_and_calibration(preset, tmp_path_factory)
 
 
 def truth_frame(sheet: dict, side: str = "recto") -> pd.DataFrame:
