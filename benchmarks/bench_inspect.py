@@ -1,6 +1,6 @@
 """Inspection speed: braillecheck against the original method's plain script, on the same images.
 
-    python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi-pages N] [--no-dsbi]
+    python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi DIR] [--dsbi-pages N] [--no-dsbi]
 
 For camera views of 2, 3 and 12 MP (braillecheck.scenes, the nominal capture condition at the
 size, the true camera as calibration) on textured paper (albedo fibres of 1.5 %) and smooth
@@ -122,21 +122,21 @@ def output_share(root: Path, result) -> tuple[float, float]:
     return total, time.process_time() - c
 
 
-def dsbi(n_pages: int | None):
+def dsbi(folder: Path, n_pages: int | None):
     from braillecheck.dots import DotOptions
     from braillecheck.pipeline import Inspector
 
-    listing = DSBI / "train.txt"
+    listing = folder / "train.txt"
     names = [x.strip() for x in listing.read_text().splitlines() if x.strip()]
     if n_pages:
         names = names[:n_pages]
     ins = Inspector(dpi=200.0, dot_options=DotOptions(light="top", mode="embossed"))
-    ins.inspect(DSBI / names[0])  # warm-up, not counted
+    ins.inspect(folder / names[0])  # warm-up, not counted
     walls, cpus = [], []
     for n in names:
         c, t = time.process_time(), time.perf_counter()
         try:
-            ins.inspect(DSBI / n)
+            ins.inspect(folder / n)
         except Exception as e:  # a page that fails still took its time; say so
             print(f"  {n}: {type(e).__name__}: {e}")
         walls.append(time.perf_counter() - t)
@@ -148,6 +148,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="3 MP only, no DSBI")
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--dsbi", default=str(DSBI), help="the DSBI folder (default: ../shared/datasets/dsbi-train)")
     ap.add_argument("--dsbi-pages", type=int, default=None)
     ap.add_argument("--no-dsbi", action="store_true")
     a = ap.parse_args()
@@ -177,13 +178,13 @@ def main():
                 print(f"  outputs      {out_cpu:.3f} s CPU to write (overlay PNG encoding {png_cpu:.3f} s): "
                       f"{100 * out_cpu / bc[1]:.0f} % of the process's CPU")
         if not a.quick and not a.no_dsbi:
-            if (DSBI / "train.txt").exists():
-                walls, cpus = dsbi(a.dsbi_pages)
+            if (Path(a.dsbi) / "train.txt").exists():
+                walls, cpus = dsbi(Path(a.dsbi), a.dsbi_pages)
                 print(f"\nDSBI, {len(walls)} pages (200 dpi, --light top): median {statistics.median(walls):.2f} s "
                       f"({statistics.median(cpus):.2f} s CPU) per page, slowest {max(walls):.2f} s "
                       f"({max(cpus):.2f} s CPU)")
             else:
-                print(f"\nDSBI: not found at {DSBI}, skipped")
+                print(f"\nDSBI: not found at {a.dsbi}, skipped")
 
 
 if __name__ == "__main__":
