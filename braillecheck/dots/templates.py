@@ -171,25 +171,38 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
     patches further apart than their size do not overlap); FISTA solves it. Returns (N,)
     amplitudes, 1 being as strong as the template (the median strong dot of that sign).
 
-    A candidate whose patch alone correlates with its template less than `floor` times the
-    template itself (its amplitude fitted on its own) is not significant: it gets amplitude 0
-    and stays out of the joint fit, so that the fit's cost follows the dots, not the paper's
-    texture or the noise (the maxima of which are most candidates).
+    With `floor` > 0 only the significant candidates enter the iterations: first those whose
+    patch alone correlates with their template at least `floor` times the template itself (the
+    amplitude each would get on its own), then, until none is left, every other candidate that
+    the fitted ones leave that much unexplained (``b_i - (G a)_i >= floor G_ii``: a faint pit beside
+    a bump's shadow is hidden alone and shows once the bump is fitted). The others keep amplitude
+    0 (the full fit gives them under about `floor`), so that the fit's cost follows the dots, not
+    the paper's texture or the noise, whose maxima are most candidates.
     """
-    b_all = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
-                     np.einsum("nij,ij->n", patches, templates[-1]))
-    norm = np.where(signs == 1, float((templates[1] ** 2).sum()), float((templates[-1] ** 2).sum()))
-    significant = np.nonzero(b_all >= floor * norm)[0] if floor > 0 else np.arange(len(centres_px))
-    out = np.zeros(len(centres_px))
-    if len(significant):
-        out[significant] = _joint_amplitudes(b_all[significant], templates, centres_px[significant],
-                                             signs[significant], half_width_px)
-    return out
+    b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
+                 np.einsum("nij,ij->n", patches, templates[-1]))
+    gram = _gram(templates, centres_px, signs, half_width_px)
+    n = len(centres_px)
+    if floor <= 0:
+        return _fista(gram, b, np.zeros(n))
+    diagonal = gram.diagonal()
+    active = b >= floor * diagonal
+    a = np.zeros(n)
+    for _ in range(10):
+        idx = np.nonzero(active)[0]
+        a[:] = 0
+        if len(idx):
+            a[idx] = _fista(gram[idx][:, idx], b[idx], np.zeros(len(idx)))
+        unexplained = b - gram @ a
+        more = ~active & (unexplained >= floor * diagonal)
+        if not more.any():
+            break
+        active |= more
+    return a
 
 
-def _joint_amplitudes(b: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                      half_width_px: int) -> np.ndarray:
-    """FISTA for the non-negative amplitudes of :func:`fit_amplitudes`, given ``b_i = <patch_i, T_i>``."""
+def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width_px: int):
+    """The sparse Gram matrix ``G_ij = <T_i(x - p_i), T_j(x - p_j)>`` of the candidates' templates."""
     h = half_width_px
     n = len(centres_px)
     pairs = cKDTree(centres_px).query_pairs(2 * h, output_type="ndarray")
@@ -207,13 +220,17 @@ def _joint_amplitudes(b: np.ndarray, templates: dict, centres_px: np.ndarray, si
                                      borderType=cv2.BORDER_CONSTANT)[h:h + 4 * h + 1, h:h + 4 * h + 1]
                 values[m] = map_coordinates(cross, [offsets[m, 1] + 2 * h, offsets[m, 0] + 2 * h], order=1,
                                             mode="constant")
-    gram = sparse.csr_matrix((values, (rows, cols)), shape=(n, n))
-    # accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0
+    return sparse.csr_matrix((values, (rows, cols)), shape=(n, n))
+
+
+def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndarray:
+    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`."""
+    if len(b) == 0:
+        return a
     lipschitz = float(np.abs(gram).sum(axis=1).max())
-    a = np.zeros(n)
     y = a.copy()
     t = 1.0
-    for _ in range(300):
+    for _ in range(iterations):
         a_new = np.maximum(y - (gram @ y - b) / lipschitz, 0)
         t_new = (1 + np.sqrt(1 + 4 * t * t)) / 2
         y = a_new + (t - 1) / t_new * (a_new - a)
