@@ -1,5 +1,6 @@
 """Unit rules of the dot detector that the scene tests do not isolate."""
 
+import numpy as np
 import pandas as pd
 
 from braillecheck.dots.peaks import merge_close
@@ -28,3 +29,33 @@ def test_a_pit_needs_its_shadowed_wall():
     s0 = np.r_[-np.ones(31), 1.0]
     out = pits_without_shadow(lit, centres, s0, np.ones(32, bool))
     assert np.nonzero(out)[0].tolist() == [30]
+
+
+def test_joint_fit_of_the_significant_candidates_equals_the_full_fit():
+    from braillecheck.dots.filters import sample
+    from braillecheck.dots.templates import fit_amplitudes, patch_half_width_px, render_model
+
+    # bumps and pits (the bump's mirror image) at known positions and strengths, some pairs
+    # overlapping, in noise; candidates: the dots and ten times as many noise positions
+    rng = np.random.default_rng(7)
+    radius_px = 6.0
+    h = patch_half_width_px(radius_px)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    bump = -yy / radius_px * np.exp(-(xx**2 + yy**2) / (2 * (0.7 * radius_px) ** 2))
+    templates = {1: bump, -1: -bump[::-1]}
+    dots = np.column_stack([rng.uniform(30, 370, 60), rng.uniform(30, 270, 60)])
+    dots[40:50] = dots[:10] + rng.uniform(-14, 14, (10, 2))  # neighbours within the templates' reach
+    signs = np.where(rng.random(60) < 0.5, 1, -1)
+    strength = rng.uniform(0.4, 1.5, 60)
+    image = render_model((300, 400), dots, strength, signs, templates) + rng.normal(0, 0.05, (300, 400))
+    noise = np.column_stack([rng.uniform(20, 380, 600), rng.uniform(20, 280, 600)])
+    centres = np.concatenate([dots, noise])
+    cand_signs = np.concatenate([signs, np.where(rng.random(600) < 0.5, 1, -1)])
+    patches = sample(image, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy)
+    full, n_full = fit_amplitudes(patches, templates, centres, cand_signs, h)
+    fast, n_fast = fit_amplitudes(patches, templates, centres, cand_signs, h, floor=0.1)
+    assert n_full == 660 and n_fast < 200  # the noise stays out of the fit
+    assert np.abs(fast[:60] - full[:60]).max() < 0.03  # the dots' strengths are those of the full fit
+    apart = np.sort(np.hypot(*(dots[:, None] - dots[None]).transpose(2, 0, 1)), 1)[:, 1] > 2 * h
+    assert np.abs(fast[:60] - strength)[apart].max() < 0.1  # and those of the truth where the dots stand apart
+    assert ((full >= 0.4) == (fast >= 0.4)).all()  # the same candidates are kept at min_strength 0.4

@@ -22,6 +22,16 @@ def _match(res, sheet):
     return t, det, i, ok
 
 
+def test_the_joint_fit_takes_the_dots_not_the_noise(inspected):
+    # most candidates are maxima of the paper's texture and the sensor's noise: only the
+    # significant ones enter the template fit, whose cost then follows the dots
+    root, truth, results = inspected
+    d = results["clean"].summary["detection"]
+    n_dots = len(truth_frame(next(s for s in truth["sheets"] if s["name"] == "clean")))
+    assert d["candidates"] + d["candidates_from_residual"] > 4 * n_dots
+    assert d["candidates_fitted"] < 3 * n_dots
+
+
 @pytest.mark.parametrize("name", ["clean", "ink"])
 def test_detection_recall_precision_and_position_accuracy(inspected, name):
     root, truth, results = inspected

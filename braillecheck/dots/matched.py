@@ -90,6 +90,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
             centres = np.concatenate([centres, new_px])
             response = np.concatenate([response, new_response])
             fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, previous=fit, floor=floor)
+    info["candidates_fitted"] = int(fit.fitted)
     keep = fit.amplitude >= settings.min_strength
     if fit.templates is not None:
         # each dot where the sheet's own template fits it best, not where the generic odd filter peaks

@@ -40,12 +40,15 @@ class TemplateFit:
         How many strong dots each template was learned from (0: borrowed from the other sign).
     patches : numpy.ndarray
         (N, P, P) the candidates' contrast patches.
+    fitted : int
+        How many candidates entered the joint fit (the significant ones, :func:`fit_amplitudes`).
     """
 
     amplitude: np.ndarray
     templates: dict | None
     learned: dict
     patches: np.ndarray
+    fitted: int = 0
 
     def swap_signs(self):
         """The same fit with the light from the other side: bumps and pits trade places."""
@@ -109,8 +112,8 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     patches = sample(contrast, centres_px[done:, 0, None, None] + xx, centres_px[done:, 1, None, None] + yy)
     if previous is not None:
         patches = np.concatenate([previous.patches, patches])
-        return TemplateFit(fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor),
-                           previous.templates, previous.learned, patches)
+        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor)
+        return TemplateFit(amplitude, previous.templates, previous.learned, patches, fitted)
     clean = np.ones(n, bool)
     pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pairs):
@@ -122,7 +125,8 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     templates, learned = learn_templates(patches, signs, strength, clean)
     if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
         return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
-    return TemplateFit(fit_amplitudes(patches, templates, centres_px, signs, h, floor), templates, learned, patches)
+    amplitude, fitted = fit_amplitudes(patches, templates, centres_px, signs, h, floor)
+    return TemplateFit(amplitude, templates, learned, patches, fitted)
 
 
 def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray, usable: np.ndarray,
@@ -164,12 +168,13 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                   half_width_px: int, floor: float = 0.0) -> np.ndarray:
+                   half_width_px: int, floor: float = 0.0) -> tuple[np.ndarray, int]:
     """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
 
     The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
-    patches further apart than their size do not overlap); FISTA solves it. Returns (N,)
-    amplitudes, 1 being as strong as the template (the median strong dot of that sign).
+    patches further apart than their size do not overlap); FISTA solves it. Returns the (N,)
+    amplitudes, 1 being as strong as the template (the median strong dot of that sign), and how
+    many candidates entered the fit.
 
     With `floor` > 0 only the significant candidates enter the iterations: first those whose
     patch alone correlates with their template at least `floor` times the template itself (the
@@ -184,7 +189,7 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
     gram = _gram(templates, centres_px, signs, half_width_px)
     n = len(centres_px)
     if floor <= 0:
-        return _fista(gram, b, np.zeros(n))
+        return _fista(gram, b, np.zeros(n)), n
     diagonal = gram.diagonal()
     active = b >= floor * diagonal
     a = np.zeros(n)
@@ -198,7 +203,7 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
         if not more.any():
             break
         active |= more
-    return a
+    return a, int(active.sum())
 
 
 def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width_px: int):
