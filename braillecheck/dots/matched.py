@@ -18,7 +18,7 @@ from .templates import fit_templates, pits_without_shadow, residual_candidates, 
 
 #: candidates whose own correlation with their template is under this share of `min_strength` are
 #: not fitted jointly (amplitude 0)
-SIGNIFICANT_SHARE = 0.25
+SIGNIFICANT_SHARE = 0.1
 
 
 def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
@@ -65,7 +65,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     check_candidate_count(len(seeds))
     response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)] if len(seeds) else np.zeros(0)
     centres = subpixel_peaks(odd, seeds, response)
-    # a candidate correlating with its template under a quarter of the weakest dot kept is noise or
+    # a candidate correlating with its template under a tenth of the weakest dot kept is noise or
     # paper texture: it stays out of the joint fit (the fit's cost follows the dots)
     floor = SIGNIFICANT_SHARE * settings.min_strength
     fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor)
