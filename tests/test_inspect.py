@@ -28,8 +28,9 @@ def test_the_joint_fit_takes_the_dots_not_the_noise(inspected):
     root, truth, results = inspected
     d = results["clean"].summary["detection"]
     n_dots = len(truth_frame(next(s for s in truth["sheets"] if s["name"] == "clean")))
-    assert d["candidates"] + d["candidates_from_residual"] > 4 * n_dots
-    assert d["candidates_fitted"] < 3 * n_dots
+    n_candidates = d["candidates"] + d["candidates_from_residual"]
+    assert n_candidates > 6 * n_dots
+    assert d["candidates_fitted"] < min(0.4 * n_candidates, 4 * n_dots)
 
 
 @pytest.mark.parametrize("name", ["clean", "ink"])
