@@ -53,7 +53,12 @@ def machine() -> str:
         pass
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
-    return f"{model}, {cores} cores, load average {load}; Python {platform.python_version()}"
+    try:
+        commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
+                                text=True).stdout.strip() or "unknown"
+    except OSError:
+        commit = "unknown"
+    return f"{model}, {cores} cores, load average {load}; Python {platform.python_version()}; commit {commit}"
 
 
 def render(tmp: Path, size: str, paper: str):
