@@ -82,6 +82,7 @@ def test_blank_sheet_exit_1(capsys, tmp_path):
     assert not (tmp_path / "o" / "blank" / "dots.csv").exists()
 
 
+@pytest.mark.slow
 def test_synth_and_calibrate_commands(capsys, tmp_path):
     code, out, err = run(capsys, "synth", tmp_path / "s", "--views", "6", "--size", "800x600", "--seed", "2")
     assert code == 0, err

@@ -88,6 +88,7 @@ def test_chromium_renders_the_report(report_dir, tmp_path):
     assert img is not None and img.std() > 10
 
 
+@pytest.mark.slow
 def test_pdf_report(report_dir, tmp_path, capsys):
     from braillecheck.cli import main
 

@@ -10,6 +10,7 @@ from braillecheck import synth as S
 from conftest import truth_frame
 
 
+@pytest.mark.slow
 def test_ink_dot_centroids_land_on_projected_truth(scene, tmp_path):
     """A noiseless ink sheet: every dot's centroid is where the true camera projects its centre."""
     root, truth = scene
