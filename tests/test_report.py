@@ -160,6 +160,7 @@ def test_chromium_renders_the_report_and_it_fits_a4(report_dir, tmp_path):
     assert data.startswith(b"%PDF") and len(re.findall(rb"/Type\s*/Page[^s]", data)) >= 1 + len(results)
 
 
+@pytest.mark.slow
 def test_pdf_report(report_dir, tmp_path, capsys):
     from braillecheck.cli import main
     from braillecheck.report import MAX_VIOLATION_ROWS, pdf_pages
