@@ -20,10 +20,11 @@ from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
 from .measure import KINDS, measure
 from .rectify import Rectifier
+from .selfcal import NOTE
 from .standards import Profile, load_profile
 
 CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
-DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm"]
+DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
 @dataclass
@@ -46,10 +47,16 @@ class InspectionResult:
 class Inspector:
     """Holds what is shared between sheets (camera, rectification maps, profile)."""
 
-    def __init__(self, *, calibration: str | Path | CameraModel | None = None, px_per_mm: float | None = None,
+    def __init__(self, *, calibration: str | Path | CameraModel | None = None, px_per_mm: float | str | None = None,
                  dpi: float | None = None, standard: str | Profile = "marburg-medium",
                  dot_options: DotOptions | None = None, side: str = "recto", rectified_px_per_mm: float | None = None,
                  expect: str | Path | None = None, page: int = 1, orientation: str = "auto"):
+        self.auto_scale = isinstance(px_per_mm, str) and px_per_mm.strip().lower() == "auto"
+        if isinstance(px_per_mm, str) and not self.auto_scale:
+            try:
+                px_per_mm = float(px_per_mm)
+            except ValueError:
+                raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
             raise BrailleCheckError("give the scale: --calibration camera.yaml, --dpi N or --px-per-mm N")
@@ -59,7 +66,7 @@ class Inspector:
             if not (dpi > 0):
                 raise BrailleCheckError(f"--dpi {dpi}: must be positive")
             px_per_mm = dpi / 25.4
-        if px_per_mm is not None and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
+        if px_per_mm is not None and not self.auto_scale and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
             raise BrailleCheckError(f"--px-per-mm {px_per_mm}: must be positive")
         if side not in ("recto", "verso", "both"):
             raise BrailleCheckError(f"--side {side}: use recto, verso or both")
@@ -122,11 +129,16 @@ class Inspector:
             name = name or "sheet"
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()
-        rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
-        rect, valid = rectifier.rectify(img)
+        sides = ["recto", "verso"] if self.side == "both" else [self.side]
+        orient = self.orientation
+        if self.auto_scale:  # the scale and the plane from the lattice itself (selfcal)
+            rectifier, rect, valid, auto = self._auto_plane(img, sides, name)
+            note, orient = "", "0"  # the plane is the upright sheet's
+        else:
+            rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
+            rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        sides = ["recto", "verso"] if self.side == "both" else [self.side]
         found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_options, sides=sides)
         timings["dots_s"] = time.perf_counter() - t
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
@@ -141,7 +153,9 @@ class Inspector:
             try:
                 if len(sel) == 0:
                     raise InspectionFailed(f"no {side} dots found on the sheet")
-                assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), self.orientation)
+                assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), orient)
+                if self.auto_scale:
+                    turned_deg, how = auto["turned_deg"], auto["orientation_how"]
             except InspectionFailed as exc:
                 if self.side != "both":
                     raise InspectionFailed(f"{name}: {exc}") from None
@@ -152,12 +166,13 @@ class Inspector:
                 sel = sel.reset_index(drop=True)
                 sel[["line", "cell", "dot"]] = -1
                 sel["deviation_mm"] = sel["x_mm"] = sel["y_mm"] = np.nan
+                sel["reason"] = "not_braille"
                 sel["side"] = side
                 parts.append(sel)
                 continue
             orientation[side] = {"rotation_deg": turned_deg, "how": how}
             sel = sel.reset_index(drop=True)
-            for c in ("line", "cell", "dot", "deviation_mm"):
+            for c in ("line", "cell", "dot", "deviation_mm", "reason"):
                 sel[c] = assign[c].to_numpy()
             sheet_xy = fit.to_sheet(xy)
             sel["x_mm"], sel["y_mm"] = sheet_xy[:, 0], sheet_xy[:, 1]
@@ -197,6 +212,9 @@ class Inspector:
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
+        if self.auto_scale:
+            summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
+            summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         if content is not None:
             summary["content"] = content
@@ -204,6 +222,19 @@ class Inspector:
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane)
+
+    def _auto_plane(self, img, sides, name):
+        """--px-per-mm auto: the scale, the plane and the warped image from the lattice (selfcal)."""
+        from .selfcal import detect_at_auto_scale, lattice_plane
+
+        dot_pitch = self.profile.dot_pitch_mm.nominal
+        s, found, info = detect_at_auto_scale(img, self.dot_options, sides, dot_pitch)
+        try:
+            r, rect, valid, auto = lattice_plane(img, found, s, sides[0], self._prior(), dot_pitch, self.orientation)
+        except InspectionFailed as exc:
+            raise InspectionFailed(f"{name}: {exc}") from None
+        auto["px_per_mm"] = s
+        return r, rect, valid, auto
 
     def _prior(self) -> LatticePrior:
         p = self.profile
@@ -248,7 +279,7 @@ class Inspector:
             "lattice": {side: fit.as_dict() for side, fit in fits.items()},
             "measured": {k: stats(k) for k in KINDS},
             "px_per_mm": float(rectifier.px_per_mm),
-            "mode": "camera" if rectifier.camera is not None else "scanner",
+            "mode": "camera" if rectifier.camera is not None else "auto" if self.auto_scale else "scanner",
             "calibration": (self.camera.source if self.camera is not None else None),
             "calibration_rms_px": (self.camera.rms_px if self.camera is not None else None),
             "calibration_time": (self.camera.meta.get("calibration_time") if self.camera is not None else None),

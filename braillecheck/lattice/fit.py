@@ -8,16 +8,83 @@ from scipy.optimize import least_squares
 
 from ..errors import BrailleCheckError, InspectionFailed
 from .columns import assign_columns, cell_pitch
+from .bend import fit_bent, line_geometry
+from .follow import follow, site_uv
 from .model import LatticeFit, LatticePrior
 from .pitch import dot_pitches, neighbour_pitch_and_rotation, to_lattice_axes
 from .rows import label_rows
 
 #: a dot within this distance (mm) of its row and of its cell column counts as on the lattice
 ON_LATTICE_MM = 0.3
+#: radius (mm) of the patch the rigid seed lattice is fitted on (a rigid lattice holds on ~50 mm)
+SEED_RADIUS_MM = 30.0
+
+
+def rigid_labels(pts: np.ndarray, prior: LatticePrior):
+    """Stages 1-3 on `pts` (N, 2; mm): one rigid lattice's labels for the dots on it.
+
+    Returns a dict: idx (dots on a labelled line), line, cell, column, slot (for those),
+    rotation_rad, pitches (cell, dot across, line, dot down; mm), quality (share of `pts` within
+    ON_LATTICE_MM of their row and cell column), u (sheared u of those dots), uv (lattice axes).
+    Raises InspectionFailed as the stages do.
+    """
+    pitch_mm, rotation_rad, pairs = neighbour_pitch_and_rotation(pts, prior.dot_pitch_mm)
+    uv = to_lattice_axes(pts, rotation_rad)
+    pitch_h, pitch_v = dot_pitches(uv, pairs, pitch_mm, prior.dot_pitch_mm)
+    line, slot, row, row_v, line_pitch_mm = label_rows(uv[:, 1], pitch_v, prior)
+    on_line = np.nonzero(line >= 0)[0]
+    uv_on, line, slot, row = uv[on_line], line[on_line], slot[on_line], row[on_line]
+    cell_pitch_mm = cell_pitch(uv_on[:, 0], line, slot, prior)
+    cell, column, u, u_residual, cell_pitch_mm, _ = assign_columns(uv_on[:, 0], uv_on[:, 1], cell_pitch_mm, pitch_h)
+    near = (np.abs(u_residual) < ON_LATTICE_MM) & (np.abs(uv_on[:, 1] - row_v[row]) < ON_LATTICE_MM)
+    return dict(idx=on_line, line=line, cell=cell, column=column, slot=slot, rotation_rad=rotation_rad,
+                pitches=(cell_pitch_mm, pitch_h, line_pitch_mm, pitch_v), quality=float(near.sum() / len(pts)),
+                near=near, u=u, uv=uv_on, dot_pitch_mm=pitch_mm)
+
+
+def seed_lattice(pts: np.ndarray, prior: LatticePrior, radius_mm: float = SEED_RADIUS_MM):
+    """A rigid lattice on a patch of the sheet: the seed that :func:`follow` grows from.
+
+    Patches: discs of `radius_mm` (and twice that) around the dots' median and around points of a
+    coarse grid over the dots, and finally all dots; the first patch of 40 or more dots whose rigid
+    lattice holds (quality >= prior.min_quality and over 2 lines) is taken, tried near the middle
+    first. Returns (rigid_labels dict with idx into `pts`, the patch's share on the lattice).
+    """
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(pts)
+    mid = np.median(pts, 0)
+    lo, hi = pts.min(0), pts.max(0)
+    grid = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 5)[1:-1], np.linspace(lo[1], hi[1], 5)[1:-1]), -1).reshape(-1, 2)
+    grid = grid[np.argsort(np.hypot(*(grid - mid).T))]
+    failed = None
+    for r in (radius_mm, 2 * radius_mm):
+        for centre in [mid, *grid]:
+            idx = np.array(sorted(tree.query_ball_point(centre, r)), int)
+            if len(idx) < 40:
+                continue
+            try:
+                lab = rigid_labels(pts[idx], prior)
+            except InspectionFailed as exc:
+                failed = failed or exc
+                continue
+            if lab["quality"] >= max(prior.min_quality, 0.6) and lab["line"].max() > lab["line"].min():
+                keep = lab["near"]
+                lab.update({k: lab[k][keep] for k in ("line", "cell", "column", "slot", "u", "uv")})
+                lab["idx"] = idx[lab["idx"][keep]]
+                return lab
+    lab = rigid_labels(pts, prior)  # the whole sheet, as one rigid lattice (small or sparse sheets)
+    if lab["quality"] < prior.min_quality:
+        raise InspectionFailed(f"the {len(pts)} dots do not form a braille lattice (only {lab['quality']:.0%} of "
+                               f"them on its rows and cell columns, {prior.min_quality:.0%} needed)")
+    keep = lab["near"]
+    lab.update({k: lab[k][keep] for k in ("line", "cell", "column", "slot", "u", "uv")})
+    lab["idx"] = lab["idx"][keep]
+    return lab
 
 
 def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[pd.DataFrame, LatticeFit]:
-    """Assign (line, cell, dot) to every dot and fit the ideal lattice.
+    """Assign (line, cell, dot) to every dot: a rigid seed on a patch, followed over the sheet.
 
     Parameters
     ----------
@@ -30,13 +97,17 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     -------
     assignments : pandas.DataFrame
         One row per dot, in input order: line, cell (0-based), dot (1-6), all -1 for a dot not on
-        the lattice, and deviation_mm (distance from its ideal site; NaN for dots on no line).
+        the lattice; deviation_mm (distance from its site on the sheet's smoothly bent lattice,
+        :mod:`.bend`; NaN for dots on no line); reason (why a dot was not placed, a key of
+        :data:`.follow.REASONS`; "" for placed dots).
     fit : LatticeFit
+        The rigid lattice fitted to all placed dots (pitches, rotation), the bent lattice's
+        model, and per line its offset, pitch to the next line, skew and bow (mm).
 
     Raises
     ------
     InspectionFailed
-        Too few dots, or dots that do not form a braille lattice.
+        Too few dots, or dots that form no braille lattice anywhere.
     """
     prior = prior or LatticePrior()
     pts = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
@@ -45,25 +116,30 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
         raise InspectionFailed("no dots found on the sheet")
     if n_all < 6:
         raise InspectionFailed(f"only {n_all} dots found: too few to fit a braille lattice (need 6 or more)")
-    pitch_mm, rotation_rad, pairs = neighbour_pitch_and_rotation(pts, prior.dot_pitch_mm)
-    uv = to_lattice_axes(pts, rotation_rad)
-    pitch_h, pitch_v = dot_pitches(uv, pairs, pitch_mm, prior.dot_pitch_mm)
-    line, slot, row, row_v, line_pitch_mm = label_rows(uv[:, 1], pitch_v, prior)
-    on_line = np.nonzero(line >= 0)[0]
-    pts, uv, line, slot, row = pts[on_line], uv[on_line], line[on_line], slot[on_line], row[on_line]
-    cell_pitch_mm = cell_pitch(uv[:, 0], line, slot, prior)
-    cell, column, u, u_residual, cell_pitch_mm, _ = assign_columns(uv[:, 0], uv[:, 1], cell_pitch_mm, pitch_h)
-    quality = float(np.mean((np.abs(u_residual) < ON_LATTICE_MM) & (np.abs(uv[:, 1] - row_v[row]) < ON_LATTICE_MM)))
-    if quality < prior.min_quality:
-        raise InspectionFailed(f"the {n_all} dots do not form a braille lattice (only {quality:.0%} of them "
-                               f"on its rows and cell columns, {prior.min_quality:.0%} needed)")
+    seed = seed_lattice(pts, prior)
+    pitches = seed["pitches"]
+    labels, placed, reason = follow(pts, {int(i): (int(a), int(b), int(c), int(d)) for i, a, b, c, d in
+                                  zip(seed["idx"], seed["line"], seed["cell"], seed["column"], seed["slot"])},
+                            pitches, seed["dot_pitch_mm"])
+    on_line = np.nonzero(placed)[0]
+    if len(on_line) < 6:
+        raise InspectionFailed(f"the {n_all} dots do not form a braille lattice")
+    line, cell, column, slot = (labels[on_line, k] for k in range(4))
     cell = cell - cell.min()
     line = line - line.min()
-    first = (rotation_rad, cell_pitch_mm, pitch_h, line_pitch_mm, pitch_v)
-    lattice = robust_fit(pts, uv, u, line, cell, column, slot, first)
-    lattice.quality = quality
-    out = site_table(n_all, on_line, line, cell, column * 3 + slot + 1, pts, lattice)
-    mark_strays(out, on_line, line, cell, column, slot, pts, lattice, prior.stray_mm)
+    p = pts[on_line]
+    rotation_rad = seed["rotation_rad"]
+    uv = to_lattice_axes(p, rotation_rad)
+    first = (rotation_rad, pitches[0], pitches[1], pitches[2], pitches[3])
+    lattice = robust_fit(p, uv, uv[:, 0], line, cell, column, slot, first)
+    bent = fit_bent(p, site_uv(line, cell, column, slot, pitches))
+    deviation = bent.deviation_mm
+    lattice.model = bent.name
+    lattice.lines = line_geometry(lattice.to_sheet(p), line, cell, slot, lattice)
+    lattice.quality = float((deviation < ON_LATTICE_MM).sum() / n_all)
+    out = site_table(n_all, on_line, line, cell, column * 3 + slot + 1, deviation, lattice)
+    out["reason"] = reason
+    mark_strays(out, on_line, line, cell, column, slot, bent.uv, lattice, prior.stray_mm, pitches[0])
     if lattice.cell_pitch_mm <= lattice.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
     return out, lattice
@@ -111,19 +187,20 @@ def robust_fit(pts: np.ndarray, uv: np.ndarray, u: np.ndarray, line, cell, colum
                       float(line_mm), int(line.max()) + 1, int(cell.max()) + 1, undetermined=undetermined)
 
 
-def site_table(n_all: int, on_line: np.ndarray, line, cell, dot, pts: np.ndarray, lattice: LatticeFit) -> pd.DataFrame:
+def site_table(n_all: int, on_line: np.ndarray, line, cell, dot, deviation_mm, lattice: LatticeFit) -> pd.DataFrame:
     """The assignments of all `n_all` dots: those `on_line` get line, cell, dot and deviation_mm."""
     out = pd.DataFrame({"line": np.full(n_all, -1), "cell": np.full(n_all, -1), "dot": np.full(n_all, -1),
                         "deviation_mm": np.full(n_all, np.nan)})
     out.loc[on_line, "line"] = line
     out.loc[on_line, "cell"] = cell
     out.loc[on_line, "dot"] = dot
-    out.loc[on_line, "deviation_mm"] = np.hypot(*(pts - lattice.ideal(line, cell, dot)).T)
+    out.loc[on_line, "deviation_mm"] = deviation_mm
     lattice.unassigned = int(n_all - len(on_line))
     return out
 
 
-def mark_strays(out: pd.DataFrame, on_line, line, cell, column, slot, pts, lattice: LatticeFit, stray_mm: float):
+def mark_strays(out: pd.DataFrame, on_line, line, cell, column, slot, uv_mm, lattice: LatticeFit, stray_mm: float,
+                cell_pitch_mm: float):
     """Unassign (line, cell, dot = -1) the stray detections of `out`, in place; counts them in the fit.
 
     A detection farther than `stray_mm` from where its own line's neighbours put its site (a stain
@@ -131,16 +208,18 @@ def mark_strays(out: pd.DataFrame, on_line, line, cell, column, slot, pts, latti
     unassigned. Its line's neighbours, not the global fit: on real sheets lines and cells wander
     by 0.5 mm and more. Of two dots on one lattice site, the one farther from the site goes too.
     """
-    local = local_deviation(line, cell, column, slot, lattice.to_sheet(pts), lattice.cell_pitch_mm)
+    local = local_deviation(line, cell, column, slot, uv_mm, cell_pitch_mm)
     far = np.nonzero(local > stray_mm)[0]
     if len(far):
         out.loc[on_line[far], ["line", "cell", "dot"]] = -1
+        out.loc[on_line[far], "reason"] = "stray"
         lattice.unassigned += int(len(far))
     dup = out.duplicated(["line", "cell", "dot"], keep=False) & (out["line"] >= 0)
     if dup.any():
         worst = out[dup].sort_values("deviation_mm").duplicated(["line", "cell", "dot"], keep="first")
         bad = worst[worst].index
         out.loc[bad, ["line", "cell", "dot"]] = -1
+        out.loc[bad, "reason"] = "occupied"
         lattice.unassigned += int(len(bad))
 
 

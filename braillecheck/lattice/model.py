@@ -29,6 +29,10 @@ class LatticeFit:
         Share of dots within 0.3 mm of their row and of their cell column.
     undetermined : list of str
         Pitches no pair of dots spans (one line, cell, column or row).
+    model : str
+        The map of the bent lattice the deviations are measured from (:mod:`.bend`).
+    lines : list of dict
+        Per line: offset, pitch to the next line, skew and bow, mm (:func:`.bend.line_geometry`).
     """
 
     origin_mm: np.ndarray
@@ -42,6 +46,8 @@ class LatticeFit:
     unassigned: int = 0
     quality: float = 0.0
     undetermined: list = None
+    model: str = "similarity"
+    lines: list = None
 
     def ideal(self, line, cell, dot) -> np.ndarray:
         """Plane positions (mm) of lattice sites (line, cell 0-based; dot 1-6)."""
@@ -65,7 +71,7 @@ class LatticeFit:
                "dot_pitch_h_mm": self.dot_pitch_h_mm, "dot_pitch_v_mm": self.dot_pitch_v_mm,
                "cell_pitch_mm": self.cell_pitch_mm, "line_pitch_mm": self.line_pitch_mm,
                "n_lines": self.n_lines, "n_cells": self.n_cells, "unassigned": self.unassigned,
-               "quality": self.quality}
+               "quality": self.quality, "model": self.model, "lines": self.lines or []}
         for k in self.undetermined or ():
             out[k] = None
         return out

@@ -1,0 +1,169 @@
+"""No calibration, no dpi (``--px-per-mm auto``): the scale and the sheet's plane from the braille lattice.
+
+An uncalibrated photo is read as follows:
+
+1. the scale: dots are detected at trial scales (px/mm, a factor 1.5 apart); at each, the
+   detections' typical nearest-neighbour distance (px) over the standard's nominal dot pitch
+   implies a scale; the trial whose implied scale agrees best with its own is taken, and the dots
+   are detected once more at the implied scale;
+2. the plane: the lattice is fitted to these dots (:func:`braillecheck.lattice.fit_oriented`,
+   which follows curved and turned lines), and the homography taking the image's dots onto
+   their sites of the standard's nominal lattice (RANSAC, 1 mm) is the sheet's plane: a flat
+   sheet photographed at an angle is rectified by it; a curled one keeps its bow;
+3. the image is warped onto that plane, and the pipeline goes on as for a scan.
+
+Pitches measured on this plane are relative to the standard's nominal lattice: the reading and
+the content are checked, absolute pitches are not measured (summary.json says so).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import BrailleCheckError, InspectionFailed
+from .rectify import Rectifier
+
+#: trial scales (px/mm) for the scale search: phone photos to fine scans
+TRIAL_PX_PER_MM = (3.0, 4.5, 6.75, 10.0, 15.0, 22.5)
+#: margin (mm) of the warped image around the lattice's dots
+MARGIN_MM = 15.0
+
+NOTE = ("--px-per-mm auto: no calibration and no scale given: the scale and the sheet's plane come from the "
+        "standard's nominal pitches; absolute pitches were NOT measured (pitches and positions are relative to the "
+        "nominal lattice); for measurements give --calibration, --dpi or --px-per-mm")
+
+
+@dataclass
+class LatticeRectifier(Rectifier):
+    """The sheet's plane found from its lattice: plane mm (nominal lattice) <-> input pixels by a homography."""
+
+    to_input: np.ndarray = field(default=None, repr=False)  # 3x3: plane mm -> input px
+
+    def plane_to_input_px(self, xy_mm: np.ndarray) -> np.ndarray:
+        return apply_homography(self.to_input, np.asarray(xy_mm, float).reshape(-1, 2))
+
+
+def apply_homography(H: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    p = np.column_stack([xy, np.ones(len(xy))]) @ np.asarray(H, float).T
+    return p[:, :2] / p[:, 2:3]
+
+
+def _implied_scale(found, nominal_dot_pitch_mm: float) -> float | None:
+    """The scale (px/mm) the detections' nearest-neighbour distances imply, or None."""
+    from scipy.spatial import cKDTree
+
+    xy = found[["x_rect_px", "y_rect_px"]].to_numpy()
+    if len(xy) < 12:
+        return None
+    d, _ = cKDTree(xy).query(xy, k=2)
+    d = d[:, 1]
+    d = d[d > 0]
+    # the mode of log distances: dots a dot pitch apart are the commonest neighbours
+    logd = np.log(d)
+    grid = np.linspace(logd.min(), logd.max(), 400)
+    dens = np.exp(-0.5 * ((grid[:, None] - logd[None, :]) / 0.05) ** 2).sum(1)
+    return float(np.exp(grid[int(np.argmax(dens))]) / nominal_dot_pitch_mm)
+
+
+def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_mm: float):
+    """Detect the dots at the scale their own spacing implies (module doc, step 1).
+
+    Returns (px_per_mm, found, info) with found's x/y_rect_px in input pixels.
+    """
+    from .dots import detect_dots
+
+    valid = np.ones(img.shape[:2], bool)
+    best = None
+    for s in TRIAL_PX_PER_MM:
+        if min(img.shape[:2]) < 40 * s:  # the image would be under 40 mm across at this scale
+            break
+        try:
+            found, info = detect_dots(img, valid, s, dot_options, sides=sides)
+        except BrailleCheckError:
+            continue
+        implied = _implied_scale(found, nominal_dot_pitch_mm)
+        if implied is None:
+            continue
+        err = abs(np.log(implied / s))
+        if best is None or err < best[0]:
+            best = (err, s, implied, found, info)
+    if best is None:
+        raise InspectionFailed("--px-per-mm auto: no braille dots found at any scale from "
+                               f"{TRIAL_PX_PER_MM[0]} to {TRIAL_PX_PER_MM[-1]} px/mm")
+    err, s, implied, found, info = best
+    if abs(np.log(implied / s)) > 0.05:
+        found, info = detect_dots(img, valid, implied, dot_options, sides=sides)
+        s = implied
+    info = dict(info, auto_px_per_mm=float(s))
+    return float(s), found, info
+
+
+def lattice_plane(img: np.ndarray, found, px_per_mm: float, side: str, prior, dot_pitch_mm: float,
+                  orientation="auto"):
+    """The sheet's plane from its lattice (module doc, step 2).
+
+    Parameters
+    ----------
+    img : numpy.ndarray
+        The input image (float, [0, 1]).
+    found : pandas.DataFrame
+        Detections (x_rect_px, y_rect_px: input pixels; side).
+    px_per_mm : float
+        The scale the dots were detected at.
+    side : str
+        The side whose lattice defines the plane (recto, or verso: mirrored).
+    prior : LatticePrior
+        With the standard's nominal cell and line pitches.
+    dot_pitch_mm : float
+        The standard's nominal dot pitch.
+
+    Returns
+    -------
+    rectifier : LatticeRectifier
+        Plane mm are the nominal lattice's sheet frame (upright; x mirrored for a verso side).
+    rectified : numpy.ndarray
+        The image warped onto that plane at `px_per_mm`.
+    valid : numpy.ndarray
+    how : dict
+        For summary.json: the homography, the turn found, the inlier share.
+    """
+    import cv2
+
+    from .lattice import fit_oriented
+
+    sel = found[found["side"] == side]
+    px = sel[["x_rect_px", "y_rect_px"]].to_numpy()
+    m = np.array([-1.0, 1.0]) if side == "verso" else np.array([1.0, 1.0])
+    xy = (px + 0.5) / px_per_mm * m
+    assign, fit, _, turned_deg, how = fit_oriented(xy, prior, orientation)
+    ok = (assign["line"] >= 0).to_numpy()
+    if ok.sum() < 8:
+        raise InspectionFailed("--px-per-mm auto: too few dots on the lattice to find the sheet's plane")
+    line, cell, dot = (assign.loc[ok, k].to_numpy() for k in ("line", "cell", "dot"))
+    ideal = np.stack([cell * prior.nominal_cell_pitch_mm + (dot - 1) // 3 * dot_pitch_mm,
+                      line * prior.nominal_line_pitch_mm + (dot - 1) % 3 * dot_pitch_mm], 1)
+    H, inl = cv2.findHomography(px[ok], ideal * m, cv2.RANSAC, 1.0 * px_per_mm / px_per_mm, maxIters=4000)
+    if H is None:
+        raise InspectionFailed("--px-per-mm auto: no plane fits the lattice's dots")
+    # the warped image: the lattice's dots with a margin, within the input image
+    h, w = img.shape[:2]
+    corners = apply_homography(H, np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], float))
+    dots_mm = ideal * m
+    lo = np.maximum(dots_mm.min(0) - MARGIN_MM, corners.min(0))
+    hi = np.minimum(dots_mm.max(0) + MARGIN_MM, corners.max(0))
+    s = px_per_mm
+    W, Hh = int(np.ceil((hi[0] - lo[0]) * s)), int(np.ceil((hi[1] - lo[1]) * s))
+    if W < 8 or Hh < 8 or W * Hh > 80_000_000:
+        raise InspectionFailed("--px-per-mm auto: the sheet's plane found from the lattice is degenerate")
+    A = np.array([[s, 0, -lo[0] * s - 0.5], [0, s, -lo[1] * s - 0.5], [0, 0, 1.0]])  # plane mm -> warped px
+    M = A @ H  # input px -> warped px
+    rect = cv2.warpPerspective(img.astype(np.float32), M, (W, Hh), flags=cv2.INTER_CUBIC,
+                               borderMode=cv2.BORDER_REPLICATE)
+    valid = cv2.warpPerspective(np.ones((h, w), np.uint8), M, (W, Hh), flags=cv2.INTER_NEAREST,
+                                borderMode=cv2.BORDER_CONSTANT, borderValue=0).astype(bool)
+    r = LatticeRectifier(float(s), float(lo[0]), float(lo[1]), W, Hh, to_input=np.linalg.inv(H))
+    info = {"homography_px_to_mm": H.tolist(), "turned_deg": turned_deg, "orientation_how": how,
+            "inliers": float(np.mean(inl)) if inl is not None else None, "dots_on_lattice": int(ok.sum())}
+    return r, rect, valid, info
