@@ -219,7 +219,8 @@ def _check_writable(path: Path):
 def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, folders or globs."),
             calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
             dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
-            px_per_mm: Optional[float] = typer.Option(None, help="Scanner mode: the scale in px/mm."),
+            px_per_mm: Optional[str] = typer.Option(None, help="Scanner mode: the scale in px/mm; auto: from the "
+                                                    "standard's nominal pitches (reads; absolute pitches not measured)."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
             threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "

@@ -154,6 +154,7 @@ def build_report(folders, title: str = "braillecheck QA report") -> tuple[str, p
     else:
         parts.append("<li>scanner mode (no lens model)</li>")
     parts.append(f"<li>scale: {first['px_per_mm']:.3f} px/mm (rectified)</li>")
+    parts += [f"<li><b>{html.escape(n)}</b></li>" for n in first.get("notes", []) if n.startswith("--px-per-mm auto")]
     parts.append(f"<li>standard: {html.escape(first['standard'])} — {html.escape(first.get('standard_title', ''))}</li>")
     parts.append("</ul>")
     profile_rows = []

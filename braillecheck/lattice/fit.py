@@ -122,9 +122,24 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
                                   zip(seed["idx"], seed["line"], seed["cell"], seed["column"], seed["slot"])},
                             pitches, seed["dot_pitch_mm"])
     on_line = np.nonzero(placed)[0]
+    line, cell, column, slot = (labels[on_line, k] for k in range(4))
+    # the whole sheet as one rigid lattice, as the stages 1-4 fit it: on a flat scan whose lines
+    # each have their own column phase (hand-embossed pages) it places more dots than following
+    # does (chosen by measurement: whichever places more dots within ON_LATTICE_MM of its rows
+    # and columns)
+    try:
+        whole = rigid_labels(pts, prior) if len(on_line) < n_all else None
+    except InspectionFailed:
+        whole = None
+    if whole is not None and whole["near"].sum() > len(on_line) and whole["quality"] >= prior.min_quality:
+        on_line = whole["idx"]
+        line, cell, column, slot = whole["line"], whole["cell"], whole["column"], whole["slot"]
+        pitches = whole["pitches"]
+        seed = whole
+        reason = np.full(n_all, "no_row", dtype=object)
+        reason[on_line] = ""
     if len(on_line) < 6:
         raise InspectionFailed(f"the {n_all} dots do not form a braille lattice")
-    line, cell, column, slot = (labels[on_line, k] for k in range(4))
     cell = cell - cell.min()
     line = line - line.min()
     p = pts[on_line]

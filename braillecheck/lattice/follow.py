@@ -22,6 +22,8 @@ from scipy.spatial import cKDTree
 
 #: a dot is placed when the site its neighbours predict is within this share of a dot pitch
 SNAP = 0.35
+#: beyond the waves' reach, a dot is placed by the page's homography within this share of a dot pitch
+GLOBAL_SNAP = 0.2
 #: neighbours of the local affine map
 K_NEIGHBOURS = 24
 #: wave radii (in dot pitches): candidates are the unplaced dots this close to a placed one
@@ -33,6 +35,7 @@ REASONS = {
     "occupied": "a second dot on a site another dot is nearer to",
     "stray": "more than {stray} mm from the site its own line's neighbours predict",
     "not_braille": "the sheet's dots form no braille lattice here",
+    "no_row": "on no braille row of the sheet's rigid lattice",
 }
 
 
@@ -89,6 +92,60 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
     return uv, ok
 
 
+def snap_site(u: float, v: float, line_v: dict, pitches, tol: float, new_line_tol: float, with_new=False):
+    """The site of lattice coordinates (u, v): (line, cell, column, slot, residual mm[, new line's v]).
+
+    Down the page a dot takes a row (slot) of a line already placed when it lies within `tol` of
+    it; else it may start a line no dot is on yet, a whole number of line pitches from the
+    nearest placed line, within `new_line_tol` (the lines' distances vary: the new line keeps its
+    own position). Along the line, the nearest of the cell's two columns. Residual inf: no site.
+    """
+    cell_mm, dot_h_mm, line_mm, dot_v_mm = pitches
+    cs = [(round((u - c * dot_h_mm) / cell_mm), c) for c in (0, 1)]
+    ru = [u - (k * cell_mm + c * dot_h_mm) for k, c in cs]
+    ci = int(np.argmin(np.abs(ru)))
+    cell, column, res_u = int(cs[ci][0]), cs[ci][1], abs(ru[ci])
+    best = (np.inf, None, None, None)
+    for li, lv in line_v.items():
+        if abs(v - lv) < line_mm:
+            for sl in (0, 1, 2):
+                r = abs(v - lv - sl * dot_v_mm)
+                if r < best[0]:
+                    best = (r, li, sl, None)
+    if best[0] > tol:
+        best = (np.inf, None, None, None)
+        lines = np.array(sorted(line_v))
+        offs = np.array([line_v[k] for k in lines])
+        k = int(np.argmin(np.abs(offs - v)))
+        for m in (-6, -5, -4, -3, -2, -1, 1, 2, 3, 4, 5, 6):
+            li = int(lines[k] + m)
+            if li in line_v:
+                continue
+            base = offs[k] + m * line_mm
+            for sl in (0, 1, 2):
+                r = abs(v - base - sl * dot_v_mm)
+                if r <= new_line_tol and r < best[0]:
+                    best = (r, li, sl, v - sl * dot_v_mm)
+    if best[1] is None or res_u > tol:
+        out = (-1, -1, -1, -1, np.inf, None)
+    else:
+        out = (best[1], cell, column, best[2], float(np.hypot(res_u, best[0])), best[3])
+    return out if with_new else out[:5]
+
+
+def page_homography(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray):
+    """Lattice coordinates of `xy` from one homography fitted (RANSAC, 0.5 mm) to all placed dots."""
+    import cv2
+
+    if len(placed_xy) < 8:
+        return np.full((len(xy), 2), np.nan), np.zeros(len(xy), bool)
+    H, _ = cv2.findHomography(placed_xy, placed_uv, cv2.RANSAC, 0.5)
+    if H is None:
+        return np.full((len(xy), 2), np.nan), np.zeros(len(xy), bool)
+    p = np.column_stack([xy, np.ones(len(xy))]) @ H.T
+    return p[:, :2] / p[:, 2:3], np.abs(p[:, 2]) > 1e-12
+
+
 def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_share: float = SNAP):
     """Place every dot it can reach from the seed's placed dots.
 
@@ -113,6 +170,7 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
         (N,) object: a key of :data:`REASONS` for a dot not placed, "" for a placed one.
     """
     n = len(xy_mm)
+    cell_mm, dot_h_mm, line_mm, dot_v_mm = pitches
     labels = np.full((n, 4), -1)
     is_placed = np.zeros(n, bool)
     for i, lab in seed.items():
@@ -121,7 +179,10 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
     reason = np.full(n, "", dtype=object)
     tol = snap_share * dot_pitch_mm
     occupied = {tuple(labels[i]): i for i in seed}
+    # each line's own position down the page (V, mm): the distance to the next line may vary
+    line_v = {int(li): float(li * line_mm) for li in np.unique(labels[is_placed, 0])}
     tried_at = np.full(n, -1)  # placed count when a dot was last tried without success
+    tried_global = np.full(n, -1)
     wave = 0
     while wave < len(WAVES):
         placed = np.nonzero(is_placed)[0]
@@ -131,24 +192,56 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
         tree = cKDTree(xy_mm[placed])
         d, _ = tree.query(xy_mm[free], k=1)
         cand = free[(d <= WAVES[wave] * dot_pitch_mm) & (tried_at[free] != len(placed))]
+        lab = labels[placed]
+        puv = np.stack([lab[:, 1] * cell_mm + lab[:, 2] * dot_h_mm,
+                        np.array([line_v[int(li)] for li in lab[:, 0]]) + lab[:, 3] * dot_v_mm], 1)
+        far = False
         if not len(cand):
             wave += 1
-            continue
-        puv = site_uv(*labels[placed].T, pitches)
-        uv, ok = local_affine(xy_mm[cand], xy_mm[placed], puv, tree)
+            if wave < len(WAVES):
+                continue
+            # beyond every wave's reach (a heading or a block of text apart from the rest): the
+            # whole page's homography predicts the site; from a dot placed there, the waves go on
+            cand = free[tried_global[free] != len(placed)]
+            tried_global[cand] = len(placed)
+            uv, ok = page_homography(xy_mm[cand], xy_mm[placed], puv)
+            wave = len(WAVES) - 1
+            far = True
+            if not ok.any():
+                break
+        else:
+            uv, ok = local_affine(xy_mm[cand], xy_mm[placed], puv, tree)
         tried_at[cand] = len(placed)
         cand, uv = cand[ok], uv[ok]
-        line, cell, column, slot, res = snap(uv, pitches)
-        fits = np.all(np.abs(res) <= tol, 1)
+        if not len(cand):
+            continue
+        site = [snap_site(u, v, line_v, pitches, tol, 0.5 * dot_v_mm) for u, v in uv]
+        res = np.array([sv[4] for sv in site])
+        fits = np.isfinite(res)
+        if far:
+            # far from the placed dots a stain snaps to some site as easily as a dot: there a dot
+            # is taken only close to its site and with a neighbour a dot pitch away that is, too
+            fits &= res <= GLOBAL_SNAP * dot_pitch_mm
+            if fits.any():
+                ft = cKDTree(xy_mm[cand[fits]])
+                pairs = ft.query_ball_point(xy_mm[cand[fits]], 1.3 * dot_pitch_mm)
+                fits[np.nonzero(fits)[0][[len(q) < 2 for q in pairs]]] = False
         added = 0
-        for j in np.argsort(np.hypot(*res.T)):  # nearest first: the better of two takes a site
+        for j in np.argsort(np.where(fits, res, np.inf)):  # nearest first: the better of two takes a site
             if not fits[j]:
                 reason[cand[j]] = "off_lattice"
                 continue
-            key = (line[j], cell[j], column[j], slot[j])
+            # sites are taken one by one: a line started by this wave's first dot holds for the rest
+            li, ce, co, sl, r, new_v = snap_site(uv[j, 0], uv[j, 1], line_v, pitches, tol, 0.5 * dot_v_mm, True)
+            if not np.isfinite(r) or (far and r > GLOBAL_SNAP * dot_pitch_mm):
+                reason[cand[j]] = "off_lattice"
+                continue
+            key = (li, ce, co, sl)
             if key in occupied:
                 reason[cand[j]] = "occupied"
                 continue
+            if new_v is not None:
+                line_v[li] = new_v
             occupied[key] = cand[j]
             labels[cand[j]] = key
             is_placed[cand[j]] = True

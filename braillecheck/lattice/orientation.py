@@ -10,6 +10,11 @@ from ..options import Orientation
 from .fit import fit_lattice
 from .model import LatticePrior
 
+#: the turned (90 deg) reading must score this much better than the sheet as it lies
+TURN_MARGIN = 0.05
+#: the bottom row holding this many times the top row's dots turns a sheet on its own
+BOTTOM_ALONE = 1.5
+
 
 def quarter_turn(xy_mm: np.ndarray, quarter_turns: int) -> np.ndarray:
     """Plane points turned by -90 deg per quarter turn (y down: counter-clockwise on the image)."""
@@ -63,7 +68,8 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         # cell's dot pitch is the same across and down (a turned reading of a perfect lattice also
         # puts every dot on a row and column, but with unequal pitches and larger deviations)
         score = -(fit.quality - float(np.nanmedian(out["deviation_mm"])) - abs(fit.dot_pitch_h_mm - fit.dot_pitch_v_mm))
-        if best is None or score < best[0]:
+        # the sheet as it lies is kept unless the turned reading is clearly better (TURN_MARGIN)
+        if best is None or score < best[0] - TURN_MARGIN:
             best = (score, k, out, fit, xy)
     if best is None:
         if failed is not None:
@@ -82,7 +88,11 @@ def upside_down(assignments) -> tuple[bool, str]:
     """Whether a sheet's assigned dots read upside down, and why.
 
     In braille text the top row (dots 1, 4) is used more than the bottom row (dots 3, 6), and lines
-    start together at the left margin and end raggedly.
+    start together at the left margin and end raggedly. A sheet is turned only when both cues say
+    so (bottom row used 15 % more than the top, and lines ending together), or the rows alone by
+    far (BOTTOM_ALONE): on the 26 upright DSBI pages (Chinese braille) the top row holds 1.05-1.4
+    times the bottom row's dots, and the margins of a page of short lines or centred headings
+    can start raggedly.
     """
     a = assignments[assignments["line"] >= 0]
     top = int(a["dot"].isin([1, 4]).sum())
@@ -90,5 +100,5 @@ def upside_down(assignments) -> tuple[bool, str]:
     first = a.groupby("line")["cell"].min()
     last = a.groupby("line")["cell"].max()
     left_aligned = float(first.std() if len(first) > 1 else 0.0) <= float(last.std() if len(last) > 1 else 0.0)
-    flip = bottom > 1.15 * top or (bottom > top and not left_aligned)
+    flip = bottom > BOTTOM_ALONE * top or (bottom > 1.15 * top and not left_aligned)
     return flip, f"top row {top} dots, bottom row {bottom}; lines {'start' if left_aligned else 'end'} together"
