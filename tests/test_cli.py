@@ -38,7 +38,7 @@ def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
         assert (out / "clean" / f).is_file()
     dots = pd.read_csv(out / "clean" / "dots.csv")
     assert list(dots.columns) == ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm",
-                                  "deviation_mm"]
+                                  "deviation_mm", "reason"]
     meas = pd.read_csv(out / "clean" / "measurements.csv")
     assert list(meas.columns) == ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm",
                                   "min_mm", "max_mm", "ok"]

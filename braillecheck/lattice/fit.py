@@ -155,6 +155,8 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     out = site_table(n_all, on_line, line, cell, column * 3 + slot + 1, deviation, lattice)
     out["reason"] = reason
     mark_strays(out, on_line, line, cell, column, slot, bent.uv, lattice, prior.stray_mm, pitches[0])
+    sites = site_uv(line, cell, column, slot, pitches)
+    mark_scattered_lines(out, on_line, line, sites[:, 0], bent.uv - sites, lattice)
     if lattice.cell_pitch_mm <= lattice.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
     return out, lattice
@@ -236,6 +238,33 @@ def mark_strays(out: pd.DataFrame, on_line, line, cell, column, slot, uv_mm, lat
         out.loc[bad, ["line", "cell", "dot"]] = -1
         out.loc[bad, "reason"] = "occupied"
         lattice.unassigned += int(len(bad))
+
+
+def mark_scattered_lines(out: pd.DataFrame, on_line, line, site_u_mm: np.ndarray, residual_uv_mm: np.ndarray,
+                         lattice: LatticeFit, max_scatter_mm: float = 0.3):
+    """Unplace (reason off_lattice) every line whose dots scatter about their own line: marks.
+
+    A braille line, shifted, turned or bowed as it may be, is one smooth row of sites: about its own
+    quadratic course (down the page) and its own column phase (along it) its dots lie within
+    the detector's error (0.05-0.1 mm on real scans). Marks that snapped to sites beyond the text
+    (stains where a page is blurred or cut) scatter by a third of a dot pitch: a line whose median
+    scatter exceeds `max_scatter_mm` is not braille.
+    """
+    for li in np.unique(line):
+        sel = np.nonzero(line == li)[0]
+        if len(sel) < 3:
+            continue
+        r = residual_uv_mm[sel]
+        uu = r[:, 0] - np.median(r[:, 0])
+        pos = site_u_mm[sel] - site_u_mm[sel].mean()
+        pos = pos / max(float(np.abs(pos).max()), 1e-9)
+        A = np.stack([np.ones(len(sel)), pos, pos ** 2], 1) if len(sel) >= 6 else np.ones((len(sel), 1))
+        c, *_ = np.linalg.lstsq(A, r[:, 1], rcond=None)
+        vv = r[:, 1] - A @ c
+        if float(np.median(np.hypot(uu, vv))) > max_scatter_mm:
+            out.loc[on_line[sel], ["line", "cell", "dot"]] = -1
+            out.loc[on_line[sel], "reason"] = "off_lattice"
+            lattice.unassigned += int(len(sel))
 
 
 def local_deviation(line, cell, column, slot, uv_mm, cell_pitch_mm: float, reach_cells: int = 4) -> np.ndarray:

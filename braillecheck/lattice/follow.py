@@ -20,8 +20,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-#: a dot is placed when the site its neighbours predict is within this share of a dot pitch
-SNAP = 0.35
+#: a dot is placed when the site its neighbours predict is within this share of a dot pitch (along
+#: and across the lines; sites are a dot pitch apart: 0.5 would be ambiguous); mark_strays then
+#: unplaces a dot farther than stray_mm from where its own line puts it
+SNAP = 0.45
 #: beyond the waves' reach, a dot is placed by the page's homography within this share of a dot pitch
 GLOBAL_SNAP = 0.2
 #: neighbours of the local affine map

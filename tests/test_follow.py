@@ -1,0 +1,139 @@
+"""The lattice followed over a bent, angled or partly unreadable sheet (#16), on dot sets with known labels."""
+
+import numpy as np
+import pytest
+
+from braillecheck import braille as B
+from braillecheck.errors import InspectionFailed
+from braillecheck.lattice import fit_lattice, fit_oriented
+
+DP, CP, LP = 2.5, 6.0, 10.0
+
+
+def page(n_lines=12, n_cells=28, seed=0, full=False):
+    """Dots (N, 2) of a page of random text on the ideal lattice (mm), and their (line, cell, dot)."""
+    rng = np.random.default_rng(seed)
+    pts, labels = [], []
+    for li in range(n_lines):
+        for ci in range(n_cells):
+            for d in (range(1, 7) if full else B.cell_dots(int(rng.integers(1, 64)))):
+                col, row = (d - 1) // 3, (d - 1) % 3
+                pts.append((ci * CP + col * DP, li * LP + row * DP))
+                labels.append((li, ci, d))
+    return np.array(pts, float), np.array(labels)
+
+
+def photographed(xy, tilt=0.25, bow_mm=3.0, seed=1):
+    """A sheet seen at an angle (a homography with a 15 deg-like keystone) and curled: every line
+    bows by `bow_mm` over its length (a parabola across the page), and a little noise."""
+    rng = np.random.default_rng(seed)
+    x, y = xy[:, 0], xy[:, 1]
+    w, h = np.ptp(x), np.ptp(y)
+    t = (x - x.mean()) / (w / 2)
+    y = y + bow_mm * (1 - t ** 2)  # the middle of each line lies bow_mm further down than its ends
+    H = np.array([[1.0, 0.08, 5.0], [0.03, 1.0, 3.0], [tilt / w * 0.5, tilt / h * 0.3, 1.0]])
+    p = np.column_stack([x, y, np.ones(len(x))]) @ H.T
+    return p[:, :2] / p[:, 2:3] + rng.normal(0, 0.03, (len(x), 2))
+
+
+def labels_agree(out, labels):
+    got = out[["line", "cell", "dot"]].to_numpy()
+    ok = got[:, 0] >= 0
+    off = np.median(got[ok, :2] - labels[ok, :2], 0).astype(int)
+    right = ok & (got[:, 0] - labels[:, 0] == off[0]) & (got[:, 1] - labels[:, 1] == off[1]) & (got[:, 2] == labels[:, 2])
+    return right.mean()
+
+
+def test_a_curled_page_seen_at_an_angle_is_read_whole():
+    xy, labels = page()
+    p = photographed(xy)
+    out, fit = fit_lattice(p)
+    assert labels_agree(out, labels) == 1.0
+    assert fit.model.startswith("homography")
+    # the rigid lattice alone (stages 1-4 on the whole sheet) does not hold here
+    from braillecheck.lattice.fit import rigid_labels
+    from braillecheck.lattice.model import LatticePrior
+
+    assert rigid_labels(p, LatticePrior())["quality"] < 0.9
+
+
+def test_a_bowed_line_is_reported_as_bowed():
+    xy, labels = page(n_lines=6)
+    x = xy[:, 0]
+    t = (x - x.mean()) / (np.ptp(x) / 2)
+    bent = xy.copy()
+    # line 3 bows by 0.7 mm against its straight neighbours (a whole curled page bows together and
+    # is followed much further: test_a_curled_page_seen_at_an_angle_is_read_whole)
+    bent[:, 1] += np.where(labels[:, 0] == 3, 0.7 * (1 - t ** 2), 0.0)
+    out, fit = fit_lattice(bent)
+    assert labels_agree(out, labels) == 1.0
+    lines = {d["line"]: d for d in fit.lines}
+    assert abs(lines[3]["bow_mm"] - 0.7) < 0.05, lines[3]
+    assert all(abs(lines[k]["bow_mm"]) < 0.05 for k in lines if k != 3)
+    assert abs(lines[2]["pitch_to_next_mm"] - (LP + 0.7)) < 0.1  # at the middle of both spans
+
+
+def test_shifted_line_and_shifted_cells_are_measured_not_refused():
+    # one line shifted by 0.8 mm down the page, and on another line the cells from cell 13 on
+    # shifted by 0.9 mm along it: both are placed, and their positions deviate where they are
+    xy, labels = page(n_lines=8)
+    xy = xy.copy()
+    xy[labels[:, 0] == 4, 1] += 0.8
+    moved = (labels[:, 0] == 6) & (labels[:, 1] >= 13)
+    xy[moved, 0] += 0.9
+    out, fit = fit_lattice(xy)
+    assert labels_agree(out, labels) >= 0.998  # the rest unplaced, none placed wrongly:
+    got = out[["line", "cell", "dot"]].to_numpy()
+    assert ((got == labels).all(1) | (got[:, 0] == -1)).all()
+    dev = out["deviation_mm"].to_numpy()
+    placed = got[:, 0] >= 0
+    assert np.all(np.abs(dev[(labels[:, 0] == 4) & placed] - 0.8) < 0.1)
+    assert np.all(np.abs(dev[moved & placed] - 0.9) < 0.1)
+    others = (labels[:, 0] != 4) & ~moved & placed
+    assert np.percentile(dev[others], 99) < 0.05
+    line4 = next(d for d in fit.lines if d["line"] == 4)
+    assert abs(line4["offset_mm"] - 0.8) < 0.05
+    assert abs(next(d for d in fit.lines if d["line"] == 3)["pitch_to_next_mm"] - (LP + 0.8)) < 0.05
+
+
+def test_the_part_that_reads_is_reported_and_the_rest_has_a_reason():
+    # the bottom third of the page lost (nothing detected) and stains scattered there instead
+    xy, labels = page()
+    keep = labels[:, 0] < 8
+    rng = np.random.default_rng(5)
+    stains = np.column_stack([rng.uniform(0, 160, 40), rng.uniform(85, 120, 40)])
+    out, fit = fit_lattice(np.vstack([xy[keep], stains]))
+    assert labels_agree(out.iloc[:keep.sum()], labels[keep]) == 1.0
+    s = out.iloc[keep.sum():]
+    placed = (s["line"] >= 0).sum()
+    assert placed <= 2, s[s["line"] >= 0]  # a stain may sit on a site by chance
+    assert set(s.loc[s["line"] < 0, "reason"]) <= {"off_lattice", "isolated", "stray", "occupied", "no_row"}
+    assert (s.loc[s["line"] < 0, "reason"] != "").all()
+    assert (out.iloc[:keep.sum()]["reason"] == "").all()
+
+
+def test_no_braille_at_all_is_refused_and_says_so():
+    rng = np.random.default_rng(3)
+    with pytest.raises(InspectionFailed, match="braille lattice"):
+        fit_lattice(rng.uniform(0, 200, (300, 2)))
+
+
+def text_page(text):
+    """Dots (mm) of BRF text on the ideal lattice."""
+    pts = []
+    for li, cells in enumerate(B.parse_brf(text)[0]):
+        for ci, c in enumerate(cells):
+            for d in B.cell_dots(int(c)):
+                pts.append((ci * CP + (d - 1) // 3 * DP, li * LP + (d - 1) % 3 * DP))
+    return np.array(pts, float)
+
+
+def test_an_upside_down_curled_page_is_turned_and_an_upright_one_is_not():
+    from braillecheck.synth import DEFAULT_BACK_TEXT, DEFAULT_TEXT
+
+    # braille text: the top row used more than the bottom row; lines start together, end raggedly
+    p = photographed(text_page(DEFAULT_TEXT + DEFAULT_BACK_TEXT), bow_mm=2.0)
+    _, _, _, turned, _ = fit_oriented(p)
+    assert turned == 0
+    _, _, _, turned, how = fit_oriented(-p)
+    assert turned == 180, how
