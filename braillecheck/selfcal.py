@@ -67,6 +67,31 @@ def _implied_scale(found, nominal_dot_pitch_mm: float) -> float | None:
     return float(np.exp(grid[int(np.argmax(dens))]) / nominal_dot_pitch_mm)
 
 
+def bright_region(img: np.ndarray) -> np.ndarray:
+    """Where the paper may be, before the scale is known: the largest region brighter than Otsu's
+    threshold (at ~256 px across), holes filled, grown by 2 % of the image. All of the image when
+    that region is under a tenth of it (a page filling the frame, or no contrast to the table).
+    """
+    import cv2
+    from scipy.ndimage import binary_fill_holes
+
+    h, w = img.shape[:2]
+    f = max(1, int(max(h, w) // 256))
+    small = cv2.resize(np.clip(img * 255, 0, 255).astype(np.uint8), (max(1, w // f), max(1, h // f)),
+                       interpolation=cv2.INTER_AREA)
+    _, bright = cv2.threshold(cv2.GaussianBlur(small, (5, 5), 0), 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(bright, connectivity=8)
+    if n <= 1:
+        return np.ones((h, w), bool)
+    biggest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    region = binary_fill_holes(labels == biggest)
+    if region.mean() < 0.1 or region.mean() > 0.97:
+        return np.ones((h, w), bool)
+    k = max(1, int(0.02 * max(small.shape)))
+    region = cv2.dilate(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1, 2 * k + 1)))
+    return cv2.resize(region, (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+
+
 def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_mm: float):
     """Detect the dots at the scale their own spacing implies (module doc, step 1).
 
@@ -74,7 +99,7 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
     """
     from .dots import detect_dots
 
-    valid = np.ones(img.shape[:2], bool)
+    valid = bright_region(img)
     best = None
     for s in TRIAL_PX_PER_MM:
         if min(img.shape[:2]) < 40 * s:  # the image would be under 40 mm across at this scale
