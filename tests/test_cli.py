@@ -93,3 +93,19 @@ def test_synth_and_calibrate_commands(capsys, tmp_path):
     assert code == 0, err
     assert "RMS" in out and (tmp_path / "cam.yaml").is_file()
     assert "<img" in (tmp_path / "calib.html").read_text()
+
+
+def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_path):
+    import cv2
+
+    from braillecheck import scenes as SC
+
+    scene = SC.render_condition(SC.NOMINAL.replace(name="hh", **SC.HANDHELD), seed=3)
+    cv2.imwrite(str(tmp_path / "photo.png"), scene.image)
+    code, out, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "auto", "--out", tmp_path / "o")
+    assert code in (0, 1), err
+    assert "absolute pitches were NOT measured" in err
+    summary = json.loads((tmp_path / "o" / "photo" / "summary.json").read_text())
+    assert summary["scale"]["absolute_pitches_measured"] is False and summary["mode"] == "auto"
+    code, _, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "five", "--out", tmp_path / "o2")
+    assert code == 2 and "--px-per-mm five" in err and len(err.strip().splitlines()) == 1

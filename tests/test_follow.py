@@ -137,3 +137,18 @@ def test_an_upside_down_curled_page_is_turned_and_an_upright_one_is_not():
     assert turned == 0
     _, _, _, turned, how = fit_oriented(-p)
     assert turned == 180, how
+
+
+def test_px_per_mm_auto_reads_an_angled_handheld_photo_and_says_pitches_were_not_measured():
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    cond = SC.NOMINAL.replace(name="handheld_tilt15", **dict(SC.HANDHELD, tilt_deg=(12.0, 9.0)))
+    scene = SC.render_condition(cond, seed=7)
+    res = Inspector(px_per_mm="auto").inspect(scene.image, name="sheet")
+    ev = SC.evaluate(scene, res)
+    assert ev["cells_ok"] >= 0.99 * ev["n_cells"], ev
+    assert res.summary["scale"]["mode"] == "auto" and res.summary["scale"]["absolute_pitches_measured"] is False
+    assert abs(res.summary["scale"]["px_per_mm"] - scene.truth["px_per_mm"]) < 0.1 * scene.truth["px_per_mm"]
+    assert any("absolute pitches were NOT measured" in n for n in res.summary["notes"])
+    assert res.summary["orientation"]["recto"]["rotation_deg"] == 0

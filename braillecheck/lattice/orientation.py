@@ -90,7 +90,7 @@ def upside_down(assignments) -> tuple[bool, str]:
     In braille text the top row (dots 1, 4) is used more than the bottom row (dots 3, 6), and lines
     start together at the left margin and end raggedly. A sheet is turned only when both cues say
     so (bottom row used 15 % more than the top, and lines ending together), or the rows alone by
-    far (BOTTOM_ALONE): on the 26 upright DSBI pages (Chinese braille) the top row holds 1.05-1.4
+    far (BOTTOM_ALONE): on the upright DSBI pages (Chinese braille) the top row holds 0.86-2.1
     times the bottom row's dots, and the margins of a page of short lines or centred headings
     can start raggedly.
     """
