@@ -228,13 +228,20 @@ class Inspector:
         from .selfcal import detect_at_auto_scale, lattice_plane
 
         dot_pitch = self.profile.dot_pitch_mm.nominal
-        s, found, info = detect_at_auto_scale(img, self.dot_options, sides, dot_pitch)
+        failed = None
         try:
-            r, rect, valid, auto = lattice_plane(img, found, s, sides[0], self._prior(), dot_pitch, self.orientation)
+            for s, found, _ in detect_at_auto_scale(img, self.dot_options, sides, dot_pitch):
+                try:
+                    r, rect, valid, auto = lattice_plane(img, found, s, sides[0], self._prior(), dot_pitch,
+                                                         self.orientation)
+                except InspectionFailed as exc:
+                    failed = failed or exc
+                    continue
+                auto["px_per_mm"] = s
+                return r, rect, valid, auto
         except InspectionFailed as exc:
-            raise InspectionFailed(f"{name}: {exc}") from None
-        auto["px_per_mm"] = s
-        return r, rect, valid, auto
+            failed = exc
+        raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}")
 
     def _prior(self) -> LatticePrior:
         p = self.profile

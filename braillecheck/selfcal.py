@@ -93,14 +93,17 @@ def bright_region(img: np.ndarray) -> np.ndarray:
 
 
 def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_mm: float):
-    """Detect the dots at the scale their own spacing implies (module doc, step 1).
+    """Detections at the scales their own spacing implies (module doc, step 1), best first.
 
-    Returns (px_per_mm, found, info) with found's x/y_rect_px in input pixels.
+    Yields (px_per_mm, found, info) with found's x/y_rect_px in input pixels: per trial scale, in
+    the order of how well the implied scale agrees with the trial's, the dots detected again at
+    the implied scale. The caller takes the first whose dots form a lattice (a wooden table's grain
+    can look like dots at some scale).
     """
     from .dots import detect_dots
 
     valid = bright_region(img)
-    best = None
+    trials = []
     for s in TRIAL_PX_PER_MM:
         if min(img.shape[:2]) < 40 * s:  # the image would be under 40 mm across at this scale
             break
@@ -109,20 +112,23 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
         except BrailleCheckError:
             continue
         implied = _implied_scale(found, nominal_dot_pitch_mm)
-        if implied is None:
-            continue
-        err = abs(np.log(implied / s))
-        if best is None or err < best[0]:
-            best = (err, s, implied, found, info)
-    if best is None:
+        if implied is not None:
+            trials.append((abs(np.log(implied / s)), s, implied, found, info))
+    if not trials:
         raise InspectionFailed("--px-per-mm auto: no braille dots found at any scale from "
                                f"{TRIAL_PX_PER_MM[0]} to {TRIAL_PX_PER_MM[-1]} px/mm")
-    err, s, implied, found, info = best
-    if abs(np.log(implied / s)) > 0.05:
-        found, info = detect_dots(img, valid, implied, dot_options, sides=sides)
-        s = implied
-    info = dict(info, auto_px_per_mm=float(s))
-    return float(s), found, info
+    done = []
+    for err, s, implied, found, info in sorted(trials, key=lambda t: t[0]):
+        if any(abs(np.log(implied / d)) < 0.05 for d in done):
+            continue  # the same scale again
+        done.append(implied)
+        if abs(np.log(implied / s)) > 0.05:
+            try:
+                found, info = detect_dots(img, valid, implied, dot_options, sides=sides)
+            except BrailleCheckError:
+                continue
+            s = implied
+        yield float(s), found, dict(info, auto_px_per_mm=float(s))
 
 
 def lattice_plane(img: np.ndarray, found, px_per_mm: float, side: str, prior, dot_pitch_mm: float,
