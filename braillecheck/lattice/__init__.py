@@ -13,8 +13,13 @@ cell / line pitches) for the deviation of each dot. :func:`fit_lattice` runs the
 3. :mod:`.columns`: the cell pitch is the mode of x distances within rows; the columns follow
    from the phase of x modulo the cell pitch (two slots, a dot pitch apart), refined by least
    squares;
-4. :mod:`.fit`: a robust (soft-L1) least-squares fit of the whole lattice gives the ideal
-   position of every dot; strays are unassigned.
+4. :mod:`.fit`: stages 1-3 on a patch of the sheet give a rigid seed (:func:`.fit.seed_lattice`);
+5. :mod:`.follow`: from the seed, each line and cell is followed over the sheet by local affine
+   maps, so lines may bow, turn and change their distance (the sheet's rigid lattice is kept
+   where it places more dots); every dot not placed gets a reason;
+6. :mod:`.fit` / :mod:`.bend`: a robust fit of the rigid lattice (pitches, rotation), the bent
+   lattice (the smoothest map that fits) each dot's deviation is measured from, and per line
+   its offset, pitch to the next line, skew and bow; strays are unassigned.
 
 :func:`fit_oriented` (:mod:`.orientation`) tries the sheet turned by 90 deg and upside down.
 """
