@@ -117,11 +117,13 @@ def fit_bent(xy_mm: np.ndarray, site_uv_mm: np.ndarray) -> BentLattice:
     fits.append(("similarity", sim))
     hom = None
     if len(xy) >= 12:
+        import cv2
+
         try:
             H = _homography(xy, uv)
             hom = _apply_h(H, xy)
             fits.append(("homography", hom))
-        except (np.linalg.LinAlgError, Exception):  # noqa: BLE001 - a degenerate set: no homography
+        except (np.linalg.LinAlgError, cv2.error):  # a degenerate set (one line): no homography
             hom = None
     if hom is not None:
         for degree in (2, 3):
