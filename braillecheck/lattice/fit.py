@@ -241,14 +241,15 @@ def mark_strays(out: pd.DataFrame, on_line, line, cell, column, slot, uv_mm, lat
 
 
 def mark_scattered_lines(out: pd.DataFrame, on_line, line, site_u_mm: np.ndarray, residual_uv_mm: np.ndarray,
-                         lattice: LatticeFit, max_scatter_mm: float = 0.3):
+                         lattice: LatticeFit, max_scatter_mm: float = 0.5):
     """Unplace (reason off_lattice) every line whose dots scatter about their own line: marks.
 
     A braille line, shifted, turned or bowed as it may be, is one smooth row of sites: about its own
     quadratic course (down the page) and its own column phase (along it) its dots lie within
-    the detector's error (0.05-0.1 mm on real scans). Marks that snapped to sites beyond the text
-    (stains where a page is blurred or cut) scatter by a third of a dot pitch: a line whose median
-    scatter exceeds `max_scatter_mm` is not braille.
+    0.1-0.36 mm (median per line; the most on DSBI's hand-embossed SYF pages under the bent
+    lattice). Marks that snapped to sites beyond the text (stains where a page is blurred or cut)
+    scatter by a quarter of a dot pitch and more: a line whose median scatter exceeds
+    `max_scatter_mm` is not braille.
     """
     for li in np.unique(line):
         sel = np.nonzero(line == li)[0]
