@@ -86,7 +86,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
         raise
     rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
-               findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0)
+               findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
+               warnings=[n for n in res.summary.get("notes", []) if n.startswith("--px-per-mm auto")])
     return rec
 
 
@@ -241,6 +242,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     err(rec["traceback"].rstrip())
             else:
                 echo(_fmt_line(rec))
+                for w in rec.get("warnings", []):
+                    err(f"braillecheck: warning: {rec['path']}: {w}")
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 

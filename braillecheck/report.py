@@ -285,6 +285,8 @@ def _meta_block(sheets, records, meta, generated) -> list[str]:
             items.append(("calibration", f"{first.get('calibration')} (RMS {rms:.3f} px, made "
                                          f"{first.get('calibration_time') or 'n/a'})" if rms is not None
                           else str(first.get("calibration"))))
+        elif first.get("mode") == "auto":
+            items.append(("calibration", "none: scale and plane from the lattice (absolute pitches NOT measured)"))
         else:
             items.append(("calibration", f"scanner mode, {first['px_per_mm']:.3f} px/mm (no lens model)"))
         exp = (first.get("content") or {}).get("expect")
@@ -357,9 +359,12 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
             parts.append(f"<li>calibration file: <span class='path'>{html.escape(str(first.get('calibration')))}"
                          f"</span>, RMS {rms if rms is not None else float('nan'):.3f} px, made "
                          f"{html.escape(str(first.get('calibration_time')))}</li>")
+        elif first.get("mode") == "auto":
+            parts.append("<li>no calibration and no scale: the scale and the plane from the lattice itself</li>")
         else:
             parts.append("<li>scanner mode (no lens model)</li>")
         parts.append(f"<li>scale: {first['px_per_mm']:.3f} px/mm (rectified)</li>")
+        parts += [f"<li><b>{html.escape(n)}</b></li>" for n in first.get("notes", []) if n.startswith("--px-per-mm auto")]
         parts.append(f"<li>standard: {html.escape(first['standard'])}: "
                      f"{html.escape(first.get('standard_title', ''))}</li></ul>")
         m0 = sheets[0]["measurements"]
