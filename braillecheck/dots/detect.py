@@ -9,11 +9,12 @@ from scipy.ndimage import map_coordinates
 from ..errors import BrailleCheckError
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
-from .contrast import local_contrast, paper_mask
+from .contrast import local_contrast
 from .filters import shrink
 from .light import light_direction
 from .matched import matched_candidates
 from .peaks import merge_close
+from .sheet import find_sheet
 from .threshold import threshold_candidates
 
 #: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
@@ -51,8 +52,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     """
     settings = DotSettings.parse(opts)
     info: dict = {}
-    sheet = paper_mask(rect, valid, px_per_mm)
+    found = find_sheet(rect, valid, px_per_mm)
+    sheet = found.mask
     info["sheet_area_share"] = round(float(sheet.mean()), 4)
+    info["sheet"] = found.info()
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM
     factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))

@@ -1,0 +1,148 @@
+"""Stage 1a of dot detection: where the sheet of paper is in the rectified view.
+
+The paper is found as the bright, smooth, sheet-shaped region of the view, wherever it lies and
+however much of the view it fills, under uneven light (a gradient, vignetting, a hot spot):
+
+1. the view is shrunk to about 1 px/mm and its log brightness median-filtered over
+   :data:`SMOOTH_MM` (dots, text and fibres vanish; the paper's edge stays a step);
+2. the paper's edge is where that log brightness changes faster than :data:`EDGE_PER_MM` per mm
+   (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
+   is 0.006 per mm, and the table's texture is smoothed away);
+3. the regions between the edges are labelled; the sheet is the brightest one of at least
+   :data:`MIN_SHEET_MM2` by its median, and of the regions within :data:`PAPER_LOG_SPREAD` of
+   it the largest (uneven light does not split the paper: it has no edge), grown over the edge
+   band at its brightness, closed over :data:`CLOSE_MM` (edges that cross the sheet, like a
+   crease or a stain's rim, are bridged), holes filled;
+4. how sheet-shaped it is (its area against its convex hull's) is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.ndimage import binary_fill_holes
+
+#: median window that removes dots and text from the brightness before the edges are sought, mm
+SMOOTH_MM = 5.0
+#: the paper's edge: the log brightness changes faster than this per mm (after smoothing)
+EDGE_PER_MM = 0.035
+#: a sheet is at least this large, mm^2 (a tenth of an A6 card)
+MIN_SHEET_MM2 = 1500.0
+#: a region is paper when it is at least this bright against the brightest candidate (log ratio)
+PAPER_LOG_SPREAD = 0.45
+#: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
+CLOSE_MM = 4.0
+
+
+@dataclass
+class Sheet:
+    """The sheet found in a view.
+
+    mask : boolean mask of the view's shape (the sheet, shrunk by the margin)
+    found : whether a sheet-shaped bright region was found (else `mask` is the whole valid view)
+    share : the sheet's share of the valid view (before the margin)
+    solidity : its area over its convex hull's (1 for a whole rectangle)
+    paper_level : the paper's median brightness (0-1) on the sheet
+    background_level : the median brightness outside it (nan when the sheet fills the view)
+    why : a sentence for the summary when no sheet was found, else ''
+    """
+
+    mask: np.ndarray
+    found: bool
+    share: float
+    solidity: float
+    paper_level: float
+    background_level: float
+    why: str = ""
+
+    def info(self) -> dict:
+        return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
+                "paper_level": round(self.paper_level, 3),
+                "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
+                **({"why": self.why} if self.why else {})}
+
+
+def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
+    """Find the sheet of paper in a rectified view.
+
+    Parameters
+    ----------
+    img : numpy.ndarray
+        Rectified grey image, float in [0, 1].
+    valid : numpy.ndarray
+        Boolean mask of the pixels that carry image data.
+    px_per_mm : float
+        Scale of `img`, pixels per mm.
+    margin_mm : float
+        The sheet region is eroded by this much, mm (the image border counts as the sheet's edge).
+
+    Returns
+    -------
+    Sheet
+        The mask (`valid` and on the sheet) and how the sheet was found.
+    """
+    h, w = img.shape
+    factor = max(1, int(round(px_per_mm)))  # work at ~1 px/mm
+    work_px_per_mm = px_per_mm / factor
+    sw, sh = max(1, w // factor), max(1, h // factor)
+    small = cv2.resize(np.where(valid, img, 0).astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
+    small_valid = cv2.resize(valid.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA) > 0.99
+    if not small_valid.any():
+        return Sheet(valid, False, 0.0, 0.0, float("nan"), float("nan"), "the image carries no data")
+    log = np.log(np.maximum(small, 1.0 / 255)).astype(np.float32)
+    fill = float(np.median(log[small_valid]))
+    log = np.where(small_valid, log, fill).astype(np.float32)
+    k = max(3, int(round(SMOOTH_MM * work_px_per_mm)) | 1)
+    # medianBlur takes float32 only for 3 and 5: larger windows on an 8-bit copy of the log
+    lo, hi = float(log.min()), float(log.max())
+    if k <= 5:
+        smooth = cv2.medianBlur(log, k)
+    else:
+        q = np.clip((log - lo) / max(hi - lo, 1e-6) * 255, 0, 255).astype(np.uint8)
+        smooth = cv2.medianBlur(q, k).astype(np.float32) / 255 * (hi - lo) + lo
+    smooth = cv2.GaussianBlur(smooth, (0, 0), max(0.7, 1.0 * work_px_per_mm))
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
+    edge = np.hypot(gx, gy) > EDGE_PER_MM
+    # the image data's own border is an edge too (a rectified camera view is not a rectangle)
+    inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
+    free = inside & ~edge
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
+    min_px = MIN_SHEET_MM2 * work_px_per_mm ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
+    valid_px = int(small_valid.sum())
+    if not big:
+        return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
+                     f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
+    level = {i: float(np.median(smooth[labels == i])) for i in big}
+    brightest = max(level.values())
+    paper = [i for i in big if level[i] >= brightest - PAPER_LOG_SPREAD]
+    # of the bright regions, the largest is the sheet; a region of nearly the same brightness
+    # touching it across an edge (the same paper beyond a crease) joins it through the closing
+    main = max(paper, key=lambda i: stats[i, cv2.CC_STAT_AREA])
+    region = labels == main
+    # pixels on the edge band next to the region at its brightness are paper too (the band is
+    # about a smoothing window wide)
+    grow = int(round(SMOOTH_MM * work_px_per_mm / 2)) + 1
+    near = cv2.dilate(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1,) * 2)) > 0
+    region |= near & small_valid & (smooth >= level[main] - 0.25)
+    c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
+    region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
+                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
+    region = binary_fill_holes(region) & small_valid
+    area = int(region.sum())
+    contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
+    solidity = float(min(1.0, area / hull_area)) if hull_area > 0 else 0.0
+    outside = small_valid & ~region
+    background = float(np.exp(np.median(log[outside]))) if outside.sum() > 0.02 * valid_px else float("nan")
+    paper_level = float(np.exp(np.median(log[region])))
+    m = max(1, int(round(margin_mm * work_px_per_mm)))
+    # the image's own border counts as the sheet's edge: a sheet cut off by the image (a torn or
+    # perforated edge a few pixels wide is lost in the downsampling) keeps the same margin
+    shrunk = cv2.erode(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
+                       borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    full = cv2.resize(shrunk, (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background)
