@@ -37,7 +37,7 @@ def _inspect_one(path: str, outdir: str) -> dict:
     write_result(res, outdir)
     return {"sheet": res.sheet, "file": path, "status": "pass" if res.passed else "fail", "exit_code": 0 if res.passed else 1,
             "outdir": outdir, "violations": int(len(res.violations)), "dots": int(len(res.dots)),
-            "seconds": res.summary["timings_s"]["total"]}
+            "seconds": res.summary["timings_s"]["total"], "warnings": res.summary["detection"].get("warnings", [])}
 
 
 def _sheet_dirs(paths, out: Path) -> list[Path]:
@@ -100,6 +100,8 @@ def run_batch(paths, settings: dict, out: Path, *, jobs: int = 1, report=None, p
             (err or echo)(f"braillecheck: error: {r['error']}")
         else:
             echo(f"{r['file']}: {r['status'].upper()} ({r['dots']} dots, {r['violations']} violations) -> {r['outdir']}")
+            for w in r.get("warnings", []):
+                (err or echo)(f"braillecheck: warning: {r['sheet']}: {w}")
     done = [r for r in results if r["status"] != "error"]
     if len(paths) > 1 and done:
         frames = []

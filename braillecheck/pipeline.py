@@ -144,7 +144,7 @@ class Inspector:
                 assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), self.orientation)
             except InspectionFailed as exc:
                 if self.side != "both":
-                    raise InspectionFailed(f"{name}: {exc}") from None
+                    raise InspectionFailed(f"{name}: {exc}{self._why(info, found)}") from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
                 # any) are kept, unassigned, and the other side is measured
                 absent[side] = str(exc)
@@ -165,7 +165,7 @@ class Inspector:
             fits[side] = fit
             parts.append(sel)
         if len(absent) == len(sides):
-            raise InspectionFailed(f"{name}: " + "; ".join(absent.values()))
+            raise InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
         dots = pd.concat(parts, ignore_index=True)
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
@@ -198,12 +198,20 @@ class Inspector:
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
+        summary["notes"] += info.get("warnings", [])
         if content is not None:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane)
+
+    def _why(self, info: dict, found: pd.DataFrame) -> str:
+        """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''."""
+        from .dots.diagnose import explain_failure
+
+        why = explain_failure(info, found[["plane_x_mm", "plane_y_mm"]].to_numpy(), self._prior().dot_pitch_mm)
+        return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:
         p = self.profile

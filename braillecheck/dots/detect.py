@@ -13,6 +13,7 @@ from .contrast import local_contrast
 from .filters import shrink
 from .light import light_direction
 from .matched import matched_candidates
+from .not_braille import edge_rows
 from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
@@ -69,12 +70,15 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     info["detector"] = detector.value
     light_unit = responses = None
     if mode is not Mode.INK:
+        info["light_evidence"] = {}
         light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
-                                                               settings.nominal_diameter_mm, settings.light)
+                                                               settings.nominal_diameter_mm, settings.light,
+                                                               evidence=info["light_evidence"])
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
+        _warn_weak_sign(info, settings)
     else:
         seeds, response, info["candidates"] = threshold_candidates(rect, small_contrast, small_sheet, factor,
                                                                    small_px_per_mm, settings, mode is Mode.INK,
@@ -96,8 +100,32 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         response = np.concatenate([response, others_response])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
     dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
+    # rows of detections along an edge or a crease are not braille: out before the lattice
+    on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
+    if on_row.any():
+        info["not_braille"] = {"edge_rows": rows, "dots": int(on_row.sum())}
+        info.setdefault("warnings", []).append(
+            f"{int(on_row.sum())} detections in {len(rows)} rows along an edge or a crease were not taken for "
+            "braille (see detection.not_braille)")
+        dots = dots[~on_row]
     info["dots"] = int(len(dots))
     return dots.reset_index(drop=True), info
+
+
+def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
+    """A warning when the light's sign (bump or pit) was decided by the majority rule alone.
+
+    A sheet with one kind of dot does not tell bumps lit from one side from pits lit from the
+    other (no cue measured on the templates separates them on DSBI's scans or on rendered sheets:
+    see benchmarks/README.md); its dots are then taken for this side's bumps.
+    """
+    if not settings.light.is_auto or "majority" not in str(info.get("light", "")):
+        return
+    info["light_sign"] = "weak"
+    info.setdefault("warnings", []).append(
+        "the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps): if these are "
+        "the pits of a sheet seen from its back, or the light comes from the other side, give the light's side, "
+        "e.g. light=bottom (top, bottom, left, right, or an angle in degrees)")
 
 
 def choose_mode(contrast_sample: np.ndarray, mode: Mode) -> Mode:

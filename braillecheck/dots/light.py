@@ -16,7 +16,8 @@ def _angle_deg(unit) -> float:
     return float(np.degrees(np.arctan2(unit[1], unit[0])))
 
 
-def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto"):
+def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto",
+                    evidence: dict | None = None):
     """The unit vector (image x, y) pointing towards the light, and how it was found.
 
     Parameters
@@ -29,6 +30,9 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
         Nominal dot diameter, mm (sizes the odd matched filter).
     light : Light or str
         ``auto``, a named side (sign and rough axis) or an exact angle (taken as given).
+    evidence : dict, optional
+        Filled with how clear the light's axis is: ``peaks`` (strong odd-filter responses) and
+        ``coherence`` (0: their directions are uniform, as under flat light; 1: all on one axis).
 
     Returns
     -------
@@ -46,7 +50,7 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     given = None if light.is_auto else np.array(light.named_direction)
     radius_px = nominal_diameter_mm / 2 * px_per_mm
     responses = odd_responses(contrast, radius_px)
-    axis_unit = _dots_axis(*responses, radius_px)
+    axis_unit = _dots_axis(*responses, radius_px, evidence)
     if axis_unit is None:
         if given is not None:
             return given, f"given ({light})", responses
@@ -62,7 +66,7 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     return light_unit, f"auto ({_angle_deg(light_unit):.0f} deg in the rectified image; sign: {how})", responses
 
 
-def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float):
+def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float, evidence: dict | None = None):
     """The light's axis (a unit vector, sign arbitrary) from the odd filter's x and y responses, or
     None when no dot stands out of the noise.
 
@@ -75,6 +79,11 @@ def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float)
     magnitude = np.hypot(response_x, response_y)
     peaks = local_maxima(magnitude, magnitude > 6 * noise_sigma(response_x), odd_window_px(radius_px * 3.2))
     xs, ys = peaks[:, 0], peaks[:, 1]
+    if evidence is not None:
+        z = (response_x[ys, xs] + 1j * response_y[ys, xs]) if len(xs) else np.zeros(0, complex)
+        # each peak's direction doubled (an axis), weighted by its strength
+        coherence = float(np.abs((z ** 2 / np.maximum(np.abs(z), 1e-12)).sum()) / max(np.abs(z).sum(), 1e-12))
+        evidence.update(peaks=int(len(xs)), coherence=round(coherence, 3))
     if len(xs) == 0:
         return None
     angle_deg = np.mod(np.degrees(np.arctan2(response_y[ys, xs], response_x[ys, xs])), 180.0)

@@ -1,0 +1,55 @@
+"""Why nothing braille-like was found: the cause, from what detection saw, and what to try.
+
+When a sheet yields no braille lattice, the lattice's own message ("the dots do not form a braille
+lattice") names the symptom. :func:`explain_failure` adds the most likely cause, in this order:
+
+1. no sheet: no bright, smooth region of sheet size in the view (:mod:`.sheet`);
+2. no raking light: the dots' light-and-shadow responses share no direction
+   (:data:`MIN_AXIS_COHERENCE`; flat, diffuse or overhead light leaves embossed dots without the
+   highlight and shadow the detector looks for);
+3. scale far off: the detections' typical spacing is far from any braille dot pitch (a wrong
+   ``dpi`` / ``px_per_mm`` or calibration);
+4. otherwise the sheet and light look right, and what is left is said with the options to try.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+#: the light's evidence: below this coherence of the response directions (0 uniform, 1 all on one axis)
+#: the dots have no common light direction
+MIN_AXIS_COHERENCE = 0.35
+
+
+def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
+    """A sentence with the cause of a failed inspection and what to try ('' when none is clear).
+
+    Parameters
+    ----------
+    info : dict
+        Detection notes (:func:`~braillecheck.dots.detect.detect_dots`'s second return).
+    dots_xy_mm : numpy.ndarray or None
+        (N, 2) detections on the plane, mm.
+    dot_pitch_mm : tuple
+        (smallest, largest) dot pitch of any braille standard, mm.
+    """
+    sheet = info.get("sheet") or {}
+    if sheet and not sheet.get("found", True):
+        return (f"no sheet found ({sheet.get('why', 'no bright paper region')}): photograph the whole sheet, "
+                "in focus, on a plain background darker than the paper")
+    evidence = info.get("light_evidence") or {}
+    if info.get("mode") != "ink" and evidence and evidence.get("coherence", 1.0) < MIN_AXIS_COHERENCE:
+        return (f"no raking light: the dots' highlights and shadows share no direction (coherence "
+                f"{evidence['coherence']:.2f}, {MIN_AXIS_COHERENCE} needed), as under flat, diffuse or overhead "
+                "light: light the sheet from one side at a low angle (15-45 deg above the paper), or for ink "
+                "dots give mode='ink' (--ink)")
+    if dots_xy_mm is not None and len(dots_xy_mm) >= 12:
+        d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
+        spacing_mm = float(np.median(d[:, 1]))
+        lo, hi = dot_pitch_mm
+        if not 0.7 * lo <= spacing_mm <= 1.4 * hi:
+            return (f"scale far off: the detections are typically {spacing_mm:.2f} mm apart, braille dots "
+                    f"{lo:g}-{hi:g} mm: check the dpi / px_per_mm (--dpi, --px-per-mm) or the "
+                    "calibration's plane and square size")
+    return ""
