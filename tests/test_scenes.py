@@ -112,8 +112,6 @@ def test_the_matrix_covers_the_issues_ranges():
 
 XFAIL_TODAY = {
     "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
-    "flat_light": "#15 item 5: flat light is refused, but the message does not say the light is missing",
-    "gradient_2to1": "#15 item 2: the paper is a band around the median brightness; a 2:1 gradient loses dots",
     "handheld": "#16: a handheld photo (5 px/mm, perspective, uneven light, scale only) is refused",
 }
 

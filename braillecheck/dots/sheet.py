@@ -10,8 +10,9 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
    is 0.006 per mm, and the table's texture is smoothed away);
 3. the regions between the edges are labelled; the sheet is the brightest one of at least
    :data:`MIN_SHEET_MM2` by its median, and of the regions within :data:`PAPER_LOG_SPREAD` of
-   it the largest (uneven light does not split the paper: it has no edge), grown over the edge
-   band at its brightness, closed over :data:`CLOSE_MM` (edges that cross the sheet, like a
+   it the largest, discounted by its darkness (:data:`BRIGHTNESS_SCALE_LOG`: a light table is
+   larger than the sheet but darker; uneven light does not split the paper: it has no edge),
+   grown over the edge band where the median brightness is the sheet's, closed over :data:`CLOSE_MM` (edges that cross the sheet, like a
    crease or a stain's rim, are bridged), holes filled;
 4. how sheet-shaped it is (its area against its convex hull's) is reported.
 """
@@ -32,6 +33,10 @@ EDGE_PER_MM = 0.035
 MIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
+#: a region's area counts e times less for every this much (log) it is darker than the brightest
+BRIGHTNESS_SCALE_LOG = 0.05
+#: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
+EDGE_BAND_LOG = 0.08
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
 
@@ -102,6 +107,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     else:
         q = np.clip((log - lo) / max(hi - lo, 1e-6) * 255, 0, 255).astype(np.uint8)
         smooth = cv2.medianBlur(q, k).astype(np.float32) / 255 * (hi - lo) + lo
+    median = smooth  # keeps the paper's edge a step
     smooth = cv2.GaussianBlur(smooth, (0, 0), max(0.7, 1.0 * work_px_per_mm))
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
@@ -119,15 +125,16 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     level = {i: float(np.median(smooth[labels == i])) for i in big}
     brightest = max(level.values())
     paper = [i for i in big if level[i] >= brightest - PAPER_LOG_SPREAD]
-    # of the bright regions, the largest is the sheet; a region of nearly the same brightness
-    # touching it across an edge (the same paper beyond a crease) joins it through the closing
-    main = max(paper, key=lambda i: stats[i, cv2.CC_STAT_AREA])
+    # of the bright regions, the sheet is the largest, a region's area discounted by e for every
+    # BRIGHTNESS_SCALE_LOG it is darker than the brightest (a light table is larger than the sheet,
+    # but darker than paper)
+    main = max(paper, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
     region = labels == main
     # pixels on the edge band next to the region at its brightness are paper too (the band is
-    # about a smoothing window wide)
-    grow = int(round(SMOOTH_MM * work_px_per_mm / 2)) + 1
+    # up to a smoothing window wide)
+    grow = int(round(SMOOTH_MM * work_px_per_mm)) + 1
     near = cv2.dilate(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1,) * 2)) > 0
-    region |= near & small_valid & (smooth >= level[main] - 0.25)
+    region |= near & small_valid & (median >= level[main] - EDGE_BAND_LOG)
     c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
     region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0

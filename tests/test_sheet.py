@@ -1,0 +1,97 @@
+"""Finding the sheet (dots/sheet.py), rows of detections that are not braille (dots/not_braille.py) and
+why a sheet yields no braille (dots/diagnose.py), against known ground truth."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck.dots.diagnose import explain_failure
+from braillecheck.dots.not_braille import edge_rows
+from braillecheck.dots.sheet import find_sheet
+
+PX_PER_MM = 4.0
+
+
+def _view(share, background, gradient=1.0, place="centre", hotspot=0.0, seed=0):
+    """A 300 x 225 mm view at 4 px/mm with a 150 x 110 mm-scaled sheet of the given share; returns
+    (image, true sheet mask). The sheet carries dot-like speckle and a dark stain; the light falls
+    off `gradient`:1 across the view."""
+    rng = np.random.default_rng(seed)
+    h, w = 900, 1200
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    sw, sh = int(w * np.sqrt(share * 150 / 110 * h / w)), 0
+    sh = int(round(share * w * h / max(sw, 1)))
+    sw, sh = min(sw, w), min(sh, h)
+    x0 = {"centre": (w - sw) // 2, "corner": 0}[place]
+    y0 = {"centre": (h - sh) // 2, "corner": 0}[place]
+    truth = np.zeros((h, w), bool)
+    truth[y0:y0 + sh, x0:x0 + sw] = True
+    table = {"dark": 0.08, "light": 0.78, "wood": 0.42}[background]
+    albedo = np.full((h, w), table, np.float32)
+    if background == "wood":
+        albedo += 0.07 * np.sin(2 * np.pi * (yy + 4 * np.sin(xx / 140)) / (3.2 * PX_PER_MM))
+    albedo[truth] = 0.92
+    # braille-like speckle on the sheet: highlight and shadow pairs
+    for _ in range(600):
+        cx, cy = rng.integers(x0 + 40, x0 + sw - 40), rng.integers(y0 + 40, y0 + sh - 40)
+        albedo[cy - 3:cy, cx - 3:cx + 3] *= 1.15
+        albedo[cy:cy + 3, cx - 3:cx + 3] *= 0.6
+    cx, cy = x0 + sw // 3, y0 + sh // 3  # a stain, 12 mm across
+    albedo[(xx - cx) ** 2 + (yy - cy) ** 2 < 24 ** 2] *= 0.75
+    light = 1.0 - (1 - 1 / gradient) * xx / w
+    light += hotspot * np.exp(-((xx - 0.4 * w) ** 2 + (yy - 0.4 * h) ** 2) / (2 * 250.0 ** 2))
+    img = np.clip(albedo * light * 0.9 + rng.normal(0, 0.01, (h, w)), 0, 1).astype(np.float32)
+    return img, truth
+
+
+@pytest.mark.parametrize("share,background,gradient,place,hotspot", [
+    (0.25, "dark", 1.0, "centre", 0.0),
+    (0.33, "dark", 2.0, "centre", 0.0),
+    (0.5, "light", 1.0, "corner", 0.0),
+    (0.6, "wood", 2.0, "centre", 0.3),
+    (1.0, "dark", 2.0, "centre", 0.0),
+])
+def test_the_sheet_is_found_wherever_it_lies_and_however_it_is_lit(share, background, gradient, place, hotspot):
+    img, truth = _view(share, background, gradient, place, hotspot)
+    sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM, margin_mm=0.0)
+    assert sheet.found
+    inter = (sheet.mask & truth).sum()
+    iou = inter / (sheet.mask | truth).sum()
+    assert iou > 0.92, iou  # the edge found within about 2 mm, inside (the margin is 2.5 mm)
+    assert abs(sheet.share - truth.mean()) < 0.03
+    # shrunk by the margin: inside the true sheet, 2.5 mm clear of its edge
+    shrunk = find_sheet(img, np.ones_like(truth), PX_PER_MM).mask
+    assert (shrunk & ~truth).sum() < 0.002 * truth.sum()
+
+
+def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():
+    yy, xx = np.mgrid[0:400, 0:500]
+    # a floor of 12 mm tiles: edges everywhere, no smooth region of sheet size
+    img = np.where(((yy // 48) + (xx // 48)) % 2 == 0, 0.7, 0.3).astype(np.float32)
+    sheet = find_sheet(img, np.ones(img.shape, bool), PX_PER_MM)
+    assert not sheet.found and sheet.mask.all()
+    msg = explain_failure({"sheet": sheet.info()}, None, (1.8, 3.4))
+    assert msg.startswith("no sheet found")
+
+
+def test_flat_light_and_a_wrong_scale_are_named():
+    flat = explain_failure({"sheet": {"found": True}, "mode": "embossed",
+                            "light_evidence": {"peaks": 900, "coherence": 0.02}}, None, (1.8, 3.4))
+    assert "no raking light" in flat and "low angle" in flat
+    raking = {"sheet": {"found": True}, "mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.9}}
+    g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
+    assert explain_failure(raking, g * 2.5, (1.8, 3.4)) == ""  # a dot-pitch grid: no cause to name
+    assert "scale far off" in explain_failure(raking, g * 0.8, (1.8, 3.4))  # dots 0.8 mm apart: dpi wrong
+    assert "scale far off" in explain_failure(raking, g * 6.0, (1.8, 3.4))
+
+
+def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():
+    ppm = 10.0
+    # a braille line: two cells, every dot, at 2.5 mm and 6 mm pitches
+    cells = [(c * 6.0 + dx, 10 + dy) for c in range(8) for dx in (0, 2.5) for dy in (0, 2.5, 5.0)]
+    edge = [(x, 30.0 + 0.02 * x) for x in np.arange(0, 40, 1.4)]  # an edge: detections 1.4 mm apart
+    xy = np.array(cells + edge) * ppm
+    dots = pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]})
+    reject, rows = edge_rows(dots, ppm, min_pitch_mm=2.0)
+    assert not reject[:len(cells)].any()
+    assert reject[len(cells):].all() and len(rows) == 1 and rows[0]["dots"] == len(edge)
