@@ -6,7 +6,7 @@ suppression window, closer to each other than any two braille dots (no standard 
 under 1.8 mm). Such rows lie along the lattice's rows when the edge is parallel to the lines, and
 some of their detections then land on lattice sites: they are taken out here, before the lattice.
 
-A row: a connected chain of at least :data:`MIN_ROW_DOTS` detections, each within
+A row: a connected chain of at least :data:`MIN_ROW_DOTS` detections of one side, each within
 ``ROW_SPACING_SHARE * min_pitch_mm`` of the next, that is straight (its spread across its own
 axis under :data:`MAX_ROW_WIDTH_MM`) and at least :data:`MIN_ROW_LENGTH_MM` long.
 """
@@ -55,6 +55,11 @@ def edge_rows(dots: pd.DataFrame, px_per_mm: float, min_pitch_mm: float) -> tupl
         return reject, rows
     xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(float) / px_per_mm
     pairs = cKDTree(xy_mm).query_pairs(ROW_SPACING_SHARE * min_pitch_mm, output_type="ndarray")
+    if "side" in dots and len(pairs):
+        # one side's detections only: a bump and the other side's candidate on its shadow are close
+        # by nature, and a column of such pairs would look like a row
+        side = dots["side"].to_numpy()
+        pairs = pairs[side[pairs[:, 0]] == side[pairs[:, 1]]]
     if len(pairs) == 0:
         return reject, rows
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
