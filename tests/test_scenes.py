@@ -1,5 +1,7 @@
 """Capture conditions (braillecheck.scenes): the renderer's truth, and a few conditions through the pipeline."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -116,6 +118,7 @@ XFAIL_TODAY = {
 }
 
 
+@functools.lru_cache(maxsize=None)  # the pipeline cases and the message checks share one inspection
 def _meets(name, seed):
     import sys
     from pathlib import Path
@@ -140,3 +143,17 @@ def test_capture_condition_through_the_pipeline(name):
     sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""
     s, row = _meets(name, 11)
     assert s["meets"], s
+
+
+def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_parameter():
+    """#15 item 3: a sheet with one kind of dot cannot tell bumps lit from one side from pits lit
+    from the other; the summary says so and names `light` (the CLI shows it as --light)."""
+    s, row = _meets("back_face", 11)
+    assert row["outcome"] == "ok"
+    assert any("light's sign is a guess" in n and "light=" in n for n in row["notes"]), row["notes"]
+
+
+def test_flat_light_is_refused_with_the_cause_and_what_to_try():
+    s, row = _meets("flat_light", 11)
+    assert row["outcome"] == "refused"
+    assert "no raking light" in row["message"] and "low angle" in row["message"], row["message"]
