@@ -10,10 +10,6 @@ from .peaks import drop_side_lobes, local_maxima, odd_window_px
 
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
-#: and the rarer sign at least this share of the other's: on a one-sided sheet the rarer "dots" are
-#: side lobes and paper noise, whose median patch is wide (DSBI's interpoint pages: 0.30 and up;
-#: one-sided camera views that the width cue got backwards: 0.20-0.23)
-SIGN_CUE_MIN_SHARE = 0.25
 
 
 def _angle_deg(unit) -> float:
@@ -139,8 +135,7 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     illusion), which is why the light's sign is hard. The second-order difference: a bump casts
     its shadow onto the paper beyond its base, and the die's cavity makes it wider than the pin's
     dent on the other face, while a pit's shading stays inside its rim. So where both kinds of dot
-    are on the sheet (:data:`SIGN_CUE_MIN_DOTS` strong ones each, and the rarer kind at least
-    :data:`SIGN_CUE_MIN_SHARE` of the other), the wider template is the bumps'.
+    are on the sheet (:data:`SIGN_CUE_MIN_DOTS` strong ones each), the wider template is the bumps'.
     A sheet with one kind of dot only keeps the majority rule of :func:`light_direction`.
     This is an empirical cue, not a law (see README, "Orientation, light and interpoint sheets");
     where the light is known, give it.
@@ -159,8 +154,7 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     how : str
         The rule, for the summary; '' when the cue does not apply.
     """
-    n_pos, n_neg = learned.get(1, 0), learned.get(-1, 0)
-    if min(n_pos, n_neg) < SIGN_CUE_MIN_DOTS or min(n_pos, n_neg) < SIGN_CUE_MIN_SHARE * max(n_pos, n_neg):
+    if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
         return False, ""
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
     flip = r_neg > r_pos

@@ -34,7 +34,7 @@ MIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
 #: a region's area counts e times less for every this much (log) it is darker than the brightest
-BRIGHTNESS_SCALE_LOG = 0.05
+BRIGHTNESS_SCALE_LOG = 0.15
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 EDGE_BAND_LOG = 0.08
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
