@@ -10,6 +10,9 @@ from .peaks import drop_side_lobes, local_maxima, odd_window_px
 
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
+#: below this share of the other kind's strong dots, the rarer kind's template is trusted to be the
+#: wider (bumps) only if it is (DSBI math+8: 126 bumps among 897 pits, the bumps' template wider)
+SIGN_CUE_MIN_SHARE = 0.25
 
 
 def _angle_deg(unit) -> float:
@@ -157,6 +160,12 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
         return False, ""
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    n_pos, n_neg = learned[1], learned[-1]
+    if min(n_pos, n_neg) < SIGN_CUE_MIN_SHARE * max(n_pos, n_neg) and (r_neg > r_pos) == (n_neg > n_pos):
+        # one kind far rarer, and the wider template the numerous kind's: on one-sided camera views
+        # the numerous "dots" of the other sign were the bumps' lobes and paper noise, wide as a
+        # median of such patches, and the cue turned the light round; the majority rule decides
+        return False, ""
     flip = r_neg > r_pos
     wide, narrow = (r_neg, r_pos) if flip else (r_pos, r_neg)
     return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
