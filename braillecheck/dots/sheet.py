@@ -36,6 +36,7 @@ PAPER_LOG_SPREAD = 0.45
 #: a region's area counts e times less for every this much (log) it is darker than the brightest
 BRIGHTNESS_SCALE_LOG = 0.15
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
+#: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
@@ -134,7 +135,10 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     # up to a smoothing window wide)
     grow = int(round(SMOOTH_MM * work_px_per_mm)) + 1
     near = cv2.dilate(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1,) * 2)) > 0
-    region |= near & small_valid & (median >= level[main] - EDGE_BAND_LOG)
+    win = (2 * grow + 1,) * 2
+    weight = cv2.blur(region.astype(np.float32), win)
+    local = cv2.blur(np.where(region, median, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
+    region |= near & small_valid & (np.abs(median - local) <= EDGE_BAND_LOG)
     c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
     region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
