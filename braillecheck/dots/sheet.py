@@ -38,6 +38,10 @@ BRIGHTNESS_SCALE_LOG = 0.15
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
+#: under even light the sheet is also within this relative band around its median brightness ...
+EVEN_BAND = 0.2
+#: ... where the band keeps at least this share of it
+EVEN_BAND_KEEPS = 0.95
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
 
@@ -143,6 +147,15 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
     region = binary_fill_holes(region) & small_valid
+    # under even light (a scan) the sheet's own brightness band leaves out its darker rim, where the
+    # page's edge and the lid make rows of false dots; under uneven light the band would cut paper,
+    # so it is used only where it keeps nearly all of the sheet
+    level_lin = float(np.exp(np.median(median[region]))) if region.any() else 0.0
+    band = region & (np.abs(np.exp(log) / max(level_lin, 1e-6) - 1.0) < EVEN_BAND)
+    if band.sum() >= EVEN_BAND_KEEPS * region.sum():
+        n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
+        if n_b > 1:
+            region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
     area = int(region.sum())
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
