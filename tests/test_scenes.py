@@ -1,5 +1,7 @@
 """Capture conditions (braillecheck.scenes): the renderer's truth, and a few conditions through the pipeline."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -112,12 +114,11 @@ def test_the_matrix_covers_the_issues_ranges():
 
 XFAIL_TODAY = {
     "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
-    "flat_light": "#15 item 5: flat light is refused, but the message does not say the light is missing",
-    "gradient_2to1": "#15 item 2: the paper is a band around the median brightness; a 2:1 gradient loses dots",
     "handheld": "#16: a handheld photo (5 px/mm, perspective, uneven light, scale only) is refused",
 }
 
 
+@functools.lru_cache(maxsize=None)  # the pipeline cases and the message checks share one inspection
 def _meets(name, seed):
     import sys
     from pathlib import Path
@@ -142,6 +143,20 @@ def test_capture_condition_through_the_pipeline(name):
     sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""
     s, row = _meets(name, 11)
     assert s["meets"], s
+
+
+def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_parameter():
+    """#15 item 3: a sheet with one kind of dot cannot tell bumps lit from one side from pits lit
+    from the other; the summary says so and names `light` (the CLI shows it as --light)."""
+    s, row = _meets("back_face", 11)
+    assert row["outcome"] == "ok"
+    assert any("light's sign is a guess" in n and "light=" in n for n in row["notes"]), row["notes"]
+
+
+def test_flat_light_is_refused_with_the_cause_and_what_to_try():
+    s, row = _meets("flat_light", 11)
+    assert row["outcome"] == "refused"
+    assert "no raking light" in row["message"] and "low angle" in row["message"], row["message"]
 
 
 @pytest.mark.parametrize("name", ["k1_-0.4", "curl_150"])

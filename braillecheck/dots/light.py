@@ -10,13 +10,17 @@ from .peaks import drop_side_lobes, local_maxima, odd_window_px
 
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
+#: below this share of the other kind's strong dots, the rarer kind's template is trusted to be the
+#: wider (bumps) only if it is (DSBI math+8: 126 bumps among 897 pits, the bumps' template wider)
+SIGN_CUE_MIN_SHARE = 0.25
 
 
 def _angle_deg(unit) -> float:
     return float(np.degrees(np.arctan2(unit[1], unit[0])))
 
 
-def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto"):
+def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto",
+                    evidence: dict | None = None):
     """The unit vector (image x, y) pointing towards the light, and how it was found.
 
     Parameters
@@ -29,6 +33,9 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
         Nominal dot diameter, mm (sizes the odd matched filter).
     light : Light or str
         ``auto``, a named side (sign and rough axis) or an exact angle (taken as given).
+    evidence : dict, optional
+        Filled with how clear the light's axis is: ``peaks`` (strong odd-filter responses) and
+        ``coherence`` (0: their directions are uniform, as under flat light; 1: all on one axis).
 
     Returns
     -------
@@ -46,7 +53,7 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     given = None if light.is_auto else np.array(light.named_direction)
     radius_px = nominal_diameter_mm / 2 * px_per_mm
     responses = odd_responses(contrast, radius_px)
-    axis_unit = _dots_axis(*responses, radius_px)
+    axis_unit = _dots_axis(*responses, radius_px, evidence)
     if axis_unit is None:
         if given is not None:
             return given, f"given ({light})", responses
@@ -62,7 +69,7 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     return light_unit, f"auto ({_angle_deg(light_unit):.0f} deg in the rectified image; sign: {how})", responses
 
 
-def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float):
+def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float, evidence: dict | None = None):
     """The light's axis (a unit vector, sign arbitrary) from the odd filter's x and y responses, or
     None when no dot stands out of the noise.
 
@@ -75,6 +82,11 @@ def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float)
     magnitude = np.hypot(response_x, response_y)
     peaks = local_maxima(magnitude, magnitude > 6 * noise_sigma(response_x), odd_window_px(radius_px * 3.2))
     xs, ys = peaks[:, 0], peaks[:, 1]
+    if evidence is not None:
+        z = (response_x[ys, xs] + 1j * response_y[ys, xs]) if len(xs) else np.zeros(0, complex)
+        # each peak's direction doubled (an axis), weighted by its strength
+        coherence = float(np.abs((z ** 2 / np.maximum(np.abs(z), 1e-12)).sum()) / max(np.abs(z).sum(), 1e-12))
+        evidence.update(peaks=int(len(xs)), coherence=round(coherence, 3))
     if len(xs) == 0:
         return None
     angle_deg = np.mod(np.degrees(np.arctan2(response_y[ys, xs], response_x[ys, xs])), 180.0)
@@ -148,6 +160,12 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
         return False, ""
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    n_pos, n_neg = learned[1], learned[-1]
+    if min(n_pos, n_neg) < SIGN_CUE_MIN_SHARE * max(n_pos, n_neg) and (r_neg > r_pos) == (n_neg > n_pos):
+        # one kind far rarer, and the wider template the numerous kind's: on one-sided camera views
+        # the numerous "dots" of the other sign were the bumps' lobes and paper noise, wide as a
+        # median of such patches, and the cue turned the light round; the majority rule decides
+        return False, ""
     flip = r_neg > r_pos
     wide, narrow = (r_neg, r_pos) if flip else (r_pos, r_neg)
     return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
