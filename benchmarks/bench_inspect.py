@@ -176,7 +176,8 @@ def main():
                 plain = best([sys.executable, str(REPO / "benchmarks" / "plain_threshold.py"), str(root / "sheet.png"),
                               str(root / "camera.yaml"), str(root / "plain.csv")], a.repeats)
                 ratios[(size, paper)] = bc[0] / plain[0]
-                print(f"  process      braillecheck inspect {bc[0]:.2f} s ({bc[1]:.2f} s CPU); plain threshold-and-label "
+                print(f"  process      braillecheck inspect {bc[0]:.2f} s ({bc[1]:.2f} s CPU); "
+                      f"plain threshold-and-label "
                       f"script {plain[0]:.2f} s ({plain[1]:.2f} s CPU); ratio {bc[0] / plain[0]:.2f} "
                       f"(CPU {bc[1] / plain[1]:.2f})")
                 out_cpu, png_cpu = output_share(root, result)

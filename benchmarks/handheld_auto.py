@@ -6,7 +6,8 @@ Conditions are braillecheck.scenes' handheld preset (5 px/mm, JPEG 80, uneven li
 blur, noise, k1 -0.05) with perspective up to 15 deg and page curl, upright and upside down.
 Each is inspected with ``Inspector(px_per_mm="auto")`` and scored by ``scenes.evaluate``:
 recall / precision of the dots placed on the lattice, cells read right, and the turn applied
-the sheet lies at (a wrong turn: under half of the cells read right; a wrong turn reads none). `bow` is the largest sagitta of a true
+the sheet lies at (a wrong turn: under half of the cells read right; a wrong turn reads none).
+`bow` is the largest sagitta of a true
 line in the image (mm at the paper's centre scale): how much the curl bends the lines.
 """
 
@@ -57,7 +58,8 @@ def main(argv=None) -> int:
     ap.add_argument("--conditions", default=",".join(CONDITIONS))
     a = ap.parse_args(argv)
     tot = dict(tp=0, n_true=0, n_det=0, cells_ok=0, n_cells=0, wrong_turns=0, refused=0, scenes=0)
-    print("| condition | seed | bow mm | recall | precision | cells read | turn applied (sheet lies at) | auto px/mm | model | CPU s |")
+    print("| condition | seed | bow mm | recall | precision | cells read | turn applied (sheet lies at) "
+          "| auto px/mm | model | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for name in a.conditions.split(","):
         cond = SC.NOMINAL.replace(name=name, **CONDITIONS[name])
@@ -84,7 +86,8 @@ def main(argv=None) -> int:
                   f"{res.summary['lattice']['recto']['model']} | {time.process_time() - c0:.1f} |", flush=True)
     print(f"\n{tot['scenes']} scenes: recall {tot['tp'] / max(1, tot['n_true']):.2%}, precision "
           f"{tot['tp'] / max(1, tot['n_det']):.2%}, cells read right {tot['cells_ok']}/{tot['n_cells']} "
-          f"({tot['cells_ok'] / max(1, tot['n_cells']):.2%}), wrong turns {tot['wrong_turns']}, refused {tot['refused']}")
+          f"({tot['cells_ok'] / max(1, tot['n_cells']):.2%}), wrong turns {tot['wrong_turns']}, "
+          f"refused {tot['refused']}")
     return 0
 
 

@@ -38,10 +38,15 @@ def _main(version: bool = typer.Option(False, "--version", callback=_version, is
 
 def _progress():
     """A rich bar with the time left on a terminal; nothing when stderr is piped (the per-item lines say it)."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
-
     from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                     TextColumn("ETA"), TimeRemainingColumn(), TextColumn("{task.fields[item]}"),
@@ -92,7 +97,7 @@ def _parse_size(spec: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in spec.lower().split("x"))
     except ValueError:
-        raise BrailleCheckError(f"--size '{spec}': expected WIDTHxHEIGHT, e.g. 1600x1200")
+        raise BrailleCheckError(f"--size '{spec}': expected WIDTHxHEIGHT, e.g. 1600x1200") from None
     if w < 64 or h < 48 or w * h > 60_000_000:
         raise BrailleCheckError(f"--size '{spec}': choose between 64x48 and 60 MP")
     return w, h
@@ -126,7 +131,8 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
     import dataclasses
 
-    from . import braille, synth as S
+    from . import braille
+    from . import synth as S
 
     if views < 0 or views > 200:
         raise BrailleCheckError(f"--views {views}: choose 0-200")
@@ -206,7 +212,8 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
               plots: Optional[Path] = typer.Option(None, help="Write the report's plots as PNGs into this folder."),
               ):
     """Calibrate the camera from checkerboard views (Zhang's method) and, with --reference, the inspection plane."""
-    from .calibration import calibrate as run, calibration_flags, parse_board
+    from .calibration import calibrate as run
+    from .calibration import calibration_flags, parse_board
 
     if pattern != "chessboard":
         raise BrailleCheckError(f"--pattern {pattern}: only 'chessboard' is supported")
@@ -236,7 +243,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for v in result.views:
         if not v.used:
             _err_line(f"  not used: {v.path}: {v.reason}")
-    for check, ok, detail in result.verdict:
+    for _check, ok, detail in result.verdict:
         _err_line(f"  {'ok  ' if ok else 'FAIL'} {detail}")
     for w in result.warnings:
         _err_line(f"  warning: {w}")
@@ -288,7 +295,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
             dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
             px_per_mm: Optional[str] = typer.Option(None, help="Scanner mode: the scale in px/mm; auto: from the "
-                                                    "standard's nominal pitches (reads; absolute pitches not measured)."),
+                                                    "standard's nominal pitches (reads; absolute pitches not "
+                                                    "measured)."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
             threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
@@ -354,7 +362,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     except KeyboardInterrupt:  # click would turn it into a silent Abort
         _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
                   "inspected are listed in batch.json and the report")
-        raise typer.Exit(130)
+        raise typer.Exit(130) from None
     raise typer.Exit(code)
 
 

@@ -15,7 +15,8 @@ import pandas as pd
 
 from . import __version__
 from .camera import CameraModel, load_camera
-from .check import apply_profile, violations as select_violations
+from .check import apply_profile
+from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
@@ -24,9 +25,9 @@ from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
 from .sanity import scale_check
-from .uncertainty import add_uncertainty
 from .selfcal import NOTE
 from .standards import Profile, load_profile
+from .uncertainty import add_uncertainty
 
 CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
@@ -301,7 +302,8 @@ class Inspector:
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
-        summary.update(uncertainty=uncertainty, scale_check=scale, warnings=[scale["warning"]] if scale["warning"] else [])
+        summary.update(uncertainty=uncertainty, scale_check=scale,
+                       warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
         for w in summary["warnings"]:
             sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
@@ -350,7 +352,8 @@ class Inspector:
 
     def _prior(self) -> LatticePrior:
         p = self.profile
-        return LatticePrior(nominal_cell_pitch_mm=p.cell_pitch_mm.nominal, nominal_line_pitch_mm=p.line_pitch_mm.nominal)
+        return LatticePrior(nominal_cell_pitch_mm=p.cell_pitch_mm.nominal,
+                            nominal_line_pitch_mm=p.line_pitch_mm.nominal)
 
     def _summary(self, name, dots, meas, viol, fits, rectifier, info, timings, note):
         from importlib.metadata import PackageNotFoundError, version

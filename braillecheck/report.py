@@ -364,7 +364,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         else:
             parts.append("<li>scanner mode (no lens model)</li>")
         parts.append(f"<li>scale: {first['px_per_mm']:.3f} px/mm (rectified)</li>")
-        parts += [f"<li><b>{html.escape(n)}</b></li>" for n in first.get("notes", []) if n.startswith("--px-per-mm auto")]
+        parts += [f"<li><b>{html.escape(n)}</b></li>" for n in first.get("notes", [])
+                  if n.startswith("--px-per-mm auto")]
         parts.append(f"<li>standard: {html.escape(first['standard'])}: "
                      f"{html.escape(first.get('standard_title', ''))}</li></ul>")
         m0 = sheets[0]["measurements"]

@@ -118,7 +118,7 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
         raise InspectionFailed("--px-per-mm auto: no braille dots found at any scale from "
                                f"{TRIAL_PX_PER_MM[0]} to {TRIAL_PX_PER_MM[-1]} px/mm")
     done = []
-    for err, s, implied, found, info in sorted(trials, key=lambda t: t[0]):
+    for _err, s, implied, found, info in sorted(trials, key=lambda t: t[0]):
         if any(abs(np.log(implied / d)) < 0.05 for d in done):
             continue  # the same scale again
         done.append(implied)

@@ -40,7 +40,8 @@ def labels_agree(out, labels):
     got = out[["line", "cell", "dot"]].to_numpy()
     ok = got[:, 0] >= 0
     off = np.median(got[ok, :2] - labels[ok, :2], 0).astype(int)
-    right = ok & (got[:, 0] - labels[:, 0] == off[0]) & (got[:, 1] - labels[:, 1] == off[1]) & (got[:, 2] == labels[:, 2])
+    right = (ok & (got[:, 0] - labels[:, 0] == off[0]) & (got[:, 1] - labels[:, 1] == off[1])
+             & (got[:, 2] == labels[:, 2]))
     return right.mean()
 
 

@@ -12,8 +12,9 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
    :data:`MIN_SHEET_MM2` by its median, and of the regions within :data:`PAPER_LOG_SPREAD` of
    it the largest, discounted by its darkness (:data:`BRIGHTNESS_SCALE_LOG`: a light table is
    larger than the sheet but darker; uneven light does not split the paper: it has no edge),
-   grown over the edge band where the median brightness is the sheet's, closed over :data:`CLOSE_MM` (edges that cross the sheet, like a
-   crease or a stain's rim, are bridged), holes filled;
+   grown over the edge band where the median brightness is the sheet's, closed over
+   :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
+   holes filled;
 4. how sheet-shaped it is (its area against its convex hull's) is reported.
 """
 

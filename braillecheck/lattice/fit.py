@@ -7,8 +7,8 @@ import pandas as pd
 from scipy.optimize import least_squares
 
 from ..errors import BrailleCheckError, InspectionFailed
-from .columns import assign_columns, cell_pitch
 from .bend import fit_bent, line_geometry
+from .columns import assign_columns, cell_pitch
 from .follow import follow, site_uv
 from .model import LatticeFit, LatticePrior
 from .pitch import dot_pitches, neighbour_pitch_and_rotation, to_lattice_axes
@@ -55,7 +55,8 @@ def seed_lattice(pts: np.ndarray, prior: LatticePrior, radius_mm: float = SEED_R
     tree = cKDTree(pts)
     mid = np.median(pts, 0)
     lo, hi = pts.min(0), pts.max(0)
-    grid = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 5)[1:-1], np.linspace(lo[1], hi[1], 5)[1:-1]), -1).reshape(-1, 2)
+    grid = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 5)[1:-1], np.linspace(lo[1], hi[1], 5)[1:-1]), -1)
+    grid = grid.reshape(-1, 2)
     grid = grid[np.argsort(np.hypot(*(grid - mid).T))]
     failed = None
     for r in (radius_mm, 2 * radius_mm):
