@@ -112,8 +112,11 @@ def test_joint_amplitudes_explain_overlapping_dots():
     img = render_model((40, 40), centres, truth, signs, templates)
     yy, xx = np.mgrid[-3:4, -3:4]
     patches = np.stack([img[int(y) + yy, int(x) + xx] for x, y in centres]).astype(np.float64)
-    amp = fit_amplitudes(patches, templates, centres, signs, 3)
-    assert amp == pytest.approx(truth, abs=1e-3)
+    amp, n_fitted = fit_amplitudes(patches, templates, centres, signs, 3)
+    assert amp == pytest.approx(truth, abs=1e-3) and n_fitted == 3
+    # with a significance floor the same dots are fitted (all three are strong)
+    amp_floor, _ = fit_amplitudes(patches, templates, centres, signs, 3, floor=0.1)
+    assert amp_floor == pytest.approx(truth, abs=1e-3)
 
 
 def test_template_width_tells_the_bumps():
