@@ -397,7 +397,7 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
     """Run the whole job on the bundled data: calibrate, inspect the sample sheets, write the report."""
     from .demo import run_demo
 
-    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_err_line))
+    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_error_line))
 
 
 # -------------------------------------------------------------------------------------- main
