@@ -7,7 +7,7 @@ import html
 import numpy as np
 import pandas as pd
 
-from .plots import data_uri, figure, png_bytes
+from .plots import data_uri, figure, png_bytes, sheet_map_png
 
 
 def height_map_png(dots: pd.DataFrame, lo_mm: float | None = None) -> bytes | None:
@@ -23,15 +23,7 @@ def height_map_png(dots: pd.DataFrame, lo_mm: float | None = None) -> bytes | No
                    label=f"below {lo_mm:g} mm")
         if len(low):
             ax.legend(fontsize=7)
-    ax.invert_yaxis()
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm, along the lines)", fontsize=8)
-    ax.set_ylabel("y (mm)", fontsize=8)
-    ax.tick_params(labelsize=7)
-    cb = fig.colorbar(sc, ax=ax)
-    cb.set_label("dot height over the paper (mm)", fontsize=8)
-    cb.ax.tick_params(labelsize=7)
-    return png_bytes(fig)
+    return sheet_map_png(fig, ax, sc, "dot height over the paper (mm)")
 
 
 def height_hist_png(dots: pd.DataFrame, limits: dict | None, rules: list) -> bytes | None:

@@ -20,7 +20,7 @@ import pandas as pd
 from . import __version__
 from .errors import BrailleCheckError
 from .fileio import write_csv, write_text
-from .plots import data_uri, figure, png_bytes
+from .plots import data_uri, figure, png_bytes, sheet_map_png
 from .sanity import report_html
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
@@ -188,15 +188,7 @@ def _deviation_map(dots: pd.DataFrame, limit_mm: float) -> bytes | None:
         return None
     fig, ax = figure(6.0, 3.4)
     sc = ax.scatter(d["x_mm"], d["y_mm"], c=d["deviation_mm"], s=10, cmap="viridis", vmin=0, vmax=max(limit_mm, 1e-3))
-    ax.invert_yaxis()
-    ax.set_aspect("equal")
-    ax.set_xlabel("x (mm, along the lines)", fontsize=8)
-    ax.set_ylabel("y (mm)", fontsize=8)
-    ax.tick_params(labelsize=7)
-    cb = fig.colorbar(sc, ax=ax)
-    cb.set_label("deviation from ideal lattice (mm)", fontsize=8)
-    cb.ax.tick_params(labelsize=7)
-    return png_bytes(fig)
+    return sheet_map_png(fig, ax, sc, "deviation from ideal lattice (mm)")
 
 
 def _pitch_chart(summary: dict, profile_rows: list) -> bytes | None:
