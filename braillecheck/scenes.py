@@ -644,20 +644,22 @@ def _match(det_px: np.ndarray, true_px: np.ndarray, radius_px: np.ndarray) -> li
     return out
 
 
+def defect_violations(viol, defect: dict):
+    """The rows of `viol` that report the injected `defect` (a truth entry of synth's defects) where it
+    was put: a shifted line by its line pitch to the line above, shifted cells by the cell pitch
+    into their first cell, a displaced or small dot by its own row."""
+    rows = viol[viol["kind"] == defect["violation_kind"]]
+    if "side" in rows:
+        rows = rows[rows["side"] == "recto"]
+    if defect["kind"] == "shifted_line":
+        return rows[(rows["line"] == defect["line"]) | (rows["line"] == defect["line"] - 1)]
+    if defect["kind"] == "shifted_cells":
+        return rows[(rows["line"] == defect["line"]) & (rows["cell"] == defect["cell"] - 1)]
+    return rows[(rows["line"] == defect["line"]) & (rows["cell"] == defect["cell"]) & (rows["dot_a"] == defect["dot"])]
+
+
 def _defects_found(viol, defects) -> int:
-    n = 0
-    for d in defects:
-        rows = viol[viol["kind"] == d["violation_kind"]]
-        if "side" in rows:
-            rows = rows[rows["side"] == "recto"]
-        if d["kind"] == "shifted_line":
-            hit = rows[(rows["line"] == d["line"]) | (rows["line"] == d["line"] - 1)]
-        elif d["kind"] == "shifted_cells":
-            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"] - 1)]
-        else:
-            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"]) & (rows["dot_a"] == d["dot"])]
-        n += len(hit) >= 1
-    return n
+    return sum(len(defect_violations(viol, d)) >= 1 for d in defects)
 
 
 def _cells_read(ds, ts, matches) -> tuple[int, int]:

@@ -11,6 +11,7 @@ from braillecheck.dots import DotOptions
 from braillecheck.errors import BrailleCheckError, InspectionFailed
 from braillecheck.measure import measure
 from braillecheck.pipeline import Inspector, inspect_sheet
+from braillecheck.scenes import defect_violations
 
 
 def _match(res, sheet):
@@ -90,15 +91,8 @@ def test_every_injected_defect_is_found_where_it_was_put(inspected):
     v = results["defects"].violations
     assert not results["defects"].passed
     for d in sheet["defects"]:
-        kind = d["violation_kind"]
-        rows = v[v["kind"] == kind]
-        if d["kind"] == "shifted_line":
-            hit = rows[(rows["line"] == d["line"]) | (rows["line"] == d["line"] - 1)]
-        elif d["kind"] == "shifted_cells":
-            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"] - 1)]
-        else:
-            hit = rows[(rows["line"] == d["line"]) & (rows["cell"] == d["cell"]) & (rows["dot_a"] == d["dot"])]
-        assert len(hit) >= 1, (d, rows.head())
+        hit = defect_violations(v, d)
+        assert len(hit) >= 1, (d, v[v["kind"] == d["violation_kind"]].head())
     # violations appear only where a defect was injected
     near = np.zeros(len(v), bool)
     for d in sheet["defects"]:
