@@ -38,8 +38,6 @@ from .options import InspectSettings
 from .sheet_id import sheet_ids
 
 STATES = ("pass", "fail", "error", "not_inspected")
-STATE_LABELS = {"pass": "pass", "fail": "fail", "error": "could not be inspected",
-                "not_inspected": "not inspected (batch interrupted)"}
 
 _worker: dict = {}
 

@@ -86,8 +86,9 @@ def as_flags(message: str) -> str:
 
     global _PARAM
     if _PARAM is None:
-        _PARAM = re.compile(r"\b(" + "|".join(FLAGS) + r")=('([^']*)'|[^\s,;:)]+)")
-    return _PARAM.sub(lambda m: f"{FLAGS[m.group(1)]} {m.group(3) if m.group(3) is not None else m.group(2)}",
+        _PARAM = re.compile(r"\b(" + "|".join(FLAGS) + r")=('([^']*)'|[^\s,;:)]*)")
+    # "calibration=" alone (no value) is the flag alone
+    return _PARAM.sub(lambda m: f"{FLAGS[m.group(1)]} {m.group(3) if m.group(3) is not None else m.group(2)}".rstrip(),
                       message)
 
 
@@ -151,12 +152,15 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     front = braille.page_to_brf(braille.load_pages(text)[0]) if text else S.DEFAULT_TEXT
     back_text = braille.page_to_brf(braille.load_pages(back)[0]) if back else ""
     base = S.SheetSpec(pages_text=front, back_text=back_text, ink=ink, light=light)
+    if lights is not None and ink:
+        raise BrailleCheckError("--lights renders embossed dots (heights); --ink has none")
     if lights is not None:
         from .lights import parse_lights
         from .synth_lit import render_lit_camera
 
         extra = [S.parse_defect(k) for k in S.HEIGHT_DEFECTS] if height_defects else []
         spec = dataclasses.replace(base, defects=[S.parse_defect(d) for d in defect] + extra)
+        S.check_sheet(spec)  # a defect the text has no place for fails before anything is written
         t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
                               n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
         typer.echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
@@ -168,6 +172,10 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
     if defects:
         sheets.append(("defects", dataclasses.replace(base, defects=defects)))
+    if height_defects:
+        raise BrailleCheckError("--height-defects needs --lights: heights show only under several lights")
+    for _name, sp in sheets:
+        S.check_sheet(sp)  # a defect the text has no place for fails before anything is written
     piped = _piped()
 
     def said(i, n, label, prog=None, task=None):
@@ -220,7 +228,11 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     size = parse_board(board)
     if not square > 0:
         raise BrailleCheckError(f"--square {square}: the square size must be a positive number of mm")
-    _check_writable(output)
+    # every output checked before any work, so that a bad --report leaves no calibration file behind
+    _check_creatable(output, "--output")
+    for opt, p in (("--report", report), ("--plots", plots)):
+        if p is not None:
+            _check_creatable(p, opt, folder=opt == "--plots")
     if intrinsics is not None:
         from .calib_report import check_plane_only_options, run_plane_only
 
@@ -278,16 +290,6 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is not writable")
 
 
-def _check_writable(path: Path):
-    parent = path.parent if str(path.parent) else Path(".")
-    if path.is_dir():
-        raise BrailleCheckError(f"{path}: is a folder, expected a file name")
-    if parent.exists() and not os.access(parent, os.W_OK):
-        raise BrailleCheckError(f"{parent}: output folder is not writable")
-    if parent.exists() and not parent.is_dir():
-        raise BrailleCheckError(f"{parent}: is not a folder")
-
-
 # ----------------------------------------------------------------------------------- inspect
 
 @app.command()
@@ -320,7 +322,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             job: Optional[str] = typer.Option(None, help="Job (order) name, shown in summary.json and the report."),
             operator: Optional[str] = typer.Option(None, help="Who ran the inspection, shown in the report."),
             dask: Optional[str] = typer.Option(None, help="Run the sheets on a Dask distributed cluster at this "
-                                               "scheduler ADDRESS (pip install 'braillecheck[dask]'); the workers "
+                                               "scheduler ADDRESS (pip install 'braillecheck\\[dask]'); the workers "
                                                "must see the sheets and the --out folder."),
             lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
@@ -342,6 +344,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         if p is not None:
             _check_creatable(p, opt)
     _check_creatable(out, "--out", folder=True)
+    for opt, p in (("--report", report), ("--pdf", pdf)):
+        if p is not None and Path(p).resolve() == Path(out).resolve():
+            raise BrailleCheckError(f"{opt} {p}: is the --out folder; give the report a file name, e.g. "
+                                    f"{Path(out) / 'qa.html'}")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
                       min_strength=min_strength)
@@ -350,11 +356,17 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                standard=standard, dot_options=opts, side=Side.parse(side, "side"),
                                expect=str(expect) if expect else None, page=page,
                                orientation=Orientation.parse(orientation))
+    if page != 1 and expect is None:
+        raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
     paths = collect_images(sheets, "sheet")
     if lights is not None:
         from .photometric import run_lit
 
-        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, echo=typer.echo))
+        if jobs != 1 or dask:
+            raise BrailleCheckError("--lights: the images are one sheet, inspected in one process; --jobs and "
+                                    "--dask do not apply")
+        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
+                                 meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line))
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],

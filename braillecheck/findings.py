@@ -37,6 +37,9 @@ CAUSE_TITLES = {
     "line_skewed": "line skewed", "line_bent": "line bent", "sheet_scale": "sheet scale off",
     "small_dot": "small dot", "large_dot": "large dot", "dot_missing": "dot missing", "dot_extra": "extra dot",
     "wrong_job": "wrong job", "other": "other",
+    # height (height_check.py, with --lights)
+    "low_dot": "dot too low", "high_dot": "dot too high", "height_rule": "too many low dots",
+    "burst_dot": "burst dot", "flat_dot": "flat-topped dot",
 }
 
 _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot pitch down (1-2)",

@@ -19,7 +19,11 @@ import pandas as pd
 
 from .measure import COLUMNS
 
-HEIGHT_KINDS = ("dot_height", "dot_shape")
+HEIGHT_KINDS = ("dot_height", "dot_shape")  # and dot_height_pN, one per percentile rule
+
+
+def _is_height_kind(kinds: pd.Series) -> pd.Series:
+    return kinds.isin(HEIGHT_KINDS) | kinds.str.startswith("dot_height_p")
 
 
 def percentile_reading(heights: np.ndarray, share: float) -> float:
@@ -56,10 +60,15 @@ def height_rows(dots: pd.DataFrame, profile) -> pd.DataFrame:
 
 
 def add_height_rows(result, profile) -> None:
-    """Append height rows to an InspectionResult and update its violations and summary."""
+    """Append height rows to an InspectionResult and update its violations, findings and
+    summary. A height has no expanded uncertainty yet (``uncertainty_mm`` is empty), so its
+    status is ok or violation by its value alone."""
+    from .check import decide
     from .check import violations as select
 
     rows = height_rows(result.dots, profile)
+    rows["uncertainty_mm"] = np.nan
+    rows["status"] = decide(rows) if len(rows) else pd.Series(dtype=object)
     m = result.measurements
     if "side" in m.columns:
         rows.insert(0, "side", "recto")
@@ -72,6 +81,8 @@ def add_height_rows(result, profile) -> None:
     by = s["counts"]["violations_by_kind"]
     for k in sorted(set(rows["kind"])):
         by[k] = int((result.violations["kind"] == k).sum())
+    result.findings = height_findings(result)
+    s["counts"]["findings"] = int(len(result.findings))
     h = result.dots["height_mm"].to_numpy(float)
     on = (result.dots["line"] >= 0).to_numpy() & np.isfinite(h)
     tol = getattr(profile, "dot_height_mm", None)
@@ -94,3 +105,49 @@ def add_height_rows(result, profile) -> None:
         "shapes": ({k: int(v) for k, v in result.dots.loc[on, "shape"].value_counts().items()}
                    if "shape" in result.dots else {}),
     }
+
+
+def height_findings(result) -> pd.DataFrame:
+    """The sheet's findings (:func:`braillecheck.findings.find_findings` on the geometric
+    violations) followed by one finding per height violation: a low or high dot, a
+    percentile rule not met, a burst or flat dot."""
+    from .findings import COLUMNS as FCOLS
+    from .findings import find_findings
+
+    v = result.violations
+    hk = _is_height_kind(v["kind"]) if len(v) else pd.Series(False, index=v.index)
+    found, _ = find_findings(result.dots, result.measurements, v[~hk], result.summary)
+    dots = result.dots.set_index("dot_id")
+    rows = []
+    for r in v[hk].itertuples(index=False):
+        row = dict.fromkeys(FCOLS, np.nan)
+        row.update(side=getattr(r, "side", "recto"), line=0, cell=0, cell_last=0, dot=0, violations=1,
+                   value_mm=float(r.value_mm), dot_ids="")
+        if r.id_a >= 0 and r.id_a in dots.index:
+            d = dots.loc[r.id_a]
+            row.update(line=int(r.line) + 1, cell=int(r.cell) + 1, cell_last=int(r.cell) + 1, dot=int(r.dot_a),
+                       x_mm=float(d["x_mm"]), y_mm=float(d["y_mm"]), x0_mm=float(d["x_mm"]), y0_mm=float(d["y_mm"]),
+                       x1_mm=float(d["x_mm"]), y1_mm=float(d["y_mm"]), dot_ids=str(int(r.id_a)))
+        where = f"line {int(r.line) + 1}, cell {int(r.cell) + 1}, dot {int(r.dot_a)}"
+        if r.kind == "dot_height":
+            low = r.value_mm < r.min_mm
+            row.update(cause="low_dot" if low else "high_dot", nominal_mm=float(r.nominal_mm),
+                       size_mm=float(r.value_mm - r.nominal_mm),
+                       description=f"dot {'too low' if low else 'too high'}: {where}, {r.value_mm:.3f} mm high "
+                                   f"(tolerance {r.min_mm:.2f}-{r.max_mm:.2f} mm)")
+        elif r.kind == "dot_shape":
+            shape = dots.loc[r.id_a, "shape"] if r.id_a in dots.index else "odd"
+            row.update(cause=f"{shape}_dot", description=f"{shape} dot: {where}, {r.value_mm:.3f} mm high")
+        else:  # a percentile rule over the whole sheet
+            pct = r.kind[len("dot_height_p"):]
+            row.update(cause="height_rule", nominal_mm=float(r.min_mm),
+                       description=f"too many low dots: the {pct} % reading is {r.value_mm:.3f} mm, below "
+                                   f"{r.min_mm:.2f} mm (at most {pct} % of the dots may be lower)")
+        rows.append(row)
+    if not rows:
+        return found
+    extra = pd.DataFrame(rows, columns=FCOLS)
+    extra["finding"] = np.arange(len(found) + 1, len(found) + len(extra) + 1)
+    for c in ("line", "cell", "cell_last", "dot", "violations"):
+        extra[c] = extra[c].astype(int)
+    return pd.concat([found, extra], ignore_index=True)[FCOLS] if len(found) else extra[FCOLS]

@@ -296,6 +296,10 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
     write_csv(outdir / "measurements.csv", result.measurements)
     write_csv(outdir / "violations.csv", result.violations)
     write_csv(outdir / "findings.csv", findings)
+    if (outdir / "crops").is_dir():  # an older result's crops would pass for this one's
+        import shutil
+
+        shutil.rmtree(outdir / "crops")
     if overlay:
         write_image(outdir / "overlay.png", overlay_image(result))
         for n, jpg in finding_crops(result, findings).items():

@@ -22,6 +22,7 @@ shades about as clearly as a tall one.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from pathlib import Path
 
@@ -101,7 +102,8 @@ def register_dots(ref_px: np.ndarray, mov_px: np.ndarray, px_per_mm: float, turn
         moved = mov_px @ M[:, :2].T + M[:, 2]
         dist, idx = tree.query(moved, distance_upper_bound=tol)
         ok = np.isfinite(dist)
-        share = ok.sum() / min(len(ref_px), len(mov_px))
+        # each reference dot counts once, however many moved dots landed on it
+        share = len(np.unique(idx[ok])) / min(len(ref_px), len(mov_px))
         rms = float(np.sqrt(np.mean(dist[ok] ** 2)) / px_per_mm) if ok.any() else np.inf
         if best is None or share > best[1] + 1e-9:
             best = (M, float(share), rms, float(np.degrees(np.arctan2(M[1, 0], M[0, 0]))))
@@ -299,30 +301,55 @@ def height_map_image(result, max_mm: float | None = None) -> np.ndarray:
     return img
 
 
-def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=None, echo=print) -> int:
-    """The CLI's `inspect --lights`: the images are one sheet. Writes OUT/<first image>/ with
-    the usual files (dots.csv gains height_mm and shape) and height_map.png; returns the
-    exit code (0 pass, 1 violations)."""
+def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=None, pdf=None, meta=None,
+            echo=print, err=None) -> int:
+    """The CLI's `inspect --lights`: the images are one sheet. Writes OUT/<sheet id>/ (the id
+    from the first image's path, as a batch names it) with the usual files (dots.csv gains
+    height_mm and shape) and height_map.png, complete or not at all (a temporary folder,
+    renamed); returns the exit code (0 pass, 1 violations)."""
+    import shutil
+
+    from .batch import _commit, _partial_dir
     from .fileio import write_image
     from .lights import parse_lights
     from .output import write_result
+    from .sheet_id import sheet_ids
 
     lights = parse_lights(lights_spec)
     if len(paths) != len(lights):
         raise BrailleCheckError(f"{len(paths)} images but --lights has {len(lights)} entries: with --lights the "
                                 "images are one sheet, one image per light, in the same order")
+    err = err or (lambda m: print(m, file=sys.stderr))
     ins = settings.inspector()
-    res = inspect_lit(ins, [str(p) for p in paths], lights)
-    outdir = Path(out) / res.sheet
-    write_result(res, outdir)
-    write_image(outdir / "height_map.png", height_map_image(res))
+    if ins.auto_scale:
+        raise BrailleCheckError("--lights needs a known scale (--calibration, --dpi or --px-per-mm with a number): "
+                                "heights are measured in mm, and --px-per-mm auto measures no absolute size")
+    sid = sheet_ids([paths[0]])[0]
+    res = inspect_lit(ins, [str(p) for p in paths], lights, name=sid)
+    out = Path(out)
+    tmp = _partial_dir(out, sid)
+    try:
+        write_result(res, tmp, meta={**(meta or {}), "input": str(paths[0]), "sheet_id": sid})
+        write_image(tmp / "height_map.png", height_map_image(res))
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    rec = {"id": sid, "tmp": str(tmp)}
+    _commit(rec, out)
+    if rec.get("state") == "error":
+        raise BrailleCheckError(rec["reason"])
+    outdir = Path(rec["outdir"])
+    for w in res.summary.get("detection", {}).get("warnings", []):
+        err(f"braillecheck: warning: {paths[0]}: {w}")
     h = res.summary["height"]
+    med = f"{h['median_mm']:.3f} mm" if h["median_mm"] is not None else "none"
     echo(f"{paths[0]} (+{len(paths) - 1} images): {'PASS' if res.passed else 'FAIL'} ({len(res.dots)} dots, "
-         f"height median {h['median_mm']:.3f} mm, {len(h['low_dots'])} below {h['low_limit_mm']:g} mm, "
+         f"height median {med}, {len(h['low_dots'])} below {h['low_limit_mm']:g} mm, "
          f"{len(res.violations)} violations) -> {outdir}")
-    if report:
+    if report or pdf:
         from .report import write_report
 
-        write_report([outdir], report)
-        echo(f"report: {report}")
+        meta_r = {k: v for k, v in (meta or {}).items() if v}
+        write_report([outdir], report, meta=meta_r or None, pdf_path=pdf)
+        echo(", ".join(f"{k}: {v}" for k, v in (("report", report), ("PDF", pdf)) if v))
     return 0 if res.passed else 1

@@ -151,7 +151,6 @@ class Inspector:
             self.page = page
         self.rectified_px_per_mm = rectified_px_per_mm
         self._rectifiers: dict = {}
-        self.notes: list[str] = []
 
     def rectifier_for(self, width: int, height: int) -> tuple[Rectifier, str]:
         key = (width, height)
@@ -309,6 +308,9 @@ class Inspector:
             sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         if self.auto_scale:
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
+            uncertainty["calibration"] = ("not included: --px-per-mm auto (the scale and the plane come from the "
+                                          "standard's nominal lattice: absolute sizes are not measured, and the "
+                                          "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         summary["notes"] += info.get("warnings", [])

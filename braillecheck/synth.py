@@ -349,6 +349,12 @@ def parse_defect(spec: str) -> dict:
 LIGHT_DIRECTIONS = OPTION_LIGHT_DIRECTIONS  # the same sides as the inspection's light="top" etc.
 
 
+def check_sheet(spec: SheetSpec) -> None:
+    """Raise BrailleCheckError when the sheet cannot be laid out (a defect the text has no
+    place for), before anything is rendered or written."""
+    sheet_dots(spec, np.random.default_rng(0))
+
+
 def sheet_dots(spec: SheetSpec, rng: np.random.Generator) -> list[dict]:
     """All dots of a sheet in the sheet frame (mm), with defects applied."""
     front = parse_brf(spec.pages_text)[0] if spec.pages_text else []
