@@ -57,5 +57,14 @@ def decide(measurements: pd.DataFrame) -> np.ndarray:
     return np.where(~ok, "violation", np.where(margin < U, "uncertain", "ok"))
 
 
+#: kinds whose value is an absolute size: not measured without a known scale (--px-per-mm auto)
+ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter")
+
+
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
-    return measurements[~measurements["ok"].astype(bool)].reset_index(drop=True)
+    """The rows out of tolerance, except those whose status is ``not_measured`` (an absolute
+    size under --px-per-mm auto, where the scale is the standard's nominal one)."""
+    bad = ~measurements["ok"].astype(bool)
+    if "status" in measurements.columns:
+        bad &= measurements["status"] != "not_measured"
+    return measurements[bad].reset_index(drop=True)

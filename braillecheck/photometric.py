@@ -184,9 +184,11 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
             c = np.array([rects[k].shape[1] - 1, rects[k].shape[0] - 1]) / 2
             M, share, rms, turn = register_dots(ref, mov, s, (0, 90, 180, 270), centre=c)
             if share < 0.6 or rms > MAX_REGISTRATION_RMS_MM:
-                raise BrailleCheckError(f"{labels[k]}: its dots do not match {labels[0]}'s ({share:.0%} matched, "
-                                        f"{rms:.2f} mm rms after registration): not the same sheet, or it moved "
-                                        "or bent during the scan")
+                why = (f"only {share:.0%} of the dots matched" if share < 0.6 else
+                       f"{share:.0%} matched, but {rms:.2f} mm rms after registration, above "
+                       f"{MAX_REGISTRATION_RMS_MM:g} mm")
+                raise BrailleCheckError(f"{labels[k]}: its dots do not match {labels[0]}'s ({why}): not the same "
+                                        "sheet, or it moved or bent during the scan")
             expect = _angle_diff(lt.azimuth_deg, lights[0].azimuth_deg)
             if abs(_angle_diff(turn, expect)) > 20:
                 raise BrailleCheckError(f"{labels[k]}: the sheet is turned by {turn:.0f} deg against {labels[0]}, "

@@ -283,6 +283,10 @@ class Inspector:
         measurements = pd.concat(meas, ignore_index=True)
         measurements = apply_profile(measurements, self.profile)
         measurements, uncertainty = add_uncertainty(measurements, dots, rectifier.camera)
+        if self.auto_scale:  # the scale is the nominal lattice's: sizes relative to it, not measured
+            from .check import ABSOLUTE_KINDS
+
+            measurements.loc[measurements["kind"].isin(ABSOLUTE_KINDS).to_numpy(), "status"] = "not_measured"
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:
@@ -304,6 +308,8 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
+        if self.auto_scale:
+            summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
         for w in summary["warnings"]:
             sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         if self.auto_scale:

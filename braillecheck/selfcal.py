@@ -32,7 +32,8 @@ MARGIN_MM = 15.0
 
 NOTE = ("--px-per-mm auto: no calibration and no scale given: the scale and the sheet's plane come from the "
         "standard's nominal pitches; absolute pitches were NOT measured (pitches and positions are relative to the "
-        "nominal lattice); for measurements give --calibration, --dpi or --px-per-mm")
+        "nominal lattice; pitches and diameters are not checked against the standard, their status is "
+        "not_measured); for measurements give --calibration, --dpi or --px-per-mm")
 
 
 @dataclass

@@ -109,5 +109,13 @@ def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_pa
     assert "absolute pitches were NOT measured" in err
     summary = json.loads((tmp_path / "o" / "photo" / "summary.json").read_text())
     assert summary["scale"]["absolute_pitches_measured"] is False and summary["mode"] == "auto"
+    # sizes under the nominal scale are not measured: never a violation, their status says so
+    import pandas as pd
+
+    m = pd.read_csv(tmp_path / "o" / "photo" / "measurements.csv")
+    sizes = m["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter"])
+    assert sizes.sum() > 100 and (m.loc[sizes, "status"] == "not_measured").all()
+    v = pd.read_csv(tmp_path / "o" / "photo" / "violations.csv")
+    assert not v["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter"]).any()
     code, _, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "five", "--out", tmp_path / "o2")
     assert code == 2 and "--px-per-mm five" in err and len(err.strip().splitlines()) == 1
