@@ -356,6 +356,10 @@ class Inspector:
         from .dots.diagnose import explain_failure
 
         why = explain_failure(info, found[["plane_x_mm", "plane_y_mm"]].to_numpy(), self._prior().dot_pitch_mm)
+        if not why and self.side == "recto" and self.dot_options.mode != "ink":
+            # a few scattered detections and no lattice: most often a sheet whose dots are all pits
+            why = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; "
+                   "check also light= (where the light comes from)")
         return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:
