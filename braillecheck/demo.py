@@ -21,7 +21,7 @@ def bundled_paths():
 def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     from .batch import run_batch
     from .calibration import calibrate
-    from .options import InspectSettings
+    from .options import DotOptions, InspectSettings
 
     outdir = Path(outdir)
     found = bundled_paths()
@@ -47,10 +47,14 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     echo(f"    RMS {s['rms_px']:.3f} px from {s['views_used']} views; "
          f"plane tilt {result.reference['tilt_deg']:.2f} deg, "
          f"{result.reference['px_per_mm_centre']:.2f} px/mm -> {cam_path}")
-    echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium")
+    # the sample sheets were photographed lit from the top (sample_data/truth.json), as a user
+    # of a fixed rig knows their light: one kind of dot alone does not tell the light's sign
+    echo(f"2/3 inspecting {len(sheets)} sample sheets against marburg-medium (lit from the top: --light top)")
     report = outdir / "qa-report.html"
-    code = run_batch(sheets, InspectSettings(calibration=str(cam_path), standard="marburg-medium"), outdir,
-                     report=report, progress=progress, echo=lambda m: echo("    " + m), err=err)
+    settings = InspectSettings(calibration=str(cam_path), standard="marburg-medium",
+                               dot_options=DotOptions(light="top"))
+    code = run_batch(sheets, settings, outdir, report=report, progress=progress,
+                     echo=lambda m: None if m.startswith("report:") else echo("    " + m), err=err)
     echo(f"3/3 report: {report}")
     echo(f"demo done: open {report}; each sheet's measurements and violations are CSV files in "
          f"{outdir}/<sheet>/ (the defective sample is meant to fail)")
