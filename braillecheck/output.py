@@ -26,6 +26,8 @@ ORANGE = (0, 140, 230)
 MAGENTA = (200, 0, 200)
 #: Crops of this many findings at most are written (the first ones, in findings.csv order).
 MAX_CROPS = 40
+#: findings framed and labelled on the overlay: those explaining most violations (all are in findings.csv)
+MAX_FRAMED = 40
 
 
 @dataclass
@@ -36,6 +38,7 @@ class OverlayLayout:
     frames: dict = field(default_factory=dict)  # finding number -> (x0, y0, x1, y1)
     framed_ids: dict = field(default_factory=dict)  # finding number -> set of dot ids inside its frame
     missing_px: list = field(default_factory=list)  # (x, y) of expected but missing dots
+    not_framed: int = 0  # findings left off (more than MAX_FRAMED)
 
 
 def _sheet_to_rect(result: InspectionResult):
@@ -124,6 +127,10 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
     taken = []
     frames = []
     if findings is not None:
+        if len(findings) > MAX_FRAMED:  # a page of hundreds of findings: the weightiest, in reading order
+            lay.not_framed = len(findings) - MAX_FRAMED
+            findings = findings.sort_values(["violations", "finding"], ascending=[False, True]).head(MAX_FRAMED)
+            findings = findings.sort_values("finding")
         pad = max(3, int(round(1.0 * s_mm)))
         for f in findings.itertuples():
             ids = [int(i) for i in str(f.dot_ids).split()] if isinstance(f.dot_ids, str) and f.dot_ids else []
@@ -149,8 +156,14 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
     font, fs, th = cv2.FONT_HERSHEY_SIMPLEX, max(0.4, min(0.7, H / 1600)), 1
     (tw, tht), base = cv2.getTextSize("Xg", font, fs, th)
     lh = tht + base + 4
-    legend = [("dot found", GREEN, "circle"), ("other side's dot", ORANGE, "small"),
-              ("finding N (see findings table)", RED, "box"), ("expected dot missing", MAGENTA, "dash")]
+    others = d is not None and len(d) and not d["side"].isin(list(inspected)).all()
+    legend = [("dot found", GREEN, "circle")] + ([("other side's dot", ORANGE, "small")] if others else [])
+    if frames:
+        legend.append(("finding N (see findings table)", RED, "box"))
+    if lay.missing_px:
+        legend.append(("expected dot missing", MAGENTA, "dash"))
+    if lay.not_framed:
+        legend.append((f"{lay.not_framed} smaller findings not framed (findings.csv)", RED, "none"))
     lw = max(cv2.getTextSize(t, font, fs, th)[0][0] for t, *_ in legend) + 3 * lh
     bar_mm = 10
     bar_px = int(round(bar_mm * s_mm))
@@ -168,7 +181,7 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
                 cv2.circle(vis, (cx, cy), max(1, lh // 6), colour, 1, cv2.LINE_AA)
             elif shape == "box":
                 cv2.rectangle(vis, (cx - lh // 3, cy - lh // 3), (cx + lh // 3, cy + lh // 3), colour, 2)
-            else:
+            elif shape == "dash":
                 for a0 in range(0, 360, 45):
                     cv2.ellipse(vis, (cx, cy), (lh // 3, lh // 3), 0, a0, a0 + 25, colour, 2)
             cv2.putText(vis, text, (lx0 + 2 * lh, cy + tht // 2), font, fs, (0, 0, 0), th, cv2.LINE_AA)

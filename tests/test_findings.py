@@ -198,6 +198,14 @@ def test_overlay_stays_legible_on_a_real_page(shared_datasets):
     img, lay = overlay_layout_image(res)
     assert len(res.dots) > 1000
     assert len(lay.labels) <= len(res.findings) and len(lay.labels) >= min(len(res.findings), 20)
+    # hundreds of findings: the MAX_FRAMED that explain most violations are framed, the rest counted
+    from braillecheck.output import MAX_FRAMED
+
+    assert len(lay.frames) == min(len(res.findings), MAX_FRAMED)
+    assert lay.not_framed == max(0, len(res.findings) - MAX_FRAMED)
+    if lay.not_framed:
+        least = res.findings.set_index("finding").loc[list(lay.frames), "violations"].min()
+        assert (res.findings.loc[~res.findings["finding"].isin(list(lay.frames)), "violations"] <= least).all()
     boxes = [b for *_, b in lay.labels]
     for i, a in enumerate(boxes):
         for b in boxes[i + 1:]:
