@@ -46,6 +46,16 @@ ATTACHED_MARGIN_MM = 0.0
 SATURATED = 0.985
 #: After registration, scans whose matched dots still disagree by more than this (rms) are refused.
 MAX_REGISTRATION_RMS_MM = 0.12
+#: Dots whose integrated height is at least this are measured by the model fit
+#: (height_fit.py) instead: below it integration is as good and the fit costs time.
+FIT_MIN_HEIGHT_MM = 0.4
+#: Turned scans: how many of the tallest dots measure each scan's residual shift (0: none).
+FIT_SHIFT_DOTS = 12
+
+
+def _albedo_divisor(albedo: np.ndarray) -> np.ndarray:
+    """The photometric albedo where it is plausible paper (0.8-1.2), else 1."""
+    return np.where((albedo > 0.8) & (albedo < 1.2), albedo, 1.0)
 
 
 def _detect(rect, valid, px_per_mm, opts, light: str):
@@ -126,6 +136,7 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     import cv2
 
     from . import height as HT
+    from . import height_fit as HF
     from .dots import local_contrast, paper_mask
     from .fileio import read_gray
 
@@ -241,18 +252,51 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
             # inside the base only: just outside it a dark light is the dot's own cast shadow
             cv2.circle(attached, (int(round(x)), int(round(y))),
                        max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
-    n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
-    ok &= valid
-    p, q = HT.gradients(n, ok)
-    p[~valid], q[~valid] = 0.0, 0.0
-    hmap = HT.integrate(p, q, s)
-    t_height += time.perf_counter() - t
-    # --- per-dot heights and shapes
     plane = res.dot_plane.loc[res.dots["dot_id"]].to_numpy()
     centres = rectifier.plane_to_rect_px(plane)
-    hd = HT.dot_heights(hmap, centres, s, res.dots["diameter_mm"].to_numpy(),
-                        ins.profile.dot_diameter_mm.nominal, valid=sheet)
+    diam = res.dots["diameter_mm"].to_numpy()
+
+    def integrated(ratios, usable):
+        n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
+        ok &= valid
+        p, q = HT.gradients(n, ok)
+        p[~valid], q[~valid] = 0.0, 0.0
+        hmap = HT.integrate(p, q, s)
+        hd = HT.dot_heights(hmap, centres, s, diam, ins.profile.dot_diameter_mm.nominal, valid=sheet)
+        return ok, albedo, hmap, hd
+
+    ok, albedo, hmap, hd = integrated(ratios, usable)
+    # --- turned scans: the registration by dot centres leaves each scan off by the lean of
+    # its centres towards its light; the tall dots' shadows measure it, and the scans are
+    # moved by it before the normals are solved again
+    shifts = np.zeros((len(L), 2))
+    if not camera and len(res.dots) and FIT_SHIFT_DOTS:
+        shifts = HF.image_shifts(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2,
+                                 hd["height_mm"].to_numpy(), n_dots=FIT_SHIFT_DOTS, valid=sheet)
+        if np.abs(shifts).max() > 0:
+            from scipy.ndimage import shift as nd_shift
+
+            ratios = np.stack([r if k == 0 else nd_shift(r, (-shifts[k, 1] * s, -shifts[k, 0] * s), order=1,
+                                                          mode="nearest") for k, r in enumerate(ratios)])
+            usable = np.stack([u if k == 0 else nd_shift(u.astype(np.float32), (-shifts[k, 1] * s, -shifts[k, 0] * s),
+                                                         order=0, mode="nearest") > 0.5 for k, u in enumerate(usable)])
+            ok, albedo, hmap, hd = integrated(ratios, usable)
+    t_height += time.perf_counter() - t
+    # --- per-dot heights: integrated, or (taller dots, whose steepest rise no light sees)
+    # fitted as a rendered cap to the N images
+    t = time.perf_counter()
+    h_int = hd["height_mm"].to_numpy()
+    method = np.where(np.isfinite(h_int), "integrated", "")
+    tall = np.isfinite(h_int) & (h_int >= FIT_MIN_HEIGHT_MM)
+    if tall.any():
+        fitted = HF.fit_dot_heights(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2, h_int,
+                                    fit=tall, valid=sheet, usable=usable)
+        use = tall & fitted["ok"].to_numpy(bool)
+        hd.loc[use, "height_mm"] = fitted["height_mm"].to_numpy()[use]
+        method = np.where(use, "fitted", method)
+    t_fit = time.perf_counter() - t
     res.dots["height_mm"] = hd["height_mm"].to_numpy()
+    res.dots["height_method"] = method
     res.dots["shape"] = [HT.dot_shape(pr, h) for pr, h in zip(hd["profile"], hd["height_mm"])]
     from .height_check import add_height_rows
 
@@ -268,7 +312,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         "saturated_share": saturated_share,
         "normals_solved_share": round(float(ok[sheet].mean()) if sheet.any() else 0.0, 4),
         "paper_rms_mm_median": (round(float(np.nanmedian(hd["paper_rms_mm"])), 5) if len(hd) else None),
+        "image_shifts_mm": np.round(shifts, 4).tolist(),
+        "fitted_dots": int((method == "fitted").sum()),
         "timings_s": {"register": round(t_reg, 3), "normals_and_height_map": round(t_height, 3),
+                      "fit": round(t_fit, 3),
                       "total": round(time.perf_counter() - t0, 3)},
     }
     worst = max(saturated_share)
@@ -277,6 +324,7 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
                                     "lose that light; expose so that the brightest flank stays below full scale")
     res.height_map = hmap
     res.height_valid = sheet
+
     res.relit = relit
     return res
 

@@ -1,0 +1,247 @@
+"""Dot height by fitting a rendered dot to the N images (inverse rendering).
+
+Integrating normals (height.py) loses what no light sees: the last part of a tall dot's
+rise, steeper than the lights' elevation or (for a dot taller than its base radius) a
+wall the camera sees edge-on. The cast shadow still shows it: a dot of height h throws a
+shadow that reaches h / tan(elevation) past its top's outline. Here each dot is a
+spherical cap (base radius a, height h, centre (x, y); taller than a it is the upper
+part of a sphere standing on the paper, as an embossed bead), rendered under each known
+light with the ambient share (Lambert shading, attached and cast shadows, area-sampled
+pixels, a Gaussian blur), over the shading and shadows of its neighbours, and (x, y, a, h)
+are fitted so that the N rendered patches match the observed ones, divided by the
+paper's level and the photometric albedo (scipy.optimize.least_squares, soft-L1 loss).
+
+The model is a spherical cap: a dot of another shape (flat-topped, burst, a paraboloid)
+is fitted by the cap that renders most like it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+#: Sub-samples per rectified pixel side in the rendered model (area sampling).
+SUBSAMPLES = 3
+
+
+def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambient: float, soft_mm: float = 0.0):
+    """Relative radiance (flat paper = 1) of one spherical cap and its cast shadow.
+
+    Parameters
+    ----------
+    dx_mm, dy_mm : arrays, sample positions relative to the dot's centre (mm).
+    a_mm, h_mm : base radius and height (mm).
+    lights : (K, 3) unit vectors towards the lights.
+    ambient : share of flat paper's brightness a shadow keeps.
+    soft_mm : width of a linear ramp across the base's rim and the cast shadow's edge
+        (about one sample's spacing: the area a sample stands for, so that the rendered
+        image changes smoothly with a and h, as least squares needs); 0 for hard edges.
+
+    Returns
+    -------
+    (K, *dx_mm.shape) radiance, and the (*shape) bool disc of the base.
+    """
+    a, h = float(a_mm), max(float(h_mm), 1e-4)
+    R = (a * a + h * h) / (2 * h)
+    r2 = dx_mm * dx_mm + dy_mm * dy_mm
+    inside = r2 < a * a
+    s = np.sqrt(np.clip(R * R - r2, 1e-12, None))
+    L = np.asarray(lights, float)
+    lx, ly, lz = (L[:, i].reshape((-1,) + (1,) * dx_mm.ndim) for i in range(3))
+    ndotl = (dx_mm * lx + dy_mm * ly + s * lz) / R
+    cap = ambient + (1 - ambient) * np.clip(ndotl, 0, None) / lz
+    # a paper sample is in shadow when its ray towards the light enters the sphere (centre
+    # at height h - R) at a positive distance
+    qz = R - h
+    b = dx_mm * lx + dy_mm * ly + qz * lz
+    c = r2 + qz * qz - R * R
+    disc = b * b - c
+    t2 = -b + np.sqrt(np.clip(disc, 0, None))
+    if soft_mm <= 0:
+        shadow = (~inside) & (disc > 0) & (t2 > 0)
+        out = np.where(shadow, ambient, 1.0)
+        return np.where(inside, cap, out), inside
+    # the ray's closest approach to the sphere's centre against R, and the rim
+    miss = np.sqrt(np.clip(c + R * R - b * b, 0, None))
+    shade = np.clip((R - miss) / soft_mm + 0.5, 0, 1) * (t2 > 0)
+    out = 1.0 - (1.0 - ambient) * shade
+    w_in = np.clip((a - np.sqrt(r2)) / soft_mm + 0.5, 0, 1)
+    return w_in * cap + (1 - w_in) * out, inside
+
+
+def _compose(own, back):
+    """The renderer's rule where two dots' effects overlap: the larger departure from paper."""
+    return np.where(np.abs(own - 1) > np.abs(back - 1), own, back)
+
+
+class _Patch:
+    """One dot's N observed patches and the model that renders them (see fit_dot_heights)."""
+
+    def __init__(self, obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px):
+        N, H, W = obs.shape
+        ss = SUBSAMPLES
+        sub = (np.arange(ss) + 0.5) / ss - 0.5
+        self.soft = 1.0 / (s * ss)
+        cot = float(np.max(np.hypot(L[:, 0], L[:, 1]) / L[:, 2]))
+        cx, cy = cen[i]
+        # mm: the base and the longest shadow the bounds allow this dot, and a margin
+        reach = min(rad[i] + 0.25, 1.0) + min(1.5 * hgt[i] + 0.15, 1.3) * cot + 0.25
+        R = int(np.ceil(reach * s))
+        x0, y0 = int(round(cx)) - R, int(round(cy)) - R
+        x1, y1 = x0 + 2 * R + 1, y0 + 2 * R + 1
+        self.ok = not (x0 < 0 or y0 < 0 or x1 > W or y1 > H)
+        if not self.ok:
+            return
+        X, Y = np.meshgrid(((np.arange(x0, x1)[:, None] + sub).ravel()) / s,
+                           ((np.arange(y0, y1)[:, None] + sub).ravel()) / s)
+        back = np.ones((N,) + X.shape)
+        nb_mask = np.zeros(X.shape, bool)
+        for j in tree.query_ball_point((cx, cy), (reach + 1.2) * s):
+            if j == i:
+                continue
+            bj, _ = render_caps(X - cen[j, 0] / s, Y - cen[j, 1] / s, rad[j], hgt[j], L, ambient)
+            back = _compose(bj, back)
+            nb_mask |= (X - cen[j, 0] / s) ** 2 + (Y - cen[j, 1] / s) ** 2 < (rad[j] + 0.1) ** 2
+        o = obs[:, y0:y1, x0:x1].astype(np.float64)
+        h, w = o.shape[1:]
+        # the neighbours' own discs are left out: their shading is the least certain part
+        m = ~nb_mask.reshape(h, ss, w, ss).any((1, 3))
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        m &= np.hypot(xx - cx, yy - cy) <= reach * s
+        if valid is not None:
+            m &= valid[y0:y1, x0:x1]
+        mk = np.broadcast_to(m, o.shape).copy()
+        if usable is not None:
+            mk &= usable[:, y0:y1, x0:x1]
+        self.ok = mk.sum() >= 50
+        self.X, self.Y, self.back, self.mk, self.target = X, Y, back, mk, o[mk]
+        self.shape, self.c_mm = (N, h, w), (cx / s, cy / s)
+        self.L, self.ambient, self.blur_px, self.ss = L, ambient, blur_px, ss
+
+    def render(self, dx, dy, a, h, shifts=None):
+        from scipy.ndimage import gaussian_filter
+
+        N, hh, ww = self.shape
+        cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
+        if shifts is None:
+            own, _ = render_caps(self.X - cx, self.Y - cy, a, h, self.L, self.ambient, self.soft)
+        else:
+            own = np.stack([render_caps(self.X - cx - shifts[k, 0], self.Y - cy - shifts[k, 1], a, h,
+                                        self.L[k:k + 1], self.ambient, self.soft)[0][0] for k in range(N)])
+        img = _compose(own, self.back).reshape(N, hh, self.ss, ww, self.ss).mean((2, 4))
+        if self.blur_px > 0:
+            img = gaussian_filter(img, (0, self.blur_px, self.blur_px), mode="nearest")
+        return img
+
+    def resid(self, th, shifts=None):
+        return self.render(*th[:4], shifts=shifts)[self.mk] - self.target
+
+
+_LO = np.array([-0.3, -0.3, 0.4, 0.03])
+_HI = np.array([0.3, 0.3, 1.0, 1.3])
+
+
+def _prepare(obs, lights, centres_px, radius_mm, height_mm):
+    L = np.asarray(lights, float)
+    cen = np.asarray(centres_px, float).copy()
+    rad = np.clip(np.nan_to_num(np.asarray(radius_mm, float), nan=0.725), 0.4, 1.0)
+    hgt = np.clip(np.nan_to_num(np.asarray(height_mm, float), nan=0.1), 0.05, 1.2)
+    return L, cen, rad, hgt
+
+
+def fit_dot_heights(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px: np.ndarray, px_per_mm: float,
+                    radius_mm: np.ndarray, height_mm: np.ndarray, *, fit: np.ndarray | None = None,
+                    valid: np.ndarray | None = None, usable: np.ndarray | None = None, blur_px: float = 0.7,
+                    passes: int = 1) -> pd.DataFrame:
+    """Fit a spherical cap to every selected dot's N patches.
+
+    Parameters
+    ----------
+    obs : (N, H, W) images divided by the local paper level and the albedo (1 on paper).
+    lights : (N, 3) unit vectors towards the lights (rectified frame: x right, y down).
+    ambient : ambient share.
+    centres_px : (D, 2) dot centres in the rectified image (x, y; pixel centres at integers).
+    px_per_mm : scale of the rectified image.
+    radius_mm, height_mm : (D,) starting base radius and height (also the neighbours' model).
+    fit : (D,) bool, the dots to fit (default all).
+    valid : (H, W) bool, the sheet; usable : (N, H, W) bool, False where an image is clipped.
+    blur_px : the Gaussian blur (sigma, rectified px) of the optics and the resampling.
+    passes : how often the fit sweeps the dots (later passes see the neighbours refitted).
+
+    Returns
+    -------
+    DataFrame (D rows): height_mm, radius_mm, x_px, y_px (fitted; NaN where not fitted),
+    rms (residual rms, in units of the paper level) and ok (the fit converged inside its
+    bounds).
+    """
+    from scipy.optimize import least_squares
+    from scipy.spatial import cKDTree
+
+    s = float(px_per_mm)
+    L, cen, rad, hgt = _prepare(obs, lights, centres_px, radius_mm, height_mm)
+    D = len(cen)
+    fit = np.ones(D, bool) if fit is None else np.asarray(fit, bool)
+    tree = cKDTree(cen)
+    out = pd.DataFrame({"height_mm": np.nan, "radius_mm": np.nan, "x_px": np.nan, "y_px": np.nan,
+                        "rms": np.nan, "ok": False}, index=range(D))
+    for _ in range(passes):
+        for i in np.nonzero(fit)[0]:
+            P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px)
+            if not P.ok:
+                continue
+            x_init = np.clip(np.array([0.0, 0.0, rad[i], hgt[i]]), _LO + 1e-6, _HI - 1e-6)
+            r = least_squares(P.resid, x_init, bounds=(_LO, _HI), loss="soft_l1", f_scale=0.05,
+                              x_scale=0.05, diff_step=1e-3, max_nfev=60)
+            dx, dy, a, h = r.x
+            at_bound = bool(np.any(np.isclose(r.x, _LO, atol=1e-4) | np.isclose(r.x, _HI, atol=1e-4)))
+            cx, cy = cen[i]
+            out.loc[i] = (h, a, cx + dx * s, cy + dy * s, float(np.sqrt(np.mean(r.fun**2))),
+                          bool(r.success and not at_bound))
+            cen[i] = (cx + dx * s, cy + dy * s)
+            rad[i], hgt[i] = a, h
+    return out
+
+
+def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px: np.ndarray, px_per_mm: float,
+                 radius_mm: np.ndarray, height_mm: np.ndarray, *, n_dots: int = 12, valid: np.ndarray | None = None,
+                 blur_px: float = 0.7) -> np.ndarray:
+    """How far each image is off the first (a registration's residual), from the dots' shadows.
+
+    The tallest n_dots dots are fitted with one extra shift per image (images 2..N) beside
+    their own centre, radius and height; the median over the dots is the image's shift.
+    Registering turned scans by their dots leaves such a shift (each scan's dot centres
+    lean towards its light), and a shadow then falls where another height would put it.
+
+    Returns
+    -------
+    (N, 2) shifts in mm (x, y; row 0 is zero): image k shows the sheet moved by this.
+    """
+    from scipy.optimize import least_squares
+    from scipy.spatial import cKDTree
+
+    s = float(px_per_mm)
+    L, cen, rad, hgt = _prepare(obs, lights, centres_px, radius_mm, height_mm)
+    N = len(L)
+    tree = cKDTree(cen)
+    order = np.argsort(-np.nan_to_num(np.asarray(height_mm, float), nan=0.0))
+    got = []
+    for i in order:
+        if len(got) >= n_dots:
+            break
+        P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, None, blur_px)
+        if not P.ok:
+            continue
+
+        def resid(th, P=P):
+            sh = np.vstack([[0.0, 0.0], th[4:].reshape(N - 1, 2)])
+            return P.resid(th, sh)
+
+        lo = np.concatenate([_LO, np.full(2 * (N - 1), -0.3)])
+        hi = np.concatenate([_HI, np.full(2 * (N - 1), 0.3)])
+        x_init = np.clip(np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo + 1e-6, hi - 1e-6)
+        r = least_squares(resid, x_init, bounds=(lo, hi), loss="soft_l1", f_scale=0.05, x_scale=0.05,
+                          diff_step=1e-3, max_nfev=80)
+        got.append(r.x[4:].reshape(N - 1, 2))
+    if not got:
+        return np.zeros((N, 2))
+    return np.vstack([[0.0, 0.0], np.median(np.stack(got), axis=0)])
