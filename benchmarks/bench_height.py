@@ -94,9 +94,10 @@ def main(argv=None):
         for n, de in cases:
             lights = [Light(lt.azimuth_deg, lt.elevation_deg + de, lt.label) for lt in four[:n]]
             t = time.process_time()
-            res = inspect_lit(ins, [str(f) for f in files[:n]], lights)
+            res = inspect_lit(ins, [str(f) for f in files[:n]], lights, check_elevation=(n == 4))
             r = score(res, cam["lit"]["dots"], low)
-            rows.append(dict(scene="camera", lights=n, elevation_error_deg=de, cpu_s=time.process_time() - t, **r))
+            rows.append(dict(scene="camera", lights=n, elevation_error_deg=de, cpu_s=time.process_time() - t,
+                             elevation_est_deg=res.summary["photometric"]["elevation_offset_deg"], **r))
             print(rows[-1], file=sys.stderr)
         sc = SL.render_lit_scanner(Path(tmp) / "scan", spec, seed=a.seed)
         ins = Inspector(dpi=sc["lit"]["dpi"], standard=a.profile)
@@ -104,15 +105,17 @@ def main(argv=None):
         for de in ([0.0] if a.quick else [0.0, 5.0, -5.0]):
             lights = parse_lights(",".join(f"{e}:{35 + de}" for e in ("top", "left", "bottom", "right")))
             t = time.process_time()
-            res = inspect_lit(ins, [str(f) for f in files], lights)
+            res = inspect_lit(ins, [str(f) for f in files], lights, check_elevation=True)
             r = score(res, sc["lit"]["dots"], low)
             rows.append(dict(scene="scanner 200 dpi", lights=4, elevation_error_deg=de,
-                             cpu_s=time.process_time() - t, **r))
+                             cpu_s=time.process_time() - t,
+                             elevation_est_deg=res.summary["photometric"]["elevation_offset_deg"], **r))
             print(rows[-1], file=sys.stderr)
     df = pd.DataFrame(rows)
     print(f"per-dot height error in mm (domed dots, true heights 0.1-0.9 mm; rms_A-B: dots whose true height is "
           f"in [A, B)); low: true height below {low:g} mm ({a.profile}), missed = not reported, false = reported "
-          "but not below; cpu_s: process CPU time of inspect_lit")
+          "but not below; cpu_s: process CPU time of inspect_lit (4-light rows: with check_elevation); "
+          "elevation_est_deg: the offset check_elevation measured (the right correction is minus the error)")
     print(df.to_string(index=False, float_format=lambda v: f"{v:.4f}"))
 
 

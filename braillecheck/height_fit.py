@@ -245,3 +245,56 @@ def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px
     if not got:
         return np.zeros((N, 2))
     return np.vstack([[0.0, 0.0], np.median(np.stack(got), axis=0)])
+
+
+def estimate_elevation_offset(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px: np.ndarray,
+                              px_per_mm: float, radius_mm: np.ndarray, height_mm: np.ndarray, *, n_dots: int = 10,
+                              valid: np.ndarray | None = None, offsets_deg=tuple(range(-8, 9, 2)),
+                              blur_px: float = 0.7) -> tuple[float, list]:
+    """The error of the lights' elevation, measured from the tall dots themselves.
+
+    A cap's shading depends on the elevation one way (how bright its flank facing a light
+    is, against flat paper), its shadow another (its length is h / tan(elevation)): one
+    (a, h) cannot match both under a wrong elevation. The n_dots tallest dots are fitted
+    under the given elevations changed by each offset in turn (all lights alike); the
+    summed robust cost's minimum (a parabola through the best three) is the estimate.
+
+    Returns
+    -------
+    (offset_deg, [(offset_deg, cost), ...]): add offset_deg to every light's elevation.
+    """
+    from scipy.optimize import least_squares
+    from scipy.spatial import cKDTree
+
+    s = float(px_per_mm)
+    L0, cen, rad, hgt = _prepare(obs, lights, centres_px, radius_mm, height_mm)
+    az = np.arctan2(L0[:, 1], L0[:, 0])
+    el = np.arcsin(np.clip(L0[:, 2], -1, 1))
+    tree = cKDTree(cen)
+    order = [i for i in np.argsort(-hgt)]
+    costs = []
+    for off in offsets_deg:
+        e = el + np.radians(off)
+        L = np.column_stack([np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), np.sin(e)])
+        total, n = 0.0, 0
+        for i in order:
+            if n >= n_dots:
+                break
+            P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, None, blur_px)
+            if not P.ok:
+                continue
+            x_init = np.clip(np.array([0.0, 0.0, rad[i], hgt[i]]), _LO + 1e-6, _HI - 1e-6)
+            r = least_squares(P.resid, x_init, bounds=(_LO, _HI), loss="soft_l1", f_scale=0.05, x_scale=0.05,
+                              diff_step=1e-3, max_nfev=60)
+            total += 2 * r.cost
+            n += 1
+        costs.append((float(off), total))
+    c = np.array(costs)
+    k = int(np.argmin(c[:, 1]))
+    best = c[k, 0]
+    if 0 < k < len(c) - 1:
+        (x0, y0), (x1, y1), (_, y2) = c[k - 1], c[k], c[k + 1]
+        den = (y0 - 2 * y1 + y2)
+        if den > 0:
+            best = x1 + 0.5 * (x1 - x0) * (y0 - y2) / den
+    return float(best), costs

@@ -49,8 +49,14 @@ MAX_REGISTRATION_RMS_MM = 0.12
 #: Dots whose integrated height is at least this are measured by the model fit
 #: (height_fit.py) instead: below it integration is as good and the fit costs time.
 FIT_MIN_HEIGHT_MM = 0.4
+#: The same for turned scans, where the fit reads about 0.02 mm low (the scans' residual
+#: registration and resampling; measured on tuning seeds): only where integration loses more.
+FIT_MIN_HEIGHT_SCAN_MM = 0.65
 #: Turned scans: how many of the tallest dots measure each scan's residual shift (0: none).
 FIT_SHIFT_DOTS = 12
+#: check_elevation: the dots it uses, and the offset over which it adds a note.
+ELEVATION_DOTS = 6
+ELEVATION_NOTE_DEG = 3.0
 
 
 def _albedo_divisor(albedo: np.ndarray) -> np.ndarray:
@@ -122,7 +128,8 @@ def _angle_diff(a: float, b: float) -> float:
     return float((a - b + 180) % 360 - 180)
 
 
-def inspect_lit(inspector, images, lights: list[Light], name: str | None = None, names=None):
+def inspect_lit(inspector, images, lights: list[Light], name: str | None = None, names=None,
+                check_elevation: bool = False):
     """Inspect one sheet from N images under known lights; returns an InspectionResult with
     height_mm and shape in its dots, dot_height rows in its measurements, and
     ``result.height_map`` (the rectified height map, mm over the paper).
@@ -132,6 +139,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     inspector : pipeline.Inspector (its scale, profile and dot options are used).
     images : N image files (or float arrays in [0, 1]), one per light.
     lights : N lights (lights.parse_lights), in the rectified (camera) or first scan's frame.
+    check_elevation : also measure how far the lights' elevation is off, from the tallest
+        dots (height_fit.estimate_elevation_offset; tens of CPU seconds): in
+        ``summary["photometric"]["elevation_offset_deg"]``, and a note when over
+        ELEVATION_NOTE_DEG.
     """
     import cv2
 
@@ -267,33 +278,36 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
 
     ok, albedo, hmap, hd = integrated(ratios, usable)
     # --- turned scans: the registration by dot centres leaves each scan off by the lean of
-    # its centres towards its light; the tall dots' shadows measure it, and the scans are
-    # moved by it before the normals are solved again
+    # its centres towards its light; the tall dots' shadows measure it, and the fit sees the
+    # scans moved by it (the normals keep the unmoved scans: resampling them again costs
+    # the low dots more than the shift does)
     shifts = np.zeros((len(L), 2))
+    fit_ratios = ratios
     if not camera and len(res.dots) and FIT_SHIFT_DOTS:
         shifts = HF.image_shifts(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2,
                                  hd["height_mm"].to_numpy(), n_dots=FIT_SHIFT_DOTS, valid=sheet)
-        if np.abs(shifts).max() > 0:
-            from scipy.ndimage import shift as nd_shift
+        from scipy.ndimage import shift as nd_shift
 
-            ratios = np.stack([r if k == 0 else nd_shift(r, (-shifts[k, 1] * s, -shifts[k, 0] * s), order=1,
+        fit_ratios = np.stack([r if k == 0 else nd_shift(r, (-shifts[k, 1] * s, -shifts[k, 0] * s), order=1,
                                                           mode="nearest") for k, r in enumerate(ratios)])
-            usable = np.stack([u if k == 0 else nd_shift(u.astype(np.float32), (-shifts[k, 1] * s, -shifts[k, 0] * s),
-                                                         order=0, mode="nearest") > 0.5 for k, u in enumerate(usable)])
-            ok, albedo, hmap, hd = integrated(ratios, usable)
     t_height += time.perf_counter() - t
     # --- per-dot heights: integrated, or (taller dots, whose steepest rise no light sees)
     # fitted as a rendered cap to the N images
     t = time.perf_counter()
     h_int = hd["height_mm"].to_numpy()
     method = np.where(np.isfinite(h_int), "integrated", "")
-    tall = np.isfinite(h_int) & (h_int >= FIT_MIN_HEIGHT_MM)
+    tall = np.isfinite(h_int) & (h_int >= (FIT_MIN_HEIGHT_MM if camera else FIT_MIN_HEIGHT_SCAN_MM))
     if tall.any():
-        fitted = HF.fit_dot_heights(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2, h_int,
+        fitted = HF.fit_dot_heights(fit_ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2, h_int,
                                     fit=tall, valid=sheet, usable=usable)
         use = tall & fitted["ok"].to_numpy(bool)
         hd.loc[use, "height_mm"] = fitted["height_mm"].to_numpy()[use]
         method = np.where(use, "fitted", method)
+    elevation_offset = None
+    if check_elevation and len(res.dots):
+        elevation_offset, _ = HF.estimate_elevation_offset(fit_ratios / _albedo_divisor(albedo)[None], L, ambient,
+                                                           centres, s, diam / 2, hd["height_mm"].to_numpy(),
+                                                           n_dots=ELEVATION_DOTS, valid=sheet)
     t_fit = time.perf_counter() - t
     res.dots["height_mm"] = hd["height_mm"].to_numpy()
     res.dots["height_method"] = method
@@ -314,10 +328,15 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         "paper_rms_mm_median": (round(float(np.nanmedian(hd["paper_rms_mm"])), 5) if len(hd) else None),
         "image_shifts_mm": np.round(shifts, 4).tolist(),
         "fitted_dots": int((method == "fitted").sum()),
+        "elevation_offset_deg": None if elevation_offset is None else round(elevation_offset, 2),
         "timings_s": {"register": round(t_reg, 3), "normals_and_height_map": round(t_height, 3),
                       "fit": round(t_fit, 3),
                       "total": round(time.perf_counter() - t0, 3)},
     }
+    if elevation_offset is not None and abs(elevation_offset) > ELEVATION_NOTE_DEG:
+        res.summary["notes"].append(f"the tallest dots' shading and shadows fit best with every light's elevation "
+                                    f"{elevation_offset:+.1f} deg from --lights: measure the elevations again "
+                                    "(README: measuring the elevation)")
     worst = max(saturated_share)
     if worst > 0.005:
         res.summary["notes"].append(f"{worst:.1%} of the sheet is clipped white in at least one image: those pixels "
