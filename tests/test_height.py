@@ -237,36 +237,56 @@ def test_dot_shape_from_radial_profile():
     assert dot_shape(dome * 0.1, 0.04) == ""
 
 
-def test_model_fit_measures_tall_dots_from_their_shadows():
-    """height_fit: caps 0.5-0.9 mm high on a 1.45 mm base (walls steeper than the 35 deg
-    lights, the tallest overhanging), drawn by synth's renderer with sub-pixel sampling,
-    blur and noise: the fitted heights are within 0.02 mm (integrating the normals reads
-    such dots up to 0.2 mm low)."""
-    import cv2
+TALL_MM = np.array([0.5, 0.62, 0.75, 0.9])
 
-    from braillecheck.height_fit import fit_dot_heights
+
+@pytest.fixture(scope="module")
+def tall_caps():
+    """Caps 0.5-0.9 mm high on a 1.45 mm base (walls steeper than the 35 deg lights, the
+    tallest overhanging) drawn by synth's renderer at 10 px/mm with 3x3 sub-pixel sampling,
+    blur and noise, under four lights at 35 deg: (images, lights, centres in px)."""
+    import cv2
 
     s, ss = 10.0, 3
     L = light_matrix(parse_lights("top,left,bottom,right"))
     rng = np.random.default_rng(5)
-    heights = np.array([0.5, 0.62, 0.75, 0.9])
-    cen_mm = np.array([[3.0 + 5.0 * k, 3.5] for k in range(len(heights))])
+    cen_mm = np.array([[3.0 + 5.0 * k, 3.5] for k in range(len(TALL_MM))])
     H, W = 70, 210
     g = (np.arange(W * ss) + 0.5) / (s * ss) - 0.5 / s, (np.arange(H * ss) + 0.5) / (s * ss) - 0.5 / s
     X, Y = np.meshgrid(*g)
     obs = []
     for lv in L:
         img = np.ones(X.shape)
-        for (cx, cy), h in zip(cen_mm, heights):
+        for (cx, cy), h in zip(cen_mm, TALL_MM):
             d = S._shade_dot(X, Y, cx, cy, 0.725, h, tuple(lv), 0.3, pit=False)
             img = np.where(np.abs(d - 1) > np.abs(img - 1), d, img)
         img = img.reshape(H, ss, W, ss).mean((1, 3))
         img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.6)
         obs.append(img + rng.normal(0, 0.01, img.shape))
-    obs = np.stack(obs)
-    start = np.full(len(heights), 0.5)  # what integration would give, roughly
-    got = fit_dot_heights(obs, L, 0.3, cen_mm * s + rng.normal(0, 0.3, cen_mm.shape), s,
-                          np.full(len(heights), 0.8), start)
+    return np.stack(obs), L, cen_mm * s + rng.normal(0, 0.3, cen_mm.shape)
+
+
+def test_model_fit_measures_tall_dots_from_their_shadows(tall_caps):
+    """height_fit: the fitted heights of tall caps are within 0.02 mm, from a start 0.0-0.4 mm
+    off (integrating the normals reads such dots up to 0.2 mm low)."""
+    from braillecheck.height_fit import fit_dot_heights
+
+    obs, L, cen = tall_caps
+    got = fit_dot_heights(obs, L, 0.3, cen, 10.0, np.full(len(TALL_MM), 0.8), np.full(len(TALL_MM), 0.5))
     assert got["ok"].all()
-    assert np.abs(got["height_mm"].to_numpy() - heights).max() < 0.02
+    assert np.abs(got["height_mm"].to_numpy() - TALL_MM).max() < 0.02
     assert np.abs(got["radius_mm"].to_numpy() - 0.725).max() < 0.03
+
+
+@pytest.mark.slow
+def test_elevation_error_measured_from_the_tall_dots(tall_caps):
+    """Lights said to stand at 40 deg that stood at 35: the offset measured is about -5 deg."""
+    from braillecheck.height_fit import estimate_elevation_offset
+
+    obs, L, cen = tall_caps
+    az = np.arctan2(L[:, 1], L[:, 0])
+    e = np.radians(40.0)
+    wrong = np.column_stack([np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), np.full(len(L), np.sin(e))])
+    off, costs = estimate_elevation_offset(obs, wrong, 0.3, cen, 10.0, np.full(len(TALL_MM), 0.75),
+                                           np.full(len(TALL_MM), 0.6))
+    assert abs(off - -5.0) < 2.0, costs
