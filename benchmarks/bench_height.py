@@ -74,35 +74,45 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="4-light rows and the scanner only")
     ap.add_argument("--profile", default="marburg-medium")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--cases", default="", help="only these rows, e.g. 'camera:4:0,camera:3:0,scanner:4:5' "
+                                                 "(scene:lights:elevation error in deg)")
     a = ap.parse_args(argv)
     spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, dot_height_mm=0.5, height_jitter_mm=0.4,
                        defects=[S.parse_defect(k) for k in S.HEIGHT_DEFECTS])
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        four = parse_lights("top:35,left:35,bottom:35,right:35")
-        cam = SL.render_lit_camera(Path(tmp) / "cam", spec, four, seed=a.seed)
-        print(f"rendered the camera scene in {time.perf_counter() - t:.0f} s (under load)", file=sys.stderr)
-        ins = Inspector(calibration=cam["camera_model"], standard=a.profile)
-        prof = ins.profile
-        low = max([prof.dot_height_mm.min if prof.dot_height_mm else 0.0]
-                  + [r["min"] for r in prof.dot_height_percentiles])
-        files = [Path(tmp) / "cam" / f for f in cam["lit"]["files"]]
         cases = [(4, 0.0), (3, 0.0), (2, 0.0), (4, 5.0), (4, -5.0), (3, 5.0), (3, -5.0), (2, 5.0), (2, -5.0)]
         if a.quick:
             cases = [(4, 0.0)]
-        for n, de in cases:
-            lights = [Light(lt.azimuth_deg, lt.elevation_deg + de, lt.label) for lt in four[:n]]
-            t = time.process_time()
-            res = inspect_lit(ins, [str(f) for f in files[:n]], lights, check_elevation=(n == 4))
-            r = score(res, cam["lit"]["dots"], low)
-            rows.append(dict(scene="camera", lights=n, elevation_error_deg=de, cpu_s=time.process_time() - t,
-                             elevation_est_deg=res.summary["photometric"]["elevation_offset_deg"], **r))
-            print(rows[-1], file=sys.stderr)
-        sc = SL.render_lit_scanner(Path(tmp) / "scan", spec, seed=a.seed)
-        ins = Inspector(dpi=sc["lit"]["dpi"], standard=a.profile)
-        files = [Path(tmp) / "scan" / f for f in sc["lit"]["files"]]
-        for de in ([0.0] if a.quick else [0.0, 5.0, -5.0]):
+        wanted = [c.split(":") for c in a.cases.split(",") if c]
+        if wanted:
+            cases = [(int(n), float(de)) for s_, n, de in wanted if s_ == "camera"]
+        prof = Inspector(dpi=200, standard=a.profile).profile
+        low = max([prof.dot_height_mm.min if prof.dot_height_mm else 0.0]
+                  + [r["min"] for r in prof.dot_height_percentiles])
+        four = parse_lights("top:35,left:35,bottom:35,right:35")
+        if cases:
+            t = time.perf_counter()
+            cam = SL.render_lit_camera(Path(tmp) / "cam", spec, four, seed=a.seed)
+            print(f"rendered the camera scene in {time.perf_counter() - t:.0f} s (under load)", file=sys.stderr)
+            ins = Inspector(calibration=cam["camera_model"], standard=a.profile)
+            files = [Path(tmp) / "cam" / f for f in cam["lit"]["files"]]
+            for n, de in cases:
+                lights = [Light(lt.azimuth_deg, lt.elevation_deg + de, lt.label) for lt in four[:n]]
+                t = time.process_time()
+                res = inspect_lit(ins, [str(f) for f in files[:n]], lights, check_elevation=(n == 4))
+                r = score(res, cam["lit"]["dots"], low)
+                rows.append(dict(scene="camera", lights=n, elevation_error_deg=de, cpu_s=time.process_time() - t,
+                                 elevation_est_deg=res.summary["photometric"]["elevation_offset_deg"], **r))
+                print(rows[-1], file=sys.stderr)
+        scan_cases = [0.0] if a.quick else [0.0, 5.0, -5.0]
+        if wanted:
+            scan_cases = [float(de) for s_, n, de in wanted if s_ == "scanner"]
+        if scan_cases:
+            sc = SL.render_lit_scanner(Path(tmp) / "scan", spec, seed=a.seed)
+            ins = Inspector(dpi=sc["lit"]["dpi"], standard=a.profile)
+            files = [Path(tmp) / "scan" / f for f in sc["lit"]["files"]]
+        for de in scan_cases:
             lights = parse_lights(",".join(f"{e}:{35 + de}" for e in ("top", "left", "bottom", "right")))
             t = time.process_time()
             res = inspect_lit(ins, [str(f) for f in files], lights, check_elevation=True)
