@@ -326,6 +326,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light; elevation above the sheet, "
                                                  "default 35): measures every dot's height."),
+            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights: also measure "
+                                                 "how far the lights' elevation is off, from the tallest dots "
+                                                 "(summary.json photometric.elevation_offset_deg; slower)."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
@@ -354,7 +357,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     if lights is not None:
         from .photometric import run_lit
 
-        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, echo=typer.echo))
+        raise typer.Exit(run_lit(paths, settings, lights, out, report=report, echo=typer.echo,
+                                 check_elevation=check_elevation))
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],

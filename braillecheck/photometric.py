@@ -366,7 +366,8 @@ def height_map_image(result, max_mm: float | None = None) -> np.ndarray:
     return img
 
 
-def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=None, echo=print) -> int:
+def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=None, echo=print,
+            check_elevation: bool = False) -> int:
     """The CLI's `inspect --lights`: the images are one sheet. Writes OUT/<first image>/ with
     the usual files (dots.csv gains height_mm and shape) and height_map.png; returns the
     exit code (0 pass, 1 violations)."""
@@ -379,7 +380,7 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
         raise BrailleCheckError(f"{len(paths)} images but --lights has {len(lights)} entries: with --lights the "
                                 "images are one sheet, one image per light, in the same order")
     ins = settings.inspector()
-    res = inspect_lit(ins, [str(p) for p in paths], lights)
+    res = inspect_lit(ins, [str(p) for p in paths], lights, check_elevation=check_elevation)
     outdir = Path(out) / res.sheet
     write_result(res, outdir)
     write_image(outdir / "height_map.png", height_map_image(res))
