@@ -326,9 +326,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light; elevation above the sheet, "
                                                  "default 35): measures every dot's height."),
-            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights: also measure "
-                                                 "how far the lights' elevation is off, from the tallest dots "
-                                                 "(summary.json photometric.elevation_offset_deg; slower)."),
+            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights (experimental, "
+                                                 "not reliable yet): also measure how far the lights' elevation is "
+                                                 "off, from the tallest dots (summary.json "
+                                                 "photometric.elevation_offset_deg; slower)."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch

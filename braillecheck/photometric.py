@@ -16,9 +16,11 @@ Then (height.py) the normals from all N, the height map, and each dot's height a
 shape; dots of FIT_MIN_HEIGHT_MM and up (turned scans: FIT_MIN_HEIGHT_SCAN_MM) are
 measured instead by fitting a rendered cap to the N images (height_fit.py), which sees
 the rise no light shades in its cast shadows. For turned scans the fit first measures
-each scan's residual shift from the tallest dots' shadows. The dots themselves are found, as for one image, on an image relit from the
-normals: lit from the first light's azimuth at RELIGHT_ELEVATION_DEG, with no cast
-shadows and no albedo (ink, stains and paper texture do not show), so that a low dot
+each scan's residual shift from the tallest dots' shadows.
+
+The dots themselves are found, as for one image, on an image relit from the normals:
+lit from the first light's azimuth at RELIGHT_ELEVATION_DEG, with no cast shadows
+and no albedo (ink, stains and paper texture do not show), so that a low dot
 shades about as clearly as a tall one.
 """
 
