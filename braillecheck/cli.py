@@ -328,6 +328,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light; elevation above the sheet, "
                                                  "default 35): measures every dot's height."),
+            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights (experimental, "
+                                                 "not reliable yet): also measure how far the lights' elevation is "
+                                                 "off, from the tallest dots (summary.json "
+                                                 "photometric.elevation_offset_deg; slower)."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
@@ -366,7 +370,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             raise BrailleCheckError("--lights: the images are one sheet, inspected in one process; --jobs and "
                                     "--dask do not apply")
         raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
-                                 meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line))
+                                 meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line,
+                                 check_elevation=check_elevation))
     try:
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],

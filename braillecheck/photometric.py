@@ -13,9 +13,14 @@ angle: that angle is used (an entry of ``--lights`` more than 20 deg from it is 
 error).
 
 Then (height.py) the normals from all N, the height map, and each dot's height and
-shape. The dots themselves are found, as for one image, on an image relit from the
-normals: lit from the first light's azimuth at RELIGHT_ELEVATION_DEG, with no cast
-shadows and no albedo (ink, stains and paper texture do not show), so that a low dot
+shape; dots of FIT_MIN_HEIGHT_MM and up (turned scans: FIT_MIN_HEIGHT_SCAN_MM) are
+measured instead by fitting a rendered cap to the N images (height_fit.py), which sees
+the rise no light shades in its cast shadows. For turned scans the fit first measures
+each scan's residual shift from the tallest dots' shadows.
+
+The dots themselves are found, as for one image, on an image relit from the normals:
+lit from the first light's azimuth at RELIGHT_ELEVATION_DEG, with no cast shadows
+and no albedo (ink, stains and paper texture do not show), so that a low dot
 shades about as clearly as a tall one.
 """
 
@@ -47,6 +52,22 @@ ATTACHED_MARGIN_MM = 0.0
 SATURATED = 0.985
 #: After registration, scans whose matched dots still disagree by more than this (rms) are refused.
 MAX_REGISTRATION_RMS_MM = 0.12
+#: Dots whose integrated height is at least this are measured by the model fit
+#: (height_fit.py) instead: below it integration is as good and the fit costs time.
+FIT_MIN_HEIGHT_MM = 0.4
+#: The same for turned scans, where the fit reads about 0.02 mm low (the scans' residual
+#: registration and resampling; measured on tuning seeds): only where integration loses more.
+FIT_MIN_HEIGHT_SCAN_MM = 0.65
+#: Turned scans: how many of the tallest dots measure each scan's residual shift (0: none).
+FIT_SHIFT_DOTS = 12
+#: check_elevation: the dots it uses, and the offset over which it adds a note.
+ELEVATION_DOTS = 6
+ELEVATION_NOTE_DEG = 3.0
+
+
+def _albedo_divisor(albedo: np.ndarray) -> np.ndarray:
+    """The photometric albedo where it is plausible paper (0.8-1.2), else 1."""
+    return np.where((albedo > 0.8) & (albedo < 1.2), albedo, 1.0)
 
 
 def _detect(rect, valid, px_per_mm, opts, light: str):
@@ -114,7 +135,8 @@ def _angle_diff(a: float, b: float) -> float:
     return float((a - b + 180) % 360 - 180)
 
 
-def inspect_lit(inspector, images, lights: list[Light], name: str | None = None, names=None):
+def inspect_lit(inspector, images, lights: list[Light], name: str | None = None, names=None,
+                check_elevation: bool = False):
     """Inspect one sheet from N images under known lights; returns an InspectionResult with
     height_mm and shape in its dots, dot_height rows in its measurements, and
     ``result.height_map`` (the rectified height map, mm over the paper).
@@ -124,10 +146,15 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     inspector : pipeline.Inspector (its scale, profile and dot options are used).
     images : N image files (or float arrays in [0, 1]), one per light.
     lights : N lights (lights.parse_lights), in the rectified (camera) or first scan's frame.
+    check_elevation : also measure how far the lights' elevation is off, from the tallest
+        dots (height_fit.estimate_elevation_offset; tens of CPU seconds): in
+        ``summary["photometric"]["elevation_offset_deg"]``, and a note when over
+        ELEVATION_NOTE_DEG.
     """
     import cv2
 
     from . import height as HT
+    from . import height_fit as HF
     from .dots import local_contrast, paper_mask
     from .fileio import read_gray
 
@@ -245,18 +272,54 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
             # inside the base only: just outside it a dark light is the dot's own cast shadow
             cv2.circle(attached, (int(round(x)), int(round(y))),
                        max(1, int(round((dd / 2 + ATTACHED_MARGIN_MM) * s))), 1, -1)
-    n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
-    ok &= valid
-    p, q = HT.gradients(n, ok)
-    p[~valid], q[~valid] = 0.0, 0.0
-    hmap = HT.integrate(p, q, s)
-    t_height += time.perf_counter() - t
-    # --- per-dot heights and shapes
     plane = res.dot_plane.loc[res.dots["dot_id"]].to_numpy()
     centres = rectifier.plane_to_rect_px(plane)
-    hd = HT.dot_heights(hmap, centres, s, res.dots["diameter_mm"].to_numpy(),
-                        ins.profile.dot_diameter_mm.nominal, valid=sheet)
+    diam = res.dots["diameter_mm"].to_numpy()
+
+    def integrated(ratios, usable):
+        n, ok, albedo = HT.normals(ratios, L, ambient, valid, usable, attached.astype(bool))
+        ok &= valid
+        p, q = HT.gradients(n, ok)
+        p[~valid], q[~valid] = 0.0, 0.0
+        hmap = HT.integrate(p, q, s)
+        hd = HT.dot_heights(hmap, centres, s, diam, ins.profile.dot_diameter_mm.nominal, valid=sheet)
+        return ok, albedo, hmap, hd
+
+    ok, albedo, hmap, hd = integrated(ratios, usable)
+    # --- turned scans: the registration by dot centres leaves each scan off by the lean of
+    # its centres towards its light; the tall dots' shadows measure it, and the fit sees the
+    # scans moved by it (the normals keep the unmoved scans: resampling them again costs
+    # the low dots more than the shift does)
+    shifts = np.zeros((len(L), 2))
+    fit_ratios = ratios
+    if not camera and len(res.dots) and FIT_SHIFT_DOTS:
+        shifts = HF.image_shifts(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2,
+                                 hd["height_mm"].to_numpy(), n_dots=FIT_SHIFT_DOTS, valid=sheet)
+        from scipy.ndimage import shift as nd_shift
+
+        fit_ratios = np.stack([r if k == 0 else nd_shift(r, (-shifts[k, 1] * s, -shifts[k, 0] * s), order=1,
+                                                          mode="nearest") for k, r in enumerate(ratios)])
+    t_height += time.perf_counter() - t
+    # --- per-dot heights: integrated, or (taller dots, whose steepest rise no light sees)
+    # fitted as a rendered cap to the N images
+    t = time.perf_counter()
+    h_int = hd["height_mm"].to_numpy()
+    method = np.where(np.isfinite(h_int), "integrated", "")
+    tall = np.isfinite(h_int) & (h_int >= (FIT_MIN_HEIGHT_MM if camera else FIT_MIN_HEIGHT_SCAN_MM))
+    if tall.any():
+        fitted = HF.fit_dot_heights(fit_ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2, h_int,
+                                    fit=tall, valid=sheet, usable=usable)
+        use = tall & fitted["ok"].to_numpy(bool)
+        hd.loc[use, "height_mm"] = fitted["height_mm"].to_numpy()[use]
+        method = np.where(use, "fitted", method)
+    elevation_offset = None
+    if check_elevation and len(res.dots):
+        elevation_offset, _ = HF.estimate_elevation_offset(fit_ratios / _albedo_divisor(albedo)[None], L, ambient,
+                                                           centres, s, diam / 2, hd["height_mm"].to_numpy(),
+                                                           n_dots=ELEVATION_DOTS, valid=sheet)
+    t_fit = time.perf_counter() - t
     res.dots["height_mm"] = hd["height_mm"].to_numpy()
+    res.dots["height_method"] = method
     res.dots["shape"] = [HT.dot_shape(pr, h) for pr, h in zip(hd["profile"], hd["height_mm"])]
     from .height_check import add_height_rows
 
@@ -272,15 +335,24 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         "saturated_share": saturated_share,
         "normals_solved_share": round(float(ok[sheet].mean()) if sheet.any() else 0.0, 4),
         "paper_rms_mm_median": (round(float(np.nanmedian(hd["paper_rms_mm"])), 5) if len(hd) else None),
+        "image_shifts_mm": np.round(shifts, 4).tolist(),
+        "fitted_dots": int((method == "fitted").sum()),
+        "elevation_offset_deg": None if elevation_offset is None else round(elevation_offset, 2),
         "timings_s": {"register": round(t_reg, 3), "normals_and_height_map": round(t_height, 3),
+                      "fit": round(t_fit, 3),
                       "total": round(time.perf_counter() - t0, 3)},
     }
+    if elevation_offset is not None and abs(elevation_offset) > ELEVATION_NOTE_DEG:
+        res.summary["notes"].append(f"the tallest dots' shading and shadows fit best with every light's elevation "
+                                    f"{elevation_offset:+.1f} deg from --lights: measure the elevations again "
+                                    "(README: measuring the elevation)")
     worst = max(saturated_share)
     if worst > 0.005:
         res.summary["notes"].append(f"{worst:.1%} of the sheet is clipped white in at least one image: those pixels "
                                     "lose that light; expose so that the brightest flank stays below full scale")
     res.height_map = hmap
     res.height_valid = sheet
+
     res.relit = relit
     return res
 
@@ -304,7 +376,7 @@ def height_map_image(result, max_mm: float | None = None) -> np.ndarray:
 
 
 def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=None, pdf=None, meta=None,
-            echo=print, err=None) -> int:
+            echo=print, err=None, check_elevation: bool = False) -> int:
     """The CLI's `inspect --lights`: the images are one sheet. Writes OUT/<sheet id>/ (the id
     from the first image's path, as a batch names it) with the usual files (dots.csv gains
     height_mm and shape) and height_map.png, complete or not at all (a temporary folder,
@@ -327,7 +399,7 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
         raise BrailleCheckError("--lights needs a known scale (--calibration, --dpi or --px-per-mm with a number): "
                                 "heights are measured in mm, and --px-per-mm auto measures no absolute size")
     sid = sheet_ids([paths[0]])[0]
-    res = inspect_lit(ins, [str(p) for p in paths], lights, name=sid)
+    res = inspect_lit(ins, [str(p) for p in paths], lights, name=sid, check_elevation=check_elevation)
     out = Path(out)
     tmp = _partial_dir(out, sid)
     try:
