@@ -59,3 +59,20 @@ def test_joint_fit_of_the_significant_candidates_equals_the_full_fit():
     apart = np.sort(np.hypot(*(dots[:, None] - dots[None]).transpose(2, 0, 1)), 1)[:, 1] > 2 * h
     assert np.abs(fast[:60] - strength)[apart].max() < 0.1  # and those of the truth where the dots stand apart
     assert ((full >= 0.4) == (fast >= 0.4)).all()  # the same candidates are kept at min_strength 0.4
+
+
+def test_noise_of_the_other_sign_is_no_strong_pit_on_a_one_sided_sheet():
+    from braillecheck.dots.templates import learn_templates
+
+    # a one-sided sheet cut by the frame (capture matrix cut_by_edge): 46 bumps (strength about 4)
+    # among 260 positive and 200 negative noise maxima (0.07-0.2) usable for learning. The dots
+    # are under a tenth of the candidates, so the pooled 90th percentile fell into the noise and
+    # the negative noise passed as 'strong pits', whose wide template turned the light round
+    rng = np.random.default_rng(0)
+    strength = np.r_[rng.uniform(4.1, 4.5, 46), rng.uniform(0.07, 0.2, 260), rng.uniform(0.07, 0.2, 200)]
+    signs = np.r_[np.ones(306, int), -np.ones(200, int)]
+    patches = rng.normal(0, 0.01, (len(signs), 9, 9))
+    patches[:46, 2:7, 4] += 0.3  # the bumps share a pattern
+    templates, learned = learn_templates(patches, signs, strength, np.ones(len(signs), bool))
+    assert learned == {1: 46, -1: 0}  # the pits' template borrowed from the bumps'
+    assert np.allclose(templates[-1], -templates[1])

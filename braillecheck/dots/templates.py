@@ -133,8 +133,11 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
                     strong_share: float = 0.5, n_min: int = 20):
     """The median patch of each sign's strong usable candidates.
 
-    'Strong': at least `strong_share` of the sign's 90th percentile of `strength` and 0.35 of all
-    candidates'. A side with too few (`n_min`) strong dots of its own (a one-sided sheet), or whose
+    'Strong': at least `strong_share` of the sign's 90th percentile of `strength` and 0.35 of the
+    stronger sign's. (Not of all candidates pooled: where the dots are under a tenth of the usable
+    candidates, the pooled percentile falls into the paper's noise, and on a one-sided sheet the
+    other sign's noise maxima passed as strong pits, with a wide template that turned the light
+    round.) A side with too few (`n_min`) strong dots of its own (a one-sided sheet), or whose
     template does not look like the other side's with light and shadow swapped, borrows the mirror
     image of the other: to first order a pit is a bump with light and shadow swapped.
 
@@ -145,7 +148,8 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
     learned : dict
         How many strong candidates each template was learned from (0: borrowed).
     """
-    top = float(np.percentile(strength[usable], 90)) if usable.any() else 0.0
+    top = max((float(np.percentile(strength[usable & (signs == sign)], 90)) for sign in (1, -1)
+               if (usable & (signs == sign)).sum() >= n_min), default=0.0)
     templates, learned = {}, {1: 0, -1: 0}
     for sign in (1, -1):
         selected = (signs == sign) & usable
