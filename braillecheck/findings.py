@@ -75,7 +75,10 @@ def find_findings(dots: pd.DataFrame, measurements: pd.DataFrame, violations: pd
     explained_by : Series
         For every row of `violations` (same index), the finding number explaining it.
     """
-    explained = pd.Series(0, index=violations.index, dtype=int)
+    # bookkeeping by position: the violations' own index is put back on `explained` at the end
+    index = violations.index
+    violations = violations.reset_index(drop=True)
+    explained = np.zeros(len(violations), np.int64)
     found: list[dict] = []
     sides = sorted(dots["side"].unique()) if "side" in dots.columns else [None]
     for side in sides:
@@ -87,31 +90,39 @@ def find_findings(dots: pd.DataFrame, measurements: pd.DataFrame, violations: pd
                                                                           {})
         _side_findings(d, m, v, lat, side, summary, found, explained)
     out = pd.DataFrame(found, columns=[c for c in COLUMNS if c != "finding"])
-    keep = [i for i, f in enumerate(found) if (explained == f["_n"]).any() or f["cause"] in ("dot_missing", "dot_extra",
-                                                                                                "wrong_job")]
+    used = set(np.unique(explained).tolist())
+    keep = [i for i, f in enumerate(found)
+            if f["_n"] in used or f["cause"] in ("dot_missing", "dot_extra", "wrong_job")]
     # in reading order: sheet-wide findings first, then by line, cell and dot
     keep.sort(key=lambda i: (found[i]["side"], found[i]["line"] or 0, found[i]["cell"] or 0, found[i]["dot"] or 0))
     out = out.iloc[keep].reset_index(drop=True) if len(out) else out
-    old = [found[i]["_n"] for i in keep]
-    new_of = {o: k + 1 for k, o in enumerate(old)}
-    explained = explained.map(lambda n: new_of.get(n, 0)).astype(int)
-    counts = explained[explained > 0].value_counts()
+    new_of = np.zeros(len(found) + 1, np.int64)
+    new_of[[found[i]["_n"] for i in keep]] = np.arange(1, len(keep) + 1)
+    explained = new_of[explained]
+    counts = np.bincount(explained, minlength=len(keep) + 1)
     out.insert(0, "finding", np.arange(1, len(out) + 1))
-    out["violations"] = [int(counts.get(k, 0)) for k in out["finding"]]
+    out["violations"] = [int(counts[k]) for k in out["finding"]]
     for c in ("line", "cell", "cell_last", "dot"):
         out[c] = out[c].fillna(0).astype(int)
-    return out[COLUMNS], explained
+    return out[COLUMNS], pd.Series(explained, index=index, dtype=int)
 
 
 def _side_findings(d, meas, viol, lat, side, summary, found, explained):
+    """Findings of one side, appended to `found`; `explained` (by position in all violations, of
+    which `viol`'s index gives the positions) gets the number of the finding of each claimed one."""
     counter = [len(found)]
+    d_id, d_x, d_y = d["dot_id"].to_numpy(), d["x_mm"].to_numpy(float), d["y_mm"].to_numpy(float)
+
+    def extent(values):
+        values = values[~np.isnan(values)]
+        return (values.min(), values.max()) if len(values) else (np.nan, np.nan)
 
     def add(cause, description, ids=(), claims=(), **kw):
         counter[0] += 1
         n = counter[0]
-        pts = d[d["dot_id"].isin(list(ids))]
-        if len(pts):
-            x0, y0, x1, y1 = pts["x_mm"].min(), pts["y_mm"].min(), pts["x_mm"].max(), pts["y_mm"].max()
+        sel = np.isin(d_id, list(ids))
+        if sel.any():
+            (x0, x1), (y0, y1) = extent(d_x[sel]), extent(d_y[sel])
         else:
             x0 = y0 = x1 = y1 = np.nan
         row = {"cause": cause, "side": side or "recto", "line": 0, "cell": 0, "cell_last": 0, "dot": 0,
@@ -121,13 +132,18 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
                "dot_ids": " ".join(str(int(i)) for i in sorted(ids)), "description": description, "_n": n}
         row.update(kw)
         found.append(row)
-        free = [i for i in claims if explained.get(i, 0) == 0]
-        explained.loc[free] = n
+        c = np.asarray(list(claims), np.int64)
+        explained[c[explained[c] == 0]] = n
         return n
 
+    v_pos = viol.index.to_numpy()
+    v_kind = viol["kind"].to_numpy()
+    v_a, v_b = viol["id_a"].to_numpy(), viol["id_b"].to_numpy()
+    v_line, v_cell = viol["line"].to_numpy(), viol["cell"].to_numpy()
+
     def unclaimed(mask):
-        idx = viol.index[mask.to_numpy()] if hasattr(mask, "to_numpy") else viol.index[mask]
-        return [i for i in idx if explained.get(i, 0) == 0]
+        idx = v_pos[np.asarray(mask, bool)]
+        return idx[explained[idx] == 0].tolist()
 
     a = d[d["line"] >= 0].copy()
     pos_t = _tol(meas, "position")
@@ -154,33 +170,35 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     col, row = (a["dot"] - 1) // 3, (a["dot"] - 1) % 3
     a["rx"] = a["x_mm"] - (a["cell"] * ideal.cp + col * ideal.dph)
     a["ry"] = a["y_mm"] - (a["line"] * ideal.lp + row * ideal.dpv)
-    ref_x = float(a.groupby(["line", "cell"])["rx"].median().median())
+    per_cell = a.groupby(["line", "cell"])["rx"].agg(["median", "max", "min"])
+    ref_x = float(per_cell["median"].median())
     ref_y = float(a.groupby("line")["ry"].median().median())
-    a["ex"] = 0.0
-    a["ey"] = 0.0
+    a_line, a_cell, a_id = a["line"].to_numpy(), a["cell"].to_numpy(), a["dot_id"].to_numpy()
+    a_x, a_rx, a_ry = a["x_mm"].to_numpy(float), a["rx"].to_numpy(float), a["ry"].to_numpy(float)
+    ex, ey = np.zeros(len(a)), np.zeros(len(a))
     line_models, runs = {}, []
-    for line, g in a.groupby("line"):
+    for line, per in per_cell.groupby(level="line"):
+        on = a_line == line
         # ---- along the line: runs of cells moved together
         # (a cell whose own dots disagree, as one displaced dot among two, says nothing about its cell)
-        per = g.groupby("cell")["rx"]
-        cx = (per.median() - ref_x)[(per.max() - per.min()) <= thr]
-        segs = _segments(cx.index.to_numpy(), cx.to_numpy(), thr)
-        first, last = int(g["cell"].min()), int(g["cell"].max())
+        cx = (per["median"] - ref_x)[(per["max"] - per["min"]) <= thr]
+        segs = _segments(cx.index.get_level_values("cell").to_numpy(), cx.to_numpy(), thr)
+        first, last = int(a_cell[on].min()), int(a_cell[on].max())
         for k, (lo, hi, off) in enumerate(segs):  # runs reach to the next run (and the line's ends)
             lo = first if k == 0 else lo
             hi = last if k == len(segs) - 1 else segs[k + 1][0] - 1
-            sel = (a["line"] == line) & a["cell"].between(lo, hi)
-            a.loc[sel, "ex"] = off
+            ex[on & (a_cell >= lo) & (a_cell <= hi)] = off
             if abs(off) > thr:
                 runs.append((line, lo, hi, off, len(segs) == 1))
         # ---- across: shift, skew or bend of the whole line
-        line_models[line] = _line_model(g["x_mm"].to_numpy(), g["ry"].to_numpy() - ref_y, thr)
-        a.loc[g.index, "ey"] = line_models[line]["pred"]
-    a["res"] = np.hypot(a["rx"] - ref_x - a["ex"], a["ry"] - ref_y - a["ey"])
+        line_models[line] = _line_model(a_x[on], a_ry[on] - ref_y, thr)
+        ey[on] = line_models[line]["pred"]
+    res = np.hypot(a_rx - ref_x - ex, a_ry - ref_y - ey)
     # ---- dot sizes: per dot, or the whole sheet
     t = _tol(meas, "dot_diameter")
     dv = viol[viol["kind"] == "dot_diameter"]
     n_meas = int((meas["kind"] == "dot_diameter").sum())
+    pitch_kinds = np.isin(v_kind, ["dot_horizontal", "dot_vertical", "cell", "line"])
     if t is not None and len(dv) >= max(10, 0.25 * n_meas):
         nom, lo, hi = t
         small = dv[dv["value_mm"] < lo]
@@ -194,32 +212,31 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         nom, lo, hi = t
         for r in dv.itertuples():
             cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
-            mine = ((viol["id_a"] == r.id_a) | (viol["id_b"] == r.id_a)) & viol["kind"].isin(
-                ["dot_horizontal", "dot_vertical", "cell", "line"])
-            off_site = ((viol["kind"] == "position") & (viol["id_a"] == r.id_a)).any()
+            mine = ((v_a == r.id_a) | (v_b == r.id_a)) & pitch_kinds
+            off_site = ((v_kind == "position") & (v_a == r.id_a)).any()
             add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
                 f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
                 claims=[r.Index] + ([] if off_site else unclaimed(mine)), line=r.line + 1, cell=r.cell + 1,
                 dot=r.dot_a, size_mm=r.value_mm - nom, value_mm=r.value_mm, nominal_mm=nom)
     # ---- single dots away from where their line and cells put them
-    by_id = a.set_index("dot_id")
-    for r in a[a["res"] > thr].itertuples():
-        mine = (viol["id_a"] == r.dot_id) | (viol["id_b"] == r.dot_id)
-        mine &= viol["kind"].isin(["position", "dot_horizontal", "dot_vertical", "cell", "line"])
-        claims = unclaimed(mine)
+    placing = np.isin(v_kind, ["position", "dot_horizontal", "dot_vertical", "cell", "line"])
+    for k in np.nonzero(res > thr)[0].tolist():
+        dot_id = int(a_id[k])
+        claims = unclaimed(((v_a == dot_id) | (v_b == dot_id)) & placing)
         if not claims:
             continue
-        dx, dy = r.rx - ref_x - r.ex, r.ry - ref_y - r.ey
-        add("dot_displaced", f"dot {r.dot} of line {r.line + 1}, cell {r.cell + 1} displaced {np.hypot(dx, dy):.2f} mm "
+        dx, dy = float(a_rx[k]) - ref_x - float(ex[k]), float(a_ry[k]) - ref_y - float(ey[k])
+        li, ce, dot = int(a_line[k]), int(a_cell[k]), int(a["dot"].iat[k])
+        add("dot_displaced", f"dot {dot} of line {li + 1}, cell {ce + 1} displaced {np.hypot(dx, dy):.2f} mm "
             f"({abs(dx):.2f} mm {_dir(dx, 'right', 'left')}, {abs(dy):.2f} mm {_dir(dy, 'down', 'up')})",
-            ids=[r.dot_id], claims=claims, line=r.line + 1, cell=r.cell + 1, dot=r.dot,
+            ids=[dot_id], claims=claims, line=li + 1, cell=ce + 1, dot=dot,
             size_mm=float(np.hypot(dx, dy)), dx_mm=float(dx), dy_mm=float(dy))
     # ---- runs of cells
     for line, lo, hi, off, whole in runs:
-        ids = a.loc[(a["line"] == line) & a["cell"].between(lo, hi), "dot_id"].tolist()
-        claims = unclaimed((viol["line"] == line) & (
-            ((viol["kind"] == "cell") & viol["cell"].isin([lo - 1, hi]))
-            | ((viol["kind"] == "position") & viol["id_a"].isin(ids))))
+        ids = a_id[(a_line == line) & (a_cell >= lo) & (a_cell <= hi)].tolist()
+        claims = unclaimed((v_line == line) & (
+            ((v_kind == "cell") & np.isin(v_cell, [lo - 1, hi]))
+            | ((v_kind == "position") & np.isin(v_a, ids))))
         what = f"line {line + 1} shifted" if whole else (
             f"cells {lo + 1}-{hi + 1} of line {line + 1} shifted" if hi > lo
             else f"cell {lo + 1} of line {line + 1} shifted")
@@ -230,9 +247,9 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     for line, mdl in line_models.items():
         if mdl["kind"] is None:
             continue
-        ids = a.loc[a["line"] == line, "dot_id"].tolist()
-        claims = unclaimed(((viol["kind"] == "line") & viol["line"].isin([line - 1, line]))
-                           | ((viol["kind"] == "position") & viol["id_a"].isin(ids)))
+        ids = a_id[a_line == line].tolist()
+        claims = unclaimed(((v_kind == "line") & np.isin(v_line, [line - 1, line]))
+                           | ((v_kind == "position") & np.isin(v_a, ids)))
         s = mdl["size"]
         if mdl["kind"] == "line_shifted":
             text = f"line {line + 1} shifted {abs(s):.2f} mm {_dir(s, 'down', 'up')}"
@@ -244,6 +261,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         add(mdl["kind"], text, ids=ids, claims=claims, line=line + 1, size_mm=float(s), dx_mm=0.0,
             dy_mm=float(mdl["shift"]))
     # ---- a pitch off everywhere: scale
+    v_value = viol["value_mm"].to_numpy(float)
     for kind in ("cell", "line", "dot_horizontal", "dot_vertical"):
         t = _tol(meas, kind)
         vals = meas.loc[meas["kind"] == kind, "value_mm"]
@@ -254,17 +272,16 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         if lo <= med <= hi:
             continue
         high = med > hi
-        claims = unclaimed((viol["kind"] == kind) & ((viol["value_mm"] > hi) if high else (viol["value_mm"] < lo)))
+        claims = unclaimed((v_kind == kind) & ((v_value > hi) if high else (v_value < lo)))
         add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.3f} mm, {100 * (med / nom - 1):+.1f} % "
             f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
-            "scale (calibration, --dpi)", ids=a["dot_id"].tolist(), claims=claims, size_mm=med - nom, value_mm=med,
+            "scale (calibration, --dpi)", ids=a_id.tolist(), claims=claims, size_mm=med - nom, value_mm=med,
             nominal_mm=nom)
-    _ = by_id
     _leftovers(viol, explained, add, d)
 
 
 def _leftovers(viol, explained, add, d=None):
-    rest = viol[(explained.reindex(viol.index).fillna(0) == 0).to_numpy()]
+    rest = viol[explained[viol.index.to_numpy()] == 0]
     rest = rest[~rest["kind"].isin(["missing_dot", "extra_dot", "wrong_job"])]
     for (kind, line), g in rest.groupby(["kind", "line"]):
         worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]

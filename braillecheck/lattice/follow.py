@@ -64,18 +64,34 @@ def snap(uv: np.ndarray, pitches):
 
 
 def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, tree: cKDTree,
-                 k: int = K_NEIGHBOURS, min_spread_mm: float = 1.0):
+                 k: int = K_NEIGHBOURS, min_spread_mm: float = 1.0, with_reach: bool = False):
     """Lattice coordinates of the points `xy` (M, 2) from an affine map fitted to their `k` nearest
     placed neighbours. Returns (uv (M, 2), ok (M,)): not ok where the neighbours lie on one line
-    (their spread across it under `min_spread_mm`), which leaves the map undetermined."""
+    (their spread across it under `min_spread_mm`), which leaves the map undetermined; with
+    `with_reach` also reach (M,) mm: a point's uv stays what it is while no other placed dot comes
+    this close to it (its farthest neighbour in the fit; -inf where not known: not ok, a tie
+    in the neighbours' distances, or fewer placed dots than the neighbours it needed)."""
     m = len(xy)
     uv = np.full((m, 2), np.nan)
     ok = np.zeros(m, bool)
+    reach = np.full(m, -np.inf)
     todo = np.arange(m)
     kk = min(k, len(placed_xy))
+    level = 0
     while len(todo) and kk <= len(placed_xy):
-        _, idx = tree.query(xy[todo], k=kk)
-        idx = idx.reshape(len(todo), kk)
+        if with_reach:
+            # one neighbour more: the fit's neighbours are the same later only if they and the
+            # next one are at distinct distances (a tie may come back in another order)
+            dist, idx = tree.query(xy[todo], k=kk + 1)
+            distinct = (np.diff(dist, axis=1) > 0).all(1)
+            far_mm = dist[:, kk - 1]
+            idx = np.ascontiguousarray(idx[:, :kk])
+            if not distinct.all():
+                _, again = tree.query(xy[todo[~distinct]], k=kk)
+                idx[~distinct] = again.reshape(-1, kk)
+        else:
+            _, idx = tree.query(xy[todo], k=kk)
+            idx = idx.reshape(len(todo), kk)
         P = placed_xy[idx] - xy[todo, None, :]  # centred on the point: its uv is the intercept
         Q = placed_uv[idx]
         X = np.concatenate([np.ones((len(todo), kk, 1)), P], 2)
@@ -87,51 +103,114 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
         sol = np.linalg.solve(XtX[good], XtQ[good])
         uv[todo[good]] = sol[:, 0, :]
         ok[todo[good]] = True
+        if with_reach and kk == k * 2 ** level:  # (not cut to the placed count: the same later)
+            reach[todo[good]] = np.where(distinct[good], far_mm[good], -np.inf)
         todo = todo[~good]
         if kk == len(placed_xy):
             break
         kk = min(len(placed_xy), kk * 2)
-    return uv, ok
+        level += 1
+    return (uv, ok, reach) if with_reach else (uv, ok)
+
+
+def snap_sites(uv: np.ndarray, line_v: dict, pitches, tol: float, new_line_tol: float):
+    """The sites of lattice coordinates `uv` (M, 2; mm), all against the same placed lines.
+
+    Down the page a dot takes a row (slot) of a line already placed when it lies within `tol` of
+    it; else it may start a line no dot is on yet, a whole number (1-6) of line pitches from the
+    nearest placed line, within `new_line_tol` (the lines' distances vary: the new line keeps its
+    own position). Along the line, the nearest of the cell's two columns. Of equally near
+    choices the first wins (lines in `line_v`'s order, then slots 0-2).
+
+    Parameters
+    ----------
+    uv : numpy.ndarray
+        (M, 2) lattice coordinates (U along the lines, V down the page), mm.
+    line_v : dict
+        Placed line -> its position down the page (V, mm); not empty.
+    pitches : tuple
+        (cell, dot across, line, dot down) pitches, mm.
+    tol, new_line_tol : float
+        Snap tolerances (mm) to a placed line's rows and along the line; to a new line's rows.
+
+    Returns
+    -------
+    line, cell, column, slot : numpy.ndarray
+        (M,) int; -1 where no site is within reach.
+    residual : numpy.ndarray
+        (M,) distance to the site (mm); inf where there is none.
+    new_v : numpy.ndarray
+        (M,) the new line's position (V, mm) where the site starts a line; NaN elsewhere.
+    """
+    cell_mm, dot_h_mm, line_mm, dot_v_mm = pitches
+    uv = np.asarray(uv, float).reshape(-1, 2)
+    m = len(uv)
+    u, v = uv[:, 0], uv[:, 1]
+    rows = np.arange(m)
+    # along the line: the nearer of the cell's two columns (column 0 on a tie)
+    k0 = np.round((u - 0 * dot_h_mm) / cell_mm)
+    k1 = np.round((u - 1 * dot_h_mm) / cell_mm)
+    ru0 = u - (k0 * cell_mm + 0 * dot_h_mm)
+    ru1 = u - (k1 * cell_mm + 1 * dot_h_mm)
+    column = (np.abs(ru1) < np.abs(ru0)).astype(int)
+    cell = np.where(column == 1, k1, k0)
+    res_u = np.where(column == 1, np.abs(ru1), np.abs(ru0))
+    slots = np.arange(3)
+    slot_v = slots * dot_v_mm
+    # down: a row of a placed line within a line pitch
+    keys = np.fromiter(line_v.keys(), int, len(line_v))
+    offs = np.fromiter(line_v.values(), float, len(line_v))
+    dv = v[:, None] - offs[None, :]
+    r = np.abs(dv[:, :, None] - slot_v[None, None, :])
+    r[np.abs(dv) >= line_mm] = np.inf
+    r = r.reshape(m, -1)
+    j = np.argmin(r, 1) if r.shape[1] else np.zeros(m, int)
+    best_r = r[rows, j] if r.shape[1] else np.full(m, np.inf)
+    found = np.isfinite(best_r)
+    line = keys[j // 3] if len(keys) else np.full(m, -1)
+    slot = j % 3
+    new_v = np.full(m, np.nan)
+    # else a new line, a whole number of line pitches from the nearest placed line
+    far = np.nonzero(best_r > tol)[0]
+    if len(far):
+        best_r[far] = np.inf
+        found[far] = False
+        order = np.argsort(keys, kind="stable")
+        lines, soffs = keys[order], offs[order]
+        vf = v[far]
+        near = np.argmin(np.abs(soffs[None, :] - vf[:, None]), 1)
+        steps = np.array([-6, -5, -4, -3, -2, -1, 1, 2, 3, 4, 5, 6])
+        li = lines[near][:, None] + steps[None, :]
+        base = soffs[near][:, None] + steps[None, :] * line_mm
+        r2 = np.abs((vf[:, None] - base)[:, :, None] - slot_v[None, None, :])
+        r2[~((r2 <= new_line_tol) & ~np.isin(li, keys)[:, :, None])] = np.inf
+        r2 = r2.reshape(len(far), -1)
+        j2 = np.argmin(r2, 1)
+        r2b = r2[np.arange(len(far)), j2]
+        hit = np.isfinite(r2b)
+        fh = far[hit]
+        best_r[fh] = r2b[hit]
+        found[fh] = True
+        line[fh] = li[np.arange(len(far)), j2 // 3][hit]
+        slot[fh] = j2[hit] % 3
+        new_v[fh] = vf[hit] - slot[fh] * dot_v_mm
+    none = ~found | (res_u > tol)
+    residual = np.where(none, np.inf, np.hypot(res_u, best_r))
+    new_v[none] = np.nan
+    minus = np.int64(-1)
+    return (np.where(none, minus, line).astype(int), np.where(none, minus, cell).astype(int),
+            np.where(none, minus, column), np.where(none, minus, slot), residual, new_v)
 
 
 def snap_site(u: float, v: float, line_v: dict, pitches, tol: float, new_line_tol: float, with_new=False):
     """The site of lattice coordinates (u, v): (line, cell, column, slot, residual mm[, new line's v]).
 
-    Down the page a dot takes a row (slot) of a line already placed when it lies within `tol` of
-    it; else it may start a line no dot is on yet, a whole number of line pitches from the
-    nearest placed line, within `new_line_tol` (the lines' distances vary: the new line keeps its
-    own position). Along the line, the nearest of the cell's two columns. Residual inf: no site.
+    One point of :func:`snap_sites`; residual inf and -1 indices: no site; new line's v None
+    where the site is on a placed line.
     """
-    cell_mm, dot_h_mm, line_mm, dot_v_mm = pitches
-    cs = [(round((u - c * dot_h_mm) / cell_mm), c) for c in (0, 1)]
-    ru = [u - (k * cell_mm + c * dot_h_mm) for k, c in cs]
-    ci = int(np.argmin(np.abs(ru)))
-    cell, column, res_u = int(cs[ci][0]), cs[ci][1], abs(ru[ci])
-    best = (np.inf, None, None, None)
-    for li, lv in line_v.items():
-        if abs(v - lv) < line_mm:
-            for sl in (0, 1, 2):
-                r = abs(v - lv - sl * dot_v_mm)
-                if r < best[0]:
-                    best = (r, li, sl, None)
-    if best[0] > tol:
-        best = (np.inf, None, None, None)
-        lines = np.array(sorted(line_v))
-        offs = np.array([line_v[k] for k in lines])
-        k = int(np.argmin(np.abs(offs - v)))
-        for m in (-6, -5, -4, -3, -2, -1, 1, 2, 3, 4, 5, 6):
-            li = int(lines[k] + m)
-            if li in line_v:
-                continue
-            base = offs[k] + m * line_mm
-            for sl in (0, 1, 2):
-                r = abs(v - base - sl * dot_v_mm)
-                if r <= new_line_tol and r < best[0]:
-                    best = (r, li, sl, v - sl * dot_v_mm)
-    if best[1] is None or res_u > tol:
-        out = (-1, -1, -1, -1, np.inf, None)
-    else:
-        out = (best[1], cell, column, best[2], float(np.hypot(res_u, best[0])), best[3])
+    li, ce, co, sl, r, nv = (a[0] for a in snap_sites(np.array([[u, v]], float), line_v, pitches, tol,
+                                                       new_line_tol))
+    out = (int(li), int(ce), int(co), int(sl), float(r), None if np.isnan(nv) else float(nv))
     return out if with_new else out[:5]
 
 
@@ -180,23 +259,44 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
         is_placed[i] = True
     reason = np.full(n, "", dtype=object)
     tol = snap_share * dot_pitch_mm
-    occupied = {tuple(labels[i]): i for i in seed}
+    occupied = {tuple(int(x) for x in labels[i]): i for i in seed}
     # each line's own position down the page (V, mm): the distance to the next line may vary
     line_v = {int(li): float(li * line_mm) for li in np.unique(labels[is_placed, 0])}
     tried_at = np.full(n, -1)  # placed count when a dot was last tried without success
     tried_global = np.full(n, -1)
+    # most tries are retries of the same free dots, so what a try finds is kept for the next one:
+    # each free dot's distance to the nearest placed dot; its local map, while no newly placed dot
+    # comes within its reach (the same neighbours give the same map); the site that map gives,
+    # while no line is added (lines_added counts them)
+    near_mm = np.full(n, np.inf)
+    kept_uv = np.full((n, 2), np.nan)
+    kept_reach = np.full(n, -np.inf)  # -inf: no map kept
+    kept_site = [np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), np.zeros(n), np.zeros(n)]
+    kept_site_at = np.full(n, -1)  # lines_added when the kept site was found; -1: none
+    lines_added = 0
+    placed_uv = np.full((n, 2), np.nan)  # lattice coordinates of the placed dots (their lines do not move)
+    placed_uv[is_placed] = _lattice_uv(labels[is_placed], line_v, pitches)
+    new_since = np.nonzero(is_placed)[0].tolist()  # placed since the kept state was brought up to date
     wave = 0
     while wave < len(WAVES):
         placed = np.nonzero(is_placed)[0]
         free = np.nonzero(~is_placed)[0]
         if not len(free) or len(placed) < 4:
             break
-        tree = cKDTree(xy_mm[placed])
-        d, _ = tree.query(xy_mm[free], k=1)
-        cand = free[(d <= WAVES[wave] * dot_pitch_mm) & (tried_at[free] != len(placed))]
-        lab = labels[placed]
-        puv = np.stack([lab[:, 1] * cell_mm + lab[:, 2] * dot_h_mm,
-                        np.array([line_v[int(li)] for li in lab[:, 0]]) + lab[:, 3] * dot_v_mm], 1)
+        if new_since:
+            dn = _nearest_mm(xy_mm[free], xy_mm[new_since])
+            near_mm[free] = np.minimum(near_mm[free], dn)
+            kept_reach[free[dn <= kept_reach[free] * (1 + 1e-9)]] = -np.inf
+            new_since = []
+        tree = None
+        radius_mm = WAVES[wave] * dot_pitch_mm
+        close = near_mm[free] <= radius_mm
+        edge = np.abs(near_mm[free] - radius_mm) <= 1e-9 * radius_mm  # within rounding: as the tree measures it
+        if edge.any():
+            tree = cKDTree(xy_mm[placed])
+            close[edge] = tree.query(xy_mm[free[edge]], k=1)[0] <= radius_mm
+        cand = free[close & (tried_at[free] != len(placed))]
+        puv = placed_uv[placed]
         far = False
         if not len(cand):
             wave += 1
@@ -212,13 +312,30 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
             if not ok.any():
                 break
         else:
-            uv, ok = local_affine(xy_mm[cand], xy_mm[placed], puv, tree)
+            kept = kept_reach[cand] > -np.inf
+            fresh = cand[~kept]
+            uv = kept_uv[cand]
+            ok = kept.copy()
+            if len(fresh):
+                tree = cKDTree(xy_mm[placed]) if tree is None else tree
+                uv_f, ok_f, reach_f = local_affine(xy_mm[fresh], xy_mm[placed], puv, tree, with_reach=True)
+                uv[~kept], ok[~kept] = uv_f, ok_f
+                kept_uv[fresh], kept_reach[fresh], kept_site_at[fresh] = uv_f, reach_f, -1
         tried_at[cand] = len(placed)
+        kept = None if far else kept[ok]
         cand, uv = cand[ok], uv[ok]
         if not len(cand):
             continue
-        site = [snap_site(u, v, line_v, pitches, tol, 0.5 * dot_v_mm) for u, v in uv]
-        res = np.array([sv[4] for sv in site])
+        if far:
+            site = snap_sites(uv, line_v, pitches, tol, 0.5 * dot_v_mm)
+        else:
+            todo = ~(kept & (kept_site_at[cand] == lines_added))
+            if todo.any():
+                for a, b in zip(kept_site, snap_sites(uv[todo], line_v, pitches, tol, 0.5 * dot_v_mm)):
+                    a[cand[todo]] = b
+                kept_site_at[cand[todo]] = lines_added
+            site = [a[cand] for a in kept_site]
+        res = site[4]
         fits = np.isfinite(res)
         if far:
             # far from the placed dots a stain snaps to some site as easily as a dot: there a dot
@@ -229,12 +346,21 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
                 pairs = ft.query_ball_point(xy_mm[cand[fits]], 1.3 * dot_pitch_mm)
                 fits[np.nonzero(fits)[0][[len(q) < 2 for q in pairs]]] = False
         added = 0
-        for j in np.argsort(np.where(fits, res, np.inf)):  # nearest first: the better of two takes a site
-            if not fits[j]:
-                reason[cand[j]] = "off_lattice"
-                continue
-            # sites are taken one by one: a line started by this wave's first dot holds for the rest
-            li, ce, co, sl, r, new_v = snap_site(uv[j, 0], uv[j, 1], line_v, pitches, tol, 0.5 * dot_v_mm, True)
+        order = np.argsort(np.where(fits, res, np.inf))  # nearest first: the better of two takes a site
+        reason[cand[~fits]] = "off_lattice"
+        order = order[:int(fits.sum())]
+        # sites are taken one by one: a line started by this wave's first dot holds for the rest, so
+        # the sites of the dots after it are found again (against the lines as they are then)
+        now = [a.tolist() for a in site]
+        stale = False
+        for pos, j in enumerate(order.tolist()):
+            if stale:
+                rest = order[pos:]
+                for a, b in zip(now, snap_sites(uv[rest], line_v, pitches, tol, 0.5 * dot_v_mm)):
+                    for jj, x in zip(rest.tolist(), b.tolist()):
+                        a[jj] = x
+                stale = False
+            li, ce, co, sl, r, new_v = (a[j] for a in now)
             if not np.isfinite(r) or (far and r > GLOBAL_SNAP * dot_pitch_mm):
                 reason[cand[j]] = "off_lattice"
                 continue
@@ -242,14 +368,37 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
             if key in occupied:
                 reason[cand[j]] = "occupied"
                 continue
-            if new_v is not None:
+            if not np.isnan(new_v):
                 line_v[li] = new_v
-            occupied[key] = cand[j]
-            labels[cand[j]] = key
-            is_placed[cand[j]] = True
-            reason[cand[j]] = ""
+                lines_added += 1
+                stale = True
+            c = int(cand[j])
+            occupied[key] = c
+            labels[c] = key
+            is_placed[c] = True
+            reason[c] = ""
+            kept_reach[c] = -np.inf
+            new_since.append(c)
             added += 1
         if added:
+            placed_uv[new_since] = _lattice_uv(labels[new_since], line_v, pitches)
             wave = 0
     reason[~is_placed & (reason == "")] = "isolated"
     return labels, is_placed, reason
+
+
+def _lattice_uv(labels: np.ndarray, line_v: dict, pitches) -> np.ndarray:
+    """Lattice coordinates (K, 2; mm) of placed dots: `labels` (K, 4) line, cell, column, slot; each
+    line at its own position `line_v` down the page."""
+    cell_mm, dot_h_mm, _, dot_v_mm = pitches
+    keys = np.array(sorted(line_v))
+    vs = np.array([line_v[k] for k in keys])
+    return np.stack([labels[:, 1] * cell_mm + labels[:, 2] * dot_h_mm,
+                     vs[np.searchsorted(keys, labels[:, 0])] + labels[:, 3] * dot_v_mm], 1)
+
+
+def _nearest_mm(xy: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """Distance (mm) of each of the points `xy` (M, 2) to the nearest of `others` (K, 2)."""
+    if len(others) > 32:
+        return cKDTree(others).query(xy, k=1)[0]
+    return np.sqrt(((xy[:, None, :] - others[None, :, :]) ** 2).sum(2)).min(1)
