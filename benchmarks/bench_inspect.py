@@ -1,6 +1,6 @@
 """Inspection speed: braillecheck against the original method's plain script, on the same images.
 
-    python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi DIR] [--dsbi-pages N] [--no-dsbi]
+    python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi DIR] [--dsbi-pages N] [--no-dsbi] [--dsbi-only]
 
 For camera views of 2, 3 and 12 MP (braillecheck.scenes, the nominal capture condition at the
 size, the true camera as calibration) on textured paper (albedo fibres of 1.5 %) and smooth
@@ -156,10 +156,11 @@ def main():
     ap.add_argument("--dsbi", default=str(DSBI), help="the DSBI folder (default: ../shared/datasets/dsbi-train)")
     ap.add_argument("--dsbi-pages", type=int, default=None)
     ap.add_argument("--no-dsbi", action="store_true")
+    ap.add_argument("--dsbi-only", action="store_true", help="only the DSBI pages (no camera views)")
     a = ap.parse_args()
     print(f"machine: {machine()}")
     print("times: wall (CPU, all threads); whole processes best of", a.repeats)
-    sizes = ["3 MP"] if a.quick else list(SIZES)
+    sizes = [] if a.dsbi_only else ["3 MP"] if a.quick else list(SIZES)
     ratios = {}
     with tempfile.TemporaryDirectory() as tmp:
         for size in sizes:

@@ -153,8 +153,10 @@ def _diff_table(a: Path, b: Path, tol: float) -> str:
             bad = ~((np.isnan(u) & np.isnan(v)) | (np.abs(u - v) <= tol))
             if bad.any():
                 return f"{a.name}: {c} differs in {int(bad.sum())} rows (max {np.nanmax(np.abs(u - v)):.3g})"
-        elif not (x[c].astype(str) == y[c].astype(str)).all():
-            return f"{a.name}: {c} differs in {int((x[c].astype(str) != y[c].astype(str)).sum())} rows"
+        else:  # empty cells read back as NaN, which pandas' str columns keep (and NaN != NaN)
+            u, v = x[c].astype(object).fillna("").astype(str), y[c].astype(object).fillna("").astype(str)
+            if not (u == v).all():
+                return f"{a.name}: {c} differs in {int((u != v).sum())} rows"
     return ""
 
 
