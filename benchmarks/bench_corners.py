@@ -105,6 +105,13 @@ METHODS = {
     "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
+#: Methods whose corners are then refined on each view's fronto-parallel board plane and
+#: the camera calibrated again (braillecheck.calib_refine), by the detector they start from.
+REFINED = {
+    "SB ACCURACY full + fronto refinement": "SB ACCURACY full",
+    "braillecheck now + fronto refinement": "braillecheck now (SB small + subpix 0.4 x spacing)",
+}
+
 PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full",
                   "braillecheck now (SB small + subpix 0.4 x spacing)")
 
@@ -231,6 +238,22 @@ def field_error(K, D, cam, corners):
     return float(np.hypot(*(ideal_px(K, D, pts) - ideal_px(cam.K, cam.D, pts)).T).max())
 
 
+def field_error_h(K, D, cam, corners):
+    """As field_error, but up to a homography of the ideal image: what a plane measurement
+    sees (a K / distortion trade-off that a plane's pose absorbs costs nothing there).
+    The estimated ideal image is mapped onto the true one by the least-squares homography."""
+    from scipy.spatial import Delaunay
+
+    W, H = cam.width_px, cam.height_px
+    gx, gy = np.meshgrid(np.linspace(0, W - 1, 80), np.linspace(0, H - 1, 60))
+    pts = np.stack([gx.ravel(), gy.ravel()], 1)
+    pts = pts[Delaunay(np.concatenate(corners)).find_simplex(pts) >= 0]
+    a, b = ideal_px(K, D, pts), ideal_px(cam.K, cam.D, pts)
+    Hm, _ = cv2.findHomography(a, b, 0)
+    m = cv2.perspectiveTransform(a.reshape(-1, 1, 2), Hm).reshape(-1, 2)
+    return float(np.hypot(*(m - b).T).max())
+
+
 def calibrate_set(corner_sets, size, square):
     obj = np.zeros((PATTERN[0] * PATTERN[1], 3), np.float32)
     obj[:, :2] = np.mgrid[0:PATTERN[0], 0:PATTERN[1]].T.reshape(-1, 2) * square
@@ -243,8 +266,12 @@ def calibrate_set(corner_sets, size, square):
 def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
     """presets: the synth presets as `braillecheck synth` renders them (bench 2000x1500, wide
     2400x1800, 3x3 samples per pixel), the issue's set-up; else this benchmark's cameras."""
+    from braillecheck.calib_refine import board_crop, calibrate_refined
+
     out = []
     methods = methods or METHODS
+    refined = {m: base for m, base in REFINED.items() if base in methods}
+    names = list(methods) + list(refined)
     for cam_kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
         if presets:
             cam = S.make_camera({"moderate": "bench", "strong": "wide"}[cam_kind], w, h)
@@ -252,28 +279,42 @@ def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
         else:
             cam = camera(cam_kind, w, h)
         board = S.Board(9, 6, 12.0)
+        obj = np.zeros((PATTERN[0] * PATTERN[1], 3), np.float32)
+        obj[:, :2] = np.mgrid[0:PATTERN[0], 0:PATTERN[1]].T.reshape(-1, 2) * board.square_mm
         sensor = S.SensorModel(jpeg_quality=92)
-        per = {m: [] for m in methods}
+        per = {m: [] for m in names}
         for seed in seeds:
             rng = np.random.default_rng(seed)
             poses = S.calibration_poses(cam, board, n_views, rng)
             found = {m: [] for m in methods}
+            truth = {m: [] for m in methods}
+            crops = {m: [] for m in methods}
             for i, (rv, tv) in enumerate(poses):
                 img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i, ss)
+                t = S.project(cam, rv, tv, board.object_points())
                 for m, f in methods.items():
                     c = f(img, PATTERN)
                     if c is not None:
                         found[m].append(c)
+                        truth[m].append(t)
+                        if m in refined.values():
+                            crops[m].append(board_crop(img, c, PATTERN))
+            results = {}
             for m in methods:
-                cs = found[m]
-                rms, K, D = calibrate_set(cs, (w, h), board.square_mm)
+                results[m] = calibrate_set(found[m], (w, h), board.square_mm), found[m], truth[m]
+            for m, base in refined.items():
+                ret, sets = calibrate_refined(obj, found[base], crops[base], PATTERN, board.square_mm, (w, h))
+                results[m] = (ret[0], ret[1], ret[2].ravel()), sets, truth[base]
+            for m, ((rms, K, D), cs, ts) in results.items():
+                ce = float(np.sqrt(np.mean(np.concatenate([match(c, t) for c, t in zip(cs, ts)]) ** 2)))
                 fe = field_error(K, D, cam, cs)
+                fh = field_error_h(K, D, cam, cs)
                 per[m].append((len(cs), rms, fe, abs(K[0, 0] / cam.fx - 1) * 100, abs(K[1, 1] / cam.fy - 1) * 100,
-                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy)))
-        for m in methods:
+                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy), ce, fh))
+        for m in names:
             a = np.array(per[m])
             out.append((cam_kind, m, int(a[:, 0].min()), a[:, 1].mean(), a[:, 2].mean(), a[:, 2].max(), a[:, 3].mean(),
-                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean()))
+                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean(), a[:, 7].mean(), a[:, 8].mean()))
     return out
 
 
@@ -383,12 +424,13 @@ def main():
                            {k: METHODS[k] for k in METHODS if not a.presets or k in PRESET_METHODS})
         print(f"\n## Calibration, 14 views per set, JPEG 92, seeds {seeds} (mean over sets; field error: max inside "
               "the corner hull)\n")
-        print("| camera | method | views found (min) | RMS px | field err px (mean) | field err px (worst set) | "
-              "fx err % | fy err % | cx err px | cy err px |")
-        print("|---|---|---|---|---|---|---|---|---|---|")
+        print("| camera | method | views found (min) | corner err px rms | RMS px | field err px (mean) | "
+              "field err px (worst set) | field err up to a homography px | fx err % | fy err % | cx err px | "
+              "cy err px |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
-            print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.3f} | {r[7]:.3f} | "
-                  f"{r[8]:.2f} | {r[9]:.2f} |")
+            print(f"| {r[0]} | {r[1]} | {r[2]} | {r[10]:.3f} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[11]:.3f} | "
+                  f"{r[6]:.3f} | {r[7]:.3f} | {r[8]:.2f} | {r[9]:.2f} |")
     if "real" in parts and a.real.exists():
         out = real_table(a.real)
         if out:

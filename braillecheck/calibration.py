@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_view
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
@@ -216,7 +217,8 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
-              progress=None, min_views: int = 3, plane_offset_mm: float = 0.0) -> CalibrationResult:
+              progress=None, min_views: int = 3, plane_offset_mm: float = 0.0,
+              refine_rounds: int | None = None) -> CalibrationResult:
     """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
 
     Parameters
@@ -238,6 +240,10 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     plane_offset_mm : float
         The sheet's surface above the reference board's surface (negative: below), mm; stored
         with the plane and used when rectifying.
+    refine_rounds : int, optional
+        Rounds of corner refinement on each view's fronto-parallel board image, each
+        followed by a new calibration (:mod:`braillecheck.calib_refine`); default
+        ``calib_refine.REFINE_ROUNDS``, 0: the corners as detected.
 
     Returns
     -------
@@ -255,6 +261,7 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     cols, rows = pattern
     obj = board_object_points(cols, rows, square_mm, np.float32)
     results: list[ViewResult] = []
+    crops: dict[int, tuple] = {}  # id(ViewResult) -> (board crop of the view, its origin px)
     # views must share one image size; a minority of odd-sized views is set aside, a tie is an error
     sizes = {}
     for p in paths:
@@ -284,6 +291,7 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
                 results.append(ViewResult(str(p), False, f"{cols}x{rows} board not found"))
             else:
                 results.append(ViewResult(str(p), True, corners_px=corners, method=method))
+                crops[id(results[-1])] = board_crop(to_u8(gray), corners, pattern)
         if progress:
             progress(i + 1, len(paths), p.name)
     used = [r for r in results if r.used]
@@ -294,14 +302,14 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         raise BrailleCheckError(f"the board was found in only {len(used)} view(s); calibration needs at least "
                                 f"{min_views} (10 or more recommended)")
 
-    def run(rs):
-        ret = cv2.calibrateCameraExtended([obj] * len(rs),
-                                          [r.corners_px.astype(np.float32).reshape(-1, 1, 2) for r in rs],
-                                          size, None, None, flags=flags,
-                                          criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
-        return ret
+    rounds = REFINE_ROUNDS if refine_rounds is None else int(refine_rounds)
 
-    ret = run(used)
+    def run(rs, rounds=0):
+        ret, sets = calibrate_refined(obj, [r.corners_px for r in rs], [crops[id(r)] for r in rs], pattern,
+                                      square_mm, size, flags, rounds)
+        return ret, sets
+
+    ret, _ = run(used)
     # reject views whose error is far above the others, and calibrate again
     errs = np.asarray(ret[7]).ravel()
     med = float(np.median(errs))
@@ -312,7 +320,10 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
                 r.used = False
                 r.reason = f"outlier: view error {e:.2f} px vs median {med:.2f} px"
         used = [r for r in used if r.used]
-        ret = run(used)
+    if rounds or bad:
+        ret, sets = run(used, rounds)
+        for r, c in zip(used, sets):
+            r.corners_px = c
     rms, K, D, rvecs, tvecs, std_in, _std_ex, per_view = ret
     for r, e in zip(used, np.asarray(per_view).ravel()):
         r.rms_px = float(e)
@@ -418,8 +429,14 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
     ok, rvec, tvec = cv2.solvePnP(obj, img, camera.camera_matrix, camera.dist_coeffs, flags=cv2.SOLVEPNP_IPPE)
     if not ok:
         raise BrailleCheckError(f"{p}: could not compute the pose of the reference board")
-    rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec,
-                                      (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12))
+    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 200, 1e-12)
+    rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec, crit)
+    # the corners refined on the board's fronto-parallel image under this camera and pose, as the views'
+    u8 = to_u8(gray)
+    for _ in range(REFINE_ROUNDS):
+        corners = refine_view(u8, corners, pattern, square_mm, camera.camera_matrix, camera.dist_coeffs, rvec, tvec)
+        img = corners.reshape(-1, 1, 2).astype(np.float64)
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec, crit)
     proj, _ = cv2.projectPoints(obj, rvec, tvec, camera.camera_matrix, camera.dist_coeffs)
     err = float(np.sqrt(np.mean(np.sum((proj.reshape(-1, 2) - corners) ** 2, axis=1))))
     R0 = cv2.Rodrigues(rvec)[0]

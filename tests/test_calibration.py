@@ -237,3 +237,36 @@ def test_rectification_map_is_the_exact_forward_model(calibrated):
     got = np.stack([r.map_x[i, j][keep], r.map_y[i, j][keep]], 1)
     assert keep.sum() > 1000
     assert np.abs(got - px).max() < 1e-3
+
+
+def test_fronto_refinement_brings_corners_closer_to_truth():
+    """Corners refined on each view's fronto-parallel board image (the true camera and pose:
+    the refinement itself) are closer to the true corners than those refined in the view,
+    with strong distortion (k1 = -0.40) and JPEG 92."""
+    import cv2
+
+    from braillecheck import synth as S
+    from braillecheck.calib_refine import board_crop, refine_view
+    from braillecheck.calibration import detect_board
+
+    w, h = 1200, 900
+    f = 0.75 * w
+    cam = S.SynthCamera("strong", w, h, f, f * 1.0008, (w - 1) / 2 + 0.013 * w, (h - 1) / 2 - 0.009 * h,
+                        (-0.40, 0.16, 0.0010, -0.0008, -0.02), 120.0)
+    board = S.Board(9, 6, 12.0)
+    rng = np.random.default_rng(11)
+    before, after = [], []
+    for rv, tv in S.calibration_poses(cam, board, 4, rng):
+        img = S.render_board(cam, board, rv, tv, S.SensorModel(), rng, ss=2)
+        img = cv2.imdecode(cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 92])[1], cv2.IMREAD_GRAYSCALE)
+        truth = S.project(cam, rv, tv, board.object_points())
+        c, _ = detect_board(img, (9, 6))
+        c = c[np.linalg.norm(c[:, None] - truth[None], axis=2).argmin(0)]  # in the truth's order
+        crop, origin = board_crop(img, c, (9, 6))
+        r = refine_view(crop, c, (9, 6), 12.0, cam.K, cam.D, np.asarray(rv), np.asarray(tv), origin)
+        before.append(np.linalg.norm(c - truth, axis=1))
+        after.append(np.linalg.norm(r - truth, axis=1))
+    rms_before = np.sqrt(np.mean(np.concatenate(before) ** 2))
+    rms_after = np.sqrt(np.mean(np.concatenate(after) ** 2))
+    assert rms_after < 0.93 * rms_before, (rms_before, rms_after)
+
