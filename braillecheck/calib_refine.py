@@ -24,9 +24,13 @@ import numpy as np
 CANON_OVERSAMPLE = 1.0
 CANON_MIN_PX_PER_SQUARE = 40
 CANON_MAX_PX_PER_SQUARE = 400
+#: Resampling ("linear", "cubic" or "lanczos"); chosen by corner error against synthetic
+#: truth (benchmarks/bench_corners.py, benchmarks/README.md).
 CANON_INTERP = "linear"
+_INTERP = {"linear": 1, "cubic": 2, "lanczos": 4}  # cv2.INTER_LINEAR, INTER_CUBIC, INTER_LANCZOS4
 
-#: cornerSubPix half window in the canonical image, as a share of the square there.
+#: cornerSubPix half window in the canonical image, as a share of the square there
+#: (chosen as CANON_INTERP).
 CANON_WINDOW_SHARE = 0.3
 
 #: Refinement rounds (resample, refine, calibrate again).
@@ -69,7 +73,8 @@ def refine_view(gray_u8: np.ndarray, corners_px: np.ndarray, pattern: tuple[int,
     import cv2
 
     cols, rows = pattern
-    s = float(np.clip(CANON_OVERSAMPLE * _spacing_px(corners_px, pattern), CANON_MIN_PX_PER_SQUARE, CANON_MAX_PX_PER_SQUARE))
+    s = float(np.clip(CANON_OVERSAMPLE * _spacing_px(corners_px, pattern),
+                      CANON_MIN_PX_PER_SQUARE, CANON_MAX_PX_PER_SQUARE))
     px_per_mm = s / square_mm
     # canonical image: the inner corners plus half a square around them (the window stays on the board)
     margin = 0.5 * s
@@ -84,7 +89,7 @@ def refine_view(gray_u8: np.ndarray, corners_px: np.ndarray, pattern: tuple[int,
     img = img.reshape(h, w, 2)
     map_x = (img[..., 0] - origin_px[0]).astype(np.float32)
     map_y = (img[..., 1] - origin_px[1]).astype(np.float32)
-    canon = cv2.remap(gray_u8, map_x, map_y, {'cubic': cv2.INTER_CUBIC, 'linear': cv2.INTER_LINEAR, 'lanczos': cv2.INTER_LANCZOS4}[CANON_INTERP], borderMode=cv2.BORDER_REPLICATE)
+    canon = cv2.remap(gray_u8, map_x, map_y, _INTERP[CANON_INTERP], borderMode=cv2.BORDER_REPLICATE)
     # where the current corners are in the canonical image: their plane points under the current pose
     from .geometry import board_object_points
 
