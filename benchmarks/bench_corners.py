@@ -1,6 +1,7 @@
 """Checkerboard corner detection and refinement chosen by accuracy against truth.
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
+        [--part corners,window,fronto,calib,real] [--seeds 1,2,3] [--methods 0,5]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
 every corner). Two parts:
@@ -12,6 +13,13 @@ every corner). Two parts:
    held-out seeds (methods were tuned on other seeds): RMS, max undistortion-field
    error vs truth inside the corner hull, fx / fy / cx / cy error, for a moderate
    2000x1500 and a strong-distortion 2400x1800 camera, JPEG 92.
+
+Methods marked "+ fronto refinement" start from another method's corners and refine them
+on each view's fronto-parallel board image, calibrating again (braillecheck.calib_refine;
+braillecheck.calibration.calibrate does this). The field error is also given up to a
+homography of the ideal image: two cameras whose ideal images differ by a homography
+(K' R K^-1) are the same camera for every measurement on a plane, so a K / distortion
+trade-off costs nothing there, while the plain field error counts it.
 
 And on OpenCV's real left*.jpg views against OpenCV's published calibration.
 """
@@ -340,6 +348,42 @@ def window_table(cache, seed, n_views=14, shares=(0.1, 0.15, 0.2, 0.25, 0.3, 0.4
     return out
 
 
+def fronto_table(cache, seed, n_views=6,
+                 variants=((1.0, 0.4, "cubic"), (1.0, 0.4, "linear"), (0.75, 0.4, "linear"),
+                           (1.0, 0.5, "linear"), (1.0, 0.3, "linear"))):
+    """Corner error vs truth (px rms) of the fronto-parallel refinement
+    (braillecheck.calib_refine.refine_view) with the true camera and pose, which isolates
+    the refinement from the calibration, by (canonical resolution / view's corner spacing,
+    cornerSubPix half window / square, resampling), started from detect_board's corners
+    (also listed), on the first n_views views of one seed."""
+    from braillecheck import calib_refine as R
+
+    saved = R.CANON_OVERSAMPLE, R.CANON_WINDOW_SHARE, R.CANON_INTERP
+    out = []
+    try:
+        for kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
+            cam = camera(kind, w, h)
+            board = S.Board(9, 6, 12.0)
+            sensor = S.SensorModel(jpeg_quality=92)
+            errs = {}
+            poses = S.calibration_poses(cam, board, 14, np.random.default_rng(seed))[:n_views]
+            for i, (rv, tv) in enumerate(poses):
+                img = render(cache, cam, board, rv, tv, sensor, seed * 100 + i)
+                t = S.project(cam, rv, tv, board.object_points())
+                c = current(img, PATTERN)
+                c = c[np.linalg.norm(c[:, None] - t[None], axis=2).argmin(0)]  # in the truth's order
+                errs.setdefault("detect_board", []).append(match(c, t))
+                crop, org = R.board_crop(img, c, PATTERN)
+                for ov, share, ip in variants:
+                    R.CANON_OVERSAMPLE, R.CANON_WINDOW_SHARE, R.CANON_INTERP = ov, share, ip
+                    r = R.refine_view(crop, c, PATTERN, 12.0, cam.K, cam.D, np.asarray(rv), np.asarray(tv), org)
+                    errs.setdefault(f"{ov} / {share} / {ip}", []).append(match(r, t))
+            out.append((kind, {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in errs.items()}))
+    finally:
+        R.CANON_OVERSAMPLE, R.CANON_WINDOW_SHARE, R.CANON_INTERP = saved
+    return out
+
+
 # ----------------------------------------------------------------------------- real views
 
 
@@ -418,6 +462,16 @@ def main():
         print("|---|" + "---|" * len(keys))
         for kind, d in rows:
             print(f"| {kind} | " + " | ".join(f"{d[k]:.3f}" for k in keys) + " |")
+    if "fronto" in parts:
+        seed = int(a.seeds.split(",")[0])
+        rows = fronto_table(a.cache, seed)
+        keys = list(rows[0][1])
+        print(f"\n## Fronto-parallel refinement, true camera and pose: corner error vs truth (px rms), seed {seed}, "
+              "first 6 views (resolution / window / resampling)\n")
+        print("| camera | " + " | ".join(keys) + " |")
+        print("|---|" + "---|" * len(keys))
+        for kind, d in rows:
+            print(f"| {kind} | " + " | ".join(f"{d[k]:.4f}" for k in keys) + " |")
     if "calib" in parts:
         seeds = [int(s) for s in a.seeds.split(",")]
         rows = calib_table(a.cache, seeds[:1] if a.quick else seeds, 14, a.presets, 3 if a.presets else 2,
