@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_view
+from .calib_refine import board_crop, calibrate_refined, refine_view
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
@@ -218,7 +218,7 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
               progress=None, min_views: int = 3, plane_offset_mm: float = 0.0,
-              refine_rounds: int | None = None) -> CalibrationResult:
+              refine_rounds: int = 0) -> CalibrationResult:
     """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
 
     Parameters
@@ -242,8 +242,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         with the plane and used when rectifying.
     refine_rounds : int, optional
         Rounds of corner refinement on each view's fronto-parallel board image, each
-        followed by a new calibration (:mod:`braillecheck.calib_refine`); default
-        ``calib_refine.REFINE_ROUNDS``, 0: the corners as detected.
+        followed by a new calibration (:mod:`braillecheck.calib_refine`); 0 (default): the
+        corners as detected; ``calib_refine.REFINE_ROUNDS`` (3) is the measured setting.
+        The reference view's corners get the same rounds.
 
     Returns
     -------
@@ -302,7 +303,7 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         raise BrailleCheckError(f"the board was found in only {len(used)} view(s); calibration needs at least "
                                 f"{min_views} (10 or more recommended)")
 
-    rounds = REFINE_ROUNDS if refine_rounds is None else int(refine_rounds)
+    rounds = int(refine_rounds)
 
     def run(rs, rounds=0):
         ret, sets = calibrate_refined(obj, [r.corners_px for r in rs], [crops[id(r)] for r in rs], pattern,
@@ -373,7 +374,7 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
     result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
     if reference is not None:
-        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
+        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm, rounds)
     return result
 
 
@@ -404,10 +405,12 @@ def _project(camera: CameraModel, R, tvec, xy):
 
 
 def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float,
-                        plane_offset_mm: float = 0.0) -> dict:
+                        plane_offset_mm: float = 0.0, refine_rounds: int = 0) -> dict:
     """Find the board in the reference view and store its pose as the inspection plane.
 
     plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.
+    refine_rounds: rounds of corner refinement on the board's fronto-parallel image
+    (:func:`braillecheck.calib_refine.refine_view`) before the pose is solved again.
     The pose's covariance (with the intrinsics', when the camera carries it) goes into
     camera.meta['parameter_covariance']."""
     import cv2
@@ -433,7 +436,7 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec, crit)
     # the corners refined on the board's fronto-parallel image under this camera and pose, as the views'
     u8 = to_u8(gray)
-    for _ in range(REFINE_ROUNDS):
+    for _ in range(int(refine_rounds)):
         corners = refine_view(u8, corners, pattern, square_mm, camera.camera_matrix, camera.dist_coeffs, rvec, tvec)
         img = corners.reshape(-1, 1, 2).astype(np.float64)
         rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec, crit)
