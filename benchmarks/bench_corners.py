@@ -416,8 +416,8 @@ def real_table(folder: Path):
 
     r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0, refine_rounds=REFINE_ROUNDS)
     K = r.camera.camera_matrix
-    rows.append(("braillecheck calibrate (outlier rejection, refine_rounds=3)", sum(v.used for v in r.views), r.camera.rms_px,
-                 K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    rows.append(("braillecheck calibrate (outlier rejection, refine_rounds=3)", sum(v.used for v in r.views),
+                 r.camera.rms_px, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
     return rows, ref
 
 
