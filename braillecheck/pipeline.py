@@ -27,7 +27,7 @@ from .rectify import Rectifier
 from .sanity import scale_check
 from .selfcal import NOTE
 from .standards import Profile, load_profile
-from .uncertainty import add_uncertainty
+from .uncertainty import add_uncertainty, centre_noise
 
 CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
@@ -228,6 +228,10 @@ class Inspector:
         t = time.perf_counter()
         found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_settings, sides=sides)
         timings["dots_s"] = time.perf_counter() - t
+        # every dot's centre noise from the image itself (the measuring system's, not the printer's)
+        noise_info: dict = {}
+        found = found.join(centre_noise(rect, valid, found, rectifier.px_per_mm,
+                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector")))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
@@ -284,6 +288,7 @@ class Inspector:
         measurements = pd.concat(meas, ignore_index=True)
         measurements = apply_profile(measurements, self.profile)
         measurements, uncertainty = add_uncertainty(measurements, dots, rectifier.camera)
+        uncertainty["centre_noise"] = noise_info
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:

@@ -35,9 +35,21 @@ K_COVERAGE = 2.0
 N_SAMPLES = 200
 #: Fewest values of a kind for a spread of its own.
 MIN_N = 5
-#: The base-diameter method's bias on synthetic truth (README "Accuracy": +0.03 mm), taken
-#: as a rectangular distribution of this half width (a type B component of every diameter).
-DIAMETER_METHOD_MM = 0.03
+#: The centre method's systematic error per axis (mm, a standard uncertainty, type B): the rms
+#: of (measured - true) centre on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
+CENTRE_METHOD_MM = (0.002, 0.0065)
+#: The template centre's shift along the light per mm of the dot's diameter over the sheet's
+#: median (a larger dot's shadow reaches further): slope of (measured - true) centre along the
+#: light on the dots' diameters on rendered sheets (benchmarks/bench_uncertainty.py). Not
+#: corrected (real dots' shading need not follow the rendered caps): an uncertainty of its size.
+CENTRE_DIAMETER_SLOPE = 0.21
+#: The diameter method's error (mm, a standard uncertainty, type B): the rms of (measured - true)
+#: base diameter on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
+DIAMETER_METHOD_MM = 0.047
+#: A diameter's noise over its centre's (per axis): a circle through n edge points of noise s
+#: has centre noise s sqrt(2 / n) per axis and radius noise s / sqrt(n), so the diameter's is
+#: sqrt(2) times the centre's.
+DIAMETER_NOISE_FACTOR = math.sqrt(2)
 #: median of a 2-D isotropic normal's distance from its centre, in units of its sigma per axis
 _RAYLEIGH_MEDIAN = math.sqrt(2 * math.log(2))
 
@@ -179,6 +191,169 @@ def sample_cameras(camera, n: int = N_SAMPLES, seed: int = 0):
     return out
 
 
+# ----------------------------------------------------------------------------- centre noise from the image
+
+
+def _robust_cov(z: np.ndarray) -> np.ndarray:
+    """Robust 2 x 2 covariance of (M, 2) samples: 1.4826 MAD along x, y and the two diagonals."""
+    def var(v):
+        return (1.4826 * np.median(np.abs(v - np.median(v)))) ** 2
+
+    vx, vy = var(z[:, 0]), var(z[:, 1])
+    cxy = (var(z[:, 0] + z[:, 1]) - var(z[:, 0] - z[:, 1])) / 4
+    return np.array([[vx, cxy], [cxy, vy]])
+
+
+def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_per_mm: float,
+                 nominal_diameter_mm: float, info: dict | None = None, light_vector=None,
+                 method: bool = True) -> pd.DataFrame:
+    """Every dot's centre noise from the image itself: the spread of the template fit's shift.
+
+    A matched dot's centre is where ``a T(x - p)`` best fits the local contrast (least squares
+    on amplitude and shift within 1.5 dot radii, :func:`braillecheck.dots.templates.template_positions`),
+    T the sheet's median dot of its sign at the detection scale. To first order its error is
+    linear in the image noise e: ``dp = -(1/a) [G^-1 B e]_shift``, B = (T, dT/dx, dT/dy) over
+    the disc, G = B B'. That linear map is applied to patches of the sheet's bare paper (no dot
+    of either side within a patch and a dot radius), and the robust covariance (1.4826 MAD) of
+    its outputs is the covariance of the shift of a dot of the template's strength: the
+    Cramer-Rao bound of the fit, with the paper's texture, the sensor's noise and their
+    correlation (interpolation, blur, JPEG) as they are on this sheet, and nothing of the
+    printer's variation. A dot of amplitude a (its contrast over the template's) gets it over a^2.
+
+    Parameters
+    ----------
+    rect, valid : numpy.ndarray
+        The rectified grey image (float in [0, 1]) and its mask of image data.
+    found : pandas.DataFrame
+        The detections (x_rect_px, y_rect_px, response: > 0 this side's bumps, < 0 the other's pits).
+    px_per_mm : float
+        Scale of `rect`, pixels per mm.
+    nominal_diameter_mm : float
+        The profile's nominal dot diameter, mm.
+    info : dict, optional
+        Filled with what went in (noise patches, sigma of a template-strength dot).
+    light_vector : array_like, optional
+        (2,) unit vector towards the light (image x, y); None for ink (no light direction).
+    method : bool
+        Add the method's terms (:func:`centre_method_cov`) to the noise.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per detection (same index): centre_var_x_mm2, centre_var_y_mm2,
+        centre_cov_xy_mm2, the covariance of its plane centre (mm^2), noise and method; NaN where
+        the noise could not be estimated (fewer than 20 dots, or fewer than 50 paper patches).
+    """
+    from .dots.contrast import local_contrast
+    from .dots.detect import DETECT_PX_PER_MM
+    from .dots.filters import sample, shrink
+    from .dots.templates import patch_half_width_px
+
+    n = len(found)
+    out = pd.DataFrame(np.full((n, 3), np.nan), index=found.index,
+                       columns=["centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"])
+    info = {} if info is None else info
+    if n < 20:
+        info["centre_noise"] = "not estimated: fewer than 20 dots"
+        return out
+    factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))
+    s_ppm = px_per_mm / factor
+    contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
+    inside = shrink(valid.astype(np.float32), factor) > 0.999
+    radius = nominal_diameter_mm / 2 * s_ppm
+    h = patch_half_width_px(radius)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
+    disc = (np.hypot(xx, yy) <= 1.5 * radius).astype(np.float64)
+    xy = (found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float) - (factor - 1) / 2) / factor
+    sign = np.where(found["response"].to_numpy(dtype=float) >= 0, 1, -1)
+    patches = sample(contrast, xy[:, 0, None, None] + xx, xy[:, 1, None, None] + yy, cubic=True)
+    # bare paper: grid points with no detection within a patch half width and a dot radius
+    from scipy.spatial import cKDTree
+
+    gy, gx = np.mgrid[h:contrast.shape[0] - h:2 * h + 1, h:contrast.shape[1] - h:2 * h + 1]
+    g = np.stack([gx.ravel(), gy.ravel()], 1).astype(float)
+    g = g[inside[g[:, 1].astype(int), g[:, 0].astype(int)]]
+    if len(g):
+        corners = [inside[np.clip(g[:, 1] + dy, 0, inside.shape[0] - 1).astype(int),
+                          np.clip(g[:, 0] + dx, 0, inside.shape[1] - 1).astype(int)]
+                   for dx in (-h, h) for dy in (-h, h)]
+        g = g[np.all(corners, axis=0)]
+    if len(g):
+        d, _ = cKDTree(xy).query(g)
+        g = g[d > np.sqrt(2) * h + radius]
+    info["paper_patches"] = int(len(g))
+    if len(g) < 50:
+        info["centre_noise"] = f"not estimated: {len(g)} patches of bare paper (50 needed)"
+        return out
+    paper = sample(contrast, g[:, 0, None, None] + xx, g[:, 1, None, None] + yy)
+    templates = {}
+    for sg in (1, -1):
+        if (sign == sg).sum() >= 20:
+            strength = np.abs(found["response"].to_numpy(dtype=float))
+            own = (sign == sg) & (strength >= np.median(strength[sign == sg]))
+            templates[sg] = np.median(patches[own], axis=0)
+    if not templates:
+        info["centre_noise"] = "not estimated: fewer than 20 dots of either sign"
+        return out
+    for sg in (1, -1):  # a sign with too few dots of its own: the other's with light and shadow swapped
+        if sg not in templates:
+            templates[sg] = -templates[-sg]
+    scale2 = 1.0 / s_ppm**2
+    info["template_dot_sigma_mm"] = {}
+    for sg, T in templates.items():
+        gy_, gx_ = np.gradient(T)
+        B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
+        Ginv = np.linalg.inv(B @ B.T)
+        z = (paper.reshape(len(g), -1) @ B.T) @ Ginv.T  # (M, 3) = G^-1 B e per paper patch
+        C = _robust_cov(z[:, 1:]) * scale2  # mm^2, a dot of the template's strength
+        mine = sign == sg
+        if not mine.any():
+            continue
+        amp = (patches[mine].reshape(int(mine.sum()), -1) @ B[0]) / float(B[0] @ B[0])  # <patch, T> / <T, T>
+        inv_a2 = 1.0 / np.clip(amp, 0.1, None) ** 2
+        out.loc[mine, "centre_var_x_mm2"] = C[0, 0] * inv_a2
+        out.loc[mine, "centre_var_y_mm2"] = C[1, 1] * inv_a2
+        out.loc[mine, "centre_cov_xy_mm2"] = C[0, 1] * inv_a2
+        info["template_dot_sigma_mm"]["bump" if sg > 0 else "pit"] = [float(np.sqrt(C[0, 0])),
+                                                                        float(np.sqrt(C[1, 1]))]
+    info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
+                            f"({len(g)} patches)")
+    if method:
+        out[:] = out.to_numpy() + centre_method_cov(found, light_vector)
+    return out
+
+
+def centre_method_cov(found: pd.DataFrame, light_vector=None) -> np.ndarray:
+    """The centre method's own error, per dot: (N, 3) [var_x, var_y, cov_xy] in mm^2.
+
+    Across the light `CENTRE_METHOD_MM[0]`; along it `CENTRE_METHOD_MM[1]` and
+    `CENTRE_DIAMETER_SLOPE` times the dot's diameter over its side's median (a dot without a
+    diameter: the side's 1.4826 MAD of diameters). Without a light direction (ink) the larger
+    term on both axes.
+    """
+    n = len(found)
+    across, along = CENTRE_METHOD_MM
+    if light_vector is None:
+        return np.tile([along**2, along**2, 0.0], (n, 1))
+    lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
+    dia = found["diameter_mm"].to_numpy(dtype=float) if "diameter_mm" in found.columns else np.full(n, np.nan)
+    side = found["side"].to_numpy() if "side" in found.columns else np.zeros(n)
+    excess = np.full(n, np.nan)
+    for s_ in np.unique(side):
+        k = side == s_
+        d = dia[k]
+        fin = np.isfinite(d)
+        if fin.sum() >= MIN_N:
+            med = np.median(d[fin])
+            excess[k] = np.where(fin, np.abs(d - med), robust_std_mm(d))
+    excess = np.where(np.isfinite(excess), excess, 0.0)
+    var_along = along**2 + (CENTRE_DIAMETER_SLOPE * excess) ** 2
+    var_across = across**2
+    ox, oy = -lu[1], lu[0]  # across the light
+    return np.stack([var_along * lu[0] ** 2 + var_across * ox**2, var_along * lu[1] ** 2 + var_across * oy**2,
+                     var_along * lu[0] * lu[1] + var_across * ox * oy], 1)
+
+
 # ----------------------------------------------------------------------------- per sheet
 
 
@@ -271,9 +446,21 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
     u = np.zeros(len(m))
     info = {"k": K_COVERAGE, "centre_sigma_mm": {}, "pitch_sigma_mm": {}, "diameter_sigma_mm": {},
             "diameter_method_mm": DIAMETER_METHOD_MM}
+    per_dot = {"centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"} <= set(dots.columns)
+    if per_dot:
+        d = dots.set_index("dot_id")
+        pos = {i: k for k, i in enumerate(d.index.to_numpy())}
+        C = np.stack([d["centre_var_x_mm2"], d["centre_cov_xy_mm2"], d["centre_cov_xy_mm2"],
+                      d["centre_var_y_mm2"]], 1).reshape(-1, 2, 2).astype(float)
+        P = d[["plane_x_mm", "plane_y_mm"]].to_numpy(dtype=float) if "plane_x_mm" in d.columns else None
+        ia = np.array([pos.get(int(i), -1) for i in m["id_a"]])
+        ib = np.array([pos.get(int(i), -1) for i in m["id_b"]])
     sides = dots["side"].unique() if "side" in dots.columns else [None]
     side_of = m["side"].to_numpy() if "side" in m.columns else np.array([None] * len(m))
     kinds = m["kind"].to_numpy()
+    info["centre"] = ("per dot, from the image (uncertainty.centre_noise)" if per_dot else
+                      "the sheet's own spread (no per-dot centre noise: an upper bound, printer's variation included)")
+    info["centre_method_mm"] = CENTRE_METHOD_MM
     for side in sides:
         sd = dots if side is None or "side" not in dots.columns else dots[dots["side"] == side]
         sel = np.ones(len(m), bool) if "side" not in m.columns else (side_of == side)
@@ -284,13 +471,36 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
         sdia = 0.0 if not np.isfinite(sdia) else sdia
         for kind in _PAIR_KINDS:
             k = sel & (kinds == kind)
-            spread = robust_std_mm(m.loc[k, "value_mm"].to_numpy(dtype=float))
-            # the sheet's own spread of this pitch (both centres' noise along the pair's
-            # direction, and the printer's own variation); two centres' noise when too few
-            u[k] = spread if np.isfinite(spread) else math.sqrt(2) * sc
-            info["pitch_sigma_mm"][f"{side or 'sheet'}:{kind}"] = float(u[k][0]) if k.any() else None
-        u[sel & (kinds == "position")] = sc
-        u[sel & (kinds == "dot_diameter")] = math.hypot(sdia, DIAMETER_METHOD_MM / math.sqrt(3))
+            if per_dot and P is not None and k.any():
+                a, b = ia[k], ib[k]
+                nv = P[b] - P[a]
+                nv /= np.maximum(np.linalg.norm(nv, axis=1, keepdims=True), 1e-12)
+                var = np.einsum("ni,nij,nj->n", nv, C[a] + C[b], nv)
+                u[k] = np.sqrt(var)
+                bad = ~np.isfinite(u[k])
+            else:
+                bad = np.ones(int(k.sum()), bool)
+            if bad.any():  # no per-dot noise: the sheet's own spread of this pitch (an upper bound)
+                spread = robust_std_mm(m.loc[k, "value_mm"].to_numpy(dtype=float))
+                uk = u[k]
+                uk[bad] = spread if np.isfinite(spread) else math.sqrt(2) * sc
+                u[k] = uk
+            info["pitch_sigma_mm"][f"{side or 'sheet'}:{kind}"] = float(np.median(u[k])) if k.any() else None
+        for kind in ("position", "dot_diameter"):
+            k = sel & (kinds == kind)
+            if per_dot and k.any():
+                a = ia[k]
+                # a position is a distance from the site, in an unknown direction: the centre's
+                # mean variance per axis; a diameter: see DIAMETER_NOISE_FACTOR
+                var = (C[a, 0, 0] + C[a, 1, 1]) / 2
+                if kind == "position":
+                    uk = np.sqrt(var)
+                else:
+                    uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * var + DIAMETER_METHOD_MM**2)
+                fallback = sc if kind == "position" else math.hypot(sdia, DIAMETER_METHOD_MM)
+                u[k] = np.where(np.isfinite(uk), uk, fallback)
+            elif k.any():
+                u[k] = sc if kind == "position" else math.hypot(sdia, DIAMETER_METHOD_MM)
     u = np.sqrt(u**2 + u_cal**2)
     m["uncertainty_mm"] = K_COVERAGE * u
     from .check import decide
