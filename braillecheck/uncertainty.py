@@ -241,8 +241,9 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     -------
     pandas.DataFrame
         One row per detection (same index): centre_var_x_mm2, centre_var_y_mm2,
-        centre_cov_xy_mm2, the covariance of its plane centre (mm^2), noise and method; NaN where
-        the noise could not be estimated (fewer than 20 dots, or fewer than 50 paper patches).
+        centre_cov_xy_mm2, the covariance of its plane centre (mm^2), noise and method, and
+        centre_noise_var_mm2, the noise part's mean variance per axis; NaN where the noise could
+        not be estimated (fewer than 20 dots, or fewer than 50 paper patches).
     """
     from .dots.contrast import local_contrast
     from .dots.detect import DETECT_PX_PER_MM
@@ -250,8 +251,8 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     from .dots.templates import patch_half_width_px
 
     n = len(found)
-    out = pd.DataFrame(np.full((n, 3), np.nan), index=found.index,
-                       columns=["centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"])
+    out = pd.DataFrame(np.full((n, 4), np.nan), index=found.index,
+                       columns=["centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2", "centre_noise_var_mm2"])
     info = {} if info is None else info
     if n < 20:
         info["centre_noise"] = "not estimated: fewer than 20 dots"
@@ -314,12 +315,14 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         out.loc[mine, "centre_var_x_mm2"] = C[0, 0] * inv_a2
         out.loc[mine, "centre_var_y_mm2"] = C[1, 1] * inv_a2
         out.loc[mine, "centre_cov_xy_mm2"] = C[0, 1] * inv_a2
+        out.loc[mine, "centre_noise_var_mm2"] = (C[0, 0] + C[1, 1]) / 2 * inv_a2
         info["template_dot_sigma_mm"]["bump" if sg > 0 else "pit"] = [float(np.sqrt(C[0, 0])),
                                                                         float(np.sqrt(C[1, 1]))]
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
     if method:
-        out[:] = out.to_numpy() + centre_method_cov(found, light_vector)
+        cols = ["centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"]
+        out[cols] = out[cols].to_numpy() + centre_method_cov(found, light_vector)
     return out
 
 
@@ -452,6 +455,8 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
         pos = {i: k for k, i in enumerate(d.index.to_numpy())}
         C = np.stack([d["centre_var_x_mm2"], d["centre_cov_xy_mm2"], d["centre_cov_xy_mm2"],
                       d["centre_var_y_mm2"]], 1).reshape(-1, 2, 2).astype(float)
+        noise_var = (d["centre_noise_var_mm2"].to_numpy(dtype=float) if "centre_noise_var_mm2" in d.columns
+                     else (C[:, 0, 0] + C[:, 1, 1]) / 2)
         P = d[["plane_x_mm", "plane_y_mm"]].to_numpy(dtype=float) if "plane_x_mm" in d.columns else None
         ia = np.array([pos.get(int(i), -1) for i in m["id_a"]])
         ib = np.array([pos.get(int(i), -1) for i in m["id_b"]])
@@ -492,11 +497,10 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
                 a = ia[k]
                 # a position is a distance from the site, in an unknown direction: the centre's
                 # mean variance per axis; a diameter: see DIAMETER_NOISE_FACTOR
-                var = (C[a, 0, 0] + C[a, 1, 1]) / 2
                 if kind == "position":
-                    uk = np.sqrt(var)
-                else:
-                    uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * var + DIAMETER_METHOD_MM**2)
+                    uk = np.sqrt((C[a, 0, 0] + C[a, 1, 1]) / 2)
+                else:  # the edge points' noise (not the centre method's terms) and the diameter's method
+                    uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * noise_var[a] + DIAMETER_METHOD_MM**2)
                 fallback = sc if kind == "position" else math.hypot(sdia, DIAMETER_METHOD_MM)
                 u[k] = np.where(np.isfinite(uk), uk, fallback)
             elif k.any():

@@ -2,6 +2,7 @@
 interval's coverage against synthetic truth, and the ok / uncertain / violation status."""
 
 import numpy as np
+import pytest
 import pandas as pd
 from conftest import truth_frame
 from scipy.spatial import cKDTree
@@ -119,3 +120,61 @@ def test_scanner_mode_states_what_is_included(tmp_path):
     pitch = m[m["kind"] == "dot_vertical"]
     assert len(pitch) > 10 and (pitch["uncertainty_mm"] > 0).all() and pitch["uncertainty_mm"].max() < 0.1
     assert set(m["status"]) <= {"ok", "uncertain", "violation"}
+
+
+# ----------------------------------------------------------------------------- the measuring system's, not the printer's
+
+_TEXT = "the quick brown fox\njumps over the lazy dog\nbraille check 0123"
+
+
+@pytest.fixture(scope="module")
+def printed(tmp_path_factory):
+    """One text scanned twice at 200 dpi: printed exactly, and printed badly (dots moved by
+    N(0, 0.1) mm per axis, diameters by N(0, 0.075) mm). Returns {name: (truth dots, result)}."""
+    from braillecheck import synth as S
+    from braillecheck.pipeline import Inspector
+
+    root = tmp_path_factory.mktemp("printed")
+    out = {}
+    for name, pos, dia in (("exact", 0.0, 0.0), ("jittered", 0.1, 0.15)):
+        spec = S.SheetSpec(pages_text=_TEXT, light="top", position_jitter_mm=pos, diameter_jitter_mm=dia)
+        info = S.render_scanner_sheet(root, name, spec, dpi=200.0, seed=11, ss=2)
+        out[name] = (pd.DataFrame(info["dots"]), Inspector(dpi=200.0).inspect(root / info["file"]))
+    return out
+
+
+def test_centre_noise_is_the_fits_spread_across_the_light(printed):
+    """Across the light (no shading asymmetry, no method term to speak of) the stated centre
+    sigma is the spread of the centres' errors against the rendered truth."""
+    td, res = printed["jittered"]
+    f = res.all_dots[res.all_dots["side"] == "recto"]
+    dist, idx = cKDTree(td[["plane_x_mm", "plane_y_mm"]].to_numpy()).query(f[["plane_x_mm", "plane_y_mm"]].to_numpy())
+    good = dist < 0.5
+    assert good.mean() > 0.98
+    err = f["plane_x_mm"].to_numpy()[good] - td["plane_x_mm"].to_numpy()[idx[good]]  # light from the top: x is across
+    err -= np.median(err)
+    sigma = np.sqrt(f["centre_var_x_mm2"].to_numpy()[good])
+    assert np.all(np.isfinite(sigma)) and 0.001 < np.median(sigma) < 0.02
+    z = err / sigma
+    assert 0.7 < np.std(z) < 1.4, np.std(z)
+
+
+def test_badly_printed_sheet_gets_violations_not_a_larger_uncertainty(printed):
+    """The uncertainty is the measuring system's: printing the same text badly leaves U across
+    the light as it was (the sheet's own scatter does not enter), its pitches' intervals still
+    hold the truth, and its bad positions are violations, not 'uncertain'."""
+    u = {}
+    for name, (td, res) in printed.items():
+        m = res.measurements
+        u[name] = float(m.loc[m["kind"].isin(["dot_horizontal", "cell"]), "uncertainty_mm"].median())
+    assert u["jittered"] < 1.25 * u["exact"], u
+    td, res = printed["jittered"]
+    m, _, tmap, txy = _matched(res, {"dots": td.to_dict("records")})
+    pitches = m[m["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line"])]
+    true = np.array([np.linalg.norm(txy[tmap[a]] - txy[tmap[b]]) for a, b in zip(pitches["id_a"], pitches["id_b"])])
+    covered = np.abs(pitches["value_mm"].to_numpy() - true) <= pitches["uncertainty_mm"].to_numpy()
+    assert 0.9 <= covered.mean() <= 1.0, covered.mean()
+    pos = m[m["kind"] == "position"]
+    assert (pos["status"] == "violation").sum() > 5
+    assert (pos["status"] == "uncertain").mean() < 0.25, pos["status"].value_counts()
+    assert "image" in res.summary["uncertainty"]["centre"]
