@@ -32,10 +32,10 @@ import numpy as np
 import pandas as pd
 
 from braillecheck import synth as S
+from braillecheck import uncertainty as U
 from braillecheck.calibration import calibrate
 from braillecheck.options import DotOptions
 from braillecheck.pipeline import Inspector
-from braillecheck import uncertainty as U
 from braillecheck.uncertainty import K_COVERAGE, calibration_std_mm, sample_cameras
 
 PAIRS = ("dot_horizontal", "dot_vertical", "cell", "line")
@@ -211,7 +211,8 @@ def main():
             m["trial"], p["trial"] = i, i
             alls.append(m)
             cals.append(p)
-            print(f"camera trial {i} ({preset}): coverage {m['covered'].mean() * 100:.1f} % of {len(m)}, calibration part "
+            print(f"camera trial {i} ({preset}): coverage {m['covered'].mean() * 100:.1f} % of {len(m)}, "
+                  f"calibration part "
                   f"{p['cal_covered'].mean() * 100:.1f} %", flush=True)
     m = pd.concat(alls)
     p = pd.concat(cals)

@@ -11,13 +11,18 @@ A measurement's standard uncertainty combines
 
 * the calibration: the camera parameters are sampled from their covariance and the dots'
   pixel positions are mapped onto the plane through every sample;
-* the dots' centre noise, estimated on every sheet: for a pitch, the robust spread of
-  that pitch over the sheet (it holds both centres' noise along the pitch's direction:
-  along the light a centre is noisier than across it); for a position, the median
-  distance of the dots from their fitted lattice sites. Both include the printer's own
-  scatter, so they are upper bounds for the detector's noise;
-* for a diameter: the sheet's spread of diameters and the method's bias on synthetic
-  truth (`DIAMETER_METHOD_MM`, type B).
+* every dot's centre covariance, the measuring system's and not the printer's
+  (:func:`centre_noise`): the template fit's noise, its linear estimator applied to the
+  sheet's bare paper (the Cramer-Rao bound with the image's own noise, texture and
+  correlation), over the dot's amplitude squared; plus the method's own error
+  (:func:`centre_method_cov`, measured on rendered sheets against truth). A pitch takes both
+  centres' covariance along the pair's direction, a position the mean per axis;
+* for a diameter: sqrt(2) times the centre noise (the edge points' noise) and the method's
+  error on rendered truth (`DIAMETER_METHOD_MM`).
+
+Only where a sheet gives no per-dot centre noise (too few dots or too little bare paper) the
+sheet's own spread stands in, an upper bound that holds the printer's variation (stated in
+the summary).
 
 The expanded uncertainty is U = k u with k = 2 (about 95 %).
 """

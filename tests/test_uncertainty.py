@@ -2,8 +2,8 @@
 interval's coverage against synthetic truth, and the ok / uncertain / violation status."""
 
 import numpy as np
-import pytest
 import pandas as pd
+import pytest
 from conftest import truth_frame
 from scipy.spatial import cKDTree
 
@@ -164,7 +164,7 @@ def test_badly_printed_sheet_gets_violations_not_a_larger_uncertainty(printed):
     the light as it was (the sheet's own scatter does not enter), its pitches' intervals still
     hold the truth, and its bad positions are violations, not 'uncertain'."""
     u = {}
-    for name, (td, res) in printed.items():
+    for name, (_, res) in printed.items():
         m = res.measurements
         u[name] = float(m.loc[m["kind"].isin(["dot_horizontal", "cell"]), "uncertainty_mm"].median())
     assert u["jittered"] < 1.25 * u["exact"], u
