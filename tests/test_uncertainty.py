@@ -122,7 +122,7 @@ def test_scanner_mode_states_what_is_included(tmp_path):
     assert set(m["status"]) <= {"ok", "uncertain", "violation"}
 
 
-# ----------------------------------------------------------------------------- the measuring system's, not the printer's
+# ----------------------------------------------------------------- the measuring system's, not the printer's
 
 _TEXT = "the quick brown fox\njumps over the lazy dog\nbraille check 0123"
 
