@@ -445,14 +445,17 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
     """Add `uncertainty_mm` (expanded, k = 2) and `status` (ok / uncertain / violation).
 
     measurements: after check.apply_profile (value_mm, min_mm, max_mm, ok); dots: dot_id, line,
-    x_px, y_px, diameter_mm, deviation_mm (and side, when both sides are measured).
-    camera: the CameraModel (None in scanner mode: the centre noise only).
+    x_px, y_px, plane_x_mm, plane_y_mm, diameter_mm, deviation_mm (and side, when both sides are
+    measured), and the centre covariance of :func:`centre_noise` (centre_var_x_mm2,
+    centre_var_y_mm2, centre_cov_xy_mm2, centre_noise_var_mm2; without them the sheet's own
+    spread stands in). camera: the CameraModel (None in scanner mode: the centre terms only).
     Returns (measurements, summary dict of what went in)."""
     m = measurements.copy()
     cameras = sample_cameras(camera, n_samples, seed) if camera is not None else None
     u_cal = calibration_std_mm(m, dots, cameras)
     u = np.zeros(len(m))
-    info = {"k": K_COVERAGE, "centre_sigma_mm": {}, "pitch_sigma_mm": {}, "diameter_sigma_mm": {},
+    # the sheet's own spread of centres and diameters: only where a dot has no centre noise of its own
+    info = {"k": K_COVERAGE, "fallback_centre_sigma_mm": {}, "pitch_sigma_mm": {}, "fallback_diameter_sigma_mm": {},
             "diameter_method_mm": DIAMETER_METHOD_MM}
     per_dot = {"centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"} <= set(dots.columns)
     if per_dot:
@@ -475,8 +478,8 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
         sd = dots if side is None or "side" not in dots.columns else dots[dots["side"] == side]
         sel = np.ones(len(m), bool) if "side" not in m.columns else (side_of == side)
         sc, sdia = centre_sigma_mm(sd), diameter_sigma_mm(sd)
-        info["centre_sigma_mm"][str(side or "sheet")] = sc
-        info["diameter_sigma_mm"][str(side or "sheet")] = sdia
+        info["fallback_centre_sigma_mm"][str(side or "sheet")] = sc
+        info["fallback_diameter_sigma_mm"][str(side or "sheet")] = sdia
         sc = 0.0 if not np.isfinite(sc) else sc
         sdia = 0.0 if not np.isfinite(sdia) else sdia
         for kind in _PAIR_KINDS:
