@@ -59,3 +59,33 @@ def test_joint_fit_of_the_significant_candidates_equals_the_full_fit():
     apart = np.sort(np.hypot(*(dots[:, None] - dots[None]).transpose(2, 0, 1)), 1)[:, 1] > 2 * h
     assert np.abs(fast[:60] - strength)[apart].max() < 0.1  # and those of the truth where the dots stand apart
     assert ((full >= 0.4) == (fast >= 0.4)).all()  # the same candidates are kept at min_strength 0.4
+
+
+def test_a_dots_own_side_lobes_leave_it_clean_for_the_templates():
+    from braillecheck.dots.templates import fit_templates, patch_half_width_px, render_model
+
+    # a one-sided sheet lit from below (+y): 120 bumps, each with its two odd-filter side lobes on
+    # the light axis (1.3 radii off, 0.55-0.72 of its response, as under soft light at 5 px/mm),
+    # and weak paper texture of both signs. The bump template is learned from the bumps: with each
+    # lobe taken for a pit as strong as its bump, most bumps were unusable and the templates came
+    # from the texture (handheld seed 1 at 5.02 px/mm: 56 of 362 bumps, the light turned round)
+    rng = np.random.default_rng(3)
+    radius_px = 3.75
+    h = patch_half_width_px(radius_px)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    bump = yy / radius_px * np.exp(-(xx**2 + yy**2) / (2 * (0.7 * radius_px) ** 2))
+    dots = np.array([(x, y) for y in np.arange(20, 280, 25.0) for x in np.arange(20, 380, 33.0)])[:120]
+    dots += rng.uniform(-2, 2, dots.shape)
+    strength = rng.uniform(0.8, 1.2, len(dots))
+    image = render_model((300, 400), dots, strength, np.ones(len(dots), int), {1: bump})
+    image += rng.normal(0, 0.02, image.shape)
+    lobes = np.concatenate([dots + [0, 1.3 * radius_px], dots - [0, 1.3 * radius_px]])
+    lobe_strength = -np.tile(strength, 2) * rng.uniform(0.55, 0.72, len(lobes))
+    noise = np.column_stack([rng.uniform(20, 380, 400), rng.uniform(20, 280, 400)])
+    noise = noise[np.min(np.hypot(*(noise[:, None] - dots[None]).transpose(2, 0, 1)), 1) > 3 * radius_px]
+    noise_response = rng.uniform(0.05, 0.25, len(noise)) * rng.choice([-1, 1], len(noise))
+    centres = np.concatenate([dots, lobes, noise])
+    response = np.concatenate([strength, lobe_strength, noise_response])
+    fit = fit_templates(image, centres, response, radius_px, 5.0, light_unit=np.array([0.0, 1.0]))
+    assert fit.learned[1] >= 0.9 * len(dots)
+    assert np.corrcoef(fit.templates[1].ravel(), bump.ravel())[0, 1] > 0.95

@@ -68,7 +68,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     # a candidate correlating with its template under a tenth of the weakest dot kept is noise or
     # paper texture: it stays out of the joint fit (the fit's cost follows the dots)
     floor = SIGNIFICANT_SHARE * settings.min_strength
-    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor)
+    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor, light_unit=light_unit)
     if fit.templates is not None and settings.light.is_auto:
         flip, how = bump_sign_from_templates(fit.templates, fit.learned)
         if flip:  # the other sign's dots are the bumps: the light comes from the other side

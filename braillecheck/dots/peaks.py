@@ -114,6 +114,12 @@ def weaker_of_close_pairs(points: np.ndarray, strength: np.ndarray, reach_px: fl
     return drop
 
 
+#: the odd filter's side lobes: within this many dot radii of their dot on the light axis, and
+#: weaker than this share of its response
+SIDE_LOBE_REACH = 2.6
+SIDE_LOBE_RATIO = 0.75
+
+
 def drop_side_lobes(points: np.ndarray, response: np.ndarray, light_unit, radius_px: float):
     """Drop weak responses of the opposite sign that sit on a strong one's light axis.
 
@@ -127,7 +133,8 @@ def drop_side_lobes(points: np.ndarray, response: np.ndarray, light_unit, radius
         along = np.abs(d @ light_unit) / (np.hypot(d[:, 0], d[:, 1]) + 1e-9)
         return (np.sign(response[a]) != np.sign(response[b])) & (along >= 0.8)
 
-    drop = weaker_of_close_pairs(points, np.abs(response), radius_px * 2.6, on_light_axis, max_ratio=0.75)
+    drop = weaker_of_close_pairs(points, np.abs(response), radius_px * SIDE_LOBE_REACH, on_light_axis,
+                                 max_ratio=SIDE_LOBE_RATIO)
     return points[~drop], response[~drop]
 
 

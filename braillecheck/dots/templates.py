@@ -17,7 +17,7 @@ from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
 from .filters import embossed_score, half_responses, noise_sigma, sample
-from .peaks import odd_window_px, signed_maxima, subpixel_peaks
+from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
 
 def _signs(response: np.ndarray) -> np.ndarray:
@@ -64,7 +64,8 @@ def patch_half_width_px(radius_px: float) -> int:
 
 def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.ndarray, radius_px: float,
                   px_per_mm: float, exclusive_mm: float = 1.6, comparable: float = 0.6,
-                  previous: TemplateFit | None = None, floor: float = 0.0) -> TemplateFit:
+                  previous: TemplateFit | None = None, floor: float = 0.0,
+                  light_unit: np.ndarray | None = None) -> TemplateFit:
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -76,7 +77,13 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     The templates are learned only from candidates with no candidate of the other sign within
     `exclusive_mm` whose filter response is at least `comparable` times theirs: a bump and a pit
     cannot overlap on paper, so such a pair is one dot and its opposite-sign lobe (otherwise, on
-    a sheet with many more pits than bumps, the bump template learns to explain pits).
+    a sheet with many more pits than bumps, the bump template learns to explain pits). A weaker
+    candidate on the light axis of a stronger one, within reach of its side lobes (under
+    :data:`~braillecheck.dots.peaks.SIDE_LOBE_RATIO` of its response, as
+    :func:`~braillecheck.dots.peaks.drop_side_lobes` has it), is that dot's side lobe: it
+    leaves the dot clean (the odd filter's side lobes reach about 0.65 of their dot's response
+    under soft light: by the rule above every such dot would be unusable, and the templates
+    would be learned from what is left, paper texture).
 
     Parameters
     ----------
@@ -96,6 +103,8 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     floor : float
         Candidates correlating with their template less than this share of the typical dot get
         amplitude 0 without entering the joint fit (see :func:`fit_amplitudes`).
+    light_unit : numpy.ndarray, optional
+        (2,) unit vector towards the light: side lobes on its axis do not make their dot unclean.
 
     Returns
     -------
@@ -120,8 +129,16 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
         i, j = pairs[:, 0], pairs[:, 1]
         opposite = signs[i] != signs[j]
         i, j = i[opposite], j[opposite]
-        clean[i[strength[j] >= comparable * strength[i]]] = False
-        clean[j[strength[i] >= comparable * strength[j]]] = False
+        # j_lobe: j is i's side lobe (so i stays clean); i_lobe: i is j's
+        j_lobe = i_lobe = np.zeros(len(i), bool)
+        if light_unit is not None:
+            d = centres_px[j] - centres_px[i]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            on_axis = (np.abs(d @ np.asarray(light_unit, float)) >= 0.8 * dist) & (dist <= SIDE_LOBE_REACH * radius_px)
+            j_lobe = on_axis & (strength[j] < SIDE_LOBE_RATIO * strength[i])
+            i_lobe = on_axis & (strength[i] < SIDE_LOBE_RATIO * strength[j])
+        clean[i[(strength[j] >= comparable * strength[i]) & ~j_lobe]] = False
+        clean[j[(strength[i] >= comparable * strength[j]) & ~i_lobe]] = False
     templates, learned = learn_templates(patches, signs, strength, clean)
     if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
         return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
