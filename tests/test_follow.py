@@ -153,3 +153,20 @@ def test_px_per_mm_auto_reads_an_angled_handheld_photo_and_says_pitches_were_not
     assert abs(res.summary["scale"]["px_per_mm"] - scene.truth["px_per_mm"]) < 0.1 * scene.truth["px_per_mm"]
     assert any("absolute pitches were NOT measured" in n for n in res.summary["notes"])
     assert res.summary["orientation"]["recto"]["rotation_deg"] == 0
+
+
+@pytest.mark.slow
+def test_px_per_mm_auto_reads_an_upside_down_curled_handheld_photo():
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    # seed 1 was refused while a bump's own side lobes (0.64 of its response on this soft-lit
+    # photo) made it unusable for the dot templates: the paper texture's then turned the light round
+    cond = SC.NOMINAL.replace(name="handheld_tilt15_curl_upside_down",
+                              **dict(SC.HANDHELD, tilt_deg=(12.0, 9.0), curl_radius_mm=160.0, rotation_deg=180.0))
+    scene = SC.render_condition(cond, seed=1)
+    res = Inspector(px_per_mm="auto").inspect(scene.image, name="sheet")
+    ev = SC.evaluate(scene, res)
+    assert ev["cells_ok"] >= 0.99 * ev["n_cells"], ev
+    assert ev["recall"] >= 0.99 and ev["precision"] >= 0.99, ev
+    assert res.summary["orientation"]["recto"]["rotation_deg"] == 180
