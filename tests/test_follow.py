@@ -170,3 +170,18 @@ def test_px_per_mm_auto_reads_an_upside_down_curled_handheld_photo():
     assert ev["cells_ok"] >= 0.99 * ev["n_cells"], ev
     assert ev["recall"] >= 0.99 and ev["precision"] >= 0.99, ev
     assert res.summary["orientation"]["recto"]["rotation_deg"] == 180
+
+
+def test_a_block_of_text_far_below_the_rest_is_read_on_its_own_lattice():
+    # the last two lines 46.3 mm further down than the line pitch puts them and 3 % wider (a stain
+    # between; embossed apart): beyond every wave's reach, and the page homography's sites are off
+    # by more than its snap tolerance there; the block is read on its own rows and cells
+    xy, labels = page(n_lines=8)
+    far = labels[:, 0] >= 6
+    xy = xy.copy()
+    xy[far, 1] += 46.3
+    xy[far, 0] = xy[far, 0].mean() + 1.03 * (xy[far, 0] - xy[far, 0].mean())
+    out, fit = fit_lattice(xy)
+    assert labels_agree(out[~far], labels[~far]) == 1.0
+    assert labels_agree(out[far], labels[far]) == 1.0  # its own line offset: a guess across the gap
+    assert (out.loc[far, "reason"] == "").all()

@@ -16,7 +16,9 @@ cell / line pitches) for the deviation of each dot. :func:`fit_lattice` runs the
 4. :mod:`.fit`: stages 1-3 on a patch of the sheet give a rigid seed (:func:`.fit.seed_lattice`);
 5. :mod:`.follow`: from the seed, each line and cell is followed over the sheet by local affine
    maps, so lines may bow, turn and change their distance (the sheet's rigid lattice is kept
-   where it places more dots); every dot not placed gets a reason;
+   where it places more dots); every dot not placed gets a reason; :mod:`.blocks`: a block of
+   text neither reached nor placed (beyond a stain, embossed apart) is read on its own rigid
+   lattice and offset to the sheet's by whole lines and cells;
 6. :mod:`.fit` / :mod:`.bend`: a robust fit of the rigid lattice (pitches, rotation), the bent
    lattice (the smoothest map that fits) each dot's deviation is measured from, and per line
    its offset, pitch to the next line, skew and bow; strays are unassigned.

@@ -8,6 +8,7 @@ from scipy.optimize import least_squares
 
 from ..errors import BrailleCheckError, InspectionFailed
 from .bend import fit_bent, line_geometry
+from .blocks import add_blocks
 from .columns import assign_columns, cell_pitch
 from .follow import follow, site_uv
 from .model import LatticeFit, LatticePrior
@@ -122,6 +123,24 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     labels, placed, reason = follow(pts, {int(i): (int(a), int(b), int(c), int(d)) for i, a, b, c, d in
                                   zip(seed["idx"], seed["line"], seed["cell"], seed["column"], seed["slot"])},
                             pitches, seed["dot_pitch_mm"])
+    out, lattice, seed, pitches = _finish(pts, labels, placed, reason, seed, pitches, prior)
+    # blocks of text neither the waves nor the bent lattice placed (a last line below a stain,
+    # a heading): each on its own rigid lattice, offset to the sheet's; then the fit once more
+    ok = (out["line"] >= 0).to_numpy()
+    dot = out["dot"].to_numpy()
+    labels = np.column_stack([out["line"], out["cell"], (dot - 1) // 3, (dot - 1) % 3]).astype(int)
+    labels[~ok] = -1
+    labels, placed, reason, n_blocks = add_blocks(pts, labels, ok, out["reason"].to_numpy(), pitches,
+                                                  seed["rotation_rad"], seed["dot_pitch_mm"], prior)
+    if n_blocks:
+        out, lattice, _, _ = _finish(pts, labels, placed, reason, seed, pitches, prior, whole_sheet=False)
+    return out, lattice
+
+
+def _finish(pts, labels, placed, reason, seed, pitches, prior, whole_sheet=True):
+    """From placed labels to the assignment table and the fitted lattice (:func:`fit_lattice`'s
+    last stages); with `whole_sheet`, the sheet's rigid lattice instead where it places more."""
+    n_all = len(pts)
     on_line = np.nonzero(placed)[0]
     line, cell, column, slot = (labels[on_line, k] for k in range(4))
     # the whole sheet as one rigid lattice, as the stages 1-4 fit it: on a flat scan whose lines
@@ -129,7 +148,7 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     # does (chosen by measurement: whichever places more dots within ON_LATTICE_MM of its rows
     # and columns)
     try:
-        whole = rigid_labels(pts, prior) if len(on_line) < n_all else None
+        whole = rigid_labels(pts, prior) if len(on_line) < n_all and whole_sheet else None
     except InspectionFailed:
         whole = None
     if whole is not None and whole["near"].sum() > len(on_line) and whole["quality"] >= prior.min_quality:
@@ -160,7 +179,7 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     mark_scattered_lines(out, on_line, line, sites[:, 0], bent.uv - sites, lattice)
     if lattice.cell_pitch_mm <= lattice.dot_pitch_h_mm * 1.2:
         raise BrailleCheckError("the fitted cell pitch is not larger than the dot pitch: not a braille lattice")
-    return out, lattice
+    return out, lattice, seed, pitches
 
 
 def robust_fit(pts: np.ndarray, uv: np.ndarray, u: np.ndarray, line, cell, column, slot, first) -> LatticeFit:
