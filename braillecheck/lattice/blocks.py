@@ -86,6 +86,8 @@ def add_blocks(pts: np.ndarray, labels: np.ndarray, placed: np.ndarray, reason: 
             lab = rigid_labels(pts[block], prior)
         except InspectionFailed:
             continue
+        if lab["near"].sum() < MIN_BLOCK_DOTS:
+            continue
         turn = abs((np.degrees(lab["rotation_rad"] - rotation_rad) + 90) % 180 - 90)
         # a block of one line has no line pitch of its own
         k = (0, 1, 2, 3) if np.ptp(lab["line"][lab["near"]]) > 0 else (0, 1, 3)
