@@ -114,7 +114,6 @@ def test_the_matrix_covers_the_issues_ranges():
 
 XFAIL_TODAY = {
     "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
-    "handheld": "#16: a handheld photo (5 px/mm, perspective, uneven light, scale only) is refused",
 }
 
 
