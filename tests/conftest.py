@@ -61,11 +61,36 @@ def pytest_collection_modifyitems(config, items):
             _NEEDED.add(callspec.params["scene"])
 
 
+def _xdist() -> bool:
+    return bool(os.environ.get("PYTEST_XDIST_WORKER"))
+
+
+def _shared_scene(preset: str, tmp_path_factory):
+    """Under pytest-xdist: one preset's scene rendered and calibrated once for all workers (the
+    first to ask renders it into the session's shared temporary folder, under a file lock; the
+    others load it), as pytest-xdist's documentation does it for session fixtures."""
+    import pickle
+
+    from filelock import FileLock
+
+    root = tmp_path_factory.getbasetemp().parent / f"scene_{preset}"
+    done = root / "fixture.pickle"
+    with FileLock(str(root) + ".lock"):
+        if not done.exists():
+            root.mkdir(parents=True, exist_ok=True)
+            out = _render_and_calibrate(root, preset)
+            tmp = done.with_suffix(".tmp")
+            tmp.write_bytes(pickle.dumps(out))
+            tmp.replace(done)
+    return root, pickle.loads(done.read_bytes())
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _prerender(tmp_path_factory):
     """Start rendering and calibrating the scenes the selected tests need, in worker processes, when
-    the session starts: on two cores both presets render at once, beside the tests that need neither."""
-    if not _NEEDED or os.environ.get("BRAILLECHECK_SERIAL_SCENES"):
+    the session starts: on two cores both presets render at once, beside the tests that need neither.
+    Under pytest-xdist the workers share the scenes instead (:func:`_shared_scene`)."""
+    if not _NEEDED or os.environ.get("BRAILLECHECK_SERIAL_SCENES") or _xdist():
         yield
         return
     import multiprocessing
@@ -80,6 +105,9 @@ def _prerender(tmp_path_factory):
 
 
 def _scene_and_calibration(preset: str, tmp_path_factory):
+    if preset not in _FUTURES and _xdist():
+        root, out = _shared_scene(preset, tmp_path_factory)
+        _FUTURES[preset] = (root, None, out)
     if preset not in _FUTURES:  # serial (BRAILLECHECK_SERIAL_SCENES) or not foreseen at collection
         root = tmp_path_factory.mktemp(f"scene_{preset}")
         _FUTURES[preset] = (root, None, _render_and_calibrate(root, preset))
