@@ -16,29 +16,14 @@ from __future__ import annotations
 import argparse
 import time
 
-import cv2
 import numpy as np
 
-from braillecheck import synth as S
 from braillecheck.height_fit import estimate_elevation_offset
-from braillecheck.lights import light_matrix, parse_lights
+from braillecheck.synth_lit import render_cap_row
 
 
-def scene(rng, heights, s=10.0, ss=3):
-    L = light_matrix(parse_lights("top,left,bottom,right"))
-    cen_mm = np.array([[3.0 + 5.0 * k, 3.5] for k in range(len(heights))])
-    H, W = 70, int(5 * s * len(heights)) + 10
-    g = (np.arange(W * ss) + 0.5) / (s * ss) - 0.5 / s, (np.arange(H * ss) + 0.5) / (s * ss) - 0.5 / s
-    X, Y = np.meshgrid(*g)
-    obs = []
-    for lv in L:
-        img = np.ones(X.shape)
-        for (cx, cy), h in zip(cen_mm, heights):
-            d = S._shade_dot(X, Y, cx, cy, 0.725, h, tuple(lv), 0.3, pit=False)
-            img = np.where(np.abs(d - 1) > np.abs(img - 1), d, img)
-        img = cv2.GaussianBlur(img.reshape(H, ss, W, ss).mean((1, 3)).astype(np.float32), (0, 0), 0.6)
-        obs.append(img + rng.normal(0, 0.01, img.shape))
-    return np.stack(obs), L, cen_mm * s + rng.normal(0, 0.3, cen_mm.shape)
+def scene(rng, heights):
+    return render_cap_row(heights, rng)
 
 
 def main(argv=None):

@@ -171,3 +171,33 @@ def render_lit_scanner(outdir, spec: S.SheetSpec, *, lamp: Light | None = None, 
                      "dots": first}}
     S.write_truth(outdir / "truth.json", truth)
     return truth
+
+
+def render_cap_row(heights_mm, rng: np.random.Generator, lights: str = "top,left,bottom,right",
+                   px_per_mm: float = 10.0, ss: int = 3, radius_mm: float = 0.725, noise: float = 0.01,
+                   centre_jitter_px: float = 0.3):
+    """A row of spherical-cap dots (one per height, 5 mm apart, base radius `radius_mm`) drawn
+    by synth's renderer under each light (ambient 0.3), with `ss` x `ss` sub-pixel sampling, a
+    0.6 px blur and Gaussian noise: a small exact scene for the tall-dot fit.
+
+    Returns (images (N, H, W), the lights' unit vectors (N, 3), the dots' centres in px with
+    `centre_jitter_px` of noise, as a detector would give them)."""
+    import cv2
+
+    from .lights import light_matrix, parse_lights
+
+    s = px_per_mm
+    L = light_matrix(parse_lights(lights))
+    cen_mm = np.array([[3.0 + 5.0 * k, 3.5] for k in range(len(heights_mm))])
+    H, W = 70, int(5 * s * len(heights_mm)) + 10
+    g = (np.arange(W * ss) + 0.5) / (s * ss) - 0.5 / s, (np.arange(H * ss) + 0.5) / (s * ss) - 0.5 / s
+    X, Y = np.meshgrid(*g)
+    obs = []
+    for lv in L:
+        img = np.ones(X.shape)
+        for (cx, cy), h in zip(cen_mm, heights_mm):
+            d = S._shade_dot(X, Y, cx, cy, radius_mm, h, tuple(lv), 0.3, pit=False)
+            img = np.where(np.abs(d - 1) > np.abs(img - 1), d, img)
+        img = cv2.GaussianBlur(img.reshape(H, ss, W, ss).mean((1, 3)).astype(np.float32), (0, 0), 0.6)
+        obs.append(img + rng.normal(0, noise, img.shape))
+    return np.stack(obs), L, cen_mm * s + rng.normal(0, centre_jitter_px, cen_mm.shape)

@@ -245,25 +245,9 @@ def tall_caps():
     """Caps 0.5-0.9 mm high on a 1.45 mm base (walls steeper than the 35 deg lights, the
     tallest overhanging) drawn by synth's renderer at 10 px/mm with 3x3 sub-pixel sampling,
     blur and noise, under four lights at 35 deg: (images, lights, centres in px)."""
-    import cv2
+    from braillecheck.synth_lit import render_cap_row
 
-    s, ss = 10.0, 3
-    L = light_matrix(parse_lights("top,left,bottom,right"))
-    rng = np.random.default_rng(5)
-    cen_mm = np.array([[3.0 + 5.0 * k, 3.5] for k in range(len(TALL_MM))])
-    H, W = 70, 210
-    g = (np.arange(W * ss) + 0.5) / (s * ss) - 0.5 / s, (np.arange(H * ss) + 0.5) / (s * ss) - 0.5 / s
-    X, Y = np.meshgrid(*g)
-    obs = []
-    for lv in L:
-        img = np.ones(X.shape)
-        for (cx, cy), h in zip(cen_mm, TALL_MM):
-            d = S._shade_dot(X, Y, cx, cy, 0.725, h, tuple(lv), 0.3, pit=False)
-            img = np.where(np.abs(d - 1) > np.abs(img - 1), d, img)
-        img = img.reshape(H, ss, W, ss).mean((1, 3))
-        img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), 0.6)
-        obs.append(img + rng.normal(0, 0.01, img.shape))
-    return np.stack(obs), L, cen_mm * s + rng.normal(0, 0.3, cen_mm.shape)
+    return render_cap_row(TALL_MM, np.random.default_rng(5))
 
 
 def test_model_fit_measures_tall_dots_from_their_shadows(tall_caps):
