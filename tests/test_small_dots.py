@@ -9,12 +9,7 @@ import pytest
 from braillecheck import synth as S
 
 
-@pytest.mark.parametrize("dpi", [
-    pytest.param(200.0, marks=pytest.mark.xfail(strict=True, reason="known defect: at 200-254 dpi the matched "
-                                                "detector's light-and-shadow score misses a 0.9 mm dot (found at "
-                                                "300 dpi); see README 'Known limits'")),
-    300.0,
-])
+@pytest.mark.parametrize("dpi", [200.0, 254.0, 300.0])
 def test_undersized_dot_is_a_diameter_violation(dpi, tmp_path):
     from braillecheck.options import DotOptions
     from braillecheck.pipeline import Inspector
@@ -27,4 +22,7 @@ def test_undersized_dot_is_a_diameter_violation(dpi, tmp_path):
     v = res.violations[res.violations["kind"] == "dot_diameter"]
     r = small.iloc[0]
     hit = v[(v["line"] == r["line"]) & (v["cell"] == r["cell"]) & (v["dot_a"] == r["dot"])]
-    assert len(hit) == 1 and np.isclose(hit["value_mm"].iloc[0], r["diameter_mm"], atol=0.1)
+    # reported too small, and near its true size: at 200 dpi (a 0.9 mm dot is 7 px across) it
+    # reads 0.10 mm large, full-size dots 0.03 mm (README "Known limits")
+    assert len(hit) == 1 and hit["value_mm"].iloc[0] < hit["min_mm"].iloc[0]
+    assert np.isclose(hit["value_mm"].iloc[0], r["diameter_mm"], atol=0.15)

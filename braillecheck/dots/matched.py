@@ -19,6 +19,8 @@ from .templates import fit_templates, pits_without_shadow, residual_candidates, 
 #: candidates whose own correlation with their template is under this share of `min_strength` are
 #: not fitted jointly (amplitude 0)
 SIGNIFICANT_SHARE = 0.1
+#: the radius (share of the nominal one) of the second candidate score, for undersized dots
+SMALL_DOT_SHARE = 0.6
 
 
 def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
@@ -59,7 +61,13 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     # candidate's strength from a joint fit of the sheet's own dot templates: a side lobe or a
     # shadow explained by a stronger neighbour gets no strength of its own
     inner = cv2.erode(valid.astype(np.uint8), np.ones((2 * int(radius_px * 1.25) + 1,) * 2, np.uint8)) > 0
-    mask = (score > 3 * noise_sigma(odd)) & inner
+    mask = score > 3 * noise_sigma(odd)
+    # an undersized dot's highlight lies inside the nominal filter's lit half, where its weights
+    # are small: the same score at SMALL_DOT_SHARE of the nominal radius finds it
+    lit_s, far_s = half_responses(contrast, light_unit, SMALL_DOT_SHARE * radius_px)
+    odd_s = lit_s - far_s
+    score_s = np.where(valid, embossed_score(lit_s, far_s, odd_s), 0).astype(np.float32)
+    mask = (mask | (score_s > 3 * noise_sigma(odd_s))) & inner
     seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
     info["candidates"] = int(len(seeds))
     check_candidate_count(len(seeds))
