@@ -108,15 +108,18 @@ def add_height_rows(result, profile) -> None:
 
 
 def height_findings(result) -> pd.DataFrame:
-    """The sheet's findings (:func:`braillecheck.findings.find_findings` on the geometric
-    violations) followed by one finding per height violation: a low or high dot, a
+    """The sheet's findings (the inspection's own, or :func:`braillecheck.findings.find_findings`
+    on the geometric violations when it has none) followed by one finding per height violation: a low or high dot, a
     percentile rule not met, a burst or flat dot."""
     from .findings import COLUMNS as FCOLS
     from .findings import find_findings
 
     v = result.violations
     hk = _is_height_kind(v["kind"]) if len(v) else pd.Series(False, index=v.index)
-    found, _ = find_findings(result.dots, result.measurements, v[~hk], result.summary)
+    # the geometric findings are the inspection's own (the height rows add no geometric violation)
+    found = result.findings
+    if found is None:
+        found, _ = find_findings(result.dots, result.measurements, v[~hk], result.summary)
     dots = result.dots.set_index("dot_id")
     rows = []
     for r in v[hk].itertuples(index=False):

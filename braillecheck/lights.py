@@ -54,9 +54,6 @@ class Light:
         """The light as DotOptions.light takes it (an angle in degrees)."""
         return f"{self.azimuth_deg:g}"
 
-    def with_elevation(self, elevation_deg: float) -> "Light":
-        return Light(self.azimuth_deg, elevation_deg, self.label)
-
     def as_dict(self) -> dict:
         return {"label": self.label, "azimuth_deg": self.azimuth_deg, "elevation_deg": self.elevation_deg,
                 "vector": [round(float(v), 6) for v in self.vector]}

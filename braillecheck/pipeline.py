@@ -313,11 +313,10 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
-        if self.auto_scale:
-            summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
         for w in summary["warnings"]:
             sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         if self.auto_scale:
+            summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
             uncertainty["calibration"] = ("not included: --px-per-mm auto (the scale and the plane come from the "
                                           "standard's nominal lattice: absolute sizes are not measured, and the "

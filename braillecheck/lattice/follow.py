@@ -48,21 +48,6 @@ def site_uv(line, cell, column, slot, pitches) -> np.ndarray:
                      np.asarray(line) * line_mm + np.asarray(slot) * dot_v_mm], 1)
 
 
-def snap(uv: np.ndarray, pitches):
-    """Nearest site of lattice coordinates `uv` (N, 2): (line, cell, column, slot, residual (N, 2) mm)."""
-    cell_mm, dot_h_mm, line_mm, dot_v_mm = pitches
-    u, v = uv[:, 0], uv[:, 1]
-    cu = np.stack([np.round((u - c * dot_h_mm) / cell_mm) for c in (0, 1)], 1)
-    ru = u[:, None] - (cu * cell_mm + np.array([0, 1]) * dot_h_mm)
-    column = np.argmin(np.abs(ru), 1)
-    lv = np.stack([np.round((v - s * dot_v_mm) / line_mm) for s in (0, 1, 2)], 1)
-    rv = v[:, None] - (lv * line_mm + np.array([0, 1, 2]) * dot_v_mm)
-    slot = np.argmin(np.abs(rv), 1)
-    k = np.arange(len(u))
-    return (lv[k, slot].astype(int), cu[k, column].astype(int), column, slot,
-            np.stack([ru[k, column], rv[k, slot]], 1))
-
-
 def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, tree: cKDTree,
                  k: int = K_NEIGHBOURS, min_spread_mm: float = 1.0, with_reach: bool = False):
     """Lattice coordinates of the points `xy` (M, 2) from an affine map fitted to their `k` nearest
