@@ -64,7 +64,7 @@ ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diamete
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
     """The rows out of tolerance, except those whose status is ``not_measured`` (an absolute
     size under --px-per-mm auto, where the scale is the standard's nominal one)."""
-    bad = ~measurements["ok"].astype(bool)
+    bad = ~measurements["ok"].fillna(True).astype(bool)  # NA: not measured (--px-per-mm auto)
     if "status" in measurements.columns:
         bad &= measurements["status"] != "not_measured"
     return measurements[bad].reset_index(drop=True)

@@ -168,6 +168,10 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         return
     sheets = [("sheet", base)]
     defects = [S.parse_defect(d) for d in defect]
+    lit_only = sorted({d["kind"] for d in defects if d["kind"] in S.HEIGHT_DEFECTS})
+    if lit_only:
+        raise BrailleCheckError(f"--defect {', '.join(lit_only)}: a height defect shows only under several "
+                                "lights; give --lights too (e.g. --lights top,left,bottom,right)")
     if standard_defects:
         defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
     if defects:
@@ -233,6 +237,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for opt, p in (("--report", report), ("--plots", plots)):
         if p is not None:
             _check_creatable(p, opt, folder=opt == "--plots")
+    _check_distinct([("--output", output), ("--report", report)])
     if intrinsics is not None:
         from .calib_report import check_plane_only_options, run_plane_only
 
@@ -270,6 +275,34 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         if report:
             typer.echo(f"report: {report}")
     typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
+
+
+def _check_distinct(files, folders=()):
+    """Fail at once (exit 2) when two outputs are one file, or a file lies inside an output folder.
+
+    Parameters
+    ----------
+    files : list of (str, Path or None)
+        (option, path) of each output file; None: not asked for.
+    folders : list of (str, Path or None)
+        (option, path) of each output folder whose content the command writes or replaces.
+    """
+    seen: dict = {}
+    for opt, p in files:
+        if p is None:
+            continue
+        key = Path(p).resolve()
+        if key in seen:
+            raise BrailleCheckError(f"{opt} {p}: is the file {seen[key]} writes too; give each output its own name")
+        seen[key] = opt
+    for fopt, folder in folders:
+        if folder is None:
+            continue
+        root = Path(folder).resolve()
+        for key, opt in seen.items():
+            if key == root or root in key.parents:
+                raise BrailleCheckError(f"{opt} {key}: lies inside the {fopt} folder {folder}, which the command "
+                                        f"writes over; give it a path outside that folder")
 
 
 def _check_creatable(path: Path, option: str, folder: bool = False):
@@ -352,6 +385,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         if p is not None and Path(p).resolve() == Path(out).resolve():
             raise BrailleCheckError(f"{opt} {p}: is the --out folder; give the report a file name, e.g. "
                                     f"{Path(out) / 'qa.html'}")
+    _check_distinct([("--report", report), ("--pdf", pdf)])
+    if check_elevation and lights is None:
+        raise BrailleCheckError("--check-elevation: measures the lights' elevation from the dots' heights; it "
+                                "needs --lights (several images of one sheet)")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
                       min_strength=min_strength)
@@ -363,6 +400,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
     paths = collect_images(sheets, "sheet")
+    from .sheet_id import sheet_ids
+
+    # a report inside a sheet's folder would be deleted when the folder is renamed into place
+    ids = sheet_ids(paths[:1] if lights is not None else paths)
+    _check_distinct([("--report", report), ("--pdf", pdf)],
+                    folders=[(f"sheet {i}'s", Path(out) / i) for i in ids])
     if lights is not None:
         from .photometric import run_lit
 

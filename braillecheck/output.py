@@ -24,10 +24,19 @@ RED = (0, 0, 220)
 GREEN = (0, 170, 0)
 ORANGE = (0, 140, 230)
 MAGENTA = (200, 0, 200)
-#: Crops of this many findings at most are written (the first ones, in findings.csv order).
+#: Crops of this many findings at most are written: the ones the overlay frames (see `shown_findings`).
 MAX_CROPS = 40
 #: findings framed and labelled on the overlay: those explaining most violations (all are in findings.csv)
 MAX_FRAMED = 40
+
+
+def shown_findings(findings: pd.DataFrame, max_n: int = MAX_FRAMED) -> pd.DataFrame:
+    """The findings the overlay frames and the crops show: all of them when there are at most
+    `max_n`, else the `max_n` explaining the most violations; in reading (finding number) order."""
+    if len(findings) <= max_n:
+        return findings
+    top = findings.sort_values(["violations", "finding"], ascending=[False, True]).head(max_n)
+    return top.sort_values("finding")
 
 
 @dataclass
@@ -127,10 +136,8 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
     taken = []
     frames = []
     if findings is not None:
-        if len(findings) > MAX_FRAMED:  # a page of hundreds of findings: the weightiest, in reading order
-            lay.not_framed = len(findings) - MAX_FRAMED
-            findings = findings.sort_values(["violations", "finding"], ascending=[False, True]).head(MAX_FRAMED)
-            findings = findings.sort_values("finding")
+        lay.not_framed = max(0, len(findings) - MAX_FRAMED)  # a page of hundreds: the weightiest
+        findings = shown_findings(findings, MAX_FRAMED)
         pad = max(3, int(round(1.0 * s_mm)))
         for f in findings.itertuples():
             ids = [int(i) for i in str(f.dot_ids).split()] if isinstance(f.dot_ids, str) and f.dot_ids else []
@@ -233,7 +240,7 @@ def finding_crops(result: InspectionResult, findings: pd.DataFrame | None = None
     if len(result.dots):
         pv = dict(zip(result.dots["dot_id"].astype(int),
                       map(tuple, r.plane_to_rect_px(result.dot_plane.loc[result.dots["dot_id"]].to_numpy()))))
-    for f in findings.head(max_n).itertuples():
+    for f in shown_findings(findings, max_n).itertuples():
         if not np.isfinite(f.x0_mm) and not np.isfinite(f.x_mm):
             continue
         if f.cause == "sheet_scale" or (f.cause in ("small_dot", "large_dot") and len(str(f.dot_ids).split()) > 1):

@@ -149,6 +149,8 @@ class Inspector:
                                         param="page")
             self.expected = pages[page - 1]
             self.page = page
+        elif page != 1:
+            raise BrailleCheckError(f"page={page}: picks a page of the expect job; give expect too", param="page")
         self.rectified_px_per_mm = rectified_px_per_mm
         self._rectifiers: dict = {}
 
@@ -291,7 +293,10 @@ class Inspector:
         if self.auto_scale:  # the scale is the nominal lattice's: sizes relative to it, not measured
             from .check import ABSOLUTE_KINDS
 
-            measurements.loc[measurements["kind"].isin(ABSOLUTE_KINDS).to_numpy(), "status"] = "not_measured"
+            absolute = measurements["kind"].isin(ABSOLUTE_KINDS).to_numpy()
+            measurements.loc[absolute, "status"] = "not_measured"
+            measurements["ok"] = measurements["ok"].astype("boolean")
+            measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:

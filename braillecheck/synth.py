@@ -326,6 +326,8 @@ DEFECT_KINDS = {
     "missing_height": ("dot_height", dict(line=5, cell=1, dot=1, height_mm=0.07)),
 }
 HEIGHT_DEFECTS = ("low_dot", "flat_dot", "burst_dot", "missing_height")
+#: defect parameters that are sizes: above 0
+POSITIVE_PARAMS = ("diameter_mm", "height_mm")
 
 
 def parse_defect(spec: str) -> dict:
@@ -343,6 +345,13 @@ def parse_defect(spec: str) -> dict:
             params[key] = int(value) if isinstance(params[key], int) else float(value)
         except ValueError:
             raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is not a number") from None
+        if not np.isfinite(params[key]):
+            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is not a finite number")
+        if key in POSITIVE_PARAMS and not params[key] > 0:
+            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} must be above 0")
+        if key == "depth_share" and not 0 < params[key] < 1:
+            raise BrailleCheckError(f"defect '{spec}': {key}={value!r} is a share of the dot's height, between "
+                                    "0 and 1")
     return {"kind": kind, **params}
 
 

@@ -74,6 +74,35 @@ def test_bad_input_is_one_line_exit_2(capsys, tmp_path, args, message):
     assert err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.parametrize("args,message", [
+    (["calibrate", "{img}", "--board", "9x6", "--square", "10", "-o", "{d}/same.yaml", "--report", "{d}/same.yaml"],
+     "writes too"),
+    (["inspect", "{img}", "--dpi", "200", "--out", "{d}/o", "--report", "{d}/r.html", "--pdf", "{d}/r.html"],
+     "writes too"),
+    (["inspect", "{img}", "--dpi", "200", "--out", "{d}/o", "--report", "{d}/o/img/qa.html"], "lies inside"),
+    (["inspect", "{img}", "--dpi", "200", "--out", "{d}/o", "--report", "{d}/o/img"], "lies inside"),
+    (["inspect", "{img}", "--dpi", "200", "--out", "{d}/o", "--check-elevation"], "needs --lights"),
+    (["synth", "{d}/s", "--defect", "low_dot"], "--lights"),
+    (["synth", "{d}/s", "--defect", "displaced_dot:dx_mm=nan"], "not a finite number"),
+    (["synth", "{d}/s", "--defect", "undersized_dot:diameter_mm=-1"], "must be above 0"),
+    (["synth", "{d}/s", "--defect", "burst_dot:depth_share=1.5", "--lights", "top,left,bottom"], "between 0 and 1"),
+])
+def test_conflicting_outputs_and_options_fail_before_any_work(capsys, tmp_path, args, message):
+    """Two outputs on one file, a report inside a sheet folder (deleted when the folder is
+    renamed into place), options that would be ignored or give a wrong truth: exit 2 at once,
+    nothing written."""
+    import cv2
+
+    img = tmp_path / "img.png"
+    cv2.imwrite(str(img), np.full((100, 120), 200, np.uint8))
+    d = tmp_path / "w"
+    d.mkdir()
+    code, out, err = run(capsys, *[a.format(img=img, d=d) for a in args])
+    assert code == 2 and message in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert list(d.iterdir()) == []
+
+
 def test_blank_sheet_exit_1(capsys, tmp_path):
     import cv2
 
@@ -115,6 +144,7 @@ def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_pa
     m = pd.read_csv(tmp_path / "o" / "photo" / "measurements.csv")
     sizes = m["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter"])
     assert sizes.sum() > 100 and (m.loc[sizes, "status"] == "not_measured").all()
+    assert m.loc[sizes, "ok"].isna().all() and m.loc[~sizes, "ok"].notna().all()  # neither in nor out
     v = pd.read_csv(tmp_path / "o" / "photo" / "violations.csv")
     assert not v["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter"]).any()
     code, _, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "five", "--out", tmp_path / "o2")

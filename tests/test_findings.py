@@ -206,6 +206,10 @@ def test_overlay_stays_legible_on_a_real_page(shared_datasets):
     if lay.not_framed:
         least = res.findings.set_index("finding").loc[list(lay.frames), "violations"].min()
         assert (res.findings.loc[~res.findings["finding"].isin(list(lay.frames)), "violations"] <= least).all()
+    # the crops show the findings the overlay frames, not the first ones in the table
+    from braillecheck.output import finding_crops
+
+    assert set(finding_crops(res)) <= set(lay.frames) and len(finding_crops(res)) >= 0.9 * len(lay.frames)
     boxes = [b for *_, b in lay.labels]
     for i, a in enumerate(boxes):
         for b in boxes[i + 1:]:

@@ -20,6 +20,8 @@ def odd_kernels(radius_px: float) -> tuple[np.ndarray, np.ndarray]:
         ``x * disc`` and ``y * disc`` over a soft disc a little larger than the dot, normalised;
         ``cos(a) * kx + sin(a) * ky`` is the signature of a bump lit from angle `a`.
     """
+    # below ~1 px a disc holds the centre pixel only, whose x and y are 0: the kernel would vanish
+    radius_px = max(float(radius_px), 1.0)
     r = int(np.ceil(radius_px * 1.25))
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1].astype(np.float32)
     rr = np.hypot(xx, yy)
