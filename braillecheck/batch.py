@@ -276,11 +276,11 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "sheets": records}
-    if len(paths) > 1 or interrupted:
-        from .fileio import write_csv, write_text
+    # batch.json and the combined CSV also for one sheet: one left by an earlier run would describe another run
+    from .fileio import write_csv, write_text
 
-        write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
-        write_csv(out / "violations.csv", combined_violations(records))
+    write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
+    write_csv(out / "violations.csv", combined_violations(records))
     if report or pdf:
         from .report import write_report
 

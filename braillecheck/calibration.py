@@ -11,6 +11,7 @@ import glob
 import math
 import os
 import re
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,11 +50,17 @@ def collect_images(items, what: str = "view") -> list[Path]:
         p = Path(s)
         if p.is_dir():
             found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
+            deeper = sum(1 for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file()) - len(found)
+            hint = f"'{p / '**' / '*.jpg'}'"
             if not found:
-                raise BrailleCheckError(f"{p}: folder holds no images")
+                raise BrailleCheckError(f"{p}: folder holds no images" + (
+                    f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))
+            if deeper:  # said, not silently skipped
+                sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
+                                 f"give {hint} to include them\n")
             out.extend(found)
         elif any(ch in s for ch in "*?["):
-            found = sorted(Path(q) for q in glob.glob(s) if Path(q).is_file())
+            found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")
             out.extend(found)

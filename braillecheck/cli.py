@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import List, Optional
 
@@ -19,7 +20,9 @@ from .errors import BrailleCheckError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
-                       "report tolerance violations.\n\nExit codes: 0 ok, 1 violations found, 2 bad input.")
+                       "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
+                       "could not be read as braille; 2 bad input; 3 an internal error (a bug: run with "
+                       "braillecheck --debug COMMAND ... and report it); 130 interrupted.")
 
 _state = {"debug": False}
 
@@ -31,8 +34,11 @@ def _version(value: bool):
 
 
 @app.callback()
-def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Show the version."),
-          debug: bool = typer.Option(False, "--debug", help="Show tracebacks for errors.")):
+def _main(version: bool = typer.Option(False, "--version", metavar="",
+                                       callback=_version, is_eager=True, help="Show the version."),
+          debug: bool = typer.Option(False, "--debug", metavar="",
+                                     help="Show tracebacks for errors (give it before the command: "
+                                          "braillecheck --debug inspect ...).")):
     _state["debug"] = debug
 
 
@@ -80,9 +86,16 @@ FLAGS = {"calibration": "--calibration", "dpi": "--dpi", "px_per_mm": "--px-per-
 _PARAM = None
 
 
+#: library settings that are a flag of their own on the command line
+FLAG_VALUES = {"mode='ink'": "--ink", "mode='embossed'": "--embossed"}
+
+
 def as_flags(message: str) -> str:
     """A library message with every ``name=value`` of a known parameter written as ``--flag value``."""
     import re
+
+    for lib, flag in FLAG_VALUES.items():
+        message = message.replace(lib, flag)
 
     global _PARAM
     if _PARAM is None:
@@ -114,11 +127,12 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           square: float = typer.Option(12.0, help="Square size in mm."),
           text: Optional[Path] = typer.Option(None, help="BRF, PEF or Unicode-braille file of the front side."),
           back: Optional[Path] = typer.Option(None, help="Back side text: its dots show as interpoint pits."),
-          ink: bool = typer.Option(False, "--ink", help="Ink-printed dots instead of embossed ones."),
+          ink: bool = typer.Option(False, "--ink", metavar="", help="Ink-printed dots instead of embossed ones."),
           defect: List[str] = typer.Option([], help="Inject a defect into a second sheet 'defects' "
                                            "(repeatable): displaced_dot, shifted_line, shifted_cells, missing_dot, "
                                            "undersized_dot, extra_dot; parameters as KIND:line=1,cell=3,dot=1."),
-          standard_defects: bool = typer.Option(False, "--defects", help="Add a 'defects' sheet with one defect of "
+          standard_defects: bool = typer.Option(False, "--defects", metavar="",
+                                                help="Add a 'defects' sheet with one defect of "
                                                 "every geometric kind."),
           jpeg: Optional[int] = typer.Option(None, help="Write JPEG at this quality instead of PNG."),
           light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
@@ -126,7 +140,12 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
           lights: Optional[str] = typer.Option(None, help="Render the sheet once per light instead (for inspect "
                                                "--lights): DIRECTION[:ELEVATION_DEG],... in the plane frame."),
-          height_defects: bool = typer.Option(False, "--height-defects", help="With --lights: add a low, a flattened, "
+          condition: Optional[str] = typer.Option(None, help="Render one capture condition of the capture matrix "
+                                                  "instead (e.g. handheld, hard_handheld_curl, curl_150, "
+                                                  "perspective_uncal, bg_wood, elevation_15; a wrong name lists "
+                                                  "them): sheet.png, camera.yaml where calibrated, truth.json."),
+          height_defects: bool = typer.Option(False, "--height-defects", metavar="",
+                                              help="With --lights: add a low, a flattened, "
                                               "a burst and a barely raised dot."),
           ):
     """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
@@ -135,6 +154,23 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     from . import braille
     from . import synth as S
 
+    if condition is not None:
+        from . import scenes as SC
+
+        SC.condition_by_name(condition)  # a wrong name fails before anything is written
+        clash = [f for f, v in (("--lights", lights), ("--defect", defect), ("--defects", standard_defects),
+                                ("--height-defects", height_defects), ("--text", text), ("--back", back),
+                                ("--ink", ink), ("--jpeg", jpeg)) if v]
+        if clash:
+            raise BrailleCheckError(f"--condition {condition}: renders the condition as the capture matrix defines "
+                                    f"it; {', '.join(clash)} do(es) not apply")
+        _check_creatable(outdir, "OUTDIR", folder=True)
+        w = SC.write_scene(outdir, condition, seed=seed)
+        how = (f"--calibration {w['calibration']}" if w["calibration"] else
+               f"--px-per-mm {w['px_per_mm']:.3f} (or --px-per-mm auto)")
+        typer.echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
+                   f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
+        return
     if views < 0 or views > 200:
         raise BrailleCheckError(f"--views {views}: choose 0-200")
     if supersample < 1 or supersample > 8:
@@ -143,6 +179,9 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         raise BrailleCheckError(f"--jpeg {jpeg}: quality is 1-100")
     if light not in S.LIGHT_DIRECTIONS:
         raise BrailleCheckError(f"--light {light}: use top, bottom, left or right")
+    if camera not in S.CAMERA_PRESETS:
+        raise BrailleCheckError(f"--camera {camera}: unknown preset (known: {', '.join(S.CAMERA_PRESETS)})")
+    _check_creatable(outdir, "OUTDIR", folder=True)
     from .calibration import parse_board
 
     cols, rows = parse_board(board)
@@ -217,9 +256,10 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
               plane_offset_mm: float = typer.Option(0.0, "--plane-offset-mm", help="The sheet's surface above the "
                                                     "reference board's surface, mm (negative: below)."),
               radial: Optional[int] = typer.Option(None, help="Radial distortion terms: 1, 2 or 3 (default 3)."),
-              no_tangential: bool = typer.Option(False, "--no-tangential", help="Assume no tangential distortion."),
-              fix_aspect: bool = typer.Option(False, "--fix-aspect", help="Fix fx/fy."),
-              rational: bool = typer.Option(False, "--rational", help="Rational distortion model (k4-k6)."),
+              no_tangential: bool = typer.Option(False, "--no-tangential", metavar="",
+                                                 help="Assume no tangential distortion."),
+              fix_aspect: bool = typer.Option(False, "--fix-aspect", metavar="", help="Fix fx/fy."),
+              rational: bool = typer.Option(False, "--rational", metavar="", help="Rational distortion model (k4-k6)."),
               report: Optional[Path] = typer.Option(None, help="Write a self-contained HTML calibration report."),
               plots: Optional[Path] = typer.Option(None, help="Write the report's plots as PNGs into this folder."),
               ):
@@ -321,6 +361,10 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is not writable")
+    try:  # access() says yes to root everywhere, and file systems such as /proc refuse all the same
+        tempfile.TemporaryFile(dir=probe).close()
+    except OSError as exc:
+        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe}: {exc.strerror or exc}") from None
 
 
 # ----------------------------------------------------------------------------------- inspect
@@ -329,9 +373,9 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
 def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, folders or globs."),
             calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
             dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
-            px_per_mm: Optional[str] = typer.Option(None, help="Scanner mode: the scale in px/mm; auto: from the "
-                                                    "standard's nominal pitches (reads; absolute pitches not "
-                                                    "measured)."),
+            px_per_mm: Optional[str] = typer.Option(None, help="The scale in px/mm of a flat scan; auto: an "
+                                                    "uncalibrated photo, the scale and plane from the standard's "
+                                                    "nominal pitches (reads; absolute pitches not measured)."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
             threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
@@ -339,12 +383,15 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             min_strength: float = typer.Option(0.4, help="Matched detector: keep dots at least this strong, as a "
                                                "share of the sheet's typical dot."),
             min_dot_mm: float = typer.Option(0.5, help="Smallest dot diameter in mm; smaller objects are removed."),
-            ink: bool = typer.Option(False, "--ink", help="Ink-printed dots."),
-            embossed: bool = typer.Option(False, "--embossed", help="Embossed dots (default: decide from the image)."),
+            ink: bool = typer.Option(False, "--ink", metavar="", help="Ink-printed dots."),
+            embossed: bool = typer.Option(False, "--embossed", metavar="",
+                                          help="Embossed dots (default: decide from the image)."),
             detector: str = typer.Option("auto", help="auto, matched (light-and-shadow filter) or threshold."),
-            light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right."),
+            light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right, "
+                                      "or an angle in degrees (image x to the right, y down)."),
             side: str = typer.Option("recto", help="recto (this side), verso (the other side's pits) or both."),
-            weighted: bool = typer.Option(False, "--weighted-centroid", help="Intensity-weighted centroids."),
+            weighted: bool = typer.Option(False, "--weighted-centroid", metavar="",
+                                          help="Intensity-weighted centroids."),
             expect: Optional[Path] = typer.Option(None, help="The job sent to the embosser (BRF, PEF or Unicode "
                                                   "braille): report missing and extra dots."),
             page: int = typer.Option(1, help="Page of the --expect job to compare with (1-based)."),
@@ -361,7 +408,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light; elevation above the sheet, "
                                                  "default 35): measures every dot's height."),
-            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights (experimental, "
+            check_elevation: bool = typer.Option(False, "--check-elevation", metavar="",
+                                                 help="With --lights (experimental, "
                                                  "not reliable yet): also measure how far the lights' elevation is "
                                                  "off, from the tallest dots (summary.json "
                                                  "photometric.elevation_offset_deg; slower)."),

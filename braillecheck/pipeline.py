@@ -117,7 +117,9 @@ class Inspector:
                 raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
-            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N",
+            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N "
+                                    "(px_per_mm=auto for an uncalibrated photo: reads the sheet, absolute sizes "
+                                    "not measured)",
                                     param="calibration")
         if given > 1:
             raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")

@@ -86,11 +86,15 @@ def find_records(items) -> list[dict]:
                 batch = json.loads((p / "batch.json").read_text())
             except (OSError, ValueError) as exc:
                 raise BrailleCheckError(f"{p / 'batch.json'}: unreadable ({exc})") from None
+            listed = set()
             for r in batch.get("sheets", []):
                 r = dict(r)
                 if r.get("state") in ("pass", "fail"):
                     r["outdir"] = str(p / r["id"])
+                listed.add(str(r.get("id")))
                 records.append(r)
+            # sheet folders of earlier runs into the same --out, which the last batch.json does not list
+            records += [_record_of(f) for f in find_results([p]) if Path(f).name not in listed]
             continue
         for f in find_results([p]):
             records.append(_record_of(f))

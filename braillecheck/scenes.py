@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -745,3 +746,31 @@ def evaluate(scene: Scene, result) -> dict:
     out["recall"] = out["tp"] / out["n_true"] if out["n_true"] else float("nan")
     out["precision"] = out["tp"] / out["n_det"] if out["n_det"] else float("nan")
     return out
+
+
+def write_scene(outdir: str | Path, name: str, seed: int = 0) -> dict:
+    """Render the capture condition `name` (see :func:`capture_matrix`) and write it as a user
+    would capture it: ``sheet.png`` (8 bit, the condition's JPEG artefacts included),
+    ``camera.yaml`` (the true camera and table plane; calibrated conditions only) and
+    ``truth.json`` (every dot in mm and px, the condition, the scale).
+
+    Returns
+    -------
+    dict
+        ``image``, ``calibration`` (path or None), ``px_per_mm`` (the scale at the paper's centre)
+        and ``dots``: what to pass to ``braillecheck inspect``.
+    """
+    from .fileio import write_image
+
+    cond = condition_by_name(name)
+    outdir = Path(outdir)
+    scene = render_condition(cond, seed=seed)
+    outdir.mkdir(parents=True, exist_ok=True)
+    write_image(outdir / "sheet.png", scene.image)
+    calibration = None
+    if cond.calibrated:
+        calibration = outdir / "camera.yaml"
+        scene.camera_model().save(calibration)
+    S.write_truth(outdir / "truth.json", scene.truth)
+    return {"image": outdir / "sheet.png", "calibration": calibration, "px_per_mm": float(scene.truth["px_per_mm"]),
+            "dots": len(scene.truth["dots"])}

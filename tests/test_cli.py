@@ -149,3 +149,21 @@ def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_pa
     assert not v["kind"].isin(["dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter"]).any()
     code, _, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "five", "--out", tmp_path / "o2")
     assert code == 2 and "--px-per-mm five" in err and len(err.strip().splitlines()) == 1
+
+
+def test_synth_condition_writes_a_capture_with_its_truth(capsys, tmp_path):
+    # a capture condition of the matrix from the command line: the image, the true camera where
+    # calibrated, the truth; a wrong name lists the known ones and writes nothing
+    code, out, err = run(capsys, "synth", tmp_path / "c", "--condition", "corner", "--seed", "4")
+    assert code == 0, err
+    truth = json.loads((tmp_path / "c" / "truth.json").read_text())
+    assert truth["condition"]["name"] == "corner" and len(truth["dots"]) > 300
+    assert (tmp_path / "c" / "camera.yaml").is_file() and f"--calibration {tmp_path / 'c' / 'camera.yaml'}" in out
+    from braillecheck.fileio import read_gray
+
+    img = read_gray(tmp_path / "c" / "sheet.png", "sheet")
+    assert img.shape == (truth["camera"]["image_height"], truth["camera"]["image_width"])
+    code, out, err = run(capsys, "synth", tmp_path / "d", "--condition", "nope")
+    assert code == 2 and "handheld" in err and not (tmp_path / "d").exists()
+    code, out, err = run(capsys, "synth", tmp_path / "d", "--condition", "handheld", "--lights", "top,left")
+    assert code == 2 and "--lights" in err and not (tmp_path / "d").exists()

@@ -43,7 +43,7 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
         return (f"no raking light: the dots' highlights and shadows share no direction (coherence "
                 f"{evidence['coherence']:.2f}, {MIN_AXIS_COHERENCE} needed), as under flat, diffuse or overhead "
                 "light: light the sheet from one side at a low angle (15-45 deg above the paper), or for ink "
-                "dots give mode='ink' (--ink)")
+                "dots give mode='ink'")
     if dots_xy_mm is not None and len(dots_xy_mm) >= 12:
         d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
         spacing_mm = float(np.median(d[:, 1]))
