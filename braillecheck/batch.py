@@ -85,9 +85,14 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
-               warnings=[n for n in res.summary.get("notes", []) if n.startswith("--px-per-mm auto")]
-               + list(res.summary.get("detection", {}).get("warnings", [])))
+               warnings=_user_warnings(res.summary))
     return rec
+
+
+def _user_warnings(summary):
+    from .pipeline import user_warnings
+
+    return user_warnings(summary)
 
 
 def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):

@@ -387,6 +387,7 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
     from .fileio import write_image
     from .lights import parse_lights
     from .output import write_result
+    from .pipeline import user_warnings
     from .sheet_id import sheet_ids
 
     lights = parse_lights(lights_spec)
@@ -399,6 +400,7 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
         raise BrailleCheckError("--lights needs a known scale (--calibration, --dpi or --px-per-mm with a number): "
                                 "heights are measured in mm, and --px-per-mm auto measures no absolute size")
     sid = sheet_ids([paths[0]])[0]
+    t_start = time.perf_counter()
     res = inspect_lit(ins, [str(p) for p in paths], lights, name=sid, check_elevation=check_elevation)
     out = Path(out)
     tmp = _partial_dir(out, sid)
@@ -413,11 +415,12 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
     if rec.get("state") == "error":
         raise BrailleCheckError(rec["reason"])
     outdir = Path(rec["outdir"])
-    for w in res.summary.get("detection", {}).get("warnings", []):
+    for w in user_warnings(res.summary):
         err(f"braillecheck: warning: {paths[0]}: {w}")
     h = res.summary["height"]
     med = f"{h['median_mm']:.3f} mm" if h["median_mm"] is not None else "none"
-    echo(f"{paths[0]} (+{len(paths) - 1} images): {'PASS' if res.passed else 'FAIL'} ({len(res.dots)} dots, "
+    echo(f"{paths[0]} (+{len(paths) - 1} images): {'PASS' if res.passed else 'FAIL'}  "
+         f"{time.perf_counter() - t_start:.1f} s  ({len(res.dots)} dots, "
          f"height median {med}, {len(h['low_dots'])} below {h['low_limit_mm']:g} mm, "
          f"{len(res.violations)} violations) -> {outdir}")
     if report or pdf:

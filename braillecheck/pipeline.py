@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import platform
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -320,8 +319,6 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
-        for w in summary["warnings"]:
-            sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
@@ -429,6 +426,15 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def user_warnings(summary: dict) -> list[str]:
+    """What a user must be told about a sheet's result (the commands print it on stderr, naming the
+    input): the scale check, the --px-per-mm auto note and the detector's warnings (the light's
+    sign a guess, ...). All of it is in `summary` (``warnings``, ``notes``, ``detection.warnings``)."""
+    return (list(summary.get("warnings", []))
+            + [n for n in summary.get("notes", []) if n.startswith("--px-per-mm auto")]
+            + list(summary.get("detection", {}).get("warnings", [])))
 
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",

@@ -1,6 +1,7 @@
 """The per-sheet scale check: a wrong calibration is warned about, a right one is not."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -23,26 +24,30 @@ def _other_camera(truth) -> CameraModel:
 
 
 @pytest.fixture(scope="module")
-def wrong(calibrated):
-    """The clean sheet inspected with the other camera's calibration (stderr captured)."""
+def wrong(calibrated, tmp_path_factory):
+    """The clean sheet inspected with the other camera's calibration by the command line: its
+    summary.json and stderr."""
     import contextlib
     import io
 
-    from braillecheck.pipeline import Inspector
+    from braillecheck.cli import main
 
     root, truth, result = calibrated
+    tmp = tmp_path_factory.mktemp("wrong")
+    _other_camera(truth).save(tmp / "other.yaml")
     err = io.StringIO()
-    with contextlib.redirect_stderr(err):
-        res = Inspector(calibration=_other_camera(truth)).inspect(root / "clean.png")
-    return res, err.getvalue()
+    with contextlib.redirect_stderr(err), pytest.raises(SystemExit):
+        main(["inspect", str(root / "clean.png"), "--calibration", str(tmp / "other.yaml"), "--out", str(tmp / "o")])
+    return json.loads((tmp / "o" / "clean" / "summary.json").read_text()), err.getvalue(), tmp / "o" / "clean"
 
 
 def test_wrong_camera_is_warned_about(wrong):
-    res, err = wrong
-    sc = res.summary["scale_check"]
-    assert not sc["ok"] and res.summary["warnings"] == [sc["warning"]]
+    summary, err, _ = wrong
+    sc = summary["scale_check"]
+    assert not sc["ok"] and summary["warnings"] == [sc["warning"]]
     assert "is this calibration for this camera and set-up" in sc["warning"]
-    assert "braillecheck: warning: clean: scale check" in err
+    assert f"braillecheck: warning: {Path(summary['input'])}: scale check" in err  # once, naming the input
+    assert err.count("scale check") == 1
     worst = max([abs(v) for v in sc["deviation_pct"].values()] + [abs(sc["across_down_pct"])])
     assert worst > 2 * SCALE_CHECK_PCT
 
@@ -73,13 +78,10 @@ def test_scale_check_threshold(across, down, warn):
     assert (sc["warning"] is not None) is warn
 
 
-def test_warning_reaches_summary_json_and_report(wrong, tmp_path):
-    from braillecheck.output import write_result
+def test_warning_reaches_summary_json_and_report(wrong):
     from braillecheck.report import build_report
 
-    res, _ = wrong
-    write_result(res, tmp_path / "clean", overlay=False)
-    s = json.loads((tmp_path / "clean" / "summary.json").read_text())
+    s, _, folder = wrong
     assert s["warnings"] and "scale check" in s["warnings"][0]
-    page, _ = build_report([tmp_path / "clean"])
+    page, _ = build_report([folder])
     assert "is this calibration for this camera and set-up" in page
