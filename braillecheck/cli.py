@@ -136,7 +136,8 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
                                                 "every geometric kind."),
           jpeg: Optional[int] = typer.Option(None, help="Write JPEG at this quality instead of PNG."),
           light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
-          tilt: float = typer.Option(4.0, help="Tilt of the inspection plane to the optical axis, deg."),
+          tilt: float = typer.Option(4.0, help="Tilt of the inspection plane about the image's x axis, deg "
+                                   "(and -0.75 of it about y: 4 gives 5.0 deg in all, as calibrate reports it)."),
           supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
           lights: Optional[str] = typer.Option(None, help="Render the sheet once per light instead (for inspect "
                                                "--lights): DIRECTION[:ELEVATION_DEG],... in the plane frame."),
