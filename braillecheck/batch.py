@@ -85,9 +85,14 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
-               warnings=[n for n in res.summary.get("notes", []) if n.startswith("--px-per-mm auto")]
-               + list(res.summary.get("detection", {}).get("warnings", [])))
+               warnings=_user_warnings(res.summary))
     return rec
+
+
+def _user_warnings(summary):
+    from .pipeline import user_warnings
+
+    return user_warnings(summary)
 
 
 def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):
@@ -276,11 +281,11 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "sheets": records}
-    if len(paths) > 1 or interrupted:
-        from .fileio import write_csv, write_text
+    # batch.json and the combined CSV also for one sheet: one left by an earlier run would describe another run
+    from .fileio import write_csv, write_text
 
-        write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
-        write_csv(out / "violations.csv", combined_violations(records))
+    write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
+    write_csv(out / "violations.csv", combined_violations(records))
     if report or pdf:
         from .report import write_report
 

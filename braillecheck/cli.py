@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import List, Optional
 
@@ -19,7 +20,9 @@ from .errors import BrailleCheckError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
-                       "report tolerance violations.\n\nExit codes: 0 ok, 1 violations found, 2 bad input.")
+                       "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
+                       "could not be read as braille; 2 bad input; 3 an internal error (a bug: run with "
+                       "braillecheck --debug COMMAND ... and report it); 130 interrupted.")
 
 _state = {"debug": False}
 
@@ -31,8 +34,11 @@ def _version(value: bool):
 
 
 @app.callback()
-def _main(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Show the version."),
-          debug: bool = typer.Option(False, "--debug", help="Show tracebacks for errors.")):
+def _main(version: bool = typer.Option(False, "--version", metavar="",
+                                       callback=_version, is_eager=True, help="Show the version."),
+          debug: bool = typer.Option(False, "--debug", metavar="",
+                                     help="Show tracebacks for errors (give it before the command: "
+                                          "braillecheck --debug inspect ...).")):
     _state["debug"] = debug
 
 
@@ -80,9 +86,16 @@ FLAGS = {"calibration": "--calibration", "dpi": "--dpi", "px_per_mm": "--px-per-
 _PARAM = None
 
 
+#: library settings that are a flag of their own on the command line
+FLAG_VALUES = {"mode='ink'": "--ink", "mode='embossed'": "--embossed"}
+
+
 def as_flags(message: str) -> str:
     """A library message with every ``name=value`` of a known parameter written as ``--flag value``."""
     import re
+
+    for lib, flag in FLAG_VALUES.items():
+        message = message.replace(lib, flag)
 
     global _PARAM
     if _PARAM is None:
@@ -114,19 +127,26 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           square: float = typer.Option(12.0, help="Square size in mm."),
           text: Optional[Path] = typer.Option(None, help="BRF, PEF or Unicode-braille file of the front side."),
           back: Optional[Path] = typer.Option(None, help="Back side text: its dots show as interpoint pits."),
-          ink: bool = typer.Option(False, "--ink", help="Ink-printed dots instead of embossed ones."),
+          ink: bool = typer.Option(False, "--ink", metavar="", help="Ink-printed dots instead of embossed ones."),
           defect: List[str] = typer.Option([], help="Inject a defect into a second sheet 'defects' "
                                            "(repeatable): displaced_dot, shifted_line, shifted_cells, missing_dot, "
                                            "undersized_dot, extra_dot; parameters as KIND:line=1,cell=3,dot=1."),
-          standard_defects: bool = typer.Option(False, "--defects", help="Add a 'defects' sheet with one defect of "
+          standard_defects: bool = typer.Option(False, "--defects", metavar="",
+                                                help="Add a 'defects' sheet with one defect of "
                                                 "every geometric kind."),
           jpeg: Optional[int] = typer.Option(None, help="Write JPEG at this quality instead of PNG."),
           light: str = typer.Option("top", help="Where the raking light comes from: top, bottom, left, right."),
-          tilt: float = typer.Option(4.0, help="Tilt of the inspection plane to the optical axis, deg."),
+          tilt: float = typer.Option(4.0, help="Tilt of the inspection plane about the image's x axis, deg "
+                                   "(and -0.75 of it about y: 4 gives 5.0 deg in all, as calibrate reports it)."),
           supersample: int = typer.Option(3, help="Samples per pixel along each axis (>= 3 recommended)."),
           lights: Optional[str] = typer.Option(None, help="Render the sheet once per light instead (for inspect "
                                                "--lights): DIRECTION[:ELEVATION_DEG],... in the plane frame."),
-          height_defects: bool = typer.Option(False, "--height-defects", help="With --lights: add a low, a flattened, "
+          condition: Optional[str] = typer.Option(None, help="Render one capture condition of the capture matrix "
+                                                  "instead (e.g. handheld, hard_handheld_curl, curl_150, "
+                                                  "perspective_uncal, bg_wood, elevation_15; a wrong name lists "
+                                                  "them): sheet.png, camera.yaml where calibrated, truth.json."),
+          height_defects: bool = typer.Option(False, "--height-defects", metavar="",
+                                              help="With --lights: add a low, a flattened, "
                                               "a burst and a barely raised dot."),
           ):
     """Render synthetic views, a reference view and braille sheets with exact truth (truth.json)."""
@@ -135,6 +155,23 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
     from . import braille
     from . import synth as S
 
+    if condition is not None:
+        from . import scenes as SC
+
+        SC.condition_by_name(condition)  # a wrong name fails before anything is written
+        clash = [f for f, v in (("--lights", lights), ("--defect", defect), ("--defects", standard_defects),
+                                ("--height-defects", height_defects), ("--text", text), ("--back", back),
+                                ("--ink", ink), ("--jpeg", jpeg)) if v]
+        if clash:
+            raise BrailleCheckError(f"--condition {condition}: renders the condition as the capture matrix defines "
+                                    f"it; {', '.join(clash)} do(es) not apply")
+        _check_creatable(outdir, "OUTDIR", folder=True)
+        w = SC.write_scene(outdir, condition, seed=seed)
+        how = (f"--calibration {w['calibration']}" if w["calibration"] else
+               f"--px-per-mm {w['px_per_mm']:.3f} (or --px-per-mm auto)")
+        typer.echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
+                   f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
+        return
     if views < 0 or views > 200:
         raise BrailleCheckError(f"--views {views}: choose 0-200")
     if supersample < 1 or supersample > 8:
@@ -143,6 +180,9 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         raise BrailleCheckError(f"--jpeg {jpeg}: quality is 1-100")
     if light not in S.LIGHT_DIRECTIONS:
         raise BrailleCheckError(f"--light {light}: use top, bottom, left or right")
+    if camera not in S.CAMERA_PRESETS:
+        raise BrailleCheckError(f"--camera {camera}: unknown preset (known: {', '.join(S.CAMERA_PRESETS)})")
+    _check_creatable(outdir, "OUTDIR", folder=True)
     from .calibration import parse_board
 
     cols, rows = parse_board(board)
@@ -168,6 +208,10 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         return
     sheets = [("sheet", base)]
     defects = [S.parse_defect(d) for d in defect]
+    lit_only = sorted({d["kind"] for d in defects if d["kind"] in S.HEIGHT_DEFECTS})
+    if lit_only:
+        raise BrailleCheckError(f"--defect {', '.join(lit_only)}: a height defect shows only under several "
+                                "lights; give --lights too (e.g. --lights top,left,bottom,right)")
     if standard_defects:
         defects += [S.parse_defect(k) for k in ("displaced_dot", "shifted_line", "shifted_cells", "undersized_dot")]
     if defects:
@@ -213,9 +257,10 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
               plane_offset_mm: float = typer.Option(0.0, "--plane-offset-mm", help="The sheet's surface above the "
                                                     "reference board's surface, mm (negative: below)."),
               radial: Optional[int] = typer.Option(None, help="Radial distortion terms: 1, 2 or 3 (default 3)."),
-              no_tangential: bool = typer.Option(False, "--no-tangential", help="Assume no tangential distortion."),
-              fix_aspect: bool = typer.Option(False, "--fix-aspect", help="Fix fx/fy."),
-              rational: bool = typer.Option(False, "--rational", help="Rational distortion model (k4-k6)."),
+              no_tangential: bool = typer.Option(False, "--no-tangential", metavar="",
+                                                 help="Assume no tangential distortion."),
+              fix_aspect: bool = typer.Option(False, "--fix-aspect", metavar="", help="Fix fx/fy."),
+              rational: bool = typer.Option(False, "--rational", metavar="", help="Rational distortion model (k4-k6)."),
               report: Optional[Path] = typer.Option(None, help="Write a self-contained HTML calibration report."),
               plots: Optional[Path] = typer.Option(None, help="Write the report's plots as PNGs into this folder."),
               ):
@@ -233,6 +278,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for opt, p in (("--report", report), ("--plots", plots)):
         if p is not None:
             _check_creatable(p, opt, folder=opt == "--plots")
+    _check_distinct([("--output", output), ("--report", report)])
     if intrinsics is not None:
         from .calib_report import check_plane_only_options, run_plane_only
 
@@ -272,6 +318,34 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
 
 
+def _check_distinct(files, folders=()):
+    """Fail at once (exit 2) when two outputs are one file, or a file lies inside an output folder.
+
+    Parameters
+    ----------
+    files : list of (str, Path or None)
+        (option, path) of each output file; None: not asked for.
+    folders : list of (str, Path or None)
+        (option, path) of each output folder whose content the command writes or replaces.
+    """
+    seen: dict = {}
+    for opt, p in files:
+        if p is None:
+            continue
+        key = Path(p).resolve()
+        if key in seen:
+            raise BrailleCheckError(f"{opt} {p}: is the file {seen[key]} writes too; give each output its own name")
+        seen[key] = opt
+    for fopt, folder in folders:
+        if folder is None:
+            continue
+        root = Path(folder).resolve()
+        for key, opt in seen.items():
+            if key == root or root in key.parents:
+                raise BrailleCheckError(f"{opt} {key}: lies inside the {fopt} folder {folder}, which the command "
+                                        f"writes over; give it a path outside that folder")
+
+
 def _check_creatable(path: Path, option: str, folder: bool = False):
     """Fail at once (exit 2) when `path` cannot be written: before any work is done."""
     path = Path(path)
@@ -288,6 +362,10 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is not writable")
+    try:  # access() says yes to root everywhere, and file systems such as /proc refuse all the same
+        tempfile.TemporaryFile(dir=probe).close()
+    except OSError as exc:
+        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe}: {exc.strerror or exc}") from None
 
 
 # ----------------------------------------------------------------------------------- inspect
@@ -296,9 +374,9 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
 def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, folders or globs."),
             calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
             dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
-            px_per_mm: Optional[str] = typer.Option(None, help="Scanner mode: the scale in px/mm; auto: from the "
-                                                    "standard's nominal pitches (reads; absolute pitches not "
-                                                    "measured)."),
+            px_per_mm: Optional[str] = typer.Option(None, help="The scale in px/mm of a flat scan; auto: an "
+                                                    "uncalibrated photo, the scale and plane from the standard's "
+                                                    "nominal pitches (reads; absolute pitches not measured)."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
             threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
@@ -306,12 +384,15 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             min_strength: float = typer.Option(0.4, help="Matched detector: keep dots at least this strong, as a "
                                                "share of the sheet's typical dot."),
             min_dot_mm: float = typer.Option(0.5, help="Smallest dot diameter in mm; smaller objects are removed."),
-            ink: bool = typer.Option(False, "--ink", help="Ink-printed dots."),
-            embossed: bool = typer.Option(False, "--embossed", help="Embossed dots (default: decide from the image)."),
+            ink: bool = typer.Option(False, "--ink", metavar="", help="Ink-printed dots."),
+            embossed: bool = typer.Option(False, "--embossed", metavar="",
+                                          help="Embossed dots (default: decide from the image)."),
             detector: str = typer.Option("auto", help="auto, matched (light-and-shadow filter) or threshold."),
-            light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right."),
+            light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right, "
+                                      "or an angle in degrees (image x to the right, y down)."),
             side: str = typer.Option("recto", help="recto (this side), verso (the other side's pits) or both."),
-            weighted: bool = typer.Option(False, "--weighted-centroid", help="Intensity-weighted centroids."),
+            weighted: bool = typer.Option(False, "--weighted-centroid", metavar="",
+                                          help="Intensity-weighted centroids."),
             expect: Optional[Path] = typer.Option(None, help="The job sent to the embosser (BRF, PEF or Unicode "
                                                   "braille): report missing and extra dots."),
             page: int = typer.Option(1, help="Page of the --expect job to compare with (1-based)."),
@@ -328,7 +409,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light; elevation above the sheet, "
                                                  "default 35): measures every dot's height."),
-            check_elevation: bool = typer.Option(False, "--check-elevation", help="With --lights (experimental, "
+            check_elevation: bool = typer.Option(False, "--check-elevation", metavar="",
+                                                 help="With --lights (experimental, "
                                                  "not reliable yet): also measure how far the lights' elevation is "
                                                  "off, from the tallest dots (summary.json "
                                                  "photometric.elevation_offset_deg; slower)."),
@@ -352,6 +434,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         if p is not None and Path(p).resolve() == Path(out).resolve():
             raise BrailleCheckError(f"{opt} {p}: is the --out folder; give the report a file name, e.g. "
                                     f"{Path(out) / 'qa.html'}")
+    _check_distinct([("--report", report), ("--pdf", pdf)])
+    if check_elevation and lights is None:
+        raise BrailleCheckError("--check-elevation: measures the lights' elevation from the dots' heights; it "
+                                "needs --lights (several images of one sheet)")
     opts = DotOptions(mode="ink" if ink else "embossed" if embossed else "auto", detector=detector,
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
                       min_strength=min_strength)
@@ -363,6 +449,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
     paths = collect_images(sheets, "sheet")
+    from .sheet_id import sheet_ids
+
+    # a report inside a sheet's folder would be deleted when the folder is renamed into place
+    ids = sheet_ids(paths[:1] if lights is not None else paths)
+    _check_distinct([("--report", report), ("--pdf", pdf)],
+                    folders=[(f"sheet {i}'s", Path(out) / i) for i in ids])
     if lights is not None:
         from .photometric import run_lit
 

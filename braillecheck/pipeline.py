@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import platform
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -117,7 +116,9 @@ class Inspector:
                 raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
         given = sum(x is not None for x in (calibration, px_per_mm, dpi))
         if given == 0:
-            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N",
+            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N "
+                                    "(px_per_mm=auto for an uncalibrated photo: reads the sheet, absolute sizes "
+                                    "not measured)",
                                     param="calibration")
         if given > 1:
             raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
@@ -149,6 +150,8 @@ class Inspector:
                                         param="page")
             self.expected = pages[page - 1]
             self.page = page
+        elif page != 1:
+            raise BrailleCheckError(f"page={page}: picks a page of the expect job; give expect too", param="page")
         self.rectified_px_per_mm = rectified_px_per_mm
         self._rectifiers: dict = {}
 
@@ -291,7 +294,10 @@ class Inspector:
         if self.auto_scale:  # the scale is the nominal lattice's: sizes relative to it, not measured
             from .check import ABSOLUTE_KINDS
 
-            measurements.loc[measurements["kind"].isin(ABSOLUTE_KINDS).to_numpy(), "status"] = "not_measured"
+            absolute = measurements["kind"].isin(ABSOLUTE_KINDS).to_numpy()
+            measurements.loc[absolute, "status"] = "not_measured"
+            measurements["ok"] = measurements["ok"].astype("boolean")
+            measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:
@@ -313,8 +319,6 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
-        for w in summary["warnings"]:
-            sys.stderr.write(f"braillecheck: warning: {name}: {w}\n")
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
@@ -422,6 +426,15 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def user_warnings(summary: dict) -> list[str]:
+    """What a user must be told about a sheet's result (the commands print it on stderr, naming the
+    input): the scale check, the --px-per-mm auto note and the detector's warnings (the light's
+    sign a guess, ...). All of it is in `summary` (``warnings``, ``notes``, ``detection.warnings``)."""
+    return (list(summary.get("warnings", []))
+            + [n for n in summary.get("notes", []) if n.startswith("--px-per-mm auto")]
+            + list(summary.get("detection", {}).get("warnings", [])))
 
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",
