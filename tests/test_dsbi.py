@@ -55,6 +55,17 @@ def test_verso_detection_on_a_real_scan(folder, tmp_path):
     assert r["other_side_as_this"] <= 0.01 * r["truth"]
 
 
+@pytest.mark.slow
+def test_a_last_line_below_a_gap_of_stray_marks_is_placed(folder, tmp_path):
+    # M+1: a one-sided sheet's bumps, a gap with a few marks, then one last line of 36 dots. The
+    # waves of lattice/follow.py reached that line from a stray mark, placed its top row a row
+    # off and left the rest off_lattice; lattice/blocks.py now takes the block with the placed
+    # dots at its edge when its own lattice places more of them (230 dots matched before, 247)
+    (tmp_path / "train.txt").write_text(str(folder / "Massage/M+1") + ".jpg\n")
+    (r,) = dsbi.evaluate(tmp_path, "recto", light="top", verbose=False)
+    assert r["tp"] >= 0.85 * r["truth"], (r["tp"], r["truth"])  # 248 of 286 at 6e96bf3, 230 at 1d2539a
+
+
 # more pits than bumps among the strong dots: a majority rule takes the pits for bumps lit from below
 @pytest.mark.parametrize("page", ["Massage/M+6", "Math/math+6", "Math/math+8"])
 def test_light_sign_found_where_pits_outnumber_bumps(folder, page):
