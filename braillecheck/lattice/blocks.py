@@ -83,15 +83,15 @@ def add_blocks(pts: np.ndarray, labels: np.ndarray, placed: np.ndarray, reason: 
         tried.add(tuple(block[:3]))
         got = _block_sites(pts, block, labels, placed, pitches, rotation_rad, prior)
         # the waves may have reached the block's edge from a stray mark and placed a few of its dots
-        # on the wrong row (DSBI M+1: 12 of a last line's 36, across a 60 mm gap): the block then
-        # taken with the placed dots at its edge, when its own lattice places more of them
+        # a row off (DSBI M+1: 12 of a last line's 36, across a 60 mm gap): the block is also read
+        # with the placed dots at its edge, which its own lattice places anew, and so taken when
+        # that places at least as many dots as the block alone and the edge's old places together
         edge = _placed_at_edge(pts, block, placed, BLOCK_REACH * dot_pitch_mm)
-        if got is None and 0 < len(edge) <= len(block):
-            union = np.concatenate([block, edge])
-            got = _block_sites(pts, union, labels, placed, pitches, rotation_rad, prior, replace=edge)
-            if got is not None and len(got[0]) < len(edge) + MIN_BLOCK_DOTS:
-                got = None
-            if got is not None:
+        if 0 < len(edge) <= len(block):
+            union = _block_sites(pts, np.concatenate([block, edge]), labels, placed, pitches, rotation_rad, prior,
+                                 replace=edge)
+            if union is not None and len(union[0]) >= len(edge) + (len(got[0]) if got is not None else 0):
+                got = union
                 placed[edge] = False
                 labels[edge] = -1
                 reason[edge] = "off_lattice"
