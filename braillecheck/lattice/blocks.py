@@ -8,7 +8,9 @@ block gets its own rigid lattice (:func:`.fit.rigid_labels`, stages 1-3 on the b
 its rows, cells and dot numbers are its own; only its line and cell offsets against the sheet
 come from the homography, rounded to whole line and cell pitches. A block is taken when its
 lattice holds (quality >= 0.6), its pitches and rotation are the sheet's, and none of its sites
-is already taken.
+is already taken. Where the waves reached a block's edge (from a stray mark, and placed a row of
+it a row off), the block is read with the placed dots at its edge too, and taken so when that
+places at least as many dots.
 """
 
 from __future__ import annotations
