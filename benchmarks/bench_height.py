@@ -57,12 +57,18 @@ def score(res, truth_dots, low_limit):
         sel = good & dome & (true >= lo) & (true < hi)
         out[f"rms_{lo:g}-{hi:g}"] = float(np.sqrt(np.mean(e[sel] ** 2))) if sel.any() else float("nan")
     out.update(low_true=len(low_true), low_missed=len(missed), low_false=false_low)
+    htrue = tr["height_mm"].to_numpy()
+    out["missed_as"] = " ".join(f"{htrue[j]:.3f}->" + (f"{d['height_mm'].iloc[idx[j]]:.3f}" if ok[j] else "not found")
+                                for j in missed) or "-"
     # shapes: what the flattened and the burst dot were called, and domes called otherwise
     shp = d["shape"].to_numpy()[idx[ok]]
     tshape = tr["shape"].to_numpy()[ok]
     out["flat_as"] = ",".join(shp[tshape == "flat"]) or "-"
     out["burst_as"] = ",".join(shp[tshape == "burst"]) or "-"
     out["domes_not_domed"] = int(((tshape == "dome") & (true >= 0.08) & (shp != "domed")).sum())
+    # the defect dots (flat, burst, and the lowest: low_dot, missing_height): true -> measured
+    odd = (tshape != "dome") | (true < 0.15)
+    out["defects"] = " ".join(f"{t_}:{a:.3f}->{b:.3f}" for t_, a, b in zip(tshape[odd], true[odd], est[odd]))
     return out
 
 

@@ -22,6 +22,9 @@ import pandas as pd
 
 #: Sub-samples per rectified pixel side in the rendered model (area sampling).
 SUBSAMPLES = 3
+#: mm around the region a dot can change (its base and its longest shadow) that the fit
+#: also compares: the blur's reach and the centre's uncertainty.
+MARGIN_MM = 0.25
 
 
 def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambient: float, soft_mm: float = 0.0):
@@ -46,7 +49,8 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     r2 = dx_mm * dx_mm + dy_mm * dy_mm
     inside = r2 < a * a
     s = np.sqrt(np.clip(R * R - r2, 1e-12, None))
-    L = np.asarray(lights, float)
+    dt = dx_mm.dtype if np.issubdtype(np.asarray(dx_mm).dtype, np.floating) else np.float64
+    L = np.asarray(lights, dt)
     lx, ly, lz = (L[:, i].reshape((-1,) + (1,) * dx_mm.ndim) for i in range(3))
     ndotl = (dx_mm * lx + dy_mm * ly + s * lz) / R
     cap = ambient + (1 - ambient) * np.clip(ndotl, 0, None) / lz
@@ -54,7 +58,7 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     # at height h - R) at a positive distance
     qz = R - h
     b = dx_mm * lx + dy_mm * ly + qz * lz
-    c = r2 + qz * qz - R * R
+    c = r2 - 2 * R * h + h * h  # r2 + qz^2 - R^2, without the cancellation
     disc = b * b - c
     t2 = -b + np.sqrt(np.clip(disc, 0, None))
     if soft_mm <= 0:
@@ -62,7 +66,7 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
         out = np.where(shadow, ambient, 1.0)
         return np.where(inside, cap, out), inside
     # the ray's closest approach to the sphere's centre against R, and the rim
-    miss = np.sqrt(np.clip(c + R * R - b * b, 0, None))
+    miss = np.sqrt(np.clip(r2 + qz * qz - b * b, 0, None))
     shade = np.clip((R - miss) / soft_mm + 0.5, 0, 1) * (t2 > 0)
     out = 1.0 - (1.0 - ambient) * shade
     w_in = np.clip((a - np.sqrt(r2)) / soft_mm + 0.5, 0, 1)
@@ -75,70 +79,130 @@ def _compose(own, back):
 
 
 class _Patch:
-    """One dot's N observed patches and the model that renders them (see fit_dot_heights)."""
+    """One dot's N observed patches and the model that renders them (see fit_dot_heights).
 
-    def __init__(self, obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px):
+    Each light gets its own window: the part of the sheet the dot can change under that
+    light, a capsule from the dot's centre along the way its shadow falls (base radius
+    and the longest shadow the bounds allow this dot, plus a margin for the blur). Outside
+    it the model does not depend on the dot's parameters, so leaving it out changes no
+    fit and saves most of the rendering.
+    """
+
+    def __init__(self, obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px, shadow_cot=None):
         N, H, W = obs.shape
         ss = SUBSAMPLES
         sub = (np.arange(ss) + 0.5) / ss - 0.5
         self.soft = 1.0 / (s * ss)
-        cot = float(np.max(np.hypot(L[:, 0], L[:, 1]) / L[:, 2]))
         cx, cy = cen[i]
-        # mm: the base and the longest shadow the bounds allow this dot, and a margin
-        reach = min(rad[i] + 0.25, 1.0) + min(1.5 * hgt[i] + 0.15, 1.3) * cot + 0.25
-        R = int(np.ceil(reach * s))
-        x0, y0 = int(round(cx)) - R, int(round(cy)) - R
-        x1, y1 = x0 + 2 * R + 1, y0 + 2 * R + 1
-        self.ok = not (x0 < 0 or y0 < 0 or x1 > W or y1 > H)
-        if not self.ok:
-            return
-        X, Y = np.meshgrid(((np.arange(x0, x1)[:, None] + sub).ravel()) / s,
-                           ((np.arange(y0, y1)[:, None] + sub).ravel()) / s)
-        back = np.ones((N,) + X.shape)
-        nb_mask = np.zeros(X.shape, bool)
-        for j in tree.query_ball_point((cx, cy), (reach + 1.2) * s):
-            if j == i:
-                continue
-            bj, _ = render_caps(X - cen[j, 0] / s, Y - cen[j, 1] / s, rad[j], hgt[j], L, ambient)
-            back = _compose(bj, back)
-            nb_mask |= (X - cen[j, 0] / s) ** 2 + (Y - cen[j, 1] / s) ** 2 < (rad[j] + 0.1) ** 2
-        o = obs[:, y0:y1, x0:x1].astype(np.float64)
-        h, w = o.shape[1:]
-        # the neighbours' own discs are left out: their shading is the least certain part
-        m = ~nb_mask.reshape(h, ss, w, ss).any((1, 3))
-        yy, xx = np.mgrid[y0:y1, x0:x1]
-        m &= np.hypot(xx - cx, yy - cy) <= reach * s
-        if valid is not None:
-            m &= valid[y0:y1, x0:x1]
-        mk = np.broadcast_to(m, o.shape).copy()
-        if usable is not None:
-            mk &= usable[:, y0:y1, x0:x1]
-        self.ok = mk.sum() >= 50
-        self.X, self.Y, self.back, self.mk, self.target = X, Y, back, mk, o[mk]
-        self.shape, self.c_mm = (N, h, w), (cx / s, cy / s)
+        a_max = min(rad[i] + 0.25, 1.0)
+        h_max = min(1.5 * hgt[i] + 0.15, 1.3)
+        rho = a_max + MARGIN_MM
+        cots = np.hypot(L[:, 0], L[:, 1]) / L[:, 2] if shadow_cot is None else np.asarray(shadow_cot, float)
+        near = [j for j in tree.query_ball_point((cx, cy), (rho + h_max * float(cots.max()) + 1.2) * s) if j != i]
+        self.parts = []
+        n_used = 0
+        self.ok = True
+        for k in range(N):
+            lxy = np.hypot(L[k, 0], L[k, 1])
+            u = -L[k, :2] / lxy if lxy > 1e-9 else np.zeros(2)
+            end = np.array([cx, cy]) + u * h_max * cots[k] * s  # px: the far end of the longest shadow
+            x0 = int(np.floor(min(cx, end[0]) - rho * s))
+            y0 = int(np.floor(min(cy, end[1]) - rho * s))
+            x1 = int(np.ceil(max(cx, end[0]) + rho * s)) + 1
+            y1 = int(np.ceil(max(cy, end[1]) + rho * s)) + 1
+            if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+                self.ok = False
+                return
+            X, Y = np.meshgrid(((np.arange(x0, x1)[:, None] + sub).ravel() / s).astype(np.float32),
+                               ((np.arange(y0, y1)[:, None] + sub).ravel() / s).astype(np.float32))
+            back = np.ones(X.shape, np.float32)
+            nb_mask = np.zeros(X.shape, bool)
+            for j in near:
+                dxj, dyj = X - np.float32(cen[j, 0] / s), Y - np.float32(cen[j, 1] / s)
+                bj, _ = render_caps(dxj, dyj, rad[j], hgt[j], L[k:k + 1], ambient)
+                back = _compose(bj[0], back)
+                nb_mask |= dxj * dxj + dyj * dyj < (rad[j] + 0.1) ** 2
+            h, w = y1 - y0, x1 - x0
+            # the neighbours' own discs are left out: their shading is the least certain part
+            m = ~nb_mask.reshape(h, ss, w, ss).any((1, 3))
+            yy, xx = np.mgrid[y0:y1, x0:x1]
+            m &= _segment_distance(xx, yy, (cx, cy), end) <= rho * s
+            if valid is not None:
+                m &= valid[y0:y1, x0:x1]
+            if usable is not None:
+                m &= usable[k, y0:y1, x0:x1]
+            n_used += int(m.sum())
+            self.parts.append((k, X, Y, back, m, obs[k, y0:y1, x0:x1][m].astype(np.float32), (h, w)))
+        self.ok = n_used >= 50
+        self.target = np.concatenate([p[5] for p in self.parts])
+        self.c_mm = (cx / s, cy / s)
         self.L, self.ambient, self.blur_px, self.ss = L, ambient, blur_px, ss
 
     def render(self, dx, dy, a, h, shifts=None):
-        from scipy.ndimage import gaussian_filter
+        """The model's pixels inside each light's window (concatenated, in light order)."""
+        import cv2
 
-        N, hh, ww = self.shape
-        cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
-        if shifts is None:
-            own, _ = render_caps(self.X - cx, self.Y - cy, a, h, self.L, self.ambient, self.soft)
-        else:
-            own = np.stack([render_caps(self.X - cx - shifts[k, 0], self.Y - cy - shifts[k, 1], a, h,
-                                        self.L[k:k + 1], self.ambient, self.soft)[0][0] for k in range(N)])
-        img = _compose(own, self.back).reshape(N, hh, self.ss, ww, self.ss).mean((2, 4))
-        if self.blur_px > 0:
-            img = gaussian_filter(img, (0, self.blur_px, self.blur_px), mode="nearest")
-        return img
+        out = []
+        ss = self.ss
+        for k, X, Y, back, m, _, (hh, ww) in self.parts:
+            cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
+            if shifts is not None:
+                cx, cy = cx + shifts[k, 0], cy + shifts[k, 1]
+            own, _ = render_caps(X - np.float32(cx), Y - np.float32(cy), a, h, self.L[k:k + 1], self.ambient,
+                                 self.soft)
+            img = _compose(own[0], back)
+            if ss > 1:
+                img = cv2.resize(img, (ww, hh), interpolation=cv2.INTER_AREA)
+            if self.blur_px > 0:
+                img = cv2.GaussianBlur(img, (0, 0), self.blur_px, borderType=cv2.BORDER_REPLICATE)
+            out.append(img[m])
+        return np.concatenate(out)
 
     def resid(self, th, shifts=None):
-        return self.render(*th[:4], shifts=shifts)[self.mk] - self.target
+        return self.render(*th[:4], shifts=shifts) - self.target
+
+
+def _segment_distance(xx, yy, p, q):
+    """Distance of the points (xx, yy) from the segment p-q (same units)."""
+    px, py = p
+    dx, dy = q[0] - px, q[1] - py
+    ll = dx * dx + dy * dy
+    t = np.clip(((xx - px) * dx + (yy - py) * dy) / ll, 0, 1) if ll > 0 else np.zeros(np.shape(xx))
+    return np.hypot(xx - px - t * dx, yy - py - t * dy)
 
 
 _LO = np.array([-0.3, -0.3, 0.4, 0.03])
 _HI = np.array([0.3, 0.3, 1.0, 1.3])
+#: Finite-difference step (mm) of every parameter (centre, base radius, height, shifts): a
+#: fixed absolute step, well above the float32 model's rounding, well below its soft edges.
+FD_STEP_MM = 1e-3
+
+
+def _solve(resid, x0, lo, hi, max_nfev):
+    """Robust least squares of resid (soft-L1) within bounds, with a forward-difference
+    Jacobian of fixed absolute steps (scipy's relative steps vanish at a parameter of 0)."""
+    from scipy.optimize import least_squares
+
+    last = {}
+
+    def fun(x):
+        f = resid(x).astype(np.float64)
+        last["x"], last["f"] = x.copy(), f
+        return f
+
+    def jac(x):
+        f0 = last["f"] if "x" in last and np.array_equal(last["x"], x) else fun(x)
+        J = np.empty((f0.size, x.size))
+        for j in range(x.size):
+            step = FD_STEP_MM if x[j] + FD_STEP_MM <= hi[j] else -FD_STEP_MM
+            xj = x.copy()
+            xj[j] += step
+            J[:, j] = (resid(xj) - f0) / step
+        return J
+
+    x0 = np.clip(x0, lo + 1e-6, hi - 1e-6)
+    return least_squares(fun, x0, jac=jac, bounds=(lo, hi), loss="soft_l1", f_scale=0.05, x_scale=0.05,
+                         max_nfev=max_nfev)
 
 
 def _prepare(obs, lights, centres_px, radius_mm, height_mm):
@@ -174,7 +238,6 @@ def fit_dot_heights(obs: np.ndarray, lights: np.ndarray, ambient: float, centres
     rms (residual rms, in units of the paper level) and ok (the fit converged inside its
     bounds).
     """
-    from scipy.optimize import least_squares
     from scipy.spatial import cKDTree
 
     s = float(px_per_mm)
@@ -189,9 +252,7 @@ def fit_dot_heights(obs: np.ndarray, lights: np.ndarray, ambient: float, centres
             P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px)
             if not P.ok:
                 continue
-            x_init = np.clip(np.array([0.0, 0.0, rad[i], hgt[i]]), _LO + 1e-6, _HI - 1e-6)
-            r = least_squares(P.resid, x_init, bounds=(_LO, _HI), loss="soft_l1", f_scale=0.05,
-                              x_scale=0.05, diff_step=1e-3, max_nfev=60)
+            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60)
             dx, dy, a, h = r.x
             at_bound = bool(np.any(np.isclose(r.x, _LO, atol=1e-4) | np.isclose(r.x, _HI, atol=1e-4)))
             cx, cy = cen[i]
@@ -216,7 +277,6 @@ def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px
     -------
     (N, 2) shifts in mm (x, y; row 0 is zero): image k shows the sheet moved by this.
     """
-    from scipy.optimize import least_squares
     from scipy.spatial import cKDTree
 
     s = float(px_per_mm)
@@ -238,9 +298,7 @@ def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px
 
         lo = np.concatenate([_LO, np.full(2 * (N - 1), -0.3)])
         hi = np.concatenate([_HI, np.full(2 * (N - 1), 0.3)])
-        x_init = np.clip(np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo + 1e-6, hi - 1e-6)
-        r = least_squares(resid, x_init, bounds=(lo, hi), loss="soft_l1", f_scale=0.05, x_scale=0.05,
-                          diff_step=1e-3, max_nfev=80)
+        r = _solve(resid, np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo, hi, 80)
         got.append(r.x[4:].reshape(N - 1, 2))
     if not got:
         return np.zeros((N, 2))
@@ -263,7 +321,6 @@ def estimate_elevation_offset(obs: np.ndarray, lights: np.ndarray, ambient: floa
     -------
     (offset_deg, [(offset_deg, cost), ...]): add offset_deg to every light's elevation.
     """
-    from scipy.optimize import least_squares
     from scipy.spatial import cKDTree
 
     s = float(px_per_mm)
@@ -273,6 +330,9 @@ def estimate_elevation_offset(obs: np.ndarray, lights: np.ndarray, ambient: floa
     tree = cKDTree(cen)
     order = [i for i in np.argsort(-hgt)]
     costs = []
+    # every offset compares the same pixels: the windows the lowest elevation tried needs
+    e_low = np.maximum(el + np.radians(min(offsets_deg)), np.radians(5.0))
+    cot_low = 1.0 / np.tan(e_low)
     for off in offsets_deg:
         e = el + np.radians(off)
         L = np.column_stack([np.cos(e) * np.cos(az), np.cos(e) * np.sin(az), np.sin(e)])
@@ -280,12 +340,10 @@ def estimate_elevation_offset(obs: np.ndarray, lights: np.ndarray, ambient: floa
         for i in order:
             if n >= n_dots:
                 break
-            P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, None, blur_px)
+            P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, None, blur_px, shadow_cot=cot_low)
             if not P.ok:
                 continue
-            x_init = np.clip(np.array([0.0, 0.0, rad[i], hgt[i]]), _LO + 1e-6, _HI - 1e-6)
-            r = least_squares(P.resid, x_init, bounds=(_LO, _HI), loss="soft_l1", f_scale=0.05, x_scale=0.05,
-                              diff_step=1e-3, max_nfev=60)
+            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60)
             total += 2 * r.cost
             n += 1
         costs.append((float(off), total))

@@ -53,21 +53,18 @@ SATURATED = 0.985
 #: After registration, scans whose matched dots still disagree by more than this (rms) are refused.
 MAX_REGISTRATION_RMS_MM = 0.12
 #: Dots whose integrated height is at least this are measured by the model fit
-#: (height_fit.py) instead: below it integration is as good and the fit costs time.
-FIT_MIN_HEIGHT_MM = 0.4
-#: The same for turned scans, where the fit reads about 0.02 mm low (the scans' residual
-#: registration and resampling; measured on tuning seeds): only where integration loses more.
-FIT_MIN_HEIGHT_SCAN_MM = 0.65
+#: (height_fit.py) instead. Camera: below it integration is as good (measured on tuning
+#: seeds) and the fit costs time. Turned scans: every dot, since the normals of scans
+#: registered by their dot centres mix slightly shifted scans (about 0.04 mm, the lean of
+#: each scan's centres towards its light), which costs integration 0.01 mm already at 0.2 mm,
+#: while the fit sees the scans moved by the measured shifts.
+FIT_MIN_HEIGHT_MM = 0.3
+FIT_MIN_HEIGHT_SCAN_MM = 0.05
 #: Turned scans: how many of the tallest dots measure each scan's residual shift (0: none).
-FIT_SHIFT_DOTS = 12
+FIT_SHIFT_DOTS = 6
 #: check_elevation: the dots it uses, and the offset over which it adds a note.
 ELEVATION_DOTS = 6
 ELEVATION_NOTE_DEG = 3.0
-
-
-def _albedo_divisor(albedo: np.ndarray) -> np.ndarray:
-    """The photometric albedo where it is plausible paper (0.8-1.2), else 1."""
-    return np.where((albedo > 0.8) & (albedo < 1.2), albedo, 1.0)
 
 
 def _detect(rect, valid, px_per_mm, opts, light: str):
@@ -293,7 +290,7 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     shifts = np.zeros((len(L), 2))
     fit_ratios = ratios
     if not camera and len(res.dots) and FIT_SHIFT_DOTS:
-        shifts = HF.image_shifts(ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2,
+        shifts = HF.image_shifts(ratios, L, ambient, centres, s, diam / 2,
                                  hd["height_mm"].to_numpy(), n_dots=FIT_SHIFT_DOTS, valid=sheet)
         from scipy.ndimage import shift as nd_shift
 
@@ -301,26 +298,32 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
                                                           mode="nearest") for k, r in enumerate(ratios)])
     t_height += time.perf_counter() - t
     # --- per-dot heights: integrated, or (taller dots, whose steepest rise no light sees)
-    # fitted as a rendered cap to the N images
+    # fitted as a rendered cap to the N images. The fit sees the images as they are (over
+    # the local paper level), not divided by the photometric albedo: that albedo is what
+    # makes the images agree with the normals, errors and all, so dividing by it would
+    # hand the fit the integration's own error. A dot whose radial profile is not a dome
+    # (flat-topped, burst) is no cap: it keeps its integrated height.
     t = time.perf_counter()
     h_int = hd["height_mm"].to_numpy()
     method = np.where(np.isfinite(h_int), "integrated", "")
-    tall = np.isfinite(h_int) & (h_int >= (FIT_MIN_HEIGHT_MM if camera else FIT_MIN_HEIGHT_SCAN_MM))
+    shapes = [HT.dot_shape(pr, h) for pr, h in zip(hd["profile"], hd["height_mm"])]
+    domed = np.array([sh in ("domed", "") for sh in shapes], bool)
+    tall = np.isfinite(h_int) & domed & (h_int >= (FIT_MIN_HEIGHT_MM if camera else FIT_MIN_HEIGHT_SCAN_MM))
     if tall.any():
-        fitted = HF.fit_dot_heights(fit_ratios / _albedo_divisor(albedo)[None], L, ambient, centres, s, diam / 2, h_int,
+        fitted = HF.fit_dot_heights(fit_ratios, L, ambient, centres, s, diam / 2, h_int,
                                     fit=tall, valid=sheet, usable=usable)
         use = tall & fitted["ok"].to_numpy(bool)
         hd.loc[use, "height_mm"] = fitted["height_mm"].to_numpy()[use]
         method = np.where(use, "fitted", method)
     elevation_offset = None
     if check_elevation and len(res.dots):
-        elevation_offset, _ = HF.estimate_elevation_offset(fit_ratios / _albedo_divisor(albedo)[None], L, ambient,
+        elevation_offset, _ = HF.estimate_elevation_offset(fit_ratios, L, ambient,
                                                            centres, s, diam / 2, hd["height_mm"].to_numpy(),
                                                            n_dots=ELEVATION_DOTS, valid=sheet)
     t_fit = time.perf_counter() - t
     res.dots["height_mm"] = hd["height_mm"].to_numpy()
     res.dots["height_method"] = method
-    res.dots["shape"] = [HT.dot_shape(pr, h) for pr, h in zip(hd["profile"], hd["height_mm"])]
+    res.dots["shape"] = shapes
     from .height_check import add_height_rows
 
     add_height_rows(res, ins.profile)
