@@ -9,7 +9,9 @@ part of a sphere standing on the paper, as an embossed bead), rendered under eac
 light with the ambient share (Lambert shading, attached and cast shadows, area-sampled
 pixels, a Gaussian blur), over the shading and shadows of its neighbours, and (x, y, a, h)
 are fitted so that the N rendered patches match the observed ones, divided by the
-paper's level and the photometric albedo (scipy.optimize.least_squares, soft-L1 loss).
+paper's level (scipy.optimize.least_squares, soft-L1 loss). Each light's patch is only
+the part of the sheet the dot can change under it (its base and its longest shadow):
+elsewhere the model does not depend on the dot, and rendering it would only cost time.
 
 The model is a spherical cap: a dot of another shape (flat-topped, burst, a paraboloid)
 is fitted by the cap that renders most like it.
@@ -221,7 +223,7 @@ def fit_dot_heights(obs: np.ndarray, lights: np.ndarray, ambient: float, centres
 
     Parameters
     ----------
-    obs : (N, H, W) images divided by the local paper level and the albedo (1 on paper).
+    obs : (N, H, W) images divided by the local paper level (1 on paper).
     lights : (N, 3) unit vectors towards the lights (rectified frame: x right, y down).
     ambient : ambient share.
     centres_px : (D, 2) dot centres in the rectified image (x, y; pixel centres at integers).

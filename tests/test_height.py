@@ -102,15 +102,31 @@ def test_height_rows_iso_and_per_dot_limits():
 # ------------------------------------------------------------------------- end to end
 
 
+#: The scanner scene's height defects (on SHORT_TEXT): a low dot, one that barely rose and one
+#: pressed flat, all below marburg-medium's 0.4 mm.
+SCAN_DEFECTS = ("low_dot:line=0,cell=1,dot=1,height_mm=0.1", "missing_height:line=0,cell=2,dot=1,height_mm=0.07",
+                "flat_dot:line=1,cell=1,dot=1,height_mm=0.3")
+
+
 @pytest.fixture(scope="module")
 def lit_scan(tmp_path_factory):
     from braillecheck import synth_lit as SL
 
     root = tmp_path_factory.mktemp("lit_scan")
     spec = S.SheetSpec(pages_text=SHORT_TEXT, dot_height_mm=0.5, height_jitter_mm=0.4,
-                       defects=[S.parse_defect("low_dot:line=0,cell=1,dot=1,height_mm=0.1")])
+                       defects=[S.parse_defect(k) for k in SCAN_DEFECTS])
     truth = SL.render_lit_scanner(root, spec, seed=4)
     return root, truth
+
+
+@pytest.fixture(scope="module")
+def lit_scan_result(lit_scan):
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root, truth = lit_scan
+    ins = Inspector(dpi=200, standard="marburg-medium")
+    return ins, inspect_lit(ins, [str(root / f) for f in truth["lit"]["files"]], parse_lights("top,left,bottom,right"))
 
 
 def _match(res, truth):
@@ -122,31 +138,52 @@ def _match(res, truth):
     return tr, dist, idx
 
 
-def test_scanner_four_turned_scans_heights_against_truth(lit_scan):
-    from braillecheck.photometric import inspect_lit
-    from braillecheck.pipeline import Inspector
+def _assert_low_dots_reported(res, tr, idx, limit_mm, margin_mm=0.015):
+    """Every dot truly below limit_mm (by more than margin_mm, the measurement's few-um error) is
+    in summary["height"]["low_dots"], and a dot_height violation when it is on the lattice; no dot
+    truly above limit_mm + margin_mm is listed; the defect dots (not domes, or below 0.12 mm) are."""
+    true = tr["height_mm"].to_numpy()
+    ids = res.dots["dot_id"].to_numpy()[idx]
+    reported = {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    low = set(ids[true < limit_mm - margin_mm])
+    assert low <= reported, [(round(float(t), 3), float(h)) for t, h, i in
+                             zip(true, res.dots["height_mm"].to_numpy()[idx], ids) if i in low - reported]
+    assert not reported & set(ids[true > limit_mm + margin_mm])
+    defect = set(ids[(tr["shape"] != "dome").to_numpy() | (true < 0.12)])
+    assert len(defect) >= 3 and defect <= reported
+    bad_ids = set(res.violations.loc[res.violations["kind"] == "dot_height", "id_a"])
+    on = {i for i in low if res.dots.set_index("dot_id").loc[i, "line"] >= 0}
+    assert on and on <= bad_ids
 
+
+def test_scanner_four_turned_scans_heights_against_truth(lit_scan, lit_scan_result):
     root, truth = lit_scan
-    ins = Inspector(dpi=200, standard="nls-800")
-    res = inspect_lit(ins, [str(root / f) for f in truth["lit"]["files"]], parse_lights("top,left,bottom,right"))
+    ins, res = lit_scan_result
     tr, dist, idx = _match(res, truth)
     assert (dist < 0.5 * res.rectifier.px_per_mm).all()
     e = res.dots["height_mm"].to_numpy()[idx] - tr["height_mm"].to_numpy()
-    # measured at 200 dpi: within 0.02 mm rms up to 0.5 mm; taller dots read low (their
-    # flanks are steeper than the lights and the pixels resolve; see README "Dot height")
-    upto = tr["height_mm"].to_numpy() <= 0.5
-    assert upto.sum() >= 20 and np.sqrt(np.mean(e[upto] ** 2)) < 0.02
+    dome = (tr["shape"] == "dome").to_numpy()
+    # 200 dpi, 0.07-0.9 mm: within 0.02 mm rms, the tall dots too (the model fit on the scans
+    # moved by their measured shifts; before it saw them divided by the photometric albedo,
+    # which made dots of 0.5-0.9 mm read 0.025 mm low)
+    tall = dome & (tr["height_mm"].to_numpy() >= 0.5)
+    assert tall.sum() >= 15 and np.sqrt(np.mean(e[tall] ** 2)) < 0.02
+    assert np.sqrt(np.mean(e[dome] ** 2)) < 0.02
+    assert (res.dots["height_method"] == "fitted").sum() >= 40
     # the registration found each scan's turn; the lights used follow it
     turns = [r["turn_deg"] for r in res.summary["photometric"]["registration"]]
     want = [s["turn_deg"] for s in truth["lit"]["scans"][1:]]
     assert np.allclose(np.array(turns) % 360, -np.array(want) % 360, atol=0.3)
-    # every dot below NLS 800's minimum is reported (a dot_height violation when it is on the lattice)
-    low = set(np.nonzero(tr["height_mm"].to_numpy() < ins.profile.dot_height_mm.min - 0.03)[0])
-    reported = {d["dot_id"] for d in res.summary["height"]["low_dots"]}
-    assert len(low) >= 5 and {int(res.dots["dot_id"].iloc[idx[j]]) for j in low} <= reported
-    bad_ids = set(res.violations.loc[res.violations["kind"] == "dot_height", "id_a"])
-    on = {int(res.dots["dot_id"].iloc[idx[j]]) for j in low if res.dots["line"].iloc[idx[j]] >= 0}
-    assert on and on <= bad_ids
+
+
+def test_scanner_every_dot_below_the_minimum_reported(lit_scan, lit_scan_result):
+    """marburg-medium (0.4 mm minimum): the random dots below it, the low dot, the one that
+    barely rose and the flattened one are all reported; none above it."""
+    root, truth = lit_scan
+    ins, res = lit_scan_result
+    tr, dist, idx = _match(res, truth)
+    assert (tr["height_mm"] < 0.4).sum() >= 10
+    _assert_low_dots_reported(res, tr, idx, ins.profile.dot_height_mm.min)
 
 
 def test_scanner_wrong_lights_order_is_refused(lit_scan):
@@ -206,7 +243,7 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
 
     root, truth = lit_camera
     files = [str(root / f) for f in truth["lit"]["files"]]
-    ins = Inspector(calibration=root / "camera.yaml", standard="en-iso-17351")
+    ins = Inspector(calibration=root / "camera.yaml", standard="marburg-medium")
     # the first four images are of the sheet lying still
     res = inspect_lit(ins, files[:4], parse_lights("top,left,bottom,right"))
     tr, dist, idx = _match(res, truth)
@@ -214,8 +251,11 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
     e = res.dots["height_mm"].to_numpy()[idx] - tr["height_mm"].to_numpy()
     dome = (tr["shape"] == "dome").to_numpy()
     assert np.sqrt(np.mean(e[dome] ** 2)) < 0.02
-    low = {int(res.dots["dot_id"].iloc[idx[j]]) for j in np.nonzero(tr["height_mm"].to_numpy() < 0.11)[0]}
-    assert len(low) >= 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    tall = dome & (tr["height_mm"].to_numpy() >= 0.4)
+    assert tall.sum() >= 20 and np.sqrt(np.mean(e[tall] ** 2)) < 0.02
+    # every dot below marburg-medium's 0.4 mm reported: the random ones, the low dot, the one
+    # that barely rose, the flattened one
+    _assert_low_dots_reported(res, tr, idx, ins.profile.dot_height_mm.min)
     # the fifth image instead of the fourth: the sheet moved by 0.3 mm
     r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files[:3], files[4], "--calibration",
                         str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
