@@ -76,6 +76,18 @@ def embossed_score(lit: np.ndarray, far: np.ndarray, response: np.ndarray) -> np
     return np.clip(np.maximum(np.minimum(lit, response), np.minimum(far, -response)), 0, None)
 
 
+def embossed_mask(lit: np.ndarray, far: np.ndarray, response: np.ndarray, threshold: float) -> np.ndarray:
+    """Where :func:`embossed_score` exceeds `threshold` (> 0), without the score image.
+
+    The score is over `threshold` where the highlight and the response both are, or the far
+    half and the negated response both are: the same pixels as ``embossed_score(...) >
+    threshold``, in a few comparisons (each a pass over the image) instead of the score's min,
+    max and clip.
+    """
+    t = np.float32(threshold)
+    return ((lit > t) & (response > t)) | ((far > t) & (response < -t))
+
+
 def noise_sigma(values: np.ndarray) -> float:
     """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
     v = values[::3, ::3].ravel()

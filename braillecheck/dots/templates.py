@@ -16,7 +16,7 @@ import scipy.sparse as sparse
 from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
-from .filters import embossed_score, half_responses, noise_sigma, sample
+from .filters import embossed_mask, half_responses, noise_sigma, sample
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
 
@@ -273,7 +273,8 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     parts outside the image are dropped. The cost grows with the number of fitted dots, not with
     the image's area.
     """
-    out = np.zeros(shape[0] * shape[1], np.float64)
+    height, width = shape
+    out = None
     for sign in (1, -1):
         m = (signs == sign) & (amplitude > 0)
         if not m.any():
@@ -284,19 +285,34 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
         x, y, a = centres_px[m, 0], centres_px[m, 1], amplitude[m]
         x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
         fx, fy = x - x0, y - y0
-        # the template at the four integer positions around each dot, bilinear weights, in one
-        # (P + 1) x (P + 1) patch whose top-left pixel is (x0 - h, y0 - h)
-        patch = np.zeros((len(x), p + 1, p + 1))
+        weights = []
         for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
-            inside = (x0 + dx >= 0) & (x0 + dx < shape[1]) & (y0 + dy >= 0) & (y0 + dy < shape[0])
-            patch[:, dy:dy + p, dx:dx + p] += (a * w * inside)[:, None, None] * template
-        offs = np.arange(p + 1) - h
-        xs = x0[:, None] + offs  # (n, P + 1)
-        ys = y0[:, None] + offs
-        ok = ((xs >= 0) & (xs < shape[1]))[:, None, :] & ((ys >= 0) & (ys < shape[0]))[:, :, None]
-        index = ys[:, :, None] * shape[1] + xs[:, None, :]
-        out += np.bincount(index[ok], weights=patch[ok], minlength=out.size)
-    return out.reshape(shape).astype(np.float32)
+            inside = (x0 + dx >= 0) & (x0 + dx < width) & (y0 + dy >= 0) & (y0 + dy < height)
+            weights.append((dx, dy, a * w * inside))
+        # each dot's (P + 1) x (P + 1) patch (the template at the four integer positions around it,
+        # bilinear weights; top-left pixel (x0 - h, y0 - h)), built for a block of dots at a time,
+        # added in turn into an image with a margin of a patch all round: what falls outside the
+        # image lands in the margin, which is cut off
+        margin = p + 1
+        acc = np.zeros((height + 2 * margin, width + 2 * margin))
+        cols = np.clip(x0 - h + margin, 0, width + margin).tolist()
+        rows = np.clip(y0 - h + margin, 0, height + margin).tolist()
+        block = 256
+        patch = np.zeros((block, p + 1, p + 1))
+        for c in range(0, len(x), block):
+            n = min(block, len(x) - c)
+            patch[:n] = 0
+            for dx, dy, w in weights:
+                patch[:n, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
+            for i in range(n):
+                r, q = rows[c + i], cols[c + i]
+                acc[r:r + p + 1, q:q + p + 1] += patch[i]
+        summed = acc[margin:margin + height, margin:margin + width]
+        if out is None:
+            out = summed
+        else:
+            out += summed
+    return np.zeros(shape, np.float32) if out is None else out.astype(np.float32)
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
@@ -317,8 +333,7 @@ def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarr
     residual = contrast - render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
     lit, far = half_responses(residual, light_unit, radius_px)
     odd = lit - far
-    score = np.where(valid, embossed_score(lit, far, odd), 0)
-    mask = (score > 3 * noise_sigma(odd)) & inner
+    mask = embossed_mask(lit, far, odd, 3 * noise_sigma(odd)) & inner & valid
     seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * min_pitch_mm * 0.6))
     if not len(seeds):
         return np.zeros((0, 2)), np.zeros(0)
