@@ -252,7 +252,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     """
     from .dots.contrast import local_contrast
     from .dots.detect import DETECT_PX_PER_MM
-    from .dots.filters import sample, shrink
+    from .dots.filters import sample_patches, shrink
     from .dots.templates import patch_half_width_px
 
     n = len(found)
@@ -272,7 +272,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     disc = (np.hypot(xx, yy) <= 1.5 * radius).astype(np.float64)
     xy = (found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float) - (factor - 1) / 2) / factor
     sign = np.where(found["response"].to_numpy(dtype=float) >= 0, 1, -1)
-    patches = sample(contrast, xy[:, 0, None, None] + xx, xy[:, 1, None, None] + yy, cubic=True)
+    patches = sample_patches(contrast, xy, xx, yy, cubic=True)
     # bare paper: grid points with no detection within a patch half width and a dot radius
     from scipy.spatial import cKDTree
 
@@ -291,7 +291,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     if len(g) < 50:
         info["centre_noise"] = f"not estimated: {len(g)} patches of bare paper (50 needed)"
         return out
-    paper = sample(contrast, g[:, 0, None, None] + xx, g[:, 1, None, None] + yy)
+    paper = sample_patches(contrast, g, xx, yy)
     templates = {}
     for sg in (1, -1):
         if (sign == sg).sum() >= 20:

@@ -101,6 +101,22 @@ def shrink(img: np.ndarray, factor: int) -> np.ndarray:
     return cv2.resize(img, (img.shape[1] // factor, img.shape[0] // factor), interpolation=cv2.INTER_AREA)
 
 
+def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray,
+                   cubic: bool = False) -> np.ndarray:
+    """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy)``: a patch of
+    offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
+
+    The pixel positions are summed in float64 straight into the float32 maps `sample` makes of
+    them (the same values, without the float64 position arrays).
+    """
+    n = len(centres_px)
+    X2 = np.empty((n, xx.size), np.float32)
+    Y2 = np.empty((n, yy.size), np.float32)
+    np.add(centres_px[:, 0, None], xx.reshape(1, -1), out=X2, casting="unsafe")
+    np.add(centres_px[:, 1, None], yy.reshape(1, -1), out=Y2, casting="unsafe")
+    return _remap(img, X2, Y2, False, cubic).reshape((n,) + xx.shape).astype(np.float64)
+
+
 def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
     """Bilinear (or bicubic) samples of `img` at pixel positions (X, Y), any shape.
 
@@ -111,11 +127,16 @@ def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = Fals
     n = shape[0] if X.ndim > 1 else 1
     X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
     Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
+    return _remap(img, X2, Y2, replicate, cubic).reshape(shape).astype(np.float64)
+
+
+def _remap(img: np.ndarray, X2: np.ndarray, Y2: np.ndarray, replicate: bool, cubic: bool) -> np.ndarray:
+    """cv2.remap of `img` at float32 maps (rows, columns), in chunks of rows it can take."""
     out = np.empty(X2.shape, np.float32)
     border = cv2.BORDER_REPLICATE if replicate else cv2.BORDER_CONSTANT
     src = np.ascontiguousarray(img, dtype=np.float32)
     interpolation = cv2.INTER_CUBIC if cubic else cv2.INTER_LINEAR
-    for a in range(0, n, 30000):
+    for a in range(0, len(X2), 30000):
         out[a:a + 30000] = cv2.remap(src, X2[a:a + 30000], Y2[a:a + 30000], interpolation, borderMode=border,
                                      borderValue=0)
-    return out.reshape(shape).astype(np.float64)
+    return out

@@ -49,8 +49,11 @@ def local_maxima(values: np.ndarray, keep: np.ndarray, window_px: int) -> np.nda
 def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.ndarray:
     """Maxima of `response` and of `-response` (each sign on its own: a faint bump beside a strong pit
     is a maximum of its own sign only) within `mask`, as float64 x, y (N, 2): positives first."""
+    # the maxima of -response are the minima of response: an erosion instead of negating the image
+    window_min = cv2.erode(response, np.ones((window_px, window_px), np.uint8))
+    ys, xs = np.nonzero((response <= window_min) & mask & (response < 0))
     return np.concatenate([local_maxima(response, mask & (response > 0), window_px),
-                           local_maxima(-response, mask & (-response > 0), window_px)]).astype(np.float64)
+                           np.stack([xs, ys], 1)]).astype(np.float64)
 
 
 def subpixel_peaks(response: np.ndarray, seeds_px: np.ndarray, seed_response: np.ndarray) -> np.ndarray:

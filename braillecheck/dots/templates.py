@@ -16,7 +16,7 @@ import scipy.sparse as sparse
 from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
 
-from .filters import embossed_mask, half_responses, noise_sigma, sample
+from .filters import embossed_mask, half_responses, noise_sigma, sample, sample_patches
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
 
@@ -118,7 +118,7 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     signs = _signs(response)
     strength = np.abs(response)
     done = 0 if previous is None else len(previous.patches)
-    patches = sample(contrast, centres_px[done:, 0, None, None] + xx, centres_px[done:, 1, None, None] + yy)
+    patches = sample_patches(contrast, centres_px[done:], xx, yy)
     if previous is not None:
         patches = np.concatenate([previous.patches, patches])
         amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor)
@@ -406,7 +406,7 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
             # the sub-pixel phase, and pull the fit towards whole pixels)
             own = template[None] if it == 0 else sample(template, xx + shift[:, 0, None, None] + h,
                                                         yy + shift[:, 1, None, None] + h, cubic=True)
-            data = (sample(residual, pos[:, 0, None, None] + xx, pos[:, 1, None, None] + yy, cubic=True)
+            data = (sample_patches(residual, pos, xx, yy, cubic=True)
                     + amp_start[:, None, None] * own)
             err = (data - amp[:, None, None] * template).reshape(len(idx), -1)
             g = err @ basis.T  # (n, 3): <e, T>, <e, dT/dx>, <e, dT/dy>
