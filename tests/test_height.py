@@ -159,16 +159,24 @@ def test_scanner_wrong_lights_order_is_refused(lit_scan):
         inspect_lit(Inspector(dpi=200), files, parse_lights("top,right,bottom,left"))
 
 
-def test_cli_bad_input_exit_2(lit_scan, tmp_path):
-    import subprocess
-    import sys
+def _inspect_cli(capsys, *args):
+    """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
+    from types import SimpleNamespace
 
+    from braillecheck.cli import main
+
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["inspect", *map(str, args)])
+    return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)
+
+
+def test_cli_bad_input_exit_2(lit_scan, tmp_path, capsys):
     root, truth = lit_scan
     files = [str(root / f) for f in truth["lit"]["files"]]
 
     def run(*args):
-        return subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *args], capture_output=True,
-                              text=True)
+        return _inspect_cli(capsys, *args)
 
     r = run(*files[:3], "--dpi", "200", "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "3 images but --lights has 4" in r.stderr
@@ -197,10 +205,7 @@ def lit_camera(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
-    import subprocess
-    import sys
-
+def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
     from braillecheck.photometric import inspect_lit
     from braillecheck.pipeline import Inspector
 
@@ -217,9 +222,8 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path):
     low = {int(res.dots["dot_id"].iloc[idx[j]]) for j in np.nonzero(tr["height_mm"].to_numpy() < 0.11)[0]}
     assert len(low) >= 2 and low <= {d["dot_id"] for d in res.summary["height"]["low_dots"]}
     # the fifth image instead of the fourth: the sheet moved by 0.3 mm
-    r = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *files[:3], files[4], "--calibration",
-                        str(root / "camera.yaml"), "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o")],
-                       capture_output=True, text=True)
+    r = _inspect_cli(capsys, *files[:3], files[4], "--calibration", root / "camera.yaml", "--lights",
+                     "top,left,bottom,right", "--out", tmp_path / "o")
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
 
 

@@ -5,8 +5,7 @@ what it cannot do (--px-per-mm auto, --jobs) with exit 2."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
@@ -25,13 +24,19 @@ def low_dot_scans(tmp_path_factory):
     return [str(root / f) for f in truth["lit"]["files"]]
 
 
-def _run(*args):
-    return subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", *args], capture_output=True, text=True)
+def _run(capsys, *args):
+    """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
+    from braillecheck.cli import main
+
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["inspect", *map(str, args)])
+    return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)
 
 
-def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path):
+def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path, capsys):
     out = tmp_path / "o"
-    r = _run(*low_dot_scans, "--dpi", "200", "--lights", "top,left,bottom,right", "--standard", "nls-800",
+    r = _run(capsys, *low_dot_scans, "--dpi", "200", "--lights", "top,left,bottom,right", "--standard", "nls-800",
              "--out", str(out), "--job", "J7")
     assert r.returncode == 1, r.stderr  # the low dot fails the sheet
     (sheet,) = [p for p in out.iterdir()]
@@ -54,10 +59,11 @@ def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path):
     assert ((lf["line"] == 1) & (lf["cell"] == 2) & (lf["dot"] == 1)).any()
 
 
-def test_lit_refuses_auto_scale_and_jobs(low_dot_scans, tmp_path):
-    r = _run(*low_dot_scans, "--px-per-mm", "auto", "--lights", "top,left,bottom,right", "--out", str(tmp_path / "a"))
+def test_lit_refuses_auto_scale_and_jobs(low_dot_scans, tmp_path, capsys):
+    r = _run(capsys, *low_dot_scans, "--px-per-mm", "auto", "--lights", "top,left,bottom,right",
+             "--out", str(tmp_path / "a"))
     assert r.returncode == 2 and "--lights needs a known scale" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    r = _run(*low_dot_scans, "--dpi", "200", "--jobs", "2", "--lights", "top,left,bottom,right",
+    r = _run(capsys, *low_dot_scans, "--dpi", "200", "--jobs", "2", "--lights", "top,left,bottom,right",
              "--out", str(tmp_path / "b"))
     assert r.returncode == 2 and "--jobs" in r.stderr
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
