@@ -317,23 +317,46 @@ class _Ideal:
         return float(cell * self.cp + col * self.dph), float(line * self.lp + row * self.dpv)
 
 
-def _segments(cells: np.ndarray, off: np.ndarray, thr: float, depth: int = 3):
-    """Split a line's per-cell offsets (mm) into runs of equal offset: [(first cell, last cell, offset)]."""
-    def med(x):
-        return float(np.median(x)) if len(x) else 0.0
+def _med(x) -> float:
+    return float(np.median(x)) if len(x) else 0.0
 
+
+def _segments(cells: np.ndarray, off: np.ndarray, thr: float, depth: int = 3):
+    """Split a line's per-cell offsets (mm) into runs of equal offset: [(first cell, last cell, offset)].
+
+    The line is cut where the offset steps by more than `thr`, at the cut whose two sides
+    fit their medians best (:func:`_split`, three levels deep); then neighbouring runs whose
+    offsets differ by no more than `thr` are one run (the levels cut every piece that holds
+    a step, which can leave one run in pieces)."""
+    cells, off = np.asarray(cells), np.asarray(off, np.float64)
+    segs = _split(cells, off, thr, depth)
+    # merge the closest neighbouring pair within thr, its offset the median of all its cells, until none is left
+    while len(segs) > 1:
+        steps = [abs(b[2] - a[2]) for a, b in zip(segs, segs[1:])]
+        k = int(np.argmin(steps))
+        if steps[k] > thr:
+            break
+        lo, hi = segs[k][0], segs[k + 1][1]
+        segs[k:k + 2] = [(lo, hi, _med(off[(cells >= lo) & (cells <= hi)]))]
+    return segs
+
+
+def _split(cells: np.ndarray, off: np.ndarray, thr: float, depth: int):
+    med = _med
     if len(cells) == 0:
         return []
     best = None
     if depth > 0 and len(cells) >= 2:
+        # of the cuts with a step over thr, the one whose two runs fit their medians best
         for k in range(1, len(cells)):
-            step = abs(med(off[k:]) - med(off[:k]))
-            if step > thr and (best is None or step > best[0]):
-                best = (step, k)
+            a, b = med(off[:k]), med(off[k:])
+            cost = np.abs(off[:k] - a).sum() + np.abs(off[k:] - b).sum()
+            if abs(b - a) > thr and (best is None or cost < best[0]):
+                best = (cost, k)
     if best is None:
         return [(int(cells[0]), int(cells[-1]), med(off))]
     k = best[1]
-    return _segments(cells[:k], off[:k], thr, depth - 1) + _segments(cells[k:], off[k:], thr, depth - 1)
+    return _split(cells[:k], off[:k], thr, depth - 1) + _split(cells[k:], off[k:], thr, depth - 1)
 
 
 def _line_model(x: np.ndarray, ry: np.ndarray, thr: float) -> dict:

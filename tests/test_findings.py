@@ -210,3 +210,24 @@ def test_overlay_stays_legible_on_a_real_page(shared_datasets):
     for i, a in enumerate(boxes):
         for b in boxes[i + 1:]:
             assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
+
+
+def test_one_run_of_shifted_cells_is_one_segment():
+    # per-cell offsets along the line (mm) of the bench scene's defects sheet calibrated with
+    # refine_rounds=3: cells 7-19 (1-based) shifted 0.45 mm. The median split found its step a cell
+    # inside the run and cut it into three pieces (6, 7, 8-18 here, 0-based); neighbours of one
+    # offset within the finding threshold are one run.
+    from braillecheck.findings import _segments
+
+    cells = np.array([0, 1, 2, 3, 5, 6, 7, 8, 10, 11, 12, 13, 15, 16, 17, 18])
+    off = np.array([0.0023, 0.0037, 0.0023, -0.0037, -0.0008, 0.4426, 0.4455, 0.4523, 0.4471, 0.4387, 0.4479,
+                    0.4404, 0.4353, 0.4458, 0.4472, 0.4472])
+    segs = _segments(cells, off, 0.1)
+    assert [(lo, hi) for lo, hi, _ in segs] == [(0, 5), (6, 18)]
+    assert abs(segs[0][2]) < 0.01 and abs(segs[1][2] - 0.447) < 0.005
+    # two real steps stay three runs, each at its offset
+    off2 = off.copy()
+    off2[cells >= 12] += 0.3
+    segs = _segments(cells, off2, 0.1)
+    assert [(lo, hi) for lo, hi, _ in segs] == [(0, 5), (6, 11), (12, 18)]
+    assert [round(o, 1) for *_, o in segs] == [0.0, 0.4, 0.7]
