@@ -1,7 +1,8 @@
 """Checkerboard corner detection and refinement chosen by accuracy against truth.
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
-        [--part corners,window,fronto,calib,real] [--seeds 1,2,3] [--methods 0,5]
+        [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5]
+        [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
 every corner). Two parts:
@@ -384,6 +385,46 @@ def fronto_table(cache, seed, n_views=6,
     return out
 
 
+FLOOR_FLAGS = {"default (k1 k2 p1 p2 k3)": 0, "k3 fixed at 0": cv2.CALIB_FIX_K3,
+               "no tangential": cv2.CALIB_ZERO_TANGENT_DIST, "rational (k1-k6)": cv2.CALIB_RATIONAL_MODEL}
+
+
+def floor_table(seeds, draws=5, sigmas=(0.06,), n_views=(14,)):
+    """What the corner noise alone allows: the true corners of each seed's calibration views
+    plus isotropic Gaussian noise (sigma: the rms of the 2-D corner error, px), calibrated
+    with each set of OpenCV flags; the field error and principal point error against truth,
+    mean and 90th percentile over seeds x draws. No rendering, no detector: any detector
+    with that corner error does no better (on average) with these views."""
+    out = []
+    for kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
+        cam = camera(kind, w, h)
+        board = S.Board(9, 6, 12.0)
+        obj = np.zeros((PATTERN[0] * PATTERN[1], 3), np.float32)
+        obj[:, :2] = board.object_points()
+        for nv in n_views:
+            for sigma in sigmas:
+                res = {f: [] for f in FLOOR_FLAGS}
+                for seed in seeds:
+                    poses = S.calibration_poses(cam, board, nv, np.random.default_rng(seed))
+                    truth = [S.project(cam, rv, tv, board.object_points()) for rv, tv in poses]
+                    rng = np.random.default_rng(1000 + seed)
+                    for _ in range(draws):
+                        noisy = [t + rng.normal(0, sigma / math.sqrt(2), t.shape) for t in truth]
+                        for f, fl in FLOOR_FLAGS.items():
+                            ret = cv2.calibrateCameraExtended(
+                                [obj] * nv, [c.astype(np.float32).reshape(-1, 1, 2) for c in noisy], (w, h),
+                                None, None, flags=fl,
+                                criteria=(cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12))
+                            K, D = ret[1], ret[2].ravel()
+                            res[f].append((ret[0], field_error(K, D, cam, noisy), abs(K[0, 0] / cam.fx - 1) * 100,
+                                           abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy)))
+                for f, r in res.items():
+                    a = np.array(r)
+                    out.append((kind, nv, sigma, f, a[:, 0].mean(), a[:, 1].mean(), float(np.percentile(a[:, 1], 90)),
+                                a[:, 2].mean(), a[:, 3].mean(), a[:, 4].mean()))
+    return out
+
+
 # ----------------------------------------------------------------------------- real views
 
 
@@ -437,6 +478,9 @@ def main():
     ap.add_argument("--methods", default=None, help="comma-separated method numbers (0-based, as listed) to run")
     ap.add_argument("--presets", action="store_true", help="calibration part on the synth presets (bench, wide) "
                     "rendered with 3x3 samples per pixel, as the issue measured; three methods")
+    ap.add_argument("--floor-sigma", default="0.06", help="floor part: corner noise levels (px rms, 2-D)")
+    ap.add_argument("--floor-views", default="14", help="floor part: views per set")
+    ap.add_argument("--floor-draws", type=int, default=5, help="floor part: noise draws per seed")
     a = ap.parse_args()
     if a.cache:
         a.cache.mkdir(parents=True, exist_ok=True)
@@ -474,6 +518,19 @@ def main():
         print("|---|" + "---|" * len(keys))
         for kind, d in rows:
             print(f"| {kind} | " + " | ".join(f"{d[k]:.4f}" for k in keys) + " |")
+    if "floor" in parts:
+        seeds = [int(s) for s in a.seeds.split(",")]
+        sigmas = [float(x) for x in a.floor_sigma.split(",")]
+        nvs = [int(x) for x in a.floor_views.split(",")]
+        rows = floor_table(seeds, a.floor_draws, sigmas, nvs)
+        print(f"\n## What corner noise alone allows: true corners + Gaussian noise, seeds {seeds}, "
+              f"{a.floor_draws} draws each (field error: max inside the corner hull)\n")
+        print("| camera | views | corner noise px rms | flags | RMS px | field err px (mean) | field err px (p90) | "
+              "fx err % | cx err px | cy err px |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        for r in rows:
+            print(f"| {r[0]} | {r[1]} | {r[2]:.3f} | {r[3]} | {r[4]:.3f} | {r[5]:.3f} | {r[6]:.3f} | {r[7]:.3f} | "
+                  f"{r[8]:.2f} | {r[9]:.2f} |")
     if "calib" in parts:
         seeds = [int(s) for s in a.seeds.split(",")]
         rows = calib_table(a.cache, seeds[:1] if a.quick else seeds, 14, a.presets, 3 if a.presets else 2,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calib_refine import board_crop, calibrate_refined, refine_view
+from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_view
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
@@ -218,7 +218,7 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
               progress=None, min_views: int = 3, plane_offset_mm: float = 0.0,
-              refine_rounds: int = 0) -> CalibrationResult:
+              refine_rounds: int = REFINE_ROUNDS) -> CalibrationResult:
     """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
 
     Parameters
@@ -242,8 +242,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         with the plane and used when rectifying.
     refine_rounds : int, optional
         Rounds of corner refinement on each view's fronto-parallel board image, each
-        followed by a new calibration (:mod:`braillecheck.calib_refine`); 0 (default): the
-        corners as detected; ``calib_refine.REFINE_ROUNDS`` (3) is the measured setting.
+        followed by a new calibration (:mod:`braillecheck.calib_refine`); default
+        ``calib_refine.REFINE_ROUNDS`` (3, chosen by accuracy against synthetic truth,
+        ``benchmarks/bench_corners.py``); 0: the corners as detected.
         The reference view's corners get the same rounds.
 
     Returns
