@@ -2,10 +2,10 @@
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
         [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5]
-        [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5]
+        [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5] [--floor-flags 0,3]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
-every corner). Two parts:
+every corner). Three parts:
 
 1. Corner error vs truth (rms and p95, px) per method and condition: blur, noise,
    JPEG 70-95, oblique views up to 60 deg, strong distortion (k1 = -0.40), small
@@ -14,10 +14,13 @@ every corner). Two parts:
    held-out seeds (methods were tuned on other seeds): RMS, max undistortion-field
    error vs truth inside the corner hull, fx / fy / cx / cy error, for a moderate
    2000x1500 and a strong-distortion 2400x1800 camera, JPEG 92.
+3. The floor (``--part floor``): the true corners of the same calibration views plus
+   Gaussian noise of a given rms, calibrated with several sets of OpenCV flags: what the
+   corner noise alone allows with those views, whatever the detector.
 
 Methods marked "+ fronto refinement" start from another method's corners and refine them
 on each view's fronto-parallel board image, calibrating again (braillecheck.calib_refine;
-braillecheck.calibration.calibrate does this). The field error is also given up to a
+braillecheck.calibration.calibrate does this by default). The field error is also given up to a
 homography of the ideal image: two cameras whose ideal images differ by a homography
 (K' R K^-1) are the same camera for every measurement on a plane, so a K / distortion
 trade-off costs nothing there, while the plain field error counts it.
@@ -389,7 +392,7 @@ FLOOR_FLAGS = {"default (k1 k2 p1 p2 k3)": 0, "k3 fixed at 0": cv2.CALIB_FIX_K3,
                "no tangential": cv2.CALIB_ZERO_TANGENT_DIST, "rational (k1-k6)": cv2.CALIB_RATIONAL_MODEL}
 
 
-def floor_table(seeds, draws=5, sigmas=(0.06,), n_views=(14,)):
+def floor_table(seeds, draws=5, sigmas=(0.06,), n_views=(14,), flags=None):
     """What the corner noise alone allows: the true corners of each seed's calibration views
     plus isotropic Gaussian noise (sigma: the rms of the 2-D corner error, px), calibrated
     with each set of OpenCV flags; the field error and principal point error against truth,
@@ -403,14 +406,15 @@ def floor_table(seeds, draws=5, sigmas=(0.06,), n_views=(14,)):
         obj[:, :2] = board.object_points()
         for nv in n_views:
             for sigma in sigmas:
-                res = {f: [] for f in FLOOR_FLAGS}
+                res = {f: [] for f in (flags or FLOOR_FLAGS)}
                 for seed in seeds:
                     poses = S.calibration_poses(cam, board, nv, np.random.default_rng(seed))
                     truth = [S.project(cam, rv, tv, board.object_points()) for rv, tv in poses]
                     rng = np.random.default_rng(1000 + seed)
                     for _ in range(draws):
                         noisy = [t + rng.normal(0, sigma / math.sqrt(2), t.shape) for t in truth]
-                        for f, fl in FLOOR_FLAGS.items():
+                        for f in res:
+                            fl = FLOOR_FLAGS[f]
                             ret = cv2.calibrateCameraExtended(
                                 [obj] * nv, [c.astype(np.float32).reshape(-1, 1, 2) for c in noisy], (w, h),
                                 None, None, flags=fl,
@@ -481,6 +485,7 @@ def main():
     ap.add_argument("--floor-sigma", default="0.06", help="floor part: corner noise levels (px rms, 2-D)")
     ap.add_argument("--floor-views", default="14", help="floor part: views per set")
     ap.add_argument("--floor-draws", type=int, default=5, help="floor part: noise draws per seed")
+    ap.add_argument("--floor-flags", default=None, help="floor part: flag sets (0-based, as in FLOOR_FLAGS)")
     a = ap.parse_args()
     if a.cache:
         a.cache.mkdir(parents=True, exist_ok=True)
@@ -522,7 +527,8 @@ def main():
         seeds = [int(s) for s in a.seeds.split(",")]
         sigmas = [float(x) for x in a.floor_sigma.split(",")]
         nvs = [int(x) for x in a.floor_views.split(",")]
-        rows = floor_table(seeds, a.floor_draws, sigmas, nvs)
+        flags = [list(FLOOR_FLAGS)[int(i)] for i in a.floor_flags.split(",")] if a.floor_flags else None
+        rows = floor_table(seeds, a.floor_draws, sigmas, nvs, flags)
         print(f"\n## What corner noise alone allows: true corners + Gaussian noise, seeds {seeds}, "
               f"{a.floor_draws} draws each (field error: max inside the corner hull)\n")
         print("| camera | views | corner noise px rms | flags | RMS px | field err px (mean) | field err px (p90) | "
