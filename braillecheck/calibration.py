@@ -471,9 +471,11 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
 
 
 def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float,
-               plane_offset_mm: float = 0.0) -> tuple[CameraModel, dict]:
+               plane_offset_mm: float = 0.0, refine_rounds: int = REFINE_ROUNDS) -> tuple[CameraModel, dict]:
     """An existing calibration (braillecheck, OpenCV FileStorage or ROS camera_info YAML)
     plus a reference view: the inspection plane only. Returns (camera, plane info).
+    The reference corners get `refine_rounds` of refinement on the board's plane, as in
+    :func:`calibrate` (the same plane as a full calibration with the same intrinsics).
 
     The intrinsics are taken as they are; their uncertainty is carried into the
     measurements only when the file holds `intrinsics_covariance` (braillecheck's own)."""
@@ -484,7 +486,7 @@ def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float
     camera = load_camera(intrinsics)
     camera.meta.pop("parameter_covariance", None)
     had_plane = camera.has_plane
-    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
+    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm, refine_rounds)
     camera.meta["intrinsics_from"] = str(intrinsics)
     if "calibration_time" not in camera.meta:
         camera.meta["calibration_time"] = _dt.datetime.now().isoformat(timespec="seconds")
