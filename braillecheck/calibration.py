@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calib_refine import board_crop, calibrate_refined, refine_view
+from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_view
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
@@ -225,7 +225,7 @@ def _coverage(all_corners: list[np.ndarray], size: tuple[int, int], n: int = 10)
 
 def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=None, flags: int = 0,
               progress=None, min_views: int = 3, plane_offset_mm: float = 0.0,
-              refine_rounds: int = 0) -> CalibrationResult:
+              refine_rounds: int = REFINE_ROUNDS) -> CalibrationResult:
     """Calibrate a camera from checkerboard views (Zhang's method), and its inspection plane.
 
     Parameters
@@ -249,8 +249,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         with the plane and used when rectifying.
     refine_rounds : int, optional
         Rounds of corner refinement on each view's fronto-parallel board image, each
-        followed by a new calibration (:mod:`braillecheck.calib_refine`); 0 (default): the
-        corners as detected; ``calib_refine.REFINE_ROUNDS`` (3) is the measured setting.
+        followed by a new calibration (:mod:`braillecheck.calib_refine`); default
+        ``calib_refine.REFINE_ROUNDS`` (3, chosen by accuracy against synthetic truth,
+        ``benchmarks/bench_corners.py``); 0: the corners as detected.
         The reference view's corners get the same rounds.
 
     Returns
@@ -477,9 +478,11 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
 
 
 def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float,
-               plane_offset_mm: float = 0.0) -> tuple[CameraModel, dict]:
+               plane_offset_mm: float = 0.0, refine_rounds: int = REFINE_ROUNDS) -> tuple[CameraModel, dict]:
     """An existing calibration (braillecheck, OpenCV FileStorage or ROS camera_info YAML)
     plus a reference view: the inspection plane only. Returns (camera, plane info).
+    The reference corners get `refine_rounds` of refinement on the board's plane, as in
+    :func:`calibrate` (the same plane as a full calibration with the same intrinsics).
 
     The intrinsics are taken as they are; their uncertainty is carried into the
     measurements only when the file holds `intrinsics_covariance` (braillecheck's own)."""
@@ -490,7 +493,7 @@ def plane_only(intrinsics, reference, pattern: tuple[int, int], square_mm: float
     camera = load_camera(intrinsics)
     camera.meta.pop("parameter_covariance", None)
     had_plane = camera.has_plane
-    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm)
+    info = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm, refine_rounds)
     camera.meta["intrinsics_from"] = str(intrinsics)
     if "calibration_time" not in camera.meta:
         camera.meta["calibration_time"] = _dt.datetime.now().isoformat(timespec="seconds")
