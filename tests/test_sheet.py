@@ -95,3 +95,44 @@ def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():
     reject, rows = edge_rows(dots, ppm, min_pitch_mm=2.0)
     assert not reject[:len(cells)].any()
     assert reject[len(cells):].all() and len(rows) == 1 and rows[0]["dots"] == len(edge)
+
+
+def test_a_sheet_cut_by_the_frame_reaches_the_frame_and_stays_clear_of_its_own_edge():
+    img, truth = _view(0.5, "dark", place="corner")  # the paper runs past the top and left of the frame
+    sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM)  # 2.5 mm margin
+    rows, cols = np.nonzero(truth)
+    sh, sw = rows.max() + 1, cols.max() + 1
+    mid_y, mid_x = sh // 2, sw // 2
+    # the frame is no paper edge: the sheet is kept up to it (a dot there whose template fits is a dot) ...
+    assert sheet.mask[mid_y, :4].all() and sheet.mask[:4, mid_x].all()
+    # ... while the paper's own edges keep the margin
+    margin_px = int(2.0 * PX_PER_MM)
+    assert not sheet.mask[mid_y, sw - margin_px:].any() and not sheet.mask[sh - margin_px:, mid_x].any()
+    assert (sheet.mask & ~truth).sum() == 0
+
+
+def test_detections_on_a_long_straight_line_are_not_braille_however_far_apart():
+    from braillecheck.dots.not_braille import edge_lines
+
+    ppm = 8.0
+    h, w = 480, 960  # 60 x 120 mm
+    rng = np.random.default_rng(3)
+    contrast = rng.normal(0, 0.01, (h, w)).astype(np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    # braille: rows of dipole dots (highlight above, shadow below), 2.5 mm apart in cells 6 mm apart
+    cells = [(8 + c * 6.0 + dx, 10 + line * 10 + dy) for line in range(3) for c in range(15)
+             for dx in (0, 2.5) for dy in (0, 2.5, 5.0) if (c + line + int(dx) + int(dy)) % 3]
+    for x, y in cells:
+        r2 = (xx - x * ppm) ** 2 + (yy - y * ppm) ** 2
+        disc = r2 < (0.72 * ppm) ** 2
+        contrast[disc & (yy < y * ppm)] += 0.3
+        contrast[disc & (yy >= y * ppm)] -= 0.3
+    # another sheet's edge: a thin shadow line across the view, 1.5 px wide, slightly tilted
+    line_y = 48.0 + 0.02 * (xx / ppm - 60)
+    contrast[np.abs(yy / ppm - line_y) < 0.1] -= 0.4
+    on_edge = [(x, 48.0 + 0.02 * (x - 60) - 0.6) for x in (9.0, 31.0, 40.5, 77.0, 101.0)]  # 9-36 mm apart
+    xy = np.array(cells + on_edge) * ppm
+    dots = pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]})
+    reject, lines = edge_lines(dots, contrast, np.ones((h, w), bool), ppm, ppm)
+    assert not reject[:len(cells)].any()
+    assert reject[len(cells):].all() and lines and all(ln["length_mm"] >= 20 for ln in lines)

@@ -54,8 +54,17 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     fill = float(np.median(img[valid])) if valid.any() else 0.5
     work[~valid] = fill
     factor = max(1, int(round(px_per_mm / 2.0)))  # work at ~2 px/mm
-    small = cv2.resize(work, (max(1, work.shape[1] // factor), max(1, work.shape[0] // factor)),
-                       interpolation=cv2.INTER_AREA)
+    size = (max(1, work.shape[1] // factor), max(1, work.shape[0] // factor))
+    small = cv2.resize(work, size, interpolation=cv2.INTER_AREA)
+    small_valid = cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA) > 0.99
+    if small_valid.any() and not small_valid.all():
+        # off the sheet, the paper level is carried on from the nearest sheet pixel (not the sheet's
+        # median: under uneven light that would bend the level near the sheet's edge and the
+        # frame's, and the dots there would sit on a slope)
+        from scipy.ndimage import distance_transform_edt
+
+        nearest = distance_transform_edt(~small_valid, return_distances=False, return_indices=True)
+        small = small[nearest[0], nearest[1]]
     k = int(round(window_mm * px_per_mm / factor)) | 1
     k = max(3, min(k, 255))
     small8 = np.clip(small / max(fill * 2, 1e-6) * 255, 0, 255).astype(np.uint8)

@@ -13,7 +13,7 @@ from .contrast import local_contrast
 from .filters import shrink
 from .light import light_direction
 from .matched import matched_candidates
-from .not_braille import edge_rows
+from .not_braille import edge_lines, edge_rows
 from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
@@ -102,12 +102,15 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
-    if on_row.any():
-        info["not_braille"] = {"edge_rows": rows, "dots": int(on_row.sum())}
+    # and detections on a long straight line of contrast, however far apart (another sheet's edge)
+    on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
+    on_line &= ~on_row
+    if on_row.any() or on_line.any():
+        info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
         info.setdefault("warnings", []).append(
-            f"{int(on_row.sum())} detections in {len(rows)} rows along an edge or a crease were not taken for "
-            "braille (see detection.not_braille)")
-        dots = dots[~on_row]
+            f"{int((on_row | on_line).sum())} detections in {len(rows)} rows and on {len(lines)} lines along an "
+            "edge or a crease were not taken for braille (see detection.not_braille)")
+        dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
     return dots.reset_index(drop=True), info
 

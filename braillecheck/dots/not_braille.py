@@ -80,3 +80,80 @@ def edge_rows(dots: pd.DataFrame, px_per_mm: float, min_pitch_mm: float) -> tupl
                          "reason": "a row of detections closer than any braille dots: an edge or a crease"})
     return reject, rows
 
+
+
+#: an unbroken straight line of contrast at least this long is a paper edge or a crease (no braille
+#: mark is: a row of dots breaks between them, at least 1 mm at every standard's dot pitch)
+MIN_LINE_MM = 20.0
+#: gaps in such a line up to this are bridged (noise), mm
+LINE_GAP_MM = 0.3
+#: the line's pixels: |contrast| over this many times the contrast's noise
+LINE_SIGMA = 4.0
+#: detections this close to such a line are on it (the odd filter peaks up to a dot radius beside it), mm
+LINE_REACH_MM = 1.2
+
+
+def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
+               px_per_mm: float) -> tuple[np.ndarray, list[dict]]:
+    """Which detections lie on a long straight line of contrast: an edge or a crease, however sparse.
+
+    A paper's edge inside the sheet region (another sheet's edge under it, a fold) is a thin line
+    of shadow or highlight; the dot detector finds maxima along it at random places, too far apart
+    for :func:`edge_rows`. The line itself is found in the image: the pixels whose contrast stands
+    out of the noise (:data:`LINE_SIGMA`), and the straight runs of them at least
+    :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic Hough transform).
+
+    Parameters
+    ----------
+    dots : pandas.DataFrame
+        Detections with x_rect_px, y_rect_px (rectified pixels at `px_per_mm`).
+    contrast, sheet : numpy.ndarray
+        Local contrast and the sheet mask, at `contrast_px_per_mm`.
+    contrast_px_per_mm, px_per_mm : float
+        Scales of `contrast` and of the detections' coordinates, pixels per mm.
+
+    Returns
+    -------
+    reject : numpy.ndarray
+        (N,) bool: the detection is on such a line.
+    lines : list of dict
+        Each line holding detections: its ends (rectified pixels at `px_per_mm`), length (mm),
+        detections on it, and the reason.
+    """
+    import cv2
+
+    n = len(dots)
+    reject = np.zeros(n, bool)
+    lines: list[dict] = []
+    values = contrast[sheet]
+    if n == 0 or values.size < 100:
+        return reject, lines
+    sigma = 1.4826 * float(np.median(np.abs(values - np.median(values)))) + 1e-9
+    s = contrast_px_per_mm
+    binary = ((np.abs(contrast) > LINE_SIGMA * sigma) & sheet).astype(np.uint8) * 255
+    # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
+    # turned against the grid leaves every few pixels
+    binary = cv2.dilate(binary, np.ones((3, 3), np.uint8))
+    found = cv2.HoughLinesP(binary, 1, np.pi / 720, threshold=int(round(MIN_LINE_MM / 2 * s)),
+                            minLineLength=int(round(MIN_LINE_MM * s)), maxLineGap=max(1, int(round(LINE_GAP_MM * s))))
+    if found is None:
+        return reject, lines
+    xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(float) / px_per_mm
+    # detection-scale pixel centres -> mm on the same grid as the detections (see detect.py)
+    factor = px_per_mm / s
+    for x0, y0, x1, y1 in np.asarray(found, float).reshape(-1, 4):
+        a = (np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm
+        b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
+        d = b - a
+        length_mm = float(np.hypot(*d))
+        u = d / length_mm
+        rel = xy_mm - a
+        along = rel @ u
+        across = np.abs(rel @ np.array([-u[1], u[0]]))
+        on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
+        if on.any():
+            reject |= on
+            lines.append({"dots": int(on.sum()), "from_rect_px": [round(float(v), 1) for v in a * px_per_mm],
+                          "to_rect_px": [round(float(v), 1) for v in b * px_per_mm], "length_mm": round(length_mm, 1),
+                          "reason": "on a long straight line of contrast: an edge or a crease"})
+    return reject, lines

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import binary_fill_holes
+from scipy.ndimage import binary_fill_holes, distance_transform_edt
 
 #: median window that removes dots and text from the brightness before the edges are sought, mm
 SMOOTH_MM = 5.0
@@ -45,6 +45,8 @@ EVEN_BAND = 0.2
 EVEN_BAND_KEEPS = 0.95
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
+#: next to the image data's border, a pixel of the sheet is within this (log) of the sheet's brightness nearby
+BORDER_PAPER_LOG = 0.4
 
 
 @dataclass
@@ -104,7 +106,10 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         return Sheet(valid, False, 0.0, 0.0, float("nan"), float("nan"), "the image carries no data")
     log = np.log(np.maximum(small, 1.0 / 255)).astype(np.float32)
     fill = float(np.median(log[small_valid]))
-    log = np.where(small_valid, log, fill).astype(np.float32)
+    # pixels without data take their nearest data pixel's brightness: the smoothing below makes no
+    # step at the data's border (a sheet cut off by the frame runs on into it)
+    nearest = distance_transform_edt(~small_valid, return_distances=False, return_indices=True)
+    log = log[nearest[0], nearest[1]].astype(np.float32)
     k = max(3, int(round(SMOOTH_MM * work_px_per_mm)) | 1)
     # medianBlur takes float32 only for 3 and 5: larger windows on an 8-bit copy of the log
     lo, hi = float(log.min()), float(log.max())
@@ -165,9 +170,23 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     background = float(np.exp(np.median(log[outside]))) if outside.sum() > 0.02 * valid_px else float("nan")
     paper_level = float(np.exp(np.median(log[region])))
     m = max(1, int(round(margin_mm * work_px_per_mm)))
-    # the image's own border counts as the sheet's edge: a sheet cut off by the image (a torn or
-    # perforated edge a few pixels wide is lost in the downsampling) keeps the same margin
-    shrunk = cv2.erode(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
-                       borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    full = cv2.resize(shrunk, (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    # the margin keeps detections off the paper's own edge (its shadow, a lid, a torn edge). Where
+    # the sheet runs past the image data's border there is no such edge, only the end of the data:
+    # the region is carried over the strip the edge test leaves next to that border, the border
+    # does not erode it, and at full resolution only the pixels without data are left out (the
+    # detector's filters keep their dots' support inside the data). The paper's own edge, where
+    # it meets the data's border, still erodes what was carried.
+    # Next to that border the smoothing cannot see a strip of table narrower than its window: there
+    # a pixel is paper only when its own brightness is the sheet's nearby (within BORDER_PAPER_LOG;
+    # a dark table is over 1 darker)
+    strip_px = int(np.ceil(SMOOTH_MM / 2 * work_px_per_mm)) + 1
+    box = np.ones((2 * strip_px + 1,) * 2, np.uint8)
+    border_strip = small_valid & ~cv2.erode(small_valid.astype(np.uint8), box, borderType=cv2.BORDER_CONSTANT,
+                                            borderValue=0).astype(bool)
+    paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
+    carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
+    shrunk = cv2.erode((carried | ~small_valid).astype(np.uint8),
+                       cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
+                       borderType=cv2.BORDER_CONSTANT, borderValue=1) > 0
+    full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
     return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background)
