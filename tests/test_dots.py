@@ -106,3 +106,26 @@ def test_a_dots_own_side_lobes_leave_it_clean_for_the_templates():
     fit = fit_templates(image, centres, response, radius_px, 5.0, light_unit=np.array([0.0, 1.0]))
     assert fit.learned[1] >= 0.9 * len(dots)
     assert np.corrcoef(fit.templates[1].ravel(), bump.ravel())[0, 1] > 0.95
+
+
+def test_subpixel_peaks_find_a_peak_turned_against_the_pixel_grid():
+    """Under light from a diagonal the odd filter's peak is an ellipse turned against the grid: the
+    extremum must come from the 2-D quadratic with its cross term, not from parabolas along x and y."""
+    from braillecheck.dots.peaks import subpixel_peaks
+
+    rng = np.random.default_rng(5)
+    yy, xx = np.mgrid[0:21, 0:21].astype(float)
+    errors = []
+    for angle_deg in (0.0, 40.0, 135.0, 250.0):
+        a = np.radians(angle_deg)
+        for _ in range(20):
+            cx, cy = 10 + rng.uniform(-0.5, 0.5), 10 + rng.uniform(-0.5, 0.5)
+            u = (xx - cx) * np.cos(a) + (yy - cy) * np.sin(a)
+            v = -(xx - cx) * np.sin(a) + (yy - cy) * np.cos(a)
+            peak = np.exp(-(u / 1.2) ** 2 / 2 - (v / 3.0) ** 2 / 2)  # 2.5 times longer across the light
+            for sign in (1.0, -1.0):
+                img = sign * peak
+                seed = np.array([[np.round(cx), np.round(cy)]])
+                errors.append(np.hypot(*(subpixel_peaks(img, seed, np.array([sign]))[0] - (cx, cy))))
+    # (parabolas along x and y: up to 0.5 px off here; the quadratic's own misfit to a narrow peak ~0.1 px)
+    assert np.max(errors) < 0.15, np.max(errors)

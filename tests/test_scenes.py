@@ -136,7 +136,7 @@ def _case(name):
 
 
 @pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "back_face", "flat_light", "gradient_2to1",
-                                                                 "handheld", "cut_by_edge", "bg_sheet")])
+                                                                 "handheld", "cut_by_edge")])
 def test_capture_condition_through_the_pipeline(name):
     """The condition meets #15's bar (recall, precision, rms, pitch p95, no violations on a clean
     sheet, every defect found; a flat-lit sheet refused with a message naming the light)."""

@@ -56,21 +56,40 @@ def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.
 def subpixel_peaks(response: np.ndarray, seeds_px: np.ndarray, seed_response: np.ndarray) -> np.ndarray:
     """Sub-pixel extrema of `response` near integer seeds.
 
-    A parabola through the 3 x 3 neighbourhood of each seed, separately along x and y, at most
-    half a pixel from the seed; maxima for seeds of positive `seed_response`, minima otherwise.
-    Returns float64 x, y (N, 2), pixels.
+    A 2-D quadratic (with its cross term) fitted to the 3 x 3 neighbourhood of each seed by least
+    squares; its extremum, at most half a pixel from the seed along each axis. (Parabolas along x
+    and y separately miss the cross term: under light from a diagonal the peak is an ellipse turned
+    against the pixel grid, and their extremum lies off its top.) Maxima for seeds of positive
+    `seed_response`, minima otherwise; where the quadratic has no maximum (a saddle, a ridge) the
+    axis-wise parabolas are used. Returns float64 x, y (N, 2), pixels.
     """
     h, w = response.shape
     x = np.clip(seeds_px[:, 0].astype(int), 1, w - 2)
     y = np.clip(seeds_px[:, 1].astype(int), 1, h - 2)
     sign = np.where(seed_response >= 0, 1.0, -1.0)
-    centre = response[y, x] * sign
-    left, right = response[y, x - 1] * sign, response[y, x + 1] * sign
-    up, down = response[y - 1, x] * sign, response[y + 1, x] * sign
+    # the 3 x 3 values v[dy + 1, dx + 1], sign-corrected so that every extremum is a maximum
+    v = np.stack([response[y + dy, x + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], 1).astype(np.float64)
+    v *= sign[:, None]
+    centre = v[:, 4]
+    left, right, up, down = v[:, 3], v[:, 5], v[:, 1], v[:, 7]
+    # least squares of v ~ c + gx dx + gy dy + hxx dx^2 / 2 + hyy dy^2 / 2 + hxy dx dy on the 3 x 3 grid
+    gx = (v[:, [2, 5, 8]].sum(1) - v[:, [0, 3, 6]].sum(1)) / 6
+    gy = (v[:, [6, 7, 8]].sum(1) - v[:, [0, 1, 2]].sum(1)) / 6
+    hxx = (v[:, [0, 3, 6]].sum(1) + v[:, [2, 5, 8]].sum(1) - 2 * v[:, [1, 4, 7]].sum(1)) / 3
+    hyy = (v[:, [0, 1, 2]].sum(1) + v[:, [6, 7, 8]].sum(1) - 2 * v[:, [3, 4, 5]].sum(1)) / 3
+    hxy = (v[:, 8] + v[:, 0] - v[:, 2] - v[:, 6]) / 4
+    det = hxx * hyy - hxy * hxy
+    peak = (hxx < -1e-12) & (det > 1e-12 * np.maximum(hxx * hxx, 1e-30))
+    safe = np.where(peak, det, 1.0)
+    dx2 = -(hyy * gx - hxy * gy) / safe
+    dy2 = -(hxx * gy - hxy * gx) / safe
+    # the axis-wise parabolas where the quadratic has no maximum
     curv_x = left - 2 * centre + right
     curv_y = up - 2 * centre + down
-    dx = np.clip(0.5 * (left - right) / np.where(curv_x < -1e-12, curv_x, -np.inf), -0.5, 0.5)
-    dy = np.clip(0.5 * (up - down) / np.where(curv_y < -1e-12, curv_y, -np.inf), -0.5, 0.5)
+    dx1 = 0.5 * (left - right) / np.where(curv_x < -1e-12, curv_x, -np.inf)
+    dy1 = 0.5 * (up - down) / np.where(curv_y < -1e-12, curv_y, -np.inf)
+    dx = np.clip(np.where(peak, dx2, dx1), -0.5, 0.5)
+    dy = np.clip(np.where(peak, dy2, dy1), -0.5, 0.5)
     return np.stack([x + dx, y + dy], 1).astype(np.float64)
 
 
