@@ -98,17 +98,25 @@ def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():
 
 
 def test_a_sheet_cut_by_the_frame_reaches_the_frame_and_stays_clear_of_its_own_edge():
-    img, truth = _view(0.5, "dark", place="corner")  # the paper runs past the top and left of the frame
-    sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM)  # 2.5 mm margin
+    view, truth0 = _view(0.5, "dark", place="corner")  # the paper runs past the top and left of the frame
+    # a camera view rectified: the frame's data end inside the rectified grid (10 mm without data)
+    pad = 40
+    img = np.pad(view, ((pad, 0), (pad, 0)))
+    truth = np.pad(truth0, ((pad, 0), (pad, 0)))
+    valid = np.pad(np.ones_like(truth0), ((pad, 0), (pad, 0)))
+    sheet = find_sheet(img, valid, PX_PER_MM)  # 2.5 mm margin
     rows, cols = np.nonzero(truth)
     sh, sw = rows.max() + 1, cols.max() + 1
-    mid_y, mid_x = sh // 2, sw // 2
+    mid_y, mid_x = (pad + sh) // 2, (pad + sw) // 2
     # the frame is no paper edge: the sheet is kept up to it (a dot there whose template fits is a dot) ...
-    assert sheet.mask[mid_y, :4].all() and sheet.mask[:4, mid_x].all()
+    assert sheet.mask[mid_y, pad:pad + 4].all() and sheet.mask[pad:pad + 4, mid_x].all()
     # ... while the paper's own edges keep the margin
     margin_px = int(2.0 * PX_PER_MM)
     assert not sheet.mask[mid_y, sw - margin_px:].any() and not sheet.mask[sh - margin_px:, mid_x].any()
     assert (sheet.mask & ~truth).sum() == 0
+    # a scan (every pixel carries data) keeps the margin at its border: the scanner's bed, lid and rim
+    scan = find_sheet(view, np.ones_like(truth0), PX_PER_MM).mask
+    assert not scan[truth0.shape[0] // 3, :margin_px].any()
 
 
 def test_detections_on_a_long_straight_line_are_not_braille_however_far_apart():

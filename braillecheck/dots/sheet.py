@@ -185,8 +185,14 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                                             borderValue=0).astype(bool)
     paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
     carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
+    scan = bool(valid.all())
+    if scan:
+        # a scan (the image is the grid, every pixel carries data): its border is the scanner's
+        # bed, where the page's own edge, the lid strip and a dark rim lie; it keeps the margin
+        # (carried up to it, DSBI M+1's rim took the light's axis: coherence 0.12, no dots)
+        carried = region
     shrunk = cv2.erode((carried | ~small_valid).astype(np.uint8),
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
-                       borderType=cv2.BORDER_CONSTANT, borderValue=1) > 0
+                       borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
     return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background)
