@@ -230,6 +230,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                for i, p in zip(ids, paths)]
     interrupted = False
     t_start = time.perf_counter()
+    created = not out.exists()
     with contextlib.suppress(OSError):
         out.mkdir(parents=True, exist_ok=True)
     ctx = progress() if progress else None
@@ -281,11 +282,16 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "sheets": records}
-    # batch.json and the combined CSV also for one sheet: one left by an earlier run would describe another run
-    from .fileio import write_csv, write_text
+    # batch.json and the combined CSV also for one inspected sheet (one left by an earlier run would describe
+    # another run); a single input that could not be inspected writes nothing
+    if len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records):
+        from .fileio import write_csv, write_text
 
-    write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
-    write_csv(out / "violations.csv", combined_violations(records))
+        write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
+        write_csv(out / "violations.csv", combined_violations(records))
+    if created:  # an --out folder this run made and left empty: removed, not left behind
+        with contextlib.suppress(OSError):
+            out.rmdir()
     if report or pdf:
         from .report import write_report
 

@@ -70,7 +70,7 @@ def test_inspect_bad_images(capsys, scan, tmp_path, name, message):
     assert code == 2, err
     assert (message if name != "folder.png" else "folder holds no images") in err and name in err
     assert err.count("\n") == 1 and "Traceback" not in err
-    assert not any(p.is_file() for p in (tmp_path / "out").rglob("*")) if (tmp_path / "out").exists() else True
+    assert not (tmp_path / "out").exists()  # nothing written, not even an empty --out folder
 
 
 @pytest.mark.parametrize("name,message", BAD_IMAGES)
