@@ -268,6 +268,10 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     if not paths:
         raise BrailleCheckError("no calibration views given")
     cols, rows = pattern
+    if reference is not None:  # a reference view without the board fails before the views' long work
+        ref = Path(reference)
+        if detect_board(to_u8(read_gray(ref, "reference view")), pattern)[0] is None:
+            raise BrailleCheckError(f"{ref}: the {cols}x{rows} board was not found in the reference view")
     obj = board_object_points(cols, rows, square_mm, np.float32)
     results: list[ViewResult] = []
     crops: dict[int, tuple] = {}  # id(ViewResult) -> (board crop of the view, its origin px)
