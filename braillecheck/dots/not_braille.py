@@ -134,6 +134,18 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
     # turned against the grid leaves every few pixels
     binary = cv2.dilate(binary, np.ones((3, 3), np.uint8))
+    # only pixels of connected runs that can hold such a line (their extent at least MIN_LINE_MM, gaps
+    # up to LINE_GAP_MM bridged) go to the transform, whose cost grows with the pixels: a page of
+    # dots is mostly small blobs
+    gap_px = max(1, int(round(LINE_GAP_MM * s)))
+    bridged = cv2.dilate(binary, np.ones((2 * gap_px + 1, 2 * gap_px + 1), np.uint8))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(bridged, connectivity=8)
+    extent = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
+    long_enough = extent >= MIN_LINE_MM * s
+    long_enough[0] = False  # the background
+    if not long_enough.any():
+        return reject, lines
+    binary = np.where(long_enough[labels], binary, 0).astype(np.uint8)
     found = cv2.HoughLinesP(binary, 1, np.pi / 720, threshold=int(round(MIN_LINE_MM / 2 * s)),
                             minLineLength=int(round(MIN_LINE_MM * s)), maxLineGap=max(1, int(round(LINE_GAP_MM * s))))
     if found is None:
