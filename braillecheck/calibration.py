@@ -268,10 +268,8 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     if not paths:
         raise BrailleCheckError("no calibration views given")
     cols, rows = pattern
-    if reference is not None:  # a reference view without the board fails before the views' long work
-        ref = Path(reference)
-        if detect_board(to_u8(read_gray(ref, "reference view")), pattern)[0] is None:
-            raise BrailleCheckError(f"{ref}: the {cols}x{rows} board was not found in the reference view")
+    # the reference view's board found first: a reference without it fails before the views' long work
+    ref_view = _reference_board(reference, pattern) if reference is not None else None
     obj = board_object_points(cols, rows, square_mm, np.float32)
     results: list[ViewResult] = []
     crops: dict[int, tuple] = {}  # id(ViewResult) -> (board crop of the view, its origin px)
@@ -386,7 +384,8 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
     result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
     if reference is not None:
-        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm, rounds)
+        result.reference = set_reference_plane(camera, reference, pattern, square_mm, plane_offset_mm, rounds,
+                                               found=ref_view)
     return result
 
 
@@ -416,15 +415,26 @@ def _project(camera: CameraModel, R, tvec, xy):
     return p.reshape(2)
 
 
+def _reference_board(reference, pattern) -> tuple[np.ndarray, np.ndarray]:
+    """The reference view (grey, 0-1) and its board's corners (px); a view without the board is an error."""
+    p = Path(reference)
+    gray = read_gray(p, "reference view")
+    corners, _ = detect_board(to_u8(gray), pattern)
+    if corners is None:
+        raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view")
+    return gray, corners
+
+
 def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: float,
-                        plane_offset_mm: float = 0.0, refine_rounds: int = 0) -> dict:
+                        plane_offset_mm: float = 0.0, refine_rounds: int = 0, found=None) -> dict:
     """Find the board in the reference view and store its pose as the inspection plane.
 
     plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.
     refine_rounds: rounds of corner refinement on the board's fronto-parallel image
     (:func:`braillecheck.calib_refine.refine_view`) before the pose is solved again.
     The pose's covariance (with the intrinsics', when the camera carries it) goes into
-    camera.meta['parameter_covariance']."""
+    camera.meta['parameter_covariance']. found: (grey view, corners) of :func:`_reference_board`
+    when the caller has them already."""
     import cv2
 
     if not math.isfinite(plane_offset_mm) or abs(plane_offset_mm) > 100:
@@ -432,13 +442,10 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
                                 "the board's surface; negative below)")
 
     p = Path(reference)
-    gray = read_gray(p, "reference view")
+    gray, corners = found if found is not None else _reference_board(p, pattern)
     if (gray.shape[1], gray.shape[0]) != camera.image_size:
         raise BrailleCheckError(f"{p}: reference view is {gray.shape[1]}x{gray.shape[0]} px, "
                                 f"the calibration is for {camera.image_width_px}x{camera.image_height_px} px")
-    corners, _ = detect_board(to_u8(gray), pattern)
-    if corners is None:
-        raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view")
     obj = board_object_points(*pattern, square_mm)
     img = corners.reshape(-1, 1, 2).astype(np.float64)
     ok, rvec, tvec = cv2.solvePnP(obj, img, camera.camera_matrix, camera.dist_coeffs, flags=cv2.SOLVEPNP_IPPE)

@@ -451,10 +451,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     paths = collect_images(sheets, "sheet")
     from .sheet_id import sheet_ids
 
-    # a report inside a sheet's folder would be deleted when the folder is renamed into place
-    ids = sheet_ids(paths[:1] if lights is not None else paths)
-    _check_distinct([("--report", report), ("--pdf", pdf)],
-                    folders=[(f"sheet {i}'s", Path(out) / i) for i in ids])
+    if report or pdf:  # a report inside a sheet's folder would be deleted when the folder is renamed into place
+        ids = sheet_ids(paths[:1] if lights is not None else paths)
+        _check_distinct([("--report", report), ("--pdf", pdf)],
+                        folders=[(f"sheet {i}'s", Path(out) / i) for i in ids])
     if lights is not None:
         from .photometric import run_lit
 

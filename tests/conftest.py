@@ -172,3 +172,13 @@ def inspected(calibrated):
     return root, truth, {s["name"]: ins.inspect(root / s["file"]) for s in truth["sheets"]}
 
 
+def inspect_cli(capsys, *args):
+    """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
+    from types import SimpleNamespace
+
+    from braillecheck.cli import main
+
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["inspect", *map(str, args)])
+    return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import inspect_cli
 
 from braillecheck import synth as S
 from braillecheck.errors import BrailleCheckError
@@ -196,24 +197,12 @@ def test_scanner_wrong_lights_order_is_refused(lit_scan):
         inspect_lit(Inspector(dpi=200), files, parse_lights("top,right,bottom,left"))
 
 
-def _inspect_cli(capsys, *args):
-    """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
-    from types import SimpleNamespace
-
-    from braillecheck.cli import main
-
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as exc:
-        main(["inspect", *map(str, args)])
-    return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)
-
-
 def test_cli_bad_input_exit_2(lit_scan, tmp_path, capsys):
     root, truth = lit_scan
     files = [str(root / f) for f in truth["lit"]["files"]]
 
     def run(*args):
-        return _inspect_cli(capsys, *args)
+        return inspect_cli(capsys, *args)
 
     r = run(*files[:3], "--dpi", "200", "--lights", "top,left,bottom,right", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "3 images but --lights has 4" in r.stderr
@@ -262,7 +251,7 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
     # that barely rose, the flattened one
     _assert_low_dots_reported(res, tr, idx, ins.profile.dot_height_mm.min)
     # the fifth image instead of the fourth: the sheet moved by 0.3 mm
-    r = _inspect_cli(capsys, *files[:3], files[4], "--calibration", root / "camera.yaml", "--lights",
+    r = inspect_cli(capsys, *files[:3], files[4], "--calibration", root / "camera.yaml", "--lights",
                      "top,left,bottom,right", "--out", tmp_path / "o")
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
 

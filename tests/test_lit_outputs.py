@@ -5,10 +5,10 @@ what it cannot do (--px-per-mm auto, --jobs) with exit 2."""
 from __future__ import annotations
 
 import json
-from types import SimpleNamespace
 
 import pandas as pd
 import pytest
+from conftest import inspect_cli
 
 from braillecheck import synth as S
 
@@ -24,20 +24,10 @@ def low_dot_scans(tmp_path_factory):
     return [str(root / f) for f in truth["lit"]["files"]]
 
 
-def _run(capsys, *args):
-    """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
-    from braillecheck.cli import main
-
-    capsys.readouterr()
-    with pytest.raises(SystemExit) as exc:
-        main(["inspect", *map(str, args)])
-    return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)
-
-
 def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path, capsys):
     out = tmp_path / "o"
-    r = _run(capsys, *low_dot_scans, "--dpi", "200", "--lights", "top,left,bottom,right", "--standard", "nls-800",
-             "--out", str(out), "--job", "J7")
+    r = inspect_cli(capsys, *low_dot_scans, "--dpi", "200", "--lights", "top,left,bottom,right",
+                    "--standard", "nls-800", "--out", str(out), "--job", "J7")
     assert r.returncode == 1, r.stderr  # the low dot fails the sheet
     (sheet,) = [p for p in out.iterdir()]
     assert not sheet.name.startswith(".")  # renamed from its temporary name: no partial folder left
@@ -60,10 +50,10 @@ def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path, capsys):
 
 
 def test_lit_refuses_auto_scale_and_jobs(low_dot_scans, tmp_path, capsys):
-    r = _run(capsys, *low_dot_scans, "--px-per-mm", "auto", "--lights", "top,left,bottom,right",
+    r = inspect_cli(capsys, *low_dot_scans, "--px-per-mm", "auto", "--lights", "top,left,bottom,right",
              "--out", str(tmp_path / "a"))
     assert r.returncode == 2 and "--lights needs a known scale" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    r = _run(capsys, *low_dot_scans, "--dpi", "200", "--jobs", "2", "--lights", "top,left,bottom,right",
+    r = inspect_cli(capsys, *low_dot_scans, "--dpi", "200", "--jobs", "2", "--lights", "top,left,bottom,right",
              "--out", str(tmp_path / "b"))
     assert r.returncode == 2 and "--jobs" in r.stderr
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
