@@ -290,8 +290,10 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             all_det = res.dots[["x_px", "y_px"]].to_numpy()
             det = all_det[placed]
             measured = res.summary["measured"]
+            notes = _sign_notes(res.summary.get("detection", {}))
         except BrailleCheckError as exc:
             det, measured, all_det, placed = np.zeros((0, 2)), {}, np.zeros((0, 2)), np.zeros(0, bool)
+            notes = {}
             if verbose:
                 print(f"{img.name}: {exc}", file=sys.stderr)
         dt = time.perf_counter() - t
@@ -326,6 +328,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt,
                "offset_x_mm": off[0], "offset_y_mm": off[1], "near_misses": len(left["near"]),
                "missed_far": len(left["missed_far"]), "false_far": len(left["false_far"])}
+        row.update(notes)
         if crops is not None:
             ctx = (this["xy"], other["xy"], all_det, placed)
             crops += [("near_miss", img, (this["xy"][j], det[i])) + ctx for i, j in left["near"]]
@@ -344,6 +347,18 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                   f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
                   f"{dt:.2f} s")
     return rows
+
+
+def _sign_notes(detection: dict) -> dict:
+    """The light's sign cues of one page, for the CSV: the template-width ratio (bumps' RMS radius
+    over pits'), the reading-direction score where the sign was a guess, and whether a given light
+    was doubted."""
+    cue = detection.get("sign_cue") or {}
+    reading = detection.get("light_sign_reading") or {}
+    return {"width_ratio": cue.get("ratio"), "bumps_learned": cue.get("bumps_learned"),
+            "pits_learned": cue.get("pits_learned"), "light_sign": detection.get("light_sign", ""),
+            "reading_score": reading.get("score"), "reading": reading.get("reading", ""),
+            "light_doubted": any(w.startswith("the light was given as") for w in detection.get("warnings", []))}
 
 
 def mirror_fit(src: np.ndarray, dst: np.ndarray, max_shift_mm: float = 15.0) -> np.ndarray:

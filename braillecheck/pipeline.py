@@ -17,6 +17,7 @@ from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
+from .dots.sign import face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
@@ -277,6 +278,7 @@ class Inspector:
         dots = pd.concat(parts, ignore_index=True)
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
+        face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
         px = rectifier.plane_to_input_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
         dots["x_px"], dots["y_px"] = px[:, 0], px[:, 1]
         timings["lattice_s"] = time.perf_counter() - t

@@ -11,7 +11,7 @@ from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
 from .contrast import local_contrast
 from .filters import shrink
-from .light import light_direction
+from .light import ink_or_steep_light, light_direction
 from .matched import matched_candidates
 from .not_braille import edge_lines, edge_rows
 from .peaks import merge_close
@@ -65,6 +65,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     small_sheet = shrink(sheet.astype(np.float32), factor) > 0.999
     info["detection_px_per_mm"] = float(small_px_per_mm)
     mode = choose_mode(small_contrast[small_sheet][::3], settings.mode)
+    if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
+        mode = ink_or_steep_light(small_contrast, small_px_per_mm, settings.nominal_diameter_mm, info)
     info["mode"] = mode.value
     detector = choose_detector(settings.detector, mode)
     info["detector"] = detector.value

@@ -4,12 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..options import Light
+from ..options import Light, Mode
 from .filters import noise_sigma, odd_responses
 from .peaks import drop_side_lobes, local_maxima, odd_window_px
 
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
+#: a sheet that looks like ink by its contrast (dark much stronger than bright) is embossed under a
+#: steep light when its dots' shading shares one axis this clearly (odd-filter coherence; ink dots
+#: have no direction: 0.01-0.06 on rendered ink sheets, embossed under light 60 deg high 0.78-0.79;
+#: benchmarks/README.md, session 8)
+STEEP_LIGHT_COHERENCE = 0.4
+#: a light given by the user is questioned when the template-width cue (which applies to sheets
+#: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
+#: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
+#: 1.10-1.32; benchmarks/README.md, session 8)
+GIVEN_LIGHT_DOUBT_RATIO = 1.05
 #: below this share of the other kind's strong dots, the rarer kind's template is trusted to be the
 #: wider (bumps) only if it is (DSBI math+8: 126 bumps among 897 pits, the bumps' template wider)
 SIGN_CUE_MIN_SHARE = 0.25
@@ -169,3 +179,59 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     flip = r_neg > r_pos
     wide, narrow = (r_neg, r_pos) if flip else (r_pos, r_neg)
     return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
+
+
+def width_cue(templates: dict, learned: dict) -> dict:
+    """The template-width cue's numbers for the summary: each sign's RMS radius (px) and strong dots.
+
+    ``ratio`` is the positive-response template's RMS radius over the negative one's (> 1: the
+    dots taken for this side's bumps have the wider template, as bumps should).
+    """
+    r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    return {"bump_rms_radius_px": round(r_pos, 3), "pit_rms_radius_px": round(r_neg, 3),
+            "bumps_learned": int(learned.get(1, 0)), "pits_learned": int(learned.get(-1, 0)),
+            "ratio": round(r_pos / max(r_neg, 1e-9), 3)}
+
+
+def given_light_doubt(templates: dict, learned: dict, light: Light | str) -> str | None:
+    """A warning when a light given by the user is contradicted by the template-width cue, else None.
+
+    The cue (:func:`bump_sign_from_templates`) decides auto's sign where a sheet has both kinds of
+    dot; where it applies and calls the given light's pits the wider (by
+    :data:`GIVEN_LIGHT_DOUBT_RATIO`), the given side is probably the wrong one: the measurement
+    goes on as given, with this warning naming the other side.
+    """
+    light = Light.parse(light)
+    if light.is_auto:
+        return None
+    flip, how = bump_sign_from_templates(templates, learned)
+    if not flip or not how:
+        return None
+    r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    if r_neg < GIVEN_LIGHT_DOUBT_RATIO * r_pos:
+        return None
+    other = {"top": "bottom", "bottom": "top", "left": "right", "right": "left"}.get(light.name)
+    other = other or f"{(light.angle_deg + 180) % 360:g}"
+    return (f"the light was given as {light}, but the dots it makes pits have the wider template "
+            f"({r_neg:.2f} px against the bumps' {r_pos:.2f} px RMS radius), as bumps have: the light may come "
+            f"from the other side (light={other}); measured as given")
+
+
+def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, info: dict) -> Mode:
+    """For a sheet whose contrast looks like ink: ink, or embossed dots under a steep light.
+
+    Under a light high above the paper (60 deg) a bump's slope away from the light darkens much
+    more than its slope towards it brightens, so its darkest contrast is several times its
+    brightest, as ink's is. But an ink dot is dark all round, with no direction; an embossed dot's
+    shading lies on its side away from the light, the same side for every dot. So the odd filter's
+    responses at the strongest peaks point along one axis (coherence near 1) for embossed dots and
+    every way for ink (near 0). Records ``info["ink_check"]``.
+    """
+    evidence: dict = {}
+    radius_px = nominal_diameter_mm / 2 * px_per_mm
+    _dots_axis(*odd_responses(contrast, radius_px), radius_px, evidence)
+    coherence = float(evidence.get("coherence", 0.0))
+    embossed = coherence >= STEEP_LIGHT_COHERENCE and evidence.get("peaks", 0) >= SIGN_CUE_MIN_DOTS
+    info["ink_check"] = dict(evidence, needed=STEEP_LIGHT_COHERENCE,
+                             read_as="embossed (steep light)" if embossed else "ink")
+    return Mode.EMBOSSED if embossed else Mode.INK

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from .filters import embossed_mask, half_responses, noise_sigma
-from .light import bump_sign_from_templates
+from .light import bump_sign_from_templates, given_light_doubt, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
 from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
 
@@ -86,6 +86,10 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
             info["light"] = (f"auto ({np.degrees(np.arctan2(light_unit[1], light_unit[0])):.0f} deg in the "
                              f"rectified image; sign: {how})")
     if fit.templates is not None:
+        info["sign_cue"] = width_cue(fit.templates, fit.learned)
+        doubt = given_light_doubt(fit.templates, fit.learned, settings.light)
+        if doubt:  # a given light the templates contradict: measured as given, with a warning
+            info.setdefault("warnings", []).append(doubt)
         # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
         # maximum of its own): candidates again on what the fitted dots leave unexplained, then
         # one joint fit of all with the same templates

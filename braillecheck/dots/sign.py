@@ -1,0 +1,133 @@
+"""Which face of the sheet the dots were seen from, from how its cells read (the light's sign on one-kind sheets).
+
+To first order a bump lit from one side looks like a pit lit from the other, so a sheet with one
+kind of dot does not tell the light's sign by its shading (see :mod:`braillecheck.dots.light`).
+What does differ is how the cells read: a one-sided sheet seen from its back shows its cells
+mirrored, left column and right swapped and the lines starting together at the right margin.
+These cues read the assigned cells; they are statistics of the text, not physics: a page of
+tables or of right-aligned numbers reads "mirrored" as printed (DSBI's M+3, a table of contents,
+does, strongly), and a short or random text says little. They are reported, not acted on
+(benchmarks/README.md, "The light's sign on one-kind sheets, session 8").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+#: |score| under this: the cells say nothing about the face
+WEAK_SCORE = 2.0
+
+
+def mirror_cells(cells: pd.DataFrame) -> pd.DataFrame:
+    """The same cells seen from the other face: dots 1-3 and 4-6 swapped, cells counted from the right.
+
+    `cells`: one row per dot with ``line``, ``cell``, ``dot`` (1-6). Returns a new frame.
+    """
+    out = cells.copy()
+    out["dot"] = np.where(out["dot"] <= 3, out["dot"] + 3, out["dot"] - 3)
+    out["cell"] = int(out["cell"].max()) - out["cell"] if len(out) else out["cell"]
+    return out
+
+
+def reading_cues(cells: pd.DataFrame) -> dict:
+    """How strongly the assigned cells read as printed (> 0) or mirrored (< 0).
+
+    Parameters
+    ----------
+    cells : pandas.DataFrame
+        One row per placed dot: ``line``, ``cell``, ``dot`` (1-6, dot 1 top left), as the lattice
+        assigned them; rows with a negative line are ignored.
+
+    Returns
+    -------
+    dict
+        ``cells`` (how many), ``column_z``: (dots in the left column - right) / sqrt(all), a
+        binomial z (braille codes use the left column more: dot 1 is in 8 of the letters a-j);
+        ``dot14_z``: the same for dot 1 against dot 4; ``alignment``: the share of lines (of 2 or
+        more cells) starting at the page's most common first cell minus the share ending at its
+        most common last cell (text starts together at the left margin and ends raggedly);
+        ``score``: column_z / 2 + 4 alignment, the two independent cues on one scale
+        (about 1 per unit of evidence, see benchmarks/sign_cues.py).
+    """
+    a = cells[cells["line"] >= 0]
+    left = int((a["dot"] <= 3).sum())
+    right = int((a["dot"] >= 4).sum())
+    d1, d4 = int((a["dot"] == 1).sum()), int((a["dot"] == 4).sum())
+    column_z = (left - right) / np.sqrt(max(left + right, 1))
+    dot14_z = (d1 - d4) / np.sqrt(max(d1 + d4, 1))
+    per_line = a.groupby("line")["cell"].agg(["min", "max", "nunique"])
+    per_line = per_line[per_line["nunique"] >= 2]
+    if len(per_line) >= 3:
+        start = per_line["min"].value_counts().iloc[0] / len(per_line)
+        end = per_line["max"].value_counts().iloc[0] / len(per_line)
+        alignment = float(start - end)
+    else:
+        alignment = 0.0
+    n_cells = int(a.groupby(["line", "cell"]).ngroups) if len(a) else 0
+    return {"cells": n_cells, "column_z": round(float(column_z), 2), "dot14_z": round(float(dot14_z), 2),
+            "alignment": round(alignment, 2), "score": round(float(column_z / 2 + 4 * alignment), 2)}
+
+
+def light_name(light_unit) -> str:
+    """The ``light`` option that names a light towards `light_unit` (image x, y): a side within
+    20 deg of it (``top`` is towards -y), else its angle in degrees."""
+    angle_deg = float(np.degrees(np.arctan2(light_unit[1], light_unit[0]))) % 360
+    for name, at_deg in (("right", 0.0), ("bottom", 90.0), ("left", 180.0), ("top", 270.0)):
+        if abs((angle_deg - at_deg + 180) % 360 - 180) <= 20:
+            return name
+    return f"{angle_deg:.0f}"
+
+
+def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
+    """What the cells say about the face, where the light's sign was a guess; updates `info`.
+
+    Only for a sheet whose sign the detector called weak (``info["light_sign"] == "weak"``: one kind
+    of dot, taken for this side's bumps). The recto's placed dots are read (:func:`reading_cues`);
+    the result goes to ``info["light_sign_reading"]`` and the weak-sign warning is replaced by one
+    that says what the cells suggest and names the ``light`` that reads them the other way. The
+    sign itself is not changed: the cue is the text's statistics (see the module's note).
+
+    Parameters
+    ----------
+    dots : pandas.DataFrame
+        The sheet's dots with ``side``, ``line``, ``cell``, ``dot`` (after the lattice).
+    info : dict
+        The detector's notes (``light_sign``, ``light_vector``, ``warnings``).
+
+    Returns
+    -------
+    dict or None
+        The cues, or None when the sign was not weak or no recto dot was placed.
+    """
+    if info.get("light_sign") != "weak" or "light_vector" not in info:
+        return None
+    recto = dots[(dots["side"] == "recto") & (dots["line"] >= 0)]
+    if recto.empty:
+        return None
+    cues = reading_cues(recto[["line", "cell", "dot"]])
+    other = light_name(-np.asarray(info["light_vector"], float))
+    if cues["score"] <= -WEAK_SCORE:
+        reading = "mirrored"
+        says = (f"its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
+                f"from its back does: these are probably pits lit from the other side; if so, give light={other}")
+    elif cues["score"] >= WEAK_SCORE:
+        reading = "as printed"
+        says = (f"its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees; "
+                f"if the sheet was seen from its back, give light={other}")
+    else:
+        reading = "undecided"
+        says = (f"its cells do not tell the face either (score {cues['score']:+.1f} over {cues['cells']} cells, "
+                f"{WEAK_SCORE:g} needed); if the sheet was seen from its back, give light={other}")
+    cues.update(reading=reading, other_light=other)
+    info["light_sign_reading"] = cues
+    warnings = info.setdefault("warnings", [])
+    text = ("the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps, "
+            "the light from " + light_name(np.asarray(info["light_vector"], float)) + "): " + says)
+    for i, w in enumerate(warnings):
+        if w.startswith("the light's sign is a guess"):
+            warnings[i] = text
+            break
+    else:
+        warnings.append(text)
+    return cues
