@@ -1,0 +1,112 @@
+"""The light's sign on one-kind sheets (#15 item 3): reading-direction cues, and a given light the
+template widths contradict."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.braille import cell_dots, parse_brf
+from braillecheck.dots.light import given_light_doubt, ink_or_steep_light
+from braillecheck.dots.sign import WEAK_SCORE, face_evidence, light_name, mirror_cells, reading_cues
+from braillecheck.options import Mode
+
+
+def _cells(brf: str) -> pd.DataFrame:
+    page = parse_brf(brf)[0]
+    return pd.DataFrame([(li, ci, d) for li, line in enumerate(page) for ci, c in enumerate(line) for d in cell_dots(c)],
+                        columns=["line", "cell", "dot"])
+
+
+def test_english_text_reads_as_printed_and_its_mirror_image_mirrored():
+    """synth's English sample (120 cells): the left column and the lines' common start say 'as
+    printed'; seen from the back (columns swapped, cells counted from the right) the same cues turn."""
+    front = reading_cues(_cells(S.DEFAULT_TEXT))
+    back = reading_cues(mirror_cells(_cells(S.DEFAULT_TEXT)))
+    assert front["cells"] == back["cells"] == 120
+    assert front["column_z"] > 2 and front["alignment"] > 0.3 and front["score"] >= WEAK_SCORE
+    assert back["score"] == pytest.approx(-front["score"]) and back["score"] <= -WEAK_SCORE
+
+
+def test_a_few_cells_say_nothing():
+    assert abs(reading_cues(_cells("ABC\nDE"))["score"]) < WEAK_SCORE
+
+
+def test_light_name_names_the_nearest_side_or_the_angle():
+    assert light_name([0.02, -1.0]) == "top" and light_name([0.0, 1.0]) == "bottom"
+    assert light_name([-1.0, 0.1]) == "left" and light_name([1.0, 0.0]) == "right"
+    assert light_name([np.cos(np.radians(45)), np.sin(np.radians(45))]) == "45"
+
+
+def _guessed(cells: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    dots = cells.assign(side="recto")
+    info = {"light_sign": "weak", "light_vector": [0.0, 1.0],
+            "warnings": ["the light's sign is a guess (one kind of dot ...)", "another warning"]}
+    return dots, info
+
+
+def test_mirrored_cells_replace_the_guess_warning_with_one_naming_the_other_light():
+    """A one-kind sheet taken for bumps lit from the bottom whose cells read mirrored: the warning
+    says so and names light=top (the light that makes them pits); the sign itself is left alone."""
+    dots, info = _guessed(mirror_cells(_cells(S.DEFAULT_TEXT)))
+    cues = face_evidence(dots, info)
+    assert cues["reading"] == "mirrored" and cues["other_light"] == "top"
+    assert info["light_sign"] == "weak" and info["light_vector"] == [0.0, 1.0]
+    assert len(info["warnings"]) == 2 and info["warnings"][1] == "another warning"
+    w = info["warnings"][0]
+    assert w.startswith("the light's sign is a guess") and "read mirrored" in w and "light=top" in w
+
+
+def test_cells_as_printed_keep_the_guess_and_still_name_the_other_light():
+    dots, info = _guessed(_cells(S.DEFAULT_TEXT))
+    assert face_evidence(dots, info)["reading"] == "as printed"
+    assert "light=top" in info["warnings"][0] and "agrees" in info["warnings"][0]
+
+
+def test_no_reading_where_the_sign_was_not_a_guess():
+    dots, info = _guessed(_cells(S.DEFAULT_TEXT))
+    info["light_sign"] = None
+    assert face_evidence(dots, info) is None and "light_sign_reading" not in info
+
+
+def _template(radius_px: float, h: int = 9) -> np.ndarray:
+    """A bump's odd signature: bright towards -y, dark towards +y, of the given size."""
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    return -yy * np.exp(-(xx ** 2 + yy ** 2) / (2 * radius_px ** 2))
+
+
+def test_a_given_light_whose_pits_have_the_wider_template_is_doubted():
+    """Both kinds of dot, 100 strong ones each: the given light makes the wider dots pits, as the
+    template-width cue says bumps are: warned, naming the other side; with the widths the other way
+    round, or on a one-kind sheet (a borrowed template), or under auto, no warning."""
+    wide, narrow = _template(4.0), _template(3.0)
+    learned = {1: 100, -1: 100}
+    doubt = given_light_doubt({1: narrow, -1: -wide}, learned, "bottom")
+    assert doubt and "light=top" in doubt and "measured as given" in doubt
+    assert given_light_doubt({1: narrow, -1: -wide}, learned, "90") and "270" in given_light_doubt(
+        {1: narrow, -1: -wide}, learned, "90")
+    assert given_light_doubt({1: wide, -1: -narrow}, learned, "bottom") is None
+    assert given_light_doubt({1: narrow, -1: -wide}, {1: 100, -1: 0}, "bottom") is None
+    assert given_light_doubt({1: narrow, -1: -wide}, learned, "auto") is None
+
+
+def test_ink_dots_are_ink_and_one_sided_shading_is_embossed():
+    """The contrast of dark discs (ink: no direction) against discs darkened on one side only (an
+    embossed dot under a steep light: its slope away from the light): coherence near 0 and near 1."""
+    import cv2
+
+    rng = np.random.default_rng(3)
+    px_per_mm, r = 8.0, 6.0
+    h = 12
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float32)
+    disc = 0.3 * np.exp(-(xx ** 2 + yy ** 2) / (r ** 2 / 2))
+    crescent = disc * np.clip(yy / r, 0, 1)  # dark on the side away from a light at -y only
+    impulses = np.zeros((400, 400), np.float32)
+    impulses[30:380:24, 30:380:20] = 1
+    noise = rng.normal(0, 0.002, impulses.shape).astype(np.float32)
+    img = noise - cv2.filter2D(impulses, -1, disc)
+    shaded = noise - cv2.filter2D(impulses, -1, crescent)
+    info_ink, info_emb = {}, {}
+    assert ink_or_steep_light(img, px_per_mm, 1.5, info_ink) is Mode.INK
+    assert ink_or_steep_light(shaded, px_per_mm, 1.5, info_emb) is Mode.EMBOSSED
+    assert info_ink["ink_check"]["coherence"] < 0.3 < 0.6 < info_emb["ink_check"]["coherence"]
