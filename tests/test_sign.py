@@ -14,8 +14,8 @@ from braillecheck.options import Mode
 
 def _cells(brf: str) -> pd.DataFrame:
     page = parse_brf(brf)[0]
-    return pd.DataFrame([(li, ci, d) for li, line in enumerate(page) for ci, c in enumerate(line) for d in cell_dots(c)],
-                        columns=["line", "cell", "dot"])
+    rows = [(li, ci, d) for li, line in enumerate(page) for ci, c in enumerate(line) for d in cell_dots(c)]
+    return pd.DataFrame(rows, columns=["line", "cell", "dot"])
 
 
 def test_english_text_reads_as_printed_and_its_mirror_image_mirrored():
