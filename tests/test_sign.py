@@ -90,23 +90,27 @@ def test_a_given_light_whose_pits_have_the_wider_template_is_doubted():
     assert given_light_doubt({1: narrow, -1: -wide}, learned, "auto") is None
 
 
-def test_ink_dots_are_ink_and_one_sided_shading_is_embossed():
-    """The contrast of dark discs (ink: no direction) against discs darkened on one side only (an
-    embossed dot under a steep light: its slope away from the light): coherence near 0 and near 1."""
+def test_ink_dots_are_ink_even_motion_blurred_and_one_sided_shading_is_embossed():
+    """Dark discs (ink), the same smeared 1 mm along one axis (motion blur: their edges line up on
+    one axis, as an embossed sheet's shading does) and discs darkened on one side only (an embossed
+    dot under a steep light: its slope away from the light). Only the last is not point-symmetric."""
     import cv2
 
     rng = np.random.default_rng(3)
     px_per_mm, r = 8.0, 6.0
-    h = 12
+    h = 14
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float32)
     disc = 0.3 * np.exp(-(xx ** 2 + yy ** 2) / (r ** 2 / 2))
+    smeared = cv2.filter2D(disc, -1, np.ones((1, 9), np.float32) / 9)  # 9 px = 1.1 mm along x
     crescent = disc * np.clip(yy / r, 0, 1)  # dark on the side away from a light at -y only
     impulses = np.zeros((400, 400), np.float32)
     impulses[30:380:24, 30:380:20] = 1
     noise = rng.normal(0, 0.002, impulses.shape).astype(np.float32)
-    img = noise - cv2.filter2D(impulses, -1, disc)
-    shaded = noise - cv2.filter2D(impulses, -1, crescent)
-    info_ink, info_emb = {}, {}
-    assert ink_or_steep_light(img, px_per_mm, 1.5, info_ink) is Mode.INK
-    assert ink_or_steep_light(shaded, px_per_mm, 1.5, info_emb) is Mode.EMBOSSED
-    assert info_ink["ink_check"]["coherence"] < 0.3 < 0.6 < info_emb["ink_check"]["coherence"]
+    modes, checks = [], []
+    for kernel in (disc, smeared, crescent):
+        info = {}
+        modes.append(ink_or_steep_light(noise - cv2.filter2D(impulses, -1, kernel), px_per_mm, 1.5, info))
+        checks.append(info["ink_check"])
+    assert modes == [Mode.INK, Mode.INK, Mode.EMBOSSED], checks
+    assert all(c["dots"] >= 200 for c in checks), checks
+    assert checks[0]["asymmetry"] < 0.03 and checks[1]["asymmetry"] < 0.03 and checks[2]["asymmetry"] > 0.2, checks

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ..options import Light, Mode
@@ -11,10 +12,11 @@ from .peaks import drop_side_lobes, local_maxima, odd_window_px
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
 #: a sheet that looks like ink by its contrast (dark much stronger than bright) is embossed under a
-#: steep light when its dots' shading shares one axis this clearly (odd-filter coherence; ink dots
-#: have no direction: 0.01-0.06 on rendered ink sheets, embossed under light 60 deg high 0.78-0.79;
-#: benchmarks/README.md, session 8)
-STEEP_LIGHT_COHERENCE = 0.4
+#: steep light when its dots' median patch, taken about their darkest points, is this far from
+#: point-symmetric (|T - T turned 180 deg| / |T + T turned|): rendered ink 0.004-0.008 with or
+#: without motion blur and defocus, embossed under lights 35-70 deg high 0.32-0.51
+#: (benchmarks/ink_or_steep.py; benchmarks/README.md, session 8)
+STEEP_LIGHT_ASYMMETRY = 0.1
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -222,16 +224,32 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
 
     Under a light high above the paper (60 deg) a bump's slope away from the light darkens much
     more than its slope towards it brightens, so its darkest contrast is several times its
-    brightest, as ink's is. But an ink dot is dark all round, with no direction; an embossed dot's
-    shading lies on its side away from the light, the same side for every dot. So the odd filter's
-    responses at the strongest peaks point along one axis (coherence near 1) for embossed dots and
-    every way for ink (near 0). Records ``info["ink_check"]``.
+    brightest, as ink's is. But an ink dot looks the same from every side: its image is
+    point-symmetric about its darkest point (so are defocus and motion blur), while an embossed
+    dot's shading has a lit side and a shaded side. The median contrast patch about the sheet's
+    darkest points (one per dot, the strong ones) is compared with itself turned by 180 deg:
+    :data:`STEEP_LIGHT_ASYMMETRY` or more is embossed. (The odd filter's coherence does not tell
+    them apart: motion blur lines ink dots' edges up on one axis too, 0.7-0.9 at 0.6-1 mm of blur.)
+    Records ``info["ink_check"]``.
     """
-    evidence: dict = {}
     radius_px = nominal_diameter_mm / 2 * px_per_mm
-    _dots_axis(*odd_responses(contrast, radius_px), radius_px, evidence)
-    coherence = float(evidence.get("coherence", 0.0))
-    embossed = coherence >= STEEP_LIGHT_COHERENCE and evidence.get("peaks", 0) >= SIGN_CUE_MIN_DOTS
-    info["ink_check"] = dict(evidence, needed=STEEP_LIGHT_COHERENCE,
-                             read_as="embossed (steep light)" if embossed else "ink")
+    smooth = cv2.GaussianBlur(contrast, (0, 0), radius_px / 2)
+    darkest = local_maxima(-smooth, -smooth > 6 * noise_sigma(smooth), odd_window_px(radius_px * 3.2))
+    h = int(np.ceil(2.2 * radius_px))
+    height, width = contrast.shape
+    inside = ((darkest[:, 0] >= h) & (darkest[:, 1] >= h) & (darkest[:, 0] < width - h)
+              & (darkest[:, 1] < height - h))
+    darkest = darkest[inside]
+    asymmetry = 0.0
+    if len(darkest):
+        depth = -smooth[darkest[:, 1], darkest[:, 0]]
+        darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
+    if len(darkest) >= SIGN_CUE_MIN_DOTS:
+        yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+        template = np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx], axis=0)
+        turned = template[::-1, ::-1]
+        asymmetry = float(np.linalg.norm(template - turned) / max(np.linalg.norm(template + turned), 1e-12))
+    embossed = asymmetry >= STEEP_LIGHT_ASYMMETRY
+    info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3), "needed": STEEP_LIGHT_ASYMMETRY,
+                         "read_as": "embossed (steep light)" if embossed else "ink"}
     return Mode.EMBOSSED if embossed else Mode.INK
