@@ -20,8 +20,8 @@ STEEP_LIGHT_ASYMMETRY = 0.1
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
-#: 1.10-1.32; benchmarks/README.md, session 8)
-GIVEN_LIGHT_DOUBT_RATIO = 1.05
+#: 1.034 (SYF+4) to 1.326 by RMS radius; benchmarks/README.md, session 8)
+GIVEN_LIGHT_DOUBT_RATIO = 1.02
 #: below this share of the other kind's strong dots, the rarer kind's template is trusted to be the
 #: wider (bumps) only if it is (DSBI math+8: 126 bumps among 897 pits, the bumps' template wider)
 SIGN_CUE_MIN_SHARE = 0.25

@@ -110,7 +110,8 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     if cues["score"] <= -WEAK_SCORE:
         reading = "mirrored"
         says = (f"its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
-                f"from its back does: these are probably pits lit from the other side; if so, give light={other}")
+                f"from its back does (or a page of right-aligned text): if these are pits lit from the other side, "
+                f"give light={other}")
     elif cues["score"] >= WEAK_SCORE:
         reading = "as printed"
         says = (f"its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees; "
