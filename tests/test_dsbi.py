@@ -76,6 +76,23 @@ def test_light_sign_found_where_pits_outnumber_bumps(folder, page):
     assert light[1] < -0.95, res.summary["detection"]["light"]  # from the top, as on every DSBI scan
 
 
+def test_a_wrong_given_light_is_warned_about_and_the_right_one_is_not(folder):
+    """#15: math+1 has both kinds of dot (288 bumps, 233 pits); its scanner's light comes from the
+    top. Given as bottom, the pits it makes have the wider template, as bumps do: a warning naming
+    light=top, the dots measured as given. Given as top: no such warning."""
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    def doubts(light):
+        res = Inspector(dpi=dsbi.DPI, dot_options=DotOptions(light=light, mode="embossed")).inspect(
+            folder / "Math/math+1.jpg")
+        return [w for w in res.summary["detection"].get("warnings", []) if w.startswith("the light was given as")]
+
+    wrong = doubts("bottom")
+    assert len(wrong) == 1 and "light=top" in wrong[0], wrong
+    assert doubts("top") == []
+
+
 def test_both_scans_of_a_sheet_agree_on_its_dots(folder, tmp_path):
     # math+1's bumps are math+2's pits: the same physical dots on two scans, no annotation involved
     (tmp_path / "train.txt").write_text("".join(str(folder / f"Math/math+{k}") + ".jpg\n" for k in (1, 2)))
