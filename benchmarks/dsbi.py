@@ -355,7 +355,8 @@ def _sign_notes(detection: dict) -> dict:
     was doubted."""
     cue = detection.get("sign_cue") or {}
     reading = detection.get("light_sign_reading") or {}
-    return {"width_ratio": cue.get("ratio"), "bumps_learned": cue.get("bumps_learned"),
+    return {"width_ratio": cue.get("ratio"), "bump_rms_radius_px": cue.get("bump_rms_radius_px"),
+            "pit_rms_radius_px": cue.get("pit_rms_radius_px"), "bumps_learned": cue.get("bumps_learned"),
             "pits_learned": cue.get("pits_learned"), "light_sign": detection.get("light_sign", ""),
             "reading_score": reading.get("score"), "reading": reading.get("reading", ""),
             "light_doubted": any(w.startswith("the light was given as") for w in detection.get("warnings", []))}
