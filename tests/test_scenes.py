@@ -150,6 +150,17 @@ def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_paramet
     s, row = _meets("back_face", 11)
     assert row["outcome"] == "ok"
     assert any("light's sign is a guess" in n and "light=" in n for n in row["notes"]), row["notes"]
+    # its cells (synth's English sample) read mirrored, and the light named is the one that lights it
+    assert any("cells read mirrored" in n and "light=top" in n for n in row["notes"]), row["notes"]
+
+
+def test_a_steep_light_is_read_as_embossed_not_ink():
+    """#15: under light 60 deg high the darkest contrast is 4.5 times the brightest, as for ink; read
+    as ink the centres were 0.027 mm rms off. The shading's asymmetry tells it is embossed. (Its
+    pitch p95 is 0.019-0.0205 mm over seeds 11, 12, 101, 102: at #15's bar, not asserted here.)"""
+    s, row = _meets("elevation_60", 11)
+    assert row["outcome"] == "ok" and s["recall"] == 1.0 and s["precision"] == 1.0, s
+    assert s["rms_mm"] <= 0.015, s
 
 
 def test_flat_light_is_refused_with_the_cause_and_what_to_try():
