@@ -114,3 +114,18 @@ def test_ink_dots_are_ink_even_motion_blurred_and_one_sided_shading_is_embossed(
     assert modes == [Mode.INK, Mode.INK, Mode.EMBOSSED], checks
     assert all(c["dots"] >= 200 for c in checks), checks
     assert checks[0]["asymmetry"] < 0.03 and checks[1]["asymmetry"] < 0.03 and checks[2]["asymmetry"] > 0.2, checks
+
+
+def test_a_steep_light_reading_whose_dots_come_out_of_the_other_sign_falls_back_to_ink():
+    """Under a light 70 deg high the embossed reading takes the bumps' shaded lobes for the sheet's
+    dots (all of the minority sign): the sheet is read as ink, as before the check."""
+    from braillecheck.dots.light import steep_light_failed
+    from braillecheck.options import DotSettings
+
+    settings = DotSettings.parse(None)
+    info = {"ink_check": {"read_as": "embossed (steep light)"}, "light": "auto", "light_vector": [0, -1]}
+    assert not steep_light_failed(dict(info, ink_check=dict(info["ink_check"])), np.array([1.0, 2.0, -1.0]), settings)
+    assert steep_light_failed(info, np.array([-1.0, -2.0, 1.0]), settings)
+    assert info["ink_check"]["read_as"].startswith("ink") and "light" not in info and "light_vector" not in info
+    ink = {"ink_check": {"read_as": "ink"}}
+    assert not steep_light_failed(ink, np.array([-1.0, -2.0]), settings)

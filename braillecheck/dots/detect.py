@@ -11,7 +11,7 @@ from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
 from .contrast import local_contrast
 from .filters import shrink
-from .light import ink_or_steep_light, light_direction
+from .light import ink_or_steep_light, light_direction, steep_light_failed
 from .matched import matched_candidates
 from .not_braille import edge_lines, edge_rows
 from .peaks import merge_close
@@ -80,8 +80,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
-        _warn_weak_sign(info, settings)
-    else:
+        if steep_light_failed(info, response, settings):  # ink after all: the sheet is read as before
+            mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None
+            info.update(mode=mode.value, detector=detector.value)
+        else:
+            _warn_weak_sign(info, settings)
+    if detector is not Detector.MATCHED:
         seeds, response, info["candidates"] = threshold_candidates(rect, small_contrast, small_sheet, factor,
                                                                    small_px_per_mm, settings, mode is Mode.INK,
                                                                    light_unit, responses)
