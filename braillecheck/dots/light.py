@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
-from ..options import Light
+from ..options import Light, Mode
 from .filters import noise_sigma, odd_responses
 from .peaks import drop_side_lobes, local_maxima, odd_window_px
 
 #: strong dots each sign needs before its template's width is trusted to tell bumps from pits
 SIGN_CUE_MIN_DOTS = 40
+#: a sheet that looks like ink by its contrast (dark much stronger than bright) is embossed under a
+#: steep light when its dots' median patch, taken about their darkest points, is this far from
+#: point-symmetric (|T - T turned 180 deg| / |T + T turned|): rendered ink 0.004-0.008 with or
+#: without motion blur and defocus, embossed under lights 35-70 deg high 0.32-0.51
+#: (benchmarks/ink_or_steep.py; benchmarks/README.md, session 8)
+STEEP_LIGHT_ASYMMETRY = 0.1
+#: a light given by the user is questioned when the template-width cue (which applies to sheets
+#: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
+#: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
+#: 1.034 (SYF+4) to 1.326 by RMS radius; benchmarks/README.md, session 8)
+GIVEN_LIGHT_DOUBT_RATIO = 1.02
 #: below this share of the other kind's strong dots, the rarer kind's template is trusted to be the
 #: wider (bumps) only if it is (DSBI math+8: 126 bumps among 897 pits, the bumps' template wider)
 SIGN_CUE_MIN_SHARE = 0.25
@@ -169,3 +181,92 @@ def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]
     flip = r_neg > r_pos
     wide, narrow = (r_neg, r_pos) if flip else (r_pos, r_neg)
     return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
+
+
+def width_cue(templates: dict, learned: dict) -> dict:
+    """The template-width cue's numbers for the summary: each sign's RMS radius (px) and strong dots.
+
+    ``ratio`` is the positive-response template's RMS radius over the negative one's (> 1: the
+    dots taken for this side's bumps have the wider template, as bumps should).
+    """
+    r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    return {"bump_rms_radius_px": round(r_pos, 3), "pit_rms_radius_px": round(r_neg, 3),
+            "bumps_learned": int(learned.get(1, 0)), "pits_learned": int(learned.get(-1, 0)),
+            "ratio": round(r_pos / max(r_neg, 1e-9), 3)}
+
+
+def given_light_doubt(templates: dict, learned: dict, light: Light | str) -> str | None:
+    """A warning when a light given by the user is contradicted by the template-width cue, else None.
+
+    The cue (:func:`bump_sign_from_templates`) decides auto's sign where a sheet has both kinds of
+    dot; where it applies and calls the given light's pits the wider (by
+    :data:`GIVEN_LIGHT_DOUBT_RATIO`), the given side is probably the wrong one: the measurement
+    goes on as given, with this warning naming the other side.
+    """
+    light = Light.parse(light)
+    if light.is_auto:
+        return None
+    flip, how = bump_sign_from_templates(templates, learned)
+    if not flip or not how:
+        return None
+    r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
+    if r_neg < GIVEN_LIGHT_DOUBT_RATIO * r_pos:
+        return None
+    other = {"top": "bottom", "bottom": "top", "left": "right", "right": "left"}.get(light.name)
+    other = other or f"{(light.angle_deg + 180) % 360:g}"
+    return (f"the light was given as {light}, but the dots it makes pits have the wider template "
+            f"({r_neg:.2f} px against the bumps' {r_pos:.2f} px RMS radius), as bumps have: the light may come "
+            f"from the other side (light={other}); measured as given")
+
+
+def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, info: dict) -> Mode:
+    """For a sheet whose contrast looks like ink: ink, or embossed dots under a steep light.
+
+    Under a light high above the paper (60 deg) a bump's slope away from the light darkens much
+    more than its slope towards it brightens, so its darkest contrast is several times its
+    brightest, as ink's is. But an ink dot looks the same from every side: its image is
+    point-symmetric about its darkest point (so are defocus and motion blur), while an embossed
+    dot's shading has a lit side and a shaded side. The median contrast patch about the sheet's
+    darkest points (one per dot, the strong ones) is compared with itself turned by 180 deg:
+    :data:`STEEP_LIGHT_ASYMMETRY` or more is embossed. (The odd filter's coherence does not tell
+    them apart: motion blur lines ink dots' edges up on one axis too, 0.7-0.9 at 0.6-1 mm of blur.)
+    Records ``info["ink_check"]``.
+    """
+    radius_px = nominal_diameter_mm / 2 * px_per_mm
+    smooth = cv2.GaussianBlur(contrast, (0, 0), radius_px / 2)
+    darkest = local_maxima(-smooth, -smooth > 6 * noise_sigma(smooth), odd_window_px(radius_px * 3.2))
+    h = int(np.ceil(2.2 * radius_px))
+    height, width = contrast.shape
+    inside = ((darkest[:, 0] >= h) & (darkest[:, 1] >= h) & (darkest[:, 0] < width - h)
+              & (darkest[:, 1] < height - h))
+    darkest = darkest[inside]
+    asymmetry = 0.0
+    if len(darkest):
+        depth = -smooth[darkest[:, 1], darkest[:, 0]]
+        darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
+    if len(darkest) >= SIGN_CUE_MIN_DOTS:
+        yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+        template = np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx], axis=0)
+        turned = template[::-1, ::-1]
+        asymmetry = float(np.linalg.norm(template - turned) / max(np.linalg.norm(template + turned), 1e-12))
+    embossed = asymmetry >= STEEP_LIGHT_ASYMMETRY
+    info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3), "needed": STEEP_LIGHT_ASYMMETRY,
+                         "read_as": "embossed (steep light)" if embossed else "ink"}
+    return Mode.EMBOSSED if embossed else Mode.INK
+
+
+def steep_light_failed(info: dict, response: np.ndarray, settings) -> bool:
+    """Whether a sheet read as embossed under a steep light (:func:`ink_or_steep_light`) did not hold
+    together as that: fewer of its kept dots are of the majority sign than of the other (under a
+    light 70 deg high the bumps' shaded lobes pass as the sheet's dots and their template is
+    borrowed). Such a sheet is read as ink, as it was before the check; `info` says so.
+    """
+    check = info.get("ink_check")
+    if not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto":
+        return False
+    if int((response >= 0).sum()) >= int((response < 0).sum()):
+        return False
+    check["read_as"] = "ink (read as embossed, its dots came out of the other sign: not a sheet of one kind)"
+    for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
+        info.pop(key, None)
+    return True

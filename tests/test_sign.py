@@ -1,0 +1,131 @@
+"""The light's sign on one-kind sheets (#15 item 3): reading-direction cues, and a given light the
+template widths contradict."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.braille import cell_dots, parse_brf
+from braillecheck.dots.light import given_light_doubt, ink_or_steep_light
+from braillecheck.dots.sign import WEAK_SCORE, face_evidence, light_name, mirror_cells, reading_cues
+from braillecheck.options import Mode
+
+
+def _cells(brf: str) -> pd.DataFrame:
+    page = parse_brf(brf)[0]
+    rows = [(li, ci, d) for li, line in enumerate(page) for ci, c in enumerate(line) for d in cell_dots(c)]
+    return pd.DataFrame(rows, columns=["line", "cell", "dot"])
+
+
+def test_english_text_reads_as_printed_and_its_mirror_image_mirrored():
+    """synth's English sample (120 cells): the left column and the lines' common start say 'as
+    printed'; seen from the back (columns swapped, cells counted from the right) the same cues turn."""
+    front = reading_cues(_cells(S.DEFAULT_TEXT))
+    back = reading_cues(mirror_cells(_cells(S.DEFAULT_TEXT)))
+    assert front["cells"] == back["cells"] == 120
+    assert front["column_z"] > 2 and front["alignment"] > 0.3 and front["score"] >= WEAK_SCORE
+    assert back["score"] == pytest.approx(-front["score"]) and back["score"] <= -WEAK_SCORE
+
+
+def test_a_few_cells_say_nothing():
+    assert abs(reading_cues(_cells("ABC\nDE"))["score"]) < WEAK_SCORE
+
+
+def test_light_name_names_the_nearest_side_or_the_angle():
+    assert light_name([0.02, -1.0]) == "top" and light_name([0.0, 1.0]) == "bottom"
+    assert light_name([-1.0, 0.1]) == "left" and light_name([1.0, 0.0]) == "right"
+    assert light_name([np.cos(np.radians(45)), np.sin(np.radians(45))]) == "45"
+
+
+def _guessed(cells: pd.DataFrame) -> tuple[pd.DataFrame, dict]:
+    dots = cells.assign(side="recto")
+    info = {"light_sign": "weak", "light_vector": [0.0, 1.0],
+            "warnings": ["the light's sign is a guess (one kind of dot ...)", "another warning"]}
+    return dots, info
+
+
+def test_mirrored_cells_replace_the_guess_warning_with_one_naming_the_other_light():
+    """A one-kind sheet taken for bumps lit from the bottom whose cells read mirrored: the warning
+    says so and names light=top (the light that makes them pits); the sign itself is left alone."""
+    dots, info = _guessed(mirror_cells(_cells(S.DEFAULT_TEXT)))
+    cues = face_evidence(dots, info)
+    assert cues["reading"] == "mirrored" and cues["other_light"] == "top"
+    assert info["light_sign"] == "weak" and info["light_vector"] == [0.0, 1.0]
+    assert len(info["warnings"]) == 2 and info["warnings"][1] == "another warning"
+    w = info["warnings"][0]
+    assert w.startswith("the light's sign is a guess") and "read mirrored" in w and "light=top" in w
+
+
+def test_cells_as_printed_keep_the_guess_and_still_name_the_other_light():
+    dots, info = _guessed(_cells(S.DEFAULT_TEXT))
+    assert face_evidence(dots, info)["reading"] == "as printed"
+    assert "light=top" in info["warnings"][0] and "agrees" in info["warnings"][0]
+
+
+def test_no_reading_where_the_sign_was_not_a_guess():
+    dots, info = _guessed(_cells(S.DEFAULT_TEXT))
+    info["light_sign"] = None
+    assert face_evidence(dots, info) is None and "light_sign_reading" not in info
+
+
+def _template(radius_px: float, h: int = 9) -> np.ndarray:
+    """A bump's odd signature: bright towards -y, dark towards +y, of the given size."""
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    return -yy * np.exp(-(xx ** 2 + yy ** 2) / (2 * radius_px ** 2))
+
+
+def test_a_given_light_whose_pits_have_the_wider_template_is_doubted():
+    """Both kinds of dot, 100 strong ones each: the given light makes the wider dots pits, as the
+    template-width cue says bumps are: warned, naming the other side; with the widths the other way
+    round, or on a one-kind sheet (a borrowed template), or under auto, no warning."""
+    wide, narrow = _template(4.0), _template(3.0)
+    learned = {1: 100, -1: 100}
+    doubt = given_light_doubt({1: narrow, -1: -wide}, learned, "bottom")
+    assert doubt and "light=top" in doubt and "measured as given" in doubt
+    assert given_light_doubt({1: narrow, -1: -wide}, learned, "90") and "270" in given_light_doubt(
+        {1: narrow, -1: -wide}, learned, "90")
+    assert given_light_doubt({1: wide, -1: -narrow}, learned, "bottom") is None
+    assert given_light_doubt({1: narrow, -1: -wide}, {1: 100, -1: 0}, "bottom") is None
+    assert given_light_doubt({1: narrow, -1: -wide}, learned, "auto") is None
+
+
+def test_ink_dots_are_ink_even_motion_blurred_and_one_sided_shading_is_embossed():
+    """Dark discs (ink), the same smeared 1 mm along one axis (motion blur: their edges line up on
+    one axis, as an embossed sheet's shading does) and discs darkened on one side only (an embossed
+    dot under a steep light: its slope away from the light). Only the last is not point-symmetric."""
+    import cv2
+
+    rng = np.random.default_rng(3)
+    px_per_mm, r = 8.0, 6.0
+    h = 14
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float32)
+    disc = 0.3 * np.exp(-(xx ** 2 + yy ** 2) / (r ** 2 / 2))
+    smeared = cv2.filter2D(disc, -1, np.ones((1, 9), np.float32) / 9)  # 9 px = 1.1 mm along x
+    crescent = disc * np.clip(yy / r, 0, 1)  # dark on the side away from a light at -y only
+    impulses = np.zeros((400, 400), np.float32)
+    impulses[30:380:24, 30:380:20] = 1
+    noise = rng.normal(0, 0.002, impulses.shape).astype(np.float32)
+    modes, checks = [], []
+    for kernel in (disc, smeared, crescent):
+        info = {}
+        modes.append(ink_or_steep_light(noise - cv2.filter2D(impulses, -1, kernel), px_per_mm, 1.5, info))
+        checks.append(info["ink_check"])
+    assert modes == [Mode.INK, Mode.INK, Mode.EMBOSSED], checks
+    assert all(c["dots"] >= 200 for c in checks), checks
+    assert checks[0]["asymmetry"] < 0.03 and checks[1]["asymmetry"] < 0.03 and checks[2]["asymmetry"] > 0.2, checks
+
+
+def test_a_steep_light_reading_whose_dots_come_out_of_the_other_sign_falls_back_to_ink():
+    """Under a light 70 deg high the embossed reading takes the bumps' shaded lobes for the sheet's
+    dots (all of the minority sign): the sheet is read as ink, as before the check."""
+    from braillecheck.dots.light import steep_light_failed
+    from braillecheck.options import DotSettings
+
+    settings = DotSettings.parse(None)
+    info = {"ink_check": {"read_as": "embossed (steep light)"}, "light": "auto", "light_vector": [0, -1]}
+    assert not steep_light_failed(dict(info, ink_check=dict(info["ink_check"])), np.array([1.0, 2.0, -1.0]), settings)
+    assert steep_light_failed(info, np.array([-1.0, -2.0, 1.0]), settings)
+    assert info["ink_check"]["read_as"].startswith("ink") and "light" not in info and "light_vector" not in info
+    ink = {"ink_check": {"read_as": "ink"}}
+    assert not steep_light_failed(ink, np.array([-1.0, -2.0]), settings)
