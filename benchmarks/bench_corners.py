@@ -1,7 +1,7 @@
 """Checkerboard corner detection and refinement chosen by accuracy against truth.
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
-        [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5]
+        [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5] [--refined 1,3]
         [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5] [--floor-flags 0,3]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
@@ -117,11 +117,15 @@ METHODS = {
     "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
-#: Methods whose corners are then refined on each view's fronto-parallel board plane and
-#: the camera calibrated again (braillecheck.calib_refine), by the detector they start from.
+#: Methods whose corners are then refined on each view's board plane and the camera
+#: calibrated again (braillecheck.calib_refine), by the detector they start from and the
+#: refinement ("subpix": cornerSubPix on the fronto-parallel image; "symmetry": the
+#: point-symmetry fit, braillecheck's default).
 REFINED = {
-    "SB ACCURACY full + fronto refinement": "SB ACCURACY full",
-    "braillecheck now + fronto refinement": "braillecheck now (SB small + subpix 0.4 x spacing)",
+    "SB ACCURACY full + fronto refinement": ("SB ACCURACY full", "subpix"),
+    "braillecheck now + fronto refinement": ("braillecheck now (SB small + subpix 0.4 x spacing)", "subpix"),
+    "SB ACCURACY full + symmetry refinement": ("SB ACCURACY full", "symmetry"),
+    "braillecheck now + symmetry refinement": ("braillecheck now (SB small + subpix 0.4 x spacing)", "symmetry"),
 }
 
 PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full",
@@ -282,7 +286,7 @@ def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
 
     out = []
     methods = methods or METHODS
-    refined = {m: base for m, base in REFINED.items() if base in methods}
+    refined = {m: bm for m, bm in REFINED.items() if bm[0] in methods}
     names = list(methods) + list(refined)
     for cam_kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
         if presets:
@@ -309,24 +313,29 @@ def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
                     if c is not None:
                         found[m].append(c)
                         truth[m].append(t)
-                        if m in refined.values():
+                        if m in {b for b, _ in refined.values()}:
                             crops[m].append(board_crop(img, c, PATTERN))
             results = {}
             for m in methods:
                 results[m] = calibrate_set(found[m], (w, h), board.square_mm), found[m], truth[m]
-            for m, base in refined.items():
-                ret, sets = calibrate_refined(obj, found[base], crops[base], PATTERN, board.square_mm, (w, h))
+            cpu = {}
+            for m, (base, how) in refined.items():
+                t0 = time.process_time()
+                ret, sets = calibrate_refined(obj, found[base], crops[base], PATTERN, board.square_mm, (w, h),
+                                              method=how)
+                cpu[m] = time.process_time() - t0
                 results[m] = (ret[0], ret[1], ret[2].ravel()), sets, truth[base]
             for m, ((rms, K, D), cs, ts) in results.items():
                 ce = float(np.sqrt(np.mean(np.concatenate([match(c, t) for c, t in zip(cs, ts)]) ** 2)))
                 fe = field_error(K, D, cam, cs)
                 fh = field_error_h(K, D, cam, cs)
                 per[m].append((len(cs), rms, fe, abs(K[0, 0] / cam.fx - 1) * 100, abs(K[1, 1] / cam.fy - 1) * 100,
-                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy), ce, fh))
+                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy), ce, fh, cpu.get(m, np.nan)))
         for m in names:
             a = np.array(per[m])
             out.append((cam_kind, m, int(a[:, 0].min()), a[:, 1].mean(), a[:, 2].mean(), a[:, 2].max(), a[:, 3].mean(),
-                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean(), a[:, 7].mean(), a[:, 8].mean()))
+                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean(), a[:, 7].mean(), a[:, 8].mean(),
+                        a[:, 9].mean()))
     return out
 
 
@@ -480,6 +489,7 @@ def main():
     ap.add_argument("--part", default="corners,calib,real")
     ap.add_argument("--views", type=int, default=5, help="views per corner condition")
     ap.add_argument("--methods", default=None, help="comma-separated method numbers (0-based, as listed) to run")
+    ap.add_argument("--refined", default=None, help="comma-separated refined methods (0-based, as in REFINED) to run")
     ap.add_argument("--presets", action="store_true", help="calibration part on the synth presets (bench, wide) "
                     "rendered with 3x3 samples per pixel, as the issue measured; three methods")
     ap.add_argument("--floor-sigma", default="0.06", help="floor part: corner noise levels (px rms, 2-D)")
@@ -495,6 +505,11 @@ def main():
         for k in list(METHODS):
             if k not in keep:
                 del METHODS[k]
+    if a.refined is not None:
+        keep = [list(REFINED)[int(i)] for i in a.refined.split(",") if i != ""]
+        for k in list(REFINED):
+            if k not in keep:
+                del REFINED[k]
     t0 = time.process_time()
     if "corners" in parts:
         n = 3 if a.quick else a.views
@@ -545,11 +560,12 @@ def main():
               "the corner hull)\n")
         print("| camera | method | views found (min) | corner err px rms | RMS px | field err px (mean) | "
               "field err px (worst set) | field err up to a homography px | fx err % | fy err % | cx err px | "
-              "cy err px |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "cy err px | refinement CPU s per set |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
+            cpu = "" if np.isnan(r[12]) else f"{r[12]:.1f}"
             print(f"| {r[0]} | {r[1]} | {r[2]} | {r[10]:.3f} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[11]:.3f} | "
-                  f"{r[6]:.3f} | {r[7]:.3f} | {r[8]:.2f} | {r[9]:.2f} |")
+                  f"{r[6]:.3f} | {r[7]:.3f} | {r[8]:.2f} | {r[9]:.2f} | {cpu} |")
     if "real" in parts and a.real.exists():
         out = real_table(a.real)
         if out:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_view
+from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_corners
 from .camera import CameraModel
 from .errors import BrailleCheckError
 from .fileio import IMAGE_SUFFIXES, image_size, read_gray
@@ -431,7 +431,7 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
 
     plane_offset_mm: the sheet's surface above the board's surface (towards the camera), mm.
     refine_rounds: rounds of corner refinement on the board's fronto-parallel image
-    (:func:`braillecheck.calib_refine.refine_view`) before the pose is solved again.
+    (:func:`braillecheck.calib_refine.refine_corners`) before the pose is solved again.
     The pose's covariance (with the intrinsics', when the camera carries it) goes into
     camera.meta['parameter_covariance']. found: (grey view, corners) of :func:`_reference_board`
     when the caller has them already."""
@@ -456,7 +456,7 @@ def set_reference_plane(camera: CameraModel, reference, pattern, square_mm: floa
     # the corners refined on the board's fronto-parallel image under this camera and pose, as the views'
     u8 = to_u8(gray)
     for _ in range(int(refine_rounds)):
-        corners = refine_view(u8, corners, pattern, square_mm, camera.camera_matrix, camera.dist_coeffs, rvec, tvec)
+        corners = refine_corners(u8, corners, pattern, square_mm, camera.camera_matrix, camera.dist_coeffs, rvec, tvec)
         img = corners.reshape(-1, 1, 2).astype(np.float64)
         rvec, tvec = cv2.solvePnPRefineLM(obj, img, camera.camera_matrix, camera.dist_coeffs, rvec, tvec, crit)
     proj, _ = cv2.projectPoints(obj, rvec, tvec, camera.camera_matrix, camera.dist_coeffs)
