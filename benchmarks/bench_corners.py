@@ -1,7 +1,7 @@
 """Checkerboard corner detection and refinement chosen by accuracy against truth.
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
-        [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5] [--refined 1,3]
+        [--part corners,window,fronto,refine,floor,calib,real] [--seeds 1,2,3] [--methods 0,5] [--refined 1,3]
         [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5] [--floor-flags 0,3]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
@@ -397,6 +397,45 @@ def fronto_table(cache, seed, n_views=6,
     return out
 
 
+def refine_table(cache, n_views=4, seed0=1000):
+    """Corner error vs truth (px rms, p95) of the two refinements on the board plane
+    (braillecheck.calib_refine: "subpix", cornerSubPix on the fronto-parallel image, and
+    "symmetry", the point-symmetry fit) with the true camera and pose, which isolates the
+    refinement from the calibration, started from detect_board's corners, per condition of
+    the corner part (its first n_views views), and their CPU time per view."""
+    from braillecheck import calib_refine as R
+
+    out = []
+    for label, cam_kind, square, sensor, tilt in conditions(False):
+        cam = camera(cam_kind, 1600, 1200)
+        board = S.Board(9, 6, square)
+        rng = np.random.default_rng(seed0)
+        if isinstance(tilt, tuple):
+            poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
+        else:
+            poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+        errs, cpu = {}, {}
+        for i, (rv, tv) in enumerate(poses):
+            img = render(cache, cam, board, rv, tv, sensor, seed0 + i)
+            t = S.project(cam, rv, tv, board.object_points())
+            c = current(img, PATTERN)
+            if c is None:
+                continue
+            c = c[np.linalg.norm(c[:, None] - t[None], axis=2).argmin(0)]  # in the truth's order
+            errs.setdefault("detect_board", []).append(match(c, t))
+            crop, org = R.board_crop(img, c, PATTERN)
+            for how in ("subpix", "symmetry"):
+                t0 = time.process_time()
+                r = R.refine_corners(crop, c, PATTERN, square, cam.K, cam.D, np.asarray(rv), np.asarray(tv), org, how)
+                cpu[how] = cpu.get(how, 0.0) + (time.process_time() - t0) / n_views
+                errs.setdefault(how, []).append(match(r, t))
+        e = {k: np.concatenate(v) for k, v in errs.items()}
+        out.append((label, float(np.median([_spacing(S.project(cam, rv, tv, board.object_points()), PATTERN)
+                                             for rv, tv in poses])),
+                    {k: (float(np.sqrt(np.mean(v**2))), float(np.percentile(v, 95))) for k, v in e.items()}, cpu))
+    return out
+
+
 FLOOR_FLAGS = {"default (k1 k2 p1 p2 k3)": 0, "k3 fixed at 0": cv2.CALIB_FIX_K3,
                "no tangential": cv2.CALIB_ZERO_TANGENT_DIST, "rational (k1-k6)": cv2.CALIB_RATIONAL_MODEL}
 
@@ -538,6 +577,16 @@ def main():
         print("|---|" + "---|" * len(keys))
         for kind, d in rows:
             print(f"| {kind} | " + " | ".join(f"{d[k]:.4f}" for k in keys) + " |")
+    if "refine" in parts:
+        rows = refine_table(a.cache, a.views)
+        print(f"\n## Refinement on the board plane, true camera and pose: corner error vs truth (px), 1600x1200, "
+              f"{a.views} views per condition\n")
+        print("| condition | median spacing px | detect_board rms / p95 | subpix rms / p95 | symmetry rms / p95 | "
+              "CPU s per view subpix / symmetry |")
+        print("|---|---|---|---|---|---|")
+        for label, sp, d, cpu in rows:
+            cells = " | ".join(f"{d[k][0]:.4f} / {d[k][1]:.4f}" for k in ("detect_board", "subpix", "symmetry"))
+            print(f"| {label} | {sp:.0f} | {cells} | {cpu['subpix']:.2f} / {cpu['symmetry']:.2f} |")
     if "floor" in parts:
         seeds = [int(s) for s in a.seeds.split(",")]
         sigmas = [float(x) for x in a.floor_sigma.split(",")]

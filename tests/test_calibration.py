@@ -270,3 +270,88 @@ def test_fronto_refinement_brings_corners_closer_to_truth():
     rms_after = np.sqrt(np.mean(np.concatenate(after) ** 2))
     assert rms_after < 0.93 * rms_before, (rms_before, rms_after)
 
+
+
+def _strong_views(n, seed, cut_outer_rows=False):
+    """Views through a strongly distorting camera (k1 = -0.40), JPEG 92, with the truth;
+    cut_outer_rows: the board's outer rows of squares printed only 0.45 square deep."""
+    import cv2
+
+    from braillecheck import synth as S
+
+    w, h = 1200, 900
+    f = 0.75 * w
+    cam = S.SynthCamera("strong", w, h, f, f * 1.0008, (w - 1) / 2 + 0.013 * w, (h - 1) / 2 - 0.009 * h,
+                        (-0.40, 0.16, 0.0010, -0.0008, -0.02), 120.0)
+    board = S.Board(9, 6, 12.0)
+    rng = np.random.default_rng(seed)
+    for rv, tv in S.calibration_poses(cam, board, n, rng):
+        X, Y, valid = S.plane_coords(cam, rv, tv, 2)
+        rad = np.where(valid, S.board_radiance(board, X, Y), 0.3)
+        if cut_outer_rows:
+            s = board.square_mm
+            cut = valid & (X > -1.6 * s) & (X < 9.6 * s) & ((Y < -0.45 * s) & (Y > -1.6 * s) |
+                                                            (Y > 5.45 * s) & (Y < 6.6 * s))
+            rad = np.where(cut, 0.95, rad)
+        img = S._sensor(S._downsample(rad, 2), S.SensorModel(), rng)
+        img = cv2.imdecode(cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 92])[1], cv2.IMREAD_GRAYSCALE)
+        yield cam, board, rv, tv, img, S.project(cam, rv, tv, board.object_points())
+
+
+def _refined_errors(method, views, start_sigma_px=None):
+    """Corner errors (views x 54, px) after refining on the board plane with the true camera and
+    pose, from detect_board's corners or (start_sigma_px) the truth plus Gaussian noise."""
+    from braillecheck.calib_refine import board_crop, refine_corners
+    from braillecheck.calibration import detect_board
+
+    out = []
+    rng = np.random.default_rng(5)
+    for cam, _board, rv, tv, img, truth in views:
+        if start_sigma_px is None:
+            c, _ = detect_board(img, (9, 6))
+            c = c[np.linalg.norm(c[:, None] - truth[None], axis=2).argmin(0)]  # in the truth's order
+        else:
+            c = truth + rng.normal(0, start_sigma_px, truth.shape)
+        crop, origin = board_crop(img, c, (9, 6))
+        r = refine_corners(crop, c, (9, 6), 12.0, cam.K, cam.D, np.asarray(rv), np.asarray(tv), origin, method)
+        out.append(np.linalg.norm(r - truth, axis=1))
+    return np.array(out)
+
+
+def test_symmetry_refinement_is_closer_to_truth_than_subpix():
+    """The point-symmetry fit on the board plane (the true camera and pose: the refinement
+    itself) puts the corners closer to the truth than cornerSubPix on the fronto-parallel
+    image, with strong distortion and JPEG 92 (benchmarks/bench_corners.py --part refine:
+    about a third of the error)."""
+    views = list(_strong_views(3, 11))
+    sub = np.sqrt(np.mean(_refined_errors("subpix", views) ** 2))
+    sym = np.sqrt(np.mean(_refined_errors("symmetry", views) ** 2))
+    assert sym < 0.6 * sub and sym < 0.035, (sub, sym)
+
+
+def test_symmetry_refinement_ignores_an_outer_square_cut_short():
+    """Printed boards often end in a part of a square (OpenCV's left*.jpg does): the
+    symmetry window of an edge corner then holds a region with no mirror image. The
+    robust second fit keeps those corners within a tenth of a pixel (started 0.3 px
+    off: cornerSubPix in the view, detect_board's last step, is pulled several px off by such a
+    square; the refinement is what is tested here)."""
+    e = _refined_errors("symmetry", list(_strong_views(2, 12, cut_outer_rows=True)), start_sigma_px=0.3)
+    rows = np.arange(54) // 9
+    edge = e[:, (rows == 0) | (rows == 5)]
+    inner = e[:, (rows > 0) & (rows < 5)]
+    # measured: edge 0.062 px rms (0.14 max), inner 0.010 px; without the robust weights edge 0.48 px rms
+    assert np.sqrt(np.mean(edge**2)) < 0.1 and edge.max() < 0.2, (np.sqrt(np.mean(edge**2)), edge.max())
+    assert np.sqrt(np.mean(inner**2)) < 0.035
+
+
+def test_real_opencv_left_views_meet_the_issue_bar(shared_datasets):
+    """Issue 18's bar on OpenCV's left*.jpg: 12 or more views used, RMS <= 0.2 px, fx and fy
+    within 0.5 % of OpenCV's published calibration (532.810, 532.933)."""
+    folder = shared_datasets / "opencv-left"
+    if not folder.is_dir():
+        pytest.skip("../shared/datasets/opencv-left not present")
+    result = calibrate(sorted(folder.glob("left*.jpg")), (9, 6), 1.0)
+    K = result.camera.camera_matrix
+    assert sum(v.used for v in result.views) >= 12
+    assert result.camera.rms_px <= 0.2
+    assert abs(K[0, 0] / 532.810 - 1) < 0.005 and abs(K[1, 1] / 532.933 - 1) < 0.005
