@@ -505,12 +505,19 @@ def real_table(folder: Path):
                 sets.append(c)
         rms, K, D = calibrate_set(sets, size, 1.0)
         rows.append((m, len(sets), rms, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
-    from braillecheck.calib_refine import REFINE_ROUNDS
+    from braillecheck import calib_refine as R
 
-    r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0, refine_rounds=REFINE_ROUNDS)
-    K = r.camera.camera_matrix
-    rows.append(("braillecheck calibrate (outlier rejection, refine_rounds=3)", sum(v.used for v in r.views),
-                 r.camera.rms_px, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    saved = R.REFINE_METHOD
+    try:
+        for how in ("subpix", "symmetry"):
+            R.REFINE_METHOD = how
+            r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0, refine_rounds=R.REFINE_ROUNDS)
+            K = r.camera.camera_matrix
+            name = f"braillecheck calibrate (outlier rejection, refine_rounds={R.REFINE_ROUNDS}, {how} refinement)"
+            rows.append((name,
+                         sum(v.used for v in r.views), r.camera.rms_px, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    finally:
+        R.REFINE_METHOD = saved
     return rows, ref
 
 
