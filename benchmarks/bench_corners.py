@@ -5,7 +5,7 @@
         [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5] [--floor-flags 0,3]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
-every corner). Three parts:
+every corner). Parts:
 
 1. Corner error vs truth (rms and p95, px) per method and condition: blur, noise,
    JPEG 70-95, oblique views up to 60 deg, strong distortion (k1 = -0.40), small
@@ -14,7 +14,10 @@ every corner). Three parts:
    held-out seeds (methods were tuned on other seeds): RMS, max undistortion-field
    error vs truth inside the corner hull, fx / fy / cx / cy error, for a moderate
    2000x1500 and a strong-distortion 2400x1800 camera, JPEG 92.
-3. The floor (``--part floor``): the true corners of the same calibration views plus
+3. The refinements alone (``--part refine``): cornerSubPix on the fronto-parallel image
+   against the point-symmetry fit (braillecheck.calib_refine), with the true camera and pose,
+   per condition of part 1.
+4. The floor (``--part floor``): the true corners of the same calibration views plus
    Gaussian noise of a given rms, calibrated with several sets of OpenCV flags: what the
    corner noise alone allows with those views, whatever the detector.
 
