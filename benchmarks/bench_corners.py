@@ -1,11 +1,11 @@
 """Checkerboard corner detection and refinement chosen by accuracy against truth.
 
     python benchmarks/bench_corners.py [--quick] [--cache DIR] [--real ../shared/datasets/opencv-left]
-        [--part corners,window,fronto,floor,calib,real] [--seeds 1,2,3] [--methods 0,5]
+        [--part corners,window,fronto,refine,floor,calib,real] [--seeds 1,2,3] [--methods 0,5] [--refined 1,3]
         [--floor-sigma 0.06] [--floor-views 14] [--floor-draws 5] [--floor-flags 0,3]
 
 Views are rendered with `braillecheck.synth` through a known camera (exact truth for
-every corner). Three parts:
+every corner). Parts:
 
 1. Corner error vs truth (rms and p95, px) per method and condition: blur, noise,
    JPEG 70-95, oblique views up to 60 deg, strong distortion (k1 = -0.40), small
@@ -14,7 +14,10 @@ every corner). Three parts:
    held-out seeds (methods were tuned on other seeds): RMS, max undistortion-field
    error vs truth inside the corner hull, fx / fy / cx / cy error, for a moderate
    2000x1500 and a strong-distortion 2400x1800 camera, JPEG 92.
-3. The floor (``--part floor``): the true corners of the same calibration views plus
+3. The refinements alone (``--part refine``): cornerSubPix on the fronto-parallel image
+   against the point-symmetry fit (braillecheck.calib_refine), with the true camera and pose,
+   per condition of part 1.
+4. The floor (``--part floor``): the true corners of the same calibration views plus
    Gaussian noise of a given rms, calibrated with several sets of OpenCV flags: what the
    corner noise alone allows with those views, whatever the detector.
 
@@ -117,11 +120,15 @@ METHODS = {
     "braillecheck now (SB small + subpix 0.4 x spacing)": current,
 }
 
-#: Methods whose corners are then refined on each view's fronto-parallel board plane and
-#: the camera calibrated again (braillecheck.calib_refine), by the detector they start from.
+#: Methods whose corners are then refined on each view's board plane and the camera
+#: calibrated again (braillecheck.calib_refine), by the detector they start from and the
+#: refinement ("subpix": cornerSubPix on the fronto-parallel image; "symmetry": the
+#: point-symmetry fit, braillecheck's default).
 REFINED = {
-    "SB ACCURACY full + fronto refinement": "SB ACCURACY full",
-    "braillecheck now + fronto refinement": "braillecheck now (SB small + subpix 0.4 x spacing)",
+    "SB ACCURACY full + fronto refinement": ("SB ACCURACY full", "subpix"),
+    "braillecheck now + fronto refinement": ("braillecheck now (SB small + subpix 0.4 x spacing)", "subpix"),
+    "SB ACCURACY full + symmetry refinement": ("SB ACCURACY full", "symmetry"),
+    "braillecheck now + symmetry refinement": ("braillecheck now (SB small + subpix 0.4 x spacing)", "symmetry"),
 }
 
 PRESET_METHODS = ("legacy (SB small + subpix <=25)", "SB ACCURACY full",
@@ -282,7 +289,7 @@ def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
 
     out = []
     methods = methods or METHODS
-    refined = {m: base for m, base in REFINED.items() if base in methods}
+    refined = {m: bm for m, bm in REFINED.items() if bm[0] in methods}
     names = list(methods) + list(refined)
     for cam_kind, (w, h) in (("moderate", (2000, 1500)), ("strong", (2400, 1800))):
         if presets:
@@ -309,24 +316,29 @@ def calib_table(cache, seeds, n_views, presets=False, ss=2, methods=None):
                     if c is not None:
                         found[m].append(c)
                         truth[m].append(t)
-                        if m in refined.values():
+                        if m in {b for b, _ in refined.values()}:
                             crops[m].append(board_crop(img, c, PATTERN))
             results = {}
             for m in methods:
                 results[m] = calibrate_set(found[m], (w, h), board.square_mm), found[m], truth[m]
-            for m, base in refined.items():
-                ret, sets = calibrate_refined(obj, found[base], crops[base], PATTERN, board.square_mm, (w, h))
+            cpu = {}
+            for m, (base, how) in refined.items():
+                t0 = time.process_time()
+                ret, sets = calibrate_refined(obj, found[base], crops[base], PATTERN, board.square_mm, (w, h),
+                                              method=how)
+                cpu[m] = time.process_time() - t0
                 results[m] = (ret[0], ret[1], ret[2].ravel()), sets, truth[base]
             for m, ((rms, K, D), cs, ts) in results.items():
                 ce = float(np.sqrt(np.mean(np.concatenate([match(c, t) for c, t in zip(cs, ts)]) ** 2)))
                 fe = field_error(K, D, cam, cs)
                 fh = field_error_h(K, D, cam, cs)
                 per[m].append((len(cs), rms, fe, abs(K[0, 0] / cam.fx - 1) * 100, abs(K[1, 1] / cam.fy - 1) * 100,
-                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy), ce, fh))
+                               abs(K[0, 2] - cam.cx), abs(K[1, 2] - cam.cy), ce, fh, cpu.get(m, np.nan)))
         for m in names:
             a = np.array(per[m])
             out.append((cam_kind, m, int(a[:, 0].min()), a[:, 1].mean(), a[:, 2].mean(), a[:, 2].max(), a[:, 3].mean(),
-                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean(), a[:, 7].mean(), a[:, 8].mean()))
+                        a[:, 4].mean(), a[:, 5].mean(), a[:, 6].mean(), a[:, 7].mean(), a[:, 8].mean(),
+                        a[:, 9].mean()))
     return out
 
 
@@ -385,6 +397,45 @@ def fronto_table(cache, seed, n_views=6,
             out.append((kind, {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in errs.items()}))
     finally:
         R.CANON_OVERSAMPLE, R.CANON_WINDOW_SHARE, R.CANON_INTERP = saved
+    return out
+
+
+def refine_table(cache, n_views=4, seed0=1000):
+    """Corner error vs truth (px rms, p95) of the two refinements on the board plane
+    (braillecheck.calib_refine: "subpix", cornerSubPix on the fronto-parallel image, and
+    "symmetry", the point-symmetry fit) with the true camera and pose, which isolates the
+    refinement from the calibration, started from detect_board's corners, per condition of
+    the corner part (its first n_views views), and their CPU time per view."""
+    from braillecheck import calib_refine as R
+
+    out = []
+    for label, cam_kind, square, sensor, tilt in conditions(False):
+        cam = camera(cam_kind, 1600, 1200)
+        board = S.Board(9, 6, square)
+        rng = np.random.default_rng(seed0)
+        if isinstance(tilt, tuple):
+            poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
+        else:
+            poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+        errs, cpu = {}, {}
+        for i, (rv, tv) in enumerate(poses):
+            img = render(cache, cam, board, rv, tv, sensor, seed0 + i)
+            t = S.project(cam, rv, tv, board.object_points())
+            c = current(img, PATTERN)
+            if c is None:
+                continue
+            c = c[np.linalg.norm(c[:, None] - t[None], axis=2).argmin(0)]  # in the truth's order
+            errs.setdefault("detect_board", []).append(match(c, t))
+            crop, org = R.board_crop(img, c, PATTERN)
+            for how in ("subpix", "symmetry"):
+                t0 = time.process_time()
+                r = R.refine_corners(crop, c, PATTERN, square, cam.K, cam.D, np.asarray(rv), np.asarray(tv), org, how)
+                cpu[how] = cpu.get(how, 0.0) + (time.process_time() - t0) / n_views
+                errs.setdefault(how, []).append(match(r, t))
+        e = {k: np.concatenate(v) for k, v in errs.items()}
+        out.append((label, float(np.median([_spacing(S.project(cam, rv, tv, board.object_points()), PATTERN)
+                                             for rv, tv in poses])),
+                    {k: (float(np.sqrt(np.mean(v**2))), float(np.percentile(v, 95))) for k, v in e.items()}, cpu))
     return out
 
 
@@ -457,12 +508,19 @@ def real_table(folder: Path):
                 sets.append(c)
         rms, K, D = calibrate_set(sets, size, 1.0)
         rows.append((m, len(sets), rms, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
-    from braillecheck.calib_refine import REFINE_ROUNDS
+    from braillecheck import calib_refine as R
 
-    r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0, refine_rounds=REFINE_ROUNDS)
-    K = r.camera.camera_matrix
-    rows.append(("braillecheck calibrate (outlier rejection, refine_rounds=3)", sum(v.used for v in r.views),
-                 r.camera.rms_px, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    saved = R.REFINE_METHOD
+    try:
+        for how in ("subpix", "symmetry"):
+            R.REFINE_METHOD = how
+            r = calibrate([folder / Path(v).name for v in views], PATTERN, 1.0, refine_rounds=R.REFINE_ROUNDS)
+            K = r.camera.camera_matrix
+            name = f"braillecheck calibrate (outlier rejection, refine_rounds={R.REFINE_ROUNDS}, {how} refinement)"
+            rows.append((name,
+                         sum(v.used for v in r.views), r.camera.rms_px, K[0, 0], K[1, 1], K[0, 2], K[1, 2]))
+    finally:
+        R.REFINE_METHOD = saved
     return rows, ref
 
 
@@ -480,6 +538,7 @@ def main():
     ap.add_argument("--part", default="corners,calib,real")
     ap.add_argument("--views", type=int, default=5, help="views per corner condition")
     ap.add_argument("--methods", default=None, help="comma-separated method numbers (0-based, as listed) to run")
+    ap.add_argument("--refined", default=None, help="comma-separated refined methods (0-based, as in REFINED) to run")
     ap.add_argument("--presets", action="store_true", help="calibration part on the synth presets (bench, wide) "
                     "rendered with 3x3 samples per pixel, as the issue measured; three methods")
     ap.add_argument("--floor-sigma", default="0.06", help="floor part: corner noise levels (px rms, 2-D)")
@@ -495,6 +554,11 @@ def main():
         for k in list(METHODS):
             if k not in keep:
                 del METHODS[k]
+    if a.refined is not None:
+        keep = [list(REFINED)[int(i)] for i in a.refined.split(",") if i != ""]
+        for k in list(REFINED):
+            if k not in keep:
+                del REFINED[k]
     t0 = time.process_time()
     if "corners" in parts:
         n = 3 if a.quick else a.views
@@ -523,6 +587,16 @@ def main():
         print("|---|" + "---|" * len(keys))
         for kind, d in rows:
             print(f"| {kind} | " + " | ".join(f"{d[k]:.4f}" for k in keys) + " |")
+    if "refine" in parts:
+        rows = refine_table(a.cache, a.views)
+        print(f"\n## Refinement on the board plane, true camera and pose: corner error vs truth (px), 1600x1200, "
+              f"{a.views} views per condition\n")
+        print("| condition | median spacing px | detect_board rms / p95 | subpix rms / p95 | symmetry rms / p95 | "
+              "CPU s per view subpix / symmetry |")
+        print("|---|---|---|---|---|---|")
+        for label, sp, d, cpu in rows:
+            cells = " | ".join(f"{d[k][0]:.4f} / {d[k][1]:.4f}" for k in ("detect_board", "subpix", "symmetry"))
+            print(f"| {label} | {sp:.0f} | {cells} | {cpu['subpix']:.2f} / {cpu['symmetry']:.2f} |")
     if "floor" in parts:
         seeds = [int(s) for s in a.seeds.split(",")]
         sigmas = [float(x) for x in a.floor_sigma.split(",")]
@@ -545,11 +619,12 @@ def main():
               "the corner hull)\n")
         print("| camera | method | views found (min) | corner err px rms | RMS px | field err px (mean) | "
               "field err px (worst set) | field err up to a homography px | fx err % | fy err % | cx err px | "
-              "cy err px |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "cy err px | refinement CPU s per set |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in rows:
+            cpu = "" if np.isnan(r[12]) else f"{r[12]:.1f}"
             print(f"| {r[0]} | {r[1]} | {r[2]} | {r[10]:.3f} | {r[3]:.3f} | {r[4]:.3f} | {r[5]:.3f} | {r[11]:.3f} | "
-                  f"{r[6]:.3f} | {r[7]:.3f} | {r[8]:.2f} | {r[9]:.2f} |")
+                  f"{r[6]:.3f} | {r[7]:.3f} | {r[8]:.2f} | {r[9]:.2f} | {cpu} |")
     if "real" in parts and a.real.exists():
         out = real_table(a.real)
         if out:
