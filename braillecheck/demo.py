@@ -24,6 +24,12 @@ def run_demo(outdir: Path, progress=None, echo=print, err=None) -> int:
     from .options import DotOptions, InspectSettings
 
     outdir = Path(outdir)
+    try:  # before the long work: a folder that cannot be made fails at once
+        outdir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        from .errors import BrailleCheckError
+
+        raise BrailleCheckError(f"{outdir}: cannot create output folder ({exc.strerror})") from None
     found = bundled_paths()
     if found is None:
         echo("bundled calibration/ and sample_data/ not found next to the package (installed without the "
