@@ -51,7 +51,8 @@ def _render_and_calibrate(root: Path, preset: str):
 
 
 _NEEDED: set = set()  # the presets the selected tests use (pytest_collection_modifyitems)
-_FUTURES: dict = {}
+_SCENES: dict = {}  # preset -> (root, truth, calibration result), once loaded in this process
+_PROCS: dict = {}  # preset -> the process this one started to render it
 
 
 def pytest_collection_modifyitems(config, items):
@@ -65,57 +66,105 @@ def _xdist() -> bool:
     return bool(os.environ.get("PYTEST_XDIST_WORKER"))
 
 
-def _shared_scene(preset: str, tmp_path_factory):
-    """Under pytest-xdist: one preset's scene rendered and calibrated once for all workers (the
-    first to ask renders it into the session's shared temporary folder, under a file lock; the
-    others load it), as pytest-xdist's documentation does it for session fixtures."""
+def _scene_root(preset: str, tmp_path_factory) -> Path:
+    """The preset's folder: in the session's temporary folder, which pytest-xdist's workers share."""
+    base = tmp_path_factory.getbasetemp()
+    return (base.parent if _xdist() else base) / f"scene_{preset}"
+
+
+def _compute_scene(root: Path, preset: str) -> None:
+    """Render and calibrate one preset into `root`, ending with root/fixture.pickle (written under a
+    temporary name, then renamed), or root/failed holding the error."""
     import pickle
+    import traceback
 
-    from filelock import FileLock
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+        out = _render_and_calibrate(root, preset)
+        tmp = root / "fixture.tmp"
+        tmp.write_bytes(pickle.dumps(out))
+        tmp.replace(root / "fixture.pickle")
+    except BaseException:
+        (root / "failed").write_text(traceback.format_exc())
+        raise
 
-    root = tmp_path_factory.getbasetemp().parent / f"scene_{preset}"
-    done = root / "fixture.pickle"
-    with FileLock(str(root) + ".lock"):
-        if not done.exists():
-            root.mkdir(parents=True, exist_ok=True)
-            out = _render_and_calibrate(root, preset)
-            tmp = done.with_suffix(".tmp")
-            tmp.write_bytes(pickle.dumps(out))
-            tmp.replace(done)
-    return root, pickle.loads(done.read_bytes())
+
+def _claim(root: Path) -> bool:
+    """Take the job of rendering `root` (True), unless another process of the session has (False)."""
+    try:
+        os.close(os.open(str(root) + ".claim", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+    except FileExistsError:
+        return False
+    return True
+
+
+def _start(root: Path, preset: str) -> None:
+    """Render and calibrate the preset in a new process, beside this one's tests."""
+    import multiprocessing
+
+    proc = multiprocessing.get_context("spawn").Process(target=_compute_scene, args=(root, preset))
+    proc.start()
+    _PROCS[preset] = proc
+    Path(str(root) + ".claim").write_text(str(proc.pid))
+
+
+def _running(root: Path, preset: str) -> bool:
+    """Whether the process rendering the preset (this one's child or another worker's) still runs."""
+    if preset in _PROCS:
+        return _PROCS[preset].is_alive()
+    pid = Path(str(root) + ".claim").read_text().strip()
+    if not pid:
+        return True  # claimed, the process being started
+    if int(pid) == os.getpid():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 @pytest.fixture(scope="session", autouse=True)
 def _prerender(tmp_path_factory):
-    """Start rendering and calibrating the scenes the selected tests need, in worker processes, when
-    the session starts: on two cores both presets render at once, beside the tests that need neither.
-    Under pytest-xdist the workers share the scenes instead (:func:`_shared_scene`)."""
-    if not _NEEDED or os.environ.get("BRAILLECHECK_SERIAL_SCENES") or _xdist():
-        yield
-        return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    pool = ProcessPoolExecutor(min(2, len(_NEEDED)), mp_context=multiprocessing.get_context("spawn"))
-    for preset in sorted(_NEEDED):
-        root = tmp_path_factory.mktemp(f"scene_{preset}")
-        _FUTURES[preset] = (root, pool.submit(_render_and_calibrate, root, preset))
+    """Start rendering and calibrating the scenes the selected tests need, each in a process of its
+    own, when the session starts: on two cores both presets render at once, beside the tests that
+    need neither. Under pytest-xdist the workers share the scenes: each worker starts at most one
+    preset (the first worker the first preset, the next the next), and waits for the others'
+    (:func:`_scene_and_calibration`)."""
+    if _NEEDED and not os.environ.get("BRAILLECHECK_SERIAL_SCENES"):
+        presets = sorted(_NEEDED)
+        if _xdist():
+            k = int(os.environ["PYTEST_XDIST_WORKER"].lstrip("gw") or 0)
+            presets = presets[k:k + 1]
+        for preset in presets:
+            root = _scene_root(preset, tmp_path_factory)
+            if _claim(root):
+                _start(root, preset)
     yield
-    pool.shutdown(cancel_futures=True)
+    for proc in _PROCS.values():
+        proc.join()
 
 
 def _scene_and_calibration(preset: str, tmp_path_factory):
-    if preset not in _FUTURES and _xdist():
-        root, out = _shared_scene(preset, tmp_path_factory)
-        _FUTURES[preset] = (root, None, out)
-    if preset not in _FUTURES:  # serial (BRAILLECHECK_SERIAL_SCENES) or not foreseen at collection
-        root = tmp_path_factory.mktemp(f"scene_{preset}")
-        _FUTURES[preset] = (root, None, _render_and_calibrate(root, preset))
-    entry = _FUTURES[preset]
-    if len(entry) == 2:
-        entry = _FUTURES[preset] = (entry[0], None, entry[1].result())
-    root, _, (truth, result) = entry
-    return root, truth, result
+    """The preset's scene and calibration: rendered here when no process of the session has started
+    it, else loaded once the process that did has written it."""
+    import pickle
+    import time
+
+    if preset not in _SCENES:
+        root = _scene_root(preset, tmp_path_factory)
+        done, failed = root / "fixture.pickle", root / "failed"
+        if _claim(root):  # serial (BRAILLECHECK_SERIAL_SCENES) or not foreseen at collection
+            Path(str(root) + ".claim").write_text(str(os.getpid()))
+            _compute_scene(root, preset)
+        while not done.exists():
+            if failed.exists():
+                raise RuntimeError(f"rendering the {preset} scene failed:\n{failed.read_text()}")
+            if not _running(root, preset) and not done.exists():
+                raise RuntimeError(f"the process rendering the {preset} scene ended without writing {done}")
+            time.sleep(0.1)
+        _SCENES[preset] = (root, *pickle.loads(done.read_bytes()))
+    return _SCENES[preset]
 
 
 @pytest.fixture(scope="session", params=list(PRESETS))
@@ -128,7 +177,7 @@ def scene(request, tmp_path_factory):
 @pytest.fixture(scope="session")
 def calibrated(scene, tmp_path_factory):
     """The scene, calibrated from its views and reference view (camera.yaml written beside them)."""
-    preset = next(k for k, v in _FUTURES.items() if v[0] == scene[0])
+    preset = next(k for k, v in _SCENES.items() if v[0] == scene[0])
     return _scene_and_calibration(preset, tmp_path_factory)
 
 
