@@ -218,8 +218,10 @@ def test_nearly_parallel_views_are_refused(scene, tmp_path):
     for i in range(4):
         shutil.copy(root / "reference.png", tmp_path / f"r{i}.png")
     b = truth["board"]
+    # the check is on the calibration's poses with or without the refinement rounds; without them
+    # (most of this test's time) the same views are refused the same way
     with pytest.raises(BrailleCheckError, match="ill-posed"):
-        calibrate([tmp_path], (b["cols"], b["rows"]), b["square_mm"])
+        calibrate([tmp_path], (b["cols"], b["rows"]), b["square_mm"], refine_rounds=0)
 
 
 def test_rectification_map_is_the_exact_forward_model(calibrated):
