@@ -223,7 +223,7 @@ def board_radiance(board: Board, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 def render_board(camera: SynthCamera, board: Board, rvec, tvec, sensor: SensorModel, rng, ss: int = 3) -> np.ndarray:
     # in blocks of 64 pixel rows: temporaries of a few MB instead of the whole sample grid's
-    # (the same image, in 0.4x the time)
+    # (the same image, byte for byte, in less time)
     step = 64 * ss
     rad = np.empty((camera.height_px, camera.width_px))
     for r0 in range(0, camera.height_px * ss, step):
