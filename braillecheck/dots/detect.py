@@ -21,6 +21,10 @@ from .threshold import threshold_candidates
 #: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
 #: then refined at full resolution. Keeps 12 MP sheets fast without losing accuracy.
 DETECT_PX_PER_MM = 8.0
+#: the detection copy is cut to the sheet's bounding box with this margin (mm), beyond the reach
+#: of every filter and window of the detectors (the contrast is 0 off the sheet): the cost follows
+#: the sheet's area, not the frame's
+SHEET_BOX_MARGIN_MM = 5.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
@@ -58,11 +62,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     info["sheet_area_share"] = round(float(sheet.mean()), 4)
     info["sheet"] = found.info()
     contrast = local_contrast(rect, sheet, px_per_mm)
-    # candidates are found on a copy at about DETECT_PX_PER_MM
+    # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))
     small_px_per_mm = px_per_mm / factor
-    small_contrast = shrink(contrast, factor)
-    small_sheet = shrink(sheet.astype(np.float32), factor) > 0.999
+    y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, factor)
+    small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
+    small_sheet = shrink(sheet[y0:y1, x0:x1].astype(np.float32), factor) > 0.999
     info["detection_px_per_mm"] = float(small_px_per_mm)
     mode = choose_mode(small_contrast[small_sheet][::3], settings.mode)
     info["mode"] = mode.value
@@ -80,11 +85,11 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                                                          responses, settings, info)
         _warn_weak_sign(info, settings)
     else:
-        seeds, response, info["candidates"] = threshold_candidates(rect, small_contrast, small_sheet, factor,
+        seeds, response, info["candidates"] = threshold_candidates(rect[y0:y1, x0:x1], small_contrast, small_sheet, factor,
                                                                    small_px_per_mm, settings, mode is Mode.INK,
                                                                    light_unit, responses)
     # detection copy -> full-resolution pixel centres
-    seeds = seeds * factor + (factor - 1) / 2
+    seeds = seeds * factor + (factor - 1) / 2 + np.array([x0, y0], np.float64)
     inspected = _inspected(response, mode, sides, len(seeds))
     others_px, others_response = seeds[~inspected], (response[~inspected] if response is not None else None)
     response = response[inspected] if response is not None else None
@@ -103,6 +108,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
+    if (y0, x0, y1, x1) != (0, 0) + sheet.shape:  # the lines are sought on the whole frame's copy
+        small_contrast = shrink(contrast, factor)
+        small_sheet = shrink(sheet.astype(np.float32), factor) > 0.999
     on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
     on_line &= ~on_row
     if on_row.any() or on_line.any():
@@ -113,6 +121,20 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
     return dots.reset_index(drop=True), info
+
+
+def sheet_box(sheet: np.ndarray, margin_px: float, step: int) -> tuple[int, int, int, int]:
+    """The rows y0:y1 and columns x0:x1 of the sheet's bounding box with `margin_px` all round, in the image.
+
+    The box starts on a multiple of `step` (the detection copy's reduction factor), so that its
+    reduced copy has the same pixels as the whole frame's. The whole frame when there is no sheet.
+    """
+    rows, cols = np.flatnonzero(sheet.any(axis=1)), np.flatnonzero(sheet.any(axis=0))
+    if not len(rows):
+        return 0, sheet.shape[0], 0, sheet.shape[1]
+    m = int(np.ceil(margin_px))
+    y0, x0 = max(0, rows[0] - m) // step * step, max(0, cols[0] - m) // step * step
+    return int(y0), int(min(sheet.shape[0], rows[-1] + 1 + m)), int(x0), int(min(sheet.shape[1], cols[-1] + 1 + m))
 
 
 def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
