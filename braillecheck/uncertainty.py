@@ -251,7 +251,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         not be estimated (fewer than 20 dots, or fewer than 50 paper patches).
     """
     from .dots.contrast import local_contrast
-    from .dots.detect import DETECT_PX_PER_MM
+    from .dots.detect import detection_factor
     from .dots.filters import sample_patches, shrink
     from .dots.templates import patch_half_width_px
 
@@ -262,7 +262,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     if n < 20:
         info["centre_noise"] = "not estimated: fewer than 20 dots"
         return out
-    factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))
+    factor = detection_factor(px_per_mm)  # the scale the centres were measured at
     s_ppm = px_per_mm / factor
     contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
     inside = shrink(valid.astype(np.float32), factor) > 0.999

@@ -20,7 +20,7 @@ from .threshold import threshold_candidates
 
 #: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
 #: then refined at full resolution. Keeps 12 MP sheets fast without losing accuracy.
-DETECT_PX_PER_MM = 8.0
+DETECT_PX_PER_MM = 5.5
 #: the detection copy is cut to the sheet's bounding box with this margin (mm), beyond the reach
 #: of every filter and window of the detectors (the contrast is 0 off the sheet): the cost follows
 #: the sheet's area, not the frame's
@@ -63,9 +63,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     info["sheet"] = found.info()
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
-    factor = max(1, int(px_per_mm // DETECT_PX_PER_MM))
+    factor = detection_factor(px_per_mm)
     small_px_per_mm = px_per_mm / factor
-    y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, factor)
+    y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, int(factor) if float(factor).is_integer() else 1)
     small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
     small_sheet = shrink(sheet[y0:y1, x0:x1].astype(np.float32), factor) > 0.999
     info["detection_px_per_mm"] = float(small_px_per_mm)
@@ -121,6 +121,20 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
     return dots.reset_index(drop=True), info
+
+
+def detection_factor(px_per_mm: float) -> float:
+    """The reduction from `px_per_mm` to the detection copy's scale, about :data:`DETECT_PX_PER_MM`.
+
+    An integer (whole blocks averaged) from twice that scale on, so that the copy lies between
+    :data:`DETECT_PX_PER_MM` and twice it; below, the exact factor down to it; 1 (the image itself)
+    at or under it.
+    """
+    if px_per_mm <= DETECT_PX_PER_MM:
+        return 1
+    if px_per_mm >= 2 * DETECT_PX_PER_MM:
+        return int(px_per_mm // DETECT_PX_PER_MM)
+    return px_per_mm / DETECT_PX_PER_MM
 
 
 def sheet_box(sheet: np.ndarray, margin_px: float, step: int) -> tuple[int, int, int, int]:

@@ -96,11 +96,19 @@ def noise_sigma(values: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(v - np.median(v)))) + 1e-9
 
 
-def shrink(img: np.ndarray, factor: int) -> np.ndarray:
-    """`img` reduced by an integer `factor` (area average); the image itself for factor 1."""
+def shrink(img: np.ndarray, factor: float) -> np.ndarray:
+    """`img` reduced by `factor` >= 1 (area average); the image itself for factor 1.
+
+    An integer factor averages whole blocks (the last partial ones dropped); any other takes the
+    scale 1 / `factor` exactly, so that a pixel centre x of the copy is ``x * factor + (factor - 1) / 2``
+    in `img` either way.
+    """
     if factor == 1:
         return img
-    return cv2.resize(img, (img.shape[1] // factor, img.shape[0] // factor), interpolation=cv2.INTER_AREA)
+    if float(factor).is_integer():
+        factor = int(factor)
+        return cv2.resize(img, (img.shape[1] // factor, img.shape[0] // factor), interpolation=cv2.INTER_AREA)
+    return cv2.resize(img, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
 
 
 def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray,
