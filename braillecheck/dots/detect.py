@@ -18,9 +18,10 @@ from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
 
-#: Candidates are found on a copy at about this scale (px/mm); centres and diameters are
-#: then refined at full resolution. Keeps 12 MP sheets fast without losing accuracy.
-DETECT_PX_PER_MM = 5.5
+#: Candidates are found on a copy at this scale (px/mm; the images at or under it as they are);
+#: centres and diameters are then refined at full resolution. The dot (1.4 mm) is then 11 px
+#: across: DSBI's 200 dpi scans (7.9 px/mm) lose recall at 5.5 px/mm.
+DETECT_PX_PER_MM = 8.0
 #: the detection copy is cut to the sheet's bounding box with this margin (mm), beyond the reach
 #: of every filter and window of the detectors (the contrast is 0 off the sheet): the cost follows
 #: the sheet's area, not the frame's
@@ -124,17 +125,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
 
 
 def detection_factor(px_per_mm: float) -> float:
-    """The reduction from `px_per_mm` to the detection copy's scale, about :data:`DETECT_PX_PER_MM`.
+    """The reduction from `px_per_mm` to the detection copy's scale, :data:`DETECT_PX_PER_MM`.
 
-    An integer (whole blocks averaged) from twice that scale on, so that the copy lies between
-    :data:`DETECT_PX_PER_MM` and twice it; below, the exact factor down to it; 1 (the image itself)
-    at or under it.
+    Any factor >= 1 (an integer one averages whole blocks); 1, the image itself, at or under that
+    scale.
     """
-    if px_per_mm <= DETECT_PX_PER_MM:
-        return 1
-    if px_per_mm >= 2 * DETECT_PX_PER_MM:
-        return int(px_per_mm // DETECT_PX_PER_MM)
-    return px_per_mm / DETECT_PX_PER_MM
+    return max(1.0, px_per_mm / DETECT_PX_PER_MM)
 
 
 def sheet_box(sheet: np.ndarray, margin_px: float, step: int) -> tuple[int, int, int, int]:
