@@ -86,9 +86,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                                                          responses, settings, info)
         _warn_weak_sign(info, settings)
     else:
-        seeds, response, info["candidates"] = threshold_candidates(rect[y0:y1, x0:x1], small_contrast, small_sheet, factor,
-                                                                   small_px_per_mm, settings, mode is Mode.INK,
-                                                                   light_unit, responses)
+        seeds, response, info["candidates"] = threshold_candidates(rect[y0:y1, x0:x1], small_contrast, small_sheet,
+                                                                   factor, small_px_per_mm, settings,
+                                                                   mode is Mode.INK, light_unit, responses)
     # detection copy -> full-resolution pixel centres
     seeds = seeds * factor + (factor - 1) / 2 + np.array([x0, y0], np.float64)
     inspected = _inspected(response, mode, sides, len(seeds))
