@@ -20,6 +20,9 @@ from scipy.spatial import cKDTree
 #: the light's evidence: below this coherence of the response directions (0 uniform, 1 all on one axis)
 #: the dots have no common light direction
 MIN_AXIS_COHERENCE = 0.35
+#: fewer strong light-and-shadow responses than this on a sheet (a braille page has hundreds of
+#: dots) are no evidence of raking light, whatever their coherence
+MIN_LIGHT_PEAKS = 20
 
 
 def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
@@ -39,6 +42,10 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
         return (f"no sheet found ({sheet.get('why', 'no bright paper region')}): photograph the whole sheet, "
                 "in focus, on a plain background darker than the paper")
     evidence = info.get("light_evidence") or {}
+    if info.get("mode") != "ink" and evidence and evidence.get("peaks", MIN_LIGHT_PEAKS) < MIN_LIGHT_PEAKS:
+        return (f"no raking light: only {evidence['peaks']} spots on the sheet show a highlight beside a shadow "
+                f"({MIN_LIGHT_PEAKS} needed), as under flat, diffuse or overhead light: light the sheet from one "
+                "side at a low angle (15-45 deg above the paper), or for ink dots give mode='ink'")
     if info.get("mode") != "ink" and evidence and evidence.get("coherence", 1.0) < MIN_AXIS_COHERENCE:
         return (f"no raking light: the dots' highlights and shadows share no direction (coherence "
                 f"{evidence['coherence']:.2f}, {MIN_AXIS_COHERENCE} needed), as under flat, diffuse or overhead "
