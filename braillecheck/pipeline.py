@@ -334,8 +334,11 @@ class Inspector:
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
         from .findings import find_findings  # violations grouped into their likely causes
 
+        t = time.perf_counter()
         findings, _ = find_findings(dots[out_cols], measurements, viol, summary)
         summary["counts"]["findings"] = int(len(findings))
+        summary["timings_s"]["findings"] = round(time.perf_counter() - t, 4)
+        summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings)
 

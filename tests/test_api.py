@@ -1,5 +1,6 @@
 """The public Python API: its names, and the README's example run as written."""
 
+import json
 import re
 from pathlib import Path
 
@@ -33,3 +34,8 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     assert found == rendered and violations == 0, out
     assert {"dots.csv", "measurements.csv", "violations.csv", "summary.json"} <= {
         p.name for p in (tmp_path / "api-demo" / "out").iterdir()}
+    summary = json.loads((tmp_path / "api-demo" / "out" / "summary.json").read_text())
+    times_s = summary["timings_s"]
+    # the total covers every stage, the grouping into findings included
+    stages_s = sum(v for k, v in times_s.items() if k != "total")
+    assert "findings" in times_s and times_s["total"] >= stages_s - 1e-3, times_s
