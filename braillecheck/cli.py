@@ -131,7 +131,7 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
           defect: List[str] = typer.Option([], help="Inject a defect into a second sheet 'defects' "
                                            "(repeatable): displaced_dot, shifted_line, shifted_cells, missing_dot, "
                                            "undersized_dot, extra_dot; parameters as KIND:line=1,cell=3,dot=1."),
-          standard_defects: bool = typer.Option(False, "--defects", metavar="",
+          standard_defects: bool = typer.Option(False, "--all-defects", metavar="",
                                                 help="Add a 'defects' sheet with one defect of "
                                                 "every geometric kind."),
           jpeg: Optional[int] = typer.Option(None, help="Write JPEG at this quality instead of PNG."),
@@ -159,7 +159,7 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         from . import scenes as SC
 
         SC.condition_by_name(condition)  # a wrong name fails before anything is written
-        clash = [f for f, v in (("--lights", lights), ("--defect", defect), ("--defects", standard_defects),
+        clash = [f for f, v in (("--lights", lights), ("--defect", defect), ("--all-defects", standard_defects),
                                 ("--height-defects", height_defects), ("--text", text), ("--back", back),
                                 ("--ink", ink), ("--jpeg", jpeg)) if v]
         if clash:
