@@ -111,9 +111,15 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):
 def _commit(rec: dict, out: Path) -> None:
     """Rename a finished sheet's temporary folder to its final name (replacing an older result)."""
     tmp = rec.pop("tmp", None)
-    if not tmp:
-        return
     final = out / rec["id"]
+    if not tmp:
+        if rec.get("state") == "error" and final.is_dir():  # an earlier run's result would pass for this one's
+            stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
+            with contextlib.suppress(OSError):
+                os.replace(final, stale)
+                shutil.rmtree(stale, ignore_errors=True)
+                rec["reason"] += f" (the earlier result in {final} was removed)"
+        return
     old = None
     try:
         if final.exists():
@@ -230,7 +236,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                for i, p in zip(ids, paths)]
     interrupted = False
     t_start = time.perf_counter()
-    created = not out.exists()
+    created = [q for q in [out, *out.parents] if not q.exists()]  # the folders this run makes, deepest first
     with contextlib.suppress(OSError):
         out.mkdir(parents=True, exist_ok=True)
     ctx = progress() if progress else None
@@ -282,16 +288,18 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "sheets": records}
-    # batch.json and the combined CSV also for one inspected sheet (one left by an earlier run would describe
-    # another run); a single input that could not be inspected writes nothing
-    if len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records):
+    # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
+    # except a single input that could not be inspected into an --out folder this run made: that writes nothing
+    if len(paths) > 1 or interrupted or not created or any(r["state"] in ("pass", "fail") for r in records):
         from .fileio import write_csv, write_text
 
         write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
         write_csv(out / "violations.csv", combined_violations(records))
-    if created:  # an --out folder this run made and left empty: removed, not left behind
-        with contextlib.suppress(OSError):
-            out.rmdir()
+    for q in created:  # the folders this run made and left empty: removed, not left behind
+        try:
+            q.rmdir()
+        except OSError:
+            break
     if report or pdf:
         from .report import write_report
 

@@ -7,6 +7,7 @@ shows the traceback.
 
 from __future__ import annotations
 
+import math
 import os
 import sys
 import tempfile
@@ -278,7 +279,14 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for opt, p in (("--report", report), ("--plots", plots)):
         if p is not None:
             _check_creatable(p, opt, folder=opt == "--plots")
-    _check_distinct([("--output", output), ("--report", report)])
+    inputs = [("the --reference view", reference), ("the --intrinsics file", intrinsics)]
+    if views:
+        from .calibration import collect_images
+
+        inputs += [("a calibration view", v) for v in collect_images(views)]
+    _check_distinct([("--output", output), ("--report", report)], inputs=inputs)
+    if not math.isfinite(plane_offset_mm):
+        raise BrailleCheckError(f"--plane-offset-mm {plane_offset_mm}: must be a finite number of mm")
     if intrinsics is not None:
         from .calib_report import check_plane_only_options, run_plane_only
 
@@ -318,8 +326,9 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
 
 
-def _check_distinct(files, folders=()):
-    """Fail at once (exit 2) when two outputs are one file, or a file lies inside an output folder.
+def _check_distinct(files, folders=(), inputs=(), read_folders=()):
+    """Fail at once (exit 2) when two outputs are one file, an output is an input, or a file lies inside
+    an output folder or a folder the command reads.
 
     Parameters
     ----------
@@ -327,7 +336,22 @@ def _check_distinct(files, folders=()):
         (option, path) of each output file; None: not asked for.
     folders : list of (str, Path or None)
         (option, path) of each output folder whose content the command writes or replaces.
+    inputs : list of (str, Path)
+        (what, path) of each file the command reads: no output may replace it.
+    read_folders : list of (str, Path)
+        (what, path) of each folder the command reads: no output may go into it.
     """
+    read = {Path(p).resolve(): what for what, p in inputs if p is not None}
+    for opt, p in files:
+        if p is not None and Path(p).resolve() in read:
+            raise BrailleCheckError(f"{opt} {p}: is {read[Path(p).resolve()]}, which the command reads; writing "
+                                    f"there would destroy it: give the output another name")
+    for what, folder in read_folders:
+        root = Path(folder).resolve()
+        for opt, p in files:
+            if p is not None and root in Path(p).resolve().parents:
+                raise BrailleCheckError(f"{opt} {p}: lies inside {what} {folder}, which the command reads; "
+                                        f"give it a path outside that folder")
     seen: dict = {}
     for opt, p in files:
         if p is None:
@@ -366,6 +390,20 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
         tempfile.TemporaryFile(dir=probe).close()
     except OSError as exc:
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe}: {exc.strerror or exc}") from None
+
+
+def _outside(paths, out):
+    """The inputs that do not lie inside the --out folder (an earlier run's overlays and crops, which a
+    folder or a '**' pattern would collect); says how many were skipped."""
+    root = Path(out).resolve()
+    keep = [p for p in paths if root not in Path(p).resolve().parents]
+    if len(keep) < len(paths):
+        if not keep:
+            raise BrailleCheckError(f"every image given lies inside the --out folder {out} (earlier results); "
+                                    f"give the sheets, or another --out")
+        _err_line(f"braillecheck: note: skipped {len(paths) - len(keep)} image(s) inside the --out folder {out} "
+                  f"(earlier results)")
+    return keep
 
 
 # ----------------------------------------------------------------------------------- inspect
@@ -434,7 +472,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         if p is not None and Path(p).resolve() == Path(out).resolve():
             raise BrailleCheckError(f"{opt} {p}: is the --out folder; give the report a file name, e.g. "
                                     f"{Path(out) / 'qa.html'}")
-    _check_distinct([("--report", report), ("--pdf", pdf)])
+    outputs = [("the --out folder's batch.json", Path(out) / "batch.json"),
+               ("the --out folder's violations.csv", Path(out) / "violations.csv"), ("--report", report),
+               ("--pdf", pdf)]
+    _check_distinct(outputs)
     if check_elevation and lights is None:
         raise BrailleCheckError("--check-elevation: measures the lights' elevation from the dots' heights; it "
                                 "needs --lights (several images of one sheet)")
@@ -448,7 +489,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                orientation=Orientation.parse(orientation))
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
-    paths = collect_images(sheets, "sheet")
+    paths = _outside(collect_images(sheets, "sheet"), out)
+    _check_distinct(outputs, inputs=[("a sheet", p) for p in paths] + [
+        ("the --calibration file", calibration), ("the --expect file", expect)])
     from .sheet_id import sheet_ids
 
     if report or pdf:  # a report inside a sheet's folder would be deleted when the folder is renamed into place
@@ -493,6 +536,9 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
         if p is not None:
             _check_creatable(p, opt)
     records = find_records(results)
+    _check_distinct([("--html", html_out), ("--csv", csv), ("--pdf", pdf)],
+                    inputs=[("a batch listing", Path(r) / "batch.json") for r in results],
+                    read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])
     meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
     typer.echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")

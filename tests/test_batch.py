@@ -219,3 +219,59 @@ def test_progress_bar_shows_the_time_left(scans, tmp_path):
                         "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 1, p.stderr
     assert "ETA" in p.stderr and "2/2" in p.stderr
+
+
+def test_a_sheet_that_fails_on_a_rerun_leaves_no_earlier_result_behind(scans, capsys, tmp_path):
+    root, clean, _ = scans
+    sheet = tmp_path / "in.png"
+    sheet.write_bytes(clean.read_bytes())
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
+    assert code == 0, err and (out / "in" / "dots.csv").is_file()
+    sheet.write_bytes((root / "white.png").read_bytes())  # the same file name, now nothing to read
+    code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
+    assert code in (1, 2) and "removed" in err, err
+    assert not (out / "in").exists()
+    batch = json.loads((out / "batch.json").read_text())
+    assert [s["state"] for s in batch["sheets"]] == ["error"]
+
+
+def test_folders_made_for_a_failing_single_input_are_all_removed(scans, capsys, tmp_path):
+    root, _, _ = scans
+    code, _, err = run(capsys, "inspect", root / "white.png", "--dpi", 150, "--out", tmp_path / "n1" / "n2" / "n3")
+    assert code in (1, 2), err
+    assert not (tmp_path / "n1").exists()
+
+
+def test_outputs_never_overwrite_inputs_or_the_batch_files(scans, capsys, tmp_path):
+    root, clean, _ = scans
+    sheet = tmp_path / "in.png"
+    sheet.write_bytes(clean.read_bytes())
+    before = sheet.read_bytes()
+    code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", tmp_path / "o", "--report", sheet)
+    assert code == 2 and "which the command reads" in err and err.count("\n") == 1, err
+    assert sheet.read_bytes() == before and not (tmp_path / "o").exists()
+    for reserved in ("batch.json", "violations.csv"):
+        code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", tmp_path / "o",
+                           "--report", tmp_path / "o" / reserved)
+        assert code == 2 and reserved in err, err
+    code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", tmp_path / "o")
+    assert code == 0, err
+    listing = (tmp_path / "o" / "batch.json").read_text()
+    code, _, err = run(capsys, "report", tmp_path / "o", "--html", tmp_path / "o" / "batch.json")
+    assert code == 2 and (tmp_path / "o" / "batch.json").read_text() == listing, err
+    code, _, err = run(capsys, "report", tmp_path / "o", "--html", tmp_path / "r", "--csv", tmp_path / "r")
+    assert code == 2 and "own name" in err, err
+
+
+def test_a_recursive_glob_skips_the_earlier_results_inside_it(scans, capsys, tmp_path):
+    _, clean, _ = scans
+    (tmp_path / "g").mkdir()
+    (tmp_path / "g" / "in.png").write_bytes(clean.read_bytes())
+    pattern = str(tmp_path / "g" / "**" / "*.png")
+    for _ in range(2):
+        code, stdout, err = run(capsys, "inspect", pattern, "--dpi", 150, "--out", tmp_path / "g" / "out")
+        assert code == 0, err
+    batch = json.loads((tmp_path / "g" / "out" / "batch.json").read_text())
+    assert [s["id"] for s in batch["sheets"]] == ["in"]
+    assert "--out" in err and "skipped" in err

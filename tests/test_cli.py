@@ -167,3 +167,20 @@ def test_synth_condition_writes_a_capture_with_its_truth(capsys, tmp_path):
     assert code == 2 and "handheld" in err and not (tmp_path / "d").exists()
     code, out, err = run(capsys, "synth", tmp_path / "d", "--condition", "handheld", "--lights", "top,left")
     assert code == 2 and "--lights" in err and not (tmp_path / "d").exists()
+
+
+def test_calibrate_never_writes_over_a_view_and_checks_the_offset_first(capsys, tmp_path):
+    import cv2
+
+    views = []
+    for i in range(2):
+        views.append(tmp_path / f"v{i}.png")
+        cv2.imwrite(str(views[-1]), np.full((60, 80), 128, np.uint8))
+    before = views[0].read_bytes()
+    code, _, err = run(capsys, "calibrate", *views, "--board", "9x6", "--square", "12", "-o", views[0])
+    assert code == 2 and "which the command reads" in err and err.count("\n") == 1, err
+    assert views[0].read_bytes() == before
+    code, _, err = run(capsys, "calibrate", *views, "--board", "9x6", "--square", "12", "-o", tmp_path / "c.yaml",
+                       "--reference", views[0], "--plane-offset-mm", "nan")
+    assert code == 2 and "--plane-offset-mm" in err, err  # at once, not after the views were searched
+    assert not (tmp_path / "c.yaml").exists()
