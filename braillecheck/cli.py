@@ -119,7 +119,8 @@ def _parse_size(spec: str) -> tuple[int, int]:
 
 
 @app.command()
-def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene into."),
+def synth(ctx: typer.Context,
+          outdir: Path = typer.Argument(..., help="Folder to write the scene into."),
           seed: int = typer.Option(0, help="Random seed: everything is deterministic for a seed."),
           camera: str = typer.Option("bench", help="Camera preset: bench (moderate barrel) or wide (strong)."),
           size: str = typer.Option("1600x1200", help="Image size WIDTHxHEIGHT in px."),
@@ -160,16 +161,16 @@ def synth(outdir: Path = typer.Argument(..., help="Folder to write the scene int
         from . import scenes as SC
 
         SC.condition_by_name(condition)  # a wrong name fails before anything is written
-        clash = [f for f, v in (("--lights", lights), ("--defect", defect), ("--all-defects", standard_defects),
-                                ("--height-defects", height_defects), ("--text", text), ("--back", back),
-                                ("--ink", ink), ("--jpeg", jpeg)) if v]
+        given = {p.name: getattr(ctx.get_parameter_source(p.name), "name", "DEFAULT") for p in ctx.command.params}
+        clash = [p.opts[0] for p in ctx.command.params if p.name not in ("outdir", "seed", "condition")
+                 and given[p.name] not in ("DEFAULT", "DEFAULT_MAP")]
         if clash:
             raise BrailleCheckError(f"--condition {condition}: renders the condition as the capture matrix defines "
                                     f"it; {', '.join(clash)} do(es) not apply")
         _check_creatable(outdir, "OUTDIR", folder=True)
         w = SC.write_scene(outdir, condition, seed=seed)
-        how = (f"--calibration {w['calibration']}" if w["calibration"] else
-               f"--px-per-mm {w['px_per_mm']:.3f} (or --px-per-mm auto)")
+        how = (f"--calibration {w['calibration']}" if w["calibration"] else  # an uncalibrated photo
+               f"--px-per-mm auto (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
         typer.echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
                    f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
         return

@@ -167,6 +167,9 @@ def test_synth_condition_writes_a_capture_with_its_truth(capsys, tmp_path):
     assert code == 2 and "handheld" in err and not (tmp_path / "d").exists()
     code, out, err = run(capsys, "synth", tmp_path / "d", "--condition", "handheld", "--lights", "top,left")
     assert code == 2 and "--lights" in err and not (tmp_path / "d").exists()
+    for extra in (["--camera", "foo"], ["--light", "left"], ["--views", "3"]):  # none of them would be used
+        code, out, err = run(capsys, "synth", tmp_path / "d", "--condition", "bg_wood", *extra)
+        assert code == 2 and extra[0] in err and not (tmp_path / "d").exists(), err
 
 
 def test_calibrate_never_writes_over_a_view_and_checks_the_offset_first(capsys, tmp_path):
