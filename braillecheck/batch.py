@@ -70,7 +70,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
-        rec.update(state="error", exit_code=exc.exit_code, reason=str(exc), seconds=time.perf_counter() - t0)
+        rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
+                   seconds=time.perf_counter() - t0)
         if debug:
             rec["traceback"] = traceback.format_exc()
         return rec
@@ -87,6 +88,13 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
                warnings=_user_warnings(res.summary))
     return rec
+
+
+def _naming(reason: str, path: str, sheet_id: str) -> str:
+    """A sheet's error as the user looks for it: led by the input's path (not its sheet id)."""
+    if reason.startswith(f"{sheet_id}: "):
+        reason = reason[len(sheet_id) + 2:]
+    return reason if reason.startswith(str(path)) else f"{path}: {reason}"
 
 
 def _user_warnings(summary):

@@ -390,7 +390,8 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
     try:  # access() says yes to root everywhere, and file systems such as /proc refuse all the same
         tempfile.TemporaryFile(dir=probe).close()
     except OSError as exc:
-        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe}: {exc.strerror or exc}") from None
+        raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} refuses new files "
+                                f"({exc.strerror or exc})") from None
 
 
 def _outside(paths, out):

@@ -367,6 +367,10 @@ class Inspector:
         from .dots.diagnose import explain_failure
 
         why = explain_failure(info, found[["plane_x_mm", "plane_y_mm"]].to_numpy(), self._prior().dot_pitch_mm)
+        threshold = self.dot_options.threshold
+        if not why and info.get("detector") == "threshold" and threshold not in ("otsu", "adaptive"):
+            why = (f"the fixed threshold {threshold} may not suit this image: try threshold='otsu' (or "
+                   "threshold='adaptive'), or for embossed dots detector='matched'")
         if not why and self.side == "recto" and self.dot_options.mode != "ink":
             # a few scattered detections and no lattice: most often a sheet whose dots are all pits
             why = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; "

@@ -275,3 +275,10 @@ def test_a_recursive_glob_skips_the_earlier_results_inside_it(scans, capsys, tmp
     batch = json.loads((tmp_path / "g" / "out" / "batch.json").read_text())
     assert [s["id"] for s in batch["sheets"]] == ["in"]
     assert "--out" in err and "skipped" in err
+
+
+def test_a_failed_sheet_is_named_by_its_path_and_a_fixed_threshold_is_named_as_the_cause(scans, capsys, tmp_path):
+    _, clean, _ = scans
+    code, _, err = run(capsys, "inspect", clean, "--dpi", 150, "--detector", "threshold", "--threshold", "0.95",
+                       "--out", tmp_path / "o")
+    assert code == 1 and err.startswith(f"braillecheck: error: {clean}: ") and "--threshold otsu" in err, err

@@ -117,7 +117,8 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
     if n_all == 0:
         raise InspectionFailed("no dots found on the sheet")
     if n_all < 6:
-        raise InspectionFailed(f"only {n_all} dots found: too few to fit a braille lattice (need 6 or more)")
+        raise InspectionFailed(f"only {n_all} dot{'s' if n_all > 1 else ''} found: too few to fit a braille "
+                               f"lattice (need 6 or more)")
     seed = seed_lattice(pts, prior)
     pitches = seed["pitches"]
     labels, placed, reason = follow(pts, {int(i): (int(a), int(b), int(c), int(d)) for i, a, b, c, d in
