@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BrailleCheckError
+from .errors import BrailleCheckError, InspectionFailed
 from .lights import Light
 from .options import DotSettings, InspectSettings
 
@@ -89,7 +89,8 @@ def register_dots(ref_px: np.ndarray, mov_px: np.ndarray, px_per_mm: float, turn
     from scipy.spatial import cKDTree
 
     if len(ref_px) < 6 or len(mov_px) < 6:
-        raise BrailleCheckError(f"too few dots to register the images ({len(ref_px)} and {len(mov_px)})")
+        raise InspectionFailed(f"too few dots to register the images ({len(ref_px)} and {len(mov_px)}): they "
+                               f"could not be read as braille")
     centre = np.zeros(2) if centre is None else np.asarray(centre, float)
     tree = cKDTree(ref_px)
     best = None
