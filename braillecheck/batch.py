@@ -65,6 +65,7 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     t0 = time.perf_counter()
     rec = {"id": sheet_id, "path": path, "reason": ""}
     tmp = _partial_dir(Path(out), sheet_id)
+    res = None
     try:
         res = ins.inspect(path, name=sheet_id)
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
@@ -72,6 +73,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
         shutil.rmtree(tmp, ignore_errors=True)
         rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
                    seconds=time.perf_counter() - t0)
+        if res is not None:  # inspected, but its results could not be written (a full disk): an earlier result
+            rec["write_failed"] = True  # of this sheet stays, as the last one that was written whole
         if debug:
             rec["traceback"] = traceback.format_exc()
         return rec
@@ -121,7 +124,8 @@ def _commit(rec: dict, out: Path) -> None:
     tmp = rec.pop("tmp", None)
     final = out / rec["id"]
     if not tmp:
-        if rec.get("state") == "error" and final.is_dir():  # an earlier run's result would pass for this one's
+        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
+            # the sheet could not be inspected: an earlier run's result would pass for this one's
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
@@ -298,7 +302,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              "sheets": records}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
-    if len(paths) > 1 or interrupted or not created or any(r["state"] in ("pass", "fail") for r in records):
+    if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
+            or not (created or records[0].get("write_failed"))):
         from .fileio import write_csv, write_text
 
         write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
