@@ -65,12 +65,16 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     t0 = time.perf_counter()
     rec = {"id": sheet_id, "path": path, "reason": ""}
     tmp = _partial_dir(Path(out), sheet_id)
+    res = None
     try:
         res = ins.inspect(path, name=sheet_id)
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
-        rec.update(state="error", exit_code=exc.exit_code, reason=str(exc), seconds=time.perf_counter() - t0)
+        rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
+                   seconds=time.perf_counter() - t0)
+        if res is not None:  # inspected, but its results could not be written (a full disk): an earlier result
+            rec["write_failed"] = True  # of this sheet stays, as the last one that was written whole
         if debug:
             rec["traceback"] = traceback.format_exc()
         return rec
@@ -87,6 +91,13 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
                warnings=_user_warnings(res.summary))
     return rec
+
+
+def _naming(reason: str, path: str, sheet_id: str) -> str:
+    """A sheet's error as the user looks for it: led by the input's path (not its sheet id)."""
+    if reason.startswith(f"{sheet_id}: "):
+        reason = reason[len(sheet_id) + 2:]
+    return reason if reason.startswith(str(path)) else f"{path}: {reason}"
 
 
 def _user_warnings(summary):
@@ -111,9 +122,16 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):
 def _commit(rec: dict, out: Path) -> None:
     """Rename a finished sheet's temporary folder to its final name (replacing an older result)."""
     tmp = rec.pop("tmp", None)
-    if not tmp:
-        return
     final = out / rec["id"]
+    if not tmp:
+        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
+            # the sheet could not be inspected: an earlier run's result would pass for this one's
+            stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
+            with contextlib.suppress(OSError):
+                os.replace(final, stale)
+                shutil.rmtree(stale, ignore_errors=True)
+                rec["reason"] += f" (the earlier result in {final} was removed)"
+        return
     old = None
     try:
         if final.exists():
@@ -230,7 +248,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                for i, p in zip(ids, paths)]
     interrupted = False
     t_start = time.perf_counter()
-    created = not out.exists()
+    created = [q for q in [out, *out.parents] if not q.exists()]  # the folders this run makes, deepest first
     with contextlib.suppress(OSError):
         out.mkdir(parents=True, exist_ok=True)
     ctx = progress() if progress else None
@@ -282,16 +300,19 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "sheets": records}
-    # batch.json and the combined CSV also for one inspected sheet (one left by an earlier run would describe
-    # another run); a single input that could not be inspected writes nothing
-    if len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records):
+    # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
+    # except a single input that could not be inspected into an --out folder this run made: that writes nothing
+    if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
+            or not (created or records[0].get("write_failed"))):
         from .fileio import write_csv, write_text
 
         write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
         write_csv(out / "violations.csv", combined_violations(records))
-    if created:  # an --out folder this run made and left empty: removed, not left behind
-        with contextlib.suppress(OSError):
-            out.rmdir()
+    for q in created:  # the folders this run made and left empty: removed, not left behind
+        try:
+            q.rmdir()
+        except OSError:
+            break
     if report or pdf:
         from .report import write_report
 
