@@ -23,11 +23,14 @@ _V_PAIRS = [(1, 2), (2, 3), (4, 5), (5, 6)]
 
 
 def measure(dots: pd.DataFrame) -> pd.DataFrame:
-    """Raw measurements from assigned dots (columns dot_id, line, cell, dot, px/py plane mm,
-    diameter_mm, deviation_mm). Tolerance columns are filled by check.apply_profile."""
+    """Raw measurements from assigned dots (columns dot_id, line, cell, dot, plane_x_mm and
+    plane_y_mm or, where present, surface_x_mm and surface_y_mm (the dots on a curled sheet's
+    unrolled paper: pitches are measured along it), diameter_mm, deviation_mm). Tolerance
+    columns are filled by check.apply_profile."""
     d = dots[dots["line"] >= 0]
-    key = {(int(r.line), int(r.cell), int(r.dot)): (int(r.dot_id), r.plane_x_mm, r.plane_y_mm)
-           for r in d.itertuples(index=False)}
+    cx, cy = ("surface_x_mm", "surface_y_mm") if "surface_x_mm" in d.columns else ("plane_x_mm", "plane_y_mm")
+    key = {(int(li), int(ce), int(do)): (int(i), x, y)
+           for li, ce, do, i, x, y in zip(d["line"], d["cell"], d["dot"], d["dot_id"], d[cx], d[cy])}
     rows = []
 
     def add(kind, line, cell, a, b, ka, kb):

@@ -20,6 +20,7 @@ from .dots import DotOptions, detect_dots
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
+from .lattice.curl import curl_message, unroll_side
 from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
@@ -53,6 +54,9 @@ class InspectionResult:
     rectified, rectifier, all_dots, dot_plane
         The rectified image and its mapping, every detection and the inspected dots on the plane
         (mm), for overlays.
+    dot_surface
+        The inspected dots on the paper's surface (mm, the plane's frame): on a sheet found curled
+        (:mod:`braillecheck.lattice.curl`) the unrolled paper, where they are measured; else `dot_plane`.
     """
 
     sheet: str
@@ -65,6 +69,7 @@ class InspectionResult:
     all_dots: pd.DataFrame = field(repr=False, default=None)  # every detection, plane mm, both sides
     dot_plane: pd.DataFrame = field(repr=False, default=None)  # plane mm of the inspected dots, by dot_id
     findings: pd.DataFrame = field(repr=False, default=None)  # violations grouped by cause (findings.py)
+    dot_surface: pd.DataFrame = field(repr=False, default=None)  # the same on the unrolled paper (a curled sheet)
 
     @property
     def passed(self) -> bool:
@@ -237,7 +242,7 @@ class Inspector:
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
-        parts, fits, orientation, absent = [], {}, {}, {}
+        parts, fits, orientation, absent, curls = [], {}, {}, {}, {}
         for side in sides:
             sel = found[found["side"] == side].copy()
             xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
@@ -260,11 +265,22 @@ class Inspector:
                 sel[["line", "cell", "dot"]] = -1
                 sel["deviation_mm"] = sel["x_mm"] = sel["y_mm"] = np.nan
                 sel["reason"] = "not_braille"
+                sel["surface_x_mm"], sel["surface_y_mm"] = sel["plane_x_mm"], sel["plane_y_mm"]
                 sel["side"] = side
                 parts.append(sel)
                 continue
             orientation[side] = {"rotation_deg": turned_deg, "how": how}
             sel = sel.reset_index(drop=True)
+            # a curled sheet: its surface fitted, the dots placed and measured along the paper
+            surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
+            if rectifier.camera is not None and not self.auto_scale:
+                curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
+                                                          self._prior(), turned_deg)
+                if refit is not None:
+                    assign, fit, xy = refit
+                    sel["diameter_mm"] = sel["diameter_mm"] / curls[side].surface_scale(
+                        sel[["plane_x_mm", "plane_y_mm"]].to_numpy())
+            sel["surface_x_mm"], sel["surface_y_mm"] = surface[:, 0], surface[:, 1]
             for c in ("line", "cell", "dot", "deviation_mm", "reason"):
                 sel[c] = assign[c].to_numpy()
             sheet_xy = fit.to_sheet(xy)
@@ -328,16 +344,21 @@ class Inspector:
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         summary["notes"] += info.get("warnings", [])
+        if curls:
+            summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
+            summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
+            summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
         if content is not None:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
+        dot_surface = dots.set_index("dot_id")[["surface_x_mm", "surface_y_mm"]]
         from .findings import find_findings  # violations grouped into their likely causes
 
         findings, _ = find_findings(dots[out_cols], measurements, viol, summary)
         summary["counts"]["findings"] = int(len(findings))
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
-                                dot_plane, findings)
+                                dot_plane, findings, dot_surface)
 
     def _auto_plane(self, img, sides, name):
         """--px-per-mm auto: the scale, the plane and the warped image from the lattice (selfcal)."""

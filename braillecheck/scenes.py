@@ -705,7 +705,8 @@ def evaluate(scene: Scene, result) -> dict:
     if "side" not in dots:
         dots = dots.assign(side="recto")
     placed = dots[dots["line"] >= 0]
-    plane = result.dot_plane.loc[placed["dot_id"]].to_numpy()
+    on_paper = result.dot_surface if getattr(result, "dot_surface", None) is not None else result.dot_plane
+    plane = on_paper.loc[placed["dot_id"]].to_numpy()
     out = dict(n_true=0, tp=0, n_det=0, stray=int((dots["line"] < 0).sum()), resid=[], pitch_err=[],
                violations=int(len(result.violations)), defects=len(scene.truth["defects"]),
                defects_found=_defects_found(result.violations, scene.truth["defects"]))

@@ -197,8 +197,52 @@ def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarr
         good = side & ~untrusted
         reference = good if good.sum() >= 10 else ~untrusted
         if reference.sum() >= 10:
-            out[side] = peak_px[side] + np.median(circle_px[reference] - peak_px[reference], axis=0)
+            out[side] = peak_px[side] + _offset_field(peak_px[reference], circle_px[reference] - peak_px[reference],
+                                                      peak_px[side])
     return out
+
+
+#: fewest reference dots for an offset that varies over the sheet (below: the median offset)
+FIELD_MIN_DOTS = 60
+#: a field of more terms must lower the offsets' robust scatter by this share
+FIELD_GAIN = 0.1
+
+
+def _offset_field(at_px: np.ndarray, offset_px: np.ndarray, query_px: np.ndarray) -> np.ndarray:
+    """The peak-to-circle offset at `query_px` from the reference dots' offsets: their median, or
+    a robust linear or quadratic field over the sheet (per axis) where that is needed.
+
+    Where the light meets the paper at one angle everywhere the offset is one vector (the
+    median). Where it does not (a curled page: on its rising parts the light comes from the side;
+    a lamp near the sheet) the shading, and with it the peak's offset, changes smoothly over the
+    sheet. A field of more terms is taken only where it lowers the robust scatter of the offsets
+    about it by FIELD_GAIN (a flat sheet's circle fits have patterns of their own, smaller than
+    that, that the steadier peak does not share); with fewer than FIELD_MIN_DOTS dots, the median.
+    """
+    med = np.median(offset_px, axis=0)
+    if len(at_px) < FIELD_MIN_DOTS:
+        return np.broadcast_to(med, query_px.shape)
+    c = np.median(at_px, axis=0)
+    s = max(float(np.ptp(at_px, axis=0).max()) / 2, 1.0)
+    A = _quadratic_terms((at_px - c) / s)
+    best_k, best_coef = 1, med[None, :]
+    best_scale = 1.4826 * float(np.median(np.hypot(*(offset_px - med).T)))
+    for k in (3, 6):  # linear, then quadratic
+        keep = np.ones(len(at_px), bool)
+        for _ in range(3):  # a dot whose circle followed a fibre or a shadow does not bend the field
+            coef, *_ = np.linalg.lstsq(A[keep, :k], offset_px[keep], rcond=None)
+            r = np.hypot(*(offset_px - A[:, :k] @ coef).T)
+            keep = r <= max(3 * 1.4826 * np.median(r[keep]), 1e-6)
+        scale = 1.4826 * float(np.median(r))
+        if scale > best_scale * (1 - FIELD_GAIN):
+            break
+        best_k, best_coef, best_scale = k, coef, scale
+    return _quadratic_terms((query_px - c) / s)[:, :best_k] @ best_coef
+
+
+def _quadratic_terms(n: np.ndarray) -> np.ndarray:
+    x, y = n[:, 0], n[:, 1]
+    return np.column_stack([np.ones(len(n)), x, y, x * x, x * y, y * y])
 
 
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,

@@ -1,0 +1,314 @@
+"""Page curl: the sheet's surface fitted as a cylinder, and the dots measured along it.
+
+A camera inspection measures the dots on the calibrated plane (the table). A sheet that does not
+lie flat but is curled (the usual page curl: bent about an axis in the table's plane, rising
+away from the line it touches the table along) is seen through the camera at the wrong height:
+positions come out up to millimetres off and pitches by tenths of a millimetre. The printed
+lattice, though, is regular along the paper's own surface. So the surface is fitted: a cylinder
+of curvature kappa (1 / radius), its axis at angle theta in the plane and touching the plane
+along the line ``x . n = a0`` (n the unit normal of the axis in the plane), whose unrolled dot
+positions form the most regular lattice.
+
+Each dot's camera ray (from the camera's centre through the dot's point on the plane) is
+intersected with the cylinder; the point's arc length across the axis (from the line of contact)
+and its coordinate along the axis are its position on the unrolled paper, in the plane's frame
+(mm; on the line of contact the two coincide). The lattice is a linear one in the dots' labels
+(an origin and one free 2-D vector each for the cell, dot-across, line and dot-down steps), so a
+uniform scale, shear or a turn of the lattice is no curl; a cylinder's effect is not linear in the
+position (the arc against its projection grows with the cube of the distance from the line of
+contact, the height with its square), so neither does it absorb a real pitch error. The fit is
+robust (soft-L1, 0.05 mm), so shifted lines or displaced dots stay deviations.
+
+A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and by
+:data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots. Where the
+flat lattice does not fit either (the robust residual stays above :data:`WEAK_MM`), the sheet is
+not flat in a way a cylinder does not explain: :attr:`CurlFit.warning` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import InspectionFailed
+
+#: a curl must lower the lattice's robust residual by this share ...
+GAIN = 0.15
+#: ... and by this much (mm) ...
+MIN_GAIN_MM = 0.004
+#: ... and lift the paper by at least this much (mm) over the dots
+MIN_SAG_MM = 0.3
+#: robust residual (mm) of the lattice on the surface above which the sheet is warned not flat
+WEAK_MM = 0.06
+#: a surface rising to this share of the camera's height over the plane is no sheet's
+MAX_SAG_SHARE = 0.25
+#: soft-L1 scale of the fit (mm)
+F_SCALE_MM = 0.05
+#: fewest placed dots to fit a surface
+MIN_DOTS = 40
+
+
+@dataclass
+class CurlFit:
+    """The sheet's fitted surface.
+
+    Attributes
+    ----------
+    found : bool
+        A curl was found and the dots are measured along it.
+    kappa_per_mm, theta_rad, a0_mm : float
+        Curvature (1 / radius), the direction of the axis's normal in the plane, the line of contact.
+    sag_mm : float
+        The paper's largest height over the plane at the dots, mm.
+    residual_flat_mm, residual_curl_mm : float
+        Robust rms of the dots about the best linear lattice, on the plane and on the surface, mm.
+    n_dots : int
+    warning : str or None
+        Set when the sheet is not flat in a way the cylinder does not explain.
+    """
+
+    found: bool = False
+    kappa_per_mm: float = 0.0
+    theta_rad: float = 0.0
+    a0_mm: float = 0.0
+    sag_mm: float = 0.0
+    residual_flat_mm: float = float("nan")
+    residual_curl_mm: float = float("nan")
+    n_dots: int = 0
+    warning: str | None = None
+    centre_mm: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def radius_mm(self) -> float:
+        return float(1 / self.kappa_per_mm) if self.kappa_per_mm > 0 else float("inf")
+
+    def as_dict(self) -> dict:
+        """For summary.json."""
+        axis_deg = float(np.degrees(self.theta_rad) + 90) % 180
+        return {"found": bool(self.found), "radius_mm": round(self.radius_mm, 1) if self.found else None,
+                "axis_deg": round(axis_deg, 2) if self.found else None,
+                "contact_offset_mm": round(float(self.a0_mm), 2) if self.found else None,
+                "sag_mm": round(float(self.sag_mm), 3), "residual_flat_mm": round(float(self.residual_flat_mm), 4),
+                "residual_curl_mm": round(float(self.residual_curl_mm), 4), "dots": int(self.n_dots),
+                "warning": self.warning}
+
+    def unroll(self, plane_xy_mm: np.ndarray) -> np.ndarray:
+        """Plane points (N, 2; mm) -> their points on the unrolled paper (N, 2; mm)."""
+        if not self.found:
+            return np.asarray(plane_xy_mm, float).copy()
+        return unroll(plane_xy_mm, self.centre_mm, self.kappa_per_mm, self.a0_mm, self.theta_rad)[0]
+
+    def surface_scale(self, plane_xy_mm: np.ndarray, step_mm: float = 0.2) -> np.ndarray:
+        """Per point: the mean of the two principal scales (plane mm per paper mm) of the map from
+        the paper to the plane there; a length on the paper reads this many times longer on the plane."""
+        xy = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+        if not self.found or len(xy) == 0:
+            return np.ones(len(xy))
+        u0 = self.unroll(xy)
+        jx = (self.unroll(xy + [step_mm, 0.0]) - u0) / step_mm
+        jy = (self.unroll(xy + [0.0, step_mm]) - u0) / step_mm
+        J = np.stack([jx, jy], -1)  # paper per plane
+        sv = np.linalg.svd(J, compute_uv=False)
+        return 2.0 / (sv[:, 0] + sv[:, 1])
+
+
+def camera_centre_mm(camera) -> np.ndarray:
+    """The camera's centre in the inspection plane's frame (mm; x, y on the plane, z off it)."""
+    R, t = camera._plane_rt()
+    return -R.T @ np.asarray(t, float)
+
+
+def unroll(plane_xy_mm: np.ndarray, centre_mm: np.ndarray, kappa: float, a0_mm: float, theta_rad: float):
+    """Dots seen at plane points `plane_xy_mm` (N, 2) from a camera at `centre_mm` (3,), on the
+    cylinder (kappa, a0, theta): their unrolled paper positions (N, 2; mm) and heights (N,; mm)."""
+    P = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+    C = np.asarray(centre_mm, float)
+    H = abs(C[2])
+    n = np.array([np.cos(theta_rad), np.sin(theta_rad)])
+    aP = P @ n - a0_mm
+    aC = C[:2] @ n - a0_mm
+    g = (aC - aP) / H
+    if abs(kappa) < 1e-12:
+        return P.copy(), np.zeros(len(P))
+    # the ray's point at height h is P + h / H (C - P); its a is aP + h g. On the cylinder
+    # a^2 + h^2 - 2 h / kappa = 0: kappa (g^2 + 1) h^2 + 2 (kappa aP g - 1) h + kappa aP^2 = 0
+    b = 1 - kappa * aP * g
+    disc = np.clip(b * b - kappa * kappa * aP * aP * (g * g + 1), 0, None)
+    h = kappa * aP * aP / (b + np.sqrt(disc))
+    Q = P + (h / H)[:, None] * (C[:2] - P)
+    aQ = aP + h * g
+    s = np.arcsin(np.clip(kappa * aQ, -1, 1)) / kappa
+    return Q + ((s - aQ)[:, None] * n), h
+
+
+def _design(line, cell, dot) -> np.ndarray:
+    col, row = (np.asarray(dot) - 1) // 3, (np.asarray(dot) - 1) % 3
+    return np.stack([np.ones(len(line)), np.asarray(cell, float), col.astype(float),
+                     np.asarray(line, float), row.astype(float)], 1)
+
+
+def _robust_scale(r: np.ndarray) -> float:
+    return float(1.4826 * np.median(np.abs(r)) * np.sqrt(2)) if len(r) else float("nan")
+
+
+def _weighted_residuals(U: np.ndarray, A: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Residual vectors (N, 2) of the linear lattice U ~ A @ B (B: 5 x 2) fitted with weights w."""
+    sw = np.sqrt(w)[:, None]
+    B, *_ = np.linalg.lstsq(A * sw, U * sw, rcond=None)
+    return U - A @ B
+
+
+def _soft_l1_weights(r: np.ndarray) -> np.ndarray:
+    return 1 / np.sqrt(1 + (np.hypot(*r.T) / F_SCALE_MM) ** 2)
+
+
+def _lattice_residuals(U: np.ndarray, A: np.ndarray, iterations: int = 4) -> np.ndarray:
+    """Per-dot residual vectors (N, 2) of the robust (soft-L1, IRLS) linear lattice U ~ A @ B."""
+    w = np.ones(len(U))
+    for _ in range(iterations):
+        r = _weighted_residuals(U, A, w)
+        w = _soft_l1_weights(r)
+    return r
+
+
+def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, rotation_deg: float | None = None
+             ) -> CurlFit:
+    """Fit the sheet's surface as a cylinder to its placed dots (see the module's docstring).
+
+    Parameters
+    ----------
+    plane_xy_mm : numpy.ndarray
+        (N, 2) the placed dots where the camera sees them on the inspection plane, mm.
+    line, cell, dot : array_like
+        (N,) their labels (line, cell 0-based, dot 1-6) from the lattice.
+    centre_mm : numpy.ndarray
+        (3,) the camera's centre in the plane's frame (:func:`camera_centre_mm`).
+    rotation_deg : float, optional
+        Direction of the lines on the plane, deg (the first guesses of the axis: across and along
+        them); default: from the dots' labels.
+
+    Returns
+    -------
+    CurlFit
+    """
+    P = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+    A = _design(line, cell, dot)
+    out = CurlFit(n_dots=len(P), centre_mm=np.asarray(centre_mm, float))
+    if len(P) < MIN_DOTS:
+        return out
+    flat = _robust_scale(np.hypot(*_lattice_residuals(P, A).T))
+    out.residual_flat_mm = out.residual_curl_mm = flat
+    mid = np.median(P, 0)
+    half = max(float(np.ptp(P, 0).max()) / 2, 1.0)
+
+    # the contact line is given relative to the dots' middle (within 1.5 half-extents of it), and
+    # every residual is divided by the lattice's scale against the flat lattice's: a surface that
+    # shrinks the dots' pattern towards the camera makes it no more regular
+    B_flat, *_ = np.linalg.lstsq(A, P, rcond=None)
+    size_flat = float(np.linalg.norm(B_flat[1:]))
+
+    def params(q):
+        kappa, delta, theta = q
+        return kappa, float(mid @ [np.cos(theta), np.sin(theta)]) + delta, theta
+
+    def cost_vec(q):
+        U, _ = unroll(P, centre_mm, *params(q))
+        return _lattice_residuals(U, A)
+
+    def residuals(q, w):  # the lattice and the surface by weighted least squares, weights fixed
+        U, _ = unroll(P, centre_mm, *params(q))
+        sw = np.sqrt(w)[:, None]
+        B, *_ = np.linalg.lstsq(A * sw, U * sw, rcond=None)
+        return ((U - A @ B) * sw).ravel() * (size_flat / max(float(np.linalg.norm(B[1:])), 1e-9))
+
+    # first guesses: the axis along or across the lines, the contact through the middle, a few radii
+    if rotation_deg is None:  # the lines' direction on the plane: the linear lattice's cell step
+        rotation_deg = float(np.degrees(np.arctan2(B_flat[1, 1], B_flat[1, 0]))) if np.hypot(*B_flat[1]) > 0 else 0.0
+    t0 = np.radians(rotation_deg)
+    best = None
+    for theta in (t0, t0 + np.pi / 2):
+        for kappa in (1 / 600, 1 / 250, 1 / 120):
+            for delta in (-half / 2, 0.0, half / 2):
+                sc = _robust_scale(np.hypot(*cost_vec((kappa, delta, theta)).T))
+                if best is None or sc < best[0]:
+                    best = (sc, np.array([kappa, delta, theta]))
+    q = best[1]
+    lo, hi = [0.0, -1.5 * half, q[2] - 1.0], [1 / 20, 1.5 * half, q[2] + 1.0]
+    for _ in range(3):  # least squares on the soft-L1 weights of the last pass (IRLS)
+        w = _soft_l1_weights(cost_vec(q))
+        q = least_squares(residuals, q, args=(w,), x_scale=[1e-3, 1.0, 0.01], bounds=(lo, hi)).x
+    p = params(q)
+    kappa, a0, theta = (float(v) for v in p)
+    U, h = unroll(P, centre_mm, kappa, a0, theta)
+    curl = _robust_scale(np.hypot(*_lattice_residuals(U, A).T))
+    sag = float(h.max()) if len(h) else 0.0
+    found = (curl < flat * (1 - GAIN) and curl < flat - MIN_GAIN_MM and MIN_SAG_MM <= sag < MAX_SAG_SHARE * abs(
+        float(np.asarray(centre_mm)[2])))
+    out.kappa_per_mm, out.a0_mm, out.theta_rad, out.sag_mm = kappa, a0, theta, sag
+    out.found = bool(found)
+    out.residual_curl_mm = curl if found else flat
+    final = out.residual_curl_mm
+    if final > WEAK_MM:
+        what = (f"a cylinder of radius {out.radius_mm:.0f} mm explains part of it"
+                if found else "no cylinder explains it")
+        out.warning = (f"the sheet does not lie flat: its dots scatter by {final:.3f} mm (robust rms) about "
+                       f"the most regular lattice, {what}; positions and pitches may be off by that much. "
+                       f"Flatten the sheet (e.g. under a glass plate) and photograph it again")
+    return out
+
+
+def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int):
+    """The curl stage of one side: fit the surface to its placed dots and, where a curl is found,
+    place the dots again on the unrolled paper.
+
+    Parameters
+    ----------
+    plane_xy_mm : numpy.ndarray
+        (N, 2) the side's detections on the plane, mm (as seen: not mirrored).
+    assign, fit
+        :func:`~braillecheck.lattice.fit_oriented`'s assignments and fit for them.
+    camera : CameraModel
+    mirrored : bool
+        The side is seen from the back (its points are mirrored before the lattice is fitted).
+    prior : LatticePrior
+    turned_deg : int
+        The turn the lattice found (kept when the dots are placed again).
+
+    Returns
+    -------
+    curl : CurlFit
+    surface_xy_mm : numpy.ndarray
+        (N, 2) the detections on the unrolled paper, in the plane's frame, mm (the plane points
+        where no curl is found).
+    refit : tuple or None
+        ``(assign, fit, xy)`` of the lattice fitted to the unrolled points, or None.
+    """
+    from .orientation import fit_oriented
+
+    P = np.asarray(plane_xy_mm, float)
+    placed = (assign["line"] >= 0).to_numpy()
+    curl = fit_curl(P[placed], assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
+                    assign["dot"].to_numpy()[placed], camera_centre_mm(camera))
+    if not curl.found:
+        return curl, P.copy(), None
+    U = curl.unroll(P)
+    xy = U * [-1.0, 1.0] if mirrored else U
+    try:
+        a2, f2, xy2, _, _ = fit_oriented(xy, prior, str(turned_deg))
+    except InspectionFailed as exc:  # the unrolled dots form no lattice: the fit was wrong, keep the plane
+        curl.found = False
+        curl.warning = (f"a curl of radius {curl.radius_mm:.0f} mm was fitted but its unrolled dots form no lattice "
+                        f"({exc}): measured on the plane; if the sheet is curled, flatten it")
+        return curl, P.copy(), None
+    return curl, U, (a2, f2, xy2)
+
+
+def curl_message(side: str, curl: CurlFit) -> str:
+    """The warning for a sheet found curled (stderr, summary.json)."""
+    axis = curl.as_dict()["axis_deg"]
+    return (f"{side}: the sheet is curled (a cylinder of radius {curl.radius_mm:.0f} mm, axis at {axis:.0f} deg on "
+            f"the plane, the paper up to {curl.sag_mm:.1f} mm above it): positions, pitches and diameters are "
+            f"measured along the paper's surface (the dots scatter by {curl.residual_curl_mm:.3f} mm about the "
+            f"lattice on it, {curl.residual_flat_mm:.3f} mm on the plane). Flatten the sheet for the best accuracy")
