@@ -17,6 +17,7 @@ from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
+from .dots.base_circle import blur_warning
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
@@ -343,6 +344,9 @@ class Inspector:
                                           "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
+        blurred = blur_warning(info.get("blur"))
+        if blurred:
+            info.setdefault("warnings", []).append(blurred)
         summary["notes"] += info.get("warnings", [])
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}

@@ -17,7 +17,7 @@ from .filters import sample
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
-                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0):
+                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -42,10 +42,14 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         (N,) base radii, pixels; NaN where the fit failed.
     n_inliers : numpy.ndarray
         (N,) edge points the last fit used.
+    edge_width_px : numpy.ndarray
+        With `widths` only: (N,) the median over the rays that agree with the circle of the
+        distance from the outer 75 % to the outer 25 % crossing of the peak, pixels (NaN: none).
     """
     n = len(centres_px)
     if n == 0:
-        return centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int)
+        empty = (centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int))
+        return empty + (np.zeros(0),) if widths else empty
     theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
@@ -78,7 +82,31 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         centres[good] = fitted[good]
         radii = rr
         inliers = n_in
+    if widths:
+        w = np.where(agree, _edge_widths(profiles, rs, step), np.nan)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return centres, radii, inliers, np.nanmedian(w, axis=1)
     return centres, radii, inliers
+
+
+def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
+    """Per ray: the outer 75 % to 25 % (of the peak) crossing distance, interpolated, pixels (NaN: none)."""
+    j_max = profiles.argmax(axis=2)
+    peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
+    after = np.arange(len(rs))[None, None, :] > j_max[..., None]
+    out = []
+    for level in (0.75, 0.25):
+        lv = (level * peak)[..., None]
+        below = (profiles < lv) & after
+        j1 = below.argmax(axis=2)
+        ok = below.any(axis=2) & (j1 > 0)
+        j1 = np.maximum(j1, 1)
+        p1 = np.take_along_axis(profiles, j1[..., None], 2)[..., 0]
+        p0 = np.take_along_axis(profiles, (j1 - 1)[..., None], 2)[..., 0]
+        frac = np.clip((p0 - lv[..., 0]) / np.maximum(p0 - p1, 1e-12), 0, 1)
+        out.append(np.where(ok, rs[j1 - 1] + frac * step, np.nan))
+    return out[1] - out[0]
 
 
 def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
@@ -197,9 +225,32 @@ def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarr
         good = side & ~untrusted
         reference = good if good.sum() >= 10 else ~untrusted
         if reference.sum() >= 10:
-            out[side] = peak_px[side] + _offset_field(peak_px[reference], circle_px[reference] - peak_px[reference],
-                                                      peak_px[side])
+            off = _offset_field(peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[side])
+            # a stronger (taller) dot's peak leans further with its shading: the per-dot remainder,
+            # regressed on the dot's strength over the side's median (robust; one slope per axis)
+            rest = circle_px[reference] - peak_px[reference] - _offset_field(
+                peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[reference])
+            amp = np.abs(response)
+            med = float(np.median(amp[reference]))
+            if med > 0 and reference.sum() >= FIELD_MIN_DOTS:
+                slope = _robust_slope(amp[reference] / med - 1, rest)
+                off = off + (amp[side] / med - 1)[:, None] * slope
+            out[side] = peak_px[side] + off
     return out
+
+
+def _robust_slope(a: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Slope (per column of y) of y on a through the origin, fitted with the worst residuals left out."""
+    keep = np.ones(len(a), bool)
+    slope = np.zeros(y.shape[1])
+    for _ in range(3):
+        den = float((a[keep] ** 2).sum())
+        if den <= 0:
+            return np.zeros(y.shape[1])
+        slope = (a[keep, None] * y[keep]).sum(0) / den
+        r = np.hypot(*(y - a[:, None] * slope).T)
+        keep = r <= max(3 * 1.4826 * np.median(r[keep]), 1e-6)
+    return slope
 
 
 #: fewest reference dots for an offset that varies over the sheet (below: the median offset)
@@ -246,7 +297,8 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
 
 
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
-                nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True):
+                nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
+                blur: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -268,6 +320,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         (N, 2) the matched filter's (template) peaks: the seeds are close enough to the centre that
         two passes converge, and with `centre_from_peak` the centre is the peak moved by the sheet's
         median offset to the circles (:func:`peak_centres`).
+    blur : dict, optional
+        Gets what :func:`blur_bias_px` measured (the radii are corrected by it).
 
     Returns
     -------
@@ -298,5 +352,64 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if peak_px is not None and centre_from_peak:
         centres = peak_centres(peak_px, centres, untrusted, response)
     radii = np.where(untrusted, np.nan, radii)
+    radii = radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted, radius_px, px_per_mm, shadow_dir, blur)
     keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))
     return centres[keep], radii[keep], keep
+
+
+#: the extra Gaussian blur (sigma, mm) a sheet's image is blurred by to see how its base circles grow with blur
+PROBE_BLUR_MM = 0.08
+#: a 75-25 % edge width over this (mm) is too much blur for a diameter tolerance of 0.1 mm
+MAX_EDGE_WIDTH_MM = 0.2
+#: fewest dots to measure the blur's bias on (below: no correction)
+BLUR_MIN_DOTS = 30
+
+
+def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
+                 px_per_mm: float, shadow_dir, info: dict | None = None) -> float:
+    """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
+
+    Blur moves the base edge's steepest descent outwards, by an amount that grows with the blur's
+    variance: bias = c sigma^2 (a dot's shading rises towards its base and steps down there; a
+    ramp and a step blurred by sigma have their steepest descent c sigma^2 further out, c set by
+    the ramp's slope over the step, i.e. by the light and the dots' shape). Both factors are
+    measured here: c as the radii's growth when the image is blurred by a further
+    PROBE_BLUR_MM (median over the dots, over the probe's variance); sigma from the edges'
+    75-25 % width (1.349 sigma for a blurred step; median over the dots). `info` (when given)
+    gets the measured blur, the slope and the correction in mm.
+
+    Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
+    """
+    sel = np.nonzero(use)[0]
+    if len(sel) < BLUR_MIN_DOTS:
+        return 0.0
+    pre = max(0.5, 0.04 * px_per_mm)
+    probe = PROBE_BLUR_MM * px_per_mm
+    sd = None if shadow_dir is None else shadow_dir[sel]
+    base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
+    blurred = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
+    _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
+    _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
+    grow = r1 - r0
+    grow, w0 = grow[np.isfinite(grow)], w0[np.isfinite(w0)]
+    if len(grow) < BLUR_MIN_DOTS or len(w0) < BLUR_MIN_DOTS:
+        return 0.0
+    c = max(float(np.median(grow)) / (probe * probe), 0.0)
+    width = float(np.median(w0))
+    sigma = width / 1.349
+    bias = c * sigma * sigma
+    if info is not None:
+        info.update(edge_width_mm=round(width / px_per_mm, 4), blur_sigma_mm=round(sigma / px_per_mm, 4),
+                    diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
+                    too_blurred=bool(width / px_per_mm > MAX_EDGE_WIDTH_MM))
+    return bias
+
+
+def blur_warning(blur: dict | None) -> str | None:
+    """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance."""
+    if not blur or not blur.get("too_blurred"):
+        return None
+    return (f"the image is blurred (the dots' edges are {blur['edge_width_mm']:.2f} mm wide, 75-25 %; over "
+            f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm even after the blur's "
+            f"correction ({blur['diameter_correction_mm']:+.3f} mm), so a dot_diameter violation may be the blur's: "
+            f"focus on the sheet, hold the camera still, and photograph it again")

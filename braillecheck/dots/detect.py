@@ -91,7 +91,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     peak_px = seeds[inspected] if detector is Detector.MATCHED and len(seeds) else None
     centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
                                        settings.nominal_diameter_mm, settings.min_dot_mm, peak_px,
-                                       centre_from_peak=settings.centre.value == "peak")
+                                       centre_from_peak=settings.centre.value == "peak",
+                                       blur=info.setdefault("blur", {}))
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
     if len(others_px):

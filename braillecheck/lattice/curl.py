@@ -20,9 +20,10 @@ contact, the height with its square), so neither does it absorb a real pitch err
 robust (soft-L1, 0.05 mm), so shifted lines or displaced dots stay deviations.
 
 A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and by
-:data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots. Where the
-flat lattice does not fit either (the robust residual stays above :data:`WEAK_MM`), the sheet is
-not flat in a way a cylinder does not explain: :attr:`CurlFit.warning` says so.
+:data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots; the line of
+contact lies within the text. Where neither lattice fits (the robust residual stays above
+:data:`WEAK_MM`), the sheet does not lie flat in a way a cylinder does not explain, or its
+pitches vary: :attr:`CurlFit.warning` says so.
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ from scipy.optimize import least_squares
 
 from ..errors import InspectionFailed
 
-#: a curl must lower the lattice's robust residual by this share ...
-GAIN = 0.15
+#: a curl must explain this share of the flat lattice's robust residual (a curled sheet's drops to
+#: the dots' noise: 0.7 -> 0.02 mm at 150 mm radius; a pitch that drifts along the lines, which a
+#: cylinder touching the plane at the text's edge mimics in part, by about 40 %) ...
+GAIN = 0.5
 #: ... and by this much (mm) ...
 MIN_GAIN_MM = 0.004
 #: ... and lift the paper by at least this much (mm) over the dots
@@ -111,7 +114,7 @@ class CurlFit:
         jy = (self.unroll(xy + [0.0, step_mm]) - u0) / step_mm
         J = np.stack([jx, jy], -1)  # paper per plane
         sv = np.linalg.svd(J, compute_uv=False)
-        return 2.0 / (sv[:, 0] + sv[:, 1])
+        return (1 / sv[:, 0] + 1 / sv[:, 1]) / 2  # the principal scales of the inverse map, plane per paper
 
 
 def camera_centre_mm(camera) -> np.ndarray:
@@ -203,7 +206,7 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     mid = np.median(P, 0)
     half = max(float(np.ptp(P, 0).max()) / 2, 1.0)
 
-    # the contact line is given relative to the dots' middle (within 1.5 half-extents of it), and
+    # the contact line is given relative to the dots' middle, and
     # every residual is divided by the lattice's scale against the flat lattice's: a surface that
     # shrinks the dots' pattern towards the camera makes it no more regular
     B_flat, *_ = np.linalg.lstsq(A, P, rcond=None)
@@ -230,12 +233,17 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     best = None
     for theta in (t0, t0 + np.pi / 2):
         for kappa in (1 / 600, 1 / 250, 1 / 120):
-            for delta in (-half / 2, 0.0, half / 2):
+            for delta in (-half / 3, 0.0, half / 3):
                 sc = _robust_scale(np.hypot(*cost_vec((kappa, delta, theta)).T))
                 if best is None or sc < best[0]:
                     best = (sc, np.array([kappa, delta, theta]))
     q = best[1]
-    lo, hi = [0.0, -1.5 * half, q[2] - 1.0], [1 / 20, 1.5 * half, q[2] + 1.0]
+    # a sheet lying on the plane touches it somewhere under its text: the contact line within the
+    # dots' extent across the axis (less a tenth of it at either end)
+    pn = P @ [np.cos(q[2]), np.sin(q[2])] - float(mid @ [np.cos(q[2]), np.sin(q[2])])
+    span = float(np.ptp(pn))
+    lo, hi = [0.0, pn.min() + 0.1 * span, q[2] - 1.0], [1 / 20, pn.max() - 0.1 * span, q[2] + 1.0]
+    q[1] = np.clip(q[1], lo[1], hi[1])
     for _ in range(3):  # least squares on the soft-L1 weights of the last pass (IRLS)
         w = _soft_l1_weights(cost_vec(q))
         q = least_squares(residuals, q, args=(w,), x_scale=[1e-3, 1.0, 0.01], bounds=(lo, hi)).x
@@ -253,9 +261,9 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     if final > WEAK_MM:
         what = (f"a cylinder of radius {out.radius_mm:.0f} mm explains part of it"
                 if found else "no cylinder explains it")
-        out.warning = (f"the sheet does not lie flat: its dots scatter by {final:.3f} mm (robust rms) about "
-                       f"the most regular lattice, {what}; positions and pitches may be off by that much. "
-                       f"Flatten the sheet (e.g. under a glass plate) and photograph it again")
+        out.warning = (f"the dots scatter by {final:.3f} mm (robust rms) about the most regular lattice ({what}): "
+                       f"either the sheet does not lie flat (then positions and pitches may be off by that much: "
+                       f"flatten it, e.g. under a glass plate, and photograph it again) or its pitches vary")
     return out
 
 

@@ -1,0 +1,102 @@
+"""A curled sheet's surface fitted as a cylinder and the dots measured along it (#15, braillecheck.lattice.curl).
+
+The geometry tests take the dots' true image positions (the capture matrix's exact camera and
+cylinder, no rendering) back onto the calibrated plane, as a perfect detector would see them."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import scenes as SC
+from braillecheck import synth as S
+from braillecheck.lattice import curl as CU
+
+
+def _seen(cond_name: str, rng_seed: int = 1, defects=(), drift_per_cell_mm: float = 0.0):
+    """The true dots of a condition, their plane points as the calibrated camera sees them, and the
+    camera's centre. `drift_per_cell_mm` grows the cell pitch along every line (a real pitch error)."""
+    cond = SC.condition_by_name(cond_name).replace(defects=tuple(defects))
+    rng = np.random.default_rng(rng_seed)
+    dots, _ = SC.sheet_truth_dots(cond, rng)
+    t = pd.DataFrame(dots)
+    t = t[t["side"] == "recto"].reset_index(drop=True)
+    if drift_per_cell_mm:
+        t["x_mm"] = t["x_mm"] + drift_per_cell_mm * t["cell"] * (t["cell"] - 1) / 2
+    W, H = cond.width_px, cond.height_px
+    cam = S.SynthCamera("t", W, H, cond.f_rel * W, cond.f_rel * W, W / 2, H / 2, (cond.k1, 0, 0, 0, 0), 0.0)
+    rvec, tvec = SC._pose(cond, cam, SC.scale_for(cond), (cam.cx, cam.cy))
+    xy = t[["x_mm", "y_mm"]].to_numpy()
+    geo = SC._Geometry(cond, (xy.min(0) + xy.max(0)) / 2, rvec, tvec)
+    px = geo.project_sheet(cam, xy)
+    from braillecheck.camera import CameraModel
+
+    model = CameraModel(W, H, cam.K, cam.D, np.asarray(rvec, float), np.asarray(tvec, float))
+    plane = model.pixel_to_plane(px)
+    # the true scale of paper lengths on the plane at each dot (mean of the principal scales)
+    h = 0.05
+    jx = (model.pixel_to_plane(geo.project_sheet(cam, xy + [h, 0])) - plane) / h
+    jy = (model.pixel_to_plane(geo.project_sheet(cam, xy + [0, h])) - plane) / h
+    sv = np.linalg.svd(np.stack([jx, jy], -1), compute_uv=False)
+    t["plane_scale"] = sv.mean(1)
+    return t, plane, CU.camera_centre_mm(model)
+
+
+def _rigid_rms(a, b):
+    return float(np.sqrt(np.mean(np.sum(SC._fit(a, b, similarity=False) ** 2, axis=1))))
+
+
+@pytest.mark.parametrize("name,radius", [("curl_150", 150.0), ("curl_300", 300.0)])
+def test_a_curled_sheet_is_unrolled_onto_its_true_positions(name, radius):
+    t, plane, centre = _seen(name)
+    truth = t[["x_mm", "y_mm"]].to_numpy()
+    cf = CU.fit_curl(plane, t["line"], t["cell"], t["dot"], centre)
+    assert cf.found and abs(cf.radius_mm - radius) < 0.01 * radius, cf.as_dict()
+    assert _rigid_rms(plane, truth) > 0.5  # on the plane: far off
+    assert _rigid_rms(cf.unroll(plane), truth) < 0.002
+    # the paper's lengths as they read on the plane (longer where it rises towards the camera,
+    # shorter across its slope): what the diameters are divided by
+    scale = cf.surface_scale(plane)
+    assert np.ptp(t["plane_scale"]) > 0.03 and np.abs(scale - t["plane_scale"]).max() < 0.002
+
+
+def test_defects_on_a_curled_sheet_stay_where_they_are():
+    """A displaced dot (0.35 mm) and a shifted line (0.5 mm) are not bent away by the fitted
+    surface: the unrolled dots are where the (defective) truth has them, to 0.01 mm, so the defects
+    remain deviations of that size."""
+    t, plane, centre = _seen("curl_150", defects=("displaced_dot", "shifted_line"))
+    cf = CU.fit_curl(plane, t["line"], t["cell"], t["dot"], centre)
+    assert cf.found and abs(cf.radius_mm - 150) < 2
+    truth = t[["x_mm", "y_mm"]].to_numpy()
+    err = np.hypot(*SC._fit(cf.unroll(plane), truth, similarity=False).T)
+    defect = ((t["line"] == 2) | ((t["line"] == 1) & (t["cell"] == 4) & (t["dot"] == 1))).to_numpy()
+    assert defect.sum() > 20 and err[defect].max() < 0.01 and np.sqrt(np.mean(err ** 2)) < 0.003
+
+
+def test_a_pitch_drift_on_a_flat_sheet_is_not_taken_for_a_curl():
+    """A cell pitch growing by 0.01 mm per cell (6.0 -> 6.2 mm over the line) bends the lattice along
+    the lines, as a curl does; but a cylinder's effect is not linear in the pitch, so none is fitted
+    and the drift stays in the measured positions."""
+    t, plane, centre = _seen("nominal", drift_per_cell_mm=0.01)
+    truth = t[["x_mm", "y_mm"]].to_numpy()
+    cf = CU.fit_curl(plane, t["line"], t["cell"], t["dot"], centre)
+    assert not cf.found, cf.as_dict()
+    assert np.allclose(cf.unroll(plane), plane)
+    assert _rigid_rms(plane, truth) < 0.002
+    t0, plane0, _ = _seen("nominal")
+    assert not CU.fit_curl(plane0, t0["line"], t0["cell"], t0["dot"], centre).found
+
+
+def test_a_curled_photo_is_measured_along_the_paper_and_says_so():
+    """curl_150 at a smaller frame: the curl is found and named (radius, on stderr's warnings and in
+    summary.json), positions are within 0.02 mm of the truth and no pitch is a violation (flat-plane
+    measurement: rms about 1 mm and hundreds of violations)."""
+    cond = SC.condition_by_name("curl_150").replace(width_px=1200, height_px=900)
+    scene = SC.render_condition(cond, seed=3)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    surf = res.summary["surface"]["recto"]
+    assert surf["found"] and 140 < surf["radius_mm"] < 160, surf
+    assert any("curled" in w and "radius" in w for w in res.summary["warnings"]), res.summary["warnings"]
+    ev = SC.evaluate(scene, res)
+    assert ev["recall"] > 0.99 and float(np.sqrt(np.mean(np.square(ev["resid"])))) < 0.02
+    kinds = set(res.violations["kind"])
+    assert not kinds & {"dot_horizontal", "dot_vertical", "cell", "line", "position"}, res.violations
