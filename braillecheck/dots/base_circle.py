@@ -212,13 +212,16 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
 
 
 def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarray, response: np.ndarray):
-    """Dot centres from the filter's (template) peak, shifted by the sheet's median peak-to-circle offset.
+    """Dot centres from the filter's (template) peak, shifted by the sheet's peak-to-circle offset.
 
     Per side (bumps and pits shade differently). The peak integrates the whole dot and is the
     steadier estimate on real paper; the circle fit is exact on clean images but follows fibres
     and the cast shadow's ragged edge on real scans. The offset between the two is a property of
-    the lighting and the dot shape, the same over a sheet, so the median over many dots removes
-    the peak's bias without adding the circle's noise. Returns (N, 2) pixels.
+    the lighting and the dot shape, so a fit over many dots removes the peak's bias without
+    adding the circle's noise: the median, or a field over the sheet where the light meets the
+    paper at angles that vary (:func:`_offset_field`), plus a slope on the dot's strength over
+    its neighbours' where that lowers the offsets' scatter by STRENGTH_GAIN (a taller dot's
+    shading, and its peak, lean further). Returns (N, 2) pixels.
     """
     out = peak_px.copy()
     for side in (response >= 0, response < 0):
@@ -227,16 +230,44 @@ def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarr
         if reference.sum() >= 10:
             off = _offset_field(peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[side])
             # a stronger (taller) dot's peak leans further with its shading: the per-dot remainder,
-            # regressed on the dot's strength over the side's median (robust; one slope per axis)
+            # regressed on the dot's strength over its neighbours' (robust; one slope per axis; the
+            # neighbours': light that varies over the sheet, a hot spot, changes the strength too)
             rest = circle_px[reference] - peak_px[reference] - _offset_field(
                 peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[reference])
-            amp = np.abs(response)
-            med = float(np.median(amp[reference]))
-            if med > 0 and reference.sum() >= FIELD_MIN_DOTS:
-                slope = _robust_slope(amp[reference] / med - 1, rest)
-                off = off + (amp[side] / med - 1)[:, None] * slope
+            if reference.sum() >= FIELD_MIN_DOTS:
+                rel = _relative_strength(peak_px[reference], np.abs(response[reference]), peak_px[side],
+                                         np.abs(response[side]))
+                if rel is not None:
+                    slope = _robust_slope(rel[0], rest)
+                    before = float(np.median(np.hypot(*rest.T)))
+                    after = float(np.median(np.hypot(*(rest - rel[0][:, None] * slope).T)))
+                    if after < before * (1 - STRENGTH_GAIN):
+                        off = off + rel[1][:, None] * slope
             out[side] = peak_px[side] + off
     return out
+
+
+#: a dot's strength is compared with that of its this many nearest reference dots
+STRENGTH_NEIGHBOURS = 12
+#: the strength's slope is used where it lowers the offsets' robust scatter by this share
+STRENGTH_GAIN = 0.05
+
+
+def _relative_strength(ref_px, ref_amp, query_px, query_amp):
+    """Strength over the median of the STRENGTH_NEIGHBOURS nearest reference dots, less 1: for the
+    reference dots (themselves left out) and for the queries. None if a median is not positive."""
+    from scipy.spatial import cKDTree
+
+    k = min(STRENGTH_NEIGHBOURS + 1, len(ref_px))
+    tree = cKDTree(ref_px)
+    _, i_ref = tree.query(ref_px, k)
+    m_ref = np.median(ref_amp[i_ref[:, 1:]], axis=1)
+    _, i_q = tree.query(query_px, k)
+    self_hit = np.hypot(*(ref_px[i_q[:, 0]] - query_px).T) < 1e-9  # a query that is a reference dot
+    m_q = np.where(self_hit, np.median(ref_amp[i_q[:, 1:]], axis=1), np.median(ref_amp[i_q[:, :-1]], axis=1))
+    if not (np.all(m_ref > 0) and np.all(m_q > 0)):
+        return None
+    return ref_amp / m_ref - 1, query_amp / m_q - 1
 
 
 def _robust_slope(a: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -256,7 +287,7 @@ def _robust_slope(a: np.ndarray, y: np.ndarray) -> np.ndarray:
 #: fewest reference dots for an offset that varies over the sheet (below: the median offset)
 FIELD_MIN_DOTS = 60
 #: a field of more terms must lower the offsets' robust scatter by this share
-FIELD_GAIN = 0.1
+FIELD_GAIN = 0.13
 
 
 def _offset_field(at_px: np.ndarray, offset_px: np.ndarray, query_px: np.ndarray) -> np.ndarray:
