@@ -43,8 +43,8 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     n_inliers : numpy.ndarray
         (N,) edge points the last fit used.
     edge_width_px : numpy.ndarray
-        With `widths` only: (N,) the median over the rays that agree with the circle of the
-        distance from the outer 75 % to the outer 25 % crossing of the peak, pixels (NaN: none).
+        With `widths` only: (N, n_rays) per ray that agrees with the circle the distance from the
+        outer 75 % to the outer 25 % crossing of the peak, pixels (NaN: none or not agreeing).
     """
     n = len(centres_px)
     if n == 0:
@@ -83,10 +83,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         radii = rr
         inliers = n_in
     if widths:
-        w = np.where(agree, _edge_widths(profiles, rs, step), np.nan)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return centres, radii, inliers, np.nanmedian(w, axis=1)
+        return centres, radii, inliers, np.where(agree, _edge_widths(profiles, rs, step), np.nan)
     return centres, radii, inliers
 
 
@@ -422,17 +419,26 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
     _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
     grow = r1 - r0
-    grow, w0 = grow[np.isfinite(grow)], w0[np.isfinite(w0)]
-    if len(grow) < BLUR_MIN_DOTS or len(w0) < BLUR_MIN_DOTS:
+    grow = grow[np.isfinite(grow)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        per_dot = np.nanmedian(w0, axis=1)
+        # per direction (a ray and its opposite together, 8 directions): motion blur widens one
+        half_rays = w0.shape[1] // 2
+        by_dir = np.concatenate([w0[:, :half_rays], w0[:, half_rays:2 * half_rays]], 0)
+        by_dir = np.nanmedian(by_dir.reshape(len(by_dir), 8, -1).transpose(1, 0, 2).reshape(8, -1), axis=1)
+    per_dot = per_dot[np.isfinite(per_dot)]
+    if len(grow) < BLUR_MIN_DOTS or len(per_dot) < BLUR_MIN_DOTS:
         return 0.0
     c = max(float(np.median(grow)) / (probe * probe), 0.0)
-    width = float(np.median(w0))
+    width = float(np.median(per_dot))
+    widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
     bias = c * sigma * sigma
     if info is not None:
-        info.update(edge_width_mm=round(width / px_per_mm, 4), blur_sigma_mm=round(sigma / px_per_mm, 4),
-                    diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
-                    too_blurred=bool(width / px_per_mm > MAX_EDGE_WIDTH_MM))
+        info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
+                    blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
+                    too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
     return bias
 
 
@@ -440,7 +446,7 @@ def blur_warning(blur: dict | None) -> str | None:
     """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance."""
     if not blur or not blur.get("too_blurred"):
         return None
-    return (f"the image is blurred (the dots' edges are {blur['edge_width_mm']:.2f} mm wide, 75-25 %; over "
+    return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
             f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm even after the blur's "
             f"correction ({blur['diameter_correction_mm']:+.3f} mm), so a dot_diameter violation may be the blur's: "
             f"focus on the sheet, hold the camera still, and photograph it again")
