@@ -100,3 +100,32 @@ def test_a_curled_photo_is_measured_along_the_paper_and_says_so():
     assert ev["recall"] > 0.99 and float(np.sqrt(np.mean(np.square(ev["resid"])))) < 0.02
     kinds = set(res.violations["kind"])
     assert not kinds & {"dot_horizontal", "dot_vertical", "cell", "line", "position"}, res.violations
+
+
+def _diameter_errors(scene, res):
+    t = pd.DataFrame(scene.truth["dots"])
+    t = t[t["side"] == "recto"]
+    d = res.dots[res.dots["line"] >= 0]
+    m = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                  0.6 * t["scale_px_per_mm"].to_numpy())
+    i, j = np.array(m).T
+    return d["diameter_mm"].to_numpy()[i] - t["diameter_mm"].to_numpy()[j]
+
+
+@pytest.mark.slow
+def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting():
+    """Defocus (a 0.2 mm disc): the blur's bias is measured on the sheet and taken off; the
+    diameters stay above the truth (the correction never overshoots) and none is a violation. A
+    0.3 mm disc is too much blur for a 0.1 mm tolerance: said so, naming the focus."""
+    cond = SC.condition_by_name("defocus")  # at its own scale (9 px/mm): edge widths in mm depend on it
+    scene = SC.render_condition(cond, seed=101)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    blur = res.summary["detection"]["blur"]
+    err = np.median(_diameter_errors(scene, res))
+    assert blur["diameter_correction_mm"] < -0.005 and not blur["too_blurred"], blur
+    assert 0 < err < 0.05, err
+    assert not (res.violations["kind"] == "dot_diameter").any()
+    scene = SC.render_condition(cond.replace(defocus_mm=0.3), seed=101)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    assert res.summary["detection"]["blur"]["too_blurred"]
+    assert any("blurred" in w and "focus" in w for w in res.summary["detection"]["warnings"])
