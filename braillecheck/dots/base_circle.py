@@ -380,8 +380,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if peak_px is not None and centre_from_peak:
         centres = peak_centres(peak_px, centres, untrusted, response)
     radii = np.where(untrusted, np.nan, radii)
+    keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
     radii = radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted, radius_px, px_per_mm, shadow_dir, blur)
-    keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))
     return centres[keep], radii[keep], keep
 
 
