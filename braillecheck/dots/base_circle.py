@@ -381,7 +381,14 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         centres = peak_centres(peak_px, centres, untrusted, response)
     radii = np.where(untrusted, np.nan, radii)
     keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
-    radii = radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted, radius_px, px_per_mm, shadow_dir, blur)
+    # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
+    kinds = [np.ones(len(radii), bool)] if response is None else [response >= 0, response < 0]
+    for kind in kinds:
+        info = blur if kind is kinds[0] else {}
+        if blur is not None and len(kinds) > 1 and kind is kinds[1]:
+            info = blur.setdefault("pits", {})
+        radii = np.where(kind, radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted & kind, radius_px,
+                                                    px_per_mm, shadow_dir, info), radii)
     return centres[keep], radii[keep], keep
 
 

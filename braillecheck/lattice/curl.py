@@ -36,9 +36,10 @@ from scipy.optimize import least_squares
 from ..errors import InspectionFailed
 
 #: a curl must explain this share of the flat lattice's robust residual (a curled sheet's drops to
-#: the dots' noise: 0.7 -> 0.02 mm at 150 mm radius; a pitch that drifts along the lines, which a
-#: cylinder touching the plane at the text's edge mimics in part, by about 40 %) ...
-GAIN = 0.5
+#: the dots' noise: 0.7 -> 0.02 mm at 150 mm radius, 97 %; a pitch that drifts along the lines,
+#: which a cylinder touching the plane at the text's edge mimics in part, by about 40 %; another
+#: camera's calibration, 1.39 -> 0.63 mm, by 55 %) ...
+GAIN = 0.8
 #: ... and by this much (mm) ...
 MIN_GAIN_MM = 0.004
 #: ... and lift the paper by at least this much (mm) over the dots
@@ -47,6 +48,9 @@ MIN_SAG_MM = 0.3
 WEAK_MM = 0.06
 #: a surface rising to this share of the camera's height over the plane is no sheet's
 MAX_SAG_SHARE = 0.25
+#: a curl may change the lattice's overall scale by this share at most (150 mm radius: 2.1 %, 300 mm:
+#: 1.2 %); more is a wrong calibration (another camera's: 20 %), which the scale check reports
+MAX_RESCALE = 0.05
 #: soft-L1 scale of the fit (mm)
 F_SCALE_MM = 0.05
 #: fewest placed dots to fit a surface
@@ -252,8 +256,10 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     U, h = unroll(P, centre_mm, kappa, a0, theta)
     curl = _robust_scale(np.hypot(*_lattice_residuals(U, A).T))
     sag = float(h.max()) if len(h) else 0.0
+    B_curl, *_ = np.linalg.lstsq(A, U, rcond=None)
+    rescale = float(np.linalg.norm(B_curl[1:])) / max(size_flat, 1e-9)
     found = (curl < flat * (1 - GAIN) and curl < flat - MIN_GAIN_MM and MIN_SAG_MM <= sag < MAX_SAG_SHARE * abs(
-        float(np.asarray(centre_mm)[2])))
+        float(np.asarray(centre_mm)[2])) and abs(rescale - 1) <= MAX_RESCALE)
     out.kappa_per_mm, out.a0_mm, out.theta_rad, out.sag_mm = kappa, a0, theta, sag
     out.found = bool(found)
     out.residual_curl_mm = curl if found else flat
