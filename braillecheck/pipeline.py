@@ -351,7 +351,8 @@ class Inspector:
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
-            summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
+            if scale["ok"]:  # a failed scale check (a wrong calibration) already explains a scattered lattice
+                summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
         if content is not None:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]
