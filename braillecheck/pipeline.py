@@ -17,10 +17,12 @@ from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
+from .dots.base_circle import blur_warning
 from .dots.sign import face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
+from .lattice.curl import curl_message, unroll_side
 from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
@@ -54,6 +56,9 @@ class InspectionResult:
     rectified, rectifier, all_dots, dot_plane
         The rectified image and its mapping, every detection and the inspected dots on the plane
         (mm), for overlays.
+    dot_surface
+        The inspected dots on the paper's surface (mm, the plane's frame): on a sheet found curled
+        (:mod:`braillecheck.lattice.curl`) the unrolled paper, where they are measured; else `dot_plane`.
     """
 
     sheet: str
@@ -66,6 +71,7 @@ class InspectionResult:
     all_dots: pd.DataFrame = field(repr=False, default=None)  # every detection, plane mm, both sides
     dot_plane: pd.DataFrame = field(repr=False, default=None)  # plane mm of the inspected dots, by dot_id
     findings: pd.DataFrame = field(repr=False, default=None)  # violations grouped by cause (findings.py)
+    dot_surface: pd.DataFrame = field(repr=False, default=None)  # the same on the unrolled paper (a curled sheet)
 
     @property
     def passed(self) -> bool:
@@ -238,7 +244,7 @@ class Inspector:
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
-        parts, fits, orientation, absent = [], {}, {}, {}
+        parts, fits, orientation, absent, curls = [], {}, {}, {}, {}
         for side in sides:
             sel = found[found["side"] == side].copy()
             xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
@@ -261,11 +267,22 @@ class Inspector:
                 sel[["line", "cell", "dot"]] = -1
                 sel["deviation_mm"] = sel["x_mm"] = sel["y_mm"] = np.nan
                 sel["reason"] = "not_braille"
+                sel["surface_x_mm"], sel["surface_y_mm"] = sel["plane_x_mm"], sel["plane_y_mm"]
                 sel["side"] = side
                 parts.append(sel)
                 continue
             orientation[side] = {"rotation_deg": turned_deg, "how": how}
             sel = sel.reset_index(drop=True)
+            # a curled sheet: its surface fitted, the dots placed and measured along the paper
+            surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
+            if rectifier.camera is not None and not self.auto_scale:
+                curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
+                                                          self._prior(), turned_deg)
+                if refit is not None:
+                    assign, fit, xy = refit
+                    sel["diameter_mm"] = sel["diameter_mm"] / curls[side].surface_scale(
+                        sel[["plane_x_mm", "plane_y_mm"]].to_numpy())
+            sel["surface_x_mm"], sel["surface_y_mm"] = surface[:, 0], surface[:, 1]
             for c in ("line", "cell", "dot", "deviation_mm", "reason"):
                 sel[c] = assign[c].to_numpy()
             sheet_xy = fit.to_sheet(xy)
@@ -329,11 +346,20 @@ class Inspector:
                                           "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
+        blurred = blur_warning(info.get("blur"))
+        if blurred:
+            info.setdefault("warnings", []).append(blurred)
         summary["notes"] += info.get("warnings", [])
+        if curls:
+            summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
+            summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
+            if scale["ok"]:  # a failed scale check (a wrong calibration) already explains a scattered lattice
+                summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
         if content is not None:
             summary["content"] = content
             summary["counts"]["wrong_cells"] = content["wrong_cells"]
         dot_plane = dots.set_index("dot_id")[["plane_x_mm", "plane_y_mm"]]
+        dot_surface = dots.set_index("dot_id")[["surface_x_mm", "surface_y_mm"]]
         from .findings import find_findings  # violations grouped into their likely causes
 
         t = time.perf_counter()
@@ -342,7 +368,7 @@ class Inspector:
         summary["timings_s"]["findings"] = round(time.perf_counter() - t, 4)
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
-                                dot_plane, findings)
+                                dot_plane, findings, dot_surface)
 
     def _auto_plane(self, img, sides, name):
         """--px-per-mm auto: the scale, the plane and the warped image from the lattice (selfcal)."""

@@ -17,7 +17,7 @@ from .filters import sample
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
-                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0):
+                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -42,10 +42,14 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         (N,) base radii, pixels; NaN where the fit failed.
     n_inliers : numpy.ndarray
         (N,) edge points the last fit used.
+    edge_width_px : numpy.ndarray
+        With `widths` only: (N, n_rays) per ray that agrees with the circle the distance from the
+        outer 75 % to the outer 25 % crossing of the peak, pixels (NaN: none or not agreeing).
     """
     n = len(centres_px)
     if n == 0:
-        return centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int)
+        empty = (centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int))
+        return empty + (np.zeros(0),) if widths else empty
     theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
@@ -78,7 +82,28 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         centres[good] = fitted[good]
         radii = rr
         inliers = n_in
+    if widths:
+        return centres, radii, inliers, np.where(agree, _edge_widths(profiles, rs, step), np.nan)
     return centres, radii, inliers
+
+
+def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
+    """Per ray: the outer 75 % to 25 % (of the peak) crossing distance, interpolated, pixels (NaN: none)."""
+    j_max = profiles.argmax(axis=2)
+    peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
+    after = np.arange(len(rs))[None, None, :] > j_max[..., None]
+    out = []
+    for level in (0.75, 0.25):
+        lv = (level * peak)[..., None]
+        below = (profiles < lv) & after
+        j1 = below.argmax(axis=2)
+        ok = below.any(axis=2) & (j1 > 0)
+        j1 = np.maximum(j1, 1)
+        p1 = np.take_along_axis(profiles, j1[..., None], 2)[..., 0]
+        p0 = np.take_along_axis(profiles, (j1 - 1)[..., None], 2)[..., 0]
+        frac = np.clip((p0 - lv[..., 0]) / np.maximum(p0 - p1, 1e-12), 0, 1)
+        out.append(np.where(ok, rs[j1 - 1] + frac * step, np.nan))
+    return out[1] - out[0]
 
 
 def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
@@ -184,25 +209,124 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
 
 
 def peak_centres(peak_px: np.ndarray, circle_px: np.ndarray, untrusted: np.ndarray, response: np.ndarray):
-    """Dot centres from the filter's (template) peak, shifted by the sheet's median peak-to-circle offset.
+    """Dot centres from the filter's (template) peak, shifted by the sheet's peak-to-circle offset.
 
     Per side (bumps and pits shade differently). The peak integrates the whole dot and is the
     steadier estimate on real paper; the circle fit is exact on clean images but follows fibres
     and the cast shadow's ragged edge on real scans. The offset between the two is a property of
-    the lighting and the dot shape, the same over a sheet, so the median over many dots removes
-    the peak's bias without adding the circle's noise. Returns (N, 2) pixels.
+    the lighting and the dot shape, so a fit over many dots removes the peak's bias without
+    adding the circle's noise: the median, or a field over the sheet where the light meets the
+    paper at angles that vary (:func:`_offset_field`), plus a slope on the dot's strength over
+    its neighbours' where that lowers the offsets' scatter by STRENGTH_GAIN (a taller dot's
+    shading, and its peak, lean further). Returns (N, 2) pixels.
     """
     out = peak_px.copy()
     for side in (response >= 0, response < 0):
         good = side & ~untrusted
         reference = good if good.sum() >= 10 else ~untrusted
         if reference.sum() >= 10:
-            out[side] = peak_px[side] + np.median(circle_px[reference] - peak_px[reference], axis=0)
+            off = _offset_field(peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[side])
+            # a stronger (taller) dot's peak leans further with its shading: the per-dot remainder,
+            # regressed on the dot's strength over its neighbours' (robust; one slope per axis; the
+            # neighbours': light that varies over the sheet, a hot spot, changes the strength too)
+            rest = circle_px[reference] - peak_px[reference] - _offset_field(
+                peak_px[reference], circle_px[reference] - peak_px[reference], peak_px[reference])
+            if reference.sum() >= FIELD_MIN_DOTS:
+                rel = _relative_strength(peak_px[reference], np.abs(response[reference]), peak_px[side],
+                                         np.abs(response[side]))
+                if rel is not None:
+                    slope = _robust_slope(rel[0], rest)
+                    before = float(np.median(np.hypot(*rest.T)))
+                    after = float(np.median(np.hypot(*(rest - rel[0][:, None] * slope).T)))
+                    if after < before * (1 - STRENGTH_GAIN):
+                        off = off + rel[1][:, None] * slope
+            out[side] = peak_px[side] + off
     return out
 
 
+#: a dot's strength is compared with that of its this many nearest reference dots
+STRENGTH_NEIGHBOURS = 12
+#: the strength's slope is used where it lowers the offsets' robust scatter by this share
+STRENGTH_GAIN = 0.05
+
+
+def _relative_strength(ref_px, ref_amp, query_px, query_amp):
+    """Strength over the median of the STRENGTH_NEIGHBOURS nearest reference dots, less 1: for the
+    reference dots (themselves left out) and for the queries. None if a median is not positive."""
+    from scipy.spatial import cKDTree
+
+    k = min(STRENGTH_NEIGHBOURS + 1, len(ref_px))
+    tree = cKDTree(ref_px)
+    _, i_ref = tree.query(ref_px, k)
+    m_ref = np.median(ref_amp[i_ref[:, 1:]], axis=1)
+    _, i_q = tree.query(query_px, k)
+    self_hit = np.hypot(*(ref_px[i_q[:, 0]] - query_px).T) < 1e-9  # a query that is a reference dot
+    m_q = np.where(self_hit, np.median(ref_amp[i_q[:, 1:]], axis=1), np.median(ref_amp[i_q[:, :-1]], axis=1))
+    if not (np.all(m_ref > 0) and np.all(m_q > 0)):
+        return None
+    return ref_amp / m_ref - 1, query_amp / m_q - 1
+
+
+def _robust_slope(a: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Slope (per column of y) of y on a through the origin, fitted with the worst residuals left out."""
+    keep = np.ones(len(a), bool)
+    slope = np.zeros(y.shape[1])
+    for _ in range(3):
+        den = float((a[keep] ** 2).sum())
+        if den <= 0:
+            return np.zeros(y.shape[1])
+        slope = (a[keep, None] * y[keep]).sum(0) / den
+        r = np.hypot(*(y - a[:, None] * slope).T)
+        keep = r <= max(3 * 1.4826 * np.median(r[keep]), 1e-6)
+    return slope
+
+
+#: fewest reference dots for an offset that varies over the sheet (below: the median offset)
+FIELD_MIN_DOTS = 60
+#: a field of more terms must lower the offsets' robust scatter by this share
+FIELD_GAIN = 0.13
+
+
+def _offset_field(at_px: np.ndarray, offset_px: np.ndarray, query_px: np.ndarray) -> np.ndarray:
+    """The peak-to-circle offset at `query_px` from the reference dots' offsets: their median, or
+    a robust linear or quadratic field over the sheet (per axis) where that is needed.
+
+    Where the light meets the paper at one angle everywhere the offset is one vector (the
+    median). Where it does not (a curled page: on its rising parts the light comes from the side;
+    a lamp near the sheet) the shading, and with it the peak's offset, changes smoothly over the
+    sheet. A field of more terms is taken only where it lowers the robust scatter of the offsets
+    about it by FIELD_GAIN (a flat sheet's circle fits have patterns of their own, smaller than
+    that, that the steadier peak does not share); with fewer than FIELD_MIN_DOTS dots, the median.
+    """
+    med = np.median(offset_px, axis=0)
+    if len(at_px) < FIELD_MIN_DOTS:
+        return np.broadcast_to(med, query_px.shape)
+    c = np.median(at_px, axis=0)
+    s = max(float(np.ptp(at_px, axis=0).max()) / 2, 1.0)
+    A = _quadratic_terms((at_px - c) / s)
+    best_k, best_coef = 1, med[None, :]
+    best_scale = 1.4826 * float(np.median(np.hypot(*(offset_px - med).T)))
+    for k in (3, 6):  # linear, then quadratic
+        keep = np.ones(len(at_px), bool)
+        for _ in range(3):  # a dot whose circle followed a fibre or a shadow does not bend the field
+            coef, *_ = np.linalg.lstsq(A[keep, :k], offset_px[keep], rcond=None)
+            r = np.hypot(*(offset_px - A[:, :k] @ coef).T)
+            keep = r <= max(3 * 1.4826 * np.median(r[keep]), 1e-6)
+        scale = 1.4826 * float(np.median(r))
+        if scale > best_scale * (1 - FIELD_GAIN):
+            break
+        best_k, best_coef, best_scale = k, coef, scale
+    return _quadratic_terms((query_px - c) / s)[:, :best_k] @ best_coef
+
+
+def _quadratic_terms(n: np.ndarray) -> np.ndarray:
+    x, y = n[:, 0], n[:, 1]
+    return np.column_stack([np.ones(len(n)), x, y, x * x, x * y, y * y])
+
+
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
-                nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True):
+                nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
+                blur: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -224,6 +348,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         (N, 2) the matched filter's (template) peaks: the seeds are close enough to the centre that
         two passes converge, and with `centre_from_peak` the centre is the peak moved by the sheet's
         median offset to the circles (:func:`peak_centres`).
+    blur : dict, optional
+        Gets what :func:`blur_bias_px` measured (the radii are corrected by it).
 
     Returns
     -------
@@ -254,5 +380,80 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if peak_px is not None and centre_from_peak:
         centres = peak_centres(peak_px, centres, untrusted, response)
     radii = np.where(untrusted, np.nan, radii)
-    keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))
+    keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
+    # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
+    kinds = [np.ones(len(radii), bool)] if response is None else [response >= 0, response < 0]
+    for kind in kinds:
+        info = blur if kind is kinds[0] else {}
+        if blur is not None and len(kinds) > 1 and kind is kinds[1]:
+            info = blur.setdefault("pits", {})
+        radii = np.where(kind, radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted & kind, radius_px,
+                                                    px_per_mm, shadow_dir, info), radii)
     return centres[keep], radii[keep], keep
+
+
+#: the extra Gaussian blur (sigma, mm) a sheet's image is blurred by to see how its base circles grow with blur
+PROBE_BLUR_MM = 0.08
+#: a 75-25 % edge width over this (mm) is too much blur for a diameter tolerance of 0.1 mm
+MAX_EDGE_WIDTH_MM = 0.2
+#: fewest dots to measure the blur's bias on (below: no correction)
+BLUR_MIN_DOTS = 30
+
+
+def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
+                 px_per_mm: float, shadow_dir, info: dict | None = None) -> float:
+    """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
+
+    Blur moves the base edge's steepest descent outwards, by an amount that grows with the blur's
+    variance: bias = c sigma^2 (a dot's shading rises towards its base and steps down there; a
+    ramp and a step blurred by sigma have their steepest descent c sigma^2 further out, c set by
+    the ramp's slope over the step, i.e. by the light and the dots' shape). Both factors are
+    measured here: c as the radii's growth when the image is blurred by a further
+    PROBE_BLUR_MM (median over the dots, over the probe's variance); sigma from the edges'
+    75-25 % width (1.349 sigma for a blurred step; median over the dots). `info` (when given)
+    gets the measured blur, the slope and the correction in mm.
+
+    Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
+    """
+    sel = np.nonzero(use)[0]
+    if len(sel) < BLUR_MIN_DOTS:
+        return 0.0
+    pre = max(0.5, 0.04 * px_per_mm)
+    probe = PROBE_BLUR_MM * px_per_mm
+    sd = None if shadow_dir is None else shadow_dir[sel]
+    base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
+    blurred = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
+    _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
+    _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
+    grow = r1 - r0
+    grow = grow[np.isfinite(grow)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        per_dot = np.nanmedian(w0, axis=1)
+        # per direction (a ray and its opposite together, 8 directions): motion blur widens one
+        half_rays = w0.shape[1] // 2
+        by_dir = np.concatenate([w0[:, :half_rays], w0[:, half_rays:2 * half_rays]], 0)
+        by_dir = np.nanmedian(by_dir.reshape(len(by_dir), 8, -1).transpose(1, 0, 2).reshape(8, -1), axis=1)
+    per_dot = per_dot[np.isfinite(per_dot)]
+    if len(grow) < BLUR_MIN_DOTS or len(per_dot) < BLUR_MIN_DOTS:
+        return 0.0
+    c = max(float(np.median(grow)) / (probe * probe), 0.0)
+    width = float(np.median(per_dot))
+    widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
+    sigma = width / 1.349
+    bias = c * sigma * sigma
+    if info is not None:
+        info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
+                    blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
+                    too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
+    return bias
+
+
+def blur_warning(blur: dict | None) -> str | None:
+    """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance."""
+    if not blur or not blur.get("too_blurred"):
+        return None
+    return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
+            f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm even after the blur's "
+            f"correction ({blur['diameter_correction_mm']:+.3f} mm), so a dot_diameter violation may be the blur's: "
+            f"focus on the sheet, hold the camera still, and photograph it again")
