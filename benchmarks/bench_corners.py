@@ -208,17 +208,23 @@ def conditions(quick):
     return c[:4] if quick else c
 
 
+def condition_views(cam_kind, square, tilt, n_views, seed0, w=1600, h=1200):
+    """A corner condition's camera, board and view poses (an oblique tilt is a tuple)."""
+    cam = camera(cam_kind, w, h)
+    board = S.Board(9, 6, square)
+    rng = np.random.default_rng(seed0)
+    if isinstance(tilt, tuple):
+        poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
+    else:
+        poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+    return cam, board, poses
+
+
 def corner_table(cache, quick, n_views, seed0=1000):
     rows = []
     w, h = 1600, 1200
     for label, cam_kind, square, sensor, tilt in conditions(quick):
-        cam = camera(cam_kind, w, h)
-        board = S.Board(9, 6, square)
-        rng = np.random.default_rng(seed0)
-        if isinstance(tilt, tuple):
-            poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
-        else:
-            poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+        cam, board, poses = condition_views(cam_kind, square, tilt, n_views, seed0, w, h)
         errs = {m: [] for m in METHODS}
         missed = {m: 0 for m in METHODS}
         spacing = []
@@ -410,13 +416,7 @@ def refine_table(cache, n_views=4, seed0=1000):
 
     out = []
     for label, cam_kind, square, sensor, tilt in conditions(False):
-        cam = camera(cam_kind, 1600, 1200)
-        board = S.Board(9, 6, square)
-        rng = np.random.default_rng(seed0)
-        if isinstance(tilt, tuple):
-            poses = [oblique_pose(cam, board, tilt[1], rng) for _ in range(n_views)]
-        else:
-            poses = S.calibration_poses(cam, board, n_views, rng, max_tilt_deg=tilt)
+        cam, board, poses = condition_views(cam_kind, square, tilt, n_views, seed0)
         errs, cpu = {}, {}
         for i, (rv, tv) in enumerate(poses):
             img = render(cache, cam, board, rv, tv, sensor, seed0 + i)
