@@ -59,7 +59,7 @@ def collect_images(items, what: str = "view") -> list[Path]:
                 sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
                                  f"give {hint} to include them\n")
             out.extend(found)
-        elif any(ch in s for ch in "*?["):
+        elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
             found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")

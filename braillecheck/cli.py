@@ -281,10 +281,11 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         if p is not None:
             _check_creatable(p, opt, folder=opt == "--plots")
     inputs = [("the --reference view", reference), ("the --intrinsics file", intrinsics)]
-    if views:
+    if views:  # collected once: the same files are checked against the outputs and calibrated
         from .calibration import collect_images
 
-        inputs += [("a calibration view", v) for v in collect_images(views)]
+        views = collect_images(views)
+        inputs += [("a calibration view", v) for v in views]
     _check_distinct([("--output", output), ("--report", report)], inputs=inputs)
     if not math.isfinite(plane_offset_mm):
         raise BrailleCheckError(f"--plane-offset-mm {plane_offset_mm}: must be a finite number of mm")

@@ -331,7 +331,6 @@ class Inspector:
         measurements["status"] = measurements["status"].fillna("violation")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
-        timings["total_s"] = time.perf_counter() - t0
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
         summary["orientation"] = orientation
