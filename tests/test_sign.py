@@ -129,3 +129,34 @@ def test_a_steep_light_reading_whose_dots_come_out_of_the_other_sign_falls_back_
     assert info["ink_check"]["read_as"].startswith("ink") and "light" not in info and "light_vector" not in info
     ink = {"ink_check": {"read_as": "ink"}}
     assert not steep_light_failed(ink, np.array([-1.0, -2.0]), settings)
+
+
+def _rendered_dot(pit: bool, light_azimuth_deg: float, elevation_deg: float, px_per_mm: float = 8.0,
+                  ss: int = 6) -> np.ndarray:
+    """synth's relative radiance of one nominal dot (1.45 mm, 0.45 mm high) on a 6 mm patch, minus the paper's."""
+    import cv2
+
+    n = int(6.0 * px_per_mm) | 1
+    c = (np.arange(n * ss) + 0.5) / ss / px_per_mm - n / px_per_mm / 2
+    x, y = np.meshgrid(c, c)
+    az, el = np.radians(light_azimuth_deg), np.radians(elevation_deg)
+    light = (np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el))
+    v = S._shade_dot(x, y, 0.0, 0.0, 0.725, 0.45, light, 0.3, pit).reshape(n, ss, n, ss).mean(axis=(1, 3))
+    return cv2.GaussianBlur(v, (0, 0), 0.55) - 1.0
+
+
+def test_the_rendered_back_face_is_not_the_front_lit_from_the_other_side_but_under_a_steep_light():
+    """#15 item 3: under Lambert shading a pit lit from one side is a bump lit from the other; only
+    occlusion differs. synth renders it (a bump's cast shadow on the paper, a pit's rim shading its
+    own floor): at 35 deg the two images differ by 39 % of the dot's signal, at 60 deg (no shadow
+    beyond the attached one on a rim 64 deg steep) by under 1 %. Real scans differ far less (DSBI:
+    benchmarks/README.md, session 9), which is why no cue of this kind decides the sign."""
+    def gap(elevation_deg):
+        bump, pit = _rendered_dot(False, 180.0, elevation_deg), _rendered_dot(True, 0.0, elevation_deg)
+        return np.linalg.norm(bump - pit) / np.linalg.norm(bump)
+
+    assert gap(35.0) > 0.3 and gap(15.0) > 0.6
+    assert gap(60.0) < 0.02
+    # and a bump lit from the same side as the pit is its opposite, not its equal
+    assert np.linalg.norm(_rendered_dot(False, 0.0, 35.0) + _rendered_dot(True, 0.0, 35.0)) < np.linalg.norm(
+        _rendered_dot(True, 0.0, 35.0))
