@@ -143,7 +143,7 @@ def template_radius_px(template: np.ndarray, floor: float = 0.2) -> float:
     return float(np.sqrt((w * ((yy - cy) ** 2 + (xx - cx) ** 2)).sum() / w.sum()))
 
 
-def bump_sign_from_templates(templates: dict, learned: dict, shading: bool = True) -> tuple[bool, str]:
+def bump_sign_from_templates(templates: dict, learned: dict) -> tuple[bool, str]:
     """Whether the dots of negative response are this side's bumps, from each sign's template width.
 
     To first order a bump lit from one side looks like a pit lit from the other (the crater
@@ -151,9 +151,7 @@ def bump_sign_from_templates(templates: dict, learned: dict, shading: bool = Tru
     its shadow onto the paper beyond its base, and the die's cavity makes it wider than the pin's
     dent on the other face, while a pit's shading stays inside its rim. So where both kinds of dot
     are on the sheet (:data:`SIGN_CUE_MIN_DOTS` strong ones each), the wider template is the bumps'.
-    A sheet with one kind of dot keeps the majority rule of :func:`light_direction` unless the
-    model fit of its template's shading (:func:`~braillecheck.dots.sign_shading.shading_cue`, with
-    `shading`) says clearly which it is: a bump's cast shadow beyond its base, a pit's inside its rim.
+    A sheet with one kind of dot only keeps the majority rule of :func:`light_direction`.
     This is an empirical cue, not a law (see README, "Orientation, light and interpoint sheets");
     where the light is known, give it.
 
@@ -163,8 +161,6 @@ def bump_sign_from_templates(templates: dict, learned: dict, shading: bool = Tru
         {+1: template of the positive responses, -1: of the negative ones}.
     learned : dict
         How many strong dots each template was learned from.
-    shading : bool
-        Whether a one-kind sheet's sign may come from the shading model fit (0.2-0.3 s).
 
     Returns
     -------
@@ -174,7 +170,7 @@ def bump_sign_from_templates(templates: dict, learned: dict, shading: bool = Tru
         The rule, for the summary; '' when the cue does not apply.
     """
     if learned.get(1, 0) < SIGN_CUE_MIN_DOTS or learned.get(-1, 0) < SIGN_CUE_MIN_DOTS:
-        return _sign_from_shading(templates, learned) if shading else (False, "")
+        return False, ""
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
     n_pos, n_neg = learned[1], learned[-1]
     if min(n_pos, n_neg) < SIGN_CUE_MIN_SHARE * max(n_pos, n_neg) and (r_neg > r_pos) == (n_neg > n_pos):
@@ -187,42 +183,16 @@ def bump_sign_from_templates(templates: dict, learned: dict, shading: bool = Tru
     return flip, f"the wider template is the bumps' ({wide:.2f} px against {narrow:.2f} px RMS radius)"
 
 
-def _sign_from_shading(templates: dict, learned: dict) -> tuple[bool, str]:
-    """A one-kind sheet's sign from the shading model fit of its learned template; (False, '') when
-    it is not clear (:data:`~braillecheck.dots.sign_shading.SHADING_SIGN_MARGIN`)."""
-    from .sign_shading import shading_cue
-
-    sign = 1 if learned.get(1, 0) >= learned.get(-1, 0) else -1
-    if learned.get(sign, 0) < SIGN_CUE_MIN_DOTS:
-        return False, ""
-    cue = shading_cue(templates[sign])
-    if cue["decided"] is None:
-        return False, ""
-    flip = (cue["decided"] == "pits") == (sign == 1)  # the dots of negative response are the bumps
-    return flip, (f"shading model fit, one kind of dot: {cue['decided']} (residual {cue['bump_residual']:.3f} as "
-                  f"bumps, {cue['pit_residual']:.3f} as pits)")
-
-
 def width_cue(templates: dict, learned: dict) -> dict:
     """The template-width cue's numbers for the summary: each sign's RMS radius (px) and strong dots.
 
     ``ratio`` is the positive-response template's RMS radius over the negative one's (> 1: the
     dots taken for this side's bumps have the wider template, as bumps should).
     """
-    from .sign_shading import computed_shading_cue
-
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
-    out = {"bump_rms_radius_px": round(r_pos, 3), "pit_rms_radius_px": round(r_neg, 3),
-           "bumps_learned": int(learned.get(1, 0)), "pits_learned": int(learned.get(-1, 0)),
-           "ratio": round(r_pos / max(r_neg, 1e-9), 3)}
-    # the shading model fit of a one-kind sheet, where the sign's decision made it (its template
-    # is then this side's bumps' or, turned, the pits')
-    for sign in (1, -1):
-        cue = computed_shading_cue(templates[sign])
-        if cue is not None:
-            out["shading"] = cue
-            break
-    return out
+    return {"bump_rms_radius_px": round(r_pos, 3), "pit_rms_radius_px": round(r_neg, 3),
+            "bumps_learned": int(learned.get(1, 0)), "pits_learned": int(learned.get(-1, 0)),
+            "ratio": round(r_pos / max(r_neg, 1e-9), 3)}
 
 
 def given_light_doubt(templates: dict, learned: dict, light: Light | str) -> str | None:
@@ -236,7 +206,7 @@ def given_light_doubt(templates: dict, learned: dict, light: Light | str) -> str
     light = Light.parse(light)
     if light.is_auto:
         return None
-    flip, how = bump_sign_from_templates(templates, learned, shading=False)
+    flip, how = bump_sign_from_templates(templates, learned)
     if not flip or not how:
         return None
     r_pos, r_neg = template_radius_px(templates[1]), template_radius_px(templates[-1])
