@@ -40,7 +40,7 @@ PRESETS = {"bench": 3, "wide": 5}  # camera preset -> seed
 
 
 def _render_and_calibrate(root: Path, preset: str):
-    """One preset's scene and its calibration (run in a worker process: both presets render at once)."""
+    """One preset's scene and its calibration (run in a process of its own: both presets render at once)."""
     from braillecheck.calibration import calibrate
 
     truth = _render(root, preset, PRESETS[preset])
@@ -51,8 +51,60 @@ def _render_and_calibrate(root: Path, preset: str):
 
 
 _NEEDED: set = set()  # the presets the selected tests use (pytest_collection_modifyitems)
+_INSPECT: list = []  # [True] when a selected test uses `inspected`: the scene's process inspects its sheets too
 _SCENES: dict = {}  # preset -> (root, truth, calibration result), once loaded in this process
+_INSPECTED: dict = {}  # preset -> {sheet name: InspectionResult}, once loaded in this process
 _PROCS: dict = {}  # preset -> the process this one started to render it
+
+
+def _closure(item, name: str, seen: set) -> set:
+    """The fixtures `name` depends on (itself included), as pytest resolved them for `item`."""
+    if name in seen:
+        return seen
+    seen.add(name)
+    for fixturedef in item._fixtureinfo.name2fixturedefs.get(name, ())[-1:]:
+        for arg in fixturedef.argnames:
+            _closure(item, arg, seen)
+    return seen
+
+
+#: module-scoped fixtures cheap enough to build on every worker that needs them (a folder's path, two
+#: small text files, small 150-200 dpi scans of a few lines): their tests need not share a worker
+_CHEAP_MODULE_FIXTURES = {"folder", "job", "scans", "scan"}
+
+
+def _module_fixtures(item) -> list:
+    """The module-scoped fixtures `item` uses, each as (module, fixture, scene parameter if it depends on one)."""
+    info = getattr(item, "_fixtureinfo", None)
+    out = []
+    for name in item.fixturenames if info is not None else ():
+        defs = info.name2fixturedefs.get(name)
+        if not defs or defs[-1].scope != "module" or name in _CHEAP_MODULE_FIXTURES:
+            continue
+        scene = item.callspec.params["scene"] if "scene" in _closure(item, name, set()) else None
+        out.append((item.module.__name__, name, scene))
+    return out
+
+
+def _group_by_module_fixtures(items) -> None:
+    """Mark the tests that share an instance of a module-scoped fixture (directly or through another
+    test) with one xdist_group, so that `--dist loadgroup` builds each such fixture once, on one
+    worker, instead of once on every worker that runs some of its tests."""
+    parent: dict = {}
+
+    def root(k):
+        while parent.setdefault(k, k) != k:
+            k = parent[k]
+        return k
+
+    uses = [(item, _module_fixtures(item)) for item in items]
+    for _, fixtures in uses:
+        for a in fixtures[1:]:
+            parent[root(a)] = root(fixtures[0])
+    for item, fixtures in uses:
+        if fixtures and item.get_closest_marker("xdist_group") is None:
+            module, name, scene = root(fixtures[0])
+            item.add_marker(pytest.mark.xdist_group(f"{module}-{name}" + (f"-{scene}" if scene else "")))
 
 
 def pytest_collection_modifyitems(config, items):
@@ -60,6 +112,9 @@ def pytest_collection_modifyitems(config, items):
         callspec = getattr(item, "callspec", None)
         if callspec is not None and "scene" in callspec.params:
             _NEEDED.add(callspec.params["scene"])
+        if "inspected" in getattr(item, "fixturenames", ()) and not _INSPECT:
+            _INSPECT.append(True)
+    _group_by_module_fixtures(items)
 
 
 def _xdist() -> bool:
@@ -72,18 +127,34 @@ def _scene_root(preset: str, tmp_path_factory) -> Path:
     return (base.parent if _xdist() else base) / f"scene_{preset}"
 
 
-def _compute_scene(root: Path, preset: str) -> None:
-    """Render and calibrate one preset into `root`, ending with root/fixture.pickle (written under a
-    temporary name, then renamed), or root/failed holding the error."""
+def _inspect_sheets(root: Path, truth: dict) -> dict:
+    """Every sheet of the scene inspected with its calibration (root/camera.yaml)."""
+    from braillecheck.pipeline import Inspector
+
+    ins = Inspector(calibration=root / "camera.yaml")
+    return {s["name"]: ins.inspect(root / s["file"]) for s in truth["sheets"]}
+
+
+def _write_pickle(path: Path, obj) -> None:
+    """`obj` pickled to `path`, written under a temporary name, then renamed (never seen half-written)."""
     import pickle
+
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(pickle.dumps(obj))
+    tmp.replace(path)
+
+
+def _compute_scene(root: Path, preset: str, inspect: bool = False) -> None:
+    """Render and calibrate one preset into `root`, ending with root/fixture.pickle, then (`inspect`)
+    its sheets inspected in root/inspected.pickle; or root/failed holding the error."""
     import traceback
 
     try:
         root.mkdir(parents=True, exist_ok=True)
         out = _render_and_calibrate(root, preset)
-        tmp = root / "fixture.tmp"
-        tmp.write_bytes(pickle.dumps(out))
-        tmp.replace(root / "fixture.pickle")
+        _write_pickle(root / "fixture.pickle", out)
+        if inspect:
+            _write_pickle(root / "inspected.pickle", _inspect_sheets(root, out[0]))
     except BaseException:
         (root / "failed").write_text(traceback.format_exc())
         raise
@@ -102,7 +173,7 @@ def _start(root: Path, preset: str) -> None:
     """Render and calibrate the preset in a new process, beside this one's tests."""
     import multiprocessing
 
-    proc = multiprocessing.get_context("spawn").Process(target=_compute_scene, args=(root, preset))
+    proc = multiprocessing.get_context("spawn").Process(target=_compute_scene, args=(root, preset, bool(_INSPECT)))
     proc.start()
     _PROCS[preset] = proc
     Path(str(root) + ".claim").write_text(str(proc.pid))
@@ -149,22 +220,42 @@ def _scene_and_calibration(preset: str, tmp_path_factory):
     """The preset's scene and calibration: rendered here when no process of the session has started
     it, else loaded once the process that did has written it."""
     import pickle
-    import time
 
     if preset not in _SCENES:
         root = _scene_root(preset, tmp_path_factory)
-        done, failed = root / "fixture.pickle", root / "failed"
         if _claim(root):  # serial (BRAILLECHECK_SERIAL_SCENES) or not foreseen at collection
             Path(str(root) + ".claim").write_text(str(os.getpid()))
-            _compute_scene(root, preset)
-        while not done.exists():
-            if failed.exists():
-                raise RuntimeError(f"rendering the {preset} scene failed:\n{failed.read_text()}")
-            if not _running(root, preset) and not done.exists():
-                raise RuntimeError(f"the process rendering the {preset} scene ended without writing {done}")
-            time.sleep(0.1)
-        _SCENES[preset] = (root, *pickle.loads(done.read_bytes()))
+            _compute_scene(root, preset, bool(_INSPECT))
+        _SCENES[preset] = (root, *pickle.loads(_wait_for(root, preset, "fixture.pickle").read_bytes()))
     return _SCENES[preset]
+
+
+def _wait_for(root: Path, preset: str, name: str) -> Path:
+    """root/name, once the process of the session that writes it has."""
+    import time
+
+    done, failed = root / name, root / "failed"
+    while not done.exists():
+        if failed.exists():
+            raise RuntimeError(f"rendering the {preset} scene failed:\n{failed.read_text()}")
+        if not _running(root, preset) and not done.exists():
+            raise RuntimeError(f"the process rendering the {preset} scene ended without writing {done}")
+        time.sleep(0.1)
+    return done
+
+
+def _inspections(preset: str, tmp_path_factory) -> dict:
+    """The preset's sheets inspected: by the process that rendered the scene, when the collection
+    foresaw it (every worker then loads the same results), else here."""
+    import pickle
+
+    if preset not in _INSPECTED:
+        root, truth, _ = _scene_and_calibration(preset, tmp_path_factory)
+        if _INSPECT:
+            _INSPECTED[preset] = pickle.loads(_wait_for(root, preset, "inspected.pickle").read_bytes())
+        else:
+            _INSPECTED[preset] = _inspect_sheets(root, truth)
+    return _INSPECTED[preset]
 
 
 @pytest.fixture(scope="session", params=list(PRESETS))
@@ -213,12 +304,12 @@ def write_json(path: Path, data) -> None:
 
 
 @pytest.fixture(scope="session")
-def inspected(calibrated):
-    from braillecheck.pipeline import Inspector
-
+def inspected(calibrated, tmp_path_factory):
+    """The scene's sheets inspected with its calibration: {sheet name: InspectionResult}. Inspected once
+    in the session (by the process that rendered the scene), loaded by every worker that needs them."""
     root, truth, result = calibrated
-    ins = Inspector(calibration=root / "camera.yaml")
-    return root, truth, {s["name"]: ins.inspect(root / s["file"]) for s in truth["sheets"]}
+    preset = next(k for k, v in _SCENES.items() if v[0] == root)
+    return root, truth, _inspections(preset, tmp_path_factory)
 
 
 def inspect_cli(capsys, *args):
