@@ -108,6 +108,9 @@ def _group_by_module_fixtures(items) -> None:
 
 
 def pytest_collection_modifyitems(config, items):
+    # the slow tests first (in their order): the workers end together instead of one waiting for the
+    # other's last long test
+    items[:] = sorted(items, key=lambda item: item.get_closest_marker("slow") is None)
     for item in items:
         callspec = getattr(item, "callspec", None)
         if callspec is not None and "scene" in callspec.params:

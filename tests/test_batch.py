@@ -130,6 +130,7 @@ def _interrupt(cmd, cwd, after_lines: int, env=None):
     return code, "".join(lines), p.stderr.read(), stop_s
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_interrupted_batch_accounts_for_every_sheet_and_leaves_no_half_folder(scans, tmp_path, jobs):
     # cases 2 and 4: after Ctrl-C every sheet folder is complete or absent, batch.json and the report

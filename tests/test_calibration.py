@@ -241,6 +241,7 @@ def test_rectification_map_is_the_exact_forward_model(calibrated):
     assert np.abs(got - px).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_fronto_refinement_brings_corners_closer_to_truth():
     """Corners refined on each view's fronto-parallel board image (the true camera and pose:
     the refinement itself) are closer to the true corners than those refined in the view,

@@ -33,6 +33,7 @@ def run(capsys, *args):
     return exc.value.code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_dask_batch_gives_the_same_outputs(cluster, capsys, tmp_path):
     root = tmp_path / "in"
     for d in ("a", "b"):

@@ -47,6 +47,7 @@ def test_pitches_agree_with_the_annotation_grid(rows):
             assert abs(r[f"{kind}_mm"] - r[f"{kind}_grid_mm"]) < 0.1, (page, kind)
 
 
+@pytest.mark.slow
 def test_verso_detection_on_a_real_scan(folder, tmp_path):
     # the other side's dots (pits seen from this side), on a page whose verso annotations line up
     (tmp_path / "train.txt").write_text(str(folder / "Math/math+4") + ".jpg\n")
@@ -93,6 +94,7 @@ def test_a_wrong_given_light_is_warned_about_and_the_right_one_is_not(folder):
     assert doubts("top") == []
 
 
+@pytest.mark.slow
 def test_both_scans_of_a_sheet_agree_on_its_dots(folder, tmp_path):
     # math+1's bumps are math+2's pits: the same physical dots on two scans, no annotation involved
     (tmp_path / "train.txt").write_text("".join(str(folder / f"Math/math+{k}") + ".jpg\n" for k in (1, 2)))

@@ -140,6 +140,7 @@ def test_an_upside_down_curled_page_is_turned_and_an_upright_one_is_not():
     assert turned == 180, how
 
 
+@pytest.mark.slow
 def test_px_per_mm_auto_reads_an_angled_handheld_photo_and_says_pitches_were_not_measured():
     from braillecheck import scenes as SC
     from braillecheck.pipeline import Inspector

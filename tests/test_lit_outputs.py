@@ -24,6 +24,7 @@ def low_dot_scans(tmp_path_factory):
     return [str(root / f) for f in truth["lit"]["files"]]
 
 
+@pytest.mark.slow
 def test_lit_outputs_explain_every_violation(low_dot_scans, tmp_path, capsys):
     out = tmp_path / "o"
     r = inspect_cli(capsys, *low_dot_scans, "--dpi", "200", "--lights", "top,left,bottom,right",
