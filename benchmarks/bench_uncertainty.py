@@ -1,8 +1,8 @@
 """Monte Carlo check of the stated expanded uncertainty (k = 2): does the 95 % interval
 hold the truth about 95 % of the time? And the method terms it states, measured.
 
-    python benchmarks/bench_uncertainty.py [--scans 6] [--pos-jitter 0.05] [--dia-jitter 0.15]
-        [--trials 2] [--real PAGE.jpg]
+    python benchmarks/bench_uncertainty.py [--scans 6] [--scan-seed0 1000] [--pos-jitter 0.05]
+        [--dia-jitter 0.15] [--trials 2] [--real PAGE.jpg]
 
 1. Scanner sheets with printer jitter (`synth.render_scanner_sheet`, 200 dpi, light from the
    top, every dot moved by N(0, pos-jitter) mm per axis and its diameter by N(0, dia-jitter / 2)):
@@ -193,11 +193,13 @@ def main():
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--views", type=int, default=12)
     ap.add_argument("--ss", type=int, default=2)
-    ap.add_argument("--seed0", type=int, default=500)
+    ap.add_argument("--seed0", type=int, default=500, help="the camera trials' first seed")
+    ap.add_argument("--scan-seed0", type=int, default=1000,
+                    help="the scanner sheets' first seed (the method terms are tuned on 900-902, checked on 1000-)")
     a = ap.parse_args()
     t0 = time.process_time()
     if a.scans:
-        scans(a.scans, a.pos_jitter, a.dia_jitter)
+        scans(a.scans, a.pos_jitter, a.dia_jitter, a.scan_seed0)
     if a.real is not None:
         real_page(a.real)
     if not a.trials:

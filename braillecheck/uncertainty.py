@@ -42,15 +42,15 @@ N_SAMPLES = 200
 MIN_N = 5
 #: The centre method's systematic error per axis (mm, a standard uncertainty, type B): the rms
 #: of (measured - true) centre on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
-CENTRE_METHOD_MM = (0.002, 0.0065)
+CENTRE_METHOD_MM = (0.002, 0.0084)
 #: The template centre's shift along the light per mm of the dot's diameter over the sheet's
 #: median (a larger dot's shadow reaches further): slope of (measured - true) centre along the
 #: light on the dots' diameters on rendered sheets (benchmarks/bench_uncertainty.py). Not
 #: corrected (real dots' shading need not follow the rendered caps): an uncertainty of its size.
-CENTRE_DIAMETER_SLOPE = 0.21
+CENTRE_DIAMETER_SLOPE = 0.035
 #: The diameter method's error (mm, a standard uncertainty, type B): the rms of (measured - true)
 #: base diameter on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
-DIAMETER_METHOD_MM = 0.047
+DIAMETER_METHOD_MM = 0.032
 #: A diameter's noise over its centre's (per axis): a circle through n edge points of noise s
 #: has centre noise s sqrt(2 / n) per axis and radius noise s / sqrt(n), so the diameter's is
 #: sqrt(2) times the centre's.
