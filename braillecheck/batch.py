@@ -21,7 +21,6 @@ Dask distributed cluster (``dask=ADDRESS``; the workers must see the output fold
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import shutil
 import signal
@@ -304,9 +303,9 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
     if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
             or not (created or records[0].get("write_failed"))):
-        from .fileio import write_csv, write_text
+        from .fileio import json_text, write_csv, write_text
 
-        write_text(out / "batch.json", json.dumps(batch, indent=2, default=str) + "\n")
+        write_text(out / "batch.json", json_text(batch) + "\n")
         write_csv(out / "violations.csv", combined_violations(records))
     for q in created:  # the folders this run made and left empty: removed, not left behind
         try:

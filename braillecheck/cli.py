@@ -157,6 +157,10 @@ def synth(ctx: typer.Context,
     from . import braille
     from . import synth as S
 
+    if seed < 0:
+        raise BrailleCheckError(f"--seed {seed}: must be 0 or more")
+    if not (math.isfinite(tilt) and abs(tilt) <= 30):
+        raise BrailleCheckError(f"--tilt {tilt}: choose -30 to 30 deg")
     if condition is not None:
         from . import scenes as SC
 
@@ -287,6 +291,12 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         views = collect_images(views)
         inputs += [("a calibration view", v) for v in views]
     _check_distinct([("--output", output), ("--report", report)], inputs=inputs)
+    if plots is not None:  # the plots' PNGs would replace a view of the same name, or be read as views next time
+        root = Path(plots).resolve()
+        for what, p in inputs:
+            if p is not None and root in Path(p).resolve().parents:
+                raise BrailleCheckError(f"--plots {plots}: holds {what} ({p}); the plots would go among the images "
+                                        f"the command reads: give the plots a folder of their own")
     if not math.isfinite(plane_offset_mm):
         raise BrailleCheckError(f"--plane-offset-mm {plane_offset_mm}: must be a finite number of mm")
     if intrinsics is not None:
@@ -395,17 +405,26 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
                                 f"({exc.strerror or exc})") from None
 
 
-def _outside(paths, out):
-    """The inputs that do not lie inside the --out folder (an earlier run's overlays and crops, which a
-    folder or a '**' pattern would collect); says how many were skipped."""
+def _outside(items, paths, out):
+    """The inputs less the images of an earlier run's results inside the --out folder (a sheet folder's
+    overlay and crops, which a folder or a '**' pattern would collect); an image named on the command
+    line is always kept. Says how many were skipped."""
     root = Path(out).resolve()
-    keep = [p for p in paths if root not in Path(p).resolve().parents]
+    named = {Path(i).resolve() for i in items if Path(i).is_file()}
+
+    def earlier_result(p: Path) -> bool:
+        q = p.resolve()
+        if q in named or root not in q.parents:
+            return False
+        return any((a / "summary.json").is_file() for a in q.parents if a == root or root in a.parents)
+
+    keep = [p for p in paths if not earlier_result(Path(p))]
     if len(keep) < len(paths):
         if not keep:
-            raise BrailleCheckError(f"every image given lies inside the --out folder {out} (earlier results); "
-                                    f"give the sheets, or another --out")
-        _err_line(f"braillecheck: note: skipped {len(paths) - len(keep)} image(s) inside the --out folder {out} "
-                  f"(earlier results)")
+            raise BrailleCheckError(f"every image given lies in an earlier run's results inside the --out folder "
+                                    f"{out}; give the sheets, or another --out")
+        _err_line(f"braillecheck: note: skipped {len(paths) - len(keep)} image(s) of earlier results inside the "
+                  f"--out folder {out}")
     return keep
 
 
@@ -492,7 +511,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                orientation=Orientation.parse(orientation))
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
-    paths = _outside(collect_images(sheets, "sheet"), out)
+    paths = _outside(sheets, collect_images(sheets, "sheet"), out)
     _check_distinct(outputs, inputs=[("a sheet", p) for p in paths] + [
         ("the --calibration file", calibration), ("the --expect file", expect)])
     from .sheet_id import sheet_ids

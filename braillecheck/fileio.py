@@ -181,6 +181,33 @@ def write_text(target: str | os.PathLike, text: str) -> None:
             os.fsync(fh.fileno())
 
 
+def json_text(obj, indent: int | None = 2) -> str:
+    """Strict JSON (RFC 8259) of a summary: NaN and infinities become null (Python's json would write
+    NaN, which other readers refuse), numpy scalars and arrays plain numbers and lists, anything else
+    its str()."""
+    import json
+    import math
+
+    def clean(o):
+        if isinstance(o, dict):
+            return {str(k): clean(v) for k, v in o.items()}
+        if isinstance(o, (list, tuple)):
+            return [clean(v) for v in o]
+        if isinstance(o, np.ndarray):
+            return clean(o.tolist())
+        if isinstance(o, (bool, np.bool_)):
+            return bool(o)
+        if isinstance(o, (np.integer, int)):
+            return int(o)
+        if isinstance(o, (np.floating, float)):
+            return float(o) if math.isfinite(o) else None
+        if o is None or isinstance(o, str):
+            return o
+        return str(o)
+
+    return json.dumps(clean(obj), indent=indent, allow_nan=False)
+
+
 def write_bytes(target: str | os.PathLike, data: bytes) -> None:
     with atomic_path(target) as tmp:
         with open(tmp, "wb") as fh:

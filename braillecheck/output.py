@@ -10,14 +10,13 @@ legend and a 10 mm scale bar sit in a corner."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .fileio import write_bytes, write_csv, write_image, write_text
+from .fileio import json_text, write_bytes, write_csv, write_image, write_text
 from .pipeline import InspectionResult
 
 RED = (0, 0, 220)
@@ -330,15 +329,6 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
         extra = {k: v for k, v in meta.items() if k not in ("input", "sheet_id") and v is not None}
         if extra:
             summary["meta"] = extra
-    write_text(outdir / "summary.json", json.dumps(summary, indent=2, default=_default) + "\n")
+    write_text(outdir / "summary.json", json_text(summary) + "\n")
     return outdir
 
-
-def _default(o):
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, np.bool_):
-        return bool(o)
-    raise TypeError(type(o))

@@ -35,6 +35,12 @@ CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
+#: the fewest pixels across a nominal dot at which dots are looked for (a given scale under it is refused)
+MIN_DOT_PX = 3.0
+#: an image at a given scale must be at least this many nominal dot diameters across
+MIN_IMAGE_DOTS = 4
+
+
 @dataclass
 class InspectionResult:
     """One inspected sheet.
@@ -130,11 +136,13 @@ class Inspector:
         if given > 1:
             raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
         if dpi is not None:
-            if not (dpi > 0):
-                raise bad_value("dpi", dpi, "must be positive")
+            if not (dpi > 0 and np.isfinite(dpi)):
+                raise bad_value("dpi", dpi, "must be a positive number")
             px_per_mm = dpi / 25.4
         if px_per_mm is not None and not self.auto_scale and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
-            raise bad_value("px_per_mm", px_per_mm, "must be positive")
+            raise bad_value("px_per_mm", px_per_mm, "must be a positive number")
+        #: the option that gave the scale, and its value as given (for the messages about it)
+        self._scale_given = ("dpi", dpi) if dpi is not None else ("px_per_mm", px_per_mm)
         self.side = Side.parse(side, "side")
         self.orientation = Orientation.parse(orientation)
         self.camera = load_camera(calibration) if isinstance(calibration, (str, Path)) else calibration
@@ -146,6 +154,14 @@ class Inspector:
         self.dot_options = dataclasses.replace(dot_options or DotOptions(),
                                                nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
         self.dot_settings = DotSettings.parse(self.dot_options)
+        if px_per_mm is not None and not self.auto_scale:
+            param, value = self._scale_given
+            dot_mm = self.profile.dot_diameter_mm.nominal
+            dot_px = dot_mm * px_per_mm
+            if dot_px < MIN_DOT_PX:
+                raise bad_value(param, value, f"at {px_per_mm:g} px/mm the standard's {dot_mm} mm dot is "
+                                              f"{dot_px:.1f} px across ({MIN_DOT_PX} px needed): is this the "
+                                              f"image's scale? (200 dpi is 7.87 px/mm)")
         self.expect_file = str(expect) if expect is not None else None
         self.expected = None
         if expect is not None:
@@ -168,6 +184,13 @@ class Inspector:
             return self._rectifiers[key]
         note = ""
         if self.camera is None:
+            w_mm, h_mm = width / self.px_per_mm, height / self.px_per_mm
+            least_mm = MIN_IMAGE_DOTS * self.profile.dot_diameter_mm.nominal
+            if min(w_mm, h_mm) < least_mm:
+                param, value = self._scale_given
+                raise bad_value(param, value, f"the {width}x{height} px image would be {w_mm:.2g} x {h_mm:.2g} mm "
+                                              f"(under {least_mm:g} mm, {MIN_IMAGE_DOTS} dots, across): is this the "
+                                              f"image's scale?")
             r = Rectifier.for_scanner(width, height, self.px_per_mm)
         else:
             cam = self.camera
@@ -345,7 +368,7 @@ class Inspector:
                                           "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
-        blurred = blur_warning(info.get("blur"))
+        blurred = blur_warning(info.get("blur"), scanner=self._scale_given[0] == "dpi")
         if blurred:
             info.setdefault("warnings", []).append(blurred)
         summary["notes"] += info.get("warnings", [])

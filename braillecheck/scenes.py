@@ -772,6 +772,8 @@ def write_scene(outdir: str | Path, name: str, seed: int = 0) -> dict:
     if cond.calibrated:
         calibration = outdir / "camera.yaml"
         scene.camera_model().save(calibration)
+    else:  # an earlier condition's calibration beside this photo would be taken for its own
+        (outdir / "camera.yaml").unlink(missing_ok=True)
     S.write_truth(outdir / "truth.json", scene.truth)
     return {"image": outdir / "sheet.png", "calibration": calibration, "px_per_mm": float(scene.truth["px_per_mm"]),
             "dots": len(scene.truth["dots"])}

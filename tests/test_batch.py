@@ -227,7 +227,7 @@ def test_a_sheet_that_fails_on_a_rerun_leaves_no_earlier_result_behind(scans, ca
     sheet.write_bytes(clean.read_bytes())
     out = tmp_path / "o"
     code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
-    assert code == 0, err and (out / "in" / "dots.csv").is_file()
+    assert code == 0 and (out / "in" / "dots.csv").is_file(), err
     sheet.write_bytes((root / "white.png").read_bytes())  # the same file name, now nothing to read
     code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
     assert code in (1, 2) and "removed" in err, err
@@ -275,6 +275,9 @@ def test_a_recursive_glob_skips_the_earlier_results_inside_it(scans, capsys, tmp
     batch = json.loads((tmp_path / "g" / "out" / "batch.json").read_text())
     assert [s["id"] for s in batch["sheets"]] == ["in"]
     assert "--out" in err and "skipped" in err
+    # a sheet named on the command line is inspected wherever it lies, --out . included
+    code, _, err = run(capsys, "inspect", tmp_path / "g" / "in.png", "--dpi", 150, "--out", tmp_path / "g")
+    assert code == 0 and (tmp_path / "g" / "in" / "dots.csv").is_file() and "skipped" not in err, err
 
 
 def test_a_failed_sheet_is_named_by_its_path_and_a_fixed_threshold_is_named_as_the_cause(scans, capsys, tmp_path):

@@ -187,3 +187,7 @@ def test_calibrate_never_writes_over_a_view_and_checks_the_offset_first(capsys, 
                        "--reference", views[0], "--plane-offset-mm", "nan")
     assert code == 2 and "--plane-offset-mm" in err, err  # at once, not after the views were searched
     assert not (tmp_path / "c.yaml").exists()
+    code, _, err = run(capsys, "calibrate", tmp_path, "--board", "9x6", "--square", "12", "-o", tmp_path / "c.yaml",
+                       "--plots", tmp_path)  # the plots' PNGs would go among the views (coverage.png, ...)
+    assert code == 2 and "--plots" in err and err.count("\n") == 1, err
+    assert views[0].read_bytes() == before and not (tmp_path / "c.yaml").exists()

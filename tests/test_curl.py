@@ -129,3 +129,18 @@ def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting():
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     assert res.summary["detection"]["blur"]["too_blurred"]
     assert any("blurred" in w and "focus" in w for w in res.summary["detection"]["warnings"])
+
+
+def test_the_blur_warning_reads_the_pits_where_only_pits_were_measured_and_advises_a_scan():
+    """--side verso measures the pits' blur only (under blur["pits"]): that is what is judged; a scan
+    (--dpi) is advised to be scanned again, a photo to be focused."""
+    from braillecheck.dots.base_circle import blur_warning
+
+    pits = {"edge_width_mm": 0.22, "widest_edge_mm": 0.23, "blur_sigma_mm": 0.16, "diameter_correction_mm": -0.02,
+            "too_blurred": True}
+    assert "focus" in blur_warning({"pits": pits})
+    assert "300 dpi" in blur_warning({"pits": pits}, scanner=True)
+    assert blur_warning({"pits": dict(pits, too_blurred=False)}) is None
+    sharp = dict(pits, too_blurred=False)
+    assert blur_warning(dict(sharp, pits=pits)) is None  # both kinds measured: the bumps' blur is judged
+

@@ -161,6 +161,8 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     s, row = _meets("elevation_60", 11)
     assert row["outcome"] == "ok" and s["recall"] == 1.0 and s["precision"] == 1.0, s
     assert s["rms_mm"] <= 0.015, s
+    # the shading's ramp along the light (edges 0.2 mm wide there, 0.12 mm across) is not blur
+    assert not any("image is blurred" in n for n in row["notes"]), row["notes"]
 
 
 def test_flat_light_is_refused_with_the_cause_and_what_to_try():

@@ -434,6 +434,14 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         half_rays = w0.shape[1] // 2
         by_dir = np.concatenate([w0[:, :half_rays], w0[:, half_rays:2 * half_rays]], 0)
         by_dir = np.nanmedian(by_dir.reshape(len(by_dir), 8, -1).transpose(1, 0, 2).reshape(8, -1), axis=1)
+    # along the light an embossed dot's shading ramps into its edge (0.16-0.22 mm wide under a 60 deg
+    # light with sharp optics, against 0.11 mm across): blur is judged on the directions more than
+    # 45 deg off the light's axis (a motion along the light still shows in them, at 45 deg)
+    axis = np.median(sd, axis=0) if sd is not None and len(sd) else np.zeros(2)
+    if np.isfinite(axis).all() and np.hypot(*axis) > 1e-6:
+        dir_angle = (2 * np.arange(8) + 0.5) * (2 * np.pi / w0.shape[1])
+        off_axis = np.abs(np.cos(dir_angle - np.arctan2(axis[1], axis[0]))) < np.cos(np.radians(45.0))
+        by_dir = np.where(off_axis, by_dir, np.nan)
     per_dot = per_dot[np.isfinite(per_dot)]
     if len(grow) < BLUR_MIN_DOTS or len(per_dot) < BLUR_MIN_DOTS:
         return 0.0
@@ -449,11 +457,15 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     return bias
 
 
-def blur_warning(blur: dict | None) -> str | None:
-    """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance."""
+def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
+    """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance
+    (the bumps' blur, or the pits' where only pits were measured); `scanner`: advice for a scan."""
+    if blur and not blur.get("too_blurred") and "edge_width_mm" not in blur:
+        blur = blur.get("pits")
     if not blur or not blur.get("too_blurred"):
         return None
     return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
             f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm even after the blur's "
             f"correction ({blur['diameter_correction_mm']:+.3f} mm), so a dot_diameter violation may be the blur's: "
-            f"focus on the sheet, hold the camera still, and photograph it again")
+            + ("scan at a higher resolution (300 dpi or more) with the sheet flat on the glass" if scanner else
+               "focus on the sheet, hold the camera still, and photograph it again"))
