@@ -191,3 +191,20 @@ def test_calibrate_never_writes_over_a_view_and_checks_the_offset_first(capsys, 
                        "--plots", tmp_path)  # the plots' PNGs would go among the views (coverage.png, ...)
     assert code == 2 and "--plots" in err and err.count("\n") == 1, err
     assert views[0].read_bytes() == before and not (tmp_path / "c.yaml").exists()
+
+
+def test_a_scale_that_cannot_be_the_images_is_refused_at_once(capsys, tmp_path):
+    """A dot under 3 px across, or an image under 4 dots across, at the given scale: exit 2 naming the
+    option (these crashed inside the detector with exit 3)."""
+    import cv2
+
+    img = tmp_path / "s.png"
+    cv2.imwrite(str(img), np.full((300, 400), 200, np.uint8))
+    for opt, value, says in (("--px-per-mm", "0.5", "px across"), ("--dpi", "40", "px across"),
+                             ("--px-per-mm", "1000", "image's scale"), ("--dpi", "inf", "positive")):
+        code, _, err = run(capsys, "inspect", img, opt, value, "--out", tmp_path / "o")
+        assert code == 2 and opt in err and says in err and err.count("\n") == 1, err
+        assert not (tmp_path / "o").exists()
+    code, _, err = run(capsys, "synth", tmp_path / "d", "--seed", "-1")
+    assert code == 2 and "--seed" in err and not (tmp_path / "d").exists(), err
+
