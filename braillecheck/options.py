@@ -86,6 +86,10 @@ class Light:
 
     name: str = "auto"
     angle_deg: float | None = None
+    #: the 2x2 linear map (row-major) that turns a direction in the input image into one in the
+    #: image the dots are found on (a rectified or warped image may be turned, even mirrored,
+    #: against the photo); None: the same frame. The light stays as given, in the input image.
+    to_rect: tuple[float, float, float, float] | None = None
 
     @classmethod
     def parse(cls, value) -> Light:
@@ -110,6 +114,21 @@ class Light:
     def named_direction(self) -> tuple[float, float] | None:
         """Unit vector towards a named side (image x, y), or None."""
         return LIGHT_DIRECTIONS.get(self.name)
+
+    def rect_direction(self) -> tuple[float, float] | None:
+        """Unit vector towards the given light in the frame the dots are found in (see `to_rect`):
+        a named side's or an angle's; None for auto."""
+        if self.name == "angle":
+            a = math.radians(self.angle_deg)
+            v = (math.cos(a), math.sin(a))
+        else:
+            v = self.named_direction
+        if v is None or self.to_rect is None:
+            return v
+        m = self.to_rect
+        x, y = m[0] * v[0] + m[1] * v[1], m[2] * v[0] + m[3] * v[1]
+        n = math.hypot(x, y)
+        return (x / n, y / n) if n > 0 else v
 
     def __str__(self) -> str:
         return f"{self.angle_deg:g}" if self.name == "angle" else self.name

@@ -258,7 +258,10 @@ class Inspector:
             rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_settings, sides=sides)
+        settings, to_image = self._light_in_rect(rectifier, rect.shape)
+        found, info = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides)
+        if to_image is not None:  # for the messages that name a light: in the input image, as given
+            info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
@@ -391,6 +394,30 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    def _light_in_rect(self, rectifier, shape):
+        """The dot settings with a given light turned into the rectified image's frame (`--light` is in
+        the input image's; a calibrated plane or --px-per-mm auto's upright sheet may be turned, or
+        mirrored, against it), and the direction map back to the input image (None: the same frame)."""
+        h, w = shape[:2]
+        d = max(rectifier.px_per_mm, 1.0)
+        c = np.array([[w / 2, h / 2], [w / 2 + d, h / 2], [w / 2, h / 2 + d]])
+        try:
+            q = np.asarray(rectifier.plane_to_input_px(rectifier.rect_px_to_plane(c)), float).reshape(-1, 2)
+        except Exception:  # noqa: BLE001 (a point the camera model cannot map: keep the frames as they are)
+            return self.dot_settings, None
+        J = np.stack([q[1] - q[0], q[2] - q[0]], 1) / d  # columns: the input image's steps per rectified x, y
+        det = float(np.linalg.det(J)) if np.isfinite(J).all() else 0.0
+        if abs(det) < 1e-12:
+            return self.dot_settings, None
+        J = J / np.sqrt(abs(det))
+        if np.allclose(J, np.eye(2), atol=2e-3):  # within 0.1 deg: the same frame (every scan)
+            return self.dot_settings, None
+        settings = self.dot_settings
+        if not settings.light.is_auto:
+            to_rect = tuple(float(x) for x in np.linalg.inv(J).ravel())
+            settings = dataclasses.replace(settings, light=dataclasses.replace(settings.light, to_rect=to_rect))
+        return settings, J
 
     def _auto_plane(self, img, sides, name):
         """--px-per-mm auto: the scale, the plane and the warped image from the lattice (selfcal)."""

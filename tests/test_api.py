@@ -39,3 +39,20 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     # the total covers every stage, the grouping into findings included
     stages_s = sum(v for k, v in times_s.items() if k != "total")
     assert "findings" in times_s and times_s["total"] >= stages_s - 1e-3, times_s
+
+
+def test_a_given_light_is_in_the_input_images_frame_whatever_the_rectified_frame():
+    """--light names a side of the photo. With --px-per-mm auto the dots are found on the upright
+    sheet: a photo turned by 90 deg, lit from its right, read with light='right' (before: 37 dots,
+    18 violations, silently); and a given light the dots contradict is said, not only noted."""
+    import cv2
+
+    from braillecheck.options import DotOptions
+
+    root = Path(__file__).resolve().parents[1]
+    img = cv2.imread(str(root / "sample_data" / "sheet-clean.jpg"), cv2.IMREAD_GRAYSCALE)
+    turned = cv2.rotate(img, cv2.ROTATE_90_CLOCKWISE) / 255.0
+    res = bc.Inspector(px_per_mm="auto", dot_options=DotOptions(light="right")).inspect(turned)
+    assert len(res.dots) == 362 and len(res.violations) == 0, res.summary["detection"]["light"]
+    res = bc.Inspector(px_per_mm=10, dot_options=DotOptions(light="top")).inspect(turned)
+    assert any("was given as top" in w for w in res.summary["detection"]["warnings"]), res.summary["detection"]

@@ -83,6 +83,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                                                                settings.nominal_diameter_mm, settings.light,
                                                                evidence=info["light_evidence"])
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
+        if "not used" in info["light"]:  # said where the user looks, not only in summary.json
+            info.setdefault("warnings", []).append(
+                f"the light was given as {settings.light}, but the dots' highlights and shadows lie on another "
+                f"axis (more than 20 deg away): measured with the light as given; check light= (or leave it auto)")
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)

@@ -60,9 +60,8 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     """
     light = Light.parse(light)
     if light.name == "angle":
-        a = np.radians(light.angle_deg)
-        return np.array([np.cos(a), np.sin(a)]), f"given ({light.angle_deg:g} deg)", None
-    given = None if light.is_auto else np.array(light.named_direction)
+        return np.array(light.rect_direction()), f"given ({light.angle_deg:g} deg)", None
+    given = None if light.is_auto else np.array(light.rect_direction())
     radius_px = nominal_diameter_mm / 2 * px_per_mm
     responses = odd_responses(contrast, radius_px)
     axis_unit = _dots_axis(*responses, radius_px, evidence)
@@ -74,7 +73,9 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
         # a named side gives the sign and roughly the axis: the axis itself is measured, within
         # 20 deg of it (a scanner's lamp is rarely square to the page: 3 deg off on DSBI's scans)
         if abs(axis_unit @ given) < np.cos(np.radians(20)):
-            return given, f"given ({light}; the dots' own axis is more than 20 deg away, not used)", responses
+            axis_deg = _angle_deg(axis_unit if axis_unit @ given > 0 else -axis_unit)
+            return given, (f"given ({light}; the dots' own axis, at {axis_deg:.0f} deg in the rectified image, is "
+                           f"more than 20 deg away, not used)"), responses
         light_unit = axis_unit if axis_unit @ given > 0 else -axis_unit
         return light_unit, f"given ({light}), axis measured at {_angle_deg(light_unit):.1f} deg", responses
     light_unit, how = _majority_sign(responses, axis_unit, radius_px)

@@ -106,7 +106,10 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     if recto.empty:
         return None
     cues = reading_cues(recto[["line", "cell", "dot"]])
-    other = light_name(-np.asarray(info["light_vector"], float))
+    # named in the input image's frame, as --light takes it (the dots were found on a rectified image)
+    to_image = np.asarray(info.get("frame_to_image", np.eye(2)), float)
+    here = to_image @ np.asarray(info["light_vector"], float)
+    other = light_name(-here)
     if cues["score"] <= -WEAK_SCORE:
         reading = "mirrored"
         says = (f"its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
@@ -124,7 +127,7 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     info["light_sign_reading"] = cues
     warnings = info.setdefault("warnings", [])
     text = ("the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps, "
-            "the light from " + light_name(np.asarray(info["light_vector"], float)) + "): " + says)
+            "the light from " + light_name(here) + "): " + says)
     for i, w in enumerate(warnings):
         if w.startswith("the light's sign is a guess"):
             warnings[i] = text
