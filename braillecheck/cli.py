@@ -558,6 +558,11 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
         if p is not None:
             _check_creatable(p, opt)
     records = find_records(results)
+    earlier = [r["id"] for r in records if r.get("earlier_run")]
+    if earlier:  # said: a second run into the same --out lists only its own sheets in batch.json
+        _err_line(f"braillecheck: note: {len(earlier)} sheet folder(s) of earlier runs, not in the last batch.json, "
+                  f"are reported too: {', '.join(map(str, earlier[:5]))}{' ...' if len(earlier) > 5 else ''} "
+                  f"(remove them, or give the sheet folders to report, to leave them out)")
     _check_distinct([("--html", html_out), ("--csv", csv), ("--pdf", pdf)],
                     inputs=[("a batch listing", Path(r) / "batch.json") for r in results],
                     read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])

@@ -94,7 +94,7 @@ def find_records(items) -> list[dict]:
                 listed.add(str(r.get("id")))
                 records.append(r)
             # sheet folders of earlier runs into the same --out, which the last batch.json does not list
-            records += [_record_of(f) for f in find_results([p]) if Path(f).name not in listed]
+            records += [dict(_record_of(f), earlier_run=True) for f in find_results([p]) if Path(f).name not in listed]
             continue
         for f in find_results([p]):
             records.append(_record_of(f))

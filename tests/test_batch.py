@@ -285,3 +285,18 @@ def test_a_failed_sheet_is_named_by_its_path_and_a_fixed_threshold_is_named_as_t
     code, _, err = run(capsys, "inspect", clean, "--dpi", 150, "--detector", "threshold", "--threshold", "0.95",
                        "--out", tmp_path / "o")
     assert code == 1 and err.startswith(f"braillecheck: error: {clean}: ") and "--threshold otsu" in err, err
+
+
+def test_earlier_runs_sheet_folders_in_the_same_out_are_said_by_inspect_and_report(scans, capsys, tmp_path):
+    """A second run into the same --out lists only its own sheets in batch.json; the first run's sheet
+    folder stays and `report` shows it: both say so (new user: 125 stale violations in the CSV unsaid)."""
+    _, clean, _ = scans
+    a, b = tmp_path / "a.png", tmp_path / "b.png"
+    a.write_bytes(clean.read_bytes())
+    b.write_bytes(clean.read_bytes())
+    out = tmp_path / "o"
+    assert run(capsys, "inspect", a, "--dpi", 150, "--out", out)[0] == 0
+    code, _, err = run(capsys, "inspect", b, "--dpi", 150, "--out", out)
+    assert code == 0 and "earlier runs" in err and ": a;" in err, err
+    code, _, err = run(capsys, "report", out, "--html", tmp_path / "r.html")
+    assert code == 0 and "earlier runs" in err and "a" in err.split("reported too:")[1], err
