@@ -320,8 +320,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         raise BrailleCheckError(f"the {cols}x{rows} board was not found in any of the {len(paths)} views "
                                 "(check --board: it counts inner corners)")
     if len(used) < min_views:
-        raise BrailleCheckError(f"the board was found in only {len(used)} view(s); calibration needs at least "
-                                f"{min_views} (10 or more recommended)")
+        raise BrailleCheckError(f"the {cols}x{rows} board was found in only {len(used)} of the {len(paths)} view(s); "
+                                f"calibration needs at least {min_views} (10 or more recommended; check --board too: "
+                                f"it counts inner corners)")
 
     rounds = int(refine_rounds)
 

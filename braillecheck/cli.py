@@ -38,7 +38,7 @@ def _version(value: bool):
 def _main(version: bool = typer.Option(False, "--version", metavar="",
                                        callback=_version, is_eager=True, help="Show the version."),
           debug: bool = typer.Option(False, "--debug", metavar="",
-                                     help="Show tracebacks for errors (give it before the command: "
+                                     help="Show tracebacks for errors (before the command, or anywhere: "
                                           "braillecheck --debug inspect ...).")):
     _state["debug"] = debug
 
@@ -325,6 +325,10 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         _err_line(f"  {'ok  ' if ok else 'FAIL'} {detail}")
     for w in result.warnings:
         _err_line(f"  warning: {w}")
+    if not result.reference:
+        _err_line(f"  note: no --reference view: {output} holds the lens only, no inspection plane, and inspect needs "
+                  f"one: calibrate with --reference REF.jpg (the board lying where the sheets lie), or add the plane "
+                  f"later with --intrinsics {output} --reference REF.jpg")
     if result.reference:
         r = result.reference
         typer.echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
@@ -586,6 +590,10 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
 
 def main(argv=None):
     """Entry point: maps errors to exit codes and one-line messages."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if args and "--debug" in args[1:] and args[0] != "--debug":  # `inspect ... --debug`: as if before the command
+        args = ["--debug"] + [a for a in args if a != "--debug"]
+    argv = args
     try:
         rv = app(args=argv, standalone_mode=False)  # without standalone mode click returns Exit codes
         if isinstance(rv, int) and rv:

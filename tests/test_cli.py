@@ -208,3 +208,10 @@ def test_a_scale_that_cannot_be_the_images_is_refused_at_once(capsys, tmp_path):
     code, _, err = run(capsys, "synth", tmp_path / "d", "--seed", "-1")
     assert code == 2 and "--seed" in err and not (tmp_path / "d").exists(), err
 
+
+def test_debug_after_the_command_is_taken_as_meant(capsys, tmp_path):
+    """`braillecheck inspect X --debug` (the flag belongs before the command): the traceback and the
+    error, exit 2, not a usage error about --debug."""
+    code, _, err = run(capsys, "inspect", tmp_path / "none.jpg", "--dpi", "200", "--debug")
+    assert code == 2 and "Traceback" in err and "no such sheet file" in err, err
+
