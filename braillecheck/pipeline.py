@@ -260,6 +260,10 @@ class Inspector:
         t = time.perf_counter()
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
         found, info = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides)
+        if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
+            sample = rect[valid][:: max(1, int(valid.sum()) // 200_000)] if valid.any() else rect.ravel()
+            lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
+            info["brightness_spread"] = round(float(hi - lo), 4)
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t

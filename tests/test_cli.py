@@ -108,7 +108,7 @@ def test_blank_sheet_exit_1(capsys, tmp_path):
 
     cv2.imwrite(str(tmp_path / "blank.png"), np.full((300, 300), 200, np.uint8))
     code, out, err = run(capsys, "inspect", tmp_path / "blank.png", "--dpi", "200", "--out", tmp_path / "o")
-    assert code == 1 and "no recto dots" in err
+    assert code == 1 and "no recto dots" in err and "the image is blank" in err, err
     assert not (tmp_path / "o" / "blank" / "dots.csv").exists()
 
 

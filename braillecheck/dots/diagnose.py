@@ -23,6 +23,9 @@ MIN_AXIS_COHERENCE = 0.35
 #: fewer strong light-and-shadow responses than this on a sheet (a braille page has hundreds of
 #: dots) are no evidence of raking light, whatever their coherence
 MIN_LIGHT_PEAKS = 20
+#: an image whose brightness (0.5-99.5 % percentiles, 0-1 scale) spreads less than this is blank: a
+#: dot's highlight and shadow alone are several per cent of the paper's brightness
+BLANK_SPREAD = 0.01
 
 
 def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
@@ -37,6 +40,10 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
     dot_pitch_mm : tuple
         (smallest, largest) dot pitch of any braille standard, mm.
     """
+    spread = info.get("brightness_spread")
+    if spread is not None and spread < BLANK_SPREAD:
+        return (f"the image is blank: its brightness varies by {spread * 100:.1f} % of full scale "
+                f"({BLANK_SPREAD * 100:g} % or more for a sheet with dots): is it the right file, exposed right?")
     sheet = info.get("sheet") or {}
     if sheet and not sheet.get("found", True):
         return (f"no sheet found ({sheet.get('why', 'no bright paper region')}): photograph the whole sheet, "
