@@ -68,12 +68,17 @@ def collect_images(items, what: str = "view") -> list[Path]:
             if not p.exists():
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
-    seen, unique = set(), []
+    seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)
         if key not in seen:
             seen.add(key)
             unique.append(p)
+        else:
+            twice.append(p)
+    if twice:  # said, not silently dropped
+        sys.stderr.write(f"braillecheck: note: {len(twice)} {what}(s) given more than once, used once: "
+                         f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}\n")
     return unique
 
 
