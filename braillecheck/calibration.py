@@ -68,12 +68,17 @@ def collect_images(items, what: str = "view") -> list[Path]:
             if not p.exists():
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
-    seen, unique = set(), []
+    seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)
         if key not in seen:
             seen.add(key)
             unique.append(p)
+        else:
+            twice.append(p)
+    if twice:  # said, not silently dropped
+        sys.stderr.write(f"braillecheck: note: {len(twice)} {what}(s) given more than once, used once: "
+                         f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}\n")
     return unique
 
 
@@ -87,6 +92,13 @@ def to_u8(gray: np.ndarray) -> np.ndarray:
 #: distortion alike; the window must stay clear of the next corner.
 SUBPIX_WINDOW_SHARE = 0.4
 SUBPIX_HALF_PX = (2, 25)
+#: cornerSubPix may move a detected corner by at most this share of the corner spacing (and at
+#: least SUBPIX_MAX_MOVE_SMALL_PX pixels of the detection copy): findChessboardCornersSB's corners
+#: are within about 1 px, and cornerSubPix moves them by 0.6 px at most on whole squares, but 5-7 px
+#: where an outer square is printed short (its window then holds the board's edge); such a corner
+#: keeps its detected position for the refinement on the board plane (calib_refine).
+SUBPIX_MAX_MOVE_SHARE = 0.05
+SUBPIX_MAX_MOVE_SMALL_PX = 2.0
 
 
 def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
@@ -95,7 +107,8 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     Found on a copy of at most DETECT_MAX_SIDE_PX (findChessboardCornersSB; then SB with
     CALIB_CB_EXHAUSTIVE; then the classic detector for views SB cannot find), then refined
     at full resolution by cornerSubPix with a window of SUBPIX_WINDOW_SHARE of the corner
-    spacing."""
+    spacing; a corner that cornerSubPix pulls further than SUBPIX_MAX_MOVE_SHARE of the spacing
+    keeps its detected position."""
     import cv2
 
     h, w = gray_u8.shape
@@ -125,8 +138,10 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     half = int(np.clip(spacing * SUBPIX_WINDOW_SHARE, *SUBPIX_HALF_PX))
     refined = cv2.cornerSubPix(gray_u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
                                (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
-    c = refined.reshape(-1, 2).astype(np.float64)
-    return c, method
+    refined = refined.reshape(-1, 2).astype(np.float64)
+    limit = max(SUBPIX_MAX_MOVE_SHARE * spacing, SUBPIX_MAX_MOVE_SMALL_PX / scale)
+    pulled = np.linalg.norm(refined - c, axis=1) > limit
+    return np.where(pulled[:, None], c, refined), method
 
 
 @dataclass
@@ -310,8 +325,9 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         raise BrailleCheckError(f"the {cols}x{rows} board was not found in any of the {len(paths)} views "
                                 "(check --board: it counts inner corners)")
     if len(used) < min_views:
-        raise BrailleCheckError(f"the board was found in only {len(used)} view(s); calibration needs at least "
-                                f"{min_views} (10 or more recommended)")
+        raise BrailleCheckError(f"the {cols}x{rows} board was found in only {len(used)} of the {len(paths)} view(s); "
+                                f"calibration needs at least {min_views} (10 or more recommended; check --board too: "
+                                f"it counts inner corners)")
 
     rounds = int(refine_rounds)
 

@@ -35,6 +35,12 @@ CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
+#: the fewest pixels across a nominal dot at which dots are looked for (a given scale under it is refused)
+MIN_DOT_PX = 3.0
+#: an image at a given scale must be at least this many nominal dot diameters across
+MIN_IMAGE_DOTS = 4
+
+
 @dataclass
 class InspectionResult:
     """One inspected sheet.
@@ -130,11 +136,13 @@ class Inspector:
         if given > 1:
             raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
         if dpi is not None:
-            if not (dpi > 0):
-                raise bad_value("dpi", dpi, "must be positive")
+            if not (dpi > 0 and np.isfinite(dpi)):
+                raise bad_value("dpi", dpi, "must be a positive number")
             px_per_mm = dpi / 25.4
         if px_per_mm is not None and not self.auto_scale and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
-            raise bad_value("px_per_mm", px_per_mm, "must be positive")
+            raise bad_value("px_per_mm", px_per_mm, "must be a positive number")
+        #: the option that gave the scale, and its value as given (for the messages about it)
+        self._scale_given = ("dpi", dpi) if dpi is not None else ("px_per_mm", px_per_mm)
         self.side = Side.parse(side, "side")
         self.orientation = Orientation.parse(orientation)
         self.camera = load_camera(calibration) if isinstance(calibration, (str, Path)) else calibration
@@ -146,6 +154,14 @@ class Inspector:
         self.dot_options = dataclasses.replace(dot_options or DotOptions(),
                                                nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
         self.dot_settings = DotSettings.parse(self.dot_options)
+        if px_per_mm is not None and not self.auto_scale:
+            param, value = self._scale_given
+            dot_mm = self.profile.dot_diameter_mm.nominal
+            dot_px = dot_mm * px_per_mm
+            if dot_px < MIN_DOT_PX:
+                raise bad_value(param, value, f"at {px_per_mm:g} px/mm the standard's {dot_mm} mm dot is "
+                                              f"{dot_px:.1f} px across ({MIN_DOT_PX} px needed): is this the "
+                                              f"image's scale? (200 dpi is 7.87 px/mm)")
         self.expect_file = str(expect) if expect is not None else None
         self.expected = None
         if expect is not None:
@@ -168,6 +184,13 @@ class Inspector:
             return self._rectifiers[key]
         note = ""
         if self.camera is None:
+            w_mm, h_mm = width / self.px_per_mm, height / self.px_per_mm
+            least_mm = MIN_IMAGE_DOTS * self.profile.dot_diameter_mm.nominal
+            if min(w_mm, h_mm) < least_mm:
+                param, value = self._scale_given
+                raise bad_value(param, value, f"the {width}x{height} px image would be {w_mm:.2g} x {h_mm:.2g} mm "
+                                              f"(under {least_mm:g} mm, {MIN_IMAGE_DOTS} dots, across): is this the "
+                                              f"image's scale?")
             r = Rectifier.for_scanner(width, height, self.px_per_mm)
         else:
             cam = self.camera
@@ -235,7 +258,14 @@ class Inspector:
             rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, self.dot_settings, sides=sides)
+        settings, to_image = self._light_in_rect(rectifier, rect.shape)
+        found, info = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides)
+        if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
+            sample = rect[valid][:: max(1, int(valid.sum()) // 200_000)] if valid.any() else rect.ravel()
+            lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
+            info["brightness_spread"] = round(float(hi - lo), 4)
+        if to_image is not None:  # for the messages that name a light: in the input image, as given
+            info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
@@ -345,7 +375,7 @@ class Inspector:
                                           "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
-        blurred = blur_warning(info.get("blur"))
+        blurred = blur_warning(info.get("blur"), scanner=self._scale_given[0] == "dpi")
         if blurred:
             info.setdefault("warnings", []).append(blurred)
         summary["notes"] += info.get("warnings", [])
@@ -368,6 +398,30 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    def _light_in_rect(self, rectifier, shape):
+        """The dot settings with a given light turned into the rectified image's frame (`--light` is in
+        the input image's; a calibrated plane or --px-per-mm auto's upright sheet may be turned, or
+        mirrored, against it), and the direction map back to the input image (None: the same frame)."""
+        h, w = shape[:2]
+        d = max(rectifier.px_per_mm, 1.0)
+        c = np.array([[w / 2, h / 2], [w / 2 + d, h / 2], [w / 2, h / 2 + d]])
+        try:
+            q = np.asarray(rectifier.plane_to_input_px(rectifier.rect_px_to_plane(c)), float).reshape(-1, 2)
+        except Exception:  # noqa: BLE001 (a point the camera model cannot map: keep the frames as they are)
+            return self.dot_settings, None
+        J = np.stack([q[1] - q[0], q[2] - q[0]], 1) / d  # columns: the input image's steps per rectified x, y
+        det = float(np.linalg.det(J)) if np.isfinite(J).all() else 0.0
+        if abs(det) < 1e-12:
+            return self.dot_settings, None
+        J = J / np.sqrt(abs(det))
+        if np.allclose(J, np.eye(2), atol=2e-3):  # within 0.1 deg: the same frame (every scan)
+            return self.dot_settings, None
+        settings = self.dot_settings
+        if not settings.light.is_auto:
+            to_rect = tuple(float(x) for x in np.linalg.inv(J).ravel())
+            settings = dataclasses.replace(settings, light=dataclasses.replace(settings.light, to_rect=to_rect))
+        return settings, J
 
     def _auto_plane(self, img, sides, name):
         """--px-per-mm auto: the scale, the plane and the warped image from the lattice (selfcal)."""
