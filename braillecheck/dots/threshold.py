@@ -5,9 +5,6 @@ from __future__ import annotations
 import cv2
 import numpy as np
 from scipy.ndimage import map_coordinates
-from skimage.filters import threshold_otsu
-from skimage.measure import label, regionprops
-from skimage.morphology import remove_small_objects
 
 from ..options import Threshold
 from .filters import noise_sigma, odd_responses, shrink
@@ -21,6 +18,8 @@ def threshold_mask(score: np.ndarray, valid: np.ndarray, threshold: Threshold, p
     grey level (that applies to the image itself, see :func:`threshold_candidates`).
     """
     if threshold.method == "otsu":
+        from skimage.filters import threshold_otsu  # here: the threshold detector only (an import of 0.1 s)
+
         values = score[valid]
         values = values[values > 0]
         if values.size < 10:
@@ -40,6 +39,9 @@ def components(mask: np.ndarray, score: np.ndarray, px_per_mm: float, min_dot_mm
     Components under half the area of a `min_dot_mm` disc are dropped. `weighted`: centroids
     weighted by the positive part of `score`. Returns (N, 3) x, y (pixels), area (pixels).
     """
+    from skimage.measure import label, regionprops  # here: the threshold detector only
+    from skimage.morphology import remove_small_objects
+
     min_area_px = np.pi * (min_dot_mm / 2) ** 2 * px_per_mm**2 * 0.5
     mask = remove_small_objects(mask, max_size=max(1, int(min_area_px)))
     props = regionprops(label(mask, connectivity=2), intensity_image=np.clip(score, 0, None))
