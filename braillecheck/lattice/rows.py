@@ -108,6 +108,25 @@ def transition(gap_mm: float, slot_from: int, slot_to: int, dot_pitch_v_mm: floa
     return best, best_lines
 
 
+def _transitions(gap_mm: np.ndarray, dot_pitch_v_mm: float, line_pitch_mm: float):
+    """:func:`transition` for the gaps `gap_mm` (J,) and every slot pair: cost and lines advanced,
+    (J, 3, 3) indexed [gap, slot_from, slot_to]; the same operations in the same order (a square
+    may differ in the last bit: x * x here, the C library's pow there)."""
+    sd_mm, sl_mm = 0.18 * dot_pitch_v_mm, 0.06 * line_pitch_mm
+    d = (np.arange(3)[None, :] - np.arange(3)[:, None])[None, :, :]  # slot_to - slot_from
+    gap = np.asarray(gap_mm, dtype=np.float64)[:, None, None]
+    rest = gap - d * dot_pitch_v_mm
+    best = np.where(d > 0, (rest / sd_mm) ** 2, np.inf)
+    best_lines = np.zeros(best.shape, int)
+    m = np.maximum(1, np.rint(rest / line_pitch_mm)).astype(int)
+    for lines in (m, m + 1):
+        c = ((gap - lines * line_pitch_mm - d * dot_pitch_v_mm) / sl_mm) ** 2 + 0.5 * (lines - 1)
+        better = c < best
+        best = np.where(better, c, best)
+        best_lines = np.where(better, lines, best_lines)
+    return best, best_lines
+
+
 def viterbi_rows(centres_mm, dot_pitch_v_mm: float, line_pitch_mm: float, counts=None,
                  skip_cost_per_dot: float = 2.0, lookback: int = 4):
     """Label each row cluster (line, slot 0-2) with the cheapest consistent sequence.
@@ -120,22 +139,24 @@ def viterbi_rows(centres_mm, dot_pitch_v_mm: float, line_pitch_mm: float, counts
     counts = np.ones(n) if counts is None else np.asarray(counts, float)
     skip = skip_cost_per_dot * counts
     before = np.concatenate([[0.0], np.cumsum(skip)])  # before[k] = cost of skipping rows < k
+    centres_mm = np.asarray(centres_mm, dtype=np.float64)
     cost = np.full((n, 3), np.inf)
     back = np.full((n, 3, 3), -1)  # previous row, previous slot, lines advanced
     for k in range(n):
         cost[k, :] = before[k]  # the sequence may start here
-        for j in range(max(0, k - lookback), k):
-            gap = centres_mm[k] - centres_mm[j]
-            between = before[k] - before[j + 1]
-            for r2 in range(3):
-                for r1 in range(3):
-                    if not np.isfinite(cost[j, r1]):
-                        continue
-                    c, m = transition(gap, r1, r2, dot_pitch_v_mm, line_pitch_mm)
-                    total = cost[j, r1] + c + between
-                    if total < cost[k, r2]:
-                        cost[k, r2] = total
-                        back[k, r2] = (j, r1, m)
+        rows = np.arange(max(0, k - lookback), k)
+        if not len(rows):
+            continue
+        # every (previous row j, its slot r1) -> (row k, slot r2) at once: transition()'s costs with
+        # the same arithmetic, and of equal totals the first in (j, r1) order, as a loop would take
+        c, m = _transitions(centres_mm[k] - centres_mm[rows], dot_pitch_v_mm, line_pitch_mm)
+        total = (cost[rows][:, :, None] + c) + (before[k] - before[rows + 1])[:, None, None]  # (j, r1, r2)
+        for r2 in range(3):
+            t = total[:, :, r2].ravel()
+            i = int(np.argmin(t))
+            if t[i] < cost[k, r2]:
+                cost[k, r2] = t[i]
+                back[k, r2] = (rows[i // 3], i % 3, m[i // 3, i % 3, r2])
     total = cost + (before[-1] - before[1:])[:, None]  # skip everything after the last labelled row
     k, slot = np.unravel_index(np.argmin(total), total.shape)
     lines = np.full(n, -1)
