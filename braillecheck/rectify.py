@@ -70,9 +70,13 @@ class Rectifier:
         map_x, map_y = cv2.initUndistortRectifyMap(camera.camera_matrix, camera.dist_coeffs, np.linalg.inv(G),
                                                    np.eye(3), (w, h), cv2.CV_32FC1)
         valid = (map_x >= 0) & (map_x <= W - 1) & (map_y >= 0) & (map_y <= H - 1)
-        # plane points behind the camera project to garbage; mark them invalid too
-        depth = G[2, 0] * np.arange(w)[None, :] + G[2, 1] * np.arange(h)[:, None] + G[2, 2]
-        valid &= depth > 0
+        # plane points behind the camera project to garbage; mark them invalid too. The depth is
+        # linear in (j, i): when it is clearly positive at the four corners it is everywhere, and the
+        # full-frame float64 depth (a quarter of building the maps) is not needed
+        corners = G[2, 0] * np.array([0, w - 1, 0, w - 1]) + G[2, 1] * np.array([0, 0, h - 1, h - 1]) + G[2, 2]
+        if corners.min() <= 1e-9 * (abs(G[2, 0]) * w + abs(G[2, 1]) * h + abs(G[2, 2])):
+            depth = G[2, 0] * np.arange(w)[None, :] + G[2, 1] * np.arange(h)[:, None] + G[2, 2]
+            valid &= depth > 0
         return cls(s, float(x0), float(y0), w, h, camera, map_x, map_y, valid)
 
     def rectify(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
