@@ -42,14 +42,15 @@ STATES = ("pass", "fail", "error", "not_inspected")
 _worker: dict = {}
 
 
-def _init(settings: InspectSettings, worker: bool = False):
+def _init(settings: InspectSettings, worker: bool = False, inspector=None):
+    """Set up this process's Inspector (`inspector`: one already built from `settings`)."""
     if worker:  # one OpenCV thread per worker process: the processes are the parallelism
         import cv2
 
         cv2.setNumThreads(1)
         # Ctrl-C in a terminal reaches the whole process group: the main process decides what to do
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _worker["inspector"] = settings.inspector()
+    _worker["inspector"] = inspector if inspector is not None else settings.inspector()
     _worker["settings"] = settings
 
 
@@ -238,8 +239,9 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         batch.json and the report when interrupted.
     """
     err = err or echo
-    # validate the shared settings once, before any work (bad calibration or profile: exit 2)
-    settings.inspector()
+    # validate the shared settings once, before any work (bad calibration or profile: exit 2); in this
+    # process the same Inspector inspects (its calibration read once, its rectification maps kept)
+    inspector = settings.inspector()
     out = Path(out)
     paths = [Path(p) for p in paths]
     ids = sheet_ids(paths)
@@ -279,7 +281,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 if dask:
                     _run_dask(dask, paths, ids, out, meta, debug, settings, finished)
                 elif jobs == 1 or len(paths) == 1:
-                    _init(settings)
+                    _init(settings, inspector=inspector)
                     for i, (p, sid) in enumerate(zip(paths, ids)):
                         finished(i, _inspect_one(str(p), sid, str(out), meta, debug))
                 else:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import List, Optional
 
@@ -388,6 +387,8 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise BrailleCheckError(f"{option} {path}: cannot write there: {probe} is not writable")
+    import tempfile  # here: --help does not need it
+
     try:  # access() says yes to root everywhere, and file systems such as /proc refuse all the same
         tempfile.TemporaryFile(dir=probe).close()
     except OSError as exc:
@@ -511,7 +512,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                  meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line,
                                  check_elevation=check_elevation))
     try:
-        code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf, progress=_progress,
+        # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
+        code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
+                         progress=None if _piped() else _progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],
                          meta={"job": job, "operator": operator}, dask=dask)
     except KeyboardInterrupt:  # click would turn it into a silent Abort
