@@ -42,12 +42,13 @@ def column_phase(u_mm, v_mm, cell_pitch_mm: float, dot_pitch_h_mm: float, bandwi
     kernel = np.conj(np.fft.rfft(circ(x) + circ(x - dot_pitch_h_mm)))
     n_steps = round(max_shear_deg / step_deg)
     shears = np.tan(np.radians(np.arange(-n_steps, n_steps + 1) * step_deg))
-    scores, phases = np.zeros(len(shears)), np.zeros(len(shears))
-    for i, sh in enumerate(shears):
-        h = np.bincount((np.mod(u_mm - v_mm * sh, cell_pitch_mm) / b).astype(int) % nb, minlength=nb)
-        score = np.fft.irfft(np.fft.rfft(h) * kernel, nb)
-        k = int(np.argmax(score))
-        scores[i], phases[i] = score[k], (k + 0.5) * b
+    # every shear's histogram and correlation at once (row by row the same numbers as one at a time)
+    u_mm, v_mm = np.asarray(u_mm, dtype=np.float64), np.asarray(v_mm, dtype=np.float64)
+    bins = (np.mod(u_mm[None, :] - v_mm[None, :] * shears[:, None], cell_pitch_mm) / b).astype(int) % nb
+    h = np.bincount((bins + nb * np.arange(len(shears))[:, None]).ravel(), minlength=nb * len(shears))
+    score = np.fft.irfft(np.fft.rfft(h.reshape(len(shears), nb), axis=1) * kernel, nb, axis=1)
+    best = np.argmax(score, axis=1)
+    scores, phases = score[np.arange(len(shears)), best], (best + 0.5) * b
     i = int(np.argmax(scores))
     zero = len(shears) // 2
     if scores[zero] >= 0.99 * scores[i]:  # shear only where it clearly sharpens the columns
