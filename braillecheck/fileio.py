@@ -101,10 +101,12 @@ def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:
             img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
         else:
             img = img[:, :, 0]
-    if img.dtype == np.uint8:
-        out = img.astype(np.float32) / 255.0
+    if img.dtype == np.uint8:  # scaled in place: the same float32 division, one full-frame array less
+        out = img.astype(np.float32)
+        out /= 255.0
     elif img.dtype == np.uint16:
-        out = img.astype(np.float32) / 65535.0
+        out = img.astype(np.float32)
+        out /= 65535.0
     elif img.dtype in (np.float32, np.float64):
         out = np.clip(img.astype(np.float32), 0, None)
         top = float(out.max()) if out.size else 1.0

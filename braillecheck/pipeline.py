@@ -4,6 +4,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 from __future__ import annotations
 
 import dataclasses
+import functools
 import platform
 import time
 from dataclasses import dataclass, field
@@ -410,14 +411,6 @@ class Inspector:
                             nominal_line_pitch_mm=p.line_pitch_mm.nominal)
 
     def _summary(self, name, dots, meas, viol, fits, rectifier, info, timings, note):
-        from importlib.metadata import PackageNotFoundError, version
-
-        def _v(dist):
-            try:
-                return version(dist)
-            except PackageNotFoundError:
-                return None
-
         def stats(kind):
             v = meas.loc[meas["kind"] == kind, "value_mm"]
             if v.empty:
@@ -460,6 +453,17 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+@functools.lru_cache(maxsize=None)
+def _v(dist: str) -> str | None:
+    """An installed distribution's version (once per process: the metadata search takes ms per sheet)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return None
 
 
 def user_warnings(summary: dict) -> list[str]:

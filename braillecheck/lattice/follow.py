@@ -80,7 +80,8 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
         P = placed_xy[idx] - xy[todo, None, :]  # centred on the point: its uv is the intercept
         Q = placed_uv[idx]
         X = np.concatenate([np.ones((len(todo), kk, 1)), P], 2)
-        cov = np.einsum("nki,nkj->nij", P - P.mean(1, keepdims=True), P - P.mean(1, keepdims=True)) / kk
+        Pc = P - P.mean(1, keepdims=True)
+        cov = np.einsum("nki,nkj->nij", Pc, Pc) / kk
         spread = np.linalg.eigvalsh(cov)[:, 0]
         good = spread > min_spread_mm ** 2 / 4
         XtX = np.einsum("nki,nkj->nij", X, X) + 1e-9 * np.eye(3)
@@ -168,7 +169,8 @@ def snap_sites(uv: np.ndarray, line_v: dict, pitches, tol: float, new_line_tol: 
         li = lines[near][:, None] + steps[None, :]
         base = soffs[near][:, None] + steps[None, :] * line_mm
         r2 = np.abs((vf[:, None] - base)[:, :, None] - slot_v[None, None, :])
-        r2[~((r2 <= new_line_tol) & ~np.isin(li, keys)[:, :, None])] = np.inf
+        taken = (li[:, :, None] == keys[None, None, :]).any(2)  # np.isin(li, keys), without its overhead
+        r2[~((r2 <= new_line_tol) & ~taken[:, :, None])] = np.inf
         r2 = r2.reshape(len(far), -1)
         j2 = np.argmin(r2, 1)
         r2b = r2[np.arange(len(far)), j2]
