@@ -179,9 +179,6 @@ def blend_centres(centres_px: np.ndarray, circle_px: np.ndarray, cov_px2: np.nda
         if var_p <= 0:
             continue
         w = var_p / (var_p + var_c[finite])
-        # a circle far off its peak (beyond 3 sigma of the differences: a fibre, a neighbour's
-        # shadow, a dot the fit lost) is not averaged in: the peak stays
-        w = np.where(np.abs(along - np.median(along)) <= 3 * np.sqrt(var_rest), w, 0.0)
         out[finite] += (w * along)[:, None] * axis[None, :]
     return out
 
