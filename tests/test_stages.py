@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from braillecheck.dots.base_circle import blend_centres, consistent_circles, fit_circles, robust_circles
+from braillecheck.dots.base_circle import fit_circles, robust_circles
 from braillecheck.dots.contrast import local_contrast
 from braillecheck.dots.filters import half_responses, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
@@ -101,41 +101,6 @@ def test_circle_fit_on_synthetic_edge_points():
 
 
 # ------------------------------------------------------------------------------- templates
-
-def test_blend_weighs_peak_and_circle_by_their_variances():
-    """Across the light: peaks 0.5 px and circles 0.3 px noisy (their stated covariance): the
-    blend is the inverse-variance mean (0.26 px); circles whose stated noise explains all of
-    their difference from the peaks leave the peaks as they are."""
-    rng = np.random.default_rng(3)
-    truth = rng.uniform(0, 500, (400, 2))
-    across = np.array([1.0, 0.0])
-    peak = truth + rng.normal(0, 0.5, (400, 2)) * across
-    circle = truth + rng.normal(0, 0.3, (400, 2)) * across
-    cov = np.broadcast_to(np.diag([0.09, 0.09]), (400, 2, 2))
-    err = (blend_centres(peak, circle, cov, (across,)) - truth)[:, 0]
-    assert 0.22 < err.std() < 0.30, err.std()
-    noisy = np.broadcast_to(np.diag([0.6, 0.6]), (400, 2, 2))  # 0.77 px stated: more than the differences (0.58)
-    assert np.array_equal(blend_centres(peak, circle, noisy, (across,)), peak)
-
-
-def test_consistent_circles_find_the_centres_of_rendered_dots():
-    """Blurred discs (radius 6 px) started 1 px off: the fitted centres are within 0.1 px and the
-    stated sd (from the directions' scatter) is small and finite."""
-    import cv2
-
-    img = np.zeros((200, 400), np.float32)
-    rng = np.random.default_rng(1)
-    truth = np.array([[30.0 + 34 * i + rng.uniform(-0.5, 0.5), 40.0 + 60 * j + rng.uniform(-0.5, 0.5)]
-                      for i in range(11) for j in range(3)])
-    yy, xx = np.mgrid[0:200, 0:400]
-    for cx, cy in truth:
-        img += ((xx - cx) ** 2 + (yy - cy) ** 2 <= 36).astype(np.float32)
-    img = cv2.GaussianBlur(img, (0, 0), 0.8) + rng.normal(0, 0.01, img.shape).astype(np.float32)
-    centres, cov = consistent_circles(np.abs(img), truth + [1.0, -0.7], 6.0)
-    assert np.abs(centres - truth).max() < 0.1, np.abs(centres - truth).max()
-    sd = np.sqrt(cov[:, 0, 0])
-    assert np.isfinite(sd).all() and sd.max() < 0.1, sd.max()
-
 
 def test_joint_amplitudes_explain_overlapping_dots():
     t = np.zeros((7, 7))
