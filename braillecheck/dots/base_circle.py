@@ -87,122 +87,6 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     return centres, radii, inliers
 
 
-#: directions (rays at one angle, over all the sheet's dots) whose base edges scatter about their
-#: circles by more than this times the steadiest direction's are left out of the consistent fit
-CONSISTENT_SCATTER = 3.0
-#: fewest dots to measure the directions' bias and scatter on (below: no consistent fit)
-CONSISTENT_MIN_DOTS = 30
-
-
-def consistent_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32):
-    """Circle centres from the ray directions whose base edges the sheet's dots agree on, and their covariance.
-
-    Each ray direction sees the base edge through the same shading on every dot of a sheet: under a
-    steep light the lit side's edge is faint (the highlight lies inside the dot), near 40 deg from the
-    light the highlight and the dark side meet and the outer half-maximum jumps between them, under a
-    low light the shadow side shows the shadow's end. How far a direction's edge points lie off their
-    circles, and how much that varies from dot to dot, is measured over the sheet's dots: the
-    direction's median offset is taken off its edge points, and only directions that scatter less than
-    CONSISTENT_SCATTER times the steadiest one are fitted. Each centre's covariance follows from the
-    directions used and their scatter (a least-squares fit of centre and radius, the points weighted by
-    one over their direction's variance).
-
-    Returns
-    -------
-    centres_px : numpy.ndarray
-        (N, 2) pixels (the input centres where no fit).
-    cov_px2 : numpy.ndarray
-        (N, 2, 2) the centres' covariance, pixels^2; NaN where no fit (or fewer than
-        CONSISTENT_MIN_DOTS dots).
-    """
-    n = len(centres_px)
-    cov = np.full((n, 2, 2), np.nan)
-    if n < CONSISTENT_MIN_DOTS:
-        return centres_px.copy(), cov
-    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
-    step = 0.25
-    rs = np.arange(0, radius_px * 1.9, step)
-    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
-    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    profiles = sample(contrast_abs, X, Y, replicate=True)
-    profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
-    r_half, _, has_edge, peak = _ray_edges(profiles, rs, step)
-    ok = has_edge & (peak > 0)
-    cos_t, sin_t = np.cos(theta)[None, :], np.sin(theta)[None, :]
-    ex, ey = centres_px[:, 0, None] + r_half * cos_t, centres_px[:, 1, None] + r_half * sin_t
-    fitted, rr, _ = robust_circles(ex, ey, ok)
-    res = np.where(ok & np.isfinite(rr)[:, None], np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None],
-                   np.nan)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        bias = np.nanmedian(res, axis=0)
-        scatter = 1.4826 * np.nanmedian(np.abs(res - bias), axis=0)
-    if not np.isfinite(scatter).any():
-        return centres_px.copy(), cov
-    scatter = np.maximum(scatter, 0.02)
-    use = np.isfinite(scatter) & (scatter <= CONSISTENT_SCATTER * np.nanmin(scatter))
-    r2 = r_half - np.where(np.isfinite(bias), bias, 0.0)
-    ex, ey = centres_px[:, 0, None] + r2 * cos_t, centres_px[:, 1, None] + r2 * sin_t
-    fitted, rr, _ = robust_circles(ex, ey, ok & use[None, :])
-    good = np.isfinite(rr)
-    dist = np.abs(np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None])
-    inlier = ok & use[None, :] & (dist <= 3 * np.where(np.isfinite(scatter), scatter, np.inf)[None, :] + 0.1)
-    w = np.where(inlier, 1.0 / np.where(np.isfinite(scatter), scatter, np.inf)[None, :] ** 2, 0.0)
-    J = np.stack(np.broadcast_arrays(cos_t, sin_t, np.ones((1, n_rays))), -1)[0]  # (rays, 3)
-    normal = np.einsum("nk,ki,kj->nij", w, J, J)
-    solvable = good & (np.abs(np.linalg.det(normal)) > 1e-9)
-    cov[solvable] = np.linalg.inv(normal[solvable])[:, :2, :2]
-    out = centres_px.copy()
-    out[good] = fitted[good]
-    return out, cov
-
-
-def blend_centres(centres_px: np.ndarray, circle_px: np.ndarray, cov_px2: np.ndarray, axes) -> np.ndarray:
-    """Peak-based centres moved towards the consistent circles' by inverse-variance weights, per axis.
-
-    Along each of the unit vectors `axes` the differences circle - peak scatter by the circles'
-    noise and the peaks' together (independent measurements of one centre): the peaks' variance
-    is the differences' robust variance less the circles' typical one (:func:`consistent_circles`).
-    Each dot then takes the weighted mean of its two centres, weight var_peak / (var_peak + var_circle)
-    for the circle: none where the circles' own noise explains the differences.
-    """
-    out = centres_px.copy()
-    rest = circle_px - centres_px
-    for axis in axes:
-        var_c = np.einsum("i,nij,j->n", axis, cov_px2, axis)
-        finite = np.isfinite(var_c) & np.isfinite(rest).all(1)
-        if finite.sum() < CONSISTENT_MIN_DOTS:
-            continue
-        along = rest[finite] @ axis
-        var_rest = (1.4826 * float(np.median(np.abs(along - np.median(along))))) ** 2
-        var_p = max(var_rest - float(np.median(var_c[finite])), 0.0)
-        if var_p <= 0:
-            continue
-        w = var_p / (var_p + var_c[finite])
-        out[finite] += (w * along)[:, None] * axis[None, :]
-    return out
-
-
-def _across_light(contrast_abs, centres_px, untrusted, response, light_unit, radius_px):
-    """The peak-based centres, moved across the light towards the consistent circles' (per side).
-
-    Across the light a dot's shading is mirror-symmetric, so its base edges on either side give
-    the centre across the light whatever the shading: :func:`blend_centres` weighs the two by their
-    variances. Along the light the edges' shading differs from side to side (highlight, dark side,
-    shadow) and changes with the dot's shape, and the circles' variance there is not what their
-    scatter about the fit says (their errors run together with the peak's): the peak is kept.
-    """
-    lu = np.asarray(light_unit, float)
-    across = np.array([-lu[1], lu[0]])
-    out = centres_px.copy()
-    for side in (response >= 0, response < 0):
-        sel = side & ~untrusted
-        if sel.sum() >= CONSISTENT_MIN_DOTS:
-            circ, cov = consistent_circles(contrast_abs, centres_px[sel], radius_px)
-            out[sel] = blend_centres(centres_px[sel], circ, cov, (across,))
-    return out
-
-
 def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
     """Per ray: the outer 75 % to 25 % (of the peak) crossing distance, interpolated, pixels (NaN: none)."""
     j_max = profiles.argmax(axis=2)
@@ -495,8 +379,6 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     centres = np.where(untrusted[:, None], seeds_px + seed_bias, fitted)
     if peak_px is not None and centre_from_peak:
         centres = peak_centres(peak_px, centres, untrusted, response)
-        if light_unit is not None:
-            centres = _across_light(contrast_abs, centres, untrusted, response, light_unit, radius_px)
     radii = np.where(untrusted, np.nan, radii)
     keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
     # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
