@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .filters import median
+
 
 def paper_mask(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> np.ndarray:
     """The sheet itself (:func:`~braillecheck.dots.sheet.find_sheet`), shrunk by a margin.
@@ -50,13 +52,17 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     numpy.ndarray
         float32 contrast of `img`'s shape, unitless.
     """
-    work = img.copy()
-    fill = float(np.median(img[valid])) if valid.any() else 0.5
-    work[~valid] = fill
+    whole = bool(valid.all())
+    work = img if whole else img.copy()
+    fill = float(median(img if whole else img[valid])) if valid.any() else 0.5
+    if not whole:
+        work[~valid] = fill
     factor = max(1, int(round(px_per_mm / 2.0)))  # work at ~2 px/mm
     size = (max(1, work.shape[1] // factor), max(1, work.shape[0] // factor))
     small = cv2.resize(work, size, interpolation=cv2.INTER_AREA)
-    small_valid = cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA) > 0.99
+    # (a mask of ones averages to 1 within rounding: no need to shrink it)
+    small_valid = (np.ones(small.shape[:2], bool) if whole
+                   else cv2.resize(valid.astype(np.float32), size, interpolation=cv2.INTER_AREA) > 0.99)
     if small_valid.any() and not small_valid.all():
         # off the sheet, the paper level is carried on from the nearest sheet pixel (not the sheet's
         # median: under uneven light that would bend the level near the sheet's edge and the
@@ -72,6 +78,11 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     background = background8.astype(np.float32) / 255 * max(fill * 2, 1e-6)
     background = cv2.GaussianBlur(background, (0, 0), k / 4)
     background = cv2.resize(background, (work.shape[1], work.shape[0]), interpolation=cv2.INTER_LINEAR)
-    out = work / np.maximum(background, 1e-4) - 1.0
-    out[~valid] = 0.0
-    return out.astype(np.float32)
+    # work / max(background, 1e-4) - 1, in place (the same operations, without the temporaries)
+    np.maximum(background, 1e-4, out=background)
+    in_place = not whole and work.dtype == np.result_type(work, background)
+    out = np.divide(work, background, out=work if in_place else None)
+    out -= 1.0
+    if not whole:
+        out[~valid] = 0.0
+    return out.astype(np.float32, copy=False)

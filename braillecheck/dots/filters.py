@@ -93,7 +93,40 @@ def embossed_mask(lit: np.ndarray, far: np.ndarray, response: np.ndarray, thresh
 def noise_sigma(values: np.ndarray) -> float:
     """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
     v = values[::3, ::3].ravel()
-    return float(1.4826 * np.median(np.abs(v - np.median(v)))) + 1e-9
+    return float(1.4826 * median(np.abs(v - median(v)))) + 1e-9
+
+
+#: arrays under this size go to numpy.median as they are
+_MEDIAN_DIRECT = 100_000
+
+
+def median(values: np.ndarray):
+    """``numpy.median(values)`` (all elements), the same value, in a fraction of its time on large arrays.
+
+    The two middle ranks are bracketed by ranks of a strided sample (a window a few standard
+    deviations of the sample's rank wide), only the values inside the bracket are partitioned, and
+    the counts below and inside it place the ranks exactly. Where the bracket misses (or there
+    are NaNs), numpy.median itself.
+    """
+    v = np.asarray(values).ravel()
+    n = v.size
+    if n < _MEDIAN_DIRECT or v.dtype.kind != "f":
+        return np.median(v)
+    step = max(1, n // 50_000)
+    sample = np.sort(v[::step])
+    m = sample.size
+    reach = int(6 * np.sqrt(m) / 2) + 2  # the sample rank of the median: sd sqrt(m) / 2
+    lo, hi = sample[max(0, m // 2 - reach)], sample[min(m - 1, m // 2 + reach)]
+    below = np.count_nonzero(v < lo)
+    window = v[(v >= lo) & (v <= hi)]
+    k1, k2 = (n - 1) // 2 - below, n // 2 - below
+    if not (np.isfinite(lo) and np.isfinite(hi)) or k1 < 0 or k2 >= window.size \
+            or below + window.size + np.count_nonzero(v > hi) != n:  # missed, or NaNs
+        return np.median(v)
+    part = np.partition(window, [k1, k2])
+    if k1 == k2:
+        return part[k1]
+    return np.mean(part[[k1, k2]])  # as numpy.median averages the two middle values
 
 
 def shrink(img: np.ndarray, factor: float) -> np.ndarray:

@@ -19,6 +19,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from .filters import median
+
 #: detections closer than this share of the smallest dot pitch are neighbours on a row
 ROW_SPACING_SHARE = 0.8
 #: a row has at least this many detections
@@ -128,7 +130,7 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     values = contrast[sheet]
     if n == 0 or values.size < 100:
         return reject, lines
-    sigma = 1.4826 * float(np.median(np.abs(values - np.median(values)))) + 1e-9
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
     s = contrast_px_per_mm
     binary = ((np.abs(contrast) > LINE_SIGMA * sigma) & sheet).astype(np.uint8) * 255
     # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
