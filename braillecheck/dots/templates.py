@@ -8,6 +8,7 @@ fitted dots leave unexplained (:func:`residual_candidates`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -15,6 +16,11 @@ import numpy as np
 import scipy.sparse as sparse
 from scipy.ndimage import map_coordinates
 from scipy.spatial import cKDTree
+
+try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy >= 1.10)
+    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
+except ImportError:  # pragma: no cover - another scipy: the public product, the same numbers
+    _csr_matvec = None
 
 from .filters import embossed_mask, half_responses, noise_sigma, sample, sample_patches
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
@@ -250,9 +256,42 @@ def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width
 
 
 def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndarray:
-    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`."""
+    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`.
+
+    The iterations' vector operations run in place, and ``G y`` by the routine ``gram @ y`` calls
+    (scipy's CSR product, into zeros): the same operations in the same order as
+    ``a_new = max(y - (G y - b) / L, 0); y = a_new + (t - 1) / t_new (a_new - a)``, without a new
+    array and scipy's dispatch at every step (the fit's cost was mostly that, at a few thousand
+    candidates).
+    """
     if len(b) == 0:
         return a
+    lipschitz = float(np.abs(gram).sum(axis=1).max())
+    n = len(b)
+    direct = (_csr_matvec is not None and getattr(gram, "format", "") == "csr" and gram.dtype == np.float64
+              and b.dtype == np.float64 and gram.shape == (n, n))
+    a = np.array(a, np.float64)
+    y = a.copy()
+    a_new = np.empty(n)
+    g = np.empty(n)
+    t = 1.0
+    for _ in range(iterations):
+        if direct:
+            g.fill(0.0)
+            _csr_matvec(n, n, gram.indptr, gram.indices, gram.data, y, g)
+        else:
+            g[:] = gram @ y
+        g -= b
+        g /= lipschitz
+        np.subtract(y, g, out=g)
+        np.maximum(g, 0, out=a_new)
+        t_new = (1 + math.sqrt(1 + 4 * t * t)) / 2
+        np.subtract(a_new, a, out=y)
+        y *= (t - 1) / t_new
+        y += a_new
+        a, a_new = a_new, a
+        t = t_new
+    return a
     lipschitz = float(np.abs(gram).sum(axis=1).max())
     y = a.copy()
     t = 1.0
