@@ -361,7 +361,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         (N,) bool, the seeds kept.
     """
     radius_px = nominal_diameter_mm / 2 * px_per_mm
-    contrast_abs = cv2.GaussianBlur(np.abs(contrast), (0, 0), max(0.5, 0.04 * px_per_mm))
+    abs_raw = np.abs(contrast)
+    contrast_abs = cv2.GaussianBlur(abs_raw, (0, 0), max(0.5, 0.04 * px_per_mm))
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if response is None else np.where((response > 0)[:, None], -light_unit[None, :], 0.0)
     passes = 2 if peak_px is not None else 3
@@ -383,12 +384,14 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
     # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
     kinds = [np.ones(len(radii), bool)] if response is None else [response >= 0, response < 0]
+    probe_cache: dict = {}
     for kind in kinds:
         info = blur if kind is kinds[0] else {}
         if blur is not None and len(kinds) > 1 and kind is kinds[1]:
             info = blur.setdefault("pits", {})
-        radii = np.where(kind, radii - blur_bias_px(np.abs(contrast), fitted, ~untrusted & kind, radius_px,
-                                                    px_per_mm, shadow_dir, info), radii)
+        radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
+                                                    px_per_mm, shadow_dir, info, base=contrast_abs,
+                                                    cache=probe_cache), radii)
     return centres[keep], radii[keep], keep
 
 
@@ -401,7 +404,8 @@ BLUR_MIN_DOTS = 30
 
 
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
-                 px_per_mm: float, shadow_dir, info: dict | None = None) -> float:
+                 px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
+                 cache: dict | None = None) -> float:
     """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
 
     Blur moves the base edge's steepest descent outwards, by an amount that grows with the blur's
@@ -411,7 +415,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     measured here: c as the radii's growth when the image is blurred by a further
     PROBE_BLUR_MM (median over the dots, over the probe's variance); sigma from the edges'
     75-25 % width (1.349 sigma for a blurred step; median over the dots). `info` (when given)
-    gets the measured blur, the slope and the correction in mm.
+    gets the measured blur, the slope and the correction in mm. `base`: `contrast_abs_raw` blurred
+    as :func:`refine_dots` blurs it (sigma max(0.5, 0.04 px/mm)), if at hand; `cache`: a dict that
+    keeps the probe's blurred image for the next call on the same image (the other kind of dot).
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -421,8 +427,12 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     pre = max(0.5, 0.04 * px_per_mm)
     probe = PROBE_BLUR_MM * px_per_mm
     sd = None if shadow_dir is None else shadow_dir[sel]
-    base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
-    blurred = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
+    if base is None:
+        base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
+    cache = {} if cache is None else cache
+    if "probe" not in cache:
+        cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
+    blurred = cache["probe"]
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
     _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
     grow = r1 - r0
