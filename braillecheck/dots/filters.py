@@ -156,11 +156,12 @@ def median(values: np.ndarray):
     n = v.size
     if n < _MEDIAN_DIRECT or v.dtype.kind != "f":
         return np.median(v)
-    step = max(1, n // 50_000)
-    sample = np.sort(v[::step])
+    step = max(1, n // 20_000)
+    sample = v[::step]
     m = sample.size
     reach = int(6 * np.sqrt(m) / 2) + 2  # the sample rank of the median: sd sqrt(m) / 2
-    lo, hi = sample[max(0, m // 2 - reach)], sample[min(m - 1, m // 2 + reach)]
+    ranks = [max(0, m // 2 - reach), min(m - 1, m // 2 + reach)]
+    lo, hi = np.partition(sample, ranks)[ranks]
     below = np.count_nonzero(v < lo)
     window = v[(v >= lo) & (v <= hi)]
     k1, k2 = (n - 1) // 2 - below, n // 2 - below
