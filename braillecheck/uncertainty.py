@@ -265,7 +265,8 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     factor = detection_factor(px_per_mm)  # the scale the centres were measured at
     s_ppm = px_per_mm / factor
     contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
-    inside = shrink(valid.astype(np.float32), factor) > 0.999
+    # (at factor 1 the shrunk mask is the mask itself)
+    inside = np.asarray(valid, bool) if factor == 1 else shrink(valid.astype(np.float32), factor) > 0.999
     radius = nominal_diameter_mm / 2 * s_ppm
     h = patch_half_width_px(radius)
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
@@ -306,6 +307,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
             templates[sg] = -templates[-sg]
     scale2 = 1.0 / s_ppm**2
     info["template_dot_sigma_mm"] = {}
+    values = out.to_numpy(copy=True)  # filled per sign, a table again at the end
     for sg, T in templates.items():
         gy_, gx_ = np.gradient(T)
         B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
@@ -317,18 +319,17 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
             continue
         amp = (patches[mine].reshape(int(mine.sum()), -1) @ B[0]) / float(B[0] @ B[0])  # <patch, T> / <T, T>
         inv_a2 = 1.0 / np.clip(amp, 0.1, None) ** 2
-        out.loc[mine, "centre_var_x_mm2"] = C[0, 0] * inv_a2
-        out.loc[mine, "centre_var_y_mm2"] = C[1, 1] * inv_a2
-        out.loc[mine, "centre_cov_xy_mm2"] = C[0, 1] * inv_a2
-        out.loc[mine, "centre_noise_var_mm2"] = (C[0, 0] + C[1, 1]) / 2 * inv_a2
+        values[mine, 0] = C[0, 0] * inv_a2
+        values[mine, 1] = C[1, 1] * inv_a2
+        values[mine, 2] = C[0, 1] * inv_a2
+        values[mine, 3] = (C[0, 0] + C[1, 1]) / 2 * inv_a2
         info["template_dot_sigma_mm"]["bump" if sg > 0 else "pit"] = [float(np.sqrt(C[0, 0])),
                                                                         float(np.sqrt(C[1, 1]))]
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
     if method:
-        cols = ["centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"]
-        out[cols] = out[cols].to_numpy() + centre_method_cov(found, light_vector)
-    return out
+        values[:, :3] = values[:, :3] + centre_method_cov(found, light_vector)
+    return pd.DataFrame(values, index=out.index, columns=out.columns)
 
 
 def centre_method_cov(found: pd.DataFrame, light_vector=None) -> np.ndarray:

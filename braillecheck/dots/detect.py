@@ -68,9 +68,11 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     small_px_per_mm = px_per_mm / factor
     y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, int(factor) if float(factor).is_integer() else 1)
     small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
-    small_sheet = shrink(sheet[y0:y1, x0:x1].astype(np.float32), factor) > 0.999
+    # (at factor 1 the shrunk mask is the mask itself)
+    small_sheet = (np.asarray(sheet[y0:y1, x0:x1], bool) if factor == 1
+                   else shrink(sheet[y0:y1, x0:x1].astype(np.float32), factor) > 0.999)
     info["detection_px_per_mm"] = float(small_px_per_mm)
-    mode = choose_mode(small_contrast[small_sheet][::3], settings.mode)
+    mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
         mode = ink_or_steep_light(small_contrast, small_px_per_mm, settings.nominal_diameter_mm, info)
     info["mode"] = mode.value
@@ -118,7 +120,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
     if (y0, x0, y1, x1) != (0, 0) + sheet.shape:  # the lines are sought on the whole frame's copy
         small_contrast = shrink(contrast, factor)
-        small_sheet = shrink(sheet.astype(np.float32), factor) > 0.999
+        small_sheet = np.asarray(sheet, bool) if factor == 1 else shrink(sheet.astype(np.float32), factor) > 0.999
     on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
     on_line &= ~on_row
     if on_row.any() or on_line.any():
@@ -173,7 +175,8 @@ def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
 def choose_mode(contrast_sample: np.ndarray, mode: Mode) -> Mode:
     """Ink or embossed: a sheet whose darkest contrast is over 3 times its brightest is ink.
 
-    `contrast_sample`: local contrast values on the sheet (any subsample). A given mode is kept.
+    `contrast_sample`: local contrast values on the sheet (any subsample; not needed for a given mode,
+    which is kept).
     """
     if mode is not Mode.AUTO:
         return mode
