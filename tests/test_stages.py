@@ -1,13 +1,14 @@
 """Unit tests of the detection and lattice stages on tiny arrays with known answers."""
 
+import cv2
 import numpy as np
 import pytest
 
 from braillecheck.dots.base_circle import fit_circles, robust_circles
 from braillecheck.dots.contrast import local_contrast
-from braillecheck.dots.filters import half_responses, noise_sigma, odd_kernels
+from braillecheck.dots.filters import correlate, half_responses, median, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
-from braillecheck.dots.peaks import drop_side_lobes, local_maxima, subpixel_peaks, weaker_of_close_pairs
+from braillecheck.dots.peaks import drop_side_lobes, local_maxima, signed_maxima, subpixel_peaks, weaker_of_close_pairs
 from braillecheck.dots.templates import fit_amplitudes, render_model
 from braillecheck.geometry import board_object_points, from_frame, rotation_2d, to_frame
 from braillecheck.lattice import LatticeFit, quarter_turn
@@ -24,6 +25,15 @@ def test_local_maxima_on_a_9x9_array():
     assert peaks.tolist() == [[3, 2], [4, 6], [6, 6]]  # x, y in row-major order
     peaks = local_maxima(a, a > 1, 5)  # a 5 x 5 window: (4, 6) is beside the stronger (6, 6)
     assert peaks.tolist() == [[3, 2], [6, 6]]
+
+
+def test_signed_maxima_each_sign_within_the_mask():
+    a = np.zeros((12, 12), np.float32)
+    a[2, 3], a[8, 8], a[8, 6] = 5.0, -3.0, 1.0  # a faint bump beside a strong pit is a maximum of its own
+    a[5, 10] = 4.0  # outside the mask
+    mask = np.ones(a.shape, bool)
+    mask[:, 10:] = False
+    assert signed_maxima(a, mask, 3).tolist() == [[3, 2], [6, 8], [8, 8]]  # positives first, then negatives
 
 
 def test_subpixel_peak_of_a_parabola():
@@ -71,6 +81,31 @@ def test_odd_filter_answers_a_bump_towards_its_light():
 def test_noise_sigma_of_gaussian_noise():
     rng = np.random.default_rng(0)
     assert noise_sigma(rng.normal(0, 0.3, (300, 300))) == pytest.approx(0.3, rel=0.05)
+
+
+def test_median_is_numpys_to_the_bit():
+    rng = np.random.default_rng(3)
+    for v in (rng.normal(0.8, 0.05, 400_001).astype(np.float32),  # odd count
+              np.round(rng.normal(0, 1, 300_000), 2).astype(np.float32),  # ties, even count
+              np.concatenate([np.zeros(200_000), rng.random(100_000)]),  # the median in a run of zeros
+              np.sort(rng.exponential(1.0, 250_000))):  # sorted: the strided sample still brackets it
+        assert median(v) == np.median(v)
+    v = rng.normal(0, 1, 200_000)
+    v[7] = np.nan
+    assert np.isnan(median(v))
+
+
+def test_correlate_is_filter2d_to_float32_rounding():
+    rng = np.random.default_rng(4)
+    img = rng.normal(0, 0.05, (120, 90)).astype(np.float32)
+    kx, ky = odd_kernels(5.5)  # 15 x 15: cv2.filter2D's Fourier path, correlate's direct one
+    light = np.array([0.6, -0.8])
+    for kernel in (kx, np.clip(kx * light[0] + ky * light[1], 0, None), np.abs(ky),
+                   rng.normal(size=(17, 17)).astype(np.float32)):
+        ref = cv2.filter2D(img.astype(np.float64), -1, kernel.astype(np.float64), borderType=cv2.BORDER_REPLICATE)
+        out = correlate(img, kernel)
+        assert out.shape == img.shape and out.dtype == np.float32
+        assert np.abs(out - ref).max() <= 1e-5 * np.abs(ref).max()
 
 
 def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():

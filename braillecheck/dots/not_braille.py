@@ -147,7 +147,14 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     long_enough[0] = False  # the background
     if not long_enough.any():
         return reject, lines
-    binary = np.where(long_enough[labels], binary, 0).astype(np.uint8)
+    long_labels = np.flatnonzero(long_enough)
+    if len(long_labels) <= 4:  # a few comparisons of the labels instead of a lookup of every pixel's
+        on_long = labels == long_labels[0]
+        for lab in long_labels[1:]:
+            on_long |= labels == lab
+    else:
+        on_long = long_enough[labels]
+    binary = cv2.bitwise_and(binary, binary, mask=on_long.view(np.uint8))
     found = cv2.HoughLinesP(binary, 1, np.pi / 720, threshold=int(round(MIN_LINE_MM / 2 * s)),
                             minLineLength=int(round(MIN_LINE_MM * s)), maxLineGap=max(1, int(round(LINE_GAP_MM * s))))
     if found is None:
