@@ -313,7 +313,7 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     the image's area.
     """
     height, width = shape
-    sums = []
+    out = None
     for sign in (1, -1):
         m = (signs == sign) & (amplitude > 0)
         if not m.any():
@@ -329,38 +329,29 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
             inside = (x0 + dx >= 0) & (x0 + dx < width) & (y0 + dy >= 0) & (y0 + dy < height)
             weights.append((dx, dy, a * w * inside))
         # each dot's (P + 1) x (P + 1) patch (the template at the four integer positions around it,
-        # bilinear weights; top-left pixel (x0 - h, y0 - h)), added into the image (what falls
-        # outside it dropped) by np.bincount over the patches' flat pixel indices, dot after dot:
-        # every pixel's contributions are summed in the dots' order, as by a loop of patch additions
-        span = np.arange(p + 1)
-        acc = None
-        block = max(1, RENDER_BLOCK // ((p + 1) * (p + 1)))
+        # bilinear weights; top-left pixel (x0 - h, y0 - h)), built for a block of dots at a time,
+        # added in turn into an image with a margin of a patch all round: what falls outside the
+        # image lands in the margin, which is cut off
+        margin = p + 1
+        acc = np.zeros((height + 2 * margin, width + 2 * margin))
+        cols = np.clip(x0 - h + margin, 0, width + margin).tolist()
+        rows = np.clip(y0 - h + margin, 0, height + margin).tolist()
+        block = 256
+        patch = np.zeros((block, p + 1, p + 1))
         for c in range(0, len(x), block):
             n = min(block, len(x) - c)
-            patch = np.zeros((n, p + 1, p + 1))
+            patch[:n] = 0
             for dx, dy, w in weights:
-                patch[:, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
-            py = (y0[c:c + n] - h)[:, None, None] + span[None, :, None]
-            px = (x0[c:c + n] - h)[:, None, None] + span[None, None, :]
-            inside = ((py >= 0) & (py < height)) & ((px >= 0) & (px < width))
-            index = (py * width + px)[inside]
-            values = patch[inside]
-            if acc is None:
-                acc = np.bincount(index, weights=values, minlength=height * width)
-            else:  # the sums so far first, then this block's patches: the same order of additions
-                acc = np.bincount(np.concatenate([np.arange(height * width), index]),
-                                  weights=np.concatenate([acc, values]), minlength=height * width)
-        sums.append(acc.reshape(height, width))
-    if not sums:
-        return np.zeros(shape, np.float32)
-    if len(sums) == 1:
-        return sums[0].astype(np.float32)
-    # the two signs' sums added in float64, rounded once to float32
-    return np.add(sums[0], sums[1], out=np.empty(shape, np.float32), casting="unsafe")
-
-
-#: render_model adds the dots' patches in blocks of this many pixels (memory: 16 bytes a pixel)
-RENDER_BLOCK = 4_000_000
+                patch[:n, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
+            for i in range(n):
+                r, q = rows[c + i], cols[c + i]
+                acc[r:r + p + 1, q:q + p + 1] += patch[i]
+        summed = acc[margin:margin + height, margin:margin + width]
+        if out is None:
+            out = summed
+        else:
+            out += summed
+    return np.zeros(shape, np.float32) if out is None else out.astype(np.float32)
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
