@@ -110,9 +110,14 @@ def half_responses(contrast: np.ndarray, light_unit, radius_px: float, responses
         lit = correlate(contrast, np.clip(k, 0, None))
         far = correlate(contrast, np.clip(-k, 0, None))
         return lit, far
-    odd = responses[0] * np.float32(light_unit[0]) + responses[1] * np.float32(light_unit[1])
+    odd = responses[0] * np.float32(light_unit[0])
+    odd += responses[1] * np.float32(light_unit[1])
     both = correlate(contrast, np.abs(k))
-    return (both + odd) * 0.5, (both - odd) * 0.5
+    lit = both + odd  # (both + odd) / 2 and (both - odd) / 2, in place
+    lit *= 0.5
+    far = np.subtract(both, odd, out=both)
+    far *= 0.5
+    return lit, far
 
 
 def embossed_score(lit: np.ndarray, far: np.ndarray, response: np.ndarray) -> np.ndarray:
