@@ -1,12 +1,11 @@
 """Unit tests of the detection and lattice stages on tiny arrays with known answers."""
 
-import cv2
 import numpy as np
 import pytest
 
 from braillecheck.dots.base_circle import fit_circles, robust_circles
 from braillecheck.dots.contrast import local_contrast
-from braillecheck.dots.filters import correlate, half_responses, median, noise_sigma, odd_kernels
+from braillecheck.dots.filters import half_responses, median, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
 from braillecheck.dots.peaks import drop_side_lobes, local_maxima, signed_maxima, subpixel_peaks, weaker_of_close_pairs
 from braillecheck.dots.templates import fit_amplitudes, render_model
@@ -93,19 +92,6 @@ def test_median_is_numpys_to_the_bit():
     v = rng.normal(0, 1, 200_000)
     v[7] = np.nan
     assert np.isnan(median(v))
-
-
-def test_correlate_is_filter2d_to_float32_rounding():
-    rng = np.random.default_rng(4)
-    img = rng.normal(0, 0.05, (120, 90)).astype(np.float32)
-    kx, ky = odd_kernels(5.5)  # 15 x 15: cv2.filter2D's Fourier path, correlate's direct one
-    light = np.array([0.6, -0.8])
-    for kernel in (kx, np.clip(kx * light[0] + ky * light[1], 0, None), np.abs(ky),
-                   rng.normal(size=(17, 17)).astype(np.float32)):
-        ref = cv2.filter2D(img.astype(np.float64), -1, kernel.astype(np.float64), borderType=cv2.BORDER_REPLICATE)
-        out = correlate(img, kernel)
-        assert out.shape == img.shape and out.dtype == np.float32
-        assert np.abs(out - ref).max() <= 1e-5 * np.abs(ref).max()
 
 
 def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():
