@@ -5,9 +5,9 @@ import pytest
 
 from braillecheck.dots.base_circle import fit_circles, robust_circles
 from braillecheck.dots.contrast import local_contrast
-from braillecheck.dots.filters import half_responses, noise_sigma, odd_kernels
+from braillecheck.dots.filters import half_responses, median, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
-from braillecheck.dots.peaks import drop_side_lobes, local_maxima, subpixel_peaks, weaker_of_close_pairs
+from braillecheck.dots.peaks import drop_side_lobes, local_maxima, signed_maxima, subpixel_peaks, weaker_of_close_pairs
 from braillecheck.dots.templates import fit_amplitudes, render_model
 from braillecheck.geometry import board_object_points, from_frame, rotation_2d, to_frame
 from braillecheck.lattice import LatticeFit, quarter_turn
@@ -24,6 +24,15 @@ def test_local_maxima_on_a_9x9_array():
     assert peaks.tolist() == [[3, 2], [4, 6], [6, 6]]  # x, y in row-major order
     peaks = local_maxima(a, a > 1, 5)  # a 5 x 5 window: (4, 6) is beside the stronger (6, 6)
     assert peaks.tolist() == [[3, 2], [6, 6]]
+
+
+def test_signed_maxima_each_sign_within_the_mask():
+    a = np.zeros((12, 12), np.float32)
+    a[2, 3], a[8, 8], a[8, 6] = 5.0, -3.0, 1.0  # a faint bump beside a strong pit is a maximum of its own
+    a[5, 10] = 4.0  # outside the mask
+    mask = np.ones(a.shape, bool)
+    mask[:, 10:] = False
+    assert signed_maxima(a, mask, 3).tolist() == [[3, 2], [6, 8], [8, 8]]  # positives first, then negatives
 
 
 def test_subpixel_peak_of_a_parabola():
@@ -71,6 +80,18 @@ def test_odd_filter_answers_a_bump_towards_its_light():
 def test_noise_sigma_of_gaussian_noise():
     rng = np.random.default_rng(0)
     assert noise_sigma(rng.normal(0, 0.3, (300, 300))) == pytest.approx(0.3, rel=0.05)
+
+
+def test_median_is_numpys_to_the_bit():
+    rng = np.random.default_rng(3)
+    for v in (rng.normal(0.8, 0.05, 400_001).astype(np.float32),  # odd count
+              np.round(rng.normal(0, 1, 300_000), 2).astype(np.float32),  # ties, even count
+              np.concatenate([np.zeros(200_000), rng.random(100_000)]),  # the median in a run of zeros
+              np.sort(rng.exponential(1.0, 250_000))):  # sorted: the strided sample still brackets it
+        assert median(v) == np.median(v)
+    v = rng.normal(0, 1, 200_000)
+    v[7] = np.nan
+    assert np.isnan(median(v))
 
 
 def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():

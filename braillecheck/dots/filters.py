@@ -66,9 +66,14 @@ def half_responses(contrast: np.ndarray, light_unit, radius_px: float, responses
         lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
         far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
         return lit, far
-    odd = responses[0] * np.float32(light_unit[0]) + responses[1] * np.float32(light_unit[1])
+    odd = responses[0] * np.float32(light_unit[0])
+    odd += responses[1] * np.float32(light_unit[1])
     both = cv2.filter2D(contrast, -1, np.abs(k), borderType=cv2.BORDER_REPLICATE)
-    return (both + odd) * 0.5, (both - odd) * 0.5
+    lit = both + odd  # (both + odd) / 2 and (both - odd) / 2, in place
+    lit *= 0.5
+    far = np.subtract(both, odd, out=both)
+    far *= 0.5
+    return lit, far
 
 
 def embossed_score(lit: np.ndarray, far: np.ndarray, response: np.ndarray) -> np.ndarray:
@@ -93,7 +98,41 @@ def embossed_mask(lit: np.ndarray, far: np.ndarray, response: np.ndarray, thresh
 def noise_sigma(values: np.ndarray) -> float:
     """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
     v = values[::3, ::3].ravel()
-    return float(1.4826 * np.median(np.abs(v - np.median(v)))) + 1e-9
+    return float(1.4826 * median(np.abs(v - median(v)))) + 1e-9
+
+
+#: arrays under this size go to numpy.median as they are
+_MEDIAN_DIRECT = 100_000
+
+
+def median(values: np.ndarray):
+    """``numpy.median(values)`` (all elements), the same value, in a fraction of its time on large arrays.
+
+    The two middle ranks are bracketed by ranks of a strided sample (a window a few standard
+    deviations of the sample's rank wide), only the values inside the bracket are partitioned, and
+    the counts below and inside it place the ranks exactly. Where the bracket misses (or there
+    are NaNs), numpy.median itself.
+    """
+    v = np.asarray(values).ravel()
+    n = v.size
+    if n < _MEDIAN_DIRECT or v.dtype.kind != "f":
+        return np.median(v)
+    step = max(1, n // 20_000)
+    sample = v[::step]
+    m = sample.size
+    reach = int(6 * np.sqrt(m) / 2) + 2  # the sample rank of the median: sd sqrt(m) / 2
+    ranks = [max(0, m // 2 - reach), min(m - 1, m // 2 + reach)]
+    lo, hi = np.partition(sample, ranks)[ranks]
+    below = np.count_nonzero(v < lo)
+    window = v[(v >= lo) & (v <= hi)]
+    k1, k2 = (n - 1) // 2 - below, n // 2 - below
+    if not (np.isfinite(lo) and np.isfinite(hi)) or k1 < 0 or k2 >= window.size \
+            or below + window.size + np.count_nonzero(v > hi) != n:  # missed, or NaNs
+        return np.median(v)
+    part = np.partition(window, [k1, k2])
+    if k1 == k2:
+        return part[k1]
+    return np.mean(part[[k1, k2]])  # as numpy.median averages the two middle values
 
 
 def shrink(img: np.ndarray, factor: float) -> np.ndarray:
