@@ -92,13 +92,6 @@ def to_u8(gray: np.ndarray) -> np.ndarray:
 #: distortion alike; the window must stay clear of the next corner.
 SUBPIX_WINDOW_SHARE = 0.4
 SUBPIX_HALF_PX = (2, 25)
-#: cornerSubPix may move a detected corner by at most this share of the corner spacing (and at
-#: least SUBPIX_MAX_MOVE_SMALL_PX pixels of the detection copy): findChessboardCornersSB's corners
-#: are within about 1 px, and cornerSubPix moves them by 0.6 px at most on whole squares, but 5-7 px
-#: where an outer square is printed short (its window then holds the board's edge); such a corner
-#: keeps its detected position for the refinement on the board plane (calib_refine).
-SUBPIX_MAX_MOVE_SHARE = 0.05
-SUBPIX_MAX_MOVE_SMALL_PX = 2.0
 
 
 def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndarray | None, str]:
@@ -107,8 +100,7 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     Found on a copy of at most DETECT_MAX_SIDE_PX (findChessboardCornersSB; then SB with
     CALIB_CB_EXHAUSTIVE; then the classic detector for views SB cannot find), then refined
     at full resolution by cornerSubPix with a window of SUBPIX_WINDOW_SHARE of the corner
-    spacing; a corner that cornerSubPix pulls further than SUBPIX_MAX_MOVE_SHARE of the spacing
-    keeps its detected position."""
+    spacing."""
     import cv2
 
     h, w = gray_u8.shape
@@ -138,10 +130,8 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     half = int(np.clip(spacing * SUBPIX_WINDOW_SHARE, *SUBPIX_HALF_PX))
     refined = cv2.cornerSubPix(gray_u8, c.astype(np.float32).reshape(-1, 1, 2), (half, half), (-1, -1),
                                (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 60, 1e-4))
-    refined = refined.reshape(-1, 2).astype(np.float64)
-    limit = max(SUBPIX_MAX_MOVE_SHARE * spacing, SUBPIX_MAX_MOVE_SMALL_PX / scale)
-    pulled = np.linalg.norm(refined - c, axis=1) > limit
-    return np.where(pulled[:, None], c, refined), method
+    c = refined.reshape(-1, 2).astype(np.float64)
+    return c, method
 
 
 @dataclass

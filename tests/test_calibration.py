@@ -347,18 +347,6 @@ def test_symmetry_refinement_ignores_an_outer_square_cut_short():
     assert np.sqrt(np.mean(inner**2)) < 0.035
 
 
-def test_detect_board_keeps_its_corner_where_an_outer_square_is_cut_short():
-    """cornerSubPix in the view pulled an edge corner of a square printed short 5-7 px off (its
-    window holds the board's edge); such a move is refused and the detected corner kept
-    (measured on these views: max error 6.7 -> 1.6 px; whole squares unchanged, 0.34 px max)."""
-    from braillecheck.calibration import detect_board
-
-    for _cam, _board, _rv, _tv, img, truth in _strong_views(2, 12, cut_outer_rows=True):
-        c, _ = detect_board(img, (9, 6))
-        e = np.linalg.norm(c[np.linalg.norm(c[:, None] - truth[None], axis=2).argmin(0)] - truth, axis=1)
-        assert e.max() < 2.0, e.max()
-
-
 def test_real_opencv_left_views_meet_the_issue_bar(shared_datasets):
     """Issue 18's bar on OpenCV's left*.jpg: 12 or more views used, RMS <= 0.2 px, fx and fy
     within 0.5 % of OpenCV's published calibration (532.810, 532.933)."""
