@@ -309,14 +309,13 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
         write_text(out / "batch.json", json_text(batch) + "\n")
         write_csv(out / "violations.csv", combined_violations(records))
-    others = sorted(q.name for q in out.iterdir() if q.is_dir() and q.name not in set(ids)
-                    and (q / "summary.json").is_file()) if out.is_dir() else []
-    if others:  # said: `report OUT` shows them beside this run's sheets
-        import sys
+    from .report import sheet_folders
 
-        sys.stderr.write(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not "
-                         f"part of this one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; "
-                         f"`braillecheck report {out}` includes them\n")
+    others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
+    if others:  # said: `report OUT` shows them beside this run's sheets
+        err(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not part of this "
+            f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
+            f"them")
     for q in created:  # the folders this run made and left empty: removed, not left behind
         try:
             q.rmdir()

@@ -56,6 +56,11 @@ dl.meta dd{margin:0;word-break:break-all}
 """
 
 
+def sheet_folders(folder: Path) -> list[Path]:
+    """The sheet result folders (holding summary.json) directly inside `folder`, sorted."""
+    return sorted(q for q in Path(folder).iterdir() if (q / "summary.json").is_file() and not q.name.startswith("."))
+
+
 def find_results(items) -> list[Path]:
     """Inspection folders (holding summary.json) among the given folders or their children."""
     out = []
@@ -68,7 +73,7 @@ def find_results(items) -> list[Path]:
         if (p / "summary.json").is_file():
             out.append(p)
         else:
-            kids = sorted(q for q in p.iterdir() if (q / "summary.json").is_file() and not q.name.startswith("."))
+            kids = sheet_folders(p)
             if not kids and not (p / "batch.json").is_file():
                 raise BrailleCheckError(f"{p}: holds no inspection results (no summary.json)")
             out.extend(kids)
