@@ -7,6 +7,7 @@ shows the traceback.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
@@ -171,6 +172,7 @@ def synth(ctx: typer.Context,
             raise BrailleCheckError(f"--condition {condition}: renders the condition as the capture matrix defines "
                                     f"it; {', '.join(clash)} do(es) not apply")
         _check_creatable(outdir, "OUTDIR", folder=True)
+        _said_replaced(outdir, _remove_earlier_scene(outdir))
         w = SC.write_scene(outdir, condition, seed=seed)
         how = (f"--calibration {w['calibration']}" if w["calibration"] else  # an uncalibrated photo
                f"--px-per-mm auto (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
@@ -206,6 +208,7 @@ def synth(ctx: typer.Context,
         extra = [S.parse_defect(k) for k in S.HEIGHT_DEFECTS] if height_defects else []
         spec = dataclasses.replace(base, defects=[S.parse_defect(d) for d in defect] + extra)
         S.check_sheet(spec)  # a defect the text has no place for fails before anything is written
+        _said_replaced(outdir, _remove_earlier_scene(outdir))
         t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
                               n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
         typer.echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
@@ -225,6 +228,7 @@ def synth(ctx: typer.Context,
         raise BrailleCheckError("--height-defects needs --lights: heights show only under several lights")
     for _name, sp in sheets:
         S.check_sheet(sp)  # a defect the text has no place for fails before anything is written
+    _said_replaced(outdir, _remove_earlier_scene(outdir))
     piped = _piped()
 
     def said(i, n, label, prog=None, task=None):
@@ -244,6 +248,12 @@ def synth(ctx: typer.Context,
     n = sum(len(s["dots"]) for s in truth["sheets"])
     typer.echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
                f"truth in {outdir / 'truth.json'}")
+    if views:
+        cal = outdir / "camera.yaml"
+        typer.echo(f"next: braillecheck calibrate {outdir / 'views'} --board {cols}x{rows} --square {square:g} "
+                   f"--reference {outdir / truth['reference']['file']} -o {cal}; then braillecheck inspect "
+                   f"{outdir / truth['sheets'][0]['file']} --calibration {cal}"
+                   + (f" --light {light}" if not ink else " --ink"))
 
 
 # --------------------------------------------------------------------------------- calibrate
@@ -383,6 +393,59 @@ def _check_distinct(files, folders=(), inputs=(), read_folders=()):
             if key == root or root in key.parents:
                 raise BrailleCheckError(f"{opt} {key}: lies inside the {fopt} folder {folder}, which the command "
                                         f"writes over; give it a path outside that folder")
+
+
+def _remove_earlier_scene(outdir: Path) -> int:
+    """Remove the files of a scene an earlier ``synth`` wrote into `outdir` (named by its truth.json).
+
+    A new scene with fewer views or other sheets would otherwise leave the earlier one's views
+    beside its own, and calibrate would read them all. Only the files that truth.json names (and
+    views/viewNN images, camera.yaml) are removed; anything else in the folder is kept.
+    Returns the number of files removed.
+    """
+    import json
+
+    outdir = Path(outdir)
+    truth_path = outdir / "truth.json"
+    if not truth_path.is_file():
+        return 0
+    try:
+        truth = json.loads(truth_path.read_text())
+    except (OSError, ValueError):
+        truth = {}
+    named = set()
+
+    def walk(o, key=None):
+        if isinstance(o, dict):
+            for k, v in o.items():
+                walk(v, k)
+        elif isinstance(o, list):
+            for v in o:
+                walk(v, key)
+        elif isinstance(o, str) and key in ("file", "files", "brf", "image"):
+            named.add(o)
+
+    walk(truth)
+    root = outdir.resolve()
+    files = {outdir / n for n in named} | set(outdir.glob("views/view[0-9][0-9]*.*"))
+    files |= {outdir / "camera.yaml", truth_path}
+    removed = 0
+    for f in files:
+        try:
+            inside = f.resolve().is_relative_to(root)
+        except OSError:
+            inside = False
+        if inside and f.is_file():
+            f.unlink()
+            removed += 1
+    with contextlib.suppress(OSError):  # an emptied views/ of the earlier scene
+        (outdir / "views").rmdir()
+    return removed
+
+
+def _said_replaced(outdir: Path, n_files: int) -> None:
+    if n_files:
+        _err_line(f"braillecheck: note: {outdir} held an earlier scene: its {n_files} file(s) were removed first")
 
 
 def _check_creatable(path: Path, option: str, folder: bool = False):

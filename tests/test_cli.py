@@ -126,6 +126,25 @@ def test_synth_and_calibrate_commands(capsys, tmp_path):
     assert "<img" in (tmp_path / "calib.html").read_text()
 
 
+def test_synth_into_an_earlier_scene_replaces_it_and_keeps_other_files(capsys, tmp_path):
+    # a second scene with fewer views left the first one's views beside its own (calibrate reads them all)
+    out = tmp_path / "s"
+    code, _, err = run(capsys, "synth", out, "--views", "3", "--size", "320x240", "--supersample", "1")
+    assert code == 0, err
+    (out / "notes.txt").write_text("mine")
+    code, stdout, err = run(capsys, "synth", out, "--views", "1", "--size", "320x240", "--supersample", "1",
+                            "--seed", "5")
+    assert code == 0 and "held an earlier scene" in err, err
+    assert sorted(p.name for p in (out / "views").iterdir()) == ["view01.png"]
+    assert (out / "notes.txt").read_text() == "mine"
+    assert json.loads((out / "truth.json").read_text())["seed"] == 5
+    assert f"braillecheck calibrate {out / 'views'} --board 9x6 --square 12" in stdout  # the next command
+    code, stdout, err = run(capsys, "synth", out, "--condition", "nominal", "--seed", "1")
+    assert code == 0 and "held an earlier scene" in err, err
+    assert not (out / "views").exists() and not (out / "reference.png").exists()
+    assert (out / "notes.txt").is_file() and (out / "camera.yaml").is_file()
+
+
 def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_path):
     import cv2
 
