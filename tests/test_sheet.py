@@ -85,6 +85,28 @@ def test_flat_light_and_a_wrong_scale_are_named():
     assert "scale far off" in explain_failure(raking, g * 6.0, (1.8, 3.4))
 
 
+def test_a_region_that_is_no_sheet_of_paper_is_named_before_the_light():
+    raking = {"mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.02}}
+    board = explain_failure({**raking, "sheet": {"found": True, "solidity": 0.55, "paper_level": 0.34,
+                                                 "background_level": 0.71}}, None, (1.8, 3.4))
+    assert board.startswith("no braille sheet") and "55 %" in board and "darker" in board, board
+    page = explain_failure({**raking, "sheet": {"found": True, "solidity": 0.97, "paper_level": 0.8,
+                                                "background_level": 0.3}}, None, (1.8, 3.4))
+    assert page.startswith("no raking light"), page  # a page-shaped bright sheet: the light is named
+
+
+def test_a_real_checkerboard_photo_is_not_called_unlit_braille(shared_datasets):
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.pipeline import Inspector
+
+    photo = shared_datasets / "opencv-left" / "left01.jpg"
+    if not photo.is_file():
+        pytest.skip("../shared/datasets/opencv-left not present")
+    with pytest.raises(BrailleCheckError) as exc:
+        Inspector(px_per_mm=3.0).inspect(photo)
+    assert "no braille sheet" in str(exc.value) and "no raking light" not in str(exc.value), exc.value
+
+
 def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():
     ppm = 10.0
     # a braille line: two cells, every dot, at 2.5 mm and 6 mm pitches

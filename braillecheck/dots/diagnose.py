@@ -4,12 +4,14 @@ When a sheet yields no braille lattice, the lattice's own message ("the dots do 
 lattice") names the symptom. :func:`explain_failure` adds the most likely cause, in this order:
 
 1. no sheet: no bright, smooth region of sheet size in the view (:mod:`.sheet`);
-2. no raking light: the dots' light-and-shadow responses share no direction
+2. not a sheet: the region taken for the paper is far from sheet-shaped (:data:`MIN_SOLIDITY`) or
+   darker than what lies around it (a calibration board, a printed picture, a photo of a scene);
+3. no raking light: the dots' light-and-shadow responses share no direction
    (:data:`MIN_AXIS_COHERENCE`; flat, diffuse or overhead light leaves embossed dots without the
    highlight and shadow the detector looks for);
-3. scale far off: the detections' typical spacing is far from any braille dot pitch (a wrong
+4. scale far off: the detections' typical spacing is far from any braille dot pitch (a wrong
    ``dpi`` / ``px_per_mm`` or calibration);
-4. otherwise the sheet and light look right, and what is left is said with the options to try.
+5. otherwise the sheet and light look right, and what is left is said with the options to try.
 """
 
 from __future__ import annotations
@@ -26,6 +28,9 @@ MIN_LIGHT_PEAKS = 20
 #: an image whose brightness (0.5-99.5 % percentiles, 0-1 scale) spreads less than this is blank: a
 #: dot's highlight and shadow alone are several per cent of the paper's brightness
 BLANK_SPREAD = 0.01
+#: a sheet's area over its convex hull's: a page, also curled, torn at a corner or cut by the view's
+#: edge, is nearly convex (0.9 or more); under this the bright region found is no sheet of paper
+MIN_SOLIDITY = 0.75
 
 
 def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
@@ -48,6 +53,18 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
     if sheet and not sheet.get("found", True):
         return (f"no sheet found ({sheet.get('why', 'no bright paper region')}): photograph the whole sheet, "
                 "in focus, on a plain background darker than the paper")
+    if sheet and sheet.get("found", True):
+        odd = []
+        if sheet.get("solidity", 1.0) < MIN_SOLIDITY:
+            odd.append(f"is not sheet-shaped (it fills {sheet['solidity'] * 100:.0f} % of its convex hull; a page "
+                       f"{MIN_SOLIDITY * 100:.0f} % or more)")
+        bg = sheet.get("background_level")
+        if bg is not None and sheet.get("paper_level", 1.0) < bg:
+            odd.append(f"is darker than what lies around it ({sheet['paper_level']:.2f} against {bg:.2f})")
+        if odd:
+            return (f"no braille sheet: the region taken for the paper {' and '.join(odd)}: is this a braille "
+                    "sheet? (a calibration board, a printed picture or a photo of a scene have no braille "
+                    "lattice); photograph the whole sheet on a plain background darker than the paper")
     evidence = info.get("light_evidence") or {}
     if info.get("mode") != "ink" and evidence and evidence.get("peaks", MIN_LIGHT_PEAKS) < MIN_LIGHT_PEAKS:
         return (f"no raking light: only {evidence['peaks']} spots on the sheet show a highlight beside a shadow "
