@@ -260,7 +260,7 @@ class Inspector:
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
-        found, info = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides)
+        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             sample = rect[valid][:: max(1, int(valid.sum()) // 200_000)] if valid.any() else rect.ravel()
             lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
@@ -270,7 +270,7 @@ class Inspector:
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
-        found = found.join(centre_noise(rect, valid, found, rectifier.px_per_mm,
+        found = found.join(centre_noise(rect, valid & sheet, found, rectifier.px_per_mm,
                                         self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector")))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]

@@ -29,7 +29,7 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
-                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso")):
+                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False):
     """Detect dots in a rectified image.
 
     Parameters
@@ -46,6 +46,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         The faces inspected (``recto``, ``verso``): only their dots get the full-resolution
         refinement (diameter, centre offset); the others keep their detection-copy centres and no
         diameter, for overlays (the two sides' dots do not interact after the template fit).
+    return_sheet : bool
+        Also return the sheet's mask (:func:`~braillecheck.dots.sheet.find_sheet`, `rect`'s shape).
 
     Returns
     -------
@@ -55,6 +57,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         (``recto`` or ``verso``).
     info : dict
         How the dots were found (mode, detector, light, candidates...), for the summary.
+    sheet : numpy.ndarray
+        Only with `return_sheet`: boolean mask of the sheet (inside its margin).
     """
     settings = DotSettings.parse(opts)
     info: dict = {}
@@ -85,10 +89,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                                                                settings.nominal_diameter_mm, settings.light,
                                                                evidence=info["light_evidence"])
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
-        if "not used" in info["light"]:  # said where the user looks, not only in summary.json
+        off_deg = info["light_evidence"].get("given_contradicted_deg")
+        if off_deg is not None:  # said where the user looks, not only in summary.json
             info.setdefault("warnings", []).append(
                 f"the light was given as {settings.light}, but the dots' highlights and shadows lie on another "
-                f"axis (more than 20 deg away): measured with the light as given; check light= (or leave it auto)")
+                f"axis ({off_deg:.0f} deg away; 20 deg allowed): measured with the light as given; check light= "
+                "(or leave it auto)")
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
@@ -134,7 +140,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             "edge or a crease were not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
-    return dots.reset_index(drop=True), info
+    return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
 
 
 def detection_factor(px_per_mm: float) -> float:

@@ -74,6 +74,8 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
         # 20 deg of it (a scanner's lamp is rarely square to the page: 3 deg off on DSBI's scans)
         if abs(axis_unit @ given) < np.cos(np.radians(20)):
             axis_deg = _angle_deg(axis_unit if axis_unit @ given > 0 else -axis_unit)
+            if evidence is not None:
+                evidence["given_contradicted_deg"] = round(float(np.degrees(np.arccos(abs(axis_unit @ given)))), 1)
             return given, (f"given ({light}; the dots' own axis, at {axis_deg:.0f} deg in the rectified image, is "
                            f"more than 20 deg away, not used)"), responses
         light_unit = axis_unit if axis_unit @ given > 0 else -axis_unit
