@@ -228,7 +228,8 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     Parameters
     ----------
     rect, valid : numpy.ndarray
-        The rectified grey image (float in [0, 1]) and its mask of image data.
+        The rectified grey image (float in [0, 1]) and its mask of the sheet's image data (the
+        paper patches are taken inside it only: a table's texture is not the paper's).
     found : pandas.DataFrame
         The detections (x_rect_px, y_rect_px, response: > 0 this side's bumps, < 0 the other's pits).
     px_per_mm : float

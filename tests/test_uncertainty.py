@@ -178,3 +178,18 @@ def test_badly_printed_sheet_gets_violations_not_a_larger_uncertainty(printed):
     assert (pos["status"] == "violation").sum() > 5
     assert (pos["status"] == "uncertain").mean() < 0.25, pos["status"].value_counts()
     assert "image" in res.summary["uncertainty"]["centre"]
+
+
+def test_centre_noise_is_the_sheets_own_whatever_the_table_under_it():
+    """The centre noise comes from patches of the sheet's bare paper: the same sheet through the same
+    camera on a wood table and on a light one gets the same noise (it took the table's patches too:
+    7.1 um on wood, 2.5 um on the light table, 5.1 on the dark one, for 3.3 um on the paper)."""
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    sigma_um = {}
+    for name in ("bg_wood", "bg_light"):
+        scene = SC.render_condition(SC.condition_by_name(name), seed=7)
+        res = Inspector(calibration=scene.camera_model()).inspect(scene.image)
+        sigma_um[name] = 1000 * float(np.sqrt(np.nanmedian(res.all_dots["centre_noise_var_mm2"])))
+    assert abs(sigma_um["bg_wood"] / sigma_um["bg_light"] - 1) < 0.1, sigma_um
