@@ -535,8 +535,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                "must see the sheets and the --out folder."),
             lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
-                                                 "left, right or an angle as --light; elevation above the sheet, "
-                                                 "default 35): measures every dot's height."),
+                                                 "left, right or an angle as --light, but on the rectified sheet: "
+                                                 "the overlay's frame, the calibration's reference board's; "
+                                                 "elevation above the sheet, default 35): measures every dot's "
+                                                 "height."),
             check_elevation: bool = typer.Option(False, "--check-elevation", metavar="",
                                                  help="With --lights (experimental, "
                                                  "not reliable yet): also measure how far the lights' elevation is "
@@ -657,7 +659,7 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
 def main(argv=None):
     """Entry point: maps errors to exit codes and one-line messages."""
     args = list(sys.argv[1:] if argv is None else argv)
-    if args and "--debug" in args[1:] and args[0] != "--debug":  # `inspect ... --debug`: as if before the command
+    if "--debug" in args:  # `inspect ... --debug` (once or more): as if given once, before the command
         args = ["--debug"] + [a for a in args if a != "--debug"]
     argv = args
     try:

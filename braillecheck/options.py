@@ -21,7 +21,8 @@ LIGHT_DIRECTIONS = {"top": (0.0, -1.0), "bottom": (0.0, 1.0), "left": (-1.0, 0.0
 
 def bad_value(param: str, value, problem: str) -> BrailleCheckError:
     """The error for an invalid parameter: ``param='value': problem``, with `param` kept on it."""
-    return BrailleCheckError(f"{param}={value!r}: {problem}", param=param)
+    shown = f"{value:g}" if isinstance(value, float) else repr(value)  # 10, not 10.0, as the user typed it
+    return BrailleCheckError(f"{param}={shown}: {problem}", param=param)
 
 
 class _Choice(str, Enum):
@@ -129,6 +130,17 @@ class Light:
         x, y = m[0] * v[0] + m[1] * v[1], m[2] * v[0] + m[3] * v[1]
         n = math.hypot(x, y)
         return (x / n, y / n) if n > 0 else v
+
+    def image_angle_deg(self, unit) -> float:
+        """The angle (deg, as an angle of ``light`` takes it: image x right, y down) in the input image
+        of a direction `unit` in the frame the dots are found in (the inverse of `to_rect`)."""
+        x, y = float(unit[0]), float(unit[1])
+        if self.to_rect is not None:
+            a, b, c, d = self.to_rect
+            det = a * d - b * c
+            if det != 0:
+                x, y = (d * x - b * y) / det, (-c * x + a * y) / det
+        return math.degrees(math.atan2(y, x))
 
     def __str__(self) -> str:
         return f"{self.angle_deg:g}" if self.name == "angle" else self.name

@@ -86,6 +86,26 @@ class InspectionResult:
         return bool(self.summary["pass"])
 
 
+def brightness_spread(img: np.ndarray, valid: np.ndarray | None = None) -> float:
+    """The spread of an image's brightness (0.5-99.5 % percentiles, 0-1 scale) over `valid` (a subsample)."""
+    if valid is not None and valid.any():
+        sample = img[valid][:: max(1, int(valid.sum()) // 200_000)]
+    else:
+        sample = np.asarray(img).ravel()[:: max(1, img.size // 200_000)]
+    lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
+    return round(float(hi - lo), 4)
+
+
+def _blank_note(img) -> str:
+    """'; the image is blank: ...' for a blank image, else ''."""
+    from .dots.diagnose import explain_failure
+
+    if img is None:
+        return ""
+    why = explain_failure({"brightness_spread": brightness_spread(np.asarray(img))}, None, (1.0, 1.0))
+    return f"; {why}" if why.startswith("the image is blank") else ""
+
+
 class Inspector:
     """Inspects sheets against a standard; holds what they share (camera, rectification maps, profile).
 
@@ -260,11 +280,11 @@ class Inspector:
         timings["rectify_s"] = time.perf_counter() - t
         t = time.perf_counter()
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
+        if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
+            settings = self.dot_settings  # with its light in that grid's frame: not mapped a second time
         found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
-            sample = rect[valid][:: max(1, int(valid.sum()) // 200_000)] if valid.any() else rect.ravel()
-            lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
-            info["brightness_spread"] = round(float(hi - lo), 4)
+            info["brightness_spread"] = brightness_spread(rect, valid)
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t
@@ -376,7 +396,7 @@ class Inspector:
                                           "uncertainty of that scale is not known)")
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
-        blurred = blur_warning(info.get("blur"), scanner=self._scale_given[0] == "dpi")
+        blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale)
         if blurred:
             info.setdefault("warnings", []).append(blurred)
         summary["notes"] += info.get("warnings", [])
@@ -418,10 +438,10 @@ class Inspector:
         J = J / np.sqrt(abs(det))
         if np.allclose(J, np.eye(2), atol=2e-3):  # within 0.1 deg: the same frame (every scan)
             return self.dot_settings, None
-        settings = self.dot_settings
-        if not settings.light.is_auto:
-            to_rect = tuple(float(x) for x in np.linalg.inv(J).ravel())
-            settings = dataclasses.replace(settings, light=dataclasses.replace(settings.light, to_rect=to_rect))
+        # a given light is turned into the rectified frame; an auto one's angle is said in the input image's
+        to_rect = tuple(float(x) for x in np.linalg.inv(J).ravel())
+        settings = dataclasses.replace(self.dot_settings, light=dataclasses.replace(self.dot_settings.light,
+                                                                                    to_rect=to_rect))
         return settings, J
 
     def _auto_plane(self, img, sides, name):
@@ -442,7 +462,7 @@ class Inspector:
                 return r, rect, valid, auto
         except InspectionFailed as exc:
             failed = exc
-        raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}")
+        raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}{_blank_note(img)}")
 
     def _why(self, info: dict, found: pd.DataFrame) -> str:
         """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''."""
@@ -457,6 +477,10 @@ class Inspector:
             # a few scattered detections and no lattice: most often a sheet whose dots are all pits
             why = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; "
                    "check also light= (where the light comes from)")
+        elif not why and self.side == "verso" and self.dot_options.mode != "ink" and self.dot_settings.light.is_auto:
+            # pits alone do not tell their sign (bumps lit from the other side look the same): the light does
+            why = ("pits alone do not tell the light's side (they look like bumps lit from the other side): give "
+                   "where the light comes from, e.g. light=top (bottom, left, right or an angle in degrees)")
         return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:

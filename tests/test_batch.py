@@ -300,4 +300,4 @@ def test_earlier_runs_sheet_folders_in_the_same_out_are_said_by_inspect_and_repo
     code, _, err = run(capsys, "inspect", b, "--dpi", 150, "--out", out)
     assert code == 0 and "earlier runs" in err and ": a;" in err, err
     code, _, err = run(capsys, "report", out, "--html", tmp_path / "r.html")
-    assert code == 0 and "earlier runs" in err and "a" in err.split("reported too:")[1], err
+    assert code == 0 and "earlier runs" in err and "reported too: a (" in err, err

@@ -256,6 +256,30 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
+def test_camera_lights_on_a_plane_turned_against_the_photo(lit_camera):
+    """A reference board laid the other way round turns the rectified sheet by 180 deg: --lights (in the
+    rectified frame) then names the other sides, and the relit image's light is not turned a second
+    time (it was, and no dot was found)."""
+    import dataclasses
+
+    import cv2
+
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root, truth = lit_camera
+    files = [str(root / f) for f in truth["lit"]["files"]][:4]
+    cam = truth["camera_model"]
+    R, _ = cv2.Rodrigues(np.asarray(cam.plane_rvec, float))
+    turned = dataclasses.replace(cam, plane_rvec=cv2.Rodrigues(R @ np.diag([-1.0, -1.0, 1.0]))[0].ravel())
+    res = inspect_lit(Inspector(calibration=turned, standard="marburg-medium"), files,
+                      parse_lights("bottom,right,top,left"))
+    tr, dist, idx = _match(res, truth)
+    assert len(res.dots) == len(tr), len(res.dots)
+    assert (dist < 0.5 * res.rectifier.px_per_mm).all()
+
+
 def test_dot_shape_from_radial_profile():
     from braillecheck.height import dot_shape
 

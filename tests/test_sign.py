@@ -160,3 +160,23 @@ def test_the_rendered_back_face_is_not_the_front_lit_from_the_other_side_but_und
     # and a bump lit from the same side as the pit is its opposite, not its equal
     assert np.linalg.norm(_rendered_dot(False, 0.0, 35.0) + _rendered_dot(True, 0.0, 35.0)) < np.linalg.norm(
         _rendered_dot(True, 0.0, 35.0))
+
+
+def test_a_one_kind_sheet_inspected_for_its_verso_reads_its_dots_as_pits():
+    """--side verso on a sheet with one kind of dot (a one-sided sheet seen from its back): the user says
+    it shows pits, so the majority kind is the other side's pits (it was read as bumps and nothing was
+    found on the verso), at the true positions; the guess is said."""
+    import copy
+
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    scene = SC.render_condition(SC.condition_by_name("back_face"), seed=7)
+    res = Inspector(calibration=scene.camera_model(), side="verso").inspect(scene.image)
+    scored = copy.copy(res)
+    scored.dots = res.dots.assign(side="verso")  # the truth's side: one side inspected has no side column
+    e = SC.evaluate(scene, scored)
+    assert e["tp"] == e["n_true"] == len(res.dots), e
+    assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.015
+    warnings = res.summary["detection"]["warnings"]
+    assert any("taken for the other side's pits" in w for w in warnings), warnings

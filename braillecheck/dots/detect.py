@@ -87,7 +87,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         info["light_evidence"] = {}
         light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
                                                                settings.nominal_diameter_mm, settings.light,
-                                                               evidence=info["light_evidence"])
+                                                               evidence=info["light_evidence"],
+                                                               majority_are_pits=tuple(sides) == ("verso",))
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
         off_deg = info["light_evidence"].get("given_contradicted_deg")
         if off_deg is not None:  # said where the user looks, not only in summary.json
@@ -173,9 +174,16 @@ def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
     other (no cue measured on the templates separates them on DSBI's scans or on rendered sheets:
     see benchmarks/README.md); its dots are then taken for this side's bumps.
     """
-    if not settings.light.is_auto or "majority" not in str(info.get("light", "")):
+    how = str(info.get("light", ""))
+    if not settings.light.is_auto or "majority" not in how:
         return
     info["light_sign"] = "weak"
+    if "other side's pits" in how:  # the verso alone inspected: the user says the sheet shows pits
+        info["warnings"] = info.get("warnings", []) + [
+            "the light's sign is a guess (one kind of dot on the sheet, taken for the other side's pits as the "
+            "verso alone is inspected): if these are bumps, inspect the recto; give the light's side to be sure, "
+            "e.g. light=top (top, bottom, left, right, or an angle in degrees)"]
+        return
     info.setdefault("warnings", []).append(
         "the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps): if these are "
         "the pits of a sheet seen from its back, or the light comes from the other side, give the light's side, "

@@ -27,12 +27,8 @@ GIVEN_LIGHT_DOUBT_RATIO = 1.02
 SIGN_CUE_MIN_SHARE = 0.25
 
 
-def _angle_deg(unit) -> float:
-    return float(np.degrees(np.arctan2(unit[1], unit[0])))
-
-
 def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm: float, light: Light | str = "auto",
-                    evidence: dict | None = None):
+                    evidence: dict | None = None, majority_are_pits: bool = False):
     """The unit vector (image x, y) pointing towards the light, and how it was found.
 
     Parameters
@@ -48,6 +44,9 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
     evidence : dict, optional
         Filled with how clear the light's axis is: ``peaks`` (strong odd-filter responses) and
         ``coherence`` (0: their directions are uniform, as under flat light; 1: all on one axis).
+    majority_are_pits : bool
+        Where the sign goes by the majority rule, the majority kind is the other side's pits (the
+        sheet is inspected for its verso alone: the user says it shows pits), not this side's bumps.
 
     Returns
     -------
@@ -73,15 +72,18 @@ def light_direction(contrast: np.ndarray, px_per_mm: float, nominal_diameter_mm:
         # a named side gives the sign and roughly the axis: the axis itself is measured, within
         # 20 deg of it (a scanner's lamp is rarely square to the page: 3 deg off on DSBI's scans)
         if abs(axis_unit @ given) < np.cos(np.radians(20)):
-            axis_deg = _angle_deg(axis_unit if axis_unit @ given > 0 else -axis_unit)
+            axis_deg = light.image_angle_deg(axis_unit if axis_unit @ given > 0 else -axis_unit)
             if evidence is not None:
                 evidence["given_contradicted_deg"] = round(float(np.degrees(np.arccos(abs(axis_unit @ given)))), 1)
-            return given, (f"given ({light}; the dots' own axis, at {axis_deg:.0f} deg in the rectified image, is "
+            return given, (f"given ({light}; the dots' own axis, at {axis_deg:.0f} deg in the image, is "
                            f"more than 20 deg away, not used)"), responses
         light_unit = axis_unit if axis_unit @ given > 0 else -axis_unit
-        return light_unit, f"given ({light}), axis measured at {_angle_deg(light_unit):.1f} deg", responses
+        measured_deg = light.image_angle_deg(light_unit)
+        return light_unit, f"given ({light}), axis measured at {measured_deg:.1f} deg in the image", responses
     light_unit, how = _majority_sign(responses, axis_unit, radius_px)
-    return light_unit, f"auto ({_angle_deg(light_unit):.0f} deg in the rectified image; sign: {how})", responses
+    if majority_are_pits:
+        light_unit, how = -light_unit, how + ", taken for the other side's pits (the verso alone inspected)"
+    return light_unit, f"auto ({light.image_angle_deg(light_unit):.0f} deg in the image; sign: {how})", responses
 
 
 def _dots_axis(response_x: np.ndarray, response_y: np.ndarray, radius_px: float, evidence: dict | None = None):

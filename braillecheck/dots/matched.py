@@ -83,8 +83,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
             fit.swap_signs()
             info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
         if how:
-            info["light"] = (f"auto ({np.degrees(np.arctan2(light_unit[1], light_unit[0])):.0f} deg in the "
-                             f"rectified image; sign: {how})")
+            info["light"] = f"auto ({settings.light.image_angle_deg(light_unit):.0f} deg in the image; sign: {how})"
     if fit.templates is not None:
         info["sign_cue"] = width_cue(fit.templates, fit.learned)
         doubt = given_light_doubt(fit.templates, fit.learned, settings.light)

@@ -292,15 +292,6 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndar
         a, a_new = a_new, a
         t = t_new
     return a
-    lipschitz = float(np.abs(gram).sum(axis=1).max())
-    y = a.copy()
-    t = 1.0
-    for _ in range(iterations):
-        a_new = np.maximum(y - (gram @ y - b) / lipschitz, 0)
-        t_new = (1 + np.sqrt(1 + 4 * t * t)) / 2
-        y = a_new + (t - 1) / t_new * (a_new - a)
-        a, t = a_new, t_new
-    return a
 
 
 def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,

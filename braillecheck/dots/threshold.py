@@ -22,7 +22,7 @@ def threshold_mask(score: np.ndarray, valid: np.ndarray, threshold: Threshold, p
 
         values = score[valid]
         values = values[values > 0]
-        if values.size < 10:
+        if values.size < 10 or not float(values.max() - values.min()) > 1e-6:  # nothing to split (a blank image)
             return np.zeros_like(valid)
         level = max(threshold_otsu(values), 5 * noise_sigma(score))
         return (score > level) & valid
