@@ -323,8 +323,11 @@ def load_camera(path: str | Path) -> CameraModel:
         raise BrailleCheckError(f"{where}: is a folder, expected a calibration file")
     try:
         text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc})") from None
+    except UnicodeDecodeError:
+        raise BrailleCheckError(f"{where}: not a calibration file (not YAML text: an image or other binary file?); "
+                                "give the camera.yaml that braillecheck calibrate wrote") from None
+    except OSError as exc:
+        raise BrailleCheckError(f"{where}: cannot read calibration file ({exc.strerror or exc})") from None
     if not text.strip():
         raise BrailleCheckError(f"{where}: empty calibration file")
     text = re.sub(r"^\s*%YAML[: ]?\d\.\d[^\n]*\n", "", text)

@@ -59,6 +59,7 @@ def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
     (["inspect", "{txt}", "--dpi", "200"], "not a readable image"),
     (["calibrate", "{img}", "--board", "0x0", "--square", "10"], "--board"),
     (["calibrate", "{img}", "--board", "9x6", "--square", "-1"], "positive"),
+    (["inspect", "{img}", "--calibration", "{img}"], "not a calibration file (not YAML text"),
 ])
 def test_bad_input_is_one_line_exit_2(capsys, tmp_path, args, message):
     import cv2
