@@ -29,7 +29,7 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
-                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso")):
+                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False):
     """Detect dots in a rectified image.
 
     Parameters
@@ -46,6 +46,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         The faces inspected (``recto``, ``verso``): only their dots get the full-resolution
         refinement (diameter, centre offset); the others keep their detection-copy centres and no
         diameter, for overlays (the two sides' dots do not interact after the template fit).
+    return_sheet : bool
+        Also return the sheet's mask (:func:`~braillecheck.dots.sheet.find_sheet`, `rect`'s shape).
 
     Returns
     -------
@@ -55,6 +57,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         (``recto`` or ``verso``).
     info : dict
         How the dots were found (mode, detector, light, candidates...), for the summary.
+    sheet : numpy.ndarray
+        Only with `return_sheet`: boolean mask of the sheet (inside its margin).
     """
     settings = DotSettings.parse(opts)
     info: dict = {}
@@ -83,12 +87,15 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         info["light_evidence"] = {}
         light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
                                                                settings.nominal_diameter_mm, settings.light,
-                                                               evidence=info["light_evidence"])
+                                                               evidence=info["light_evidence"],
+                                                               majority_are_pits=tuple(sides) == ("verso",))
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
-        if "not used" in info["light"]:  # said where the user looks, not only in summary.json
+        off_deg = info["light_evidence"].get("given_contradicted_deg")
+        if off_deg is not None:  # said where the user looks, not only in summary.json
             info.setdefault("warnings", []).append(
                 f"the light was given as {settings.light}, but the dots' highlights and shadows lie on another "
-                f"axis (more than 20 deg away): measured with the light as given; check light= (or leave it auto)")
+                f"axis ({off_deg:.0f} deg away; 20 deg allowed): measured with the light as given; check light= "
+                "(or leave it auto)")
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
@@ -134,7 +141,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             "edge or a crease were not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
-    return dots.reset_index(drop=True), info
+    return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
 
 
 def detection_factor(px_per_mm: float) -> float:
@@ -167,9 +174,16 @@ def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
     other (no cue measured on the templates separates them on DSBI's scans or on rendered sheets:
     see benchmarks/README.md); its dots are then taken for this side's bumps.
     """
-    if not settings.light.is_auto or "majority" not in str(info.get("light", "")):
+    how = str(info.get("light", ""))
+    if not settings.light.is_auto or "majority" not in how:
         return
     info["light_sign"] = "weak"
+    if "other side's pits" in how:  # the verso alone inspected: the user says the sheet shows pits
+        info["warnings"] = info.get("warnings", []) + [
+            "the light's sign is a guess (one kind of dot on the sheet, taken for the other side's pits as the "
+            "verso alone is inspected): if these are bumps, inspect the recto; give the light's side to be sure, "
+            "e.g. light=top (top, bottom, left, right, or an angle in degrees)"]
+        return
     info.setdefault("warnings", []).append(
         "the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps): if these are "
         "the pits of a sheet seen from its back, or the light comes from the other side, give the light's side, "
