@@ -146,12 +146,13 @@ def test_capture_condition_through_the_pipeline(name):
 
 def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_parameter():
     """#15 item 3: a sheet with one kind of dot cannot tell bumps lit from one side from pits lit
-    from the other; the summary says so and names `light` (the CLI shows it as --light)."""
+    from the other; the summary says so and names `side` (the CLI shows it as --side verso), which
+    reads its pits (test_sign)."""
     s, row = _meets("back_face", 11)
     assert row["outcome"] == "ok"
-    assert any("light's sign is a guess" in n and "light=" in n for n in row["notes"]), row["notes"]
-    # its cells (synth's English sample) read mirrored, and the light named is the one that lights it
-    assert any("cells read mirrored" in n and "light=top" in n for n in row["notes"]), row["notes"]
+    assert any("light's sign is a guess" in n and "side='verso'" in n for n in row["notes"]), row["notes"]
+    # its cells (synth's English sample) read mirrored: inspected as the verso its pits are lit from the top
+    assert any("cells read mirrored" in n and "from top" in n for n in row["notes"]), row["notes"]
 
 
 def test_a_steep_light_is_read_as_embossed_not_ink():

@@ -54,13 +54,15 @@ def test_mirrored_cells_replace_the_guess_warning_with_one_naming_the_other_ligh
     assert info["light_sign"] == "weak" and info["light_vector"] == [0.0, 1.0]
     assert len(info["warnings"]) == 2 and info["warnings"][1] == "another warning"
     w = info["warnings"][0]
-    assert w.startswith("the light's sign is a guess") and "read mirrored" in w and "light=top" in w
+    assert w.startswith("the light's sign is a guess") and "read mirrored" in w and "side='verso'" in w
+    assert "from top" in w
 
 
-def test_cells_as_printed_keep_the_guess_and_still_name_the_other_light():
+def test_cells_as_printed_keep_the_guess_as_a_note_not_a_warning():
     dots, info = _guessed(_cells(S.DEFAULT_TEXT))
     assert face_evidence(dots, info)["reading"] == "as printed"
-    assert "light=top" in info["warnings"][0] and "agrees" in info["warnings"][0]
+    assert info["warnings"] == ["another warning"]  # on every ordinary sheet it drowned the real warnings
+    assert "side='verso'" in info["notes"][0] and "agrees" in info["notes"][0]
 
 
 def test_no_reading_where_the_sign_was_not_a_guess():

@@ -186,8 +186,8 @@ def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
         return
     info.setdefault("warnings", []).append(
         "the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps): if these are "
-        "the pits of a sheet seen from its back, or the light comes from the other side, give the light's side, "
-        "e.g. light=bottom (top, bottom, left, right, or an angle in degrees)")
+        "the pits of a sheet seen from its back, inspect them as its verso, side='verso'; if the light comes from "
+        "the other side, give the light's side, e.g. light=bottom (top, bottom, left, right, or an angle in degrees)")
 
 
 def choose_mode(contrast_sample: np.ndarray, mode: Mode) -> Mode:
