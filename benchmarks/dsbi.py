@@ -2,6 +2,7 @@
 
     python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N]
                               [--csv out.csv] [--detector threshold] [--crops DIR]
+                              [--batch [--jobs N] [--no-shared-light]]
     python benchmarks/dsbi.py --cross-face
 
 Per page and overall: precision, recall and F1 of the dots of the chosen side (a
@@ -14,6 +15,9 @@ both unmatched, 0.6-1.2 mm apart), annotations with no detection within 1.2 mm, 
 detections with no annotation within 1.2 mm. With --crops DIR a sample of each kind is
 written as a montage of zoomed crops (annotations +, detections o) to judge by eye which
 of the two is on the dot.
+With --batch the pages are inspected as one batch (run_batch, as `braillecheck inspect` runs a
+folder), where a page whose light's sign is a guess (one kind of dot) borrows the light of the
+pages that decided it; the per-page lines then say which pages were weak and which borrowed.
 Default folder: ../shared/datasets/dsbi-train next to the repository.
 """
 
@@ -248,10 +252,52 @@ def pages(folder: Path):
         yield img, img.with_name(img.stem + "+recto.txt"), img.with_name(img.stem + "+verso.txt")
 
 
+class _Found:
+    """A page's result read back from a batch's sheet folder (dots.csv, summary.json), as an
+    InspectionResult is used here."""
+
+    def __init__(self, folder: Path):
+        import json
+
+        import pandas as pd
+
+        self.dots = pd.read_csv(folder / "dots.csv")
+        self.summary = json.loads((folder / "summary.json").read_text())
+
+
+def run_as_batch(folder: Path, side: str, limit: int | None, opts, jobs: int = 1, shared_light: bool = True,
+                 verbose: bool = True) -> dict:
+    """Every page in one batch, as `braillecheck inspect FOLDER... --dpi 200` runs it (run_batch: the
+    sheets whose light's sign is a guess borrow the light of the pages that decided it). Returns
+    {page stem: (_Found or the error's reason, seconds, batch record)} and batch.json's shared_light."""
+    import json
+    import tempfile
+
+    from braillecheck.batch import run_batch
+    from braillecheck.options import InspectSettings, Side
+
+    imgs = [img for k, (img, _, _) in enumerate(pages(folder)) if limit is None or k < limit]
+    settings = InspectSettings(dpi=DPI, dot_options=opts, side=Side.parse(side, "side"))
+    with tempfile.TemporaryDirectory(prefix="dsbi-batch-") as tmp:
+        out = Path(tmp) / "out"
+        lines = []
+        run_batch(imgs, settings, out, jobs=jobs, echo=lines.append, err=lines.append, shared_light=shared_light)
+        if verbose:
+            print("\n".join(ln for ln in lines if "light" in ln or ln.startswith("braillecheck: error")))
+        batch = json.loads((out / "batch.json").read_text())
+        found = {}
+        for rec in batch["sheets"]:
+            res = _Found(Path(rec["outdir"])) if rec.get("outdir") else rec.get("reason", "")
+            found[Path(rec["path"]).stem] = (res, rec.get("seconds", float("nan")), rec)
+    return found, batch.get("shared_light")
+
+
 def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light: str = "auto", verbose=True,
-             min_strength: float | None = None, crops: list | None = None, detector: str = "auto"):
+             min_strength: float | None = None, crops: list | None = None, detector: str = "auto",
+             batch: bool = False, jobs: int = 1, shared_light: bool = True):
     """One row per page. `crops`: a list to which every leftover of the raw match is appended
-    for write_crops."""
+    for write_crops. `batch`: the pages inspected as one batch (run_as_batch), with `jobs`
+    processes and the shared light unless `shared_light` is False."""
     import cv2
 
     from braillecheck.dots import DotOptions
@@ -263,10 +309,17 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         opts.min_strength = min_strength
     opts.detector = detector
     ins = Inspector(dpi=DPI, side=side, dot_options=opts)
+    batched = None
+    if batch:
+        batched, shared = run_as_batch(folder, side, limit, opts, jobs, shared_light, verbose)
+        if verbose and shared:
+            print(f"shared light: lent {shared['lent']}" + (f" by {len(shared['lenders'])} pages, from "
+                  f"{shared['direction_deg']:.1f} deg (within {shared['agreement_deg']:.2f} deg of each other)"
+                  if shared["lent"] else f" ({shared['reason']})") + f"; weak-sign pages: {shared['weak']}")
     # one untimed inspection first: the first call in a process also pays for imports and
     # start-up (bench_inspect.py times a whole process), which is not a page's own time
     first = next(iter(pages(folder)), None)
-    if first is not None:
+    if first is not None and not batch:
         t = time.perf_counter()
         try:
             ins.inspect(first[0])
@@ -283,8 +336,14 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         this = load_annotation(rec if side == "recto" else ver, size)
         other = load_annotation(ver if side == "recto" else rec, size)
         t = time.perf_counter()
+        rec_b = {}
         try:
-            res = ins.inspect(img)
+            if batched is not None:
+                res, dt_b, rec_b = batched[img.stem]
+                if isinstance(res, str):
+                    raise BrailleCheckError(res)
+            else:
+                res = ins.inspect(img)
             # dots the lattice could not place (line -1: stray marks, stains) are not reported as braille
             placed = res.dots["line"].to_numpy() >= 0
             all_det = res.dots[["x_px", "y_px"]].to_numpy()
@@ -296,7 +355,11 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             notes = {}
             if verbose:
                 print(f"{img.name}: {exc}", file=sys.stderr)
-        dt = time.perf_counter() - t
+        dt = batched[img.stem][1] if batched is not None else time.perf_counter() - t
+        if rec_b:  # how the page's light was found in the batch, and whether it was borrowed
+            notes["light_sign"] = (rec_b.get("light") or {}).get("sign", "")
+            notes["borrowed"] = bool((rec_b.get("shared_light") or {}).get("borrowed"))
+            notes["light_deg"] = (rec_b.get("light") or {}).get("direction_deg")
         tol = MATCH_MM * PX_PER_MM
         m = match(det, this["xy"], tol)
         tp = len(m)
@@ -342,10 +405,12 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                     row[f"{kind}_grid_mm"] = g[kind]
         rows.append(row)
         if verbose:
+            sign = notes.get("light_sign", "")
             print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
                   f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} "
                   f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
-                  f"{dt:.2f} s")
+                  f"{dt:.2f} s" + (f" light {sign}" + (" -> borrowed" if notes.get("borrowed") else "")
+                                   if sign and sign != "decided" else ""))
     return rows
 
 
@@ -487,6 +552,11 @@ def main():
                     help="threshold: the original method's (Otsu on the contrast, components, centroids)")
     ap.add_argument("--crops", default=None, metavar="DIR",
                     help="write montages of a sample of each kind of leftover of the raw match here")
+    ap.add_argument("--batch", action="store_true",
+                    help="inspect the pages as one batch (as `braillecheck inspect FOLDER --dpi 200` does): pages "
+                         "whose light's sign is a guess borrow the light of those that decided it")
+    ap.add_argument("--jobs", type=int, default=1, help="with --batch: worker processes")
+    ap.add_argument("--no-shared-light", action="store_true", help="with --batch: lend no light")
     ap.add_argument("--cross-face", action="store_true",
                     help="instead: how well the two scans of each sheet agree on its dots (no annotations)")
     a = ap.parse_args()
@@ -516,12 +586,16 @@ def main():
         return
     crops = [] if a.crops else None
     df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops,
-                               detector=a.detector))
+                               detector=a.detector, batch=a.batch, jobs=a.jobs, shared_light=not a.no_shared_light))
     tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
     P, R = tp / det, tp / tru
     print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
           f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
           f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
+    if "borrowed" in df:
+        weak = df[df.light_sign == "weak"].page.tolist() + df[df.borrowed].page.tolist()
+        print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
+              f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}")
     tpr = df.tp_registered.sum()
     Pr, Rr = tpr / det, tpr / tru
     print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "

@@ -16,6 +16,12 @@ are exactly the sheets batch.json lists as done.
 
 Sheets run in this process (``jobs=1``), in worker processes (``jobs>1``) or on a
 Dask distributed cluster (``dask=ADDRESS``; the workers must see the output folder).
+
+With the light auto, a sheet with one kind of dot has its light's sign guessed; on a fixed rig
+(a scanner, a camera on a stand: the light on the same side of every image) the batch's sheets
+that decided theirs lend their light, and such a sheet is inspected a second time with it, its
+folder replaced the same way (:mod:`braillecheck.shared_light`). Its lines are said once that is
+settled, after the first pass.
 """
 
 from __future__ import annotations
@@ -57,22 +63,31 @@ def _partial_dir(out: Path, sheet_id: str) -> Path:
     return Path(out) / f".{sheet_id}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
 
 
-def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, debug: bool = False) -> dict:
-    """Inspect one sheet into a temporary folder; returns its record (``tmp``: the folder to rename)."""
+def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, debug: bool = False,
+                 light: str | None = None, borrowed: dict | None = None) -> dict:
+    """Inspect one sheet into a temporary folder; returns its record (``tmp``: the folder to rename).
+
+    `light`: inspect with this light instead of the settings' (a light `borrowed` from the batch:
+    its ``shared_light`` entry, written into the summary, :mod:`braillecheck.shared_light`)."""
     from .output import write_result
+    from .shared_light import light_record, mark_borrowed
 
     ins = _worker["inspector"]
+    if light is not None:
+        ins = ins.with_light(light)
     t0 = time.perf_counter()
     rec = {"id": sheet_id, "path": path, "reason": ""}
     tmp = _partial_dir(Path(out), sheet_id)
     res = None
     try:
         res = ins.inspect(path, name=sheet_id)
+        if borrowed is not None:
+            mark_borrowed(res.summary, borrowed)
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
-                   seconds=time.perf_counter() - t0)
+                   seconds=time.perf_counter() - t0, light=light_record(getattr(exc, "detection", None)))
         if res is not None:  # inspected, but its results could not be written (a full disk): an earlier result
             rec["write_failed"] = True  # of this sheet stays, as the last one that was written whole
         if debug:
@@ -89,7 +104,7 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
-               warnings=_user_warnings(res.summary))
+               warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")))
     return rec
 
 
@@ -106,21 +121,24 @@ def _user_warnings(summary):
     return user_warnings(summary)
 
 
-def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file):
+def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file, light=None, borrowed=None):
     """A Dask task: the Inspector is built once per worker (per settings) and kept. A task that finishes
     after the batch was interrupted (`stop_file` exists) removes its own temporary folder."""
     key = repr(settings)
     if _worker.get("key") != key:
         _init(settings)
         _worker["key"] = key
-    rec = _inspect_one(path, sheet_id, out, meta, debug)
+    rec = _inspect_one(path, sheet_id, out, meta, debug, light, borrowed)
     if rec.get("tmp") and Path(stop_file).exists():
         shutil.rmtree(rec.pop("tmp"), ignore_errors=True)
     return rec
 
 
-def _commit(rec: dict, out: Path) -> None:
-    """Rename a finished sheet's temporary folder to its final name (replacing an older result)."""
+def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
+    """Rename a finished sheet's temporary folder to its final name (replacing an older result).
+
+    `earlier`: what an older result in the folder was, for the note when it is removed ('' says
+    nothing: this run's own first reading, which the record replaces)."""
     tmp = rec.pop("tmp", None)
     final = out / rec["id"]
     if not tmp:
@@ -130,7 +148,10 @@ def _commit(rec: dict, out: Path) -> None:
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
                 shutil.rmtree(stale, ignore_errors=True)
-                rec["reason"] += f" (the earlier result in {final} was removed)"
+                if earlier is None:
+                    rec["reason"] += f" (the earlier result in {final} was removed)"
+                elif earlier:
+                    rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
     try:
@@ -205,7 +226,7 @@ def _fmt_line(rec: dict) -> str:
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
               err=None, debug: bool = False, meta: dict | None = None, dask: str | None = None,
-              pdf=None) -> int:
+              pdf=None, shared_light: bool = True) -> int:
     """Inspect every sheet and write the per-sheet folders, batch.json, the combined CSV and the report.
 
     Parameters
@@ -230,6 +251,12 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         Job, operator and the like: written into every summary.json and the report.
     dask : str, optional
         Address of a Dask distributed scheduler to run the sheets on.
+    shared_light : bool
+        With the light auto on a fixed rig (a given scale or a calibration, not ``--px-per-mm
+        auto``): the sheets whose light's sign was a guess (one kind of dot) are inspected again
+        with the light of the batch's sheets that decided it, when at least two did and agree
+        (:mod:`braillecheck.shared_light`); batch.json's ``shared_light`` says what was lent, or
+        why not. False: ``--no-shared-light``.
 
     Returns
     -------
@@ -256,38 +283,97 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     task = None
     sig = _Sigint()
 
+    held: dict = {}  # index -> a weak-sign sheet's record, said once the batch's light is known
+    lending: dict = {}
+    pool = None
+
+    def say(rec, notes=()):
+        if rec["state"] == "error":
+            err(f"braillecheck: error: {rec['reason']}")
+            if rec.get("traceback") and debug:
+                err(rec["traceback"].rstrip())
+        else:
+            echo(_fmt_line(rec))
+            for w in rec.get("warnings", []):
+                err(f"braillecheck: warning: {rec['path']}: {w}")
+        for n in notes:
+            err(f"braillecheck: note: {rec['path']}: {n}")
+
     def finished(i, rec):
         with sig.critical():
             _commit(rec, out)
             records[i] = rec
-            if rec["state"] == "error":
-                err(f"braillecheck: error: {rec['reason']}")
-                if rec.get("traceback") and debug:
-                    err(rec["traceback"].rstrip())
+            if (rec.get("light") or {}).get("sign") == "weak":
+                held[i] = rec
             else:
-                echo(_fmt_line(rec))
-                for w in rec.get("warnings", []):
-                    err(f"braillecheck: warning: {rec['path']}: {w}")
+                say(rec)
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 
+    def relit(i, rec):
+        """A sheet inspected again with the batch's light: replaces its first reading."""
+        with sig.critical():
+            shared = borrow[i]
+            if rec["state"] == "error":
+                rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
+                                 + rec["reason"].removeprefix(f"{rec['path']}: "))
+            _commit(rec, out, earlier="")
+            rec["shared_light"] = dict(shared, borrowed=True)
+            records[i] = rec
+            held.pop(i, None)
+            say(rec, [shared["note"]])
+            if ctx is not None:
+                ctx.update(task, advance=1, item=Path(rec["path"]).name)
+
+    def run(tasks, done):
+        """Inspect `tasks` ((index, path, id, light, borrowed) each) where the batch runs; `done` takes each record."""
+        nonlocal pool
+        if dask:
+            _run_dask(dask, tasks, out, meta, debug, settings, done)
+        elif jobs == 1 or len(paths) == 1:
+            _init(settings, inspector=inspector)
+            for i, p, sid, light, shared in tasks:
+                done(i, _inspect_one(str(p), sid, str(out), meta, debug, light, shared))
+        else:
+            if pool is None:
+                import multiprocessing as mp
+
+                pool = mp.get_context("spawn").Pool(min(jobs, len(paths)), initializer=_init, initargs=(settings, True))
+            _run_pool(pool, tasks, out, meta, debug, done)
+
+    borrow: dict = {}
     try:
         with sig:
             if ctx is not None:
                 ctx.__enter__()
                 task = ctx.add_task("inspecting", total=len(paths), item="")
             try:
-                if dask:
-                    _run_dask(dask, paths, ids, out, meta, debug, settings, finished)
-                elif jobs == 1 or len(paths) == 1:
-                    _init(settings, inspector=inspector)
-                    for i, (p, sid) in enumerate(zip(paths, ids)):
-                        finished(i, _inspect_one(str(p), sid, str(out), meta, debug))
-                else:
-                    _run_pool(jobs, paths, ids, out, meta, debug, settings, finished)
+                try:
+                    run([(i, p, sid, None, None) for i, (p, sid) in enumerate(zip(paths, ids))], finished)
+                    # the sheets whose light's sign was a guess: the light of the batch's sheets that decided it
+                    lending = _lend(records, settings, shared_light, held, borrow, say)
+                    if borrow:
+                        if ctx is not None:
+                            ctx.update(task, total=len(paths) + len(borrow))
+                        err(f"braillecheck: note: {len(borrow)} sheet(s) with one kind of dot are inspected again with "
+                            f"the light of {len(lending['lenders'])} sheets of this batch that decided it (from "
+                            f"{lending['direction_deg']:.0f} deg in the image)")
+                        run([(i, paths[i], ids[i], b["light"], b) for i, b in sorted(borrow.items())], relit)
+                    if pool is not None:
+                        pool.close()
+                except BaseException:
+                    if pool is not None:
+                        pool.terminate()  # SIGTERM to every worker: nothing they were writing gets renamed
+                    raise
+                finally:
+                    if pool is not None:
+                        pool.join()
             except KeyboardInterrupt:
                 interrupted = True
                 _remove_partials(out, ids)
+                for i in sorted(held):  # first readings, as they were: their lines not yet said
+                    say(held[i], ["the batch was interrupted before a light could be borrowed for this sheet"])
+                held.clear()
                 n_done = sum(r["state"] != "not_inspected" for r in records)
                 echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected "
                      f"(interrupted after {time.perf_counter() - t_start:.1f} s)")
@@ -300,7 +386,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
-             "sheets": records}
+             "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None, "sheets": records}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
     if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
@@ -344,54 +430,84 @@ def _settings_json(settings: InspectSettings) -> dict:
     return out
 
 
-def _run_pool(jobs, paths, ids, out, meta, debug, settings, finished):
-    import multiprocessing as mp
+def _lend(records, settings, enabled, held, borrow, say) -> dict:
+    """After the first pass: the batch's light for its weak-sign sheets (:func:`shared_light.plan`).
 
-    pool = mp.get_context("spawn").Pool(min(jobs, len(paths)), initializer=_init, initargs=(settings, True))
-    index = {sid: i for i, sid in enumerate(ids)}
-    try:
-        results = [pool.apply_async(_inspect_one, (str(p), sid, str(out), meta, debug)) for p, sid in zip(paths, ids)]
-        pending = set(range(len(results)))
-        while pending:
-            for i in sorted(pending):
-                if results[i].ready():
-                    pending.discard(i)
-                    rec = results[i].get()
-                    finished(index[rec["id"]], rec)
-            if pending:
-                results[min(pending)].wait(0.05)
-        pool.close()
-    except BaseException:
-        pool.terminate()  # SIGTERM to every worker: nothing they were writing gets renamed
-        raise
-    finally:
-        pool.join()
+    Fills `borrow` (index -> the borrower's ``shared_light`` entry, with its note); the weak sheets
+    not lent to are said now, from `held`, with the line saying why (also in their summary.json).
+    """
+    from .shared_light import borrowed_note, not_borrowed_note, plan, rig
+
+    lending = plan(records, settings, enabled)
+    how = rig(settings)[1]
+    for to in lending["to"]:
+        shared = {"from": lending["lenders"], "direction_deg": lending["direction_deg"], "named": lending["from"],
+                  "agreement_deg": lending["agreement_deg"], "light": to["light"], "own_axis_deg": to["own_axis_deg"],
+                  "turned": to["turned"]}
+        shared["note"] = borrowed_note(lending, to, how)
+        borrow[to["index"]] = shared
+    for i in sorted(held):
+        if i in borrow:
+            continue
+        rec = held.pop(i)
+        reason = lending["refused"].get(rec["id"]) or lending["reason"]
+        rec["shared_light"] = {"borrowed": False, "reason": reason}
+        _note_in_summary(rec, reason)
+        say(rec, [not_borrowed_note(reason)])
+    return lending
 
 
-def _run_dask(address, paths, ids, out, meta, debug, settings, finished):
+def _note_in_summary(rec: dict, reason: str) -> None:
+    """Why no light was borrowed, into a committed sheet folder's summary.json (replaced whole)."""
+    import json
+
+    from .fileio import json_text, write_text
+    from .shared_light import mark_not_borrowed
+
+    path = Path(rec["outdir"]) / "summary.json" if rec.get("outdir") else None
+    if path is None or not path.is_file():
+        return
+    with contextlib.suppress(OSError, ValueError):
+        summary = json.loads(path.read_text(encoding="utf-8"))
+        mark_not_borrowed(summary, reason)
+        write_text(path, json_text(summary) + "\n")
+
+
+def _run_pool(pool, tasks, out, meta, debug, finished):
+    results = [(i, pool.apply_async(_inspect_one, (str(p), sid, str(out), meta, debug, light, shared)))
+               for i, p, sid, light, shared in tasks]
+    pending = set(range(len(results)))
+    while pending:
+        for k in sorted(pending):
+            if results[k][1].ready():
+                pending.discard(k)
+                finished(results[k][0], results[k][1].get())
+        if pending:
+            results[min(pending)][1].wait(0.05)
+
+
+def _run_dask(address, tasks, out, meta, debug, settings, finished):
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise BrailleCheckError("--dask needs the dask extra: pip install 'braillecheck[dask]'") from None
-    index = {sid: i for i, sid in enumerate(ids)}
     try:
         client = address if hasattr(address, "submit") else Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:
         raise BrailleCheckError(f"--dask {address}: cannot reach the scheduler ({exc})") from None
     own = client is not address
     stop = out.absolute() / f".interrupted-{uuid.uuid4().hex[:8]}"
-    futures = [client.submit(_dask_one, str(p), sid, str(out.absolute()), meta, debug, settings, str(stop),
-                             pure=False, key=f"braillecheck-{sid}-{uuid.uuid4().hex[:8]}")
-               for p, sid in zip(paths, ids)]
+    futures = {client.submit(_dask_one, str(p), sid, str(out.absolute()), meta, debug, settings, str(stop), light,
+                             shared, pure=False, key=f"braillecheck-{sid}-{uuid.uuid4().hex[:8]}"): i
+               for i, p, sid, light, shared in tasks}
     try:
-        for fut in as_completed(futures):
-            rec = fut.result()
-            finished(index[rec["id"]], rec)
+        for fut in as_completed(list(futures)):
+            finished(futures[fut], fut.result())
     except BaseException:
         # tasks not started are cancelled; one already running cannot be stopped from here, and removes
         # its own temporary folder when it sees the stop file (nothing of it is ever renamed)
         stop.touch()
-        client.cancel(futures)
+        client.cancel(list(futures))
         raise
     finally:
         if own:

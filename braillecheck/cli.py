@@ -456,6 +456,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             light: str = typer.Option("auto", help="Where the light comes from: auto, top, bottom, left, right, "
                                       "or an angle in degrees (image x to the right, y down)."),
             side: str = typer.Option("recto", help="recto (this side), verso (the other side's pits) or both."),
+            shared_light: bool = typer.Option(True, "--shared-light/--no-shared-light",
+                                              help="With --light auto on a scanner or a calibrated camera: a sheet "
+                                              "with one kind of dot (its light's sign a guess) borrows the light of "
+                                              "the batch's sheets with both kinds, when two or more agree."),
             weighted: bool = typer.Option(False, "--weighted-centroid", metavar="",
                                           help="Intensity-weighted centroids."),
             expect: Optional[Path] = typer.Option(None, help="The job sent to the embosser (BRF, PEF or Unicode "
@@ -539,7 +543,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,
                          echo=typer.echo, err=_error_line, debug=_state["debug"],
-                         meta={"job": job, "operator": operator}, dask=dask)
+                         meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light)
     except KeyboardInterrupt:  # click would turn it into a silent Abort
         _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
                   "inspected are listed in batch.json and the report")

@@ -3,6 +3,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import platform
@@ -289,7 +290,9 @@ class Inspector:
                     turned_deg, how = auto["turned_deg"], auto["orientation_how"]
             except InspectionFailed as exc:
                 if self.side != "both":
-                    raise InspectionFailed(f"{name}: {exc}{self._why(info, found)}") from None
+                    failed = InspectionFailed(f"{name}: {exc}{self._why(info, found)}")
+                    failed.detection = info  # how the dots were found (a batch reads the light from it)
+                    raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
                 # any) are kept, unassigned, and the other side is measured
                 absent[side] = str(exc)
@@ -322,7 +325,9 @@ class Inspector:
             fits[side] = fit
             parts.append(sel)
         if len(absent) == len(sides):
-            raise InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
+            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
+            failed.detection = info
+            raise failed
         dots = pd.concat(parts, ignore_index=True)
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
@@ -399,6 +404,15 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    def with_light(self, light: str) -> "Inspector":
+        """This Inspector with another `light` (``top``, an angle...): the same profile, camera and
+        rectification maps (shared, not copied). A batch re-inspects a sheet so with a light
+        borrowed from its other sheets (:mod:`braillecheck.batch`)."""
+        other = copy.copy(self)
+        other.dot_options = dataclasses.replace(self.dot_options, light=str(light))
+        other.dot_settings = DotSettings.parse(other.dot_options)
+        return other
 
     def _light_in_rect(self, rectifier, shape):
         """The dot settings with a given light turned into the rectified image's frame (`--light` is in

@@ -1,0 +1,163 @@
+"""A batch lends the light of its sheets that decided it to the sheets whose light's sign is a guess
+(#15 item 3: a one-sided sheet scanned from its back shows pits only, which under --light auto read
+as bumps lit from the other side). braillecheck/shared_light.py, braillecheck/batch.py."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial import cKDTree
+
+from braillecheck import synth as S
+from braillecheck.cli import main
+from braillecheck.options import DotOptions, InspectSettings
+from braillecheck.shared_light import plan
+
+DPI = 150
+
+
+@pytest.fixture(scope="module")
+def scans(tmp_path_factory):
+    """150 dpi scans on one scanner, its lamp at the top of the image: two interpoint sheets (both
+    kinds of dot: they decide the light), one lit from the bottom (another scanner), and a
+    one-sided sheet seen from its back (pits only), laid upside down on the glass: lit from the
+    sheet's bottom, which is the image's top."""
+    root = tmp_path_factory.mktemp("shared-light")
+    specs = {
+        "two_a": S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_BACK_TEXT, light="top"),
+        "two_b": S.SheetSpec(pages_text=S.DEFAULT_BACK_TEXT, back_text=S.DEFAULT_TEXT, light="top",
+                             rotation_deg=-1.0),
+        "two_lit_below": S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_BACK_TEXT, light="bottom"),
+        "pits": S.SheetSpec(pages_text="", back_text=S.DEFAULT_TEXT, light="bottom", rotation_deg=181.0),
+    }
+    truth = {}
+    for name, spec in specs.items():
+        info = S.render_scanner_sheet(root, name, spec, dpi=DPI, seed=3)
+        truth[name] = pd.DataFrame(info["dots"])
+    return root, truth
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+def _matched(out: Path, name: str, truth: pd.DataFrame, side: str) -> int:
+    """How many of the sheet's reported `side` dots lie within 0.3 mm of a true dot of that side."""
+    d = pd.read_csv(out / name / "dots.csv")
+    d = d[(d["side"] == side) & (d["line"] >= 0)]
+    t = truth[truth["side"] == side]
+    if d.empty or t.empty:
+        return 0
+    dist, _ = cKDTree(t[["x_px", "y_px"]].to_numpy()).query(d[["x_px", "y_px"]].to_numpy())
+    return int((dist < 0.3 * DPI / 25.4).sum())
+
+
+def test_a_pits_only_sheet_borrows_the_batchs_light_and_reads_its_pits_as_pits(scans, capsys, tmp_path):
+    root, truth = scans
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
+                            "--dpi", DPI, "--side", "both", "--out", out, "--jobs", 2)
+    assert code == 0, err
+    batch = json.loads((out / "batch.json").read_text())
+    shared = batch["shared_light"]
+    assert shared["lent"] and shared["lenders"] == ["two_a", "two_b"] and shared["weak"] == ["pits"], shared
+    assert shared["agreement_deg"] < 5 and shared["from"] == "top", shared
+    # every pit found, on the verso, where it is; nothing reported as this side's bumps
+    pits = truth["pits"]
+    assert (pits["side"] == "verso").all()
+    assert _matched(out, "pits", truth["pits"], "verso") == len(pits)
+    dots = pd.read_csv(out / "pits" / "dots.csv")
+    assert (dots["side"] == "verso").all(), dots["side"].value_counts()
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["shared_light"]["borrowed"] and s["shared_light"]["turned"] and s["detection"]["light_sign"] == "borrowed"
+    assert s["shared_light"]["from"] == ["two_a", "two_b"]
+    assert any(n.startswith("light borrowed from the batch") and "--light" in n for n in s["notes"]), s["notes"]
+    rec = {r["id"]: r for r in batch["sheets"]}["pits"]
+    assert rec["shared_light"]["borrowed"] and rec["state"] == "pass"
+    # said on stderr, the sheet's line printed once (its final reading), the guess's warning not at all
+    assert "pits.png: light borrowed from the batch" in err and "--no-shared-light" in err
+    assert "light's sign is a guess" not in err
+    assert sum("pits.png" in ln for ln in stdout.splitlines()) == 1
+    # the lenders' own dots, both sides, where they are
+    for name in ("two_a", "two_b"):
+        t = truth[name]
+        for side in ("recto", "verso"):
+            assert _matched(out, name, t, side) == int((t["side"] == side).sum()), (name, side)
+    assert not [p for p in out.iterdir() if ".partial-" in p.name or ".old-" in p.name]
+
+
+def test_decided_sheets_that_disagree_lend_nothing_and_the_weak_sheet_says_why(scans, capsys, tmp_path):
+    root, truth = scans
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_lit_below.png", root / "pits.png",
+                            "--dpi", DPI, "--side", "both", "--out", out)
+    assert code == 0, err
+    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    assert not shared["lent"] and shared["agreement_deg"] > 170 and "disagree" in shared["reason"], shared
+    # the guess stands: its pits reported as this side's bumps, with today's warning and the reason
+    dots = pd.read_csv(out / "pits" / "dots.csv")
+    assert (dots["side"] == "recto").all() and _matched(out, "pits", truth["pits"], "verso") == 0
+    assert "pits.png: the light's sign is a guess" in err
+    assert "pits.png: no light could be borrowed from the batch: the 2 sheets that decided the light disagree" in err
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["shared_light"] == {"borrowed": False, "reason": shared["reason"]}
+    assert s["detection"]["light_sign"] == "weak"
+    assert any(n.startswith("no light could be borrowed") for n in s["notes"])
+
+
+def _rec(sid, sign, deg, ratio=1.2):
+    return {"id": sid, "light": {"sign": sign, "direction_deg": deg, "width_ratio": ratio}}
+
+
+def test_the_plan_lends_only_consistent_evidence_from_a_fixed_rig():
+    scan = InspectSettings(dpi=200)
+    batch = [_rec("a", "decided", 268.0), _rec("b", "decided", 272.5), _rec("w", "weak", 91.0)]
+    p = plan(batch, scan)
+    assert p["lent"] and p["lenders"] == ["a", "b"] and abs(p["agreement_deg"] - 4.5) < 1e-6
+    (to,) = p["to"]
+    assert to["turned"] and float(to["light"]) == pytest.approx(271.0)  # its own axis, on the batch's side
+    # a weak sheet already on the batch's side keeps its axis and side
+    assert plan(batch[:2] + [_rec("w", "weak", 266.0)], scan)["to"][0]["turned"] is False
+    # hand-held photos: the light moves from shot to shot
+    p = plan(batch, InspectSettings(px_per_mm="auto"))
+    assert not p["lent"] and "--px-per-mm auto" in p["reason"]
+    # one decided sheet is not enough; nor one decided by a thin margin
+    p = plan([batch[0], _rec("b", "decided", 270.0, ratio=1.01), batch[2]], scan)
+    assert not p["lent"] and p["reason"].startswith("1 sheet(s)") and "thinner margin" in p["reason"]
+    # a weak sheet whose own axis is across the batch's is not lit as they are
+    p = plan(batch[:2] + [_rec("w", "weak", 180.0)], InspectSettings(calibration="camera.yaml"))
+    assert not p["lent"] and "off the batch's" in p["refused"]["w"]
+    # the user's word: turned off, or a light given
+    assert plan(batch, scan, enabled=False)["reason"] == "--no-shared-light"
+    assert not plan(batch, InspectSettings(dpi=200, dot_options=DotOptions(light="top")))["lent"]
+    # alone, nothing to borrow from
+    assert "only sheet" in plan([batch[2]], scan)["reason"]
+
+
+@pytest.mark.slow
+def test_dsbi_pits_only_page_gets_its_pits_as_pits_in_a_batch(shared_datasets, tmp_path):
+    """DSBI M+2 (pits only) under default options reads its pits as bumps lit from below; in one batch
+    with two two-sided pages of the same scanner it borrows their light (from the top) and its
+    pits are measured as the verso, matched to their annotations."""
+    folder = shared_datasets / "dsbi-train"
+    if not folder.is_dir():
+        pytest.skip("../shared/datasets/dsbi-train not present")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import dsbi
+
+    pages = ["Massage/M+2", "Massage/M+8", "Math/math+5"]
+    (tmp_path / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in pages) + "\n")
+    rows = {r["page"]: r for r in dsbi.evaluate(tmp_path, "verso", verbose=False, batch=True)}
+    m2 = rows["M+2"]
+    assert m2["borrowed"] and m2["truth"] > 250, m2
+    assert m2["precision"] >= 0.9 and m2["recall"] >= 0.9, (m2["precision"], m2["recall"])
+    assert not rows["M+8"]["borrowed"] and rows["M+8"]["light_sign"] == "decided"
+    assert np.isfinite(rows["M+8"]["light_deg"]) and abs(rows["M+8"]["light_deg"] - 270) < 10
