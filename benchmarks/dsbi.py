@@ -357,7 +357,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                 print(f"{img.name}: {exc}", file=sys.stderr)
         dt = batched[img.stem][1] if batched is not None else time.perf_counter() - t
         if rec_b:  # how the page's light was found in the batch, and whether it was borrowed
-            notes["light_sign"] = (rec_b.get("light") or {}).get("sign", "")
+            notes["light_sign"] = (rec_b.get("light") or {}).get("sign", "")  # borrowed: weak in the first pass
             notes["borrowed"] = bool((rec_b.get("shared_light") or {}).get("borrowed"))
             notes["light_deg"] = (rec_b.get("light") or {}).get("direction_deg")
         tol = MATCH_MM * PX_PER_MM
@@ -409,8 +409,8 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
                   f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} "
                   f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
-                  f"{dt:.2f} s" + (f" light {sign}" + (" -> borrowed" if notes.get("borrowed") else "")
-                                   if sign and sign != "decided" else ""))
+                  f"{dt:.2f} s" + (" light's sign a guess -> borrowed the batch's" if notes.get("borrowed")
+                                   else f" light {sign}" if sign and sign != "decided" else ""))
     return rows
 
 
@@ -593,7 +593,7 @@ def main():
           f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
           f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
     if "borrowed" in df:
-        weak = df[df.light_sign == "weak"].page.tolist() + df[df.borrowed].page.tolist()
+        weak = df[df.light_sign.isin(["weak", "borrowed"])].page.tolist()
         print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
               f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}")
     tpr = df.tp_registered.sum()

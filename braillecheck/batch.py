@@ -59,6 +59,10 @@ def _init(settings: InspectSettings, worker: bool = False, inspector=None):
     _worker["settings"] = settings
 
 
+#: how the detector's warning about a guessed light sign starts (braillecheck.dots.detect, .sign)
+WEAK_SIGN = "the light's sign is a guess"
+
+
 def _partial_dir(out: Path, sheet_id: str) -> Path:
     return Path(out) / f".{sheet_id}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
 
@@ -283,18 +287,24 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     task = None
     sig = _Sigint()
 
-    held: dict = {}  # index -> a weak-sign sheet's record, said once the batch's light is known
+    # index -> the warnings of a sheet whose light's sign was a guess, said once the batch's light is known
+    held: dict = {}
     lending: dict = {}
     pool = None
 
-    def say(rec, notes=()):
+    def say(rec, notes=(), hold=None):
+        """A finished sheet's line and warnings (`hold`: its index; its guessed sign's warning is kept in
+        `held` until the batch's light is known)."""
         if rec["state"] == "error":
             err(f"braillecheck: error: {rec['reason']}")
             if rec.get("traceback") and debug:
                 err(rec["traceback"].rstrip())
         else:
             echo(_fmt_line(rec))
-            for w in rec.get("warnings", []):
+        for w in rec.get("warnings", []):
+            if hold is not None and w.startswith(WEAK_SIGN):
+                held[hold].append(w)
+            else:
                 err(f"braillecheck: warning: {rec['path']}: {w}")
         for n in notes:
             err(f"braillecheck: note: {rec['path']}: {n}")
@@ -303,10 +313,10 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         with sig.critical():
             _commit(rec, out)
             records[i] = rec
-            if (rec.get("light") or {}).get("sign") == "weak":
-                held[i] = rec
-            else:
-                say(rec)
+            weak = (rec.get("light") or {}).get("sign") == "weak"
+            if weak:
+                held[i] = []
+            say(rec, hold=i if weak else None)
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 
@@ -318,6 +328,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
                                  + rec["reason"].removeprefix(f"{rec['path']}: "))
             _commit(rec, out, earlier="")
+            first = records[i].get("light") or {}
+            rec["light"] = dict(rec.get("light") or first, sign="borrowed", guess_deg=first.get("direction_deg"))
             rec["shared_light"] = dict(shared, borrowed=True)
             records[i] = rec
             held.pop(i, None)
@@ -351,7 +363,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 try:
                     run([(i, p, sid, None, None) for i, (p, sid) in enumerate(zip(paths, ids))], finished)
                     # the sheets whose light's sign was a guess: the light of the batch's sheets that decided it
-                    lending = _lend(records, settings, shared_light, held, borrow, say)
+                    lending = _lend(records, settings, shared_light, held, borrow, err)
                     if borrow:
                         if ctx is not None:
                             ctx.update(task, total=len(paths) + len(borrow))
@@ -371,8 +383,9 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             except KeyboardInterrupt:
                 interrupted = True
                 _remove_partials(out, ids)
-                for i in sorted(held):  # first readings, as they were: their lines not yet said
-                    say(held[i], ["the batch was interrupted before a light could be borrowed for this sheet"])
+                for i in sorted(held):  # the first readings stand, with their warnings
+                    for w in held[i]:
+                        err(f"braillecheck: warning: {records[i]['path']}: {w}")
                 held.clear()
                 n_done = sum(r["state"] != "not_inspected" for r in records)
                 echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected "
@@ -430,11 +443,12 @@ def _settings_json(settings: InspectSettings) -> dict:
     return out
 
 
-def _lend(records, settings, enabled, held, borrow, say) -> dict:
+def _lend(records, settings, enabled, held, borrow, err) -> dict:
     """After the first pass: the batch's light for its weak-sign sheets (:func:`shared_light.plan`).
 
-    Fills `borrow` (index -> the borrower's ``shared_light`` entry, with its note); the weak sheets
-    not lent to are said now, from `held`, with the line saying why (also in their summary.json).
+    Fills `borrow` (index -> the borrower's ``shared_light`` entry, with its note). The weak sheets
+    not lent to get their held warning now, and a line saying why no light could be borrowed (one
+    for all of them when the reason is the batch's; also in their summary.json).
     """
     from .shared_light import borrowed_note, not_borrowed_note, plan, rig
 
@@ -446,14 +460,25 @@ def _lend(records, settings, enabled, held, borrow, say) -> dict:
                   "turned": to["turned"]}
         shared["note"] = borrowed_note(lending, to, how)
         borrow[to["index"]] = shared
+    common = []
     for i in sorted(held):
         if i in borrow:
             continue
-        rec = held.pop(i)
+        rec = records[i]
+        for w in held.pop(i):
+            err(f"braillecheck: warning: {rec['path']}: {w}")
         reason = lending["refused"].get(rec["id"]) or lending["reason"]
         rec["shared_light"] = {"borrowed": False, "reason": reason}
         _note_in_summary(rec, reason)
-        say(rec, [not_borrowed_note(reason)])
+        if rec["id"] in lending["refused"]:
+            err(f"braillecheck: note: {rec['path']}: {not_borrowed_note(reason)}")
+        else:
+            common.append(rec)
+    if len(common) == 1:
+        err(f"braillecheck: note: {common[0]['path']}: {not_borrowed_note(lending['reason'])}")
+    elif common:
+        err(f"braillecheck: note: {len(common)} sheets whose light's sign is a guess: "
+            f"{not_borrowed_note(lending['reason'])}")
     return lending
 
 

@@ -31,7 +31,7 @@ from .dots.sign import light_name
 MIN_LENDERS = 2
 #: the lenders' lights at most this far apart (deg); the borrower's own axis as close to their mean
 #: (the named-side rule's reach: a scanner's lamp is a few deg off square, and a sheet is laid
-#: a few deg askew; DSBI's decided pages lie within 1.4 deg of their mean, benchmarks/README.md)
+#: a few deg askew: DSBI's 23 two-kind pages lie within 5.2 deg of each other, benchmarks/README.md)
 AGREE_DEG = 20.0
 #: a lender's bumps' template at least this much wider than its pits' (RMS radius ratio): the
 #: margin at which a given light is doubted (DSBI's two-kind pages 1.034-1.326)

@@ -52,7 +52,7 @@ def run(capsys, *args):
 def _matched(out: Path, name: str, truth: pd.DataFrame, side: str) -> int:
     """How many of the sheet's reported `side` dots lie within 0.3 mm of a true dot of that side."""
     d = pd.read_csv(out / name / "dots.csv")
-    d = d[(d["side"] == side) & (d["line"] >= 0)]
+    d = d[((d["side"] == side) if "side" in d else True) & (d["line"] >= 0)]  # one side inspected: no column
     t = truth[truth["side"] == side]
     if d.empty or t.empty:
         return 0
@@ -82,10 +82,11 @@ def test_a_pits_only_sheet_borrows_the_batchs_light_and_reads_its_pits_as_pits(s
     assert any(n.startswith("light borrowed from the batch") and "--light" in n for n in s["notes"]), s["notes"]
     rec = {r["id"]: r for r in batch["sheets"]}["pits"]
     assert rec["shared_light"]["borrowed"] and rec["state"] == "pass"
-    # said on stderr, the sheet's line printed once (its final reading), the guess's warning not at all
+    # said on stderr; the sheet's line printed as it finished and again with the borrowed light; the
+    # guess's warning, held until the batch's light was known, not at all
     assert "pits.png: light borrowed from the batch" in err and "--no-shared-light" in err
     assert "light's sign is a guess" not in err
-    assert sum("pits.png" in ln for ln in stdout.splitlines()) == 1
+    assert sum("pits.png" in ln for ln in stdout.splitlines()) == 2
     # the lenders' own dots, both sides, where they are
     for name in ("two_a", "two_b"):
         t = truth[name]
@@ -161,3 +162,20 @@ def test_dsbi_pits_only_page_gets_its_pits_as_pits_in_a_batch(shared_datasets, t
     assert m2["precision"] >= 0.9 and m2["recall"] >= 0.9, (m2["precision"], m2["recall"])
     assert not rows["M+8"]["borrowed"] and rows["M+8"]["light_sign"] == "decided"
     assert np.isfinite(rows["M+8"]["light_deg"]) and abs(rows["M+8"]["light_deg"] - 270) < 10
+
+
+@pytest.mark.slow
+def test_the_dask_path_lends_the_light_too(scans, capsys, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    root, truth = scans
+    out = tmp_path / "out"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  silence_logs=40) as cluster:
+        code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
+                                "--dpi", DPI, "--side", "verso", "--out", out, "--dask", cluster.scheduler_address)
+    assert code == 0, err
+    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    assert shared["lent"] and shared["lenders"] == ["two_a", "two_b"], shared
+    # --side verso: the guess (bumps) had no verso dots at all; with the batch's light, all its pits
+    assert _matched(out, "pits", truth["pits"], "verso") == len(truth["pits"])
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]
