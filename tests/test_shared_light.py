@@ -114,6 +114,21 @@ def test_decided_sheets_that_disagree_lend_nothing_and_the_weak_sheet_says_why(s
     assert any(n.startswith("no light could be borrowed") for n in s["notes"])
 
 
+def test_a_sheets_light_is_taken_in_the_input_images_frame():
+    from braillecheck.shared_light import light_record
+
+    decided = {"light": "auto (-90 deg in the rectified image; sign: the wider template is the bumps' (...))",
+               "light_vector": [0.0, -1.0], "sign_cue": {"ratio": 1.1}}
+    assert light_record(decided) == {"sign": "decided", "direction_deg": 270.0, "width_ratio": 1.1}
+    # a rectified image upside down against the photo: towards its top is towards the photo's bottom
+    turned = light_record(dict(decided, frame_to_image=[[1.0, 0.0], [0.0, -1.0]]))
+    assert turned["direction_deg"] == 90.0
+    weak = light_record({"light": "auto (...; sign: majority, 300 of 300 main lobes)", "light_vector": [1.0, 0.0],
+                         "light_sign": "weak"})
+    assert weak["sign"] == "weak" and weak["direction_deg"] == 0.0
+    assert light_record({"mode": "ink"}) is None
+
+
 def _rec(sid, sign, deg, ratio=1.2):
     return {"id": sid, "light": {"sign": sign, "direction_deg": deg, "width_ratio": ratio}}
 
