@@ -129,7 +129,7 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
     decided = [i for i, li in enumerate(lights) if li.get("sign") == "decided"]
     strong = [i for i in decided if (lights[i].get("width_ratio") or 0) >= MIN_WIDTH_RATIO]
     if not enabled:
-        out["reason"] = "--no-shared-light"
+        out["reason"] = "turned off (--no-shared-light); give --light"
         return out
     if not fixed:
         out["reason"] = (f"{how}: hand-held photos, whose light moves from shot to shot, lend no light to each other; "

@@ -152,7 +152,7 @@ def test_the_plan_lends_only_consistent_evidence_from_a_fixed_rig():
     p = plan(batch[:2] + [_rec("w", "weak", 180.0)], InspectSettings(calibration="camera.yaml"))
     assert not p["lent"] and "off the batch's" in p["refused"]["w"]
     # the user's word: turned off, or a light given
-    assert plan(batch, scan, enabled=False)["reason"] == "--no-shared-light"
+    assert plan(batch, scan, enabled=False)["reason"].startswith("turned off (--no-shared-light)")
     assert not plan(batch, InspectSettings(dpi=200, dot_options=DotOptions(light="top")))["lent"]
     # alone, nothing to borrow from
     assert "only sheet" in plan([batch[2]], scan)["reason"]
