@@ -60,6 +60,7 @@ def _matched(out: Path, name: str, truth: pd.DataFrame, side: str) -> int:
     return int((dist < 0.3 * DPI / 25.4).sum())
 
 
+@pytest.mark.slow
 def test_a_pits_only_sheet_borrows_the_batchs_light_and_reads_its_pits_as_pits(scans, capsys, tmp_path):
     root, truth = scans
     out = tmp_path / "out"
