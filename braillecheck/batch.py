@@ -87,6 +87,10 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
         res = ins.inspect(path, name=sheet_id)
         if borrowed is not None:
             mark_borrowed(res.summary, borrowed)
+        if _cli_words():
+            from .flags import summary_as_flags
+
+            summary_as_flags(res.summary)
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -112,10 +116,20 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     return rec
 
 
+def _cli_words() -> bool:
+    """Whether this process's messages are written in the command line's words (InspectSettings.messages)."""
+    settings = _worker.get("settings")
+    return getattr(settings, "messages", "library") == "cli"
+
+
 def _naming(reason: str, path: str, sheet_id: str) -> str:
     """A sheet's error as the user looks for it: led by the input's path (not its sheet id)."""
     if reason.startswith(f"{sheet_id}: "):
         reason = reason[len(sheet_id) + 2:]
+    if _cli_words():
+        from .flags import as_flags
+
+        reason = as_flags(reason)
     return reason if reason.startswith(str(path)) else f"{path}: {reason}"
 
 
@@ -138,6 +152,23 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file, light=None,
     return rec
 
 
+def _other_input(folder: Path, path: str) -> str:
+    """The input of the result in `folder` when it is another image than `path` ('' when the same, or none)."""
+    import json
+
+    try:
+        prev = json.loads((Path(folder) / "summary.json").read_text()).get("input")
+    except (OSError, ValueError, AttributeError):
+        return ""
+    if not prev:
+        return ""
+    try:
+        same = Path(prev).resolve() == Path(path).resolve()
+    except OSError:
+        same = str(prev) == str(path)
+    return "" if same else str(prev)
+
+
 def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     """Rename a finished sheet's temporary folder to its final name (replacing an older result).
 
@@ -149,15 +180,22 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
         if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
             # the sheet could not be inspected: an earlier run's result would pass for this one's
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
+            other = _other_input(final, rec["path"])
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
                 shutil.rmtree(stale, ignore_errors=True)
                 if earlier is None:
-                    rec["reason"] += f" (the earlier result in {final} was removed)"
+                    rec["reason"] += (f" (the earlier result in {final}" + (f", of another image ({other})," if other
+                                                                             else "") + " was removed)")
                 elif earlier:
                     rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
+    other = _other_input(final, rec["path"]) if earlier is None else None
+    if other:  # scanners name their files scan001.png every day: one folder's result of another image
+        rec.setdefault("warnings", []).append(
+            f"{final} held the result of another image ({other}), now replaced by this one's: give --out another "
+            "folder to keep both")
     try:
         if final.exists():
             old = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"

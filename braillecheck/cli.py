@@ -18,6 +18,7 @@ import typer
 
 from . import __version__
 from .errors import BrailleCheckError
+from .flags import FLAG_VALUES, FLAGS, as_flags  # noqa: F401 (the CLI's words for the library's)
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
@@ -76,34 +77,6 @@ def _err_line(message: str) -> None:
 def _error_line(message: str) -> None:
     """An error on stderr, in one line, the library's parameter names given as this command's flags."""
     _err_line(as_flags(message))
-
-
-#: the library's parameter names (Inspector, DotOptions, calibrate) and the flags that set them
-FLAGS = {"calibration": "--calibration", "dpi": "--dpi", "px_per_mm": "--px-per-mm", "standard": "--standard",
-         "side": "--side", "expect": "--expect", "page": "--page", "orientation": "--orientation",
-         "light": "--light", "threshold": "--threshold", "detector": "--detector", "min_dot_mm": "--min-dot-mm",
-         "min_strength": "--min-strength", "board": "--board", "square_mm": "--square",
-         "radial_terms": "--radial", "reference": "--reference"}
-_PARAM = None
-
-
-#: library settings that are a flag of their own on the command line
-FLAG_VALUES = {"mode='ink'": "--ink", "mode='embossed'": "--embossed"}
-
-
-def as_flags(message: str) -> str:
-    """A library message with every ``name=value`` of a known parameter written as ``--flag value``."""
-    import re
-
-    for lib, flag in FLAG_VALUES.items():
-        message = message.replace(lib, flag)
-
-    global _PARAM
-    if _PARAM is None:
-        _PARAM = re.compile(r"\b(" + "|".join(FLAGS) + r")=('([^']*)'|[^\s,;:)]*)")
-    # "calibration=" alone (no value) is the flag alone
-    return _PARAM.sub(lambda m: f"{FLAGS[m.group(1)]} {m.group(3) if m.group(3) is not None else m.group(2)}".rstrip(),
-                      message)
 
 
 # ------------------------------------------------------------------------------------- synth
@@ -582,7 +555,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     settings = InspectSettings(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                                standard=standard, dot_options=opts, side=Side.parse(side, "side"),
                                expect=str(expect) if expect else None, page=page,
-                               orientation=Orientation.parse(orientation))
+                               orientation=Orientation.parse(orientation), messages="cli")
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
     paths = _outside(sheets, collect_images(sheets, "sheet"), out)

@@ -297,9 +297,12 @@ class InspectSettings:
     expect: str | None = None
     page: int = 1
     orientation: Orientation = Orientation()
+    #: the words of the messages written (summary.json, batch.json): ``library`` (``light=top``) or ``cli``
+    #: (``--light top``, as the command line that made the settings names it)
+    messages: str = "library"
 
     def inspector(self):
         """A new Inspector with these settings (validates them: BrailleCheckError naming the parameter)."""
         from .pipeline import Inspector
 
-        return Inspector(**{f.name: getattr(self, f.name) for f in fields(self)})
+        return Inspector(**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "messages"})

@@ -301,3 +301,25 @@ def test_earlier_runs_sheet_folders_in_the_same_out_are_said_by_inspect_and_repo
     assert code == 0 and "earlier runs" in err and ": a;" in err, err
     code, _, err = run(capsys, "report", out, "--html", tmp_path / "r.html")
     assert code == 0 and "earlier runs" in err and "reported too: a (" in err, err
+
+
+def test_a_result_of_another_image_with_the_same_name_is_not_replaced_unsaid(scans, capsys, tmp_path):
+    """Scanners name files scan001.png every day: yesterday's result in --out is replaced by another
+    image's of the same name (and removed when the new one cannot be read), and both are said."""
+    _, clean, _ = scans
+    day1, day2 = tmp_path / "day1", tmp_path / "day2"
+    day1.mkdir()
+    day2.mkdir()
+    (day1 / "scan001.png").write_bytes(clean.read_bytes())
+    (day2 / "scan001.png").write_bytes(clean.read_bytes())
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
+    assert code == 0 and "another image" not in err, err
+    code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
+    assert code == 0 and "another image" not in err, err  # the same image again: nothing to say
+    code, _, err = run(capsys, "inspect", day2 / "scan001.png", "--dpi", 150, "--out", out)
+    assert code == 0 and f"held the result of another image ({day1 / 'scan001.png'})" in err, err
+    assert json.loads((out / "scan001" / "summary.json").read_text())["input"] == str(day2 / "scan001.png")
+    (day1 / "scan001.png").write_bytes(b"not an image")
+    code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
+    assert code == 2 and f"of another image ({day2 / 'scan001.png'})" in err and not (out / "scan001").exists(), err

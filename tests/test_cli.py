@@ -235,3 +235,27 @@ def test_debug_after_the_command_is_taken_as_meant(capsys, tmp_path):
     code, _, err = run(capsys, "inspect", tmp_path / "none.jpg", "--dpi", "200", "--debug")
     assert code == 2 and "Traceback" in err and "no such sheet file" in err, err
 
+
+
+def test_the_cli_writes_its_own_flags_into_summary_json_and_batch_json(capsys, tmp_path):
+    """summary.json's notes (and the report that shows them) and batch.json's reasons, written by the
+    command line, name --light / --side as stderr does, not the library's light= / side= keywords."""
+    import cv2
+
+    from braillecheck import scenes as SC
+
+    scene = SC.render_condition(SC.condition_by_name("back_face"), seed=3)  # one kind of dot: the sign a guess
+    cv2.imwrite(str(tmp_path / "back.png"), scene.image)
+    scene.camera_model().save(tmp_path / "cam.yaml")
+    cv2.imwrite(str(tmp_path / "bad.png"), np.full((300, 400), 200, np.uint8))  # fails, naming --threshold
+    code, _, err = run(capsys, "inspect", tmp_path / "back.png", tmp_path / "bad.png", "--calibration",
+                       tmp_path / "cam.yaml", "--out", tmp_path / "o")
+    summary = json.loads((tmp_path / "o" / "back" / "summary.json").read_text())
+    notes = " ".join(summary["notes"] + summary["detection"]["warnings"])
+    assert "--side verso" in notes and "side='verso'" not in notes and "light=" not in notes, notes
+    batch = (tmp_path / "o" / "batch.json").read_text()
+    assert "light=" not in batch and "side='" not in batch and "mode='ink'" not in batch, batch
+    from braillecheck.pipeline import Inspector
+
+    res = Inspector(calibration=tmp_path / "cam.yaml").inspect(tmp_path / "back.png")  # the API keeps its words
+    assert any("side='verso'" in n for n in res.summary["notes"]), res.summary["notes"]
