@@ -285,6 +285,13 @@ class Inspector:
                 if len(sel) == 0:
                     raise InspectionFailed(f"no {side} dots found on the sheet")
                 assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), orient)
+                # the centres' lean along the light with the dots' size, measured on this sheet's
+                # lattice and taken off (dots.lean; a sheet without it is left as it is)
+                shift = self._lean_shift(sel, assign, info, side)
+                if shift is not None:
+                    sel[["plane_x_mm", "plane_y_mm"]] = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() + shift
+                    xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() * ([-1.0, 1.0] if side == "verso" else 1.0)
+                    assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), orient)
                 if self.auto_scale:
                     turned_deg, how = auto["turned_deg"], auto["orientation_how"]
             except InspectionFailed as exc:
@@ -399,6 +406,28 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    @staticmethod
+    def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str):
+        """The plane shift (N, 2) mm of :func:`dots.lean.lean_correction` for one side's dots, or None."""
+        from .dots.lean import lean_correction
+
+        if "lateral_width_mm" not in sel.columns or info.get("light_vector") is None:
+            return None
+        placed = assign["line"].to_numpy() >= 0
+        if not placed.any():
+            return None
+        lean: dict = {}
+        a = assign[placed]
+        got = lean_correction(a["line"], a["cell"], a["dot"], sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed],
+                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean)
+        if lean:
+            info.setdefault("centre_lean", {})[side] = lean
+        if got is None:
+            return None
+        shift = np.zeros((len(sel), 2))
+        shift[placed] = got
+        return shift
 
     def _light_in_rect(self, rectifier, shape):
         """The dot settings with a given light turned into the rectified image's frame (`--light` is in

@@ -326,7 +326,7 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
 
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
-                blur: dict | None = None):
+                blur: dict | None = None, lateral: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -350,6 +350,9 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         median offset to the circles (:func:`peak_centres`).
     blur : dict, optional
         Gets what :func:`blur_bias_px` measured (the radii are corrected by it).
+    lateral : dict, optional
+        With a light: gets ``"width_px"``, (M,) each kept dot's :func:`lateral_width_px` about its
+        centre (the size cue of :mod:`braillecheck.dots.lean`).
 
     Returns
     -------
@@ -392,7 +395,42 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
                                                     px_per_mm, shadow_dir, info, base=contrast_abs,
                                                     cache=probe_cache), radii)
+    if lateral is not None and light_unit is not None:
+        lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit)
     return centres[keep], radii[keep], keep
+
+
+#: the rays of :func:`lateral_width_px`: this far (deg) either way of square to the light, on both sides
+LATERAL_HALF_ANGLE_DEG = 30.0
+LATERAL_RAYS_PER_SIDE = 7
+
+
+def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, light_unit) -> np.ndarray:
+    """A dot's width across the light: twice the mean outer half-maximum radius of |contrast| along
+    the rays within LATERAL_HALF_ANGLE_DEG of square to the light, both sides, pixels (NaN: no edge).
+
+    Across the light a dot's shading is mirror-symmetric and neither its highlight nor its shadow
+    lies there, so this width follows the dot's size under any light; the base circle's diameter
+    (the steepest descent on every ray but the shadow's) does not under a steep light, whose lit
+    side's base edge is a step of a few per cent (elevation_60: correlation with the true diameter
+    0.81 against 0.46, benchmarks/README.md).
+    """
+    n = len(centres_px)
+    if n == 0:
+        return np.zeros(0)
+    axis = float(np.arctan2(light_unit[1], light_unit[0]))
+    off = np.radians(np.linspace(-LATERAL_HALF_ANGLE_DEG, LATERAL_HALF_ANGLE_DEG, LATERAL_RAYS_PER_SIDE))
+    theta = np.concatenate([axis + np.pi / 2 + off, axis - np.pi / 2 + off])
+    step = 0.25
+    rs = np.arange(0, radius_px * 1.9, step)
+    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
+    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
+    profiles = sample(contrast_abs, X, Y, replicate=True)
+    profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+    r_half, _, has_edge, peak = _ray_edges(profiles, rs, step)
+    ok = has_edge & (peak > 0)
+    with np.errstate(all="ignore"):
+        return 2 * np.where(ok, r_half, 0.0).sum(1) / np.where(ok.sum(1) >= LATERAL_RAYS_PER_SIDE, ok.sum(1), np.nan)
 
 
 #: the extra Gaussian blur (sigma, mm) a sheet's image is blurred by to see how its base circles grow with blur

@@ -52,7 +52,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     dots : pandas.DataFrame
         One row per dot: x_rect_px, y_rect_px (pixel centres at integers), diameter_mm, response
         (signed: > 0 this side's bumps, < 0 the other side's pits or ink), contrast, side
-        (``recto`` or ``verso``).
+        (``recto`` or ``verso``), lateral_width_mm (the width across the light, NaN for ink).
     info : dict
         How the dots were found (mode, detector, light, candidates...), for the summary.
     """
@@ -107,17 +107,21 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     others_px, others_response = seeds[~inspected], (response[~inspected] if response is not None else None)
     response = response[inspected] if response is not None else None
     peak_px = seeds[inspected] if detector is Detector.MATCHED and len(seeds) else None
+    lateral: dict = {}
     centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
                                        settings.nominal_diameter_mm, settings.min_dot_mm, peak_px,
                                        centre_from_peak=settings.centre.value == "peak",
-                                       blur=info.setdefault("blur", {}))
+                                       blur=info.setdefault("blur", {}), lateral=lateral)
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
+    width = lateral.get("width_px", np.full(len(centres), np.nan))
     if len(others_px):
         centres = np.concatenate([centres, others_px])
         radii = np.concatenate([radii, np.full(len(others_px), np.nan)])
         response = np.concatenate([response, others_response])
+        width = np.concatenate([width, np.full(len(others_px), np.nan)])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
+    dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)

@@ -1,0 +1,99 @@
+"""A sheet's own lean of the dot centres along the light with the dots' size, measured and taken off.
+
+Under a steep light (60 deg above the paper) the template peak, and the centre from it, leans
+away from the light by about 0.3 mm per mm of a dot's width over its neighbours' (a larger dot of
+the same height is flatter and matches the template shifted; benchmarks/README.md): on the matrix's
+elevation_60 the error along the light correlates +0.82 with the true diameter. The lean is
+measured on the sheet itself, once its lattice is known: each placed dot's position against the
+one its lattice neighbours predict (a local linear map of line, cell and dot index, the dot itself
+left out), along the light, regressed on its width across the light (``lateral_width_mm``, the
+size cue that the shading does not bend) over its neighbours'. The slope is used only where it is
+clearly there (|t| >= MIN_T: a sheet under a lower light, or with no such lean, is left as it is),
+shrunk by its own standard error.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: fewest placed dots with a width for the lean to be measured
+MIN_DOTS = 60
+#: the slope's t value (slope over its standard error) at which the lean is taken off
+MIN_T = 5.0
+#: lattice neighbours a dot's predicted position is fitted to
+NEIGHBOURS = 24
+#: a dot's width is compared with the median of this many nearest dots'
+WIDTH_NEIGHBOURS = 12
+
+
+def lattice_residuals(line, cell, dot, xy_mm: np.ndarray) -> np.ndarray:
+    """(N, 2) each dot's position less the one its NEIGHBOURS nearest lattice neighbours predict.
+
+    The prediction is a linear map (per axis: a constant and one term each for line, dot row,
+    cell and dot column) fitted to the neighbours by least squares, evaluated at the dot's own
+    indices: it follows the pitches, a turned, tilted or curled sheet, and leaves the dot's own
+    error (less a little of its neighbours').
+    """
+    from scipy.spatial import cKDTree
+
+    line, cell, dot = (np.asarray(a, int) for a in (line, cell, dot))
+    col, row = (dot - 1) // 3, (dot - 1) % 3
+    idx = np.column_stack([np.ones(len(line)), line, row, cell, col]).astype(float)
+    nominal = np.column_stack([cell * 6.0 + col * 2.5, line * 10.0 + row * 2.5])  # only to find neighbours
+    k = min(NEIGHBOURS + 1, len(line))
+    _, nb = cKDTree(nominal).query(nominal, k)
+    nb = nb[:, 1:]
+    A = idx[nb] - idx[:, None, :]  # (N, K, 5): the dot's own indices at 0
+    A[..., 0] = 1.0
+    AtA = np.einsum("nki,nkj->nij", A, A)
+    Atb = np.einsum("nki,nkd->nid", A, xy_mm[nb])
+    sol = np.linalg.pinv(AtA) @ Atb  # neighbours on one line only: the min-norm fit
+    return xy_mm - sol[:, 0, :]
+
+
+def _robust_slope(a: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Slope of y on a through the origin and its standard error, worst residuals (3 sigma) left out."""
+    keep = np.ones(len(a), bool)
+    b, se = 0.0, np.inf
+    for _ in range(4):
+        den = float((a[keep] ** 2).sum())
+        if den <= 0 or keep.sum() < MIN_DOTS:
+            return 0.0, np.inf
+        b = float((a[keep] * y[keep]).sum() / den)
+        r = y - b * a
+        s = 1.4826 * float(np.median(np.abs(r[keep])))
+        se = float(np.sqrt(np.mean(r[keep] ** 2) / den))
+        keep = np.abs(r) <= max(3 * s, 1e-9)
+    return b, se
+
+
+def lean_correction(line, cell, dot, xy_mm: np.ndarray, width_mm: np.ndarray, light_unit, info: dict | None = None):
+    """The shift (N, 2) mm that takes the sheet's lean along the light with the dots' width off
+    the positions `xy_mm` (placed dots of one side; a frame whose axes are the light's, e.g. the
+    plane's), or None where it is not measured or not clearly there. `info` gets what was measured.
+    """
+    from scipy.spatial import cKDTree
+
+    width_mm = np.asarray(width_mm, float)
+    fin = np.isfinite(width_mm) & np.isfinite(xy_mm).all(1)
+    if light_unit is None or fin.sum() < MIN_DOTS:
+        return None
+    lu = np.asarray(light_unit, float) / max(float(np.hypot(*light_unit)), 1e-12)
+    line, cell, dot = (np.asarray(a, int)[fin] for a in (line, cell, dot))
+    xy, w = xy_mm[fin], width_mm[fin]
+    along = lattice_residuals(line, cell, dot, xy) @ lu
+    k = min(WIDTH_NEIGHBOURS + 1, len(w))
+    _, nb = cKDTree(xy).query(xy, k)
+    rel = w - np.median(w[nb[:, 1:]], axis=1)  # over the neighbours': light that varies over the sheet
+    slope, se = _robust_slope(rel, along)
+    t = slope / se if np.isfinite(se) and se > 0 else 0.0
+    if info is not None:
+        info.update(slope_mm_per_mm=round(slope, 4), t=round(float(t), 1), dots=int(fin.sum()))
+    if abs(t) < MIN_T:
+        return None
+    used = slope * (1 - 1 / t**2)  # shrunk by its standard error
+    if info is not None:
+        info["applied_mm_per_mm"] = round(used, 4)
+    shift = np.zeros_like(xy_mm, dtype=float)
+    shift[fin] = -(used * rel)[:, None] * lu[None, :]
+    return shift
