@@ -291,6 +291,9 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             det = all_det[placed]
             measured = res.summary["measured"]
             notes = _sign_notes(res.summary.get("detection", {}))
+            # dots.lean's measured lean of the centres with the dots' width (t; taken off at |t| >= 5)
+            lean = res.summary.get("detection", {}).get("centre_lean", {}).get(side, {})
+            notes.update(lean_t=lean.get("t"), lean_applied=lean.get("applied_mm_per_mm"))
         except BrailleCheckError as exc:
             det, measured, all_det, placed = np.zeros((0, 2)), {}, np.zeros((0, 2)), np.zeros(0, bool)
             notes = {}

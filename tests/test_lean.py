@@ -1,0 +1,64 @@
+"""dots.lean: the centres' lean along the light with the dots' size, against a known lean."""
+
+import numpy as np
+import pytest
+
+from braillecheck.dots.lean import lean_correction, lattice_residuals
+
+
+def _sheet(lean_mm_per_mm: float, seed: int = 0):
+    """A turned 8-line sheet of random cells: true positions, true widths, and the positions and
+    widths as measured (centres leaning away from the light by `lean_mm_per_mm` times the dot's
+    width over the sheet's median, plus noise; widths with noise)."""
+    rng = np.random.default_rng(seed)
+    line, cell, dot = np.meshgrid(np.arange(8), np.arange(24), np.arange(1, 7), indexing="ij")
+    line, cell, dot = line.ravel(), cell.ravel(), dot.ravel()
+    keep = rng.random(len(line)) < 0.55
+    line, cell, dot = line[keep], cell[keep], dot[keep]
+    col, row = (dot - 1) // 3, (dot - 1) % 3
+    uv = np.column_stack([cell * 6.1 + col * 2.45, line * 10.2 + row * 2.55])
+    a = np.radians(1.5)
+    true = uv @ np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]]) + [20.0, 15.0]
+    width = rng.normal(1.45, 0.03, len(line))
+    light = np.array([np.sin(np.radians(10)), -np.cos(np.radians(10))])  # towards the light: up the page
+    lean = -lean_mm_per_mm * (width - np.median(width))[:, None] * light  # away from the light
+    measured = true + lean + rng.normal(0, 0.004, true.shape)
+    return line, cell, dot, true, measured, width + rng.normal(0, 0.015, len(line)), light
+
+
+def test_lattice_residuals_are_the_dots_own_displacement():
+    line, cell, dot, true, _, _, _ = _sheet(0.0)
+    moved = true.copy()
+    moved[40] += [0.05, -0.03]
+    r = lattice_residuals(line, cell, dot, moved)
+    assert np.abs(r[40] - [0.05, -0.03]).max() < 0.005, r[40]
+    others = np.delete(np.hypot(*r.T), 40)
+    assert np.median(others) < 1e-6, np.median(others)  # an exact (turned, any-pitch) lattice predicts itself
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_lean_with_the_width_is_measured_and_taken_off(seed):
+    line, cell, dot, true, measured, width, light = _sheet(0.3, seed)
+    info: dict = {}
+    shift = lean_correction(line, cell, dot, measured, width, light, info)
+    assert shift is not None, info
+    assert 0.15 < -info["applied_mm_per_mm"] < 0.35, info  # the slope on the noisy width: attenuated, not made up
+
+    def along_rms(xy):
+        e = (xy - true) @ light
+        return float(np.sqrt(np.mean((e - e.mean()) ** 2)))
+
+    before, after = along_rms(measured), along_rms(measured + shift)
+    assert after < 0.75 * before, (before, after)
+    across = np.array([-light[1], light[0]])
+    assert np.abs(shift @ across).max() < 1e-12  # along the light only
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_sheet_without_a_lean_is_left_as_it_is(seed):
+    line, cell, dot, _, measured, width, light = _sheet(0.0, seed)
+    info: dict = {}
+    assert lean_correction(line, cell, dot, measured, width, light, info) is None
+    assert abs(info["t"]) < 5, info
+    assert lean_correction(line[:40], cell[:40], dot[:40], measured[:40], width[:40], light) is None  # too few
+    assert lean_correction(line, cell, dot, measured, width, None) is None  # ink: no light
