@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from braillecheck.dots.lean import lean_correction, lattice_residuals
+from braillecheck.dots.lean import lattice_residuals, lean_correction
 
 
 def _sheet(lean_mm_per_mm: float, seed: int = 0):

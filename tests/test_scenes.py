@@ -156,13 +156,23 @@ def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_paramet
 
 def test_a_steep_light_is_read_as_embossed_not_ink():
     """#15: under light 60 deg high the darkest contrast is 4.5 times the brightest, as for ink; read
-    as ink the centres were 0.027 mm rms off. The shading's asymmetry tells it is embossed. (Its
-    pitch p95 is 0.019-0.0205 mm over seeds 11, 12, 101, 102: at #15's bar, not asserted here.)"""
+    as ink the centres were 0.027 mm rms off. The shading's asymmetry tells it is embossed. Its
+    centres lean away from the light with the dots' size (pitch p95 0.022 mm on this seed); the
+    lean is measured on the sheet's lattice and taken off (dots.lean): 0.018 mm."""
     s, row = _meets("elevation_60", 11)
     assert row["outcome"] == "ok" and s["recall"] == 1.0 and s["precision"] == 1.0, s
-    assert s["rms_mm"] <= 0.015, s
+    assert s["rms_mm"] <= 0.015 and s["pitch_p95_mm"] <= 0.02, s
+    lean = row["centre_lean"]["recto"]
+    assert lean["t"] <= -5 and -0.4 < lean["applied_mm_per_mm"] < -0.15, lean  # away from the light
     # the shading's ramp along the light (edges 0.2 mm wide there, 0.12 mm across) is not blur
     assert not any("image is blurred" in n for n in row["notes"]), row["notes"]
+
+
+def test_the_centre_lean_is_left_alone_under_a_lower_light():
+    """dots.lean measures no lean on the nominal sheet (light 35 deg high) and leaves its centres."""
+    s, row = _meets("nominal", 11)
+    lean = row["centre_lean"]["recto"]
+    assert abs(lean["t"]) < 5 and "applied_mm_per_mm" not in lean, lean
 
 
 def test_flat_light_is_refused_with_the_cause_and_what_to_try():
