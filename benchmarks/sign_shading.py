@@ -229,7 +229,7 @@ def scene_rows(specs):
     rows = []
     for source, cond, seed in specs:
         scene = sc.render_condition(cond, seed=seed)
-        ins = sc.inspector_for(scene, dot_options=DotOptions(light="auto"))
+        ins = sc.inspector_for(scene, dot_options=DotOptions(light="auto"), side="both")  # the face not said
         got = first_templates(lambda ins=ins, scene=scene: ins.inspect(scene.image))
         if got is None:
             continue

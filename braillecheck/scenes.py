@@ -603,11 +603,12 @@ def inspector_for(scene: Scene, **kw):
     """The Inspector a user of this capture would run: the true camera with the table plane as the
     calibration (calibrated conditions; what a perfect calibration gives, without rendering and
     solving calibration views), else only the scale at the paper's centre (``--px-per-mm``).
-    Both sides are inspected where the sheet has pits (a back face or interpoint)."""
+    Both sides are inspected on an interpoint sheet, the verso (``--side verso``: its pits) on a
+    one-sided sheet photographed from its back."""
     from .pipeline import Inspector
 
     cond = scene.condition
-    kw.setdefault("side", "both" if (cond.face == "back" or cond.interpoint) else "recto")
+    kw.setdefault("side", "both" if cond.interpoint else "verso" if cond.face == "back" else "recto")
     if cond.calibrated:
         return Inspector(calibration=scene.camera_model(), **kw)
     return Inspector(px_per_mm=round(scene.truth["px_per_mm"], 3), **kw)
@@ -702,8 +703,9 @@ def evaluate(scene: Scene, result) -> dict:
 
     t = pd.DataFrame(scene.truth["dots"])
     dots = result.dots
-    if "side" not in dots:
-        dots = dots.assign(side="recto")
+    if "side" not in dots:  # one side inspected: the summary names it
+        dots = dots.assign(side=result.summary.get("side", "recto") if result.summary.get("side") in
+                           ("recto", "verso") else "recto")
     placed = dots[dots["line"] >= 0]
     on_paper = result.dot_surface if getattr(result, "dot_surface", None) is not None else result.dot_plane
     plane = on_paper.loc[placed["dot_id"]].to_numpy()

@@ -112,9 +112,7 @@ def test_the_matrix_covers_the_issues_ranges():
 # ------------------------------------------------------------------ the pipeline on a few conditions
 # Seeds 11-12 are kept for these tests (the benchmark tunes on 1-3 and reports on 101+).
 
-XFAIL_TODAY = {
-    "back_face": "#15 item 3: a one-sided sheet seen from its back reports its pits as bumps",
-}
+XFAIL_TODAY: dict = {}  # back_face (a one-sided sheet from its back) meets the bar with --side verso since session 10
 
 
 @functools.lru_cache(maxsize=None)  # the pipeline cases and the message checks share one inspection
@@ -148,11 +146,11 @@ def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_paramet
     """#15 item 3: a sheet with one kind of dot cannot tell bumps lit from one side from pits lit
     from the other; the summary says so and names `side` (the CLI shows it as --side verso), which
     reads its pits (test_sign)."""
-    s, row = _meets("back_face", 11)
-    assert row["outcome"] == "ok"
-    assert any("light's sign is a guess" in n and "side='verso'" in n for n in row["notes"]), row["notes"]
+    scene = SC.render_condition(SC.condition_by_name("back_face"), seed=11)
+    notes = SC.inspector_for(scene, side="both").inspect(scene.image).summary["notes"]  # the face not said
+    assert any("light's sign is a guess" in n and "side='verso'" in n for n in notes), notes
     # its cells (synth's English sample) read mirrored: inspected as the verso its pits are lit from the top
-    assert any("cells read mirrored" in n and "from top" in n for n in row["notes"]), row["notes"]
+    assert any("cells read mirrored" in n and "from top" in n for n in notes), notes
 
 
 def test_a_steep_light_is_read_as_embossed_not_ink():
