@@ -309,7 +309,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
         write_text(out / "batch.json", json_text(batch) + "\n")
         write_csv(out / "violations.csv", combined_violations(records))
-    from .report import sheet_folders
+    from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
     if others:  # said: `report OUT` shows them beside this run's sheets

@@ -7,11 +7,9 @@
 from __future__ import annotations
 
 import datetime as _dt
-import glob
 import math
 import os
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +18,7 @@ import numpy as np
 from .calib_refine import REFINE_ROUNDS, board_crop, calibrate_refined, refine_corners
 from .camera import CameraModel
 from .errors import BrailleCheckError
-from .fileio import IMAGE_SUFFIXES, image_size, read_gray
+from .fileio import collect_images, image_size, read_gray
 from .geometry import board_object_points, rotation_z
 from .options import bad_value
 
@@ -40,46 +38,6 @@ def parse_board(spec: str) -> tuple[int, int]:
     if cols > 200 or rows > 200:
         raise bad_value("board", spec, "more than 200 corners per side is not a real board")
     return cols, rows
-
-
-def collect_images(items, what: str = "view") -> list[Path]:
-    """Expand files, folders and glob patterns into a sorted list of image files."""
-    out: list[Path] = []
-    for item in items:
-        s = str(item)
-        p = Path(s)
-        if p.is_dir():
-            found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
-            deeper = sum(1 for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file()) - len(found)
-            hint = f"'{p / '**' / '*.jpg'}'"
-            if not found:
-                raise BrailleCheckError(f"{p}: folder holds no images" + (
-                    f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))
-            if deeper:  # said, not silently skipped
-                sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
-                                 f"give {hint} to include them\n")
-            out.extend(found)
-        elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
-            found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
-            if not found:
-                raise BrailleCheckError(f"{s}: pattern matches no file")
-            out.extend(found)
-        else:
-            if not p.exists():
-                raise BrailleCheckError(f"{p}: no such {what} file")
-            out.append(p)
-    seen, unique, twice = set(), [], []
-    for p in out:
-        key = os.path.abspath(p)
-        if key not in seen:
-            seen.add(key)
-            unique.append(p)
-        else:
-            twice.append(p)
-    if twice:  # said, not silently dropped
-        sys.stderr.write(f"braillecheck: note: {len(twice)} {what}(s) given more than once, used once: "
-                         f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}\n")
-    return unique
 
 
 def to_u8(gray: np.ndarray) -> np.ndarray:

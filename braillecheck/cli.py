@@ -16,9 +16,10 @@ from typing import List, Optional
 import typer
 
 from . import __version__
+from .cli_types import PlainCommand, PlainGroup
 from .errors import BrailleCheckError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
+app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
                        "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
                        "could not be read as braille; 2 bad input; 3 an internal error (a bug: run with "
@@ -117,7 +118,7 @@ def _parse_size(spec: str) -> tuple[int, int]:
     return w, h
 
 
-@app.command()
+@app.command(cls=PlainCommand)
 def synth(ctx: typer.Context,
           outdir: Path = typer.Argument(..., help="Folder to write the scene into."),
           seed: int = typer.Option(0, help="Random seed: everything is deterministic for a seed."),
@@ -248,7 +249,7 @@ def synth(ctx: typer.Context,
 
 # --------------------------------------------------------------------------------- calibrate
 
-@app.command()
+@app.command(cls=PlainCommand)
 def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View images: files, folders or globs."),
               board: str = typer.Option(..., help="Inner corners COLSxROWS, as OpenCV's patternSize (e.g. 9x6)."),
               square: float = typer.Option(..., help="Square size in mm."),
@@ -285,7 +286,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
             _check_creatable(p, opt, folder=opt == "--plots")
     inputs = [("the --reference view", reference), ("the --intrinsics file", intrinsics)]
     if views:  # collected once: the same files are checked against the outputs and calibrated
-        from .calibration import collect_images
+        from .fileio import collect_images
 
         views = collect_images(views)
         inputs += [("a calibration view", v) for v in views]
@@ -435,7 +436,7 @@ def _outside(items, paths, out):
 
 # ----------------------------------------------------------------------------------- inspect
 
-@app.command()
+@app.command(cls=PlainCommand)
 def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, folders or globs."),
             calibration: Optional[Path] = typer.Option(None, help="Calibration file with an inspection plane."),
             dpi: Optional[float] = typer.Option(None, help="Scanner mode: the scan's resolution."),
@@ -482,7 +483,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
     from .batch import run_batch
-    from .calibration import collect_images
+    from .fileio import collect_images
     from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side
 
     if ink and embossed:
@@ -549,7 +550,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
 
 # ------------------------------------------------------------------------------------ report
 
-@app.command()
+@app.command(cls=PlainCommand)
 def report(results: List[Path] = typer.Argument(..., help="Inspection output folders, or their parent."),
            html_out: Path = typer.Option(..., "--html", help="The self-contained HTML report to write."),
            csv: Optional[Path] = typer.Option(None, help="One combined CSV of all violations, with the sheet name."),
@@ -581,7 +582,7 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
 
 # -------------------------------------------------------------------------------------- demo
 
-@app.command()
+@app.command(cls=PlainCommand)
 def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the demo's results.")):
     """Run the whole job on the bundled data: calibrate, inspect the sample sheets, write the report."""
     from .demo import run_demo

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import glob
 import os
 import struct
+import sys
 import tempfile
 from pathlib import Path
 
@@ -50,6 +52,46 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
                 return w, h
             i += 2 + seg_len
     return None
+
+
+def collect_images(items, what: str = "view") -> list[Path]:
+    """Expand files, folders and glob patterns into a sorted list of image files."""
+    out: list[Path] = []
+    for item in items:
+        s = str(item)
+        p = Path(s)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
+            deeper = sum(1 for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file()) - len(found)
+            hint = f"'{p / '**' / '*.jpg'}'"
+            if not found:
+                raise BrailleCheckError(f"{p}: folder holds no images" + (
+                    f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))
+            if deeper:  # said, not silently skipped
+                sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
+                                 f"give {hint} to include them\n")
+            out.extend(found)
+        elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
+            found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
+            if not found:
+                raise BrailleCheckError(f"{s}: pattern matches no file")
+            out.extend(found)
+        else:
+            if not p.exists():
+                raise BrailleCheckError(f"{p}: no such {what} file")
+            out.append(p)
+    seen, unique, twice = set(), [], []
+    for p in out:
+        key = os.path.abspath(p)
+        if key not in seen:
+            seen.add(key)
+            unique.append(p)
+        else:
+            twice.append(p)
+    if twice:  # said, not silently dropped
+        sys.stderr.write(f"braillecheck: note: {len(twice)} {what}(s) given more than once, used once: "
+                         f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}\n")
+    return unique
 
 
 def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:

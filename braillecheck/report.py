@@ -22,6 +22,7 @@ from .errors import BrailleCheckError
 from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes, sheet_map_png
 from .sanity import report_html
+from .sheet_id import sheet_folders
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
@@ -54,11 +55,6 @@ dl.meta dd{margin:0;word-break:break-all}
  tr{break-inside:avoid}
 }
 """
-
-
-def sheet_folders(folder: Path) -> list[Path]:
-    """The sheet result folders (holding summary.json) directly inside `folder`, sorted."""
-    return sorted(q for q in Path(folder).iterdir() if (q / "summary.json").is_file() and not q.name.startswith("."))
 
 
 def find_results(items) -> list[Path]:

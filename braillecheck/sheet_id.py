@@ -65,3 +65,8 @@ def sheet_ids(paths) -> list[str]:
             ids[i] = f"{s}-{hashlib.sha1(str(full[i]).encode()).hexdigest()[:8]}"
         seen[s] = True
     return ids
+
+
+def sheet_folders(folder: Path) -> list[Path]:
+    """The sheet result folders (holding summary.json) directly inside `folder`, sorted."""
+    return sorted(q for q in Path(folder).iterdir() if (q / "summary.json").is_file() and not q.name.startswith("."))
