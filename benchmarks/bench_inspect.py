@@ -1,6 +1,7 @@
 """Inspection speed: braillecheck against the original method's plain script, on the same images.
 
     python benchmarks/bench_inspect.py [--quick] [--repeats N] [--dsbi DIR] [--dsbi-pages N] [--no-dsbi] [--dsbi-only]
+                                       [--cached-bytecode]
 
 For camera views of 2, 3 and 12 MP (braillecheck.scenes, the nominal capture condition at the
 size, the true camera as calibration) on textured paper (albedo fibres of 1.5 %) and smooth
@@ -17,8 +18,12 @@ paper, it prints:
 * the DSBI scans (200 dpi, ``--light top``): the median and slowest time per page.
 
 The machine (CPU, cores, load average) is printed first: wall times on a loaded machine are
-not the machine's speed, CPU times are closer to it. Targets: 3 MP textured whole process
-<= 1.0 s and <= 1.5x the plain script; 12 MP <= 1.0 s of processing; DSBI median <= 0.5 s.
+not the machine's speed, CPU times are closer to it. Then whether the processes find braillecheck's
+modules compiled: in a checkout with PYTHONDONTWRITEBYTECODE set (as on the sessions' machines) every
+process compiles them again, about 0.1 s of CPU an installed package does not spend;
+``--cached-bytecode`` gives the processes a bytecode cache of their own, as installed. Targets:
+3 MP textured whole process <= 1.0 s and <= 1.5x the plain script; 12 MP <= 1.0 s of processing;
+DSBI median <= 0.5 s.
 """
 
 from __future__ import annotations
@@ -77,17 +82,40 @@ def render(tmp: Path, size: str, paper: str):
     return root, scene
 
 
+#: the children's environment (--cached-bytecode sets a bytecode cache of their own)
+CHILD_ENV = None
+
+
+def bytecode_note() -> str:
+    """Whether a child process finds braillecheck's modules compiled: with PYTHONDONTWRITEBYTECODE set and no
+    __pycache__ (a checkout, not an installation) every process compiles them again, about 0.1 s of CPU."""
+    import importlib.util
+
+    env = CHILD_ENV or os.environ
+    if env.get("PYTHONPYCACHEPREFIX") and not env.get("PYTHONDONTWRITEBYTECODE"):
+        return f"cached in {env['PYTHONPYCACHEPREFIX']} (--cached-bytecode; the first run of each command fills it)"
+    cached = Path(importlib.util.cache_from_source(str(REPO / "braillecheck" / "pipeline.py"))).exists()
+    if cached:
+        return "cached (__pycache__)"
+    if env.get("PYTHONDONTWRITEBYTECODE"):
+        return ("not cached: PYTHONDONTWRITEBYTECODE is set and there is no __pycache__, so every process compiles "
+                "braillecheck's modules (--cached-bytecode measures as an installed package runs)")
+    return "not cached before the first run (it writes __pycache__)"
+
+
 def child(cmd) -> tuple[float, float, int]:
     """Wall and CPU seconds (user + system of the child and its threads) of one process, its exit code."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    rc = subprocess.run(cmd, capture_output=True).returncode
+    rc = subprocess.run(cmd, capture_output=True, env=CHILD_ENV).returncode
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), rc
 
 
 def best(cmd, repeats: int) -> tuple[float, float]:
+    if CHILD_ENV is not None:
+        child(cmd)  # fills the bytecode cache: not counted
     runs = [child(cmd) for _ in range(repeats)]
     bad = [rc for _, _, rc in runs if rc not in (0, 1)]
     if bad:
@@ -157,8 +185,17 @@ def main():
     ap.add_argument("--dsbi-pages", type=int, default=None)
     ap.add_argument("--no-dsbi", action="store_true")
     ap.add_argument("--dsbi-only", action="store_true", help="only the DSBI pages (no camera views)")
+    ap.add_argument("--cached-bytecode", action="store_true",
+                    help="the whole processes with a bytecode cache of their own (PYTHONPYCACHEPREFIX, filled by a "
+                    "first run not counted), as an installed package runs; by default they run in this environment")
     a = ap.parse_args()
+    global CHILD_ENV
+    cache = tempfile.TemporaryDirectory() if a.cached_bytecode else None
+    if cache is not None:
+        CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        CHILD_ENV["PYTHONPYCACHEPREFIX"] = cache.name
     print(f"machine: {machine()}")
+    print(f"bytecode of the processes: {bytecode_note()}")
     print("times: wall (CPU, all threads); whole processes best of", a.repeats)
     sizes = [] if a.dsbi_only else ["3 MP"] if a.quick else list(SIZES)
     ratios = {}

@@ -28,7 +28,6 @@ from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value
 from .rectify import Rectifier
 from .sanity import scale_check
-from .selfcal import NOTE
 from .standards import Profile, load_profile
 from .uncertainty import add_uncertainty, centre_noise
 
@@ -374,6 +373,8 @@ class Inspector:
             uncertainty["calibration"] = ("not included: --px-per-mm auto (the scale and the plane come from the "
                                           "standard's nominal lattice: absolute sizes are not measured, and the "
                                           "uncertainty of that scale is not known)")
+            from .selfcal import NOTE  # imported by the auto-scale run already
+
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         blurred = blur_warning(info.get("blur"), scanner=self._scale_given[0] == "dpi")

@@ -40,8 +40,8 @@ def test_help_and_cli_import_stay_light():
 
 def test_inspect_loads_only_what_it_uses(tmp_path):
     """A whole `braillecheck inspect` process (a small 150 dpi scan, every output written) does not load
-    pydantic (typer's converters: about 0.1 s of CPU), the calibration's, the HTML report's or the plots'
-    modules, matplotlib or scikit-image (the threshold detector's): none of them is used."""
+    pydantic (typer's converters: about 0.1 s of CPU), the calibration's, the HTML report's, the plots' or
+    --px-per-mm auto's modules, matplotlib or scikit-image (the threshold detector's): none of them is used."""
     from braillecheck import synth as S
 
     scan = S.render_scanner_sheet(tmp_path, "scan", S.SheetSpec(pages_text=",A SAMPLE SHEET\n#ABC #DEF\n"),
@@ -52,7 +52,8 @@ def test_inspect_loads_only_what_it_uses(tmp_path):
                     f"except SystemExit as e:\n    assert e.code in (0, 1), e.code")
     assert (tmp_path / "out" / "scan" / "overlay.png").is_file()
     assert "pandas" in _top(mods) and "cv2" in _top(mods)  # it did inspect
-    unused = {"braillecheck.calibration", "braillecheck.calib_refine", "braillecheck.report", "braillecheck.plots"}
+    unused = {"braillecheck.calibration", "braillecheck.calib_refine", "braillecheck.report", "braillecheck.plots",
+              "braillecheck.selfcal"}
     assert not unused & mods, unused & mods
     assert not {"matplotlib", "skimage"} & _top(mods)
     if cli_types.RuntimeParam is not None:
