@@ -3,7 +3,7 @@
 typer (0.2x with its own click) converts every option's value through a pydantic ``TypeAdapter``
 built for it: importing pydantic and building the adapters is about 0.1 s of CPU, a tenth of the
 part of a ``braillecheck inspect`` process that is not the measuring (issue #17). braillecheck's
-options are plain: ``str``, ``int``, ``float``, ``bool``, ``Path``, ``List[str]`` and their
+options are plain: ``str``, ``int``, ``float``, ``bool``, ``Path``, ``List[str]``, ``List[Path]`` and their
 ``Optional``. :class:`PlainCommand` and :class:`PlainGroup` give each of its options a converter that takes the values
 whose conversion is unambiguous (a decimal number, a string, a path) exactly as typer's adapter
 would (``tests/test_cli_types.py`` compares the two), and hands every other value to typer's own
@@ -78,14 +78,26 @@ if RuntimeParam is not None:
     class PlainParam(RuntimeParam):
         """typer's conversion of one plain option, the plain values without pydantic."""
 
+        def _path(self, value, param, ctx):
+            """`value` as a Path with typer's checks (none of braillecheck's options asks for any), or TYPER."""
+            if isinstance(value, Path) or (_text(value) and value):
+                try:
+                    return coerce_cli_path(value if isinstance(value, Path) else Path(value), self.parameter_info,
+                                           path_type=Path, param=param, ctx=ctx)
+                except BadParameter:
+                    pass  # said by typer's own adapter, in its words
+            return TYPER
+
         def _coerce_value(self, value, param, ctx):
-            if self.annotation is Path:  # typer's checks (none of braillecheck's options asks for any) on a Path
-                if isinstance(value, Path) or (_text(value) and value):
-                    try:
-                        return coerce_cli_path(value if isinstance(value, Path) else Path(value),
-                                               self.parameter_info, path_type=Path, param=param, ctx=ctx)
-                    except BadParameter:
-                        pass  # said by typer's own adapter, in its words, below
+            if self.annotation is Path:
+                out = self._path(value, param, ctx)
+                if out is not TYPER:
+                    return out
+            elif self.annotation == list[Path]:
+                if isinstance(value, (list, tuple)):
+                    out = [self._path(v, param, ctx) for v in value]
+                    if not any(v is TYPER for v in out):
+                        return out
             else:
                 out = plain_value(self.annotation, value)
                 if out is not TYPER:
@@ -103,7 +115,7 @@ def _plain_kind(param) -> bool:
         return False
     if typing.get_origin(d.validation_annotation) is typing.Annotated:  # metadata typer would validate
         return False
-    if d.annotation is Path:
+    if d.annotation is Path or d.annotation == list[Path]:
         return info.path_type is None
     return d.annotation in (str, bool, int, float) or (typing.get_origin(d.annotation) is list
                                                  and typing.get_args(d.annotation) == (str,))
