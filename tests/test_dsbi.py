@@ -3,6 +3,7 @@
 These guard the real-data results against regressions; they do not claim the issue's
 99 % target (see the closing note and benchmarks/dsbi.py for the full numbers)."""
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -12,6 +13,29 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import dsbi  # noqa: E402
 
 PAGES = ["Massage/M+8", "Math/math+5", "Shaver Yang Fengting/SYF+4"]
+
+
+@contextlib.contextmanager
+def _evaluated():
+    """dsbi.evaluate inspects its first page once untimed before the timed pass (a benchmark's warm-up):
+    here one Inspector's second inspection of a page returns its first's result (an inspection
+    depends on the Inspector's settings and the image only) instead of inspecting the page again."""
+    from braillecheck.pipeline import Inspector
+
+    real = Inspector.inspect
+
+    def inspect(self, image, name=None, rectified=None):
+        if rectified is not None or not isinstance(image, (str, Path)):
+            return real(self, image, name, rectified)
+        done = self.__dict__.setdefault("_test_results", {})
+        key = (str(image), name)
+        if key not in done:
+            done[key] = real(self, image, name)
+        return done[key]
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Inspector, "inspect", inspect)
+        yield dsbi.evaluate
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +51,8 @@ def rows(folder, tmp_path_factory):
     # a small folder view with just the chosen pages
     sub = tmp_path_factory.mktemp("dsbi")
     (sub / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in PAGES) + "\n")
-    return {r["page"]: r for r in dsbi.evaluate(sub, "recto", light="auto", verbose=False)}
+    with _evaluated() as evaluate:
+        return {r["page"]: r for r in evaluate(sub, "recto", light="auto", verbose=False)}
 
 
 def test_annotation_mapping_lands_on_detected_dots(rows):
@@ -51,7 +76,8 @@ def test_pitches_agree_with_the_annotation_grid(rows):
 def test_verso_detection_on_a_real_scan(folder, tmp_path):
     # the other side's dots (pits seen from this side), on a page whose verso annotations line up
     (tmp_path / "train.txt").write_text(str(folder / "Math/math+4") + ".jpg\n")
-    (r,) = dsbi.evaluate(tmp_path, "verso", light="top", verbose=False)
+    with _evaluated() as evaluate:
+        (r,) = evaluate(tmp_path, "verso", light="top", verbose=False)
     assert r["precision"] >= 0.97 and r["recall"] >= 0.97, (r["precision"], r["recall"])
     assert r["other_side_as_this"] <= 0.01 * r["truth"]
 
@@ -63,7 +89,8 @@ def test_a_last_line_below_a_gap_of_stray_marks_is_placed(folder, tmp_path):
     # off and left the rest off_lattice; lattice/blocks.py now takes the block with the placed
     # dots at its edge when its own lattice places more of them (230 dots matched before, 247)
     (tmp_path / "train.txt").write_text(str(folder / "Massage/M+1") + ".jpg\n")
-    (r,) = dsbi.evaluate(tmp_path, "recto", light="top", verbose=False)
+    with _evaluated() as evaluate:
+        (r,) = evaluate(tmp_path, "recto", light="top", verbose=False)
     assert r["tp"] >= 0.85 * r["truth"], (r["tp"], r["truth"])  # 248 of 286 at 6e96bf3, 230 at 1d2539a
 
 
