@@ -105,11 +105,21 @@ def test_calibration_file_is_opencv_filestorage_and_round_trips(calibrated, tmp_
     assert not list(tmp_path.glob(".*tmp*"))
 
 
-def test_real_opencv_left_views(shared_datasets):
+@pytest.fixture(scope="module")
+def opencv_left(shared_datasets):
+    """OpenCV's left*.jpg (the folder's every image) calibrated once for the two tests of it. The square's
+    size only scales the board's points: 25 mm and 1 mm (OpenCV's sample) give the same camera to 1e-7 px
+    and the same views used, so both tests take the one calibration."""
     folder = shared_datasets / "opencv-left"
     if not folder.is_dir():
         pytest.skip("../shared/datasets/opencv-left not present")
-    result = calibrate(sorted(folder.glob("*.jpg")), (9, 6), 25.0)
+    views = sorted(folder.glob("*.jpg"))
+    assert views == sorted(folder.glob("left*.jpg"))
+    return calibrate(views, (9, 6), 25.0)
+
+
+def test_real_opencv_left_views(opencv_left):
+    result = opencv_left
     used = sum(v.used for v in result.views)
     assert len(result.views) == 13 and used >= 12
     K = result.camera.camera_matrix
@@ -347,13 +357,10 @@ def test_symmetry_refinement_ignores_an_outer_square_cut_short():
     assert np.sqrt(np.mean(inner**2)) < 0.035
 
 
-def test_real_opencv_left_views_meet_the_issue_bar(shared_datasets):
+def test_real_opencv_left_views_meet_the_issue_bar(opencv_left):
     """Issue 18's bar on OpenCV's left*.jpg: 12 or more views used, RMS <= 0.2 px, fx and fy
     within 0.5 % of OpenCV's published calibration (532.810, 532.933)."""
-    folder = shared_datasets / "opencv-left"
-    if not folder.is_dir():
-        pytest.skip("../shared/datasets/opencv-left not present")
-    result = calibrate(sorted(folder.glob("left*.jpg")), (9, 6), 1.0)
+    result = opencv_left
     K = result.camera.camera_matrix
     assert sum(v.used for v in result.views) >= 12
     assert result.camera.rms_px <= 0.2
