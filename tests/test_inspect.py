@@ -124,12 +124,20 @@ def shallow_interpoint(tmp_path_factory):
     return tmp / t["file"], pd.DataFrame(t["dots"])
 
 
+@pytest.fixture(scope="module")
+def shallow_inspected(shallow_interpoint):
+    """The shallow interpoint sheet inspected once per side (recto, verso, both), the light given: pits
+    this shallow are wider than the bumps, and would fool the automatic light sign
+    (dots.light.bump_sign_from_templates). The tests of this sheet share these inspections."""
+    path, _ = shallow_interpoint
+    return {side: inspect_sheet(path, dpi=200, side=side, dot_options=DotOptions(light="top"))
+            for side in ("recto", "verso", "both")}
+
+
 @pytest.mark.parametrize("side", ["recto", "verso"])
-def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, side):
+def test_shallow_pits_beside_bumps_are_found_on_their_side(shallow_interpoint, shallow_inspected, side):
     path, truth = shallow_interpoint
-    # the light is given: pits this shallow are wider than the bumps, and would fool the automatic
-    # light sign (dots.light.bump_sign_from_templates)
-    res = inspect_sheet(path, dpi=200, side=side, dot_options=DotOptions(light="top"))
+    res = shallow_inspected[side]
     tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()
     other = truth.loc[truth.side != side, ["x_px", "y_px"]].to_numpy()
     det = res.dots[["x_px", "y_px"]].to_numpy()
@@ -232,12 +240,10 @@ def test_side_both_on_a_one_sided_sheet_measures_the_side_there_is(tmp_path):
     assert res.passed
 
 
-def test_one_side_is_measured_as_with_both(shallow_interpoint):
+def test_one_side_is_measured_as_with_both(shallow_inspected):
     # only the inspected side's dots are refined at full resolution; the sides do not interact
-    path, _ = shallow_interpoint
-    opts = DotOptions(light="top")
-    both = inspect_sheet(path, dpi=200, side="both", dot_options=opts).dots
+    both = shallow_inspected["both"].dots
     for side in ("recto", "verso"):
-        one = inspect_sheet(path, dpi=200, side=side, dot_options=opts).dots
+        one = shallow_inspected[side].dots
         mine = both[both.side == side].drop(columns=["side", "dot_id"]).reset_index(drop=True)
         pd.testing.assert_frame_equal(one.drop(columns=["dot_id"]).reset_index(drop=True), mine)
