@@ -130,9 +130,15 @@ def _meets(name, seed):
     return CM.summarise(cond, [row]), row
 
 
+#: the conditions that two tests inspect (through `_meets`, cached per process): their tests go to one
+#: pytest-xdist worker (`--dist loadgroup`), so that the condition is rendered and inspected once
+SHARED = {"back_face": pytest.mark.xdist_group("scenes-back_face"),
+          "flat_light": pytest.mark.xdist_group("scenes-flat_light")}
+
+
 def _case(name):
     marks = [pytest.mark.xfail(strict=True, reason=XFAIL_TODAY[name])] if name in XFAIL_TODAY else []
-    return pytest.param(name, marks=marks, id=name)
+    return pytest.param(name, marks=marks + ([SHARED[name]] if name in SHARED else []), id=name)
 
 
 @pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "back_face", "flat_light", "gradient_2to1",
@@ -144,6 +150,7 @@ def test_capture_condition_through_the_pipeline(name):
     assert s["meets"], s
 
 
+@SHARED["back_face"]
 def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_parameter():
     """#15 item 3: a sheet with one kind of dot cannot tell bumps lit from one side from pits lit
     from the other; the summary says so and names `light` (the CLI shows it as --light)."""
@@ -165,6 +172,7 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     assert not any("image is blurred" in n for n in row["notes"]), row["notes"]
 
 
+@SHARED["flat_light"]
 def test_flat_light_is_refused_with_the_cause_and_what_to_try():
     s, row = _meets("flat_light", 11)
     assert row["outcome"] == "refused"
