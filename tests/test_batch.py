@@ -190,14 +190,15 @@ def test_debug_shows_the_traceback_of_a_sheet_error_and_keeps_exit_2(scans, caps
     assert code == 2 and "no such" in err
 
 
-def test_progress_lines_as_sheets_finish_when_piped(scans, tmp_path):
+def test_progress_lines_as_sheets_finish_when_piped(scans, capsys, tmp_path, monkeypatch):
+    # in this process: stderr is pytest's capture, no terminal, as a pipe is (the CLI asks isatty());
+    # the real interpreter's piped output is the interrupt tests' and test_synth_says_what_it_does_when_piped's
     root, clean, bad = scans
-    env = dict(os.environ)
-    env.pop("BRAILLECHECK_PROGRESS", None)
-    p = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", str(clean), str(bad), "--dpi", "150",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=300)
-    lines = [ln for ln in p.stdout.splitlines() if ln.startswith(("PASS", "FAIL"))]
-    assert len(lines) == 2, p.stdout
+    monkeypatch.delenv("BRAILLECHECK_PROGRESS", raising=False)
+    code, stdout, err = run(capsys, "inspect", clean, bad, "--dpi", 150, "--out", tmp_path / "o")
+    assert code == 1, err
+    lines = [ln for ln in stdout.splitlines() if ln.startswith(("PASS", "FAIL"))]
+    assert len(lines) == 2, stdout
     assert lines[0].startswith("PASS") and str(clean) in lines[0] and " s" in lines[0]
     assert lines[1].startswith("FAIL") and str(bad) in lines[1]
 
@@ -212,14 +213,14 @@ def test_synth_says_what_it_does_when_piped(tmp_path):
     assert "rendering" in p.stderr and "view" in p.stderr
 
 
-def test_progress_bar_shows_the_time_left(scans, tmp_path):
+def test_progress_bar_shows_the_time_left(scans, capsys, tmp_path, monkeypatch):
     # the bar is on where a terminal is (BRAILLECHECK_PROGRESS forces it here): with an ETA column
     root, clean, bad = scans
-    env = dict(os.environ, BRAILLECHECK_PROGRESS="1", COLUMNS="160")
-    p = subprocess.run([sys.executable, "-m", "braillecheck.cli", "inspect", str(clean), str(bad), "--dpi", "150",
-                        "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=300)
-    assert p.returncode == 1, p.stderr
-    assert "ETA" in p.stderr and "2/2" in p.stderr
+    monkeypatch.setenv("BRAILLECHECK_PROGRESS", "1")
+    monkeypatch.setenv("COLUMNS", "160")
+    code, stdout, err = run(capsys, "inspect", clean, bad, "--dpi", 150, "--out", tmp_path / "o")
+    assert code == 1, err
+    assert "ETA" in err and "2/2" in err
 
 
 def test_a_sheet_that_fails_on_a_rerun_leaves_no_earlier_result_behind(scans, capsys, tmp_path):
