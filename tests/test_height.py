@@ -250,9 +250,10 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
     # every dot below marburg-medium's 0.4 mm reported: the random ones, the low dot, the one
     # that barely rose, the flattened one
     _assert_low_dots_reported(res, tr, idx, ins.profile.dot_height_mm.min)
-    # the fifth image instead of the fourth: the sheet moved by 0.3 mm
-    r = inspect_cli(capsys, *files[:3], files[4], "--calibration", root / "camera.yaml", "--lights",
-                     "top,left,bottom,right", "--out", tmp_path / "o")
+    # the fifth image (lit from the right) after the first: the sheet moved by 0.3 mm between them (each
+    # image is registered on the first, in turn: the two images the error is about are enough for it)
+    r = inspect_cli(capsys, files[0], files[4], "--calibration", root / "camera.yaml", "--lights",
+                     "top,right", "--out", tmp_path / "o")
     assert r.returncode == 2 and "moved" in r.stderr and not (tmp_path / "o").exists()
 
 
