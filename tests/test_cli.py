@@ -29,6 +29,9 @@ def test_usage_error_is_exit_2(capsys):
     assert code == 2
 
 
+# one camera: the command's outputs and exit codes do not depend on it (the inspection's accuracy with
+# both cameras is test_inspect's)
+@pytest.mark.parametrize("scene", ["bench"], indirect=True)
 def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
     root, truth, _ = calibrated
     out = tmp_path / "out"

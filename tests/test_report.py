@@ -130,6 +130,13 @@ def _run_chromium(exe, tmp_path, *args):
     return subprocess.run([exe, *flags, *args], check=True, timeout=180, capture_output=True, text=True)
 
 
+#: the browser and PDF tests run on one camera's report: both cameras' reports go through the same code with
+#: the same branches (a defects sheet with more violations than MAX_VIOLATION_ROWS and its 4 findings, clean
+#: sheets passing); the other tests of the report check both
+ONE_CAMERA = pytest.mark.parametrize("scene", ["bench"], indirect=True)
+
+
+@ONE_CAMERA
 def test_chromium_renders_the_report_and_it_fits_a4(report_dir, tmp_path):
     exe = _chromium()
     out, results = report_dir
@@ -161,6 +168,7 @@ def test_chromium_renders_the_report_and_it_fits_a4(report_dir, tmp_path):
 
 
 @pytest.mark.slow
+@ONE_CAMERA
 def test_pdf_report(report_dir, tmp_path, capsys):
     from braillecheck.cli import main
     from braillecheck.report import MAX_VIOLATION_ROWS, pdf_pages
