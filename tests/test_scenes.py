@@ -128,9 +128,14 @@ def _meets(name, seed):
     return CM.summarise(cond, [row]), row
 
 
+#: the conditions that two tests inspect (through `_meets`, cached per process): their tests go to one
+#: pytest-xdist worker (`--dist loadgroup`), so that the condition is rendered and inspected once
+SHARED = {"flat_light": pytest.mark.xdist_group("scenes-flat_light")}
+
+
 def _case(name):
     marks = [pytest.mark.xfail(strict=True, reason=XFAIL_TODAY[name])] if name in XFAIL_TODAY else []
-    return pytest.param(name, marks=marks, id=name)
+    return pytest.param(name, marks=marks + ([SHARED[name]] if name in SHARED else []), id=name)
 
 
 @pytest.mark.parametrize("name", [_case(n) for n in ("nominal", "back_face", "flat_light", "gradient_2to1",
@@ -174,6 +179,7 @@ def test_the_centre_lean_is_left_alone_under_a_lower_light():
     assert abs(lean["t"]) < 5 and "applied_mm_per_mm" not in lean, lean
 
 
+@SHARED["flat_light"]
 def test_flat_light_is_refused_with_the_cause_and_what_to_try():
     s, row = _meets("flat_light", 11)
     assert row["outcome"] == "refused"
