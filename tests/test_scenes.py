@@ -130,7 +130,8 @@ def _meets(name, seed):
 
 #: the conditions that two tests inspect (through `_meets`, cached per process): their tests go to one
 #: pytest-xdist worker (`--dist loadgroup`), so that the condition is rendered and inspected once
-SHARED = {"flat_light": pytest.mark.xdist_group("scenes-flat_light")}
+SHARED = {"flat_light": pytest.mark.xdist_group("scenes-flat_light"),
+          "nominal": pytest.mark.xdist_group("scenes-nominal")}
 
 
 def _case(name):
@@ -172,6 +173,7 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     assert not any("image is blurred" in n for n in row["notes"]), row["notes"]
 
 
+@SHARED["nominal"]
 def test_the_centre_lean_is_left_alone_under_a_lower_light():
     """dots.lean measures no lean on the nominal sheet (light 35 deg high) and leaves its centres."""
     s, row = _meets("nominal", 11)
