@@ -1,11 +1,12 @@
 """Unit tests of the detection and lattice stages on tiny arrays with known answers."""
 
+import cv2
 import numpy as np
 import pytest
 
 from braillecheck.dots.base_circle import fit_circles, robust_circles
 from braillecheck.dots.contrast import local_contrast
-from braillecheck.dots.filters import half_responses, median, noise_sigma, odd_kernels
+from braillecheck.dots.filters import correlate, embossed_mask, half_responses, median, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
 from braillecheck.dots.peaks import drop_side_lobes, local_maxima, signed_maxima, subpixel_peaks, weaker_of_close_pairs
 from braillecheck.dots.templates import fit_amplitudes, render_model
@@ -33,6 +34,63 @@ def test_signed_maxima_each_sign_within_the_mask():
     mask = np.ones(a.shape, bool)
     mask[:, 10:] = False
     assert signed_maxima(a, mask, 3).tolist() == [[3, 2], [6, 8], [8, 8]]  # positives first, then negatives
+
+
+def test_maxima_of_a_plateau_are_its_first_pixel_only():
+    # a flat-topped response (a filter's exact arithmetic on a uniform patch): one maximum per
+    # plateau, its first pixel in row-major order, not each of its pixels
+    a = np.zeros((30, 40), np.float32)
+    a[5:15, 4:20] = 2.0  # a plateau wider than the window
+    a[20:23, 30:33] = 1.5  # a 3 x 3 one
+    a[24, 8:38] = -1.0  # a flat trough, a row (as along a straight edge)
+    assert local_maxima(a, a > 1, 5).tolist() == [[4, 5], [30, 20]]
+    assert signed_maxima(a, a != 0, 5).tolist() == [[4, 5], [30, 20], [8, 24]]
+    # a plateau beside a larger value within the window has no maximum
+    a[5, 3] = 2.5
+    assert local_maxima(a, a > 1, 5).tolist() == [[3, 5], [30, 20]]
+    # uniform: no maximum or one
+    assert len(local_maxima(np.full((50, 50), 0.3, np.float32), np.ones((50, 50), bool), 7)) == 1
+    assert len(signed_maxima(np.zeros((50, 50), np.float32), np.ones((50, 50), bool), 7)) == 0
+
+
+def test_blank_sheet_gives_next_to_no_candidates():
+    """A uniform sheet: the dot filters on their direct path (correlate) give exactly equal
+    responses over the flat paper and along the sheet's straight edges; every such pixel used to
+    be a maximum (194,454 candidates and 24 GB on a blank 600 x 400 page)."""
+    from braillecheck.dots.contrast import local_contrast
+    from braillecheck.dots.light import light_direction
+    from braillecheck.dots.matched import matched_candidates
+    from braillecheck.dots.sheet import find_sheet
+    from braillecheck.options import DotSettings
+
+    img = np.full((400, 600), 200 / 255, np.float32)
+    px_per_mm = 200 / 25.4
+    sheet = find_sheet(img, np.ones(img.shape, bool), px_per_mm).mask
+    contrast = local_contrast(img, sheet, px_per_mm)
+    settings = DotSettings.parse(None)
+    radius_px = settings.nominal_diameter_mm / 2 * px_per_mm
+    light, _, responses = light_direction(contrast, px_per_mm, settings.nominal_diameter_mm, "top")
+    lit, far = half_responses(contrast, light, radius_px, responses)  # as the matched detector has them
+    odd = lit - far
+    mask = embossed_mask(lit, far, odd, 3 * noise_sigma(odd)) & sheet
+    assert mask.sum() > 10_000  # the rounding residue is over the noise floor of a noiseless image...
+    assert len(signed_maxima(odd, mask, 9)) < 10  # ...but makes no more than a few maxima
+    info = {}
+    matched_candidates(contrast, sheet, px_per_mm, light, responses, settings, info)
+    assert info["candidates"] < 10
+
+
+def test_correlate_is_filter2d_to_float32_rounding():
+    rng = np.random.default_rng(4)
+    img = rng.normal(0, 0.05, (120, 90)).astype(np.float32)
+    kx, ky = odd_kernels(5.5)  # 15 x 15: cv2.filter2D's Fourier path, correlate's direct one
+    light = np.array([0.6, -0.8])
+    for kernel in (kx, np.clip(kx * light[0] + ky * light[1], 0, None), np.abs(ky),
+                   rng.normal(size=(17, 17)).astype(np.float32), np.ones((3, 3), np.float32)):
+        ref = cv2.filter2D(img.astype(np.float64), -1, kernel.astype(np.float64), borderType=cv2.BORDER_REPLICATE)
+        out = correlate(img, kernel)
+        assert out.shape == img.shape and out.dtype == np.float32
+        assert np.abs(out - ref).max() <= 1e-5 * np.abs(ref).max()
 
 
 def test_subpixel_peak_of_a_parabola():

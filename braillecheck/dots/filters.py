@@ -31,11 +31,55 @@ def odd_kernels(radius_px: float) -> tuple[np.ndarray, np.ndarray]:
     return kx / norm, ky / norm
 
 
+#: cv2.filter2D correlates float32 images in the Fourier domain for kernels of this many elements
+#: or more (its threshold with SSE3), in tiles, at 2-5 times the cost of its direct path for the
+#: dot filters; the direct path skips the kernel's zeros (most of a half disc, the ring round a disc)
+_DFT_AREA = 130
+
+
+def correlate(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+    """``cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REPLICATE)`` (centred odd kernel) by its direct path.
+
+    A kernel of :data:`_DFT_AREA` elements or more is cut, after its all-zero border rows and
+    columns, into bands of rows under that size, each correlated with the image (padded by
+    replication once) on OpenCV's direct path, and the bands summed: the same correlation, to
+    float32 rounding (about 1e-7 of the response, as the Fourier path's), at a fraction of its
+    cost.
+    """
+    kernel = np.asarray(kernel, np.float32)
+    if kernel.size < _DFT_AREA or img.ndim != 2:
+        return cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+    kh, kw = kernel.shape
+    hy, hx = kh // 2, kw // 2
+    rows, cols = np.flatnonzero(kernel.any(axis=1)), np.flatnonzero(kernel.any(axis=0))
+    if not len(rows):
+        return np.zeros(img.shape, np.result_type(img, np.float32))
+    ca, cb = int(cols[0]), int(cols[-1]) + 1
+    width = cb - ca
+    band = max(1, (_DFT_AREA - 1) // width)
+    height, img_width = img.shape
+    padded = cv2.copyMakeBorder(img, hy, hy, hx, hx, cv2.BORDER_REPLICATE)
+    out = None
+    for r0 in range(int(rows[0]), int(rows[-1]) + 1, band):
+        r1 = min(r0 + band, int(rows[-1]) + 1)
+        part = kernel[r0:r1, ca:cb]
+        if not part.any():
+            continue
+        # output (y, x) reads padded (y + r0 + j, x + ca + i) = img (y + r0 + j - hy, x + ca + i - hx)
+        roi = padded[r0:r0 + height + r1 - r0 - 1, ca:ca + img_width + width - 1]
+        res = cv2.filter2D(roi, -1, np.ascontiguousarray(part), anchor=(0, 0),
+                           borderType=cv2.BORDER_REPLICATE)[:height, :img_width]
+        if out is None:
+            out = np.ascontiguousarray(res)
+        else:
+            out += res
+    return out
+
+
 def odd_responses(contrast: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
     """The x and y responses of the odd matched filter (:func:`odd_kernels`) to `contrast`."""
     kx, ky = odd_kernels(radius_px)
-    return (cv2.filter2D(contrast, -1, kx, borderType=cv2.BORDER_REPLICATE),
-            cv2.filter2D(contrast, -1, ky, borderType=cv2.BORDER_REPLICATE))
+    return correlate(contrast, kx), correlate(contrast, ky)
 
 
 def half_responses(contrast: np.ndarray, light_unit, radius_px: float, responses=None):
@@ -63,12 +107,12 @@ def half_responses(contrast: np.ndarray, light_unit, radius_px: float, responses
     kx, ky = odd_kernels(radius_px)
     k = kx * light_unit[0] + ky * light_unit[1]
     if responses is None:
-        lit = cv2.filter2D(contrast, -1, np.clip(k, 0, None), borderType=cv2.BORDER_REPLICATE)
-        far = cv2.filter2D(contrast, -1, np.clip(-k, 0, None), borderType=cv2.BORDER_REPLICATE)
+        lit = correlate(contrast, np.clip(k, 0, None))
+        far = correlate(contrast, np.clip(-k, 0, None))
         return lit, far
     odd = responses[0] * np.float32(light_unit[0])
     odd += responses[1] * np.float32(light_unit[1])
-    both = cv2.filter2D(contrast, -1, np.abs(k), borderType=cv2.BORDER_REPLICATE)
+    both = correlate(contrast, np.abs(k))
     lit = both + odd  # (both + odd) / 2 and (both - odd) / 2, in place
     lit *= 0.5
     far = np.subtract(both, odd, out=both)

@@ -25,7 +25,7 @@ def odd_window_px(size_px: float) -> int:
 
 
 def local_maxima(values: np.ndarray, keep: np.ndarray, window_px: int) -> np.ndarray:
-    """Pixels that are the maximum of their square window and where `keep` holds.
+    """Pixels that are the strict maximum of their square window and where `keep` holds.
 
     Parameters
     ----------
@@ -40,17 +40,51 @@ def local_maxima(values: np.ndarray, keep: np.ndarray, window_px: int) -> np.nda
     -------
     numpy.ndarray
         (N, 2) integer x, y of the maxima, in row-major order.
+
+    A pixel is a maximum when no pixel of its window is larger and none before it (in row-major
+    order) is as large: of a plateau (equal values, as a filter's exact arithmetic gives on
+    uniform paper or along a straight edge) at most its first pixel, not every one of them.
     """
     window_max = cv2.dilate(values, np.ones((window_px, window_px), np.uint8))
+    flat = np.ravel(values)
     idx = np.flatnonzero(keep)  # (flat indices, then rows and columns: np.nonzero costs 15 times more)
-    idx = idx[np.ravel(values)[idx] >= np.ravel(window_max)[idx]]
+    idx = idx[flat[idx] >= np.ravel(window_max)[idx]]
+    idx = idx[~tied_before(flat, idx, values.shape, window_px)]
     ys, xs = np.divmod(idx, values.shape[1])
     return np.stack([xs, ys], 1)
 
 
+def tied_before(flat: np.ndarray, idx: np.ndarray, shape: tuple, window_px: int) -> np.ndarray:
+    """Which of the pixels `idx` (flat indices into an image of `shape`, its values `flat`) have a
+    pixel of the same value before them in row-major order within their square window.
+
+    Applied to the pixels that equal their window's maximum (or minimum), it breaks the ties of a
+    plateau: its first pixel in row-major order stays the extremum, the others do not.
+    """
+    height, width = shape
+    r = window_px // 2
+    dy, dx = np.mgrid[-r:1, -r:r + 1]
+    before = (dy < 0) | (dx < 0)
+    dy, dx = dy[before], dx[before]
+    ys, xs = np.divmod(idx, width)
+    tied = np.zeros(len(idx), bool)
+    chunk = max(1, (1 << 20) // max(1, len(dy)))
+    for a in range(0, len(idx), chunk):
+        y = ys[a:a + chunk, None] + dy
+        x = xs[a:a + chunk, None] + dx
+        inside = (y >= 0) & (x >= 0) & (x < width)  # (y < height: dy <= 0)
+        neighbour = flat[np.where(inside, y * width + x, 0)]
+        tied[a:a + chunk] = (inside & (neighbour == flat[idx[a:a + chunk], None])).any(axis=1)
+    return tied
+
+
 def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.ndarray:
     """Maxima of `response` and of `-response` (each sign on its own: a faint bump beside a strong pit
-    is a maximum of its own sign only) within `mask`, as float64 x, y (N, 2): positives first."""
+    is a maximum of its own sign only) within `mask`, as float64 x, y (N, 2): positives first.
+
+    Strict, as :func:`local_maxima`: of a plateau of equal responses only its first pixel in
+    row-major order.
+    """
     # the maxima of -response are the minima of response: an erosion instead of negating the image;
     # both compared at the mask's pixels only
     window = np.ones((window_px, window_px), np.uint8)
@@ -60,7 +94,9 @@ def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.
     pos, neg = idx[value > 0], idx[value < 0]
     pos = pos[flat[pos] >= np.ravel(cv2.dilate(response, window))[pos]]
     neg = neg[flat[neg] <= np.ravel(cv2.erode(response, window))[neg]]
-    ys, xs = np.divmod(np.concatenate([pos, neg]), response.shape[1])
+    both = np.concatenate([pos, neg])
+    both = both[~tied_before(flat, both, response.shape, window_px)]
+    ys, xs = np.divmod(both, response.shape[1])
     return np.stack([xs, ys], 1).astype(np.float64)
 
 
