@@ -7,13 +7,19 @@ import numpy as np
 from ..errors import BrailleCheckError, InspectionFailed
 from ..geometry import rotation_2d
 from ..options import Orientation
-from .fit import fit_lattice
+from .fit import fit_lattice, rigid_labels
 from .model import LatticePrior
 
 #: the turned (90 deg) reading must score this much better than the sheet as it lies
 TURN_MARGIN = 0.05
 #: the bottom row holding this many times the top row's dots turns a sheet on its own
 BOTTOM_ALONE = 1.5
+#: the turned reading is not fitted in full when, on the dots within PATCH_RADIUS_MM of the
+#: sheet's median dot, one rigid lattice puts at least this much smaller a share of them on its
+#: rows and cell columns turned than as the sheet lies (on the 26 DSBI pages the full fits'
+#: scores differ by 0.85 or more; the patches by 0.19-0.77: benchmarks/README.md, session 10)
+TURN_SKIP_MARGIN = 0.3
+PATCH_RADIUS_MM = 60.0
 
 
 def quarter_turn(xy_mm: np.ndarray, quarter_turns: int) -> np.ndarray:
@@ -56,6 +62,8 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         return out, fit, xy, 90 * k, "given"
     best, failed = None, None
     for k in (0, 1):
+        if k == 1 and best is not None and turned_cannot_win(xy_mm, prior):
+            break
         xy = quarter_turn(xy_mm, k)
         try:
             out, fit = fit_lattice(xy, prior)
@@ -82,6 +90,32 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         xy = quarter_turn(xy_mm, k)
         out, fit = fit_lattice(xy, prior)
     return out, fit, xy, 90 * (k % 4), how
+
+
+def patch_quality(xy_mm: np.ndarray, prior: LatticePrior | None, quarter_turns: int) -> float:
+    """The share of the dots within :data:`PATCH_RADIUS_MM` of the median dot (all dots, if under
+    40 there) that one rigid lattice (:func:`~.fit.rigid_labels`) puts on its rows and cell
+    columns, the points turned by `quarter_turns`; 0 where no lattice is found."""
+    from scipy.spatial import cKDTree
+
+    pts = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+    idx = np.array(sorted(cKDTree(pts).query_ball_point(np.median(pts, 0), PATCH_RADIUS_MM)), int)
+    if len(idx) < 40:
+        idx = np.arange(len(pts))
+    try:
+        return float(rigid_labels(quarter_turn(pts[idx], quarter_turns), prior or LatticePrior())["quality"])
+    except BrailleCheckError:
+        return 0.0
+
+
+def turned_cannot_win(xy_mm: np.ndarray, prior: LatticePrior | None) -> bool:
+    """Whether the turned (90 deg) reading is so much worse on a central patch of the sheet
+    (:data:`TURN_SKIP_MARGIN`, :func:`patch_quality`) that its full fit is not tried: it is about
+    half the cost of :func:`fit_oriented`, and on braille read as it lies the turned reading puts
+    the 2 x 3 cells' dots on rows and columns far worse."""
+    if len(xy_mm) < 6:
+        return False
+    return patch_quality(xy_mm, prior, 0) - patch_quality(xy_mm, prior, 1) >= TURN_SKIP_MARGIN
 
 
 def upside_down(assignments) -> tuple[bool, str]:
