@@ -186,3 +186,28 @@ def test_a_block_of_text_far_below_the_rest_is_read_on_its_own_lattice():
     assert labels_agree(out[~far], labels[~far]) == 1.0
     assert labels_agree(out[far], labels[far]) == 1.0  # its own line offset: a guess across the gap
     assert (out.loc[far, "reason"] == "").all()
+
+
+@pytest.mark.parametrize("quarter_turns", [1, 3])
+def test_a_page_turned_by_90_deg_is_read_turned_and_the_shortcut_holds_upright(quarter_turns):
+    """The turned reading is skipped only where a central patch reads far worse turned
+    (orientation.turned_cannot_win); a page lying turned still gets it, and either way the
+    answer is the one with both readings fitted in full."""
+    from braillecheck.geometry import rotation_2d
+    from braillecheck.lattice import orientation as O
+
+    xy, labels = page(seed=1)
+    p = xy @ rotation_2d(np.radians(1.5)).T + np.random.default_rng(1).normal(0, 0.03, xy.shape)
+    keep = O.turned_cannot_win
+    for pts, skipped, want in ((p, True, (0,)), (O.quarter_turn(p, -quarter_turns), False, (90, 270))):
+        assert O.turned_cannot_win(pts, None) is skipped
+        out, fit, _, deg, how = fit_oriented(pts)
+        assert deg in want, how
+        try:  # the full decision, with the shortcut off
+            O.turned_cannot_win = lambda *a: False
+            out_full, fit_full, _, deg_full, _ = fit_oriented(pts)
+        finally:
+            O.turned_cannot_win = keep
+        assert deg_full == deg and fit_full.quality == fit.quality and out_full.equals(out)
+        if deg == 0:
+            assert labels_agree(out, labels) > 0.99
