@@ -115,7 +115,9 @@ def turned_cannot_win(xy_mm: np.ndarray, prior: LatticePrior | None) -> bool:
     the 2 x 3 cells' dots on rows and columns far worse."""
     if len(xy_mm) < 6:
         return False
-    return patch_quality(xy_mm, prior, 0) - patch_quality(xy_mm, prior, 1) >= TURN_SKIP_MARGIN
+    turned = patch_quality(xy_mm, prior, 1)
+    # (a share is at most 1: over 1 - margin turned, the sheet as it lies cannot read that much better)
+    return turned <= 1 - TURN_SKIP_MARGIN and patch_quality(xy_mm, prior, 0) - turned >= TURN_SKIP_MARGIN
 
 
 def upside_down(assignments) -> tuple[bool, str]:
