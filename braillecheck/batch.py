@@ -152,10 +152,12 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file, light=None,
     return rec
 
 
-def _other_input(folder: Path, path: str) -> str:
+def _other_input(folder: Path, path: str | None) -> str:
     """The input of the result in `folder` when it is another image than `path` ('' when the same, or none)."""
     import json
 
+    if not path:
+        return ""
     try:
         prev = json.loads((Path(folder) / "summary.json").read_text()).get("input")
     except (OSError, ValueError, AttributeError):
@@ -180,7 +182,7 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
         if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
             # the sheet could not be inspected: an earlier run's result would pass for this one's
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
-            other = _other_input(final, rec["path"])
+            other = _other_input(final, rec.get("path"))
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
                 shutil.rmtree(stale, ignore_errors=True)
@@ -191,7 +193,7 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
                     rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
-    other = _other_input(final, rec["path"]) if earlier is None else None
+    other = _other_input(final, rec.get("path")) if earlier is None else None
     if other:  # scanners name their files scan001.png every day: one folder's result of another image
         rec.setdefault("warnings", []).append(
             f"{final} held the result of another image ({other}), now replaced by this one's: give --out another "

@@ -406,6 +406,10 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
     sid = sheet_ids([paths[0]])[0]
     t_start = time.perf_counter()
     res = inspect_lit(ins, [str(p) for p in paths], lights, name=sid, check_elevation=check_elevation)
+    if getattr(settings, "messages", "library") == "cli":  # summary.json in the command line's words
+        from .flags import summary_as_flags
+
+        summary_as_flags(res.summary)
     out = Path(out)
     tmp = _partial_dir(out, sid)
     try:
@@ -414,12 +418,12 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    rec = {"id": sid, "tmp": str(tmp)}
+    rec = {"id": sid, "path": str(paths[0]), "tmp": str(tmp)}
     _commit(rec, out)
     if rec.get("state") == "error":
         raise BrailleCheckError(rec["reason"])
     outdir = Path(rec["outdir"])
-    for w in user_warnings(res.summary):
+    for w in user_warnings(res.summary) + rec.get("warnings", []):
         err(f"braillecheck: warning: {paths[0]}: {w}")
     h = res.summary["height"]
     med = f"{h['median_mm']:.3f} mm" if h["median_mm"] is not None else "none"

@@ -58,11 +58,11 @@ def test_mirrored_cells_replace_the_guess_warning_with_one_naming_the_other_ligh
     assert "from top" in w
 
 
-def test_cells_as_printed_keep_the_guess_as_a_note_not_a_warning():
+def test_cells_as_printed_keep_the_guess_and_still_name_the_verso():
+    # a warning still: a sheet seen from its back and laid upside down reads as printed too
     dots, info = _guessed(_cells(S.DEFAULT_TEXT))
     assert face_evidence(dots, info)["reading"] == "as printed"
-    assert info["warnings"] == ["another warning"]  # on every ordinary sheet it drowned the real warnings
-    assert "side='verso'" in info["notes"][0] and "agrees" in info["notes"][0]
+    assert "side='verso'" in info["warnings"][0] and "agrees" in info["warnings"][0]
 
 
 def test_no_reading_where_the_sign_was_not_a_guess():

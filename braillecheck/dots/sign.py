@@ -85,8 +85,7 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     Only for a sheet whose sign the detector called weak (``info["light_sign"] == "weak"``: one kind
     of dot, taken for this side's bumps). The recto's placed dots are read (:func:`reading_cues`);
     the result goes to ``info["light_sign_reading"]`` and the weak-sign warning is replaced by one
-    that says what the cells suggest and names the ``light`` that reads them the other way (by a
-    note in ``info["notes"]`` where the cells read as printed: they agree with the guess). The
+    that says what the cells suggest and names what reads them the other way. The
     sign itself is not changed: the cue is the text's statistics (see the module's note).
 
     Parameters
@@ -118,8 +117,9 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
                 f"its back, inspect them as its verso, side='verso' (the light then from {other})")
     elif cues["score"] >= WEAK_SCORE:
         reading = "as printed"
-        says = (f"its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees; "
-                "if the sheet was seen from its back, inspect its pits as its verso, side='verso'")
+        says = (f"its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees "
+                "(but so does a sheet seen from its back laid upside down): if the sheet was seen from its back, "
+                "inspect its pits as its verso, side='verso'")
     else:
         reading = "undecided"
         says = (f"its cells do not tell the face either (score {cues['score']:+.1f} over {cues['cells']} cells, "
@@ -130,12 +130,10 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     warnings = info.setdefault("warnings", [])
     text = ("the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps, "
             "the light from " + light_name(here) + "): " + says)
+    # a warning also where the cells read as printed: a sheet seen from its back and laid upside down
+    # reads as printed too (its mirror image turned by 180 deg is only flipped top to bottom)
     at = next((i for i, w in enumerate(warnings) if w.startswith("the light's sign is a guess")), None)
-    if reading == "as printed":  # the cells agree with the guess: a note in summary.json, not a warning on
-        info.setdefault("notes", []).append(text)  # every ordinary sheet that drowns the real ones
-        if at is not None:
-            del warnings[at]
-    elif at is not None:
+    if at is not None:
         warnings[at] = text
     else:
         warnings.append(text)
