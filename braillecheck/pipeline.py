@@ -412,7 +412,7 @@ class Inspector:
         blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale)
         if blurred:
             info.setdefault("warnings", []).append(blurred)
-        summary["notes"] += info.get("warnings", []) + info.get("notes", [])
+        summary["notes"] += info.get("warnings", [])
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]

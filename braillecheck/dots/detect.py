@@ -83,12 +83,13 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     detector = choose_detector(settings.detector, mode)
     info["detector"] = detector.value
     light_unit = responses = None
+    pits_only = tuple(sides) == ("verso",)  # the verso alone inspected: the user says the sheet shows pits
     if mode is not Mode.INK:
         info["light_evidence"] = {}
         light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
                                                                settings.nominal_diameter_mm, settings.light,
                                                                evidence=info["light_evidence"],
-                                                               majority_are_pits=tuple(sides) == ("verso",))
+                                                               majority_are_pits=pits_only)
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
         off_deg = info["light_evidence"].get("given_contradicted_deg")
         if off_deg is not None:  # said where the user looks, not only in summary.json
@@ -103,7 +104,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None
             info.update(mode=mode.value, detector=detector.value)
         else:
-            _warn_weak_sign(info, settings)
+            _warn_weak_sign(info, settings, pits_only)
     if detector is not Detector.MATCHED:
         seeds, response, info["candidates"] = threshold_candidates(rect[y0:y1, x0:x1], small_contrast, small_sheet,
                                                                    factor, small_px_per_mm, settings,
@@ -171,22 +172,22 @@ def sheet_box(sheet: np.ndarray, margin_px: float, step: int) -> tuple[int, int,
     return int(y0), int(min(sheet.shape[0], rows[-1] + 1 + m)), int(x0), int(min(sheet.shape[1], cols[-1] + 1 + m))
 
 
-def _warn_weak_sign(info: dict, settings: DotSettings) -> None:
+def _warn_weak_sign(info: dict, settings: DotSettings, pits_only: bool = False) -> None:
     """A warning when the light's sign (bump or pit) was decided by the majority rule alone.
 
     A sheet with one kind of dot does not tell bumps lit from one side from pits lit from the
     other (no cue measured on the templates separates them on DSBI's scans or on rendered sheets:
-    see benchmarks/README.md); its dots are then taken for this side's bumps.
+    see benchmarks/README.md); its dots are then taken for this side's bumps, or for the other
+    side's pits where the verso alone is inspected (`pits_only`).
     """
-    how = str(info.get("light", ""))
-    if not settings.light.is_auto or "majority" not in how:
+    if not settings.light.is_auto or "majority" not in str(info.get("light", "")):
         return
     info["light_sign"] = "weak"
-    if "other side's pits" in how:  # the verso alone inspected: the user says the sheet shows pits
-        info["warnings"] = info.get("warnings", []) + [
+    if pits_only:
+        info.setdefault("warnings", []).append(
             "the light's sign is a guess (one kind of dot on the sheet, taken for the other side's pits as the "
             "verso alone is inspected): if these are bumps, inspect the recto; give the light's side to be sure, "
-            "e.g. light=top (top, bottom, left, right, or an angle in degrees)"]
+            "e.g. light=top (top, bottom, left, right, or an angle in degrees)")
         return
     info.setdefault("warnings", []).append(
         "the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps): if these are "
