@@ -21,7 +21,11 @@ from .cli_types import PlainCommand, PlainGroup
 from .errors import BrailleCheckError
 from .flags import FLAG_VALUES, FLAGS, as_flags  # noqa: F401 (the CLI's words for the library's)
 
-app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, rich_markup_mode="rich",
+# rich_markup_mode=None: click's plain help. typer's rich help imports typer.rich_utils, which loads rich's
+# console, tables, markdown (markdown_it) and syntax highlighting (pygments) for every --help: about 0.13 s
+# of CPU, more than the rest of `braillecheck --help` (issue #17: --help <= 0.2 s)
+app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  context_settings={"max_content_width": 120},
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
                        "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
                        "could not be read as braille; 2 bad input; 3 an internal error (a bug: run with "
@@ -509,7 +513,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             job: Optional[str] = typer.Option(None, help="Job (order) name, shown in summary.json and the report."),
             operator: Optional[str] = typer.Option(None, help="Who ran the inspection, shown in the report."),
             dask: Optional[str] = typer.Option(None, help="Run the sheets on a Dask distributed cluster at this "
-                                               "scheduler ADDRESS (pip install 'braillecheck\\[dask]'); the workers "
+                                               "scheduler ADDRESS (pip install 'braillecheck[dask]'); the workers "
                                                "must see the sheets and the --out folder."),
             lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
@@ -634,8 +638,29 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
 
 # -------------------------------------------------------------------------------------- main
 
+#: the BLAS libraries' thread counts the command line sets, each unless one of the variables the library
+#: reads is set already (OpenBLAS reads OPENBLAS_NUM_THREADS, then GOTO_NUM_THREADS, then OMP_NUM_THREADS; MKL
+#: MKL_NUM_THREADS, then OMP_NUM_THREADS)
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS"),
+                "MKL_NUM_THREADS": ("MKL_NUM_THREADS", "OMP_NUM_THREADS")}
+
+
+def blas_one_thread(environ=os.environ) -> None:
+    """One BLAS thread by default, before numpy is imported: the linear algebra of an inspection is small
+    (fits of tens to hundreds of unknowns), so OpenBLAS's threads take no work off the main thread, but
+    numpy and scipy each start a pool of them when imported, whose threads spin for CPU they then do not
+    use (issue #17: the imports 0.98 -> 0.69 s of CPU on a quiet machine). A user's own setting wins; the
+    --jobs workers inherit it (and a Dask nanny sets the same for its workers). OpenCV's threads are not
+    BLAS's and stay as they are."""
+    for name, read in BLAS_THREADS.items():
+        if not any(environ.get(k) for k in read):
+            environ[name] = "1"
+
+
 def main(argv=None):
     """Entry point: maps errors to exit codes and one-line messages."""
+    if "numpy" not in sys.modules:  # the libraries read it when loaded; a host process's own numpy is left alone
+        blas_one_thread()
     args = list(sys.argv[1:] if argv is None else argv)
     if "--debug" in args:  # `inspect ... --debug` (once or more): as if given once, before the command
         args = ["--debug"] + [a for a in args if a != "--debug"]

@@ -142,6 +142,11 @@ class PlainCommand(TyperCommand):
         _plain([option])
         return option
 
+    def get_short_help_str(self, limit: int = 45) -> str:
+        """The command's first sentence in the group's list of commands, whole: the plain help wraps it
+        where click would cut it at the terminal's width with '...'."""
+        return super().get_short_help_str(limit=1000)
+
 
 class PlainGroup(TyperGroup):
     """The typer group (the options before the command: --help, --version, --debug), the same way."""

@@ -2,6 +2,7 @@
 plain option conversion (braillecheck.cli_types) against typer's own, value by value."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -30,12 +31,61 @@ def _top(mods):
 
 def test_help_and_cli_import_stay_light():
     """`import braillecheck.cli` and `braillecheck --help` load none of the libraries an inspection needs
-    (each is 0.05-0.4 s of CPU), nor pydantic (typer's converters, see braillecheck.cli_types)."""
+    (each is 0.05-0.4 s of CPU), nor pydantic (typer's converters, see braillecheck.cli_types), nor rich
+    (typer's rich help: rich, markdown_it and pygments, about 0.13 s of CPU)."""
     mods = _top(_modules("import braillecheck.cli"))
-    assert not mods & set(HEAVY + ("pydantic",)), mods & set(HEAVY + ("pydantic",))
+    assert not mods & set(HEAVY + ("pydantic", "rich")), mods & set(HEAVY + ("pydantic", "rich"))
     mods = _top(_modules("import sys\nfrom braillecheck.cli import main\n"
                          "try:\n    main(['--help'])\nexcept SystemExit:\n    pass"))
-    assert not mods & set(HEAVY + ("pydantic",)), mods & set(HEAVY + ("pydantic",))
+    unwanted = set(HEAVY + ("pydantic", "rich", "markdown_it", "pygments"))
+    assert not mods & unwanted, mods & unwanted
+
+
+def test_plain_help_lists_every_command_whole(capsys):
+    """The plain help lists each command with its whole first sentence (click's default cuts it at the
+    terminal's width with '...'), and shows the option help as written (no rich markup escapes left in it)."""
+    for args in (["--help"], ["inspect", "--help"]):
+        with pytest.raises(SystemExit) as exc:
+            cli.main(args)
+        assert exc.value.code == 0
+        out = " ".join(capsys.readouterr().out.split())
+        assert "\\[" not in out
+        if args == ["--help"]:
+            assert len(cli.app.registered_commands) == 5
+            for command in cli.app.registered_commands:
+                first = " ".join(command.callback.__doc__.split("\n\n")[0].split())
+                assert f"{command.name or command.callback.__name__} {first}" in out, command
+        else:
+            assert "pip install 'braillecheck[dask]'" in out
+
+
+@pytest.mark.parametrize("given, expect", [
+    ({}, {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}),
+    ({"OPENBLAS_NUM_THREADS": "3"}, {"OPENBLAS_NUM_THREADS": "3", "MKL_NUM_THREADS": "1"}),
+    ({"MKL_NUM_THREADS": "2"}, {"OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "2"}),
+    ({"GOTO_NUM_THREADS": "2"}, {"GOTO_NUM_THREADS": "2", "MKL_NUM_THREADS": "1"}),
+    ({"OMP_NUM_THREADS": "4"}, {"OMP_NUM_THREADS": "4"}),  # both libraries read it: the user's choice
+])
+def test_blas_thread_default_leaves_the_users_setting(given, expect):
+    environ = dict(given)
+    cli.blas_one_thread(environ)
+    assert environ == expect
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="counts threads in /proc")
+def test_cli_process_loads_blas_with_one_thread():
+    """A command-line process (main) sets the default before numpy and scipy load their OpenBLAS: no
+    BLAS threads are started (without it, each library starts one per further core), and the --jobs
+    workers, spawned with this environment, inherit it; a user's own OPENBLAS_NUM_THREADS is kept."""
+    code = ("import os, sys\nfrom braillecheck.cli import main\ntry:\n    main(['--version'])\n"
+            "except SystemExit:\n    pass\nimport numpy, scipy.linalg\n"
+            "print(os.environ.get('OPENBLAS_NUM_THREADS'), len(os.listdir('/proc/self/task')))")
+    env = {k: v for k, v in os.environ.items() if k not in cli.BLAS_THREADS["OPENBLAS_NUM_THREADS"]}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split()[-2:] == ["1", "1"], out.stdout
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split()[-2] == "2", out.stdout
 
 
 def test_inspect_loads_only_what_it_uses(tmp_path):
@@ -56,6 +106,7 @@ def test_inspect_loads_only_what_it_uses(tmp_path):
               "braillecheck.selfcal"}
     assert not unused & mods, unused & mods
     assert not {"matplotlib", "skimage"} & _top(mods)
+    assert "rich" not in _top(mods)  # piped: no progress bar (and the help is plain)
     if cli_types.RuntimeParam is not None:
         assert "pydantic" not in _top(mods)
 
