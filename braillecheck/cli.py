@@ -646,12 +646,13 @@ BLAS_THREADS = {"OPENBLAS_NUM_THREADS": ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREA
 
 
 def blas_one_thread(environ=os.environ) -> None:
-    """One BLAS thread by default, before numpy is imported: the linear algebra of an inspection is small
-    (fits of tens to hundreds of unknowns), so OpenBLAS's threads take no work off the main thread, but
-    numpy and scipy each start a pool of them when imported, whose threads spin for CPU they then do not
-    use (issue #17: the imports 0.98 -> 0.69 s of CPU on a quiet machine). A user's own setting wins; the
-    --jobs workers inherit it (and a Dask nanny sets the same for its workers). OpenCV's threads are not
-    BLAS's and stay as they are."""
+    """One BLAS thread by default, before numpy is imported. numpy and scipy each load their own OpenBLAS,
+    which starts a thread per further core that spins for CPU when the library loads (the inspection's
+    imports 0.98 -> 0.69 s of CPU on a quiet machine, issue #17); the work does not use them: with and
+    without them the main thread's CPU of an inspection is the same (0.85 s on the 3 MP camera view,
+    1.15 s on a DSBI page; `braillecheck calibrate` likewise), so they take no work off it. A user's own
+    setting wins; the --jobs workers inherit it (a Dask nanny sets the same for its workers by default).
+    OpenCV's threads are not BLAS's and stay as they are."""
     for name, read in BLAS_THREADS.items():
         if not any(environ.get(k) for k in read):
             environ[name] = "1"
