@@ -22,7 +22,7 @@ from .errors import BrailleCheckError
 from .flags import FLAG_VALUES, FLAGS, as_flags  # noqa: F401 (the CLI's words for the library's)
 
 # rich_markup_mode=None: click's plain help. typer's rich help imports typer.rich_utils, which loads rich's
-# console, tables, markdown (markdown_it) and syntax highlighting (pygments) for every --help: about 0.13 s
+# console, tables, markdown (markdown_it) and syntax highlighting (pygments) for every --help: 0.10-0.13 s
 # of CPU, more than the rest of `braillecheck --help` (issue #17: --help <= 0.2 s)
 app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   context_settings={"max_content_width": 120},
