@@ -455,7 +455,8 @@ class Inspector:
         lean: dict = {}
         a = assign[placed]
         got = lean_correction(a["line"], a["cell"], a["dot"], sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed],
-                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean)
+                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean,
+                              kind="bumps" if side == "recto" else "pits")
         if lean:
             info.setdefault("centre_lean", {})[side] = lean
         if got is None:

@@ -62,3 +62,19 @@ def test_a_sheet_without_a_lean_is_left_as_it_is(seed):
     assert abs(info["t"]) < 5, info
     assert lean_correction(line[:40], cell[:40], dot[:40], measured[:40], width[:40], light) is None  # too few
     assert lean_correction(line, cell, dot, measured, width, None) is None  # ink: no light
+
+
+def test_only_the_lean_the_dots_kind_gives_is_taken_off():
+    """A bump leans away from the light, a pit towards it: a clear lean of the other sign (DSBI's
+    real pits) is reported as contradicting and left on."""
+    line, cell, dot, _, away, width, light = _sheet(0.3, 0)  # away from the light
+    info: dict = {}
+    assert lean_correction(line, cell, dot, away, width, light, info, kind="pits") is None
+    assert info["contradicts"] and info["t"] < -5 and "applied_mm_per_mm" not in info, info
+    line, cell, dot, _, towards, width, light = _sheet(-0.3, 0)  # towards the light
+    info = {}
+    assert lean_correction(line, cell, dot, towards, width, light, info, kind="pits") is not None, info
+    assert info["applied_mm_per_mm"] > 0.15 and "contradicts" not in info, info
+    assert lean_correction(line, cell, dot, towards, width, light, kind="bumps") is None
+    with pytest.raises(ValueError):
+        lean_correction(line, cell, dot, towards, width, light, kind="ink")

@@ -9,7 +9,14 @@ one its lattice neighbours predict (a local linear map of line, cell and dot ind
 left out), along the light, regressed on its width across the light (``lateral_width_mm``, the
 size cue that the shading does not bend) over its neighbours'. The slope is used only where it is
 clearly there (|t| >= MIN_T: a sheet under a lower light, or with no such lean, is left as it is),
-shrunk by its own standard error.
+shrunk by its own standard error, and only in the direction the mechanism gives for the dots' kind:
+a bump's centre leans away from the light (a negative slope along the light's direction), a pit's
+towards it (the shading inverted; the matrix's interpoint pits: t +5.6 and +9.2). A clear slope of
+the other sign has another cause, which this correction does not model: DSBI's real pits (seen
+through the paper of double-sided scans) lean away from the light (t -5.3 to -8.2 on Massage M+2,
+M+3, M+4), and taking that off made the two scans of one sheet agree less (``benchmarks/dsbi.py``'s
+cross-face residual along the light, M+1/M+2: 0.054 -> 0.084 mm rms), so it is measured, reported
+(``contradicts``) and left on.
 """
 
 from __future__ import annotations
@@ -67,11 +74,15 @@ def _robust_slope(a: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return b, se
 
 
-def lean_correction(line, cell, dot, xy_mm: np.ndarray, width_mm: np.ndarray, light_unit, info: dict | None = None):
+def lean_correction(line, cell, dot, xy_mm: np.ndarray, width_mm: np.ndarray, light_unit, info: dict | None = None,
+                    kind: str = "bumps"):
     """The shift (N, 2) mm that takes the sheet's lean along the light with the dots' width off
     the positions `xy_mm` (placed dots of one side; a frame whose axes are the light's, e.g. the
-    plane's), or None where it is not measured or not clearly there. `info` gets what was measured.
+    plane's), or None where it is not measured, not clearly there, or of the sign the dots' `kind`
+    ("bumps" or "pits") does not give. `info` gets what was measured.
     """
+    if kind not in ("bumps", "pits"):
+        raise ValueError(f"kind must be 'bumps' or 'pits', not {kind!r}")
     from scipy.spatial import cKDTree
 
     width_mm = np.asarray(width_mm, float)
@@ -90,6 +101,10 @@ def lean_correction(line, cell, dot, xy_mm: np.ndarray, width_mm: np.ndarray, li
     if info is not None:
         info.update(slope_mm_per_mm=round(slope, 4), t=round(float(t), 1), dots=int(fin.sum()))
     if abs(t) < MIN_T:
+        return None
+    if (slope < 0) != (kind == "bumps"):  # a bump leans away from the light, a pit towards it
+        if info is not None:
+            info["contradicts"] = True
         return None
     used = slope * (1 - 1 / t**2)  # shrunk by its standard error
     if info is not None:
