@@ -288,7 +288,9 @@ def run_as_batch(folder: Path, side: str, limit: int | None, opts, jobs: int = 1
         found = {}
         for rec in batch["sheets"]:
             res = _Found(Path(rec["outdir"])) if rec.get("outdir") else rec.get("reason", "")
-            found[Path(rec["path"]).stem] = (res, rec.get("seconds", float("nan")), rec)
+            # a page inspected again with the batch's light cost both inspections
+            seconds = rec.get("seconds", float("nan")) + (rec.get("first_pass_seconds") or 0.0)
+            found[Path(rec["path"]).stem] = (res, seconds, rec)
     return found, batch.get("shared_light")
 
 
@@ -596,9 +598,10 @@ def main():
           f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
           f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
     if "borrowed" in df:
-        weak = df[df.light_sign.isin(["weak", "borrowed"])].page.tolist()
+        weak = df[df.light_sign.isin(["weak", "borrowed", "confirmed"])].page.tolist()
         print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
-              f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}")
+              f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}; confirmed by it: "
+              f"{', '.join(df[df.light_sign == 'confirmed'].page) or 'none'}")
     tpr = df.tp_registered.sum()
     Pr, Rr = tpr / det, tpr / tru
     print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "

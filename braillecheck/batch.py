@@ -91,7 +91,7 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
             from .flags import summary_as_flags
 
             summary_as_flags(res.summary)
-        write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id})
+        write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id, **_identity(path)})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
@@ -152,23 +152,45 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file, light=None,
     return rec
 
 
+def _identity(path) -> dict:
+    """What tells an input image from another of the same name: its absolute path and its content's
+    SHA-256 (summary.json ``input_path``, ``input_sha256``); {} where the file cannot be read."""
+    import hashlib
+
+    try:
+        p = Path(path)
+        return {"input_path": str(p.resolve()), "input_sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+    except OSError:
+        return {}
+
+
 def _other_input(folder: Path, path: str | None) -> str:
-    """The input of the result in `folder` when it is another image than `path` ('' when the same, or none)."""
+    """The input of the result in `folder` when it is another image than `path` ('' when the same, or none).
+
+    The same content is the same image, wherever it lies; other content is another image, also at the
+    same path (a scanner that writes scan001.png every day). A result written before the content was
+    kept is compared by its absolute path (``input_path``), or else its input as typed."""
     import json
 
     if not path:
         return ""
     try:
-        prev = json.loads((Path(folder) / "summary.json").read_text()).get("input")
+        prev = json.loads((Path(folder) / "summary.json").read_text())
+        typed = prev.get("input")
     except (OSError, ValueError, AttributeError):
         return ""
-    if not prev:
+    if not typed:
         return ""
+    now = _identity(path)
+    if prev.get("input_sha256") and now.get("input_sha256"):
+        if prev["input_sha256"] == now["input_sha256"]:
+            return ""
+        return f"{typed}, since changed" if prev.get("input_path") == now.get("input_path") else str(typed)
     try:
-        same = Path(prev).resolve() == Path(path).resolve()
+        same = Path(prev.get("input_path") or typed).resolve() == Path(path).resolve()
     except OSError:
-        same = str(prev) == str(path)
-    return "" if same else str(prev)
+        same = str(typed) == str(path)
+    return "" if same else str(typed)
 
 
 def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
@@ -367,13 +389,17 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             if rec["state"] == "error":
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
                                  + rec["reason"].removeprefix(f"{rec['path']}: "))
-            _commit(rec, out, earlier="")
+            _commit(rec, out, earlier="its first reading (with the guessed light)")
             first = records[i].get("light") or {}
+            rec["first_pass_seconds"] = records[i].get("seconds")  # the sheet's cost is both inspections
             rec["light"] = dict(rec.get("light") or first, sign="borrowed", guess_deg=first.get("direction_deg"))
             rec["shared_light"] = dict(shared, borrowed=True)
             records[i] = rec
             held.pop(i, None)
+            relit_done.add(i)
             say(rec, [shared["note"]])
+            if rec["state"] == "error":  # its first reading's line on stdout is void now
+                echo(_fmt_line(rec))
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 
@@ -394,6 +420,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             _run_pool(pool, tasks, out, meta, debug, done)
 
     borrow: dict = {}
+    relit_done: set = set()
     try:
         with sig:
             if ctx is not None:
@@ -427,9 +454,21 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     for w in held[i]:
                         err(f"braillecheck: warning: {records[i]['path']}: {w}")
                 held.clear()
+                # the sheets still waiting for the batch's light keep their first (guessed) reading: said so
+                unlit = [i for i in sorted(borrow) if i not in relit_done and records[i]["state"] != "not_inspected"]
+                why = "interrupted before its inspection with the batch's light: its first reading (a guess) stands"
+                for i in unlit:
+                    records[i]["shared_light"] = {"borrowed": False, "reason": why}
+                    _note_in_summary(records[i], why)
+                    err(f"braillecheck: warning: {records[i]['path']}: {why}; run it again to read it with the "
+                        f"batch's light")
+                if lending:
+                    lending["interrupted"] = [records[i]["id"] for i in unlit]
                 n_done = sum(r["state"] != "not_inspected" for r in records)
-                echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected "
-                     f"(interrupted after {time.perf_counter() - t_start:.1f} s)")
+                echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected"
+                     + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
+                        if unlit else "")
+                     + f" (interrupted after {time.perf_counter() - t_start:.1f} s)")
     finally:
         if ctx is not None:
             ctx.__exit__(None, None, None)
@@ -490,16 +529,34 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
     not lent to get their held warning now, and a line saying why no light could be borrowed (one
     for all of them when the reason is the batch's; also in their summary.json).
     """
-    from .shared_light import borrowed_note, not_borrowed_note, plan, rig
+    from .shared_light import borrowed_note, confirmed_note, mark_confirmed, not_borrowed_note, plan, rig
 
     lending = plan(records, settings, enabled)
     how = rig(settings)[1]
+    lending["confirmed"] = []
     for to in lending["to"]:
         shared = {"from": lending["lenders"], "direction_deg": lending["direction_deg"], "named": lending["from"],
                   "agreement_deg": lending["agreement_deg"], "light": to["light"], "own_axis_deg": to["own_axis_deg"],
                   "turned": to["turned"]}
-        shared["note"] = borrowed_note(lending, to, how)
-        borrow[to["index"]] = shared
+        if to["turned"]:
+            shared["note"] = borrowed_note(lending, to, how)
+            borrow[to["index"]] = shared
+            continue
+        # the guess already lies on the batch's side: inspecting again would give the same reading
+        rec = records[to["index"]]
+        shared["note"] = confirmed_note(lending, how)
+        rec["shared_light"] = dict(shared, borrowed=False, confirmed=True)
+        rec["light"] = dict(rec.get("light") or {}, sign="confirmed")
+        rec["warnings"] = [w for w in rec.get("warnings", []) if not w.startswith(WEAK_SIGN)]  # settled now
+        held.pop(to["index"], None)
+
+        def confirm(summary, sh=shared):
+            mark_confirmed(summary, sh)
+            summary["warnings"] = [w for w in summary.get("warnings", []) if not w.startswith(WEAK_SIGN)]
+
+        _in_summary(rec, confirm)
+        lending["confirmed"].append(rec["id"])
+        err(f"braillecheck: note: {rec['path']}: {shared['note']}")
     common = []
     for i in sorted(held):
         if i in borrow:
@@ -524,17 +581,24 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
 
 def _note_in_summary(rec: dict, reason: str) -> None:
     """Why no light was borrowed, into a committed sheet folder's summary.json (replaced whole)."""
+    from .shared_light import mark_not_borrowed
+
+    _in_summary(rec, lambda s: mark_not_borrowed(s, reason))
+
+
+def _in_summary(rec: dict, mark) -> None:
+    """`mark` (a function of the summary dict, in place) applied to a committed sheet folder's
+    summary.json (replaced whole)."""
     import json
 
     from .fileio import json_text, write_text
-    from .shared_light import mark_not_borrowed
 
     path = Path(rec["outdir"]) / "summary.json" if rec.get("outdir") else None
     if path is None or not path.is_file():
         return
     with contextlib.suppress(OSError, ValueError):
         summary = json.loads(path.read_text(encoding="utf-8"))
-        mark_not_borrowed(summary, reason)
+        mark(summary)
         write_text(path, json_text(summary) + "\n")
 
 

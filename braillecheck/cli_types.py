@@ -125,9 +125,12 @@ def _plain(params) -> None:
     if RuntimeParam is None:
         return
     for p in params:
-        if p is not None and _plain_kind(p) and not isinstance(p._runtime_param, PlainParam):
-            p._runtime_param = PlainParam(annotation=p.type_descriptor.annotation,
-                                          parameter_info=p.type_descriptor.parameter_info)
+        try:
+            if p is not None and _plain_kind(p) and not isinstance(p._runtime_param, PlainParam):
+                p._runtime_param = PlainParam(annotation=p.type_descriptor.annotation,
+                                              parameter_info=p.type_descriptor.parameter_info)
+        except (AttributeError, TypeError):  # a typer whose internals differ: its own conversion for this option
+            continue
 
 
 class PlainCommand(TyperCommand):

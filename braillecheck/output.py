@@ -325,8 +325,9 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
             write_bytes(outdir / "crops" / f"finding-{n:03d}.jpg", jpg)
     summary = dict(result.summary)
     if meta:
-        summary.update({k: v for k, v in meta.items() if k in ("input", "sheet_id")})
-        extra = {k: v for k, v in meta.items() if k not in ("input", "sheet_id") and v is not None}
+        own = ("input", "sheet_id", "input_path", "input_sha256")
+        summary.update({k: v for k, v in meta.items() if k in own})
+        extra = {k: v for k, v in meta.items() if k not in own and v is not None}
         if extra:
             summary["meta"] = extra
     write_text(outdir / "summary.json", json_text(summary) + "\n")

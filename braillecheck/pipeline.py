@@ -526,6 +526,10 @@ class Inspector:
             # pits alone do not tell their sign (bumps lit from the other side look the same): the light does
             why = ("pits alone do not tell the light's side (they look like bumps lit from the other side): give "
                    "where the light comes from, e.g. light=top (bottom, left, right or an angle in degrees)")
+        elif not why and self.side == "verso" and self.dot_options.mode != "ink":
+            # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
+            why = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; "
+                   "check also light= (where the light comes from)")
         return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:

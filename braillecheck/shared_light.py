@@ -141,8 +141,11 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
         return out
     if len(strong) < MIN_LENDERS:
         weakly = len(decided) - len(strong)
-        out["reason"] = (f"{len(strong)} sheet(s) of this batch decided the light's sign (both kinds of dot, 40 strong "
-                         f"ones each, the bumps' template {MIN_WIDTH_RATIO:g} times the pits' or wider"
+        from .dots.light import SIGN_CUE_MIN_DOTS
+
+        out["reason"] = (f"{len(strong)} sheet(s) of this batch decided the light's sign (both kinds of dot, "
+                         f"{SIGN_CUE_MIN_DOTS} strong ones each, the bumps' template {MIN_WIDTH_RATIO:g} times "
+                         f"the pits' or wider"
                          + (f"; {weakly} more by a thinner margin" if weakly else "")
                          + f"), {MIN_LENDERS} needed; give --light")
         return out
@@ -199,6 +202,21 @@ def mark_borrowed(summary: dict, shared: dict) -> None:
     ``"borrowed"`` and the note."""
     summary["shared_light"] = dict(shared, borrowed=True)
     summary.setdefault("detection", {})["light_sign"] = "borrowed"
+    summary.setdefault("notes", []).append(shared["note"])
+
+
+def confirmed_note(plan_: dict, rig_how: str) -> str:
+    """The note of a weak sheet whose guess already lies on the batch's side (not inspected again)."""
+    return (f"the light's sign on this sheet was a guess (one kind of dot); {len(plan_['lenders'])} sheets of the "
+            f"batch with both kinds decided the light at {plan_['direction_deg']:.0f} deg in the image (a fixed rig, "
+            f"{rig_how}), on the guess's side: the guess is confirmed and this reading stands")
+
+
+def mark_confirmed(summary: dict, shared: dict) -> None:
+    """A weak sheet's summary when the batch's light confirms its guess: ``shared_light`` (``confirmed``),
+    ``detection.light_sign`` ``"confirmed"`` and the note."""
+    summary["shared_light"] = dict(shared, borrowed=False, confirmed=True)
+    summary.setdefault("detection", {})["light_sign"] = "confirmed"
     summary.setdefault("notes", []).append(shared["note"])
 
 

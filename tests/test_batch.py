@@ -307,20 +307,45 @@ def test_earlier_runs_sheet_folders_in_the_same_out_are_said_by_inspect_and_repo
 def test_a_result_of_another_image_with_the_same_name_is_not_replaced_unsaid(scans, capsys, tmp_path):
     """Scanners name files scan001.png every day: yesterday's result in --out is replaced by another
     image's of the same name (and removed when the new one cannot be read), and both are said."""
-    _, clean, _ = scans
+    _, clean, bad = scans
     day1, day2 = tmp_path / "day1", tmp_path / "day2"
     day1.mkdir()
     day2.mkdir()
     (day1 / "scan001.png").write_bytes(clean.read_bytes())
-    (day2 / "scan001.png").write_bytes(clean.read_bytes())
+    (day2 / "scan001.png").write_bytes(bad.read_bytes())
     out = tmp_path / "o"
     code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
     assert code == 0 and "another image" not in err, err
     code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
     assert code == 0 and "another image" not in err, err  # the same image again: nothing to say
     code, _, err = run(capsys, "inspect", day2 / "scan001.png", "--dpi", 150, "--out", out)
-    assert code == 0 and f"held the result of another image ({day1 / 'scan001.png'})" in err, err
+    assert code == 1 and f"held the result of another image ({day1 / 'scan001.png'})" in err, err  # bad: FAIL
     assert json.loads((out / "scan001" / "summary.json").read_text())["input"] == str(day2 / "scan001.png")
     (day1 / "scan001.png").write_bytes(b"not an image")
     code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
     assert code == 2 and f"of another image ({day2 / 'scan001.png'})" in err and not (out / "scan001").exists(), err
+
+
+def test_another_image_is_told_by_its_content_not_by_the_path_as_typed(scans, capsys, tmp_path, monkeypatch):
+    _, clean, bad = scans
+    day1, day2, same = tmp_path / "day1", tmp_path / "day2", tmp_path / "same"
+    for d in (day1, day2, same):
+        d.mkdir()
+    (day1 / "scan001.png").write_bytes(clean.read_bytes())
+    (day2 / "scan001.png").write_bytes(bad.read_bytes())
+    (same / "scan001.png").write_bytes(clean.read_bytes())
+    out = tmp_path / "o"
+    monkeypatch.chdir(day1)
+    assert run(capsys, "inspect", "scan001.png", "--dpi", 150, "--out", out)[0] == 0
+    monkeypatch.chdir(day2)  # the same name typed in another folder: another image
+    code, _, err = run(capsys, "inspect", "scan001.png", "--dpi", 150, "--out", out)
+    assert "held the result of another image (scan001.png)" in err, err
+    code, _, err = run(capsys, "inspect", "../day2/scan001.png", "--dpi", 150, "--out", out)
+    assert "another image" not in err, err  # the same file by another path
+    code, _, err = run(capsys, "inspect", "../same/scan001.png", "--dpi", 150, "--out", out)
+    assert "another image" in err, err
+    code, _, err = run(capsys, "inspect", str(day1 / "scan001.png"), "--dpi", 150, "--out", out)
+    assert "another image" not in err, err  # the same content (same/ holds day1's bytes)
+    (day1 / "scan001.png").write_bytes(bad.read_bytes())  # the scanner wrote today's scan over it
+    code, _, err = run(capsys, "inspect", str(day1 / "scan001.png"), "--dpi", 150, "--out", out)
+    assert f"held the result of another image ({day1 / 'scan001.png'}, since changed)" in err, err

@@ -174,7 +174,9 @@ def test_dsbi_pits_only_page_gets_its_pits_as_pits_in_a_batch(shared_datasets, t
     (tmp_path / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in pages) + "\n")
     rows = {r["page"]: r for r in dsbi.evaluate(tmp_path, "verso", verbose=False, batch=True)}
     m2 = rows["M+2"]
-    assert m2["borrowed"] and m2["truth"] > 250, m2
+    # --side verso: the guess already reads the pits as pits (the batch confirms it) or is turned (borrowed)
+    assert m2["light_sign"] in ("borrowed", "confirmed") and m2["truth"] > 250, m2
+    assert m2["borrowed"] == (m2["light_sign"] == "borrowed"), m2
     assert m2["precision"] >= 0.9 and m2["recall"] >= 0.9, (m2["precision"], m2["recall"])
     assert not rows["M+8"]["borrowed"] and rows["M+8"]["light_sign"] == "decided"
     assert np.isfinite(rows["M+8"]["light_deg"]) and abs(rows["M+8"]["light_deg"] - 270) < 10
@@ -195,3 +197,47 @@ def test_the_dask_path_lends_the_light_too(scans, capsys, tmp_path):
     # --side verso: the guess (bumps) had no verso dots at all; with the batch's light, all its pits
     assert _matched(out, "pits", truth["pits"], "verso") == len(truth["pits"])
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.slow
+def test_a_guess_on_the_batchs_side_is_confirmed_not_inspected_again(scans, capsys, tmp_path):
+    # --side verso reads a one-kind sheet's dots as pits: the guess already lies on the batch's side
+    root, truth = scans
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
+                            "--dpi", DPI, "--side", "verso", "--out", out)
+    assert code == 0, err
+    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    assert shared["confirmed"] == ["pits"] and shared["lenders"] == ["two_a", "two_b"], shared
+    assert "inspected again" not in err and sum("pits.png" in ln for ln in stdout.splitlines()) == 1, (stdout, err)
+    assert "pits.png: the light's sign on this sheet was a guess" in err and "confirmed" in err
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["detection"]["light_sign"] == "confirmed" and s["shared_light"]["confirmed"], s["shared_light"]
+    assert not [w for w in s["warnings"] if "light's sign is a guess" in w], s["warnings"]
+    assert _matched(out, "pits", truth["pits"], "verso") == len(truth["pits"])
+
+
+@pytest.mark.slow
+def test_an_interrupt_before_the_reinspection_says_the_first_reading_stands(scans, capsys, tmp_path, monkeypatch):
+    import braillecheck.batch as B
+
+    root, truth = scans
+    first = B._inspect_one
+
+    def interrupted_when_relit(path, sid, out, meta, debug, light=None, shared=None):
+        if light is not None:
+            raise KeyboardInterrupt
+        return first(path, sid, out, meta, debug, light, shared)
+
+    monkeypatch.setattr(B, "_inspect_one", interrupted_when_relit)
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
+                            "--dpi", DPI, "--side", "both", "--out", out)
+    assert code == 130, err
+    assert "3 of 3 sheet(s) done, 0 not inspected, 1 not inspected again with the batch's light" in stdout, stdout
+    assert "pits.png: interrupted before its inspection with the batch's light" in err, err
+    batch = json.loads((out / "batch.json").read_text())
+    assert batch["interrupted"] and batch["shared_light"]["interrupted"] == ["pits"], batch["shared_light"]
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["shared_light"]["borrowed"] is False and "interrupted" in s["shared_light"]["reason"], s["shared_light"]
+    assert s["detection"]["light_sign"] == "weak"
