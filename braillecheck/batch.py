@@ -571,7 +571,9 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
             err(f"braillecheck: note: {rec['path']}: {not_borrowed_note(reason)}")
         else:
             common.append(rec)
-    if len(common) == 1:
+    if len(common) == 1 and len(records) == 1 and common[0]["state"] == "error":
+        pass  # a lone sheet that could not be inspected: its error says what to try, a batch would not help
+    elif len(common) == 1:
         err(f"braillecheck: note: {common[0]['path']}: {not_borrowed_note(lending['reason'])}")
     elif common:
         err(f"braillecheck: note: {len(common)} sheets whose light's sign is a guess: "
