@@ -387,8 +387,16 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         with sig.critical():
             shared = borrow[i]
             if rec["state"] == "error":
+                side = str(getattr(settings.side, "value", settings.side))
+                hint = ""
+                if shared.get("turned") and side == "recto":  # the guess's bumps are pits in the batch's light
+                    hint = ("its dots are the other side's pits then (a one-sided sheet seen from its back): inspect "
+                            "it with --side verso (or --side both); ")
+                elif shared.get("turned") and side == "verso":
+                    hint = ("its dots are this side's bumps then (a sheet seen from its front): inspect it with "
+                            "--side recto (or --side both); ")
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
-                                 + rec["reason"].removeprefix(f"{rec['path']}: "))
+                                 + hint + rec["reason"].removeprefix(f"{rec['path']}: "))
             _commit(rec, out, earlier="its first reading (with the guessed light)")
             first = records[i].get("light") or {}
             rec["first_pass_seconds"] = records[i].get("seconds")  # the sheet's cost is both inspections
@@ -490,7 +498,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
-    if others:  # said: `report OUT` shows them beside this run's sheets
+    if others and any(r["state"] in ("pass", "fail") for r in records):  # said: `report OUT` shows them beside
         err(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not part of this "
             f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
             f"them")
@@ -571,8 +579,8 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
             err(f"braillecheck: note: {rec['path']}: {not_borrowed_note(reason)}")
         else:
             common.append(rec)
-    if len(common) == 1 and len(records) == 1 and common[0]["state"] == "error":
-        pass  # a lone sheet that could not be inspected: its error says what to try, a batch would not help
+    if len(records) == 1:
+        pass  # a lone sheet: its warning (or error) says what to try; why (summary.json shared_light) is no news
     elif len(common) == 1:
         err(f"braillecheck: note: {common[0]['path']}: {not_borrowed_note(lending['reason'])}")
     elif common:

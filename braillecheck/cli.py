@@ -148,8 +148,10 @@ def synth(ctx: typer.Context,
         _check_creatable(outdir, "OUTDIR", folder=True)
         _said_replaced(outdir, _remove_earlier_scene(outdir))
         w = SC.write_scene(outdir, condition, seed=seed)
-        how = (f"--calibration {w['calibration']}" if w["calibration"] else  # an uncalibrated photo
-               f"--px-per-mm auto (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
+        cond = SC.condition_by_name(condition)
+        side = " --side both" if cond.interpoint else " --side verso" if cond.face == "back" else ""  # as a user would
+        how = (f"--calibration {w['calibration']}{side}" if w["calibration"] else  # an uncalibrated photo
+               f"--px-per-mm auto{side} (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
         typer.echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
                    f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
         return

@@ -64,9 +64,13 @@ def test_inspect_writes_outputs_and_exit_codes(calibrated, capsys, tmp_path):
     (["calibrate", "{img}", "--board", "9x6", "--square", "-1"], "positive"),
     (["inspect", "{img}", "--calibration", "{img}"], "not a calibration file (not YAML text"),
 ])
-def test_bad_input_is_one_line_exit_2(capsys, tmp_path, args, message):
+def test_bad_input_is_one_line_exit_2(capsys, tmp_path, args, message, monkeypatch):
     import cv2
 
+    monkeypatch.chdir(tmp_path)  # no --out: ./braillecheck-out, not the checkout's (a user's results may be there)
+    earlier = tmp_path / "braillecheck-out" / "sheet-clean"  # an earlier run's result there: still one line
+    earlier.mkdir(parents=True)
+    (earlier / "summary.json").write_text("{}")
     img = tmp_path / "img.png"
     cv2.imwrite(str(img), np.full((100, 120), 200, np.uint8))
     txt = tmp_path / "text.png"

@@ -110,26 +110,27 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     to_image = np.asarray(info.get("frame_to_image", np.eye(2)), float)
     here = to_image @ np.asarray(info["light_vector"], float)
     other = light_name(-here)
+    me = light_name(here)
     if cues["score"] <= -WEAK_SCORE:
         reading = "mirrored"
-        says = (f"its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
+        says = (f"but its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
                 f"from its back does (or a page of right-aligned text): if these are the pits of a sheet seen from "
-                f"its back, inspect them as its verso, side='verso' (the light then from {other})")
+                f"its back, inspect them with side='verso' (the light then from {other}); if not, give light={me} to "
+                f"be sure")
     elif cues["score"] >= WEAK_SCORE:
         reading = "as printed"
-        says = (f"its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees "
-                "(but so does a sheet seen from its back laid upside down): if the sheet was seen from its back, "
-                "inspect its pits as its verso, side='verso'")
+        says = (f"and its cells read as printed (score {cues['score']:+.1f} over {cues['cells']} cells), which agrees: "
+                f"to be sure, give the side the light comes from, light={me} (a sheet seen from its back and laid "
+                f"upside down reads as printed too: its pits are then inspected with side='verso')")
     else:
         reading = "undecided"
-        says = (f"its cells do not tell the face either (score {cues['score']:+.1f} over {cues['cells']} cells, "
-                f"{WEAK_SCORE:g} needed); if the sheet was seen from its back, inspect its pits as its verso, "
-                f"side='verso'; if the light comes from the other side, give light={other}")
+        says = (f"and its cells do not tell the face (score {cues['score']:+.1f} over {cues['cells']} cells, "
+                f"{WEAK_SCORE:g} needed): to be sure, give the side the light comes from (light={me} if this reading "
+                f"is right, light={other} if not), or side='verso' for the pits of a sheet seen from its back")
     cues.update(reading=reading, other_light=other)
     info["light_sign_reading"] = cues
     warnings = info.setdefault("warnings", [])
-    text = ("the light's sign is a guess (one kind of dot on the sheet, taken for this side's bumps, "
-            "the light from " + light_name(here) + "): " + says)
+    text = f"the light's sign is a guess: one kind of dot on the sheet, read as this side's bumps lit from {me}, {says}"
     # a warning also where the cells read as printed: a sheet seen from its back and laid upside down
     # reads as printed too (its mirror image turned by 180 deg is only flipped top to bottom)
     at = next((i for i, w in enumerate(warnings) if w.startswith("the light's sign is a guess")), None)
