@@ -559,7 +559,17 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     return pages
 
 
+#: characters of a PDF text line (monospace at 6.5 pt across A4's text width); longer lines wrap
+PDF_LINE_CHARS = 125
+
+
 def _paginate(head, lines, n):
+    import textwrap
+
+    # wrapped here, by characters (the font is monospace), not by matplotlib's wrap=True, which measures the
+    # text word by word with the font: 18 of a page's 30 s under load, for one DSBI page
+    lines = [part for ln in lines for part in (textwrap.wrap(ln, PDF_LINE_CHARS, subsequent_indent="      ",
+                                                             drop_whitespace=False) or [""])]
     pages = []
     for i in range(0, max(len(lines), 1), n):
         pages.append((head if i == 0 else f"{head} (continued)", lines[i:i + n], None))
@@ -570,6 +580,7 @@ def write_pdf(records, pdf_path, title: str = "braillecheck QA report", meta: di
     """The report as an A4 PDF (matplotlib only): the batch with every input and its state, calibration and
     standard, then per sheet its overlay, every finding and its violations (the first rows, "and N more")."""
     import io as _io
+    import logging
 
     import matplotlib
 
@@ -582,17 +593,34 @@ def write_pdf(records, pdf_path, title: str = "braillecheck QA report", meta: di
 
     pages = pdf_pages(records, title, meta)
     buf = _io.BytesIO()
-    with PdfPages(buf, metadata={"Title": title, "Creator": f"braillecheck {__version__}"}) as pdf:
-        for head, lines, overlay in pages:
-            fig = plt.figure(figsize=(8.27, 11.69))
-            fig.text(0.06, 0.965, head, fontsize=11, weight="bold")
-            top = 0.94
-            if overlay is not None:
-                ax = fig.add_axes([0.05, 0.55, 0.9, 0.38])
-                ax.imshow(mpimg.imread(_io.BytesIO(overlay), format="png"))
-                ax.axis("off")
-                top = 0.53
-            fig.text(0.06, top, "\n".join(lines), fontsize=6.5, va="top", family="monospace", wrap=True)
-            pdf.savefig(fig)
-            plt.close(fig)
+    # the PDF's 14 standard fonts (Helvetica, Courier): no glyph of a TrueType font laid out and embedded one
+    # by one (3.5 -> 1 s of CPU for one DSBI page's 30 000 characters)
+    fonts_log = logging.getLogger("matplotlib.font_manager")  # the core fonts' weights: "normal" is "medium"
+    level = fonts_log.level
+    fonts_log.setLevel(logging.ERROR)
+    try:
+        with matplotlib.rc_context({"pdf.use14corefonts": True, "font.family": "sans-serif",
+                                    "font.sans-serif": ["Helvetica"], "font.monospace": ["Courier"]}), \
+                PdfPages(buf, metadata={"Title": title, "Creator": f"braillecheck {__version__}"}) as pdf:
+            _draw_pages(pdf, pages, plt, mpimg)
+    finally:
+        fonts_log.setLevel(level)
     write_bytes(pdf_path, buf.getvalue())
+
+
+def _draw_pages(pdf, pages, plt, mpimg) -> None:
+    """Each page of :func:`pdf_pages` as an A4 figure: heading, the overlay where there is one, the text."""
+    import io as _io
+
+    for head, lines, overlay in pages:
+        fig = plt.figure(figsize=(8.27, 11.69))
+        fig.text(0.06, 0.965, head, fontsize=11, weight="bold")
+        top = 0.94
+        if overlay is not None:
+            ax = fig.add_axes([0.05, 0.55, 0.9, 0.38])
+            ax.imshow(mpimg.imread(_io.BytesIO(overlay), format="png"))
+            ax.axis("off")
+            top = 0.53
+        fig.text(0.06, top, "\n".join(lines), fontsize=6.5, va="top", family="monospace")
+        pdf.savefig(fig)
+        plt.close(fig)
