@@ -23,6 +23,7 @@ RED = (0, 0, 220)
 GREEN = (0, 170, 0)
 ORANGE = (0, 140, 230)
 MAGENTA = (200, 0, 200)
+BLUE = (220, 110, 0)  # the verso's dots (pits) where both sides are inspected
 #: Crops of this many findings at most are written: the ones the overlay frames (see `shown_findings`).
 MAX_CROPS = 40
 #: findings framed and labelled on the overlay: those explaining most violations (all are in findings.csv)
@@ -112,10 +113,11 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
     inspected = {"recto", "verso"} if result.summary["side"] == "both" else {result.summary["side"]}
     d = result.all_dots
     if d is not None and len(d):
+        both = len(inspected) == 2
         for (x, y), side in zip(to_vis(d[["plane_x_mm", "plane_y_mm"]].to_numpy()), d["side"]):
             own = side in inspected
-            cv2.circle(vis, (int(round(x)), int(round(y))), rad if own else max(1, rad // 2), GREEN if own else ORANGE,
-                       1, cv2.LINE_AA)
+            colour = (BLUE if both and side == "verso" else GREEN) if own else ORANGE
+            cv2.circle(vis, (int(round(x)), int(round(y))), rad if own else max(1, rad // 2), colour, 1, cv2.LINE_AA)
     sheet_to_rect = _sheet_to_rect(result)
 
     def sheet_vis(xy):
@@ -134,6 +136,7 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
                 cv2.ellipse(vis, (int(round(x)), int(round(y))), (rad, rad), 0, a0, a0 + 25, MAGENTA, 2, cv2.LINE_AA)
     taken = []
     frames = []
+    ringed = False
     if findings is not None:
         lay.not_framed = max(0, len(findings) - MAX_FRAMED)  # a page of hundreds: the weightiest
         findings = shown_findings(findings, MAX_FRAMED)
@@ -147,6 +150,7 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
                 continue
             if f.cause == "sheet_scale" or (f.cause in ("small_dot", "large_dot") and len(pts) > 1):
                 # a finding about the whole sheet: its dots circled, the label at the sheet's corner
+                ringed = True
                 for x, y in pts:
                     cv2.circle(vis, (int(round(x)), int(round(y))), rad + 2, RED, 1, cv2.LINE_AA)
                 box = (int(pts[:, 0].min()), int(pts[:, 1].min()), int(pts[:, 0].min()) + 1, int(pts[:, 1].min()) + 1)
@@ -163,9 +167,15 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
     (tw, tht), base = cv2.getTextSize("Xg", font, fs, th)
     lh = tht + base + 4
     others = d is not None and len(d) and not d["side"].isin(list(inspected)).all()
-    legend = [("dot found", GREEN, "circle")] + ([("other side's dot", ORANGE, "small")] if others else [])
+    if len(inspected) == 2:
+        legend = [("recto dot found (bump)", GREEN, "circle"), ("verso dot found (pit)", BLUE, "circle")]
+    else:
+        legend = [(f"dot found ({'verso: pit' if 'verso' in inspected else 'recto: bump'})", GREEN, "circle")]
+    legend += [("other side's dot", ORANGE, "small")] if others else []
     if frames:
         legend.append(("finding N (see findings table)", RED, "box"))
+    if ringed:
+        legend.append(("dot of a sheet-wide finding (ringed)", RED, "ring"))
     if lay.missing_px:
         legend.append(("expected dot missing", MAGENTA, "dash"))
     if lay.not_framed:
@@ -185,6 +195,8 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
                 cv2.circle(vis, (cx, cy), lh // 3, colour, 1, cv2.LINE_AA)
             elif shape == "small":
                 cv2.circle(vis, (cx, cy), max(1, lh // 6), colour, 1, cv2.LINE_AA)
+            elif shape == "ring":
+                cv2.circle(vis, (cx, cy), lh // 3 + 2, colour, 1, cv2.LINE_AA)
             elif shape == "box":
                 cv2.rectangle(vis, (cx - lh // 3, cy - lh // 3), (cx + lh // 3, cy + lh // 3), colour, 2)
             elif shape == "dash":
@@ -207,12 +219,27 @@ def overlay_layout_image(result: InspectionResult, findings: pd.DataFrame | None
             pos = _place(bw, bh, frame, taken, W, H)
             if pos is None:
                 continue
+        _leader(vis, pos, frame, max(6, int(round(2.0 * s_mm))))
         cv2.rectangle(vis, pos[:2], pos[2:], (255, 255, 255), -1)
         cv2.rectangle(vis, pos[:2], pos[2:], RED, 1)
         cv2.putText(vis, label, (pos[0] + 3, pos[3] - b - 2), font, fs, RED, th, cv2.LINE_AA)
         taken.append(pos)
         lay.labels.append((n, label, pos))
     return vis, lay
+
+
+def _leader(vis, label, frame, near_px: int) -> None:
+    """A thin line from a label to its frame where the label could not sit beside it (farther than `near_px`)."""
+    import cv2
+
+    lx0, ly0, lx1, ly1 = label
+    fx0, fy0, fx1, fy1 = frame
+    # the frame's point nearest the label's centre, and the label's point nearest that
+    cx, cy = (lx0 + lx1) / 2, (ly0 + ly1) / 2
+    fx, fy = min(max(cx, fx0), fx1), min(max(cy, fy0), fy1)
+    lx, ly = min(max(fx, lx0), lx1), min(max(fy, ly0), ly1)
+    if np.hypot(fx - lx, fy - ly) > near_px:
+        cv2.line(vis, (int(round(lx)), int(round(ly))), (int(round(fx)), int(round(fy))), RED, 1, cv2.LINE_AA)
 
 
 def overlay_image(result: InspectionResult, max_side_px: int = 2400) -> np.ndarray:
