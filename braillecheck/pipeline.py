@@ -455,7 +455,8 @@ class Inspector:
         lean: dict = {}
         a = assign[placed]
         got = lean_correction(a["line"], a["cell"], a["dot"], sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed],
-                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean)
+                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean,
+                              kind="bumps" if side == "recto" else "pits")
         if lean:
             info.setdefault("centre_lean", {})[side] = lean
         if got is None:
@@ -525,6 +526,10 @@ class Inspector:
             # pits alone do not tell their sign (bumps lit from the other side look the same): the light does
             why = ("pits alone do not tell the light's side (they look like bumps lit from the other side): give "
                    "where the light comes from, e.g. light=top (bottom, left, right or an angle in degrees)")
+        elif not why and self.side == "verso" and self.dot_options.mode != "ink":
+            # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
+            why = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; "
+                   "check also light= (where the light comes from)")
         return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:
