@@ -53,6 +53,9 @@ def wrap(module: str, name: str) -> None:
 
 
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1].startswith("-"):  # no option: OUT.json only (a "--help" file was written)
+        print(__doc__)
+        raise SystemExit(0 if sys.argv[1] in ("-h", "--help") else 2)
     for spec in FUNCS:
         wrap(*spec.split(":"))
     from braillecheck.dots import DotOptions
@@ -75,7 +78,7 @@ def main() -> None:
     print(f"{len(pages)} pages ({', '.join(pages)}): CPU per page {total:.3f} s")
     for k, v in sorted(cpu_s.items(), key=lambda kv: -kv[1]):
         print(f"  {k:22s} {v / len(pages) * 1000:7.0f} ms/page  ({calls[k] // len(pages)} calls)")
-    if len(sys.argv) > 1:
+    if len(sys.argv) > 1:  # (-h and --help were answered before any work)
         Path(sys.argv[1]).write_text(json.dumps({k: v / len(pages) for k, v in cpu_s.items()} | {"total": total}))
 
 
