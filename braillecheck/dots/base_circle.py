@@ -326,7 +326,8 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
 
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
-                blur: dict | None = None, lateral: dict | None = None):
+                blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
+                clipped: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -353,6 +354,13 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     lateral : dict, optional
         With a light: gets ``"width_px"``, (M,) each kept dot's :func:`lateral_width_px` about its
         centre (the size cue of :mod:`braillecheck.dots.lean`).
+    image : numpy.ndarray, optional
+        The rectified grey image (float, 1.0 at the sensor's white): the radii of dots whose
+        highlights clip on nearly white paper are measured where their edge is seen
+        (:func:`braillecheck.dots.clipped.clip_aware_radii`).
+    clipped : dict, optional
+        With `image`: gets ``"share"``, (M,) each kept dot's share of edge rays blinded by clipping,
+        and what :func:`~braillecheck.dots.clipped.clip_aware_radii` measured.
 
     Returns
     -------
@@ -395,6 +403,13 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
                                                     px_per_mm, shadow_dir, info, base=contrast_abs,
                                                     cache=probe_cache), radii)
+    if image is not None:
+        from .clipped import clip_aware_radii
+
+        radii, share = clip_aware_radii(contrast_abs, image, fitted, centres, radii, radius_px, px_per_mm,
+                                        shadow_dir, kinds, info=clipped)
+        if clipped is not None:
+            clipped["share"] = share[keep]
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit)
     return centres[keep], radii[keep], keep

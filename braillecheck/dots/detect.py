@@ -9,6 +9,7 @@ from scipy.ndimage import map_coordinates
 from ..errors import BrailleCheckError
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
+from .clipped import clipping_warning
 from .contrast import local_contrast
 from .filters import shrink
 from .light import ink_or_steep_light, light_direction, steep_light_failed
@@ -116,10 +117,18 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     response = response[inspected] if response is not None else None
     peak_px = seeds[inspected] if detector is Detector.MATCHED and len(seeds) else None
     lateral: dict = {}
+    clipped: dict = {}
     centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
                                        settings.nominal_diameter_mm, settings.min_dot_mm, peak_px,
                                        centre_from_peak=settings.centre.value == "peak",
-                                       blur=info.setdefault("blur", {}), lateral=lateral)
+                                       blur=info.setdefault("blur", {}), lateral=lateral,
+                                       image=rect if mode is not Mode.INK else None, clipped=clipped)
+    share = clipped.pop("share", np.zeros(len(centres)))
+    if clipped:
+        info["clipped"] = clipped
+        over = clipping_warning(clipped, len(centres))
+        if over:
+            info.setdefault("warnings", []).append(over)
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
     width = lateral.get("width_px", np.full(len(centres), np.nan))
@@ -128,8 +137,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         radii = np.concatenate([radii, np.full(len(others_px), np.nan)])
         response = np.concatenate([response, others_response])
         width = np.concatenate([width, np.full(len(others_px), np.nan)])
+        share = np.concatenate([share, np.zeros(len(others_px))])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
+    dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)

@@ -1,0 +1,160 @@
+"""Dots whose highlights clip at the sensor's white on nearly white paper (over-exposure, a hot spot).
+
+A bump's lit facet is brighter than its paper; where the exposure (or a lamp's specular
+reflection) lifts the paper close to the sensor's white, the highlight clips at white and the
+step from it to the paper, the base edge on the lit side, is a few per cent: that side's rays
+see noise, and a circle fitted to all rays wanders (benchmarks/README.md, "hotspot"). Such a
+ray is *blinded*: the image between a quarter of the nominal radius and just beyond the base
+edge reaches white, and the paper beyond the dot is within CLIP_HEADROOM of white.
+
+For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_aware_radii`):
+
+* where its base circle's centre left the dot's centre (the template's peak moved by the
+  sheet's offset, :func:`~braillecheck.dots.base_circle.peak_centres`) by more than
+  CLIP_MOVE_MM (a fit that followed noise on the blinded side), the radius is measured again
+  from that centre along the rays that are not blinded, each direction's bias (its median
+  distance over the sheet's dots that are not clipped, less their radius) taken off, so that
+  which rays are left does not set the radius;
+* the clipped dots' radii are then shifted by their median's difference from the dots that are
+  not clipped (the printer does not know where the light is brighter; the clipped highlight
+  reads the base edge outwards, +0.02 mm on the rendered hot spot).
+
+The share is kept per dot (``clipped_share``): :mod:`braillecheck.uncertainty` widens the
+diameter's uncertainty with it.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .filters import sample
+
+#: a pixel of the rectified image (float, 1.0 = the sensor's white) this close to 1 is clipped
+CLIP_WHITE_TOL = 1.5 / 255
+#: a clipped ray is blinded where its paper is within this share of the sensor's white
+#: (white / paper - 1 below it: the step from the clipped highlight to the paper)
+CLIP_HEADROOM = 0.10
+#: a dot is clipped when at least this share of its edge rays is blinded
+CLIPPED_SHARE_MIN = 0.25
+#: a clipped dot's base circle is refitted when its centre is this far from the dot's centre
+#: (mm; on rendered sheets without clipping at most 0.028 mm, 0.042 mm under uneven light)
+CLIP_MOVE_MM = 0.06
+#: fewest dots that are not clipped to measure the directions' biases and the clipped dots' offset on
+CLIP_MIN_REFERENCE = 30
+#: fewest clipped dots for their median offset
+CLIP_MIN_CLIPPED = 5
+
+
+def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, theta: np.ndarray) -> np.ndarray:
+    """(N, rays) whether each ray of each dot is blinded by clipping (see the module's docstring).
+
+    `image`: the rectified grey image, float, 1.0 at the sensor's white; `radius_px` the nominal
+    dot radius; `theta` the rays' directions (rad)."""
+    step = 0.25
+    rs = np.arange(0, radius_px * 1.9, step)
+    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
+    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
+    img = sample(image, X, Y, replicate=True)
+    inside = (rs >= 0.25 * radius_px) & (rs <= 1.15 * radius_px)
+    outside = rs >= 1.35 * radius_px
+    clipped = (img[..., inside] >= 1.0 - CLIP_WHITE_TOL).any(axis=2)
+    paper = np.median(img[..., outside], axis=2)
+    return clipped & (1.0 / np.maximum(paper, 1e-6) - 1.0 < CLIP_HEADROOM)
+
+
+def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.ndarray, centres_px: np.ndarray,
+                     radii_px: np.ndarray, radius_px: float, px_per_mm: float, shadow_dir, kinds,
+                     info: dict | None = None, n_rays: int = 32):
+    """Radii of the clipped dots, measured where their base edge is seen (see the module's docstring).
+
+    Parameters
+    ----------
+    contrast_abs : numpy.ndarray
+        |local contrast|, blurred as :func:`~braillecheck.dots.base_circle.refine_dots` blurs it.
+    image : numpy.ndarray
+        The rectified grey image, float, 1.0 at the sensor's white.
+    fitted_px, centres_px : numpy.ndarray
+        (N, 2) the base circles' centres and the dots' centres, pixels.
+    radii_px : numpy.ndarray
+        (N,) the base radii (blur-corrected; NaN: not measured), pixels.
+    radius_px, px_per_mm : float
+        The nominal dot radius, pixels; the scale.
+    shadow_dir : numpy.ndarray or None
+        (N, 2) as for :func:`~braillecheck.dots.base_circle.ray_circles` (rays within 55 deg of it unused).
+    kinds : list of numpy.ndarray
+        Boolean masks of the dots measured together (bumps, pits).
+    info : dict, optional
+        Gets ``clipped_dots``, ``refitted`` and ``offset_mm`` (per kind).
+
+    Returns
+    -------
+    radii_px : numpy.ndarray
+        (N,) pixels.
+    share : numpy.ndarray
+        (N,) each dot's share of blinded edge rays.
+    """
+    from .base_circle import _ray_edges
+
+    n = len(centres_px)
+    radii = radii_px.copy()
+    if n == 0:
+        return radii, np.zeros(0)
+    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    use = np.ones((n, n_rays), bool)
+    if shadow_dir is not None:
+        cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
+        use = cosang < np.cos(np.radians(55.0))
+    blind = blinded_rays(image, centres_px, radius_px, theta) & use
+    share = blind.sum(1) / np.maximum(use.sum(1), 1)
+    clipped = share >= CLIPPED_SHARE_MIN
+    if info is not None:
+        info.update(clipped_dots=int(clipped.sum()), refitted=0, offset_mm={})
+    if not clipped.any():
+        return radii, share
+    # every ray's steepest descent from the dot's centre (the circle's own centre wandered)
+    step = 0.25
+    rs = np.arange(0, radius_px * 1.9, step)
+    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
+    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
+    profiles = sample(contrast_abs, X, Y, replicate=True)
+    profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+    _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
+    seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)
+    moved = np.hypot(*(fitted_px - centres_px).T) > CLIP_MOVE_MM * px_per_mm
+    for j, kind in enumerate(kinds):
+        ref = kind & ~clipped & np.isfinite(radii)
+        here = kind & clipped
+        if ref.sum() < CLIP_MIN_REFERENCE or not here.any():
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # each direction's bias: its distance less the radius, median over the unclipped dots
+            bias = np.nanmedian(np.where(seen & ref[:, None], r_steep - radii[:, None], np.nan), axis=0)
+            bias = np.where((seen & ref[:, None]).sum(0) >= CLIP_MIN_REFERENCE, bias, np.nan)
+            ok = seen & np.isfinite(bias)[None, :]
+            again = np.nanmedian(np.where(ok, r_steep - bias[None, :], np.nan), axis=1)
+        redo = here & moved
+        radii[redo] = again[redo]  # NaN where no ray shows the edge: not measured
+        if info is not None:
+            info["refitted"] += int(redo.sum())
+        fin = here & np.isfinite(radii)
+        if fin.sum() >= CLIP_MIN_CLIPPED:
+            offset = float(np.median(radii[fin]) - np.median(radii[ref]))
+            radii[here] -= offset
+            if info is not None:
+                info["offset_mm"]["bumps" if j == 0 else "pits"] = round(2 * offset / px_per_mm, 4)
+    return radii, share
+
+
+def clipping_warning(info: dict | None, n_dots: int) -> str | None:
+    """The over-exposure warning for stderr and summary.json, or None where no dot is clipped."""
+    if not info or not info.get("clipped_dots"):
+        return None
+    k = info["clipped_dots"]
+    return (f"over-exposed: {k} of {n_dots} dots have their highlights clipped at the sensor's white on paper within "
+            f"{100 * CLIP_HEADROOM:.0f} % of it (a bright exposure or a lamp's reflection, a hot spot), so their lit "
+            "side's base edge is not seen: their diameters are measured from the other rays, with a larger "
+            "uncertainty; lower the exposure (or move the lamp so its reflection leaves the sheet) and photograph "
+            "it again")
