@@ -18,7 +18,8 @@ A measurement's standard uncertainty combines
   (:func:`centre_method_cov`, measured on rendered sheets against truth). A pitch takes both
   centres' covariance along the pair's direction, a position the mean per axis;
 * for a diameter: sqrt(2) times the centre noise (the edge points' noise) and the method's
-  error on rendered truth (`DIAMETER_METHOD_MM`).
+  error on rendered truth (`DIAMETER_METHOD_MM`; and `DIAMETER_CLIPPED_MM` for a dot whose
+  highlight clips on nearly white paper, :mod:`braillecheck.dots.clipped`).
 
 Only where a sheet gives no per-dot centre noise (too few dots or too little bare paper) the
 sheet's own spread stands in, an upper bound that holds the printer's variation (stated in
@@ -51,6 +52,11 @@ CENTRE_DIAMETER_SLOPE = 0.035
 #: The diameter method's error (mm, a standard uncertainty, type B): the rms of (measured - true)
 #: base diameter on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
 DIAMETER_METHOD_MM = 0.032
+#: A clipped dot's diameter error beyond DIAMETER_METHOD_MM (mm, a standard uncertainty, type B): the
+#: dots whose highlights clip at the sensor's white on nearly white paper (``clipped_share`` at least
+#: :data:`braillecheck.dots.clipped.CLIPPED_SHARE_MIN`, :mod:`braillecheck.dots.clipped`), measured on the
+#: rendered hot spot against truth: their rms error beyond that of the sheets' other dots (benchmarks/README.md).
+DIAMETER_CLIPPED_MM = 0.01
 #: A diameter's noise over its centre's (per axis): a circle through n edge points of noise s
 #: has centre noise s sqrt(2 / n) per axis and radius noise s / sqrt(n), so the diameter's is
 #: sqrt(2) times the centre's.
@@ -458,7 +464,7 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
     u = np.zeros(len(m))
     # the sheet's own spread of centres and diameters: only where a dot has no centre noise of its own
     info = {"k": K_COVERAGE, "fallback_centre_sigma_mm": {}, "pitch_sigma_mm": {}, "fallback_diameter_sigma_mm": {},
-            "diameter_method_mm": DIAMETER_METHOD_MM}
+            "diameter_method_mm": DIAMETER_METHOD_MM, "diameter_clipped_mm": DIAMETER_CLIPPED_MM}
     per_dot = {"centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"} <= set(dots.columns)
     if per_dot:
         d = dots.set_index("dot_id")
@@ -468,6 +474,10 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
         noise_var = (d["centre_noise_var_mm2"].to_numpy(dtype=float) if "centre_noise_var_mm2" in d.columns
                      else (C[:, 0, 0] + C[:, 1, 1]) / 2)
         P = d[["plane_x_mm", "plane_y_mm"]].to_numpy(dtype=float) if "plane_x_mm" in d.columns else None
+        from .dots.clipped import CLIPPED_SHARE_MIN
+
+        clipped = (d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_SHARE_MIN if "clipped_share" in d.columns
+                   else np.zeros(len(d), bool))
         ia = np.array([pos.get(int(i), -1) for i in m["id_a"]])
         ib = np.array([pos.get(int(i), -1) for i in m["id_b"]])
     sides = dots["side"].unique() if "side" in dots.columns else [None]
@@ -510,7 +520,8 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
                 if kind == "position":
                     uk = np.sqrt((C[a, 0, 0] + C[a, 1, 1]) / 2)
                 else:  # the edge points' noise (not the centre method's terms) and the diameter's method
-                    uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * noise_var[a] + DIAMETER_METHOD_MM**2)
+                    uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * noise_var[a] + DIAMETER_METHOD_MM**2
+                                 + (DIAMETER_CLIPPED_MM * clipped[a]) ** 2)
                 fallback = sc if kind == "position" else math.hypot(sdia, DIAMETER_METHOD_MM)
                 u[k] = np.where(np.isfinite(uk), uk, fallback)
             elif k.any():

@@ -36,8 +36,10 @@ CLIP_WHITE_TOL = 1.5 / 255
 #: a clipped ray is blinded where its paper is within this share of the sensor's white
 #: (white / paper - 1 below it: the step from the clipped highlight to the paper)
 CLIP_HEADROOM = 0.10
-#: a dot is clipped when at least this share of its edge rays is blinded
-CLIPPED_SHARE_MIN = 0.25
+#: a dot is clipped when at least this share of its edge rays is blinded (one of the 18 rays a bump's
+#: radius uses, outside its shadow: such a ray already reads the edge outwards, +0.035 mm on the rendered
+#: hot spot against +0.021 for the dots with none)
+CLIPPED_SHARE_MIN = 0.05
 #: a clipped dot's base circle is refitted when its centre is this far from the dot's centre
 #: (mm; on rendered sheets without clipping at most 0.028 mm, 0.042 mm under uneven light)
 CLIP_MOVE_MM = 0.06

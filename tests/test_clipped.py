@@ -1,0 +1,63 @@
+"""Dots whose highlights clip at the sensor's white on nearly white paper (braillecheck.dots.clipped)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
+
+from braillecheck import scenes as SC
+from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
+from braillecheck.pipeline import user_warnings
+
+#: inside the capture matrix's hot spot (line, cell, dot, true diameter mm): one below the standard's
+#: 1.3 mm, one above its 1.6 mm, by 0.2 mm
+DEFECTS = ((2, 6, 3, 1.1), (2, 7, 5, 1.8))
+
+
+def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
+    """The matrix's hotspot condition, seed 9 (one of the seeds tuned on, benchmarks/README.md): before
+    dots.clipped two clean dots in the hot spot read 1.91 and 1.61 mm (true 1.45 and 1.45): false
+    violations. Now the clipped dots' diameters are as close to the truth as the others', with a larger
+    uncertainty, the summary names the over-exposure, and two diameter defects put in the hot spot are
+    reported."""
+    cond = SC.condition_by_name("hotspot").replace(
+        defects=tuple(f"undersized_dot:line={li},cell={ce},dot={do},diameter_mm={d}" for li, ce, do, d in DEFECTS),
+        clean=False)
+    scene = SC.render_condition(cond, seed=9)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    truth = pd.DataFrame(scene.truth["dots"])
+    dots = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
+    pairs = SC._match(dots[["x_px", "y_px"]].to_numpy(), truth[["x_px", "y_px"]].to_numpy(),
+                      SC.MATCH_MM * truth["scale_px_per_mm"].to_numpy())
+    assert len(pairs) >= 0.99 * len(truth)
+    # each dot's clipped share (all_dots, by its rectified position) and its diameter's U
+    rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[dots["dot_id"]].to_numpy())
+    dist, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
+    assert dist.max() < 1e-3
+    share = res.all_dots["clipped_share"].to_numpy()[k]
+    m = res.measurements
+    U = m[m["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]
+    defect = {(li, ce, do) for li, ce, do, _ in DEFECTS}
+    rows = []
+    for i, j in pairs:
+        t = truth.iloc[j]
+        rows.append(dict(defect=(t["line"], t["cell"], t["dot"]) in defect, share=share[i],
+                         err=dots.loc[i, "diameter_mm"] - t["diameter_mm"], U=U.get(dots.loc[i, "dot_id"], np.nan)))
+    r = pd.DataFrame(rows)
+    clipped, clean = r[(r["share"] >= CLIPPED_SHARE_MIN) & ~r["defect"]], r[(r["share"] == 0) & ~r["defect"]]
+    assert len(clipped) >= 30 and len(clean) >= 200
+    # the clipped dots' diameters: their bias and worst error as the clean dots' (before: +0.04, +0.46 mm)
+    assert abs(clipped["err"].median() - clean["err"].median()) < 0.01, (clipped["err"].median(), clean["err"].median())
+    assert clipped["err"].abs().max() < 0.14 and clean["err"].abs().max() < 0.1
+    assert (clipped["U"] > clean["U"].median()).all()
+    # every defect reported where it was put, and no other violation
+    v = res.violations
+    for d in scene.truth["defects"]:
+        assert len(SC.defect_violations(v, d)) == 1, d
+    assert len(v) == len(DEFECTS), v[["kind", "line", "cell", "dot_a", "value_mm"]]
+    # both defects lie in the hot spot's clipped area
+    assert (r.loc[r["defect"], "share"] >= CLIPPED_SHARE_MIN).all(), r[r["defect"]]
+    said = [w for w in user_warnings(res.summary) if w.startswith("over-exposed")]
+    assert said and "lower the exposure" in said[0]
+    assert res.summary["detection"]["clipped"]["clipped_dots"] >= len(clipped)
