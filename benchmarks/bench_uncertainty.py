@@ -19,6 +19,10 @@ hold the truth about 95 % of the time? And the method terms it states, measured.
    trials than of pairs.
 3. A real page (`--real`, e.g. DSBI's SYF+4.jpg at 200 dpi, light from the top): the status
    counts per kind and the median U.
+4. The capture matrix's hot spot (`--hotspot-seeds 1,2,...`; tuned on 1-20, 101, 102): every dot's
+   diameter against the rendered truth, for the dots whose highlights clip on nearly white paper
+   (`clipped_share` at least `dots.clipped.CLIPPED_SHARE_MIN`) and the others: the error's mean,
+   sd, rms, 99th percentile and largest, the median U, and the coverage |error| <= U.
 """
 
 from __future__ import annotations
@@ -184,6 +188,43 @@ def trial(root: Path, seed: int, preset: str, n_views: int, ss: int):
     return m, pairs
 
 
+def hotspot(seeds) -> None:
+    """Section 4: diameters of the clipped and the other dots of the matrix's hotspot condition."""
+    from scipy.spatial import cKDTree
+
+    from braillecheck import scenes as SC
+    from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
+
+    rows = []
+    for seed in seeds:
+        scene = SC.render_condition(SC.condition_by_name("hotspot"), seed=seed)
+        res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+        t = pd.DataFrame(scene.truth["dots"])
+        d = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
+        pairs = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())
+        rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[d["dot_id"]].to_numpy())
+        _, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
+        share = res.all_dots["clipped_share"].to_numpy()[k]
+        m = res.measurements
+        U = m[m["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]
+        for i, j in pairs:
+            if np.isfinite(d.loc[i, "diameter_mm"]):
+                rows.append(dict(seed=seed, clipped=share[i] >= CLIPPED_SHARE_MIN,
+                                 err=d.loc[i, "diameter_mm"] - t.loc[j, "diameter_mm"], U=U[d.loc[i, "dot_id"]]))
+        print(f"hotspot seed {seed}: {len(res.violations)} violations, "
+              f"{res.summary['detection'].get('clipped', {}).get('clipped_dots', 0)} clipped dots", flush=True)
+    r = pd.DataFrame(rows)
+    print(f"\n### Hot spot, seeds {','.join(map(str, seeds))}: diameter (measured - true), mm\n")
+    print("| dots | n | mean | sd | rms | p99 | max | median U | coverage |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for name, g in (("clipped", r[r["clipped"]]), ("not clipped", r[~r["clipped"]])):
+        e = g["err"].to_numpy()
+        print(f"| {name} | {len(g)} | {e.mean():+.4f} | {e.std():.4f} | {np.sqrt((e ** 2).mean()):.4f} | "
+              f"{np.percentile(e, 99):+.4f} | {e.max():+.4f} | {g['U'].median():.4f} | "
+              f"{(np.abs(e) <= g['U']).mean() * 100:.1f} % |")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scans", type=int, default=6)
@@ -196,8 +237,11 @@ def main():
     ap.add_argument("--seed0", type=int, default=500, help="the camera trials' first seed")
     ap.add_argument("--scan-seed0", type=int, default=1000,
                     help="the scanner sheets' first seed (the method terms are tuned on 900-902, checked on 1000-)")
+    ap.add_argument("--hotspot-seeds", default="", help="section 4: the matrix's hotspot on these seeds (e.g. 1,2,3)")
     a = ap.parse_args()
     t0 = time.process_time()
+    if a.hotspot_seeds:
+        hotspot([int(x) for x in a.hotspot_seeds.split(",") if x.strip()])
     if a.scans:
         scans(a.scans, a.pos_jitter, a.dia_jitter, a.scan_seed0)
     if a.real is not None:

@@ -34,7 +34,7 @@ def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
     # each dot's clipped share (all_dots, by its rectified position) and its diameter's U
     rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[dots["dot_id"]].to_numpy())
     dist, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
-    assert dist.max() < 1e-3
+    assert dist.max() < 1.0  # (the plane positions have had the lean taken off: tenths of a pixel)
     share = res.all_dots["clipped_share"].to_numpy()[k]
     m = res.measurements
     U = m[m["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]

@@ -406,8 +406,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if image is not None:
         from .clipped import clip_aware_radii
 
-        radii, share = clip_aware_radii(contrast_abs, image, fitted, centres, radii, radius_px, px_per_mm,
-                                        shadow_dir, kinds, info=clipped)
+        radii, share = clip_aware_radii(contrast_abs, image, centres, radii, radius_px, px_per_mm, shadow_dir,
+                                        kinds, info=clipped)
         if clipped is not None:
             clipped["share"] = share[keep]
     if lateral is not None and light_unit is not None:

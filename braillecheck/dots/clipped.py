@@ -9,15 +9,18 @@ edge reaches white, and the paper beyond the dot is within CLIP_HEADROOM of whit
 
 For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_aware_radii`):
 
-* where its base circle's centre left the dot's centre (the template's peak moved by the
-  sheet's offset, :func:`~braillecheck.dots.base_circle.peak_centres`) by more than
-  CLIP_MOVE_MM (a fit that followed noise on the blinded side), the radius is measured again
-  from that centre along the rays that are not blinded, each direction's bias (its median
-  distance over the sheet's dots that are not clipped, less their radius) taken off, so that
-  which rays are left does not set the radius;
+* the radius is measured again from the dot's centre (the template's peak moved by the sheet's
+  offset, :func:`~braillecheck.dots.base_circle.peak_centres`: the base circle's own centre
+  follows the noise on the blinded side) along the rays that are not blinded, each direction's
+  bias (its median distance over the sheet's dots that are not clipped, less their radius)
+  taken off, so that which rays are left does not set the radius; of this radius and the base
+  circle's the smaller is kept: clipping fails outwards (the blinded side's edge drifts into the
+  noise of the bright paper, and the circle follows it: +0.46 mm on one rendered dot), and
+  either estimate can fail alone;
 * the clipped dots' radii are then shifted by their median's difference from the dots that are
-  not clipped (the printer does not know where the light is brighter; the clipped highlight
-  reads the base edge outwards, +0.02 mm on the rendered hot spot).
+  not clipped (the printer does not know where the light is brighter): that takes off the
+  clipped highlight's outward reading (+0.02 mm on the rendered hot spot) and what keeping the
+  smaller of two estimates takes.
 
 The share is kept per dot (``clipped_share``): :mod:`braillecheck.uncertainty` widens the
 diameter's uncertainty with it.
@@ -40,9 +43,6 @@ CLIP_HEADROOM = 0.10
 #: radius uses, outside its shadow: such a ray already reads the edge outwards, +0.035 mm on the rendered
 #: hot spot against +0.021 for the dots with none)
 CLIPPED_SHARE_MIN = 0.05
-#: a clipped dot's base circle is refitted when its centre is this far from the dot's centre
-#: (mm; on rendered sheets without clipping at most 0.028 mm, 0.042 mm under uneven light)
-CLIP_MOVE_MM = 0.06
 #: fewest dots that are not clipped to measure the directions' biases and the clipped dots' offset on
 CLIP_MIN_REFERENCE = 30
 #: fewest clipped dots for their median offset
@@ -66,9 +66,8 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
     return clipped & (1.0 / np.maximum(paper, 1e-6) - 1.0 < CLIP_HEADROOM)
 
 
-def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.ndarray, centres_px: np.ndarray,
-                     radii_px: np.ndarray, radius_px: float, px_per_mm: float, shadow_dir, kinds,
-                     info: dict | None = None, n_rays: int = 32):
+def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray,
+                     radius_px: float, px_per_mm: float, shadow_dir, kinds, info: dict | None = None, n_rays: int = 32):
     """Radii of the clipped dots, measured where their base edge is seen (see the module's docstring).
 
     Parameters
@@ -77,8 +76,8 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.
         |local contrast|, blurred as :func:`~braillecheck.dots.base_circle.refine_dots` blurs it.
     image : numpy.ndarray
         The rectified grey image, float, 1.0 at the sensor's white.
-    fitted_px, centres_px : numpy.ndarray
-        (N, 2) the base circles' centres and the dots' centres, pixels.
+    centres_px : numpy.ndarray
+        (N, 2) the dots' centres, pixels.
     radii_px : numpy.ndarray
         (N,) the base radii (blur-corrected; NaN: not measured), pixels.
     radius_px, px_per_mm : float
@@ -88,7 +87,8 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.
     kinds : list of numpy.ndarray
         Boolean masks of the dots measured together (bumps, pits).
     info : dict, optional
-        Gets ``clipped_dots``, ``refitted`` and ``offset_mm`` (per kind).
+        Gets ``clipped_dots``, ``remeasured`` (the clipped dots whose radius from their centre was
+        the smaller) and ``offset_mm`` (per kind).
 
     Returns
     -------
@@ -112,10 +112,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.
     share = blind.sum(1) / np.maximum(use.sum(1), 1)
     clipped = share >= CLIPPED_SHARE_MIN
     if info is not None:
-        info.update(clipped_dots=int(clipped.sum()), refitted=0, offset_mm={})
+        info.update(clipped_dots=int(clipped.sum()), remeasured=0, offset_mm={})
     if not clipped.any():
         return radii, share
-    # every ray's steepest descent from the dot's centre (the circle's own centre wandered)
+    # every ray's steepest descent from the dot's centre
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
     X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
@@ -124,7 +124,6 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.
     profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
     _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
     seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)
-    moved = np.hypot(*(fitted_px - centres_px).T) > CLIP_MOVE_MM * px_per_mm
     for j, kind in enumerate(kinds):
         ref = kind & ~clipped & np.isfinite(radii)
         here = kind & clipped
@@ -137,10 +136,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, fitted_px: np.
             bias = np.where((seen & ref[:, None]).sum(0) >= CLIP_MIN_REFERENCE, bias, np.nan)
             ok = seen & np.isfinite(bias)[None, :]
             again = np.nanmedian(np.where(ok, r_steep - bias[None, :], np.nan), axis=1)
-        redo = here & moved
-        radii[redo] = again[redo]  # NaN where no ray shows the edge: not measured
+        smaller = here & (again < radii)  # (NaN: no ray shows the edge, the circle's radius kept)
+        radii[smaller] = again[smaller]
         if info is not None:
-            info["refitted"] += int(redo.sum())
+            info["remeasured"] += int(smaller.sum())
         fin = here & np.isfinite(radii)
         if fin.sum() >= CLIP_MIN_CLIPPED:
             offset = float(np.median(radii[fin]) - np.median(radii[ref]))
