@@ -10,17 +10,17 @@ from braillecheck import scenes as SC
 from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
 from braillecheck.pipeline import user_warnings
 
-#: inside the capture matrix's hot spot (line, cell, dot, true diameter mm): one below the standard's
-#: 1.3 mm, one above its 1.6 mm, by 0.2 mm
-DEFECTS = ((2, 6, 3, 1.1), (2, 7, 5, 1.8))
+#: inside the capture matrix's hot spot (line, cell, dot, true diameter mm): one 0.2 mm below the
+#: standard's 1.3 mm, one 0.1 mm above its 1.6 mm
+DEFECTS = ((2, 6, 5, 1.1), (3, 7, 3, 1.7))
 
 
 def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
-    """The matrix's hotspot condition, seed 9 (one of the seeds tuned on, benchmarks/README.md): before
-    dots.clipped two clean dots in the hot spot read 1.91 and 1.61 mm (true 1.45 and 1.45): false
-    violations. Now the clipped dots' diameters are as close to the truth as the others', with a larger
-    uncertainty, the summary names the over-exposure, and two diameter defects put in the hot spot are
-    reported."""
+    """The matrix's hotspot condition, seed 9 (one of the seeds tuned on, benchmarks/README.md) with a
+    1.1 and a 1.7 mm dot in the hot spot's clipped area: before dots.clipped a clean dot there read
+    1.87 mm (true 1.45: a false violation; the largest error +0.43 mm). Now the clipped dots' diameters
+    are as close to the truth as the others', with a larger uncertainty, both defects and nothing else
+    are reported, and the summary names the over-exposure."""
     cond = SC.condition_by_name("hotspot").replace(
         defects=tuple(f"undersized_dot:line={li},cell={ce},dot={do},diameter_mm={d}" for li, ce, do, d in DEFECTS),
         clean=False)
@@ -47,9 +47,10 @@ def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
     r = pd.DataFrame(rows)
     clipped, clean = r[(r["share"] >= CLIPPED_SHARE_MIN) & ~r["defect"]], r[(r["share"] == 0) & ~r["defect"]]
     assert len(clipped) >= 30 and len(clean) >= 200
-    # the clipped dots' diameters: their bias and worst error as the clean dots' (before: +0.04, +0.46 mm)
+    # the clipped dots' diameters: their bias and worst error as the clean dots'
     assert abs(clipped["err"].median() - clean["err"].median()) < 0.01, (clipped["err"].median(), clean["err"].median())
-    assert clipped["err"].abs().max() < 0.14 and clean["err"].abs().max() < 0.1
+    worst = clipped["err"].abs().max(), clean["err"].abs().max()
+    assert max(worst) < 0.1, worst
     assert (clipped["U"] > clean["U"].median()).all()
     # every defect reported where it was put, and no other violation
     v = res.violations

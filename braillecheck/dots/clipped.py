@@ -14,9 +14,10 @@ For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_
   follows the noise on the blinded side) along the rays that are not blinded, each direction's
   bias (its median distance over the sheet's dots that are not clipped, less their radius)
   taken off, so that which rays are left does not set the radius; of this radius and the base
-  circle's the smaller is kept: clipping fails outwards (the blinded side's edge drifts into the
-  noise of the bright paper, and the circle follows it: +0.46 mm on one rendered dot), and
-  either estimate can fail alone;
+  circle's the smaller is kept (this one alone where the circle failed, from CLIP_MIN_SEEN_RAYS
+  rays): clipping fails outwards (the blinded side's edge drifts into the noise of the bright
+  paper, and the circle follows it: +0.46 mm on one rendered dot), and either estimate can fail
+  alone;
 * the clipped dots' radii are then shifted by their median's difference from the dots that are
   not clipped (the printer does not know where the light is brighter): that takes off the
   clipped highlight's outward reading (+0.02 mm on the rendered hot spot) and what keeping the
@@ -47,6 +48,8 @@ CLIPPED_SHARE_MIN = 0.05
 CLIP_MIN_REFERENCE = 30
 #: fewest clipped dots for their median offset
 CLIP_MIN_CLIPPED = 5
+#: fewest rays that see the edge for a clipped dot whose base circle failed to be measured from its centre
+CLIP_MIN_SEEN_RAYS = 8
 
 
 def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, theta: np.ndarray) -> np.ndarray:
@@ -136,7 +139,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
             bias = np.where((seen & ref[:, None]).sum(0) >= CLIP_MIN_REFERENCE, bias, np.nan)
             ok = seen & np.isfinite(bias)[None, :]
             again = np.nanmedian(np.where(ok, r_steep - bias[None, :], np.nan), axis=1)
-        smaller = here & (again < radii)  # (NaN: no ray shows the edge, the circle's radius kept)
+        # a clipped dot whose circle failed (or left its seed) is measured from its centre where enough
+        # rays see its edge (a dot much larger than its sheet's, in the hot spot: else no diameter at all)
+        enough = ok.sum(1) >= CLIP_MIN_SEEN_RAYS
+        smaller = here & ((again < radii) | (~np.isfinite(radii) & enough))  # (NaN again: the circle's kept)
         radii[smaller] = again[smaller]
         if info is not None:
             info["remeasured"] += int(smaller.sum())
