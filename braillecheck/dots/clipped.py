@@ -57,16 +57,23 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
 
     `image`: the rectified grey image, float, 1.0 at the sensor's white; `radius_px` the nominal
     dot radius; `theta` the rays' directions (rad)."""
-    step = 0.25
-    rs = np.arange(0, radius_px * 1.9, step)
-    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
-    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    img = sample(image, X, Y, replicate=True)
-    inside = (rs >= 0.25 * radius_px) & (rs <= 1.15 * radius_px)
-    outside = rs >= 1.35 * radius_px
-    clipped = (img[..., inside] >= 1.0 - CLIP_WHITE_TOL).any(axis=2)
-    paper = np.median(img[..., outside], axis=2)
-    return clipped & (1.0 / np.maximum(paper, 1e-6) - 1.0 < CLIP_HEADROOM)
+    rs = np.arange(0, radius_px * 1.9, 0.25)
+
+    def along(sel, radii):
+        c = centres_px[sel]
+        X = c[:, 0, None, None] + radii[None, None, :] * np.cos(theta)[None, :, None]
+        Y = c[:, 1, None, None] + radii[None, None, :] * np.sin(theta)[None, :, None]
+        return sample(image, X, Y, replicate=True)
+
+    out = np.zeros((len(centres_px), len(theta)), bool)
+    # the paper first (the outer samples): where none is near white, no ray is blinded
+    paper = np.median(along(slice(None), rs[rs >= 1.35 * radius_px]), axis=2)
+    near = 1.0 / np.maximum(paper, 1e-6) - 1.0 < CLIP_HEADROOM
+    dots = np.flatnonzero(near.any(axis=1))
+    if len(dots):
+        inside = rs[(rs >= 0.25 * radius_px) & (rs <= 1.15 * radius_px)]
+        out[dots] = near[dots] & (along(dots, inside) >= 1.0 - CLIP_WHITE_TOL).any(axis=2)
+    return out
 
 
 def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray,
