@@ -100,7 +100,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
-        if steep_light_failed(info, response, settings):  # ink after all: the sheet is read as before
+        if steep_light_failed(info, response, settings, pits_only):  # ink after all: the sheet is read as before
             mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None
             info.update(mode=mode.value, detector=detector.value)
         else:

@@ -260,16 +260,19 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
     return Mode.EMBOSSED if embossed else Mode.INK
 
 
-def steep_light_failed(info: dict, response: np.ndarray, settings) -> bool:
+def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_pits: bool = False) -> bool:
     """Whether a sheet read as embossed under a steep light (:func:`ink_or_steep_light`) did not hold
     together as that: fewer of its kept dots are of the majority sign than of the other (under a
     light 70 deg high the bumps' shaded lobes pass as the sheet's dots and their template is
     borrowed). Such a sheet is read as ink, as it was before the check; `info` says so.
+    The majority sign is the bumps' (response >= 0), or the pits' (< 0) where the light was
+    chosen with `majority_are_pits` (the verso alone inspected: the sheet shows pits).
     """
     check = info.get("ink_check")
     if not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto":
         return False
-    if int((response >= 0).sum()) >= int((response < 0).sum()):
+    majority, other = int((response >= 0).sum()), int((response < 0).sum())
+    if (other if majority_are_pits else majority) >= (majority if majority_are_pits else other):
         return False
     check["read_as"] = "ink (read as embossed, its dots came out of the other sign: not a sheet of one kind)"
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
