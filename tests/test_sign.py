@@ -182,3 +182,34 @@ def test_a_one_kind_sheet_inspected_for_its_verso_reads_its_dots_as_pits():
     assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.015
     warnings = res.summary["detection"]["warnings"]
     assert any("taken for the other side's pits" in w for w in warnings), warnings
+
+
+def test_a_pits_only_sheet_under_a_steep_light_is_read_as_its_pits_not_thrown_back_to_ink():
+    """A one-sided sheet seen from its back (--side verso) under a light 58 deg high: its pits' dark
+    side dominates, the ink check reads it as embossed under a steep light, and its dots come out as
+    pits, as the user said. They were judged against the bumps' sign, taken for "the other sign",
+    and the sheet was read as ink: "no verso dots found" (benchmarks/capture_random.py, seeds 5, 19
+    and 28 of 1-40). Now every dot is found where it is."""
+    import copy
+
+    from braillecheck import scenes as SC
+    from braillecheck.dots.light import steep_light_failed
+    from braillecheck.options import DotSettings
+    from braillecheck.pipeline import Inspector
+
+    settings = DotSettings.parse(None)
+    info = {"ink_check": {"read_as": "embossed (steep light)"}}
+    assert not steep_light_failed(dict(info, ink_check=dict(info["ink_check"])), np.array([-1.0, -2.0, 1.0]),
+                                  settings, majority_are_pits=True)
+    assert steep_light_failed(dict(info, ink_check=dict(info["ink_check"])), np.array([1.0, 2.0, -1.0]),
+                              settings, majority_are_pits=True)
+    cond = SC.condition_by_name("back_face").replace(name="back_face_steep", width_px=1200, height_px=900,
+                                                       share=0.9, light_elevation_deg=58.0, light_azimuth_deg=250.0)
+    scene = SC.render_condition(cond, seed=5)
+    res = Inspector(calibration=scene.camera_model(), side="verso").inspect(scene.image)
+    assert res.summary["detection"]["mode"] == "embossed", res.summary["detection"].get("ink_check")
+    scored = copy.copy(res)
+    scored.dots = res.dots.assign(side="verso")
+    e = SC.evaluate(scene, scored)
+    assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
+    assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.02
