@@ -112,6 +112,32 @@ def classify(row: dict) -> list[str]:
     return why
 
 
+def pitch_coverage(scene, res) -> float:
+    """The share of measured pitches (between two matched dots) whose error against the truth is
+    within the uncertainty the tool states for it (``uncertainty_mm``, k = 2: about 95 % expected)."""
+    import pandas as pd
+
+    t = pd.DataFrame(scene.truth["dots"])
+    dots = res.dots if "side" in res.dots else res.dots.assign(side=res.summary.get("side", "recto"))
+    placed = dots[dots["line"] >= 0]
+    truth_of = {}
+    for side in ("recto", "verso"):
+        ts, ds = t[t["side"] == side], placed[placed["side"] == side]
+        if not len(ts) or not len(ds):
+            continue
+        txy = ts[["x_mm", "y_mm"]].to_numpy()
+        ids = ds["dot_id"].to_numpy()
+        for i, j in SC._match(ds[["x_px", "y_px"]].to_numpy(), ts[["x_px", "y_px"]].to_numpy(),
+                              SC.MATCH_MM * ts["scale_px_per_mm"].to_numpy()):
+            truth_of[int(ids[i])] = txy[j]
+    m = res.measurements
+    m = m[m["kind"].isin(SC.PITCH_KINDS)]
+    within = [abs(v - float(np.hypot(*(truth_of[a] - truth_of[b])))) <= u
+              for a, b, v, u in zip(m["id_a"], m["id_b"], m["value_mm"], m["uncertainty_mm"])
+              if a in truth_of and b in truth_of]
+    return float(np.mean(within)) if within else float("nan")
+
+
 def run_one(args) -> dict:
     seed, save = args
     cond = random_condition(seed)
@@ -125,7 +151,8 @@ def run_one(args) -> dict:
         cv2.imwrite(str(Path(save) / f"{cond.name}.png"), scene.image)
     row = dict(seed=seed, px_per_mm=scene.truth["px_per_mm"], share=scene.truth["paper_share"], render_s=render_s,
                message="", recall=float("nan"), precision=float("nan"), rms_mm=float("nan"),
-               pitch_p95_mm=float("nan"), violations=0, stray=0, n_true=0, tp=0, n_det=0, viol_kinds="")
+               pitch_p95_mm=float("nan"), pitch_u_mm=float("nan"), pitch_within_u=float("nan"), violations=0,
+               stray=0, n_true=0, tp=0, n_det=0, viol_kinds="")
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
@@ -138,8 +165,9 @@ def run_one(args) -> dict:
                    pitch_p95_mm=float(np.percentile(pe, 95)) if len(pe) else float("nan"),
                    viol_kinds=",".join(f"{k}:{v}" for k, v in Counter(res.violations["kind"]).most_common())
                    if len(res.violations) else "")
-        warns = res.summary.get("detection", {}).get("warnings", [])
-        row["warnings"] = len(warns)
+        row["pitch_within_u"] = pitch_coverage(scene, res)
+        row["pitch_u_mm"] = float(np.median(res.measurements.loc[res.measurements["kind"].isin(SC.PITCH_KINDS),
+                                                                 "uncertainty_mm"]))
     except BrailleCheckError as exc:
         row.update(outcome="refused", message=str(exc).splitlines()[0])
     except Exception as exc:  # a crash is a result too
@@ -246,14 +274,15 @@ def main(argv=None) -> int:
         rows = [run_one(t) for t in tasks]
     wall = time.perf_counter() - t0
 
-    print("| seed | px/mm | share | outcome | recall | precision | rms mm | p95 mm | viol. | inspect CPU s | fails | "
-          "condition |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| seed | px/mm | share | outcome | recall | precision | rms mm | p95 mm | U mm | within U | viol. | "
+          "inspect CPU s | fails | condition |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         if a.only_failures and not r["why"]:
             continue
         print(f"| {r['seed']} | {r['px_per_mm']:.1f} | {100 * r['share']:.0f} % | {r['outcome']} | "
               f"{_f(r['recall'], True)} | {_f(r['precision'], True)} | {_f(r['rms_mm'])} | {_f(r['pitch_p95_mm'])} | "
+              f"{_f(r['pitch_u_mm'])} | {_f(r['pitch_within_u'], True)} | "
               f"{r['violations']} | {r['inspect_cpu_s']:.1f} | {r['why'] or '-'} | {describe(r['condition'])} |")
     msgs = [(r["seed"], r["outcome"], r["message"]) for r in rows if r["message"]]
     if msgs:
@@ -275,14 +304,25 @@ def main(argv=None) -> int:
           f"{kinds.get('refused', 0)} refused, {kinds.get('error', 0)} crashed")
     print("failure kinds (a scene can have several): "
           + (", ".join(f"{k} {v}" for k, v in kinds.most_common()) or "none"))
+    inexact = [r for r in rows if "inexact" in r["why"]]
+    if inexact:
+        covered = sum(r["pitch_within_u"] >= 0.95 for r in inexact)
+        print(f"inexact scenes whose pitch errors lie within the uncertainty the tool states for them (k = 2) on "
+              f">= 95 % of pitches: {covered} of {len(inexact)} (the others understate it: silently inexact)")
+    cov = [r["pitch_within_u"] for r in ok if not math.isnan(r["pitch_within_u"])]
+    if cov:
+        print(f"pitches within their stated uncertainty: median {100 * float(np.median(cov)):.1f} % per scene, "
+              f"lowest {100 * min(cov):.1f} %")
     rms = [r["rms_mm"] for r in ok if not math.isnan(r["rms_mm"])]
     p95 = [r["pitch_p95_mm"] for r in ok if not math.isnan(r["pitch_p95_mm"])]
-    print(f"pooled over the {len(ok)} scenes read: recall {_f(tp / nt if nt else float('nan'), True)}, "
-          f"precision {_f(tp / nd if nd else float('nan'), True)}, median rms {_f(float(np.median(rms)) if rms else float('nan'))} mm, "
-          f"median pitch p95 {_f(float(np.median(p95)) if p95 else float('nan'))} mm, "
+    nan = float("nan")
+    print(f"pooled over the {len(ok)} scenes read: recall {_f(tp / nt if nt else nan, True)}, "
+          f"precision {_f(tp / nd if nd else nan, True)}, median rms {_f(float(np.median(rms)) if rms else nan)} mm, "
+          f"median pitch p95 {_f(float(np.median(p95)) if p95 else nan)} mm, "
           f"false violations {sum(r['violations'] for r in ok)} on {sum(r['violations'] > 0 for r in ok)} sheets")
-    print(f"time: render CPU {sum(r['render_s'] for r in rows):.0f} s, inspect CPU {sum(r['inspect_cpu_s'] for r in rows):.0f} s "
-          f"(median {np.median([r['inspect_cpu_s'] for r in rows]):.1f} s per scene), wall {wall:.0f} s with --jobs {a.jobs}")
+    render_cpu, inspect_cpu = sum(r["render_s"] for r in rows), sum(r["inspect_cpu_s"] for r in rows)
+    print(f"time: render CPU {render_cpu:.0f} s, inspect CPU {inspect_cpu:.0f} s (median "
+          f"{np.median([r['inspect_cpu_s'] for r in rows]):.1f} s per scene), wall {wall:.0f} s with --jobs {a.jobs}")
     if failed:
         print("\nwhat the failures share (failure rate by parameter value, bins with >= 3 scenes, worst first):")
         print("| parameter | value | scenes | failed | rate |")
@@ -292,8 +332,9 @@ def main(argv=None) -> int:
                 print(f"| {p} | {b} | {cnt} | {f} | {100 * rate:.0f} % |")
     if a.csv:
         with open(a.csv, "w", newline="") as fh:
-            cols = ["seed", "outcome", "why", "recall", "precision", "rms_mm", "pitch_p95_mm", "violations", "viol_kinds",
-                    "stray", "px_per_mm", "share", "render_s", "inspect_s", "inspect_cpu_s", "message"]
+            cols = ["seed", "outcome", "why", "recall", "precision", "rms_mm", "pitch_p95_mm", "pitch_u_mm",
+                    "pitch_within_u", "violations",
+                    "viol_kinds", "stray", "px_per_mm", "share", "render_s", "inspect_s", "inspect_cpu_s", "message"]
             params = list(SC.Condition().as_dict())
             w = csv.DictWriter(fh, fieldnames=cols + params)
             w.writeheader()
