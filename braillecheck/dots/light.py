@@ -271,8 +271,9 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
     check = info.get("ink_check")
     if not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto":
         return False
-    majority, other = int((response >= 0).sum()), int((response < 0).sum())
-    if (other if majority_are_pits else majority) >= (majority if majority_are_pits else other):
+    bumps, pits = int((response >= 0).sum()), int((response < 0).sum())
+    kind, other = (pits, bumps) if majority_are_pits else (bumps, pits)
+    if kind >= other:
         return False
     check["read_as"] = "ink (read as embossed, its dots came out of the other sign: not a sheet of one kind)"
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
