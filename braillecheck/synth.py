@@ -2,8 +2,9 @@
 
 Everything is rendered through a known pinhole camera with Brown-Conrady
 distortion (k1, k2, p1, p2, k3): every sub-pixel sample of the sensor is mapped
-to its ideal ray through the exact inverse of the distortion model (iterated to
-1e-9 px), intersected with the plane of the object (checkerboard or sheet), and
+to its ideal ray through the inverse of the distortion model (iterated to 1e-10 px
+on knots 8 px apart, interpolated between them within 1e-8 px), intersected with the
+plane of the object (checkerboard or sheet), and
 the scene is evaluated there analytically. Nothing is approximated by a
 homography of the distorted image.
 
@@ -89,23 +90,63 @@ def make_camera(preset: str = "bench", width_px: int = 1600, height_px: int = 12
                        (height_px - 1) / 2 - 0.009 * height_px, p["dist"], p["sheet_distance_mm"])
 
 
+#: The sample rays are interpolated (a quintic spline in both directions) from the exact inverse
+#: of the distortion on knots this many pixels apart, and checked against the exact inverse at
+#: samples between the knots (RAY_TOLERANCE_PX); where that fails the knots are put closer.
+RAY_KNOT_PX = 8.0
+#: How far (px, the normalised coordinates times the focal length) an interpolated ray may be from
+#: the iterated inverse (which stops at 1e-10 px); measured: 1.2e-10 px (bench), 1.4e-9 px (wide).
+RAY_TOLERANCE_PX = 1e-8
+_RAY_CRITERIA = (3, 200, 1e-10)  # cv2 COUNT + EPS: 200 iterations, 1e-10 px
+
+
+def _undistort(camera: SynthCamera, gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    """Ideal normalised coordinates of the pixels (gx, gy) (same shape): (*shape, 2), iterated."""
+    import cv2
+
+    pts = np.stack([gx, gy], -1).reshape(-1, 1, 2).astype(np.float64)
+    return cv2.undistortPoints(pts, camera.K, camera.D, criteria=_RAY_CRITERIA).reshape(*np.shape(gx), 2)
+
+
 @lru_cache(maxsize=4)
 def _sample_rays(camera: SynthCamera, ss: int) -> np.ndarray:
     """Ideal normalised coordinates of every sub-pixel sample: (H*ss, W*ss, 2) float64.
 
     Pixel (i, j) covers [j-0.5, j+0.5] x [i-0.5, i+0.5]; samples at the centres of an
-    ss x ss sub-grid. The distortion is inverted to convergence (criteria 200 it., 1e-10 px).
+    ss x ss sub-grid. The distortion is inverted to convergence (criteria 200 it., 1e-10 px)
+    on knots RAY_KNOT_PX apart and the samples interpolated between them (a quintic spline:
+    the inverse is smooth), within RAY_TOLERANCE_PX of the iterated inverse at every sample
+    (checked at a sub-grid of samples; about 1 s instead of 4-9 s for 1600 x 1200 at ss 3).
     """
-    import cv2
+    from scipy.interpolate import RectBivariateSpline
 
     W, H = camera.width_px, camera.height_px
     offs = (np.arange(ss) + 0.5) / ss - 0.5
     xs = (np.arange(W)[:, None] + offs[None, :]).ravel()
     ys = (np.arange(H)[:, None] + offs[None, :]).ravel()
-    gx, gy = np.meshgrid(xs, ys)
-    pts = np.stack([gx, gy], -1).reshape(-1, 1, 2)
-    n = cv2.undistortPoints(pts, camera.K, camera.D, criteria=(3, 200, 1e-10))
-    n = n.reshape(H * ss, W * ss, 2)
+    # a sub-grid of the samples to check against the iterated inverse (2 % of them): every 7th, at
+    # every phase between the knots, and the last; the spline must be within half the tolerance there
+    cx = np.unique(np.r_[xs[::7], xs[-1]])
+    cy = np.unique(np.r_[ys[::7], ys[-1]])
+    exact = _undistort(camera, *np.meshgrid(cx, cy))
+    f_px = max(camera.fx, camera.fy)
+    knot = RAY_KNOT_PX
+    k = 5
+    while knot >= 0.5:
+        pad = k * knot  # whole spline pieces beyond the outermost samples
+        xk = np.arange(xs[0] - pad, xs[-1] + pad + knot, knot)
+        yk = np.arange(ys[0] - pad, ys[-1] + pad + knot, knot)
+        nk = _undistort(camera, *np.meshgrid(xk, yk))
+        splines = [RectBivariateSpline(yk, xk, nk[..., c], kx=k, ky=k, s=0) for c in range(2)]
+        err = max(float(np.abs(sp(cy, cx, grid=True) - exact[..., c]).max()) for c, sp in enumerate(splines))
+        if err * f_px <= RAY_TOLERANCE_PX / 2:
+            n = np.empty((len(ys), len(xs), 2))
+            for c, sp in enumerate(splines):
+                n[..., c] = sp(ys, xs, grid=True)
+            break
+        knot /= 2
+    else:  # no spline within the tolerance: every sample iterated
+        n = _undistort(camera, *np.meshgrid(xs, ys))
     n.setflags(write=False)
     return n
 

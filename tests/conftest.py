@@ -50,7 +50,7 @@ def _render_and_calibrate(root: Path, preset: str):
     return truth, result
 
 
-_NEEDED: set = set()  # the presets the selected tests use (pytest_collection_modifyitems)
+_NEEDED: set = set()  # the presets the selected tests use (pytest_collection_finish)
 _INSPECT: list = []  # [True] when a selected test uses `inspected`: the scene's process inspects its sheets too
 _SCENES: dict = {}  # preset -> (root, truth, calibration result), once loaded in this process
 _INSPECTED: dict = {}  # preset -> {sheet name: InspectionResult}, once loaded in this process
@@ -111,13 +111,17 @@ def pytest_collection_modifyitems(config, items):
     # the slow tests first (in their order): the workers end together instead of one waiting for the
     # other's last long test
     items[:] = sorted(items, key=lambda item: item.get_closest_marker("slow") is None)
-    for item in items:
+    _group_by_module_fixtures(items)
+
+
+def pytest_collection_finish(session):
+    # the scenes the selected tests use (after -k / -m have deselected the others)
+    for item in session.items:
         callspec = getattr(item, "callspec", None)
         if callspec is not None and "scene" in callspec.params:
             _NEEDED.add(callspec.params["scene"])
         if "inspected" in getattr(item, "fixturenames", ()) and not _INSPECT:
             _INSPECT.append(True)
-    _group_by_module_fixtures(items)
 
 
 def _xdist() -> bool:

@@ -72,6 +72,25 @@ def test_true_corners_are_where_the_board_is_rendered(scene):
     assert np.median(e) < 0.06 and e.max() < 0.3, (np.median(e), e.max())
 
 
+@pytest.mark.parametrize("preset", ["bench", "wide"])
+def test_sample_rays_reproject_onto_their_samples(preset):
+    """The interpolated sample rays (synth._sample_rays) are the distortion's inverse: projected by
+    OpenCV's forward model each lands on its own sub-pixel sample, and each is the iterated inverse's."""
+    cam = S.make_camera(preset, 400, 300)
+    ss = 3
+    rays = S._sample_rays(cam, ss)
+    offs = (np.arange(ss) + 0.5) / ss - 0.5
+    xs = (np.arange(cam.width_px)[:, None] + offs).ravel()
+    ys = (np.arange(cam.height_px)[:, None] + offs).ravel()
+    gx, gy = np.meshgrid(xs, ys)
+    pts = np.concatenate([rays.reshape(-1, 2), np.ones((rays[..., 0].size, 1))], 1)
+    px, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cam.K, cam.D)
+    err_px = np.hypot(*(px.reshape(-1, 2) - np.stack([gx.ravel(), gy.ravel()], 1)).T)
+    assert err_px.max() < 1e-7, err_px.max()
+    iterated = S._undistort(cam, gx, gy)
+    assert np.abs(rays - iterated).max() * cam.fx < S.RAY_TOLERANCE_PX
+
+
 def test_rendering_is_deterministic_for_a_seed(tmp_path):
     a = S.render_scanner_sheet(tmp_path / "a", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=4)
     b = S.render_scanner_sheet(tmp_path / "b", "s", S.SheetSpec(pages_text="AB\nCD\n"), dpi=150, seed=4)
