@@ -76,7 +76,7 @@ def test_true_corners_are_where_the_board_is_rendered(scene):
 def test_sample_rays_reproject_onto_their_samples(preset):
     """The interpolated sample rays (synth._sample_rays) are the distortion's inverse: projected by
     OpenCV's forward model each lands on its own sub-pixel sample, and each is the iterated inverse's."""
-    cam = S.make_camera(preset, 400, 300)
+    cam = S.make_camera(preset, 320, 240)
     ss = 3
     rays = S._sample_rays(cam, ss)
     offs = (np.arange(ss) + 0.5) / ss - 0.5
