@@ -75,63 +75,6 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     return w_in * cap + (1 - w_in) * out, inside
 
 
-def _caps_jacobian(dx_mm, dy_mm, a_mm: float, h_mm: float, light, ambient: float, soft_mm: float):
-    """render_caps with soft edges under one light, and its derivatives by the dot's centre (x and
-    y: dx_mm = X - x), a and h, in closed form (the least squares' Jacobian without re-rendering the
-    dot once per parameter). Returns (radiance, [d/dx, d/dy, d/da, d/dh])."""
-    a, h = float(a_mm), max(float(h_mm), 1e-4)
-    R = (a * a + h * h) / (2 * h)
-    R_a, R_h = a / h, 0.5 - a * a / (2 * h * h)
-    lx, ly, lz = (float(v) for v in light)
-    r2 = dx_mm * dx_mm + dy_mm * dy_mm
-    q = R * R - r2
-    live = q > 1e-12
-    s = np.sqrt(np.where(live, q, 1e-12))
-    inv_s = np.where(live, 1 / s, 0)
-    ndotl = (dx_mm * lx + dy_mm * ly + s * lz) / R
-    k_cap = (1 - ambient) / lz
-    pos = ndotl > 0
-    cap = ambient + k_cap * np.where(pos, ndotl, 0)
-    qz = R - h
-    b = dx_mm * lx + dy_mm * ly + qz * lz
-    c = r2 - 2 * R * h + h * h
-    disc = b * b - c
-    t2 = -b + np.sqrt(np.clip(disc, 0, None))
-    m2 = r2 + qz * qz - b * b
-    miss = np.sqrt(np.clip(m2, 0, None))
-    inv_miss = np.where(miss > 0, 1 / np.where(miss > 0, miss, 1), 0)
-    arg = (R - miss) / soft_mm + 0.5
-    shade = np.clip(arg, 0, 1) * (t2 > 0)
-    ramp_s = ((arg > 0) & (arg < 1) & (t2 > 0)) / soft_mm
-    out = 1.0 - (1.0 - ambient) * shade
-    rr = np.sqrt(r2)
-    warg = (a - rr) / soft_mm + 0.5
-    w_in = np.clip(warg, 0, 1)
-    ramp_w = ((warg > 0) & (warg < 1)) / soft_mm
-    val = w_in * cap + (1 - w_in) * out
-    cap_out = cap - out
-    inv_rr = np.where(rr > 0, 1 / np.where(rr > 0, rr, 1), 0)
-    k_pos = np.where(pos, k_cap, 0)
-    d = []
-    # the centre: d(dx)/dx = -1, d r2 / dx = -2 dx
-    for u, lu in ((dx_mm, lx), (dy_mm, ly)):
-        ds = u * inv_s
-        dcap = k_pos * (-lu + ds * lz) / R
-        dmiss = (-u + b * lu) * inv_miss
-        dshade = -dmiss * ramp_s
-        dw = u * inv_rr * ramp_w
-        d.append(dw * cap_out + w_in * dcap + (1 - w_in) * (-(1 - ambient)) * dshade)
-    # a and h, through R (and qz = R - h)
-    for dR, dqz, da in ((R_a, R_a, 1.0), (R_h, R_h - 1.0, 0.0)):
-        ds = R * dR * inv_s
-        dcap = k_pos * (ds * lz - ndotl * dR) / R
-        dmiss = (qz * dqz - b * dqz * lz) * inv_miss
-        dshade = (dR - dmiss) * ramp_s
-        dw = da * ramp_w
-        d.append(dw * cap_out + w_in * dcap + (1 - w_in) * (-(1 - ambient)) * dshade)
-    return val, d
-
-
 def _compose(own, back):
     """The renderer's rule where two dots' effects overlap: the larger departure from paper."""
     return np.where(np.abs(own - 1) > np.abs(back - 1), own, back)
@@ -220,41 +163,6 @@ class _Patch:
     def resid(self, th, shifts=None):
         return self.render(*th[:4], shifts=shifts) - self.target
 
-    def resid_jac(self, th, n_shifts: int = 0):
-        """resid and its Jacobian (closed form through the renderer's linear steps) by (dx, dy, a,
-        h) and, with n_shifts images, by each image's shift (x, y) after the first (th[4:])."""
-        import cv2
-
-        dx, dy, a, h = th[:4]
-        shifts = np.vstack([[0.0, 0.0], np.reshape(th[4:], (-1, 2))]) if n_shifts else None
-        vals, jacs = [], []
-        ss = self.ss
-        n_par = 4 + 2 * n_shifts
-        for k, X, Y, back, m, _, (hh, ww) in self.parts:
-            cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
-            if shifts is not None:
-                cx, cy = cx + shifts[k, 0], cy + shifts[k, 1]
-            own, d_own = _caps_jacobian(X - np.float32(cx), Y - np.float32(cy), a, h, self.L[k], self.ambient,
-                                        self.soft)
-            sel = np.abs(own - 1) > np.abs(back - 1)
-            planes = [np.where(sel, own, back)] + [np.where(sel, dp, 0).astype(np.float32) for dp in d_own]
-            out = []
-            for img in planes:
-                if ss > 1:
-                    img = cv2.resize(img, (ww, hh), interpolation=cv2.INTER_AREA)
-                if self.blur_px > 0:
-                    img = cv2.GaussianBlur(img, (0, 0), self.blur_px, borderType=cv2.BORDER_REPLICATE)
-                out.append(img[m])
-            vals.append(out[0])
-            J = np.zeros((len(out[0]), n_par))
-            for j in range(4):
-                J[:, j] = out[1 + j]
-            if n_shifts and k > 0:
-                J[:, 4 + 2 * (k - 1)] = out[1]
-                J[:, 5 + 2 * (k - 1)] = out[2]
-            jacs.append(J)
-        return np.concatenate(vals) - self.target, np.vstack(jacs)
-
 
 def _segment_distance(xx, yy, p, q):
     """Distance of the points (xx, yy) from the segment p-q (same units)."""
@@ -272,10 +180,9 @@ _HI = np.array([0.3, 0.3, 1.0, 1.3])
 FD_STEP_MM = 1e-3
 
 
-def _solve(resid, x0, lo, hi, max_nfev, resid_jac=None):
-    """Robust least squares of resid (soft-L1) within bounds, with the Jacobian resid_jac gives
-    (x -> (resid, J)), or else forward differences of fixed absolute steps (scipy's relative steps
-    vanish at a parameter of 0)."""
+def _solve(resid, x0, lo, hi, max_nfev):
+    """Robust least squares of resid (soft-L1) within bounds, with a forward-difference
+    Jacobian of fixed absolute steps (scipy's relative steps vanish at a parameter of 0)."""
     from scipy.optimize import least_squares
 
     last = {}
@@ -286,8 +193,6 @@ def _solve(resid, x0, lo, hi, max_nfev, resid_jac=None):
         return f
 
     def jac(x):
-        if resid_jac is not None:
-            return resid_jac(x)[1]
         f0 = last["f"] if "x" in last and np.array_equal(last["x"], x) else fun(x)
         J = np.empty((f0.size, x.size))
         for j in range(x.size):
@@ -349,7 +254,7 @@ def fit_dot_heights(obs: np.ndarray, lights: np.ndarray, ambient: float, centres
             P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, usable, blur_px)
             if not P.ok:
                 continue
-            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60, P.resid_jac)
+            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60)
             dx, dy, a, h = r.x
             at_bound = bool(np.any(np.isclose(r.x, _LO, atol=1e-4) | np.isclose(r.x, _HI, atol=1e-4)))
             cx, cy = cen[i]
@@ -395,8 +300,7 @@ def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px
 
         lo = np.concatenate([_LO, np.full(2 * (N - 1), -0.3)])
         hi = np.concatenate([_HI, np.full(2 * (N - 1), 0.3)])
-        r = _solve(resid, np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo, hi, 80,
-                   lambda th, P=P: P.resid_jac(th, N - 1))
+        r = _solve(resid, np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo, hi, 80)
         got.append(r.x[4:].reshape(N - 1, 2))
     if not got:
         return np.zeros((N, 2))
@@ -441,7 +345,7 @@ def estimate_elevation_offset(obs: np.ndarray, lights: np.ndarray, ambient: floa
             P = _Patch(obs, L, ambient, cen, rad, hgt, i, s, tree, valid, None, blur_px, shadow_cot=cot_low)
             if not P.ok:
                 continue
-            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60, P.resid_jac)
+            r = _solve(P.resid, np.array([0.0, 0.0, rad[i], hgt[i]]), _LO, _HI, 60)
             total += 2 * r.cost
             n += 1
         costs.append((float(off), total))
