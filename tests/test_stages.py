@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from braillecheck.dots.base_circle import fit_circles, robust_circles
+from braillecheck.dots.base_circle import fit_circles, refine_dots, robust_circles
 from braillecheck.dots.contrast import local_contrast
 from braillecheck.dots.filters import correlate, embossed_mask, half_responses, median, noise_sigma, odd_kernels
 from braillecheck.dots.light import bump_sign_from_templates, template_radius_px
@@ -177,6 +177,31 @@ def test_circle_fit_on_synthetic_edge_points():
     ok = np.zeros_like(ex2, bool)
     ok[0, :5] = True
     assert np.isnan(robust_circles(ex2, ey2, ok)[1][0])
+
+
+def test_refine_dots_reads_only_a_window_round_its_seeds_and_gets_the_whole_frames_answer(monkeypatch):
+    # discs of a known radius in one corner of a large frame: refine_dots blurs and samples only the
+    # window round the seeds, and measures them as on the whole frame, to the bit
+    import braillecheck.dots.base_circle as base_circle
+
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[0:900, 0:1200].astype(np.float32)
+    centres = np.array([[60.0 + 25 * i + 0.3 * (j % 3), 70.0 + 22 * j] for i in range(6) for j in range(6)])
+    image = np.zeros(xx.shape, np.float32)
+    for cx, cy in centres:
+        image += np.clip(6.0 - np.hypot(xx - cx, yy - cy), 0, 1) * np.float32(0.2)  # half-maximum 5.5 px out
+    image += rng.normal(0, 0.005, image.shape).astype(np.float32)
+    seeds = centres + rng.normal(0, 0.6, centres.shape)
+    args = (image, seeds, np.ones(len(seeds)), np.array([0.0, -1.0]), 7.874, 1.4, 0.5)
+    windowed = refine_dots(*args, lateral={})
+    y0, y1, x0, x1 = base_circle._window(image.shape, seeds, 40.0)
+    assert (y1 - y0) * (x1 - x0) < 0.1 * image.size
+    monkeypatch.setattr(base_circle, "_window", lambda shape, points, reach: (0, shape[0], 0, shape[1]))
+    whole = refine_dots(*args, lateral={})
+    assert len(whole[0]) == len(seeds) and np.isfinite(whole[1]).sum() >= 30
+    assert np.abs(whole[1][np.isfinite(whole[1])] - 5.5).max() < 0.3  # the discs' size
+    for a, b in zip(whole, windowed):
+        assert np.array_equal(a, b, equal_nan=True)
 
 
 # ------------------------------------------------------------------------------- templates

@@ -17,7 +17,8 @@ from .filters import sample
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
-                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False):
+                iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
+                origin_px: tuple[int, int] = (0, 0)):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -33,6 +34,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     shadow_dir : numpy.ndarray, optional
         (N, 2) for bumps, the direction away from the light, where the cast shadow hides the base
         edge; rays within `shadow_half_angle_deg` of it are not used (a zero vector: all rays).
+    origin_px : tuple of int
+        `contrast_abs` is the window of the image starting at this pixel (x0, y0); centres are in
+        the image's pixels (:func:`~braillecheck.dots.filters.sample`).
 
     Returns
     -------
@@ -59,7 +63,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     for _ in range(iterations):
         X = centres[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
         Y = centres[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-        profiles = sample(contrast_abs, X, Y, replicate=True)
+        profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
         profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
         r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
         ok = has_edge & (peak > 0)
@@ -364,12 +368,19 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         (N,) bool, the seeds kept.
     """
     radius_px = nominal_diameter_mm / 2 * px_per_mm
-    abs_raw = np.abs(contrast)
+    # |contrast| and its blurs only on the window of the image the rays can read: every sample
+    # (rays reach 1.9 radii, a fit may move a centre by a few) and the probe blur's reach of it
+    # inside (the same pixel values as on the whole image; the cost follows the dots' extent)
+    reach_px = 5.0 * radius_px + 4.0 * float(np.hypot(max(0.5, 0.04 * px_per_mm), PROBE_BLUR_MM * px_per_mm)) + 4
+    y0, y1, x0, x1 = _window(contrast.shape, seeds_px, reach_px)
+    origin = (x0, y0)
+    abs_raw = np.abs(contrast[y0:y1, x0:x1])
     contrast_abs = cv2.GaussianBlur(abs_raw, (0, 0), max(0.5, 0.04 * px_per_mm))
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if response is None else np.where((response > 0)[:, None], -light_unit[None, :], 0.0)
     passes = 2 if peak_px is not None else 3
-    fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir)
+    fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
+                                   origin_px=origin)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
@@ -394,10 +405,23 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
             info = blur.setdefault("pits", {})
         radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
                                                     px_per_mm, shadow_dir, info, base=contrast_abs,
-                                                    cache=probe_cache), radii)
+                                                    cache=probe_cache, origin_px=origin), radii)
     if lateral is not None and light_unit is not None:
-        lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit)
+        lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
     return centres[keep], radii[keep], keep
+
+
+def _window(shape: tuple, points_px: np.ndarray, reach_px: float) -> tuple[int, int, int, int]:
+    """Rows y0:y1 and columns x0:x1 of the image of `shape` within `reach_px` of the points' bounding box."""
+    if not len(points_px):
+        return 0, shape[0], 0, shape[1]
+    lo = np.floor(points_px.min(axis=0) - reach_px)
+    hi = np.ceil(points_px.max(axis=0) + reach_px) + 1
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        return 0, shape[0], 0, shape[1]
+    x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+    x1, y1 = min(shape[1], int(hi[0])), min(shape[0], int(hi[1]))
+    return y0, max(y0 + 1, y1), x0, max(x0 + 1, x1)
 
 
 #: the rays of :func:`lateral_width_px`: this far (deg) either way of square to the light, on both sides
@@ -405,7 +429,8 @@ LATERAL_HALF_ANGLE_DEG = 30.0
 LATERAL_RAYS_PER_SIDE = 7
 
 
-def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, light_unit) -> np.ndarray:
+def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, light_unit,
+                     origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
     """A dot's width across the light: twice the mean outer half-maximum radius of |contrast| along
     the rays within LATERAL_HALF_ANGLE_DEG of square to the light, both sides, pixels (NaN: no edge).
 
@@ -413,7 +438,7 @@ def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px
     lies there, so this width follows the dot's size under any light; the base circle's diameter
     (the steepest descent on every ray but the shadow's) does not under a steep light, whose lit
     side's base edge is a step of a few per cent (elevation_60: correlation with the true diameter
-    0.81 against 0.46, benchmarks/README.md).
+    0.81 against 0.46, benchmarks/README.md). `origin_px`: as for :func:`ray_circles`.
     """
     n = len(centres_px)
     if n == 0:
@@ -425,7 +450,7 @@ def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px
     rs = np.arange(0, radius_px * 1.9, step)
     X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
     Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    profiles = sample(contrast_abs, X, Y, replicate=True)
+    profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
     profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
     r_half, _, has_edge, peak = _ray_edges(profiles, rs, step)
     ok = has_edge & (peak > 0)
@@ -443,7 +468,7 @@ BLUR_MIN_DOTS = 30
 
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
                  px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
-                 cache: dict | None = None) -> float:
+                 cache: dict | None = None, origin_px: tuple[int, int] = (0, 0)) -> float:
     """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
 
     Blur moves the base edge's steepest descent outwards, by an amount that grows with the blur's
@@ -455,7 +480,8 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     75-25 % width (1.349 sigma for a blurred step; median over the dots). `info` (when given)
     gets the measured blur, the slope and the correction in mm. `base`: `contrast_abs_raw` blurred
     as :func:`refine_dots` blurs it (sigma max(0.5, 0.04 px/mm)), if at hand; `cache`: a dict that
-    keeps the probe's blurred image for the next call on the same image (the other kind of dot).
+    keeps the probe's blurred image for the next call on the same image (the other kind of dot);
+    `origin_px`: the images are the window of the frame starting there (:func:`ray_circles`).
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -471,8 +497,10 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     if "probe" not in cache:
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     blurred = cache["probe"]
-    _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
-    _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True)
+    _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
+                               origin_px=origin_px)
+    _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
+                              origin_px=origin_px)
     grow = r1 - r0
     grow = grow[np.isfinite(grow)]
     with warnings.catch_warnings():

@@ -210,16 +210,26 @@ def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: 
     return _remap(img, X2, Y2, False, cubic).reshape((n,) + xx.shape).astype(np.float64)
 
 
-def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
+def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False,
+           origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
     """Bilinear (or bicubic) samples of `img` at pixel positions (X, Y), any shape.
 
     Pixel centres are at integers; outside the image the border value (`replicate`) or 0.
     cv2.remap, in chunks of rows it can take. Returns float64 of the shape of X.
+
+    `origin_px` (integers x0, y0): `img` is the window of a larger image whose pixel (x0, y0) is
+    its first, and X, Y are positions in the larger image: they are taken to float32 first and
+    the origin subtracted then (exact in float32), so that the samples are those of the larger
+    image at the same maps wherever the window holds the same pixel values.
     """
     shape = X.shape
     n = shape[0] if X.ndim > 1 else 1
     X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
     Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
+    if origin_px[0]:  # (a new array: X2 may be X itself)
+        X2 = X2 - np.float32(origin_px[0])
+    if origin_px[1]:
+        Y2 = Y2 - np.float32(origin_px[1])
     return _remap(img, X2, Y2, replicate, cubic).reshape(shape).astype(np.float64)
 
 
