@@ -301,16 +301,23 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     Each dot with a positive amplitude adds its template, shifted to its sub-pixel position
     (bilinear: the same as bilinear impulses convolved with the template), into the image; the
     parts outside the image are dropped. The cost grows with the number of fitted dots, not with
-    the image's area.
+    the image's area. The patches are built in float64 and summed in float32, both signs into one
+    image (a float64 image per sign, summed and cast, cost 2-3 times as much on a 4 MP page for
+    the same values to float32 rounding). Returns a view into an image with a margin.
     """
     height, width = shape
-    out = None
+    p = next(iter(templates.values())).shape[0] if templates else 0
+    margin = p + 1
+    # each dot's (P + 1) x (P + 1) patch (the template at the four integer positions around it,
+    # bilinear weights; top-left pixel (x0 - h, y0 - h)), built for a block of dots at a time,
+    # added in turn into an image with a margin of a patch all round: what falls outside the
+    # image lands in the margin, which is cut off
+    acc = np.zeros((height + 2 * margin, width + 2 * margin), np.float32)
     for sign in (1, -1):
         m = (signs == sign) & (amplitude > 0)
         if not m.any():
             continue
         template = np.asarray(templates[sign], np.float64)
-        p = template.shape[0]
         h = p // 2
         x, y, a = centres_px[m, 0], centres_px[m, 1], amplitude[m]
         x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
@@ -319,12 +326,6 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
         for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
             inside = (x0 + dx >= 0) & (x0 + dx < width) & (y0 + dy >= 0) & (y0 + dy < height)
             weights.append((dx, dy, a * w * inside))
-        # each dot's (P + 1) x (P + 1) patch (the template at the four integer positions around it,
-        # bilinear weights; top-left pixel (x0 - h, y0 - h)), built for a block of dots at a time,
-        # added in turn into an image with a margin of a patch all round: what falls outside the
-        # image lands in the margin, which is cut off
-        margin = p + 1
-        acc = np.zeros((height + 2 * margin, width + 2 * margin))
         cols = np.clip(x0 - h + margin, 0, width + margin).tolist()
         rows = np.clip(y0 - h + margin, 0, height + margin).tolist()
         block = 256
@@ -334,15 +335,11 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
             patch[:n] = 0
             for dx, dy, w in weights:
                 patch[:n, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
+            patch32 = patch[:n].astype(np.float32)
             for i in range(n):
                 r, q = rows[c + i], cols[c + i]
-                acc[r:r + p + 1, q:q + p + 1] += patch[i]
-        summed = acc[margin:margin + height, margin:margin + width]
-        if out is None:
-            out = summed
-        else:
-            out += summed
-    return np.zeros(shape, np.float32) if out is None else out.astype(np.float32)
+                acc[r:r + p + 1, q:q + p + 1] += patch32[i]
+    return acc[margin:margin + height, margin:margin + width]
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
@@ -360,7 +357,8 @@ def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarr
     response : numpy.ndarray
         (M,) their signed filter responses.
     """
-    residual = contrast - render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
+    model = render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
+    residual = np.subtract(contrast, model, out=model)
     lit, far = half_responses(residual, light_unit, radius_px)
     odd = lit - far
     mask = embossed_mask(lit, far, odd, 3 * noise_sigma(odd)) & inner & valid
@@ -414,7 +412,8 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     h = templates[1].shape[0] // 2
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
     weight_disc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
-    residual = contrast - render_model(contrast.shape, centres_px, amplitude, signs, templates)
+    model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
+    residual = np.subtract(contrast, model, out=model)
     out = centres_px.copy()
     for sign in (1, -1):
         idx = np.nonzero(which & (signs == sign) & (amplitude > 0))[0]
