@@ -13,7 +13,7 @@ import warnings
 import cv2
 import numpy as np
 
-from .filters import sample
+from .filters import sample_patches
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
@@ -60,11 +60,13 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     centres = centres_px.copy()
     radii = np.full(n, np.nan)
     inliers = np.zeros(n, int)
+    # the rays' offsets from the centre (the same products as the positions' broadcast), and the
+    # samples within a quarter radius, set to 0
+    ray_x, ray_y = rs[None, :] * np.cos(theta)[:, None], rs[None, :] * np.sin(theta)[:, None]
+    inner = int(np.count_nonzero(rs < radius_px * 0.25))
     for _ in range(iterations):
-        X = centres[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
-        Y = centres[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-        profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
-        profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+        profiles = sample_patches(contrast_abs, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
+        profiles[:, :, :inner] = 0
         r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
@@ -448,10 +450,9 @@ def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px
     theta = np.concatenate([axis + np.pi / 2 + off, axis - np.pi / 2 + off])
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
-    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
-    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
-    profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+    profiles = sample_patches(contrast_abs, centres_px, rs[None, :] * np.cos(theta)[:, None],
+                              rs[None, :] * np.sin(theta)[:, None], replicate=True, origin_px=origin_px)
+    profiles[:, :, :int(np.count_nonzero(rs < radius_px * 0.25))] = 0
     r_half, _, has_edge, peak = _ray_edges(profiles, rs, step)
     ok = has_edge & (peak > 0)
     with np.errstate(all="ignore"):

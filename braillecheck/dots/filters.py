@@ -195,9 +195,9 @@ def shrink(img: np.ndarray, factor: float) -> np.ndarray:
 
 
 def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray,
-                   cubic: bool = False) -> np.ndarray:
-    """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy)``: a patch of
-    offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
+                   cubic: bool = False, replicate: bool = False, origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy, replicate, cubic,
+    origin_px)``: a patch of offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
 
     The pixel positions are summed in float64 straight into the float32 maps `sample` makes of
     them (the same values, without the float64 position arrays).
@@ -207,7 +207,11 @@ def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: 
     Y2 = np.empty((n, yy.size), np.float32)
     np.add(centres_px[:, 0, None], xx.reshape(1, -1), out=X2, casting="unsafe")
     np.add(centres_px[:, 1, None], yy.reshape(1, -1), out=Y2, casting="unsafe")
-    return _remap(img, X2, Y2, False, cubic).reshape((n,) + xx.shape).astype(np.float64)
+    if origin_px[0]:
+        X2 -= np.float32(origin_px[0])
+    if origin_px[1]:
+        Y2 -= np.float32(origin_px[1])
+    return _remap(img, X2, Y2, replicate, cubic).reshape((n,) + xx.shape).astype(np.float64)
 
 
 def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False,
