@@ -22,7 +22,7 @@ try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy 
 except ImportError:  # pragma: no cover - another scipy: the public product, the same numbers
     _csr_matvec = None
 
-from .filters import embossed_mask, half_responses, noise_sigma, sample, sample_patches
+from .filters import embossed_mask, half_responses, noise_sigma, sample_patches
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
 
@@ -420,6 +420,8 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
         if not len(idx):
             continue
         template = templates[sign]
+        pad = 3  # the cubic's reach (2 px) beyond a shift of at most 1 px
+        padded = np.pad(template, pad)
         grad_y, grad_x = np.gradient(template)
         # the Jacobian of a * T(x - shift) in (a, shift) is (T, -a dT/dx, -a dT/dy): the same
         # three images for every dot, scaled by its amplitude
@@ -433,8 +435,9 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
             # this dot's own rendered part (at its start), both seen from the patch grid around pos
             # (bicubic: bilinear samples of a shifted patch are smoothed by an amount that depends on
             # the sub-pixel phase, and pull the fit towards whole pixels)
-            own = template[None] if it == 0 else sample(template, xx + shift[:, 0, None, None] + h,
-                                                        yy + shift[:, 1, None, None] + h, cubic=True)
+            # (the template with a border of zeros, as remap's constant border reads it: its samples
+            # then all take remap's inner path, a third of the cost on a 19 x 19 patch)
+            own = template[None] if it == 0 else sample_patches(padded, shift + (h + pad), xx, yy, cubic=True)
             data = (sample_patches(residual, pos, xx, yy, cubic=True)
                     + amp_start[:, None, None] * own)
             err = (data - amp[:, None, None] * template).reshape(len(idx), -1)
