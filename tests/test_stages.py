@@ -34,6 +34,8 @@ def test_signed_maxima_each_sign_within_the_mask():
     mask = np.ones(a.shape, bool)
     mask[:, 10:] = False
     assert signed_maxima(a, mask, 3).tolist() == [[3, 2], [6, 8], [8, 8]]  # positives first, then negatives
+    # the mask as a function asked at the extrema only: the same maxima
+    assert signed_maxima(a, lambda idx: np.ravel(mask)[idx], 3).tolist() == [[3, 2], [6, 8], [8, 8]]
 
 
 def test_maxima_of_a_plateau_are_its_first_pixel_only():

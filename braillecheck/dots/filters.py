@@ -139,9 +139,22 @@ def embossed_mask(lit: np.ndarray, far: np.ndarray, response: np.ndarray, thresh
     return ((lit > t) & (response > t)) | ((far > t) & (response < -t))
 
 
-def noise_sigma(values: np.ndarray) -> float:
-    """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
-    v = values[::3, ::3].ravel()
+def embossed_at(lit: np.ndarray, far: np.ndarray, response: np.ndarray | None, threshold: float,
+                idx: np.ndarray) -> np.ndarray:
+    """:func:`embossed_mask` at the flat pixel indices `idx` only (the same comparisons, of the same
+    float32 values); `response` None: ``lit - far`` there."""
+    t = np.float32(threshold)
+    lit_v, far_v = np.ravel(lit)[idx], np.ravel(far)[idx]
+    r = lit_v - far_v if response is None else np.ravel(response)[idx]
+    return ((lit_v > t) & (r > t)) | ((far_v > t) & (r < -t))
+
+
+def noise_sigma(values: np.ndarray, minus: np.ndarray | None = None) -> float:
+    """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row.
+
+    With `minus`: of ``values - minus``, the difference taken at those pixels only.
+    """
+    v = values[::3, ::3].ravel() if minus is None else (values[::3, ::3] - minus[::3, ::3]).ravel()
     return float(1.4826 * median(np.abs(v - median(v)))) + 1e-9
 
 

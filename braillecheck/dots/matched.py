@@ -11,7 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from .filters import embossed_mask, half_responses, noise_sigma
+from .filters import embossed_at, half_responses, noise_sigma
 from .light import bump_sign_from_templates, given_light_doubt, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
 from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
@@ -60,13 +60,19 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     # candidate's strength from a joint fit of the sheet's own dot templates: a side lobe or a
     # shadow explained by a stronger neighbour gets no strength of its own
     inner = cv2.erode(valid.astype(np.uint8), np.ones((2 * int(radius_px * 1.25) + 1,) * 2, np.uint8)) > 0
-    mask = embossed_mask(lit, far, odd, 3 * noise_sigma(odd))
+    threshold = 3 * noise_sigma(odd)
     # an undersized dot's highlight lies inside the nominal filter's lit half, where its weights
     # are small: the same score at SMALL_DOT_SHARE of the nominal radius finds it
     lit_s, far_s = half_responses(contrast, light_unit, SMALL_DOT_SHARE * radius_px)
-    odd_s = lit_s - far_s
-    mask = (mask | embossed_mask(lit_s, far_s, odd_s, 3 * noise_sigma(odd_s))) & inner & valid
-    seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
+    threshold_s = 3 * noise_sigma(lit_s, minus=far_s)
+
+    def candidate(idx):  # the embossed scores over their noise, within the sheet, at the extrema only
+        ok = np.ravel(inner)[idx] & np.ravel(valid)[idx]
+        idx = idx[ok]
+        ok[ok] = embossed_at(lit, far, odd, threshold, idx) | embossed_at(lit_s, far_s, None, threshold_s, idx)
+        return ok
+
+    seeds = signed_maxima(odd, candidate, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
     info["candidates"] = int(len(seeds))
     check_candidate_count(len(seeds))
     response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)] if len(seeds) else np.zeros(0)

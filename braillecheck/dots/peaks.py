@@ -78,22 +78,31 @@ def tied_before(flat: np.ndarray, idx: np.ndarray, shape: tuple, window_px: int)
     return tied
 
 
-def signed_maxima(response: np.ndarray, mask: np.ndarray, window_px: int) -> np.ndarray:
+def signed_maxima(response: np.ndarray, mask, window_px: int) -> np.ndarray:
     """Maxima of `response` and of `-response` (each sign on its own: a faint bump beside a strong pit
     is a maximum of its own sign only) within `mask`, as float64 x, y (N, 2): positives first.
 
     Strict, as :func:`local_maxima`: of a plateau of equal responses only its first pixel in
-    row-major order.
+    row-major order. `mask` is a boolean image, or a function of flat pixel indices (sorted) that
+    says which of them are within it: it is then asked at the extrema only (the same maxima, without
+    the mask's image where it costs more passes than the extrema's comparisons).
     """
-    # the maxima of -response are the minima of response: an erosion instead of negating the image;
-    # both compared at the mask's pixels only
+    # the maxima of -response are the minima of response: an erosion instead of negating the image
     window = np.ones((window_px, window_px), np.uint8)
     flat = np.ravel(response)
-    idx = np.flatnonzero(mask)
-    value = flat[idx]
-    pos, neg = idx[value > 0], idx[value < 0]
-    pos = pos[flat[pos] >= np.ravel(cv2.dilate(response, window))[pos]]
-    neg = neg[flat[neg] <= np.ravel(cv2.erode(response, window))[neg]]
+    if callable(mask):
+        pos = np.greater_equal(response, cv2.dilate(response, window))
+        pos &= response > 0
+        neg = np.less_equal(response, cv2.erode(response, window))
+        neg &= response < 0
+        pos, neg = np.flatnonzero(pos), np.flatnonzero(neg)
+        pos, neg = pos[mask(pos)], neg[mask(neg)]
+    else:  # compared at the mask's pixels only
+        idx = np.flatnonzero(mask)
+        value = flat[idx]
+        pos, neg = idx[value > 0], idx[value < 0]
+        pos = pos[flat[pos] >= np.ravel(cv2.dilate(response, window))[pos]]
+        neg = neg[flat[neg] <= np.ravel(cv2.erode(response, window))[neg]]
     both = np.concatenate([pos, neg])
     both = both[~tied_before(flat, both, response.shape, window_px)]
     ys, xs = np.divmod(both, response.shape[1])

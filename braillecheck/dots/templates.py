@@ -22,7 +22,7 @@ try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy 
 except ImportError:  # pragma: no cover - another scipy: the public product, the same numbers
     _csr_matvec = None
 
-from .filters import embossed_mask, half_responses, noise_sigma, sample_patches
+from .filters import embossed_at, half_responses, noise_sigma, sample_patches
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
 
@@ -361,8 +361,14 @@ def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarr
     residual = np.subtract(contrast, model, out=model)
     lit, far = half_responses(residual, light_unit, radius_px)
     odd = lit - far
-    mask = embossed_mask(lit, far, odd, 3 * noise_sigma(odd)) & inner & valid
-    seeds = signed_maxima(odd, mask, odd_window_px(px_per_mm * min_pitch_mm * 0.6))
+    threshold = 3 * noise_sigma(odd)
+
+    def candidate(idx):  # the embossed score over its noise, within the sheet, at the extrema only
+        ok = np.ravel(inner)[idx] & np.ravel(valid)[idx]
+        ok[ok] = embossed_at(lit, far, odd, threshold, idx[ok])
+        return ok
+
+    seeds = signed_maxima(odd, candidate, odd_window_px(px_per_mm * min_pitch_mm * 0.6))
     if not len(seeds):
         return np.zeros((0, 2)), np.zeros(0)
     seed_response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)]
