@@ -181,7 +181,10 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
         strong = selected & (strength >= max(strong_share * np.percentile(strength[selected], 90), 0.35 * top))
         if strong.sum() < n_min:
             continue
-        templates[sign] = np.median(patches[np.nonzero(strong)[0][:3000]], axis=0)
+        # (each pixel's median along a contiguous row: numpy's values, in 2/3 of the time at 3000 patches)
+        chosen = patches[np.nonzero(strong)[0][:3000]]
+        templates[sign] = np.median(np.ascontiguousarray(chosen.reshape(len(chosen), -1).T), axis=1).reshape(
+            chosen.shape[1:])
         learned[sign] = int(strong.sum())
     if not templates:
         return None, learned
