@@ -64,7 +64,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     info: dict = {}
     found = find_sheet(rect, valid, px_per_mm)
     sheet = found.mask
-    info["sheet_area_share"] = round(float(sheet.mean()), 4)
+    info["sheet_area_share"] = round(np.count_nonzero(sheet) / sheet.size, 4)  # (the mean, without a float pass)
     info["sheet"] = found.info()
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
