@@ -77,13 +77,15 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
 
 
 def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray,
-                     radius_px: float, px_per_mm: float, shadow_dir, kinds, info: dict | None = None, n_rays: int = 32):
+                     radius_px: float, px_per_mm: float, shadow_dir, kinds, info: dict | None = None, n_rays: int = 32,
+                     origin_px: tuple[int, int] = (0, 0)):
     """Radii of the clipped dots, measured where their base edge is seen (see the module's docstring).
 
     Parameters
     ----------
     contrast_abs : numpy.ndarray
-        |local contrast|, blurred as :func:`~braillecheck.dots.base_circle.refine_dots` blurs it.
+        |local contrast|, blurred as :func:`~braillecheck.dots.base_circle.refine_dots` blurs it: the
+        window of the image whose first pixel is `origin_px` (x0, y0) of the image's frame.
     image : numpy.ndarray
         The rectified grey image, float, 1.0 at the sensor's white.
     centres_px : numpy.ndarray
@@ -130,7 +132,7 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     rs = np.arange(0, radius_px * 1.9, step)
     X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
     Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    profiles = sample(contrast_abs, X, Y, replicate=True)
+    profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
     profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
     _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
     seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)

@@ -139,9 +139,22 @@ def embossed_mask(lit: np.ndarray, far: np.ndarray, response: np.ndarray, thresh
     return ((lit > t) & (response > t)) | ((far > t) & (response < -t))
 
 
-def noise_sigma(values: np.ndarray) -> float:
-    """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row."""
-    v = values[::3, ::3].ravel()
+def embossed_at(lit: np.ndarray, far: np.ndarray, response: np.ndarray | None, threshold: float,
+                idx: np.ndarray) -> np.ndarray:
+    """:func:`embossed_mask` at the flat pixel indices `idx` only (the same comparisons, of the same
+    float32 values); `response` None: ``lit - far`` there."""
+    t = np.float32(threshold)
+    lit_v, far_v = np.ravel(lit)[idx], np.ravel(far)[idx]
+    r = lit_v - far_v if response is None else np.ravel(response)[idx]
+    return ((lit_v > t) & (r > t)) | ((far_v > t) & (r < -t))
+
+
+def noise_sigma(values: np.ndarray, minus: np.ndarray | None = None) -> float:
+    """Robust noise level (1.4826 MAD) of an image, from every third pixel of every third row.
+
+    With `minus`: of ``values - minus``, the difference taken at those pixels only.
+    """
+    v = values[::3, ::3].ravel() if minus is None else (values[::3, ::3] - minus[::3, ::3]).ravel()
     return float(1.4826 * median(np.abs(v - median(v)))) + 1e-9
 
 
@@ -195,9 +208,9 @@ def shrink(img: np.ndarray, factor: float) -> np.ndarray:
 
 
 def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray,
-                   cubic: bool = False) -> np.ndarray:
-    """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy)``: a patch of
-    offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
+                   cubic: bool = False, replicate: bool = False, origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy, replicate, cubic,
+    origin_px)``: a patch of offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
 
     The pixel positions are summed in float64 straight into the float32 maps `sample` makes of
     them (the same values, without the float64 position arrays).
@@ -207,19 +220,33 @@ def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: 
     Y2 = np.empty((n, yy.size), np.float32)
     np.add(centres_px[:, 0, None], xx.reshape(1, -1), out=X2, casting="unsafe")
     np.add(centres_px[:, 1, None], yy.reshape(1, -1), out=Y2, casting="unsafe")
-    return _remap(img, X2, Y2, False, cubic).reshape((n,) + xx.shape).astype(np.float64)
+    if origin_px[0]:
+        X2 -= np.float32(origin_px[0])
+    if origin_px[1]:
+        Y2 -= np.float32(origin_px[1])
+    return _remap(img, X2, Y2, replicate, cubic).reshape((n,) + xx.shape).astype(np.float64)
 
 
-def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False) -> np.ndarray:
+def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False,
+           origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
     """Bilinear (or bicubic) samples of `img` at pixel positions (X, Y), any shape.
 
     Pixel centres are at integers; outside the image the border value (`replicate`) or 0.
     cv2.remap, in chunks of rows it can take. Returns float64 of the shape of X.
+
+    `origin_px` (integers x0, y0): `img` is the window of a larger image whose pixel (x0, y0) is
+    its first, and X, Y are positions in the larger image: they are taken to float32 first and
+    the origin subtracted then (exact in float32), so that the samples are those of the larger
+    image at the same maps wherever the window holds the same pixel values.
     """
     shape = X.shape
     n = shape[0] if X.ndim > 1 else 1
     X2 = np.ascontiguousarray(X, dtype=np.float32).reshape(n, -1)
     Y2 = np.ascontiguousarray(Y, dtype=np.float32).reshape(n, -1)
+    if origin_px[0]:  # (a new array: X2 may be X itself)
+        X2 = X2 - np.float32(origin_px[0])
+    if origin_px[1]:
+        Y2 = Y2 - np.float32(origin_px[1])
     return _remap(img, X2, Y2, replicate, cubic).reshape(shape).astype(np.float64)
 
 
