@@ -285,7 +285,7 @@ def _remove_partials(out: Path, ids) -> None:
 def _fmt_line(rec: dict) -> str:
     t = f"{rec.get('seconds', 0):.1f} s"
     if rec["state"] == "error":
-        return f"ERROR {rec['path']}: {rec['reason']} ({t})"
+        return f"ERROR {rec['path']}: {rec['reason'].removeprefix(str(rec['path']) + ': ')} ({t})"
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
             f"{rec['findings']} findings) -> {rec['outdir']}")
 
@@ -389,14 +389,24 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             if rec["state"] == "error":
                 side = str(getattr(settings.side, "value", settings.side))
                 hint = ""
+                from .flags import as_flags
+                from .pipeline import BUMPS_ONLY_HINT, PITS_ONLY_HINT
+
+                def words(message):
+                    return as_flags(message) if _cli_words() else message
+
                 if shared.get("turned") and side == "recto":  # the guess's bumps are pits in the batch's light
-                    hint = ("its dots are the other side's pits then (a one-sided sheet seen from its back): inspect "
-                            "it with --side verso (or --side both); ")
+                    hint = words("its dots are the other side's pits then (a one-sided sheet seen from its back): "
+                                 "inspect it with side='verso' (or side='both'); ")
                 elif shared.get("turned") and side == "verso":
-                    hint = ("its dots are this side's bumps then (a sheet seen from its front): inspect it with "
-                            "--side recto (or --side both); ")
+                    hint = words("its dots are this side's bumps then (a sheet seen from its front): inspect it with "
+                                 "side='recto' (or side='both'); ")
+                why = rec["reason"].removeprefix(f"{rec['path']}: ")
+                if hint:  # the pipeline's own guess at the cause, said better above
+                    for guess in (PITS_ONLY_HINT, BUMPS_ONLY_HINT):
+                        why = why.replace("; " + words(guess), "")
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
-                                 + hint + rec["reason"].removeprefix(f"{rec['path']}: "))
+                                 + hint + why)
             _commit(rec, out, earlier="its first reading (with the guessed light)")
             first = records[i].get("light") or {}
             rec["first_pass_seconds"] = records[i].get("seconds")  # the sheet's cost is both inspections

@@ -42,6 +42,13 @@ MIN_DOT_PX = 3.0
 MIN_IMAGE_DOTS = 4
 
 
+#: the likely cause of a lattice failure with few scattered dots, by the side inspected
+PITS_ONLY_HINT = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; check also "
+                  "light= (where the light comes from)")
+BUMPS_ONLY_HINT = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; check "
+                   "also light= (where the light comes from)")
+
+
 @dataclass
 class InspectionResult:
     """One inspected sheet.
@@ -520,16 +527,14 @@ class Inspector:
                    "threshold='adaptive'), or for embossed dots detector='matched'")
         if not why and self.side == "recto" and self.dot_options.mode != "ink":
             # a few scattered detections and no lattice: most often a sheet whose dots are all pits
-            why = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; "
-                   "check also light= (where the light comes from)")
+            why = PITS_ONLY_HINT
         elif not why and self.side == "verso" and self.dot_options.mode != "ink" and self.dot_settings.light.is_auto:
             # pits alone do not tell their sign (bumps lit from the other side look the same): the light does
             why = ("pits alone do not tell the light's side (they look like bumps lit from the other side): give "
                    "where the light comes from, e.g. light=top (bottom, left, right or an angle in degrees)")
         elif not why and self.side == "verso" and self.dot_options.mode != "ink":
             # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
-            why = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; "
-                   "check also light= (where the light comes from)")
+            why = BUMPS_ONLY_HINT
         return f"; {why}" if why else ""
 
     def _prior(self) -> LatticePrior:
