@@ -103,23 +103,25 @@ def bytecode_note() -> str:
     return "not cached before the first run (it writes __pycache__)"
 
 
-def child(cmd) -> tuple[float, float, int]:
-    """Wall and CPU seconds (user + system of the child and its threads) of one process, its exit code."""
+def child(cmd) -> tuple[float, float, int, str]:
+    """Wall and CPU seconds (user + system of the child and its threads) of one process, its exit code
+    and the end of its stderr."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
-    rc = subprocess.run(cmd, capture_output=True, env=CHILD_ENV).returncode
+    done = subprocess.run(cmd, capture_output=True, env=CHILD_ENV)
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), rc
+    err = done.stderr.decode("utf-8", "replace")[-2000:]
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), done.returncode, err
 
 
 def best(cmd, repeats: int) -> tuple[float, float]:
     if CHILD_ENV is not None:
         child(cmd)  # fills the bytecode cache: not counted
     runs = [child(cmd) for _ in range(repeats)]
-    bad = [rc for _, _, rc in runs if rc not in (0, 1)]
+    bad = [(rc, err) for _, _, rc, err in runs if rc not in (0, 1)]
     if bad:
-        raise SystemExit(f"{cmd[:3]}... exited with {bad[0]}")
+        raise SystemExit(f"{' '.join(map(str, cmd))} exited with {bad[0][0]}:\n{bad[0][1]}")
     return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
