@@ -33,7 +33,7 @@ import warnings
 
 import numpy as np
 
-from .filters import sample
+from .filters import sample_patches
 
 #: a pixel of the rectified image (float, 1.0 = the sensor's white) this close to 1 is clipped
 CLIP_WHITE_TOL = 1.5 / 255
@@ -52,6 +52,13 @@ CLIP_MIN_CLIPPED = 5
 CLIP_MIN_SEEN_RAYS = 8
 
 
+def _rays(img: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray, theta: np.ndarray,
+          origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
+    """(N, rays, samples) `img` along each ray `theta` of each centre, at the distances `radii_px`."""
+    return sample_patches(img, centres_px, radii_px[None, :] * np.cos(theta)[:, None],
+                          radii_px[None, :] * np.sin(theta)[:, None], replicate=True, origin_px=origin_px)
+
+
 def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, theta: np.ndarray) -> np.ndarray:
     """(N, rays) whether each ray of each dot is blinded by clipping (see the module's docstring).
 
@@ -60,10 +67,7 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
     rs = np.arange(0, radius_px * 1.9, 0.25)
 
     def along(sel, radii):
-        c = centres_px[sel]
-        X = c[:, 0, None, None] + radii[None, None, :] * np.cos(theta)[None, :, None]
-        Y = c[:, 1, None, None] + radii[None, None, :] * np.sin(theta)[None, :, None]
-        return sample(image, X, Y, replicate=True)
+        return _rays(image, centres_px[sel], radii, theta)
 
     out = np.zeros((len(centres_px), len(theta)), bool)
     # the paper first (the outer samples): where none is near white, no ray is blinded
@@ -130,9 +134,7 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     # every ray's steepest descent from the dot's centre
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
-    X = centres_px[:, 0, None, None] + rs[None, None, :] * np.cos(theta)[None, :, None]
-    Y = centres_px[:, 1, None, None] + rs[None, None, :] * np.sin(theta)[None, :, None]
-    profiles = sample(contrast_abs, X, Y, replicate=True, origin_px=origin_px)
+    profiles = _rays(contrast_abs, centres_px, rs, theta, origin_px)
     profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
     _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
     seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)
