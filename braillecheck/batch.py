@@ -91,7 +91,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
             from .flags import summary_as_flags
 
             summary_as_flags(res.summary)
-        write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id, **_identity(path)})
+        identity = _identity(path)
+        write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id, **identity})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         rec.update(state="error", exit_code=exc.exit_code, reason=_naming(str(exc), path, sheet_id),
@@ -112,7 +113,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
-               warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")))
+               warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")),
+               identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
 
@@ -164,7 +166,7 @@ def _identity(path) -> dict:
         return {}
 
 
-def _other_input(folder: Path, path: str | None) -> str:
+def _other_input(folder: Path, path: str | None, now: dict | None = None) -> str:
     """The input of the result in `folder` when it is another image than `path` ('' when the same, or none).
 
     The same content is the same image, wherever it lies; other content is another image, also at the
@@ -181,7 +183,7 @@ def _other_input(folder: Path, path: str | None) -> str:
         return ""
     if not typed:
         return ""
-    now = _identity(path)
+    now = _identity(path) if now is None else now  # the input's identity as inspected, where known
     if prev.get("input_sha256") and now.get("input_sha256"):
         if prev["input_sha256"] == now["input_sha256"]:
             return ""
@@ -199,6 +201,7 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     `earlier`: what an older result in the folder was, for the note when it is removed ('' says
     nothing: this run's own first reading, which the record replaces)."""
     tmp = rec.pop("tmp", None)
+    identity = rec.pop("identity", None)
     final = out / rec["id"]
     if not tmp:
         if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
@@ -215,7 +218,7 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
                     rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
-    other = _other_input(final, rec.get("path")) if earlier is None else None
+    other = _other_input(final, rec.get("path"), identity) if earlier is None else None
     if other:  # scanners name their files scan001.png every day: one folder's result of another image
         rec.setdefault("warnings", []).append(
             f"{final} held the result of another image ({other}), now replaced by this one's: give --out another "
