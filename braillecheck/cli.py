@@ -698,5 +698,47 @@ def main(argv=None):
     sys.exit(0)
 
 
+def _leave(code) -> None:
+    """End the program with `code` (as sys.exit takes it) without the interpreter's teardown: the atexit
+    handlers run and stdout and stderr are flushed, then os._exit. Freeing every module's objects one by one
+    (numpy, pandas, scipy, cv2: about 30,000 objects) is 0.2 s of CPU at the end of every inspection, work
+    whose only effect is on a process that is ending (issue #17). The normal exit instead when something
+    could still need it: a thread other than the main one still running (the interpreter joins those), a
+    profiler or tracer set (cProfile prints after the program returns), python -i, or an output that
+    cannot be flushed (a closed pipe: the interpreter's own exit reports it)."""
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):  # sys.exit("message"): printed, exit code 1
+        sys.stderr.write(f"{code}\n")
+        code = 1
+    import threading
+
+    others = [t for t in threading.enumerate() if t is not threading.main_thread() and not t.daemon and t.is_alive()]
+    if others or sys.flags.inspect or sys.getprofile() is not None or sys.gettrace() is not None:
+        sys.exit(code)
+    import atexit
+
+    atexit._run_exitfuncs()  # the handlers (multiprocessing's, coverage's, weakref finalizers), once: they are
+    try:  # cleared after running
+        for stream in (sys.stdout, sys.stderr, sys.__stdout__, sys.__stderr__):
+            if stream is not None:
+                stream.flush()
+    except (OSError, ValueError):
+        sys.exit(code)
+    os._exit(code)
+
+
+def run() -> None:
+    """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck.cli``): `main`, then
+    the exit without the interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host
+    program) gets its SystemExit as before."""
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    _leave(code)
+
+
 if __name__ == "__main__":
-    main()
+    run()
