@@ -1,0 +1,64 @@
+"""The program's exit (braillecheck.cli.run / _leave): no interpreter teardown, but nothing of the run lost:
+the exit code, piped output, atexit handlers and running threads (issue #17)."""
+
+import subprocess
+import sys
+
+import pytest
+
+#: a module-level object whose finalizer prints: the interpreter's teardown runs it, os._exit does not
+PROLOGUE = ("import atexit, os, sys, threading, time\n"
+            "from braillecheck import cli\n"
+            "class Noisy:\n"
+            "    def __del__(self):\n"
+            "        os.write(1, b'torn down\\n')\n"
+            "noisy = Noisy()\n")
+
+
+def _run(code: str):
+    return subprocess.run([sys.executable, "-c", PROLOGUE + code], capture_output=True, text=True, timeout=60)
+
+
+def test_exit_skips_the_teardown_but_keeps_the_code_output_and_atexit():
+    """The exit code as given, the whole of a large unflushed piped stdout (no newline at its end) and of
+    stderr, the atexit handlers run once; module teardown (the finalizer) skipped."""
+    done = _run("atexit.register(lambda: print('atexit ran'))\n"
+                "sys.stdout.write('x' * 300000)\n"
+                "sys.stderr.write('e' * 100)\n"
+                "cli._leave(3)\n")
+    assert done.returncode == 3, done.stderr
+    assert done.stdout.startswith("x" * 300000)
+    assert done.stdout[300000:] == "atexit ran\n"  # once; no 'torn down'
+    assert done.stderr == "e" * 100
+
+
+@pytest.mark.parametrize("code, rc, err", [(None, 0, ""), (0, 0, ""), (2, 2, ""), ("'bad input'", 1, "bad input\n")])
+def test_exit_codes_as_sys_exit_takes_them(code, rc, err):
+    done = _run(f"cli._leave({code})\n")
+    assert (done.returncode, done.stderr) == (rc, err)
+    assert "torn down" not in done.stdout
+
+
+def test_a_running_thread_is_waited_for():
+    """A thread other than the main one still running: the normal exit (the interpreter joins it), so its
+    work finishes."""
+    done = _run("t = threading.Thread(target=lambda: (time.sleep(0.3), print('thread done', flush=True)))\n"
+                "t.start()\n"
+                "cli._leave(0)\n")
+    assert done.returncode == 0
+    assert "thread done" in done.stdout
+
+
+def test_a_profiler_gets_its_normal_exit():
+    """Under a profiler (cProfile prints when the program returns) the normal exit, teardown and all."""
+    done = _run("import cProfile\ncProfile.Profile().enable()\ncli._leave(0)\n")
+    assert done.returncode == 0
+    assert "torn down" in done.stdout
+
+
+def test_run_is_main_then_the_fast_exit():
+    """run(): main's exit code (2: a usage error), without the teardown."""
+    done = _run("sys.argv = ['braillecheck', 'inspect', '--jobs', '0', 'none.png']\ncli.run()\n")
+    assert done.returncode == 2, done.stderr
+    assert "--jobs 0" in done.stderr
+    assert "torn down" not in done.stdout
