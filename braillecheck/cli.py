@@ -70,6 +70,26 @@ def _progress():
                     disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
 
 
+@contextlib.contextmanager
+def _loading():
+    """The garbage collector paused while a command's libraries load: importing numpy, pandas, scipy and cv2
+    makes some 300,000 objects, which set off ~200 collections that find nothing to free (0.05-0.07 s of
+    CPU per inspect, issue #17). The program (:func:`run`) then freezes what the imports made (the
+    collections after skip those objects, as they skip nothing that could be freed); called through
+    `main` the collector is only paused."""
+    import gc
+
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            if _state.get("program"):
+                gc.freeze()
+            gc.enable()
+
+
 def _piped() -> bool:
     return not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS")
 
@@ -530,9 +550,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                  "photometric.elevation_offset_deg; slower)."),
             ):
     """Inspect sheets: measure dots, cells and lines in mm and check them against a standard."""
-    from .batch import run_batch
-    from .fileio import collect_images
-    from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side
+    with _loading():  # pandas
+        from .batch import run_batch
+        from .fileio import collect_images
+        from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side
 
     if ink and embossed:
         raise BrailleCheckError("give only one of --ink and --embossed")
@@ -583,6 +604,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
                                  meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line,
                                  check_elevation=check_elevation))
+    with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
+        from . import output, pipeline  # noqa: F401
     try:
         # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
@@ -732,6 +755,7 @@ def run() -> None:
     """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck.cli``): `main`, then
     the exit without the interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host
     program) gets its SystemExit as before."""
+    _state["program"] = True
     try:
         main()
         code = 0
