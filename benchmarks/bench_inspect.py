@@ -14,6 +14,9 @@ paper, it prints:
   overlay) next to the whole process of ``benchmarks/plain_threshold.py`` (undistort, threshold,
   label, regionprops), wall and CPU (resource usage of the child), best of the repeats, and
   the ratio;
+* the split of one whole process (``benchmarks/trace_inspect.py``, which prints the whole timeline):
+  CPU ms of the interpreter's start, the imports (by package), reading the calibration, the
+  inspection, the outputs, the rest and the exit;
 * the share of the run spent writing the outputs;
 * the DSBI scans (200 dpi, ``--light top``): the median and slowest time per page.
 
@@ -40,6 +43,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import trace_inspect  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 DSBI = REPO.parent / "shared" / "datasets" / "dsbi-train"
@@ -211,8 +217,9 @@ def main():
                       f"{det.get('candidates')} candidates + {det.get('candidates_from_residual')} from the residual")
                 print(f"  processing   {stages['total']:.2f} s ({cpu:.2f} s CPU); ms: {parts}")
                 print(f"  accuracy     recall {ev['recall']:.4f}, precision {ev['precision']:.4f}, rms {rms:.4f} mm")
-                bc = best([sys.executable, "-m", "braillecheck.cli", "inspect", str(root / "sheet.png"),
-                           "--calibration", str(root / "camera.yaml"), "--out", str(root / "out")], a.repeats)
+                cmd = [sys.executable, "-m", "braillecheck.cli", "inspect", str(root / "sheet.png"),
+                       "--calibration", str(root / "camera.yaml"), "--out", str(root / "out")]
+                bc = best(cmd, a.repeats)
                 plain = best([sys.executable, str(REPO / "benchmarks" / "plain_threshold.py"), str(root / "sheet.png"),
                               str(root / "camera.yaml"), str(root / "plain.csv")], a.repeats)
                 ratios[(size, paper)] = bc[0] / plain[0]
@@ -220,6 +227,9 @@ def main():
                       f"plain threshold-and-label "
                       f"script {plain[0]:.2f} s ({plain[1]:.2f} s CPU); ratio {bc[0] / plain[0]:.2f} "
                       f"(CPU {bc[1] / plain[1]:.2f})")
+                tr = trace_inspect.run_once(cmd[3:], env=CHILD_ENV)
+                print(f"  split        CPU ms of one traced whole process (benchmarks/trace_inspect.py): "
+                      f"{trace_inspect.split_line(tr)}")
                 out_cpu, png_cpu = output_share(root, result)
                 print(f"  outputs      {out_cpu:.3f} s CPU to write (overlay PNG encoding {png_cpu:.3f} s): "
                       f"{100 * out_cpu / bc[1]:.0f} % of the process's CPU")

@@ -21,15 +21,12 @@ tracer costs a few ms of CPU itself (its own lines: ``tracer``). CPU is time.pro
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import resource
-import subprocess
 import sys
-import tempfile
 import time
-from pathlib import Path
+
+# the child imports only these (its start is the command's): the parent's modules are imported where used
 
 #: the functions timed: module -> names (``Class.method`` for methods); patched when the module is imported,
 #: before the importing module binds them
@@ -144,7 +141,8 @@ def _child(argv) -> None:
     def at_exit():
         t, c = clock(), cpu()
         out = {"t_spawn": t_spawn, "start": start, "spans": spans, "atexit": [t, c], "cpu_before_dump": cpu()}
-        Path(os.environ["TRACE_OUT"]).write_text(json.dumps(out))
+        with open(os.environ["TRACE_OUT"], "w") as f:
+            json.dump(out, f)
 
     import atexit
 
@@ -162,6 +160,12 @@ def _child(argv) -> None:
 # ---------------------------------------------------------------------------------------------- parent
 
 def run_once(cmd_args, env=None) -> dict:
+    """One traced run of ``braillecheck CMD_ARGS...`` in a child process: its spans, start, atexit and end."""
+    import resource
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "trace.json"
         env = dict(env or os.environ, TRACE_OUT=str(out))
@@ -232,9 +236,72 @@ def by_package(tr: dict) -> dict:
     return selfs
 
 
+#: the split's categories, by the outermost traced function a moment of the run is in
+CATEGORY = {"options.InspectSettings.inspector": "Inspector", "pipeline.Inspector.__init__": "Inspector",
+            "pipeline.Inspector.inspect": "inspect", "output.write_result": "outputs", "batch._commit": "outputs",
+            "batch.combined_violations": "outputs", "fileio.write_text": "outputs", "fileio.write_csv": "outputs",
+            "batch._identity": "outputs"}
+#: the split's order and what each part holds
+SPLIT = {"start": "the interpreter's start", "imports": "every import (by package below)",
+         "Inspector": "the calibration and the profile read", "inspect": "Inspector.inspect: read, rectify, dots, "
+         "lattice, measure, findings", "outputs": "the sheet's files (CSV, overlay PNG, crops, summary.json), "
+         "batch.json, violations.csv", "other": "argument parsing, the checks, the batch's bookkeeping",
+         "exit": "after the last atexit handler"}
+
+
+def split(tr: dict) -> dict:
+    """The whole process's wall and CPU seconds by part (SPLIT): each moment counted once, in the innermost
+    import it is in, else in the outermost traced function's category (CATEGORY), else "other"."""
+    spans = [s for s in tr["spans"] if s[4] is not None]
+    out = {k: [0.0, 0.0] for k in SPLIT}
+    out["start"] = [tr["start"][0] - tr["t_spawn"], tr["start"][1]]
+    out["exit"] = [tr["end"][0] - tr["atexit"][0], tr["end"][1] - tr["atexit"][1]]
+    selfs, cats, stack = [], [], []
+    for i, (label, d, w0, c0, w1, c1) in enumerate(spans):
+        while stack and spans[stack[-1]][1] >= d:
+            stack.pop()
+        parent = stack[-1] if stack else None
+        if label.startswith("import "):
+            cat = "imports"
+        elif parent is not None and cats[parent] == "imports":
+            cat = "imports"
+        elif parent is not None and cats[parent] != "other":
+            cat = cats[parent]
+        else:
+            cat = CATEGORY.get(label, "other")
+        cats.append(cat)
+        selfs.append([w1 - w0, c1 - c0])
+        if parent is not None:
+            selfs[parent][0] -= w1 - w0
+            selfs[parent][1] -= c1 - c0
+        stack.append(i)
+    covered = [0.0, 0.0]
+    for (w, c), cat in zip(selfs, cats):
+        out[cat][0] += w
+        out[cat][1] += c
+        covered[0] += w
+        covered[1] += c
+    top = [s for s in spans if s[1] == 0]
+    # the moments in no span at all (between the top-level spans) are "other"
+    out["other"][0] += (tr["atexit"][0] - tr["start"][0]) - sum(s[4] - s[2] for s in top)
+    out["other"][1] += (tr["atexit"][1] - tr["start"][1]) - sum(s[5] - s[3] for s in top)
+    return {k: tuple(v) for k, v in out.items()}
+
+
+def split_line(tr: dict) -> str:
+    """One line: the split's CPU ms by part, the imports' by package (self CPU, the largest)."""
+    parts = split(tr)
+    pk = {k.removeprefix("import "): c for k, (w, c) in by_package(tr).items() if k.startswith("import ")}
+    big = ", ".join(f"{k} {c:.0f}" for k, c in sorted(pk.items(), key=lambda kv: -kv[1])[:6] if c >= 5)
+    return ", ".join(f"{k} {c * 1000:.0f}" + (f" ({big})" if k == "imports" else "") for k, (w, c) in parts.items())
+
+
 def main():
     if len(sys.argv) > 1 and sys.argv[1] == "--child":
         return _child(sys.argv[3:])
+    import argparse
+    from pathlib import Path
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--depth", type=int, default=3)
@@ -249,6 +316,9 @@ def main():
           f"least CPU: {tr['end'][1]:.3f} s CPU, {tr['end'][0] - tr['t_spawn']:.3f} s wall; every run's CPU: "
           + ", ".join(f"{r['end'][1]:.3f}" for r in runs))
     print("\n".join(timeline(tr, a.depth, a.min_ms)))
+    print("\nthe split (ms; wall, CPU):")
+    for k, (w, c) in split(tr).items():
+        print(f"  {w * 1000:8.0f} {c * 1000:8.0f}  {k}: {SPLIT[k]}")
     print("\nself time by package imported and by function (ms; the median of the runs; wall, CPU):")
     keys = sorted({k for r in runs for k in by_package(r)})
     tabs = [by_package(r) for r in runs]

@@ -62,3 +62,21 @@ def test_run_is_main_then_the_fast_exit():
     assert done.returncode == 2, done.stderr
     assert "--jobs 0" in done.stderr
     assert "torn down" not in done.stdout
+
+
+def test_inspect_loads_its_libraries_without_collecting_garbage(tmp_path):
+    """`inspect` pauses the collector while pandas loads (about 120 collections otherwise, 0.03-0.08 s of
+    CPU, that free nothing) and enables it again after; a missing sheet is still the one-line error."""
+    code = ("import gc, sys\n"
+            "from braillecheck import cli\n"
+            "n = [0]\n"
+            "gc.callbacks.append(lambda phase, info: n.__setitem__(0, n[0] + (phase == 'start')))\n"
+            "try:\n"
+            f"    cli.main(['inspect', 'no-such.png', '--out', {str(tmp_path / 'out')!r}])\n"
+            "except SystemExit as e:\n"
+            "    print(e.code, n[0], gc.isenabled(), 'pandas' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    rc, collections, enabled, pandas = done.stdout.split()
+    assert (rc, enabled, pandas) == ("2", "True", "True"), done.stderr
+    assert int(collections) < 20, collections
+    assert done.stderr.strip() == "braillecheck: error: no-such.png: no such sheet file"
