@@ -328,7 +328,14 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         write_calibration_report(result, report, plots)
         if report:
             typer.echo(f"report: {report}")
-    typer.echo(f"wrote {output}" + ("" if result.ok else "  (the calibration did not pass every check, see above)"))
+    if result.ok:
+        typer.echo(f"wrote {output}")
+        return
+    failed = ", ".join(check for check, ok, _ in result.verdict if not ok)
+    typer.echo(f"wrote {output}  (FAIL: the calibration did not pass every check: {failed}; see above)")
+    # written, so that it can be looked at, but a script's `calibrate && inspect` stops here (exit 1, as a
+    # sheet that fails): a calibration that fails a check measures sheets with an error it cannot state
+    raise typer.Exit(1)
 
 
 def _check_distinct(files, folders=(), inputs=(), read_folders=()):

@@ -129,7 +129,9 @@ def test_synth_and_calibrate_commands(capsys, tmp_path):
     code, out, err = run(capsys, "calibrate", tmp_path / "s" / "views", "--board", "9x6", "--square", "12",
                          "--reference", tmp_path / "s" / "reference.png", "--output", tmp_path / "cam.yaml",
                          "--report", tmp_path / "calib.html")
-    assert code == 0, err
+    # 6 views fail the "8 or more" check: the calibration is written, but the exit code says it failed
+    assert code == 1, err
+    assert "FAIL 6 views used" in err and "FAIL: the calibration did not pass every check: views;" in out
     assert "RMS" in out and (tmp_path / "cam.yaml").is_file()
     assert "<img" in (tmp_path / "calib.html").read_text()
 
