@@ -212,11 +212,17 @@ def confirmed_note(plan_: dict, rig_how: str) -> str:
             f"{rig_how}), on the guess's side: the guess is confirmed and this reading stands")
 
 
-def mark_confirmed(summary: dict, shared: dict) -> None:
+def mark_confirmed(summary: dict, shared: dict, settled: str) -> None:
     """A weak sheet's summary when the batch's light confirms its guess: ``shared_light`` (``confirmed``),
-    ``detection.light_sign`` ``"confirmed"`` and the note."""
+    ``detection.light_sign`` ``"confirmed"`` and the note; the guess's warning (the texts starting with
+    `settled`) is taken out of every place it was put: ``warnings``, ``detection.warnings`` and
+    ``notes`` (what the commands print and the report shows)."""
+    detection = summary.setdefault("detection", {})
+    for holder, key in ((summary, "warnings"), (detection, "warnings"), (summary, "notes")):
+        if key in holder:
+            holder[key] = [w for w in holder[key] if not w.startswith(settled)]
     summary["shared_light"] = dict(shared, borrowed=False, confirmed=True)
-    summary.setdefault("detection", {})["light_sign"] = "confirmed"
+    detection["light_sign"] = "confirmed"
     summary.setdefault("notes", []).append(shared["note"])
 
 

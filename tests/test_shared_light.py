@@ -190,11 +190,14 @@ def test_the_dask_path_lends_the_light_too(scans, capsys, tmp_path):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
                                   silence_logs=40) as cluster:
         code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                                "--dpi", DPI, "--side", "verso", "--out", out, "--dask", cluster.scheduler_address)
+                                "--dpi", DPI, "--side", "both", "--out", out, "--dask", cluster.scheduler_address)
     assert code == 0, err
     shared = json.loads((out / "batch.json").read_text())["shared_light"]
-    assert shared["lent"] and shared["lenders"] == ["two_a", "two_b"], shared
-    # --side verso: the guess (bumps) had no verso dots at all; with the batch's light, all its pits
+    assert shared["lent"] and shared["lenders"] == ["two_a", "two_b"] and not shared["confirmed"], shared
+    # --side both: the guess read the pits as bumps (turned round), so the sheet is inspected again, on the
+    # cluster, with the batch's light: every pit on the verso
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["detection"]["light_sign"] == "borrowed" and s["shared_light"]["turned"], s["shared_light"]
     assert _matched(out, "pits", truth["pits"], "verso") == len(truth["pits"])
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
 
@@ -213,7 +216,10 @@ def test_a_guess_on_the_batchs_side_is_confirmed_not_inspected_again(scans, caps
     assert "pits.png: the light's sign on this sheet was a guess" in err and "confirmed" in err
     s = json.loads((out / "pits" / "summary.json").read_text())
     assert s["detection"]["light_sign"] == "confirmed" and s["shared_light"]["confirmed"], s["shared_light"]
-    assert not [w for w in s["warnings"] if "light's sign is a guess" in w], s["warnings"]
+    # the guess's warning is gone from every place a user reads it (stderr, the report: user_warnings, notes)
+    from braillecheck.pipeline import user_warnings
+
+    assert not [w for w in user_warnings(s) + s["notes"] if "light's sign is a guess" in w], s
     assert _matched(out, "pits", truth["pits"], "verso") == len(truth["pits"])
 
 
