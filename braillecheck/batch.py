@@ -91,7 +91,7 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
             from .flags import summary_as_flags
 
             summary_as_flags(res.summary)
-        identity = _identity(path)
+        identity = _identity(path, res.summary.get("input_sha256"))  # the bytes inspected, where the read said
         write_result(res, tmp, meta={**(meta or {}), "input": path, "sheet_id": sheet_id, **identity})
     except BrailleCheckError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -154,14 +154,19 @@ def _dask_one(path, sheet_id, out, meta, debug, settings, stop_file, light=None,
     return rec
 
 
-def _identity(path) -> dict:
+def _identity(path, sha256: str | None = None) -> dict:
     """What tells an input image from another of the same name: its absolute path and its content's
-    SHA-256 (summary.json ``input_path``, ``input_sha256``); {} where the file cannot be read."""
+    SHA-256 (summary.json ``input_path``, ``input_sha256``); {} where the file cannot be read.
+
+    `sha256`: the digest of the bytes the inspection decoded (``summary["input_sha256"]``), so that a
+    scanner rewriting the file meanwhile does not give the result another image's identity; without
+    it (several images of one sheet, an image given as an array) the file is hashed now."""
     import hashlib
 
     try:
         p = Path(path)
-        return {"input_path": str(p.resolve()), "input_sha256": hashlib.sha256(p.read_bytes()).hexdigest()}
+        digest = sha256 or hashlib.sha256(p.read_bytes()).hexdigest()
+        return {"input_path": str(p.resolve()), "input_sha256": digest}
     except OSError:
         return {}
 
@@ -220,9 +225,11 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     old = None
     other = _other_input(final, rec.get("path"), identity) if earlier is None else None
     if other:  # scanners name their files scan001.png every day: one folder's result of another image
-        rec.setdefault("warnings", []).append(
-            f"{final} held the result of another image ({other}), now replaced by this one's: give --out another "
-            "folder to keep both")
+        replaced = (f"{final} held the result of another image ({other}), now replaced by this one's: give --out "
+                    "another folder to keep both")
+        rec.setdefault("warnings", []).append(replaced)
+        # in the sheet's summary.json too, written into the folder before it replaces the old one
+        _edit_summary(Path(tmp) / "summary.json", lambda s: s.setdefault("warnings", []).append(replaced))
     try:
         if final.exists():
             old = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
@@ -563,7 +570,8 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
             shared["note"] = borrowed_note(lending, to, how)
             borrow[to["index"]] = shared
             continue
-        # the guess already lies on the batch's side: inspecting again would give the same reading
+        # the guess already lies on the batch's side: inspecting again would read the same sign (its positions
+        # within 1e-6 mm; diameters within 0.015 mm, from the batch's mean angle instead of its own axis)
         rec = records[to["index"]]
         shared["note"] = confirmed_note(lending, how)
         rec["shared_light"] = dict(shared, borrowed=False, confirmed=True)
@@ -572,8 +580,7 @@ def _lend(records, settings, enabled, held, borrow, err) -> dict:
         held.pop(to["index"], None)
 
         def confirm(summary, sh=shared):
-            mark_confirmed(summary, sh)
-            summary["warnings"] = [w for w in summary.get("warnings", []) if not w.startswith(WEAK_SIGN)]
+            mark_confirmed(summary, sh, WEAK_SIGN)
 
         _in_summary(rec, confirm)
         lending["confirmed"].append(rec["id"])
@@ -612,12 +619,17 @@ def _note_in_summary(rec: dict, reason: str) -> None:
 def _in_summary(rec: dict, mark) -> None:
     """`mark` (a function of the summary dict, in place) applied to a committed sheet folder's
     summary.json (replaced whole)."""
+    if rec.get("outdir"):
+        _edit_summary(Path(rec["outdir"]) / "summary.json", mark)
+
+
+def _edit_summary(path: Path, mark) -> None:
+    """`mark` applied to the summary.json at `path` (replaced whole; nothing when it is not there)."""
     import json
 
     from .fileio import json_text, write_text
 
-    path = Path(rec["outdir"]) / "summary.json" if rec.get("outdir") else None
-    if path is None or not path.is_file():
+    if not path.is_file():
         return
     with contextlib.suppress(OSError, ValueError):
         summary = json.loads(path.read_text(encoding="utf-8"))

@@ -94,11 +94,12 @@ def collect_images(items, what: str = "view") -> list[Path]:
     return unique
 
 
-def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:
+def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None) -> np.ndarray:
     """Read an image file as a float32 grey image in [0, 1].
 
     Accepts 8- and 16-bit, grey, colour and RGBA images (alpha is dropped).
-    Raises BrailleCheckError with a one-line message for anything else.
+    Raises BrailleCheckError with a one-line message for anything else. `digest`, when given, gets
+    ``sha256``: the SHA-256 of the very bytes decoded (a file rewritten after the read does not change it).
     """
     import cv2
 
@@ -113,6 +114,10 @@ def read_gray(path: str | os.PathLike, what: str = "image") -> np.ndarray:
         raise BrailleCheckError(f"{p}: cannot read ({exc.strerror})") from None
     if not data:
         raise BrailleCheckError(f"{p}: empty file")
+    if digest is not None:
+        import hashlib
+
+        digest["sha256"] = hashlib.sha256(data).hexdigest()
     size = _header_size(data)
     limit = max_pixels()
     if size is not None and size[0] * size[1] > limit:

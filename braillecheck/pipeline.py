@@ -261,12 +261,13 @@ class Inspector:
         """
         t0 = time.perf_counter()
         timings = {}
+        digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
         if rectified is not None:
             img = None
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image")
+            img = read_gray(image, "sheet image", digest=digest)
         else:
             img = np.asarray(image, dtype=np.float32)
             if img.max() > 1.5:
@@ -402,6 +403,8 @@ class Inspector:
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
+        if digest:
+            summary["input_sha256"] = digest["sha256"]
         summary["orientation"] = orientation
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])

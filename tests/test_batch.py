@@ -3,6 +3,7 @@ folder complete or absent, Ctrl-C honoured within a second (issue 19, cases 1-4 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
@@ -320,7 +321,11 @@ def test_a_result_of_another_image_with_the_same_name_is_not_replaced_unsaid(sca
     assert code == 0 and "another image" not in err, err  # the same image again: nothing to say
     code, _, err = run(capsys, "inspect", day2 / "scan001.png", "--dpi", 150, "--out", out)
     assert code == 1 and f"held the result of another image ({day1 / 'scan001.png'})" in err, err  # bad: FAIL
-    assert json.loads((out / "scan001" / "summary.json").read_text())["input"] == str(day2 / "scan001.png")
+    summary = json.loads((out / "scan001" / "summary.json").read_text())
+    assert summary["input"] == str(day2 / "scan001.png")
+    assert [w for w in summary["warnings"] if f"held the result of another image ({day1 / 'scan001.png'})" in w]
+    # the identity is of the bytes inspected (the read's digest), the same as the file's now
+    assert summary["input_sha256"] == hashlib.sha256((day2 / "scan001.png").read_bytes()).hexdigest()
     (day1 / "scan001.png").write_bytes(b"not an image")
     code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
     assert code == 2 and f"of another image ({day2 / 'scan001.png'})" in err and not (out / "scan001").exists(), err
