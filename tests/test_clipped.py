@@ -7,7 +7,7 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from braillecheck import scenes as SC
-from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
+from braillecheck.dots.clipped import CLIP_OFFSET_MAX_MM, CLIPPED_SHARE_MIN
 from braillecheck.pipeline import user_warnings
 
 #: inside the capture matrix's hot spot (line, cell, dot, true diameter mm): one 0.2 mm below the
@@ -47,8 +47,10 @@ def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
     r = pd.DataFrame(rows)
     clipped, clean = r[(r["share"] >= CLIPPED_SHARE_MIN) & ~r["defect"]], r[(r["share"] == 0) & ~r["defect"]]
     assert len(clipped) >= 30 and len(clean) >= 200
-    # the clipped dots' diameters: their bias and worst error as the clean dots'
-    assert abs(clipped["err"].median() - clean["err"].median()) < 0.01, (clipped["err"].median(), clean["err"].median())
+    # the clipped dots' diameters: their worst error as the clean dots' (their median is set to the clean
+    # dots' by the offset, which is clipping's: outwards and small)
+    offset = res.summary["detection"]["clipped"]["offset_mm"]["bumps"]
+    assert 0 <= offset <= CLIP_OFFSET_MAX_MM, res.summary["detection"]["clipped"]
     worst = clipped["err"].abs().max(), clean["err"].abs().max()
     assert max(worst) < 0.1, worst
     assert (clipped["U"] > clean["U"].median()).all()
@@ -62,3 +64,29 @@ def test_a_hot_spot_gives_no_false_diameter_and_finds_the_defects_in_it():
     said = [w for w in user_warnings(res.summary) if w.startswith("over-exposed")]
     assert said and "lower the exposure" in said[0]
     assert res.summary["detection"]["clipped"]["clipped_dots"] >= len(clipped)
+
+
+def test_a_cluster_of_oversized_dots_in_the_hot_spot_is_reported_not_offset_away():
+    """35 dots round the hot spot's centre printed 1.75 mm (limit 1.60; the sheet's 1.45): the clipped dots'
+    offset to the others is theirs then, not clipping's, and must not be taken off (review of session 11:
+    it was, and all 35 read 1.42-1.55 mm while 18 clean dots there were reported undersized)."""
+    cond = SC.condition_by_name("hotspot")
+    first = SC.render_condition(cond, seed=9)
+    t = pd.DataFrame(first.truth["dots"])
+    h, w = first.image.shape[:2]
+    # the hot spot's centre and width (scenes.render_condition)
+    near = np.hypot(t["x_px"] - 0.38 * w, t["y_px"] - 0.42 * h) / (0.12 * np.hypot(w, h))
+    big = t.loc[near.sort_values().index[:35]]
+    scene = SC.render_condition(cond.replace(clean=False, defects=tuple(
+        f"undersized_dot:line={r.line},cell={r.cell},dot={r.dot},diameter_mm=1.75" for r in big.itertuples())), seed=9)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    v = res.violations
+    dia = v[v["kind"] == "dot_diameter"]
+    hit = dia.merge(big[["line", "cell", "dot"]], left_on=["line", "cell", "dot_a"], right_on=["line", "cell", "dot"])
+    found = res.dots.merge(big[["line", "cell", "dot"]], on=["line", "cell", "dot"])
+    # every big dot found is reported, and nothing else; the 5 nearest the hot spot's centre are not found
+    # (1.75 mm dots 0.75 mm apart in the clipped glare: README "Known limits")
+    assert len(found) >= 30 and len(hit) == len(found), (len(found), len(hit), sorted(dia["value_mm"].round(3)))
+    assert len(v) == len(hit), v[["kind", "line", "cell", "dot_a", "value_mm"]]
+    clipped = res.summary["detection"]["clipped"]
+    assert clipped["clipped_dots"] >= 20 and not clipped["offset_mm"] and clipped["offset_kept_mm"]["bumps"] > 0.1

@@ -10,7 +10,7 @@ from braillecheck import synth as S
 from braillecheck.dots import DotOptions
 from braillecheck.errors import BrailleCheckError, InspectionFailed
 from braillecheck.measure import measure
-from braillecheck.pipeline import Inspector, inspect_sheet
+from braillecheck.pipeline import Inspector, inspect_sheet, user_warnings
 from braillecheck.scenes import defect_violations
 
 
@@ -163,6 +163,10 @@ def test_interpoint_sheet_with_the_light_found_automatically(tmp_path, light):
     lx, ly = res.summary["detection"]["light_vector"]
     expect = {"top": (0, -1), "left": (-1, 0)}[light]
     assert lx * expect[0] + ly * expect[1] > 0.98
+    # normally exposed (the paper at 0.82 of white): no dot is clipped, nothing said of over-exposure (the
+    # other side's neighbouring highlights passed for near-white paper: 39-40 of 724 dots, session 11)
+    assert res.summary["detection"]["clipped"]["clipped_dots"] == 0, res.summary["detection"]["clipped"]
+    assert not [w for w in user_warnings(res.summary) if w.startswith("over-exposed")]
     tol_px = 0.6 * 200 / 25.4
     for side in ("recto", "verso"):
         tr = truth.loc[truth.side == side, ["x_px", "y_px"]].to_numpy()

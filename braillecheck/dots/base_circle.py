@@ -422,7 +422,10 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         radii, share = clip_aware_radii(contrast_abs, image, centres, radii, radius_px, px_per_mm, shadow_dir,
                                         kinds, info=clipped, origin_px=origin)
         if clipped is not None:
+            from .clipped import CLIPPED_SHARE_MIN
+
             clipped["share"] = share[keep]
+            clipped["clipped_dots"] = int((share[keep] >= CLIPPED_SHARE_MIN).sum())  # of the dots kept, as counted
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
     return centres[keep], radii[keep], keep

@@ -19,9 +19,12 @@ For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_
   paper, and the circle follows it: +0.46 mm on one rendered dot), and either estimate can fail
   alone;
 * the clipped dots' radii are then shifted by their median's difference from the dots that are
-  not clipped (the printer does not know where the light is brighter): that takes off the
-  clipped highlight's outward reading (+0.02 mm on the rendered hot spot) and what keeping the
-  smaller of two estimates takes.
+  not clipped: that takes off the clipped highlight's outward reading (+0.02 mm on the rendered
+  hot spot) and what keeping the smaller of two estimates takes. Only a difference clipping can
+  make is taken off: outwards, and at most CLIP_OFFSET_MAX_MM in diameter. A larger one (or one
+  inwards) is the dots' own: the printer may well make other dots where the light is brighter
+  (a worn pin under the lamp's reflection), and taking it off would hide them (``offset_mm``
+  then stays empty and ``offset_kept_mm`` says what was left on them).
 
 The share is kept per dot (``clipped_share``): :mod:`braillecheck.uncertainty` widens the
 diameter's uncertainty with it.
@@ -50,6 +53,12 @@ CLIP_MIN_REFERENCE = 30
 CLIP_MIN_CLIPPED = 5
 #: fewest rays that see the edge for a clipped dot whose base circle failed to be measured from its centre
 CLIP_MIN_SEEN_RAYS = 8
+#: the largest clipped-vs-unclipped diameter difference taken off as clipping's outward reading (mm): the
+#: rendered hot spot's is +0.003 to +0.02 mm; a larger one is the dots' own (a cluster of other-sized dots)
+CLIP_OFFSET_MAX_MM = 0.04
+#: the over-exposure warning is given from this share of the sheet's dots clipped (one dot in a glint is no
+#: exposure to change; its diameter's uncertainty is widened all the same)
+CLIP_WARN_SHARE = 0.01
 
 
 def _rays(img: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray, theta: np.ndarray,
@@ -70,13 +79,15 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
         return _rays(image, centres_px[sel], radii, theta)
 
     out = np.zeros((len(centres_px), len(theta)), bool)
-    # the paper first (the outer samples): where none is near white, no ray is blinded
-    paper = np.median(along(slice(None), rs[rs >= 1.35 * radius_px]), axis=2)
+    # the paper first: the ring 1.35-1.9 radii out, its median over every ray of the dot (a light's gradient
+    # is flat at a dot's scale). Not each ray's own: a neighbour 1.7 mm away (interpoint) covers a ray's
+    # part of the ring, and its clipped highlight passed for paper at the sensor's white
+    paper = np.median(along(slice(None), rs[rs >= 1.35 * radius_px]).reshape(len(centres_px), -1), axis=1)
     near = 1.0 / np.maximum(paper, 1e-6) - 1.0 < CLIP_HEADROOM
-    dots = np.flatnonzero(near.any(axis=1))
+    dots = np.flatnonzero(near)
     if len(dots):
         inside = rs[(rs >= 0.25 * radius_px) & (rs <= 1.15 * radius_px)]
-        out[dots] = near[dots] & (along(dots, inside) >= 1.0 - CLIP_WHITE_TOL).any(axis=2)
+        out[dots] = (along(dots, inside) >= 1.0 - CLIP_WHITE_TOL).any(axis=2)
     return out
 
 
@@ -160,15 +171,19 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         fin = here & np.isfinite(radii)
         if fin.sum() >= CLIP_MIN_CLIPPED:
             offset = float(np.median(radii[fin]) - np.median(radii[ref]))
-            radii[here] -= offset
-            if info is not None:
-                info["offset_mm"]["bumps" if j == 0 else "pits"] = round(2 * offset / px_per_mm, 4)
+            name = "bumps" if j == 0 else "pits"
+            if 0.0 <= 2 * offset / px_per_mm <= CLIP_OFFSET_MAX_MM:  # what clipping can do: outwards, small
+                radii[here] -= offset
+                if info is not None:
+                    info["offset_mm"][name] = round(2 * offset / px_per_mm, 4)
+            elif info is not None:  # the clipped dots differ from the others by more: their own size, kept
+                info.setdefault("offset_kept_mm", {})[name] = round(2 * offset / px_per_mm, 4)
     return radii, share
 
 
 def clipping_warning(info: dict | None, n_dots: int) -> str | None:
     """The over-exposure warning for stderr and summary.json, or None where no dot is clipped."""
-    if not info or not info.get("clipped_dots"):
+    if not info or not info.get("clipped_dots") or info["clipped_dots"] < CLIP_WARN_SHARE * n_dots:
         return None
     k = info["clipped_dots"]
     return (f"over-exposed: {k} of {n_dots} dots have their highlights clipped at the sensor's white on paper within "
