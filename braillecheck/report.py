@@ -12,6 +12,8 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import json
+import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -593,19 +595,51 @@ def write_pdf(records, pdf_path, title: str = "braillecheck QA report", meta: di
 
     pages = pdf_pages(records, title, meta)
     buf = _io.BytesIO()
+    texts = [title] + [t for head, lines, _ in pages for t in (head, *lines)]
     # the PDF's 14 standard fonts (Helvetica, Courier): no glyph of a TrueType font laid out and embedded one
-    # by one (3.5 -> 1 s of CPU for one DSBI page's 30 000 characters)
+    # by one (3.5 -> 1 s of CPU for one DSBI page's 30 000 characters); they draw Latin-1 only, so a text
+    # with other characters (a job "Łódź", a folder "作業") is drawn in matplotlib's TrueType fonts instead
+    core = all(_latin1(t) for t in texts)
+    rc = ({"pdf.use14corefonts": True, "font.family": "sans-serif", "font.sans-serif": ["Helvetica"],
+           "font.monospace": ["Courier"]} if core else {})
     fonts_log = logging.getLogger("matplotlib.font_manager")  # the core fonts' weights: "normal" is "medium"
     level = fonts_log.level
     fonts_log.setLevel(logging.ERROR)
     try:
-        with matplotlib.rc_context({"pdf.use14corefonts": True, "font.family": "sans-serif",
-                                    "font.sans-serif": ["Helvetica"], "font.monospace": ["Courier"]}), \
+        with warnings.catch_warnings(record=True) as caught, matplotlib.rc_context(rc), \
                 PdfPages(buf, metadata={"Title": title, "Creator": f"braillecheck {__version__}"}) as pdf:
+            warnings.simplefilter("always")
             _draw_pages(pdf, pages, plt, mpimg)
     finally:
         fonts_log.setLevel(level)
     write_bytes(pdf_path, buf.getvalue())
+    missing = sorted({ch for t in texts for ch in t if not _drawable(ch)}) if not core and any(
+        "missing from" in str(w.message) for w in caught) else []
+    if missing:  # said, not silently boxes: the HTML report draws them (the browser's fonts)
+        sys.stderr.write(f"braillecheck: warning: {pdf_path}: {len(missing)} characters have no glyph in the PDF's "
+                         f"fonts and show as boxes ({''.join(missing[:12])}); the HTML report shows them\n")
+
+
+def _latin1(text: str) -> bool:
+    try:
+        text.encode("latin-1")
+        return True
+    except UnicodeEncodeError:
+        return False
+
+
+def _drawable(ch: str) -> bool:
+    """Whether matplotlib's default TrueType font (DejaVu) has a glyph for `ch`."""
+    from matplotlib import font_manager
+    from matplotlib.ft2font import FT2Font
+
+    global _DEJAVU
+    if _DEJAVU is None:
+        _DEJAVU = FT2Font(font_manager.findfont("DejaVu Sans"))
+    return ch.isspace() or _DEJAVU.get_char_index(ord(ch)) != 0
+
+
+_DEJAVU = None
 
 
 def _draw_pages(pdf, pages, plt, mpimg) -> None:

@@ -191,3 +191,17 @@ def test_pdf_report(report_dir, tmp_path, capsys):
             assert f.description in text
         if len(res.violations) > MAX_VIOLATION_ROWS:
             assert f"and {len(res.violations) - MAX_VIOLATION_ROWS} more" in text
+    # text beyond Latin-1 (the PDF's core fonts): drawn in a TrueType font, and what no font has is said
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as e:
+        main(["report", str(out), "--html", str(tmp_path / "u.html"), "--pdf", str(tmp_path / "u.pdf"),
+              "--job", "Auftrag Łódź → 作業",
+              "--operator", "Łukasz"])
+    assert e.value.code == 0
+    err = capsys.readouterr().err
+    assert "have no glyph in the PDF's fonts" in err and "作業" in err and "Ł" not in err.split("(")[-1], err
+    data = (tmp_path / "u.pdf").read_bytes()
+    assert b"DejaVu" in data and b"/Helvetica" not in data
+    if shutil.which("pdftotext"):
+        shown = subprocess.run(["pdftotext", str(tmp_path / "u.pdf"), "-"], capture_output=True, text=True).stdout
+        assert "Auftrag Łódź →" in shown and "operator: Łukasz" in shown, shown[:400]
