@@ -54,9 +54,27 @@ def _init(settings: InspectSettings, worker: bool = False, inspector=None):
 
         cv2.setNumThreads(1)
         # Ctrl-C in a terminal reaches the whole process group: the main process decides what to do
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # (ignored from the start already: _new_pool)
     _worker["inspector"] = inspector if inspector is not None else settings.inspector()
     _worker["settings"] = settings
+
+
+def _new_pool(n: int, settings: InspectSettings):
+    """`n` worker processes (spawned), each set up by :func:`_init`, with SIGINT ignored from their start.
+
+    Ctrl-C in a terminal reaches the whole process group. A worker still importing (pandas, the pipeline:
+    a second or more) died of it, and the pool then hung in join() (a new user, 1 of 6 tries: 11 min,
+    nothing written). An ignored signal stays ignored across exec, and Python starts with it so; the
+    main process decides what to do."""
+    import multiprocessing as mp
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return mp.get_context("spawn").Pool(n, initializer=_init, initargs=(settings, True))
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old)
 
 
 #: how the detector's warning about a guessed light sign starts (braillecheck.dots.detect, .sign)
@@ -442,9 +460,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 done(i, _inspect_one(str(p), sid, str(out), meta, debug, light, shared))
         else:
             if pool is None:
-                import multiprocessing as mp
-
-                pool = mp.get_context("spawn").Pool(min(jobs, len(paths)), initializer=_init, initargs=(settings, True))
+                pool = _new_pool(min(jobs, len(paths)), settings)
             _run_pool(pool, tasks, out, meta, debug, done)
 
     borrow: dict = {}

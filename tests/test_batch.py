@@ -354,3 +354,25 @@ def test_another_image_is_told_by_its_content_not_by_the_path_as_typed(scans, ca
     (day1 / "scan001.png").write_bytes(bad.read_bytes())  # the scanner wrote today's scan over it
     code, _, err = run(capsys, "inspect", str(day1 / "scan001.png"), "--dpi", 150, "--out", out)
     assert f"held the result of another image ({day1 / 'scan001.png'}, since changed)" in err, err
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads the workers' signal mask in /proc")
+def test_batch_workers_ignore_ctrl_c_from_their_first_instruction():
+    """A Ctrl-C while a --jobs worker still imported (pandas, the pipeline) killed it, and the pool then hung
+    in join() with nothing written (a new user, session 12: 1 in 6 tries). The workers are spawned with
+    SIGINT ignored already: read from their kernel signal mask right after the spawn, before any of their
+    Python runs, and the batch's own handler is back in the main process."""
+    from braillecheck.batch import _new_pool
+    from braillecheck.options import InspectSettings
+
+    before = signal.getsignal(signal.SIGINT)
+    pool = _new_pool(2, InspectSettings(dpi=200))
+    try:
+        assert signal.getsignal(signal.SIGINT) is before
+        for proc in pool._pool:
+            status = Path(f"/proc/{proc.pid}/status").read_text()
+            ignored = int(next(ln for ln in status.splitlines() if ln.startswith("SigIgn:")).split()[1], 16)
+            assert ignored & (1 << (signal.SIGINT - 1)), (proc.pid, hex(ignored))
+    finally:
+        pool.terminate()
+        pool.join()
