@@ -420,8 +420,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 from .flags import as_flags
                 from .pipeline import BUMPS_ONLY_HINT, PITS_ONLY_HINT
 
-                def words(message):
-                    return as_flags(message) if _cli_words() else message
+                def words(message):  # the batch's settings (this is the main process: no worker's _init with --jobs)
+                    return as_flags(message) if getattr(settings, "messages", "library") == "cli" else message
 
                 if shared.get("turned") and side == "recto":  # the guess's bumps are pits in the batch's light
                     hint = words("its dots are the other side's pits then (a one-sided sheet seen from its back): "

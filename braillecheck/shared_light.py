@@ -128,6 +128,8 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
     fixed, how = rig(settings)
     decided = [i for i, li in enumerate(lights) if li.get("sign") == "decided"]
     strong = [i for i in decided if (lights[i].get("width_ratio") or 0) >= MIN_WIDTH_RATIO]
+    # the sheets that decided, whether or not they are enough to lend (batch.json says who they were)
+    out["decided"] = {records[i]["id"]: lights[i]["direction_deg"] for i in strong}
     if not enabled:
         out["reason"] = "turned off (--no-shared-light); give --light"
         return out
@@ -149,7 +151,6 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
                          + (f"; {weakly} more by a thinner margin" if weakly else "")
                          + f"), {MIN_LENDERS} needed; give --light")
         return out
-    out["decided"] = {records[i]["id"]: lights[i]["direction_deg"] for i in strong}
     directions = [lights[i]["direction_deg"] for i in strong]
     spread = max(_diff_deg(a, b) for a in directions for b in directions)
     out["agreement_deg"] = round(spread, 2)

@@ -96,6 +96,27 @@ def test_a_pits_only_sheet_borrows_the_batchs_light_and_reads_its_pits_as_pits(s
     assert not [p for p in out.iterdir() if ".partial-" in p.name or ".old-" in p.name]
 
 
+@pytest.mark.slow
+def test_a_pits_only_sheet_inspected_as_the_recto_is_an_error_in_the_command_lines_words(scans, capsys, tmp_path):
+    """--side recto (the default) with --jobs 2: the pits-only sheet has no recto dots in the batch's light.
+    Its ERROR line, batch.json and the combined CSV say so in the command line's words, once: with --jobs
+    the main process had no worker's settings, and said "side='verso'", then "try --side verso" again."""
+    root, _ = scans
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
+                            "--dpi", DPI, "--out", out, "--jobs", 2)
+    assert code == 1, err
+    line = [ln for ln in stdout.splitlines() if ln.startswith("ERROR") and "pits.png" in ln]
+    assert len(line) == 1, stdout
+    rec = {r["id"]: r for r in json.loads((out / "batch.json").read_text())["sheets"]}["pits"]
+    assert rec["state"] == "error"
+    for text in (line[0], rec["reason"]):
+        assert "inspect it with --side verso (or --side both)" in text and "side='" not in text, text
+        assert text.count("--side verso") == 1, text
+    combined = pd.read_csv(out / "violations.csv")
+    assert not combined["reason"].fillna("").str.contains("side='").any()
+
+
 def test_decided_sheets_that_disagree_lend_nothing_and_the_weak_sheet_says_why(scans, capsys, tmp_path):
     root, truth = scans
     out = tmp_path / "out"
@@ -149,6 +170,7 @@ def test_the_plan_lends_only_consistent_evidence_from_a_fixed_rig():
     # one decided sheet is not enough; nor one decided by a thin margin
     p = plan([batch[0], _rec("b", "decided", 270.0, ratio=1.01), batch[2]], scan)
     assert not p["lent"] and p["reason"].startswith("1 sheet(s)") and "thinner margin" in p["reason"]
+    assert p["decided"] == {"a": 268.0}, p  # batch.json names the sheet that did decide (it was empty)
     # a weak sheet whose own axis is across the batch's is not lit as they are
     p = plan(batch[:2] + [_rec("w", "weak", 180.0)], InspectSettings(calibration="camera.yaml"))
     assert not p["lent"] and "off the batch's" in p["refused"]["w"]
