@@ -331,6 +331,11 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
                     f"corners covered {covered * 100:.0f} % of a 10x10 grid of the frame"))
     if len(used) < 8:
         warnings.append(f"only {len(used)} views used; 10-20 views give a more reliable calibration")
+    missed = sum(r.reason.endswith("board not found") for r in results if not r.used)
+    if missed * 2 > len(results):  # most views without the board: most often the board's size is given wrong
+        warnings.append(f"the {cols}x{rows} board was not found in {missed} of the {len(results)} views: is --board "
+                        f"right? It counts the inner corners, columns x rows (a board of 10 x 7 squares is 9x6); "
+                        f"the views where a {cols}x{rows} board was found may hold part of a larger one")
 
     meta = {
         "calibration_time": _dt.datetime.now().isoformat(timespec="seconds"),

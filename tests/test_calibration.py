@@ -365,3 +365,20 @@ def test_real_opencv_left_views_meet_the_issue_bar(opencv_left):
     assert sum(v.used for v in result.views) >= 12
     assert result.camera.rms_px <= 0.2
     assert abs(K[0, 0] / 532.810 - 1) < 0.005 and abs(K[1, 1] / 532.933 - 1) < 0.005
+
+
+@pytest.mark.slow
+def test_a_wrong_board_size_fails_the_calibration_and_says_to_check_board(shared_datasets, tmp_path, capsys):
+    """OpenCV's left*.jpg show a 9x6 board: given as 7x5, 3 of 13 views pass (parts of it) and the camera is
+    wrong (RMS 2.2 px, fx twice fy). It was written with exit 0 and nothing named --board (a new user)."""
+    from braillecheck.cli import main
+
+    folder = shared_datasets / "opencv-left"
+    if not folder.is_dir():
+        pytest.skip("../shared/datasets/opencv-left not present")
+    with pytest.raises(SystemExit) as e:
+        main(["calibrate", str(folder), "--board", "7x5", "--square", "25", "-o", str(tmp_path / "c.yaml")])
+    out, err = capsys.readouterr()
+    assert e.value.code == 1, (out, err)
+    assert (tmp_path / "c.yaml").is_file() and "FAIL: the calibration did not pass every check" in out
+    assert "is --board right? It counts the inner corners" in err, err
