@@ -143,4 +143,8 @@ def test_the_blur_warning_reads_the_pits_where_only_pits_were_measured_and_advis
     assert blur_warning({"pits": dict(pits, too_blurred=False)}) is None
     sharp = dict(pits, too_blurred=False)
     assert blur_warning(dict(sharp, pits=pits)) is None  # both kinds measured: the bumps' blur is judged
+    # a correction of nothing (heavy blur: the radii no longer grow with the probe) is said as such, not "-0.000 mm"
+    said = blur_warning(dict(pits, diameter_correction_mm=-0.0001))
+    assert "-0.000" not in said and "nothing was taken off" in said
+    assert "(-0.020 mm)" in blur_warning({"pits": pits})
 

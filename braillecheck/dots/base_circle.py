@@ -559,8 +559,12 @@ def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
         blur = blur.get("pits")
     if not blur or not blur.get("too_blurred"):
         return None
+    corr = blur.get("diameter_correction_mm") or 0.0
+    # under heavy blur the radii no longer grow with the probe and nothing is taken off: say so, not "-0.000"
+    done = (f"even after the blur's correction ({corr:+.3f} mm)" if abs(corr) >= 0.0005 else
+            "(the blur's growth of the dots could not be measured here, so nothing was taken off)")
     return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
-            f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm even after the blur's "
-            f"correction ({blur['diameter_correction_mm']:+.3f} mm), so a dot_diameter violation may be the blur's: "
+            f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm {done}, so a dot_diameter "
+            "violation may be the blur's: "
             + ("scan at a higher resolution (300 dpi or more) with the sheet flat on the glass" if scanner else
                "focus on the sheet, hold the camera still, and photograph it again"))
