@@ -59,6 +59,7 @@ def run_one(args) -> dict:
         res = ins.inspect(scene.image, name="sheet")  # not the condition's name: messages are matched
         row.update(outcome="ok", **SC.evaluate(scene, res))
         row["notes"] = res.summary.get("notes", [])
+        row["warnings"] = res.summary.get("warnings", [])
         row["centre_lean"] = res.summary.get("detection", {}).get("centre_lean", {})
     except BrailleCheckError as exc:
         row.update(outcome="refused", message=str(exc).splitlines()[0])

@@ -422,7 +422,10 @@ class Inspector:
         blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale)
         if blurred:
             info.setdefault("warnings", []).append(blurred)
-        summary["notes"] += info.get("warnings", [])
+        # the detector's warnings (a guessed light sign, blur, clipping, ...) are warnings: summary.json
+        # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
+        # keeps the detector's own list)
+        summary["warnings"] += info.get("warnings", [])
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
@@ -605,9 +608,10 @@ def user_warnings(summary: dict) -> list[str]:
     """What a user must be told about a sheet's result (the commands print it on stderr, naming the
     input): the scale check, the --px-per-mm auto note and the detector's warnings (the light's
     sign a guess, ...). All of it is in `summary` (``warnings``, ``notes``, ``detection.warnings``)."""
-    return (list(summary.get("warnings", []))
+    said = (list(summary.get("warnings", []))
             + [n for n in summary.get("notes", []) if n.startswith("--px-per-mm auto")]
             + list(summary.get("detection", {}).get("warnings", [])))
+    return list(dict.fromkeys(said))  # each once (the detector's are in both warnings and detection.warnings)
 
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",

@@ -260,11 +260,11 @@ def test_the_cli_writes_its_own_flags_into_summary_json_and_batch_json(capsys, t
     code, _, err = run(capsys, "inspect", tmp_path / "back.png", tmp_path / "bad.png", "--calibration",
                        tmp_path / "cam.yaml", "--out", tmp_path / "o")
     summary = json.loads((tmp_path / "o" / "back" / "summary.json").read_text())
-    notes = " ".join(summary["notes"] + summary["detection"]["warnings"])
+    notes = " ".join(summary["warnings"])  # the detector's warnings, in summary.json's warnings too
     assert "--side verso" in notes and "side='verso'" not in notes and "light=" not in notes, notes
     batch = (tmp_path / "o" / "batch.json").read_text()
     assert "light=" not in batch and "side='" not in batch and "mode='ink'" not in batch, batch
     from braillecheck.pipeline import Inspector
 
     res = Inspector(calibration=tmp_path / "cam.yaml").inspect(tmp_path / "back.png")  # the API keeps its words
-    assert any("side='verso'" in n for n in res.summary["notes"]), res.summary["notes"]
+    assert any("side='verso'" in n for n in res.summary["warnings"]), res.summary["warnings"]

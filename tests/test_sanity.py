@@ -44,7 +44,8 @@ def wrong(calibrated, tmp_path_factory):
 def test_wrong_camera_is_warned_about(wrong):
     summary, err, _ = wrong
     sc = summary["scale_check"]
-    assert not sc["ok"] and summary["warnings"] == [sc["warning"]]
+    # (summary.json's warnings hold the detector's too: the light's sign a guess on these one-kind sheets)
+    assert not sc["ok"] and [w for w in summary["warnings"] if w.startswith("scale check")] == [sc["warning"]]
     assert "is this calibration for this camera and set-up" in sc["warning"]
     assert f"braillecheck: warning: {Path(summary['input'])}: scale check" in err  # once, naming the input
     assert err.count("scale check") == 1
@@ -56,7 +57,7 @@ def test_right_calibration_is_not_warned_about(inspected):
     root, truth, results = inspected
     for name, res in results.items():
         sc = res.summary["scale_check"]
-        assert sc["ok"] and res.summary["warnings"] == [], (name, sc)
+        assert sc["ok"] and not [w for w in res.summary["warnings"] if w.startswith("scale check")], (name, sc)
         assert max(abs(v) for v in sc["deviation_pct"].values()) < 0.5  # per cent: the margin to the threshold
         assert abs(sc["across_down_pct"]) < 0.5
 

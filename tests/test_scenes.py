@@ -153,7 +153,7 @@ def test_a_one_sided_sheet_says_the_lights_sign_is_a_guess_and_names_the_paramet
     from the other; the summary says so and names `side` (the CLI shows it as --side verso), which
     reads its pits (test_sign)."""
     scene = SC.render_condition(SC.condition_by_name("back_face"), seed=11)
-    notes = SC.inspector_for(scene, side="both").inspect(scene.image).summary["notes"]  # the face not said
+    notes = SC.inspector_for(scene, side="both").inspect(scene.image).summary["warnings"]  # the face not said
     assert any("light's sign is a guess" in n and "side='verso'" in n for n in notes), notes
     # its cells (synth's English sample) read mirrored: inspected as the verso its pits are lit from the top
     assert any("cells read mirrored" in n and "from top" in n for n in notes), notes
@@ -170,7 +170,7 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     lean = row["centre_lean"]["recto"]
     assert lean["t"] <= -5 and -0.4 < lean["applied_mm_per_mm"] < -0.15, lean  # away from the light
     # the shading's ramp along the light (edges 0.2 mm wide there, 0.12 mm across) is not blur
-    assert not any("image is blurred" in n for n in row["notes"]), row["notes"]
+    assert not any("image is blurred" in n for n in row["warnings"] + row["notes"]), row["warnings"]
 
 
 @SHARED["nominal"]
