@@ -261,12 +261,13 @@ class Inspector:
         """
         t0 = time.perf_counter()
         timings = {}
+        digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
         if rectified is not None:
             img = None
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image")
+            img = read_gray(image, "sheet image", digest=digest)
         else:
             img = np.asarray(image, dtype=np.float32)
             if img.max() > 1.5:
@@ -402,6 +403,8 @@ class Inspector:
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
         summary = self._summary(name, dots, measurements, viol, fits, rectifier, info, timings, note)
+        if digest:
+            summary["input_sha256"] = digest["sha256"]
         summary["orientation"] = orientation
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
@@ -419,7 +422,10 @@ class Inspector:
         blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale)
         if blurred:
             info.setdefault("warnings", []).append(blurred)
-        summary["notes"] += info.get("warnings", [])
+        # the detector's warnings (a guessed light sign, blur, clipping, ...) are warnings: summary.json
+        # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
+        # keeps the detector's own list)
+        summary["warnings"] += info.get("warnings", [])
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
@@ -602,9 +608,10 @@ def user_warnings(summary: dict) -> list[str]:
     """What a user must be told about a sheet's result (the commands print it on stderr, naming the
     input): the scale check, the --px-per-mm auto note and the detector's warnings (the light's
     sign a guess, ...). All of it is in `summary` (``warnings``, ``notes``, ``detection.warnings``)."""
-    return (list(summary.get("warnings", []))
+    said = (list(summary.get("warnings", []))
             + [n for n in summary.get("notes", []) if n.startswith("--px-per-mm auto")]
             + list(summary.get("detection", {}).get("warnings", [])))
+    return list(dict.fromkeys(said))  # each once (the detector's are in both warnings and detection.warnings)
 
 
 def inspect_sheet(image, *, calibration=None, px_per_mm=None, dpi=None, standard="marburg-medium",

@@ -128,6 +128,8 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
     fixed, how = rig(settings)
     decided = [i for i, li in enumerate(lights) if li.get("sign") == "decided"]
     strong = [i for i in decided if (lights[i].get("width_ratio") or 0) >= MIN_WIDTH_RATIO]
+    # the sheets that decided, whether or not they are enough to lend (batch.json says who they were)
+    out["decided"] = {records[i]["id"]: lights[i]["direction_deg"] for i in strong}
     if not enabled:
         out["reason"] = "turned off (--no-shared-light); give --light"
         return out
@@ -149,7 +151,6 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
                          + (f"; {weakly} more by a thinner margin" if weakly else "")
                          + f"), {MIN_LENDERS} needed; give --light")
         return out
-    out["decided"] = {records[i]["id"]: lights[i]["direction_deg"] for i in strong}
     directions = [lights[i]["direction_deg"] for i in strong]
     spread = max(_diff_deg(a, b) for a in directions for b in directions)
     out["agreement_deg"] = round(spread, 2)
@@ -212,11 +213,17 @@ def confirmed_note(plan_: dict, rig_how: str) -> str:
             f"{rig_how}), on the guess's side: the guess is confirmed and this reading stands")
 
 
-def mark_confirmed(summary: dict, shared: dict) -> None:
+def mark_confirmed(summary: dict, shared: dict, settled: str) -> None:
     """A weak sheet's summary when the batch's light confirms its guess: ``shared_light`` (``confirmed``),
-    ``detection.light_sign`` ``"confirmed"`` and the note."""
+    ``detection.light_sign`` ``"confirmed"`` and the note; the guess's warning (the texts starting with
+    `settled`) is taken out of every place it was put: ``warnings``, ``detection.warnings`` and
+    ``notes`` (what the commands print and the report shows)."""
+    detection = summary.setdefault("detection", {})
+    for holder, key in ((summary, "warnings"), (detection, "warnings"), (summary, "notes")):
+        if key in holder:
+            holder[key] = [w for w in holder[key] if not w.startswith(settled)]
     summary["shared_light"] = dict(shared, borrowed=False, confirmed=True)
-    summary.setdefault("detection", {})["light_sign"] = "confirmed"
+    detection["light_sign"] = "confirmed"
     summary.setdefault("notes", []).append(shared["note"])
 
 

@@ -129,7 +129,9 @@ def test_synth_and_calibrate_commands(capsys, tmp_path):
     code, out, err = run(capsys, "calibrate", tmp_path / "s" / "views", "--board", "9x6", "--square", "12",
                          "--reference", tmp_path / "s" / "reference.png", "--output", tmp_path / "cam.yaml",
                          "--report", tmp_path / "calib.html")
-    assert code == 0, err
+    # 6 views fail the "8 or more" check: the calibration is written, but the exit code says it failed
+    assert code == 1, err
+    assert "FAIL 6 views used" in err and "FAIL: the calibration did not pass every check: views;" in out
     assert "RMS" in out and (tmp_path / "cam.yaml").is_file()
     assert "<img" in (tmp_path / "calib.html").read_text()
 
@@ -258,11 +260,11 @@ def test_the_cli_writes_its_own_flags_into_summary_json_and_batch_json(capsys, t
     code, _, err = run(capsys, "inspect", tmp_path / "back.png", tmp_path / "bad.png", "--calibration",
                        tmp_path / "cam.yaml", "--out", tmp_path / "o")
     summary = json.loads((tmp_path / "o" / "back" / "summary.json").read_text())
-    notes = " ".join(summary["notes"] + summary["detection"]["warnings"])
+    notes = " ".join(summary["warnings"])  # the detector's warnings, in summary.json's warnings too
     assert "--side verso" in notes and "side='verso'" not in notes and "light=" not in notes, notes
     batch = (tmp_path / "o" / "batch.json").read_text()
     assert "light=" not in batch and "side='" not in batch and "mode='ink'" not in batch, batch
     from braillecheck.pipeline import Inspector
 
     res = Inspector(calibration=tmp_path / "cam.yaml").inspect(tmp_path / "back.png")  # the API keeps its words
-    assert any("side='verso'" in n for n in res.summary["notes"]), res.summary["notes"]
+    assert any("side='verso'" in n for n in res.summary["warnings"]), res.summary["warnings"]
