@@ -258,7 +258,7 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_camera_lights_on_a_plane_turned_against_the_photo(lit_camera):
+def test_camera_lights_on_a_plane_turned_against_the_photo(lit_camera, monkeypatch):
     """A reference board laid the other way round turns the rectified sheet by 180 deg: --lights (in the
     rectified frame) then names the other sides, and the relit image's light is not turned a second
     time (it was, and no dot was found)."""
@@ -266,8 +266,14 @@ def test_camera_lights_on_a_plane_turned_against_the_photo(lit_camera):
 
     import cv2
 
+    from braillecheck import photometric
     from braillecheck.photometric import inspect_lit
     from braillecheck.pipeline import Inspector
+
+    # what this test checks (the dots found on the relit image) is decided before the heights: the cap fit
+    # of the tall dots (three quarters of the CPU here; test_camera_heights_and_moved_sheet checks it)
+    # only writes height_mm, so it is left out: the same dots, the same places
+    monkeypatch.setattr(photometric, "FIT_MIN_HEIGHT_MM", np.inf)
 
     root, truth = lit_camera
     files = [str(root / f) for f in truth["lit"]["files"]][:4]
