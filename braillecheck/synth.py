@@ -679,9 +679,10 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
 
 def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: list[dict], sensor: SensorModel,
                  rng: np.random.Generator, ss: int = 3, light=None, albedo=None,
-                 elevation_deg: float | None = None) -> np.ndarray:
-    """Render sheet dots (given in plane coordinates) lying on the plane (rvec, tvec)."""
-    X, Y, valid = plane_coords(camera, rvec, tvec, ss)
+                 elevation_deg: float | None = None, coords=None) -> np.ndarray:
+    """Render sheet dots (given in plane coordinates) lying on the plane (rvec, tvec). `coords`: that
+    plane's plane_coords(camera, rvec, tvec, ss), when the caller has them (several images of one pose)."""
+    X, Y, valid = plane_coords(camera, rvec, tvec, ss) if coords is None else coords
     boxes = []
     if dots_plane:
         centres = np.array([[d["plane_x_mm"], d["plane_y_mm"]] for d in dots_plane])

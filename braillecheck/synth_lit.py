@@ -75,14 +75,19 @@ def render_lit_camera(outdir, spec: S.SheetSpec, lights: list[Light], *, seed: i
     el_min = min(lt.elevation_deg for lt in lights)
     ext_name = ".jpg" if sensor.jpeg_quality else ".png"
     files = []
+    still = None  # the albedo of the sheet where it lies still: sampled once (1 s a 1600 x 1200 image at ss 3)
     for k, lt in enumerate(lights):
         shift = (moved or {}).get(k)
         these = placed if shift is None else _place_on_plane(camera, prvec, ptvec, spec, dots, shift)[0]
         # the albedo moves with the sheet
-        Xa, Ya = (X, Y) if shift is None else (X - shift[0], Y - shift[1])
-        albedo = S._sample_texture(tex, np.where(valid, Xa, 0.0), np.where(valid, Ya, 0.0))
+        if shift is None and still is not None:
+            albedo = still
+        else:
+            Xa, Ya = (X, Y) if shift is None else (X - shift[0], Y - shift[1])
+            albedo = S._sample_texture(tex, np.where(valid, Xa, 0.0), np.where(valid, Ya, 0.0))
+            still = albedo if shift is None else still
         img = S.render_sheet(camera, prvec, ptvec, spec, these, sensor, rng, ss, light=lt.vector, albedo=albedo,
-                             elevation_deg=el_min)
+                             elevation_deg=el_min, coords=(X, Y, valid))
         fname = f"{name}_{k + 1}{ext_name}"
         S.encode(img, outdir / fname, sensor.jpeg_quality)
         files.append(fname)

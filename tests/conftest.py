@@ -69,8 +69,11 @@ def _closure(item, name: str, seen: set) -> set:
 
 
 #: module-scoped fixtures cheap enough to build on every worker that needs them (a folder's path, two
-#: small text files, small 150-200 dpi scans of a few lines): their tests need not share a worker
-_CHEAP_MODULE_FIXTURES = {"folder", "job", "scans", "scan"}
+#: small text files, small 150-200 dpi scans of a few lines), by (module, fixture): their tests need not
+#: share a worker. test_shared_light's `scans` (four whole sheets, 2.5 s of CPU) is not one of them: by
+#: its name alone it was built three times in a session (on both workers, and again after another module)
+_CHEAP_MODULE_FIXTURES = {("test_dsbi", "folder"), ("test_content", "job"), ("test_batch", "scans"),
+                          ("test_robustness", "scan")}
 
 
 def _module_fixtures(item) -> list:
@@ -79,7 +82,7 @@ def _module_fixtures(item) -> list:
     out = []
     for name in item.fixturenames if info is not None else ():
         defs = info.name2fixturedefs.get(name)
-        if not defs or defs[-1].scope != "module" or name in _CHEAP_MODULE_FIXTURES:
+        if not defs or defs[-1].scope != "module" or (item.module.__name__, name) in _CHEAP_MODULE_FIXTURES:
             continue
         scene = item.callspec.params["scene"] if "scene" in _closure(item, name, set()) else None
         out.append((item.module.__name__, name, scene))
