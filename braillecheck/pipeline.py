@@ -289,7 +289,9 @@ class Inspector:
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
         if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
             settings = self.dot_settings  # with its light in that grid's frame: not mapped a second time
-        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True)
+        kept: dict = {}  # the detection copy of the contrast, for the centre noise below
+        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
+                                         keep=kept)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             info["brightness_spread"] = brightness_spread(rect, valid)
         if to_image is not None:  # for the messages that name a light: in the input image, as given
@@ -298,7 +300,8 @@ class Inspector:
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
         found = found.join(centre_noise(rect, valid & sheet, found, rectifier.px_per_mm,
-                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector")))
+                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
+                                        detection_copy=(kept["small_contrast"], kept["small_sheet"])))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()

@@ -217,7 +217,7 @@ def _robust_cov(z: np.ndarray) -> np.ndarray:
 
 def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_per_mm: float,
                  nominal_diameter_mm: float, info: dict | None = None, light_vector=None,
-                 method: bool = True) -> pd.DataFrame:
+                 method: bool = True, detection_copy: tuple[np.ndarray, np.ndarray] | None = None) -> pd.DataFrame:
     """Every dot's centre noise from the image itself: the spread of the template fit's shift.
 
     A matched dot's centre is where ``a T(x - p)`` best fits the local contrast (least squares
@@ -248,6 +248,10 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         (2,) unit vector towards the light (image x, y); None for ink (no light direction).
     method : bool
         Add the method's terms (:func:`centre_method_cov`) to the noise.
+    detection_copy : tuple of numpy.ndarray, optional
+        ``(contrast, inside)``: the local contrast of (`rect`, `valid`) reduced to the detection
+        scale and its mask there, when the caller has them already (:func:`~braillecheck.dots.detect.detect_dots`
+        keeps them, for `valid` its sheet mask): the same arrays as computed here.
 
     Returns
     -------
@@ -271,9 +275,12 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         return out
     factor = detection_factor(px_per_mm)  # the scale the centres were measured at
     s_ppm = px_per_mm / factor
-    contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
-    # (at factor 1 the shrunk mask is the mask itself)
-    inside = np.asarray(valid, bool) if factor == 1 else shrink(valid.astype(np.float32), factor) > 0.999
+    if detection_copy is not None:
+        contrast, inside = detection_copy
+    else:
+        contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
+        # (at factor 1 the shrunk mask is the mask itself)
+        inside = np.asarray(valid, bool) if factor == 1 else shrink(valid.astype(np.float32), factor) > 0.999
     radius = nominal_diameter_mm / 2 * s_ppm
     h = patch_half_width_px(radius)
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)

@@ -30,7 +30,8 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
-                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False):
+                opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False,
+                keep: dict | None = None):
     """Detect dots in a rectified image.
 
     Parameters
@@ -49,6 +50,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         diameter, for overlays (the two sides' dots do not interact after the template fit).
     return_sheet : bool
         Also return the sheet's mask (:func:`~braillecheck.dots.sheet.find_sheet`, `rect`'s shape).
+    keep : dict, optional
+        Filled with the whole frame's local contrast at the detection scale and its sheet mask
+        (``small_contrast``, ``small_sheet``: what :func:`braillecheck.uncertainty.centre_noise`
+        measures the paper's noise on, without computing them again).
 
     Returns
     -------
@@ -149,6 +154,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         small_contrast = shrink(contrast, factor)
         small_sheet = np.asarray(sheet, bool) if factor == 1 else shrink(sheet.astype(np.float32), factor) > 0.999
     on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
+    if keep is not None:
+        keep.update(small_contrast=small_contrast, small_sheet=small_sheet)
     on_line &= ~on_row
     if on_row.any() or on_line.any():
         info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
