@@ -20,6 +20,9 @@ BOTTOM_ALONE = 1.5
 #: scores differ by 0.85 or more; the patches by 0.19-0.77: benchmarks/README.md, session 10)
 TURN_SKIP_MARGIN = 0.3
 PATCH_RADIUS_MM = 60.0
+#: the lowest (best) score a reading can have (:func:`fit_oriented`: -quality + the median deviation
+#: + the difference of the dot pitches across and down, a quality being a share of the dots)
+MIN_SCORE = -1.0
 
 
 def quarter_turn(xy_mm: np.ndarray, quarter_turns: int) -> np.ndarray:
@@ -62,7 +65,9 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         return out, fit, xy, 90 * k, "given"
     best, failed = None, None
     for k in (0, 1):
-        if k == 1 and best is not None and turned_cannot_win(xy_mm, prior):
+        # a score is at least -1 (quality <= 1, deviations and the pitches' difference >= 0): a sheet
+        # as it lies that scores -1 + TURN_MARGIN or less cannot be beaten by TURN_MARGIN turned
+        if k == 1 and best is not None and (best[0] - TURN_MARGIN <= MIN_SCORE or turned_cannot_win(xy_mm, prior)):
             break
         xy = quarter_turn(xy_mm, k)
         try:
