@@ -40,6 +40,12 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 MIN_DOT_PX = 3.0
 #: an image at a given scale must be at least this many nominal dot diameters across
 MIN_IMAGE_DOTS = 4
+#: a camera photo is rectified at its own scale at the plane, but at most at this many pixels across
+#: a nominal dot (16.55 px/mm for a 1.45 mm dot): a finer grid costs in proportion to its pixels and
+#: measured no better (12 MP views at 22.4 px/mm, four scenes: recall and precision 100 % either way,
+#: positions' rms 0.0065-0.0068 mm at the photo's scale, 0.0065-0.0066 at this one; the diameters'
+#: rms error about the same, 0.0087-0.0089 against 0.0084-0.0086 mm; benchmarks/README.md, session 12)
+MAX_DOT_PX = 24.0
 
 
 #: the likely cause of a lattice failure with few scattered dots, by the side inspected
@@ -132,7 +138,8 @@ class Inspector:
     side : str
         ``recto`` (this side's bumps), ``verso`` (the other side's pits, mirrored) or ``both``.
     rectified_px_per_mm : float, optional
-        Scale of the rectified image of a camera photo (default: the photo's own at the plane).
+        Scale of the rectified image of a camera photo (default: the photo's own at the plane, at
+        most :data:`MAX_DOT_PX` pixels across the standard's nominal dot).
     expect : str or pathlib.Path, optional
         The job (BRF, PEF or Unicode braille) to check the content against; `page` of it (1-based).
     orientation : str
@@ -231,7 +238,11 @@ class Inspector:
                                             f"{cam.source or ''} is for {W}x{H} px")
                 cam = cam.scaled_to(width, height)
                 note = f"image is {width}x{height} px, calibration {W}x{H} px: intrinsics scaled by {fx:g}"
-            r = Rectifier.for_camera(cam, self.rectified_px_per_mm)
+            scale = self.rectified_px_per_mm
+            if scale is None:  # the photo's own scale, up to MAX_DOT_PX across a dot
+                finest = round(MAX_DOT_PX / self.profile.dot_diameter_mm.nominal, 2)
+                scale = finest if round(cam.plane_scale_px_per_mm(), 2) > finest else None
+            r = Rectifier.for_camera(cam, scale)
         self._rectifiers[key] = (r, note)
         return r, note
 

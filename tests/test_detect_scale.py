@@ -37,3 +37,21 @@ def test_sheet_box_holds_the_sheet_with_its_margin():
     sheet[:, 650:] = True
     assert sheet_box(sheet, 30.0, 1)[3] == 700
     assert sheet_box(np.zeros((50, 60), bool), 5.0, 1) == (0, 50, 0, 60)
+
+
+def test_a_fine_camera_view_is_rectified_at_most_max_dot_px_across_a_dot():
+    from braillecheck.camera import CameraModel
+    from braillecheck.pipeline import MAX_DOT_PX, Inspector
+
+    def camera(px_per_mm):  # looking straight down at the plane from 300 mm
+        K = np.array([[px_per_mm * 300.0, 0, 319.5], [0, px_per_mm * 300.0, 239.5], [0, 0, 1]])
+        return CameraModel(640, 480, K, np.zeros(5), np.zeros(3), np.array([0.0, 0.0, 300.0]))
+
+    nominal_mm = 1.45  # marburg-medium's dot
+    fine, _ = Inspector(calibration=camera(22.4)).rectifier_for(640, 480)
+    assert abs(fine.px_per_mm - MAX_DOT_PX / nominal_mm) < 0.01
+    assert fine.width_px < 640 * MAX_DOT_PX / nominal_mm / 22.4 + 2  # the grid itself is the coarser one
+    own, _ = Inspector(calibration=camera(9.0)).rectifier_for(640, 480)
+    assert abs(own.px_per_mm - 9.0) < 0.01
+    given, _ = Inspector(calibration=camera(22.4), rectified_px_per_mm=20.0).rectifier_for(640, 480)
+    assert given.px_per_mm == 20.0
