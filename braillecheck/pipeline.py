@@ -42,9 +42,10 @@ MIN_DOT_PX = 3.0
 MIN_IMAGE_DOTS = 4
 #: a camera photo is rectified at its own scale at the plane, but at most at this many pixels across
 #: a nominal dot (16.55 px/mm for a 1.45 mm dot): a finer grid costs in proportion to its pixels and
-#: measured no better (12 MP views at 22.4 px/mm, four scenes: recall and precision 100 % either way,
-#: positions' rms 0.0065-0.0068 mm at the photo's scale, 0.0065-0.0066 at this one; the diameters'
-#: rms error about the same, 0.0087-0.0089 against 0.0084-0.0086 mm; benchmarks/README.md, session 12)
+#: measured no better (12 MP views at 22.4 px/mm, six scenes: recall and precision 100 % either way,
+#: positions' rms 0.0062-0.0068 mm at the photo's scale, 0.0061-0.0066 at this one; the diameters'
+#: rms error 0.0070-0.0094 against 0.0076-0.0084 mm, each dot's scatter larger (sd 0.005 -> 0.006 mm)
+#: and the mean bias smaller; benchmarks/README.md, session 12)
 MAX_DOT_PX = 24.0
 
 
