@@ -40,6 +40,13 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 MIN_DOT_PX = 3.0
 #: an image at a given scale must be at least this many nominal dot diameters across
 MIN_IMAGE_DOTS = 4
+#: a camera photo is rectified at its own scale at the plane, but at most at this many pixels across
+#: a nominal dot (16.55 px/mm for a 1.45 mm dot): a finer grid costs in proportion to its pixels and
+#: measured no better (12 MP views at 22.4 px/mm, six scenes: recall and precision 100 % either way,
+#: positions' rms 0.0062-0.0068 mm at the photo's scale, 0.0061-0.0066 at this one; the diameters'
+#: rms error 0.0070-0.0094 against 0.0076-0.0084 mm, each dot's scatter larger (sd 0.005 -> 0.006 mm)
+#: and the mean bias smaller; benchmarks/README.md, session 12)
+MAX_DOT_PX = 24.0
 
 
 #: the likely cause of a lattice failure with few scattered dots, by the side inspected
@@ -132,7 +139,8 @@ class Inspector:
     side : str
         ``recto`` (this side's bumps), ``verso`` (the other side's pits, mirrored) or ``both``.
     rectified_px_per_mm : float, optional
-        Scale of the rectified image of a camera photo (default: the photo's own at the plane).
+        Scale of the rectified image of a camera photo (default: the photo's own at the plane, at
+        most :data:`MAX_DOT_PX` pixels across the standard's nominal dot).
     expect : str or pathlib.Path, optional
         The job (BRF, PEF or Unicode braille) to check the content against; `page` of it (1-based).
     orientation : str
@@ -231,7 +239,11 @@ class Inspector:
                                             f"{cam.source or ''} is for {W}x{H} px")
                 cam = cam.scaled_to(width, height)
                 note = f"image is {width}x{height} px, calibration {W}x{H} px: intrinsics scaled by {fx:g}"
-            r = Rectifier.for_camera(cam, self.rectified_px_per_mm)
+            scale = self.rectified_px_per_mm
+            if scale is None:  # the photo's own scale, up to MAX_DOT_PX across a dot
+                finest = round(MAX_DOT_PX / self.profile.dot_diameter_mm.nominal, 2)
+                scale = finest if round(cam.plane_scale_px_per_mm(), 2) > finest else None
+            r = Rectifier.for_camera(cam, scale)
         self._rectifiers[key] = (r, note)
         return r, note
 
@@ -290,7 +302,9 @@ class Inspector:
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
         if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
             settings = self.dot_settings  # with its light in that grid's frame: not mapped a second time
-        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True)
+        kept: dict = {}  # the detection copy of the contrast, for the centre noise below
+        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
+                                         keep=kept)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             info["brightness_spread"] = brightness_spread(rect, valid)
         if to_image is not None:  # for the messages that name a light: in the input image, as given
@@ -299,7 +313,8 @@ class Inspector:
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
         found = found.join(centre_noise(rect, valid & sheet, found, rectifier.px_per_mm,
-                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector")))
+                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
+                                        detection_copy=(kept["small_contrast"], kept["small_sheet"])))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
