@@ -18,7 +18,7 @@ from .filters import sample_patches
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
-                origin_px: tuple[int, int] = (0, 0)):
+                origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -37,6 +37,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     origin_px : tuple of int
         `contrast_abs` is the window of the image starting at this pixel (x0, y0); centres are in
         the image's pixels (:func:`~braillecheck.dots.filters.sample`).
+    pits : numpy.ndarray, optional
+        (N,) bool, the pits: their edge is the outer lobe's where the shading changes sign inside the
+        rim (:func:`outer_lobes`).
 
     Returns
     -------
@@ -67,6 +70,8 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     for _ in range(iterations):
         profiles = sample_patches(contrast_abs, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
         profiles[:, :, :inner] = 0
+        if pits is not None:
+            profiles = outer_lobes(profiles, rs, radius_px, pits)
         r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
@@ -110,6 +115,52 @@ def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarra
         frac = np.clip((p0 - lv[..., 0]) / np.maximum(p0 - p1, 1e-12), 0, 1)
         out.append(np.where(ok, rs[j1 - 1] + frac * step, np.nan))
     return out[1] - out[0]
+
+
+#: a pit's lit far wall, beyond the zero crossing from its shadow, is its base edge's lobe when its peak
+#: |contrast| is at least this share of the ray's peak (under a 21 deg light 0.62 of the shadow's, the wall
+#: clipped at white; noise on the paper beyond the rim: under 0.05)
+OUTER_LOBE_MIN = 0.25
+#: and rises at least this share of the ray's peak above the dip between them (a blurred zero crossing is
+#: not a zero; a ray that only falls beyond its edge has no rise)
+OUTER_LOBE_RISE = 0.1
+#: the outer lobe's peak lies within this many nominal radii of the centre (a neighbour's shading lies further)
+OUTER_LOBE_REACH = 1.5
+
+
+def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np.ndarray) -> np.ndarray:
+    """`profiles` with, on the rays of `dots` (N,) bool whose |contrast| rises again beyond its first
+    half-maximum crossing to a second lobe (OUTER_LOBE_MIN of the ray's peak, within OUTER_LOBE_REACH
+    nominal radii), the samples inside the dip between the lobes set to 0: the edge is then the outer lobe's.
+
+    A pit's shading changes sign inside its rim: the cast shadow of the rim on the light's side covers
+    its bottom (under a low light most of it), the far wall faces the light and is bright, up to the
+    rim. |contrast| falls to zero where the shadow meets the lit wall, so the first half-maximum
+    crossing beyond the ray's peak (the shadow's) lies inside the pit (0.6 radii on the rays away
+    from a 21 deg light: pits read 0.3-0.4 mm small); the base edge is the outer edge of the wall's lobe.
+    """
+    if not dots.any():
+        return profiles
+    p = profiles[dots]
+    j_max = p.argmax(axis=2)
+    peak = np.take_along_axis(p, j_max[..., None], 2)[..., 0]
+    idx = np.arange(len(rs))[None, None, :]
+    below = (p < (peak / 2)[..., None]) & (idx > j_max[..., None])
+    has = below.any(axis=2)
+    j1 = np.where(has, below.argmax(axis=2), len(rs) - 1)
+    beyond = (idx > j1[..., None]) & (rs <= OUTER_LOBE_REACH * radius_px)[None, None, :]
+    outer = np.where(beyond, p, -np.inf)
+    j2 = outer.argmax(axis=2)
+    second = np.take_along_axis(p, j2[..., None], 2)[..., 0]
+    # the dip between the two lobes: the lowest sample from the first crossing to the outer peak
+    between = (idx >= j1[..., None]) & (idx <= j2[..., None])
+    dip_j = np.where(between, p, np.inf).argmin(axis=2)
+    dip = np.take_along_axis(p, dip_j[..., None], 2)[..., 0]
+    lobe = has & beyond.any(axis=2) & (second >= OUTER_LOBE_MIN * peak) & (second - dip >= OUTER_LOBE_RISE * peak)
+    p = np.where(lobe[..., None] & (idx <= dip_j[..., None]), 0.0, p)
+    out = profiles.copy()
+    out[dots] = p
+    return out
 
 
 def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
@@ -390,7 +441,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     shadow_dir = None if response is None else np.where((response > 0)[:, None], -light_unit[None, :], 0.0)
     passes = 2 if peak_px is not None else 3
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin)
+                                   origin_px=origin, pits=None if response is None else response < 0)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
@@ -507,6 +558,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     pre = max(0.5, 0.04 * px_per_mm)
     probe = PROBE_BLUR_MM * px_per_mm
     sd = None if shadow_dir is None else shadow_dir[sel]
+    pits = None if sd is None else ~sd.any(axis=1)  # a pit's rays all see its edge (no cast shadow beyond it)
     if base is None:
         base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
     cache = {} if cache is None else cache
@@ -514,9 +566,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     blurred = cache["probe"]
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                               origin_px=origin_px)
+                               origin_px=origin_px, pits=pits)
     _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                              origin_px=origin_px)
+                              origin_px=origin_px, pits=pits)
     grow = r1 - r0
     grow = grow[np.isfinite(grow)]
     with warnings.catch_warnings():

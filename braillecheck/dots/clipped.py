@@ -113,7 +113,7 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     share : numpy.ndarray
         (N,) each dot's share of blinded edge rays.
     """
-    from .base_circle import _ray_edges
+    from .base_circle import _ray_edges, outer_lobes
 
     n = len(centres_px)
     radii = radii_px.copy()
@@ -136,6 +136,8 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     rs = np.arange(0, radius_px * 1.9, step)
     profiles = _rays(contrast_abs, centres_px, rs, theta, origin_px)
     profiles = np.where((rs >= radius_px * 0.25)[None, None, :], profiles, 0)
+    if shadow_dir is not None:  # a pit (no cast shadow beyond it): its edge is its lit wall's, as for its circle
+        profiles = outer_lobes(profiles, rs, radius_px, ~np.asarray(shadow_dir).any(axis=1))
     _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
     seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)
     for j, kind in enumerate(kinds):
