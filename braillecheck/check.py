@@ -63,8 +63,9 @@ ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diamete
 
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
     """The rows out of tolerance, except those whose status is ``not_measured`` (an absolute
-    size under --px-per-mm auto, where the scale is the standard's nominal one)."""
+    size under --px-per-mm auto, where the scale is the standard's nominal one) or ``withheld`` (a
+    diameter the measurement cannot tell from the tolerance: dots.clipped.withhold_large)."""
     bad = ~measurements["ok"].fillna(True).astype(bool)  # NA: not measured (--px-per-mm auto)
     if "status" in measurements.columns:
-        bad &= measurements["status"] != "not_measured"
+        bad &= ~measurements["status"].isin(["not_measured", "withheld"])
     return measurements[bad].reset_index(drop=True)

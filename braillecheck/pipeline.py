@@ -398,6 +398,13 @@ class Inspector:
                 rows.insert(0, "side", side)
             measurements = pd.concat([measurements, rows], ignore_index=True) if len(rows) else measurements
         measurements["status"] = measurements["status"].fillna("violation")
+        from .dots.clipped import withhold_large
+
+        measurements, withheld = withhold_large(measurements, dots, info.get("blur"))
+        if withheld:
+            info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
+            if withheld.get("warning"):
+                info.setdefault("warnings", []).append(withheld["warning"])
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
@@ -406,6 +413,7 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
+        summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)

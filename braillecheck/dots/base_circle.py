@@ -474,6 +474,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                                         kinds, info=clipped, origin_px=origin)
         if clipped is not None:
             clipped["share"] = share[keep]
+            clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
     return centres[keep], radii[keep], keep

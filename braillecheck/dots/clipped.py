@@ -80,6 +80,27 @@ def blinded_rays(image: np.ndarray, centres_px: np.ndarray, radius_px: float, th
     return out
 
 
+#: a clipped lit edge reads outwards by up to this many blur sigmas (radius): the blurred step from a lit
+#: facet to the paper is cut at white, and the steepest visible descent lies in its foot, where the step
+#: has fallen to (white - paper) / (facet - paper) of its height; under a 15-25 deg light a facet facing it
+#: is 2.5-3.5x the paper, the paper at 0.7-0.8 of white: a sixth of the step, Phi^-1(1/6) = -1.0 sigma
+CLIPPED_EDGE_SIGMAS = 1.0
+
+
+def clipped_edge_share(image: np.ndarray, centres_px: np.ndarray, radius_px: float, theta: np.ndarray,
+                       use: np.ndarray) -> np.ndarray:
+    """(N,) each dot's share of its edge rays (`use`, (N, rays)) along which the image reaches the sensor's
+    white inside the dot (0.25-1.15 nominal radii), whatever the paper's level: a lit facet (a bump's lit
+    side, a pit's far wall) clipped at white, its step to the paper cut off at the top (CLIPPED_EDGE_SIGMAS)."""
+    n = len(centres_px)
+    if n == 0 or float(np.max(image)) < 1.0 - CLIP_WHITE_TOL:
+        return np.zeros(n)
+    rs = np.arange(0, radius_px * 1.9, 0.25)
+    inside = rs[(rs >= 0.25 * radius_px) & (rs <= 1.15 * radius_px)]
+    white = (_rays(image, centres_px, inside, theta) >= 1.0 - CLIP_WHITE_TOL).any(axis=2) & use
+    return white.sum(1) / np.maximum(use.sum(1), 1)
+
+
 def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray,
                      radius_px: float, px_per_mm: float, shadow_dir, kinds, info: dict | None = None, n_rays: int = 32,
                      origin_px: tuple[int, int] = (0, 0)):
@@ -129,6 +150,7 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     clipped = share >= CLIPPED_SHARE_MIN
     if info is not None:
         info.update(clipped_dots=int(clipped.sum()), remeasured=0, offset_mm={})
+        info["edge_share"] = clipped_edge_share(image, centres_px, radius_px, theta, use)
     if not clipped.any():
         return radii, share
     # every ray's steepest descent from the dot's centre
@@ -178,3 +200,49 @@ def clipping_warning(info: dict | None, n_dots: int) -> str | None:
             "side's base edge is not seen: their diameters are measured from the other rays, with a larger "
             "uncertainty; lower the exposure (or move the lamp so its reflection leaves the sheet) and photograph "
             "it again")
+
+
+def withhold_large(measurements, dots, blur: dict | None):
+    """Dot diameters that read over the tolerance on dots whose lit edge clips at white, by less than the
+    clipping's outward reading: status ``withheld`` (no violation: the measurement cannot tell), and those
+    dots' diameter uncertainty widened by the reading's spread.
+
+    A lit facet clipped at white cuts the top off its blurred step to the paper: the edge then reads
+    outwards by up to CLIPPED_EDGE_SIGMAS blur sigmas (the sheet's measured blur, ``blur_sigma_mm``: the
+    larger of the bumps' and the pits'), i.e. a diameter up to B = 2 CLIPPED_EDGE_SIGMAS sigma large.
+    Only the large side is withheld: the bias is outwards, so a diameter under the minimum is still one.
+    The uncertainty (k = 2) gets B / sqrt(3) in quadrature (a reading anywhere in [0, B] too large).
+
+    Returns (measurements, info or None): info has ``withheld`` (rows), ``dots`` (dots with a clipped lit
+    edge), ``bias_bound_mm`` (B) and ``warning``.
+    """
+    from ..check import decide
+
+    if "clipped_edge_share" not in dots.columns or not len(measurements):
+        return measurements, None
+    sig = [b.get("blur_sigma_mm") for b in (blur or {}, (blur or {}).get("pits") or {})]
+    sig = [float(v) for v in sig if v is not None and np.isfinite(v)]
+    edge = dots.loc[dots["clipped_edge_share"].to_numpy(dtype=float) >= CLIPPED_SHARE_MIN, "dot_id"]
+    if not sig or not len(edge):
+        return measurements, None
+    bound_mm = 2 * CLIPPED_EDGE_SIGMAS * max(sig)
+    m = measurements.copy()
+    rows = (m["kind"] == "dot_diameter").to_numpy() & m["id_a"].isin(set(edge.tolist())).to_numpy()
+    m.loc[rows, "uncertainty_mm"] = np.hypot(m.loc[rows, "uncertainty_mm"].to_numpy(dtype=float),
+                                             bound_mm / np.sqrt(3))
+    keep_status = m["status"].isin(["not_measured"]).to_numpy()
+    redo = rows & ~keep_status
+    if redo.any():
+        m.loc[redo, "status"] = decide(m[redo])
+    over = m["value_mm"].to_numpy(dtype=float) - m["max_mm"].to_numpy(dtype=float)
+    held = redo & (m["status"] == "violation").to_numpy() & (over > 0) & (over <= bound_mm)
+    m.loc[held, "status"] = "withheld"
+    n_held = int(held.sum())
+    info = dict(dots=int(len(edge)), of=int(len(dots)), bias_bound_mm=round(bound_mm, 4), withheld=n_held)
+    if n_held:
+        info["warning"] = (
+            f"{n_held} dot diameters read over the tolerance by less than {bound_mm:.2f} mm on dots whose lit side "
+            f"clips at the sensor's white ({len(edge)} of {len(dots)} dots): a clipped edge reads outwards by up to "
+            f"{CLIPPED_EDGE_SIGMAS:.0f} blur sigma ({max(sig):.3f} mm here), so they are not reported as violations "
+            "(status withheld); lower the exposure or raise the light (and sharpen the focus) and photograph it again")
+    return m, info

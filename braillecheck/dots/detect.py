@@ -124,6 +124,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                                        blur=info.setdefault("blur", {}), lateral=lateral,
                                        image=rect if mode is not Mode.INK else None, clipped=clipped)
     share = clipped.pop("share", np.zeros(len(centres)))
+    edge_share = clipped.pop("edge_share", np.zeros(len(centres)))
     if clipped:
         info["clipped"] = clipped
         over = clipping_warning(clipped, len(centres))
@@ -138,9 +139,11 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         response = np.concatenate([response, others_response])
         width = np.concatenate([width, np.full(len(others_px), np.nan)])
         share = np.concatenate([share, np.zeros(len(others_px))])
+        edge_share = np.concatenate([edge_share, np.zeros(len(others_px))])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
+    dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
     dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
