@@ -18,7 +18,8 @@ from .filters import sample_patches
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
-                origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None):
+                origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
+                signed: np.ndarray | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -40,6 +41,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     pits : numpy.ndarray, optional
         (N,) bool, the pits: their edge is the outer lobe's where the shading changes sign inside the
         rim (:func:`outer_lobes`).
+    signed : numpy.ndarray, optional
+        With `pits`: the signed contrast, blurred as `contrast_abs` and on its window (the pits' shadow
+        negative, their lit wall positive).
 
     Returns
     -------
@@ -71,7 +75,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         profiles = sample_patches(contrast_abs, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
         profiles[:, :, :inner] = 0
         if pits is not None:
-            profiles = outer_lobes(profiles, rs, radius_px, pits)
+            sg = None if signed is None else sample_patches(signed, centres, ray_x, ray_y, replicate=True,
+                                                            origin_px=origin_px)
+            profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
         r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
@@ -124,11 +130,15 @@ OUTER_LOBE_MIN = 0.25
 #: and rises at least this share of the ray's peak above the dip between them (a blurred zero crossing is
 #: not a zero; a ray that only falls beyond its edge has no rise)
 OUTER_LOBE_RISE = 0.1
+#: a pit's ray whose signed contrast turns positive (its lit wall) inside the nominal radius, to at least this
+#: share of the ray's |contrast| peak, has its edge beyond that zero crossing (:func:`outer_lobes`)
+WALL_LOBE_MIN = 0.1
 #: the outer lobe's peak lies within this many nominal radii of the centre (a neighbour's shading lies further)
 OUTER_LOBE_REACH = 1.5
 
 
-def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np.ndarray) -> np.ndarray:
+def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np.ndarray,
+                signed: np.ndarray | None = None) -> np.ndarray:
     """`profiles` with, on the rays of `dots` (N,) bool whose |contrast| rises again beyond its first
     half-maximum crossing to a second lobe (OUTER_LOBE_MIN of the ray's peak, within OUTER_LOBE_REACH
     nominal radii), the samples inside the dip between the lobes set to 0: the edge is then the outer lobe's.
@@ -138,6 +148,10 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     rim. |contrast| falls to zero where the shadow meets the lit wall, so the first half-maximum
     crossing beyond the ray's peak (the shadow's) lies inside the pit (0.6 radii on the rays away
     from a 21 deg light: pits read 0.3-0.4 mm small); the base edge is the outer edge of the wall's lobe.
+    Where the image's blur fills the dip (7.7 px/mm, the rays oblique to the light, the wall's lobe weak),
+    `signed` (the signed contrast along the same rays, (N, rays, samples)) still shows the sign change: a
+    ray whose shadow turns bright (positive, WALL_LOBE_MIN of the ray's peak) inside the nominal radius has
+    its samples up to that zero crossing set to 0 too.
     """
     if not dots.any():
         return profiles
@@ -158,6 +172,15 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     dip = np.take_along_axis(p, dip_j[..., None], 2)[..., 0]
     lobe = has & beyond.any(axis=2) & (second >= OUTER_LOBE_MIN * peak) & (second - dip >= OUTER_LOBE_RISE * peak)
     p = np.where(lobe[..., None] & (idx <= dip_j[..., None]), 0.0, p)
+    if signed is not None:
+        sg = signed[dots]
+        j_neg = np.where(idx >= np.count_nonzero(rs < 0.25 * radius_px), -sg, -np.inf).argmax(axis=2)
+        pos = (sg > 0) & (idx > j_neg[..., None])
+        jz = np.where(pos.any(axis=2), pos.argmax(axis=2), len(rs) - 1)
+        reach = (idx >= jz[..., None]) & (rs <= OUTER_LOBE_REACH * radius_px)[None, None, :]
+        wall = np.where(reach, sg, 0.0).max(axis=2)
+        turn = pos.any(axis=2) & (rs[jz] <= radius_px) & (wall >= WALL_LOBE_MIN * peak) & ~lobe
+        p = np.where(turn[..., None] & (idx < jz[..., None]), 0.0, p)
     out = profiles.copy()
     out[dots] = p
     return out
@@ -440,8 +463,12 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     # a bump's cast shadow lies away from the light; a pit's shadow stays inside it
     shadow_dir = None if response is None else np.where((response > 0)[:, None], -light_unit[None, :], 0.0)
     passes = 2 if peak_px is not None else 3
+    pits = None if response is None else response < 0
+    signed = None
+    if pits is not None and pits.any():
+        signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=None if response is None else response < 0)
+                                   origin_px=origin, pits=pits, signed=signed)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)

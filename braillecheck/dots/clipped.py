@@ -209,7 +209,9 @@ def withhold_large(measurements, dots, blur: dict | None):
 
     A lit facet clipped at white cuts the top off its blurred step to the paper: the edge then reads
     outwards by up to CLIPPED_EDGE_SIGMAS blur sigmas (the sheet's measured blur, ``blur_sigma_mm``: the
-    larger of the bumps' and the pits'), i.e. a diameter up to B = 2 CLIPPED_EDGE_SIGMAS sigma large.
+    larger of the bumps' and the pits'), i.e. a diameter up to B = 2 CLIPPED_EDGE_SIGMAS sigma large. Applied
+    where that blur is too much for the tolerance (``too_blurred``, whose warning says a violation may be
+    the blur's): under a 17 deg light with 0.13 mm motion at 5.8 px/mm every bump reads +0.10 mm.
     Only the large side is withheld: the bias is outwards, so a diameter under the minimum is still one.
     The uncertainty (k = 2) gets B / sqrt(3) in quadrature (a reading anywhere in [0, B] too large).
 
@@ -220,7 +222,9 @@ def withhold_large(measurements, dots, blur: dict | None):
 
     if "clipped_edge_share" not in dots.columns or not len(measurements):
         return measurements, None
-    sig = [b.get("blur_sigma_mm") for b in (blur or {}, (blur or {}).get("pits") or {})]
+    # only where the blur is too much for a diameter tolerance (base_circle.blur_warning): with sharper
+    # optics the clipped step's foot lies close to its edge (the matrix at 35 deg: +0.006-0.015 mm)
+    sig = [b.get("blur_sigma_mm") for b in (blur or {}, (blur or {}).get("pits") or {}) if b.get("too_blurred")]
     sig = [float(v) for v in sig if v is not None and np.isfinite(v)]
     edge = dots.loc[dots["clipped_edge_share"].to_numpy(dtype=float) >= CLIPPED_SHARE_MIN, "dot_id"]
     if not sig or not len(edge):
