@@ -133,6 +133,9 @@ OUTER_LOBE_RISE = 0.1
 #: a pit's ray whose signed contrast turns positive (its lit wall) inside the nominal radius, to at least this
 #: share of the ray's |contrast| peak, has its edge beyond that zero crossing (:func:`outer_lobes`)
 WALL_LOBE_MIN = 0.1
+#: and both stand out of the paper's |contrast| beyond the dot (its median beyond OUTER_LOBE_REACH radii) by
+#: this factor (under a steep light a pit's shading is weak, and the paper's noise makes lobes of its own)
+OUTER_LOBE_NOISE = 4.0
 #: the outer lobe's peak lies within this many nominal radii of the centre (a neighbour's shading lies further)
 OUTER_LOBE_REACH = 1.5
 
@@ -170,7 +173,13 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     between = (idx >= j1[..., None]) & (idx <= j2[..., None])
     dip_j = np.where(between, p, np.inf).argmin(axis=2)
     dip = np.take_along_axis(p, dip_j[..., None], 2)[..., 0]
-    lobe = has & beyond.any(axis=2) & (second >= OUTER_LOBE_MIN * peak) & (second - dip >= OUTER_LOBE_RISE * peak)
+    # the paper's own |contrast| around the dots (its noise, JPEG, texture): a lobe must stand out of it
+    far = rs > OUTER_LOBE_REACH * radius_px
+    # (the sheet's median of the dots' own: a neighbour, the other side's dot, is no paper)
+    paper = float(np.median(np.median((p[:, :, far] if far.any() else p).reshape(len(p), -1), axis=1)))
+    floor = OUTER_LOBE_NOISE * paper
+    lobe = (has & beyond.any(axis=2) & (second >= np.maximum(OUTER_LOBE_MIN * peak, floor))
+            & (second - dip >= np.maximum(OUTER_LOBE_RISE * peak, floor / 2)))
     p = np.where(lobe[..., None] & (idx <= dip_j[..., None]), 0.0, p)
     if signed is not None:
         sg = signed[dots]
@@ -179,7 +188,7 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
         jz = np.where(pos.any(axis=2), pos.argmax(axis=2), len(rs) - 1)
         reach = (idx >= jz[..., None]) & (rs <= OUTER_LOBE_REACH * radius_px)[None, None, :]
         wall = np.where(reach, sg, 0.0).max(axis=2)
-        turn = pos.any(axis=2) & (rs[jz] <= radius_px) & (wall >= WALL_LOBE_MIN * peak) & ~lobe
+        turn = pos.any(axis=2) & (rs[jz] <= radius_px) & (wall >= np.maximum(WALL_LOBE_MIN * peak, floor)) & ~lobe
         p = np.where(turn[..., None] & (idx < jz[..., None]), 0.0, p)
     out = profiles.copy()
     out[dots] = p
