@@ -2,7 +2,7 @@
 issue's ranges, as real captures are, each with exact truth, inspected as a user would and scored.
 
     python benchmarks/capture_random.py [--seeds 1-40] [--jobs 2] [--csv out.csv] [--save DIR]
-                                        [--only-failures]
+                                        [--only-failures] [--lighter-table]
 
 The capture matrix (capture_matrix.py) varies one condition at a time from a nominal scene; this
 draws every parameter at once, from the scene's seed (the same seed gives the same condition and
@@ -96,6 +96,23 @@ def random_condition(seed: int) -> SC.Condition:
     )
 
 
+def lighter_table_condition(seed: int) -> SC.Condition:
+    """capture_random's draw for `seed` on a table lighter than the paper (``--lighter-table``).
+
+    The sheet is not always the brightest thing in view: cream, pink or grey paper on a white desk
+    (scenes.LIGHTER_BACKGROUNDS), or grey paper on the light table (0.8 against grey's 0.68). The
+    paper's share (20-90 %) and placement (centre, corner, cut by the frame's edge) are drawn
+    afresh, every other parameter as :func:`random_condition` draws it for the seed.
+    """
+    rng = np.random.default_rng([15, 2, seed])
+    tint = str(rng.choice(["grey", "cream", "pink"]))
+    background = "light" if tint == "grey" and rng.random() < 0.3 else "white"
+    share = round(float(rng.uniform(0.2, 0.9)), 3)
+    place = str(rng.choice(["centre", "corner", "cut"], p=[0.4, 0.3, 0.3]))
+    return random_condition(seed).replace(name=f"lighter_{seed}", tint=tint, background=background, share=share,
+                                          place=place)
+
+
 def classify(row: dict) -> list[str]:
     """Why a scene fails the bar (empty: it passes)."""
     if row["outcome"] != "ok":
@@ -139,8 +156,8 @@ def pitch_coverage(scene, res) -> float:
 
 
 def run_one(args) -> dict:
-    seed, save = args
-    cond = random_condition(seed)
+    seed, save, lighter = args
+    cond = (lighter_table_condition if lighter else random_condition)(seed)
     c0 = time.process_time()
     scene = SC.render_condition(cond, seed=seed)
     render_s = time.process_time() - c0
@@ -251,6 +268,8 @@ def main(argv=None) -> int:
     ap.add_argument("--csv", default=None, help="write the per-scene rows as CSV")
     ap.add_argument("--save", default=None, help="write every rendered image here")
     ap.add_argument("--only-failures", action="store_true", help="list failing scenes only")
+    ap.add_argument("--lighter-table", action="store_true",
+                    help="the draw on a table lighter than the paper (cream, pink, grey paper on a white desk)")
     a = ap.parse_args(argv)
     try:
         seeds = []
@@ -263,7 +282,7 @@ def main(argv=None) -> int:
     except ValueError:
         print(f"capture_random: bad --seeds '{a.seeds}' (e.g. 1-40 or 3,7,9)", file=sys.stderr)
         return 2
-    tasks = [(s, a.save) for s in seeds]
+    tasks = [(s, a.save, a.lighter_table) for s in seeds]
     t0 = time.perf_counter()
     if a.jobs > 1:
         from multiprocessing import get_context

@@ -44,6 +44,9 @@ from .errors import BrailleCheckError
 TINTS = {"white": (1.0, 1.0, 1.0), "cream": (1.0, 0.96, 0.84), "pink": (1.0, 0.84, 0.87), "grey": (0.72, 0.72, 0.72)}
 PAPER_ALBEDO = 0.95  # white paper; the sensor's white level sets the exposure
 BACKGROUNDS = ("dark", "light", "wood", "mat", "sheet")
+#: tables lighter than tinted paper (a white laminate desk: cream, pink and grey paper are darker than
+#: it; the sheet is not the brightest thing in view), drawn by capture_random --lighter-table
+LIGHTER_BACKGROUNDS = ("white",)
 PAPER_SIZE_MM = (150.0, 110.0)  # the paper around DEFAULT_TEXT's 116.5 x 65 mm block
 PAPER_THICKNESS_MM = 0.15  # casts the thin shadow beside the sheet's edge
 
@@ -192,6 +195,8 @@ class Scene:
     image: np.ndarray
     truth: dict
     camera: S.SynthCamera = field(repr=False)
+    #: the frame's pixels that show paper (bool, the image's shape): the sheet finder's truth
+    paper_mask: np.ndarray | None = field(default=None, repr=False)
 
     def camera_model(self):
         """The true camera with the table plane as its inspection plane (what a perfect calibration gives)."""
@@ -354,6 +359,8 @@ def _background(kind: str, ta, tb, paper_albedo: float, rng) -> np.ndarray:
         return 0.08 * (1 + 0.1 * tex)
     if kind == "light":
         return 0.8 * (1 + 0.02 * tex)
+    if kind == "white":
+        return 0.93 * (1 + 0.015 * tex)
     if kind == "wood":
         u = ta * math.cos(0.35) + tb * math.sin(0.35)
         v = -ta * math.sin(0.35) + tb * math.cos(0.35)
@@ -373,7 +380,7 @@ def _background(kind: str, ta, tb, paper_albedo: float, rng) -> np.ndarray:
         v = -(ta - 35) * math.sin(th) + (tb - 40) * math.cos(th)
         on = (np.abs(u) < 105) & (np.abs(v) < 148.5)
         return np.where(on, paper_albedo * (1 + 0.02 * tex), 0.25 * (1 + 0.05 * tex))
-    raise BrailleCheckError(f"unknown background '{kind}' (known: {', '.join(BACKGROUNDS)})")
+    raise BrailleCheckError(f"unknown background '{kind}' (known: {', '.join(BACKGROUNDS + LIGHTER_BACKGROUNDS)})")
 
 
 # ----------------------------------------------------------------------------- rendering
@@ -555,7 +562,7 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         "defects": [{**df, "violation_kind": S.DEFECT_KINDS[df["kind"]][0]} for df in extra["defects"]],
         "sides": sorted({d["side"] for d in dots}),
     }
-    return Scene(cond, img, truth, camera)
+    return Scene(cond, img, truth, camera, on_paper)
 
 
 def _sensor(rad: np.ndarray, cond: Condition, px_per_mm: float, rng) -> np.ndarray:

@@ -30,10 +30,18 @@ from scipy.ndimage import binary_fill_holes, distance_transform_edt
 SMOOTH_MM = 5.0
 #: the paper's edge: the log brightness changes faster than this per mm (after smoothing)
 EDGE_PER_MM = 0.035
+#: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
+WEAK_EDGE_SHARE = 0.5
 #: a sheet is at least this large, mm^2 (a tenth of an A6 card)
 MIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
+#: a sheet-shaped region fills at least this share of its convex hull
+SHEET_SOLIDITY = 0.92
+#: a pixel is detail where its log brightness differs from the 5-mm median by more than this
+DETAIL_LOG = 0.08
+#: a region carries detail (dots, grain) when at least this share of its pixels are detail
+MIN_DETAIL_SHARE = 0.005
 #: a region's area counts e times less for every this much (log) it is darker than the brightest
 BRIGHTNESS_SCALE_LOG = 0.15
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
@@ -75,6 +83,41 @@ class Sheet:
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
                 **({"why": self.why} if self.why else {})}
+
+
+def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
+                  median: np.ndarray) -> int:
+    """The label of the sheet among the large edge-free regions `big` (see the module's step 3).
+
+    A region is sheet-shaped when it fills at least :data:`SHEET_SOLIDITY` of its convex hull (a
+    page, also cut by the frame or curled, is convex; the table around it, or beside it in an L or
+    a U, is not). It carries detail when at least :data:`MIN_DETAIL_SHARE` of its pixels stand out
+    of the 5-mm median by :data:`DETAIL_LOG` (the dots' highlights and shadows; a plain table,
+    white or dark, has none; wood grain and a cutting mat's lines have). Of the sheet-shaped
+    regions that carry detail (else of the sheet-shaped ones, else of all), the sheet is the
+    largest, its area discounted by its darkness against the brightest of them
+    (:data:`BRIGHTNESS_SCALE_LOG`), within :data:`PAPER_LOG_SPREAD` of it: brightness decides only
+    between regions that shape and detail do not tell apart (a dark or textured table beside the
+    sheet), so that a table lighter than the paper is not taken for it.
+    """
+    level, solid, detail = {}, {}, {}
+    for i in big:
+        x, y, bw, bh = (int(v) for v in stats[i, :4])
+        own = labels[y:y + bh, x:x + bw] == i
+        level[i] = float(np.median(smooth[y:y + bh, x:x + bw][own]))
+        contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        hull = cv2.contourArea(cv2.convexHull(np.concatenate(contours))) if contours else 0.0
+        # (the region's pixels against its hull's polygon, whose corners are pixel centres: a half
+        # pixel of perimeter is added back)
+        perimeter = cv2.arcLength(cv2.convexHull(np.concatenate(contours)), True) if contours else 0.0
+        solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / max(hull + perimeter / 2 + 1, 1.0)
+        diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
+        detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
+    pool = [i for i in big if solid[i] >= SHEET_SOLIDITY] or big
+    pool = [i for i in pool if detail[i] >= MIN_DETAIL_SHARE] or pool
+    brightest = max(level[i] for i in pool)
+    pool = [i for i in pool if level[i] >= brightest - PAPER_LOG_SPREAD]
+    return max(pool, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
 
 
 def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
@@ -122,7 +165,16 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     smooth = cv2.GaussianBlur(smooth, (0, 0), max(0.7, 1.0 * work_px_per_mm))
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
-    edge = np.hypot(gx, gy) > EDGE_PER_MM
+    grad = np.hypot(gx, gy)
+    # hysteresis: the weaker stretches of an edge (the paper's shadowed side, a light table under a
+    # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
+    # what gaps remain (the band they take from the sheet is grown back below)
+    weak = (grad > EDGE_PER_MM * WEAK_EDGE_SHARE).astype(np.uint8)
+    n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
+    strong = np.zeros(n_w, bool)
+    strong[lab_w[grad > EDGE_PER_MM]] = True
+    strong[0] = False
+    edge = cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     # the image data's own border is an edge too (a rectified camera view is not a rectangle)
     inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
     free = inside & ~edge
@@ -133,13 +185,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
                      f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
-    level = {i: float(np.median(smooth[labels == i])) for i in big}
-    brightest = max(level.values())
-    paper = [i for i in big if level[i] >= brightest - PAPER_LOG_SPREAD]
-    # of the bright regions, the sheet is the largest, a region's area discounted by e for every
-    # BRIGHTNESS_SCALE_LOG it is darker than the brightest (a light table is larger than the sheet,
-    # but darker than paper)
-    main = max(paper, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
+    main = _choose_sheet(big, labels, stats, smooth, log, median)
     region = labels == main
     # pixels on the edge band next to the region at its brightness are paper too (the band is
     # up to a smoothing window wide)

@@ -1,0 +1,95 @@
+"""The sheet finder alone (dots/sheet.py, issue #15 point 2) against the rendered paper's exact mask.
+
+    python benchmarks/sheet_find.py [--seeds 1-40] [--lighter-table 1-8] [--matrix]
+
+Each scene (capture_random's draw for a seed, the lighter-table draw of capture_random, or the
+capture matrix's conditions) is rendered, rectified as the inspection rectifies it, and the sheet
+finder is run on the rectified view without its margin. The truth is the frame's paper mask
+(``Scene.paper_mask``) taken through the same rectification. Printed per scene: the truth's share of
+the valid view, the share found, the IoU of the found mask with the truth, the share of the found
+mask that is not paper (off), whether a sheet was found, and the finder's CPU time (ms, the mean of
+a few runs). A scene fails when its IoU is under 0.9.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import capture_random as CR  # noqa: E402
+
+from braillecheck import scenes as SC  # noqa: E402
+from braillecheck.dots.sheet import find_sheet  # noqa: E402
+
+MIN_IOU = 0.9
+
+
+def rect_view(scene):
+    """The rectified view the inspection sees, its valid mask, its scale and the truth paper mask on it."""
+    ins = SC.inspector_for(scene)
+    h, w = scene.image.shape
+    rectifier, _ = ins.rectifier_for(w, h)
+    rect, valid = rectifier.rectify(scene.image.astype(np.float32) / 255.0)
+    truth = rectifier.rectify(scene.paper_mask.astype(np.float32))[0] > 0.5
+    return rect, valid, rectifier.px_per_mm, truth & valid
+
+
+def score(name: str, scene, repeat: int = 3) -> dict:
+    rect, valid, s, truth = rect_view(scene)
+    c0 = time.process_time()
+    for _ in range(repeat):
+        sheet = find_sheet(rect, valid, s, margin_mm=0.0)
+    cpu_ms = (time.process_time() - c0) / repeat * 1000
+    m = sheet.mask & valid
+    inter, union = int((m & truth).sum()), int((m | truth).sum())
+    return dict(name=name, px_per_mm=s, mpx=rect.size / 1e6, truth_share=truth.sum() / valid.sum(),
+                found=sheet.found, share=sheet.share, iou=inter / max(union, 1),
+                off=int((m & ~truth).sum()) / max(int(m.sum()), 1), cpu_ms=cpu_ms,
+                bg=scene.condition.background, tint=scene.condition.tint, place=scene.condition.place)
+
+
+def parse_seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b or a) + 1))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", default="", help="capture_random seeds, e.g. 1-40")
+    ap.add_argument("--lighter-table", default="", help="seeds of capture_random's lighter-table draw, e.g. 1-8")
+    ap.add_argument("--matrix", action="store_true", help="also the capture matrix's conditions (seed 101)")
+    args = ap.parse_args(argv)
+    jobs = [(f"random_{s}", CR.random_condition(s), s) for s in parse_seeds(args.seeds)] if args.seeds else []
+    if args.lighter_table:
+        jobs += [(f"lighter_{s}", CR.lighter_table_condition(s), s) for s in parse_seeds(args.lighter_table)]
+    if args.matrix:
+        jobs += [(c.name, c, 101) for c in SC.capture_matrix() if not c.ink]
+    rows = []
+    print(f"{'scene':<22} {'bg':<6} {'tint':<6} {'place':<6} {'px/mm':>5} {'MP':>4} {'truth':>6} {'found':>6} "
+          f"{'IoU':>6} {'off':>6} {'ms':>6}")
+    for name, cond, seed in jobs:
+        r = score(name, SC.render_condition(cond, seed=seed))
+        rows.append(r)
+        flag = "" if r["iou"] >= MIN_IOU else "  FAIL" + ("" if r["found"] else " (not found)")
+        print(f"{name:<22} {r['bg']:<6} {r['tint']:<6} {r['place']:<6} {r['px_per_mm']:5.2f} {r['mpx']:4.1f} "
+              f"{r['truth_share']:6.3f} {r['share']:6.3f} {r['iou']:6.3f} {r['off']:6.3f} {r['cpu_ms']:6.1f}{flag}",
+              flush=True)
+    if rows:
+        iou = np.array([r["iou"] for r in rows])
+        print(f"\n{len(rows)} scenes: IoU >= {MIN_IOU}: {int((iou >= MIN_IOU).sum())}/{len(rows)}, median IoU "
+              f"{np.median(iou):.3f}, min {iou.min():.3f}; finder CPU median "
+              f"{np.median([r['cpu_ms'] for r in rows]):.1f} ms")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
