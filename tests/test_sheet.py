@@ -12,7 +12,7 @@ from braillecheck.dots.sheet import find_sheet
 PX_PER_MM = 4.0
 
 
-def _view(share, background, gradient=1.0, place="centre", hotspot=0.0, seed=0):
+def _view(share, background, gradient=1.0, place="centre", hotspot=0.0, seed=0, paper=0.92):
     """A 300 x 225 mm view at 4 px/mm with a 150 x 110 mm-scaled sheet of the given share; returns
     (image, true sheet mask). The sheet carries dot-like speckle and a dark stain; the light falls
     off `gradient`:1 across the view."""
@@ -22,15 +22,15 @@ def _view(share, background, gradient=1.0, place="centre", hotspot=0.0, seed=0):
     sw, sh = int(w * np.sqrt(share * 150 / 110 * h / w)), 0
     sh = int(round(share * w * h / max(sw, 1)))
     sw, sh = min(sw, w), min(sh, h)
-    x0 = {"centre": (w - sw) // 2, "corner": 0}[place]
-    y0 = {"centre": (h - sh) // 2, "corner": 0}[place]
+    x0 = {"centre": (w - sw) // 2, "corner": 0, "cut": w - sw}[place]
+    y0 = {"centre": (h - sh) // 2, "corner": 0, "cut": (h - sh) // 2}[place]
     truth = np.zeros((h, w), bool)
     truth[y0:y0 + sh, x0:x0 + sw] = True
-    table = {"dark": 0.08, "light": 0.78, "wood": 0.42}[background]
+    table = {"dark": 0.08, "light": 0.78, "wood": 0.42, "white": 0.93}[background]
     albedo = np.full((h, w), table, np.float32)
     if background == "wood":
         albedo += 0.07 * np.sin(2 * np.pi * (yy + 4 * np.sin(xx / 140)) / (3.2 * PX_PER_MM))
-    albedo[truth] = 0.92
+    albedo[truth] = paper
     # braille-like speckle on the sheet: highlight and shadow pairs
     for _ in range(600):
         cx, cy = rng.integers(x0 + 40, x0 + sw - 40), rng.integers(y0 + 40, y0 + sh - 40)
@@ -64,6 +64,21 @@ def test_the_sheet_is_found_wherever_it_lies_and_however_it_is_lit(share, backgr
     assert (shrunk & ~truth).sum() < 0.002 * truth.sum()
 
 
+@pytest.mark.parametrize("share,background,paper,place,gradient", [
+    (0.25, "light", 0.66, "cut", 1.9),  # grey paper on a lighter table, cut by the frame (capture_random seed 39)
+    (0.5, "white", 0.66, "corner", 1.0),  # grey paper in the corner of a white desk
+    (0.3, "white", 0.80, "centre", 1.5),  # pink paper amid a white desk
+])
+def test_the_sheet_is_found_on_a_table_lighter_than_the_paper(share, background, paper, place, gradient):
+    # the sheet is not the brightest region: it is told by its shape (the table around it, or beside
+    # it in an L or a U, is not convex) and its dots (a plain table has none)
+    img, truth = _view(share, background, gradient, place, paper=paper)
+    sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM, margin_mm=0.0)
+    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
+    assert sheet.found and iou > 0.92, (iou, sheet.info())
+    assert sheet.paper_level < sheet.background_level  # (the paper is darker than the table, as rendered)
+
+
 def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():
     yy, xx = np.mgrid[0:400, 0:500]
     # a floor of 12 mm tiles: edges everywhere, no smooth region of sheet size
@@ -85,6 +100,15 @@ def test_flat_light_and_a_wrong_scale_are_named():
     assert "scale far off" in explain_failure(raking, g * 6.0, (1.8, 3.4))
 
 
+def test_a_camera_view_whose_sheet_fills_it_names_the_missing_sheet_edge():
+    raking = {"mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.9}}
+    sheet = {"found": True, "share": 0.9999, "solidity": 0.99, "paper_level": 0.6, "background_level": None}
+    g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float) * 2.5
+    assert explain_failure({**raking, "sheet": sheet}, g, (1.8, 3.4)).startswith("no sheet found: no edge")
+    # a scanned page fills its view: no cause to name
+    assert explain_failure({**raking, "sheet": {**sheet, "scan": True}}, g, (1.8, 3.4)) == ""
+
+
 def test_a_region_that_is_no_sheet_of_paper_is_named_before_the_light():
     raking = {"mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.02}}
     board = explain_failure({**raking, "sheet": {"found": True, "solidity": 0.55, "paper_level": 0.34,
@@ -104,7 +128,9 @@ def test_a_real_checkerboard_photo_is_not_called_unlit_braille(shared_datasets):
         pytest.skip("../shared/datasets/opencv-left not present")
     with pytest.raises(BrailleCheckError) as exc:
         Inspector(px_per_mm=3.0).inspect(photo)
-    assert "no braille sheet" in str(exc.value) and "no raking light" not in str(exc.value), exc.value
+    # (its squares are too small for a sheet, or the region found is none: either is named, not the light)
+    msg = str(exc.value)
+    assert ("no braille sheet" in msg or "no sheet found" in msg) and "no raking light" not in msg, msg
 
 
 def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():

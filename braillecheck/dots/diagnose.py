@@ -9,9 +9,11 @@ lattice") names the symptom. :func:`explain_failure` adds the most likely cause,
 3. no raking light: the dots' light-and-shadow responses share no direction
    (:data:`MIN_AXIS_COHERENCE`; flat, diffuse or overhead light leaves embossed dots without the
    highlight and shadow the detector looks for);
-4. scale far off: the detections' typical spacing is far from any braille dot pitch (a wrong
+4. no sheet edge: in a camera view, the region taken for the sheet fills the view (paper and table
+   alike in brightness, or the sheet not told from it);
+5. scale far off: the detections' typical spacing is far from any braille dot pitch (a wrong
    ``dpi`` / ``px_per_mm`` or calibration);
-5. otherwise the sheet and light look right, and what is left is said with the options to try.
+6. otherwise the sheet and light look right, and what is left is said with the options to try.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ BLANK_SPREAD = 0.01
 #: a sheet's area over its convex hull's: a page, also curled, torn at a corner or cut by the view's
 #: edge, is nearly convex (0.9 or more); under this the bright region found is no sheet of paper
 MIN_SOLIDITY = 0.75
+#: a camera view (not a scan) whose sheet region covers this share of it has no paper edge found in it
+FILLS_VIEW_SHARE = 0.98
 
 
 def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
@@ -75,6 +79,13 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 f"{evidence['coherence']:.2f}, {MIN_AXIS_COHERENCE} needed), as under flat, diffuse or overhead "
                 "light: light the sheet from one side at a low angle (15-45 deg above the paper), or for ink "
                 "dots give mode='ink'")
+    if (sheet.get("found", False) and not sheet.get("scan") and sheet.get("background_level", 0.0) is None
+            and sheet.get("share", 0.0) >= FILLS_VIEW_SHARE):
+        return ("no sheet found: no edge of the paper was found in the view (the region taken for the sheet fills "
+                f"{sheet['share'] * 100:.0f} % of it), so what lies around the paper was inspected too: if the paper "
+                "does not fill the view, its edge is too faint against the table (paper and table alike in "
+                "brightness): photograph the whole sheet on a plain background much darker (or much lighter) than "
+                "the paper")
     if dots_xy_mm is not None and len(dots_xy_mm) >= 12:
         d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
         spacing_mm = float(np.median(d[:, 1]))

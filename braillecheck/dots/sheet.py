@@ -68,6 +68,7 @@ class Sheet:
     paper_level : the paper's median brightness (0-1) on the sheet
     background_level : the median brightness outside it (nan when the sheet fills the view)
     why : a sentence for the summary when no sheet was found, else ''
+    scan : every pixel of the view carries data (a scanner's page, which may fill it)
     """
 
     mask: np.ndarray
@@ -77,12 +78,13 @@ class Sheet:
     paper_level: float
     background_level: float
     why: str = ""
+    scan: bool = False
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
-                **({"why": self.why} if self.why else {})}
+                **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
@@ -241,4 +243,4 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
-    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background)
+    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background, scan=scan)
