@@ -177,6 +177,11 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     strong[lab_w[grad > EDGE_PER_MM]] = True
     strong[0] = False
     edge = cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    if valid.all():
+        # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
+        # weak stretches would join the lid's and the bed's gentle shading to it and take a strip of the
+        # page 5-11 mm from the border (19 of DSBI's 26 pages)
+        edge = grad > EDGE_PER_MM
     # the image data's own border is an edge too (a rectified camera view is not a rectangle)
     inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
     free = inside & ~edge
