@@ -1,6 +1,6 @@
 """Stage 1a of dot detection: where the sheet of paper is in the rectified view.
 
-The paper is found as the bright, smooth, sheet-shaped region of the view, wherever it lies and
+The paper is found as the smooth, sheet-shaped region of the view bounded by a brightness step, wherever it lies and
 however much of the view it fills, under uneven light (a gradient, vignetting, a hot spot):
 
 1. the view is shrunk to about 1 px/mm and its log brightness median-filtered over
@@ -8,10 +8,14 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
 2. the paper's edge is where that log brightness changes faster than :data:`EDGE_PER_MM` per mm
    (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
    is 0.006 per mm, and the table's texture is smoothed away);
-3. the regions between the edges are labelled; the sheet is the brightest one of at least
-   :data:`MIN_SHEET_MM2` by its median, and of the regions within :data:`PAPER_LOG_SPREAD` of
-   it the largest, discounted by its darkness (:data:`BRIGHTNESS_SCALE_LOG`: a light table is
-   larger than the sheet but darker; uneven light does not split the paper: it has no edge),
+   (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`);
+3. the regions between the edges are labelled; of those of at least :data:`MIN_SHEET_MM2`, the
+   sheet is chosen by its shape first (convex: :data:`SHEET_SOLIDITY`), then by its detail (the
+   dots: :data:`MIN_DETAIL_SHARE`), and only then by brightness: of the remaining regions within
+   :data:`PAPER_LOG_SPREAD` of the brightest, the largest, discounted by its darkness
+   (:data:`BRIGHTNESS_SCALE_LOG`: a dark table is larger than the sheet but darker); a table
+   lighter than the paper is not taken for it (:func:`_choose_sheet`; uneven light does not
+   split the paper: it has no edge),
    grown over the edge band where the median brightness is the sheet's, closed over
    :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
    holes filled;
@@ -108,11 +112,11 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         own = labels[y:y + bh, x:x + bw] == i
         level[i] = float(np.median(smooth[y:y + bh, x:x + bw][own]))
         contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        hull = cv2.contourArea(cv2.convexHull(np.concatenate(contours))) if contours else 0.0
-        # (the region's pixels against its hull's polygon, whose corners are pixel centres: a half
-        # pixel of perimeter is added back)
-        perimeter = cv2.arcLength(cv2.convexHull(np.concatenate(contours)), True) if contours else 0.0
-        solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / max(hull + perimeter / 2 + 1, 1.0)
+        hull = cv2.convexHull(np.concatenate(contours)) if contours else None
+        # (the region's pixels against its hull's polygon, whose corners are pixel centres: half a
+        # pixel along its perimeter is added back)
+        hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1 if hull is not None else 1.0
+        solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
         diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
         detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
     pool = [i for i in big if solid[i] >= SHEET_SOLIDITY] or big
@@ -168,20 +172,21 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
     grad = np.hypot(gx, gy)
-    # hysteresis: the weaker stretches of an edge (the paper's shadowed side, a light table under a
-    # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
-    # what gaps remain (the band they take from the sheet is grown back below)
-    weak = (grad > EDGE_PER_MM * WEAK_EDGE_SHARE).astype(np.uint8)
-    n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
-    strong = np.zeros(n_w, bool)
-    strong[lab_w[grad > EDGE_PER_MM]] = True
-    strong[0] = False
-    edge = cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     if valid.all():
         # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
-        # weak stretches would join the lid's and the bed's gentle shading to it and take a strip of the
-        # page 5-11 mm from the border (19 of DSBI's 26 pages)
+        # weak stretches below would join the lid's and the bed's gentle shading to it and take a
+        # strip of the page 5-11 mm from the border (19 of DSBI's 26 pages)
         edge = grad > EDGE_PER_MM
+    else:
+        # hysteresis: the weaker stretches of an edge (the paper's shadowed side, a light table under a
+        # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
+        # what gaps remain (the band they take from the sheet is grown back below)
+        weak = (grad > EDGE_PER_MM * WEAK_EDGE_SHARE).astype(np.uint8)
+        n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
+        strong = np.zeros(n_w, bool)
+        strong[lab_w[grad > EDGE_PER_MM]] = True
+        strong[0] = False
+        edge = cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     # the image data's own border is an edge too (a rectified camera view is not a rectangle)
     inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
     free = inside & ~edge
