@@ -1,6 +1,6 @@
 """Stage 1a of dot detection: where the sheet of paper is in the rectified view.
 
-The paper is found as the bright, smooth, sheet-shaped region of the view, wherever it lies and
+The paper is found as the smooth, sheet-shaped region of the view bounded by a brightness step, wherever it lies and
 however much of the view it fills, under uneven light (a gradient, vignetting, a hot spot):
 
 1. the view is shrunk to about 1 px/mm and its log brightness median-filtered over
@@ -8,10 +8,14 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
 2. the paper's edge is where that log brightness changes faster than :data:`EDGE_PER_MM` per mm
    (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
    is 0.006 per mm, and the table's texture is smoothed away);
-3. the regions between the edges are labelled; the sheet is the brightest one of at least
-   :data:`MIN_SHEET_MM2` by its median, and of the regions within :data:`PAPER_LOG_SPREAD` of
-   it the largest, discounted by its darkness (:data:`BRIGHTNESS_SCALE_LOG`: a light table is
-   larger than the sheet but darker; uneven light does not split the paper: it has no edge),
+   (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`);
+3. the regions between the edges are labelled; of those of at least :data:`MIN_SHEET_MM2`, the
+   sheet is chosen by its shape first (convex: :data:`SHEET_SOLIDITY`), then by its detail (the
+   dots: :data:`MIN_DETAIL_SHARE`), and only then by brightness: of the remaining regions within
+   :data:`PAPER_LOG_SPREAD` of the brightest, the largest, discounted by its darkness
+   (:data:`BRIGHTNESS_SCALE_LOG`: a dark table is larger than the sheet but darker); a table
+   lighter than the paper is not taken for it (:func:`_choose_sheet`; uneven light does not
+   split the paper: it has no edge),
    grown over the edge band where the median brightness is the sheet's, closed over
    :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
    holes filled;
@@ -30,10 +34,18 @@ from scipy.ndimage import binary_fill_holes, distance_transform_edt
 SMOOTH_MM = 5.0
 #: the paper's edge: the log brightness changes faster than this per mm (after smoothing)
 EDGE_PER_MM = 0.035
+#: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
+WEAK_EDGE_SHARE = 0.5
 #: a sheet is at least this large, mm^2 (a tenth of an A6 card)
 MIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
+#: a sheet-shaped region fills at least this share of its convex hull
+SHEET_SOLIDITY = 0.92
+#: a pixel is detail where its log brightness differs from the 5-mm median by more than this
+DETAIL_LOG = 0.08
+#: a region carries detail (dots, grain) when at least this share of its pixels are detail
+MIN_DETAIL_SHARE = 0.005
 #: a region's area counts e times less for every this much (log) it is darker than the brightest
 BRIGHTNESS_SCALE_LOG = 0.15
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
@@ -60,6 +72,7 @@ class Sheet:
     paper_level : the paper's median brightness (0-1) on the sheet
     background_level : the median brightness outside it (nan when the sheet fills the view)
     why : a sentence for the summary when no sheet was found, else ''
+    scan : every pixel of the view carries data (a scanner's page, which may fill it)
     """
 
     mask: np.ndarray
@@ -69,12 +82,48 @@ class Sheet:
     paper_level: float
     background_level: float
     why: str = ""
+    scan: bool = False
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
-                **({"why": self.why} if self.why else {})}
+                **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {})}
+
+
+def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
+                  median: np.ndarray) -> int:
+    """The label of the sheet among the large edge-free regions `big` (see the module's step 3).
+
+    A region is sheet-shaped when it fills at least :data:`SHEET_SOLIDITY` of its convex hull (a
+    page, also cut by the frame or curled, is convex; the table around it, or beside it in an L or
+    a U, is not). It carries detail when at least :data:`MIN_DETAIL_SHARE` of its pixels stand out
+    of the 5-mm median by :data:`DETAIL_LOG` (the dots' highlights and shadows; a plain table,
+    white or dark, has none; wood grain and a cutting mat's lines have). Of the sheet-shaped
+    regions that carry detail (else of the sheet-shaped ones, else of all), the sheet is the
+    largest, its area discounted by its darkness against the brightest of them
+    (:data:`BRIGHTNESS_SCALE_LOG`), within :data:`PAPER_LOG_SPREAD` of it: brightness decides only
+    between regions that shape and detail do not tell apart (a dark or textured table beside the
+    sheet), so that a table lighter than the paper is not taken for it.
+    """
+    level, solid, detail = {}, {}, {}
+    for i in big:
+        x, y, bw, bh = (int(v) for v in stats[i, :4])
+        own = labels[y:y + bh, x:x + bw] == i
+        level[i] = float(np.median(smooth[y:y + bh, x:x + bw][own]))
+        contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        hull = cv2.convexHull(np.concatenate(contours)) if contours else None
+        # (the region's pixels against its hull's polygon, whose corners are pixel centres: half a
+        # pixel along its perimeter is added back)
+        hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1 if hull is not None else 1.0
+        solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
+        diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
+        detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
+    pool = [i for i in big if solid[i] >= SHEET_SOLIDITY] or big
+    pool = [i for i in pool if detail[i] >= MIN_DETAIL_SHARE] or pool
+    brightest = max(level[i] for i in pool)
+    pool = [i for i in pool if level[i] >= brightest - PAPER_LOG_SPREAD]
+    return max(pool, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
 
 
 def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
@@ -122,7 +171,22 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     smooth = cv2.GaussianBlur(smooth, (0, 0), max(0.7, 1.0 * work_px_per_mm))
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
-    edge = np.hypot(gx, gy) > EDGE_PER_MM
+    grad = np.hypot(gx, gy)
+    if valid.all():
+        # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
+        # weak stretches below would join the lid's and the bed's gentle shading to it and take a
+        # strip of the page 5-11 mm from the border (19 of DSBI's 26 pages)
+        edge = grad > EDGE_PER_MM
+    else:
+        # hysteresis: the weaker stretches of an edge (the paper's shadowed side, a light table under a
+        # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
+        # what gaps remain (the band they take from the sheet is grown back below)
+        weak = (grad > EDGE_PER_MM * WEAK_EDGE_SHARE).astype(np.uint8)
+        n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
+        strong = np.zeros(n_w, bool)
+        strong[lab_w[grad > EDGE_PER_MM]] = True
+        strong[0] = False
+        edge = cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     # the image data's own border is an edge too (a rectified camera view is not a rectangle)
     inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
     free = inside & ~edge
@@ -133,13 +197,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
                      f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
-    level = {i: float(np.median(smooth[labels == i])) for i in big}
-    brightest = max(level.values())
-    paper = [i for i in big if level[i] >= brightest - PAPER_LOG_SPREAD]
-    # of the bright regions, the sheet is the largest, a region's area discounted by e for every
-    # BRIGHTNESS_SCALE_LOG it is darker than the brightest (a light table is larger than the sheet,
-    # but darker than paper)
-    main = max(paper, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
+    main = _choose_sheet(big, labels, stats, smooth, log, median)
     region = labels == main
     # pixels on the edge band next to the region at its brightness are paper too (the band is
     # up to a smoothing window wide)
@@ -195,4 +253,4 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
-    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background)
+    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background, scan=scan)
