@@ -49,6 +49,17 @@ def run(capsys, *args):
     return exc.value.code, out.out, out.err
 
 
+def inspect(capsys, root: Path, names: str, out: Path, *options):
+    """`braillecheck inspect` of the scenes `names` ("two_a two_b pits") at the scenes' dpi into `out`:
+    (exit code, stdout, stderr)."""
+    return run(capsys, "inspect", *(root / f"{n}.png" for n in names.split()), "--dpi", DPI, "--out", out, *options)
+
+
+def shared_light(out: Path) -> dict:
+    """batch.json's shared_light of the run into `out`."""
+    return json.loads((out / "batch.json").read_text())["shared_light"]
+
+
 def _matched(out: Path, name: str, truth: pd.DataFrame, side: str) -> int:
     """How many of the sheet's reported `side` dots lie within 0.3 mm of a true dot of that side."""
     d = pd.read_csv(out / name / "dots.csv")
@@ -64,8 +75,7 @@ def _matched(out: Path, name: str, truth: pd.DataFrame, side: str) -> int:
 def test_a_pits_only_sheet_borrows_the_batchs_light_and_reads_its_pits_as_pits(scans, capsys, tmp_path):
     root, truth = scans
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                            "--dpi", DPI, "--side", "both", "--out", out, "--jobs", 2)
+    code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--side", "both", "--jobs", 2)
     assert code == 0, err
     batch = json.loads((out / "batch.json").read_text())
     shared = batch["shared_light"]
@@ -103,8 +113,7 @@ def test_a_pits_only_sheet_inspected_as_the_recto_is_an_error_in_the_command_lin
     the main process had no worker's settings, and said "side='verso'", then "try --side verso" again."""
     root, _ = scans
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                            "--dpi", DPI, "--out", out, "--jobs", 2)
+    code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--jobs", 2)
     assert code == 1, err
     line = [ln for ln in stdout.splitlines() if ln.startswith("ERROR") and "pits.png" in ln]
     assert len(line) == 1, stdout
@@ -120,10 +129,9 @@ def test_a_pits_only_sheet_inspected_as_the_recto_is_an_error_in_the_command_lin
 def test_decided_sheets_that_disagree_lend_nothing_and_the_weak_sheet_says_why(scans, capsys, tmp_path):
     root, truth = scans
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_lit_below.png", root / "pits.png",
-                            "--dpi", DPI, "--side", "both", "--out", out)
+    code, stdout, err = inspect(capsys, root, "two_a two_lit_below pits", out, "--side", "both")
     assert code == 0, err
-    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    shared = shared_light(out)
     assert not shared["lent"] and shared["agreement_deg"] > 170 and "disagree" in shared["reason"], shared
     # the guess stands: its pits reported as this side's bumps, with today's warning and the reason
     dots = pd.read_csv(out / "pits" / "dots.csv")
@@ -211,10 +219,10 @@ def test_the_dask_path_lends_the_light_too(scans, capsys, tmp_path):
     out = tmp_path / "out"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
                                   silence_logs=40) as cluster:
-        code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                                "--dpi", DPI, "--side", "both", "--out", out, "--dask", cluster.scheduler_address)
+        code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--side", "both",
+                                    "--dask", cluster.scheduler_address)
     assert code == 0, err
-    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    shared = shared_light(out)
     assert shared["lent"] and shared["lenders"] == ["two_a", "two_b"] and not shared["confirmed"], shared
     # --side both: the guess read the pits as bumps (turned round), so the sheet is inspected again, on the
     # cluster, with the batch's light: every pit on the verso
@@ -229,10 +237,9 @@ def test_a_guess_on_the_batchs_side_is_confirmed_not_inspected_again(scans, caps
     # --side verso reads a one-kind sheet's dots as pits: the guess already lies on the batch's side
     root, truth = scans
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                            "--dpi", DPI, "--side", "verso", "--out", out)
+    code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--side", "verso")
     assert code == 0, err
-    shared = json.loads((out / "batch.json").read_text())["shared_light"]
+    shared = shared_light(out)
     assert shared["confirmed"] == ["pits"] and shared["lenders"] == ["two_a", "two_b"], shared
     assert "inspected again" not in err and sum("pits.png" in ln for ln in stdout.splitlines()) == 1, (stdout, err)
     assert "pits.png: the light's sign on this sheet was a guess" in err and "confirmed" in err
@@ -259,8 +266,7 @@ def test_an_interrupt_before_the_reinspection_says_the_first_reading_stands(scan
 
     monkeypatch.setattr(B, "_inspect_one", interrupted_when_relit)
     out = tmp_path / "out"
-    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", root / "pits.png",
-                            "--dpi", DPI, "--side", "both", "--out", out)
+    code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--side", "both")
     assert code == 130, err
     assert "3 of 3 sheet(s) done, 0 not inspected, 1 not inspected again with the batch's light" in stdout, stdout
     assert "pits.png: interrupted before its inspection with the batch's light" in err, err
