@@ -10,6 +10,7 @@ cells and dots are counted from 1 everywhere in the report, as people count them
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import html
 import json
 import sys
@@ -630,16 +631,15 @@ def _latin1(text: str) -> bool:
 
 def _drawable(ch: str) -> bool:
     """Whether matplotlib's default TrueType font (DejaVu) has a glyph for `ch`."""
+    return ch.isspace() or _dejavu().get_char_index(ord(ch)) != 0
+
+
+@functools.lru_cache(maxsize=1)
+def _dejavu():
     from matplotlib import font_manager
     from matplotlib.ft2font import FT2Font
 
-    global _DEJAVU
-    if _DEJAVU is None:
-        _DEJAVU = FT2Font(font_manager.findfont("DejaVu Sans"))
-    return ch.isspace() or _DEJAVU.get_char_index(ord(ch)) != 0
-
-
-_DEJAVU = None
+    return FT2Font(font_manager.findfont("DejaVu Sans"))
 
 
 def _draw_pages(pdf, pages, plt, mpimg) -> None:

@@ -263,7 +263,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     """
     from .dots.contrast import local_contrast
     from .dots.detect import detection_factor
-    from .dots.filters import sample_patches, shrink
+    from .dots.filters import sample_patches, shrink, shrink_mask
     from .dots.templates import patch_half_width_px
 
     n = len(found)
@@ -279,8 +279,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         contrast, inside = detection_copy
     else:
         contrast = shrink(local_contrast(rect, valid, px_per_mm), factor)
-        # (at factor 1 the shrunk mask is the mask itself)
-        inside = np.asarray(valid, bool) if factor == 1 else shrink(valid.astype(np.float32), factor) > 0.999
+        inside = shrink_mask(valid, factor)
     radius = nominal_diameter_mm / 2 * s_ppm
     h = patch_half_width_px(radius)
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)

@@ -504,13 +504,11 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                                                     px_per_mm, shadow_dir, info, base=contrast_abs,
                                                     cache=probe_cache, origin_px=origin), radii)
     if image is not None:
-        from .clipped import clip_aware_radii
+        from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
 
         radii, share = clip_aware_radii(contrast_abs, image, centres, radii, radius_px, px_per_mm, shadow_dir,
                                         kinds, info=clipped, origin_px=origin)
         if clipped is not None:
-            from .clipped import CLIPPED_SHARE_MIN
-
             clipped["share"] = share[keep]
             clipped["clipped_dots"] = int((share[keep] >= CLIPPED_SHARE_MIN).sum())  # of the dots kept, as counted
             clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]

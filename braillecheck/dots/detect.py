@@ -11,7 +11,7 @@ from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
 from .clipped import clipping_warning
 from .contrast import local_contrast
-from .filters import shrink
+from .filters import shrink, shrink_mask
 from .light import ink_or_steep_light, light_direction, steep_light_failed
 from .matched import matched_candidates
 from .not_braille import edge_lines, edge_rows
@@ -78,9 +78,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     small_px_per_mm = px_per_mm / factor
     y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, int(factor) if float(factor).is_integer() else 1)
     small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
-    # (at factor 1 the shrunk mask is the mask itself)
-    small_sheet = (np.asarray(sheet[y0:y1, x0:x1], bool) if factor == 1
-                   else shrink(sheet[y0:y1, x0:x1].astype(np.float32), factor) > 0.999)
+    small_sheet = shrink_mask(sheet[y0:y1, x0:x1], factor)
     info["detection_px_per_mm"] = float(small_px_per_mm)
     mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
@@ -155,7 +153,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
     if (y0, x0, y1, x1) != (0, 0) + sheet.shape:  # the lines are sought on the whole frame's copy
         small_contrast = shrink(contrast, factor)
-        small_sheet = np.asarray(sheet, bool) if factor == 1 else shrink(sheet.astype(np.float32), factor) > 0.999
+        small_sheet = shrink_mask(sheet, factor)
     on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
     if keep is not None:
         keep.update(small_contrast=small_contrast, small_sheet=small_sheet)

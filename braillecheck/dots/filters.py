@@ -207,6 +207,13 @@ def shrink(img: np.ndarray, factor: float) -> np.ndarray:
     return cv2.resize(img, None, fx=1 / factor, fy=1 / factor, interpolation=cv2.INTER_AREA)
 
 
+def shrink_mask(mask: np.ndarray, factor: float) -> np.ndarray:
+    """`mask` on the grid :func:`shrink` makes: the pixels wholly inside it (the mask itself for factor 1)."""
+    if factor == 1:
+        return np.asarray(mask, bool)
+    return shrink(np.asarray(mask).astype(np.float32), factor) > 0.999
+
+
 def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray,
                    cubic: bool = False, replicate: bool = False, origin_px: tuple[int, int] = (0, 0)) -> np.ndarray:
     """``sample(img, centres_px[:, 0, None, None] + xx, centres_px[:, 1, None, None] + yy, replicate, cubic,

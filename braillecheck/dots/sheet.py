@@ -172,7 +172,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
     grad = np.hypot(gx, gy)
-    if valid.all():
+    scan = bool(valid.all())  # a scan: the image is the grid, every pixel carries data
+    if scan:
         # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
         # weak stretches below would join the lid's and the bed's gentle shading to it and take a
         # strip of the page 5-11 mm from the border (19 of DSBI's 26 pages)
@@ -243,7 +244,6 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                                             borderValue=0).astype(bool)
     paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
     carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
-    scan = bool(valid.all())
     if scan:
         # a scan (the image is the grid, every pixel carries data): its border is the scanner's
         # bed, where the page's own edge, the lid strip and a dark rim lie; it keeps the margin
