@@ -48,36 +48,64 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     """
     a, h = float(a_mm), max(float(h_mm), 1e-4)
     R = (a * a + h * h) / (2 * h)
-    r2 = dx_mm * dx_mm + dy_mm * dy_mm
-    inside = r2 < a * a
-    s = np.sqrt(np.clip(R * R - r2, 1e-12, None))
     dt = dx_mm.dtype if np.issubdtype(np.asarray(dx_mm).dtype, np.floating) else np.float64
     L = np.asarray(lights, dt)
     lx, ly, lz = (L[:, i].reshape((-1,) + (1,) * dx_mm.ndim) for i in range(3))
-    ndotl = (dx_mm * lx + dy_mm * ly + s * lz) / R
-    cap = ambient + (1 - ambient) * np.clip(ndotl, 0, None) / lz
-    # a paper sample is in shadow when its ray towards the light enters the sphere (centre
-    # at height h - R) at a positive distance
     qz = R - h
-    b = dx_mm * lx + dy_mm * ly + qz * lz
-    c = r2 - 2 * R * h + h * h  # r2 + qz^2 - R^2, without the cancellation
-    disc = b * b - c
-    t2 = -b + np.sqrt(np.clip(disc, 0, None))
+    # (the arithmetic below is the formulas' in their order, in place where it can be: the fit
+    # renders a cap some 40 times per dot and light)
+    r2 = dx_mm * dx_mm
+    r2 += dy_mm * dy_mm
+    pl = dx_mm * lx
+    pl += dy_mm * ly
+    # the cap's Lambert shading: n.l with n = (dx, dy, s) / R on the sphere
+    s = np.maximum(R * R - r2, 1e-12)
+    np.sqrt(s, out=s)
+    ndotl = s * lz
+    ndotl += pl
+    ndotl /= R
+    np.maximum(ndotl, 0, out=ndotl)
+    ndotl *= 1 - ambient
+    ndotl /= lz
+    cap = np.add(ambient, ndotl, out=ndotl)
+    # a paper sample is in shadow when its ray towards the light enters the sphere (centre
+    # at height h - R) at a positive distance t2 = -b + sqrt(disc)
+    b = np.add(pl, qz * lz, out=pl)
+    bb = b * b
+    c = r2 - 2 * R * h  # r2 + qz^2 - R^2, without the cancellation
+    c += h * h
+    disc = bb - c
+    inside = r2 < a * a
     if soft_mm <= 0:
-        shadow = (~inside) & (disc > 0) & (t2 > 0)
+        shadow = (~inside) & (disc > 0) & (np.sqrt(np.maximum(disc, 0)) > b)
         out = np.where(shadow, ambient, 1.0)
         return np.where(inside, cap, out), inside
+    lit = np.sqrt(np.maximum(disc, 0, out=disc), out=disc) > b  # t2 > 0 (-b + x > 0 is x > b in floats)
     # the ray's closest approach to the sphere's centre against R, and the rim
-    miss = np.sqrt(np.clip(r2 + qz * qz - b * b, 0, None))
-    shade = np.clip((R - miss) / soft_mm + 0.5, 0, 1) * (t2 > 0)
-    out = 1.0 - (1.0 - ambient) * shade
-    w_in = np.clip((a - np.sqrt(r2)) / soft_mm + 0.5, 0, 1)
-    return w_in * cap + (1 - w_in) * out, inside
+    miss = (r2 + qz * qz) - bb
+    shade = np.sqrt(np.maximum(miss, 0, out=miss), out=miss)
+    shade = np.subtract(R, shade, out=shade)
+    shade /= soft_mm
+    shade += 0.5
+    np.minimum(np.maximum(shade, 0, out=shade), 1, out=shade)
+    shade *= lit
+    shade *= 1.0 - ambient
+    out = np.subtract(1.0, shade, out=shade)
+    w_in = np.sqrt(r2, out=r2)
+    w_in = np.subtract(a, w_in, out=w_in)
+    w_in /= soft_mm
+    w_in += 0.5
+    np.minimum(np.maximum(w_in, 0, out=w_in), 1, out=w_in)
+    img = w_in * cap
+    img += (1 - w_in) * out
+    return img, inside
 
 
-def _compose(own, back):
-    """The renderer's rule where two dots' effects overlap: the larger departure from paper."""
-    return np.where(np.abs(own - 1) > np.abs(back - 1), own, back)
+def _compose(own, back, back_departure=None):
+    """The renderer's rule where two dots' effects overlap: the larger departure from paper
+    (back_departure: |back - 1|, when the caller keeps it for a background it composes often)."""
+    d = np.abs(own - 1)
+    return np.where(d > (np.abs(back - 1) if back_departure is None else back_departure), own, back)
 
 
 class _Patch:
@@ -134,7 +162,8 @@ class _Patch:
             if usable is not None:
                 m &= usable[k, y0:y1, x0:x1]
             n_used += int(m.sum())
-            self.parts.append((k, X, Y, back, m, obs[k, y0:y1, x0:x1][m].astype(np.float32), (h, w)))
+            self.parts.append((k, X, Y, (back, np.abs(back - 1)), m, obs[k, y0:y1, x0:x1][m].astype(np.float32),
+                               (h, w)))
         self.ok = n_used >= 50
         self.target = np.concatenate([p[5] for p in self.parts])
         self.c_mm = (cx / s, cy / s)
@@ -152,7 +181,7 @@ class _Patch:
                 cx, cy = cx + shifts[k, 0], cy + shifts[k, 1]
             own, _ = render_caps(X - np.float32(cx), Y - np.float32(cy), a, h, self.L[k:k + 1], self.ambient,
                                  self.soft)
-            img = _compose(own[0], back)
+            img = _compose(own[0], *back)
             if ss > 1:
                 img = cv2.resize(img, (ww, hh), interpolation=cv2.INTER_AREA)
             if self.blur_px > 0:

@@ -205,15 +205,23 @@ class SensorModel:
     jpeg_quality: int | None = None
 
 
+@lru_cache(maxsize=4)
+def _corner_distance2(H: int, W: int) -> np.ndarray:
+    """Each pixel's squared distance from the image centre over the corner's (float32, read-only): the
+    vignetting's fall-off, the same for every image of a camera."""
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    r2 = ((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2)
+    r2.setflags(write=False)
+    return r2
+
+
 def _sensor(radiance: np.ndarray, sensor: SensorModel, rng: np.random.Generator) -> np.ndarray:
     import cv2
 
     img = radiance.astype(np.float32)
     if sensor.blur_sigma_px > 0:
         img = cv2.GaussianBlur(img, (0, 0), sensor.blur_sigma_px)
-    H, W = img.shape
-    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
-    r2 = ((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2)
+    r2 = _corner_distance2(*img.shape)
     img = img * (1 - sensor.vignetting * r2) * sensor.white_level
     noise = np.sqrt(sensor.read_noise**2 + sensor.shot_noise**2 * np.clip(img, 0, None) / sensor.white_level)
     img = img + rng.standard_normal(img.shape).astype(np.float32) * noise
@@ -262,14 +270,63 @@ def board_radiance(board: Board, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return out
 
 
+#: pixels of a board view within this many pixels of a pixel whose centre sees another radiance
+#: (a square's edge or corner, the board's outline) get all ss x ss samples; the others see one
+#: radiance at every sample (a square's corner in the image is wider than 40 deg at the poses
+#: rendered here, and a 5 x 5 neighbourhood of centres leaves no wedge that wide unseen)
+BOARD_EDGE_REACH_PX = 2
+
+
+def _plane_xy(Hi: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plane point (mm) of the normalised ray (x, y) through the inverse homography Hi, and whether
+    the plane lies in front (the arithmetic of plane_coords, sample by sample)."""
+    w = Hi[2, 0] * x + Hi[2, 1] * y + Hi[2, 2]
+    X = (Hi[0, 0] * x + Hi[0, 1] * y + Hi[0, 2]) / w
+    Y = (Hi[1, 0] * x + Hi[1, 1] * y + Hi[1, 2]) / w
+    return X, Y, w > 0
+
+
+def _board_samples(board: Board, Hi: np.ndarray, n: np.ndarray) -> np.ndarray:
+    X, Y, valid = _plane_xy(Hi, n[..., 0], n[..., 1])
+    return np.where(valid, board_radiance(board, X, Y), 0.3)
+
+
 def render_board(camera: SynthCamera, board: Board, rvec, tvec, sensor: SensorModel, rng, ss: int = 3) -> np.ndarray:
+    """A view of the board: each pixel the mean of its ss x ss samples' radiance. The board is flat
+    squares: a pixel whose neighbourhood's centres (BOARD_EDGE_REACH_PX) all see one radiance sees it at
+    every sample, so only the pixels near an edge are sampled ss x ss times (the same samples and the
+    same mean, byte for byte, as sampling every pixel, in a fraction of the time)."""
+    import cv2
+
+    n = _sample_rays(camera, ss)
+    R = _rodrigues(rvec)
+    t = np.asarray(tvec, dtype=np.float64).reshape(3)
+    Hi = np.linalg.inv(np.column_stack([R[:, 0], R[:, 1], t]))
+    H, W = camera.height_px, camera.width_px
+    c = ss // 2
+    centre = _board_samples(board, Hi, n[c::ss, c::ss])  # (H, W): a sample of each pixel
+    if ss > 1:
+        k = 2 * BOARD_EDGE_REACH_PX + 1
+        kernel = np.ones((k, k), np.uint8)
+        lo = cv2.erode(centre, kernel, borderType=cv2.BORDER_REPLICATE)
+        hi = cv2.dilate(centre, kernel, borderType=cv2.BORDER_REPLICATE)
+        edge = lo != hi
+        b = BOARD_EDGE_REACH_PX  # the frame's border: no neighbours beyond it to see an edge
+        edge[:b], edge[-b:], edge[:, :b], edge[:, -b:] = True, True, True, True
     # in blocks of 64 pixel rows: temporaries of a few MB instead of the whole sample grid's
-    # (the same image, byte for byte, in less time)
-    step = 64 * ss
-    rad = np.empty((camera.height_px, camera.width_px))
-    for r0 in range(0, camera.height_px * ss, step):
-        X, Y, valid = plane_coords(camera, rvec, tvec, ss, rows=slice(r0, r0 + step))
-        rad[r0 // ss:(r0 + step) // ss] = _downsample(np.where(valid, board_radiance(board, X, Y), 0.3), ss)
+    step = 64
+    rad = np.empty((H, W))
+    for r0 in range(0, H, step):
+        r1 = min(r0 + step, H)
+        samples = np.repeat(np.repeat(centre[r0:r1], ss, axis=0), ss, axis=1)
+        if ss > 1:
+            iy, ix = np.nonzero(edge[r0:r1])
+            if len(iy):
+                oy, ox = np.divmod(np.arange(ss * ss), ss)
+                sy = (iy[:, None] * ss + oy).ravel()
+                sx = (ix[:, None] * ss + ox).ravel()
+                samples[sy, sx] = _board_samples(board, Hi, n[r0 * ss + sy, sx])
+        rad[r0:r1] = _downsample(samples, ss)
     return _sensor(rad, sensor, rng)
 
 
