@@ -272,8 +272,8 @@ def board_radiance(board: Board, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 #: pixels of a board view within this many pixels of a pixel whose centre sees another radiance
 #: (a square's edge or corner, the board's outline) get all ss x ss samples; the others see one
-#: radiance at every sample (a square's corner in the image is wider than 40 deg at the poses
-#: rendered here, and a 5 x 5 neighbourhood of centres leaves no wedge that wide unseen)
+#: radiance at every sample (a 5 x 5 neighbourhood of centres leaves no wedge wider than 33 deg unseen
+#: from any sample; a square's corner is 2 atan(cos tilt) wide or more: 79 deg at a 35 deg tilt)
 BOARD_EDGE_REACH_PX = 2
 
 
