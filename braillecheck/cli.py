@@ -560,7 +560,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     with _loading():  # pandas
         from .batch import run_batch
         from .fileio import collect_images
-        from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side
+        from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side, parse_scale
+        from .standards import load_profile
 
     if ink and embossed:
         raise BrailleCheckError("give only one of --ink and --embossed")
@@ -587,6 +588,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                       threshold=threshold, min_dot_mm=min_dot_mm, light=light, weighted_centroid=weighted,
                       min_strength=min_strength)
     DotSettings.parse(opts)  # bad option values fail before the images are searched
+    parse_scale(calibration, px_per_mm, dpi)  # and before the pipeline's modules load (a second of CPU)
+    load_profile(standard)
     settings = InspectSettings(calibration=str(calibration) if calibration else None, dpi=dpi, px_per_mm=px_per_mm,
                                standard=standard, dot_options=opts, side=Side.parse(side, "side"),
                                expect=str(expect) if expect else None, page=page,

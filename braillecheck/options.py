@@ -25,6 +25,38 @@ def bad_value(param: str, value, problem: str) -> BrailleCheckError:
     return BrailleCheckError(f"{param}={shown}: {problem}", param=param)
 
 
+def parse_scale(calibration, px_per_mm, dpi) -> tuple[bool, float | None, tuple]:
+    """Check the scale options as given: one of a calibration, `px_per_mm` (a number or ``"auto"``) and `dpi`.
+
+    Returns ``(auto_scale, px_per_mm, scale_given)``: whether the scale is to be read from the sheet, the
+    scale in px/mm (None for a calibration or ``auto``) and the option that gave it with its value as
+    given (for the messages about it). Bad values raise BrailleCheckError naming the parameter; this
+    runs before the pipeline's modules are loaded, so a mistyped scale fails at once.
+    """
+    auto_scale = isinstance(px_per_mm, str) and px_per_mm.strip().lower() == "auto"
+    if isinstance(px_per_mm, str) and not auto_scale:
+        try:
+            px_per_mm = float(px_per_mm)
+        except ValueError:
+            raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
+    given = sum(x is not None for x in (calibration, px_per_mm, dpi))
+    if given == 0:
+        raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N "
+                                "(px_per_mm=auto for an uncalibrated photo: reads the sheet, absolute sizes "
+                                "not measured)",
+                                param="calibration")
+    if given > 1:
+        raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
+    if dpi is not None:
+        if not (dpi > 0 and math.isfinite(dpi)):
+            raise bad_value("dpi", dpi, "must be a positive number")
+        px_per_mm = dpi / 25.4
+    if px_per_mm is not None and not auto_scale and not (px_per_mm > 0 and math.isfinite(px_per_mm)):
+        raise bad_value("px_per_mm", px_per_mm, "must be a positive number")
+    scale_given = ("dpi", dpi) if dpi is not None else ("px_per_mm", "auto" if auto_scale else px_per_mm)
+    return auto_scale, (None if auto_scale else px_per_mm), scale_given
+
+
 class _Choice(str, Enum):
     """A string choice; str() and format() give the plain value."""
 

@@ -26,7 +26,7 @@ from .fileio import read_gray
 from .lattice import LatticePrior, fit_oriented
 from .lattice.curl import curl_message, unroll_side
 from .measure import KINDS, measure
-from .options import DotSettings, Orientation, Side, bad_value
+from .options import DotSettings, Orientation, Side, bad_value, parse_scale
 from .rectify import Rectifier
 from .sanity import scale_check
 from .standards import Profile, load_profile
@@ -157,28 +157,8 @@ class Inspector:
                  dpi: float | None = None, standard: str | Profile = "marburg-medium",
                  dot_options: DotOptions | None = None, side: str = "recto", rectified_px_per_mm: float | None = None,
                  expect: str | Path | None = None, page: int = 1, orientation: str = "auto"):
-        self.auto_scale = isinstance(px_per_mm, str) and px_per_mm.strip().lower() == "auto"
-        if isinstance(px_per_mm, str) and not self.auto_scale:
-            try:
-                px_per_mm = float(px_per_mm)
-            except ValueError:
-                raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
-        given = sum(x is not None for x in (calibration, px_per_mm, dpi))
-        if given == 0:
-            raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N "
-                                    "(px_per_mm=auto for an uncalibrated photo: reads the sheet, absolute sizes "
-                                    "not measured)",
-                                    param="calibration")
-        if given > 1:
-            raise BrailleCheckError("give only one of calibration=, dpi= and px_per_mm=", param="calibration")
-        if dpi is not None:
-            if not (dpi > 0 and np.isfinite(dpi)):
-                raise bad_value("dpi", dpi, "must be a positive number")
-            px_per_mm = dpi / 25.4
-        if px_per_mm is not None and not self.auto_scale and not (px_per_mm > 0 and np.isfinite(px_per_mm)):
-            raise bad_value("px_per_mm", px_per_mm, "must be a positive number")
         #: the option that gave the scale, and its value as given (for the messages about it)
-        self._scale_given = ("dpi", dpi) if dpi is not None else ("px_per_mm", px_per_mm)
+        self.auto_scale, px_per_mm, self._scale_given = parse_scale(calibration, px_per_mm, dpi)
         self.side = Side.parse(side, "side")
         self.orientation = Orientation.parse(orientation)
         self.camera = load_camera(calibration) if isinstance(calibration, (str, Path)) else calibration

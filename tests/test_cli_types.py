@@ -88,6 +88,25 @@ def test_cli_process_loads_blas_with_one_thread():
     assert out.stdout.split()[-2] == "2", out.stdout
 
 
+@pytest.mark.parametrize("scale, said", [(["--dpi", "-5"], "--dpi -5: must be a positive number"),
+                                         (["--dpi", "200", "--standard", "nope"], "unknown standard 'nope'")])
+def test_a_bad_scale_or_standard_fails_before_the_pipeline_loads(tmp_path, scale, said):
+    """A mistyped scale or standard is said at once (exit 2, one line), before scipy and OpenCV load for the
+    pipeline: about half a second of CPU instead of a second."""
+    image = tmp_path / "sheet.png"
+    image.write_bytes(b"not looked at")
+    args = ["inspect", str(image), "--out", str(tmp_path / "out"), *scale]
+    code = (f"import sys\nfrom braillecheck.cli import main\ntry:\n    main({args!r})\n"
+            f"except SystemExit as e:\n    print('exit', e.code, file=sys.stderr)")
+    script = code + "\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stderr.splitlines()[-1] == "exit 2", out.stderr
+    assert said in out.stderr and "Traceback" not in out.stderr, out.stderr
+    mods = set(json.loads(out.stdout.splitlines()[-1]))
+    assert not {"scipy", "cv2"} & _top(mods) and "braillecheck.pipeline" not in mods
+    assert not (tmp_path / "out").exists()
+
+
 def test_inspect_loads_only_what_it_uses(tmp_path):
     """A whole `braillecheck inspect` process (a small 150 dpi scan, every output written) does not load
     pydantic (typer's converters: about 0.1 s of CPU), the calibration's, the HTML report's, the plots' or
