@@ -180,7 +180,8 @@ def _hists(meas: pd.DataFrame) -> bytes | None:
         ax.axvline(nom, color="tab:green", lw=1)
         bins = np.linspace(left, right, 50)
         ax.stairs(np.histogram(vals, bins)[0], bins, fill=True, color="tab:blue")  # one artist, not 50 bars
-        bad = vals[(vals < lo) | (vals > hi)]
+        counted = ~v["status"].isin(["not_measured", "withheld"]).to_numpy() if "status" in v else True
+        bad = vals[((vals < lo) | (vals > hi)) & counted]  # withheld: out of the band, no violation
         if len(bad):
             ax.stairs(np.histogram(bad, bins)[0], bins, fill=True, color="tab:red", label="violations")
         ax.set_title(f"{title} (n={len(vals)})", fontsize=8)

@@ -75,7 +75,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
 
 
 def report_html(summary: dict) -> list[str]:
-    """HTML paragraphs for the QA report: the sheet's warnings and its uncertain count."""
+    """HTML paragraphs for the QA report: the sheet's warnings and its uncertain and withheld counts."""
     import html
 
     out = [f"<p class='fail'>warning: {html.escape(w)}</p>" for w in summary.get("warnings", [])]
@@ -83,4 +83,9 @@ def report_html(summary: dict) -> list[str]:
     if n:
         out.append(f"<p>{n} measurement(s) <b>uncertain</b>: inside the tolerance by less than their expanded "
                    "uncertainty (k = 2); see the status column of measurements.csv</p>")
+    n = summary.get("counts", {}).get("withheld", 0)
+    if n:
+        out.append(f"<p>{n} dot diameter(s) <b>withheld</b>: over the tolerance by less than a clipped edge's bias, "
+                   "so not reported as violations (status withheld in measurements.csv; the warning above says "
+                   "what to try)</p>")
     return out

@@ -148,3 +148,18 @@ def test_the_blur_warning_reads_the_pits_where_only_pits_were_measured_and_advis
     assert "-0.000" not in said and "nothing was taken off" in said
     assert "(-0.020 mm)" in blur_warning({"pits": pits})
 
+
+
+def test_a_curled_sheet_under_a_low_light_has_one_detection_per_dot():
+    """Under a 17 deg light on a sheet curled away from it (300 mm), each bump's long shadow ends in a
+    second, weaker detection 1.1 mm from the dot, farther than half the smallest pitch (before: 30 such
+    detections, 4 dots lost to them, the lattice's waves taking the far ends for sites). Two detections
+    of one side closer than a dot's diameter overlap on paper: one dot. Every dot is read, once."""
+    cond = SC.Condition(name="low_light_curl", width_px=1200, height_px=900, curl_radius_mm=300.0,
+                        light_elevation_deg=16.8, light_azimuth_deg=134.2)
+    scene = SC.render_condition(cond, seed=1)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    ev = SC.evaluate(scene, res)
+    assert ev["recall"] == 1.0 and ev["precision"] == 1.0, ev
+    assert ev["stray"] == 0, ev["stray"]
+    assert float(np.sqrt(np.mean(np.square(ev["resid"])))) < 0.015

@@ -59,6 +59,11 @@ def test_a_blurred_low_light_withholds_large_diameters_and_still_reports_a_small
     held = m[m["status"] == "withheld"]
     assert len(held) >= 1 and (held["kind"] == "dot_diameter").all() and (held["value_mm"] > held["max_mm"]).all()
     assert res.summary["counts"]["withheld"] == len(held)
+    assert held["ok"].isna().all()  # neither in nor out of tolerance (a script filtering on ok counts none)
+    assert m.loc[m["status"] == "violation", "ok"].eq(False).all() and m.loc[m["status"] == "ok", "ok"].all()
+    from braillecheck.sanity import report_html
+
+    assert any(f"{len(held)} dot diameter(s) <b>withheld</b>" in p for p in report_html(res.summary))
     e = _diameter_errors(scene, res).set_index("dot_id")
     assert (e.loc[held["id_a"], "true"] <= 1.6).all()  # clean dots: no violation to withhold
     assert (e.loc[held["id_a"], "err"].abs() <= e.loc[held["id_a"], "U"]).all()

@@ -35,6 +35,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pandas as pd
 
 from .filters import sample_patches
 
@@ -256,6 +257,9 @@ def withhold_large(measurements, dots, blur: dict | None):
     over = m["value_mm"].to_numpy(dtype=float) - m["max_mm"].to_numpy(dtype=float)
     held = redo & (m["status"] == "violation").to_numpy() & (over > 0) & (over <= bound_mm)
     m.loc[held, "status"] = "withheld"
+    if held.any():  # neither in nor out of tolerance: the measurement cannot tell (as not_measured)
+        m["ok"] = m["ok"].astype("boolean")
+        m.loc[held, "ok"] = pd.NA
     n_held = int(held.sum())
     info = dict(dots=int(len(edge)), of=int(len(dots)), bias_bound_mm=round(bound_mm, 4), withheld=n_held)
     if n_held:

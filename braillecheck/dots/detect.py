@@ -147,7 +147,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
-    dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
+    # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
+    # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
+    dots = merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
