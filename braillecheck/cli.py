@@ -1,7 +1,8 @@
 """Command line: a thin layer over the Python API.
 
-Exit codes: 0 ok, 1 the inspection found violations (or a sheet failed), 2 bad
-input or usage, 130 interrupted. User errors are one line on stderr; --debug
+Exit codes: 0 ok, 1 the inspection found violations (or a sheet failed, or a
+calibration failed its checks), 2 bad input or usage, 3 an internal error, 130
+interrupted. User errors are one line on stderr; --debug
 shows the traceback.
 """
 
@@ -11,6 +12,7 @@ import contextlib
 import math
 import os
 import sys
+import time
 from pathlib import Path
 from typing import List, Optional
 
@@ -28,15 +30,16 @@ app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, ri
                   context_settings={"max_content_width": 120},
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
                        "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
-                       "could not be read as braille; 2 bad input; 3 an internal error (a bug: run with "
-                       "braillecheck --debug COMMAND ... and report it); 130 interrupted.")
+                       "could not be read as braille, or a calibration failed its checks; 2 bad input; 3 an "
+                       "internal error (a bug: run with braillecheck --debug COMMAND ... and report it); 130 "
+                       "interrupted.")
 
 _state = {"debug": False}
 
 
 def _version(value: bool):
     if value:
-        typer.echo(f"braillecheck {__version__}")
+        _echo(f"braillecheck {__version__}")
         raise typer.Exit(0)
 
 
@@ -95,8 +98,34 @@ def _piped() -> bool:
 
 
 def _err_line(message: str) -> None:
-    """One unwrapped line on stderr."""
-    sys.stderr.write(message.rstrip("\n") + "\n")
+    """One unwrapped line on stderr (none when the process has no stderr: started with it closed)."""
+    if sys.stderr is not None:
+        sys.stderr.write(message.rstrip("\n") + "\n")
+
+
+def _echo(message=None, **kw) -> None:
+    """typer.echo, except that a closed stdout (its reader ended: ``| head -1``) does not end the command.
+
+    click ends a command whose output pipe is closed with exit code 1 and no word: a batch then stopped
+    after the sheet whose line failed, with no batch.json, violations.csv or report. Here the rest of the
+    output goes to /dev/null, stderr says so once, and the command runs to its end and exits with its own
+    code."""
+    if _state.get("stdout_closed") and not kw.get("err"):
+        return
+    try:
+        typer.echo(message, **kw)
+    except BrokenPipeError:
+        if kw.get("err"):
+            raise
+        _state["stdout_closed"] = True
+        try:  # the unwritten rest in stdout's buffer goes there too, and the exit's flush cannot fail
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            os.close(devnull)
+        except (OSError, ValueError):
+            pass
+        _err_line("braillecheck: note: the standard output was closed (the program reading it ended); the command "
+                  "goes on to its end without printing more")
 
 
 def _error_line(message: str) -> None:
@@ -176,7 +205,7 @@ def synth(ctx: typer.Context,
         side = " --side both" if cond.interpoint else " --side verso" if cond.face == "back" else ""  # as a user would
         how = (f"--calibration {w['calibration']}{side}" if w["calibration"] else  # an uncalibrated photo
                f"--px-per-mm auto{side} (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
-        typer.echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
+        _echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
                    f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
         return
     if views < 0 or views > 200:
@@ -211,7 +240,7 @@ def synth(ctx: typer.Context,
         _said_replaced(outdir, _remove_earlier_scene(outdir))
         t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
                               n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
-        typer.echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
+        _echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
                    f"({', '.join(t['lit']['files'])}) to {outdir}; truth (heights) in {outdir / 'truth.json'}")
         return
     sheets = [("sheet", base)]
@@ -246,11 +275,11 @@ def synth(ctx: typer.Context,
                            sensor=S.SensorModel(jpeg_quality=jpeg), ss=supersample,
                            progress=lambda i, n, label: said(i, n, label, prog, task))
     n = sum(len(s["dots"]) for s in truth["sheets"])
-    typer.echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
+    _echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
                f"truth in {outdir / 'truth.json'}")
     if views:
         cal = outdir / "camera.yaml"
-        typer.echo(f"next: braillecheck calibrate {outdir / 'views'} --board {cols}x{rows} --square {square:g} "
+        _echo(f"next: braillecheck calibrate {outdir / 'views'} --board {cols}x{rows} --square {square:g} "
                    f"--reference {outdir / truth['reference']['file']} -o {cal}; then braillecheck inspect "
                    f"{outdir / truth['sheets'][0]['file']} --calibration {cal}"
                    + (f" --light {light}" if not ink else " --ink"))
@@ -312,7 +341,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         from .calib_report import check_plane_only_options, run_plane_only
 
         check_plane_only_options(views, reference, radial, no_tangential, fix_aspect, rational, report, plots)
-        raise typer.Exit(run_plane_only(intrinsics, reference, size, square, plane_offset_mm, output, typer.echo))
+        raise typer.Exit(run_plane_only(intrinsics, reference, size, square, plane_offset_mm, output, _echo))
     if not views:
         raise BrailleCheckError("give the calibration views (files, folders or globs), or --intrinsics FILE "
                                 "--reference REF.jpg for the plane only")
@@ -325,7 +354,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
                      progress=lambda i, n, name: prog.update(task, completed=i, total=n, item=name))
     result.camera.save(output)
     s = result.summary()
-    typer.echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "
+    _echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "
                f"fx {s['fx_px']:.2f} fy {s['fy_px']:.2f} cx {s['cx_px']:.2f} cy {s['cy_px']:.2f} px")
     for v in result.views:
         if not v.used:
@@ -340,19 +369,19 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
                   f"later with --intrinsics {output} --reference REF.jpg")
     if result.reference:
         r = result.reference
-        typer.echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
+        _echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
                    f"{r['px_per_mm_centre']:.3f} px/mm at the image centre (reference RMS {r['rms_px']:.3f} px)")
     if report or plots:
         from .calib_report import write_calibration_report
 
         write_calibration_report(result, report, plots)
         if report:
-            typer.echo(f"report: {report}")
+            _echo(f"report: {report}")
     if result.ok:
-        typer.echo(f"wrote {output}")
+        _echo(f"wrote {output}")
         return
     failed = ", ".join(check for check, ok, _ in result.verdict if not ok)
-    typer.echo(f"wrote {output}  (FAIL: the calibration did not pass every check: {failed}; see above)")
+    _echo(f"wrote {output}  (FAIL: the calibration did not pass every check: {failed}; see above)")
     # written, so that it can be looked at, but a script's `calibrate && inspect` stops here (exit 1, as a
     # sheet that fails): a calibration that fails a check measures sheets with an error it cannot state
     raise typer.Exit(1)
@@ -542,8 +571,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             job: Optional[str] = typer.Option(None, help="Job (order) name, shown in summary.json and the report."),
             operator: Optional[str] = typer.Option(None, help="Who ran the inspection, shown in the report."),
             dask: Optional[str] = typer.Option(None, help="Run the sheets on a Dask distributed cluster at this "
-                                               "scheduler ADDRESS (pip install 'braillecheck[dask]'); the workers "
-                                               "must see the sheets and the --out folder."),
+                                               "scheduler ADDRESS (pip install -e \".[dask]\" in the clone); the "
+                                               "workers must see the sheets and the --out folder."),
             lights: Optional[str] = typer.Option(None, help="The images are ONE sheet, one image per light: "
                                                  "DIRECTION[:ELEVATION_DEG] each, comma-separated (top, bottom, "
                                                  "left, right or an angle as --light, but on the rectified sheet: "
@@ -612,19 +641,25 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             raise BrailleCheckError("--lights: the images are one sheet, inspected in one process; --jobs and "
                                     "--dask do not apply")
         raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
-                                 meta={"job": job, "operator": operator}, echo=typer.echo, err=_error_line,
+                                 meta={"job": job, "operator": operator}, echo=_echo, err=_error_line,
                                  check_elevation=check_elevation))
-    with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
-        from . import output, pipeline  # noqa: F401
+    begun = time.time()
     try:
+        with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
+            from . import output, pipeline  # noqa: F401
         # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,
-                         echo=typer.echo, err=_error_line, debug=_state["debug"],
+                         echo=_echo, err=_error_line, debug=_state["debug"],
                          meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light)
-    except KeyboardInterrupt:  # click would turn it into a silent Abort
-        _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
-                  "inspected are listed in batch.json and the report")
+    except KeyboardInterrupt:  # typer would turn it into a silent exit 130
+        _state["interrupt_said"] = True
+        listing = Path(out) / "batch.json"
+        if listing.is_file() and listing.stat().st_mtime >= begun - 1.0:
+            _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
+                      "inspected are listed in batch.json and the report")
+        else:
+            _err_line("braillecheck: interrupted before the batch began: nothing was written")
         raise typer.Exit(130) from None
     raise typer.Exit(code)
 
@@ -657,7 +692,7 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
                     read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])
     meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
-    typer.echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
+    _echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
                + (f", PDF: {pdf}" if pdf else ""))
 
 
@@ -668,7 +703,7 @@ def demo(outdir: Path = typer.Argument(Path("demo-out"), help="Folder for the de
     """Run the whole job on the bundled data: calibrate, inspect the sample sheets, write the report."""
     from .demo import run_demo
 
-    raise typer.Exit(run_demo(outdir, progress=_progress, echo=typer.echo, err=_error_line))
+    raise typer.Exit(run_demo(outdir, progress=_progress, echo=_echo, err=_error_line))
 
 
 # -------------------------------------------------------------------------------------- main
@@ -697,12 +732,16 @@ def main(argv=None):
     """Entry point: maps errors to exit codes and one-line messages."""
     if "numpy" not in sys.modules:  # the libraries read it when loaded; a host process's own numpy is left alone
         blas_one_thread()
+    _state.pop("interrupt_said", None)
+    _state.pop("stdout_closed", None)
     args = list(sys.argv[1:] if argv is None else argv)
     if "--debug" in args:  # `inspect ... --debug` (once or more): as if given once, before the command
         args = ["--debug"] + [a for a in args if a != "--debug"]
     argv = args
     try:
         rv = app(args=argv, standalone_mode=False)  # without standalone mode click returns Exit codes
+        if rv == 130 and not _state.get("interrupt_said"):  # typer's KeyboardInterrupt, before a command said it
+            _err_line("braillecheck: interrupted")
         if isinstance(rv, int) and rv:
             sys.exit(rv)
     except BrailleCheckError as exc:
@@ -715,18 +754,18 @@ def main(argv=None):
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
-        sys.stderr.write("braillecheck: interrupted\n")
+        _err_line("braillecheck: interrupted")
         sys.exit(130)
     except Exception as exc:  # usage errors (typer's click exceptions) and the unexpected
         if type(exc).__name__ == "Abort":
-            sys.stderr.write("braillecheck: interrupted\n")
+            _err_line("braillecheck: interrupted")
             sys.exit(130)
         if hasattr(exc, "show") and hasattr(exc, "exit_code"):  # a usage error: click prints it
             exc.show()
             sys.exit(2)
         if _state["debug"]:
             raise
-        sys.stderr.write(f"braillecheck: internal error: {type(exc).__name__}: {exc} (run with --debug for details)\n")
+        _err_line(f"braillecheck: internal error: {type(exc).__name__}: {exc} (run with --debug for details)")
         sys.exit(3)
     sys.exit(0)
 
@@ -738,11 +777,12 @@ def _leave(code) -> None:
     whose only effect is on a process that is ending (issue #17). The normal exit instead when something
     could still need it: a thread other than the main one still running (the interpreter joins those), a
     profiler or tracer set (cProfile prints after the program returns), python -i, or an output that
-    cannot be flushed (a closed pipe: the interpreter's own exit reports it)."""
+    cannot be flushed (the interpreter's exit then tries once more; a stdout closed by its reader while a
+    command ran was sent to /dev/null by :func:`_echo`, so its flush does not fail)."""
     if code is None:
         code = 0
     elif not isinstance(code, int):  # sys.exit("message"): printed, exit code 1
-        sys.stderr.write(f"{code}\n")
+        _err_line(f"{code}")
         code = 1
     import threading
 

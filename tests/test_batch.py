@@ -376,3 +376,29 @@ def test_batch_workers_ignore_ctrl_c_from_their_first_instruction():
     finally:
         pool.terminate()
         pool.join()
+
+
+def test_a_closed_stdout_does_not_stop_the_batch(scans, tmp_path):
+    """`braillecheck inspect ... | head -1`: the reader ends after the first sheet's line. click ended the
+    command there with exit 1 and no word (the other sheets not inspected, no batch.json); now the batch
+    runs to its end, writes everything, says once on stderr that stdout was closed and exits 0 (all pass)."""
+    root, clean, bad = scans
+    inputs = []
+    for i in range(3):
+        (tmp_path / f"s{i}.png").write_bytes(clean.read_bytes())
+        inputs.append(str(tmp_path / f"s{i}.png"))
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "BRAILLECHECK_PROGRESS"}
+    p = subprocess.Popen([sys.executable, "-m", "braillecheck", "inspect", *inputs, "--dpi", "150", "--out", str(out),
+                          "--light", "top", "--report", str(out / "qa.html")], cwd=tmp_path,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    first = p.stdout.readline()
+    p.stdout.close()
+    code = p.wait(timeout=120)
+    err = p.stderr.read()
+    assert first.startswith("PASS"), first
+    assert code == 0, err
+    assert "standard output was closed" in err and "Traceback" not in err, err
+    batch = json.loads((out / "batch.json").read_text())
+    assert [s["state"] for s in batch["sheets"]] == ["pass"] * 3
+    assert (out / "qa.html").is_file() and (out / "violations.csv").is_file()

@@ -72,7 +72,7 @@ def test_inspect_loads_its_libraries_without_collecting_garbage(tmp_path):
             "n = [0]\n"
             "gc.callbacks.append(lambda phase, info: n.__setitem__(0, n[0] + (phase == 'start')))\n"
             "try:\n"
-            f"    cli.main(['inspect', 'no-such.png', '--out', {str(tmp_path / 'out')!r}])\n"
+            f"    cli.main(['inspect', 'no-such.png', '--dpi', '200', '--out', {str(tmp_path / 'out')!r}])\n"
             "except SystemExit as e:\n"
             "    print(e.code, n[0], gc.isenabled(), 'pandas' in sys.modules)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -80,3 +80,38 @@ def test_inspect_loads_its_libraries_without_collecting_garbage(tmp_path):
     assert (rc, enabled, pandas) == ("2", "True", "True"), done.stderr
     assert int(collections) < 20, collections
     assert done.stderr.strip() == "braillecheck: error: no-such.png: no such sheet file"
+
+
+def test_a_ctrl_c_before_the_batch_says_it_wrote_nothing(tmp_path, monkeypatch, capsys):
+    """Ctrl-C while the libraries load (before the batch: seconds under load) exited 130 with no word (typer
+    turns the KeyboardInterrupt into a bare exit code); now stderr says it, and that nothing was written."""
+    from braillecheck import batch, cli
+
+    image = tmp_path / "sheet.png"
+    image.write_bytes(b"never read")
+
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(batch, "run_batch", interrupted)
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["inspect", str(image), "--dpi", "200", "--out", str(tmp_path / "out")])
+    assert exc.value.code == 130
+    assert capsys.readouterr().err == "braillecheck: interrupted before the batch began: nothing was written\n"
+    from braillecheck import fileio
+
+    monkeypatch.setattr(fileio, "collect_images", interrupted)  # any other command's step: the plain word
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["inspect", str(image), "--dpi", "200", "--out", str(tmp_path / "out")])
+    assert exc.value.code == 130
+    assert capsys.readouterr().err == "braillecheck: interrupted\n"
+
+
+def test_python_m_braillecheck_and_bad_input_with_stderr_closed():
+    """`python -m braillecheck` is the command line; with its stderr closed, bad input still exits 2 (the
+    message had nowhere to go and the error about that made it 1)."""
+    done = subprocess.run([sys.executable, "-m", "braillecheck", "--version"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.startswith("braillecheck "), done
+    done = subprocess.run(["sh", "-c", f"'{sys.executable}' -m braillecheck inspect none.png --dpi 200 2>&-"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2, done
