@@ -5,11 +5,12 @@ dozens of rows in ``violations.csv`` for one fault. This module explains them. I
 looks at each assigned dot's offset from its ideal lattice site (sheet frame, mm)
 and, in this order, finds
 
-* ``dot_displaced``: one dot away from where its line and cells put it;
+* ``dot_displaced``: one dot away from where its line and cells put it (a quarter of the
+  sheet's dots or more: one finding for them all, the placement scatters);
 * ``cells_shifted``: cells k..m of a line moved together along the line;
 * ``line_shifted``, ``line_skewed``, ``line_bent``: a whole line moved across, tilted
   against the others, or curved (the simplest of the three models that fits);
-* ``sheet_scale``: the median of a pitch itself out of tolerance (a wrong scale or
+* ``sheet_scale`` (looked at first): the median of a pitch itself out of tolerance (a wrong scale or
   pitch setting of the embosser), which makes that pitch fail everywhere;
 * ``small_dot`` / ``large_dot``: a dot diameter out of tolerance;
 * ``dot_missing`` / ``dot_extra`` / ``wrong_job``: the content check (``--expect``).
@@ -41,6 +42,11 @@ CAUSE_TITLES = {
     "low_dot": "dot too low", "high_dot": "dot too high", "height_rule": "too many low dots",
     "burst_dot": "burst dot", "flat_dot": "flat-topped dot",
 }
+
+#: a sheet with this share of its dots displaced (10 at the least) gets one finding for them all, as dot
+#: sizes across the sheet do: a scattering placement (DSBI's hand-embossed Massage pages: 27-33 %), not
+#: hundreds of single displaced dots
+SCATTERED_SHARE = 0.25
 
 _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot pitch down (1-2)",
                 "cell": "cell pitch", "line": "line pitch", "dot_diameter": "dot diameter", "position": "dot position"}
@@ -197,6 +203,24 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         line_models[line] = _line_model(a_x[on], a_ry[on] - ref_y, thr)
         ey[on] = line_models[line]["pred"]
     res = np.hypot(a_rx - ref_x - ex, a_ry - ref_y - ey)
+    # ---- a pitch off everywhere: scale (first: on a sheet made to another spacing, or scanned at another dpi,
+    # the pitches fail by the scale, and the dots a little off their sites do not each claim their share)
+    v_value = viol["value_mm"].to_numpy(float)
+    for kind in ("cell", "line", "dot_horizontal", "dot_vertical"):
+        t = _tol(meas, kind)
+        vals = meas.loc[meas["kind"] == kind, "value_mm"]
+        if t is None or len(vals) < 3:
+            continue
+        nom, lo, hi = t
+        med = float(vals.median())
+        if lo <= med <= hi:
+            continue
+        high = med > hi
+        claims = unclaimed((v_kind == kind) & ((v_value > hi) if high else (v_value < lo)))
+        add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.3f} mm, {100 * (med / nom - 1):+.1f} % "
+            f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
+            "scale (calibration, --dpi)", ids=a_id.tolist(), claims=claims, size_mm=med - nom, value_mm=med,
+            nominal_mm=nom)
     # ---- dot sizes: per dot, or the whole sheet
     t = _tol(meas, "dot_diameter")
     dv = viol[viol["kind"] == "dot_diameter"]
@@ -223,11 +247,23 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
                 dot=r.dot_a, size_mm=r.value_mm - nom, value_mm=r.value_mm, nominal_mm=nom)
     # ---- single dots away from where their line and cells put them
     placing = np.isin(v_kind, ["position", "dot_horizontal", "dot_vertical", "cell", "line"])
+    displaced = []
     for k in np.nonzero(res > thr)[0].tolist():
         dot_id = int(a_id[k])
         claims = unclaimed(((v_a == dot_id) | (v_b == dot_id)) & placing)
-        if not claims:
-            continue
+        if claims:
+            displaced.append((k, dot_id, claims))
+    if len(displaced) >= max(10, SCATTERED_SHARE * len(a)):  # the placement scatters: one finding, not hundreds
+        ks = [k for k, _, _ in displaced]
+        off = np.hypot(a_rx[ks] - ref_x - ex[ks], a_ry[ks] - ref_y - ey[ks])
+        w = ks[int(np.argmax(off))]
+        add("dot_displaced", f"{len(ks)} dots displaced across the sheet ({100 * len(ks) / len(a):.0f} % of its dots; "
+            f"median {np.median(off):.2f} mm, the most {off.max():.2f} mm: dot {int(a['dot'].iat[w])} of line "
+            f"{int(a_line[w]) + 1}, cell {int(a_cell[w]) + 1}): the embosser's dot placement scatters (each dot's "
+            "position is in violations.csv)", ids=[i for _, i, _ in displaced],
+            claims=[c for _, _, cl in displaced for c in cl], size_mm=float(np.median(off)))
+        displaced = []
+    for k, dot_id, claims in displaced:
         dx, dy = float(a_rx[k]) - ref_x - float(ex[k]), float(a_ry[k]) - ref_y - float(ey[k])
         li, ce, dot = int(a_line[k]), int(a_cell[k]), int(a["dot"].iat[k])
         add("dot_displaced", f"dot {dot} of line {li + 1}, cell {ce + 1} displaced {np.hypot(dx, dy):.2f} mm "
@@ -263,23 +299,6 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             text = (f"line {line + 1} bent: its middle {abs(s):.2f} mm {_dir(s, 'lower', 'higher')} than its ends")
         add(mdl["kind"], text, ids=ids, claims=claims, line=line + 1, size_mm=float(s), dx_mm=0.0,
             dy_mm=float(mdl["shift"]))
-    # ---- a pitch off everywhere: scale
-    v_value = viol["value_mm"].to_numpy(float)
-    for kind in ("cell", "line", "dot_horizontal", "dot_vertical"):
-        t = _tol(meas, kind)
-        vals = meas.loc[meas["kind"] == kind, "value_mm"]
-        if t is None or len(vals) < 3:
-            continue
-        nom, lo, hi = t
-        med = float(vals.median())
-        if lo <= med <= hi:
-            continue
-        high = med > hi
-        claims = unclaimed((v_kind == kind) & ((v_value > hi) if high else (v_value < lo)))
-        add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.3f} mm, {100 * (med / nom - 1):+.1f} % "
-            f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
-            "scale (calibration, --dpi)", ids=a_id.tolist(), claims=claims, size_mm=med - nom, value_mm=med,
-            nominal_mm=nom)
     _leftovers(viol, explained, add, d)
 
 

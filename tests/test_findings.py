@@ -235,3 +235,32 @@ def test_one_run_of_shifted_cells_is_one_segment():
     segs = _segments(cells, off2, 0.1)
     assert [(lo, hi) for lo, hi, _ in segs] == [(0, 5), (6, 11), (12, 18)]
     assert [round(o, 1) for *_, o in segs] == [0.0, 0.4, 0.7]
+
+
+def test_a_sheet_to_another_spacing_is_its_scale_and_its_scatter_not_hundreds_of_dots(tmp_path):
+    """A sheet embossed to a wider spacing (as DSBI's Massage pages: pitches +11 %) whose dots scatter by
+    0.12 mm (hand-embossed): its pitch violations are the scale's (the sheet_scale findings, looked at
+    first, explain them), and its scattered dots are one finding. Before, each dot a little off its site
+    claimed its pitch violations first: on DSBI M+1 227 findings (205 single displaced dots), the scale's
+    explaining 2-6 violations each; now 17."""
+    from braillecheck import synth as S
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, dot_pitch_mm=2.8, cell_pitch_mm=6.7, line_pitch_mm=11.0,
+                       position_jitter_mm=0.12)
+    scan = S.render_scanner_sheet(tmp_path, "wide", spec, dpi=150, seed=4)
+    res = Inspector(dpi=150, dot_options=DotOptions(light="top")).inspect(tmp_path / scan["file"])
+    f = res.findings
+    scale = f[f["cause"] == "sheet_scale"]
+    assert len(scale) == 4, f[["cause", "description"]]
+    v = res.violations
+    for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+        n_kind = int((v["kind"] == kind).sum())
+        (n_claimed,) = scale.loc[scale["description"].str.contains(
+            {"dot_horizontal": "across", "dot_vertical": "down", "cell": "cell pitch", "line": "line pitch"}[kind]),
+            "violations"]
+        assert n_claimed >= 0.9 * n_kind, (kind, n_claimed, n_kind)
+    scattered = f[(f["cause"] == "dot_displaced")]
+    assert len(scattered) == 1 and "dots displaced across the sheet" in scattered["description"].iloc[0], scattered
+    assert len(f) <= 20, f[["cause", "description"]]
