@@ -24,7 +24,7 @@ from . import __version__
 from .errors import BrailleCheckError
 from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes, sheet_map_png
-from .sanity import report_html
+from .sanity import report_html, report_notes
 from .sheet_id import sheet_folders
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
@@ -546,7 +546,9 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         sm = s["summary"]
         head = (f"{r['id']}: {'PASS' if sm['pass'] else 'FAIL'} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
-        body = [f"input: {r['path']}", f"findings ({len(s['findings'])}):"]
+        body = [f"input: {r['path']}"]
+        body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
+        body.append(f"findings ({len(s['findings'])}):")
         for f in s["findings"].itertuples():
             body.append(f"  {f.finding:>3}. {f.description}  [{f.violations} violation(s)]")
         v = s["violations"]

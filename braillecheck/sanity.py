@@ -74,18 +74,31 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
             "deviation_pct": dev, "across_down_pct": ratio, "warning": warning}
 
 
-def report_html(summary: dict) -> list[str]:
-    """HTML paragraphs for the QA report: the sheet's warnings and its uncertain and withheld counts."""
-    import html
-
-    out = [f"<p class='fail'>warning: {html.escape(w)}</p>" for w in summary.get("warnings", [])]
+def report_notes(summary: dict) -> list[tuple[str, str]]:
+    """What the QA reports (HTML and PDF) say of a sheet beside its findings, as (kind, sentence): its
+    warnings (``warning``: the scale check, the light, the blur, ...), then its ``uncertain`` and
+    ``withheld`` counts."""
+    out = [("warning", w) for w in summary.get("warnings", [])]
     n = summary.get("counts", {}).get("uncertain", 0)
     if n:
-        out.append(f"<p>{n} measurement(s) <b>uncertain</b>: inside the tolerance by less than their expanded "
-                   "uncertainty (k = 2); see the status column of measurements.csv</p>")
+        out.append(("uncertain", f"{n} measurement(s) uncertain: inside the tolerance by less than their expanded "
+                                 "uncertainty (k = 2); see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     if n:
-        out.append(f"<p>{n} dot diameter(s) <b>withheld</b>: over the tolerance by less than a clipped edge's bias, "
-                   "so not reported as violations (status withheld in measurements.csv; the warning above says "
-                   "what to try)</p>")
+        out.append(("withheld", f"{n} dot diameter(s) withheld: over the tolerance by less than a clipped edge's "
+                                "bias, so not reported as violations (status withheld in measurements.csv; the "
+                                "warning above says what to try)"))
+    return out
+
+
+def report_html(summary: dict) -> list[str]:
+    """HTML paragraphs for the QA report: :func:`report_notes`, the warnings marked, the counts' word in bold."""
+    import html
+
+    out = []
+    for kind, text in report_notes(summary):
+        if kind == "warning":
+            out.append(f"<p class='fail'>warning: {html.escape(text)}</p>")
+        else:
+            out.append("<p>" + html.escape(text).replace(kind, f"<b>{kind}</b>", 1) + "</p>")
     return out

@@ -191,6 +191,19 @@ def test_pdf_report(report_dir, tmp_path, capsys):
             assert f.description in text
         if len(res.violations) > MAX_VIOLATION_ROWS:
             assert f"and {len(res.violations) - MAX_VIOLATION_ROWS} more" in text
+    # the sheet's warnings and its uncertain and withheld counts, as the HTML report has them (a new user:
+    # the PDF had none of them, the scale check's "is the scanner's resolution right?" among them)
+    name = next(iter(results))
+    shutil.copytree(out / name, tmp_path / "warned" / name)
+    summary_path = tmp_path / "warned" / name / "summary.json"
+    sm = json.loads(summary_path.read_text())
+    sm["warnings"] = ["scale check: the dot pitches are 12 % over the standard's: is the scanner's resolution right?"]
+    sm["counts"].update(uncertain=3, withheld=2)
+    summary_path.write_text(json.dumps(sm))
+    pages = pdf_pages(find_results([tmp_path / "warned"]))
+    text = "\n".join(h + "\n" + "\n".join(lines) for h, lines, _ in pages)
+    assert "warning: scale check: the dot pitches are 12 % over the standard's" in text, text
+    assert "3 measurement(s) uncertain" in text and "2 dot diameter(s) withheld" in text
     # text beyond Latin-1 (the PDF's core fonts): drawn in a TrueType font, and what no font has is said
     capsys.readouterr()
     with pytest.raises(SystemExit) as e:
