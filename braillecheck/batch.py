@@ -670,7 +670,8 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise BrailleCheckError("--dask needs the dask extra: pip install 'braillecheck[dask]'") from None
+        raise BrailleCheckError("--dask needs the dask extra: pip install -e \".[dask]\" in braillecheck's "
+                                "clone") from None
     try:
         client = address if hasattr(address, "submit") else Client(address, timeout="5s")
     except (OSError, TimeoutError) as exc:

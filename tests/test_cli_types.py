@@ -56,7 +56,7 @@ def test_plain_help_lists_every_command_whole(capsys):
                 first = " ".join(command.callback.__doc__.split("\n\n")[0].split())
                 assert f"{command.name or command.callback.__name__} {first}" in out, command
         else:
-            assert "pip install 'braillecheck[dask]'" in out
+            assert 'pip install -e ".[dask]" in the clone' in out
 
 
 @pytest.mark.parametrize("given, expect", [

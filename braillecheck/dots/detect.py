@@ -162,9 +162,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     on_line &= ~on_row
     if on_row.any() or on_line.any():
         info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
+        where = [f"in {len(rows)} row{'s' if len(rows) > 1 else ''}" if rows else "",
+                 f"on {len(lines)} line{'s' if len(lines) > 1 else ''}" if lines else ""]
+        n_off = int((on_row | on_line).sum())
         info.setdefault("warnings", []).append(
-            f"{int((on_row | on_line).sum())} detections in {len(rows)} rows and on {len(lines)} lines along an "
-            "edge or a crease were not taken for braille (see detection.not_braille)")
+            f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
+            f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
