@@ -56,7 +56,7 @@ def test_plain_help_lists_every_command_whole(capsys):
                 first = " ".join(command.callback.__doc__.split("\n\n")[0].split())
                 assert f"{command.name or command.callback.__name__} {first}" in out, command
         else:
-            assert "pip install 'braillecheck[dask]'" in out
+            assert 'pip install -e ".[dask]" in the clone' in out
 
 
 @pytest.mark.parametrize("given, expect", [
@@ -86,6 +86,25 @@ def test_cli_process_loads_blas_with_one_thread():
     env["OPENBLAS_NUM_THREADS"] = "2"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
     assert out.stdout.split()[-2] == "2", out.stdout
+
+
+@pytest.mark.parametrize("scale, said", [(["--dpi", "-5"], "--dpi -5: must be a positive number"),
+                                         (["--dpi", "200", "--standard", "nope"], "unknown standard 'nope'")])
+def test_a_bad_scale_or_standard_fails_before_the_pipeline_loads(tmp_path, scale, said):
+    """A mistyped scale or standard is said at once (exit 2, one line), before scipy and OpenCV load for the
+    pipeline: about half a second of CPU instead of a second."""
+    image = tmp_path / "sheet.png"
+    image.write_bytes(b"not looked at")
+    args = ["inspect", str(image), "--out", str(tmp_path / "out"), *scale]
+    code = (f"import sys\nfrom braillecheck.cli import main\ntry:\n    main({args!r})\n"
+            f"except SystemExit as e:\n    print('exit', e.code, file=sys.stderr)")
+    script = code + "\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stderr.splitlines()[-1] == "exit 2", out.stderr
+    assert said in out.stderr and "Traceback" not in out.stderr, out.stderr
+    mods = set(json.loads(out.stdout.splitlines()[-1]))
+    assert not {"scipy", "cv2"} & _top(mods) and "braillecheck.pipeline" not in mods
+    assert not (tmp_path / "out").exists()
 
 
 def test_inspect_loads_only_what_it_uses(tmp_path):

@@ -147,7 +147,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
-    dots = merge_close(dots, px_per_mm * settings.min_pitch_mm * 0.5)
+    # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
+    # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
+    dots = merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
@@ -160,9 +162,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     on_line &= ~on_row
     if on_row.any() or on_line.any():
         info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
+        where = [f"in {len(rows)} row{'s' if len(rows) > 1 else ''}" if rows else "",
+                 f"on {len(lines)} line{'s' if len(lines) > 1 else ''}" if lines else ""]
+        n_off = int((on_row | on_line).sum())
         info.setdefault("warnings", []).append(
-            f"{int((on_row | on_line).sum())} detections in {len(rows)} rows and on {len(lines)} lines along an "
-            "edge or a crease were not taken for braille (see detection.not_braille)")
+            f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
+            f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     info["dots"] = int(len(dots))
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
