@@ -1,6 +1,7 @@
 """The sheet finder alone (dots/sheet.py, issue #15 point 2) against the rendered paper's exact mask.
 
-    python benchmarks/sheet_find.py [--seeds 1-40] [--lighter-table 1-8] [--matrix]
+    python benchmarks/sheet_find.py [--seeds 1-40] [--lighter-table 1-8] [--matrix] [--background sheet]
+                                    [--cache DIR]
 
 Each scene (capture_random's draw for a seed, the lighter-table draw of capture_random, or the
 capture matrix's conditions) is rendered, rectified as the inspection rectifies it, and the sheet
@@ -8,7 +9,9 @@ finder is run on the rectified view without its margin. The truth is the frame's
 (``Scene.paper_mask``) taken through the same rectification. Printed per scene: the truth's share of
 the valid view, the share found, the IoU of the found mask with the truth, the share of the found
 mask that is not paper (off), whether a sheet was found, and the finder's CPU time (ms, the mean of
-a few runs). A scene fails when its IoU is under 0.9.
+a few runs). A scene fails when its IoU is under 0.9. ``--background KIND`` keeps the capture_random
+seeds whose background is KIND; ``--cache DIR`` keeps each rectified view and its truth there (an
+.npz per scene, read back on the next run: before/after comparisons of the finder without rendering).
 """
 
 from __future__ import annotations
@@ -40,8 +43,23 @@ def rect_view(scene):
     return rect, valid, rectifier.px_per_mm, truth & valid
 
 
-def score(name: str, scene, repeat: int = 3) -> dict:
-    rect, valid, s, truth = rect_view(scene)
+def cached_view(name: str, cond, seed: int, cache: str | None):
+    """rect_view of the scene rendered from `cond` and `seed`, kept in `cache` (a folder) when given."""
+    path = Path(cache) / f"{name}.npz" if cache else None
+    if path is not None and path.exists():
+        z = np.load(path)
+        return z["rect"], z["valid"], float(z["px_per_mm"]), z["truth"]
+    scene = SC.render_condition(cond, seed=seed)
+    view = rect_view(scene)
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, rect=view[0].astype(np.float32), valid=view[1], px_per_mm=view[2], truth=view[3])
+    return view
+
+
+def score(name: str, cond, view, repeat: int = 3) -> dict:
+    """The finder on `view` (:func:`rect_view`'s) of the scene rendered from `cond`, against its truth."""
+    rect, valid, s, truth = view
     c0 = time.process_time()
     for _ in range(repeat):
         sheet = find_sheet(rect, valid, s, margin_mm=0.0)
@@ -51,7 +69,7 @@ def score(name: str, scene, repeat: int = 3) -> dict:
     return dict(name=name, px_per_mm=s, mpx=rect.size / 1e6, truth_share=truth.sum() / valid.sum(),
                 found=sheet.found, share=sheet.share, iou=inter / max(union, 1),
                 off=int((m & ~truth).sum()) / max(int(m.sum()), 1), cpu_ms=cpu_ms,
-                bg=scene.condition.background, tint=scene.condition.tint, place=scene.condition.place)
+                bg=cond.background, tint=cond.tint, place=cond.place)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -67,8 +85,12 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default="", help="capture_random seeds, e.g. 1-40")
     ap.add_argument("--lighter-table", default="", help="seeds of capture_random's lighter-table draw, e.g. 1-8")
     ap.add_argument("--matrix", action="store_true", help="also the capture matrix's conditions (seed 101)")
+    ap.add_argument("--background", default="", help="only the capture_random seeds with this background")
+    ap.add_argument("--cache", default=None, help="keep the rectified views in this folder (read back next time)")
     args = ap.parse_args(argv)
     jobs = [(f"random_{s}", CR.random_condition(s), s) for s in parse_seeds(args.seeds)] if args.seeds else []
+    if args.background:
+        jobs = [j for j in jobs if j[1].background == args.background]
     if args.lighter_table:
         jobs += [(f"lighter_{s}", CR.lighter_table_condition(s), s) for s in parse_seeds(args.lighter_table)]
     if args.matrix:
@@ -77,7 +99,8 @@ def main(argv=None) -> int:
     print(f"{'scene':<22} {'bg':<6} {'tint':<6} {'place':<6} {'px/mm':>5} {'MP':>4} {'truth':>6} {'found':>6} "
           f"{'IoU':>6} {'off':>6} {'ms':>6}")
     for name, cond, seed in jobs:
-        r = score(name, SC.render_condition(cond, seed=seed))
+        view = cached_view(name, cond, seed, args.cache)
+        r = score(name, cond, view)
         rows.append(r)
         flag = "" if r["iou"] >= MIN_IOU else "  FAIL" + ("" if r["found"] else " (not found)")
         print(f"{name:<22} {r['bg']:<6} {r['tint']:<6} {r['place']:<6} {r['px_per_mm']:5.2f} {r['mpx']:4.1f} "
