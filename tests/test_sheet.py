@@ -1,6 +1,7 @@
 """Finding the sheet (dots/sheet.py), rows of detections that are not braille (dots/not_braille.py) and
 why a sheet yields no braille (dots/diagnose.py), against known ground truth."""
 
+import cv2
 import numpy as np
 import pandas as pd
 import pytest
@@ -77,6 +78,26 @@ def test_the_sheet_is_found_on_a_table_lighter_than_the_paper(share, background,
     iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
     assert sheet.found and iou > 0.92, (iou, sheet.info())
     assert sheet.paper_level < sheet.background_level  # (the paper is darker than the table, as rendered)
+
+
+@pytest.mark.parametrize("cover", ["shadow", "weight"])
+def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
+    """A soft shadow (light x 0.35) or a dark weight 50 mm across, over the sheet's right edge: the lit paper
+    has a bite out of it (not convex) and the shadow is convex; the shadow was taken for the sheet (a review:
+    IoU 0.07-0.10, 54 of 271 dots read, PASS, no word). The lit paper with its dots is the sheet."""
+    img, truth = _view(0.5, "dark")
+    yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]]
+    x1 = int(np.nonzero(truth.any(axis=0))[0].max())
+    disc = np.hypot(xx - x1, yy - img.shape[0] / 2) < 50 * PX_PER_MM
+    if cover == "shadow":
+        light = cv2.GaussianBlur(np.where(disc & truth, 0.35, 1.0).astype(np.float32), (0, 0), 2 * PX_PER_MM)
+        img = img * light
+    else:
+        img = np.where(disc, 0.15, img).astype(np.float32)
+    sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM, margin_mm=0.0)
+    lit = truth & ~disc
+    assert sheet.found and (sheet.mask & lit).sum() > 0.9 * lit.sum(), sheet.info()
+    assert sheet.paper_level > 0.6, sheet.info()
 
 
 def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():

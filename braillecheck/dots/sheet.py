@@ -14,8 +14,9 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
    dots: :data:`MIN_DETAIL_SHARE`), and only then by brightness: of the remaining regions within
    :data:`PAPER_LOG_SPREAD` of the brightest, the largest, discounted by its darkness
    (:data:`BRIGHTNESS_SCALE_LOG`: a dark table is larger than the sheet but darker); a table
-   lighter than the paper is not taken for it (:func:`_choose_sheet`; uneven light does not
-   split the paper: it has no edge),
+   lighter than the paper is not taken for it, nor a shadow or a weight across the sheet's edge
+   for the sheet (a region with detail brighter by PAPER_LOG_SPREAD wins) (:func:`_choose_sheet`;
+   uneven light does not split the paper: it has no edge),
    grown over the edge band where the median brightness is the sheet's, closed over
    :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
    holes filled;
@@ -119,11 +120,20 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
         diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
         detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
+    def largest_of(pool):
+        brightest = max(level[i] for i in pool)
+        pool = [i for i in pool if level[i] >= brightest - PAPER_LOG_SPREAD]
+        return max(pool, key=lambda i: stats[i, cv2.CC_STAT_AREA]
+                   * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
+
     pool = [i for i in big if solid[i] >= SHEET_SOLIDITY] or big
     pool = [i for i in pool if detail[i] >= MIN_DETAIL_SHARE] or pool
-    brightest = max(level[i] for i in pool)
-    pool = [i for i in pool if level[i] >= brightest - PAPER_LOG_SPREAD]
-    return max(pool, key=lambda i: stats[i, cv2.CC_STAT_AREA] * np.exp((level[i] - brightest) / BRIGHTNESS_SCALE_LOG))
+    choice = largest_of(pool)
+    # a region darker by more than PAPER_LOG_SPREAD than one that carries detail is not the paper but a
+    # shadow across the sheet's edge, or a weight on it: that bite leaves the lit paper not convex, and
+    # the convex shadow would be taken (a review: 54 of 271 dots, PASS, no word)
+    lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD]
+    return largest_of(lit) if lit else choice
 
 
 def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
