@@ -95,6 +95,41 @@ def test_correlate_is_filter2d_to_float32_rounding():
         assert np.abs(out - ref).max() <= 1e-5 * np.abs(ref).max()
 
 
+def _padded_bands(img, kernel):
+    """The banded correlation on the image padded once (correlate's form until session 13), as a reference."""
+    kernel = np.asarray(kernel, np.float32)
+    hy, hx = kernel.shape[0] // 2, kernel.shape[1] // 2
+    rows, cols = np.flatnonzero(kernel.any(axis=1)), np.flatnonzero(kernel.any(axis=0))
+    ca, width = int(cols[0]), int(cols[-1]) + 1 - int(cols[0])
+    band = max(1, 129 // width)
+    padded = cv2.copyMakeBorder(img, hy, hy, hx, hx, cv2.BORDER_REPLICATE)
+    out = None
+    for r0 in range(int(rows[0]), int(rows[-1]) + 1, band):
+        r1 = min(r0 + band, int(rows[-1]) + 1)
+        part = np.ascontiguousarray(kernel[r0:r1, ca:ca + width])
+        roi = padded[r0:r0 + img.shape[0] + r1 - r0 - 1, ca:ca + img.shape[1] + width - 1]
+        res = cv2.filter2D(roi, -1, part, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)[:img.shape[0], :img.shape[1]]
+        out = res.copy() if out is None else out + res
+    return out
+
+
+def test_correlate_is_the_padded_band_sum_bit_for_bit():
+    """correlate filters a band on the image itself where it can (the padded copy saved): the same
+    float32 values as the padded form at every pixel, the last columns too (OpenCV's scalar tail
+    rounds otherwise), on widths that are and are not multiples of the vector width."""
+    rng = np.random.default_rng(7)
+    for h, w in ((60, 1700), (40, 333), (33, 31), (9, 9), (30, 5), (1, 50)):
+        img = rng.normal(size=(h, w)).astype(np.float32)
+        for radius in (5.71, 8.4):
+            kx, ky = odd_kernels(radius)
+            for a in (np.pi / 2, 0.3, 2.0):
+                k = kx * np.cos(a) + ky * np.sin(a)
+                for kernel in (kx, np.abs(k), np.clip(k, 0, None), np.clip(-k, 0, None)):
+                    out = correlate(img, kernel)
+                    assert out.flags.c_contiguous and out.dtype == np.float32
+                    assert np.array_equal(out, _padded_bands(img, kernel)), (h, w, radius, a)
+
+
 def test_subpixel_peak_of_a_parabola():
     y, x = np.mgrid[0:9, 0:9].astype(np.float64)
     resp = 10 - (x - 4.3) ** 2 - (y - 3.8) ** 2

@@ -35,16 +35,22 @@ def odd_kernels(radius_px: float) -> tuple[np.ndarray, np.ndarray]:
 #: or more (its threshold with SSE3), in tiles, at 2-5 times the cost of its direct path for the
 #: dot filters; the direct path skips the kernel's zeros (most of a half disc, the ring round a disc)
 _DFT_AREA = 130
+#: the widest vector loop of cv2.filter2D's direct path, in float32 columns (AVX-512); see :func:`correlate`
+_TAIL_COLUMNS = 16
 
 
 def correlate(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     """``cv2.filter2D(img, -1, kernel, borderType=cv2.BORDER_REPLICATE)`` (centred odd kernel) by its direct path.
 
     A kernel of :data:`_DFT_AREA` elements or more is cut, after its all-zero border rows and
-    columns, into bands of rows under that size, each correlated with the image (padded by
-    replication once) on OpenCV's direct path, and the bands summed: the same correlation, to
-    float32 rounding (about 1e-7 of the response, as the Fourier path's), at a fraction of its
-    cost.
+    columns, into bands of rows under that size, each correlated with the image on OpenCV's
+    direct path, and the bands summed: the same correlation, to float32 rounding (about 1e-7 of
+    the response, as the Fourier path's), at a fraction of its cost. A band that, with the
+    kernel's centre row and column added (zeros: the direct path skips them), stays under that
+    size is correlated with the image itself, anchored at the centre (OpenCV replicates the
+    border); the others with the image padded by replication once, anchored at their corner,
+    and cut. Either way every output pixel is the same sum of the same products (the same
+    values bit for bit), without the padded copy and the cut's copy where they are not needed.
     """
     kernel = np.asarray(kernel, np.float32)
     if kernel.size < _DFT_AREA or img.ndim != 2:
@@ -58,22 +64,46 @@ def correlate(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     width = cb - ca
     band = max(1, (_DFT_AREA - 1) // width)
     height, img_width = img.shape
-    padded = cv2.copyMakeBorder(img, hy, hy, hx, hx, cv2.BORDER_REPLICATE)
-    out = None
+    padded = None
+    out, owned = None, False  # the sum so far; whether it is an array of its own (summed into in place)
     for r0 in range(int(rows[0]), int(rows[-1]) + 1, band):
         r1 = min(r0 + band, int(rows[-1]) + 1)
         part = kernel[r0:r1, ca:cb]
         if not part.any():
             continue
-        # output (y, x) reads padded (y + r0 + j, x + ca + i) = img (y + r0 + j - hy, x + ca + i - hx)
-        roi = padded[r0:r0 + height + r1 - r0 - 1, ca:ca + img_width + width - 1]
-        res = cv2.filter2D(roi, -1, np.ascontiguousarray(part), anchor=(0, 0),
-                           borderType=cv2.BORDER_REPLICATE)[:height, :img_width]
-        if out is None:
-            out = np.ascontiguousarray(res)
+        a0, a1, b0, b1 = min(r0, hy), max(r1, hy + 1), min(ca, hx), max(cb, hx + 1)  # with the centre
+        if (a1 - a0) * (b1 - b0) < _DFT_AREA:
+            k = np.zeros((a1 - a0, b1 - b0), np.float32)
+            k[r0 - a0:r1 - a0, ca - b0:cb - b0] = part
+            res = cv2.filter2D(img, -1, k, anchor=(hx - b0, hy - a0), borderType=cv2.BORDER_REPLICATE)
+            # OpenCV's last columns past its vector width take a scalar loop whose rounding differs
+            # (no fused multiply-add): they are taken from the padded form on a strip at the right
+            # edge that starts on a multiple of the vector width, whose columns take the same loops
+            # as the whole image's padded form
+            x_s = max(0, (img_width - 2 * _TAIL_COLUMNS - hx) // _TAIL_COLUMNS * _TAIL_COLUMNS)
+            lo = 0 if x_s == 0 else hx  # a strip's first hx columns lack their left neighbours
+            if x_s + lo < img_width:
+                strip = cv2.copyMakeBorder(img[:, x_s:], hy, hy, hx, hx, cv2.BORDER_REPLICATE)
+                sw = img_width - x_s
+                fixed = cv2.filter2D(strip[r0:r0 + height + r1 - r0 - 1, ca:ca + sw + width - 1], -1,
+                                     np.ascontiguousarray(part), anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
+                res[:, x_s + lo:] = fixed[:height, lo:sw]
+            whole = True
         else:
+            if padded is None:
+                padded = cv2.copyMakeBorder(img, hy, hy, hx, hx, cv2.BORDER_REPLICATE)
+            # output (y, x) reads padded (y + r0 + j, x + ca + i) = img (y + r0 + j - hy, x + ca + i - hx)
+            roi = padded[r0:r0 + height + r1 - r0 - 1, ca:ca + img_width + width - 1]
+            res = cv2.filter2D(roi, -1, np.ascontiguousarray(part), anchor=(0, 0),
+                               borderType=cv2.BORDER_REPLICATE)[:height, :img_width]
+            whole = False
+        if out is None:
+            out, owned = res, whole
+        elif owned:
             out += res
-    return out
+        else:
+            out, owned = out + res, True
+    return out if owned else np.ascontiguousarray(out)
 
 
 def odd_responses(contrast: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
