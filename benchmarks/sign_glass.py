@@ -111,6 +111,19 @@ def cues(grey: np.ndarray, xy: np.ndarray, px_per_mm: float, recentre: int = 0) 
             "sharp_m": float(var[slope].mean() / var[paper].mean())}
 
 
+def colour_cues(bgr: np.ndarray, xy: np.ndarray, px_per_mm: float, recentre: int = 0) -> dict | None:
+    """:func:`cues` in the blue and the red channel: ``br_even_c`` and ``br_disk``, the blue
+    channel's `even_c` and `disk` minus the red's (each in its own channel's odd amplitude), and
+    ``odd_b_over_r``, the blue channel's odd amplitude over the red's. (A lighter, less saturated
+    dot on tinted paper raises the blue channel more than the red.)"""
+    blue = cues(np.ascontiguousarray(bgr[:, :, 0]), xy, px_per_mm, recentre)
+    red = cues(np.ascontiguousarray(bgr[:, :, 2]), xy, px_per_mm, recentre)
+    if blue is None or red is None:
+        return None
+    return {"br_even_c": blue["even_c"] - red["even_c"], "br_disk": blue["disk"] - red["disk"],
+            "odd_b_over_r": blue["odd_rms"] / red["odd_rms"]}
+
+
 def _inspected_dots(img: Path):
     """The dots of a page found by the inspection under --light top (both sides), in the scan's pixels."""
     import pandas as pd
@@ -139,6 +152,7 @@ def dsbi_rows(folder: Path, detected: bool = False):
     from dsbi import MATCH_MM, PX_PER_MM, load_annotation, match, pages
 
     for img, recto_txt, verso_txt in pages(folder):
+        bgr = cv2.imread(str(img)).astype(np.float32)
         grey = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE).astype(np.float32)
         size = (grey.shape[1], grey.shape[0])
         det = _inspected_dots(img) if detected else None
@@ -146,11 +160,16 @@ def dsbi_rows(folder: Path, detected: bool = False):
             ann = load_annotation(txt, size) if txt.exists() else {"xy": np.zeros((0, 2))}
             if len(ann["xy"]) < MIN_DOTS:
                 continue
-            row = {"annotated": cues(grey, ann["xy"], PX_PER_MM),
-                   "recentred": cues(grey, ann["xy"], PX_PER_MM, recentre=3)}
+            centres = {"annotated": (ann["xy"], 0), "recentred": (ann["xy"], 3)}
             if det is not None:
                 m = match(det, ann["xy"], MATCH_MM * PX_PER_MM)
-                row["detected"] = cues(grey, det[[i for i, _ in m]], PX_PER_MM) if len(m) else None
+                if len(m) >= MIN_DOTS:
+                    centres["detected"] = (det[m[:, 0]], 0)
+            row = {}
+            for mode, (xy, recentre) in centres.items():
+                c = cues(grey, xy, PX_PER_MM, recentre)
+                colour = colour_cues(bgr, xy, PX_PER_MM, recentre)
+                row[mode] = {**c, **colour} if c and colour else None
             yield img.stem, kind, row
 
 
@@ -216,7 +235,7 @@ def main():
     ap.add_argument("--detected", action="store_true", help="also about the dots an inspection (--light top) found")
     ap.add_argument("--paper", action="store_true", help="also the paper's sharpness among the dots and in the margins")
     a = ap.parse_args()
-    keys = ("even_c", "even_m", "disk", "sharp", "sharp_m")
+    keys = ("even_c", "even_m", "disk", "sharp", "sharp_m", "br_even_c", "br_disk", "odd_b_over_r")
     rows = []
     if not a.no_dsbi:
         rows += list(dsbi_rows(Path(a.folder), a.detected))
@@ -236,7 +255,7 @@ def main():
             c = row.get(mode)
             if c:
                 print(f"| {page} | {kind} | {c['dots']} | {c['shift_px'][0]:+.2f}, {c['shift_px'][1]:+.2f} | "
-                      f"{c['odd_rms']:.1f} | " + " | ".join(f"{c[k]:+.3f}" for k in keys) + " |")
+                      f"{c['odd_rms']:.1f} | " + " | ".join(f"{c[k]:+.3f}" if k in c else "" for k in keys) + " |")
         for group in ("dsbi", "synth"):
             sel = [(k, row[mode]) for p, k, row in rows
                    if p.startswith("synth") == (group == "synth") and row.get(mode)]
@@ -245,8 +264,8 @@ def main():
             print(f"\n{group}, {mode}: bumps' range | pits' range | margin (smallest bump - largest pit; "
                   f"smallest pit - largest bump)")
             for key in keys:
-                b = np.array([c[key] for k, c in sel if k == "bump"])
-                p = np.array([c[key] for k, c in sel if k == "pit"])
+                b = np.array([c[key] for k, c in sel if k == "bump" and key in c])
+                p = np.array([c[key] for k, c in sel if k == "pit" and key in c])
                 if len(b) and len(p):
                     print(f"  {key}: {b.min():+.3f}..{b.max():+.3f} | {p.min():+.3f}..{p.max():+.3f} | "
                           f"{b.min() - p.max():+.3f}; {p.min() - b.max():+.3f}")
