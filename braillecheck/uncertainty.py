@@ -41,9 +41,17 @@ K_COVERAGE = 2.0
 N_SAMPLES = 200
 #: Fewest values of a kind for a spread of its own.
 MIN_N = 5
+#: Bare-paper patches nearest to a dot that give its local noise (the noise is not the same all over
+#: a sheet: a light's gradient, vignetting, a hot spot; the median over them is robust to a stray patch).
+LOCAL_PATCHES = 100
+#: A dot's residual odd across the light counts as more than the paper's noise beyond this percentile
+#: of the same ratio on the bare paper patches themselves (what the noise alone reaches).
+ODD_NULL_PERCENTILE = 90
 #: The centre method's systematic error per axis (mm, a standard uncertainty, type B): the rms
-#: of (measured - true) centre on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py).
-CENTRE_METHOD_MM = (0.002, 0.0084)
+#: of (measured - true) centre on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py;
+#: across the light 0.003 mm, the rms of that excess over the capture_random tuning scenes 1-40,
+#: benchmarks/README.md "Session 13, uncertainty").
+CENTRE_METHOD_MM = (0.003, 0.0084)
 #: The template centre's shift along the light per mm of the dot's diameter over the sheet's
 #: median (a larger dot's shadow reaches further): slope of (measured - true) centre along the
 #: light on the dots' diameters on rendered sheets (benchmarks/bench_uncertainty.py). Not
@@ -305,7 +313,6 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     if len(g) < 50:
         info["centre_noise"] = f"not estimated: {len(g)} patches of bare paper (50 needed)"
         return out
-    paper = sample_patches(contrast, g, xx, yy)
     templates = {}
     for sg in (1, -1):
         if (sign == sg).sum() >= 20:
@@ -321,6 +328,19 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     scale2 = 1.0 / s_ppm**2
     info["template_dot_sigma_mm"] = {}
     values = out.to_numpy(copy=True)  # filled per sign, a table again at the end
+    # every dot's amplitude (<patch, T> / <T, T> over the disc) and the sheet's model of all of them: the
+    # paper's noise is read on what the model leaves (a dot's shadow reaching into a patch near it is
+    # the dot's, not the paper's noise)
+    amp_all = np.zeros(n)
+    for sg, T in templates.items():
+        mine = sign == sg
+        if mine.any():
+            Td = (T * disc).ravel()
+            amp_all[mine] = (patches[mine].reshape(int(mine.sum()), -1) @ Td) / float(Td @ Td)
+    from .dots.templates import render_model
+
+    resid = contrast - render_model(contrast.shape, xy, amp_all, sign, templates)
+    paper = sample_patches(resid, g, xx, yy)
     for sg, T in templates.items():
         gy_, gx_ = np.gradient(T)
         B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
@@ -330,8 +350,10 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
         mine = sign == sg
         if not mine.any():
             continue
-        amp = (patches[mine].reshape(int(mine.sum()), -1) @ B[0]) / float(B[0] @ B[0])  # <patch, T> / <T, T>
+        amp = amp_all[mine]
         inv_a2 = 1.0 / np.clip(amp, 0.1, None) ** 2
+        local = _local_noise_factor(z[:, 1:] * math.sqrt(scale2), C, g, xy[mine])
+        inv_a2 = inv_a2 * local
         values[mine, 0] = C[0, 0] * inv_a2
         values[mine, 1] = C[1, 1] * inv_a2
         values[mine, 2] = C[0, 1] * inv_a2
@@ -340,9 +362,71 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
                                                                         float(np.sqrt(C[1, 1]))]
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
+    if light_vector is not None:  # across the light: what the fit leaves on the dot beyond the paper's noise
+        rho = _odd_residual_ratio(resid, xy, g, light_vector, xx, yy, disc)
+        lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
+        nx, ny = -lu[1], lu[0]
+        var_across = values[:, 0] * nx * nx + values[:, 1] * ny * ny + 2 * values[:, 2] * nx * ny
+        extra = (rho - 1) * var_across
+        values[:, 0] += extra * nx * nx
+        values[:, 1] += extra * ny * ny
+        values[:, 2] += extra * nx * ny
+        info["odd_residual_excess"] = {"dots": int((rho > 1).sum()), "median_of_those": float(np.median(rho[rho > 1]))
+                                       if (rho > 1).any() else 1.0}
     if method:
         values[:, :3] = values[:, :3] + centre_method_cov(found, light_vector)
     return pd.DataFrame(values, index=out.index, columns=out.columns)
+
+
+def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray, light_vector, xx: np.ndarray,
+                        yy: np.ndarray, disc: np.ndarray) -> np.ndarray:
+    """Per dot, the factor (>= 1) on its across-light centre variance from what the fit leaves on it.
+
+    The sheet's model of all dots (each its amplitude times its sign's template) taken off, a dot's
+    residual within the fit's disc is split into its even and odd parts under the mirror across the
+    light through its centre. A dot embossed larger, smaller, higher or lower than the template keeps
+    that mirror symmetry (its shading is symmetric about the light's plane): its difference is even
+    and moves no centre across the light, so the printer's size variation does not enter. What is odd
+    moves the fitted centre across the light as noise of that energy would: a neighbour's lobe the
+    model misses (the other side's dots of an interpoint sheet under a low light), an uneven rim,
+    the noise itself. Its energy is compared with the same odd energy on the nearest bare paper
+    patches (their median), and only the excess beyond what the noise alone reaches on the paper
+    (`ODD_NULL_PERCENTILE` of the paper patches' own ratio) counts: factor 1 + max(0, ratio - that)."""
+    from scipy.spatial import cKDTree
+
+    from .dots.filters import sample_patches
+
+    lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
+    nx, ny = -lu[1], lu[0]
+    d = xx * nx + yy * ny
+    xm, ym = xx - 2 * d * nx, yy - 2 * d * ny
+
+    def odd_energy(c):
+        a = sample_patches(resid, c, xx, yy, cubic=True)
+        b = sample_patches(resid, c, xm, ym, cubic=True)
+        return np.sum(((a - b) / 2) ** 2 * disc, axis=(1, 2))
+
+    e_dot, e_paper = odd_energy(xy), odd_energy(paper_xy)
+    k = min(LOCAL_PATCHES, len(paper_xy))
+    tree = cKDTree(paper_xy)
+    _, nn = tree.query(xy, k=k)
+    ref = np.median(e_paper[nn.reshape(len(xy), -1)], axis=1)
+    _, nn_p = tree.query(paper_xy, k=k)
+    null = e_paper / np.maximum(np.median(e_paper[nn_p.reshape(len(paper_xy), -1)], axis=1), 1e-30)
+    q = float(np.percentile(null, ODD_NULL_PERCENTILE))  # what the noise alone reaches on bare paper
+    return 1.0 + np.maximum(0.0, e_dot / np.maximum(ref, 1e-30) - q)
+
+
+def _local_noise_factor(z: np.ndarray, C: np.ndarray, paper_xy: np.ndarray, dots_xy: np.ndarray) -> np.ndarray:
+    """Every dot's noise variance over the sheet's: the fit's outputs on the `LOCAL_PATCHES` bare-paper
+    patches nearest to it, z (M, 2), as chi^2 against the sheet's covariance C, their median over that
+    of a chi^2 with 2 degrees of freedom (2 ln 2). 1 where the noise is the same all over the sheet."""
+    from scipy.spatial import cKDTree
+
+    k = min(LOCAL_PATCHES, len(paper_xy))
+    q = np.einsum("ni,ij,nj->n", z, np.linalg.pinv(C), z)  # chi^2 with 2 degrees of freedom for the sheet's noise
+    _, nn = cKDTree(paper_xy).query(dots_xy, k=k)
+    return np.median(q[nn.reshape(len(dots_xy), -1)], axis=1) / (2 * math.log(2))
 
 
 def centre_method_cov(found: pd.DataFrame, light_vector=None) -> np.ndarray:
