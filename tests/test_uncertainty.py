@@ -193,3 +193,31 @@ def test_centre_noise_is_the_sheets_own_whatever_the_table_under_it():
         res = Inspector(calibration=scene.camera_model()).inspect(scene.image)
         sigma_um[name] = 1000 * float(np.sqrt(np.nanmedian(res.all_dots["centre_noise_var_mm2"])))
     assert abs(sigma_um["bg_wood"] / sigma_um["bg_light"] - 1) < 0.1, sigma_um
+
+
+# ----------------------------------------------------------------- capture conditions combined at random
+
+
+def _random_capture(seed):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import capture_random as CR
+
+    row = CR.run_one((seed, None, False))
+    assert row["outcome"] == "ok" and row["recall"] >= 0.995, row
+    return row
+
+
+@pytest.mark.parametrize("seed", [1, 31])
+def test_pitch_uncertainty_covers_the_truth_where_the_paper_noise_varies_or_neighbours_leak(seed):
+    """benchmarks/capture_random.py tuning seeds against their truth. Seed 1: the back face, the
+    sheet on a second sheet under a 1.4:1 gradient and JPEG 87; the paper near the dots is noisier
+    than the sheet's median (the centre noise taken from the whole sheet's paper covered 91.6 % of
+    the pitches). Seed 31: interpoint under an 18.5 deg light, the other side's lobes reach into
+    the pits' fit (89.2 %). Now >= 95 % of the pitches' true errors lie within U, and U is not
+    inflated: its median is at most 1.5 times the 95th percentile of the errors' size."""
+    row = _random_capture(seed)
+    assert row["pitch_within_u"] >= 0.95, row["pitch_within_u"]
+    assert row["pitch_u_mm"] <= 1.5 * row["pitch_p95_mm"], (row["pitch_u_mm"], row["pitch_p95_mm"])
