@@ -14,7 +14,10 @@ A measurement's standard uncertainty combines
 * every dot's centre covariance, the measuring system's and not the printer's
   (:func:`centre_noise`): the template fit's noise, its linear estimator applied to the
   sheet's bare paper (the Cramer-Rao bound with the image's own noise, texture and
-  correlation), over the dot's amplitude squared; plus the method's own error
+  correlation), over the dot's amplitude squared, read on the paper nearest to the dot
+  (:func:`_local_noise_factor`), and across the light widened by what the fit leaves on the dot
+  beyond the paper's noise, the part odd under the mirror across the light that no change of the
+  dot's size makes (:func:`_odd_residual_ratio`); plus the method's own error
   (:func:`centre_method_cov`, measured on rendered sheets against truth). A pitch takes both
   centres' covariance along the pair's direction, a position the mean per axis;
 * for a diameter: sqrt(2) times the centre noise (the edge points' noise) and the method's
