@@ -206,7 +206,7 @@ def synth(ctx: typer.Context,
         how = (f"--calibration {w['calibration']}{side}" if w["calibration"] else  # an uncalibrated photo
                f"--px-per-mm auto{side} (its scale at the paper's centre is {w['px_per_mm']:.3f} px/mm)")
         _echo(f"wrote {condition} (seed {seed}, {w['dots']} dots) to {outdir}; inspect it with: braillecheck "
-                   f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
+              f"inspect {w['image']} {how}; truth in {outdir / 'truth.json'}")
         return
     if views < 0 or views > 200:
         raise BrailleCheckError(f"--views {views}: choose 0-200")
@@ -241,7 +241,7 @@ def synth(ctx: typer.Context,
         t = render_lit_camera(outdir, spec, parse_lights(lights), seed=seed, preset=camera, width_px=w, height_px=h,
                               n_views=views, plane_tilt_deg=(tilt, -0.75 * tilt), ss=supersample)
         _echo(f"wrote {views} views, a reference view and the sheet under {len(t['lit']['files'])} lights "
-                   f"({', '.join(t['lit']['files'])}) to {outdir}; truth (heights) in {outdir / 'truth.json'}")
+              f"({', '.join(t['lit']['files'])}) to {outdir}; truth (heights) in {outdir / 'truth.json'}")
         return
     sheets = [("sheet", base)]
     defects = [S.parse_defect(d) for d in defect]
@@ -276,13 +276,13 @@ def synth(ctx: typer.Context,
                            progress=lambda i, n, label: said(i, n, label, prog, task))
     n = sum(len(s["dots"]) for s in truth["sheets"])
     _echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
-               f"truth in {outdir / 'truth.json'}")
+          f"truth in {outdir / 'truth.json'}")
     if views:
         cal = outdir / "camera.yaml"
         _echo(f"next: braillecheck calibrate {outdir / 'views'} --board {cols}x{rows} --square {square:g} "
-                   f"--reference {outdir / truth['reference']['file']} -o {cal}; then braillecheck inspect "
-                   f"{outdir / truth['sheets'][0]['file']} --calibration {cal}"
-                   + (f" --light {light}" if not ink else " --ink"))
+              f"--reference {outdir / truth['reference']['file']} -o {cal}; then braillecheck inspect "
+              f"{outdir / truth['sheets'][0]['file']} --calibration {cal}"
+              + (f" --light {light}" if not ink else " --ink"))
 
 
 # --------------------------------------------------------------------------------- calibrate
@@ -355,7 +355,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     result.camera.save(output)
     s = result.summary()
     _echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "
-               f"fx {s['fx_px']:.2f} fy {s['fy_px']:.2f} cx {s['cx_px']:.2f} cy {s['cy_px']:.2f} px")
+          f"fx {s['fx_px']:.2f} fy {s['fy_px']:.2f} cx {s['cx_px']:.2f} cy {s['cy_px']:.2f} px")
     for v in result.views:
         if not v.used:
             _err_line(f"  not used: {v.path}: {v.reason}")
@@ -370,7 +370,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     if result.reference:
         r = result.reference
         _echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
-                   f"{r['px_per_mm_centre']:.3f} px/mm at the image centre (reference RMS {r['rms_px']:.3f} px)")
+              f"{r['px_per_mm_centre']:.3f} px/mm at the image centre (reference RMS {r['rms_px']:.3f} px)")
     if report or plots:
         from .calib_report import write_calibration_report
 
@@ -693,7 +693,7 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
     meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
     _echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
-               + (f", PDF: {pdf}" if pdf else ""))
+          + (f", PDF: {pdf}" if pdf else ""))
 
 
 # -------------------------------------------------------------------------------------- demo

@@ -255,7 +255,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             displaced.append((k, dot_id, claims))
     if len(displaced) >= max(10, SCATTERED_SHARE * len(a)):  # the placement scatters: one finding, not hundreds
         ks = [k for k, _, _ in displaced]
-        off = np.hypot(a_rx[ks] - ref_x - ex[ks], a_ry[ks] - ref_y - ey[ks])
+        off = res[ks]
         w = ks[int(np.argmax(off))]
         add("dot_displaced", f"{len(ks)} dots displaced across the sheet ({100 * len(ks) / len(a):.0f} % of its dots; "
             f"median {np.median(off):.2f} mm, the most {off.max():.2f} mm: dot {int(a['dot'].iat[w])} of line "

@@ -180,8 +180,8 @@ def _hists(meas: pd.DataFrame) -> bytes | None:
         ax.axvline(nom, color="tab:green", lw=1)
         bins = np.linspace(left, right, 50)
         ax.stairs(np.histogram(vals, bins)[0], bins, fill=True, color="tab:blue")  # one artist, not 50 bars
-        counted = ~v["status"].isin(["not_measured", "withheld"]).to_numpy() if "status" in v else True
-        bad = vals[((vals < lo) | (vals > hi)) & counted]  # withheld: out of the band, no violation
+        # ok NA (withheld, not measured): out of the band but no violation
+        bad = vals[((vals < lo) | (vals > hi)) & v["ok"].notna().to_numpy()]
         if len(bad):
             ax.stairs(np.histogram(bad, bins)[0], bins, fill=True, color="tab:red", label="violations")
         ax.set_title(f"{title} (n={len(vals)})", fontsize=8)

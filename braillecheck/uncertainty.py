@@ -344,6 +344,9 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
 
     resid = contrast - render_model(contrast.shape, xy, amp_all, sign, templates)
     paper = sample_patches(resid, g, xx, yy)
+    # each dot's nearest bare-paper patches: its local noise, and its odd residual's reference
+    paper_tree = cKDTree(g)
+    near = paper_tree.query(xy, k=min(LOCAL_PATCHES, len(g)))[1].reshape(n, -1)
     for sg, T in templates.items():
         gy_, gx_ = np.gradient(T)
         B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
@@ -355,7 +358,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
             continue
         amp = amp_all[mine]
         inv_a2 = 1.0 / np.clip(amp, 0.1, None) ** 2
-        local = _local_noise_factor(z[:, 1:] * math.sqrt(scale2), C, g, xy[mine])
+        local = _local_noise_factor(z[:, 1:] * math.sqrt(scale2), C, near[mine])
         inv_a2 = inv_a2 * local
         values[mine, 0] = C[0, 0] * inv_a2
         values[mine, 1] = C[1, 1] * inv_a2
@@ -366,7 +369,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
     if light_vector is not None:  # across the light: what the fit leaves on the dot beyond the paper's noise
-        rho = _odd_residual_ratio(resid, xy, g, light_vector, xx, yy, disc)
+        rho = _odd_residual_ratio(resid, xy, g, light_vector, xx, yy, disc, near, paper_tree)
         lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
         nx, ny = -lu[1], lu[0]
         var_across = values[:, 0] * nx * nx + values[:, 1] * ny * ny + 2 * values[:, 2] * nx * ny
@@ -382,7 +385,7 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
 
 
 def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray, light_vector, xx: np.ndarray,
-                        yy: np.ndarray, disc: np.ndarray) -> np.ndarray:
+                        yy: np.ndarray, disc: np.ndarray, near: np.ndarray, paper_tree) -> np.ndarray:
     """Per dot, the factor (>= 1) on its across-light centre variance from what the fit leaves on it.
 
     The sheet's model of all dots (each its amplitude times its sign's template) taken off, a dot's
@@ -394,9 +397,8 @@ def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray,
     model misses (the other side's dots of an interpoint sheet under a low light), an uneven rim,
     the noise itself. Its energy is compared with the same odd energy on the nearest bare paper
     patches (their median), and only the excess beyond what the noise alone reaches on the paper
-    (`ODD_NULL_PERCENTILE` of the paper patches' own ratio) counts: factor 1 + max(0, ratio - that)."""
-    from scipy.spatial import cKDTree
-
+    (`ODD_NULL_PERCENTILE` of the paper patches' own ratio) counts: factor 1 + max(0, ratio - that).
+    `near`: each dot's nearest paper patches (indices into `paper_xy`, whose cKDTree is `paper_tree`)."""
     from .dots.filters import sample_patches
 
     lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
@@ -410,26 +412,20 @@ def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray,
         return np.sum(((a - b) / 2) ** 2 * disc, axis=(1, 2))
 
     e_dot, e_paper = odd_energy(xy), odd_energy(paper_xy)
-    k = min(LOCAL_PATCHES, len(paper_xy))
-    tree = cKDTree(paper_xy)
-    _, nn = tree.query(xy, k=k)
-    ref = np.median(e_paper[nn.reshape(len(xy), -1)], axis=1)
-    _, nn_p = tree.query(paper_xy, k=k)
-    null = e_paper / np.maximum(np.median(e_paper[nn_p.reshape(len(paper_xy), -1)], axis=1), 1e-30)
+    ref = np.median(e_paper[near], axis=1)
+    nn_p = paper_tree.query(paper_xy, k=near.shape[1])[1].reshape(len(paper_xy), -1)
+    null = e_paper / np.maximum(np.median(e_paper[nn_p], axis=1), 1e-30)
     q = float(np.percentile(null, ODD_NULL_PERCENTILE))  # what the noise alone reaches on bare paper
     return 1.0 + np.maximum(0.0, e_dot / np.maximum(ref, 1e-30) - q)
 
 
-def _local_noise_factor(z: np.ndarray, C: np.ndarray, paper_xy: np.ndarray, dots_xy: np.ndarray) -> np.ndarray:
-    """Every dot's noise variance over the sheet's: the fit's outputs on the `LOCAL_PATCHES` bare-paper
-    patches nearest to it, z (M, 2), as chi^2 against the sheet's covariance C, their median over that
-    of a chi^2 with 2 degrees of freedom (2 ln 2). 1 where the noise is the same all over the sheet."""
-    from scipy.spatial import cKDTree
-
-    k = min(LOCAL_PATCHES, len(paper_xy))
+def _local_noise_factor(z: np.ndarray, C: np.ndarray, near: np.ndarray) -> np.ndarray:
+    """Every dot's noise variance over the sheet's: the fit's outputs z (M, 2) on the bare-paper patches,
+    as chi^2 against the sheet's covariance C, their median over each dot's `near` ones (its
+    `LOCAL_PATCHES` nearest, indices into z's rows) over that of a chi^2 with 2 degrees of freedom
+    (2 ln 2). 1 where the noise is the same all over the sheet."""
     q = np.einsum("ni,ij,nj->n", z, np.linalg.pinv(C), z)  # chi^2 with 2 degrees of freedom for the sheet's noise
-    _, nn = cKDTree(paper_xy).query(dots_xy, k=k)
-    return np.median(q[nn.reshape(len(dots_xy), -1)], axis=1) / (2 * math.log(2))
+    return np.median(q[near], axis=1) / (2 * math.log(2))
 
 
 def centre_method_cov(found: pd.DataFrame, light_vector=None) -> np.ndarray:

@@ -64,7 +64,14 @@ def correlate(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
     width = cb - ca
     band = max(1, (_DFT_AREA - 1) // width)
     height, img_width = img.shape
-    padded = None
+    padded = strip = None
+    # OpenCV's last columns past its vector width take a scalar loop whose rounding differs (no fused
+    # multiply-add): on the image itself they are taken from the padded form on a strip at the right edge
+    # that starts on a multiple of the vector width, whose columns take the same loops as the whole
+    # image's padded form
+    x_s = max(0, (img_width - 2 * _TAIL_COLUMNS - hx) // _TAIL_COLUMNS * _TAIL_COLUMNS)
+    lo = 0 if x_s == 0 else hx  # a strip's first hx columns lack their left neighbours
+    sw = img_width - x_s
     out, owned = None, False  # the sum so far; whether it is an array of its own (summed into in place)
     for r0 in range(int(rows[0]), int(rows[-1]) + 1, band):
         r1 = min(r0 + band, int(rows[-1]) + 1)
@@ -76,15 +83,9 @@ def correlate(img: np.ndarray, kernel: np.ndarray) -> np.ndarray:
             k = np.zeros((a1 - a0, b1 - b0), np.float32)
             k[r0 - a0:r1 - a0, ca - b0:cb - b0] = part
             res = cv2.filter2D(img, -1, k, anchor=(hx - b0, hy - a0), borderType=cv2.BORDER_REPLICATE)
-            # OpenCV's last columns past its vector width take a scalar loop whose rounding differs
-            # (no fused multiply-add): they are taken from the padded form on a strip at the right
-            # edge that starts on a multiple of the vector width, whose columns take the same loops
-            # as the whole image's padded form
-            x_s = max(0, (img_width - 2 * _TAIL_COLUMNS - hx) // _TAIL_COLUMNS * _TAIL_COLUMNS)
-            lo = 0 if x_s == 0 else hx  # a strip's first hx columns lack their left neighbours
-            if x_s + lo < img_width:
-                strip = cv2.copyMakeBorder(img[:, x_s:], hy, hy, hx, hx, cv2.BORDER_REPLICATE)
-                sw = img_width - x_s
+            if x_s + lo < img_width:  # the last columns from the padded strip (above)
+                if strip is None:
+                    strip = cv2.copyMakeBorder(img[:, x_s:], hy, hy, hx, hx, cv2.BORDER_REPLICATE)
                 fixed = cv2.filter2D(strip[r0:r0 + height + r1 - r0 - 1, ca:ca + sw + width - 1], -1,
                                      np.ascontiguousarray(part), anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
                 res[:, x_s + lo:] = fixed[:height, lo:sw]

@@ -105,7 +105,9 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     largest, its area discounted by its darkness against the brightest of them
     (:data:`BRIGHTNESS_SCALE_LOG`), within :data:`PAPER_LOG_SPREAD` of it: brightness decides only
     between regions that shape and detail do not tell apart (a dark or textured table beside the
-    sheet), so that a table lighter than the paper is not taken for it.
+    sheet), so that a table lighter than the paper is not taken for it. A region with detail brighter
+    than that choice by more than PAPER_LOG_SPREAD wins over it (the lit paper with a shadow's or a
+    weight's bite out of its edge, no longer convex, against the convex shadow).
     """
     level, solid, detail = {}, {}, {}
     for i in big:
@@ -120,6 +122,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
         diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
         detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
+
     def largest_of(pool):
         brightest = max(level[i] for i in pool)
         pool = [i for i in pool if level[i] >= brightest - PAPER_LOG_SPREAD]
