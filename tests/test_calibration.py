@@ -369,16 +369,24 @@ def test_real_opencv_left_views_meet_the_issue_bar(opencv_left):
 
 @pytest.mark.slow
 def test_a_wrong_board_size_fails_the_calibration_and_says_to_check_board(shared_datasets, tmp_path, capsys):
-    """OpenCV's left*.jpg show a 9x6 board: given as 7x5, 3 of 13 views pass (parts of it) and the camera is
-    wrong (RMS 2.2 px, fx twice fy). It was written with exit 0 and nothing named --board (a new user)."""
+    """OpenCV's left*.jpg show a 9x6 board: given as 7x5, 3 of the views pass (parts of it) and the camera is
+    wrong (RMS 2.2 px, fx twice fy). It was written with exit 0 and nothing named --board (a new user).
+    Seven of the 13 views (linked into tmp_path): the three a 7x5 board is found in, as with all 13 (left02,
+    left07, left09: the same RMS 2.24 px), and four it is not (the searches that find nothing, about 1 s of
+    CPU each, are most of this test's time): most views still miss the board, which is what the hint is for."""
     from braillecheck.cli import main
 
     folder = shared_datasets / "opencv-left"
     if not folder.is_dir():
         pytest.skip("../shared/datasets/opencv-left not present")
+    views = tmp_path / "views"
+    views.mkdir()
+    for name in ("left02", "left07", "left09", "left03", "left04", "left11", "left13"):
+        (views / f"{name}.jpg").symlink_to(folder / f"{name}.jpg")
     with pytest.raises(SystemExit) as e:
-        main(["calibrate", str(folder), "--board", "7x5", "--square", "25", "-o", str(tmp_path / "c.yaml")])
+        main(["calibrate", str(views), "--board", "7x5", "--square", "25", "-o", str(tmp_path / "c.yaml")])
     out, err = capsys.readouterr()
     assert e.value.code == 1, (out, err)
     assert (tmp_path / "c.yaml").is_file() and "FAIL: the calibration did not pass every check" in out
     assert "is --board right? It counts the inner corners" in err, err
+    assert "calibrated from 3 of 7 views: RMS 2.2" in out, out

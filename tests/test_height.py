@@ -216,13 +216,21 @@ def test_cli_bad_input_exit_2(lit_scan, tmp_path, capsys):
     assert r.returncode == 2 and "do not match" in r.stderr, r.stderr
 
 
+#: The camera scene's text: the first four lines of synth's sheet (187 dots, 52 domes of 0.4 mm or more). The cap
+#: fit's CPU goes with the dots it fits: on all seven lines (362 dots) inspect_lit took 22.3 s of CPU, here 14.5 s,
+#: and the heights' rms error is the same (0.0073 / 0.0064 mm on the domes / tall domes, 0.0067 / 0.0060 here).
+CAMERA_TEXT = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
+
+
 @pytest.fixture(scope="module")
 def lit_camera(tmp_path_factory):
     from braillecheck import synth_lit as SL
 
     root = tmp_path_factory.mktemp("lit_camera")
-    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
-                       defects=[S.parse_defect(k) for k in ("low_dot", "missing_height", "flat_dot")])
+    # the defects where synth puts them, but the missing height on line 1 (synth's is on line 5)
+    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
+    spec = S.SheetSpec(pages_text=CAMERA_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
+                       defects=[S.parse_defect(k) for k in defects])
     # a fifth image: the sheet moved by 0.3 mm, lit from the right again
     truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
                                  moved={4: (0.3, 0.0)})
@@ -247,6 +255,9 @@ def test_camera_heights_and_moved_sheet(lit_camera, tmp_path, capsys):
     assert np.sqrt(np.mean(e[dome] ** 2)) < 0.02
     tall = dome & (tr["height_mm"].to_numpy() >= 0.4)
     assert tall.sum() >= 20 and np.sqrt(np.mean(e[tall] ** 2)) < 0.02
+    # the cap fit measured the tall ones (92 here): on this scene's domes of at most 0.5 mm the normals' integral
+    # alone also reads within 0.02 mm (0.0046 / 0.0075 mm rms with the fit turned off), so the rms cannot tell
+    assert (res.dots["height_method"] == "fitted").sum() >= 40
     # every dot below marburg-medium's 0.4 mm reported: the random ones, the low dot, the one
     # that barely rose, the flattened one
     _assert_low_dots_reported(res, tr, idx, ins.profile.dot_height_mm.min)

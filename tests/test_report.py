@@ -204,10 +204,14 @@ def test_pdf_report(report_dir, tmp_path, capsys):
     text = "\n".join(h + "\n" + "\n".join(lines) for h, lines, _ in pages)
     assert "warning: scale check: the dot pitches are 12 % over the standard's" in text, text
     assert "3 measurement(s) uncertain" in text and "2 dot diameter(s) withheld" in text
-    # text beyond Latin-1 (the PDF's core fonts): drawn in a TrueType font, and what no font has is said
+    # text beyond Latin-1 (the PDF's core fonts): drawn in a TrueType font, and what no font has is said; on a
+    # report of one sheet (the font is chosen for the whole document, its sheet pages too: every sheet's pages
+    # laid out in TrueType again were a third of this test's CPU)
+    one = tmp_path / "one"
+    shutil.copytree(out / name, one / name)
     capsys.readouterr()
     with pytest.raises(SystemExit) as e:
-        main(["report", str(out), "--html", str(tmp_path / "u.html"), "--pdf", str(tmp_path / "u.pdf"),
+        main(["report", str(one), "--html", str(tmp_path / "u.html"), "--pdf", str(tmp_path / "u.pdf"),
               "--job", "Auftrag Łódź → 作業",
               "--operator", "Łukasz"])
     assert e.value.code == 0
