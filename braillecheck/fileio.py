@@ -8,6 +8,7 @@ import os
 import struct
 import sys
 import tempfile
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -62,8 +63,11 @@ def collect_images(items, what: str = "view") -> list[Path]:
         p = Path(s)
         if p.is_dir():
             found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
-            deeper = sum(1 for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file()) - len(found)
-            hint = f"'{p / '**' / '*.jpg'}'"
+            below = [q for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file() and q.parent != p]
+            deeper = len(below)
+            # the hint names the suffix the subfolders' images have most (a .png scan folder is not told *.jpg)
+            suffix = Counter(q.suffix for q in below).most_common(1)[0][0] if below else ".jpg"
+            hint = f"'{p / '**' / ('*' + suffix)}'"
             if not found:
                 raise BrailleCheckError(f"{p}: folder holds no images" + (
                     f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))

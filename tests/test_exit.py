@@ -115,3 +115,21 @@ def test_python_m_braillecheck_and_bad_input_with_stderr_closed():
     done = subprocess.run(["sh", "-c", f"'{sys.executable}' -m braillecheck inspect none.png --dpi 200 2>&-"],
                           capture_output=True, text=True)
     assert done.returncode == 2, done
+
+
+def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_own_suffix(tmp_path, capsys):
+    """The hint for images in subfolders names the suffix they have (it always said *.jpg: a user who pasted it
+    for a folder of PNG scans got 'pattern matches no file')."""
+    from braillecheck import fileio
+    from braillecheck.errors import BrailleCheckError
+
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    for name in ("p1.png", "p2.png", "p3.jpg"):
+        (tmp_path / "a" / "b" / name).write_bytes(b"x")
+    with pytest.raises(BrailleCheckError, match="holds no images \\(3 in its subfolders") as exc:
+        fileio.collect_images([tmp_path / "a"])
+    hint = str(exc.value).split("give ")[1].strip("')")
+    assert hint.endswith("*.png") and len(fileio.collect_images([hint])) == 2  # the suffix most of them have
+    (tmp_path / "a" / "top.png").write_bytes(b"x")
+    assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
+    assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err

@@ -114,6 +114,10 @@ def test_flat_light_and_a_wrong_scale_are_named():
     flat = explain_failure({"sheet": {"found": True}, "mode": "embossed",
                             "light_evidence": {"peaks": 900, "coherence": 0.02}}, None, (1.8, 3.4))
     assert "no raking light" in flat and "low angle" in flat
+    # few highlight-beside-shadow spots: a blank sheet as likely as flat light, so both are named
+    few = explain_failure({"sheet": {"found": True}, "mode": "embossed",
+                           "light_evidence": {"peaks": 3, "coherence": 0.9}}, None, (1.8, 3.4))
+    assert few.startswith("no dots, or no raking light: only 3 spots") and "low angle" in few, few
     raking = {"sheet": {"found": True}, "mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.9}}
     g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
     assert explain_failure(raking, g * 2.5, (1.8, 3.4)) == ""  # a dot-pitch grid: no cause to name

@@ -6,7 +6,8 @@ lattice") names the symptom. :func:`explain_failure` adds the most likely cause,
 1. no sheet: no bright, smooth region of sheet size in the view (:mod:`.sheet`);
 2. not a sheet: the region taken for the paper is far from sheet-shaped (:data:`MIN_SOLIDITY`) or
    darker than what lies around it (a calibration board, a printed picture, a photo of a scene);
-3. no raking light: the dots' light-and-shadow responses share no direction
+3. no dots or no raking light: too few light-and-shadow responses for a braille page (a blank sheet, or
+   dots under flat light), or the dots' responses share no direction
    (:data:`MIN_AXIS_COHERENCE`; flat, diffuse or overhead light leaves embossed dots without the
    highlight and shadow the detector looks for);
 4. no sheet edge: in a camera view, the region taken for the sheet fills the view (paper and table
@@ -71,9 +72,11 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                     "lattice); photograph the whole sheet on a plain background darker than the paper")
     evidence = info.get("light_evidence") or {}
     if info.get("mode") != "ink" and evidence and evidence.get("peaks", MIN_LIGHT_PEAKS) < MIN_LIGHT_PEAKS:
-        return (f"no raking light: only {evidence['peaks']} spots on the sheet show a highlight beside a shadow "
-                f"({MIN_LIGHT_PEAKS} needed), as under flat, diffuse or overhead light: light the sheet from one "
-                "side at a low angle (15-45 deg above the paper), or for ink dots give mode='ink'")
+        # a blank sheet shows no highlight-and-shadow pairs either: both causes are named, the sheet's first
+        return (f"no dots, or no raking light: only {evidence['peaks']} spots on the sheet show a highlight beside "
+                f"a shadow ({MIN_LIGHT_PEAKS} needed): is there braille on this sheet? If so, it is lit flat, "
+                "diffusely or from overhead: light it from one side at a low angle (15-45 deg above the paper), or "
+                "for ink dots give mode='ink'")
     if info.get("mode") != "ink" and evidence and evidence.get("coherence", 1.0) < MIN_AXIS_COHERENCE:
         return (f"no raking light: the dots' highlights and shadows share no direction (coherence "
                 f"{evidence['coherence']:.2f}, {MIN_AXIS_COHERENCE} needed), as under flat, diffuse or overhead "
