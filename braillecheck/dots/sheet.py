@@ -49,6 +49,10 @@ DETAIL_LOG = 0.08
 MIN_DETAIL_SHARE = 0.005
 #: a region's area counts e times less for every this much (log) it is darker than the brightest
 BRIGHTNESS_SCALE_LOG = 0.15
+#: a brighter region with detail replaces a darker choice as the sheet (a shadow's or a weight's bite out of
+#: the lit paper) only where its share of detail pixels is at most this many times the choice's: the same
+#: paper in and out of a shadow (1.3x measured), not a grained desk (5x at a 10 % grain)
+DETAIL_LIKE_PAPER = 2.5
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
@@ -135,8 +139,36 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     # a region darker by more than PAPER_LOG_SPREAD than one that carries detail is not the paper but a
     # shadow across the sheet's edge, or a weight on it: that bite leaves the lit paper not convex, and
     # the convex shadow would be taken (a review: 54 of 271 dots, PASS, no word)
-    lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD]
+    lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD
+           and _bitten_by(i, choice, labels, stats, detail)]
     return largest_of(lit) if lit else choice
+
+
+def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, detail: dict) -> bool:
+    """Whether the darker `choice` is a bite out of the brighter region `lit`'s sheet (a shadow or a weight).
+
+    Two conditions. Together they are sheet-shaped (the union fills :data:`SHEET_SOLIDITY` of its hull: the
+    bite fills the notch). And `lit` carries no more detail than paper does where the shadow falls: in log
+    brightness a shadow scales the dots' contrast away, so the same paper in and out of it has about the same
+    detail (a weight has none). A lighter grained desk around a sheet is sheet-shaped with it too when both
+    fill the view, but its grain stands out of the 5-mm median several times as often as the dots do (a
+    review: a grey sheet on a grained white desk, 1103 grain detections taken for dots).
+    """
+    if detail[choice] >= MIN_DETAIL_SHARE and not (
+            detail[choice] / DETAIL_LIKE_PAPER <= detail[lit] <= DETAIL_LIKE_PAPER * detail[choice]):
+        return False
+    x0 = int(min(stats[lit, 0], stats[choice, 0]))
+    y0 = int(min(stats[lit, 1], stats[choice, 1]))
+    x1 = int(max(stats[lit, 0] + stats[lit, 2], stats[choice, 0] + stats[choice, 2]))
+    y1 = int(max(stats[lit, 1] + stats[lit, 3], stats[choice, 1] + stats[choice, 3]))
+    both = np.isin(labels[y0:y1, x0:x1], (lit, choice)).astype(np.uint8)
+    contours, _ = cv2.findContours(both, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return False
+    hull = cv2.convexHull(np.concatenate(contours))
+    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1
+    # (the edge band between the two regions belongs to neither: a band of a few pixels is let off)
+    return float(both.sum()) / hull_px >= SHEET_SOLIDITY - 0.05
 
 
 def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
