@@ -69,8 +69,8 @@ def _progress():
                     console=Console(stderr=True), transient=False,
                     # a line printed while the bar runs goes above it on the terminal, but stays on stdout
                     # when stdout is piped (| tee log)
-                    redirect_stdout=sys.stdout.isatty(),
-                    disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
+                    redirect_stdout=_tty(sys.stdout),
+                    disable=_piped())
 
 
 @contextlib.contextmanager
@@ -93,8 +93,16 @@ def _loading():
             gc.enable()
 
 
+def _tty(stream) -> bool:
+    """Whether `stream` is a terminal (not when the process was started with it closed: Python's is None)."""
+    try:
+        return stream is not None and stream.isatty()
+    except (OSError, ValueError):
+        return False
+
+
 def _piped() -> bool:
-    return not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS")
+    return not _tty(sys.stderr) and not os.environ.get("BRAILLECHECK_PROGRESS")
 
 
 def _err_line(message: str) -> None:
@@ -104,7 +112,8 @@ def _err_line(message: str) -> None:
 
 
 def _echo(message=None, **kw) -> None:
-    """typer.echo, except that a closed stdout (its reader ended: ``| head -1``) does not end the command.
+    """typer.echo, except that a closed stdout (its reader ended: ``| head -1``), or one that cannot be written
+    (a full disk), does not end the command.
 
     click ends a command whose output pipe is closed with exit code 1 and no word: a batch then stopped
     after the sheet whose line failed, with no batch.json, violations.csv or report. Here the rest of the
@@ -114,7 +123,7 @@ def _echo(message=None, **kw) -> None:
         return
     try:
         typer.echo(message, **kw)
-    except BrokenPipeError:
+    except OSError as exc:  # a closed pipe, or a stdout that cannot take more (a full disk, /dev/full)
         if kw.get("err"):
             raise
         _state["stdout_closed"] = True
@@ -124,8 +133,10 @@ def _echo(message=None, **kw) -> None:
             os.close(devnull)
         except (OSError, ValueError):
             pass
-        _err_line("braillecheck: note: the standard output was closed (the program reading it ended); the command "
-                  "goes on to its end without printing more")
+        why = ("was closed (the program reading it ended)" if isinstance(exc, BrokenPipeError)
+               else f"could not be written ({exc.strerror or exc})")
+        _err_line(f"braillecheck: note: the standard output {why}; the command goes on to its end without "
+                  "printing more")
 
 
 def _error_line(message: str) -> None:

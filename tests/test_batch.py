@@ -402,3 +402,23 @@ def test_a_closed_stdout_does_not_stop_the_batch(scans, tmp_path):
     batch = json.loads((out / "batch.json").read_text())
     assert [s["state"] for s in batch["sheets"]] == ["pass"] * 3
     assert (out / "qa.html").is_file() and (out / "violations.csv").is_file()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+def test_a_full_or_closed_standard_output_or_error_does_not_stop_the_inspection(scans, tmp_path):
+    """A review: stdout on a full disk (`> /dev/full`) raised an internal error (exit 3) after the first sheet and
+    wrote no batch.json; a process started with stdout or stderr closed (`>&-`, `2>&-`) ended with an
+    AttributeError on isatty (exit 3, nothing written). Each now runs to its end and exits with its own code."""
+    root, clean, bad = scans
+    env = {k: v for k, v in os.environ.items() if k != "BRAILLECHECK_PROGRESS"}
+    cmd = f"'{sys.executable}' -m braillecheck inspect '{clean}' --dpi 150 --light top --out"
+    for name, redirect in (("full", "> /dev/full"), ("closed", ">&- 2>&-")):
+        out = tmp_path / name
+        done = subprocess.run(["sh", "-c", f"{cmd} '{out}' {redirect}"], capture_output=True, text=True, env=env,
+                              timeout=120)
+        assert done.returncode == 0, (name, done.stderr)
+        assert "Traceback" not in done.stderr and "internal error" not in done.stderr, done.stderr
+        if name == "full":
+            assert "standard output could not be written (No space left on device)" in done.stderr, done.stderr
+        batch = json.loads((out / "batch.json").read_text())
+        assert [s["state"] for s in batch["sheets"]] == ["pass"], batch
