@@ -320,7 +320,7 @@ def _fmt_line(rec: dict) -> str:
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
               err=None, debug: bool = False, meta: dict | None = None, dask: str | None = None,
-              pdf=None, shared_light: bool = True) -> int:
+              pdf=None, shared_light: bool = True, phase: dict | None = None) -> int:
     """Inspect every sheet and write the per-sheet folders, batch.json, the combined CSV and the report.
 
     Parameters
@@ -351,6 +351,10 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         with the light of the batch's sheets that decided it, when at least two did and agree
         (:mod:`braillecheck.shared_light`); batch.json's ``shared_light`` says what was lent, or
         why not. False: ``--no-shared-light``.
+    phase : dict, optional
+        Filled with how far the batch got (``phase["at"]``: ``"sheets"`` once an interrupt is recorded in
+        batch.json, ``"report"`` while the report is written after it, ``"written"`` at the end), so that a
+        caller told of an interrupt can say what it left.
 
     Returns
     -------
@@ -359,6 +363,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         batch.json and the report when interrupted.
     """
     err = err or echo
+    phase = {} if phase is None else phase
     # validate the shared settings once, before any work (bad calibration or profile: exit 2); in this
     # process the same Inspector inspects (its calibration read once, its rectification maps kept)
     inspector = settings.inspector()
@@ -471,6 +476,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 ctx.__enter__()
                 task = ctx.add_task("inspecting", total=len(paths), item="")
             try:
+                phase["at"] = "sheets"  # from here an interrupt is caught below and recorded in batch.json
                 try:
                     run([(i, p, sid, None, None) for i, (p, sid) in enumerate(zip(paths, ids))], finished)
                     # the sheets whose light's sign was a guess: the light of the batch's sheets that decided it
@@ -546,11 +552,13 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     if report or pdf:
         from .report import write_report
 
+        phase["at"] = "report"
         write_report(records, report, None, meta=meta, interrupted=interrupted, pdf_path=pdf)
         if report:
             echo(f"report: {report}")
         if pdf:
             echo(f"PDF: {pdf}")
+    phase["at"] = "written"
     if interrupted:
         raise KeyboardInterrupt
     return max(int(r["exit_code"] or 0) for r in records) if records else 2

@@ -12,7 +12,6 @@ import contextlib
 import math
 import os
 import sys
-import time
 from pathlib import Path
 from typing import List, Optional
 
@@ -654,7 +653,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
                                  meta={"job": job, "operator": operator}, echo=_echo, err=_error_line,
                                  check_elevation=check_elevation))
-    begun = time.time()
+    phase: dict = {}  # how far run_batch got, for what an interrupt left
     try:
         with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
             from . import output, pipeline  # noqa: F401
@@ -662,15 +661,20 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,
                          echo=_echo, err=_error_line, debug=_state["debug"],
-                         meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light)
+                         meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light,
+                         phase=phase)
     except KeyboardInterrupt:  # typer would turn it into a silent exit 130
         _state["interrupt_said"] = True
-        listing = Path(out) / "batch.json"
-        if listing.is_file() and listing.stat().st_mtime >= begun - 1.0:
-            _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
-                      "inspected are listed in batch.json and the report")
-        else:
+        at = phase.get("at")
+        if at == "report":  # (a second interrupt, after the first stopped the sheets: those words were said)
+            again = f"--html '{report or Path(out) / 'report.html'}'" + (f" --pdf '{pdf}'" if pdf else "")
+            _err_line(f"braillecheck: interrupted while writing the report: the sheets' folders, batch.json and "
+                      f"violations.csv in {out} are complete; `braillecheck report '{out}' {again}` writes it")
+        elif at is None:
             _err_line("braillecheck: interrupted before the batch began: nothing was written")
+        else:
+            _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
+                      "inspected are listed in batch.json" + (" and the report" if report or pdf else ""))
         raise typer.Exit(130) from None
     raise typer.Exit(code)
 

@@ -422,3 +422,27 @@ def test_a_full_or_closed_standard_output_or_error_does_not_stop_the_inspection(
             assert "standard output could not be written (No space left on device)" in done.stderr, done.stderr
         batch = json.loads((out / "batch.json").read_text())
         assert [s["state"] for s in batch["sheets"]] == ["pass"], batch
+
+
+def test_a_ctrl_c_while_the_report_is_written_says_what_is_complete(scans, tmp_path, monkeypatch, capsys):
+    """A review: an interrupt after batch.json, while the report was written, said the sheets not inspected
+    'are listed in batch.json and the report' (every sheet was inspected; there was no report). It now says the
+    report was being written, that the rest is complete, and the command that writes the report."""
+    from braillecheck import report as report_module
+
+    root, clean, bad = scans
+
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report_module, "write_report", interrupted)
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "inspect", clean, "--dpi", "150", "--light", "top", "--out", out,
+                       "--report", out / "qa.html")
+    assert code == 130
+    assert err.strip().endswith(f"braillecheck: interrupted while writing the report: the sheets' folders, "
+                                f"batch.json and violations.csv in {out} are complete; `braillecheck report "
+                                f"'{out}' --html '{out / 'qa.html'}'` writes it"), err
+    batch = json.loads((out / "batch.json").read_text())
+    assert batch["interrupted"] is False and [s["state"] for s in batch["sheets"]] == ["pass"]
+    assert not (out / "qa.html").exists()
