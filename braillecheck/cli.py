@@ -817,9 +817,10 @@ def _leave(code) -> None:
 
 
 def run() -> None:
-    """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck.cli``): `main`, then
-    the exit without the interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host
-    program) gets its SystemExit as before."""
+    """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck`` through
+    ``braillecheck.__main__``; also ``python -m braillecheck.cli``): `main`, then the exit without the
+    interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host program) gets its
+    SystemExit as before."""
     _state["program"] = True
     try:
         main()

@@ -3,6 +3,7 @@ the exit code, piped output, atexit handlers and running threads (issue #17)."""
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -133,3 +134,18 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
     (tmp_path / "a" / "top.png").write_bytes(b"x")
     assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
     assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err
+
+
+def test_a_ctrl_c_while_the_command_line_loads_is_one_line():
+    """A review: Ctrl-C in the first tenths of a second (the script importing typer) printed a traceback. The
+    script's entry point now catches it: one line, exit 130. (The interrupt is raised at typer's import.)"""
+    import tomllib
+
+    scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["braillecheck"] == "braillecheck.__main__:run"
+    code = ("import builtins\nreal = builtins.__import__\n"
+            "def imp(name, *a, **kw):\n    if name == 'typer':\n        raise KeyboardInterrupt\n"
+            "    return real(name, *a, **kw)\n"
+            "builtins.__import__ = imp\nfrom braillecheck.__main__ import run\nrun()\n")
+    done = subprocess.run([sys.executable, "-c", code, "inspect", "x.png"], capture_output=True, text=True)
+    assert (done.returncode, done.stderr) == (130, "braillecheck: interrupted\n"), done
