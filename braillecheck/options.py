@@ -10,6 +10,7 @@ library's parameter (``light='sideways'``); the CLI translates parameter names i
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 from enum import Enum
 
@@ -38,7 +39,19 @@ def parse_scale(calibration, px_per_mm, dpi) -> tuple[bool, float | None, tuple]
         try:
             px_per_mm = float(px_per_mm)
         except ValueError:
-            raise BrailleCheckError(f"--px-per-mm {px_per_mm}: a number, or auto") from None
+            raise bad_value("px_per_mm", px_per_mm, "a number, or auto") from None
+    for name, value in (("dpi", dpi), ("px_per_mm", None if auto_scale else px_per_mm)):
+        if isinstance(value, str):  # the library's callers may pass "200", as a command line does
+            try:
+                value = float(value)
+            except ValueError:
+                raise bad_value(name, value, "must be a positive number") from None
+        elif value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+            raise bad_value(name, value, "must be a positive number")
+        if name == "dpi":
+            dpi = value
+        else:
+            px_per_mm = "auto" if auto_scale else value
     given = sum(x is not None for x in (calibration, px_per_mm, dpi))
     if given == 0:
         raise BrailleCheckError("give the scale: calibration=camera.yaml, dpi=N or px_per_mm=N "

@@ -43,12 +43,21 @@ def test_a_bad_dot_option_is_an_error_naming_its_parameter(kwargs, param):
 
 
 @pytest.mark.parametrize("kwargs, param", [({"side": "front"}, "side"), ({"orientation": "45"}, "orientation"),
-                                           ({"dpi": -1}, "dpi"), ({"px_per_mm": 0}, "px_per_mm")])
+                                           ({"dpi": -1}, "dpi"), ({"px_per_mm": 0}, "px_per_mm"),
+                                           # (a review: a bare TypeError, and an error without its parameter
+                                           # worded as the command line's flag)
+                                           ({"dpi": "two hundred"}, "dpi"), ({"dpi": [200]}, "dpi"),
+                                           ({"px_per_mm": "abc"}, "px_per_mm")])
 def test_bad_inspector_settings_name_their_parameter(kwargs, param):
     scale = {} if "dpi" in kwargs or "px_per_mm" in kwargs else {"dpi": 200}
     with pytest.raises(BrailleCheckError) as exc:
         Inspector(**scale, **kwargs)
     assert exc.value.param == param and "--" not in str(exc.value)
+
+
+def test_a_scale_given_as_text_is_read_as_the_command_line_reads_it():
+    assert Inspector(dpi="200").px_per_mm == pytest.approx(200 / 25.4)
+    assert Inspector(px_per_mm="7.5").px_per_mm == pytest.approx(7.5)
 
 
 def test_inspector_leaves_the_callers_options_alone():
