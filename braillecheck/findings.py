@@ -6,7 +6,8 @@ looks at each assigned dot's offset from its ideal lattice site (sheet frame, mm
 and, in this order, finds
 
 * ``dot_displaced``: one dot away from where its line and cells put it (a quarter of the
-  sheet's dots or more: one finding for them all, the placement scatters);
+  sheet's dots or more: one finding for them all, the placement scatters; more than 20 under that
+  share: the 10 farthest on their own, one finding for the rest);
 * ``cells_shifted``: cells k..m of a line moved together along the line;
 * ``line_shifted``, ``line_skewed``, ``line_bent``: a whole line moved across, tilted
   against the others, or curved (the simplest of the three models that fits);
@@ -47,6 +48,11 @@ CAUSE_TITLES = {
 #: sizes across the sheet do: a scattering placement (DSBI's hand-embossed Massage pages: 27-33 %), not
 #: hundreds of single displaced dots
 SCATTERED_SHARE = 0.25
+#: more single displaced dots than this (under SCATTERED_SHARE of the sheet) are one finding for all but the
+#: DISPLACED_SHOWN farthest, which keep findings of their own: a list of hundreds of dots, each a little past
+#: half the position tolerance, is not read (DSBI OPD+1: 210 of 253 findings, 20 % of its dots)
+MAX_DISPLACED_FINDINGS = 20
+DISPLACED_SHOWN = 10
 
 _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot pitch down (1-2)",
                 "cell": "cell pitch", "line": "line pitch", "dot_diameter": "dot diameter", "position": "dot position"}
@@ -247,22 +253,30 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
                 dot=r.dot_a, size_mm=r.value_mm - nom, value_mm=r.value_mm, nominal_mm=nom)
     # ---- single dots away from where their line and cells put them
     placing = np.isin(v_kind, ["position", "dot_horizontal", "dot_vertical", "cell", "line"])
-    displaced = []
+    displaced, taken = [], set()
     for k in np.nonzero(res > thr)[0].tolist():
         dot_id = int(a_id[k])
-        claims = unclaimed(((v_a == dot_id) | (v_b == dot_id)) & placing)
+        # (a pitch between two displaced dots is claimed by the first: the second counts only with claims left)
+        claims = [c for c in unclaimed(((v_a == dot_id) | (v_b == dot_id)) & placing) if c not in taken]
         if claims:
+            taken.update(claims)
             displaced.append((k, dot_id, claims))
-    if len(displaced) >= max(10, SCATTERED_SHARE * len(a)):  # the placement scatters: one finding, not hundreds
-        ks = [k for k, _, _ in displaced]
+    scatters = len(displaced) >= max(10, SCATTERED_SHARE * len(a))
+    if scatters or len(displaced) > MAX_DISPLACED_FINDINGS:  # one finding, not hundreds
+        displaced.sort(key=lambda t: -res[t[0]])
+        shown = [] if scatters else displaced[:DISPLACED_SHOWN]
+        rest = displaced[len(shown):]
+        ks = [k for k, _, _ in rest]
         off = res[ks]
         w = ks[int(np.argmax(off))]
-        add("dot_displaced", f"{len(ks)} dots displaced across the sheet ({100 * len(ks) / len(a):.0f} % of its dots; "
-            f"median {np.median(off):.2f} mm, the most {off.max():.2f} mm: dot {int(a['dot'].iat[w])} of line "
-            f"{int(a_line[w]) + 1}, cell {int(a_cell[w]) + 1}): the embosser's dot placement scatters (each dot's "
-            "position is in violations.csv)", ids=[i for _, i, _ in displaced],
-            claims=[c for _, _, cl in displaced for c in cl], size_mm=float(np.median(off)))
-        displaced = []
+        why = ("the embosser's dot placement scatters" if scatters else
+               f"each a little off its site, the {len(shown)} farthest in findings of their own")
+        add("dot_displaced", f"{len(ks)} {'more ' if shown else ''}dots displaced across the sheet "
+            f"({100 * len(ks) / len(a):.0f} % of its dots; median {np.median(off):.2f} mm, the most "
+            f"{off.max():.2f} mm: dot {int(a['dot'].iat[w])} of line {int(a_line[w]) + 1}, cell {int(a_cell[w]) + 1}): "
+            f"{why}; each dot's distance from its lattice site is deviation_mm in dots.csv",
+            ids=[i for _, i, _ in rest], claims=[c for _, _, cl in rest for c in cl], size_mm=float(np.median(off)))
+        displaced = shown
     for k, dot_id, claims in displaced:
         dx, dy = float(a_rx[k]) - ref_x - float(ex[k]), float(a_ry[k]) - ref_y - float(ey[k])
         li, ce, dot = int(a_line[k]), int(a_cell[k]), int(a["dot"].iat[k])

@@ -264,3 +264,22 @@ def test_a_sheet_to_another_spacing_is_its_scale_and_its_scatter_not_hundreds_of
     scattered = f[(f["cause"] == "dot_displaced")]
     assert len(scattered) == 1 and "dots displaced across the sheet" in scattered["description"].iloc[0], scattered
     assert len(f) <= 20, f[["cause", "description"]]
+
+
+def test_a_sheet_with_a_few_dozen_dots_a_little_off_gets_its_farthest_ten_and_one_finding_for_the_rest(tmp_path):
+    """Under a quarter of a sheet's dots displaced, but dozens (a review: DSBI OPD+1, 210 of its 253 findings
+    single displaced dots, 20 % of its dots): the 10 farthest keep findings of their own, the rest are one."""
+    from braillecheck import synth as S
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, position_jitter_mm=0.05)
+    scan = S.render_scanner_sheet(tmp_path, "jitter", spec, dpi=150, seed=4)
+    res = Inspector(dpi=150, dot_options=DotOptions(light="top")).inspect(tmp_path / scan["file"])
+    shown = res.findings[res.findings["cause"] == "dot_displaced"]
+    rest = shown[shown["description"].str.contains("more dots displaced across the sheet")]
+    assert len(rest) == 1 and len(shown) == 11, shown["description"].tolist()
+    n_rest = int(rest["description"].iloc[0].split()[0])
+    assert 10 < n_rest < 0.25 * len(res.dots), (n_rest, len(res.dots))
+    single = shown.drop(rest.index)
+    assert (single["size_mm"] >= rest["size_mm"].iloc[0]).all()  # the farthest are the ones named
