@@ -514,6 +514,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                         f"batch's light")
                 if lending:
                     lending["interrupted"] = [records[i]["id"] for i in unlit]
+                else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
+                    lending = _interrupted_first_pass(records, settings, shared_light, err)
                 n_done = sum(r["state"] != "not_inspected" for r in records)
                 echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected"
                      + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
@@ -562,6 +564,27 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     if interrupted:
         raise KeyboardInterrupt
     return max(int(r["exit_code"] or 0) for r in records) if records else 2
+
+
+def _interrupted_first_pass(records, settings, enabled, err) -> dict:
+    """batch.json's ``shared_light`` for a batch interrupted before the batch's light was decided: the sheets
+    read so far whose light's sign was a guess keep it, said on stderr and in their summary.json (a new user:
+    nothing said so, ``shared_light`` was null). Empty where no light would have been lent."""
+    from .shared_light import rig
+
+    light = getattr(settings.dot_options, "light", "auto") if settings.dot_options is not None else "auto"
+    weak = [i for i, r in enumerate(records)
+            if r["state"] in ("pass", "fail") and (r.get("light") or {}).get("sign") == "weak"]
+    if len(records) < 2 or not weak or not enabled or str(light) != "auto" or not rig(settings)[0]:
+        return {}
+    why = "interrupted before the batch's light was decided: its first reading (a guess) stands"
+    for i in weak:
+        records[i]["shared_light"] = {"borrowed": False, "reason": why}
+        _note_in_summary(records[i], why)
+        err(f"braillecheck: warning: {records[i]['path']}: {why}; run the batch again to read it with the batch's "
+            f"light")
+    return {"enabled": True, "lent": False, "reason": "interrupted before the batch's light was decided",
+            "interrupted": [records[i]["id"] for i in weak]}
 
 
 def _settings_json(settings: InspectSettings) -> dict:

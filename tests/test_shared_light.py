@@ -275,3 +275,28 @@ def test_an_interrupt_before_the_reinspection_says_the_first_reading_stands(scan
     s = json.loads((out / "pits" / "summary.json").read_text())
     assert s["shared_light"]["borrowed"] is False and "interrupted" in s["shared_light"]["reason"], s["shared_light"]
     assert s["detection"]["light_sign"] == "weak"
+
+
+@pytest.mark.slow
+def test_an_interrupt_in_the_first_pass_says_the_guessed_readings_stand(scans, capsys, tmp_path, monkeypatch):
+    """A new user: Ctrl-C in the first pass left the one-kind sheets read so far with their guessed light and
+    nothing said so (batch.json's shared_light null, no note in their summary.json)."""
+    import braillecheck.batch as B
+
+    root, truth = scans
+    first = B._inspect_one
+
+    def interrupted_at_the_last(path, sid, out, meta, debug, light=None, shared=None):
+        if sid == "two_b":
+            raise KeyboardInterrupt
+        return first(path, sid, out, meta, debug, light, shared)
+
+    monkeypatch.setattr(B, "_inspect_one", interrupted_at_the_last)
+    out = tmp_path / "out"
+    code, stdout, err = inspect(capsys, root, "pits two_a two_b", out, "--side", "both")
+    assert code == 130, err
+    assert "pits.png: interrupted before the batch's light was decided" in err, err
+    batch = json.loads((out / "batch.json").read_text())
+    assert batch["interrupted"] and batch["shared_light"]["interrupted"] == ["pits"], batch["shared_light"]
+    s = json.loads((out / "pits" / "summary.json").read_text())
+    assert s["shared_light"]["borrowed"] is False and "interrupted" in s["shared_light"]["reason"], s["shared_light"]
