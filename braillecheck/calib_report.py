@@ -72,7 +72,14 @@ def calibration_plots(result) -> dict[str, bytes]:
     return plots
 
 
-def write_calibration_report(result, html_path=None, plots_dir=None) -> None:
+def no_plane_note(output) -> str:
+    """What a calibration without a reference view lacks, and what to do (stderr and the report say it)."""
+    return (f"no --reference view: {output} holds the lens only, no inspection plane, and inspect needs one: "
+            f"calibrate with --reference REF.jpg (the board lying where the sheets lie), or add the plane later "
+            f"with --intrinsics {output} --reference REF.jpg")
+
+
+def write_calibration_report(result, html_path=None, plots_dir=None, output="the calibration file") -> None:
     plots = calibration_plots(result)
     if plots_dir:
         for name, data in plots.items():
@@ -90,6 +97,8 @@ def write_calibration_report(result, html_path=None, plots_dir=None) -> None:
             ref = (f"<h2>Inspection plane</h2><p>tilt {r['tilt_deg']:.3f} deg to the optical axis, "
                    f"{r['px_per_mm_centre']:.4f} px/mm at the image centre, distance {r['distance_mm']:.1f} mm, "
                    f"reference RMS {r['rms_px']:.3f} px</p>")
+        else:  # (a new user: the report showed every check ok, and inspect then refused the file)
+            ref = f"<h2>Inspection plane</h2><p><b>None.</b> {html.escape(no_plane_note(output))}.</p>"
         imgs = "".join(f"<h3>{html.escape(n)}</h3><img alt='{html.escape(n)}' src='{data_uri(b)}'>"
                        for n, b in plots.items())
         page = (f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>Calibration report</title>"

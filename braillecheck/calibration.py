@@ -320,7 +320,7 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         rel = 1.96 * std[idx] / abs(val) if val else float("inf")
         verdict.append((f"{name}_uncertainty", bool(rel < 0.05),
                         f"{name} = {val:.2f} px +- {1.96 * std[idx]:.2f} (95 %), {rel * 100:.2f} % (limit 5 %)"))
-    verdict.append(("views", len(used) >= 8, f"{len(used)} views used (8 or more recommended)"))
+    verdict.append(("views", len(used) >= 8, f"{len(used)} views used (8 or more needed, 10-20 best)"))
     outer = np.concatenate([cov[0, :], cov[-1, :], cov[1:-1, 0], cov[1:-1, -1]])
     covered = float((cov > 0).mean())
     warnings = []

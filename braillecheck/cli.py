@@ -374,9 +374,9 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for w in result.warnings:
         _err_line(f"  warning: {w}")
     if not result.reference:
-        _err_line(f"  note: no --reference view: {output} holds the lens only, no inspection plane, and inspect needs "
-                  f"one: calibrate with --reference REF.jpg (the board lying where the sheets lie), or add the plane "
-                  f"later with --intrinsics {output} --reference REF.jpg")
+        from .calib_report import no_plane_note
+
+        _err_line(f"  note: {no_plane_note(output)}")
     if result.reference:
         r = result.reference
         _echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
@@ -384,7 +384,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     if report or plots:
         from .calib_report import write_calibration_report
 
-        write_calibration_report(result, report, plots)
+        write_calibration_report(result, report, plots, output=output)
         if report:
             _echo(f"report: {report}")
     if result.ok:

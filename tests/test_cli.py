@@ -134,6 +134,12 @@ def test_synth_and_calibrate_commands(capsys, tmp_path):
     assert "FAIL 6 views used" in err and "FAIL: the calibration did not pass every check: views;" in out
     assert "RMS" in out and (tmp_path / "cam.yaml").is_file()
     assert "<img" in (tmp_path / "calib.html").read_text()
+    # without a reference view the report says there is no inspection plane (a new user: only stderr said it)
+    code, out, err = run(capsys, "calibrate", tmp_path / "s" / "views", "--board", "9x6", "--square", "12",
+                         "--output", tmp_path / "lens.yaml", "--report", tmp_path / "lens.html")
+    assert "note: no --reference view" in err
+    page = (tmp_path / "lens.html").read_text()
+    assert "<h2>Inspection plane</h2><p><b>None.</b> no --reference view" in page and "lens.yaml" in page
 
 
 def test_synth_into_an_earlier_scene_replaces_it_and_keeps_other_files(capsys, tmp_path):
