@@ -287,6 +287,9 @@ class Inspector:
                                          keep=kept)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             info["brightness_spread"] = brightness_spread(rect, valid)
+        if self.camera is None and not self.auto_scale:  # for the message: the view's size at the scale given
+            info["scale_given"] = list(self._scale_given)
+            info["view_mm"] = [rect.shape[1] / rectifier.px_per_mm, rect.shape[0] / rectifier.px_per_mm]
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t

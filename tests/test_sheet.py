@@ -122,6 +122,11 @@ def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():
     assert not sheet.found and sheet.mask.all()
     msg = explain_failure({"sheet": sheet.info()}, None, (1.8, 3.4))
     assert msg.startswith("no sheet found")
+    # a scale given as a number: the view's size at it is said (a new user: a 200 dpi page given --px-per-mm 60
+    # was told only how to photograph a sheet)
+    msg = explain_failure({"sheet": sheet.info(), "scale_given": ["px_per_mm", 60.0], "view_mm": [28.3, 38.7]},
+                          None, (1.8, 3.4))
+    assert "at px_per_mm=60 the image is 28 x 39 mm: if the sheet is not that size, check px_per_mm" in msg, msg
 
 
 def test_flat_light_and_a_wrong_scale_are_named():

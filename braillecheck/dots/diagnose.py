@@ -56,7 +56,12 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 f"({BLANK_SPREAD * 100:g} % or more for a sheet with dots): is it the right file, exposed right?")
     sheet = info.get("sheet") or {}
     if sheet and not sheet.get("found", True):
-        return (f"no sheet found ({sheet.get('why', 'no bright paper region')}): photograph the whole sheet, "
+        scale = ""
+        if info.get("scale_given") and info.get("view_mm"):  # a scale given as a number: the view's size at it
+            (param, value), (w_mm, h_mm) = info["scale_given"], info["view_mm"]
+            scale = (f"; at {param}={value:g} the image is {w_mm:.0f} x {h_mm:.0f} mm: if the sheet is not that "
+                     f"size, check {param}")
+        return (f"no sheet found ({sheet.get('why', 'no bright paper region')}){scale}: photograph the whole sheet, "
                 "in focus, on a plain background darker than the paper")
     if sheet and sheet.get("found", True):
         odd = []
