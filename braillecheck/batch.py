@@ -320,7 +320,7 @@ def _fmt_line(rec: dict) -> str:
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
               err=None, debug: bool = False, meta: dict | None = None, dask: str | None = None,
-              pdf=None, shared_light: bool = True) -> int:
+              pdf=None, shared_light: bool = True, phase: dict | None = None) -> int:
     """Inspect every sheet and write the per-sheet folders, batch.json, the combined CSV and the report.
 
     Parameters
@@ -351,6 +351,10 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         with the light of the batch's sheets that decided it, when at least two did and agree
         (:mod:`braillecheck.shared_light`); batch.json's ``shared_light`` says what was lent, or
         why not. False: ``--no-shared-light``.
+    phase : dict, optional
+        Filled with how far the batch got (``phase["at"]``: ``"sheets"`` once an interrupt is recorded in
+        batch.json, ``"report"`` while the report is written after it, ``"written"`` at the end), so that a
+        caller told of an interrupt can say what it left.
 
     Returns
     -------
@@ -359,6 +363,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         batch.json and the report when interrupted.
     """
     err = err or echo
+    phase = {} if phase is None else phase
     # validate the shared settings once, before any work (bad calibration or profile: exit 2); in this
     # process the same Inspector inspects (its calibration read once, its rectification maps kept)
     inspector = settings.inspector()
@@ -471,6 +476,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 ctx.__enter__()
                 task = ctx.add_task("inspecting", total=len(paths), item="")
             try:
+                phase["at"] = "sheets"  # from here an interrupt is caught below and recorded in batch.json
                 try:
                     run([(i, p, sid, None, None) for i, (p, sid) in enumerate(zip(paths, ids))], finished)
                     # the sheets whose light's sign was a guess: the light of the batch's sheets that decided it
@@ -508,6 +514,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                         f"batch's light")
                 if lending:
                     lending["interrupted"] = [records[i]["id"] for i in unlit]
+                else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
+                    lending = _interrupted_first_pass(records, settings, shared_light, err)
                 n_done = sum(r["state"] != "not_inspected" for r in records)
                 echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected"
                      + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
@@ -546,14 +554,37 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     if report or pdf:
         from .report import write_report
 
+        phase["at"] = "report"
         write_report(records, report, None, meta=meta, interrupted=interrupted, pdf_path=pdf)
         if report:
             echo(f"report: {report}")
         if pdf:
             echo(f"PDF: {pdf}")
+    phase["at"] = "written"
     if interrupted:
         raise KeyboardInterrupt
     return max(int(r["exit_code"] or 0) for r in records) if records else 2
+
+
+def _interrupted_first_pass(records, settings, enabled, err) -> dict:
+    """batch.json's ``shared_light`` for a batch interrupted before the batch's light was decided: the sheets
+    read so far whose light's sign was a guess keep it, said on stderr and in their summary.json (a new user:
+    nothing said so, ``shared_light`` was null). Empty where no light would have been lent."""
+    from .shared_light import rig
+
+    light = getattr(settings.dot_options, "light", "auto") if settings.dot_options is not None else "auto"
+    weak = [i for i, r in enumerate(records)
+            if r["state"] in ("pass", "fail") and (r.get("light") or {}).get("sign") == "weak"]
+    if len(records) < 2 or not weak or not enabled or str(light) != "auto" or not rig(settings)[0]:
+        return {}
+    why = "interrupted before the batch's light was decided: its first reading (a guess) stands"
+    for i in weak:
+        records[i]["shared_light"] = {"borrowed": False, "reason": why}
+        _note_in_summary(records[i], why)
+        err(f"braillecheck: warning: {records[i]['path']}: {why}; run the batch again to read it with the batch's "
+            f"light")
+    return {"enabled": True, "lent": False, "reason": "interrupted before the batch's light was decided",
+            "interrupted": [records[i]["id"] for i in weak]}
 
 
 def _settings_json(settings: InspectSettings) -> dict:

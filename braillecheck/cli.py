@@ -12,7 +12,6 @@ import contextlib
 import math
 import os
 import sys
-import time
 from pathlib import Path
 from typing import List, Optional
 
@@ -69,8 +68,8 @@ def _progress():
                     console=Console(stderr=True), transient=False,
                     # a line printed while the bar runs goes above it on the terminal, but stays on stdout
                     # when stdout is piped (| tee log)
-                    redirect_stdout=sys.stdout.isatty(),
-                    disable=not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS"))
+                    redirect_stdout=_tty(sys.stdout),
+                    disable=_piped())
 
 
 @contextlib.contextmanager
@@ -93,8 +92,16 @@ def _loading():
             gc.enable()
 
 
+def _tty(stream) -> bool:
+    """Whether `stream` is a terminal (not when the process was started with it closed: Python's is None)."""
+    try:
+        return stream is not None and stream.isatty()
+    except (OSError, ValueError):
+        return False
+
+
 def _piped() -> bool:
-    return not sys.stderr.isatty() and not os.environ.get("BRAILLECHECK_PROGRESS")
+    return not _tty(sys.stderr) and not os.environ.get("BRAILLECHECK_PROGRESS")
 
 
 def _err_line(message: str) -> None:
@@ -104,7 +111,8 @@ def _err_line(message: str) -> None:
 
 
 def _echo(message=None, **kw) -> None:
-    """typer.echo, except that a closed stdout (its reader ended: ``| head -1``) does not end the command.
+    """typer.echo, except that a closed stdout (its reader ended: ``| head -1``), or one that cannot be written
+    (a full disk), does not end the command.
 
     click ends a command whose output pipe is closed with exit code 1 and no word: a batch then stopped
     after the sheet whose line failed, with no batch.json, violations.csv or report. Here the rest of the
@@ -114,7 +122,7 @@ def _echo(message=None, **kw) -> None:
         return
     try:
         typer.echo(message, **kw)
-    except BrokenPipeError:
+    except OSError as exc:  # a closed pipe, or a stdout that cannot take more (a full disk, /dev/full)
         if kw.get("err"):
             raise
         _state["stdout_closed"] = True
@@ -124,8 +132,10 @@ def _echo(message=None, **kw) -> None:
             os.close(devnull)
         except (OSError, ValueError):
             pass
-        _err_line("braillecheck: note: the standard output was closed (the program reading it ended); the command "
-                  "goes on to its end without printing more")
+        why = ("was closed (the program reading it ended)" if isinstance(exc, BrokenPipeError)
+               else f"could not be written ({exc.strerror or exc})")
+        _err_line(f"braillecheck: note: the standard output {why}; the command goes on to its end without "
+                  "printing more")
 
 
 def _error_line(message: str) -> None:
@@ -364,9 +374,9 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     for w in result.warnings:
         _err_line(f"  warning: {w}")
     if not result.reference:
-        _err_line(f"  note: no --reference view: {output} holds the lens only, no inspection plane, and inspect needs "
-                  f"one: calibrate with --reference REF.jpg (the board lying where the sheets lie), or add the plane "
-                  f"later with --intrinsics {output} --reference REF.jpg")
+        from .calib_report import no_plane_note
+
+        _err_line(f"  note: {no_plane_note(output)}")
     if result.reference:
         r = result.reference
         _echo(f"inspection plane: tilt {r['tilt_deg']:.2f} deg to the optical axis, "
@@ -374,7 +384,7 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
     if report or plots:
         from .calib_report import write_calibration_report
 
-        write_calibration_report(result, report, plots)
+        write_calibration_report(result, report, plots, output=output)
         if report:
             _echo(f"report: {report}")
     if result.ok:
@@ -643,7 +653,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise typer.Exit(run_lit(paths, settings, lights, out, report=report, pdf=pdf,
                                  meta={"job": job, "operator": operator}, echo=_echo, err=_error_line,
                                  check_elevation=check_elevation))
-    begun = time.time()
+    phase: dict = {}  # how far run_batch got, for what an interrupt left
     try:
         with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
             from . import output, pipeline  # noqa: F401
@@ -651,15 +661,20 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,
                          echo=_echo, err=_error_line, debug=_state["debug"],
-                         meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light)
+                         meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light,
+                         phase=phase)
     except KeyboardInterrupt:  # typer would turn it into a silent exit 130
         _state["interrupt_said"] = True
-        listing = Path(out) / "batch.json"
-        if listing.is_file() and listing.stat().st_mtime >= begun - 1.0:
-            _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
-                      "inspected are listed in batch.json and the report")
-        else:
+        at = phase.get("at")
+        if at == "report":  # (a second interrupt, after the first stopped the sheets: those words were said)
+            again = f"--html '{report or Path(out) / 'report.html'}'" + (f" --pdf '{pdf}'" if pdf else "")
+            _err_line(f"braillecheck: interrupted while writing the report: the sheets' folders, batch.json and "
+                      f"violations.csv in {out} are complete; `braillecheck report '{out}' {again}` writes it")
+        elif at is None:
             _err_line("braillecheck: interrupted before the batch began: nothing was written")
+        else:
+            _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
+                      "inspected are listed in batch.json" + (" and the report" if report or pdf else ""))
         raise typer.Exit(130) from None
     raise typer.Exit(code)
 
@@ -802,9 +817,10 @@ def _leave(code) -> None:
 
 
 def run() -> None:
-    """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck.cli``): `main`, then
-    the exit without the interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host
-    program) gets its SystemExit as before."""
+    """The program's entry point (the ``braillecheck`` script and ``python -m braillecheck`` through
+    ``braillecheck.__main__``; also ``python -m braillecheck.cli``): `main`, then the exit without the
+    interpreter's teardown (:func:`_leave`). Code that calls `main` itself (tests, a host program) gets its
+    SystemExit as before."""
     _state["program"] = True
     try:
         main()

@@ -3,6 +3,7 @@ the exit code, piped output, atexit handlers and running threads (issue #17)."""
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -115,3 +116,36 @@ def test_python_m_braillecheck_and_bad_input_with_stderr_closed():
     done = subprocess.run(["sh", "-c", f"'{sys.executable}' -m braillecheck inspect none.png --dpi 200 2>&-"],
                           capture_output=True, text=True)
     assert done.returncode == 2, done
+
+
+def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_own_suffix(tmp_path, capsys):
+    """The hint for images in subfolders names the suffix they have (it always said *.jpg: a user who pasted it
+    for a folder of PNG scans got 'pattern matches no file')."""
+    from braillecheck import fileio
+    from braillecheck.errors import BrailleCheckError
+
+    (tmp_path / "a" / "b").mkdir(parents=True)
+    for name in ("p1.png", "p2.png", "p3.jpg"):
+        (tmp_path / "a" / "b" / name).write_bytes(b"x")
+    with pytest.raises(BrailleCheckError, match="holds no images \\(3 in its subfolders") as exc:
+        fileio.collect_images([tmp_path / "a"])
+    hint = str(exc.value).split("give ")[1].strip("')")
+    assert hint.endswith("*.png") and len(fileio.collect_images([hint])) == 2  # the suffix most of them have
+    (tmp_path / "a" / "top.png").write_bytes(b"x")
+    assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
+    assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err
+
+
+def test_a_ctrl_c_while_the_command_line_loads_is_one_line():
+    """A review: Ctrl-C in the first tenths of a second (the script importing typer) printed a traceback. The
+    script's entry point now catches it: one line, exit 130. (The interrupt is raised at typer's import.)"""
+    import tomllib
+
+    scripts = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts["braillecheck"] == "braillecheck.__main__:run"
+    code = ("import builtins\nreal = builtins.__import__\n"
+            "def imp(name, *a, **kw):\n    if name == 'typer':\n        raise KeyboardInterrupt\n"
+            "    return real(name, *a, **kw)\n"
+            "builtins.__import__ = imp\nfrom braillecheck.__main__ import run\nrun()\n")
+    done = subprocess.run([sys.executable, "-c", code, "inspect", "x.png"], capture_output=True, text=True)
+    assert (done.returncode, done.stderr) == (130, "braillecheck: interrupted\n"), done
