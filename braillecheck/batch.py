@@ -132,6 +132,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
                warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")),
+               # --px-per-mm auto: pitches relative to the standard's lattice, sizes not measured (said on the line)
+               sizes_measured=(res.summary.get("scale") or {}).get("mode") != "auto",
                identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
@@ -314,8 +316,10 @@ def _fmt_line(rec: dict) -> str:
     t = f"{rec.get('seconds', 0):.1f} s"
     if rec["state"] == "error":
         return f"ERROR {rec['path']}: {rec['reason'].removeprefix(str(rec['path']) + ': ')} ({t})"
+    # a PASS without absolute sizes is no conformance: the line says so (a new user read it as one)
+    relative = ", relative: sizes not measured" if rec.get("sizes_measured") is False else ""
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
-            f"{rec['findings']} findings) -> {rec['outdir']}")
+            f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
 
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,

@@ -171,6 +171,7 @@ def test_px_per_mm_auto_warns_on_stderr_and_a_bad_scale_is_exit_2(capsys, tmp_pa
     code, out, err = run(capsys, "inspect", tmp_path / "photo.png", "--px-per-mm", "auto", "--out", tmp_path / "o")
     assert code in (0, 1), err
     assert "absolute pitches were NOT measured" in err
+    assert "findings, relative: sizes not measured) -> " in out, out  # on the PASS / FAIL line too (a new user)
     summary = json.loads((tmp_path / "o" / "photo" / "summary.json").read_text())
     assert summary["scale"]["absolute_pitches_measured"] is False and summary["mode"] == "auto"
     # sizes under the nominal scale are not measured: never a violation, their status says so
