@@ -170,6 +170,30 @@ def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None 
     return out
 
 
+def gray_of_array(image) -> np.ndarray:
+    """An image given as an array, as a float32 grey image in [0, 1]: grey (H, W), or colour (H, W, 3) or
+    (H, W, 4) in OpenCV's BGR(A) order as cv2.imread gives it; 8-bit values (0-255), 16-bit, or floats in
+    [0, 1]. Anything else raises BrailleCheckError (a colour array raised a bare ValueError deep in the
+    sheet finder)."""
+    import cv2
+
+    img = np.asarray(image)
+    if img.dtype not in (np.uint8, np.uint16, np.float32):  # the types OpenCV converts
+        img = img.astype(np.float32)
+    if img.ndim == 3 and img.shape[2] in (3, 4):
+        img = cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_BGR2GRAY)
+    elif img.ndim == 3 and img.shape[2] == 1:
+        img = img[:, :, 0]
+    if img.ndim != 2 or img.size == 0:
+        raise BrailleCheckError(f"image: an array of shape {img.shape}; give a grey (H, W) or colour (H, W, 3) image")
+    out = img.astype(np.float32)
+    if img.dtype == np.uint16:
+        out /= 65535.0
+    elif img.dtype == np.uint8 or out.max() > 1.5:  # (floats above 1.5: 0-255 values, as before)
+        out /= 255.0
+    return out
+
+
 def _looks_truncated(data: bytes, p: Path) -> bool:
     """OpenCV decodes truncated files partially (grey fill); catch the common cases."""
     if data[:8] == b"\x89PNG\r\n\x1a\n":

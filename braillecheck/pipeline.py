@@ -22,7 +22,7 @@ from .dots import DotOptions, detect_dots
 from .dots.base_circle import blur_warning
 from .dots.sign import face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
-from .fileio import read_gray
+from .fileio import gray_of_array, read_gray
 from .lattice import LatticePrior, fit_oriented
 from .lattice.curl import curl_message, unroll_side
 from .measure import KINDS, measure
@@ -233,7 +233,8 @@ class Inspector:
         Parameters
         ----------
         image : str, pathlib.Path or numpy.ndarray
-            The sheet's photo or scan (a path, or a grey image: float in [0, 1] or 0-255).
+            The sheet's photo or scan (a path, or an image: grey, or colour in OpenCV's BGR order; float in
+            [0, 1], 0-255 or 16-bit).
         name : str, optional
             The sheet's name in the results (default: the file's stem, or "sheet").
         rectified : tuple, optional
@@ -261,9 +262,7 @@ class Inspector:
             name = name or Path(image).stem
             img = read_gray(image, "sheet image", digest=digest)
         else:
-            img = np.asarray(image, dtype=np.float32)
-            if img.max() > 1.5:
-                img = img / 255.0
+            img = gray_of_array(image)
             name = name or "sheet"
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()

@@ -56,3 +56,22 @@ def test_a_given_light_is_in_the_input_images_frame_whatever_the_rectified_frame
     assert len(res.dots) == 362 and len(res.violations) == 0, res.summary["detection"]["light"]
     res = bc.Inspector(px_per_mm=10, dot_options=DotOptions(light="top")).inspect(turned)
     assert any("was given as top" in w for w in res.summary["detection"]["warnings"]), res.summary["detection"]
+
+
+def test_an_image_given_as_an_array_is_read_as_its_file_would_be():
+    """A colour array (cv2.imread's) raised a bare ValueError in the sheet finder; the API takes grey and
+    colour arrays, 8- and 16-bit or float, as read_gray takes files, and refuses other shapes in one line."""
+    import cv2
+    import numpy as np
+
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.fileio import gray_of_array, read_gray
+
+    path = Path(__file__).parents[1] / "sample_data" / "sheet-clean.jpg"
+    grey = read_gray(path)
+    colour = cv2.imread(str(path))
+    for given in (colour, cv2.cvtColor(colour, cv2.COLOR_BGR2BGRA), colour.astype(np.uint16) * 257,
+                  colour.astype(np.float64) / 255):
+        assert np.abs(gray_of_array(given) - grey).max() < 2.5e-3, given.dtype
+    with pytest.raises(BrailleCheckError, match=r"an array of shape \(4, 5, 2\)"):
+        gray_of_array(np.zeros((4, 5, 2)))
