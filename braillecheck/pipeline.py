@@ -289,6 +289,13 @@ class Inspector:
             info["brightness_spread"] = brightness_spread(rect, valid)
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
+        glass = self.__dict__.get("_glass_turned")  # the second pass of a sheet the scan's colour turned round
+        if glass is not None:
+            glass_turned(info, glass)
+        elif info.get("light_sign") == "weak":  # one kind of dot: what the scan's colour says (a flatbed's glass)
+            turn = self._glass_sign(image, found, info, rectifier, rectified, sides)
+            if turn is not None:
+                return self._turned_by_glass(image, name, rectified, turn)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's)
         noise_info: dict = {}
@@ -361,6 +368,7 @@ class Inspector:
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
         face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
+        glass_weak_clause(info)  # and why the scan's colour did not tell it
         px = rectifier.plane_to_input_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
         dots["x_px"], dots["y_px"] = px[:, 0], px[:, 1]
         timings["lattice_s"] = time.perf_counter() - t
@@ -448,6 +456,58 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    def _glass_sign(self, image, found: pd.DataFrame, info: dict, rectifier, rectified, sides) -> dict | None:
+        """The light's sign from the scan's colour on a sheet of one kind of dot (:func:`dots.light.glass_sign`).
+
+        Only a flatbed scan (a given scale, no camera) has a glass; the colour is read here, for such
+        sheets only (the inspection reads grey). Records ``info["glass_sign"]``. Where the colour calls
+        the guess's kind of dot, the sign is settled (``light_sign: "colour"``, a warning that says so);
+        where it calls the other kind, returns the cue with ``light``: the ``--light`` value (the guess's
+        light turned round, in the input image's frame) the sheet is inspected with instead. None
+        otherwise (the guess and its warning stand).
+        """
+        from .dots.light import glass_sign
+        from .dots.sign import light_name
+
+        pits_only = tuple(sides) == ("verso",)
+        if rectified is not None or rectifier.camera is not None or self.auto_scale:
+            info["glass_sign"] = {"call": "weak", "why": "not a flatbed scan (a camera view: no glass under the sheet)"}
+            return None
+        bgr = _colour_of(image)
+        if bgr is not None and bgr.shape[:2] != (rectifier.height_px, rectifier.width_px):
+            bgr = None  # (the file changed since it was read)
+        kind = found[found["side"] == ("verso" if pits_only else "recto")]
+        kind = kind[np.isfinite(kind["diameter_mm"].to_numpy())]
+        # a scan's rectified grid is the image's own
+        cue = glass_sign(bgr, kind[["x_rect_px", "y_rect_px"]].to_numpy(), rectifier.px_per_mm,
+                         kind["response"].abs().to_numpy())
+        info["glass_sign"] = cue
+        if cue["call"] == "weak":
+            return None
+        to_image = np.asarray(info.get("frame_to_image", np.eye(2)), float)
+        here = to_image @ np.asarray(info["light_vector"], float)
+        guess = "pits" if pits_only else "bumps"
+        if cue["call"] == guess:
+            cue.update(turned=False, light=light_name(here))
+            glass_turned(info, cue)
+            return None
+        return dict(cue, turned=True, light=light_name(-here), guess_light=light_name(here))
+
+    def _turned_by_glass(self, image, name, rectified, cue: dict) -> InspectionResult:
+        """The sheet inspected again as with ``--light`` `cue["light"]` (the scan's colour turned the guess
+        round), as a batch's borrowed light does; a failure says that the colour turned it."""
+        other = self.with_light(cue["light"])
+        other._glass_turned = cue
+        try:
+            return other.inspect(image, name, rectified)
+        except InspectionFailed as exc:
+            text = str(exc)
+            head = f"{name}: " if name and text.startswith(f"{name}: ") else ""
+            failed = InspectionFailed(f"{head}with the light from the scan's colour ({glass_reading(cue)}: inspected "
+                                      f"as with light={cue['light']}): {text[len(head):]}")
+            failed.detection = getattr(exc, "detection", None)
+            raise failed from None
 
     def with_light(self, light: str) -> "Inspector":
         """This Inspector with another `light` (``top``, an angle...): the same profile, camera and
@@ -605,6 +665,60 @@ def _v(dist: str) -> str | None:
         return version(dist)
     except PackageNotFoundError:
         return None
+
+
+def _colour_of(image) -> np.ndarray | None:
+    """The scan in colour (BGR, as stored: 8 or 16 bit), read again for the colour cue; None for a grey
+    file, an image given as an array, or one that cannot be read."""
+    if not isinstance(image, (str, Path)):
+        return None
+    import cv2
+
+    try:
+        bgr = cv2.imdecode(np.fromfile(str(image), np.uint8), cv2.IMREAD_UNCHANGED)
+    except (OSError, cv2.error):
+        return None
+    if bgr is None or bgr.ndim != 3 or bgr.shape[2] < 3:
+        return None
+    return bgr[:, :, :3]
+
+
+def glass_reading(cue: dict) -> str:
+    """What the colour cue read, in words, for the messages."""
+    kind = "the other side's pits" if cue["call"] == "pits" else "this side's bumps"
+    return (f"its dots are {kind} by the scan's colour, br_even_c {cue['br_even_c']:+.2f}, br_disk "
+            f"{cue['br_disk']:+.2f} (pits under {cue['even_c_thresholds'][0]:g} / {cue['disk_thresholds'][0]:g}, "
+            f"bumps over {cue['even_c_thresholds'][1]:g} / {cue['disk_thresholds'][1]:g})")
+
+
+def glass_turned(info: dict, cue: dict) -> None:
+    """The detector's notes of a sheet whose light's sign the scan's colour settled: ``light_sign``
+    ``"colour"``, ``glass_sign``, ``light`` (the rule), and the guess's warning replaced by one that says
+    which cue decided (an empirical one: the user can give the light)."""
+    info["light_sign"] = "colour"
+    info["glass_sign"] = {k: v for k, v in cue.items()}
+    side = cue["light"]
+    if cue.get("turned"):
+        how = (f"the majority guess ({'pits' if cue['call'] == 'bumps' else 'bumps'} lit from {cue['guess_light']}) "
+               f"turned round: inspected as with light={side}")
+    else:
+        how = f"as the majority guess had them, lit from {side}"
+    info["light"] = f"auto, sign from the scan's colour ({cue['call']}): {how}; {info.get('light', '')}"
+    warnings = [w for w in info.get("warnings", []) if not w.startswith("the light's sign is a guess")]
+    warnings.append(f"the light's sign from the scan's colour: one kind of dot on the sheet; {glass_reading(cue)}: "
+                    f"{how}. An empirical cue of flatbed scans on tinted paper: give light= to be sure")
+    info["warnings"] = warnings
+
+
+def glass_weak_clause(info: dict) -> None:
+    """The guess's warning with why the scan's colour did not settle the sign (``glass_sign.why``)."""
+    cue = info.get("glass_sign")
+    if info.get("light_sign") != "weak" or not cue or cue.get("call") != "weak":
+        return
+    warnings = info.get("warnings", [])
+    for i, w in enumerate(warnings):
+        if w.startswith("the light's sign is a guess") and "scan's colour" not in w:
+            warnings[i] = f"{w} (the scan's colour did not tell it either: {cue.get('why', 'weak')})"
 
 
 def user_warnings(summary: dict) -> list[str]:

@@ -281,3 +281,135 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
         info.pop(key, None)
     return True
+
+
+# --- the light's sign on a one-kind scan from the glass: the dot's colour (benchmarks/README.md, sessions 13-14) ---
+
+#: the measuring regions about a dot's centre, mm (as benchmarks/sign_glass.py measured them): the centre
+#: disc, the symmetric disc, the odd amplitude's disc, the paper ring, and the patch's half-width
+GLASS_CENTRE_MM = 0.3
+GLASS_DISK_MM = 1.0
+GLASS_ODD_MM = 1.1
+GLASS_PAPER_MM = (1.15, 1.45)
+GLASS_HALF_MM = 1.6
+#: at most this many of the kind's strongest dots go into the median patches
+GLASS_MAX_DOTS = 2000
+#: the paper's blue over red at most this (a tinted paper): on white paper a white component has no colour
+#: to show. DSBI's tan papers: 0.52-0.56 (benchmarks/README.md, session 14)
+GLASS_MAX_PAPER_BLUE_OVER_RED = 0.8
+#: a channel's odd amplitude at least this many grey levels (of 255): fainter dots give no ratio
+GLASS_MIN_ODD_LEVELS = 1.0
+#: the calls, on both cues (`br_even_c`, `br_disk`): pits when both are under the first value, bumps when
+#: both are over the second, weak otherwise; chosen by leave-one-book-out on DSBI's 50 sets of one kind
+#: (benchmarks/glass_sign.py; benchmarks/README.md, session 14)
+GLASS_EVEN_C = (0.17, 0.26)
+GLASS_DISK = (0.07, 0.11)
+
+
+def _patches(channel: np.ndarray, xy: np.ndarray, half_px: int) -> np.ndarray:
+    """(N, 2h+1, 2h+1) bilinear patches of `channel` centred on the sub-pixel points `xy` (one remap per
+    chunk of dots; OpenCV's maps are under 32767 rows)."""
+    size = 2 * half_px + 1
+    g = np.arange(-half_px, half_px + 1, dtype=np.float32)
+    out = np.empty((len(xy), size, size), np.float32)
+    chunk = 32000 // size
+    for k in range(0, len(xy), chunk):
+        part = xy[k:k + chunk].astype(np.float32)
+        mx = (part[:, 0, None, None] + g[None, None, :]).repeat(size, 1).reshape(-1, size)
+        my = (part[:, 1, None, None] + g[None, :, None]).repeat(size, 2).reshape(-1, size)
+        out[k:k + chunk] = cv2.remap(channel, mx, my, cv2.INTER_LINEAR,
+                                     borderMode=cv2.BORDER_REFLECT).reshape(-1, size, size)
+    return out
+
+
+def _channel_cue(channel: np.ndarray, xy: np.ndarray, px_per_mm: float) -> dict:
+    """One channel's even-part cues about `xy`, in units of its own odd amplitude (see :func:`glass_sign`)."""
+    half = int(np.ceil(GLASS_HALF_MM * px_per_mm))
+    yy, xx = np.mgrid[-half:half + 1, -half:half + 1]
+    r_mm = np.hypot(xx, yy) / px_per_mm
+    paper = (r_mm >= GLASS_PAPER_MM[0]) & (r_mm < GLASS_PAPER_MM[1])
+    p = _patches(channel, xy, half)
+    ring = np.median(p[:, paper], axis=1)
+    t = np.median(p, axis=0)
+    t = t - np.median(t[paper])
+    even, odd = (t + t[::-1, ::-1]) / 2, (t - t[::-1, ::-1]) / 2
+    odd_rms = float(np.sqrt(np.mean(odd[r_mm < GLASS_ODD_MM] ** 2)))
+    disk = float(np.median(p[:, r_mm < GLASS_DISK_MM].mean(axis=1) - ring))
+    scale = max(odd_rms, 1e-9)
+    return {"odd": odd_rms, "even_c": float(even[r_mm < GLASS_CENTRE_MM].mean()) / scale, "disk": disk / scale,
+            "paper": float(np.median(ring))}
+
+
+def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strength: np.ndarray | None = None) -> dict:
+    """Bumps or pits, on a flatbed scan of a sheet with one kind of dot, from the dot's colour.
+
+    On a scanner's glass a bump's top touches the glass, a pit's floor does not. Relative to its own
+    shading (the odd part of the dot's median patch, as coloured as the paper), a bump's point-symmetric
+    (even) part holds a *white* additive component (contact, specular) that a pit lacks: on tinted paper
+    it raises the blue channel's even part more than the red's. Two cues, each the blue channel's minus
+    the red's, in each channel's own odd amplitude: ``br_even_c`` (the even part's mean within
+    :data:`GLASS_CENTRE_MM` of the centre) and ``br_disk`` (the median over dots of the mean within
+    :data:`GLASS_DISK_MM`, over the paper ring). Both are unchanged by the light's sign (the even part
+    and the odd amplitude do not depend on it), so they are measured about the centres found under the
+    guessed light. On DSBI's one-kind sets, bumps +0.34..+0.82 / +0.14..+0.38, pits -0.21..+0.07 /
+    -0.04..+0.05 (benchmarks/README.md, sessions 13-14). An empirical cue of one scanner and tan papers:
+    where the paper is not tinted, or the image is grey, it says ``weak``.
+
+    Parameters
+    ----------
+    bgr : numpy.ndarray or None
+        The scan in colour (H, W, 3), BGR, any scale; None: a grey image.
+    xy : numpy.ndarray
+        (N, 2) the dots' centres of the one kind (pixels of `bgr`).
+    px_per_mm : float
+        The scan's scale.
+    strength : numpy.ndarray, optional
+        Each dot's strength (|response|): the strongest :data:`GLASS_MAX_DOTS` are used.
+
+    Returns
+    -------
+    dict
+        ``call`` (``bumps``, ``pits`` or ``weak``), ``why`` (for a weak call), the cues and thresholds.
+    """
+    out: dict = {"call": "weak", "dots": int(len(xy)), "even_c_thresholds": list(GLASS_EVEN_C),
+                 "disk_thresholds": list(GLASS_DISK)}
+    if bgr is None or bgr.ndim != 3 or bgr.shape[2] < 3:
+        out["why"] = "a grey image: no colour to read"
+        return out
+    half = int(np.ceil(GLASS_HALF_MM * px_per_mm))
+    h, w = bgr.shape[:2]
+    xy = np.asarray(xy, np.float64).reshape(-1, 2)
+    inside = ((xy[:, 0] > half + 2) & (xy[:, 1] > half + 2) & (xy[:, 0] < w - half - 3)
+              & (xy[:, 1] < h - half - 3))
+    if strength is not None:
+        strength = np.asarray(strength, float)[inside]
+    xy = xy[inside]
+    if strength is not None and len(xy) > GLASS_MAX_DOTS:
+        xy = xy[np.argsort(-strength)[:GLASS_MAX_DOTS]]
+    out["dots"] = int(len(xy))
+    if len(xy) < SIGN_CUE_MIN_DOTS:
+        out["why"] = f"{len(xy)} dots ({SIGN_CUE_MIN_DOTS} needed)"
+        return out
+    top = 65535.0 if bgr.dtype == np.uint16 else (1.0 if bgr.dtype.kind == "f" and bgr.max() <= 1.0 else 255.0)
+    blue = _channel_cue(np.ascontiguousarray(bgr[:, :, 0], np.float32) * np.float32(255.0 / top), xy, px_per_mm)
+    red = _channel_cue(np.ascontiguousarray(bgr[:, :, 2], np.float32) * np.float32(255.0 / top), xy, px_per_mm)
+    b_over_r = blue["paper"] / max(red["paper"], 1e-9)
+    out.update(br_even_c=round(blue["even_c"] - red["even_c"], 4), br_disk=round(blue["disk"] - red["disk"], 4),
+               paper_blue_over_red=round(b_over_r, 4), odd_levels_blue=round(blue["odd"], 2),
+               odd_levels_red=round(red["odd"], 2))
+    if b_over_r > GLASS_MAX_PAPER_BLUE_OVER_RED:
+        out["why"] = (f"the paper is not tinted (blue over red {b_over_r:.2f}, at most "
+                      f"{GLASS_MAX_PAPER_BLUE_OVER_RED:g} needed): a white component has no colour to show")
+        return out
+    if min(blue["odd"], red["odd"]) < GLASS_MIN_ODD_LEVELS:
+        out["why"] = f"the dots' shading is too faint in a channel (under {GLASS_MIN_ODD_LEVELS:g} grey levels)"
+        return out
+    even_c, disk = out["br_even_c"], out["br_disk"]
+    if even_c < GLASS_EVEN_C[0] and disk < GLASS_DISK[0]:
+        out["call"] = "pits"
+    elif even_c > GLASS_EVEN_C[1] and disk > GLASS_DISK[1]:
+        out["call"] = "bumps"
+    else:
+        out["why"] = (f"between the calls (pits: br_even_c under {GLASS_EVEN_C[0]:g} and br_disk under "
+                      f"{GLASS_DISK[0]:g}; bumps: over {GLASS_EVEN_C[1]:g} and {GLASS_DISK[1]:g})")
+    return out
