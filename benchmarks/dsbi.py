@@ -357,7 +357,7 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             notes.update(lean_t=lean.get("t"), lean_applied=lean.get("applied_mm_per_mm"))
         except BrailleCheckError as exc:
             det, measured, all_det, placed = np.zeros((0, 2)), {}, np.zeros((0, 2)), np.zeros(0, bool)
-            notes = {}
+            notes = _sign_notes(getattr(exc, "detection", None) or {})  # how its light was found, where it says
             if verbose:
                 print(f"{img.name}: {exc}", file=sys.stderr)
         dt = batched[img.stem][1] if batched is not None else time.perf_counter() - t
@@ -425,10 +425,13 @@ def _sign_notes(detection: dict) -> dict:
     was doubted."""
     cue = detection.get("sign_cue") or {}
     reading = detection.get("light_sign_reading") or {}
+    glass = detection.get("glass_sign") or {}
     return {"width_ratio": cue.get("ratio"), "bump_rms_radius_px": cue.get("bump_rms_radius_px"),
             "pit_rms_radius_px": cue.get("pit_rms_radius_px"), "bumps_learned": cue.get("bumps_learned"),
             "pits_learned": cue.get("pits_learned"), "light_sign": detection.get("light_sign", ""),
             "reading_score": reading.get("score"), "reading": reading.get("reading", ""),
+            "glass_call": glass.get("call", ""), "glass_br_even_c": glass.get("br_even_c"),
+            "glass_br_disk": glass.get("br_disk"), "glass_turned": glass.get("turned"),
             "light_doubted": any(w.startswith("the light was given as") for w in detection.get("warnings", []))}
 
 
@@ -602,6 +605,12 @@ def main():
         print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
               f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}; confirmed by it: "
               f"{', '.join(df[df.light_sign == 'confirmed'].page) or 'none'}")
+    if "glass_call" in df and (df.glass_call.fillna("") != "").any():  # one-kind pages: the scan's colour's call
+        g = df[df.glass_call.fillna("") != ""]
+        print("  the scan's colour on the one-kind pages: " + "; ".join(
+            f"{r.page} {r.glass_call}" + (" (turned the guess round)" if r.glass_turned is True else "")
+            + f", br_even_c {r.glass_br_even_c:+.3f}, br_disk {r.glass_br_disk:+.3f}" if r.glass_br_even_c is not None
+            and np.isfinite(r.glass_br_even_c) else f"{r.page} {r.glass_call}" for r in g.itertuples()))
     tpr = df.tp_registered.sum()
     Pr, Rr = tpr / det, tpr / tru
     print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "

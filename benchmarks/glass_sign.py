@@ -13,7 +13,8 @@ The thresholds are chosen by leave-one-book-out: for each of DSBI's four books (
 SYF), on the other three books' sets, per cue (``br_even_c``, ``br_disk``), the gap between the largest
 pit and the smallest bump is split in three: pits below its lower third, bumps above its upper third,
 weak between (a call needs both cues); the held-out book's sets are called with them. The library's
-constants (``GLASS_EVEN_C``, ``GLASS_DISK``) are the same rule on all four books, rounded inwards.
+constants (``GLASS_EVEN_C``, ``GLASS_DISK``) are the same rule on all four books, rounded outwards (a wider weak
+band).
 With --grey the same sets are measured on a grey copy of the scan (every channel the grey): every
 call must be weak.
 """

@@ -713,8 +713,8 @@ def glass_turned(info: dict, cue: dict) -> None:
 def glass_weak_clause(info: dict) -> None:
     """The guess's warning with why the scan's colour did not settle the sign (``glass_sign.why``)."""
     cue = info.get("glass_sign")
-    if info.get("light_sign") != "weak" or not cue or cue.get("call") != "weak":
-        return
+    if info.get("light_sign") != "weak" or not cue or cue.get("call") != "weak" or cue["why"].startswith("not a flat"):
+        return  # (a camera view has no glass: nothing to say)
     warnings = info.get("warnings", [])
     for i, w in enumerate(warnings):
         if w.startswith("the light's sign is a guess") and "scan's colour" not in w:

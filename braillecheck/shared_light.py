@@ -42,8 +42,9 @@ def light_record(detection: dict | None) -> dict | None:
     """How a sheet's light was found, in the input image's frame, for the batch (None: no light,
     e.g. ink).
 
-    ``sign``: ``decided`` (both kinds of dot, the width cue), ``weak`` (a guess), ``given`` (a
-    ``--light``) or ``other`` (e.g. the threshold detector's majority); ``direction_deg``: towards
+    ``sign``: ``decided`` (both kinds of dot, the width cue), ``weak`` (a guess), ``colour`` (one kind,
+    settled by the scan's colour: :func:`braillecheck.dots.light.glass_sign`), ``given`` (a ``--light``) or
+    ``other`` (e.g. the threshold detector's majority); ``direction_deg``: towards
     the light, image x to the right, y down; ``width_ratio``: the bumps' template's RMS radius over
     the pits'.
     """
@@ -54,6 +55,8 @@ def light_record(detection: dict | None) -> dict | None:
     how = str(detection.get("light", ""))
     if detection.get("light_sign") == "weak":
         sign = "weak"
+    elif detection.get("light_sign") == "colour":  # one kind of dot, settled by the scan's colour: neither lends nor
+        sign = "colour"  # borrows (the width cue's lenders are the batch's evidence)
     elif "wider template" in how:
         sign = "decided"
     elif how.startswith("given"):

@@ -192,8 +192,9 @@ def test_the_plan_lends_only_consistent_evidence_from_a_fixed_rig():
 @pytest.mark.slow
 def test_dsbi_pits_only_page_gets_its_pits_as_pits_in_a_batch(shared_datasets, tmp_path):
     """DSBI M+2 (pits only) under default options reads its pits as bumps lit from below; in one batch
-    with two two-sided pages of the same scanner it borrows their light (from the top) and its
-    pits are measured as the verso, matched to their annotations."""
+    with two two-sided pages of the same scanner it borrows their light (from the top) or, now, the
+    scan's colour settles its sign first (dots.light.glass_sign: pits, as --side verso has them), and
+    its pits are measured as the verso, matched to their annotations."""
     folder = shared_datasets / "dsbi-train"
     if not folder.is_dir():
         pytest.skip("../shared/datasets/dsbi-train not present")
@@ -204,8 +205,9 @@ def test_dsbi_pits_only_page_gets_its_pits_as_pits_in_a_batch(shared_datasets, t
     (tmp_path / "train.txt").write_text("\n".join(str(folder / p) + ".jpg" for p in pages) + "\n")
     rows = {r["page"]: r for r in dsbi.evaluate(tmp_path, "verso", verbose=False, batch=True)}
     m2 = rows["M+2"]
-    # --side verso: the guess already reads the pits as pits (the batch confirms it) or is turned (borrowed)
-    assert m2["light_sign"] in ("borrowed", "confirmed") and m2["truth"] > 250, m2
+    # --side verso: the guess already reads the pits as pits (the colour or the batch confirms it) or is turned
+    assert m2["light_sign"] in ("borrowed", "confirmed", "colour") and m2["truth"] > 250, m2
+    assert m2["light_sign"] != "colour" or (m2["glass_call"] == "pits" and not m2["glass_turned"]), m2
     assert m2["borrowed"] == (m2["light_sign"] == "borrowed"), m2
     assert m2["precision"] >= 0.9 and m2["recall"] >= 0.9, (m2["precision"], m2["recall"])
     assert not rows["M+8"]["borrowed"] and rows["M+8"]["light_sign"] == "decided"

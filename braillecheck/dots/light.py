@@ -295,15 +295,19 @@ GLASS_HALF_MM = 1.6
 #: at most this many of the kind's strongest dots go into the median patches
 GLASS_MAX_DOTS = 2000
 #: the paper's blue over red at most this (a tinted paper): on white paper a white component has no colour
-#: to show. DSBI's tan papers: 0.52-0.56 (benchmarks/README.md, session 14)
-GLASS_MAX_PAPER_BLUE_OVER_RED = 0.8
+#: to show, and on a paler tint it shows less (a white component w raises blue-minus-red by about
+#: w (1/blue - 1/red): at 0.7 DSBI's weakest bumps would fall to about half their value, into the weak band,
+#: and no further). DSBI's tan papers: 0.533-0.577 (benchmarks/README.md, session 14)
+GLASS_MAX_PAPER_BLUE_OVER_RED = 0.7
 #: a channel's odd amplitude at least this many grey levels (of 255): fainter dots give no ratio
 GLASS_MIN_ODD_LEVELS = 1.0
 #: the calls, on both cues (`br_even_c`, `br_disk`): pits when both are under the first value, bumps when
-#: both are over the second, weak otherwise; chosen by leave-one-book-out on DSBI's 50 sets of one kind
-#: (benchmarks/glass_sign.py; benchmarks/README.md, session 14)
-GLASS_EVEN_C = (0.17, 0.26)
-GLASS_DISK = (0.07, 0.11)
+#: both are over the second, weak otherwise. The gap between DSBI's largest pit and smallest bump (50 sets
+#: of one kind, the detections of each: br_even_c +0.073..+0.340, br_disk +0.048..+0.142) split in three,
+#: rounded outwards (a wider weak band); held out book by book, the same rule called 49 of 50 sets right
+#: and 1 weak, none wrong (benchmarks/glass_sign.py; benchmarks/README.md, session 14)
+GLASS_EVEN_C = (0.16, 0.26)
+GLASS_DISK = (0.08, 0.12)
 
 
 def _patches(channel: np.ndarray, xy: np.ndarray, half_px: int) -> np.ndarray:
@@ -351,8 +355,8 @@ def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strengt
     :data:`GLASS_CENTRE_MM` of the centre) and ``br_disk`` (the median over dots of the mean within
     :data:`GLASS_DISK_MM`, over the paper ring). Both are unchanged by the light's sign (the even part
     and the odd amplitude do not depend on it), so they are measured about the centres found under the
-    guessed light. On DSBI's one-kind sets, bumps +0.34..+0.82 / +0.14..+0.38, pits -0.21..+0.07 /
-    -0.04..+0.05 (benchmarks/README.md, sessions 13-14). An empirical cue of one scanner and tan papers:
+    guessed light. On DSBI's 50 sets of one kind (each kind's detections on a page), bumps +0.340..+0.735 /
+    +0.142..+0.311, pits -0.212..+0.073 / -0.043..+0.048 (benchmarks/README.md, sessions 13-14). An empirical cue of one scanner and tan papers:
     where the paper is not tinted, or the image is grey, it says ``weak``.
 
     Parameters
