@@ -133,8 +133,9 @@ def main():
     print("| page | book | kind | options | dots | br_even_c | br_disk | paper blue/red | call (library) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| {r['page']} | {r['book']} | {r['kind']} | {r['options']} | {r['dots']} | {float(r['br_even_c']):+.3f} "
-              f"| {float(r['br_disk']):+.3f} | {float(r['paper_blue_over_red']):.3f} | {r['call']} "
+        print(f"| {r['page']} | {r['book']} | {r['kind']} | {r['options']} | {r['dots']} | "
+              f"{float(r['br_even_c']):+.3f} | {float(r['br_disk']):+.3f} | {float(r['paper_blue_over_red']):.3f} | "
+              f"{r['call']} "
               f"{('(' + r['why'] + ')') if r['why'] else ''} |")
     sets = [r for r in rows if r["options"] == "top, both" and np.isfinite(r["br_even_c"])]
     if len(sets) < len([r for r in rows if r["options"] == "top, both"]):

@@ -355,9 +355,13 @@ def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strengt
     :data:`GLASS_CENTRE_MM` of the centre) and ``br_disk`` (the median over dots of the mean within
     :data:`GLASS_DISK_MM`, over the paper ring). Both are unchanged by the light's sign (the even part
     and the odd amplitude do not depend on it), so they are measured about the centres found under the
-    guessed light. On DSBI's 50 sets of one kind (each kind's detections on a page), bumps +0.340..+0.735 /
-    +0.142..+0.311, pits -0.212..+0.073 / -0.043..+0.048 (benchmarks/README.md, sessions 13-14). An empirical cue of one scanner and tan papers:
-    where the paper is not tinted, or the image is grey, it says ``weak``.
+    guessed light. On DSBI's 50 sets of one kind (each kind's detections on a page), bumps
+    +0.340..+0.735 / +0.142..+0.311, pits -0.212..+0.073 / -0.043..+0.048 (benchmarks/README.md,
+    sessions 13-14). An empirical cue of one scanner and tan papers: where the paper is not tinted
+    (:data:`GLASS_MAX_PAPER_BLUE_OVER_RED`), or the image is grey, it says ``weak``. (The shading is
+    not exactly as coloured as the paper: its odd amplitude in blue over red is 0.76-0.97 against the
+    paper's 0.54, a white share in the highlights too; the cue compares the even part's white share
+    with the odd part's.)
 
     Parameters
     ----------
