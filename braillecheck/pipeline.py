@@ -706,7 +706,7 @@ def glass_turned(info: dict, cue: dict) -> None:
     info["light"] = f"auto, sign from the scan's colour ({cue['call']}): {how}; {info.get('light', '')}"
     warnings = [w for w in info.get("warnings", []) if not w.startswith("the light's sign is a guess")]
     warnings.append(f"the light's sign from the scan's colour: one kind of dot on the sheet; {glass_reading(cue)}: "
-                    f"{how}. An empirical cue of flatbed scans on tinted paper: give light= to be sure")
+                    f"{how}. An empirical cue of flatbed scans on tinted paper: give light={side} to be sure")
     info["warnings"] = warnings
 
 
