@@ -316,11 +316,18 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     if len(g) < 50:
         info["centre_noise"] = f"not estimated: {len(g)} patches of bare paper (50 needed)"
         return out
+    # each sign's template: the median patch of its stronger half, of the dots with no comparable dot of the
+    # other sign whose own template would reach into their fit's disc (on an interpoint sheet the other side's
+    # dot beside most pits put its lobe into the pits' median patch; the model then took that lobe off twice,
+    # and the residual left on the dots was the model's, not the fit's)
     templates = {}
+    strength = np.abs(found["response"].to_numpy(dtype=float))
+    clean = _clean_of_other_sign(xy, sign, strength, h + 1.5 * radius)
     for sg in (1, -1):
         if (sign == sg).sum() >= 20:
-            strength = np.abs(found["response"].to_numpy(dtype=float))
             own = (sign == sg) & (strength >= np.median(strength[sign == sg]))
+            if (own & clean).sum() >= 20:
+                own &= clean
             templates[sg] = np.median(patches[own], axis=0)
     if not templates:
         info["centre_noise"] = "not estimated: fewer than 20 dots of either sign"
@@ -347,11 +354,16 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     # each dot's nearest bare-paper patches: its local noise, and its odd residual's reference
     paper_tree = cKDTree(g)
     near = paper_tree.query(xy, k=min(LOCAL_PATCHES, len(g)))[1].reshape(n, -1)
+    resid_dots = sample_patches(resid, xy, xx, yy, cubic=True)  # what the model leaves on each dot
+    shift_left = np.zeros((n, 2))  # the fit's shift (px, a template-strength dot) from what is left on the dot
     for sg, T in templates.items():
         gy_, gx_ = np.gradient(T)
         B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
         Ginv = np.linalg.inv(B @ B.T)
         z = (paper.reshape(len(g), -1) @ B.T) @ Ginv.T  # (M, 3) = G^-1 B e per paper patch
+        mine = sign == sg
+        if mine.any():
+            shift_left[mine] = ((resid_dots[mine].reshape(int(mine.sum()), -1) @ B.T) @ Ginv.T)[:, 1:]
         C = _robust_cov(z[:, 1:]) * scale2  # mm^2, a dot of the template's strength
         mine = sign == sg
         if not mine.any():
@@ -369,23 +381,62 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
     if light_vector is not None:  # across the light: what the fit leaves on the dot beyond the paper's noise
-        rho = _odd_residual_ratio(resid, xy, g, light_vector, xx, yy, disc, near, paper_tree)
+        rho = _odd_residual_ratio(resid, resid_dots, xy, g, light_vector, xx, yy, disc, near, paper_tree, sign)
         lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
         nx, ny = -lu[1], lu[0]
         var_across = values[:, 0] * nx * nx + values[:, 1] * ny * ny + 2 * values[:, 2] * nx * ny
-        extra = (rho - 1) * var_across
+        left = _projected_residual_mm(shift_left @ np.array([nx, ny]), amp_all, sign, math.sqrt(scale2))
+        # the larger of: the odd residual's energy as noise of that energy, and its effect on the centre
+        # through the fit's own estimator beyond what the noise gives (an uneven rim, a lobe it leaves)
+        extra = np.maximum((rho - 1) * var_across, left**2 - var_across)
         values[:, 0] += extra * nx * nx
         values[:, 1] += extra * ny * ny
         values[:, 2] += extra * nx * ny
         info["odd_residual_excess"] = {"dots": int((rho > 1).sum()), "median_of_those": float(np.median(rho[rho > 1]))
                                        if (rho > 1).any() else 1.0}
+        wider = extra > 0
+        info["across_residual_mm"] = {"dots": int(wider.sum()), "median_of_those": float(np.sqrt(np.median(
+            extra[wider]))) if wider.any() else 0.0}
     if method:
         values[:, :3] = values[:, :3] + centre_method_cov(found, light_vector)
     return pd.DataFrame(values, index=out.index, columns=out.columns)
 
 
-def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray, light_vector, xx: np.ndarray,
-                        yy: np.ndarray, disc: np.ndarray, near: np.ndarray, paper_tree) -> np.ndarray:
+def _clean_of_other_sign(xy: np.ndarray, sign: np.ndarray, strength: np.ndarray, reach_px: float) -> np.ndarray:
+    """Per dot: no dot of the other sign at least 0.6 times as strong within `reach_px` (as
+    :func:`braillecheck.dots.templates.fit_templates` learns its templates from, over the reach of a
+    neighbour's template into the dot's fit disc)."""
+    from scipy.spatial import cKDTree
+
+    clean = np.ones(len(xy), bool)
+    pairs = cKDTree(xy).query_pairs(reach_px, output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        opposite = sign[i] != sign[j]
+        i, j = i[opposite], j[opposite]
+        clean[i[strength[j] >= 0.6 * strength[i]]] = False
+        clean[j[strength[i] >= 0.6 * strength[j]]] = False
+    return clean
+
+
+def _projected_residual_mm(shift_px: np.ndarray, amplitude: np.ndarray, sign: np.ndarray, mm_per_px: float
+                           ) -> np.ndarray:
+    """Per dot, the shift across the light (mm) the fit's linear estimator ``G^-1 B`` makes of what the model
+    leaves on the dot (`shift_px`: for a dot of the template's strength, over the dot's amplitude here), less
+    its sign's median: a shift common to every dot of a side moves the lattice, not a pitch (the model's
+    template a little off the fit's, a lobe every dot has alike). What the noise alone gives is taken off by
+    the caller."""
+    s = shift_px / np.clip(amplitude, 0.1, None) * mm_per_px
+    for sg in (1, -1):
+        mine = sign == sg
+        if mine.sum() >= MIN_N:
+            s[mine] -= np.median(s[mine])
+    return s
+
+
+def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray,
+                        light_vector, xx: np.ndarray, yy: np.ndarray, disc: np.ndarray, near: np.ndarray, paper_tree,
+                        sign: np.ndarray) -> np.ndarray:
     """Per dot, the factor (>= 1) on its across-light centre variance from what the fit leaves on it.
 
     The sheet's model of all dots (each its amplitude times its sign's template) taken off, a dot's
@@ -406,12 +457,16 @@ def _odd_residual_ratio(resid: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray,
     d = xx * nx + yy * ny
     xm, ym = xx - 2 * d * nx, yy - 2 * d * ny
 
-    def odd_energy(c):
-        a = sample_patches(resid, c, xx, yy, cubic=True)
-        b = sample_patches(resid, c, xm, ym, cubic=True)
-        return np.sum(((a - b) / 2) ** 2 * disc, axis=(1, 2))
+    def odd_part(a, c):
+        return (a - sample_patches(resid, c, xm, ym, cubic=True)) / 2
 
-    e_dot, e_paper = odd_energy(xy), odd_energy(paper_xy)
+    odd = odd_part(resid_dots, xy)
+    for sg in (1, -1):  # a pattern every dot of a side has alike moves them all alike: no pitch sees it
+        mine = sign == sg
+        if mine.sum() >= MIN_N:
+            odd[mine] -= np.median(odd[mine], axis=0)
+    e_dot = np.sum(odd**2 * disc, axis=(1, 2))
+    e_paper = np.sum(odd_part(sample_patches(resid, paper_xy, xx, yy, cubic=True), paper_xy) ** 2 * disc, axis=(1, 2))
     ref = np.median(e_paper[near], axis=1)
     nn_p = paper_tree.query(paper_xy, k=near.shape[1])[1].reshape(len(paper_xy), -1)
     null = e_paper / np.maximum(np.median(e_paper[nn_p], axis=1), 1e-30)
