@@ -16,8 +16,10 @@ A measurement's standard uncertainty combines
   sheet's bare paper (the Cramer-Rao bound with the image's own noise, texture and
   correlation), over the dot's amplitude squared, read on the paper nearest to the dot
   (:func:`_local_noise_factor`), and across the light widened by what the fit leaves on the dot
-  beyond the paper's noise, the part odd under the mirror across the light that no change of the
-  dot's size makes (:func:`_odd_residual_ratio`); plus the method's own error
+  beyond the paper's noise: the part odd under the mirror across the light that no change of the
+  dot's size makes (:func:`_odd_residual_ratio`), or the shift the fit's own linear estimator makes
+  of it (:func:`_projected_residual_mm`), whichever is larger, each less what every dot of its side
+  has alike (that moves the lattice, not a pitch); plus the method's own error
   (:func:`centre_method_cov`, measured on rendered sheets against truth). A pitch takes both
   centres' covariance along the pair's direction, a position the mean per axis;
 * for a diameter: sqrt(2) times the centre noise (the edge points' noise) and the method's
