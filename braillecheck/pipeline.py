@@ -310,7 +310,7 @@ class Inspector:
                 assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), orient)
                 # the centres' lean along the light with the dots' size, measured on this sheet's
                 # lattice and taken off (dots.lean; a sheet without it is left as it is)
-                shift = self._lean_shift(sel, assign, info, side)
+                shift = self._lean_shift(sel, assign, info, side, rectifier)
                 if shift is not None:
                     sel[["plane_x_mm", "plane_y_mm"]] = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() + shift
                     xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() * ([-1.0, 1.0] if side == "verso" else 1.0)
@@ -459,27 +459,36 @@ class Inspector:
         return other
 
     @staticmethod
-    def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str):
-        """The plane shift (N, 2) mm of :func:`dots.lean.lean_correction` for one side's dots, or None."""
-        from .dots.lean import lean_correction
+    def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier=None):
+        """The plane shift (N, 2) mm of one side's dots: each peak centre blended with its own base
+        circle (:func:`dots.lean.blend_correction`), then :func:`dots.lean.lean_correction`; or None."""
+        from .dots.lean import blend_correction, lean_correction
 
         if "lateral_width_mm" not in sel.columns or info.get("light_vector") is None:
             return None
         placed = assign["line"].to_numpy() >= 0
         if not placed.any():
             return None
-        lean: dict = {}
         a = assign[placed]
-        got = lean_correction(a["line"], a["cell"], a["dot"], sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed],
-                              sel["lateral_width_mm"].to_numpy()[placed], info["light_vector"], lean,
-                              kind="bumps" if side == "recto" else "pits")
+        xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed]
+        shift = np.zeros((len(sel), 2))
+        if rectifier is not None and "x_circle_px" in sel.columns:
+            blend: dict = {}
+            circle = rectifier.rect_px_to_plane(sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed])
+            got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, info["light_vector"], blend)
+            if blend:
+                info.setdefault("centre_blend", {})[side] = blend
+            if got is not None:
+                shift[placed] += got
+                xy = xy + got
+        lean: dict = {}
+        got = lean_correction(a["line"], a["cell"], a["dot"], xy, sel["lateral_width_mm"].to_numpy()[placed],
+                              info["light_vector"], lean, kind="bumps" if side == "recto" else "pits")
         if lean:
             info.setdefault("centre_lean", {})[side] = lean
-        if got is None:
-            return None
-        shift = np.zeros((len(sel), 2))
-        shift[placed] = got
-        return shift
+        if got is not None:
+            shift[placed] += got
+        return shift if shift.any() else None
 
     def _light_in_rect(self, rectifier, shape):
         """The dot settings with a given light turned into the rectified image's frame (`--light` is in

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from braillecheck.dots.lean import lattice_residuals, lean_correction
+from braillecheck.dots.lean import blend_correction, lattice_residuals, lean_correction
 
 
 def _sheet(lean_mm_per_mm: float, seed: int = 0):
@@ -78,3 +78,47 @@ def test_only_the_lean_the_dots_kind_gives_is_taken_off():
     assert lean_correction(line, cell, dot, towards, width, light, kind="bumps") is None
     with pytest.raises(ValueError):
         lean_correction(line, cell, dot, towards, width, light, kind="ink")
+
+
+def _along_rms(xy, true, u):
+    e = (xy - true) @ u
+    return float(np.sqrt(np.mean((e - e.mean()) ** 2)))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_peak_centres_that_lean_are_blended_with_their_circles_by_the_lattices_weight(seed):
+    """Peak centres leaning with the dot's size (0.3 mm/mm, plus 0.002 mm noise) and base circles
+    right but noisier (0.006 mm): the blend the lattice measures takes most of the lean off along
+    the light, and leaves the axis across it (where neither leans) nearly alone."""
+    line, cell, dot, true, peak, _, light = _sheet(0.3, seed)
+    rng = np.random.default_rng(10 + seed)
+    peak = true + (peak - true - rng.normal(0, 0.004, true.shape)) + rng.normal(0, 0.002, true.shape)
+    circle = true + rng.normal(0, 0.006, true.shape)
+    info: dict = {}
+    shift = blend_correction(line, cell, dot, peak, circle, light, info)
+    assert shift is not None, info
+    assert 0.0 < info["along"]["applied"] <= 1.0, info
+    before, after = _along_rms(peak, true, light), _along_rms(peak + shift, true, light)
+    assert after < 0.8 * before, (before, after, info)
+    across = np.array([-light[1], light[0]])
+    assert _along_rms(peak + shift, true, across) < 1.1 * _along_rms(peak, true, across), info
+
+
+def test_unbiased_peaks_take_the_inverse_variance_share_of_their_circles_and_keep_a_real_displacement():
+    """Peaks without a lean (0.003 mm noise) and circles three times noisier (0.01 mm): two unbiased
+    estimates of one centre, mixed at about their inverse-variance weight (0.003^2 / (0.003^2 +
+    0.01^2) = 0.08); a dot displaced on the sheet moves both and stays displaced."""
+    line, cell, dot, true, _, _, light = _sheet(0.0, 0)
+    rng = np.random.default_rng(3)
+    true[40] += [0.05, -0.04]  # a displaced dot: both estimates see it
+    peak = true + rng.normal(0, 0.003, true.shape)
+    circle = true + rng.normal(0, 0.01, true.shape)
+    info: dict = {}
+    shift = blend_correction(line, cell, dot, peak, circle, light, info)
+    for axis in ("along", "across"):
+        assert 0.02 < info[axis]["applied"] < 0.16, info
+    assert _along_rms(peak + shift, true, light) < _along_rms(peak, true, light), info
+    r = lattice_residuals(line, cell, dot, peak + shift)
+    assert np.abs(r[40] - [0.05, -0.04]).max() < 0.008, r[40]
+    assert blend_correction(line, cell, dot, peak, np.full_like(circle, np.nan), light) is None  # no circles
+    assert blend_correction(line, cell, dot, peak, circle, None) is None  # ink: no light

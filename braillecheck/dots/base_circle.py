@@ -514,6 +514,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
             clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
+        # each dot's own base circle (NaN where not trusted): the peak's second opinion (dots.lean.blend_correction)
+        lateral["circle_px"] = np.where(untrusted[:, None], np.nan, fitted)[keep]
     return centres[keep], radii[keep], keep
 
 

@@ -136,15 +136,19 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
     width = lateral.get("width_px", np.full(len(centres), np.nan))
+    circle = lateral.get("circle_px", np.full((len(centres), 2), np.nan))
     if len(others_px):
         centres = np.concatenate([centres, others_px])
         radii = np.concatenate([radii, np.full(len(others_px), np.nan)])
         response = np.concatenate([response, others_response])
         width = np.concatenate([width, np.full(len(others_px), np.nan)])
+        circle = np.concatenate([circle, np.full((len(others_px), 2), np.nan)])
         share = np.concatenate([share, np.zeros(len(others_px))])
         edge_share = np.concatenate([edge_share, np.zeros(len(others_px))])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
+    # the base circle's centre of a matched dot (its centre is the template peak's): dots.lean's blend
+    dots["x_circle_px"], dots["y_circle_px"] = circle[:, 0], circle[:, 1]
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a

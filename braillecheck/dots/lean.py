@@ -112,3 +112,58 @@ def lean_correction(line, cell, dot, xy_mm: np.ndarray, width_mm: np.ndarray, li
     shift = np.zeros_like(xy_mm, dtype=float)
     shift[fin] = -(used * rel)[:, None] * lu[None, :]
     return shift
+
+
+#: the blend's weight is used where its t value (weight over its standard error) reaches this
+BLEND_MIN_T = 4.0
+#: a dot whose circle lies further than this from its peak centre (mm) is left out of the blend
+BLEND_MAX_OFFSET_MM = 0.25
+
+
+def blend_correction(line, cell, dot, xy_mm: np.ndarray, circle_mm: np.ndarray, light_unit,
+                     info: dict | None = None):
+    """The shift (N, 2) mm that moves each dot's peak centre `xy_mm` towards its own base circle's
+    centre `circle_mm` by the weights the sheet's lattice gives, or None.
+
+    The two are estimates of one centre with errors of different kinds. The template peak uses the
+    whole dot and is the steadier under noise, but it leans with what makes one dot's shading
+    differ from the sheet's median one (its size and height, the paper's texture under it: on
+    rendered sheets without noise its error along the light is 1.5-3 times the circle's); the
+    circle fit to the base edge follows the edge wherever the dot's size puts it, with the noise
+    of a few edge samples. Which mix of the two is best depends on the sheet's noise and light,
+    so it is measured on the sheet itself: per axis of the light's frame (along it, across it),
+    the weight w in ``peak + w (circle - peak)`` that makes the dots' positions agree best with
+    their lattice neighbours' prediction (:func:`lattice_residuals`, linear in the positions: a
+    least-squares slope with its standard error, worst residuals left out). The smooth part of the
+    offset (the sheet's peak-to-circle field, taken off already) is the neighbours' too, so only
+    each dot's own disagreement weighs. A real displacement of a dot moves both estimates alike
+    and is not taken off. Used where clearly there (|t| >= BLEND_MIN_T), in [0, 1] (a mix of the
+    two), shrunk by its standard error; dots without a trusted circle keep their peak centre.
+    """
+    circle_mm = np.asarray(circle_mm, float)
+    xy_mm = np.asarray(xy_mm, float)
+    d = circle_mm - xy_mm
+    use = np.isfinite(d).all(1) & np.isfinite(xy_mm).all(1) & (np.hypot(*d.T) <= BLEND_MAX_OFFSET_MM) \
+        if len(d) else np.zeros(0, bool)
+    if light_unit is None or use.sum() < MIN_DOTS:
+        return None
+    lu = np.asarray(light_unit, float) / max(float(np.hypot(*light_unit)), 1e-12)
+    axes = {"along": lu, "across": np.array([-lu[1], lu[0]])}
+    line, cell, dot = (np.asarray(a, int)[use] for a in (line, cell, dot))
+    r_peak = lattice_residuals(line, cell, dot, xy_mm[use])
+    r_off = lattice_residuals(line, cell, dot, d[use])
+    shift = np.zeros_like(xy_mm)
+    applied = False
+    for name, u in axes.items():
+        slope, se = _robust_slope(r_off @ u, r_peak @ u)
+        w = -slope  # r(peak + w d) = r(peak) + w r(d): least squares at w = -slope of r(peak) on r(d)
+        t = w / se if np.isfinite(se) and se > 0 else 0.0
+        used = float(np.clip(w * (1 - 1 / t**2), 0.0, 1.0)) if abs(t) >= BLEND_MIN_T else 0.0
+        if info is not None:
+            info[name] = {"weight": round(w, 3), "t": round(float(t), 1), "applied": round(used, 3)}
+        if used > 0:
+            shift[use] += used * (d[use] @ u)[:, None] * u[None, :]
+            applied = True
+    if info is not None:
+        info["dots"] = int(use.sum())
+    return shift if applied else None
