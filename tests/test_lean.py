@@ -122,3 +122,23 @@ def test_unbiased_peaks_take_the_inverse_variance_share_of_their_circles_and_kee
     assert np.abs(r[40] - [0.05, -0.04]).max() < 0.008, r[40]
     assert blend_correction(line, cell, dot, peak, np.full_like(circle, np.nan), light) is None  # no circles
     assert blend_correction(line, cell, dot, peak, circle, None) is None  # ink: no light
+
+
+def test_a_rendered_sheets_pitches_come_from_the_blended_centres():
+    """Pits (a sheet's back face) under a 45 deg light at 9 px/mm on textured paper, rendered with
+    exact truth: the template peaks lean with each dot's size, height and the paper under it (on
+    main: rms 0.0113 mm, pitch p95 0.0245 mm, over #15's 0.02); blended with the base circles by
+    the lattice's weights they meet the bar with room (0.0072 / 0.0143 mm)."""
+    from braillecheck import scenes as SC
+
+    cond = SC.NOMINAL.replace(name="pits_45deg", width_px=1300, height_px=800, px_per_mm=9.0, face="back",
+                              light_azimuth_deg=234.5, light_elevation_deg=45.3, texture=0.031)
+    scene = SC.render_condition(cond, seed=1)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    ev = SC.evaluate(scene, res)
+    assert ev["recall"] == 1.0 and ev["precision"] == 1.0, ev
+    rms = float(np.sqrt(np.mean(np.square(ev["resid"]))))
+    p95 = float(np.percentile(ev["pitch_err"], 95))
+    assert rms <= 0.009 and p95 <= 0.018, (rms, p95)
+    blend = res.summary["detection"]["centre_blend"]["verso"]
+    assert blend["along"]["applied"] > 0.5, blend  # mostly the circles along the light, where the peaks lean
