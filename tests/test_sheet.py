@@ -213,3 +213,32 @@ def test_detections_on_a_long_straight_line_are_not_braille_however_far_apart():
     reject, lines = edge_lines(dots, contrast, np.ones((h, w), bool), ppm, ppm)
     assert not reject[:len(cells)].any()
     assert reject[len(cells):].all() and lines and all(ln["length_mm"] >= 20 for ln in lines)
+
+
+def test_long_runs_found_on_a_coarse_copy_are_the_whole_masks_long_components():
+    """not_braille._on_long_runs labels the mask only inside the boxes of a coarser copy's long components:
+    the same pixels as labelling the whole mask (random blobs, chains that touch only diagonally, a long
+    thin line, components at the borders; a mask with none of them)."""
+    import cv2
+
+    from braillecheck.dots.not_braille import _on_long_runs
+
+    rng = np.random.default_rng(17)
+    for trial in range(12):
+        h, w = rng.integers(50, 400, 2)
+        mask = (cv2.GaussianBlur(rng.random((h, w)).astype(np.float32), (0, 0), 1.5) > 0.56).astype(np.uint8) * 255
+        if trial % 3 == 0:  # a diagonal staircase (8-connected only) and a thin line to the border
+            k = np.arange(min(h, w) - 1)
+            mask[k, k] = 255
+            mask[h // 2, w // 3:] = 255
+        min_px = float(rng.uniform(8, 60))
+        _, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+        long_enough = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= min_px
+        long_enough[0] = False
+        expected = long_enough[labels]
+        got = _on_long_runs(mask, min_px)
+        if not expected.any():
+            assert got is None
+        else:
+            assert got is not None and np.array_equal(got, expected), trial
+    assert _on_long_runs(np.zeros((64, 64), np.uint8), 10.0) is None

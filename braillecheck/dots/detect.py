@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 import pandas as pd
 from scipy.ndimage import map_coordinates
@@ -14,7 +16,7 @@ from .contrast import local_contrast
 from .filters import shrink, shrink_mask
 from .light import ink_or_steep_light, light_direction, steep_light_failed
 from .matched import matched_candidates
-from .not_braille import edge_lines, edge_rows
+from .not_braille import edge_lines, edge_rows, straight_lines
 from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
@@ -27,6 +29,13 @@ DETECT_PX_PER_MM = 8.0
 #: of every filter and window of the detectors (the contrast is 0 off the sheet): the cost follows
 #: the sheet's area, not the frame's
 SHEET_BOX_MARGIN_MM = 5.0
+#: the light's direction (its axis from the dots' highlights and shadows; with the light auto its sign by
+#: the majority of the dots) is measured on a copy of the detection copy at about this scale (px/mm):
+#: the axis is the mean of hundreds of dots' directions, which the dot (5.5 px across) still gives
+#: (0.1 deg from the 8 px/mm copy's on DSBI); the detector's filters along the light then run on the
+#: detection copy by themselves (two half discs), not as a combination of the light's x and y filters
+#: there, a quarter of the pixels for the two largest whole-page filters (benchmarks/README.md, session 14)
+LIGHT_PX_PER_MM = 4.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
@@ -80,6 +89,46 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
     small_sheet = shrink_mask(sheet[y0:y1, x0:x1], factor)
     info["detection_px_per_mm"] = float(small_px_per_mm)
+    if (y0, x0, y1, x1) == (0, 0) + sheet.shape:  # the straight lines below are sought on the whole frame's copy
+        frame_contrast, frame_sheet = small_contrast, small_sheet
+    else:
+        frame_contrast, frame_sheet = shrink(contrast, factor), shrink_mask(sheet, factor)
+    # the long straight lines of contrast (another sheet's edge, a crease) need the image alone: they are
+    # sought in a second thread while the dots are detected (OpenCV and numpy's array operations let go
+    # of the interpreter's lock: on two cores the two run at once)
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="braillecheck-lines") as pool:
+        lines_found = pool.submit(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
+        try:
+            dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
+                           (y0, y1, x0, x1), small_contrast, small_sheet)
+            segments = lines_found.result() if len(dots) else None
+        except BaseException:
+            lines_found.cancel()
+            raise
+    # rows of detections along an edge or a crease are not braille: out before the lattice
+    on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
+    # and detections on a long straight line of contrast, however far apart (another sheet's edge)
+    on_line, lines = edge_lines(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, segments=segments)
+    if keep is not None:
+        keep.update(small_contrast=frame_contrast, small_sheet=frame_sheet)
+    on_line &= ~on_row
+    if on_row.any() or on_line.any():
+        info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
+        where = [f"in {len(rows)} row{'s' if len(rows) > 1 else ''}" if rows else "",
+                 f"on {len(lines)} line{'s' if len(lines) > 1 else ''}" if lines else ""]
+        n_off = int((on_row | on_line).sum())
+        info.setdefault("warnings", []).append(
+            f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
+            f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
+        dots = dots[~(on_row | on_line)]
+    info["dots"] = int(len(dots))
+    return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
+
+
+def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm, box, small_contrast,
+            small_sheet) -> pd.DataFrame:
+    """:func:`detect_dots` from the detection copy on: the dots before the rules of what is not braille."""
+    y0, y1, x0, x1 = box
     mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
         mode = ink_or_steep_light(small_contrast, small_px_per_mm, settings.nominal_diameter_mm, info)
@@ -90,10 +139,14 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     pits_only = tuple(sides) == ("verso",)  # the verso alone inspected: the user says the sheet shows pits
     if mode is not Mode.INK:
         info["light_evidence"] = {}
-        light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
+        light_factor = max(1.0, small_px_per_mm / LIGHT_PX_PER_MM)
+        light_unit, info["light"], responses = light_direction(shrink(small_contrast, light_factor),
+                                                               small_px_per_mm / light_factor,
                                                                settings.nominal_diameter_mm, settings.light,
                                                                evidence=info["light_evidence"],
                                                                majority_are_pits=pits_only)
+        if light_factor != 1:  # (on another grid than the detection copy's)
+            responses = None
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
         off_deg = info["light_evidence"].get("given_contradicted_deg")
         if off_deg is not None:  # said where the user looks, not only in summary.json
@@ -149,28 +202,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
     # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
-    dots = merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
-    # rows of detections along an edge or a crease are not braille: out before the lattice
-    on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
-    # and detections on a long straight line of contrast, however far apart (another sheet's edge)
-    if (y0, x0, y1, x1) != (0, 0) + sheet.shape:  # the lines are sought on the whole frame's copy
-        small_contrast = shrink(contrast, factor)
-        small_sheet = shrink_mask(sheet, factor)
-    on_line, lines = edge_lines(dots, small_contrast, small_sheet, small_px_per_mm, px_per_mm)
-    if keep is not None:
-        keep.update(small_contrast=small_contrast, small_sheet=small_sheet)
-    on_line &= ~on_row
-    if on_row.any() or on_line.any():
-        info["not_braille"] = {"edge_rows": rows, "edge_lines": lines, "dots": int((on_row | on_line).sum())}
-        where = [f"in {len(rows)} row{'s' if len(rows) > 1 else ''}" if rows else "",
-                 f"on {len(lines)} line{'s' if len(lines) > 1 else ''}" if lines else ""]
-        n_off = int((on_row | on_line).sum())
-        info.setdefault("warnings", []).append(
-            f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
-            f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
-        dots = dots[~(on_row | on_line)]
-    info["dots"] = int(len(dots))
-    return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
+    return merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
 
 
 def detection_factor(px_per_mm: float) -> float:

@@ -96,14 +96,12 @@ LINE_REACH_MM = 1.2
 
 
 def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
-               px_per_mm: float) -> tuple[np.ndarray, list[dict]]:
+               px_per_mm: float, segments=False) -> tuple[np.ndarray, list[dict]]:
     """Which detections lie on a long straight line of contrast: an edge or a crease, however sparse.
 
     A paper's edge inside the sheet region (another sheet's edge under it, a fold) is a thin line
     of shadow or highlight; the dot detector finds maxima along it at random places, too far apart
-    for :func:`edge_rows`. The line itself is found in the image: the pixels whose contrast stands
-    out of the noise (:data:`LINE_SIGMA`), and the straight runs of them at least
-    :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic Hough transform).
+    for :func:`edge_rows`. The line itself is found in the image (:func:`straight_lines`).
 
     Parameters
     ----------
@@ -113,6 +111,9 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
         Local contrast and the sheet mask, at `contrast_px_per_mm`.
     contrast_px_per_mm, px_per_mm : float
         Scales of `contrast` and of the detections' coordinates, pixels per mm.
+    segments : numpy.ndarray or None, optional
+        :func:`straight_lines` of `contrast` and `sheet` if already at hand (found while the dots were
+        being detected); `contrast` and `sheet` are then not read.
 
     Returns
     -------
@@ -122,43 +123,15 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
         Each line holding detections: its ends (rectified pixels at `px_per_mm`), length (mm),
         detections on it, and the reason.
     """
-    import cv2
-
     n = len(dots)
     reject = np.zeros(n, bool)
     lines: list[dict] = []
-    values = contrast[sheet]
-    if n == 0 or values.size < 100:
+    if n == 0:
         return reject, lines
-    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
-    s = contrast_px_per_mm
-    binary = ((np.abs(contrast) > LINE_SIGMA * sigma) & sheet).astype(np.uint8) * 255
-    # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
-    # turned against the grid leaves every few pixels
-    binary = cv2.dilate(binary, np.ones((3, 3), np.uint8))
-    # only pixels of connected runs that can hold such a line (their extent at least MIN_LINE_MM, gaps
-    # up to LINE_GAP_MM bridged) go to the transform, whose cost grows with the pixels: a page of
-    # dots is mostly small blobs
-    gap_px = max(1, int(round(LINE_GAP_MM * s)))
-    bridged = cv2.dilate(binary, np.ones((2 * gap_px + 1, 2 * gap_px + 1), np.uint8))
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(bridged, connectivity=8)
-    extent = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT])
-    long_enough = extent >= MIN_LINE_MM * s
-    long_enough[0] = False  # the background
-    if not long_enough.any():
-        return reject, lines
-    long_labels = np.flatnonzero(long_enough)
-    if len(long_labels) <= 4:  # a few comparisons of the labels instead of a lookup of every pixel's
-        on_long = labels == long_labels[0]
-        for lab in long_labels[1:]:
-            on_long |= labels == lab
-    else:
-        on_long = long_enough[labels]
-    binary = cv2.bitwise_and(binary, binary, mask=on_long.view(np.uint8))
-    found = cv2.HoughLinesP(binary, 1, np.pi / 720, threshold=int(round(MIN_LINE_MM / 2 * s)),
-                            minLineLength=int(round(MIN_LINE_MM * s)), maxLineGap=max(1, int(round(LINE_GAP_MM * s))))
+    found = straight_lines(contrast, sheet, contrast_px_per_mm) if segments is False else segments
     if found is None:
         return reject, lines
+    s = contrast_px_per_mm
     xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(float) / px_per_mm
     # detection-scale pixel centres -> mm on the same grid as the detections (see detect.py)
     factor = px_per_mm / s
@@ -178,3 +151,72 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
                           "to_rect_px": [round(float(v), 1) for v in b * px_per_mm], "length_mm": round(length_mm, 1),
                           "reason": "on a long straight line of contrast: an edge or a crease"})
     return reject, lines
+
+
+#: the components that can hold a line are first sought on a copy of the line pixels this many times
+#: coarser (each pixel the maximum of its block), see :func:`_on_long_runs`
+_COARSE_BLOCK = 4
+
+
+def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float):
+    """The long straight lines of contrast in the image: cv2.HoughLinesP segments (M, 1, 4), or None.
+
+    The pixels whose contrast stands out of the noise (:data:`LINE_SIGMA`), and the straight runs
+    of them at least :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic
+    Hough transform). Needs only the image: it can run while the dots are detected.
+    """
+    import cv2
+
+    values = contrast[sheet]
+    if values.size < 100:
+        return None
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+    s = contrast_px_per_mm
+    binary = ((np.abs(contrast) > LINE_SIGMA * sigma) & sheet).astype(np.uint8) * 255
+    # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
+    # turned against the grid leaves every few pixels
+    binary = cv2.dilate(binary, np.ones((3, 3), np.uint8))
+    # only pixels of connected runs that can hold such a line (their extent at least MIN_LINE_MM, gaps
+    # up to LINE_GAP_MM bridged) go to the transform, whose cost grows with the pixels: a page of
+    # dots is mostly small blobs
+    gap_px = max(1, int(round(LINE_GAP_MM * s)))
+    bridged = cv2.dilate(binary, np.ones((2 * gap_px + 1, 2 * gap_px + 1), np.uint8))
+    on_long = _on_long_runs(bridged, MIN_LINE_MM * s)
+    if on_long is None:
+        return None
+    binary = cv2.bitwise_and(binary, binary, mask=on_long.view(np.uint8))
+    return cv2.HoughLinesP(binary, 1, np.pi / 720, threshold=int(round(MIN_LINE_MM / 2 * s)),
+                           minLineLength=int(round(MIN_LINE_MM * s)), maxLineGap=max(1, int(round(LINE_GAP_MM * s))))
+
+
+def _on_long_runs(mask: np.ndarray, min_extent_px: float) -> np.ndarray | None:
+    """The pixels of `mask` (uint8) whose 8-connected component's bounding box has a diagonal of at
+    least `min_extent_px`; None where there are none.
+
+    The components are labelled on a copy :data:`_COARSE_BLOCK` times coarser first (each pixel the
+    maximum of its block): a component of the mask lies within one of the copy's, whose box holds
+    its box, so only the copy's components that long can hold one, and the mask is labelled inside
+    their boxes only (a component cut by such a box is shorter there than it is, and is found whole
+    in its own copy component's box): the same pixels as labelling the whole mask, at a fraction of
+    its cost on a page of small blobs.
+    """
+    import cv2
+
+    q = _COARSE_BLOCK
+    coarse = np.ascontiguousarray(cv2.dilate(mask, np.ones((q, q), np.uint8), anchor=(0, 0))[::q, ::q])
+    _, _, stats, _ = cv2.connectedComponentsWithStats(coarse, connectivity=8)
+    extent = np.hypot(stats[:, cv2.CC_STAT_WIDTH] * q, stats[:, cv2.CC_STAT_HEIGHT] * q)
+    candidates = np.flatnonzero(extent >= min_extent_px)
+    candidates = candidates[candidates > 0]  # (0: the background)
+    on_long = None
+    for c in candidates:
+        x0, y0 = stats[c, cv2.CC_STAT_LEFT] * q, stats[c, cv2.CC_STAT_TOP] * q
+        box = (slice(y0, y0 + stats[c, cv2.CC_STAT_HEIGHT] * q), slice(x0, x0 + stats[c, cv2.CC_STAT_WIDTH] * q))
+        _, labels, box_stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(mask[box]), connectivity=8)
+        long_enough = np.hypot(box_stats[:, cv2.CC_STAT_WIDTH], box_stats[:, cv2.CC_STAT_HEIGHT]) >= min_extent_px
+        long_enough[0] = False
+        if long_enough.any():
+            if on_long is None:
+                on_long = np.zeros(mask.shape, bool)
+            on_long[box] |= long_enough[labels]
+    return on_long
