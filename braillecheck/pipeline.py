@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__
+from .background import Background
 from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
@@ -290,11 +291,14 @@ class Inspector:
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         timings["dots_s"] = time.perf_counter() - t
-        # every dot's centre noise from the image itself (the measuring system's, not the printer's)
+        # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
+        # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
         noise_info: dict = {}
-        found = found.join(centre_noise(rect, valid & sheet, found, rectifier.px_per_mm,
-                                        self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
-                                        detection_copy=(kept["small_contrast"], kept["small_sheet"])))
+        noise_job = Background(centre_noise, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
+                               self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
+                               detection_copy=(kept["small_contrast"], kept["small_sheet"]))
+        n_detected = found.shape[1]  # (the noise's columns go after the detector's, as if joined here)
+        found["_found_row"] = np.arange(len(found))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
         found["plane_x_mm"], found["plane_y_mm"] = plane[:, 0], plane[:, 1]
         t = time.perf_counter()
@@ -358,6 +362,8 @@ class Inspector:
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
+        noise = noise_job.result()
+        found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
         face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
@@ -594,6 +600,19 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def _with_noise(frame: pd.DataFrame, noise: pd.DataFrame, at: int) -> pd.DataFrame:
+    """`frame` (rows of the detections, by their ``_found_row``) with the centre noise's columns inserted at
+    column `at`, ``_found_row`` dropped."""
+    rows = frame["_found_row"].to_numpy()
+    columns = [c for c in frame.columns if c != "_found_row"]
+    joined = frame[columns[:at]].copy()
+    for c in noise.columns:
+        joined[c] = noise[c].to_numpy()[rows]
+    for c in columns[at:]:
+        joined[c] = frame[c]
+    return joined
 
 
 @functools.lru_cache(maxsize=None)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import pandas as pd
 from scipy.ndimage import map_coordinates
 
+from ..background import Background
 from ..errors import BrailleCheckError
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
@@ -96,15 +95,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # the long straight lines of contrast (another sheet's edge, a crease) need the image alone: they are
     # sought in a second thread while the dots are detected (OpenCV and numpy's array operations let go
     # of the interpreter's lock: on two cores the two run at once)
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="braillecheck-lines") as pool:
-        lines_found = pool.submit(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
-        try:
-            dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
-                           (y0, y1, x0, x1), small_contrast, small_sheet)
-            segments = lines_found.result() if len(dots) else None
-        except BaseException:
-            lines_found.cancel()
-            raise
+    lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
+    try:
+        dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
+                       (y0, y1, x0, x1), small_contrast, small_sheet)
+    finally:
+        segments = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
