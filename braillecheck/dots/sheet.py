@@ -162,8 +162,13 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     factor = max(1, int(round(px_per_mm)))  # work at ~1 px/mm
     work_px_per_mm = px_per_mm / factor
     sw, sh = max(1, w // factor), max(1, h // factor)
-    small = cv2.resize(np.where(valid, img, 0).astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
-    small_valid = cv2.resize(valid.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA) > 0.99
+    scan = bool(valid.all())  # a scan: the image is the grid, every pixel carries data
+    if scan:  # (the same copies without the masked copy of the page and the mask's: every pixel is kept)
+        small = cv2.resize(np.asarray(img, np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
+        small_valid = np.ones((sh, sw), bool)
+    else:
+        small = cv2.resize(np.where(valid, img, 0).astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA)
+        small_valid = cv2.resize(valid.astype(np.float32), (sw, sh), interpolation=cv2.INTER_AREA) > 0.99
     if not small_valid.any():
         return Sheet(valid, False, 0.0, 0.0, float("nan"), float("nan"), "the image carries no data")
     log = np.log(np.maximum(small, 1.0 / 255)).astype(np.float32)
@@ -185,7 +190,6 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
     grad = np.hypot(gx, gy)
-    scan = bool(valid.all())  # a scan: the image is the grid, every pixel carries data
     if scan:
         # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
         # weak stretches below would join the lid's and the bed's gentle shading to it and take a
@@ -266,4 +270,5 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
-    return Sheet(valid & full, True, area / max(valid_px, 1), solidity, paper_level, background, scan=scan)
+    return Sheet(full if scan else valid & full, True, area / max(valid_px, 1), solidity, paper_level, background,
+                 scan=scan)
