@@ -28,13 +28,6 @@ DETECT_PX_PER_MM = 8.0
 #: of every filter and window of the detectors (the contrast is 0 off the sheet): the cost follows
 #: the sheet's area, not the frame's
 SHEET_BOX_MARGIN_MM = 5.0
-#: the light's direction (its axis from the dots' highlights and shadows; with the light auto its sign by
-#: the majority of the dots) is measured on a copy of the detection copy at about this scale (px/mm):
-#: the axis is the mean of hundreds of dots' directions, which the dot (5.5 px across) still gives
-#: (0.1 deg from the 8 px/mm copy's on DSBI); the detector's filters along the light then run on the
-#: detection copy by themselves (two half discs), not as a combination of the light's x and y filters
-#: there, a quarter of the pixels for the two largest whole-page filters (benchmarks/README.md, session 14)
-LIGHT_PX_PER_MM = 4.0
 
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
@@ -135,14 +128,10 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     pits_only = tuple(sides) == ("verso",)  # the verso alone inspected: the user says the sheet shows pits
     if mode is not Mode.INK:
         info["light_evidence"] = {}
-        light_factor = max(1.0, small_px_per_mm / LIGHT_PX_PER_MM)
-        light_unit, info["light"], responses = light_direction(shrink(small_contrast, light_factor),
-                                                               small_px_per_mm / light_factor,
+        light_unit, info["light"], responses = light_direction(small_contrast, small_px_per_mm,
                                                                settings.nominal_diameter_mm, settings.light,
                                                                evidence=info["light_evidence"],
                                                                majority_are_pits=pits_only)
-        if light_factor != 1:  # (on another grid than the detection copy's)
-            responses = None
         info["light_vector"] = [float(light_unit[0]), float(light_unit[1])]
         off_deg = info["light_evidence"].get("given_contradicted_deg")
         if off_deg is not None:  # said where the user looks, not only in summary.json
