@@ -76,7 +76,7 @@ def _place(box_w, box_h, frame, taken, W, H):
     """A label position next to `frame` that overlaps no box in `taken` and stays inside the image."""
     x0, y0, x1, y1 = frame
     cands = []
-    for dy in (0, 1, 2, 3, 4, 6, 8, 11, 15):
+    for dy in (0, 1, 2, 3, 4, 6, 8, 11, 15, 20, 26, 34):
         step = dy * (box_h + 3)
         cands += [(x1 + 4, y0 - box_h - 2 - step), (x0, y0 - box_h - 4 - step), (x0, y1 + 4 + step),
                   (x1 + 4, y1 + 4 + step), (x0 - box_w - 4, y0 - step), (x1 + 4, y0 + step)]
