@@ -510,12 +510,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 held.clear()
                 # the sheets still waiting for the batch's light keep their first (guessed) reading: said so
                 unlit = [i for i in sorted(borrow) if i not in relit_done and records[i]["state"] != "not_inspected"]
-                why = "interrupted before its inspection with the batch's light: its first reading (a guess) stands"
-                for i in unlit:
-                    records[i]["shared_light"] = {"borrowed": False, "reason": why}
-                    _note_in_summary(records[i], why)
-                    err(f"braillecheck: warning: {records[i]['path']}: {why}; run it again to read it with the "
-                        f"batch's light")
+                _first_reading_stands(records, unlit, "interrupted before its inspection with the batch's light", err,
+                                      "run it again")
                 if lending:
                     lending["interrupted"] = [records[i]["id"] for i in unlit]
                 else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
@@ -570,6 +566,16 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     return max(int(r["exit_code"] or 0) for r in records) if records else 2
 
 
+def _first_reading_stands(records, indices, when: str, err, again: str) -> None:
+    """The sheets `indices`, interrupted `when`, keep their first (guessed) reading: said on stderr, in their
+    record and in their summary.json."""
+    why = f"{when}: its first reading (a guess) stands"
+    for i in indices:
+        records[i]["shared_light"] = {"borrowed": False, "reason": why}
+        _note_in_summary(records[i], why)
+        err(f"braillecheck: warning: {records[i]['path']}: {why}; {again} to read it with the batch's light")
+
+
 def _interrupted_first_pass(records, settings, enabled, err) -> dict:
     """batch.json's ``shared_light`` for a batch interrupted before the batch's light was decided: the sheets
     read so far whose light's sign was a guess keep it, said on stderr and in their summary.json (a new user:
@@ -581,12 +587,7 @@ def _interrupted_first_pass(records, settings, enabled, err) -> dict:
             if r["state"] in ("pass", "fail") and (r.get("light") or {}).get("sign") == "weak"]
     if len(records) < 2 or not weak or not enabled or str(light) != "auto" or not rig(settings)[0]:
         return {}
-    why = "interrupted before the batch's light was decided: its first reading (a guess) stands"
-    for i in weak:
-        records[i]["shared_light"] = {"borrowed": False, "reason": why}
-        _note_in_summary(records[i], why)
-        err(f"braillecheck: warning: {records[i]['path']}: {why}; run the batch again to read it with the batch's "
-            f"light")
+    _first_reading_stands(records, weak, "interrupted before the batch's light was decided", err, "run the batch again")
     return {"enabled": True, "lent": False, "reason": "interrupted before the batch's light was decided",
             "interrupted": [records[i]["id"] for i in weak]}
 
