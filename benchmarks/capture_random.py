@@ -129,24 +129,32 @@ def classify(row: dict) -> list[str]:
     return why
 
 
-def pitch_coverage(scene, res) -> float:
-    """The share of measured pitches (between two matched dots) whose error against the truth is
-    within the uncertainty the tool states for it (``uncertainty_mm``, k = 2: about 95 % expected)."""
+def truth_index_of(scene, res):
+    """(the scene's true dots as a DataFrame, {dot_id: its row there}) of the placed dots matched to a true
+    dot of their side (within scenes.MATCH_MM)."""
     import pandas as pd
 
     t = pd.DataFrame(scene.truth["dots"])
     dots = res.dots if "side" in res.dots else res.dots.assign(side=res.summary.get("side", "recto"))
     placed = dots[dots["line"] >= 0]
-    truth_of = {}
+    index_of = {}
     for side in ("recto", "verso"):
         ts, ds = t[t["side"] == side], placed[placed["side"] == side]
         if not len(ts) or not len(ds):
             continue
-        txy = ts[["x_mm", "y_mm"]].to_numpy()
-        ids = ds["dot_id"].to_numpy()
+        ids, tix = ds["dot_id"].to_numpy(), ts.index.to_numpy()
         for i, j in SC._match(ds[["x_px", "y_px"]].to_numpy(), ts[["x_px", "y_px"]].to_numpy(),
                               SC.MATCH_MM * ts["scale_px_per_mm"].to_numpy()):
-            truth_of[int(ids[i])] = txy[j]
+            index_of[int(ids[i])] = int(tix[j])
+    return t, index_of
+
+
+def pitch_coverage(scene, res) -> float:
+    """The share of measured pitches (between two matched dots) whose error against the truth is
+    within the uncertainty the tool states for it (``uncertainty_mm``, k = 2: about 95 % expected)."""
+    t, index_of = truth_index_of(scene, res)
+    txy = t[["x_mm", "y_mm"]].to_numpy()
+    truth_of = {dot_id: txy[j] for dot_id, j in index_of.items()}
     m = res.measurements
     m = m[m["kind"].isin(SC.PITCH_KINDS)]
     within = [abs(v - float(np.hypot(*(truth_of[a] - truth_of[b])))) <= u

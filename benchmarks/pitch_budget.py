@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from capture_random import BAR, random_condition  # noqa: E402
+from capture_random import BAR, random_condition, truth_index_of  # noqa: E402
 
 from braillecheck import scenes as SC  # noqa: E402
 
@@ -46,20 +46,7 @@ WINDOW_MM = 1.25  # the Fisher information is summed within this distance of a d
 
 def _pitch_errors(scene, res) -> dict:
     """{(kind, dot_a, dot_b, truth index a, truth index b): signed error mm} of the pitches joining matched dots."""
-    import pandas as pd
-
-    t = pd.DataFrame(scene.truth["dots"])
-    dots = res.dots if "side" in res.dots else res.dots.assign(side=res.summary.get("side", "recto"))
-    placed = dots[dots["line"] >= 0]
-    tid = {}
-    for side in ("recto", "verso"):
-        ts, ds = t[t["side"] == side], placed[placed["side"] == side]
-        if not len(ts) or not len(ds):
-            continue
-        ids, tix = ds["dot_id"].to_numpy(), ts.index.to_numpy()
-        for i, j in SC._match(ds[["x_px", "y_px"]].to_numpy(), ts[["x_px", "y_px"]].to_numpy(),
-                              SC.MATCH_MM * ts["scale_px_per_mm"].to_numpy()):
-            tid[int(ids[i])] = int(tix[j])
+    t, tid = truth_index_of(scene, res)
     txy = t[["x_mm", "y_mm"]].to_numpy()
     m = res.measurements
     m = m[m["kind"].isin(SC.PITCH_KINDS)]

@@ -726,7 +726,7 @@ def glass_turned(info: dict, cue: dict) -> None:
     ``"colour"``, ``glass_sign``, ``light`` (the rule), and the guess's warning replaced by one that says
     which cue decided (an empirical one: the user can give the light)."""
     info["light_sign"] = "colour"
-    info["glass_sign"] = {k: v for k, v in cue.items()}
+    info["glass_sign"] = dict(cue)
     side = cue["light"]
     if cue.get("turned"):
         how = (f"the majority guess ({'pits' if cue['call'] == 'bumps' else 'bumps'} lit from {cue['guess_light']}) "
