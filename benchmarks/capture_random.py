@@ -129,6 +129,18 @@ def classify(row: dict) -> list[str]:
     return why
 
 
+def parse_seeds(text: str) -> list[int]:
+    """Seeds from ``1-40`` or ``3,7,9`` (ranges and single seeds, comma-separated); ValueError if malformed."""
+    seeds = []
+    for part in text.split(","):
+        if "-" in part.strip()[1:]:
+            lo, hi = part.split("-")
+            seeds += list(range(int(lo), int(hi) + 1))
+        elif part.strip():
+            seeds.append(int(part))
+    return seeds
+
+
 def truth_index_of(scene, res):
     """(the scene's true dots as a DataFrame, {dot_id: its row there}) of the placed dots matched to a true
     dot of their side (within scenes.MATCH_MM)."""
@@ -280,13 +292,7 @@ def main(argv=None) -> int:
                     help="the draw on a table lighter than the paper (cream, pink, grey paper on a white desk)")
     a = ap.parse_args(argv)
     try:
-        seeds = []
-        for part in a.seeds.split(","):
-            if "-" in part.strip()[1:]:
-                lo, hi = part.split("-")
-                seeds += list(range(int(lo), int(hi) + 1))
-            elif part.strip():
-                seeds.append(int(part))
+        seeds = parse_seeds(a.seeds)
     except ValueError:
         print(f"capture_random: bad --seeds '{a.seeds}' (e.g. 1-40 or 3,7,9)", file=sys.stderr)
         return 2

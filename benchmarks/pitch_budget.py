@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from capture_random import BAR, random_condition, truth_index_of  # noqa: E402
+from capture_random import BAR, parse_seeds, random_condition, truth_index_of  # noqa: E402
 
 from braillecheck import scenes as SC  # noqa: E402
 
@@ -162,13 +162,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--csv", default=None)
     a = ap.parse_args(argv)
-    seeds = []
-    for part in a.seeds.split(","):
-        if "-" in part.strip()[1:]:
-            lo, hi = part.split("-")
-            seeds += list(range(int(lo), int(hi) + 1))
-        elif part.strip():
-            seeds.append(int(part))
+    seeds = parse_seeds(a.seeds)
     if any(s >= 1000 for s in seeds):
         print("pitch_budget: seeds 1000 and up are held out (capture_random's report); tune below 1000",
               file=sys.stderr)
