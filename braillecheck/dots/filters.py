@@ -6,6 +6,12 @@ import cv2
 import numpy as np
 
 
+def parallel_threads() -> int:
+    """How many threads a stage may split its per-dot work over: 2 where OpenCV may use two threads or
+    more, 1 where it is set to one (a batch's worker processes: the processes are the parallelism)."""
+    return 2 if cv2.getNumThreads() >= 2 else 1
+
+
 def odd_kernels(radius_px: float) -> tuple[np.ndarray, np.ndarray]:
     """The two components of the odd matched filter for a dot of `radius_px`.
 
