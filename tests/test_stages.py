@@ -198,6 +198,26 @@ def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():
 
 # ------------------------------------------------------------------------------ base circle
 
+
+def test_signed_maxima_in_two_bands_of_rows_are_the_whole_images(monkeypatch):
+    # a smoothed random field of 1000 x 700 with plateaus (equal values) and extrema at the cut and the
+    # borders: the two bands on two threads give the same extrema in the same order as the whole image
+    import braillecheck.dots.peaks as peaks
+
+    rng = np.random.default_rng(11)
+    a = cv2.GaussianBlur(rng.normal(0, 1, (1000, 700)).astype(np.float32), (0, 0), 2.0)
+    a[480:520, 100:140] = 0.7  # a plateau across the cut
+    a[0, 5], a[-1, -3], a[500, 350] = 9.0, -9.0, 8.0
+    monkeypatch.setattr(peaks, "parallel_threads", lambda: 2)
+    def every(idx):
+        return np.ones(len(idx), bool)
+
+    banded = signed_maxima(a, every, 9)
+    monkeypatch.setattr(peaks, "BAND_MIN_PIXELS", a.size + 1)
+    whole = signed_maxima(a, every, 9)
+    assert len(whole) > 1000 and np.array_equal(banded, whole)
+    assert [350, 500] in whole.tolist() and [5, 0] in whole.tolist() and [697, 999] in whole.tolist()
+
 def test_circle_fit_on_synthetic_edge_points():
     t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
     ex = (5.0 + 2.5 * np.cos(t))[None]

@@ -8,9 +8,12 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from ..errors import BrailleCheckError
+from .filters import parallel_threads
 
 #: more dot candidates than this on one sheet: not a braille sheet
 MAX_CANDIDATES = 200_000
+#: :func:`signed_maxima` compares an image of at least this many pixels in two bands of rows on two threads
+BAND_MIN_PIXELS = 500_000
 
 
 def check_candidate_count(n: int) -> None:
@@ -91,11 +94,20 @@ def signed_maxima(response: np.ndarray, mask, window_px: int) -> np.ndarray:
     window = np.ones((window_px, window_px), np.uint8)
     flat = np.ravel(response)
     if callable(mask):
-        pos = np.greater_equal(response, cv2.dilate(response, window))
-        pos &= response > 0
-        neg = np.less_equal(response, cv2.erode(response, window))
-        neg &= response < 0
-        pos, neg = np.flatnonzero(pos), np.flatnonzero(neg)
+        height = response.shape[0]
+        if response.size >= BAND_MIN_PIXELS and height >= 4 * window_px and parallel_threads() >= 2:
+            # the top and bottom halves of the rows on two threads (numpy's comparisons run on one), each with
+            # the window's reach of the other's rows: the same extrema, in the same order
+            from ..background import Background
+
+            job = Background(_extrema, response, height // 2, height, window)
+            try:
+                top = _extrema(response, 0, height // 2, window)
+            finally:
+                bottom = job.result()
+            pos, neg = np.concatenate([top[0], bottom[0]]), np.concatenate([top[1], bottom[1]])
+        else:
+            pos, neg = _extrema(response, 0, height, window)
         pos, neg = pos[mask(pos)], neg[mask(neg)]
     else:  # compared at the mask's pixels only
         idx = np.flatnonzero(mask)
@@ -107,6 +119,25 @@ def signed_maxima(response: np.ndarray, mask, window_px: int) -> np.ndarray:
     both = both[~tied_before(flat, both, response.shape, window_px)]
     ys, xs = np.divmod(both, response.shape[1])
     return np.stack([xs, ys], 1).astype(np.float64)
+
+
+def _extrema(response: np.ndarray, r0: int, r1: int, window: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The flat indices (into `response`) of the positive maxima and the negative minima of `response` over
+    `window` in its rows r0:r1 (equal to the window's extreme: ties are broken by the caller), row-major.
+
+    The rows are filtered with the window's reach of rows beyond them: the dilation and erosion (exact) are
+    the whole image's there."""
+    reach = window.shape[0] // 2
+    a0, a1 = max(0, r0 - reach), min(response.shape[0], r1 + reach)
+    part = response[a0:a1]
+    own = slice(r0 - a0, r1 - a0)
+    rows = response[r0:r1]
+    pos = np.greater_equal(rows, cv2.dilate(part, window)[own])
+    pos &= rows > 0
+    neg = np.less_equal(rows, cv2.erode(part, window)[own])
+    neg &= rows < 0
+    start = r0 * response.shape[1]
+    return np.flatnonzero(pos) + start, np.flatnonzero(neg) + start
 
 
 def subpixel_peaks(response: np.ndarray, seeds_px: np.ndarray, seed_response: np.ndarray) -> np.ndarray:
