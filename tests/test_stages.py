@@ -198,6 +198,26 @@ def test_local_contrast_is_zero_on_paper_and_relative_on_a_dot():
 
 # ------------------------------------------------------------------------------ base circle
 
+
+def test_signed_maxima_in_two_bands_of_rows_are_the_whole_images(monkeypatch):
+    # a smoothed random field of 1000 x 700 with plateaus (equal values) and extrema at the cut and the
+    # borders: the two bands on two threads give the same extrema in the same order as the whole image
+    import braillecheck.dots.peaks as peaks
+
+    rng = np.random.default_rng(11)
+    a = cv2.GaussianBlur(rng.normal(0, 1, (1000, 700)).astype(np.float32), (0, 0), 2.0)
+    a[480:520, 100:140] = 0.7  # a plateau across the cut
+    a[0, 5], a[-1, -3], a[500, 350] = 9.0, -9.0, 8.0
+    monkeypatch.setattr(peaks, "parallel_threads", lambda: 2)
+    def every(idx):
+        return np.ones(len(idx), bool)
+
+    banded = signed_maxima(a, every, 9)
+    monkeypatch.setattr(peaks, "BAND_MIN_PIXELS", a.size + 1)
+    whole = signed_maxima(a, every, 9)
+    assert len(whole) > 1000 and np.array_equal(banded, whole)
+    assert [350, 500] in whole.tolist() and [5, 0] in whole.tolist() and [697, 999] in whole.tolist()
+
 def test_circle_fit_on_synthetic_edge_points():
     t = np.linspace(0, 2 * np.pi, 32, endpoint=False)
     ex = (5.0 + 2.5 * np.cos(t))[None]
@@ -239,6 +259,32 @@ def test_refine_dots_reads_only_a_window_round_its_seeds_and_gets_the_whole_fram
     assert np.abs(whole[1][np.isfinite(whole[1])] - 5.5).max() < 0.3  # the discs' size
     for a, b in zip(whole, windowed):
         assert np.array_equal(a, b, equal_nan=True)
+
+
+def test_ray_circles_in_two_threads_is_the_one_piece_fit_bit_for_bit(monkeypatch):
+    # 450 discs of known radius and centre: the fit split over two threads (2 x 225 dots) gives every
+    # number of the fit in one piece, and measures the discs
+    import braillecheck.dots.base_circle as base_circle
+
+    rng = np.random.default_rng(5)
+    yy, xx = np.mgrid[0:330, 0:480].astype(np.float32)
+    centres = np.array([[12.0 + 16 * i + 0.37 * (j % 3), 12.0 + 16 * j + 0.21 * (i % 4)]
+                        for i in range(29) for j in range(20)])[:450]
+    image = np.zeros(xx.shape, np.float32)
+    for cx, cy in centres:
+        image += np.clip(4.5 - np.hypot(xx - cx, yy - cy), 0, 1) * np.float32(0.2)  # half-maximum 4 px out
+    image = np.abs(image + rng.normal(0, 0.004, image.shape).astype(np.float32))
+    seeds = centres + rng.normal(0, 0.5, centres.shape)
+    shadow = np.tile([0.0, 1.0], (len(seeds), 1))
+    monkeypatch.setattr(base_circle, "parallel_threads", lambda: 2)
+    split = base_circle.ray_circles(image, seeds, 4.0, iterations=2, shadow_dir=shadow, widths=True)
+    whole = base_circle.ray_circles(image, seeds, 4.0, iterations=2, shadow_dir=shadow, widths=True, split=False)
+    assert len(seeds) >= 2 * base_circle.SPLIT_MIN_DOTS
+    for a, b in zip(split, whole):
+        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
+    good = np.isfinite(whole[1])
+    assert good.sum() >= 0.9 * len(seeds) and np.abs(whole[1][good] - 4.0).max() < 0.3
+    assert np.hypot(*(whole[0][good] - centres[good]).T).max() < 0.3  # the centres, not the seeds
 
 
 # ------------------------------------------------------------------------------- templates
