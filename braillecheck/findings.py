@@ -254,13 +254,17 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     # ---- single dots away from where their line and cells put them
     placing = np.isin(v_kind, ["position", "dot_horizontal", "dot_vertical", "cell", "line"])
     displaced, taken = [], set()
-    for k in np.nonzero(res > thr)[0].tolist():
+    off_site = np.nonzero(res > thr)[0]
+    for k in off_site[np.argsort(-res[off_site], kind="stable")].tolist():
         dot_id = int(a_id[k])
-        # (a pitch between two displaced dots is claimed by the first: the second counts only with claims left)
+        # (a pitch between two displaced dots is claimed by the farther: the nearer counts only with claims left;
+        # in table order a review found the second-farthest dot of a sheet in no finding, its pitch taken by a
+        # nearer neighbour)
         claims = [c for c in unclaimed(((v_a == dot_id) | (v_b == dot_id)) & placing) if c not in taken]
         if claims:
             taken.update(claims)
             displaced.append((k, dot_id, claims))
+    displaced.sort(key=lambda t: t[0])  # (the findings in the table's order)
     scatters = len(displaced) >= max(10, SCATTERED_SHARE * len(a))
     if scatters or len(displaced) > MAX_DISPLACED_FINDINGS:  # one finding, not hundreds
         displaced.sort(key=lambda t: -res[t[0]])

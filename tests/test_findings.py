@@ -283,3 +283,17 @@ def test_a_sheet_with_a_few_dozen_dots_a_little_off_gets_its_farthest_ten_and_on
     assert 10 < n_rest < 0.25 * len(res.dots), (n_rest, len(res.dots))
     single = shown.drop(rest.index)
     assert (single["size_mm"] >= rest["size_mm"].iloc[0]).all()  # the farthest are the ones named
+    # which dots are named does not hang on the table's order: a pitch shared by two displaced dots is the
+    # farther's (a review: in table order the sheet's second-farthest dot was in no finding at all)
+    import copy
+
+    from braillecheck.findings import find_findings
+
+    def named(dots):
+        f, _ = find_findings(dots, res.measurements, res.violations, copy.deepcopy(res.summary))
+        f = f[(f["cause"] == "dot_displaced") & ~f["description"].str.contains("more dots displaced")]
+        return sorted(f["dot_ids"].astype(int))
+
+    assert named(res.dots) == sorted(single["dot_ids"].astype(int))
+    for order in (res.dots.iloc[::-1], res.dots.sample(frac=1, random_state=1)):
+        assert named(order.reset_index(drop=True)) == named(res.dots)
