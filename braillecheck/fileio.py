@@ -98,12 +98,15 @@ def collect_images(items, what: str = "view") -> list[Path]:
     return unique
 
 
-def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None) -> np.ndarray:
+def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None,
+              colour: dict | None = None) -> np.ndarray:
     """Read an image file as a float32 grey image in [0, 1].
 
     Accepts 8- and 16-bit, grey, colour and RGBA images (alpha is dropped).
     Raises BrailleCheckError with a one-line message for anything else. `digest`, when given, gets
     ``sha256``: the SHA-256 of the very bytes decoded (a file rewritten after the read does not change it).
+    `colour`, when given, gets ``bgr``: the decoded colour image (H, W, 3), BGR as stored, of a colour file
+    (the same decode as the grey image's; nothing for a grey file).
     """
     import cv2
 
@@ -149,6 +152,8 @@ def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None 
         if img.shape[2] == 4:
             img = img[:, :, :3]
         if img.shape[2] == 3:
+            if colour is not None:
+                colour["bgr"] = img
             img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
         else:
             img = img[:, :, 0]
@@ -179,7 +184,11 @@ def gray_of_array(image) -> np.ndarray:
 
     img = np.asarray(image)
     if img.dtype not in (np.uint8, np.uint16, np.float32):  # the types OpenCV converts
-        img = img.astype(np.float32)
+        try:
+            img = img.astype(np.float32)
+        except (TypeError, ValueError):
+            raise BrailleCheckError(f"image: an array of {img.dtype} values; give numbers (8 or 16 bit, or "
+                                    "floats in [0, 1])") from None
     if img.ndim == 3 and img.shape[2] in (3, 4):
         img = cv2.cvtColor(np.ascontiguousarray(img[:, :, :3]), cv2.COLOR_BGR2GRAY)
     elif img.ndim == 3 and img.shape[2] == 1:
@@ -187,6 +196,9 @@ def gray_of_array(image) -> np.ndarray:
     if img.ndim != 2 or img.size == 0:
         raise BrailleCheckError(f"image: an array of shape {img.shape}; give a grey (H, W) or colour (H, W, 3) image")
     out = img.astype(np.float32)
+    if not np.isfinite(out).all():
+        raise BrailleCheckError(f"image: {int(np.count_nonzero(~np.isfinite(out)))} of its {out.size} values are "
+                                "not finite (NaN or infinite)")
     if img.dtype == np.uint16:
         out /= 65535.0
     elif img.dtype == np.uint8 or out.max() > 1.5:  # (floats above 1.5: 0-255 values, as before)

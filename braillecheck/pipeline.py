@@ -256,15 +256,19 @@ class Inspector:
         t0 = time.perf_counter()
         timings = {}
         digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
+        colour: dict = {}  # a colour image's BGR, for the colour cue of a scan's light (_glass_sign)
         if rectified is not None:
             img = None
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image", digest=digest)
+            img = read_gray(image, "sheet image", digest=digest, colour=colour if self.camera is None else None)
         else:
             img = gray_of_array(image)
             name = name or "sheet"
+            arr = np.asarray(image)
+            if arr.ndim == 3 and arr.shape[2] >= 3:
+                colour["bgr"] = arr[:, :, :3]
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()
         sides = list(self.side.sides())
@@ -296,7 +300,7 @@ class Inspector:
         if glass is not None:
             glass_turned(info, glass)
         elif info.get("light_sign") == "weak":  # one kind of dot: what the scan's colour says (a flatbed's glass)
-            turn = self._glass_sign(image, found, info, rectifier, rectified, sides)
+            turn = self._glass_sign(colour.get("bgr"), found, info, rectifier, rectified, sides)
             if turn is not None:
                 return self._turned_by_glass(image, name, rectified, turn)
         timings["dots_s"] = time.perf_counter() - t
@@ -465,7 +469,7 @@ class Inspector:
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
 
-    def _glass_sign(self, image, found: pd.DataFrame, info: dict, rectifier, rectified, sides) -> dict | None:
+    def _glass_sign(self, bgr, found: pd.DataFrame, info: dict, rectifier, rectified, sides) -> dict | None:
         """The light's sign from the scan's colour on a sheet of one kind of dot (:func:`dots.light.glass_sign`).
 
         Only a flatbed scan (a given scale, no camera) has a glass; the colour is read here, for such
@@ -482,9 +486,8 @@ class Inspector:
         if rectified is not None or rectifier.camera is not None or self.auto_scale:
             info["glass_sign"] = {"call": "weak", "why": "not a flatbed scan (a camera view: no glass under the sheet)"}
             return None
-        bgr = _colour_of(image)
         if bgr is not None and bgr.shape[:2] != (rectifier.height_px, rectifier.width_px):
-            bgr = None  # (the file changed since it was read)
+            bgr = None  # (not the image's own grid)
         kind = found[found["side"] == ("verso" if pits_only else "recto")]
         kind = kind[np.isfinite(kind["diameter_mm"].to_numpy())]
         # a scan's rectified grid is the image's own
@@ -696,21 +699,6 @@ def _v(dist: str) -> str | None:
     except PackageNotFoundError:
         return None
 
-
-def _colour_of(image) -> np.ndarray | None:
-    """The scan in colour (BGR, as stored: 8 or 16 bit), read again for the colour cue; None for a grey
-    file, an image given as an array, or one that cannot be read."""
-    if not isinstance(image, (str, Path)):
-        return None
-    import cv2
-
-    try:
-        bgr = cv2.imdecode(np.fromfile(str(image), np.uint8), cv2.IMREAD_UNCHANGED)
-    except (OSError, cv2.error):
-        return None
-    if bgr is None or bgr.ndim != 3 or bgr.shape[2] < 3:
-        return None
-    return bgr[:, :, :3]
 
 
 def glass_reading(cue: dict) -> str:

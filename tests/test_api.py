@@ -75,3 +75,8 @@ def test_an_image_given_as_an_array_is_read_as_its_file_would_be():
         assert np.abs(gray_of_array(given) - grey).max() < 2.5e-3, given.dtype
     with pytest.raises(BrailleCheckError, match=r"an array of shape \(4, 5, 2\)"):
         gray_of_array(np.zeros((4, 5, 2)))
+    # (a review: strings raised a bare ValueError, NaN gave numpy's warnings and then "no sheet")
+    with pytest.raises(BrailleCheckError, match="an array of object values"):
+        gray_of_array(np.array([["a"] * 50] * 50, object))
+    with pytest.raises(BrailleCheckError, match="2 of its 2500 values are not finite"):
+        gray_of_array(np.where(np.eye(50, dtype=bool) & (np.arange(50) < 2), np.nan, 0.5))

@@ -74,15 +74,19 @@ def _annotations(folder, page, side, shape):
     return dsbi.load_annotation(folder / f"Massage/{page}+{side}.txt", (shape[1], shape[0]))["xy"]
 
 
-def test_dsbi_pits_only_page_is_not_reported_as_bumps(dsbi_folder):
+@pytest.mark.parametrize("given", ["file", "array"])
+def test_dsbi_pits_only_page_is_not_reported_as_bumps(dsbi_folder, given):
     """M+2 shows the other side's pits only. With default options its pits used to be this side's bumps
     lit from the bottom (263 of them reported as recto dots); the scan's colour says pits, and the sheet
-    is inspected as with light=top: no recto braille, and the message says which cue decided."""
+    is inspected as with light=top: no recto braille, and the message says which cue decided. The same
+    for the scan given as cv2.imread's colour array (a review: its colour was not read, 309 pits reported as
+    bumps, "a grey image")."""
     from braillecheck.errors import InspectionFailed
     from braillecheck.pipeline import Inspector
 
+    path = dsbi_folder / "Massage/M+2.jpg"
     with pytest.raises(InspectionFailed) as exc:
-        Inspector(dpi=200).inspect(dsbi_folder / "Massage/M+2.jpg")
+        Inspector(dpi=200).inspect(path if given == "file" else cv2.imread(str(path)))
     text = str(exc.value)
     assert "the scan's colour" in text and "light=top" in text and "side='verso'" in text, text
     detection = exc.value.detection
