@@ -94,7 +94,7 @@ def test_a_lighter_grained_desk_is_not_taken_for_the_sheet(paper):
     assert sheet.found and iou > 0.92, (iou, sheet.info())
 
 
-@pytest.mark.parametrize("cover", ["shadow", "weight"])
+@pytest.mark.parametrize("cover", ["shadow", "shadow over dense braille", "weight"])
 def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     """A soft shadow (light x 0.35) or a dark weight 50 mm across, over the sheet's right edge: the lit paper
     has a bite out of it (not convex) and the shadow is convex; the shadow was taken for the sheet (a review:
@@ -103,7 +103,15 @@ def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]]
     x1 = int(np.nonzero(truth.any(axis=0))[0].max())
     disc = np.hypot(xx - x1, yy - img.shape[0] / 2) < 50 * PX_PER_MM
-    if cover == "shadow":
+    if cover == "shadow over dense braille":  # 1500 more dots under the shadow: 3.5x the lit paper's detail
+        rng = np.random.default_rng(5)
+        ys, xs = np.nonzero(disc & truth)
+        for i in rng.integers(len(ys), size=1500):
+            cy, cx = ys[i], xs[i]
+            if 40 < cy < img.shape[0] - 40 and cx < x1 - 40:
+                img[cy - 3:cy, cx - 3:cx + 3] *= 1.15
+                img[cy:cy + 3, cx - 3:cx + 3] *= 0.6
+    if cover.startswith("shadow"):
         light = cv2.GaussianBlur(np.where(disc & truth, 0.35, 1.0).astype(np.float32), (0, 0), 2 * PX_PER_MM)
         img = img * light
     else:

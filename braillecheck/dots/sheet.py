@@ -51,7 +51,8 @@ MIN_DETAIL_SHARE = 0.005
 BRIGHTNESS_SCALE_LOG = 0.15
 #: a brighter region with detail replaces a darker choice as the sheet (a shadow's or a weight's bite out of
 #: the lit paper) only where its share of detail pixels is at most this many times the choice's: the same
-#: paper in and out of a shadow (1.3x measured), not a grained desk (5x at a 10 % grain)
+#: paper in and out of a shadow (1.3x measured), not a grained desk (5x at a 10 % grain); fewer is no veto
+#: (the dots' density decides it: the shadow may fall on the densest braille)
 DETAIL_LIKE_PAPER = 2.5
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
@@ -154,8 +155,9 @@ def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, det
     fill the view, but its grain stands out of the 5-mm median several times as often as the dots do (a
     review: a grey sheet on a grained white desk, 1103 grain detections taken for dots).
     """
-    if detail[choice] >= MIN_DETAIL_SHARE and not (
-            detail[choice] / DETAIL_LIKE_PAPER <= detail[lit] <= DETAIL_LIKE_PAPER * detail[choice]):
+    # (only more detail vetoes: a shadow over the densest braille leaves the lit paper with fewer dots, and
+    # so a smaller share of detail, than the shadow; a review: 3.5x less, the shadow taken for the sheet)
+    if detail[choice] >= MIN_DETAIL_SHARE and detail[lit] > DETAIL_LIKE_PAPER * detail[choice]:
         return False
     x0 = int(min(stats[lit, 0], stats[choice, 0]))
     y0 = int(min(stats[lit, 1], stats[choice, 1]))
