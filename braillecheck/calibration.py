@@ -92,6 +92,28 @@ def detect_board(gray_u8: np.ndarray, pattern: tuple[int, int]) -> tuple[np.ndar
     return c, method
 
 
+
+#: the quick look at a view for the board is on a copy at most this many pixels on its longer side
+BOARD_CHECK_SIDE_PX = 1000
+
+
+def board_in_view(gray: np.ndarray, pattern: tuple[int, int]) -> bool:
+    """Whether the checkerboard of `pattern` (inner corners, columns x rows) is in the grey view `gray`
+    (float in [0, 1] or 8-bit): the reference view or a calibration view given to ``inspect`` by mistake.
+    A quick look (OpenCV's classic detector with its fast check, on a copy of at most
+    :data:`BOARD_CHECK_SIDE_PX`: 5-20 ms; findChessboardCornersSB took 0.2-0.3 s on views without a board): the
+    board need not be found to the corner, only seen."""
+    import cv2
+
+    g = np.asarray(gray)
+    u8 = g if g.dtype == np.uint8 else np.clip(np.asarray(g, np.float32) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    h, w = u8.shape[:2]
+    scale = min(1.0, BOARD_CHECK_SIDE_PX / max(h, w))
+    small = u8 if scale == 1.0 else cv2.resize(u8, (round(w * scale), round(h * scale)), interpolation=cv2.INTER_AREA)
+    ok, _ = cv2.findChessboardCorners(small, tuple(int(v) for v in pattern), flags=cv2.CALIB_CB_FAST_CHECK
+                                      | cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE)
+    return bool(ok)
+
 @dataclass
 class ViewResult:
     path: str

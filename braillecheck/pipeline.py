@@ -41,6 +41,9 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 MIN_DOT_PX = 3.0
 #: an image at a given scale must be at least this many nominal dot diameters across
 MIN_IMAGE_DOTS = 4
+#: a view is looked at for the calibration's checkerboard (:meth:`Inspector._not_the_board`) when at least this
+#: many long straight lines of contrast were taken out of its detections (a board's squares make a dozen or more)
+BOARD_CHECK_MIN_LINES = 4
 #: a camera photo is rectified at its own scale at the plane, but at most at this many pixels across
 #: a nominal dot (16.55 px/mm for a 1.45 mm dot): a finer grid costs in proportion to its pixels and
 #: measured no better (12 MP views at 22.4 px/mm, six scenes: recall and precision 100 % either way,
@@ -303,6 +306,7 @@ class Inspector:
             turn = self._glass_sign(colour.get("bgr"), found, info, rectifier, rectified, sides)
             if turn is not None:
                 return self._turned_by_glass(image, name, rectified, turn)
+        self._not_the_board(img, info, name)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -468,6 +472,25 @@ class Inspector:
         summary["timings_s"]["total"] = round(time.perf_counter() - t0, 4)
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
+
+    def _not_the_board(self, img, info: dict, name: str) -> None:
+        """Refuses a view of the calibration's own checkerboard (the reference view inspected by mistake: a new
+        user's run read 29 "dots" on its corners and reported line shifts of 0.6-1.2 mm, FAIL). Looked for only
+        where many long straight lines of contrast were taken out of the detections (a board's squares'
+        edges) and the calibration names its board."""
+        meta = self.camera.meta if self.camera is not None else {}
+        lines = (info.get("not_braille") or {}).get("edge_lines") or []
+        if img is None or "board_width" not in meta or len(lines) < BOARD_CHECK_MIN_LINES:
+            return
+        from .calibration import board_in_view
+
+        pattern = (int(meta["board_width"]), int(meta["board_height"]))
+        if board_in_view(img, pattern):
+            failed = InspectionFailed(f"{name}: this is a view of the calibration's checkerboard ({pattern[0]}x"
+                                      f"{pattern[1]} inner corners found), not a braille sheet: inspect the sheet's "
+                                      "photo (a reference or calibration view goes to braillecheck calibrate)")
+            failed.detection = info
+            raise failed
 
     def _glass_sign(self, bgr, found: pd.DataFrame, info: dict, rectifier, rectified, sides) -> dict | None:
         """The light's sign from the scan's colour on a sheet of one kind of dot (:func:`dots.light.glass_sign`).

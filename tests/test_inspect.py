@@ -232,6 +232,16 @@ def test_image_of_another_size_is_refused(calibrated, tmp_path):
         Inspector(calibration=root / "camera.yaml").inspect(tmp_path / "small.png")
 
 
+def test_the_calibrations_reference_view_inspected_by_mistake_is_refused(calibrated):
+    """The reference view (the board lying where the sheets go) given to inspect: refused by name (a new user:
+    29 "dots" on the board's corners, line shifts of 0.6-1.2 mm, FAIL blaming the printer)."""
+    from braillecheck.errors import InspectionFailed
+
+    root, truth, result = calibrated
+    with pytest.raises(InspectionFailed, match=r"a view of the calibration's checkerboard \(\d+x\d+ inner corners"):
+        Inspector(calibration=root / "camera.yaml").inspect(root / "reference.png")
+
+
 def test_side_both_on_a_one_sided_sheet_measures_the_side_there_is(tmp_path):
     spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=0.5)
     t = S.render_scanner_sheet(tmp_path, "one", spec, dpi=200, seed=6)
