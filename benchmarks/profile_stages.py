@@ -28,7 +28,9 @@ braillecheck.dots.matched:template_positions braillecheck.dots.templates:render_
 braillecheck.dots.matched:pits_without_shadow braillecheck.dots.detect:refine_dots
 braillecheck.dots.detect:edge_rows braillecheck.dots.detect:merge_close braillecheck.dots.detect:dot_table
 braillecheck.pipeline:fit_oriented braillecheck.pipeline:centre_noise braillecheck.pipeline:measure
-braillecheck.pipeline:read_gray""".split()
+braillecheck.pipeline:read_gray braillecheck.lattice.orientation:turned_cannot_win braillecheck.lattice.fit:follow
+braillecheck.lattice.fit:rigid_labels braillecheck.lattice.orientation:rigid_labels braillecheck.lattice.fit:robust_fit
+braillecheck.lattice.fit:fit_bent braillecheck.lattice.fit:line_geometry braillecheck.lattice.fit:add_blocks""".split()
 cpu_s: collections.Counter = collections.Counter()
 calls: collections.Counter = collections.Counter()
 

@@ -13,12 +13,16 @@ def cell_pitch(u_mm: np.ndarray, line: np.ndarray, slot: np.ndarray, prior) -> f
     Falls back to the prior's nominal cell pitch when no distance lies in its range.
     """
     key = line * 3 + slot
-    distances = []
-    for k in np.unique(key):
-        xs = np.sort(u_mm[key == k])
-        if len(xs) > 1:
-            distances.append((xs[None, :] - xs[:, None])[np.triu_indices(len(xs), 1)])
-    distances = np.concatenate(distances) if distances else np.zeros(0)
+    # every pair (i < j) of one row's sorted values, rows in increasing key, in the order
+    # np.triu_indices gives them (by i, then j): xs[j] - xs[i], all rows at once
+    order = np.lexsort((u_mm, key))
+    xs, ks = np.asarray(u_mm, dtype=np.float64)[order], np.asarray(key)[order]
+    starts = np.flatnonzero(np.r_[True, ks[1:] != ks[:-1]]) if len(ks) else np.zeros(0, int)
+    n = np.diff(np.append(starts, len(ks)))
+    later = np.repeat(starts + n, n) - np.arange(len(ks)) - 1  # values after each in its row
+    i = np.repeat(np.arange(len(ks)), later)
+    j = i + 1 + np.arange(len(i)) - np.repeat(np.cumsum(later) - later, later)
+    distances = xs[j] - xs[i]
     found = kde_mode(distances, np.ones_like(distances), *prior.cell_pitch_mm) if len(distances) else None
     return prior.nominal_cell_pitch_mm if found is None else found
 

@@ -82,8 +82,15 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
         X = np.concatenate([np.ones((len(todo), kk, 1)), P], 2)
         Pc = P - P.mean(1, keepdims=True)
         cov = np.einsum("nki,nkj->nij", Pc, Pc) / kk
-        spread = np.linalg.eigvalsh(cov)[:, 0]
-        good = spread > min_spread_mm ** 2 / 4
+        # the smaller eigenvalue of each 2 x 2 covariance in closed form; LAPACK's (eigvalsh) where
+        # the closed form's rounding could put it on the other side of the bound
+        a, b, c = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
+        bound = min_spread_mm ** 2 / 4
+        spread = (a + c) / 2 - np.sqrt(((a - c) / 2) ** 2 + b * b)
+        good = spread > bound
+        unsure = np.abs(spread - bound) <= 1e-7 * (np.abs(a) + np.abs(c) + bound)
+        if unsure.any():
+            good[unsure] = np.linalg.eigvalsh(cov[unsure])[:, 0] > bound
         XtX = np.einsum("nki,nkj->nij", X, X) + 1e-9 * np.eye(3)
         XtQ = np.einsum("nki,nkj->nij", X, Q)
         sol = np.linalg.solve(XtX[good], XtQ[good])
@@ -265,22 +272,27 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
     placed_uv[is_placed] = _lattice_uv(labels[is_placed], line_v, pitches)
     new_since = np.nonzero(is_placed)[0].tolist()  # placed since the kept state was brought up to date
     wave = 0
+    tree, tree_of = None, -1  # a tree of the placed dots, and how many were placed when it was built
     while wave < len(WAVES):
         placed = np.nonzero(is_placed)[0]
         free = np.nonzero(~is_placed)[0]
         if not len(free) or len(placed) < 4:
             break
         if new_since:
-            dn = _nearest_mm(xy_mm[free], xy_mm[new_since])
+            # a distance beyond the last wave's radius and every kept map's reach decides nothing
+            # (the waves compare it with their radii, the kept maps with their reach): inf there
+            cap_mm = max(WAVES[-1] * dot_pitch_mm, float(kept_reach[free].max())) * (1 + 1e-6)
+            dn = _nearest_mm(xy_mm[free], xy_mm[new_since], cap_mm)
             near_mm[free] = np.minimum(near_mm[free], dn)
             kept_reach[free[dn <= kept_reach[free] * (1 + 1e-9)]] = -np.inf
             new_since = []
-        tree = None
+        if tree_of != len(placed):  # the placed dots' tree, built again only once more are placed
+            tree, tree_of = None, len(placed)
         radius_mm = WAVES[wave] * dot_pitch_mm
         close = near_mm[free] <= radius_mm
         edge = np.abs(near_mm[free] - radius_mm) <= 1e-9 * radius_mm  # within rounding: as the tree measures it
         if edge.any():
-            tree = cKDTree(xy_mm[placed])
+            tree = cKDTree(xy_mm[placed]) if tree is None else tree
             close[edge] = tree.query(xy_mm[free[edge]], k=1)[0] <= radius_mm
         cand = free[close & (tried_at[free] != len(placed))]
         puv = placed_uv[placed]
@@ -378,14 +390,17 @@ def _lattice_uv(labels: np.ndarray, line_v: dict, pitches) -> np.ndarray:
     """Lattice coordinates (K, 2; mm) of placed dots: `labels` (K, 4) line, cell, column, slot; each
     line at its own position `line_v` down the page."""
     cell_mm, dot_h_mm, _, dot_v_mm = pitches
-    keys = np.array(sorted(line_v))
-    vs = np.array([line_v[k] for k in keys])
+    items = sorted(line_v.items())
+    keys = np.array([k for k, _ in items])
+    vs = np.array([v for _, v in items])
     return np.stack([labels[:, 1] * cell_mm + labels[:, 2] * dot_h_mm,
                      vs[np.searchsorted(keys, labels[:, 0])] + labels[:, 3] * dot_v_mm], 1)
 
 
-def _nearest_mm(xy: np.ndarray, others: np.ndarray) -> np.ndarray:
-    """Distance (mm) of each of the points `xy` (M, 2) to the nearest of `others` (K, 2)."""
+def _nearest_mm(xy: np.ndarray, others: np.ndarray, cap_mm: float = np.inf) -> np.ndarray:
+    """Distance (mm) of each of the points `xy` (M, 2) to the nearest of `others` (K, 2); with many
+    `others`, inf where that is over `cap_mm` (the tree's search stops there; the distances within
+    it are the same)."""
     if len(others) > 32:
-        return cKDTree(others).query(xy, k=1)[0]
+        return cKDTree(others).query(xy, k=1, distance_upper_bound=cap_mm)[0]
     return np.sqrt(((xy[:, None, :] - others[None, :, :]) ** 2).sum(2)).min(1)

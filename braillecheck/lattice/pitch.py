@@ -59,18 +59,28 @@ def sharpest_rows(xy_mm: np.ndarray, start_rad: float, span_deg: float = 2.0, bi
     Sharpness: the sum of squares of a histogram of the rotated y coordinates (`bin_mm` bins,
     shifted by half a bin), searched at 0.1, 0.02 and 0.005 deg steps.
     """
-    def sharpness(t):
-        v = -np.sin(t) * xy_mm[:, 0] + np.cos(t) * xy_mm[:, 1]
-        h = np.bincount(((v - v.min()) / bin_mm).astype(int))
-        h = h[:-1] + h[1:]  # bins shifted by half: less sensitive to where the edges fall
-        return float((h.astype(float) ** 2).sum())
+    x, y = np.asarray(xy_mm[:, 0], dtype=np.float64), np.asarray(xy_mm[:, 1], dtype=np.float64)
+
+    def sharpness(grid):
+        # every angle at once, each row as one angle alone: v = -sin(t) x + cos(t) y (the sines and
+        # cosines of the scalars, as one angle took them), its histogram from v's minimum, summed
+        # over pairs of bins; the squares are integers, so their sums are exact in any order
+        sin = np.array([np.sin(t) for t in grid])
+        cos = np.array([np.cos(t) for t in grid])
+        v = -sin[:, None] * x[None, :] + cos[:, None] * y[None, :]
+        b = ((v - v.min(1, keepdims=True)) / bin_mm).astype(int)
+        width = int(b.max()) + 2
+        h = np.bincount((b + width * np.arange(len(grid))[:, None]).ravel(), minlength=width * len(grid))
+        h = h.reshape(len(grid), width)
+        pairs = (h[:, :-1] + h[:, 1:]).astype(float)
+        pairs[np.arange(width - 1)[None, :] >= b.max(1)[:, None]] = 0  # a row's own bins only
+        return (pairs ** 2).sum(1)
 
     best = start_rad
     for step in (0.1, 0.02, 0.005):
         grid = best + np.radians(np.arange(-span_deg, span_deg + 1e-9, step)) if step == 0.1 else \
             best + np.radians(np.arange(-5 * step * 1.0, 5 * step + 1e-9, step) * 1.0)
-        scores = [sharpness(t) for t in grid]
-        best = float(grid[int(np.argmax(scores))])
+        best = float(grid[int(np.argmax(sharpness(grid)))])
     return best
 
 

@@ -44,12 +44,14 @@ def cluster_rows(v: np.ndarray, tol: float, valley: float = 0.1):
             if dens[k] < valley * min(left[k], right[k]) and grid[ib[k]] - grid[ia[k]] > tol:
                 breaks.append(lo + int(np.searchsorted(seg, grid[k])))
     breaks = sorted(set(breaks))
+    # the rows are runs of the sorted values: each row's median is its middle value (or the mean of
+    # the two middle ones), as np.median gives it, bit for bit
+    starts = np.array([0] + breaks, int)
+    counts = np.diff(np.append(starts, len(vs)))
     labels = np.zeros(len(v), int)
-    groups = np.split(np.arange(len(v)), breaks)
-    for gi, g in enumerate(groups):
-        labels[order[g]] = gi
-    centres = np.array([np.median(vs[g]) for g in groups])
-    counts = np.array([len(g) for g in groups])
+    labels[order] = np.repeat(np.arange(len(starts)), counts)
+    lo, hi = vs[starts + (counts - 1) // 2], vs[starts + counts // 2]
+    centres = np.where(counts % 2 == 1, lo, (lo + hi) / 2)
     return labels, centres, counts
 
 
