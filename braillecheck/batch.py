@@ -535,10 +535,11 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
     if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
             or not (created or records[0].get("write_failed"))):
-        from .fileio import json_text, write_csv, write_text
+        from .fileio import json_text, write_csv, write_text, written_together
 
-        write_text(out / "batch.json", json_text(batch) + "\n")
-        write_csv(out / "violations.csv", combined_violations(records))
+        with written_together():  # the two flushed to the disk together
+            write_text(out / "batch.json", json_text(batch) + "\n")
+            write_csv(out / "violations.csv", combined_violations(records))
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []

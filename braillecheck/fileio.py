@@ -8,6 +8,7 @@ import os
 import struct
 import sys
 import tempfile
+import threading
 from collections import Counter
 from pathlib import Path
 
@@ -219,10 +220,11 @@ def image_size(path: str | os.PathLike) -> tuple[int, int]:
 
 
 @contextlib.contextmanager
-def atomic_path(target: str | os.PathLike):
+def atomic_path(target: str | os.PathLike, umask: int | None = None):
     """Yield a temporary path next to `target`; rename it over `target` on success.
 
-    On any error the temporary file is removed and `target` is left untouched.
+    On any error the temporary file is removed and `target` is left untouched. `umask`: the process's
+    (read here when not given).
     """
     target = Path(target)
     directory = target.parent if str(target.parent) else Path(".")
@@ -234,8 +236,7 @@ def atomic_path(target: str | os.PathLike):
         raise BrailleCheckError(f"{directory}: output folder is not writable")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp" + target.suffix, dir=directory)
     os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
+    umask = _umask() if umask is None else umask
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a result file should be as readable as any other
     try:
         yield Path(tmp)
@@ -250,8 +251,61 @@ def atomic_path(target: str | os.PathLike):
         raise
 
 
+#: the files handed to threads by :func:`written_together` (per thread: the block that is open, or none)
+_together = threading.local()
+
+
+@contextlib.contextmanager
+def written_together(workers: int = 4):
+    """Within this block, :func:`write_text`, :func:`write_bytes` and :func:`write_image` of this thread hand
+    each file to a few threads: its bytes written, flushed to the disk (``fsync``) and renamed into place there,
+    an image encoded there first. The disk's flushes then overlap each other and the work that follows
+    (a sheet's ten files: 70-110 ms of flushes one after the other, 40-70 ms together, on the sessions'
+    machine; the overlay's PNG encoding, 0.12 s of CPU without the GIL, beside the CSVs). The block ends
+    once every file is in place or has failed; the first failure (in the order the files were given) is
+    raised then, as the same call would have raised it. Each file still appears under its name only whole
+    and on the disk. Nested blocks are one."""
+    if getattr(_together, "pool", None) is not None:
+        yield
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = []
+    # the umask read here, once, for every file of the block: reading it sets it (to 0, then back), which
+    # must not happen while another thread creates a file or a folder
+    _together.umask = _umask()
+    _together.pool, _together.jobs = ThreadPoolExecutor(workers, thread_name_prefix="write"), jobs
+    try:
+        yield
+    finally:
+        pool, _together.pool, _together.jobs = _together.pool, None, None
+        pool.shutdown(wait=True)  # also on an error or Ctrl-C: no file appears after the block has ended
+    for job in jobs:
+        job.result()
+
+
+def _later(fn, *args) -> bool:
+    """Run `fn(*args)` in the open :func:`written_together` block's threads, if this thread has one."""
+    pool = getattr(_together, "pool", None)
+    if pool is None:
+        return False
+    _together.jobs.append(pool.submit(fn, *args, umask=_together.umask))
+    return True
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_text(target: str | os.PathLike, text: str) -> None:
-    with atomic_path(target) as tmp:
+    if not _later(_write_text, target, text):
+        _write_text(target, text)
+
+
+def _write_text(target: str | os.PathLike, text: str, umask: int | None = None) -> None:
+    with atomic_path(target, umask) as tmp:
         with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
             fh.write(text)
             fh.flush()
@@ -286,7 +340,12 @@ def json_text(obj, indent: int | None = 2) -> str:
 
 
 def write_bytes(target: str | os.PathLike, data: bytes) -> None:
-    with atomic_path(target) as tmp:
+    if not _later(_write_bytes, target, data):
+        _write_bytes(target, data)
+
+
+def _write_bytes(target: str | os.PathLike, data: bytes, umask: int | None = None) -> None:
+    with atomic_path(target, umask) as tmp:
         with open(tmp, "wb") as fh:
             fh.write(data)
             fh.flush()
@@ -298,6 +357,14 @@ def write_csv(target: str | os.PathLike, frame) -> None:
 
 
 def write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92) -> None:
+    """Encode `image` by the target's suffix (PNG if none) and write it (in a :func:`written_together` block:
+    encoded in its threads; `image` must not change until the block ends)."""
+    if not _later(_write_image, target, image, jpeg_quality):
+        _write_image(target, image, jpeg_quality)
+
+
+def _write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92,
+                 umask: int | None = None) -> None:
     import cv2
 
     ext = Path(target).suffix.lower() or ".png"
@@ -305,4 +372,4 @@ def write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int 
     ok, buf = cv2.imencode(ext, image, params)
     if not ok:
         raise BrailleCheckError(f"{target}: cannot encode image")
-    write_bytes(target, buf.tobytes())
+    _write_bytes(target, buf.tobytes(), umask)

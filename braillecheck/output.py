@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .fileio import json_text, write_bytes, write_csv, write_image, write_text
+from .fileio import json_text, write_bytes, write_csv, write_image, write_text, written_together
 from .pipeline import InspectionResult
 
 RED = (0, 0, 220)
@@ -338,25 +338,29 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
         findings, _ = find_findings(result.dots, result.measurements, result.violations, result.summary)
         result.findings = findings
         result.summary["counts"]["findings"] = int(len(findings))
-    write_csv(outdir / "dots.csv", result.dots)
-    write_csv(outdir / "measurements.csv", result.measurements)
-    write_csv(outdir / "violations.csv", result.violations)
-    write_csv(outdir / "findings.csv", findings)
     if (outdir / "crops").is_dir():  # an older result's crops would pass for this one's
         import shutil
 
         shutil.rmtree(outdir / "crops")
-    if overlay:
-        write_image(outdir / "overlay.png", overlay_image(result))
-        for n, jpg in finding_crops(result, findings).items():
-            write_bytes(outdir / "crops" / f"finding-{n:03d}.jpg", jpg)
-    summary = dict(result.summary)
-    if meta:
-        own = ("input", "sheet_id", "input_path", "input_sha256")
-        summary.update({k: v for k, v in meta.items() if k in own})
-        extra = {k: v for k, v in meta.items() if k not in own and v is not None}
-        if extra:
-            summary["meta"] = extra
-    write_text(outdir / "summary.json", json_text(summary) + "\n")
+    # the files written and flushed to the disk in threads, the overlay's PNG encoded there beside the CSVs
+    # (issue #17: 0.12 s of CPU that holds no GIL); the block ends with every file in place
+    with written_together():
+        if overlay:
+            write_image(outdir / "overlay.png", overlay_image(result))
+        write_csv(outdir / "dots.csv", result.dots)
+        write_csv(outdir / "measurements.csv", result.measurements)
+        write_csv(outdir / "violations.csv", result.violations)
+        write_csv(outdir / "findings.csv", findings)
+        if overlay:
+            for n, jpg in finding_crops(result, findings).items():
+                write_bytes(outdir / "crops" / f"finding-{n:03d}.jpg", jpg)
+        summary = dict(result.summary)
+        if meta:
+            own = ("input", "sheet_id", "input_path", "input_sha256")
+            summary.update({k: v for k, v in meta.items() if k in own})
+            extra = {k: v for k, v in meta.items() if k not in own and v is not None}
+            if extra:
+                summary["meta"] = extra
+        write_text(outdir / "summary.json", json_text(summary) + "\n")
     return outdir
 

@@ -1,0 +1,58 @@
+"""fileio.written_together: a block's files written, flushed and renamed in threads (issue #17), with the
+same files, permissions and errors as one after the other."""
+
+import os
+import stat
+
+import numpy as np
+import pytest
+
+from braillecheck import fileio
+from braillecheck.errors import BrailleCheckError
+
+
+def _write_all(root):
+    img = (np.arange(60 * 80 * 3) % 251).astype(np.uint8).reshape(60, 80, 3)
+    fileio.write_image(root / "a.png", img)
+    fileio.write_text(root / "b.txt", "text\n")
+    fileio.write_bytes(root / "sub" / "c.bin", b"\x00\x01" * 1000)
+    return img
+
+
+def test_the_same_files_and_modes_as_one_after_the_other(tmp_path):
+    old = os.umask(0o027)
+    try:
+        _write_all(tmp_path / "plain")
+        with fileio.written_together():
+            _write_all(tmp_path / "together")
+    finally:
+        os.umask(old)
+    for name in ("a.png", "b.txt", "sub/c.bin"):
+        a, b = tmp_path / "plain" / name, tmp_path / "together" / name
+        assert b.read_bytes() == a.read_bytes()
+        assert stat.S_IMODE(b.stat().st_mode) == stat.S_IMODE(a.stat().st_mode) == 0o640
+    assert stat.S_IMODE((tmp_path / "together" / "sub").stat().st_mode) == 0o750
+    assert not [p for p in (tmp_path / "together").rglob("*.tmp*")]  # no temporary file left
+
+
+def test_the_first_failure_raised_at_the_end_and_the_others_written(tmp_path):
+    (tmp_path / "blocker").write_text("a file where a folder should be")
+    with pytest.raises(BrailleCheckError, match="cannot create output folder"):
+        with fileio.written_together():
+            fileio.write_text(tmp_path / "first.txt", "1")
+            fileio.write_text(tmp_path / "blocker" / "x.txt", "2")
+            fileio.write_text(tmp_path / "last.txt", "3")
+    assert (tmp_path / "first.txt").read_text() == "1" and (tmp_path / "last.txt").read_text() == "3"
+
+
+def test_an_error_in_the_block_waits_for_its_files(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with fileio.written_together():
+            for i in range(20):
+                fileio.write_bytes(tmp_path / f"f{i}.bin", bytes(100_000))
+            raise KeyboardInterrupt
+    # whatever was handed over is finished when the block has ended: nothing appears later
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(f"f{i}.bin" for i in range(20))
+    assert fileio._together.pool is None  # and the next write is plain again
+    fileio.write_text(tmp_path / "after.txt", "x")
+    assert (tmp_path / "after.txt").read_text() == "x"
