@@ -56,8 +56,12 @@ def _child(argv) -> None:
     import builtins
     import functools
     import gc
+    import threading
 
     clock, cpu = time.perf_counter, time.process_time
+    main_thread = threading.get_ident()  # spans are the main thread's; other threads' imports are listed apart
+    side = []  # imports in other threads, each outermost one: [package, what, wall0, thread cpu0, wall1, cpu1]
+    side_depth = threading.local()
     t_spawn = float(os.environ["TRACE_T0"])  # the parent's perf_counter (CLOCK_MONOTONIC) just before the spawn
     spans = []  # [label, depth, wall0, cpu0, wall1, cpu1]
     stack = []  # open spans: (index, package or None)
@@ -77,6 +81,8 @@ def _child(argv) -> None:
     def wrap(fn, label):
         @functools.wraps(fn)
         def timed(*a, **k):
+            if threading.get_ident() != main_thread:  # (another thread's call: inside the main thread's spans)
+                return fn(*a, **k)
             open_span(label)
             try:
                 return fn(*a, **k)
@@ -102,6 +108,19 @@ def _child(argv) -> None:
 
     real_import = builtins.__import__
 
+    def side_import(pkg, name, globals, locals, fromlist, level):
+        """An import in another thread (braillecheck.lazy_scipy's preload): its outermost ones, with the
+        thread's own CPU (time.thread_time), apart from the main thread's spans."""
+        depth = getattr(side_depth, "n", 0)
+        side_depth.n = depth + 1
+        n0, w0, c0 = len(sys.modules), clock(), time.thread_time()
+        try:
+            return real_import(name, globals, locals, fromlist, level)
+        finally:
+            side_depth.n = depth
+            if depth == 0 and len(sys.modules) > n0:
+                side.append([pkg, "." * level + name, w0, c0, clock(), time.thread_time()])
+
     def traced_import(name, globals=None, locals=None, fromlist=(), level=0):
         if level:
             pkg = ((globals or {}).get("__package__") or "").partition(".")[0]
@@ -109,6 +128,8 @@ def _child(argv) -> None:
             pkg = name.partition(".")[0]
         if pkg in std:
             pkg = "stdlib"
+        if threading.get_ident() != main_thread:
+            return side_import(pkg, name, globals, locals, fromlist, level)
         here = stack[-1][1] if stack else None
         if pkg == here or (not level and name in sys.modules and not fromlist):
             try:
@@ -140,7 +161,8 @@ def _child(argv) -> None:
 
     def at_exit():
         t, c = clock(), cpu()
-        out = {"t_spawn": t_spawn, "start": start, "spans": spans, "atexit": [t, c], "cpu_before_dump": cpu()}
+        out = {"t_spawn": t_spawn, "start": start, "spans": spans, "side": side, "atexit": [t, c],
+               "cpu_before_dump": cpu()}
         with open(os.environ["TRACE_OUT"], "w") as f:
             json.dump(out, f)
 
@@ -206,6 +228,15 @@ def timeline(tr: dict, depth: int, min_ms: float) -> list[str]:
         lines.append(row(label, d, w0, c0, w1, c1))
         if d == 0:
             last_w, last_c = w1, c1
+    side = tr.get("side", [])
+    if side:  # one row: another thread's imports (braillecheck.lazy_scipy's preload), its own CPU
+        pk: dict = {}
+        for pkg, _, _, c0, _, c1 in side:
+            pk[pkg] = pk.get(pkg, 0.0) + (c1 - c0) * 1000
+        w0, w1, c = side[0][2], side[-1][4], sum(pk.values())
+        lines.append(f"{(w0 - t_spawn) * 1000:8.0f} {(w1 - w0) * 1000:8.0f} {'':>8} {c:8.0f}  imports in a thread "
+                     f"beside the main one ({', '.join(f'{k} {v:.0f}' for k, v in pk.items() if v >= 1)}; its own "
+                     f"CPU, inside the main thread's rows' CPU above)")
     aw, ac = tr["atexit"]
     if (aw - last_w) * 1000 >= 1:
         lines.append(row("(other Python up to the last atexit handler)", 0, last_w, last_c, aw, ac))
@@ -233,6 +264,10 @@ def by_package(tr: dict) -> dict:
             "garbage collections" if label.startswith("gc ") else "calls: " + label)
         w, c = selfs.get(key, (0.0, 0.0))
         selfs[key] = (w + (w1 - w0 - cw) * 1000, c + (c1 - c0 - cc) * 1000)
+    for pkg, _, w0, c0, w1, c1 in tr.get("side", []):  # another thread's imports: each outermost one whole
+        key = f"import {pkg} (in a thread)"
+        w, c = selfs.get(key, (0.0, 0.0))
+        selfs[key] = (w + (w1 - w0) * 1000, c + (c1 - c0) * 1000)
     return selfs
 
 
@@ -285,6 +320,13 @@ def split(tr: dict) -> dict:
     # the moments in no span at all (between the top-level spans) are "other"
     out["other"][0] += (tr["atexit"][0] - tr["start"][0]) - sum(s[4] - s[2] for s in top)
     out["other"][1] += (tr["atexit"][1] - tr["start"][1]) - sum(s[5] - s[3] for s in top)
+    # imports in another thread: their own CPU counted as imports, taken off the part the main thread was in
+    # when they began (the process's CPU there held both); no wall (it ran beside)
+    for _, _, w0, c0, _, c1 in tr.get("side", []):
+        inside = [cats[i] for i, sp in enumerate(spans) if sp[2] <= w0 < sp[4]]  # the innermost last
+        cat = inside[-1] if inside else "other"
+        out[cat][1] -= c1 - c0
+        out["imports"][1] += c1 - c0
     return {k: tuple(v) for k, v in out.items()}
 
 
@@ -292,7 +334,7 @@ def split_line(tr: dict) -> str:
     """One line: the split's CPU ms by part, the imports' by package (self CPU, the largest)."""
     parts = split(tr)
     pk = {k.removeprefix("import "): c for k, (w, c) in by_package(tr).items() if k.startswith("import ")}
-    big = ", ".join(f"{k} {c:.0f}" for k, c in sorted(pk.items(), key=lambda kv: -kv[1])[:6] if c >= 5)
+    big = ", ".join(f"{k} {c:.0f}" for k, c in sorted(pk.items(), key=lambda kv: -kv[1])[:7] if c >= 5)
     return ", ".join(f"{k} {c * 1000:.0f}" + (f" ({big})" if k == "imports" else "") for k, (w, c) in parts.items())
 
 

@@ -654,9 +654,18 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                  meta={"job": job, "operator": operator}, echo=_echo, err=_error_line,
                                  check_elevation=check_elevation))
     phase: dict = {}  # how far run_batch got, for what an interrupt left
+    one_process = jobs == 1 and not dask
+    if one_process:  # the first sheet read (decoded) in a thread while the pipeline's modules load
+        from .fileio import prefetch_gray
+
+        prefetch_gray(str(paths[0]), "sheet image")
     try:
         with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
             from . import output, pipeline  # noqa: F401
+        if one_process:  # the scipy the processing needs later: in a thread beside its start
+            from .lazy_scipy import preload
+
+            preload()
         # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,

@@ -99,6 +99,29 @@ def collect_images(items, what: str = "view") -> list[Path]:
     return unique
 
 
+#: images read ahead by :func:`prefetch_gray`: (path, what) -> [thread, result or None, error or None, digest]
+_ahead: dict = {}
+
+
+def prefetch_gray(path: str | os.PathLike, what: str = "image") -> None:
+    """Start reading `path` as :func:`read_gray` does, in a thread; the next ``read_gray(path, what)`` takes its
+    result (its image, or its error) once. The command reads its first sheet so while the pipeline's modules
+    load (decoding, the grey conversion and the SHA-256 hold no GIL; issue #17)."""
+    import threading
+
+    entry = [None, None, None, {}]
+
+    def read():
+        try:
+            entry[1] = _read_gray(path, what, entry[3])
+        except BaseException as exc:  # noqa: BLE001 - raised by read_gray, where the image is needed
+            entry[2] = exc
+
+    entry[0] = threading.Thread(target=read, name="prefetch", daemon=True)
+    _ahead[(os.fspath(path), what)] = entry
+    entry[0].start()
+
+
 def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None) -> np.ndarray:
     """Read an image file as a float32 grey image in [0, 1].
 
@@ -106,6 +129,18 @@ def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None 
     Raises BrailleCheckError with a one-line message for anything else. `digest`, when given, gets
     ``sha256``: the SHA-256 of the very bytes decoded (a file rewritten after the read does not change it).
     """
+    ahead = _ahead.pop((os.fspath(path), what), None) if _ahead else None
+    if ahead is None:
+        return _read_gray(path, what, digest)
+    ahead[0].join()
+    if ahead[2] is not None:
+        raise ahead[2]
+    if digest is not None:
+        digest.update(ahead[3])
+    return ahead[1]
+
+
+def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None) -> np.ndarray:
     import cv2
 
     p = Path(path)

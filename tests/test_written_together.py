@@ -56,3 +56,51 @@ def test_an_error_in_the_block_waits_for_its_files(tmp_path):
     assert fileio._together.pool is None  # and the next write is plain again
     fileio.write_text(tmp_path / "after.txt", "x")
     assert (tmp_path / "after.txt").read_text() == "x"
+
+
+def test_a_prefetched_image_is_the_read_one_and_its_error_the_same(tmp_path):
+    import cv2
+
+    img = (np.arange(40 * 50) % 256).astype(np.uint8).reshape(40, 50)
+    path = tmp_path / "sheet.png"
+    cv2.imwrite(str(path), img)
+    plain_digest, ahead_digest = {}, {}
+    plain = fileio.read_gray(path, "sheet image", digest=plain_digest)
+    fileio.prefetch_gray(str(path), "sheet image")
+    ahead = fileio.read_gray(str(path), "sheet image", digest=ahead_digest)
+    assert np.array_equal(ahead, plain) and ahead.dtype == plain.dtype == np.float32
+    assert ahead_digest == plain_digest and len(plain_digest["sha256"]) == 64
+    assert not fileio._ahead  # taken once: the next read reads the file again
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"not an image")
+    with pytest.raises(BrailleCheckError) as plain_error:
+        fileio.read_gray(bad, "sheet image")
+    fileio.prefetch_gray(str(bad), "sheet image")
+    with pytest.raises(BrailleCheckError) as ahead_error:
+        fileio.read_gray(str(bad), "sheet image")
+    assert str(ahead_error.value) == str(plain_error.value)
+
+
+def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
+    """lazy_scipy's names give scipy's results; preload imports the modules in a thread (in a fresh process:
+    here they may be loaded already) and leaves the collector as it was."""
+    import subprocess
+    import sys
+
+    from scipy.optimize import least_squares
+    from scipy.spatial import cKDTree
+
+    from braillecheck import lazy_scipy
+
+    pts = np.random.default_rng(1).random((50, 2))
+    assert np.array_equal(lazy_scipy.cKDTree(pts).query(pts, k=2)[1], cKDTree(pts).query(pts, k=2)[1])
+    fit = lazy_scipy.least_squares(lambda p: p - np.array([1.0, 2.0]), np.zeros(2)).x
+    assert np.array_equal(fit, least_squares(lambda p: p - np.array([1.0, 2.0]), np.zeros(2)).x)
+    code = ("import gc, sys\n"
+            "import braillecheck.pipeline, braillecheck.output\n"
+            "from braillecheck import lazy_scipy\n"
+            "before = [m in sys.modules for m in lazy_scipy.LATE_MODULES]\n"
+            "lazy_scipy.preload(); lazy_scipy._preload['thread'].join()\n"
+            "print(before, [m in sys.modules for m in lazy_scipy.LATE_MODULES], gc.isenabled())\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.split("] [") == ["[False, False, False", "True, True, True] True\n"], done.stderr

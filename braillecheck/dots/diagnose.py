@@ -20,7 +20,8 @@ lattice") names the symptom. :func:`explain_failure` adds the most likely cause,
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+from ..lazy_scipy import cKDTree
 
 #: the light's evidence: below this coherence of the response directions (0 uniform, 1 all on one axis)
 #: the dots have no common light direction

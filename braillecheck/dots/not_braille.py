@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from ..lazy_scipy import cKDTree, connected_components, coo_matrix
 from .filters import median
 
 #: detections closer than this share of the smallest dot pitch are neighbours on a row

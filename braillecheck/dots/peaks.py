@@ -5,9 +5,9 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
 
 from ..errors import BrailleCheckError
+from ..lazy_scipy import cKDTree
 
 #: more dot candidates than this on one sheet: not a braille sheet
 MAX_CANDIDATES = 200_000

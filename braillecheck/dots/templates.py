@@ -15,7 +15,8 @@ import cv2
 import numpy as np
 import scipy.sparse as sparse
 from scipy.ndimage import map_coordinates
-from scipy.spatial import cKDTree
+
+from ..lazy_scipy import cKDTree
 
 try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy >= 1.10)
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec

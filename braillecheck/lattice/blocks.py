@@ -16,11 +16,9 @@ places at least as many dots.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from ..errors import InspectionFailed
+from ..lazy_scipy import cKDTree, connected_components, coo_matrix
 from .follow import page_homography, site_uv
 
 #: a block needs this many dots, and a lattice holding this share of them

@@ -31,9 +31,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from ..errors import InspectionFailed
+from ..lazy_scipy import least_squares
 
 #: a curl must explain this share of the flat lattice's robust residual (a curled sheet's drops to
 #: the dots' noise: 0.7 -> 0.02 mm at 150 mm radius, 97 %; a pitch that drifts along the lines,

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import least_squares
 
 from ..errors import BrailleCheckError, InspectionFailed
+from ..lazy_scipy import least_squares
 from .bend import fit_bent, line_geometry
 from .blocks import add_blocks
 from .columns import assign_columns, cell_pitch

@@ -18,7 +18,8 @@ Each dot not placed gets a reason (:data:`REASONS`).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+from ..lazy_scipy import cKDTree
 
 #: a dot is placed when the site its neighbours predict is within this share of a dot pitch (along
 #: and across the lines; sites are a dot pitch apart: 0.5 would be ambiguous); mark_strays then

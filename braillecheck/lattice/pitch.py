@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ..errors import InspectionFailed
 from ..geometry import rotation_2d
+from ..lazy_scipy import cKDTree
 from .density import kde_mode
 
 

@@ -1,0 +1,78 @@
+"""The scipy functions an inspection needs only once its processing is under way, imported on their first call,
+or in a thread beside the processing (:func:`preload`, issue #17).
+
+scipy.spatial (the KD-tree; it loads scipy.linalg and scipy.spatial.transform), scipy.sparse.csgraph and
+scipy.optimize (``least_squares``; it loads scipy.fft through its linear programming) are about a quarter of
+an inspection's imports; the processing first needs the KD-tree some 0.25 s after it starts (the dots'
+peaks), ``least_squares`` after the dots (the lattice fit). The command imports them in a thread while the
+image is read, rectified and filtered (OpenCV and numpy, which release the GIL): on the sessions' 2-core
+machine, 3 MP view, ten alternated runs each under SCHED_FIFO, the processing with these imports took
+1057 ms wall median (891 min) one after the other and 918 (817) with them in a thread; CPU the same.
+
+The names here call scipy's own functions (imported on the first call; a module that is being imported by the
+preload thread is waited for by Python's import lock): the same results, bit for bit."""
+
+from __future__ import annotations
+
+#: imported by :func:`preload`, in this order (the order the processing first needs them)
+LATE_MODULES = ("scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize")
+
+_preload: dict = {}
+
+
+def cKDTree(*args, **kwargs):  # noqa: N802 (scipy's name)
+    from scipy.spatial import cKDTree as tree
+
+    return tree(*args, **kwargs)
+
+
+def coo_matrix(*args, **kwargs):
+    from scipy.sparse import coo_matrix as coo
+
+    return coo(*args, **kwargs)
+
+
+def connected_components(*args, **kwargs):
+    from scipy.sparse.csgraph import connected_components as components
+
+    return components(*args, **kwargs)
+
+
+def least_squares(*args, **kwargs):
+    from scipy.optimize import least_squares as fit
+
+    return fit(*args, **kwargs)
+
+
+def preload(collect_after: bool = True) -> None:
+    """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
+    fails there fails again, with its message, where the processing imports it. The garbage collector is
+    paused while they load (for the whole process: the collector is one), and enabled again after when it
+    was (`collect_after`)."""
+    if _preload:
+        return
+    import threading
+
+    def load():
+        import gc
+        import importlib
+        import time
+
+        t, c = time.perf_counter(), time.thread_time()
+        # the collector paused while they load, as the command's other imports (cli._loading): their objects
+        # would set off collections that free nothing, over the processing's objects too
+        was = gc.isenabled() if collect_after else False
+        gc.disable()
+        try:
+            for name in LATE_MODULES:
+                try:
+                    importlib.import_module(name)
+                except Exception:  # noqa: BLE001 - said where the processing imports it
+                    pass
+        finally:
+            if was:
+                gc.enable()
+        _preload.update(wall_s=time.perf_counter() - t, thread_cpu_s=time.thread_time() - c)
+
+    _preload["thread"] = threading.Thread(target=load, name="preload", daemon=True)
+    _preload["thread"].start()
