@@ -6,16 +6,22 @@ scipy.optimize (``least_squares``; it loads scipy.fft through its linear program
 an inspection's imports; the processing first needs the KD-tree some 0.25 s after it starts (the dots'
 peaks), ``least_squares`` after the dots (the lattice fit). The command imports them in a thread while the
 image is read, rectified and filtered (OpenCV and numpy, which release the GIL): on the sessions' 2-core
-machine, 3 MP view, ten alternated runs each under SCHED_FIFO, the processing with these imports took
-1057 ms wall median (891 min) one after the other and 918 (817) with them in a thread; CPU the same.
+machine, 3 MP view, six alternated runs each under SCHED_FIFO, these imports and the processing took 930 ms
+wall median (882 min) one after the other and 838 (806) with the imports in a thread, 816 (786) with the GIL's
+switch interval shortened meanwhile; CPU 1150 -> 1197 / 1174 ms median (the threads' handovers of the GIL).
 
 The names here call scipy's own functions (imported on the first call; a module that is being imported by the
 preload thread is waited for by Python's import lock): the same results, bit for bit."""
 
 from __future__ import annotations
 
+import sys
+
 #: imported by :func:`preload`, in this order (the order the processing first needs them)
 LATE_MODULES = ("scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize")
+
+#: the GIL's switch interval while :func:`preload`'s thread imports (Python's default: 0.005 s)
+SWITCH_S = 0.0005
 
 _preload: dict = {}
 
@@ -72,7 +78,14 @@ def preload(collect_after: bool = True) -> None:
         finally:
             if was:
                 gc.enable()
+            if sys.getswitchinterval() == SWITCH_S:
+                sys.setswitchinterval(interval)
         _preload.update(wall_s=time.perf_counter() - t, thread_cpu_s=time.thread_time() - c)
 
+    # the GIL handed over every 0.5 ms instead of 5 while they load: the processing's thread, back from OpenCV
+    # or numpy, waits less for it (3 MP view, six alternated runs each under SCHED_FIFO: 838 -> 816 ms wall
+    # median, 806 -> 786 min; CPU the same within the spread)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_S)
     _preload["thread"] = threading.Thread(target=load, name="preload", daemon=True)
     _preload["thread"].start()

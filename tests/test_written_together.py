@@ -100,7 +100,9 @@ def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
             "import braillecheck.pipeline, braillecheck.output\n"
             "from braillecheck import lazy_scipy\n"
             "before = [m in sys.modules for m in lazy_scipy.LATE_MODULES]\n"
+            "interval = sys.getswitchinterval()\n"
             "lazy_scipy.preload(); lazy_scipy._preload['thread'].join()\n"
-            "print(before, [m in sys.modules for m in lazy_scipy.LATE_MODULES], gc.isenabled())\n")
+            "print(before, [m in sys.modules for m in lazy_scipy.LATE_MODULES], gc.isenabled(),\n"
+            "      sys.getswitchinterval() == interval)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.stdout.split("] [") == ["[False, False, False", "True, True, True] True\n"], done.stderr
+    assert done.stdout.split("] [") == ["[False, False, False", "True, True, True] True True\n"], done.stderr
