@@ -1,14 +1,16 @@
 """The scipy functions an inspection needs only once its processing is under way, imported on their first call,
 or in a thread beside the processing (:func:`preload`, issue #17).
 
-scipy.spatial (the KD-tree; it loads scipy.linalg and scipy.spatial.transform), scipy.sparse.csgraph and
-scipy.optimize (``least_squares``; it loads scipy.fft through its linear programming) are about a quarter of
-an inspection's imports; the processing first needs the KD-tree some 0.25 s after it starts (the dots'
-peaks), ``least_squares`` after the dots (the lattice fit). The command imports them in a thread while the
-image is read, rectified and filtered (OpenCV and numpy, which release the GIL): on the sessions' 2-core
+scipy.ndimage (it loads scipy.special and rewrites its functions' docstrings), scipy.spatial (the KD-tree; it
+loads scipy.linalg and scipy.spatial.transform), scipy.sparse.csgraph and scipy.optimize (``least_squares``;
+it loads scipy.fft through its linear programming) are about a third of an inspection's imports; the
+processing first needs scipy.ndimage some 0.1 s after it starts (the sheet's mask), the KD-tree at 0.25 s
+(the dots' peaks), ``least_squares`` after the dots (the lattice fit). The command imports them in a thread
+while the image is read, rectified and filtered (OpenCV and numpy, which release the GIL): on the sessions' 2-core
 machine, 3 MP view, six alternated runs each under SCHED_FIFO, these imports and the processing took 930 ms
 wall median (882 min) one after the other and 838 (806) with the imports in a thread, 816 (786) with the GIL's
 switch interval shortened meanwhile; CPU 1150 -> 1197 / 1174 ms median (the threads' handovers of the GIL).
+(These without scipy.ndimage, which was added after: the pipeline's modules' import 379-424 -> 174-191 ms wall.)
 
 The names here call scipy's own functions (imported on the first call; a module that is being imported by the
 preload thread is waited for by Python's import lock): the same results, bit for bit."""
@@ -18,12 +20,30 @@ from __future__ import annotations
 import sys
 
 #: imported by :func:`preload`, in this order (the order the processing first needs them)
-LATE_MODULES = ("scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize")
+LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize")
 
 #: the GIL's switch interval while :func:`preload`'s thread imports (Python's default: 0.005 s)
 SWITCH_S = 0.0005
 
 _preload: dict = {}
+
+
+def map_coordinates(*args, **kwargs):
+    from scipy.ndimage import map_coordinates as sample
+
+    return sample(*args, **kwargs)
+
+
+def binary_fill_holes(*args, **kwargs):
+    from scipy.ndimage import binary_fill_holes as fill
+
+    return fill(*args, **kwargs)
+
+
+def distance_transform_edt(*args, **kwargs):
+    from scipy.ndimage import distance_transform_edt as edt
+
+    return edt(*args, **kwargs)
 
 
 def cKDTree(*args, **kwargs):  # noqa: N802 (scipy's name)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy.ndimage import map_coordinates
 
 from ..background import Background
 from ..errors import BrailleCheckError
+from ..lazy_scipy import map_coordinates
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
 from .clipped import clipping_warning

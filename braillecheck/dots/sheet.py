@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.ndimage import binary_fill_holes, distance_transform_edt
+
+from ..lazy_scipy import binary_fill_holes, distance_transform_edt
 
 #: median window that removes dots and text from the brightness before the edges are sought, mm
 SMOOTH_MM = 5.0

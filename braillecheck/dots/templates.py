@@ -14,9 +14,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import scipy.sparse as sparse
-from scipy.ndimage import map_coordinates
 
-from ..lazy_scipy import cKDTree
+from ..lazy_scipy import cKDTree, map_coordinates
 
 try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy >= 1.10)
     from scipy.sparse._sparsetools import csr_matvec as _csr_matvec

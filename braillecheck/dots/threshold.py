@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from scipy.ndimage import map_coordinates
 
+from ..lazy_scipy import map_coordinates
 from ..options import Threshold
 from .filters import noise_sigma, odd_responses, shrink
 from .peaks import check_candidate_count, drop_side_lobes
