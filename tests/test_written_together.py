@@ -105,4 +105,5 @@ def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
             "print(before, [m in sys.modules for m in lazy_scipy.LATE_MODULES], gc.isenabled(),\n"
             "      sys.getswitchinterval() == interval)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert done.stdout.split("] [") == ["[False, False, False, False", "True, True, True, True] True True\n"], done.stderr
+    before, after = done.stdout.split("] [")
+    assert (before, after) == ("[False, False, False, False", "True, True, True, True] True True\n"), done.stderr
