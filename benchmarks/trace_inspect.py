@@ -321,9 +321,10 @@ def split(tr: dict) -> dict:
     out["other"][0] += (tr["atexit"][0] - tr["start"][0]) - sum(s[4] - s[2] for s in top)
     out["other"][1] += (tr["atexit"][1] - tr["start"][1]) - sum(s[5] - s[3] for s in top)
     # imports in another thread: their own CPU counted as imports, taken off the part the main thread was in
-    # when they began (the process's CPU there held both); no wall (it ran beside)
-    for _, _, w0, c0, _, c1 in tr.get("side", []):
-        inside = [cats[i] for i, sp in enumerate(spans) if sp[2] <= w0 < sp[4]]  # the innermost last
+    # at their middle (the process's CPU there held both); no wall (it ran beside)
+    for _, _, w0, c0, w1, c1 in tr.get("side", []):
+        mid = (w0 + w1) / 2
+        inside = [cats[i] for i, sp in enumerate(spans) if sp[2] <= mid < sp[4]]  # the innermost last
         cat = inside[-1] if inside else "other"
         out[cat][1] -= c1 - c0
         out["imports"][1] += c1 - c0
