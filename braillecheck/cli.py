@@ -685,6 +685,11 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             _err_line("braillecheck: interrupted: finished sheets keep their complete folders; the sheets not "
                       "inspected are listed in batch.json" + (" and the report" if report or pdf else ""))
         raise typer.Exit(130) from None
+    finally:
+        if one_process:  # a first sheet not inspected (an error first): its image not kept for another call
+            from .fileio import drop_prefetched
+
+            drop_prefetched()
     raise typer.Exit(code)
 
 

@@ -99,7 +99,7 @@ def collect_images(items, what: str = "view") -> list[Path]:
     return unique
 
 
-#: images read ahead by :func:`prefetch_gray`: (path, what) -> [thread, result or None, error or None, digest]
+#: images read ahead by :func:`prefetch_gray`: (path, what) -> [thread, image, error, digest, the file's stat before]
 _ahead: dict = {}
 
 
@@ -109,9 +109,10 @@ def prefetch_gray(path: str | os.PathLike, what: str = "image") -> None:
     load (decoding, the grey conversion and the SHA-256 hold no GIL; issue #17)."""
     import threading
 
-    entry = [None, None, None, {}]
+    entry = [None, None, None, {}, None]
 
     def read():
+        entry[4] = _stat_key(path)
         try:
             entry[1] = _read_gray(path, what, entry[3])
         except BaseException as exc:  # noqa: BLE001 - raised by read_gray, where the image is needed
@@ -122,6 +123,21 @@ def prefetch_gray(path: str | os.PathLike, what: str = "image") -> None:
     entry[0].start()
 
 
+def drop_prefetched() -> None:
+    """Forget the images :func:`prefetch_gray` read that were not taken (a command that ended before)."""
+    for entry in list(_ahead.values()):
+        entry[0].join()
+    _ahead.clear()
+
+
+def _stat_key(path) -> tuple | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_dev, st.st_size, st.st_mtime_ns, st.st_ctime_ns
+
+
 def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None = None) -> np.ndarray:
     """Read an image file as a float32 grey image in [0, 1].
 
@@ -130,9 +146,10 @@ def read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None 
     ``sha256``: the SHA-256 of the very bytes decoded (a file rewritten after the read does not change it).
     """
     ahead = _ahead.pop((os.fspath(path), what), None) if _ahead else None
-    if ahead is None:
+    if ahead is not None:
+        ahead[0].join()
+    if ahead is None or ahead[4] is None or ahead[4] != _stat_key(path):  # (a file changed since: read again)
         return _read_gray(path, what, digest)
-    ahead[0].join()
     if ahead[2] is not None:
         raise ahead[2]
     if digest is not None:

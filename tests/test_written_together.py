@@ -79,6 +79,11 @@ def test_a_prefetched_image_is_the_read_one_and_its_error_the_same(tmp_path):
     with pytest.raises(BrailleCheckError) as ahead_error:
         fileio.read_gray(str(bad), "sheet image")
     assert str(ahead_error.value) == str(plain_error.value)
+    fileio.prefetch_gray(str(path), "sheet image")  # the file rewritten after it was read ahead: read again
+    fileio._ahead[(str(path), "sheet image")][0].join()
+    cv2.imwrite(str(path), 255 - img)
+    os.utime(path, ns=(1, 1))
+    assert np.allclose(fileio.read_gray(str(path), "sheet image"), 1 - plain, atol=1e-6)  # (not the old image)
 
 
 def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
