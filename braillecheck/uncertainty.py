@@ -296,10 +296,12 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     radius = nominal_diameter_mm / 2 * s_ppm
     h = patch_half_width_px(radius)
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
-    disc = (np.hypot(xx, yy) <= 1.5 * radius).astype(np.float64)
+    in_disc = np.hypot(xx, yy) <= 1.5 * radius
+    # the fit's disc: the estimator G^-1 B, the amplitudes and the odd residual's energy are zero outside it, so
+    # every patch but the templates' is read on the disc's pixels only (a third of the patch)
+    dx, dy = xx[in_disc], yy[in_disc]
     xy = (found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float) - (factor - 1) / 2) / factor
     sign = np.where(found["response"].to_numpy(dtype=float) >= 0, 1, -1)
-    patches = sample_patches(contrast, xy, xx, yy, cubic=True)
     # bare paper: grid points with no detection within a patch half width and a dot radius
     from scipy.spatial import cKDTree
 
@@ -307,9 +309,9 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     g = np.stack([gx.ravel(), gy.ravel()], 1).astype(float)
     g = g[inside[g[:, 1].astype(int), g[:, 0].astype(int)]]
     if len(g):
-        corners = [inside[np.clip(g[:, 1] + dy, 0, inside.shape[0] - 1).astype(int),
-                          np.clip(g[:, 0] + dx, 0, inside.shape[1] - 1).astype(int)]
-                   for dx in (-h, h) for dy in (-h, h)]
+        corners = [inside[np.clip(g[:, 1] + dy_, 0, inside.shape[0] - 1).astype(int),
+                          np.clip(g[:, 0] + dx_, 0, inside.shape[1] - 1).astype(int)]
+                   for dx_ in (-h, h) for dy_ in (-h, h)]
         g = g[np.all(corners, axis=0)]
     if len(g):
         d, _ = cKDTree(xy).query(g)
@@ -322,18 +324,27 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     # other sign whose own template would reach into their fit's disc (on an interpoint sheet the other side's
     # dot beside most pits put its lobe into the pits' median patch; the model then took that lobe off twice,
     # and the residual left on the dots was the model's, not the fit's)
-    templates = {}
     strength = np.abs(found["response"].to_numpy(dtype=float))
     clean = _clean_of_other_sign(xy, sign, strength, h + 1.5 * radius)
+    learn = {}
     for sg in (1, -1):
         if (sign == sg).sum() >= 20:
             own = (sign == sg) & (strength >= np.median(strength[sign == sg]))
             if (own & clean).sum() >= 20:
                 own &= clean
-            templates[sg] = np.median(patches[own], axis=0)
-    if not templates:
+            learn[sg] = own
+    if not learn:
         info["centre_noise"] = "not estimated: fewer than 20 dots of either sign"
         return out
+    # whole patches of the templates' dots, the disc's pixels of the others (the same samples where they meet)
+    whole = np.any(list(learn.values()), axis=0)
+    row = np.cumsum(whole) - 1
+    patches = sample_patches(contrast, xy[whole], xx, yy, cubic=True)
+    templates = {sg: np.median(patches[row[own]], axis=0) for sg, own in learn.items()}
+    disc_patches = np.empty((n, dx.size))
+    disc_patches[whole] = patches[:, in_disc]
+    disc_patches[~whole] = sample_patches(contrast, xy[~whole], dx, dy, cubic=True)
+    del patches
     for sg in (1, -1):  # a sign with too few dots of its own: the other's with light and shadow swapped
         if sg not in templates:
             templates[sg] = -templates[-sg]
@@ -347,29 +358,29 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     for sg, T in templates.items():
         mine = sign == sg
         if mine.any():
-            Td = (T * disc).ravel()
-            amp_all[mine] = (patches[mine].reshape(int(mine.sum()), -1) @ Td) / float(Td @ Td)
+            Td = T[in_disc]
+            amp_all[mine] = (disc_patches[mine] @ Td) / float(Td @ Td)
     from .dots.templates import render_model
 
     resid = contrast - render_model(contrast.shape, xy, amp_all, sign, templates)
-    paper = sample_patches(resid, g, xx, yy)
+    # the paper patches are centred on whole pixels: their pixels are the image's own, no interpolation
+    gi = g.astype(np.intp)
+    paper = resid[gi[:, 1, None] + dy.astype(np.intp), gi[:, 0, None] + dx.astype(np.intp)].astype(np.float64)
     # each dot's nearest bare-paper patches: its local noise, and its odd residual's reference
     paper_tree = cKDTree(g)
     near = paper_tree.query(xy, k=min(LOCAL_PATCHES, len(g)))[1].reshape(n, -1)
-    resid_dots = sample_patches(resid, xy, xx, yy, cubic=True)  # what the model leaves on each dot
+    resid_dots = sample_patches(resid, xy, dx, dy, cubic=True)  # what the model leaves on each dot
     shift_left = np.zeros((n, 2))  # the fit's shift (px, a template-strength dot) from what is left on the dot
     for sg, T in templates.items():
         gy_, gx_ = np.gradient(T)
-        B = np.stack([T * disc, gx_ * disc, gy_ * disc]).reshape(3, -1)
+        B = np.stack([T[in_disc], gx_[in_disc], gy_[in_disc]])
         Ginv = np.linalg.inv(B @ B.T)
-        z = (paper.reshape(len(g), -1) @ B.T) @ Ginv.T  # (M, 3) = G^-1 B e per paper patch
-        mine = sign == sg
-        if mine.any():
-            shift_left[mine] = ((resid_dots[mine].reshape(int(mine.sum()), -1) @ B.T) @ Ginv.T)[:, 1:]
-        C = _robust_cov(z[:, 1:]) * scale2  # mm^2, a dot of the template's strength
+        z = (paper @ B.T) @ Ginv.T  # (M, 3) = G^-1 B e per paper patch
         mine = sign == sg
         if not mine.any():
             continue
+        shift_left[mine] = ((resid_dots[mine] @ B.T) @ Ginv.T)[:, 1:]
+        C = _robust_cov(z[:, 1:]) * scale2  # mm^2, a dot of the template's strength
         amp = amp_all[mine]
         inv_a2 = 1.0 / np.clip(amp, 0.1, None) ** 2
         local = _local_noise_factor(z[:, 1:] * math.sqrt(scale2), C, near[mine])
@@ -383,7 +394,8 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     info["centre_noise"] = ("the template fit's Cramer-Rao bound from the sheet's bare paper "
                             f"({len(g)} patches)")
     if light_vector is not None:  # across the light: what the fit leaves on the dot beyond the paper's noise
-        rho = _odd_residual_ratio(resid, resid_dots, xy, g, light_vector, xx, yy, disc, near, paper_tree, sign)
+        rho = _odd_residual_ratio(resid, resid_dots, paper, xy, g, light_vector, dx, dy, near, paper_tree,
+                                  sign)
         lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
         nx, ny = -lu[1], lu[0]
         var_across = values[:, 0] * nx * nx + values[:, 1] * ny * ny + 2 * values[:, 2] * nx * ny
@@ -436,9 +448,9 @@ def _projected_residual_mm(shift_px: np.ndarray, amplitude: np.ndarray, sign: np
     return s
 
 
-def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, xy: np.ndarray, paper_xy: np.ndarray,
-                        light_vector, xx: np.ndarray, yy: np.ndarray, disc: np.ndarray, near: np.ndarray, paper_tree,
-                        sign: np.ndarray) -> np.ndarray:
+def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, paper: np.ndarray, xy: np.ndarray,
+                        paper_xy: np.ndarray, light_vector, dx: np.ndarray, dy: np.ndarray, near: np.ndarray,
+                        paper_tree, sign: np.ndarray) -> np.ndarray:
     """Per dot, the factor (>= 1) on its across-light centre variance from what the fit leaves on it.
 
     The sheet's model of all dots (each its amplitude times its sign's template) taken off, a dot's
@@ -451,13 +463,15 @@ def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, xy: np.ndarra
     the noise itself. Its energy is compared with the same odd energy on the nearest bare paper
     patches (their median), and only the excess beyond what the noise alone reaches on the paper
     (`ODD_NULL_PERCENTILE` of the paper patches' own ratio) counts: factor 1 + max(0, ratio - that).
-    `near`: each dot's nearest paper patches (indices into `paper_xy`, whose cKDTree is `paper_tree`)."""
+    `resid_dots`, `paper`: the residual `resid` at the disc's offsets (`dx`, `dy`: the disc is its own
+    mirror image) round each dot (`xy`) and each paper patch (`paper_xy`); `near`: each dot's nearest paper
+    patches (indices into `paper_xy`, whose cKDTree is `paper_tree`)."""
     from .dots.filters import sample_patches
 
     lu = np.asarray(light_vector, float) / max(float(np.linalg.norm(light_vector)), 1e-12)
     nx, ny = -lu[1], lu[0]
-    d = xx * nx + yy * ny
-    xm, ym = xx - 2 * d * nx, yy - 2 * d * ny
+    d = dx * nx + dy * ny
+    xm, ym = dx - 2 * d * nx, dy - 2 * d * ny
 
     def odd_part(a, c):
         return (a - sample_patches(resid, c, xm, ym, cubic=True)) / 2
@@ -467,8 +481,8 @@ def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, xy: np.ndarra
         mine = sign == sg
         if mine.sum() >= MIN_N:
             odd[mine] -= np.median(odd[mine], axis=0)
-    e_dot = np.sum(odd**2 * disc, axis=(1, 2))
-    e_paper = np.sum(odd_part(sample_patches(resid, paper_xy, xx, yy, cubic=True), paper_xy) ** 2 * disc, axis=(1, 2))
+    e_dot = np.sum(odd**2, axis=1)
+    e_paper = np.sum(odd_part(paper, paper_xy) ** 2, axis=1)
     ref = np.median(e_paper[near], axis=1)
     nn_p = paper_tree.query(paper_xy, k=near.shape[1])[1].reshape(len(paper_xy), -1)
     null = e_paper / np.maximum(np.median(e_paper[nn_p], axis=1), 1e-30)
