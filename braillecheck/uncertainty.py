@@ -52,6 +52,11 @@ LOCAL_PATCHES = 100
 #: A dot's residual odd across the light counts as more than the paper's noise beyond this percentile
 #: of the same ratio on the bare paper patches themselves (what the noise alone reaches).
 ODD_NULL_PERCENTILE = 90
+#: Most bare-paper patches the odd residual's null percentile (`ODD_NULL_PERCENTILE` of their ratio over their
+#: own nearest patches', one number per sheet) is read on, evenly spread over them (a DSBI page has 1800-4500):
+#: each dot's U moves by under 1 % against all of them (p1-p99 on five DSBI pages; benchmarks/README.md,
+#: "Session 15, centre noise").
+NULL_PATCHES = 1000
 #: The centre method's systematic error per axis (mm, a standard uncertainty, type B): the rms
 #: of (measured - true) centre on rendered sheets beyond the noise part (benchmarks/bench_uncertainty.py;
 #: across the light 0.003 mm, the rms of that excess over the capture_random tuning scenes 1-40,
@@ -332,12 +337,14 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
             own = (sign == sg) & (strength >= np.median(strength[sign == sg]))
             if (own & clean).sum() >= 20:
                 own &= clean
-            learn[sg] = own
+            learn[sg] = np.flatnonzero(own)
     if not learn:
         info["centre_noise"] = "not estimated: fewer than 20 dots of either sign"
         return out
     # whole patches of the templates' dots, the disc's pixels of the others (the same samples where they meet)
-    whole = np.any(list(learn.values()), axis=0)
+    whole = np.zeros(n, bool)
+    for own in learn.values():
+        whole[own] = True
     row = np.cumsum(whole) - 1
     patches = sample_patches(contrast, xy[whole], xx, yy, cubic=True)
     templates = {sg: np.median(patches[row[own]], axis=0) for sg, own in learn.items()}
@@ -416,6 +423,15 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
     return pd.DataFrame(values, index=out.index, columns=out.columns)
 
 
+def _spread_sample(mask: np.ndarray, most: int) -> np.ndarray:
+    """Indices of the True entries of `mask`, at most `most` of them evenly spread over their order (all when
+    there are no more): the sample a sheet-wide statistic is read on."""
+    idx = np.flatnonzero(mask)
+    if len(idx) <= most:
+        return idx
+    return idx[(np.arange(most) * len(idx)) // most]
+
+
 def _clean_of_other_sign(xy: np.ndarray, sign: np.ndarray, strength: np.ndarray, reach_px: float) -> np.ndarray:
     """Per dot: no dot of the other sign at least 0.6 times as strong within `reach_px` (as
     :func:`braillecheck.dots.templates.fit_templates` learns its templates from, over the reach of a
@@ -484,8 +500,9 @@ def _odd_residual_ratio(resid: np.ndarray, resid_dots: np.ndarray, paper: np.nda
     e_dot = np.sum(odd**2, axis=1)
     e_paper = np.sum(odd_part(paper, paper_xy) ** 2, axis=1)
     ref = np.median(e_paper[near], axis=1)
-    nn_p = paper_tree.query(paper_xy, k=near.shape[1])[1].reshape(len(paper_xy), -1)
-    null = e_paper / np.maximum(np.median(e_paper[nn_p], axis=1), 1e-30)
+    some = _spread_sample(np.ones(len(paper_xy), bool), NULL_PATCHES)  # a percentile: a sample of the patches
+    nn_p = paper_tree.query(paper_xy[some], k=near.shape[1])[1].reshape(len(some), -1)
+    null = e_paper[some] / np.maximum(np.median(e_paper[nn_p], axis=1), 1e-30)
     q = float(np.percentile(null, ODD_NULL_PERCENTILE))  # what the noise alone reaches on bare paper
     return 1.0 + np.maximum(0.0, e_dot / np.maximum(ref, 1e-30) - q)
 
