@@ -369,7 +369,8 @@ def centre_noise(rect: np.ndarray, valid: np.ndarray, found: pd.DataFrame, px_pe
             amp_all[mine] = (disc_patches[mine] @ Td) / float(Td @ Td)
     from .dots.templates import render_model
 
-    resid = contrast - render_model(contrast.shape, xy, amp_all, sign, templates)
+    resid = render_model(contrast.shape, xy, amp_all, sign, templates)
+    np.subtract(contrast, resid, out=resid)  # what the model leaves (in the model's image: no second page)
     # the paper patches are centred on whole pixels: their pixels are the image's own, no interpolation
     gi = g.astype(np.intp)
     paper = resid[gi[:, 1, None] + dy.astype(np.intp), gi[:, 0, None] + dx.astype(np.intp)].astype(np.float64)
