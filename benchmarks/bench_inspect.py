@@ -20,6 +20,11 @@ paper, it prints:
 * the share of the run spent writing the outputs;
 * the DSBI scans (200 dpi, ``--light top``): the median and slowest time per page.
 
+The in-process parts (processing, DSBI pages) run with one BLAS thread, as ``braillecheck`` sets it for
+its own process (``cli.blas_one_thread``, before numpy loads; a user's own setting wins): numpy's and
+scipy's OpenBLAS otherwise start a thread per further core that spins through the lattice's many small
+solves (session 15: the same lattice calls 3.52 s of CPU with one thread, 4.25 s with two).
+
 The machine (CPU, cores, load average) is printed first: wall times on a loaded machine are
 not the machine's speed, CPU times are closer to it. Then whether the processes find braillecheck's
 modules compiled: in a checkout with PYTHONDONTWRITEBYTECODE set (as on the sessions' machines) every
@@ -42,7 +47,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from braillecheck.cli import blas_one_thread
+
+#: the environment as given: the child processes (braillecheck's and the plain script's) get it, not this one's BLAS
+USER_ENV = dict(os.environ)
+blas_one_thread()  # (before numpy: as the command line runs)
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import trace_inspect  # noqa: E402
@@ -89,7 +99,7 @@ def render(tmp: Path, size: str, paper: str):
 
 
 #: the children's environment (--cached-bytecode sets a bytecode cache of their own)
-CHILD_ENV = None
+CHILD_ENV = USER_ENV
 
 
 def bytecode_note() -> str:
@@ -97,7 +107,7 @@ def bytecode_note() -> str:
     __pycache__ (a checkout, not an installation) every process compiles them again, about 0.1 s of CPU."""
     import importlib.util
 
-    env = CHILD_ENV or os.environ
+    env = CHILD_ENV
     if env.get("PYTHONPYCACHEPREFIX") and not env.get("PYTHONDONTWRITEBYTECODE"):
         return f"cached in {env['PYTHONPYCACHEPREFIX']} (--cached-bytecode; the first run of each command fills it)"
     cached = Path(importlib.util.cache_from_source(str(REPO / "braillecheck" / "pipeline.py"))).exists()
@@ -122,7 +132,7 @@ def child(cmd) -> tuple[float, float, int, str]:
 
 
 def best(cmd, repeats: int) -> tuple[float, float]:
-    if CHILD_ENV is not None:
+    if CHILD_ENV is not USER_ENV:  # (--cached-bytecode)
         child(cmd)  # fills the bytecode cache: not counted
     runs = [child(cmd) for _ in range(repeats)]
     bad = [(rc, err) for _, _, rc, err in runs if rc not in (0, 1)]
@@ -200,7 +210,7 @@ def main():
     global CHILD_ENV
     cache = tempfile.TemporaryDirectory() if a.cached_bytecode else None
     if cache is not None:
-        CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        CHILD_ENV = {k: v for k, v in USER_ENV.items() if k != "PYTHONDONTWRITEBYTECODE"}
         CHILD_ENV["PYTHONPYCACHEPREFIX"] = cache.name
     print(f"machine: {machine()}")
     print(f"bytecode of the processes: {bytecode_note()}")
