@@ -187,9 +187,29 @@ def project(camera: SynthCamera, rvec, tvec, xy_mm: np.ndarray) -> np.ndarray:
     return px.reshape(-1, 2)
 
 
+def _block_mean(rows) -> np.ndarray:
+    """The mean of an ss x ss block of samples given as its ss rows of ss (arrays of one shape): each
+    row summed left to right, the row sums top to bottom, over ss * ss. The order of numpy's
+    `mean(axis=(1, 3))` over the (H, ss, W, ss) samples (the same floats, bit for bit, in a third of
+    its CPU: it walks the samples of each row in strides)."""
+    acc = None
+    for row in rows:
+        s = row[0].copy()
+        for v in row[1:]:
+            s += v
+        if acc is None:
+            acc = s
+        else:
+            acc += s
+    acc /= len(rows) * len(rows)
+    return acc
+
+
 def _downsample(samples: np.ndarray, ss: int) -> np.ndarray:
+    """Each pixel the mean of its ss x ss samples (`samples` (H*ss, W*ss)): (H, W)."""
     H, W = samples.shape[0] // ss, samples.shape[1] // ss
-    return samples.reshape(H, ss, W, ss).mean(axis=(1, 3))
+    v = samples.reshape(H, ss, W, ss)
+    return _block_mean([[v[:, i, :, j] for j in range(ss)] for i in range(ss)])
 
 
 # ----------------------------------------------------------------------------- sensor
@@ -294,7 +314,8 @@ def _board_samples(board: Board, Hi: np.ndarray, n: np.ndarray) -> np.ndarray:
 def render_board(camera: SynthCamera, board: Board, rvec, tvec, sensor: SensorModel, rng, ss: int = 3) -> np.ndarray:
     """A view of the board: each pixel the mean of its ss x ss samples' radiance. The board is flat
     squares: a pixel whose neighbourhood's centres (BOARD_EDGE_REACH_PX) all see one radiance sees it at
-    every sample, so only the pixels near an edge are sampled ss x ss times (the same samples and the
+    every sample, so only the pixels near an edge are sampled ss x ss times; the others' mean is that
+    of ss x ss copies of their centre sample's radiance, in the same arithmetic (the same samples and the
     same mean, byte for byte, as sampling every pixel, in a fraction of the time)."""
     import cv2
 
@@ -302,31 +323,26 @@ def render_board(camera: SynthCamera, board: Board, rvec, tvec, sensor: SensorMo
     R = _rodrigues(rvec)
     t = np.asarray(tvec, dtype=np.float64).reshape(3)
     Hi = np.linalg.inv(np.column_stack([R[:, 0], R[:, 1], t]))
-    H, W = camera.height_px, camera.width_px
     c = ss // 2
     centre = _board_samples(board, Hi, n[c::ss, c::ss])  # (H, W): a sample of each pixel
-    if ss > 1:
-        k = 2 * BOARD_EDGE_REACH_PX + 1
-        kernel = np.ones((k, k), np.uint8)
-        lo = cv2.erode(centre, kernel, borderType=cv2.BORDER_REPLICATE)
-        hi = cv2.dilate(centre, kernel, borderType=cv2.BORDER_REPLICATE)
-        edge = lo != hi
-        b = BOARD_EDGE_REACH_PX  # the frame's border: no neighbours beyond it to see an edge
-        edge[:b], edge[-b:], edge[:, :b], edge[:, -b:] = True, True, True, True
-    # in blocks of 64 pixel rows: temporaries of a few MB instead of the whole sample grid's
-    step = 64
-    rad = np.empty((H, W))
-    for r0 in range(0, H, step):
-        r1 = min(r0 + step, H)
-        samples = np.repeat(np.repeat(centre[r0:r1], ss, axis=0), ss, axis=1)
-        if ss > 1:
-            iy, ix = np.nonzero(edge[r0:r1])
-            if len(iy):
-                oy, ox = np.divmod(np.arange(ss * ss), ss)
-                sy = (iy[:, None] * ss + oy).ravel()
-                sx = (ix[:, None] * ss + ox).ravel()
-                samples[sy, sx] = _board_samples(board, Hi, n[r0 * ss + sy, sx])
-        rad[r0:r1] = _downsample(samples, ss)
+    if ss == 1:
+        return _sensor(centre, sensor, rng)
+    rad = _block_mean([[centre] * ss] * ss)
+    k = 2 * BOARD_EDGE_REACH_PX + 1
+    kernel = np.ones((k, k), np.uint8)
+    lo = cv2.erode(centre, kernel, borderType=cv2.BORDER_REPLICATE)
+    hi = cv2.dilate(centre, kernel, borderType=cv2.BORDER_REPLICATE)
+    edge = lo != hi
+    b = BOARD_EDGE_REACH_PX  # the frame's border: no neighbours beyond it to see an edge
+    edge[:b], edge[-b:], edge[:, :b], edge[:, -b:] = True, True, True, True
+    iy, ix = np.nonzero(edge)
+    # every sample of the pixels near an edge, in chunks (temporaries of a few MB)
+    step = 1 << 16
+    for k0 in range(0, len(iy), step):
+        py, px = iy[k0:k0 + step], ix[k0:k0 + step]
+        s = _board_samples(board, Hi, n[py[:, None, None] * ss + np.arange(ss)[None, :, None],
+                                        px[:, None, None] * ss + np.arange(ss)[None, None, :]])
+        rad[py, px] = _block_mean([[s[:, i, j] for j in range(ss)] for i in range(ss)])
     return _sensor(rad, sensor, rng)
 
 
@@ -833,14 +849,16 @@ def generate(outdir: str | Path, *, seed: int = 0, preset: str = "bench", width_
     truth["reference"] = {"file": f"reference{ext}", "rvec": prvec.tolist(), "tvec": list(map(float, ptvec)),
                           "corners_px": project(camera, prvec, ptvec, board.object_points()).tolist()}
     tick("reference")
+    coords = plane_coords(camera, prvec, ptvec, ss) if sheets else None  # every sheet lies there: computed once
     for name, spec in sheets:
-        truth["sheets"].append(_render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss))
+        truth["sheets"].append(_render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss,
+                                                 coords))
         tick(name)
     write_truth(outdir / "truth.json", truth)
     return truth
 
 
-def _render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss):
+def _render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng, ss, coords=None):
     dots = sheet_dots(spec, rng)
     th = math.radians(spec.rotation_deg)
     Rs = rotation_2d(th)
@@ -862,7 +880,7 @@ def _render_one_sheet(outdir, name, ext, camera, prvec, ptvec, spec, sensor, rng
         outside = [d for d in dots if not (0 <= d["x_px"] < camera.width_px and 0 <= d["y_px"] < camera.height_px)]
         if outside:
             raise BrailleCheckError(f"sheet '{name}': {len(outside)} dots fall outside the image; use a shorter text")
-    img = render_sheet(camera, prvec, ptvec, spec, dots, sensor, rng, ss)
+    img = render_sheet(camera, prvec, ptvec, spec, dots, sensor, rng, ss, coords=coords)
     fname = f"{name}{ext}"
     encode(img, outdir / fname, sensor.jpeg_quality)
     from .fileio import write_text
