@@ -120,3 +120,20 @@ def test_unknown_defect_and_preset_are_clear_errors():
         S.parse_defect("displaced_dot:colour=3")
     with pytest.raises(BrailleCheckError, match="unknown camera preset"):
         S.make_camera("fisheye")
+
+
+@pytest.mark.parametrize("ss", [2, 3])
+def test_board_view_is_the_mean_of_every_sample(ss):
+    """render_board samples only the pixels near an edge ss x ss times: its view is the one rendered from every
+    sample of every pixel (the board's radiance at each sample's plane point, each pixel's mean), byte for byte,
+    at the strongest distortion and the steepest tilts the calibration poses take."""
+    cam = S.SynthCamera("strong", 320, 240, 240.0, 240.2, 161.0, 117.0, (-0.40, 0.16, 0.0010, -0.0008, -0.02), 40.0)
+    board = S.Board(9, 6, 4.0)
+    for rv, tv in S.calibration_poses(cam, board, 3, np.random.default_rng(4)):
+        fast = S.render_board(cam, board, rv, tv, S.SensorModel(), np.random.default_rng(1), ss)
+        X, Y, valid = S.plane_coords(cam, rv, tv, ss)
+        rad = np.where(valid, S.board_radiance(board, X, Y), 0.3)
+        mean = rad.reshape(240, ss, 320, ss).mean(axis=(1, 3))
+        assert np.allclose(S._downsample(rad, ss), mean, rtol=1e-15, atol=0)
+        full = S._sensor(S._downsample(rad, ss), S.SensorModel(), np.random.default_rng(1))
+        assert np.array_equal(fast, full)
