@@ -19,7 +19,7 @@ from .filters import sample_patches
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -44,6 +44,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     signed : numpy.ndarray, optional
         With `pits`: the signed contrast, blurred as `contrast_abs` and on its window (the pits' shadow
         negative, their lit wall positive).
+    px_per_mm : float, optional
+        The image's scale: with it each edge point is weighted by its inverse variance
+        (:func:`edge_weights`); without, every ray alike.
 
     Returns
     -------
@@ -78,16 +81,19 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
             sg = None if signed is None else sample_patches(signed, centres, ray_x, ray_y, replicate=True,
                                                             origin_px=origin_px)
             profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
-        r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
+        r_half, r_steep, has_edge, peak, slope = _ray_edges(profiles, rs, step, slopes=True)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        # the centre from the half-maximum edge points (precise); the radius from the steepest
-        # descent (unbiased by blur), as the median over the rays that agree with the circle
+        # each edge point weighted by its inverse variance: the paper's noise over the edge's slope
+        weight = ok * 1.0 if px_per_mm is None else edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm)
+        # the centre from the half-maximum edge points (precise), weighted; the radius from the steepest
+        # descent (unbiased by blur), as the median over the rays that agree with the circle (the median
+        # of the shifts is robust already: weighted, it follows the few strongest rays' blur, seed 3 -0.02 mm)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
-        fitted, rr, n_in = robust_circles(ex, ey, ok)
+        fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -102,6 +108,39 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     if widths:
         return centres, radii, inliers, np.where(agree, _edge_widths(profiles, rs, step), np.nan)
     return centres, radii, inliers
+
+
+#: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast:
+#: the paper's own roughness and the sampling (the rays of a noise-free dot agree to about this); the
+#: floor of :func:`edge_weights`, so that on a clean image every ray counts alike
+EDGE_FLOOR_MM = 0.02
+#: rays beyond this many nominal radii are the paper around a dot, where its noise is read
+PAPER_REACH = 1.5
+
+
+def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: np.ndarray,
+                 ok: np.ndarray, px_per_mm: float) -> np.ndarray:
+    """Each ray's edge point's inverse variance (N, rays): 1 / ((s / g)^2 + f^2), normalised per dot.
+
+    A noise s displaces a step's crossing by s / g, g the profile's slope there (`slope`, per pixel):
+    under a steep light a pit's far wall is a weak step (a quarter of the shadow side's contrast), and
+    on a noisy image its rays scatter by 0.1-0.25 mm where the shadow side's scatter by 0.04 mm
+    (capture_random seeds 3 and 5: pits read 0.12-0.18 mm small where the weak rays fell short). s is
+    the paper's |contrast| around the dots (the median over the dots of their rays' samples beyond
+    PAPER_REACH radii, / 0.674: a normal noise's median |x| is 0.674 sigma); f is EDGE_FLOOR_MM (a clean
+    image's rays count alike).
+    """
+    far = rs > PAPER_REACH * radius_px
+    if not far.any() or not len(profiles):
+        return np.ones(ok.shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sigma = float(np.median(np.median(profiles[:, :, far].reshape(len(profiles), -1), axis=1))) / 0.674
+    floor_px = EDGE_FLOOR_MM * px_per_mm
+    var = (sigma / np.maximum(slope, 1e-9)) ** 2 + floor_px ** 2
+    w = np.where(ok, 1.0 / var, 0.0)
+    norm = w.max(axis=1, keepdims=True)
+    return np.where(norm > 0, w / np.where(norm > 0, norm, 1.0), 0.0) + np.where(ok, 1e-6, 0.0)
 
 
 def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
@@ -195,12 +234,13 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     return out
 
 
-def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
+def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float, slopes: bool = False):
     """Edge radii of ray profiles (N, rays, samples at radii `rs`, `step` apart, pixels).
 
     Returns (r_half, r_steep, has_edge, peak): the outer half-maximum crossing beyond the peak,
     the steepest descent between the peak and 1.5 px beyond that crossing (sub-sample, by a
-    parabola), whether the profile falls below half its peak at all, and the peak value.
+    parabola), whether the profile falls below half its peak at all, and the peak value; with
+    `slopes` also the steepest descent's slope (profile units per pixel, >= 0).
     """
     j_max = profiles.argmax(axis=2)
     peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
@@ -226,6 +266,8 @@ def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
     curved = np.abs(den) > 1e-12
     offset = np.where(curved, np.clip(0.5 * (ga - gb) / np.where(curved, den, 1), -0.5, 0.5), 0)
     r_steep = rs[jm] + step / 2 + offset * step
+    if slopes:
+        return r_half, r_steep, has_edge, peak, np.maximum(-gm, 0.0) / step
     return r_half, r_steep, has_edge, peak
 
 
@@ -250,7 +292,7 @@ def fit_circles(x: np.ndarray, y: np.ndarray, w: np.ndarray):
     return cx, cy, r
 
 
-def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
+def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray, weights: np.ndarray | None = None):
     """Robust circle per row of edge points: fit, keep the best 75 %, refit, reject beyond 2.5 sigma, refit.
 
     Parameters
@@ -259,6 +301,8 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
         (N, M) edge point coordinates, pixels.
     ok : numpy.ndarray
         (N, M) which points may be used.
+    weights : numpy.ndarray, optional
+        (N, M) each point's weight in the fits (its inverse variance, :func:`edge_weights`); 1 without.
 
     Returns
     -------
@@ -269,7 +313,8 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
     n_inliers : numpy.ndarray
         (N,) int.
     """
-    w = ok.astype(np.float64)
+    wt = np.ones(ok.shape) if weights is None else np.where(ok, weights, 0.0)
+    w = ok * wt
     ex0 = np.where(ok, ex, 0.0)
     ey0 = np.where(ok, ey, 0.0)
     # centre the coordinates per dot for numerical stability
@@ -281,7 +326,7 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
     res = np.where(ok, res, np.inf)
     k = np.maximum((ok.sum(1) * 0.75).astype(int), 3)
     cut = np.take_along_axis(np.sort(res, axis=1), (k - 1)[:, None], 1)
-    w = (ok & (res <= cut)).astype(np.float64)
+    w = (ok & (res <= cut)) * wt
     cx, cy, r = fit_circles(x, y, w)
     res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
     res = np.where(ok, res, np.inf)
@@ -290,9 +335,9 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
         warnings.simplefilter("ignore", RuntimeWarning)
         sigma = 1.4826 * np.nanmedian(inlier_res, axis=1)
     sigma = np.maximum(sigma, 0.15)
-    w = (ok & (res <= 2.5 * sigma[:, None] + 0.1)).astype(np.float64)
-    cx, cy, r = fit_circles(x, y, w)
-    n = w.sum(1).astype(int)
+    inl = ok & (res <= 2.5 * sigma[:, None] + 0.1)
+    cx, cy, r = fit_circles(x, y, inl * wt)
+    n = inl.sum(1)
     r[n < 8] = np.nan
     return np.stack([cx + mx, cy + my], 1), r, n
 
@@ -477,7 +522,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if pits is not None and pits.any():
         signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=pits, signed=signed)
+                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
@@ -604,9 +649,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     blurred = cache["probe"]
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                               origin_px=origin_px, pits=pits)
+                               origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
     _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                              origin_px=origin_px, pits=pits)
+                              origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
     grow = r1 - r0
     grow = grow[np.isfinite(grow)]
     with warnings.catch_warnings():
