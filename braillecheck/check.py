@@ -57,6 +57,40 @@ def decide(measurements: pd.DataFrame) -> np.ndarray:
     return np.where(~ok, "violation", np.where(margin < U, "uncertain", "ok"))
 
 
+#: kinds whose violation must be proven beyond the measurement's uncertainty (:func:`withhold_unresolved`)
+PROVEN_KINDS = ("dot_diameter",)
+
+
+def withhold_unresolved(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """Dot diameters outside their tolerance by no more than their expanded uncertainty get status
+    ``withheld`` (ok NA): the measurement cannot tell them from the tolerance (ISO 14253-1: non-conformance
+    is proven where the value lies outside the tolerance by more than U).
+
+    A dot's base edge is where its shading meets the paper's, and how far out it reads depends on the
+    light, the blur and the resolution (``DIAMETER_METHOD_MM``, the blur's correction); U says how far
+    that reading may be off. On rendered clean sheets the diameters that read outside 1.3-1.6 mm did so by
+    0.000-0.069 mm with U 0.069-0.073 (capture_random tuning seeds 3, 5, 25, 39: a pit's weak far wall under
+    a steep light, blur at 5 px/mm; benchmarks/README.md, "Session 14, missed dots and false diameters"); a
+    dot really out (the matrix's 0.9 mm dot, 0.4 mm under) is still a violation. Rows already ``withheld``
+    or ``not_measured`` are kept. Returns (measurements, the number of rows withheld here).
+    """
+    if not len(measurements) or "uncertainty_mm" not in measurements.columns:
+        return measurements, 0
+    m = measurements
+    v = m["value_mm"].to_numpy(dtype=float)
+    excess = np.maximum(m["min_mm"].to_numpy(dtype=float) - v, v - m["max_mm"].to_numpy(dtype=float))
+    U = m["uncertainty_mm"].to_numpy(dtype=float)
+    held = (m["kind"].isin(PROVEN_KINDS).to_numpy() & (m["status"] == "violation").to_numpy()
+            & np.isfinite(U) & (excess > 0) & (excess <= U))
+    if not held.any():
+        return m, 0
+    m = m.copy()
+    m.loc[held, "status"] = "withheld"
+    m["ok"] = m["ok"].astype("boolean")
+    m.loc[held, "ok"] = pd.NA
+    return m, int(held.sum())
+
+
 #: kinds whose value is an absolute size: not measured without a known scale (--px-per-mm auto)
 ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter")
 
@@ -64,7 +98,8 @@ ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diamete
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
     """The rows out of tolerance, except those whose status is ``not_measured`` (an absolute
     size under --px-per-mm auto, where the scale is the standard's nominal one) or ``withheld`` (a
-    diameter the measurement cannot tell from the tolerance: dots.clipped.withhold_large)."""
+    diameter the measurement cannot tell from the tolerance: dots.clipped.withhold_large,
+    :func:`withhold_unresolved`)."""
     bad = ~measurements["ok"].fillna(True).astype(bool)  # NA: not measured (--px-per-mm auto)
     if "status" in measurements.columns:
         bad &= ~measurements["status"].isin(["not_measured", "withheld"])

@@ -401,6 +401,17 @@ class Inspector:
             info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
             if withheld.get("warning"):
                 info.setdefault("warnings", []).append(withheld["warning"])
+        from .check import withhold_unresolved
+
+        measurements, n_unresolved = withhold_unresolved(measurements)
+        if n_unresolved:
+            info["unresolved_diameters"] = n_unresolved
+            info.setdefault("warnings", []).append(
+                f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
+                f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2), so not reported as "
+                f"violation{'s' if n_unresolved > 1 else ''} (status withheld: the measurement cannot tell); "
+                "for a verdict photograph the sheet sharper and at a higher resolution (more px/mm), with the "
+                "light between 25 and 45 deg high")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])

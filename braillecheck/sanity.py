@@ -85,9 +85,9 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
                                  "uncertainty (k = 2); see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     if n:
-        out.append(("withheld", f"{n} dot diameter(s) withheld: over the tolerance by less than a clipped edge's "
-                                "bias, so not reported as violations (status withheld in measurements.csv; the "
-                                "warning above says what to try)"))
+        out.append(("withheld", f"{n} dot diameter(s) withheld: outside the tolerance by less than a clipped edge's "
+                                "bias or their uncertainty, so not reported as violations (status withheld in "
+                                "measurements.csv; the warning above says what to try)"))
     return out
 
 
