@@ -23,6 +23,33 @@ SIGNIFICANT_SHARE = 0.1
 SMALL_DOT_SHARE = 0.6
 
 
+#: a dot seen by its dark side alone: its odd response and its dark half's response beyond this many times
+#: the candidates' threshold (3 sigma of the odd response's noise), its bright half not dark
+SHADED_THRESHOLDS = 2.0
+
+
+def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: float, idx: np.ndarray) -> np.ndarray:
+    """Candidates at the flat pixel indices `idx` whose dark side alone stands out of the noise.
+
+    :func:`~braillecheck.dots.filters.embossed_at` asks of a dot its bright side over the threshold: a
+    bump's lit half (its highlight), a pit's far half (its lit far wall). Under a steep light a facet
+    turned to the light gains at most 1 / sin(elevation) over the paper (1.17 at 59 deg) while the side
+    turned away darkens steeply: on a noisy image some dots' bright half is at the paper's level with an
+    odd response as strong as any (capture_random seed 5, pits, 58.7 deg, noise x2.3, JPEG 82: 4 of 362
+    pits, far half -0.4..+0.04 thresholds where the kept pits' median is 0.9, odd -10..-11.5 thresholds;
+    seed 10, bumps, 51.2 deg, 0.26 mm motion, noise x3.5: 1 bump, lit half +0.1, odd +9.6). Such a dot is a
+    candidate when its odd response and its dark half's are beyond SHADED_THRESHOLDS thresholds (6 sigma)
+    and its bright half is not dark (a dark mark centred there darkens both halves); the template fit and
+    the lattice then judge it as any candidate.
+    """
+    t = np.float32(SHADED_THRESHOLDS * threshold)
+    t1 = np.float32(threshold)
+    lit_v, far_v, r = np.ravel(lit)[idx], np.ravel(far)[idx], np.ravel(odd)[idx]
+    bumps = (r > t) & (far_v < -t) & (lit_v > -t1)
+    pits = (r < -t) & (lit_v < -t) & (far_v > -t1)
+    return bumps | pits
+
+
 def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
                        responses, settings, info: dict):
     """The matched detector's dots at the detection scale.
@@ -69,7 +96,8 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     def candidate(idx):  # the embossed scores over their noise, within the sheet, at the extrema only
         ok = np.ravel(inner)[idx] & np.ravel(valid)[idx]
         idx = idx[ok]
-        ok[ok] = embossed_at(lit, far, odd, threshold, idx) | embossed_at(lit_s, far_s, None, threshold_s, idx)
+        ok[ok] = (embossed_at(lit, far, odd, threshold, idx) | embossed_at(lit_s, far_s, None, threshold_s, idx)
+                  | shaded_at(lit, far, odd, threshold, idx))
         return ok
 
     seeds = signed_maxima(odd, candidate, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
