@@ -1,0 +1,60 @@
+"""Missed dots and false dot_diameter violations under a steep light on a noisy image (benchmarks/README.md,
+"Session 14, missed dots and false diameters")."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from braillecheck import scenes as SC
+from braillecheck.check import withhold_unresolved
+
+
+def _scene(seed: int):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import capture_random as CR
+
+    return SC.render_condition(CR.random_condition(seed), seed=seed)
+
+
+def test_pits_under_a_steep_noisy_light_are_all_found_and_measured_without_false_violations():
+    """capture_random tuning seed 5: a one-sided sheet from its back (pits), light 58.7 deg high, noise x2.3,
+    JPEG 82, 8.8 px/mm. Under a steep light a pit's lit far wall gains little over the paper, and on a noisy
+    image (a) 4 pits' far half was at the paper's level, so the candidate test, which asked for it, dropped
+    them although their odd response was as strong as any (recall 98.9 %), and (b) the weak far-wall rays
+    fell short, every ray counting alike in the base circle: pits read -0.040 mm (median) down to -0.179,
+    U covering 75 % of the errors, one false violation (1.274 mm). Now every pit is found, the diameters'
+    U covers >= 90 % of their errors, none is off by 0.15 mm, and nothing is withheld or reported."""
+    scene = _scene(5)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    ev = SC.evaluate(scene, res)
+    assert ev["recall"] == 1.0 and ev["precision"] == 1.0, (ev["recall"], ev["precision"])
+    truth = pd.DataFrame(scene.truth["dots"])
+    dots = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
+    pairs = SC._match(dots[["x_px", "y_px"]].to_numpy(), truth[["x_px", "y_px"]].to_numpy(),
+                      SC.MATCH_MM * truth["scale_px_per_mm"].to_numpy())
+    U = res.measurements[res.measurements["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]
+    err = np.array([dots.loc[i, "diameter_mm"] - truth.loc[j, "diameter_mm"] for i, j in pairs])
+    u = np.array([U[dots.loc[i, "dot_id"]] for i, _ in pairs])
+    assert np.mean(np.abs(err) <= u) >= 0.9, np.mean(np.abs(err) <= u)
+    assert np.abs(err).max() < 0.15, np.abs(err).max()
+    assert res.summary["counts"]["withheld"] == 0
+    assert len(res.violations) == 0, res.violations[["kind", "line", "cell", "dot_a", "value_mm"]]
+
+
+def test_a_diameter_outside_by_less_than_its_uncertainty_is_withheld_not_a_violation():
+    """ISO 14253-1: non-conformance is proven beyond U. A diameter 0.02 mm over 1.6 mm with U 0.07 is withheld
+    (ok NA); the same with U 0.01, and a 0.9 mm dot (0.4 mm under), are violations; a pitch outside by less
+    than its U is left as it was (diameters only)."""
+    m = pd.DataFrame(dict(kind=["dot_diameter", "dot_diameter", "dot_diameter", "cell", "dot_diameter"],
+                          value_mm=[1.62, 1.62, 0.9, 6.25, 1.45], min_mm=[1.3, 1.3, 1.3, 5.8, 1.3],
+                          max_mm=[1.6, 1.6, 1.6, 6.2, 1.6], uncertainty_mm=[0.07, 0.01, 0.07, 0.07, 0.07],
+                          status=["violation", "violation", "violation", "violation", "ok"],
+                          ok=[False, False, False, False, True]))
+    out, n = withhold_unresolved(m)
+    assert n == 1
+    assert out["status"].tolist() == ["withheld", "violation", "violation", "violation", "ok"]
+    assert pd.isna(out.loc[0, "ok"]) and out.loc[1:, "ok"].tolist() == [False, False, False, True]
