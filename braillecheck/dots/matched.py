@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from scipy.ndimage import map_coordinates
 
 from .filters import embossed_at, half_responses, noise_sigma
 from .light import bump_sign_from_templates, given_light_doubt, width_cue
@@ -26,9 +27,15 @@ SMALL_DOT_SHARE = 0.6
 #: a dot seen by its dark side alone: its odd response and its dark half's response beyond this many times
 #: the candidates' threshold (3 sigma of the odd response's noise), its bright half not dark
 SHADED_THRESHOLDS = 2.0
+#: and no response of the other sign within this many nominal radii on its dark side (:func:`shaded_at`) as
+#: strong as this share of its own (a dot's own side lobe there: 0.66-0.84 of its main lobe on capture_random seed
+#: 5's pits; a bump casting the shadow a shaded pit would be: 0.75-2.6, median 1.8, on seed 12's)
+SHADED_REACH = 3.0
+SHADED_OTHER_SHARE = 1.0
 
 
-def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: float, idx: np.ndarray) -> np.ndarray:
+def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: float, idx: np.ndarray,
+              light_unit: np.ndarray, radius_px: float) -> np.ndarray:
     """Candidates at the flat pixel indices `idx` whose dark side alone stands out of the noise.
 
     :func:`~braillecheck.dots.filters.embossed_at` asks of a dot its bright side over the threshold: a
@@ -38,16 +45,34 @@ def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: floa
     odd response as strong as any (capture_random seed 5, pits, 58.7 deg, noise x2.3, JPEG 82: 4 of 362
     pits, far half -0.4..+0.04 thresholds where the kept pits' median is 0.9, odd -10..-11.5 thresholds;
     seed 10, bumps, 51.2 deg, 0.26 mm motion, noise x3.5: 1 bump, lit half +0.1, odd +9.6). Such a dot is a
-    candidate when its odd response and its dark half's are beyond SHADED_THRESHOLDS thresholds (6 sigma)
-    and its bright half is not dark (a dark mark centred there darkens both halves); the template fit and
-    the lattice then judge it as any candidate.
+    candidate when its odd response and its dark half's are beyond SHADED_THRESHOLDS thresholds (6 sigma),
+    its bright half is not dark (a dark mark centred there darkens both halves), and no dot of the other
+    sign as strong as itself (SHADED_OTHER_SHARE) lies within SHADED_REACH nominal radii on the side its dark
+    half faces: a bump's cast shadow under a low light is a pit's dark half without its lit wall, beside the
+    stronger bump (seed 12, 16.8 deg: without this the shadows outnumbered the bumps and the sheet's sign
+    turned; a dot's own side lobe there is weaker than its main lobe). The template fit and the
+    lattice then judge it as any candidate.
     """
     t = np.float32(SHADED_THRESHOLDS * threshold)
     t1 = np.float32(threshold)
     lit_v, far_v, r = np.ravel(lit)[idx], np.ravel(far)[idx], np.ravel(odd)[idx]
     bumps = (r > t) & (far_v < -t) & (lit_v > -t1)
     pits = (r < -t) & (lit_v < -t) & (far_v > -t1)
-    return bumps | pits
+    shaded = bumps | pits
+    if shaded.any():
+        ys, xs = np.divmod(idx[shaded], odd.shape[1])
+        sign = np.where(bumps[shaded], 1.0, -1.0)
+        # the other sign's dot a pit's shadow would be cast by lies towards the light (a bump's shadow), and
+        # the pit a bump's dark half would be the lit rim of lies away from it
+        other = np.zeros(len(xs))
+        for k in np.arange(1.0, SHADED_REACH + 0.01, 0.5):
+            px = xs - sign * k * radius_px * light_unit[0]
+            py = ys - sign * k * radius_px * light_unit[1]
+            other = np.maximum(other, -sign * map_coordinates(odd, [py, px], order=1, mode="nearest"))
+        keep = shaded.copy()
+        keep[shaded] = other < SHADED_OTHER_SHARE * np.abs(r[shaded])
+        shaded = keep
+    return shaded
 
 
 def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float, light_unit: np.ndarray,
@@ -97,7 +122,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
         ok = np.ravel(inner)[idx] & np.ravel(valid)[idx]
         idx = idx[ok]
         ok[ok] = (embossed_at(lit, far, odd, threshold, idx) | embossed_at(lit_s, far_s, None, threshold_s, idx)
-                  | shaded_at(lit, far, odd, threshold, idx))
+                  | shaded_at(lit, far, odd, threshold, idx, light_unit, radius_px))
         return ok
 
     seeds = signed_maxima(odd, candidate, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
