@@ -57,22 +57,25 @@ def decide(measurements: pd.DataFrame) -> np.ndarray:
     return np.where(~ok, "violation", np.where(margin < U, "uncertain", "ok"))
 
 
-#: kinds whose violation must be proven beyond the measurement's uncertainty (:func:`withhold_unresolved`)
+#: kinds whose violation must be proven beyond the measurement's uncertainty (:func:`unresolved_diameters`)
 PROVEN_KINDS = ("dot_diameter",)
 
 
-def withhold_unresolved(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+def unresolved_diameters(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     """Dot diameters outside their tolerance by no more than their expanded uncertainty get status
-    ``withheld`` (ok NA): the measurement cannot tell them from the tolerance (ISO 14253-1: non-conformance
-    is proven where the value lies outside the tolerance by more than U).
+    ``uncertain`` (ok NA) instead of ``violation``: ISO 14253-1 proves non-conformance only where the value
+    lies outside the tolerance by more than U, so these are in the uncertainty zone, as a value inside the
+    tolerance by less than U is (:func:`decide`'s ``uncertain``, ok True). Such a row is counted in
+    ``counts.uncertain`` and shown in measurements.csv, but not in violations.csv.
 
     A dot's base edge is where its shading meets the paper's, and how far out it reads depends on the
     light, the blur and the resolution (``DIAMETER_METHOD_MM``, the blur's correction); U says how far
     that reading may be off. On rendered clean sheets the diameters that read outside 1.3-1.6 mm did so by
-    0.000-0.069 mm with U 0.069-0.073 (capture_random tuning seeds 3, 5, 25, 39: a pit's weak far wall under
-    a steep light, blur at 5 px/mm; benchmarks/README.md, "Session 14, missed dots and false diameters"); a
-    dot really out (the matrix's 0.9 mm dot, 0.4 mm under) is still a violation. Rows already ``withheld``
-    or ``not_measured`` are kept. Returns (measurements, the number of rows withheld here).
+    0.000-0.111 mm with U 0.065-0.165 (capture_random tuning seeds 3, 5, 25, 39, 46, 55, 57, 65: a pit's weak
+    far wall under a steep light, blur at 5 px/mm; benchmarks/README.md, "Session 15, missed dots and false
+    diameters"); a dot really out (the matrix's 0.9 mm dot, 0.4 mm under) is still a violation. Pitches are
+    decided by their value (their U is a tenth of their tolerance band). Rows already ``withheld`` or
+    ``not_measured`` are kept. Returns (measurements, the number of rows made uncertain here).
     """
     if not len(measurements) or "uncertainty_mm" not in measurements.columns:
         return measurements, 0
@@ -85,9 +88,9 @@ def withhold_unresolved(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]:
     if not held.any():
         return m, 0
     m = m.copy()
-    m.loc[held, "status"] = "withheld"
+    m.loc[held, "status"] = "uncertain"
     m["ok"] = m["ok"].astype("boolean")
-    m.loc[held, "ok"] = pd.NA
+    m.loc[held, "ok"] = pd.NA  # neither proven in nor out (a script filtering on ok == False counts none)
     return m, int(held.sum())
 
 
@@ -97,10 +100,10 @@ ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diamete
 
 def violations(measurements: pd.DataFrame) -> pd.DataFrame:
     """The rows out of tolerance, except those whose status is ``not_measured`` (an absolute
-    size under --px-per-mm auto, where the scale is the standard's nominal one) or ``withheld`` (a
-    diameter the measurement cannot tell from the tolerance: dots.clipped.withhold_large,
-    :func:`withhold_unresolved`)."""
-    bad = ~measurements["ok"].fillna(True).astype(bool)  # NA: not measured (--px-per-mm auto)
+    size under --px-per-mm auto, where the scale is the standard's nominal one), ``withheld`` (a
+    diameter over the tolerance by less than a clipped edge's bias: dots.clipped.withhold_large) or
+    ``uncertain`` (a diameter outside by less than its U: :func:`unresolved_diameters`)."""
+    bad = ~measurements["ok"].fillna(True).astype(bool)  # NA: not measured, withheld, not proven
     if "status" in measurements.columns:
-        bad &= ~measurements["status"].isin(["not_measured", "withheld"])
+        bad &= ~measurements["status"].isin(["not_measured", "withheld", "uncertain"])
     return measurements[bad].reset_index(drop=True)

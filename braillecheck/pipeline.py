@@ -417,17 +417,17 @@ class Inspector:
             info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
             if withheld.get("warning"):
                 info.setdefault("warnings", []).append(withheld["warning"])
-        from .check import withhold_unresolved
+        from .check import unresolved_diameters
 
-        measurements, n_unresolved = withhold_unresolved(measurements)
+        measurements, n_unresolved = unresolved_diameters(measurements)
         if n_unresolved:
             info["unresolved_diameters"] = n_unresolved
             info.setdefault("warnings", []).append(
                 f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
-                f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2), so not reported as "
-                f"violation{'s' if n_unresolved > 1 else ''} (status withheld: the measurement cannot tell); "
-                "for a verdict photograph the sheet sharper and at a higher resolution (more px/mm), with the "
-                "light between 25 and 45 deg high")
+                f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
+                f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
+                "measurements.csv); for a verdict photograph the sheet sharper and at a higher resolution (more "
+                "px/mm), with the light between 25 and 45 deg high")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
@@ -438,6 +438,7 @@ class Inspector:
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
+        summary["counts"]["uncertain_outside"] = n_unresolved  # of those, read outside the tolerance (diameters)
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())

@@ -81,13 +81,16 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
     out = [("warning", w) for w in summary.get("warnings", [])]
     n = summary.get("counts", {}).get("uncertain", 0)
     if n:
-        out.append(("uncertain", f"{n} measurement(s) uncertain: inside the tolerance by less than their expanded "
-                                 "uncertainty (k = 2); see the status column of measurements.csv"))
+        out_n = summary.get("counts", {}).get("uncertain_outside", 0)
+        where = (f"within their expanded uncertainty (k = 2) of the tolerance: {n - out_n} inside it, {out_n} dot "
+                 "diameter(s) outside it (not proven violations, so not reported as such)" if out_n else
+                 "inside the tolerance by less than their expanded uncertainty (k = 2)")
+        out.append(("uncertain", f"{n} measurement(s) uncertain: {where}; see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     if n:
-        out.append(("withheld", f"{n} dot diameter(s) withheld: outside the tolerance by less than a clipped edge's "
-                                "bias or their uncertainty, so not reported as violations (status withheld in "
-                                "measurements.csv; the warning above says what to try)"))
+        out.append(("withheld", f"{n} dot diameter(s) withheld: over the tolerance by less than a clipped edge's "
+                                "bias, so not reported as violations (status withheld in measurements.csv; the "
+                                "warning above says what to try)"))
     return out
 
 

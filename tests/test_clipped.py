@@ -81,12 +81,18 @@ def test_a_cluster_of_oversized_dots_in_the_hot_spot_is_reported_not_offset_away
         f"undersized_dot:line={r.line},cell={r.cell},dot={r.dot},diameter_mm=1.75" for r in big.itertuples())), seed=9)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     v = res.violations
-    dia = v[v["kind"] == "dot_diameter"]
+    m = res.measurements
+    dia = m[(m["kind"] == "dot_diameter") & ((m["status"] == "violation") | (m["status"] == "uncertain")
+                                             & (m["value_mm"] > m["max_mm"]))]
     hit = dia.merge(big[["line", "cell", "dot"]], left_on=["line", "cell", "dot_a"], right_on=["line", "cell", "dot"])
     found = res.dots.merge(big[["line", "cell", "dot"]], on=["line", "cell", "dot"])
-    # every big dot found is reported, and nothing else; the 5 nearest the hot spot's centre are not found
-    # (1.75 mm dots 0.75 mm apart in the clipped glare: README "Known limits")
+    # every big dot found is reported over the limit, and nothing else: a violation, or where it reads over by
+    # less than its U (ISO 14253-1: not proven) uncertain, not in violations; the 5 nearest the hot spot's
+    # centre are not found (1.75 mm dots 0.75 mm apart in the clipped glare: README "Known limits")
     assert len(found) >= 30 and len(hit) == len(found), (len(found), len(hit), sorted(dia["value_mm"].round(3)))
-    assert len(v) == len(hit), v[["kind", "line", "cell", "dot_a", "value_mm"]]
+    unproven = hit[hit["status"] == "uncertain"]
+    assert (unproven["value_mm"] - unproven["max_mm"] <= unproven["uncertainty_mm"]).all()
+    assert unproven["ok"].isna().all() and res.summary["counts"]["uncertain_outside"] == len(unproven)
+    assert len(v) == (hit["status"] == "violation").sum(), v[["kind", "line", "cell", "dot_a", "value_mm"]]
     clipped = res.summary["detection"]["clipped"]
     assert clipped["clipped_dots"] >= 20 and not clipped["offset_mm"] and clipped["offset_kept_mm"]["bumps"] > 0.1

@@ -1,5 +1,5 @@
 """Missed dots and false dot_diameter violations under a steep light on a noisy image (benchmarks/README.md,
-"Session 14, missed dots and false diameters")."""
+"Session 15, missed dots and false diameters")."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from braillecheck import scenes as SC
-from braillecheck.check import withhold_unresolved
+from braillecheck.check import unresolved_diameters, violations
 
 
 def _scene(seed: int):
@@ -27,7 +27,8 @@ def test_pits_under_a_steep_noisy_light_are_all_found_and_measured_without_false
     them although their odd response was as strong as any (recall 98.9 %), and (b) the weak far-wall rays
     fell short, every ray counting alike in the base circle: pits read -0.040 mm (median) down to -0.179,
     U covering 75 % of the errors, one false violation (1.274 mm). Now every pit is found, the diameters'
-    U covers >= 90 % of their errors, none is off by 0.15 mm, and nothing is withheld or reported."""
+    U covers >= 90 % of their errors, none is off by 0.15 mm, and none is outside the tolerance at all (neither
+    a violation nor an unproven one, status uncertain with ok NA)."""
     scene = _scene(5)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     ev = SC.evaluate(scene, res)
@@ -41,20 +42,21 @@ def test_pits_under_a_steep_noisy_light_are_all_found_and_measured_without_false
     u = np.array([U[dots.loc[i, "dot_id"]] for i, _ in pairs])
     assert np.mean(np.abs(err) <= u) >= 0.9, np.mean(np.abs(err) <= u)
     assert np.abs(err).max() < 0.15, np.abs(err).max()
-    assert res.summary["counts"]["withheld"] == 0
+    assert res.summary["counts"]["withheld"] == 0 and res.summary["counts"]["uncertain_outside"] == 0
     assert len(res.violations) == 0, res.violations[["kind", "line", "cell", "dot_a", "value_mm"]]
 
 
-def test_a_diameter_outside_by_less_than_its_uncertainty_is_withheld_not_a_violation():
-    """ISO 14253-1: non-conformance is proven beyond U. A diameter 0.02 mm over 1.6 mm with U 0.07 is withheld
-    (ok NA); the same with U 0.01, and a 0.9 mm dot (0.4 mm under), are violations; a pitch outside by less
-    than its U is left as it was (diameters only)."""
+def test_a_diameter_outside_by_less_than_its_uncertainty_is_uncertain_not_a_violation():
+    """ISO 14253-1: non-conformance is proven beyond U. A diameter 0.02 mm over 1.6 mm with U 0.07 is uncertain
+    (ok NA, not in violations); the same with U 0.01, and a 0.9 mm dot (0.4 mm under), are violations; a pitch
+    outside by less than its U is left as it was (diameters only); a row inside the tolerance keeps its status."""
     m = pd.DataFrame(dict(kind=["dot_diameter", "dot_diameter", "dot_diameter", "cell", "dot_diameter"],
-                          value_mm=[1.62, 1.62, 0.9, 6.25, 1.45], min_mm=[1.3, 1.3, 1.3, 5.8, 1.3],
+                          value_mm=[1.62, 1.62, 0.9, 6.25, 1.58], min_mm=[1.3, 1.3, 1.3, 5.8, 1.3],
                           max_mm=[1.6, 1.6, 1.6, 6.2, 1.6], uncertainty_mm=[0.07, 0.01, 0.07, 0.07, 0.07],
-                          status=["violation", "violation", "violation", "violation", "ok"],
+                          status=["violation", "violation", "violation", "violation", "uncertain"],
                           ok=[False, False, False, False, True]))
-    out, n = withhold_unresolved(m)
+    out, n = unresolved_diameters(m)
     assert n == 1
-    assert out["status"].tolist() == ["withheld", "violation", "violation", "violation", "ok"]
+    assert out["status"].tolist() == ["uncertain", "violation", "violation", "violation", "uncertain"]
     assert pd.isna(out.loc[0, "ok"]) and out.loc[1:, "ok"].tolist() == [False, False, False, True]
+    assert violations(out)["value_mm"].tolist() == [1.62, 0.9, 6.25]

@@ -86,14 +86,17 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        # each edge point weighted by its inverse variance: the paper's noise over the edge's slope
-        weight = ok * 1.0 if px_per_mm is None else edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm)
-        # the centre from the half-maximum edge points (precise), weighted; the radius from the steepest
-        # descent (unbiased by blur), as the median over the rays that agree with the circle (the median
-        # of the shifts is robust already: weighted, it follows the few strongest rays' blur, seed 3 -0.02 mm)
+        # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
+        # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
+        # steepest descent (unbiased by blur), as the median over the rays that agree with the circle (the
+        # median of the shifts is robust already: weighted, it follows the few strongest rays' blur)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
-        fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
+        fitted, rr, n_in = robust_circles(ex, ey, ok)
+        if px_per_mm is not None:
+            off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
+            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -110,16 +113,41 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     return centres, radii, inliers
 
 
-#: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast:
-#: the paper's own roughness and the sampling (the rays of a noise-free dot agree to about this); the
-#: floor of :func:`edge_weights`, so that on a clean image every ray counts alike
+#: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast: the
+#: sampling (the rays of a noise-free rendered dot agree to about this); the least of :func:`edge_weights`'
+#: shape term, so that on a clean image every ray counts alike
 EDGE_FLOOR_MM = 0.02
 #: rays beyond this many nominal radii are the paper around a dot, where its noise is read
 PAPER_REACH = 1.5
+#: quantile bins of the rays' predicted noise variance over which :func:`edge_variance_model` is fitted
+EDGE_BINS = 6
 
 
-def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: np.ndarray,
-                 ok: np.ndarray, px_per_mm: float) -> np.ndarray:
+def edge_variance_model(noise_var: np.ndarray, ok: np.ndarray, off_px: np.ndarray | None,
+                        floor_var: float) -> tuple[float, float]:
+    """(a, f^2) of the rays' edge variance a * noise_var + f^2 (:func:`edge_weights`), fitted to the edge
+    points' distances from a circle `off_px` over EDGE_BINS quantile bins of `noise_var` (each bin's
+    variance 1.4826 MAD squared); (1, floor_var) without `off_px` or with under 20 rays per bin."""
+    if off_px is None:
+        return 1.0, floor_var
+    use = ok & np.isfinite(off_px) & np.isfinite(noise_var)
+    if use.sum() < 20 * EDGE_BINS:
+        return 1.0, floor_var
+    nv, off = noise_var[use], off_px[use]
+    order = np.argsort(nv)
+    x, y = [], []
+    for part in np.array_split(order, EDGE_BINS):
+        x.append(float(np.median(nv[part])))
+        y.append(float((1.4826 * np.median(np.abs(off[part] - np.median(off[part])))) ** 2))
+    x, y = np.array(x), np.array(y)
+    gain, shape = np.polyfit(x, y, 1) if np.ptp(x) > 0 else (0.0, float(np.mean(y)))
+    if gain <= 0:
+        gain, shape = 0.0, float(np.mean(y))
+    return float(gain), float(max(shape, floor_var))
+
+
+def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: np.ndarray, ok: np.ndarray,
+                 px_per_mm: float, off_px: np.ndarray | None = None, pits: np.ndarray | None = None) -> np.ndarray:
     """Each ray's edge point's inverse variance (N, rays): 1 / ((s / g)^2 + f^2), normalised per dot.
 
     A noise s displaces a step's crossing by s / g, g the profile's slope there (`slope`, per pixel):
@@ -127,20 +155,42 @@ def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: 
     on a noisy image its rays scatter by 0.1-0.25 mm where the shadow side's scatter by 0.04 mm
     (capture_random seeds 3 and 5: pits read 0.12-0.18 mm small where the weak rays fell short). s is
     the paper's |contrast| around the dots (the median over the dots of their rays' samples beyond
-    PAPER_REACH radii, / 0.674: a normal noise's median |x| is 0.674 sigma); f is EDGE_FLOOR_MM (a clean
-    image's rays count alike).
+    PAPER_REACH radii, / 0.674: a normal noise's median |x| is 0.674 sigma).
+
+    That model is checked on the sheet itself: `off_px`, each ray's edge point's distance from the
+    unweighted circle (pixels), has a variance a (s / g)^2 + f^2, fitted over the rays binned by their
+    (s / g)^2 (EDGE_BINS quantile bins, each bin's robust variance, least squares, a >= 0, f >= EDGE_FLOOR_MM).
+    a is near 1 where the noise places the edges (a steep light's weak walls on a noisy image); f is the dots'
+    own scatter about a circle, whatever the noise: a hand-embossed dot is no circle (DSBI's pages, where the
+    scatter does not follow 1 / g: weighted by the noise term alone, M+1's rays counted as 12 of 21 and 8 more
+    of its paper's marks were placed). a and f are measured for each kind of dot on its own (`pits`: bumps and
+    pits shade differently), so that a dot's weights do not depend on which other side is inspected with it.
+    Without `off_px`, a = 1 and f = EDGE_FLOOR_MM.
     """
+    w = np.zeros(ok.shape)
+    if not len(profiles):
+        return w
     far = rs > PAPER_REACH * radius_px
-    if not far.any() or not len(profiles):
-        return np.ones(ok.shape)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        sigma = float(np.median(np.median(profiles[:, :, far].reshape(len(profiles), -1), axis=1))) / 0.674
     floor_px = EDGE_FLOOR_MM * px_per_mm
-    var = (sigma / np.maximum(slope, 1e-9)) ** 2 + floor_px ** 2
-    w = np.where(ok, 1.0 / var, 0.0)
-    norm = w.max(axis=1, keepdims=True)
-    return np.where(norm > 0, w / np.where(norm > 0, norm, 1.0), 0.0) + np.where(ok, 1e-6, 0.0)
+    kinds = [np.ones(len(profiles), bool)] if pits is None else [~pits, pits]
+    for kind in kinds:
+        if not kind.any():
+            continue
+        if not far.any():
+            w[kind] = ok[kind]
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sigma = float(np.median(np.median(profiles[kind][:, :, far].reshape(int(kind.sum()), -1), axis=1))) / 0.674
+        # (a crossing is displaced by at most a radius: the rays reach 1.9)
+        noise_var = np.minimum((sigma / np.maximum(slope[kind], 1e-9)) ** 2, radius_px ** 2)
+        gain, shape_var = edge_variance_model(noise_var, ok[kind], None if off_px is None else off_px[kind],
+                                              floor_px ** 2)
+        noise_var = gain * noise_var
+        wk = np.where(ok[kind], 1.0 / (noise_var + shape_var), 0.0)
+        norm = wk.max(axis=1, keepdims=True)
+        w[kind] = np.where(norm > 0, wk / np.where(norm > 0, norm, 1.0), 0.0) + np.where(ok[kind], 1e-6, 0.0)
+    return w
 
 
 def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:

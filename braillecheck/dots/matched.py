@@ -32,10 +32,30 @@ SHADED_THRESHOLDS = 2.0
 #: 5's pits; a bump casting the shadow a shaded pit would be: 0.75-2.6, median 1.8, on seed 12's)
 SHADED_REACH = 3.0
 SHADED_OTHER_SHARE = 1.0
+#: and only on a sheet whose dots of that sign, seen by both halves as strong, have a bright half under this share
+#: of their dark half (the median's over the median's): the light is steep. A Lambertian wall of slope a lit from
+#: an elevation e brightens by sin(e + a) - sin(e) and darkens by sin(e) - sin(e - a) (nothing under e < a): 40 deg
+#: walls give 0.25 at 59 deg, 0.47 at 45 deg, 0.88 at 30 deg. Measured: capture_random seeds 5 (pits, 58.7 deg) 0.14,
+#: 46 (pits, 59.4 deg) 0.21, 10 (bumps, 51.2 deg) 0.25; seed 12 (bumps, 16.8 deg) 0.60; DSBI's flatbed scans 1.4-1.7
+#: (a bump's top on the glass is its brightest part), where the marks seen by their dark side alone are the paper's
+#: texture and the other face's pits (M+1, M+2 fell to 73-79 dots without this)
+SHADED_STEEP_RATIO = 0.5
+#: the least number of such dots the share is measured on (fewer: no dot is taken by its dark side alone)
+SHADED_MIN_DOTS = 10
+
+
+def steep_for_shading(bright: np.ndarray, dark: np.ndarray) -> tuple[bool, float]:
+    """Whether dots whose bright and dark halves' responses are `bright`, `dark` (one sign's, seen by both
+    halves) show the steep light's shading (:data:`SHADED_STEEP_RATIO`), and their median share."""
+    if len(dark) < SHADED_MIN_DOTS or not np.median(dark) > 0:
+        return False, float("nan")
+    share = float(np.median(bright) / np.median(dark))
+    return share <= SHADED_STEEP_RATIO, share
 
 
 def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: float, idx: np.ndarray,
-              light_unit: np.ndarray, radius_px: float) -> np.ndarray:
+              light_unit: np.ndarray, radius_px: float, embossed: np.ndarray | None = None,
+              notes: dict | None = None) -> np.ndarray:
     """Candidates at the flat pixel indices `idx` whose dark side alone stands out of the noise.
 
     :func:`~braillecheck.dots.filters.embossed_at` asks of a dot its bright side over the threshold: a
@@ -52,12 +72,29 @@ def shaded_at(lit: np.ndarray, far: np.ndarray, odd: np.ndarray, threshold: floa
     stronger bump (seed 12, 16.8 deg: without this the shadows outnumbered the bumps and the sheet's sign
     turned; a dot's own side lobe there is weaker than its main lobe). The template fit and the
     lattice then judge it as any candidate.
+
+    A missing bright half is a dot's only where the light is steep enough that its shading explains it:
+    `embossed` (at `idx`, the candidates :func:`~braillecheck.dots.filters.embossed_at` takes) are the
+    sheet's dots seen by both halves; of those of a sign as strong as a shaded one must be, the bright
+    half's median over the dark half's must be at most SHADED_STEEP_RATIO (:func:`steep_for_shading`),
+    else no candidate of that sign is taken by its dark side (without `embossed`, none). `notes` gets per
+    sign the share and the number of dots it was measured on.
     """
     t = np.float32(SHADED_THRESHOLDS * threshold)
     t1 = np.float32(threshold)
     lit_v, far_v, r = np.ravel(lit)[idx], np.ravel(far)[idx], np.ravel(odd)[idx]
     bumps = (r > t) & (far_v < -t) & (lit_v > -t1)
     pits = (r < -t) & (lit_v < -t) & (far_v > -t1)
+    for kind, sel, bright, dark in (("bumps", r > t, lit_v, -far_v), ("pits", r < -t, far_v, -lit_v)):
+        seen = sel if embossed is None else sel & embossed
+        steep, share = steep_for_shading(bright[seen], dark[seen]) if embossed is not None else (False, np.nan)
+        if notes is not None and seen.any():
+            notes[kind] = {"bright_over_dark": round(share, 3), "dots": int(seen.sum()), "steep": bool(steep)}
+        if not steep:
+            if kind == "bumps":
+                bumps[:] = False
+            else:
+                pits[:] = False
     shaded = bumps | pits
     if shaded.any():
         ys, xs = np.divmod(idx[shaded], odd.shape[1])
@@ -121,12 +158,21 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     def candidate(idx):  # the embossed scores over their noise, within the sheet, at the extrema only
         ok = np.ravel(inner)[idx] & np.ravel(valid)[idx]
         idx = idx[ok]
-        ok[ok] = (embossed_at(lit, far, odd, threshold, idx) | embossed_at(lit_s, far_s, None, threshold_s, idx)
-                  | shaded_at(lit, far, odd, threshold, idx, light_unit, radius_px))
+        seen = embossed_at(lit, far, odd, threshold, idx)
+        seen_s = embossed_at(lit_s, far_s, None, threshold_s, idx)
+        notes: dict = {}
+        dark_only = shaded_at(lit, far, odd, threshold, idx, light_unit, radius_px, seen, notes) & ~seen & ~seen_s
+        for kind in notes:
+            shading.setdefault(kind, notes[kind])["added"] = int(dark_only.sum())
+        ok[ok] = seen | seen_s | dark_only
         return ok
+
+    shading: dict = {}  # per sign: the share of the dots' bright half, and the candidates taken by their dark side
 
     seeds = signed_maxima(odd, candidate, odd_window_px(px_per_mm * settings.min_pitch_mm * 0.6))
     info["candidates"] = int(len(seeds))
+    if shading:
+        info["candidates_shaded"] = shading
     check_candidate_count(len(seeds))
     response = odd[seeds[:, 1].astype(int), seeds[:, 0].astype(int)] if len(seeds) else np.zeros(0)
     centres = subpixel_peaks(odd, seeds, response)
