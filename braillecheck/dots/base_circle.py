@@ -86,22 +86,19 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        # the centre from the half-maximum edge points (precise); the radius from the steepest descent
-        # (unbiased by blur), as the median over the rays that agree with the circle (the median of the
-        # shifts is robust already: weighted, it follows the few strongest rays' blur)
+        # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
+        # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
+        # steepest descent (unbiased by blur), as the median over the rays that agree with the circle (the
+        # median of the shifts is robust already: weighted, it follows the few strongest rays' blur)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
         fitted, rr, n_in = robust_circles(ex, ey, ok)
+        if px_per_mm is not None:
+            off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
+            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
-        if px_per_mm is not None:
-            # the radius of the circle fitted with each edge point weighted by its inverse variance (the
-            # paper's noise over the edge's slope, and the dots' own scatter about a circle); the centre stays
-            # the unweighted circle's: weighted, it moved the dots' positions (capture_random seed 12, bumps
-            # under a 16.8 deg light: position rms 0.007 -> 0.017 mm) where the radius is what needed it
-            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, dist - rr[:, None], pits)
-            r_weighted = robust_circles(ex, ey, ok, weight)[1]
-            rr = np.where(np.isfinite(rr) & np.isfinite(r_weighted), r_weighted, rr)
         shift = np.where(agree, r_steep - r_half, np.nan)
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
