@@ -23,7 +23,7 @@ SPLIT_MIN_DOTS = 200
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None, split: bool = True):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None, split: bool = True):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -48,9 +48,12 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     signed : numpy.ndarray, optional
         With `pits`: the signed contrast, blurred as `contrast_abs` and on its window (the pits' shadow
         negative, their lit wall positive).
+    px_per_mm : float, optional
+        The image's scale: with it each edge point is weighted by its inverse variance
+        (:func:`edge_weights`); without, every ray alike.
     split : bool
-        Many dots without pits are fitted in two halves on two threads (:data:`SPLIT_MIN_DOTS`): the same
-        numbers as in one piece.
+        Many dots without pits, unweighted, are fitted in two halves on two threads (:data:`SPLIT_MIN_DOTS`):
+        the same numbers as in one piece (the weights' noise model is fitted over all the dots of a call).
 
     Returns
     -------
@@ -68,7 +71,8 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     if n == 0:
         empty = (centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int))
         return empty + (np.zeros(0),) if widths else empty
-    if split and n >= 2 * SPLIT_MIN_DOTS and (pits is None or not pits.any()) and parallel_threads() >= 2:
+    if (split and px_per_mm is None and n >= 2 * SPLIT_MIN_DOTS and (pits is None or not pits.any())
+            and parallel_threads() >= 2):
         # every dot's fit is its own (without pits: their lobes are judged against all pits' paper), and
         # numpy lets go of the interpreter's lock in its array loops: the two halves of the dots on two
         # threads, the same numbers bit for bit
@@ -101,16 +105,22 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
             sg = None if signed is None else sample_patches(signed, centres, ray_x, ray_y, replicate=True,
                                                             origin_px=origin_px)
             profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
-        r_half, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
+        r_half, r_steep, has_edge, peak, slope = _ray_edges(profiles, rs, step, slopes=True)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        # the centre from the half-maximum edge points (precise); the radius from the steepest
-        # descent (unbiased by blur), as the median over the rays that agree with the circle
+        # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
+        # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
+        # steepest descent (unbiased by blur), as the median over the rays that agree with the circle (the
+        # median of the shifts is robust already: weighted, it follows the few strongest rays' blur)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
         fitted, rr, n_in = robust_circles(ex, ey, ok)
+        if px_per_mm is not None:
+            off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
+            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -125,6 +135,86 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     if widths:
         return centres, radii, inliers, np.where(agree, _edge_widths(profiles, rs, step), np.nan)
     return centres, radii, inliers
+
+
+#: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast: the
+#: sampling (the rays of a noise-free rendered dot agree to about this); the least of :func:`edge_weights`'
+#: shape term, so that on a clean image every ray counts alike
+EDGE_FLOOR_MM = 0.02
+#: rays beyond this many nominal radii are the paper around a dot, where its noise is read
+PAPER_REACH = 1.5
+#: quantile bins of the rays' predicted noise variance over which :func:`edge_variance_model` is fitted
+EDGE_BINS = 6
+
+
+def edge_variance_model(noise_var: np.ndarray, ok: np.ndarray, off_px: np.ndarray | None,
+                        floor_var: float) -> tuple[float, float]:
+    """(a, f^2) of the rays' edge variance a * noise_var + f^2 (:func:`edge_weights`), fitted to the edge
+    points' distances from a circle `off_px` over EDGE_BINS quantile bins of `noise_var` (each bin's
+    variance 1.4826 MAD squared); (1, floor_var) without `off_px` or with under 20 rays per bin."""
+    if off_px is None:
+        return 1.0, floor_var
+    use = ok & np.isfinite(off_px) & np.isfinite(noise_var)
+    if use.sum() < 20 * EDGE_BINS:
+        return 1.0, floor_var
+    nv, off = noise_var[use], off_px[use]
+    order = np.argsort(nv)
+    x, y = [], []
+    for part in np.array_split(order, EDGE_BINS):
+        x.append(float(np.median(nv[part])))
+        y.append(float((1.4826 * np.median(np.abs(off[part] - np.median(off[part])))) ** 2))
+    x, y = np.array(x), np.array(y)
+    gain, shape = np.polyfit(x, y, 1) if np.ptp(x) > 0 else (0.0, float(np.mean(y)))
+    if gain <= 0:
+        gain, shape = 0.0, float(np.mean(y))
+    return float(gain), float(max(shape, floor_var))
+
+
+def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: np.ndarray, ok: np.ndarray,
+                 px_per_mm: float, off_px: np.ndarray | None = None, pits: np.ndarray | None = None) -> np.ndarray:
+    """Each ray's edge point's inverse variance (N, rays): 1 / ((s / g)^2 + f^2), normalised per dot.
+
+    A noise s displaces a step's crossing by s / g, g the profile's slope there (`slope`, per pixel):
+    under a steep light a pit's far wall is a weak step (a quarter of the shadow side's contrast), and
+    on a noisy image its rays scatter by 0.1-0.25 mm where the shadow side's scatter by 0.04 mm
+    (capture_random seeds 3 and 5: pits read 0.12-0.18 mm small where the weak rays fell short). s is
+    the paper's |contrast| around the dots (the median over the dots of their rays' samples beyond
+    PAPER_REACH radii, / 0.674: a normal noise's median |x| is 0.674 sigma).
+
+    That model is checked on the sheet itself: `off_px`, each ray's edge point's distance from the
+    unweighted circle (pixels), has a variance a (s / g)^2 + f^2, fitted over the rays binned by their
+    (s / g)^2 (EDGE_BINS quantile bins, each bin's robust variance, least squares, a >= 0, f >= EDGE_FLOOR_MM).
+    a is near 1 where the noise places the edges (a steep light's weak walls on a noisy image); f is the dots'
+    own scatter about a circle, whatever the noise: a hand-embossed dot is no circle (DSBI's pages, where the
+    scatter does not follow 1 / g: weighted by the noise term alone, M+1's rays counted as 12 of 21 and 8 more
+    of its paper's marks were placed). a and f are measured for each kind of dot on its own (`pits`: bumps and
+    pits shade differently), so that a dot's weights do not depend on which other side is inspected with it.
+    Without `off_px`, a = 1 and f = EDGE_FLOOR_MM.
+    """
+    w = np.zeros(ok.shape)
+    if not len(profiles):
+        return w
+    far = rs > PAPER_REACH * radius_px
+    floor_px = EDGE_FLOOR_MM * px_per_mm
+    kinds = [np.ones(len(profiles), bool)] if pits is None else [~pits, pits]
+    for kind in kinds:
+        if not kind.any():
+            continue
+        if not far.any():
+            w[kind] = ok[kind]
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            sigma = float(np.median(np.median(profiles[kind][:, :, far].reshape(int(kind.sum()), -1), axis=1))) / 0.674
+        # (a crossing is displaced by at most a radius: the rays reach 1.9)
+        noise_var = np.minimum((sigma / np.maximum(slope[kind], 1e-9)) ** 2, radius_px ** 2)
+        gain, shape_var = edge_variance_model(noise_var, ok[kind], None if off_px is None else off_px[kind],
+                                              floor_px ** 2)
+        noise_var = gain * noise_var
+        wk = np.where(ok[kind], 1.0 / (noise_var + shape_var), 0.0)
+        norm = wk.max(axis=1, keepdims=True)
+        w[kind] = np.where(norm > 0, wk / np.where(norm > 0, norm, 1.0), 0.0) + np.where(ok[kind], 1e-6, 0.0)
+    return w
 
 
 def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
@@ -218,12 +308,13 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     return out
 
 
-def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
+def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float, slopes: bool = False):
     """Edge radii of ray profiles (N, rays, samples at radii `rs`, `step` apart, pixels).
 
     Returns (r_half, r_steep, has_edge, peak): the outer half-maximum crossing beyond the peak,
     the steepest descent between the peak and 1.5 px beyond that crossing (sub-sample, by a
-    parabola), whether the profile falls below half its peak at all, and the peak value.
+    parabola), whether the profile falls below half its peak at all, and the peak value; with
+    `slopes` also the steepest descent's slope (profile units per pixel, >= 0).
     """
     j_max = profiles.argmax(axis=2)
     peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
@@ -249,6 +340,8 @@ def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float):
     curved = np.abs(den) > 1e-12
     offset = np.where(curved, np.clip(0.5 * (ga - gb) / np.where(curved, den, 1), -0.5, 0.5), 0)
     r_steep = rs[jm] + step / 2 + offset * step
+    if slopes:
+        return r_half, r_steep, has_edge, peak, np.maximum(-gm, 0.0) / step
     return r_half, r_steep, has_edge, peak
 
 
@@ -273,7 +366,7 @@ def fit_circles(x: np.ndarray, y: np.ndarray, w: np.ndarray):
     return cx, cy, r
 
 
-def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
+def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray, weights: np.ndarray | None = None):
     """Robust circle per row of edge points: fit, keep the best 75 %, refit, reject beyond 2.5 sigma, refit.
 
     Parameters
@@ -282,6 +375,8 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
         (N, M) edge point coordinates, pixels.
     ok : numpy.ndarray
         (N, M) which points may be used.
+    weights : numpy.ndarray, optional
+        (N, M) each point's weight in the fits (its inverse variance, :func:`edge_weights`); 1 without.
 
     Returns
     -------
@@ -292,7 +387,8 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
     n_inliers : numpy.ndarray
         (N,) int.
     """
-    w = ok.astype(np.float64)
+    wt = np.ones(ok.shape) if weights is None else np.where(ok, weights, 0.0)
+    w = ok * wt
     ex0 = np.where(ok, ex, 0.0)
     ey0 = np.where(ok, ey, 0.0)
     # centre the coordinates per dot for numerical stability
@@ -304,7 +400,7 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
     res = np.where(ok, res, np.inf)
     k = np.maximum((ok.sum(1) * 0.75).astype(int), 3)
     cut = np.take_along_axis(np.sort(res, axis=1), (k - 1)[:, None], 1)
-    w = (ok & (res <= cut)).astype(np.float64)
+    w = (ok & (res <= cut)) * wt
     cx, cy, r = fit_circles(x, y, w)
     res = np.abs(np.hypot(x - cx[:, None], y - cy[:, None]) - r[:, None])
     res = np.where(ok, res, np.inf)
@@ -313,9 +409,9 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray):
         warnings.simplefilter("ignore", RuntimeWarning)
         sigma = 1.4826 * np.nanmedian(inlier_res, axis=1)
     sigma = np.maximum(sigma, 0.15)
-    w = (ok & (res <= 2.5 * sigma[:, None] + 0.1)).astype(np.float64)
-    cx, cy, r = fit_circles(x, y, w)
-    n = w.sum(1).astype(int)
+    inl = ok & (res <= 2.5 * sigma[:, None] + 0.1)
+    cx, cy, r = fit_circles(x, y, inl * wt)
+    n = inl.sum(1)
     r[n < 8] = np.nan
     return np.stack([cx + mx, cy + my], 1), r, n
 
@@ -500,7 +596,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if pits is not None and pits.any():
         signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=pits, signed=signed)
+                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
@@ -629,9 +725,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     blurred = cache["probe"]
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                               origin_px=origin_px, pits=pits)
+                               origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
     _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                              origin_px=origin_px, pits=pits)
+                              origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
     grow = r1 - r0
     grow = grow[np.isfinite(grow)]
     with warnings.catch_warnings():
