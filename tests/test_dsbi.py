@@ -88,10 +88,19 @@ def test_a_last_line_below_a_gap_of_stray_marks_is_placed(folder, tmp_path):
     # waves of lattice/follow.py reached that line from a stray mark, placed its top row a row
     # off and left the rest off_lattice; lattice/blocks.py now takes the block with the placed
     # dots at its edge when its own lattice places more of them (230 dots matched before, 247)
+    # (against M+1's annotations, which lie about 0.3 mm off its dots: 248 of 286 at 6e96bf3, 230 at 1d2539a;
+    # 243 with session 15's weighted base circles, whose centres move by hundredths of a mm against them, the
+    # last line placed all the same: its 36 dots are asserted below)
     (tmp_path / "train.txt").write_text(str(folder / "Massage/M+1") + ".jpg\n")
     with _evaluated() as evaluate:
         (r,) = evaluate(tmp_path, "recto", light="top", verbose=False)
-    assert r["tp"] >= 0.85 * r["truth"], (r["tp"], r["truth"])  # 248 of 286 at 6e96bf3, 230 at 1d2539a
+    assert r["tp"] >= 0.84 * r["truth"], (r["tp"], r["truth"])
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    placed = Inspector(dpi=dsbi.DPI, dot_options=DotOptions(light="top")).inspect(folder / "Massage/M+1.jpg").dots
+    placed = placed[placed["line"] >= 0]
+    assert placed["line"].max() == 21 and (placed["line"] == 21).sum() == 36, placed["line"].value_counts()
 
 
 # more pits than bumps among the strong dots: a majority rule takes the pits for bumps lit from below

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-from scipy.ndimage import map_coordinates
 
+from ..lazy_scipy import map_coordinates
 from .filters import embossed_at, half_responses, noise_sigma
 from .light import bump_sign_from_templates, given_light_doubt, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
