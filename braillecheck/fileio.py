@@ -108,8 +108,6 @@ def prefetch_gray(path: str | os.PathLike, what: str = "image") -> None:
     """Start reading `path` as :func:`read_gray` does, in a thread; the next ``read_gray(path, what)`` takes its
     result (its image, or its error) once. The command reads its first sheet so while the pipeline's modules
     load (decoding, the grey conversion and the SHA-256 hold no GIL; issue #17)."""
-    import threading
-
     entry = [None, None, None, {}, None, {}]
 
     def read():

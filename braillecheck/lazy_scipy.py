@@ -17,6 +17,7 @@ preload thread is waited for by Python's import lock): the same results, bit for
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 #: imported by :func:`preload`, in this order (the order the processing first needs them)
@@ -28,46 +29,24 @@ SWITCH_S = 0.0005
 _preload: dict = {}
 
 
-def map_coordinates(*args, **kwargs):
-    from scipy.ndimage import map_coordinates as sample
+def _late(module: str, name: str):
+    """`module`'s function `name`, imported on its first call (a call after that finds the module loaded)."""
 
-    return sample(*args, **kwargs)
+    def call(*args, **kwargs):
+        return getattr(importlib.import_module(module), name)(*args, **kwargs)
 
-
-def binary_fill_holes(*args, **kwargs):
-    from scipy.ndimage import binary_fill_holes as fill
-
-    return fill(*args, **kwargs)
-
-
-def distance_transform_edt(*args, **kwargs):
-    from scipy.ndimage import distance_transform_edt as edt
-
-    return edt(*args, **kwargs)
+    call.__name__ = call.__qualname__ = name
+    call.__doc__ = f"scipy's ``{module}.{name}``, imported on the first call."
+    return call
 
 
-def cKDTree(*args, **kwargs):  # noqa: N802 (scipy's name)
-    from scipy.spatial import cKDTree as tree
-
-    return tree(*args, **kwargs)
-
-
-def coo_matrix(*args, **kwargs):
-    from scipy.sparse import coo_matrix as coo
-
-    return coo(*args, **kwargs)
-
-
-def connected_components(*args, **kwargs):
-    from scipy.sparse.csgraph import connected_components as components
-
-    return components(*args, **kwargs)
-
-
-def least_squares(*args, **kwargs):
-    from scipy.optimize import least_squares as fit
-
-    return fit(*args, **kwargs)
+map_coordinates = _late("scipy.ndimage", "map_coordinates")
+binary_fill_holes = _late("scipy.ndimage", "binary_fill_holes")
+distance_transform_edt = _late("scipy.ndimage", "distance_transform_edt")
+cKDTree = _late("scipy.spatial", "cKDTree")  # noqa: N816 (scipy's name)
+coo_matrix = _late("scipy.sparse", "coo_matrix")
+connected_components = _late("scipy.sparse.csgraph", "connected_components")
+least_squares = _late("scipy.optimize", "least_squares")
 
 
 def preload(collect_after: bool = True) -> None:
@@ -81,7 +60,6 @@ def preload(collect_after: bool = True) -> None:
 
     def load():
         import gc
-        import importlib
         import time
 
         t, c = time.perf_counter(), time.thread_time()

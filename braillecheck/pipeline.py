@@ -265,7 +265,7 @@ class Inspector:
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image", digest=digest, colour=colour if self.camera is None else None)
+            img = read_gray(image, "sheet image", digest=digest, colour=colour if self._scan else None)
         else:
             img = gray_of_array(image)
             name = name or "sheet"
@@ -485,6 +485,11 @@ class Inspector:
         return InspectionResult(name, dots[out_cols].copy(), measurements, viol, summary, rect, rectifier, found,
                                 dot_plane, findings, dot_surface)
 
+    @property
+    def _scan(self) -> bool:
+        """A flatbed scan: a given scale, no camera (the only view with a glass under the sheet)."""
+        return self.camera is None and not self.auto_scale
+
     def _not_the_board(self, img, info: dict, name: str) -> None:
         """Refuses a view of the calibration's own checkerboard (the reference view inspected by mistake: a new
         user's run read 29 "dots" on its corners and reported line shifts of 0.6-1.2 mm, FAIL). Looked for only
@@ -518,7 +523,7 @@ class Inspector:
         from .dots.sign import light_name
 
         pits_only = tuple(sides) == ("verso",)
-        if rectified is not None or rectifier.camera is not None or self.auto_scale:
+        if rectified is not None or not self._scan:
             info["glass_sign"] = {"call": "weak", "why": "not a flatbed scan (a camera view: no glass under the sheet)"}
             return None
         if bgr is not None and bgr.shape[:2] != (rectifier.height_px, rectifier.width_px):
@@ -733,7 +738,6 @@ def _v(dist: str) -> str | None:
         return version(dist)
     except PackageNotFoundError:
         return None
-
 
 
 def glass_reading(cue: dict) -> str:
