@@ -366,6 +366,12 @@ def load_camera(path: str | Path) -> CameraModel:
     rms = data.get("avg_reprojection_error")
     meta = {k: v for k, v in data.items() if k in ("calibration_time", "board_width", "board_height", "square_size_mm",
                                                    "n_views", "distortion_model", "camera_name")}
+    for key in ("board_width", "board_height"):  # the board's inner corners, read where a view of it is refused
+        if key in meta and (isinstance(meta[key], bool) or not isinstance(meta[key], int) or meta[key] < 2):
+            raise BrailleCheckError(f"{where}: {key} must be a whole number of inner corners (2 or more)")
+    if ("board_width" in meta) != ("board_height" in meta):
+        raise BrailleCheckError(f"{where}: missing required key "
+                                f"'{'board_height' if 'board_width' in meta else 'board_width'}'")
     model = data.get("distortion_model")
     if model not in (None, "plumb_bob", "rational_polynomial"):
         raise BrailleCheckError(f"{where}: distortion_model '{model}' is not supported "

@@ -127,6 +127,9 @@ plane_tvec: !!opencv-matrix
     (GOOD_CAL.replace("data: [ {f}, 0., {cx}", "data: [ 0., 0., {cx}"), "not a valid (invertible) camera matrix"),
     (GOOD_CAL.replace("image_width: {w}", "image_width: 999"), "calibration"),
     ("", "empty calibration file"),
+    # the board's corners, read where a view of the board is refused (exit 3 with a KeyError before)
+    (GOOD_CAL + "board_width: nine\nboard_height: 6\n", "board_width must be a whole number"),
+    (GOOD_CAL + "board_width: 9\n", "missing required key 'board_height'"),
 ])
 def test_bad_calibration_files(capsys, scan, tmp_path, text, message):
     img = cv2.imread(str(scan / "good.png"), cv2.IMREAD_GRAYSCALE)
