@@ -361,6 +361,8 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
             extra = {k: v for k, v in meta.items() if k not in own and v is not None}
             if extra:
                 summary["meta"] = extra
-        write_text(outdir / "summary.json", json_text(summary) + "\n")
+    # summary.json last, once every other file is in place: a folder with a summary holds a whole result (where
+    # one file could not be written, the block raised above and no summary.json vouches for the others)
+    write_text(outdir / "summary.json", json_text(summary) + "\n")
     return outdir
 

@@ -112,3 +112,17 @@ def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     before, after = done.stdout.split("] [")
     assert (before, after) == ("[False, False, False, False", "True, True, True, True] True True\n"), done.stderr
+
+
+def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_path):
+    # review 16: with the files written together, a failed dots.csv left summary.json beside the other files
+    from braillecheck.output import write_result
+
+    _, _, results = inspected
+    out = tmp_path / "sheet"
+    (out / "dots.csv").mkdir(parents=True)  # a folder where the file goes
+    with pytest.raises(BrailleCheckError, match="dots.csv"):
+        write_result(results["clean"], out)
+    assert not (out / "summary.json").exists()
+    write_result(results["clean"], tmp_path / "whole")
+    assert (tmp_path / "whole" / "summary.json").is_file() and (tmp_path / "whole" / "dots.csv").is_file()
