@@ -304,8 +304,10 @@ class Inspector:
             glass_turned(info, glass)
         elif info.get("light_sign") == "weak":  # one kind of dot: what the scan's colour says (a flatbed's glass)
             turn = self._glass_sign(colour.get("bgr"), found, info, rectifier, rectified, sides)
+            colour.clear()  # nor through a second pass of the sheet
             if turn is not None:
                 return self._turned_by_glass(image, name, rectified, turn)
+        colour.clear()  # the colour is read once, above: not held through the rest (a scan's BGR is 3x its grey)
         self._not_the_board(img, info, name)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
