@@ -220,7 +220,9 @@ class Inspector:
                 exact = abs(fx - fy) < 1e-9 and (abs(fx - round(fx)) < 1e-9 or abs(1 / fx - round(1 / fx)) < 1e-9)
                 if not exact:
                     raise BrailleCheckError(f"image is {width}x{height} px but the calibration "
-                                            f"{cam.source or ''} is for {W}x{H} px")
+                                            f"{cam.source or ''} is for {W}x{H} px: inspect the camera's own image, "
+                                            "uncropped and at its full size (or calibrate at this size; "
+                                            "--px-per-mm auto reads it without a calibration, relative pitches only)")
                 cam = cam.scaled_to(width, height)
                 note = f"image is {width}x{height} px, calibration {W}x{H} px: intrinsics scaled by {fx:g}"
             scale = self.rectified_px_per_mm

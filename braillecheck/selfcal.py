@@ -27,7 +27,7 @@ from .rectify import Rectifier
 
 #: trial scales (px/mm) for the scale search: phone photos to fine scans
 TRIAL_PX_PER_MM = (3.0, 4.5, 6.75, 10.0, 15.0, 22.5)
-#: margin (mm) of the warped image around the lattice's dots
+#: the least margin (mm) of the warped image around the lattice's dots
 MARGIN_MM = 15.0
 
 NOTE = ("--px-per-mm auto: no calibration and no scale given: the scale and the sheet's plane come from the "
@@ -179,12 +179,17 @@ def lattice_plane(img: np.ndarray, found, px_per_mm: float, side: str, prior, do
     H, inl = cv2.findHomography(px[ok], ideal * m, cv2.RANSAC, 1.0 * px_per_mm / px_per_mm, maxIters=4000)
     if H is None:
         raise InspectionFailed("--px-per-mm auto: no plane fits the lattice's dots")
-    # the warped image: the lattice's dots with a margin, within the input image
+    # the warped image: the view round the lattice's dots, within the input image. Not only the dots found
+    # here with a margin: this search looked at the bright region only (bright_region), and a sheet under
+    # uneven light has braille on its darker side too, which the pipeline's own finder and detector then
+    # see (a new user's photo with a 2:1 light ramp lost a third of its cells, and passed). The dots' box
+    # grown by its own size on each side (at least MARGIN_MM), as far as the view goes.
     h, w = img.shape[:2]
     corners = apply_homography(H, np.array([[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]], float))
     dots_mm = ideal * m
-    lo = np.maximum(dots_mm.min(0) - MARGIN_MM, corners.min(0))
-    hi = np.minimum(dots_mm.max(0) + MARGIN_MM, corners.max(0))
+    grow = np.maximum(dots_mm.max(0) - dots_mm.min(0), MARGIN_MM)
+    lo = np.maximum(dots_mm.min(0) - grow, corners.min(0))
+    hi = np.minimum(dots_mm.max(0) + grow, corners.max(0))
     s = px_per_mm
     W, Hh = int(np.ceil((hi[0] - lo[0]) * s)), int(np.ceil((hi[1] - lo[1]) * s))
     if W < 8 or Hh < 8 or W * Hh > 80_000_000:

@@ -173,6 +173,28 @@ def test_px_per_mm_auto_reads_an_upside_down_curled_handheld_photo():
     assert res.summary["orientation"]["recto"]["rotation_deg"] == 180
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("dark", ["left", "right"])
+def test_px_per_mm_auto_reads_the_darker_side_of_a_photo_under_uneven_light(dark):
+    # a new user's photo of the bundled sheet under a 2:1 light ramp: the scale search looks at the bright
+    # region only, and the warped view was the dots found there with 15 mm round them: 285 of the 362 dots,
+    # the darker side's cells never looked at, and PASS
+    from pathlib import Path
+
+    import cv2
+
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    img = cv2.imread(str(Path(__file__).resolve().parents[1] / "sample_data" / "sheet-clean.jpg"),
+                     cv2.IMREAD_GRAYSCALE).astype(np.float32)
+    ramp = np.linspace(0.5, 1.0, img.shape[1], dtype=np.float32)
+    img = np.clip(img * (ramp if dark == "left" else ramp[::-1])[None, :], 0, 255).astype(np.uint8)
+    res = Inspector(px_per_mm="auto", dot_options=DotOptions(light="top")).inspect(img, name="sheet")
+    assert len(res.dots) == 362 and (res.dots["line"] >= 0).all()  # every dot of the sheet, on the lattice
+    assert res.summary["counts"]["lines"] == 7 and res.summary["counts"]["cells"] == 120
+
+
 def test_a_block_of_text_far_below_the_rest_is_read_on_its_own_lattice():
     # the last two lines 46.3 mm further down than the line pitch puts them and 3 % wider (a stain
     # between; embossed apart): beyond every wave's reach, and the page homography's sites are off

@@ -125,7 +125,7 @@ plane_tvec: !!opencv-matrix
     ("{{ this is: [not yaml", "not a valid YAML"),
     ("image_width: 10\n", "missing required key"),
     (GOOD_CAL.replace("data: [ {f}, 0., {cx}", "data: [ 0., 0., {cx}"), "not a valid (invertible) camera matrix"),
-    (GOOD_CAL.replace("image_width: {w}", "image_width: 999"), "calibration"),
+    (GOOD_CAL.replace("image_width: {w}", "image_width: 999"), "uncropped and at its full size"),  # what to do
     ("", "empty calibration file"),
     # the board's corners, read where a view of the board is refused (exit 3 with a KeyError before)
     (GOOD_CAL + "board_width: nine\nboard_height: 6\n", "board_width must be a whole number"),
