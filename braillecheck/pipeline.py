@@ -438,8 +438,10 @@ class Inspector:
                 f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
                 f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
                 f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
-                "measurements.csv); for a verdict photograph the sheet sharper and at a higher resolution (more "
-                "px/mm), with the light between 25 and 45 deg high")
+                "measurements.csv); for a verdict "
+                + ("scan the sheet at a higher resolution (300 dpi or more)" if self._scan else
+                   "photograph the sheet sharper and at a higher resolution (more px/mm), with the light between "
+                   "25 and 45 deg high"))
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])

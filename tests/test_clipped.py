@@ -93,6 +93,8 @@ def test_a_cluster_of_oversized_dots_in_the_hot_spot_is_reported_not_offset_away
     unproven = hit[hit["status"] == "uncertain"]
     assert (unproven["value_mm"] - unproven["max_mm"] <= unproven["uncertainty_mm"]).all()
     assert unproven["ok"].isna().all() and res.summary["counts"]["uncertain_outside"] == len(unproven)
+    if len(unproven):  # and what to do, for a camera: a sharper, finer photograph
+        assert any("photograph the sheet sharper" in w for w in res.summary["warnings"])
     assert len(v) == (hit["status"] == "violation").sum(), v[["kind", "line", "cell", "dot_a", "value_mm"]]
     clipped = res.summary["detection"]["clipped"]
     assert clipped["clipped_dots"] >= 20 and not clipped["offset_mm"] and clipped["offset_kept_mm"]["bumps"] > 0.1

@@ -98,9 +98,12 @@ def test_a_last_line_below_a_gap_of_stray_marks_is_placed(folder, tmp_path):
     from braillecheck.dots import DotOptions
     from braillecheck.pipeline import Inspector
 
-    placed = Inspector(dpi=dsbi.DPI, dot_options=DotOptions(light="top")).inspect(folder / "Massage/M+1.jpg").dots
-    placed = placed[placed["line"] >= 0]
+    res = Inspector(dpi=dsbi.DPI, dot_options=DotOptions(light="top")).inspect(folder / "Massage/M+1.jpg")
+    placed = res.dots[res.dots["line"] >= 0]
     assert placed["line"].max() == 21 and (placed["line"] == 21).sum() == 36, placed["line"].value_counts()
+    # the diameters its scan cannot resolve: what to do says scan (a scanner's light is not the user's to set)
+    (said,) = [w for w in res.summary["warnings"] if "cannot tell" in w]
+    assert "scan the sheet at a higher resolution" in said and "photograph" not in said
 
 
 # more pits than bumps among the strong dots: a majority rule takes the pits for bumps lit from below
