@@ -412,7 +412,8 @@ def _reference_board(reference, pattern) -> tuple[np.ndarray, np.ndarray]:
     gray = read_gray(p, "reference view")
     corners, _ = detect_board(to_u8(gray), pattern)
     if corners is None:
-        raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view")
+        raise BrailleCheckError(f"{p}: the {pattern[0]}x{pattern[1]} board was not found in the reference view "
+                                "(check --board: it counts inner corners; the reference is looked at first)")
     return gray, corners
 
 

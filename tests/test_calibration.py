@@ -216,7 +216,7 @@ def test_reference_without_board_is_an_error(calibrated, tmp_path):
     blank = tmp_path / "blank.png"
     cv2.imwrite(str(blank), np.full((H, W), 180, np.uint8))
     b = truth["board"]
-    with pytest.raises(BrailleCheckError, match="not found in the reference view"):
+    with pytest.raises(BrailleCheckError, match=r"not found in the reference view \(check --board"):
         calibrate([root / "views"], (b["cols"], b["rows"]), b["square_mm"], reference=blank)
 
 
