@@ -134,6 +134,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")),
                # --px-per-mm auto: pitches relative to the standard's lattice, sizes not measured (said on the line)
                sizes_measured=(res.summary.get("scale") or {}).get("mode") != "auto",
+               # --expect: the job's dots beyond the view's edge, not checked (said on the line)
+               unchecked_dots=int(((res.summary.get("content") or {}).get("outside_view") or {}).get("dots", 0)),
                identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
@@ -318,6 +320,8 @@ def _fmt_line(rec: dict) -> str:
         return f"ERROR {rec['path']}: {rec['reason'].removeprefix(str(rec['path']) + ': ')} ({t})"
     # a PASS without absolute sizes is no conformance: the line says so (a new user read it as one)
     relative = ", relative: sizes not measured" if rec.get("sizes_measured") is False else ""
+    if rec.get("unchecked_dots"):  # nor a PASS of the part of the job the view did not hold
+        relative += f", {rec['unchecked_dots']} of the job's dots outside the view: not checked"
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
             f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
 

@@ -89,12 +89,42 @@ def register(detected: dict, expected: Page) -> Registration:
     return best
 
 
-def compare(dots: pd.DataFrame, expected: Page) -> tuple[pd.DataFrame, dict]:
-    """Content violations (rows in the measurements' columns) and a summary dict."""
+def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame, dict]:
+    """Content violations (rows in the measurements' columns) and a summary dict.
+
+    `seen`, if given: ``seen(line, cell, dot)`` (arrays, the sheet's own frame as in dots.csv) says which lattice
+    sites were looked at (within the image and on the sheet found). A job's dot at a site not looked at is not
+    missing but not checked (a sheet cut by the frame: the job's cells beyond the view's edge); it is counted in
+    ``outside_view``, and the agreement is of the job's dots that were looked at.
+    """
     detected = _cells_of(dots)
     reg = register(detected, expected)
+    L = max(k[0] for k in detected) if detected else 0
+    C = max(k[1] for k in detected) if detected else 0
+    unseen: set = set()  # the job's dots (expected line, cell, dot) at sites not looked at
+    if seen is not None and detected:
+        job = [(el, ec, k + 1) for el, line in enumerate(expected) for ec, v in enumerate(line)
+               for k in range(6) if v >> k & 1]
+        if job:
+            el, ec, ed = (np.array(a) for a in zip(*job))
+            sl, sc, sd = el - reg.line_offset, ec - reg.cell_offset, ed
+            if reg.rotated_180:
+                sl, sc, sd = L - sl, C - sc, 7 - sd
+            looked = np.asarray(seen(sl, sc, sd), bool)
+            det = _flip(detected) if reg.rotated_180 else detected
+            # (a dot found is looked at, wherever its site: near the view's edge one may be found or not)
+            found = [det.get((el - reg.line_offset, ec - reg.cell_offset), 0) >> (ed - 1) & 1 for el, ec, ed in job]
+            unseen = {job[i] for i in np.nonzero(~looked)[0] if not found[i]}
+            n_exp = len(job) - len(unseen)
+            n_det = sum(bin(v).count("1") for v in detected.values())
+            if unseen and max(n_exp, n_det):
+                reg.agreement = reg.matched_dots / max(n_exp, n_det)
     info = {"line_offset": reg.line_offset, "cell_offset": reg.cell_offset, "rotated_180": reg.rotated_180,
             "agreement": round(reg.agreement, 4), "matched_dots": reg.matched_dots}
+    if unseen:
+        cells = sorted({(el, ec) for el, ec, _ in unseen})
+        info["outside_view"] = {"dots": len(unseen), "cells": len(cells),
+                                "lines": sorted({el + 1 for el, _ in cells})}  # the job's lines, from 1
     cols = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm",
             "ok"]
     if reg.agreement < MIN_AGREEMENT:
@@ -104,8 +134,6 @@ def compare(dots: pd.DataFrame, expected: Page) -> tuple[pd.DataFrame, dict]:
     det = _flip(detected) if reg.rotated_180 else detected
     ids = {}
     flipped_dots = dots[dots["line"] >= 0]
-    L = max(k[0] for k in detected) if detected else 0
-    C = max(k[1] for k in detected) if detected else 0
     for r in flipped_dots.itertuples(index=False):
         line_no, c, d = int(r.line), int(r.cell), int(r.dot)
         if reg.rotated_180:
@@ -121,8 +149,11 @@ def compare(dots: pd.DataFrame, expected: Page) -> tuple[pd.DataFrame, dict]:
             continue
         # the sheet's own (detected) frame, as in dots.csv
         sl, sc = el - reg.line_offset, ec - reg.cell_offset
-        missing = [k + 1 for k in range(6) if (want >> k & 1) and not (got >> k & 1)]
+        missing = [k + 1 for k in range(6)
+                   if (want >> k & 1) and not (got >> k & 1) and (el, ec, k + 1) not in unseen]
         extra = [k + 1 for k in range(6) if (got >> k & 1) and not (want >> k & 1)]
+        if not missing and not extra:  # the cell's differences all at sites not looked at
+            continue
         sheet_dot = (lambda d: 7 - d) if reg.rotated_180 else (lambda d: d)
         if reg.rotated_180:
             sl, sc = L - sl, C - sc

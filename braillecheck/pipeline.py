@@ -124,6 +124,21 @@ def _blank_note(img) -> str:
     return f"; {why}" if why.startswith("the image is blank") else ""
 
 
+def _ranges(numbers) -> str:
+    """[1, 2, 3, 5] -> '1-3, 5'."""
+    out, run = [], []
+    for n in sorted(numbers):
+        if run and n == run[-1] + 1:
+            run.append(n)
+            continue
+        if run:
+            out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else f"{run[0]}")
+        run = [n]
+    if run:
+        out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else f"{run[0]}")
+    return ", ".join(out)
+
+
 class Inspector:
     """Inspects sheets against a standard; holds what they share (camera, rectification maps, profile).
 
@@ -416,7 +431,15 @@ class Inspector:
             from .content import compare
 
             side = "recto" if self.side == "both" else self.side.value
-            rows, content = compare(dots[dots["side"] == side], self.expected)
+            on_side = dots[dots["side"] == side]
+            rows, content = compare(on_side, self.expected,
+                                    seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm))
+            if content.get("outside_view"):
+                out = content["outside_view"]
+                info.setdefault("warnings", []).append(
+                    f"{out['dots']} dots of the job ({out['cells']} cells, lines {_ranges(out['lines'])}) lie outside "
+                    "the inspected view (beyond the image's edge or off the sheet found): not checked, not reported "
+                    "missing; photograph the whole sheet to check them")
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
                 rows.insert(0, "side", side)
@@ -671,6 +694,43 @@ class Inspector:
             # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
             why = BUMPS_ONLY_HINT
         return f"; {why}" if why else ""
+
+    def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float):
+        """``seen(line, cell, dot)``: whether these lattice sites (the sheet's frame) lie where a dot can be found
+        (`inspected`: the rectified image's pixels with data, on the sheet found; a dot's whole disc and rim
+        within it, a nominal diameter from its edge). A site's pixel is predicted from the side's placed dots by a
+        quadratic map from the nominal lattice (it follows a tilt or a curl over the sheet; a site far beyond the
+        view is far outside either way)."""
+        import cv2
+
+        p = self.profile
+        a = side_dots[side_dots["line"] >= 0]
+        k = max(1, int(round(p.dot_diameter_mm.nominal * px_per_mm)))
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1,) * 2)
+        inspected = cv2.erode(inspected.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+
+        def nominal(line, cell, dot):
+            line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
+            u = cell * p.cell_pitch_mm.nominal + (dot - 1) // 3 * p.dot_pitch_mm.nominal
+            v = line * p.line_pitch_mm.nominal + (dot - 1) % 3 * p.dot_pitch_mm.nominal
+            return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
+
+        if len(a) < 12:  # too few to place a site: every site counts as seen (as before)
+            return None
+        basis = nominal(a["line"], a["cell"], a["dot"])
+        if len(a) < 30:
+            basis = basis[:, :3]
+        coef, *_ = np.linalg.lstsq(basis, a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64), rcond=None)
+        h, w = inspected.shape
+
+        def seen(line, cell, dot):
+            xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
+            inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
+            out = np.zeros(len(xy), bool)
+            out[inside] = inspected[xy[inside, 1], xy[inside, 0]]
+            return out
+
+        return seen
 
     def _prior(self) -> LatticePrior:
         p = self.profile

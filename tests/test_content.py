@@ -128,3 +128,31 @@ def test_cli_expect_and_page(job, tmp_path, capsys):
         main(["inspect", str(img), "--dpi", "200", "--expect", str(tmp_path / "two.brf"), "--page", "3"])
     assert e.value.code == 2
     assert "--page 3" in capsys.readouterr().err
+
+
+def test_a_sheet_cut_by_the_view_checks_what_it_holds_and_says_what_it_does_not(job, tmp_path):
+    # a new user's photo cut at its left edge: the job's cells beyond the edge were 83 findings of "dot missing"
+    # (cells numbered from -2), and a cut of a third would have read as the wrong job; now they are not checked
+    # and said so, and a dot missing within the view is still found
+    import cv2
+    import numpy as np
+
+    img, truth = render(job, "cut", defects=[S.parse_defect("missing_dot:line=2,cell=12,dot=1")])
+    page = cv2.imread(str(img))
+    dpmm = 200 / 25.4
+    cut_px = int(np.percentile(truth["x_px"], 40))  # through the cells, 40 % of the dots left of the cut
+    cv2.imwrite(str(tmp_path / "cut.png"), page[:, cut_px:])
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(tmp_path / "cut.png")
+    c = res.summary["content"]
+    assert c["match"] and c["agreement"] > 0.95, c
+    rows = content_rows(res)
+    assert list(rows["kind"]) == ["missing_dot"], rows  # only the dot the print left out
+    missing = rows.iloc[0]
+    assert (missing["line"] + c["line_offset"], missing["cell"] + c["cell_offset"], missing["dot_a"]) == (2, 12, 1)
+    # the job's dots not checked: every one left of the cut, and none further inside it than a scan's edge margin
+    # (2.5 mm, the scanner bed's rim), a dot's diameter and its rim
+    gone = truth["x_px"] < cut_px
+    near = truth["x_px"] < cut_px + 5.0 * dpmm
+    assert gone.sum() <= c["outside_view"]["dots"] <= near.sum(), (c["outside_view"], gone.sum(), near.sum())
+    assert any("outside the inspected view" in w and "photograph the whole sheet" in w
+               for w in res.summary["warnings"])
