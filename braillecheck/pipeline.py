@@ -290,8 +290,19 @@ class Inspector:
         if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
             settings = self.dot_settings  # with its light in that grid's frame: not mapped a second time
         kept: dict = {}  # the detection copy of the contrast, for the centre noise below
+        # the diameters (the blur probe, the clip-aware radii) are measured in the centre noise's thread below,
+        # while the lattice is fitted to the centres (nothing before the measurement needs them but a curl's
+        # unrolling, the colour cue of a scan's light and a failure's notes, which wait for them)
+        later: dict = {}
         found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
-                                         keep=kept)
+                                         keep=kept, later=later)
+        diameters = later.get("diameters")
+
+        def diameters_in(frame: pd.DataFrame, rows=None) -> None:  # the later diameters into frame and info
+            if diameters is not None:
+                diameters.fill(frame, np.arange(len(frame)) if rows is None else rows)
+                diameters.fill_info(info)
+
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             info["brightness_spread"] = brightness_spread(rect, valid)
         if self.camera is None and not self.auto_scale:  # for the message: the view's size at the scale given
@@ -303,6 +314,8 @@ class Inspector:
         if glass is not None:
             glass_turned(info, glass)
         elif info.get("light_sign") == "weak":  # one kind of dot: what the scan's colour says (a flatbed's glass)
+            diameters_in(found)
+            diameters = None
             turn = self._glass_sign(colour.get("bgr"), found, info, rectifier, rectified, sides)
             if turn is not None:
                 return self._turned_by_glass(image, name, rectified, turn)
@@ -311,9 +324,10 @@ class Inspector:
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
         noise_info: dict = {}
-        noise_job = Background(centre_noise, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
+        noise_job = Background(_centre_noise_after, diameters, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
                                self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
                                detection_copy=(kept["small_contrast"], kept["small_sheet"]))
+        filled_sides: set = set()  # the sides whose rows got their diameters before the join below (a curl)
         n_detected = found.shape[1]  # (the noise's columns go after the detector's, as if joined here)
         found["_found_row"] = np.arange(len(found))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
@@ -339,6 +353,8 @@ class Inspector:
                 if self.auto_scale:
                     turned_deg, how = auto["turned_deg"], auto["orientation_how"]
             except InspectionFailed as exc:
+                if diameters is not None:
+                    diameters.fill_info(info)
                 if self.side != "both":
                     failed = InspectionFailed(f"{name}: {exc}{self._why(info, found)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
@@ -360,6 +376,9 @@ class Inspector:
             # a curled sheet: its surface fitted, the dots placed and measured along the paper
             surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
             if rectifier.camera is not None and not self.auto_scale:
+                if diameters is not None:  # (scaled to the surface below)
+                    diameters.fill(sel, sel["_found_row"].to_numpy())
+                    filled_sides.add(side)
                 curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
                                                           self._prior(), turned_deg)
                 if refit is not None:
@@ -375,11 +394,18 @@ class Inspector:
             fits[side] = fit
             parts.append(sel)
         if len(absent) == len(sides):
+            if diameters is not None:
+                diameters.fill_info(info)
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
         noise = noise_job.result()
+        if diameters is not None:
+            diameters_in(found, found["_found_row"].to_numpy())
+            late = ~dots["side"].isin(filled_sides).to_numpy()
+            for c, v in diameters.columns(dots["_found_row"].to_numpy()).items():
+                dots[c] = np.where(late, v, dots[c].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
@@ -714,6 +740,13 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def _centre_noise_after(diameters, rect, valid, found: pd.DataFrame, *args, **kwargs):
+    """:func:`~braillecheck.uncertainty.centre_noise` of `found` once its later diameters (which it reads) are in."""
+    if diameters is not None:
+        diameters.fill(found, np.arange(len(found)))
+    return centre_noise(rect, valid, found, *args, **kwargs)
 
 
 def _with_noise(frame: pd.DataFrame, noise: pd.DataFrame, at: int) -> pd.DataFrame:

@@ -535,7 +535,7 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
-                clipped: dict | None = None):
+                clipped: dict | None = None, later: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -569,6 +569,12 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     clipped : dict, optional
         With `image`: gets ``"share"``, (M,) each kept dot's share of edge rays blinded by clipping,
         and what :func:`~braillecheck.dots.clipped.clip_aware_radii` measured.
+    later : dict, optional
+        When given, the radii are not corrected here: ``later["radii"]`` gets a function of no arguments that
+        does it (the blur probe, :func:`blur_bias_px`, and the clip-aware radii) and returns the kept dots'
+        radii, filling `blur` and `clipped` then; the radii returned now are NaN. The centres, `keep` and
+        `lateral` do not depend on them: a caller runs that function in a second thread while it fits the
+        lattice to the centres (the same numbers as without `later`).
 
     Returns
     -------
@@ -612,30 +618,39 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         centres = peak_centres(peak_px, centres, untrusted, response)
     radii = np.where(untrusted, np.nan, radii)
     keep = ~(np.isfinite(radii) & (radii * 2 / px_per_mm < min_dot_mm))  # which marks are dots: as measured
-    # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
-    kinds = [np.ones(len(radii), bool)] if response is None else [response >= 0, response < 0]
-    probe_cache: dict = {}
-    for kind in kinds:
-        info = blur if kind is kinds[0] else {}
-        if blur is not None and len(kinds) > 1 and kind is kinds[1]:
-            info = blur.setdefault("pits", {})
-        radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
-                                                    px_per_mm, shadow_dir, info, base=contrast_abs,
-                                                    cache=probe_cache, origin_px=origin), radii)
-    if image is not None:
-        from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
 
-        radii, share = clip_aware_radii(contrast_abs, image, centres, radii, radius_px, px_per_mm, shadow_dir,
-                                        kinds, info=clipped, origin_px=origin)
-        if clipped is not None:
-            clipped["share"] = share[keep]
-            clipped["clipped_dots"] = int((share[keep] >= CLIPPED_SHARE_MIN).sum())  # of the dots kept, as counted
-            clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]
+    def corrected(radii=radii):  # the radii with the blur probe's bias taken off, measured where clipping allows
+        # per kind of dot (bumps and pits shade differently), measured on the sheet's own dots
+        kinds = [np.ones(len(radii), bool)] if response is None else [response >= 0, response < 0]
+        probe_cache: dict = {}
+        for kind in kinds:
+            info = blur if kind is kinds[0] else {}
+            if blur is not None and len(kinds) > 1 and kind is kinds[1]:
+                info = blur.setdefault("pits", {})
+            radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
+                                                        px_per_mm, shadow_dir, info, base=contrast_abs,
+                                                        cache=probe_cache, origin_px=origin), radii)
+        if image is not None:
+            from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
+
+            radii, share = clip_aware_radii(contrast_abs, image, centres, radii, radius_px, px_per_mm, shadow_dir,
+                                            kinds, info=clipped, origin_px=origin)
+            if clipped is not None:
+                clipped["share"] = share[keep]
+                clipped["clipped_dots"] = int((share[keep] >= CLIPPED_SHARE_MIN).sum())  # of the dots kept, as counted
+                clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]
+        return radii[keep]
+
+    if later is not None:
+        later["radii"] = corrected
+        kept_radii = np.full(int(keep.sum()), np.nan)
+    else:
+        kept_radii = corrected()
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
         # each dot's own base circle (NaN where not trusted): the peak's second opinion (dots.lean.blend_correction)
         lateral["circle_px"] = np.where(untrusted[:, None], np.nan, fitted)[keep]
-    return centres[keep], radii[keep], keep
+    return centres[keep], kept_radii, keep
 
 
 def _window(shape: tuple, points_px: np.ndarray, reach_px: float) -> tuple[int, int, int, int]:

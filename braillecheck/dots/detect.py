@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pandas as pd
 
@@ -32,7 +34,7 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                 opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False,
-                keep: dict | None = None):
+                keep: dict | None = None, later: dict | None = None):
     """Detect dots in a rectified image.
 
     Parameters
@@ -55,6 +57,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         Filled with the whole frame's local contrast at the detection scale and its sheet mask
         (``small_contrast``, ``small_sheet``: what :func:`braillecheck.uncertainty.centre_noise`
         measures the paper's noise on, without computing them again).
+    later : dict, optional
+        When given, the diameters are left to be measured later: ``later["diameters"]`` gets a
+        :class:`LaterDiameters` whose :meth:`~LaterDiameters.measure` (in another thread, while the lattice is
+        fitted to the centres) and :meth:`~LaterDiameters.fill` give the dots' ``diameter_mm``,
+        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it (until
+        then NaN and 0). Nothing else in the table depends on them.
 
     Returns
     -------
@@ -91,7 +99,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
-                       (y0, y1, x0, x1), small_contrast, small_sheet)
+                       (y0, y1, x0, x1), small_contrast, small_sheet, later)
     finally:
         segments = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
@@ -110,12 +118,14 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
+    if later is not None and "diameters" in later:  # which row of the refined dots each detection is
+        later["diameters"].rows = dots.index.to_numpy()
     info["dots"] = int(len(dots))
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
 
 
 def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm, box, small_contrast,
-            small_sheet) -> pd.DataFrame:
+            small_sheet, later: dict | None = None) -> pd.DataFrame:
     """:func:`detect_dots` from the detection copy on: the dots before the rules of what is not braille."""
     y0, y1, x0, x1 = box
     mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
@@ -159,18 +169,18 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     peak_px = seeds[inspected] if detector is Detector.MATCHED and len(seeds) else None
     lateral: dict = {}
     clipped: dict = {}
+    radii_later: dict | None = {} if later is not None else None
     centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
                                        settings.nominal_diameter_mm, settings.min_dot_mm, peak_px,
                                        centre_from_peak=settings.centre.value == "peak",
                                        blur=info.setdefault("blur", {}), lateral=lateral,
-                                       image=rect if mode is not Mode.INK else None, clipped=clipped)
-    share = clipped.pop("share", np.zeros(len(centres)))
-    edge_share = clipped.pop("edge_share", np.zeros(len(centres)))
-    if clipped:
-        info["clipped"] = clipped
-        over = clipping_warning(clipped, len(centres))
-        if over:
-            info.setdefault("warnings", []).append(over)
+                                       image=rect if mode is not Mode.INK else None, clipped=clipped,
+                                       later=radii_later)
+    if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
+        later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
+        share = edge_share = np.zeros(len(centres))
+    else:
+        share, edge_share = _clipped_notes(clipped, info, len(centres))
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
     width = lateral.get("width_px", np.full(len(centres), np.nan))
@@ -192,6 +202,85 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
     # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
     return merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
+
+
+def _clipped_notes(clipped: dict, info: dict, n_dots: int) -> tuple[np.ndarray, np.ndarray]:
+    """The refined dots' clipped shares and edge shares out of `clipped`; its notes and warning into `info`."""
+    share = clipped.pop("share", np.zeros(n_dots))
+    edge_share = clipped.pop("edge_share", np.zeros(n_dots))
+    if clipped:
+        info["clipped"] = clipped
+        over = clipping_warning(clipped, n_dots)
+        if over:
+            info.setdefault("warnings", []).append(over)
+    return share, edge_share
+
+
+class LaterDiameters:
+    """The dots' diameters (the blur probe's correction, the clip-aware radii: about a tenth of a DSBI page's
+    main-thread CPU) measured after the detection returned, so that they can be measured in a second thread
+    while the lattice is fitted to the centres (:func:`detect_dots`'s `later`). The same numbers, columns and
+    notes as measured in turn: :meth:`fill` puts the columns in the rows they would have been in, and `info`'s
+    keys and warnings where they would have been inserted."""
+
+    def __init__(self, radii_fn, clipped: dict, info: dict, n_refined: int, px_per_mm: float):
+        self._radii_fn, self._clipped, self._n, self._px_per_mm = radii_fn, clipped, n_refined, px_per_mm
+        self._keys_at = list(info)  # the notes as they were when the radii would have been measured
+        self._warnings_at = len(info.get("warnings", []))
+        self._lock = threading.Lock()
+        self._done = None
+        self.rows = None  # each detection's row of the refined dots (>= n_refined: not refined); set by detect_dots
+
+    def measure(self):
+        """Measure the radii (once; a second call, from any thread, waits for the first and returns its result):
+        (radii px of the refined dots, clipped share, clipped edge share)."""
+        with self._lock:
+            if self._done is None:
+                radii = self._radii_fn()
+                share = self._clipped.pop("share", np.zeros(self._n))
+                edge_share = self._clipped.pop("edge_share", np.zeros(self._n))
+                self._done = (radii, share, edge_share)
+            return self._done
+
+    def columns(self, rows: np.ndarray) -> dict:
+        """The dots' diameter_mm, clipped_share and clipped_edge_share columns, for detections `rows` (the
+        detection table's row numbers)."""
+        radii, share, edge_share = self.measure()
+        r = self.rows[np.asarray(rows, int)]
+        refined = r < self._n
+        at = np.where(refined, r, 0)
+        return {"diameter_mm": np.where(refined, radii[at] * 2 / self._px_per_mm, np.nan) if self._n else
+                np.full(len(r), np.nan),
+                "clipped_share": np.where(refined, share[at], 0.0) if self._n else np.zeros(len(r)),
+                "clipped_edge_share": np.where(refined, edge_share[at], 0.0) if self._n else np.zeros(len(r))}
+
+    def fill(self, frame: pd.DataFrame, rows: np.ndarray) -> None:
+        """Put the columns into `frame` (in place), whose rows are the detections `rows`."""
+        for c, v in self.columns(rows).items():
+            frame[c] = v
+
+    def fill_info(self, info: dict) -> None:
+        """The clipping's notes and warning into `info`, where they would have been inserted (once)."""
+        self.measure()
+        if self._clipped is None or getattr(self, "_info_done", False):
+            return
+        self._info_done = True
+        if not self._clipped:
+            return
+        after = [k for k in info if k not in self._keys_at]
+        warnings = list(info.get("warnings", []))
+        over = clipping_warning(self._clipped, self._n)
+        if over:
+            warnings.insert(self._warnings_at, over)
+        order = [k for k in self._keys_at if k in info] + ["clipped"]
+        if over and "warnings" not in order:
+            order.append("warnings")
+        order += [k for k in after if k not in order]
+        values = dict(info, clipped=self._clipped)
+        if over:
+            values["warnings"] = warnings
+        info.clear()
+        info.update((k, values[k]) for k in order)
 
 
 def detection_factor(px_per_mm: float) -> float:
