@@ -361,3 +361,64 @@ def test_geometry_helpers():
     assert from_frame(to_frame(xy, np.array([1.0, 1.0]), 0.4), np.array([1.0, 1.0]), 0.4) == pytest.approx(xy)
     obj = board_object_points(3, 2, 10.0, np.float32)
     assert obj.dtype == np.float32 and obj[:4].tolist() == [[0, 0, 0], [10, 0, 0], [20, 0, 0], [0, 10, 0]]
+
+
+# ------------------------------------------------------------------------------ diameters measured later
+
+
+def test_diameters_measured_later_are_those_measured_in_turn(tmp_path, monkeypatch):
+    # an interpoint 150 dpi scan, inspected with --side both: with the diameters (blur probe, clip-aware radii)
+    # measured in the centre noise's thread while the lattice is fitted, and with them measured in turn inside
+    # detect_dots, every table and the summary (less the timings, its keys in the same order) are the same,
+    # and the diameters are the rendered dots' (1.4 mm nominal)
+    import json
+
+    import braillecheck.pipeline as pipeline
+    from braillecheck import synth as S
+
+    spec = S.SheetSpec(pages_text=",A SAMPLE SHEET\nMEASUR+ DOTS\n", back_text="#ABC #DEF\n", back_height_mm=0.12)
+    scan = S.render_scanner_sheet(tmp_path, "ip", spec, dpi=150, seed=2)
+
+    def inspected():
+        r = pipeline.Inspector(dpi=150.0, side="both").inspect(tmp_path / scan["file"])
+        return r, json.dumps({k: v for k, v in r.summary.items() if k != "timings_s"}, default=str)
+
+    later, later_summary = inspected()
+    in_turn_detect = pipeline.detect_dots
+    monkeypatch.setattr(pipeline, "detect_dots", lambda *a, later=None, **k: in_turn_detect(*a, **k))
+    in_turn, in_turn_summary = inspected()
+    for a, b in ((later.dots, in_turn.dots), (later.measurements, in_turn.measurements),
+                 (later.all_dots, in_turn.all_dots), (later.findings, in_turn.findings)):
+        assert list(a.columns) == list(b.columns) and a.equals(b)
+    assert later_summary == in_turn_summary
+    d = later.dots[later.dots["line"] >= 0]
+    assert len(d) > 50
+    assert np.isfinite(d["diameter_mm"]).mean() > 0.9
+    assert np.nanmedian(d["diameter_mm"]) == pytest.approx(1.4, abs=0.15)
+
+
+def test_later_clipping_notes_go_where_they_were_inserted():
+    # the clipping's notes and warning, filled in after other notes and warnings were added, stand where the
+    # detection would have put them: "clipped" after the keys there were, its warning before the later ones
+    from braillecheck.dots.clipped import clipping_warning
+    from braillecheck.dots.detect import LaterDiameters
+
+    clipped: dict = {}
+
+    def radii():
+        clipped.update(share=np.array([0.5, 0.0, 0.6]), clipped_dots=2, edge_share=np.array([0.1, 0.0, 0.2]))
+        return np.array([5.0, 5.5, 6.0])
+
+    info = {"mode": "embossed", "warnings": ["first"]}
+    later = LaterDiameters(radii, clipped, info, 3, 10.0)
+    later.rows = np.array([2, 0, 3])  # the third detection was not refined (the other side's)
+    info["dots"] = 4
+    info["warnings"].append("after")
+    cols = later.columns([0, 1, 2])
+    assert np.array_equal(cols["diameter_mm"], [1.2, 1.0, np.nan], equal_nan=True)
+    assert np.array_equal(cols["clipped_share"], [0.6, 0.5, 0.0])
+    later.fill_info(info)
+    later.fill_info(info)  # (once)
+    assert list(info) == ["mode", "warnings", "clipped", "dots"]
+    assert info["warnings"] == ["first", clipping_warning(clipped, 3), "after"]
+    assert info["clipped"] == {"clipped_dots": 2}
