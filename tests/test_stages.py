@@ -370,7 +370,7 @@ def test_diameters_measured_later_are_those_measured_in_turn(tmp_path, monkeypat
     # an interpoint 150 dpi scan, inspected with --side both: with the diameters (blur probe, clip-aware radii)
     # measured in the centre noise's thread while the lattice is fitted, and with them measured in turn inside
     # detect_dots, every table and the summary (less the timings, its keys in the same order) are the same,
-    # and the diameters are the rendered dots' (1.4 mm nominal)
+    # and the diameters are the rendered dots' (1.45 mm)
     import json
 
     import braillecheck.pipeline as pipeline
@@ -394,7 +394,7 @@ def test_diameters_measured_later_are_those_measured_in_turn(tmp_path, monkeypat
     d = later.dots[later.dots["line"] >= 0]
     assert len(d) > 50
     assert np.isfinite(d["diameter_mm"]).mean() > 0.9
-    assert np.nanmedian(d["diameter_mm"]) == pytest.approx(1.4, abs=0.15)
+    assert np.nanmedian(d["diameter_mm"]) == pytest.approx(spec.dot_diameter_mm, abs=0.1)
 
 
 def test_later_clipping_notes_go_where_they_were_inserted():
