@@ -7,11 +7,21 @@ import json
 import os
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
-import pytest
+from braillecheck.cli import blas_one_thread
 
-from braillecheck import synth as S
+# One BLAS thread in the test processes, as `braillecheck` sets for itself (cli.blas_one_thread), before numpy
+# loads: pytest's processes (the controller here, before it starts the xdist workers, which inherit it; each
+# worker; the scene processes and the subprocess tests they start) otherwise load OpenBLAS with a thread per
+# further core, whose waits spin for CPU beside the other worker's tests (#17: test_lit_outputs' inspection,
+# whose cap fit solves least squares by SVD, 13.8 -> 7.7 s of CPU at load 45). The tests then compute as the
+# command line does; a user's own OPENBLAS_NUM_THREADS / OMP_NUM_THREADS is kept
+blas_one_thread()
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import pytest  # noqa: E402
+
+from braillecheck import synth as S  # noqa: E402
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "datasets"
 if not SHARED.exists():  # CI clones into another folder with shared/ beside it
