@@ -110,21 +110,17 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
-        # the circle through the half-maximum edge points (precise), each weighted by its inverse variance (the
-        # paper's noise over the edge's slope, and the dots' own scatter about a circle): the radius from it; the
-        # centre with no ray weighing more than the sheet's typical ray in its direction (:func:`capped_weights`);
-        # the radius then from the steepest descent (unbiased by blur), as the median over the rays that agree
-        # with the circle (the median of the shifts is robust already: weighted, it follows the few strongest
-        # rays' blur)
+        # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
+        # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
+        # steepest descent (unbiased by blur), as the median over the rays that agree with the circle (the
+        # median of the shifts is robust already: weighted, it follows the few strongest rays' blur)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
         fitted, rr, n_in = robust_circles(ex, ey, ok)
         if px_per_mm is not None:
             off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
             weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
-            rr = robust_circles(ex, ey, ok, weight)[1]
-            fitted, r_centre, n_in = robust_circles(ex, ey, ok, capped_weights(weight, ok, pits))
-            rr = np.where(np.isfinite(r_centre), rr, np.nan)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -219,34 +215,6 @@ def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: 
         norm = wk.max(axis=1, keepdims=True)
         w[kind] = np.where(norm > 0, wk / np.where(norm > 0, norm, 1.0), 0.0) + np.where(ok[kind], 1e-6, 0.0)
     return w
-
-
-def capped_weights(weight: np.ndarray, ok: np.ndarray, pits: np.ndarray | None = None) -> np.ndarray:
-    """The rays' weights for a circle's centre: each ray's inverse variance (`weight`, :func:`edge_weights`)
-    capped at the median weight of the rays in its direction over the sheet's dots of its kind (`pits`).
-
-    A ray's edge point lies off the base edge by a bias that depends on its direction to the light (the lit
-    wall's half-maximum crossing is not the far wall's, nor a side's), and its weight does too (a low light's
-    lit wall is steep, its sides are not). A circle's centre then carries the bias weighted by the rays'
-    weights; where every dot weighs its directions alike that is one offset for the sheet, which the peak's
-    median offset to the circles takes off (:func:`peak_centres`). Weighted as they come, the directions weigh
-    differently from dot to dot wherever the shading changes over the sheet (a curled page under a 17 deg
-    light, a hot spot: capture_random seed 12, a field of 0.07 mm across the sheet, position rms 0.007 ->
-    0.017 mm). Capped, a dot's rays weigh as the sheet's typical dot's (which still leaves out a steep light's
-    weak far wall, and noise), or less where this dot's ray is the worse (a clipped highlight's flat edge, a
-    fibre): the inverse-variance mix, less the part that varies with the light over the sheet.
-    """
-    out = np.zeros(weight.shape)
-    kinds = [np.ones(len(weight), bool)] if pits is None else [~pits, pits]
-    for kind in kinds:
-        if not kind.any():
-            continue
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            typical = np.nanmedian(np.where(ok[kind], weight[kind], np.nan), axis=0)
-        out[kind] = np.where(ok[kind], np.minimum(weight[kind], np.where(np.isfinite(typical), typical, 0.0)), 0.0)
-        out[kind] += np.where(ok[kind], 1e-6, 0.0)
-    return out
 
 
 def _edge_widths(profiles: np.ndarray, rs: np.ndarray, step: float) -> np.ndarray:
