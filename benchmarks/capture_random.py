@@ -2,7 +2,7 @@
 issue's ranges, as real captures are, each with exact truth, inspected as a user would and scored.
 
     python benchmarks/capture_random.py [--seeds 1-40] [--jobs 2] [--csv out.csv] [--save DIR]
-                                        [--only-failures] [--lighter-table]
+                                        [--only-failures] [--lighter-table] [--desks]
 
 The capture matrix (capture_matrix.py) varies one condition at a time from a nominal scene; this
 draws every parameter at once, from the scene's seed (the same seed gives the same condition and
@@ -113,6 +113,36 @@ def lighter_table_condition(seed: int) -> SC.Condition:
                                           place=place)
 
 
+#: the paper colours and desks of :func:`desk_condition`
+DESK_TINTS = ("white", "cream", "pink", "ivory", "grey", "blue")
+DESK_KINDS = ("white", "beige", "wood", "dark", "light", "mat", "sheet", "clipboard")
+
+
+def desk_condition(seed: int) -> SC.Condition:
+    """capture_random's draw for `seed` photographed in colour on the desks users have (``--desks``).
+
+    Paper white, cream, pink, ivory, grey or light blue on a white or beige desk, wood, a dark or a light
+    table, a green cutting mat, a second sheet or a brown clipboard (every pair: also paper as bright as the
+    desk, told apart by colour alone, or not at all in grey); the light falls off across the desk by up to
+    2.5:1 (the gradient runs over the table too) on two in three; the paper's share (20-90 %) and placement
+    drawn afresh; every other parameter as :func:`random_condition` draws it for the seed (the same seeds
+    there are unchanged).
+    """
+    rng = np.random.default_rng([15, 3, seed])
+    tint = str(rng.choice(DESK_TINTS))
+    background = str(rng.choice(DESK_KINDS))
+    share = round(float(rng.uniform(0.2, 0.9)), 3)
+    place = str(rng.choice(["centre", "corner", "cut"], p=[0.4, 0.3, 0.3]))
+    gradient = round(float(rng.uniform(1.0, 2.5)), 2) if rng.random() < 2 / 3 else 1.0
+    return random_condition(seed).replace(name=f"desk_{seed}", tint=tint, background=background, share=share,
+                                          place=place, gradient=gradient, colour=True)
+
+
+def condition_of(seed: int, draw: str = "") -> SC.Condition:
+    """The condition of `seed` in the draw named `draw` ('' random, 'lighter' --lighter-table, 'desks' --desks)."""
+    return {"": random_condition, "lighter": lighter_table_condition, "desks": desk_condition}[draw](seed)
+
+
 def classify(row: dict) -> list[str]:
     """Why a scene fails the bar (empty: it passes)."""
     if row["outcome"] != "ok":
@@ -176,8 +206,8 @@ def pitch_coverage(scene, res) -> float:
 
 
 def run_one(args) -> dict:
-    seed, save, lighter = args
-    cond = (lighter_table_condition if lighter else random_condition)(seed)
+    seed, save, draw = args
+    cond = condition_of(seed, draw)
     c0 = time.process_time()
     scene = SC.render_condition(cond, seed=seed)
     render_s = time.process_time() - c0
@@ -273,11 +303,11 @@ def describe(c: SC.Condition) -> str:
     d = {k: v for k, v in c.as_dict().items() if k in (
         "share", "place", "rotation_deg", "tilt_deg", "k1", "background", "light_azimuth_deg",
         "light_elevation_deg", "gradient", "hotspot", "defocus_mm", "motion_mm", "noise", "jpeg", "tint", "face",
-        "interpoint", "curl_radius_mm")}
+        "interpoint", "curl_radius_mm", "colour")}
     short = {"light_azimuth_deg": "az", "light_elevation_deg": "el", "rotation_deg": "rot", "curl_radius_mm": "curl",
              "defocus_mm": "defocus", "motion_mm": "motion"}
     skip = {"hotspot": 0.0, "defocus_mm": 0.0, "motion_mm": 0.0, "jpeg": None, "curl_radius_mm": None,
-            "interpoint": False, "face": "front"}
+            "interpoint": False, "face": "front", "colour": False}
     return " ".join(f"{short.get(k, k)}={v}" for k, v in d.items() if skip.get(k, object()) != v)
 
 
@@ -290,13 +320,16 @@ def main(argv=None) -> int:
     ap.add_argument("--only-failures", action="store_true", help="list failing scenes only")
     ap.add_argument("--lighter-table", action="store_true",
                     help="the draw on a table lighter than the paper (cream, pink, grey paper on a white desk)")
+    ap.add_argument("--desks", action="store_true",
+                    help="the draw in colour on the desks users have (white, beige, wood, a second sheet, ...)")
     a = ap.parse_args(argv)
     try:
         seeds = parse_seeds(a.seeds)
     except ValueError:
         print(f"capture_random: bad --seeds '{a.seeds}' (e.g. 1-40 or 3,7,9)", file=sys.stderr)
         return 2
-    tasks = [(s, a.save, a.lighter_table) for s in seeds]
+    draw = "desks" if a.desks else "lighter" if a.lighter_table else ""
+    tasks = [(s, a.save, draw) for s in seeds]
     t0 = time.perf_counter()
     if a.jobs > 1:
         from multiprocessing import get_context

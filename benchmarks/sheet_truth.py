@@ -100,7 +100,7 @@ def run_one(args) -> list[dict]:
     scene = render(cond, seed, keep)
     view = SF.rect_view(scene)
     sf = SF.score("x", cond, view, repeat=1)
-    rect, valid, s, truth = view
+    rect, valid, s, truth, _ = view
     rows = [dict(score(scene, "found"), iou=sf["iou"]), dict(score(scene, "truth", truth), iou=1.0)]
     if control:
         other = render(cond.replace(background=control), seed, keep)

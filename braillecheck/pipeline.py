@@ -104,6 +104,15 @@ class InspectionResult:
         return bool(self.summary["pass"])
 
 
+def sheet_colour(rectifier: Rectifier, bgr: np.ndarray | None) -> np.ndarray | None:
+    """A colour camera view's colour for the sheet finder (:func:`~braillecheck.dots.sheet.find_sheet`): the
+    BGR image on the rectified grid reduced to the finder's ~1 px/mm (a cheap remap of a reduced copy, not
+    of the full frame); None for a grey image and for a view without a camera (a scan's grid)."""
+    if bgr is None or rectifier.camera is None or np.asarray(bgr).ndim != 3:
+        return None
+    return rectifier.rectify_reduced(bgr, max(1, int(round(rectifier.px_per_mm))))
+
+
 def brightness_spread(img: np.ndarray, valid: np.ndarray | None = None) -> float:
     """The spread of an image's brightness (0.5-99.5 % percentiles, 0-1 scale) over `valid` (a subsample)."""
     if valid is not None and valid.any():
@@ -265,7 +274,8 @@ class Inspector:
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image", digest=digest, colour=colour if self._scan else None)
+            img = read_gray(image, "sheet image", digest=digest,
+                            colour=colour if self._scan or self.camera is not None else None)
         else:
             img = gray_of_array(image)
             name = name or "sheet"
@@ -290,8 +300,10 @@ class Inspector:
         if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
             settings = self.dot_settings  # with its light in that grid's frame: not mapped a second time
         kept: dict = {}  # the detection copy of the contrast, for the centre noise below
+        # (a colour camera view: the paper's colour helps find its edge on a desk of its brightness)
+        small_colour = sheet_colour(rectifier, colour.get("bgr")) if rectified is None and not self.auto_scale else None
         found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
-                                         keep=kept)
+                                         keep=kept, colour=small_colour)
         if len(found) < MIN_IMAGE_DOTS:  # for the message: a blank image is said to be blank
             info["brightness_spread"] = brightness_spread(rect, valid)
         if self.camera is None and not self.auto_scale:  # for the message: the view's size at the scale given

@@ -93,6 +93,29 @@ class Rectifier:
                         borderMode=cv2.BORDER_REPLICATE)
         return out, self.valid
 
+    def rectify_reduced(self, image: np.ndarray, factor: int) -> np.ndarray:
+        """`image` (H, W or H, W, C, any dtype) on the rectified grid reduced by the integer `factor`:
+        (height // factor, width // factor[, C]) float32, each pixel the input area-averaged over about
+        `factor` of its pixels about the centre of the rectified block (a cheap copy for coarse cues, e.g.
+        the sheet finder's colour at ~1 px/mm: an area reduction of the input and a remap of the small copy,
+        not the full-resolution remap)."""
+        import cv2
+
+        f = max(1, int(factor))
+        img = np.asarray(image)
+        if img.dtype not in (np.uint8, np.float32):
+            img = img.astype(np.float32)
+        if self.camera is None:
+            h, w = img.shape[:2]
+            return cv2.resize(img, (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA).astype(np.float32)
+        H, W = img.shape[:2]
+        small = cv2.resize(img, (max(1, W // f), max(1, H // f)), interpolation=cv2.INTER_AREA).astype(np.float32)
+        c = f // 2  # (the rectified block's centre pixel)
+        mx = (self.map_x[c::f, c::f][: self.height_px // f, : self.width_px // f] + 0.5) / f - 0.5
+        my = (self.map_y[c::f, c::f][: self.height_px // f, : self.width_px // f] + 0.5) / f - 0.5
+        return cv2.remap(small, np.ascontiguousarray(mx), np.ascontiguousarray(my), cv2.INTER_LINEAR,
+                         borderMode=cv2.BORDER_REPLICATE)
+
     def rect_px_to_plane(self, xy_px: np.ndarray) -> np.ndarray:
         """Rectified pixel coordinates (pixel centres at integers) to plane mm."""
         xy = np.asarray(xy_px, dtype=np.float64).reshape(-1, 2)

@@ -23,7 +23,10 @@ sensor constants):
   JPEG compression.
 A 2 MP scene renders in about 2 s of CPU.
 
-The image is rendered in grey: a paper tint is its luminance (ITU-R BT.601).
+The image is rendered in grey: a paper tint is its luminance (ITU-R BT.601); with ``colour`` the same
+scene is rendered in colour (BGR): each albedo's colour (the paper's tint, the desk's) times the grey
+scene's light and dot shading, a hot spot white, the sensor's noise per channel. Its luminance is the
+grey scene's.
 Light azimuth is measured on the sheet, clockwise: 0 deg light from the top of the page (from
 -y), 90 deg from the right (+x), 180 from the bottom.
 """
@@ -42,11 +45,23 @@ from .errors import BrailleCheckError
 
 #: paper colours (sRGB, 0-1) -> grey albedo by their luminance
 TINTS = {"white": (1.0, 1.0, 1.0), "cream": (1.0, 0.96, 0.84), "pink": (1.0, 0.84, 0.87), "grey": (0.72, 0.72, 0.72)}
+#: further paper colours, not drawn by capture_random's seeds (TINTS is, in its order): ivory is as bright as
+#: a white desk (a 0.1 % luminance step), only its colour tells them apart
+MORE_TINTS = {"ivory": (1.0, 0.98, 0.88), "blue": (0.86, 0.92, 1.0)}
+ALL_TINTS = {**TINTS, **MORE_TINTS}
 PAPER_ALBEDO = 0.95  # white paper; the sensor's white level sets the exposure
 BACKGROUNDS = ("dark", "light", "wood", "mat", "sheet")
 #: tables lighter than tinted paper (a white laminate desk: cream, pink and grey paper are darker than
 #: it; the sheet is not the brightest thing in view), drawn by capture_random --lighter-table
 LIGHTER_BACKGROUNDS = ("white",)
+#: more desks (drawn by capture_random --desks): a beige laminate (albedo 0.78: between the light table and
+#: tinted paper) and a brown hardboard clipboard (0.33)
+DESKS = ("beige", "clipboard")
+#: each background's colour (sRGB, 0-1, luminance 1: its grey albedo times this is its colour); for a second
+#: sheet the paper's own tint, on the table around it this
+BACKGROUND_RGB = {"dark": (1.0, 1.0, 1.0), "light": (1.0, 1.0, 1.0), "white": (1.0, 1.0, 1.0),
+                  "wood": (1.32, 0.95, 0.62), "mat": (0.55, 1.22, 0.95), "sheet": (1.05, 1.0, 0.9),
+                  "beige": (1.12, 0.99, 0.78), "clipboard": (1.36, 0.92, 0.6)}
 PAPER_SIZE_MM = (150.0, 110.0)  # the paper around DEFAULT_TEXT's 116.5 x 65 mm block
 PAPER_THICKNESS_MM = 0.15  # casts the thin shadow beside the sheet's edge
 
@@ -83,7 +98,8 @@ class Condition:
     motion_mm: float = 0.0  # length of the motion blur, on the sheet
     noise: float = 1.0  # times synth's read and shot noise
     jpeg: int | None = None  # JPEG quality; None: lossless
-    tint: str = "white"
+    tint: str = "white"  # TINTS or MORE_TINTS
+    colour: bool = False  # render a colour (BGR) image (else grey)
     fibres: float = 0.0  # contrast of albedo fibres (0.05: visible)
     texture: float = 0.02  # synth's smooth albedo texture
     face: str = "front"  # front: the bumps; back: a one-sided sheet seen from its back (pits only)
@@ -361,6 +377,10 @@ def _background(kind: str, ta, tb, paper_albedo: float, rng) -> np.ndarray:
         return 0.8 * (1 + 0.02 * tex)
     if kind == "white":
         return 0.93 * (1 + 0.015 * tex)
+    if kind == "beige":
+        return 0.78 * (1 + 0.02 * tex)
+    if kind == "clipboard":
+        return 0.33 * (1 + 0.04 * tex)
     if kind == "wood":
         u = ta * math.cos(0.35) + tb * math.sin(0.35)
         v = -ta * math.sin(0.35) + tb * math.cos(0.35)
@@ -380,7 +400,8 @@ def _background(kind: str, ta, tb, paper_albedo: float, rng) -> np.ndarray:
         v = -(ta - 35) * math.sin(th) + (tb - 40) * math.cos(th)
         on = (np.abs(u) < 105) & (np.abs(v) < 148.5)
         return np.where(on, paper_albedo * (1 + 0.02 * tex), 0.25 * (1 + 0.05 * tex))
-    raise BrailleCheckError(f"unknown background '{kind}' (known: {', '.join(BACKGROUNDS + LIGHTER_BACKGROUNDS)})")
+    raise BrailleCheckError(f"unknown background '{kind}' "
+                            f"(known: {', '.join(BACKGROUNDS + LIGHTER_BACKGROUNDS + DESKS)})")
 
 
 # ----------------------------------------------------------------------------- rendering
@@ -438,8 +459,8 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
 
     if cond.place not in ("centre", "corner", "cut"):
         raise BrailleCheckError(f"{cond.name}: place '{cond.place}' (use centre, corner or cut)")
-    if cond.tint not in TINTS:
-        raise BrailleCheckError(f"{cond.name}: unknown tint '{cond.tint}' (known: {', '.join(TINTS)})")
+    if cond.tint not in ALL_TINTS:
+        raise BrailleCheckError(f"{cond.name}: unknown tint '{cond.tint}' (known: {', '.join(ALL_TINTS)})")
     rng = np.random.default_rng(seed)
     W, H = cond.width_px, cond.height_px
     camera = S.SynthCamera(cond.name, W, H, cond.f_rel * W, cond.f_rel * W * 1.0008, (W - 1) / 2 + 0.011 * W,
@@ -471,7 +492,7 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     ta = np.where(np.isfinite(ta), ta, 0.0)
     tb = np.where(np.isfinite(tb), tb, 0.0)
     # -- paper albedo: tint, smooth texture, fibres
-    r_, g_, b_ = TINTS[cond.tint]
+    r_, g_, b_ = ALL_TINTS[cond.tint]
     tint = PAPER_ALBEDO * (0.299 * r_ + 0.587 * g_ + 0.114 * b_)
     ext = ((paper[0] - 2, paper[1] - 2), (paper[2] + 2, paper[3] + 2))
     albedo = tint * S._sample_texture(S._paper_texture(ext, rng, amp=cond.texture), Xs, Ys)
@@ -486,6 +507,7 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         albedo = albedo * (amb + (1 - amb) * ndl) / (amb + (1 - amb) * Lc)
     # -- the table, with the sheet's edge shadow
     bg = _background(cond.background, ta, tb, tint, rng)
+    bg_albedo = bg if cond.colour else None  # (before the edge's shadow: where the second sheet lies)
     Lxy = np.array(L0[:2])
     if np.linalg.norm(Lxy) > 1e-6 and cond.light_elevation_deg < 89:
         w = PAPER_THICKNESS_MM / math.tan(math.radians(cond.light_elevation_deg))
@@ -546,14 +568,20 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
     r2 = ((xx - W / 2) ** 2 + (yy - H / 2) ** 2) / ((W / 2) ** 2 + (H / 2) ** 2)
     rad = rad * (1 - cond.vignetting * r2)
+    hot = 0.0
     if cond.hotspot:
         sig = 0.12 * math.hypot(W, H)
-        rad = rad + cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2)
-                                                         / (2 * sig * sig))
-    img = _sensor(rad.astype(np.float32), cond, s, rng)
+        hot = cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2) / (2 * sig * sig))
+    if cond.colour:
+        # each channel: the grey radiance (light and shading) times the albedo's colour, the hot spot white
+        chroma = _colours(cond, on_paper, bg_albedo, (r_, g_, b_))
+        img = np.stack([_sensor((rad * chroma[..., c] + hot).astype(np.float32), cond, s, rng) for c in (2, 1, 0)],
+                       axis=2)
+    else:
+        img = _sensor((rad + hot).astype(np.float32), cond, s, rng)
     if cond.jpeg:
         ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(cond.jpeg)])
-        img = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+        img = cv2.imdecode(buf, cv2.IMREAD_COLOR if cond.colour else cv2.IMREAD_GRAYSCALE)
     truth = {
         "condition": cond.as_dict(), "seed": seed, "camera": camera.to_dict(),
         "plane_rvec": np.asarray(rvec, float).tolist(), "plane_tvec": np.asarray(tvec, float).tolist(),
@@ -563,6 +591,25 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         "sides": sorted({d["side"] for d in dots}),
     }
     return Scene(cond, img, truth, camera, on_paper)
+
+
+def _colours(cond: Condition, on_paper: np.ndarray, bg_albedo: np.ndarray, paper_rgb) -> np.ndarray:
+    """Each pixel's albedo colour over its luminance (H, W, 3; RGB, BT.601 luminance 1): the paper's tint on
+    the paper, the background's colour (:data:`BACKGROUND_RGB`) off it (a second sheet: the paper's tint)."""
+
+    def unit(rgb):
+        rgb = np.asarray(rgb, np.float32)
+        return rgb / float(0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2])
+
+    paper = unit(paper_rgb)
+    desk = unit(BACKGROUND_RGB[cond.background])
+    out = np.empty(on_paper.shape + (3,), np.float32)
+    out[:] = desk
+    if cond.background == "sheet":  # the second sheet is of the paper's albedo, the table round it 0.25
+        lum = PAPER_ALBEDO * float(np.dot((0.299, 0.587, 0.114), paper_rgb))
+        out[bg_albedo > (lum + 0.25) / 2] = paper
+    out[on_paper] = paper
+    return out
 
 
 def _sensor(rad: np.ndarray, cond: Condition, px_per_mm: float, rng) -> np.ndarray:

@@ -32,7 +32,7 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                 opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False,
-                keep: dict | None = None):
+                keep: dict | None = None, colour: np.ndarray | None = None):
     """Detect dots in a rectified image.
 
     Parameters
@@ -51,6 +51,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         diameter, for overlays (the two sides' dots do not interact after the template fit).
     return_sheet : bool
         Also return the sheet's mask (:func:`~braillecheck.dots.sheet.find_sheet`, `rect`'s shape).
+    colour : numpy.ndarray, optional
+        The view's colour for the sheet finder (:func:`~braillecheck.pipeline.sheet_colour`; camera views).
     keep : dict, optional
         Filled with the whole frame's local contrast at the detection scale and its sheet mask
         (``small_contrast``, ``small_sheet``: what :func:`braillecheck.uncertainty.centre_noise`
@@ -69,10 +71,12 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     """
     settings = DotSettings.parse(opts)
     info: dict = {}
-    found = find_sheet(rect, valid, px_per_mm)
+    found = find_sheet(rect, valid, px_per_mm, colour=colour)
     sheet = found.mask
     info["sheet_area_share"] = round(np.count_nonzero(sheet) / sheet.size, 4)  # (the mean, without a float pass)
     info["sheet"] = found.info()
+    if found.warning:
+        info.setdefault("warnings", []).append(found.warning)
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = detection_factor(px_per_mm)

@@ -66,6 +66,20 @@ EVEN_BAND_KEEPS = 0.95
 CLOSE_MM = 4.0
 #: next to the image data's border, a pixel of the sheet is within this (log) of the sheet's brightness nearby
 BORDER_PAPER_LOG = 0.4
+#: in a colour camera view the paper's edge is also a step of its colour: the log ratios red / green and
+#: blue / green, smoothed as the brightness is, count this many times in the edge's strength (a light's
+#: fall-off, a shadow and the dots' shading change the brightness, not these ratios; cream, pink or ivory
+#: paper on a white desk differs from it by 0.1-0.17 in them against 0.02-0.09 in the log brightness)
+CHROMA_WEIGHT = 2.0
+#: the colour ratios are quantised for the median between these percentiles of the view's (noise in the dark
+#: and clipped pixels does not widen the range)
+CHROMA_PERCENTILES = (0.5, 99.5)
+#: a camera view's sheet region that covers this share of it has no paper edge found in it ...
+WHOLE_VIEW_SHARE = 0.98
+#: ... and when the braille (its detail pixels, 2-98th percentile box) covers less than this share of the
+#: view, the paper most likely does not fill it: the finder is unsure and says so (a page's braille
+#: covers about half of it)
+BRAILLE_FILLS_VIEW = 0.3
 
 
 @dataclass
@@ -80,6 +94,9 @@ class Sheet:
     background_level : the median brightness outside it (nan when the sheet fills the view)
     why : a sentence for the summary when no sheet was found, else ''
     scan : every pixel of the view carries data (a scanner's page, which may fill it)
+    colour : the paper's colour was used beside its brightness (a colour camera view)
+    warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a view
+        that the braille fills only in part: the whole view was searched), with what to do; else ''
     """
 
     mask: np.ndarray
@@ -90,12 +107,15 @@ class Sheet:
     background_level: float
     why: str = ""
     scan: bool = False
+    colour: bool = False
+    warning: str = ""
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
-                **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {})}
+                **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
+                **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
@@ -174,7 +194,52 @@ def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, det
     return float(both.sum()) / hull_px >= SHEET_SOLIDITY - 0.05
 
 
-def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5) -> Sheet:
+def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.ndarray:
+    """The log colour ratios red / green and blue / green (2, h, w) of `colour` (BGR, any scale) on the
+    finder's grid of `size` (w, h), pixels without data filled from `nearest`, median-filtered over `k` px
+    (on an 8-bit copy between :data:`CHROMA_PERCENTILES`, as the brightness is)."""
+    c = np.asarray(colour, np.float32)
+    if c.shape[1::-1] != tuple(size):
+        c = cv2.resize(c, size, interpolation=cv2.INTER_AREA)
+    top = float(c.max()) if c.size else 1.0
+    c = np.log(np.maximum(c, top / 255.0))
+    ratios = np.stack([c[..., 2] - c[..., 1], c[..., 0] - c[..., 1]])[:, nearest[0], nearest[1]]
+    out = np.empty_like(ratios)
+    q = np.empty(ratios.shape[1:] + (3,), np.uint8)
+    span = []
+    for i in range(2):
+        lo, hi = np.percentile(ratios[i], CHROMA_PERCENTILES)
+        hi = max(float(hi), float(lo) + 1e-3)
+        q[..., i] = np.clip((ratios[i] - lo) / (hi - lo) * 255, 0, 255).astype(np.uint8)
+        span.append((float(lo), hi))
+    q[..., 2] = q[..., 1]
+    med = cv2.medianBlur(q, k)
+    for i, (lo, hi) in enumerate(span):
+        out[i] = med[..., i].astype(np.float32) / 255 * (hi - lo) + lo
+    return out
+
+
+def _unsure(region: np.ndarray, log: np.ndarray, median: np.ndarray, colour: bool) -> str:
+    """The warning of a camera view whose sheet region fills it (no paper edge found), unless the braille
+    (the detail pixels' 2-98th percentile box) covers :data:`BRAILLE_FILLS_VIEW` of it or more (the paper
+    then most likely fills the view)."""
+    ys, xs = np.nonzero(region & (np.abs(log - median) > DETAIL_LOG))
+    if len(xs) >= 20:
+        (x0, x1), (y0, y1) = np.percentile(xs, (2, 98)), np.percentile(ys, (2, 98))
+        braille = (x1 - x0 + 1) * (y1 - y0 + 1) / region.size
+    else:
+        braille = 0.0
+    if braille >= BRAILLE_FILLS_VIEW:
+        return ""
+    how = ("a background that differs from the paper in brightness" if colour else
+           "a background that differs from the paper in brightness or colour, and give the colour photo")
+    return (f"the sheet finder is unsure: no edge of the paper was found, so the whole view was searched as the "
+            f"sheet (the braille covers {100 * braille:.0f} % of it): if the paper does not fill the view, "
+            f"photograph it on {how} (e.g. a dark table)")
+
+
+def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5,
+               colour: np.ndarray | None = None) -> Sheet:
     """Find the sheet of paper in a rectified view.
 
     Parameters
@@ -187,6 +252,10 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         Scale of `img`, pixels per mm.
     margin_mm : float
         The sheet region is eroded by this much, mm (the image border counts as the sheet's edge).
+    colour : numpy.ndarray, optional
+        The view in colour (BGR, H, W, 3, any scale) on the rectified grid, or that grid reduced by an integer
+        factor (:meth:`~braillecheck.rectify.Rectifier.rectify_reduced`); used in a camera view only (not
+        on a scan): the paper's edge is then also a step of its colour (:data:`CHROMA_WEIGHT`).
 
     Returns
     -------
@@ -221,10 +290,19 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         q = np.clip((log - lo) / max(hi - lo, 1e-6) * 255, 0, 255).astype(np.uint8)
         smooth = cv2.medianBlur(q, k).astype(np.float32) / 255 * (hi - lo) + lo
     median = smooth  # keeps the paper's edge a step
-    smooth = cv2.GaussianBlur(smooth, (0, 0), max(0.7, 1.0 * work_px_per_mm))
+    sigma = max(0.7, 1.0 * work_px_per_mm)
+    smooth = cv2.GaussianBlur(smooth, (0, 0), sigma)
     gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
     gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
     grad = np.hypot(gx, gy)
+    chroma = None
+    if colour is not None and not scan:
+        chroma = _smoothed_chroma(colour, (sw, sh), nearest, k)
+        for c in chroma:
+            cs = cv2.GaussianBlur(c, (0, 0), sigma)
+            cx = cv2.Sobel(cs, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm
+            cy = cv2.Sobel(cs, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm
+            grad = np.sqrt(grad * grad + CHROMA_WEIGHT ** 2 * (cx * cx + cy * cy))
     if scan:
         # a scan (every pixel carries data) is lit evenly and its page's edge is a full step: there the
         # weak stretches below would join the lid's and the bed's gentle shading to it and take a
@@ -259,7 +337,15 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     win = (2 * grow + 1,) * 2
     weight = cv2.blur(region.astype(np.float32), win)
     local = cv2.blur(np.where(region, median, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
-    region |= near & small_valid & (np.abs(median - local) <= EDGE_BAND_LOG)
+    like = np.abs(median - local) <= EDGE_BAND_LOG
+    colour_like = None
+    if chroma is not None:  # (and of the sheet's colour: an ivory sheet on a white desk is of its brightness)
+        colour_like = np.ones_like(like)
+        for c in chroma:
+            local_c = cv2.blur(np.where(region, c, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
+            colour_like &= np.abs(c - local_c) * CHROMA_WEIGHT <= EDGE_BAND_LOG
+        like &= colour_like
+    region |= near & small_valid & like
     c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
     region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
@@ -295,6 +381,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     border_strip = small_valid & ~cv2.erode(small_valid.astype(np.uint8), box, borderType=cv2.BORDER_CONSTANT,
                                             borderValue=0).astype(bool)
     paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
+    if colour_like is not None:
+        paper_like &= colour_like
     carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
     if scan:
         # a scan (the image is the grid, every pixel carries data): its border is the scanner's
@@ -305,5 +393,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
-    return Sheet(full if scan else valid & full, True, area / max(valid_px, 1), solidity, paper_level, background,
-                 scan=scan)
+    share = area / max(valid_px, 1)
+    warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
+    return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
+                 scan=scan, colour=chroma is not None, warning=warning)
