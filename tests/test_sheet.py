@@ -273,3 +273,53 @@ def test_long_runs_found_on_a_coarse_copy_are_the_whole_masks_long_components():
         else:
             assert got is not None and np.array_equal(got, expected), trial
     assert _on_long_runs(np.zeros((64, 64), np.uint8), 10.0) is None
+
+
+def _camera_view(img, truth, pad=40):
+    """`img` (grey or colour) and `truth` as a rectified camera view: `pad` px without data at the top and left."""
+    widths = ((pad, 0), (pad, 0)) + (((0, 0),) if img.ndim == 3 else ())
+    return (np.pad(img, widths).astype(np.float32), np.pad(truth, ((pad, 0), (pad, 0))),
+            np.pad(np.ones_like(truth), ((pad, 0), (pad, 0))))
+
+
+def _in_colour(img, truth, paper_rgb, seed=1):
+    """The grey view in colour (BGR): the paper of `paper_rgb`'s colour (scaled to the grey's luminance), the desk
+    neutral, the sensor's noise per channel."""
+    rgb = np.asarray(paper_rgb, np.float32)
+    unit = rgb / float(rgb @ np.array([0.299, 0.587, 0.114], np.float32))
+    chroma = np.where(truth[..., None], unit[::-1], np.float32(1.0))
+    noise = np.random.default_rng(seed).normal(0, 0.01, img.shape + (3,))
+    return np.clip(img[..., None] * chroma + noise, 0, 1).astype(np.float32)
+
+
+@pytest.mark.parametrize("tint,paper,place", [
+    ((1.0, 0.96, 0.84), 0.91, "centre"),  # cream on a white desk: a 2 % step of brightness
+    ((1.0, 0.98, 0.88), 0.93, "corner"),  # ivory: as bright as the desk, only its colour differs
+])
+def test_paper_as_bright_as_the_desk_is_found_by_its_colour_and_in_grey_the_finder_says_it_is_unsure(tint, paper,
+                                                                                                      place):
+    grey, truth0 = _view(0.35, "white", 1.6, place, paper=paper)
+    img, truth, valid = _camera_view(grey, truth0)
+    colour = _camera_view(_in_colour(grey, truth0, tint), truth0)[0]
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0, colour=colour)
+    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
+    assert sheet.found and sheet.colour and iou > 0.92 and not sheet.warning, (iou, sheet.info())
+    # the same view in grey: no edge to find; the whole view is searched, and a warning says so and what to do
+    alone = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    assert alone.share > 0.98 and "unsure" in alone.warning and "colour" in alone.warning, alone.info()
+    # a scan's grid (every pixel carries data) keeps to the brightness: the colour is not used there
+    assert not find_sheet(grey, np.ones_like(truth0), PX_PER_MM, colour=_in_colour(grey, truth0, tint)).colour
+
+
+def test_a_faint_step_of_brightness_is_the_sheets_edge_where_the_finder_was_unsure():
+    # pink paper on a white desk in grey (a 7 % step, under the edge threshold), the light falling off 1.6:1
+    img, truth, valid = _camera_view(*_view(0.35, "white", 1.6, "cut", paper=0.87))
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
+    assert sheet.found and sheet.faint and iou > 0.92 and not sheet.warning, (iou, sheet.info())
+
+
+def test_paper_that_fills_the_camera_view_is_no_cause_for_a_warning():
+    img, truth, valid = _camera_view(*_view(1.0, "white", 1.6, "centre", paper=0.91))
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    assert sheet.share > 0.98 and not sheet.warning and not sheet.faint, sheet.info()
