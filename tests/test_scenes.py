@@ -209,3 +209,23 @@ def test_sub_sample_sheet_coordinates_are_exact(name):
     ok = he[0] & hit[pts[:, 1].astype(int), pts[:, 0].astype(int)]
     err = np.hypot(map_coordinates(X, pts.T[::-1], order=1) - Xe[0], map_coordinates(Y, pts.T[::-1], order=1) - Ye[0])
     assert ok.sum() > 400 and err[ok].max() < 2e-4, err[ok].max()
+
+
+def test_a_colour_scene_is_the_grey_scene_in_the_papers_and_the_desks_colours():
+    """Condition(colour=True): BGR whose luminance is the grey scene's; cream paper bluer-poorer than the white desk,
+    the mat green; the grey draws of the same seed are unchanged by the option."""
+    import cv2
+
+    c = SC.NOMINAL.replace(width_px=480, height_px=360, px_per_mm=2.5, tint="cream", background="white", noise=0.0,
+                           text="braille check")
+    grey = SC.render_condition(c, seed=4)
+    col = SC.render_condition(c.replace(colour=True), seed=4)
+    assert col.image.shape == grey.image.shape + (3,)
+    assert np.abs(cv2.cvtColor(col.image, cv2.COLOR_BGR2GRAY).astype(int) - grey.image).mean() < 1.0
+    b, g, r = (col.image[..., i].astype(float) for i in range(3))
+    paper, desk = col.paper_mask, ~col.paper_mask
+    assert np.median(b[paper] / g[paper]) < 0.9 and abs(np.median(b[desk] / g[desk]) - 1) < 0.02
+    mat = SC.render_condition(c.replace(colour=True, background="mat", tint="white"), seed=4).image
+    assert np.median(mat[..., 1][~col.paper_mask]) > 1.5 * np.median(mat[..., 2][~col.paper_mask])
+    with pytest.raises(BrailleCheckError, match="unknown background"):
+        SC.render_condition(c.replace(background="marble"), seed=4)
