@@ -311,15 +311,7 @@ def test_paper_as_bright_as_the_desk_is_found_by_its_colour_and_in_grey_the_find
     assert not find_sheet(grey, np.ones_like(truth0), PX_PER_MM, colour=_in_colour(grey, truth0, tint)).colour
 
 
-def test_a_faint_step_of_brightness_is_the_sheets_edge_where_the_finder_was_unsure():
-    # pink paper on a white desk in grey (a 7 % step, under the edge threshold), the light falling off 1.6:1
-    img, truth, valid = _camera_view(*_view(0.35, "white", 1.6, "cut", paper=0.87))
-    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
-    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
-    assert sheet.found and sheet.faint and iou > 0.92 and not sheet.warning, (iou, sheet.info())
-
-
-def test_paper_that_fills_the_camera_view_is_no_cause_for_a_warning():
+def test_paper_that_fills_the_camera_view_is_kept_whole_and_the_warning_says_it_may_be_right():
     img, truth, valid = _camera_view(*_view(1.0, "white", 1.6, "centre", paper=0.91))
     sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
-    assert sheet.share > 0.98 and not sheet.warning and not sheet.faint, sheet.info()
+    assert sheet.share > 0.98 and "right if the paper fills the view" in sheet.warning, sheet.info()

@@ -74,21 +74,9 @@ CHROMA_WEIGHT = 2.0
 #: the colour ratios are quantised for the median between these percentiles of the view's (noise in the dark
 #: and clipped pixels does not widen the range)
 CHROMA_PERCENTILES = (0.5, 99.5)
-#: where the finder is unsure (below), a fainter edge is sought: the smoothed log brightness (and colour) less
-#: its trend over FAINT_TREND_MM (a light's fall-off, vignetting, a hot spot: smooth over tens of mm) changes
-#: faster than FAINT_EDGE_PER_MM per mm (a 5-10 % step: pink paper on a white desk), with hysteresis as
-#: above, in a run at least FAINT_MIN_MM long (the paper's edge; the desk's texture makes blobs of a few mm)
-FAINT_EDGE_PER_MM = 0.012
-FAINT_TREND_MM = 12.0
-FAINT_MIN_MM = 40.0
-#: the sheet a faint edge bounds is taken when at most this share of the braille (detail pixels) lies outside it
-FAINT_BRAILLE_OUT = 0.05
-#: a camera view's sheet region that covers this share of it has no paper edge found in it ...
+#: a camera view's sheet region that covers this share of it has no paper edge found in it: the finder is unsure
+#: (the paper fills the view, or its edge is too faint to see), and says so
 WHOLE_VIEW_SHARE = 0.98
-#: ... and when the braille (its detail pixels, 2-98th percentile box) covers less than this share of the
-#: view, the paper most likely does not fill it: the finder is unsure and says so (a page's braille
-#: covers about half of it)
-BRAILLE_FILLS_VIEW = 0.3
 
 
 @dataclass
@@ -104,9 +92,8 @@ class Sheet:
     why : a sentence for the summary when no sheet was found, else ''
     scan : every pixel of the view carries data (a scanner's page, which may fill it)
     colour : the paper's colour was used beside its brightness (a colour camera view)
-    warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a view
-        that the braille fills only in part: the whole view was searched), with what to do; else ''
-    faint : the paper's edge was found only as a faint step (:data:`FAINT_EDGE_PER_MM`), where it was unsure
+    warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a camera
+        view: the whole view was searched), with what to do; else ''
     """
 
     mask: np.ndarray
@@ -119,15 +106,13 @@ class Sheet:
     scan: bool = False
     colour: bool = False
     warning: str = ""
-    faint: bool = False
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
                 **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
-                **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {}),
-                **({"faint_edge": True} if self.faint else {})}
+                **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
@@ -206,34 +191,15 @@ def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, det
     return float(both.sum()) / hull_px >= SHEET_SOLIDITY - 0.05
 
 
-def _hysteresis(grad: np.ndarray, strong_per_mm: float, min_len_px: float = 0.0) -> np.ndarray:
+def _hysteresis(grad: np.ndarray, strong_per_mm: float) -> np.ndarray:
     """Edge pixels: over `strong_per_mm`, and over :data:`WEAK_EDGE_SHARE` of it where joined to such (8-connected
-    runs; with `min_len_px` only runs whose bounding box's diagonal is at least that long), thickened by a pixel."""
+    runs), thickened by a pixel."""
     weak = (grad > strong_per_mm * WEAK_EDGE_SHARE).astype(np.uint8)
-    if min_len_px > 0:
-        n_w, lab_w, st_w, _ = cv2.connectedComponentsWithStats(weak, connectivity=8)
-    else:
-        n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
+    n_w, lab_w = cv2.connectedComponents(weak, connectivity=8)
     strong = np.zeros(n_w, bool)
     strong[lab_w[grad > strong_per_mm]] = True
     strong[0] = False
-    if min_len_px > 0:
-        strong &= np.hypot(st_w[:, cv2.CC_STAT_WIDTH], st_w[:, cv2.CC_STAT_HEIGHT]) >= min_len_px
     return cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-
-
-def _step_gradient(median: np.ndarray, chroma: np.ndarray | None, sigma: float, work_px_per_mm: float) -> np.ndarray:
-    """The gradient (per mm) of the median-filtered log brightness (and colour ratios, :data:`CHROMA_WEIGHT`) less
-    its trend over :data:`FAINT_TREND_MM`: a step's, not a smooth fall-off's."""
-    big = max(3 * sigma, FAINT_TREND_MM * work_px_per_mm)
-    out = None
-    for ch, wgt in [(median, 1.0)] + ([(c, CHROMA_WEIGHT) for c in chroma] if chroma is not None else []):
-        d = cv2.GaussianBlur(ch, (0, 0), sigma) - cv2.GaussianBlur(ch, (0, 0), big)
-        gx = cv2.Sobel(d, cv2.CV_32F, 1, 0, ksize=3) / 8 * work_px_per_mm * wgt
-        gy = cv2.Sobel(d, cv2.CV_32F, 0, 1, ksize=3) / 8 * work_px_per_mm * wgt
-        g2 = gx * gx + gy * gy
-        out = g2 if out is None else out + g2
-    return np.sqrt(out)
 
 
 def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.ndarray:
@@ -262,22 +228,20 @@ def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.nda
 
 
 def _unsure(region: np.ndarray, log: np.ndarray, median: np.ndarray, colour: bool) -> str:
-    """The warning of a camera view whose sheet region fills it (no paper edge found), unless the braille
-    (the detail pixels' 2-98th percentile box) covers :data:`BRAILLE_FILLS_VIEW` of it or more (the paper
-    then most likely fills the view)."""
+    """The warning of a camera view whose sheet region fills it (no paper edge found), with the share of the view
+    the braille's detail pixels span (their 2-98th percentile box; the paper's shadowed edge adds to it). Whether
+    the paper fills the view or lies on a desk of its brightness, the finder cannot tell: it says so."""
     ys, xs = np.nonzero(region & (np.abs(log - median) > DETAIL_LOG))
     if len(xs) >= 20:
         (x0, x1), (y0, y1) = np.percentile(xs, (2, 98)), np.percentile(ys, (2, 98))
         braille = (x1 - x0 + 1) * (y1 - y0 + 1) / region.size
     else:
         braille = 0.0
-    if braille >= BRAILLE_FILLS_VIEW:
-        return ""
     how = ("a background that differs from the paper in brightness" if colour else
            "a background that differs from the paper in brightness or colour, and give the colour photo")
     return (f"the sheet finder is unsure: no edge of the paper was found, so the whole view was searched as the "
-            f"sheet (the braille covers {100 * braille:.0f} % of it): if the paper does not fill the view, "
-            f"photograph it on {how} (e.g. a dark table)")
+            f"sheet (the braille's detail spans {100 * braille:.0f} % of it): right if the paper fills the view; "
+            f"if not, photograph it on {how} (e.g. a dark table)")
 
 
 def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5,
@@ -355,103 +319,82 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
         # what gaps remain (the band they take from the sheet is grown back below)
         edge = _hysteresis(grad, EDGE_PER_MM)
-
-    def regions_to_sheet(edge):
-        """The Sheet the edge map `edge` bounds (steps 3-4), and its region on the reduced grid (or None)."""
-        # the image data's own border is an edge too (a rectified camera view is not a rectangle)
-        inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
-        free = inside & ~edge
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
-        min_px = MIN_SHEET_MM2 * work_px_per_mm ** 2
-        big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
-        valid_px = int(small_valid.sum())
-        if not big:
-            return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
-                         f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view"), None
-        main = _choose_sheet(big, labels, stats, smooth, log, median)
-        region = labels == main
-        # pixels on the edge band next to the region at its brightness are paper too (the band is
-        # up to a smoothing window wide)
-        grow = int(round(SMOOTH_MM * work_px_per_mm)) + 1
-        near = cv2.dilate(region.astype(np.uint8),
-                          cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1,) * 2)) > 0
-        win = (2 * grow + 1,) * 2
-        weight = cv2.blur(region.astype(np.float32), win)
-        local = cv2.blur(np.where(region, median, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
-        like = np.abs(median - local) <= EDGE_BAND_LOG
-        colour_like = None
-        if chroma is not None:  # (and of the sheet's colour: an ivory sheet on a white desk is of its brightness)
-            colour_like = np.ones_like(like)
-            for c in chroma:
-                local_c = cv2.blur(np.where(region, c, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
-                colour_like &= np.abs(c - local_c) * CHROMA_WEIGHT <= EDGE_BAND_LOG
-            like &= colour_like
-        region |= near & small_valid & like
-        c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
-        region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
-                                  cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
-        region = binary_fill_holes(region) & small_valid
-        # under even light (a scan) the sheet's own brightness band leaves out its darker rim, where the
-        # page's edge and the lid make rows of false dots; under uneven light the band would cut paper,
-        # so it is used only where it keeps nearly all of the sheet
-        level_lin = float(np.exp(np.median(median[region]))) if region.any() else 0.0
-        band = region & (np.abs(np.exp(log) / max(level_lin, 1e-6) - 1.0) < EVEN_BAND)
-        if band.sum() >= EVEN_BAND_KEEPS * region.sum():
-            n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
-            if n_b > 1:
-                region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
-        area = int(region.sum())
-        contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
-        solidity = float(min(1.0, area / hull_area)) if hull_area > 0 else 0.0
-        outside = small_valid & ~region
-        background = float(np.exp(np.median(log[outside]))) if outside.sum() > 0.02 * valid_px else float("nan")
-        paper_level = float(np.exp(np.median(log[region])))
-        m = max(1, int(round(margin_mm * work_px_per_mm)))
-        # the margin keeps detections off the paper's own edge (its shadow, a lid, a torn edge). Where
-        # the sheet runs past the image data's border there is no such edge, only the end of the data:
-        # the region is carried over the strip the edge test leaves next to that border, the border
-        # does not erode it, and at full resolution only the pixels without data are left out (the
-        # detector's filters keep their dots' support inside the data). The paper's own edge, where
-        # it meets the data's border, still erodes what was carried.
-        # Next to that border the smoothing cannot see a strip of table narrower than its window: there
-        # a pixel is paper only when its own brightness is the sheet's nearby (within BORDER_PAPER_LOG;
-        # a dark table is over 1 darker)
-        strip_px = int(np.ceil(SMOOTH_MM / 2 * work_px_per_mm)) + 1
-        box = np.ones((2 * strip_px + 1,) * 2, np.uint8)
-        border_strip = small_valid & ~cv2.erode(small_valid.astype(np.uint8), box, borderType=cv2.BORDER_CONSTANT,
-                                                borderValue=0).astype(bool)
-        paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
-        if colour_like is not None:
-            paper_like &= colour_like
-        carried = (region & ~border_strip) | (border_strip & paper_like
-                                              & (cv2.dilate(region.astype(np.uint8), box) > 0))
-        if scan:
-            # a scan (the image is the grid, every pixel carries data): its border is the scanner's
-            # bed, where the page's own edge, the lid strip and a dark rim lie; it keeps the margin
-            # (carried up to it, DSBI M+1's rim took the light's axis: coherence 0.12, no dots)
-            carried = region
-        shrunk = cv2.erode((carried | ~small_valid).astype(np.uint8),
-                           cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
-                           borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
-        full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
-        share = area / max(valid_px, 1)
-        warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
-        return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                     scan=scan, colour=chroma is not None, warning=warning), region
-
-    sheet, region = regions_to_sheet(edge)
-    if not sheet.warning:
-        return sheet
-    # unsure (no paper edge in a view the braille fills in part): a fainter step is sought, one the light's
-    # fall-off does not make (the gradient less its trend over FAINT_TREND_MM) and long (FAINT_MIN_MM), and
-    # the sheet it bounds is taken when it is sheet-shaped, smaller than the view and holds the braille
-    faint = _hysteresis(_step_gradient(median, chroma, sigma, work_px_per_mm), FAINT_EDGE_PER_MM,
-                        FAINT_MIN_MM * work_px_per_mm)
-    alt, alt_region = regions_to_sheet(edge | faint)
-    braille = region & (np.abs(log - median) > DETAIL_LOG)
-    if (alt_region is not None and alt.share < WHOLE_VIEW_SHARE and alt.solidity >= SHEET_SOLIDITY
-            and np.count_nonzero(braille & ~alt_region) <= FAINT_BRAILLE_OUT * max(np.count_nonzero(braille), 1)):
-        alt.faint = True
-        return alt
-    return sheet
+    # the image data's own border is an edge too (a rectified camera view is not a rectangle)
+    inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
+    free = inside & ~edge
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
+    min_px = MIN_SHEET_MM2 * work_px_per_mm ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
+    valid_px = int(small_valid.sum())
+    if not big:
+        return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
+                     f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
+    main = _choose_sheet(big, labels, stats, smooth, log, median)
+    region = labels == main
+    # pixels on the edge band next to the region at its brightness are paper too (the band is
+    # up to a smoothing window wide)
+    grow = int(round(SMOOTH_MM * work_px_per_mm)) + 1
+    near = cv2.dilate(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1,) * 2)) > 0
+    win = (2 * grow + 1,) * 2
+    weight = cv2.blur(region.astype(np.float32), win)
+    local = cv2.blur(np.where(region, median, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
+    like = np.abs(median - local) <= EDGE_BAND_LOG
+    colour_like = None
+    if chroma is not None:  # (and of the sheet's colour: an ivory sheet on a white desk is of its brightness)
+        colour_like = np.ones_like(like)
+        for c in chroma:
+            local_c = cv2.blur(np.where(region, c, 0).astype(np.float32), win) / np.maximum(weight, 1e-6)
+            colour_like &= np.abs(c - local_c) * CHROMA_WEIGHT <= EDGE_BAND_LOG
+        like &= colour_like
+    region |= near & small_valid & like
+    c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
+    region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
+                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
+    region = binary_fill_holes(region) & small_valid
+    # under even light (a scan) the sheet's own brightness band leaves out its darker rim, where the
+    # page's edge and the lid make rows of false dots; under uneven light the band would cut paper,
+    # so it is used only where it keeps nearly all of the sheet
+    level_lin = float(np.exp(np.median(median[region]))) if region.any() else 0.0
+    band = region & (np.abs(np.exp(log) / max(level_lin, 1e-6) - 1.0) < EVEN_BAND)
+    if band.sum() >= EVEN_BAND_KEEPS * region.sum():
+        n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
+        if n_b > 1:
+            region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
+    area = int(region.sum())
+    contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
+    solidity = float(min(1.0, area / hull_area)) if hull_area > 0 else 0.0
+    outside = small_valid & ~region
+    background = float(np.exp(np.median(log[outside]))) if outside.sum() > 0.02 * valid_px else float("nan")
+    paper_level = float(np.exp(np.median(log[region])))
+    m = max(1, int(round(margin_mm * work_px_per_mm)))
+    # the margin keeps detections off the paper's own edge (its shadow, a lid, a torn edge). Where
+    # the sheet runs past the image data's border there is no such edge, only the end of the data:
+    # the region is carried over the strip the edge test leaves next to that border, the border
+    # does not erode it, and at full resolution only the pixels without data are left out (the
+    # detector's filters keep their dots' support inside the data). The paper's own edge, where
+    # it meets the data's border, still erodes what was carried.
+    # Next to that border the smoothing cannot see a strip of table narrower than its window: there
+    # a pixel is paper only when its own brightness is the sheet's nearby (within BORDER_PAPER_LOG;
+    # a dark table is over 1 darker)
+    strip_px = int(np.ceil(SMOOTH_MM / 2 * work_px_per_mm)) + 1
+    box = np.ones((2 * strip_px + 1,) * 2, np.uint8)
+    border_strip = small_valid & ~cv2.erode(small_valid.astype(np.uint8), box, borderType=cv2.BORDER_CONSTANT,
+                                            borderValue=0).astype(bool)
+    paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
+    if colour_like is not None:
+        paper_like &= colour_like
+    carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
+    if scan:
+        # a scan (the image is the grid, every pixel carries data): its border is the scanner's
+        # bed, where the page's own edge, the lid strip and a dark rim lie; it keeps the margin
+        # (carried up to it, DSBI M+1's rim took the light's axis: coherence 0.12, no dots)
+        carried = region
+    shrunk = cv2.erode((carried | ~small_valid).astype(np.uint8),
+                       cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
+                       borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
+    full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    share = area / max(valid_px, 1)
+    warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
+    return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
+                 scan=scan, colour=chroma is not None, warning=warning)
