@@ -138,8 +138,10 @@ def desk_condition(seed: int) -> SC.Condition:
                                           place=place, gradient=gradient, colour=True)
 
 
-def condition_of(seed: int, draw: str = "") -> SC.Condition:
-    """The condition of `seed` in the draw named `draw` ('' random, 'lighter' --lighter-table, 'desks' --desks)."""
+def condition_of(seed: int, draw: str | bool = "") -> SC.Condition:
+    """The condition of `seed` in the draw named `draw` ('' random, 'lighter' --lighter-table, 'desks' --desks;
+    False and True, as run_one's third item was before --desks, are '' and 'lighter')."""
+    draw = {False: "", True: "lighter"}.get(draw, draw) if isinstance(draw, bool) else draw
     return {"": random_condition, "lighter": lighter_table_condition, "desks": desk_condition}[draw](seed)
 
 
