@@ -104,6 +104,15 @@ class InspectionResult:
         return bool(self.summary["pass"])
 
 
+def sheet_colour(rectifier: Rectifier, bgr: np.ndarray | None) -> np.ndarray | None:
+    """A colour camera view's colour for the sheet finder (:func:`~braillecheck.dots.sheet.find_sheet`): the
+    BGR image on the rectified grid reduced to the finder's ~1 px/mm (a cheap remap of a reduced copy, not
+    of the full frame); None for a grey image and for a view without a camera (a scan's grid)."""
+    if bgr is None or rectifier.camera is None or np.asarray(bgr).ndim != 3:
+        return None
+    return rectifier.rectify_reduced(bgr, max(1, int(round(rectifier.px_per_mm))))
+
+
 def brightness_spread(img: np.ndarray, valid: np.ndarray | None = None) -> float:
     """The spread of an image's brightness (0.5-99.5 % percentiles, 0-1 scale) over `valid` (a subsample)."""
     if valid is not None and valid.any():
@@ -282,7 +291,8 @@ class Inspector:
             name = name or "sheet"
         elif isinstance(image, (str, Path)):
             name = name or Path(image).stem
-            img = read_gray(image, "sheet image", digest=digest, colour=colour if self._scan else None)
+            img = read_gray(image, "sheet image", digest=digest,
+                            colour=colour if self._scan or self.camera is not None else None)
         else:
             img = gray_of_array(image)
             name = name or "sheet"
@@ -311,8 +321,10 @@ class Inspector:
         # while the lattice is fitted to the centres (nothing before the measurement needs them but a curl's
         # unrolling, the colour cue of a scan's light and a failure's notes, which wait for them)
         later: dict = {}
+        # (a colour camera view: the paper's colour helps find its edge on a desk of its brightness)
+        small_colour = sheet_colour(rectifier, colour.get("bgr")) if rectified is None and not self.auto_scale else None
         found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
-                                         keep=kept, later=later)
+                                         keep=kept, later=later, colour=small_colour)
         diameters = later.get("diameters")
 
         def diameters_in(frame: pd.DataFrame, rows=None) -> None:  # the later diameters into frame and info
