@@ -427,6 +427,8 @@ class Inspector:
         if len(absent) == len(sides):
             if diameters is not None:
                 diameters.fill_info(info)
+            if info.get("sheet_unsure"):
+                info.setdefault("warnings", []).append(info.pop("sheet_unsure"))
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
             failed.detection = info
             raise failed
@@ -440,6 +442,13 @@ class Inspector:
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
+        unsure = info.pop("sheet_unsure", None)
+        if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
+            off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
+            if off:
+                info.setdefault("warnings", []).append(f"{unsure} ({off} detections off the braille's lattice)")
+            else:  # a view the paper fills, or a plain desk: said in summary.json, not warned
+                info["sheet"]["unsure"] = unsure + " (every detection on the braille's lattice: no warning)"
         face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
         glass_weak_clause(info)  # and why the scan's colour did not tell it
         px = rectifier.plane_to_input_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())

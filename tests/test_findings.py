@@ -96,6 +96,11 @@ def test_bundled_truth_matches_the_bundled_images(bundled):
     defects = [d for d in sheet["defects"]]
     f = res["defects"].findings
     _check_findings(f[~f["cause"].isin(["dot_missing", "dot_extra"])], defects)
+    # the paper fills these views: the finder is unsure (no paper edge), which summary.json says, but with every
+    # detection on the braille's lattice it is no warning (it was, on both sheets of the demo, in session 16)
+    for r in res.values():
+        assert "unsure" in r.summary["detection"]["sheet"]["unsure"]
+        assert not [w for w in r.summary["warnings"] if "unsure" in w]
 
 
 def test_findings_csv_and_expect_results_where_people_look(bundled):

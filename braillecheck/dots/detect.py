@@ -83,8 +83,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     sheet = found.mask
     info["sheet_area_share"] = round(np.count_nonzero(sheet) / sheet.size, 4)  # (the mean, without a float pass)
     info["sheet"] = found.info()
-    if found.warning:
-        info.setdefault("warnings", []).append(found.warning)
+    if found.warning:  # warned where it can matter: the pipeline's (Inspector.inspect), once the lattice is fitted
+        info["sheet_unsure"] = found.warning
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = detection_factor(px_per_mm)
