@@ -621,7 +621,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
             info = blur.setdefault("pits", {})
         radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
                                                     px_per_mm, shadow_dir, info, base=contrast_abs,
-                                                    cache=probe_cache, origin_px=origin), radii)
+                                                    cache=probe_cache, origin_px=origin,
+                                                    contrast_raw=contrast[y0:y1, x0:x1]), radii)
     if image is not None:
         from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
 
@@ -684,7 +685,18 @@ def lateral_width_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px
         return 2 * np.where(ok, r_half, 0.0).sum(1) / np.where(ok.sum(1) >= LATERAL_RAYS_PER_SIDE, ok.sum(1), np.nan)
 
 
-#: the extra Gaussian blur (sigma, mm) a sheet's image is blurred by to see how its base circles grow with blur
+#: the window round each dot's measured edge its pooled profile is fitted over (mm, inwards and outwards)
+PSF_FIT_IN_MM = 0.45
+PSF_FIT_OUT_MM = 0.4
+#: the pooled profiles' sample step (pixels)
+PSF_FIT_STEP_PX = 0.5
+#: a direction's pooled profile is fitted where at least this share of the most dots agree on it and its
+#: step just inside the edge is at least this share of the strongest direction's
+PSF_FIT_MIN_SHARE = 0.3
+#: the Wiener filter's noise-to-signal power (relative to the PSF's unit DC gain): how far the deconvolution
+#: sharpens (tuned on capture-matrix seed 101 with the true PSF: 0.01 leaves a third of the bias, 0.001 none)
+WIENER_NSR = 1e-3
+#: the extra Gaussian blur (sigma, mm) the window the rays read is grown by (kept for the window's reach)
 PROBE_BLUR_MM = 0.08
 #: a 75-25 % edge width over this (mm) is too much blur for a diameter tolerance of 0.1 mm
 MAX_EDGE_WIDTH_MM = 0.2
@@ -692,22 +704,174 @@ MAX_EDGE_WIDTH_MM = 0.2
 BLUR_MIN_DOTS = 30
 
 
+def _tail_moments(u: np.ndarray, kernels: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """For each row's 1-D kernel K on the uniform grid `u` (D, U): M_j(t) = the integral of u^j K(u) over u > t,
+    j = 0, 1, 2, at the points `t` (D, T) (linear between grid points; the whole moment left of the grid):
+    (3, D, T)."""
+    h = u[1] - u[0]
+    pos = np.clip((t - u[0]) / h, 0, len(u) - 1)
+    i0 = np.minimum(pos.astype(int), len(u) - 2)
+    frac = pos - i0
+    powers = np.stack([np.full_like(u, h), u * h, u * u * h])
+    tail = np.cumsum((kernels[None, :, :] * powers[:, None, :])[:, :, ::-1], axis=2)[:, :, ::-1]
+    rows = np.arange(len(kernels))[:, None]
+    a, b = tail[:, rows, i0], tail[:, rows, i0 + 1]
+    return np.where(t >= u[-1], 0.0, a + frac * (b - a))
+
+
+def psf_projections(sigma_px: float, defocus_px: float, motion_px: float, motion_rad: float,
+                    theta: np.ndarray, h: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
+    """The PSF's 1-D projections onto the directions `theta` (radians): a Gaussian (sigma) convolved with a
+    defocus disc (radius; its projection a semicircle) and a motion streak (length, direction; its projection a
+    box of length L |cos(theta - phi)|). Returns (u, K): the grid (pixels, step `h`) and (D, U) densities."""
+    reach = 4 * sigma_px + defocus_px + motion_px / 2 + 1
+    u = np.arange(-reach, reach + h / 2, h)
+    g = np.exp(-0.5 * (u / max(sigma_px, h)) ** 2)
+    if defocus_px > h:
+        semi = np.sqrt(np.clip(defocus_px ** 2 - u ** 2, 0, None))
+        g = np.convolve(g, semi[semi > 0], mode="same")
+    g = g / (g.sum() * h)
+    edges = np.concatenate([u - h / 2, [u[-1] + h / 2]])
+    cum = np.concatenate([[0.0], np.cumsum(g) * h])
+    w = np.abs(motion_px * np.cos(theta - motion_rad))[:, None]
+    box = (np.interp(u[None, :] + w / 2, edges, cum) - np.interp(u[None, :] - w / 2, edges, cum)) / np.maximum(w, h)
+    k = np.where(w > h, box, g[None, :])
+    return u, k / (k.sum(axis=1, keepdims=True) * h)
+
+
+def _pooled_profiles(signed: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray, agree: np.ndarray,
+                     px_per_mm: float, origin_px: tuple[int, int]):
+    """Each ray direction's mean signed contrast about the dots' measured edges: sampled at each dot's radius
+    plus x (x from -PSF_FIT_IN_MM to PSF_FIT_OUT_MM), over the dots whose ray agrees with its circle.
+    Returns (x, theta, profiles (D, X) with each direction's sign made positive inside, kept directions)."""
+    from .filters import sample
+
+    n_rays = agree.shape[1]
+    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    x = np.arange(-PSF_FIT_IN_MM * px_per_mm, PSF_FIT_OUT_MM * px_per_mm + 1e-9, PSF_FIT_STEP_PX)
+    rr = radii_px[:, None, None] + x[None, None, :]
+    X = centres_px[:, 0, None, None] + rr * np.cos(theta)[None, :, None]
+    Y = centres_px[:, 1, None, None] + rr * np.sin(theta)[None, :, None]
+    prof = sample(signed, X, Y, replicate=True, origin_px=origin_px)
+    count = agree.sum(axis=0)
+    mean = (prof * agree[:, :, None]).sum(axis=0) / np.maximum(count, 1)[:, None]
+    inside = mean[:, (x > -1.5) & (x < -0.5)].mean(axis=1)
+    keep = (count >= PSF_FIT_MIN_SHARE * count.max()) & (np.abs(inside) >= PSF_FIT_MIN_SHARE * np.abs(inside).max())
+    return x, theta, mean * np.where(inside < 0, -1.0, 1.0)[:, None], keep
+
+
+def fit_psf(x: np.ndarray, theta: np.ndarray, profiles: np.ndarray, pre_sigma_px: float, px_per_mm: float,
+            motion_start_rad: float = 0.0) -> dict | None:
+    """The image's PSF from the dots' pooled edge profiles (:func:`_pooled_profiles`), pixels.
+
+    Each direction's profile is modelled as a dot's own shading near its base (a quadratic in the distance from
+    the edge, its own per direction) stopping at the base edge (x0 + dx cos theta + dy sin theta: the circle
+    measured may sit off the true one), blurred by one PSF for every direction (:func:`psf_projections`: a
+    Gaussian, which holds the optics, the resampling and `pre_sigma_px`, a defocus disc and a motion streak); the
+    shading's coefficients are solved linearly for each trial PSF (variable projection), the PSF and the edge by
+    least squares. The shading's quadratic trades with the edge (the edge's offset is not used), but the PSF's
+    shape shows in the step's blurred form: on the capture matrix's sheets it finds a 0.2 / 0.3 mm disc as 0.17 /
+    0.29 mm and a 0.3 / 0.5 mm streak as 0.27 / 0.52 mm at 27 / 33 deg (rendered at 30). Returns sigma, defocus,
+    motion (pixels), motion angle (radians), or None when too few directions show a step."""
+    from ..lazy_scipy import least_squares
+
+    if len(profiles) < 4:
+        return None
+    c, s = np.cos(theta), np.sin(theta)
+
+    def residuals(p, solve=False):
+        x0, dx, dy, sig, rho, length, phi = p
+        t = x[None, :] - (x0 + dx * c + dy * s)[:, None]
+        u, k = psf_projections(sig, rho, length, phi, theta)
+        m0, m1, m2 = _tail_moments(u, k, t)
+        basis = np.stack([m0, t * m0 - m1, t * t * m0 - 2 * t * m1 + m2], axis=-1)
+        lhs = np.einsum("dni,dnj->dij", basis, basis) + 1e-9 * np.eye(3)
+        coef = np.linalg.solve(lhs, np.einsum("dni,dn->di", basis, profiles)[..., None])[..., 0]
+        return (np.einsum("dni,di->dn", basis, coef) - profiles).ravel()
+
+    mm = px_per_mm
+    lo = [-3.0, -2.0, -2.0, 0.9 * pre_sigma_px, 0.0, 0.0, motion_start_rad - np.pi]
+    hi = [3.0, 2.0, 2.0, 0.5 * mm, 0.6 * mm, 1.2 * mm, motion_start_rad + np.pi]
+    best = None
+    for rho0, len0 in ((0.03, 0.03), (0.17, 0.03), (0.03, 0.22), (0.33, 0.03)):
+        start = [0.0, 0.0, 0.0, max(pre_sigma_px, 0.09 * mm), rho0 * mm, len0 * mm, motion_start_rad]
+        res = least_squares(residuals, start, bounds=(lo, hi), x_scale=[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.3],
+                            diff_step=1e-3, ftol=1e-3, xtol=1e-3)
+        if best is None or res.cost < best.cost:
+            best = res
+    _, _, _, sig, rho, length, phi = best.x
+    return dict(sigma_px=float(sig), defocus_px=float(rho), motion_px=float(length), motion_rad=float(phi))
+
+
+def psf_kernel(psf: dict, pre_sigma_px: float) -> np.ndarray:
+    """The 2-D PSF of :func:`fit_psf` (less `pre_sigma_px` of its Gaussian: the blur :func:`refine_dots` adds
+    itself), unit sum: a disc sampled 4 x 4 per pixel, a streak of 64 bilinear points, then the Gaussian."""
+    sig = float(np.sqrt(max(psf["sigma_px"] ** 2 - pre_sigma_px ** 2, 0.0)))
+    rho, length, phi = psf["defocus_px"], psf["motion_px"], psf["motion_rad"]
+    half = int(np.ceil(4 * sig + rho + length / 2)) + 2
+    k = 2 * half + 1
+    ker = np.zeros((k, k), np.float32)
+    if rho > 0.25:
+        sub = (np.arange(4) + 0.5) / 4 - 0.5
+        yy, xx = np.mgrid[0:k, 0:k] - half
+        for oy in sub:
+            for ox in sub:
+                ker += ((xx + ox) ** 2 + (yy + oy) ** 2 <= rho * rho)
+    else:
+        ker[half, half] = 1.0
+    if length > 0.25:
+        streak = np.zeros_like(ker)
+        for f in np.linspace(-0.5, 0.5, 64):
+            px, py = half + f * length * np.cos(phi), half + f * length * np.sin(phi)
+            x0, y0 = int(np.floor(px)), int(np.floor(py))
+            ax, ay = px - x0, py - y0
+            streak[y0, x0] += (1 - ax) * (1 - ay)
+            streak[y0, x0 + 1] += ax * (1 - ay)
+            streak[y0 + 1, x0] += (1 - ax) * ay
+            streak[y0 + 1, x0 + 1] += ax * ay
+        ker = cv2.filter2D(ker, -1, streak / streak.sum(), borderType=cv2.BORDER_CONSTANT)
+    if sig > 0.05:
+        ker = cv2.GaussianBlur(ker, (0, 0), sig, borderType=cv2.BORDER_CONSTANT)
+    return ker / ker.sum()
+
+
+def wiener_deconvolve(img: np.ndarray, kernel: np.ndarray, nsr: float = WIENER_NSR) -> np.ndarray:
+    """`img` (float32) deconvolved by `kernel` (odd square, unit sum) with a Wiener filter of noise-to-signal
+    power `nsr`; zero-padded by the kernel's size (the contrast is 0 on the paper and off the sheet)."""
+    k = kernel.shape[0]
+    H, W = img.shape
+    fh, fw = cv2.getOptimalDFTSize(H + k), cv2.getOptimalDFTSize(W + k)
+    pad = np.zeros((fh, fw), np.float32)
+    pad[:H, :W] = img
+    psf = np.zeros((fh, fw), np.float32)
+    psf[:k, :k] = kernel
+    psf = np.roll(psf, (-(k // 2), -(k // 2)), axis=(0, 1))
+    F = np.fft.rfft2(psf)
+    out = np.fft.irfft2(np.fft.rfft2(pad) * (np.conj(F) / (F.real ** 2 + F.imag ** 2 + nsr)), s=(fh, fw))
+    return np.ascontiguousarray(out[:H, :W], dtype=np.float32)
+
+
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
                  px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
-                 cache: dict | None = None, origin_px: tuple[int, int] = (0, 0)) -> float:
+                 cache: dict | None = None, origin_px: tuple[int, int] = (0, 0),
+                 contrast_raw: np.ndarray | None = None) -> float:
     """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
 
-    Blur moves the base edge's steepest descent outwards, by an amount that grows with the blur's
-    variance: bias = c sigma^2 (a dot's shading rises towards its base and steps down there; a
-    ramp and a step blurred by sigma have their steepest descent c sigma^2 further out, c set by
-    the ramp's slope over the step, i.e. by the light and the dots' shape). Both factors are
-    measured here: c as the radii's growth when the image is blurred by a further
-    PROBE_BLUR_MM (median over the dots, over the probe's variance); sigma from the edges'
-    75-25 % width (1.349 sigma for a blurred step; median over the dots). `info` (when given)
-    gets the measured blur, the slope and the correction in mm. `base`: `contrast_abs_raw` blurred
-    as :func:`refine_dots` blurs it (sigma max(0.5, 0.04 px/mm)), if at hand; `cache`: a dict that
-    keeps the probe's blurred image for the next call on the same image (the other kind of dot);
-    `origin_px`: the images are the window of the frame starting there (:func:`ray_circles`).
+    Blur moves the base edge's steepest descent outwards: a dot's shading rises towards its base and steps
+    down there, and a blurred ramp-and-step has its steepest descent further out, by how much depending on
+    the PSF's shape as much as on its size (for a Gaussian sigma^2 times the ramp's slope over the step, for
+    a defocus disc about four times that at the same variance, for a motion streak half its length along the
+    ray, whatever the slope). So the PSF is measured (:func:`fit_psf`, on the dots' pooled edge profiles in the
+    signed contrast `contrast_raw`), the window is deconvolved by it (:func:`wiener_deconvolve`), the base
+    circles are measured again there as on the image, and the bias is the median over the dots of how much
+    larger they read on the image than deconvolved. `info` (when given) gets the edges' 75-25 % width
+    (median, and the widest of 8 directions more than 45 deg off the light), the blur sigma that width means
+    for a Gaussian (1.349 sigma), the PSF measured and the diameter's correction in mm. `base`:
+    `contrast_abs_raw` blurred as :func:`refine_dots` blurs it (sigma max(0.5, 0.04 px/mm)), if at hand;
+    `cache`: a dict that keeps the PSF and the deconvolved image for the next call on the same image (the
+    other kind of dot); `origin_px`: the images are the window of the frame starting there
+    (:func:`ray_circles`). Without `contrast_raw` the contrast's magnitude stands in for it (a dot's shading
+    near its base has one sign per direction).
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -715,21 +879,13 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     if len(sel) < BLUR_MIN_DOTS:
         return 0.0
     pre = max(0.5, 0.04 * px_per_mm)
-    probe = PROBE_BLUR_MM * px_per_mm
     sd = None if shadow_dir is None else shadow_dir[sel]
     pits = None if sd is None else ~sd.any(axis=1)  # a pit's rays all see its edge (no cast shadow beyond it)
     if base is None:
         base = cv2.GaussianBlur(contrast_abs_raw, (0, 0), pre)
     cache = {} if cache is None else cache
-    if "probe" not in cache:
-        cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
-    blurred = cache["probe"]
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
                                origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
-    _, r1, _, _ = ray_circles(blurred, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
-                              origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
-    grow = r1 - r0
-    grow = grow[np.isfinite(grow)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         per_dot = np.nanmedian(w0, axis=1)
@@ -737,26 +893,49 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         half_rays = w0.shape[1] // 2
         by_dir = np.concatenate([w0[:, :half_rays], w0[:, half_rays:2 * half_rays]], 0)
         by_dir = np.nanmedian(by_dir.reshape(len(by_dir), 8, -1).transpose(1, 0, 2).reshape(8, -1), axis=1)
+    dir_angle = (2 * np.arange(8) + 0.5) * (2 * np.pi / w0.shape[1])
+    widest_all = float(dir_angle[np.nanargmax(by_dir)]) if np.isfinite(by_dir).any() else 0.0
     # along the light an embossed dot's shading ramps into its edge (0.16-0.22 mm wide under a 60 deg
     # light with sharp optics, against 0.11 mm across): blur is judged on the directions more than
     # 45 deg off the light's axis (a motion along the light still shows in them, at 45 deg)
     axis = np.median(sd, axis=0) if sd is not None and len(sd) else np.zeros(2)
     if np.isfinite(axis).all() and np.hypot(*axis) > 1e-6:
-        dir_angle = (2 * np.arange(8) + 0.5) * (2 * np.pi / w0.shape[1])
         off_axis = np.abs(np.cos(dir_angle - np.arctan2(axis[1], axis[0]))) < np.cos(np.radians(45.0))
         by_dir = np.where(off_axis, by_dir, np.nan)
     per_dot = per_dot[np.isfinite(per_dot)]
-    if len(grow) < BLUR_MIN_DOTS or len(per_dot) < BLUR_MIN_DOTS:
+    if np.isfinite(r0).sum() < BLUR_MIN_DOTS or len(per_dot) < BLUR_MIN_DOTS:
         return 0.0
-    c = max(float(np.median(grow)) / (probe * probe), 0.0)
     width = float(np.median(per_dot))
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
-    bias = c * sigma * sigma
+    if "psf" not in cache:
+        if contrast_raw is None:
+            contrast_raw = contrast_abs_raw
+        signed = cv2.GaussianBlur(np.ascontiguousarray(contrast_raw, dtype=np.float32), (0, 0), pre)
+        good = np.isfinite(r0)
+        x, theta, prof, keep = _pooled_profiles(signed, centres_px[sel][good], r0[good], np.isfinite(w0[good]),
+                                                px_per_mm, origin_px)
+        psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
+        cache["psf"] = psf
+        if psf is not None:
+            sharp = wiener_deconvolve(np.ascontiguousarray(contrast_raw, dtype=np.float32), psf_kernel(psf, pre))
+            cache["sharp"] = cv2.GaussianBlur(np.abs(sharp), (0, 0), pre)
+    psf = cache["psf"]
+    bias = 0.0
+    if psf is not None:
+        _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
+                               origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
+        grow = (r0 - r1)[np.isfinite(r0 - r1)]
+        bias = float(np.median(grow)) if len(grow) >= BLUR_MIN_DOTS else 0.0
     if info is not None:
         info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
                     blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
                     too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
+        if psf is not None:
+            info["psf"] = dict(sigma_mm=round(psf["sigma_px"] / px_per_mm, 4),
+                               defocus_radius_mm=round(psf["defocus_px"] / px_per_mm, 4),
+                               motion_mm=round(psf["motion_px"] / px_per_mm, 4),
+                               motion_deg=round(float(np.degrees(psf["motion_rad"])) % 180.0, 1))
     return bias
 
 
