@@ -115,15 +115,15 @@ def _diameter_errors(scene, res):
 @pytest.mark.slow
 def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting():
     """Defocus (a 0.2 mm disc): the blur's bias is measured on the sheet and taken off; the
-    diameters stay above the truth (the correction never overshoots) and none is a violation. A
-    0.3 mm disc is too much blur for a 0.1 mm tolerance: said so, naming the focus."""
+    diameters read within 0.02 mm of the truth (median; before session 16 +0.04) and none is a
+    violation. A 0.3 mm disc is too much blur for a 0.1 mm tolerance: said so, naming the focus."""
     cond = SC.condition_by_name("defocus")  # at its own scale (9 px/mm): edge widths in mm depend on it
     scene = SC.render_condition(cond, seed=101)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     blur = res.summary["detection"]["blur"]
     err = np.median(_diameter_errors(scene, res))
     assert blur["diameter_correction_mm"] < -0.005 and not blur["too_blurred"], blur
-    assert 0 < err < 0.05, err
+    assert abs(err) < 0.02, err
     assert not (res.violations["kind"] == "dot_diameter").any()
     scene = SC.render_condition(cond.replace(defocus_mm=0.3), seed=101)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")

@@ -57,15 +57,18 @@ def test_a_blurred_low_light_withholds_large_diameters_and_still_reports_a_small
     assert len(v) == 1, v[["kind", "line", "cell", "dot_a", "value_mm"]]
     m = res.measurements
     held = m[m["status"] == "withheld"]
-    assert len(held) >= 1 and (held["kind"] == "dot_diameter").all() and (held["value_mm"] > held["max_mm"]).all()
+    # (since session 16 the blur's PSF is measured and taken off: the clean dots read +0.04 mm (median) and none
+    # over 1.6 mm here, so none needs withholding; any that is must be a clean one over the maximum, within its U)
+    assert (held["kind"] == "dot_diameter").all() and (held["value_mm"] > held["max_mm"]).all()
     assert res.summary["counts"]["withheld"] == len(held)
     assert held["ok"].isna().all()  # neither in nor out of tolerance (a script filtering on ok counts none)
     assert m.loc[m["status"] == "violation", "ok"].eq(False).all() and m.loc[m["status"] == "ok", "ok"].all()
     from braillecheck.sanity import report_html
 
-    assert any(f"{len(held)} dot diameter(s) <b>withheld</b>" in p for p in report_html(res.summary))
+    assert not len(held) or any(f"{len(held)} dot diameter(s) <b>withheld</b>" in p for p in report_html(res.summary))
     e = _diameter_errors(scene, res).set_index("dot_id")
     assert (e.loc[held["id_a"], "true"] <= 1.6).all()  # clean dots: no violation to withhold
     assert (e.loc[held["id_a"], "err"].abs() <= e.loc[held["id_a"], "U"]).all()
     assert (e["err"].abs() <= e["U"]).mean() >= 0.95
-    assert any("withheld" in w for w in user_warnings(res.summary))
+    assert e["err"].median() < 0.05, e["err"].median()  # main at session 15: +0.06 mm
+    assert not len(held) or any("withheld" in w for w in user_warnings(res.summary))

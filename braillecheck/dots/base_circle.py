@@ -851,6 +851,23 @@ def wiener_deconvolve(img: np.ndarray, kernel: np.ndarray, nsr: float = WIENER_N
     return np.ascontiguousarray(out[:H, :W], dtype=np.float32)
 
 
+def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_dir, pits, r0: np.ndarray,
+                   radius_px: float, px_per_mm: float, sigma_px: float, cache: dict, origin_px) -> float:
+    """The blur's bias as c sigma^2 (a Gaussian blur of a ramp and a step moves the steepest descent c sigma^2
+    outwards): c from the base circles' growth (`r0`: on the image) when the image is blurred by a further
+    PROBE_BLUR_MM (median over the dots, over the probe's variance, >= 0), sigma the edges' blur (`sigma_px`)."""
+    pre = max(0.5, 0.04 * px_per_mm)
+    probe = PROBE_BLUR_MM * px_per_mm
+    if "probe" not in cache:
+        cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
+    _, r1, _ = ray_circles(cache["probe"], centres_px, radius_px, iterations=1, shadow_dir=shadow_dir,
+                           origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
+    grow = (r1 - r0)[np.isfinite(r1 - r0)]
+    if len(grow) < BLUR_MIN_DOTS:
+        return 0.0
+    return max(float(np.median(grow)) / (probe * probe), 0.0) * sigma_px * sigma_px
+
+
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
                  px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
                  cache: dict | None = None, origin_px: tuple[int, int] = (0, 0),
@@ -908,6 +925,18 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     width = float(np.median(per_dot))
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
+    if pits is not None and pits.all() and "psf" not in cache:
+        # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is
+        # not there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small),
+        # so without bumps to measure the PSF on, the pits' blur is probed with a further Gaussian as before
+        bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
+                              origin_px)
+        if info is not None:
+            info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
+                        blur_sigma_mm=round(sigma / px_per_mm, 4),
+                        diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
+                        too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
+        return bias
     if "psf" not in cache:
         if contrast_raw is None:
             contrast_raw = contrast_abs_raw
