@@ -888,7 +888,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     `cache`: a dict that keeps the PSF and the deconvolved image for the next call on the same image (the
     other kind of dot); `origin_px`: the images are the window of the frame starting there
     (:func:`ray_circles`). Without `contrast_raw` the contrast's magnitude stands in for it (a dot's shading
-    near its base has one sign per direction).
+    near its base has one sign per direction). A call for pits alone with no PSF in `cache` (a sheet of pits
+    only) keeps the Gaussian probe's c sigma^2 (:func:`_probe_bias_px`): a pit's edge is its lit wall's outer
+    lobe, whose pooled profile is no ramp-and-step, and the PSF fitted to it is not the image's.
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
