@@ -949,8 +949,18 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
         cache["psf"] = psf
         if psf is not None:
-            sharp = wiener_deconvolve(np.ascontiguousarray(contrast_raw, dtype=np.float32), psf_kernel(psf, pre))
-            cache["sharp"] = cv2.GaussianBlur(np.abs(sharp), (0, 0), pre)
+            kernel = psf_kernel(psf, pre)
+            # deconvolved on the dots' own box (the rays' reach, the kernel's and the blur's), the same pixels of
+            # the frame whatever window the caller holds: the same numbers on a window as on the whole frame
+            reach = 2.5 * radius_px + kernel.shape[0] + 4 * pre + 4
+            lo = np.floor(centres_px[sel].min(axis=0) - reach).astype(int) - np.asarray(origin_px)
+            hi = np.ceil(centres_px[sel].max(axis=0) + reach).astype(int) + 1 - np.asarray(origin_px)
+            x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+            x1, y1 = min(contrast_raw.shape[1], int(hi[0])), min(contrast_raw.shape[0], int(hi[1]))
+            box = np.ascontiguousarray(contrast_raw[y0:y1, x0:x1], dtype=np.float32)
+            sharp = np.zeros(contrast_raw.shape, np.float32)
+            sharp[y0:y1, x0:x1] = cv2.GaussianBlur(np.abs(wiener_deconvolve(box, kernel)), (0, 0), pre)
+            cache["sharp"] = sharp
     psf = cache["psf"]
     bias = 0.0
     if psf is not None:
