@@ -888,9 +888,10 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     `cache`: a dict that keeps the PSF and the deconvolved image for the next call on the same image (the
     other kind of dot); `origin_px`: the images are the window of the frame starting there
     (:func:`ray_circles`). Without `contrast_raw` the contrast's magnitude stands in for it (a dot's shading
-    near its base has one sign per direction). A call for pits alone with no PSF in `cache` (a sheet of pits
-    only) keeps the Gaussian probe's c sigma^2 (:func:`_probe_bias_px`): a pit's edge is its lit wall's outer
-    lobe, whose pooled profile is no ramp-and-step, and the PSF fitted to it is not the image's.
+    near its base has one sign per direction). A call for pits keeps the Gaussian probe's c sigma^2
+    (:func:`_probe_bias_px`): a pit's edge is its lit wall's outer lobe, whose pooled profile is no
+    ramp-and-step, and the PSF fitted to it is not the image's; nor do the pits take the bumps' PSF, so that a
+    side's diameters do not depend on whether the other side is inspected with it.
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -927,7 +928,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     width = float(np.median(per_dot))
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
-    if pits is not None and pits.all() and "psf" not in cache:
+    if pits is not None and pits.all():
         # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is
         # not there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small),
         # so without bumps to measure the PSF on, the pits' blur is probed with a further Gaussian as before
