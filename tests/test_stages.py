@@ -261,32 +261,6 @@ def test_refine_dots_reads_only_a_window_round_its_seeds_and_gets_the_whole_fram
         assert np.array_equal(a, b, equal_nan=True)
 
 
-def test_ray_circles_in_two_threads_is_the_one_piece_fit_bit_for_bit(monkeypatch):
-    # 450 discs of known radius and centre: the fit split over two threads (2 x 225 dots) gives every
-    # number of the fit in one piece, and measures the discs
-    import braillecheck.dots.base_circle as base_circle
-
-    rng = np.random.default_rng(5)
-    yy, xx = np.mgrid[0:330, 0:480].astype(np.float32)
-    centres = np.array([[12.0 + 16 * i + 0.37 * (j % 3), 12.0 + 16 * j + 0.21 * (i % 4)]
-                        for i in range(29) for j in range(20)])[:450]
-    image = np.zeros(xx.shape, np.float32)
-    for cx, cy in centres:
-        image += np.clip(4.5 - np.hypot(xx - cx, yy - cy), 0, 1) * np.float32(0.2)  # half-maximum 4 px out
-    image = np.abs(image + rng.normal(0, 0.004, image.shape).astype(np.float32))
-    seeds = centres + rng.normal(0, 0.5, centres.shape)
-    shadow = np.tile([0.0, 1.0], (len(seeds), 1))
-    monkeypatch.setattr(base_circle, "parallel_threads", lambda: 2)
-    split = base_circle.ray_circles(image, seeds, 4.0, iterations=2, shadow_dir=shadow, widths=True)
-    whole = base_circle.ray_circles(image, seeds, 4.0, iterations=2, shadow_dir=shadow, widths=True, split=False)
-    assert len(seeds) >= 2 * base_circle.SPLIT_MIN_DOTS
-    for a, b in zip(split, whole):
-        assert a.shape == b.shape and np.array_equal(a, b, equal_nan=True)
-    good = np.isfinite(whole[1])
-    assert good.sum() >= 0.9 * len(seeds) and np.abs(whole[1][good] - 4.0).max() < 0.3
-    assert np.hypot(*(whole[0][good] - centres[good]).T).max() < 0.3  # the centres, not the seeds
-
-
 # ------------------------------------------------------------------------------- templates
 
 def test_joint_amplitudes_explain_overlapping_dots():

@@ -13,17 +13,13 @@ import warnings
 import cv2
 import numpy as np
 
-from ..background import Background
-from .filters import parallel_threads, sample_patches
-
-#: :func:`ray_circles` fits the dots in two halves on two threads where each half has at least this many
-SPLIT_MIN_DOTS = 200
+from .filters import sample_patches
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None, px_per_mm: float | None = None, split: bool = True):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -51,9 +47,6 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     px_per_mm : float, optional
         The image's scale: with it each edge point is weighted by its inverse variance
         (:func:`edge_weights`); without, every ray alike.
-    split : bool
-        Many dots without pits, unweighted, are fitted in two halves on two threads (:data:`SPLIT_MIN_DOTS`):
-        the same numbers as in one piece (the weights' noise model is fitted over all the dots of a call).
 
     Returns
     -------
@@ -71,23 +64,6 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     if n == 0:
         empty = (centres_px.reshape(0, 2), np.zeros(0), np.zeros(0, int))
         return empty + (np.zeros(0),) if widths else empty
-    if (split and px_per_mm is None and n >= 2 * SPLIT_MIN_DOTS and (pits is None or not pits.any())
-            and parallel_threads() >= 2):
-        # every dot's fit is its own (without pits: their lobes are judged against all pits' paper), and
-        # numpy lets go of the interpreter's lock in its array loops: the two halves of the dots on two
-        # threads, the same numbers bit for bit
-        def half(part):
-            return ray_circles(contrast_abs, centres_px[part], radius_px, n_rays, iterations,
-                               None if shadow_dir is None else shadow_dir[part], shadow_half_angle_deg, widths,
-                               origin_px, None if pits is None else pits[part], signed, split=False)
-
-        cut = n // 2
-        job = Background(half, slice(cut, None))
-        try:
-            first = half(slice(0, cut))
-        finally:
-            second = job.result()
-        return tuple(np.concatenate([a, b]) for a, b in zip(first, second))
     theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
     step = 0.25
     rs = np.arange(0, radius_px * 1.9, step)
