@@ -123,6 +123,7 @@ def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting():
     blur = res.summary["detection"]["blur"]
     err = np.median(_diameter_errors(scene, res))
     assert blur["diameter_correction_mm"] < -0.005 and not blur["too_blurred"], blur
+    assert "psf" in blur and "psf_rejected" not in blur, blur  # the PSF measured on the camera view's dots
     assert abs(err) < 0.02, err
     assert not (res.violations["kind"] == "dot_diameter").any()
     scene = SC.render_condition(cond.replace(defocus_mm=0.3), seed=101)
@@ -163,3 +164,25 @@ def test_a_curled_sheet_under_a_low_light_has_one_detection_per_dot():
     assert ev["recall"] == 1.0 and ev["precision"] == 1.0, ev
     assert ev["stray"] == 0, ev["stray"]
     assert float(np.sqrt(np.mean(np.square(ev["resid"])))) < 0.015
+
+
+def test_the_psf_model_is_a_camera_views_and_no_wider_than_the_edges():
+    """A scan keeps the Gaussian probe (its blur is the scanner's own; on DSBI's real scans the PSF fitted on the
+    dots took their shading for a 0.3 mm sigma and a 0.9 mm streak and read the diameters 0.09 mm small), and a
+    PSF's step response is as wide as its parts make it (the gate that refuses a PSF wider than the edges)."""
+    from braillecheck.dots import base_circle as bc
+
+    g = bc.psf_step_width_px(dict(sigma_px=2.0, defocus_px=0.0, motion_px=0.0, motion_rad=0.0))
+    assert abs(g - 1.349 * 2.0) < 0.05, g  # a Gaussian's 75-25 % width
+    streak = bc.psf_step_width_px(dict(sigma_px=0.3, defocus_px=0.0, motion_px=12.0, motion_rad=0.0))
+    assert 3.0 < streak < 6.0, streak  # a 12 px streak: half of it on the directions' median, less at right angles
+    cond = SC.condition_by_name("defocus")
+    scene = SC.render_condition(cond, seed=102)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    assert "psf" in res.summary["detection"]["blur"]
+    px_per_mm = scene.truth["px_per_mm"]
+    from braillecheck.pipeline import Inspector
+
+    scan = Inspector(px_per_mm=px_per_mm).inspect(scene.image, name="sheet")  # the same pixels as a scan's
+    blur = scan.summary["detection"]["blur"]
+    assert "psf" not in blur and "psf_rejected" not in blur and "diameter_correction_mm" in blur, blur

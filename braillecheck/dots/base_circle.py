@@ -511,7 +511,7 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
-                clipped: dict | None = None, later: dict | None = None):
+                clipped: dict | None = None, later: dict | None = None, measure_psf: bool = True):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     Parameters
@@ -545,6 +545,9 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     clipped : dict, optional
         With `image`: gets ``"share"``, (M,) each kept dot's share of edge rays blinded by clipping,
         and what :func:`~braillecheck.dots.clipped.clip_aware_radii` measured.
+    measure_psf : bool
+        The blur's bias from the PSF measured on the dots (a camera view: defocus, motion); False: from the
+        Gaussian probe (a scan, whose optics are the scanner's own; :func:`blur_bias_px`).
     later : dict, optional
         When given, the radii are not corrected here: ``later["radii"]`` gets a function of no arguments that
         does it (the blur probe, :func:`blur_bias_px`, and the clip-aware radii) and returns the kept dots'
@@ -606,7 +609,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
             radii = np.where(kind, radii - blur_bias_px(abs_raw, fitted, ~untrusted & kind, radius_px,
                                                         px_per_mm, shadow_dir, info, base=contrast_abs,
                                                         cache=probe_cache, origin_px=origin,
-                                                        contrast_raw=contrast[y0:y1, x0:x1]), radii)
+                                                        contrast_raw=contrast[y0:y1, x0:x1],
+                                                        measure_psf=measure_psf), radii)
         if image is not None:
             from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
 
@@ -728,6 +732,22 @@ def psf_projections(sigma_px: float, defocus_px: float, motion_px: float, motion
     box = (np.interp(u[None, :] + w / 2, edges, cum) - np.interp(u[None, :] - w / 2, edges, cum)) / np.maximum(w, h)
     k = np.where(w > h, box, g[None, :])
     return u, k / (k.sum(axis=1, keepdims=True) * h)
+
+
+#: a PSF fitted on the dots' edges is taken only where its step response is no wider (75-25 %) than this many times
+#: the edges' own median width (a blurred ramp-and-step is at least as wide as the PSF's step response; the margin
+#: holds the two widths' measuring noise: on the capture matrix's blurred sheets the ratio is 0.6-1.1)
+PSF_EDGE_MARGIN = 1.3
+
+
+def psf_step_width_px(psf: dict, n_dirs: int = 16) -> float:
+    """The median over directions of the 75-25 % width of a step blurred by `psf` (:func:`fit_psf`), pixels."""
+    theta = np.linspace(0, np.pi, n_dirs, endpoint=False)
+    u, k = psf_projections(psf["sigma_px"], psf["defocus_px"], psf["motion_px"], psf["motion_rad"], theta)
+    cum = np.cumsum(k, axis=1) * (u[1] - u[0])
+    lo = np.array([np.interp(0.25, c, u) for c in cum])
+    hi = np.array([np.interp(0.75, c, u) for c in cum])
+    return float(np.median(hi - lo))
 
 
 def _pooled_profiles(signed: np.ndarray, centres_px: np.ndarray, radii_px: np.ndarray, agree: np.ndarray,
@@ -862,7 +882,7 @@ def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
                  px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
                  cache: dict | None = None, origin_px: tuple[int, int] = (0, 0),
-                 contrast_raw: np.ndarray | None = None) -> float:
+                 contrast_raw: np.ndarray | None = None, measure_psf: bool = True) -> float:
     """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
 
     Blur moves the base edge's steepest descent outwards: a dot's shading rises towards its base and steps
@@ -883,6 +903,12 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     (:func:`_probe_bias_px`): a pit's edge is its lit wall's outer lobe, whose pooled profile is no
     ramp-and-step, and the PSF fitted to it is not the image's; nor do the pits take the bumps' PSF, so that a
     side's diameters do not depend on whether the other side is inspected with it.
+
+    With `measure_psf` False (a flatbed scan: its optics are the scanner's, fixed, with no defocus or motion to
+    measure), and where the PSF fitted is wider than the edges themselves (its step response's 75-25 % width
+    over PSF_EDGE_MARGIN times the edges' median: a dot's shading taken for blur, as on DSBI's real scans,
+    where it found 0.3 mm sigma and a 0.9 mm streak on 0.33 mm wide edges), the Gaussian probe's c sigma^2 is
+    used, as for pits.
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -919,7 +945,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     width = float(np.median(per_dot))
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
-    if pits is not None and pits.all():
+    if (pits is not None and pits.all()) or not measure_psf:
         # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is
         # not there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small),
         # so without bumps to measure the PSF on, the pits' blur is probed with a further Gaussian as before
@@ -939,6 +965,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         x, theta, prof, keep = _pooled_profiles(signed, centres_px[sel][good], r0[good], np.isfinite(w0[good]),
                                                 px_per_mm, origin_px)
         psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
+        if psf is not None and psf_step_width_px(psf) > PSF_EDGE_MARGIN * width:
+            cache["psf_rejected"] = psf  # wider than the edges it would have blurred: not the image's PSF
+            psf = None
         cache["psf"] = psf
         if psf is not None:
             kernel = psf_kernel(psf, pre)
@@ -955,6 +984,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
             cache["sharp"] = sharp
     psf = cache["psf"]
     bias = 0.0
+    if psf is None and "psf_rejected" in cache:
+        bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
+                              origin_px)
     if psf is not None:
         _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
                                origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
@@ -964,6 +996,12 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
                     blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
                     too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
+        if "psf_rejected" in cache:
+            r = cache["psf_rejected"]
+            info["psf_rejected"] = dict(sigma_mm=round(r["sigma_px"] / px_per_mm, 4),
+                                        defocus_radius_mm=round(r["defocus_px"] / px_per_mm, 4),
+                                        motion_mm=round(r["motion_px"] / px_per_mm, 4),
+                                        why="wider than the edges: the Gaussian probe's correction instead")
         if psf is not None:
             info["psf"] = dict(sigma_mm=round(psf["sigma_px"] / px_per_mm, 4),
                                defocus_radius_mm=round(psf["defocus_px"] / px_per_mm, 4),

@@ -103,7 +103,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
-                       (y0, y1, x0, x1), small_contrast, small_sheet, later)
+                       (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan)
     finally:
         segments = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
@@ -129,8 +129,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
 
 
 def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm, box, small_contrast,
-            small_sheet, later: dict | None = None) -> pd.DataFrame:
-    """:func:`detect_dots` from the detection copy on: the dots before the rules of what is not braille."""
+            small_sheet, later: dict | None = None, scan: bool = False) -> pd.DataFrame:
+    """:func:`detect_dots` from the detection copy on: the dots before the rules of what is not braille (`scan`:
+    the image is the grid, every pixel carries data: the blur is the scanner's, probed as a Gaussian)."""
     y0, y1, x0, x1 = box
     mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
@@ -179,7 +180,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                                        centre_from_peak=settings.centre.value == "peak",
                                        blur=info.setdefault("blur", {}), lateral=lateral,
                                        image=rect if mode is not Mode.INK else None, clipped=clipped,
-                                       later=radii_later)
+                                       later=radii_later, measure_psf=not scan)
     if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
         share = edge_share = np.zeros(len(centres))
