@@ -343,8 +343,9 @@ class Inspector:
         if glass is not None:
             glass_turned(info, glass)
         elif info.get("light_sign") == "weak":  # one kind of dot: what the scan's colour says (a flatbed's glass)
-            diameters_in(found)
-            diameters = None
+            if rectified is None and self._scan:  # (the cue reads the dots' diameters: only a scan's cue runs)
+                diameters_in(found)
+                diameters = None
             turn = self._glass_sign(colour.get("bgr"), found, info, rectifier, rectified, sides)
             colour.clear()  # nor through a second pass of the sheet
             if turn is not None:
@@ -358,7 +359,7 @@ class Inspector:
         noise_job = Background(_centre_noise_after, diameters, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
                                self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
                                detection_copy=(kept["small_contrast"], kept["small_sheet"]))
-        filled_sides: set = set()  # the sides whose rows got their diameters before the join below (a curl)
+        unrolled_sides: set = set()  # the curled sides whose later diameters are scaled to the surface below
         n_detected = found.shape[1]  # (the noise's columns go after the detector's, as if joined here)
         found["_found_row"] = np.arange(len(found))
         plane = rectifier.rect_px_to_plane(found[["x_rect_px", "y_rect_px"]].to_numpy())
@@ -407,15 +408,15 @@ class Inspector:
             # a curled sheet: its surface fitted, the dots placed and measured along the paper
             surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
             if rectifier.camera is not None and not self.auto_scale:
-                if diameters is not None:  # (scaled to the surface below)
-                    diameters.fill(sel, sel["_found_row"].to_numpy())
-                    filled_sides.add(side)
                 curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
                                                           self._prior(), turned_deg)
                 if refit is not None:
                     assign, fit, xy = refit
-                    sel["diameter_mm"] = sel["diameter_mm"] / curls[side].surface_scale(
-                        sel[["plane_x_mm", "plane_y_mm"]].to_numpy())
+                    if diameters is None:
+                        sel["diameter_mm"] = sel["diameter_mm"] / curls[side].surface_scale(
+                            sel[["plane_x_mm", "plane_y_mm"]].to_numpy())
+                    else:  # the diameters come later (measured beside this fit): scaled to the surface then
+                        unrolled_sides.add(side)
             sel["surface_x_mm"], sel["surface_y_mm"] = surface[:, 0], surface[:, 1]
             for c in ("line", "cell", "dot", "deviation_mm", "reason"):
                 sel[c] = assign[c].to_numpy()
@@ -436,9 +437,12 @@ class Inspector:
         noise = noise_job.result()
         if diameters is not None:
             diameters_in(found, found["_found_row"].to_numpy())
-            late = ~dots["side"].isin(filled_sides).to_numpy()
             for c, v in diameters.columns(dots["_found_row"].to_numpy()).items():
-                dots[c] = np.where(late, v, dots[c].to_numpy())
+                dots[c] = v
+            for side in unrolled_sides:  # measured on the image, along the paper: scaled to the curled surface
+                on = (dots["side"] == side).to_numpy()
+                dots.loc[on, "diameter_mm"] = dots.loc[on, "diameter_mm"].to_numpy() / curls[side].surface_scale(
+                    dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
