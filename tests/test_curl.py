@@ -186,3 +186,20 @@ def test_the_psf_model_is_a_camera_views_and_no_wider_than_the_edges():
     scan = Inspector(px_per_mm=px_per_mm).inspect(scene.image, name="sheet")  # the same pixels as a scan's
     blur = scan.summary["detection"]["blur"]
     assert "psf" not in blur and "psf_rejected" not in blur and "diameter_correction_mm" in blur, blur
+
+
+def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
+    """Blur only moves a dot's steepest descent outwards: where the circles on the deconvolved image read larger
+    than on the image (ringing on a sharp view: a held-out random capture read its diameters 0.17 mm larger and
+    reported a false violation), the Gaussian probe's correction is taken instead, never a growth."""
+    import cv2
+
+    from braillecheck.dots import base_circle as bc
+
+    monkeypatch.setattr(bc, "wiener_deconvolve", lambda box, kernel: cv2.GaussianBlur(box, (0, 0), 2.0))
+    scene = SC.render_condition(SC.condition_by_name("defocus"), seed=101)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    blur = res.summary["detection"]["blur"]
+    assert "psf_rejected" in blur and "psf" not in blur, blur
+    assert blur["diameter_correction_mm"] <= 0, blur
+    assert not (res.violations["kind"] == "dot_diameter").any()

@@ -992,6 +992,13 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
                                origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
         grow = (r0 - r1)[np.isfinite(r0 - r1)]
         bias = float(np.median(grow)) if len(grow) >= BLUR_MIN_DOTS else 0.0
+        if bias < 0:  # blur only moves the steepest descent outwards: deconvolved circles that read larger are the
+            # deconvolution's (ringing on a sharp view: held-out capture_random seed 1006 read its diameters 0.17 mm
+            # larger, one a false violation): the Gaussian probe's correction instead, as where the PSF was refused
+            cache["psf_rejected"], cache["psf"] = psf, None
+            psf = None
+            bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
+                                  origin_px)
     if info is not None:
         info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
                     blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
@@ -1001,7 +1008,8 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
             info["psf_rejected"] = dict(sigma_mm=round(r["sigma_px"] / px_per_mm, 4),
                                         defocus_radius_mm=round(r["defocus_px"] / px_per_mm, 4),
                                         motion_mm=round(r["motion_px"] / px_per_mm, 4),
-                                        why="wider than the edges: the Gaussian probe's correction instead")
+                                        why="wider than the edges, or its deconvolution read the dots larger: "
+                                            "the Gaussian probe's correction instead")
         if psf is not None:
             info["psf"] = dict(sigma_mm=round(psf["sigma_px"] / px_per_mm, 4),
                                defocus_radius_mm=round(psf["defocus_px"] / px_per_mm, 4),
