@@ -135,17 +135,10 @@ def _blank_note(img) -> str:
 
 def _ranges(numbers) -> str:
     """[1, 2, 3, 5] -> '1-3, 5'."""
-    out, run = [], []
-    for n in sorted(numbers):
-        if run and n == run[-1] + 1:
-            run.append(n)
-            continue
-        if run:
-            out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else f"{run[0]}")
-        run = [n]
-    if run:
-        out.append(f"{run[0]}-{run[-1]}" if len(run) > 1 else f"{run[0]}")
-    return ", ".join(out)
+    from itertools import groupby
+
+    runs = [[n for _, n in g] for _, g in groupby(enumerate(sorted(numbers)), key=lambda t: t[1] - t[0])]
+    return ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
 
 
 class Inspector:
@@ -756,6 +749,8 @@ class Inspector:
 
         p = self.profile
         a = side_dots[side_dots["line"] >= 0]
+        if len(a) < 12:  # too few to place a site: every site counts as seen (as before)
+            return None
         k = max(1, int(round(p.dot_diameter_mm.nominal * px_per_mm)))
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1,) * 2)
         inspected = cv2.erode(inspected.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
@@ -766,8 +761,6 @@ class Inspector:
             v = line * p.line_pitch_mm.nominal + (dot - 1) % 3 * p.dot_pitch_mm.nominal
             return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
 
-        if len(a) < 12:  # too few to place a site: every site counts as seen (as before)
-            return None
         basis = nominal(a["line"], a["cell"], a["dot"])
         if len(a) < 30:
             basis = basis[:, :3]

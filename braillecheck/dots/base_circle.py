@@ -945,77 +945,76 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     width = float(np.median(per_dot))
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
-    if (pits is not None and pits.all()) or not measure_psf:
-        # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is
-        # not there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small),
-        # so without bumps to measure the PSF on, the pits' blur is probed with a further Gaussian as before
-        bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
+    def probe() -> float:  # the Gaussian probe's c sigma^2 (:func:`_probe_bias_px`)
+        return _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
                               origin_px)
-        if info is not None:
-            info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
-                        blur_sigma_mm=round(sigma / px_per_mm, 4),
-                        diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
-                        too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
-        return bias
-    if "psf" not in cache:
-        if contrast_raw is None:
-            contrast_raw = contrast_abs_raw
-        signed = cv2.GaussianBlur(np.ascontiguousarray(contrast_raw, dtype=np.float32), (0, 0), pre)
-        good = np.isfinite(r0)
-        x, theta, prof, keep = _pooled_profiles(signed, centres_px[sel][good], r0[good], np.isfinite(w0[good]),
-                                                px_per_mm, origin_px)
-        psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
-        if psf is not None and psf_step_width_px(psf) > PSF_EDGE_MARGIN * width:
-            cache["psf_rejected"] = psf  # wider than the edges it would have blurred: not the image's PSF
-            psf = None
-        cache["psf"] = psf
+
+    # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is not
+    # there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small), so
+    # without bumps to measure the PSF on, the pits' blur is probed with a further Gaussian as before; a scan too
+    use_psf = measure_psf and not (pits is not None and pits.all())
+    psf = None
+    if not use_psf:
+        bias = probe()
+    else:
+        if "psf" not in cache:
+            if contrast_raw is None:
+                contrast_raw = contrast_abs_raw
+            signed = cv2.GaussianBlur(np.ascontiguousarray(contrast_raw, dtype=np.float32), (0, 0), pre)
+            good = np.isfinite(r0)
+            x, theta, prof, keep = _pooled_profiles(signed, centres_px[sel][good], r0[good], np.isfinite(w0[good]),
+                                                    px_per_mm, origin_px)
+            psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
+            if psf is not None and psf_step_width_px(psf) > PSF_EDGE_MARGIN * width:
+                cache["psf_rejected"] = psf  # wider than the edges it would have blurred: not the image's PSF
+                psf = None
+            cache["psf"] = psf
+            if psf is not None:
+                kernel = psf_kernel(psf, pre)
+                # deconvolved on the dots' own box (the rays' reach, the kernel's and the blur's), the same pixels
+                # of the frame whatever window the caller holds: the same numbers on a window as on the whole frame
+                reach = 2.5 * radius_px + kernel.shape[0] + 4 * pre + 4
+                lo = np.floor(centres_px[sel].min(axis=0) - reach).astype(int) - np.asarray(origin_px)
+                hi = np.ceil(centres_px[sel].max(axis=0) + reach).astype(int) + 1 - np.asarray(origin_px)
+                x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
+                x1, y1 = min(contrast_raw.shape[1], int(hi[0])), min(contrast_raw.shape[0], int(hi[1]))
+                box = np.ascontiguousarray(contrast_raw[y0:y1, x0:x1], dtype=np.float32)
+                sharp = np.zeros(contrast_raw.shape, np.float32)
+                sharp[y0:y1, x0:x1] = cv2.GaussianBlur(np.abs(wiener_deconvolve(box, kernel)), (0, 0), pre)
+                cache["sharp"] = sharp
+        psf = cache["psf"]
+        bias = probe() if psf is None and "psf_rejected" in cache else 0.0
         if psf is not None:
-            kernel = psf_kernel(psf, pre)
-            # deconvolved on the dots' own box (the rays' reach, the kernel's and the blur's), the same pixels of
-            # the frame whatever window the caller holds: the same numbers on a window as on the whole frame
-            reach = 2.5 * radius_px + kernel.shape[0] + 4 * pre + 4
-            lo = np.floor(centres_px[sel].min(axis=0) - reach).astype(int) - np.asarray(origin_px)
-            hi = np.ceil(centres_px[sel].max(axis=0) + reach).astype(int) + 1 - np.asarray(origin_px)
-            x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
-            x1, y1 = min(contrast_raw.shape[1], int(hi[0])), min(contrast_raw.shape[0], int(hi[1]))
-            box = np.ascontiguousarray(contrast_raw[y0:y1, x0:x1], dtype=np.float32)
-            sharp = np.zeros(contrast_raw.shape, np.float32)
-            sharp[y0:y1, x0:x1] = cv2.GaussianBlur(np.abs(wiener_deconvolve(box, kernel)), (0, 0), pre)
-            cache["sharp"] = sharp
-    psf = cache["psf"]
-    bias = 0.0
-    if psf is None and "psf_rejected" in cache:
-        bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
-                              origin_px)
-    if psf is not None:
-        _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
-                               origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
-        grow = (r0 - r1)[np.isfinite(r0 - r1)]
-        bias = float(np.median(grow)) if len(grow) >= BLUR_MIN_DOTS else 0.0
-        if bias < 0:  # blur only moves the steepest descent outwards: deconvolved circles that read larger are the
-            # deconvolution's (ringing on a sharp view: held-out capture_random seed 1006 read its diameters 0.17 mm
-            # larger, one a false violation): the Gaussian probe's correction instead, as where the PSF was refused
-            cache["psf_rejected"], cache["psf"] = psf, None
-            psf = None
-            bias = _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
-                                  origin_px)
+            _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
+                                   origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
+            grow = (r0 - r1)[np.isfinite(r0 - r1)]
+            bias = float(np.median(grow)) if len(grow) >= BLUR_MIN_DOTS else 0.0
+            if bias < 0:  # blur only moves the steepest descent outwards: deconvolved circles that read larger are
+                # the deconvolution's (ringing on a sharp view: held-out capture_random seed 1006 read its diameters
+                # 0.17 mm larger, one a false violation): the Gaussian probe's correction instead, as where the PSF
+                # was refused
+                cache["psf_rejected"], cache["psf"] = psf, None
+                psf = None
+                bias = probe()
     if info is not None:
         info.update(edge_width_mm=round(width / px_per_mm, 4), widest_edge_mm=round(widest / px_per_mm, 4),
                     blur_sigma_mm=round(sigma / px_per_mm, 4), diameter_correction_mm=round(-2 * bias / px_per_mm, 4),
                     too_blurred=bool(widest / px_per_mm > MAX_EDGE_WIDTH_MM))
-        if "psf_rejected" in cache:
-            r = cache["psf_rejected"]
-            info["psf_rejected"] = dict(sigma_mm=round(r["sigma_px"] / px_per_mm, 4),
-                                        defocus_radius_mm=round(r["defocus_px"] / px_per_mm, 4),
-                                        motion_mm=round(r["motion_px"] / px_per_mm, 4),
+        if use_psf and "psf_rejected" in cache:
+            info["psf_rejected"] = dict(_psf_mm(cache["psf_rejected"], px_per_mm),
                                         why="wider than the edges, or its deconvolution read the dots larger: "
                                             "the Gaussian probe's correction instead")
         if psf is not None:
-            info["psf"] = dict(sigma_mm=round(psf["sigma_px"] / px_per_mm, 4),
-                               defocus_radius_mm=round(psf["defocus_px"] / px_per_mm, 4),
-                               motion_mm=round(psf["motion_px"] / px_per_mm, 4),
+            info["psf"] = dict(_psf_mm(psf, px_per_mm),
                                motion_deg=round(float(np.degrees(psf["motion_rad"])) % 180.0, 1))
     return bias
+
+
+def _psf_mm(psf: dict, px_per_mm: float) -> dict:
+    """A PSF of :func:`fit_psf` in mm, for summary.json."""
+    return dict(sigma_mm=round(psf["sigma_px"] / px_per_mm, 4),
+                defocus_radius_mm=round(psf["defocus_px"] / px_per_mm, 4),
+                motion_mm=round(psf["motion_px"] / px_per_mm, 4))
 
 
 def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
