@@ -59,10 +59,12 @@ _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot
 
 
 def _tol(meas: pd.DataFrame, kind: str):
-    r = meas[meas["kind"] == kind]
-    if r.empty or not np.isfinite(r["nominal_mm"].iloc[0]):
+    """(nominal, min, max) mm of the first measurement of `kind`, None for none or no nominal (the columns read
+    as arrays: a filtered frame per call cost more than the rest)."""
+    at = np.flatnonzero(meas["kind"].to_numpy() == kind)
+    if not len(at) or not np.isfinite(meas["nominal_mm"].to_numpy()[at[0]]):
         return None
-    return float(r["nominal_mm"].iloc[0]), float(r["min_mm"].iloc[0]), float(r["max_mm"].iloc[0])
+    return tuple(float(meas[c].to_numpy()[at[0]]) for c in ("nominal_mm", "min_mm", "max_mm"))
 
 
 def _dir(v: float, pos: str, neg: str) -> str:
@@ -135,7 +137,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     def add(cause, description, ids=(), claims=(), **kw):
         counter[0] += 1
         n = counter[0]
-        sel = np.isin(d_id, list(ids))
+        listed = list(ids)
+        sel = (d_id == listed[0]) if len(listed) == 1 else np.isin(d_id, listed)  # (isin's overhead for one id)
         if sel.any():
             (x0, x1), (y0, y1) = extent(d_x[sel]), extent(d_y[sel])
         else:
@@ -192,12 +195,19 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     a_x, a_rx, a_ry = a["x_mm"].to_numpy(float), a["rx"].to_numpy(float), a["ry"].to_numpy(float)
     ex, ey = np.zeros(len(a)), np.zeros(len(a))
     line_models, runs = {}, []
-    for line, per in per_cell.groupby(level="line"):
+    # the cells' table by line as numpy slices (it is sorted by line and cell): pandas per line cost more than
+    # the arithmetic
+    pc_line = per_cell.index.get_level_values("line").to_numpy()
+    pc_cell = per_cell.index.get_level_values("cell").to_numpy()
+    pc_med, pc_spread = per_cell["median"].to_numpy() - ref_x, (per_cell["max"] - per_cell["min"]).to_numpy()
+    starts = np.flatnonzero(np.r_[True, pc_line[1:] != pc_line[:-1]])
+    for s, e in zip(starts.tolist(), np.r_[starts[1:], len(pc_line)].tolist()):
+        line = int(pc_line[s])
         on = a_line == line
         # ---- along the line: runs of cells moved together
         # (a cell whose own dots disagree, as one displaced dot among two, says nothing about its cell)
-        cx = (per["median"] - ref_x)[(per["max"] - per["min"]) <= thr]
-        segs = _segments(cx.index.get_level_values("cell").to_numpy(), cx.to_numpy(), thr)
+        steady = pc_spread[s:e] <= thr
+        segs = _segments(pc_cell[s:e][steady], pc_med[s:e][steady], thr)
         first, last = int(a_cell[on].min()), int(a_cell[on].max())
         for k, (lo, hi, off) in enumerate(segs):  # runs reach to the next run (and the line's ends)
             lo = first if k == 0 else lo
@@ -232,6 +242,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     dv = viol[viol["kind"] == "dot_diameter"]
     n_meas = int((meas["kind"] == "dot_diameter").sum())
     pitch_kinds = np.isin(v_kind, ["dot_horizontal", "dot_vertical", "cell", "line"])
+    v_position = v_kind == "position"
     if t is not None and len(dv) >= max(10, 0.25 * n_meas):
         nom, lo, hi = t
         small = dv[dv["value_mm"] < lo]
@@ -246,7 +257,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         for r in dv.itertuples():
             cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
             mine = ((v_a == r.id_a) | (v_b == r.id_a)) & pitch_kinds
-            off_site = ((v_kind == "position") & (v_a == r.id_a)).any()
+            off_site = (v_position & (v_a == r.id_a)).any()
             add(cause, f"{word} dot: dot {r.dot_a} of line {r.line + 1}, cell {r.cell + 1}: {r.value_mm:.2f} mm "
                 f"({r.value_mm - nom:+.2f} mm from {nom:.2f}; tolerance {lo:.2f}-{hi:.2f})", ids=[r.id_a],
                 claims=[r.Index] + ([] if off_site else unclaimed(mine)), line=r.line + 1, cell=r.cell + 1,
@@ -355,7 +366,16 @@ class _Ideal:
 
 
 def _med(x) -> float:
-    return float(np.median(x)) if len(x) else 0.0
+    """np.median's value of `x` (0 for none): the middle of the sorted values, or the mean of the two middle
+    ones, NaN if any is NaN (np.median's own overhead was most of :func:`_split`'s cost on the short arrays)."""
+    n = len(x)
+    if not n:
+        return 0.0
+    s = np.sort(x)  # (NaN sorts last)
+    if np.isnan(s[-1]):
+        return float("nan")
+    h = n // 2
+    return float(s[h]) if n % 2 else float((s[h - 1] + s[h]) / 2)
 
 
 def _segments(cells: np.ndarray, off: np.ndarray, thr: float, depth: int = 3):
