@@ -90,7 +90,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     factor = detection_factor(px_per_mm)
     small_px_per_mm = px_per_mm / factor
     y0, y1, x0, x1 = sheet_box(sheet, SHEET_BOX_MARGIN_MM * px_per_mm, int(factor) if float(factor).is_integer() else 1)
-    small_contrast = shrink(contrast[y0:y1, x0:x1], factor)
+    # (contiguous: at factor 1 the box is a view, which every remap of the patches would copy again)
+    small_contrast = np.ascontiguousarray(shrink(contrast[y0:y1, x0:x1], factor))
     small_sheet = shrink_mask(sheet[y0:y1, x0:x1], factor)
     info["detection_px_per_mm"] = float(small_px_per_mm)
     if (y0, x0, y1, x1) == (0, 0) + sheet.shape:  # the straight lines below are sought on the whole frame's copy

@@ -422,7 +422,8 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
     weight_disc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
     model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
-    residual = np.subtract(contrast, model, out=model)
+    # (contiguous once: the model is a view into an image with a margin, which each remap below copied)
+    residual = np.ascontiguousarray(np.subtract(contrast, model, out=model))
     out = centres_px.copy()
     for sign in (1, -1):
         idx = np.nonzero(which & (signs == sign) & (amplitude > 0))[0]
