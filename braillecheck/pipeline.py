@@ -402,7 +402,7 @@ class Inspector:
             surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
             if rectifier.camera is not None and not self.auto_scale:
                 curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
-                                                          self._prior(), turned_deg)
+                                                          self._prior(), turned_deg, info.get("light_vector"))
                 if refit is not None:
                     assign, fit, xy = refit
                     if diameters is None:

@@ -203,3 +203,30 @@ def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
     assert "psf_rejected" in blur and "psf" not in blur, blur
     assert blur["diameter_correction_mm"] <= 0, blur
     assert not (res.violations["kind"] == "dot_diameter").any()
+
+
+@pytest.mark.parametrize("light", [(1.0, 0.0), (0.0, 1.0)])
+def test_the_centres_lean_with_the_magnification_is_fitted_not_taken_for_height(light):
+    """Detected on the flat plane's image, a dot on the raised paper is seen magnified and its centre
+    leans along the light with it (capture_random's curled sheets: 0.3-0.6 mm per unit of
+    magnification, the radius fitted 1 % short). The same lean put on the true plane points (0.5 mm
+    per unit, along and across the curl's axis) is fitted as its own term when the light's direction
+    is given: the radius within 0.3 %, the lean within 10 %, the dots unrolled to their true positions;
+    without the light the same points give a radius well off."""
+    t, plane, centre = _seen("curl_300")
+    truth = t[["x_mm", "y_mm"]].to_numpy()
+    lu = np.asarray(light, float)
+    leaned = plane + 0.5 * (t["plane_scale"].to_numpy() - 1)[:, None] * lu
+    plain = CU.fit_curl(leaned, t["line"], t["cell"], t["dot"], centre)
+    cf = CU.fit_curl(leaned, t["line"], t["cell"], t["dot"], centre, light_unit=lu)
+    assert cf.found and abs(cf.radius_mm - 300) < 0.003 * 300 and abs(cf.lean_mm - 0.5) < 0.05, cf.as_dict()
+    assert abs(plain.radius_mm - 300) > 3 * abs(cf.radius_mm - 300), (plain.radius_mm, cf.radius_mm)
+    assert _rigid_rms(cf.unroll(leaned), truth) < 0.002 < _rigid_rms(plain.unroll(leaned), truth)
+    # a pitch drift along the lines on the curled sheet (0.0005 mm per cell, 6.000 -> 6.015 mm) has the lean's
+    # shape when the light is across the axis too: 95 % of it stays in the unrolled positions (without the lean
+    # term 93 %: the cylinder's own terms take a little of a drift as well)
+    td, pd_, _ = _seen("curl_300", drift_per_cell_mm=0.0005)
+    cd = CU.fit_curl(pd_, td["line"], td["cell"], td["dot"], centre, light_unit=lu)
+    drifted = td[["x_mm", "y_mm"]].to_numpy()
+    assert cd.found and abs(cd.radius_mm - 300) < 0.005 * 300, cd.as_dict()
+    assert _rigid_rms(cd.unroll(pd_), truth) > 0.9 * _rigid_rms(drifted, truth) > 0.02

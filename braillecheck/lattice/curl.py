@@ -19,6 +19,22 @@ position (the arc against its projection grows with the cube of the distance fro
 contact, the height with its square), so neither does it absorb a real pitch error. The fit is
 robust (soft-L1, 0.05 mm), so shifted lines or displaced dots stay deviations.
 
+The dots are detected on the image rectified onto the flat plane, before the curl is known, where a
+dot on the raised paper is seen magnified (nearer the camera; and foreshortened where the paper is
+tilted): by 2-7 % at the text's edges on capture_random's curled sheets (radius 290-530 mm, the
+camera 180-240 mm high). The detector's template is the nominal dot's, and a dot seen larger than
+it has its centre lean along the light (the mechanism :mod:`braillecheck.dots.lean` measures
+between dots of one sheet, which share a magnification there): 0.3-0.6 mm per unit of
+magnification, so 0.01-0.03 mm more at the edges than at the contact line. The lean grows with the
+square of the distance from the contact line, as the paper's height does, and the cylinder took it
+for height: its radius came out about 1 % short (session 16; benchmarks/README.md, session 17).
+Where the light's direction on the plane is known, the fit therefore models it as its own term: each
+dot's plane point is taken back along the light by ``lean_mm * (m - 1)``, m the paper's magnification
+on the plane there under the current cylinder (:meth:`CurlFit.surface_scale`'s), ``lean_mm`` one
+free number per sheet fitted with the cylinder (within :data:`MAX_LEAN_MM`), and the unrolled
+positions are the leaned-back ones'. The term's shape is fixed by the cylinder and the light, so it
+leaves the cylinder's own terms (the height's parallax and the arc) and a pitch drift alone.
+
 A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and by
 :data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots; the line of
 contact lies within the text. Where neither lattice fits (the robust residual stays above
@@ -55,6 +71,9 @@ MAX_RESCALE = 0.05
 F_SCALE_MM = 0.05
 #: fewest placed dots to fit a surface
 MIN_DOTS = 40
+#: the lean term's bound (mm of lean along the light per unit of magnification; capture_random's curled
+#: tuning seeds: -0.85 to +0.41): a lean larger than a dot's diameter per unit is no dot's
+MAX_LEAN_MM = 1.5
 
 
 @dataclass
@@ -86,6 +105,9 @@ class CurlFit:
     n_dots: int = 0
     warning: str | None = None
     centre_mm: np.ndarray = field(default=None, repr=False)
+    #: the fitted lean along the light (mm per unit of magnification) and the light's unit vector on the plane
+    lean_mm: float = 0.0
+    light_unit: np.ndarray = field(default=None, repr=False)
 
     @property
     def radius_mm(self) -> float:
@@ -99,13 +121,18 @@ class CurlFit:
                 "contact_offset_mm": round(float(self.a0_mm), 2) if self.found else None,
                 "sag_mm": round(float(self.sag_mm), 3), "residual_flat_mm": round(float(self.residual_flat_mm), 4),
                 "residual_curl_mm": round(float(self.residual_curl_mm), 4), "dots": int(self.n_dots),
+                "lean_mm_per_magnification": round(float(self.lean_mm), 3) if self.found else None,
                 "warning": self.warning}
 
-    def unroll(self, plane_xy_mm: np.ndarray) -> np.ndarray:
-        """Plane points (N, 2; mm) -> their points on the unrolled paper (N, 2; mm)."""
+    def unroll(self, plane_xy_mm: np.ndarray, lean: bool = True) -> np.ndarray:
+        """Plane points (N, 2; mm) -> their points on the unrolled paper (N, 2; mm); detected centres'
+        `lean` with the magnification taken off first (False: the points as they are)."""
         if not self.found:
             return np.asarray(plane_xy_mm, float).copy()
-        return unroll(plane_xy_mm, self.centre_mm, self.kappa_per_mm, self.a0_mm, self.theta_rad)[0]
+        P = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+        if lean and self.lean_mm and self.light_unit is not None:
+            P = P - self.lean_mm * (self.surface_scale(P) - 1)[:, None] * self.light_unit[None, :]
+        return unroll(P, self.centre_mm, self.kappa_per_mm, self.a0_mm, self.theta_rad)[0]
 
     def surface_scale(self, plane_xy_mm: np.ndarray, step_mm: float = 0.2) -> np.ndarray:
         """Per point: the mean of the two principal scales (plane mm per paper mm) of the map from
@@ -113,12 +140,20 @@ class CurlFit:
         xy = np.asarray(plane_xy_mm, float).reshape(-1, 2)
         if not self.found or len(xy) == 0:
             return np.ones(len(xy))
-        u0 = self.unroll(xy)
-        jx = (self.unroll(xy + [step_mm, 0.0]) - u0) / step_mm
-        jy = (self.unroll(xy + [0.0, step_mm]) - u0) / step_mm
-        J = np.stack([jx, jy], -1)  # paper per plane
-        sv = np.linalg.svd(J, compute_uv=False)
-        return (1 / sv[:, 0] + 1 / sv[:, 1]) / 2  # the principal scales of the inverse map, plane per paper
+        return magnification(xy, self.centre_mm, self.kappa_per_mm, self.a0_mm, self.theta_rad, step_mm)
+
+
+def magnification(plane_xy_mm: np.ndarray, centre_mm: np.ndarray, kappa: float, a0_mm: float, theta_rad: float,
+                  step_mm: float = 0.2) -> np.ndarray:
+    """Per plane point (N, 2): the mean of the two principal scales (plane mm per paper mm) of the map
+    from the cylinder's paper to the plane there (:meth:`CurlFit.surface_scale`)."""
+    xy = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+    u0 = unroll(xy, centre_mm, kappa, a0_mm, theta_rad)[0]
+    jx = (unroll(xy + [step_mm, 0.0], centre_mm, kappa, a0_mm, theta_rad)[0] - u0) / step_mm
+    jy = (unroll(xy + [0.0, step_mm], centre_mm, kappa, a0_mm, theta_rad)[0] - u0) / step_mm
+    J = np.stack([jx, jy], -1)  # paper per plane
+    sv = np.linalg.svd(J, compute_uv=False)
+    return (1 / sv[:, 0] + 1 / sv[:, 1]) / 2  # the principal scales of the inverse map, plane per paper
 
 
 def camera_centre_mm(camera) -> np.ndarray:
@@ -180,8 +215,8 @@ def _lattice_residuals(U: np.ndarray, A: np.ndarray, iterations: int = 4) -> np.
     return r
 
 
-def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, rotation_deg: float | None = None
-             ) -> CurlFit:
+def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, rotation_deg: float | None = None,
+             light_unit=None) -> CurlFit:
     """Fit the sheet's surface as a cylinder to its placed dots (see the module's docstring).
 
     Parameters
@@ -195,6 +230,10 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     rotation_deg : float, optional
         Direction of the lines on the plane, deg (the first guesses of the axis: across and along
         them); default: from the dots' labels.
+    light_unit : array_like, optional
+        (2,) the light's direction on the plane (the detector's ``light_vector``): the centres' lean
+        along it with the paper's magnification is fitted as its own term (see the module's
+        docstring); None: no lean term.
 
     Returns
     -------
@@ -216,16 +255,25 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     B_flat, *_ = np.linalg.lstsq(A, P, rcond=None)
     size_flat = float(np.linalg.norm(B_flat[1:]))
 
+    lu = None
+    if light_unit is not None and np.all(np.isfinite(light_unit)) and float(np.hypot(*light_unit)) > 0:
+        lu = np.asarray(light_unit, float) / float(np.hypot(*light_unit))
+
     def params(q):
-        kappa, delta, theta = q
+        kappa, delta, theta = q[:3]
         return kappa, float(mid @ [np.cos(theta), np.sin(theta)]) + delta, theta
 
+    def leaned(q):  # the plane points with the lean along the light taken off (q[3]: mm per unit of magnification)
+        if len(q) < 4 or q[3] == 0:
+            return P
+        return P - q[3] * (magnification(P, centre_mm, *params(q)) - 1)[:, None] * lu[None, :]
+
     def cost_vec(q):
-        U, _ = unroll(P, centre_mm, *params(q))
+        U, _ = unroll(leaned(q), centre_mm, *params(q))
         return _lattice_residuals(U, A)
 
     def residuals(q, w):  # the lattice and the surface by weighted least squares, weights fixed
-        U, _ = unroll(P, centre_mm, *params(q))
+        U, _ = unroll(leaned(q), centre_mm, *params(q))
         sw = np.sqrt(w)[:, None]
         B, *_ = np.linalg.lstsq(A * sw, U * sw, rcond=None)
         return ((U - A @ B) * sw).ravel() * (size_flat / max(float(np.linalg.norm(B[1:])), 1e-9))
@@ -248,18 +296,33 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     span = float(np.ptp(pn))
     lo, hi = [0.0, pn.min() + 0.1 * span, q[2] - 1.0], [1 / 20, pn.max() - 0.1 * span, q[2] + 1.0]
     q[1] = np.clip(q[1], lo[1], hi[1])
-    for _ in range(3):  # least squares on the soft-L1 weights of the last pass (IRLS)
-        w = _soft_l1_weights(cost_vec(q))
-        q = least_squares(residuals, q, args=(w,), x_scale=[1e-3, 1.0, 0.01], bounds=(lo, hi)).x
-    p = params(q)
-    kappa, a0, theta = (float(v) for v in p)
-    U, h = unroll(P, centre_mm, kappa, a0, theta)
-    curl = _robust_scale(np.hypot(*_lattice_residuals(U, A).T))
-    sag = float(h.max()) if len(h) else 0.0
-    B_curl, *_ = np.linalg.lstsq(A, U, rcond=None)
-    rescale = float(np.linalg.norm(B_curl[1:])) / max(size_flat, 1e-9)
-    found = (curl < flat * (1 - GAIN) and curl < flat - MIN_GAIN_MM and MIN_SAG_MM <= sag < MAX_SAG_SHARE * abs(
-        float(np.asarray(centre_mm)[2])) and abs(rescale - 1) <= MAX_RESCALE)
+    x_scale = [1e-3, 1.0, 0.01]
+
+    def irls(q, passes, lo, hi, x_scale):  # least squares on the soft-L1 weights of the last pass
+        for _ in range(passes):
+            w = _soft_l1_weights(cost_vec(q))
+            q = least_squares(residuals, q, args=(w,), x_scale=x_scale, bounds=(lo, hi)).x
+        return q
+
+    def verdict(q):  # the surface's parameters, sag, residual and whether it is taken
+        kappa, a0, theta = (float(v) for v in params(q))
+        U, h = unroll(leaned(q), centre_mm, kappa, a0, theta)
+        curl = _robust_scale(np.hypot(*_lattice_residuals(U, A).T))
+        sag = float(h.max()) if len(h) else 0.0
+        B_curl, *_ = np.linalg.lstsq(A, U, rcond=None)
+        rescale = float(np.linalg.norm(B_curl[1:])) / max(size_flat, 1e-9)
+        found = (curl < flat * (1 - GAIN) and curl < flat - MIN_GAIN_MM and MIN_SAG_MM <= sag < MAX_SAG_SHARE * abs(
+            float(np.asarray(centre_mm)[2])) and abs(rescale - 1) <= MAX_RESCALE)
+        return (kappa, a0, theta), sag, curl, found
+
+    q = irls(q, 3, lo, hi, x_scale)
+    (kappa, a0, theta), sag, curl, found = verdict(q)
+    if found and lu is not None:  # a curl: the centres' lean with the magnification fitted with it, from none
+        q2 = irls(np.append(q, 0.0), 2, lo + [-MAX_LEAN_MM], hi + [MAX_LEAN_MM], x_scale + [0.1])
+        p2, sag2, curl2, found2 = verdict(q2)
+        if found2:
+            (kappa, a0, theta), sag, curl = p2, sag2, curl2
+            out.lean_mm, out.light_unit = float(q2[3]), lu
     out.kappa_per_mm, out.a0_mm, out.theta_rad, out.sag_mm = kappa, a0, theta, sag
     out.found = bool(found)
     out.residual_curl_mm = curl if found else flat
@@ -273,7 +336,8 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     return out
 
 
-def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int):
+def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int,
+                light_unit=None):
     """The curl stage of one side: fit the surface to its placed dots and, where a curl is found,
     place the dots again on the unrolled paper.
 
@@ -289,6 +353,8 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
     prior : LatticePrior
     turned_deg : int
         The turn the lattice found (kept when the dots are placed again).
+    light_unit : array_like, optional
+        The light's direction on the plane (:func:`fit_curl`'s: the centres' lean with the magnification).
 
     Returns
     -------
@@ -304,7 +370,7 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
     P = np.asarray(plane_xy_mm, float)
     placed = (assign["line"] >= 0).to_numpy()
     curl = fit_curl(P[placed], assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
-                    assign["dot"].to_numpy()[placed], camera_centre_mm(camera))
+                    assign["dot"].to_numpy()[placed], camera_centre_mm(camera), light_unit=light_unit)
     if not curl.found:
         return curl, P.copy(), None
     U = curl.unroll(P)
