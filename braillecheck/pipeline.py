@@ -405,6 +405,16 @@ class Inspector:
                                                           self._prior(), turned_deg, info.get("light_vector"))
                 if refit is not None:
                     assign, fit, xy = refit
+                    # the centres' blend and lean measured again, on the unrolled paper (on the plane the
+                    # curl's distortion was in each dot's lattice residual), and the dots placed again
+                    again = self._lean_on_surface(sel, assign, info, side, rectifier, curls[side])
+                    if again is not None:
+                        try:
+                            assign, fit, xy, _, _ = fit_oriented(again * ([-1.0, 1.0] if side == "verso" else 1.0),
+                                                                 self._prior(), str(turned_deg))
+                            surface = again
+                        except InspectionFailed:
+                            pass  # (the first placing stands)
                     if diameters is None:
                         sel["diameter_mm"] = sel["diameter_mm"] / curls[side].surface_scale(
                             sel[["plane_x_mm", "plane_y_mm"]].to_numpy())
@@ -673,6 +683,42 @@ class Inspector:
         if got is not None:
             shift[placed] += got
         return shift if shift.any() else None
+
+    @staticmethod
+    def _lean_on_surface(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier, curl):
+        """A curled side's detections on the unrolled paper (N, 2) mm with the peak-circle blend and the
+        lean with the dots' size measured there (:meth:`_lean_shift`'s, on the surface), or None."""
+        from .dots.lean import blend_correction, lean_correction
+
+        if "lateral_width_mm" not in sel.columns or info.get("light_vector") is None:
+            return None
+        placed = assign["line"].to_numpy() >= 0
+        if not placed.any():
+            return None
+        a = assign[placed]
+        U = curl.unroll(rectifier.rect_px_to_plane(sel[["x_rect_px", "y_rect_px"]].to_numpy()))
+        xy = U[placed]
+        out: dict = {}
+        if "x_circle_px" in sel.columns:
+            circle_px = sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed]
+            ok = np.isfinite(circle_px).all(1)
+            circle = np.full_like(xy, np.nan)
+            if ok.any():
+                circle[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
+            blend: dict = {}
+            got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, info["light_vector"], blend)
+            out["blend"] = blend
+            if got is not None:
+                xy = xy + got
+        lean: dict = {}
+        got = lean_correction(a["line"], a["cell"], a["dot"], xy, sel["lateral_width_mm"].to_numpy()[placed],
+                              info["light_vector"], lean, kind="bumps" if side == "recto" else "pits")
+        out["lean"] = lean
+        if got is not None:
+            xy = xy + got
+        info.setdefault("centre_on_surface", {})[side] = out
+        U[placed] = xy
+        return U
 
     def _light_in_rect(self, rectifier, shape):
         """The dot settings with a given light turned into the rectified image's frame (`--light` is in
