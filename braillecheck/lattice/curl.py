@@ -32,8 +32,11 @@ Where the light's direction on the plane is known, the fit therefore models it a
 dot's plane point is taken back along the light by ``lean_mm * (m - 1)``, m the paper's magnification
 on the plane there under the current cylinder (:meth:`CurlFit.surface_scale`'s), ``lean_mm`` one
 free number per sheet fitted with the cylinder (within :data:`MAX_LEAN_MM`), and the unrolled
-positions are the leaned-back ones'. The term's shape is fixed by the cylinder and the light, so it
-leaves the cylinder's own terms (the height's parallax and the arc) and a pitch drift alone.
+positions are the leaned-back ones'. The term's shape is fixed by the cylinder and the light, so the
+cylinder's own terms (the height's parallax along and across the axis, the arc) still fix the radius;
+with the light across the axis a cell pitch drifting along the lines has the lean's shape too, and 95 %
+of such a drift stays in the positions (93 % without the term; ``tests/test_curl.py``). It is fitted only
+on a sheet found curled without it (flat sheets run the 3-parameter fit alone).
 
 A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and by
 :data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots; the line of
