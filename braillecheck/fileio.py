@@ -422,20 +422,96 @@ def write_csv(target: str | os.PathLike, frame) -> None:
     write_text(target, frame.to_csv(index=False, float_format="%.6g", lineterminator="\n"))
 
 
-def write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92) -> None:
+def write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92, banded: bool = False) -> None:
     """Encode `image` by the target's suffix (PNG if none) and write it (in a :func:`written_together` block:
-    encoded in its threads; `image` must not change until the block ends)."""
-    if not _later(_write_image, target, image, jpeg_quality):
-        _write_image(target, image, jpeg_quality)
+    encoded in its threads; `image` must not change until the block ends). `banded`: a PNG of an 8-bit grey or
+    BGR image deflated in bands on threads (:func:`png_banded`: the same pixels as OpenCV's PNG, other bytes)."""
+    if not _later(_write_image, target, image, jpeg_quality, banded):
+        _write_image(target, image, jpeg_quality, banded)
 
 
-def _write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92,
+def _write_image(target: str | os.PathLike, image: np.ndarray, jpeg_quality: int = 92, banded: bool = False,
                  umask: int | None = None) -> None:
     import cv2
 
     ext = Path(target).suffix.lower() or ".png"
+    if banded and ext == ".png" and png_banded_fits(image):
+        _write_bytes(target, png_banded(image), umask)
+        return
     params = [cv2.IMWRITE_JPEG_QUALITY, int(jpeg_quality)] if ext in (".jpg", ".jpeg") else []
     ok, buf = cv2.imencode(ext, image, params)
     if not ok:
         raise BrailleCheckError(f"{target}: cannot encode image")
     _write_bytes(target, buf.tobytes(), umask)
+
+
+#: :func:`png_banded`'s bands (a fixed number, so that an image's bytes do not depend on the machine's cores)
+PNG_BANDS = 4
+#: images of fewer filtered bytes than this are deflated in one band (threads cost more than they save)
+PNG_BAND_MIN_BYTES = 1 << 20
+
+
+def png_banded_fits(image: np.ndarray) -> bool:
+    """Whether :func:`png_banded` writes `image`: 8-bit, grey (H, W) or BGR (H, W, 3)."""
+    return (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.size > 0
+            and (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)))
+
+
+def png_banded(image: np.ndarray, bands: int = PNG_BANDS) -> bytes:
+    """A PNG of an 8-bit grey or BGR image whose deflate stream is made in `bands` bands of rows, each on a
+    thread of its own (zlib holds no GIL while it deflates; issue #17: the 3 MP view's 2124 x 1587 overlay,
+    10.1 MB of pixels, took OpenCV 0.12 s on one core, the last wall of every inspection). Each row is
+    filtered by PNG's "up" filter, each band deflated at zlib's level 1 with the 32 KiB before it as its
+    dictionary, and every band but the last ends on a sync flush (a byte boundary), so the bands are one
+    deflate stream, as a parallel gzip makes it: the same pixels as OpenCV's PNG (its "sub" filter, level 1,
+    run-length strategy), a file about a quarter smaller (2.7 against 3.7 MB on that overlay)."""
+    import struct
+    import zlib
+
+    if not png_banded_fits(image):
+        raise ValueError("png_banded: an 8-bit grey (H, W) or BGR (H, W, 3) image")
+    h, w = image.shape[:2]
+    if image.ndim == 3:
+        import cv2
+
+        rows = cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_BGR2RGB).reshape(h, w * 3)
+    else:
+        rows = np.ascontiguousarray(image)
+    stride = rows.shape[1] + 1
+    filtered = np.empty((h, stride), np.uint8)
+    filtered[:, 0] = 2  # "up": each byte less the one above it (the first row less zeros)
+    filtered[0, 1:] = rows[0]
+    np.subtract(rows[1:], rows[:-1], out=filtered[1:, 1:])
+    data = filtered.reshape(-1)
+    n = max(1, min(bands, h, data.size // PNG_BAND_MIN_BYTES))
+    cuts = [round(k * h / n) * stride for k in range(n + 1)]
+    parts: list = [None] * n  # each band's deflated bytes, or what it raised
+
+    def deflate(k: int) -> None:
+        a, b = cuts[k], cuts[k + 1]
+        try:
+            window = {"zdict": data[max(0, a - 32768):a].tobytes()} if a else {}
+            co = zlib.compressobj(1, zlib.DEFLATED, -15, zlib.DEF_MEM_LEVEL, zlib.Z_DEFAULT_STRATEGY, **window)
+            parts[k] = co.compress(data[a:b]) + co.flush(zlib.Z_FINISH if k == n - 1 else zlib.Z_SYNC_FLUSH)
+        except BaseException as exc:  # noqa: BLE001 - raised below, in the caller's thread
+            parts[k] = exc
+
+    threads = [threading.Thread(target=deflate, args=(k,), name=f"png-band-{k}", daemon=True) for k in range(1, n)]
+    for t in threads:
+        t.start()
+    try:
+        deflate(0)
+        check = zlib.adler32(data)
+    finally:
+        for t in threads:
+            t.join()
+    for p in parts:
+        if isinstance(p, BaseException):
+            raise p
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(body, zlib.crc32(kind)))
+
+    header = struct.pack(">IIBBBBB", w, h, 8, 2 if image.ndim == 3 else 0, 0, 0, 0)
+    idat = b"\x78\x01" + b"".join(parts) + struct.pack(">I", check)  # zlib's header (32 KiB window, fastest)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")

@@ -343,10 +343,11 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
 
         shutil.rmtree(outdir / "crops")
     # the files written and flushed to the disk in threads, the overlay's PNG encoded there beside the CSVs
-    # (issue #17: 0.12 s of CPU that holds no GIL); the block ends with every file in place
+    # (issue #17: 0.12 s of CPU that holds no GIL, deflated in bands on threads of their own: 0.07 s of wall
+    # on two cores); the block ends with every file in place
     with written_together():
         if overlay:
-            write_image(outdir / "overlay.png", overlay_image(result))
+            write_image(outdir / "overlay.png", overlay_image(result), banded=True)
         write_csv(outdir / "dots.csv", result.dots)
         write_csv(outdir / "measurements.csv", result.measurements)
         write_csv(outdir / "violations.csv", result.violations)

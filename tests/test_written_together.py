@@ -126,3 +126,50 @@ def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_pa
     assert not (out / "summary.json").exists()
     write_result(results["clean"], tmp_path / "whole")
     assert (tmp_path / "whole" / "summary.json").is_file() and (tmp_path / "whole" / "dots.csv").is_file()
+
+
+def test_the_banded_png_has_opencvs_pixels_in_one_deflate_stream(tmp_path, monkeypatch):
+    """fileio.png_banded (the overlay's PNG deflated in bands on threads, issue #17): every pixel as OpenCV
+    decodes OpenCV's own PNG, grey and colour, in one band and in several (the bands' sync flushes and
+    dictionaries make one stream: zlib checks its adler32), sizes down to one row and one column."""
+    import zlib
+
+    import cv2
+
+    rng = np.random.default_rng(3)
+    # smooth with noise and a few sharp strokes, as an overlay is: rows that repeat, and rows that do not
+    base = (np.add.outer(np.arange(900), np.arange(1300)) // 7 % 256).astype(np.uint8)
+    colour = np.dstack([base, base[::-1], rng.integers(0, 256, base.shape, dtype=np.uint8) // 64 * 64])
+    cv2.circle(colour, (650, 450), 300, (0, 170, 0), 1, cv2.LINE_AA)
+    monkeypatch.setattr(fileio, "PNG_BAND_MIN_BYTES", 1 << 16)  # several bands even on the small images
+    for img in (colour, colour[:, :, 1].copy(), colour[:1].copy(), colour[:, :1].copy(), colour[:3, :2].copy()):
+        ref = cv2.imdecode(cv2.imencode(".png", img)[1], cv2.IMREAD_UNCHANGED)
+        for bands in (1, 3, 4):
+            png = fileio.png_banded(img, bands)
+            assert png.count(b"IDAT") == 1
+            at = png.index(b"IDAT")
+            zlib.decompress(png[at + 4:at + 4 + int.from_bytes(png[at - 4:at], "big")])  # raises if not whole
+            got = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
+            assert got.shape == ref.shape and np.array_equal(got, ref), (img.shape, bands)
+    fileio.write_image(tmp_path / "o.png", colour, banded=True)
+    assert np.array_equal(cv2.imread(str(tmp_path / "o.png"), cv2.IMREAD_UNCHANGED), colour)
+    fileio.write_image(tmp_path / "f.png", colour.astype(np.float32), banded=True)  # not 8-bit: OpenCV's PNG
+    assert (tmp_path / "f.png").read_bytes() == cv2.imencode(".png", colour.astype(np.float32))[1].tobytes()
+
+
+def test_a_failed_band_fails_the_png(monkeypatch):
+    import zlib
+
+    real = zlib.compressobj
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise MemoryError("no memory for the band")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(zlib, "compressobj", failing)
+    monkeypatch.setattr(fileio, "PNG_BAND_MIN_BYTES", 1 << 10)
+    with pytest.raises(MemoryError, match="no memory for the band"):
+        fileio.png_banded(np.zeros((200, 300, 3), np.uint8), 3)
