@@ -17,6 +17,7 @@ preload thread is waited for by Python's import lock): the same results, bit for
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import sys
 
@@ -45,8 +46,58 @@ binary_fill_holes = _late("scipy.ndimage", "binary_fill_holes")
 distance_transform_edt = _late("scipy.ndimage", "distance_transform_edt")
 cKDTree = _late("scipy.spatial", "cKDTree")  # noqa: N816 (scipy's name)
 coo_matrix = _late("scipy.sparse", "coo_matrix")
+csr_matrix = _late("scipy.sparse", "csr_matrix")
 connected_components = _late("scipy.sparse.csgraph", "connected_components")
 least_squares = _late("scipy.optimize", "least_squares")
+
+
+def csr_matvec():
+    """scipy's CSR matrix-vector product, the routine ``csr_matrix @ vector`` calls (scipy >= 1.10), or None
+    (another scipy: the public product gives the same numbers)."""
+    try:
+        from scipy.sparse._sparsetools import csr_matvec as product
+    except ImportError:  # pragma: no cover - another scipy
+        return None
+    return product
+
+
+class _UnparsedDoc:
+    """Stands in for numpydoc's ``FunctionDoc`` in scipy's ``xp_capabilities`` decorator while :func:`preload`
+    imports: the decorator parses every array-API function's docstring (some 350 in scipy.ndimage and
+    scipy.special), appends a note on the array libraries it supports and writes the docstring back; with this,
+    the docstring is written back as it was, without the note. The same functions and results: only
+    ``help()`` of those functions, in the command's own process, lacks the note."""
+
+    def __init__(self, func, *args, **kwargs):
+        self._doc = getattr(func, "__doc__", None) or ""
+        self._sections: dict = {}
+
+    def __getitem__(self, section):
+        return self._sections.setdefault(section, [])
+
+    def __str__(self):
+        return "\n" + self._doc  # (the decorator drops the first line: the signature numpydoc writes there)
+
+
+@contextlib.contextmanager
+def _notes_unparsed():
+    """scipy's array-API docstring notes left out while the preload imports (:class:`_UnparsedDoc`): 0.11 s of
+    CPU under the GIL of the 0.37 s these imports take (the sessions' 2-core machine, 4 runs each, SCHED_FIFO:
+    scipy.ndimage, spatial, sparse.csgraph and optimize after scipy.sparse 250-279 -> 160-169 ms CPU), beside
+    the processing. Nothing changes where scipy has no such parser (another version): it is looked up, not
+    assumed; an import that fails with it fails again, without it, where the processing imports the module."""
+    try:
+        from scipy._lib import _array_api as api
+
+        parser = api.FunctionDoc
+    except Exception:  # noqa: BLE001 - another scipy: its imports as they are
+        yield
+        return
+    api.FunctionDoc = _UnparsedDoc
+    try:
+        yield
+    finally:
+        api.FunctionDoc = parser
 
 
 def preload(collect_after: bool = True) -> None:
@@ -68,11 +119,12 @@ def preload(collect_after: bool = True) -> None:
         was = gc.isenabled() if collect_after else False
         gc.disable()
         try:
-            for name in LATE_MODULES:
-                try:
-                    importlib.import_module(name)
-                except Exception:  # noqa: BLE001 - said where the processing imports it
-                    pass
+            with _notes_unparsed():
+                for name in LATE_MODULES:
+                    try:
+                        importlib.import_module(name)
+                    except Exception:  # noqa: BLE001 - said where the processing imports it
+                        pass
         finally:
             if was:
                 gc.enable()

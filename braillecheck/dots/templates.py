@@ -13,15 +13,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import scipy.sparse as sparse
 
-from ..lazy_scipy import cKDTree, map_coordinates
-
-try:  # the CSR matrix-vector product that ``csr_matrix @ vector`` calls (scipy >= 1.10)
-    from scipy.sparse._sparsetools import csr_matvec as _csr_matvec
-except ImportError:  # pragma: no cover - another scipy: the public product, the same numbers
-    _csr_matvec = None
-
+from ..lazy_scipy import cKDTree, csr_matrix, csr_matvec, map_coordinates
 from .filters import embossed_at, half_responses, noise_sigma, sample_patches
 from .peaks import SIDE_LOBE_RATIO, SIDE_LOBE_REACH, odd_window_px, signed_maxima, subpixel_peaks
 
@@ -255,7 +248,7 @@ def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width
                                      borderType=cv2.BORDER_CONSTANT)[h:h + 4 * h + 1, h:h + 4 * h + 1]
                 values[m] = map_coordinates(cross, [offsets[m, 1] + 2 * h, offsets[m, 0] + 2 * h], order=1,
                                             mode="constant")
-    return sparse.csr_matrix((values, (rows, cols)), shape=(n, n))
+    return csr_matrix((values, (rows, cols)), shape=(n, n))
 
 
 def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndarray:
@@ -271,6 +264,7 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndar
         return a
     lipschitz = float(np.abs(gram).sum(axis=1).max())
     n = len(b)
+    _csr_matvec = csr_matvec()
     direct = (_csr_matvec is not None and getattr(gram, "format", "") == "csr" and gram.dtype == np.float64
               and b.dtype == np.float64 and gram.shape == (n, n))
     a = np.array(a, np.float64)
