@@ -100,6 +100,39 @@ def _notes_unparsed():
         api.FunctionDoc = parser
 
 
+#: numpy's submodules that scipy's vendored array_api_compat need not load when it copies numpy's namespace
+CLONE_SKIPS = ("testing", "f2py")
+
+
+@contextlib.contextmanager
+def _numpy_clone_light():
+    """numpy.testing and numpy.f2py not loaded by scipy's array-API layer while the preload imports it.
+
+    ``scipy._lib.array_api_compat.numpy`` copies numpy's namespace (``from numpy import *`` and every name of
+    ``dir(numpy)``), which loads numpy's lazy submodules, numpy.testing (unittest, importlib.metadata, email)
+    and numpy.f2py (its Fortran parser) among them: 50-80 ms of CPU under the GIL (the sessions' machine,
+    three runs) that no inspection uses. While the preload imports, those two names are left out of numpy's
+    ``__all__`` and ``dir()``; ``numpy.testing`` and ``numpy.f2py`` themselves load as before when asked for
+    (numpy's module ``__getattr__`` is untouched), only scipy's copy of the namespace lacks them (scipy uses
+    ``xp.testing`` in its test assertions only). Left as it is when scipy's layer is loaded already, or numpy
+    has no such names."""
+    import numpy
+
+    names = getattr(numpy, "__all__", None)
+    listing = numpy.__dict__.get("__dir__")
+    if ("scipy._lib.array_api_compat.numpy" in sys.modules or not isinstance(names, list) or listing is None
+            or not all(n in names for n in CLONE_SKIPS)):
+        yield
+        return
+    numpy.__all__ = [n for n in names if n not in CLONE_SKIPS]
+    numpy.__dir__ = lambda: [n for n in listing() if n not in CLONE_SKIPS]
+    try:
+        yield
+    finally:
+        numpy.__all__ = names
+        numpy.__dir__ = listing
+
+
 def preload(collect_after: bool = True) -> None:
     """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
     fails there fails again, with its message, where the processing imports it. The garbage collector is
@@ -119,7 +152,7 @@ def preload(collect_after: bool = True) -> None:
         was = gc.isenabled() if collect_after else False
         gc.disable()
         try:
-            with _notes_unparsed():
+            with _numpy_clone_light(), _notes_unparsed():
                 for name in LATE_MODULES:
                     try:
                         importlib.import_module(name)
