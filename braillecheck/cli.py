@@ -662,10 +662,10 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     try:
         with _loading():  # the pipeline's modules (scipy, cv2), loaded by run_batch else, after the checks above
             from . import output, pipeline  # noqa: F401
-        if one_process:  # the scipy the processing needs later: in a thread beside its start
-            from .lazy_scipy import preload
+        if one_process:  # the scipy the processing needs later: in a thread beside its start (and the libraries'
+            from .lazy_scipy import preload  # versions summary.json reads from their metadata)
 
-            preload()
+            preload(freeze=bool(_state.get("program")), then=pipeline.versions_ahead)
         # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
                          progress=None if _piped() else _progress,

@@ -133,11 +133,14 @@ def _numpy_clone_light():
         numpy.__dir__ = listing
 
 
-def preload(collect_after: bool = True) -> None:
+def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None:
     """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
     fails there fails again, with its message, where the processing imports it. The garbage collector is
     paused while they load (for the whole process: the collector is one), and enabled again after when it
-    was (`collect_after`)."""
+    was (`collect_after`); `freeze`: what is tracked then is frozen first (``gc.freeze``, as the program does
+    after its other imports, ``cli._loading``: the modules' ~20,000 objects were else traversed by the next
+    collections of the young generations, 10-15 ms of CPU). `then`: a function called after, in the same
+    thread (its errors ignored: it only warms what the processing looks up again)."""
     if _preload:
         return
     import threading
@@ -158,8 +161,15 @@ def preload(collect_after: bool = True) -> None:
                         importlib.import_module(name)
                     except Exception:  # noqa: BLE001 - said where the processing imports it
                         pass
+            if then is not None:
+                try:
+                    then()
+                except Exception:  # noqa: BLE001 - looked up again, where it is needed
+                    pass
         finally:
             if was:
+                if freeze:
+                    gc.freeze()
                 gc.enable()
             if sys.getswitchinterval() == SWITCH_S:
                 sys.setswitchinterval(interval)

@@ -846,6 +846,17 @@ def _with_noise(frame: pd.DataFrame, noise: pd.DataFrame, at: int) -> pd.DataFra
     return joined
 
 
+#: the distributions whose versions summary.json reads from their installed metadata
+METADATA_VERSIONS = ("opencv-python-headless", "scipy", "scikit-image")
+
+
+def versions_ahead() -> None:
+    """Look up the versions of :data:`METADATA_VERSIONS` (importlib.metadata, with the email parser it loads:
+    ~30 ms of CPU the first time), e.g. in a thread before the first summary needs them."""
+    for dist in METADATA_VERSIONS:
+        _v(dist)
+
+
 @functools.lru_cache(maxsize=None)
 def _v(dist: str) -> str | None:
     """An installed distribution's version (once per process: the metadata search takes ms per sheet)."""
