@@ -160,17 +160,19 @@ def processing(root: Path, scene, repeats: int):
     return stages, min(cpus), ev, rms, det, result
 
 
-def output_share(root: Path, result) -> tuple[float, float]:
-    """CPU seconds of writing one result's outputs (CSV, JSON, overlay PNG), and of the overlay's encoding."""
+def output_share(root: Path, result) -> tuple[float, float, float, float]:
+    """CPU seconds of writing one result's outputs (CSV, JSON, overlay PNG) and their wall seconds, and the CPU
+    and wall seconds of the overlay's encoding and writing (deflated in bands on threads, as write_result
+    writes it)."""
     from braillecheck import fileio, output
 
-    c = time.process_time()
+    c, t = time.process_time(), time.perf_counter()
     output.write_result(result, root / "out_share")
-    total = time.process_time() - c
+    total, total_wall = time.process_time() - c, time.perf_counter() - t
     overlay = output.overlay_image(result)
-    c = time.process_time()
-    fileio.write_image(root / "overlay_again.png", overlay)
-    return total, time.process_time() - c
+    c, t = time.process_time(), time.perf_counter()
+    fileio.write_image(root / "overlay_again.png", overlay, banded=True)
+    return total, total_wall, time.process_time() - c, time.perf_counter() - t
 
 
 def dsbi(folder: Path, n_pages: int | None):
@@ -240,9 +242,10 @@ def main():
                 tr = trace_inspect.run_once(cmd[3:], env=CHILD_ENV)
                 print(f"  split        CPU ms of one traced whole process (benchmarks/trace_inspect.py): "
                       f"{trace_inspect.split_line(tr)}")
-                out_cpu, png_cpu = output_share(root, result)
-                print(f"  outputs      {out_cpu:.3f} s CPU to write (overlay PNG encoding {png_cpu:.3f} s): "
-                      f"{100 * out_cpu / bc[1]:.0f} % of the process's CPU")
+                out_cpu, out_wall, png_cpu, png_wall = output_share(root, result)
+                print(f"  outputs      {out_cpu:.3f} s CPU, {out_wall:.3f} s wall to write (overlay PNG "
+                      f"{png_cpu:.3f} s CPU, {png_wall:.3f} s wall): {100 * out_cpu / bc[1]:.0f} % of the process's "
+                      "CPU")
         if not a.quick and not a.no_dsbi:
             if (Path(a.dsbi) / "train.txt").exists():
                 walls, cpus = dsbi(Path(a.dsbi), a.dsbi_pages)
