@@ -17,6 +17,7 @@ preload thread is waited for by Python's import lock): the same results, bit for
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import sys
 
@@ -45,15 +46,101 @@ binary_fill_holes = _late("scipy.ndimage", "binary_fill_holes")
 distance_transform_edt = _late("scipy.ndimage", "distance_transform_edt")
 cKDTree = _late("scipy.spatial", "cKDTree")  # noqa: N816 (scipy's name)
 coo_matrix = _late("scipy.sparse", "coo_matrix")
+csr_matrix = _late("scipy.sparse", "csr_matrix")
 connected_components = _late("scipy.sparse.csgraph", "connected_components")
 least_squares = _late("scipy.optimize", "least_squares")
 
 
-def preload(collect_after: bool = True) -> None:
+def csr_matvec():
+    """scipy's CSR matrix-vector product, the routine ``csr_matrix @ vector`` calls (scipy >= 1.10), or None
+    (another scipy: the public product gives the same numbers)."""
+    try:
+        from scipy.sparse._sparsetools import csr_matvec as product
+    except ImportError:  # pragma: no cover - another scipy
+        return None
+    return product
+
+
+class _UnparsedDoc:
+    """Stands in for numpydoc's ``FunctionDoc`` in scipy's ``xp_capabilities`` decorator while :func:`preload`
+    imports: the decorator parses every array-API function's docstring (some 350 in scipy.ndimage and
+    scipy.special), appends a note on the array libraries it supports and writes the docstring back; with this,
+    the docstring is written back as it was, without the note. The same functions and results: only
+    ``help()`` of those functions, in the command's own process, lacks the note."""
+
+    def __init__(self, func, *args, **kwargs):
+        self._doc = getattr(func, "__doc__", None) or ""
+        self._sections: dict = {}
+
+    def __getitem__(self, section):
+        return self._sections.setdefault(section, [])
+
+    def __str__(self):
+        return "\n" + self._doc  # (the decorator drops the first line: the signature numpydoc writes there)
+
+
+@contextlib.contextmanager
+def _notes_unparsed():
+    """scipy's array-API docstring notes left out while the preload imports (:class:`_UnparsedDoc`): 0.11 s of
+    CPU under the GIL of the 0.37 s these imports take (the sessions' 2-core machine, 4 runs each, SCHED_FIFO:
+    scipy.ndimage, spatial, sparse.csgraph and optimize after scipy.sparse 250-279 -> 160-169 ms CPU), beside
+    the processing. Nothing changes where scipy has no such parser (another version): it is looked up, not
+    assumed; an import that fails with it fails again, without it, where the processing imports the module."""
+    try:
+        from scipy._lib import _array_api as api
+
+        parser = api.FunctionDoc
+    except Exception:  # noqa: BLE001 - another scipy: its imports as they are
+        yield
+        return
+    api.FunctionDoc = _UnparsedDoc
+    try:
+        yield
+    finally:
+        api.FunctionDoc = parser
+
+
+#: numpy's submodules that scipy's vendored array_api_compat need not load when it copies numpy's namespace
+CLONE_SKIPS = ("testing", "f2py")
+
+
+@contextlib.contextmanager
+def _numpy_clone_light():
+    """numpy.testing and numpy.f2py not loaded by scipy's array-API layer while the preload imports it.
+
+    ``scipy._lib.array_api_compat.numpy`` copies numpy's namespace (``from numpy import *`` and every name of
+    ``dir(numpy)``), which loads numpy's lazy submodules, numpy.testing (unittest, importlib.metadata, email)
+    and numpy.f2py (its Fortran parser) among them: 50-80 ms of CPU under the GIL (the sessions' machine,
+    three runs) that no inspection uses. While the preload imports, those two names are left out of numpy's
+    ``__all__`` and ``dir()``; ``numpy.testing`` and ``numpy.f2py`` themselves load as before when asked for
+    (numpy's module ``__getattr__`` is untouched), only scipy's copy of the namespace lacks them (scipy uses
+    ``xp.testing`` in its test assertions only). Left as it is when scipy's layer is loaded already, or numpy
+    has no such names."""
+    import numpy
+
+    names = getattr(numpy, "__all__", None)
+    listing = numpy.__dict__.get("__dir__")
+    if ("scipy._lib.array_api_compat.numpy" in sys.modules or not isinstance(names, list) or listing is None
+            or not all(n in names for n in CLONE_SKIPS)):
+        yield
+        return
+    numpy.__all__ = [n for n in names if n not in CLONE_SKIPS]
+    numpy.__dir__ = lambda: [n for n in listing() if n not in CLONE_SKIPS]
+    try:
+        yield
+    finally:
+        numpy.__all__ = names
+        numpy.__dir__ = listing
+
+
+def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None:
     """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
     fails there fails again, with its message, where the processing imports it. The garbage collector is
     paused while they load (for the whole process: the collector is one), and enabled again after when it
-    was (`collect_after`)."""
+    was (`collect_after`); `freeze`: what is tracked then is frozen first (``gc.freeze``, as the program does
+    after its other imports, ``cli._loading``: the modules' ~20,000 objects were else traversed by the next
+    collections of the young generations, 10-15 ms of CPU). `then`: a function called after, in the same
+    thread (its errors ignored: it only warms what the processing looks up again)."""
     if _preload:
         return
     import threading
@@ -68,13 +155,21 @@ def preload(collect_after: bool = True) -> None:
         was = gc.isenabled() if collect_after else False
         gc.disable()
         try:
-            for name in LATE_MODULES:
+            with _numpy_clone_light(), _notes_unparsed():
+                for name in LATE_MODULES:
+                    try:
+                        importlib.import_module(name)
+                    except Exception:  # noqa: BLE001 - said where the processing imports it
+                        pass
+            if then is not None:
                 try:
-                    importlib.import_module(name)
-                except Exception:  # noqa: BLE001 - said where the processing imports it
+                    then()
+                except Exception:  # noqa: BLE001 - looked up again, where it is needed
                     pass
         finally:
             if was:
+                if freeze:
+                    gc.freeze()
                 gc.enable()
             if sys.getswitchinterval() == SWITCH_S:
                 sys.setswitchinterval(interval)

@@ -126,3 +126,103 @@ def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_pa
     assert not (out / "summary.json").exists()
     write_result(results["clean"], tmp_path / "whole")
     assert (tmp_path / "whole" / "summary.json").is_file() and (tmp_path / "whole" / "dots.csv").is_file()
+
+
+def test_the_banded_png_has_opencvs_pixels_in_one_deflate_stream(tmp_path, monkeypatch):
+    """fileio.png_banded (the overlay's PNG deflated in bands on threads, issue #17): every pixel as OpenCV
+    decodes OpenCV's own PNG, grey and colour, in one band and in several (the bands' sync flushes and
+    dictionaries make one stream: zlib checks its adler32), sizes down to one row and one column."""
+    import zlib
+
+    import cv2
+
+    rng = np.random.default_rng(3)
+    # smooth with noise and a few sharp strokes, as an overlay is: rows that repeat, and rows that do not
+    base = (np.add.outer(np.arange(900), np.arange(1300)) // 7 % 256).astype(np.uint8)
+    colour = np.dstack([base, base[::-1], rng.integers(0, 256, base.shape, dtype=np.uint8) // 64 * 64])
+    cv2.circle(colour, (650, 450), 300, (0, 170, 0), 1, cv2.LINE_AA)
+    monkeypatch.setattr(fileio, "PNG_BAND_MIN_BYTES", 1 << 16)  # several bands even on the small images
+    for img in (colour, colour[:, :, 1].copy(), colour[:1].copy(), colour[:, :1].copy(), colour[:3, :2].copy()):
+        ref = cv2.imdecode(cv2.imencode(".png", img)[1], cv2.IMREAD_UNCHANGED)
+        for bands in (1, 3, 4):
+            png = fileio.png_banded(img, bands)
+            assert png.count(b"IDAT") == 1
+            at = png.index(b"IDAT")
+            zlib.decompress(png[at + 4:at + 4 + int.from_bytes(png[at - 4:at], "big")])  # raises if not whole
+            got = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_UNCHANGED)
+            assert got.shape == ref.shape and np.array_equal(got, ref), (img.shape, bands)
+    fileio.write_image(tmp_path / "o.png", colour, banded=True)
+    assert np.array_equal(cv2.imread(str(tmp_path / "o.png"), cv2.IMREAD_UNCHANGED), colour)
+    fileio.write_image(tmp_path / "f.png", colour.astype(np.float32), banded=True)  # not 8-bit: OpenCV's PNG
+    assert (tmp_path / "f.png").read_bytes() == cv2.imencode(".png", colour.astype(np.float32))[1].tobytes()
+
+
+def test_a_failed_band_fails_the_png(monkeypatch):
+    import zlib
+
+    real = zlib.compressobj
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise MemoryError("no memory for the band")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(zlib, "compressobj", failing)
+    monkeypatch.setattr(fileio, "PNG_BAND_MIN_BYTES", 1 << 10)
+    with pytest.raises(MemoryError, match="no memory for the band"):
+        fileio.png_banded(np.zeros((200, 300, 3), np.uint8), 3)
+
+
+def test_the_preload_leaves_numpy_and_scipy_as_they_were_and_scipys_results_the_same():
+    """The preload's lighter imports (issue #17: scipy's docstring notes not parsed, numpy.testing and f2py
+    not loaded by scipy's copy of numpy's namespace): afterwards numpy's ``__all__`` and ``dir()`` and scipy's
+    parser are the ones from before, neither submodule is loaded, and scipy's functions give the numbers they
+    give in this (plainly imported) process. As the command runs it: the collector on again with the imports
+    frozen, and the versions summary.json reads looked up in the thread."""
+    import json
+    import subprocess
+    import sys
+
+    from scipy.ndimage import distance_transform_edt, map_coordinates
+    from scipy.optimize import least_squares
+    from scipy.sparse.csgraph import connected_components
+
+    from braillecheck import lazy_scipy
+
+    code = ("import gc, json, sys\n"
+            "import braillecheck.pipeline, braillecheck.output, numpy\n"
+            "from braillecheck import lazy_scipy\n"
+            "names, listing = list(numpy.__all__), numpy.__dir__\n"
+            "frozen = gc.get_freeze_count()\n"
+            "lazy_scipy.preload(freeze=True, then=braillecheck.pipeline.versions_ahead)\n"
+            "lazy_scipy._preload['thread'].join()\n"
+            "after = [gc.isenabled(), gc.get_freeze_count() > frozen + 10000, 'importlib.metadata' in sys.modules,\n"
+            "         braillecheck.pipeline._v.cache_info().currsize]\n"
+            "import scipy._lib._array_api as api, scipy._lib._docscrape as docscrape\n"
+            "from scipy.ndimage import distance_transform_edt, map_coordinates\n"
+            "from scipy.optimize import least_squares\n"
+            "from scipy.sparse import coo_matrix\n"
+            "from scipy.sparse.csgraph import connected_components\n"
+            "a = numpy.arange(48.0).reshape(6, 8)\n"
+            "out = dict(after=after,\n"
+            "           restored=[numpy.__all__ == names, numpy.__dir__ is listing, dir(numpy) == sorted(listing()),\n"
+            "                     api.FunctionDoc is docscrape.FunctionDoc],\n"
+            "           loaded=['numpy.testing' in sys.modules, 'numpy.f2py' in sys.modules],\n"
+            "           mapped=map_coordinates(a, [[0.5, 2.25, 4.9], [1.5, 6.1, 0.3]], order=1).tolist(),\n"
+            "           edt=distance_transform_edt(a % 5 > 0).tolist(),\n"
+            "           fit=least_squares(lambda p: [p[0] - 1.5, p[1] * p[0] - 2.0], [0.0, 0.0]).x.tolist(),\n"
+            "           parts=connected_components(coo_matrix(([1, 1], ([0, 2], [1, 3])), shape=(5, 5)))[1].tolist())\n"
+            "print(json.dumps(out))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    got = json.loads(done.stdout.strip().splitlines()[-1]) if done.stdout.strip() else done.stderr
+    from scipy.sparse import coo_matrix
+
+    a = np.arange(48.0).reshape(6, 8)
+    assert got == dict(after=[True, True, True, 3], restored=[True, True, True, True], loaded=[False, False],
+                       mapped=map_coordinates(a, [[0.5, 2.25, 4.9], [1.5, 6.1, 0.3]], order=1).tolist(),
+                       edt=distance_transform_edt(a % 5 > 0).tolist(),
+                       fit=least_squares(lambda p: [p[0] - 1.5, p[1] * p[0] - 2.0], [0.0, 0.0]).x.tolist(),
+                       parts=connected_components(coo_matrix(([1, 1], ([0, 2], [1, 3])), shape=(5, 5)))[1].tolist())
+    assert lazy_scipy.CLONE_SKIPS == ("testing", "f2py")
