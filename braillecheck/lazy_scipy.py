@@ -17,7 +17,6 @@ preload thread is waited for by Python's import lock): the same results, bit for
 
 from __future__ import annotations
 
-import contextlib
 import importlib
 import sys
 
@@ -61,78 +60,6 @@ def csr_matvec():
     return product
 
 
-class _UnparsedDoc:
-    """Stands in for numpydoc's ``FunctionDoc`` in scipy's ``xp_capabilities`` decorator while :func:`preload`
-    imports: the decorator parses every array-API function's docstring (some 350 in scipy.ndimage and
-    scipy.special), appends a note on the array libraries it supports and writes the docstring back; with this,
-    the docstring is written back as it was, without the note. The same functions and results: only
-    ``help()`` of those functions, in the command's own process, lacks the note."""
-
-    def __init__(self, func, *args, **kwargs):
-        self._doc = getattr(func, "__doc__", None) or ""
-        self._sections: dict = {}
-
-    def __getitem__(self, section):
-        return self._sections.setdefault(section, [])
-
-    def __str__(self):
-        return "\n" + self._doc  # (the decorator drops the first line: the signature numpydoc writes there)
-
-
-@contextlib.contextmanager
-def _notes_unparsed():
-    """scipy's array-API docstring notes left out while the preload imports (:class:`_UnparsedDoc`): 0.11 s of
-    CPU under the GIL of the 0.37 s these imports take (the sessions' 2-core machine, 4 runs each, SCHED_FIFO:
-    scipy.ndimage, spatial, sparse.csgraph and optimize after scipy.sparse 250-279 -> 160-169 ms CPU), beside
-    the processing. Nothing changes where scipy has no such parser (another version): it is looked up, not
-    assumed; an import that fails with it fails again, without it, where the processing imports the module."""
-    try:
-        from scipy._lib import _array_api as api
-
-        parser = api.FunctionDoc
-    except Exception:  # noqa: BLE001 - another scipy: its imports as they are
-        yield
-        return
-    api.FunctionDoc = _UnparsedDoc
-    try:
-        yield
-    finally:
-        api.FunctionDoc = parser
-
-
-#: numpy's submodules that scipy's vendored array_api_compat need not load when it copies numpy's namespace
-CLONE_SKIPS = ("testing", "f2py")
-
-
-@contextlib.contextmanager
-def _numpy_clone_light():
-    """numpy.testing and numpy.f2py not loaded by scipy's array-API layer while the preload imports it.
-
-    ``scipy._lib.array_api_compat.numpy`` copies numpy's namespace (``from numpy import *`` and every name of
-    ``dir(numpy)``), which loads numpy's lazy submodules, numpy.testing (unittest, importlib.metadata, email)
-    and numpy.f2py (its Fortran parser) among them: 50-80 ms of CPU under the GIL (the sessions' machine,
-    three runs) that no inspection uses. While the preload imports, those two names are left out of numpy's
-    ``__all__`` and ``dir()``; ``numpy.testing`` and ``numpy.f2py`` themselves load as before when asked for
-    (numpy's module ``__getattr__`` is untouched), only scipy's copy of the namespace lacks them (scipy uses
-    ``xp.testing`` in its test assertions only). Left as it is when scipy's layer is loaded already, or numpy
-    has no such names."""
-    import numpy
-
-    names = getattr(numpy, "__all__", None)
-    listing = numpy.__dict__.get("__dir__")
-    if ("scipy._lib.array_api_compat.numpy" in sys.modules or not isinstance(names, list) or listing is None
-            or not all(n in names for n in CLONE_SKIPS)):
-        yield
-        return
-    numpy.__all__ = [n for n in names if n not in CLONE_SKIPS]
-    numpy.__dir__ = lambda: [n for n in listing() if n not in CLONE_SKIPS]
-    try:
-        yield
-    finally:
-        numpy.__all__ = names
-        numpy.__dir__ = listing
-
-
 def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None:
     """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
     fails there fails again, with its message, where the processing imports it. The garbage collector is
@@ -155,12 +82,11 @@ def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None
         was = gc.isenabled() if collect_after else False
         gc.disable()
         try:
-            with _numpy_clone_light(), _notes_unparsed():
-                for name in LATE_MODULES:
-                    try:
-                        importlib.import_module(name)
-                    except Exception:  # noqa: BLE001 - said where the processing imports it
-                        pass
+            for name in LATE_MODULES:
+                try:
+                    importlib.import_module(name)
+                except Exception:  # noqa: BLE001 - said where the processing imports it
+                    pass
             if then is not None:
                 try:
                     then()

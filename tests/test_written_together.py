@@ -175,12 +175,10 @@ def test_a_failed_band_fails_the_png(monkeypatch):
         fileio.png_banded(np.zeros((200, 300, 3), np.uint8), 3)
 
 
-def test_the_preload_leaves_numpy_and_scipy_as_they_were_and_scipys_results_the_same():
-    """The preload's lighter imports (issue #17: scipy's docstring notes not parsed, numpy.testing and f2py
-    not loaded by scipy's copy of numpy's namespace): afterwards numpy's ``__all__`` and ``dir()`` and scipy's
-    parser are the ones from before, neither submodule is loaded, and scipy's functions give the numbers they
-    give in this (plainly imported) process. As the command runs it: the collector on again with the imports
-    frozen, and the versions summary.json reads looked up in the thread."""
+def test_the_preload_freezes_its_imports_and_scipys_results_are_the_same():
+    """The preload as the command runs it (issue #17): the collector on again with the imports frozen, the
+    versions summary.json reads looked up in the thread, and scipy's functions give the numbers they give in
+    this (plainly imported) process."""
     import json
     import subprocess
     import sys
@@ -189,27 +187,20 @@ def test_the_preload_leaves_numpy_and_scipy_as_they_were_and_scipys_results_the_
     from scipy.optimize import least_squares
     from scipy.sparse.csgraph import connected_components
 
-    from braillecheck import lazy_scipy
-
     code = ("import gc, json, sys\n"
             "import braillecheck.pipeline, braillecheck.output, numpy\n"
             "from braillecheck import lazy_scipy\n"
-            "names, listing = list(numpy.__all__), numpy.__dir__\n"
             "frozen = gc.get_freeze_count()\n"
             "lazy_scipy.preload(freeze=True, then=braillecheck.pipeline.versions_ahead)\n"
             "lazy_scipy._preload['thread'].join()\n"
             "after = [gc.isenabled(), gc.get_freeze_count() > frozen + 10000, 'importlib.metadata' in sys.modules,\n"
             "         braillecheck.pipeline._v.cache_info().currsize]\n"
-            "import scipy._lib._array_api as api, scipy._lib._docscrape as docscrape\n"
             "from scipy.ndimage import distance_transform_edt, map_coordinates\n"
             "from scipy.optimize import least_squares\n"
             "from scipy.sparse import coo_matrix\n"
             "from scipy.sparse.csgraph import connected_components\n"
             "a = numpy.arange(48.0).reshape(6, 8)\n"
             "out = dict(after=after,\n"
-            "           restored=[numpy.__all__ == names, numpy.__dir__ is listing, dir(numpy) == sorted(listing()),\n"
-            "                     api.FunctionDoc is docscrape.FunctionDoc],\n"
-            "           loaded=['numpy.testing' in sys.modules, 'numpy.f2py' in sys.modules],\n"
             "           mapped=map_coordinates(a, [[0.5, 2.25, 4.9], [1.5, 6.1, 0.3]], order=1).tolist(),\n"
             "           edt=distance_transform_edt(a % 5 > 0).tolist(),\n"
             "           fit=least_squares(lambda p: [p[0] - 1.5, p[1] * p[0] - 2.0], [0.0, 0.0]).x.tolist(),\n"
@@ -220,9 +211,8 @@ def test_the_preload_leaves_numpy_and_scipy_as_they_were_and_scipys_results_the_
     from scipy.sparse import coo_matrix
 
     a = np.arange(48.0).reshape(6, 8)
-    assert got == dict(after=[True, True, True, 3], restored=[True, True, True, True], loaded=[False, False],
+    assert got == dict(after=[True, True, True, 3],
                        mapped=map_coordinates(a, [[0.5, 2.25, 4.9], [1.5, 6.1, 0.3]], order=1).tolist(),
                        edt=distance_transform_edt(a % 5 > 0).tolist(),
                        fit=least_squares(lambda p: [p[0] - 1.5, p[1] * p[0] - 2.0], [0.0, 0.0]).x.tolist(),
                        parts=connected_components(coo_matrix(([1, 1], ([0, 2], [1, 3])), shape=(5, 5)))[1].tolist())
-    assert lazy_scipy.CLONE_SKIPS == ("testing", "f2py")
