@@ -381,7 +381,7 @@ class Inspector:
                 if diameters is not None:
                     diameters.fill_info(info)
                 if self.side != "both":
-                    failed = InspectionFailed(f"{name}: {exc}{self._why(info, found)}")
+                    failed = InspectionFailed(f"{name}: {exc}{self._why(info, found)}{_unsure_clause(info)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -421,9 +421,8 @@ class Inspector:
         if len(absent) == len(sides):
             if diameters is not None:
                 diameters.fill_info(info)
-            if info.get("sheet_unsure"):
-                info.setdefault("warnings", []).append(info.pop("sheet_unsure"))
-            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found))
+            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found)
+                                      + _unsure_clause(info))
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
@@ -824,6 +823,17 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def _unsure_clause(info: dict) -> str:
+    """'; ' and the sheet finder's doubt (no paper edge: the whole view searched) for a failed inspection's message,
+    also kept in the detection's warnings; or ''. A sheet with no lattice is where the advice matters most, and the
+    failure's message is all the command line and a batch show of it (session 16's review)."""
+    unsure = info.pop("sheet_unsure", None)
+    if not unsure:
+        return ""
+    info.setdefault("warnings", []).append(unsure)
+    return f"; {unsure}"
 
 
 def _centre_noise_after(diameters, rect, valid, found: pd.DataFrame, *args, **kwargs):

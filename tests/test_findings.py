@@ -302,3 +302,28 @@ def test_a_sheet_with_a_few_dozen_dots_a_little_off_gets_its_farthest_ten_and_on
     assert named(res.dots) == sorted(single["dot_ids"].astype(int))
     for order in (res.dots.iloc[::-1], res.dots.sample(frac=1, random_state=1)):
         assert named(order.reset_index(drop=True)) == named(res.dots)
+
+
+@pytest.mark.parametrize("side", ["recto", "both"])
+def test_a_failed_sheet_says_the_finder_was_unsure(bundled, tmp_path, side):
+    """The bundled sheet with its braille painted over but for a patch (the paper fills the view: no paper edge):
+    no lattice, and the failure's message, all the command line and a batch show of it, carries the sheet
+    finder's doubt and its advice (session 16's review: only `--side both` kept it, in the detection's warnings)."""
+    import cv2
+
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    tmp, _ = bundled
+    img = cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg"), cv2.IMREAD_GRAYSCALE)
+    out = cv2.medianBlur(img, 31)
+    y0, x0 = img.shape[0] // 2, img.shape[1] // 2
+    out[y0:y0 + 60, x0:x0 + 120] = img[y0:y0 + 60, x0:x0 + 120]
+    cv2.imwrite(str(tmp_path / "few.png"), out)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(calibration=tmp / "camera.yaml", side=side).inspect(tmp_path / "few.png", name="few")
+    msg = str(exc.value)
+    assert msg.startswith("few: ") and "lattice" in msg, msg
+    assert "the sheet finder is unsure" in msg and "dark table" in msg, msg
+    assert any("unsure" in w for w in exc.value.detection.get("warnings", []))
+    assert "sheet_unsure" not in exc.value.detection
