@@ -342,6 +342,9 @@ def write_result(result: InspectionResult, outdir: str | Path, overlay: bool = T
         import shutil
 
         shutil.rmtree(outdir / "crops")
+    # and an older result's summary for this one's files, were a file below not written (review 17: a rewrite that
+    # failed left the old summary, 32 dots, beside the new measurements of 340)
+    (outdir / "summary.json").unlink(missing_ok=True)
     # the files written and flushed to the disk in threads, the overlay's PNG encoded there beside the CSVs
     # (issue #17: 0.12 s of CPU that holds no GIL); the block ends with every file in place
     with written_together():

@@ -126,3 +126,10 @@ def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_pa
     assert not (out / "summary.json").exists()
     write_result(results["clean"], tmp_path / "whole")
     assert (tmp_path / "whole" / "summary.json").is_file() and (tmp_path / "whole" / "dots.csv").is_file()
+    # nor does an older result's summary stay beside a rewrite that failed (review 17: the old summary, 32 dots,
+    # beside the new measurements)
+    (tmp_path / "whole" / "dots.csv").unlink()
+    (tmp_path / "whole" / "dots.csv").mkdir()
+    with pytest.raises(BrailleCheckError, match="dots.csv"):
+        write_result(results["defects"], tmp_path / "whole")
+    assert not (tmp_path / "whole" / "summary.json").exists()
