@@ -56,6 +56,8 @@ MAX_DOT_PX = 24.0
 #: the likely cause of a lattice failure with few scattered dots, by the side inspected
 PITS_ONLY_HINT = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; check also "
                   "light= (where the light comes from)")
+#: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
+ONE_KIND_SHARE = 0.05
 BUMPS_ONLY_HINT = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; check "
                    "also light= (where the light comes from)")
 
@@ -121,6 +123,18 @@ def brightness_spread(img: np.ndarray, valid: np.ndarray | None = None) -> float
         sample = np.asarray(img).ravel()[:: max(1, img.size // 200_000)]
     lo, hi = np.percentile(sample, [0.5, 99.5]) if sample.size else (0.0, 0.0)
     return round(float(hi - lo), 4)
+
+
+def white_share(img: np.ndarray, valid: np.ndarray | None = None) -> float:
+    """The share of an image's pixels (over `valid`, a subsample) at the sensor's white (1.0, within
+    :data:`~braillecheck.dots.clipped.CLIP_WHITE_TOL`)."""
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    if valid is not None and valid.any():
+        sample = img[valid][:: max(1, int(valid.sum()) // 200_000)]
+    else:
+        sample = np.asarray(img).ravel()[:: max(1, img.size // 200_000)]
+    return round(float(np.mean(sample >= 1.0 - CLIP_WHITE_TOL)), 4) if sample.size else 0.0
 
 
 def _blank_note(img) -> str:
@@ -381,7 +395,8 @@ class Inspector:
                 if diameters is not None:
                     diameters.fill_info(info)
                 if self.side != "both":
-                    failed = InspectionFailed(f"{name}: {exc}{self._why(info, found)}{_unsure_clause(info)}")
+                    why = self._why(info, found, rect, valid)
+                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -421,8 +436,8 @@ class Inspector:
         if len(absent) == len(sides):
             if diameters is not None:
                 diameters.fill_info(info)
-            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + self._why(info, found)
-                                      + _unsure_clause(info))
+            why = self._why(info, found, rect, valid)
+            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why))
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
@@ -717,11 +732,30 @@ class Inspector:
             failed = exc
         raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}{_blank_note(img)}")
 
-    def _why(self, info: dict, found: pd.DataFrame) -> str:
-        """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''."""
-        from .dots.diagnose import explain_failure
+    def _why(self, info: dict, found: pd.DataFrame, rect: np.ndarray | None = None,
+             valid: np.ndarray | None = None) -> str:
+        """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''. With the rectified
+        image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told."""
+        from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, explain_failure
 
+        if rect is not None:
+            info["white_share"] = white_share(rect, valid)
         why = explain_failure(info, found[["plane_x_mm", "plane_y_mm"]].to_numpy(), self._prior().dot_pitch_mm)
+        kinds = found["side"].to_numpy() if "side" in found else np.array([])
+        light = self.dot_settings.light
+        if (self.side != "both" and self.dot_options.mode != "ink" and len(kinds) >= MIN_LIGHT_PEAKS
+                and (kinds == self.side.value).mean() < ONE_KIND_SHARE
+                and (why.startswith(FILLS_VIEW_CAUSE) or (not why and not light.is_auto))):
+            # every detection of the other kind: a sheet of the other side's dots, or the light from another side
+            # (bumps lit from below read as pits lit from above), is likelier than a faint paper edge (a new user's
+            # sheet turned round, light=top: "no sheet found")
+            other = {"recto": ("pits", "bumps"), "verso": ("bumps", "pits")}[self.side.value]
+            own = int((kinds == self.side.value).sum())
+            why = ((f"all {len(kinds)} detections" if not own else f"all but {own} of the {len(kinds)} detections")
+                   + f" read as {other[0]}"
+                   + ("" if light.is_auto else f" under the light given (light={light}), as {other[1]} lit from the "
+                      "opposite side do: if the light comes from another side, give that side")
+                   + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
         threshold = self.dot_options.threshold
         if not why and info.get("detector") == "threshold" and threshold not in ("otsu", "adaptive"):
             why = (f"the fixed threshold {threshold} may not suit this image: try threshold='otsu' (or "
@@ -825,15 +859,18 @@ class Inspector:
         return summary
 
 
-def _unsure_clause(info: dict) -> str:
+def _unsure_clause(info: dict, why: str = "") -> str:
     """'; ' and the sheet finder's doubt (no paper edge: the whole view searched) for a failed inspection's message,
     also kept in the detection's warnings; or ''. A sheet with no lattice is where the advice matters most, and the
     failure's message is all the command line and a batch show of it (session 16's review)."""
+    from .dots.diagnose import FILLS_VIEW_CAUSE, OVEREXPOSED_CAUSE
+
     unsure = info.pop("sheet_unsure", None)
     if not unsure:
         return ""
     info.setdefault("warnings", []).append(unsure)
-    return f"; {unsure}"
+    # (not where the cause said already says it, nor after an over-exposure, which takes the paper's edge too)
+    return "" if FILLS_VIEW_CAUSE in why or OVEREXPOSED_CAUSE in why else f"; {unsure}"
 
 
 def _centre_noise_after(diameters, rect, valid, found: pd.DataFrame, *args, **kwargs):

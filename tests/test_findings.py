@@ -327,3 +327,31 @@ def test_a_failed_sheet_says_the_finder_was_unsure(bundled, tmp_path, side):
     assert "the sheet finder is unsure" in msg and "dark table" in msg, msg
     assert any("unsure" in w for w in exc.value.detection.get("warnings", []))
     assert "sheet_unsure" not in exc.value.detection
+
+
+@pytest.mark.parametrize("case", ["over-exposed", "turned, light given"])
+def test_a_failed_sheet_is_told_its_likelier_cause(bundled, tmp_path, case):
+    """A new user's edits of the bundled sheet (session 17): over-exposed x1.3 (55 % of the view at white), or turned
+    round with light=top (its bumps now lit from below, all read as pits). Both failed with "no sheet found: no edge
+    of the paper ... too faint against the table", the paper filling the view as in the sheet that passes."""
+    import cv2
+
+    from braillecheck.dots.diagnose import FILLS_VIEW_CAUSE
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.options import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    tmp, _ = bundled
+    img = cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg"), cv2.IMREAD_GRAYSCALE)
+    img = np.clip(img * 1.3, 0, 255).astype(np.uint8) if case == "over-exposed" else img[::-1, ::-1]
+    cv2.imwrite(str(tmp_path / "sheet.png"), img)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(calibration=tmp / "camera.yaml", dot_options=DotOptions(light="top")).inspect(tmp_path / "sheet.png",
+                                                                                              name="sheet")
+    msg = str(exc.value)
+    assert FILLS_VIEW_CAUSE not in msg and "unsure" not in msg or case != "over-exposed", msg
+    if case == "over-exposed":
+        assert "over-exposed: 55 % of the view is at the sensor's white" in msg and "lower the exposure" in msg, msg
+    else:
+        assert "all 362 detections read as pits under the light given (light=top)" in msg, msg
+        assert "side='verso'" in msg and FILLS_VIEW_CAUSE not in msg, msg

@@ -3,6 +3,7 @@
 When a sheet yields no braille lattice, the lattice's own message ("the dots do not form a braille
 lattice") names the symptom. :func:`explain_failure` adds the most likely cause, in this order:
 
+0. over-exposed: a large share of the view at the sensor's white (:data:`OVEREXPOSED_SHARE`);
 1. no sheet: no bright, smooth region of sheet size in the view (:mod:`.sheet`);
 2. not a sheet: the region taken for the paper is far from sheet-shaped (:data:`MIN_SOLIDITY`) or
    darker than what lies around it (a calibration board, a printed picture, a photo of a scene);
@@ -37,6 +38,14 @@ BLANK_SPREAD = 0.01
 MIN_SOLIDITY = 0.75
 #: a camera view (not a scan) whose sheet region covers this share of it has no paper edge found in it
 FILLS_VIEW_SHARE = 0.98
+#: the start of that cause's sentence
+FILLS_VIEW_CAUSE = "no sheet found: no edge of the paper was found in the view"
+#: a view with this share of its pixels at the sensor's white is over-exposed: the paper itself is clipped (a
+#: sheet exposed right keeps its paper below white; a hot spot's glare clips a few per cent), and its dots'
+#: highlights cannot show above it
+OVEREXPOSED_SHARE = 0.25
+#: the start of that cause's sentence
+OVEREXPOSED_CAUSE = "over-exposed: "
 
 
 def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tuple) -> str:
@@ -55,6 +64,11 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
     if spread is not None and spread < BLANK_SPREAD:
         return (f"the image is blank: its brightness varies by {spread * 100:.1f} % of full scale "
                 f"({BLANK_SPREAD * 100:g} % or more for a sheet with dots): is it the right file, exposed right?")
+    white = info.get("white_share")
+    if white is not None and white >= OVEREXPOSED_SHARE:
+        return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white ({OVEREXPOSED_SHARE * 100:.0f} % "
+                "or more: the paper clipped, its dots' highlights lost): lower the exposure (or the light) and "
+                "photograph it again")
     sheet = info.get("sheet") or {}
     if sheet and not sheet.get("found", True):
         scale = ""
@@ -90,7 +104,7 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 "dots give mode='ink'")
     if (sheet.get("found", False) and not sheet.get("scan") and sheet.get("background_level", 0.0) is None
             and sheet.get("share", 0.0) >= FILLS_VIEW_SHARE):
-        return ("no sheet found: no edge of the paper was found in the view (the region taken for the sheet fills "
+        return (f"{FILLS_VIEW_CAUSE} (the region taken for the sheet fills "
                 f"{sheet['share'] * 100:.0f} % of it), so what lies around the paper was inspected too: if the paper "
                 "does not fill the view, its edge is too faint against the table (paper and table alike in "
                 "brightness): photograph the whole sheet on a plain background much darker (or much lighter) than "
