@@ -66,8 +66,9 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 f"({BLANK_SPREAD * 100:g} % or more for a sheet with dots): is it the right file, exposed right?")
     white = info.get("white_share")
     if white is not None and white >= OVEREXPOSED_SHARE:
-        return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white ({OVEREXPOSED_SHARE * 100:.0f} % "
-                "or more: the paper clipped, its dots' highlights lost): lower the exposure (or the light) and "
+        return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white "
+                f"({OVEREXPOSED_SHARE * 100:.0f} % or more: the paper clipped, its dots' highlights lost): lower the "
+                "exposure (or the light) and "
                 "photograph it again")
     sheet = info.get("sheet") or {}
     if sheet and not sheet.get("found", True):
