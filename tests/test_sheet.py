@@ -80,14 +80,19 @@ def test_the_sheet_is_found_on_a_table_lighter_than_the_paper(share, background,
     assert sheet.paper_level < sheet.background_level  # (the paper is darker than the table, as rendered)
 
 
-@pytest.mark.parametrize("paper", [0.66, 0.55])
-def test_a_lighter_grained_desk_is_not_taken_for_the_sheet(paper):
-    """A grey sheet cut by the frame on a white desk with a 10 % grain 3.2 mm apart, lit 1.9:1 (a review): the
+@pytest.mark.parametrize("paper,grain_share,grain_mm,gradient", [
+    (0.66, 0.10, 3.2, 1.9), (0.55, 0.10, 3.2, 1.9),
+    # fainter grains, whose detail only just crosses the detail threshold (session 16's review: a 6 % grain,
+    # IoU 0.96 -> 0; the detail's share, 0.33 of the sheet's, let it through, as a shadow over dense braille)
+    (0.66, 0.06, 3.2, 1.9), (0.55, 0.08, 2.0, 1.0), (0.66, 0.075, 5.0, 1.9),
+])
+def test_a_lighter_grained_desk_is_not_taken_for_the_sheet(paper, grain_share, grain_mm, gradient):
+    """A grey sheet cut by the frame on a white desk with a grain (10 % 3.2 mm apart, lit 1.9:1: a review): the
     desk, brighter and full of detail, replaced the sheet by the rule meant for a shadow's bite (IoU 0.00;
     end to end, 1103 grain detections that formed no lattice)."""
-    img, truth = _view(0.25, "white", 1.9, "cut", paper=paper)
+    img, truth = _view(0.25, "white", gradient, "cut", paper=paper)
     yy, xx = np.mgrid[0:img.shape[0], 0:img.shape[1]].astype(np.float32)
-    grain = 1 + 0.1 * np.sin(2 * np.pi * (yy + 4 * np.sin(xx / 140)) / (3.2 * PX_PER_MM))
+    grain = 1 + grain_share * np.sin(2 * np.pi * (yy + 4 * np.sin(xx / 140)) / (grain_mm * PX_PER_MM))
     img = np.where(truth, img, np.clip(img * grain, 0, 1)).astype(np.float32)
     sheet = find_sheet(img, np.ones_like(truth), PX_PER_MM, margin_mm=0.0)
     iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()

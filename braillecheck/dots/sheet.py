@@ -55,6 +55,11 @@ BRIGHTNESS_SCALE_LOG = 0.15
 #: paper in and out of a shadow (1.3x measured), not a grained desk (5x at a 10 % grain); fewer is no veto
 #: (the dots' density decides it: the shadow may fall on the densest braille)
 DETAIL_LIKE_PAPER = 2.5
+#: ... and where its detail stands out as far as the choice's: the 90th percentile of its detail pixels' log
+#: difference from the 5-mm median is at least this share of the choice's. The same paper in and out of a
+#: shadow has the same log contrast of its dots (0.83-0.99 measured, the shadow tests); a desk's grain that
+#: only just crosses DETAIL_LOG has a quarter to a third of the dots' (0.26-0.37, grains of 2-5 mm, 5-9 %)
+DETAIL_CONTRAST_LIKE = 0.5
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
@@ -132,7 +137,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     than that choice by more than PAPER_LOG_SPREAD wins over it (the lit paper with a shadow's or a
     weight's bite out of its edge, no longer convex, against the convex shadow).
     """
-    level, solid, detail = {}, {}, {}
+    level, solid, detail, contrast = {}, {}, {}, {}
     for i in big:
         x, y, bw, bh = (int(v) for v in stats[i, :4])
         own = labels[y:y + bh, x:x + bw] == i
@@ -144,7 +149,9 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1 if hull is not None else 1.0
         solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
         diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
-        detail[i] = float(np.count_nonzero(diff > DETAIL_LOG)) / max(diff.size, 1)
+        stands = diff[diff > DETAIL_LOG]
+        detail[i] = float(stands.size) / max(diff.size, 1)
+        contrast[i] = float(np.percentile(stands, 90)) if stands.size else 0.0
 
     def largest_of(pool):
         brightest = max(level[i] for i in pool)
@@ -159,23 +166,25 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     # shadow across the sheet's edge, or a weight on it: that bite leaves the lit paper not convex, and
     # the convex shadow would be taken (a review: 54 of 271 dots, PASS, no word)
     lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD
-           and _bitten_by(i, choice, labels, stats, detail)]
+           and _bitten_by(i, choice, labels, stats, detail, contrast)]
     return largest_of(lit) if lit else choice
 
 
-def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, detail: dict) -> bool:
+def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, detail: dict, contrast: dict) -> bool:
     """Whether the darker `choice` is a bite out of the brighter region `lit`'s sheet (a shadow or a weight).
 
     Two conditions. Together they are sheet-shaped (the union fills :data:`SHEET_SOLIDITY` of its hull: the
     bite fills the notch). And `lit` carries no more detail than paper does where the shadow falls: in log
     brightness a shadow scales the dots' contrast away, so the same paper in and out of it has about the same
-    detail (a weight has none). A lighter grained desk around a sheet is sheet-shaped with it too when both
-    fill the view, but its grain stands out of the 5-mm median several times as often as the dots do (a
-    review: a grey sheet on a grained white desk, 1103 grain detections taken for dots).
+    detail (a weight has none), standing out as far (:data:`DETAIL_CONTRAST_LIKE`). A lighter grained desk
+    around a sheet is sheet-shaped with it too when both fill the view, but its grain stands out of the 5-mm
+    median several times as often as the dots do (a review: a grey sheet on a grained white desk, 1103 grain
+    detections taken for dots), or, a fainter grain, less far (session 16's review: a 6 % grain, IoU 0).
     """
     # (only more detail vetoes: a shadow over the densest braille leaves the lit paper with fewer dots, and
     # so a smaller share of detail, than the shadow; a review: 3.5x less, the shadow taken for the sheet)
-    if detail[choice] >= MIN_DETAIL_SHARE and detail[lit] > DETAIL_LIKE_PAPER * detail[choice]:
+    if detail[choice] >= MIN_DETAIL_SHARE and (detail[lit] > DETAIL_LIKE_PAPER * detail[choice]
+                                               or contrast[lit] < DETAIL_CONTRAST_LIKE * contrast[choice]):
         return False
     x0 = int(min(stats[lit, 0], stats[choice, 0]))
     y0 = int(min(stats[lit, 1], stats[choice, 1]))
