@@ -395,6 +395,7 @@ class Inspector:
                 if diameters is not None:
                     diameters.fill_info(info)
                 if self.side != "both":
+                    self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid)
                     failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
@@ -436,6 +437,7 @@ class Inspector:
         if len(absent) == len(sides):
             if diameters is not None:
                 diameters.fill_info(info)
+            self._not_the_board(img, info, name, failing=True)
             why = self._why(info, found, rect, valid)
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why))
             failed.detection = info
@@ -577,14 +579,16 @@ class Inspector:
         """A flatbed scan: a given scale, no camera (the only view with a glass under the sheet)."""
         return self.camera is None and not self.auto_scale
 
-    def _not_the_board(self, img, info: dict, name: str) -> None:
+    def _not_the_board(self, img, info: dict, name: str, failing: bool = False) -> None:
         """Refuses a view of the calibration's own checkerboard (the reference view inspected by mistake: a new
         user's run read 29 "dots" on its corners and reported line shifts of 0.6-1.2 mm, FAIL). Looked for only
-        where many long straight lines of contrast were taken out of the detections (a board's squares'
-        edges) and the calibration names its board."""
+        where the calibration names its board, and where many long straight lines of contrast were taken out of
+        the detections (a board's squares' edges) or the sheet is `failing` (no lattice: a low-resolution board
+        photo shows fewer such lines; a new user's left01.jpg of OpenCV's samples was told to light it from one
+        side)."""
         meta = self.camera.meta if self.camera is not None else {}
         lines = (info.get("not_braille") or {}).get("edge_lines") or []
-        if img is None or "board_width" not in meta or len(lines) < BOARD_CHECK_MIN_LINES:
+        if img is None or "board_width" not in meta or (len(lines) < BOARD_CHECK_MIN_LINES and not failing):
             return
         from .calibration import board_in_view
 

@@ -190,6 +190,24 @@ def test_a_real_checkerboard_photo_is_not_called_unlit_braille(shared_datasets):
     assert ("no braille sheet" in msg or "no sheet found" in msg) and "no raking light" not in msg, msg
 
 
+def test_a_real_checkerboard_photo_is_refused_as_the_calibrations_board(shared_datasets, tmp_path):
+    """left01.jpg of OpenCV's samples inspected with a calibration that names its 9x6 board (a new user, session 17):
+    at 1.3 px/mm its squares' edges gave too few long lines to look for the board, and the message said to light
+    the sheet from one side. A sheet with no lattice is now looked at for the board (5-20 ms, on failure only)."""
+    from braillecheck.calibration import calibrate
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    folder = shared_datasets / "opencv-left"
+    if not folder.is_dir():
+        pytest.skip("../shared/datasets/opencv-left not present")
+    views = [folder / f"left0{i}.jpg" for i in range(2, 7)]  # five views: the camera need not be good, only named
+    cal = calibrate(views, (9, 6), 25.0, reference=folder / "left01.jpg")
+    cal.camera.save(tmp_path / "left.yaml")
+    with pytest.raises(InspectionFailed, match=r"a view of the calibration's checkerboard \(9x6 inner corners"):
+        Inspector(calibration=tmp_path / "left.yaml").inspect(folder / "left01.jpg")
+
+
 def test_a_row_of_too_close_detections_is_not_braille_and_braille_is_kept():
     ppm = 10.0
     # a braille line: two cells, every dot, at 2.5 mm and 6 mm pitches
