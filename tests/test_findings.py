@@ -302,3 +302,56 @@ def test_a_sheet_with_a_few_dozen_dots_a_little_off_gets_its_farthest_ten_and_on
     assert named(res.dots) == sorted(single["dot_ids"].astype(int))
     for order in (res.dots.iloc[::-1], res.dots.sample(frac=1, random_state=1)):
         assert named(order.reset_index(drop=True)) == named(res.dots)
+
+
+@pytest.mark.parametrize("side", ["recto", "both"])
+def test_a_failed_sheet_says_the_finder_was_unsure(bundled, tmp_path, side):
+    """The bundled sheet with its braille painted over but for a patch (the paper fills the view: no paper edge):
+    no lattice, and the failure's message, all the command line and a batch show of it, carries the sheet
+    finder's doubt and its advice (session 16's review: only `--side both` kept it, in the detection's warnings)."""
+    import cv2
+
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    tmp, _ = bundled
+    img = cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg"), cv2.IMREAD_GRAYSCALE)
+    out = cv2.medianBlur(img, 31)
+    y0, x0 = img.shape[0] // 2, img.shape[1] // 2
+    out[y0:y0 + 60, x0:x0 + 120] = img[y0:y0 + 60, x0:x0 + 120]
+    cv2.imwrite(str(tmp_path / "few.png"), out)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(calibration=tmp / "camera.yaml", side=side).inspect(tmp_path / "few.png", name="few")
+    msg = str(exc.value)
+    assert msg.startswith("few: ") and "lattice" in msg, msg
+    assert "the sheet finder is unsure" in msg and "dark table" in msg, msg
+    assert any("unsure" in w for w in exc.value.detection.get("warnings", []))
+    assert "sheet_unsure" not in exc.value.detection
+
+
+@pytest.mark.parametrize("case", ["over-exposed", "turned, light given"])
+def test_a_failed_sheet_is_told_its_likelier_cause(bundled, tmp_path, case):
+    """A new user's edits of the bundled sheet (session 17): over-exposed x1.3 (55 % of the view at white), or turned
+    round with light=top (its bumps now lit from below, all read as pits). Both failed with "no sheet found: no edge
+    of the paper ... too faint against the table", the paper filling the view as in the sheet that passes."""
+    import cv2
+
+    from braillecheck.dots.diagnose import FILLS_VIEW_CAUSE
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.options import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    tmp, _ = bundled
+    img = cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg"), cv2.IMREAD_GRAYSCALE)
+    img = np.clip(img * 1.3, 0, 255).astype(np.uint8) if case == "over-exposed" else img[::-1, ::-1]
+    cv2.imwrite(str(tmp_path / "sheet.png"), img)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(calibration=tmp / "camera.yaml", dot_options=DotOptions(light="top")).inspect(tmp_path / "sheet.png",
+                                                                                              name="sheet")
+    msg = str(exc.value)
+    assert FILLS_VIEW_CAUSE not in msg and "unsure" not in msg or case != "over-exposed", msg
+    if case == "over-exposed":
+        assert "over-exposed: 55 % of the view is at the sensor's white" in msg and "lower the exposure" in msg, msg
+    else:
+        assert "all 362 detections read as pits under the light given (light=top)" in msg, msg
+        assert "side='verso'" in msg and FILLS_VIEW_CAUSE not in msg, msg
