@@ -58,16 +58,24 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     r2 += dy_mm * dy_mm
     pl = dx_mm * lx
     pl += dy_mm * ly
-    # the cap's Lambert shading: n.l with n = (dx, dy, s) / R on the sphere
-    s = np.maximum(R * R - r2, 1e-12)
-    np.sqrt(s, out=s)
-    ndotl = s * lz
-    ndotl += pl
-    ndotl /= R
-    np.maximum(ndotl, 0, out=ndotl)
-    ndotl *= 1 - ambient
-    ndotl /= lz
-    cap = np.add(ambient, ndotl, out=ndotl)
+    inside = r2 < a * a
+    # the bounds of np.maximum / np.minimum as arrays, not scalars: numpy's loop for two arrays is about four
+    # times faster than its loop for an array and a scalar (the same values)
+    zero = np.zeros(r2.shape, r2.dtype)
+    if soft_mm > 0:
+        one = np.ones(r2.shape, r2.dtype)
+        # the rim's ramp: 1 inside the base, 0 on the paper beyond it
+        w_in = np.sqrt(r2)
+        w_in = np.subtract(a, w_in, out=w_in)
+        w_in /= soft_mm
+        w_in += 0.5
+        np.minimum(np.maximum(w_in, zero, out=w_in), one, out=w_in)
+        box = _box(w_in > 0)
+    else:
+        box = _box(inside)
+    # the cap's shading, over the box that holds the base and its rim only (about a fifth of a fit's window;
+    # a view, no copy): the same arithmetic, sample by sample, as over the whole window
+    cap = _cap_shading(r2[box], pl[(slice(None),) + box], lz, R, ambient, zero[box])
     # a paper sample is in shadow when its ray towards the light enters the sphere (centre
     # at height h - R) at a positive distance t2 = -b + sqrt(disc)
     b = np.add(pl, qz * lz, out=pl)
@@ -75,30 +83,54 @@ def render_caps(dx_mm, dy_mm, a_mm: float, h_mm: float, lights: np.ndarray, ambi
     c = r2 - 2 * R * h  # r2 + qz^2 - R^2, without the cancellation
     c += h * h
     disc = bb - c
-    inside = r2 < a * a
     if soft_mm <= 0:
         shadow = (~inside) & (disc > 0) & (np.sqrt(np.maximum(disc, 0)) > b)
-        out = np.where(shadow, ambient, 1.0)
-        return np.where(inside, cap, out), inside
-    lit = np.sqrt(np.maximum(disc, 0, out=disc), out=disc) > b  # t2 > 0 (-b + x > 0 is x > b in floats)
+        img = np.where(shadow, ambient, 1.0)
+        img[(slice(None),) + box] = np.where(inside[box], cap, img[(slice(None),) + box])
+        return img, inside
+    lit = np.sqrt(np.maximum(disc, zero, out=disc), out=disc) > b  # t2 > 0 (-b + x > 0 is x > b in floats)
     # the ray's closest approach to the sphere's centre against R, and the rim
     miss = (r2 + qz * qz) - bb
-    shade = np.sqrt(np.maximum(miss, 0, out=miss), out=miss)
+    shade = np.sqrt(np.maximum(miss, zero, out=miss), out=miss)
     shade = np.subtract(R, shade, out=shade)
     shade /= soft_mm
     shade += 0.5
-    np.minimum(np.maximum(shade, 0, out=shade), 1, out=shade)
+    np.minimum(np.maximum(shade, zero, out=shade), one, out=shade)
     shade *= lit
     shade *= 1.0 - ambient
-    out = np.subtract(1.0, shade, out=shade)
-    w_in = np.sqrt(r2, out=r2)
-    w_in = np.subtract(a, w_in, out=w_in)
-    w_in /= soft_mm
-    w_in += 0.5
-    np.minimum(np.maximum(w_in, 0, out=w_in), 1, out=w_in)
-    img = w_in * cap
-    img += (1 - w_in) * out
+    img = np.subtract(1.0, shade, out=shade)
+    # w_in cap + (1 - w_in) out: where w_in is 0 (all outside the box) that is out exactly (0 cap + 1 out), so
+    # only the box is blended
+    sub = img[(slice(None),) + box]
+    w = w_in[box]
+    blend = w * cap
+    blend += (1 - w) * sub
+    sub[...] = blend
     return img, inside
+
+
+def _box(mask) -> tuple:
+    """The slices of the smallest box (one per axis) that holds every True of `mask` (empty if none)."""
+    box = []
+    for ax in range(mask.ndim):
+        hit = np.flatnonzero(mask.any(axis=tuple(i for i in range(mask.ndim) if i != ax)))
+        box.append(slice(int(hit[0]), int(hit[-1]) + 1) if hit.size else slice(0, 0))
+    return tuple(box)
+
+
+def _cap_shading(r2, pl, lz, R: float, ambient: float, zero):
+    """The spherical cap's Lambert shading over flat paper's: n.l with n = (dx, dy, s) / R on the sphere
+    (r2 = dx^2 + dy^2, pl = dx lx + dy ly at each sample; zero: zeros of r2's shape)."""
+    s = np.subtract(R * R, r2)
+    np.maximum(s, np.full_like(s, 1e-12), out=s)
+    np.sqrt(s, out=s)
+    ndotl = s * lz
+    ndotl += pl
+    ndotl /= R
+    np.maximum(ndotl, zero, out=ndotl)
+    ndotl *= 1 - ambient
+    ndotl /= lz
+    return np.add(ambient, ndotl, out=ndotl)
 
 
 def _compose(own, back, back_departure=None):
@@ -166,31 +198,39 @@ class _Patch:
                                (h, w)))
         self.ok = n_used >= 50
         self.target = np.concatenate([p[5] for p in self.parts])
+        #: where each light's pixels start and end in `target` (and in `render`'s result)
+        self.bounds = np.cumsum([0] + [len(p[5]) for p in self.parts])
         self.c_mm = (cx / s, cy / s)
         self.L, self.ambient, self.blur_px, self.ss = L, ambient, blur_px, ss
 
     def render(self, dx, dy, a, h, shifts=None):
         """The model's pixels inside each light's window (concatenated, in light order)."""
+        return np.concatenate([self._render_part(part, dx, dy, a, h, shifts) for part in self.parts])
+
+    def _render_part(self, part, dx, dy, a, h, shifts):
+        """The model's pixels inside one light's window (each light's are rendered on their own)."""
         import cv2
 
-        out = []
-        ss = self.ss
-        for k, X, Y, back, m, _, (hh, ww) in self.parts:
-            cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
-            if shifts is not None:
-                cx, cy = cx + shifts[k, 0], cy + shifts[k, 1]
-            own, _ = render_caps(X - np.float32(cx), Y - np.float32(cy), a, h, self.L[k:k + 1], self.ambient,
-                                 self.soft)
-            img = _compose(own[0], *back)
-            if ss > 1:
-                img = cv2.resize(img, (ww, hh), interpolation=cv2.INTER_AREA)
-            if self.blur_px > 0:
-                img = cv2.GaussianBlur(img, (0, 0), self.blur_px, borderType=cv2.BORDER_REPLICATE)
-            out.append(img[m])
-        return np.concatenate(out)
+        k, X, Y, back, m, _, (hh, ww) = part
+        cx, cy = self.c_mm[0] + dx, self.c_mm[1] + dy
+        if shifts is not None:
+            cx, cy = cx + shifts[k, 0], cy + shifts[k, 1]
+        own, _ = render_caps(X - np.float32(cx), Y - np.float32(cy), a, h, self.L[k:k + 1], self.ambient,
+                             self.soft)
+        img = _compose(own[0], *back)
+        if self.ss > 1:
+            img = cv2.resize(img, (ww, hh), interpolation=cv2.INTER_AREA)
+        if self.blur_px > 0:
+            img = cv2.GaussianBlur(img, (0, 0), self.blur_px, borderType=cv2.BORDER_REPLICATE)
+        return img[m]
 
     def resid(self, th, shifts=None):
         return self.render(*th[:4], shifts=shifts) - self.target
+
+    def resid_of_light(self, k, th, shifts):
+        """resid's rows of light k alone (as a slice of resid's result) and their values."""
+        rows = slice(int(self.bounds[k]), int(self.bounds[k + 1]))
+        return rows, self._render_part(self.parts[k], *th[:4], shifts) - self.target[rows]
 
 
 def _segment_distance(xx, yy, p, q):
@@ -209,9 +249,12 @@ _HI = np.array([0.3, 0.3, 1.0, 1.3])
 FD_STEP_MM = 1e-3
 
 
-def _solve(resid, x0, lo, hi, max_nfev):
+def _solve(resid, x0, lo, hi, max_nfev, resid_rows=None):
     """Robust least squares of resid (soft-L1) within bounds, with a forward-difference
-    Jacobian of fixed absolute steps (scipy's relative steps vanish at a parameter of 0)."""
+    Jacobian of fixed absolute steps (scipy's relative steps vanish at a parameter of 0).
+    resid_rows(x, j): None, or (rows, values) when parameter j moves only those rows of resid (an image's
+    shift moves its own pixels only): the Jacobian's column j is then rendered from those rows alone, the
+    others are the zero the whole resid would give (the same floats, bit for bit)."""
     from scipy.optimize import least_squares
 
     last = {}
@@ -228,7 +271,13 @@ def _solve(resid, x0, lo, hi, max_nfev):
             step = FD_STEP_MM if x[j] + FD_STEP_MM <= hi[j] else -FD_STEP_MM
             xj = x.copy()
             xj[j] += step
-            J[:, j] = (resid(xj) - f0) / step
+            part = None if resid_rows is None else resid_rows(xj, j)
+            if part is None:
+                J[:, j] = (resid(xj) - f0) / step
+            else:
+                rows, values = part
+                J[:, j] = 0.0 / step  # (f - f) / step, signed as the step
+                J[rows, j] = (values - f0[rows]) / step
         return J
 
     x0 = np.clip(x0, lo + 1e-6, hi - 1e-6)
@@ -327,9 +376,17 @@ def image_shifts(obs: np.ndarray, lights: np.ndarray, ambient: float, centres_px
             sh = np.vstack([[0.0, 0.0], th[4:].reshape(N - 1, 2)])
             return P.resid(th, sh)
 
+        def resid_rows(th, j, P=P):
+            # image k's shift (parameters 4 + 2 (k - 1) and the next) moves image k's pixels only
+            if j < 4:
+                return None
+            sh = np.vstack([[0.0, 0.0], th[4:].reshape(N - 1, 2)])
+            return P.resid_of_light(1 + (j - 4) // 2, th, sh)
+
         lo = np.concatenate([_LO, np.full(2 * (N - 1), -0.3)])
         hi = np.concatenate([_HI, np.full(2 * (N - 1), 0.3)])
-        r = _solve(resid, np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo, hi, 80)
+        r = _solve(resid, np.concatenate([[0.0, 0.0, rad[i], hgt[i]], np.zeros(2 * (N - 1))]), lo, hi, 80,
+                   resid_rows)
         got.append(r.x[4:].reshape(N - 1, 2))
     if not got:
         return np.zeros((N, 2))
