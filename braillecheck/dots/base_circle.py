@@ -8,6 +8,7 @@ rejected as outliers.
 
 from __future__ import annotations
 
+import functools
 import warnings
 
 import cv2
@@ -699,21 +700,6 @@ MAX_EDGE_WIDTH_MM = 0.2
 BLUR_MIN_DOTS = 30
 
 
-def _tail_moments(u: np.ndarray, kernels: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """For each row's 1-D kernel K on the uniform grid `u` (D, U): M_j(t) = the integral of u^j K(u) over u > t,
-    j = 0, 1, 2, at the points `t` (D, T) (linear between grid points; the whole moment left of the grid):
-    (3, D, T)."""
-    h = u[1] - u[0]
-    pos = np.clip((t - u[0]) / h, 0, len(u) - 1)
-    i0 = np.minimum(pos.astype(int), len(u) - 2)
-    frac = pos - i0
-    powers = np.stack([np.full_like(u, h), u * h, u * u * h])
-    tail = np.cumsum((kernels[None, :, :] * powers[:, None, :])[:, :, ::-1], axis=2)[:, :, ::-1]
-    rows = np.arange(len(kernels))[:, None]
-    a, b = tail[:, rows, i0], tail[:, rows, i0 + 1]
-    return np.where(t >= u[-1], 0.0, a + frac * (b - a))
-
-
 def psf_projections(sigma_px: float, defocus_px: float, motion_px: float, motion_rad: float,
                     theta: np.ndarray, h: float = 0.05) -> tuple[np.ndarray, np.ndarray]:
     """The PSF's 1-D projections onto the directions `theta` (radians): a Gaussian (sigma) convolved with a
@@ -771,34 +757,107 @@ def _pooled_profiles(signed: np.ndarray, centres_px: np.ndarray, radii_px: np.nd
     return x, theta, mean * np.where(inside < 0, -1.0, 1.0)[:, None], keep
 
 
+#: a defocus disc's 1-D projection (a semicircle) is integrated by Gauss-Chebyshev quadrature of the second kind
+#: (its weight is the semicircle) on ceil(PSF_NODES_PER_RATIO rho / sigma) + 6 nodes, at most PSF_NODES_MAX: the
+#: basis then within 1e-5 of its own value on 400 nodes (rho / sigma up to 22)
+PSF_NODES_PER_RATIO = 1.5
+PSF_NODES_MAX = 48
+#: a streak's projection shorter than this (pixels) is taken as this long (the basis then within 1e-5 of a point)
+PSF_MIN_BOX_PX = 0.01
+
+
+@functools.lru_cache(maxsize=64)
+def _semicircle_nodes(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Chebyshev nodes of the second kind on [-1, 1] (n of them) and their weights for the unit semicircle
+    density (2 / pi) sqrt(1 - x^2), with the weights times -x beside them (for the derivative by the radius):
+    (x (n,), (n, 2))."""
+    if n == 1:
+        return np.zeros(1), np.array([[1.0, 0.0]])
+    a = np.arange(1, n + 1) * np.pi / (n + 1)
+    x = np.cos(a)
+    w = 2.0 / (n + 1) * np.sin(a) ** 2
+    return x, np.stack([w, -x * w], axis=1)
+
+
+def psf_edge_basis(t: np.ndarray, sigma_px: float, defocus_px: float, box_px: np.ndarray) -> np.ndarray:
+    """A dot's shading near its base edge, 1, s and s^2 inside the edge (s = the distance from it, < 0 inside)
+    and 0 outside, each blurred by the PSF's 1-D projection onto a direction (:func:`psf_projections`: a
+    Gaussian, a defocus disc's semicircle, a motion streak's box of length `box_px` (D,) on that direction), at the
+    distances `t` (D, N) from the edge; in closed form: the Gaussian's partial moments (erfc and exp) differenced
+    across the box and integrated over the semicircle by quadrature. Returns (5, D, N, 3): the basis and its
+    derivatives by t, sigma, the disc's radius and the box's length (all in pixels)."""
+    from scipy.special import ndtr  # (loaded with scipy.ndimage)
+
+    sig, rho = float(sigma_px), float(defocus_px)
+    n = int(min(np.ceil(PSF_NODES_PER_RATIO * rho / sig) + 6, PSF_NODES_MAX)) if rho > 1e-6 else 1
+    xi, nodes = _semicircle_nodes(n)
+    live = (box_px > PSF_MIN_BOX_PX)[:, None, None]
+    w = np.maximum(box_px, PSF_MIN_BOX_PX)
+    half = (0.5 / sig) * w[:, None, None]
+    tau = (t[:, :, None] - rho * xi) * (1.0 / sig)
+    z = np.stack([tau + half, tau - half])  # the box's two ends, in sigmas: (2, D, N, n)
+    q = ndtr(-z)
+    ph = np.exp(-0.5 * z * z) * (1.0 / np.sqrt(2 * np.pi))
+    zq, zph = z * q, z * ph
+    # E_k(tau) = the integral of phi_sigma(v) (tau - v)^k over v > tau (k = 0..3), phi_sigma and its derivative
+    ek = np.stack([q, sig * (zq - ph), sig * sig * (z * zq + q - zph),
+                   sig ** 3 * (z * z * zq + 3 * zq - z * zph - 2 * ph), ph / sig, zph / (sig * sig)])
+    sums = (ek.reshape(-1, n) @ nodes).reshape(ek.shape[:-1] + (2,))  # over the semicircle: (6, 2, D, N, 2)
+    winv = (1.0 / w)[:, None]
+    dif = (sums[:, 0] - sums[:, 1]) * winv[..., None]  # across the box: (6, D, N, 2)
+    e, er = dif[..., 0], dif[..., 1]
+    avg = 0.5 * (sums[:3, 0, ..., 0] + sums[:3, 1, ..., 0])
+    basis = np.stack([e[1], 0.5 * e[2], e[3] * (1.0 / 3.0)], axis=-1)
+    d_t = np.stack([e[0], e[1], e[2]], axis=-1)
+    d_sig = sig * np.stack([-e[4], e[0], 2 * e[1]], axis=-1)  # the heat equation: d/dsigma = sigma d2/dt2
+    d_rho = np.stack([er[0], er[1], er[2]], axis=-1)
+    d_box = np.where(live, (np.moveaxis(avg, 0, -1) - basis) * winv[..., None], 0.0)
+    return np.stack([basis, d_t, d_sig, d_rho, d_box])
+
+
+def _psf_residuals(p: np.ndarray, x: np.ndarray, theta: np.ndarray, profiles: np.ndarray):
+    """:func:`fit_psf`'s residuals (the profiles less the model, its shading solved linearly per direction) and
+    their Jacobian by the 7 parameters (variable projection, Golub and Pereyra's): ((D N,), (D N, 7))."""
+    x0, dx, dy, sig, rho, length, phi = p
+    c, s = np.cos(theta), np.sin(theta)
+    t = x[None, :] - (x0 + dx * c + dy * s)[:, None]
+    cp, sp = np.cos(theta - phi), np.sin(theta - phi)
+    a, d_t, d_sig, d_rho, d_box = psf_edge_basis(t, sig, rho, np.abs(length * cp))
+    d_a = np.stack([-d_t, -d_t * c[:, None, None], -d_t * s[:, None, None], d_sig, d_rho,
+                    d_box * np.abs(cp)[:, None, None], d_box * (length * np.sign(cp) * sp)[:, None, None]])
+    ginv = np.linalg.inv(np.einsum("dni,dnj->dij", a, a) + 1e-9 * np.eye(3))
+    coef = np.einsum("dij,dj->di", ginv, np.einsum("dni,dn->di", a, profiles))
+    r = np.einsum("dni,di->dn", a, coef) - profiles
+    dac = np.einsum("kdni,di->kdn", d_a, coef)
+    v = np.einsum("dni,kdn->kdi", a, dac) + np.einsum("kdni,dn->kdi", d_a, r)
+    jac = dac - np.einsum("dni,dij,kdj->kdn", a, ginv, v)
+    return r.ravel(), jac.reshape(len(d_a), -1).T
+
+
 def fit_psf(x: np.ndarray, theta: np.ndarray, profiles: np.ndarray, pre_sigma_px: float, px_per_mm: float,
             motion_start_rad: float = 0.0) -> dict | None:
     """The image's PSF from the dots' pooled edge profiles (:func:`_pooled_profiles`), pixels.
 
     Each direction's profile is modelled as a dot's own shading near its base (a quadratic in the distance from
     the edge, its own per direction) stopping at the base edge (x0 + dx cos theta + dy sin theta: the circle
-    measured may sit off the true one), blurred by one PSF for every direction (:func:`psf_projections`: a
+    measured may sit off the true one), blurred by one PSF for every direction (:func:`psf_edge_basis`: a
     Gaussian, which holds the optics, the resampling and `pre_sigma_px`, a defocus disc and a motion streak); the
     shading's coefficients are solved linearly for each trial PSF (variable projection), the PSF and the edge by
-    least squares. The shading's quadratic trades with the edge (the edge's offset is not used), but the PSF's
-    shape shows in the step's blurred form: on the capture matrix's sheets it finds a 0.2 / 0.3 mm disc as 0.17 /
-    0.29 mm and a 0.3 / 0.5 mm streak as 0.27 / 0.52 mm at 27 / 33 deg (rendered at 30). Returns sigma, defocus,
-    motion (pixels), motion angle (radians), or None when too few directions show a step."""
+    least squares from 4 starts, with the Jacobian in closed form. The shading's quadratic trades with the edge
+    (the edge's offset is not used), but the PSF's shape shows in the step's blurred form. Returns sigma,
+    defocus, motion (pixels), motion angle (radians), or None when too few directions show a step."""
     from ..lazy_scipy import least_squares
 
     if len(profiles) < 4:
         return None
-    c, s = np.cos(theta), np.sin(theta)
+    last: dict = {}
 
-    def residuals(p, solve=False):
-        x0, dx, dy, sig, rho, length, phi = p
-        t = x[None, :] - (x0 + dx * c + dy * s)[:, None]
-        u, k = psf_projections(sig, rho, length, phi, theta)
-        m0, m1, m2 = _tail_moments(u, k, t)
-        basis = np.stack([m0, t * m0 - m1, t * t * m0 - 2 * t * m1 + m2], axis=-1)
-        lhs = np.einsum("dni,dnj->dij", basis, basis) + 1e-9 * np.eye(3)
-        coef = np.linalg.solve(lhs, np.einsum("dni,dn->di", basis, profiles)[..., None])[..., 0]
-        return (np.einsum("dni,di->dn", basis, coef) - profiles).ravel()
+    def evaluate(p):  # the residuals and the Jacobian together, once per point
+        key = p.tobytes()
+        if key not in last:
+            last.clear()
+            last[key] = _psf_residuals(p, x, theta, profiles)
+        return last[key]
 
     mm = px_per_mm
     lo = [-3.0, -2.0, -2.0, 0.9 * pre_sigma_px, 0.0, 0.0, motion_start_rad - np.pi]
@@ -806,8 +865,8 @@ def fit_psf(x: np.ndarray, theta: np.ndarray, profiles: np.ndarray, pre_sigma_px
     best = None
     for rho0, len0 in ((0.03, 0.03), (0.17, 0.03), (0.03, 0.22), (0.33, 0.03)):
         start = [0.0, 0.0, 0.0, max(pre_sigma_px, 0.09 * mm), rho0 * mm, len0 * mm, motion_start_rad]
-        res = least_squares(residuals, start, bounds=(lo, hi), x_scale=[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.3],
-                            diff_step=1e-3, ftol=1e-3, xtol=1e-3)
+        res = least_squares(lambda p: evaluate(p)[0], start, jac=lambda p: evaluate(p)[1], bounds=(lo, hi),
+                            x_scale=[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.3], ftol=1e-3, xtol=1e-3)
         if best is None or res.cost < best.cost:
             best = res
     _, _, _, sig, rho, length, phi = best.x
@@ -847,19 +906,27 @@ def psf_kernel(psf: dict, pre_sigma_px: float) -> np.ndarray:
 
 
 def wiener_deconvolve(img: np.ndarray, kernel: np.ndarray, nsr: float = WIENER_NSR) -> np.ndarray:
-    """`img` (float32) deconvolved by `kernel` (odd square, unit sum) with a Wiener filter of noise-to-signal
-    power `nsr`; zero-padded by the kernel's size (the contrast is 0 on the paper and off the sheet)."""
+    """`img` (float32) deconvolved by `kernel` (odd square, unit sum, point-symmetric as :func:`psf_kernel`'s are)
+    with a Wiener filter of noise-to-signal power `nsr`; zero-padded by the kernel's size (the contrast is 0 on the
+    paper and off the sheet). OpenCV's DFT in float32 (it releases the interpreter's lock); the kernel centred on
+    the origin, so its spectrum is real and the filter H / (H^2 + nsr) too."""
     k = kernel.shape[0]
+    h2 = k // 2
     H, W = img.shape
     fh, fw = cv2.getOptimalDFTSize(H + k), cv2.getOptimalDFTSize(W + k)
-    pad = np.zeros((fh, fw), np.float32)
-    pad[:H, :W] = img
-    psf = np.zeros((fh, fw), np.float32)
-    psf[:k, :k] = kernel
-    psf = np.roll(psf, (-(k // 2), -(k // 2)), axis=(0, 1))
-    F = np.fft.rfft2(psf)
-    out = np.fft.irfft2(np.fft.rfft2(pad) * (np.conj(F) / (F.real ** 2 + F.imag ** 2 + nsr)), s=(fh, fw))
-    return np.ascontiguousarray(out[:H, :W], dtype=np.float32)
+    pad = cv2.copyMakeBorder(np.ascontiguousarray(img, dtype=np.float32), 0, fh - H, 0, fw - W,
+                             cv2.BORDER_CONSTANT, value=0)
+    psf = np.zeros((fh, fw), np.float32)  # the kernel's centre at (0, 0), its other quadrants wrapped round
+    kern = np.asarray(kernel, np.float32)
+    psf[:k - h2, :k - h2] = kern[h2:, h2:]
+    psf[:k - h2, fw - h2:] = kern[h2:, :h2]
+    psf[fh - h2:, :k - h2] = kern[:h2, h2:]
+    psf[fh - h2:, fw - h2:] = kern[:h2, :h2]
+    re = cv2.dft(psf, flags=cv2.DFT_COMPLEX_OUTPUT)[..., 0]  # (the imaginary part is rounding: a symmetric kernel)
+    spec = cv2.dft(pad, flags=cv2.DFT_COMPLEX_OUTPUT, nonzeroRows=H)
+    spec *= (re / (re * re + np.float32(nsr)))[..., None]
+    out = cv2.idft(spec, flags=cv2.DFT_REAL_OUTPUT | cv2.DFT_SCALE, nonzeroRows=H)
+    return np.ascontiguousarray(out[:H, :W])
 
 
 def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_dir, pits, r0: np.ndarray,
