@@ -815,6 +815,12 @@ def psf_edge_basis(t: np.ndarray, sigma_px: float, defocus_px: float, box_px: np
     return np.stack([basis, d_t, d_sig, d_rho, d_box])
 
 
+#: :func:`fit_psf`'s starts (defocus radius, motion length, mm): a streak, and a disc. With the Jacobian in closed
+#: form each start goes to its own minimum; of session 16's four (also a point and a 0.33 mm disc) these two found the
+#: lowest on each of the 18 tuning sheets of benchmarks/blur_diameters.py (seeds 101, 102), the others none lower
+PSF_STARTS_MM = ((0.03, 0.22), (0.17, 0.03))
+
+
 def _psf_residuals(p: np.ndarray, x: np.ndarray, theta: np.ndarray, profiles: np.ndarray):
     """:func:`fit_psf`'s residuals (the profiles less the model, its shading solved linearly per direction) and
     their Jacobian by the 7 parameters (variable projection, Golub and Pereyra's): ((D N,), (D N, 7))."""
@@ -825,12 +831,14 @@ def _psf_residuals(p: np.ndarray, x: np.ndarray, theta: np.ndarray, profiles: np
     a, d_t, d_sig, d_rho, d_box = psf_edge_basis(t, sig, rho, np.abs(length * cp))
     d_a = np.stack([-d_t, -d_t * c[:, None, None], -d_t * s[:, None, None], d_sig, d_rho,
                     d_box * np.abs(cp)[:, None, None], d_box * (length * np.sign(cp) * sp)[:, None, None]])
-    ginv = np.linalg.inv(np.einsum("dni,dnj->dij", a, a) + 1e-9 * np.eye(3))
-    coef = np.einsum("dij,dj->di", ginv, np.einsum("dni,dn->di", a, profiles))
-    r = np.einsum("dni,di->dn", a, coef) - profiles
-    dac = np.einsum("kdni,di->kdn", d_a, coef)
-    v = np.einsum("dni,kdn->kdi", a, dac) + np.einsum("kdni,dn->kdi", d_a, r)
-    jac = dac - np.einsum("dni,dij,kdj->kdn", a, ginv, v)
+    at = a.transpose(0, 2, 1)
+    ginv = np.linalg.inv(at @ a + 1e-9 * np.eye(3))
+    coef = ginv @ (at @ profiles[:, :, None])  # (D, 3, 1)
+    r = a @ coef  # (D, N, 1)
+    r -= profiles[:, :, None]
+    dac = d_a @ coef  # (7, D, N, 1)
+    v = at @ dac + d_a.transpose(0, 1, 3, 2) @ r
+    jac = dac - a @ (ginv @ v)
     return r.ravel(), jac.reshape(len(d_a), -1).T
 
 
@@ -843,7 +851,7 @@ def fit_psf(x: np.ndarray, theta: np.ndarray, profiles: np.ndarray, pre_sigma_px
     measured may sit off the true one), blurred by one PSF for every direction (:func:`psf_edge_basis`: a
     Gaussian, which holds the optics, the resampling and `pre_sigma_px`, a defocus disc and a motion streak); the
     shading's coefficients are solved linearly for each trial PSF (variable projection), the PSF and the edge by
-    least squares from 4 starts, with the Jacobian in closed form. The shading's quadratic trades with the edge
+    least squares from PSF_STARTS_MM, with the Jacobian in closed form. The shading's quadratic trades with the edge
     (the edge's offset is not used), but the PSF's shape shows in the step's blurred form. Returns sigma,
     defocus, motion (pixels), motion angle (radians), or None when too few directions show a step."""
     from ..lazy_scipy import least_squares
@@ -863,7 +871,7 @@ def fit_psf(x: np.ndarray, theta: np.ndarray, profiles: np.ndarray, pre_sigma_px
     lo = [-3.0, -2.0, -2.0, 0.9 * pre_sigma_px, 0.0, 0.0, motion_start_rad - np.pi]
     hi = [3.0, 2.0, 2.0, 0.5 * mm, 0.6 * mm, 1.2 * mm, motion_start_rad + np.pi]
     best = None
-    for rho0, len0 in ((0.03, 0.03), (0.17, 0.03), (0.03, 0.22), (0.33, 0.03)):
+    for rho0, len0 in PSF_STARTS_MM:
         start = [0.0, 0.0, 0.0, max(pre_sigma_px, 0.09 * mm), rho0 * mm, len0 * mm, motion_start_rad]
         res = least_squares(lambda p: evaluate(p)[0], start, jac=lambda p: evaluate(p)[1], bounds=(lo, hi),
                             x_scale=[0.3, 0.3, 0.3, 0.3, 0.5, 0.5, 0.3], ftol=1e-3, xtol=1e-3)
