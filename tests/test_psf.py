@@ -65,3 +65,23 @@ def test_the_fit_recovers_a_known_psf_from_its_edges(psf):
     assert abs(got["sigma_px"] - sigma) < 0.15, got
     if length:
         assert abs((got["motion_rad"] - phi + np.pi / 2) % np.pi - np.pi / 2) < np.radians(5), got
+
+
+@pytest.mark.parametrize("shape", [(69, 52), (60, 81), (70, 70)])
+def test_the_wiener_deconvolution_is_the_filter_in_double_precision(shape):
+    """OpenCV's packed float32 spectra (odd and even sizes: the packing differs) give numpy's complex float64 Wiener
+    filter's image, and bring a blurred disc nearer its sharp self."""
+    import cv2
+
+    kernel = bc.psf_kernel(dict(sigma_px=0.9, defocus_px=3.3, motion_px=3.6, motion_rad=1.6), 0.5)
+    yy, xx = np.mgrid[:shape[0], :shape[1]]
+    sharp = ((yy - shape[0] / 2) ** 2 + (xx - shape[1] / 2) ** 2 < 12 ** 2).astype(np.float32)
+    img = cv2.filter2D(sharp, -1, kernel, borderType=cv2.BORDER_CONSTANT)
+    k = kernel.shape[0]
+    fh, fw = cv2.getOptimalDFTSize(shape[0] + k), cv2.getOptimalDFTSize(shape[1] + k)
+    psf = np.roll(np.pad(kernel.astype(np.float64), ((0, fh - k), (0, fw - k))), (-(k // 2), -(k // 2)), axis=(0, 1))
+    f = np.fft.rfft2(psf)
+    ref = np.fft.irfft2(np.fft.rfft2(img, s=(fh, fw)) * np.conj(f) / (np.abs(f) ** 2 + bc.WIENER_NSR), s=(fh, fw))
+    out = bc.wiener_deconvolve(img, kernel)
+    assert np.abs(out - ref[:shape[0], :shape[1]]).max() < 1e-4
+    assert np.abs(out - sharp).mean() < 0.85 * np.abs(img - sharp).mean()  # (nsr 1e-3: the edges ring)

@@ -930,9 +930,17 @@ def wiener_deconvolve(img: np.ndarray, kernel: np.ndarray, nsr: float = WIENER_N
     psf[:k - h2, fw - h2:] = kern[h2:, :h2]
     psf[fh - h2:, :k - h2] = kern[:h2, h2:]
     psf[fh - h2:, fw - h2:] = kern[:h2, :h2]
-    re = cv2.dft(psf, flags=cv2.DFT_COMPLEX_OUTPUT)[..., 0]  # (the imaginary part is rounding: a symmetric kernel)
-    spec = cv2.dft(pad, flags=cv2.DFT_COMPLEX_OUTPUT, nonzeroRows=H)
-    spec *= (re / (re * re + np.float32(nsr)))[..., None]
+    # the spectra packed as OpenCV packs a real image's (CCS): each frequency's real part, then its imaginary part
+    # beside it (along the rows in the first column, and the last when the width is even; along the columns
+    # elsewhere); the kernel's imaginary parts are rounding, so each is set to its real part's value, and the image's
+    # spectrum is multiplied slot by slot by the real filter
+    h = cv2.dft(psf)
+    pi, pj = (fh - 1) // 2, (fw - 1) // 2
+    h[:, 2:2 * pj + 1:2] = h[:, 1:2 * pj:2]
+    for col in (0, fw - 1) if fw % 2 == 0 else (0,):
+        h[2:2 * pi + 1:2, col] = h[1:2 * pi:2, col]
+    spec = cv2.dft(pad, nonzeroRows=H)
+    spec *= h / (h * h + np.float32(nsr))
     out = cv2.idft(spec, flags=cv2.DFT_REAL_OUTPUT | cv2.DFT_SCALE, nonzeroRows=H)
     return np.ascontiguousarray(out[:H, :W])
 
