@@ -205,6 +205,32 @@ def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
     assert not (res.violations["kind"] == "dot_diameter").any()
 
 
+def test_a_true_streak_is_taken_at_a_fine_scale_and_without_a_psf_the_probe_corrects():
+    """A 0.5 mm motion streak at 16.5 px/mm (a 12 MP view's rectified scale): the PSF's step response was judged
+    against the edges' median width, which narrows in mm as the resolution grows, and the true streak was
+    refused there (review 17: +0.139 mm left on the diameters, 37 % within U); judged against the edges' widest
+    direction it is taken: within 0.03 mm. And where no PSF can be fitted at all the Gaussian probe's
+    correction is taken, and said, not nothing (review 17: a correction of 0, no note)."""
+    from braillecheck.dots import base_circle as bc
+
+    scene = SC.render_condition(SC.NOMINAL.replace(name="motion fine", motion_mm=0.5, px_per_mm=16.5), seed=101)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    blur = res.summary["detection"]["blur"]
+    err = float(np.median(_diameter_errors(scene, res)))
+    assert "psf" in blur and abs(blur["psf"]["motion_mm"] - 0.5) < 0.1, blur
+    assert abs(err) < 0.03, err
+    scene = SC.render_condition(SC.condition_by_name("defocus"), seed=101)  # a 0.2 mm disc, 9 px/mm
+    orig = bc.fit_psf
+    try:
+        bc.fit_psf = lambda *a, **k: None
+        res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    finally:
+        bc.fit_psf = orig
+    blur = res.summary["detection"]["blur"]
+    assert "psf" not in blur and "no PSF could be fitted" in blur["psf_rejected"]["why"], blur
+    assert blur["diameter_correction_mm"] < -0.01, blur  # the probe's (0.0 before)
+
+
 @pytest.mark.parametrize("light", [(1.0, 0.0), (0.0, 1.0)])
 def test_the_centres_lean_with_the_magnification_is_fitted_not_taken_for_height(light):
     """Detected on the flat plane's image, a dot on the raised paper is seen magnified and its centre

@@ -720,9 +720,12 @@ def psf_projections(sigma_px: float, defocus_px: float, motion_px: float, motion
     return u, k / (k.sum(axis=1, keepdims=True) * h)
 
 
-#: a PSF fitted on the dots' edges is taken only where its step response is no wider (75-25 %) than this many times
-#: the edges' own median width (a blurred ramp-and-step is at least as wide as the PSF's step response; the margin
-#: holds the two widths' measuring noise: on the capture matrix's blurred sheets the ratio is 0.6-1.1)
+#: a PSF fitted on the dots' edges is taken only where its step response is no wider (75-25 %, its median over
+#: directions) than this many times the edges' own width in their widest direction off the light (a blurred
+#: ramp-and-step is at least as wide as the PSF's step response; the margin holds the two widths' measuring
+#: noise). Against the edges' median width (sessions 16-17) the ratio grew with the resolution, the edges'
+#: median narrowing in mm and the PSF's not: a true 0.5 mm streak was refused from 16.5 px/mm (review 17:
+#: +0.135 mm left on the diameters at 16.5 px/mm, +0.141 at 22.6)
 PSF_EDGE_MARGIN = 1.3
 
 
@@ -989,7 +992,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
 
     With `measure_psf` False (a flatbed scan: its optics are the scanner's, fixed, with no defocus or motion to
     measure), and where the PSF fitted is wider than the edges themselves (its step response's 75-25 % width
-    over PSF_EDGE_MARGIN times the edges' median: a dot's shading taken for blur, as on DSBI's real scans,
+    over PSF_EDGE_MARGIN times the edges' widest: a dot's shading taken for blur, as on DSBI's real scans,
     where it found 0.3 mm sigma and a 0.9 mm streak on 0.33 mm wide edges), the Gaussian probe's c sigma^2 is
     used, as for pits.
 
@@ -1048,7 +1051,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
             x, theta, prof, keep = _pooled_profiles(signed, centres_px[sel][good], r0[good], np.isfinite(w0[good]),
                                                     px_per_mm, origin_px)
             psf = fit_psf(x, theta[keep], prof[keep], pre, px_per_mm, widest_all)
-            if psf is not None and psf_step_width_px(psf) > PSF_EDGE_MARGIN * width:
+            if psf is not None and psf_step_width_px(psf) > PSF_EDGE_MARGIN * widest:
                 cache["psf_rejected"] = psf  # wider than the edges it would have blurred: not the image's PSF
                 psf = None
             cache["psf"] = psf
@@ -1066,7 +1069,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
                 sharp[y0:y1, x0:x1] = cv2.GaussianBlur(np.abs(wiener_deconvolve(box, kernel)), (0, 0), pre)
                 cache["sharp"] = sharp
         psf = cache["psf"]
-        bias = probe() if psf is None and "psf_rejected" in cache else 0.0
+        # (no PSF: refused, or none could be fitted, too few directions measured: the probe's correction, as
+        # before the PSF model; review 17: a fit that found nothing took nothing off, and said nothing)
+        bias = probe() if psf is None else 0.0
         if psf is not None:
             _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
                                    origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
@@ -1087,6 +1092,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
             info["psf_rejected"] = dict(_psf_mm(cache["psf_rejected"], px_per_mm),
                                         why="wider than the edges, or its deconvolution read the dots larger: "
                                             "the Gaussian probe's correction instead")
+        elif use_psf and psf is None:
+            info["psf_rejected"] = {"why": "no PSF could be fitted to the edges: the Gaussian probe's correction "
+                                           "instead"}
         if psf is not None:
             info["psf"] = dict(_psf_mm(psf, px_per_mm),
                                motion_deg=round(float(np.degrees(psf["motion_rad"])) % 180.0, 1))
