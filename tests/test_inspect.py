@@ -54,9 +54,13 @@ def test_detection_recall_precision_and_position_accuracy(inspected, name):
     assert (m["line"].to_numpy() == t.loc[ok, "line"].to_numpy()).all()
     assert (m["cell"].to_numpy() == t.loc[ok, "cell"].to_numpy()).all()
     assert (m["dot"].to_numpy() == t.loc[ok, "dot"].to_numpy()).all()
-    # diameters within 0.1 mm
+    # diameters within 0.1 mm, their median within 0.025 mm (session 17: the PSF model fitted to ink dots' plain
+    # step edges read them 0.031-0.036 mm small; ink keeps the Gaussian probe, -0.015)
     derr = m["diameter_mm"].to_numpy() - t.loc[ok, "diameter_mm"].to_numpy()
     assert np.abs(derr).max() < 0.1, np.abs(derr).max()
+    assert abs(np.nanmedian(derr)) < 0.025, np.nanmedian(derr)
+    if name == "ink":
+        assert "psf" not in res.summary["detection"]["blur"], res.summary["detection"]["blur"]
 
 
 @pytest.mark.parametrize("name", ["clean", "ink"])
