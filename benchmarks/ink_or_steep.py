@@ -4,7 +4,8 @@
 
 For each capture condition rendered as ink (``ink=True``; motion blur also at 0.6 and 1 mm) and
 embossed under lights 45-70 deg high, with default options: the mode the detector chose, the
-asymmetry of the dots' median patch about their darkest points (``detection.ink_check``: only
+asymmetry of the dots' median patch about their darkest points, as they lie and each turned to the
+sheet's principal odd pattern's sense (``detection.ink_check``: only
 sheets that look like ink by their contrast have it), the odd filter's coherence, and recall,
 precision and position rms against truth.
 """
@@ -35,7 +36,7 @@ def main():
               for mm in (0.6, 1.0)]
     cases += [(SC.condition_by_name("nominal").replace(light_elevation_deg=float(e)), f"embossed, light {e} deg")
               for e in a.elevations.split(",") if e]
-    print("| sheet | seed | mode chosen | asymmetry | coherence | recall | precision | rms mm |")
+    print("| sheet | seed | mode chosen | asymmetry / turned to one sense | coherence | recall | precision | rms mm |")
     print("|---|---|---|---|---|---|---|---|")
     for cond, label in cases:
         for seed in map(int, a.seeds.split(",")):
@@ -47,7 +48,8 @@ def main():
                 continue
             ev = SC.evaluate(scene, res)
             det = res.summary["detection"]
-            asymmetry = det.get("ink_check", {}).get("asymmetry", "")
+            check = det.get("ink_check", {})
+            asymmetry = f"{check['asymmetry']} / {check.get('aligned_asymmetry', '')}" if check else ""
             coherence = det.get("light_evidence", {}).get("coherence", "")
             rms = float(np.sqrt(np.mean(np.square(ev["resid"])))) if ev["resid"] else float("nan")
             print(f"| {label} | {seed} | {det['mode']} | {asymmetry} | {coherence} | {ev['recall']:.1%} | "

@@ -21,7 +21,7 @@ from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
 from .dots.base_circle import blur_warning
-from .dots.sign import face_evidence
+from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray
 from .lattice import LatticePrior, fit_oriented
@@ -446,6 +446,16 @@ class Inspector:
                 info.setdefault("warnings", []).append(f"{unsure} ({off} detections off the braille's lattice)")
             else:  # a view the paper fills, or a plain desk: said in summary.json, not warned
                 info["sheet"]["unsure"] = unsure + " (every detection on the braille's lattice: no warning)"
+        cells_turned = self.__dict__.get("_cells_turned")  # the second pass of a sheet both faces' cells turned round
+        if cells_turned is not None:
+            cells_sign_note(info, cells_turned, cells_turned["light"], True)
+        elif self.dot_settings.light.is_auto:  # both kinds, as wide: the light's sign from both faces' cells
+            cue = two_face_evidence(dots, info)
+            if cue is not None:
+                here = np.asarray(info.get("frame_to_image", np.eye(2)), float) @ np.asarray(info["light_vector"])
+                if cue["turn"]:
+                    return self._turned_by_cells(image, name, rectified, dict(cue, light=light_name(-here)))
+                cells_sign_note(info, cue, light_name(here), False)
         face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
         glass_weak_clause(info)  # and why the scan's colour did not tell it
         px = rectifier.plane_to_input_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
@@ -630,6 +640,21 @@ class Inspector:
             head = f"{name}: " if name and text.startswith(f"{name}: ") else ""
             failed = InspectionFailed(f"{head}with the light from the scan's colour ({glass_reading(cue)}: inspected "
                                       f"as with light={cue['light']}): {text[len(head):]}")
+            failed.detection = getattr(exc, "detection", None)
+            raise failed from None
+
+    def _turned_by_cells(self, image, name, rectified, cue: dict) -> InspectionResult:
+        """The sheet inspected again as with ``--light`` `cue["light"]`: both faces' cells read mirrored with the
+        light's sign as the tied templates guessed it (:func:`dots.sign.two_face_evidence`)."""
+        other = self.with_light(cue["light"])
+        other._cells_turned = cue
+        try:
+            return other.inspect(image, name, rectified)
+        except InspectionFailed as exc:
+            text = str(exc)
+            head = f"{name}: " if name and text.startswith(f"{name}: ") else ""
+            failed = InspectionFailed(f"{head}with the light's sign from both faces' cells (score {cue['score']:+.1f}"
+                                      f": inspected as with light={cue['light']}): {text[len(head):]}")
             failed.detection = getattr(exc, "detection", None)
             raise failed from None
 

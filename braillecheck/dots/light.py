@@ -17,6 +17,10 @@ SIGN_CUE_MIN_DOTS = 40
 #: without motion blur and defocus, embossed under lights 35-70 deg high 0.32-0.51
 #: (benchmarks/ink_or_steep.py; benchmarks/README.md, session 8)
 STEEP_LIGHT_ASYMMETRY = 0.1
+#: a sheet whose patches as they lie are under this share of their asymmetry turned to one sense has both kinds
+#: of dot (:func:`two_kinds_seen`): interpoint, light 54.5 deg, capture_random seed 43: 0.072 against 0.37;
+#: one kind (the matrix's elevation_60): the two within a few per cent
+TWO_KINDS_SHARE = 0.5
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -251,15 +255,66 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
     if len(darkest):
         depth = -smooth[darkest[:, 1], darkest[:, 0]]
         darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
+    aligned = 0.0
     if len(darkest) >= SIGN_CUE_MIN_DOTS:
-        yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
-        template = np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx], axis=0)
-        turned = template[::-1, ::-1]
-        asymmetry = float(np.linalg.norm(template - turned) / max(np.linalg.norm(template + turned), 1e-12))
-    embossed = asymmetry >= STEEP_LIGHT_ASYMMETRY
-    info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3), "needed": STEEP_LIGHT_ASYMMETRY,
+        xy = darkest.astype(np.float64) + _subpixel_offsets(smooth, darkest)
+        patches = _patches(contrast, xy, h)
+        asymmetry = _asymmetry(np.median(patches, axis=0))
+        aligned = _asymmetry(np.median(_aligned_patches(patches), axis=0))
+    embossed = max(asymmetry, aligned) >= STEEP_LIGHT_ASYMMETRY
+    info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3),
+                         "aligned_asymmetry": round(aligned, 3), "needed": STEEP_LIGHT_ASYMMETRY,
                          "read_as": "embossed (steep light)" if embossed else "ink"}
     return Mode.EMBOSSED if embossed else Mode.INK
+
+
+def two_kinds_seen(check: dict) -> bool:
+    """Whether the ink check (:func:`ink_or_steep_light`) saw both kinds of dot: its patches turned to one sense
+    are far less point-symmetric than all of them as they lie (:data:`TWO_KINDS_SHARE`), as where bumps and the
+    other side's pits cancel; on a sheet of one kind the two agree."""
+    return check.get("asymmetry", 0.0) < TWO_KINDS_SHARE * check.get("aligned_asymmetry", 0.0)
+
+
+def _asymmetry(template: np.ndarray) -> float:
+    """|T - T turned by 180 deg| / |T + T turned|: 0 for a point-symmetric patch."""
+    turned = template[::-1, ::-1]
+    return float(np.linalg.norm(template - turned) / max(np.linalg.norm(template + turned), 1e-12))
+
+
+def _subpixel_offsets(image: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(N, 2) sub-pixel offsets (x, y) of the extrema `points` of `image`, each axis's parabola through the
+    point and its two neighbours (within half a pixel)."""
+    x, y = points[:, 0], points[:, 1]
+    h, w = image.shape
+    out = np.zeros((len(points), 2))
+    for k, (dx, dy) in enumerate(((1, 0), (0, 1))):
+        ok = (x - dx >= 0) & (y - dy >= 0) & (x + dx < w) & (y + dy < h)
+        c = image[y[ok], x[ok]]
+        lo, hi = image[y[ok] - dy, x[ok] - dx], image[y[ok] + dy, x[ok] + dx]
+        curvature = lo + hi - 2 * c
+        step = np.where(np.abs(curvature) > 1e-12, (lo - hi) / (2 * np.where(curvature == 0, 1, curvature)), 0.0)
+        out[ok, k] = np.clip(step, -0.5, 0.5)
+    return out
+
+
+def _aligned_patches(patches: np.ndarray) -> np.ndarray:
+    """The patches each turned by 180 deg where its odd part runs against the sheet's principal odd pattern.
+
+    On an interpoint sheet the bumps and the other side's pits are both on the sheet: about its darkest point
+    a bump's lit side lies towards the light and a pit's away from it (a pit lit from one side is, to first
+    order, a bump lit from the other: the same patch turned by 180 deg), so the two kinds' odd parts cancel in
+    a median of all patches and the sheet looks point-symmetric, as ink does. Turned to one sense first, the
+    kinds agree. (Ink: the odd parts are the noise's and the darkest point's sub-pixel error, with no common
+    pattern: benchmarks/ink_or_steep.py.)
+    """
+    flat = patches.reshape(len(patches), -1).astype(np.float64)
+    odd = flat - patches[:, ::-1, ::-1].reshape(len(patches), -1)
+    sample = odd[:: max(1, len(odd) // 500)]
+    principal = np.linalg.svd(sample, full_matrices=False)[2][0]
+    against = odd @ principal < 0
+    out = patches.copy()
+    out[against] = patches[against, ::-1, ::-1]
+    return out
 
 
 def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_pits: bool = False) -> bool:
@@ -272,6 +327,8 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
     """
     check = info.get("ink_check")
     if not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto":
+        return False
+    if two_kinds_seen(check):  # both kinds on the sheet: as many of the other sign is what is expected
         return False
     bumps, pits = int((response >= 0).sum()), int((response < 0).sum())
     kind, other = (pits, bumps) if majority_are_pits else (bumps, pits)

@@ -139,3 +139,77 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     else:
         warnings.append(text)
     return cues
+
+
+#: a sheet with both kinds of dot whose two templates are this close in width (either way) has no sign from the
+#: templates: under a light 55-60 deg high a bump lit from one side and a pit lit from the other are nearly the same
+#: image, shadows included (rendered: RMS radii within 0.2 %, capture_random seeds 43, 72; DSBI's two-kind pages,
+#: flatbed: 3.4-33 %)
+TIED_WIDTH_RATIO = 1.02
+
+
+def tied_width(info: dict) -> bool:
+    """Whether the light's sign was decided by the template-width cue on a sheet with both kinds of dot whose
+    templates are as wide within :data:`TIED_WIDTH_RATIO` (the cue is then a coin flip)."""
+    cue = info.get("sign_cue") or {}
+    if "wider template" not in str(info.get("light", "")) or "light_vector" not in info:
+        return False
+    ratio = float(cue.get("ratio", 0.0))
+    return ratio > 0 and 1 / TIED_WIDTH_RATIO < ratio < TIED_WIDTH_RATIO
+
+
+def two_face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
+    """Both faces' cells on a sheet with both kinds of dot whose templates did not tell the light's sign.
+
+    Read as the light was guessed, the recto's cells and the verso's (mirrored, as seen from the back) each read
+    as printed; with the sign the wrong way round each side's dots are the other face's text seen through the
+    paper, and both read mirrored. The two faces' :func:`reading_cues` scores are added (independent texts); a
+    sum at or under -:data:`WEAK_SCORE` says the guess is the wrong way round. The cue is the text's statistics
+    (see the module's note), used only where the shading has no answer (:func:`tied_width`).
+
+    Returns
+    -------
+    dict or None
+        ``recto``, ``verso`` (each side's cues), ``score`` (their sum), ``turn`` (the guess is the wrong way
+        round), ``cells_say`` (``as guessed``, ``turned round`` or ``undecided``), the template ``ratio``; None
+        where it does not apply (no tie, or a side without placed dots). Recorded in
+        ``info["light_sign_cells"]``.
+    """
+    if not tied_width(info):
+        return None
+    placed = dots[dots["line"] >= 0]
+    faces = {side: placed[placed["side"] == side] for side in ("recto", "verso")}
+    if any(f.empty for f in faces.values()):
+        return None
+    cues = {side: reading_cues(f[["line", "cell", "dot"]]) for side, f in faces.items()}
+    score = round(cues["recto"]["score"] + cues["verso"]["score"], 2)
+    says = "turned round" if score <= -WEAK_SCORE else "as guessed" if score >= WEAK_SCORE else "undecided"
+    out = {"recto": cues["recto"], "verso": cues["verso"], "score": score, "cells_say": says,
+           "turn": says == "turned round", "ratio": info["sign_cue"]["ratio"]}
+    info["light_sign_cells"] = out
+    return out
+
+
+def cells_sign_note(info: dict, cue: dict, light: str, turned: bool) -> None:
+    """The notes of a sheet whose light's sign the two faces' cells decided or could not (:func:`two_face_evidence`):
+    ``light_sign`` (``cells``, or ``weak`` where they did not tell), ``light_sign_cells`` and a warning naming the
+    light (`light`: the ``--light`` value of the sign used, in the input image's frame)."""
+    info["light_sign_cells"] = dict(cue, turned=turned)
+    ratio = f"the bumps' and the pits' templates are as wide (ratio {cue['ratio']:.3f}: a steep light)"
+    faces = (f"recto {cue['recto']['score']:+.1f} over {cue['recto']['cells']} cells, verso {cue['verso']['score']:+.1f}"
+             f" over {cue['verso']['cells']}")
+    if cue["cells_say"] == "undecided":
+        info["light_sign"] = "weak"
+        text = (f"the light's sign is a guess: {ratio}, and the two faces' cells do not tell it either (score "
+                f"{cue['score']:+.1f}: {faces}; {WEAK_SCORE:g} needed): inspected with the light from {light}; if "
+                f"the two sides come out swapped, give the light's side the other way round")
+    else:
+        info["light_sign"] = "cells"
+        how = "turned round: inspected as with" if turned else "as guessed:"
+        text = (f"the light's sign from the cells: {ratio}; both faces' cells read as printed with the light from "
+                f"{light} (score {abs(cue['score']):.1f}: {faces} as first read), {how} light={light}. The text's "
+                f"statistics, not the shading: give the light's side to be sure")
+        info["light"] = f"auto, sign from both faces' cells ({how} light={light}); {info.get('light', '')}"
+    warnings = [w for w in info.get("warnings", []) if not w.startswith("the light's sign")]
+    warnings.append(text)
+    info["warnings"] = warnings

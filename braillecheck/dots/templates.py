@@ -191,7 +191,8 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
     for sign in (1, -1):
         other = templates.get(-sign)
         own = templates.get(sign)
-        if other is not None and (own is None or np.corrcoef(own.ravel(), -other.ravel())[0, 1] < 0.3):
+        if other is not None and (own is None or max(np.corrcoef(own.ravel(), -other.ravel())[0, 1],
+                                                     np.corrcoef(own.ravel(), other[::-1, ::-1].ravel())[0, 1]) < 0.3):
             templates[sign] = -other
             learned[sign] = 0
     return {sign: t.astype(np.float64) for sign, t in templates.items()}, learned
