@@ -196,8 +196,9 @@ def cells_sign_note(info: dict, cue: dict, light: str, turned: bool) -> None:
     light (`light`: the ``--light`` value of the sign used, in the input image's frame)."""
     info["light_sign_cells"] = dict(cue, turned=turned)
     ratio = f"the bumps' and the pits' templates are as wide (ratio {cue['ratio']:.3f}: a steep light)"
-    faces = (f"recto {cue['recto']['score']:+.1f} over {cue['recto']['cells']} cells, verso {cue['verso']['score']:+.1f}"
-             f" over {cue['verso']['cells']}")
+    recto, verso = cue["recto"], cue["verso"]
+    faces = (f"recto {recto['score']:+.1f} over {recto['cells']} cells, verso {verso['score']:+.1f} over "
+             f"{verso['cells']}")
     if cue["cells_say"] == "undecided":
         info["light_sign"] = "weak"
         text = (f"the light's sign is a guess: {ratio}, and the two faces' cells do not tell it either (score "
