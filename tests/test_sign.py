@@ -7,8 +7,9 @@ import pytest
 
 from braillecheck import synth as S
 from braillecheck.braille import cell_dots, parse_brf
-from braillecheck.dots.light import given_light_doubt, ink_or_steep_light
-from braillecheck.dots.sign import WEAK_SCORE, face_evidence, light_name, mirror_cells, reading_cues
+from braillecheck.dots.light import given_light_doubt, ink_or_steep_light, two_kinds_seen
+from braillecheck.dots.sign import (WEAK_SCORE, cells_sign_note, face_evidence, light_name, mirror_cells,
+                                   reading_cues, two_face_evidence)
 from braillecheck.options import Mode
 
 
@@ -116,6 +117,44 @@ def test_ink_dots_are_ink_even_motion_blurred_and_one_sided_shading_is_embossed(
     assert modes == [Mode.INK, Mode.INK, Mode.EMBOSSED], checks
     assert all(c["dots"] >= 200 for c in checks), checks
     assert checks[0]["asymmetry"] < 0.03 and checks[1]["asymmetry"] < 0.03 and checks[2]["asymmetry"] > 0.2, checks
+    # turned to one sense the ink stays point-symmetric (noise and the darkest points' sub-pixel error have no
+    # common odd pattern), and one kind of shading is as asymmetric as it lies: not two kinds
+    assert checks[0]["aligned_asymmetry"] < 0.03 and checks[1]["aligned_asymmetry"] < 0.03, checks
+    assert [two_kinds_seen(c) for c in checks] == [False, False, False], checks
+
+
+def test_bumps_and_pits_under_a_steep_light_are_embossed_though_their_median_patch_is_point_symmetric():
+    """An interpoint sheet under a steep light: half its dots darkened on the side away from the light (bumps),
+    half on the side towards it (the other side's pits: a bump turned by 180 deg). As they lie the two kinds
+    cancel in the median patch, which looks like ink's (capture_random seed 43, 54.5 deg: 0.048 on main, read as
+    ink and refused); each turned to the principal odd pattern's sense first, it is as asymmetric as one kind's.
+    The sheet is embossed, seen to have both kinds, and its embossed reading is not thrown back to ink for having
+    as many dots of the other sign."""
+    import cv2
+
+    from braillecheck.dots.light import steep_light_failed
+    from braillecheck.options import DotSettings
+
+    rng = np.random.default_rng(4)
+    px_per_mm, r, h = 8.0, 6.0, 14
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float32)
+    disc = 0.3 * np.exp(-(xx ** 2 + yy ** 2) / (r ** 2 / 2))
+    bump = disc * np.clip(yy / r, 0, 1)
+    image = np.zeros((400, 400), np.float32)
+    for kernel, col0 in ((bump, 30), (bump[::-1, ::-1], 50)):  # alternate columns of bumps and pits
+        impulses = np.zeros_like(image)
+        impulses[30:380:24, col0:380:40] = 1
+        image -= cv2.filter2D(impulses, -1, kernel)
+    info = {}
+    mode = ink_or_steep_light(image + rng.normal(0, 0.002, image.shape).astype(np.float32), px_per_mm, 1.5, info)
+    check = info["ink_check"]
+    assert mode is Mode.EMBOSSED and check["dots"] >= 200, check
+    # (this crescent about its sub-pixel darkest point, one kind alone: 0.11 as it lies)
+    assert check["asymmetry"] < 0.03 and check["subpixel_asymmetry"] < 0.03, check
+    assert check["aligned_asymmetry"] >= 0.1, check
+    assert two_kinds_seen(check)
+    settings = DotSettings.parse(None)
+    assert not steep_light_failed({"ink_check": dict(check)}, np.array([-1.0, -2.0, 1.0]), settings)
 
 
 def test_a_steep_light_reading_whose_dots_come_out_of_the_other_sign_falls_back_to_ink():
@@ -211,5 +250,62 @@ def test_a_pits_only_sheet_under_a_steep_light_is_read_as_its_pits_not_thrown_ba
     scored = copy.copy(res)
     scored.dots = res.dots.assign(side="verso")
     e = SC.evaluate(scene, scored)
+    assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
+    assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.02
+
+
+def _two_faces(recto: pd.DataFrame, verso: pd.DataFrame, ratio: float) -> tuple[pd.DataFrame, dict]:
+    dots = pd.concat([recto.assign(side="recto"), verso.assign(side="verso")], ignore_index=True)
+    info = {"light": "auto (90 deg in the image; sign: the wider template is the bumps' (2.78 px against 2.78 px RMS "
+                     "radius))", "light_vector": [0.0, 1.0], "sign_cue": {"ratio": ratio},
+            "warnings": ["another warning"]}
+    return dots, info
+
+
+def test_both_faces_cells_turn_a_tied_sign_where_both_read_mirrored():
+    """An interpoint sheet whose two templates are as wide (a steep light: the width cue a coin flip). Read with
+    the sign the wrong way round, each side's dots are the other face's text seen through the paper: the recto
+    reads as the back page mirrored, the verso as the front mirrored, and the two scores add up to a turn
+    (capture_random seed 72, 59 deg: recto -2.8, verso -1.0; read with its sides swapped, recall 0, on main).
+    Read the right way round both read as printed; a template wider by 2 % or more is left to decide."""
+    front, back = _cells(S.DEFAULT_TEXT), _cells(S.DEFAULT_BACK_TEXT)
+    dots, info = _two_faces(mirror_cells(back), mirror_cells(front), 1.0)
+    cue = two_face_evidence(dots, info)
+    assert cue["turn"] and cue["cells_say"] == "turned round" and cue["score"] <= -WEAK_SCORE, cue
+    assert info["light_sign_cells"] is cue
+    cells_sign_note(info, cue, "top", turned=True)
+    assert info["light_sign"] == "cells" and info["light_sign_cells"]["turned"]
+    assert info["warnings"][0] == "another warning" and "light=top" in info["warnings"][1], info["warnings"]
+    dots, info = _two_faces(front, back, 1.0 / 1.01)
+    cue = two_face_evidence(dots, info)
+    assert not cue["turn"] and cue["cells_say"] == "as guessed" and cue["score"] >= WEAK_SCORE, cue
+    for ratio in (1.03, 1 / 1.03):  # the width cue decides
+        assert two_face_evidence(*_two_faces(mirror_cells(back), mirror_cells(front), ratio)) is None
+    dots, info = _two_faces(mirror_cells(back), mirror_cells(front), 1.0)  # a given light: not the width cue's
+    info["light"] = "given (top), axis measured at 270.3 deg in the image"
+    assert two_face_evidence(dots, info) is None
+    dots, info = _two_faces(_cells("ABC\nDE"), _cells("FG\nH"), 1.0)  # a few cells tell nothing: still a guess
+    cue = two_face_evidence(dots, info)
+    cells_sign_note(info, cue, "bottom", turned=False)
+    assert cue["cells_say"] == "undecided" and info["light_sign"] == "weak", cue
+    assert info["warnings"][-1].startswith("the light's sign is a guess"), info["warnings"]
+
+
+def test_an_interpoint_sheet_under_a_steep_light_reads_both_sides():
+    """Interpoint under a light 58 deg high (capture_random's seeds 43, 72, 243, 263, 269 were refused: "the N dots
+    do not form a braille lattice ... no verso dots found"): it looks like ink by its contrast, the ink check sees
+    two kinds, both templates are learned (a steep light's pit is the bump turned by 180 deg, not its negative)
+    and, as wide, leave the sign to both faces' cells. Both sides are read where they are."""
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    cond = SC.condition_by_name("interpoint").replace(name="interpoint_steep", width_px=1400, height_px=1050,
+                                                      share=0.9, light_elevation_deg=58.0, light_azimuth_deg=200.0)
+    scene = SC.render_condition(cond, seed=11)
+    res = Inspector(calibration=scene.camera_model(), side="both").inspect(scene.image)
+    det = res.summary["detection"]
+    assert det["mode"] == "embossed" and two_kinds_seen(det["ink_check"]), det.get("ink_check")
+    assert det["light_sign"] == "cells", (det.get("light"), det.get("sign_cue"))
+    e = SC.evaluate(scene, res)
     assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
     assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.02

@@ -239,7 +239,12 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
     point-symmetric about its darkest point (so are defocus and motion blur), while an embossed
     dot's shading has a lit side and a shaded side. The median contrast patch about the sheet's
     darkest points (one per dot, the strong ones) is compared with itself turned by 180 deg:
-    :data:`STEEP_LIGHT_ASYMMETRY` or more is embossed. (The odd filter's coherence does not tell
+    :data:`STEEP_LIGHT_ASYMMETRY` or more is embossed. Where both kinds are on the sheet (interpoint) a bump's
+    lit side lies towards the light from its darkest point and a pit's away from it, and the two cancel in that
+    median: the patches are also taken about the sub-pixel darkest points, each turned to the sense of the
+    sheet's principal odd pattern (:func:`_aligned_patches`), and that median's asymmetry counts too
+    (``aligned_asymmetry``; ``subpixel_asymmetry`` as they lie, for :func:`two_kinds_seen`). (The odd filter's
+    coherence does not tell
     them apart: motion blur lines ink dots' edges up on one axis too, 0.7-0.9 at 0.6-1 mm of blur.)
     Records ``info["ink_check"]``.
     """
@@ -255,16 +260,20 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
     if len(darkest):
         depth = -smooth[darkest[:, 1], darkest[:, 0]]
         darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
-    aligned = 0.0
+    aligned = as_they_lie = 0.0
     if len(darkest) >= SIGN_CUE_MIN_DOTS:
-        xy = darkest.astype(np.float64) + _subpixel_offsets(smooth, darkest)
-        patches = _patches(contrast, xy, h)
-        asymmetry = _asymmetry(np.median(patches, axis=0))
+        yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
+        asymmetry = _asymmetry(np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx],
+                                         axis=0))
+        # the same about the sub-pixel darkest points (turned to one sense, the darkest points' pixel grid would
+        # make an odd pattern of its own on ink), as they lie and each turned to the principal odd pattern's sense
+        patches = _patches(contrast, darkest.astype(np.float64) + _subpixel_offsets(smooth, darkest), h)
+        as_they_lie = _asymmetry(np.median(patches, axis=0))
         aligned = _asymmetry(np.median(_aligned_patches(patches), axis=0))
     embossed = max(asymmetry, aligned) >= STEEP_LIGHT_ASYMMETRY
     info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3),
-                         "aligned_asymmetry": round(aligned, 3), "needed": STEEP_LIGHT_ASYMMETRY,
-                         "read_as": "embossed (steep light)" if embossed else "ink"}
+                         "subpixel_asymmetry": round(as_they_lie, 3), "aligned_asymmetry": round(aligned, 3),
+                         "needed": STEEP_LIGHT_ASYMMETRY, "read_as": "embossed (steep light)" if embossed else "ink"}
     return Mode.EMBOSSED if embossed else Mode.INK
 
 
@@ -272,7 +281,7 @@ def two_kinds_seen(check: dict) -> bool:
     """Whether the ink check (:func:`ink_or_steep_light`) saw both kinds of dot: its patches turned to one sense
     are far less point-symmetric than all of them as they lie (:data:`TWO_KINDS_SHARE`), as where bumps and the
     other side's pits cancel; on a sheet of one kind the two agree."""
-    return check.get("asymmetry", 0.0) < TWO_KINDS_SHARE * check.get("aligned_asymmetry", 0.0)
+    return check.get("subpixel_asymmetry", 0.0) < TWO_KINDS_SHARE * check.get("aligned_asymmetry", 0.0)
 
 
 def _asymmetry(template: np.ndarray) -> float:
