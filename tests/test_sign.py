@@ -8,8 +8,15 @@ import pytest
 from braillecheck import synth as S
 from braillecheck.braille import cell_dots, parse_brf
 from braillecheck.dots.light import given_light_doubt, ink_or_steep_light, two_kinds_seen
-from braillecheck.dots.sign import (WEAK_SCORE, cells_sign_note, face_evidence, light_name, mirror_cells,
-                                   reading_cues, two_face_evidence)
+from braillecheck.dots.sign import (
+    WEAK_SCORE,
+    cells_sign_note,
+    face_evidence,
+    light_name,
+    mirror_cells,
+    reading_cues,
+    two_face_evidence,
+)
 from braillecheck.options import Mode
 
 

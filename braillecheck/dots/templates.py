@@ -191,11 +191,21 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
     for sign in (1, -1):
         other = templates.get(-sign)
         own = templates.get(sign)
-        if other is not None and (own is None or max(np.corrcoef(own.ravel(), -other.ravel())[0, 1],
-                                                     np.corrcoef(own.ravel(), other[::-1, ::-1].ravel())[0, 1]) < 0.3):
+        if other is not None and (own is None or not _alike(own, other)):
             templates[sign] = -other
             learned[sign] = 0
     return {sign: t.astype(np.float64) for sign, t in templates.items()}, learned
+
+
+def _alike(own: np.ndarray, other: np.ndarray, least: float = 0.3) -> bool:
+    """Whether a sign's template looks like the other sign's with light and shadow swapped: like its negative
+    (a raking light: the shading is odd, a pit's lit wall where a bump's shadow is) or like it turned by 180 deg
+    (a pit lit from one side is a bump lit from the other, whatever the light: under a steep light the shaded
+    slope's darkening far outweighs the lit slope's brightening and the negative is no likeness; interpoint at
+    55-59 deg, capture_random seeds 43, 72: the bumps' template was replaced by the pits' negative, every bump
+    fell under the strength floor and the sheet was refused)."""
+    a = own.ravel()
+    return bool(max(np.corrcoef(a, -other.ravel())[0, 1], np.corrcoef(a, other[::-1, ::-1].ravel())[0, 1]) >= least)
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
