@@ -13,7 +13,7 @@ import numpy as np
 
 from ..lazy_scipy import map_coordinates
 from .filters import embossed_at, half_responses, noise_sigma
-from .light import bump_sign_from_templates, given_light_doubt, width_cue
+from .light import bump_sign_from_templates, given_light_doubt, two_kinds_seen, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
 from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
 
@@ -179,7 +179,8 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     # a candidate correlating with its template under a tenth of the weakest dot kept is noise or
     # paper texture: it stays out of the joint fit (the fit's cost follows the dots)
     floor = SIGNIFICANT_SHARE * settings.min_strength
-    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor, light_unit=light_unit)
+    fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, floor=floor, light_unit=light_unit,
+                        two_kinds=two_kinds_seen(info.get("ink_check") or {}))
     if fit.templates is not None and settings.light.is_auto:
         flip, how = bump_sign_from_templates(fit.templates, fit.learned)
         if flip:  # the other sign's dots are the bumps: the light comes from the other side

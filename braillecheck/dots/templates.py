@@ -71,7 +71,7 @@ def patch_half_width_px(radius_px: float) -> int:
 def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.ndarray, radius_px: float,
                   px_per_mm: float, exclusive_mm: float = 1.6, comparable: float = 0.6,
                   previous: TemplateFit | None = None, floor: float = 0.0,
-                  light_unit: np.ndarray | None = None) -> TemplateFit:
+                  light_unit: np.ndarray | None = None, two_kinds: bool = False) -> TemplateFit:
     """Strength of every candidate, in units of the sheet's typical dot of its sign.
 
     The sheet's own templates, the median contrast patch of its strong bumps and of its strong
@@ -111,6 +111,10 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
         amplitude 0 without entering the joint fit (see :func:`fit_amplitudes`).
     light_unit : numpy.ndarray, optional
         (2,) unit vector towards the light: side lobes on its axis do not make their dot unclean.
+    two_kinds : bool
+        The sheet was seen to have both kinds of dot under a steep light
+        (:func:`~braillecheck.dots.light.two_kinds_seen`): each sign's template is kept where it looks like the
+        other's turned by 180 deg too (:func:`learn_templates`).
 
     Returns
     -------
@@ -145,7 +149,7 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
             i_lobe = on_axis & (strength[i] < SIDE_LOBE_RATIO * strength[j])
         clean[i[(strength[j] >= comparable * strength[i]) & ~j_lobe]] = False
         clean[j[(strength[i] >= comparable * strength[j]) & ~i_lobe]] = False
-    templates, learned = learn_templates(patches, signs, strength, clean)
+    templates, learned = learn_templates(patches, signs, strength, clean, turned_alike=two_kinds)
     if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
         return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
     amplitude, fitted = fit_amplitudes(patches, templates, centres_px, signs, h, floor)
@@ -153,7 +157,7 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
 
 
 def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray, usable: np.ndarray,
-                    strong_share: float = 0.5, n_min: int = 20):
+                    strong_share: float = 0.5, n_min: int = 20, turned_alike: bool = False):
     """The median patch of each sign's strong usable candidates.
 
     'Strong': at least `strong_share` of the sign's 90th percentile of `strength` and 0.35 of the
@@ -162,7 +166,8 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
     other sign's noise maxima passed as strong pits, with a wide template that turned the light
     round.) A side with too few (`n_min`) strong dots of its own (a one-sided sheet), or whose
     template does not look like the other side's with light and shadow swapped, borrows the mirror
-    image of the other: to first order a pit is a bump with light and shadow swapped.
+    image of the other: to first order a pit is a bump with light and shadow swapped. With `turned_alike` (both
+    kinds seen under a steep light) a template like the other's turned by 180 deg is kept too (:func:`_alike`).
 
     Returns
     -------
@@ -191,21 +196,26 @@ def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray
     for sign in (1, -1):
         other = templates.get(-sign)
         own = templates.get(sign)
-        if other is not None and (own is None or not _alike(own, other)):
+        if other is not None and (own is None or not _alike(own, other, turned_alike)):
             templates[sign] = -other
             learned[sign] = 0
     return {sign: t.astype(np.float64) for sign, t in templates.items()}, learned
 
 
-def _alike(own: np.ndarray, other: np.ndarray, least: float = 0.3) -> bool:
+def _alike(own: np.ndarray, other: np.ndarray, turned: bool, least: float = 0.3) -> bool:
     """Whether a sign's template looks like the other sign's with light and shadow swapped: like its negative
-    (a raking light: the shading is odd, a pit's lit wall where a bump's shadow is) or like it turned by 180 deg
-    (a pit lit from one side is a bump lit from the other, whatever the light: under a steep light the shaded
-    slope's darkening far outweighs the lit slope's brightening and the negative is no likeness; interpoint at
-    55-59 deg, capture_random seeds 43, 72: the bumps' template was replaced by the pits' negative, every bump
-    fell under the strength floor and the sheet was refused)."""
+    (a raking light: the shading is odd, a pit's lit wall where a bump's shadow is), or, with `turned`, like it
+    turned by 180 deg (a pit lit from one side is a bump lit from the other, whatever the light: under a steep
+    light the shaded slope's darkening far outweighs the lit slope's brightening and the negative is no
+    likeness; interpoint at 55-59 deg, capture_random seeds 43, 72: the bumps' template was replaced by the
+    pits' negative, every bump fell under the strength floor and the sheet was refused). Only where both kinds
+    were seen: on a one-kind sheet under a light 70 deg high the bumps' shaded lobes, taken for the other sign,
+    look like the bumps turned, and kept they made a reading of lobes (benchmarks/ink_or_steep.py: 7.5 % recall
+    where the sheet read as ink after all is 100 %)."""
     a = own.ravel()
-    return bool(max(np.corrcoef(a, -other.ravel())[0, 1], np.corrcoef(a, other[::-1, ::-1].ravel())[0, 1]) >= least)
+    if np.corrcoef(a, -other.ravel())[0, 1] >= least:
+        return True
+    return bool(turned and np.corrcoef(a, other[::-1, ::-1].ravel())[0, 1] >= least)
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
