@@ -291,6 +291,9 @@ def test_both_faces_cells_turn_a_tied_sign_where_both_read_mirrored():
     dots, info = _two_faces(mirror_cells(back), mirror_cells(front), 1.0)  # a given light: not the width cue's
     info["light"] = "given (top), axis measured at 270.3 deg in the image"
     assert two_face_evidence(dots, info) is None
+    dots, info = _two_faces(mirror_cells(front), mirror_cells(back), 1.0)
+    cue = two_face_evidence(dots[dots["side"] == "recto"], info)  # one face read: said, not acted on
+    assert not cue["turn"] and cue["cells_say"] == "undecided" and cue["score"] <= -WEAK_SCORE, cue
     dots, info = _two_faces(_cells("ABC\nDE"), _cells("FG\nH"), 1.0)  # a few cells tell nothing: still a guess
     cue = two_face_evidence(dots, info)
     cells_sign_note(info, cue, "bottom", turned=False)

@@ -171,19 +171,19 @@ def two_face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     -------
     dict or None
         ``recto``, ``verso`` (each side's cues), ``score`` (their sum), ``turn`` (the guess is the wrong way
-        round), ``cells_say`` (``as guessed``, ``turned round`` or ``undecided``), the template ``ratio``; None
-        where it does not apply (no tie, or a side without placed dots). Recorded in
-        ``info["light_sign_cells"]``.
+        round), ``cells_say`` (``as guessed``, ``turned round`` or ``undecided``: always where a face has no
+        placed dot, as with one side inspected), the template ``ratio``; None where it does not apply (no tie).
+        Recorded in ``info["light_sign_cells"]``.
     """
     if not tied_width(info):
         return None
     placed = dots[dots["line"] >= 0]
     faces = {side: placed[placed["side"] == side] for side in ("recto", "verso")}
-    if any(f.empty for f in faces.values()):
-        return None
     cues = {side: reading_cues(f[["line", "cell", "dot"]]) for side, f in faces.items()}
     score = round(cues["recto"]["score"] + cues["verso"]["score"], 2)
     says = "turned round" if score <= -WEAK_SCORE else "as guessed" if score >= WEAK_SCORE else "undecided"
+    if any(f.empty for f in faces.values()):  # one face read (side='recto' or 'verso'): said, not acted on
+        says = "undecided"
     out = {"recto": cues["recto"], "verso": cues["verso"], "score": score, "cells_say": says,
            "turn": says == "turned round", "ratio": info["sign_cue"]["ratio"]}
     info["light_sign_cells"] = out
@@ -203,7 +203,8 @@ def cells_sign_note(info: dict, cue: dict, light: str, turned: bool) -> None:
         info["light_sign"] = "weak"
         text = (f"the light's sign is a guess: {ratio}, and the two faces' cells do not tell it either (score "
                 f"{cue['score']:+.1f}: {faces}; {WEAK_SCORE:g} needed): inspected with the light from {light}; if "
-                f"the two sides come out swapped, give the light's side the other way round")
+                f"the two sides come out swapped, give the light's side the other way round (side='both' reads "
+                f"both faces' cells)")
     else:
         info["light_sign"] = "cells"
         how = "turned round: inspected as with" if turned else "as guessed:"
