@@ -659,30 +659,26 @@ class Inspector:
     def _turned_by_glass(self, image, name, rectified, cue: dict) -> InspectionResult:
         """The sheet inspected again as with ``--light`` `cue["light"]` (the scan's colour turned the guess
         round), as a batch's borrowed light does; a failure says that the colour turned it."""
-        other = self.with_light(cue["light"])
-        other._glass_turned = cue
-        try:
-            return other.inspect(image, name, rectified)
-        except InspectionFailed as exc:
-            text = str(exc)
-            head = f"{name}: " if name and text.startswith(f"{name}: ") else ""
-            failed = InspectionFailed(f"{head}with the light from the scan's colour ({glass_reading(cue)}: inspected "
-                                      f"as with light={cue['light']}): {text[len(head):]}")
-            failed.detection = getattr(exc, "detection", None)
-            raise failed from None
+        return self._inspected_again(image, name, rectified, cue, "_glass_turned",
+                                     f"with the light from the scan's colour ({glass_reading(cue)}")
 
     def _turned_by_cells(self, image, name, rectified, cue: dict) -> InspectionResult:
         """The sheet inspected again as with ``--light`` `cue["light"]`: both faces' cells read mirrored with the
         light's sign as the tied templates guessed it (:func:`dots.sign.two_face_evidence`)."""
+        return self._inspected_again(image, name, rectified, cue, "_cells_turned",
+                                     f"with the light's sign from both faces' cells (score {cue['score']:+.1f}")
+
+    def _inspected_again(self, image, name, rectified, cue: dict, mark: str, why: str) -> InspectionResult:
+        """The sheet inspected again with the light `cue["light"]`, the second pass marked by `cue` in its
+        attribute `mark` (it writes what turned it); a failure's message starts with `why` and the light."""
         other = self.with_light(cue["light"])
-        other._cells_turned = cue
+        setattr(other, mark, cue)
         try:
             return other.inspect(image, name, rectified)
         except InspectionFailed as exc:
             text = str(exc)
             head = f"{name}: " if name and text.startswith(f"{name}: ") else ""
-            failed = InspectionFailed(f"{head}with the light's sign from both faces' cells (score {cue['score']:+.1f}"
-                                      f": inspected as with light={cue['light']}): {text[len(head):]}")
+            failed = InspectionFailed(f"{head}{why}: inspected as with light={cue['light']}): {text[len(head):]}")
             failed.detection = getattr(exc, "detection", None)
             raise failed from None
 
