@@ -299,23 +299,29 @@ def test_both_faces_cells_turn_a_tied_sign_where_both_read_mirrored():
     cells_sign_note(info, cue, "bottom", turned=False)
     assert cue["cells_say"] == "undecided" and info["light_sign"] == "weak", cue
     assert info["warnings"][-1].startswith("the light's sign is a guess"), info["warnings"]
+    note = info["warnings"][-1]
+    face_evidence(dots, info)  # (the pipeline's next step) does not take it for a one-kind sheet (review 17b)
+    assert info["warnings"][-1] == note and not any("one kind of dot" in w for w in info["warnings"]), info
 
 
-def test_an_interpoint_sheet_under_a_steep_light_reads_both_sides():
+@pytest.mark.parametrize("seed,turned", [(11, False), (12, True)])
+def test_an_interpoint_sheet_under_a_steep_light_reads_both_sides(seed, turned):
     """Interpoint under a light 58 deg high (capture_random's seeds 43, 72, 243, 263, 269 were refused: "the N dots
     do not form a braille lattice ... no verso dots found"): it looks like ink by its contrast, the ink check sees
     two kinds, both templates are learned (a steep light's pit is the bump turned by 180 deg, not its negative)
-    and, as wide, leave the sign to both faces' cells. Both sides are read where they are."""
+    and, as wide, leave the sign to both faces' cells. Both sides are read where they are: on seed 11 as the
+    templates guessed, on seed 12 after the cells turned the guess round (the sheet inspected again)."""
     from braillecheck import scenes as SC
     from braillecheck.pipeline import Inspector
 
     cond = SC.condition_by_name("interpoint").replace(name="interpoint_steep", width_px=1400, height_px=1050,
                                                       share=0.9, light_elevation_deg=58.0, light_azimuth_deg=200.0)
-    scene = SC.render_condition(cond, seed=11)
+    scene = SC.render_condition(cond, seed=seed)
     res = Inspector(calibration=scene.camera_model(), side="both").inspect(scene.image)
     det = res.summary["detection"]
     assert det["mode"] == "embossed" and two_kinds_seen(det["ink_check"]), det.get("ink_check")
     assert det["light_sign"] == "cells", (det.get("light"), det.get("sign_cue"))
+    assert det["light_sign_cells"]["turned"] is turned, det["light_sign_cells"]
     e = SC.evaluate(scene, res)
     assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
     assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.02

@@ -100,7 +100,9 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     dict or None
         The cues, or None when the sign was not weak or no recto dot was placed.
     """
-    if info.get("light_sign") != "weak" or "light_vector" not in info:
+    # (a sheet of both kinds whose tied templates left the sign to both faces' cells has its own note,
+    # :func:`cells_sign_note`, which names side='both': it is not one kind of dot; review 17b)
+    if info.get("light_sign") != "weak" or "light_vector" not in info or info.get("light_sign_cells"):
         return None
     recto = dots[(dots["side"] == "recto") & (dots["line"] >= 0)]
     if recto.empty:
