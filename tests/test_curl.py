@@ -231,6 +231,24 @@ def test_a_true_streak_is_taken_at_a_fine_scale_and_without_a_psf_the_probe_corr
     assert blur["diameter_correction_mm"] < -0.01, blur  # the probe's (0.0 before)
 
 
+def test_the_centres_blend_and_lean_measured_again_on_the_unrolled_paper_place_the_dots_better(monkeypatch):
+    """A curled sheet (the matrix's curl_150): on the flat plane the curl's distortion is in every dot's lattice
+    residual and hides the centres' blend and lean; measured again on the unrolled paper they take the positions'
+    rms from 0.0086 to 0.0074 mm (seed 101; curl_300 0.0073 -> 0.0060 on 101, 102: a `/tmp` A/B, session 17)."""
+    from braillecheck.pipeline import Inspector
+
+    scene = SC.render_condition(SC.condition_by_name("curl_150"), seed=101)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    assert "recto" in res.summary["detection"]["centre_on_surface"], res.summary["detection"].keys()
+    monkeypatch.setattr(Inspector, "_lean_on_surface", staticmethod(lambda *a, **k: None))
+    flat = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+
+    def rms(r):
+        return float(np.sqrt(np.mean(np.square(SC.evaluate(scene, r)["resid"]))))
+
+    assert rms(res) < rms(flat) - 0.0005, (rms(res), rms(flat))
+
+
 @pytest.mark.parametrize("light", [(1.0, 0.0), (0.0, 1.0)])
 def test_the_centres_lean_with_the_magnification_is_fitted_not_taken_for_height(light):
     """Detected on the flat plane's image, a dot on the raised paper is seen magnified and its centre
