@@ -142,6 +142,18 @@ def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():
     assert "at px_per_mm=60 the image is 28 x 39 mm: if the sheet is not that size, check px_per_mm" in msg, msg
 
 
+def test_an_over_exposed_view_is_named_with_the_advice_for_its_kind():
+    """A quarter or more of the view at the sensor's white: over-exposed, whatever the sheet finder then says;
+    a camera is told to lower the exposure, a scanner its brightness (review 17b: a scan was told to photograph
+    it again)."""
+    for scan, advice in ((False, "lower the exposure"), (True, "lower the scanner's brightness")):
+        sheet = {"found": True, "share": 1.0, "solidity": 1.0, "paper_level": 0.99, "background_level": None,
+                 **({"scan": True} if scan else {})}
+        msg = explain_failure({"white_share": 0.55, "sheet": sheet}, None, (1.8, 3.4))
+        assert msg.startswith("over-exposed: 55 % of the view is at the sensor's white") and advice in msg, msg
+    assert not explain_failure({"white_share": 0.2, "sheet": {"found": True, "scan": True}}, None, (1.8, 3.4))
+
+
 def test_flat_light_and_a_wrong_scale_are_named():
     flat = explain_failure({"sheet": {"found": True}, "mode": "embossed",
                             "light_evidence": {"peaks": 900, "coherence": 0.02}}, None, (1.8, 3.4))

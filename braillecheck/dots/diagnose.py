@@ -65,12 +65,12 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
         return (f"the image is blank: its brightness varies by {spread * 100:.1f} % of full scale "
                 f"({BLANK_SPREAD * 100:g} % or more for a sheet with dots): is it the right file, exposed right?")
     white = info.get("white_share")
-    if white is not None and white >= OVEREXPOSED_SHARE:
-        return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white "
-                f"({OVEREXPOSED_SHARE * 100:.0f} % or more: the paper clipped, its dots' highlights lost): lower the "
-                "exposure (or the light) and "
-                "photograph it again")
     sheet = info.get("sheet") or {}
+    if white is not None and white >= OVEREXPOSED_SHARE:
+        what = ("lower the scanner's brightness (or set its white point above the paper's) and scan it again"
+                if sheet.get("scan") else "lower the exposure (or the light) and photograph it again")
+        return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white "
+                f"({OVEREXPOSED_SHARE * 100:.0f} % or more: the paper clipped, its dots' highlights lost): {what}")
     if sheet and not sheet.get("found", True):
         scale = ""
         if info.get("scale_given") and info.get("view_mm"):  # a scale given as a number: the view's size at it
