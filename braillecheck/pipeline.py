@@ -695,67 +695,48 @@ class Inspector:
     def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier=None):
         """The plane shift (N, 2) mm of one side's dots: each peak centre blended with its own base
         circle (:func:`dots.lean.blend_correction`), then :func:`dots.lean.lean_correction`; or None."""
-        from .dots.lean import blend_correction, lean_correction
-
         if "lateral_width_mm" not in sel.columns or info.get("light_vector") is None:
             return None
         placed = assign["line"].to_numpy() >= 0
         if not placed.any():
             return None
-        a = assign[placed]
-        xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed]
-        shift = np.zeros((len(sel), 2))
+        circle = None
         if rectifier is not None and "x_circle_px" in sel.columns:
-            blend: dict = {}
             circle = rectifier.rect_px_to_plane(sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed])
-            got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, info["light_vector"], blend)
-            if blend:
-                info.setdefault("centre_blend", {})[side] = blend
-            if got is not None:
-                shift[placed] += got
-                xy = xy + got
-        lean: dict = {}
-        got = lean_correction(a["line"], a["cell"], a["dot"], xy, sel["lateral_width_mm"].to_numpy()[placed],
-                              info["light_vector"], lean, kind="bumps" if side == "recto" else "pits")
+        _, total, blend, lean = _centre_corrections(sel, assign[placed], placed,
+                                                    sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed], circle,
+                                                    info["light_vector"], side)
+        if blend:
+            info.setdefault("centre_blend", {})[side] = blend
         if lean:
             info.setdefault("centre_lean", {})[side] = lean
-        if got is not None:
-            shift[placed] += got
+        if total is None:
+            return None
+        shift = np.zeros((len(sel), 2))
+        shift[placed] = total
         return shift if shift.any() else None
 
     @staticmethod
     def _lean_on_surface(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier, curl):
         """A curled side's detections on the unrolled paper (N, 2) mm with the peak-circle blend and the
         lean with the dots' size measured there (:meth:`_lean_shift`'s, on the surface), or None."""
-        from .dots.lean import blend_correction, lean_correction
-
         if "lateral_width_mm" not in sel.columns or info.get("light_vector") is None:
             return None
         placed = assign["line"].to_numpy() >= 0
         if not placed.any():
             return None
-        a = assign[placed]
         U = curl.unroll(rectifier.rect_px_to_plane(sel[["x_rect_px", "y_rect_px"]].to_numpy()))
-        xy = U[placed]
-        out: dict = {}
+        circle = None
         if "x_circle_px" in sel.columns:
             circle_px = sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed]
             ok = np.isfinite(circle_px).all(1)
-            circle = np.full_like(xy, np.nan)
+            circle = np.full((int(placed.sum()), 2), np.nan)
             if ok.any():
                 circle[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
-            blend: dict = {}
-            got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, info["light_vector"], blend)
-            out["blend"] = blend
-            if got is not None:
-                xy = xy + got
-        lean: dict = {}
-        got = lean_correction(a["line"], a["cell"], a["dot"], xy, sel["lateral_width_mm"].to_numpy()[placed],
-                              info["light_vector"], lean, kind="bumps" if side == "recto" else "pits")
-        out["lean"] = lean
-        if got is not None:
-            xy = xy + got
-        info.setdefault("centre_on_surface", {})[side] = out
+        xy, _, blend, lean = _centre_corrections(sel, assign[placed], placed, U[placed], circle,
+                                                 info["light_vector"], side)
+        info.setdefault("centre_on_surface", {})[side] = {**({"blend": blend} if circle is not None else {}),
+                                                           "lean": lean}
         U[placed] = xy
         return U
 
@@ -928,6 +909,28 @@ class Inspector:
                          "scikit-image": _v("scikit-image"), "pandas": pd.__version__},
         }
         return summary
+
+
+def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, xy: np.ndarray, circle, light,
+                        side: str):
+    """The placed dots' centres `xy` (mm, on the plane or the unrolled paper) blended with their base circles'
+    `circle` (the same frame; None: no blend) by :func:`dots.lean.blend_correction`, then corrected for the lean
+    with the dots' size (:func:`dots.lean.lean_correction`). Returns (the corrected centres, the sum of the
+    corrections or None when neither applied, the blend's notes or None, the lean's notes)."""
+    from .dots.lean import blend_correction, lean_correction
+
+    total, blend = None, None
+    if circle is not None:
+        blend = {}
+        got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, light, blend)
+        if got is not None:
+            total, xy = got, xy + got
+    lean: dict = {}
+    got = lean_correction(a["line"], a["cell"], a["dot"], xy, sel["lateral_width_mm"].to_numpy()[placed], light, lean,
+                          kind="bumps" if side == "recto" else "pits")
+    if got is not None:
+        total, xy = (got if total is None else total + got), xy + got
+    return xy, total, blend, lean
 
 
 def _unsure_clause(info: dict, why: str = "") -> str:
