@@ -36,9 +36,8 @@ import traceback
 import uuid
 from pathlib import Path
 
-import pandas as pd
-
 from .errors import BrailleCheckError
+from .lazy_pandas import pd
 from .options import InspectSettings
 from .sheet_id import sheet_ids
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 
+from .lazy_pandas import pd
 from .measure import COLUMNS
 from .standards import Profile
 

@@ -29,7 +29,8 @@ data files (``dots.csv``, ``measurements.csv``, ``violations.csv``) keep their
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+
+from .lazy_pandas import pd
 
 COLUMNS = ["finding", "cause", "side", "line", "cell", "cell_last", "dot", "size_mm", "dx_mm", "dy_mm", "value_mm",
            "nominal_mm", "violations", "x_mm", "y_mm", "x0_mm", "y0_mm", "x1_mm", "y1_mm", "dot_ids", "description"]

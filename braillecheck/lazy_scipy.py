@@ -21,7 +21,7 @@ import importlib
 import sys
 
 #: imported by :func:`preload`, in this order (the order the processing first needs them)
-LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "scipy.sparse.csgraph", "scipy.optimize")
+LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "pandas", "scipy.sparse.csgraph", "scipy.optimize")
 
 #: the GIL's switch interval while :func:`preload`'s thread imports (Python's default: 0.005 s)
 SWITCH_S = 0.0005

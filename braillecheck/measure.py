@@ -13,7 +13,8 @@ detected dots (not lattice sites):
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+
+from .lazy_pandas import pd
 
 COLUMNS = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm", "ok"]
 KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position")

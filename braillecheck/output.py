@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from .fileio import json_text, write_bytes, write_csv, write_image, write_text, written_together
+from .lazy_pandas import pd
 from .pipeline import InspectionResult
 
 RED = (0, 0, 220)

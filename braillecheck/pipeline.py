@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from . import __version__
 from .background import Background
@@ -26,6 +25,7 @@ from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray
 from .lattice import LatticePrior, fit_oriented
 from .lattice.curl import curl_message, unroll_side
+from .lazy_pandas import pd
 from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value, parse_scale
 from .rectify import Rectifier

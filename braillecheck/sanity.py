@@ -16,7 +16,8 @@ may really be printed to another scale, or to another standard).
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+
+from .lazy_pandas import pd
 
 #: Largest deviation (per cent) of a median pitch from the nominal, or of the across /
 #: down dot pitch ratio from 1, that passes without a warning. Chosen from measurement

@@ -38,7 +38,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pandas as pd
+
+from .lazy_pandas import pd
 
 #: Coverage factor of the expanded uncertainty (about 95 % for a normal distribution).
 K_COVERAGE = 2.0

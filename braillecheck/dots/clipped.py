@@ -35,8 +35,8 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-import pandas as pd
 
+from ..lazy_pandas import pd
 from .filters import sample_patches
 
 #: a pixel of the rectified image (float, 1.0 = the sensor's white) this close to 1 is clipped

@@ -5,10 +5,10 @@ from __future__ import annotations
 import threading
 
 import numpy as np
-import pandas as pd
 
 from ..background import Background
 from ..errors import BrailleCheckError
+from ..lazy_pandas import pd
 from ..lazy_scipy import map_coordinates
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots

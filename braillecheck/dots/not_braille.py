@@ -14,8 +14,8 @@ axis under :data:`MAX_ROW_WIDTH_MM`) and at least :data:`MIN_ROW_LENGTH_MM` long
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 
+from ..lazy_pandas import pd
 from ..lazy_scipy import cKDTree, connected_components, coo_matrix
 from .filters import median
 

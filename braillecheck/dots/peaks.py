@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pandas as pd
 
 from ..errors import BrailleCheckError
+from ..lazy_pandas import pd
 from ..lazy_scipy import cKDTree
 from .filters import parallel_threads
 

@@ -13,7 +13,8 @@ does, strongly), and a short or random text says little. They are reported, not 
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+
+from ..lazy_pandas import pd
 
 #: |score| under this: the cells say nothing about the face
 WEAK_SCORE = 2.0

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 
 from ..errors import BrailleCheckError, InspectionFailed
+from ..lazy_pandas import pd
 from ..lazy_scipy import least_squares
 from .bend import fit_bent, line_geometry
 from .blocks import add_blocks
