@@ -666,9 +666,12 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             from .lazy_scipy import preload  # versions summary.json reads from their metadata)
 
             preload(freeze=bool(_state.get("program")), then=pipeline.versions_ahead)
-        # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run)
+        # piped, the bar is disabled: not built at all (rich's import is a tenth of a second of a sheet's run); nor
+        # for one sheet, whose bar would say 0/1 until its own line says it is done (on a terminal, 3 MP camera
+        # view, 8 alternated runs each under SCHED_FIFO: with the bar 1.760 s wall median, 2.493 s CPU, without
+        # it 1.645 s, 2.301 s: rich's import and its refresh thread, issue #17)
         code = run_batch(paths, settings, out, jobs=jobs, report=report, pdf=pdf,
-                         progress=None if _piped() else _progress,
+                         progress=None if _piped() or len(paths) < 2 else _progress,
                          echo=_echo, err=_error_line, debug=_state["debug"],
                          meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light,
                          phase=phase)

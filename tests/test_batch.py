@@ -222,6 +222,11 @@ def test_progress_bar_shows_the_time_left(scans, capsys, tmp_path, monkeypatch):
     code, stdout, err = run(capsys, "inspect", clean, bad, "--dpi", 150, "--out", tmp_path / "o")
     assert code == 1, err
     assert "ETA" in err and "2/2" in err
+    # one sheet: no bar (it would say 0/1 until the sheet's own line says it is done; rich's import and its
+    # refresh thread are 0.1 s of a one-sheet run, issue #17)
+    code, stdout, err = run(capsys, "inspect", clean, "--dpi", 150, "--out", tmp_path / "one")
+    assert code == 0, err
+    assert "ETA" not in err and "1/1" not in err and "PASS" in stdout
 
 
 def test_a_sheet_that_fails_on_a_rerun_leaves_no_earlier_result_behind(scans, capsys, tmp_path):

@@ -101,17 +101,21 @@ def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
     assert np.array_equal(lazy_scipy.cKDTree(pts).query(pts, k=2)[1], cKDTree(pts).query(pts, k=2)[1])
     fit = lazy_scipy.least_squares(lambda p: p - np.array([1.0, 2.0]), np.zeros(2)).x
     assert np.array_equal(fit, least_squares(lambda p: p - np.array([1.0, 2.0]), np.zeros(2)).x)
+    # the command's modules import neither scipy's late modules nor pandas (issue #17: pandas is imported by the
+    # preload beside the processing); the tables are pandas' own DataFrames once it is loaded
     code = ("import gc, sys\n"
-            "import braillecheck.pipeline, braillecheck.output\n"
+            "import braillecheck.cli, braillecheck.batch, braillecheck.pipeline, braillecheck.output\n"
             "from braillecheck import lazy_scipy\n"
+            "from braillecheck.lazy_pandas import pd\n"
             "before = [m in sys.modules for m in lazy_scipy.LATE_MODULES]\n"
             "interval = sys.getswitchinterval()\n"
             "lazy_scipy.preload(); lazy_scipy._preload['thread'].join()\n"
             "print(before, [m in sys.modules for m in lazy_scipy.LATE_MODULES], gc.isenabled(),\n"
-            "      sys.getswitchinterval() == interval)\n")
+            "      sys.getswitchinterval() == interval, pd.DataFrame is sys.modules['pandas'].DataFrame)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    before, after = done.stdout.split("] [")
-    assert (before, after) == ("[False, False, False, False", "True, True, True, True] True True\n"), done.stderr
+    assert "pandas" in lazy_scipy.LATE_MODULES
+    n = len(lazy_scipy.LATE_MODULES)
+    assert done.stdout == f"{[False] * n} {[True] * n} True True True\n", done.stderr
 
 
 def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_path):
