@@ -20,8 +20,13 @@ from __future__ import annotations
 import importlib
 import sys
 
-#: imported by :func:`preload`, in this order (the order the processing first needs them)
-LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "pandas", "scipy.sparse.csgraph", "scipy.optimize")
+#: imported by :func:`preload`, in this order (the order the processing first needs them; pandas, which the
+#: pipeline's modules import on first use (``lazy_pandas``), at the end of the dots stage: in the thread, not on
+#: the main thread before the processing; 3 MP camera view, alternated runs under SCHED_FIFO, 8, 8 and 12 each:
+#: 1.649 -> 1.621, 1.585 -> 1.526, 1.888 -> 1.695 s wall median, CPU the same within the spread, issue #17).
+#: scipy.sparse.csgraph is not among them: a camera view and an interpoint scan never call it (a DSBI page does,
+#: in the lattice's blocks and the edge rows: imported there on the first call, ~10-20 ms of CPU)
+LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "pandas", "scipy.optimize")
 
 #: the GIL's switch interval while :func:`preload`'s thread imports (Python's default: 0.005 s)
 SWITCH_S = 0.0005
