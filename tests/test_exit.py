@@ -66,8 +66,10 @@ def test_run_is_main_then_the_fast_exit():
 
 
 def test_inspect_loads_its_libraries_without_collecting_garbage(tmp_path):
-    """`inspect` pauses the collector while pandas loads (about 120 collections otherwise, 0.03-0.08 s of
-    CPU, that free nothing) and enables it again after; a missing sheet is still the one-line error."""
+    """`inspect` pauses the collector while its libraries load (about 120 collections otherwise, 0.03-0.08 s of
+    CPU, that free nothing) and enables it again after; a missing sheet is still the one-line error, said before
+    pandas is imported (issue #17: the preload thread imports it beside the processing; its pause is
+    test_written_together's)."""
     code = ("import gc, sys\n"
             "from braillecheck import cli\n"
             "n = [0]\n"
@@ -78,7 +80,7 @@ def test_inspect_loads_its_libraries_without_collecting_garbage(tmp_path):
             "    print(e.code, n[0], gc.isenabled(), 'pandas' in sys.modules)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     rc, collections, enabled, pandas = done.stdout.split()
-    assert (rc, enabled, pandas) == ("2", "True", "True"), done.stderr
+    assert (rc, enabled, pandas) == ("2", "True", "False"), done.stderr
     assert int(collections) < 20, collections
     assert done.stderr.strip() == "braillecheck: error: no-such.png: no such sheet file"
 
