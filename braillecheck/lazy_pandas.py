@@ -17,8 +17,6 @@ class _Pandas:
     """Stands for the ``pandas`` module: an attribute is pandas' own, imported on the first one asked for (a
     module that another thread is importing is waited for by Python's import lock)."""
 
-    __slots__ = ("__dict__",)
-
     def __getattr__(self, name: str):
         value = getattr(importlib.import_module("pandas"), name)
         if not name.startswith("__"):
