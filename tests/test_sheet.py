@@ -127,6 +127,36 @@ def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     assert sheet.paper_level > 0.6, sheet.info()
 
 
+@pytest.mark.parametrize("cover", ["hand's shadow", "stand's shadow band", "glare line", "the lamp's own shadow"])
+def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
+    """A shadow's or a glare's edge across the middle of the sheet is a brightness step the finder takes for an
+    edge: the paper split in two or three and one part kept (a sweep: half the nominal sheet's dots not searched,
+    PASS, no word). The same paper beyond it, with the paper's detail, is joined: the whole sheet is found. A
+    shadow of the lamp itself leaves the dots' shading fainter there, not the paper's detail: not joined, but
+    said (the finder cannot tell it from a grained desk)."""
+    img, truth = _view(0.5, "dark")
+    h, w = img.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    across = (xx - 0.5 * w) * 0.8 + (yy - 0.5 * h) * 0.6  # a line across the sheet, px from it
+    if cover == "hand's shadow":  # light x 0.6 beyond a soft edge (3 mm)
+        img = img * (1 - 0.4 / (1 + np.exp(-across / (3 * PX_PER_MM))))
+    elif cover == "stand's shadow band":  # 25 mm wide, light x 0.6
+        img = img * (1 - 0.4 / (1 + np.exp(np.minimum((np.abs(across) - 12.5 * PX_PER_MM) / (1.5 * PX_PER_MM), 50))))
+    elif cover == "glare line":  # a lamp's reflection 3 mm wide, not clipped
+        img = np.clip(img + 0.12 * np.exp(-(across / (3 * PX_PER_MM)) ** 2), 0, 1)
+    else:  # the lamp's own shadow: the dots' shading x 0.3 there, and the light x 0.6
+        shade = 1 / (1 + np.exp(-across / (3 * PX_PER_MM)))
+        base = cv2.GaussianBlur(img, (0, 0), 3 * PX_PER_MM)
+        img = (base + (img - base) * (1 - 0.7 * shade)) * (1 - 0.4 * shade)
+    img, truth, valid = _camera_view(img, truth)
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
+    if cover == "the lamp's own shadow":
+        assert sheet.parts == 1 and "shadow" in sheet.beside and "not searched" in sheet.beside, sheet.info()
+    else:
+        assert sheet.found and iou > 0.9 and sheet.parts >= 2 and not sheet.beside, (iou, sheet.info())
+
+
 def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():
     yy, xx = np.mgrid[0:400, 0:500]
     # a floor of 12 mm tiles: edges everywhere, no smooth region of sheet size
@@ -161,7 +191,8 @@ def test_flat_light_and_a_wrong_scale_are_named():
     # few highlight-beside-shadow spots: a blank sheet as likely as flat light, so both are named
     few = explain_failure({"sheet": {"found": True}, "mode": "embossed",
                            "light_evidence": {"peaks": 3, "coherence": 0.9}}, None, (1.8, 3.4))
-    assert few.startswith("no dots, or no raking light: only 3 spots") and "low angle" in few, few
+    assert few.startswith("no dots, too few, or no raking light: only 3 spots") and "low angle" in few, few
+    assert "fewer dots is too small" in few, few
     raking = {"sheet": {"found": True}, "mode": "embossed", "light_evidence": {"peaks": 900, "coherence": 0.9}}
     g = np.mgrid[0:10, 0:10].reshape(2, -1).T.astype(float)
     assert explain_failure(raking, g * 2.5, (1.8, 3.4)) == ""  # a dot-pitch grid: no cause to name

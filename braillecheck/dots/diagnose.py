@@ -94,8 +94,10 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
     evidence = info.get("light_evidence") or {}
     if info.get("mode") != "ink" and evidence and evidence.get("peaks", MIN_LIGHT_PEAKS) < MIN_LIGHT_PEAKS:
         # a blank sheet shows no highlight-and-shadow pairs either: both causes are named, the sheet's first
-        return (f"no dots, or no raking light: only {evidence['peaks']} spots on the sheet show a highlight beside "
-                f"a shadow ({MIN_LIGHT_PEAKS} needed): is there braille on this sheet? If so, it is lit flat, "
+        # (and a label of a few dots, well lit, shows as few: a sweep's 4-dot label was told only of the light)
+        return (f"no dots, too few, or no raking light: only {evidence['peaks']} spots on the sheet show a highlight "
+                f"beside a shadow ({MIN_LIGHT_PEAKS} needed): is there braille on this sheet? A label of fewer dots "
+                "is too small for the light and the lattice to be told from it; else it is lit flat, "
                 "diffusely or from overhead: light it from one side at a low angle (15-45 deg above the paper), or "
                 "for ink dots give mode='ink'")
     if info.get("mode") != "ink" and evidence and evidence.get("coherence", 1.0) < MIN_AXIS_COHERENCE:

@@ -60,6 +60,14 @@ DETAIL_LIKE_PAPER = 2.5
 #: shadow has the same log contrast of its dots (0.83-0.99 measured, the shadow tests); a desk's grain that
 #: only just crosses DETAIL_LOG has a quarter to a third of the dots' (0.26-0.37, grains of 2-5 mm, 5-9 %)
 DETAIL_CONTRAST_LIKE = 0.5
+#: the same paper beyond a shadow's or a glare's edge across the sheet (a hand, a phone, a copy stand, a
+#: lamp's reflection) is joined to the sheet where it is at most this much (log) darker than it: a shadow
+#: that leaves under e^-1 = 37 % of the light leaves the dots too faint to read; the tables the scenes render
+#: are over 1 darker or carry another detail (:func:`_same_paper`)
+SHADOW_LOG = 1.0
+#: ... together with the pixels between them in no large region, at most this share of their hull (a shadow's
+#: band 25 mm wide across a 100 mm page, with its edge bands)
+LOOSE_SHARE = 0.35
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
@@ -99,6 +107,9 @@ class Sheet:
     colour : the paper's colour was used beside its brightness (a colour camera view)
     warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a camera
         view: the whole view was searched), with what to do; else ''
+    parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
+    beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
+        its detail is not the paper's (a shadow of the lamp itself across the sheet, or a grained desk), else ''
     """
 
     mask: np.ndarray
@@ -111,18 +122,22 @@ class Sheet:
     scan: bool = False
     colour: bool = False
     warning: str = ""
+    parts: int = 1
+    beside: str = ""
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
                 "paper_level": round(self.paper_level, 3),
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
                 **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
-                **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {})}
+                **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {}),
+                **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
-                  median: np.ndarray) -> int:
-    """The label of the sheet among the large edge-free regions `big` (see the module's step 3).
+                  median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None) -> list[int]:
+    """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
+    chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
     A region is sheet-shaped when it fills at least :data:`SHEET_SOLIDITY` of its convex hull (a
     page, also cut by the frame or curled, is convex; the table around it, or beside it in an L or
@@ -136,6 +151,13 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     sheet), so that a table lighter than the paper is not taken for it. A region with detail brighter
     than that choice by more than PAPER_LOG_SPREAD wins over it (the lit paper with a shadow's or a
     weight's bite out of its edge, no longer convex, against the convex shadow).
+
+    The same paper beyond a shadow's or a glare's edge (:func:`_same_paper`, no darker than :data:`SHADOW_LOG`)
+    is joined where the parts and the `loose` pixels between them (data in no large region: the edge band, a
+    shadow band too narrow to be a region) are sheet-shaped together. A region that would be sheet-shaped with the
+    sheet, no darker than that and with detail, but not the paper's detail, is added to `beside` (its label and its
+    log brightness less the sheet's): the paper in the shadow of the lamp itself (its dots' shading fainter), or a
+    grained desk; the finder cannot tell them apart and says so (:attr:`Sheet.beside`).
     """
     level, solid, detail, contrast = {}, {}, {}, {}
     for i in big:
@@ -167,7 +189,58 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     # the convex shadow would be taken (a review: 54 of 271 dots, PASS, no word)
     lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD
            and _bitten_by(i, choice, labels, stats, detail, contrast)]
-    return largest_of(lit) if lit else choice
+    choice = largest_of(lit) if lit else choice
+    # the rest of the same paper beyond a shadow's or a glare's edge across it (the edge splits the paper in
+    # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
+    # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
+    joined, doubtful = [choice], []
+    for i in sorted(big, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
+        if (i in joined or detail[i] < MIN_DETAIL_SHARE or not level[choice] - SHADOW_LOG <= level[i]
+                <= level[choice] + PAPER_LOG_SPREAD
+                or _union_solidity(joined + [i], labels, stats, loose) < SHEET_SOLIDITY - 0.05):
+            continue
+        (joined if _same_paper(i, choice, detail, contrast) else doubtful).append(i)
+    # (a region of another detail that would be sheet-shaped with the sheet: the paper in the shadow of the lamp
+    # itself, its dots' shading fainter, or a grained desk beside a sheet the frame cuts; said, not searched)
+    doubtful = [i for i in doubtful if _union_solidity(joined + [i], labels, stats, loose) >= SHEET_SOLIDITY - 0.05]
+    if beside is not None:
+        beside.extend((i, level[i] - level[choice]) for i in doubtful)
+    return joined
+
+
+def _same_paper(i: int, sheet: int, detail: dict, contrast: dict) -> bool:
+    """Whether region `i` carries the detail of the paper of region `sheet` seen in another light: dots (at least
+    :data:`MIN_DETAIL_SHARE`), no more than :data:`DETAIL_LIKE_PAPER` times as often, standing out as far
+    (:data:`DETAIL_CONTRAST_LIKE`; in log brightness a shadow scales the dots' contrast away). A plain table has
+    no detail; a grained desk's grain stands out several times as often or less far (see :func:`_bitten_by`)."""
+    return (detail[i] >= MIN_DETAIL_SHARE and detail[sheet] >= MIN_DETAIL_SHARE
+            and detail[i] <= DETAIL_LIKE_PAPER * detail[sheet] and detail[sheet] <= DETAIL_LIKE_PAPER * detail[i]
+            and contrast[i] >= DETAIL_CONTRAST_LIKE * contrast[sheet]
+            and contrast[sheet] >= DETAIL_CONTRAST_LIKE * contrast[i])
+
+
+def _union_solidity(ids: list, labels: np.ndarray, stats: np.ndarray, loose: np.ndarray | None = None) -> float:
+    """The regions `ids` together: their pixels' share of their convex hull (the edge bands between them belong to
+    none: a band of a few pixels is let off by the callers); with `loose`, its pixels in the hull count as theirs
+    where they are at most :data:`LOOSE_SHARE` of it (a shadow's band between the paper's lit parts, not a
+    table's gap between two sheets, which belongs to the table's region)."""
+    x0 = int(min(stats[i, 0] for i in ids))
+    y0 = int(min(stats[i, 1] for i in ids))
+    x1 = int(max(stats[i, 0] + stats[i, 2] for i in ids))
+    y1 = int(max(stats[i, 1] + stats[i, 3] for i in ids))
+    both = np.isin(labels[y0:y1, x0:x1], ids).astype(np.uint8)
+    contours, _ = cv2.findContours(both, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return 0.0
+    hull = cv2.convexHull(np.concatenate(contours))
+    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1
+    own = float(both.sum())
+    if loose is not None:
+        inside = cv2.fillConvexPoly(np.zeros(both.shape, np.uint8), hull, 1) > 0
+        between = float(np.count_nonzero(inside & ~both.astype(bool) & loose[y0:y1, x0:x1]))
+        if between <= LOOSE_SHARE * hull_px:
+            own += between
+    return own / hull_px
 
 
 def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, detail: dict, contrast: dict) -> bool:
@@ -186,18 +259,8 @@ def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, det
     if detail[choice] >= MIN_DETAIL_SHARE and (detail[lit] > DETAIL_LIKE_PAPER * detail[choice]
                                                or contrast[lit] < DETAIL_CONTRAST_LIKE * contrast[choice]):
         return False
-    x0 = int(min(stats[lit, 0], stats[choice, 0]))
-    y0 = int(min(stats[lit, 1], stats[choice, 1]))
-    x1 = int(max(stats[lit, 0] + stats[lit, 2], stats[choice, 0] + stats[choice, 2]))
-    y1 = int(max(stats[lit, 1] + stats[lit, 3], stats[choice, 1] + stats[choice, 3]))
-    both = np.isin(labels[y0:y1, x0:x1], (lit, choice)).astype(np.uint8)
-    contours, _ = cv2.findContours(both, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    if not contours:
-        return False
-    hull = cv2.convexHull(np.concatenate(contours))
-    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1
     # (the edge band between the two regions belongs to neither: a band of a few pixels is let off)
-    return float(both.sum()) / hull_px >= SHEET_SOLIDITY - 0.05
+    return _union_solidity([lit, choice], labels, stats) >= SHEET_SOLIDITY - 0.05
 
 
 def _hysteresis(grad: np.ndarray, strong_per_mm: float) -> np.ndarray:
@@ -338,8 +401,16 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
                      f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
-    main = _choose_sheet(big, labels, stats, smooth, log, median)
-    region = labels == main
+    loose = small_valid & ~np.isin(labels, big)
+    beside: list = []
+    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, beside)
+    region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
+    if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
+        # edge band, a glare line's narrow strip), not another large region (the table in a notch)
+        hull = cv2.convexHull(cv2.findNonZero(region.astype(np.uint8)))
+        within = cv2.fillConvexPoly(np.zeros(region.shape, np.uint8), hull, 1) > 0
+        others = np.isin(labels, [i for i in big if i not in chosen])
+        region |= within & ~others & small_valid
     # pixels on the edge band next to the region at its brightness are paper too (the band is
     # up to a smoothing window wide)
     grow = int(round(SMOOTH_MM * work_px_per_mm)) + 1
@@ -362,10 +433,11 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     region = binary_fill_holes(region) & small_valid
     # under even light (a scan) the sheet's own brightness band leaves out its darker rim, where the
     # page's edge and the lid make rows of false dots; under uneven light the band would cut paper,
-    # so it is used only where it keeps nearly all of the sheet
+    # so it is used only where it keeps nearly all of the sheet, and not where the paper was joined across a
+    # shadow's or a glare's edge (uneven light: a glare line's strip is brighter by more than the band)
     level_lin = float(np.exp(np.median(median[region]))) if region.any() else 0.0
     band = region & (np.abs(np.exp(log) / max(level_lin, 1e-6) - 1.0) < EVEN_BAND)
-    if band.sum() >= EVEN_BAND_KEEPS * region.sum():
+    if len(chosen) == 1 and band.sum() >= EVEN_BAND_KEEPS * region.sum():
         n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
         if n_b > 1:
             region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
@@ -405,5 +477,17 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
     share = area / max(valid_px, 1)
     warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
+    beside_why = ""
+    if beside:
+        area_mm2 = sum(int(stats[i, cv2.CC_STAT_AREA]) for i, _ in beside) / work_px_per_mm ** 2
+        step = min(d for _, d in beside)
+        beside_why = (f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (1 - np.exp(step)):.0f} % "
+                      f"darker) would make one sheet with it but its detail is not the paper's: if it is paper in a "
+                      f"shadow across the sheet, its dots were not searched; light the sheet evenly (no hand, phone "
+                      f"or stand between the lamp and the sheet)" if step < 0 else
+                      f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (np.exp(step) - 1):.0f} % "
+                      f"brighter) would make one sheet with it but its detail is not the paper's: if it is paper under "
+                      f"a glare, its dots were not searched; move the lamp so that its reflection misses the sheet")
+    parts = len(chosen)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                 scan=scan, colour=chroma is not None, warning=warning)
+                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why)
