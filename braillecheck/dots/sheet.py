@@ -109,7 +109,7 @@ class Sheet:
         view: the whole view was searched), with what to do; else ''
     parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
     beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
-        its detail is not the paper's (a shadow of the lamp itself across the sheet, or a grained desk), else ''
+        its detail is fainter than the paper's (perhaps a shadow of the lamp itself across the sheet), else ''
     """
 
     mask: np.ndarray
@@ -155,9 +155,9 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     The same paper beyond a shadow's or a glare's edge (:func:`_same_paper`, no darker than :data:`SHADOW_LOG`)
     is joined where the parts and the `loose` pixels between them (data in no large region: the edge band, a
     shadow band too narrow to be a region) are sheet-shaped together. A region that would be sheet-shaped with the
-    sheet, no darker than that and with detail, but not the paper's detail, is added to `beside` (its label and its
-    log brightness less the sheet's): the paper in the shadow of the lamp itself (its dots' shading fainter), or a
-    grained desk; the finder cannot tell them apart and says so (:attr:`Sheet.beside`).
+    sheet, no darker than that, with detail but fainter and sparser than the paper's, is added to `beside` (its label
+    and its log brightness less the sheet's): perhaps the paper in the shadow of the lamp itself (its dots' shading
+    fainter); the finder cannot tell, and says so (:attr:`Sheet.beside`).
     """
     level, solid, detail, contrast = {}, {}, {}, {}
     for i in big:
@@ -200,9 +200,11 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
                 or _union_solidity(joined + [i], labels, stats, loose) < SHEET_SOLIDITY - 0.05):
             continue
         (joined if _same_paper(i, choice, detail, contrast) else doubtful).append(i)
-    # (a region of another detail that would be sheet-shaped with the sheet: the paper in the shadow of the lamp
-    # itself, its dots' shading fainter, or a grained desk beside a sheet the frame cuts; said, not searched)
-    doubtful = [i for i in doubtful if _union_solidity(joined + [i], labels, stats, loose) >= SHEET_SOLIDITY - 0.05]
+    # (a region of fainter detail that would be sheet-shaped with the sheet: the paper in the shadow of the lamp
+    # itself, its dots' shading fainter and fewer of its pixels standing out; said, not searched. A grained desk
+    # beside a sheet the frame cuts has more detail than the paper: 5x on the finder's benchmark desks, not said)
+    doubtful = [i for i in doubtful if detail[i] <= detail[choice]
+                and _union_solidity(joined + [i], labels, stats, loose) >= SHEET_SOLIDITY - 0.05]
     if beside is not None:
         beside.extend((i, level[i] - level[choice]) for i in doubtful)
     return joined
@@ -482,12 +484,12 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         area_mm2 = sum(int(stats[i, cv2.CC_STAT_AREA]) for i, _ in beside) / work_px_per_mm ** 2
         step = min(d for _, d in beside)
         beside_why = (f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (1 - np.exp(step)):.0f} % "
-                      f"darker) would make one sheet with it but its detail is not the paper's: if it is paper in a "
-                      f"shadow across the sheet, its dots were not searched; light the sheet evenly (no hand, phone "
+                      f"darker) would make one sheet with it but its detail is fainter than the paper's: if it is paper "
+                      f"in a shadow across the sheet, its dots were not searched; light the sheet evenly (no hand, phone "
                       f"or stand between the lamp and the sheet)" if step < 0 else
                       f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (np.exp(step) - 1):.0f} % "
-                      f"brighter) would make one sheet with it but its detail is not the paper's: if it is paper under "
-                      f"a glare, its dots were not searched; move the lamp so that its reflection misses the sheet")
+                      f"brighter) would make one sheet with it but its detail is fainter than the paper's: if it is "
+                      f"paper under a glare, its dots were not searched; move the lamp so that its reflection misses the sheet")
     parts = len(chosen)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
                  scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why)
