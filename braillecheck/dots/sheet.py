@@ -483,13 +483,13 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if beside:
         area_mm2 = sum(int(stats[i, cv2.CC_STAT_AREA]) for i, _ in beside) / work_px_per_mm ** 2
         step = min(d for _, d in beside)
-        beside_why = (f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (1 - np.exp(step)):.0f} % "
-                      f"darker) would make one sheet with it but its detail is fainter than the paper's: if it is paper "
-                      f"in a shadow across the sheet, its dots were not searched; light the sheet evenly (no hand, phone "
-                      f"or stand between the lamp and the sheet)" if step < 0 else
-                      f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * (np.exp(step) - 1):.0f} % "
-                      f"brighter) would make one sheet with it but its detail is fainter than the paper's: if it is "
-                      f"paper under a glare, its dots were not searched; move the lamp so that its reflection misses the sheet")
+        kind, cover, advice = (("darker", "in a shadow across the sheet",
+                                "light the sheet evenly (no hand, phone or stand between the lamp and the sheet)")
+                               if step < 0 else
+                               ("brighter", "under a glare", "move the lamp so that its reflection misses the sheet"))
+        beside_why = (f"part of the view beside the sheet ({area_mm2:.0f} mm^2, {100 * abs(np.exp(step) - 1):.0f} % "
+                      f"{kind}) would make one sheet with it but its detail is fainter than the paper's: if it is "
+                      f"paper {cover}, its dots were not searched; {advice}")
     parts = len(chosen)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
                  scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why)
