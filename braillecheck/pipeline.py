@@ -147,6 +147,22 @@ def _blank_note(img) -> str:
     return f"; {why}" if why.startswith("the image is blank") else ""
 
 
+def _auto_why(best, dot_pitch_mm: tuple) -> str:
+    """'; ' and the likely cause (:func:`~braillecheck.dots.diagnose.explain_failure`) of a view in which
+    --px-per-mm auto found no lattice at any scale, from the detection at the scale that agreed best with its own
+    spacing (`best`: px_per_mm, the detections, their notes; None: no trial scale had dots), or ''. (A new user's
+    blank image was told only that its detections form no lattice; at a scale given, the cause is named.) The scale
+    is what was searched: a spacing far from braille's is no cause here."""
+    from .dots.diagnose import explain_failure
+
+    if best is None:
+        return ""
+    s, found, info = best
+    xy_mm = found[["x_rect_px", "y_rect_px"]].to_numpy() / s if len(found) else None
+    why = explain_failure(info, xy_mm, dot_pitch_mm)
+    return f"; {why}" if why and not why.startswith("scale far off") else ""
+
+
 def _ranges(numbers) -> str:
     """[1, 2, 3, 5] -> '1-3, 5'."""
     from itertools import groupby
@@ -769,9 +785,10 @@ class Inspector:
         from .selfcal import detect_at_auto_scale, lattice_plane
 
         dot_pitch = self.profile.dot_pitch_mm.nominal
-        failed = None
+        failed = best = None
         try:
-            for s, found, _ in detect_at_auto_scale(img, self.dot_options, sides, dot_pitch):
+            for s, found, info in detect_at_auto_scale(img, self.dot_options, sides, dot_pitch):
+                best = best or (s, found, info)
                 try:
                     r, rect, valid, auto = lattice_plane(img, found, s, sides[0], self._prior(), dot_pitch,
                                                          self.orientation)
@@ -782,7 +799,8 @@ class Inspector:
                 return r, rect, valid, auto
         except InspectionFailed as exc:
             failed = exc
-        raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}{_blank_note(img)}")
+        raise InspectionFailed(f"{name}: {failed or 'no braille lattice at any scale'}"
+                               f"{_blank_note(img) or _auto_why(best, self._prior().dot_pitch_mm)}")
 
     def _why(self, info: dict, found: pd.DataFrame, rect: np.ndarray | None = None,
              valid: np.ndarray | None = None) -> str:
@@ -803,8 +821,8 @@ class Inspector:
             # sheet turned round, light=top: "no sheet found")
             other = {"recto": ("pits", "bumps"), "verso": ("bumps", "pits")}[self.side.value]
             own = int((kinds == self.side.value).sum())
-            why = ((f"all {len(kinds)} detections" if not own else f"all but {own} of the {len(kinds)} detections")
-                   + f" read as {other[0]}"
+            why = ((f"all {len(kinds)}" if not own else f"all but {own} of the {len(kinds)}")
+                   + f"{ONE_KIND_CAUSE}{other[0]}"
                    + ("" if light.is_auto else f" under the light given (light={light}), as {other[1]} lit from the "
                       "opposite side do: if the light comes from another side, give that side")
                    + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
@@ -933,6 +951,10 @@ def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, 
     return xy, total, blend, lean
 
 
+#: the words of the cause of a sheet whose detections all read as the other kind (after 'all N')
+ONE_KIND_CAUSE = " detections read as "
+
+
 def _unsure_clause(info: dict, why: str = "") -> str:
     """'; ' and the sheet finder's doubt (no paper edge: the whole view searched) for a failed inspection's message,
     also kept in the detection's warnings; or ''. A sheet with no lattice is where the advice matters most, and the
@@ -943,8 +965,10 @@ def _unsure_clause(info: dict, why: str = "") -> str:
     if not unsure:
         return ""
     info.setdefault("warnings", []).append(unsure)
-    # (not where the cause said already says it, nor after an over-exposure, which takes the paper's edge too)
-    return "" if FILLS_VIEW_CAUSE in why or OVEREXPOSED_CAUSE in why else f"; {unsure}"
+    # (not where the cause said already says it, nor after an over-exposure, which takes the paper's edge too, nor
+    # where every detection read as the other kind: the light or the side is the cause there, and the paper's edge
+    # beside the point; a new user's sheet with --light bottom had both)
+    return "" if (FILLS_VIEW_CAUSE in why or OVEREXPOSED_CAUSE in why or ONE_KIND_CAUSE in why) else f"; {unsure}"
 
 
 def _centre_noise_after(diameters, rect, valid, found: pd.DataFrame, *args, **kwargs):

@@ -355,3 +355,33 @@ def test_a_failed_sheet_is_told_its_likelier_cause(bundled, tmp_path, case):
     else:
         assert "all 362 detections read as pits under the light given (light=top)" in msg, msg
         assert "side='verso'" in msg and FILLS_VIEW_CAUSE not in msg, msg
+        # (the light or the side is the cause: the finder's doubt about the paper's edge is beside the point there,
+        # a new user's --light bottom had both in one long line; it stays in the detection's warnings)
+        assert "the sheet finder is unsure" not in msg, msg
+
+
+def test_a_view_auto_scale_cannot_read_is_told_its_cause(monkeypatch):
+    """--px-per-mm auto on a view with no lattice at any scale (a new user's blank grey image, session 18) was told
+    only that its detections form no lattice; at a scale given the cause is named. The detection at the scale that
+    agreed best with its own spacing is diagnosed: here 3 highlight-beside-shadow spots, too few for braille."""
+    import pandas as pd
+
+    from braillecheck import selfcal
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    rng = np.random.default_rng(3)
+    found = pd.DataFrame({"x_rect_px": rng.uniform(0, 800, 30), "y_rect_px": rng.uniform(0, 600, 30), "side": "recto",
+                          "response": 1.0})
+    info = {"mode": "embossed", "sheet": {"found": True}, "light_evidence": {"peaks": 3, "coherence": 0.9}}
+
+    def trials(*args, **kwargs):
+        yield 8.0, found, info
+
+    monkeypatch.setattr(selfcal, "detect_at_auto_scale", trials)
+    img = np.clip(180 + rng.normal(0, 3, (600, 800)), 0, 255).astype(np.uint8)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(px_per_mm="auto").inspect(img, name="blank")
+    msg = str(exc.value)
+    assert msg.startswith("blank: ") and "only 3 spots on the sheet show a highlight beside a shadow" in msg, msg
+    assert "scale far off" not in msg, msg
