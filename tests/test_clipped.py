@@ -71,7 +71,9 @@ def test_a_cluster_of_oversized_dots_in_the_hot_spot_is_reported_not_offset_away
     offset to the others is theirs then, not clipping's, and must not be taken off (review of session 11:
     it was, and all 35 read 1.42-1.55 mm while 18 clean dots there were reported undersized)."""
     cond = SC.condition_by_name("hotspot")
-    first = SC.render_condition(cond, seed=9)
+    # (only the truth's image positions of this first render are used: they are the geometry's, the same at one
+    # sample a pixel as at the 3 x 3 of the scene inspected, which is rendered at its own ss below)
+    first = SC.render_condition(cond, seed=9, ss=1)
     t = pd.DataFrame(first.truth["dots"])
     h, w = first.image.shape[:2]
     # the hot spot's centre and width (scenes.render_condition)

@@ -112,13 +112,29 @@ def _diameter_errors(scene, res):
     return d["diameter_mm"].to_numpy()[i] - t["diameter_mm"].to_numpy()[j]
 
 
+@pytest.fixture(scope="module")
+def defocus_101():
+    """The matrix's defocus condition (a 0.2 mm disc, at its own 9 px/mm: edge widths in mm depend on it), seed
+    101: one render for the three tests that inspect it (each its own way: as it is, with a deconvolution that
+    reads the dots larger, without a PSF). render_condition is deterministic (test_scenes), so the same pixels
+    as the three renders they made before; each test inspects a copy of the image."""
+    return SC.render_condition(SC.condition_by_name("defocus"), seed=101)
+
+
+def _copy(scene):
+    import copy
+    import dataclasses
+
+    return dataclasses.replace(scene, image=scene.image.copy(), truth=copy.deepcopy(scene.truth))
+
+
 @pytest.mark.slow
-def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting():
+def test_blur_is_measured_and_its_bias_taken_off_without_overcorrecting(defocus_101):
     """Defocus (a 0.2 mm disc): the blur's bias is measured on the sheet and taken off; the
     diameters read within 0.02 mm of the truth (median; before session 16 +0.04) and none is a
     violation. A 0.3 mm disc is too much blur for a 0.1 mm tolerance: said so, naming the focus."""
     cond = SC.condition_by_name("defocus")  # at its own scale (9 px/mm): edge widths in mm depend on it
-    scene = SC.render_condition(cond, seed=101)
+    scene = _copy(defocus_101)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     blur = res.summary["detection"]["blur"]
     err = np.median(_diameter_errors(scene, res))
@@ -188,7 +204,7 @@ def test_the_psf_model_is_a_camera_views_and_no_wider_than_the_edges():
     assert "psf" not in blur and "psf_rejected" not in blur and "diameter_correction_mm" in blur, blur
 
 
-def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
+def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch, defocus_101):
     """Blur only moves a dot's steepest descent outwards: where the circles on the deconvolved image read larger
     than on the image (ringing on a sharp view: a held-out random capture read its diameters 0.17 mm larger and
     reported a false violation), the Gaussian probe's correction is taken instead, never a growth."""
@@ -197,7 +213,7 @@ def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
     from braillecheck.dots import base_circle as bc
 
     monkeypatch.setattr(bc, "wiener_deconvolve", lambda box, kernel: cv2.GaussianBlur(box, (0, 0), 2.0))
-    scene = SC.render_condition(SC.condition_by_name("defocus"), seed=101)
+    scene = _copy(defocus_101)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
     blur = res.summary["detection"]["blur"]
     assert "psf_rejected" in blur and "psf" not in blur, blur
@@ -205,7 +221,7 @@ def test_a_deconvolution_that_reads_the_dots_larger_is_not_taken(monkeypatch):
     assert not (res.violations["kind"] == "dot_diameter").any()
 
 
-def test_a_true_streak_is_taken_at_a_fine_scale_and_without_a_psf_the_probe_corrects():
+def test_a_true_streak_is_taken_at_a_fine_scale_and_without_a_psf_the_probe_corrects(defocus_101):
     """A 0.5 mm motion streak at 16.5 px/mm (a 12 MP view's rectified scale): the PSF's step response was judged
     against the edges' median width, which narrows in mm as the resolution grows, and the true streak was
     refused there (review 17: +0.139 mm left on the diameters, 37 % within U); judged against the edges' widest
@@ -219,7 +235,7 @@ def test_a_true_streak_is_taken_at_a_fine_scale_and_without_a_psf_the_probe_corr
     err = float(np.median(_diameter_errors(scene, res)))
     assert "psf" in blur and abs(blur["psf"]["motion_mm"] - 0.5) < 0.1, blur
     assert abs(err) < 0.03, err
-    scene = SC.render_condition(SC.condition_by_name("defocus"), seed=101)  # a 0.2 mm disc, 9 px/mm
+    scene = _copy(defocus_101)  # a 0.2 mm disc, 9 px/mm
     orig = bc.fit_psf
     try:
         bc.fit_psf = lambda *a, **k: None
