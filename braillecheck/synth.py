@@ -725,7 +725,9 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     if albedo is None:
         albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
     shade = np.ones_like(X)
-    ink = np.ones_like(X)
+    # the ink's factor (0.12 inside an ink dot, 1 elsewhere) only where a sheet has ink dots: elsewhere it is 1
+    # at every sample, and x * 1.0 is x exactly (two passes over the ~17 M samples less per sheet, the same floats)
+    ink = np.ones_like(X) if spec.ink and any(d["side"] == "recto" for d in dots) else None
     light = _light_vector(spec) if light is None else tuple(light)
     Hs, Ws = X.shape
     for d, (y0, y1, x0, x1) in zip(dots, boxes):
@@ -746,7 +748,7 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
                                pit=(d["side"] == "verso"))
             cur = shade[y0:y1, x0:x1]
             shade[y0:y1, x0:x1] = np.where(np.abs(s - 1) > np.abs(cur - 1), s, cur)
-    rad = np.where(valid, albedo * shade * ink, 0.3)
+    rad = np.where(valid, albedo * shade if ink is None else albedo * shade * ink, 0.3)
     return _sensor(_downsample(rad, ss), sensor, rng)
 
 
