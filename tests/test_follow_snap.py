@@ -82,3 +82,37 @@ def test_many_points_at_once_read_as_one_by_one_ties_included():
             assert tuple(int(a[i]) for a in got[:4]) == want[:4] and got[4][i] == want[4]
             assert (np.isnan(got[5][i]) and want[5] is None) or got[5][i] == want[5]
             assert snap_site(u[i], v[i], line_v, PITCHES, TOL, NEW_TOL, with_new=True) == want
+
+
+
+def test_placed_dots_neighbours_are_the_kd_trees_to_the_bit():
+    """follow.PlacedDots.query (every dot's distance for a few points) gives cKDTree.query's distances bit for bit
+    and its neighbours in its order where their distances differ, past the last dot too (inf, len); local_affine
+    with it is local_affine with the tree, on jittered dots and on an exact grid asked at points between its dots
+    (equal distances: the tree's order, asked again); _nearest_mm is the root of the least sum of squares."""
+    from scipy.spatial import cKDTree
+
+    from braillecheck.lattice import follow as fo
+
+    rng = np.random.default_rng(7)
+    grid = np.stack(np.meshgrid(np.arange(40) * 2.5, np.arange(30) * 2.5), -1).reshape(-1, 2)
+    jittered = grid + rng.normal(0, 0.05, grid.shape)
+    for pts, q in ((jittered, jittered[rng.choice(len(grid), 12)] + rng.normal(0, 0.7, (12, 2))),
+                   (grid[:80], grid[rng.choice(80, 12)] + [1.25, 0.0])):
+        dots = fo.PlacedDots(pts)
+        for k in (1, 5, 25, len(pts) + 3):
+            d, i = dots.query(q, k)
+            d_ref, i_ref = (a.reshape(12, k) for a in cKDTree(pts).query(q, k=k))
+            assert np.array_equal(d, d_ref)
+            # (the k nearest are one set where the k + 1 nearest's distances all differ)
+            with np.errstate(invalid="ignore"):  # (inf - inf past the last dot)
+                distinct = (np.diff(cKDTree(pts).query(q, k=k + 1)[0], axis=1) > 0).all(1)
+            assert np.array_equal(i[distinct], i_ref[distinct])
+            assert (i[:, len(pts):] == len(pts)).all()
+        with_dots = fo.local_affine(q, pts, pts * 0.5, dots, with_reach=True)
+        with_tree = fo.local_affine(q, pts, pts * 0.5, cKDTree(pts), with_reach=True)
+        assert with_dots[1].all() and all(np.array_equal(a, b) for a, b in zip(with_dots, with_tree))
+        others = pts[:20]
+        ref = np.sqrt(((q[:, None, :] - others[None, :, :]) ** 2).sum(2)).min(1)
+        assert np.array_equal(fo._nearest_mm(q, others), ref)
+    assert np.isinf(with_dots[2]).all()  # (on the grid every point's neighbours tie: no reach kept)

@@ -31,6 +31,9 @@ GLOBAL_SNAP = 0.2
 K_NEIGHBOURS = 24
 #: wave radii (in dot pitches): candidates are the unplaced dots this close to a placed one
 WAVES = (1.7, 2.8, 5.0, 8.0, 12.0)
+#: :class:`PlacedDots` finds neighbours by every placed dot's distance while the points asked about times the
+#: placed dots are at most this many (a wave's few fresh dots: no KD-tree of the placed dots built for them)
+BRUTE_PAIRS = 100_000
 
 REASONS = {
     "isolated": "no placed braille dot within 12 dot pitches (a mark away from the text)",
@@ -49,14 +52,63 @@ def site_uv(line, cell, column, slot, pitches) -> np.ndarray:
                      np.asarray(line) * line_mm + np.asarray(slot) * dot_v_mm], 1)
 
 
-def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, tree: cKDTree,
+class PlacedDots:
+    """The placed dots' positions (K, 2; mm) with :meth:`query`, cKDTree's k nearest neighbours: by every dot's
+    distance for a few points (:data:`BRUTE_PAIRS`), by a KD-tree built on first need otherwise (:attr:`tree`).
+
+    The distances are the tree's to the bit (``sqrt(dx * dx + dy * dy)``, as cKDTree sums the squares of a 2-D
+    point's differences), and so are the neighbours wherever their distances differ; of neighbours at equal
+    distances the tree may return another order or, at the k-th, another one of them (:func:`local_affine`
+    asks :attr:`tree` again where distances tie, as it did)."""
+
+    def __init__(self, xy: np.ndarray):
+        self.xy = xy
+        self._tree = None
+
+    @property
+    def tree(self):
+        """scipy's cKDTree of the dots (built once, on first use)."""
+        if self._tree is None:
+            self._tree = cKDTree(self.xy)
+        return self._tree
+
+    def query(self, xy: np.ndarray, k: int):
+        """(distances (M, k), indices (M, k)) of the `k` nearest dots to each of the points `xy` (M, 2), nearest
+        first; past the last dot inf and len(self.xy), as cKDTree.query with k > 1."""
+        n = len(self.xy)
+        if len(xy) * n > BRUTE_PAIRS or n == 0:
+            dist, idx = self.tree.query(xy, k=k)
+            return dist.reshape(len(xy), k), idx.reshape(len(xy), k)
+        dx = xy[:, None, 0] - self.xy[None, :, 0]
+        dy = xy[:, None, 1] - self.xy[None, :, 1]
+        d2 = dx * dx
+        d2 += dy * dy
+        kk = min(k, n)
+        idx = np.argpartition(d2, kk - 1, axis=1)[:, :kk] if kk < n else np.broadcast_to(np.arange(n), d2.shape)
+        part = np.take_along_axis(d2, idx, 1)
+        order = np.argsort(part, axis=1, kind="stable")
+        idx = np.take_along_axis(idx, order, 1)
+        dist = np.sqrt(np.take_along_axis(part, order, 1))
+        if kk < k:
+            dist = np.concatenate([dist, np.full((len(xy), k - kk), np.inf)], 1)
+            idx = np.concatenate([idx, np.full((len(xy), k - kk), n)], 1)
+        return dist, idx
+
+
+def _tree_of(tree):
+    """The KD-tree itself of a :class:`PlacedDots` (or of a cKDTree: itself)."""
+    return tree.tree if isinstance(tree, PlacedDots) else tree
+
+
+def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, tree,
                  k: int = K_NEIGHBOURS, min_spread_mm: float = 1.0, with_reach: bool = False):
     """Lattice coordinates of the points `xy` (M, 2) from an affine map fitted to their `k` nearest
     placed neighbours. Returns (uv (M, 2), ok (M,)): not ok where the neighbours lie on one line
     (their spread across it under `min_spread_mm`), which leaves the map undetermined; with
     `with_reach` also reach (M,) mm: a point's uv stays what it is while no other placed dot comes
     this close to it (its farthest neighbour in the fit; -inf where not known: not ok, a tie
-    in the neighbours' distances, or fewer placed dots than the neighbours it needed)."""
+    in the neighbours' distances, or fewer placed dots than the neighbours it needed). `tree`: a cKDTree of
+    `placed_xy` or their :class:`PlacedDots`."""
     m = len(xy)
     uv = np.full((m, 2), np.nan)
     ok = np.zeros(m, bool)
@@ -72,11 +124,11 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
             distinct = (np.diff(dist, axis=1) > 0).all(1)
             far_mm = dist[:, kk - 1]
             idx = np.ascontiguousarray(idx[:, :kk])
-            if not distinct.all():
-                _, again = tree.query(xy[todo[~distinct]], k=kk)
+            if not distinct.all():  # (the tree's own order of equally near neighbours, as before)
+                _, again = _tree_of(tree).query(xy[todo[~distinct]], k=kk)
                 idx[~distinct] = again.reshape(-1, kk)
         else:
-            _, idx = tree.query(xy[todo], k=kk)
+            _, idx = _tree_of(tree).query(xy[todo], k=kk)
             idx = idx.reshape(len(todo), kk)
         P = placed_xy[idx] - xy[todo, None, :]  # centred on the point: its uv is the intercept
         Q = placed_uv[idx]
@@ -273,7 +325,7 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
     placed_uv[is_placed] = _lattice_uv(labels[is_placed], line_v, pitches)
     new_since = np.nonzero(is_placed)[0].tolist()  # placed since the kept state was brought up to date
     wave = 0
-    tree, tree_of = None, -1  # a tree of the placed dots, and how many were placed when it was built
+    tree, tree_of = None, -1  # the placed dots (PlacedDots), and how many were placed when it was made
     while wave < len(WAVES):
         placed = np.nonzero(is_placed)[0]
         free = np.nonzero(~is_placed)[0]
@@ -293,8 +345,8 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
         close = near_mm[free] <= radius_mm
         edge = np.abs(near_mm[free] - radius_mm) <= 1e-9 * radius_mm  # within rounding: as the tree measures it
         if edge.any():
-            tree = cKDTree(xy_mm[placed]) if tree is None else tree
-            close[edge] = tree.query(xy_mm[free[edge]], k=1)[0] <= radius_mm
+            tree = PlacedDots(xy_mm[placed]) if tree is None else tree
+            close[edge] = tree.query(xy_mm[free[edge]], 1)[0][:, 0] <= radius_mm
         cand = free[close & (tried_at[free] != len(placed))]
         puv = placed_uv[placed]
         far = False
@@ -317,8 +369,8 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
             uv = kept_uv[cand]
             ok = kept.copy()
             if len(fresh):
-                tree = cKDTree(xy_mm[placed]) if tree is None else tree
-                uv_f, ok_f, reach_f = local_affine(xy_mm[fresh], xy_mm[placed], puv, tree, with_reach=True)
+                tree = PlacedDots(xy_mm[placed]) if tree is None else tree
+                uv_f, ok_f, reach_f = local_affine(xy_mm[fresh], tree.xy, puv, tree, with_reach=True)
                 uv[~kept], ok[~kept] = uv_f, ok_f
                 kept_uv[fresh], kept_reach[fresh], kept_site_at[fresh] = uv_f, reach_f, -1
         tried_at[cand] = len(placed)
@@ -404,4 +456,9 @@ def _nearest_mm(xy: np.ndarray, others: np.ndarray, cap_mm: float = np.inf) -> n
     it are the same)."""
     if len(others) > 32:
         return cKDTree(others).query(xy, k=1, distance_upper_bound=cap_mm)[0]
-    return np.sqrt(((xy[:, None, :] - others[None, :, :]) ** 2).sum(2)).min(1)
+    # (the root of the least sum of squares: the least root, sqrt being monotonic and correctly rounded)
+    dx = xy[:, None, 0] - others[None, :, 0]
+    dy = xy[:, None, 1] - others[None, :, 1]
+    d2 = dx * dx
+    d2 += dy * dy
+    return np.sqrt(d2.min(1))
