@@ -1,6 +1,9 @@
 """The lattice followed over a bent, angled or partly unreadable sheet (#16), on dot sets with known labels."""
 
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 
 from braillecheck import braille as B
@@ -138,6 +141,31 @@ def test_an_upside_down_curled_page_is_turned_and_an_upright_one_is_not():
     assert turned == 0
     _, _, _, turned, how = fit_oriented(-p)
     assert turned == 180, how
+
+
+def test_a_short_page_of_full_lines_turned_round_is_turned_back():
+    """The bundled English sheet: seven lines, nearly all full, so they start and end as raggedly (first cells'
+    spread 0.76, last cells' 0.82) and the margins cannot tell up from down; its top row holds 1.43 times the bottom
+    row's dots. Turned round (or a quarter turn the wrong way), the margins' coin flip vetoed the rows and it was read
+    upside down and passed (a new user, session 18)."""
+    text = (Path(__file__).resolve().parents[1] / "sample_data" / "sheet-clean.brf").read_text()
+    p = photographed(text_page(text), bow_mm=0.0)
+    _, _, _, turned, _ = fit_oriented(p)
+    assert turned == 0
+    _, _, _, turned, how = fit_oriented(-p)
+    assert turned == 180, how
+    # the photo's reading turned round: its margins tipped to 'start together' by a hair (a dot missed at a line's
+    # end), its rows 98 and 140 dots: read as it lay. The rows decide where the margins do not
+    from braillecheck.lattice.orientation import upside_down
+
+    first, last = [0, 0, 0, 0, 0, 0, 1], [19, 20, 19, 20, 20, 19, 20]
+    rows = []
+    for line, (a, b) in enumerate(zip(first, last)):
+        rows += [(line, a, 1), (line, b, 3)]
+    table = pd.DataFrame(rows, columns=["line", "cell", "dot"])
+    table = pd.concat([table, pd.DataFrame({"line": 0, "cell": 5, "dot": [1] * (98 - 7) + [3] * (140 - 7)})])
+    flip, how = upside_down(table)
+    assert flip and "top row 98 dots, bottom row 140; lines start and end as raggedly" == how, how
 
 
 @pytest.mark.slow

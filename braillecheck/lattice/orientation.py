@@ -14,6 +14,12 @@ from .model import LatticePrior
 TURN_MARGIN = 0.05
 #: the bottom row holding this many times the top row's dots turns a sheet on its own
 BOTTOM_ALONE = 1.5
+#: where the lines start and end equally raggedly (their first and last cells' spreads within ALIGN_MARGIN_CELLS:
+#: a short page of full lines), the margins do not vote, and the rows turn the sheet at this ratio (between the
+#: 1.15 both cues need and BOTTOM_ALONE; the bundled English sheet turned: 1.43, read upside down and passed; the
+#: upright DSBI pages' bottom rows hold at most 1.16 times the top's)
+BOTTOM_UNDECIDED = 1.3
+ALIGN_MARGIN_CELLS = 0.5
 #: the turned reading is not fitted in full when, on the dots within PATCH_RADIUS_MM of the
 #: sheet's median dot, one rigid lattice puts at least this much smaller a share of them on its
 #: rows and cell columns turned than as the sheet lies (on the 26 DSBI pages the full fits'
@@ -133,13 +139,19 @@ def upside_down(assignments) -> tuple[bool, str]:
     so (bottom row used 15 % more than the top, and lines ending together), or the rows alone by
     far (BOTTOM_ALONE): on the upright DSBI pages (Chinese braille) the top row holds 0.86-2.1
     times the bottom row's dots, and the margins of a page of short lines or centred headings
-    can start raggedly.
+    can start raggedly. Where the lines start and end as raggedly (:data:`ALIGN_MARGIN_CELLS`), the rows decide
+    at :data:`BOTTOM_UNDECIDED`.
     """
     a = assignments[assignments["line"] >= 0]
     top = int(a["dot"].isin([1, 4]).sum())
     bottom = int(a["dot"].isin([3, 6]).sum())
     first = a.groupby("line")["cell"].min()
     last = a.groupby("line")["cell"].max()
-    left_aligned = float(first.std() if len(first) > 1 else 0.0) <= float(last.std() if len(last) > 1 else 0.0)
-    flip = bottom > BOTTOM_ALONE * top or (bottom > 1.15 * top and not left_aligned)
-    return flip, f"top row {top} dots, bottom row {bottom}; lines {'start' if left_aligned else 'end'} together"
+    spread_first = float(first.std() if len(first) > 1 else 0.0)
+    spread_last = float(last.std() if len(last) > 1 else 0.0)
+    left_aligned = spread_first <= spread_last
+    undecided = abs(spread_first - spread_last) < ALIGN_MARGIN_CELLS
+    flip = (bottom > BOTTOM_ALONE * top or (bottom > 1.15 * top and not left_aligned)
+            or (bottom > BOTTOM_UNDECIDED * top and undecided))
+    margins = "start and end as raggedly" if undecided else f"{'start' if left_aligned else 'end'} together"
+    return flip, f"top row {top} dots, bottom row {bottom}; lines {margins}"
