@@ -141,6 +141,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     detector = choose_detector(settings.detector, mode)
     info["detector"] = detector.value
     light_unit = responses = None
+    steep_ink = False  # an embossed sheet under a light too steep for its matched reading, read as ink
     pits_only = tuple(sides) == ("verso",)  # the verso alone inspected: the user says the sheet shows pits
     if mode is not Mode.INK:
         info["light_evidence"] = {}
@@ -158,9 +159,16 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     if detector is Detector.MATCHED:
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
                                                          responses, settings, info)
-        if steep_light_failed(info, response, settings, pits_only):  # ink after all: the sheet is read as before
+        steep_ink = steep_light_failed(info, response, settings, pits_only)
+        if steep_ink:  # ink after all: the sheet is read by its dark marks, the dots' shaded walls
             mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None
             info.update(mode=mode.value, detector=detector.value)
+            if "too steep" in info["ink_check"]["read_as"]:
+                info.setdefault("warnings", []).append(
+                    "the light is too steep for the dots' highlight (an embossed reading kept too few of the sheet's "
+                    "dark marks: see detection.ink_check): read as ink, by each dot's shaded wall; positions and "
+                    "pitches hold, diameters are the shading's; lower the light to 25-45 deg above the paper for "
+                    "the dots' own edges")
         else:
             _warn_weak_sign(info, settings, pits_only)
     if detector is not Detector.MATCHED:
@@ -202,6 +210,8 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
         share = np.concatenate([share, np.zeros(len(others_px))])
         edge_share = np.concatenate([edge_share, np.zeros(len(others_px))])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
+    if mode is Mode.INK and pits_only and steep_ink:  # the user says the sheet shows pits: its dark marks are theirs
+        dots["side"] = "verso"
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     # the base circle's centre of a matched dot (its centre is the template peak's): dots.lean's blend
     dots["x_circle_px"], dots["y_circle_px"] = circle[:, 0], circle[:, 1]

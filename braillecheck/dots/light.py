@@ -21,6 +21,14 @@ STEEP_LIGHT_ASYMMETRY = 0.1
 #: of dot (:func:`two_kinds_seen`): interpoint, light 54.5 deg, capture_random seed 43: 0.072 against 0.37;
 #: one kind (the matrix's elevation_60): the two within a few per cent
 TWO_KINDS_SHARE = 0.5
+#: an embossed reading under a steep light holds together where it keeps at least this share as many dots of the
+#: sheet's kind as the ink check found dark marks (each dot's shaded wall is one; :func:`steep_light_failed`). A
+#: Lambertian wall of slope a lit from an elevation e gains sin(e + a) - sin(e) over the paper: nothing once
+#: e >= 90 - a / 2 (70 deg for the cap's 40 deg walls), where its shaded side still darkens by sin(e) - sin(e - a),
+#: 0.44. The matched detector asks a dot for its highlight: light 65 deg high, the nominal sheet kept 311-323 of its
+#: 362 dots (86-89 %: read and passed with the rest missing), 70 deg 27 (7.5 %) or a scattered few (refused as
+#: "scale far off"); read as ink, its dark marks, 100 % (rms 0.005-0.007 mm). Light 60 deg: 362 of 362.
+STEEP_KEPT_SHARE = 0.9
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -341,9 +349,15 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
         return False
     bumps, pits = int((response >= 0).sum()), int((response < 0).sum())
     kind, other = (pits, bumps) if majority_are_pits else (bumps, pits)
-    if kind >= other:
+    marks = int(check.get("dots", 0))
+    if kind < other:
+        check["read_as"] = "ink (read as embossed, its dots came out of the other sign: not a sheet of one kind)"
+    elif kind < STEEP_KEPT_SHARE * marks:
+        # the dots show no highlight (the light too steep for their walls): the matched detector misses most
+        check["read_as"] = (f"ink (read as embossed, {kind} dots of the sheet's kind were kept against its {marks} "
+                            f"dark marks, {STEEP_KEPT_SHARE:.0%} needed: the light too steep for the dots' highlight)")
+    else:
         return False
-    check["read_as"] = "ink (read as embossed, its dots came out of the other sign: not a sheet of one kind)"
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
         info.pop(key, None)
     return True
