@@ -330,8 +330,11 @@ class Inspector:
         later: dict = {}
         # (a colour camera view: the paper's colour helps find its edge on a desk of its brightness)
         small_colour = sheet_colour(rectifier, colour.get("bgr")) if rectified is None and not self.auto_scale else None
-        found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides, return_sheet=True,
-                                         keep=kept, later=later, colour=small_colour)
+        try:
+            found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides,
+                                             return_sheet=True, keep=kept, later=later, colour=small_colour)
+        except InspectionFailed as exc:  # (the detector's refusals: a light too steep for the dots) named
+            raise InspectionFailed(f"{name}: {exc}") from None
         diameters = later.get("diameters")
 
         def diameters_in(frame: pd.DataFrame, rows=None) -> None:  # the later diameters into frame and info
@@ -809,6 +812,10 @@ class Inspector:
                       "opposite side do: if the light comes from another side, give that side")
                    + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
         threshold = self.dot_options.threshold
+        if not why and "too steep" in (info.get("ink_check") or {}).get("read_as", ""):
+            # read as ink for want of a highlight (dots.light.steep_light_failed), and that reading did not hold
+            why = ("the light is too steep for the dots' highlight (read as ink, by their shaded walls, as an "
+                   "embossed reading kept too few dots): lower the light to 25-45 deg above the paper")
         if not why and info.get("detector") == "threshold" and threshold not in ("otsu", "adaptive"):
             why = (f"the fixed threshold {threshold} may not suit this image: try threshold='otsu' (or "
                    "threshold='adaptive'), or for embossed dots detector='matched'")

@@ -8,14 +8,14 @@ import numpy as np
 import pandas as pd
 
 from ..background import Background
-from ..errors import BrailleCheckError
+from ..errors import BrailleCheckError, InspectionFailed
 from ..lazy_scipy import map_coordinates
 from ..options import Detector, DotOptions, DotSettings, Mode
 from .base_circle import refine_dots
 from .clipped import clipping_warning
 from .contrast import local_contrast
 from .filters import shrink, shrink_mask
-from .light import ink_or_steep_light, light_direction, steep_light_failed
+from .light import ink_or_steep_light, light_direction, steep_light_failed, too_steep_for_two_kinds
 from .matched import matched_candidates
 from .not_braille import edge_lines, edge_rows, straight_lines
 from .peaks import merge_close
@@ -138,6 +138,10 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
         mode = ink_or_steep_light(small_contrast, small_px_per_mm, settings.nominal_diameter_mm, info)
     info["mode"] = mode.value
+    steep = too_steep_for_two_kinds(info, settings)
+    if steep:  # bumps and pits under a light too steep for their highlight: neither reading holds
+        info["refused"] = steep
+        raise InspectionFailed(steep)
     detector = choose_detector(settings.detector, mode)
     info["detector"] = detector.value
     light_unit = responses = None
@@ -166,9 +170,8 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
             if "too steep" in info["ink_check"]["read_as"]:
                 info.setdefault("warnings", []).append(
                     "the light is too steep for the dots' highlight (an embossed reading kept too few of the sheet's "
-                    "dark marks: see detection.ink_check): read as ink, by each dot's shaded wall; positions and "
-                    "pitches hold, diameters are the shading's; lower the light to 25-45 deg above the paper for "
-                    "the dots' own edges")
+                    "dark marks: see detection.ink_check): read as ink, by each dot's shaded wall, which does not "
+                    "tell bumps from pits; to read the dots' relief, lower the light to 25-45 deg above the paper")
         else:
             _warn_weak_sign(info, settings, pits_only)
     if detector is not Detector.MATCHED:

@@ -29,6 +29,14 @@ TWO_KINDS_SHARE = 0.5
 #: 362 dots (86-89 %: read and passed with the rest missing), 70 deg 27 (7.5 %) or a scattered few (refused as
 #: "scale far off"); read as ink, its dark marks, 100 % (rms 0.005-0.007 mm). Light 60 deg: 362 of 362.
 STEEP_KEPT_SHARE = 0.9
+#: a sheet with both kinds of dot (:func:`two_kinds_seen`) under a steep light is read where its dots' median patch
+#: (turned to one sense, paper at 0) keeps a highlight of at least this share of its shade (``highlight_over_shade``:
+#: the patch's brightest contrast over its darkest). Rendered nominal sheets, one kind or interpoint alike: light 60
+#: deg high 0.22 (interpoint read at 100 %), 65 deg 0.16-0.17 (interpoint read at 86-89 %, one kind by the count
+#: rule above), 70 deg 0.11, 80 deg 0.04 (interpoint read at 0-7 %); capture_random's interpoint seeds at 54.5-59.2
+#: deg 0.24-0.29 (read at 100 %). Under it the two kinds' dark marks cannot be told apart as ink either: refused
+#: (:func:`too_steep_for_two_kinds`)
+STEEP_MIN_HIGHLIGHT = 0.19
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -268,7 +276,7 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
     if len(darkest):
         depth = -smooth[darkest[:, 1], darkest[:, 0]]
         darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
-    aligned = as_they_lie = 0.0
+    aligned = as_they_lie = highlight = 0.0
     if len(darkest) >= SIGN_CUE_MIN_DOTS:
         yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
         asymmetry = _asymmetry(np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx],
@@ -277,10 +285,13 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
         # make an odd pattern of its own on ink), as they lie and each turned to the principal odd pattern's sense
         patches = _patches(contrast, darkest.astype(np.float64) + _subpixel_offsets(smooth, darkest), h)
         as_they_lie = _asymmetry(np.median(patches, axis=0))
-        aligned = _asymmetry(np.median(_aligned_patches(patches), axis=0))
+        turned = np.median(_aligned_patches(patches), axis=0)
+        aligned = _asymmetry(turned)
+        highlight = float(turned.max() / max(-float(turned.min()), 1e-12))
     embossed = max(asymmetry, aligned) >= STEEP_LIGHT_ASYMMETRY
     info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3),
                          "subpixel_asymmetry": round(as_they_lie, 3), "aligned_asymmetry": round(aligned, 3),
+                         "highlight_over_shade": round(highlight, 3),
                          "needed": STEEP_LIGHT_ASYMMETRY, "read_as": "embossed (steep light)" if embossed else "ink"}
     return Mode.EMBOSSED if embossed else Mode.INK
 
@@ -332,6 +343,21 @@ def _aligned_patches(patches: np.ndarray) -> np.ndarray:
     out = patches.copy()
     out[against] = patches[against, ::-1, ::-1]
     return out
+
+
+def too_steep_for_two_kinds(info: dict, settings) -> str | None:
+    """The refusal's message for a sheet with both kinds of dot under a light too steep for their highlight
+    (:data:`STEEP_MIN_HIGHLIGHT`), else None. The matched detector finds a dot by its highlight: without it most
+    dots are missed, and read as ink a bump's dark mark and a pit's are the same. Only where the ink check ran
+    (the contrast looked like ink) and the detector and mode are auto."""
+    check = info.get("ink_check")
+    if (not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto"
+            or not two_kinds_seen(check) or check.get("highlight_over_shade", 1.0) >= STEEP_MIN_HIGHLIGHT):
+        return None
+    return (f"the light is too steep: the dots show almost no highlight (brightest {check['highlight_over_shade']:.2f} "
+            f"of their shade, {STEEP_MIN_HIGHLIGHT:g} needed), and with bumps and pits on the "
+            "sheet their shaded walls alone do not tell the two apart; lower the light to 25-45 deg above the paper "
+            "(60 at most)")
 
 
 def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_pits: bool = False) -> bool:
