@@ -325,3 +325,62 @@ def test_an_interpoint_sheet_under_a_steep_light_reads_both_sides(seed, turned):
     e = SC.evaluate(scene, res)
     assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
     assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.02
+
+
+def test_a_steep_light_reading_that_keeps_too_few_of_the_dark_marks_falls_back_to_ink():
+    """Under a light 65-80 deg high the dots show no highlight and the matched detector keeps few of them, all of
+    the sheet's kind (nominal sheet, 70 deg: 27 of 362, read and passed at 7.5 % recall on main): the embossed
+    reading must keep 90 % as many dots of the sheet's kind as the ink check found dark marks."""
+    from braillecheck.dots.light import STEEP_KEPT_SHARE, steep_light_failed
+    from braillecheck.options import DotSettings
+
+    settings = DotSettings.parse(None)
+    marks = 100
+    check = {"read_as": "embossed (steep light)", "dots": marks}
+    kept = np.ones(int(STEEP_KEPT_SHARE * marks))
+    assert not steep_light_failed({"ink_check": dict(check)}, kept, settings)
+    info = {"ink_check": dict(check), "light": "auto", "light_vector": [0, -1]}
+    assert steep_light_failed(info, kept[:-1], settings)
+    assert "too steep" in info["ink_check"]["read_as"] and "light" not in info, info
+    assert steep_light_failed({"ink_check": dict(check)}, -kept[:-1], settings, majority_are_pits=True)
+    assert not steep_light_failed({"ink_check": dict(check)}, -kept, settings, majority_are_pits=True)
+
+
+@pytest.mark.parametrize("face,elevation_deg,seed", [("front", 70.0, 3), ("back", 75.0, 4)])
+def test_a_one_kind_sheet_under_a_light_too_steep_for_its_highlight_is_read_by_its_dark_marks(face, elevation_deg,
+                                                                                              seed):
+    """A one-kind sheet lit from 70-75 deg above the paper: its walls turned to the light gain nothing over the
+    paper (sin(e + a) - sin(e) <= 0 for 40 deg walls), the shaded ones still darken. On main the nominal sheet read
+    at 7.5 % recall and passed, or was refused as "scale far off". It is read as ink by the shaded walls, with a
+    warning that says the light is too steep; a sheet seen from its back (side='verso') keeps its pits' side."""
+    from braillecheck import scenes as SC
+    from braillecheck.pipeline import Inspector
+
+    cond = SC.condition_by_name("nominal").replace(name="steep", width_px=1200, height_px=900, share=0.9, face=face,
+                                                   light_elevation_deg=elevation_deg, light_azimuth_deg=30.0)
+    scene = SC.render_condition(cond, seed=seed)
+    side = "verso" if face == "back" else "recto"
+    res = Inspector(calibration=scene.camera_model(), side=side).inspect(scene.image)
+    det = res.summary["detection"]
+    assert det["mode"] == "ink" and "too steep" in det["ink_check"]["read_as"], det.get("ink_check")
+    assert any("too steep" in w and "lower the light" in w for w in res.summary["warnings"]), res.summary["warnings"]
+    assert set(res.dots["side"]) == {side} if "side" in res.dots else res.summary["side"] == side
+    e = SC.evaluate(scene, res)
+    assert e["recall"] >= 0.995 and e["precision"] >= 0.995, e
+    assert np.sqrt(np.mean(np.square(e["resid"]))) < 0.015 and e["violations"] == 0, e
+
+
+def test_interpoint_under_a_light_too_steep_for_its_highlight_is_refused_with_what_to_do():
+    """Interpoint lit from 70 deg above the paper: read on main at 0-7 % recall with 31-51 false violations, or
+    refused as "the 56 dots do not form a braille lattice". Without a highlight the matched detector misses most
+    dots, and as ink a bump's dark mark and a pit's are the same: refused, saying the light is too steep and to
+    lower it. (The 58 deg sheet above reads both sides.)"""
+    from braillecheck import scenes as SC
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    cond = SC.condition_by_name("interpoint").replace(name="interpoint_too_steep", width_px=1200, height_px=900,
+                                                      share=0.9, light_elevation_deg=70.0, light_azimuth_deg=200.0)
+    scene = SC.render_condition(cond, seed=11)
+    with pytest.raises(InspectionFailed, match="too steep.*lower the light"):
+        Inspector(calibration=scene.camera_model(), side="both").inspect(scene.image)
