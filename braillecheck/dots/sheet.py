@@ -384,13 +384,17 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     # detector's filters keep their dots' support inside the data). The paper's own edge, where
     # it meets the data's border, still erodes what was carried.
     # Next to that border the smoothing cannot see a strip of table narrower than its window: there
-    # a pixel is paper only when its own brightness is the sheet's nearby (within BORDER_PAPER_LOG;
-    # a dark table is over 1 darker)
+    # a pixel is paper only when its brightness is the sheet's nearby (within BORDER_PAPER_LOG; a dark
+    # table is over 1 darker), taken over the SMOOTH_MM median (the data's border filled from its nearest
+    # pixel, so a strip of table along it, however narrow, is the median's majority there): under a light
+    # as low as 15 deg a dot and its shadow are a dark blob 1.5 by 3 mm, 0.53 darker at this scale, that a
+    # 3 x 3 median kept and the margin then cut a 5-mm hole round (capture_random seed 692: 5 dots lost 1-3
+    # mm from the frame's edge)
     strip_px = int(np.ceil(SMOOTH_MM / 2 * work_px_per_mm)) + 1
     box = np.ones((2 * strip_px + 1,) * 2, np.uint8)
     border_strip = small_valid & ~cv2.erode(small_valid.astype(np.uint8), box, borderType=cv2.BORDER_CONSTANT,
                                             borderValue=0).astype(bool)
-    paper_like = np.abs(cv2.medianBlur(log, 3) - local) <= BORDER_PAPER_LOG  # (3 x 3: a dot is no table)
+    paper_like = np.abs(median - local) <= BORDER_PAPER_LOG
     if colour_like is not None:
         paper_like &= colour_like
     carried = (region & ~border_strip) | (border_strip & paper_like & (cv2.dilate(region.astype(np.uint8), box) > 0))
