@@ -254,6 +254,51 @@ def test_a_sheet_cut_by_the_frame_reaches_the_frame_and_stays_clear_of_its_own_e
     assert not scan[truth0.shape[0] // 3, :margin_px].any()
 
 
+def test_dots_shadowed_by_a_low_light_next_to_the_frame_keep_their_sheet():
+    # capture_random seed 692 (a 15 deg light, the sheet cut by the frame): a dot and its shadow, 1.5 x 3 mm and
+    # half the paper's brightness, 1-3 mm from the frame's edge, were taken for a strip of table there, and the
+    # margin cut a hole of 5 mm round each: 5 dots lost
+    view, truth0 = _view(0.5, "dark", place="corner")
+    img, truth, valid = _camera_view(view, truth0)
+    pad = 40
+    rows, cols = np.nonzero(truth)
+    spots = [(pad + 4 + int(1.0 * PX_PER_MM * k), int(y)) for k, y in ((0, 300), (1, 420), (2, 540))]
+    for x, y in spots:  # the light from the right: the lit half towards it, the shadow running into the frame
+        img[y - 3:y + 3, x:x + 3] *= 1.4
+        img[y - 3:y + 3, max(pad, x - 12):x] *= 0.45
+    sheet = find_sheet(img, valid, PX_PER_MM).mask
+    for x, y in spots:
+        assert sheet[y - 4:y + 5, x - 4:x + 5].all(), (x, y)
+    # the paper's own edges still keep the margin
+    margin_px = int(2.0 * PX_PER_MM)
+    assert not sheet[(pad + rows.max()) // 2, cols.max() + 1 - margin_px:].any()
+
+
+def test_a_row_of_dots_whose_shadows_join_under_a_grazing_light_is_not_an_edge():
+    # capture_random seeds 357, 363 (a 16-20 deg light on a sheet curled away from it): along the light each
+    # dot's shadow, 3-4 mm long, reaches the next dot, and a row of 9 was taken for a straight line of contrast
+    from braillecheck.dots.not_braille import edge_lines
+
+    ppm = 8.0
+    h, w = 240, 480  # 30 x 60 mm
+    contrast = np.random.default_rng(5).normal(0, 0.01, (h, w)).astype(np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    xs = [6 + c * 6.0 + dx for c in range(8) for dx in (0, 2.5)]  # dots 3 and 6 of 8 cells, 45 mm
+    for x in xs:  # the light from the left: the lit half, then the shadow 3.5 mm long behind the dot
+        near = np.abs(yy / ppm - 25.0) < 0.7
+        contrast[near & (np.abs(xx / ppm - (x - 0.35)) < 0.35)] += 0.4
+        contrast[near & (xx / ppm >= x) & (xx / ppm < x + 3.5)] -= 0.3
+    # and another sheet's edge under it: its thin shadow, tilted 30 deg to the light
+    on = np.abs((yy / ppm - 2.0) - np.tan(np.radians(30)) * (xx / ppm - 5.0)) < 0.1
+    contrast[on & (xx / ppm > 5) & (xx / ppm < 40)] -= 0.4
+    xy = np.array([(x, 25.0) for x in xs] + [(10.0, 2.0 + np.tan(np.radians(30)) * 5.0 - 0.5),
+                                              (30.0, 2.0 + np.tan(np.radians(30)) * 25.0 + 0.4)]) * ppm
+    reject, lines = edge_lines(pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]}), contrast,
+                               np.ones((h, w), bool), ppm, ppm)
+    assert not reject[:len(xs)].any()
+    assert reject[len(xs):].all() and lines
+
+
 def test_detections_on_a_long_straight_line_are_not_braille_however_far_apart():
     from braillecheck.dots.not_braille import edge_lines
 

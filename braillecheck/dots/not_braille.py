@@ -82,8 +82,9 @@ def edge_rows(dots: pd.DataFrame, px_per_mm: float, min_pitch_mm: float) -> tupl
 
 
 
-#: an unbroken straight line of contrast at least this long is a paper edge or a crease (no braille
-#: mark is: a row of dots breaks between them, at least 1 mm at every standard's dot pitch)
+#: an unbroken straight line of contrast of one sign at least this long is a paper edge or a crease (no
+#: braille mark is: a row of dots breaks between them, at least 1 mm at every standard's dot pitch, and
+#: where a grazing light's shadows bridge that paper the next dot's highlight breaks the shadow)
 MIN_LINE_MM = 20.0
 #: gaps in such a line up to this are bridged (noise), mm
 LINE_GAP_MM = 0.3
@@ -161,16 +162,30 @@ def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: 
 
     The pixels whose contrast stands out of the noise (:data:`LINE_SIGMA`), and the straight runs
     of them at least :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic
-    Hough transform). Needs only the image: it can run while the dots are detected.
+    Hough transform), each sign of the contrast on its own. Needs only the image: it can run while the
+    dots are detected.
     """
-    import cv2
-
     values = contrast[sheet]
     if values.size < 100:
         return None
     sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+    # each sign on its own: an edge's shadow, or its highlight, runs unbroken along its length (a crease's
+    # two facets are a line of each), while a row of dots along a grazing light is a chain of highlight,
+    # shadow, highlight...: the shadows bridge the paper between the dots (under a 15 deg light on a sheet
+    # curled away from it, 3-4 mm long: capture_random seeds 357, 363 lost a row of 9 dots to it), the
+    # next dot's lit side still breaks each shadow
+    found = [_straight_lines_of(mask & sheet, contrast_px_per_mm)
+             for mask in (contrast > LINE_SIGMA * sigma, contrast < -LINE_SIGMA * sigma)]
+    found = [f for f in found if f is not None]
+    return np.concatenate(found) if found else None
+
+
+def _straight_lines_of(line_pixels: np.ndarray, contrast_px_per_mm: float):
+    """:func:`straight_lines` of one sign's pixels (`line_pixels`, bool, already within the sheet)."""
+    import cv2
+
     s = contrast_px_per_mm
-    binary = ((np.abs(contrast) > LINE_SIGMA * sigma) & sheet).astype(np.uint8) * 255
+    binary = line_pixels.astype(np.uint8) * 255
     # a pixel thicker: the transform follows a line along one pixel row, which a thin line slightly
     # turned against the grid leaves every few pixels
     binary = cv2.dilate(binary, np.ones((3, 3), np.uint8))
