@@ -105,17 +105,21 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
 
     valid = bright_region(img)
     trials = []
+    refused = None  # a trial's refusal that names its cause (a light too steep for two kinds: said, not lost)
     for s in TRIAL_PX_PER_MM:
         if min(img.shape[:2]) < 40 * s:  # the image would be under 40 mm across at this scale
             break
         try:
             found, info = detect_dots(img, valid, s, dot_options, sides=sides)
-        except BrailleCheckError:
+        except BrailleCheckError as exc:
+            refused = refused or (exc if getattr(exc, "detection", None) is None and "too steep" in str(exc) else None)
             continue
         implied = _implied_scale(found, nominal_dot_pitch_mm)
         if implied is not None:
             trials.append((abs(np.log(implied / s)), s, implied, found, info))
     if not trials:
+        if refused is not None:  # (a review: interpoint at 70 deg was told 'no braille dots found at any scale')
+            raise InspectionFailed(f"--px-per-mm auto: {refused}")
         raise InspectionFailed("--px-per-mm auto: no braille dots found at any scale from "
                                f"{TRIAL_PX_PER_MM[0]} to {TRIAL_PX_PER_MM[-1]} px/mm")
     done = []

@@ -385,3 +385,20 @@ def test_a_view_auto_scale_cannot_read_is_told_its_cause(monkeypatch):
     msg = str(exc.value)
     assert msg.startswith("blank: ") and "only 3 spots on the sheet show a highlight beside a shadow" in msg, msg
     assert "scale far off" not in msg, msg
+
+
+def test_auto_scale_keeps_a_refusal_that_names_the_steep_light(monkeypatch):
+    """--px-per-mm auto tries the detection at several scales and dropped every refusal: an interpoint sheet under a
+    70 deg light, refused at a given scale as too steep, was told 'no braille dots found at any scale' (review 18)."""
+    import braillecheck.dots as dots
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    def refuse(*args, **kwargs):
+        raise InspectionFailed("the light is too steep: the dots show almost no highlight; lower the light")
+
+    monkeypatch.setattr(dots, "detect_dots", refuse)
+    img = np.full((600, 800), 180, np.uint8)
+    with pytest.raises(InspectionFailed) as exc:
+        Inspector(px_per_mm="auto").inspect(img, name="ip70")
+    assert "too steep" in str(exc.value) and "lower the light" in str(exc.value), str(exc.value)

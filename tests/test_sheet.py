@@ -127,7 +127,8 @@ def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     assert sheet.paper_level > 0.6, sheet.info()
 
 
-@pytest.mark.parametrize("cover", ["hand's shadow", "stand's shadow band", "glare line", "the lamp's own shadow"])
+@pytest.mark.parametrize("cover", ["hand's shadow", "stand's shadow band", "stand's wide shadow band", "glare line",
+                                   "the lamp's own shadow"])
 def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     """A shadow's or a glare's edge across the middle of the sheet is a brightness step the finder takes for an
     edge: the paper split in two or three and one part kept (a sweep: half the nominal sheet's dots not searched,
@@ -140,8 +141,9 @@ def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     across = (xx - 0.5 * w) * 0.8 + (yy - 0.5 * h) * 0.6  # a line across the sheet, px from it
     if cover == "hand's shadow":  # light x 0.6 beyond a soft edge (3 mm)
         img = img * (1 - 0.4 / (1 + np.exp(-across / (3 * PX_PER_MM))))
-    elif cover == "stand's shadow band":  # 25 mm wide, light x 0.6
-        img = img * (1 - 0.4 / (1 + np.exp(np.minimum((np.abs(across) - 12.5 * PX_PER_MM) / (1.5 * PX_PER_MM), 50))))
+    elif cover.startswith("stand's"):  # 25 or 40 mm wide (a region of its own, joined before the far lit part), x 0.6
+        half_mm = 20.0 if "wide" in cover else 12.5
+        img = img * (1 - 0.4 / (1 + np.exp(np.minimum((np.abs(across) - half_mm * PX_PER_MM) / (1.5 * PX_PER_MM), 50))))
     elif cover == "glare line":  # a lamp's reflection 3 mm wide, not clipped
         img = np.clip(img + 0.12 * np.exp(-(across / (3 * PX_PER_MM)) ** 2), 0, 1)
     else:  # the lamp's own shadow: the dots' shading x 0.3 there, and the light x 0.6
@@ -155,6 +157,28 @@ def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
         assert sheet.parts == 1 and "shadow" in sheet.beside and "not searched" in sheet.beside, sheet.info()
     else:
         assert sheet.found and iou > 0.9 and sheet.parts >= 2 and not sheet.beside, (iou, sheet.info())
+
+
+@pytest.mark.parametrize("gap_mm,table", [(3, "dark"), (10, "dark"), (20, "dark"), (10, "wood")])
+def test_two_sheets_side_by_side_are_not_joined(gap_mm, table):
+    """Two sheets with dots side by side on a table, `gap_mm` apart: both carry the paper's detail and are
+    sheet-shaped together, but what lies between them is the table (a gap darker than both, with no dots, or the
+    table's own region): one sheet is found, not both (a review: joined at 3-20 mm, 724 dots, 230 violations)."""
+    img, truth = _view(0.3, table, place="corner")
+    h, w = img.shape
+    cols = np.flatnonzero(truth.any(axis=0))
+    x1 = int(cols.max()) + 1
+    dx = x1 + int(gap_mm * PX_PER_MM)
+    width = min(x1, w - dx)
+    img[:, dx:dx + width] = img[:, :width]
+    other = np.zeros_like(truth)
+    other[:, dx:dx + width] = truth[:, :width]
+    img, truth, valid = _camera_view(img, truth)
+    other = np.pad(other, ((40, 0), (40, 0)))
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    one = max((sheet.mask & truth).sum() / truth.sum(), (sheet.mask & other).sum() / other.sum())
+    both = min((sheet.mask & truth).sum() / truth.sum(), (sheet.mask & other).sum() / other.sum())
+    assert sheet.parts == 1 and one > 0.9 and both < 0.1, (one, both, sheet.info())
 
 
 def test_a_view_without_paper_has_no_sheet_and_the_message_says_so():

@@ -344,6 +344,16 @@ def test_a_steep_light_reading_that_keeps_too_few_of_the_dark_marks_falls_back_t
     assert "too steep" in info["ink_check"]["read_as"] and "light" not in info, info
     assert steep_light_failed({"ink_check": dict(check)}, -kept[:-1], settings, majority_are_pits=True)
     assert not steep_light_failed({"ink_check": dict(check)}, -kept, settings, majority_are_pits=True)
+    # read, but short of the marks (a 62-64 deg light: 91-98 % of the dots, passed with no word, review 18): warned
+    from braillecheck.dots.light import STEEP_WARN_SHARE
+
+    short = {"ink_check": dict(check)}
+    assert not steep_light_failed(short, kept, settings)
+    assert any("10 of the sheet's 100 dark marks were not read" in w and "too steep" in w
+               for w in short.get("warnings", [])), short
+    whole = {"ink_check": dict(check)}
+    assert not steep_light_failed(whole, np.ones(int(np.ceil(STEEP_WARN_SHARE * marks))), settings)
+    assert not whole.get("warnings"), whole
 
 
 @pytest.mark.parametrize("face,elevation_deg,seed", [("front", 70.0, 3), ("back", 75.0, 4)])

@@ -29,6 +29,8 @@ TWO_KINDS_SHARE = 0.5
 #: 362 dots (86-89 %: read and passed with the rest missing), 70 deg 27 (7.5 %) or a scattered few (refused as
 #: "scale far off"); read as ink, its dark marks, 100 % (rms 0.005-0.007 mm). Light 60 deg: 362 of 362.
 STEEP_KEPT_SHARE = 0.9
+#: ... and where it keeps this share or more, fewer than this share of them is warned about (dots missed)
+STEEP_WARN_SHARE = 0.98
 #: a sheet with both kinds of dot (:func:`two_kinds_seen`) under a steep light is read where its dots' median patch
 #: (turned to one sense, paper at 0) keeps a highlight of at least this share of its shade (``highlight_over_shade``:
 #: the patch's brightest contrast over its darkest). Rendered nominal sheets, one kind or interpoint alike: light 60
@@ -383,6 +385,11 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
         check["read_as"] = (f"ink (read as embossed, {kind} dots of the sheet's kind were kept against its {marks} "
                             f"dark marks, {STEEP_KEPT_SHARE:.0%} needed: the light too steep for the dots' highlight)")
     else:
+        if kind < STEEP_WARN_SHARE * marks:  # read, but short of the marks the ink check counted: said (review 18:
+            # 62-64 deg, 91-98 % of the dots read and passed with no word)
+            info.setdefault("warnings", []).append(
+                f"{marks - kind} of the sheet's {marks} dark marks were not read as dots: the light may be too steep "
+                f"for the dots' highlight (it comes from high above the paper); lower it to 25-45 deg above the paper")
         return False
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
         info.pop(key, None)

@@ -68,6 +68,12 @@ SHADOW_LOG = 1.0
 #: ... together with the pixels between them in no large region, at most this share of their hull (a shadow's
 #: band 25 mm wide across a 100 mm page, with its edge bands)
 LOOSE_SHARE = 0.35
+#: ... with at most this share of their hull taken by another large region (a table's gap between two sheets)
+OTHER_IN_HULL = 0.01
+#: ... and what lies between them no darker than the darker part by more than this (log)
+VALLEY_LOG = 0.1
+#: regions down to this size are joined as parts of the sheet (a shadow's band 25 mm wide, less its edge bands)
+MIN_JOIN_MM2 = 300.0
 #: the edge band joins the sheet where its median brightness is within this (log) of the sheet's
 #: nearby (either way: a brighter strip beside a scanned page, the lid, is not paper of this sheet)
 EDGE_BAND_LOG = 0.08
@@ -135,7 +141,8 @@ class Sheet:
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
-                  median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None) -> list[int]:
+                  median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
+                  work_px_per_mm: float = 1.0, mid: list | None = None) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -160,7 +167,8 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     fainter); the finder cannot tell, and says so (:attr:`Sheet.beside`).
     """
     level, solid, detail, contrast = {}, {}, {}, {}
-    for i in big:
+    parts = list(big) + [i for i in (mid or []) if i not in big]
+    for i in parts:
         x, y, bw, bh = (int(v) for v in stats[i, :4])
         own = labels[y:y + bh, x:x + bw] == i
         level[i] = float(np.median(smooth[y:y + bh, x:x + bw][own]))
@@ -194,17 +202,24 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
     # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
     joined, doubtful = [choice], []
-    for i in sorted(big, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
-        if (i in joined or detail[i] < MIN_DETAIL_SHARE or not level[choice] - SHADOW_LOG <= level[i]
-                <= level[choice] + PAPER_LOG_SPREAD
-                or _union_solidity(joined + [i], labels, stats, loose) < SHEET_SOLIDITY - 0.05):
-            continue
-        (joined if _same_paper(i, choice, detail, contrast) else doubtful).append(i)
+    grown = True
+    while grown:  # (until nothing joins: a lit part beyond a wide shadow band joins once the band has)
+        grown = False
+        for i in sorted(parts, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
+            if (i in joined or i in doubtful or detail[i] < MIN_DETAIL_SHARE or solid[i] < SHEET_SOLIDITY - 0.05
+                    or not level[choice] - SHADOW_LOG <= level[i] <= level[choice] + PAPER_LOG_SPREAD
+                    or not _joinable(joined + [i], labels, stats, loose, parts, smooth, level)):
+                continue
+            if _same_paper(i, choice, detail, contrast):
+                joined.append(i)
+                grown = True
+            else:
+                doubtful.append(i)
     # (a region of fainter detail that would be sheet-shaped with the sheet: the paper in the shadow of the lamp
     # itself, its dots' shading fainter and fewer of its pixels standing out; said, not searched. A grained desk
     # beside a sheet the frame cuts has more detail than the paper: 5x on the finder's benchmark desks, not said)
     doubtful = [i for i in doubtful if detail[i] <= detail[choice]
-                and _union_solidity(joined + [i], labels, stats, loose) >= SHEET_SOLIDITY - 0.05]
+                and _joinable(joined + [i], labels, stats, loose, parts, smooth, level)]
     if beside is not None:
         beside.extend((i, level[i] - level[choice]) for i in doubtful)
     return joined
@@ -219,6 +234,28 @@ def _same_paper(i: int, sheet: int, detail: dict, contrast: dict) -> bool:
             and detail[i] <= DETAIL_LIKE_PAPER * detail[sheet] and detail[sheet] <= DETAIL_LIKE_PAPER * detail[i]
             and contrast[i] >= DETAIL_CONTRAST_LIKE * contrast[sheet]
             and contrast[sheet] >= DETAIL_CONTRAST_LIKE * contrast[i])
+
+
+def _joinable(ids: list, labels: np.ndarray, stats: np.ndarray, loose: np.ndarray, regions: list,
+              smooth: np.ndarray, level: dict) -> bool:
+    """Whether the regions `ids` are one sheet split by a shadow's or a glare's edge: sheet-shaped together with the
+    `loose` pixels between them (:func:`_union_solidity`), no other region in their hull (at most
+    :data:`OTHER_IN_HULL` of it: a table's gap between two sheets side by side is the table's), and what lies
+    between them no darker than the darker part (a shadow's penumbra or a glare, where a gap of table between two
+    sheets is a valley darker than both; a review: two sheets 3-20 mm apart on a dark table were joined, 724 dots
+    and 230 violations). A shadow's band across the sheet is a region of its own (:data:`MIN_JOIN_MM2`), joined
+    across its penumbras like any other part."""
+    if _union_solidity(ids, labels, stats, loose) < SHEET_SOLIDITY - 0.05:
+        return False
+    union = binary_fill_holes(np.isin(labels, ids))  # (a stain's rim inside a part is no gap between the parts)
+    hull = cv2.convexHull(cv2.findNonZero(union.astype(np.uint8)))
+    inside = cv2.fillConvexPoly(np.zeros(labels.shape, np.uint8), hull, 1) > 0
+    hull_px = max(int(inside.sum()), 1)
+    others = inside & ~union & np.isin(labels, [i for i in regions if i not in ids])
+    if others.sum() > OTHER_IN_HULL * hull_px:
+        return False
+    between = inside & ~union & loose
+    return not between.any() or float(np.median(smooth[between])) >= min(level[i] for i in ids) - VALLEY_LOG
 
 
 def _union_solidity(ids: list, labels: np.ndarray, stats: np.ndarray, loose: np.ndarray | None = None) -> float:
@@ -403,15 +440,16 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
                      f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
-    loose = small_valid & ~np.isin(labels, big)
+    mid = [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA] < min_px]
+    loose = small_valid & ~np.isin(labels, big + mid)
     beside: list = []
-    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, beside)
+    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, beside, work_px_per_mm, mid)
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
         hull = cv2.convexHull(cv2.findNonZero(region.astype(np.uint8)))
         within = cv2.fillConvexPoly(np.zeros(region.shape, np.uint8), hull, 1) > 0
-        others = np.isin(labels, [i for i in big if i not in chosen])
+        others = np.isin(labels, [i for i in big + mid if i not in chosen])
         region |= within & ~others & small_valid
     # pixels on the edge band next to the region at its brightness are paper too (the band is
     # up to a smoothing window wide)
