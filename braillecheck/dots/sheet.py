@@ -142,7 +142,7 @@ class Sheet:
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
                   median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
-                  work_px_per_mm: float = 1.0, mid: list | None = None) -> list[int]:
+                  work_px_per_mm: float = 1.0, mid: list | None = None, join: bool = True) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -202,7 +202,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
     # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
     joined, doubtful = [choice], []
-    grown = True
+    grown = join
     while grown:  # (until nothing joins: a lit part beyond a wide shadow band joins once the band has)
         grown = False
         for i in sorted(parts, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
@@ -440,10 +440,14 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
                      f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
-    mid = [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA] < min_px]
+    # (a scan is lit evenly: no shadow or glare crosses its page, and its lid strip's and rim's pieces are no parts
+    # of it; DSBI: three pages' rim pieces were said as beside the sheet, one joined)
+    mid = [] if scan else [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA]
+                           < min_px]
     loose = small_valid & ~np.isin(labels, big + mid)
     beside: list = []
-    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, beside, work_px_per_mm, mid)
+    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, work_px_per_mm,
+                           mid, join=not scan)
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
