@@ -127,8 +127,8 @@ def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     assert sheet.paper_level > 0.6, sheet.info()
 
 
-@pytest.mark.parametrize("cover", ["hand's shadow", "stand's shadow band", "stand's wide shadow band", "glare line",
-                                   "the lamp's own shadow"])
+@pytest.mark.parametrize("cover", ["hand's shadow", "hand's deep shadow", "stand's shadow band", "stand's wide shadow band", "glare line",
+                                   "bright glare line", "the lamp's own shadow"])
 def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     """A shadow's or a glare's edge across the middle of the sheet is a brightness step the finder takes for an
     edge: the paper split in two or three and one part kept (a sweep: half the nominal sheet's dots not searched,
@@ -139,13 +139,16 @@ def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     h, w = img.shape
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
     across = (xx - 0.5 * w) * 0.8 + (yy - 0.5 * h) * 0.6  # a line across the sheet, px from it
-    if cover == "hand's shadow":  # light x 0.6 beyond a soft edge (3 mm)
-        img = img * (1 - 0.4 / (1 + np.exp(-across / (3 * PX_PER_MM))))
+    if cover.startswith("hand's"):  # light x 0.6 (x 0.45) beyond a soft edge (3 mm): the penumbra's band wider than
+        # the closing bridges, filled from the parts' hull
+        img = img * (1 - (0.55 if "deep" in cover else 0.4) / (1 + np.exp(-across / (3 * PX_PER_MM))))
     elif cover.startswith("stand's"):  # 25 or 40 mm wide (a region of its own, joined before the far lit part), x 0.6
         half_mm = 20.0 if "wide" in cover else 12.5
         img = img * (1 - 0.4 / (1 + np.exp(np.minimum((np.abs(across) - half_mm * PX_PER_MM) / (1.5 * PX_PER_MM), 50))))
-    elif cover == "glare line":  # a lamp's reflection 3 mm wide, not clipped
-        img = np.clip(img + 0.12 * np.exp(-(across / (3 * PX_PER_MM)) ** 2), 0, 1)
+    elif cover.endswith("glare line"):  # a lamp's reflection 3 mm wide, not clipped (the bright one 5 mm wide and up
+        # to 27 % over the paper: past the even light's +-20 % band, which must not cut the joined sheet along it)
+        amp, width_mm = (0.2, 5.0) if cover.startswith("bright") else (0.12, 3.0)
+        img = np.clip(img + amp * np.exp(-(across / (width_mm * PX_PER_MM)) ** 2), 0, 1)
     else:  # the lamp's own shadow: the dots' shading x 0.3 there, and the light x 0.6
         shade = 1 / (1 + np.exp(-across / (3 * PX_PER_MM)))
         base = cv2.GaussianBlur(img, (0, 0), 3 * PX_PER_MM)
@@ -157,6 +160,30 @@ def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
         assert sheet.parts == 1 and "shadow" in sheet.beside and "not searched" in sheet.beside, sheet.info()
     else:
         assert sheet.found and iou > 0.9 and sheet.parts >= 2 and not sheet.beside, (iou, sheet.info())
+
+
+def test_a_grained_desk_beside_a_cut_sheet_is_neither_joined_nor_said():
+    """A sheet cut by the frame on three sides and a wood desk along the fourth make one rectangle, the desk 0.8
+    (log) darker with a grain that stands out of the 5-mm median nearly everywhere: not the paper's detail, and
+    denser than it, so not the lamp's own shadow either (that fades the dots: sparser detail): no sheet joined, no
+    word (the finder benchmark's desk_4 and random_40 were said before the density test)."""
+    img, truth = _view(0.5, "dark")
+    h, w = img.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    desk = xx < 0.3 * w
+    wood = 0.42 + 0.07 * np.sin(2 * np.pi * (yy + 4 * np.sin(xx / 140)) / (3.2 * PX_PER_MM))
+    rng = np.random.default_rng(2)
+    paper = np.full((h, w), 0.92, np.float32)
+    for _ in range(1500):  # the braille's speckle as in _view
+        cx, cy = rng.integers(int(0.3 * w) + 40, w - 40), rng.integers(40, h - 40)
+        paper[cy - 3:cy, cx - 3:cx + 3] *= 1.15
+        paper[cy:cy + 3, cx - 3:cx + 3] *= 0.6
+    img = np.clip(np.where(desk, wood, paper) * 0.9 + rng.normal(0, 0.01, (h, w)), 0, 1).astype(np.float32)
+    truth = ~desk
+    img, truth, valid = _camera_view(img, truth)
+    sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
+    iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
+    assert sheet.parts == 1 and not sheet.beside and iou > 0.9, (iou, sheet.info())
 
 
 @pytest.mark.parametrize("gap_mm,table", [(3, "dark"), (10, "dark"), (20, "dark"), (10, "wood")])
