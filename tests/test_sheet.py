@@ -127,8 +127,9 @@ def test_a_shadow_or_a_weight_across_the_sheets_edge_is_not_the_sheet(cover):
     assert sheet.paper_level > 0.6, sheet.info()
 
 
-@pytest.mark.parametrize("cover", ["hand's shadow", "hand's deep shadow", "stand's shadow band", "stand's wide shadow band", "glare line",
-                                   "bright glare line", "the lamp's own shadow"])
+@pytest.mark.parametrize("cover", ["hand's shadow", "hand's deep shadow", "stand's shadow band",
+                                   "stand's wide shadow band", "glare line", "bright glare line",
+                                   "the lamp's own shadow"])
 def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     """A shadow's or a glare's edge across the middle of the sheet is a brightness step the finder takes for an
     edge: the paper split in two or three and one part kept (a sweep: half the nominal sheet's dots not searched,
