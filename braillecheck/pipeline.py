@@ -810,6 +810,7 @@ class Inspector:
         """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''. With the rectified
         image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told."""
         from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, explain_failure
+        from .dots.light import LOWER_LIGHT, TOO_STEEP
 
         if rect is not None:
             info["white_share"] = white_share(rect, valid)
@@ -830,10 +831,10 @@ class Inspector:
                       "opposite side do: if the light comes from another side, give that side")
                    + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
         threshold = self.dot_options.threshold
-        if not why and "too steep" in (info.get("ink_check") or {}).get("read_as", ""):
+        if not why and TOO_STEEP in (info.get("ink_check") or {}).get("read_as", ""):
             # read as ink for want of a highlight (dots.light.steep_light_failed), and that reading did not hold
-            why = ("the light is too steep for the dots' highlight (read as ink, by their shaded walls, as an "
-                   "embossed reading kept too few dots): lower the light to 25-45 deg above the paper")
+            why = (f"the light is {TOO_STEEP} for the dots' highlight (read as ink, by their shaded walls, as an "
+                   f"embossed reading kept too few dots): {LOWER_LIGHT}")
         if not why and info.get("detector") == "threshold" and threshold not in ("otsu", "adaptive"):
             why = (f"the fixed threshold {threshold} may not suit this image: try threshold='otsu' (or "
                    "threshold='adaptive'), or for embossed dots detector='matched'")

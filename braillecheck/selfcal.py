@@ -102,6 +102,7 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
     can look like dots at some scale).
     """
     from .dots import detect_dots
+    from .dots.light import TOO_STEEP
 
     valid = bright_region(img)
     trials = []
@@ -112,7 +113,7 @@ def detect_at_auto_scale(img: np.ndarray, dot_options, sides, nominal_dot_pitch_
         try:
             found, info = detect_dots(img, valid, s, dot_options, sides=sides)
         except BrailleCheckError as exc:
-            refused = refused or (exc if getattr(exc, "detection", None) is None and "too steep" in str(exc) else None)
+            refused = refused or (exc if TOO_STEEP in str(exc) else None)
             continue
         implied = _implied_scale(found, nominal_dot_pitch_mm)
         if implied is not None:

@@ -15,7 +15,14 @@ from .base_circle import refine_dots
 from .clipped import clipping_warning
 from .contrast import local_contrast
 from .filters import shrink, shrink_mask
-from .light import ink_or_steep_light, light_direction, steep_light_failed, too_steep_for_two_kinds
+from .light import (
+    LOWER_LIGHT,
+    TOO_STEEP,
+    ink_or_steep_light,
+    light_direction,
+    steep_light_failed,
+    too_steep_for_two_kinds,
+)
 from .matched import matched_candidates
 from .not_braille import edge_lines, edge_rows, straight_lines
 from .peaks import merge_close
@@ -169,11 +176,11 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
         if steep_ink:  # ink after all: the sheet is read by its dark marks, the dots' shaded walls
             mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None
             info.update(mode=mode.value, detector=detector.value)
-            if "too steep" in info["ink_check"]["read_as"]:
+            if TOO_STEEP in info["ink_check"]["read_as"]:
                 info.setdefault("warnings", []).append(
                     "the light is too steep for the dots' highlight (an embossed reading kept too few of the sheet's "
                     "dark marks: see detection.ink_check): read as ink, by each dot's shaded wall, which does not "
-                    "tell bumps from pits; to read the dots' relief, lower the light to 25-45 deg above the paper")
+                    f"tell bumps from pits; to read the dots' relief, {LOWER_LIGHT}")
         else:
             _warn_weak_sign(info, settings, pits_only)
     if detector is not Detector.MATCHED:

@@ -39,6 +39,11 @@ STEEP_WARN_SHARE = 0.98
 #: deg 0.24-0.29 (read at 100 %). Under it the two kinds' dark marks cannot be told apart as ink either: refused
 #: (:func:`too_steep_for_two_kinds`)
 STEEP_MIN_HIGHLIGHT = 0.19
+#: the words every steep-light refusal and reading carries (the refusal below, the ink check's ``read_as``): what
+#: the detector, the pipeline's cause and --px-per-mm auto's trials look for
+TOO_STEEP = "too steep"
+#: and what they advise
+LOWER_LIGHT = "lower the light to 25-45 deg above the paper"
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -356,10 +361,9 @@ def too_steep_for_two_kinds(info: dict, settings) -> str | None:
     if (not check or not check["read_as"].startswith("embossed") or settings.detector.value != "auto"
             or not two_kinds_seen(check) or check.get("highlight_over_shade", 1.0) >= STEEP_MIN_HIGHLIGHT):
         return None
-    return (f"the light is too steep: the dots show almost no highlight (brightest {check['highlight_over_shade']:.2f} "
-            f"of their shade, {STEEP_MIN_HIGHLIGHT:g} needed), and with bumps and pits on the "
-            "sheet their shaded walls alone do not tell the two apart; lower the light to 25-45 deg above the paper "
-            "(60 at most)")
+    return (f"the light is {TOO_STEEP}: the dots show almost no highlight (brightest "
+            f"{check['highlight_over_shade']:.2f} of their shade, {STEEP_MIN_HIGHLIGHT:g} needed), and with bumps and "
+            f"pits on the sheet their shaded walls alone do not tell the two apart; {LOWER_LIGHT} (60 at most)")
 
 
 def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_pits: bool = False) -> bool:
@@ -383,7 +387,8 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
     elif kind < STEEP_KEPT_SHARE * marks:
         # the dots show no highlight (the light too steep for their walls): the matched detector misses most
         check["read_as"] = (f"ink (read as embossed, {kind} dots of the sheet's kind were kept against its {marks} "
-                            f"dark marks, {STEEP_KEPT_SHARE:.0%} needed: the light too steep for the dots' highlight)")
+                            f"dark marks, {STEEP_KEPT_SHARE:.0%} needed: the light {TOO_STEEP} for the dots' "
+                            "highlight)")
     else:
         if kind < STEEP_WARN_SHARE * marks:  # read, but short of the marks the ink check counted: said (review 18:
             # 62-64 deg, 91-98 % of the dots read and passed with no word)

@@ -142,7 +142,7 @@ class Sheet:
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
                   median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
-                  work_px_per_mm: float = 1.0, mid: list | None = None, join: bool = True) -> list[int]:
+                  mid: list | None = None, join: bool = True) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -167,7 +167,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     fainter); the finder cannot tell, and says so (:attr:`Sheet.beside`).
     """
     level, solid, detail, contrast = {}, {}, {}, {}
-    parts = list(big) + [i for i in (mid or []) if i not in big]
+    parts = list(big) + list(mid or [])  # (the mid-size regions, parts only: never the sheet's first choice)
     for i in parts:
         x, y, bw, bh = (int(v) for v in stats[i, :4])
         own = labels[y:y + bh, x:x + bw] == i
@@ -446,8 +446,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                            < min_px]
     loose = small_valid & ~np.isin(labels, big + mid)
     beside: list = []
-    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, work_px_per_mm,
-                           mid, join=not scan)
+    chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, mid,
+                           join=not scan)
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
