@@ -15,6 +15,10 @@ On bench_inspect's 3 MP textured camera view (rendered here), it prints:
   sparse, linalg and special) and its work (``plain_threshold.main``), wall and CPU, once each (a module is
   imported once per process: run the script again for another sample; one BLAS thread here, as the processing).
 
+Everything here is wall time against wall time: on a loaded machine run it under ``chrt -f 1`` (and read the shares,
+not the walls); with both cores taken by other processes nothing is hidden (session 19: -13 ms at load 19 once,
+81-96 ms at 18-19 under SCHED_FIFO otherwise, 98 at 12).
+
 The whole process is then about: start + the main thread's imports + the processing's locked share + the preload's
 import CPU beyond the unlocked share + the outputs + the exit (``benchmarks/trace_inspect.py`` gives those parts).
 """
