@@ -738,6 +738,14 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
 def combined_violations(records) -> pd.DataFrame:
     """One table of every input: each violation with its sheet id, path and state, and one row (no
     kind) for a sheet with no violations, one that could not be inspected, or one not inspected."""
+    from .measure import COLUMNS
+
+    head_cols = ["sheet", "path", "state", "reason"]
+    # The columns are fixed whatever the sheets found: a sheet's own violations.csv (written with its header
+    # when empty) gives them; a run in which nothing failed, or nothing was inspected, still has every column of
+    # a violations.csv (a new user's all-pass day had only the four columns above: a spreadsheet template or
+    # `df.kind` broke on it).
+    cols = []
     frames = []
     for r in records:
         head = {"sheet": r["id"], "path": r["path"], "state": r["state"],
@@ -745,10 +753,16 @@ def combined_violations(records) -> pd.DataFrame:
         v = None
         if r.get("outdir") and (Path(r["outdir"]) / "violations.csv").is_file():
             v = pd.read_csv(Path(r["outdir"]) / "violations.csv")
+            cols += [c for c in v.columns if c not in cols]
         if v is None or v.empty:
             frames.append(pd.DataFrame([head]))
         else:
             for i, (k, val) in enumerate(head.items()):
                 v.insert(i, k, val)
             frames.append(v)
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["sheet", "path", "state"])
+    cols += [c for c in list(COLUMNS) + ["uncertainty_mm", "status"] if c not in cols]
+    if not frames:
+        return pd.DataFrame(columns=head_cols + cols)
+    out = pd.concat(frames, ignore_index=True)
+    return out.reindex(columns=head_cols + [c for c in cols if c not in head_cols] +
+                       [c for c in out.columns if c not in head_cols and c not in cols])

@@ -74,6 +74,11 @@ def test_every_input_is_accounted_for_in_report_csv_and_json(scans, capsys, tmp_
     combined = pd.read_csv(out / "violations.csv")
     assert set(combined["path"]) == {str(root / n) for n in ("white.png", "not-an-image.png", "clean.png")}
     assert set(combined["state"]) == {"error", "pass"}
+    # nothing failed: the columns are still a violations.csv's (a new user's all-pass day had only four)
+    clean_dir = next(Path(s["outdir"]) for s in batch["sheets"] if s["state"] == "pass")
+    own = list(pd.read_csv(clean_dir / "violations.csv").columns)
+    assert list(combined.columns) == ["sheet", "path", "state", "reason"] + own
+    assert {"kind", "value_mm", "uncertainty_mm", "status"} <= set(own)
     page = (out / "qa.html").read_text()
     assert "3 sheet(s)" in page and "1 pass" in page and "2 could not be inspected" in page
     for name in ("white.png", "not-an-image.png", "clean.png"):
