@@ -365,7 +365,8 @@ def load_camera(path: str | Path) -> CameraModel:
         raise BrailleCheckError(f"{where}: plane_offset_mm must be a number of mm")
     rms = data.get("avg_reprojection_error")
     meta = {k: v for k, v in data.items() if k in ("calibration_time", "board_width", "board_height", "square_size_mm",
-                                                   "n_views", "distortion_model", "camera_name")}
+                                                   "n_views", "distortion_model", "camera_name",
+                                                   "calibration_failed_checks")}
     for key in ("board_width", "board_height"):  # the board's inner corners, read where a view of it is refused
         if key in meta and (isinstance(meta[key], bool) or not isinstance(meta[key], int) or meta[key] < 2):
             raise BrailleCheckError(f"{where}: {key} must be a whole number of inner corners (2 or more)")

@@ -362,6 +362,9 @@ def calibrate(views: Optional[List[str]] = typer.Argument(None, help="View image
         task = prog.add_task("detecting", total=None, item="")
         result = run(views, size, square, reference=reference, flags=flags, plane_offset_mm=plane_offset_mm,
                      progress=lambda i, n, name: prog.update(task, completed=i, total=n, item=name))
+    if not result.ok:  # kept in the file: an inspection with it says so (a new user's `calibrate` FAILed, exit 1,
+        # and `inspect --calibration` then PASSed sheets without a word)
+        result.camera.meta["calibration_failed_checks"] = ", ".join(c for c, ok, _ in result.verdict if not ok)
     result.camera.save(output)
     s = result.summary()
     _echo(f"calibrated from {s['views_used']} of {s['views_total']} views: RMS {s['rms_px']:.3f} px, "

@@ -593,6 +593,12 @@ class Inspector:
         # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
         # keeps the detector's own list)
         summary["warnings"] += info.get("warnings", [])
+        failed_checks = (self.camera.meta.get("calibration_failed_checks") if self.camera is not None else None)
+        if failed_checks:
+            summary["warnings"].append(
+                f"the calibration {self.camera.source or ''} did not pass its checks when it was made "
+                f"({failed_checks}): the measurements carry an error it cannot state; calibrate again "
+                "(more views, tilted, covering the whole frame; see `braillecheck calibrate`'s report)")
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]

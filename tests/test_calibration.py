@@ -390,3 +390,6 @@ def test_a_wrong_board_size_fails_the_calibration_and_says_to_check_board(shared
     assert (tmp_path / "c.yaml").is_file() and "FAIL: the calibration did not pass every check" in out
     assert "is --board right? It counts the inner corners" in err, err
     assert "calibrated from 3 of 7 views: RMS 2.2" in out, out
+    from braillecheck.camera import load_camera  # the failed checks are kept: inspect says them on every sheet
+
+    assert load_camera(tmp_path / "c.yaml").meta.get("calibration_failed_checks"), "not kept in the file"

@@ -275,3 +275,29 @@ def test_the_cli_writes_its_own_flags_into_summary_json_and_batch_json(capsys, t
 
     res = Inspector(calibration=tmp_path / "cam.yaml").inspect(tmp_path / "back.png")  # the API keeps its words
     assert any("side='verso'" in n for n in res.summary["warnings"]), res.summary["warnings"]
+
+
+def test_a_calibration_that_failed_its_checks_is_said_on_every_sheet_it_measures(capsys, tmp_path):
+    """`calibrate` writes a calibration that fails a check (exit 1) so that it can be looked at; a new user then
+    inspected with it and got PASS with nothing said. The failed checks are kept in the file and every sheet
+    measured with it says so (stderr, summary.json); the same camera without them says nothing of it."""
+    import cv2
+
+    from braillecheck import scenes as SC
+    from braillecheck.camera import load_camera
+
+    scene = SC.render_condition(SC.condition_by_name("nominal"), seed=3)
+    cv2.imwrite(str(tmp_path / "sheet.png"), scene.image)
+    cam = scene.camera_model()
+    cam.save(tmp_path / "good.yaml")
+    cam.meta["calibration_failed_checks"] = "views, coverage"
+    cam.save(tmp_path / "failed.yaml")
+    assert load_camera(tmp_path / "failed.yaml").meta["calibration_failed_checks"] == "views, coverage"
+    said = "did not pass its checks when it was made (views, coverage)"
+    code, _, err = run(capsys, "inspect", tmp_path / "sheet.png", "--calibration", tmp_path / "failed.yaml",
+                       "--out", tmp_path / "o")
+    summary = json.loads((tmp_path / "o" / "sheet" / "summary.json").read_text())
+    assert said in err and any(said in w for w in summary["warnings"]), (err, summary["warnings"])
+    code, _, err = run(capsys, "inspect", tmp_path / "sheet.png", "--calibration", tmp_path / "good.yaml",
+                       "--out", tmp_path / "o2")
+    assert code == 0 and "did not pass its checks" not in err, err
