@@ -163,6 +163,36 @@ def _auto_why(best, dot_pitch_mm: tuple) -> str:
     return f"; {why}" if why and not why.startswith("scale far off") else ""
 
 
+#: a scan's resolution (dpi) below which the advice for unresolved diameters is to scan at 300 dpi
+ADVISED_SCAN_DPI = 300.0
+
+
+def _diameter_advice(measurements, scan_px_per_mm: float | None) -> str:
+    """'; ' and what to do for a verdict on diameters within U of their tolerance: a finer scan (one finer than
+    the scan's own resolution: a new user's 300 dpi scan was told to scan at 300 dpi or more), a sharper photo;
+    and where the standard's diameter band is no wider than twice the diameters' median U (a sign standard's
+    1.50-1.60 mm against U 0.07 mm), that the band itself is narrower than the method can decide on."""
+    d = measurements[measurements["kind"] == "dot_diameter"]
+    band = (d["max_mm"] - d["min_mm"]).to_numpy(dtype=float)
+    U = d["uncertainty_mm"].to_numpy(dtype=float)
+    narrow = ""
+    if len(d) and np.isfinite(band).any() and np.isfinite(U).any():
+        band_mm, u_mm = float(np.nanmedian(band)), float(np.nanmedian(U))
+        if band_mm <= 2 * u_mm:
+            narrow = (f" (the standard's diameter band is {band_mm:.2f} mm wide, not much more than the diameters' "
+                      f"uncertainty, U {u_mm:.3f} mm median: a verdict on every dot needs a finer measurement than "
+                      "this capture gives)")
+    if scan_px_per_mm is not None:
+        dpi = scan_px_per_mm * 25.4
+        what = (f"scan the sheet at a higher resolution ({ADVISED_SCAN_DPI:.0f} dpi or more)"
+                if dpi < ADVISED_SCAN_DPI - 10 else
+                f"scan the sheet at a higher resolution than its {dpi:.0f} dpi (e.g. {2 * ADVISED_SCAN_DPI:.0f} dpi)")
+    else:
+        what = ("photograph the sheet sharper and at a higher resolution (more px/mm), with the light between 25 and "
+                "45 deg high")
+    return f"; for a verdict {what}{narrow}"
+
+
 def _ranges(numbers) -> str:
     """[1, 2, 3, 5] -> '1-3, 5'."""
     from itertools import groupby
@@ -560,10 +590,7 @@ class Inspector:
                 f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
                 f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
                 f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
-                "measurements.csv); for a verdict "
-                + ("scan the sheet at a higher resolution (300 dpi or more)" if self._scan else
-                   "photograph the sheet sharper and at a higher resolution (more px/mm), with the light between "
-                   "25 and 45 deg high"))
+                f"measurements.csv){_diameter_advice(measurements, self.px_per_mm if self._scan else None)}")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])

@@ -47,3 +47,24 @@ def test_a_value_on_the_limit_passes():
     dots = _dots([(0, 0, 1, 0.0, 0.0, 1.6, 0.2), (0, 0, 4, 2.6, 0.0, 1.3, 0.0)])
     m = apply_profile(measure(dots), load_profile("marburg-medium"))
     assert len(violations(m)) == 0
+
+
+def test_the_advice_for_unresolved_diameters_fits_the_capture_and_the_band():
+    """A new user's 300 dpi scan of a sign (1.50-1.60 mm diameters) was told to "scan at 300 dpi or more": the
+    advice names a resolution finer than the scan's own, and says when the standard's band is hardly wider than
+    the diameters' uncertainty."""
+    import pandas as pd
+
+    from braillecheck.pipeline import _diameter_advice
+
+    def rows(lo, hi, u):
+        return pd.DataFrame({"kind": ["dot_diameter"] * 3 + ["cell"], "min_mm": [lo] * 3 + [6.0],
+                             "max_mm": [hi] * 3 + [6.2], "uncertainty_mm": [u] * 3 + [0.01]})
+
+    at_200 = _diameter_advice(rows(1.3, 1.6, 0.07), 200 / 25.4)
+    assert "300 dpi or more" in at_200 and "band" not in at_200, at_200
+    at_300 = _diameter_advice(rows(1.5, 1.6, 0.07), 300 / 25.4)
+    assert "300 dpi or more" not in at_300 and "than its 300 dpi" in at_300, at_300
+    assert "band is 0.10 mm wide" in at_300 and "U 0.070 mm" in at_300, at_300
+    camera = _diameter_advice(rows(1.3, 1.6, 0.07), None)
+    assert "photograph the sheet sharper" in camera and "band" not in camera, camera
