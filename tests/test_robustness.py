@@ -279,3 +279,18 @@ def test_matched_detector_on_ink_is_refused(capsys, scan, tmp_path):
                        "--out", out)
     assert code == 2 and "--detector threshold" in err and err.count("\n") == 1 and "Traceback" not in err, err
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_no_sheet_found_names_a_scale_far_off_too():
+    """A calibration made with --square 25 for a 12 mm board rectifies the sheet at half its size: the paper's
+    edge is not found and a new user was told only to photograph the whole sheet. Where the detections are
+    typically far from any braille dot pitch apart, the scale is named beside the missing paper."""
+    from braillecheck.dots.diagnose import explain_failure
+
+    gy, gx = np.mgrid[0:6, 0:8]
+    xy_mm = np.c_[gx.ravel(), gy.ravel()] * 1.2  # dots 1.2 mm apart: the sheet at half its size
+    info = {"sheet": {"found": False, "why": "no edge of the paper was found"}}
+    why = explain_failure(info, xy_mm, (2.2, 2.6))
+    assert why.startswith("no sheet found") and "scale far off" in why and "--square" in why, why
+    right = explain_failure(info, xy_mm * 2.5 / 1.2, (2.2, 2.6))
+    assert "scale far off" not in right, right

@@ -71,8 +71,9 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 if sheet.get("scan") else "lower the exposure (or the light) and photograph it again")
         return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white "
                 f"({OVEREXPOSED_SHARE * 100:.0f} % or more: the paper clipped, its dots' highlights lost): {what}")
+    far_off = _scale_far_off(dots_xy_mm, dot_pitch_mm)
     if sheet and not sheet.get("found", True):
-        scale = ""
+        scale = f"; {far_off}" if far_off else ""  # (a calibration 2x off: a new user was told only of the paper)
         if info.get("scale_given") and info.get("view_mm"):  # a scale given as a number: the view's size at it
             (param, value), (w_mm, h_mm) = info["scale_given"], info["view_mm"]
             scale = (f"; at {param}={value:g} the image is {w_mm:.0f} x {h_mm:.0f} mm: if the sheet is not that "
@@ -112,12 +113,18 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 "does not fill the view, its edge is too faint against the table (paper and table alike in "
                 "brightness): photograph the whole sheet on a plain background much darker (or much lighter) than "
                 "the paper")
-    if dots_xy_mm is not None and len(dots_xy_mm) >= 12:
-        d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
-        spacing_mm = float(np.median(d[:, 1]))
-        lo, hi = dot_pitch_mm
-        if not 0.7 * lo <= spacing_mm <= 1.4 * hi:
-            return (f"scale far off: the detections are typically {spacing_mm:.2f} mm apart, braille dots "
-                    f"{lo:g}-{hi:g} mm: check the dpi / px_per_mm (--dpi, --px-per-mm) or the "
-                    "calibration's plane and square size")
-    return ""
+    return far_off
+
+
+def _scale_far_off(dots_xy_mm, dot_pitch_mm) -> str:
+    """'scale far off: ...' where 12 or more detections are typically far from any braille dot pitch apart, or ''."""
+    if dots_xy_mm is None or len(dots_xy_mm) < 12:
+        return ""
+    d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
+    spacing_mm = float(np.median(d[:, 1]))
+    lo, hi = dot_pitch_mm
+    if 0.7 * lo <= spacing_mm <= 1.4 * hi:
+        return ""
+    return (f"scale far off: the detections are typically {spacing_mm:.2f} mm apart, braille dots "
+            f"{lo:g}-{hi:g} mm: check the dpi / px_per_mm (--dpi, --px-per-mm) or the "
+            "calibration's plane and square size (calibrate's --square)")
