@@ -59,6 +59,7 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
 def collect_images(items, what: str = "view") -> list[Path]:
     """Expand files, folders and glob patterns into a sorted list of image files."""
     out: list[Path] = []
+    unused_below = []  # (folder, the images in its subfolders, the glob that takes them)
     for item in items:
         s = str(item)
         p = Path(s)
@@ -72,9 +73,8 @@ def collect_images(items, what: str = "view") -> list[Path]:
             if not found:
                 raise BrailleCheckError(f"{p}: folder holds no images" + (
                     f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))
-            if deeper:  # said, not silently skipped
-                sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
-                                 f"give {hint} to include them\n")
+            if deeper:  # said, not silently skipped (once every item is expanded: a glob given too may take them)
+                unused_below.append((p, below, hint))
             out.extend(found)
         elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
             found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
@@ -85,6 +85,12 @@ def collect_images(items, what: str = "view") -> list[Path]:
             if not p.exists():
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
+    taken = {os.path.abspath(q) for q in out}
+    for p, below, hint in unused_below:
+        deeper = sum(os.path.abspath(q) not in taken for q in below)
+        if deeper:
+            sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
+                             f"give {hint} to include them\n")
     seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)

@@ -136,6 +136,11 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
     (tmp_path / "a" / "top.png").write_bytes(b"x")
     assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
     assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err
+    # the folder and the pattern together take every image: no note (a new user was told to give the glob given)
+    both = fileio.collect_images([tmp_path / "a", str(tmp_path / "a" / "**" / "*")])
+    assert len(both) == 4 and "not used" not in capsys.readouterr().err
+    fileio.collect_images([tmp_path / "a", str(tmp_path / "a" / "**" / "*.png")])  # the .jpg still not used
+    assert "1 image(s) in its subfolders are not used" in capsys.readouterr().err
 
 
 def test_a_ctrl_c_while_the_command_line_loads_is_one_line():
