@@ -59,6 +59,12 @@ _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot
                 "cell": "cell pitch", "line": "line pitch", "dot_diameter": "dot diameter", "position": "dot position"}
 
 
+
+def places_outside(value: float, lo: float, hi: float) -> int:
+    """Decimals (3 to 6) with which `value`, outside [lo, hi], prints outside it too (a new user read "median line
+    pitch 10.000 mm ... (tolerance 10.00-10.20)" for 9.9996 mm)."""
+    return next((d for d in (3, 4, 5) if not lo <= round(value, d) <= hi), 6)
+
 def _tol(meas: pd.DataFrame, kind: str):
     """(nominal, min, max) mm of the first measurement of `kind`, None for none or no nominal (the columns read
     as arrays: a filtered frame per call cost more than the rest)."""
@@ -234,7 +240,9 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             continue
         high = med > hi
         claims = unclaimed((v_kind == kind) & ((v_value > hi) if high else (v_value < lo)))
-        add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.3f} mm, {100 * (med / nom - 1):+.1f} % "
+        places = places_outside(med, lo, hi)
+        add("sheet_scale", f"sheet scale off: median {_PITCH_LABEL[kind]} {med:.{places}f} mm, "
+            f"{100 * (med / nom - 1):+.{places - 2}f} % "
             f"from the nominal {nom:.2f} mm (tolerance {lo:.2f}-{hi:.2f}): check the embosser's pitch setting or the "
             "scale (calibration, --dpi)", ids=a_id.tolist(), claims=claims, size_mm=med - nom, value_mm=med,
             nominal_mm=nom)

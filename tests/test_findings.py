@@ -402,3 +402,11 @@ def test_auto_scale_keeps_a_refusal_that_names_the_steep_light(monkeypatch):
     with pytest.raises(InspectionFailed) as exc:
         Inspector(px_per_mm="auto").inspect(img, name="ip70")
     assert "too steep" in str(exc.value) and "lower the light" in str(exc.value), str(exc.value)
+
+
+def test_a_median_just_outside_its_tolerance_prints_outside_it():
+    from braillecheck.findings import places_outside
+
+    assert places_outside(9.9996, 10.0, 10.2) == 4 and f"{9.9996:.4f}" == "9.9996"
+    assert places_outside(10.35, 10.0, 10.2) == 3
+    assert places_outside(10.2000004, 10.0, 10.2) == 6
