@@ -136,10 +136,16 @@ def load_pages(path: str | Path) -> list[Page]:
     text = text.lstrip("\ufeff")
     suffix = p.suffix.lower()
     if suffix == ".pef" or text.lstrip().startswith("<?xml") or text.lstrip().startswith("<pef"):
-        return parse_pef(text, str(p))
-    if any(0x2800 <= ord(ch) <= 0x28FF for ch in text):
-        return parse_unicode(text, str(p))
-    return parse_brf(text, str(p))
+        pages = parse_pef(text, str(p))
+    elif any(0x2800 <= ord(ch) <= 0x28FF for ch in text):
+        pages = parse_unicode(text, str(p))
+    else:
+        pages = parse_brf(text, str(p))
+    if not any(cell for page in pages for line in page for cell in line):
+        # bad input, not a sheet that fails (a new user's empty job read "wrong job: only 0 % of the dots agree")
+        raise BrailleCheckError(f"{p}: holds no braille (no raised dot in it): give the job's BRF, PEF or "
+                                "Unicode braille file")
+    return pages
 
 
 def page_to_pef(pages: list[Page], title: str = "braillecheck") -> str:

@@ -262,11 +262,15 @@ def test_two_jobs_give_the_same_results(capsys, scan, tmp_path):
     (["synth", "{tmp}/s", "--defect", "smudge"], "unknown defect"),
     (["demo", "{blocker}/sub"], "cannot"),
     (["inspect", "{blocker}", "--dpi", "200", "--min-strength", "0"], "--min-strength"),
+    (["inspect", "{blocker}", "--dpi", "200", "--expect", "{empty}"], "holds no braille"),  # was 'wrong job: 0 %'
+    (["synth", "{tmp}/s", "--text", "{empty}"], "holds no braille"),
 ])
 def test_other_commands_bad_input(capsys, tmp_path, args, message):
     blocker = tmp_path / "blocker"
     blocker.write_text("x")
-    args = [a.format(tmp=tmp_path, missing=tmp_path / "missing.brf", blocker=blocker) for a in args]
+    (tmp_path / "empty.brf").write_text("\n  \n")  # blank lines only
+    args = [a.format(tmp=tmp_path, missing=tmp_path / "missing.brf", blocker=blocker, empty=tmp_path / "empty.brf")
+            for a in args]
     code, _, err = run(capsys, *args)
     assert code == 2, err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
