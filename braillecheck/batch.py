@@ -528,6 +528,13 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         if ctx is not None:
             ctx.__exit__(None, None, None)
     _remove_partials(out, ids)
+    for rec in records:  # a sheet this run did not reach whose folder holds an earlier run's complete result
+        earlier = out / rec["id"]
+        if rec["state"] == "not_inspected" and (earlier / "summary.json").is_file():
+            # (a new user's interrupted re-run: the report said "not inspected" and hid the complete result kept)
+            rec["earlier_outdir"] = str(earlier)
+            rec["reason"] = (f"batch interrupted; {earlier} holds an earlier run's complete result for this sheet "
+                             f"name, kept (not this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "

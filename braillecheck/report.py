@@ -343,7 +343,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         s = loaded.get(r["id"])
         st = r["state"]
-        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}" if st == "error" else "")
+        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}"
+                                              if st == "error" or r.get("earlier_outdir") else "")
         link = f"<a href='#sheet-{html.escape(r['id'])}'>{html.escape(r['id'])}</a>" if s else html.escape(r["id"])
         n = (s["summary"]["counts"]["dots"], len(s["findings"]) if s["findings"] is not None else "",
              s["summary"]["counts"]["violations"]) if s else ("", "", "")

@@ -456,3 +456,29 @@ def test_a_ctrl_c_while_the_report_is_written_says_what_is_complete(scans, tmp_p
     batch = json.loads((out / "batch.json").read_text())
     assert batch["interrupted"] is False and [s["state"] for s in batch["sheets"]] == ["pass"]
     assert not (out / "qa.html").exists()
+
+
+def test_an_interrupted_rerun_says_where_the_earlier_complete_result_is(scans, capsys, tmp_path, monkeypatch):
+    """A new user re-ran a sheet into the folder holding its complete result and pressed Ctrl-C: the folder was
+    kept as it was, but batch.json and the report said only "not inspected" and hid it. The record names the
+    earlier result (earlier_outdir, the reason, the report's row)."""
+    from braillecheck import batch as batch_module
+
+    root, clean, bad = scans
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", clean, bad, "--dpi", 150, "--out", out)
+    assert code == 1, err  # the shifted line fails
+    before = (out / "clean" / "dots.csv").read_bytes()
+
+    def ctrl_c(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(batch_module, "_inspect_one", ctrl_c)
+    code, _, err = run(capsys, "inspect", clean, bad, "--dpi", 150, "--out", out, "--report", out / "qa.html")
+    assert code == 130, err
+    assert (out / "clean" / "dots.csv").read_bytes() == before
+    sheets = json.loads((out / "batch.json").read_text())["sheets"]
+    assert [s["state"] for s in sheets] == ["not_inspected", "not_inspected"]
+    assert all(s["earlier_outdir"] == str(out / s["id"]) and "earlier run's complete result" in s["reason"]
+               for s in sheets), sheets
+    assert "earlier run&#x27;s complete result" in (out / "qa.html").read_text()
