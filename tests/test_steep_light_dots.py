@@ -60,3 +60,19 @@ def test_a_diameter_outside_by_less_than_its_uncertainty_is_uncertain_not_a_viol
     assert out["status"].tolist() == ["uncertain", "violation", "violation", "violation", "uncertain"]
     assert pd.isna(out.loc[0, "ok"]) and out.loc[1:, "ok"].tolist() == [False, False, False, True]
     assert violations(out)["value_mm"].tolist() == [1.62, 0.9, 6.25]
+
+
+def test_two_lamps_on_opposite_sides_are_named_in_the_refusal():
+    """A sweep: the nominal sheet under two equal lamps at 35 deg from opposite sides (their shading cancels as a
+    steep light's does) was refused with "the light is too steep ... lower the light to 25-45 deg", though it was
+    at 35 deg. The advice names lighting from one side only."""
+    import pytest
+
+    from braillecheck.errors import InspectionFailed
+
+    a = SC.render_condition(SC.NOMINAL.replace(light_azimuth_deg=0, noise=0.7), seed=101)
+    b = SC.render_condition(SC.NOMINAL.replace(light_azimuth_deg=180, noise=0.7), seed=101)
+    a.image = np.clip(0.5 * a.image.astype(np.float32) + 0.5 * b.image.astype(np.float32), 0, 255).round().astype(
+        np.uint8)
+    with pytest.raises(InspectionFailed, match="from one side only"):
+        SC.inspector_for(a).inspect(a.image, name="two-lamps")

@@ -43,7 +43,8 @@ STEEP_MIN_HIGHLIGHT = 0.19
 #: the detector, the pipeline's cause and --px-per-mm auto's trials look for
 TOO_STEEP = "too steep"
 #: and what they advise
-LOWER_LIGHT = "lower the light to 25-45 deg above the paper"
+LOWER_LIGHT = ("lower the light to 25-45 deg above the paper, from one side only (two lamps on opposite sides, as "
+               "a scanner with two lamps has, cancel the dots' shading as a steep light does)")
 #: a light given by the user is questioned when the template-width cue (which applies to sheets
 #: with both kinds of dot) calls the other sign's template the wider by this factor or more (on the
 #: 24 DSBI pages where the cue applies, under --light top, the bumps' template is the wider by
@@ -363,7 +364,7 @@ def too_steep_for_two_kinds(info: dict, settings) -> str | None:
         return None
     return (f"the light is {TOO_STEEP}: the dots show almost no highlight (brightest "
             f"{check['highlight_over_shade']:.2f} of their shade, {STEEP_MIN_HIGHLIGHT:g} needed), and with bumps and "
-            f"pits on the sheet their shaded walls alone do not tell the two apart; {LOWER_LIGHT} (60 at most)")
+            f"pits on the sheet their shaded walls alone do not tell the two apart; {LOWER_LIGHT}; 60 deg at most")
 
 
 def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_pits: bool = False) -> bool:
@@ -394,7 +395,7 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
             # 62-64 deg, 91-98 % of the dots read and passed with no word)
             info.setdefault("warnings", []).append(
                 f"{marks - kind} of the sheet's {marks} dark marks were not read as dots: the light may be too steep "
-                f"for the dots' highlight (it comes from high above the paper); lower it to 25-45 deg above the paper")
+                f"for the dots' highlight (it comes from high above the paper, or from two opposite sides); {LOWER_LIGHT}")
         return False
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
         info.pop(key, None)
