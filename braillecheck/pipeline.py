@@ -147,6 +147,10 @@ def _blank_note(img) -> str:
     return f"; {why}" if why.startswith("the image is blank") else ""
 
 
+#: detections at --px-per-mm auto's best trial scale from which a view with no lattice is told of a tilted photo
+AUTO_MANY_DOTS = 24
+
+
 def _auto_why(best, dot_pitch_mm: tuple) -> str:
     """'; ' and the likely cause (:func:`~braillecheck.dots.diagnose.explain_failure`) of a view in which
     --px-per-mm auto found no lattice at any scale, from the detection at the scale that agreed best with its own
@@ -160,7 +164,15 @@ def _auto_why(best, dot_pitch_mm: tuple) -> str:
     s, found, info = best
     xy_mm = found[["x_rect_px", "y_rect_px"]].to_numpy() / s if len(found) else None
     why = explain_failure(info, xy_mm, dot_pitch_mm)
-    return f"; {why}" if why and not why.startswith("scale far off") else ""
+    if why and not why.startswith("scale far off"):
+        return f"; {why}"
+    if len(found) >= AUTO_MANY_DOTS:  # dots enough, no lattice: a sweep's views 30-50 deg off straight above
+        # (read from 15-25 deg) were told no cause
+        return (f"; {len(found)} dots were found: if the photo was taken at an angle, its foreshortening may hide "
+                "the lattice from --px-per-mm auto (the nominal sheet read 15-25 deg off straight above, not always "
+                "beyond): photograph the sheet from straight above, or calibrate the camera (braillecheck calibrate, "
+                "then --calibration) so that the view is rectified")
+    return ""
 
 
 #: a scan's resolution (dpi) below which the advice for unresolved diameters is to scan at 300 dpi

@@ -55,3 +55,17 @@ def test_a_fine_camera_view_is_rectified_at_most_max_dot_px_across_a_dot():
     assert abs(own.px_per_mm - 9.0) < 0.01
     given, _ = Inspector(calibration=camera(22.4), rectified_px_per_mm=20.0).rectifier_for(640, 480)
     assert given.px_per_mm == 20.0
+
+
+def test_an_auto_scale_view_taken_at_an_angle_is_told_to_photograph_from_above():
+    """A sweep: --px-per-mm auto on the nominal sheet 30 deg off straight above found its dots but no lattice and
+    named no cause (15-25 deg read, 40 deg too, 50 not). The refusal now names the tilt and what to do."""
+    import pytest
+
+    from braillecheck import scenes as SC
+    from braillecheck.errors import InspectionFailed
+    from braillecheck.pipeline import Inspector
+
+    sc = SC.render_condition(SC.NOMINAL.replace(tilt_deg=(30.0, 0.0), calibrated=False, share=0.6), seed=101)
+    with pytest.raises(InspectionFailed, match="photograph the sheet from straight above, or calibrate the camera"):
+        Inspector(px_per_mm="auto").inspect(sc.image, name="sheet")

@@ -395,7 +395,8 @@ def steep_light_failed(info: dict, response: np.ndarray, settings, majority_are_
             # 62-64 deg, 91-98 % of the dots read and passed with no word)
             info.setdefault("warnings", []).append(
                 f"{marks - kind} of the sheet's {marks} dark marks were not read as dots: the light may be too steep "
-                f"for the dots' highlight (it comes from high above the paper, or from two opposite sides); {LOWER_LIGHT}")
+                "for the dots' highlight (it comes from high above the paper, or from two opposite sides); "
+                f"{LOWER_LIGHT}")
         return False
     for key in ("light", "light_vector", "light_evidence", "light_sign", "sign_cue"):
         info.pop(key, None)
