@@ -445,6 +445,12 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 if hint:  # the pipeline's own guess at the cause, said better above
                     for guess in (PITS_ONLY_HINT, BUMPS_ONLY_HINT):
                         why = why.replace("; " + words(guess), "")
+                own = (records[i].get("light") or {}).get("cells_read") or {}
+                if own.get("reading") == "as printed" and own.get("score") is not None:
+                    # its own reading contradicts the batch's light (a sweep: the lamp moved for one sheet)
+                    hint += words(f"its own reading, with the light guessed, read its cells as printed (score "
+                                  f"{own['score']:+.1f}): if the lamp was moved for this sheet, inspect it on its own "
+                                  f"with its light given (light=...), or the batch with shared_light=False; ")
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
                                  + hint + why)
             _commit(rec, out, earlier="its first reading (with the guessed light)")

@@ -64,8 +64,12 @@ def light_record(detection: dict | None) -> dict | None:
     else:
         sign = "other"
     ratio = (detection.get("sign_cue") or {}).get("ratio")
-    return {"sign": sign, "direction_deg": round(float(math.degrees(math.atan2(v[1], v[0]))) % 360, 3),
-            "width_ratio": ratio}
+    out = {"sign": sign, "direction_deg": round(float(math.degrees(math.atan2(v[1], v[0]))) % 360, 3),
+           "width_ratio": ratio}
+    cues = detection.get("light_sign_reading") or {}
+    if cues.get("reading"):  # how a guessed light's cells read (dots.sign): named where the batch's light refuses it
+        out["cells_read"] = {"reading": cues["reading"], "score": cues.get("score")}
+    return out
 
 
 def _diff_deg(a: float, b: float) -> float:

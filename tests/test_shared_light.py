@@ -302,3 +302,21 @@ def test_an_interrupt_in_the_first_pass_says_the_guessed_readings_stand(scans, c
     assert batch["interrupted"] and batch["shared_light"]["interrupted"] == ["pits"], batch["shared_light"]
     s = json.loads((out / "pits" / "summary.json").read_text())
     assert s["shared_light"]["borrowed"] is False and "interrupted" in s["shared_light"]["reason"], s["shared_light"]
+
+
+@pytest.mark.slow
+def test_a_sheet_whose_own_reading_contradicts_the_batchs_light_is_told_so(scans, capsys, tmp_path):
+    """A sweep: the lamp moved to the other side for one one-sided sheet in a batch of interpoint sheets. It
+    borrows the batch's light, which makes its bumps pits, and is refused "inspect it with --side verso", though
+    its own reading had its cells read as printed. The refusal names that reading and what to do."""
+    root, _ = scans
+    S.render_scanner_sheet(tmp_path, "moved", S.SheetSpec(pages_text=S.DEFAULT_TEXT, light="bottom"), dpi=DPI,
+                           seed=3)
+    out = tmp_path / "out"
+    code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", tmp_path / "moved.png",
+                            "--dpi", DPI, "--out", out)
+    rec = {r["id"]: r for r in json.loads((out / "batch.json").read_text())["sheets"]}["moved"]
+    assert rec["state"] == "error", rec
+    said = "its own reading, with the light guessed, read its cells as printed"
+    assert said in rec["reason"] and "--no-shared-light" in rec["reason"] and "shared_light=" not in rec["reason"]
+    assert said in err, err
