@@ -308,9 +308,13 @@ class Inspector:
                 fx, fy = width / W, height / H
                 exact = abs(fx - fy) < 1e-9 and (abs(fx - round(fx)) < 1e-9 or abs(1 / fx - round(1 / fx)) < 1e-9)
                 if not exact:
+                    # a photo turned by a quarter (an app that applied its EXIF orientation tag) said as such
+                    turned = ("; it looks turned by 90 deg (an app or a viewer that applied the photo's orientation "
+                              "tag?): inspect the file the camera wrote, in its sensor's frame"
+                              if (width, height) == (H, W) else "")
                     raise BrailleCheckError(f"image is {width}x{height} px but the calibration "
-                                            f"{cam.source or ''} is for {W}x{H} px: inspect the camera's own image, "
-                                            "uncropped and at its full size (or calibrate at this size; "
+                                            f"{cam.source or ''} is for {W}x{H} px{turned}: inspect the camera's own "
+                                            "image, uncropped and at its full size (or calibrate at this size; "
                                             "--px-per-mm auto reads it without a calibration, relative pitches only)")
                 cam = cam.scaled_to(width, height)
                 note = f"image is {width}x{height} px, calibration {W}x{H} px: intrinsics scaled by {fx:g}"

@@ -69,3 +69,21 @@ def test_an_auto_scale_view_taken_at_an_angle_is_told_to_photograph_from_above()
     sc = SC.render_condition(SC.NOMINAL.replace(tilt_deg=(30.0, 0.0), calibrated=False, share=0.6), seed=101)
     with pytest.raises(InspectionFailed, match="photograph the sheet from straight above, or calibrate the camera"):
         Inspector(px_per_mm="auto").inspect(sc.image, name="sheet")
+
+
+def test_a_photo_turned_by_a_quarter_against_its_calibration_is_said_to_look_turned():
+    """A sweep: a 1200x1600 photo (an app applied its EXIF rotation) against a 1600x1200 calibration was refused
+    with good advice but no word that it looks turned."""
+    import pytest
+
+    from braillecheck.camera import CameraModel
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.pipeline import Inspector
+
+    K = np.array([[2700.0, 0, 319.5], [0, 2700.0, 239.5], [0, 0, 1]])  # 9 px/mm at 300 mm
+    ins = Inspector(calibration=CameraModel(640, 480, K, np.zeros(5), np.zeros(3), np.array([0.0, 0.0, 300.0])))
+    with pytest.raises(BrailleCheckError, match="looks turned by 90 deg"):
+        ins.rectifier_for(480, 640)
+    with pytest.raises(BrailleCheckError) as other:
+        ins.rectifier_for(500, 480)
+    assert "turned" not in str(other.value)
