@@ -445,6 +445,12 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 if hint:  # the pipeline's own guess at the cause, said better above
                     for guess in (PITS_ONLY_HINT, BUMPS_ONLY_HINT):
                         why = why.replace("; " + words(guess), "")
+                own = (records[i].get("light") or {}).get("cells_read") or {}
+                if own.get("reading") == "as printed" and own.get("score") is not None:
+                    # its own reading contradicts the batch's light (a sweep: the lamp moved for one sheet)
+                    hint += words(f"its own reading, with the light guessed, read its cells as printed (score "
+                                  f"{own['score']:+.1f}): if the lamp was moved for this sheet, inspect it on its own "
+                                  f"with its light given (light=...), or the batch with shared_light=False; ")
                 rec["reason"] = (f"{rec['path']}: with the light borrowed from the batch (--light {shared['light']}): "
                                  + hint + why)
             _commit(rec, out, earlier="its first reading (with the guessed light)")
@@ -528,6 +534,13 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         if ctx is not None:
             ctx.__exit__(None, None, None)
     _remove_partials(out, ids)
+    for rec in records:  # a sheet this run did not reach whose folder holds an earlier run's complete result
+        earlier = out / rec["id"]
+        if rec["state"] == "not_inspected" and (earlier / "summary.json").is_file():
+            # (a new user's interrupted re-run: the report said "not inspected" and hid the complete result kept)
+            rec["earlier_outdir"] = str(earlier)
+            rec["reason"] = (f"batch interrupted; {earlier} holds an earlier run's complete result for this sheet "
+                             f"name, kept (not this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "
@@ -738,6 +751,14 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
 def combined_violations(records) -> pd.DataFrame:
     """One table of every input: each violation with its sheet id, path and state, and one row (no
     kind) for a sheet with no violations, one that could not be inspected, or one not inspected."""
+    from .measure import COLUMNS
+
+    head_cols = ["sheet", "path", "state", "reason"]
+    # The columns are fixed whatever the sheets found: a sheet's own violations.csv (written with its header
+    # when empty) gives them; a run in which nothing failed, or nothing was inspected, still has every column of
+    # a violations.csv (a new user's all-pass day had only the four columns above: a spreadsheet template or
+    # `df.kind` broke on it).
+    cols = []
     frames = []
     for r in records:
         head = {"sheet": r["id"], "path": r["path"], "state": r["state"],
@@ -745,10 +766,16 @@ def combined_violations(records) -> pd.DataFrame:
         v = None
         if r.get("outdir") and (Path(r["outdir"]) / "violations.csv").is_file():
             v = pd.read_csv(Path(r["outdir"]) / "violations.csv")
+            cols += [c for c in v.columns if c not in cols]
         if v is None or v.empty:
             frames.append(pd.DataFrame([head]))
         else:
             for i, (k, val) in enumerate(head.items()):
                 v.insert(i, k, val)
             frames.append(v)
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["sheet", "path", "state"])
+    cols += [c for c in list(COLUMNS) + ["uncertainty_mm", "status"] if c not in cols]
+    if not frames:
+        return pd.DataFrame(columns=head_cols + cols)
+    out = pd.concat(frames, ignore_index=True)
+    return out.reindex(columns=head_cols + [c for c in cols if c not in head_cols] +
+                       [c for c in out.columns if c not in head_cols and c not in cols])

@@ -147,6 +147,10 @@ def _blank_note(img) -> str:
     return f"; {why}" if why.startswith("the image is blank") else ""
 
 
+#: detections at --px-per-mm auto's best trial scale from which a view with no lattice is told of a tilted photo
+AUTO_MANY_DOTS = 24
+
+
 def _auto_why(best, dot_pitch_mm: tuple) -> str:
     """'; ' and the likely cause (:func:`~braillecheck.dots.diagnose.explain_failure`) of a view in which
     --px-per-mm auto found no lattice at any scale, from the detection at the scale that agreed best with its own
@@ -160,7 +164,45 @@ def _auto_why(best, dot_pitch_mm: tuple) -> str:
     s, found, info = best
     xy_mm = found[["x_rect_px", "y_rect_px"]].to_numpy() / s if len(found) else None
     why = explain_failure(info, xy_mm, dot_pitch_mm)
-    return f"; {why}" if why and not why.startswith("scale far off") else ""
+    if why and not why.startswith("scale far off"):
+        return f"; {why}"
+    if len(found) >= AUTO_MANY_DOTS:  # dots enough, no lattice: a sweep's views 30-50 deg off straight above
+        # (read from 15-25 deg) were told no cause
+        return (f"; {len(found)} dots were found: if the photo was taken at an angle, its foreshortening may hide "
+                "the lattice from --px-per-mm auto (the nominal sheet read 15-25 deg off straight above, not always "
+                "beyond): photograph the sheet from straight above, or calibrate the camera (braillecheck calibrate, "
+                "then --calibration) so that the view is rectified")
+    return ""
+
+
+#: a scan's resolution (dpi) below which the advice for unresolved diameters is to scan at 300 dpi
+ADVISED_SCAN_DPI = 300.0
+
+
+def _diameter_advice(measurements, scan_px_per_mm: float | None) -> str:
+    """'; ' and what to do for a verdict on diameters within U of their tolerance: a finer scan (one finer than
+    the scan's own resolution: a new user's 300 dpi scan was told to scan at 300 dpi or more), a sharper photo;
+    and where the standard's diameter band is no wider than twice the diameters' median U (a sign standard's
+    1.50-1.60 mm against U 0.07 mm), that the band itself is narrower than the method can decide on."""
+    d = measurements[measurements["kind"] == "dot_diameter"]
+    band = (d["max_mm"] - d["min_mm"]).to_numpy(dtype=float)
+    U = d["uncertainty_mm"].to_numpy(dtype=float)
+    narrow = ""
+    if len(d) and np.isfinite(band).any() and np.isfinite(U).any():
+        band_mm, u_mm = float(np.nanmedian(band)), float(np.nanmedian(U))
+        if band_mm <= 2 * u_mm:
+            narrow = (f" (the standard's diameter band is {band_mm:.2f} mm wide, not much more than the diameters' "
+                      f"uncertainty, U {u_mm:.3f} mm median: a verdict on every dot needs a finer measurement than "
+                      "this capture gives)")
+    if scan_px_per_mm is not None:
+        dpi = scan_px_per_mm * 25.4
+        what = (f"scan the sheet at a higher resolution ({ADVISED_SCAN_DPI:.0f} dpi or more)"
+                if dpi < ADVISED_SCAN_DPI - 10 else
+                f"scan the sheet at a higher resolution than its {dpi:.0f} dpi (e.g. {2 * ADVISED_SCAN_DPI:.0f} dpi)")
+    else:
+        what = ("photograph the sheet sharper and at a higher resolution (more px/mm), with the light between 25 and "
+                "45 deg high")
+    return f"; for a verdict {what}{narrow}"
 
 
 def _ranges(numbers) -> str:
@@ -266,9 +308,13 @@ class Inspector:
                 fx, fy = width / W, height / H
                 exact = abs(fx - fy) < 1e-9 and (abs(fx - round(fx)) < 1e-9 or abs(1 / fx - round(1 / fx)) < 1e-9)
                 if not exact:
+                    # a photo turned by a quarter (an app that applied its EXIF orientation tag) said as such
+                    turned = ("; it looks turned by 90 deg (an app or a viewer that applied the photo's orientation "
+                              "tag?): inspect the file the camera wrote, in its sensor's frame"
+                              if (width, height) == (H, W) else "")
                     raise BrailleCheckError(f"image is {width}x{height} px but the calibration "
-                                            f"{cam.source or ''} is for {W}x{H} px: inspect the camera's own image, "
-                                            "uncropped and at its full size (or calibrate at this size; "
+                                            f"{cam.source or ''} is for {W}x{H} px{turned}: inspect the camera's own "
+                                            "image, uncropped and at its full size (or calibrate at this size; "
                                             "--px-per-mm auto reads it without a calibration, relative pitches only)")
                 cam = cam.scaled_to(width, height)
                 note = f"image is {width}x{height} px, calibration {W}x{H} px: intrinsics scaled by {fx:g}"
@@ -560,10 +606,7 @@ class Inspector:
                 f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
                 f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
                 f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
-                "measurements.csv); for a verdict "
-                + ("scan the sheet at a higher resolution (300 dpi or more)" if self._scan else
-                   "photograph the sheet sharper and at a higher resolution (more px/mm), with the light between "
-                   "25 and 45 deg high"))
+                f"measurements.csv){_diameter_advice(measurements, self.px_per_mm if self._scan else None)}")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
@@ -593,6 +636,12 @@ class Inspector:
         # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
         # keeps the detector's own list)
         summary["warnings"] += info.get("warnings", [])
+        failed_checks = (self.camera.meta.get("calibration_failed_checks") if self.camera is not None else None)
+        if failed_checks:
+            summary["warnings"].append(
+                f"the calibration {self.camera.source or ''} did not pass its checks when it was made "
+                f"({failed_checks}): the measurements carry an error it cannot state; calibrate again "
+                "(more views, tilted, covering the whole frame; see `braillecheck calibrate`'s report)")
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
