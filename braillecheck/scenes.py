@@ -534,7 +534,11 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     from scipy.ndimage import map_coordinates
 
     el_r = math.radians(cond.light_elevation_deg)
-    for d, c, sc in zip(dots, px, scale):
+    # every dot's box (its base and cast shadow); each pixel is shaded once, by the dot whose box it lies deepest in,
+    # with every dot whose box reaches it: a neighbour's shadow on a dot is tested at that dot's height
+    # (synth._cast_by), not multiplied onto its lit side as a shadow on the paper would be
+    drawn, owner, depth = [], np.full((H, W), -1, np.int32), np.full((H, W), np.inf)
+    for k, (d, c, sc) in enumerate(zip(dots, px, scale)):
         d["x_px"], d["y_px"], d["scale_px_per_mm"] = float(c[0]), float(c[1]), float(sc)
         r = d["diameter_mm"] / 2
         reach = r + 0.3 + (0 if cond.ink else d["height_mm"] / max(math.tan(el_r), 0.05))
@@ -543,24 +547,55 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         y0, y1 = max(1, int(c[1] - rp)), min(H - 1, int(c[1] + rp) + 2)
         if x1 <= x0 or y1 <= y0:
             continue
-        sub_x = (np.arange(x0, x1)[:, None] + offs[None, :]).ravel()
-        sub_y = (np.arange(y0, y1)[:, None] + offs[None, :]).ravel()
-        gx, gy = np.meshgrid(sub_x, sub_y)
         if not hit[y0 - 1:y1 + 1, x0 - 1:x1 + 1].all():
             continue  # a dot at the curled sheet's silhouette: not rendered (out of the paper anyway)
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        score = np.maximum(np.abs(xx - c[0]), np.abs(yy - c[1])) / rp
+        mine = score < depth[y0:y1, x0:x1]
+        depth[y0:y1, x0:x1] = np.where(mine, score, depth[y0:y1, x0:x1])
+        owner[y0:y1, x0:x1] = np.where(mine, k, owner[y0:y1, x0:x1])
+        drawn.append((k, (y0, y1, x0, x1), rp))
+        d["in_frame"] = bool(c[0] - (r + 0.2) * sc >= -0.5 and c[0] + (r + 0.2) * sc <= W - 0.5
+                             and c[1] - (r + 0.2) * sc >= -0.5 and c[1] + (r + 0.2) * sc <= H - 0.5)
+    if drawn:
+        from scipy.spatial import cKDTree
+
+        ids = np.array([k for k, _, _ in drawn])
+        tree = cKDTree(px[ids])
+        rp_max = max(rp for _, _, rp in drawn)
+    for k, (y0, y1, x0, x1), rp in drawn:
+        d = dots[k]
+        iy, ix = np.nonzero(owner[y0:y1, x0:x1] == k)
+        if not len(iy):
+            continue
+        iy, ix = iy + y0, ix + x0
+        gy = np.repeat(iy[:, None] + offs[None, :], ss, axis=1)  # sub-sample (a, b) of a pixel at column a * ss + b
+        gx = np.tile(ix[:, None] + offs[None, :], (1, ss))
         coords = np.stack([gy.ravel(), gx.ravel()])
         sx = map_coordinates(X, coords, order=1).reshape(gx.shape)
         sy = map_coordinates(Y, coords, order=1).reshape(gx.shape)
+        near = [dots[ids[j]] for j in tree.query_ball_point(px[k], math.sqrt(2) * (rp + rp_max))]
         if cond.ink:
-            val = np.where((sx - d["x_mm"]) ** 2 + (sy - d["y_mm"]) ** 2 < r * r, 0.12, 1.0)
+            val = np.ones(sx.shape)
+            for e in near:
+                re_ = e["diameter_mm"] / 2
+                val = np.where((sx - e["x_mm"]) ** 2 + (sy - e["y_mm"]) ** 2 < re_ * re_, 0.12, val)
         else:
             dphi = (d["x_mm"] - centre_sheet[0]) / cond.curl_radius_mm if cond.curl_radius_mm else 0.0
             light = _light_local(cond, dphi)
-            val = S._shade_dot(sx, sy, d["x_mm"], d["y_mm"], r, d["height_mm"], light, amb, pit=(d["side"] == "verso"))
-        val = val.reshape(y1 - y0, ss, x1 - x0, ss).mean(axis=(1, 3))
-        shade[y0:y1, x0:x1] *= np.where(on_paper[y0:y1, x0:x1], val, 1.0)
-        d["in_frame"] = bool(c[0] - (r + 0.2) * sc >= -0.5 and c[0] + (r + 0.2) * sc <= W - 0.5
-                             and c[1] - (r + 0.2) * sc >= -0.5 and c[1] + (r + 0.2) * sc <= H - 0.5)
+            val = np.full(sx.shape, amb + (1 - amb))
+            z = np.zeros(sx.shape)
+            for e in near:
+                inside, ze = S._dot_z(sx, sy, e["x_mm"], e["y_mm"], e)
+                if inside.any():
+                    own = S._shade_dot(sx, sy, e["x_mm"], e["y_mm"], e["diameter_mm"] / 2, e["height_mm"], light, amb,
+                                       pit=(e["side"] == "verso"))
+                    val = np.where(inside, own, val)
+                    z = np.where(inside, ze, z)
+            for e in near:
+                if e["side"] == "recto":
+                    val = np.where(S._cast_by(sx, sy, z, e["x_mm"], e["y_mm"], e, light), amb, val)
+        shade[iy, ix] = np.where(on_paper[iy, ix], val.mean(axis=1), 1.0)
     for d in dots:
         d.setdefault("in_frame", False)
     rad = rad * shade

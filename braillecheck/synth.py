@@ -696,6 +696,53 @@ def _shade_dot(X, Y, cx, cy, radius, height, light, ambient, pit: bool):
     return out
 
 
+def _dot_z(X, Y, cx, cy, d) -> tuple[np.ndarray, np.ndarray]:
+    """(inside, z): the samples inside dot d's base and its surface's height there (mm over the paper; a pit's
+    floor negative): where a neighbour's cast shadow is tested (see _cast_by)."""
+    a = d["diameter_mm"] / 2
+    dx, dy = X - cx, Y - cy
+    r2 = dx * dx + dy * dy
+    inside = r2 < a * a
+    if d["side"] == "verso":
+        h = d["height_mm"]
+        R = (a * a + h * h) / (2 * h)
+        return inside, np.where(inside, np.sqrt(np.clip(R * R - r2, 1e-12, None)) - R, 0.0)
+    h0 = d.get("dome_height_mm", d["height_mm"])
+    R = (a * a + h0 * h0) / (2 * h0)
+    if d.get("shape", "dome") == "burst":
+        z = _burst_profile(np.sqrt(r2), a, h0, d["crater_share"])[0]
+    else:
+        z = np.sqrt(np.clip(R * R - r2, 1e-12, None)) - (R - h0)
+        if d.get("shape", "dome") == "flat":
+            z = np.minimum(z, d["height_mm"])
+    return inside, np.where(inside, z, 0.0)
+
+
+def _cast_by(X, Y, Z, cx, cy, d, light) -> np.ndarray:
+    """The samples at heights Z (mm over the paper) outside bump d's base that its cast shadow covers: the ray
+    from each towards the light meets the solid above the paper (a flat-topped dot: below its top).
+
+    On the paper (Z = 0) this is _shade_dot's own test. A neighbour's surface is tested at its own height: under a
+    10 deg light a dot's shadow on the paper reaches 2.6 mm, over the next dot's lit side, but at that dot's height
+    it ends 0.1 mm up its wall: the lit side stays lit, only the paper between the two is in shadow."""
+    a, h0 = d["diameter_mm"] / 2, d.get("dome_height_mm", d["height_mm"])
+    R = (a * a + h0 * h0) / (2 * h0)
+    dx, dy = X - cx, Y - cy
+    lx, ly, lz = light
+    cz = -(R - h0)
+    qz = Z - cz
+    b = dx * lx + dy * ly + qz * lz
+    c = dx * dx + dy * dy + qz * qz - R * R
+    disc = b * b - c
+    sq = np.sqrt(np.clip(disc, 0, None))
+    t2 = -b + sq
+    hit = (dx * dx + dy * dy >= a * a) & (disc > 0) & (t2 > 0) & (Z + t2 * lz > 0)
+    if d.get("shape", "dome") != "dome":
+        top = d["height_mm"] if d["shape"] == "flat" else h0
+        hit &= Z + np.maximum(-b - sq, 0) * lz < top
+    return hit
+
+
 def _light_vector(spec: SheetSpec) -> tuple[float, float, float]:
     """Unit vector towards the light, in the plane frame."""
     th = math.radians(spec.rotation_deg)
@@ -730,6 +777,10 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     ink = np.ones_like(X) if spec.ink and any(d["side"] == "recto" for d in dots) else None
     light = _light_vector(spec) if light is None else tuple(light)
     Hs, Ws = X.shape
+    # each dot's own shading on its base, and its surface's height there; then each bump's cast shadow, tested at
+    # the height of what it falls on (the paper, or a neighbour's wall under a low light: _cast_by)
+    Z = np.zeros_like(X) if not spec.ink or spec.back_text else None
+    embossed = []
     for d, (y0, y1, x0, x1) in zip(dots, boxes):
         y0, x0 = max(0, y0), max(0, x0)
         y1, x1 = min(Hs, y1), min(Ws, x1)
@@ -746,8 +797,15 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
             else:
                 s = _shade_dot(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], r, d["height_mm"], light, spec.ambient,
                                pit=(d["side"] == "verso"))
-            cur = shade[y0:y1, x0:x1]
-            shade[y0:y1, x0:x1] = np.where(np.abs(s - 1) > np.abs(cur - 1), s, cur)
+            inside, z = _dot_z(Xs, Ys, d["plane_x_mm"], d["plane_y_mm"], d)
+            shade[y0:y1, x0:x1] = np.where(inside, s, shade[y0:y1, x0:x1])
+            Z[y0:y1, x0:x1] = np.where(inside, z, Z[y0:y1, x0:x1])
+            if d["side"] == "recto":
+                embossed.append((d, (y0, y1, x0, x1)))
+    for d, (y0, y1, x0, x1) in embossed:
+        cast = _cast_by(X[y0:y1, x0:x1], Y[y0:y1, x0:x1], Z[y0:y1, x0:x1], d["plane_x_mm"], d["plane_y_mm"], d,
+                        light)
+        shade[y0:y1, x0:x1] = np.where(cast, spec.ambient, shade[y0:y1, x0:x1])
     rad = np.where(valid, albedo * shade if ink is None else albedo * shade * ink, 0.3)
     return _sensor(_downsample(rad, ss), sensor, rng)
 
