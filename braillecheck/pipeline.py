@@ -378,6 +378,7 @@ class Inspector:
                 return self._turned_by_glass(image, name, rectified, turn)
         colour.clear()  # the colour is read once, above: not held through the rest (a scan's BGR is 3x its grey)
         self._not_the_board(img, info, name)
+        low = self._low_light(found, rect, valid & sheet, rectifier.px_per_mm, info)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -551,6 +552,16 @@ class Inspector:
             info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
             if withheld.get("warning"):
                 info.setdefault("warnings", []).append(withheld["warning"])
+        if low is not None and low["too_low"]:  # diameters in another dot's shadow: uncertain, not violations
+            from .dots.low_light import shadowed_dots, uncertain_diameters, warning
+
+            xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float) / rectifier.px_per_mm
+            radii = np.full(len(dots), self.dot_settings.nominal_diameter_mm / 2)
+            shade = shadowed_dots(xy_mm, radii, (dots["side"] == "recto").to_numpy() & (dots["line"] >= 0).to_numpy(),
+                                  info["light_vector"], low["shadow_mm"])
+            measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
+            low["shadowed"] = int(shade.sum())
+            info.setdefault("warnings", []).append(warning(low))
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)
@@ -709,6 +720,21 @@ class Inspector:
         other.dot_options = dataclasses.replace(self.dot_options, light=str(light))
         other.dot_settings = DotSettings.parse(other.dot_options)
         return other
+
+    def _low_light(self, found, rect, usable, px_per_mm: float, info: dict) -> dict | None:
+        """The bumps' shadow length and the light's elevation (dots.low_light), in ``detection.low_light``."""
+        from .dots.low_light import DEFAULT_HEIGHT_MM, measure_shadow
+
+        if not len(found) or info.get("light_vector") is None or info.get("mode") == "ink":
+            return None
+        h = self.profile.dot_height_mm.nominal if self.profile.dot_height_mm is not None else DEFAULT_HEIGHT_MM
+        low = measure_shadow(rect, usable, found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float),
+                             (found["side"] == "recto").to_numpy(), np.abs(found["response"].to_numpy(dtype=float)),
+                             info["light_vector"], px_per_mm, self.dot_settings.nominal_diameter_mm, h,
+                             self.profile.dot_pitch_mm.nominal)
+        if low is not None:
+            info["low_light"] = low
+        return low
 
     @staticmethod
     def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier=None):

@@ -1,0 +1,187 @@
+"""A light too low for the dots: their shadows reach the next dot.
+
+A bump (a spherical cap of base radius a and height h, sphere radius R = (a^2 + h^2) / 2h) lit from e deg above the
+paper casts a shadow on the paper out to
+
+    L(e) = (R - (R - h) cos e) / sin e
+
+from its centre, away from the light: 0.9 mm at 35 deg, 1.79 mm at 15 deg, 2.62 mm at 10 deg and 5.2 mm at 5 deg for
+the 1.45 x 0.45 mm dot. Under 15 deg it passes the next dot's base edge 2.5 - 0.725 = 1.775 mm away: that dot's edge
+on the light's side, and an interpoint pit between, lie in the shadow, where the paper's step to the dot is the
+shadow's (a pit's rim is lost in it). Every dot is still found, but those diameters cannot be trusted.
+
+:func:`measure_shadow` measures L on the sheet itself: along the light, beyond each strong bump that has no other
+dot within the longest shadow, the image's profile away from the light (the paper's level its brighter part, the
+shadow's its darkest at the base); the shadow ends where the profile climbs half-way back to the paper. The
+median over the dots is the sheet's L; the elevation is L(e) solved with the standard's nominal dot (its
+diameter, and its nominal height, or :data:`DEFAULT_HEIGHT_MM`). :func:`shadowed_dots` lists the dots whose base
+lies in a bump's shadow (the bump's base swept away from the light to L), and :func:`uncertain_diameters` gives
+their diameters status ``uncertain`` (not violations) where the light is too low.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: the dot height assumed for the elevation's estimate where the standard gives none (mm)
+DEFAULT_HEIGHT_MM = 0.45
+#: how far along the light each profile is read (mm): past a 5 deg light's shadow
+PROFILE_MM = 9.0
+#: profiles read per sheet at most (the strongest isolated bumps)
+MAX_DOTS = 300
+#: fewest isolated bumps for a measurement
+MIN_DOTS = 8
+#: the light is too low where the shadow passes the next dot's base by this share of the dot's radius
+#: (at the standard's nominal dot pitch): measured shadows spread by about 0.1 mm about their median
+REACH_MARGIN = 0.1
+#: advice
+RAISE = "raise it to 20-45 deg above the paper"
+
+
+def shadow_length_mm(elevation_deg: float, diameter_mm: float, height_mm: float) -> float:
+    """L(e): how far from a cap's centre its cast shadow reaches on the paper (mm)."""
+    a, h = diameter_mm / 2, height_mm
+    R = (a * a + h * h) / (2 * h)
+    e = math.radians(elevation_deg)
+    return (R - (R - h) * math.cos(e)) / math.sin(e)
+
+
+def elevation_for(length_mm: float, diameter_mm: float, height_mm: float) -> float:
+    """The elevation (deg) whose shadow reaches length_mm (L(e) falls with e: bisection over 1-89 deg)."""
+    lo, hi = 1.0, 89.0
+    if length_mm >= shadow_length_mm(lo, diameter_mm, height_mm):
+        return lo
+    if length_mm <= shadow_length_mm(hi, diameter_mm, height_mm):
+        return hi
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        if shadow_length_mm(mid, diameter_mm, height_mm) > length_mm:
+            lo = mid
+        else:
+            hi = mid
+    return (lo + hi) / 2
+
+
+def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray, bumps: np.ndarray,
+                   strength: np.ndarray, light_unit, px_per_mm: float, diameter_mm: float, height_mm: float,
+                   dot_pitch_mm: float) -> dict | None:
+    """The sheet's shadow length and light elevation from its bumps (see the module). `rect`: the image the dots
+    were found in; `usable`: its pixels that show the sheet; `centres_px` (n, 2) in it; `bumps`: which are bumps;
+    `light_unit`: towards the light, in that frame. None where there are too few isolated bumps to tell."""
+    from scipy.ndimage import map_coordinates
+    from scipy.spatial import cKDTree
+
+    u = -np.asarray(light_unit, float)  # away from the light: where the shadows fall
+    if not np.isfinite(u).all() or np.hypot(*u) < 0.5 or len(centres_px) < MIN_DOTS:
+        return None
+    u = u / np.hypot(*u)
+    a_px = diameter_mm / 2 * px_per_mm
+    reach_px = PROFILE_MM * px_per_mm
+    # isolated downstream: no other dot's base within the profile's corridor (its length, a base's width either side)
+    tree = cKDTree(centres_px)
+    idx = np.flatnonzero(bumps)
+    idx = idx[np.argsort(-strength[idx])]
+    chosen = []
+    for i in idx:
+        near = [j for j in tree.query_ball_point(centres_px[i], reach_px + 2 * a_px) if j != i]
+        if near:
+            v = centres_px[near] - centres_px[i]
+            along = v @ u
+            across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
+            if np.any((along > -a_px) & (along < reach_px + a_px) & (across < 2.2 * a_px)):
+                continue
+        chosen.append(i)
+        if len(chosen) >= MAX_DOTS:
+            break
+    if len(chosen) < MIN_DOTS:
+        return None
+    step = 0.5  # px
+    s = np.arange(0.0, reach_px, step)
+    c = centres_px[chosen]
+    xs = c[:, 0, None] + s[None, :] * u[0]
+    ys = c[:, 1, None] + s[None, :] * u[1]
+    img = np.asarray(rect, np.float32)
+    prof = map_coordinates(img, [ys.ravel(), xs.ravel()], order=1, mode="nearest").reshape(xs.shape)
+    inside = map_coordinates(usable.astype(np.float32), [ys.ravel(), xs.ravel()], order=0,
+                             mode="constant").reshape(xs.shape) > 0.5
+    lengths = []
+    base = s >= a_px
+    for p, ok in zip(prof, inside):
+        if not ok.all():
+            continue  # the profile leaves the sheet (its edge's shadow, the table)
+        paper = float(np.percentile(p[base], 90))
+        dark = float(p[base][: max(2, int(round(0.5 * px_per_mm / step)))].min())
+        if not paper > 0 or (paper - dark) < 0.15 * paper:  # no shadow to speak of (a steep light)
+            lengths.append(a_px)
+            continue
+        half = (paper + dark) / 2
+        first = int(np.argmax(base))
+        start = first + int(np.argmin(p[first: first + max(2, int(round(0.5 * px_per_mm / step)))]))
+        above = np.flatnonzero(p[start:] >= half)
+        lengths.append(s[start + above[0]] if len(above) else s[-1])
+    if len(lengths) < MIN_DOTS:
+        return None
+    L = float(np.median(lengths)) / px_per_mm
+    el = elevation_for(L, diameter_mm, height_mm)
+    next_base_mm = dot_pitch_mm - diameter_mm / 2
+    return {"shadow_mm": round(L, 3), "shadow_spread_mm": round(float(np.subtract(*np.percentile(lengths, [75, 25])))
+                                                                / px_per_mm, 3),
+            "dots": len(lengths), "elevation_deg": round(el, 1), "next_base_mm": round(next_base_mm, 3),
+            "too_low": bool(L > next_base_mm + REACH_MARGIN * diameter_mm / 2),
+            "height_assumed_mm": height_mm}
+
+
+def shadowed_dots(centres_mm: np.ndarray, radii_mm: np.ndarray, bumps: np.ndarray, light_unit,
+                  shadow_mm: float) -> np.ndarray:
+    """Per dot: whether its base lies in another bump's shadow (that bump's base swept away from the light out to
+    shadow_mm from its centre). Centres and the light in one frame (mm)."""
+    from scipy.spatial import cKDTree
+
+    u = -np.asarray(light_unit, float)
+    u = u / np.hypot(*u)
+    out = np.zeros(len(centres_mm), bool)
+    if not len(centres_mm):
+        return out
+    tree = cKDTree(centres_mm)
+    r_max = float(np.max(radii_mm))
+    for i in np.flatnonzero(bumps):
+        seg = max(shadow_mm - radii_mm[i], 0.0)
+        for j in tree.query_ball_point(centres_mm[i] + u * seg / 2, seg / 2 + radii_mm[i] + r_max):
+            if j == i:
+                continue
+            v = centres_mm[j] - centres_mm[i]
+            t = float(np.clip(v @ u, 0.0, seg))
+            if np.hypot(*(v - t * u)) < radii_mm[i] + radii_mm[j]:
+                out[j] = True
+    return out
+
+
+def warning(low: dict) -> str:
+    """The message for a light too low (stderr, summary.json)."""
+    return (f"the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the dots' shadows: "
+            f"{low['shadow_mm']:.1f} mm from a dot's centre, the next dot's base at {low['next_base_mm']:.2f} mm): "
+            f"shadows reach the next dot; {RAISE}. The diameters of the {low.get('shadowed', 0)} dots in another's "
+            "shadow cannot be told from it: status uncertain, not reported as violations")
+
+
+def uncertain_diameters(measurements, shadowed_ids: set):
+    """The dot_diameter rows of the dots in `shadowed_ids` get status ``uncertain`` (ok NA where they read out of
+    tolerance: neither proven in nor out). Returns (measurements, rows changed)."""
+    import pandas as pd
+
+    if not shadowed_ids or not len(measurements):
+        return measurements, 0
+    m = measurements
+    rows = ((m["kind"] == "dot_diameter").to_numpy() & m["id_a"].isin(shadowed_ids).to_numpy()
+            & m["status"].isin(["ok", "violation", "uncertain"]).to_numpy())
+    if not rows.any():
+        return m, 0
+    m = m.copy()
+    out = rows & ~m["ok"].fillna(True).astype(bool).to_numpy()
+    m.loc[rows, "status"] = "uncertain"
+    if out.any():
+        m["ok"] = m["ok"].astype("boolean")
+        m.loc[out, "ok"] = pd.NA
+    return m, int(rows.sum())
