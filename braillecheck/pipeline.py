@@ -417,7 +417,7 @@ class Inspector:
                 if self.side != "both":
                     self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid)
-                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}")
+                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -469,7 +469,8 @@ class Inspector:
                 diameters.fill_info(info)
             self._not_the_board(img, info, name, failing=True)
             why = self._why(info, found, rect, valid)
-            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why))
+            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why)
+                                     + _low_clause(info))
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
@@ -559,6 +560,8 @@ class Inspector:
             radii = np.full(len(dots), self.dot_settings.nominal_diameter_mm / 2)
             shade = shadowed_dots(xy_mm, radii, (dots["side"] == "recto").to_numpy() & (dots["line"] >= 0).to_numpy(),
                                   info["light_vector"], low["shadow_mm"])
+            if low["past_second"]:  # the shadow covers the next dot whole: no dot's shading is one the fit is for
+                shade[:] = True
             measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
             low["shadowed"] = int(shade.sum())
             info.setdefault("warnings", []).append(warning(low))
@@ -728,10 +731,11 @@ class Inspector:
         if not len(found) or info.get("light_vector") is None or info.get("mode") == "ink":
             return None
         h = self.profile.dot_height_mm.nominal if self.profile.dot_height_mm is not None else DEFAULT_HEIGHT_MM
-        low = measure_shadow(rect, usable, found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float),
-                             (found["side"] == "recto").to_numpy(), np.abs(found["response"].to_numpy(dtype=float)),
-                             info["light_vector"], px_per_mm, self.dot_settings.nominal_diameter_mm, h,
-                             self.profile.dot_pitch_mm.nominal)
+        bumps = (found["side"] == "recto").to_numpy()
+        args = (info["light_vector"], px_per_mm, self.dot_settings.nominal_diameter_mm, h,
+                self.profile.dot_pitch_mm.nominal)
+        xy, strength = found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float), np.abs(found["response"].to_numpy(float))
+        low = measure_shadow(rect, usable, xy, bumps, strength, *args)
         if low is not None:
             info["low_light"] = low
         return low
@@ -987,6 +991,18 @@ def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, 
 
 #: the words of the cause of a sheet whose detections all read as the other kind (after 'all N')
 ONE_KIND_CAUSE = " detections read as "
+
+
+def _low_clause(info: dict) -> str:
+    """A refusal's clause where the dots' shadows say the light is too low (dots.low_light)."""
+    low = info.get("low_light") or {}
+    if not low.get("too_low"):
+        return ""
+    from .dots.low_light import RAISE
+
+    return (f"; the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the shadows beside the "
+            f"dots: {low['shadow_mm']:.1f} mm): shadows reach the next dot and hide which side the dots are on; "
+            f"{RAISE}")
 
 
 def _unsure_clause(info: dict, why: str = "") -> str:

@@ -16,7 +16,9 @@ shadow's its darkest at the base); the shadow ends where the profile climbs half
 median over the dots is the sheet's L; the elevation is L(e) solved with the standard's nominal dot (its
 diameter, and its nominal height, or :data:`DEFAULT_HEIGHT_MM`). :func:`shadowed_dots` lists the dots whose base
 lies in a bump's shadow (the bump's base swept away from the light to L), and :func:`uncertain_diameters` gives
-their diameters status ``uncertain`` (not violations) where the light is too low.
+their diameters status ``uncertain`` (not violations) where the light is too low; where the shadow passes the dot
+after the next (L > 2 pitches - a: about 7 deg), every diameter (on capture tuning scenes at 5 deg the dots in no
+shadow read +0.07 mm on an 11 px/mm camera view and +0.22 mm on a 200 dpi interpoint scan).
 """
 
 from __future__ import annotations
@@ -79,15 +81,19 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     u = u / np.hypot(*u)
     a_px = diameter_mm / 2 * px_per_mm
     reach_px = PROFILE_MM * px_per_mm
-    # isolated downstream: no other dot's base within the profile's corridor (its length, a base's width either side)
-    tree = cKDTree(centres_px)
+    # isolated downstream: no other bump's base within the profile's corridor (its length, a base's width either
+    # side; a pit casts no shadow on the paper, and on interpoint sheets under a grazing light the pits' detections
+    # crowd every corridor)
+    tree = cKDTree(centres_px[bumps])
+    bump_xy = centres_px[bumps]
     idx = np.flatnonzero(bumps)
     idx = idx[np.argsort(-strength[idx])]
     chosen = []
     for i in idx:
-        near = [j for j in tree.query_ball_point(centres_px[i], reach_px + 2 * a_px) if j != i]
-        if near:
-            v = centres_px[near] - centres_px[i]
+        near = tree.query_ball_point(centres_px[i], reach_px + 2 * a_px)
+        v = bump_xy[near] - centres_px[i]
+        v = v[np.hypot(v[:, 0], v[:, 1]) > 1e-9]
+        if len(v):
             along = v @ u
             across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
             if np.any((along > -a_px) & (along < reach_px + a_px) & (across < 2.2 * a_px)):
@@ -130,6 +136,7 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
                                                                 / px_per_mm, 3),
             "dots": len(lengths), "elevation_deg": round(el, 1), "next_base_mm": round(next_base_mm, 3),
             "too_low": bool(L > next_base_mm + REACH_MARGIN * diameter_mm / 2),
+            "past_second": bool(L > next_base_mm + dot_pitch_mm),
             "height_assumed_mm": height_mm}
 
 
@@ -160,10 +167,14 @@ def shadowed_dots(centres_mm: np.ndarray, radii_mm: np.ndarray, bumps: np.ndarra
 
 def warning(low: dict) -> str:
     """The message for a light too low (stderr, summary.json)."""
+    which = ("every dot's diameter (the shadows pass the dot after the next: the dots' shading is not what the "
+             "diameters are measured on)" if low.get("past_second") else
+             f"the diameters of the {low.get('shadowed', 0)} dots in another's shadow (their edge cannot be told from "
+             "it)")
     return (f"the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the dots' shadows: "
             f"{low['shadow_mm']:.1f} mm from a dot's centre, the next dot's base at {low['next_base_mm']:.2f} mm): "
-            f"shadows reach the next dot; {RAISE}. The diameters of the {low.get('shadowed', 0)} dots in another's "
-            "shadow cannot be told from it: status uncertain, not reported as violations")
+            f"shadows reach the next dot; {RAISE}. {which[0].upper() + which[1:]}: status uncertain, not reported "
+            "as violations")
 
 
 def uncertain_diameters(measurements, shadowed_ids: set):
