@@ -734,8 +734,8 @@ class Inspector:
         bumps = (found["side"] == "recto").to_numpy()
         args = (info["light_vector"], px_per_mm, self.dot_settings.nominal_diameter_mm, h,
                 self.profile.dot_pitch_mm.nominal)
-        xy, strength = found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float), np.abs(found["response"].to_numpy(float))
-        low = measure_shadow(rect, usable, xy, bumps, strength, *args)
+        xy = found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float)
+        low = measure_shadow(rect, usable, xy, bumps, np.abs(found["response"].to_numpy(dtype=float)), *args)
         if low is not None:
             info["low_light"] = low
         return low
