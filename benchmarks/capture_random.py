@@ -2,7 +2,7 @@
 issue's ranges, as real captures are, each with exact truth, inspected as a user would and scored.
 
     python benchmarks/capture_random.py [--seeds 1-40] [--jobs 2] [--csv out.csv] [--save DIR]
-                                        [--only-failures] [--lighter-table] [--desks]
+                                        [--only-failures] [--lighter-table] [--desks] [--low-light]
 
 The capture matrix (capture_matrix.py) varies one condition at a time from a nominal scene; this
 draws every parameter at once, from the scene's seed (the same seed gives the same condition and
@@ -138,11 +138,20 @@ def desk_condition(seed: int) -> SC.Condition:
                                           place=place, gradient=gradient, colour=True)
 
 
+def low_light_condition(seed: int) -> SC.Condition:
+    """capture_random's draw for `seed` under a light 5-20 deg above the paper (``--low-light``): below 15 deg a
+    dot's shadow reaches the next dot (benchmarks/low_light.py). The elevation is drawn from its own stream, every
+    other parameter as :func:`random_condition` draws it for the seed (the same seeds there are unchanged)."""
+    el = round(float(np.random.default_rng([15, 4, seed]).uniform(5, 20)), 1)
+    return random_condition(seed).replace(name=f"low_{seed}", light_elevation_deg=el)
+
+
 def condition_of(seed: int, draw: str | bool = "") -> SC.Condition:
-    """The condition of `seed` in the draw named `draw` ('' random, 'lighter' --lighter-table, 'desks' --desks;
-    False and True, as run_one's third item was before --desks, are '' and 'lighter')."""
+    """The condition of `seed` in the draw named `draw` ('' random, 'lighter' --lighter-table, 'desks' --desks,
+    'low' --low-light; False and True, as run_one's third item was before --desks, are '' and 'lighter')."""
     draw = {False: "", True: "lighter"}.get(draw, draw) if isinstance(draw, bool) else draw
-    return {"": random_condition, "lighter": lighter_table_condition, "desks": desk_condition}[draw](seed)
+    return {"": random_condition, "lighter": lighter_table_condition, "desks": desk_condition,
+            "low": low_light_condition}[draw](seed)
 
 
 def classify(row: dict) -> list[str]:
@@ -259,7 +268,7 @@ PARAMS = {  # parameter -> (getter, bins or None for categories)
     "k1": (lambda c, r: c.k1, (-0.41, -0.3, -0.2, -0.1, 0)),
     "background": (lambda c, r: c.background, None),
     "azimuth deg": (lambda c, r: c.light_azimuth_deg, (0, 45, 135, 225, 315, 360)),
-    "elevation deg": (lambda c, r: c.light_elevation_deg, (15, 25, 35, 45, 61)),
+    "elevation deg": (lambda c, r: c.light_elevation_deg, (0, 10, 15, 25, 35, 45, 61)),
     "gradient": (lambda c, r: c.gradient, (1, 1.001, 1.5, 2.01)),
     "vignetting": (lambda c, r: c.vignetting, (0, 0.25, 0.51)),
     "hotspot": (lambda c, r: c.hotspot, (0, 0.001, 0.25, 0.41)),
@@ -324,13 +333,15 @@ def main(argv=None) -> int:
                     help="the draw on a table lighter than the paper (cream, pink, grey paper on a white desk)")
     ap.add_argument("--desks", action="store_true",
                     help="the draw in colour on the desks users have (white, beige, wood, a second sheet, ...)")
+    ap.add_argument("--low-light", action="store_true",
+                    help="the draw under a light 5-20 deg above the paper (every other parameter as drawn)")
     a = ap.parse_args(argv)
     try:
         seeds = parse_seeds(a.seeds)
     except ValueError:
         print(f"capture_random: bad --seeds '{a.seeds}' (e.g. 1-40 or 3,7,9)", file=sys.stderr)
         return 2
-    draw = "desks" if a.desks else "lighter" if a.lighter_table else ""
+    draw = "low" if a.low_light else "desks" if a.desks else "lighter" if a.lighter_table else ""
     tasks = [(s, a.save, draw) for s in seeds]
     t0 = time.perf_counter()
     if a.jobs > 1:
