@@ -130,11 +130,13 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     if len(lengths) < MIN_DOTS:
         return None
     L = float(np.median(lengths)) / px_per_mm
-    el = elevation_for(L, diameter_mm, height_mm)
+    # no shadow beyond the base (a steep light; DSBI's math+2): no elevation to tell, rather than "89 deg"
+    el = elevation_for(L, diameter_mm, height_mm) if L > 1.05 * diameter_mm / 2 else None
     next_base_mm = dot_pitch_mm - diameter_mm / 2
     return {"shadow_mm": round(L, 3), "shadow_spread_mm": round(float(np.subtract(*np.percentile(lengths, [75, 25])))
                                                                 / px_per_mm, 3),
-            "dots": len(lengths), "elevation_deg": round(el, 1), "next_base_mm": round(next_base_mm, 3),
+            "dots": len(lengths), "elevation_deg": None if el is None else round(el, 1),
+            "next_base_mm": round(next_base_mm, 3),
             "too_low": bool(L > next_base_mm + REACH_MARGIN * diameter_mm / 2),
             "past_second": bool(L > next_base_mm + dot_pitch_mm),
             "height_assumed_mm": height_mm}
