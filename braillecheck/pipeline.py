@@ -589,6 +589,8 @@ class Inspector:
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
         summary["counts"]["uncertain_outside"] = n_unresolved  # of those, read outside the tolerance (diameters)
+        if low is not None and low.get("uncertain"):  # of those, diameters in a shadow under a too-low light
+            summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())

@@ -86,6 +86,10 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
         where = (f"within their expanded uncertainty (k = 2) of the tolerance: {n - out_n} inside it, {out_n} dot "
                  "diameter(s) outside it (not proven violations, so not reported as such)" if out_n else
                  "inside the tolerance by less than their expanded uncertainty (k = 2)")
+        low = summary.get("counts", {}).get("uncertain_low_light", 0)
+        if low:  # (dots.low_light: their diameters cannot be told from a neighbour's shadow)
+            where = (f"{low} dot diameter(s) in another dot's shadow under a light too low (the warning above), "
+                     f"the other {n - low} " + where)
         out.append(("uncertain", f"{n} measurement(s) uncertain: {where}; see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     if n:

@@ -58,6 +58,10 @@ def test_too_low_light_said_with_its_elevation(tmp_path):
     shaded = m[(m["kind"] == "dot_diameter") & (m["status"] == "uncertain")]
     assert len(shaded) >= low["shadowed"] > 0
     assert not (res.violations["kind"] == "dot_diameter").any()
+    from braillecheck.sanity import report_notes  # the QA report says why they are uncertain
+
+    notes = [t for k, t in report_notes(res.summary) if k == "uncertain"]
+    assert notes and f"{low['uncertain']} dot diameter(s) in another dot's shadow" in notes[0]
 
 
 def test_light_at_20_deg_not_said_too_low(tmp_path):
