@@ -424,6 +424,7 @@ class Inspector:
                 return self._turned_by_glass(image, name, rectified, turn)
         colour.clear()  # the colour is read once, above: not held through the rest (a scan's BGR is 3x its grey)
         self._not_the_board(img, info, name)
+        low = self._low_light(found, rect, valid & sheet, rectifier.px_per_mm, info)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -462,7 +463,7 @@ class Inspector:
                 if self.side != "both":
                     self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid)
-                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}")
+                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -514,7 +515,8 @@ class Inspector:
                 diameters.fill_info(info)
             self._not_the_board(img, info, name, failing=True)
             why = self._why(info, found, rect, valid)
-            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why))
+            failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why)
+                                     + _low_clause(info))
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
@@ -597,6 +599,18 @@ class Inspector:
             info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
             if withheld.get("warning"):
                 info.setdefault("warnings", []).append(withheld["warning"])
+        if low is not None and low["too_low"]:  # diameters in another dot's shadow: uncertain, not violations
+            from .dots.low_light import shadowed_dots, uncertain_diameters, warning
+
+            xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float) / rectifier.px_per_mm
+            radii = np.full(len(dots), self.dot_settings.nominal_diameter_mm / 2)
+            shade = shadowed_dots(xy_mm, radii, (dots["side"] == "recto").to_numpy() & (dots["line"] >= 0).to_numpy(),
+                                  info["light_vector"], low["shadow_mm"])
+            if low["past_second"]:  # the shadow covers the next dot whole: no dot's shading is one the fit is for
+                shade[:] = True
+            measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
+            low["shadowed"] = int(shade.sum())
+            info.setdefault("warnings", []).append(warning(low))
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)
@@ -618,6 +632,8 @@ class Inspector:
                        warnings=[scale["warning"]] if scale["warning"] else [])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
         summary["counts"]["uncertain_outside"] = n_unresolved  # of those, read outside the tolerance (diameters)
+        if low is not None and low.get("uncertain"):  # of those, diameters in a shadow under a too-low light
+            summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
@@ -758,6 +774,22 @@ class Inspector:
         other.dot_options = dataclasses.replace(self.dot_options, light=str(light))
         other.dot_settings = DotSettings.parse(other.dot_options)
         return other
+
+    def _low_light(self, found, rect, usable, px_per_mm: float, info: dict) -> dict | None:
+        """The bumps' shadow length and the light's elevation (dots.low_light), in ``detection.low_light``."""
+        from .dots.low_light import DEFAULT_HEIGHT_MM, measure_shadow
+
+        if not len(found) or info.get("light_vector") is None or info.get("mode") == "ink":
+            return None
+        h = self.profile.dot_height_mm.nominal if self.profile.dot_height_mm is not None else DEFAULT_HEIGHT_MM
+        bumps = (found["side"] == "recto").to_numpy()
+        args = (info["light_vector"], px_per_mm, self.dot_settings.nominal_diameter_mm, h,
+                self.profile.dot_pitch_mm.nominal)
+        xy = found[["x_rect_px", "y_rect_px"]].to_numpy(dtype=float)
+        low = measure_shadow(rect, usable, xy, bumps, np.abs(found["response"].to_numpy(dtype=float)), *args)
+        if low is not None:
+            info["low_light"] = low
+        return low
 
     @staticmethod
     def _lean_shift(sel: pd.DataFrame, assign: pd.DataFrame, info: dict, side: str, rectifier=None):
@@ -1010,6 +1042,18 @@ def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, 
 
 #: the words of the cause of a sheet whose detections all read as the other kind (after 'all N')
 ONE_KIND_CAUSE = " detections read as "
+
+
+def _low_clause(info: dict) -> str:
+    """A refusal's clause where the dots' shadows say the light is too low (dots.low_light)."""
+    low = info.get("low_light") or {}
+    if not low.get("too_low"):
+        return ""
+    from .dots.low_light import RAISE
+
+    return (f"; the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the shadows beside the "
+            f"dots: {low['shadow_mm']:.1f} mm): shadows reach the next dot and hide which side the dots are on; "
+            f"{RAISE}")
 
 
 def _unsure_clause(info: dict, why: str = "") -> str:
