@@ -9,17 +9,20 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
    (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
    is 0.006 per mm, and the table's texture is smoothed away);
    (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`);
-3. the regions between the edges are labelled; of those of at least :data:`MIN_SHEET_MM2`, the
+3. the regions between the edges are labelled; of those of at least :data:`MIN_PLAIN_SHEET_MM2` (or
+   :data:`MIN_SHEET_MM2`, a label of a few cells, where sheet-shaped and with dots on it), the
    sheet is chosen by its shape first (convex: :data:`SHEET_SOLIDITY`), then by its detail (the
    dots: :data:`MIN_DETAIL_SHARE`), and only then by brightness: of the remaining regions within
    :data:`PAPER_LOG_SPREAD` of the brightest, the largest, discounted by its darkness
    (:data:`BRIGHTNESS_SCALE_LOG`: a dark table is larger than the sheet but darker); a table
    lighter than the paper is not taken for it, nor a shadow or a weight across the sheet's edge
    for the sheet (a region with detail brighter by PAPER_LOG_SPREAD wins) (:func:`_choose_sheet`;
-   uneven light does not split the paper: it has no edge),
+   uneven light does not split the paper: it has no edge); a region in a hole of paper of its own kind (a
+   stain, its tide ring) gives way to the paper around it (:func:`_encloses`),
    grown over the edge band where the median brightness is the sheet's, closed over
    :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
-   holes filled;
+   holes filled (under even light, the sheet's brightness band also leaves out its rim, not a crease's line
+   across it: :data:`CREASE_MM`);
 4. how sheet-shaped it is (its area against its convex hull's) is reported.
 """
 
@@ -38,8 +41,17 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
-#: a sheet is at least this large, mm^2 (a tenth of an A6 card)
-MIN_SHEET_MM2 = 1500.0
+#: a braille cell's share of the paper, mm^2: its pitch along the line (about 6 mm) by the line pitch (about 10 mm)
+CELL_AREA_MM2 = 60.0
+#: a sheet-shaped region (:data:`SHEET_SOLIDITY`) with dots on it (at least :data:`MIN_DETAIL_SHARE` of detail, away
+#: from its edge) is a candidate sheet from this size, mm^2, measured
+#: between its edge bands (the smoothing takes about 5 mm off each side): a label of a few cells (5, 300 mm^2; a
+#: pharma label 50 x 30 mm leaves about 700 of its 1500). Smaller regions between edges are pieces of a table's
+#: texture or of a mark
+MIN_SHEET_MM2 = 5 * CELL_AREA_MM2
+#: any other region is a candidate sheet from this size, mm^2 (a tenth of an A6 card: a checkerboard's squares and
+#: the pieces of a photo of a scene are not sheets)
+MIN_PLAIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
 #: a sheet-shaped region fills at least this share of its convex hull
@@ -83,6 +95,8 @@ EVEN_BAND = 0.2
 EVEN_BAND_KEEPS = 0.95
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
+#: a crease or a fold across a scanned page is a line of shading this wide at most (its lit and its dark flank), mm
+CREASE_MM = 3.0
 #: next to the image data's border, a pixel of the sheet is within this (log) of the sheet's brightness nearby
 BORDER_PAPER_LOG = 0.4
 #: in a colour camera view the paper's edge is also a step of its colour: the log ratios red / green and
@@ -142,7 +156,7 @@ class Sheet:
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
                   median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
-                  mid: list | None = None, join: bool = True) -> list[int]:
+                  mid: list | None = None, join: bool = True, even: bool = False) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -198,6 +212,16 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD
            and _bitten_by(i, choice, labels, stats, detail, contrast)]
     choice = largest_of(lit) if lit else choice
+    # a mark inside the paper (a stain, its tide ring, a patch darker or lighter) is a region of its own in a hole
+    # of the paper around it, which is then a ring, not convex, and lost to the convex mark (a sweep: a 50 mm stain
+    # 25-35 % darker on a scan, 17 % of the dots read, PASS): the paper around a mark, of the mark's paper, is the
+    # sheet (the mark its hole, filled below)
+    for _ in range(len(big)):
+        around = [j for j in big if j != choice and abs(level[j] - level[choice]) <= SHADOW_LOG
+                  and _same_paper(j, choice, detail, contrast) and _encloses(j, choice, labels, stats)]
+        if not around:
+            break
+        choice = max(around, key=lambda j: int(stats[j, cv2.CC_STAT_AREA]))
     # the rest of the same paper beyond a shadow's or a glare's edge across it (the edge splits the paper in
     # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
     # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
@@ -208,6 +232,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         for i in sorted(parts, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
             if (i in joined or i in doubtful or detail[i] < MIN_DETAIL_SHARE or solid[i] < SHEET_SOLIDITY - 0.05
                     or not level[choice] - SHADOW_LOG <= level[i] <= level[choice] + PAPER_LOG_SPREAD
+                    or (even and abs(level[i] - level[choice]) > EDGE_BAND_LOG)
                     or not _joinable(joined + [i], labels, stats, loose, parts, smooth, level)):
                 continue
             if _same_paper(i, choice, detail, contrast):
@@ -223,6 +248,45 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     if beside is not None:
         beside.extend((i, level[i] - level[choice]) for i in doubtful)
     return joined
+
+
+def _solidity(i: int, labels: np.ndarray, stats: np.ndarray) -> float:
+    """Region `i`'s pixels over its convex hull's (half a pixel along the hull's perimeter added back: its corners
+    are pixel centres)."""
+    x, y, bw, bh = (int(v) for v in stats[i, :4])
+    own = labels[y:y + bh, x:x + bw] == i
+    contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return 0.0
+    hull = cv2.convexHull(np.concatenate(contours))
+    return float(stats[i, cv2.CC_STAT_AREA]) / (cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1)
+
+
+def _detail_share(i: int, labels: np.ndarray, stats: np.ndarray, log: np.ndarray, median: np.ndarray,
+                  inset_px: int) -> float:
+    """The share of region `i`'s pixels farther than `inset_px` inside it that stand out of the 5-mm median by
+    :data:`DETAIL_LOG` (its dots; not its corners, which the median rounds off: a checkerboard's squares)."""
+    x, y, bw, bh = (int(v) for v in stats[i, :4])
+    own = cv2.erode((labels[y:y + bh, x:x + bw] == i).astype(np.uint8), np.ones((2 * inset_px + 1,) * 2, np.uint8),
+                    borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+    return float(np.count_nonzero(np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own] > DETAIL_LOG)
+                 ) / max(int(own.sum()), 1)
+
+
+def _encloses(j: int, i: int, labels: np.ndarray, stats: np.ndarray) -> bool:
+    """Whether region `i` lies in a hole of region `j` (at least :data:`SHEET_SOLIDITY` of its pixels in `j` with
+    its holes filled), and `j` so filled is sheet-shaped (:data:`SHEET_SOLIDITY` less 0.05, as a part)."""
+    x, y, bw, bh = (int(v) for v in stats[j, :4])
+    xi, yi, bwi, bhi = (int(v) for v in stats[i, :4])
+    if xi < x or yi < y or xi + bwi > x + bw or yi + bhi > y + bh:
+        return False
+    filled = binary_fill_holes(labels[y:y + bh, x:x + bw] == j)
+    if np.count_nonzero(filled & (labels[y:y + bh, x:x + bw] == i)) < SHEET_SOLIDITY * stats[i, cv2.CC_STAT_AREA]:
+        return False
+    contours, _ = cv2.findContours(filled.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull = cv2.convexHull(np.concatenate(contours))
+    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1
+    return float(np.count_nonzero(filled)) / hull_px >= SHEET_SOLIDITY - 0.05
 
 
 def _same_paper(i: int, sheet: int, detail: dict, contrast: dict) -> bool:
@@ -435,19 +499,26 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     free = inside & ~edge
     n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
     min_px = MIN_SHEET_MM2 * work_px_per_mm ** 2
-    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
+    plain_px = MIN_PLAIN_SHEET_MM2 * work_px_per_mm ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= plain_px
+           or (stats[i, cv2.CC_STAT_AREA] >= min_px and _solidity(i, labels, stats) >= SHEET_SOLIDITY
+               and _detail_share(i, labels, stats, log, median, k // 2) >= MIN_DETAIL_SHARE)]
     valid_px = int(small_valid.sum())
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
-                     f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
+                     f"no smooth bright region of at least {MIN_PLAIN_SHEET_MM2:.0f} mm^2 in the view (or "
+                     f"{MIN_SHEET_MM2:.0f} mm^2 with dots on it)")
     # (a scan is lit evenly: no shadow or glare crosses its page, and its lid strip's and rim's pieces are no parts
     # of it; DSBI: three pages' rim pieces were said as beside the sheet, one joined)
     mid = [] if scan else [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA]
-                           < min_px]
+                           and i not in big]
     loose = small_valid & ~np.isin(labels, big + mid)
     beside: list = []
+    # (a scan is lit evenly: a part of its paper beyond an edge inside it, a crease or a fold, is as bright as the
+    # sheet, where the lid strip and the bed's rim are not: joined only within EDGE_BAND_LOG of it; a sweep: a
+    # crease along a line of text on a 300 dpi scan left half the dots out, PASS)
     chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, mid,
-                           join=not scan)
+                           even=scan)
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
@@ -484,7 +555,29 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if len(chosen) == 1 and band.sum() >= EVEN_BAND_KEEPS * region.sum():
         n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
         if n_b > 1:
-            region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
+            keep = lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA]))
+            # the page beyond a line inside it that the band leaves out (a crease's or a fold's shading, its lit
+            # and its dark flank) is of the page: a part of the band as large as a sheet within CREASE_MM of it is
+            # joined, and so is the line (what the band leaves out, mostly farther than SMOOTH_MM inside the sheet:
+            # not a rim along its edge). A sweep: a crease along a line of text on a 300 dpi scan left half the
+            # dots out, PASS; in a camera view the line and the margin round it, a band 7 mm wide, were not searched
+            r = max(1, int(round(CREASE_MM * work_px_per_mm)))
+            disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+            rest = {b for b in range(1, n_b) if st_b[b, cv2.CC_STAT_AREA] >= min_px} - {int(lab_b[keep][0])}
+            while rest:
+                near_keep = cv2.dilate(keep.astype(np.uint8), disc) > 0
+                touch = {int(b) for b in np.unique(lab_b[near_keep]) if b in rest}
+                if not touch:
+                    break
+                keep |= np.isin(lab_b, list(touch))
+                rest -= touch
+            n_o, lab_o, st_o, _ = cv2.connectedComponentsWithStats((region & ~keep).astype(np.uint8), connectivity=8)
+            g = int(round(SMOOTH_MM * work_px_per_mm))
+            inner = cv2.erode(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1,) * 2),
+                              borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+            deep = np.bincount(lab_o[inner], minlength=n_o)
+            lines = np.flatnonzero(deep >= 0.5 * st_o[:, cv2.CC_STAT_AREA])
+            region = binary_fill_holes(keep | np.isin(lab_o, lines[lines > 0]))
     area = int(region.sum())
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
