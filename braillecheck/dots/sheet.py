@@ -107,6 +107,16 @@ CHROMA_WEIGHT = 2.0
 #: the colour ratios are quantised for the median between these percentiles of the view's (noise in the dark
 #: and clipped pixels does not widen the range)
 CHROMA_PERCENTILES = (0.5, 99.5)
+#: the safety net: the paper-bright ring this wide outside the sheet found (beyond :data:`RUN_ON_GAP_PX` of its edge,
+#: within :data:`PAPER_LOG_SPREAD` of its brightness) is compared with its rim as wide inside it, mm
+RUN_ON_MM = 20.0
+#: ... the work pixels next to the sheet's edge left out of the ring (the paper's own edge, its thin shadow)
+RUN_ON_GAP_PX = 2
+#: ... the braille runs on past the sheet's edge where the ring carries detail (:data:`MIN_DETAIL_SHARE`) at least
+#: this share as dense as the rim's, no more than :data:`DETAIL_LIKE_PAPER` times as dense, standing out as far
+#: (:data:`DETAIL_CONTRAST_LIKE`), over at least RUN_ON_CELLS braille cells' area
+RUN_ON_SHARE = 0.3
+RUN_ON_CELLS = 4
 #: a camera view's sheet region that covers this share of it has no paper edge found in it: the finder is unsure
 #: (the paper fills the view, or its edge is too faint to see), and says so
 WHOLE_VIEW_SHARE = 0.98
@@ -127,6 +137,9 @@ class Sheet:
     colour : the paper's colour was used beside its brightness (a colour camera view)
     warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a camera
         view: the whole view was searched), with what to do; else ''
+    cut : a sentence for stderr and the summary when the braille runs on past the sheet found, into paper-bright
+        area around it that was not searched (a mark, a crease or a shadow across the paper taken for its edge), with
+        what to try; else ''
     parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
     beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
         its detail is fainter than the paper's (perhaps a shadow of the lamp itself across the sheet), else ''
@@ -144,6 +157,7 @@ class Sheet:
     warning: str = ""
     parts: int = 1
     beside: str = ""
+    cut: str = ""
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
@@ -151,7 +165,8 @@ class Sheet:
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
                 **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
                 **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {}),
-                **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {})}
+                **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {}),
+                **({"cut": self.cut} if self.cut else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
@@ -402,6 +417,40 @@ def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.nda
     return out
 
 
+def _runs_on(region: np.ndarray, valid: np.ndarray, log: np.ndarray, median: np.ndarray,
+             work_px_per_mm: float) -> str:
+    """The safety net (:attr:`Sheet.cut`): whether the dots run on past the sheet found's edge into paper-bright area
+    (:data:`RUN_ON_MM`, :data:`RUN_ON_SHARE`): the sheet found is then part of the paper, the rest not searched."""
+    r = max(1, int(round(RUN_ON_MM * work_px_per_mm)))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+    gap = cv2.dilate(region.astype(np.uint8), np.ones((2 * RUN_ON_GAP_PX + 1,) * 2, np.uint8)) > 0
+    level = float(np.median(median[region]))
+    # (not next to the view's border, within SMOOTH_MM: a scan's bed, where the page's edge, the lid strip and a dark
+    # rim lie, with rows of false dots: DSBI M+5's rim was said)
+    b = int(round(SMOOTH_MM * work_px_per_mm))
+    inner = cv2.erode(valid.astype(np.uint8), np.ones((2 * b + 1,) * 2, np.uint8), borderType=cv2.BORDER_CONSTANT,
+                      borderValue=0) > 0
+    ring = ((cv2.dilate(region.astype(np.uint8), disc) > 0) & ~gap & inner
+            & (np.abs(median - level) <= PAPER_LOG_SPREAD))
+    rim = region & ~(cv2.erode(region.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0)
+    diff = np.abs(log - median)
+    out_d, in_d = diff[ring], diff[rim]
+    stands_out, stands_in = out_d[out_d > DETAIL_LOG], in_d[in_d > DETAIL_LOG]
+    if not stands_out.size or not stands_in.size:
+        return ""
+    dens_out, dens_in = stands_out.size / out_d.size, stands_in.size / in_d.size
+    cells_px = RUN_ON_CELLS * CELL_AREA_MM2 * work_px_per_mm ** 2
+    if (dens_out < MIN_DETAIL_SHARE or dens_out < RUN_ON_SHARE * dens_in or dens_out > DETAIL_LIKE_PAPER * dens_in
+            or out_d.size < cells_px
+            or np.percentile(stands_out, 90) < DETAIL_CONTRAST_LIKE * np.percentile(stands_in, 90)):
+        return ""
+    ring_mm2 = out_d.size / work_px_per_mm ** 2
+    return (f"the braille runs on past the sheet found: the paper-bright area beside it ({ring_mm2:.0f} mm^2 within "
+            f"{RUN_ON_MM:.0f} mm of its edge) carries dots {dens_out / dens_in:.0%} as dense as its rim, and was not "
+            f"searched (a stain, a crease, a fold or a shadow across the paper taken for its edge?): flatten the "
+            f"sheet and light it evenly, or photograph or scan it on a background much darker than the paper")
+
+
 def _unsure(region: np.ndarray, log: np.ndarray, median: np.ndarray, colour: bool) -> str:
     """The warning of a camera view whose sheet region fills it (no paper edge found), with the share of the view
     the braille's detail pixels span (their 2-98th percentile box; the paper's shadowed edge adds to it). Whether
@@ -630,5 +679,6 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                       f"{kind}) would make one sheet with it but its detail is fainter than the paper's: if it is "
                       f"paper {cover}, its dots were not searched; {advice}")
     parts = len(chosen)
+    cut = "" if beside_why else _runs_on(region, small_valid, log, median, work_px_per_mm)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why)
+                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut)
