@@ -607,8 +607,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
             keep = lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA]))
             # the page beyond a line inside it that the band leaves out (a crease's or a fold's shading, its lit
             # and its dark flank) is of the page: a part of the band as large as a sheet within CREASE_MM of it is
-            # joined, and so is the line (what the band leaves out, mostly farther than SMOOTH_MM inside the sheet:
-            # not a rim along its edge). A sweep: a crease along a line of text on a 300 dpi scan left half the
+            # joined, and so is the line (what the band leaves out, mostly farther than SMOOTH_MM inside the sheet, not
+            # a rim along its edge, and no wider than CREASE_MM on average along its length, not a patch). A sweep: a crease along a line of text on a 300 dpi scan left half the
             # dots out, PASS; in a camera view the line and the margin round it, a band 7 mm wide, were not searched
             r = max(1, int(round(CREASE_MM * work_px_per_mm)))
             disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
@@ -625,7 +625,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
             inner = cv2.erode(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1,) * 2),
                               borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
             deep = np.bincount(lab_o[inner], minlength=n_o)
-            lines = np.flatnonzero(deep >= 0.5 * st_o[:, cv2.CC_STAT_AREA])
+            thin = st_o[:, cv2.CC_STAT_AREA] <= r * np.maximum(st_o[:, cv2.CC_STAT_WIDTH], st_o[:, cv2.CC_STAT_HEIGHT])
+            lines = np.flatnonzero((deep >= 0.5 * st_o[:, cv2.CC_STAT_AREA]) & thin)
             region = binary_fill_holes(keep | np.isin(lab_o, lines[lines > 0]))
     area = int(region.sum())
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
