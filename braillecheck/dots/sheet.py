@@ -608,8 +608,9 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
             # the page beyond a line inside it that the band leaves out (a crease's or a fold's shading, its lit
             # and its dark flank) is of the page: a part of the band as large as a sheet within CREASE_MM of it is
             # joined, and so is the line (what the band leaves out, mostly farther than SMOOTH_MM inside the sheet, not
-            # a rim along its edge, and no wider than CREASE_MM on average along its length, not a patch). A sweep: a crease along a line of text on a 300 dpi scan left half the
-            # dots out, PASS; in a camera view the line and the margin round it, a band 7 mm wide, were not searched
+            # a rim along its edge, and no wider than CREASE_MM on average along its length, not a patch). A sweep: a
+            # crease along a line of text on a 300 dpi scan left half the dots out, PASS; in a camera view the line
+            # and the margin round it, a band 7 mm wide, were not searched
             r = max(1, int(round(CREASE_MM * work_px_per_mm)))
             disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
             rest = {b for b in range(1, n_b) if st_b[b, cv2.CC_STAT_AREA] >= min_px} - {int(lab_b[keep][0])}
