@@ -9,17 +9,20 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
    (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
    is 0.006 per mm, and the table's texture is smoothed away);
    (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`);
-3. the regions between the edges are labelled; of those of at least :data:`MIN_SHEET_MM2`, the
+3. the regions between the edges are labelled; of those of at least :data:`MIN_PLAIN_SHEET_MM2` (or
+   :data:`MIN_SHEET_MM2`, a label of a few cells, where sheet-shaped and with dots on it), the
    sheet is chosen by its shape first (convex: :data:`SHEET_SOLIDITY`), then by its detail (the
    dots: :data:`MIN_DETAIL_SHARE`), and only then by brightness: of the remaining regions within
    :data:`PAPER_LOG_SPREAD` of the brightest, the largest, discounted by its darkness
    (:data:`BRIGHTNESS_SCALE_LOG`: a dark table is larger than the sheet but darker); a table
    lighter than the paper is not taken for it, nor a shadow or a weight across the sheet's edge
    for the sheet (a region with detail brighter by PAPER_LOG_SPREAD wins) (:func:`_choose_sheet`;
-   uneven light does not split the paper: it has no edge),
+   uneven light does not split the paper: it has no edge); a region in a hole of paper of its own kind (a
+   stain, its tide ring) gives way to the paper around it (:func:`_encloses`),
    grown over the edge band where the median brightness is the sheet's, closed over
    :data:`CLOSE_MM` (edges that cross the sheet, like a crease or a stain's rim, are bridged),
-   holes filled;
+   holes filled (under even light, the sheet's brightness band also leaves out its rim, not a crease's line
+   across it: :data:`CREASE_MM`);
 4. how sheet-shaped it is (its area against its convex hull's) is reported.
 """
 
@@ -38,8 +41,17 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
-#: a sheet is at least this large, mm^2 (a tenth of an A6 card)
-MIN_SHEET_MM2 = 1500.0
+#: a braille cell's share of the paper, mm^2: its pitch along the line (about 6 mm) by the line pitch (about 10 mm)
+CELL_AREA_MM2 = 60.0
+#: a sheet-shaped region (:data:`SHEET_SOLIDITY`) with dots on it (at least :data:`MIN_DETAIL_SHARE` of detail, away
+#: from its edge) is a candidate sheet from this size, mm^2, measured
+#: between its edge bands (the smoothing takes about 5 mm off each side): a label of a few cells (5, 300 mm^2; a
+#: pharma label 50 x 30 mm leaves about 700 of its 1500). Smaller regions between edges are pieces of a table's
+#: texture or of a mark
+MIN_SHEET_MM2 = 5 * CELL_AREA_MM2
+#: any other region is a candidate sheet from this size, mm^2 (a tenth of an A6 card: a checkerboard's squares and
+#: the pieces of a photo of a scene are not sheets)
+MIN_PLAIN_SHEET_MM2 = 1500.0
 #: a region is paper when it is at least this bright against the brightest candidate (log ratio)
 PAPER_LOG_SPREAD = 0.45
 #: a sheet-shaped region fills at least this share of its convex hull
@@ -83,6 +95,8 @@ EVEN_BAND = 0.2
 EVEN_BAND_KEEPS = 0.95
 #: edges inside the sheet (a crease, a stain's rim) are bridged by a closing over this, mm
 CLOSE_MM = 4.0
+#: a crease or a fold across a scanned page is a line of shading this wide at most (its lit and its dark flank), mm
+CREASE_MM = 3.0
 #: next to the image data's border, a pixel of the sheet is within this (log) of the sheet's brightness nearby
 BORDER_PAPER_LOG = 0.4
 #: in a colour camera view the paper's edge is also a step of its colour: the log ratios red / green and
@@ -93,6 +107,16 @@ CHROMA_WEIGHT = 2.0
 #: the colour ratios are quantised for the median between these percentiles of the view's (noise in the dark
 #: and clipped pixels does not widen the range)
 CHROMA_PERCENTILES = (0.5, 99.5)
+#: the safety net: the paper-bright ring this wide outside the sheet found (beyond :data:`RUN_ON_GAP_PX` of its edge,
+#: within :data:`PAPER_LOG_SPREAD` of its brightness) is compared with its rim as wide inside it, mm
+RUN_ON_MM = 20.0
+#: ... the work pixels next to the sheet's edge left out of the ring (the paper's own edge, its thin shadow)
+RUN_ON_GAP_PX = 2
+#: ... the braille runs on past the sheet's edge where the ring carries detail (:data:`MIN_DETAIL_SHARE`) at least
+#: this share as dense as the rim's, no more than :data:`DETAIL_LIKE_PAPER` times as dense, standing out as far
+#: (:data:`DETAIL_CONTRAST_LIKE`), over at least RUN_ON_CELLS braille cells' area
+RUN_ON_SHARE = 0.3
+RUN_ON_CELLS = 4
 #: a camera view's sheet region that covers this share of it has no paper edge found in it: the finder is unsure
 #: (the paper fills the view, or its edge is too faint to see), and says so
 WHOLE_VIEW_SHARE = 0.98
@@ -113,6 +137,9 @@ class Sheet:
     colour : the paper's colour was used beside its brightness (a colour camera view)
     warning : a sentence for stderr and the summary when the finder is unsure (no paper edge found in a camera
         view: the whole view was searched), with what to do; else ''
+    cut : a sentence for stderr and the summary when the braille runs on past the sheet found, into paper-bright
+        area around it that was not searched (a mark, a crease or a shadow across the paper taken for its edge), with
+        what to try; else ''
     parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
     beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
         its detail is fainter than the paper's (perhaps a shadow of the lamp itself across the sheet), else ''
@@ -130,6 +157,7 @@ class Sheet:
     warning: str = ""
     parts: int = 1
     beside: str = ""
+    cut: str = ""
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
@@ -137,12 +165,13 @@ class Sheet:
                 "background_level": None if np.isnan(self.background_level) else round(self.background_level, 3),
                 **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
                 **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {}),
-                **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {})}
+                **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {}),
+                **({"cut": self.cut} if self.cut else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
                   median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
-                  mid: list | None = None, join: bool = True) -> list[int]:
+                  mid: list | None = None, join: bool = True, even: bool = False) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -198,6 +227,16 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     lit = [i for i in big if detail[i] >= MIN_DETAIL_SHARE and level[i] > level[choice] + PAPER_LOG_SPREAD
            and _bitten_by(i, choice, labels, stats, detail, contrast)]
     choice = largest_of(lit) if lit else choice
+    # a mark inside the paper (a stain, its tide ring, a patch darker or lighter) is a region of its own in a hole
+    # of the paper around it, which is then a ring, not convex, and lost to the convex mark (a sweep: a 50 mm stain
+    # 25-35 % darker on a scan, 17 % of the dots read, PASS): the paper around a mark, of the mark's paper, is the
+    # sheet (the mark its hole, filled below)
+    for _ in range(len(big)):
+        around = [j for j in big if j != choice and abs(level[j] - level[choice]) <= SHADOW_LOG
+                  and _same_paper(j, choice, detail, contrast) and _encloses(j, choice, labels, stats)]
+        if not around:
+            break
+        choice = max(around, key=lambda j: int(stats[j, cv2.CC_STAT_AREA]))
     # the rest of the same paper beyond a shadow's or a glare's edge across it (the edge splits the paper in
     # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
     # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
@@ -208,6 +247,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         for i in sorted(parts, key=lambda i: -int(stats[i, cv2.CC_STAT_AREA])):
             if (i in joined or i in doubtful or detail[i] < MIN_DETAIL_SHARE or solid[i] < SHEET_SOLIDITY - 0.05
                     or not level[choice] - SHADOW_LOG <= level[i] <= level[choice] + PAPER_LOG_SPREAD
+                    or (even and abs(level[i] - level[choice]) > EDGE_BAND_LOG)
                     or not _joinable(joined + [i], labels, stats, loose, parts, smooth, level)):
                 continue
             if _same_paper(i, choice, detail, contrast):
@@ -223,6 +263,45 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     if beside is not None:
         beside.extend((i, level[i] - level[choice]) for i in doubtful)
     return joined
+
+
+def _solidity(i: int, labels: np.ndarray, stats: np.ndarray) -> float:
+    """Region `i`'s pixels over its convex hull's (half a pixel along the hull's perimeter added back: its corners
+    are pixel centres)."""
+    x, y, bw, bh = (int(v) for v in stats[i, :4])
+    own = labels[y:y + bh, x:x + bw] == i
+    contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    if not contours:
+        return 0.0
+    hull = cv2.convexHull(np.concatenate(contours))
+    return float(stats[i, cv2.CC_STAT_AREA]) / (cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1)
+
+
+def _detail_share(i: int, labels: np.ndarray, stats: np.ndarray, log: np.ndarray, median: np.ndarray,
+                  inset_px: int) -> float:
+    """The share of region `i`'s pixels farther than `inset_px` inside it that stand out of the 5-mm median by
+    :data:`DETAIL_LOG` (its dots; not its corners, which the median rounds off: a checkerboard's squares)."""
+    x, y, bw, bh = (int(v) for v in stats[i, :4])
+    own = cv2.erode((labels[y:y + bh, x:x + bw] == i).astype(np.uint8), np.ones((2 * inset_px + 1,) * 2, np.uint8),
+                    borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+    return float(np.count_nonzero(np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own] > DETAIL_LOG)
+                 ) / max(int(own.sum()), 1)
+
+
+def _encloses(j: int, i: int, labels: np.ndarray, stats: np.ndarray) -> bool:
+    """Whether region `i` lies in a hole of region `j` (at least :data:`SHEET_SOLIDITY` of its pixels in `j` with
+    its holes filled), and `j` so filled is sheet-shaped (:data:`SHEET_SOLIDITY` less 0.05, as a part)."""
+    x, y, bw, bh = (int(v) for v in stats[j, :4])
+    xi, yi, bwi, bhi = (int(v) for v in stats[i, :4])
+    if xi < x or yi < y or xi + bwi > x + bw or yi + bhi > y + bh:
+        return False
+    filled = binary_fill_holes(labels[y:y + bh, x:x + bw] == j)
+    if np.count_nonzero(filled & (labels[y:y + bh, x:x + bw] == i)) < SHEET_SOLIDITY * stats[i, cv2.CC_STAT_AREA]:
+        return False
+    contours, _ = cv2.findContours(filled.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull = cv2.convexHull(np.concatenate(contours))
+    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1
+    return float(np.count_nonzero(filled)) / hull_px >= SHEET_SOLIDITY - 0.05
 
 
 def _same_paper(i: int, sheet: int, detail: dict, contrast: dict) -> bool:
@@ -338,6 +417,40 @@ def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.nda
     return out
 
 
+def _runs_on(region: np.ndarray, valid: np.ndarray, log: np.ndarray, median: np.ndarray,
+             work_px_per_mm: float) -> str:
+    """The safety net (:attr:`Sheet.cut`): whether the dots run on past the sheet found's edge into paper-bright area
+    (:data:`RUN_ON_MM`, :data:`RUN_ON_SHARE`): the sheet found is then part of the paper, the rest not searched."""
+    r = max(1, int(round(RUN_ON_MM * work_px_per_mm)))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+    gap = cv2.dilate(region.astype(np.uint8), np.ones((2 * RUN_ON_GAP_PX + 1,) * 2, np.uint8)) > 0
+    level = float(np.median(median[region]))
+    # (not next to the view's border, within SMOOTH_MM: a scan's bed, where the page's edge, the lid strip and a dark
+    # rim lie, with rows of false dots: DSBI M+5's rim was said)
+    b = int(round(SMOOTH_MM * work_px_per_mm))
+    inner = cv2.erode(valid.astype(np.uint8), np.ones((2 * b + 1,) * 2, np.uint8), borderType=cv2.BORDER_CONSTANT,
+                      borderValue=0) > 0
+    ring = ((cv2.dilate(region.astype(np.uint8), disc) > 0) & ~gap & inner
+            & (np.abs(median - level) <= PAPER_LOG_SPREAD))
+    rim = region & ~(cv2.erode(region.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0)
+    diff = np.abs(log - median)
+    out_d, in_d = diff[ring], diff[rim]
+    stands_out, stands_in = out_d[out_d > DETAIL_LOG], in_d[in_d > DETAIL_LOG]
+    if not stands_out.size or not stands_in.size:
+        return ""
+    dens_out, dens_in = stands_out.size / out_d.size, stands_in.size / in_d.size
+    cells_px = RUN_ON_CELLS * CELL_AREA_MM2 * work_px_per_mm ** 2
+    if (dens_out < MIN_DETAIL_SHARE or dens_out < RUN_ON_SHARE * dens_in or dens_out > DETAIL_LIKE_PAPER * dens_in
+            or out_d.size < cells_px
+            or np.percentile(stands_out, 90) < DETAIL_CONTRAST_LIKE * np.percentile(stands_in, 90)):
+        return ""
+    ring_mm2 = out_d.size / work_px_per_mm ** 2
+    return (f"the braille runs on past the sheet found: the paper-bright area beside it ({ring_mm2:.0f} mm^2 within "
+            f"{RUN_ON_MM:.0f} mm of its edge) carries dots {dens_out / dens_in:.0%} as dense as its rim, and was not "
+            f"searched (a stain, a crease, a fold or a shadow across the paper taken for its edge?): flatten the "
+            f"sheet and light it evenly, or photograph or scan it on a background much darker than the paper")
+
+
 def _unsure(region: np.ndarray, log: np.ndarray, median: np.ndarray, colour: bool) -> str:
     """The warning of a camera view whose sheet region fills it (no paper edge found), with the share of the view
     the braille's detail pixels span (their 2-98th percentile box; the paper's shadowed edge adds to it). Whether
@@ -435,19 +548,26 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     free = inside & ~edge
     n, labels, stats, _ = cv2.connectedComponentsWithStats(free.astype(np.uint8), connectivity=4)
     min_px = MIN_SHEET_MM2 * work_px_per_mm ** 2
-    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_px]
+    plain_px = MIN_PLAIN_SHEET_MM2 * work_px_per_mm ** 2
+    big = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= plain_px
+           or (stats[i, cv2.CC_STAT_AREA] >= min_px and _solidity(i, labels, stats) >= SHEET_SOLIDITY
+               and _detail_share(i, labels, stats, log, median, k // 2) >= MIN_DETAIL_SHARE)]
     valid_px = int(small_valid.sum())
     if not big:
         return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
-                     f"no smooth bright region of at least {MIN_SHEET_MM2:.0f} mm^2 in the view")
+                     f"no smooth bright region of at least {MIN_PLAIN_SHEET_MM2:.0f} mm^2 in the view (or "
+                     f"{MIN_SHEET_MM2:.0f} mm^2 with dots on it)")
     # (a scan is lit evenly: no shadow or glare crosses its page, and its lid strip's and rim's pieces are no parts
     # of it; DSBI: three pages' rim pieces were said as beside the sheet, one joined)
     mid = [] if scan else [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA]
-                           < min_px]
+                           and i not in big]
     loose = small_valid & ~np.isin(labels, big + mid)
     beside: list = []
+    # (a scan is lit evenly: a part of its paper beyond an edge inside it, a crease or a fold, is as bright as the
+    # sheet, where the lid strip and the bed's rim are not: joined only within EDGE_BAND_LOG of it; a sweep: a
+    # crease along a line of text on a 300 dpi scan left half the dots out, PASS)
     chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, mid,
-                           join=not scan)
+                           even=scan)
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
@@ -484,7 +604,31 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if len(chosen) == 1 and band.sum() >= EVEN_BAND_KEEPS * region.sum():
         n_b, lab_b, st_b, _ = cv2.connectedComponentsWithStats(band.astype(np.uint8), connectivity=8)
         if n_b > 1:
-            region = binary_fill_holes(lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA])))
+            keep = lab_b == 1 + int(np.argmax(st_b[1:, cv2.CC_STAT_AREA]))
+            # the page beyond a line inside it that the band leaves out (a crease's or a fold's shading, its lit
+            # and its dark flank) is of the page: a part of the band as large as a sheet within CREASE_MM of it is
+            # joined, and so is the line (what the band leaves out, mostly farther than SMOOTH_MM inside the sheet, not
+            # a rim along its edge, and no wider than CREASE_MM on average along its length, not a patch). A sweep: a
+            # crease along a line of text on a 300 dpi scan left half the dots out, PASS; in a camera view the line
+            # and the margin round it, a band 7 mm wide, were not searched
+            r = max(1, int(round(CREASE_MM * work_px_per_mm)))
+            disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)
+            rest = {b for b in range(1, n_b) if st_b[b, cv2.CC_STAT_AREA] >= min_px} - {int(lab_b[keep][0])}
+            while rest:
+                near_keep = cv2.dilate(keep.astype(np.uint8), disc) > 0
+                touch = {int(b) for b in np.unique(lab_b[near_keep]) if b in rest}
+                if not touch:
+                    break
+                keep |= np.isin(lab_b, list(touch))
+                rest -= touch
+            n_o, lab_o, st_o, _ = cv2.connectedComponentsWithStats((region & ~keep).astype(np.uint8), connectivity=8)
+            g = int(round(SMOOTH_MM * work_px_per_mm))
+            inner = cv2.erode(region.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * g + 1,) * 2),
+                              borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+            deep = np.bincount(lab_o[inner], minlength=n_o)
+            thin = st_o[:, cv2.CC_STAT_AREA] <= r * np.maximum(st_o[:, cv2.CC_STAT_WIDTH], st_o[:, cv2.CC_STAT_HEIGHT])
+            lines = np.flatnonzero((deep >= 0.5 * st_o[:, cv2.CC_STAT_AREA]) & thin)
+            region = binary_fill_holes(keep | np.isin(lab_o, lines[lines > 0]))
     area = int(region.sum())
     contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     hull_area = sum(cv2.contourArea(cv2.convexHull(ct)) for ct in contours) if contours else 0.0
@@ -537,5 +681,6 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                       f"{kind}) would make one sheet with it but its detail is fainter than the paper's: if it is "
                       f"paper {cover}, its dots were not searched; {advice}")
     parts = len(chosen)
+    cut = "" if beside_why else _runs_on(region, small_valid, log, median, work_px_per_mm)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why)
+                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut)
