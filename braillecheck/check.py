@@ -94,6 +94,24 @@ def unresolved_diameters(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]
     return m, int(held.sum())
 
 
+def withhold_on_print(measurements: pd.DataFrame, dots: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """Dot diameter violations of dots whose base edge printed ink crosses (`dots`' ``print_edge``, dots.detect):
+    status ``withheld`` (the stroke's dark edge is read as the dot's, or hides it: the measurement cannot tell;
+    the detection's warning says so and what to try). Returns (measurements, the rows withheld)."""
+    on = dots.loc[dots["print_edge"].to_numpy(dtype=bool), "dot_id"]
+    if not len(on) or not len(measurements):
+        return measurements, 0
+    held = ((measurements["kind"] == "dot_diameter").to_numpy() & measurements["id_a"].isin(set(on.tolist())).to_numpy()
+            & (measurements["status"] == "violation").to_numpy())
+    if not held.any():
+        return measurements, 0
+    m = measurements.copy()
+    m.loc[held, "status"] = "withheld"
+    m["ok"] = m["ok"].astype("boolean")
+    m.loc[held, "ok"] = pd.NA
+    return m, int(held.sum())
+
+
 #: kinds whose value is an absolute size: not measured without a known scale (--px-per-mm auto)
 ABSOLUTE_KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter")
 

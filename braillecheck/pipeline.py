@@ -551,6 +551,12 @@ class Inspector:
             info["clipped_edges"] = {k: v for k, v in withheld.items() if k != "warning"}
             if withheld.get("warning"):
                 info.setdefault("warnings", []).append(withheld["warning"])
+        if "print_edge" in dots.columns:  # dots with print across their base edge: their diameter is no verdict
+            from .check import withhold_on_print
+
+            measurements, n_print = withhold_on_print(measurements, dots)
+            if n_print:
+                info.setdefault("print", {})["withheld"] = n_print
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)

@@ -105,6 +105,11 @@ class Condition:
     face: str = "front"  # front: the bumps; back: a one-sided sheet seen from its back (pits only)
     interpoint: bool = False  # a second text embossed from the back (pits between the bumps)
     ink: bool = False
+    print_contrast: float = 0.0  # printed ink on the paper (text and rules, synth.print_layer): its contrast; 0: none
+    print_size_mm: float = 3.0  # the print's cap height
+    print_place: str = "under"  # under: across the braille lines (embossed over); beside: between them
+    print_lines: int = 0  # braille lines with print (0: all)
+    print_colour: str = "black"  # synth.PRINT_COLOURS
     curl_radius_mm: float | None = None  # the sheet bent on a cylinder (axis along the page's y)
     calibrated: bool = True  # False: inspected with the scale at the frame's centre only
     line_shift_mm: float = 0.0  # sd of a random shift of each line across itself
@@ -498,6 +503,15 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     albedo = tint * S._sample_texture(S._paper_texture(ext, rng, amp=cond.texture), Xs, Ys)
     if cond.fibres:
         albedo = albedo * S._sample_texture(_fibres(ext, rng, cond.fibres), Xs, Ys)
+    print_rgb = None
+    if cond.print_contrast > 0:  # the print's letters from their own generator: the rest of the scene as without
+        layer = S.print_layer(dots, np.random.default_rng([seed, 19]), cond.print_size_mm, cond.print_place,
+                              cond.print_lines)
+        print_rgb = S.print_factor(np.where(hit, S._sample_texture(layer, Xs, Ys), 0.0), cond.print_contrast,
+                                   cond.print_colour)
+        print_lum = print_rgb @ np.float32([0.299, 0.587, 0.114])
+        albedo = albedo * print_lum
+        print_rgb = print_rgb / print_lum[..., None]
     amb = cond.ambient
     L0 = _light_local(cond)
     if cond.curl_radius_mm is not None:
@@ -575,6 +589,8 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     if cond.colour:
         # each channel: the grey radiance (light and shading) times the albedo's colour, the hot spot white
         chroma = _colours(cond, on_paper, bg_albedo, (r_, g_, b_))
+        if print_rgb is not None:
+            chroma = chroma * np.where(on_paper[..., None], print_rgb, 1.0)
         img = np.stack([_sensor((rad * chroma[..., c] + hot).astype(np.float32), cond, s, rng) for c in (2, 1, 0)],
                        axis=2)
     else:

@@ -430,6 +430,10 @@ class SheetSpec:
     rotation_deg: float = 1.5  # sheet rotation on the plane
     paper_texture: float = 0.02  # relative amplitude of the paper's albedo texture
     defects: list = field(default_factory=list)
+    print_contrast: float = 0.0  # printed ink (text and rules, :func:`print_layer`): its contrast; 0: none
+    print_size_mm: float = 3.0  # the print's cap height
+    print_place: str = "under"  # under: across the braille lines; beside: between them
+    print_lines: int = 0  # braille lines with print (0: all)
 
 
 DEFECT_KINDS = {
@@ -647,6 +651,68 @@ def _paper_texture(extent_mm, rng, res_mm: float = 0.25, amp: float = 0.02):
     return 1.0 + amp * tex, (x0, y0), res_mm
 
 
+#: the printed ink's colours: how much it takes of each channel (RGB), scaled to the luminance contrast asked for
+#: (blue ink takes red and green, red ink green and blue)
+PRINT_COLOURS = {"black": (1.0, 1.0, 1.0), "blue": (1.5, 1.1, 0.3), "red": (0.3, 1.4, 1.3)}
+#: where the print lies: across the braille lines (printed first, embossed over) or between them
+PRINT_PLACES = ("under", "beside")
+#: a text line's letters: its stroke is this share of the cap height (a regular sans serif's 0.12-0.16)
+PRINT_STROKE_SHARE = 0.14
+
+
+def print_layer(dots: list[dict], rng: np.random.Generator, size_mm: float = 3.0, place: str = "under",
+                lines: int = 0, rule_mm: float = 0.3, res_mm: float = 0.05):
+    """Printed ink on the sheet, in the sheet frame (mm): text-like strokes (random letters of cap height
+    `size_mm`, OpenCV's Hershey font) and a rule `rule_mm` wide under each text line, as ink coverage in
+    [0, 1] (grid, origin, res; :func:`_sample_texture`). `place` ``under``: each text line centred on a
+    braille line's dots (a carton's text, embossed over); ``beside``: between the braille lines. `lines`:
+    how many braille lines get print (0: all)."""
+    import cv2
+
+    if place not in PRINT_PLACES:
+        raise BrailleCheckError(f"print place '{place}' (use {' or '.join(PRINT_PLACES)})")
+    xy = np.array([[d["x_mm"], d["y_mm"]] for d in dots])
+    (x0, y0), (x1, y1) = xy.min(0) - 8, xy.max(0) + 8
+    nx, ny = int((x1 - x0) / res_mm) + 2, int((y1 - y0) / res_mm) + 2
+    grid = np.zeros((ny, nx), np.uint8)
+    rows = sorted({(d["side"], d["line"]) for d in dots if d["side"] == "recto"} or
+                  {(d["side"], d["line"]) for d in dots})
+    centres = [float(np.mean([d["y_mm"] for d in dots if (d["side"], d["line"]) == r])) for r in rows]
+    if place == "beside":
+        centres = [(a + b) / 2 for a, b in zip(centres[:-1], centres[1:])]
+    if lines:
+        centres = centres[:lines]
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    (_, cap_px), _ = cv2.getTextSize("H", font, 1.0, 1)
+    scale = size_mm / res_mm / cap_px
+    thick = max(1, int(round(PRINT_STROKE_SHARE * size_mm / res_mm)))
+    letters = "ABCDEFGHKLMNOPRSTUVWXYZabcdeghkmnopqrstuvwxyz0123456789"
+    for yc in centres:
+        x, base = x0 + 2, yc + size_mm / 2
+        while x < x1 - 2:
+            word = "".join(rng.choice(list(letters), int(rng.integers(2, 9))))
+            org = (int((x - x0) / res_mm), int((base - y0) / res_mm))
+            cv2.putText(grid, word, org, font, scale, 255, thick, cv2.LINE_AA)
+            (w_px, _), _ = cv2.getTextSize(word, font, scale, thick)
+            x += w_px * res_mm + size_mm * 0.6
+        if rule_mm > 0:
+            yr = base + 0.6 * size_mm
+            r0, r1 = int((yr - rule_mm / 2 - y0) / res_mm), max(int((yr + rule_mm / 2 - y0) / res_mm), 1)
+            grid[max(r0, 0):r1 + (r1 == r0), int(2 / res_mm):nx - int(2 / res_mm)] = 255
+    return grid.astype(np.float32) / 255, (x0, y0), res_mm
+
+
+def print_factor(cover: np.ndarray, contrast: float, colour: str = "black") -> np.ndarray:
+    """The paper's reflectance under ink coverage `cover`, per RGB channel ((..., 3): the ink's luminance
+    1 - `contrast` of the paper's, its colour :data:`PRINT_COLOURS`)."""
+    if colour not in PRINT_COLOURS:
+        raise BrailleCheckError(f"print colour '{colour}' (known: {', '.join(PRINT_COLOURS)})")
+    rgb = np.asarray(PRINT_COLOURS[colour], np.float32)
+    rgb = rgb / float(np.dot((0.299, 0.587, 0.114), rgb))
+    ink = np.clip(1 - contrast * rgb, 0.02, 1.0)
+    return 1 - cover[..., None] * (1 - ink)
+
+
 def _sample_texture(tex, X, Y):
     from scipy.ndimage import map_coordinates
 
@@ -724,6 +790,8 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     Y = np.where(valid, Y, 0.0)
     if albedo is None:
         albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
+    if spec.print_contrast > 0:
+        albedo = albedo * _print_on_plane(X, Y, spec, dots, rng)
     shade = np.ones_like(X)
     # the ink's factor (0.12 inside an ink dot, 1 elsewhere) only where a sheet has ink dots: elsewhere it is 1
     # at every sample, and x * 1.0 is x exactly (two passes over the ~17 M samples less per sheet, the same floats)
@@ -750,6 +818,22 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
             shade[y0:y1, x0:x1] = np.where(np.abs(s - 1) > np.abs(cur - 1), s, cur)
     rad = np.where(valid, albedo * shade if ink is None else albedo * shade * ink, 0.3)
     return _sensor(_downsample(rad, ss), sensor, rng)
+
+
+def _print_on_plane(X, Y, spec: SheetSpec, dots: list[dict], rng) -> np.ndarray:
+    """The print's factor on the paper's albedo at plane points (X, Y): laid out in the sheet frame, which the
+    dots' plane and sheet coordinates give (a rigid map); its random letters from their own generator (the
+    sheet's other randomness as without print)."""
+    import cv2
+
+    src = np.array([[d["plane_x_mm"], d["plane_y_mm"]] for d in dots], np.float64)
+    dst = np.array([[d["x_mm"], d["y_mm"]] for d in dots], np.float64)
+    M, _ = cv2.estimateAffinePartial2D(src, dst, method=cv2.LMEDS)
+    Xs = M[0, 0] * X + M[0, 1] * Y + M[0, 2]
+    Ys = M[1, 0] * X + M[1, 1] * Y + M[1, 2]
+    layer = print_layer(dots, np.random.default_rng(int(rng.integers(2**31))), spec.print_size_mm, spec.print_place,
+                        spec.print_lines)
+    return 1 - spec.print_contrast * _sample_texture(layer, Xs, Ys)
 
 
 def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: list[dict], sensor: SensorModel,

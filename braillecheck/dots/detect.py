@@ -24,7 +24,7 @@ from .light import (
     too_steep_for_two_kinds,
 )
 from .matched import matched_candidates
-from .not_braille import edge_lines, edge_rows, straight_lines
+from .not_braille import PRINT_SHARE, dark_off_dots, edge_lines, edge_rows, print_on_edges, straight_lines
 from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
@@ -120,6 +120,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
     on_line, lines = edge_lines(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, segments=segments)
+    kept_beside = sum(ln.get("kept", 0) for ln in lines)
+    lines = [ln for ln in lines if ln["dots"]]
+    if kept_beside:  # detections beside such a line that a dot stands out of (a printed rule, a text's baseline)
+        info["kept_beside_lines"] = int(kept_beside)
     if keep is not None:
         keep.update(small_contrast=frame_contrast, small_sheet=frame_sheet)
     on_line &= ~on_row
@@ -132,10 +136,37 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
+    dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings)
     if later is not None and "diameters" in later:  # which row of the refined dots each detection is
         later["diameters"].rows = dots.index.to_numpy()
     info["dots"] = int(len(dots))
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
+
+
+def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
+                settings) -> pd.DataFrame:
+    """Printed ink on the sheet (a carton's text and rules, :func:`~braillecheck.dots.not_braille.dark_off_dots`):
+    said in `info` (``print``) and warned about with what to try; the dots whose base edge it crosses get
+    ``print_edge`` True (their diameters are then not a verdict: the pipeline withholds their violations; the
+    column only where print is said). Returns `dots`."""
+    share = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
+                          settings.nominal_diameter_mm / 2)
+    if share < PRINT_SHARE:
+        return dots
+    light = info.get("light_vector")
+    edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
+                          np.asarray(light) if light is not None else None)
+    dots = dots.assign(print_edge=edge)
+    kept = info.get("kept_beside_lines", 0)
+    info["print"] = {"dark_share": round(share, 4), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
+    info.setdefault("warnings", []).append(
+        f"printed ink (text or rules) on the sheet: {100 * share:.1f} % of it is dark away from the dots, "
+        f"{int(edge.sum())} dot{'s' if edge.sum() != 1 else ''} with print across the base edge (see detection.print):"
+        " dots on the print may be missed or doubled by its strokes, and their diameters and centres pulled; their "
+        "diameters are not a verdict (withheld). To check them, inspect the sheet before printing or a sample "
+        "embossed without print, or photograph with a lower light (25-35 deg) that sets the dots' highlights "
+        "apart from the ink")
+    return dots
 
 
 def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm, box, small_contrast,

@@ -92,6 +92,17 @@ LINE_GAP_MM = 0.3
 LINE_SIGMA = 4.0
 #: detections this close to such a line are on it (the odd filter peaks up to a dot radius beside it), mm
 LINE_REACH_MM = 1.2
+#: unless a dot stands out of the line's own profile there: what is left of the contrast round the detection
+#: (LINE_PATCH_MM along the line each way, to LINE_REACH_MM + LINE_PATCH_MM across it) once the line's median
+#: cross-section is taken away has an RMS at least this share of the detections' off the lines (a dot beside a
+#: printed rule, under it or on a text's baseline: capture print conditions lost every dot within 1.2 mm of one;
+#: what an edge or a crease makes of a detection is the line's profile itself, noise once it is taken away)
+LINE_DOT_SHARE = 0.5
+LINE_PATCH_MM = 0.9
+#: the line's cross-section round a detection is the contrast's median along this much of it each way, mm
+LINE_SPAN_MM = 2.5
+#: the least number of detections off the lines that the dots' RMS is measured on (fewer: none kept this way)
+LINE_MIN_REFERENCE = 5
 
 
 def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
@@ -134,7 +145,14 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     xy_mm = dots[["x_rect_px", "y_rect_px"]].to_numpy(float) / px_per_mm
     # detection-scale pixel centres -> mm on the same grid as the detections (see detect.py)
     factor = px_per_mm / s
-    for x0, y0, x1, y1 in np.asarray(found, float).reshape(-1, 4):
+    segs = np.asarray(found, float).reshape(-1, 4)
+    ends = [((np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm,
+             (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm) for x0, y0, x1, y1 in segs]
+    near_any = np.zeros(n, bool)
+    for a, b in ends:
+        near_any |= _near(xy_mm, a, b)
+    kept_by_dot = 0
+    for x0, y0, x1, y1 in segs:
         a = (np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm
         b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
         d = b - a
@@ -144,12 +162,116 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
         along = rel @ u
         across = np.abs(rel @ np.array([-u[1], u[0]]))
         on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
+        if on.any() and contrast is not None and (~near_any).sum() >= LINE_MIN_REFERENCE:
+            reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
+            dot = _dot_rms(contrast, xy_mm[on], u, px_per_mm, factor, a) >= LINE_DOT_SHARE * reference
+            kept_by_dot += int(dot.sum())
+            on[np.flatnonzero(on)[dot]] = False
         if on.any():
             reject |= on
             lines.append({"dots": int(on.sum()), "from_rect_px": [round(float(v), 1) for v in a * px_per_mm],
                           "to_rect_px": [round(float(v), 1) for v in b * px_per_mm], "length_mm": round(length_mm, 1),
                           "reason": "on a long straight line of contrast: an edge or a crease"})
+    if kept_by_dot and lines is not None:
+        lines.append({"dots": 0, "kept": kept_by_dot, "reason": "beside a long straight line of contrast (a printed "
+                      "rule, a text's baseline) but a dot stands out of the line's own profile: kept"})
     return reject, lines
+
+
+def _near(xy_mm: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    d = b - a
+    length = float(np.hypot(*d))
+    u = d / length
+    rel = xy_mm - a
+    along = rel @ u
+    across = np.abs(rel @ np.array([-u[1], u[0]]))
+    return (across <= LINE_REACH_MM + LINE_PATCH_MM) & (along >= -LINE_REACH_MM) & (along <= length + LINE_REACH_MM)
+
+
+def _dot_rms(contrast: np.ndarray, xy_mm: np.ndarray, u: np.ndarray, px_per_mm: float, factor: float,
+             a: np.ndarray | None = None) -> np.ndarray:
+    """The RMS of what a line along `u` leaves of the contrast round each detection: a patch LINE_SPAN_MM
+    along the line each way and to LINE_REACH_MM + LINE_PATCH_MM across it, less its median along the line
+    at each offset across (the line's own cross-section there: a dot fills under half the span), over the
+    central LINE_PATCH_MM each way. With `a`, each patch is centred on the detection's foot on the line
+    through `a`, else on the detection."""
+    from .filters import sample
+
+    step = factor / px_per_mm
+    k = px_per_mm / factor
+    nrm = np.array([-u[1], u[0]])
+    t = np.arange(-LINE_SPAN_MM, LINE_SPAN_MM + 1e-9, step)
+    v = np.arange(-(LINE_REACH_MM + LINE_PATCH_MM), LINE_REACH_MM + LINE_PATCH_MM + 1e-9, step)
+    tt, vv = np.meshgrid(t, v)
+    centre = xy_mm if a is None else a[None] + ((xy_mm - a) @ u)[:, None] * u[None]
+    c = (centre * px_per_mm - (factor - 1) / 2) / factor  # the contrast's (detection-scale) pixels
+    X = c[:, 0, None, None] + (tt[None] * u[0] + vv[None] * nrm[0]) * k
+    Y = c[:, 1, None, None] + (tt[None] * u[1] + vv[None] * nrm[1]) * k
+    vals = sample(contrast, X, Y, replicate=True)
+    rest = vals - np.median(vals, axis=2, keepdims=True)
+    mid = np.abs(t) <= LINE_PATCH_MM
+    return np.sqrt(np.mean(rest[:, :, mid] ** 2, axis=(1, 2)))
+
+
+#: printed ink (a carton's text and rules) is dark paper away from the dots: the share of the sheet darker than
+#: LINE_SIGMA times the contrast's noise and further than PRINT_REACH_MM beyond a nominal dot radius from every
+#: detection (a dot's own shadow lies within it down to a 15 deg light), from which the sheet is said to carry print
+PRINT_REACH_MM = 2.0
+PRINT_SHARE = 0.008
+
+
+def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
+                  px_per_mm: float, radius_mm: float) -> float:
+    """The share of the sheet (`sheet`, at `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) further than
+    radius_mm + PRINT_REACH_MM from every detection (`dots`' x_rect_px, y_rect_px at `px_per_mm`): printed ink,
+    stains, marks that are not dots (0 on an empty sheet)."""
+    import cv2
+
+    n_sheet = int(np.count_nonzero(sheet))
+    if n_sheet < 100:
+        return 0.0
+    values = contrast[sheet]
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+    dark = ((contrast < -LINE_SIGMA * sigma) & sheet).astype(np.uint8)
+    factor = px_per_mm / contrast_px_per_mm
+    xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
+    near = np.zeros_like(dark)
+    r = int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm))
+    for x, y in np.round(xy).astype(int):
+        cv2.circle(near, (int(x), int(y)), r, 1, -1)
+    return float(np.count_nonzero(dark & (near == 0))) / n_sheet
+
+
+#: a dot's base edge is crossed by print where its flanks across the light (60-120 deg off it each way, where
+#: neither its highlight, its shadow nor a neighbour's shadow lie), PRINT_RING_MM beyond its nominal radius, are
+#: darker than the sheet's clean dots' there: the darkest quarter's mean under the dots' upper quartile of it less
+#: PRINT_EDGE_CONTRAST, or 5 times its 75-95 % spread (the nominal sheet: -0.024 to 0 clean, noise x4 -0.042 to
+#: -0.015; 15 % print on 3 lines: down to -0.135)
+PRINT_RING_MM = (0.15, 0.6)
+PRINT_EDGE_CONTRAST = 0.06
+
+
+def print_on_edges(dots: pd.DataFrame, contrast: np.ndarray, px_per_mm: float, radius_mm: float,
+                   light_unit) -> np.ndarray:
+    """Which dots (`dots`' x_rect_px, y_rect_px on `contrast`, full resolution) have print across their base
+    edge (:data:`PRINT_RING_MM`): their diameter and centre may be pulled by it."""
+    from .filters import sample
+
+    n = len(dots)
+    if n < 10 or light_unit is None:
+        return np.zeros(n, bool)
+    base = np.arctan2(light_unit[1], light_unit[0])
+    ang = np.concatenate([base + np.radians(np.arange(60, 121, 10)), base - np.radians(np.arange(60, 121, 10))])
+    rad = np.arange(radius_mm + PRINT_RING_MM[0], radius_mm + PRINT_RING_MM[1] + 1e-9, 0.5 / px_per_mm) * px_per_mm
+    aa, rr = np.meshgrid(ang, rad)
+    xy = dots[["x_rect_px", "y_rect_px"]].to_numpy(float)
+    X = xy[:, 0, None, None] + (rr * np.cos(aa))[None]
+    Y = xy[:, 1, None, None] + (rr * np.sin(aa))[None]
+    vals = np.sort(sample(contrast, X, Y, replicate=True).reshape(n, -1), axis=1)
+    low = vals[:, : max(1, vals.shape[1] // 4)].mean(axis=1)
+    # the clean dots' level: the upper quarter's (print may cross most dots' flanks on a carton)
+    clean, top = np.percentile(low, [75, 95])
+    return low < clean - max(PRINT_EDGE_CONTRAST, 5 * (top - clean))
 
 
 #: the components that can hold a line are first sought on a copy of the line pixels this many times
