@@ -59,7 +59,7 @@ def main(argv=None) -> int:
         res, pe = r.get("resid") or [], r.get("pitch_err") or []
         r["rms_mm"] = float(np.sqrt(np.mean(np.square(res)))) if len(res) else float("nan")
         r["pitch_p95_mm"] = float(np.percentile(pe, 95)) if len(pe) else float("nan")
-        r["said"] = any("printed" in w for w in r.get("warnings", []))
+        r["said"] = any("printed ink" in w for w in r.get("warnings", []))
         vals = [r.get(c, "") for c in cols]
         print(" ".join((f"{v:>10.4f}" if isinstance(v, float) else f"{v!s:>10}") if i else f"{v!s:<40}"
                        for i, v in enumerate(vals)))

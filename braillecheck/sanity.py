@@ -88,10 +88,16 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
                  "inside the tolerance by less than their expanded uncertainty (k = 2)")
         out.append(("uncertain", f"{n} measurement(s) uncertain: {where}; see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
-    if n:
-        out.append(("withheld", f"{n} dot diameter(s) withheld: over the tolerance by less than a clipped edge's "
-                                "bias, so not reported as violations (status withheld in measurements.csv; the "
+    n_print = min(n, (summary.get("detection", {}).get("print") or {}).get("withheld", 0))
+    if n - n_print:
+        out.append(("withheld", f"{n - n_print} dot diameter(s) withheld: over the tolerance by less than a clipped "
+                                "edge's bias, so not reported as violations (status withheld in measurements.csv; the "
                                 "warning above says what to try)"))
+    if n_print:
+        out.append(("withheld", f"{n_print} dot diameter(s) withheld: out of the tolerance on dots with printed ink "
+                                "across their base edge, which the measurement cannot tell from the dot's, so not "
+                                "reported as violations (status withheld in measurements.csv; the warning above says "
+                                "what to try)"))
     return out
 
 

@@ -1,0 +1,85 @@
+"""Printed ink under and beside the embossing (a pharma carton's text and rules): the renderer's print, the
+dots beside printed rules kept, the print said, and the diameters it may pull withheld (session 19)."""
+
+import functools
+
+import numpy as np
+import pandas as pd
+
+from braillecheck import scenes as SC
+
+
+@functools.lru_cache(maxsize=None)
+def _inspected(**kw):
+    scene = SC.render_condition(SC.NOMINAL.replace(name="print", **kw), seed=3)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    return scene, res, SC.evaluate(scene, res)
+
+
+def test_the_renderer_prints_dark_strokes_and_leaves_the_rest_of_the_scene_as_it_was():
+    plain = SC.render_condition(SC.NOMINAL.replace(name="n", noise=0.0), seed=2)
+    printed = SC.render_condition(SC.NOMINAL.replace(name="n", noise=0.0, print_contrast=0.3), seed=2)
+    diff = printed.image.astype(float) - plain.image.astype(float)
+    assert plain.truth["dots"] == printed.truth["dots"]
+    assert diff.max() <= 1  # ink only darkens
+    paper = plain.image[plain.paper_mask].astype(float)
+    dark = diff[plain.paper_mask] < -0.15 * np.median(paper)
+    assert 0.03 < dark.mean() < 0.4  # strokes, not the whole sheet
+    from scipy.ndimage import distance_transform_edt
+
+    off = distance_transform_edt(~plain.paper_mask) > 3  # (the optics' blur reaches 2 px over the paper's edge)
+    assert (diff[off] == 0).all()
+
+
+def test_dots_beside_a_printed_rule_are_not_taken_for_an_edge():
+    # main: every dot within 1.2 mm of a printed rule was taken out as "on a long straight line of contrast"
+    from braillecheck.dots.not_braille import edge_lines
+
+    ppm = 8.0
+    h, w = 320, 960  # 40 x 120 mm
+    contrast = np.random.default_rng(4).normal(0, 0.01, (h, w)).astype(np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    cells = [(8 + c * 6.0 + dx, 10 + line * 10 + dy) for line in range(3) for c in range(18)
+             for dx in (0, 2.5) for dy in (0, 2.5, 5.0) if (c + line + int(dx) + int(dy)) % 3]
+    for x, y in cells:  # dipoles: highlight towards the light (up), shadow away
+        r2 = (xx - x * ppm) ** 2 + (yy - y * ppm) ** 2
+        disc = r2 < (0.72 * ppm) ** 2
+        contrast[disc & (yy < y * ppm)] += 0.3
+        contrast[disc & (yy >= y * ppm)] -= 0.3
+    # a printed rule 0.3 mm wide, 0.8 mm under each line's bottom row of dots, at 0.3 of the paper
+    for line in range(3):
+        contrast[np.abs(yy / ppm - (10 + line * 10 + 5.8)) < 0.15] -= 0.3
+    xy = np.array(cells) * ppm
+    reject, _ = edge_lines(pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]}), contrast,
+                           np.ones((h, w), bool), ppm, ppm)
+    assert not reject.any()
+
+
+def test_a_sheet_with_printed_text_and_rules_is_read_whole_and_the_print_is_said():
+    # 3 lines of text at 15 % contrast with a rule under each: main read 90.1 % of the dots (the rules and baselines
+    # took out the dots along them) and said nothing of the print
+    scene, res, ev = _inspected(print_contrast=0.15, print_lines=3)
+    assert ev["recall"] == 1.0 and ev["precision"] == 1.0 and ev["violations"] == 0
+    said = res.summary["detection"].get("print")
+    assert said and said["dots_on_print"] > 0
+    assert any("printed ink" in w and "sample" in w for w in res.summary["warnings"])
+
+
+def test_diameters_of_dots_with_print_across_their_edge_are_withheld_not_violations():
+    # text at 30 % contrast across every line: main 27 false dot_diameter violations, nothing said of the print
+    scene, res, ev = _inspected(print_contrast=0.3)
+    assert ev["recall"] >= 0.995
+    assert not (res.violations["kind"] == "dot_diameter").any() if len(res.violations) else True
+    withheld = res.measurements[res.measurements["status"] == "withheld"]
+    assert len(withheld) and (withheld["kind"] == "dot_diameter").all()
+    assert res.summary["detection"]["print"]["withheld"] == len(withheld)
+    from braillecheck.sanity import report_notes
+
+    notes = [text for kind, text in report_notes(res.summary) if kind == "withheld"]
+    assert len(notes) == 1 and "printed ink" in notes[0]  # the QA report says why, not a clipped edge
+
+
+def test_a_sheet_without_print_says_none():
+    scene, res, ev = _inspected(print_contrast=0.0)
+    assert "print" not in res.summary["detection"]
+    assert not any("printed ink" in w for w in res.summary.get("warnings", []))
