@@ -611,6 +611,12 @@ class Inspector:
             measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
             low["shadowed"] = int(shade.sum())
             info.setdefault("warnings", []).append(warning(low))
+        if "print_edge" in dots.columns:  # dots with print across their base edge: their diameter is no verdict
+            from .check import withhold_on_print
+
+            measurements, n_print = withhold_on_print(measurements, dots)
+            if n_print:
+                info.setdefault("print", {})["withheld"] = n_print
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)
