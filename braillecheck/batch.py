@@ -320,7 +320,7 @@ def _fmt_line(rec: dict) -> str:
     # a PASS without absolute sizes is no conformance: the line says so (a new user read it as one)
     relative = ", relative: sizes not measured" if rec.get("sizes_measured") is False else ""
     if rec.get("unchecked_dots"):  # nor a PASS of the part of the job the view did not hold
-        relative += f", {rec['unchecked_dots']} of the job's dots outside the view: not checked"
+        relative += f", {rec['unchecked_dots']} of the job's dots not inspected (see the warning): not checked"
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
             f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
 

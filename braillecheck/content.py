@@ -18,6 +18,9 @@ import pandas as pd
 
 from .braille import Page, cell_to_brf, cell_to_unicode
 
+#: where the job's dots not looked at lie (``seen.where``'s codes 0, 1, 2; ``content.outside_view``'s counts): beyond
+#: the image's edge, inside the photographed paper (something over it there), beyond the paper found
+WHERE = ("beyond_image", "inside_paper", "beyond_paper")
 #: Below this share of agreeing dots (of the larger of the two dot counts) the sheet is the wrong job.
 MIN_AGREEMENT = 0.6
 
@@ -102,6 +105,7 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
     L = max(k[0] for k in detected) if detected else 0
     C = max(k[1] for k in detected) if detected else 0
     unseen: set = set()  # the job's dots (expected line, cell, dot) at sites not looked at
+    places = None  # how many of them lie beyond the image's edge, inside the paper's outline, beyond the paper
     if seen is not None and detected:
         job = [(el, ec, k + 1) for el, line in enumerate(expected) for ec, v in enumerate(line)
                for k in range(6) if v >> k & 1]
@@ -114,7 +118,10 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
             det = _flip(detected) if reg.rotated_180 else detected
             # (a dot found is looked at, wherever its site: near the view's edge one may be found or not)
             found = [det.get((el - reg.line_offset, ec - reg.cell_offset), 0) >> (ed - 1) & 1 for el, ec, ed in job]
-            unseen = {job[i] for i in np.nonzero(~looked)[0] if not found[i]}
+            unseen_i = [i for i in np.nonzero(~looked)[0] if not found[i]]
+            unseen = {job[i] for i in unseen_i}
+            if unseen_i and hasattr(seen, "where"):  # where those sites lie: the image's edge, the paper, beyond
+                places = np.bincount(np.asarray(seen.where(sl[unseen_i], sc[unseen_i], sd[unseen_i])), minlength=3)
             n_exp = len(job) - len(unseen)
             n_det = sum(bin(v).count("1") for v in detected.values())
             if unseen and max(n_exp, n_det):
@@ -125,6 +132,8 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
         cells = sorted({(el, ec) for el, ec, _ in unseen})
         info["outside_view"] = {"dots": len(unseen), "cells": len(cells),
                                 "lines": sorted({el + 1 for el, _ in cells})}  # the job's lines, from 1
+        if places is not None:
+            info["outside_view"].update({k: int(v) for k, v in zip(WHERE, places)})
     cols = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm",
             "ok"]
     if reg.agreement < MIN_AGREEMENT:

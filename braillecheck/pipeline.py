@@ -58,6 +58,15 @@ PITS_ONLY_HINT = ("if the sheet shows pits only (a one-sided sheet seen from its
                   "light= (where the light comes from)")
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
 ONE_KIND_SHARE = 0.05
+#: a side whose detections are left off its lattice (not measured, not checked) beyond this share is warned (the
+#: clean capture matrix's scenes, DSBI's pages and rendered sheets leave 0-X %; an 8-dot sheet's fourth row 12.6 %,
+#: a second text block or a phantom line of pen marks more; benchmarks/README.md, session 19) ...
+OFF_LATTICE_SHARE = 0.05
+#: ... and beyond this many detections
+OFF_LATTICE_MIN = 5
+#: off-lattice detections this share of which lie in a fourth dot row under their line's cells are read as 8-dot
+#: braille's dots 7 and 8
+FOURTH_ROW_SHARE = 0.6
 BUMPS_ONLY_HINT = ("if the sheet shows bumps only (a one-sided sheet seen from its front), try side='recto'; check "
                    "also light= (where the light comes from)")
 
@@ -484,6 +493,18 @@ class Inspector:
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
+        for side in fits:  # detections left off the lattice are neither measured nor checked: said past a share
+            said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "")
+            if said:
+                info.setdefault("warnings", []).append(said)
+        hidden = hidden_in_text(dots, valid, sheet, rectifier.px_per_mm)
+        if hidden:
+            info["hidden_in_text_mm2"] = hidden
+            info.setdefault("warnings", []).append(
+                f"{hidden:.0f} mm^2 within the braille's extent were left out of the sheet found (not paper to the "
+                "sheet finder: something over the paper there, a finger, a clip, a shadow, a stain): the dots there "
+                "are not inspected nor reported missing; take it away and photograph the sheet again (--expect counts "
+                "the job's dots there)")
         unsure = info.pop("sheet_unsure", None)
         if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
             off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
@@ -532,13 +553,9 @@ class Inspector:
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
             rows, content = compare(on_side, self.expected,
-                                    seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm))
+                                    seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid))
             if content.get("outside_view"):
-                out = content["outside_view"]
-                info.setdefault("warnings", []).append(
-                    f"{out['dots']} dots of the job ({out['cells']} cells, lines {_ranges(out['lines'])}) lie outside "
-                    "the inspected view (beyond the image's edge or off the sheet found): not checked, not reported "
-                    "missing; photograph the whole sheet to check them")
+                info.setdefault("warnings", []).append(outside_view_warning(content["outside_view"]))
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
                 rows.insert(0, "side", side)
@@ -850,12 +867,16 @@ class Inspector:
             why = BUMPS_ONLY_HINT
         return f"; {why}" if why else ""
 
-    def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float):
+    def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,
+                    frame: np.ndarray | None = None):
         """``seen(line, cell, dot)``: whether these lattice sites (the sheet's frame) lie where a dot can be found
         (`inspected`: the rectified image's pixels with data, on the sheet found; a dot's whole disc and rim
         within it, a nominal diameter from its edge). A site's pixel is predicted from the side's placed dots by a
         quadratic map from the nominal lattice (it follows a tilt or a curl over the sheet; a site far beyond the
-        view is far outside either way)."""
+        view is far outside either way). With `frame` (the pixels with data), ``seen.where(line, cell, dot)`` tells
+        the sites not seen apart (:data:`~braillecheck.content.WHERE`): beyond the image's edge (or within
+        :data:`EDGE_MARGIN_MM` of it), inside the paper's outline (the convex hull of the sheet found: something
+        over the paper there, which the sheet finder left out) or beyond the paper found."""
         import cv2
 
         p = self.profile
@@ -864,6 +885,7 @@ class Inspector:
             return None
         k = max(1, int(round(p.dot_diameter_mm.nominal * px_per_mm)))
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1,) * 2)
+        inspected_raw = inspected
         inspected = cv2.erode(inspected.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
 
         def nominal(line, cell, dot):
@@ -885,6 +907,8 @@ class Inspector:
             out[inside] = inspected[xy[inside, 1], xy[inside, 0]]
             return out
 
+        if frame is not None:
+            seen.where = _site_places(nominal, coef, frame, inspected_raw, px_per_mm)
         return seen
 
     def _prior(self) -> LatticePrior:
@@ -961,6 +985,129 @@ def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, 
 
 #: the words of the cause of a sheet whose detections all read as the other kind (after 'all N')
 ONE_KIND_CAUSE = " detections read as "
+
+
+#: a job's dot not seen this near the image's edge (or its data's) is beyond it (a scanner bed's rim, 2.5 mm, a dot's
+#: diameter and its rim)
+EDGE_MARGIN_MM = 5.0
+#: the sheet found's parts whose outline (convex hull) is the paper's: those of this share of the largest's area or more
+#: (a crease or a finger across the sheet cuts the paper found in two)
+PAPER_PART_SHARE = 0.1
+
+
+def _site_places(nominal, coef, frame: np.ndarray, sheet: np.ndarray, px_per_mm: float):
+    """``where(line, cell, dot)`` for :meth:`Inspector._sites_seen`: per site, 0 beyond the image's edge (outside
+    `frame`, the rectified pixels with data, or within :data:`EDGE_MARGIN_MM` of its edge), 1 inside the paper's
+    outline (the convex hull of the parts of the sheet found, `sheet`), 2 beyond the paper found."""
+    import cv2
+
+    h, w = frame.shape
+    framed = np.pad(frame.astype(np.uint8), 1)  # the image's own edge is an edge too
+    edge_px = cv2.distanceTransform(framed, cv2.DIST_L2, 3)[1:-1, 1:-1]
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(sheet.astype(np.uint8), connectivity=8)
+    outline = np.zeros((h, w), np.uint8)
+    if n > 1:
+        area = stats[1:, cv2.CC_STAT_AREA]
+        parts = 1 + np.nonzero(area >= PAPER_PART_SHARE * area.max())[0]
+        ys, xs = np.nonzero(np.isin(labels, parts))
+        step = max(1, len(xs) // 200_000)
+        hull = cv2.convexHull(np.stack([xs[::step], ys[::step]], 1).astype(np.int32))
+        cv2.fillConvexPoly(outline, hull, 1)
+
+    def where(line, cell, dot):
+        xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
+        inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
+        out = np.zeros(len(xy), np.int64)
+        at = xy[inside]
+        far = edge_px[at[:, 1], at[:, 0]] >= EDGE_MARGIN_MM * px_per_mm
+        out[np.nonzero(inside)[0][far]] = np.where(outline[at[far, 1], at[far, 0]] > 0, 1, 2)
+        return out
+
+    return where
+
+
+#: a part of the braille's extent this large (mm^2; a fingertip is 15 mm across, a cell 6 x 10 mm) left out of the
+#: sheet found is warned (:func:`hidden_in_text`)
+HIDDEN_MIN_MM2 = 25.0
+
+
+def hidden_in_text(dots: pd.DataFrame, valid: np.ndarray, sheet: np.ndarray, px_per_mm: float) -> float:
+    """The area (mm^2) within the placed dots' outline (each side's convex hull on the rectified grid) that the sheet
+    finder left out (`valid` but not `sheet`), away from the image's edge by :data:`EDGE_MARGIN_MM`; 0.0 below
+    :data:`HIDDEN_MIN_MM2`. Where text runs through it, something lay over the paper (the dots there were not
+    looked for)."""
+    import cv2
+
+    if sheet is None or valid is None:
+        return 0.0
+    h, w = valid.shape
+    text = np.zeros((h, w), np.uint8)
+    for _, g in dots[dots["line"] >= 0].groupby("side"):
+        if len(g) >= 3:
+            cv2.fillConvexPoly(text, cv2.convexHull(np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()).astype(
+                np.int32)), 1)
+    left = (text > 0) & valid & ~sheet
+    if not left.any():
+        return 0.0
+    edge_px = cv2.distanceTransform(np.pad(valid.astype(np.uint8), 1), cv2.DIST_L2, 3)[1:-1, 1:-1]
+    area = float((left & (edge_px >= EDGE_MARGIN_MM * px_per_mm)).sum()) / px_per_mm ** 2
+    return area if area >= HIDDEN_MIN_MM2 else 0.0
+
+
+def outside_view_warning(out: dict) -> str:
+    """The content check's warning for the job's dots not inspected (``content.outside_view``), by where they lie
+    (beyond the image's edge, inside the photographed paper but not read, beyond the paper found), what to try for
+    each."""
+    head = f"{out['dots']} dots of the job ({out['cells']} cells, lines {_ranges(out['lines'])}) were not inspected"
+    beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
+    if not (inside or off):  # (also a summary without the split)
+        return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "
+                "missing; photograph the whole sheet to check them")
+    said = []
+    if beyond:
+        said.append(f"{beyond} lie beyond the image's edge (photograph the whole sheet)")
+    if inside:
+        said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
+                    "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "
+                    "take it away (flatten a crease) and photograph the sheet again")
+    if off:
+        said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
+                    "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "
+                    "it on a plain background darker than the paper)")
+    return f"{head}: not checked, not reported missing: " + "; ".join(said)
+
+
+def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | None:
+    """The warning for a side whose detections are left off its lattice beyond :data:`OFF_LATTICE_SHARE` (and
+    :data:`OFF_LATTICE_MIN`), with what they may be and what to try; None below. Those in a fourth dot row under
+    their line's cells (:data:`FOURTH_ROW_SHARE` of them or more) are said as 8-dot braille's dots 7 and 8."""
+    n = len(side_dots)
+    off = (side_dots["line"] < 0).to_numpy()
+    n_off = int(off.sum())
+    if n == 0 or n_off < OFF_LATTICE_MIN or n_off <= OFF_LATTICE_SHARE * n:
+        return None
+    where = f"{side}: " if side else ""
+    head = (f"{where}{n_off} of {n} detections ({n_off / n:.1%}) lie off the braille's lattice: they are not "
+            "measured and not checked")
+    # a fourth row: each off detection's height below the top row of the nearest line above it, in dot pitches
+    placed = side_dots[~off]
+    pitch_v = float(fit.dot_pitch_v_mm) if np.isfinite(fit.dot_pitch_v_mm) and fit.dot_pitch_v_mm > 0 else np.nan
+    if len(placed) and np.isfinite(pitch_v):
+        row = ((placed["dot"].to_numpy() - 1) % 3).astype(float)
+        tops = (pd.Series(placed["y_mm"].to_numpy() - row * pitch_v).groupby(placed["line"].to_numpy()).median()
+                .to_numpy())
+        y = side_dots.loc[off, "y_mm"].to_numpy(float)
+        rel = (y[:, None] - tops[None, :]) / pitch_v
+        rel = np.where(rel > -0.5, rel, np.inf).min(1)  # below the nearest line's top row
+        fourth = np.abs(rel - 3) < 0.35
+        if fourth.mean() >= FOURTH_ROW_SHARE:
+            return (f"{head}: {int(fourth.sum())} of them lie in a fourth dot row under their line's cells, as 8-dot "
+                    "braille's dots 7 and 8 do; 8-dot braille is not supported (its cells are read as 6-dot cells and "
+                    "dots 7 and 8 are left out): inspect 6-dot braille only, or check dots 7 and 8 by hand")
+    return (f"{head}. They may be a second block of text at other pitches, a line of marks on the sheet (pen, "
+            "stains, holes: clean the sheet or photograph it without them) or braille at pitches the standard's "
+            "lattice does not fit (try another --standard, or a profile with the sheet's pitches); see dots.csv "
+            "(reason) for where they are")
 
 
 def _unsure_clause(info: dict, why: str = "") -> str:

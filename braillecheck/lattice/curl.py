@@ -72,8 +72,16 @@ MAX_SAG_SHARE = 0.25
 MAX_RESCALE = 0.05
 #: soft-L1 scale of the fit (mm)
 F_SCALE_MM = 0.05
-#: fewest placed dots to fit a surface
-MIN_DOTS = 40
+#: fewest placed dots to fit a surface: its 3 parameters (and the lean's) beside the lattice's 10 on 2 N coordinates
+#: (a short label on a bottle, 34 dots on a cylinder of radius 50-80 mm, unrolls to 0.017 mm; it was left on the
+#: plane at 40, with 4 false violations at 50 mm, nothing said; benchmarks/README.md, session 19)
+MIN_DOTS = 20
+#: fewest placed dots whose scatter about the lattice is measured (and warned past :data:`WEAK_MM`) where too few
+#: for a surface
+MIN_SCATTER_DOTS = 8
+#: the lattice's parameters per coordinate (an origin and four steps): its residuals are that many short of the
+#: dots' own scatter, which the warning's comparison with :data:`WEAK_MM` puts back (sqrt(N / (N - 5)))
+LATTICE_PARAMS = 5
 #: the lean term's bound (mm of lean along the light per unit of magnification; capture_random's curled
 #: tuning seeds: -0.85 to +0.41): a lean larger than a dot's diameter per unit is no dot's
 MAX_LEAN_MM = 1.5
@@ -245,10 +253,13 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     P = np.asarray(plane_xy_mm, float).reshape(-1, 2)
     A = _design(line, cell, dot)
     out = CurlFit(n_dots=len(P), centre_mm=np.asarray(centre_mm, float))
-    if len(P) < MIN_DOTS:
+    if len(P) < MIN_SCATTER_DOTS:
         return out
     flat = _robust_scale(np.hypot(*_lattice_residuals(P, A).T))
     out.residual_flat_mm = out.residual_curl_mm = flat
+    if len(P) < MIN_DOTS:  # too few for a surface: the lattice's scatter on the plane is still told
+        out.warning = _scatter_warning(flat, len(P), None)
+        return out
     mid = np.median(P, 0)
     half = max(float(np.ptp(P, 0).max()) / 2, 1.0)
 
@@ -329,14 +340,23 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
     out.kappa_per_mm, out.a0_mm, out.theta_rad, out.sag_mm = kappa, a0, theta, sag
     out.found = bool(found)
     out.residual_curl_mm = curl if found else flat
-    final = out.residual_curl_mm
-    if final > WEAK_MM:
-        what = (f"a cylinder of radius {out.radius_mm:.0f} mm explains part of it"
-                if found else "no cylinder explains it")
-        out.warning = (f"the dots scatter by {final:.3f} mm (robust rms) about the most regular lattice ({what}): "
-                       f"either the sheet does not lie flat (then positions and pitches may be off by that much: "
-                       f"flatten it, e.g. under a glass plate, and photograph it again) or its pitches vary")
+    out.warning = _scatter_warning(out.residual_curl_mm, len(P), out.radius_mm if found else float("nan"))
     return out
+
+
+def _scatter_warning(residual_mm: float, n_dots: int, radius_mm: float | None) -> str | None:
+    """The warning for a lattice whose robust residual (`n_dots` dots; taken to the dots' own scatter by
+    :data:`LATTICE_PARAMS`) exceeds :data:`WEAK_MM`, or None. `radius_mm`: the cylinder found (NaN: none explains
+    it; None: too few dots to fit one)."""
+    scatter = residual_mm * np.sqrt(n_dots / max(n_dots - LATTICE_PARAMS, 1))
+    if not scatter > WEAK_MM:
+        return None
+    what = ("no cylinder explains it" if radius_mm is not None and not np.isfinite(radius_mm) else
+            f"too few dots, {n_dots}, to fit the sheet's surface ({MIN_DOTS} needed)" if radius_mm is None else
+            f"a cylinder of radius {radius_mm:.0f} mm explains part of it")
+    return (f"the dots scatter by {scatter:.3f} mm (robust rms) about the most regular lattice ({what}): "
+            f"either the sheet does not lie flat (then positions and pitches may be off by that much: "
+            f"flatten it, e.g. under a glass plate, and photograph it again) or its pitches vary")
 
 
 def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int,
