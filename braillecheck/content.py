@@ -98,7 +98,8 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
     `seen`, if given: ``seen(line, cell, dot)`` (arrays, the sheet's own frame as in dots.csv) says which lattice
     sites were looked at (within the image and on the sheet found). A job's dot at a site not looked at is not
     missing but not checked (a sheet cut by the frame: the job's cells beyond the view's edge); it is counted in
-    ``outside_view``, and the agreement is of the job's dots that were looked at.
+    ``outside_view``, and the agreement is of the job's dots that were looked at. Where `seen` has a ``where``
+    (the same arguments: each site's :data:`WHERE` code), ``outside_view`` counts them by where they lie.
     """
     detected = _cells_of(dots)
     reg = register(detected, expected)

@@ -412,7 +412,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         if det.get("light"):
             how.append(f"light: {det['light']}")
         stray = sm["counts"].get("unassigned_dots", 0)
-        how.append(f"{stray} detection(s) off the lattice (stray marks; in dots.csv with line -1)")
+        how.append(f"{stray} detection(s) off the lattice (not measured; dots.csv: line -1, a reason)")
         parts.append("<p>" + html.escape("; ".join(how)) + "</p>")
         for note in sm.get("notes", []):
             parts.append(f"<p>note: {html.escape(str(note))}</p>")

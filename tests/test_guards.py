@@ -112,7 +112,6 @@ def test_dots_hidden_by_a_finger_are_said_hidden_not_outside_the_photo(fingered,
 def test_a_finger_over_the_text_is_said_without_expect(fingered):
     # without --expect the dots under it were simply not there: a PASS, nothing said
     scene, img, hidden = fingered
-    ppm = scene.truth["px_per_mm"]
     res = SC.inspector_for(scene).inspect(img, name="sheet")
     area = res.summary["detection"].get("hidden_in_text_mm2", 0.0)
     assert area > 0.5 * len(hidden) * 2.5 * 2.5, (area, len(hidden))  # at least half a dot pitch square per dot

@@ -42,7 +42,9 @@ A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and
 :data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots; the line of
 contact lies within the text. Where neither lattice fits (the robust residual stays above
 :data:`WEAK_MM`), the sheet does not lie flat in a way a cylinder does not explain, or its
-pitches vary: :attr:`CurlFit.warning` says so.
+pitches vary: :attr:`CurlFit.warning` says so. The surface is fitted from :data:`MIN_DOTS` placed dots; with fewer
+(from :data:`MIN_SCATTER_DOTS`) the flat lattice's scatter alone is measured and warned the same way, so a short
+label on a bottle is unrolled or warned, never measured on the plane in silence.
 """
 
 from __future__ import annotations
