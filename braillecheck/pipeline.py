@@ -1002,19 +1002,19 @@ def _site_places(nominal, coef, frame: np.ndarray, sheet: np.ndarray, px_per_mm:
     import cv2
 
     h, w = frame.shape
-    framed = np.pad(frame.astype(np.uint8), 1)  # the image's own edge is an edge too
-    edge_px = cv2.distanceTransform(framed, cv2.DIST_L2, 3)[1:-1, 1:-1]
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(sheet.astype(np.uint8), connectivity=8)
-    outline = np.zeros((h, w), np.uint8)
-    if n > 1:
-        area = stats[1:, cv2.CC_STAT_AREA]
-        parts = 1 + np.nonzero(area >= PAPER_PART_SHARE * area.max())[0]
-        ys, xs = np.nonzero(np.isin(labels, parts))
-        step = max(1, len(xs) // 200_000)
-        hull = cv2.convexHull(np.stack([xs[::step], ys[::step]], 1).astype(np.int32))
-        cv2.fillConvexPoly(outline, hull, 1)
 
-    def where(line, cell, dot):
+    def where(line, cell, dot):  # (called only for sites not seen: the masks made then)
+        framed = np.pad(frame.astype(np.uint8), 1)  # the image's own edge is an edge too
+        edge_px = cv2.distanceTransform(framed, cv2.DIST_L2, 3)[1:-1, 1:-1]
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(sheet.astype(np.uint8), connectivity=8)
+        outline = np.zeros((h, w), np.uint8)
+        if n > 1:
+            area = stats[1:, cv2.CC_STAT_AREA]
+            parts = 1 + np.nonzero(area >= PAPER_PART_SHARE * area.max())[0]
+            ys, xs = np.nonzero(np.isin(labels, parts))
+            step = max(1, len(xs) // 200_000)
+            hull = cv2.convexHull(np.stack([xs[::step], ys[::step]], 1).astype(np.int32))
+            cv2.fillConvexPoly(outline, hull, 1)
         xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
         out = np.zeros(len(xy), np.int64)
@@ -1038,18 +1038,32 @@ def hidden_in_text(dots: pd.DataFrame, valid: np.ndarray, sheet: np.ndarray, px_
     looked for)."""
     import cv2
 
-    if sheet is None or valid is None:
+    placed = dots[dots["line"] >= 0]
+    if sheet is None or valid is None or len(placed) < 3:
         return 0.0
     h, w = valid.shape
-    text = np.zeros((h, w), np.uint8)
-    for _, g in dots[dots["line"] >= 0].groupby("side"):
+    # on the placed dots' box and the edge margin around it (a DSBI page's 4 M pixels: 7.6 -> 1 ms)
+    m = int(np.ceil(EDGE_MARGIN_MM * px_per_mm)) + 1
+    xy = np.rint(placed[["x_rect_px", "y_rect_px"]].to_numpy()).astype(np.int64)
+    x0, y0 = np.clip(xy.min(0) - m, 0, [w, h])
+    x1, y1 = np.clip(xy.max(0) + m + 1, 0, [w, h])
+    box = valid[y0:y1, x0:x1]
+    left = box & ~sheet[y0:y1, x0:x1]
+    if not left.any():  # (a clean sheet: the paper found holds the text's box)
+        return 0.0
+    text = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    for _, g in placed.groupby("side"):
         if len(g) >= 3:
-            cv2.fillConvexPoly(text, cv2.convexHull(np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()).astype(
-                np.int32)), 1)
-    left = (text > 0) & valid & ~sheet
+            cv2.fillConvexPoly(text, cv2.convexHull((np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()) - [x0, y0])
+                                                    .astype(np.int32)), 1)
+    left &= text > 0
     if not left.any():
         return 0.0
-    edge_px = cv2.distanceTransform(np.pad(valid.astype(np.uint8), 1), cv2.DIST_L2, 3)[1:-1, 1:-1]
+    # the distance to the image's edge (beyond the box only where the box meets it) or to pixels without data
+    pads = [(int(y0 > 0), int(y1 < h)), (int(x0 > 0), int(x1 < w))]
+    framed = np.pad(np.pad(box.astype(np.uint8), pads, constant_values=1), 1)
+    edge_px = cv2.distanceTransform(framed, cv2.DIST_L2, 3)[1 + pads[0][0]:framed.shape[0] - 1 - pads[0][1],
+                                                            1 + pads[1][0]:framed.shape[1] - 1 - pads[1][1]]
     area = float((left & (edge_px >= EDGE_MARGIN_MM * px_per_mm)).sum()) / px_per_mm ** 2
     return area if area >= HIDDEN_MIN_MM2 else 0.0
 
