@@ -59,8 +59,8 @@ PITS_ONLY_HINT = ("if the sheet shows pits only (a one-sided sheet seen from its
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
 ONE_KIND_SHARE = 0.05
 #: a side whose detections are left off its lattice (not measured, not checked) beyond this share is warned (the
-#: clean capture matrix's scenes, DSBI's pages and rendered sheets leave 0-X %; an 8-dot sheet's fourth row 12.6 %,
-#: a second text block or a phantom line of pen marks more; benchmarks/README.md, session 19) ...
+#: capture matrix's 48 scenes leave 0 %, DSBI's pages 0-2.4 % but a stained one's 20 %; an 8-dot sheet's fourth row
+#: 12.6 %; benchmarks/README.md, session 19) ...
 OFF_LATTICE_SHARE = 0.05
 #: ... and beyond this many detections
 OFF_LATTICE_MIN = 5
