@@ -280,6 +280,32 @@ def test_joint_amplitudes_explain_overlapping_dots():
     assert amp_floor == pytest.approx(truth, abs=1e-3)
 
 
+def test_fista_meets_the_optimality_conditions_in_half_its_steps_and_from_a_start():
+    from braillecheck.dots.templates import _fista, _gram, patch_half_width_px
+
+    # 400 overlapping bumps and pits (the DSBI fits' conditioning), amplitudes and noise: the minimiser of
+    # 1/2 a'Ga - b'a over a >= 0 is where the gradient is 0 on a > 0 and >= 0 on a = 0 (KKT)
+    rng = np.random.default_rng(7)
+    h = patch_half_width_px(6.0)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    bump = -yy / 6.0 * np.exp(-(xx**2 + yy**2) / (2 * 4.2**2))
+    templates = {1: bump, -1: -bump[::-1]}
+    centres = np.column_stack([rng.uniform(30, 370, 400), rng.uniform(30, 270, 400)])
+    signs = np.where(rng.random(400) < 0.5, 1, -1)
+    gram = _gram(templates, centres, signs, h)
+    b = gram @ rng.uniform(0, 1.5, 400) + rng.normal(0, 5, 400)
+
+    def kkt(a):
+        g = gram @ a - b
+        return np.where(a > 0, np.abs(g), np.maximum(-g, 0)).max() / np.abs(b).max()
+
+    a = _fista(gram, b, np.zeros(400), iterations=150)  # (the plain FISTA: 4e-5 at 150 steps, 1.3e-6 at 300)
+    assert kkt(a) < 1e-6 and 50 < (a == 0).sum() < 350
+    # started at the solution moved a little, it comes back to it
+    again = _fista(gram, b, np.maximum(a + rng.normal(0, 0.01, 400), 0), iterations=150)
+    assert kkt(again) < 1e-6 and np.abs(again - a).max() < 1e-5
+
+
 def test_template_width_tells_the_bumps():
     narrow, wide = np.zeros((11, 11)), np.zeros((11, 11))
     narrow[4:7, 4:7] = 1.0

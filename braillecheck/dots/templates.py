@@ -124,7 +124,9 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     patches = sample_patches(contrast, centres_px[done:], xx, yy)
     if previous is not None:
         patches = np.concatenate([previous.patches, patches])
-        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor)
+        # (the first fit's amplitudes as the start: a few added candidates change the solution little)
+        start = np.concatenate([previous.amplitude, np.zeros(n - done)])
+        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor, start=start)
         return TemplateFit(amplitude, previous.templates, previous.learned, patches, fitted)
     clean = np.ones(n, bool)
     pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
@@ -212,7 +214,7 @@ def _alike(own: np.ndarray, other: np.ndarray, turned: bool, least: float = 0.3)
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                   half_width_px: int, floor: float = 0.0) -> tuple[np.ndarray, int]:
+                   half_width_px: int, floor: float = 0.0, start: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
 
     The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
@@ -227,21 +229,24 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
     a bump's shadow is hidden alone and shows once the bump is fitted). The others keep amplitude
     0 (the full fit gives them under about `floor`), so that the fit's cost follows the dots, not
     the paper's texture or the noise, whose maxima are most candidates.
+
+    `start` (N,), optional: amplitudes near the solution (a fit of most of the same candidates) to
+    start the iterations from; each round of the significant set starts from the round before.
     """
     b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
                  np.einsum("nij,ij->n", patches, templates[-1]))
     gram = _gram(templates, centres_px, signs, half_width_px)
     n = len(centres_px)
+    a = np.zeros(n) if start is None else np.maximum(np.asarray(start, np.float64), 0)
     if floor <= 0:
-        return _fista(gram, b, np.zeros(n)), n
+        return _fista(gram, b, a), n
     diagonal = gram.diagonal()
     active = b >= floor * diagonal
-    a = np.zeros(n)
     for _ in range(10):
         idx = np.nonzero(active)[0]
-        a[:] = 0
+        a[~active] = 0
         if len(idx):
-            a[idx] = _fista(gram[idx][:, idx], b[idx], np.zeros(len(idx)))
+            a[idx] = _fista(gram[idx][:, idx], b[idx], a[idx])
         unexplained = b - gram @ a
         more = ~active & (unexplained >= floor * diagonal)
         if not more.any():
@@ -272,14 +277,21 @@ def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width
     return csr_matrix((values, (rows, cols)), shape=(n, n))
 
 
-def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndarray:
-    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`.
+#: FISTA stops once a step moves no amplitude by more than this (in units of the sheet's typical dot): on the
+#: DSBI pages' fits the amplitudes are then within 1e-6 of the solution (3000 steps), against a kept dot's
+#: 0.4 and a significant candidate's 0.04 (benchmarks/README.md, "Session 19, a DSBI page")
+FISTA_STEP_TOL = 1e-7
 
+
+def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300, step_tol: float = FISTA_STEP_TOL) -> np.ndarray:
+    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`: at most `iterations`
+    steps, fewer once a step moves no amplitude by more than `step_tol`.
+
+    The momentum restarts where a step goes against the one before (O'Donoghue and Candes' gradient scheme:
+    ``(y - a_new) . (a_new - a) > 0``): on the DSBI pages' fits a third of the steps to the same tolerance.
     The iterations' vector operations run in place, and ``G y`` by the routine ``gram @ y`` calls
-    (scipy's CSR product, into zeros): the same operations in the same order as
-    ``a_new = max(y - (G y - b) / L, 0); y = a_new + (t - 1) / t_new (a_new - a)``, without a new
-    array and scipy's dispatch at every step (the fit's cost was mostly that, at a few thousand
-    candidates).
+    (scipy's CSR product, into zeros), without a new array and scipy's dispatch at every step (the
+    fit's cost was mostly that, at a few thousand candidates).
     """
     if len(b) == 0:
         return a
@@ -303,8 +315,13 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndar
         g /= lipschitz
         np.subtract(y, g, out=g)
         np.maximum(g, 0, out=a_new)
+        np.subtract(y, a_new, out=g)  # (y - a_new: the gradient step's direction, against the step taken)
+        np.subtract(a_new, a, out=y)  # the step taken
+        if max(float(y.max()), -float(y.min())) <= step_tol:
+            return a_new
+        if float(g @ y) > 0:  # the step goes against the gradient mapping: momentum off
+            t = 1.0
         t_new = (1 + math.sqrt(1 + 4 * t * t)) / 2
-        np.subtract(a_new, a, out=y)
         y *= (t - 1) / t_new
         y += a_new
         a, a_new = a_new, a
