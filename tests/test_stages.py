@@ -306,6 +306,37 @@ def test_fista_meets_the_optimality_conditions_in_half_its_steps_and_from_a_star
     assert kkt(again) < 1e-6 and np.abs(again - a).max() < 1e-5
 
 
+def test_model_added_in_disjoint_layers_is_the_sum_of_every_dots_shifted_template():
+    from braillecheck.dots.templates import _disjoint_layers
+
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[-6:7, -6:7]
+    t = -yy / 3.0 * np.exp(-(xx**2 + yy**2) / 8.0)
+    templates = {1: t, -1: -t[::-1]}
+    shape = (90, 120)
+    centres = np.column_stack([rng.uniform(-8, 128, 300), rng.uniform(-8, 98, 300)])
+    centres[:100] = centres[100:200] + rng.normal(0, 2, (100, 2))  # patches over patches, some off the image
+    amp, signs = rng.uniform(-0.3, 2, 300), np.where(rng.random(300) < 0.5, 1, -1)
+    truth = np.zeros((shape[0] + 40, shape[1] + 40))  # every dot's bilinearly shifted template, one by one
+    for (x, y), a, s in zip(centres, amp, signs):
+        if a <= 0:
+            continue
+        x0, y0 = int(np.floor(x)), int(np.floor(y))
+        fx, fy = x - x0, y - y0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            if 0 <= x0 + dx < shape[1] and 0 <= y0 + dy < shape[0]:
+                truth[y0 + dy - 6 + 20:y0 + dy + 7 + 20, x0 + dx - 6 + 20:x0 + dx + 7 + 20] += a * w * templates[s]
+    model = render_model(shape, centres, amp, signs, templates)
+    assert np.abs(model - truth[20:-20, 20:-20]).max() < 1e-5
+    # the layers: no two squares of one layer overlap
+    rows, cols = rng.integers(0, 200, 2000), rng.integers(0, 200, 2000)
+    layer = _disjoint_layers(rows, cols, 14)
+    for k in np.unique(layer):
+        r, c = rows[layer == k], cols[layer == k]
+        apart = (np.abs(r[:, None] - r[None]) >= 14) | (np.abs(c[:, None] - c[None]) >= 14)
+        assert (apart | np.eye(len(r), dtype=bool)).all()
+
+
 def test_template_width_tells_the_bumps():
     narrow, wide = np.zeros((11, 11)), np.zeros((11, 11))
     narrow[4:7, 4:7] = 1.0

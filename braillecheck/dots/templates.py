@@ -233,8 +233,8 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
     `start` (N,), optional: amplitudes near the solution (a fit of most of the same candidates) to
     start the iterations from; each round of the significant set starts from the round before.
     """
-    b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
-                 np.einsum("nij,ij->n", patches, templates[-1]))
+    flat = patches.reshape(len(patches), -1)  # (BLAS's matrix-vector products: a third of einsum's time)
+    b = np.where(signs == 1, flat @ templates[1].ravel(), flat @ templates[-1].ravel())
     gram = _gram(templates, centres_px, signs, half_width_px)
     n = len(centres_px)
     a = np.zeros(n) if start is None else np.maximum(np.asarray(start, np.float64), 0)
@@ -361,8 +361,10 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
         for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
             inside = (x0 + dx >= 0) & (x0 + dx < width) & (y0 + dy >= 0) & (y0 + dy < height)
             weights.append((dx, dy, a * w * inside))
-        cols = np.clip(x0 - h + margin, 0, width + margin).tolist()
-        rows = np.clip(y0 - h + margin, 0, height + margin).tolist()
+        cols = np.clip(x0 - h + margin, 0, width + margin)
+        rows = np.clip(y0 - h + margin, 0, height + margin)
+        layer = _disjoint_layers(rows, cols, p + 1)
+        windows = np.lib.stride_tricks.sliding_window_view(acc, (p + 1, p + 1), writeable=True)
         block = 256
         patch = np.zeros((block, p + 1, p + 1))
         for c in range(0, len(x), block):
@@ -371,10 +373,31 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
             for dx, dy, w in weights:
                 patch[:n, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
             patch32 = patch[:n].astype(np.float32)
-            for i in range(n):
-                r, q = rows[c + i], cols[c + i]
-                acc[r:r + p + 1, q:q + p + 1] += patch32[i]
+            # each layer's patches overlap none of its others: added in one indexed step (a window written
+            # back once; dots in the same layer never share a pixel)
+            lay = layer[c:c + n]
+            for k in np.unique(lay):
+                m = np.nonzero(lay == k)[0]
+                windows[rows[c + m], cols[c + m]] += patch32[m]
     return acc[margin:margin + height, margin:margin + width]
+
+
+def _disjoint_layers(rows: np.ndarray, cols: np.ndarray, size: int) -> np.ndarray:
+    """A layer number for each square of side `size` at top-left (rows, cols): no two squares of a layer overlap.
+
+    The squares' corners on a grid of cells of side `size`: squares whose cells are of the same parity in both
+    axes and not the same cell are at least `size` + 1 apart in one axis; the squares of one cell are told
+    apart by their rank in it. So at most 4 times the most squares in a cell layers."""
+    if not len(rows):
+        return np.zeros(0, int)
+    ci, cj = rows // size, cols // size
+    cell = ci * (int(cj.max()) + 1) + cj
+    order = np.argsort(cell, kind="stable")
+    sorted_cell = cell[order]
+    first = np.searchsorted(sorted_cell, sorted_cell, side="left")
+    rank = np.empty(len(rows), int)
+    rank[order] = np.arange(len(rows)) - first
+    return rank * 4 + (ci % 2) * 2 + (cj % 2)
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
