@@ -337,6 +337,28 @@ def test_model_added_in_disjoint_layers_is_the_sum_of_every_dots_shifted_templat
         assert (apart | np.eye(len(r), dtype=bool)).all()
 
 
+def test_template_positions_from_a_residual_rendered_before_are_the_dots_true_centres():
+    from braillecheck.dots.templates import template_positions
+
+    rng = np.random.default_rng(5)
+    yy, xx = np.mgrid[-8:9, -8:9]
+    t = -yy / 4.0 * np.exp(-(xx**2 + yy**2) / 12.0)
+    templates = {1: t, -1: -t[::-1]}
+    truth = np.column_stack([np.repeat(np.arange(20.0, 180, 20), 7), np.tile(np.arange(20.0, 150, 20), 8)])
+    truth += rng.uniform(-0.5, 0.5, truth.shape)
+    signs, amp = np.where(rng.random(len(truth)) < 0.5, 1, -1), rng.uniform(0.6, 1.4, len(truth))
+    contrast = render_model((170, 200), truth, amp, signs, templates) + rng.normal(0, 0.01, (170, 200)).astype(np.float32)
+    start = truth + rng.uniform(-0.6, 0.6, truth.shape)  # the filter's peaks, off the centres
+    keep = np.ones(len(truth), bool)
+    residual = contrast - render_model(contrast.shape, start, amp, signs, templates)
+    given = template_positions(contrast, start, amp, signs, templates, keep, 6.0, max_shift_px=3.0,
+                               residual=residual)
+    rendered_here = template_positions(contrast, start, amp, signs, templates, keep, 6.0, max_shift_px=3.0)
+    assert np.abs(given - rendered_here).max() < 1e-4
+    off, before = np.hypot(*(given - truth).T), np.hypot(*(start - truth).T)
+    assert off.max() < 0.15 and np.median(off) < np.median(before) / 3
+
+
 def test_template_width_tells_the_bumps():
     narrow, wide = np.zeros((11, 11)), np.zeros((11, 11))
     narrow[4:7, 4:7] = 1.0

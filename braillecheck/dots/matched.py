@@ -15,11 +15,15 @@ from ..lazy_scipy import map_coordinates
 from .filters import embossed_at, half_responses, noise_sigma
 from .light import bump_sign_from_templates, given_light_doubt, two_kinds_seen, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
-from .templates import fit_templates, pits_without_shadow, residual_candidates, template_positions
+from .templates import fit_templates, pits_without_shadow, render_model, residual_candidates, template_positions
 
 #: candidates whose own correlation with their template is under this share of `min_strength` are
 #: not fitted jointly (amplitude 0)
 SIGNIFICANT_SHARE = 0.1
+#: the template positions' residual is the residual search's less the model of the amplitudes the second joint
+#: fit moved by more than this (the sheet's typical dot is 1; FISTA's own tolerance is 1e-7): the rest of the
+#: model within about 1e-6 of the contrast's units, a third of the dots rendered again
+MODEL_CHANGE = 1e-6
 #: the radius (share of the nominal one) of the second candidate score, for undersized dots
 SMALL_DOT_SHARE = 0.6
 
@@ -198,19 +202,29 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
         # dots hidden by a stronger neighbour's lobe (a faint pit beside a bump's shadow is no
         # maximum of its own): candidates again on what the fitted dots leave unexplained, then
         # one joint fit of all with the same templates
+        unexplained: dict = {}
         new_px, new_response = residual_candidates(contrast, valid, inner, light_unit, radius_px, centres, response,
-                                                   fit, px_per_mm, settings.min_pitch_mm)
+                                                   fit, px_per_mm, settings.min_pitch_mm, keep=unexplained)
         info["candidates_from_residual"] = int(len(new_px))
+        residual = unexplained["residual"]
         if len(new_px):
+            first = np.concatenate([fit.amplitude, np.zeros(len(new_px))])
             centres = np.concatenate([centres, new_px])
             response = np.concatenate([response, new_response])
             fit = fit_templates(contrast, centres, response, radius_px, px_per_mm, previous=fit, floor=floor)
+            # the second fit's residual: the first's less the model of what changed (the amplitudes that moved
+            # by more than MODEL_CHANGE; the others' part of the model stays within that of the second fit's)
+            change = fit.amplitude - first
+            moved = np.abs(change) > MODEL_CHANGE
+            residual -= render_model(contrast.shape, centres[moved], change[moved],
+                                     np.where(response[moved] >= 0, 1, -1), fit.templates, signed=True)
     info["candidates_fitted"] = int(fit.fitted)
     keep = fit.amplitude >= settings.min_strength
     if fit.templates is not None:
         # each dot where the sheet's own template fits it best, not where the generic odd filter peaks
         centres = template_positions(contrast, centres, fit.amplitude, np.where(response >= 0, 1, -1), fit.templates,
-                                     keep, weight_radius_px=1.5 * radius_px, max_shift_px=0.5 * radius_px)
+                                     keep, weight_radius_px=1.5 * radius_px, max_shift_px=0.5 * radius_px,
+                                     residual=residual)
         info["centres"] = "template fit"
     keep &= ~pits_without_shadow(lit, centres, response, keep)
     return centres[keep], response[keep], light_unit

@@ -330,7 +330,7 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300, step_tol: 
 
 
 def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
-                 templates: dict) -> np.ndarray:
+                 templates: dict, signed: bool = False) -> np.ndarray:
     """The fitted model ``sum_i a_i T_sign_i(x - p_i)`` as a float32 image of `shape`.
 
     Each dot with a positive amplitude adds its template, shifted to its sub-pixel position
@@ -338,7 +338,8 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     parts outside the image are dropped. The cost grows with the number of fitted dots, not with
     the image's area. The patches are built in float64 and summed in float32, both signs into one
     image (a float64 image per sign, summed and cast, cost 2-3 times as much on a 4 MP page for
-    the same values to float32 rounding). Returns a view into an image with a margin.
+    the same values to float32 rounding). Returns a view into an image with a margin. With `signed`, dots of
+    negative amplitude are added too (a change of amplitudes); otherwise only the positive ones are.
     """
     height, width = shape
     p = next(iter(templates.values())).shape[0] if templates else 0
@@ -349,7 +350,7 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     # image lands in the margin, which is cut off
     acc = np.zeros((height + 2 * margin, width + 2 * margin), np.float32)
     for sign in (1, -1):
-        m = (signs == sign) & (amplitude > 0)
+        m = (signs == sign) & ((amplitude != 0) if signed else (amplitude > 0))
         if not m.any():
             continue
         template = np.asarray(templates[sign], np.float64)
@@ -402,11 +403,12 @@ def _disjoint_layers(rows: np.ndarray, cols: np.ndarray, size: int) -> np.ndarra
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
                         centres_px: np.ndarray, response: np.ndarray, fit: TemplateFit, px_per_mm: float,
-                        min_pitch_mm: float):
+                        min_pitch_mm: float, keep: dict | None = None):
     """Candidates on the contrast the fitted dots leave unexplained, found as the first ones were.
 
     None is kept that is the same sign and closer than half the smallest pitch to a candidate
-    already there (that is an imperfect template fit's rest).
+    already there (that is an imperfect template fit's rest). `keep`, if given, gets the residual image
+    (``"residual"``: the contrast less the fit's model, float32), for :func:`template_positions`.
 
     Returns
     -------
@@ -417,6 +419,8 @@ def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarr
     """
     model = render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
     residual = np.subtract(contrast, model, out=model)
+    if keep is not None:
+        keep["residual"] = residual
     lit, far = half_responses(residual, light_unit, radius_px)
     odd = lit - far
     threshold = 3 * noise_sigma(odd)
@@ -458,7 +462,7 @@ def pits_without_shadow(lit: np.ndarray, centres_px: np.ndarray, response: np.nd
 
 def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
                        templates: dict, which: np.ndarray, weight_radius_px: float, iterations: int = 2,
-                       max_shift_px: float = 3.0) -> np.ndarray:
+                       max_shift_px: float = 3.0, residual: np.ndarray | None = None) -> np.ndarray:
     """Sub-pixel positions where each dot's own template, shifted, best fits the contrast.
 
     The candidates `which` are moved to where amplitude times the sheet's template of their sign,
@@ -466,6 +470,9 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     the dot (Gauss-Newton on amplitude and shift, `iterations` steps of at most 1 px each). The odd
     filter is one fixed shape for every sheet; the template is this sheet's median dot, highlight,
     shadow and all (measured gains: benchmarks/README.md).
+
+    `residual`, if given: the contrast less the fitted model (:func:`render_model` of these dots and
+    amplitudes), rendered already.
 
     Returns
     -------
@@ -476,9 +483,11 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     h = templates[1].shape[0] // 2
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
     weight_disc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
-    model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
+    if residual is None:
+        model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
+        residual = np.subtract(contrast, model, out=model)
     # (contiguous once: the model is a view into an image with a margin, which each remap below copied)
-    residual = np.ascontiguousarray(np.subtract(contrast, model, out=model))
+    residual = np.ascontiguousarray(residual)
     out = centres_px.copy()
     for sign in (1, -1):
         idx = np.nonzero(which & (signs == sign) & (amplitude > 0))[0]
