@@ -347,7 +347,8 @@ def test_template_positions_from_a_residual_rendered_before_are_the_dots_true_ce
     truth = np.column_stack([np.repeat(np.arange(20.0, 180, 20), 7), np.tile(np.arange(20.0, 150, 20), 8)])
     truth += rng.uniform(-0.5, 0.5, truth.shape)
     signs, amp = np.where(rng.random(len(truth)) < 0.5, 1, -1), rng.uniform(0.6, 1.4, len(truth))
-    contrast = render_model((170, 200), truth, amp, signs, templates) + rng.normal(0, 0.01, (170, 200)).astype(np.float32)
+    noise = rng.normal(0, 0.01, (170, 200)).astype(np.float32)
+    contrast = render_model((170, 200), truth, amp, signs, templates) + noise
     start = truth + rng.uniform(-0.6, 0.6, truth.shape)  # the filter's peaks, off the centres
     keep = np.ones(len(truth), bool)
     residual = contrast - render_model(contrast.shape, start, amp, signs, templates)
