@@ -280,6 +280,86 @@ def test_joint_amplitudes_explain_overlapping_dots():
     assert amp_floor == pytest.approx(truth, abs=1e-3)
 
 
+def test_fista_meets_the_optimality_conditions_in_half_its_steps_and_from_a_start():
+    from braillecheck.dots.templates import _fista, _gram, patch_half_width_px
+
+    # 400 overlapping bumps and pits (the DSBI fits' conditioning), amplitudes and noise: the minimiser of
+    # 1/2 a'Ga - b'a over a >= 0 is where the gradient is 0 on a > 0 and >= 0 on a = 0 (KKT)
+    rng = np.random.default_rng(7)
+    h = patch_half_width_px(6.0)
+    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(float)
+    bump = -yy / 6.0 * np.exp(-(xx**2 + yy**2) / (2 * 4.2**2))
+    templates = {1: bump, -1: -bump[::-1]}
+    centres = np.column_stack([rng.uniform(30, 370, 400), rng.uniform(30, 270, 400)])
+    signs = np.where(rng.random(400) < 0.5, 1, -1)
+    gram = _gram(templates, centres, signs, h)
+    b = gram @ rng.uniform(0, 1.5, 400) + rng.normal(0, 5, 400)
+
+    def kkt(a):
+        g = gram @ a - b
+        return np.where(a > 0, np.abs(g), np.maximum(-g, 0)).max() / np.abs(b).max()
+
+    a = _fista(gram, b, np.zeros(400), iterations=150)  # (the plain FISTA: 4e-5 at 150 steps, 1.3e-6 at 300)
+    assert kkt(a) < 1e-6 and 50 < (a == 0).sum() < 350
+    # started at the solution moved a little, it comes back to it
+    again = _fista(gram, b, np.maximum(a + rng.normal(0, 0.01, 400), 0), iterations=150)
+    assert kkt(again) < 1e-6 and np.abs(again - a).max() < 1e-5
+
+
+def test_model_added_in_disjoint_layers_is_the_sum_of_every_dots_shifted_template():
+    from braillecheck.dots.templates import _disjoint_layers
+
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[-6:7, -6:7]
+    t = -yy / 3.0 * np.exp(-(xx**2 + yy**2) / 8.0)
+    templates = {1: t, -1: -t[::-1]}
+    shape = (90, 120)
+    centres = np.column_stack([rng.uniform(-8, 128, 300), rng.uniform(-8, 98, 300)])
+    centres[:100] = centres[100:200] + rng.normal(0, 2, (100, 2))  # patches over patches, some off the image
+    amp, signs = rng.uniform(-0.3, 2, 300), np.where(rng.random(300) < 0.5, 1, -1)
+    truth = np.zeros((shape[0] + 40, shape[1] + 40))  # every dot's bilinearly shifted template, one by one
+    for (x, y), a, s in zip(centres, amp, signs):
+        if a <= 0:
+            continue
+        x0, y0 = int(np.floor(x)), int(np.floor(y))
+        fx, fy = x - x0, y - y0
+        for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
+            if 0 <= x0 + dx < shape[1] and 0 <= y0 + dy < shape[0]:
+                truth[y0 + dy - 6 + 20:y0 + dy + 7 + 20, x0 + dx - 6 + 20:x0 + dx + 7 + 20] += a * w * templates[s]
+    model = render_model(shape, centres, amp, signs, templates)
+    assert np.abs(model - truth[20:-20, 20:-20]).max() < 1e-5
+    # the layers: no two squares of one layer overlap
+    rows, cols = rng.integers(0, 200, 2000), rng.integers(0, 200, 2000)
+    layer = _disjoint_layers(rows, cols, 14)
+    for k in np.unique(layer):
+        r, c = rows[layer == k], cols[layer == k]
+        apart = (np.abs(r[:, None] - r[None]) >= 14) | (np.abs(c[:, None] - c[None]) >= 14)
+        assert (apart | np.eye(len(r), dtype=bool)).all()
+
+
+def test_template_positions_from_a_residual_rendered_before_are_the_dots_true_centres():
+    from braillecheck.dots.templates import template_positions
+
+    rng = np.random.default_rng(5)
+    yy, xx = np.mgrid[-8:9, -8:9]
+    t = -yy / 4.0 * np.exp(-(xx**2 + yy**2) / 12.0)
+    templates = {1: t, -1: -t[::-1]}
+    truth = np.column_stack([np.repeat(np.arange(20.0, 180, 20), 7), np.tile(np.arange(20.0, 150, 20), 8)])
+    truth += rng.uniform(-0.5, 0.5, truth.shape)
+    signs, amp = np.where(rng.random(len(truth)) < 0.5, 1, -1), rng.uniform(0.6, 1.4, len(truth))
+    noise = rng.normal(0, 0.01, (170, 200)).astype(np.float32)
+    contrast = render_model((170, 200), truth, amp, signs, templates) + noise
+    start = truth + rng.uniform(-0.6, 0.6, truth.shape)  # the filter's peaks, off the centres
+    keep = np.ones(len(truth), bool)
+    residual = contrast - render_model(contrast.shape, start, amp, signs, templates)
+    given = template_positions(contrast, start, amp, signs, templates, keep, 6.0, max_shift_px=3.0,
+                               residual=residual)
+    rendered_here = template_positions(contrast, start, amp, signs, templates, keep, 6.0, max_shift_px=3.0)
+    assert np.abs(given - rendered_here).max() < 1e-4
+    off, before = np.hypot(*(given - truth).T), np.hypot(*(start - truth).T)
+    assert off.max() < 0.15 and np.median(off) < np.median(before) / 3
+
+
 def test_template_width_tells_the_bumps():
     narrow, wide = np.zeros((11, 11)), np.zeros((11, 11))
     narrow[4:7, 4:7] = 1.0

@@ -124,7 +124,9 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     patches = sample_patches(contrast, centres_px[done:], xx, yy)
     if previous is not None:
         patches = np.concatenate([previous.patches, patches])
-        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor)
+        # (the first fit's amplitudes as the start: a few added candidates change the solution little)
+        start = np.concatenate([previous.amplitude, np.zeros(n - done)])
+        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor, start=start)
         return TemplateFit(amplitude, previous.templates, previous.learned, patches, fitted)
     clean = np.ones(n, bool)
     pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
@@ -212,7 +214,7 @@ def _alike(own: np.ndarray, other: np.ndarray, turned: bool, least: float = 0.3)
 
 
 def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                   half_width_px: int, floor: float = 0.0) -> tuple[np.ndarray, int]:
+                   half_width_px: int, floor: float = 0.0, start: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
 
     The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
@@ -227,21 +229,24 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
     a bump's shadow is hidden alone and shows once the bump is fitted). The others keep amplitude
     0 (the full fit gives them under about `floor`), so that the fit's cost follows the dots, not
     the paper's texture or the noise, whose maxima are most candidates.
+
+    `start` (N,), optional: amplitudes near the solution (a fit of most of the same candidates) to
+    start the iterations from; each round of the significant set starts from the round before.
     """
-    b = np.where(signs == 1, np.einsum("nij,ij->n", patches, templates[1]),
-                 np.einsum("nij,ij->n", patches, templates[-1]))
+    flat = patches.reshape(len(patches), -1)  # (BLAS's matrix-vector products: a third of einsum's time)
+    b = np.where(signs == 1, flat @ templates[1].ravel(), flat @ templates[-1].ravel())
     gram = _gram(templates, centres_px, signs, half_width_px)
     n = len(centres_px)
+    a = np.zeros(n) if start is None else np.maximum(np.asarray(start, np.float64), 0)
     if floor <= 0:
-        return _fista(gram, b, np.zeros(n)), n
+        return _fista(gram, b, a), n
     diagonal = gram.diagonal()
     active = b >= floor * diagonal
-    a = np.zeros(n)
     for _ in range(10):
         idx = np.nonzero(active)[0]
-        a[:] = 0
+        a[~active] = 0
         if len(idx):
-            a[idx] = _fista(gram[idx][:, idx], b[idx], np.zeros(len(idx)))
+            a[idx] = _fista(gram[idx][:, idx], b[idx], a[idx])
         unexplained = b - gram @ a
         more = ~active & (unexplained >= floor * diagonal)
         if not more.any():
@@ -272,14 +277,21 @@ def _gram(templates: dict, centres_px: np.ndarray, signs: np.ndarray, half_width
     return csr_matrix((values, (rows, cols)), shape=(n, n))
 
 
-def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndarray:
-    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`.
+#: FISTA stops once a step moves no amplitude by more than this (in units of the sheet's typical dot): on the
+#: DSBI pages' fits the amplitudes are then within 1e-6 of the solution (3000 steps), against a kept dot's
+#: 0.4 and a significant candidate's 0.04 (benchmarks/README.md, "Session 19, a DSBI page")
+FISTA_STEP_TOL = 1e-7
 
+
+def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300, step_tol: float = FISTA_STEP_TOL) -> np.ndarray:
+    """Accelerated projected gradient (FISTA) for min 1/2 a'Ga - b'a, a >= 0, from `a`: at most `iterations`
+    steps, fewer once a step moves no amplitude by more than `step_tol`.
+
+    The momentum restarts where a step goes against the one before (O'Donoghue and Candes' gradient scheme:
+    ``(y - a_new) . (a_new - a) > 0``): on the DSBI pages' fits a third of the steps to the same tolerance.
     The iterations' vector operations run in place, and ``G y`` by the routine ``gram @ y`` calls
-    (scipy's CSR product, into zeros): the same operations in the same order as
-    ``a_new = max(y - (G y - b) / L, 0); y = a_new + (t - 1) / t_new (a_new - a)``, without a new
-    array and scipy's dispatch at every step (the fit's cost was mostly that, at a few thousand
-    candidates).
+    (scipy's CSR product, into zeros), without a new array and scipy's dispatch at every step (the
+    fit's cost was mostly that, at a few thousand candidates).
     """
     if len(b) == 0:
         return a
@@ -303,8 +315,13 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndar
         g /= lipschitz
         np.subtract(y, g, out=g)
         np.maximum(g, 0, out=a_new)
+        np.subtract(y, a_new, out=g)  # (y - a_new: the gradient step's direction, against the step taken)
+        np.subtract(a_new, a, out=y)  # the step taken
+        if max(float(y.max()), -float(y.min())) <= step_tol:
+            return a_new
+        if float(g @ y) > 0:  # the step goes against the gradient mapping: momentum off
+            t = 1.0
         t_new = (1 + math.sqrt(1 + 4 * t * t)) / 2
-        np.subtract(a_new, a, out=y)
         y *= (t - 1) / t_new
         y += a_new
         a, a_new = a_new, a
@@ -313,7 +330,7 @@ def _fista(gram, b: np.ndarray, a: np.ndarray, iterations: int = 300) -> np.ndar
 
 
 def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
-                 templates: dict) -> np.ndarray:
+                 templates: dict, signed: bool = False) -> np.ndarray:
     """The fitted model ``sum_i a_i T_sign_i(x - p_i)`` as a float32 image of `shape`.
 
     Each dot with a positive amplitude adds its template, shifted to its sub-pixel position
@@ -321,7 +338,8 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     parts outside the image are dropped. The cost grows with the number of fitted dots, not with
     the image's area. The patches are built in float64 and summed in float32, both signs into one
     image (a float64 image per sign, summed and cast, cost 2-3 times as much on a 4 MP page for
-    the same values to float32 rounding). Returns a view into an image with a margin.
+    the same values to float32 rounding). Returns a view into an image with a margin. With `signed`, dots of
+    negative amplitude are added too (a change of amplitudes); otherwise only the positive ones are.
     """
     height, width = shape
     p = next(iter(templates.values())).shape[0] if templates else 0
@@ -332,7 +350,7 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
     # image lands in the margin, which is cut off
     acc = np.zeros((height + 2 * margin, width + 2 * margin), np.float32)
     for sign in (1, -1):
-        m = (signs == sign) & (amplitude > 0)
+        m = (signs == sign) & ((amplitude != 0) if signed else (amplitude > 0))
         if not m.any():
             continue
         template = np.asarray(templates[sign], np.float64)
@@ -344,8 +362,10 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
         for dx, dy, w in ((0, 0, (1 - fx) * (1 - fy)), (1, 0, fx * (1 - fy)), (0, 1, (1 - fx) * fy), (1, 1, fx * fy)):
             inside = (x0 + dx >= 0) & (x0 + dx < width) & (y0 + dy >= 0) & (y0 + dy < height)
             weights.append((dx, dy, a * w * inside))
-        cols = np.clip(x0 - h + margin, 0, width + margin).tolist()
-        rows = np.clip(y0 - h + margin, 0, height + margin).tolist()
+        cols = np.clip(x0 - h + margin, 0, width + margin)
+        rows = np.clip(y0 - h + margin, 0, height + margin)
+        layer = _disjoint_layers(rows, cols, p + 1)
+        windows = np.lib.stride_tricks.sliding_window_view(acc, (p + 1, p + 1), writeable=True)
         block = 256
         patch = np.zeros((block, p + 1, p + 1))
         for c in range(0, len(x), block):
@@ -354,19 +374,41 @@ def render_model(shape, centres_px: np.ndarray, amplitude: np.ndarray, signs: np
             for dx, dy, w in weights:
                 patch[:n, dy:dy + p, dx:dx + p] += w[c:c + n, None, None] * template
             patch32 = patch[:n].astype(np.float32)
-            for i in range(n):
-                r, q = rows[c + i], cols[c + i]
-                acc[r:r + p + 1, q:q + p + 1] += patch32[i]
+            # each layer's patches overlap none of its others: added in one indexed step (a window written
+            # back once; dots in the same layer never share a pixel)
+            lay = layer[c:c + n]
+            for k in np.unique(lay):
+                m = np.nonzero(lay == k)[0]
+                windows[rows[c + m], cols[c + m]] += patch32[m]
     return acc[margin:margin + height, margin:margin + width]
+
+
+def _disjoint_layers(rows: np.ndarray, cols: np.ndarray, size: int) -> np.ndarray:
+    """A layer number for each square of side `size` at top-left (rows, cols): no two squares of a layer overlap.
+
+    The squares' corners on a grid of cells of side `size`: squares whose cells are of the same parity in both
+    axes and not the same cell are at least `size` + 1 apart in one axis; the squares of one cell are told
+    apart by their rank in it. So at most 4 times the most squares in a cell layers."""
+    if not len(rows):
+        return np.zeros(0, int)
+    ci, cj = rows // size, cols // size
+    cell = ci * (int(cj.max()) + 1) + cj
+    order = np.argsort(cell, kind="stable")
+    sorted_cell = cell[order]
+    first = np.searchsorted(sorted_cell, sorted_cell, side="left")
+    rank = np.empty(len(rows), int)
+    rank[order] = np.arange(len(rows)) - first
+    return rank * 4 + (ci % 2) * 2 + (cj % 2)
 
 
 def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarray, light_unit, radius_px: float,
                         centres_px: np.ndarray, response: np.ndarray, fit: TemplateFit, px_per_mm: float,
-                        min_pitch_mm: float):
+                        min_pitch_mm: float, keep: dict | None = None):
     """Candidates on the contrast the fitted dots leave unexplained, found as the first ones were.
 
     None is kept that is the same sign and closer than half the smallest pitch to a candidate
-    already there (that is an imperfect template fit's rest).
+    already there (that is an imperfect template fit's rest). `keep`, if given, gets the residual image
+    (``"residual"``: the contrast less the fit's model, float32), for :func:`template_positions`.
 
     Returns
     -------
@@ -377,6 +419,8 @@ def residual_candidates(contrast: np.ndarray, valid: np.ndarray, inner: np.ndarr
     """
     model = render_model(contrast.shape, centres_px, fit.amplitude, _signs(response), fit.templates)
     residual = np.subtract(contrast, model, out=model)
+    if keep is not None:
+        keep["residual"] = residual
     lit, far = half_responses(residual, light_unit, radius_px)
     odd = lit - far
     threshold = 3 * noise_sigma(odd)
@@ -418,7 +462,7 @@ def pits_without_shadow(lit: np.ndarray, centres_px: np.ndarray, response: np.nd
 
 def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
                        templates: dict, which: np.ndarray, weight_radius_px: float, iterations: int = 2,
-                       max_shift_px: float = 3.0) -> np.ndarray:
+                       max_shift_px: float = 3.0, residual: np.ndarray | None = None) -> np.ndarray:
     """Sub-pixel positions where each dot's own template, shifted, best fits the contrast.
 
     The candidates `which` are moved to where amplitude times the sheet's template of their sign,
@@ -426,6 +470,9 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     the dot (Gauss-Newton on amplitude and shift, `iterations` steps of at most 1 px each). The odd
     filter is one fixed shape for every sheet; the template is this sheet's median dot, highlight,
     shadow and all (measured gains: benchmarks/README.md).
+
+    `residual`, if given: the contrast less the fitted model (:func:`render_model` of these dots and
+    amplitudes), rendered already.
 
     Returns
     -------
@@ -436,9 +483,11 @@ def template_positions(contrast: np.ndarray, centres_px: np.ndarray, amplitude: 
     h = templates[1].shape[0] // 2
     yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
     weight_disc = (np.hypot(xx, yy) <= weight_radius_px).astype(np.float64)
-    model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
+    if residual is None:
+        model = render_model(contrast.shape, centres_px, amplitude, signs, templates)
+        residual = np.subtract(contrast, model, out=model)
     # (contiguous once: the model is a view into an image with a margin, which each remap below copied)
-    residual = np.ascontiguousarray(np.subtract(contrast, model, out=model))
+    residual = np.ascontiguousarray(residual)
     out = centres_px.copy()
     for sign in (1, -1):
         idx = np.nonzero(which & (signs == sign) & (amplitude > 0))[0]
