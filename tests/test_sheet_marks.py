@@ -117,3 +117,24 @@ def test_a_stain_in_a_camera_view_is_not_taken_for_the_sheet():
     result = SC.inspector_for(scene).inspect(scene.image, name="stain")
     ev = SC.evaluate(scene, result)
     assert ev["recall"] >= 0.97 and ev["precision"] >= 0.97, ev
+
+
+@pytest.mark.parametrize("depth", [0.15, 0.3])
+def test_a_stain_at_the_sheets_edge_is_not_taken_for_the_sheet(depth):
+    """Review 19's HIGH: a 50 mm stain whose centre lies 15 mm inside the paper's right edge (a bite out of the
+    paper, not a hole in it) was taken for the sheet once regions from 300 mm^2 were candidates (a small label's):
+    26 of 362 dots read, PASS. Main read 99-100 %."""
+    scene = SC.render_condition(SC.NOMINAL, seed=101)
+    t = np.array([[d["x_px"], d["y_px"]] for d in scene.truth["dots"]])
+    ppm = scene.truth["px_per_mm"]
+    img = scene.image.astype(np.float32)
+    h, w = img.shape
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    pm = scene.paper_mask
+    r = np.hypot(xx - (np.nonzero(pm.any(0))[0].max() - 15 * ppm), yy - t[:, 1].mean()) / (25 * ppm)
+    f = np.where((r < 1) & pm, 1 - depth * (0.5 + 0.5 * np.exp(-((r - 0.97) / 0.04) ** 2)), 1.0)
+    scene.image = np.clip(img * f, 0, 255).round().astype(np.uint8)
+    result = SC.inspector_for(scene).inspect(scene.image, name="stain")
+    ev = SC.evaluate(scene, result)
+    assert ev["recall"] >= 0.97 and ev["precision"] >= 0.97, ev
+    assert result.summary["detection"]["sheet"]["share"] > 0.5, result.summary["detection"]["sheet"]

@@ -171,7 +171,7 @@ class Sheet:
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
                   median: np.ndarray, loose: np.ndarray | None = None, beside: list | None = None,
-                  mid: list | None = None, join: bool = True, even: bool = False) -> list[int]:
+                  mid: list | None = None, join: bool = True, even: bool = False, small=()) -> list[int]:
     """The labels of the sheet among the large edge-free regions `big` (see the module's step 3): the region
     chosen first, then those of the same paper beyond a shadow's or a glare's edge across it.
 
@@ -237,6 +237,15 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
         if not around:
             break
         choice = max(around, key=lambda j: int(stats[j, cv2.CC_STAT_AREA]))
+    # a region admitted only by the small-label minimum (`small`: under MIN_PLAIN_SHEET_MM2) that is a bite out of
+    # a brighter plain-sized region of the same paper is a mark at the paper's edge, not a label: the paper it
+    # bites is the sheet (a review: a stain 25-30 % darker touching the sheet's edge was taken for the sheet,
+    # 26 of 362 dots read, PASS; a stain wholly inside is a hole, above, and a darker bite by PAPER_LOG_SPREAD
+    # or more a shadow's, before)
+    if choice in small:
+        bites = [j for j in big if j not in small and level[choice] < level[j] <= level[choice] + SHADOW_LOG
+                 and detail[j] >= MIN_DETAIL_SHARE and _bitten_by(j, choice, labels, stats, detail, contrast)]
+        choice = max(bites, key=lambda j: int(stats[j, cv2.CC_STAT_AREA])) if bites else choice
     # the rest of the same paper beyond a shadow's or a glare's edge across it (the edge splits the paper in
     # two or three; a sweep: half the dots of the nominal sheet under a hand's shadow or a glare line left
     # out, PASS): a region with the paper's detail, no darker than SHADOW_LOG, that is sheet-shaped with it
@@ -567,7 +576,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     # sheet, where the lid strip and the bed's rim are not: joined only within EDGE_BAND_LOG of it; a sweep: a
     # crease along a line of text on a 300 dpi scan left half the dots out, PASS)
     chosen = _choose_sheet(big, labels, stats, smooth, log, median, loose, None if scan else beside, mid,
-                           even=scan)
+                           even=scan, small={i for i in big if stats[i, cv2.CC_STAT_AREA] < plain_px})
     region = labels == chosen[0] if len(chosen) == 1 else np.isin(labels, chosen)
     if len(chosen) > 1:  # the paper's parts and what lies between them in their hull (the shadow's or glare's
         # edge band, a glare line's narrow strip), not another large region (the table in a notch)
