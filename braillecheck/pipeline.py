@@ -207,7 +207,7 @@ def _diameter_advice(measurements, scan_px_per_mm: float | None) -> str:
         dpi = scan_px_per_mm * 25.4
         what = (f"scan the sheet at a higher resolution ({ADVISED_SCAN_DPI:.0f} dpi or more)"
                 if dpi < ADVISED_SCAN_DPI - 10 else
-                f"scan the sheet at a higher resolution than its {dpi:.0f} dpi (e.g. {2 * ADVISED_SCAN_DPI:.0f} dpi)")
+                f"scan the sheet at a higher resolution than its {dpi:.0f} dpi (e.g. {2 * dpi:.0f} dpi)")
     else:
         what = ("photograph the sheet sharper and at a higher resolution (more px/mm), with the light between 25 and "
                 "45 deg high")
@@ -434,6 +434,7 @@ class Inspector:
         colour.clear()  # the colour is read once, above: not held through the rest (a scan's BGR is 3x its grey)
         self._not_the_board(img, info, name)
         low = self._low_light(found, rect, valid & sheet, rectifier.px_per_mm, info)
+        found = _print_or_shadows(found, info, low, self.dot_settings.nominal_diameter_mm / 2)
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -472,7 +473,8 @@ class Inspector:
                 if self.side != "both":
                     self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid)
-                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}")
+                    failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}"
+                                              f"{self._failed_calibration_clause()}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -525,7 +527,7 @@ class Inspector:
             self._not_the_board(img, info, name, failing=True)
             why = self._why(info, found, rect, valid)
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why)
-                                     + _low_clause(info))
+                                     + _low_clause(info) + self._failed_calibration_clause())
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
@@ -627,7 +629,12 @@ class Inspector:
                 shade[:] = True
             measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
             low["shadowed"] = int(shade.sum())
-            info.setdefault("warnings", []).append(warning(low))
+            if low["shadowed"]:
+                info.setdefault("warnings", []).append(warning(low))
+            else:  # the shadows are long, but no dot lies in another's along the light (a diagonal light: the next
+                # dot along it is farther than down the page; review 19: "shadows reach the next dot", 0 dots)
+                low["too_low"] = False
+                low["not_said"] = "no dot lies in another bump's shadow along the light"
         if "print_edge" in dots.columns:  # dots with print across their base edge: their diameter is no verdict
             from .check import withhold_on_print
 
@@ -675,12 +682,8 @@ class Inspector:
         # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
         # keeps the detector's own list)
         summary["warnings"] += info.get("warnings", [])
-        failed_checks = (self.camera.meta.get("calibration_failed_checks") if self.camera is not None else None)
-        if failed_checks:
-            summary["warnings"].append(
-                f"the calibration {self.camera.source or ''} did not pass its checks when it was made "
-                f"({failed_checks}): the measurements carry an error it cannot state; calibrate again "
-                "(more views, tilted, covering the whole frame; see `braillecheck calibrate`'s report)")
+        if self._failed_calibration_clause():
+            summary["warnings"].append(self._failed_calibration_clause()[2:])
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
@@ -797,6 +800,16 @@ class Inspector:
         other.dot_options = dataclasses.replace(self.dot_options, light=str(light))
         other.dot_settings = DotSettings.parse(other.dot_options)
         return other
+
+    def _failed_calibration_clause(self) -> str:
+        """'; the calibration ... did not pass its checks ...' where the calibration file keeps failed checks (a
+        calibration that FAILed is written to be looked at: a sheet measured or refused with it says so), or ''."""
+        failed_checks = self.camera.meta.get("calibration_failed_checks") if self.camera is not None else None
+        if not failed_checks:
+            return ""
+        return (f"; the calibration {self.camera.source or ''} did not pass its checks when it was made "
+                f"({failed_checks}): the measurements carry an error it cannot state; calibrate again "
+                "(more views, tilted, covering the whole frame; see `braillecheck calibrate`'s report)")
 
     def _low_light(self, found, rect, usable, px_per_mm: float, info: dict) -> dict | None:
         """The bumps' shadow length and the light's elevation (dots.low_light), in ``detection.low_light``."""
@@ -1072,6 +1085,23 @@ def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, 
 
 #: the words of the cause of a sheet whose detections all read as the other kind (after 'all N')
 ONE_KIND_CAUSE = " detections read as "
+
+
+def _print_or_shadows(found, info: dict, low: dict | None, radius_mm: float):
+    """`found` as it was, or without the print's verdict where the dots' own shadows reach past the print test's
+    reach (:data:`~braillecheck.dots.not_braille.PRINT_REACH_MM` beyond a dot's radius): under a light of 5-7 deg
+    a clean sheet's shadows were said as printed ink (review 19) and their diameters withheld for it. The print
+    test is then no evidence: its warning is taken back (said in ``detection.print``) and the low light's own
+    rules decide the diameters."""
+    from .dots.not_braille import PRINT_REACH_MM
+
+    said = info.get("print")
+    if not said or low is None or not low.get("shadow_mm") or low["shadow_mm"] <= radius_mm + PRINT_REACH_MM:
+        return found
+    said["not_said"] = (f"the dots' shadows ({low['shadow_mm']:.1f} mm from their centres) reach past the print "
+                        f"test's {radius_mm + PRINT_REACH_MM:.1f} mm: the dark area is theirs as much as any print's")
+    info["warnings"] = [w for w in info.get("warnings", []) if not w.startswith("printed ink")]
+    return found.drop(columns=["print_edge"], errors="ignore")
 
 
 def _low_clause(info: dict) -> str:

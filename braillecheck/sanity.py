@@ -83,10 +83,11 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
     n = summary.get("counts", {}).get("uncertain", 0)
     if n:
         out_n = summary.get("counts", {}).get("uncertain_outside", 0)
-        where = (f"within their expanded uncertainty (k = 2) of the tolerance: {n - out_n} inside it, {out_n} dot "
-                 "diameter(s) outside it (not proven violations, so not reported as such)" if out_n else
+        low = summary.get("counts", {}).get("uncertain_low_light", 0) or 0
+        # (the low light's rows are uncertain before the outside ones are decided: the three counts are disjoint)
+        where = (f"within their expanded uncertainty (k = 2) of the tolerance: {n - low - out_n} inside it, {out_n} "
+                 "dot diameter(s) outside it (not proven violations, so not reported as such)" if out_n else
                  "inside the tolerance by less than their expanded uncertainty (k = 2)")
-        low = summary.get("counts", {}).get("uncertain_low_light", 0)
         if low:  # (dots.low_light: their diameters cannot be told from a neighbour's shadow)
             where = (f"{low} dot diameter(s) in another dot's shadow under a light too low (the warning above), "
                      f"the other {n - low} " + where)

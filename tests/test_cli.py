@@ -301,3 +301,7 @@ def test_a_calibration_that_failed_its_checks_is_said_on_every_sheet_it_measures
     code, _, err = run(capsys, "inspect", tmp_path / "sheet.png", "--calibration", tmp_path / "good.yaml",
                        "--out", tmp_path / "o2")
     assert code == 0 and "did not pass its checks" not in err, err
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full_like(scene.image, 40))  # refused: the calibration named too
+    code, _, err = run(capsys, "inspect", tmp_path / "blank.png", "--calibration", tmp_path / "failed.yaml",
+                       "--out", tmp_path / "o3")
+    assert code == 1 and said in err, err

@@ -81,3 +81,41 @@ def test_interpoint_scan_at_5_deg_no_false_diameter_violations(tmp_path):
     assert low["too_low"] and low["past_second"] and low["elevation_deg"] <= 8.0
     assert not (res.violations["kind"] == "dot_diameter").any()
     assert any(w.startswith("the light is too low (~") for w in res.summary["warnings"])
+
+
+def test_a_clean_sheet_under_a_5_deg_light_is_not_said_to_carry_print():
+    """Review 19: the print test counts dark pixels beyond 2 mm of a dot's radius; under a 5-7 deg light a clean
+    sheet's own shadows reach 4.4-5.2 mm and were said as printed ink (their diameters withheld for it). The print
+    is not said where the measured shadows reach past the test; the low light is."""
+    from braillecheck import scenes as SC
+
+    scene = SC.render_condition(SC.NOMINAL.replace(name="low5", light_elevation_deg=5.0), seed=3)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    det = res.summary["detection"]
+    assert not any(w.startswith("printed ink") for w in res.summary["warnings"]), res.summary["warnings"]
+    assert "print_edge" not in res.dots.columns
+    assert det["low_light"]["too_low"] and any("too low" in w for w in res.summary["warnings"])
+    if "print" in det:  # measured, and why it is not said
+        assert "reach past the print test" in det["print"]["not_said"]
+
+
+def test_a_diagonal_low_light_with_no_dot_in_a_shadow_is_not_said_too_low():
+    """Review 19: 'too low' was decided from the next dot straight down the page whatever the light's direction:
+    under a 10 deg light from 40 deg no dot lies in another's shadow, and "shadows reach the next dot" was said of
+    0 dots."""
+    from braillecheck import scenes as SC
+
+    scene = SC.render_condition(SC.NOMINAL.replace(name="diag10", light_elevation_deg=10.0, light_azimuth_deg=40.0),
+                                seed=3)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    low = res.summary["detection"]["low_light"]
+    assert low["shadowed"] == 0 and not low["too_low"], low
+    assert not any("too low" in w for w in res.summary["warnings"]), res.summary["warnings"]
+
+
+def test_the_reports_uncertain_note_adds_up():
+    from braillecheck.sanity import report_notes
+
+    (note,) = [t for k, t in report_notes({"counts": {"uncertain": 150, "uncertain_outside": 3,
+                                                      "uncertain_low_light": 123}}) if k == "uncertain"]
+    assert "the other 27" in note and "24 inside it, 3 dot diameter(s) outside it" in note, note

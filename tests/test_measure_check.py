@@ -66,5 +66,6 @@ def test_the_advice_for_unresolved_diameters_fits_the_capture_and_the_band():
     at_300 = _diameter_advice(rows(1.5, 1.6, 0.07), 300 / 25.4)
     assert "300 dpi or more" not in at_300 and "than its 300 dpi" in at_300, at_300
     assert "band is 0.10 mm wide" in at_300 and "U 0.070 mm" in at_300, at_300
+    assert "e.g. 600 dpi" in at_300 and "e.g. 1200 dpi" in _diameter_advice(rows(1.5, 1.6, 0.07), 600 / 25.4)
     camera = _diameter_advice(rows(1.3, 1.6, 0.07), None)
     assert "photograph the sheet sharper" in camera and "band" not in camera, camera

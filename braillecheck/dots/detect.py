@@ -162,12 +162,13 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     kept = info.get("kept_beside_lines", 0)
     info["print"] = {"dark_share": round(share, 4), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
     info.setdefault("warnings", []).append(
-        f"printed ink (text or rules) on the sheet: {100 * share:.1f} % of it is dark away from the dots, "
+        f"printed ink (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * share:.1f} % of it is "
+        "dark away from the dots, "
         f"{int(edge.sum())} dot{'s' if edge.sum() != 1 else ''} with print across the base edge (see detection.print):"
         " dots on the print may be missed or doubled by its strokes, and their diameters and centres pulled; their "
         "diameters are not a verdict (withheld). To check them, inspect the sheet before printing or a sample "
-        "embossed without print, or photograph with a lower light (25-35 deg) that sets the dots' highlights "
-        "apart from the ink")
+        "embossed without print, or photograph with the light 25-35 deg above the paper, which sets the dots' "
+        "highlights apart from the ink")
     return dots
 
 

@@ -169,14 +169,16 @@ def shadowed_dots(centres_mm: np.ndarray, radii_mm: np.ndarray, bumps: np.ndarra
 
 def warning(low: dict) -> str:
     """The message for a light too low (stderr, summary.json)."""
+    head = (f"the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the dots' shadows: "
+            f"{low['shadow_mm']:.1f} mm from a dot's centre, the next dot's base at {low['next_base_mm']:.2f} mm): "
+            f"shadows reach the next dot; {RAISE}")
+    if not low.get("uncertain"):  # no diameter row changed (--px-per-mm auto measures none): nothing more to say
+        return head
     which = ("every dot's diameter (the shadows pass the dot after the next: the dots' shading is not what the "
              "diameters are measured on)" if low.get("past_second") else
              f"the diameters of the {low.get('shadowed', 0)} dots in another's shadow (their edge cannot be told from "
              "it)")
-    return (f"the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the dots' shadows: "
-            f"{low['shadow_mm']:.1f} mm from a dot's centre, the next dot's base at {low['next_base_mm']:.2f} mm): "
-            f"shadows reach the next dot; {RAISE}. {which[0].upper() + which[1:]}: status uncertain, not reported "
-            "as violations")
+    return f"{head}. {which[0].upper() + which[1:]}: status uncertain, not reported as violations"
 
 
 def uncertain_diameters(measurements, shadowed_ids: set):
