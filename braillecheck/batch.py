@@ -539,8 +539,10 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         if rec["state"] == "not_inspected" and (earlier / "summary.json").is_file():
             # (a new user's interrupted re-run: the report said "not inspected" and hid the complete result kept)
             rec["earlier_outdir"] = str(earlier)
-            rec["reason"] = (f"batch interrupted; {earlier} holds an earlier run's complete result for this sheet "
-                             f"name, kept (not this run's): `braillecheck report {earlier}` shows it")
+            other = _other_input(earlier, rec["path"])  # (hashing the file: only for the sheets not reached)
+            of = f"of another image ({other})" if other else "of this image"
+            rec["reason"] = (f"batch interrupted; {earlier} holds an earlier run's complete result {of}, kept (not "
+                             f"this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "

@@ -479,6 +479,6 @@ def test_an_interrupted_rerun_says_where_the_earlier_complete_result_is(scans, c
     assert (out / "clean" / "dots.csv").read_bytes() == before
     sheets = json.loads((out / "batch.json").read_text())["sheets"]
     assert [s["state"] for s in sheets] == ["not_inspected", "not_inspected"]
-    assert all(s["earlier_outdir"] == str(out / s["id"]) and "earlier run's complete result" in s["reason"]
-               for s in sheets), sheets
+    said = "earlier run's complete result of this image"
+    assert all(s["earlier_outdir"] == str(out / s["id"]) and said in s["reason"] for s in sheets), sheets
     assert "earlier run&#x27;s complete result" in (out / "qa.html").read_text()
