@@ -102,19 +102,27 @@ def test_a_small_label_on_a_dark_table_is_found(monkeypatch, size_mm):
     assert result.summary["detection"]["sheet"]["share"] < 0.2
 
 
-def test_a_stain_in_a_camera_view_is_not_taken_for_the_sheet():
-    """The nominal camera view with a 50 mm stain 20 % darker over the text: on main the stain's disc was the sheet
-    (16 % recall, PASS)."""
+def _stained_view(depth: float, at_edge: bool):
+    """The nominal camera view (seed 101) with a 50 mm stain `depth` darker and its darker tide ring: centred on the
+    text, or (`at_edge`) 15 mm inside the paper's right edge, on the paper only. Returns (scene, result)."""
     scene = SC.render_condition(SC.NOMINAL, seed=101)
     t = np.array([[d["x_px"], d["y_px"]] for d in scene.truth["dots"]])
     ppm = scene.truth["px_per_mm"]
     img = scene.image.astype(np.float32)
     h, w = img.shape
     yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
-    r = np.hypot(xx - t[:, 0].mean(), yy - t[:, 1].mean()) / (25 * ppm)
-    scene.image = np.clip(img * np.where(r < 1, 1 - 0.2 * (0.5 + 0.5 * np.exp(-((r - 0.97) / 0.04) ** 2)), 1.0),
-                          0, 255).round().astype(np.uint8)
-    result = SC.inspector_for(scene).inspect(scene.image, name="stain")
+    pm = scene.paper_mask if at_edge else np.ones((h, w), bool)
+    cx = np.nonzero(scene.paper_mask.any(0))[0].max() - 15 * ppm if at_edge else t[:, 0].mean()
+    r = np.hypot(xx - cx, yy - t[:, 1].mean()) / (25 * ppm)
+    f = np.where((r < 1) & pm, 1 - depth * (0.5 + 0.5 * np.exp(-((r - 0.97) / 0.04) ** 2)), 1.0)
+    scene.image = np.clip(img * f, 0, 255).round().astype(np.uint8)
+    return scene, SC.inspector_for(scene).inspect(scene.image, name="stain")
+
+
+def test_a_stain_in_a_camera_view_is_not_taken_for_the_sheet():
+    """The nominal camera view with a 50 mm stain 20 % darker over the text: on main the stain's disc was the sheet
+    (16 % recall, PASS)."""
+    scene, result = _stained_view(0.2, at_edge=False)
     ev = SC.evaluate(scene, result)
     assert ev["recall"] >= 0.97 and ev["precision"] >= 0.97, ev
 
@@ -124,17 +132,7 @@ def test_a_stain_at_the_sheets_edge_is_not_taken_for_the_sheet(depth):
     """Review 19's HIGH: a 50 mm stain whose centre lies 15 mm inside the paper's right edge (a bite out of the
     paper, not a hole in it) was taken for the sheet once regions from 300 mm^2 were candidates (a small label's):
     26 of 362 dots read, PASS. Main read 99-100 %."""
-    scene = SC.render_condition(SC.NOMINAL, seed=101)
-    t = np.array([[d["x_px"], d["y_px"]] for d in scene.truth["dots"]])
-    ppm = scene.truth["px_per_mm"]
-    img = scene.image.astype(np.float32)
-    h, w = img.shape
-    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
-    pm = scene.paper_mask
-    r = np.hypot(xx - (np.nonzero(pm.any(0))[0].max() - 15 * ppm), yy - t[:, 1].mean()) / (25 * ppm)
-    f = np.where((r < 1) & pm, 1 - depth * (0.5 + 0.5 * np.exp(-((r - 0.97) / 0.04) ** 2)), 1.0)
-    scene.image = np.clip(img * f, 0, 255).round().astype(np.uint8)
-    result = SC.inspector_for(scene).inspect(scene.image, name="stain")
+    scene, result = _stained_view(depth, at_edge=True)
     ev = SC.evaluate(scene, result)
     assert ev["recall"] >= 0.97 and ev["precision"] >= 0.97, ev
     assert result.summary["detection"]["sheet"]["share"] > 0.5, result.summary["detection"]["sheet"]

@@ -155,12 +155,7 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     for x0, y0, x1, y1 in segs:
         a = (np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm
         b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
-        d = b - a
-        length_mm = float(np.hypot(*d))
-        u = d / length_mm
-        rel = xy_mm - a
-        along = rel @ u
-        across = np.abs(rel @ np.array([-u[1], u[0]]))
+        along, across, u, length_mm = _line_frame(xy_mm, a, b)
         on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
         if on.any() and contrast is not None and (~near_any).sum() >= LINE_MIN_REFERENCE:
             reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
@@ -178,13 +173,17 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     return reject, lines
 
 
-def _near(xy_mm: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _line_frame(xy_mm: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """The points `xy_mm` in the frame of the segment a-b: (along from a, |across|, the unit direction, its length)."""
     d = b - a
     length = float(np.hypot(*d))
     u = d / length
     rel = xy_mm - a
-    along = rel @ u
-    across = np.abs(rel @ np.array([-u[1], u[0]]))
+    return rel @ u, np.abs(rel @ np.array([-u[1], u[0]])), u, length
+
+
+def _near(xy_mm: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    along, across, _, length = _line_frame(xy_mm, a, b)
     return (across <= LINE_REACH_MM + LINE_PATCH_MM) & (along >= -LINE_REACH_MM) & (along <= length + LINE_REACH_MM)
 
 
