@@ -188,7 +188,7 @@ def _auto_why(best, dot_pitch_mm: tuple) -> str:
 ADVISED_SCAN_DPI = 300.0
 
 
-def _diameter_advice(measurements, scan_px_per_mm: float | None) -> str:
+def _diameter_advice(measurements, scan_px_per_mm: float | None, photo_too: bool = False) -> str:
     """'; ' and what to do for a verdict on diameters within U of their tolerance: a finer scan (one finer than
     the scan's own resolution: a new user's 300 dpi scan was told to scan at 300 dpi or more), a sharper photo;
     and where the standard's diameter band is no wider than twice the diameters' median U (a sign standard's
@@ -208,6 +208,9 @@ def _diameter_advice(measurements, scan_px_per_mm: float | None) -> str:
         what = (f"scan the sheet at a higher resolution ({ADVISED_SCAN_DPI:.0f} dpi or more)"
                 if dpi < ADVISED_SCAN_DPI - 10 else
                 f"scan the sheet at a higher resolution than its {dpi:.0f} dpi (e.g. {2 * dpi:.0f} dpi)")
+        if photo_too:  # a scale given in px/mm is a scan's or an uncalibrated photo's (review 19: a phone photo at
+            # 5 px/mm was told only to scan)
+            what += "; for a photo, photograph it sharper and at more px/mm, or calibrate the camera"
     else:
         what = ("photograph the sheet sharper and at a higher resolution (more px/mm), with the light between 25 and "
                 "45 deg high")
@@ -645,12 +648,14 @@ class Inspector:
 
         measurements, n_unresolved = unresolved_diameters(measurements)
         if n_unresolved:
+            advice = _diameter_advice(measurements, self.px_per_mm if self._scan else None,
+                                      self._scale_given[0] == "px_per_mm")
             info["unresolved_diameters"] = n_unresolved
             info.setdefault("warnings", []).append(
                 f"{n_unresolved} dot diameter{'s' if n_unresolved > 1 else ''} read outside the tolerance by less than "
                 f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
                 f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
-                f"measurements.csv){_diameter_advice(measurements, self.px_per_mm if self._scan else None)}")
+                f"measurements.csv){advice}")
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])

@@ -67,5 +67,8 @@ def test_the_advice_for_unresolved_diameters_fits_the_capture_and_the_band():
     assert "300 dpi or more" not in at_300 and "than its 300 dpi" in at_300, at_300
     assert "band is 0.10 mm wide" in at_300 and "U 0.070 mm" in at_300, at_300
     assert "e.g. 600 dpi" in at_300 and "e.g. 1200 dpi" in _diameter_advice(rows(1.5, 1.6, 0.07), 600 / 25.4)
+    assert "for a photo" not in at_200  # a scale given as dpi is a scan's
+    photo = _diameter_advice(rows(1.3, 1.6, 0.07), 5.0, photo_too=True)  # --px-per-mm: a scan's or a photo's
+    assert "300 dpi or more" in photo and "for a photo, photograph it sharper" in photo, photo
     camera = _diameter_advice(rows(1.3, 1.6, 0.07), None)
     assert "photograph the sheet sharper" in camera and "band" not in camera, camera
