@@ -17,11 +17,16 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from braillecheck import scenes as SC
 from braillecheck.dots import base_circle as BC
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from capture_random import map_jobs  # noqa: E402
 
 NOMINAL = SC.NOMINAL
 
@@ -123,13 +128,7 @@ def main(argv=None) -> int:
         print(f"blur_diameters: --seeds {a.seeds!r} is not a list of integers", file=sys.stderr)
         return 2
     tasks = [(c, s) for c in conds for s in seeds]
-    if a.jobs > 1:
-        from multiprocessing import get_context
-
-        with get_context("fork").Pool(a.jobs) as pool:
-            rows = pool.map(run_one, tasks, chunksize=1)
-    else:
-        rows = [run_one(t) for t in tasks]
+    rows = map_jobs(run_one, tasks, a.jobs)
     print("| condition | seed | dots | measured - true, median mm | 5-95 % mm | U median mm | within U | "
           "diameter viol. | blur sigma mm | correction mm | blur model CPU s | inspect CPU s |")
     print("|" + "---|" * 12)

@@ -182,6 +182,16 @@ def parse_seeds(text: str) -> list[int]:
     return seeds
 
 
+def map_jobs(fn, tasks, jobs: int) -> list:
+    """``[fn(t) for t in tasks]``, on `jobs` forked worker processes (one task at a time each) when `jobs` > 1."""
+    if jobs > 1:
+        from multiprocessing import get_context
+
+        with get_context("fork").Pool(jobs) as pool:
+            return pool.map(fn, tasks, chunksize=1)
+    return [fn(t) for t in tasks]
+
+
 def truth_index_of(scene, res):
     """(the scene's true dots as a DataFrame, {dot_id: its row there}) of the placed dots matched to a true
     dot of their side (within scenes.MATCH_MM)."""
@@ -344,13 +354,7 @@ def main(argv=None) -> int:
     draw = "low" if a.low_light else "desks" if a.desks else "lighter" if a.lighter_table else ""
     tasks = [(s, a.save, draw) for s in seeds]
     t0 = time.perf_counter()
-    if a.jobs > 1:
-        from multiprocessing import get_context
-
-        with get_context("fork").Pool(a.jobs) as pool:
-            rows = pool.map(run_one, tasks, chunksize=1)
-    else:
-        rows = [run_one(t) for t in tasks]
+    rows = map_jobs(run_one, tasks, a.jobs)
     wall = time.perf_counter() - t0
 
     print("| seed | px/mm | share | outcome | recall | precision | rms mm | p95 mm | U mm | within U | viol. | "

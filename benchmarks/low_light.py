@@ -43,6 +43,10 @@ from braillecheck import scenes as SC
 from braillecheck import synth as S
 from braillecheck.errors import BrailleCheckError
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from capture_random import map_jobs  # noqa: E402
+
 KINDS = ("camera", "camera_low", "camera_back", "camera_ip", "scan200", "scan300", "scan200_ip")
 ELEVATIONS = (5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0, 25.0, 35.0)
 
@@ -165,13 +169,7 @@ def main(argv=None) -> int:
         return 2
     tasks = [(k, e, s, a.renders) for k in kinds for e in els for s in seeds]
     t0 = time.perf_counter()
-    if a.jobs > 1:
-        from multiprocessing import get_context
-
-        with get_context("fork").Pool(a.jobs) as pool:
-            rows = pool.map(run_one, tasks, chunksize=1)
-    else:
-        rows = [run_one(t) for t in tasks]
+    rows = map_jobs(run_one, tasks, a.jobs)
     print("| kind | el deg | seed | outcome | recall | precision | rms mm | p95 mm | diam. viol. | other viol. | "
           "diam. err median / p5 / p95 mm | no diam. | diam. uncertain | est. el deg | said too low |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")

@@ -37,7 +37,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from capture_random import BAR, parse_seeds, random_condition, truth_index_of  # noqa: E402
+from capture_random import BAR, map_jobs, parse_seeds, random_condition, truth_index_of  # noqa: E402
 
 from braillecheck import scenes as SC  # noqa: E402
 
@@ -167,13 +167,7 @@ def main(argv=None) -> int:
         print("pitch_budget: seeds 1000 and up are held out (capture_random's report); tune below 1000",
               file=sys.stderr)
         return 2
-    if a.jobs > 1:
-        from multiprocessing import get_context
-
-        with get_context("fork").Pool(a.jobs) as pool:
-            rows = pool.map(budget_one, seeds, chunksize=1)
-    else:
-        rows = [budget_one(s) for s in seeds]
+    rows = map_jobs(budget_one, seeds, a.jobs)
     f = lambda v: "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.3f}"  # noqa: E731
     print("| seed | px/mm | noise | jpeg | el | face | meets | rms | p95 | clean p95 | noise-part p95 | optics p95 | "
           "kind-bias rms | p95 w/o kind bias | noise ms share | CRB rms | noise-part rms | CRB/noise |")
