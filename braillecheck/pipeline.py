@@ -687,8 +687,9 @@ class Inspector:
         # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
         # keeps the detector's own list)
         summary["warnings"] += info.get("warnings", [])
-        if self._failed_calibration_clause():
-            summary["warnings"].append(self._failed_calibration_clause()[2:])
+        failed_calibration = self._failed_calibration_clause()
+        if failed_calibration:
+            summary["warnings"].append(failed_calibration.removeprefix("; "))
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
@@ -1098,6 +1099,7 @@ def _print_or_shadows(found, info: dict, low: dict | None, radius_mm: float):
     a clean sheet's shadows were said as printed ink (review 19) and their diameters withheld for it. The print
     test is then no evidence: its warning is taken back (said in ``detection.print``) and the low light's own
     rules decide the diameters."""
+    from .dots.detect import PRINT_SAID
     from .dots.not_braille import PRINT_REACH_MM
 
     said = info.get("print")
@@ -1105,7 +1107,7 @@ def _print_or_shadows(found, info: dict, low: dict | None, radius_mm: float):
         return found
     said["not_said"] = (f"the dots' shadows ({low['shadow_mm']:.1f} mm from their centres) reach past the print "
                         f"test's {radius_mm + PRINT_REACH_MM:.1f} mm: the dark area is theirs as much as any print's")
-    info["warnings"] = [w for w in info.get("warnings", []) if not w.startswith("printed ink")]
+    info["warnings"] = [w for w in info.get("warnings", []) if not w.startswith(PRINT_SAID)]
     return found.drop(columns=["print_edge"], errors="ignore")
 
 

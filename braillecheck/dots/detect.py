@@ -145,6 +145,10 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
 
 
+#: how the print's warning begins (the pipeline takes it back where the dots' own shadows explain the dark area)
+PRINT_SAID = "printed ink"
+
+
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
                 settings) -> pd.DataFrame:
     """Printed ink on the sheet (a carton's text and rules, :func:`~braillecheck.dots.not_braille.dark_off_dots`):
@@ -162,7 +166,7 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     kept = info.get("kept_beside_lines", 0)
     info["print"] = {"dark_share": round(share, 4), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
     info.setdefault("warnings", []).append(
-        f"printed ink (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * share:.1f} % of it is "
+        f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * share:.1f} % of it is "
         "dark away from the dots, "
         f"{int(edge.sum())} dot{'s' if edge.sum() != 1 else ''} with print across the base edge (see detection.print):"
         " dots on the print may be missed or doubled by its strokes, and their diameters and centres pulled; their "
