@@ -558,6 +558,16 @@ class Inspector:
                 "sheet finder: something over the paper there, a finger, a clip, a shadow, a stain): the dots there "
                 "are not inspected nor reported missing; take it away and photograph the sheet again (--expect counts "
                 "the job's dots there)")
+        covered = covered_in_text(dots, later.get("covered"), rectifier.px_per_mm)
+        if covered:
+            area, step = covered
+            info["covered_in_text_mm2"] = area
+            kind = f"{100 * (1 - np.exp(step)):.0f} % darker" if step < 0 else f"{100 * (np.exp(step) - 1):.0f} % brighter"
+            info.setdefault("warnings", []).append(
+                f"{area:.0f} mm^2 within the braille's extent, {kind} than the paper, hold no dots: if something lies "
+                "on the sheet there (a coin, a clip, a label, a finger), its dots are not inspected nor reported "
+                "missing; take it away and photograph the sheet again (--expect counts the job's dots there); a "
+                "stain the dots show through needs nothing")
         unsure = info.pop("sheet_unsure", None)
         if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
             off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
@@ -1202,6 +1212,52 @@ def hidden_in_text(dots: pd.DataFrame, valid: np.ndarray, sheet: np.ndarray, px_
                                                             1 + pads[1][0]:framed.shape[1] - 1 - pads[1][1]]
     area = float((left & (edge_px >= EDGE_MARGIN_MM * px_per_mm)).sum()) / px_per_mm ** 2
     return area if area >= HIDDEN_MIN_MM2 else 0.0
+
+
+#: a covered patch's rim this wide (mm) is left out of the test for detections inside it (its edge makes strays)
+COVER_RIM_MM = 1.5
+
+
+def covered_in_text(dots: pd.DataFrame, covered: list | None, px_per_mm: float) -> tuple | None:
+    """The patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`) that lie within the placed dots'
+    outline (each side's convex hull on the rectified grid) by :data:`~braillecheck.dots.sheet.COVER_MIN_MM2` or
+    more and hold no detection
+    (off the lattice too) more than :data:`COVER_RIM_MM` inside their edge: their area in the outline (mm^2) and the
+    largest one's step (log brightness against the paper); None if there are none. A patch the dots show through (a
+    stain) holds detections; one that hides them (a coin, a clip, a label) holds none."""
+    import cv2
+
+    from .dots.sheet import COVER_MIN_MM2
+
+    placed = dots[dots["line"] >= 0]
+    if not covered or len(placed) < 3:
+        return None
+    xy_all = dots[["x_rect_px", "y_rect_px"]].to_numpy()
+    rim = max(1, int(round(COVER_RIM_MM * px_per_mm)))
+    total, step, largest = 0.0, 0.0, 0.0
+    for patch in covered:
+        outline = np.asarray(patch["outline_px"], np.int32)
+        x0, y0 = outline.min(0) - 1
+        x1, y1 = outline.max(0) + 2
+        shape = (int(y1 - y0), int(x1 - x0))
+        inside = cv2.fillPoly(np.zeros(shape, np.uint8), [outline - [x0, y0]], 1)
+        text = np.zeros(shape, np.uint8)
+        for _, g in placed.groupby("side"):
+            if len(g) >= 3:
+                hull = cv2.convexHull((np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()) - [x0, y0]).astype(np.int32))
+                cv2.fillConvexPoly(text, hull, 1)
+        area = float(np.count_nonzero(inside & text)) / px_per_mm ** 2
+        if area < COVER_MIN_MM2:
+            continue
+        core = cv2.erode(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rim + 1,) * 2))
+        ij = np.rint(xy_all - [x0, y0]).astype(np.int64)
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < shape[1]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[0])
+        if core[ij[ok, 1], ij[ok, 0]].any():
+            continue
+        total += area
+        if area > largest:
+            largest, step = area, float(patch["step_log"])
+    return (total, step) if total else None
 
 
 def outside_view_warning(out: dict) -> str:

@@ -49,7 +49,8 @@ def test_an_8_dot_sheet_says_its_fourth_row_is_not_inspected(monkeypatch, tmp_pa
 def test_a_clean_sheet_says_nothing_of_the_lattice():
     scene = SC.render_condition(SC.NOMINAL.replace(text=LABEL, px_per_mm=8.0), seed=101)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
-    assert not [w for w in res.summary["warnings"] if "lattice" in w or "scatter" in w or "left out" in w], \
+    assert not [w for w in res.summary["warnings"] if "lattice" in w or "scatter" in w or "left out" in w
+                or "hold no dots" in w], \
         res.summary["warnings"]
 
 
@@ -116,3 +117,35 @@ def test_a_finger_over_the_text_is_said_without_expect(fingered):
     area = res.summary["detection"].get("hidden_in_text_mm2", 0.0)
     assert area > 0.5 * len(hidden) * 2.5 * 2.5, (area, len(hidden))  # at least half a dot pitch square per dot
     assert any("left out of the sheet found" in w for w in res.summary["warnings"]), res.summary["warnings"]
+
+
+def _disc(scene, radius_mm=12.0):
+    """A disc over the middle of the text (its mask) and the true dots it covers."""
+    ppm = scene.truth["px_per_mm"]
+    t = np.array([[d["x_px"], d["y_px"]] for d in scene.truth["dots"]])
+    cx, cy = (t.min(0) + t.max(0)) / 2
+    h, w = scene.image.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    m = np.hypot(xx - cx, yy - cy) < radius_mm * ppm
+    return m, [d for d in scene.truth["dots"] if m[int(round(d["y_px"])), int(round(d["x_px"]))]]
+
+
+@pytest.mark.parametrize("what", ["coin", "stain"])
+def test_a_coin_wholly_inside_the_text_is_said_and_a_stain_the_dots_show_through_is_not(what):
+    # a coin lying inside the braille's extent was taken into the sheet by the finder's hole filling: its 21 dots
+    # were neither inspected nor said (PASS, no warning); a stain of the same size the dots show through needs nothing
+    scene = SC.render_condition(SC.NOMINAL.replace(px_per_mm=8.0), seed=101)
+    m, hidden = _disc(scene)
+    assert len(hidden) >= 10
+    img = scene.image.astype(np.float32)
+    img = np.where(m, 130.0, img) if what == "coin" else np.where(m, 0.7 * img, img)
+    res = SC.inspector_for(scene).inspect(img.astype(np.uint8), name="sheet")
+    said = [w for w in res.summary["warnings"] if "hold no dots" in w]
+    if what == "coin":
+        area = res.summary["detection"].get("covered_in_text_mm2", 0.0)
+        assert 0.8 * np.pi * 12.0 ** 2 <= area <= 1.05 * np.pi * 12.0 ** 2, area
+        assert len(said) == 1 and "darker than the paper" in said[0], res.summary["warnings"]
+    else:
+        ev = SC.evaluate(scene, res)
+        assert ev["recall"] > 0.99, ev["recall"]  # (its dots were read through it)
+        assert not said, said

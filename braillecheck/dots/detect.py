@@ -70,7 +70,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         When given, the diameters are left to be measured later: ``later["diameters"]`` gets a
         :class:`LaterDiameters` whose :meth:`~LaterDiameters.measure` (in another thread, while the lattice is
         fitted to the centres) and :meth:`~LaterDiameters.fill` give the dots' ``diameter_mm``,
-        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it (until
+        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it; ``later["covered"]``
+        the sheet finder's patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`), if any (until
         then NaN and 0). Nothing else in the table depends on them.
 
     Returns
@@ -96,6 +97,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         info.setdefault("warnings", []).append(found.beside)
     if found.cut:  # the braille runs on past the sheet found: said wherever the inspection ends
         info.setdefault("warnings", []).append(found.cut)
+    if found.covered and later is not None:  # (said by the pipeline where within the braille's extent they hold no dot)
+        later["covered"] = found.covered
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = detection_factor(px_per_mm)

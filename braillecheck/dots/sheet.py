@@ -28,7 +28,7 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -97,6 +97,11 @@ EVEN_BAND_KEEPS = 0.95
 CLOSE_MM = 4.0
 #: a crease or a fold across a scanned page is a line of shading this wide at most (its lit and its dark flank), mm
 CREASE_MM = 3.0
+#: a hole in the paper found that its fill took in, this large (mm^2: two cells' area, a fingertip 15 mm across is
+#: 180; a blank cell's worth is common in braille text) and this far from the paper's brightness (log), is kept as
+#: something lying over the sheet (:attr:`Sheet.covered`): a coin, a clip, a label, a thick stain
+COVER_MIN_MM2 = 80.0
+COVER_LOG = 0.15
 #: next to the image data's border, a pixel of the sheet is within this (log) of the sheet's brightness nearby
 BORDER_PAPER_LOG = 0.4
 #: in a colour camera view the paper's edge is also a step of its colour: the log ratios red / green and
@@ -140,6 +145,9 @@ class Sheet:
     cut : a sentence for stderr and the summary when the braille runs on past the sheet found, into paper-bright
         area around it that was not searched (a mark, a crease or a shadow across the paper taken for its edge), with
         what to try; else ''
+    covered : the patches wholly inside the paper that differ from it (:func:`_covered`: something lying on the
+        sheet, or a thick stain), each {area_mm2, step_log, outline_px}; the pipeline warns of those within the
+        braille's extent that hold no detection
     parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
     beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
         its detail is fainter than the paper's (perhaps a shadow of the lamp itself across the sheet), else ''
@@ -158,6 +166,7 @@ class Sheet:
     parts: int = 1
     beside: str = ""
     cut: str = ""
+    covered: list = field(default_factory=list)
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
@@ -603,7 +612,9 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     c = max(1, int(round(CLOSE_MM * work_px_per_mm)))
     region = cv2.morphologyEx(region.astype(np.uint8), cv2.MORPH_CLOSE,
                               cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * c + 1,) * 2)) > 0
+    before_fill = region
     region = binary_fill_holes(region) & small_valid
+    covered = _covered(region & ~before_fill, median, before_fill, work_px_per_mm, (w / sw, h / sh))
     # under even light (a scan) the sheet's own brightness band leaves out its darker rim, where the
     # page's edge and the lid make rows of false dots; under uneven light the band would cut paper,
     # so it is used only where it keeps nearly all of the sheet, and not where the paper was joined across a
@@ -692,4 +703,33 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     parts = len(chosen)
     cut = "" if beside_why else _runs_on(region, small_valid, log, median, work_px_per_mm)
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut)
+                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut,
+                 covered=covered)
+
+
+def _covered(holes: np.ndarray, median: np.ndarray, paper: np.ndarray, work_px_per_mm: float,
+             scale: tuple) -> list:
+    """The patches inside the sheet that the sheet finder took in only by filling its holes (:attr:`Sheet.covered`):
+    each of at least :data:`COVER_MIN_MM2` whose median brightness differs from the paper's by :data:`COVER_LOG` or
+    more (a coin, a clip, a label, a thick stain lying wholly inside the paper), as its outline on the full grid
+    (`scale`: the full grid's pixels per work pixel, x and y), its area (mm^2) and its step (log brightness against
+    the paper's median)."""
+    if not holes.any():
+        return []
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(holes.astype(np.uint8), connectivity=8)
+    level = float(np.median(median[paper])) if paper.any() else 0.0
+    out = []
+    for i in range(1, n):
+        area_mm2 = stats[i, cv2.CC_STAT_AREA] / work_px_per_mm ** 2
+        if area_mm2 < COVER_MIN_MM2:
+            continue
+        x, y, bw, bh = (int(v) for v in stats[i, :4])
+        part = labels[y:y + bh, x:x + bw] == i
+        step = float(np.median(median[y:y + bh, x:x + bw][part])) - level
+        if abs(step) < COVER_LOG:
+            continue
+        contours, _ = cv2.findContours(part.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        outline = max(contours, key=len).reshape(-1, 2).astype(np.float64) + [x + 0.5, y + 0.5]
+        out.append({"area_mm2": round(area_mm2, 1), "step_log": round(step, 3),
+                    "outline_px": np.rint(outline * scale - 0.5).astype(int).tolist()})
+    return out
