@@ -562,7 +562,8 @@ class Inspector:
         if covered:
             area, step = covered
             info["covered_in_text_mm2"] = area
-            kind = f"{100 * (1 - np.exp(step)):.0f} % darker" if step < 0 else f"{100 * (np.exp(step) - 1):.0f} % brighter"
+            kind = (f"{100 * (1 - np.exp(step)):.0f} % darker" if step < 0
+                    else f"{100 * (np.exp(step) - 1):.0f} % brighter")
             info.setdefault("warnings", []).append(
                 f"{area:.0f} mm^2 within the braille's extent, {kind} than the paper, hold no dots: if something lies "
                 "on the sheet there (a coin, a clip, a label, a finger), its dots are not inspected nor reported "
@@ -1221,10 +1222,9 @@ COVER_RIM_MM = 1.5
 def covered_in_text(dots: pd.DataFrame, covered: list | None, px_per_mm: float) -> tuple | None:
     """The patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`) that lie within the placed dots'
     outline (each side's convex hull on the rectified grid) by :data:`~braillecheck.dots.sheet.COVER_MIN_MM2` or
-    more and hold no detection
-    (off the lattice too) more than :data:`COVER_RIM_MM` inside their edge: their area in the outline (mm^2) and the
-    largest one's step (log brightness against the paper); None if there are none. A patch the dots show through (a
-    stain) holds detections; one that hides them (a coin, a clip, a label) holds none."""
+    more and hold no detection (off the lattice too) more than :data:`COVER_RIM_MM` inside their edge: their area
+    in the outline (mm^2) and the largest one's step (log brightness against the paper); None if there are none. A
+    patch the dots show through (a stain) holds detections; one that hides them (a coin, a clip, a label) none."""
     import cv2
 
     from .dots.sheet import COVER_MIN_MM2

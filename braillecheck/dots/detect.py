@@ -70,9 +70,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         When given, the diameters are left to be measured later: ``later["diameters"]`` gets a
         :class:`LaterDiameters` whose :meth:`~LaterDiameters.measure` (in another thread, while the lattice is
         fitted to the centres) and :meth:`~LaterDiameters.fill` give the dots' ``diameter_mm``,
-        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it; ``later["covered"]``
-        the sheet finder's patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`), if any (until
-        then NaN and 0). Nothing else in the table depends on them.
+        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it (until
+        then NaN and 0). Nothing else in the table depends on them. ``later["covered"]`` gets the sheet finder's
+        patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`), if any.
 
     Returns
     -------
