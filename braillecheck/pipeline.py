@@ -691,7 +691,8 @@ class Inspector:
 
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
-        blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale)
+        blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale,
+                               photo_too=self._scale_given[0] == "px_per_mm")
         if blurred:
             info.setdefault("warnings", []).append(blurred)
         # the detector's warnings (a guessed light sign, blur, clipping, ...) are warnings: summary.json

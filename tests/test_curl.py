@@ -157,6 +157,10 @@ def test_the_blur_warning_reads_the_pits_where_only_pits_were_measured_and_advis
             "too_blurred": True}
     assert "focus" in blur_warning({"pits": pits})
     assert "300 dpi" in blur_warning({"pits": pits}, scanner=True)
+    assert "focus" not in blur_warning({"pits": pits}, scanner=True)
+    # a scale given in px/mm is a scan's or an uncalibrated photo's: both told (review 19: a photo told to scan)
+    both = blur_warning({"pits": pits}, scanner=True, photo_too=True)
+    assert "300 dpi" in both and "for a photo, focus on the sheet" in both
     assert blur_warning({"pits": dict(pits, too_blurred=False)}) is None
     sharp = dict(pits, too_blurred=False)
     assert blur_warning(dict(sharp, pits=pits)) is None  # both kinds measured: the bumps' blur is judged

@@ -1108,9 +1108,10 @@ def _psf_mm(psf: dict, px_per_mm: float) -> dict:
                 motion_mm=round(psf["motion_px"] / px_per_mm, 4))
 
 
-def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
+def blur_warning(blur: dict | None, scanner: bool = False, photo_too: bool = False) -> str | None:
     """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance
-    (the bumps' blur, or the pits' where only pits were measured); `scanner`: advice for a scan."""
+    (the bumps' blur, or the pits' where only pits were measured); `scanner`: advice for a scan; `photo_too`: and
+    for a photo (a scale given in px/mm is a scan's or an uncalibrated photo's)."""
     if blur and not blur.get("too_blurred") and "edge_width_mm" not in blur:
         blur = blur.get("pits")
     if not blur or not blur.get("too_blurred"):
@@ -1122,5 +1123,7 @@ def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
     return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
             f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm {done}, so a dot_diameter "
             "violation may be the blur's: "
-            + ("scan at a higher resolution (300 dpi or more) with the sheet flat on the glass" if scanner else
-               "focus on the sheet, hold the camera still, and photograph it again"))
+            + ("scan at a higher resolution (300 dpi or more) with the sheet flat on the glass" if scanner else "")
+            + ("; for a photo, " if scanner and photo_too else "")
+            + ("focus on the sheet, hold the camera still, and photograph it again" if photo_too or not scanner
+               else ""))
