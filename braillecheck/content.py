@@ -69,6 +69,9 @@ def _occupancy(cells: dict, shape) -> np.ndarray:
 
 def register(detected: dict, expected: Page) -> Registration:
     """Best line/cell offset and orientation: maximises the number of agreeing dots."""
+    from .lazy_scipy import settled
+
+    settled()  # (scipy.signal imports scipy's modules in its own order: not beside the preload's imports)
     from scipy.signal import fftconvolve
 
     exp = {(line_no, c): v for line_no, line in enumerate(expected) for c, v in enumerate(line) if v}

@@ -202,6 +202,9 @@ def integrate(p: np.ndarray, q: np.ndarray, px_per_mm: float) -> np.ndarray:
     -------
     (H, W) float32 height in mm, up to a constant (its mean is 0).
     """
+    from .lazy_scipy import settled
+
+    settled()  # (scipy.fft is imported by the preload's scipy.optimize too: not beside it)
     from scipy.fft import dctn, idctn
 
     h_mm = 1.0 / px_per_mm

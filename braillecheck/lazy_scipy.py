@@ -65,6 +65,19 @@ def csr_matvec():
     return product
 
 
+def settled() -> None:
+    """Wait for :func:`preload`'s imports to end, if they run. Called before importing, on the processing's thread,
+    a package that imports scipy's modules in its own order (scikit-image, scipy.signal, scipy.fft): two threads
+    importing overlapping modules in different orders are a cycle of import locks, which Python breaks by handing
+    one of them a partially initialised module (session 20's sweep: a single cell on a 300 dpi scan, read by the
+    threshold detector, failed 3 of 11 runs with "cannot import name 'euclidean' from partially initialized module
+    'scipy.spatial.distance'"). A function-level import of one of :data:`LATE_MODULES` needs no wait (the
+    processing's thread holds no other import lock then: it waits for the module's own)."""
+    thread = _preload.get("thread")
+    if thread is not None and thread.is_alive():
+        thread.join()
+
+
 def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None:
     """Import :data:`LATE_MODULES` in a daemon thread (once per process); returns at once. An import that
     fails there fails again, with its message, where the processing imports it. The garbage collector is

@@ -118,6 +118,31 @@ def test_the_late_scipy_names_are_scipys_and_preload_loads_them():
     assert done.stdout == f"{[False] * n} {[True] * n} True True True\n", done.stderr
 
 
+def test_packages_importing_scipy_in_their_own_order_wait_for_the_preload(monkeypatch):
+    """Session 20's sweep: a single cell read by the threshold detector failed 3 of 11 runs (exit 3, "cannot import
+    name 'euclidean' from partially initialized module 'scipy.spatial.distance'"): scikit-image was imported on the
+    processing's thread while the preload thread imported scipy.spatial, a cycle of import locks. The threshold
+    detector's imports now wait for the preload to end."""
+    import threading
+    import time
+
+    import skimage.measure  # noqa: F401 (loaded: the call below takes milliseconds, the fake preload 0.3 s)
+    import skimage.morphology  # noqa: F401
+
+    from braillecheck import lazy_scipy
+    from braillecheck.dots import threshold
+
+    done = threading.Event()
+    slow = threading.Thread(target=lambda: (time.sleep(0.3), done.set()), daemon=True)
+    monkeypatch.setitem(lazy_scipy._preload, "thread", slow)
+    slow.start()
+    mask = np.zeros((40, 40), bool)
+    mask[10:16, 10:16] = True
+    out = threshold.components(mask, mask.astype(float), 10.0, 0.3, weighted=False)
+    assert done.is_set() and not slow.is_alive()  # it waited for the preload before importing scikit-image
+    assert out.shape == (1, 3) and np.allclose(out[0, :2], [12.5, 12.5])
+
+
 def test_a_result_that_cannot_be_written_whole_gets_no_summary(inspected, tmp_path):
     # review 16: with the files written together, a failed dots.csv left summary.json beside the other files
     from braillecheck.output import write_result

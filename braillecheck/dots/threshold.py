@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from ..lazy_scipy import map_coordinates
+from ..lazy_scipy import map_coordinates, settled
 from ..options import Threshold
 from .filters import noise_sigma, odd_responses, shrink
 from .peaks import check_candidate_count, drop_side_lobes
@@ -18,6 +18,7 @@ def threshold_mask(score: np.ndarray, valid: np.ndarray, threshold: Threshold, p
     grey level (that applies to the image itself, see :func:`threshold_candidates`).
     """
     if threshold.method == "otsu":
+        settled()  # (scikit-image imports scipy's modules in its own order: not beside the preload's imports)
         from skimage.filters import threshold_otsu  # here: the threshold detector only (an import of 0.1 s)
 
         values = score[valid]
@@ -39,6 +40,7 @@ def components(mask: np.ndarray, score: np.ndarray, px_per_mm: float, min_dot_mm
     Components under half the area of a `min_dot_mm` disc are dropped. `weighted`: centroids
     weighted by the positive part of `score`. Returns (N, 3) x, y (pixels), area (pixels).
     """
+    settled()  # (scikit-image imports scipy's modules in its own order: not beside the preload's imports)
     from skimage.measure import label, regionprops  # here: the threshold detector only
     from skimage.morphology import remove_small_objects
 
