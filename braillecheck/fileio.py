@@ -60,11 +60,16 @@ def collect_images(items, what: str = "view") -> list[Path]:
     """Expand files, folders and glob patterns into a sorted list of image files."""
     out: list[Path] = []
     unused_below = []  # (folder, the images in its subfolders, the glob that takes them)
+    hidden: list[Path] = []  # a folder's hidden files (a Mac's ._ resource forks beside each scan): said, not read
     for item in items:
         s = str(item)
         p = Path(s)
         if p.is_dir():
-            found = sorted(q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file())
+            named = [q for q in p.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES]
+            hidden += sorted(q for q in named if q.name.startswith("."))
+            # a link whose target is gone is an input that cannot be read, accounted for as one (not left out)
+            found = sorted(q for q in named if not q.name.startswith(".") and (q.is_file() or
+                                                                               (q.is_symlink() and not q.exists())))
             below = [q for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file() and q.parent != p]
             deeper = len(below)
             # the hint names the suffix the subfolders' images have most (a .png scan folder is not told *.jpg)
@@ -77,7 +82,24 @@ def collect_images(items, what: str = "view") -> list[Path]:
                 unused_below.append((p, below, hint))
             out.extend(found)
         elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
-            found = sorted(Path(q) for q in glob.glob(s, recursive=True) if Path(q).is_file())
+            try:
+                matched = glob.glob(s, recursive=True)
+            except OSError as exc:  # (a path too long to search)
+                raise BrailleCheckError(f"{s}: the pattern could not be searched: {exc.strerror or exc}") from None
+            # a folder linked inside itself makes '**' find each file again at every depth of the loop (a sweep: ids
+            # hundreds of characters long, then an internal error): each file once, by its shortest path
+            # (a link whose target is gone is an input that cannot be read, accounted for as one)
+            files = [q for q in matched if Path(q).is_file() or (Path(q).is_symlink() and not Path(q).exists())]
+            found, real = [], set()
+            for q in sorted(files, key=lambda q: (q.count(os.sep), q)):
+                if os.path.realpath(q) not in real:
+                    real.add(os.path.realpath(q))
+                    found.append(Path(q))
+            looped = len(files) - len(found)
+            if looped:
+                sys.stderr.write(f"braillecheck: note: {s}: {looped} match(es) were the same files again through "
+                                 "linked folders (a folder linked inside itself?): each file used once\n")
+            found.sort()
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")
             out.extend(found)
@@ -85,6 +107,10 @@ def collect_images(items, what: str = "view") -> list[Path]:
             if not p.exists():
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
+    if hidden:  # said, not silently skipped
+        names = ", ".join(q.name for q in hidden[:3]) + (" ..." if len(hidden) > 3 else "")
+        sys.stderr.write(f"braillecheck: note: {len(hidden)} hidden file(s) skipped ({names}: a Mac's resource "
+                         "forks?); name one to inspect it\n")
     taken = {os.path.abspath(q) for q in out}
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
@@ -173,6 +199,8 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
 
     p = Path(path)
     if not p.exists():
+        if p.is_symlink():  # (a batch folder's link whose target is gone: an input that cannot be read, said so)
+            raise BrailleCheckError(f"{p}: a link to {os.readlink(p)}, which does not exist")
         raise BrailleCheckError(f"{p}: no such file")
     if p.is_dir():
         raise BrailleCheckError(f"{p}: is a folder, expected an {what} file")

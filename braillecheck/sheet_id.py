@@ -21,6 +21,10 @@ def _clean(part: str) -> str:
     return s
 
 
+#: the longest id (characters); longer ones are cut and told apart by a hash
+MAX_ID_CHARS = 120
+
+
 def sheet_ids(paths) -> list[str]:
     """Unique ids, in the order of `paths` (a list of file paths).
 
@@ -59,6 +63,9 @@ def sheet_ids(paths) -> list[str]:
                 elif depth[i] < len(parts[i]):
                     depth[i] += 1
     ids = [ident(i) for i in range(len(full))]
+    # a folder name is at most 255 bytes: a long id keeps its end (the file's own name) and a hash of the full path
+    ids = [s if len(s) <= MAX_ID_CHARS else f"{s[-(MAX_ID_CHARS - 9):].lstrip('-')}-"
+           f"{hashlib.sha1(str(full[i]).encode()).hexdigest()[:8]}" for i, s in enumerate(ids)]
     seen: dict = {}
     for i, s in enumerate(ids):  # what cleaning made equal: a short hash of the full path
         if ids.count(s) > 1:

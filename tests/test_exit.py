@@ -143,6 +143,33 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
     assert "1 image(s) in its subfolders are not used" in capsys.readouterr().err
 
 
+def test_a_scanner_share_every_input_accounted_for_once(tmp_path, capsys):
+    """Session 20's sweep: a Mac's ._scan001.png beside each scan was read as a sheet (the batch exit 2, the real
+    scan's id lengthened), a link whose target is gone was left out silently, and '**' over a folder linked inside
+    itself found each file at every depth of the loop (ids hundreds of characters long, then an internal error)."""
+    import os
+
+    from braillecheck import fileio
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.sheet_id import sheet_ids
+
+    d = tmp_path / "share"
+    (d / "a").mkdir(parents=True)
+    for name in ("scan001.png", "._scan001.png", "a/scan002.png"):
+        (d / name).write_bytes(b"x")
+    os.symlink(d / "gone.png", d / "broken.png")
+    os.symlink(d, d / "a" / "loop")
+    assert fileio.collect_images([d]) == [d / "broken.png", d / "scan001.png"]
+    err = capsys.readouterr().err
+    assert "1 hidden file(s) skipped (._scan001.png" in err, err
+    with pytest.raises(BrailleCheckError, match="a link to .*gone.png, which does not exist"):
+        fileio.read_gray(d / "broken.png")
+    found = fileio.collect_images([str(d / "**" / "*.png")])
+    assert found == [d / "a" / "scan002.png", d / "broken.png", d / "scan001.png"], found
+    assert "the same files again through linked folders" in capsys.readouterr().err
+    assert max(map(len, sheet_ids([Path("/" + "/".join(["loop-a"] * 60)) / "s.png", Path("/x/s.png")]))) <= 120
+
+
 def test_a_ctrl_c_while_the_command_line_loads_is_one_line():
     """A review: Ctrl-C in the first tenths of a second (the script importing typer) printed a traceback. The
     script's entry point now catches it: one line, exit 130. (The interrupt is raised at typer's import.)"""
