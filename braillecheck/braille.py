@@ -123,6 +123,21 @@ def parse_pef(text: str, source: str = "PEF") -> list[Page]:
     return out
 
 
+def looks_like_print(path: str | Path) -> bool:
+    """Whether a job file read as BRF mixes upper- and lower-case letters, as print text does: a BRF has one case
+    (upper, or lower as many embossers' files), so a plain-English .txt given as the job reads as braille of
+    another text (session 20's sweep: "wrong job", and a warning of the job's dots beyond the image's edge)."""
+    try:
+        text = Path(path).read_bytes().decode("utf-8", "replace")
+    except OSError:
+        return False
+    if any(0x2800 <= ord(ch) <= 0x28FF for ch in text) or text.lstrip().startswith(("<?xml", "<pef")):
+        return False
+    upper = sum(ch.isascii() and ch.isupper() for ch in text)
+    lower = sum(ch.isascii() and ch.islower() for ch in text)
+    return min(upper, lower) >= 2
+
+
 def load_pages(path: str | Path) -> list[Page]:
     """Load a braille job: .brf, .pef or a text file of Unicode braille."""
     p = Path(path)

@@ -618,6 +618,15 @@ class Inspector:
             on_side = dots[dots["side"] == side]
             rows, content = compare(on_side, self.expected,
                                     seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid))
+            if content.get("match") is False:  # another text's braille: where its dots would lie means nothing
+                content.pop("outside_view", None)
+                from .braille import looks_like_print
+
+                if looks_like_print(self.expect_file):
+                    info.setdefault("warnings", []).append(
+                        f"{self.expect_file}: the job file mixes upper- and lower-case letters, as print text does (a "
+                        "BRF has one case): it was read as braille of other text; give the job's braille (BRF, PEF "
+                        "or Unicode braille), not its print")
             if content.get("outside_view"):
                 info.setdefault("warnings", []).append(outside_view_warning(content["outside_view"]))
             content.update(expect=self.expect_file, page=self.page)

@@ -97,6 +97,22 @@ def test_wrong_job_is_one_mismatch_not_thousands_of_errors(job, tmp_path):
     assert res.summary["content"]["match"] is False and not res.passed
 
 
+def test_the_jobs_print_given_as_expect_is_said_not_placed_beyond_the_view(job, tmp_path):
+    # session 20's sweep: a plain-English .txt given as the job read as BRF: "wrong job" (right), and a warning that
+    # 106 of its dots "lie outside the inspected view ...: photograph the whole sheet" (another text's registration)
+    img, _ = render(job, "clean_for_print")
+    (tmp_path / "job.txt").write_text("Braille quality\nA sample sheet to measure the pitches.\n")
+    res = Inspector(dpi=200, expect=tmp_path / "job.txt").inspect(img)
+    assert list(content_rows(res)["kind"]) == ["wrong_job"]
+    assert "outside_view" not in res.summary["content"]
+    warned = res.summary["warnings"]
+    assert not [w for w in warned if "were not inspected" in w], warned
+    assert [w for w in warned if "mixes upper- and lower-case letters, as print text does" in w], warned
+    (tmp_path / "lower.brf").write_text(TEXT.lower())  # a lower-case BRF is braille: agrees, nothing said
+    res = Inspector(dpi=200, expect=tmp_path / "lower.brf").inspect(img)
+    assert res.summary["content"]["match"] and not [w for w in res.summary["warnings"] if "print text" in w]
+
+
 @pytest.mark.parametrize("rot", [90.4, 180.4, 270.4])
 def test_orientation_without_expect(job, rot):
     img, truth = render(job, f"rot{int(rot)}", rotation_deg=rot)
