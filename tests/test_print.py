@@ -83,3 +83,26 @@ def test_a_sheet_without_print_says_none():
     scene, res, ev = _inspected(print_contrast=0.0)
     assert "print" not in res.summary["detection"]
     assert not any("printed ink" in w for w in res.summary.get("warnings", []))
+
+
+def test_braille_on_squared_paper_is_read_whole(tmp_path):
+    # session 20's sweep: a 5 mm grid of 0.2 mm lines 15 % darker (squared paper) on a scan put every dot within
+    # reach of a line and none off them to compare a dot's profile with: 13 of 362 dots read, PASS
+    import cv2
+
+    from braillecheck import synth as S
+    from braillecheck.pipeline import Inspector
+
+    t = S.render_scanner_sheet(tmp_path, "sheet", S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=0.0), dpi=300,
+                               seed=0)
+    g = cv2.imread(str(tmp_path / t["file"]), cv2.IMREAD_GRAYSCALE).astype(np.float32)
+    ppm = 300 / 25.4
+    yy, xx = np.mgrid[0:g.shape[0], 0:g.shape[1]] / ppm
+    grid = (np.abs((yy - 3.0) % 5.0) < 0.2) | (np.abs((xx - 3.0) % 5.0) < 0.2)
+    ink = cv2.GaussianBlur(np.where(grid, 0.85, 1.0).astype(np.float32), (0, 0), 0.6)
+    res = Inspector(dpi=300).inspect(np.clip(g * ink, 0, 255).astype(np.uint8), name="sheet")
+    truth = np.array([[d["x_px"], d["y_px"]] for d in t["dots"]])
+    from scipy.spatial import cKDTree
+
+    dist, _ = cKDTree(res.dots[["x_px", "y_px"]].to_numpy()).query(truth)
+    assert (dist < 0.3 * ppm).mean() > 0.97, (dist < 0.3 * ppm).mean()

@@ -101,8 +101,12 @@ LINE_DOT_SHARE = 0.5
 LINE_PATCH_MM = 0.9
 #: the line's cross-section round a detection is the contrast's median along this much of it each way, mm
 LINE_SPAN_MM = 2.5
-#: the least number of detections off the lines that the dots' RMS is measured on (fewer: none kept this way)
+#: the least number of detections off the lines that the dots' RMS is measured on; with fewer (squared paper, a
+#: 5 mm grid: every dot within reach of a line, 13 of 362 read, PASS) it is the detections' own median RMS, at
+#: least LINE_FLOOR_SIGMA times the contrast's noise (a clean 300 dpi page's dots: 11-13 times; an edge's or a
+#: crease's detections are the line's profile, noise once it is taken away)
 LINE_MIN_REFERENCE = 5
+LINE_FLOOR_SIGMA = 8.0
 
 
 def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
@@ -152,13 +156,21 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     for a, b in ends:
         near_any |= _near(xy_mm, a, b)
     kept_by_dot = 0
+    few = (~near_any).sum() < LINE_MIN_REFERENCE
+    floor = None
+    if few and contrast is not None:  # (squared paper: every detection within reach of a line, none to compare)
+        values = contrast[sheet] if sheet is not None and sheet.shape == contrast.shape and sheet.any() else contrast
+        floor = LINE_FLOOR_SIGMA * 1.4826 * float(median(np.abs(values - median(values))))
     for x0, y0, x1, y1 in segs:
         a = (np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm
         b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
         along, across, u, length_mm = _line_frame(xy_mm, a, b)
         on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
-        if on.any() and contrast is not None and (~near_any).sum() >= LINE_MIN_REFERENCE:
-            reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
+        if on.any() and contrast is not None:
+            if not few:
+                reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
+            else:  # the detections' own median, no less than a dot well out of the noise
+                reference = max(float(np.median(_dot_rms(contrast, xy_mm, u, px_per_mm, factor))), floor)
             dot = _dot_rms(contrast, xy_mm[on], u, px_per_mm, factor, a) >= LINE_DOT_SHARE * reference
             kept_by_dot += int(dot.sum())
             on[np.flatnonzero(on)[dot]] = False
