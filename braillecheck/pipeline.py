@@ -438,6 +438,13 @@ class Inspector:
         self._not_the_board(img, info, name)
         low = self._low_light(found, rect, valid & sheet, rectifier.px_per_mm, info)
         found = _print_or_shadows(found, info, low, self.dot_settings.nominal_diameter_mm / 2)
+        heavy = heavy_print_refusal(info)
+        if heavy:  # print as dark as the dots' shading: not measured (said with what to try)
+            if diameters is not None:
+                diameters.fill_info(info)
+            failed = InspectionFailed(f"{name}: {heavy}")
+            failed.detection = info
+            raise failed
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -1109,6 +1116,23 @@ def _print_or_shadows(found, info: dict, low: dict | None, radius_mm: float):
                         f"test's {radius_mm + PRINT_REACH_MM:.1f} mm: the dark area is theirs as much as any print's")
     info["warnings"] = [w for w in info.get("warnings", []) if not w.startswith(PRINT_SAID)]
     return found.drop(columns=["print_edge"], errors="ignore")
+
+
+def heavy_print_refusal(info: dict) -> str | None:
+    """The refusal of a sheet whose printed ink is heavy (``detection.print.heavy``,
+    :data:`~braillecheck.dots.detect.HEAVY_PRINT_CONTRAST`), with what to try; None otherwise (or where the print's
+    verdict was taken back for the dots' own long shadows)."""
+    said = info.get("print") or {}
+    if not said.get("heavy") or said.get("not_said"):
+        return None
+    return (f"printed ink under or beside the braille {100 * said['ink_contrast']:.0f} % darker than the paper, "
+            f"where the dots' highlights are {100 * said['highlight_contrast']:.0f} % brighter "
+            f"({100 * said['unlit_share']:.1f} % of the sheet dark without a dot's highlight beside it; see "
+            "detection.print): the print is as strong as the dots' shading, its letters' tops read as dots and the dots "
+            "on its strokes lose their highlight, so missing dots and false violations cannot be told apart: not "
+            "inspected. To check the embossing, photograph it with the light lower, 25-35 deg above the paper (the "
+            "dots' highlights brighter against the ink), or inspect the sheet before printing or a sample embossed "
+            "without print")
 
 
 def _low_clause(info: dict) -> str:

@@ -24,7 +24,16 @@ from .light import (
     too_steep_for_two_kinds,
 )
 from .matched import matched_candidates
-from .not_braille import PRINT_SHARE, dark_off_dots, edge_lines, edge_rows, print_on_edges, straight_lines
+from .not_braille import (
+    PRINT_SHARE,
+    UNLIT_SHARE,
+    dark_off_dots,
+    dark_unlit,
+    edge_lines,
+    edge_rows,
+    print_on_edges,
+    straight_lines,
+)
 from .peaks import merge_close
 from .sheet import find_sheet
 from .threshold import threshold_candidates
@@ -147,6 +156,16 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
 
 #: how the print's warning begins (the pipeline takes it back where the dots' own shadows explain the dark area)
 PRINT_SAID = "printed ink"
+#: print at least this much darker than the paper (its strokes' :data:`~braillecheck.dots.not_braille.UNLIT_PERCENTILE`
+#: contrast) is heavy: its strokes are as dark as a dot's shaded half or darker, the paper above a letter is a dot's
+#: lit half to the detector and a dot on a stroke loses its highlight (rendered 60 % print, every line, 35-50 deg:
+#: 18-22 % recall of the scenes read, up to 900 false violations a sheet; 30 %: 73-95 %): such a sheet is refused
+#: with what to try, not measured (dots.detect's print warning, Inspector.inspect)
+HEAVY_PRINT_CONTRAST = 0.4
+#: or darker than the dots' highlights are bright (the sheet's bright pixels' contrast) by this factor: 30 % print under
+#: a 50 deg light (highlights +0.20: ratio 1.4; 73-89 % recall, 60-250 false violations a sheet) is heavy, under
+#: 25-35 deg (+0.33-0.34: 0.82-0.85; read whole) it is not, nor 15 % print under 50 deg (0.73)
+HEAVY_PRINT_SHARE_OF_LIT = 1.1
 
 
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
@@ -157,17 +176,25 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     column only where print is said). Returns `dots`."""
     share = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
                           settings.nominal_diameter_mm / 2)
-    if share < PRINT_SHARE:
-        return dots
     light = info.get("light_vector")
+    # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
+    unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
+                                 settings.nominal_diameter_mm / 2)
+    if share < PRINT_SHARE and unlit < UNLIT_SHARE:
+        return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
                           np.asarray(light) if light is not None else None)
     dots = dots.assign(print_edge=edge)
     kept = info.get("kept_beside_lines", 0)
-    info["print"] = {"dark_share": round(share, 4), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
+    info["print"] = {"dark_share": round(share, 4), "unlit_share": round(unlit, 4), "ink_contrast": round(-ink, 3),
+                     "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
+    heavy = unlit >= UNLIT_SHARE and (-ink >= HEAVY_PRINT_CONTRAST or -ink >= HEAVY_PRINT_SHARE_OF_LIT * lit)
+    if heavy:  # refused by the pipeline (once the dots' own shadows are ruled out: Inspector.inspect)
+        info["print"]["heavy"] = True
     info.setdefault("warnings", []).append(
-        f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * share:.1f} % of it is "
-        "dark away from the dots, "
+        f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * max(share, unlit):.1f} % "
+        f"of it is dark away from the dots or without a dot's highlight beside it"
+        f"{f' (the ink {100 * -ink:.0f} % darker than the paper)' if unlit >= UNLIT_SHARE else ''}, "
         f"{int(edge.sum())} dot{'s' if edge.sum() != 1 else ''} with print across the base edge (see detection.print):"
         " dots on the print may be missed or doubled by its strokes, and their diameters and centres pulled; their "
         "diameters are not a verdict (withheld). To check them, inspect the sheet before printing or a sample "

@@ -241,6 +241,48 @@ def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, c
     return float(np.count_nonzero(dark & (near == 0))) / n_sheet
 
 
+#: printed ink is dark paper without a highlight beside it: a dot's shading (a bump's shaded half and cast shadow, a
+#: pit's near wall) lies along the light's axis within a nominal radius and PRINT_REACH_MM of its lit facet, either
+#: way (bumps and pits), where a letter's stroke has only bare paper. Measured on the detection copy (rendered: clean
+#: sheets 0-0.001 of the sheet, a 15 deg light and interpoint included; 15-60 % print 0.05-0.09, whatever the
+#: detections on its strokes; 60 % print of 3.5 mm letters, whose paper between the strokes reads bright: 0.0067);
+#: said from UNLIT_SHARE (4 times the clean sheets')
+UNLIT_SHARE = 0.004
+#: the ink's contrast: this percentile of the contrast of those pixels (rendered 15 % print: -0.14, 30 %: -0.29,
+#: 60 %: -0.57 to -0.60; the strokes' blurred edges pull the median in)
+UNLIT_PERCENTILE = 10.0
+
+
+def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, light_unit,
+               radius_mm: float) -> tuple[float, float, float]:
+    """Printed ink told by what a dot has and ink has not, a highlight: the share of the sheet (`sheet`, at
+    `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) with no bright pixel (the same sigma) within
+    radius_mm + PRINT_REACH_MM along the light's axis (`light_unit`, either way), the contrast of those
+    pixels (:data:`UNLIT_PERCENTILE`; 0 where there are none), and the bright pixels' (the dots' highlights: their
+    100 - UNLIT_PERCENTILE percentile). Needs no detection: false detections on the
+    strokes do not hide the print from it (as they do from :func:`dark_off_dots`)."""
+    import cv2
+
+    n_sheet = int(np.count_nonzero(sheet))
+    if n_sheet < 100 or light_unit is None:
+        return 0.0, 0.0, 0.0
+    values = contrast[sheet]
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+    dark = (contrast < -LINE_SIGMA * sigma) & sheet
+    bright = (contrast > LINE_SIGMA * sigma).astype(np.uint8)
+    n = max(1, int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm)))
+    # the highlights spread along the light's axis (a line kernel; a pixel either side across it)
+    kernel = np.zeros((2 * n + 1, 2 * n + 1), np.uint8)
+    ux, uy = float(light_unit[0]), float(light_unit[1])
+    cv2.line(kernel, (int(round(n - n * ux)), int(round(n - n * uy))), (int(round(n + n * ux)), int(round(n + n * uy))),
+             1, 3)
+    unlit = dark & (cv2.dilate(bright, kernel) == 0)
+    k = int(np.count_nonzero(unlit))
+    ink = float(np.percentile(contrast[unlit], UNLIT_PERCENTILE)) if k else 0.0
+    lit = contrast[bright.view(bool)]
+    return k / n_sheet, ink, float(np.percentile(lit, 100 - UNLIT_PERCENTILE)) if lit.size else 0.0
+
+
 #: a dot's base edge is crossed by print where its flanks across the light (60-120 deg off it each way, where
 #: neither its highlight, its shadow nor a neighbour's shadow lie), PRINT_RING_MM beyond its nominal radius, are
 #: darker than the sheet's clean dots' there: the darkest quarter's mean under the dots' upper quartile of it less
