@@ -1128,8 +1128,8 @@ def heavy_print_refusal(info: dict) -> str | None:
     return (f"printed ink under or beside the braille {100 * said['ink_contrast']:.0f} % darker than the paper, "
             f"where the dots' highlights are {100 * said['highlight_contrast']:.0f} % brighter "
             f"({100 * said['unlit_share']:.1f} % of the sheet dark without a dot's highlight beside it; see "
-            "detection.print): the print is as strong as the dots' shading, its letters' tops read as dots and the dots "
-            "on its strokes lose their highlight, so missing dots and false violations cannot be told apart: not "
+            "detection.print): the print is as strong as the dots' shading, its letters' tops read as dots and the "
+            "dots on its strokes lose their highlight, so missing dots and false violations cannot be told apart: not "
             "inspected. To check the embossing, photograph it with the light lower, 25-35 deg above the paper (the "
             "dots' highlights brighter against the ink), or inspect the sheet before printing or a sample embossed "
             "without print")

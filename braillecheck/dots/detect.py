@@ -187,13 +187,14 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     dots = dots.assign(print_edge=edge)
     kept = info.get("kept_beside_lines", 0)
     info["print"] = {"dark_share": round(share, 4), "unlit_share": round(unlit, 4), "ink_contrast": round(-ink, 3),
-                     "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()), "kept_beside_lines": int(kept)}
+                     "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()),
+                     "kept_beside_lines": int(kept)}
     heavy = unlit >= UNLIT_SHARE and (-ink >= HEAVY_PRINT_CONTRAST or -ink >= HEAVY_PRINT_SHARE_OF_LIT * lit)
     if heavy:  # refused by the pipeline (once the dots' own shadows are ruled out: Inspector.inspect)
         info["print"]["heavy"] = True
     info.setdefault("warnings", []).append(
-        f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: {100 * max(share, unlit):.1f} % "
-        f"of it is dark away from the dots or without a dot's highlight beside it"
+        f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: "
+        f"{100 * max(share, unlit):.1f} % of it is dark away from the dots or without a dot's highlight beside it"
         f"{f' (the ink {100 * -ink:.0f} % darker than the paper)' if unlit >= UNLIT_SHARE else ''}, "
         f"{int(edge.sum())} dot{'s' if edge.sum() != 1 else ''} with print across the base edge (see detection.print):"
         " dots on the print may be missed or doubled by its strokes, and their diameters and centres pulled; their "
