@@ -83,3 +83,54 @@ def test_a_sheet_without_print_says_none():
     scene, res, ev = _inspected(print_contrast=0.0)
     assert "print" not in res.summary["detection"]
     assert not any("printed ink" in w for w in res.summary.get("warnings", []))
+
+
+def _dots_and_strokes(strokes: bool, seed: int = 4):
+    """A detection-copy contrast (8 px/mm) of raking-lit bumps (light from the top: highlight above, shadow below),
+    with or without dark strokes of print at 0.6 between the lines."""
+    ppm = 8.0
+    h, w = 320, 960
+    contrast = np.random.default_rng(seed).normal(0, 0.01, (h, w)).astype(np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    for line in range(3):
+        for c in range(18):
+            for dy in (0, 2.5, 5.0):
+                x, y = 8 + c * 6.0, 8 + line * 11 + dy
+                disc = (xx - x * ppm) ** 2 + (yy - y * ppm) ** 2 < (0.72 * ppm) ** 2
+                contrast[disc & (yy < y * ppm)] += 0.3
+                contrast[disc & (yy >= y * ppm)] -= 0.3
+    if strokes:  # letters' strokes 0.3 mm wide, 2 mm tall, between the lines
+        for line in range(3):
+            for k in range(60):
+                x0 = 4 + k * 1.9
+                contrast[(np.abs(xx / ppm - x0) < 0.15) & (np.abs(yy / ppm - (16.0 + line * 11)) < 1.0)] -= 0.6
+    return contrast, np.ones((h, w), bool), ppm
+
+
+def test_print_is_told_from_the_dots_by_its_missing_highlight():
+    # session 20: 60 % print's strokes carried false detections, which hid them from dark_off_dots (said on 3 of 32
+    # rendered 60 % scenes); a stroke has no highlight beside it along the light, a dot's shading has
+    from braillecheck.dots.not_braille import UNLIT_SHARE, dark_unlit
+
+    contrast, sheet, ppm = _dots_and_strokes(False)
+    share, ink, lit = dark_unlit(contrast, sheet, ppm, np.array([0.0, -1.0]), 0.72)
+    assert share < UNLIT_SHARE / 4 and 0.25 < lit < 0.35
+    contrast, sheet, ppm = _dots_and_strokes(True)
+    share, ink, lit = dark_unlit(contrast, sheet, ppm, np.array([0.0, -1.0]), 0.72)
+    assert share > 2 * UNLIT_SHARE and -0.65 < ink < -0.5
+
+
+def test_heavy_print_is_refused_with_the_print_named_and_what_to_try():
+    # 60 % text beside the braille lines under a 50 deg light: main read it at 31 % recall with 157 false violations
+    # and said nothing of the print (its strokes' false detections hid it)
+    import pytest
+
+    from braillecheck.errors import InspectionFailed
+
+    scene = SC.render_condition(SC.NOMINAL.replace(name="print", print_contrast=0.6, print_size_mm=2.0,
+                                                   print_place="beside", light_elevation_deg=50.0), seed=3)
+    with pytest.raises(InspectionFailed) as exc:
+        SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    msg = str(exc.value)
+    assert "printed ink" in msg and "not inspected" in msg and "25-35 deg" in msg
+    assert exc.value.detection["print"]["heavy"] and exc.value.detection["print"]["ink_contrast"] > 0.5
