@@ -1131,8 +1131,8 @@ def heavy_print_refusal(info: dict) -> str | None:
             "detection.print): the print is as strong as the dots' shading, its letters' tops read as dots and the "
             "dots on its strokes lose their highlight, so missing dots and false violations cannot be told apart: not "
             "inspected. To check the embossing, photograph it with the light lower, 25-35 deg above the paper (the "
-            "dots' highlights brighter against the ink), or inspect the sheet before printing or a sample embossed "
-            "without print")
+            "dots' highlights brighter against the ink), inspect the sheet before printing or a sample embossed "
+            "without print, or, where the print lies apart from the braille, a view cropped to the braille")
 
 
 def _low_clause(info: dict) -> str:
