@@ -94,7 +94,7 @@ def main(argv=None) -> int:
         import csv
 
         with open(args.csv, "w", newline="") as f:
-            w = csv.DictWriter(f, cols, extrasaction="ignore")
+            w = csv.DictWriter(f, cols + ["message"], extrasaction="ignore")
             w.writeheader()
             w.writerows(rows)
     return 0
