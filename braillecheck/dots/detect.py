@@ -179,7 +179,7 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     light = info.get("light_vector")
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
-                                 settings.nominal_diameter_mm / 2)
+                                 settings.nominal_diameter_mm / 2, dots, px_per_mm)
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,

@@ -248,13 +248,15 @@ def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, c
 #: detections on its strokes; 60 % print of 3.5 mm letters, whose paper between the strokes reads bright: 0.0067);
 #: said from UNLIT_SHARE (4 times the clean sheets')
 UNLIT_SHARE = 0.004
+#: a dark pixel within this much beyond a nominal radius of a detection is its own shading (mm)
+UNLIT_OWN_MM = 0.5
 #: the ink's contrast: this percentile of the contrast of those pixels (rendered 15 % print: -0.14, 30 %: -0.29,
 #: 60 %: -0.57 to -0.60; the strokes' blurred edges pull the median in)
 UNLIT_PERCENTILE = 10.0
 
 
 def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, light_unit,
-               radius_mm: float) -> tuple[float, float, float]:
+               radius_mm: float, dots=None, px_per_mm: float | None = None) -> tuple[float, float, float]:
     """Printed ink told by what a dot has and ink has not, a highlight: the share of the sheet (`sheet`, at
     `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) with no bright pixel (the same sigma) within
     radius_mm + PRINT_REACH_MM along the light's axis (`light_unit`, either way), the contrast of those
@@ -277,6 +279,16 @@ def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: floa
     cv2.line(kernel, (int(round(n - n * ux)), int(round(n - n * uy))), (int(round(n + n * ux)), int(round(n + n * uy))),
              1, 3)
     unlit = dark & (cv2.dilate(bright, kernel) == 0)
+    if dots is not None and len(dots):
+        # nor within a dot's own shading of a detection (under a steep light a dot's highlight may stay in the
+        # noise while its shaded half is deep: capture matrix elevation_60, 0.9 % of the sheet without this)
+        factor = px_per_mm / contrast_px_per_mm
+        xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
+        own = np.zeros(dark.shape, np.uint8)
+        r = int(round((radius_mm + UNLIT_OWN_MM) * contrast_px_per_mm))
+        for x, y in np.round(xy).astype(int):
+            cv2.circle(own, (int(x), int(y)), r, 1, -1)
+        unlit &= own == 0
     k = int(np.count_nonzero(unlit))
     ink = float(np.percentile(contrast[unlit], UNLIT_PERCENTILE)) if k else 0.0
     lit = contrast[bright.view(bool)]
