@@ -134,3 +134,27 @@ def test_heavy_print_is_refused_with_the_print_named_and_what_to_try():
     msg = str(exc.value)
     assert "printed ink" in msg and "not inspected" in msg and "25-35 deg" in msg
     assert exc.value.detection["print"]["heavy"] and exc.value.detection["print"]["ink_contrast"] > 0.5
+
+
+def test_a_steep_lights_deep_shading_under_a_faint_highlight_is_the_dots_own_not_print():
+    # under a 60 deg light a dot's highlight may stay in the noise while its shaded half is deep: without the
+    # detections' own shading left out, capture matrix elevation_60 (a clean sheet) was refused as heavy print
+    import pandas as pd
+
+    from braillecheck.dots.not_braille import UNLIT_SHARE, dark_unlit
+
+    ppm = 8.0
+    h, w = 320, 960
+    contrast = np.random.default_rng(5).normal(0, 0.01, (h, w)).astype(np.float32)
+    yy, xx = np.mgrid[0:h, 0:w]
+    centres = [(8 + c * 6.0, 8 + line * 11 + dy) for line in range(3) for c in range(18) for dy in (0, 2.5, 5.0)]
+    for x, y in centres:
+        disc = (xx - x * ppm) ** 2 + (yy - y * ppm) ** 2 < (0.72 * ppm) ** 2
+        contrast[disc & (yy < y * ppm)] += 0.02  # the highlight in the noise (4 sigma: 0.04)
+        contrast[disc & (yy >= y * ppm)] -= 0.3
+    sheet = np.ones((h, w), bool)
+    alone, _, _ = dark_unlit(contrast, sheet, ppm, np.array([0.0, -1.0]), 0.72)
+    xy = np.array(centres) * ppm
+    dots = pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]})
+    with_dots, _, _ = dark_unlit(contrast, sheet, ppm, np.array([0.0, -1.0]), 0.72, dots, ppm)
+    assert alone > UNLIT_SHARE and with_dots < UNLIT_SHARE / 4
