@@ -84,23 +84,19 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     # isolated downstream: no other bump's base within the profile's corridor (its length, a base's width either
     # side; a pit casts no shadow on the paper, and on interpoint sheets under a grazing light the pits' detections
     # crowd every corridor)
-    tree = cKDTree(centres_px[bumps])
     bump_xy = centres_px[bumps]
     idx = np.flatnonzero(bumps)
     idx = idx[np.argsort(-strength[idx])]
-    chosen = []
-    for i in idx:
-        near = tree.query_ball_point(centres_px[i], reach_px + 2 * a_px)
-        v = bump_xy[near] - centres_px[i]
-        v = v[np.hypot(v[:, 0], v[:, 1]) > 1e-9]
-        if len(v):
-            along = v @ u
-            across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
-            if np.any((along > -a_px) & (along < reach_px + a_px) & (across < 2.2 * a_px)):
-                continue
-        chosen.append(i)
-        if len(chosen) >= MAX_DOTS:
-            break
+    # every bump's neighbours at once (pairs of bumps, the same sums and tests as one by one)
+    near = cKDTree(bump_xy).query_ball_point(centres_px[idx], reach_px + 2 * a_px)
+    counts = np.fromiter((len(n) for n in near), int, len(near))
+    owner = np.repeat(np.arange(len(idx)), counts)
+    v = bump_xy[np.fromiter((j for n in near for j in n), int, int(counts.sum()))] - centres_px[idx][owner]
+    along = v @ u
+    across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
+    blocks = ((np.hypot(v[:, 0], v[:, 1]) > 1e-9) & (along > -a_px) & (along < reach_px + a_px)
+              & (across < 2.2 * a_px))
+    chosen = idx[np.bincount(owner[blocks], minlength=len(idx)) == 0][:MAX_DOTS]
     if len(chosen) < MIN_DOTS:
         return None
     step = 0.5  # px
@@ -112,21 +108,21 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     prof = map_coordinates(img, [ys.ravel(), xs.ravel()], order=1, mode="nearest").reshape(xs.shape)
     inside = map_coordinates(usable.astype(np.float32), [ys.ravel(), xs.ravel()], order=0,
                              mode="constant").reshape(xs.shape) > 0.5
-    lengths = []
+    # each profile that stays on the sheet (one that leaves it: its edge's shadow, the table), all at once
+    prof = prof[inside.all(axis=1)]
     base = s >= a_px
-    for p, ok in zip(prof, inside):
-        if not ok.all():
-            continue  # the profile leaves the sheet (its edge's shadow, the table)
-        paper = float(np.percentile(p[base], 90))
-        dark = float(p[base][: max(2, int(round(0.5 * px_per_mm / step)))].min())
-        if not paper > 0 or (paper - dark) < 0.15 * paper:  # no shadow to speak of (a steep light)
-            lengths.append(a_px)
-            continue
-        half = (paper + dark) / 2
-        first = int(np.argmax(base))
-        start = first + int(np.argmin(p[first: first + max(2, int(round(0.5 * px_per_mm / step)))]))
-        above = np.flatnonzero(p[start:] >= half)
-        lengths.append(s[start + above[0]] if len(above) else s[-1])
+    first = int(np.argmax(base))
+    near_base = max(2, int(round(0.5 * px_per_mm / step)))
+    # (the paper's and the shadow's levels in float64, their midpoint compared in the profile's type: as one by one)
+    paper = np.percentile(prof[:, base], 90, axis=1).astype(np.float64)
+    dark = prof[:, base][:, :near_base].min(axis=1).astype(np.float64)
+    flat = ~(paper > 0) | ((paper - dark) < 0.15 * paper)  # no shadow to speak of (a steep light)
+    half = ((paper + dark) / 2).astype(prof.dtype)
+    start = first + np.argmin(prof[:, first:first + near_base], axis=1)
+    cols = np.arange(len(s))
+    above = (prof >= half[:, None]) & (cols[None, :] >= start[:, None])
+    ends = np.where(above.any(axis=1), s[np.argmax(above, axis=1)], s[-1])
+    lengths = np.where(flat, a_px, ends)
     if len(lengths) < MIN_DOTS:
         return None
     L = float(np.median(lengths)) / px_per_mm
