@@ -24,6 +24,7 @@ from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evid
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray
 from .lattice import LatticePrior, fit_oriented
+from .lattice.orientation import refit_oriented
 from .lattice.curl import curl_message, unroll_side
 from .lazy_pandas import pd
 from .measure import KINDS, measure
@@ -467,7 +468,8 @@ class Inspector:
                 if shift is not None:
                     sel[["plane_x_mm", "plane_y_mm"]] = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() + shift
                     xy = sel[["plane_x_mm", "plane_y_mm"]].to_numpy() * ([-1.0, 1.0] if side == "verso" else 1.0)
-                    assign, fit, xy, turned_deg, how = fit_oriented(xy, self._prior(), orient)
+                    assign, fit, xy, turned_deg, how = refit_oriented(xy, (assign, fit, xy, turned_deg, how),
+                                                                      self._prior(), orient)
                 if self.auto_scale:
                     turned_deg, how = auto["turned_deg"], auto["orientation_how"]
             except InspectionFailed as exc:

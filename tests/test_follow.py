@@ -261,3 +261,30 @@ def test_a_page_turned_by_90_deg_is_read_turned_and_the_shortcut_holds_upright(q
         assert deg_full == deg and fit_full.quality == fit.quality and out_full.equals(out)
         if deg == 0:
             assert labels_agree(out, labels) > 0.99
+
+
+def test_a_lean_refit_from_the_first_labels_places_the_dots_as_a_whole_fit_does():
+    """The centres' lean taken off moves the dots by hundredths of a mm: the lattice fitted again from the first
+    fit's labels (the pipeline's refit, lattice.orientation.refit_oriented) places every dot where a whole fit
+    of the moved dots does, with its pitches within 1e-3 mm, the deviations within 0.05 mm (median 0.02: the
+    bent lattice's sites are at the seed's pitches, and a whole fit's seed on the moved dots has its own, here
+    0.02-0.03 mm off the first's), and turned as the first fit had it (a page turned by 90 deg too)."""
+    from braillecheck.lattice.orientation import quarter_turn, refit_oriented
+
+    xy, labels = page(seed=4)
+    rng = np.random.default_rng(9)
+    for turns in (0, 1):
+        p = quarter_turn(photographed(xy, seed=5), -turns)
+        first = fit_oriented(p)
+        assert first[3] == 90 * turns
+        moved = p + rng.normal(0, 0.02, p.shape) + [0.03, -0.01]  # a lean of 0.03 mm and its scatter
+        out, fit, turned_xy, turned_deg, _ = refit_oriented(moved, first)
+        whole, whole_fit, _, _, _ = fit_oriented(moved)
+        assert turned_deg == 90 * turns
+        assert labels_agree(out, labels) == 1.0
+        assert (out[["line", "cell", "dot"]].to_numpy() == whole[["line", "cell", "dot"]].to_numpy()).all()
+        for k in ("dot_pitch_h_mm", "dot_pitch_v_mm", "cell_pitch_mm", "line_pitch_mm"):
+            assert abs(getattr(fit, k) - getattr(whole_fit, k)) < 1e-3
+        moved_by = np.abs(out["deviation_mm"].to_numpy() - whole["deviation_mm"].to_numpy())
+        assert np.nanmax(moved_by) < 0.05 and np.nanmedian(moved_by) < 0.02
+        assert np.allclose(turned_xy, quarter_turn(moved, turns))

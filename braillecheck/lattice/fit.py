@@ -135,6 +135,28 @@ def fit_lattice(xy_mm: np.ndarray, prior: LatticePrior | None = None) -> tuple[p
                                                   seed["rotation_rad"], seed["dot_pitch_mm"], prior)
     if n_blocks:
         out, lattice, _, _ = _finish(pts, labels, placed, reason, seed, pitches, prior, whole_sheet=False)
+    lattice.basis = (seed["rotation_rad"], tuple(pitches))  # (what refit_lattice starts from)
+    return out, lattice
+
+
+def refit_lattice(xy_mm: np.ndarray, assignments: pd.DataFrame, fit: LatticeFit,
+                  prior: LatticePrior | None = None) -> tuple[pd.DataFrame, LatticeFit]:
+    """:func:`fit_lattice` of points moved a little (the centres' lean taken off: hundredths of a mm) from those
+    `assignments` and `fit` (its result) were fitted to, from their labels: the placed dots keep their line, cell
+    and dot, the others their reason, and the last stages (the robust fit, the bent lattice, the strays, the
+    scattered lines) run on the moved points from the same seed rotation and pitches. Following the sheet again
+    (most of :func:`fit_lattice`'s cost) placed the same dots on 15 of the 17 DSBI pages it ran on, and 1 and 5
+    dots of 365 and 1154 otherwise (benchmarks/README.md, "Session 20, a DSBI page"). Raises as :func:`_finish`."""
+    prior = prior or LatticePrior()
+    pts = np.asarray(xy_mm, dtype=np.float64).reshape(-1, 2)
+    ok = (assignments["line"] >= 0).to_numpy()
+    dot = assignments["dot"].to_numpy()
+    labels = np.column_stack([assignments["line"], assignments["cell"], (dot - 1) // 3, (dot - 1) % 3]).astype(int)
+    labels[~ok] = -1
+    rotation_rad, pitches = fit.basis
+    out, lattice, _, _ = _finish(pts, labels, ok, assignments["reason"].to_numpy().copy(),
+                                 {"rotation_rad": rotation_rad}, pitches, prior, whole_sheet=False)
+    lattice.basis = fit.basis
     return out, lattice
 
 

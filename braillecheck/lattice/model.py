@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -48,6 +48,8 @@ class LatticeFit:
     undetermined: list = None
     model: str = "similarity"
     lines: list = None
+    #: the seed's rotation (rad) and pitches the fit's last stages started from (:func:`.fit.refit_lattice`)
+    basis: tuple = field(default=None, repr=False, compare=False)
 
     def ideal(self, line, cell, dot) -> np.ndarray:
         """Plane positions (mm) of lattice sites (line, cell 0-based; dot 1-6)."""

@@ -7,7 +7,7 @@ import numpy as np
 from ..errors import BrailleCheckError, InspectionFailed
 from ..geometry import rotation_2d
 from ..options import Orientation
-from .fit import fit_lattice, rigid_labels
+from .fit import fit_lattice, refit_lattice, rigid_labels
 from .model import LatticePrior
 
 #: the turned (90 deg) reading must score this much better than the sheet as it lies
@@ -101,6 +101,22 @@ def fit_oriented(xy_mm: np.ndarray, prior: LatticePrior | None = None, orientati
         xy = quarter_turn(xy_mm, k)
         out, fit = fit_lattice(xy, prior)
     return out, fit, xy, 90 * (k % 4), how
+
+
+def refit_oriented(xy_mm: np.ndarray, before: tuple, prior: LatticePrior | None = None,
+                   orientation: Orientation | str = "auto"):
+    """:func:`fit_oriented` of points moved a little from those `before` was fitted to (its assignments, fit,
+    turned points, rotation and how, as it returned them): the same turn, the lattice from the labels
+    (:func:`~.fit.refit_lattice`); :func:`fit_oriented` itself where that fails or `before`'s fit has no basis."""
+    assignments, fit, _, rotation_deg, how = before
+    if getattr(fit, "basis", None) is not None:
+        xy = quarter_turn(xy_mm, rotation_deg // 90)
+        try:
+            out, refit = refit_lattice(xy, assignments, fit, prior)
+            return out, refit, xy, rotation_deg, how
+        except BrailleCheckError:  # (InspectionFailed too: the whole fit, as before)
+            pass
+    return fit_oriented(xy_mm, prior, orientation)
 
 
 def patch_quality(xy_mm: np.ndarray, prior: LatticePrior | None, quarter_turns: int) -> float:
