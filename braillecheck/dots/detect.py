@@ -244,6 +244,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                                        later=radii_later, measure_psf=not scan and mode is not Mode.INK)
     if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
+        later["diameters"].begin()  # (measured from now on, beside the rest of the detection)
         share = edge_share = np.zeros(len(centres))
     else:
         share, edge_share = _clipped_notes(clipped, info, len(centres))
@@ -298,6 +299,14 @@ class LaterDiameters:
         self._lock = threading.Lock()
         self._done = None
         self.rows = None  # each detection's row of the refined dots (>= n_refined: not refined); set by detect_dots
+
+    def begin(self) -> None:
+        """Start :meth:`measure` in a thread of its own now (its first caller then waits for it, or takes its
+        result): a DSBI page's diameters, about 45 ms of CPU, run beside the detection's last steps (the rules of
+        what is not braille, the print, the light's elevation) instead of first in the centre noise's thread,
+        which the lattice's fit then waited for (benchmarks/README.md, "Session 20, a DSBI page")."""
+        if self._done is None:
+            Background(self.measure)
 
     def measure(self):
         """Measure the radii (once; a second call, from any thread, waits for the first and returns its result):
