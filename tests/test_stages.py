@@ -451,6 +451,41 @@ def test_diameters_measured_later_are_those_measured_in_turn(tmp_path, monkeypat
     assert np.nanmedian(d["diameter_mm"]) == pytest.approx(spec.dot_diameter_mm, abs=0.1)
 
 
+def test_later_diameters_begun_are_measured_once_in_their_own_thread_while_the_caller_goes_on():
+    # begin() starts the measurement at once, beside the caller (the detection's last steps): the caller is not
+    # held up by it, and the centre noise's thread, asking later, gets that one measurement's radii
+    import threading
+    import time
+
+    from braillecheck.dots.detect import LaterDiameters
+
+    ran, release = [], threading.Event()
+
+    def radii():
+        ran.append(threading.current_thread() is threading.main_thread())
+        release.wait(5)
+        return np.array([5.0, 6.0])
+
+    later = LaterDiameters(radii, {}, {}, 2, 10.0)
+    later.rows = np.array([0, 1])
+    t = time.perf_counter()
+    later.begin()
+    assert time.perf_counter() - t < 1.0  # (not waited for)
+    for _ in range(100):
+        if ran:
+            break
+        time.sleep(0.01)
+    assert ran == [False]  # begun at once, in another thread
+    got = {}
+    asker = threading.Thread(target=lambda: got.update(later.columns([1, 0])))
+    asker.start()
+    release.set()
+    asker.join(5)
+    assert np.array_equal(got["diameter_mm"], [1.2, 1.0])
+    later.begin()  # (measured already: nothing more)
+    assert ran == [False]
+
+
 def test_later_clipping_notes_go_where_they_were_inserted():
     # the clipping's notes and warning, filled in after other notes and warnings were added, stand where the
     # detection would have put them: "clipped" after the keys there were, its warning before the later ones
