@@ -24,8 +24,8 @@ from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evid
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray
 from .lattice import LatticePrior, fit_oriented
-from .lattice.orientation import refit_oriented
 from .lattice.curl import curl_message, unroll_side
+from .lattice.orientation import refit_oriented
 from .lazy_pandas import pd
 from .measure import KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value, parse_scale
