@@ -20,7 +20,7 @@ from .filters import sample_patches
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None, px_per_mm: float | None = None):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None, ceiling: float | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -48,6 +48,11 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     px_per_mm : float, optional
         The image's scale: with it each edge point is weighted by its inverse variance
         (:func:`edge_weights`); without, every ray alike.
+    ceiling : float, optional
+        The half-maximum edge points (the centre) are read on the profiles capped at this |contrast|
+        (:func:`clip_ceiling`: the level at which the brightest paper's highlights clip at the sensor's
+        white), so that every dot's highlight is cut alike; the radius's steepest descent reads the profiles
+        as sampled.
 
     Returns
     -------
@@ -83,6 +88,8 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
                                                             origin_px=origin_px)
             profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
         r_half, r_steep, has_edge, peak, slope = _ray_edges(profiles, rs, step, slopes=True)
+        if ceiling is not None:
+            r_half, _, has_edge, peak = _ray_edges(np.minimum(profiles, ceiling), rs, step)
         ok = has_edge & (peak > 0)
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
@@ -509,6 +516,45 @@ def _quadratic_terms(n: np.ndarray) -> np.ndarray:
     return np.column_stack([np.ones(len(n)), x, y, x * x, x * y, y * y])
 
 
+#: the sensor's white in the rectified image (float, 1.0 = white): a pixel this close to it is clipped (as
+#: dots.clipped's CLIP_WHITE_TOL)
+CEILING_WHITE_TOL = 1.5 / 255
+#: a highlight clipped at white is a ceiling for the centres only where white lies this far above its paper
+#: (|contrast| = white / paper - 1); below it the paper itself is near white (a hot spot, an over-exposed
+#: scan), where dots.clipped measures the blinded dots instead
+CEILING_MIN = 0.3
+#: fewest clipped pixels over CEILING_MIN for a ceiling (a few glints are no highlight)
+CEILING_MIN_PIXELS = 30
+#: the ceiling is this quantile of the clipped pixels' |contrast|: the brightest paper's (a low quantile, not
+#: the least: one noisy pixel does not set it)
+CEILING_QUANTILE = 0.05
+
+
+def clip_ceiling(abs_contrast: np.ndarray, image: np.ndarray | None) -> float | None:
+    """The |contrast| at which the dots' highlights clip on the sheet's brightest paper, or None (nothing clips,
+    or only on paper near white).
+
+    A pixel clipped at the sensor's white has |contrast| white / paper - 1 (`image` 1.0 at white): lower on
+    bright paper than on dim. Under a low light a bump's lit wall is two to three times as bright as its paper
+    (the wall faces the light, the paper takes it at a grazing angle), and where the light falls off across the
+    sheet (a lamp's gradient, a hot spot) the highlights clip on the bright part and not on the dim: the lit
+    side's half-maximum edge is read further out where the peak is cut lower, and the dots' centres lean
+    towards the light by an amount that changes over the sheet (capture_random seed 91, a 16.5 deg light
+    falling off 1.74:1: 0.045 % of scale along the light, rms 0.018 mm; with the exposure halved, nothing
+    clips and it is gone). Cut at the brightest paper's clipping level, every dot's highlight reads alike.
+    """
+    if image is None:
+        return None
+    clipped = image >= 1.0 - CEILING_WHITE_TOL
+    if clipped.shape != abs_contrast.shape or not clipped.any():
+        return None
+    level = abs_contrast[clipped]
+    level = level[level >= CEILING_MIN]
+    if len(level) < CEILING_MIN_PIXELS:
+        return None
+    return float(np.quantile(level, CEILING_QUANTILE))
+
+
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
@@ -581,8 +627,9 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     signed = None
     if pits is not None and pits.any():
         signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
+    ceiling = clip_ceiling(abs_raw, None if image is None else image[y0:y1, x0:x1])
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm)
+                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, ceiling=ceiling)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
