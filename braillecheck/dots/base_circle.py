@@ -20,7 +20,7 @@ from .filters import sample_patches
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None, px_per_mm: float | None = None, ceiling: float | None = None):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None, capped: np.ndarray | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -48,11 +48,11 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     px_per_mm : float, optional
         The image's scale: with it each edge point is weighted by its inverse variance
         (:func:`edge_weights`); without, every ray alike.
-    ceiling : float, optional
-        The half-maximum edge points (the centre) are read on the profiles capped at this |contrast|
-        (:func:`clip_ceiling`: the level at which the brightest paper's highlights clip at the sensor's
-        white), so that every dot's highlight is cut alike; the radius's steepest descent reads the profiles
-        as sampled.
+    capped : numpy.ndarray, optional
+        `contrast_abs` with the bright side's contrast capped (:func:`clip_ceiling`: at the level where the
+        brightest paper's highlights clip at the sensor's white), on the same window: the half-maximum edge
+        points, and the centre, are read on it, so that every dot's highlight is cut alike; the radius is
+        read as without it.
 
     Returns
     -------
@@ -88,12 +88,12 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
                                                             origin_px=origin_px)
             profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
         r_half, r_steep, has_edge, peak, slope = _ray_edges(profiles, rs, step, slopes=True)
-        if ceiling is not None:
-            r_half, _, has_edge, peak = _ray_edges(np.minimum(profiles, ceiling), rs, step)
         ok = has_edge & (peak > 0)
+        ok_rays = np.ones(ok.shape, bool)
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
-            ok &= cosang < np.cos(np.radians(shadow_half_angle_deg))
+            ok_rays = cosang < np.cos(np.radians(shadow_half_angle_deg))
+            ok &= ok_rays
         # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
         # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
         # steepest descent (unbiased by blur), as the median over the rays that agree with the circle (the
@@ -112,6 +112,13 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
             warnings.simplefilter("ignore", RuntimeWarning)
             correction = np.nanmedian(np.where(agree.any(1)[:, None], shift, 0.0), axis=1)
         rr = rr + np.where(np.isfinite(correction), correction, 0.0)
+        if capped is not None:  # the centre from the capped profiles' edge points; the radius as read
+            cp = sample_patches(capped, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
+            cp[:, :, :inner] = 0
+            if pits is not None:
+                cp = outer_lobes(cp, rs, radius_px, pits, sg)
+            fitted = _capped_centres(cp, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope,
+                                     pits, fitted)
         good = np.isfinite(rr)
         centres[good] = fitted[good]
         radii = rr
@@ -119,6 +126,20 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     if widths:
         return centres, radii, inliers, np.where(agree, _edge_widths(profiles, rs, step), np.nan)
     return centres, radii, inliers
+
+
+def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope, pits, fitted):
+    """The circles' centres (N, 2) from the half-maximum edge points of the `capped` profiles (as :func:`ray_circles`
+    fits them, weighted where `px_per_mm` is given); `fitted` where such a fit fails."""
+    r_half, _, has_edge, peak = _ray_edges(capped, rs, step)
+    ok = has_edge & (peak > 0) & ok_rays
+    ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
+    ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
+    got, rr, _ = robust_circles(ex, ey, ok)
+    if px_per_mm is not None:
+        off = np.hypot(ex - got[:, 0:1], ey - got[:, 1:2]) - rr[:, None]
+        got, rr, _ = robust_circles(ex, ey, ok, edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits))
+    return np.where(np.isfinite(rr)[:, None] & np.isfinite(got), got, fitted)
 
 
 #: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast: the
@@ -530,11 +551,11 @@ CEILING_MIN_PIXELS = 30
 CEILING_QUANTILE = 0.05
 
 
-def clip_ceiling(abs_contrast: np.ndarray, image: np.ndarray | None) -> float | None:
-    """The |contrast| at which the dots' highlights clip on the sheet's brightest paper, or None (nothing clips,
+def clip_ceiling(contrast: np.ndarray, image: np.ndarray | None) -> float | None:
+    """The contrast at which the dots' highlights clip on the sheet's brightest paper, or None (nothing clips,
     or only on paper near white).
 
-    A pixel clipped at the sensor's white has |contrast| white / paper - 1 (`image` 1.0 at white): lower on
+    A pixel clipped at the sensor's white has contrast white / paper - 1 (`image` 1.0 at white): lower on
     bright paper than on dim. Under a low light a bump's lit wall is two to three times as bright as its paper
     (the wall faces the light, the paper takes it at a grazing angle), and where the light falls off across the
     sheet (a lamp's gradient, a hot spot) the highlights clip on the bright part and not on the dim: the lit
@@ -546,9 +567,9 @@ def clip_ceiling(abs_contrast: np.ndarray, image: np.ndarray | None) -> float | 
     if image is None:
         return None
     clipped = image >= 1.0 - CEILING_WHITE_TOL
-    if clipped.shape != abs_contrast.shape or not clipped.any():
+    if clipped.shape != contrast.shape or not clipped.any():
         return None
-    level = abs_contrast[clipped]
+    level = contrast[clipped]
     level = level[level >= CEILING_MIN]
     if len(level) < CEILING_MIN_PIXELS:
         return None
@@ -627,9 +648,12 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     signed = None
     if pits is not None and pits.any():
         signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
-    ceiling = clip_ceiling(abs_raw, None if image is None else image[y0:y1, x0:x1])
+    ceiling = clip_ceiling(contrast[y0:y1, x0:x1], None if image is None else image[y0:y1, x0:x1])
+    capped = None
+    if ceiling is not None:  # white clips the bright side only: a shadow's contrast is not capped
+        capped = cv2.GaussianBlur(np.abs(np.minimum(contrast[y0:y1, x0:x1], ceiling)), (0, 0), max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, ceiling=ceiling)
+                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
