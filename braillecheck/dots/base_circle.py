@@ -651,7 +651,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     ceiling = clip_ceiling(contrast[y0:y1, x0:x1], None if image is None else image[y0:y1, x0:x1])
     capped = None
     if ceiling is not None:  # white clips the bright side only: a shadow's contrast is not capped
-        capped = cv2.GaussianBlur(np.abs(np.minimum(contrast[y0:y1, x0:x1], ceiling)), (0, 0), max(0.5, 0.04 * px_per_mm))
+        capped = cv2.GaussianBlur(np.abs(np.minimum(contrast[y0:y1, x0:x1], ceiling)), (0, 0),
+                                  max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
                                    origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
