@@ -30,7 +30,7 @@ def test_a_low_light_falling_off_across_the_sheet_gives_no_scale_along_it():
     paper's brightness and more, clip at white on the bright part (0.56 % of the pixels) and not on the dim.
     Before the ceiling the lit side's edge read further out where the peak was cut lower: the centres leaned
     towards the light by 0.046 % of their distance along it (rms 0.0105 mm, an anisotropic scale the pitches'
-    tolerances hide, a layout does not); now under 0.025 % and rms 0.0068."""
+    tolerances hide, a layout does not); now under 0.025 % and rms under 0.0085 mm."""
     scene = SC.render_condition(SC.NOMINAL.replace(name="low_gradient", light_elevation_deg=17.0, gradient=1.8),
                                 seed=3)
     assert 0.002 < (scene.image >= 255).mean() < 0.02  # the highlights clip, not the paper
