@@ -84,23 +84,20 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     # isolated downstream: no other bump's base within the profile's corridor (its length, a base's width either
     # side; a pit casts no shadow on the paper, and on interpoint sheets under a grazing light the pits' detections
     # crowd every corridor)
-    tree = cKDTree(centres_px[bumps])
-    bump_xy = centres_px[bumps]
     idx = np.flatnonzero(bumps)
-    idx = idx[np.argsort(-strength[idx])]
-    chosen = []
-    for i in idx:
-        near = tree.query_ball_point(centres_px[i], reach_px + 2 * a_px)
-        v = bump_xy[near] - centres_px[i]
-        v = v[np.hypot(v[:, 0], v[:, 1]) > 1e-9]
-        if len(v):
-            along = v @ u
-            across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
-            if np.any((along > -a_px) & (along < reach_px + a_px) & (across < 2.2 * a_px)):
-                continue
-        chosen.append(i)
-        if len(chosen) >= MAX_DOTS:
-            break
+    bump_xy = centres_px[idx]
+    # every pair of bumps within the corridor's reach, each way round: bump a is not isolated where b lies in its
+    # corridor (a bump at the same point is none)
+    pairs = cKDTree(bump_xy).query_pairs(reach_px + 2 * a_px, output_type="ndarray")
+    a, b = np.concatenate([pairs[:, 0], pairs[:, 1]]), np.concatenate([pairs[:, 1], pairs[:, 0]])
+    v = bump_xy[b] - bump_xy[a]
+    along = v @ u
+    across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
+    blocked = (np.hypot(v[:, 0], v[:, 1]) > 1e-9) & (along > -a_px) & (along < reach_px + a_px) & (across < 2.2 * a_px)
+    isolated = np.ones(len(idx), bool)
+    isolated[a[blocked]] = False
+    order = np.argsort(-strength[idx])
+    chosen = idx[order[isolated[order]]][:MAX_DOTS].tolist()
     if len(chosen) < MIN_DOTS:
         return None
     step = 0.5  # px
@@ -112,21 +109,22 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
     prof = map_coordinates(img, [ys.ravel(), xs.ravel()], order=1, mode="nearest").reshape(xs.shape)
     inside = map_coordinates(usable.astype(np.float32), [ys.ravel(), xs.ravel()], order=0,
                              mode="constant").reshape(xs.shape) > 0.5
-    lengths = []
+    # per profile that stays on the sheet (one leaving it reads its edge's shadow, the table), all at once: the
+    # paper's level (the 90th percentile beyond the base), the shadow's (the darkest within 0.5 mm of the base),
+    # and where the profile climbs back half-way from the darkest there
     base = s >= a_px
-    for p, ok in zip(prof, inside):
-        if not ok.all():
-            continue  # the profile leaves the sheet (its edge's shadow, the table)
-        paper = float(np.percentile(p[base], 90))
-        dark = float(p[base][: max(2, int(round(0.5 * px_per_mm / step)))].min())
-        if not paper > 0 or (paper - dark) < 0.15 * paper:  # no shadow to speak of (a steep light)
-            lengths.append(a_px)
-            continue
-        half = (paper + dark) / 2
-        first = int(np.argmax(base))
-        start = first + int(np.argmin(p[first: first + max(2, int(round(0.5 * px_per_mm / step)))]))
-        above = np.flatnonzero(p[start:] >= half)
-        lengths.append(s[start + above[0]] if len(above) else s[-1])
+    first = int(np.argmax(base))
+    near = max(2, int(round(0.5 * px_per_mm / step)))
+    prof = prof[inside.all(axis=1)]
+    beyond = prof[:, base]
+    paper = np.percentile(beyond, 90, axis=1).astype(np.float64)
+    dark = beyond[:, :near].min(axis=1).astype(np.float64)
+    # no shadow to speak of (a steep light): the base's radius
+    flat = ~(paper > 0) | ((paper - dark) < 0.15 * paper)
+    start = first + np.argmin(prof[:, first: first + near], axis=1)
+    above = (prof >= ((paper + dark) / 2)[:, None]) & (np.arange(len(s))[None, :] >= start[:, None])
+    climbed = above.any(axis=1)
+    lengths = np.where(flat, a_px, np.where(climbed, s[np.argmax(above, axis=1)], s[-1])).tolist()
     if len(lengths) < MIN_DOTS:
         return None
     L = float(np.median(lengths)) / px_per_mm
