@@ -41,9 +41,28 @@ def lattice_residuals(line, cell, dot, xy_mm: np.ndarray) -> np.ndarray:
     indices: it follows the pitches, a turned, tilted or curled sheet, and leaves the dot's own
     error (less a little of its neighbours').
     """
+    nb, A, inverse = _neighbour_maps(line, cell, dot)
+    Atb = np.einsum("nki,nkd->nid", A, xy_mm[nb])
+    sol = inverse @ Atb  # neighbours on one line only: the min-norm fit
+    return xy_mm - sol[:, 0, :]
+
+
+#: the last labels' neighbour maps (:func:`_neighbour_maps`): the blend and the lean ask for the same dots' two to
+#: three times in a row
+_MAPS: dict = {}
+
+
+def _neighbour_maps(line, cell, dot):
+    """:func:`lattice_residuals`' maps, which depend on the labels only: each dot's NEIGHBOURS nearest lattice
+    neighbours (N, K), their indices relative to the dot's (N, K, 5) and the pseudo-inverse of their normal matrix
+    (N, 5, 5); the last labels' kept (the same arrays, computed once)."""
     from scipy.spatial import cKDTree
 
     line, cell, dot = (np.asarray(a, int) for a in (line, cell, dot))
+    key = (len(line), line.tobytes(), cell.tobytes(), dot.tobytes())
+    got = _MAPS.get("maps")
+    if got is not None and got[0] == key:
+        return got[1]
     col, row = (dot - 1) // 3, (dot - 1) % 3
     idx = np.column_stack([np.ones(len(line)), line, row, cell, col]).astype(float)
     nominal = np.column_stack([cell * 6.0 + col * 2.5, line * 10.0 + row * 2.5])  # only to find neighbours
@@ -53,9 +72,9 @@ def lattice_residuals(line, cell, dot, xy_mm: np.ndarray) -> np.ndarray:
     A = idx[nb] - idx[:, None, :]  # (N, K, 5): the dot's own indices at 0
     A[..., 0] = 1.0
     AtA = np.einsum("nki,nkj->nij", A, A)
-    Atb = np.einsum("nki,nkd->nid", A, xy_mm[nb])
-    sol = np.linalg.pinv(AtA) @ Atb  # neighbours on one line only: the min-norm fit
-    return xy_mm - sol[:, 0, :]
+    maps = (nb, A, np.linalg.pinv(AtA))
+    _MAPS["maps"] = (key, maps)
+    return maps
 
 
 def _robust_slope(a: np.ndarray, y: np.ndarray) -> tuple[float, float]:
