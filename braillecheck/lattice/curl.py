@@ -84,6 +84,13 @@ MIN_SCATTER_DOTS = 8
 #: the lattice's parameters per coordinate (an origin and four steps): its residuals are that many short of the
 #: dots' own scatter, which the warning's comparison with :data:`WEAK_MM` puts back (sqrt(N / (N - 5)))
 LATTICE_PARAMS = 5
+#: a curl is sought only where a smooth field of displacements, the lattice plus the plane's quadratic and cubic terms
+#: (what a cylinder's parallax and arc are to within a few per cent on the text), takes at least this share off the
+#: flat lattice's robust residual: a cylinder takes no more off than that field (capture matrix and curled scenes,
+#: radius 150-1000 mm: the field's share 0.04-0.11 against the cylinder's 0.03-0.11; flat sheets 0.95-1.01), and
+#: is taken only where it takes :data:`GAIN` off; a flat sheet then skips the surface's search and least squares
+#: (the 3 MP camera view's 25 ms of main-thread CPU; benchmarks/README.md, session 20)
+SMOOTH_SHARE = 0.4
 #: the lean term's bound (mm of lean along the light per unit of magnification; capture_random's curled
 #: tuning seeds: -0.85 to +0.41): a lean larger than a dot's diameter per unit is no dot's
 MAX_LEAN_MM = 1.5
@@ -121,6 +128,9 @@ class CurlFit:
     #: the fitted lean along the light (mm per unit of magnification) and the light's unit vector on the plane
     lean_mm: float = 0.0
     light_unit: np.ndarray = field(default=None, repr=False)
+    #: the surface was searched (False: no smooth field took :data:`SMOOTH_SHARE` off the flat
+    #: lattice's residual: no cylinder could, and the sag is not measured)
+    fitted: bool = True
 
     @property
     def radius_mm(self) -> float:
@@ -132,7 +142,7 @@ class CurlFit:
         return {"found": bool(self.found), "radius_mm": round(self.radius_mm, 1) if self.found else None,
                 "axis_deg": round(axis_deg, 2) if self.found else None,
                 "contact_offset_mm": round(float(self.a0_mm), 2) if self.found else None,
-                "sag_mm": round(float(self.sag_mm), 3), "residual_flat_mm": round(float(self.residual_flat_mm), 4),
+                "sag_mm": round(float(self.sag_mm), 3) if self.fitted else None, "residual_flat_mm": round(float(self.residual_flat_mm), 4),
                 "residual_curl_mm": round(float(self.residual_curl_mm), 4), "dots": int(self.n_dots),
                 "lean_mm_per_magnification": round(float(self.lean_mm), 3) if self.found else None,
                 "warning": self.warning}
@@ -228,6 +238,15 @@ def _lattice_residuals(U: np.ndarray, A: np.ndarray, iterations: int = 4) -> np.
     return r
 
 
+def smooth_residual_mm(P: np.ndarray, A: np.ndarray, mid: np.ndarray, half: float) -> float:
+    """The robust residual (mm, as :func:`fit_curl`'s flat one) of the plane points `P` (N, 2) about the lattice of
+    design `A` plus a smooth field of displacements: the quadratic and cubic terms of the plane's coordinates
+    (centred on `mid`, in units of `half`) for each coordinate (:data:`SMOOTH_SHARE`)."""
+    x, y = ((P - mid) / half).T
+    field = np.stack([x * x, x * y, y * y, x ** 3, x * x * y, x * y * y, y ** 3], 1)
+    return _robust_scale(np.hypot(*_lattice_residuals(P, np.hstack([A, field])).T))
+
+
 def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, rotation_deg: float | None = None,
              light_unit=None) -> CurlFit:
     """Fit the sheet's surface as a cylinder to its placed dots (see the module's docstring).
@@ -264,6 +283,10 @@ def fit_curl(plane_xy_mm: np.ndarray, line, cell, dot, centre_mm: np.ndarray, ro
         return out
     mid = np.median(P, 0)
     half = max(float(np.ptp(P, 0).max()) / 2, 1.0)
+    if smooth_residual_mm(P, A, mid, half) > (1 - SMOOTH_SHARE) * flat:  # flat: no cylinder can take GAIN off
+        out.fitted = False
+        out.warning = _scatter_warning(flat, len(P), float("nan"))
+        return out
 
     # the contact line is given relative to the dots' middle, and
     # every residual is divided by the lattice's scale against the flat lattice's: a surface that
