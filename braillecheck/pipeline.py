@@ -3,6 +3,7 @@ measurements -> violations. Returns pandas DataFrames; nothing is written here."
 
 from __future__ import annotations
 
+import collections
 import copy
 import dataclasses
 import functools
@@ -1031,8 +1032,11 @@ class Inspector:
                     "std_mm": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
                     "min_mm": float(v.min()), "max_mm": float(v.max())}
 
-        by_kind = {k: int((viol["kind"] == k).sum()) for k in KINDS + CONTENT_KINDS}
-        assigned = dots[dots["line"] >= 0]
+        kinds = collections.Counter(viol["kind"].tolist())  # (the counts without a pandas comparison per kind)
+        by_kind = {k: int(kinds[k]) for k in KINDS + CONTENT_KINDS}
+        on = (dots["line"] >= 0).to_numpy()
+        cells = set(zip(dots["side"].to_numpy()[on].tolist(), dots["line"].to_numpy()[on].tolist(),
+                        dots["cell"].to_numpy()[on].tolist()))
         summary = {
             "sheet": name,
             "standard": self.profile.name,
@@ -1044,8 +1048,8 @@ class Inspector:
             "counts": {
                 "dots": int(len(dots)),
                 "unassigned_dots": int((dots["line"] < 0).sum()),
-                "cells": int(assigned.groupby(["side", "line", "cell"]).ngroups) if len(assigned) else 0,
-                "lines": int(assigned.groupby(["side", "line"]).ngroups) if len(assigned) else 0,
+                "cells": len(cells),
+                "lines": len({c[:2] for c in cells}),
                 "measurements": int(len(meas)),
                 "violations": int(len(viol)),
                 "violations_by_kind": by_kind,
