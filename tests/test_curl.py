@@ -290,3 +290,31 @@ def test_the_centres_lean_with_the_magnification_is_fitted_not_taken_for_height(
     drifted = td[["x_mm", "y_mm"]].to_numpy()
     assert cd.found and abs(cd.radius_mm - 300) < 0.005 * 300, cd.as_dict()
     assert _rigid_rms(cd.unroll(pd_), truth) > 0.9 * _rigid_rms(drifted, truth) > 0.02
+
+
+def test_a_flat_sheet_skips_the_surface_search_and_a_curled_one_does_not(monkeypatch):
+    """The surface is searched (18 starts, least squares) only where a smooth field takes SMOOTH_SHARE off the flat
+    lattice's residual (session 20, #17): on the flat nominal sheet (and one with a drifting pitch, which the field
+    takes but no cylinder explains) no least squares runs and the sag is not measured; the curled sheets are
+    searched and found as before."""
+    calls = []
+    real = CU.least_squares
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(CU, "least_squares", counted)
+    for drift in (0.0, 0.01):
+        t, plane, centre = _seen("nominal", drift_per_cell_mm=drift)
+        cf = CU.fit_curl(plane, t["line"], t["cell"], t["dot"], centre)
+        assert not cf.found
+        if drift == 0.0:  # the field takes nothing off the dots' noise: no search
+            assert not calls and not cf.fitted and cf.as_dict()["sag_mm"] is None and cf.warning is None, cf.as_dict()
+        else:  # the drift is smooth: searched, and no cylinder taken for it
+            assert calls and cf.fitted
+    for name, radius in (("curl_150", 150.0), ("curl_300", 300.0)):
+        calls.clear()
+        t, plane, centre = _seen(name)
+        cf = CU.fit_curl(plane, t["line"], t["cell"], t["dot"], centre)
+        assert calls and cf.fitted and cf.found and abs(cf.radius_mm - radius) < 0.01 * radius, cf.as_dict()

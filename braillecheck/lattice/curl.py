@@ -36,7 +36,10 @@ positions are the leaned-back ones'. The term's shape is fixed by the cylinder a
 cylinder's own terms (the height's parallax along and across the axis, the arc) still fix the radius;
 with the light across the axis a cell pitch drifting along the lines has the lean's shape too, and 95 %
 of such a drift stays in the positions (93 % without the term; ``tests/test_curl.py``). It is fitted only
-on a sheet found curled without it (flat sheets run the 3-parameter fit alone).
+on a sheet found curled without it (flat sheets run the 3-parameter fit alone). The surface is searched only
+where a smooth field of displacements (the plane's quadratic and cubic terms beside the lattice) takes
+:data:`SMOOTH_SHARE` off the flat lattice's residual: where none does, no cylinder can take :data:`GAIN` off, and a
+flat sheet costs one more linear fit instead of the search (its ``sag_mm`` is then not measured: None).
 
 A curl is taken when it lowers the lattice's robust residual by :data:`GAIN` and by
 :data:`MIN_GAIN_MM` and lifts the sheet by :data:`MIN_SAG_MM` or more over the dots; the line of
