@@ -145,7 +145,8 @@ class CurlFit:
         return {"found": bool(self.found), "radius_mm": round(self.radius_mm, 1) if self.found else None,
                 "axis_deg": round(axis_deg, 2) if self.found else None,
                 "contact_offset_mm": round(float(self.a0_mm), 2) if self.found else None,
-                "sag_mm": round(float(self.sag_mm), 3) if self.fitted else None, "residual_flat_mm": round(float(self.residual_flat_mm), 4),
+                "sag_mm": round(float(self.sag_mm), 3) if self.fitted else None,
+                "residual_flat_mm": round(float(self.residual_flat_mm), 4),
                 "residual_curl_mm": round(float(self.residual_curl_mm), 4), "dots": int(self.n_dots),
                 "lean_mm_per_magnification": round(float(self.lean_mm), 3) if self.found else None,
                 "warning": self.warning}
