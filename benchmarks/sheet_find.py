@@ -12,8 +12,8 @@ mask that is not paper (off), whether a sheet was found, and the finder's CPU ti
 a few runs). A scene fails when its IoU is under 0.9. ``--desks`` adds capture_random's draw in colour
 on the desks users have (``desk_condition``), the finder given the view's colour as the inspection gives
 it (``--grey``: without it, as for a grey photo); a view the finder is unsure of (``Sheet.warning``) is
-marked. ``--background KIND`` keeps the capture_random
-seeds whose background is KIND; ``--cache DIR`` keeps each rectified view and its truth there (an
+marked, and so is one where it says a second sheet (``Sheet.second``). ``--background KIND`` keeps the
+capture_random seeds whose background is KIND; ``--cache DIR`` keeps each rectified view and its truth there (an
 .npz per scene, read back on the next run: before/after comparisons of the finder without rendering).
 """
 
@@ -84,7 +84,7 @@ def score(name: str, cond, view, repeat: int = 3, grey: bool = False) -> dict:
     return dict(name=name, px_per_mm=s, mpx=rect.size / 1e6, truth_share=truth.sum() / valid.sum(),
                 found=sheet.found, share=sheet.share, iou=inter / max(union, 1),
                 off=int((m & ~truth).sum()) / max(int(m.sum()), 1), cpu_ms=cpu_ms,
-                bg=cond.background, tint=cond.tint, place=cond.place, warning=sheet.warning)
+                bg=cond.background, tint=cond.tint, place=cond.place, warning=sheet.warning, second=sheet.second)
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -123,6 +123,7 @@ def main(argv=None) -> int:
         rows.append(r)
         flag = "" if r["iou"] >= MIN_IOU else "  FAIL" + ("" if r["found"] else " (not found)")
         flag += "  (unsure: warned)" if r["warning"] else ""
+        flag += "  (a second sheet said)" if r["second"] else ""
         print(f"{name:<22} {r['bg']:<6} {r['tint']:<6} {r['place']:<6} {r['px_per_mm']:5.2f} {r['mpx']:4.1f} "
               f"{r['truth_share']:6.3f} {r['share']:6.3f} {r['iou']:6.3f} {r['off']:6.3f} {r['cpu_ms']:6.1f}{flag}",
               flush=True)
@@ -133,7 +134,8 @@ def main(argv=None) -> int:
               f"{np.median([r['cpu_ms'] for r in rows]):.1f} ms; unsure (warned) "
               f"{sum(bool(r['warning']) for r in rows)}, "
               f"of those under {MIN_IOU}: {sum(bool(r['warning']) and r['iou'] < MIN_IOU for r in rows)}; "
-              f"under {MIN_IOU} without a warning: {sum(not r['warning'] and r['iou'] < MIN_IOU for r in rows)}")
+              f"under {MIN_IOU} without a warning: {sum(not r['warning'] and r['iou'] < MIN_IOU for r in rows)}; "
+              f"a second sheet said: {sum(bool(r['second']) for r in rows)}")
     return 0
 
 

@@ -135,6 +135,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                sizes_measured=(res.summary.get("scale") or {}).get("mode") != "auto",
                # --expect: the job's dots beyond the view's edge, not checked (said on the line)
                unchecked_dots=int(((res.summary.get("content") or {}).get("outside_view") or {}).get("dots", 0)),
+               # without --expect: the braille runs to the image's edge, the rest of the page not inspected (said too)
+               edge_lines=_edge_lines(res.summary),
                identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
@@ -313,6 +315,17 @@ def _remove_partials(out: Path, ids) -> None:
             shutil.rmtree(p, ignore_errors=True)
 
 
+def _edge_lines(summary: dict) -> str:
+    """The PASS/FAIL line's words for braille that runs to the image's edge (``detection.edge_cut``), '' if none."""
+    cut = (summary.get("detection") or {}).get("edge_cut") or {}
+    if not cut:
+        return ""
+    from .pipeline import _ranges
+
+    lines = sorted({n for c in cut.values() for n in c["lines"]})
+    return "text runs beyond the image's edge" + (f" (lines {_ranges(lines)})" if lines else "")
+
+
 def _fmt_line(rec: dict) -> str:
     t = f"{rec.get('seconds', 0):.1f} s"
     if rec["state"] == "error":
@@ -321,6 +334,8 @@ def _fmt_line(rec: dict) -> str:
     relative = ", relative: sizes not measured" if rec.get("sizes_measured") is False else ""
     if rec.get("unchecked_dots"):  # nor a PASS of the part of the job the view did not hold
         relative += f", {rec['unchecked_dots']} of the job's dots not inspected (see the warning): not checked"
+    elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
+        relative += f", {rec['edge_lines']} (see the warning): not inspected"
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
             f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
 

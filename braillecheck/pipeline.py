@@ -558,6 +558,12 @@ class Inspector:
                 "sheet finder: something over the paper there, a finger, a clip, a shadow, a stain): the dots there "
                 "are not inspected nor reported missing; take it away and photograph the sheet again (--expect counts "
                 "the job's dots there)")
+        if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
+            for side in fits:
+                cut = runs_to_edge(dots[dots["side"] == side], valid, self.profile, rectifier.px_per_mm, rect)
+                if cut:
+                    info.setdefault("edge_cut", {})[side] = cut
+                    info.setdefault("warnings", []).append(edge_warning(cut, side if self.side == "both" else ""))
         unsure = info.pop("sheet_unsure", None)
         if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
             off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
@@ -986,24 +992,14 @@ class Inspector:
         import cv2
 
         p = self.profile
-        a = side_dots[side_dots["line"] >= 0]
-        if len(a) < 12:  # too few to place a site: every site counts as seen (as before)
+        model = site_model(side_dots, p)
+        if model is None:  # too few to place a site: every site counts as seen (as before)
             return None
+        nominal, coef = model
         k = max(1, int(round(p.dot_diameter_mm.nominal * px_per_mm)))
         disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * k + 1,) * 2)
         inspected_raw = inspected
         inspected = cv2.erode(inspected.astype(np.uint8), disc, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
-
-        def nominal(line, cell, dot):
-            line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
-            u = cell * p.cell_pitch_mm.nominal + (dot - 1) // 3 * p.dot_pitch_mm.nominal
-            v = line * p.line_pitch_mm.nominal + (dot - 1) % 3 * p.dot_pitch_mm.nominal
-            return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
-
-        basis = nominal(a["line"], a["cell"], a["dot"])
-        if len(a) < 30:
-            basis = basis[:, :3]
-        coef, *_ = np.linalg.lstsq(basis, a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64), rcond=None)
         h, w = inspected.shape
 
         def seen(line, cell, dot):
@@ -1121,6 +1117,141 @@ def _low_clause(info: dict) -> str:
     return (f"; the light is too low (~{low['elevation_deg']:.0f} deg above the paper, from the shadows beside the "
             f"dots: {low['shadow_mm']:.1f} mm): shadows reach the next dot and hide which side the dots are on; "
             f"{RAISE}")
+
+
+def site_model(side_dots: pd.DataFrame, p, linear: bool = False):
+    """(``nominal(line, cell, dot)``, ``coef``): a lattice site's rectified pixel is ``nominal(...) @ coef``, a
+    quadratic map from the standard `p`'s nominal lattice fitted to the side's placed dots (it follows a tilt or a curl
+    over the sheet); None with fewer than 12 placed dots (linear under 30, or `linear`: a site beyond the text, where
+    the quadratic terms extrapolate: a whole scan's next cell was put 1.8 mm off)."""
+    a = side_dots[side_dots["line"] >= 0]
+    if len(a) < 12:
+        return None
+
+    def nominal(line, cell, dot):
+        line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
+        u = cell * p.cell_pitch_mm.nominal + (dot - 1) // 3 * p.dot_pitch_mm.nominal
+        v = line * p.line_pitch_mm.nominal + (dot - 1) % 3 * p.dot_pitch_mm.nominal
+        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
+
+    basis = nominal(a["line"], a["cell"], a["dot"])
+    if len(a) < 30 or linear:
+        basis = basis[:, :3]
+    coef, *_ = np.linalg.lstsq(basis, a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64), rcond=None)
+    return nominal, coef
+
+
+def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float,
+                 image: np.ndarray | None = None) -> dict | None:
+    """Where the braille runs to the image's edge (a page larger than the scanner's bed, a sheet the frame cuts).
+
+    A placed cell's own lattice sites beyond `frame`'s edge (the rectified pixels with data) or within a nominal dot
+    diameter of it, where no dot could be found whole: the cell is cut through. The next cell after a line's last
+    (before its first) and the line after the last (before the first) read, where the edge cuts through their sites
+    and dots show there (`image`, the rectified view: at the sites within :data:`EDGE_DOT_MM` of the edge the
+    brightness varies :data:`EDGE_DOT_RATIO` times as much as between the cells, at :data:`EDGE_DOT_SHARE` of them:
+    the cut dots' shading). Text that ends a cell's or a line's gap from the edge is not told from text cut in that
+    gap (a whole page's text can end there: DSBI's pages, 8 mm from the scan's edge): that is not said.
+
+    Returns ``{"lines": the placed lines (1-based) that run on beyond the edge, "before"/"after": whether a line
+    before the first or after the last placed one lies there, "sites": how many sites}``, or None."""
+    import cv2
+
+    model = site_model(side_dots, p, linear=True)
+    if model is None:
+        return None
+    nominal, coef = model
+    a = side_dots[side_dots["line"] >= 0]
+    cells = a[["line", "cell"]].drop_duplicates().to_numpy(np.int64)
+    h, w = frame.shape
+    edge_px = cv2.distanceTransform(np.pad(frame.astype(np.uint8), 1), cv2.DIST_L2, 3)[1:-1, 1:-1]
+
+    def at_edge(line, cell, dot, reach_px):
+        xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
+        inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
+        near = ~inside
+        near[inside] = edge_px[xy[inside, 1], xy[inside, 0]] < reach_px
+        return near, xy, inside
+
+    def sites(line, cell):
+        return np.repeat(line, 6), np.repeat(cell, 6), np.tile(np.arange(1, 7), len(line))
+
+    line, cell, dot = sites(cells[:, 0], cells[:, 1])
+    beyond, _, _ = at_edge(line, cell, dot, p.dot_diameter_mm.nominal * px_per_mm)
+    lines = {int(v) for v in line[beyond]}
+    n_sites = int(beyond.sum())
+    first, last = int(cells[:, 0].min()), int(cells[:, 0].max())
+    if image is not None:  # the next cell and the next line: cut dots at the edge
+        ends = pd.DataFrame(cells, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+        at_ends = ends.index.to_numpy()
+        groups = [(at_ends, ends["max"].to_numpy() + 1), (at_ends, ends["min"].to_numpy() - 1)]
+        for end, step in ((first, -1), (last, 1)):
+            cols = np.unique(cells[cells[:, 0] == end, 1])
+            groups.append((np.full(len(cols), end + step), cols))
+        for g_line, g_cell in groups:
+            shown = _dots_at_edge(*sites(g_line, g_cell), at_edge, image, p, px_per_mm)
+            lines |= shown
+            n_sites += 6 * len(shown)
+    if not lines:
+        return None
+    lines = sorted(lines)
+    return {"lines": [v + 1 for v in lines if first <= v <= last], "before": lines[0] < first,
+            "after": lines[-1] > last, "sites": n_sites}
+
+
+#: a site of the line beyond the first or the last one read whose centre lies this near the image's edge, or beyond it
+#: by less than a dot's radius, shows part of its dot there (:func:`runs_to_edge`), mm
+EDGE_DOT_MM = 1.5
+#: ... its brightness varies this many times as much (the standard deviation over the dot's disc within the image)
+#: as at the places between the cells on its row
+EDGE_DOT_RATIO = 2.0
+#: ... at this share of those sites at least (a line's dots fill a third to a half of its sites), and at 3 of them
+EDGE_DOT_SHARE = 0.2
+
+
+def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float) -> set:
+    """The lines of the sites (`line`, `cell`, `dot`: not read) that the image's edge cuts through where dots show
+    there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`, :data:`EDGE_DOT_SHARE`); an empty set if none."""
+    r = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
+    near, xy, inside = at_edge(line, cell, dot, EDGE_DOT_MM * px_per_mm)
+    h, w = image.shape
+    # (beyond the edge by less than a dot's radius: part of its disc lies inside)
+    close = near & (np.minimum.reduce([xy[:, 0] + r, w - 1 - xy[:, 0] + r, xy[:, 1] + r, h - 1 - xy[:, 1] + r]) >= 0)
+    if close.sum() < 3:
+        return set()
+
+    def spread(xy):
+        out = np.full(len(xy), np.nan)
+        for i, (x, y) in enumerate(xy):
+            patch = image[max(0, y - r):min(h, y + r + 1), max(0, x - r):min(w, x + r + 1)]
+            if patch.size >= 2 * (2 * r + 1):  # (two columns or rows of the dot's box within the image at least)
+                out[i] = float(np.std(patch))
+        return out
+
+    # (the places midway between a site's cell and the next along its row, and the one before, where no dot is)
+    row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
+    gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
+    at = spread(xy[close])
+    base = float(np.nanmedian(gaps)) if np.isfinite(gaps).any() else 0.0
+    strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
+    if base <= 0 or int(strong.sum()) < 3 or strong.mean() < EDGE_DOT_SHARE:
+        return set()
+    return {int(v) for v in line[close][strong]}
+
+
+def edge_warning(cut: dict, side: str = "") -> str:
+    """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`), without --expect."""
+    said = []
+    if cut["lines"]:
+        said.append(f"line{'s' if len(cut['lines']) > 1 else ''} {_ranges(cut['lines'])} "
+                    f"continue{'' if len(cut['lines']) > 1 else 's'} beyond it")
+    if cut["before"] or cut["after"]:
+        said.append("more lines may lie beyond it, " + " and ".join(
+            w for w, on in (("before the first line read", cut["before"]), ("after the last line read", cut["after"]))
+            if on))
+    return (f"{side + ': ' if side else ''}the braille runs to the image's edge: {'; '.join(said)}: not inspected, "
+            "not reported missing; scan the whole page (is the page larger than the scanner's bed?) or photograph the "
+            "whole sheet, or give --expect (it counts the job's dots there)")
 
 
 #: a job's dot not seen this near the image's edge (or its data's) is beyond it (a scanner bed's rim, 2.5 mm, a dot's

@@ -96,6 +96,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         info.setdefault("warnings", []).append(found.beside)
     if found.cut:  # the braille runs on past the sheet found: said wherever the inspection ends
         info.setdefault("warnings", []).append(found.cut)
+    if found.second:  # another sheet (a facing page) with braille in the view, not inspected
+        info.setdefault("warnings", []).append(found.second)
     contrast = local_contrast(rect, sheet, px_per_mm)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = detection_factor(px_per_mm)

@@ -117,6 +117,11 @@ RUN_ON_GAP_PX = 2
 #: (:data:`DETAIL_CONTRAST_LIKE`), over at least RUN_ON_CELLS braille cells' area
 RUN_ON_SHARE = 0.3
 RUN_ON_CELLS = 4
+#: another region of the view is a second sheet (or a book's facing page) with braille on it, not inspected, where it is
+#: sheet-shaped (:data:`SHEET_SOLIDITY`), at least this large, mm^2 (an A7 card's half; a label of a few cells beside a
+#: page is not told from a mark), as bright as the paper (:data:`PAPER_LOG_SPREAD`) and carries the paper's detail
+#: (its dots: :func:`_second_sheets`)
+SECOND_SHEET_MM2 = 1500.0
 #: a camera view's sheet region that covers this share of it has no paper edge found in it: the finder is unsure
 #: (the paper fills the view, or its edge is too faint to see), and says so
 WHOLE_VIEW_SHARE = 0.98
@@ -143,6 +148,9 @@ class Sheet:
     parts : the regions the sheet was joined from (> 1: the same paper beyond a shadow's or a glare's edge across it)
     beside : a sentence for stderr and the summary when a region beside the sheet would make one sheet with it but
         its detail is fainter than the paper's (perhaps a shadow of the lamp itself across the sheet), else ''
+    second : a sentence for stderr and the summary when another sheet (a facing page) with the paper's detail lies in
+        the view apart from the sheet, not inspected (:func:`_second_sheets`), else ''
+    second_mm2 : those sheets' area, mm^2 (between their edge bands)
     """
 
     mask: np.ndarray
@@ -158,6 +166,8 @@ class Sheet:
     parts: int = 1
     beside: str = ""
     cut: str = ""
+    second: str = ""
+    second_mm2: float = 0.0
 
     def info(self) -> dict:
         return {"found": self.found, "share": round(self.share, 4), "solidity": round(self.solidity, 3),
@@ -166,7 +176,8 @@ class Sheet:
                 **({"why": self.why} if self.why else {}), **({"scan": True} if self.scan else {}),
                 **({"colour": True} if self.colour else {}), **({"warning": self.warning} if self.warning else {}),
                 **({"parts": self.parts} if self.parts > 1 else {}), **({"beside": self.beside} if self.beside else {}),
-                **({"cut": self.cut} if self.cut else {})}
+                **({"cut": self.cut} if self.cut else {}),
+                **({"second": self.second, "second_mm2": round(self.second_mm2)} if self.second else {})}
 
 
 def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
@@ -198,19 +209,7 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     level, solid, detail, contrast = {}, {}, {}, {}
     parts = list(big) + list(mid or [])  # (the mid-size regions, parts only: never the sheet's first choice)
     for i in parts:
-        x, y, bw, bh = (int(v) for v in stats[i, :4])
-        own = labels[y:y + bh, x:x + bw] == i
-        level[i] = float(np.median(smooth[y:y + bh, x:x + bw][own]))
-        contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-        hull = cv2.convexHull(np.concatenate(contours)) if contours else None
-        # (the region's pixels against its hull's polygon, whose corners are pixel centres: half a
-        # pixel along its perimeter is added back)
-        hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1 if hull is not None else 1.0
-        solid[i] = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
-        diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
-        stands = diff[diff > DETAIL_LOG]
-        detail[i] = float(stands.size) / max(diff.size, 1)
-        contrast[i] = float(np.percentile(stands, 90)) if stands.size else 0.0
+        level[i], solid[i], detail[i], contrast[i] = _region_traits(i, labels, stats, smooth, log, median)
 
     def largest_of(pool):
         brightest = max(level[i] for i in pool)
@@ -272,6 +271,53 @@ def _choose_sheet(big: list[int], labels: np.ndarray, stats: np.ndarray, smooth:
     if beside is not None:
         beside.extend((i, level[i] - level[choice]) for i in doubtful)
     return joined
+
+
+def _region_traits(i: int, labels: np.ndarray, stats: np.ndarray, smooth: np.ndarray, log: np.ndarray,
+                   median: np.ndarray) -> tuple[float, float, float, float]:
+    """Region `i`'s median (smoothed log) brightness, solidity, share of detail pixels (standing out of the 5-mm
+    median by :data:`DETAIL_LOG`) and the 90th percentile of their difference (0 without any)."""
+    x, y, bw, bh = (int(v) for v in stats[i, :4])
+    own = labels[y:y + bh, x:x + bw] == i
+    level = float(np.median(smooth[y:y + bh, x:x + bw][own]))
+    contours, _ = cv2.findContours(own.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    hull = cv2.convexHull(np.concatenate(contours)) if contours else None
+    # (the region's pixels against its hull's polygon, whose corners are pixel centres: half a
+    # pixel along its perimeter is added back)
+    hull_px = cv2.contourArea(hull) + cv2.arcLength(hull, True) / 2 + 1 if hull is not None else 1.0
+    solid = float(stats[i, cv2.CC_STAT_AREA]) / hull_px
+    diff = np.abs(log[y:y + bh, x:x + bw] - median[y:y + bh, x:x + bw])[own]
+    stands = diff[diff > DETAIL_LOG]
+    return (level, solid, float(stands.size) / max(diff.size, 1),
+            float(np.percentile(stands, 90)) if stands.size else 0.0)
+
+
+def _second_sheets(big: list[int], chosen: list[int], region: np.ndarray, labels: np.ndarray, stats: np.ndarray,
+                   smooth: np.ndarray, log: np.ndarray, median: np.ndarray, work_px_per_mm: float,
+                   skip=()) -> list[int]:
+    """The large regions apart from the sheet found (`region`, the work grid's) that are another sheet, or a book's
+    facing page, with braille on it: sheet-shaped (:data:`SHEET_SOLIDITY`), at least :data:`SECOND_SHEET_MM2`, no
+    darker than the sheet by :data:`PAPER_LOG_SPREAD` (nor brighter: a lid or a lamp is not paper), with the
+    paper's detail (at least :data:`MIN_DETAIL_SHARE`, no more than :data:`DETAIL_LIKE_PAPER` times the sheet's:
+    not a grained desk; standing out as far, :data:`DETAIL_CONTRAST_LIKE`; fewer dots are allowed: a page with a
+    few lines). `skip`: regions said otherwise (beside the sheet, perhaps in a shadow)."""
+    rest = [i for i in big if i not in chosen and i not in skip
+            and stats[i, cv2.CC_STAT_AREA] >= SECOND_SHEET_MM2 * work_px_per_mm ** 2]
+    if not rest:
+        return []
+    traits = {i: _region_traits(i, labels, stats, smooth, log, median) for i in rest + list(chosen)}
+    ref = max(chosen, key=lambda i: int(stats[i, cv2.CC_STAT_AREA]))
+    level, _, detail, contrast = traits[ref]
+    out = []
+    for i in rest:
+        lv, so, de, co = traits[i]
+        x, y, bw, bh = (int(v) for v in stats[i, :4])
+        own = labels[y:y + bh, x:x + bw] == i
+        if (so >= SHEET_SOLIDITY and abs(lv - level) <= PAPER_LOG_SPREAD and MIN_DETAIL_SHARE <= de
+                and de <= DETAIL_LIKE_PAPER * detail and co >= DETAIL_CONTRAST_LIKE * contrast
+                and np.count_nonzero(region[y:y + bh, x:x + bw][own]) < 0.5 * own.sum()):
+            out.append(i)
+    return out
 
 
 def _solidity(i: int, labels: np.ndarray, stats: np.ndarray) -> float:
@@ -691,5 +737,13 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                       f"paper {cover}, its dots were not searched; {advice}")
     parts = len(chosen)
     cut = "" if beside_why else _runs_on(region, small_valid, log, median, work_px_per_mm)
+    second = _second_sheets(big, chosen, region, labels, stats, smooth, log, median, work_px_per_mm,
+                            skip={i for i, _ in beside})
+    second_mm2 = sum(int(stats[i, cv2.CC_STAT_AREA]) for i in second) / work_px_per_mm ** 2
+    second_why = (f"{'a second sheet or page' if len(second) == 1 else f'{len(second)} more sheets or pages'} with "
+                  f"braille ({second_mm2:.0f} mm^2 of paper with dots on it) {'lies' if len(second) == 1 else 'lie'} "
+                  "in the view apart from the sheet inspected: not inspected; photograph or scan one sheet at a "
+                  "time, or crop the image to one") if second else ""
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
-                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut)
+                 scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut,
+                 second=second_why, second_mm2=second_mm2)

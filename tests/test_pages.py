@@ -1,0 +1,129 @@
+"""A second sheet or page in the view, and text cut by the image's edge (session 20's sweep: both PASSed without a
+word). The truth is the rendered pages' own dots and the crop."""
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from braillecheck import synth as S
+from braillecheck.batch import _edge_lines
+from braillecheck.dots import DotOptions
+from braillecheck.dots.sheet import find_sheet
+from braillecheck.pipeline import Inspector
+
+DPI = 200
+S_PX = DPI / 25.4
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory):
+    d = tmp_path_factory.mktemp("pages")
+    t1 = S.render_scanner_sheet(d, "p1", S.SheetSpec(pages_text=S.DEFAULT_TEXT, rotation_deg=0.5), dpi=DPI, seed=1)
+    t2 = S.render_scanner_sheet(d, "p2", S.SheetSpec(pages_text=S.DEFAULT_BACK_TEXT, rotation_deg=2.5), dpi=DPI,
+                                seed=2)
+    return d, t1, t2, cv2.imread(str(d / "p1.png"), 0), cv2.imread(str(d / "p2.png"), 0)
+
+
+def _two_on_a_lid(a, b, lid, gap_mm=8.0):
+    """Two scanned pages side by side on the lid (`lid`: its grey), the second 3 mm lower."""
+    gap, dy, o = int(gap_mm * S_PX), int(3 * S_PX), int(5 * S_PX)
+    img = np.full((max(a.shape[0], b.shape[0] + dy) + 2 * o, a.shape[1] + gap + b.shape[1] + 2 * o), lid, np.uint8)
+    img[o:o + a.shape[0], o:o + a.shape[1]] = a
+    img[o + dy:o + dy + b.shape[0], o + a.shape[1] + gap:o + a.shape[1] + gap + b.shape[1]] = b
+    return img
+
+
+def _spread(a, b):
+    """A book's two facing pages touching at the gutter (its shadow 12 mm wide, 45 % at the fold), a dark surround."""
+    o = int(8 * S_PX)
+    h = max(a.shape[0], b.shape[0])
+    img = np.full((h + 2 * o, a.shape[1] + b.shape[1] + 2 * o), 40, np.float32)
+    img[o:o + a.shape[0], o:o + a.shape[1]] = a
+    img[o:o + b.shape[0], o + a.shape[1]:o + a.shape[1] + b.shape[1]] = b
+    x = np.arange(img.shape[1])
+    img[o:o + h] *= (1 - 0.55 * np.exp(-0.5 * ((x - o - a.shape[1]) / (4 * S_PX)) ** 2))[None, :]
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+def _finder(img):
+    return find_sheet(img / 255.0, np.ones(img.shape, bool), S_PX)
+
+
+@pytest.mark.parametrize("scene", ["dark_lid", "spread"])
+def test_a_second_page_in_view_is_said(pages, scene):
+    _, _, _, a, b = pages
+    img = _two_on_a_lid(a, b, 40) if scene == "dark_lid" else _spread(a, b)
+    found = _finder(img)
+    # the sheet found is one page; the other page's paper (its area between the finder's edge bands) is said
+    page_mm2 = b.size / S_PX ** 2
+    assert found.share < 0.6
+    assert "a second sheet or page with braille" in found.second and "one sheet at a time" in found.second
+    assert 0.6 * page_mm2 <= found.second_mm2 <= 1.05 * page_mm2
+    assert found.info()["second"] == found.second
+
+
+def test_one_page_on_a_dark_lid_is_not_said_as_two(pages):
+    _, _, _, a, _ = pages
+    o = int(5 * S_PX)
+    img = np.full((a.shape[0] + 2 * o, a.shape[1] + 2 * o), 40, np.uint8)
+    img[o:-o, o:-o] = a
+    found = _finder(img)
+    assert found.found and not found.second and "second" not in found.info()
+    assert not _finder(a).second  # the page filling the scan
+
+
+def test_the_second_page_is_warned_by_the_inspection(pages):
+    d, t1, t2, a, b = pages
+    path = d / "two_dark.png"
+    cv2.imwrite(str(path), _two_on_a_lid(a, b, 40))
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    read = int((res.dots["line"] >= 0).sum())
+    assert read in (len(t1["dots"]), len(t2["dots"]))  # one page, read whole (on main: PASS, no word of the other)
+    assert any(w.startswith("a second sheet or page with braille") for w in res.summary["warnings"])
+    assert res.summary["detection"]["sheet"]["second_mm2"] > 0.6 * min(a.size, b.size) / S_PX ** 2
+
+
+@pytest.fixture(scope="module")
+def cut_page(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cut")
+    t = S.render_scanner_sheet(d, "page", S.SheetSpec(pages_text=S.DEFAULT_TEXT), dpi=DPI, seed=3)
+    return d, pd.DataFrame(t["dots"]), cv2.imread(str(d / "page.png"), 0)
+
+
+@pytest.mark.parametrize("edge", ["bottom", "right"])
+def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
+    d, truth, g = cut_page
+    if edge == "bottom":  # through line 4's second dot row
+        img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 2), "y_px"].median()))]
+    else:  # through cell 14's columns
+        img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + 1.25 * S_PX)]
+    path = d / f"cut_{edge}.png"
+    cv2.imwrite(str(path), img)
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    h, w = img.shape
+    # the truth: the lines (1-based, the top line is the first read) with dots beyond the image's edge or within a dot's
+    # diameter of it (not found whole) where the cell before lies wholly inside (the text runs up to the edge; a line
+    # whose last cell before it is a space is not told from one that ends there)
+    r = S_PX * 1.5
+    beyond = (truth["x_px"] > w - r) | (truth["y_px"] > h - r)
+    runs = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()
+            and g.loc[~beyond[g.index], "cell"].max() >= g.loc[beyond[g.index], "cell"].min() - 1]
+    cut = res.summary["detection"]["edge_cut"]["recto"]
+    said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
+    assert len(said) == 1 and "not inspected" in said[0] and "--expect" in said[0]
+    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    if edge == "right":
+        # every line said is cut, and most of the cut ones are said (on main: none, no warning)
+        assert set(cut["lines"]) <= set(runs) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
+        assert not cut["after"] and not cut["before"]
+    else:  # line 4 is read in part (its top row: it runs on beyond the edge) or not at all (the line after the last)
+        assert (cut["lines"] == [4] and read[-1] == 4) or (cut["after"] and not cut["lines"] and read[-1] == 3)
+    assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+
+
+def test_a_whole_page_is_not_said_cut(cut_page):
+    d, _, g = cut_page
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(d / "page.png")
+    assert "edge_cut" not in res.summary["detection"]
+    assert not any("image's edge" in x for x in res.summary["warnings"]) and _edge_lines(res.summary) == ""
