@@ -1176,7 +1176,9 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     def sites(line, cell):
         return np.repeat(line, 6), np.repeat(cell, 6), np.tile(np.arange(1, 7), len(line))
 
-    line, cell, dot = sites(cells[:, 0], cells[:, 1])
+    lines_cells = pd.Series(cells[:, 0]).value_counts()
+    text = cells[np.isin(cells[:, 0], lines_cells.index[lines_cells >= EDGE_LINE_CELLS].to_numpy())]
+    line, cell, dot = sites(text[:, 0], text[:, 1])
     beyond, _, _ = at_edge(line, cell, dot, p.dot_diameter_mm.nominal * px_per_mm)
     lines = {int(v) for v in line[beyond]}
     n_sites = int(beyond.sum())
@@ -1184,12 +1186,12 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     if image is not None:  # the next cell and the next line: cut dots at the edge
         ends = pd.DataFrame(cells, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
         at_ends = ends.index.to_numpy()
-        groups = [(at_ends, ends["max"].to_numpy() + 1), (at_ends, ends["min"].to_numpy() - 1)]
+        groups = [(at_ends, ends["max"].to_numpy() + 1, True), (at_ends, ends["min"].to_numpy() - 1, True)]
         for end, step in ((first, -1), (last, 1)):
             cols = np.unique(cells[cells[:, 0] == end, 1])
-            groups.append((np.full(len(cols), end + step), cols))
-        for g_line, g_cell in groups:
-            shown = _dots_at_edge(*sites(g_line, g_cell), at_edge, image, p, px_per_mm)
+            groups.append((np.full(len(cols), end + step), cols, False))
+        for g_line, g_cell, along in groups:
+            shown = _dots_at_edge(*sites(g_line, g_cell), at_edge, image, p, px_per_mm, along)
             lines |= shown
             n_sites += 6 * len(shown)
     if not lines:
@@ -1205,13 +1207,18 @@ EDGE_DOT_MM = 1.5
 #: ... its brightness varies this many times as much (the standard deviation over the dot's disc within the image)
 #: as at the places between the cells on its row
 EDGE_DOT_RATIO = 2.0
-#: ... at this share of those sites at least (a line's dots fill a third to a half of its sites), and at 3 of them
+#: ... at this share of those sites at least (a line's dots fill a third to a half of its sites) and at EDGE_DOT_MIN
 EDGE_DOT_SHARE = 0.2
+EDGE_DOT_MIN = 5
+#: a placed line of fewer cells is left out of the cells cut through (a stray mark placed on a line of its own: DSBI
+#: M+8's one detection 3 mm from the scan's top)
+EDGE_LINE_CELLS = 3
 
 
-def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float) -> set:
-    """The lines of the sites (`line`, `cell`, `dot`: not read) that the image's edge cuts through where dots show
-    there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`, :data:`EDGE_DOT_SHARE`); an empty set if none."""
+def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, along: bool) -> set:
+    """The lines of the sites (`line`, `cell`, `dot`: not read; `along`: the next cells along the lines, else the next
+    line's) that the image's edge cuts through where dots show there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`,
+    :data:`EDGE_DOT_SHARE`); an empty set if none."""
     r = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
     near, xy, inside = at_edge(line, cell, dot, EDGE_DOT_MM * px_per_mm)
     h, w = image.shape
@@ -1228,15 +1235,21 @@ def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: flo
                 out[i] = float(np.std(patch))
         return out
 
-    # (the places midway between a site's cell and the next along its row, and the one before, where no dot is)
-    row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
-    gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
+    # (where no dot is, as far from the edge as the sites: a scan's dark rim along it varies as much there) across a
+    # line's edge, midway between a site's cell and the next along its row and the one before; along it, midway
+    # between the site's line and the next one)
+    if along:
+        gaps = spread(at_edge(line[close] + 0.75, cell[close], np.where(dot[close] > 3, 4, 1), 0)[1])
+    else:
+        row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
+        gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
     at = spread(xy[close])
     base = float(np.nanmedian(gaps)) if np.isfinite(gaps).any() else 0.0
     strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
-    if base <= 0 or int(strong.sum()) < 3 or strong.mean() < EDGE_DOT_SHARE:
-        return set()
-    return {int(v) for v in line[close][strong]}
+    shown = {int(v) for v in line[close][strong]}
+    if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE or (along and len(shown) < 2):
+        return set()  # (along the lines: on two of them at least; DSBI M+9's rim showed on one line's next cell)
+    return shown
 
 
 def edge_warning(cut: dict, side: str = "") -> str:
