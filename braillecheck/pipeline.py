@@ -1164,13 +1164,17 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     a = side_dots[side_dots["line"] >= 0]
     cells = a[["line", "cell"]].drop_duplicates().to_numpy(np.int64)
     h, w = frame.shape
-    edge_px = cv2.distanceTransform(np.pad(frame.astype(np.uint8), 1), cv2.DIST_L2, 3)[1:-1, 1:-1]
+    # (a scan's frame is the whole image: the distance to its edge without a transform of its 4 M pixels, 30 ms)
+    edge_px = (None if frame.all()
+               else cv2.distanceTransform(np.pad(frame.astype(np.uint8), 1), cv2.DIST_L2, 3)[1:-1, 1:-1])
 
     def at_edge(line, cell, dot, reach_px):
         xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
         inside = (xy[:, 0] >= 0) & (xy[:, 0] < w) & (xy[:, 1] >= 0) & (xy[:, 1] < h)
         near = ~inside
-        near[inside] = edge_px[xy[inside, 1], xy[inside, 0]] < reach_px
+        x, y = xy[inside, 0], xy[inside, 1]
+        near[inside] = (edge_px[y, x] if edge_px is not None
+                        else np.minimum.reduce([x, y, w - 1 - x, h - 1 - y]) + 1) < reach_px
         return near, xy, inside
 
     def sites(line, cell):
