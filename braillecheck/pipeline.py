@@ -1146,12 +1146,12 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     """Where the braille runs to the image's edge (a page larger than the scanner's bed, a sheet the frame cuts).
 
     A placed cell's own lattice sites beyond `frame`'s edge (the rectified pixels with data) or within a nominal dot
-    diameter of it, where no dot could be found whole: the cell is cut through. The next cell after a line's last
-    (before its first) and the line after the last (before the first) read, where the edge cuts through their sites
-    and dots show there (`image`, the rectified view: at the sites within :data:`EDGE_DOT_MM` of the edge the
-    brightness varies :data:`EDGE_DOT_RATIO` times as much as between the cells, at :data:`EDGE_DOT_SHARE` of them:
-    the cut dots' shading). Text that ends a cell's or a line's gap from the edge is not told from text cut in that
-    gap (a whole page's text can end there: DSBI's pages, 8 mm from the scan's edge): that is not said.
+    diameter of it, where no dot could be found whole, on a line of :data:`EDGE_LINE_CELLS` cells or more: the cell
+    is cut through. The line after the last (before the first) read, where the edge cuts through its sites and dots
+    show there (`image`, the rectified view: at the sites within :data:`EDGE_DOT_MM` of the edge the brightness
+    varies :data:`EDGE_DOT_RATIO` times as much as between the cells, at :data:`EDGE_DOT_SHARE` of them: the cut
+    dots' shading). Text cut in the gap between two lines is not told from text that ends there (a whole page's text
+    can end there: DSBI's pages, 5-8 mm from the scan's edge): that is not said.
 
     Returns ``{"lines": the placed lines (1-based) that run on beyond the edge, "before"/"after": whether a line
     before the first or after the last placed one lies there, "sites": how many sites}``, or None."""
@@ -1188,14 +1188,11 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     n_sites = int(beyond.sum())
     first, last = int(cells[:, 0].min()), int(cells[:, 0].max())
     if image is not None:  # the next cell and the next line: cut dots at the edge
-        ends = pd.DataFrame(cells, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
-        at_ends = ends.index.to_numpy()
-        groups = [(at_ends, ends["max"].to_numpy() + 1, True), (at_ends, ends["min"].to_numpy() - 1, True)]
+        # (not the next cell after a line's end: a scan's shaded rim along its side showed as cut dots there on 2 of
+        # DSBI's 26 recto pages, math+4 and math+6, against places as far from the edge between the lines)
         for end, step in ((first, -1), (last, 1)):
             cols = np.unique(cells[cells[:, 0] == end, 1])
-            groups.append((np.full(len(cols), end + step), cols, False))
-        for g_line, g_cell, along in groups:
-            shown = _dots_at_edge(*sites(g_line, g_cell), at_edge, image, p, px_per_mm, along)
+            shown = _dots_at_edge(*sites(np.full(len(cols), end + step), cols), at_edge, image, p, px_per_mm)
             lines |= shown
             n_sites += 6 * len(shown)
     if not lines:
@@ -1219,10 +1216,10 @@ EDGE_DOT_MIN = 5
 EDGE_LINE_CELLS = 3
 
 
-def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, along: bool) -> set:
-    """The lines of the sites (`line`, `cell`, `dot`: not read; `along`: the next cells along the lines, else the next
-    line's) that the image's edge cuts through where dots show there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`,
-    :data:`EDGE_DOT_SHARE`); an empty set if none."""
+def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float) -> set:
+    """The lines of the sites (`line`, `cell`, `dot`: a line not read) that the image's edge cuts through where dots
+    show there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`, :data:`EDGE_DOT_SHARE`, :data:`EDGE_DOT_MIN`); an empty
+    set if none."""
     r = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
     near, xy, inside = at_edge(line, cell, dot, EDGE_DOT_MM * px_per_mm)
     h, w = image.shape
@@ -1239,20 +1236,16 @@ def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: flo
                 out[i] = float(np.std(patch))
         return out
 
-    # (where no dot is, as far from the edge as the sites: a scan's dark rim along it varies as much there) across a
-    # line's edge, midway between a site's cell and the next along its row and the one before; along it, midway
-    # between the site's line and the next one)
-    if along:
-        gaps = spread(at_edge(line[close] + 0.75, cell[close], np.where(dot[close] > 3, 4, 1), 0)[1])
-    else:
-        row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
-        gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
+    # (where no dot is, as far from the edge as the sites: midway between a site's cell and the next along its row,
+    # and the one before)
+    row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
+    gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
     at = spread(xy[close])
     base = float(np.nanmedian(gaps)) if np.isfinite(gaps).any() else 0.0
     strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
     shown = {int(v) for v in line[close][strong]}
-    if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE or (along and len(shown) < 2):
-        return set()  # (along the lines: on two of them at least; DSBI M+9's rim showed on one line's next cell)
+    if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE:
+        return set()
     return shown
 
 
