@@ -108,7 +108,6 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         info.setdefault("warnings", []).append(found.cut)
     if found.covered and later is not None:  # (said by the pipeline where within the braille's extent they hold no dot)
         later["covered"] = found.covered
-
     if found.second:  # another sheet (a facing page) with braille in the view, not inspected
         info.setdefault("warnings", []).append(found.second)
     contrast = local_contrast(rect, sheet, px_per_mm)
