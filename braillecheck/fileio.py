@@ -236,6 +236,24 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
     return out
 
 
+#: a sheet image with this many grey levels or fewer (and more than one) is bilevel: a 1-bit scan, thresholded or
+#: dithered. Its dots' shading, which the detector reads (highlight and shadow, the base edge's ramp), is lost: an
+#: Otsu-thresholded 300 dpi scan read 11 of 362 dots and passed, a dithered one 362 with 152 false diameters
+BILEVEL_LEVELS = 2
+
+
+def refuse_bilevel(gray: np.ndarray, path) -> None:
+    """Raise BrailleCheckError for a bilevel sheet image (:data:`BILEVEL_LEVELS`); a sample of the pixels first,
+    all of them only where the sample has so few levels."""
+    sample = gray.ravel()[:: max(1, gray.size // 100_000)]
+    if not 1 < len(np.unique(sample)) <= BILEVEL_LEVELS:
+        return
+    levels = len(np.unique(gray))
+    if 1 < levels <= BILEVEL_LEVELS:
+        raise BrailleCheckError(f"{path}: a bilevel image ({levels} grey levels: a 1-bit scan, thresholded or "
+                                "dithered): the dots' shading is lost; scan in greyscale (8-bit) or colour")
+
+
 def gray_of_array(image) -> np.ndarray:
     """An image given as an array, as a float32 grey image in [0, 1]: grey (H, W), or colour (H, W, 3) or
     (H, W, 4) in OpenCV's BGR(A) order as cv2.imread gives it; 8-bit values (0-255), 16-bit, or floats in

@@ -22,7 +22,7 @@ from .dots import DotOptions, detect_dots
 from .dots.base_circle import blur_warning
 from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
-from .fileio import gray_of_array, read_gray
+from .fileio import gray_of_array, read_gray, refuse_bilevel
 from .lattice import LatticePrior, fit_oriented
 from .lattice.curl import curl_message, unroll_side
 from .lazy_pandas import pd
@@ -374,6 +374,7 @@ class Inspector:
             name = name or Path(image).stem
             img = read_gray(image, "sheet image", digest=digest,
                             colour=colour if self._scan or self.camera is not None else None)
+            refuse_bilevel(img, image)
         else:
             img = gray_of_array(image)
             name = name or "sheet"

@@ -184,6 +184,12 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     mode = choose_mode(small_contrast[small_sheet][::3] if settings.mode is Mode.AUTO else None, settings.mode)
     if mode is Mode.INK and settings.mode is Mode.AUTO:  # or embossed under a steep light?
         mode = ink_or_steep_light(small_contrast, small_px_per_mm, settings.nominal_diameter_mm, info)
+        if "unsure" in info["ink_check"]:  # a label's few dots: said where the user looks
+            info.setdefault("warnings", []).append(info["ink_check"]["unsure"])
+        if mode is Mode.INK and not settings.light.is_auto:  # a light given: the user takes the dots for embossed
+            info.setdefault("warnings", []).append(
+                f"the light was given ({settings.light}), but the dots look like ink (dark, the same from every "
+                "side: see detection.ink_check): read as ink; if they are embossed, give --embossed (mode='embossed')")
     info["mode"] = mode.value
     steep = too_steep_for_two_kinds(info, settings)
     if steep:  # bumps and pits under a light too steep for their highlight: neither reading holds

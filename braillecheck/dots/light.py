@@ -17,6 +17,14 @@ SIGN_CUE_MIN_DOTS = 40
 #: without motion blur and defocus, embossed under lights 35-70 deg high 0.32-0.51
 #: (benchmarks/ink_or_steep.py; benchmarks/README.md, session 8)
 STEEP_LIGHT_ASYMMETRY = 0.1
+#: the ink check (:func:`ink_or_steep_light`) measures from this many dark points on (one cell's; the lattice needs
+#: as many). Under :data:`SIGN_CUE_MIN_DOTS` of them the median patch about the darkest pixels keeps the pixel grid's
+#: offsets (rendered ink labels of 6-39 dots, 300 dpi scans: 0.03-0.10 about the pixels, 0.004-0.017 about the
+#: sub-pixel darkest points; embossed, light 35-60 deg: 0.31-0.42 both ways): there the sub-pixel patches decide
+INK_CHECK_MIN_DOTS = 6
+#: ... and a few dots' asymmetry from this to :data:`STEEP_LIGHT_ASYMMETRY` is not sure either way: said, with what
+#: to give (the labels above, camera views with noise x4, blur, defocus, handheld: ink at most 0.042)
+FEW_DOTS_UNSURE = 0.05
 #: a sheet whose patches as they lie are under this share of their asymmetry turned to one sense has both kinds
 #: of dot (:func:`two_kinds_seen`): interpoint, light 54.5 deg, capture_random seed 43: 0.072 against 0.37;
 #: one kind (the matrix's elevation_60): the two within a few per cent
@@ -285,7 +293,7 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
         depth = -smooth[darkest[:, 1], darkest[:, 0]]
         darkest = darkest[depth >= 0.5 * np.percentile(depth, 90)][:3000]
     aligned = as_they_lie = highlight = 0.0
-    if len(darkest) >= SIGN_CUE_MIN_DOTS:
+    if len(darkest) >= INK_CHECK_MIN_DOTS:
         yy, xx = np.mgrid[-h:h + 1, -h:h + 1]
         asymmetry = _asymmetry(np.median(contrast[darkest[:, 1, None, None] + yy, darkest[:, 0, None, None] + xx],
                                          axis=0))
@@ -296,12 +304,26 @@ def ink_or_steep_light(contrast: np.ndarray, px_per_mm: float, nominal_diameter_
         turned = np.median(_aligned_patches(patches), axis=0)
         aligned = _asymmetry(turned)
         highlight = float(turned.max() / max(-float(turned.min()), 1e-12))
-    embossed = max(asymmetry, aligned) >= STEEP_LIGHT_ASYMMETRY
+    few = len(darkest) < SIGN_CUE_MIN_DOTS  # (a label's, a sign's: about the sub-pixel darkest points only)
+    measured = max(as_they_lie, aligned) if few else max(asymmetry, aligned)
+    embossed = measured >= STEEP_LIGHT_ASYMMETRY
     info["ink_check"] = {"dots": int(len(darkest)), "asymmetry": round(asymmetry, 3),
                          "subpixel_asymmetry": round(as_they_lie, 3), "aligned_asymmetry": round(aligned, 3),
                          "highlight_over_shade": round(highlight, 3),
                          "needed": STEEP_LIGHT_ASYMMETRY, "read_as": "embossed (steep light)" if embossed else "ink"}
+    if few and (len(darkest) < INK_CHECK_MIN_DOTS or FEW_DOTS_UNSURE <= measured < STEEP_LIGHT_ASYMMETRY):
+        info["ink_check"]["unsure"] = few_dots_unsure(len(darkest), measured, embossed)
     return Mode.EMBOSSED if embossed else Mode.INK
+
+
+def few_dots_unsure(n_dark: int, measured: float, embossed: bool) -> str:
+    """The warning for a sheet of few dark marks whose ink check (:func:`ink_or_steep_light`) is not sure."""
+    why = (f"{n_dark} dark mark{'s' if n_dark != 1 else ''} on the sheet ({INK_CHECK_MIN_DOTS} needed)"
+           if n_dark < INK_CHECK_MIN_DOTS else
+           f"the {n_dark} dots' shading is {measured:.2f} from point-symmetric (ink under {FEW_DOTS_UNSURE}, "
+           f"embossed from {STEEP_LIGHT_ASYMMETRY})")
+    return (f"ink or embossed is not sure on so few dots: {why}; read as {'embossed' if embossed else 'ink'}: "
+            "give --embossed or --ink (mode='embossed' or 'ink') to be sure")
 
 
 def two_kinds_seen(check: dict) -> bool:
