@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from braillecheck import scenes as SC
+from braillecheck.dots.base_circle import SOFT_EDGES
 from braillecheck.errors import BrailleCheckError
 
 
@@ -170,7 +171,7 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     lean = row["centre_lean"]["recto"]
     assert lean["t"] <= -5 and -0.4 < lean["applied_mm_per_mm"] < -0.15, lean  # away from the light
     # the shading's ramp along the light (edges 0.2 mm wide there, 0.12 mm across) is not blur
-    assert not any("image is blurred" in n for n in row["warnings"] + row["notes"]), row["warnings"]
+    assert not any(SOFT_EDGES in n for n in row["warnings"] + row["notes"]), row["warnings"]
 
 
 @SHARED["nominal"]

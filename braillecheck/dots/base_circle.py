@@ -1108,6 +1108,10 @@ def _psf_mm(psf: dict, px_per_mm: float) -> dict:
                 motion_mm=round(psf["motion_px"] / px_per_mm, 4))
 
 
+#: how the warning for soft dot edges begins (:func:`blur_warning`)
+SOFT_EDGES = "the dots' edges are soft"
+
+
 def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
     """A warning when the image is too blurred for diameters to be measured to a 0.1 mm tolerance
     (the bumps' blur, or the pits' where only pits were measured); `scanner`: advice for a scan."""
@@ -1119,8 +1123,11 @@ def blur_warning(blur: dict | None, scanner: bool = False) -> str | None:
     # under heavy blur the radii no longer grow with the probe and nothing is taken off: say so, not "-0.000"
     done = (f"even after the blur's correction ({corr:+.3f} mm)" if abs(corr) >= 0.0005 else
             "(the blur's growth of the dots could not be measured here, so nothing was taken off)")
-    return (f"the image is blurred (the dots' edges are up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; over "
-            f"{MAX_EDGE_WIDTH_MM} mm): dot diameters read large by up to about 0.1 mm {done}, so a dot_diameter "
-            "violation may be the blur's: "
+    # (the probe measures the dots' edges: a smooth dome's, swell paper's or thermoform's, with no sharp base edge,
+    # is as wide as a blurred cap's: sweep20, Gaussian domes 0.3 mm high on a sharp camera view were said blurred)
+    return (f"{SOFT_EDGES} (smooth domes, or a blurred image): up to {blur['widest_edge_mm']:.2f} mm wide, 75-25 %; "
+            f"over {MAX_EDGE_WIDTH_MM} mm: blur reads dot diameters large by up to about 0.1 mm {done}, and a smooth "
+            "dome (swell paper, thermoform) has no sharp base edge to measure, so a dot_diameter violation may be "
+            "the edges': if the dots have sharp edges, "
             + ("scan at a higher resolution (300 dpi or more) with the sheet flat on the glass" if scanner else
                "focus on the sheet, hold the camera still, and photograph it again"))
