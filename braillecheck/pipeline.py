@@ -441,13 +441,10 @@ class Inspector:
         self._not_the_board(img, info, name)
         low = self._low_light(found, rect, valid & sheet, rectifier.px_per_mm, info)
         found = _print_or_shadows(found, info, low, self.dot_settings.nominal_diameter_mm / 2)
+        # print as dark as the dots' shading: not measured (said with what to try) once the lattice says the view holds
+        # braille (a view without it, the calibration's checkerboard photographed, is refused as no braille sheet,
+        # the print named beside; review 20)
         heavy = heavy_print_refusal(info)
-        if heavy:  # print as dark as the dots' shading: not measured (said with what to try)
-            if diameters is not None:
-                diameters.fill_info(info)
-            failed = InspectionFailed(f"{name}: {heavy}")
-            failed.detection = info
-            raise failed
         timings["dots_s"] = time.perf_counter() - t
         # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
         # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
@@ -488,7 +485,7 @@ class Inspector:
                     self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid)
                     failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}"
-                                              f"{self._failed_calibration_clause()}")
+                                              f"{'; ' + heavy if heavy else ''}{self._failed_calibration_clause()}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
@@ -541,7 +538,14 @@ class Inspector:
             self._not_the_board(img, info, name, failing=True)
             why = self._why(info, found, rect, valid)
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why)
-                                     + _low_clause(info) + self._failed_calibration_clause())
+                                     + _low_clause(info) + ("; " + heavy if heavy else "")
+                                     + self._failed_calibration_clause())
+            failed.detection = info
+            raise failed
+        if heavy:  # (the lattice found braille under the print)
+            if diameters is not None:
+                diameters.fill_info(info)
+            failed = InspectionFailed(f"{name}: {heavy}")
             failed.detection = info
             raise failed
         dots = pd.concat(parts, ignore_index=True)
