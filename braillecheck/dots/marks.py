@@ -6,16 +6,20 @@ detector's template (highlight beside shadow) also answers a dark line across th
 line, its highlight lobe on the bare paper beside it. Such detections lie along the strokes and make false dots,
 a phantom line of them under a margin note, and pull the lattice's dots they join.
 
-:func:`find_strokes` finds the strokes: connected dark pixels (contrast under :data:`STROKE_SIGMA` noise sigma) whose
-skeleton is at least :data:`STROKE_MIN_MM` long and whose mean width (area over skeleton length) is under
-:data:`STROKE_MAX_WIDTH_MM` (a dot's shadow is a crescent under 2 mm long; a row of shadows under a grazing light
-is broken by each next dot's highlight). :func:`lit_excess` measures each detection's physical signature: the
-highlight of its lit half (its upper quartile, 0.2-0.9 of the nominal radius towards the light; away from it for
-a pit) above the paper just beyond its lit edge (1.15-1.7 radii): a dot's highlight is brighter than the paper it
-stands on, also on ink (both are darkened alike); the bare paper beside a stroke is the paper. Detections on a
-stroke whose excess is under :data:`MARK_DOT_SHARE` of the clean detections' are not taken for dots; those kept on
-a stroke are dots under a mark (``on_mark``: their diameters and centres may be pulled). Both are said
-(``detection.marks`` and a warning, :func:`marks_warning`).
+:func:`find_strokes` finds the strokes: connected dark pixels (contrast under :data:`STROKE_SIGMA` noise sigma, at
+least :data:`STROKE_INSIDE_MM` inside the sheet) whose skeleton is at least :data:`STROKE_MIN_MM` long, whose mean
+width (area over skeleton length) is under :data:`STROKE_MAX_WIDTH_MM` (a dot's shadow is a crescent under 2 mm long;
+a row of shadows under a grazing light is broken by each next dot's highlight) and which are not straight (an edge,
+a crease or a ruled line is the long-line rule's, :func:`~braillecheck.dots.not_braille.edge_lines`).
+:func:`lit_excess` measures each detection's physical signature: the highlight of its lit half (its upper quartile,
+0.2-0.9 of the nominal radius towards the light; away from it for a pit) above the paper just beyond its lit edge
+(1.15-1.7 radii, the stroke's own pixels left out): a dot's highlight is brighter than the paper it stands on; the
+bare paper beside a stroke is the paper. Detections on a stroke whose excess is under :data:`MARK_DOT_SHARE` of the
+clean detections' are not taken for dots; those kept on a stroke are dots on a mark (``on_mark``: their diameters
+and centres may be pulled, and their violations are withheld, :func:`withhold_on_marks`). Both are said
+(``detection.marks`` and a warning: :func:`braillecheck.dots.detect._on_marks`). A dot whose lit half the ink
+covers has no highlight left above the paper and is missed with the stroke's detections: the warning says that
+dots under a mark may be missed.
 """
 
 from __future__ import annotations
@@ -83,8 +87,8 @@ def find_strokes(contrast: np.ndarray, sheet: np.ndarray, px_per_mm: float):
         bend_mm = float(np.sqrt(np.linalg.svd(p, compute_uv=False)[-1] ** 2 / len(p))) / px_per_mm if len(p) > 2 else 0
         if length_mm >= STROKE_MIN_MM and width_mm <= STROKE_MAX_WIDTH_MM and bend_mm > STROKE_STRAIGHT_MM:
             mask[y:y + h, x:x + w] |= comp
-            strokes.append({"length_mm": round(length_mm, 1), "width_mm": round(width_mm, 2), "bend_mm": round(bend_mm, 2),
-                            "centre_px": [round(float(v), 1) for v in centroids[k]]})
+            strokes.append({"length_mm": round(length_mm, 1), "width_mm": round(width_mm, 2),
+                            "bend_mm": round(bend_mm, 2), "centre_px": [round(float(v), 1) for v in centroids[k]]})
     return (mask if strokes else None), strokes
 
 
