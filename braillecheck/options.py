@@ -299,6 +299,9 @@ class DotSettings:
     min_pitch_mm: float
     weighted_centroid: bool
     min_strength: float
+    #: (N, 2) rectified pixels of the lattice's empty sites where a weak candidate stood out of the noise
+    #: (:mod:`braillecheck.worn`): a candidate there is kept down to the joint fit's floor (None: none)
+    weak_sites_px: object = None
 
     @classmethod
     def parse(cls, opts: DotOptions | DotSettings | None) -> DotSettings:

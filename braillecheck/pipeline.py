@@ -544,8 +544,18 @@ class Inspector:
                 dots.loc[on, "diameter_mm"] = dots.loc[on, "diameter_mm"].to_numpy() / curls[side].surface_scale(
                     dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
+        worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
+        if worn is None and "weak" in kept and fits:  # candidates under min_strength on empty sites (braillecheck.worn)
+            from .worn import look_again
+
+            worn = look_again(dots, kept, list(fits), self.profile, rectifier.px_per_mm, self.dot_settings.min_strength)
+            if len(worn["read"]):
+                again = self._worn_again(image, name, rectified, worn)
+                if again is not None:
+                    return again
         dots = dots.sort_values(["side", "line", "cell", "dot"], kind="stable").reset_index(drop=True)
         dots["dot_id"] = np.arange(len(dots))
+        low_found = self._worn_said(dots, worn, info, rectifier.px_per_mm) if worn is not None else None
         for side in fits:  # detections left off the lattice are neither measured nor checked: said past a share
             said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "")
             if said:
@@ -656,6 +666,17 @@ class Inspector:
                 f"{'their' if n_unresolved > 1 else 'its'} expanded uncertainty (k = 2): status uncertain, not "
                 f"reported as violation{'s' if n_unresolved > 1 else ''} (the measurement cannot tell; see "
                 f"measurements.csv){advice}")
+        if low_found is not None and len(low_found):  # weak dots read: low_dot rows where the profile has a minimum
+            from .check import decide
+            from .worn import low_dot_rows
+
+            rows = low_dot_rows(low_found, self.profile)
+            if len(rows):
+                rows["uncertainty_mm"] = np.nan
+                rows["status"] = decide(rows)
+                if self.side == "both":
+                    rows.insert(0, "side", low_found["side"].to_numpy())
+                measurements = pd.concat([measurements, rows], ignore_index=True)
         viol = select_violations(measurements)
         timings["measure_s"] = time.perf_counter() - t
         out_cols = DOT_COLUMNS + (["side"] if self.side == "both" else [])
@@ -797,6 +818,36 @@ class Inspector:
             failed = InspectionFailed(f"{head}{why}: inspected as with light={cue['light']}): {text[len(head):]}")
             failed.detection = getattr(exc, "detection", None)
             raise failed from None
+
+    def _worn_again(self, image, name, rectified, worn: dict) -> InspectionResult | None:
+        """The sheet inspected again with the weak candidates on its lattice's empty sites (`worn`, from
+        :func:`braillecheck.worn.look_again`) kept as dots; None when that pass fails (the first pass says them)."""
+        other = copy.copy(self)
+        other.dot_settings = dataclasses.replace(self.dot_settings, weak_sites_px=worn["read"])
+        other._worn = worn
+        try:
+            return other.inspect(image, name, rectified)
+        except InspectionFailed:
+            worn["failed"] = True
+            return None
+
+    def _worn_said(self, dots: pd.DataFrame, worn: dict, info: dict, px_per_mm: float) -> pd.DataFrame:
+        """``detection.weak_sites`` and the warning for the weak dots on empty sites: those the second pass read
+        (returned: dot_id, side, line, cell, dot, strength), or those it could not."""
+        from .worn import recovered, unread_warning, warning
+
+        second = self.__dict__.get("_worn") is worn  # (else the first pass: its weak dots were not read)
+        found = recovered(dots if second else dots.iloc[:0], worn, px_per_mm)
+        info["weak_sites"] = {"min_strength": worn["min_strength"], "min_sigma": worn["min_sigma"],
+                              "sides": worn["sides"], "read_as_dots": int(len(found)),
+                              "dots": worn["dots"][:500], **({"note": worn["note"]} if "note" in worn else {})}
+        if len(found):
+            info.setdefault("warnings", []).append(warning(found, worn, self.profile))
+        else:
+            said = unread_warning(worn)
+            if said:
+                info.setdefault("warnings", []).append(said)
+        return found
 
     def with_light(self, light: str) -> "Inspector":
         """This Inspector with another `light` (``top``, an angle...): the same profile, camera and

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 
 import numpy as np
@@ -139,6 +140,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings)
+    weak = info.pop("_weak", None)  # (never in the summary: arrays)
+    if keep is not None and weak is not None and info.get("detector") == "matched":
+        keep["weak"] = weak
     if later is not None and "diameters" in later:  # which row of the refined dots each detection is
         later["diameters"].rows = dots.index.to_numpy()
     info["dots"] = int(len(dots))
@@ -208,8 +212,15 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                 f"axis ({off_deg:.0f} deg away; 20 deg allowed): measured with the light as given; check light= "
                 "(or leave it auto)")
     if detector is Detector.MATCHED:
+        to_small = lambda xy: (np.asarray(xy, float) - (factor - 1) / 2 - np.array([x0, y0])) / factor  # noqa: E731
+        small_settings = settings if settings.weak_sites_px is None else dataclasses.replace(
+            settings, weak_sites_px=to_small(settings.weak_sites_px))  # (braillecheck.worn's sites, as detected)
         seeds, response, light_unit = matched_candidates(small_contrast, small_sheet, small_px_per_mm, light_unit,
-                                                         responses, settings, info)
+                                                         responses, small_settings, info)
+        weak = info.pop("_weak", None)  # the candidates under min_strength, for braillecheck.worn: full resolution
+        if weak is not None:
+            info["_weak"] = dict(weak, xy_px=weak["xy_px"] * factor + (factor - 1) / 2 + np.array([x0, y0]),
+                                 factor=factor)
         steep_ink = steep_light_failed(info, response, settings, pits_only)
         if steep_ink:  # ink after all: the sheet is read by its dark marks, the dots' shaded walls
             mode, detector, light_unit, responses = Mode.INK, Detector.THRESHOLD, None, None

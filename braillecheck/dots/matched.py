@@ -220,6 +220,13 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
                                      np.where(response[moved] >= 0, 1, -1), fit.templates, signed=True)
     info["candidates_fitted"] = int(fit.fitted)
     keep = fit.amplitude >= settings.min_strength
+    weak = (fit.amplitude >= floor) & ~keep  # under min_strength: looked at again on the lattice's empty sites
+    if settings.weak_sites_px is not None and weak.any():  # (braillecheck.worn's second pass) kept there
+        from ..worn import at_sites
+
+        keep |= weak & at_sites(centres, settings.weak_sites_px, px_per_mm)
+    info["_weak"] = {"xy_px": centres[weak & ~keep].copy(), "amplitude": fit.amplitude[weak & ~keep],
+                     "sign": np.where(response[weak & ~keep] >= 0, 1, -1), "templates": fit.templates}
     if fit.templates is not None:
         # each dot where the sheet's own template fits it best, not where the generic odd filter peaks
         centres = template_positions(contrast, centres, fit.amplitude, np.where(response >= 0, 1, -1), fit.templates,
