@@ -189,6 +189,21 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         else:
             add("dot_extra", f"extra dot: {where} (printed, not in the job)", ids=[r.id_a] if r.id_a >= 0 else [],
                 claims=[r.Index], line=r.line + 1, cell=r.cell + 1, dot=r.dot_a)
+    # ---- weak dots read on empty sites (braillecheck.worn): one finding per dot number of 3 or more (a worn pin)
+    low = viol[viol["kind"] == "low_dot"]
+    for dot, g in low.groupby("dot_a"):
+        rows = [g] if len(g) >= 3 else [g.loc[[i]] for i in g.index]
+        for r in rows:
+            lo, hi = float(r["value_mm"].min()), float(r["value_mm"].max())
+            first = r.iloc[0]
+            what = (f"dot {dot} of {len(r)} cells" if len(r) > 1 else
+                    f"line {first.line + 1}, cell {first.cell + 1}, dot {dot}")
+            add("low_dot", f"dot too low: {what}, about {lo:.2f}{f'-{hi:.2f}' if hi > lo + 0.005 else ''} mm by "
+                f"{'their' if len(r) > 1 else 'its'} shading (minimum {first.min_mm:.2f} mm)"
+                + (": a worn or broken embosser pin?" if len(r) > 1 else ""), ids=r["id_a"].tolist(),
+                claims=r.index.tolist(), dot=int(dot), value_mm=lo, nominal_mm=float(first.nominal_mm),
+                **({} if len(r) > 1 else {"line": int(first.line) + 1, "cell": int(first.cell) + 1,
+                                                           "cell_last": int(first.cell) + 1}))
     if a.empty:
         _leftovers(viol, explained, add)
         return

@@ -45,6 +45,8 @@ def test_one_worn_pin_camera_view_every_dot_found_and_said(monkeypatch):
     assert len(said) == 1 and "dot 3 of 62 cells" in said[0]
     ws = res.summary["detection"]["weak_sites"]
     assert ws["read_as_dots"] == 62 and ws["sides"]["recto"]["significant"] == 62
+    f = res.findings[res.findings["cause"] == "low_dot"]  # one finding: the pin
+    assert len(f) == 1 and f["violations"].iloc[0] == 62 and "dot 3 of 62 cells" in f["description"].iloc[0]
 
 
 def test_one_worn_pin_scan_found(tmp_path, monkeypatch):
