@@ -38,8 +38,10 @@ SITE_REACH_MM = 0.4
 SITE_MATCH_MM = 0.15
 #: a weak candidate on a site is a dot at this many sigmas of its amplitude's noise (:func:`amplitude_sigma`)
 MIN_SIGMA = 6.0
-#: at least this many such dots on a side are read (the sheet inspected again); fewer are counted only
-MIN_DOTS = 1
+#: at least this many such dots on the sheet are read (the sheet inspected again); fewer are named in a warning, not
+#: read: on DSBI's real scans (recto, --light top) the single weak candidates read on 8 of 26 pages were 4 true dots
+#: and 5 others by the raw match (a worn pin makes dozens), and each such page was inspected twice
+MIN_DOTS = 3
 #: bare-paper patches: at least this many for a noise estimate (fewer: no weak dot is read)
 MIN_PATCHES = 50
 
@@ -181,13 +183,13 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
         info["sigmas_max"] = round(float(s["sigmas"].max()), 2)
         good = s[s["sigmas"] >= MIN_SIGMA]
         info["significant"] = int(len(good))
-        if len(good) >= MIN_DOTS:
+        if len(good):
             read.append(good[["x_weak_px", "y_weak_px"]].to_numpy(float))
             out["dots"] += [dict(side=side, line=int(r.line), cell=int(r.cell), dot=int(r.dot),
                                  x_rect_px=float(r.x_weak_px), y_rect_px=float(r.y_weak_px),
                                  strength=round(float(r.strength), 3), sigmas=round(float(r.sigmas), 1))
                             for r in good.itertuples()]
-    if read:
+    if read and sum(map(len, read)) >= MIN_DOTS:
         out["read"] = np.concatenate(read)
     return out
 
@@ -259,6 +261,9 @@ def unread_warning(worn: dict) -> str | None:
         return None
     sites = ", ".join(f"line {d['line'] + 1} cell {d['cell'] + 1} dot {d['dot']}" for d in worn["dots"][:6])
     more = ", ..." if n > 6 else ""
+    why = (f"fewer than {MIN_DOTS}: not read as dots" if n < MIN_DOTS else "could not be read as dots (the second "
+           "pass failed or placed none)")
     return (f"{n} weak candidate{'s' if n > 1 else ''} on the lattice's empty sites ({sites}{more}), "
-            f"under min_strength {worn['min_strength']:g} but {MIN_SIGMA:g}+ noise sigmas out, could not be read as "
-            "dots: low dots (a worn pin?) or marks; try --min-strength 0.15, or --expect with the job")
+            f"under min_strength {worn['min_strength']:g} but {MIN_SIGMA:g}+ noise sigmas out, {why}: low "
+            f"dot{'s' if n > 1 else ''} or marks; look at {'them' if n > 1 else 'it'}, or check with --expect and the "
+            "job")

@@ -66,9 +66,10 @@ def test_one_worn_pin_scan_found(tmp_path, monkeypatch):
     assert len(v) == int((t["dot"] == 3).sum()) and not res.summary["pass"]
 
 
-def test_single_low_dot_scan_is_a_violation_where_it_is(tmp_path, monkeypatch):
-    """One domed dot 0.12 mm high (line 2, cell 2, dot 1) on a 200 dpi scan: reported, at its site. (synth's
-    low_dot defect is a flattened cap, whose steep walls read as a full dot: it is for --lights.)"""
+def test_single_low_dot_scan_is_said_where_it_is(tmp_path, monkeypatch):
+    """One domed dot 0.12 mm high (line 2, cell 2, dot 1) on a 200 dpi scan: fewer than worn.MIN_DOTS, so not
+    read, but named with its site in a warning (main: nothing said). (synth's low_dot defect is a flattened cap,
+    whose steep walls read as a full dot: it is for --lights.)"""
     from braillecheck.pipeline import Inspector
 
     def one_low(dots):
@@ -86,12 +87,12 @@ def test_single_low_dot_scan_is_a_violation_where_it_is(tmp_path, monkeypatch):
     assert len(r) == 1
     r = r.iloc[0]
     res = Inspector(dpi=200).inspect(tmp_path / truth["file"])
-    v = res.violations[res.violations["kind"] == "low_dot"]
-    assert len(v) == 1
-    assert (v["line"].iloc[0], v["cell"].iloc[0], v["dot_a"].iloc[0]) == (r["line"], r["cell"], r["dot"])
-    assert len(res.dots[res.dots["line"] >= 0]) == len(t)
-    assert any("1 weak dot on the lattice's empty sites" in w and f"line {r['line'] + 1} cell {r['cell'] + 1} dot 1"
-               in w for w in res.summary["warnings"])
+    assert not (res.violations["kind"] == "low_dot").any()
+    assert len(res.dots[res.dots["line"] >= 0]) == len(t) - 1
+    said = [w for w in res.summary["warnings"] if "1 weak candidate on the lattice's empty sites" in w]
+    assert len(said) == 1 and f"line {r['line'] + 1} cell {r['cell'] + 1} dot 1" in said[0]
+    ws = res.summary["detection"]["weak_sites"]
+    assert ws["read_as_dots"] == 0 and ws["sides"]["recto"]["significant"] == 1
 
 
 @pytest.mark.parametrize("condition", ["nominal", "fibres"])
