@@ -545,7 +545,9 @@ class Inspector:
                     dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
-        if worn is None and "weak" in kept and fits:  # candidates under min_strength on empty sites (braillecheck.worn)
+        if worn is None and "weak" in kept and fits and "print" in info:  # ink strokes: weak candidates on sites
+            info["weak_sites"] = {"not_looked_at": "printed ink on the sheet (its strokes read as weak dots on sites)"}
+        elif worn is None and "weak" in kept and fits:  # candidates under min_strength on empty sites (braillecheck.worn)
             from .worn import look_again
 
             worn = look_again(dots, kept, list(fits), self.profile, rectifier.px_per_mm, self.dot_settings.min_strength)
