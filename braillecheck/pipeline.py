@@ -547,7 +547,7 @@ class Inspector:
         worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
         if worn is None and "weak" in kept and fits and "print" in info:  # ink strokes: weak candidates on sites
             info["weak_sites"] = {"not_looked_at": "printed ink on the sheet (its strokes read as weak dots on sites)"}
-        elif worn is None and "weak" in kept and fits:  # candidates under min_strength on empty sites (braillecheck.worn)
+        elif worn is None and "weak" in kept and fits:  # weak candidates on empty sites (braillecheck.worn)
             from .worn import look_again
 
             worn = look_again(dots, kept, list(fits), self.profile, rectifier.px_per_mm, self.dot_settings.min_strength)
