@@ -260,6 +260,9 @@ def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, c
 #: detections on its strokes; 60 % print of 3.5 mm letters, whose paper between the strokes reads bright: 0.0067);
 #: said from UNLIT_SHARE (4 times the clean sheets')
 UNLIT_SHARE = 0.004
+#: a dark mark counts as print only where it runs this far (mm; its box's longer side): a letter of 2 mm text, a rule;
+#: not recycled paper's flecks, 0.2-1.0 mm (sweep 20: a scan with 2 flecks per cm^2 refused as heavy print)
+UNLIT_MIN_EXTENT_MM = 1.3
 #: a dark pixel within this much beyond a nominal radius of a detection is its own shading (mm)
 UNLIT_OWN_MM = 0.5
 #: the ink's contrast: this percentile of the contrast of those pixels (rendered 15 % print: -0.14, 30 %: -0.29,
@@ -301,6 +304,12 @@ def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: floa
         for x, y in np.round(xy).astype(int):
             cv2.circle(own, (int(x), int(y)), r, 1, -1)
         unlit &= own == 0
+    if unlit.any():  # only marks longer than a fleck: recycled paper's specks are no print (sweep 20: refused as such)
+        n_c, lab, st, _ = cv2.connectedComponentsWithStats(dark.astype(np.uint8), connectivity=8)
+        extent_px = np.maximum(st[:, cv2.CC_STAT_WIDTH], st[:, cv2.CC_STAT_HEIGHT])
+        long_enough = extent_px >= UNLIT_MIN_EXTENT_MM * contrast_px_per_mm
+        long_enough[0] = False
+        unlit &= long_enough[lab]
     k = int(np.count_nonzero(unlit))
     ink = float(np.percentile(contrast[unlit], UNLIT_PERCENTILE)) if k else 0.0
     lit = contrast[bright.view(bool)]
