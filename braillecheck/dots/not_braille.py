@@ -158,7 +158,11 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     kept_by_dot = 0
     few = (~near_any).sum() < LINE_MIN_REFERENCE
     floor = None
-    if few and contrast is not None:  # (squared paper: every detection within reach of a line, none to compare)
+    if few and n < 2 * LINE_MIN_REFERENCE:  # (nothing to compare with at all: a blank view's stray, taken out)
+        contrast_for_dots = None
+    else:
+        contrast_for_dots = contrast
+    if few and contrast_for_dots is not None:  # (squared paper: every detection near a line, none to compare)
         values = contrast[sheet] if sheet is not None and sheet.shape == contrast.shape and sheet.any() else contrast
         floor = LINE_FLOOR_SIGMA * 1.4826 * float(median(np.abs(values - median(values))))
     for x0, y0, x1, y1 in segs:
@@ -166,7 +170,7 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
         b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
         along, across, u, length_mm = _line_frame(xy_mm, a, b)
         on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
-        if on.any() and contrast is not None:
+        if on.any() and contrast_for_dots is not None:
             if not few:
                 reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
             else:  # the detections' own median, no less than a dot well out of the noise
