@@ -71,7 +71,9 @@ def _detect(rect, valid, px_per_mm, opts, light: str):
     from .dots import detect_dots
 
     o = dataclasses.replace(opts, light=light, mode="embossed", detector="matched", centre="circle")
-    found, _ = detect_dots(rect, valid, px_per_mm, o, sides=("recto",))
+    # (the centres register the views by their lean towards each light: read as the height fit models them, not
+    # below the highlights' clipping level: test_height's turned scans' tall dots 0.02 -> 0.039 mm rms with it)
+    found, _ = detect_dots(rect, valid, px_per_mm, o, sides=("recto",), ceiling=False)
     return found[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
 
 

@@ -409,7 +409,8 @@ class Inspector:
         small_colour = sheet_colour(rectifier, colour.get("bgr")) if rectified is None and not self.auto_scale else None
         try:
             found, info, sheet = detect_dots(rect, valid, rectifier.px_per_mm, settings, sides=sides,
-                                             return_sheet=True, keep=kept, later=later, colour=small_colour)
+                                             return_sheet=True, keep=kept, later=later, colour=small_colour,
+                                             ceiling=not self._scan)  # (a scanner's light is even)
         except InspectionFailed as exc:  # (the detector's refusals: a light too steep for the dots) named
             raise InspectionFailed(f"{name}: {exc}") from None
         diameters = later.get("diameters")

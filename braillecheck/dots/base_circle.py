@@ -579,8 +579,12 @@ def clip_ceiling(contrast: np.ndarray, image: np.ndarray | None) -> float | None
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
-                clipped: dict | None = None, later: dict | None = None, measure_psf: bool = True):
+                clipped: dict | None = None, later: dict | None = None, measure_psf: bool = True,
+                ceiling: bool = True):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
+
+    `ceiling`: the centres read below the highlights' clipping level (:func:`clip_ceiling`), for a camera view
+    whose light falls off across the sheet; a scan (even light) is read as is.
 
     Parameters
     ----------
@@ -648,7 +652,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     signed = None
     if pits is not None and pits.any():
         signed = cv2.GaussianBlur(np.ascontiguousarray(contrast[y0:y1, x0:x1]), (0, 0), max(0.5, 0.04 * px_per_mm))
-    ceiling = clip_ceiling(contrast[y0:y1, x0:x1], None if image is None else image[y0:y1, x0:x1])
+    ceiling = clip_ceiling(contrast[y0:y1, x0:x1], None if image is None else image[y0:y1, x0:x1]) if ceiling else None
     capped = None
     if ceiling is not None:  # white clips the bright side only: a shadow's contrast is not capped
         capped = cv2.GaussianBlur(np.abs(np.minimum(contrast[y0:y1, x0:x1], ceiling)), (0, 0),

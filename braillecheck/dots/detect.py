@@ -51,8 +51,10 @@ SHEET_BOX_MARGIN_MM = 5.0
 
 def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
                 opts: DotOptions | DotSettings | None = None, sides=("recto", "verso"), return_sheet: bool = False,
-                keep: dict | None = None, later: dict | None = None, colour: np.ndarray | None = None):
-    """Detect dots in a rectified image.
+                keep: dict | None = None, later: dict | None = None, colour: np.ndarray | None = None,
+                ceiling: bool = True):
+    """Detect dots in a rectified image (`ceiling`: the centres read below the highlights' clipping level where the
+    view's light falls off across it, :func:`~braillecheck.dots.base_circle.clip_ceiling`; not on a scan).
 
     Parameters
     ----------
@@ -130,7 +132,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
-                       (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan)
+                       (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan,
+                       ceiling=ceiling and not found.scan)
     finally:
         segments = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
@@ -216,7 +219,7 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
 
 
 def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm, box, small_contrast,
-            small_sheet, later: dict | None = None, scan: bool = False) -> pd.DataFrame:
+            small_sheet, later: dict | None = None, scan: bool = False, ceiling: bool = True) -> pd.DataFrame:
     """:func:`detect_dots` from the detection copy on: the dots before the rules of what is not braille (`scan`:
     the image is the grid, every pixel carries data: the blur is the scanner's, probed as a Gaussian)."""
     y0, y1, x0, x1 = box
@@ -293,7 +296,8 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                                        centre_from_peak=settings.centre.value == "peak",
                                        blur=info.setdefault("blur", {}), lateral=lateral,
                                        image=rect if mode is not Mode.INK else None, clipped=clipped,
-                                       later=radii_later, measure_psf=not scan and mode is not Mode.INK)
+                                       later=radii_later, measure_psf=not scan and mode is not Mode.INK,
+                                       ceiling=ceiling)
     if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
         later["diameters"].begin()  # (measured from now on, beside the rest of the detection)
