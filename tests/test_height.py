@@ -85,7 +85,8 @@ def test_profiles_have_height_limits_with_sources():
     assert iso.dot_height_mm.nominal == pytest.approx(0.20)
     assert [(r["percent"], r["min"]) for r in iso.dot_height_percentiles] == [(5, 0.12), (1, 0.10)]
     ada = load_profile("ada-2010")
-    assert (ada.dot_height_mm.min, ada.dot_height_mm.max) == (0.6, 0.9) and ada.dot_shape == "domed"
+    # (the table's inch values exactly: 0.025-0.037 in; its bracketed 0.6-0.9 mm is rounded)
+    assert (ada.dot_height_mm.min, ada.dot_height_mm.max) == (0.635, 0.94) and ada.dot_shape == "domed"
 
 
 def test_height_rows_iso_and_per_dot_limits():
