@@ -699,12 +699,6 @@ class Inspector:
             measurements, n_print = withhold_on_print(measurements, dots)
             if n_print:
                 info.setdefault("print", {})["withheld"] = n_print
-        if "on_mark" in dots.columns:  # dots on a pen's stroke, a note's writing, a stain's rim (dots.marks)
-            from .dots.marks import withhold_on_marks
-
-            measurements, n_marks = withhold_on_marks(measurements, dots)
-            if n_marks:
-                info.setdefault("marks", {})["withheld"] = n_marks
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)

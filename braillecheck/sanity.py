@@ -94,8 +94,6 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
         out.append(("uncertain", f"{n} measurement(s) uncertain: {where}; see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     n_print = min(n, (summary.get("detection", {}).get("print") or {}).get("withheld", 0))
-    n_marks = min(n - n_print, (summary.get("detection", {}).get("marks") or {}).get("withheld", 0))
-    n -= n_marks
     if n - n_print:
         out.append(("withheld", f"{n - n_print} dot diameter(s) withheld: over the tolerance by less than a clipped "
                                 "edge's bias, so not reported as violations (status withheld in measurements.csv; the "
@@ -105,11 +103,6 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
                                 "across their base edge, which the measurement cannot tell from the dot's, so not "
                                 "reported as violations (status withheld in measurements.csv; the warning above says "
                                 "what to try)"))
-    if n_marks:
-        out.append(("withheld", f"{n_marks} measurement(s) withheld: out of the tolerance on dots with a mark (a pen's "
-                                "or a pencil's stroke, writing, a stain's rim) across them, which the measurement "
-                                "cannot tell from the dot's edge, so not reported as violations (status withheld in "
-                                "measurements.csv; the warning above says what to try)"))
     return out
 
 

@@ -110,7 +110,6 @@ class Condition:
     print_place: str = "under"  # under: across the braille lines (embossed over); beside: between them
     print_lines: int = 0  # braille lines with print (0: all)
     print_colour: str = "black"  # synth.PRINT_COLOURS
-    marks: tuple = ()  # marks on the paper that are not dots (synth_marks.parse_mark), e.g. ("pen", "note")
     curl_radius_mm: float | None = None  # the sheet bent on a cylinder (axis along the page's y)
     calibrated: bool = True  # False: inspected with the scale at the frame's centre only
     line_shift_mm: float = 0.0  # sd of a random shift of each line across itself
@@ -513,13 +512,6 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         print_lum = print_rgb @ np.float32([0.299, 0.587, 0.114])
         albedo = albedo * print_lum
         print_rgb = print_rgb / print_lum[..., None]
-    if cond.marks:  # pen, pencil, handwriting, a tide ring, dust: their own generator too
-        from . import synth_marks
-
-        marks = synth_marks.marks_layer(dots, np.random.default_rng([seed, 20]), cond.marks)
-        albedo = albedo * np.where(hit, S._sample_texture(marks, Xs, Ys), 1.0)
-        for d, under in zip(dots, synth_marks.under_marks(marks, dots)):
-            d["under_mark"] = bool(under)
     amb = cond.ambient
     L0 = _light_local(cond)
     if cond.curl_radius_mm is not None:

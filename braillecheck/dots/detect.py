@@ -166,8 +166,6 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     return (dots.reset_index(drop=True), info, sheet) if return_sheet else (dots.reset_index(drop=True), info)
 
 
-#: how the marks' warning begins (dots.marks)
-MARKS_SAID = "marks on the sheet that are not dots"
 #: how the print's warning begins (the pipeline takes it back where the dots' own shadows explain the dark area)
 PRINT_SAID = "printed ink"
 #: print at least this much darker than the paper (its strokes' :data:`~braillecheck.dots.not_braille.UNLIT_PERCENTILE`
@@ -324,39 +322,9 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     dots["x_circle_px"], dots["y_circle_px"] = circle[:, 0], circle[:, 1]
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
-    # detections along a pen's or a pencil's stroke, a note's writing, a stain's rim that have no dot's lit side
-    # are not dots (dots.marks): out before two close ones are merged (a stroke's would take a dot's place)
-    dots = _on_marks(dots, small_contrast, small_sheet, small_px_per_mm, (x0, y0), factor, contrast, px_per_mm,
-                     settings.nominal_diameter_mm / 2, light_unit, info)
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
     # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
     return merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
-
-
-def _on_marks(dots, small_contrast, small_sheet, small_px_per_mm, origin, factor, contrast, px_per_mm, radius_mm,
-              light_unit, info: dict) -> pd.DataFrame:
-    """:func:`~braillecheck.dots.marks.not_dots_on_strokes`: the detections on long thin dark strokes without a
-    dot's lit side taken out, those kept on them marked (``on_mark``), both said in `info` (``marks``)."""
-    from .marks import find_strokes, not_dots_on_strokes
-
-    mask, strokes = find_strokes(small_contrast, small_sheet, small_px_per_mm)
-    if mask is None:
-        return dots
-    reject, on_mark, said = not_dots_on_strokes(dots, mask, origin, factor, contrast, px_per_mm, radius_mm,
-                                                light_unit)
-    info["marks"] = {"strokes": len(strokes), "length_mm": round(sum(s["length_mm"] for s in strokes), 1),
-                     "share": round(float(mask.sum()) / max(1, int(np.count_nonzero(small_sheet))), 4), **said,
-                     "longest": sorted(strokes, key=lambda s: -s["length_mm"])[:5]}
-    n_off, n_on = int(reject.sum()), int(on_mark.sum())
-    if n_off or n_on:
-        info.setdefault("warnings", []).append(
-            f"{MARKS_SAID} (pen or pencil strokes, handwriting, a stain's rim: {len(strokes)} long thin dark "
-            f"stroke{'s' if len(strokes) != 1 else ''}, {info['marks']['length_mm']:.0f} mm): {n_off} detection"
-            f"{'s' if n_off != 1 else ''} along them without a dot's lit side {'were' if n_off != 1 else 'was'} "
-            f"not taken for dots, {n_on} dot{'s lie' if n_on != 1 else ' lies'} on them (see detection.marks): a dot "
-            "under a mark may be missed or its diameter and centre pulled. Erase or remove the marks, or inspect a "
-            "clean copy; --expect with the job's text says which dots are missing")
-    return dots.assign(on_mark=on_mark)[~reject]
 
 
 def _clipped_notes(clipped: dict, info: dict, n_dots: int) -> tuple[np.ndarray, np.ndarray]:
