@@ -295,6 +295,7 @@ class Inspector:
                 raise BrailleCheckError(f"{expect}: page={page} does not exist (the job has {len(pages)} page(s))",
                                         param="page")
             self.expected = pages[page - 1]
+            self._job_pages = pages
             self.page = page
         elif page != 1:
             raise BrailleCheckError(f"page={page}: picks a page of the expect job; give expect too", param="page")
@@ -647,7 +648,7 @@ class Inspector:
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
         content = None
         if self.expected is not None:
-            from .content import compare
+            from .content import MIN_AGREEMENT, compare
 
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
@@ -655,6 +656,18 @@ class Inspector:
                                     seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid))
             if content.get("match") is False:  # another text's braille: where its dots would lie means nothing
                 content.pop("outside_view", None)
+                # said where the user looks (it was in findings.csv only), with the job's page that does agree
+                other = ""
+                for q, job_page in enumerate(getattr(self, "_job_pages", []), 1):
+                    if q != self.page and job_page:
+                        _, c = compare(on_side, job_page)
+                        if c.get("match"):
+                            other = f": page {q} of the job agrees ({100 * c['agreement']:.0f} %), give --page {q}"
+                            break
+                info.setdefault("warnings", []).append(
+                    f"wrong job: only {100 * content.get('agreement', 0):.0f} % of the dots agree with "
+                    f"{self.expect_file} page {self.page} ({100 * MIN_AGREEMENT:.0f} % needed): another job's sheet, "
+                    f"or the wrong --expect / --page{other}")
                 from .braille import looks_like_print
 
                 if looks_like_print(self.expect_file):

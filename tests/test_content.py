@@ -95,6 +95,14 @@ def test_wrong_job_is_one_mismatch_not_thousands_of_errors(job, tmp_path):
     rows = content_rows(res)
     assert list(rows["kind"]) == ["wrong_job"]
     assert res.summary["content"]["match"] is False and not res.passed
+    # said where the user looks (new user 20: only in findings.csv), and the job's page that agrees named
+    assert [w for w in res.summary["warnings"] if w.startswith("wrong job: only")], res.summary["warnings"]
+    (tmp_path / "book.brf").write_text(S.DEFAULT_BACK_TEXT + "\n\f" + TEXT)
+    assert not [w for w in res.summary["warnings"] if "give --page" in w]  # (a one-page job: no other page)
+    img2, _ = render(job, "job_page2")
+    said = [w for w in Inspector(dpi=200, expect=tmp_path / "book.brf").inspect(img2).summary["warnings"]
+            if w.startswith("wrong job")]
+    assert len(said) == 1 and said[0].endswith("give --page 2"), said
 
 
 def test_the_jobs_print_given_as_expect_is_said_not_placed_beyond_the_view(job, tmp_path):
