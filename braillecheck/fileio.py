@@ -56,6 +56,34 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
     return None
 
 
+def _glob_once(pattern: str) -> list[str]:
+    """``glob.glob(pattern, recursive=True)``, with each folder under a ``**`` searched once, by its real path:
+    glob follows every linked folder and finds a folder linked inside itself at every depth, and two links back
+    up a tree make 2^40 paths (new user 20: the command hung)."""
+    parts = Path(pattern).parts
+    if "**" not in parts:
+        return glob.glob(pattern, recursive=True)
+    k = parts.index("**")
+    base = str(Path(*parts[:k])) if k else "."
+    rest = str(Path(*parts[k + 1:])) if k + 1 < len(parts) else ""
+    out: list[str] = []
+    seen: set = set()
+    for root in sorted(glob.glob(base)) if any(ch in base for ch in "*?[") else [base]:
+        for folder, dirs, _ in os.walk(root, followlinks=True):
+            real = os.path.realpath(folder)
+            if real in seen:
+                dirs[:] = []
+                continue
+            seen.add(real)
+            dirs.sort()
+            if rest:
+                out += glob.glob(os.path.join(glob.escape(folder), rest), recursive=True)
+            else:
+                out.append(folder)
+                out += [os.path.join(folder, f) for f in sorted(os.listdir(folder)) if not f.startswith(".")]
+    return out
+
+
 def collect_images(items, what: str = "view") -> list[Path]:
     """Expand files, folders and glob patterns into a sorted list of image files."""
     out: list[Path] = []
@@ -83,13 +111,14 @@ def collect_images(items, what: str = "view") -> list[Path]:
             out.extend(found)
         elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
             try:
-                matched = glob.glob(s, recursive=True)
+                matched = _glob_once(s)
             except OSError as exc:  # (a path too long to search)
                 raise BrailleCheckError(f"{s}: the pattern could not be searched: {exc.strerror or exc}") from None
             # a folder linked inside itself makes '**' find each file again at every depth of the loop (a sweep: ids
             # hundreds of characters long, then an internal error): each file once, by its shortest path
             # (a link whose target is gone is an input that cannot be read, accounted for as one)
-            files = [q for q in matched if Path(q).is_file() or (Path(q).is_symlink() and not Path(q).exists())]
+            files = [q for q in matched if Path(q).is_file() or (Path(q).suffix.lower() in IMAGE_SUFFIXES and
+                                                                 Path(q).is_symlink() and not Path(q).exists())]
             found, real = [], set()
             for q in sorted(files, key=lambda q: (q.count(os.sep), q)):
                 if os.path.realpath(q) not in real:

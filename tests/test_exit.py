@@ -166,7 +166,10 @@ def test_a_scanner_share_every_input_accounted_for_once(tmp_path, capsys):
         fileio.read_gray(d / "broken.png")
     found = fileio.collect_images([str(d / "**" / "*.png")])
     assert found == [d / "a" / "scan002.png", d / "broken.png", d / "scan001.png"], found
-    assert "the same files again through linked folders" in capsys.readouterr().err
+    # two links back up the tree: glob's 2^40 paths (new user 20: the command hung); each folder searched once
+    os.symlink(d, d / "a" / "up")
+    assert fileio.collect_images([str(d / "**" / "*.png")]) == found
+    assert fileio.collect_images([str(d / "**")]) == found  # (the links themselves are no broken inputs)
     assert max(map(len, sheet_ids([Path("/" + "/".join(["loop-a"] * 60)) / "s.png", Path("/x/s.png")]))) <= 120
 
 
