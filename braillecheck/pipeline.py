@@ -43,6 +43,10 @@ DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", 
 MIN_DOT_PX = 3.0
 #: an image at a given scale must be at least this many nominal dot diameters across
 MIN_IMAGE_DOTS = 4
+#: weak candidates on empty lattice sites that the second pass did not read are warned from this many (fewer are
+#: said in summary.json's detection.weak_sites only)
+MIN_WEAK_WARNED = 3
+
 #: a view is looked at for the calibration's checkerboard (:meth:`Inspector._not_the_board`) when at least this
 #: many long straight lines of contrast were taken out of its detections (a board's squares make a dozen or more)
 BOARD_CHECK_MIN_LINES = 4
@@ -904,8 +908,12 @@ class Inspector:
             info.setdefault("warnings", []).append(warning(found, worn, self.profile))
         else:
             said = unread_warning(worn)
-            if said:
+            # (fewer than MIN_DOTS: in summary.json only; a warning there fired on 3 of 8 clean DSBI pages, two of
+            # its three candidates no dot by the annotations; review 20)
+            if said and len(worn["dots"]) >= MIN_WEAK_WARNED:
                 info.setdefault("warnings", []).append(said)
+            elif said:
+                info["weak_sites"]["said"] = said
         return found
 
     def with_light(self, light: str) -> "Inspector":

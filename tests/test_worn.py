@@ -68,7 +68,8 @@ def test_one_worn_pin_scan_found(tmp_path, monkeypatch):
 
 def test_single_low_dot_scan_is_said_where_it_is(tmp_path, monkeypatch):
     """One domed dot 0.12 mm high (line 2, cell 2, dot 1) on a 200 dpi scan: fewer than worn.MIN_DOTS, so not
-    read, but named with its site in a warning (main: nothing said). (synth's low_dot defect is a flattened cap,
+    read, but named with its site in summary.json (main: nothing said; a warning for fewer than 3 fired on clean
+    DSBI pages, review 20). (synth's low_dot defect is a flattened cap,
     whose steep walls read as a full dot: it is for --lights.)"""
     from braillecheck.pipeline import Inspector
 
@@ -89,9 +90,11 @@ def test_single_low_dot_scan_is_said_where_it_is(tmp_path, monkeypatch):
     res = Inspector(dpi=200).inspect(tmp_path / truth["file"])
     assert not (res.violations["kind"] == "low_dot").any()
     assert len(res.dots[res.dots["line"] >= 0]) == len(t) - 1
-    said = [w for w in res.summary["warnings"] if "1 weak candidate on the lattice's empty sites" in w]
-    assert len(said) == 1 and f"line {r['line'] + 1} cell {r['cell'] + 1} dot 1" in said[0]
+    assert not [w for w in res.summary["warnings"] if "weak candidate" in w]
     ws = res.summary["detection"]["weak_sites"]
+    said = ws["said"]
+    assert "1 weak candidate on the lattice's empty sites" in said
+    assert f"line {r['line'] + 1} cell {r['cell'] + 1} dot 1" in said
     assert ws["read_as_dots"] == 0 and ws["sides"]["recto"]["significant"] == 1
 
 
