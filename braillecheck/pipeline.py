@@ -1234,9 +1234,14 @@ def heavy_print_refusal(info: dict) -> str | None:
             f"({100 * said['unlit_share']:.1f} % of the sheet dark without a dot's highlight beside it; see "
             "detection.print): the print is as strong as the dots' shading, its letters' tops read as dots and the "
             "dots on its strokes lose their highlight, so missing dots and false violations cannot be told apart: not "
-            "inspected. To check the embossing, photograph it with the light lower, 25-35 deg above the paper (the "
-            "dots' highlights brighter against the ink), inspect the sheet before printing or a sample embossed "
-            "without print, or, where the print lies apart from the braille, a view cropped to the braille")
+            "inspected. To check the embossing, "
+            + ("photograph it with a calibrated camera and the light 25-35 deg above the paper (a scanner's lamp is "
+               "fixed: its dots' highlights cannot be brightened against the ink), "
+               if (info.get("sheet") or {}).get("scan") else
+               "photograph it with the light 25-35 deg above the paper (the dots' highlights brighter against the "
+               "ink), ")
+            + "inspect the sheet before printing or a sample embossed without print, or, where the print lies apart "
+            "from the braille, a view cropped to the braille")
 
 
 def _low_clause(info: dict) -> str:
