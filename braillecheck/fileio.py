@@ -297,18 +297,34 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
 #: dithered. Its dots' shading, which the detector reads (highlight and shadow, the base edge's ramp), is lost: an
 #: Otsu-thresholded 300 dpi scan read 11 of 362 dots and passed, a dithered one 362 with 152 false diameters
 BILEVEL_LEVELS = 2
+#: or saved as JPEG (review 20: 34 levels, 99.9999 % of the pixels within 16/255 of black or white; a clean sheet
+#: FAILed with 417 violations): BILEVEL_SHARE of the pixels within BILEVEL_NEAR (of full scale) of the image's
+#: darkest or brightest level, at least BILEVEL_MIN_DARK at the darkest, the two at least BILEVEL_SPAN apart (a
+#: greyscale scan's paper, its dots' shading and its shadows spread between)
+BILEVEL_NEAR = 16 / 255
+BILEVEL_SHARE = 0.99
+BILEVEL_MIN_DARK = 0.005
+BILEVEL_SPAN = 0.5
 
 
 def refuse_bilevel(gray: np.ndarray, path) -> None:
-    """Raise BrailleCheckError for a bilevel sheet image (:data:`BILEVEL_LEVELS`); a sample of the pixels first,
-    all of them only where the sample has so few levels."""
+    """Raise BrailleCheckError for a bilevel sheet image (:data:`BILEVEL_LEVELS`, or nearly all of its pixels at
+    its two extremes, :data:`BILEVEL_SHARE`); a sample of the pixels first, all of them only where the sample has
+    so few levels."""
     sample = gray.ravel()[:: max(1, gray.size // 100_000)]
-    if not 1 < len(np.unique(sample)) <= BILEVEL_LEVELS:
-        return
-    levels = len(np.unique(gray))
-    if 1 < levels <= BILEVEL_LEVELS:
-        raise BrailleCheckError(f"{path}: a bilevel image ({levels} grey levels: a 1-bit scan, thresholded or "
-                                "dithered): the dots' shading is lost; scan in greyscale (8-bit) or colour")
+    if 1 < len(np.unique(sample)) <= BILEVEL_LEVELS:
+        levels = len(np.unique(gray))
+        if 1 < levels <= BILEVEL_LEVELS:
+            raise BrailleCheckError(f"{path}: a bilevel image ({levels} grey levels: a 1-bit scan, thresholded or "
+                                    "dithered): the dots' shading is lost; scan in greyscale (8-bit) or colour")
+    lo, hi = float(sample.min()), float(sample.max())
+    if hi - lo >= BILEVEL_SPAN:  # a bilevel scan saved as JPEG: two levels and the compression's ringing round them
+        near_lo = float(np.mean(sample <= lo + BILEVEL_NEAR))
+        near_hi = float(np.mean(sample >= hi - BILEVEL_NEAR))
+        if near_lo >= BILEVEL_MIN_DARK and near_lo + near_hi >= BILEVEL_SHARE:
+            raise BrailleCheckError(f"{path}: a bilevel image ({100 * (near_lo + near_hi):.1f} % of its pixels at "
+                                    "its darkest or its brightest level: a 1-bit scan, thresholded or dithered, saved "
+                                    "as JPEG?): the dots' shading is lost; scan in greyscale (8-bit) or colour")
 
 
 def gray_of_array(image) -> np.ndarray:

@@ -81,12 +81,17 @@ def test_too_few_dark_marks_to_tell_ink_from_embossed_are_said():
     assert "--embossed or --ink" in info["ink_check"]["unsure"] and "4 dark marks" in info["ink_check"]["unsure"]
 
 
-@pytest.mark.parametrize("how", ["otsu_g4", "dither"])
+@pytest.mark.parametrize("how", ["otsu_g4", "dither", "otsu_jpeg"])
 def test_a_bilevel_scan_is_refused(tmp_path, how):
-    # an Otsu-thresholded G4 TIFF read 11 of 362 dots and passed; a dithered one 152 false diameters
+    # an Otsu-thresholded G4 TIFF read 11 of 362 dots and passed; a dithered one 152 false diameters; saved as JPEG
+    # (review 20: 34 grey levels round black and white) a clean sheet FAILed with 274-417 violations
     path, _ = _label(tmp_path, ",BRAILLE\n")
     g = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if how == "otsu_g4":
+    if how == "otsu_jpeg":
+        g = cv2.threshold(g, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[1]
+        cv2.imwrite(str(tmp_path / "b.tif"), cv2.imdecode(cv2.imencode(".jpg", g, [cv2.IMWRITE_JPEG_QUALITY, 90])[1],
+                                                          cv2.IMREAD_GRAYSCALE))
+    elif how == "otsu_g4":
         g = cv2.threshold(g, 0, 255, cv2.THRESH_BINARY + cv2.THRESH_OTSU)[1]
         Image.fromarray(g).convert("1").save(tmp_path / "b.tif", compression="group4")
     else:
