@@ -298,11 +298,12 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
 #: Otsu-thresholded 300 dpi scan read 11 of 362 dots and passed, a dithered one 362 with 152 false diameters
 BILEVEL_LEVELS = 2
 #: or saved as JPEG (review 20: 34 levels, 99.9999 % of the pixels within 16/255 of black or white; a clean sheet
-#: FAILed with 417 violations): BILEVEL_SHARE of the pixels within BILEVEL_NEAR (of full scale) of the image's
-#: darkest or brightest level, at least BILEVEL_MIN_DARK at the darkest, the two at least BILEVEL_SPAN apart (a
-#: greyscale scan's paper, its dots' shading and its shadows spread between)
+#: FAILed with 417 violations): BILEVEL_SHARE of the pixels (a clean ink label rendered: 99.2 %) within
+#: BILEVEL_NEAR (of full scale) of the image's darkest or brightest level, at least BILEVEL_MIN_DARK at the
+#: darkest, the two at least BILEVEL_SPAN apart (a greyscale scan's paper, its dots' shading and its shadows spread
+#: between)
 BILEVEL_NEAR = 16 / 255
-BILEVEL_SHARE = 0.99
+BILEVEL_SHARE = 0.999
 BILEVEL_MIN_DARK = 0.005
 BILEVEL_SPAN = 0.5
 
