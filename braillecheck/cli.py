@@ -542,7 +542,21 @@ def _outside(items, paths, out):
                                     f"{out}; give the sheets, or another --out")
         _err_line(f"braillecheck: note: skipped {len(paths) - len(keep)} image(s) of earlier results inside the "
                   f"--out folder {out}")
-    return keep
+
+    def result_image(p: Path) -> bool:  # a sheet folder's overlay or crops, elsewhere than --out (new user 20: a
+        # '**' over a scan folder holding an earlier run took its overlays for sheets, "4 pass" for 2 sheets)
+        q = Path(p).resolve()
+        return q not in named and any((a / "summary.json").is_file() and (a / "dots.csv").is_file()
+                                      for a in list(q.parents)[:2])
+
+    rest = [p for p in keep if not result_image(Path(p))]
+    if len(rest) < len(keep):
+        if not rest:
+            raise BrailleCheckError("every image given lies in an earlier run's sheet folders (beside its "
+                                    "summary.json and dots.csv); give the sheets")
+        _err_line(f"braillecheck: note: skipped {len(keep) - len(rest)} image(s) in earlier results' sheet folders "
+                  "(beside a summary.json and dots.csv: overlays, not sheets); name one to inspect it")
+    return rest
 
 
 # ----------------------------------------------------------------------------------- inspect

@@ -186,3 +186,21 @@ def test_a_ctrl_c_while_the_command_line_loads_is_one_line():
             "builtins.__import__ = imp\nfrom braillecheck.__main__ import run\nrun()\n")
     done = subprocess.run([sys.executable, "-c", code, "inspect", "x.png"], capture_output=True, text=True)
     assert (done.returncode, done.stderr) == (130, "braillecheck: interrupted\n"), done
+
+
+def test_an_earlier_runs_overlays_are_not_taken_for_sheets(tmp_path, capsys):
+    """New user 20: '**' over a scan folder that held an earlier run's results took its overlays for sheets ("4 pass"
+    for 2 sheets); only a --out folder's own results were skipped."""
+    from braillecheck import cli, fileio
+
+    (tmp_path / "scans" / "results" / "p1").mkdir(parents=True)
+    for name in ("scans/p1.png", "scans/results/p1/overlay.png", "scans/results/p1/summary.json",
+                 "scans/results/p1/dots.csv"):
+        (tmp_path / name).write_bytes(b"x")
+    pattern = str(tmp_path / "scans" / "**" / "*.png")
+    paths = fileio.collect_images([pattern])
+    assert len(paths) == 2
+    assert cli._outside([pattern], paths, tmp_path / "out") == [tmp_path / "scans" / "p1.png"]
+    assert "skipped 1 image(s) in earlier results' sheet folders" in capsys.readouterr().err
+    named = tmp_path / "scans" / "results" / "p1" / "overlay.png"  # named on the command line: kept
+    assert cli._outside([named], [named], tmp_path / "out") == [named]
