@@ -1222,12 +1222,25 @@ def _print_or_shadows(found, info: dict, low: dict | None, radius_mm: float):
     return found.drop(columns=["print_edge"], errors="ignore")
 
 
+#: under a light lower than this (deg, the elevation the dots' shadows give: dots.low_light) heavy print is not
+#: refused: the dots' own shadows are dark without a highlight beside them as well (print20's refusals were measured
+#: at 25-50 deg)
+HEAVY_PRINT_MIN_ELEVATION_DEG = 20.0
+
+
 def heavy_print_refusal(info: dict) -> str | None:
     """The refusal of a sheet whose printed ink is heavy (``detection.print.heavy``,
     :data:`~braillecheck.dots.detect.HEAVY_PRINT_CONTRAST`), with what to try; None otherwise (or where the print's
     verdict was taken back for the dots' own long shadows)."""
     said = info.get("print") or {}
     if not said.get("heavy") or said.get("not_said"):
+        return None
+    elevation = (info.get("low_light") or {}).get("elevation_deg")
+    if elevation is not None and elevation < HEAVY_PRINT_MIN_ELEVATION_DEG:
+        # under a light this low a dot's cast shadow runs far beyond its highlight and is dark without one too (a
+        # clean interpoint sheet at 17 deg: 0.7 % of it 'unlit', 61 % dark): the print is said, not refused
+        said["heavy_not_refused"] = (f"the light is {elevation:.0f} deg above the paper: the dots' own shadows are "
+                                     "dark without a highlight beside them too")
         return None
     return (f"printed ink under or beside the braille {100 * said['ink_contrast']:.0f} % darker than the paper, "
             f"where the dots' highlights are {100 * said['highlight_contrast']:.0f} % brighter "

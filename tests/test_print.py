@@ -180,3 +180,17 @@ def test_a_steep_lights_deep_shading_under_a_faint_highlight_is_the_dots_own_not
     dots = pd.DataFrame({"x_rect_px": xy[:, 0], "y_rect_px": xy[:, 1]})
     with_dots, _, _ = dark_unlit(contrast, sheet, ppm, np.array([0.0, -1.0]), 0.72, dots, ppm)
     assert alone > UNLIT_SHARE and with_dots < UNLIT_SHARE / 4
+
+
+def test_a_clean_interpoint_sheet_under_a_low_light_is_not_refused_as_heavy_print():
+    # capture_random's tuning seed 183 (interpoint, an 18 deg light, no print) was refused as heavy print: the dots'
+    # own shadows were dark without a highlight beside them (0.4 % of the sheet, 72 % dark). Under 20 deg it is said,
+    # not refused
+    from braillecheck.pipeline import heavy_print_refusal
+
+    info = {"print": {"heavy": True, "ink_contrast": 0.72, "highlight_contrast": 0.44, "unlit_share": 0.004},
+            "low_light": {"elevation_deg": 18.1}}
+    assert heavy_print_refusal(info) is None and "18 deg" in info["print"]["heavy_not_refused"]
+    info = {"print": {"heavy": True, "ink_contrast": 0.72, "highlight_contrast": 0.44, "unlit_share": 0.004},
+            "low_light": {"elevation_deg": 35.0}}
+    assert heavy_print_refusal(info).startswith("printed ink under or beside the braille 72 % darker")
