@@ -1458,6 +1458,19 @@ def _site_places(nominal, coef, frame: np.ndarray, sheet: np.ndarray, px_per_mm:
 HIDDEN_MIN_MM2 = 25.0
 
 
+def _text_outline(placed: pd.DataFrame, x0: int, y0: int, shape: tuple) -> np.ndarray:
+    """The placed dots' outline (each side's convex hull on the rectified grid) as a uint8 mask of `shape` whose
+    corner is the grid's pixel (x0, y0)."""
+    import cv2
+
+    text = np.zeros(shape, np.uint8)
+    for _, g in placed.groupby("side"):
+        if len(g) >= 3:
+            hull = cv2.convexHull((np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()) - [x0, y0]).astype(np.int32))
+            cv2.fillConvexPoly(text, hull, 1)
+    return text
+
+
 def hidden_in_text(dots: pd.DataFrame, valid: np.ndarray, sheet: np.ndarray, px_per_mm: float) -> float:
     """The area (mm^2) within the placed dots' outline (each side's convex hull on the rectified grid) that the sheet
     finder left out (`valid` but not `sheet`), away from the image's edge by :data:`EDGE_MARGIN_MM`; 0.0 below
@@ -1478,12 +1491,7 @@ def hidden_in_text(dots: pd.DataFrame, valid: np.ndarray, sheet: np.ndarray, px_
     left = box & ~sheet[y0:y1, x0:x1]
     if not left.any():  # (a clean sheet: the paper found holds the text's box)
         return 0.0
-    text = np.zeros((y1 - y0, x1 - x0), np.uint8)
-    for _, g in placed.groupby("side"):
-        if len(g) >= 3:
-            cv2.fillConvexPoly(text, cv2.convexHull((np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()) - [x0, y0])
-                                                    .astype(np.int32)), 1)
-    left &= text > 0
+    left &= _text_outline(placed, x0, y0, (y1 - y0, x1 - x0)) > 0
     if not left.any():
         return 0.0
     # the distance to the image's edge (beyond the box only where the box meets it) or to pixels without data
@@ -1521,11 +1529,7 @@ def covered_in_text(dots: pd.DataFrame, covered: list | None, px_per_mm: float) 
         x1, y1 = outline.max(0) + 2
         shape = (int(y1 - y0), int(x1 - x0))
         inside = cv2.fillPoly(np.zeros(shape, np.uint8), [outline - [x0, y0]], 1)
-        text = np.zeros(shape, np.uint8)
-        for _, g in placed.groupby("side"):
-            if len(g) >= 3:
-                hull = cv2.convexHull((np.rint(g[["x_rect_px", "y_rect_px"]].to_numpy()) - [x0, y0]).astype(np.int32))
-                cv2.fillConvexPoly(text, hull, 1)
+        text = _text_outline(placed, x0, y0, shape)
         area = float(np.count_nonzero(inside & text)) / px_per_mm ** 2
         if area < COVER_MIN_MM2:
             continue
