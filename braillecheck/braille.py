@@ -138,12 +138,31 @@ def looks_like_print(path: str | Path) -> bool:
     return min(upper, lower) >= 2
 
 
+def _image_kind(data: bytes) -> str:
+    """'a PNG image' (JPEG, TIFF, BMP, GIF, WebP) by the first bytes, '' for anything else."""
+    for magic, name in ((b"\x89PNG", "PNG"), (b"\xff\xd8\xff", "JPEG"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"),
+                        (b"GIF87a", "GIF"), (b"GIF89a", "GIF")):
+        if data.startswith(magic):
+            return f"a {name} image"
+    if data[:2] == b"BM" and data[6:10] == b"\x00" * 4:  # (a BRF may begin with BM; a bitmap's reserved bytes are 0)
+        return "a BMP image"
+    if data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        return "a WebP image"
+    return ""
+
+
 def load_pages(path: str | Path) -> list[Page]:
     """Load a braille job: .brf, .pef or a text file of Unicode braille."""
     p = Path(path)
     if not p.is_file():
         raise BrailleCheckError(f"{p}: no such file")
     raw = p.read_bytes()
+    from .fileio import _known_not_image
+
+    kind = _known_not_image(raw) or _image_kind(raw)
+    if kind:  # (a new user's PDF was read as BRF: "character '¬' is not North American ASCII braille")
+        raise BrailleCheckError(f"{p}: {kind}, not a braille job; give the job's BRF, PEF or Unicode braille file "
+                                "(the file the embosser was sent)")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -84,9 +84,17 @@ def _glob_once(pattern: str) -> list[str]:
     return out
 
 
-def collect_images(items, what: str = "view") -> list[Path]:
-    """Expand files, folders and glob patterns into a sorted list of image files."""
+def collect_images(items, what: str = "view", notes: list | None = None) -> list[Path]:
+    """Expand files, folders and glob patterns into a sorted list of image files. What is left out or taken once
+    (hidden files, subfolders' images not used, links looping, a file given twice) is said on stderr and, with
+    `notes`, appended to it (a batch's batch.json keeps them)."""
     out: list[Path] = []
+
+    def note(text: str) -> None:
+        sys.stderr.write(f"braillecheck: note: {text}\n")
+        if notes is not None:
+            notes.append(text)
+
     unused_below = []  # (folder, the images in its subfolders, the glob that takes them)
     hidden: list[Path] = []  # a folder's hidden files (a Mac's ._ resource forks beside each scan): said, not read
     for item in items:
@@ -126,8 +134,8 @@ def collect_images(items, what: str = "view") -> list[Path]:
                     found.append(Path(q))
             looped = len(files) - len(found)
             if looped:
-                sys.stderr.write(f"braillecheck: note: {s}: {looped} match(es) were the same files again through "
-                                 "linked folders (a folder linked inside itself?): each file used once\n")
+                note(f"{s}: {looped} match(es) were the same files again through linked folders (a folder linked "
+                     "inside itself?): each file used once")
             found.sort()
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")
@@ -138,14 +146,12 @@ def collect_images(items, what: str = "view") -> list[Path]:
             out.append(p)
     if hidden:  # said, not silently skipped
         names = ", ".join(q.name for q in hidden[:3]) + (" ..." if len(hidden) > 3 else "")
-        sys.stderr.write(f"braillecheck: note: {len(hidden)} hidden file(s) skipped ({names}: a Mac's resource "
-                         "forks?); name one to inspect it\n")
+        note(f"{len(hidden)} hidden file(s) skipped ({names}: a Mac's resource forks?); name one to inspect it")
     taken = {os.path.abspath(q) for q in out}
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
         if deeper:
-            sys.stderr.write(f"braillecheck: note: {p}: {deeper} image(s) in its subfolders are not used; "
-                             f"give {hint} to include them\n")
+            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} to include them")
     seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)
@@ -155,8 +161,8 @@ def collect_images(items, what: str = "view") -> list[Path]:
         else:
             twice.append(p)
     if twice:  # said, not silently dropped
-        sys.stderr.write(f"braillecheck: note: {len(twice)} {what}(s) given more than once, used once: "
-                         f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}\n")
+        note(f"{len(twice)} {what}(s) given more than once, used once: "
+             f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}")
     return unique
 
 
@@ -263,6 +269,9 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
     except cv2.error:
         img = None
     if img is None:
+        kind = _known_not_image(data)
+        if kind:  # (a PDF or an office file given by mistake: a new user was told "unknown format")
+            raise BrailleCheckError(f"{p}: {kind}, not an image; {_EXPORT_ADVICE}")
         raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
     if _looks_truncated(data, p):
         raise BrailleCheckError(f"{p}: image file is truncated")
@@ -357,6 +366,27 @@ def gray_of_array(image) -> np.ndarray:
     elif img.dtype == np.uint8 or out.max() > 1.5:  # (floats above 1.5: 0-255 values, as before)
         out /= 255.0
     return out
+
+
+#: what to do with a document given where an image is asked for
+_EXPORT_ADVICE = ("scan or export the page as a PNG or TIFF image (300 dpi or finer for a scan) and give that "
+                  "(e.g. `pdftoppm -r 300 -png file.pdf page`)")
+
+
+def _known_not_image(data: bytes) -> str:
+    """What a file that OpenCV cannot decode is, by its first bytes, where it is a common document format ('' if
+    not one of them)."""
+    head = data[:1024].lstrip()
+    if head.startswith(b"%PDF"):
+        return "a PDF document"
+    if head.startswith(b"%!PS"):
+        return "a PostScript document"
+    if data[:4] == b"PK\x03\x04" and (b"word/" in data[:4096] or b"ppt/" in data[:4096] or b"xl/" in data[:4096]
+                                        or b"mimetypeapplication/vnd.oasis" in data[:200]):
+        return "an office document (a zip of XML)"
+    if head[:5].lower() in (b"<!doc", b"<html") or head.startswith(b"<?xml") and b"<svg" in data[:2048]:
+        return "an SVG drawing or a web page" if b"<svg" in data[:2048] else "a web page"
+    return ""
 
 
 def _looks_truncated(data: bytes, p: Path) -> bool:
