@@ -323,7 +323,8 @@ def _edge_lines(summary: dict) -> str:
     from .pipeline import _ranges
 
     lines = sorted({n for c in cut.values() for n in c["lines"]})
-    return "text runs beyond the image's edge" + (f" (lines {_ranges(lines)})" if lines else "")
+    return "text runs beyond the image's edge" + (f" (line{'s' if len(lines) > 1 else ''} {_ranges(lines)})"
+                                                  if lines else "")
 
 
 def _fmt_line(rec: dict) -> str:
@@ -342,7 +343,7 @@ def _fmt_line(rec: dict) -> str:
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
               err=None, debug: bool = False, meta: dict | None = None, dask: str | None = None,
-              pdf=None, shared_light: bool = True, phase: dict | None = None) -> int:
+              pdf=None, shared_light: bool = True, phase: dict | None = None, input_notes: list | None = None) -> int:
     """Inspect every sheet and write the per-sheet folders, batch.json, the combined CSV and the report.
 
     Parameters
@@ -377,6 +378,9 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         Filled with how far the batch got (``phase["at"]``: ``"sheets"`` once an interrupt is recorded in
         batch.json, ``"report"`` while the report is written after it, ``"written"`` at the end), so that a
         caller told of an interrupt can say what it left.
+    input_notes : list of str, optional
+        What the inputs' expansion left out or took once (hidden files skipped, subfolders' images not used, an image
+        given twice, an earlier run's overlays): said on stderr already, kept in batch.json's ``input_notes``.
 
     Returns
     -------
@@ -563,7 +567,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "
              f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
-             "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None, "sheets": records}
+             "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None,
+             "input_notes": list(input_notes or []), "sheets": records}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
     if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)

@@ -497,6 +497,23 @@ def _said_replaced(outdir: Path, n_files: int) -> None:
         _err_line(f"braillecheck: note: {outdir} held an earlier scene: its {n_files} file(s) were removed first")
 
 
+#: what each file option writes, by the suffixes that name it
+_OUTPUT_KINDS = {"--pdf": ("a PDF", (".pdf",)), "--report": ("an HTML page", (".html", ".htm")),
+                 "--html": ("an HTML page", (".html", ".htm")), "--csv": ("a CSV table", (".csv",))}
+_KNOWN_SUFFIXES = {".pdf", ".html", ".htm", ".csv", ".json", ".png", ".jpg", ".jpeg", ".tif", ".tiff", ".txt"}
+
+
+def _check_suffix(path: Path, option: str):
+    """Refuse (exit 2) a file name whose suffix names another kind of file than `option` writes (`--pdf out.html`
+    wrote a PDF under .html, which a browser then showed as garbage); a name without a suffix, or an unknown one, is
+    taken as given."""
+    kind = _OUTPUT_KINDS.get(option)
+    suffix = Path(path).suffix.lower()
+    if kind and suffix in _KNOWN_SUFFIXES and suffix not in kind[1]:
+        raise BrailleCheckError(f"{option} {path}: writes {kind[0]}, but the name ends in {suffix}; give a name ending "
+                                f"in {kind[1][0]} (e.g. {Path(path).with_suffix(kind[1][0])})")
+
+
 def _check_creatable(path: Path, option: str, folder: bool = False):
     """Fail at once (exit 2) when `path` cannot be written: before any work is done."""
     path = Path(path)
@@ -522,7 +539,7 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
                                 f"({exc.strerror or exc})") from None
 
 
-def _outside(items, paths, out):
+def _outside(items, paths, out, notes: list | None = None):
     """The inputs less the images of an earlier run's results inside the --out folder (a sheet folder's
     overlay and crops, which a folder or a '**' pattern would collect); an image named on the command
     line is always kept. Says how many were skipped."""
@@ -540,8 +557,10 @@ def _outside(items, paths, out):
         if not keep:
             raise BrailleCheckError(f"every image given lies in an earlier run's results inside the --out folder "
                                     f"{out}; give the sheets, or another --out")
-        _err_line(f"braillecheck: note: skipped {len(paths) - len(keep)} image(s) of earlier results inside the "
-                  f"--out folder {out}")
+        said = f"skipped {len(paths) - len(keep)} image(s) of earlier results inside the --out folder {out}"
+        _err_line(f"braillecheck: note: {said}")
+        if notes is not None:
+            notes.append(said)
 
     def result_image(p: Path) -> bool:  # a sheet folder's overlay or crops, elsewhere than --out (new user 20: a
         # '**' over a scan folder holding an earlier run took its overlays for sheets, "4 pass" for 2 sheets)
@@ -554,8 +573,11 @@ def _outside(items, paths, out):
         if not rest:
             raise BrailleCheckError("every image given lies in an earlier run's sheet folders (beside its "
                                     "summary.json and dots.csv); give the sheets")
-        _err_line(f"braillecheck: note: skipped {len(keep) - len(rest)} image(s) in earlier results' sheet folders "
-                  "(beside a summary.json and dots.csv: overlays, not sheets); name one to inspect it")
+        said = (f"skipped {len(keep) - len(rest)} image(s) in earlier results' sheet folders (beside a summary.json "
+                "and dots.csv: overlays, not sheets); name one to inspect it")
+        _err_line(f"braillecheck: note: {said}")
+        if notes is not None:
+            notes.append(said)
     return rest
 
 
@@ -627,6 +649,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None:
+            _check_suffix(p, opt)
             _check_creatable(p, opt)
     _check_creatable(out, "--out", folder=True)
     for opt, p in (("--report", report), ("--pdf", pdf)):
@@ -652,7 +675,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                orientation=Orientation.parse(orientation), messages="cli")
     if page != 1 and expect is None:
         raise BrailleCheckError(f"--page {page}: picks a page of the --expect job; give --expect too")
-    paths = _outside(sheets, collect_images(sheets, "sheet"), out)
+    input_notes: list = []  # what the inputs' expansion left out or took once: stderr and batch.json
+    paths = _outside(sheets, collect_images(sheets, "sheet", notes=input_notes), out, notes=input_notes)
     _check_distinct(outputs, inputs=[("a sheet", p) for p in paths] + [
         ("the --calibration file", calibration), ("the --expect file", expect)])
     from .sheet_id import sheet_ids
@@ -691,7 +715,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                          progress=None if _piped() or len(paths) < 2 else _progress,
                          echo=_echo, err=_error_line, debug=_state["debug"],
                          meta={"job": job, "operator": operator}, dask=dask, shared_light=shared_light,
-                         phase=phase)
+                         phase=phase, input_notes=input_notes)
     except KeyboardInterrupt:  # typer would turn it into a silent exit 130
         _state["interrupt_said"] = True
         at = phase.get("at")
@@ -729,6 +753,7 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
 
     for opt, p in (("--html", html_out), ("--csv", csv), ("--pdf", pdf)):
         if p is not None:
+            _check_suffix(p, opt)
             _check_creatable(p, opt)
     records = find_records(results)
     earlier = [r["id"] for r in records if r.get("earlier_run")]

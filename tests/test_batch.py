@@ -482,3 +482,21 @@ def test_an_interrupted_rerun_says_where_the_earlier_complete_result_is(scans, c
     said = "earlier run's complete result of this image"
     assert all(s["earlier_outdir"] == str(out / s["id"]) and said in s["reason"] for s in sheets), sheets
     assert "earlier run&#x27;s complete result" in (out / "qa.html").read_text()
+
+
+def test_what_the_inputs_left_out_is_in_batch_json_too(capsys, scans, tmp_path):
+    """A folder's hidden file skipped and its subfolder's images not used were said on stderr only, so a batch read
+    later from batch.json (or the report) did not say them (new user 20). They are in batch.json's input_notes."""
+    import shutil
+
+    root, clean, _ = scans
+    d = tmp_path / "in"
+    (d / "more").mkdir(parents=True)
+    shutil.copy(clean, d / "a.png")
+    shutil.copy(clean, d / "more" / "b.png")
+    (d / "._a.png").write_bytes(b"\x00\x05\x16\x07")  # a Mac's resource fork
+    code, _, err = run(capsys, "inspect", d, "--dpi", 150, "--out", tmp_path / "out")
+    assert code == 0, err
+    notes = json.loads((tmp_path / "out" / "batch.json").read_text())["input_notes"]
+    assert len(notes) == 2 and notes[0].startswith("1 hidden file(s) skipped (._a.png"), notes
+    assert "1 image(s) in its subfolders are not used" in notes[1] and all(n in err for n in notes), (notes, err)
