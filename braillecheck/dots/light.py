@@ -355,6 +355,19 @@ def _subpixel_offsets(image: np.ndarray, points: np.ndarray) -> np.ndarray:
     return out
 
 
+def _principal_row_direction(a: np.ndarray) -> np.ndarray:
+    """The first right singular vector of `a` (its rows' principal direction; the sign arbitrary, as an SVD's), from
+    the eigenvectors of the smaller Gram matrix: the same vector as ``np.linalg.svd(a)[2][0]`` to rounding, 4-5 times
+    less CPU (999 patches of 41 x 41 px, a 300 dpi scan's: 1.8 s against 8.9 s of CPU on a loaded machine; the
+    sweep of session 21's over-exposed scan spent 37 s of its wall in three of them)."""
+    if a.shape[0] <= a.shape[1]:
+        _, vectors = np.linalg.eigh(a @ a.T)
+        v = a.T @ vectors[:, -1]
+        norm = float(np.linalg.norm(v))
+        return v / norm if norm > 0 else np.linalg.svd(a, full_matrices=False)[2][0]
+    return np.linalg.eigh(a.T @ a)[1][:, -1]
+
+
 def _aligned_patches(patches: np.ndarray) -> np.ndarray:
     """The patches each turned by 180 deg where its odd part runs against the sheet's principal odd pattern.
 
@@ -368,7 +381,7 @@ def _aligned_patches(patches: np.ndarray) -> np.ndarray:
     flat = patches.reshape(len(patches), -1).astype(np.float64)
     odd = flat - patches[:, ::-1, ::-1].reshape(len(patches), -1)
     sample = odd[:: max(1, len(odd) // 500)]
-    principal = np.linalg.svd(sample, full_matrices=False)[2][0]
+    principal = _principal_row_direction(sample)
     against = odd @ principal < 0
     out = patches.copy()
     out[against] = patches[against, ::-1, ::-1]

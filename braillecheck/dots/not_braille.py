@@ -165,16 +165,23 @@ def edge_lines(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, cont
     if few and contrast_for_dots is not None:  # (squared paper: every detection near a line, none to compare)
         values = contrast[sheet] if sheet is not None and sheet.shape == contrast.shape and sheet.any() else contrast
         floor = LINE_FLOOR_SIGMA * 1.4826 * float(median(np.abs(values - median(values))))
+    # the reference RMS depends on the segment only by its direction: measured once per degree of it (an
+    # over-exposed 300 dpi scan's clipped paper gave ~800 segments, each measuring the ~360 reference dots again:
+    # 200 s of a 260 s run at a load of 45; sweep 21)
+    references: dict = {}
     for x0, y0, x1, y1 in segs:
         a = (np.array([x0, y0]) * factor + (factor - 1) / 2) / px_per_mm
         b = (np.array([x1, y1]) * factor + (factor - 1) / 2) / px_per_mm
         along, across, u, length_mm = _line_frame(xy_mm, a, b)
         on = (across <= LINE_REACH_MM) & (along >= -LINE_REACH_MM) & (along <= length_mm + LINE_REACH_MM)
         if on.any() and contrast_for_dots is not None:
-            if not few:
-                reference = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
-            else:  # the detections' own median, no less than a dot well out of the noise
-                reference = max(float(np.median(_dot_rms(contrast, xy_mm, u, px_per_mm, factor))), floor)
+            key = int(round(np.degrees(np.arctan2(u[1], u[0])))) % 180
+            if key not in references:
+                if not few:
+                    references[key] = float(np.median(_dot_rms(contrast, xy_mm[~near_any], u, px_per_mm, factor)))
+                else:  # the detections' own median, no less than a dot well out of the noise
+                    references[key] = max(float(np.median(_dot_rms(contrast, xy_mm, u, px_per_mm, factor))), floor)
+            reference = references[key]
             dot = _dot_rms(contrast, xy_mm[on], u, px_per_mm, factor, a) >= LINE_DOT_SHARE * reference
             kept_by_dot += int(dot.sum())
             on[np.flatnonzero(on)[dot]] = False
