@@ -62,6 +62,12 @@ MAX_DOT_PX = 24.0
 #: the likely cause of a lattice failure with few scattered dots, by the side inspected
 PITS_ONLY_HINT = ("if the sheet shows pits only (a one-sided sheet seen from its back), try side='verso'; check also "
                   "light= (where the light comes from)")
+#: a failed sheet, its scale given as a number, whose detections (this many at least) lie typically outside this
+#: share of every standard's dot pitches apart (:meth:`Inspector._scale_doubt`): the scale is doubted in the refusal
+SCALE_DOUBT_MIN_DOTS = 12
+SCALE_DOUBT_IN = (0.95, 1.1)
+#: ... or that the sheet reads as braille at a scale this share or more off the one given
+SCALE_DOUBT_RATIO = 0.15
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
 ONE_KIND_SHARE = 0.05
 #: a side whose detections are left off its lattice (not measured, not checked) beyond this share is warned (the
@@ -221,6 +227,31 @@ def _diameter_advice(measurements, scan_px_per_mm: float | None, photo_too: bool
         what = ("photograph the sheet sharper and at a higher resolution (more px/mm), with the light between 25 and "
                 "45 deg high")
     return f"; for a verdict {what}{narrow}"
+
+
+def _diameters_not_measured(dots: pd.DataFrame, info: dict, both: bool) -> tuple[int, str] | None:
+    """(how many, the warning) for the placed dots whose base diameter could not be measured (NaN: too few of its
+    edge's rays seen, as on an over-exposed scan's clipped dots), which the diameter tolerance then does not check;
+    None if there are none."""
+    placed = dots[(dots["line"] >= 0) & ~np.isfinite(dots["diameter_mm"].to_numpy(float))]
+    if placed.empty:
+        return None
+    n = len(placed)
+    where = ", ".join(f"{r.side + ' ' if both else ''}line {r.line + 1} cell {r.cell + 1} dot {r.dot}"
+                      for r in placed.head(5).itertuples()) + (" ..." if n > 5 else "")
+    clipped = (info.get("clipped") or {}).get("clipped_dots", 0)
+    what = ("lower the exposure (or move the lamp so its reflection leaves the sheet) and image it again"
+            if clipped else "image the sheet again, sharper and evenly lit")
+    whose = f"{n} dots' base diameters" if n != 1 else "1 dot's base diameter"
+    return n, (f"{whose} could not be measured (too little of the edge seen"
+               f"{': highlights clipped' if clipped else ''}): {where}; not checked against the diameter tolerance "
+               f"(diameter_mm empty in dots.csv); {what}")
+
+
+def _doubts_scale(why: str) -> bool:
+    """Whether a refusal's cause (:meth:`Inspector._why`) doubts the scale given: the heavy print's clause is then left
+    out (a plain sheet told 150 dpi at 300 read its dots' shading as print 60 % darker than the paper)."""
+    return "scale far off" in why or "is the scale right" in why
 
 
 def _ranges(numbers) -> str:
@@ -489,7 +520,8 @@ class Inspector:
                     diameters.fill_info(info)
                 if self.side != "both":
                     self._not_the_board(img, info, name, failing=True)
-                    why = self._why(info, found, rect, valid)
+                    why = self._why(info, found, rect, valid, img, sides)
+                    heavy = heavy if heavy and not _doubts_scale(why) else ""
                     failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}"
                                               f"{'; ' + heavy if heavy else ''}{self._failed_calibration_clause()}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
@@ -542,7 +574,8 @@ class Inspector:
             if diameters is not None:
                 diameters.fill_info(info)
             self._not_the_board(img, info, name, failing=True)
-            why = self._why(info, found, rect, valid)
+            why = self._why(info, found, rect, valid, img, sides)
+            heavy = heavy if heavy and not _doubts_scale(why) else ""
             failed = InspectionFailed(f"{name}: " + "; ".join(absent.values()) + why + _unsure_clause(info, why)
                                      + _low_clause(info) + ("; " + heavy if heavy else "")
                                      + self._failed_calibration_clause())
@@ -767,6 +800,10 @@ class Inspector:
                                photo_too=self._scale_given[0] == "px_per_mm")
         if blurred:
             info.setdefault("warnings", []).append(blurred)
+        unmeasured = _diameters_not_measured(dots, info, self.side == "both")
+        if unmeasured:  # (sweep 21: an over-exposed scan's undersized dot, its diameter NaN, PASSed unsaid)
+            summary["counts"]["diameters_not_measured"] = unmeasured[0]
+            info.setdefault("warnings", []).append(unmeasured[1])
         # the detector's warnings (a guessed light sign, blur, clipping, ...) are warnings: summary.json
         # `warnings` holds every one stderr shows (a QA script reading it missed these; detection.warnings
         # keeps the detector's own list)
@@ -1047,9 +1084,10 @@ class Inspector:
                                f"{_blank_note(img) or _auto_why(best, self._prior().dot_pitch_mm)}")
 
     def _why(self, info: dict, found: pd.DataFrame, rect: np.ndarray | None = None,
-             valid: np.ndarray | None = None) -> str:
+             valid: np.ndarray | None = None, img: np.ndarray | None = None, sides=None) -> str:
         """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''. With the rectified
-        image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told."""
+        image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told; with the input
+        image `img` (a scan's), a scale given as a number is checked against the one the sheet reads at."""
         from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, explain_failure
         from .dots.light import LOWER_LIGHT, TOO_STEEP
 
@@ -1089,7 +1127,57 @@ class Inspector:
         elif not why and self.side == "verso" and self.dot_options.mode != "ink":
             # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
             why = BUMPS_ONLY_HINT
+        scale = self._scale_doubt(info, found, why, img, sides)
+        if scale:  # (appended: a scale given finer than the image's was refused as pits or no lattice, scale unnamed)
+            why = f"{why}; {scale}" if why else scale
         return f"; {why}" if why else ""
+
+    def _scale_doubt(self, info: dict, found: pd.DataFrame, why: str, img: np.ndarray | None = None,
+                     sides=None) -> str:
+        """With a scale given as a number (--dpi, --px-per-mm), whether a failed sheet reads as braille at another
+        scale: the scale it reads at, as a question ('' if not so, or if
+        :func:`~braillecheck.dots.diagnose.explain_failure` said the scale already). A scan told 300 dpi at 200 dpi
+        has its dots 1.67 mm apart (braille's 1.8-3.4 mm): said from the detections' spacing. Told 600 dpi at 300 the
+        detector, looking for dots twice their size, finds few dots or other things at braille-like spacings: with
+        the scan's image `img` the sheet is read once more at the scale read from the sheet (--px-per-mm auto's
+        search, only for a sheet refused). Both were refused as pits or no lattice, the scale never named (new user
+        20)."""
+        given = info.get("scale_given")
+        if (not given or given[0] not in ("dpi", "px_per_mm") or not isinstance(given[1], (int, float))
+                or self.camera is not None):
+            return ""
+        far_off = "scale far off" in why  # (said already: only the scale the sheet reads at is added)
+        param, value = given[0], float(given[1])
+        lo, hi = self._prior().dot_pitch_mm
+        nominal = self.profile.dot_pitch_mm.nominal
+        option = "--dpi" if param == "dpi" else "--px-per-mm"
+
+        def at(px_per_mm):
+            return (f"{option} {px_per_mm * 25.4:.0f}" if param == "dpi" else f"{option} {px_per_mm:.2f}")
+
+        xy = found[["plane_x_mm", "plane_y_mm"]].to_numpy() if "plane_x_mm" in found else np.zeros((0, 2))
+        if len(xy) >= SCALE_DOUBT_MIN_DOTS and not far_off:
+            from scipy.spatial import cKDTree
+
+            d, _ = cKDTree(xy).query(xy, k=2)
+            spacing_mm = float(np.median(d[:, 1]))
+            if not SCALE_DOUBT_IN[0] * lo <= spacing_mm <= SCALE_DOUBT_IN[1] * hi:
+                return (f"the detections are typically {spacing_mm:.2f} mm apart at {option} {value:g}, braille dots "
+                        f"{lo:g}-{hi:g} mm: is the scale right? They would be {nominal:g} mm apart, as "
+                        f"{self.profile.name}'s, at about {at(self.px_per_mm * spacing_mm / nominal)}")
+        if img is None or why.startswith(("the image is blank", "over-exposed")):
+            return ""
+        try:  # (only a refused sheet: the search costs about as much as reading the sheet)
+            _, _, _, auto = self._auto_plane(img, sides or list(self.side.sides()), "")
+        except (InspectionFailed, BrailleCheckError):
+            return ""
+        ratio = auto["px_per_mm"] / self.px_per_mm
+        if abs(ratio - 1) < SCALE_DOUBT_RATIO:
+            return ""
+        return (f"the sheet reads as braille at about {auto['px_per_mm']:.2f} px/mm ({auto['px_per_mm'] * 25.4:.0f} "
+                f"dpi), {ratio:.2f} times the scale given ({option} {value:g})" + (": try " if far_off else
+                                                                                  ": is the scale right? Try ")
+                + at(auto["px_per_mm"]))
 
     def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,
                     frame: np.ndarray | None = None):
@@ -1345,6 +1433,15 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
             shown = _dots_at_edge(*sites(np.full(len(cols), end + step), cols), at_edge, image, p, px_per_mm)
             lines |= shown
             n_sites += 6 * len(shown)
+        # the cell after a long line's last (before its first) at the image's side, against the places between the
+        # lines as near the side (a page wider than the scanner's bed: its lines, cut between two cells, were read to
+        # the last whole cell and PASSed unsaid)
+        ends = pd.DataFrame(text, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+        for col, step in (("max", 1), ("min", -1)):
+            side_lines = _dots_at_edge(*sites(ends.index.to_numpy(), ends[col].to_numpy() + step), at_edge, image, p,
+                                       px_per_mm, between_lines=True)
+            lines |= side_lines
+            n_sites += 6 * len(side_lines)
     if not lines:
         return None
     lines = sorted(lines)
@@ -1361,38 +1458,58 @@ EDGE_DOT_RATIO = 2.0
 #: ... at this share of those sites at least (a line's dots fill a third to a half of its sites) and at EDGE_DOT_MIN
 EDGE_DOT_SHARE = 0.2
 EDGE_DOT_MIN = 5
+#: ... beside a line's end, the image's outermost this much left out of the discs (mm)
+EDGE_TRIM_MM = 0.4
+#: ... and the sites whose centre lies this near the image's side looked at: the sheet finder's 2.5 mm margin
+#: (`dots.sheet.find_sheet`), where no dot is read, and a dot's radius (a whole dot 1.5-3.2 mm from the side was not
+#: read; mm)
+EDGE_SIDE_MM = 3.3
 #: a placed line of fewer cells is left out of the cells cut through (a stray mark placed on a line of its own: DSBI
 #: M+8's one detection 3 mm from the scan's top)
 EDGE_LINE_CELLS = 3
 
 
-def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float) -> set:
+def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
     """The lines of the sites (`line`, `cell`, `dot`: a line not read) that the image's edge cuts through where dots
     show there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`, :data:`EDGE_DOT_SHARE`, :data:`EDGE_DOT_MIN`); an empty
-    set if none."""
+    set if none. The sites are weighed against places where no dot is as near the edge: midway between the cells on
+    their row, or with `between_lines` (a cell beyond a line's end, at the image's side) midway between the lines at
+    the same distance from the edge, where a scan's shaded rim along its side shows as much (DSBI math+4, math+6)."""
     r = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
-    near, xy, inside = at_edge(line, cell, dot, EDGE_DOT_MM * px_per_mm)
+    near, xy, inside = at_edge(line, cell, dot, (EDGE_SIDE_MM if between_lines else EDGE_DOT_MM) * px_per_mm)
     h, w = image.shape
     # (beyond the edge by less than a dot's radius: part of its disc lies inside)
     close = near & (np.minimum.reduce([xy[:, 0] + r, w - 1 - xy[:, 0] + r, xy[:, 1] + r, h - 1 - xy[:, 1] + r]) >= 0)
     if close.sum() < 3:
         return set()
 
+    # (beside a line's end: the image's outermost EDGE_TRIM_MM left out of every disc, sites and places alike: a scan's
+    # dark first column, 53 against the paper's 150 on DSBI math+4, in a disc or not by a pixel of the lattice's skew)
+    t = int(round(EDGE_TRIM_MM * px_per_mm)) if between_lines else 0
+
     def spread(xy):
         out = np.full(len(xy), np.nan)
         for i, (x, y) in enumerate(xy):
-            patch = image[max(0, y - r):min(h, y + r + 1), max(0, x - r):min(w, x + r + 1)]
+            patch = image[max(t, y - r):min(h - t, y + r + 1), max(t, x - r):min(w - t, x + r + 1)]
             if patch.size >= 2 * (2 * r + 1):  # (two columns or rows of the dot's box within the image at least)
                 out[i] = float(np.std(patch))
         return out
 
     # (where no dot is, as far from the edge as the sites: midway between a site's cell and the next along its row,
     # and the one before)
-    row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
-    gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
+    if between_lines:  # (the gap's middle row: a dot pitch below the line's last row, at the site's column)
+        mid = np.where(dot[close] > 3, 5, 2)
+        gaps = np.concatenate([spread(at_edge(line[close] + off, cell[close], mid, 0)[1]) for off in (0.5, -0.5)])
+    else:
+        row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
+        gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
     at = spread(xy[close])
     base = float(np.nanmedian(gaps)) if np.isfinite(gaps).any() else 0.0
-    strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
+    if between_lines:  # each site against its own two places too (a shadow across the page's side: DSBI math+4)
+        local = np.fmax(*gaps.reshape(2, -1))
+        strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * np.fmax(base, local))
+    else:
+        strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
     shown = {int(v) for v in line[close][strong]}
     if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE:
         return set()
@@ -1548,7 +1665,9 @@ def outside_view_warning(out: dict) -> str:
     """The content check's warning for the job's dots not inspected (``content.outside_view``), by where they lie
     (beyond the image's edge, inside the photographed paper but not read, beyond the paper found), what to try for
     each."""
-    head = f"{out['dots']} dots of the job ({out['cells']} cells, lines {_ranges(out['lines'])}) were not inspected"
+    n, c, lines = out["dots"], out["cells"], out["lines"]
+    head = (f"{n} dot{'s' * (n != 1)} of the job ({c} cell{'s' * (c != 1)}, line{'s' * (len(lines) != 1)} "
+            f"{_ranges(lines)}) {'were' if n != 1 else 'was'} not inspected")
     beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
     if not (inside or off):  # (also a summary without the split)
         return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "

@@ -100,3 +100,35 @@ def test_a_cluster_of_oversized_dots_in_the_hot_spot_is_reported_not_offset_away
     assert len(v) == (hit["status"] == "violation").sum(), v[["kind", "line", "cell", "dot_a", "value_mm"]]
     clipped = res.summary["detection"]["clipped"]
     assert clipped["clipped_dots"] >= 20 and not clipped["offset_mm"] and clipped["offset_kept_mm"]["bumps"] > 0.1
+
+
+def test_a_diameter_that_could_not_be_measured_is_said(tmp_path):
+    """An over-exposed scan (the sweep of session 21: a 300 dpi scan x1.35, its highlights clipped): a dot whose
+    base edge is too little seen gets no diameter (NaN), and the diameter tolerance then skipped it unsaid (an
+    undersized dot PASSed). Such dots are counted and named in a warning with what to try; the same scan at its
+    normal exposure has none."""
+    import cv2
+
+    from braillecheck import synth as S
+    from braillecheck.dots import DotOptions
+    from braillecheck.pipeline import Inspector
+
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[
+        dict(kind="undersized_dot", line=3, cell=0, dot=1, diameter_mm=0.9)])
+    t = S.render_scanner_sheet(tmp_path, "small", spec, dpi=200, seed=2)
+    grey = cv2.imread(str(tmp_path / t["file"]), 0).astype(np.float32)
+    cv2.imwrite(str(tmp_path / "over.png"), np.clip(grey * 1.35, 0, 255).astype(np.uint8))
+    ins = Inspector(dpi=200, dot_options=DotOptions(light="top"))
+    for name, over in (("over.png", True), (t["file"], False)):
+        res = ins.inspect(tmp_path / name)
+        placed = res.dots[res.dots["line"] >= 0]
+        n = int(placed["diameter_mm"].isna().sum())
+        said = [w for w in res.summary["warnings"] if "base diameter could not be measured" in w]
+        if over:
+            assert n >= 1 and res.summary["counts"]["diameters_not_measured"] == n, res.summary["counts"]
+            assert len(said) == 1 and "not checked against the diameter tolerance" in said[0]
+            assert "lower the exposure" in said[0], said
+            r = placed[placed["diameter_mm"].isna()].iloc[0]
+            assert f"line {r['line'] + 1} cell {r['cell'] + 1} dot {r['dot']}" in said[0]
+        else:
+            assert n == 0 and not said and "diameters_not_measured" not in res.summary["counts"]

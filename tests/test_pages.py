@@ -91,15 +91,15 @@ def cut_page(tmp_path_factory):
     return d, pd.DataFrame(t["dots"]), cv2.imread(str(d / "page.png"), 0)
 
 
-# (the image's side through a column of cells is not said on a scan: its dots within the 2.5 mm margin are not read,
-# and the next cell's cut dots are not told from a scan's shaded rim, DSBI math+4; see benchmarks/README.md)
-@pytest.mark.parametrize("edge", ["bottom"])
+# (the image's side: the cell beyond each line's last one read, against the places between the lines as near the
+# side, where a scan's shaded rim shows as much: DSBI math+4, math+6; session 21)
+@pytest.mark.parametrize("edge", ["bottom", "right", "right_close"])
 def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     d, truth, g = cut_page
     if edge == "bottom":  # through line 4's second dot row
         img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 2), "y_px"].median()))]
-    else:  # through cell 14's second column (its first 3.2 mm inside: read)
-        img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + 3.2 * S_PX)]
+    else:  # through cell 14's second column (its first 3.2 mm inside), or 1.25 mm past its first (main: PASS, unsaid)
+        img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + (3.2 if edge == "right" else 1.25) * S_PX)]
     path = d / f"cut_{edge}.png"
     cv2.imwrite(str(path), img)
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
@@ -115,7 +115,7 @@ def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and "not inspected" in said[0] and "--expect" in said[0]
     read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
-    if edge == "right":
+    if edge.startswith("right"):
         # every line said is cut, and most of the cut ones are said (on main: none, no warning)
         assert set(cut["lines"]) <= set(runs) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
         assert not cut["after"] and not cut["before"]

@@ -298,3 +298,57 @@ def test_no_sheet_found_names_a_scale_far_off_too():
     assert why.startswith("no sheet found") and "scale far off" in why and "--square" in why, why
     right = explain_failure(info, xy_mm * 2.5 / 1.2, (2.2, 2.6))
     assert "scale far off" not in right, right
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("told, says", [("300", "--dpi 201"), ("400", "Try --dpi 200"), ("100", "try --dpi 200")])
+def test_a_scale_given_finer_than_the_scans_is_named(capsys, scan, tmp_path, told, says):
+    """A 200 dpi scan told 300 or 400 dpi: its dots look 2/3 or 1/2 of their size and pitch. A new user was refused
+    as 'pits only, try --side verso' or 'no lattice', the scale never named (the other way round, told 150 dpi, it
+    was). The refusal now names the scale the sheet reads at: from the detections' spacing (told 300: 1.67 mm
+    apart) or, where the detector looking for dots twice their size finds other things at braille-like spacings
+    (told 400), from reading the sheet at the scale it shows; told 100 dpi the scale was said far off, and now the
+    scale to try is named too."""
+    code, _, err = run(capsys, "inspect", scan / "good.png", "--dpi", told, "--out", tmp_path / "out")
+    assert code == 1 and ("is the scale right" in err or "scale far off" in err) and says in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+@pytest.mark.parametrize("data, kind", [(b"%PDF-1.7\n%\xe2\xe3\xcf\xd3\n1 0 obj", "a PDF document"),
+                                        (b"%!PS-Adobe-3.0\n", "a PostScript document")])
+def test_a_document_given_as_the_sheet_or_the_job_is_named(capsys, scan, tmp_path, data, kind):
+    """A PDF given by mistake was 'not a readable image (unknown format or corrupt data)' as a sheet and, as the
+    job, 'line 1: character '¬' is not North American ASCII braille' (new user 20): each is named, with what to
+    give instead; a sheet image given as the job too."""
+    doc = tmp_path / "page.pdf"
+    doc.write_bytes(data + b"\n" * 64)
+    code, _, err = run(capsys, "inspect", doc, "--dpi", "200", "--out", tmp_path / "o1")
+    assert code == 2 and f"{kind}, not an image" in err and "PNG or TIFF" in err and err.count("\n") == 1, err
+    for job, named in ((doc, kind), (scan / "good.png", "a PNG image")):
+        code, _, err = run(capsys, "inspect", scan / "good.png", "--dpi", "200", "--expect", job, "--out",
+                           tmp_path / "o2")
+        assert code == 2 and f"{named}, not a braille job" in err and err.count("\n") == 1, err
+
+
+def test_a_brf_that_begins_like_a_bitmap_is_still_a_job(tmp_path):
+    from braillecheck.braille import load_pages
+
+    job = tmp_path / "bm.brf"
+    job.write_text("BMP ,H5\n")  # a BRF line beginning with BM: braille, not a BMP's header
+    assert load_pages(job)[0][0]
+
+
+@pytest.mark.parametrize("args, option", [(["inspect", "{sheet}", "--dpi", "200", "--out", "{tmp}/o",
+                                            "--pdf", "{tmp}/qa.html"], "--pdf"),
+                                           (["inspect", "{sheet}", "--dpi", "200", "--out", "{tmp}/o",
+                                            "--report", "{tmp}/qa.pdf"], "--report"),
+                                           (["report", "{tmp}", "--html", "{tmp}/qa.pdf"], "--html"),
+                                           (["report", "{tmp}", "--html", "{tmp}/qa.html", "--csv", "{tmp}/v.json"],
+                                            "--csv")])
+def test_an_output_named_for_another_kind_of_file_is_refused(capsys, scan, tmp_path, args, option):
+    """`--pdf out.html` wrote a PDF under .html, which a browser showed as garbage (new user 20): a name whose
+    suffix is another known kind's is refused before any work; nothing is written."""
+    args = [a.format(sheet=scan / "good.png", tmp=tmp_path) for a in args]
+    code, _, err = run(capsys, *args)
+    assert code == 2 and f"{option} " in err and "give a name ending in" in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists() and not (tmp_path / "qa.html").exists()
