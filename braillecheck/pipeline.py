@@ -682,7 +682,8 @@ class Inspector:
             measurements.loc[absolute, "status"] = "not_measured"
             measurements["ok"] = measurements["ok"].astype("boolean")
             measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
-        scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else "scanner")
+        scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
+                            "auto" if self.auto_scale else "scanner")
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, compare

@@ -41,7 +41,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     """Median pitches against each other and against the standard.
 
     measurements: measure/check output (kind, value_mm); profile: standards.Profile;
-    mode: 'camera' or 'scanner' (names what to check in the warning).
+    mode: 'camera', 'scanner' or 'auto' (--px-per-mm auto: the scale read from the sheet; names what to check in the
+    warning).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
     kind), across_down_pct (across / down - 1), warning (None or one line).
     """
@@ -65,7 +66,13 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     if off:
         problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal)" for k in off))
     warning = None
-    if problems:
+    if problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sweep 21:
+        # "is the scanner's resolution (--dpi / --px-per-mm) right?" to a user who gave --px-per-mm auto)
+        warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: the scale was read from the "
+                   f"sheet as {profile.name}'s pitches, and the sheet's are not in their proportions: is it made to "
+                   f"another standard than {profile.name}? Give that standard (--standard), or calibrate the camera "
+                   "to measure the sheet's sizes")
+    elif problems:
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")

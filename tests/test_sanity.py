@@ -79,6 +79,17 @@ def test_scale_check_threshold(across, down, warn):
     assert (sc["warning"] is not None) is warn
 
 
+def test_auto_scale_names_the_standard_not_a_scanner_setting():
+    """--px-per-mm auto (no scale given) on a sheet whose pitches are not the standard's proportions (sweep 21: a
+    California sign read as marburg-medium, across/down -20 %): the warning asked whether the scanner's resolution
+    was right. It names the standard, not a setting the user did not give; a scan's warning is as before."""
+    auto = scale_check(_meas(0.8, 1.0), load_profile("marburg-medium"), mode="auto")["warning"]
+    assert auto and "--standard" in auto and "another standard than marburg-medium" in auto
+    assert "--dpi" not in auto and "scanner" not in auto, auto
+    scan = scale_check(_meas(0.8, 1.0), load_profile("marburg-medium"), mode="scanner")["warning"]
+    assert "is the scanner's resolution (--dpi / --px-per-mm) right?" in scan
+
+
 def test_warning_reaches_summary_json_and_report(wrong):
     from braillecheck.report import build_report
 
