@@ -94,12 +94,48 @@ def empty_sites(side_dots: pd.DataFrame, profile) -> pd.DataFrame:
         return pd.DataFrame(columns=cols)
     s = np.array(rows)
     p = basis(s[:, 0], s[:, 1], s[:, 2])[:, :coef.shape[0]] @ coef
-    for i, (line, cell, _) in enumerate(rows):
-        near = (L == line) & (np.abs(C - cell) <= 3)
-        if near.any():
-            p[i] += np.median(resid[near], axis=0)
+    p += _line_median_residual(L, C, resid, s[:, 0], s[:, 1], reach_cells=3)
     return pd.DataFrame({"line": s[:, 0], "cell": s[:, 1], "dot": s[:, 2], "x_rect_px": p[:, 0],
                          "y_rect_px": p[:, 1]})
+
+
+def _line_median_residual(lines: np.ndarray, cells: np.ndarray, resid: np.ndarray, at_lines: np.ndarray,
+                          at_cells: np.ndarray, reach_cells: int) -> np.ndarray:
+    """For each (at_lines, at_cells): the median (x and y on their own, numpy.median's values) of `resid` (N, 2) over
+    the dots of that line within `reach_cells` cells; 0 where there is none.
+
+    The dots sorted by line and cell, each site's dots are one slice of them; the slices' values in a padded array
+    (NaN beyond a slice's end), sorted along each row once: the middle one or the mean of the middle two, per
+    unique (line, cell) (a site's dot does not matter) instead of a median over a mask of every dot per site (the
+    findings' largest cost on a DSBI page: thousands of empty sites)."""
+    out = np.zeros((len(at_lines), 2))
+    if not len(lines) or not len(at_lines):
+        return out
+    order = np.lexsort((cells, lines))
+    key_l, key_c, r = lines[order].astype(np.int64), cells[order].astype(np.int64), resid[order]
+    span = int(max(key_c.max(), at_cells.max()) - min(key_c.min(), at_cells.min())) + 2 * reach_cells + 2
+    base = int(min(key_c.min(), at_cells.min())) - reach_cells - 1
+    key = key_l * span + (key_c - base)
+    uniq, inverse = np.unique(np.stack([at_lines, at_cells], 1).astype(np.int64), axis=0, return_inverse=True)
+    inverse = np.ravel(inverse)
+    u_key = uniq[:, 0] * span + (uniq[:, 1] - base)
+    lo = np.searchsorted(key, u_key - reach_cells, side="left")
+    hi = np.searchsorted(key, u_key + reach_cells, side="right")
+    count = hi - lo
+    med = np.zeros((len(uniq), 2))
+    has = count > 0
+    if has.any():
+        width = int(count.max())
+        take = lo[has, None] + np.arange(width)[None]
+        inside = take < hi[has, None]
+        for k in (0, 1):
+            vals = np.where(inside, r[np.minimum(take, len(r) - 1), k], np.nan)
+            vals.sort(axis=1)  # (NaNs last)
+            n = count[has]
+            a, b = vals[np.arange(len(n)), (n - 1) // 2], vals[np.arange(len(n)), n // 2]
+            med[has, k] = np.where(n % 2 == 1, a, (a + b) / 2)
+    out[:] = med[inverse]
+    return out
 
 
 def amplitude_sigma(contrast: np.ndarray, inside: np.ndarray, template: np.ndarray, avoid_px: np.ndarray,
