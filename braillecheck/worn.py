@@ -145,8 +145,6 @@ def amplitude_sigma(contrast: np.ndarray, inside: np.ndarray, template: np.ndarr
     pixels: every detection and weak candidate) within `reach_px`; and the number of patches."""
     from scipy.spatial import cKDTree
 
-    from .dots.filters import sample_patches
-
     h = template.shape[0] // 2
     gy, gx = np.mgrid[h:contrast.shape[0] - h:2 * h + 1, h:contrast.shape[1] - h:2 * h + 1]
     g = np.stack([gx.ravel(), gy.ravel()], 1).astype(float)
@@ -162,8 +160,12 @@ def amplitude_sigma(contrast: np.ndarray, inside: np.ndarray, template: np.ndarr
         g = g[d > reach_px]
     if len(g) < MIN_PATCHES:
         return float("nan"), int(len(g))
-    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
-    patches = sample_patches(contrast, g, xx, yy).reshape(len(g), -1)
+    # (the grid's points are whole pixels, where a bilinear sample is the pixel itself: each patch is a window of
+    # the image, gathered from a strided view as float32 and taken to float64, the same values as sample_patches'
+    # remap at a fraction of its cost)
+    windows = np.lib.stride_tricks.sliding_window_view(np.asarray(contrast, np.float32), (2 * h + 1, 2 * h + 1))
+    gi = g.astype(np.intp)
+    patches = windows[gi[:, 1] - h, gi[:, 0] - h].reshape(len(g), -1).astype(np.float64)
     T = template.ravel().astype(np.float64)
     a = patches @ T / float(T @ T)
     return float(1.4826 * np.median(np.abs(a - np.median(a)))), int(len(g))
