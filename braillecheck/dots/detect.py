@@ -33,7 +33,6 @@ from .not_braille import (
     edge_lines,
     edge_rows,
     print_on_edges,
-    sheet_sigma,
     straight_lines,
 )
 from .peaks import merge_close
@@ -130,13 +129,13 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # the long straight lines of contrast (another sheet's edge, a crease) need the image alone: they are
     # sought in a second thread while the dots are detected (OpenCV and numpy's array operations let go
     # of the interpreter's lock: on two cores the two run at once)
-    lines_found = Background(_lines_and_noise, frame_contrast, frame_sheet, small_px_per_mm)
+    lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
                        (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan,
                        ceiling=ceiling and not found.scan)
     finally:
-        segments, frame_sigma = lines_found.result()
+        segments = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
@@ -157,8 +156,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
-    dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings,
-                       sigma=frame_sigma)
+    dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings)
     weak = info.pop("_weak", None)  # (never in the summary: arrays)
     if keep is not None and weak is not None and info.get("detector") == "matched":
         keep["weak"] = weak
@@ -182,29 +180,18 @@ HEAVY_PRINT_CONTRAST = 0.4
 HEAVY_PRINT_SHARE_OF_LIT = 1.1
 
 
-def _lines_and_noise(frame_contrast, frame_sheet, small_px_per_mm: float):
-    """The straight lines (:func:`~braillecheck.dots.not_braille.straight_lines`) and the noise they are sought over
-    (:func:`~braillecheck.dots.not_braille.sheet_sigma`, None on a sheet under 100 pixels), which the print's tests
-    take again: computed once, beside the dots' detection."""
-    if np.count_nonzero(frame_sheet) < 100:
-        return None, None
-    sigma = sheet_sigma(frame_contrast, frame_sheet)
-    return straight_lines(frame_contrast, frame_sheet, small_px_per_mm, sigma=sigma), sigma
-
-
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
-                settings, sigma: float | None = None) -> pd.DataFrame:
+                settings) -> pd.DataFrame:
     """Printed ink on the sheet (a carton's text and rules, :func:`~braillecheck.dots.not_braille.dark_off_dots`):
     said in `info` (``print``) and warned about with what to try; the dots whose base edge it crosses get
     ``print_edge`` True (their diameters are then not a verdict: the pipeline withholds their violations; the
-    column only where print is said). `sigma`: the frame's noise (:func:`~braillecheck.dots.not_braille.sheet_sigma`),
-    if at hand. Returns `dots`."""
+    column only where print is said). Returns `dots`."""
     share = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
-                          settings.nominal_diameter_mm / 2, sigma=sigma)
+                          settings.nominal_diameter_mm / 2)
     light = info.get("light_vector")
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
-                                 settings.nominal_diameter_mm / 2, dots, px_per_mm, sigma=sigma)
+                                 settings.nominal_diameter_mm / 2, dots, px_per_mm)
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,

@@ -228,14 +228,6 @@ def _dot_rms(contrast: np.ndarray, xy_mm: np.ndarray, u: np.ndarray, px_per_mm: 
     return np.sqrt(np.mean(rest[:, :, mid] ** 2, axis=(1, 2)))
 
 
-def sheet_sigma(contrast: np.ndarray, sheet: np.ndarray) -> float:
-    """The contrast's noise on the sheet (1.4826 MAD of every sheet pixel), as :func:`straight_lines`,
-    :func:`dark_off_dots` and :func:`dark_unlit` take it (each may be given it, computed once: two medians over the
-    whole sheet each)."""
-    values = contrast[sheet]
-    return 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
-
-
 #: printed ink (a carton's text and rules) is dark paper away from the dots: the share of the sheet darker than
 #: LINE_SIGMA times the contrast's noise and further than PRINT_REACH_MM beyond a nominal dot radius from every
 #: detection (a dot's own shadow lies within it down to a 15 deg light), from which the sheet is said to carry print
@@ -244,16 +236,17 @@ PRINT_SHARE = 0.008
 
 
 def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
-                  px_per_mm: float, radius_mm: float, sigma: float | None = None) -> float:
+                  px_per_mm: float, radius_mm: float) -> float:
     """The share of the sheet (`sheet`, at `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) further than
     radius_mm + PRINT_REACH_MM from every detection (`dots`' x_rect_px, y_rect_px at `px_per_mm`): printed ink,
-    stains, marks that are not dots (0 on an empty sheet). `sigma`: :func:`sheet_sigma`, if at hand."""
+    stains, marks that are not dots (0 on an empty sheet)."""
     import cv2
 
     n_sheet = int(np.count_nonzero(sheet))
     if n_sheet < 100:
         return 0.0
-    sigma = sheet_sigma(contrast, sheet) if sigma is None else sigma
+    values = contrast[sheet]
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
     dark = ((contrast < -LINE_SIGMA * sigma) & sheet).astype(np.uint8)
     factor = px_per_mm / contrast_px_per_mm
     xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
@@ -282,21 +275,20 @@ UNLIT_PERCENTILE = 10.0
 
 
 def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, light_unit,
-               radius_mm: float, dots=None, px_per_mm: float | None = None,
-               sigma: float | None = None) -> tuple[float, float, float]:
+               radius_mm: float, dots=None, px_per_mm: float | None = None) -> tuple[float, float, float]:
     """Printed ink told by what a dot has and ink has not, a highlight: the share of the sheet (`sheet`, at
     `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) with no bright pixel (the same sigma) within
     radius_mm + PRINT_REACH_MM along the light's axis (`light_unit`, either way), the contrast of those
     pixels (:data:`UNLIT_PERCENTILE`; 0 where there are none), and the bright pixels' (the dots' highlights: their
     100 - UNLIT_PERCENTILE percentile). Needs no detection: false detections on the
-    strokes do not hide the print from it (as they do from :func:`dark_off_dots`). `sigma`: :func:`sheet_sigma`, if
-    at hand."""
+    strokes do not hide the print from it (as they do from :func:`dark_off_dots`)."""
     import cv2
 
     n_sheet = int(np.count_nonzero(sheet))
     if n_sheet < 100 or light_unit is None:
         return 0.0, 0.0, 0.0
-    sigma = sheet_sigma(contrast, sheet) if sigma is None else sigma
+    values = contrast[sheet]
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
     dark = (contrast < -LINE_SIGMA * sigma) & sheet
     bright = (contrast > LINE_SIGMA * sigma).astype(np.uint8)
     n = max(1, int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm)))
@@ -365,17 +357,18 @@ def print_on_edges(dots: pd.DataFrame, contrast: np.ndarray, px_per_mm: float, r
 _COARSE_BLOCK = 4
 
 
-def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, sigma: float | None = None):
+def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float):
     """The long straight lines of contrast in the image: cv2.HoughLinesP segments (M, 1, 4), or None.
 
     The pixels whose contrast stands out of the noise (:data:`LINE_SIGMA`), and the straight runs
     of them at least :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic
     Hough transform), each sign of the contrast on its own. Needs only the image: it can run while the
-    dots are detected. `sigma`: :func:`sheet_sigma`, if at hand.
+    dots are detected.
     """
-    if np.count_nonzero(sheet) < 100:
+    values = contrast[sheet]
+    if values.size < 100:
         return None
-    sigma = sheet_sigma(contrast, sheet) if sigma is None else sigma
+    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
     # each sign on its own: an edge's shadow, or its highlight, runs unbroken along its length (a crease's
     # two facets are a line of each), while a row of dots along a grazing light is a chain of highlight,
     # shadow, highlight...: the shadows bridge the paper between the dots (under a 15 deg light on a sheet
