@@ -38,9 +38,13 @@ class TemplateFit:
     learned : dict
         How many strong dots each template was learned from (0: borrowed from the other sign).
     patches : numpy.ndarray
-        (N, P, P) the candidates' contrast patches.
+        (M, P, P) the contrast patches of the candidates this fit sampled: all N of a first fit, the added ones
+        of a fit with `previous` (:func:`fit_templates`; the first ones' are the previous fit's).
     fitted : int
         How many candidates entered the joint fit (the significant ones, :func:`fit_amplitudes`).
+    correlations : numpy.ndarray or None
+        (N,) each candidate's patch correlated with its sign's template (the fit's right-hand side), None
+        without templates.
     """
 
     amplitude: np.ndarray
@@ -48,6 +52,7 @@ class TemplateFit:
     learned: dict
     patches: np.ndarray
     fitted: int = 0
+    correlations: np.ndarray | None = None
 
     def swap_signs(self):
         """The same fit with the light from the other side: bumps and pits trade places."""
@@ -97,8 +102,8 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     px_per_mm : float
         Scale, pixels per mm.
     previous : TemplateFit, optional
-        A fit of the first candidates of `centres_px`; its templates are kept, its patches reused,
-        and all candidates are fitted again.
+        A fit of the first candidates of `centres_px`; its templates are kept, its correlations reused
+        (only the added candidates' patches are sampled), and all candidates are fitted again.
     floor : float
         Candidates correlating with their template less than this share of the typical dot get
         amplitude 0 without entering the joint fit (see :func:`fit_amplitudes`).
@@ -120,14 +125,17 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
         return TemplateFit(np.zeros(0), None, {1: 0, -1: 0}, np.zeros((0, 2 * h + 1, 2 * h + 1)))
     signs = _signs(response)
     strength = np.abs(response)
-    done = 0 if previous is None else len(previous.patches)
+    done = 0 if previous is None else len(previous.amplitude)
     patches = sample_patches(contrast, centres_px[done:], xx, yy)
     if previous is not None:
-        patches = np.concatenate([previous.patches, patches])
+        # (the first candidates' correlations are the previous fit's: only the added ones' patches are sampled and
+        # correlated, not all of them copied and correlated again)
+        b = np.concatenate([previous.correlations, correlations(patches, previous.templates, signs[done:])])
         # (the first fit's amplitudes as the start: a few added candidates change the solution little)
         start = np.concatenate([previous.amplitude, np.zeros(n - done)])
-        amplitude, fitted = fit_amplitudes(patches, previous.templates, centres_px, signs, h, floor, start=start)
-        return TemplateFit(amplitude, previous.templates, previous.learned, patches, fitted)
+        amplitude, fitted = fit_amplitudes(None, previous.templates, centres_px, signs, h, floor, start=start,
+                                           b=b)
+        return TemplateFit(amplitude, previous.templates, previous.learned, patches, fitted, b)
     clean = np.ones(n, bool)
     pairs = cKDTree(centres_px).query_pairs(exclusive_mm * px_per_mm, output_type="ndarray")
     if len(pairs):
@@ -147,8 +155,9 @@ def fit_templates(contrast: np.ndarray, centres_px: np.ndarray, response: np.nda
     templates, learned = learn_templates(patches, signs, strength, clean, turned_alike=two_kinds)
     if templates is None:  # too few dots to learn from: strength relative to the strongest candidate
         return TemplateFit(strength / max(float(strength.max()), 1e-12), None, learned, patches)
-    amplitude, fitted = fit_amplitudes(patches, templates, centres_px, signs, h, floor)
-    return TemplateFit(amplitude, templates, learned, patches, fitted)
+    b = correlations(patches, templates, signs)
+    amplitude, fitted = fit_amplitudes(None, templates, centres_px, signs, h, floor, b=b)
+    return TemplateFit(amplitude, templates, learned, patches, fitted, b)
 
 
 def learn_templates(patches: np.ndarray, signs: np.ndarray, strength: np.ndarray, usable: np.ndarray,
@@ -213,8 +222,15 @@ def _alike(own: np.ndarray, other: np.ndarray, turned: bool, least: float = 0.3)
     return bool(turned and np.corrcoef(a, other[::-1, ::-1].ravel())[0, 1] >= least)
 
 
-def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
-                   half_width_px: int, floor: float = 0.0, start: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+def correlations(patches: np.ndarray, templates: dict, signs: np.ndarray) -> np.ndarray:
+    """(N,) each of the (N, P, P) `patches` correlated with its sign's template (`signs`: +1, -1)."""
+    flat = patches.reshape(len(patches), -1)  # (BLAS's matrix-vector products: a third of einsum's time)
+    return np.where(signs == 1, flat @ templates[1].ravel(), flat @ templates[-1].ravel())
+
+
+def fit_amplitudes(patches: np.ndarray | None, templates: dict, centres_px: np.ndarray, signs: np.ndarray,
+                   half_width_px: int, floor: float = 0.0, start: np.ndarray | None = None,
+                   b: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """Non-negative amplitudes a minimising ``|contrast - sum_i a_i T_sign_i(x - p_i)|^2`` over the patches.
 
     The Gram matrix is the templates' cross-correlation at the candidates' offsets (sparse:
@@ -232,9 +248,10 @@ def fit_amplitudes(patches: np.ndarray, templates: dict, centres_px: np.ndarray,
 
     `start` (N,), optional: amplitudes near the solution (a fit of most of the same candidates) to
     start the iterations from; each round of the significant set starts from the round before.
+    `b` (N,), optional: the patches' :func:`correlations`, if at hand (`patches` may then be None).
     """
-    flat = patches.reshape(len(patches), -1)  # (BLAS's matrix-vector products: a third of einsum's time)
-    b = np.where(signs == 1, flat @ templates[1].ravel(), flat @ templates[-1].ravel())
+    if b is None:
+        b = correlations(patches, templates, signs)
     gram = _gram(templates, centres_px, signs, half_width_px)
     n = len(centres_px)
     a = np.zeros(n) if start is None else np.maximum(np.asarray(start, np.float64), 0)
