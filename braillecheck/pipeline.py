@@ -25,6 +25,7 @@ from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evid
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray, refuse_bilevel
 from .lattice import LatticePrior, fit_oriented
+from .lattice.cockle import cockle_message
 from .lattice.curl import curl_message, unroll_side
 from .lattice.orientation import refit_oriented
 from .lazy_pandas import pd
@@ -777,6 +778,8 @@ class Inspector:
         if curls:
             summary["surface"] = {side: c.as_dict() for side, c in curls.items()}
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
+            summary["warnings"] += [cockle_message(side, c.cockle) for side, c in curls.items()
+                                    if not c.found and c.cockle is not None and c.cockle.found]
             if scale["ok"]:  # a failed scale check (a wrong calibration) already explains a scattered lattice
                 summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
         if content is not None:

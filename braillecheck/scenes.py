@@ -111,6 +111,8 @@ class Condition:
     print_lines: int = 0  # braille lines with print (0: all)
     print_colour: str = "black"  # synth.PRINT_COLOURS
     curl_radius_mm: float | None = None  # the sheet bent on a cylinder (axis along the page's y)
+    cockle_mm: float = 0.0  # cockled paper: the flat sheet's height h = A sin(2 pi x / L + p) sin(2 pi y / L + q), A mm
+    cockle_period_mm: float = 30.0  # ... its period L (mm); the phases p, q from the seed (their own generator)
     calibrated: bool = True  # False: inspected with the scale at the frame's centre only
     line_shift_mm: float = 0.0  # sd of a random shift of each line across itself
     line_skew_deg: float = 0.0  # sd of a random turn of each line about its first cell
@@ -126,6 +128,8 @@ class Condition:
     def as_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d.pop("text")
+        if not d["cockle_mm"]:  # (a flat sheet's truth as before cockle was an option)
+            d.pop("cockle_mm"), d.pop("cockle_period_mm")
         return d
 
 
@@ -246,6 +250,14 @@ class _Geometry:
         self.rvec, self.tvec = np.asarray(rvec, float), np.asarray(tvec, float)
         self.R = S._rodrigues(rvec)
         self.Rc = cond.curl_radius_mm
+        self.cockle = None  # (A, L, p, q): the cockled sheet's height field (:meth:`height`)
+
+    def height(self, a, b):
+        """A cockled sheet's height over the table (mm) at sheet-local (a, b), and its slopes dh/da, dh/db."""
+        A, L, p, q = self.cockle
+        k = 2 * math.pi / L
+        sa, ca, sb, cb = np.sin(k * a + p), np.cos(k * a + p), np.sin(k * b + q), np.cos(k * b + q)
+        return A * sa * sb, A * k * ca * sb, A * k * sa * cb
 
     def to_plane3(self, a, b, c):
         """Sheet-local (a, b, c) -> table-plane frame 3D points (..., 3)."""
@@ -256,7 +268,7 @@ class _Geometry:
         s = np.asarray(x_mm, float) - self.centre[0]
         b = np.asarray(y_mm, float) - self.centre[1]
         if self.Rc is None:
-            return s, b, np.zeros_like(s), np.zeros_like(s)
+            return s, b, (self.height(s, b)[0] if self.cockle else np.zeros_like(s)), np.zeros_like(s)
         phi = s / self.Rc
         return self.Rc * np.sin(phi), b, self.Rc * (1 - np.cos(phi)), phi
 
@@ -289,6 +301,12 @@ class _Geometry:
             tt = -o[2] / dc
         ta, tb = o[0] + tt * da, o[1] + tt * db
         table_ok = tt > 0
+        if self.Rc is None and self.cockle:  # the ray's point at the paper's height there (a fixed point: the
+            # slope times the ray's lean, < 0.1, is its rate of convergence)
+            t = tt
+            for _ in range(6):
+                t = (self.height(o[0] + t * da, o[1] + t * db)[0] - o[2]) / dc
+            return o[0] + t * da + self.centre[0], o[1] + t * db + self.centre[1], np.zeros_like(ta), table_ok, (ta, tb)
         if self.Rc is None:
             return ta + self.centre[0], tb + self.centre[1], np.zeros_like(ta), table_ok, (ta, tb)
         R = self.Rc
@@ -320,6 +338,16 @@ def _light_local(cond: Condition, phi: float = 0.0) -> tuple[float, float, float
     eu = np.array([math.cos(phi), 0.0, math.sin(phi)])
     nn = np.array([-math.sin(phi), 0.0, math.cos(phi)])
     return (float(L @ eu), float(L[1]), float(L @ nn))
+
+
+def _light_cockled(cond: Condition, ha: float, hb: float) -> tuple[float, float, float]:
+    """Unit vector towards the light in the tangent frame (x, y, normal) of a cockled sheet where its slopes are
+    (ha, hb): the frame's x along the paper's x (tilted by ha), y the normal's cross x."""
+    L = np.array(_light_local(cond))
+    eu = np.array([1.0, 0.0, ha]) / math.hypot(1.0, ha)
+    nn = np.array([-ha, -hb, 1.0]) / math.sqrt(1 + ha * ha + hb * hb)
+    ev = np.cross(nn, eu)
+    return (float(L @ eu), float(L @ ev), float(L @ nn))
 
 
 def _pose(cond: Condition, camera: S.SynthCamera, px_per_mm: float, centre_px) -> tuple[np.ndarray, np.ndarray]:
@@ -488,6 +516,13 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         centre_px = (W - half[0] * 2 * 0.35, camera.cy)
     rvec, tvec = _pose(cond, camera, s, centre_px)
     geo = _Geometry(cond, centre_sheet, rvec, tvec)
+    if cond.cockle_mm:
+        if cond.curl_radius_mm is not None:
+            raise BrailleCheckError(f"{cond.name}: a cockled sheet is rendered flat on the table (no curl_radius_mm)")
+        if not cond.cockle_period_mm > 0:
+            raise BrailleCheckError(f"{cond.name}: cockle_period_mm must be positive, not {cond.cockle_period_mm}")
+        p, q = np.random.default_rng([seed, 21]).uniform(0, 2 * math.pi, 2)  # (the scene's generator untouched)
+        geo.cockle = (float(cond.cockle_mm), float(cond.cockle_period_mm), float(p), float(q))
 
     # -- per pixel: sheet and table coordinates
     n = S._sample_rays(camera, 1)
@@ -518,6 +553,11 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         az, el = math.radians(cond.light_azimuth_deg), math.radians(cond.light_elevation_deg)
         La, Lc = math.sin(az) * math.cos(el), math.sin(el)
         ndl = np.clip(-np.sin(phi) * La + np.cos(phi) * Lc, 0, None)
+        albedo = albedo * (amb + (1 - amb) * ndl) / (amb + (1 - amb) * Lc)
+    if geo.cockle:  # each facet lit by the light's cosine on its normal, the flat sheet's paper as before
+        _, ha, hb = geo.height(Xs - centre_sheet[0], Ys - centre_sheet[1])
+        La, Lb, Lc = L0
+        ndl = np.clip((-ha * La - hb * Lb + Lc) / np.sqrt(1 + ha * ha + hb * hb), 0, None)
         albedo = albedo * (amb + (1 - amb) * ndl) / (amb + (1 - amb) * Lc)
     # -- the table, with the sheet's edge shadow
     bg = _background(cond.background, ta, tb, tint, rng)
@@ -597,6 +637,9 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         else:
             dphi = (d["x_mm"] - centre_sheet[0]) / cond.curl_radius_mm if cond.curl_radius_mm else 0.0
             light = _light_local(cond, dphi)
+            if geo.cockle:
+                _, ha, hb = geo.height(d["x_mm"] - centre_sheet[0], d["y_mm"] - centre_sheet[1])
+                light = _light_cockled(cond, float(ha), float(hb))
             val = np.full(sx.shape, amb + (1 - amb))
             z = np.zeros(sx.shape)
             for e in near:

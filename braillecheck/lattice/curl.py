@@ -134,6 +134,9 @@ class CurlFit:
     #: the surface was searched (False: no smooth field took :data:`SMOOTH_SHARE` off the flat
     #: lattice's residual: no cylinder could, and the sag is not measured)
     fitted: bool = True
+    #: a flat sheet's cockle (:mod:`.cockle`): its height field where its residuals are a smooth field (None: not
+    #: tested, a curl found or too few dots)
+    cockle: object = field(default=None, repr=False)
 
     @property
     def radius_mm(self) -> float:
@@ -149,12 +152,14 @@ class CurlFit:
                 "residual_flat_mm": round(float(self.residual_flat_mm), 4),
                 "residual_curl_mm": round(float(self.residual_curl_mm), 4), "dots": int(self.n_dots),
                 "lean_mm_per_magnification": round(float(self.lean_mm), 3) if self.found else None,
-                "warning": self.warning}
+                "warning": self.warning, "cockle": self.cockle.as_dict() if self.cockle is not None else None}
 
     def unroll(self, plane_xy_mm: np.ndarray, lean: bool = True) -> np.ndarray:
         """Plane points (N, 2; mm) -> their points on the unrolled paper (N, 2; mm); detected centres'
         `lean` with the magnification taken off first (False: the points as they are)."""
         if not self.found:
+            if self.cockle is not None and self.cockle.found:
+                return self.cockle.unroll(plane_xy_mm)
             return np.asarray(plane_xy_mm, float).copy()
         P = np.asarray(plane_xy_mm, float).reshape(-1, 2)
         if lean and self.lean_mm and self.light_unit is not None:
@@ -165,6 +170,8 @@ class CurlFit:
         """Per point: the mean of the two principal scales (plane mm per paper mm) of the map from
         the paper to the plane there; a length on the paper reads this many times longer on the plane."""
         xy = np.asarray(plane_xy_mm, float).reshape(-1, 2)
+        if not self.found and self.cockle is not None and self.cockle.found:
+            return self.cockle.surface_scale(xy)
         if not self.found or len(xy) == 0:
             return np.ones(len(xy))
         return magnification(xy, self.centre_mm, self.kappa_per_mm, self.a0_mm, self.theta_rad, step_mm)
@@ -423,13 +430,27 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
     placed = (assign["line"] >= 0).to_numpy()
     curl = fit_curl(P[placed], assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
                     assign["dot"].to_numpy()[placed], camera_centre_mm(camera), light_unit=light_unit)
-    if not curl.found:
+    if not curl.found and placed.sum() >= MIN_DOTS:  # a flat sheet: cockled? (its residuals a smooth field)
+        from .cockle import fit_cockle
+
+        A = _design(assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
+                    assign["dot"].to_numpy()[placed])
+        ck = fit_cockle(P[placed], A, _lattice_residuals(P[placed], A), camera_centre_mm(camera))
+        curl.cockle = ck
+        if ck.found or ck.warning:
+            curl.warning = ck.warning
+    cockled = not curl.found and curl.cockle is not None and curl.cockle.found
+    if not curl.found and not cockled:
         return curl, P.copy(), None
     U = curl.unroll(P)
     xy = U * [-1.0, 1.0] if mirrored else U
     try:
         a2, f2, xy2, _, _ = fit_oriented(xy, prior, str(turned_deg))
     except InspectionFailed as exc:  # the unrolled dots form no lattice: the fit was wrong, keep the plane
+        if cockled:
+            curl.cockle.found = False
+            curl.warning = f"a cockle was fitted but its dots form no lattice ({exc}): measured on the plane"
+            return curl, P.copy(), None
         curl.found = False
         curl.warning = (f"a curl of radius {curl.radius_mm:.0f} mm was fitted but its unrolled dots form no lattice "
                         f"({exc}): measured on the plane; if the sheet is curled, flatten it")
