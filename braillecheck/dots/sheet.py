@@ -41,6 +41,9 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
+#: where no sheet is found and this share of the view is edge, this share of it gentle (under twice EDGE_PER_MM), the
+#: view's brightness undulates (a cockled sheet's shading) and it is said (:func:`_undulating_clause`)
+UNDULATING_SHARE = 0.5
 #: a braille cell's share of the paper, mm^2: its pitch along the line (about 6 mm) by the line pitch (about 10 mm)
 CELL_AREA_MM2 = 60.0
 #: a sheet-shaped region (:data:`SHEET_SOLIDITY`) with dots on it (at least :data:`MIN_DETAIL_SHARE` of detail, away
@@ -445,6 +448,22 @@ def _bitten_by(lit: int, choice: int, labels: np.ndarray, stats: np.ndarray, det
     return _union_solidity([lit, choice], labels, stats) >= SHEET_SOLIDITY - 0.05
 
 
+def _undulating_clause(edge: np.ndarray, grad: np.ndarray, inside: np.ndarray) -> str:
+    """Where no sheet was found because the edges cover the view but are gentle (the brightness changes everywhere,
+    at under twice :data:`EDGE_PER_MM` per mm on most of them: shading, not a paper's step), a clause saying so (a
+    cockled, wavy sheet under a low light reads so: its facets' shading); else ''."""
+    share = float(edge[inside].mean()) if inside.any() else 0.0
+    if share < UNDULATING_SHARE:
+        return ""
+    gentle = float((grad[edge & inside] < 2 * EDGE_PER_MM).mean())
+    if gentle < UNDULATING_SHARE:
+        return ""
+    return (f"; the brightness changes gently but everywhere ({share * 100:.0f} % of the view reads as edges, "
+            f"{gentle * 100:.0f} % of them under {2 * EDGE_PER_MM:g} per mm, no paper's step): shading over a "
+            f"wavy surface, as of a cockled sheet under a low light? flatten the sheet (under a glass plate), or "
+            f"light it from higher up or more diffusely")
+
+
 def _hysteresis(grad: np.ndarray, strong_per_mm: float) -> np.ndarray:
     """Edge pixels: over `strong_per_mm`, and over :data:`WEAK_EDGE_SHARE` of it where joined to such (8-connected
     runs), thickened by a pixel."""
@@ -618,9 +637,11 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                and _detail_share(i, labels, stats, log, median, k // 2) >= MIN_DETAIL_SHARE)]
     valid_px = int(small_valid.sum())
     if not big:
-        return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"),
-                     f"no smooth bright region of at least {MIN_PLAIN_SHEET_MM2:.0f} mm^2 in the view (or "
-                     f"{MIN_SHEET_MM2:.0f} mm^2 with dots on it)")
+        why = (f"no smooth bright region of at least {MIN_PLAIN_SHEET_MM2:.0f} mm^2 in the view (or "
+               f"{MIN_SHEET_MM2:.0f} mm^2 with dots on it)")
+        if not scan:
+            why += _undulating_clause(edge, grad, inside)
+        return Sheet(valid, False, 0.0, 0.0, float(np.exp(fill)), float("nan"), why)
     # (a scan is lit evenly: no shadow or glare crosses its page, and its lid strip's and rim's pieces are no parts
     # of it; DSBI: three pages' rim pieces were said as beside the sheet, one joined)
     mid = [] if scan else [i for i in range(1, n) if MIN_JOIN_MM2 * work_px_per_mm ** 2 <= stats[i, cv2.CC_STAT_AREA]
