@@ -20,6 +20,7 @@ blas_one_thread()
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
+import render_cache  # noqa: E402
 
 from braillecheck import synth as S  # noqa: E402
 
@@ -65,6 +66,7 @@ _INSPECT: list = []  # [True] when a selected test uses `inspected`: the scene's
 _SCENES: dict = {}  # preset -> (root, truth, calibration result), once loaded in this process
 _INSPECTED: dict = {}  # preset -> {sheet name: InspectionResult}, once loaded in this process
 _PROCS: dict = {}  # preset -> the process this one started to render it
+_CACHE: list = []  # [the render cache's folder] (tests/render_cache.py), for the scene processes
 
 
 def _closure(item, name: str, seen: set) -> set:
@@ -120,6 +122,23 @@ def _group_by_module_fixtures(items) -> None:
             item.add_marker(pytest.mark.xdist_group(f"{module}-{name}" + (f"-{scene}" if scene else "")))
 
 
+def pytest_configure(config):
+    # the renders, once until the renderer's source changes (tests/render_cache.py)
+    if render_cache.folder(config) is not None:
+        render_cache.install(render_cache.folder(config))
+        _CACHE.append(render_cache.folder(config))
+
+
+def pytest_runtest_setup(item):
+    render_cache._CURRENT_MODULE[0] = item.module.__name__ if getattr(item, "module", None) else ""
+
+
+def pytest_unconfigure(config):
+    if os.environ.get("BRAILLECHECK_RENDER_CACHE_STATS"):
+        with open(os.environ["BRAILLECHECK_RENDER_CACHE_STATS"], "a") as f:
+            f.write(f"{os.environ.get('PYTEST_XDIST_WORKER', 'main')} {render_cache.stats()}\n")
+
+
 def pytest_collection_modifyitems(config, items):
     # the slow tests first (in their order): the workers end together instead of one waiting for the
     # other's last long test
@@ -164,11 +183,14 @@ def _write_pickle(path: Path, obj) -> None:
     tmp.replace(path)
 
 
-def _compute_scene(root: Path, preset: str, inspect: bool = False) -> None:
-    """Render and calibrate one preset into `root`, ending with root/fixture.pickle, then (`inspect`)
-    its sheets inspected in root/inspected.pickle; or root/failed holding the error."""
+def _compute_scene(root: Path, preset: str, inspect: bool = False, cache: Path | None = None) -> None:
+    """Render (from the render cache `cache`, when given) and calibrate one preset into `root`, ending with
+    root/fixture.pickle, then (`inspect`) its sheets inspected in root/inspected.pickle; or root/failed
+    holding the error."""
     import traceback
 
+    if cache is not None:
+        render_cache.install(cache)
     try:
         root.mkdir(parents=True, exist_ok=True)
         out = _render_and_calibrate(root, preset)
@@ -193,7 +215,8 @@ def _start(root: Path, preset: str) -> None:
     """Render and calibrate the preset in a new process, beside this one's tests."""
     import multiprocessing
 
-    proc = multiprocessing.get_context("spawn").Process(target=_compute_scene, args=(root, preset, bool(_INSPECT)))
+    proc = multiprocessing.get_context("spawn").Process(target=_compute_scene,
+                                                      args=(root, preset, bool(_INSPECT), *_CACHE[:1]))
     proc.start()
     _PROCS[preset] = proc
     Path(str(root) + ".claim").write_text(str(proc.pid))
