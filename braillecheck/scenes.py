@@ -114,6 +114,7 @@ class Condition:
     calibrated: bool = True  # False: inspected with the scale at the frame's centre only
     line_shift_mm: float = 0.0  # sd of a random shift of each line across itself
     line_skew_deg: float = 0.0  # sd of a random turn of each line about its first cell
+    diameter_jitter_mm: float | None = None  # twice the sd of the dots' true diameters (None: synth's 0.03)
     defects: tuple = ()  # synth defect specs, e.g. ("displaced_dot", "shifted_line:line=2,dy_mm=0.5")
     expect: str = "ok"  # ok: braille must be read; refuse: a clear refusal is the right answer
     refusal_names: str = ""  # a right refusal's message names this (e.g. "light"), case-insensitive
@@ -425,6 +426,8 @@ def sheet_truth_dots(cond: Condition, rng) -> tuple[list[dict], dict]:
                            defects=defects)
     if cond.face == "back" and cond.interpoint:
         spec = S.SheetSpec(pages_text=S.DEFAULT_BACK_TEXT, back_text=cond.text)  # the other text is the bumps
+    if cond.diameter_jitter_mm is not None:
+        spec = dataclasses.replace(spec, diameter_jitter_mm=cond.diameter_jitter_mm)
     dots = S.sheet_dots(spec, rng)
     geometry = {}
     if cond.line_shift_mm or cond.line_skew_deg:

@@ -20,7 +20,8 @@ from .filters import sample_patches
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
-                signed: np.ndarray | None = None, px_per_mm: float | None = None, capped: np.ndarray | None = None):
+                signed: np.ndarray | None = None, px_per_mm: float | None = None, capped: np.ndarray | None = None,
+                lit_half_angle_deg: float | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -36,6 +37,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     shadow_dir : numpy.ndarray, optional
         (N, 2) for bumps, the direction away from the light, where the cast shadow hides the base
         edge; rays within `shadow_half_angle_deg` of it are not used (a zero vector: all rays).
+    lit_half_angle_deg : float, optional
+        With `shadow_dir`: the rays within this angle of the light's direction (opposite `shadow_dir`) are not
+        used either (:func:`shadow_side_circles`).
     origin_px : tuple of int
         `contrast_abs` is the window of the image starting at this pixel (x0, y0); centres are in
         the image's pixels (:func:`~braillecheck.dots.filters.sample`).
@@ -93,6 +97,8 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         if shadow_dir is not None:
             cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
             ok_rays = cosang < np.cos(np.radians(shadow_half_angle_deg))
+            if lit_half_angle_deg is not None:
+                ok_rays &= -cosang < np.cos(np.radians(lit_half_angle_deg))
             ok &= ok_rays
         # the centre from the half-maximum edge points (precise), each weighted by its inverse variance (the
         # paper's noise over the edge's slope, and the dots' own scatter about a circle); the radius from the
@@ -707,7 +713,16 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     if lateral is not None and light_unit is not None:
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
         # each dot's own base circle (NaN where not trusted): the peak's second opinion (dots.lean.blend_correction)
-        lateral["circle_px"] = np.where(untrusted[:, None], np.nan, fitted)[keep]
+        circle = np.where(untrusted[:, None], np.nan, fitted)[keep]
+        if SHADOW_SIDE_CIRCLES and response is not None:
+            # along the light a dot's circle is read off its edge less the weak wall (:func:`shadow_side_circles`)
+            lu = np.asarray(light_unit, float) / max(float(np.hypot(*light_unit)), 1e-12)
+            start = np.where(untrusted[:, None], centres, fitted)[keep]
+            other = shadow_side_circles(contrast_abs, start, radius_px, lu, origin, px_per_mm, response[keep] < 0,
+                                        signed)
+            along = (other - circle) @ lu
+            circle = circle + along[:, None] * lu[None, :]  # NaN where either is not read
+        lateral["circle_px"] = circle
     return centres[keep], kept_radii, keep
 
 
@@ -722,6 +737,47 @@ def _window(shape: tuple, points_px: np.ndarray, reach_px: float) -> tuple[int, 
     x0, y0 = max(0, int(lo[0])), max(0, int(lo[1]))
     x1, y1 = min(shape[1], int(hi[0])), min(shape[0], int(hi[1]))
     return y0, max(y0 + 1, y1), x0, max(x0 + 1, x1)
+
+
+#: :func:`refine_dots` gives each dot's circle (``lateral["circle_px"]``, the blend's) the along-light coordinate of
+#: :func:`shadow_side_circles`
+SHADOW_SIDE_CIRCLES = True
+#: the rays within this angle (deg) of the light's direction are left out of :func:`shadow_side_circles`' fit: a
+#: dome's base edge facing the light is no edge there (below)
+LIT_SECTOR_HALF_DEG = 50.0
+
+
+def shadow_side_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, light_unit,
+                        origin_px: tuple[int, int], px_per_mm: float, pits: np.ndarray,
+                        signed: np.ndarray | None = None) -> np.ndarray:
+    """(N, 2) dots' base circles fitted to their edge less its weak wall, pixels (NaN: no fit): a bump's edge
+    away from the light and across it, a pit's (`pits`; `signed` as for :func:`ray_circles`) towards it and across.
+
+    :func:`ray_circles` leaves out a bump's shadow side, where a low light's cast shadow runs beyond the base;
+    the rest of its edge faces the light, and under a steep light a dome's wall facing the light is a weak step
+    over the paper: a Lambertian base edge of slope s (the nominal dome's: 64 deg) lit from an elevation e and
+    azimuth psi off square to the light reads sin(s) cos(e) sin(psi) + cos(s) sin(e) against the paper's sin(e),
+    at 55 deg 0.63 sin(psi) - 0.56 of contrast: from -0.56 square to the light through 0 at psi = 62 deg to +0.07
+    facing it. There the half maximum of |contrast| is the highlight's fall-off, which follows the dome's
+    curvature (its size and height), not its edge: the template peak and the circle both lean with the dots'
+    size along the light (capture_random's steep seeds: -0.24 to -0.47 mm per mm of true diameter). These
+    circles are fitted to the rays outside LIT_SECTOR_HALF_DEG of the light's direction, the shadow side's
+    included (its dark wall a strong step at the base; at 50-60 deg the cast shadow ends within 0.01-0.03 mm of
+    it): the edge of a dot of any size. A pit is the dome inverted: its wall towards the light is in shadow (a
+    strong step at its rim), the far wall faces the light and is the weak one. Whether the sheet's light is steep
+    enough for them is the lattice's to say (:func:`braillecheck.dots.lean.blend_correction` weighs them along
+    the light against the peak).
+    """
+    n = len(centres_px)
+    if n == 0:
+        return np.zeros((0, 2))
+    lu = np.asarray(light_unit, float)
+    # the strong wall's direction as ray_circles' shadow_dir (none of its rays left out): the weak wall opposite it
+    strong = np.where(pits[:, None], lu[None, :], -lu[None, :])
+    got, rr, _ = ray_circles(contrast_abs, centres_px, radius_px, iterations=2, shadow_dir=strong,
+                             shadow_half_angle_deg=0.0, origin_px=origin_px, px_per_mm=px_per_mm,
+                             pits=pits if pits.any() else None, signed=signed, lit_half_angle_deg=LIT_SECTOR_HALF_DEG)
+    return np.where(np.isfinite(rr)[:, None], got, np.nan)
 
 
 #: the rays of :func:`lateral_width_px`: this far (deg) either way of square to the light, on both sides
