@@ -960,12 +960,14 @@ class Inspector:
         placed = assign["line"].to_numpy() >= 0
         if not placed.any():
             return None
-        circle = None
+        circle = along = None
         if rectifier is not None and "x_circle_px" in sel.columns:
             circle = rectifier.rect_px_to_plane(sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed])
+        if rectifier is not None and "x_circle_along_px" in sel.columns:
+            along = rectifier.rect_px_to_plane(sel[["x_circle_along_px", "y_circle_along_px"]].to_numpy()[placed])
         _, total, blend, lean = _centre_corrections(sel, assign[placed], placed,
                                                     sel[["plane_x_mm", "plane_y_mm"]].to_numpy()[placed], circle,
-                                                    info["light_vector"], side)
+                                                    info["light_vector"], side, along)
         if blend:
             info.setdefault("centre_blend", {})[side] = blend
         if lean:
@@ -986,15 +988,17 @@ class Inspector:
         if not placed.any():
             return None
         U = curl.unroll(rectifier.rect_px_to_plane(sel[["x_rect_px", "y_rect_px"]].to_numpy()))
-        circle = None
-        if "x_circle_px" in sel.columns:
-            circle_px = sel[["x_circle_px", "y_circle_px"]].to_numpy()[placed]
-            ok = np.isfinite(circle_px).all(1)
-            circle = np.full((int(placed.sum()), 2), np.nan)
-            if ok.any():
-                circle[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
+        circle = along = None
+        for name in ("circle", "circle_along"):
+            if f"x_{name}_px" in sel.columns:
+                circle_px = sel[[f"x_{name}_px", f"y_{name}_px"]].to_numpy()[placed]
+                ok = np.isfinite(circle_px).all(1)
+                got = np.full((int(placed.sum()), 2), np.nan)
+                if ok.any():
+                    got[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
+                circle, along = (got, along) if name == "circle" else (circle, got)
         xy, _, blend, lean = _centre_corrections(sel, assign[placed], placed, U[placed], circle,
-                                                 info["light_vector"], side)
+                                                 info["light_vector"], side, along)
         info.setdefault("centre_on_surface", {})[side] = {**({"blend": blend} if circle is not None else {}),
                                                            "lean": lean}
         U[placed] = xy
@@ -1179,17 +1183,19 @@ class Inspector:
 
 
 def _centre_corrections(sel: pd.DataFrame, a: pd.DataFrame, placed: np.ndarray, xy: np.ndarray, circle, light,
-                        side: str):
+                        side: str, along=None):
     """The placed dots' centres `xy` (mm, on the plane or the unrolled paper) blended with their base circles'
     `circle` (the same frame; None: no blend) by :func:`dots.lean.blend_correction`, then corrected for the lean
-    with the dots' size (:func:`dots.lean.lean_correction`). Returns (the corrected centres, the sum of the
+    with the dots' size (:func:`dots.lean.lean_correction`); `along`: the blend's second candidate along the light
+    (the circles off the edge less its weak wall, dots.base_circle.shadow_side_circles), or None.
+    Returns (the corrected centres, the sum of the
     corrections or None when neither applied, the blend's notes or None, the lean's notes)."""
     from .dots.lean import blend_correction, lean_correction
 
     total, blend = None, None
     if circle is not None:
         blend = {}
-        got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, light, blend)
+        got = blend_correction(a["line"], a["cell"], a["dot"], xy, circle, light, blend, along_mm=along)
         if got is not None:
             total, xy = got, xy + got
     lean: dict = {}

@@ -714,15 +714,16 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         lateral["width_px"] = lateral_width_px(contrast_abs, centres[keep], radius_px, light_unit, origin_px=origin)
         # each dot's own base circle (NaN where not trusted): the peak's second opinion (dots.lean.blend_correction)
         circle = np.where(untrusted[:, None], np.nan, fitted)[keep]
+        lateral["circle_px"] = circle
         if SHADOW_SIDE_CIRCLES and response is not None:
-            # along the light a dot's circle is read off its edge less the weak wall (:func:`shadow_side_circles`)
+            # the blend's second candidate along the light: the circle read off the edge less its weak wall
+            # (:func:`shadow_side_circles`), across the light the same
             lu = np.asarray(light_unit, float) / max(float(np.hypot(*light_unit)), 1e-12)
             start = np.where(untrusted[:, None], centres, fitted)[keep]
             other = shadow_side_circles(contrast_abs, start, radius_px, lu, origin, px_per_mm, response[keep] < 0,
                                         signed)
             along = (other - circle) @ lu
-            circle = circle + along[:, None] * lu[None, :]  # NaN where either is not read
-        lateral["circle_px"] = circle
+            lateral["circle_along_px"] = circle + along[:, None] * lu[None, :]  # NaN where either is not read
     return centres[keep], kept_radii, keep
 
 
@@ -739,8 +740,8 @@ def _window(shape: tuple, points_px: np.ndarray, reach_px: float) -> tuple[int, 
     return y0, max(y0 + 1, y1), x0, max(x0 + 1, x1)
 
 
-#: :func:`refine_dots` gives each dot's circle (``lateral["circle_px"]``, the blend's) the along-light coordinate of
-#: :func:`shadow_side_circles`
+#: :func:`refine_dots` gives each dot a second circle, ``lateral["circle_along_px"]``, with the along-light
+#: coordinate of :func:`shadow_side_circles` (the blend's second candidate along the light)
 SHADOW_SIDE_CIRCLES = True
 #: the rays within this angle (deg) of the light's direction are left out of :func:`shadow_side_circles`' fit: a
 #: dome's base edge facing the light is no edge there (below)
@@ -766,7 +767,7 @@ def shadow_side_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius
     it): the edge of a dot of any size. A pit is the dome inverted: its wall towards the light is in shadow (a
     strong step at its rim), the far wall faces the light and is the weak one. Whether the sheet's light is steep
     enough for them is the lattice's to say (:func:`braillecheck.dots.lean.blend_correction` weighs them along
-    the light against the peak).
+    the light against the peak, beside the base circles, and takes the clearer).
     """
     n = len(centres_px)
     if n == 0:

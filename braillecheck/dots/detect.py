@@ -306,12 +306,14 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     response = response[kept] if response is not None else -np.ones(len(centres))
     width = lateral.get("width_px", np.full(len(centres), np.nan))
     circle = lateral.get("circle_px", np.full((len(centres), 2), np.nan))
+    circle_along = lateral.get("circle_along_px", np.full((len(centres), 2), np.nan))
     if len(others_px):
         centres = np.concatenate([centres, others_px])
         radii = np.concatenate([radii, np.full(len(others_px), np.nan)])
         response = np.concatenate([response, others_response])
         width = np.concatenate([width, np.full(len(others_px), np.nan)])
         circle = np.concatenate([circle, np.full((len(others_px), 2), np.nan)])
+        circle_along = np.concatenate([circle_along, np.full((len(others_px), 2), np.nan)])
         share = np.concatenate([share, np.zeros(len(others_px))])
         edge_share = np.concatenate([edge_share, np.zeros(len(others_px))])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
@@ -320,6 +322,8 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     dots["lateral_width_mm"] = width / px_per_mm  # across the light (dots.lean's size cue); NaN for ink
     # the base circle's centre of a matched dot (its centre is the template peak's): dots.lean's blend
     dots["x_circle_px"], dots["y_circle_px"] = circle[:, 0], circle[:, 1]
+    # its circle with the along-light centre off the edge less its weak wall (base_circle.shadow_side_circles)
+    dots["x_circle_along_px"], dots["y_circle_along_px"] = circle_along[:, 0], circle_along[:, 1]
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a

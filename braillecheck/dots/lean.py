@@ -140,7 +140,7 @@ BLEND_MAX_OFFSET_MM = 0.25
 
 
 def blend_correction(line, cell, dot, xy_mm: np.ndarray, circle_mm: np.ndarray, light_unit,
-                     info: dict | None = None):
+                     info: dict | None = None, along_mm: np.ndarray | None = None):
     """The shift (N, 2) mm that moves each dot's peak centre `xy_mm` towards its own base circle's
     centre `circle_mm` by the weights the sheet's lattice gives, or None.
 
@@ -158,6 +158,12 @@ def blend_correction(line, cell, dot, xy_mm: np.ndarray, circle_mm: np.ndarray, 
     each dot's own disagreement weighs. A real displacement of a dot moves both estimates alike
     and is not taken off. Used where clearly there (|t| >= BLEND_MIN_T), in [0, 1] (a mix of the
     two), shrunk by its standard error; dots without a trusted circle keep their peak centre.
+
+    `along_mm`: a second circle for the axis along the light (the same frame; NaN: none), e.g. the one read off
+    the edge less its weak wall (:func:`braillecheck.dots.base_circle.shadow_side_circles`, right under a steep
+    light, led astray by a low light's long shadow): its weight is measured alike and the candidate whose weight
+    is the clearer (the larger t, the more of the lattice residual it takes off) is used along the light;
+    ``info["along"]["circle"]`` says which ("base" or "shadow_side").
     """
     circle_mm = np.asarray(circle_mm, float)
     xy_mm = np.asarray(xy_mm, float)
@@ -168,21 +174,46 @@ def blend_correction(line, cell, dot, xy_mm: np.ndarray, circle_mm: np.ndarray, 
         return None
     lu = np.asarray(light_unit, float) / max(float(np.hypot(*light_unit)), 1e-12)
     axes = {"along": lu, "across": np.array([-lu[1], lu[0]])}
+    line0, cell0, dot0 = line, cell, dot
     line, cell, dot = (np.asarray(a, int)[use] for a in (line, cell, dot))
     r_peak = lattice_residuals(line, cell, dot, xy_mm[use])
     r_off = lattice_residuals(line, cell, dot, d[use])
     shift = np.zeros_like(xy_mm)
     applied = False
     for name, u in axes.items():
-        slope, se = _robust_slope(r_off @ u, r_peak @ u)
-        w = -slope  # r(peak + w d) = r(peak) + w r(d): least squares at w = -slope of r(peak) on r(d)
-        t = w / se if np.isfinite(se) and se > 0 else 0.0
-        used = float(np.clip(w * (1 - 1 / t**2), 0.0, 1.0)) if abs(t) >= BLEND_MIN_T else 0.0
+        w, t, used = _blend_weight(r_off @ u, r_peak @ u)
+        got = {"weight": round(w, 3), "t": round(float(t), 1), "applied": round(used, 3)}
+        mask, dd = use, d
+        if name == "along" and along_mm is not None:
+            d2 = np.asarray(along_mm, float) - xy_mm
+            use2 = np.isfinite(d2).all(1) & np.isfinite(xy_mm).all(1) & (np.hypot(*d2.T) <= BLEND_MAX_OFFSET_MM)
+            got["circle"] = "base"
+            if use2.sum() >= MIN_DOTS:
+                a = use2.nonzero()[0]
+                la, ca, da = (np.asarray(x, int)[a] for x in (line0, cell0, dot0))
+                w2, t2, used2 = _blend_weight(lattice_residuals(la, ca, da, d2[use2]) @ u,
+                                              lattice_residuals(la, ca, da, xy_mm[use2]) @ u)
+                if used2 > 0 and (used == 0 or t2 > t):
+                    got = {"weight": round(w2, 3), "t": round(float(t2), 1), "applied": round(used2, 3),
+                           "circle": "shadow_side", "base": got}
+                    mask, dd, used = use2, d2, used2
+                else:
+                    got["shadow_side"] = {"weight": round(w2, 3), "t": round(float(t2), 1)}
         if info is not None:
-            info[name] = {"weight": round(w, 3), "t": round(float(t), 1), "applied": round(used, 3)}
+            info[name] = got
         if used > 0:
-            shift[use] += used * (d[use] @ u)[:, None] * u[None, :]
+            shift[mask] += used * (dd[mask] @ u)[:, None] * u[None, :]
             applied = True
     if info is not None:
         info["dots"] = int(use.sum())
     return shift if applied else None
+
+
+def _blend_weight(r_off: np.ndarray, r_peak: np.ndarray) -> tuple[float, float, float]:
+    """(w, its t, the weight used) of :func:`blend_correction` on one axis: the lattice residuals of the peaks
+    `r_peak` against those of the circles' offsets from them `r_off`."""
+    slope, se = _robust_slope(r_off, r_peak)
+    w = -slope  # r(peak + w d) = r(peak) + w r(d): least squares at w = -slope of r(peak) on r(d)
+    t = w / se if np.isfinite(se) and se > 0 else 0.0
+    used = float(np.clip(w * (1 - 1 / t**2), 0.0, 1.0)) if abs(t) >= BLEND_MIN_T else 0.0
+    return w, t, used
