@@ -94,10 +94,13 @@ def empty_sites(side_dots: pd.DataFrame, profile) -> pd.DataFrame:
         return pd.DataFrame(columns=cols)
     s = np.array(rows)
     p = basis(s[:, 0], s[:, 1], s[:, 2])[:, :coef.shape[0]] @ coef
+    moved: dict = {}  # (line, cell) -> the median residual (a cell's empty sites share it)
     for i, (line, cell, _) in enumerate(rows):
-        near = (L == line) & (np.abs(C - cell) <= 3)
-        if near.any():
-            p[i] += np.median(resid[near], axis=0)
+        if (line, cell) not in moved:
+            near = (L == line) & (np.abs(C - cell) <= 3)
+            moved[line, cell] = np.median(resid[near], axis=0) if near.any() else None
+        if moved[line, cell] is not None:
+            p[i] += moved[line, cell]
     return pd.DataFrame({"line": s[:, 0], "cell": s[:, 1], "dot": s[:, 2], "x_rect_px": p[:, 0],
                          "y_rect_px": p[:, 1]})
 

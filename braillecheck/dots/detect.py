@@ -33,6 +33,7 @@ from .not_braille import (
     edge_lines,
     edge_rows,
     print_on_edges,
+    sheet_sigma,
     straight_lines,
 )
 from .peaks import merge_close
@@ -129,13 +130,14 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # the long straight lines of contrast (another sheet's edge, a crease) need the image alone: they are
     # sought in a second thread while the dots are detected (OpenCV and numpy's array operations let go
     # of the interpreter's lock: on two cores the two run at once)
-    lines_found = Background(straight_lines, frame_contrast, frame_sheet, small_px_per_mm)
+    # (with the contrast's noise on the copy, which the print's measures below threshold at as well: computed once)
+    lines_found = Background(_lines_and_sigma, frame_contrast, frame_sheet, small_px_per_mm)
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
                        (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan,
                        ceiling=ceiling and not found.scan)
     finally:
-        segments = lines_found.result()
+        segments, frame_sigma = lines_found.result()
     # rows of detections along an edge or a crease are not braille: out before the lattice
     on_row, rows = edge_rows(dots, px_per_mm, settings.min_pitch_mm)
     # and detections on a long straight line of contrast, however far apart (another sheet's edge)
@@ -156,7 +158,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"{n_off} detection{'s' if n_off > 1 else ''} {' and '.join(w for w in where if w)} along an edge or a "
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
-    dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings)
+    dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings,
+                       frame_sigma)
     weak = info.pop("_weak", None)  # (never in the summary: arrays)
     if keep is not None and weak is not None and info.get("detector") == "matched":
         keep["weak"] = weak
@@ -180,18 +183,25 @@ HEAVY_PRINT_CONTRAST = 0.4
 HEAVY_PRINT_SHARE_OF_LIT = 1.1
 
 
+def _lines_and_sigma(contrast, sheet, contrast_px_per_mm: float):
+    """:func:`~braillecheck.dots.not_braille.straight_lines` of the detection copy, and the contrast's noise on its
+    sheet it thresholds at (:func:`~braillecheck.dots.not_braille.sheet_sigma`, for :func:`_said_print`)."""
+    sigma = sheet_sigma(contrast, sheet)
+    return straight_lines(contrast, sheet, contrast_px_per_mm, sigma), sigma
+
+
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
-                settings) -> pd.DataFrame:
+                settings, frame_sigma: float | None = None) -> pd.DataFrame:
     """Printed ink on the sheet (a carton's text and rules, :func:`~braillecheck.dots.not_braille.dark_off_dots`):
     said in `info` (``print``) and warned about with what to try; the dots whose base edge it crosses get
     ``print_edge`` True (their diameters are then not a verdict: the pipeline withholds their violations; the
     column only where print is said). Returns `dots`."""
     share = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
-                          settings.nominal_diameter_mm / 2)
+                          settings.nominal_diameter_mm / 2, frame_sigma)
     light = info.get("light_vector")
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
-                                 settings.nominal_diameter_mm / 2, dots, px_per_mm)
+                                 settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma)
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,

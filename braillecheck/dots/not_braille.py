@@ -235,25 +235,56 @@ PRINT_REACH_MM = 2.0
 PRINT_SHARE = 0.008
 
 
+def sheet_sigma(contrast: np.ndarray, sheet: np.ndarray) -> float | None:
+    """The contrast's noise on the sheet (`sheet`'s pixels of `contrast`): 1.4826 times their median absolute
+    deviation, plus 1e-9; None under 100 pixels. What :func:`straight_lines`, :func:`dark_off_dots` and
+    :func:`dark_unlit` threshold at :data:`LINE_SIGMA` times: on the same detection copy they take it computed
+    once (``sigma``; the same float as each computing it, two full-sheet medians each, issue #17)."""
+    values = contrast[sheet]
+    if values.size < 100:
+        return None
+    return 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+
+
+def _box(mask: np.ndarray, margin_px: int = 0) -> tuple[slice, slice, slice, slice] | None:
+    """`mask`'s (uint8) bounding box as (rows, columns) slices, and the same box grown by `margin_px` each way within
+    the array as (rows, columns) slices; None where `mask` is empty. The dark pixels' work in :func:`dark_off_dots`
+    and :func:`dark_unlit` is done in it: the same pixels as on the whole frame, whose sheet may be a part of it."""
+    import cv2
+
+    x, y, w, h = cv2.boundingRect(mask)
+    if w == 0 or h == 0:
+        return None
+    y0, x0 = max(0, y - margin_px), max(0, x - margin_px)
+    y1, x1 = min(mask.shape[0], y + h + margin_px), min(mask.shape[1], x + w + margin_px)
+    return slice(y, y + h), slice(x, x + w), slice(y0, y1), slice(x0, x1)
+
+
 def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
-                  px_per_mm: float, radius_mm: float) -> float:
+                  px_per_mm: float, radius_mm: float, sigma: float | None = None) -> float:
     """The share of the sheet (`sheet`, at `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) further than
     radius_mm + PRINT_REACH_MM from every detection (`dots`' x_rect_px, y_rect_px at `px_per_mm`): printed ink,
-    stains, marks that are not dots (0 on an empty sheet)."""
+    stains, marks that are not dots (0 on an empty sheet). `sigma`: :func:`sheet_sigma` of `contrast` and `sheet`,
+    if already computed."""
     import cv2
 
     n_sheet = int(np.count_nonzero(sheet))
     if n_sheet < 100:
         return 0.0
-    values = contrast[sheet]
-    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
-    dark = ((contrast < -LINE_SIGMA * sigma) & sheet).astype(np.uint8)
+    if sigma is None:
+        sigma = sheet_sigma(contrast, sheet)
+    dark = ((contrast < -LINE_SIGMA * sigma) & sheet).view(np.uint8)
+    box = _box(dark)
+    if box is None:
+        return 0.0
+    rows, cols = box[:2]
+    dark = dark[rows, cols]  # (the detections' circles drawn in the dark pixels' box only)
     factor = px_per_mm / contrast_px_per_mm
     xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
     near = np.zeros_like(dark)
     r = int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm))
     for x, y in np.round(xy).astype(int):
-        cv2.circle(near, (int(x), int(y)), r, 1, -1)
+        cv2.circle(near, (int(x) - cols.start, int(y) - rows.start), r, 1, -1)
     return float(np.count_nonzero(dark & (near == 0))) / n_sheet
 
 
@@ -275,47 +306,61 @@ UNLIT_PERCENTILE = 10.0
 
 
 def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, light_unit,
-               radius_mm: float, dots=None, px_per_mm: float | None = None) -> tuple[float, float, float]:
+               radius_mm: float, dots=None, px_per_mm: float | None = None,
+               sigma: float | None = None) -> tuple[float, float, float]:
     """Printed ink told by what a dot has and ink has not, a highlight: the share of the sheet (`sheet`, at
     `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) with no bright pixel (the same sigma) within
     radius_mm + PRINT_REACH_MM along the light's axis (`light_unit`, either way), the contrast of those
     pixels (:data:`UNLIT_PERCENTILE`; 0 where there are none), and the bright pixels' (the dots' highlights: their
     100 - UNLIT_PERCENTILE percentile). Needs no detection: false detections on the
-    strokes do not hide the print from it (as they do from :func:`dark_off_dots`)."""
+    strokes do not hide the print from it (as they do from :func:`dark_off_dots`). `sigma`: :func:`sheet_sigma` of
+    `contrast` and `sheet`, if already computed.
+
+    The highlights' spread, the detections' own shading and the marks' extents are worked out in the dark pixels'
+    bounding box (the highlights within the spread's reach of it): the same pixels as on the whole frame."""
     import cv2
 
     n_sheet = int(np.count_nonzero(sheet))
     if n_sheet < 100 or light_unit is None:
         return 0.0, 0.0, 0.0
-    values = contrast[sheet]
-    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
+    if sigma is None:
+        sigma = sheet_sigma(contrast, sheet)
     dark = (contrast < -LINE_SIGMA * sigma) & sheet
-    bright = (contrast > LINE_SIGMA * sigma).astype(np.uint8)
+    bright = (contrast > LINE_SIGMA * sigma).view(np.uint8)
     n = max(1, int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm)))
-    # the highlights spread along the light's axis (a line kernel; a pixel either side across it)
-    kernel = np.zeros((2 * n + 1, 2 * n + 1), np.uint8)
-    ux, uy = float(light_unit[0]), float(light_unit[1])
-    cv2.line(kernel, (int(round(n - n * ux)), int(round(n - n * uy))), (int(round(n + n * ux)), int(round(n + n * uy))),
-             1, 3)
-    unlit = dark & (cv2.dilate(bright, kernel) == 0)
-    if dots is not None and len(dots):
-        # nor within a dot's own shading of a detection (under a steep light a dot's highlight may stay in the
-        # noise while its shaded half is deep: capture matrix elevation_60, 0.9 % of the sheet without this)
-        factor = px_per_mm / contrast_px_per_mm
-        xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
-        own = np.zeros(dark.shape, np.uint8)
-        r = int(round((radius_mm + UNLIT_OWN_MM) * contrast_px_per_mm))
-        for x, y in np.round(xy).astype(int):
-            cv2.circle(own, (int(x), int(y)), r, 1, -1)
-        unlit &= own == 0
-    if unlit.any():  # only marks longer than a fleck: recycled paper's specks are no print (sweep 20: refused as such)
-        n_c, lab, st, _ = cv2.connectedComponentsWithStats(dark.astype(np.uint8), connectivity=8)
-        extent_px = np.maximum(st[:, cv2.CC_STAT_WIDTH], st[:, cv2.CC_STAT_HEIGHT])
-        long_enough = extent_px >= UNLIT_MIN_EXTENT_MM * contrast_px_per_mm
-        long_enough[0] = False
-        unlit &= long_enough[lab]
-    k = int(np.count_nonzero(unlit))
-    ink = float(np.percentile(contrast[unlit], UNLIT_PERCENTILE)) if k else 0.0
+    # the dark pixels' box, and it grown by the highlights' spread (every highlight that reaches a dark pixel)
+    box = _box(dark.view(np.uint8), n)
+    k, ink = 0, 0.0
+    if box is not None:
+        rows, cols, grown_rows, grown_cols = box
+        dark = dark[rows, cols]
+        inner = (slice(rows.start - grown_rows.start, rows.stop - grown_rows.start),
+                 slice(cols.start - grown_cols.start, cols.stop - grown_cols.start))
+        # the highlights spread along the light's axis (a line kernel; a pixel either side across it)
+        kernel = np.zeros((2 * n + 1, 2 * n + 1), np.uint8)
+        ux, uy = float(light_unit[0]), float(light_unit[1])
+        cv2.line(kernel, (int(round(n - n * ux)), int(round(n - n * uy))),
+                 (int(round(n + n * ux)), int(round(n + n * uy))), 1, 3)
+        unlit = dark & (cv2.dilate(bright[grown_rows, grown_cols], kernel)[inner] == 0)
+        if dots is not None and len(dots):
+            # nor within a dot's own shading of a detection (under a steep light a dot's highlight may stay in the
+            # noise while its shaded half is deep: capture matrix elevation_60, 0.9 % of the sheet without this)
+            factor = px_per_mm / contrast_px_per_mm
+            xy = (dots[["x_rect_px", "y_rect_px"]].to_numpy(float) - (factor - 1) / 2) / factor
+            own = np.zeros(dark.shape, np.uint8)
+            r = int(round((radius_mm + UNLIT_OWN_MM) * contrast_px_per_mm))
+            for x, y in np.round(xy).astype(int):
+                cv2.circle(own, (int(x) - cols.start, int(y) - rows.start), r, 1, -1)
+            unlit &= own == 0
+        if unlit.any():  # only marks longer than a fleck: recycled paper's specks are no print (sweep 20: refused)
+            n_c, lab, st, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(dark).view(np.uint8),
+                                                               connectivity=8)
+            extent_px = np.maximum(st[:, cv2.CC_STAT_WIDTH], st[:, cv2.CC_STAT_HEIGHT])
+            long_enough = extent_px >= UNLIT_MIN_EXTENT_MM * contrast_px_per_mm
+            long_enough[0] = False
+            unlit &= long_enough[lab]
+        k = int(np.count_nonzero(unlit))
+        ink = float(np.percentile(contrast[rows, cols][unlit], UNLIT_PERCENTILE)) if k else 0.0
     lit = contrast[bright.view(bool)]
     return k / n_sheet, ink, float(np.percentile(lit, 100 - UNLIT_PERCENTILE)) if lit.size else 0.0
 
@@ -357,18 +402,18 @@ def print_on_edges(dots: pd.DataFrame, contrast: np.ndarray, px_per_mm: float, r
 _COARSE_BLOCK = 4
 
 
-def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float):
+def straight_lines(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, sigma: float | None = None):
     """The long straight lines of contrast in the image: cv2.HoughLinesP segments (M, 1, 4), or None.
 
     The pixels whose contrast stands out of the noise (:data:`LINE_SIGMA`), and the straight runs
     of them at least :data:`MIN_LINE_MM` long with no gap over :data:`LINE_GAP_MM` (probabilistic
     Hough transform), each sign of the contrast on its own. Needs only the image: it can run while the
-    dots are detected.
+    dots are detected. `sigma`: :func:`sheet_sigma` of `contrast` and `sheet`, if already computed.
     """
-    values = contrast[sheet]
-    if values.size < 100:
+    if sigma is None:
+        sigma = sheet_sigma(contrast, sheet)
+    if sigma is None:
         return None
-    sigma = 1.4826 * float(median(np.abs(values - median(values)))) + 1e-9
     # each sign on its own: an edge's shadow, or its highlight, runs unbroken along its length (a crease's
     # two facets are a line of each), while a row of dots along a grazing light is a chain of highlight,
     # shadow, highlight...: the shadows bridge the paper between the dots (under a 15 deg light on a sheet
