@@ -65,9 +65,15 @@ def test_recycled_scan_flecks_are_no_violations(tmp_path):
     found, false, err = _matched(t, res)
     assert found == len(t) == 362 and false == 0
     assert len(res.violations) == 0 and res.summary["pass"]
-    assert np.abs(err).max() < 0.1
-    assert res.summary["detection"]["unlit_marks"]["as_strong_as_dots"] > 0
-    assert [w for w in res.summary["warnings"] if "without a highlight" in w]
+    marks = res.summary["detection"]["unlit_marks"]
+    assert marks["as_strong_as_dots"] > 0
+    assert [w for w in res.summary["warnings"] if "dark mark" in w and "not taken for dots" in w]
+    # diameters: within 0.1 mm but where a fleck crosses a dot's edge over a quarter of its rays, withheld and said
+    assert (np.abs(err) > 0.1).sum() <= marks.get("withheld", 0) <= 1
+    held = res.measurements[res.measurements["status"] == "withheld"]
+    assert len(held) == marks.get("withheld", 0)
+    if len(held):
+        assert [w for w in res.summary["warnings"] if "crosses the dot's base edge: withheld" in w]
 
 
 def test_recycled_camera_view_no_false_low_dots():

@@ -143,10 +143,10 @@ def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_
     return np.where(np.isfinite(rr)[:, None] & np.isfinite(got), got, fitted)
 
 
-#: a ray whose edge point lies this far (mm) outside the unweighted robust circle is no part of the dot's base edge in
-#: the weighted fit: a dark mark touching the dot (a fleck in recycled paper, an ink speck) continues the dot's |contrast|
-#: past its edge on a few adjacent rays, with a sharp edge of its own, which the inverse-variance weights favour
-#: (session 20's sweep: three dots beside 0.3-0.6 mm^2 flecks read 1.70-1.83 mm, 1.47-1.50 unweighted, 1.45
+#: a ray whose edge point lies this far (mm) outside the unweighted robust circle is no part of the dot's base edge
+#: in the weighted fit: a dark mark touching the dot (a fleck in recycled paper, an ink speck) continues the dot's
+#: |contrast| past its edge on a few adjacent rays, with a sharp edge of its own, which the inverse-variance weights
+#: favour (session 20's sweep: three dots beside 0.3-0.6 mm^2 flecks read 1.70-1.83 mm, 1.47-1.50 unweighted, 1.45
 #: rendered). A dot's own edge scatters about its circle by 0.02-0.05 mm (EDGE_FLOOR_MM; a hand-embossed dot more:
 #: DSBI's rays)
 OFF_CIRCLE_MM = 0.15
