@@ -50,13 +50,14 @@ SHADED_MIN_DOTS = 10
 
 #: a candidate is a dark mark, not a dot, where the brightest contrast on its template's bright lobe (a bump's
 #: highlight, a pit's lit far wall: where the template is over PEAK_LOBE_SHARE of its peak), its neighbours' model taken
-#: off, is under this share of the sheet's dots' (the median over the candidates kept as dots, of its sign): a dot's
+#: off, is under this share of the sheet's dots' (the median over the candidates kept as dots, of its sign) times its
+#: own dark lobe's amplitude (:data:`UNLIT_MAX_DARK`; a low dot's highlight and shadow fall together): a dot's
 #: shading has a lit and a shaded side, a fleck in recycled paper, an ink speck or a pencil dot is dark all round
 #: (session 20's sweep: 2 flecks per cm^2, 0.2-1.0 mm, 20-50 % darker, read as 2 dots and 3 weak "low" dots 0.33-0.43
 #: mm above a fleck: the template's dark lobe on the fleck, its bright lobe on bare paper). Rendered 300 dpi scans: the
 #: dots 0.77-1.0 of the sheet's (0.77: a 25 % ruled line across the highlight), a 0.9 mm dot 0.96; the flecks taken for
 #: dots 0.04-0.39 (one of 48 at 6 flecks per cm^2: 0.76)
-UNLIT_PEAK_SHARE = 0.5
+UNLIT_PEAK_SHARE = 0.6
 PEAK_LOBE_SHARE = 0.25
 #: and only where its dark lobe's amplitude (<p, T-> / <T-, T->) is under this share of the sheet's typical dot's (1): a
 #: dot whose highlight a mark covers keeps its whole shadow (rendered: 0.97-1.1 under ruled lines and beside flecks; a
@@ -65,6 +66,9 @@ PEAK_LOBE_SHARE = 0.25
 UNLIT_MAX_DARK = 0.8
 #: the sheet's dots' brightest contrast is measured on at least this many of them (fewer: no candidate is tested)
 UNLIT_MIN_DOTS = 10
+#: both tests: the bright lobe's amplitude (<p, T+> / <T+, T+>) is also under this share of the dark lobe's (rendered:
+#: the flecks taken for dots -0.06 to 0.49, clean dots 0.9-1.0, under a ruled line 0.16-0.3, a 0.9 mm dot 0.4)
+UNLIT_LOBE_SHARE = 0.5
 
 
 def lobe_amplitudes(residual: np.ndarray, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
@@ -267,7 +271,7 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     if fit.templates is not None:  # dark marks without a highlight (flecks, specks): neither dots nor weak dots
         signs = np.where(response >= 0, 1, -1)
         sel = np.flatnonzero(keep | weak)
-        _, dark, peak = lobe_amplitudes(residual, centres[sel], fit.amplitude[sel], signs[sel], fit.templates)
+        bright, dark, peak = lobe_amplitudes(residual, centres[sel], fit.amplitude[sel], signs[sel], fit.templates)
         unlit = np.zeros(len(keep), bool)
         typical = {}
         for sign in (1, -1):
@@ -275,7 +279,11 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
             if dots_of.sum() >= UNLIT_MIN_DOTS:
                 typical[sign] = float(np.median(peak[dots_of]))
                 mine = signs[sel] == sign
-                unlit[sel[mine]] = (peak[mine] < UNLIT_PEAK_SHARE * typical[sign]) & (dark[mine] < UNLIT_MAX_DARK)
+                # (against its own dark lobe: a low dot's highlight, a dim part of the sheet's, fall with its shadow)
+                # and its bright lobe's amplitude under UNLIT_LOBE_SHARE of its dark lobe's (capture_matrix hard_uneven
+                # lost 2.5-3.6 % of its dots to the highlight's test alone)
+                unlit[sel[mine]] = ((peak[mine] < UNLIT_PEAK_SHARE * typical[sign] * np.maximum(dark[mine], 0))
+                                    & (dark[mine] < UNLIT_MAX_DARK) & (bright[mine] < UNLIT_LOBE_SHARE * dark[mine]))
         if unlit.any():
             strong = int((unlit & keep).sum())
             info["unlit_marks"] = {"as_strong_as_dots": strong, "weak": int((unlit & weak).sum()),
