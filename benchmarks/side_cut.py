@@ -1,0 +1,77 @@
+"""Text cut down the side of a scan (a page wider than the scanner's bed), on DSBI's real 200 dpi scans.
+
+    python benchmarks/side_cut.py [DSBI_FOLDER] [--pages N]
+
+Two counts, `--light top` as the DSBI benchmark's default: (1) the whole pages, recto and verso: how many are said
+cut (``detection.edge_cut``: none should be; the text ends 5-8 mm from the scan's edge); (2) each page's recto cut
+through its text at 60 % of its width, the left part kept and the right part kept (the text runs beyond the image's
+side on most lines): how many are said cut, and the lines said. Session 21: whole pages 0 of 52 said, crops 34 of 50
+(19 before the side check; M+2, pits only, refused)."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from dsbi import DEFAULT  # noqa: E402
+from dsbi import pages as dsbi_pages
+
+from braillecheck.dots import DotOptions  # noqa: E402
+from braillecheck.errors import InspectionFailed  # noqa: E402
+from braillecheck.pipeline import Inspector  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("folder", nargs="?", default=None)
+    ap.add_argument("--pages", type=int, default=None)
+    a = ap.parse_args()
+    folder = Path(a.folder) if a.folder else DEFAULT
+    if not folder.is_dir():
+        sys.exit(f"side_cut.py: {folder}: no DSBI folder (give its path)")
+    pages = [img for img, _, _ in dsbi_pages(folder)][: a.pages]
+    opts = DotOptions(light="top")
+    whole = said_whole = 0
+    for side in ("recto", "verso"):
+        ins = Inspector(dpi=200, side=side, dot_options=opts)
+        for p in pages:
+            try:
+                r = ins.inspect(p)
+            except InspectionFailed as exc:
+                print(f"{side} {p.stem}: refused ({str(exc)[:80]})")
+                continue
+            whole += 1
+            cut = r.summary["detection"].get("edge_cut")
+            said_whole += bool(cut)
+            if cut:
+                print(f"{side} {p.stem}: whole page said cut {json.dumps(cut)}")
+    print(f"whole pages said cut: {said_whole} of {whole}")
+    ins = Inspector(dpi=200, side="recto", dot_options=opts)
+    crops = said = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for p in pages:
+            img = cv2.imread(str(p))
+            w = img.shape[1]
+            for name, part in (("left part", img[:, : int(0.6 * w)]), ("right part", img[:, int(0.4 * w):])):
+                path = Path(tmp) / f"{p.stem}-{name.split()[0]}.png"
+                cv2.imwrite(str(path), part)
+                try:
+                    r = ins.inspect(path)
+                except InspectionFailed as exc:
+                    print(f"{p.stem} {name}: refused ({str(exc)[:80]})")
+                    continue
+                crops += 1
+                lines = (r.summary["detection"].get("edge_cut") or {}).get("recto", {}).get("lines")
+                said += lines is not None
+                print(f"{p.stem} {name}: {r.dots.loc[r.dots['line'] >= 0, 'line'].nunique()} lines read, said cut: "
+                      f"{lines}", flush=True)
+    print(f"half-page crops said cut: {said} of {crops}")
+
+
+if __name__ == "__main__":
+    main()
