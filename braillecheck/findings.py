@@ -14,7 +14,9 @@ and, in this order, finds
 * ``sheet_scale`` (looked at first): the median of a pitch itself out of tolerance (a wrong scale or
   pitch setting of the embosser), which makes that pitch fail everywhere;
 * ``small_dot`` / ``large_dot``: a dot diameter out of tolerance;
-* ``dot_missing`` / ``dot_extra`` / ``wrong_job``: the content check (``--expect``).
+* ``dot_missing`` / ``dot_extra`` / ``wrong_job``: the content check (``--expect``); ``line_missing`` /
+  ``line_extra`` a job's line left out or a line more (embossed twice), ``mirrored`` cells that read as the job's
+  mirrored (a mirrored image, a sheet's back side).
 
 A violation is explained by at most one finding; what no cause explains stays an
 ``other`` finding per kind and line. A finding that explains no violation is not
@@ -39,7 +41,8 @@ CAUSE_TITLES = {
     "dot_displaced": "dot displaced", "cells_shifted": "cells shifted", "line_shifted": "line shifted",
     "line_skewed": "line skewed", "line_bent": "line bent", "sheet_scale": "sheet scale off",
     "small_dot": "small dot", "large_dot": "large dot", "dot_missing": "dot missing", "dot_extra": "extra dot",
-    "wrong_job": "wrong job", "other": "other",
+    "wrong_job": "wrong job", "line_missing": "line missing", "line_extra": "line more", "mirrored": "mirrored",
+    "other": "other",
     # height (height_check.py, with --lights)
     "low_dot": "dot too low", "high_dot": "dot too high", "height_rule": "too many low dots",
     "burst_dot": "burst dot", "flat_dot": "flat-topped dot",
@@ -54,6 +57,9 @@ SCATTERED_SHARE = 0.25
 #: half the position tolerance, is not read (DSBI OPD+1: 210 of 253 findings, 20 % of its dots)
 MAX_DISPLACED_FINDINGS = 20
 DISPLACED_SHOWN = 10
+
+#: the content check's causes: reported whether or not they explain a violation
+CONTENT_CAUSES = ("dot_missing", "dot_extra", "wrong_job", "line_missing", "line_extra", "mirrored")
 
 _PITCH_LABEL = {"dot_horizontal": "dot pitch across (1-4)", "dot_vertical": "dot pitch down (1-2)",
                 "cell": "cell pitch", "line": "line pitch", "dot_diameter": "dot diameter", "position": "dot position"}
@@ -116,7 +122,7 @@ def find_findings(dots: pd.DataFrame, measurements: pd.DataFrame, violations: pd
     out = pd.DataFrame(found, columns=[c for c in COLUMNS if c != "finding"])
     used = set(np.unique(explained).tolist())
     keep = [i for i, f in enumerate(found)
-            if f["_n"] in used or f["cause"] in ("dot_missing", "dot_extra", "wrong_job")]
+            if f["_n"] in used or f["cause"] in CONTENT_CAUSES]
     # in reading order: sheet-wide findings first, then by line, cell and dot
     keep.sort(key=lambda i: (found[i]["side"], found[i]["line"] or 0, found[i]["cell"] or 0, found[i]["dot"] or 0))
     out = out.iloc[keep].reset_index(drop=True) if len(out) else out
@@ -179,6 +185,23 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
         add("wrong_job", f"wrong job: only {100 * content.get('agreement', 0):.0f} % of the dots agree with "
             f"{content.get('expect', 'the job')} page {content.get('page', 1)} (60 % needed): another job's sheet, "
             "or the wrong --expect / --page", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
+    for r in viol[viol["kind"] == "mirrored"].itertuples():
+        add("mirrored", f"mirrored: the sheet's cells read as the job's mirrored (compared un-mirrored, "
+            f"{100 * content.get('agreement', 0):.0f} % of the dots agree): the image is mirrored (a scan through film "
+            "or glass, a mirrored export: flip it back and inspect it again), or it shows the sheet's back side "
+            "(inspect it with --side verso)", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
+    twice = {e["line"]: e.get("duplicate_of") for e in content.get("extra_lines") or []}
+    after = {e["expected_line"]: e.get("after_line") for e in content.get("missing_lines") or []}
+    for r in viol[viol["kind"] == "missing_line"].itertuples():  # (its line is the job's: the sheet has none)
+        where = "" if after.get(r.line) is None else f", after the sheet's line {after[r.line] + 1}"
+        add("line_missing", f"line missing: the job's line {r.line + 1} is not on the sheet{where}; the sheet's "
+            "next lines are the job's next", claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
+    for r in viol[viol["kind"] == "extra_line"].itertuples():
+        j = twice.get(r.line)
+        what = (f"the job's line {j + 1} embossed twice (the line beside it is the same)" if j is not None
+                else "not in the job")
+        add("line_extra", f"line more: the sheet's line {r.line + 1} is {what}; the sheet's next lines are the "
+            "job's next", claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
     ideal = _Ideal(lat, meas)
     for r in viol[viol["kind"].isin(["missing_dot", "extra_dot"])].itertuples():
         where = f"line {r.line + 1}, cell {r.cell + 1}, dot {r.dot_a}"
@@ -357,7 +380,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
 
 def _leftovers(viol, explained, add, d=None):
     rest = viol[explained[viol.index.to_numpy()] == 0]
-    rest = rest[~rest["kind"].isin(["missing_dot", "extra_dot", "wrong_job"])]
+    rest = rest[~rest["kind"].isin(["missing_dot", "extra_dot", "wrong_job", "missing_line", "extra_line", "mirrored"])]
     for (kind, line), g in rest.groupby(["kind", "line"]):
         worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]
         ids = set(g["id_a"]) | set(g["id_b"])

@@ -35,7 +35,7 @@ from .sanity import scale_check
 from .standards import Profile, load_profile
 from .uncertainty import add_uncertainty, centre_noise
 
-CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
+CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job", "missing_line", "extra_line", "mirrored")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
@@ -679,6 +679,22 @@ class Inspector:
                         f"{self.expect_file}: the job file mixes upper- and lower-case letters, as print text does (a "
                         "BRF has one case): it was read as braille of other text; give the job's braille (BRF, PEF "
                         "or Unicode braille), not its print")
+            if content.get("match") and content.get("mirrored"):
+                info.setdefault("warnings", []).append(
+                    f"mirrored: the sheet's cells read as {self.expect_file}'s mirrored (compared un-mirrored, "
+                    f"{100 * content['agreement']:.0f} % of the dots agree): the image is mirrored (a scan through "
+                    "film or glass, a mirrored export: flip it back and inspect it again), or it shows the sheet's "
+                    "back side (inspect it with --side verso)")
+            said = [f"the job's line {e['expected_line'] + 1} is not on the sheet"
+                    for e in content.get("missing_lines") or []]
+            said += [f"the sheet's line {e['line'] + 1} is " + (f"the job's line {e['duplicate_of'] + 1} embossed twice"
+                                                                 if e.get("duplicate_of") is not None else
+                                                                 "not in the job")
+                     for e in content.get("extra_lines") or []]
+            if said:
+                info.setdefault("warnings", []).append(
+                    f"lines out of step with {self.expect_file}: {'; '.join(said)} (the other lines compared with the "
+                    "job's lines they are)")
             if content.get("outside_view"):
                 info.setdefault("warnings", []).append(outside_view_warning(content["outside_view"]))
             content.update(expect=self.expect_file, page=self.page)

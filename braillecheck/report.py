@@ -438,6 +438,15 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     return "\n".join(parts), combined_violations(records)
 
 
+def _lines_said(c: dict) -> str:
+    """The content check's lines out of step with the job (``missing_lines``, ``extra_lines``), for the report."""
+    said = [f"the job's line {e['expected_line'] + 1} not on the sheet" for e in c.get("missing_lines") or []]
+    said += [f"the sheet's line {e['line'] + 1} " + (f"the job's line {e['duplicate_of'] + 1} embossed twice"
+                                                     if e.get("duplicate_of") is not None else "not in the job")
+             for e in c.get("extra_lines") or []]
+    return "".join(", " + html.escape(t) for t in said)
+
+
 def _content_block(sm: dict) -> list[str]:
     c = sm.get("content")
     if not c:
@@ -449,7 +458,9 @@ def _content_block(sm: dict) -> list[str]:
                    "--expect / --page name the wrong file or page; no per-dot comparison is made.</p>")
         return out
     out.append(f"<p>{100 * c.get('agreement', 0):.1f} % of the dots agree; offset {c.get('line_offset', 0)} line(s), "
-               f"{c.get('cell_offset', 0)} cell(s){', sheet upside down' if c.get('rotated_180') else ''}; "
+               f"{c.get('cell_offset', 0)} cell(s){', sheet upside down' if c.get('rotated_180') else ''}"
+               f"{', cells read mirrored (compared un-mirrored)' if c.get('mirrored') else ''}"
+               f"{_lines_said(c)}; "
                f"{c.get('wrong_cells', 0)} wrong cell(s).</p>")
     cells = c.get("cells") or []
     if cells:

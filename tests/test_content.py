@@ -37,7 +37,7 @@ def render(d, name, **changes):
 
 def content_rows(res):
     v = res.violations
-    return v[v["kind"].isin(["missing_dot", "extra_dot", "wrong_job"])]
+    return v[v["kind"].isin(["missing_dot", "extra_dot", "wrong_job", "missing_line", "extra_line", "mirrored"])]
 
 
 def test_clean_sheet_has_no_content_errors(job):
@@ -46,7 +46,8 @@ def test_clean_sheet_has_no_content_errors(job):
         res = Inspector(dpi=200, expect=job / expect).inspect(img)
         c = res.summary["content"]
         assert c["match"] and c["wrong_cells"] == 0 and content_rows(res).empty
-        assert (c["line_offset"], c["cell_offset"], c["rotated_180"]) == (0, 0, False)
+        assert (c["line_offset"], c["cell_offset"], c["rotated_180"], c["mirrored"]) == (0, 0, False, False)
+        assert c["agreement"] == 1.0 and "missing_lines" not in c and "extra_lines" not in c
 
 
 @pytest.mark.parametrize("case", ["dropped", "added", "swapped", "line_missing"])
@@ -87,6 +88,73 @@ def test_sheet_rotated_180_is_registered_and_checked(job):
     res = Inspector(dpi=200, expect=job / "job.brf", orientation="0").inspect(img)
     assert res.summary["content"]["rotated_180"] is True
     assert len(content_rows(res)) == 1
+
+
+@pytest.mark.parametrize("flip", ["left_right", "top_bottom"])
+def test_a_mirrored_image_is_said_mirrored_and_compared_unmirrored(job, tmp_path, flip):
+    # session 21's sweep: the clean scan mirrored (a scan through film, a mirrored export) read as "wrong job: only
+    # 46 % agree"; the content agrees once un-mirrored, which is said, with what to do, and a dot the print left
+    # out is still found at its place on the sheet
+    import cv2
+
+    img, _ = render(job, "mirror_src", defects=[S.parse_defect("missing_dot:line=2,cell=5,dot=1")])
+    page = cv2.imread(str(img), cv2.IMREAD_UNCHANGED)
+    cv2.imwrite(str(tmp_path / "m.png"), page[:, ::-1] if flip == "left_right" else page[::-1])
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(tmp_path / "m.png")
+    c = res.summary["content"]
+    assert c["match"] and c["mirrored"] and c["agreement"] > 0.99, c
+    rows = content_rows(res)
+    assert sorted(rows["kind"]) == ["mirrored", "missing_dot"], rows
+    assert not res.passed
+    # the missing dot: the job's line 2, cell 5, dot 1, where the mirrored image shows it (in the sheet's frame)
+    cell = c["cells"][0]
+    assert (cell["expected_line"], cell["expected_cell"], cell["missing_dots"]) == (2, 5, [1])
+    missing = rows[rows["kind"] == "missing_dot"].iloc[0]
+    ids = res.dots[(res.dots["line"] == missing["line"]) & (res.dots["cell"] == missing["cell"])]
+    assert missing["dot_a"] not in set(ids["dot"]) and len(ids), ids  # an empty site of a cell the sheet has
+    said = [w for w in res.summary["warnings"] if w.startswith("mirrored")]
+    assert said and "--side verso" in said[0] and "flip it back" in said[0], res.summary["warnings"]
+    assert not [w for w in res.summary["warnings"] if w.startswith("wrong job")]
+    assert "mirrored" in set(res.findings["cause"])
+
+
+def _lines_of(rows, kind):
+    return sorted(rows.loc[rows["kind"] == kind, "line"].tolist())
+
+
+def test_a_line_left_out_is_one_missing_line_and_the_rest_compares_clean(job):
+    # session 21's sweep: the job with its line 2 (0-based) left out, the lines after moved up: one line offset for
+    # the page put 34 missing dots on "line -1", wrong cells on lines 0-1 that are right, and nothing said a line
+    # was missing
+    lines = LINES[:2] + LINES[3:]
+    img, _ = render(job, "drop_line", pages_text="\n".join(lines) + "\n")
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    c = res.summary["content"]
+    rows = content_rows(res)
+    assert list(rows["kind"]) == ["missing_line"], rows
+    assert _lines_of(rows, "missing_line") == [2]  # the job's line (the sheet has none)
+    assert c["missing_lines"] == [{"expected_line": 2, "after_line": 1}]
+    assert c["wrong_cells"] == 0 and "outside_view" not in c and c["agreement"] > 0.8
+    assert [w for w in res.summary["warnings"] if "the job's line 3 is not on the sheet" in w]
+    f = res.findings[res.findings["cause"] == "line_missing"]
+    assert f["line"].tolist() == [3] and not res.passed
+
+
+def test_a_line_embossed_twice_is_said_and_the_rest_compares_clean(job):
+    # the job's line 2 embossed twice, so its last line (6) fell off the page's end: was offset -1 for the page,
+    # 40 missing dots on the sheet's line 7, errors on lines 0-2 that are right
+    lines = LINES[:3] + [LINES[2]] + LINES[3:6]
+    img, _ = render(job, "dup_line", pages_text="\n".join(lines) + "\n")
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    c = res.summary["content"]
+    rows = content_rows(res)
+    assert sorted(rows["kind"]) == ["extra_line", "missing_line"], rows
+    assert _lines_of(rows, "extra_line")[0] in (2, 3)  # the sheet's lines 2 and 3 are both the job's line 2
+    assert c["extra_lines"][0]["duplicate_of"] == 2
+    assert _lines_of(rows, "missing_line") == [6] and c["wrong_cells"] == 0, c
+    said = [w for w in res.summary["warnings"] if "embossed twice" in w]
+    assert said and "the job's line 3 embossed twice" in said[0] and "the job's line 7 is not on the sheet" in said[0]
+    assert set(res.findings["cause"]) >= {"line_extra", "line_missing"} and not res.passed
 
 
 def test_wrong_job_is_one_mismatch_not_thousands_of_errors(job, tmp_path):
