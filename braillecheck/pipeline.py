@@ -35,7 +35,9 @@ from .sanity import scale_check
 from .standards import Profile, load_profile
 from .uncertainty import add_uncertainty, centre_noise
 
-CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job", "missing_line", "extra_line", "mirrored")
+CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
+#: and the content check's kinds counted only with --expect (summary.json without it as before)
+CONTENT_LINE_KINDS = ("missing_line", "extra_line", "mirrored")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
@@ -1156,7 +1158,8 @@ class Inspector:
                     "min_mm": float(v.min()), "max_mm": float(v.max())}
 
         kinds = collections.Counter(viol["kind"].tolist())  # (the counts without a pandas comparison per kind)
-        by_kind = {k: int(kinds[k]) for k in KINDS + CONTENT_KINDS}
+        by_kind = {k: int(kinds[k]) for k in KINDS + CONTENT_KINDS
+                   + (CONTENT_LINE_KINDS if self.expected is not None else ())}
         on = (dots["line"] >= 0).to_numpy()
         cells = set(zip(dots["side"].to_numpy()[on].tolist(), dots["line"].to_numpy()[on].tolist(),
                         dots["cell"].to_numpy()[on].tolist()))
