@@ -194,14 +194,14 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     after = {e["expected_line"]: e.get("after_line") for e in content.get("missing_lines") or []}
     for r in viol[viol["kind"] == "missing_line"].itertuples():  # (its line is the job's: the sheet has none)
         where = "" if after.get(r.line) is None else f", after the sheet's line {after[r.line] + 1}"
-        add("line_missing", f"line missing: the job's line {r.line + 1} is not on the sheet{where}; the sheet's "
-            "next lines are the job's next", claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
+        add("line_missing", f"line missing: the job's line {r.line + 1} is not on the sheet{where}",
+            claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
     for r in viol[viol["kind"] == "extra_line"].itertuples():
         j = twice.get(r.line)
         what = (f"the job's line {j + 1} embossed twice (the line beside it is the same)" if j is not None
                 else "not in the job")
-        add("line_extra", f"line more: the sheet's line {r.line + 1} is {what}; the sheet's next lines are the "
-            "job's next", claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
+        add("line_extra", f"line more: the sheet's line {r.line + 1} is {what}", claims=[r.Index], line=r.line + 1,
+            x_mm=np.nan, y_mm=np.nan)
     ideal = _Ideal(lat, meas)
     for r in viol[viol["kind"].isin(["missing_dot", "extra_dot"])].itertuples():
         where = f"line {r.line + 1}, cell {r.cell + 1}, dot {r.dot_a}"
