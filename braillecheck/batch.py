@@ -445,6 +445,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 side = str(getattr(settings.side, "value", settings.side))
                 hint = ""
                 from .flags import as_flags
+                from .dots.sign import WEAK_SCORE
                 from .pipeline import BUMPS_ONLY_HINT, PITS_ONLY_HINT
 
                 def words(message):  # the batch's settings (this is the main process: no worker's _init with --jobs)
@@ -461,6 +462,17 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     for guess in (PITS_ONLY_HINT, BUMPS_ONLY_HINT):
                         why = why.replace("; " + words(guess), "")
                 own = (records[i].get("light") or {}).get("cells_read") or {}
+                if (records[i]["state"] in ("pass", "fail") and own.get("reading") == "as printed"
+                        and own.get("score") is not None and (own.get("row_z") or 0.0) > -WEAK_SCORE):
+                    # the batch's light reads nothing on it where its own reading read its cells as printed, its
+                    # rows upright (a sweep: a one-sided sheet from a second scanner, its lamp at the other end; a
+                    # back view laid upside down reads as printed too, but its rows flipped): the first reading
+                    # stands, said (its line on stdout was its only one)
+                    _own_reading_stands(records, i, rec, shared, own, why, words, held, err, lending)
+                    relit_done.add(i)
+                    if ctx is not None:
+                        ctx.update(task, advance=1, item=Path(rec["path"]).name)
+                    return
                 if own.get("reading") == "as printed" and own.get("score") is not None:
                     # its own reading contradicts the batch's light (a sweep: the lamp moved for one sheet)
                     hint += words(f"its own reading, with the light guessed, read its cells as printed (score "
@@ -598,6 +610,31 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     if interrupted:
         raise KeyboardInterrupt
     return max(int(r["exit_code"] or 0) for r in records) if records else 2
+
+
+def _own_reading_stands(records, i, rec, shared, own, why, words, held, err, lending) -> None:
+    """Sheet `i`, whose inspection with the batch's light failed (`rec`, its message `why`), keeps its first
+    reading: it read its cells as printed under its own guessed light (`own`), and the batch's light turned round
+    reads none of it. Said on stderr (its held warnings, a note), in its record, batch.json's ``shared_light``
+    ``refused`` and its summary.json."""
+    tmp = rec.get("tmp")
+    if tmp:
+        shutil.rmtree(tmp, ignore_errors=True)
+    first = records[i]
+    reason = words(f"inspected with the batch's light (light={shared['light']}, its own guess turned round) it could "
+                   f"not be read ({why.split('; ')[0]}), and its own reading, with the light guessed, read its cells "
+                   f"as printed (score {own['score']:+.1f}): that reading stands (the lamp may be at the other end "
+                   f"for this sheet; give light=... to be sure)")
+    first["shared_light"] = dict(shared, borrowed=False, refused=True, reason=reason)
+    first["light"] = dict(first.get("light") or {}, refused_deg=shared.get("direction_deg"))
+    _note_in_summary(first, reason)
+    for w in held.pop(i, []):
+        err(f"braillecheck: warning: {first['path']}: {w}")
+    from .shared_light import not_borrowed_note
+
+    err(f"braillecheck: note: {first['path']}: {not_borrowed_note(reason)}")
+    if lending is not None:
+        lending.setdefault("refused", {})[first["id"]] = reason
 
 
 def _first_reading_stands(records, indices, when: str, err, again: str) -> None:

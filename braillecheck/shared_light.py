@@ -68,7 +68,7 @@ def light_record(detection: dict | None) -> dict | None:
            "width_ratio": ratio}
     cues = detection.get("light_sign_reading") or {}
     if cues.get("reading"):  # how a guessed light's cells read (dots.sign): named where the batch's light refuses it
-        out["cells_read"] = {"reading": cues["reading"], "score": cues.get("score")}
+        out["cells_read"] = {"reading": cues["reading"], "score": cues.get("score"), "row_z": cues.get("row_z")}
     return out
 
 

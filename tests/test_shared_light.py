@@ -305,18 +305,32 @@ def test_an_interrupt_in_the_first_pass_says_the_guessed_readings_stand(scans, c
 
 
 @pytest.mark.slow
-def test_a_sheet_whose_own_reading_contradicts_the_batchs_light_is_told_so(scans, capsys, tmp_path):
-    """A sweep: the lamp moved to the other side for one one-sided sheet in a batch of interpoint sheets. It
-    borrows the batch's light, which makes its bumps pits, and is refused "inspect it with --side verso", though
-    its own reading had its cells read as printed. The refusal names that reading and what to do."""
+def test_a_sheet_whose_own_reading_contradicts_the_batchs_light_keeps_it_and_says_so(scans, capsys, tmp_path):
+    """A sweep: the lamp at the other end for one one-sided sheet (bumps, a displaced dot) in a batch of interpoint
+    sheets. It borrowed the batch's light, which made its bumps pits: "could not be inspected", and stdout printed
+    both its FAIL and its ERROR line, though its own reading (cells as printed, rows upright) was right. Now that
+    reading stands, as --no-shared-light gives it: FAIL with the displaced dot, one line, and the refusal said."""
     root, _ = scans
-    S.render_scanner_sheet(tmp_path, "moved", S.SheetSpec(pages_text=S.DEFAULT_TEXT, light="bottom"), dpi=DPI,
-                           seed=3)
+    info = S.render_scanner_sheet(tmp_path, "moved", S.SheetSpec(
+        pages_text=S.DEFAULT_TEXT, light="bottom",
+        defects=[dict(kind="displaced_dot", line=1, cell=4, dot=1, dx_mm=0.35, dy_mm=0.0)]), dpi=DPI, seed=3)
     out = tmp_path / "out"
     code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", tmp_path / "moved.png",
                             "--dpi", DPI, "--out", out)
-    rec = {r["id"]: r for r in json.loads((out / "batch.json").read_text())["sheets"]}["moved"]
-    assert rec["state"] == "error", rec
+    assert code == 1, err
+    batch = json.loads((out / "batch.json").read_text())
+    rec = {r["id"]: r for r in batch["sheets"]}["moved"]
+    assert rec["state"] == "fail", rec
+    assert [ln.split()[0] for ln in stdout.splitlines() if "moved.png" in ln] == ["FAIL"], stdout
     said = "its own reading, with the light guessed, read its cells as printed"
-    assert said in rec["reason"] and "--no-shared-light" in rec["reason"] and "shared_light=" not in rec["reason"]
-    assert said in err, err
+    note = [ln for ln in err.splitlines() if "moved.png" in ln and "that reading stands" in ln]
+    assert len(note) == 1 and said in note[0] and "--light" in note[0] and "light=" not in note[0], err
+    assert "moved" in batch["shared_light"]["refused"], batch["shared_light"]
+    s = json.loads((out / "moved" / "summary.json").read_text())
+    assert s["shared_light"]["borrowed"] is False and said in s["shared_light"]["reason"], s["shared_light"]
+    assert len(pd.read_csv(out / "moved" / "dots.csv")) == len(info["dots"])
+    v = pd.read_csv(out / "moved" / "violations.csv")  # the displaced dot (line 1, cell 4, dot 1, 0.35 mm)
+    pos = v[(v["kind"] == "position") & (v["line"] == 1) & (v["cell"] == 4) & (v["dot_a"] == 1)]
+    assert len(pos) == 1 and abs(float(pos["value_mm"].iloc[0]) - 0.35) < 0.1, v
+
+

@@ -49,7 +49,9 @@ def reading_cues(cells: pd.DataFrame) -> dict:
         more cells) starting at the page's most common first cell minus the share ending at its
         most common last cell (text starts together at the left margin and ends raggedly);
         ``score``: column_z / 2 + 4 alignment, the two independent cues on one scale
-        (about 1 per unit of evidence, see benchmarks/sign_cues.py).
+        (about 1 per unit of evidence, see benchmarks/sign_cues.py); ``row_z``: (dots in the top row
+        (1, 4) - the bottom row's (3, 6)) / sqrt(both), not in the score: a back view laid upside down reads
+        as printed by the columns and margins, and its rows say so (the text is flipped top to bottom).
     """
     a = cells[cells["line"] >= 0]
     left = int((a["dot"] <= 3).sum())
@@ -57,6 +59,8 @@ def reading_cues(cells: pd.DataFrame) -> dict:
     d1, d4 = int((a["dot"] == 1).sum()), int((a["dot"] == 4).sum())
     column_z = (left - right) / np.sqrt(max(left + right, 1))
     dot14_z = (d1 - d4) / np.sqrt(max(d1 + d4, 1))
+    top, bottom = int(a["dot"].isin([1, 4]).sum()), int(a["dot"].isin([3, 6]).sum())
+    row_z = (top - bottom) / np.sqrt(max(top + bottom, 1))
     per_line = a.groupby("line")["cell"].agg(["min", "max", "nunique"])
     per_line = per_line[per_line["nunique"] >= 2]
     if len(per_line) >= 3:
@@ -67,7 +71,8 @@ def reading_cues(cells: pd.DataFrame) -> dict:
         alignment = 0.0
     n_cells = int(a.groupby(["line", "cell"]).ngroups) if len(a) else 0
     return {"cells": n_cells, "column_z": round(float(column_z), 2), "dot14_z": round(float(dot14_z), 2),
-            "alignment": round(alignment, 2), "score": round(float(column_z / 2 + 4 * alignment), 2)}
+            "alignment": round(alignment, 2), "score": round(float(column_z / 2 + 4 * alignment), 2),
+            "row_z": round(float(row_z), 2)}
 
 
 def light_name(light_unit) -> str:
