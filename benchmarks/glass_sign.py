@@ -87,7 +87,8 @@ def set_rows(folder: Path, grey: bool = False):
                 cpu = time.process_time() - t
                 yield {"page": img.stem, "book": book(img), "kind": kind, "options": how, "dots": cue["dots"],
                        "br_even_c": cue.get("br_even_c", np.nan), "br_disk": cue.get("br_disk", np.nan),
-                       "paper_blue_over_red": cue.get("paper_blue_over_red", np.nan), "call": cue["call"],
+                       "paper_blue_over_red": cue.get("paper_blue_over_red", np.nan),
+                       "shading_white": cue.get("shading_white", np.nan), "call": cue["call"],
                        "why": cue.get("why", ""), "cpu_s": round(cpu, 4)}
 
 

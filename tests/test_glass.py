@@ -17,9 +17,10 @@ from braillecheck.dots.light import glass_sign
 PX_PER_MM = 200 / 25.4
 
 
-def _sheet(paper_bgr, white, seed=0, n=12):
-    """A scan of n x n dots: first-order shading (odd along y, as coloured as the paper) and, with
-    `white` > 0, an additive white disc at each centre (the glass contact). Returns (bgr, centres)."""
+def _sheet(paper_bgr, white, seed=0, n=12, shading_white=100.0):
+    """A scan of n x n dots: first-order shading (odd along y, as coloured as the paper plus `shading_white`
+    grey levels of white, as DSBI's scanner's highlights: 0 is a uniform tint) and, with `white` > 0, an
+    additive white disc at each centre (the glass contact). Returns (bgr, centres)."""
     rng = np.random.default_rng(seed)
     step = round(4.0 * PX_PER_MM)
     size = step * (n + 1)
@@ -33,7 +34,7 @@ def _sheet(paper_bgr, white, seed=0, n=12):
     disc = np.exp(-(xx ** 2 + yy ** 2) / (2 * (0.3 * PX_PER_MM) ** 2))
     shade = cv2.filter2D(impulses, -1, odd, borderType=cv2.BORDER_CONSTANT)
     spot = cv2.filter2D(impulses, -1, disc, borderType=cv2.BORDER_CONSTANT)
-    bgr = np.stack([p * (1 + shade) + white * spot for p in paper_bgr], axis=2)
+    bgr = np.stack([p + (p + shading_white) * shade + white * spot for p in paper_bgr], axis=2)
     bgr += rng.normal(0, 1.5, bgr.shape)
     return np.clip(bgr, 0, 255).astype(np.uint8), xy
 
@@ -42,11 +43,71 @@ TAN = (110.0, 170.0, 205.0)  # blue over red 0.54, as DSBI's papers
 
 
 def test_a_white_component_at_the_centre_reads_as_bumps_and_none_as_pits():
-    bumps = glass_sign(*_sheet(TAN, 20.0), PX_PER_MM)
+    bumps = glass_sign(*_sheet(TAN, 40.0), PX_PER_MM)
     pits = glass_sign(*_sheet(TAN, 0.0, seed=1), PX_PER_MM)
     assert bumps["call"] == "bumps" and bumps["br_even_c"] > 0.3, bumps
     assert pits["call"] == "pits" and abs(pits["br_even_c"]) < 0.1 and abs(pits["br_disk"]) < 0.05, pits
     assert abs(bumps["paper_blue_over_red"] - 110 / 205) < 0.02
+
+
+def test_no_white_anywhere_is_no_evidence_not_pits():
+    """A sweep: on a uniform tint (the paper's colour times a grey image: a scanner without DSBI's contact
+    highlight) the cues are 0.00 / 0.00, which was called pits. Without white in the shading either, the want
+    of it at the centre says nothing: weak, saying why; with the contact's white the call stays bumps."""
+    plain = glass_sign(*_sheet(TAN, 0.0, seed=2, shading_white=0.0), PX_PER_MM)
+    assert plain["call"] == "weak" and "no white component" in plain["why"], plain
+    assert abs(plain["shading_white"] - 1.0) < 0.05 and abs(plain["br_even_c"]) < 0.1, plain
+    bumps = glass_sign(*_sheet(TAN, 20.0, seed=3, shading_white=0.0), PX_PER_MM)
+    assert bumps["call"] == "bumps", bumps
+
+
+def _tinted_scan(folder, gains_bgr, light="top", dpi=200):
+    """synth's flatbed scan of the nominal one-sided sheet (bumps lit from `light`), coloured by a per-channel
+    gain (B, G, R): a tinted paper on a scanner without a contact highlight. Returns (path, truth dots)."""
+    from braillecheck import synth as S
+
+    info = S.render_scanner_sheet(folder, "plain", S.SheetSpec(pages_text=S.DEFAULT_TEXT, light=light), dpi=dpi)
+    grey = cv2.imread(str(folder / "plain.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32)
+    path = folder / "tinted.png"
+    cv2.imwrite(str(path), np.clip(np.dstack([grey * g for g in gains_bgr]), 0, 255).astype(np.uint8))
+    return path, [d for d in info["dots"] if d["side"] == "recto"]
+
+
+CREAM, KRAFT = (0.66, 0.90, 0.97), (0.45, 0.62, 0.78)
+
+
+@pytest.mark.parametrize("gains", [CREAM, KRAFT], ids=["cream", "kraft"])
+def test_a_tinted_one_sided_scan_is_not_turned_into_pits(tmp_path, gains):
+    """A sweep: a colour scan of a one-sided sheet on cream or kraft paper was refused ("its dots are the other
+    side's pits by the scan's colour, br_even_c +0.00, br_disk +0.00 ... no recto dots found"). The colour has
+    nothing to say there: the guess stands (bumps lit from the top, cells as printed), every dot found."""
+    from scipy.spatial import cKDTree
+
+    from braillecheck.pipeline import Inspector
+
+    path, truth = _tinted_scan(tmp_path, gains)
+    res = Inspector(dpi=200).inspect(path)
+    detection = res.summary["detection"]
+    assert detection["glass_sign"]["call"] == "weak" and "no white component" in detection["glass_sign"]["why"]
+    assert detection["light_sign"] == "weak" and detection["light_vector"][1] < -0.95, detection  # from the top
+    said = [w for w in res.summary["warnings"] if w.startswith("the light's sign is a guess")]
+    assert len(said) == 1 and "the scan's colour did not tell it either" in said[0], res.summary["warnings"]
+    placed = res.dots[res.dots["line"] >= 0][["x_px", "y_px"]].to_numpy()
+    xy = np.array([[d["x_px"], d["y_px"]] for d in truth])
+    assert len(placed) == len(xy) and (cKDTree(xy).query(placed)[0] < 0.2 * PX_PER_MM).all()
+    assert res.summary["pass"], res.summary.get("violations")
+
+
+def test_a_tinted_one_sided_scan_with_both_sides_reports_recto_bumps(tmp_path):
+    """The same with side='both': all 362 bumps were reported as the verso's pits and the warning advised the
+    wrong light. Now they are the recto's."""
+    from braillecheck.pipeline import Inspector
+
+    path, truth = _tinted_scan(tmp_path, CREAM)
+    res = Inspector(dpi=200, side="both").inspect(path)
+    sides = res.dots[res.dots["line"] >= 0]["side"].value_counts().to_dict()
+    assert sides == {"recto": len(truth)}, sides
+    assert res.summary["detection"]["light_vector"][1] < -0.95
 
 
 def test_white_paper_or_a_grey_image_or_few_dots_is_weak():

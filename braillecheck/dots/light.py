@@ -443,6 +443,15 @@ GLASS_MAX_DOTS = 2000
 GLASS_MAX_PAPER_BLUE_OVER_RED = 0.7
 #: a channel's odd amplitude at least this many grey levels (of 255): fainter dots give no ratio
 GLASS_MIN_ODD_LEVELS = 1.0
+#: the dots' shading's white share at least this for a pits call: its blue over red (the odd amplitudes') over the
+#: paper's (``shading_white``). A pit's call is the want of a white component in the even part, which says
+#: something only where the scanner puts white into the dots' image at all: DSBI's scanner does, in the
+#: shading's highlights too (its 50 sets: pits 1.555-1.688, bumps 1.338-1.574; benchmarks/glass_sign.py,
+#: benchmarks/README.md session 21); a uniform tint (the paper's colour times a grey image: a scanner without
+#: the contact highlight, or a tinted copy) has 1.00-1.01 and no evidence either way (a sweep: every one-sided
+#: sheet on cream, manila, yellow or kraft paper called pits at br_even_c +0.00, br_disk +0.00 and turned round).
+#: About a third of the way from 1 to DSBI's smallest set, rounded up; a model's line, not fitted on other scanners
+GLASS_MIN_SHADING_WHITE = 1.15
 #: the calls, on both cues (`br_even_c`, `br_disk`): pits when both are under the first value, bumps when
 #: both are over the second, weak otherwise. The gap between DSBI's largest pit and smallest bump (50 sets
 #: of one kind, the detections of each: br_even_c +0.073..+0.340, br_disk +0.048..+0.142) split in three,
@@ -503,7 +512,10 @@ def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strengt
     (:data:`GLASS_MAX_PAPER_BLUE_OVER_RED`), or the image is grey, it says ``weak``. (The shading is
     not exactly as coloured as the paper: its odd amplitude in blue over red is 0.76-0.97 against the
     paper's 0.54, a white share in the highlights too; the cue compares the even part's white share
-    with the odd part's.)
+    with the odd part's.) A pits call is the want of white where the shading shows some: where the
+    shading is as coloured as the paper (``shading_white``, its blue over red over the paper's, under
+    :data:`GLASS_MIN_SHADING_WHITE`: a uniform tint, a scanner without the contact highlight) nothing
+    white is there to be missing, and the call is ``weak``.
 
     Parameters
     ----------
@@ -544,9 +556,12 @@ def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strengt
     blue = _channel_cue(np.ascontiguousarray(bgr[:, :, 0], np.float32) * np.float32(255.0 / top), xy, px_per_mm)
     red = _channel_cue(np.ascontiguousarray(bgr[:, :, 2], np.float32) * np.float32(255.0 / top), xy, px_per_mm)
     b_over_r = blue["paper"] / max(red["paper"], 1e-9)
+    # the shading's white share: its blue over red (odd amplitudes) over the paper's; 1 where the dots' image is the
+    # paper's colour times a grey image (a uniform tint: nothing white anywhere for the even part to lack)
+    shading_white = (blue["odd"] / max(red["odd"], 1e-9)) / max(b_over_r, 1e-9)
     out.update(br_even_c=round(blue["even_c"] - red["even_c"], 4), br_disk=round(blue["disk"] - red["disk"], 4),
                paper_blue_over_red=round(b_over_r, 4), odd_levels_blue=round(blue["odd"], 2),
-               odd_levels_red=round(red["odd"], 2))
+               odd_levels_red=round(red["odd"], 2), shading_white=round(shading_white, 4))
     if b_over_r > GLASS_MAX_PAPER_BLUE_OVER_RED:
         out["why"] = (f"the paper is not tinted (blue over red {b_over_r:.2f}, at most "
                       f"{GLASS_MAX_PAPER_BLUE_OVER_RED:g} needed): a white component has no colour to show")
@@ -555,7 +570,12 @@ def glass_sign(bgr: np.ndarray | None, xy: np.ndarray, px_per_mm: float, strengt
         out["why"] = f"the dots' shading is too faint in a channel (under {GLASS_MIN_ODD_LEVELS:g} grey levels)"
         return out
     even_c, disk = out["br_even_c"], out["br_disk"]
-    if even_c < GLASS_EVEN_C[0] and disk < GLASS_DISK[0]:
+    if even_c < GLASS_EVEN_C[0] and disk < GLASS_DISK[0] and shading_white < GLASS_MIN_SHADING_WHITE:
+        out["why"] = (f"no white component anywhere in the dots' image (their shading as coloured as the paper: blue "
+                      f"over red {shading_white:.2f} times the paper's, {GLASS_MIN_SHADING_WHITE:g} needed), so its "
+                      f"want at the centre (br_even_c {even_c:+.2f}, br_disk {disk:+.2f}) does not tell pits from "
+                      f"bumps: a uniform tint or a scanner without the contact highlight")
+    elif even_c < GLASS_EVEN_C[0] and disk < GLASS_DISK[0]:
         out["call"] = "pits"
     elif even_c > GLASS_EVEN_C[1] and disk > GLASS_DISK[1]:
         out["call"] = "bumps"
