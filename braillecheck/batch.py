@@ -444,8 +444,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             if rec["state"] == "error":
                 side = str(getattr(settings.side, "value", settings.side))
                 hint = ""
-                from .flags import as_flags
                 from .dots.sign import WEAK_SCORE
+                from .flags import as_flags
                 from .pipeline import BUMPS_ONLY_HINT, PITS_ONLY_HINT
 
                 def words(message):  # the batch's settings (this is the main process: no worker's _init with --jobs)
