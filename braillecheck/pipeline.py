@@ -1166,6 +1166,12 @@ class Inspector:
         elif not why and self.side == "verso" and self.dot_options.mode != "ink":
             # the light given (or lent by a batch) and still no pits: most often a sheet of bumps only
             why = BUMPS_ONLY_HINT
+        small = self.profile.dot_diameter_mm.min
+        if self.dot_options.min_dot_mm >= small:  # (new user 20/21: "--side verso; --light" for --min-dot-mm 5)
+            option = (f"--min-dot-mm {self.dot_options.min_dot_mm:g} leaves out every mark under "
+                      f"{self.dot_options.min_dot_mm:g} mm across, and {self.profile.name}'s dots are "
+                      f"{small:g}-{self.profile.dot_diameter_mm.max:g} mm: give a smaller one (the default is 0.5)")
+            why = f"{option}; {why}" if why else option
         scale = self._scale_doubt(info, found, why, img, sides)
         if scale:  # (appended: a scale given finer than the image's was refused as pits or no lattice, scale unnamed)
             why = f"{why}; {scale}" if why else scale
@@ -1208,7 +1214,7 @@ class Inspector:
             return ""
         try:  # (only a refused sheet: the search costs about as much as reading the sheet)
             _, _, _, auto = self._auto_plane(img, sides or list(self.side.sides()), "")
-        except (InspectionFailed, BrailleCheckError):
+        except Exception:  # noqa: BLE001 (a doubt's search: whatever it meets, the sheet's own refusal stands)
             return ""
         ratio = auto["px_per_mm"] / self.px_per_mm
         if abs(ratio - 1) < SCALE_DOUBT_RATIO:

@@ -91,7 +91,9 @@ def lobe_amplitudes(residual: np.ndarray, centres_px: np.ndarray, amplitude: np.
         bright[m] = own @ tb / max(float(tb @ tb), 1e-12)
         dark[m] = own @ td / max(float(td @ td), 1e-12)
         lobe = t > PEAK_LOBE_SHARE * t.max()
-        peak[m] = own[:, lobe].max(axis=1)
+        # (a template with no bright lobe: no highlight to measure, NaN, and no candidate of it taken for unlit; a
+        # new user's --px-per-mm auto with --light top crashed here, exit 3)
+        peak[m] = own[:, lobe].max(axis=1) if t.max() > 0 and lobe.any() else np.nan
     return bright, dark, peak
 
 
