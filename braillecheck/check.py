@@ -94,13 +94,11 @@ def unresolved_diameters(measurements: pd.DataFrame) -> tuple[pd.DataFrame, int]
     return m, int(held.sum())
 
 
-def withhold_on_print(measurements: pd.DataFrame, dots: pd.DataFrame, column: str = "print_edge"
-                      ) -> tuple[pd.DataFrame, int]:
-    """Dot diameter violations of dots whose base edge printed ink crosses (`dots`' ``print_edge``, dots.detect;
-    `column` ``mark_edge``: a dark mark without a highlight, a fleck): status ``withheld`` (the stroke's dark edge is
-    read as the dot's, or hides it: the measurement cannot tell; the detection's warning says so and what to try).
-    Returns (measurements, the rows withheld)."""
-    on = dots.loc[dots[column].fillna(False).to_numpy(dtype=bool), "dot_id"]  # (NaN: a side without the test)
+def withhold_on_print(measurements: pd.DataFrame, dots: pd.DataFrame) -> tuple[pd.DataFrame, int]:
+    """Dot diameter violations of dots whose base edge printed ink crosses (`dots`' ``print_edge``, dots.detect):
+    status ``withheld`` (the stroke's dark edge is read as the dot's, or hides it: the measurement cannot tell;
+    the detection's warning says so and what to try). Returns (measurements, the rows withheld)."""
+    on = dots.loc[dots["print_edge"].to_numpy(dtype=bool), "dot_id"]
     if not len(on) or not len(measurements):
         return measurements, 0
     held = ((measurements["kind"] == "dot_diameter").to_numpy() & measurements["id_a"].isin(set(on.tolist())).to_numpy()

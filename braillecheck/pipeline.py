@@ -769,19 +769,6 @@ class Inspector:
             measurements, n_print = withhold_on_print(measurements, dots)
             if n_print:
                 info.setdefault("print", {})["withheld"] = n_print
-        if "mark_edge" in dots.columns:  # a fleck's dark across the base edge: the diameter is no verdict, said
-            from .check import withhold_on_print
-
-            measurements, n_mark = withhold_on_print(measurements, dots, column="mark_edge")
-            if n_mark:
-                info.setdefault("unlit_marks", {})["withheld"] = n_mark
-                info.setdefault("warnings", []).append(
-                    f"{n_mark} dot diameter{'s' if n_mark > 1 else ''} read outside the tolerance where a dark mark "
-                    "without a highlight (a fleck in the paper?) crosses the dot's base edge: withheld, not reported "
-                    f"as violation{'s' if n_mark > 1 else ''} (the mark's edge may be read as the dot's; see "
-                    "detection.unlit_marks and measurements.csv, status withheld); to measure "
-                    f"{'them' if n_mark > 1 else 'it'}, look at the dot{'s' if n_mark > 1 else ''} or emboss a sample "
-                    "on clean paper")
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)

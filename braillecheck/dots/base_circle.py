@@ -110,7 +110,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         if px_per_mm is not None:
             off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
             weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
-            fitted, rr, n_in = robust_circles(ex, ey, ok & ~off_circle(off, px_per_mm), weight)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -144,27 +144,8 @@ def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_
     got, rr, _ = robust_circles(ex, ey, ok)
     if px_per_mm is not None:
         off = np.hypot(ex - got[:, 0:1], ey - got[:, 1:2]) - rr[:, None]
-        got, rr, _ = robust_circles(ex, ey, ok & ~off_circle(off, px_per_mm),
-                                    edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits))
+        got, rr, _ = robust_circles(ex, ey, ok, edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits))
     return np.where(np.isfinite(rr)[:, None] & np.isfinite(got), got, fitted)
-
-
-#: a ray whose edge point lies this far (mm) outside the unweighted robust circle is no part of the dot's base edge
-#: in the weighted fit: a dark mark touching the dot (a fleck in recycled paper, an ink speck) continues the dot's
-#: |contrast| past its edge on a few adjacent rays, with a sharp edge of its own, which the inverse-variance weights
-#: favour (session 20's sweep: three dots beside 0.3-0.6 mm^2 flecks read 1.70-1.83 mm, 1.47-1.50 unweighted, 1.45
-#: rendered). A dot's own edge scatters about its circle by 0.02-0.05 mm (EDGE_FLOOR_MM; a hand-embossed dot more:
-#: DSBI's rays)
-OFF_CIRCLE_MM = 0.15
-
-
-def off_circle(off_px: np.ndarray, px_per_mm: float) -> np.ndarray:
-    """The edge points further than :data:`OFF_CIRCLE_MM` outside the unweighted circle (`off_px`: their distances
-    from it, pixels; NaN where the fit failed: none). Only outside: a mark continues a dot's dark outwards; where a
-    mark pulled the unweighted circle itself out (a ruled line along a dot's edge, over a quarter of its rays), the
-    rays of the dot's own edge lie inside it and stay in the weighted fit."""
-    with np.errstate(invalid="ignore"):
-        return off_px > OFF_CIRCLE_MM * px_per_mm
 
 
 #: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast: the

@@ -160,15 +160,6 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         dots = dots[~(on_row | on_line)]
     dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings,
                        frame_sigma)
-    if info.get("unlit_marks", {}).get("as_strong_as_dots") and "print_edge" not in dots.columns and len(dots):
-        # dark marks without a highlight on the sheet (flecks): the dots a mark's dark crosses the base edge of, as
-        # print's (not_braille.print_on_edges): their diameters' verdicts are withheld (the pipeline), where the fit
-        # could not leave the mark out (base_circle.OFF_CIRCLE_MM: a mark over a quarter of the rays)
-        light = info.get("light_vector")
-        edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
-                              np.asarray(light) if light is not None else None)
-        dots = dots.assign(mark_edge=edge)
-        info["unlit_marks"]["dots_with_mark_on_edge"] = int(edge.sum())
     weak = info.pop("_weak", None)  # (never in the summary: arrays)
     if keep is not None and weak is not None and info.get("detector") == "matched":
         keep["weak"] = weak
