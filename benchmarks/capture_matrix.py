@@ -61,6 +61,7 @@ def run_one(args) -> dict:
         row["notes"] = res.summary.get("notes", [])
         row["warnings"] = res.summary.get("warnings", [])
         row["centre_lean"] = res.summary.get("detection", {}).get("centre_lean", {})
+        row["centre_blend"] = res.summary.get("detection", {}).get("centre_blend", {})
     except BrailleCheckError as exc:
         row.update(outcome="refused", message=str(exc).splitlines()[0])
     except Exception as exc:  # a crash is a result too: report it, don't lose the matrix

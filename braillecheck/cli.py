@@ -649,7 +649,6 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None:
-            _check_suffix(p, opt)
             _check_creatable(p, opt)
     _check_creatable(out, "--out", folder=True)
     for opt, p in (("--report", report), ("--pdf", pdf)):
@@ -679,6 +678,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     paths = _outside(sheets, collect_images(sheets, "sheet", notes=input_notes), out, notes=input_notes)
     _check_distinct(outputs, inputs=[("a sheet", p) for p in paths] + [
         ("the --calibration file", calibration), ("the --expect file", expect)])
+    for opt, p in (("--report", report), ("--pdf", pdf)):  # (after: an output over an input is said as that)
+        if p is not None:
+            _check_suffix(p, opt)
     from .sheet_id import sheet_ids
 
     if report or pdf:  # a report inside a sheet's folder would be deleted when the folder is renamed into place

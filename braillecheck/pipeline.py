@@ -243,12 +243,12 @@ def _diameters_not_measured(dots: pd.DataFrame, info: dict, both: bool) -> tuple
     where = ", ".join(f"{r.side + ' ' if both else ''}line {r.line + 1} cell {r.cell + 1} dot {r.dot}"
                       for r in placed.head(5).itertuples()) + (" ..." if n > 5 else "")
     clipped = (info.get("clipped") or {}).get("clipped_dots", 0)
-    what = ("lower the exposure (or move the lamp so its reflection leaves the sheet) and image it again"
-            if clipped else "image the sheet again, sharper and evenly lit")
+    what = ("; lower the exposure (or move the lamp so its reflection leaves the sheet) and image it again" if clipped
+            else ": look at them on the overlay (a dot in a neighbour's shadow, on a fold or a mark)")
     whose = f"{n} dots' base diameters" if n != 1 else "1 dot's base diameter"
     return n, (f"{whose} could not be measured (too little of the edge seen"
                f"{': highlights clipped' if clipped else ''}): {where}; not checked against the diameter tolerance "
-               f"(diameter_mm empty in dots.csv); {what}")
+               f"(diameter_mm empty in dots.csv){what}")
 
 
 def _doubts_scale(why: str) -> bool:
@@ -820,7 +820,7 @@ class Inspector:
                                photo_too=self._scale_given[0] == "px_per_mm")
         if blurred:
             info.setdefault("warnings", []).append(blurred)
-        unmeasured = _diameters_not_measured(dots, info, self.side == "both")
+        unmeasured = None if self.auto_scale else _diameters_not_measured(dots, info, self.side == "both")
         if unmeasured:  # (sweep 21: an over-exposed scan's undersized dot, its diameter NaN, PASSed unsaid)
             summary["counts"]["diameters_not_measured"] = unmeasured[0]
             info.setdefault("warnings", []).append(unmeasured[1])
@@ -1188,6 +1188,11 @@ class Inspector:
             return (f"{option} {px_per_mm * 25.4:.0f}" if param == "dpi" else f"{option} {px_per_mm:.2f}")
 
         xy = found[["plane_x_mm", "plane_y_mm"]].to_numpy() if "plane_x_mm" in found else np.zeros((0, 2))
+        if "side" in found and len(xy):  # one kind's detections (review 21: an interpoint page's nearest neighbour is
+            # the other side's pit, 0.9 mm at --dpi 400: "about --dpi 145" for a 200 dpi scan)
+            kinds = found["side"].to_numpy()
+            values, counts = np.unique(kinds, return_counts=True)
+            xy = xy[kinds == values[np.argmax(counts)]]
         if len(xy) >= SCALE_DOUBT_MIN_DOTS and not far_off:
             from scipy.spatial import cKDTree
 

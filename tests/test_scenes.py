@@ -164,12 +164,16 @@ def test_a_steep_light_is_read_as_embossed_not_ink():
     """#15: under light 60 deg high the darkest contrast is 4.5 times the brightest, as for ink; read
     as ink the centres were 0.027 mm rms off. The shading's asymmetry tells it is embossed. Its
     centres lean away from the light with the dots' size (pitch p95 0.022 mm on this seed); the
-    lean is measured on the sheet's lattice and taken off (dots.lean): 0.018 mm."""
+    lean is measured on the sheet's lattice and taken off (dots.lean): 0.018 mm. Since session 21 the along-light
+    centre comes from the shadow side's circle where its lattice weight is the stronger (dots.lean.blend_correction):
+    the lean is then not left to take off (t 1.4), or it is taken off as before."""
     s, row = _meets("elevation_60", 11)
     assert row["outcome"] == "ok" and s["recall"] == 1.0 and s["precision"] == 1.0, s
     assert s["rms_mm"] <= 0.015 and s["pitch_p95_mm"] <= 0.02, s
     lean = row["centre_lean"]["recto"]
-    assert lean["t"] <= -5 and -0.4 < lean["applied_mm_per_mm"] < -0.15, lean  # away from the light
+    along = row["centre_blend"]["recto"]["along"]
+    assert ((along.get("circle") == "shadow_side" and along["applied"] > 0 and abs(lean["t"]) < 5)
+            or (lean["t"] <= -5 and -0.4 < lean["applied_mm_per_mm"] < -0.15)), (lean, along)  # away from the light
     # the shading's ramp along the light (edges 0.2 mm wide there, 0.12 mm across) is not blur
     assert not any(SOFT_EDGES in n for n in row["warnings"] + row["notes"]), row["warnings"]
 

@@ -64,6 +64,7 @@ class CockleFit:
     residual_flat_mm: float = float("nan")
     residual_mm: float = float("nan")
     height_range_mm: tuple = (0.0, 0.0)
+    global_share: float = float("nan")  # the share of the fitted field's variance a quadratic over the text holds
     dof: float = 0.0
     lam: float = float("nan")
     n_dots: int = 0
@@ -102,7 +103,13 @@ class CockleFit:
                 "residual_flat_mm": r(self.residual_flat_mm), "residual_mm": r(self.residual_mm),
                 "height_min_mm": r(self.height_range_mm[0], 3) if self.found else None,
                 "height_max_mm": r(self.height_range_mm[1], 3) if self.found else None,
-                "field_dof": r(self.dof, 1), "dots": int(self.n_dots), "warning": self.warning}
+                "field_dof": r(self.dof, 1), "global_share": r(self.global_share, 3), "dots": int(self.n_dots),
+                "warning": self.warning}
+
+
+#: a fitted field more than this share of whose variance over the dots is a quadratic (a bowl, a tilt) is not taken
+#: for a cockle (a cockle 25-35 mm apart over a 100-200 mm text: under 0.2)
+MAX_GLOBAL_SHARE = 0.5
 
 
 def _bspline(t: np.ndarray) -> np.ndarray:
@@ -258,6 +265,15 @@ def fit_cockle(plane_xy_mm: np.ndarray, A: np.ndarray, flat_residuals: np.ndarra
     out.residual_mm, out.dof, out.lam = res, dof, lam
     coef = sol[10:]
     h = Phi @ coef
+    # a field whose variation is mostly a bowl or a tilt over the whole text (a quadratic in x, y) is no cockle: a wrong
+    # camera model's distortion (another lens's) is radial as a raised paper's parallax is and was taken for a height
+    # bowl, hiding the scale check's warning (tests/test_sanity.py: 7-12 % -> 3.5-4 %); it is left to the calibration's
+    # checks and the curl
+    Q = np.column_stack([np.ones(n), P[:, 0], P[:, 1], P[:, 0] ** 2, P[:, 0] * P[:, 1], P[:, 1] ** 2])
+    low = Q @ np.linalg.lstsq(Q, h, rcond=None)[0]
+    out.global_share = float(np.var(low) / max(float(np.var(h)), 1e-18))
+    if out.global_share > MAX_GLOBAL_SHARE:
+        return out
     ok = res < flat * (1 - GAIN) and res < flat - MIN_GAIN_MM and dof < MAX_DOF_SHARE * n
     if ok:
         out.found = True
