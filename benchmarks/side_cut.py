@@ -5,8 +5,8 @@
 Two counts, `--light top` as the DSBI benchmark's default: (1) the whole pages, recto and verso: how many are said
 cut (``detection.edge_cut``: none should be; the text ends 5-8 mm from the scan's edge); (2) each page's recto cut
 through its text at 60 % of its width, the left part kept and the right part kept (the text runs beyond the image's
-side on most lines): how many are said cut, and the lines said. Session 21: whole pages 0 of 52 said, crops 34 of 50
-(19 before the side check; M+2, pits only, refused)."""
+side on most lines): how many are said cut, and the lines said. Session 21: whole pages 0 of 50 said (M+2 recto and
+M+1 verso refused), crops 34 of 50 (19 before the side check)."""
 from __future__ import annotations
 
 import argparse
