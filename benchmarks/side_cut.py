@@ -26,6 +26,15 @@ from braillecheck.errors import InspectionFailed  # noqa: E402
 from braillecheck.pipeline import Inspector  # noqa: E402
 
 
+def _inspected(ins: Inspector, path: Path, label: str):
+    """The inspection of `path`, or None with the refusal printed."""
+    try:
+        return ins.inspect(path)
+    except InspectionFailed as exc:
+        print(f"{label}: refused ({str(exc)[:80]})")
+        return None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("folder", nargs="?", default=None)
@@ -40,10 +49,8 @@ def main() -> None:
     for side in ("recto", "verso"):
         ins = Inspector(dpi=200, side=side, dot_options=opts)
         for p in pages:
-            try:
-                r = ins.inspect(p)
-            except InspectionFailed as exc:
-                print(f"{side} {p.stem}: refused ({str(exc)[:80]})")
+            r = _inspected(ins, p, f"{side} {p.stem}")
+            if r is None:
                 continue
             whole += 1
             cut = r.summary["detection"].get("edge_cut")
@@ -60,10 +67,8 @@ def main() -> None:
             for name, part in (("left part", img[:, : int(0.6 * w)]), ("right part", img[:, int(0.4 * w):])):
                 path = Path(tmp) / f"{p.stem}-{name.split()[0]}.png"
                 cv2.imwrite(str(path), part)
-                try:
-                    r = ins.inspect(path)
-                except InspectionFailed as exc:
-                    print(f"{p.stem} {name}: refused ({str(exc)[:80]})")
+                r = _inspected(ins, path, f"{p.stem} {name}")
+                if r is None:
                     continue
                 crops += 1
                 lines = (r.summary["detection"].get("edge_cut") or {}).get("recto", {}).get("lines")
