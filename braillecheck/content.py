@@ -25,6 +25,21 @@ WHERE = ("beyond_image", "inside_paper", "beyond_paper")
 MIN_AGREEMENT = 0.6
 
 
+#: what to do about cells that read as the job's mirrored (the warning's and the finding's words)
+MIRRORED_ADVICE = ("the image is mirrored (a scan through film or glass, a mirrored export: flip it back and inspect "
+                   "it again), or it shows the sheet's back side (inspect it with --side verso)")
+
+
+def lines_out_of_step(info: dict) -> list[str]:
+    """The lines out of step with the job (`info`'s ``missing_lines``, ``extra_lines``: :func:`compare`'s), in words:
+    "the job's line 3 is not on the sheet", "the sheet's line 2 is the job's line 2 embossed twice"."""
+    said = [f"the job's line {e['expected_line'] + 1} is not on the sheet" for e in info.get("missing_lines") or []]
+    said += [f"the sheet's line {e['line'] + 1} is " + (f"the job's line {e['duplicate_of'] + 1} embossed twice"
+                                                        if e.get("duplicate_of") is not None else "not in the job")
+             for e in info.get("extra_lines") or []]
+    return said
+
+
 #: A line moved from the page's registration (a job line left out or embossed twice before it) is aligned to a job
 #: line only when this share of their dots agree; a line in between with no line of the other (a line left out, or
 #: one more) costs this many dots, so the alignment moves only where that explains more dots than it costs.
@@ -83,11 +98,6 @@ def _orient(cells: dict, o: int) -> dict:
     return out
 
 
-def _flip(cells: dict) -> dict:
-    """Relabel a lattice seen upside down: line and cell order reverse, dot k becomes 7 - k."""
-    return _orient(cells, 1)
-
-
 def _occupancy(cells: dict, shape) -> np.ndarray:
     a = np.zeros(shape + (6,), np.float32)
     for (line_no, c), v in cells.items():
@@ -139,23 +149,18 @@ def align_lines(det: dict, expected: Page, reg: Registration) -> list:
     n_exp_lines = len(expected)
     n_det_lines = max(k[0] for k in det) + 1 if det else 0
     off, coff = reg.line_offset, reg.cell_offset
-    if not n_exp_lines or not n_det_lines:
+
+    def at_page_offset():  # every line at the page's offset, the job's beyond the sheet's lines too
         return [(i + off, i) for i in range(n_det_lines)] + [(j, j - off) for j in range(n_exp_lines)
                                                               if not 0 <= j - off < n_det_lines]
+
+    if not n_exp_lines or not n_det_lines:
+        return at_page_offset()
     lo = min(0, coff)
     width = max(max((len(line) for line in expected), default=0), max(k[1] for k in det) + 1 + coff) - lo
-    E = np.zeros((n_exp_lines, width, 6), np.float32)
-    for j, line in enumerate(expected):
-        for c, v in enumerate(line):
-            for k in range(6):
-                if v >> k & 1:
-                    E[j, c - lo, k] = 1
-    D = np.zeros((n_det_lines, width, 6), np.float32)
-    for (i, c), v in det.items():
-        for k in range(6):
-            if v >> k & 1:
-                D[i, c + coff - lo, k] = 1
-    E, D = E.reshape(n_exp_lines, -1), D.reshape(n_det_lines, -1)
+    E = _occupancy({(j, c - lo): v for j, line in enumerate(expected) for c, v in enumerate(line)},
+                   (n_exp_lines, width)).reshape(n_exp_lines, -1)
+    D = _occupancy({(i, c + coff - lo): v for (i, c), v in det.items()}, (n_det_lines, width)).reshape(n_det_lines, -1)
     M = D @ E.T  # dots agreeing: sheet line i, job line j
     nD, nE = D.sum(1), E.sum(1)
     ii, jj = np.indices(M.shape)
@@ -185,8 +190,7 @@ def align_lines(det: dict, expected: Page, reg: Registration) -> list:
     pairs.reverse()
     paired = [p for p in pairs if p[0] is not None and p[1] is not None]
     if not paired:  # nothing agrees anywhere: the page's offset throughout
-        return [(i + off, i) for i in range(n_det_lines)] + [(j, j - off) for j in range(n_exp_lines)
-                                                              if not 0 <= j - off < n_det_lines]
+        return at_page_offset()
     first, last = paired[0], paired[-1]
     # the page's ends beyond the first and last pair: at that pair's offset, dot by dot as before
     head = sorted({(j, j - (first[0] - first[1])) for j in range(first[0])}

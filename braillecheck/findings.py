@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .lazy_pandas import pd
+from .measure import CONTENT_KINDS, CONTENT_LINE_KINDS
 
 COLUMNS = ["finding", "cause", "side", "line", "cell", "cell_last", "dot", "size_mm", "dx_mm", "dy_mm", "value_mm",
            "nominal_mm", "violations", "x_mm", "y_mm", "x0_mm", "y0_mm", "x1_mm", "y1_mm", "dot_ids", "description"]
@@ -186,10 +187,11 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             f"{content.get('expect', 'the job')} page {content.get('page', 1)} (60 % needed): another job's sheet, "
             "or the wrong --expect / --page", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
     for r in viol[viol["kind"] == "mirrored"].itertuples():
+        from .content import MIRRORED_ADVICE
+
         add("mirrored", f"mirrored: the sheet's cells read as the job's mirrored (compared un-mirrored, "
-            f"{100 * content.get('agreement', 0):.0f} % of the dots agree): the image is mirrored (a scan through film "
-            "or glass, a mirrored export: flip it back and inspect it again), or it shows the sheet's back side "
-            "(inspect it with --side verso)", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
+            f"{100 * content.get('agreement', 0):.0f} % of the dots agree): {MIRRORED_ADVICE}", claims=[r.Index],
+            x_mm=np.nan, y_mm=np.nan)
     twice = {e["line"]: e.get("duplicate_of") for e in content.get("extra_lines") or []}
     after = {e["expected_line"]: e.get("after_line") for e in content.get("missing_lines") or []}
     for r in viol[viol["kind"] == "missing_line"].itertuples():  # (its line is the job's: the sheet has none)
@@ -380,7 +382,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
 
 def _leftovers(viol, explained, add, d=None):
     rest = viol[explained[viol.index.to_numpy()] == 0]
-    rest = rest[~rest["kind"].isin(["missing_dot", "extra_dot", "wrong_job", "missing_line", "extra_line", "mirrored"])]
+    rest = rest[~rest["kind"].isin(CONTENT_KINDS + CONTENT_LINE_KINDS)]
     for (kind, line), g in rest.groupby(["kind", "line"]):
         worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]
         ids = set(g["id_a"]) | set(g["id_b"])

@@ -18,6 +18,10 @@ from .lazy_pandas import pd
 
 COLUMNS = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm", "ok"]
 KINDS = ("dot_horizontal", "dot_vertical", "cell", "line", "dot_diameter", "position")
+#: the content check's violation kinds (braillecheck.content, --expect): dot by dot (counted in every summary), and
+#: those counted only with --expect
+CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
+CONTENT_LINE_KINDS = ("missing_line", "extra_line", "mirrored")
 
 _H_PAIRS = [(1, 4), (2, 5), (3, 6)]
 _V_PAIRS = [(1, 2), (2, 3), (4, 5), (5, 6)]

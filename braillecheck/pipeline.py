@@ -21,6 +21,7 @@ from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
 from .dots.base_circle import blur_warning
+from .dots.diagnose import SCALE_FAR_OFF
 from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray, refuse_bilevel
@@ -29,16 +30,13 @@ from .lattice.cockle import cockle_message
 from .lattice.curl import curl_message, unroll_side
 from .lattice.orientation import refit_oriented
 from .lazy_pandas import pd
-from .measure import KINDS, measure
+from .measure import CONTENT_KINDS, CONTENT_LINE_KINDS, KINDS, measure
 from .options import DotSettings, Orientation, Side, bad_value, parse_scale
 from .rectify import Rectifier
 from .sanity import scale_check
 from .standards import Profile, load_profile
 from .uncertainty import add_uncertainty, centre_noise
 
-CONTENT_KINDS = ("missing_dot", "extra_dot", "wrong_job")
-#: and the content check's kinds counted only with --expect (summary.json without it as before)
-CONTENT_LINE_KINDS = ("missing_line", "extra_line", "mirrored")
 DOT_COLUMNS = ["dot_id", "line", "cell", "dot", "x_mm", "y_mm", "x_px", "y_px", "diameter_mm", "deviation_mm", "reason"]
 
 
@@ -71,6 +69,8 @@ SCALE_DOUBT_MIN_DOTS = 12
 SCALE_DOUBT_IN = (0.95, 1.1)
 #: ... or that the sheet reads as braille at a scale this share or more off the one given
 SCALE_DOUBT_RATIO = 0.15
+#: ... and the question its refusal then asks (:func:`_doubts_scale` looks for it)
+SCALE_DOUBTED = "is the scale right?"
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
 ONE_KIND_SHARE = 0.05
 #: a side whose detections are left off its lattice (not measured, not checked) beyond this share is warned (the
@@ -188,7 +188,7 @@ def _auto_why(best, dot_pitch_mm: tuple) -> str:
     s, found, info = best
     xy_mm = found[["x_rect_px", "y_rect_px"]].to_numpy() / s if len(found) else None
     why = explain_failure(info, xy_mm, dot_pitch_mm)
-    if why and not why.startswith("scale far off"):
+    if why and not why.startswith(SCALE_FAR_OFF):
         return f"; {why}"
     if len(found) >= AUTO_MANY_DOTS:  # dots enough, no lattice: a sweep's views 30-50 deg off straight above
         # (read from 15-25 deg) were told no cause
@@ -254,7 +254,7 @@ def _diameters_not_measured(dots: pd.DataFrame, info: dict, both: bool) -> tuple
 def _doubts_scale(why: str) -> bool:
     """Whether a refusal's cause (:meth:`Inspector._why`) doubts the scale given: the heavy print's clause is then left
     out (a plain sheet told 150 dpi at 300 read its dots' shading as print 60 % darker than the paper)."""
-    return "scale far off" in why or "is the scale right" in why
+    return SCALE_FAR_OFF in why or SCALE_DOUBTED in why
 
 
 def _ranges(numbers) -> str:
@@ -689,7 +689,7 @@ class Inspector:
                             "auto" if self.auto_scale else "scanner")
         content = None
         if self.expected is not None:
-            from .content import MIN_AGREEMENT, compare
+            from .content import MIN_AGREEMENT, MIRRORED_ADVICE, compare, lines_out_of_step
 
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
@@ -719,15 +719,8 @@ class Inspector:
             if content.get("match") and content.get("mirrored"):
                 info.setdefault("warnings", []).append(
                     f"mirrored: the sheet's cells read as {self.expect_file}'s mirrored (compared un-mirrored, "
-                    f"{100 * content['agreement']:.0f} % of the dots agree): the image is mirrored (a scan through "
-                    "film or glass, a mirrored export: flip it back and inspect it again), or it shows the sheet's "
-                    "back side (inspect it with --side verso)")
-            said = [f"the job's line {e['expected_line'] + 1} is not on the sheet"
-                    for e in content.get("missing_lines") or []]
-            said += [f"the sheet's line {e['line'] + 1} is " + (f"the job's line {e['duplicate_of'] + 1} embossed twice"
-                                                                 if e.get("duplicate_of") is not None else
-                                                                 "not in the job")
-                     for e in content.get("extra_lines") or []]
+                    f"{100 * content['agreement']:.0f} % of the dots agree): {MIRRORED_ADVICE}")
+            said = lines_out_of_step(content)
             if said:
                 info.setdefault("warnings", []).append(
                     f"lines out of step with {self.expect_file}: {'; '.join(said)} (the other lines compared with the "
@@ -1047,15 +1040,17 @@ class Inspector:
         if not placed.any():
             return None
         U = curl.unroll(rectifier.rect_px_to_plane(sel[["x_rect_px", "y_rect_px"]].to_numpy()))
-        circle = along = None
-        for name in ("circle", "circle_along"):
-            if f"x_{name}_px" in sel.columns:
-                circle_px = sel[[f"x_{name}_px", f"y_{name}_px"]].to_numpy()[placed]
-                ok = np.isfinite(circle_px).all(1)
-                got = np.full((int(placed.sum()), 2), np.nan)
-                if ok.any():
-                    got[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
-                circle, along = (got, along) if name == "circle" else (circle, got)
+        def unrolled(name):  # the placed dots' circles (x_{name}_px, y_{name}_px) on the paper, or None
+            if f"x_{name}_px" not in sel.columns:
+                return None
+            circle_px = sel[[f"x_{name}_px", f"y_{name}_px"]].to_numpy()[placed]
+            ok = np.isfinite(circle_px).all(1)
+            got = np.full((int(placed.sum()), 2), np.nan)
+            if ok.any():
+                got[ok] = curl.unroll(rectifier.rect_px_to_plane(circle_px[ok]))
+            return got
+
+        circle, along = unrolled("circle"), unrolled("circle_along")
         xy, _, blend, lean = _centre_corrections(sel, assign[placed], placed, U[placed], circle,
                                                  info["light_vector"], side, along)
         info.setdefault("centre_on_surface", {})[side] = {**({"blend": blend} if circle is not None else {}),
@@ -1178,7 +1173,7 @@ class Inspector:
         if (not given or given[0] not in ("dpi", "px_per_mm") or not isinstance(given[1], (int, float))
                 or self.camera is not None):
             return ""
-        far_off = "scale far off" in why  # (said already: only the scale the sheet reads at is added)
+        far_off = SCALE_FAR_OFF in why  # (said already: only the scale the sheet reads at is added)
         param, value = given[0], float(given[1])
         lo, hi = self._prior().dot_pitch_mm
         nominal = self.profile.dot_pitch_mm.nominal
@@ -1194,13 +1189,12 @@ class Inspector:
             values, counts = np.unique(kinds, return_counts=True)
             xy = xy[kinds == values[np.argmax(counts)]]
         if len(xy) >= SCALE_DOUBT_MIN_DOTS and not far_off:
-            from scipy.spatial import cKDTree
+            from .dots.diagnose import typical_spacing_mm
 
-            d, _ = cKDTree(xy).query(xy, k=2)
-            spacing_mm = float(np.median(d[:, 1]))
+            spacing_mm = typical_spacing_mm(xy)
             if not SCALE_DOUBT_IN[0] * lo <= spacing_mm <= SCALE_DOUBT_IN[1] * hi:
                 return (f"the detections are typically {spacing_mm:.2f} mm apart at {option} {value:g}, braille dots "
-                        f"{lo:g}-{hi:g} mm: is the scale right? They would be {nominal:g} mm apart, as "
+                        f"{lo:g}-{hi:g} mm: {SCALE_DOUBTED} They would be {nominal:g} mm apart, as "
                         f"{self.profile.name}'s, at about {at(self.px_per_mm * spacing_mm / nominal)}")
         if img is None or why.startswith(("the image is blank", "over-exposed")):
             return ""
@@ -1213,7 +1207,7 @@ class Inspector:
             return ""
         return (f"the sheet reads as braille at about {auto['px_per_mm']:.2f} px/mm ({auto['px_per_mm'] * 25.4:.0f} "
                 f"dpi), {ratio:.2f} times the scale given ({option} {value:g})" + (": try " if far_off else
-                                                                                  ": is the scale right? Try ")
+                                                                                  f": {SCALE_DOUBTED} Try ")
                 + at(auto["px_per_mm"]))
 
     def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,

@@ -440,11 +440,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
 
 def _lines_said(c: dict) -> str:
     """The content check's lines out of step with the job (``missing_lines``, ``extra_lines``), for the report."""
-    said = [f"the job's line {e['expected_line'] + 1} not on the sheet" for e in c.get("missing_lines") or []]
-    said += [f"the sheet's line {e['line'] + 1} " + (f"the job's line {e['duplicate_of'] + 1} embossed twice"
-                                                     if e.get("duplicate_of") is not None else "not in the job")
-             for e in c.get("extra_lines") or []]
-    return "".join(", " + html.escape(t) for t in said)
+    from .content import lines_out_of_step
+
+    return "".join(", " + html.escape(t) for t in lines_out_of_step(c))
 
 
 def _content_block(sm: dict) -> list[str]:

@@ -116,15 +116,24 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
     return far_off
 
 
+#: the words a refusal's cause begins with where the detections' spacing says the scale is far off
+SCALE_FAR_OFF = "scale far off"
+
+
+def typical_spacing_mm(xy_mm: np.ndarray) -> float:
+    """The detections' typical spacing: the median distance to each one's nearest neighbour (mm, as `xy_mm`)."""
+    d, _ = cKDTree(xy_mm).query(xy_mm, k=2)
+    return float(np.median(d[:, 1]))
+
+
 def _scale_far_off(dots_xy_mm, dot_pitch_mm) -> str:
     """'scale far off: ...' where 12 or more detections are typically far from any braille dot pitch apart, or ''."""
     if dots_xy_mm is None or len(dots_xy_mm) < 12:
         return ""
-    d, _ = cKDTree(dots_xy_mm).query(dots_xy_mm, k=2)
-    spacing_mm = float(np.median(d[:, 1]))
+    spacing_mm = typical_spacing_mm(dots_xy_mm)
     lo, hi = dot_pitch_mm
     if 0.7 * lo <= spacing_mm <= 1.4 * hi:
         return ""
-    return (f"scale far off: the detections are typically {spacing_mm:.2f} mm apart, braille dots "
+    return (f"{SCALE_FAR_OFF}: the detections are typically {spacing_mm:.2f} mm apart, braille dots "
             f"{lo:g}-{hi:g} mm: check the dpi / px_per_mm (--dpi, --px-per-mm) or the "
             "calibration's plane and square size (calibrate's --square)")
