@@ -116,7 +116,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         shift = np.where(agree, r_steep - r_half, np.nan)
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            correction = np.nanmedian(np.where(agree.any(1)[:, None], shift, 0.0), axis=1)
+            correction = _rows_nanmedian(np.where(agree.any(1)[:, None], shift, 0.0))
         rr = rr + np.where(np.isfinite(correction), correction, 0.0)
         if capped is not None:  # the centre from the capped profiles' edge points; the radius as read
             cp = sample_patches(capped, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
@@ -158,6 +158,13 @@ PAPER_REACH = 1.5
 EDGE_BINS = 6
 
 
+def _sorted_median(v: np.ndarray) -> float:
+    """``np.median(v)`` of a sorted 1-D array without NaNs, bit for bit: its middle value, or the mean of the
+    two middle ones (numpy's mean of two values: their sum over 2)."""
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2
+
+
 def edge_variance_model(noise_var: np.ndarray, ok: np.ndarray, off_px: np.ndarray | None,
                         floor_var: float) -> tuple[float, float]:
     """(a, f^2) of the rays' edge variance a * noise_var + f^2 (:func:`edge_weights`), fitted to the edge
@@ -172,7 +179,7 @@ def edge_variance_model(noise_var: np.ndarray, ok: np.ndarray, off_px: np.ndarra
     order = np.argsort(nv)
     x, y = [], []
     for part in np.array_split(order, EDGE_BINS):
-        x.append(float(np.median(nv[part])))
+        x.append(float(_sorted_median(nv[part])))  # (nv[part] is sorted: its middle, as np.median gives it)
         y.append(float((1.4826 * np.median(np.abs(off[part] - np.median(off[part])))) ** 2))
     x, y = np.array(x), np.array(y)
     gain, shape = np.polyfit(x, y, 1) if np.ptp(x) > 0 else (0.0, float(np.mean(y)))
@@ -216,7 +223,8 @@ def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: 
             continue
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            sigma = float(np.median(np.median(profiles[kind][:, :, far].reshape(int(kind.sum()), -1), axis=1))) / 0.674
+            # (the far samples taken before the kind's rows: the same values, a fifth of the copy)
+            sigma = float(np.median(np.median(profiles[:, :, far][kind].reshape(int(kind.sum()), -1), axis=1))) / 0.674
         # (a crossing is displaced by at most a radius: the rays reach 1.9)
         noise_var = np.minimum((sigma / np.maximum(slope[kind], 1e-9)) ** 2, radius_px ** 2)
         gain, shape_var = edge_variance_model(noise_var, ok[kind], None if off_px is None else off_px[kind],
@@ -319,6 +327,25 @@ def outer_lobes(profiles: np.ndarray, rs: np.ndarray, radius_px: float, dots: np
     return out
 
 
+def _rows_nanmedian(a: np.ndarray) -> np.ndarray:
+    """``np.nanmedian(a, axis=1)`` of a 2-D float array, bit for bit: each row's sorted values (NaN sorts last), the
+    middle one or the mean of the two middle ones; NaN for a row without values. numpy takes a row under 600 values
+    through a masked array (``np.ma.median``), ~10x slower on the (dots, rays) arrays of :func:`ray_circles`
+    (issue #17)."""
+    s = np.sort(a, axis=1)
+    n = s.shape[1] - np.isnan(s).sum(1)
+    rows = np.arange(len(s))
+    lo, hi = s[rows, np.maximum(n - 1, 0) // 2], s[rows, np.minimum(n // 2, s.shape[1] - 1)]
+    return np.where(n == 0, np.nan, np.where(n % 2 == 1, lo, (lo + hi) / 2))
+
+
+def _at(a: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """``np.take_along_axis(a, j[..., None], 2)[..., 0]``: the sample j (N, rays) of each ray of `a` (N, rays,
+    samples), read through the flat index (the same values, without take_along_axis' index grids)."""
+    flat = a.reshape(-1, a.shape[2])
+    return flat[np.arange(len(flat)), j.reshape(-1)].reshape(j.shape)
+
+
 def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float, slopes: bool = False):
     """Edge radii of ray profiles (N, rays, samples at radii `rs`, `step` apart, pixels).
 
@@ -328,25 +355,29 @@ def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float, slopes: bool =
     `slopes` also the steepest descent's slope (profile units per pixel, >= 0).
     """
     j_max = profiles.argmax(axis=2)
-    peak = np.take_along_axis(profiles, j_max[..., None], 2)[..., 0]
+    peak = _at(profiles, j_max)
     half = peak / 2
-    below = (profiles < half[..., None]) & (np.arange(len(rs))[None, None, :] > j_max[..., None])
-    has_edge = below.any(axis=2)
-    j1 = np.where(has_edge, below.argmax(axis=2), len(rs) - 1)
+    idx = np.arange(len(rs))[None, None, :]
+    below = profiles < half[..., None]
+    below &= idx > j_max[..., None]
+    first = below.argmax(axis=2)
+    has_edge = _at(below, first)  # (the first True, where there is one)
+    j1 = np.where(has_edge, first, len(rs) - 1)
     j0 = np.maximum(j1 - 1, 0)
-    p1 = np.take_along_axis(profiles, j1[..., None], 2)[..., 0]
-    p0 = np.take_along_axis(profiles, j0[..., None], 2)[..., 0]
+    p1 = _at(profiles, j1)
+    p0 = _at(profiles, j0)
     frac = np.clip((p0 - half) / np.maximum(p0 - p1, 1e-9), 0, 1)
     r_half = rs[j0] + frac * step
     # The base edge is where the profile falls fastest. The half-maximum crossing alone is biased
     # outwards by blur: the profile peaks at the edge, so blur lowers the peak more than the step.
     slope = np.diff(profiles, axis=2)  # slope[j] is between samples j and j + 1
-    jj = np.arange(slope.shape[2])[None, None, :]
-    window = (jj >= j_max[..., None]) & (jj <= (j1 + int(round(1.5 / step)))[..., None])
+    jj = idx[..., :-1]
+    window = jj >= j_max[..., None]
+    window &= jj <= (j1 + int(round(1.5 / step)))[..., None]
     jm = np.clip(np.where(window, slope, np.inf).argmin(axis=2), 1, slope.shape[2] - 2)
-    gm = np.take_along_axis(slope, jm[..., None], 2)[..., 0]
-    ga = np.take_along_axis(slope, (jm - 1)[..., None], 2)[..., 0]
-    gb = np.take_along_axis(slope, (jm + 1)[..., None], 2)[..., 0]
+    gm = _at(slope, jm)
+    ga = _at(slope, jm - 1)
+    gb = _at(slope, jm + 1)
     den = ga - 2 * gm + gb
     curved = np.abs(den) > 1e-12
     offset = np.where(curved, np.clip(0.5 * (ga - gb) / np.where(curved, den, 1), -0.5, 0.5), 0)
@@ -361,10 +392,11 @@ def fit_circles(x: np.ndarray, y: np.ndarray, w: np.ndarray):
 
     Returns (cx, cy, r), each (N,), in the units of x and y; NaN where singular.
     """
-    A11 = (w * x * x).sum(1); A12 = (w * x * y).sum(1); A13 = (w * x).sum(1)  # noqa: E702
-    A22 = (w * y * y).sum(1); A23 = (w * y).sum(1); A33 = w.sum(1)  # noqa: E702
+    wx, wy = w * x, w * y  # (w * x * x is (w * x) * x: the same products, each once)
+    A11 = (wx * x).sum(1); A12 = (wx * y).sum(1); A13 = wx.sum(1)  # noqa: E702
+    A22 = (wy * y).sum(1); A23 = wy.sum(1); A33 = w.sum(1)  # noqa: E702
     z = x * x + y * y
-    b1 = (w * x * z).sum(1); b2 = (w * y * z).sum(1); b3 = (w * z).sum(1)  # noqa: E702
+    b1 = (wx * z).sum(1); b2 = (wy * z).sum(1); b3 = (w * z).sum(1)  # noqa: E702
     A = np.stack([np.stack([A11, A12, A13], -1), np.stack([A12, A22, A23], -1), np.stack([A13, A23, A33], -1)], -2)
     b = np.stack([b1, b2, b3], -1)
     det = np.linalg.det(A)
@@ -418,7 +450,7 @@ def robust_circles(ex: np.ndarray, ey: np.ndarray, ok: np.ndarray, weights: np.n
     inlier_res = np.where(w > 0, res, np.nan)
     with warnings.catch_warnings():  # rows without inliers give NaN: those fits fail below
         warnings.simplefilter("ignore", RuntimeWarning)
-        sigma = 1.4826 * np.nanmedian(inlier_res, axis=1)
+        sigma = 1.4826 * _rows_nanmedian(inlier_res)
     sigma = np.maximum(sigma, 0.15)
     inl = ok & (res <= 2.5 * sigma[:, None] + 0.1)
     cx, cy, r = fit_circles(x, y, inl * wt)
