@@ -59,6 +59,20 @@ def height_rows(dots: pd.DataFrame, profile) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+HEIGHT_NOT_MEASURED = "dot height not measured"
+
+
+def height_not_measured_note(profile) -> str:
+    """The note of a sheet inspected from one image under a standard with a height tolerance: what one image
+    cannot measure, and how to measure it."""
+    t = profile.dot_height_mm
+    span = f"{t.min:g}-{t.max:g} mm" if np.isfinite(t.max) else f"at least {t.min:g} mm"
+    return (f"{HEIGHT_NOT_MEASURED}: {profile.name} asks for dots {span} high; one image measures positions and "
+            "diameters, and finds dots weaker than the sheet's own typical dot (a worn pin), not heights in mm, so a "
+            "sheet embossed low throughout is not told from a nominal one. To measure heights, photograph the sheet "
+            "under three or more lights (braillecheck inspect --lights; README, \"Dot height from several lights\")")
+
+
 def add_height_rows(result, profile) -> None:
     """Append height rows to an InspectionResult and update its violations, findings and
     summary. A height has no expanded uncertainty yet (``uncertainty_mm`` is empty), so its
@@ -90,7 +104,9 @@ def add_height_rows(result, profile) -> None:
     limit = max([tol.min if tol is not None else 0.0] + [r["min"] for r in rules])
     # listed: every dot below the limit, also those off the lattice (line -1, no measurement row)
     low = result.dots[np.isfinite(h) & (h < limit)]
+    s["notes"] = [n for n in s.get("notes", []) if not str(n).startswith(HEIGHT_NOT_MEASURED)]
     s["height"] = {
+        "measured": True,
         "n": int(on.sum()),
         "median_mm": float(np.median(h[on])) if on.any() else None,
         "min_mm": float(h[on].min()) if on.any() else None,

@@ -28,6 +28,16 @@ from .lazy_pandas import pd
 #: from the print this way.
 SCALE_CHECK_PCT = 3.0
 
+#: A smaller scale error shows as every median pitch off from the nominal ALIKE: from UNIFORM_PCT, the
+#: kinds (at least three, the cell and line pitches among them) all of one sign and within UNIFORM_SPREAD_PCT of
+#: each other, the sheet gets a warning too (sweep 22: a sheet lifted 3.5-5 mm off the reference board's plane,
+#: +1.4-2.0 %; a zoom of +1.5 %; a board square told 12.25 for 12 mm, +2.1 %: the four kinds within 0.1 % of each
+#: other, and silent). An embosser's pitches come from separate mechanisms (the head's pins across, the paper
+#: feed down, the head's steps, the line feed) and another standard's differ kind by kind (e.g. 2.5 / 6.0 / 10.0
+#: against 2.34 / 6.2 / 10.0 mm); only a scaled print (an ink print fitted to the page) scales them all alike.
+UNIFORM_PCT = 1.0
+UNIFORM_SPREAD_PCT = 0.4
+
 _KINDS = {"dot_horizontal": "dot_pitch_mm", "dot_vertical": "dot_pitch_mm", "cell": "cell_pitch_mm",
           "line": "line_pitch_mm"}
 _LABEL = {"dot_horizontal": "dot pitch across", "dot_vertical": "dot pitch down", "cell": "cell pitch",
@@ -44,7 +54,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     mode: 'camera', 'scanner' or 'auto' (--px-per-mm auto: the scale read from the sheet; names what to check in the
     warning).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
-    kind), across_down_pct (across / down - 1), warning (None or one line).
+    kind), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off alike,
+    see UNIFORM_PCT; else None), warning (None or one line).
     """
     m = measurements
     if "side" in m.columns and (m["side"] == "recto").any():
@@ -63,10 +74,24 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         problems.append(f"dot pitch across {med['dot_horizontal']:.3f} mm vs down {med['dot_vertical']:.3f} mm "
                         f"({ratio:+.1f} %)")
     off = [k for k, d in dev.items() if abs(d) > threshold_pct]
-    if off:
-        problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal)" for k in off))
+    if off:  # every kind's median named (sweep 22: a cell pitch at +2.99 % was left out beside three at +3.0 %)
+        problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal)" for k in dev))
+    d = np.array(list(dev.values()), float)
+    uniform = (mode != "auto" and len(d) >= 3 and "cell" in dev and "line" in dev and np.all(np.abs(d) >= UNIFORM_PCT)
+               and (np.all(d > 0) or np.all(d < 0)) and float(d.max() - d.min()) <= UNIFORM_SPREAD_PCT)
+    uniform_pct = float(np.median(d)) if uniform else None
     warning = None
-    if problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sweep 21:
+    if uniform and not problems:
+        what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
+                "--plane-offset-mm), the camera zoomed, refocused or moved since calibrating, or the board's square "
+                "not what --square said" if mode == "camera" else "the scanner's resolution (--dpi / --px-per-mm)")
+        warning = (f"scale check: every pitch is {abs(uniform_pct):.1f} % {'longer' if uniform_pct > 0 else 'shorter'} "
+                   f"than {profile.name}'s nominal alike ("
+                   + ", ".join(f"{_LABEL[k]} {dev[k]:+.2f} %" for k in dev)
+                   + f"): a scale error looks like this, an embosser's pitches seldom do; check {what}, or whether the "
+                   "print itself was scaled (an ink print fitted to the page); the pitches' violations and tolerances "
+                   "depend on it")
+    elif problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sweep 21:
         # "is the scanner's resolution (--dpi / --px-per-mm) right?" to a user who gave --px-per-mm auto)
         warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: the scale was read from the "
                    f"sheet as {profile.name}'s pitches, and the sheet's are not in their proportions: is it made to "
@@ -79,7 +104,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: {what} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
-            "deviation_pct": dev, "across_down_pct": ratio, "warning": warning}
+            "deviation_pct": dev, "across_down_pct": ratio, "uniform_pct": uniform_pct, "warning": warning}
 
 
 def report_notes(summary: dict) -> list[tuple[str, str]]:

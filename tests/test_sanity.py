@@ -97,3 +97,43 @@ def test_warning_reaches_summary_json_and_report(wrong):
     assert s["warnings"] and "scale check" in s["warnings"][0]
     page, _ = build_report([folder])
     assert "is this calibration for this camera and set-up" in page
+
+
+@pytest.mark.parametrize("across,down,warn", [(1.02, 1.02, True), (0.985, 0.985, True), (1.02, 1.0, False),
+                                              (1.006, 1.006, False), (1.02, 1.027, False)])
+def test_every_pitch_off_alike_by_1_to_3_percent_is_warned(across, down, warn):
+    """Sweep 22: a scale error under the 3 % threshold (a sheet lifted 3.5-5 mm off the board's plane, a zoom, a
+    board square told wrong) PASSed or FAILed on its pitches unsaid; every kind was off alike. Alike (one sign,
+    within UNIFORM_SPREAD_PCT) from UNIFORM_PCT warns; kinds off differently, or by less, do not."""
+    sc = scale_check(_meas(across, down), load_profile("marburg-medium"))
+    assert (sc["warning"] is not None) is warn and sc["ok"] is (not warn)
+    assert (sc["uniform_pct"] is not None) is warn
+    if warn:
+        assert "every pitch is" in sc["warning"] and "--plane-offset-mm" in sc["warning"]
+    assert scale_check(_meas(across, down), load_profile("marburg-medium"), mode="auto")["uniform_pct"] is None
+
+
+def test_scale_warning_names_every_kind():
+    """Sweep 22: with three kinds over 3 % the warning left out a fourth at +2.99 %."""
+    sc = scale_check(_meas(1.035, 1.035), load_profile("marburg-medium"))
+    assert all(k in sc["warning"] for k in ("dot pitch across", "dot pitch down", "cell pitch", "line pitch"))
+
+
+def test_a_sheet_off_the_calibrated_plane_is_warned_about(calibrated):
+    """The clean sheet inspected with its own calibration but the plane put 2 % of the camera's distance off the
+    sheet (5 mm at 250 mm: a sheet lying on a book): every pitch ~2 % off alike, warned; the true plane: not (test
+    above)."""
+    import dataclasses
+
+    from braillecheck.pipeline import Inspector
+
+    root, truth, result = calibrated
+    import cv2
+
+    R = cv2.Rodrigues(result.camera.plane_rvec)[0]
+    distance_mm = abs(float(R[:, 2] @ result.camera.plane_tvec))  # the camera's distance from the plane
+    cam = dataclasses.replace(result.camera, plane_offset_mm=-0.02 * distance_mm)
+    res = Inspector(calibration=cam).inspect(root / "clean.png")
+    sc = res.summary["scale_check"]
+    assert sc["uniform_pct"] is not None and 1.0 < abs(sc["uniform_pct"]) < 3.0, sc
+    assert [w for w in res.summary["warnings"] if w.startswith("scale check: every pitch")], res.summary["warnings"]
