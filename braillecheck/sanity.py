@@ -91,7 +91,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                    + f"): a scale error looks like this, an embosser's pitches seldom do; check {what}, or whether the "
                    "print itself was scaled (an ink print fitted to the page); the pitches' violations and tolerances "
                    "depend on it")
-    elif problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sweep 21:
+    elif problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sw. 21:
         # "is the scanner's resolution (--dpi / --px-per-mm) right?" to a user who gave --px-per-mm auto)
         warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: the scale was read from the "
                    f"sheet as {profile.name}'s pitches, and the sheet's are not in their proportions: is it made to "
