@@ -392,7 +392,9 @@ def _scatter_warning(residual_mm: float, n_dots: int, radius_mm: float | None) -
             f"a cylinder of radius {radius_mm:.0f} mm explains part of it")
     return (f"the dots scatter by {scatter:.3f} mm (robust rms) about the most regular lattice ({what}): "
             f"either the sheet does not lie flat (then positions and pitches may be off by that much: "
-            f"flatten it, e.g. under a glass plate, and photograph it again) or its pitches vary")
+            f"flatten it, e.g. under a glass plate, and photograph it again), or it lies tilted off the plane where "
+            f"the reference board lay (a wedge, a clipboard) or the camera moved since the reference view (then "
+            f"take a new reference view: braillecheck calibrate --reference), or its pitches vary")
 
 
 def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int,
