@@ -147,6 +147,8 @@ def _assert_low_dots_reported(res, tr, idx, limit_mm, margin_mm=0.015):
     true = tr["height_mm"].to_numpy()
     ids = res.dots["dot_id"].to_numpy()[idx]
     reported = {d["dot_id"] for d in res.summary["height"]["low_dots"]}
+    assert res.summary["height"]["measured"] is True  # (the single image's "not measured" note taken out)
+    assert not [n for n in res.summary["notes"] if n.startswith("dot height not measured")], res.summary["notes"]
     low = set(ids[true < limit_mm - margin_mm])
     assert low <= reported, [(round(float(t), 3), float(h)) for t, h, i in
                              zip(true, res.dots["height_mm"].to_numpy()[idx], ids) if i in low - reported]

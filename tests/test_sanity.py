@@ -137,3 +137,14 @@ def test_a_sheet_off_the_calibrated_plane_is_warned_about(calibrated):
     sc = res.summary["scale_check"]
     assert sc["uniform_pct"] is not None and 1.0 < abs(sc["uniform_pct"]) < 3.0, sc
     assert [w for w in res.summary["warnings"] if w.startswith("scale check: every pitch")], res.summary["warnings"]
+
+
+def test_a_single_image_says_dot_height_is_not_measured(inspected):
+    """Sweep 22 F3: a sheet embossed 0.15 mm high under marburg-medium (0.4-0.8 mm) PASSed from one image with
+    nothing about height. A single image's summary says heights were not measured and how to measure them."""
+    root, truth, results = inspected
+    res = next(iter(results.values()))
+    assert res.summary["height"]["measured"] is False
+    assert res.summary["height"]["limits"]["min_mm"] == 0.4
+    notes = [n for n in res.summary["notes"] if n.startswith("dot height not measured")]
+    assert len(notes) == 1 and "0.4-0.8 mm" in notes[0] and "--lights" in notes[0], res.summary["notes"]
