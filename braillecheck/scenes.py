@@ -472,6 +472,29 @@ def sheet_truth_dots(cond: Condition, rng) -> tuple[list[dict], dict]:
     return dots, {"spec": spec, "defects": defects, "line_geometry": list(geometry.values())}
 
 
+def _may_reach(box, d: dict, z_min: float, shadow: float, light) -> bool:
+    """Whether dot d's base (`shadow` 0) or its cast shadow (1) can reach a sample in `box` (x min, x max, y min,
+    y max in mm; the samples' heights >= z_min): False only where synth._dot_z finds no sample inside its base, or
+    synth._cast_by none in its shadow, so that skipping it changes no value (the renders' speed, #17). A shadow
+    is cast from the solid above the paper (within max(a, R) of the centre, at most h over the paper) along the
+    light: a sample it covers lies within that of the segment from the centre back along the light's x, y for
+    the rise from z_min to h."""
+    a = d["diameter_mm"] / 2
+    x0 = x1 = d["x_mm"]
+    y0 = y1 = d["y_mm"]
+    if shadow:
+        if light[2] <= 0:
+            return True
+        h = d.get("dome_height_mm", d["height_mm"])
+        R = (a * a + h * h) / (2 * h)
+        a = max(a, R)
+        t = (h - z_min) / light[2] * (1 + 1e-6)
+        x0, x1 = sorted((x0, x0 - t * light[0]))
+        y0, y1 = sorted((y0, y0 - t * light[1]))
+    a += 1e-6
+    return not (box[1] < x0 - a or box[0] > x1 + a or box[3] < y0 - a or box[2] > y1 + a)
+
+
 def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     """Render one capture condition. Returns the 8-bit grey image and its truth.
 
@@ -645,15 +668,19 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
                 light = _light_cockled(cond, float(ha), float(hb))
             val = np.full(sx.shape, amb + (1 - amb))
             z = np.zeros(sx.shape)
+            box = (float(sx.min()), float(sx.max()), float(sy.min()), float(sy.max()))
             for e in near:
+                if not _may_reach(box, e, 0.0, 0.0, light):  # no sample in its base: nothing to do (a speed-up)
+                    continue
                 inside, ze = S._dot_z(sx, sy, e["x_mm"], e["y_mm"], e)
                 if inside.any():
                     own = S._shade_dot(sx, sy, e["x_mm"], e["y_mm"], e["diameter_mm"] / 2, e["height_mm"], light, amb,
                                        pit=(e["side"] == "verso"))
                     val = np.where(inside, own, val)
                     z = np.where(inside, ze, z)
+            z_min = float(min(z.min(), 0.0))
             for e in near:
-                if e["side"] == "recto":
+                if e["side"] == "recto" and _may_reach(box, e, z_min, 1.0, light):
                     val = np.where(S._cast_by(sx, sy, z, e["x_mm"], e["y_mm"], e, light), amb, val)
         shade[iy, ix] = np.where(on_paper[iy, ix], val.mean(axis=1), 1.0)
     for d in dots:
