@@ -123,7 +123,8 @@ def _group_by_module_fixtures(items) -> None:
 
 
 def pytest_configure(config):
-    # the renders, once until the renderer's source changes (tests/render_cache.py)
+    # the renders, once a session (or, BRAILLECHECK_RENDER_CACHE=1, until the renderer's source changes:
+    # tests/render_cache.py)
     if render_cache.folder(config) is not None:
         render_cache.install(render_cache.folder(config))
         _CACHE.append(render_cache.folder(config))
@@ -134,6 +135,7 @@ def pytest_runtest_setup(item):
 
 
 def pytest_unconfigure(config):
+    render_cache.session_end()  # (in the process that made the session's cache: after its workers)
     if os.environ.get("BRAILLECHECK_RENDER_CACHE_STATS"):
         with open(os.environ["BRAILLECHECK_RENDER_CACHE_STATS"], "a") as f:
             f.write(f"{os.environ.get('PYTEST_XDIST_WORKER', 'main')} {render_cache.stats()}\n")

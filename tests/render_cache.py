@@ -14,9 +14,10 @@ name of the renderer's modules (test_worn, test_guards, test_soft_edges change t
 before they render), or in a nested call (render_lit_camera's generate). A writer's files (generate,
 render_scanner_sheet, render_lit_*) are rendered into the cache entry and copied into the caller's
 folder; its return value and a Scene are pickled, and each hit gets its own unpickled copy (a test that
-changes its scene changes nothing for the next). Opt-in (``BRAILLECHECK_RENDER_CACHE=1``: a whole suite's
-cache is about 1 GB, and CI's fresh clone is always cold); unset or ``0`` renders everything (the old
-behaviour), as do ``--cache-clear`` and ``-p no:cacheprovider``. A value is pickled and
+changes its scene changes nothing for the next). By default the cache lives for one session (a temporary
+folder shared by the xdist workers, removed at the end: :func:`folder`); ``BRAILLECHECK_RENDER_CACHE=1``
+keeps it across runs in pytest's cache (a whole suite's is about 1 GB; ``--cache-clear`` and
+``-p no:cacheprovider`` then render everything); ``0`` renders everything (the old behaviour). A value is pickled and
 compressed (zlib level 1: a 1600 x 1200 scene's 3.9 MB in 1.1 MB, 0.03 s to write, 0.01 s to read).
 """
 
@@ -225,7 +226,7 @@ def _cached(module: str, func: str, out_arg, orig):
 
 def install(folder: Path) -> None:
     """Cache the renderer's entry points in `folder` / the source key (older keys' folders there removed)."""
-    if _DIR or os.environ.get("BRAILLECHECK_RENDER_CACHE", "0") != "1":  # (opt-in: a warm cache is ~1 GB)
+    if _DIR:
         return
     key = source_key()
     folder.mkdir(parents=True, exist_ok=True)
@@ -245,11 +246,39 @@ def stats() -> dict:
     return dict(_STATS)
 
 
+#: the session's cache folder, in the environment of the process that made it (inherited by the xdist workers and
+#: the scene processes they start); _SESSION: [that folder] in the process that made it, which removes it at the end
+SESSION_ENV = "BRAILLECHECK_RENDER_CACHE_SESSION"
+_SESSION: list = []
+
+
 def folder(config) -> Path | None:
-    """The cache's folder in pytest's cache; None without the cacheprovider plugin, and under
-    ``--cache-clear`` (every xdist worker clears the cache as it starts: one could remove what another is
-    writing), which renders everything."""
-    cache = getattr(config, "cache", None)
-    if cache is None or config.getoption("cacheclear", False):
+    """The cache's folder. ``BRAILLECHECK_RENDER_CACHE=1``: in pytest's cache, kept across runs (None without
+    the cacheprovider plugin, and under ``--cache-clear``: every xdist worker clears the cache as it starts, one
+    could remove what another is writing). ``=0``: None (every call renders). Unset (the default, CI's): a folder
+    of this session's own, made by pytest's first process (the xdist controller, or the one process of
+    ``-n 0``), shared by its workers and removed by :func:`session_end`: a render two tests or two workers make
+    is rendered once, and nothing is kept after the run."""
+    mode = os.environ.get("BRAILLECHECK_RENDER_CACHE", "")
+    if mode == "0":
         return None
-    return Path(cache.mkdir("braillecheck_renders"))
+    if mode == "1":
+        cache = getattr(config, "cache", None)
+        if cache is None or config.getoption("cacheclear", False):
+            return None
+        return Path(cache.mkdir("braillecheck_renders"))
+    if not os.environ.get(SESSION_ENV):
+        import tempfile
+
+        _SESSION.append(Path(tempfile.mkdtemp(prefix="braillecheck-renders-")))
+        os.environ[SESSION_ENV] = str(_SESSION[0])
+    return Path(os.environ[SESSION_ENV])
+
+
+def session_end() -> None:
+    """Remove the session's cache folder, in the process that made it (after its workers have ended)."""
+    for path in _SESSION:
+        shutil.rmtree(path, ignore_errors=True)
+        if os.environ.get(SESSION_ENV) == str(path):
+            del os.environ[SESSION_ENV]
+    _SESSION.clear()
