@@ -472,13 +472,18 @@ def sheet_truth_dots(cond: Condition, rng) -> tuple[list[dict], dict]:
     return dots, {"spec": spec, "defects": defects, "line_geometry": list(geometry.values())}
 
 
+_HOOKS = (S._dot_z, S._cast_by)  # the renderer's own dot shape (_may_reach knows its reach)
+
+
 def _may_reach(box, d: dict, z_min: float, shadow: float, light) -> bool:
     """Whether dot d's base (`shadow` 0) or its cast shadow (1) can reach a sample in `box` (x min, x max, y min,
-    y max in mm; the samples' heights >= z_min): False only where synth._dot_z finds no sample inside its base, or
-    synth._cast_by none in its shadow, so that skipping it changes no value (the renders' speed, #17). A shadow
+    y max in mm; the samples' heights >= z_min; None: may): False only where synth._dot_z finds no sample inside its
+    base, or synth._cast_by none in its shadow, so that skipping it changes no value (the renders' speed, #17). A shadow
     is cast from the solid above the paper (within max(a, R) of the centre, at most h over the paper) along the
     light: a sample it covers lies within that of the segment from the centre back along the light's x, y for
     the rise from z_min to h."""
+    if box is None:
+        return True
     a = d["diameter_mm"] / 2
     x0 = x1 = d["x_mm"]
     y0 = y1 = d["y_mm"]
@@ -668,9 +673,11 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
                 light = _light_cockled(cond, float(ha), float(hb))
             val = np.full(sx.shape, amb + (1 - amb))
             z = np.zeros(sx.shape)
-            box = (float(sx.min()), float(sx.max()), float(sy.min()), float(sy.max()))
+            # (a speed-up; not where a test has put its own dot shape into the hooks)
+            box = (float(sx.min()), float(sx.max()), float(sy.min()), float(sy.max())) \
+                if (S._dot_z, S._cast_by) == _HOOKS else None
             for e in near:
-                if not _may_reach(box, e, 0.0, 0.0, light):  # no sample in its base: nothing to do (a speed-up)
+                if not _may_reach(box, e, 0.0, 0.0, light):  # no sample in its base: nothing to do
                     continue
                 inside, ze = S._dot_z(sx, sy, e["x_mm"], e["y_mm"], e)
                 if inside.any():
