@@ -77,3 +77,32 @@ def test_the_key_covers_the_renderer_and_not_the_pipeline():
     want = {"braillecheck.synth", "braillecheck.scenes", "braillecheck.synth_lit", "braillecheck.braille"}
     assert want <= set(RC._NAMES)
     assert "braillecheck.pipeline" not in RC._NAMES and not any(n.startswith("braillecheck.dots") for n in RC._NAMES)
+
+
+def test_by_default_the_cache_lives_for_one_session_and_its_workers(tmp_path, monkeypatch):
+    """Unset BRAILLECHECK_RENDER_CACHE: the first process makes a folder of the session's own and names it in its
+    environment (which its xdist workers and scene processes inherit: they use it, and make none), and removes it
+    at the end; 0 turns the cache off; 1 is pytest's cache, kept across runs."""
+    import os
+    from types import SimpleNamespace
+
+    monkeypatch.delenv("BRAILLECHECK_RENDER_CACHE", raising=False)
+    monkeypatch.delenv(RC.SESSION_ENV, raising=False)
+    monkeypatch.setattr(RC, "_SESSION", [])
+    config = SimpleNamespace(cache=None, getoption=lambda *a: False)
+    made = RC.folder(config)
+    assert made.is_dir() and os.environ[RC.SESSION_ENV] == str(made) and RC._SESSION == [made]
+    (made / "entry").mkdir()
+    monkeypatch.setattr(RC, "_SESSION", [])  # a worker: the controller's folder, none of its own
+    assert RC.folder(config) == made and RC._SESSION == []
+    RC.session_end()  # the worker ends: the folder stays for the others
+    assert made.is_dir()
+    monkeypatch.setattr(RC, "_SESSION", [made])
+    RC.session_end()  # the controller ends: removed, and no longer named
+    assert not made.exists() and RC.SESSION_ENV not in os.environ
+    monkeypatch.setenv("BRAILLECHECK_RENDER_CACHE", "0")
+    assert RC.folder(config) is None
+    monkeypatch.setenv("BRAILLECHECK_RENDER_CACHE", "1")
+    assert RC.folder(config) is None  # (no cacheprovider: -p no:cacheprovider)
+    cache = SimpleNamespace(mkdir=lambda name: tmp_path / name)
+    assert RC.folder(SimpleNamespace(cache=cache, getoption=lambda *a: False)) == tmp_path / "braillecheck_renders"
