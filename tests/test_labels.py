@@ -98,3 +98,21 @@ def test_a_bilevel_scan_is_refused(tmp_path, how):
         Image.fromarray(g).convert("1").save(tmp_path / "b.tif")  # Floyd-Steinberg
     with pytest.raises(BrailleCheckError, match="bilevel image .*scan in greyscale"):
         Inspector(px_per_mm=DPI / 25.4).inspect(tmp_path / "b.tif")
+
+
+@pytest.mark.parametrize("text", ["ROOM\n101\n", "101\nROOM\n"])  # BRF '101': dots 2 / 356 / 2, no top-row dot
+def test_a_line_with_no_top_row_dots_is_placed_on_the_line_pitch(tmp_path, text):
+    # session 21's new user: the second line, its rows one dot pitch below the top row, was placed one row low (the
+    # comb's Lp + Dp scored as high as Lp over two lines): dots renumbered 1 / 245 / 1, false line pitches 12.5 mm
+    path, truth = _label(tmp_path, text)
+    res = Inspector(px_per_mm=DPI / 25.4).inspect(path)
+    placed = res.dots[res.dots["line"] >= 0]
+    txy = np.array([[d["x_px"], d["y_px"]] for d in truth["dots"]])
+    dist, i = cKDTree(placed[["x_px", "y_px"]].to_numpy()).query(txy)
+    assert (dist <= 0.6 * DPI / 25.4).all()
+    got = placed.iloc[i]
+    want = [(d["line"], d["cell"], d["dot"]) for d in truth["dots"]]
+    assert list(zip(got["line"], got["cell"], got["dot"])) == want
+    lines = res.measurements.query("kind == 'line'")["value_mm"]
+    assert len(lines) and (abs(lines - 10.0) < 0.2).all()
+    assert res.summary["pass"]

@@ -55,13 +55,24 @@ def cluster_rows(v: np.ndarray, tol: float, valley: float = 0.1):
     return labels, centres, counts
 
 
+#: a comb peak one dot pitch from the highest that scores at least this share of it is as likely
+#: the line pitch: full rows give the side peak 4/5 of the true one (3 + (2 + 2) / 2 against
+#: 2 + (3 + 1) / 2), so only lines with rows missing come this close
+COMB_TIE = 0.9
+
+
 def comb_line_pitch(diffs_mm, weights, dot_pitch_v_mm: float, range_mm: tuple, bandwidth: float = 0.1,
-                    step: float = 0.01):
+                    step: float = 0.01, nominal_mm: float | None = None):
     """The line pitch (mm) from row-to-row distances, or None.
 
     Row-to-row distances pile up at Lp (same row slot: three pairs per pair of lines) and at
     Lp - Dp and Lp + Dp (two pairs each). A comb D(L) + (D(L - Dp) + D(L + Dp)) / 2 over their
     weighted density peaks at Lp, where the density's own maximum may sit on a side peak.
+
+    A few lines whose rows are not all used leave the comb undecided between Lp and Lp +- Dp
+    (a two-line label whose second line has no top-row dots: its rows sit one dot pitch lower, and
+    Lp + Dp scores as high as Lp). Of peaks one dot pitch apart that score within
+    :data:`COMB_TIE` of the highest, the one nearest `nominal_mm` (the standard's) is taken.
     """
     lo, hi = range_mm
     grid = np.arange(lo, hi + step, step)
@@ -73,7 +84,21 @@ def comb_line_pitch(diffs_mm, weights, dot_pitch_v_mm: float, range_mm: tuple, b
     d, w = d[near], w[near]
     score = density(d, w, grid, bandwidth) + 0.5 * (density(d, w, grid - dot_pitch_v_mm, bandwidth) +
                                                     density(d, w, grid + dot_pitch_v_mm, bandwidth))
-    return float(grid[np.argmax(score)]) if score.max() > 0 else None
+    if score.max() <= 0:
+        return None
+    best = int(np.argmax(score))
+    if nominal_mm is None:
+        return float(grid[best])
+    pick = best
+    for side in (-1, 1):
+        near_side = np.abs(grid - (grid[best] + side * dot_pitch_v_mm)) <= 0.3 * dot_pitch_v_mm
+        if not near_side.any():
+            continue
+        k = int(np.flatnonzero(near_side)[np.argmax(score[near_side])])
+        if (score[k] >= COMB_TIE * score[best] and 0 < k < len(grid) - 1
+                and abs(grid[k] - nominal_mm) < abs(grid[pick] - nominal_mm)):
+            pick = k
+    return float(grid[pick])
 
 
 def line_pitch(row_v_mm: np.ndarray, row_counts: np.ndarray, dot_pitch_v_mm: float, prior) -> float:
@@ -91,7 +116,7 @@ def line_pitch(row_v_mm: np.ndarray, row_counts: np.ndarray, dot_pitch_v_mm: flo
     diffs = np.concatenate(diffs) if diffs else np.zeros(0)
     weights = np.concatenate(weights) if weights else np.zeros(0)
     search_mm = (max(prior.line_pitch_mm[0], 3.3 * dot_pitch_v_mm), prior.line_pitch_mm[1])
-    found = (comb_line_pitch(diffs, weights, dot_pitch_v_mm, search_mm)
+    found = (comb_line_pitch(diffs, weights, dot_pitch_v_mm, search_mm, nominal_mm=prior.nominal_line_pitch_mm)
              if len(diffs) and search_mm[0] < search_mm[1] else None)
     return prior.nominal_line_pitch_mm if found is None else found
 
