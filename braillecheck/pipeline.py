@@ -1452,6 +1452,9 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     def sites(line, cell):
         return np.repeat(line, 6), np.repeat(cell, 6), np.tile(np.arange(1, 7), len(line))
 
+    def ends_of(text):
+        return pd.DataFrame(text, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+
     lines_cells = pd.Series(cells[:, 0]).value_counts()
     text = cells[np.isin(cells[:, 0], lines_cells.index[lines_cells >= EDGE_LINE_CELLS].to_numpy())]
     line, cell, dot = sites(text[:, 0], text[:, 1])
@@ -1464,18 +1467,27 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
         # DSBI's 26 recto pages, math+4 and math+6, against places as far from the edge between the lines)
         for end, step in ((first, -1), (last, 1)):
             cols = np.unique(cells[cells[:, 0] == end, 1])
-            shown = _dots_at_edge(*sites(np.full(len(cols), end + step), cols), at_edge, image, p, px_per_mm)
-            lines |= shown
-            n_sites += 6 * len(shown)
+            probe = (end + step,)
+            if len(cols) < EDGE_LINE_CELLS and len(text):  # a line of a cell or two at the edge: the rest of it cut
+                # off there (a page cut below its 5th line's top row, one dot of it read, PASSed with 4 lines whole),
+                # its sites and the next line's at the text's columns
+                cols, probe = np.unique(text[:, 1]), (end, end + step)
+            for at in probe:
+                shown = _dots_at_edge(*sites(np.full(len(cols), at), cols), at_edge, image, p, px_per_mm)
+                lines |= shown
+                n_sites += 6 * len(shown)
         # the cell after a long line's last (before its first) at the image's side, against the places between the
         # lines as near the side (a page wider than the scanner's bed: its lines, cut between two cells, were read to
         # the last whole cell and PASSed unsaid)
-        ends = pd.DataFrame(text, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+        ends = ends_of(text)
         for col, step in (("max", 1), ("min", -1)):
             side_lines = _dots_at_edge(*sites(ends.index.to_numpy(), ends[col].to_numpy() + step), at_edge, image, p,
                                        px_per_mm, between_lines=True)
             lines |= side_lines
             n_sites += 6 * len(side_lines)
+    ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm)
+    lines |= ended
+    n_sites += 6 * len(ended)
     if not lines:
         return None
     lines = sorted(lines)
@@ -1501,6 +1513,33 @@ EDGE_SIDE_MM = 3.3
 #: a placed line of fewer cells is left out of the cells cut through (a stray mark placed on a line of its own: DSBI
 #: M+8's one detection 3 mm from the scan's top)
 EDGE_LINE_CELLS = 3
+
+
+#: the long lines whose next cell's nearest column would lie beyond the image's side or within a nominal dot diameter
+#: of it (no dot could be found whole there, nor its shading seen: cut dots 0.5 mm beyond the side) at this share of
+#: them at least, and EDGE_SIDE_LINES of them, end together at that side: the text runs on beyond it (a page wider
+#: than the scanner's bed cut in the gap between two cells; its lines were read to the last whole cell and PASSed
+#: unsaid). On DSBI's whole pages that column lies 2.7 mm or more inside the scan's side (math+10's left)
+EDGE_SIDE_SHARE = 0.8
+EDGE_SIDE_LINES = 3
+
+
+def _lines_end_at_side(ends: pd.DataFrame, at_edge, p, px_per_mm: float) -> set:
+    """The lines (`ends`: each long line's first and last cell, by line) that end together at the image's left or right
+    side (:data:`EDGE_SIDE_SHARE`, :data:`EDGE_SIDE_LINES`): the nearest column of the cell after the last (before the
+    first) lies beyond the side or within a nominal dot diameter of it; an empty set if none."""
+    if len(ends) < EDGE_SIDE_LINES:
+        return set()
+    out = set()
+    lines = ends.index.to_numpy()
+    for col, step, dots in (("max", 1, (1, 2, 3)), ("min", -1, (4, 5, 6))):
+        line = np.repeat(lines, 3)
+        cell = np.repeat(ends[col].to_numpy() + step, 3)
+        near, _, _ = at_edge(line, cell, np.tile(dots, len(lines)), p.dot_diameter_mm.nominal * px_per_mm)
+        at_side = near.reshape(-1, 3).all(axis=1)
+        if at_side.sum() >= EDGE_SIDE_LINES and at_side.mean() >= EDGE_SIDE_SHARE:
+            out |= {int(v) for v in lines[at_side]}
+    return out
 
 
 def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
