@@ -93,11 +93,18 @@ def cut_page(tmp_path_factory):
 
 # (the image's side: the cell beyond each line's last one read, against the places between the lines as near the
 # side, where a scan's shaded rim shows as much: DSBI math+4, math+6; session 21)
-@pytest.mark.parametrize("edge", ["bottom", "right", "right_close"])
+# (session 22: "right_gap", in the gap between cells 13 and 14, cell 14's first column 0.5 mm beyond the side: no cut dot
+# shows, the lines end together there; "bottom_low", 3.2 mm below line 4's top row, the rest of the line beyond: both
+# PASSed unsaid on main)
+@pytest.mark.parametrize("edge", ["bottom", "bottom_low", "right", "right_close", "right_gap"])
 def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     d, truth, g = cut_page
     if edge == "bottom":  # through line 4's second dot row
         img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 2), "y_px"].median()))]
+    elif edge == "bottom_low":
+        img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 1), "y_px"].median() + 3.2 * S_PX))]
+    elif edge == "right_gap":
+        img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() - 0.5 * S_PX)]
     else:  # through cell 14's second column (its first 3.2 mm inside), or 1.25 mm past its first (main: PASS, unsaid)
         img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + (3.2 if edge == "right" else 1.25) * S_PX)]
     path = d / f"cut_{edge}.png"
@@ -117,7 +124,9 @@ def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
     if edge.startswith("right"):
         # every line said is cut, and most of the cut ones are said (on main: none, no warning)
-        assert set(cut["lines"]) <= set(runs) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
+        # (a line whose cell at the edge is a space, its text on beyond it, is said when the lines end together there)
+        on_beyond = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()]
+        assert set(cut["lines"]) <= set(on_beyond) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
         assert not cut["after"] and not cut["before"]
     else:  # line 4 is read in part (its top row: it runs on beyond the edge) or not at all (the line after the last)
         assert (cut["lines"] == [4] and read[-1] == 4) or (cut["after"] and not cut["lines"] and read[-1] == 3)
