@@ -13,7 +13,8 @@ import hashlib
 import re
 from pathlib import Path
 
-_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+# (letters and digits of any script are kept: 'página-ü #3' is 'página-ü_3', not 'p_gina-_3')
+_UNSAFE = re.compile(r"[^\w.+-]+")
 
 
 def _clean(part: str) -> str:
@@ -36,7 +37,7 @@ def sheet_ids(paths) -> list[str]:
     Returns
     -------
     list of str
-        One id per path: safe as a folder name (letters, digits, ``._+-``), unique in the batch.
+        One id per path: safe as a folder name (letters and digits of any script, ``_._+-``), unique in the batch.
     """
     full = [Path(p).absolute() for p in paths]
     parts = [[_clean(q) for q in p.parent.parts[1:]] + [_clean(p.stem)] for p in full]
@@ -60,6 +61,9 @@ def sheet_ids(paths) -> list[str]:
             for i in g:
                 if same_dir and len(suffixes) == len(g):
                     parts[i][-1] = _clean(full[i].name)
+                elif same_dir:  # names that cleaning made equal ('a?b.png', 'a b.png'): their folders tell nothing
+                    # (climbing them put the absolute path in the id): a short hash of the file's own name
+                    parts[i][-1] = f"{_clean(full[i].stem)}-{hashlib.sha1(full[i].name.encode()).hexdigest()[:8]}"
                 elif depth[i] < len(parts[i]):
                     depth[i] += 1
     ids = [ident(i) for i in range(len(full))]

@@ -59,6 +59,18 @@ def test_sheet_ids_are_unique_and_derived_from_the_path():
     assert len(set(odd)) == 2 and all("/" not in i and "?" not in i and " " not in i for i in odd)
 
 
+def test_sheet_ids_keep_unicode_letters_and_tell_cleaned_names_apart_shortly(tmp_path):
+    # session 21's new user: 'página-ü #3' became 'p_gina-_3'; two names cleaning made equal in one folder climbed to
+    # the absolute path ('tmp-newuser21-work-col-p_gina-140f4f7f')
+    from braillecheck.sheet_id import sheet_ids
+
+    assert sheet_ids([tmp_path / "col" / "página-ü #3.jpeg"]) == ["página-ü_3"]
+    pair = sheet_ids([tmp_path / "col" / "página #3.jpeg", tmp_path / "col" / "página ?3.jpeg"])
+    assert len(set(pair)) == 2 and all(i.startswith("página_3-") and len(i) == len("página_3-") + 8 for i in pair)
+    # stable: the same file's id does not depend on where its folder lies
+    assert sheet_ids([tmp_path / "x" / "col" / "página #3.jpeg", tmp_path / "x" / "col" / "página ?3.jpeg"]) == pair
+
+
 def test_every_input_is_accounted_for_in_report_csv_and_json(scans, capsys, tmp_path):
     # case 1: sheets that fail to inspect must not vanish from the report and the combined CSV
     root, clean, bad = scans
