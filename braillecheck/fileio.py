@@ -146,7 +146,9 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
             out.append(p)
     if hidden:  # said, not silently skipped
         names = ", ".join(q.name for q in hidden[:3]) + (" ..." if len(hidden) > 3 else "")
-        note(f"{len(hidden)} hidden file(s) skipped ({names}: a Mac's resource forks?); name one to inspect it")
+        # (only '._' files are a Mac's resource forks: a '.hidden.jpg' may be a real image)
+        forks = ": a Mac's resource forks?" if all(q.name.startswith("._") for q in hidden) else ""
+        note(f"{len(hidden)} hidden file(s) skipped ({names}{forks}); name one to inspect it")
     taken = {os.path.abspath(q) for q in out}
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)

@@ -726,7 +726,8 @@ class Inspector:
                     f"lines out of step with {self.expect_file}: {'; '.join(said)} (the other lines compared with the "
                     "job's lines they are)")
             if content.get("outside_view"):
-                info.setdefault("warnings", []).append(outside_view_warning(content["outside_view"]))
+                info.setdefault("warnings", []).append(outside_view_warning(
+                    content["outside_view"], bool((info.get("sheet") or {}).get("scan"))))
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
                 rows.insert(0, "side", side)
@@ -1734,20 +1735,22 @@ def covered_in_text(dots: pd.DataFrame, covered: list | None, px_per_mm: float) 
     return (total, step) if total else None
 
 
-def outside_view_warning(out: dict) -> str:
+def outside_view_warning(out: dict, scan: bool = False) -> str:
     """The content check's warning for the job's dots not inspected (``content.outside_view``), by where they lie
     (beyond the image's edge, inside the photographed paper but not read, beyond the paper found), what to try for
-    each."""
+    each (`scan`: a scanner's image: the whole page scanned, not photographed)."""
+    whole = ("scan the whole page (is the page larger than the scanner's bed? scan it in parts)" if scan
+             else "photograph the whole sheet")
     n, c, lines = out["dots"], out["cells"], out["lines"]
     head = (f"{n} dot{'s' * (n != 1)} of the job ({c} cell{'s' * (c != 1)}, line{'s' * (len(lines) != 1)} "
             f"{_ranges(lines)}) {'were' if n != 1 else 'was'} not inspected")
     beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
     if not (inside or off):  # (also a summary without the split)
         return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "
-                "missing; photograph the whole sheet to check them")
+                f"missing; {whole} to check them")
     said = []
     if beyond:
-        said.append(f"{beyond} lie beyond the image's edge (photograph the whole sheet)")
+        said.append(f"{beyond} lie beyond the image's edge ({whole})")
     if inside:
         said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
                     "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "

@@ -512,3 +512,18 @@ def test_what_the_inputs_left_out_is_in_batch_json_too(capsys, scans, tmp_path):
     notes = json.loads((tmp_path / "out" / "batch.json").read_text())["input_notes"]
     assert len(notes) == 2 and notes[0].startswith("1 hidden file(s) skipped (._a.png"), notes
     assert "1 image(s) in its subfolders are not used" in notes[1] and all(n in err for n in notes), (notes, err)
+
+
+def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, capsys):
+    # session 21's new user: a real JPEG named '.hidden.jpg' was skipped as "a Mac's resource forks?"
+    from braillecheck.fileio import collect_images
+
+    (tmp_path / "a.png").write_bytes(b"x")
+    (tmp_path / ".hidden.png").write_bytes(b"x")
+    notes = []
+    collect_images([tmp_path], notes=notes)
+    assert notes[0].startswith("1 hidden file(s) skipped (.hidden.png)") and "resource fork" not in notes[0]
+    (tmp_path / "._a.png").write_bytes(b"\x00\x05\x16\x07")
+    notes = []
+    collect_images([tmp_path], notes=notes)
+    assert "resource fork" not in notes[0]  # (one of the two is not a fork)

@@ -248,3 +248,15 @@ def test_a_sheet_cut_by_the_view_checks_what_it_holds_and_says_what_it_does_not(
     assert gone.sum() <= c["outside_view"]["dots"] <= near.sum(), (c["outside_view"], gone.sum(), near.sum())
     assert any("outside the inspected view" in w and "photograph the whole sheet" in w
                for w in res.summary["warnings"])
+
+
+def test_the_job_beyond_a_scans_edge_says_scan_the_whole_page_not_photograph():
+    # session 21's new user: a scan's dots beyond the image's edge were told "photograph the whole sheet"
+    from braillecheck.pipeline import outside_view_warning
+
+    out = {"dots": 4, "cells": 2, "lines": [3], "beyond_image": 4}
+    scan = outside_view_warning(out, scan=True)
+    assert "scan the whole page" in scan and "photograph" not in scan
+    assert "photograph the whole sheet" in outside_view_warning(out)
+    split = dict(out, beyond_image=2, inside_paper=2)
+    assert "beyond the image's edge (scan the whole page" in outside_view_warning(split, scan=True)
