@@ -464,6 +464,10 @@ class Inspector:
         if self.camera is None and not self.auto_scale:  # for the message: the view's size at the scale given
             info["scale_given"] = list(self._scale_given)
             info["view_mm"] = [rect.shape[1] / rectifier.px_per_mm, rect.shape[0] / rectifier.px_per_mm]
+        elif self.camera is not None:  # for the message: the view's size at the calibration's scale and its board
+            info["calibration_view"] = {"square_mm": self.camera.meta.get("square_size_mm"),
+                                        "view_mm": [rect.shape[1] / rectifier.px_per_mm,
+                                                    rect.shape[0] / rectifier.px_per_mm]}
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         glass = self.__dict__.get("_glass_turned")  # the second pass of a sheet the scan's colour turned round
@@ -1110,7 +1114,7 @@ class Inspector:
         """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''. With the rectified
         image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told; with the input
         image `img` (a scan's), a scale given as a number is checked against the one the sheet reads at."""
-        from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, explain_failure
+        from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, SCALE_FAR_OFF, explain_failure
         from .dots.light import LOWER_LIGHT, TOO_STEEP
 
         if rect is not None:
@@ -1126,11 +1130,13 @@ class Inspector:
             # sheet turned round, light=top: "no sheet found")
             other = {"recto": ("pits", "bumps"), "verso": ("bumps", "pits")}[self.side.value]
             own = int((kinds == self.side.value).sum())
+            scale = why[why.index("; " + SCALE_FAR_OFF):] if "; " + SCALE_FAR_OFF in why else ""
             why = ((f"all {len(kinds)}" if not own else f"all but {own} of the {len(kinds)}")
                    + f"{ONE_KIND_CAUSE}{other[0]}"
                    + ("" if light.is_auto else f" under the light given (light={light}), as {other[1]} lit from the "
                       "opposite side do: if the light comes from another side, give that side")
-                   + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
+                   + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT)
+                   + scale)  # (a wrong calibration's scale is said still: 25 mm squares for a 12 mm board)
         threshold = self.dot_options.threshold
         if not why and TOO_STEEP in (info.get("ink_check") or {}).get("read_as", ""):
             # read as ink for want of a highlight (dots.light.steep_light_failed), and that reading did not hold

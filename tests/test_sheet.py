@@ -478,3 +478,17 @@ def test_paper_that_fills_the_camera_view_is_kept_whole_and_the_warning_says_it_
     img, truth, valid = _camera_view(*_view(1.0, "white", 1.6, "centre", paper=0.91))
     sheet = find_sheet(img, valid, PX_PER_MM, margin_mm=0.0)
     assert sheet.share > 0.98 and "right if the paper fills the view" in sheet.warning, sheet.info()
+
+
+def test_a_calibration_of_the_wrong_square_is_named_not_only_the_paper():
+    # session 21's new user: --square 25 for a 12 mm board, and inspect blamed "no sheet found: no edge of the paper"
+    fills = {"found": True, "share": 1.0, "solidity": 1.0, "paper_level": 0.8, "background_level": None, "scan": False}
+    calibrated = {"view_mm": [420.0, 310.0], "square_mm": 25.0}
+    yy, xx = np.mgrid[0:6, 0:10]
+    far = np.stack([xx.ravel(), yy.ravel()], 1) * 5.2  # the dots at 2.08 times their pitch
+    msg = explain_failure({"sheet": fills, "calibration_view": calibrated}, far, (1.8, 3.4))
+    assert msg.startswith("no sheet found") and "scale far off" in msg and "squares of 25 mm" in msg, msg
+    # (the detections' spacing not telling: the view's size at the calibration's scale is said)
+    msg = explain_failure({"sheet": fills, "calibration_view": calibrated}, None, (1.8, 3.4))
+    assert "at the calibration's scale (its board's squares 25 mm) the view is 420 x 310 mm" in msg, msg
+    assert "--square" in msg

@@ -72,8 +72,20 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
         return (f"{OVEREXPOSED_CAUSE}{white * 100:.0f} % of the view is at the sensor's white "
                 f"({OVEREXPOSED_SHARE * 100:.0f} % or more: the paper clipped, its dots' highlights lost): {what}")
     far_off = _scale_far_off(dots_xy_mm, dot_pitch_mm)
+    calibrated = info.get("calibration_view") or {}
+    # (a calibration of the wrong board square, 25 for 12 mm: the view 2x its size in mm; a new user was told only of
+    # the paper's edge)
+    calibration_scale = ""
+    if far_off and calibrated.get("square_mm"):  # the square the calibration was made with, to check against the board
+        far_off += f": it was made with squares of {calibrated['square_mm']:g} mm; are the board's that size?"
+    if calibrated.get("view_mm"):
+        (w_mm, h_mm), square = calibrated["view_mm"], calibrated.get("square_mm")
+        board = f" (its board's squares {square:g} mm)" if square else ""
+        calibration_scale = (f"; at the calibration's scale{board} the view is {w_mm:.0f} x {h_mm:.0f} mm: if the "
+                             "sheet and what lies around it are not that size, the calibration's scale is wrong: "
+                             "calibrate again with --square the board's square as measured, in mm")
     if sheet and not sheet.get("found", True):
-        scale = f"; {far_off}" if far_off else ""  # (a calibration 2x off: a new user was told only of the paper)
+        scale = f"; {far_off}" if far_off else calibration_scale
         if info.get("scale_given") and info.get("view_mm"):  # a scale given as a number: the view's size at it
             (param, value), (w_mm, h_mm) = info["scale_given"], info["view_mm"]
             scale = (f"; at {param}={value:g} the image is {w_mm:.0f} x {h_mm:.0f} mm: if the sheet is not that "
@@ -112,7 +124,7 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 f"{sheet['share'] * 100:.0f} % of it), so what lies around the paper was inspected too: if the paper "
                 "does not fill the view, its edge is too faint against the table (paper and table alike in "
                 "brightness): photograph the whole sheet on a plain background much darker (or much lighter) than "
-                "the paper")
+                f"the paper{'; ' + far_off if far_off else calibration_scale}")
     return far_off
 
 
