@@ -100,7 +100,9 @@ def test_a_bilevel_scan_is_refused(tmp_path, how):
         Inspector(px_per_mm=DPI / 25.4).inspect(tmp_path / "b.tif")
 
 
-@pytest.mark.parametrize("text", ["ROOM\n101\n", "101\nROOM\n"])  # BRF '101': dots 2 / 356 / 2, no top-row dot
+# BRF '101': dots 2 / 356 / 2, no top-row dot; ';9,': 56 / 35 / 6, and half the label's dots have a diagonal nearest
+# neighbour (O, 9: on main its lattice was taken at 45 deg and the label refused as "lit flat")
+@pytest.mark.parametrize("text", ["ROOM\n101\n", "101\nROOM\n", "ROOM\n;9,\n"])
 def test_a_line_with_no_top_row_dots_is_placed_on_the_line_pitch(tmp_path, text):
     # session 21's new user: the second line, its rows one dot pitch below the top row, was placed one row low (the
     # comb's Lp + Dp scored as high as Lp over two lines): dots renumbered 1 / 245 / 1, false line pitches 12.5 mm

@@ -10,6 +10,11 @@ from ..lazy_scipy import cKDTree
 from .density import kde_mode
 
 
+#: nearest-neighbour distances past this factor of their lower quartile are diagonal neighbours (sqrt(2) pitches;
+#: the split halfway in ratio, 2 ** 0.25)
+DIAGONAL_SPLIT = 2 ** 0.25
+
+
 def neighbour_pitch_and_rotation(xy_mm: np.ndarray, dot_pitch_range_mm: tuple):
     """The typical nearest-neighbour distance and the lines' rotation.
 
@@ -23,7 +28,8 @@ def neighbour_pitch_and_rotation(xy_mm: np.ndarray, dot_pitch_range_mm: tuple):
     Returns
     -------
     pitch_mm : float
-        Median nearest-neighbour distance within the range (0.8 lo - 1.2 hi).
+        Median nearest-neighbour distance within the range (0.8 lo - 1.2 hi); of those within
+        :data:`DIAGONAL_SPLIT` of their lower quartile where the median lies beyond it.
     rotation_rad : float
         Direction of the lines: the 4-fold circular mean of the directions to neighbours at about
         one pitch, refined to the angle of the sharpest rows (:func:`sharpest_rows`).
@@ -39,6 +45,13 @@ def neighbour_pitch_and_rotation(xy_mm: np.ndarray, dot_pitch_range_mm: tuple):
         raise InspectionFailed("the dots do not form a braille lattice (no neighbours at a dot pitch of "
                                f"{lo}-{hi} mm)")
     pitch_mm = float(np.median(nearest))
+    low = float(np.percentile(nearest, 25))
+    if pitch_mm > DIAGONAL_SPLIT * low:
+        # half the dots' nearest neighbour is a diagonal one, sqrt(2) pitches away (a label of few dots, its cells
+        # O, 9, ;: 'ROOM/;9,' was read at 45 deg, "do not form a braille lattice", and refused as lit flat): the
+        # pitch is the straight neighbours', and the diagonal pairs are left out of the lines' direction (their
+        # 4-fold directions cancel the straight ones')
+        pitch_mm = float(np.median(nearest[nearest <= DIAGONAL_SPLIT * low]))
     i_idx = np.repeat(np.arange(n), dist.shape[1] - 1)
     j_idx = idx[:, 1:].ravel()
     d = dist[:, 1:].ravel()

@@ -57,8 +57,9 @@ def cluster_rows(v: np.ndarray, tol: float, valley: float = 0.1):
 
 #: a comb peak one dot pitch from the highest that scores at least this share of it is as likely
 #: the line pitch: full rows give the side peak 4/5 of the true one (3 + (2 + 2) / 2 against
-#: 2 + (3 + 1) / 2), so only lines with rows missing come this close
-COMB_TIE = 0.9
+#: 2 + (3 + 1) / 2), so only lines with rows missing come this close (two-line labels whose
+#: second line has no top row: 'ROOM/101' 0.99, 'ROOM/;9,' 0.89)
+COMB_TIE = 0.85
 
 
 def comb_line_pitch(diffs_mm, weights, dot_pitch_v_mm: float, range_mm: tuple, bandwidth: float = 0.1,
