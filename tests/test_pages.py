@@ -93,9 +93,9 @@ def cut_page(tmp_path_factory):
 
 # (the image's side: the cell beyond each line's last one read, against the places between the lines as near the
 # side, where a scan's shaded rim shows as much: DSBI math+4, math+6; session 21)
-# (session 22: "right_gap", in the gap between cells 13 and 14, cell 14's first column 0.5 mm beyond the side: no cut dot
-# shows, the lines end together there; "bottom_low", 3.2 mm below line 4's top row, the rest of the line beyond: both
-# PASSed unsaid on main)
+# (session 22: "right_gap", in the gap between cells 13 and 14, cell 14's first column 0.5 mm beyond the side: no cut
+# dot shows, the lines end together there: PASSed unsaid on main; "bottom_low", 3.2 mm below line 4's top row, the
+# rest of the line beyond: said on main too on this page, a guard of the short last line's probe)
 @pytest.mark.parametrize("edge", ["bottom", "bottom_low", "right", "right_close", "right_gap"])
 def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     d, truth, g = cut_page

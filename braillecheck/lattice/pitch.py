@@ -9,7 +9,6 @@ from ..geometry import rotation_2d
 from ..lazy_scipy import cKDTree
 from .density import kde_mode
 
-
 #: nearest-neighbour distances past this factor of their lower quartile are diagonal neighbours (sqrt(2) pitches;
 #: the split halfway in ratio, 2 ** 0.25)
 DIAGONAL_SPLIT = 2 ** 0.25
