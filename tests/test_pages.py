@@ -138,3 +138,31 @@ def test_a_whole_page_is_not_said_cut(cut_page):
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(d / "page.png")
     assert "edge_cut" not in res.summary["detection"]
     assert not any("image's edge" in x for x in res.summary["warnings"]) and _edge_lines(res.summary) == ""
+
+
+@pytest.fixture(scope="module")
+def wide_page(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wide")
+    line = "ABCDEFGHIJ" * 5
+    S.render_scanner_sheet(d, "wide", S.SheetSpec(pages_text="\n".join([line[i:i + 40] for i in range(8)]) + "\n"),
+                           dpi=DPI)
+    return d, cv2.imread(str(d / "wide.png"), 0)
+
+
+# session 21's new user: a page of 8 lines of 40 cells, wider than the bed, cut at 144 mm (in the gap before a cell on
+# every line: 435 of 800 dots read) and below its 5th line's top row (55 mm: one dot of line 5 read): both PASSed unsaid
+@pytest.mark.parametrize("cut", ["right_144", "bottom_55"])
+def test_a_page_wider_than_the_bed_is_said_cut(wide_page, cut):
+    d, g = wide_page
+    mm = int(cut.split("_")[1])
+    img = g[:, :int(mm / 25.4 * DPI)] if cut.startswith("right") else g[:int(mm / 25.4 * DPI)]
+    path = d / f"{cut}.png"
+    cv2.imwrite(str(path), img)
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    said = res.summary["detection"]["edge_cut"]["recto"]
+    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    if cut.startswith("right"):  # every line runs on beyond the side
+        assert said["lines"] == list(range(1, 9)) and read == list(range(1, 9))
+    else:  # line 5, read in part, runs on beyond the bottom
+        assert said["lines"] == [read[-1]] or said["after"]
+    assert "text runs beyond the image's edge" in _edge_lines(res.summary)
