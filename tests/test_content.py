@@ -246,8 +246,8 @@ def test_a_sheet_cut_by_the_view_checks_what_it_holds_and_says_what_it_does_not(
     gone = truth["x_px"] < cut_px
     near = truth["x_px"] < cut_px + 5.0 * dpmm
     assert gone.sum() <= c["outside_view"]["dots"] <= near.sum(), (c["outside_view"], gone.sum(), near.sum())
-    assert any("outside the inspected view" in w and "photograph the whole sheet" in w
-               for w in res.summary["warnings"])
+    # (a scan: the whole page scanned, not photographed; session 22)
+    assert any("outside the inspected view" in w and "scan the whole page" in w for w in res.summary["warnings"])
 
 
 def test_the_job_beyond_a_scans_edge_says_scan_the_whole_page_not_photograph():
