@@ -464,6 +464,10 @@ class Inspector:
         if self.camera is None and not self.auto_scale:  # for the message: the view's size at the scale given
             info["scale_given"] = list(self._scale_given)
             info["view_mm"] = [rect.shape[1] / rectifier.px_per_mm, rect.shape[0] / rectifier.px_per_mm]
+        elif self.camera is not None:  # for the message: the view's size at the calibration's scale and its board
+            info["calibration_view"] = {"square_mm": self.camera.meta.get("square_size_mm"),
+                                        "view_mm": [rect.shape[1] / rectifier.px_per_mm,
+                                                    rect.shape[0] / rectifier.px_per_mm]}
         if to_image is not None:  # for the messages that name a light: in the input image, as given
             info["frame_to_image"] = to_image.round(6).tolist()
         glass = self.__dict__.get("_glass_turned")  # the second pass of a sheet the scan's colour turned round
@@ -726,7 +730,8 @@ class Inspector:
                     f"lines out of step with {self.expect_file}: {'; '.join(said)} (the other lines compared with the "
                     "job's lines they are)")
             if content.get("outside_view"):
-                info.setdefault("warnings", []).append(outside_view_warning(content["outside_view"]))
+                info.setdefault("warnings", []).append(outside_view_warning(
+                    content["outside_view"], bool((info.get("sheet") or {}).get("scan"))))
             content.update(expect=self.expect_file, page=self.page)
             if self.side == "both":
                 rows.insert(0, "side", side)
@@ -1117,7 +1122,7 @@ class Inspector:
         """'; ' and the likely cause of a sheet with no braille lattice and what to try, or ''. With the rectified
         image `rect` (1.0 the sensor's white) and its `valid` pixels, an over-exposed view is told; with the input
         image `img` (a scan's), a scale given as a number is checked against the one the sheet reads at."""
-        from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, explain_failure
+        from .dots.diagnose import FILLS_VIEW_CAUSE, MIN_LIGHT_PEAKS, SCALE_FAR_OFF, explain_failure
         from .dots.light import LOWER_LIGHT, TOO_STEEP
 
         if rect is not None:
@@ -1133,11 +1138,13 @@ class Inspector:
             # sheet turned round, light=top: "no sheet found")
             other = {"recto": ("pits", "bumps"), "verso": ("bumps", "pits")}[self.side.value]
             own = int((kinds == self.side.value).sum())
+            scale = why[why.index("; " + SCALE_FAR_OFF):] if "; " + SCALE_FAR_OFF in why else ""
             why = ((f"all {len(kinds)}" if not own else f"all but {own} of the {len(kinds)}")
                    + f"{ONE_KIND_CAUSE}{other[0]}"
                    + ("" if light.is_auto else f" under the light given (light={light}), as {other[1]} lit from the "
                       "opposite side do: if the light comes from another side, give that side")
-                   + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT))
+                   + "; " + (PITS_ONLY_HINT if self.side.value == "recto" else BUMPS_ONLY_HINT)
+                   + scale)  # (a wrong calibration's scale is said still: 25 mm squares for a 12 mm board)
         threshold = self.dot_options.threshold
         if not why and TOO_STEEP in (info.get("ink_check") or {}).get("read_as", ""):
             # read as ink for want of a highlight (dots.light.steep_light_failed), and that reading did not hold
@@ -1460,6 +1467,9 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     def sites(line, cell):
         return np.repeat(line, 6), np.repeat(cell, 6), np.tile(np.arange(1, 7), len(line))
 
+    def ends_of(text):
+        return pd.DataFrame(text, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+
     lines_cells = pd.Series(cells[:, 0]).value_counts()
     text = cells[np.isin(cells[:, 0], lines_cells.index[lines_cells >= EDGE_LINE_CELLS].to_numpy())]
     line, cell, dot = sites(text[:, 0], text[:, 1])
@@ -1472,18 +1482,27 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
         # DSBI's 26 recto pages, math+4 and math+6, against places as far from the edge between the lines)
         for end, step in ((first, -1), (last, 1)):
             cols = np.unique(cells[cells[:, 0] == end, 1])
-            shown = _dots_at_edge(*sites(np.full(len(cols), end + step), cols), at_edge, image, p, px_per_mm)
-            lines |= shown
-            n_sites += 6 * len(shown)
+            probe = (end + step,)
+            if len(cols) < EDGE_LINE_CELLS and len(text):  # a line of a cell or two at the edge: the rest of it cut
+                # off there (a page cut below its 5th line's top row, one dot of it read, PASSed with 4 lines whole),
+                # its sites and the next line's at the text's columns
+                cols, probe = np.unique(text[:, 1]), (end, end + step)
+            for at in probe:
+                shown = _dots_at_edge(*sites(np.full(len(cols), at), cols), at_edge, image, p, px_per_mm)
+                lines |= shown
+                n_sites += 6 * len(shown)
         # the cell after a long line's last (before its first) at the image's side, against the places between the
         # lines as near the side (a page wider than the scanner's bed: its lines, cut between two cells, were read to
         # the last whole cell and PASSed unsaid)
-        ends = pd.DataFrame(text, columns=["line", "cell"]).groupby("line")["cell"].agg(["min", "max"])
+        ends = ends_of(text)
         for col, step in (("max", 1), ("min", -1)):
             side_lines = _dots_at_edge(*sites(ends.index.to_numpy(), ends[col].to_numpy() + step), at_edge, image, p,
                                        px_per_mm, between_lines=True)
             lines |= side_lines
             n_sites += 6 * len(side_lines)
+    ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm)
+    lines |= ended
+    n_sites += 6 * len(ended)
     if not lines:
         return None
     lines = sorted(lines)
@@ -1509,6 +1528,33 @@ EDGE_SIDE_MM = 3.3
 #: a placed line of fewer cells is left out of the cells cut through (a stray mark placed on a line of its own: DSBI
 #: M+8's one detection 3 mm from the scan's top)
 EDGE_LINE_CELLS = 3
+
+
+#: the long lines whose next cell's nearest column would lie beyond the image's side or within a nominal dot diameter
+#: of it (no dot could be found whole there, nor its shading seen: cut dots 0.5 mm beyond the side) at this share of
+#: them at least, and EDGE_SIDE_LINES of them, end together at that side: the text runs on beyond it (a page wider
+#: than the scanner's bed cut in the gap between two cells; its lines were read to the last whole cell and PASSed
+#: unsaid). On DSBI's whole pages that column lies 2.7 mm or more inside the scan's side (math+10's left)
+EDGE_SIDE_SHARE = 0.8
+EDGE_SIDE_LINES = 3
+
+
+def _lines_end_at_side(ends: pd.DataFrame, at_edge, p, px_per_mm: float) -> set:
+    """The lines (`ends`: each long line's first and last cell, by line) that end together at the image's left or right
+    side (:data:`EDGE_SIDE_SHARE`, :data:`EDGE_SIDE_LINES`): the nearest column of the cell after the last (before the
+    first) lies beyond the side or within a nominal dot diameter of it; an empty set if none."""
+    if len(ends) < EDGE_SIDE_LINES:
+        return set()
+    out = set()
+    lines = ends.index.to_numpy()
+    for col, step, dots in (("max", 1, (1, 2, 3)), ("min", -1, (4, 5, 6))):
+        line = np.repeat(lines, 3)
+        cell = np.repeat(ends[col].to_numpy() + step, 3)
+        near, _, _ = at_edge(line, cell, np.tile(dots, len(lines)), p.dot_diameter_mm.nominal * px_per_mm)
+        at_side = near.reshape(-1, 3).all(axis=1)
+        if at_side.sum() >= EDGE_SIDE_LINES and at_side.mean() >= EDGE_SIDE_SHARE:
+            out |= {int(v) for v in lines[at_side]}
+    return out
 
 
 def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
@@ -1703,20 +1749,22 @@ def covered_in_text(dots: pd.DataFrame, covered: list | None, px_per_mm: float) 
     return (total, step) if total else None
 
 
-def outside_view_warning(out: dict) -> str:
+def outside_view_warning(out: dict, scan: bool = False) -> str:
     """The content check's warning for the job's dots not inspected (``content.outside_view``), by where they lie
     (beyond the image's edge, inside the photographed paper but not read, beyond the paper found), what to try for
-    each."""
+    each (`scan`: a scanner's image: the whole page scanned, not photographed)."""
+    whole = ("scan the whole page (is the page larger than the scanner's bed? scan it in parts)" if scan
+             else "photograph the whole sheet")
     n, c, lines = out["dots"], out["cells"], out["lines"]
     head = (f"{n} dot{'s' * (n != 1)} of the job ({c} cell{'s' * (c != 1)}, line{'s' * (len(lines) != 1)} "
             f"{_ranges(lines)}) {'were' if n != 1 else 'was'} not inspected")
     beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
     if not (inside or off):  # (also a summary without the split)
         return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "
-                "missing; photograph the whole sheet to check them")
+                f"missing; {whole} to check them")
     said = []
     if beyond:
-        said.append(f"{beyond} lie beyond the image's edge (photograph the whole sheet)")
+        said.append(f"{beyond} lie beyond the image's edge ({whole})")
     if inside:
         said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
                     "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "

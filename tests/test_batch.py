@@ -59,6 +59,18 @@ def test_sheet_ids_are_unique_and_derived_from_the_path():
     assert len(set(odd)) == 2 and all("/" not in i and "?" not in i and " " not in i for i in odd)
 
 
+def test_sheet_ids_keep_unicode_letters_and_tell_cleaned_names_apart_shortly(tmp_path):
+    # session 21's new user: 'página-ü #3' became 'p_gina-_3'; two names cleaning made equal in one folder climbed to
+    # the absolute path ('tmp-newuser21-work-col-p_gina-140f4f7f')
+    from braillecheck.sheet_id import sheet_ids
+
+    assert sheet_ids([tmp_path / "col" / "página-ü #3.jpeg"]) == ["página-ü_3"]
+    pair = sheet_ids([tmp_path / "col" / "página #3.jpeg", tmp_path / "col" / "página ?3.jpeg"])
+    assert len(set(pair)) == 2 and all(i.startswith("página_3-") and len(i) == len("página_3-") + 8 for i in pair)
+    # stable: the same file's id does not depend on where its folder lies
+    assert sheet_ids([tmp_path / "x" / "col" / "página #3.jpeg", tmp_path / "x" / "col" / "página ?3.jpeg"]) == pair
+
+
 def test_every_input_is_accounted_for_in_report_csv_and_json(scans, capsys, tmp_path):
     # case 1: sheets that fail to inspect must not vanish from the report and the combined CSV
     root, clean, bad = scans
@@ -500,3 +512,18 @@ def test_what_the_inputs_left_out_is_in_batch_json_too(capsys, scans, tmp_path):
     notes = json.loads((tmp_path / "out" / "batch.json").read_text())["input_notes"]
     assert len(notes) == 2 and notes[0].startswith("1 hidden file(s) skipped (._a.png"), notes
     assert "1 image(s) in its subfolders are not used" in notes[1] and all(n in err for n in notes), (notes, err)
+
+
+def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, capsys):
+    # session 21's new user: a real JPEG named '.hidden.jpg' was skipped as "a Mac's resource forks?"
+    from braillecheck.fileio import collect_images
+
+    (tmp_path / "a.png").write_bytes(b"x")
+    (tmp_path / ".hidden.png").write_bytes(b"x")
+    notes = []
+    collect_images([tmp_path], notes=notes)
+    assert notes[0].startswith("1 hidden file(s) skipped (.hidden.png)") and "resource fork" not in notes[0]
+    (tmp_path / "._a.png").write_bytes(b"\x00\x05\x16\x07")
+    notes = []
+    collect_images([tmp_path], notes=notes)
+    assert "resource fork" not in notes[0]  # (one of the two is not a fork)

@@ -93,11 +93,18 @@ def cut_page(tmp_path_factory):
 
 # (the image's side: the cell beyond each line's last one read, against the places between the lines as near the
 # side, where a scan's shaded rim shows as much: DSBI math+4, math+6; session 21)
-@pytest.mark.parametrize("edge", ["bottom", "right", "right_close"])
+# (session 22: "right_gap", in the gap between cells 13 and 14, cell 14's first column 0.5 mm beyond the side: no cut
+# dot shows, the lines end together there: PASSed unsaid on main; "bottom_low", 3.2 mm below line 4's top row, the
+# rest of the line beyond: said on main too on this page, a guard of the short last line's probe)
+@pytest.mark.parametrize("edge", ["bottom", "bottom_low", "right", "right_close", "right_gap"])
 def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     d, truth, g = cut_page
     if edge == "bottom":  # through line 4's second dot row
         img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 2), "y_px"].median()))]
+    elif edge == "bottom_low":
+        img = g[:int(round(truth.loc[(truth["line"] == 3) & (truth["dot"] == 1), "y_px"].median() + 3.2 * S_PX))]
+    elif edge == "right_gap":
+        img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() - 0.5 * S_PX)]
     else:  # through cell 14's second column (its first 3.2 mm inside), or 1.25 mm past its first (main: PASS, unsaid)
         img = g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + (3.2 if edge == "right" else 1.25) * S_PX)]
     path = d / f"cut_{edge}.png"
@@ -117,7 +124,9 @@ def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
     if edge.startswith("right"):
         # every line said is cut, and most of the cut ones are said (on main: none, no warning)
-        assert set(cut["lines"]) <= set(runs) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
+        # (a line whose cell at the edge is a space, its text on beyond it, is said when the lines end together there)
+        on_beyond = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()]
+        assert set(cut["lines"]) <= set(on_beyond) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
         assert not cut["after"] and not cut["before"]
     else:  # line 4 is read in part (its top row: it runs on beyond the edge) or not at all (the line after the last)
         assert (cut["lines"] == [4] and read[-1] == 4) or (cut["after"] and not cut["lines"] and read[-1] == 3)
@@ -129,3 +138,31 @@ def test_a_whole_page_is_not_said_cut(cut_page):
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(d / "page.png")
     assert "edge_cut" not in res.summary["detection"]
     assert not any("image's edge" in x for x in res.summary["warnings"]) and _edge_lines(res.summary) == ""
+
+
+@pytest.fixture(scope="module")
+def wide_page(tmp_path_factory):
+    d = tmp_path_factory.mktemp("wide")
+    line = "ABCDEFGHIJ" * 5
+    S.render_scanner_sheet(d, "wide", S.SheetSpec(pages_text="\n".join([line[i:i + 40] for i in range(8)]) + "\n"),
+                           dpi=DPI)
+    return d, cv2.imread(str(d / "wide.png"), 0)
+
+
+# session 21's new user: a page of 8 lines of 40 cells, wider than the bed, cut at 144 mm (in the gap before a cell on
+# every line: 435 of 800 dots read) and below its 5th line's top row (55 mm: one dot of line 5 read): both PASSed unsaid
+@pytest.mark.parametrize("cut", ["right_144", "bottom_55"])
+def test_a_page_wider_than_the_bed_is_said_cut(wide_page, cut):
+    d, g = wide_page
+    mm = int(cut.split("_")[1])
+    img = g[:, :int(mm / 25.4 * DPI)] if cut.startswith("right") else g[:int(mm / 25.4 * DPI)]
+    path = d / f"{cut}.png"
+    cv2.imwrite(str(path), img)
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    said = res.summary["detection"]["edge_cut"]["recto"]
+    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    if cut.startswith("right"):  # every line runs on beyond the side
+        assert said["lines"] == list(range(1, 9)) and read == list(range(1, 9))
+    else:  # line 5, read in part, runs on beyond the bottom
+        assert said["lines"] == [read[-1]] or said["after"]
+    assert "text runs beyond the image's edge" in _edge_lines(res.summary)
