@@ -189,15 +189,21 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         # a clipped dot whose circle failed (or left its seed) is measured from its centre where enough
         # rays see its edge (a dot much larger than its sheet's, in the hot spot: else no diameter at all)
         enough = ok.sum(1) >= CLIP_MIN_SEEN_RAYS
-        smaller = here & ((again < radii) | (~np.isfinite(radii) & enough))  # (NaN again: the circle's kept)
-        radii[smaller] = again[smaller]
+        # a pit's lit facet is its far wall, inside its outline: clipped on nearly white paper, its step to the
+        # paper is lost and its circle takes the facet's inner side (against the pit's shaded floor) for the
+        # edge: clipping fails inwards there (-0.4 mm in diameter on capture_random seed 261's hot spot)
+        pits = len(kinds) > 1 and j == 1
+        fails = (again > radii) if pits else (again < radii)
+        chosen = here & (fails | (~np.isfinite(radii) & enough))  # (NaN again: the circle's kept)
+        radii[chosen] = again[chosen]
         if info is not None:
-            info["remeasured"] += int(smaller.sum())
+            info["remeasured"] += int(chosen.sum())
         fin = here & np.isfinite(radii)
         if fin.sum() >= CLIP_MIN_CLIPPED:
             offset = float(np.median(radii[fin]) - np.median(radii[ref]))
             name = "bumps" if j == 0 else "pits"
-            if 0.0 <= 2 * offset / px_per_mm <= CLIP_OFFSET_MAX_MM:  # what clipping can do: outwards, small
+            # what clipping can do: outwards, small (for pits: what keeping the larger of two readings takes)
+            if 0.0 <= 2 * offset / px_per_mm <= CLIP_OFFSET_MAX_MM:
                 radii[here] -= offset
                 if info is not None:
                     info["offset_mm"][name] = round(2 * offset / px_per_mm, 4)
