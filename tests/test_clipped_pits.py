@@ -13,7 +13,7 @@ def test_clipped_pits_under_a_low_light_are_not_read_small():
     wall, inside its outline; clipped on nearly white paper its step to the paper is lost and the base circle
     took the facet's inner side for the edge, so clipping read those pits small (main: 4 clean pits 1.16-1.23 mm,
     true 1.45, reported as dot_diameter violations; the worst -0.29 mm), where a bump's clipping reads outwards.
-    Now a clipped pit keeps the larger of its circle and its radius from the rays that see the edge: the clipped
+    Now a clipped pit's radius is the one from the rays that see its edge (each direction's bias taken off): the clipped
     pits' median reads as the others' (main: 0.018 mm smaller, kept as theirs; now within clipping's offset, taken
     off) and 3 of the 4 false violations are gone. Left: one pit (line 5, cell 11, dot 4: 1.23 mm) whose facet
     clips on paper darker than the blinded rays' 10 % (benchmarks/README.md, session 22)."""

@@ -191,9 +191,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         enough = ok.sum(1) >= CLIP_MIN_SEEN_RAYS
         # a pit's lit facet is its far wall, inside its outline: clipped on nearly white paper, its step to the
         # paper is lost and its circle takes the facet's inner side (against the pit's shaded floor) for the
-        # edge: clipping fails inwards there (-0.4 mm in diameter on capture_random seed 261's hot spot)
+        # edge: clipping fails inwards there (-0.4 mm in diameter on capture_random seed 261's hot spot), and a
+        # pit's radius is the one from the rays that see its edge (of two readings the larger would lean outwards)
         pits = len(kinds) > 1 and j == 1
-        fails = (again > radii) if pits else (again < radii)
+        fails = (np.isfinite(again) & enough) if pits else (again < radii)
         chosen = here & (fails | (~np.isfinite(radii) & enough))  # (NaN again: the circle's kept)
         radii[chosen] = again[chosen]
         if info is not None:
