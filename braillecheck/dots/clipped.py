@@ -17,7 +17,9 @@ For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_
   circle's the smaller is kept (this one alone where the circle failed, from CLIP_MIN_SEEN_RAYS
   rays): clipping fails outwards (the blinded side's edge drifts into the noise of the bright
   paper, and the circle follows it: +0.46 mm on one rendered dot), and either estimate can fail
-  alone;
+  alone. A pit's lit facet is its far wall, inside its outline: where it clips, the circle takes the
+  facet's inner side for the edge and fails inwards (-0.4 mm under a 19 deg light), so a clipped
+  pit's radius is this one wherever CLIP_MIN_SEEN_RAYS rays see its edge;
 * the clipped dots' radii are then shifted by their median's difference from the dots that are
   not clipped: that takes off the clipped highlight's outward reading (+0.02 mm on the rendered
   hot spot) and what keeping the smaller of two estimates takes. Only a difference clipping can
