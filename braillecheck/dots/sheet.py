@@ -41,6 +41,16 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
+#: a light's fall-off is a ramp, not a step: in a camera view a pixel whose log brightness changes under twice
+#: EDGE_PER_MM per mm and no faster than RAMP_STEP_RATIO times its mean change over RAMP_MM either side along the
+#: change is no edge (:func:`_ramp`). A window's light falling off linearly 4:1 across the sheet changes the log
+#: brightness by 3 times as fast at its dim end as at its bright end (0.021 per mm on a 140 mm sheet, over the
+#: hysteresis' 0.0175): there it joined the paper's edge and the dim quarter of the sheet was not searched (a sweep:
+#: 44 of 362 dots lost, PASS). A ramp's ratio is 1 (1.0-1.5 measured on that fall-off), a kink from a clipped glare's
+#: plateau to its slope 2; a step smoothed as here (5 mm median, 1 mm Gaussian) about 8 (4 and more measured on the
+#: paper's edges)
+RAMP_MM = 10.0
+RAMP_STEP_RATIO = 2.5
 #: where no sheet is found and this share of the view is edge, this share of it gentle (under twice EDGE_PER_MM), the
 #: view's brightness undulates (a cockled sheet's shading) and it is said (:func:`_undulating_clause`)
 UNDULATING_SHARE = 0.5
@@ -475,6 +485,22 @@ def _hysteresis(grad: np.ndarray, strong_per_mm: float) -> np.ndarray:
     return cv2.dilate(strong[lab_w].astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
 
 
+def _ramp(smooth: np.ndarray, gx: np.ndarray, gy: np.ndarray, grad: np.ndarray, px_per_mm: float) -> np.ndarray:
+    """The pixels of `smooth` (log brightness, `px_per_mm`) on a ramp of the light, not a step (:data:`RAMP_MM`):
+    `grad` (its change per mm, `gx`, `gy` its components) under twice EDGE_PER_MM and under RAMP_STEP_RATIO times
+    the mean change between the points RAMP_MM either side along (gx, gy)."""
+    gentle = grad < 2 * EDGE_PER_MM
+    if not gentle.any():
+        return gentle
+    d = RAMP_MM * px_per_mm
+    ux = (gx / np.maximum(grad, 1e-9)).astype(np.float32) * d
+    uy = (gy / np.maximum(grad, 1e-9)).astype(np.float32) * d
+    yy, xx = np.mgrid[0:smooth.shape[0], 0:smooth.shape[1]].astype(np.float32)
+    ahead = cv2.remap(smooth, xx + ux, yy + uy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    behind = cv2.remap(smooth, xx - ux, yy - uy, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return gentle & (grad < RAMP_STEP_RATIO * np.abs(ahead - behind) / (2 * RAMP_MM))
+
+
 def _smoothed_chroma(colour: np.ndarray, size: tuple, nearest, k: int) -> np.ndarray:
     """The log colour ratios red / green and blue / green (2, h, w) of `colour` (BGR, any scale) on the
     finder's grid of `size` (w, h), pixels without data filled from `nearest`, median-filtered over `k` px
@@ -625,7 +651,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         # hysteresis: the weaker stretches of an edge (the paper's shadowed side, a light table under a
         # hot spot) are edge where they join a strong one; the edges are thickened by a pixel over
         # what gaps remain (the band they take from the sheet is grown back below)
-        edge = _hysteresis(grad, EDGE_PER_MM)
+        edge = _hysteresis(np.where(_ramp(smooth, gx, gy, grad, work_px_per_mm), 0, grad), EDGE_PER_MM)
     # the image data's own border is an edge too (a rectified camera view is not a rectangle)
     inside = cv2.erode(small_valid.astype(np.uint8), np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE) > 0
     free = inside & ~edge
