@@ -776,12 +776,13 @@ class Inspector:
                 f"measurements.csv){advice}")
         if low_found is not None and len(low_found):  # weak dots read: low_dot rows where the profile has a minimum
             from .check import decide
-            from .worn import low_dot_rows
+            from .worn import low_dot_rows, withhold_clipped
 
             rows = low_dot_rows(low_found, self.profile)
             if len(rows):
                 rows["uncertainty_mm"] = np.nan
                 rows["status"] = decide(rows)
+                rows = withhold_clipped(rows, low_found)
                 if self.side == "both":
                     rows.insert(0, "side", low_found["side"].to_numpy())
                 measurements = pd.concat([measurements, rows], ignore_index=True)
@@ -1364,6 +1365,10 @@ def heavy_print_refusal(info: dict) -> str | None:
         said["heavy_not_refused"] = (f"the light is {elevation:.0f} deg above the paper: the dots' own shadows are "
                                      "dark without a highlight beside them too")
         return None
+    if said.get("unlit_beside_white_share"):  # (a clipped glare's, dots.detect._said_print)
+        from .dots.detect import GLARE_REFUSAL
+
+        return GLARE_REFUSAL.format(unlit=100 * said["unlit_share"], share=100 * said["unlit_beside_white_share"])
     return (f"printed ink under or beside the braille {100 * said['ink_contrast']:.0f} % darker than the paper, "
             f"where the dots' highlights are {100 * said['highlight_contrast']:.0f} % brighter "
             f"({100 * said['unlit_share']:.1f} % of the sheet dark without a dot's highlight beside it; see "

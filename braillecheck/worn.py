@@ -234,11 +234,14 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
 
 def recovered(dots: pd.DataFrame, worn: dict, px_per_mm: float) -> pd.DataFrame:
     """Of the second pass's `dots`, the placed ones that are the weak dots `worn` read: dot_id, side, line, cell,
-    dot and strength (the first pass's amplitude)."""
+    dot, strength (the first pass's amplitude) and clipped (its highlight clips at the sensor's white on paper near
+    it, ``clipped_share``, :mod:`braillecheck.dots.clipped`: its shading is cut there, its strength no relief)."""
     from scipy.spatial import cKDTree
 
+    from .dots.clipped import CLIPPED_SHARE_MIN
+
     w = pd.DataFrame(worn["dots"])
-    cols = ["dot_id", "side", "line", "cell", "dot", "strength"]
+    cols = ["dot_id", "side", "line", "cell", "dot", "strength", "clipped"]
     if not len(w):
         return pd.DataFrame(columns=cols)
     rows = []
@@ -252,7 +255,7 @@ def recovered(dots: pd.DataFrame, worn: dict, px_per_mm: float) -> pd.DataFrame:
             if dd <= SITE_REACH_MM * px_per_mm:
                 r = d.iloc[jj]
                 rows.append((int(r["dot_id"]), side, int(r["line"]), int(r["cell"]), int(r["dot"]),
-                             float(ws["strength"].iloc[k])))
+                             float(ws["strength"].iloc[k]), bool(r.get("clipped_share", 0.0) >= CLIPPED_SHARE_MIN)))
     return pd.DataFrame(rows, columns=cols).drop_duplicates("dot_id")
 
 
@@ -273,9 +276,28 @@ def low_dot_rows(found: pd.DataFrame, profile) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+def withhold_clipped(rows: pd.DataFrame, found: pd.DataFrame) -> pd.DataFrame:
+    """`rows` (:func:`low_dot_rows`, decided) of the weak dots whose highlight clips (`found`'s ``clipped``): status
+    ``withheld``, ok NA. On paper at the sensor's white (a lamp's hot spot, over-exposure) a dot's lit half is cut
+    at white and only its shadow is left: its strength against the sheet's typical dot is no reading of its height
+    (a sweep: a hot spot 0.7 x the paper's white made 40 of 362 nominal dots weak, read 0.17-0.20 mm high: FAIL)."""
+    if not len(rows) or "clipped" not in found.columns or not found["clipped"].any():
+        return rows
+    held = rows["id_a"].isin(set(found.loc[found["clipped"].astype(bool), "dot_id"].tolist())).to_numpy()
+    if not held.any():
+        return rows
+    m = rows.copy()
+    m.loc[held, "status"] = "withheld"
+    m["ok"] = m["ok"].astype("boolean")
+    m.loc[held, "ok"] = pd.NA
+    return m
+
+
 def warning(found: pd.DataFrame, worn: dict, profile, side_label: bool = False) -> str:
     """What the weak dots read are, where, and what to do: one sentence per sheet."""
     n = len(found)
+    clipped = found["clipped"].astype(bool) if "clipped" in found.columns else pd.Series(False, index=found.index)
+    n_clip = int(clipped.sum())
     nom = profile.dot_height_mm.nominal if getattr(profile, "dot_height_mm", None) is not None else None
     by_dot = found["dot"].value_counts()
     top, top_n = int(by_dot.index[0]), int(by_dot.iloc[0])
@@ -286,10 +308,23 @@ def warning(found: pd.DataFrame, worn: dict, profile, side_label: bool = False) 
         where += " (" + ", ".join(f"line {r.line + 1} cell {r.cell + 1} dot {r.dot}" for r in found.itertuples()) + ")"
     relief = (f"; if the sheet's dots are the nominal {nom:.2f} mm, these are about {lo * nom:.2f}-{hi * nom:.2f} mm "
               "high" if nom is not None else "")
-    return (f"{n} weak dot{'s' if n > 1 else ''} on the lattice's empty sites, under min_strength "
+    head = (f"{n} weak dot{'s' if n > 1 else ''} on the lattice's empty sites, under min_strength "
             f"{worn['min_strength']:g} but {MIN_SIGMA:g}+ noise sigmas out, read as dots: {where}, "
-            f"{lo:.2f}-{hi:.2f} of the sheet's typical dot's shading{relief}: low dots (a worn or broken embosser "
-            "pin?); measure their height with --lights (see detection.weak_sites)")
+            f"{lo:.2f}-{hi:.2f} of the sheet's typical dot's shading")
+    glare = (f"{'all' if n_clip == n else f'{n_clip} of them'} with {'their' if n_clip > 1 else 'its'} highlight"
+             f"{'s' if n_clip > 1 else ''} clipped at the sensor's white (a hot spot or over-exposure: the paper "
+             "there is at white, the shading cut), so that strength is no reading of their height: their low_dot "
+             "rows withheld, not violations; lower the exposure or move the lamp so that its reflection leaves the "
+             "sheet (a diffuser), and photograph it again, or measure their height with --lights")
+    if n_clip == n:
+        return f"{head}: {glare} (see detection.weak_sites)"
+    rest = found[~clipped.to_numpy()]
+    lo, hi = float(rest["strength"].min()), float(rest["strength"].max())
+    relief = (f"; if the sheet's dots are the nominal {nom:.2f} mm, these are about {lo * nom:.2f}-{hi * nom:.2f} mm "
+              "high" if nom is not None else "")
+    return (f"{head}{relief}" + (" (of those not clipped)" if n_clip else "") + ": low dots (a worn or broken "
+            "embosser pin?); measure their height with --lights (see detection.weak_sites)"
+            + (f"; {glare}" if n_clip else ""))
 
 
 def unread_warning(worn: dict) -> str | None:

@@ -159,7 +159,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
             f"crease {'were' if n_off > 1 else 'was'} not taken for braille (see detection.not_braille)")
         dots = dots[~(on_row | on_line)]
     dots = _said_print(dots, info, contrast, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm, settings,
-                       frame_sigma)
+                       frame_sigma, rect=rect, factor=factor)
     weak = info.pop("_weak", None)  # (never in the summary: arrays)
     if keep is not None and weak is not None and info.get("detector") == "matched":
         keep["weak"] = weak
@@ -183,6 +183,25 @@ HEAVY_PRINT_CONTRAST = 0.4
 HEAVY_PRINT_SHARE_OF_LIT = 1.1
 
 
+#: the dark without a dot's highlight beside it is a clipped glare's, not print's, where at least this share of it has
+#: paper at the sensor's white within the highlight's reach (:func:`_said_print`): a dot's highlight there is no
+#: brighter than the paper and only its shadow is seen (a sweep: an interpoint sheet under a hot spot 0.7 x the paper's
+#: white was refused as printed ink 37 % darker than the paper)
+GLARE_UNLIT_SHARE = 0.5
+#: what is said of it (the pipeline refuses a heavy one with :data:`GLARE_REFUSAL`)
+GLARE_SAID = ("dark marks without a dot's highlight beside them ({unlit:.1f} % of the sheet, {share:.1f} % beside "
+              "paper at the sensor's white): the dots' highlights lost in a clipped glare (a lamp's hot spot or "
+              "over-exposure), only their shadows seen, not print; dots there may be missed or their side misread: "
+              "move the lamp so its reflection leaves the sheet (or light it through a diffuser) or lower the "
+              "exposure, and photograph it again (see detection.print)")
+GLARE_REFUSAL = ("the dots' highlights are lost in a clipped glare over {unlit:.1f} % of the sheet (dark without a "
+                 "highlight beside it, {share:.1f} % beside paper at the sensor's white: a lamp's hot spot or "
+                 "over-exposure, not print; see detection.print): only the dots' shadows are seen there, so missing "
+                 "dots, their side and false violations cannot be told apart: not inspected. Move the lamp so its "
+                 "reflection leaves the sheet (or light it through a diffuser) or lower the exposure, and photograph "
+                 "it again")
+
+
 def _lines_and_sigma(contrast, sheet, contrast_px_per_mm: float):
     """:func:`~braillecheck.dots.not_braille.straight_lines` of the detection copy, and the contrast's noise on its
     sheet it thresholds at (:func:`~braillecheck.dots.not_braille.sheet_sigma`, for :func:`_said_print`)."""
@@ -191,17 +210,30 @@ def _lines_and_sigma(contrast, sheet, contrast_px_per_mm: float):
 
 
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
-                settings, frame_sigma: float | None = None) -> pd.DataFrame:
+                settings, frame_sigma: float | None = None, rect: np.ndarray | None = None,
+                factor: float = 1.0) -> pd.DataFrame:
     """Printed ink on the sheet (a carton's text and rules, :func:`~braillecheck.dots.not_braille.dark_off_dots`):
     said in `info` (``print``) and warned about with what to try; the dots whose base edge it crosses get
     ``print_edge`` True (their diameters are then not a verdict: the pipeline withholds their violations; the
-    column only where print is said). Returns `dots`."""
+    column only where print is said). `rect` (the rectified image, 1.0 the sensor's white) and `factor` (the frame
+    copy's reduction): where dark marks without a highlight beside them are found, they are sought again with the
+    pixels at the sensor's white counted as highlights (:func:`~braillecheck.dots.not_braille.dark_unlit`'s
+    `white`: a clipped glare hides the dots' highlights). Returns `dots`."""
     share = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
                           settings.nominal_diameter_mm / 2, frame_sigma)
     light = info.get("light_vector")
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
                                  settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma)
+    beside_white = 0.0
+    if unlit >= UNLIT_SHARE and rect is not None:
+        from .clipped import CLIP_WHITE_TOL
+
+        white = shrink((np.asarray(rect) >= 1 - CLIP_WHITE_TOL).astype(np.float32), factor) > 0
+        if white.shape == frame_contrast.shape and white.any():
+            beside_white = unlit - dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
+                                              settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma,
+                                              white=white)[0]
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
@@ -211,9 +243,15 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     info["print"] = {"dark_share": round(share, 4), "unlit_share": round(unlit, 4), "ink_contrast": round(-ink, 3),
                      "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()),
                      "kept_beside_lines": int(kept)}
+    glare = beside_white >= GLARE_UNLIT_SHARE * unlit > 0
+    if glare:  # the dark without a highlight is beside paper at the sensor's white: a hot spot's, not ink's
+        info["print"]["unlit_beside_white_share"] = round(beside_white, 4)
     heavy = unlit >= UNLIT_SHARE and (-ink >= HEAVY_PRINT_CONTRAST or -ink >= HEAVY_PRINT_SHARE_OF_LIT * lit)
     if heavy:  # refused by the pipeline (once the dots' own shadows are ruled out: Inspector.inspect)
         info["print"]["heavy"] = True
+    if glare:
+        info.setdefault("warnings", []).append(GLARE_SAID.format(share=100 * beside_white, unlit=100 * unlit))
+        return dots
     info.setdefault("warnings", []).append(
         f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: "
         f"{100 * max(share, unlit):.1f} % of it is dark away from the dots or without a dot's highlight beside it"

@@ -314,14 +314,17 @@ UNLIT_PERCENTILE = 10.0
 
 def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float, light_unit,
                radius_mm: float, dots=None, px_per_mm: float | None = None,
-               sigma: float | None = None) -> tuple[float, float, float]:
+               sigma: float | None = None, white: np.ndarray | None = None) -> tuple[float, float, float]:
     """Printed ink told by what a dot has and ink has not, a highlight: the share of the sheet (`sheet`, at
     `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) with no bright pixel (the same sigma) within
     radius_mm + PRINT_REACH_MM along the light's axis (`light_unit`, either way), the contrast of those
     pixels (:data:`UNLIT_PERCENTILE`; 0 where there are none), and the bright pixels' (the dots' highlights: their
     100 - UNLIT_PERCENTILE percentile). Needs no detection: false detections on the
     strokes do not hide the print from it (as they do from :func:`dark_off_dots`). `sigma`: :func:`sheet_sigma` of
-    `contrast` and `sheet`, if already computed.
+    `contrast` and `sheet`, if already computed. `white`: where the image is at the sensor's white (same grid): a
+    dot's highlight on paper clipped there is no brighter than the paper (a lamp's hot spot, over-exposure) and only
+    its shadow is seen, so a clipped pixel counts as a highlight (a sweep: an interpoint sheet under a hot spot 0.7 x
+    the paper's white was refused as printed ink 37 % darker, the pits' and the bumps' shadows in the glare).
 
     The highlights' spread, the detections' own shading and the marks' extents are worked out in the dark pixels'
     bounding box (the highlights within the spread's reach of it): the same pixels as on the whole frame."""
@@ -333,7 +336,8 @@ def dark_unlit(contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: floa
     if sigma is None:
         sigma = sheet_sigma(contrast, sheet)
     dark = (contrast < -LINE_SIGMA * sigma) & sheet
-    bright = (contrast > LINE_SIGMA * sigma).view(np.uint8)
+    bright = contrast > LINE_SIGMA * sigma
+    bright = (bright | white if white is not None else bright).view(np.uint8)
     n = max(1, int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm)))
     # the dark pixels' box, and it grown by the highlights' spread (every highlight that reaches a dark pixel)
     box = _box(dark.view(np.uint8), n)
