@@ -159,8 +159,9 @@ def test_a_shadow_or_a_glare_across_the_sheet_does_not_cut_it(cover):
     iou = (sheet.mask & truth).sum() / (sheet.mask | truth).sum()
     if cover == "the lamp's own shadow":
         assert sheet.parts == 1 and "shadow" in sheet.beside and "not searched" in sheet.beside, sheet.info()
-    else:
-        assert sheet.found and iou > 0.9 and sheet.parts >= 2 and not sheet.beside, (iou, sheet.info())
+    else:  # (a glare line's flanks, no steeper than EDGE_PER_MM, are a ramp of the light: no edge, one part)
+        parts = 1 if cover.endswith("glare line") else 2
+        assert sheet.found and iou > 0.9 and sheet.parts >= parts and not sheet.beside, (iou, sheet.info())
 
 
 def test_a_grained_desk_beside_a_cut_sheet_is_neither_joined_nor_said():

@@ -34,7 +34,7 @@ def test_ramp_is_no_edge_step_is():
         gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * px_per_mm
         gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * px_per_mm
         grad = np.hypot(gx, gy)
-        on = grad[30] > SH.EDGE_PER_MM * SH.WEAK_EDGE_SHARE
+        on = (grad[30] > SH.EDGE_PER_MM * SH.WEAK_EDGE_SHARE) & (grad[30] < SH.EDGE_PER_MM)
         assert on.any()  # (steep enough to be a weak edge)
         flat = SH._ramp(smooth, gx, gy, grad, px_per_mm)[30][on]
         assert flat.all() if want_ramp else not flat.any()

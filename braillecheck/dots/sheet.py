@@ -41,9 +41,10 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
-#: a light's fall-off is a ramp, not a step: in a camera view a pixel whose log brightness changes under twice
-#: EDGE_PER_MM per mm and no faster than RAMP_STEP_RATIO times its mean change over RAMP_MM either side along the
-#: change is no edge (:func:`_ramp`). A window's light falling off linearly 4:1 across the sheet changes the log
+#: a light's fall-off is a ramp, not a step: in a camera view a pixel whose log brightness changes under EDGE_PER_MM
+#: per mm (a weak edge's, which the hysteresis joins to a strong one) and no faster than RAMP_STEP_RATIO times its
+#: mean change over RAMP_MM either side along the change is no edge (:func:`_ramp`; a shadow's or a glare's edge
+#: across the sheet is steeper than EDGE_PER_MM at its core and stays one: the paper beyond it is joined or said). A window's light falling off linearly 4:1 across the sheet changes the log
 #: brightness by 3 times as fast at its dim end as at its bright end (0.021 per mm on a 140 mm sheet, over the
 #: hysteresis' 0.0175): there it joined the paper's edge and the dim quarter of the sheet was not searched (a sweep:
 #: 44 of 362 dots lost, PASS). A ramp's ratio is 1 (1.0-1.5 measured on that fall-off), a kink from a clipped glare's
@@ -487,9 +488,9 @@ def _hysteresis(grad: np.ndarray, strong_per_mm: float) -> np.ndarray:
 
 def _ramp(smooth: np.ndarray, gx: np.ndarray, gy: np.ndarray, grad: np.ndarray, px_per_mm: float) -> np.ndarray:
     """The pixels of `smooth` (log brightness, `px_per_mm`) on a ramp of the light, not a step (:data:`RAMP_MM`):
-    `grad` (its change per mm, `gx`, `gy` its components) under twice EDGE_PER_MM and under RAMP_STEP_RATIO times
-    the mean change between the points RAMP_MM either side along (gx, gy)."""
-    gentle = grad < 2 * EDGE_PER_MM
+    `grad` (its change per mm, `gx`, `gy` its components) under EDGE_PER_MM and under RAMP_STEP_RATIO times the
+    mean change between the points RAMP_MM either side along (gx, gy)."""
+    gentle = grad < EDGE_PER_MM
     if not gentle.any():
         return gentle
     d = RAMP_MM * px_per_mm
