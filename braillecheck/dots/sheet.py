@@ -8,7 +8,8 @@ however much of the view it fills, under uneven light (a gradient, vignetting, a
 2. the paper's edge is where that log brightness changes faster than :data:`EDGE_PER_MM` per mm
    (uneven light changes it by well under a tenth of that: a 2:1 gradient across a 110 mm sheet
    is 0.006 per mm, and the table's texture is smoothed away);
-   (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`);
+   (with hysteresis in a camera view: weaker stretches joined to a strong one, :data:`WEAK_EDGE_SHARE`, but not
+   a ramp of the light, :data:`RAMP_MM`: a window's 4:1 fall-off changes it by 0.021 per mm at its dim end);
 3. the regions between the edges are labelled; of those of at least :data:`MIN_PLAIN_SHEET_MM2` (or
    :data:`MIN_SHEET_MM2`, a label of a few cells, where sheet-shaped and with dots on it), the
    sheet is chosen by its shape first (convex: :data:`SHEET_SOLIDITY`), then by its detail (the
@@ -41,15 +42,15 @@ SMOOTH_MM = 5.0
 EDGE_PER_MM = 0.035
 #: an edge runs on where the change is at least this share of EDGE_PER_MM (hysteresis)
 WEAK_EDGE_SHARE = 0.5
-#: a light's fall-off is a ramp, not a step: in a camera view a pixel whose log brightness changes under EDGE_PER_MM
-#: per mm (a weak edge's, which the hysteresis joins to a strong one) and no faster than RAMP_STEP_RATIO times its
-#: mean change over RAMP_MM either side along the change is no edge (:func:`_ramp`; a shadow's or a glare's edge
-#: across the sheet is steeper than EDGE_PER_MM at its core and stays one: the paper beyond it is joined or said). A window's light falling off linearly 4:1 across the sheet changes the log
-#: brightness by 3 times as fast at its dim end as at its bright end (0.021 per mm on a 140 mm sheet, over the
-#: hysteresis' 0.0175): there it joined the paper's edge and the dim quarter of the sheet was not searched (a sweep:
-#: 44 of 362 dots lost, PASS). A ramp's ratio is 1 (1.0-1.5 measured on that fall-off), a kink from a clipped glare's
-#: plateau to its slope 2; a step smoothed as here (5 mm median, 1 mm Gaussian) about 8 (4 and more measured on the
-#: paper's edges)
+#: a light's fall-off is a ramp, not a step: in a camera view a pixel whose log brightness changes under EDGE_PER_MM per
+#: mm (a weak edge's, which the hysteresis joins to a strong one) and no faster than RAMP_STEP_RATIO times its mean
+#: change over RAMP_MM either side along the change is no edge (:func:`_ramp`; a shadow's or a glare's edge across the
+#: sheet is steeper than EDGE_PER_MM at its core and stays one: the paper beyond it is joined or said). A window's light
+#: falling off linearly 4:1 across the sheet changes the log brightness 3 times as fast at its dim end as at its bright
+#: end (0.021 per mm on a 140 mm sheet, over the hysteresis' 0.0175): there it joined the paper's edge and the dim
+#: quarter of the sheet was not searched (a sweep: 44 of 362 dots lost, PASS). A ramp's ratio is 1 (1.0-1.5 measured on
+#: that fall-off), a kink from a clipped glare's plateau to its slope 2; a step smoothed as here (5 mm median, 1 mm
+#: Gaussian) about 8 (4 and more measured on the paper's edges)
 RAMP_MM = 10.0
 RAMP_STEP_RATIO = 2.5
 #: where no sheet is found and this share of the view is edge, this share of it gentle (under twice EDGE_PER_MM), the
