@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .background import beside
+from .background import Background
 from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
@@ -486,15 +486,12 @@ class Inspector:
         # the print named beside; review 20)
         heavy = heavy_print_refusal(info)
         timings["dots_s"] = time.perf_counter() - t
-        # every dot's centre noise from the image itself (the measuring system's, not the printer's): beside the
-        # lattice's fit, joined below; in a process of its own where it can (its per-dot numpy holds the
-        # interpreter's lock: in a thread it and the lattice take turns), so the diameters' thread is ended first
+        # every dot's centre noise from the image itself (the measuring system's, not the printer's): in a
+        # second thread while the lattice is fitted (numpy and OpenCV beside Python), joined below
         noise_info: dict = {}
-        if diameters is not None:
-            diameters.wait()
-        noise_job = beside(_centre_noise_after, diameters, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
-                           self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
-                           detection_copy=(kept["small_contrast"], kept["small_sheet"]), filled=(noise_info,))
+        noise_job = Background(_centre_noise_after, diameters, rect, valid & sheet, found.copy(), rectifier.px_per_mm,
+                               self.dot_settings.nominal_diameter_mm, noise_info, info.get("light_vector"),
+                               detection_copy=(kept["small_contrast"], kept["small_sheet"]))
         unrolled_sides: set = set()  # the curled sides whose later diameters are scaled to the surface below
         n_detected = found.shape[1]  # (the noise's columns go after the detector's, as if joined here)
         found["_found_row"] = np.arange(len(found))

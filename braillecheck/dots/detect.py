@@ -366,7 +366,6 @@ class LaterDiameters:
         self._warnings_at = len(info.get("warnings", []))
         self._lock = threading.Lock()
         self._done = None
-        self._job = None  # (the thread begin started)
         self.rows = None  # each detection's row of the refined dots (>= n_refined: not refined); set by detect_dots
 
     def begin(self) -> None:
@@ -375,14 +374,7 @@ class LaterDiameters:
         what is not braille, the print, the light's elevation) instead of first in the centre noise's thread,
         which the lattice's fit then waited for (benchmarks/README.md, "Session 20, a DSBI page")."""
         if self._done is None:
-            self._job = Background(self.measure)
-
-    def wait(self) -> None:
-        """Measure the radii if not yet done, and wait for the thread :meth:`begin` started to end (no thread of
-        the inspection is then left running: the centre noise may be forked, braillecheck.background.beside)."""
-        self.measure()
-        if self._job is not None:
-            self._job.result()
+            Background(self.measure)
 
     def measure(self):
         """Measure the radii (once; a second call, from any thread, waits for the first and returns its result):
