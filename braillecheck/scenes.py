@@ -110,7 +110,6 @@ class Condition:
     print_place: str = "under"  # under: across the braille lines (embossed over); beside: between them
     print_lines: int = 0  # braille lines with print (0: all)
     print_colour: str = "black"  # synth.PRINT_COLOURS
-    paper: str = "plain"  # paper that is not plain white (synth.PAPER_KINDS: recycled paper's flecks, ruled, squared)
     curl_radius_mm: float | None = None  # the sheet bent on a cylinder (axis along the page's y)
     cockle_mm: float = 0.0  # cockled paper: the flat sheet's height h = A sin(2 pi x / L + p) sin(2 pi y / L + q), A mm
     cockle_period_mm: float = 30.0  # ... its period L (mm); the phases p, q from the seed (their own generator)
@@ -570,10 +569,6 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     albedo = tint * S._sample_texture(S._paper_texture(ext, rng, amp=cond.texture), Xs, Ys)
     if cond.fibres:
         albedo = albedo * S._sample_texture(_fibres(ext, rng, cond.fibres), Xs, Ys)
-    if cond.paper != "plain":  # the paper's flecks from their own generator: the rest of the scene as without
-        marks = S.paper_layer(cond.paper, ext, np.random.default_rng([seed, 21]))
-        if marks is not None:
-            albedo = albedo * np.where(on_paper, S._sample_texture(marks, Xs, Ys), 1.0)
     print_rgb = None
     if cond.print_contrast > 0:  # the print's letters from their own generator: the rest of the scene as without
         layer = S.print_layer(dots, np.random.default_rng([seed, 19]), cond.print_size_mm, cond.print_place,

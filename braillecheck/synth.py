@@ -434,7 +434,6 @@ class SheetSpec:
     print_size_mm: float = 3.0  # the print's cap height
     print_place: str = "under"  # under: across the braille lines; beside: between them
     print_lines: int = 0  # braille lines with print (0: all)
-    paper: str = "plain"  # paper that is not plain white (:data:`PAPER_KINDS`, :func:`parse_paper`): flecks, rules
 
 
 DEFECT_KINDS = {
@@ -489,8 +488,7 @@ LIGHT_DIRECTIONS = OPTION_LIGHT_DIRECTIONS  # the same sides as the inspection's
 
 def check_sheet(spec: SheetSpec) -> None:
     """Raise BrailleCheckError when the sheet cannot be laid out (a defect the text has no
-    place for, a paper not known), before anything is rendered or written."""
-    parse_paper(spec.paper)
+    place for), before anything is rendered or written."""
     sheet_dots(spec, np.random.default_rng(0))
 
 
@@ -715,88 +713,6 @@ def print_factor(cover: np.ndarray, contrast: float, colour: str = "black") -> n
     return 1 - cover[..., None] * (1 - ink)
 
 
-#: paper that is not plain white, as the parameters of :func:`paper_layer` (lengths in mm; contrasts: the share of
-#: the paper's reflectance a mark takes). recycled: dark flecks (the fibres' inclusions: 0.2-1.0 mm, 2 per cm^2, 20-50 %
-#: darker, session 20's sweep); ruled: writing lines every 8.5 mm, 0.3 mm wide, 25 % darker; squared: a 5 mm grid of
-#: 0.2 mm lines, 15 % darker. Any kind's parameters can be given: ``recycled:fleck_density_per_cm2=6``
-PAPER_KINDS = {
-    "plain": {},
-    "recycled": dict(fleck_density_per_cm2=2.0),
-    "ruled": dict(rule_pitch_mm=8.5, rule_width_mm=0.3, rule_contrast=0.25),
-    "squared": dict(rule_pitch_mm=5.0, rule_width_mm=0.2, rule_contrast=0.15, squared=1),
-}
-#: every parameter of a paper and its default (a kind sets some of them)
-PAPER_PARAMS = dict(fleck_density_per_cm2=0.0, fleck_min_mm=0.2, fleck_max_mm=1.0, fleck_contrast_min=0.2,
-                    fleck_contrast_max=0.5, rule_pitch_mm=0.0, rule_width_mm=0.3, rule_contrast=0.25, rule_phase_mm=3.0,
-                    squared=0)
-
-
-def parse_paper(spec: str) -> dict:
-    """'recycled' or 'recycled:fleck_density_per_cm2=6,fleck_contrast_max=0.3' -> every parameter of
-    :data:`PAPER_PARAMS` (the kind's, then those given)."""
-    kind, _, rest = str(spec).partition(":")
-    kind = kind.strip()
-    if kind not in PAPER_KINDS:
-        raise BrailleCheckError(f"unknown paper '{kind}' (known: {', '.join(PAPER_KINDS)})")
-    params = {**PAPER_PARAMS, **PAPER_KINDS[kind]}
-    for item in filter(None, (t.strip() for t in rest.split(","))):
-        key, eq, value = item.partition("=")
-        if not eq or key not in PAPER_PARAMS:
-            raise BrailleCheckError(f"paper '{spec}': unknown parameter '{key}' (known: {', '.join(PAPER_PARAMS)})")
-        try:
-            params[key] = float(value)
-        except ValueError:
-            raise BrailleCheckError(f"paper '{spec}': {key}={value!r} is not a number") from None
-        if not np.isfinite(params[key]) or params[key] < 0:
-            raise BrailleCheckError(f"paper '{spec}': {key}={value!r} must be a finite number, 0 or more")
-    for lo, hi in (("fleck_min_mm", "fleck_max_mm"), ("fleck_contrast_min", "fleck_contrast_max")):
-        if params[lo] > params[hi]:
-            raise BrailleCheckError(f"paper '{spec}': {lo} {params[lo]:g} is over {hi} {params[hi]:g}")
-    if max(params["fleck_contrast_max"], params["rule_contrast"]) >= 1:
-        raise BrailleCheckError(f"paper '{spec}': a contrast is a share of the paper's reflectance, under 1")
-    return params
-
-
-def paper_layer(paper: str | dict, extent_mm, rng: np.random.Generator, res_mm: float = 0.05):
-    """The paper's marks as a factor on its albedo (1: bare paper) over the region `extent_mm` ((x0, y0), (x1, y1))
-    of the sheet frame, as (grid, origin, res) for :func:`_sample_texture`; None for plain paper. Flecks: ellipses
-    (long axis uniform in fleck_min_mm..fleck_max_mm, the short 0.4-1 of it, any angle, a darkening uniform in
-    fleck_contrast_min..max), fleck_density_per_cm2 of them, anywhere; rules: lines along the sheet's x every
-    rule_pitch_mm (from rule_phase_mm), rule_width_mm wide, and along y too where `squared`. Edges smoothed by
-    a Gaussian of 0.03 mm (the print's own sharpness)."""
-    import cv2
-
-    p = parse_paper(paper) if isinstance(paper, str) else paper
-    if not p["fleck_density_per_cm2"] > 0 and not p["rule_pitch_mm"] > 0:
-        return None
-    (x0, y0), (x1, y1) = extent_mm
-    nx, ny = int((x1 - x0) / res_mm) + 2, int((y1 - y0) / res_mm) + 2
-    grid = np.ones((ny, nx), np.float32)
-    if p["rule_pitch_mm"] > 0:
-        pitch, half = p["rule_pitch_mm"], p["rule_width_mm"] / 2
-
-        def on_rule(v):
-            d = np.abs((v - p["rule_phase_mm"] + pitch / 2) % pitch - pitch / 2)
-            return d < half
-
-        ys, xs = y0 + np.arange(ny) * res_mm, x0 + np.arange(nx) * res_mm
-        rule = on_rule(ys)[:, None] | (on_rule(xs)[None, :] if p["squared"] else np.zeros((1, nx), bool))
-        grid[rule] = 1 - p["rule_contrast"]
-    n = int(round(p["fleck_density_per_cm2"] * (x1 - x0) * (y1 - y0) / 100))
-    for _ in range(n):
-        x, y = rng.uniform(x0, x1), rng.uniform(y0, y1)
-        a = rng.uniform(p["fleck_min_mm"], p["fleck_max_mm"]) / 2
-        b = a * rng.uniform(0.4, 1.0)
-        c = rng.uniform(p["fleck_contrast_min"], p["fleck_contrast_max"])
-        ang = rng.uniform(0, 180)
-        sh = 4  # sub-pixel centre and axes (cv2's shift bits)
-        cv2.ellipse(grid, (int(round((x - x0) / res_mm * 16)), int(round((y - y0) / res_mm * 16))),
-                    (max(1, int(round(a / res_mm * 16))), max(1, int(round(b / res_mm * 16)))), ang, 0, 360,
-                    float(1 - c), -1, cv2.LINE_AA, sh)
-    grid = cv2.GaussianBlur(grid, (0, 0), 0.03 / res_mm)
-    return grid, (x0, y0), res_mm
-
-
 def _sample_texture(tex, X, Y):
     from scipy.ndimage import map_coordinates
 
@@ -923,8 +839,6 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
         albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
     if spec.print_contrast > 0:
         albedo = albedo * _print_on_plane(X, Y, spec, dots, rng)
-    if spec.paper != "plain":
-        albedo = albedo * _paper_on_plane(X, Y, spec, dots, rng)
     shade = np.ones_like(X)
     # the ink's factor (0.12 inside an ink dot, 1 elsewhere) only where a sheet has ink dots: elsewhere it is 1
     # at every sample, and x * 1.0 is x exactly (two passes over the ~17 M samples less per sheet, the same floats)
@@ -978,21 +892,6 @@ def _print_on_plane(X, Y, spec: SheetSpec, dots: list[dict], rng) -> np.ndarray:
     layer = print_layer(dots, np.random.default_rng(int(rng.integers(2**31))), spec.print_size_mm, spec.print_place,
                         spec.print_lines)
     return 1 - spec.print_contrast * _sample_texture(layer, Xs, Ys)
-
-
-def _paper_on_plane(X, Y, spec: SheetSpec, dots: list[dict], rng) -> np.ndarray:
-    """The paper's marks (:func:`paper_layer`) as a factor on its albedo at plane points (X, Y): laid out in the
-    sheet frame (as :func:`_print_on_plane`), its flecks from their own generator."""
-    import cv2
-
-    src = np.array([[d["plane_x_mm"], d["plane_y_mm"]] for d in dots], np.float64)
-    dst = np.array([[d["x_mm"], d["y_mm"]] for d in dots], np.float64)
-    M, _ = cv2.estimateAffinePartial2D(src, dst, method=cv2.LMEDS)
-    Xs = M[0, 0] * X + M[0, 1] * Y + M[0, 2]
-    Ys = M[1, 0] * X + M[1, 1] * Y + M[1, 2]
-    ext = ((float(Xs.min()) - 1, float(Ys.min()) - 1), (float(Xs.max()) + 1, float(Ys.max()) + 1))
-    layer = paper_layer(spec.paper, ext, np.random.default_rng(int(rng.integers(2**31))))
-    return 1.0 if layer is None else _sample_texture(layer, Xs, Ys)
 
 
 def render_sheet(camera: SynthCamera, rvec, tvec, spec: SheetSpec, dots_plane: list[dict], sensor: SensorModel,

@@ -21,7 +21,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
                 iterations: int = 3, shadow_dir=None, shadow_half_angle_deg: float = 55.0, widths: bool = False,
                 origin_px: tuple[int, int] = (0, 0), pits: np.ndarray | None = None,
                 signed: np.ndarray | None = None, px_per_mm: float | None = None, capped: np.ndarray | None = None,
-                lit_half_angle_deg: float | None = None, marks: bool = False):
+                lit_half_angle_deg: float | None = None):
     """Robust circle fit to the outer half-maximum edge of |contrast| around each centre.
 
     Parameters
@@ -49,9 +49,6 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     signed : numpy.ndarray, optional
         With `pits`: the signed contrast, blurred as `contrast_abs` and on its window (the pits' shadow
         negative, their lit wall positive).
-    marks : bool
-        With `px_per_mm`: the sheet has dark marks without a highlight (flecks: dots.matched's unlit marks); each
-        dot's rays on a mark touching it (:func:`mark_arcs`, the dot's own shape) leave its weighted fit.
     px_per_mm : float, optional
         The image's scale: with it each edge point is weighted by its inverse variance
         (:func:`edge_weights`); without, every ray alike.
@@ -87,7 +84,6 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     # samples within a quarter radius, set to 0
     ray_x, ray_y = rs[None, :] * np.cos(theta)[:, None], rs[None, :] * np.sin(theta)[:, None]
     inner = int(np.count_nonzero(rs < radius_px * 0.25))
-    on_mark = np.zeros((n, n_rays), bool)  # (marks: the rays found on a mark stay out in the later passes)
     for _ in range(iterations):
         profiles = sample_patches(contrast_abs, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
         profiles[:, :, :inner] = 0
@@ -110,13 +106,11 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         # median of the shifts is robust already: weighted, it follows the few strongest rays' blur)
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
-        fitted, rr, n_in = robust_circles(ex, ey, ok & ~on_mark)
+        fitted, rr, n_in = robust_circles(ex, ey, ok)
         if px_per_mm is not None:
             off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
             weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
-            if marks:
-                on_mark |= mark_arcs(off, ok & ~on_mark, px_per_mm)
-            fitted, rr, n_in = robust_circles(ex, ey, ok & ~on_mark, weight)
+            fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
         shift = np.where(agree, r_steep - r_half, np.nan)
@@ -130,7 +124,7 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
             if pits is not None:
                 cp = outer_lobes(cp, rs, radius_px, pits, sg)
             fitted = _capped_centres(cp, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope,
-                                     pits, fitted, on_mark if marks else None)
+                                     pits, fitted)
         good = np.isfinite(rr)
         centres[good] = fitted[good]
         radii = rr
@@ -140,14 +134,11 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     return centres, radii, inliers
 
 
-def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope, pits, fitted,
-                    on_mark=None):
+def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope, pits, fitted):
     """The circles' centres (N, 2) from the half-maximum edge points of the `capped` profiles (as :func:`ray_circles`
     fits them, weighted where `px_per_mm` is given); `fitted` where such a fit fails."""
     r_half, _, has_edge, peak = _ray_edges(capped, rs, step)
     ok = has_edge & (peak > 0) & ok_rays
-    if on_mark is not None:  # (the rays on a mark touching the dot: ray_circles')
-        ok &= ~on_mark
     ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
     ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
     got, rr, _ = robust_circles(ex, ey, ok)
@@ -155,43 +146,6 @@ def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_
         off = np.hypot(ex - got[:, 0:1], ey - got[:, 1:2]) - rr[:, None]
         got, rr, _ = robust_circles(ex, ey, ok, edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits))
     return np.where(np.isfinite(rr)[:, None] & np.isfinite(got), got, fitted)
-
-
-#: a dark mark touching a dot (a fleck in recycled paper) continues the dot's |contrast| past its base edge on a few
-#: adjacent rays, with a sharp edge of its own that the inverse-variance weights favour (session 20's sweep: dots
-#: beside 0.3-0.6 mm^2 flecks read 1.70-1.93 mm, 1.45 rendered). Such rays are told by the dot's own shape: their edge
-#: points lie over MARK_OUT_MM outside the dot's unweighted circle, on one arc of at most MARK_ARC_RAYS of the 32
-#: rays, while the dot's other rays lie round within MARK_ROUND_MM (a robust standard deviation). A dot embossed
-#: large is round at its own size (no arc: measured as it is); a hand-embossed dot's scatter is larger (DSBI's: no
-#: dot round enough to be tested)
-MARK_OUT_MM = 0.15
-MARK_ARC_RAYS = 8
-MARK_ROUND_MM = 0.05
-
-
-def mark_arcs(off_px: np.ndarray, ok: np.ndarray, px_per_mm: float) -> np.ndarray:
-    """(N, rays) bool: the rays of each dot on a mark touching it (:data:`MARK_OUT_MM`, :data:`MARK_ARC_RAYS`,
-    :data:`MARK_ROUND_MM`); `off_px` the edge points' distances outside the unweighted circle (pixels, NaN where the
-    fit failed), `ok` the rays with an edge."""
-    n, m = off_px.shape
-    with np.errstate(invalid="ignore"):
-        out = ok & (off_px > MARK_OUT_MM * px_per_mm)
-    n_out = out.sum(1)
-    cand = (n_out >= 1) & (n_out <= MARK_ARC_RAYS)
-    if not cand.any():
-        return np.zeros((n, m), bool)
-    rest = ok & ~out & np.isfinite(off_px)
-    scatter = np.full(n, np.inf)
-    idx = np.flatnonzero(cand & (rest.sum(1) >= m // 2))
-    for i in idx:  # (a few dots of a sheet: those with rays far outside)
-        r = off_px[i, rest[i]]
-        scatter[i] = 1.4826 * np.median(np.abs(r - np.median(r)))
-        k = np.flatnonzero(out[i])
-        gaps = np.diff(np.concatenate([k, [k[0] + m]]))  # the circular gaps between the outside rays
-        if m - gaps.max() + 1 > MARK_ARC_RAYS + 2:  # not one arc (two rays of no edge may lie inside it)
-            scatter[i] = np.inf
-    arc = cand & (scatter <= MARK_ROUND_MM * px_per_mm)
-    return out & arc[:, None]
 
 
 #: a ray's edge is located no better than this (mm, a standard deviation) however strong its contrast: the
@@ -664,11 +618,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
                 clipped: dict | None = None, later: dict | None = None, measure_psf: bool = True,
-                ceiling: bool = True, marks: bool = False):
+                ceiling: bool = True):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
-
-    `marks`: the sheet has dark marks without a highlight (flecks): a mark touching a dot leaves its fit
-    (:func:`ray_circles`, :func:`mark_arcs`).
 
     `ceiling`: the centres read below the highlights' clipping level (:func:`clip_ceiling`), for a camera view
     whose light falls off across the sheet; a scan (even light) is read as is.
@@ -745,8 +696,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         capped = cv2.GaussianBlur(np.abs(np.minimum(contrast[y0:y1, x0:x1], ceiling)), (0, 0),
                                   max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped,
-                                   marks=marks)
+                                   origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)

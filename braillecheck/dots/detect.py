@@ -343,8 +343,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                                        blur=info.setdefault("blur", {}), lateral=lateral,
                                        image=rect if mode is not Mode.INK else None, clipped=clipped,
                                        later=radii_later, measure_psf=not scan and mode is not Mode.INK,
-                                       ceiling=ceiling,
-                                       marks=detector is Detector.MATCHED and bool(info.get("unlit_marks")))
+                                       ceiling=ceiling)
     if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
         later["diameters"].begin()  # (measured from now on, beside the rest of the detection)

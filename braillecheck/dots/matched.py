@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from ..lazy_scipy import map_coordinates
-from .filters import embossed_at, half_responses, noise_sigma, sample_patches
+from .filters import embossed_at, half_responses, noise_sigma
 from .light import bump_sign_from_templates, given_light_doubt, two_kinds_seen, width_cue
 from .peaks import check_candidate_count, odd_window_px, signed_maxima, subpixel_peaks
 from .templates import fit_templates, pits_without_shadow, render_model, residual_candidates, template_positions
@@ -46,53 +46,6 @@ SHADED_OTHER_SHARE = 1.0
 SHADED_STEEP_RATIO = 0.5
 #: the least number of such dots the share is measured on (fewer: no dot is taken by its dark side alone)
 SHADED_MIN_DOTS = 10
-
-
-#: a candidate is a dark mark, not a dot, where the brightest contrast on its template's bright lobe (a bump's
-#: highlight, a pit's lit far wall: where the template is over PEAK_LOBE_SHARE of its peak), its neighbours' model taken
-#: off, is under this share of the sheet's dots' (the median over the candidates kept as dots, of its sign) times its
-#: own dark lobe's amplitude (:data:`UNLIT_MAX_DARK`; a low dot's highlight and shadow fall together): a dot's
-#: shading has a lit and a shaded side, a fleck in recycled paper, an ink speck or a pencil dot is dark all round
-#: (session 20's sweep: 2 flecks per cm^2, 0.2-1.0 mm, 20-50 % darker, read as 2 dots and 3 weak "low" dots 0.33-0.43
-#: mm above a fleck: the template's dark lobe on the fleck, its bright lobe on bare paper). Rendered 300 dpi scans: the
-#: dots 0.77-1.0 of the sheet's (0.77: a 25 % ruled line across the highlight), a 0.9 mm dot 0.96; the flecks taken for
-#: dots 0.04-0.39 (one of 48 at 6 flecks per cm^2: 0.76)
-UNLIT_PEAK_SHARE = 0.6
-PEAK_LOBE_SHARE = 0.25
-#: and only where its dark lobe's amplitude (<p, T-> / <T-, T->) is under this share of the sheet's typical dot's (1): a
-#: dot whose highlight a mark covers keeps its whole shadow (rendered: 0.97-1.1 under ruled lines and beside flecks; a
-#: 0.9 mm dot 0.78; the flecks taken for dots 0.43-0.73). A mark as dark as a dot's whole shadow is not told from such
-#: a dot by its shading: it is kept
-UNLIT_MAX_DARK = 0.8
-#: the sheet's dots' brightest contrast is measured on at least this many of them (fewer: no candidate is tested)
-UNLIT_MIN_DOTS = 10
-#: both tests: the bright lobe's amplitude (<p, T+> / <T+, T+>) is also under this share of the dark lobe's (rendered:
-#: the flecks taken for dots -0.06 to 0.49, clean dots 0.9-1.0, under a ruled line 0.16-0.3, a 0.9 mm dot 0.4)
-UNLIT_LOBE_SHARE = 0.5
-
-
-def lobe_amplitudes(residual: np.ndarray, centres_px: np.ndarray, amplitude: np.ndarray, signs: np.ndarray,
-                    templates: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Each candidate's bright and dark lobe amplitudes, ``<p, T+> / <T+, T+>`` and ``<p, T-> / <T-, T->`` (T+ and T-
-    the positive and negative parts of its sign's template, p its patch of the contrast its neighbours leave: the
-    joint fit's `residual` plus its own model, amplitude x T), and p's largest value where T is over
-    :data:`PEAK_LOBE_SHARE` of its peak (the highlight's brightest contrast)."""
-    h = next(iter(templates.values())).shape[0] // 2
-    yy, xx = np.mgrid[-h:h + 1, -h:h + 1].astype(np.float64)
-    bright, dark, peak = (np.zeros(len(centres_px)) for _ in range(3))
-    for sign, T in templates.items():
-        m = signs == sign
-        if not m.any():
-            continue
-        own = sample_patches(residual, centres_px[m], xx, yy).reshape(int(m.sum()), -1)
-        t = np.asarray(T, np.float64).ravel()
-        own += amplitude[m, None] * t[None]
-        tb, td = np.clip(t, 0, None), np.clip(t, None, 0)
-        bright[m] = own @ tb / max(float(tb @ tb), 1e-12)
-        dark[m] = own @ td / max(float(td @ td), 1e-12)
-        lobe = t > PEAK_LOBE_SHARE * t.max()
-        peak[m] = own[:, lobe].max(axis=1)
-    return bright, dark, peak
 
 
 def steep_for_shading(bright: np.ndarray, dark: np.ndarray) -> tuple[bool, float]:
@@ -268,36 +221,6 @@ def matched_candidates(contrast: np.ndarray, valid: np.ndarray, px_per_mm: float
     info["candidates_fitted"] = int(fit.fitted)
     keep = fit.amplitude >= settings.min_strength
     weak = (fit.amplitude >= floor) & ~keep  # under min_strength: looked at again on the lattice's empty sites
-    if fit.templates is not None:  # dark marks without a highlight (flecks, specks): neither dots nor weak dots
-        signs = np.where(response >= 0, 1, -1)
-        sel = np.flatnonzero(keep | weak)
-        bright, dark, peak = lobe_amplitudes(residual, centres[sel], fit.amplitude[sel], signs[sel], fit.templates)
-        unlit = np.zeros(len(keep), bool)
-        typical = {}
-        for sign in (1, -1):
-            dots_of = keep[sel] & (signs[sel] == sign)
-            if dots_of.sum() >= UNLIT_MIN_DOTS:
-                typical[sign] = float(np.median(peak[dots_of]))
-                mine = signs[sel] == sign
-                # (against its own dark lobe: a low dot's highlight, a dim part of the sheet's, fall with its shadow)
-                # and its bright lobe's amplitude under UNLIT_LOBE_SHARE of its dark lobe's (capture_matrix hard_uneven
-                # lost 2.5-3.6 % of its dots to the highlight's test alone)
-                unlit[sel[mine]] = ((peak[mine] < UNLIT_PEAK_SHARE * typical[sign] * np.maximum(dark[mine], 0))
-                                    & (dark[mine] < UNLIT_MAX_DARK) & (bright[mine] < UNLIT_LOBE_SHARE * dark[mine]))
-        if unlit.any():
-            strong = int((unlit & keep).sum())
-            info["unlit_marks"] = {"as_strong_as_dots": strong, "weak": int((unlit & weak).sum()),
-                                   "highlight_share_under": UNLIT_PEAK_SHARE, "dark_under": UNLIT_MAX_DARK,
-                                   "dots_highlight": {("bumps" if k > 0 else "pits"): round(v, 4)
-                                                      for k, v in typical.items()}}
-            if strong:
-                info.setdefault("warnings", []).append(
-                    f"{strong} dark mark{'s' if strong > 1 else ''} without a highlight, as strong as a dot's shading "
-                    f"but fainter than its shadow (flecks in recycled paper, ink specks, pencil dots?), "
-                    f"{'were' if strong > 1 else 'was'} not taken for dots (see detection.unlit_marks); if a dot is "
-                    "missing, look at the sheet there (a low dot under a mark)")
-            keep &= ~unlit
-            weak &= ~unlit
     if settings.weak_sites_px is not None and weak.any():  # (braillecheck.worn's second pass) kept there
         from ..worn import at_sites
 
