@@ -86,9 +86,13 @@ def test_too_fine_is_said():
     assert said and "glass" in said[0] and "longer lens" in said[0]
 
 
-def test_strong_cockle_refusal_names_it():
-    """A 0.8 mm cockle under the 35 deg light: its facets' shading reads as edges over the whole view and no sheet
-    is found; the refusal says the brightness undulates (a cockled sheet) and to flatten it."""
+def test_strong_cockle_is_read_and_said():
+    """A 0.8 mm cockle under the 35 deg light: its facets' shading read as edges over the whole view and no sheet was
+    found (refused, "cockled sheet under a low light"). Since light22 the sheet finder takes a slow change of the
+    light for a ramp, not an edge: the sheet is found and read, every dot and cell, no false violation, and the
+    cockle is said."""
     sc = _cockled(0.8, 30.0)
-    with pytest.raises(BrailleCheckError, match="cockled sheet under a low light"):
-        SC.inspector_for(sc).inspect(sc.image, name="sheet")
+    res, ev = _inspect(sc)
+    assert ev["recall"] == 1.0 and ev["precision"] == 1.0 and ev["cells_ok"] == ev["n_cells"]
+    assert ev["violations"] == 0 and res.summary["pass"]
+    assert [w for w in res.summary["warnings"] if "cockled" in w], res.summary["warnings"]

@@ -60,6 +60,8 @@ def cluster_rows(v: np.ndarray, tol: float, valley: float = 0.1):
 #: 2 + (3 + 1) / 2), so only lines with rows missing come this close (two-line labels whose
 #: second line has no top row: 'ROOM/101' 0.99, 'ROOM/;9,' 0.89)
 COMB_TIE = 0.85
+#: ... and only where the rows are a two-line label's (at most this many)
+TIE_MAX_ROWS = 6
 
 
 def comb_line_pitch(diffs_mm, weights, dot_pitch_v_mm: float, range_mm: tuple, bandwidth: float = 0.1,
@@ -117,7 +119,10 @@ def line_pitch(row_v_mm: np.ndarray, row_counts: np.ndarray, dot_pitch_v_mm: flo
     diffs = np.concatenate(diffs) if diffs else np.zeros(0)
     weights = np.concatenate(weights) if weights else np.zeros(0)
     search_mm = (max(prior.line_pitch_mm[0], 3.3 * dot_pitch_v_mm), prior.line_pitch_mm[1])
-    found = (comb_line_pitch(diffs, weights, dot_pitch_v_mm, search_mm, nominal_mm=prior.nominal_line_pitch_mm)
+    # (the tie to the nominal only for a label of two lines, at most six rows: on a page the comb decides, and the
+    # nominal's pull made a turned page's columns read as well as its lines: tests/test_follow's orientation)
+    nominal = prior.nominal_line_pitch_mm if len(row_v_mm) <= TIE_MAX_ROWS else None
+    found = (comb_line_pitch(diffs, weights, dot_pitch_v_mm, search_mm, nominal_mm=nominal)
              if len(diffs) and search_mm[0] < search_mm[1] else None)
     return prior.nominal_line_pitch_mm if found is None else found
 
