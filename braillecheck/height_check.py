@@ -66,11 +66,13 @@ def height_not_measured_note(profile) -> str:
     """The note of a sheet inspected from one image under a standard with a height tolerance: what one image
     cannot measure, and how to measure it."""
     t = profile.dot_height_mm
-    span = f"{t.min:g}-{t.max:g} mm" if np.isfinite(t.max) else f"at least {t.min:g} mm"
+    span = (f"about {t.nominal:g} mm" if not t.min > 0 else
+            f"{t.min:g}-{t.max:g} mm" if np.isfinite(t.max) else f"at least {t.min:g} mm")
     return (f"{HEIGHT_NOT_MEASURED}: {profile.name} asks for dots {span} high; one image measures positions and "
-            "diameters, and finds dots weaker than the sheet's own typical dot (a worn pin), not heights in mm, so a "
-            "sheet embossed low throughout is not told from a nominal one. To measure heights, photograph the sheet "
-            "under three or more lights (braillecheck inspect --lights; README, \"Dot height from several lights\")")
+            "diameters, not heights: a low dot read as a dot is not flagged (only sites left empty whose weak "
+            "shading is read on the lattice are reported as low dots), and a sheet embossed low throughout is not told "
+            "from a nominal one. To measure heights, photograph the sheet under three or more lights (braillecheck "
+            "inspect --lights; README, \"Dot height from several lights\")")
 
 
 def add_height_rows(result, profile) -> None:

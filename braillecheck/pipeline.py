@@ -843,7 +843,9 @@ class Inspector:
             summary["warnings"] += [curl_message(side, c) for side, c in curls.items() if c.found]
             summary["warnings"] += [cockle_message(side, c.cockle) for side, c in curls.items()
                                     if not c.found and c.cockle is not None and c.cockle.found]
-            if scale["ok"]:  # a failed scale check (a wrong calibration) already explains a scattered lattice
+            if scale["ok"] or scale.get("uniform_pct") is not None:
+                # a failed scale check (a wrong calibration) already explains a scattered lattice; a uniform scale
+                # error does not (review 22 L2)
                 summary["warnings"] += [f"{side}: {c.warning}" for side, c in curls.items() if c.warning]
         if content is not None:
             summary["content"] = content

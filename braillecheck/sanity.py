@@ -37,6 +37,9 @@ SCALE_CHECK_PCT = 3.0
 #: against 2.34 / 6.2 / 10.0 mm); only a scaled print (an ink print fitted to the page) scales them all alike.
 UNIFORM_PCT = 1.0
 UNIFORM_SPREAD_PCT = 0.4
+#: an inch-based embosser's pitches (0.1 / 0.24 / 0.4 in) against 2.5 / 6 / 10 mm: +1.6 % alike, named first
+#: (review 22: such a sheet, inside marburg-medium's tolerances, was told "an embosser's pitches seldom do")
+INCH_PCT = (25.4 / 25.0 - 1) * 100
 
 _KINDS = {"dot_horizontal": "dot_pitch_mm", "dot_vertical": "dot_pitch_mm", "cell": "cell_pitch_mm",
           "line": "line_pitch_mm"}
@@ -81,6 +84,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                and (np.all(d > 0) or np.all(d < 0)) and float(d.max() - d.min()) <= UNIFORM_SPREAD_PCT)
     uniform_pct = float(np.median(d)) if uniform else None
     warning = None
+    inch = uniform and abs(uniform_pct - INCH_PCT) <= UNIFORM_SPREAD_PCT
     if uniform and not problems:
         what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
                 "--plane-offset-mm), the camera zoomed, refocused or moved since calibrating, or the board's square "
@@ -88,9 +92,11 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         warning = (f"scale check: every pitch is {abs(uniform_pct):.1f} % {'longer' if uniform_pct > 0 else 'shorter'} "
                    f"than {profile.name}'s nominal alike ("
                    + ", ".join(f"{_LABEL[k]} {dev[k]:+.2f} %" for k in dev)
-                   + f"): a scale error looks like this, an embosser's pitches seldom do; check {what}, or whether the "
-                   "print itself was scaled (an ink print fitted to the page); the pitches' violations and tolerances "
-                   "depend on it")
+                   + ("): as an inch-based embosser's pitches are (0.1 / 0.24 / 0.4 in: 2.54 / 6.096 / 10.16 mm, "
+                      f"{INCH_PCT:+.1f} % from 2.5 / 6 / 10 mm); if the embosser is metric, " if inch else
+                      "): a scale error looks like this (the kinds come from separate mechanisms of an embosser); ")
+                   + f"check {what}, or whether the print itself was scaled (an ink print fitted to the page); the "
+                   "pitches' violations and tolerances depend on it")
     elif problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sw. 21:
         # "is the scanner's resolution (--dpi / --px-per-mm) right?" to a user who gave --px-per-mm auto)
         warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: the scale was read from the "

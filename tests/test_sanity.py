@@ -148,3 +148,11 @@ def test_a_single_image_says_dot_height_is_not_measured(inspected):
     assert res.summary["height"]["limits"]["min_mm"] == 0.4
     notes = [n for n in res.summary["notes"] if n.startswith("dot height not measured")]
     assert len(notes) == 1 and "0.4-0.8 mm" in notes[0] and "--lights" in notes[0], res.summary["notes"]
+
+
+def test_an_inch_based_embossers_pitches_are_named_as_such():
+    """Review 22: an inch-based embosser (2.54 / 6.096 / 10.16 mm, inside marburg-medium's tolerances) is +1.6 % on
+    every pitch alike: the warning names such an embosser first, not only a scale error."""
+    sc = scale_check(_meas(1.016, 1.016), load_profile("marburg-medium"), mode="scanner")
+    assert sc["warning"] and "inch-based embosser" in sc["warning"]
+    assert "inch-based" not in scale_check(_meas(0.98, 0.98), load_profile("marburg-medium"))["warning"]
