@@ -62,6 +62,12 @@ def height_rows(dots: pd.DataFrame, profile) -> pd.DataFrame:
 HEIGHT_NOT_MEASURED = "dot height not measured"
 
 
+def height_limits(tol) -> dict:
+    """A profile's dot height tolerance as summary.json's ``height.limits`` (mm; max None when open)."""
+    return {"nominal_mm": tol.nominal, "min_mm": tol.min, "max_mm": tol.max if np.isfinite(tol.max) else None,
+            "source": tol.source}
+
+
 def height_not_measured_note(profile) -> str:
     """The note of a sheet inspected from one image under a standard with a height tolerance: what one image
     cannot measure, and how to measure it."""
@@ -113,8 +119,7 @@ def add_height_rows(result, profile) -> None:
         "median_mm": float(np.median(h[on])) if on.any() else None,
         "min_mm": float(h[on].min()) if on.any() else None,
         "max_mm": float(h[on].max()) if on.any() else None,
-        "limits": ({"nominal_mm": tol.nominal, "min_mm": tol.min, "max_mm": (None if not np.isfinite(tol.max)
-                    else tol.max), "source": tol.source} if tol is not None else None),
+        "limits": height_limits(tol) if tol is not None else None,
         "percentile_rules": rules,
         "low_limit_mm": limit,
         # every dot below the profile's lowest height limit, by line / cell / dot

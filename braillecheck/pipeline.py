@@ -816,12 +816,9 @@ class Inspector:
             summary["notes"].insert(0, NOTE)
         summary["notes"] += [f"no {side} braille: {why}" for side, why in absent.items()]
         if self.profile.dot_height_mm is not None:  # (sweep 22: a sheet embossed 0.15 mm high PASSed unsaid)
-            from .height_check import height_not_measured_note
+            from .height_check import height_limits, height_not_measured_note
 
-            t = self.profile.dot_height_mm
-            summary["height"] = {"measured": False, "limits": {
-                "nominal_mm": t.nominal, "min_mm": t.min, "max_mm": t.max if np.isfinite(t.max) else None,
-                "source": t.source}}
+            summary["height"] = {"measured": False, "limits": height_limits(self.profile.dot_height_mm)}
             summary["notes"].append(height_not_measured_note(self.profile))
         blurred = blur_warning(info.get("blur"), scanner=self.camera is None and not self.auto_scale,
                                photo_too=self._scale_given[0] == "px_per_mm")

@@ -84,8 +84,9 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
         calibration_scale = (f"; at the calibration's scale{board} the view is {w_mm:.0f} x {h_mm:.0f} mm: if the "
                              "sheet and what lies around it are not that size, the calibration's scale is wrong: "
                              "calibrate again with --square the board's square as measured, in mm")
+    scale_clause = f"; {far_off}" if far_off else calibration_scale  # (the scale's doubt, for the sheet's messages)
     if sheet and not sheet.get("found", True):
-        scale = f"; {far_off}" if far_off else calibration_scale
+        scale = scale_clause
         if info.get("scale_given") and info.get("view_mm"):  # a scale given as a number: the view's size at it
             (param, value), (w_mm, h_mm) = info["scale_given"], info["view_mm"]
             scale = (f"; at {param}={value:g} the image is {w_mm:.0f} x {h_mm:.0f} mm: if the sheet is not that "
@@ -124,7 +125,7 @@ def explain_failure(info: dict, dots_xy_mm: np.ndarray | None, dot_pitch_mm: tup
                 f"{sheet['share'] * 100:.0f} % of it), so what lies around the paper was inspected too: if the paper "
                 "does not fill the view, its edge is too faint against the table (paper and table alike in "
                 "brightness): photograph the whole sheet on a plain background much darker (or much lighter) than "
-                f"the paper{'; ' + far_off if far_off else calibration_scale}")
+                f"the paper{scale_clause}")
     return far_off
 
 
