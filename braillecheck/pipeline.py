@@ -611,7 +611,8 @@ class Inspector:
         elif worn is None and "weak" in kept and fits:  # weak candidates on empty sites (braillecheck.worn)
             from .worn import look_again
 
-            worn = look_again(dots, kept, list(fits), self.profile, rectifier.px_per_mm, self.dot_settings.min_strength)
+            worn = look_again(dots, kept, list(fits), self.profile, rectifier.px_per_mm, self.dot_settings.min_strength,
+                              info.get("light_vector"), (low or {}).get("shadow_mm"))
             if len(worn["read"]):
                 again = self._worn_again(image, name, rectified, worn)
                 if again is not None:

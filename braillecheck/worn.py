@@ -171,12 +171,44 @@ def amplitude_sigma(contrast: np.ndarray, inside: np.ndarray, template: np.ndarr
     return float(1.4826 * np.median(np.abs(a - np.median(a)))), int(len(g))
 
 
-def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float, min_strength: float) -> dict:
+def in_bump_shadow(points_px: np.ndarray, bumps_px: np.ndarray, light_unit, shadow_mm: float | None,
+                   radius_mm: float, px_per_mm: float) -> np.ndarray:
+    """Per point (N, 2 rectified pixels): whether a pit of base radius `radius_mm` centred there would touch a bump's
+    cast shadow: the bump's base (the same radius) swept away from the light (`light_unit`, towards it) out to
+    `shadow_mm` from its centre (:func:`braillecheck.dots.low_light.measure_shadow`'s; None: no shadow beyond the
+    base). The shadow's far end is a step from dark to the paper's light along the light, as a pit's shaded near wall
+    to its lit far wall is: a weak pit candidate there cannot be told from the shadow."""
+    from scipy.spatial import cKDTree
+
+    P, B = (np.asarray(v, float).reshape(-1, 2) for v in (points_px, bumps_px))
+    out = np.zeros(len(P), bool)
+    u = -np.asarray(light_unit if light_unit is not None else (np.nan, np.nan), float)
+    if not len(P) or not len(B) or not np.isfinite(u).all() or np.hypot(*u) < 0.5:
+        return out
+    u = u / np.hypot(*u)
+    a = radius_mm * px_per_mm
+    seg = max((shadow_mm or 0.0) * px_per_mm - a, 0.0)
+    for i, near in enumerate(cKDTree(B).query_ball_point(P, seg + 2 * a)):
+        if near:
+            v = P[i] - B[near]
+            t = np.clip(v @ u, 0.0, seg)
+            out[i] = bool((np.hypot(v[:, 0] - t * u[0], v[:, 1] - t * u[1]) < 2 * a).any())
+    return out
+
+
+def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float, min_strength: float,
+               light_unit=None, shadow_mm: float | None = None) -> dict:
     """The weak candidates on the empty sites of each fitted side (`sides`), as a summary dict.
 
     `kept`: :func:`~braillecheck.dots.detect.detect_dots`'s keep (``weak``: the candidates under
     min_strength, ``small_contrast``/``small_sheet``: the detection copy). Returns ``{"sides": {side:
-    {...}}, "read": (N, 2) rectified pixels of the candidates to read as dots, "dots": [...]}``."""
+    {...}}, "read": (N, 2) rectified pixels of the candidates to read as dots, "dots": [...]}``.
+
+    On an interpoint sheet a placed bump's cast shadow ends, away from the light, in a step from dark to the paper
+    that the pits' template reads as a weak pit (`light_unit`: towards the light in the rectified frame; `shadow_mm`:
+    the measured shadow's reach, :func:`in_bump_shadow`): the verso's weak candidates there are not read (counted,
+    ``in_bump_shadow``). capture_random seed 286 (curled, 28 deg): 4 such read as low pits 1.38-1.51 mm from a bump
+    opposite the light, 20 false violations."""
     weak = kept["weak"]
     factor = float(weak.get("factor", 1.0))
     templates = weak.get("templates")
@@ -197,6 +229,13 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
         cand_xy, cand_amp = weak["xy_px"][mine], weak["amplitude"][mine]
         info = {"empty_sites": int(len(sites)), "on_sites": 0}
         out["sides"][side] = info
+        if side == "verso" and "recto" in sides and len(cand_xy):  # pits: none where a bump's shadow ends
+            bumps = dots[(dots["side"] == "recto") & (dots["line"] >= 0)][["x_rect_px", "y_rect_px"]].to_numpy(float)
+            shade = in_bump_shadow(cand_xy, bumps, light_unit, shadow_mm, profile.dot_diameter_mm.nominal / 2,
+                                   px_per_mm)
+            if shade.any():
+                info["in_bump_shadow"] = int(shade.sum())
+                cand_xy, cand_amp = cand_xy[~shade], cand_amp[~shade]
         if not len(sites) or not len(cand_xy) or sign not in templates:
             continue
         from scipy.spatial import cKDTree
