@@ -606,7 +606,8 @@ class Inspector:
                     dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
-        if worn is None and "weak" in kept and fits and "print" in info:  # ink strokes: weak candidates on sites
+        printed = "print" in info and not info["print"].get("glare")  # (a clipped glare's dark is no print's)
+        if worn is None and "weak" in kept and fits and printed:  # ink strokes: weak candidates on sites
             info["weak_sites"] = {"not_looked_at": "printed ink on the sheet (its strokes read as weak dots on sites)"}
         elif worn is None and "weak" in kept and fits:  # weak candidates on empty sites (braillecheck.worn)
             from .worn import look_again
@@ -643,6 +644,18 @@ class Inspector:
                 "missing; take it away and photograph the sheet again (--expect counts the job's dots there); a "
                 "stain the dots show through needs nothing")
 
+        from .unread import message as unread_message
+        from .unread import unread_sites
+
+        # the lattice's sites where no dot can be seen (a clipped glare, paper at black) or a weak candidate was not
+        # read: the sheet is inspected in part only (verdict 'incomplete', said)
+        weak_unread = (worn["dots"] if worn is not None and (low_found is None or not len(low_found))
+                       and len(worn["dots"]) >= MIN_WEAK_WARNED else None)
+        incomplete = unread_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
+                                  weak_unread, even_light=self._scan,
+                                  detections_px=found[["x_rect_px", "y_rect_px"]].to_numpy(float))
+        if incomplete:
+            info.setdefault("warnings", []).append(unread_message(incomplete, self.side == "both"))
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
             for side in fits:
                 cut = runs_to_edge(dots[dots["side"] == side], valid, self.profile, rectifier.px_per_mm, rect)
@@ -805,6 +818,12 @@ class Inspector:
         if low is not None and low.get("uncertain"):  # of those, diameters in a shadow under a too-low light
             summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
+        summary["verdict"] = "fail" if len(viol) else "pass"
+        if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
+            summary["incomplete"] = incomplete
+            summary["counts"]["unread_sites"] = incomplete["unread_sites"]
+            if not len(viol):
+                summary["pass"], summary["verdict"] = False, "incomplete"
         if self.auto_scale:
             summary["counts"]["not_measured"] = int((measurements["status"] == "not_measured").sum())
             summary["scale"] = dict(auto, mode="auto", absolute_pitches_measured=False)
@@ -938,6 +957,11 @@ class Inspector:
         attribute `mark` (it writes what turned it); a failure's message starts with `why` and the light."""
         other = self.with_light(cue["light"])
         setattr(other, mark, cue)
+        worn = self.__dict__.get("_worn")
+        if worn is not None:  # the weak dots kept (worn's second pass): under the turned light bumps are pits
+            swap = {"recto": "verso", "verso": "recto"}
+            other._worn = dict(worn, dots=[dict(d, side=swap.get(d["side"], d["side"])) for d in worn["dots"]],
+                               sides={swap.get(k, k): v for k, v in worn["sides"].items()})
         try:
             return other.inspect(image, name, rectified)
         except InspectionFailed as exc:
@@ -987,7 +1011,11 @@ class Inspector:
         borrowed from its other sheets (:mod:`braillecheck.batch`)."""
         other = copy.copy(self)
         other.dot_options = dataclasses.replace(self.dot_options, light=str(light))
-        other.dot_settings = DotSettings.parse(other.dot_options)
+        # (the weak dots a second pass keeps on the lattice's empty sites, braillecheck.worn, are kept through a
+        # turn of the light: lost, an interpoint sheet under a hot spot read its 25 weak dots, then turned by its
+        # cells read none, and they were said unread)
+        other.dot_settings = dataclasses.replace(DotSettings.parse(other.dot_options),
+                                                 weak_sites_px=self.dot_settings.weak_sites_px)
         return other
 
     def _failed_calibration_clause(self) -> str:

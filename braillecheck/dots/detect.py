@@ -131,7 +131,8 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
     # sought in a second thread while the dots are detected (OpenCV and numpy's array operations let go
     # of the interpreter's lock: on two cores the two run at once)
     # (with the contrast's noise on the copy, which the print's measures below threshold at as well: computed once)
-    lines_found = Background(_lines_and_sigma, frame_contrast, frame_sheet, small_px_per_mm)
+    lines_found = Background(_lines_and_sigma, frame_contrast, frame_sheet, small_px_per_mm,
+                             _seen_paper(rect, frame_sheet, factor))
     try:
         dots = _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, small_px_per_mm,
                        (y0, y1, x0, x1), small_contrast, small_sheet, later, scan=found.scan,
@@ -202,11 +203,36 @@ GLARE_REFUSAL = ("the dots' highlights are lost in a clipped glare over {unlit:.
                  "it again")
 
 
-def _lines_and_sigma(contrast, sheet, contrast_px_per_mm: float):
+def _lines_and_sigma(contrast, sheet, contrast_px_per_mm: float, paper=None):
     """:func:`~braillecheck.dots.not_braille.straight_lines` of the detection copy, and the contrast's noise on its
-    sheet it thresholds at (:func:`~braillecheck.dots.not_braille.sheet_sigma`, for :func:`_said_print`)."""
-    sigma = sheet_sigma(contrast, sheet)
+    sheet it thresholds at (:func:`~braillecheck.dots.not_braille.sheet_sigma`, for :func:`_said_print`; on
+    `paper`, the sheet's pixels not at the sensor's white, where given: :func:`_seen_paper`)."""
+    sigma = sheet_sigma(contrast, sheet if paper is None else paper)
     return straight_lines(contrast, sheet, contrast_px_per_mm, sigma), sigma
+
+
+#: the paper's noise is measured off the paper at the sensor's white where at least this share of the sheet is at it
+#: (a clipped glare: its contrast is 0, no noise, and counted it made the noise of a hot spot 1.2 x white, 40 % of
+#: the sheet clipped, read low: the paper's texture elsewhere was 'dark' at 4 sigma, 1.4 % of the sheet, said to be
+#: printed ink; DSBI's scans: at most 0.08 % of a page at 254-255, unchanged)
+CLIPPED_PAPER_SHARE = 0.01
+
+
+def _seen_paper(rect: np.ndarray, frame_sheet: np.ndarray, factor: float) -> np.ndarray | None:
+    """`frame_sheet` (the detection copy's sheet mask) without its pixels at the sensor's white, where they are
+    :data:`CLIPPED_PAPER_SHARE` of it or more; None otherwise (the noise measured on the whole sheet)."""
+    from .clipped import CLIP_WHITE_TOL
+
+    n = int(np.count_nonzero(frame_sheet))
+    if n < 100 or float(np.max(rect)) < 1 - CLIP_WHITE_TOL:
+        return None
+    white = shrink((np.asarray(rect) >= 1 - CLIP_WHITE_TOL).astype(np.float32), factor) > 0.5
+    if white.shape != frame_sheet.shape:
+        return None
+    paper = frame_sheet & ~white
+    if n - int(np.count_nonzero(paper)) < CLIPPED_PAPER_SHARE * n or np.count_nonzero(paper) < 100:
+        return None
+    return paper
 
 
 def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_px_per_mm: float, px_per_mm: float,
@@ -225,15 +251,19 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
                                  settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma)
-    beside_white = 0.0
-    if unlit >= UNLIT_SHARE and rect is not None:
+    beside_white = off_white = 0.0
+    if (unlit >= UNLIT_SHARE or share >= PRINT_SHARE) and rect is not None:
         from .clipped import CLIP_WHITE_TOL
 
         white = shrink((np.asarray(rect) >= 1 - CLIP_WHITE_TOL).astype(np.float32), factor) > 0
         if white.shape == frame_contrast.shape and white.any():
-            beside_white = unlit - dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
-                                              settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma,
-                                              white=white)[0]
+            if unlit >= UNLIT_SHARE:
+                beside_white = unlit - dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
+                                                  settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma,
+                                                  white=white)[0]
+            if share >= PRINT_SHARE:  # the dark away from the dots beside white paper: dots a glare left weak
+                off_white = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
+                                          settings.nominal_diameter_mm / 2, frame_sigma, white=white)
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
@@ -244,13 +274,21 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
                      "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()),
                      "kept_beside_lines": int(kept)}
     glare = beside_white >= GLARE_UNLIT_SHARE * unlit > 0
+    # (or, the dark without a highlight under UNLIT_SHARE, the dark away from the dots lies beside white paper: the
+    # shadows of dots a clipped glare left weak, read on the lattice's empty sites by braillecheck.worn; a sweep: a
+    # hot spot 1.2 x white, 1.4 % of the sheet dark away from the dots, 0.2 % unlit, said to be print, and its 88
+    # weak dots not looked at)
+    glare = glare or (unlit < UNLIT_SHARE and off_white >= GLARE_UNLIT_SHARE * share > 0)
     if glare:  # the dark without a highlight is beside paper at the sensor's white: a hot spot's, not ink's
         info["print"]["unlit_beside_white_share"] = round(beside_white, 4)
+        info["print"]["dark_beside_white_share"] = round(off_white, 4)
+        info["print"]["glare"] = True
     heavy = unlit >= UNLIT_SHARE and (-ink >= HEAVY_PRINT_CONTRAST or -ink >= HEAVY_PRINT_SHARE_OF_LIT * lit)
     if heavy:  # refused by the pipeline (once the dots' own shadows are ruled out: Inspector.inspect)
         info["print"]["heavy"] = True
     if glare:
-        info.setdefault("warnings", []).append(GLARE_SAID.format(share=100 * beside_white, unlit=100 * unlit))
+        info.setdefault("warnings", []).append(GLARE_SAID.format(share=100 * (beside_white or off_white),
+                                                                   unlit=100 * (unlit if beside_white else share)))
         return dots
     info.setdefault("warnings", []).append(
         f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: "

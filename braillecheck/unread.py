@@ -1,0 +1,352 @@
+"""Lattice sites that could not be read: a clipped glare or paper too dark for a dot to show.
+
+Once the lattice is fitted, every site of the braille's extent is known: each side's lines from its first to its last
+and, on each, its cells from the side's first to its last, the six sites of each cell. A dot shows by its shading,
+its lit facet brighter and its shaded facet darker than the paper. Where the paper is at the sensor's white (a lamp's
+reflection, over-exposure) both can be cut at white: under a hot spot of 1.2 x the paper's white the dots in its
+middle leave nothing in the image, neither highlight nor shadow (a sweep: 39 % of the dots lost and the sheet PASSed).
+At the sensor's black (paper far too dark) nothing shows either. An empty site is then *not read* where the image
+cannot show a dot there:
+
+* nearly all of its disc (:data:`DISC_SHARE`, a nominal dot's base and :data:`DISC_MARGIN_MM` round it) is at the
+  sensor's white (:data:`~braillecheck.dots.clipped.CLIP_WHITE_TOL`) or its black (:data:`BLACK_LEVEL`), and
+* no dot was read within :data:`VOUCH_MM` of it: a dot seen nearby on clipped paper shows that the glare there is
+  not strong enough to hide one (its shadow stays under white; a hot spot of 0.7 x white: every dot read, the
+  paper clipped round them).
+
+The sites of the weak candidates :mod:`braillecheck.worn` could not read are not read either. A sheet with such
+sites is *incomplete*: its verdict is not PASS (``summary.json`` ``verdict: "incomplete"``, ``pass`` false,
+``incomplete``: the sites, their share, the region in mm, the cause measured and what to try).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .lazy_pandas import pd
+
+#: a site's disc: the nominal dot's base and this much round it (mm: its shadow and highlight reach past the base)
+DISC_MARGIN_MM = 0.3
+#: a site cannot show a dot where at least this share of its disc is at the sensor's white (or black)
+DISC_SHARE = 0.95
+#: the sensor's black: a pixel of the rectified image (1.0 white) at or under this level is clipped dark
+BLACK_LEVEL = 1.5 / 255
+#: a dot read this close (mm) to a site shows that a dot would be seen there (the glare's strength changes over
+#: tens of mm: the rendered hot spot's sigma is 12 % of the frame's diagonal, 27 mm): the next dot of its cell or of
+#: the neighbouring cell along the line (the dot pitch 2.5 mm, the gap between cells 3.5 mm)
+VOUCH_MM = 4.0
+#: the paper's level: a median over this window (mm; wider than a cell's dots)
+LEVEL_WINDOW_MM = 6.0
+#: the glare may rise inside its clipped area up to this many times as steeply as at its rim: a Gaussian hot spot
+#: clipped at a share q of its peak is steepest at its sigma, e^-0.5 / (q sqrt(2 ln 1/q)) times its rim's slope
+#: (q 0.42: 1.1, 0.25: 1.5, 0.15: 2.0)
+GLARE_SLOPE_FACTOR = 2.0
+#: a site lies on paper at white where at least this share of its disc is at it
+ON_WHITE_SHARE = 0.5
+#: a site's disc on paper at white shows a shadow where a pixel is darker than white by this many times the noise
+#: there (:func:`white_noise`; the rendered hot spots' empty sites' darkest pixels: 0.956-0.985 of white, the noise
+#: about 0.011; the dots not read there 0.69-0.97)
+SHADOW_SIGMAS = 5.0
+#: a dot read with at least this share of its disc at the sensor's white was seen on clipped paper
+SEEN_ON_WHITE = 0.3
+#: the paper's level (share of the sensor's white) is measured this far round the unread sites (mm)
+RIM_MM = 3.0
+
+
+def _sites(side_dots: pd.DataFrame, profile):
+    """Every site of the side's braille extent (lines first to last, cells the side's first to last) as a table
+    (line, cell, dot, taken, x_rect_px, y_rect_px, u_mm, v_mm: the nominal lattice's frame, dot 1 of line 0's cell 0
+    at 0), the pixels predicted from the placed dots by a quadratic map from the nominal lattice, moved by the median
+    residual of the line's dots within 3 cells (:func:`braillecheck.worn.empty_sites`' map); None under 12 dots."""
+    from .worn import _line_median_residual
+
+    a = side_dots[side_dots["line"] >= 0]
+    if len(a) < 12:
+        return None
+    cp, lp, dp = profile.cell_pitch_mm.nominal, profile.line_pitch_mm.nominal, profile.dot_pitch_mm.nominal
+
+    def uv(line, cell, dot):
+        line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
+        return cell * cp + (dot - 1) // 3 * dp, line * lp + (dot - 1) % 3 * dp
+
+    def basis(line, cell, dot):
+        u, v = uv(line, cell, dot)
+        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
+
+    L, C, D = (a[c].to_numpy(int) for c in ("line", "cell", "dot"))
+    B = basis(L, C, D)
+    if len(a) < 30:
+        B = B[:, :3]
+    xy = a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
+    coef, *_ = np.linalg.lstsq(B, xy, rcond=None)
+    resid = xy - B @ coef
+    ll, cc, dd = np.meshgrid(np.arange(L.min(), L.max() + 1), np.arange(C.min(), C.max() + 1), np.arange(1, 7),
+                             indexing="ij")
+    s = np.stack([ll.ravel(), cc.ravel(), dd.ravel()], 1)
+    p = basis(s[:, 0], s[:, 1], s[:, 2])[:, :coef.shape[0]] @ coef
+    p += _line_median_residual(L, C, resid, s[:, 0], s[:, 1], reach_cells=3)
+    taken = pd.MultiIndex.from_arrays([s[:, 0], s[:, 1], s[:, 2]]).isin(
+        pd.MultiIndex.from_arrays([L, C, D]))
+    u, v = uv(s[:, 0], s[:, 1], s[:, 2])
+    return pd.DataFrame({"line": s[:, 0], "cell": s[:, 1], "dot": s[:, 2], "taken": taken,
+                         "x_rect_px": p[:, 0], "y_rect_px": p[:, 1], "u_mm": u, "v_mm": v})
+
+
+def _disc_shares(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """The share of each disc (centres `xy_px`, `radius_px`) of `rect` at the sensor's white and at its black (a disc
+    beyond the image counts as neither)."""
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    r = int(np.ceil(radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    inside = xx * xx + yy * yy <= radius_px * radius_px
+    ox, oy = xx[inside], yy[inside]
+    h, w = rect.shape[:2]
+    white, black = np.zeros(len(xy_px)), np.zeros(len(xy_px))
+    c = np.rint(np.asarray(xy_px, float)).astype(np.int64)
+    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
+    if ok.any():
+        vals = rect[c[ok, 1, None] + oy[None], c[ok, 0, None] + ox[None]]
+        white[ok] = (vals >= 1 - CLIP_WHITE_TOL).mean(axis=1)
+        black[ok] = (vals <= BLACK_LEVEL).mean(axis=1)
+    return white, black
+
+
+def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np.ndarray | None, px_per_mm: float,
+                 weak_unread: list | None = None, even_light: bool = False,
+                 detections_px: np.ndarray | None = None) -> dict | None:
+    """The sites of the fitted `sides` that could not be read (see the module), as ``summary.json``'s
+    ``incomplete``; None where every site could. `dots`: the placed dots (x_rect_px, y_rect_px, side, line, cell,
+    dot); `rect`: the rectified image (1.0 the sensor's white); `sheet`: the sheet found (the paper's level is
+    measured on it); `weak_unread`: :mod:`braillecheck.worn`'s weak candidates not read (dicts with side, line,
+    cell, dot); `even_light` (a scan: the scanner's lamp lights the page evenly): a dot read anywhere on paper at the
+    sensor's white shows that one is seen on it everywhere (no glare: the paper is merely clipped);
+    `detections_px`: every detection (both sides, placed or not): a shadow in a site's disc within a dot's reach of
+    one is that detection's (an interpoint sheet's other side)."""
+    from scipy.spatial import cKDTree
+
+    radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
+    out: dict = {"sides": {}}
+    n_all = n_unread = 0
+    slope = noise = None
+    unread_px = []
+    for side in sides:
+        sd = dots[(dots["side"] == side) & (dots["line"] >= 0)]
+        sites = _sites(sd, profile)
+        if sites is None:
+            continue
+        n_all += len(sites)
+        empty = sites[~sites["taken"].to_numpy()].reset_index(drop=True)
+        white, black = _disc_shares(rect, empty[["x_rect_px", "y_rect_px"]].to_numpy(), radius_px)
+        if noise is None:
+            noise = white_noise(rect, sheet, px_per_mm)
+        # on paper at white: a shadow (a pixel darker than the noise there makes) with no dot read is a dot's shadow,
+        # its highlight cut at white, too little for the detector; none is a site that shows nothing
+        on_white = white >= ON_WHITE_SHARE
+        dark = _disc_min(rect, empty[["x_rect_px", "y_rect_px"]].to_numpy(), radius_px) < 1 - SHADOW_SIGMAS * noise
+        if detections_px is not None and len(detections_px) and dark.any():
+            d, _ = cKDTree(np.asarray(detections_px, float)).query(empty[["x_rect_px", "y_rect_px"]].to_numpy())
+            dark &= d > 2 * radius_px  # (its disc and the site's apart: its shading, blurred, stays in its own)
+        shaded = on_white & dark
+        blind = (on_white & ~dark) | (black >= DISC_SHARE)
+        if blind.any() and even_light:
+            seen_white, _ = _disc_shares(rect, sd[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)
+            if (seen_white >= SEEN_ON_WHITE).any():
+                blind[:] = False
+        if blind.any():
+            # each dot read on paper at white vouches for the sites within its headroom's reach: the distance over
+            # which the glare, rising at most GLARE_SLOPE_FACTOR times as steeply as at the clipped area's rim,
+            # would lift its shadow to white (any dot: within VOUCH_MM)
+            if slope is None:
+                slope = glare_slope(rect, sheet, px_per_mm)
+            seen_xy = sd[["x_rect_px", "y_rect_px"]].to_numpy(float)
+            seen_white, _ = _disc_shares(rect, seen_xy, radius_px)
+            reach_mm = np.full(len(sd), VOUCH_MM)
+            seen_on = seen_white >= SEEN_ON_WHITE
+            if seen_on.any():
+                head = 1.0 - _disc_min(rect, seen_xy[seen_on], radius_px)
+                reach_mm[seen_on] = np.maximum(VOUCH_MM, head / (GLARE_SLOPE_FACTOR * slope) if slope > 0
+                                                else np.inf)
+            idx = np.flatnonzero(blind)
+            exy = empty.loc[blind, ["x_rect_px", "y_rect_px"]].to_numpy(float)
+            for k0 in range(0, len(idx), 256):  # (the distances a block of sites at a time)
+                d = np.hypot(exy[k0:k0 + 256, None, 0] - seen_xy[None, :, 0],
+                             exy[k0:k0 + 256, None, 1] - seen_xy[None, :, 1]) / px_per_mm
+                blind[idx[k0:k0 + 256][(d <= reach_mm[None]).any(axis=1)]] = False
+        weak = {(int(w["line"]), int(w["cell"]), int(w["dot"])) for w in (weak_unread or []) if w["side"] == side}
+        unread_weak = np.array([(int(r.line), int(r.cell), int(r.dot)) in weak
+                                for r in empty[["line", "cell", "dot"]].itertuples(index=False)], bool) \
+            if weak else np.zeros(len(empty), bool)
+        unread = blind | unread_weak | shaded
+        if not unread.any():
+            continue
+        u = empty[unread]
+        n_unread += len(u)
+        unread_px.append(u[["x_rect_px", "y_rect_px"]].to_numpy(float))
+        white_n = int((blind & on_white).sum())
+        black_n = int((black[unread] >= DISC_SHARE).sum())
+        out["sides"][side] = {
+            "sites": int(len(sites)), "unread_sites": int(len(u)), "at_white": white_n, "at_black": black_n,
+            "weak_unread": int(unread_weak.sum()), "shadow_unread": int((shaded & ~unread_weak).sum()),
+            "lines": sorted({int(v) + 1 for v in u["line"]}),
+            "unread": u[["line", "cell", "dot"]].to_numpy(int).tolist()[:500],  # (0-based, as dots.csv)
+            "cells": [int(u["cell"].min()) + 1, int(u["cell"].max()) + 1],
+            # the region in the sheet frame (dots.csv's x_mm, y_mm: the nominal lattice's, dot 1 of the first cell
+            # of the first line at 0)
+            "region_mm": [round(float(v), 1) for v in (
+                u["u_mm"].min() - sites["u_mm"].min(), u["v_mm"].min() - sites["v_mm"].min(),
+                u["u_mm"].max() - sites["u_mm"].min(), u["v_mm"].max() - sites["v_mm"].min())],
+        }
+    if not n_unread:
+        return None
+    xy = np.concatenate(unread_px)
+    out.update(sites=int(n_all), unread_sites=int(n_unread), share_pct=round(100 * n_unread / max(n_all, 1), 1))
+    out.update(_light(rect, sheet, xy, px_per_mm))
+    return out
+
+
+def _disc_min(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarray:
+    """The darkest pixel of each disc (1.0 for a disc beyond the image): a dot's shadow's level."""
+    r = int(np.ceil(radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    inside = xx * xx + yy * yy <= radius_px * radius_px
+    ox, oy = xx[inside], yy[inside]
+    h, w = rect.shape[:2]
+    out = np.ones(len(xy_px))
+    c = np.rint(np.asarray(xy_px, float)).astype(np.int64)
+    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
+    if ok.any():
+        out[ok] = rect[c[ok, 1, None] + oy[None], c[ok, 0, None] + ox[None]].min(axis=1)
+    return out
+
+
+def paper_level(rect: np.ndarray, px_per_mm: float) -> tuple[np.ndarray, float]:
+    """The paper's level (share of the sensor's white) at ~2 px/mm: a :data:`LEVEL_WINDOW_MM` median (the dots'
+    shading out), and that grid's px/mm."""
+    import cv2
+
+    h, w = rect.shape[:2]
+    f = max(1, int(round(px_per_mm / 2)))
+    small = cv2.resize(np.asarray(rect, np.float32), (max(1, w // f), max(1, h // f)), interpolation=cv2.INTER_AREA)
+    k = max(3, int(round(LEVEL_WINDOW_MM * px_per_mm / f)) | 1)
+    level = cv2.medianBlur(np.clip(small * 255, 0, 255).astype(np.uint8), k).astype(np.float32) / 255
+    return level, px_per_mm * small.shape[1] / w
+
+
+def white_noise(rect: np.ndarray, sheet: np.ndarray | None, px_per_mm: float) -> float:
+    """The image's noise on paper just under the sensor's white (level 0.9 to white, :func:`paper_level`): 1.4826
+    MAD of the pixels less their level, the dots' shading in the level's median out (0.01 where there is none)."""
+    import cv2
+
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    level, _ = paper_level(rect, px_per_mm)
+    full = cv2.resize(level, (rect.shape[1], rect.shape[0]), interpolation=cv2.INTER_LINEAR)
+    near = (full >= 0.9) & (full < 1 - CLIP_WHITE_TOL) & (np.asarray(rect) < 1 - CLIP_WHITE_TOL)
+    if sheet is not None:
+        near &= sheet
+    if np.count_nonzero(near) < 1000:
+        return 0.01
+    r = np.asarray(rect)[near] - full[near]
+    return float(1.4826 * np.median(np.abs(r - np.median(r))))
+
+
+def glare_slope(rect: np.ndarray, sheet: np.ndarray | None, px_per_mm: float) -> float:
+    """How steeply the light rises into the clipped area (share of the sensor's white per mm): the 95th percentile
+    of the paper level's gradient on the sheet's unclipped paper within :data:`RIM_MM` + a level window of paper at
+    white (the sheet's edge :data:`LEVEL_WINDOW_MM` away); 0.0 where there is no such rim (the paper clipped
+    evenly, or not at all)."""
+    import cv2
+
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    level, ppm = paper_level(rect, px_per_mm)
+    white = level >= 1 - CLIP_WHITE_TOL
+    if not white.any():
+        return 0.0
+    inner = np.ones(level.shape, bool)
+    if sheet is not None:
+        m = cv2.resize(sheet.astype(np.uint8), (level.shape[1], level.shape[0]), interpolation=cv2.INTER_NEAREST)
+        k = 2 * int(round(LEVEL_WINDOW_MM * ppm)) + 1
+        inner = cv2.erode(m, np.ones((k, k), np.uint8)) > 0
+    k = 2 * int(round((RIM_MM + LEVEL_WINDOW_MM) * ppm)) + 1
+    rim = (cv2.dilate(white.view(np.uint8), np.ones((k, k), np.uint8)) > 0) & ~white & inner
+    if np.count_nonzero(rim) < 10:
+        return 0.0
+    smooth = cv2.GaussianBlur(level, (0, 0), 1.0)
+    gx = cv2.Sobel(smooth, cv2.CV_32F, 1, 0, ksize=3) / 8 * ppm
+    gy = cv2.Sobel(smooth, cv2.CV_32F, 0, 1, ksize=3) / 8 * ppm
+    return float(np.percentile(np.hypot(gx, gy)[rim], 95))
+
+
+def _light(rect: np.ndarray, sheet: np.ndarray | None, xy_px: np.ndarray, px_per_mm: float) -> dict:
+    """The cause measured round the unread sites `xy_px`: the share of the paper there at the sensor's white (and
+    black), and the light's fall-off over the sheet (its paper's 5th, 50th and 95th percentile levels as shares of
+    the sensor's white, on a 2 mm median of the sheet: the dots' shading out)."""
+    import cv2
+
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    h, w = rect.shape[:2]
+    reach = int(np.ceil(RIM_MM * px_per_mm))
+    near = np.zeros((h, w), np.uint8)
+    for x, y in np.rint(xy_px).astype(int):
+        cv2.circle(near, (int(x), int(y)), reach, 1, -1)
+    on = near.astype(bool) if sheet is None else near.astype(bool) & sheet
+    vals = rect[on]
+    res = {"clipped_white_pct": round(100 * float((vals >= 1 - CLIP_WHITE_TOL).mean()), 1) if vals.size else None,
+           "clipped_black_pct": round(100 * float((vals <= BLACK_LEVEL).mean()), 1) if vals.size else None}
+    level, _ = paper_level(rect, px_per_mm)
+    if sheet is not None:
+        m = cv2.resize(sheet.astype(np.uint8), (level.shape[1], level.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
+        level = level[m] if m.any() else level.ravel()
+    p5, p50, p95 = (float(v) for v in np.percentile(level, [5, 50, 95]))
+    res["paper_level_pct"] = {"p5": round(100 * p5, 1), "median": round(100 * p50, 1), "p95": round(100 * p95, 1)}
+    sheet_px = int(np.count_nonzero(sheet)) if sheet is not None else h * w
+    if sheet is not None and sheet_px:
+        res["sheet_at_white_pct"] = round(100 * float(np.count_nonzero(rect[sheet] >= 1 - CLIP_WHITE_TOL)) / sheet_px,
+                                          1)
+    return res
+
+
+def message(inc: dict, both: bool = False) -> str:
+    """The one warning of an incomplete sheet: how many sites, where, why (measured) and what to try."""
+    parts = []
+    for side, s in inc["sides"].items():
+        lines = s["lines"]
+        from .pipeline import _ranges
+
+        x0, y0, x1, y1 = s["region_mm"]
+        parts.append(f"{(side + ' ') if both else ''}line{'s' if len(lines) > 1 else ''} {_ranges(lines)}, cells "
+                     f"{s['cells'][0]}-{s['cells'][1]} (x {x0:.0f}-{x1:.0f} mm, y {y0:.0f}-{y1:.0f} mm)")
+    white = sum(s["at_white"] for s in inc["sides"].values())
+    black = sum(s["at_black"] for s in inc["sides"].values())
+    weak = sum(s["weak_unread"] for s in inc["sides"].values())
+    lv = inc.get("paper_level_pct") or {}
+    why, todo = [], []
+    if white:
+        why.append(f"{white} where the paper is at the sensor's white ({inc.get('clipped_white_pct', 0):.0f} % of the "
+                   f"paper round them clipped, {inc.get('sheet_at_white_pct', 0):.0f} % of the sheet; the paper's "
+                   f"level falls from {lv.get('p95', 0):.0f} % of white to {lv.get('p5', 0):.0f} % over the sheet, "
+                   "median " f"{lv.get('median', 0):.0f} %: a lamp's hot spot or over-exposure): a dot's highlight and "
+                   "shadow are both cut at white there")
+        todo.append("move the lamp so its reflection leaves the sheet, or light it through a diffuser, or lower the "
+                    "exposure")
+    if black:
+        why.append(f"{black} where the paper is at the sensor's black ({inc.get('clipped_black_pct', 0):.0f} % of the "
+                   "paper round them): too dark for a dot's shading")
+        todo.append("light the sheet evenly or raise the exposure")
+    shadow = sum(s.get("shadow_unread", 0) for s in inc["sides"].values())
+    if shadow:
+        why.append(f"{shadow} on paper at white where a dot's shadow may show but no dot was read (its highlight cut "
+                   "at white)")
+        if not white:
+            todo.append("move the lamp so its reflection leaves the sheet, or light it through a diffuser, or lower "
+                        "the exposure")
+    if weak:
+        why.append(f"{weak} with a weak candidate that could not be read as a dot")
+        todo.append("look at them, or check the sheet with --expect and the job")
+    return (f"incomplete: {inc['unread_sites']} lattice sites in {inc['share_pct']:.1f} % of the braille not inspected "
+            f"({'; '.join(parts)}): {'; '.join(why)}; a dot there, or a defect, cannot be seen, so the sheet is not "
+            f"passed (verdict 'incomplete'; its violations, if any, stand): {'; '.join(todo)}, and photograph it "
+            "again (see summary.json incomplete)")
