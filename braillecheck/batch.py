@@ -41,7 +41,10 @@ from .lazy_pandas import pd
 from .options import InspectSettings
 from .sheet_id import sheet_ids
 
-STATES = ("pass", "fail", "error", "not_inspected")
+STATES = ("pass", "fail", "incomplete", "error", "not_inspected")
+#: the states of a sheet inspected (its folder holds its results): `incomplete`, no violation in what was read but
+#: lattice sites that could not be read (summary.json `incomplete`, braillecheck.unread)
+INSPECTED = ("pass", "fail", "incomplete")
 
 _worker: dict = {}
 
@@ -127,7 +130,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    rec.update(state="pass" if res.passed else "fail", exit_code=0 if res.passed else 1, tmp=str(tmp),
+    state = res.summary.get("verdict") or ("pass" if res.passed else "fail")
+    rec.update(state=state, exit_code=0 if res.passed else 1, tmp=str(tmp),
                dots=int(len(res.dots)), violations=int(len(res.violations)),
                findings=int(res.summary.get("counts", {}).get("findings", 0)), seconds=time.perf_counter() - t0,
                warnings=_user_warnings(res.summary), light=light_record(res.summary.get("detection")),
@@ -137,6 +141,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                unchecked_dots=int(((res.summary.get("content") or {}).get("outside_view") or {}).get("dots", 0)),
                # without --expect: the braille runs to the image's edge, the rest of the page not inspected (said too)
                edge_lines=_edge_lines(res.summary),
+               # lattice sites not read (a clipped glare, paper at black): said on the line, state `incomplete`
+               unread_sites=int((res.summary.get("incomplete") or {}).get("unread_sites", 0)),
                identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
@@ -337,6 +343,8 @@ def _fmt_line(rec: dict) -> str:
         relative += f", {rec['unchecked_dots']} of the job's dots not inspected (see the warning): not checked"
     elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
         relative += f", {rec['edge_lines']} (see the warning): not inspected"
+    if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
+        relative += f", {rec['unread_sites']} lattice sites could not be read (see the warning): not inspected"
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
             f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
 
@@ -466,7 +474,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     for guess in (PITS_ONLY_HINT, BUMPS_ONLY_HINT):
                         why = why.replace("; " + words(guess), "")
                 own = (records[i].get("light") or {}).get("cells_read") or {}
-                if (records[i]["state"] in ("pass", "fail") and own.get("reading") == "as printed"
+                if (records[i]["state"] in INSPECTED and own.get("reading") == "as printed"
                         and own.get("score") is not None and (own.get("row_z") or 0.0) > -WEAK_SCORE):
                     # the batch's light reads nothing on it where its own reading read its cells as printed, its
                     # rows upright (a sweep: a one-sided sheet from a second scanner, its lamp at the other end; a
@@ -576,14 +584,15 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                              f"this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
-        echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not be "
-             f"inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
+        echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail"
+             + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
+             + f", {counts['error']} could not be inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None,
              "input_notes": list(input_notes or []), "sheets": records}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
-    if (len(paths) > 1 or interrupted or any(r["state"] in ("pass", "fail") for r in records)
+    if (len(paths) > 1 or interrupted or any(r["state"] in INSPECTED for r in records)
             or not (created or records[0].get("write_failed"))):
         from .fileio import json_text, write_csv, write_text, written_together
 
@@ -593,7 +602,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
-    if others and any(r["state"] in ("pass", "fail") for r in records):  # said: `report OUT` shows them beside
+    if others and any(r["state"] in INSPECTED for r in records):  # said: `report OUT` shows them beside
         err(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not part of this "
             f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
             f"them")
@@ -660,7 +669,7 @@ def _interrupted_first_pass(records, settings, enabled, err) -> dict:
 
     light = getattr(settings.dot_options, "light", "auto") if settings.dot_options is not None else "auto"
     weak = [i for i, r in enumerate(records)
-            if r["state"] in ("pass", "fail") and (r.get("light") or {}).get("sign") == "weak"]
+            if r["state"] in INSPECTED and (r.get("light") or {}).get("sign") == "weak"]
     if len(records) < 2 or not weak or not enabled or str(light) != "auto" or not rig(settings)[0]:
         return {}
     _first_reading_stands(records, weak, "interrupted before the batch's light was decided", err, "run the batch again")

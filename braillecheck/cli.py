@@ -1,7 +1,7 @@
 """Command line: a thin layer over the Python API.
 
-Exit codes: 0 ok, 1 the inspection found violations (or a sheet failed, or a
-calibration failed its checks), 2 bad input or usage, 3 an internal error, 130
+Exit codes: 0 ok, 1 the inspection found violations (or a sheet failed, or was
+inspected only in part: incomplete, or a calibration failed its checks), 2 bad input or usage, 3 an internal error, 130
 interrupted. User errors are one line on stderr; --debug
 shows the traceback.
 """
@@ -28,8 +28,8 @@ from .flags import FLAG_VALUES, FLAGS, as_flags  # noqa: F401 (the CLI's words f
 app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   context_settings={"max_content_width": 120},
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
-                       "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations or "
-                       "could not be read as braille, or a calibration failed its checks; 2 bad input; 3 an "
+                       "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations, is "
+                       "incomplete (part of its braille could not be read: a glare) or could not be read as braille, or a calibration failed its checks; 2 bad input; 3 an "
                        "internal error (a bug: run with braillecheck --debug COMMAND ... and report it); 130 "
                        "interrupted.")
 

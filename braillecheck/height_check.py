@@ -97,7 +97,8 @@ def add_height_rows(result, profile) -> None:
     result.measurements = pd.concat([m, rows], ignore_index=True) if len(rows) else m
     result.violations = select(result.measurements)
     s = result.summary
-    s["pass"] = bool(len(result.violations) == 0)
+    s["pass"] = bool(len(result.violations) == 0) and not s.get("incomplete")  # (lattice sites not read: not passed)
+    s["verdict"] = "fail" if len(result.violations) else "incomplete" if s.get("incomplete") else "pass"
     s["counts"]["measurements"] = int(len(result.measurements))
     s["counts"]["violations"] = int(len(result.violations))
     by = s["counts"]["violations_by_kind"]

@@ -29,7 +29,8 @@ from .sheet_id import sheet_folders
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
-STATE_TEXT = {"pass": "PASS", "fail": "FAIL", "error": "could not be inspected",
+STATE_TEXT = {"pass": "PASS", "fail": "FAIL", "incomplete": "INCOMPLETE (part of the braille not read)",
+              "error": "could not be inspected",
               "not_inspected": "not inspected (batch interrupted)"}
 #: Rows of a sheet's violations table shown in the report (the rest: "and N more", in violations.csv).
 MAX_VIOLATION_ROWS = 100
@@ -93,7 +94,7 @@ def find_records(items) -> list[dict]:
             listed = set()
             for r in batch.get("sheets", []):
                 r = dict(r)
-                if r.get("state") in ("pass", "fail"):
+                if r.get("state") in ("pass", "fail", "incomplete"):
                     r["outdir"] = str(p / r["id"])
                 listed.add(str(r.get("id")))
                 records.append(r)
@@ -105,6 +106,11 @@ def find_records(items) -> list[dict]:
     return records
 
 
+def _verdict(summary: dict) -> str:
+    """PASS, FAIL or INCOMPLETE (no violation in what was read, but lattice sites not read: braillecheck.unread)."""
+    return "INCOMPLETE" if summary.get("verdict") == "incomplete" else "PASS" if summary["pass"] else "FAIL"
+
+
 def _record_of(folder: Path) -> dict:
     folder = Path(folder)
     try:
@@ -112,7 +118,8 @@ def _record_of(folder: Path) -> dict:
     except (OSError, ValueError) as exc:
         raise BrailleCheckError(f"{folder}: incomplete or unreadable inspection results ({exc})") from None
     return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)),
-            "state": "pass" if s["pass"] else "fail", "outdir": str(folder), "exit_code": 0 if s["pass"] else 1}
+            "state": s.get("verdict") or ("pass" if s["pass"] else "fail"), "outdir": str(folder),
+            "exit_code": 0 if s["pass"] else 1}
 
 
 def _load(folder: Path) -> dict:
@@ -319,7 +326,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         raise BrailleCheckError("no inspection results to report")
     loaded = {}
     for r in records:
-        if r.get("state") in ("pass", "fail") and r.get("outdir"):
+        if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir"):
             loaded[r["id"]] = _load(Path(r["outdir"]))
     sheets = list(loaded.values())
     if interrupted is None:
@@ -390,7 +397,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         sm = s["summary"]
         cls = "pass" if sm["pass"] else "fail"
         parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
-                     f"<span class='{cls}'>{'PASS' if sm['pass'] else 'FAIL'}</span></h2>"
+                     f"<span class='{cls}'>{_verdict(sm)}</span></h2>"
                      f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
         parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
                      f"explaining {len(s['violations'])} violation(s)</h3>" + _findings_table(s))
@@ -508,7 +515,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     """The PDF's pages as (heading, text lines, overlay PNG or None): what write_pdf draws."""
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
     sheets = {r["id"]: _load(Path(r["outdir"])) for r in records
-              if r.get("state") in ("pass", "fail") and r.get("outdir")}
+              if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")}
     if not records:
         raise BrailleCheckError("no inspection results to report")
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -554,7 +561,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         if s is None:
             continue
         sm = s["summary"]
-        head = (f"{r['id']}: {'PASS' if sm['pass'] else 'FAIL'} "
+        head = (f"{r['id']}: {_verdict(sm)} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
         body = [f"input: {r['path']}"]
         body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
