@@ -586,7 +586,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
     if len(paths) > 1 or interrupted:
         echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail"
              + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
-             + f", {counts['error']} could not be inspected" + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
+             + f", {counts['error']} could not be inspected"
+             + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
              "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None,
              "input_notes": list(input_notes or []), "sheets": records}

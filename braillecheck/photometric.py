@@ -429,7 +429,8 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
         err(f"braillecheck: warning: {paths[0]}: {w}")
     h = res.summary["height"]
     med = f"{h['median_mm']:.3f} mm" if h["median_mm"] is not None else "none"
-    echo(f"{paths[0]} (+{len(paths) - 1} images): {(res.summary.get('verdict') or ('pass' if res.passed else 'fail')).upper()}  "
+    verdict = (res.summary.get("verdict") or ("pass" if res.passed else "fail")).upper()
+    echo(f"{paths[0]} (+{len(paths) - 1} images): {verdict}  "
          f"{time.perf_counter() - t_start:.1f} s  ({len(res.dots)} dots, "
          f"height median {med}, {len(h['low_dots'])} below {h['low_limit_mm']:g} mm, "
          f"{len(res.violations)} violations) -> {outdir}")

@@ -35,6 +35,8 @@ BLACK_LEVEL = 1.5 / 255
 #: tens of mm: the rendered hot spot's sigma is 12 % of the frame's diagonal, 27 mm): the next dot of its cell or of
 #: the neighbouring cell along the line (the dot pitch 2.5 mm, the gap between cells 3.5 mm)
 VOUCH_MM = 4.0
+#: the braille's box (the placed dots' and this much round it, mm) is looked at for paper at white or black first
+BOX_MARGIN_MM = 15.0
 #: the paper's level: a median over this window (mm; wider than a cell's dots)
 LEVEL_WINDOW_MM = 6.0
 #: the glare may rise inside its clipped area up to this many times as steeply as at its rim: a Gaussian hot spot
@@ -85,8 +87,9 @@ def _sites(side_dots: pd.DataFrame, profile):
     s = np.stack([ll.ravel(), cc.ravel(), dd.ravel()], 1)
     p = basis(s[:, 0], s[:, 1], s[:, 2])[:, :coef.shape[0]] @ coef
     p += _line_median_residual(L, C, resid, s[:, 0], s[:, 1], reach_cells=3)
-    taken = pd.MultiIndex.from_arrays([s[:, 0], s[:, 1], s[:, 2]]).isin(
-        pd.MultiIndex.from_arrays([L, C, D]))
+    span = int(C.max() - C.min() + 1)
+    taken = np.isin(((s[:, 0] - L.min()) * span + s[:, 1] - C.min()) * 8 + s[:, 2],
+                    ((L - L.min()) * span + C - C.min()) * 8 + D)
     u, v = uv(s[:, 0], s[:, 1], s[:, 2])
     return pd.DataFrame({"line": s[:, 0], "cell": s[:, 1], "dot": s[:, 2], "taken": taken,
                          "x_rect_px": p[:, 0], "y_rect_px": p[:, 1], "u_mm": u, "v_mm": v})
@@ -125,6 +128,18 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
     one is that detection's (an interpoint sheet's other side)."""
     from scipy.spatial import cKDTree
 
+    from .dots.clipped import CLIP_WHITE_TOL
+
+    placed = dots[dots["line"] >= 0]
+    if not len(placed):
+        return None
+    m = int(np.ceil(BOX_MARGIN_MM * px_per_mm))
+    xy = placed[["x_rect_px", "y_rect_px"]].to_numpy(float)
+    (x0, y0), (x1, y1) = (np.clip(np.rint(f(xy, axis=0)).astype(int) + sgn * m, 0, [rect.shape[1], rect.shape[0]])
+                          for f, sgn in ((np.min, -1), (np.max, 1)))
+    box = rect[y0:y1, x0:x1]
+    if not weak_unread and (not box.size or (BLACK_LEVEL < float(box.min()) and float(box.max()) < 1 - CLIP_WHITE_TOL)):
+        return None  # (nothing at the sensor's white or black round the braille: every site can show a dot)
     radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
     out: dict = {"sides": {}}
     n_all = n_unread = 0
@@ -138,12 +153,15 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
         n_all += len(sites)
         empty = sites[~sites["taken"].to_numpy()].reset_index(drop=True)
         white, black = _disc_shares(rect, empty[["x_rect_px", "y_rect_px"]].to_numpy(), radius_px)
-        if noise is None:
-            noise = white_noise(rect, sheet, px_per_mm)
         # on paper at white: a shadow (a pixel darker than the noise there makes) with no dot read is a dot's shadow,
         # its highlight cut at white, too little for the detector; none is a site that shows nothing
         on_white = white >= ON_WHITE_SHARE
-        dark = _disc_min(rect, empty[["x_rect_px", "y_rect_px"]].to_numpy(), radius_px) < 1 - SHADOW_SIGMAS * noise
+        dark = np.zeros(len(empty), bool)
+        if on_white.any():
+            if noise is None:
+                noise = white_noise(rect, sheet, px_per_mm)
+            dark[on_white] = _disc_min(rect, empty.loc[on_white, ["x_rect_px", "y_rect_px"]].to_numpy(),
+                                       radius_px) < 1 - SHADOW_SIGMAS * noise
         if detections_px is not None and len(detections_px) and dark.any():
             d, _ = cKDTree(np.asarray(detections_px, float)).query(empty[["x_rect_px", "y_rect_px"]].to_numpy())
             dark &= d > 2 * radius_px  # (its disc and the site's apart: its shading, blurred, stays in its own)
