@@ -1,11 +1,12 @@
 """Inspecting many sheets: one sub-folder per sheet, a combined CSV, batch.json, progress.
 
 Every input is accounted for. Each sheet gets a unique id derived from its path
-(:mod:`braillecheck.sheet_id`) and ends in one of four states: ``pass``, ``fail``,
+(:mod:`braillecheck.sheet_id`) and ends in one of five states: ``pass``, ``fail``,
+``incomplete`` (no violation in what was read, lattice sites not read: :mod:`braillecheck.unread`),
 ``error`` (could not be inspected; ``reason`` says why) or ``not_inspected`` (the
 batch was interrupted first). ``batch.json``, the combined ``violations.csv`` and
 the report list every input with its path and state; the exit code is the worst
-sheet's (0 pass, 1 fail or a blank sheet, 2 unreadable input, 3 internal error).
+sheet's (0 pass, 1 fail, incomplete or a blank sheet, 2 unreadable input, 3 internal error).
 
 A sheet's folder is complete or absent: its files are written into a hidden
 temporary folder next to it (``.ID.partial-*``), which the main process renames to

@@ -251,19 +251,15 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
     # (and the dark without a highlight beside it: false detections on heavy print's strokes hide it from the above)
     unlit, ink, lit = dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
                                  settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma)
-    beside_white = off_white = 0.0
-    if (unlit >= UNLIT_SHARE or share >= PRINT_SHARE) and rect is not None:
+    beside_white = 0.0
+    if unlit >= UNLIT_SHARE and rect is not None:
         from .clipped import CLIP_WHITE_TOL
 
         white = shrink((np.asarray(rect) >= 1 - CLIP_WHITE_TOL).astype(np.float32), factor) > 0
         if white.shape == frame_contrast.shape and white.any():
-            if unlit >= UNLIT_SHARE:
-                beside_white = unlit - dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
-                                                  settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma,
-                                                  white=white)[0]
-            if share >= PRINT_SHARE:  # the dark away from the dots beside white paper: dots a glare left weak
-                off_white = dark_off_dots(dots, frame_contrast, frame_sheet, small_px_per_mm, px_per_mm,
-                                          settings.nominal_diameter_mm / 2, frame_sigma, white=white)
+            beside_white = unlit - dark_unlit(frame_contrast, frame_sheet, small_px_per_mm, light,
+                                              settings.nominal_diameter_mm / 2, dots, px_per_mm, frame_sigma,
+                                              white=white)[0]
     if share < PRINT_SHARE and unlit < UNLIT_SHARE:
         return dots
     edge = print_on_edges(dots, contrast, px_per_mm, settings.nominal_diameter_mm / 2,
@@ -274,21 +270,14 @@ def _said_print(dots, info: dict, contrast, frame_contrast, frame_sheet, small_p
                      "highlight_contrast": round(lit, 3), "dots_on_print": int(edge.sum()),
                      "kept_beside_lines": int(kept)}
     glare = beside_white >= GLARE_UNLIT_SHARE * unlit > 0
-    # (or, the dark without a highlight under UNLIT_SHARE, the dark away from the dots lies beside white paper: the
-    # shadows of dots a clipped glare left weak, read on the lattice's empty sites by braillecheck.worn; a sweep: a
-    # hot spot 1.2 x white, 1.4 % of the sheet dark away from the dots, 0.2 % unlit, said to be print, and its 88
-    # weak dots not looked at)
-    glare = glare or (unlit < UNLIT_SHARE and off_white >= GLARE_UNLIT_SHARE * share > 0)
     if glare:  # the dark without a highlight is beside paper at the sensor's white: a hot spot's, not ink's
         info["print"]["unlit_beside_white_share"] = round(beside_white, 4)
-        info["print"]["dark_beside_white_share"] = round(off_white, 4)
-        info["print"]["glare"] = True
+        info["print"]["glare"] = True  # (no print: braillecheck.worn looks at the weak candidates on sites)
     heavy = unlit >= UNLIT_SHARE and (-ink >= HEAVY_PRINT_CONTRAST or -ink >= HEAVY_PRINT_SHARE_OF_LIT * lit)
     if heavy:  # refused by the pipeline (once the dots' own shadows are ruled out: Inspector.inspect)
         info["print"]["heavy"] = True
     if glare:
-        info.setdefault("warnings", []).append(GLARE_SAID.format(share=100 * (beside_white or off_white),
-                                                                   unlit=100 * (unlit if beside_white else share)))
+        info.setdefault("warnings", []).append(GLARE_SAID.format(share=100 * beside_white, unlit=100 * unlit))
         return dots
     info.setdefault("warnings", []).append(
         f"{PRINT_SAID} (text or rules) or other dark marks (a stain's rim) on the sheet: "

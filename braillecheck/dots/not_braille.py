@@ -268,14 +268,11 @@ def _box(mask: np.ndarray, margin_px: int = 0) -> tuple[slice, slice, slice, sli
 
 
 def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, contrast_px_per_mm: float,
-                  px_per_mm: float, radius_mm: float, sigma: float | None = None,
-                  white: np.ndarray | None = None) -> float:
+                  px_per_mm: float, radius_mm: float, sigma: float | None = None) -> float:
     """The share of the sheet (`sheet`, at `contrast_px_per_mm`) that is dark (:data:`LINE_SIGMA`) further than
     radius_mm + PRINT_REACH_MM from every detection (`dots`' x_rect_px, y_rect_px at `px_per_mm`): printed ink,
     stains, marks that are not dots (0 on an empty sheet). `sigma`: :func:`sheet_sigma` of `contrast` and `sheet`,
-    if already computed. `white` (where the image is at the sensor's white, same grid): the share of those pixels
-    with paper at white within radius_mm + PRINT_REACH_MM instead (the shadows of dots whose highlights a clipped
-    glare hid, weak candidates not yet read as dots: :func:`braillecheck.dots.detect._said_print`)."""
+    if already computed."""
     import cv2
 
     n_sheet = int(np.count_nonzero(sheet))
@@ -295,15 +292,7 @@ def dark_off_dots(dots: pd.DataFrame, contrast: np.ndarray, sheet: np.ndarray, c
     r = int(round((radius_mm + PRINT_REACH_MM) * contrast_px_per_mm))
     for x, y in np.round(xy).astype(int):
         cv2.circle(near, (int(x) - cols.start, int(y) - rows.start), r, 1, -1)
-    off = dark & (near == 0)
-    if white is not None:
-        box_r = slice(max(0, rows.start - r), rows.stop + r), slice(max(0, cols.start - r), cols.stop + r)
-        grown = cv2.dilate(np.ascontiguousarray(white[box_r]).view(np.uint8),
-                           cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
-        grown = grown[rows.start - box_r[0].start:rows.stop - box_r[0].start,
-                      cols.start - box_r[1].start:cols.stop - box_r[1].start]
-        off = off & (grown > 0)
-    return float(np.count_nonzero(off)) / n_sheet
+    return float(np.count_nonzero(dark & (near == 0))) / n_sheet
 
 
 #: printed ink is dark paper without a highlight beside it: a dot's shading (a bump's shaded half and cast shadow, a
