@@ -6,15 +6,20 @@ its lit facet brighter and its shaded facet darker than the paper. Where the pap
 reflection, over-exposure) both can be cut at white: under a hot spot of 1.2 x the paper's white the dots in its
 middle leave nothing in the image, neither highlight nor shadow (a sweep: 39 % of the dots lost and the sheet PASSed).
 At the sensor's black (paper far too dark) nothing shows either. An empty site is then *not read* where the image
-cannot show a dot there:
+cannot show a dot there, its disc (a nominal dot's base and :data:`DISC_MARGIN_MM` round it) at least
+:data:`ON_WHITE_SHARE` at the sensor's white (:data:`~braillecheck.dots.clipped.CLIP_WHITE_TOL`), and
 
-* nearly all of its disc (:data:`DISC_SHARE`, a nominal dot's base and :data:`DISC_MARGIN_MM` round it) is at the
-  sensor's white (:data:`~braillecheck.dots.clipped.CLIP_WHITE_TOL`) or its black (:data:`BLACK_LEVEL`), and
-* no dot was read within :data:`VOUCH_MM` of it: a dot seen nearby on clipped paper shows that the glare there is
-  not strong enough to hide one (its shadow stays under white; a hot spot of 0.7 x white: every dot read, the
-  paper clipped round them).
+* a shadow in it (its darkest pixel :data:`SHADOW_SIGMAS` noise sigmas under white, :func:`white_noise`, no
+  detection's disc touching it) that was not read as a dot: its highlight cut at white, too little left for the
+  detector; or
+* nothing in it, and no dot read vouches for it: a dot read on clipped paper vouches for the sites within the distance
+  over which the glare, rising :data:`GLARE_SLOPE_FACTOR` times as steeply as at the clipped area's rim
+  (:func:`glare_slope`), would lift its shadow's darkest pixel to white; any dot within :data:`VOUCH_MM` (a hot spot
+  of 0.7 x white: every dot read, the paper clipped round them, no site unread). On a scan (even light) a dot read on
+  clipped paper vouches for every site.
 
-The sites of the weak candidates :mod:`braillecheck.worn` could not read are not read either. A sheet with such
+The same at the sensor's black (:data:`DISC_SHARE` of the disc at :data:`BLACK_LEVEL`). The sites of the weak
+candidates :mod:`braillecheck.worn` could not read are not read either. A sheet with such
 sites is *incomplete*: its verdict is not PASS (``summary.json`` ``verdict: "incomplete"``, ``pass`` false,
 ``incomplete``: the sites, their share, the region in mm, the cause measured and what to try).
 """
@@ -27,7 +32,7 @@ from .lazy_pandas import pd
 
 #: a site's disc: the nominal dot's base and this much round it (mm: its shadow and highlight reach past the base)
 DISC_MARGIN_MM = 0.3
-#: a site cannot show a dot where at least this share of its disc is at the sensor's white (or black)
+#: a site cannot show a dot where at least this share of its disc is at the sensor's black
 DISC_SHARE = 0.95
 #: the sensor's black: a pixel of the rectified image (1.0 white) at or under this level is clipped dark
 BLACK_LEVEL = 1.5 / 255
