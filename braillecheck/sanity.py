@@ -7,10 +7,14 @@ checks on the sheet's own median pitches catch it:
 
 * the dot pitch across (dots 1-4) against the dot pitch down (dots 1-2): every braille
   standard has one dot pitch for both;
-* every median pitch (dot across, dot down, cell, line) against the standard's nominal.
+* every median pitch (dot across, dot down, cell, line) against the standard's tolerance: a median
+  outside the tolerance and more than `SCALE_CHECK_PCT` from the nominal.
 
-A sheet off by more than `SCALE_CHECK_PCT` gets a warning (it is not a violation: a sheet
-may really be printed to another scale, or to another standard).
+A sheet off by more than that gets a warning (it is not a violation: a sheet may really be
+printed to another scale, or to another standard). A median inside its tolerance is no sign of a
+wrong scale, however far from the nominal the tolerance reaches (ADA's cell pitch, 6.121-7.620 mm,
+is 11 % either side of its nominal); a scale error small enough to keep every kind inside still shows
+as every kind off alike (UNIFORM_PCT).
 """
 
 from __future__ import annotations
@@ -19,8 +23,9 @@ import numpy as np
 
 from .lazy_pandas import pd
 
-#: Largest deviation (per cent) of a median pitch from the nominal, or of the across /
-#: down dot pitch ratio from 1, that passes without a warning. Chosen from measurement
+#: Largest deviation (per cent) of a median pitch from the nominal (for a median outside its
+#: tolerance: inside it no deviation is warned), or of the across / down dot pitch ratio from 1,
+#: that passes without a warning. Chosen from measurement
 #: (benchmarks/bench_scale_check.py): right scales stay within 2.4 % on DSBI's real
 #: Marburg-sized scans (OPD, SYF; the across / down ratio of SYF+4 is the largest) and
 #: within 0.1 % on synthetic sheets, while the wrong-camera case is off by 20 % or more.
@@ -49,6 +54,12 @@ _LABEL = {"dot_horizontal": "dot pitch across", "dot_vertical": "dot pitch down"
 MIN_N = 5
 
 
+def _MORE(threshold_pct: float, off: list) -> str:
+    """The warning's clause after its problems: what more than the threshold means for them."""
+    return (f", more than {threshold_pct:g} % off (a median pitch: from its nominal, and outside its tolerance)" if off
+            else f", more than {threshold_pct:g} %")
+
+
 def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
                 mode: str = "camera") -> dict:
     """Median pitches against each other and against the standard.
@@ -57,18 +68,25 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     mode: 'camera', 'scanner' or 'auto' (--px-per-mm auto: the scale read from the sheet; names what to check in the
     warning).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
-    kind), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off alike,
-    see UNIFORM_PCT; else None), warning (None or one line).
+    kind), outside_pct (per kind, how far its median lies outside the profile's tolerance, per cent of the nominal:
+    0 inside it), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off
+    alike, see UNIFORM_PCT; else None), warning (None or one line).
+
+    A kind is off where its median is outside its tolerance and more than `threshold_pct` from its nominal
+    (newuser22: an ADA sign at 6.6 mm cell pitch, inside ada-2010's 6.121-7.620 mm but -3.9 % from the nominal 6.871,
+    was warned as a scale error).
     """
     m = measurements
     if "side" in m.columns and (m["side"] == "recto").any():
         m = m[m["side"] == "recto"]  # one side is enough; the recto is measured on both
-    med, dev = {}, {}
+    med, dev, outside = {}, {}, {}
     for kind, q in _KINDS.items():
         v = m.loc[m["kind"] == kind, "value_mm"].to_numpy(dtype=float)
         if len(v) >= MIN_N:
+            t = getattr(profile, q)
             med[kind] = float(np.median(v))
-            dev[kind] = (med[kind] / getattr(profile, q).nominal - 1) * 100
+            dev[kind] = (med[kind] / t.nominal - 1) * 100
+            outside[kind] = max(t.min - med[kind], med[kind] - t.max, 0.0) / t.nominal * 100
     ratio = None
     if "dot_horizontal" in med and "dot_vertical" in med:
         ratio = (med["dot_horizontal"] / med["dot_vertical"] - 1) * 100
@@ -76,9 +94,18 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     if ratio is not None and abs(ratio) > threshold_pct:
         problems.append(f"dot pitch across {med['dot_horizontal']:.3f} mm vs down {med['dot_vertical']:.3f} mm "
                         f"({ratio:+.1f} %)")
-    off = [k for k, d in dev.items() if abs(d) > threshold_pct]
-    if off:  # every kind's median named (sweep 22: a cell pitch at +2.99 % was left out beside three at +3.0 %)
-        problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal)" for k in dev))
+    off = [k for k, d in dev.items() if abs(d) > threshold_pct and outside[k] > 0]
+    if off:  # every kind's median named (sweep 22: a cell pitch at +2.99 % was left out beside three at +3.0 %):
+        # those off first, with the tolerance they are outside of, then the others
+        def band(k):
+            t = getattr(profile, _KINDS[k])
+            return f"{t.min:g}-{t.max:g} mm"
+
+        problems.append(", ".join(f"{_LABEL[k]} {med[k]:.3f} mm ({dev[k]:+.1f} % from nominal, outside {band(k)})"
+                                  for k in off)
+                        + "".join(f"{'; the others: ' if i == 0 else ', '}{_LABEL[k]} {med[k]:.3f} mm "
+                                  f"({dev[k]:+.1f} %{', inside ' + band(k) if not outside[k] else ''})"
+                                  for i, k in enumerate(k for k in dev if k not in off)))
     d = np.array(list(dev.values()), float)
     uniform = (mode != "auto" and len(d) >= 3 and "cell" in dev and "line" in dev and np.all(np.abs(d) >= UNIFORM_PCT)
                and (np.all(d > 0) or np.all(d < 0)) and float(d.max() - d.min()) <= UNIFORM_SPREAD_PCT)
@@ -99,7 +126,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                    "pitches' violations and tolerances depend on it")
     elif problems and mode == "auto":  # (no scale was given: the pitches' proportions, not a setting, are off; sw. 21:
         # "is the scanner's resolution (--dpi / --px-per-mm) right?" to a user who gave --px-per-mm auto)
-        warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: the scale was read from the "
+        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: the scale was read from the "
                    f"sheet as {profile.name}'s pitches, and the sheet's are not in their proportions: is it made to "
                    f"another standard than {profile.name}? Give that standard (--standard), or calibrate the camera "
                    "to measure the sheet's sizes")
@@ -107,10 +134,10 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
-        warning = (f"scale check: {'; '.join(problems)}, more than {threshold_pct:g} %: {what} "
+        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
-            "deviation_pct": dev, "across_down_pct": ratio, "uniform_pct": uniform_pct, "warning": warning}
+            "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct, "warning": warning}
 
 
 def report_notes(summary: dict) -> list[tuple[str, str]]:

@@ -614,11 +614,132 @@ def clip_ceiling(contrast: np.ndarray, image: np.ndarray | None) -> float | None
     return float(np.quantile(level, CEILING_QUANTILE))
 
 
+#: a bump's rays within this angle (deg) of the direction away from the light are left out of its base circle
+#: (:func:`ray_circles`' `shadow_half_angle_deg`): a low dome's cast shadow leaves its base there
+SHADOW_HALF_ANGLE_DEG = 55.0
+#: the widest the sector is made (:func:`shadow_sector_deg`): the rays square to the light are always kept (a
+#: dome's cast shadow is never wider than its widest slice: at most its overhang beyond the base, 0.01 mm at
+#: 0.9 mm high on 1.55 mm)
+SHADOW_HALF_ANGLE_MAX_DEG = 80.0
+#: the sheet's cast shadow reaches beyond the base on the rays just outside the sector when their median edge
+#: lies this much (mm) further out than the rays square to the light: the edge points' own agreement
+#: (EDGE_FLOOR_MM), which a median over the sheet's dots resolves
+SHADOW_REACH_TOL_MM = EDGE_FLOOR_MM
+#: dots (bumps with edges on those rays) the reach is measured on: one cell's
+SHADOW_MIN_DOTS = 6
+#: the sector is widened at all only where the reach at SHADOW_HALF_ANGLE_DEG is over this (mm): tall dots' (an
+#: ADA sign's 1.55 mm dots 0.9 mm high under a 35 deg lamp: 0.094 mm at 300 dpi; Marburg dots 0.9 mm high at 200
+#: dpi: 0.064), not embossed paper's: DSBI's real scans read at most 0.053 mm where their rays read as a shadow's
+#: (math+10; five of its pages read 0.036-0.076 mm, three of them not as a shadow), and a nominal dome under a 25
+#: deg light 0.021 mm, where the wider sector's lit rays read the diameters 0.1 mm small instead of large
+SHADOW_TALL_MM = 0.06
+#: a cast shadow's reach on its axis over its reach at the boundary, at least (:func:`shadow_reach_px`)
+SHADOW_AXIS_RATIO = 2.0
+
+
+def shadow_reach_px(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, shadow_dir: np.ndarray,
+                    half_angle_deg: float, px_per_mm: float, origin_px: tuple[int, int] = (0, 0),
+                    n_rays: int = 32) -> float:
+    """How far the bumps' cast shadow reaches beyond their base just outside the sector left out of their circles,
+    pixels: the median over the bumps of the mean outer half-maximum radius (about `centres_px`) of their two rays
+    within one ray's step outside `half_angle_deg` of `shadow_dir`, less that of their two rays square to the light;
+    0 where the sheet's rays do not read as a cast shadow's (below); NaN: fewer than SHADOW_MIN_DOTS bumps with
+    edges on those rays.
+
+    A dome's cast shadow on the paper is the union of its horizontal slices, each moved away from the light by its
+    height over tan(elevation); along a ray at phi from the direction away from the light it reaches beyond the
+    base wherever the wall's slope s at the base is steeper than the light (cos phi > tan(e) / tan(s)), by about
+    (cot(e) cos phi)^2 R / 2 for a wall vertical at its base (a cap as tall as its base radius, R its sphere's
+    radius). A nominal dome (0.45 mm high on 1.45 mm, s = 64 deg) under a 35 deg scanner lamp: 0.014 mm at 55 deg,
+    none at 65; a 1.55 mm ADA dot 0.9 mm high: 0.15 mm at 55 deg, 0.08 at 65 and 0.04 at 75. Square to the light
+    the shadow is no wider than the dome (the rays there see the base), and the rays' reading there is the
+    reference: the same blur and shading bias as on every ray, whatever the dot's size.
+
+    Such a shadow reaches further on every ray nearer its axis: the sheet's median reading, ray by ray from the
+    boundary in to the axis, never falls by more than SHADOW_REACH_TOL_MM. Where it does the rays' differences are
+    the dots' own shape, not a shadow (DSBI's real scans: dots longer at 45-60 deg than along the light and across
+    it by up to 0.13 mm, OPD+3), and the reach is 0.
+    """
+    bumps = np.nonzero(np.asarray(shadow_dir).any(axis=1))[0]
+    if len(bumps) < SHADOW_MIN_DOTS:
+        return float("nan")
+    theta = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    step = 0.25
+    rs = np.arange(0, radius_px * 1.9, step)
+    sd = np.asarray(shadow_dir)[bumps]
+    phi = np.degrees(np.arccos(np.clip(np.cos(theta)[None, :] * sd[:, 0:1] + np.sin(theta)[None, :] * sd[:, 1:2],
+                                       -1.0, 1.0)))
+    ray_step = 360.0 / n_rays
+    square = np.abs(phi - 90.0) <= ray_step / 2
+    profiles = sample_patches(contrast_abs, centres_px[bumps], rs[None, :] * np.cos(theta)[:, None],
+                              rs[None, :] * np.sin(theta)[:, None], replicate=True, origin_px=origin_px)
+    profiles[:, :, :int(np.count_nonzero(rs < radius_px * 0.25))] = 0
+    r_half, _, has_edge, peak = _ray_edges(profiles, rs, step)
+    seen = has_edge & (peak > 0)
+    n_square = (seen & square).sum(1)
+    with np.errstate(all="ignore"):
+        ref = np.where(square & seen, r_half, 0.0).sum(1) / np.maximum(n_square, 1)
+    # the sheet's median reading beyond the square rays', bin by bin from the boundary (outside the sector) in to the
+    # axis, each bin one ray's step wide
+    reach = []
+    hi = half_angle_deg + ray_step
+    while hi > 0:
+        rays = (phi > hi - ray_step) & (phi <= hi) if hi - ray_step > 0 else phi <= hi
+        n = (seen & rays).sum(1)
+        full = (n == rays.sum(1)) & (n > 0) & (n_square == square.sum(1)) & (n_square > 0)
+        if full.sum() < SHADOW_MIN_DOTS:
+            if not reach:
+                return float("nan")
+            break
+        with np.errstate(all="ignore"):
+            per_dot = np.where(rays & seen, r_half, 0.0).sum(1) / np.maximum(n, 1) - ref
+        reach.append(float(np.median(per_dot[full])))
+        hi -= ray_step
+    tol_px = SHADOW_REACH_TOL_MM * px_per_mm
+    inward = np.diff(reach)  # (each bin nearer the axis less the one outside it)
+    # and on its axis a cast shadow reaches 2.3-5 times as far as at 55 deg (a spherical cap 0.3-1.0 mm high on
+    # 1.45-1.55 mm under a light at 25-60 deg): DSBI's M+5, OPD+2 and math+8 read 0.6-1.0 times
+    shadow = not (inward < -tol_px).any() and len(reach) > 1 and reach[-1] >= SHADOW_AXIS_RATIO * reach[0]
+    return reach[0] if shadow else 0.0
+
+
+def shadow_sector_deg(fit, contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, shadow_dir,
+                      px_per_mm: float, origin_px: tuple[int, int] = (0, 0), info: dict | None = None):
+    """The sheet's bumps' base circles with the rays their cast shadow covers left out: `fit(half_angle_deg)` gives
+    (centres, radii, n_inliers) fitted without the rays within that angle of the direction away from the light
+    (`centres_px`, the dots' circles with SHADOW_HALF_ANGLE_DEG, are :func:`ray_circles`' on `contrast_abs`). While
+    the rays just outside the sector read the edge more than SHADOW_REACH_TOL_MM further out than those square to
+    the light (:func:`shadow_reach_px`: a tall dome's cast shadow, beyond its base; the first time, from
+    SHADOW_HALF_ANGLE_DEG, more than SHADOW_TALL_MM), the sector is widened by one ray and the circles fitted again,
+    up to SHADOW_HALF_ANGLE_MAX_DEG.
+
+    Returns (half_angle_deg, fitted or None: the circles of the widened sector; None when it stays at
+    SHADOW_HALF_ANGLE_DEG, whose circles the caller has). `info` gets ``shadow_half_angle_deg`` and, where it
+    was measured, ``shadow_reach_mm`` (the reach that widened it, at SHADOW_HALF_ANGLE_DEG)."""
+    half, out = SHADOW_HALF_ANGLE_DEG, None
+    if shadow_dir is None:
+        return half, out
+    centres = centres_px
+    ray_step = 360.0 / 32
+    while half + ray_step <= SHADOW_HALF_ANGLE_MAX_DEG + 1e-9:
+        reach = shadow_reach_px(contrast_abs, centres, radius_px, shadow_dir, half, px_per_mm, origin_px)
+        if info is not None and half == SHADOW_HALF_ANGLE_DEG and np.isfinite(reach):
+            info["shadow_reach_mm"] = round(reach / px_per_mm, 4)
+        if not reach > (SHADOW_TALL_MM if half == SHADOW_HALF_ANGLE_DEG else SHADOW_REACH_TOL_MM) * px_per_mm:
+            break
+        half += ray_step
+        out = fit(half)
+        centres = np.where(np.isfinite(out[1])[:, None], out[0], centres)
+    if info is not None:
+        info["shadow_half_angle_deg"] = round(half, 2)
+    return half, out
+
+
 def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit, px_per_mm: float,
                 nominal_diameter_mm: float, min_dot_mm: float, peak_px=None, centre_from_peak: bool = True,
                 blur: dict | None = None, lateral: dict | None = None, image: np.ndarray | None = None,
                 clipped: dict | None = None, later: dict | None = None, measure_psf: bool = True,
-                ceiling: bool = True):
+                ceiling: bool = True, circles: dict | None = None):
     """Full-resolution centres and base radii of the seeds; drops dots smaller than `min_dot_mm`.
 
     `ceiling`: the centres read below the highlights' clipping level (:func:`clip_ceiling`), for a camera view
@@ -664,6 +785,9 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
         radii, filling `blur` and `clipped` then; the radii returned now are NaN. The centres, `keep` and
         `lateral` do not depend on them: a caller runs that function in a second thread while it fits the
         lattice to the centres (the same numbers as without `later`).
+    circles : dict, optional
+        Gets what :func:`shadow_sector_deg` measured when the bumps' cast shadow reaches beyond their base outside
+        the SHADOW_HALF_ANGLE_DEG their circles leave out (tall domes): the sector widened, and the reach.
 
     Returns
     -------
@@ -697,6 +821,18 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                                   max(0.5, 0.04 * px_per_mm))
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
                                    origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped)
+    # a tall dome's cast shadow leaves its base further round than a low one's: the sector its circle leaves out
+    # widened where the sheet's dots show it (:func:`shadow_sector_deg`)
+    sector: dict = {}
+    half_deg, wider = shadow_sector_deg(
+        lambda half: ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
+                                 shadow_half_angle_deg=half, origin_px=origin, pits=pits, signed=signed,
+                                 px_per_mm=px_per_mm, capped=capped),
+        contrast_abs, fitted, radius_px, shadow_dir, px_per_mm, origin, sector)
+    if wider is not None:
+        fitted, radii, _ = wider
+        if circles is not None:
+            circles.update(sector)
     # a fit that failed, or that wandered off its seed, is not trusted: the dot keeps its seed
     # position and gets no diameter (NaN) rather than a made-up one
     moved = np.hypot(*(fitted - seeds_px).T) > 0.6 * radius_px if len(fitted) else np.zeros(0, bool)
@@ -725,7 +861,8 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                                                         px_per_mm, shadow_dir, info, base=contrast_abs,
                                                         cache=probe_cache, origin_px=origin,
                                                         contrast_raw=contrast[y0:y1, x0:x1],
-                                                        measure_psf=measure_psf), radii)
+                                                        measure_psf=measure_psf, shadow_half_angle_deg=half_deg),
+                             radii)
         if image is not None:
             from .clipped import CLIPPED_SHARE_MIN, clip_aware_radii
 
@@ -1114,7 +1251,8 @@ def wiener_deconvolve(img: np.ndarray, kernel: np.ndarray, nsr: float = WIENER_N
 
 
 def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_dir, pits, r0: np.ndarray,
-                   radius_px: float, px_per_mm: float, sigma_px: float, cache: dict, origin_px) -> float:
+                   radius_px: float, px_per_mm: float, sigma_px: float, cache: dict, origin_px,
+                   shadow_half_angle_deg: float = SHADOW_HALF_ANGLE_DEG) -> float:
     """The blur's bias as c sigma^2 (a Gaussian blur of a ramp and a step moves the steepest descent c sigma^2
     outwards): c from the base circles' growth (`r0`: on the image) when the image is blurred by a further
     PROBE_BLUR_MM (median over the dots, over the probe's variance, >= 0), sigma the edges' blur (`sigma_px`)."""
@@ -1123,7 +1261,7 @@ def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_
     if "probe" not in cache:
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     _, r1, _ = ray_circles(cache["probe"], centres_px, radius_px, iterations=1, shadow_dir=shadow_dir,
-                           origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
+                           origin_px=origin_px, pits=pits, px_per_mm=px_per_mm, shadow_half_angle_deg=shadow_half_angle_deg)
     grow = (r1 - r0)[np.isfinite(r1 - r0)]
     if len(grow) < BLUR_MIN_DOTS:
         return 0.0
@@ -1133,7 +1271,8 @@ def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_
 def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.ndarray, radius_px: float,
                  px_per_mm: float, shadow_dir, info: dict | None = None, base: np.ndarray | None = None,
                  cache: dict | None = None, origin_px: tuple[int, int] = (0, 0),
-                 contrast_raw: np.ndarray | None = None, measure_psf: bool = True) -> float:
+                 contrast_raw: np.ndarray | None = None, measure_psf: bool = True,
+                 shadow_half_angle_deg: float = SHADOW_HALF_ANGLE_DEG) -> float:
     """How much blur has grown the base circles' radii, measured on the sheet itself, pixels.
 
     Blur moves the base edge's steepest descent outwards: a dot's shading rises towards its base and steps
@@ -1159,7 +1298,7 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     measure), and where the PSF fitted is wider than the edges themselves (its step response's 75-25 % width
     over PSF_EDGE_MARGIN times the edges' widest: a dot's shading taken for blur, as on DSBI's real scans,
     where it found 0.3 mm sigma and a 0.9 mm streak on 0.33 mm wide edges), the Gaussian probe's c sigma^2 is
-    used, as for pits.
+    used, as for pits. `shadow_half_angle_deg`: the bumps' rays left out, as for their circles (:func:`refine_dots`).
 
     Returns the bias, pixels (0 with fewer than BLUR_MIN_DOTS dots or nothing measurable).
     """
@@ -1174,6 +1313,14 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     cache = {} if cache is None else cache
     _, r0, _, w0 = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd, widths=True,
                                origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
+    # the edges' widths (the blur's size, the PSF's profiles) on every ray clear of the shadow's axis, a cast
+    # shadow's sharp boundary too; the radii's growth on the rays the circles were read on (a tall dome's wider
+    # shadow sector left out, :func:`shadow_sector_deg`)
+    r0_sector = r0
+    if shadow_half_angle_deg != SHADOW_HALF_ANGLE_DEG and sd is not None:
+        _, r0_sector, _ = ray_circles(base, centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
+                                      origin_px=origin_px, pits=pits, px_per_mm=px_per_mm,
+                                      shadow_half_angle_deg=shadow_half_angle_deg)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         per_dot = np.nanmedian(w0, axis=1)
@@ -1197,8 +1344,8 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
     widest = float(np.nanmax(by_dir)) if np.isfinite(by_dir).any() else width
     sigma = width / 1.349
     def probe() -> float:  # the Gaussian probe's c sigma^2 (:func:`_probe_bias_px`)
-        return _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0, radius_px, px_per_mm, sigma, cache,
-                              origin_px)
+        return _probe_bias_px(contrast_abs_raw, centres_px[sel], sd, pits, r0_sector, radius_px, px_per_mm, sigma,
+                              cache, origin_px, shadow_half_angle_deg)
 
     # a pit's edge is the outer lobe of its lit wall, no ramp-and-step: its pooled profiles show a PSF that is not
     # there (a sharp sheet of pits under a 20 deg light: a 0.26 mm streak, the diameters 0.16 mm small), so
@@ -1239,8 +1386,9 @@ def blur_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, use: np.n
         bias = probe() if psf is None else 0.0
         if psf is not None:
             _, r1, _ = ray_circles(cache["sharp"], centres_px[sel], radius_px, iterations=1, shadow_dir=sd,
-                                   origin_px=origin_px, pits=pits, px_per_mm=px_per_mm)
-            grow = (r0 - r1)[np.isfinite(r0 - r1)]
+                                   origin_px=origin_px, pits=pits, px_per_mm=px_per_mm,
+                                   shadow_half_angle_deg=shadow_half_angle_deg)
+            grow = (r0_sector - r1)[np.isfinite(r0_sector - r1)]
             bias = float(np.median(grow)) if len(grow) >= BLUR_MIN_DOTS else 0.0
             if bias < 0:  # blur only moves the steepest descent outwards: deconvolved circles that read larger are
                 # the deconvolution's (ringing on a sharp view: held-out capture_random seed 1006 read its diameters

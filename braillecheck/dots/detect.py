@@ -335,6 +335,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     lateral: dict = {}
     clipped: dict = {}
     radii_later: dict | None = {} if later is not None else None
+    circles: dict = {}
     # (the PSF is fitted to an embossed dot's base edge, a ramp-and-step: on a scan's fixed optics, and on ink
     # dots, whose edge is a plain step that the model's ramp takes for a 0.11 mm defocus, the Gaussian probe)
     centres, radii, kept = refine_dots(contrast, seeds[inspected], response, light_unit, px_per_mm,
@@ -343,7 +344,9 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
                                        blur=info.setdefault("blur", {}), lateral=lateral,
                                        image=rect if mode is not Mode.INK else None, clipped=clipped,
                                        later=radii_later, measure_psf=not scan and mode is not Mode.INK,
-                                       ceiling=ceiling)
+                                       ceiling=ceiling, circles=circles)
+    if circles:  # tall domes: the bumps' circles left out more of their shadow side (base_circle.shadow_sector_deg)
+        info["base_circles"] = circles
     if radii_later is not None:  # the radii, the clipped shares and their notes come later (LaterDiameters)
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
         later["diameters"].begin()  # (measured from now on, beside the rest of the detection)
