@@ -137,7 +137,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
-            "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct, "warning": warning}
+            "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct,
+            "warning": warning}
 
 
 def report_notes(summary: dict) -> list[tuple[str, str]]:

@@ -1261,7 +1261,8 @@ def _probe_bias_px(contrast_abs_raw: np.ndarray, centres_px: np.ndarray, shadow_
     if "probe" not in cache:
         cache["probe"] = cv2.GaussianBlur(contrast_abs_raw, (0, 0), float(np.hypot(pre, probe)))
     _, r1, _ = ray_circles(cache["probe"], centres_px, radius_px, iterations=1, shadow_dir=shadow_dir,
-                           origin_px=origin_px, pits=pits, px_per_mm=px_per_mm, shadow_half_angle_deg=shadow_half_angle_deg)
+                           origin_px=origin_px, pits=pits, px_per_mm=px_per_mm,
+                           shadow_half_angle_deg=shadow_half_angle_deg)
     grow = (r1 - r0)[np.isfinite(r1 - r0)]
     if len(grow) < BLUR_MIN_DOTS:
         return 0.0
