@@ -822,13 +822,17 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
     fitted, radii, _ = ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
                                    origin_px=origin, pits=pits, signed=signed, px_per_mm=px_per_mm, capped=capped)
     # a tall dome's cast shadow leaves its base further round than a low one's: the sector its circle leaves out
-    # widened where the sheet's dots show it (:func:`shadow_sector_deg`)
+    # widened where the sheet's dots show it (:func:`shadow_sector_deg`); on a scan only (`measure_psf` False): on a
+    # camera view a nominal sheet under a 22 deg light with 0.2 mm defocus read a reach of 0.065 mm, and its widened
+    # circles with the PSF's deconvolution read the diameters -0.24 mm, 264 false violations (blur_diameters.py)
     sector: dict = {}
-    half_deg, wider = shadow_sector_deg(
-        lambda half: ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
-                                 shadow_half_angle_deg=half, origin_px=origin, pits=pits, signed=signed,
-                                 px_per_mm=px_per_mm, capped=capped),
-        contrast_abs, fitted, radius_px, shadow_dir, px_per_mm, origin, sector)
+    half_deg, wider = SHADOW_HALF_ANGLE_DEG, None
+    if not measure_psf:
+        half_deg, wider = shadow_sector_deg(
+            lambda half: ray_circles(contrast_abs, seeds_px, radius_px, iterations=passes, shadow_dir=shadow_dir,
+                                     shadow_half_angle_deg=half, origin_px=origin, pits=pits, signed=signed,
+                                     px_per_mm=px_per_mm, capped=capped),
+            contrast_abs, fitted, radius_px, shadow_dir, px_per_mm, origin, sector)
     if wider is not None:
         fitted, radii, _ = wider
         if circles is not None:
