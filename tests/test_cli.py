@@ -281,12 +281,17 @@ def test_a_calibration_that_failed_its_checks_is_said_on_every_sheet_it_measures
     """`calibrate` writes a calibration that fails a check (exit 1) so that it can be looked at; a new user then
     inspected with it and got PASS with nothing said. The failed checks are kept in the file and every sheet
     measured with it says so (stderr, summary.json); the same camera without them says nothing of it."""
+    import dataclasses
+
     import cv2
 
     from braillecheck import scenes as SC
+    from braillecheck import synth as S
     from braillecheck.camera import load_camera
 
-    scene = SC.render_condition(SC.condition_by_name("nominal"), seed=3)
+    # three lines of the nominal page (the message does not depend on the text: #17, a smaller sheet)
+    cond = dataclasses.replace(SC.condition_by_name("nominal"), text="\n".join(S.DEFAULT_TEXT.splitlines()[:3]))
+    scene = SC.render_condition(cond, seed=3)
     cv2.imwrite(str(tmp_path / "sheet.png"), scene.image)
     cam = scene.camera_model()
     cam.save(tmp_path / "good.yaml")
@@ -301,7 +306,10 @@ def test_a_calibration_that_failed_its_checks_is_said_on_every_sheet_it_measures
     code, _, err = run(capsys, "inspect", tmp_path / "sheet.png", "--calibration", tmp_path / "good.yaml",
                        "--out", tmp_path / "o2")
     assert code == 0 and "did not pass its checks" not in err, err
-    cv2.imwrite(str(tmp_path / "blank.png"), np.full_like(scene.image, 40))  # refused: the calibration named too
+    # refused: the calibration named too. At half the calibration's size (its intrinsics scaled by 0.5, as for any
+    # exact fraction): a blank view of the full 1600 x 1200 took 10 s of CPU to be refused, this one 3 s
+    h, w = scene.image.shape[:2]
+    cv2.imwrite(str(tmp_path / "blank.png"), np.full((h // 2, w // 2), 40, np.uint8))
     code, _, err = run(capsys, "inspect", tmp_path / "blank.png", "--calibration", tmp_path / "failed.yaml",
                        "--out", tmp_path / "o3")
     assert code == 1 and said in err, err

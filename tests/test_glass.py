@@ -135,19 +135,32 @@ def _annotations(folder, page, side, shape):
     return dsbi.load_annotation(folder / f"Massage/{page}+{side}.txt", (shape[1], shape[0]))["xy"]
 
 
+@pytest.fixture(scope="module")
+def m2_top(dsbi_folder, tmp_path_factory):
+    """The top third of M+2 (its first 779 of 2338 rows: some 8 lines of pits, 0.3 of the page's CPU): the same
+    outcome as the whole page (the colour calls pits, turned, lit from the top; #17 "smaller where the test
+    allows"), as cv2.imread's colour array and as a lossless file of the same pixels."""
+    bgr = cv2.imread(str(dsbi_folder / "Massage/M+2.jpg"))
+    top = np.ascontiguousarray(bgr[: bgr.shape[0] // 3])
+    path = tmp_path_factory.mktemp("m2") / "M+2-top.png"
+    cv2.imwrite(str(path), top)
+    return path, top
+
+
 @pytest.mark.parametrize("given", ["file", "array"])
-def test_dsbi_pits_only_page_is_not_reported_as_bumps(dsbi_folder, given):
+def test_dsbi_pits_only_page_is_not_reported_as_bumps(m2_top, given):
     """M+2 shows the other side's pits only. With default options its pits used to be this side's bumps
     lit from the bottom (263 of them reported as recto dots); the scan's colour says pits, and the sheet
     is inspected as with light=top: no recto braille, and the message says which cue decided. The same
     for the scan given as cv2.imread's colour array (a review: its colour was not read, 309 pits reported as
-    bumps, "a grey image")."""
+    bumps, "a grey image"). On the page's top third (m2_top): without the file's or the array's colour read
+    (pipeline.Inspector.inspect's `colour`) each case fails there as on the whole page."""
     from braillecheck.errors import InspectionFailed
     from braillecheck.pipeline import Inspector
 
-    path = dsbi_folder / "Massage/M+2.jpg"
+    path, top = m2_top
     with pytest.raises(InspectionFailed) as exc:
-        Inspector(dpi=200).inspect(path if given == "file" else cv2.imread(str(path)))
+        Inspector(dpi=200).inspect(path if given == "file" else top)
     text = str(exc.value)
     assert "the scan's colour" in text and "light=top" in text and "side='verso'" in text, text
     detection = exc.value.detection
