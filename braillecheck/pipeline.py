@@ -1468,6 +1468,18 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
                         else np.minimum.reduce([x, y, w - 1 - x, h - 1 - y]) + 1) < reach_px
         return near, xy, inside
 
+    def depth_mm(line, cell, dot):
+        """How far inside the image's data each site's centre lies (mm; beyond its side below 0 on a scan, 0 beyond
+        a frame's edge), and the image's side it lies nearest (left, right, top, bottom)."""
+        xy = np.rint(nominal(line, cell, dot)[:, :coef.shape[0]] @ coef).astype(np.int64)
+        to_side = np.stack([xy[:, 0], w - 1 - xy[:, 0], xy[:, 1], h - 1 - xy[:, 1]], 1) + 1
+        near_side = np.array(["left", "right", "top", "bottom"])[np.argmin(to_side, 1)]
+        d = to_side.min(1).astype(np.float64)
+        if edge_px is not None:
+            x, y = np.clip(xy[:, 0], 0, w - 1), np.clip(xy[:, 1], 0, h - 1)
+            d = np.where(d > 0, edge_px[y, x], 0.0)
+        return d / px_per_mm, near_side
+
     def sites(line, cell):
         return np.repeat(line, 6), np.repeat(cell, 6), np.tile(np.arange(1, 7), len(line))
 
@@ -1504,14 +1516,23 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
                                        px_per_mm, between_lines=True)
             lines |= side_lines
             n_sites += 6 * len(side_lines)
-    ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm)
+    measured: list = []
+    ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm, depth_mm, measured, edge_px is None)
     lines |= ended
     n_sites += 6 * len(ended)
-    if not lines:
+    margin = None
+    if image is not None and edge_px is None:  # a scan: whole dots within the sheet finder's margin, not read
+        margin = _margin_dots(a, cells, ends_of(cells), at_edge, depth_mm, image, p, px_per_mm)
+    if not lines and margin is None:
         return None
     lines = sorted(lines)
-    return {"lines": [v + 1 for v in lines if first <= v <= last], "before": lines[0] < first,
-            "after": lines[-1] > last, "sites": n_sites}
+    out = {"lines": [v + 1 for v in lines if first <= v <= last], "before": bool(lines) and lines[0] < first,
+           "after": bool(lines) and lines[-1] > last, "sites": n_sites}
+    if measured:
+        out["sides"] = measured
+    if margin is not None:
+        out["margin"] = margin
+    return out
 
 
 #: a site of the line beyond the first or the last one read whose centre lies this near the image's edge, or beyond it
@@ -1541,24 +1562,125 @@ EDGE_LINE_CELLS = 3
 #: unsaid). On DSBI's whole pages that column lies 2.7 mm or more inside the scan's side (math+10's left)
 EDGE_SIDE_SHARE = 0.8
 EDGE_SIDE_LINES = 3
+#: prose cut at the side ends raggedly there: a line whose cell at the edge is a word space ends a cell earlier (a page
+#: wider than the bed cut at 150 mm: 6 of 10 lines reach the side, the other 4 end a space before it; DSBI math+6 cut
+#: at 144 of its 216 mm: 10 and 3; both PASSed unsaid). The lines that reach the side or end one empty cell before
+#: it, at EDGE_SIDE_SHARE of them and EDGE_SIDE_LINES, with this many reaching the side itself, run on beyond it (a
+#: whole page's ragged right side, a line ending where the next word did not fit, has a third to a half of its lines
+#: within a cell of its longest: short of the share, and its margin keeps them from the side)
+EDGE_SIDE_REACH = 2
 
 
-def _lines_end_at_side(ends: pd.DataFrame, at_edge, p, px_per_mm: float) -> set:
-    """The lines (`ends`: each long line's first and last cell, by line) that end together at the image's left or right
-    side (:data:`EDGE_SIDE_SHARE`, :data:`EDGE_SIDE_LINES`): the nearest column of the cell after the last (before the
-    first) lies beyond the side or within a nominal dot diameter of it; an empty set if none."""
+def _lines_end_at_side(ends: pd.DataFrame, at_edge, p, px_per_mm: float, depth_mm=None,
+                       measured: list | None = None, scan: bool = False) -> set:
+    """The lines (`ends`: each long line's first and last cell, by line) that run on beyond the image's left or right
+    side; an empty set if none. The lines' ends: together (:data:`EDGE_SIDE_SHARE`, :data:`EDGE_SIDE_LINES`: the
+    nearest column of the cell after the last lies beyond the side or within a nominal dot diameter of it) or ragged
+    (those and the lines one empty cell short of it, :data:`EDGE_SIDE_REACH`). The lines' starts: a page's lines
+    begin together at its margin, so lines that start together near the side are no cut by themselves (a scan
+    cropped 3-3.6 mm left of the text was said cut): said where the cell before the first lies wholly beyond the side
+    on the share of them (its nearest column's dots beyond it by a dot's radius or more: the edge may lie in the gap
+    before the first column, no cut dot to see), or ragged as the ends are, with a line at least starting one cell
+    later (a word space at the edge). `depth_mm` (``depth_mm(line, cell, dot)`` -> mm inside the image, the side
+    nearest) and `measured`: each side said gets a dict appended (``edge``; ``lines`` of ``of`` reach the side, their
+    outermost columns ``within_mm`` of it at most; ``a_space_before``: the lines said that end a cell before it;
+    ``text_margin_mm``: the text's outermost column there, ``other_text_margin_mm``: on the other side)."""
     if len(ends) < EDGE_SIDE_LINES:
         return set()
     out = set()
     lines = ends.index.to_numpy()
+    n = len(lines)
+    radius_cells = p.dot_diameter_mm.nominal / 2 / p.cell_pitch_mm.nominal
     for col, step, dots in (("max", 1, (1, 2, 3)), ("min", -1, (4, 5, 6))):
-        line = np.repeat(lines, 3)
-        cell = np.repeat(ends[col].to_numpy() + step, 3)
-        near, _, _ = at_edge(line, cell, np.tile(dots, len(lines)), p.dot_diameter_mm.nominal * px_per_mm)
-        at_side = near.reshape(-1, 3).all(axis=1)
-        if at_side.sum() >= EDGE_SIDE_LINES and at_side.mean() >= EDGE_SIDE_SHARE:
-            out |= {int(v) for v in lines[at_side]}
+        # (at the lines' ends on a scan, the next cell's nearest column within the sheet finder's margin and a radius:
+        # no dot of it read there either, those the margin holds said by _margin_dots)
+        reach_mm = EDGE_SIDE_MM if scan and step > 0 else p.dot_diameter_mm.nominal
+
+        def at_side(k, inward=0.0, reach_px=reach_mm * px_per_mm, col=col, step=step, dots=dots):
+            # (the nearest column of the k-th cell after the next, `inward` cells toward the text)
+            cell = ends[col].to_numpy() + step * (1 + k) - step * inward
+            near, _, _ = at_edge(np.repeat(lines, 3), np.repeat(cell, 3), np.tile(dots, n), reach_px)
+            return near.reshape(-1, 3).all(axis=1)
+
+        reach = at_side(0)
+        ragged = reach | at_side(1)
+        if step > 0:
+            together = reach
+        else:  # (a line one cell later than the rest: its cell before lies half a cell's pitch farther in than the
+            # reach at least, not a rotated page's next line a little farther in)
+            together = at_side(0, radius_cells, 0.5)
+            later = ragged & ~reach & ~at_side(0, -0.5)
+            ragged = reach | later
+        if together.sum() >= EDGE_SIDE_LINES and together.mean() >= EDGE_SIDE_SHARE:
+            said = reach | together
+        elif (reach.sum() >= EDGE_SIDE_REACH and ragged.sum() >= EDGE_SIDE_LINES and ragged.mean() >= EDGE_SIDE_SHARE
+              and (step > 0 or later.any())):
+            said = ragged
+        else:
+            continue
+        out |= {int(v) for v in lines[said]}
+        if depth_mm is not None and measured is not None:
+            outer = ends[col].to_numpy()  # (each line's outermost column: dots 4-6 at its end, 1-3 at its start)
+            here, side = depth_mm(lines, outer, np.full(n, 4 if step > 0 else 1))
+            other, _ = depth_mm(lines, ends["min" if step > 0 else "max"].to_numpy(), np.full(n, 1 if step > 0 else 4))
+            names, counts = np.unique(side[said], return_counts=True)
+            at = said & reach
+            measured.append({"edge": str(names[np.argmax(counts)]), "lines": int(at.sum()), "of": int(n),
+                             "within_mm": round(float(here[at].max()), 1) if at.any() else None,
+                             "a_space_before": int((said & ~reach).sum()),
+                             "text_margin_mm": round(float(here.min()), 1),
+                             "other_text_margin_mm": round(float(other.min()), 1)})
     return out
+
+
+#: whole dots within a scan's margin (the sheet finder's, :func:`~braillecheck.dots.sheet.find_sheet`, left out of the
+#: search next to the image's border) on the sites of the placed cells and of the cells beside each line's ends, this
+#: many at least, are said (:func:`_margin_dots`; a scan cropped 2 mm left of the text: 9 of 362 dots left unread) ...
+MARGIN_DOT_MIN = 1
+#: ... where the brightness varies this many times as much as at the places as far from the edge (a whole dot: 3-6
+#: times on DSBI math+6 cut at 150 mm, 10 of 10 at 3; a shading band across DSBI M+7's left margin 2-3 times)
+MARGIN_DOT_RATIO = 3.0
+
+
+def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at_edge, depth_mm, image: np.ndarray,
+                 p, px_per_mm: float) -> dict | None:
+    """Whole dots not read within a scan's margin: the sites of the placed cells (`cells`) and of the cell after each
+    line's last and before its first (`ends`) with no placed dot, whose centre lies a dot's radius or more inside the
+    image and within the sheet finder's margin of it (and a radius), where the brightness varies as a dot's does
+    (:func:`_site_strength`, against the places between the lines as near a left or right side, between the cells
+    near the top or bottom), :data:`MARGIN_DOT_MIN` of them at least. Returns ``{"dots", "edges", "margin_mm",
+    "lines" (1-based)}`` or None."""
+    import inspect as _inspect
+
+    from .dots.sheet import find_sheet
+
+    margin_mm = _inspect.signature(find_sheet).parameters["margin_mm"].default
+    r_mm = p.dot_diameter_mm.nominal / 2
+    beside = np.concatenate([np.stack([ends.index.to_numpy(), ends[c].to_numpy() + s], 1)
+                             for c, s in (("max", 1), ("min", -1))])
+    both = np.unique(np.concatenate([cells, beside]), axis=0)
+    line, cell = np.repeat(both[:, 0], 6), np.repeat(both[:, 1], 6)
+    dot = np.tile(np.arange(1, 7), len(both))
+    have = set(zip(placed["line"].astype(int), placed["cell"].astype(int), placed["dot"].astype(int)))
+    empty = np.array([(a, b, c) not in have for a, b, c in zip(line, cell, dot)], bool)
+    depth, side = depth_mm(line, cell, dot)
+    band = empty & (depth >= r_mm) & (depth < margin_mm + r_mm)
+    if band.sum() < MARGIN_DOT_MIN:
+        return None
+    strong = np.zeros(len(line), bool)
+    r = max(1, int(round(r_mm * px_per_mm)))
+    for across in (True, False):  # (left and right: between the lines; top and bottom: between the cells)
+        on = band & (np.isin(side, ["left", "right"]) == across)
+        if on.any():
+            xy = np.rint(at_edge(line[on], cell[on], dot[on], 0)[1]).astype(np.int64)
+            hit, base = _site_strength(line[on], cell[on], dot[on], xy, at_edge, image, r, px_per_mm, across,
+                                       MARGIN_DOT_RATIO)
+            strong[np.nonzero(on)[0]] = hit & (base > 0)
+    if strong.sum() < MARGIN_DOT_MIN:
+        return None
+    said = sorted({int(v) for v in line[strong]})
+    return {"dots": int(strong.sum()), "edges": sorted({str(v) for v in side[strong]}), "margin_mm": margin_mm,
+            "lines": [v + 1 for v in said if v >= 0]}
 
 
 def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
@@ -1575,6 +1697,21 @@ def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: flo
     if close.sum() < 3:
         return set()
 
+    strong, base = _site_strength(line[close], cell[close], dot[close], xy[close], at_edge, image, r, px_per_mm,
+                                  between_lines)
+    shown = {int(v) for v in line[close][strong]}
+    if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE:
+        return set()
+    return shown
+
+
+def _site_strength(line, cell, dot, xy, at_edge, image: np.ndarray, r: int, px_per_mm: float,
+                   between_lines: bool, ratio: float | None = None) -> tuple:
+    """(`strong`: each site's brightness (`xy`, rectified pixels) varies `ratio` (:data:`EDGE_DOT_RATIO`) times as
+    much as at the places where no dot is, as far from the edge (:func:`_dots_at_edge`), `base`: those places'
+    median)."""
+    ratio = EDGE_DOT_RATIO if ratio is None else ratio
+    h, w = image.shape
     # (beside a line's end: the image's outermost EDGE_TRIM_MM left out of every disc, sites and places alike: a scan's
     # dark first column, 53 against the paper's 150 on DSBI math+4, in a disc or not by a pixel of the lattice's skew)
     t = int(round(EDGE_TRIM_MM * px_per_mm)) if between_lines else 0
@@ -1590,22 +1727,19 @@ def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: flo
     # (where no dot is, as far from the edge as the sites: midway between a site's cell and the next along its row,
     # and the one before)
     if between_lines:  # (the gap's middle row: a dot pitch below the line's last row, at the site's column)
-        mid = np.where(dot[close] > 3, 5, 2)
-        gaps = np.concatenate([spread(at_edge(line[close] + off, cell[close], mid, 0)[1]) for off in (0.5, -0.5)])
+        mid = np.where(dot > 3, 5, 2)
+        gaps = np.concatenate([spread(at_edge(line + off, cell, mid, 0)[1]) for off in (0.5, -0.5)])
     else:
-        row = np.where(dot[close] > 3, dot[close] - 3, dot[close])
-        gaps = np.concatenate([spread(at_edge(line[close], cell[close] + off, row, 0)[1]) for off in (0.7, -0.3)])
-    at = spread(xy[close])
+        row = np.where(dot > 3, dot - 3, dot)
+        gaps = np.concatenate([spread(at_edge(line, cell + off, row, 0)[1]) for off in (0.7, -0.3)])
+    at = spread(xy)
     base = float(np.nanmedian(gaps)) if np.isfinite(gaps).any() else 0.0
     if between_lines:  # each site against its own two places too (a shadow across the page's side: DSBI math+4)
         local = np.fmax(*gaps.reshape(2, -1))
-        strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * np.fmax(base, local))
+        strong = np.isfinite(at) & (at >= ratio * np.fmax(base, local))
     else:
-        strong = np.isfinite(at) & (at >= EDGE_DOT_RATIO * base)
-    shown = {int(v) for v in line[close][strong]}
-    if base <= 0 or int(strong.sum()) < EDGE_DOT_MIN or strong.mean() < EDGE_DOT_SHARE:
-        return set()
-    return shown
+        strong = np.isfinite(at) & (at >= ratio * base)
+    return strong, base
 
 
 def edge_warning(cut: dict, side: str = "") -> str:
@@ -1618,6 +1752,19 @@ def edge_warning(cut: dict, side: str = "") -> str:
         said.append("more lines may lie beyond it, " + " and ".join(
             w for w, on in (("before the first line read", cut["before"]), ("after the last line read", cut["after"]))
             if on))
+    for m in cut.get("sides", ()):  # what was measured at a side the lines end at together or raggedly
+        space = (f", {m['a_space_before']} more a cell (a word space) before it" if m["a_space_before"] else "")
+        said.append(f"{m['lines']} of {m['of']} lines end within {m['within_mm']:.1f} mm of the image's {m['edge']} "
+                    f"edge, where no next cell could be read whole{space} (the text's margin there "
+                    f"{m['text_margin_mm']:.1f} mm, on the other side {m['other_text_margin_mm']:.1f} mm): the scan "
+                    "may have cut the page there")
+    margin = cut.get("margin")
+    if margin:  # whole dots the sheet finder's margin along a scan's border kept from the search
+        n = margin["dots"]
+        said.append(f"{n} whole dot{'s' if n > 1 else ''} within the scan's {margin['margin_mm']:g} mm margin at its "
+                    f"{' and '.join(margin['edges'])} edge"
+                    + (f" (line{'s' if len(margin['lines']) > 1 else ''} {_ranges(margin['lines'])})"
+                       if margin["lines"] else "") + f" {'were' if n > 1 else 'was'} not read")
     return (f"{side + ': ' if side else ''}the braille runs to the image's edge: {'; '.join(said)}: not inspected, "
             "not reported missing; scan the whole page (is the page larger than the scanner's bed?) or photograph the "
             "whole sheet, or give --expect (it counts the job's dots there)")

@@ -166,3 +166,72 @@ def test_a_page_wider_than_the_bed_is_said_cut(wide_page, cut):
     else:  # line 5, read in part, runs on beyond the bottom
         assert said["lines"] == [read[-1]] or said["after"]
     assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+
+
+# session 22's review (M1): a clean scan cropped 3-3.6 mm left of its first column was said cut ("lines 2-7 continue
+# beyond it"): a page's lines begin together at its margin, so lines that start together near the side are no cut;
+# a whole dot within the scan's 2.5 mm margin was left unread unsaid (cropped 1.5-2.5 mm left: 5-9 of 362 dots)
+@pytest.mark.parametrize("margin_mm", [1.5, 2.5, 3.0, 3.6])
+def test_a_scan_cropped_close_left_of_its_text(cut_page, margin_mm):
+    d, truth, g = cut_page
+    x0 = int(round(truth["x_px"].min() - margin_mm * S_PX))
+    path = d / f"left_{margin_mm}.png"
+    cv2.imwrite(str(path), g[:, x0:])
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    read = int((res.dots["line"] >= 0).sum())
+    cut = (res.summary["detection"].get("edge_cut") or {}).get("recto")
+    if read == len(truth):  # every dot read: nothing cut, nothing said (main: "lines 2-7 continue beyond it")
+        assert cut is None
+        assert not any("image's edge" in w for w in res.summary["warnings"])
+        return
+    # the dots the margin kept from the search are said, as many as the truth's unread ones (main: no count; the lines
+    # said to continue beyond the side, which they do not)
+    n = len(truth) - read
+    assert cut["margin"]["dots"] == n and cut["margin"]["edges"] == ["left"]
+    said = [w for w in res.summary["warnings"] if w.startswith("the braille runs to the image's edge")]
+    assert len(said) == 1 and f"{n} whole dot{'s' if n > 1 else ''} within the scan's 2.5 mm margin at its left" \
+        in said[0]
+    assert set(cut["lines"]) <= {7}  # (line 7's first cell lies within a dot's diameter of the side at 1.5 mm)
+
+
+@pytest.fixture(scope="module")
+def prose_page(tmp_path_factory):
+    """Session 22's new user's page (H1): 10 lines of 27-30 cells of words with spaces between them, wider than the
+    bed, turned 0.5 deg."""
+    import random
+
+    rng = random.Random(5)
+    lines = []
+    for _ in range(10):
+        words, n = [], 0
+        while n < 28:
+            w = "".join(rng.choice("ABCDEFGHIJKLMNOPQRSTUVWXYZ") for _ in range(rng.randint(2, 6)))
+            words.append(w)
+            n += len(w) + 1
+        lines.append(" ".join(words)[:30].rstrip())
+    d = tmp_path_factory.mktemp("prose")
+    t = S.render_scanner_sheet(d, "page", S.SheetSpec(pages_text="\n".join(lines) + "\n", rotation_deg=0.5), dpi=DPI,
+                               seed=7)
+    return d, pd.DataFrame(t["dots"]), cv2.imread(str(d / "page.png"), 0)
+
+
+# session 22's new user (H1): the prose page cut down its right side at 149-152 mm PASSed with 148 of 748 dots unread
+# and no word (its lines end raggedly: 6 of 10 reach the side, 4 end a word space before it; the rule wanted 80 % of
+# them together); cut at its left (the right 150 mm kept) it was said
+@pytest.mark.parametrize("cut_mm", [149, 150, 152, -144])
+def test_a_prose_page_cut_at_its_side_raggedly_is_said(prose_page, cut_mm):
+    d, truth, g = prose_page
+    w = int(round(abs(cut_mm) / 25.4 * DPI))
+    x0 = 0 if cut_mm > 0 else g.shape[1] - w
+    path = d / f"cut_{cut_mm}.png"
+    cv2.imwrite(str(path), g[:, x0:x0 + w])
+    res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
+    cut = res.summary["detection"]["edge_cut"]["recto"]
+    beyond = truth[(truth["x_px"] - x0 < 0.75 * S_PX) | (truth["x_px"] - x0 > w - 0.75 * S_PX)]
+    assert len(beyond) > 100 and beyond["line"].nunique() == 10
+    assert cut["lines"] == list(range(1, 11))  # every line runs on beyond the side (main: none said, or a subset)
+    side = cut["sides"][0]
+    assert side["edge"] == ("right" if cut_mm > 0 else "left") and side["of"] == 10 and side["lines"] >= 6
+    said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
+    assert len(said) == 1 and f"{side['lines']} of 10 lines end within" in said[0]
+    assert "the scan may have cut the page" in said[0]
