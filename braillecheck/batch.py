@@ -323,6 +323,9 @@ def _edge_lines(summary: dict) -> str:
     from .pipeline import _ranges
 
     lines = sorted({n for c in cut.values() for n in c["lines"]})
+    if not lines and not any(c.get("before") or c.get("after") for c in cut.values()):  # only dots in a scan's margin
+        n = sum(c["margin"]["dots"] for c in cut.values() if c.get("margin"))
+        return f"{n} dot{'s' if n > 1 else ''} within the scan's margin not read"
     return "text runs beyond the image's edge" + (f" (line{'s' if len(lines) > 1 else ''} {_ranges(lines)})"
                                                   if lines else "")
 

@@ -192,6 +192,9 @@ def test_a_scan_cropped_close_left_of_its_text(cut_page, margin_mm):
     assert len(said) == 1 and f"{n} whole dot{'s' if n > 1 else ''} within the scan's 2.5 mm margin at its left" \
         in said[0]
     assert set(cut["lines"]) <= {7}  # (line 7's first cell lies within a dot's diameter of the side at 1.5 mm)
+    # (and the PASS / FAIL line says them: not "text runs beyond the image's edge" without a line beyond it)
+    assert _edge_lines(res.summary) == (f"{n} dot{'s' if n > 1 else ''} within the scan's margin not read"
+                                        if not cut["lines"] else "text runs beyond the image's edge (line 7)")
 
 
 @pytest.fixture(scope="module")
