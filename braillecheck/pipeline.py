@@ -1661,8 +1661,10 @@ def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at
     both = np.unique(np.concatenate([cells, beside]), axis=0)
     line, cell = np.repeat(both[:, 0], 6), np.repeat(both[:, 1], 6)
     dot = np.tile(np.arange(1, 7), len(both))
-    have = set(zip(placed["line"].astype(int), placed["cell"].astype(int), placed["dot"].astype(int)))
-    empty = np.array([(a, b, c) not in have for a, b, c in zip(line, cell, dot)], bool)
+    def key(line, cell, dot):  # (a site as one integer: lines and cells from -1 up)
+        return (np.asarray(line, np.int64) + 1) * 1_000_000 + (np.asarray(cell, np.int64) + 1) * 10 + dot
+
+    empty = ~np.isin(key(line, cell, dot), key(placed["line"], placed["cell"], placed["dot"].to_numpy(np.int64)))
     depth, side = depth_mm(line, cell, dot)
     band = empty & (depth >= r_mm) & (depth < margin_mm + r_mm)
     if band.sum() < MARGIN_DOT_MIN:
