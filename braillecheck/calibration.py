@@ -325,6 +325,17 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
     for r, e in zip(used, np.asarray(per_view).ravel()):
         r.rms_px = float(e)
     std = np.asarray(std_in).ravel()
+    from .uncertainty import JACKKNIFE_MIN_VIEWS, honest_intrinsics, intrinsics_covariance, jackknife_intrinsics
+
+    cov_in, _ = intrinsics_covariance(obj, [r.corners_px for r in used], K, D.ravel(), rvecs, tvecs, flags)
+    # the corners' errors are not independent on real views: the spread over the views, where wider, is stated
+    if len(used) >= JACKKNIFE_MIN_VIEWS:
+        jk = jackknife_intrinsics(obj, [r.corners_px for r in used], size, K, D, flags)
+        cov_in, std, widened = honest_intrinsics(cov_in, std, jk)
+        u_method = (f"analytic, widened to the leave-one-view-out spread ({len(used)} views; "
+                    f"sd x {widened.min():.2f}-{widened.max():.2f})")
+    else:
+        u_method = f"analytic only (fewer than {JACKKNIFE_MIN_VIEWS} views for the leave-one-view-out spread)"
     std_d = {f"{n}_std": float(v) for n, v in zip(_STD_NAMES, std)}
 
     # ill-posed sets: all boards nearly parallel to each other leave the focal length undetermined
@@ -365,13 +376,11 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
         "calibration_flags": int(flags), "n_views": len(used),
         "per_view_reprojection_errors": [float(r.rms_px) for r in used],
         "std_deviations_intrinsics": std,
+        "intrinsics_uncertainty": u_method,
         "views_used": [os.path.basename(r.path) for r in used],
         "views_rejected": [f"{os.path.basename(r.path)}: {r.reason}" for r in results if not r.used],
     }
-    from .uncertainty import intrinsics_covariance
-
-    meta["intrinsics_covariance"], _ = intrinsics_covariance(obj, [r.corners_px for r in used], K, D.ravel(),
-                                                             rvecs, tvecs, flags)
+    meta["intrinsics_covariance"] = cov_in
     camera = CameraModel(size[0], size[1], K, D.ravel(), rms_px=float(rms), meta=meta)
     result = CalibrationResult(camera, results, std_d, cov, verdict, warnings, pattern=pattern, square_mm=square_mm)
     if reference is not None:

@@ -167,6 +167,54 @@ def intrinsics_covariance(obj, image_points, K, D, rvecs, tvecs, flags: int = 0)
     return full, math.sqrt(sigma2)
 
 
+#: Fewest views for the leave-one-view-out spread of the intrinsics (with fewer, a set of one view less is too
+#: small to calibrate reliably and the analytic covariance alone is stated).
+JACKKNIFE_MIN_VIEWS = 6
+
+
+def jackknife_intrinsics(obj, image_points, size, K, D, flags: int = 0) -> np.ndarray:
+    """Leave-one-view-out (jackknife) covariance of [fx, fy, cx, cy, d..]: calibrated again without each view
+    in turn (from the full calibration's values), (n - 1) / n times the spread of those n calibrations.
+
+    Unlike :func:`intrinsics_covariance` it does not assume the corners' errors independent: on real views
+    they are not (OpenCV's left*.jpg: neighbouring corners' residuals correlate +0.5-0.6, a board not quite
+    flat, each view's corners shifted alike), and the analytic covariance is then 2-4 times too narrow in sd.
+    """
+    import cv2
+
+    D = np.asarray(D, np.float64).ravel()
+    crit = (cv2.TERM_CRITERIA_COUNT + cv2.TERM_CRITERIA_EPS, 100, 1e-12)
+    o = np.asarray(obj, np.float32)
+    pts = [np.asarray(c, np.float32).reshape(-1, 1, 2) for c in image_points]
+    n = len(pts)
+    est = []
+    for i in range(n):
+        rest = pts[:i] + pts[i + 1:]
+        _, Ki, Di, _, _ = cv2.calibrateCamera([o] * (n - 1), rest, tuple(size), K.copy(), D.copy(),
+                                              flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS, criteria=crit)
+        Di = Di.ravel()
+        est.append(np.r_[Ki[0, 0], Ki[1, 1], Ki[0, 2], Ki[1, 2], Di[:D.size]])
+    est = np.asarray(est)
+    d = est - est.mean(axis=0)
+    return (n - 1) / n * d.T @ d
+
+
+def honest_intrinsics(cov_analytic, std_analytic, jackknife_cov):
+    """The analytic covariance widened, parameter by parameter, to the leave-one-view-out spread where that is
+    wider: C_ij s_i s_j with s_i = max(1, sd_jk_i / sd_i) (the analytic correlations kept). Returns
+    (covariance, standard deviations (as long as std_analytic), the scale per parameter)."""
+    C = np.asarray(cov_analytic, np.float64)
+    sd = np.sqrt(np.clip(np.diag(C), 0, None))
+    sd_jk = np.sqrt(np.clip(np.diag(np.asarray(jackknife_cov, np.float64)), 0, None))
+    s = np.ones(len(C))
+    ok = sd > 0
+    s[ok] = np.maximum(1.0, sd_jk[ok] / sd[ok])
+    std = np.asarray(std_analytic, np.float64).ravel().copy()
+    m = min(std.size, s.size)
+    std[:m] *= s[:m]
+    return C * s[:, None] * s[None, :], std, s
+
+
 def plane_covariance(obj, image_points, K, D, rvec, tvec, cov_intrinsics):
     """Joint covariance of [intrinsics, plane rvec, plane tvec] from the reference view.
 

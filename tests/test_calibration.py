@@ -128,6 +128,22 @@ def test_real_opencv_left_views(opencv_left):
     assert abs(K[0, 2] - 342.495) < 3 and abs(K[1, 2] - 233.888) < 3
 
 
+def test_real_opencv_left_u_holds_opencvs_published_values(opencv_left):
+    # session 22: the stated U (2 sd, the analytic covariance of independent corner errors) was narrower than
+    # the spread: OpenCV's published calibration lay outside it on 4 of 9 parameters (fx by 1.55 U). Neighbouring
+    # corners' residuals correlate (+0.5-0.6) there: the leave-one-view-out spread, 2.2-4.4 times wider, is stated
+    cam = opencv_left.camera
+    K, D = cam.camera_matrix, cam.dist_coeffs
+    est = np.r_[K[0, 0], K[1, 1], K[0, 2], K[1, 2], D[:5]]
+    published = np.array([532.810, 532.933, 342.495, 233.888, -0.28133, 0.02911, 0.001212, -0.000141, 0.15487])
+    sd = np.asarray(cam.meta["std_deviations_intrinsics"], float).ravel()[:9]
+    z = (published - est) / (2 * sd)
+    assert np.all(np.abs(z) <= 1), z.round(2)
+    assert "leave-one-view-out" in cam.meta["intrinsics_uncertainty"]
+    C = np.asarray(cam.meta["intrinsics_covariance"], float)  # the covariance the inspection samples, as wide
+    assert np.allclose(np.sqrt(np.diag(C))[:9], sd, rtol=1e-3)
+
+
 OPENCV_SAMPLE = """%YAML:1.0
 image_width: 640
 image_height: 480
