@@ -84,6 +84,29 @@ def _glob_once(pattern: str) -> list[str]:
     return out
 
 
+#: files a folder holds that are not read, and what to do with them (by suffix); any other suffix is "not an image"
+_NOT_READ = {
+    ".pdf": "a PDF, not an image: export its pages as images (e.g. pdftoppm -r 300 -png FILE page) and give those",
+    ".heic": "HEIC is not read: save it as JPEG or PNG", ".heif": "HEIF is not read: save it as JPEG or PNG",
+    ".gif": "GIF is not read: save it as PNG",
+    **{raw: "a camera raw file: export it as TIFF, PNG or JPEG" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw",
+                                                                          ".orf", ".rw2", ".raf")},
+}
+#: skipped files named one by one in a folder's note, then counted
+_SKIPPED_NAMED = 20
+
+
+def _skipped_note(skipped: list[Path]) -> str:
+    """Names each of a folder's files that are not read (`_SKIPPED_NAMED` at most, then a count), with the
+    reason."""
+    def why(q: Path) -> str:
+        return _NOT_READ.get(q.suffix.lower(), f"not an image: only {', '.join(IMAGE_SUFFIXES)} are read")
+
+    named = "; ".join(f"{q.name} ({why(q)})" for q in skipped[:_SKIPPED_NAMED])
+    more = f"; and {len(skipped) - _SKIPPED_NAMED} more" if len(skipped) > _SKIPPED_NAMED else ""
+    return f"{len(skipped)} file(s) skipped, not read: {named}{more}"
+
+
 def collect_images(items, what: str = "view", notes: list | None = None) -> list[Path]:
     """Expand files, folders and glob patterns into a sorted list of image files. What is left out or taken once
     (hidden files, subfolders' images not used, links looping, a file given twice) is said on stderr and, with
@@ -111,9 +134,16 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
             # the hint names the suffix the subfolders' images have most (a .png scan folder is not told *.jpg)
             suffix = Counter(q.suffix for q in below).most_common(1)[0][0] if below else ".jpg"
             hint = f"'{p / '**' / ('*' + suffix)}'"
+            # a folder's other files (a PDF beside the scans, a raw file) are said, each with why, not skipped unsaid
+            # (hidden ones, a desktop's .DS_Store, stay unsaid)
+            skipped = sorted(q for q in p.iterdir() if q.suffix.lower() not in IMAGE_SUFFIXES
+                             and not q.name.startswith(".") and q.is_file())
             if not found:
                 raise BrailleCheckError(f"{p}: folder holds no images" + (
-                    f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else ""))
+                    f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else "") + (
+                    f" ({_skipped_note(skipped)})" if skipped else ""))
+            if skipped:
+                note(f"{p}: {_skipped_note(skipped)}")
             if deeper:  # said, not silently skipped (once every item is expanded: a glob given too may take them)
                 unused_below.append((p, below, hint))
             out.extend(found)

@@ -527,3 +527,23 @@ def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, cap
     notes = []
     collect_images([tmp_path], notes=notes)
     assert "resource fork" not in notes[0]  # (one of the two is not a fork)
+
+
+def test_a_folders_pdf_and_other_files_are_said_skipped_with_why(tmp_path, capsys):
+    # session 22: a PDF beside the scans was skipped unsaid (stderr and batch.json said nothing)
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.fileio import collect_images
+
+    (tmp_path / "a.png").write_bytes(b"x")
+    (tmp_path / "scan 2.pdf").write_bytes(b"%PDF-1.4")
+    (tmp_path / "notes.txt").write_text("x")
+    (tmp_path / ".DS_Store").write_bytes(b"x")  # a desktop's own file: unsaid
+    notes = []
+    assert collect_images([tmp_path], "sheet", notes=notes) == [tmp_path / "a.png"]
+    assert len(notes) == 1 and "2 file(s) skipped" in notes[0], notes
+    assert "scan 2.pdf (a PDF, not an image: export its pages as images" in notes[0]
+    assert "notes.txt (not an image" in notes[0] and ".DS_Store" not in notes[0]
+    assert notes[0] in capsys.readouterr().err
+    (tmp_path / "a.png").unlink()
+    with pytest.raises(BrailleCheckError, match=r"folder holds no images \(2 file\(s\) skipped.*scan 2.pdf \(a PDF"):
+        collect_images([tmp_path], "sheet")
