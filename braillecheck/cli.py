@@ -645,8 +645,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
         raise BrailleCheckError("give only one of --ink and --embossed")
     if jobs < 1:
         raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
-    if not 0 < min_strength < 10:
-        raise BrailleCheckError(f"--min-strength {min_strength}: a share of the typical dot, above 0 (e.g. 0.4)")
+    if not 0 < min_strength <= 1:  # (above 1 the sheet's typical dot itself is dropped)
+        raise BrailleCheckError(f"--min-strength {min_strength:g}: out of its range, above 0 and at most 1 (a share "
+                                "of the sheet's typical dot; the default is 0.4)")
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None:
             _check_creatable(p, opt)

@@ -317,9 +317,10 @@ class DotSettings:
         for name in ("min_dot_mm", "nominal_diameter_mm", "min_pitch_mm"):
             value = getattr(opts, name)
             if not (value > 0 and math.isfinite(value)):
-                raise bad_value(name, value, "must be positive")
-        if not (opts.min_strength > 0 and math.isfinite(opts.min_strength)):
-            raise bad_value("min_strength", opts.min_strength, "a share of the typical dot, above 0 (e.g. 0.4)")
+                raise bad_value(name, value, "must be a positive, finite number of mm")
+        if not 0 < opts.min_strength <= 1:  # (above 1 the sheet's typical dot itself is dropped)
+            raise bad_value("min_strength", opts.min_strength, "out of its range, above 0 and at most 1 (a share of "
+                            "the sheet's typical dot; the default is 0.4)")
         return cls(mode=mode, detector=detector, threshold=Threshold.parse(opts.threshold),
                    light=Light.parse(opts.light), centre=CentreMethod.parse(opts.centre, "centre"),
                    min_dot_mm=float(opts.min_dot_mm), nominal_diameter_mm=float(opts.nominal_diameter_mm),
