@@ -691,6 +691,13 @@ class Inspector:
             measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
                             "auto" if self.auto_scale else "scanner")
+        flat = None
+        if self.camera is None and not self.auto_scale:  # a camera's photo given a scale: said (session 22)
+            from .flat_check import flat_scan_check
+
+            param, value = self._scale_given
+            flat = flat_scan_check(dots, (img.shape[1], img.shape[0]),
+                                   f"{param}={value:g}" if isinstance(value, float) else f"{param}={value}")
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, compare, lines_out_of_step
@@ -800,6 +807,10 @@ class Inspector:
         summary["orientation"] = orientation
         summary.update(uncertainty=uncertainty, scale_check=scale,
                        warnings=[scale["warning"]] if scale["warning"] else [])
+        if flat is not None:
+            summary["flat_scan_check"] = flat
+            if flat["warning"]:
+                summary["warnings"].append(flat["warning"])
         summary["counts"]["uncertain"] = int((measurements["status"] == "uncertain").sum())
         summary["counts"]["uncertain_outside"] = n_unresolved  # of those, read outside the tolerance (diameters)
         if low is not None and low.get("uncertain"):  # of those, diameters in a shadow under a too-low light

@@ -1,5 +1,7 @@
 """Inspection accuracy against synthetic truth (both cameras, embossed and ink), defects, scanner mode."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -116,6 +118,18 @@ def test_scanner_mode_measures_a_flat_scan(tmp_path):
     assert np.sqrt(np.mean(np.sum(resid**2, 1))) < 0.015
     assert abs(scale - 1) < 3e-4
     assert res.passed
+    assert res.summary["flat_scan_check"]["flat"] is True  # no warning of a photo's changing scale on a scan
+
+
+def test_a_camera_photo_given_dpi_is_said_not_flat(tmp_path):
+    # session 22: a camera's photo (the sample sheet: the bench camera, the sheet tilted 4 and 3 deg) given --dpi was
+    # read as a flat scan unsaid; its cell pitch changes 4.7 % from one side of the sheet to the other
+    sample = Path(__file__).parents[1] / "sample_data" / "sheet-clean.jpg"
+    res = inspect_sheet(sample, dpi=252)
+    flat = res.summary["flat_scan_check"]
+    assert flat["flat"] is False and "x" in flat["changes"], flat
+    said = [w for w in res.summary["warnings"] if w.startswith("not a flat scan?")]
+    assert len(said) == 1 and "perspective" in said[0] and "dpi=252" in said[0] and "calibration=" in said[0]
 
 
 @pytest.fixture(scope="module")
