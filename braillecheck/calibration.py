@@ -329,12 +329,20 @@ def calibrate(views, pattern: tuple[int, int], square_mm: float, *, reference=No
 
     cov_in, _ = intrinsics_covariance(obj, [r.corners_px for r in used], K, D.ravel(), rvecs, tvecs, flags)
     # the corners' errors are not independent on real views: the spread over the views, where wider, is stated
+    jk = None
     if len(used) >= JACKKNIFE_MIN_VIEWS:
-        jk = jackknife_intrinsics(obj, [r.corners_px for r in used], size, K, D, flags)
+        try:
+            jk = jackknife_intrinsics(obj, [r.corners_px for r in used], size, K, D, flags)
+        except cv2.error as exc:  # a set of one view less that OpenCV cannot solve: said, the analytic kept
+            u_method = f"analytic only (a calibration without one of the views failed: {str(exc).strip()[-80:]})"
+        else:
+            if not np.all(np.isfinite(jk)):
+                jk, u_method = None, "analytic only (a calibration without one of the views did not converge)"
+    if jk is not None:
         cov_in, std, widened = honest_intrinsics(cov_in, std, jk)
         u_method = (f"analytic, widened to the leave-one-view-out spread ({len(used)} views; "
                     f"sd x {widened.min():.2f}-{widened.max():.2f})")
-    else:
+    elif len(used) < JACKKNIFE_MIN_VIEWS:
         u_method = f"analytic only (fewer than {JACKKNIFE_MIN_VIEWS} views for the leave-one-view-out spread)"
     std_d = {f"{n}_std": float(v) for n, v in zip(_STD_NAMES, std)}
 

@@ -238,3 +238,14 @@ def test_pitch_uncertainty_is_not_inflated_by_a_lobe_the_model_took_off_twice():
     row = _random_capture(56)
     assert row["pitch_within_u"] >= 0.95, row["pitch_within_u"]
     assert row["pitch_u_mm"] <= 1.75 * row["pitch_p95_mm"], (row["pitch_u_mm"], row["pitch_p95_mm"])
+
+
+def test_honest_intrinsics_widens_each_parameter_to_the_views_spread_only_where_wider():
+    from braillecheck.uncertainty import honest_intrinsics
+
+    C = np.array([[4.0, 1.0], [1.0, 1.0]])  # sd 2 and 1, correlation 0.5
+    jk = np.diag([1.0, 9.0])  # the views' spread: narrower for the first, 3 times wider for the second
+    cov, std, s = honest_intrinsics(C, np.array([2.0, 1.0, 0.0]), jk)
+    assert np.allclose(s, [1.0, 3.0]) and np.allclose(std, [2.0, 3.0, 0.0])
+    assert np.allclose(np.sqrt(np.diag(cov)), [2.0, 3.0])
+    assert np.isclose(cov[0, 1] / np.sqrt(cov[0, 0] * cov[1, 1]), 0.5)  # the analytic correlation kept
