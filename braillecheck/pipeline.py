@@ -696,7 +696,9 @@ class Inspector:
             from .flat_check import flat_scan_check
 
             param, value = self._scale_given
-            flat = flat_scan_check(dots, (img.shape[1], img.shape[0]),
+            # (a relit image of --lights comes on the scan's grid, img None: the grid's size is the scan's)
+            flat = flat_scan_check(dots, (img.shape[1], img.shape[0]) if img is not None else
+                                   (rectifier.width_px, rectifier.height_px),
                                    f"{param}={value:g}" if isinstance(value, float) else f"{param}={value}")
         content = None
         if self.expected is not None:
