@@ -743,8 +743,10 @@ class Inspector:
 
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
-            rows, content = compare(on_side, self.expected,
-                                    seen=self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid))
+            seen = self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid)
+            if seen is not None and incomplete and side in incomplete["sides"]:  # (sites a glare hides: not looked at)
+                seen = _minus_unread(seen, incomplete["sides"][side]["unread"])
+            rows, content = compare(on_side, self.expected, seen=seen)
             if content.get("match") is False:  # another text's braille: where its dots would lie means nothing
                 content.pop("outside_view", None)
                 # said where the user looks (it was in findings.csv only), with the job's page that does agree
@@ -1843,6 +1845,22 @@ EDGE_MARGIN_MM = 5.0
 #: the sheet found's parts whose outline (convex hull) is the paper's: those of this share of the largest's area or more
 #: (a crease or a finger across the sheet cuts the paper found in two)
 PAPER_PART_SHARE = 0.1
+
+
+def _minus_unread(seen, unread):
+    """`seen` (:meth:`Inspector._sites_seen`) with the sites :mod:`braillecheck.unread` could not read taken out
+    (`unread`: [line, cell, dot] as dots.csv): the job's dots there were not looked at (new user 23: under a 1.2 x
+    hot spot, 46 of 47 'missing_dot' violations of --expect lay on the sites summary.json said unread)."""
+    blocked = {tuple(int(v) for v in site) for site in unread}
+
+    def looked_at(line, cell, dot):
+        out = np.array(seen(line, cell, dot), bool)
+        out &= np.array([(int(a), int(b), int(c)) not in blocked for a, b, c in zip(line, cell, dot)], bool)
+        return out
+
+    if hasattr(seen, "where"):
+        looked_at.where = seen.where
+    return looked_at
 
 
 def _site_places(nominal, coef, frame: np.ndarray, sheet: np.ndarray, px_per_mm: float):

@@ -339,6 +339,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of {len(records)} "
                      "sheet(s) were not inspected. This report is incomplete.</p>")
     text = [f"<span class='pass'>{counts['pass']} pass</span>", f"<span class='fail'>{counts['fail']} fail</span>"]
+    if counts["incomplete"]:  # (review 23: the headline counted 1 pass, 0 fail of 2 sheets, one incomplete)
+        text.append(f"<span class='fail'>{counts['incomplete']} incomplete (part of the braille not read)</span>")
     if counts["error"]:
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
@@ -524,7 +526,9 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
              f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
-    lines.append(f"{len(records)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, {counts['error']} could not "
+    lines.append(f"{len(records)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, "
+                 + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
+                 + f"{counts['error']} could not "
                  f"be inspected, {counts['not_inspected']} not inspected" + (" (BATCH INTERRUPTED: incomplete)"
                                                                              if counts["not_inspected"] else ""))
     lines.append("")

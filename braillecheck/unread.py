@@ -170,7 +170,11 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
         if detections_px is not None and len(detections_px) and dark.any():
             d, _ = cKDTree(np.asarray(detections_px, float)).query(empty[["x_rect_px", "y_rect_px"]].to_numpy())
             dark &= d > 2 * radius_px  # (its disc and the site's apart: its shading, blurred, stays in its own)
-        shaded = on_white & dark
+        # (on a scan the paper at white is no glare over a dot's highlight, only a bright scan: a disc's darkest pixel
+        # under the noise there is the paper's texture, its noise read low on the unclipped rest (review 23: a scan
+        # whose paper sits at 250 of 255, every dot read, was said incomplete at 242 of 882 sites); a dot the
+        # detector missed there is a weak candidate, counted below)
+        shaded = on_white & dark & (not even_light)
         blind = (on_white & ~dark) | (black >= DISC_SHARE)
         if blind.any() and even_light:
             seen_white, _ = _disc_shares(rect, sd[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)
