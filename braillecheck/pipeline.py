@@ -20,7 +20,7 @@ from .camera import CameraModel, load_camera
 from .check import apply_profile
 from .check import violations as select_violations
 from .dots import DotOptions, detect_dots
-from .dots.base_circle import blur_warning
+from .dots.base_circle import SHADOW_HALF_ANGLE_DEG, blur_warning
 from .dots.diagnose import SCALE_FAR_OFF
 from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
@@ -801,8 +801,17 @@ class Inspector:
                                   info["light_vector"], low["shadow_mm"])
             if low["past_second"]:  # the shadow covers the next dot whole: no dot's shading is one the fit is for
                 shade[:] = True
-            measurements, low["uncertain"] = uncertain_diameters(measurements, set(dots.loc[shade, "dot_id"].tolist()))
             low["shadowed"] = int(shade.sum())
+            uncertain = shade
+            half = (info.get("base_circles") or {}).get("shadow_half_angle_deg")
+            if half is not None and half > SHADOW_HALF_ANGLE_DEG and shade.any():  # (the circles fitted to the lit
+                # rays only: a too-low light's shadow reaches past every bump's base but on those, as a tall dome's
+                # does under a scanner's lamp; a nominal scan under a 10 deg light then read 4 of its unshadowed
+                # dots' diameters out of tolerance, merged session 23): every dot's diameter is uncertain
+                uncertain = np.ones(len(dots), bool)
+                low["sector_widened_deg"] = half
+            measurements, low["uncertain"] = uncertain_diameters(measurements,
+                                                                 set(dots.loc[uncertain, "dot_id"].tolist()))
             if low["shadowed"]:
                 info.setdefault("warnings", []).append(warning(low))
             else:  # the shadows are long, but no dot lies in another's along the light (a diagonal light: the next

@@ -172,6 +172,8 @@ def warning(low: dict) -> str:
         return head
     which = ("every dot's diameter (the shadows pass the dot after the next: the dots' shading is not what the "
              "diameters are measured on)" if low.get("past_second") else
+             "every dot's diameter (the shadows reach past the bumps' base on all but their lit rays: the circles "
+             "are fitted to those alone)" if low.get("sector_widened_deg") else
              f"the diameters of the {low.get('shadowed', 0)} dots in another's shadow (their edge cannot be told from "
              "it)")
     return f"{head}. {which[0].upper() + which[1:]}: status uncertain, not reported as violations"
