@@ -161,20 +161,24 @@ def white_share(img: np.ndarray, valid: np.ndarray | None = None) -> float:
     return round(float(np.mean(sample >= 1.0 - CLIP_WHITE_TOL)), 4) if sample.size else 0.0
 
 
-def _blank_refusal(img: np.ndarray, scan: bool) -> str:
+def _blank_refusal(img: np.ndarray, scan: bool, valid: np.ndarray | None = None) -> str:
     """The cause of a uniform image's refusal ('' when it is not uniform): its whole brightness range (max - min,
-    0-1 scale) under :data:`~braillecheck.dots.diagnose.BLANK_SPREAD`, so no dot's highlight or shadow is in it; an
-    image mostly at the sensor's white is said over-exposed. Checked before any search: a camera view's rectification
-    leaves float rounding (1e-7) over a uniform frame, which the detector's tests, relative to the image's own noise,
-    read as 500-1000 'dots' (5-7 s of CPU on a 2 MP view, then refused as no lattice with no word of a blank image)."""
+    0-1 scale, over `valid`: the rectified pixels with data) under :data:`~braillecheck.dots.diagnose.BLANK_SPREAD`,
+    so no dot's highlight or shadow is in it; an image mostly at the sensor's white is said over-exposed. Checked
+    before any search: a camera view's rectification leaves float rounding (1e-7) over a uniform frame, which the
+    detector's tests, relative to the image's own noise, read as 500-1000 'dots' (5-7 s of CPU on a 2 MP view, then
+    refused as no lattice with no word of a blank image)."""
     import cv2
 
     from .dots.diagnose import BLANK_SPREAD, OVEREXPOSED_SHARE, explain_failure
 
-    lo, hi = cv2.minMaxLoc(np.asarray(img, np.float32))[:2]
+    if valid is not None and not valid.any():
+        return ""
+    mask = None if valid is None or valid.all() else valid.astype(np.uint8)
+    lo, hi = cv2.minMaxLoc(np.asarray(img, np.float32), mask)[:2]
     if not hi - lo < BLANK_SPREAD:
         return ""
-    white = white_share(img)
+    white = white_share(img, valid)
     info = ({"white_share": white, "sheet": {"scan": scan}} if white >= OVEREXPOSED_SHARE
             else {"brightness_spread": round(float(hi - lo), 4)})
     return explain_failure(info, None, (1.0, 1.0))
@@ -444,10 +448,6 @@ class Inspector:
         timings["read_s"] = time.perf_counter() - t0
         t = time.perf_counter()
         sides = list(self.side.sides())
-        blank = _blank_refusal(img, self._scan) if img is not None else ""
-        if blank:  # (a uniform image: nothing to search)
-            raise InspectionFailed(f"{name}: no {sides[0]} dots found on the sheet; {blank}"
-                                   f"{self._failed_calibration_clause()}")
         orient = self.orientation
         if rectified is not None:
             rect, valid, rectifier, note = rectified
@@ -458,6 +458,12 @@ class Inspector:
             rectifier, note = self.rectifier_for(img.shape[1], img.shape[0])
             rect, valid = rectifier.rectify(img)
         timings["rectify_s"] = time.perf_counter() - t
+        # (a uniform image: nothing to search; after the image's size and scale are checked, which name their own
+        # cause, and not where --px-per-mm auto's trials have searched it already)
+        blank = _blank_refusal(rect, self._scan, valid) if rectified is None and not self.auto_scale else ""
+        if blank:
+            raise InspectionFailed(f"{name}: no {sides[0]} dots found on the sheet; {blank}"
+                                   f"{self._failed_calibration_clause()}")
         t = time.perf_counter()
         settings, to_image = self._light_in_rect(rectifier, rect.shape)
         if rectified is not None:  # an image already on the rectified grid (inspect --lights' relit image) comes
