@@ -65,28 +65,13 @@ def _sites(side_dots: pd.DataFrame, profile):
     (line, cell, dot, taken, x_rect_px, y_rect_px, u_mm, v_mm: the nominal lattice's frame, dot 1 of line 0's cell 0
     at 0), the pixels predicted from the placed dots by a quadratic map from the nominal lattice, moved by the median
     residual of the line's dots within 3 cells (:func:`braillecheck.worn.empty_sites`' map); None under 12 dots."""
-    from .worn import _line_median_residual
+    from .worn import _line_median_residual, nominal_uv, site_map
 
     a = side_dots[side_dots["line"] >= 0]
     if len(a) < 12:
         return None
-    cp, lp, dp = profile.cell_pitch_mm.nominal, profile.line_pitch_mm.nominal, profile.dot_pitch_mm.nominal
-
-    def uv(line, cell, dot):
-        line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
-        return cell * cp + (dot - 1) // 3 * dp, line * lp + (dot - 1) % 3 * dp
-
-    def basis(line, cell, dot):
-        u, v = uv(line, cell, dot)
-        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
-
-    L, C, D = (a[c].to_numpy(int) for c in ("line", "cell", "dot"))
-    B = basis(L, C, D)
-    if len(a) < 30:
-        B = B[:, :3]
-    xy = a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
-    coef, *_ = np.linalg.lstsq(B, xy, rcond=None)
-    resid = xy - B @ coef
+    uv = nominal_uv(profile)
+    basis, coef, resid, (L, C, D) = site_map(a, profile)
     ll, cc, dd = np.meshgrid(np.arange(L.min(), L.max() + 1), np.arange(C.min(), C.max() + 1), np.arange(1, 7),
                              indexing="ij")
     s = np.stack([ll.ravel(), cc.ravel(), dd.ravel()], 1)

@@ -67,21 +67,7 @@ def empty_sites(side_dots: pd.DataFrame, profile) -> pd.DataFrame:
     cols = ["line", "cell", "dot", "x_rect_px", "y_rect_px"]
     if len(a) < 12:
         return pd.DataFrame(columns=cols)
-    cp, lp, dp = profile.cell_pitch_mm.nominal, profile.line_pitch_mm.nominal, profile.dot_pitch_mm.nominal
-
-    def basis(line, cell, dot):
-        line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
-        u = cell * cp + (dot - 1) // 3 * dp
-        v = line * lp + (dot - 1) % 3 * dp
-        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
-
-    L, C, D = (a[c].to_numpy(int) for c in ("line", "cell", "dot"))
-    B = basis(L, C, D)
-    if len(a) < 30:
-        B = B[:, :3]
-    xy = a[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
-    coef, *_ = np.linalg.lstsq(B, xy, rcond=None)
-    resid = xy - B @ coef
+    basis, coef, resid, (L, C, D) = site_map(a, profile)
     taken = set(zip(L.tolist(), C.tolist(), D.tolist()))
     rows = []
     for line in np.unique(L):
@@ -97,6 +83,36 @@ def empty_sites(side_dots: pd.DataFrame, profile) -> pd.DataFrame:
     p += _line_median_residual(L, C, resid, s[:, 0], s[:, 1], reach_cells=3)
     return pd.DataFrame({"line": s[:, 0], "cell": s[:, 1], "dot": s[:, 2], "x_rect_px": p[:, 0],
                          "y_rect_px": p[:, 1]})
+
+
+def nominal_uv(profile):
+    """``uv(line, cell, dot)``: a site's place on the nominal lattice (mm; dot 1 of line 0's cell 0 at 0)."""
+    cp, lp, dp = profile.cell_pitch_mm.nominal, profile.line_pitch_mm.nominal, profile.dot_pitch_mm.nominal
+
+    def uv(line, cell, dot):
+        line, cell, dot = (np.asarray(v, np.float64) for v in (line, cell, dot))
+        return cell * cp + (dot - 1) // 3 * dp, line * lp + (dot - 1) % 3 * dp
+
+    return uv
+
+
+def site_map(placed: pd.DataFrame, profile):
+    """The quadratic map from the nominal lattice to the rectified pixels, fitted to the `placed` dots (line >= 0;
+    an affine map under 30 of them): (basis, coef, resid, (lines, cells, dots)), ``basis(line, cell, dot)[:, :len(coef)]
+    @ coef`` a site's pixel, `resid` the placed dots' residuals (N, 2)."""
+    uv = nominal_uv(profile)
+
+    def basis(line, cell, dot):
+        u, v = uv(line, cell, dot)
+        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], 1)
+
+    L, C, D = (placed[c].to_numpy(int) for c in ("line", "cell", "dot"))
+    B = basis(L, C, D)
+    if len(placed) < 30:
+        B = B[:, :3]
+    xy = placed[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
+    coef, *_ = np.linalg.lstsq(B, xy, rcond=None)
+    return basis, coef, xy - B @ coef, (L, C, D)
 
 
 def _line_median_residual(lines: np.ndarray, cells: np.ndarray, resid: np.ndarray, at_lines: np.ndarray,
