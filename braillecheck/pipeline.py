@@ -1732,11 +1732,7 @@ def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at
     (:func:`_site_strength`, against the places between the lines as near a left or right side, between the cells
     near the top or bottom), :data:`MARGIN_DOT_MIN` of them at least. Returns ``{"dots", "edges", "margin_mm",
     "lines" (1-based)}`` or None."""
-    import inspect as _inspect
-
-    from .dots.sheet import find_sheet
-
-    margin_mm = _inspect.signature(find_sheet).parameters["margin_mm"].default
+    from .dots.sheet import SCAN_MARGIN_MM as margin_mm
     r_mm = p.dot_diameter_mm.nominal / 2
     beside = np.concatenate([np.stack([ends.index.to_numpy(), ends[c].to_numpy() + s], 1)
                              for c, s in (("max", 1), ("min", -1))])

@@ -161,18 +161,16 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
         # detector missed there is a weak candidate, counted below)
         shaded = on_white & dark & (not even_light)
         blind = (on_white & ~dark) | (black >= DISC_SHARE)
-        if blind.any() and even_light:
-            seen_white, _ = _disc_shares(rect, sd[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)
-            if (seen_white >= SEEN_ON_WHITE).any():
-                blind[:] = False
+        seen_xy = sd[["x_rect_px", "y_rect_px"]].to_numpy(float)
+        seen_white = _disc_shares(rect, seen_xy, radius_px)[0] if blind.any() else None
+        if blind.any() and even_light and (seen_white >= SEEN_ON_WHITE).any():
+            blind[:] = False
         if blind.any():
             # each dot read on paper at white vouches for the sites within its headroom's reach: the distance over
             # which the glare, rising at most GLARE_SLOPE_FACTOR times as steeply as at the clipped area's rim,
             # would lift its shadow to white (any dot: within VOUCH_MM)
             if slope is None:
                 slope = glare_slope(rect, sheet, px_per_mm)
-            seen_xy = sd[["x_rect_px", "y_rect_px"]].to_numpy(float)
-            seen_white, _ = _disc_shares(rect, seen_xy, radius_px)
             reach_mm = np.full(len(sd), VOUCH_MM)
             seen_on = seen_white >= SEEN_ON_WHITE
             if seen_on.any():

@@ -579,7 +579,11 @@ def _unsure(region: np.ndarray, log: np.ndarray, median: np.ndarray, colour: boo
             f"if not, photograph it on {how} (e.g. a dark table)")
 
 
-def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = 2.5,
+#: the sheet finder's margin along a scan's border, kept from the search (its dark rim, the lid's shadow), mm
+SCAN_MARGIN_MM = 2.5
+
+
+def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: float = SCAN_MARGIN_MM,
                colour: np.ndarray | None = None) -> Sheet:
     """Find the sheet of paper in a rectified view.
 
