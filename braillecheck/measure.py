@@ -34,39 +34,45 @@ def measure(dots: pd.DataFrame) -> pd.DataFrame:
     columns are filled by check.apply_profile."""
     d = dots[dots["line"] >= 0]
     cx, cy = ("surface_x_mm", "surface_y_mm") if "surface_x_mm" in d.columns else ("plane_x_mm", "plane_y_mm")
-    key = {(int(li), int(ce), int(do)): (int(i), x, y)
-           for li, ce, do, i, x, y in zip(d["line"], d["cell"], d["dot"], d["dot_id"], d[cx], d[cy])}
-    rows = []
+    if not len(d):
+        return _empty()
+    # as arrays, not row by row (a table of 362 dots took 16 ms; session 24): each (line, cell, dot) one integer
+    # code, the last dot of a code kept (as a dict of them would), its partners looked up by their codes
+    line, cell, dot, ids = (d[c].to_numpy().astype(np.int64) for c in ("line", "cell", "dot", "dot_id"))
+    x, y = d[cx].to_numpy(), d[cy].to_numpy()
+    c0 = int(cell.min())
+    n_cells = int(cell.max()) - c0 + 2  # (cell + 1 stays within a line's codes)
+    code = (line * n_cells + cell - c0) * 8 + dot
+    order = np.argsort(code, kind="stable")
+    last = np.r_[code[order][1:] != code[order][:-1], True]
+    keys, at = code[order][last], order[last]
+    parts = []
+    for kind, pairs, dl, dc in (("dot_horizontal", _H_PAIRS, 0, 0), ("dot_vertical", _V_PAIRS, 0, 0),
+                                ("cell", [(k, k) for k in range(1, 7)], 0, 1),
+                                ("line", [(k, k) for k in range(1, 7)], 1, 0)):
+        for a, b in pairs:
+            ia = at[dot[at] == a]
+            want = ((line[ia] + dl) * n_cells + cell[ia] - c0 + dc) * 8 + b
+            j = np.minimum(np.searchsorted(keys, want), len(keys) - 1)
+            hit = keys[j] == want
+            ia, ib = ia[hit], at[j[hit]]
+            parts.append((kind, line[ia], cell[ia], np.full(len(ia), a), np.full(len(ia), b), ids[ia], ids[ib],
+                          np.hypot(x[ib] - x[ia], y[ib] - y[ia]).astype(np.float64)))
+    diameter = d["diameter_mm"].to_numpy(float)
+    seen = np.flatnonzero(np.isfinite(diameter))  # NaN: the base edge could not be measured
+    parts.append(("dot_diameter", line[seen], cell[seen], dot[seen], dot[seen], ids[seen], ids[seen], diameter[seen]))
+    parts.append(("position", line, cell, dot, dot, ids, ids, d["deviation_mm"].to_numpy(float)))
+    cols = [np.concatenate([p[k] for p in parts]) for k in range(1, 8)]
+    rank = np.concatenate([np.full(len(p[1]), KINDS.index(p[0])) for p in parts])
+    s = np.lexsort((cols[3], cols[2], cols[1], cols[0], rank))  # (stable)
+    kinds = np.array(KINDS, dtype=object)[rank[s]]
+    names = ["line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm"]
+    return pd.DataFrame({"kind": kinds} | {c: v[s] for c, v in zip(names, cols, strict=True)})
 
-    def add(kind, line, cell, a, b, ka, kb):
-        ia, xa, ya = ka
-        ib, xb, yb = kb
-        rows.append((kind, line, cell, a, b, ia, ib, float(np.hypot(xb - xa, yb - ya))))
 
-    for (line, cell, dot), ka in sorted(key.items()):
-        for a, b in _H_PAIRS:
-            if dot == a and (line, cell, b) in key:
-                add("dot_horizontal", line, cell, a, b, ka, key[(line, cell, b)])
-        for a, b in _V_PAIRS:
-            if dot == a and (line, cell, b) in key:
-                add("dot_vertical", line, cell, a, b, ka, key[(line, cell, b)])
-        if (line, cell + 1, dot) in key:
-            add("cell", line, cell, dot, dot, ka, key[(line, cell + 1, dot)])
-        if (line + 1, cell, dot) in key:
-            add("line", line, cell, dot, dot, ka, key[(line + 1, cell, dot)])
-    pairs = pd.DataFrame(rows, columns=["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm"])
-    per_dot = []
-    for r in d.itertuples(index=False):
-        if np.isfinite(r.diameter_mm):  # NaN: the base edge could not be measured
-            per_dot.append(("dot_diameter", int(r.line), int(r.cell), int(r.dot), int(r.dot), int(r.dot_id),
-                            int(r.dot_id), float(r.diameter_mm)))
-        per_dot.append(("position", int(r.line), int(r.cell), int(r.dot), int(r.dot), int(r.dot_id),
-                        int(r.dot_id), float(r.deviation_mm)))
-    per = pd.DataFrame(per_dot, columns=pairs.columns)
-    out = pd.concat([pairs, per], ignore_index=True) if len(per) else pairs
-    order = {k: i for i, k in enumerate(KINDS)}
-    out["_k"] = out["kind"].map(order)
-    out = out.sort_values(["_k", "line", "cell", "dot_a", "dot_b"], kind="stable").drop(columns="_k")
+def _empty() -> pd.DataFrame:
+    """measure's table of no dots (the columns' types as before: value_mm of no type)."""
+    out = pd.DataFrame([], columns=["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm"])
     for c in ("line", "cell", "dot_a", "dot_b", "id_a", "id_b"):
         out[c] = out[c].astype(int)
-    return out.reset_index(drop=True)
+    return out
