@@ -39,13 +39,24 @@ def _poly_terms(x: np.ndarray, y: np.ndarray, degree: int) -> np.ndarray:
     return np.stack([x ** i * y ** (d - i) for d in range(degree + 1) for i in range(d + 1)], 1)
 
 
+def _weighted_lstsq(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """np.linalg.lstsq(A * sqrt(w), b * sqrt(w)) by its normal equations (a few columns, normalised terms: their
+    Gram matrix is well conditioned), lstsq itself where it is not. lstsq's SVD of a (1000, 10) matrix took 2.4 ms of
+    CPU and 21 ms of wall on the loaded machine (OpenBLAS's threads); the normal equations 25 us (session 24)."""
+    Aw = A * w[:, None]
+    G = Aw.T @ A
+    if np.linalg.cond(G) < 1e10:
+        return np.linalg.solve(G, Aw.T @ b)
+    sw = np.sqrt(w)
+    return np.linalg.lstsq(A * sw[:, None], b * (sw[:, None] if b.ndim == 2 else sw), rcond=None)[0]
+
+
 def _irls(A: np.ndarray, b: np.ndarray, iterations: int = 8) -> np.ndarray:
     """Robust linear least squares (b: (N, 2)); Huber weights first, then Tukey's biweight."""
     w = np.ones(len(A))
     sol = None
     for it in range(iterations):
-        sw = np.sqrt(w)[:, None]
-        sol, *_ = np.linalg.lstsq(A * sw, b * sw, rcond=None)
+        sol = _weighted_lstsq(A, b, w)
         r = np.hypot(*(A @ sol - b).T)
         if it < 3:
             c = max(1.5 * np.median(r), 0.02)
@@ -148,8 +159,7 @@ def _irls_scalar(A: np.ndarray, b: np.ndarray, iterations: int = 8) -> np.ndarra
     w = np.ones(n)
     sol = None
     for it in range(iterations):
-        ww = np.sqrt(np.concatenate([w, w]))
-        sol, *_ = np.linalg.lstsq(A * ww[:, None], b * ww, rcond=None)
+        sol = _weighted_lstsq(A, b, np.concatenate([w, w]))
         e = A @ sol - b
         r = np.hypot(e[:n], e[n:])
         if it < 3:
