@@ -238,13 +238,70 @@ def robust_fit(pts: np.ndarray, uv: np.ndarray, u: np.ndarray, line, cell, colum
     u0 = np.median(u - cell * cell_mm - column * dot_h_mm)
     c, s = np.cos(rotation_rad), np.sin(rotation_rad)
     p0 = np.array([c * u0 - s * v0, s * u0 + c * v0, rotation_rad, cell_mm, dot_h_mm, line_mm, dot_v_mm])
-    fit = least_squares(residuals, p0, loss="soft_l1", f_scale=0.05, x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])
     spans = [True, True, True, cell.max() > 0, (column > 0).any(), line.max() > 0, (slot > 0).any()]
-    ox, oy, t, cell_mm, dot_h_mm, line_mm, dot_v_mm = np.where(spans, fit.x, p0)
+    x = _soft_l1_newton(pts, line, cell, column, slot, p0, np.array(spans), 0.05)
+    if x is None:  # (not settled: scipy's trust region from the start)
+        x = least_squares(residuals, p0, loss="soft_l1", f_scale=0.05,
+                          x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01]).x
+    ox, oy, t, cell_mm, dot_h_mm, line_mm, dot_v_mm = np.where(spans, x, p0)
     undetermined = [k for k, ok in zip(("cell_pitch_mm", "dot_pitch_h_mm", "line_pitch_mm", "dot_pitch_v_mm"),
                                        spans[3:], strict=True) if not ok]
     return LatticeFit(np.array([ox, oy]), float(np.degrees(t)), float(dot_h_mm), float(dot_v_mm), float(cell_mm),
                       float(line_mm), int(line.max()) + 1, int(cell.max()) + 1, undetermined=undetermined)
+
+
+def _soft_l1_newton(pts: np.ndarray, line, cell, column, slot, p0: np.ndarray, free: np.ndarray, f_scale_mm: float,
+                    iterations: int = 60) -> np.ndarray | None:
+    """:func:`robust_fit`'s minimum (soft-L1 loss of scale `f_scale_mm` on every residual, x and y) on the 7
+    parameters' normal equations (the `free` ones; the others stay at `p0`): a Newton step (the loss's curvature
+    in the weights, the residuals' own left out as in Gauss-Newton) where it lowers the cost, else a reweighted
+    Gauss-Newton step (the loss's slope as weights: it always descends). Where the gradient is zero is
+    least_squares's minimum, without its SVD of the (2N, 7) Jacobian (OpenBLAS's threads: 17 ms a call under
+    load) nor its Jacobian by differences (session 24). None when the steps do not settle below 1e-10 (mm, and
+    rad / 1000)."""
+    cell, column, line, slot = (np.asarray(a, float) for a in (cell, column, line, slot))
+    zeros, ones = np.zeros(len(pts)), np.ones(len(pts))
+    scale = np.array([1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])[free]
+
+    def residuals(x):
+        ox, oy, t, cell_p, dot_h, line_p, dot_v = x
+        uu = cell * cell_p + column * dot_h
+        vv = line * line_p + slot * dot_v
+        ct, st = np.cos(t), np.sin(t)
+        return np.concatenate([ox + ct * uu - st * vv - pts[:, 0], oy + st * uu + ct * vv - pts[:, 1]]), uu, vv, ct, st
+
+    def cost(r):
+        return float(np.sum(np.sqrt(1 + (r / f_scale_mm) ** 2)))
+
+    x = np.asarray(p0, float).copy()
+    r, uu, vv, ct, st = residuals(x)
+    c = cost(r)
+    for _ in range(iterations):
+        J = np.concatenate([np.stack([ones, zeros, -st * uu - ct * vv, ct * cell, ct * column, -st * line, -st * slot], 1),
+                            np.stack([zeros, ones, ct * uu - st * vv, st * cell, st * column, ct * line, ct * slot], 1)])
+        J = J[:, free]
+        z1 = 1 + (r / f_scale_mm) ** 2
+        w = 1 / np.sqrt(z1)  # soft-L1's rho'(z), z = (r / f)^2: the gradient's weights
+        g = J.T @ (w * r)
+        step = None
+        for h in (w / z1, w):  # the Newton step's curvature rho'(z) + 2 z rho''(z) = (1 + z)^-1.5, then rho'(z)
+            G = (J * h[:, None]).T @ J
+            d = np.sqrt(np.diag(G))
+            if not (d > 0).all():
+                return None
+            step = -np.linalg.solve(G / d[:, None] / d[None, :], g / d) / d
+            if not np.isfinite(step).all():
+                return None
+            xn = x.copy()
+            xn[free] += step
+            rn, uu_n, vv_n, ct_n, st_n = residuals(xn)
+            cn = cost(rn)
+            if cn <= c:
+                break
+        x, r, uu, vv, ct, st, c = xn, rn, uu_n, vv_n, ct_n, st_n, min(c, cn)
+        if (np.abs(step) <= 1e-10 * scale).all():
+            return x
+    return None
 
 
 def site_table(n_all: int, on_line: np.ndarray, line, cell, dot, deviation_mm, lattice: LatticeFit) -> pd.DataFrame:
