@@ -277,9 +277,9 @@ def _soft_l1_newton(pts: np.ndarray, line, cell, column, slot, p0: np.ndarray, f
     r, uu, vv, ct, st = residuals(x)
     c = cost(r)
     for _ in range(iterations):
-        J = np.concatenate([np.stack([ones, zeros, -st * uu - ct * vv, ct * cell, ct * column, -st * line, -st * slot], 1),
-                            np.stack([zeros, ones, ct * uu - st * vv, st * cell, st * column, ct * line, ct * slot], 1)])
-        J = J[:, free]
+        jx = np.stack([ones, zeros, -st * uu - ct * vv, ct * cell, ct * column, -st * line, -st * slot], 1)
+        jy = np.stack([zeros, ones, ct * uu - st * vv, st * cell, st * column, ct * line, ct * slot], 1)
+        J = np.concatenate([jx, jy])[:, free]
         z1 = 1 + (r / f_scale_mm) ** 2
         w = 1 / np.sqrt(z1)  # soft-L1's rho'(z), z = (r / f)^2: the gradient's weights
         g = J.T @ (w * r)
