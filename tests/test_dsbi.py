@@ -16,10 +16,11 @@ PAGES = ["Massage/M+8", "Math/math+5", "Shaver Yang Fengting/SYF+4"]
 
 
 @contextlib.contextmanager
-def _evaluated():
+def _evaluated(results: dict | None = None):
     """dsbi.evaluate inspects its first page once untimed before the timed pass (a benchmark's warm-up):
     here one Inspector's second inspection of a page returns its first's result (an inspection
-    depends on the Inspector's settings and the image only) instead of inspecting the page again."""
+    depends on the Inspector's settings and the image only) instead of inspecting the page again.
+    `results`, when given, receives each page's InspectionResult by its image's file name."""
     from braillecheck.pipeline import Inspector
 
     real = Inspector.inspect
@@ -31,6 +32,8 @@ def _evaluated():
         key = (str(image), name)
         if key not in done:
             done[key] = real(self, image, name)
+        if results is not None:
+            results[Path(image).name] = done[key]
         return done[key]
 
     with pytest.MonkeyPatch.context() as mp:
@@ -91,14 +94,15 @@ def test_a_last_line_below_a_gap_of_stray_marks_is_placed(folder, tmp_path):
     # (against M+1's annotations, which lie about 0.3 mm off its dots: 248 of 286 at 6e96bf3, 230 at 1d2539a;
     # 243 with session 15's weighted base circles, whose centres move by hundredths of a mm against them, the
     # last line placed all the same: its 36 dots are asserted below)
+    # the page's inspection the evaluation made (200 dpi, light top, embossed) is the one asserted on below: an
+    # Inspector of its own (the mode auto, which resolves to embossed here) read the same 365 dots, 293 placed,
+    # the same warnings, for 1.7 s of CPU more
     (tmp_path / "train.txt").write_text(str(folder / "Massage/M+1") + ".jpg\n")
-    with _evaluated() as evaluate:
+    inspected = {}
+    with _evaluated(inspected) as evaluate:
         (r,) = evaluate(tmp_path, "recto", light="top", verbose=False)
     assert r["tp"] >= 0.84 * r["truth"], (r["tp"], r["truth"])
-    from braillecheck.dots import DotOptions
-    from braillecheck.pipeline import Inspector
-
-    res = Inspector(dpi=dsbi.DPI, dot_options=DotOptions(light="top")).inspect(folder / "Massage/M+1.jpg")
+    res = inspected["M+1.jpg"]
     placed = res.dots[res.dots["line"] >= 0]
     assert placed["line"].max() == 21 and (placed["line"] == 21).sum() == 36, placed["line"].value_counts()
     # the diameters its scan cannot resolve: what to do says scan (a scanner's light is not the user's to set)
