@@ -18,7 +18,7 @@ def low_dot_scans(tmp_path_factory):
     from braillecheck import synth_lit as SL
 
     root = tmp_path_factory.mktemp("lit_out")
-    spec = S.SheetSpec(pages_text=",LOW DOT SHEET\n#ABC ,DEF\n,GHI JKL\n", dot_height_mm=0.5,
+    spec = S.SheetSpec(pages_text=",LOW DOT SHEET\n#ABC ,DEF\n", dot_height_mm=0.5,
                        defects=[S.parse_defect("low_dot:line=0,cell=1,dot=1,height_mm=0.1")])
     truth = SL.render_lit_scanner(root, spec, seed=5)
     return [str(root / f) for f in truth["lit"]["files"]]
