@@ -149,10 +149,14 @@ def pytest_collection_modifyitems(config, items):
 
 
 def pytest_collection_finish(session):
-    # the scenes the selected tests use (after -k / -m have deselected the others)
+    # the scenes the selected tests use (after -k / -m have deselected the others): the camera presets of the
+    # `scene` fixture only. test_pages parametrizes an argument of its own named `scene` ("dark_lid", "spread"): taken
+    # for presets, the second worker's prerender process was started for "dark_lid" (and failed: no such preset), so
+    # the wide scene was rendered, calibrated and inspected by the first test needing it, in that test's process
+    # (~23 s of CPU at load 40), with the other worker waiting on it when its tests needed it too
     for item in session.items:
         callspec = getattr(item, "callspec", None)
-        if callspec is not None and "scene" in callspec.params:
+        if callspec is not None and callspec.params.get("scene") in PRESETS:
             _NEEDED.add(callspec.params["scene"])
         if "inspected" in getattr(item, "fixturenames", ()) and not _INSPECT:
             _INSPECT.append(True)
