@@ -46,7 +46,7 @@ def main() -> None:
         sys.exit(f"side_cut.py: {folder}: no DSBI folder (give its path)")
     pages = [img for img, _, _ in dsbi_pages(folder)][: a.pages]
     opts = DotOptions(light="top")
-    whole = said_whole = 0
+    whole = said_whole = incomplete_whole = 0
     for side in ("recto", "verso"):
         ins = Inspector(dpi=200, side=side, dot_options=opts)
         for p in pages:
@@ -56,11 +56,12 @@ def main() -> None:
             whole += 1
             cut = r.summary["detection"].get("edge_cut")
             said_whole += bool(cut)
-            if cut:
-                print(f"{side} {p.stem}: whole page said cut {json.dumps(cut)}")
-    print(f"whole pages said cut: {said_whole} of {whole}")
+            incomplete_whole += r.summary.get("verdict") == "incomplete"
+            if cut or r.summary.get("verdict") == "incomplete":
+                print(f"{side} {p.stem}: whole page said cut {json.dumps(cut)}, verdict {r.summary.get('verdict')}")
+    print(f"whole pages said cut: {said_whole} of {whole}; incomplete: {incomplete_whole}")
     ins = Inspector(dpi=200, side="recto", dot_options=opts)
-    crops = said = 0
+    crops = said = certain = incomplete = 0
     with tempfile.TemporaryDirectory() as tmp:
         for p in pages:
             img = cv2.imread(str(p))
@@ -72,11 +73,19 @@ def main() -> None:
                 if r is None:
                     continue
                 crops += 1
-                lines = (r.summary["detection"].get("edge_cut") or {}).get("recto", {}).get("lines")
+                cut = (r.summary["detection"].get("edge_cut") or {}).get("recto", {})
+                lines = cut.get("lines")
                 said += lines is not None
+                seen = bool(lines or cut.get("before") or cut.get("after") or cut.get("margin"))
+                certain += seen
+                edge = "edge" in ((r.summary.get("incomplete") or {}).get("causes") or [])
+                incomplete += edge
                 print(f"{p.stem} {name}: {r.dots.loc[r.dots['line'] >= 0, 'line'].nunique()} lines read, said cut: "
-                      f"{lines}", flush=True)
-    print(f"half-page crops said cut: {said} of {crops}")
+                      f"{lines}, may continue: {cut.get('may_continue')}, margin dots: "
+                      f"{(cut.get('margin') or {}).get('dots', 0)}, verdict {r.summary.get('verdict')}"
+                      f"{' (edge)' if edge else ''}", flush=True)
+    print(f"half-page crops said cut: {said} of {crops}; the cut seen (cut dots or margin dots): {certain}; "
+          f"incomplete for the edge: {incomplete} (the others fail on their violations or only may continue)")
 
 
 if __name__ == "__main__":

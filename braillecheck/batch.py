@@ -323,18 +323,26 @@ def _remove_partials(out: Path, ids) -> None:
 
 
 def _edge_lines(summary: dict) -> str:
-    """The PASS/FAIL line's words for braille that runs to the image's edge (``detection.edge_cut``), '' if none."""
+    """The PASS/FAIL line's words for braille that runs to the image's edge (``detection.edge_cut``), '' if none: the
+    lines seen cut (the verdict is then incomplete), whole dots within a scan's margin (at least that many), or the
+    lines that only end near a side (they may continue beyond it: a warning)."""
     cut = (summary.get("detection") or {}).get("edge_cut") or {}
     if not cut:
         return ""
     from .pipeline import _ranges
 
+    def lines_(v):
+        return f"line{'s' if len(v) > 1 else ''} {_ranges(v)}"
+
     lines = sorted({n for c in cut.values() for n in c["lines"]})
-    if not lines and not any(c.get("before") or c.get("after") for c in cut.values()):  # only dots in a scan's margin
-        n = sum(c["margin"]["dots"] for c in cut.values() if c.get("margin"))
-        return f"{n} dot{'s' if n > 1 else ''} within the scan's margin not read"
-    return "text runs beyond the image's edge" + (f" (line{'s' if len(lines) > 1 else ''} {_ranges(lines)})"
-                                                  if lines else "")
+    if lines or any(c.get("before") or c.get("after") for c in cut.values()):
+        return "text runs beyond the image's edge" + (f" ({lines_(lines)})" if lines else "")
+    n = sum(c["margin"]["dots"] for c in cut.values() if c.get("margin"))
+    if n:  # only dots in a scan's margin: the text may go on beyond the edge (a crop through it: review 23)
+        return (f"at least {n} dot{'s' if n > 1 else ''} within the scan's margin not read (the text may continue "
+                "beyond it)")
+    may = sorted({n for c in cut.values() for n in c.get("may_continue", ())})
+    return f"{lines_(may)} may continue beyond the image's edge" if may else ""
 
 
 def _fmt_line(rec: dict) -> str:

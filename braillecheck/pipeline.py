@@ -126,7 +126,8 @@ class InspectionResult:
 
     @property
     def passed(self) -> bool:
-        """True when the sheet has no violation."""
+        """True when the sheet has no violation and was inspected whole (not 'incomplete': a glare's sites, braille
+        cut at the image's edge)."""
         return bool(self.summary["pass"])
 
 
@@ -691,7 +692,13 @@ class Inspector:
                 cut = runs_to_edge(dots[dots["side"] == side], valid, self.profile, rectifier.px_per_mm, rect)
                 if cut:
                     info.setdefault("edge_cut", {})[side] = cut
-                    info.setdefault("warnings", []).append(edge_warning(cut, side if self.side == "both" else ""))
+                    info.setdefault("warnings", []).append(edge_warning(cut, side if self.side == "both" else "",
+                                                                        scan=self._scan))
+            from .unread import with_edge
+
+            # braille seen cut at the edge (or whole dots in a scan's margin) is not inspected as a glare's is not:
+            # incomplete, cause 'edge' (review 23: a glare's sheet was incomplete, exit 1, a cut one PASSed, exit 0)
+            incomplete = with_edge(incomplete, info.get("edge_cut"))
         unsure = info.pop("sheet_unsure", None)
         if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
             off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
@@ -732,8 +739,6 @@ class Inspector:
             measurements.loc[absolute, "status"] = "not_measured"
             measurements["ok"] = measurements["ok"].astype("boolean")
             measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
-        scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
-                            "auto" if self.auto_scale else "scanner")
         flat = None
         if self.camera is None and not self.auto_scale:  # a camera's photo given a scale: said (session 22)
             from .flat_check import flat_scan_check
@@ -743,6 +748,10 @@ class Inspector:
             flat = flat_scan_check(dots, (img.shape[1], img.shape[0]) if img is not None else
                                    (rectifier.width_px, rectifier.height_px),
                                    f"{param}={value:g}" if isinstance(value, float) else f"{param}={value}")
+        # (where the flat check warns, the scale check refers to it: one cause, one piece of advice; review 23)
+        scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
+                            "auto" if self.auto_scale else "scanner",
+                            not_flat=flat is not None and flat["flat"] is False)
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, compare, lines_out_of_step
@@ -875,7 +884,7 @@ class Inspector:
         summary["verdict"] = "fail" if len(viol) else "pass"
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             summary["incomplete"] = incomplete
-            summary["counts"]["unread_sites"] = incomplete["unread_sites"]
+            summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
             if not len(viol):
                 summary["pass"], summary["verdict"] = False, "incomplete"
         if self.auto_scale:
@@ -1526,8 +1535,12 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     dots' shading). Text cut in the gap between two lines is not told from text that ends there (a whole page's text
     can end there: DSBI's pages, 5-8 mm from the scan's edge): that is not said.
 
-    Returns ``{"lines": the placed lines (1-based) that run on beyond the edge, "before"/"after": whether a line
-    before the first or after the last placed one lies there, "sites": how many sites}``, or None."""
+    Returns ``{"lines": the placed lines (1-based) whose cut is seen (a cell cut through, cut dots at the edge): they
+    run on beyond it, "before"/"after": whether a line before the first or after the last placed one lies there (its
+    cut dots seen), "sites": how many sites of those, "edges" and "region_mm" (where they are: the image's sides, the
+    sites' extent in the sheet frame, x0 y0 x1 y1), "may_continue": the lines (1-based) that only end near a side
+    (:func:`_lines_end_at_side`: no cut dot seen, the text may continue beyond it or end there), "sides": what was
+    measured there, "margin": whole dots within a scan's margin (:func:`_margin_dots`)}``, or None."""
     import cv2
 
     model = site_model(side_dots, p, linear=True)
@@ -1571,9 +1584,25 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     lines_cells = pd.Series(cells[:, 0]).value_counts()
     text = cells[np.isin(cells[:, 0], lines_cells.index[lines_cells >= EDGE_LINE_CELLS].to_numpy())]
     line, cell, dot = sites(text[:, 0], text[:, 1])
-    beyond, _, _ = at_edge(line, cell, dot, p.dot_diameter_mm.nominal * px_per_mm)
+    beyond, xy_site, _ = at_edge(line, cell, dot, p.dot_diameter_mm.nominal * px_per_mm)
+    if image is not None and beyond.any():  # a cut cell's site inside the image, within a dot's diameter of its edge:
+        # cut only where a dot's shading shows there (capture_random seed 1: a verso cell's empty dot-3 site 1 mm
+        # inside the frame's side said the line cut, every true dot in the frame)
+        read = pd.MultiIndex.from_arrays([line, cell, dot]).isin(
+            pd.MultiIndex.from_frame(a[["line", "cell", "dot"]].astype(np.int64)))
+        beyond &= ~read  # (a dot read there is no cut)
+        near = beyond & (depth_mm(line, cell, dot)[0] > 0)
+        if near.any():
+            r_px = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
+            shows, base = _site_strength(line[near], cell[near], dot[near], xy_site[near], at_edge, image, r_px,
+                                         px_per_mm, False)
+            beyond[np.nonzero(near)[0][~(shows & (base > 0))]] = False
+    # (the lines whose cut is seen: a placed cell cut through, cut dots showing at the edge; certain. Those that only
+    # end near a side, `_lines_end_at_side`, may continue: listed apart, review 23: cut_by_edge's lines 2-4 cut, all
+    # 7 said to continue)
     lines = {int(v) for v in line[beyond]}
     n_sites = int(beyond.sum())
+    cut_sites = [(line[beyond], cell[beyond], dot[beyond])]
     first, last = int(cells[:, 0].min()), int(cells[:, 0].max())
     if image is not None:  # the next cell and the next line: cut dots at the edge
         # (not the next cell after a line's end: a scan's shaded rim along its side showed as cut dots there on 2 of
@@ -1586,30 +1615,42 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
                 # its sites and the next line's at the text's columns
                 cols, probe = np.unique(text[:, 1]), (end, end + step)
             for at in probe:
-                shown = _dots_at_edge(*sites(np.full(len(cols), at), cols), at_edge, image, p, px_per_mm)
+                probe_sites = sites(np.full(len(cols), at), cols)
+                shown = _dots_at_edge(*probe_sites, at_edge, image, p, px_per_mm)
                 lines |= shown
                 n_sites += 6 * len(shown)
+                if shown:
+                    cut_sites.append(probe_sites)
         # the cell after a long line's last (before its first) at the image's side, against the places between the
         # lines as near the side (a page wider than the scanner's bed: its lines, cut between two cells, were read to
         # the last whole cell and PASSed unsaid)
         ends = ends_of(text)
         for col, step in (("max", 1), ("min", -1)):
-            side_lines = _dots_at_edge(*sites(ends.index.to_numpy(), ends[col].to_numpy() + step), at_edge, image, p,
-                                       px_per_mm, between_lines=True)
+            next_sites = sites(ends.index.to_numpy(), ends[col].to_numpy() + step)
+            side_lines = _dots_at_edge(*next_sites, at_edge, image, p, px_per_mm, between_lines=True)
             lines |= side_lines
             n_sites += 6 * len(side_lines)
+            if side_lines:
+                keep = np.isin(next_sites[0], list(side_lines))
+                cut_sites.append(tuple(v[keep] for v in next_sites))
     measured: list = []
     ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm, depth_mm, measured, edge_px is None)
-    lines |= ended
-    n_sites += 6 * len(ended)
+    may = sorted(ended - lines)
     margin = None
     if image is not None and edge_px is None:  # a scan: whole dots within the sheet finder's margin, not read
         margin = _margin_dots(a, cells, ends_of(cells), at_edge, depth_mm, image, p, px_per_mm)
-    if not lines and margin is None:
+    if not lines and not may and margin is None:
         return None
     lines = sorted(lines)
     out = {"lines": [v + 1 for v in lines if first <= v <= last], "before": bool(lines) and lines[0] < first,
-           "after": bool(lines) and lines[-1] > last, "sites": n_sites}
+           "after": bool(lines) and lines[-1] > last, "sites": n_sites, "may_continue": [v + 1 for v in may]}
+    if lines:  # where the cut is seen: the image's sides and the sites' extent in the sheet frame (dots.csv's
+        # x_mm, y_mm: dot 1 of the first cell of the first line at 0)
+        cl, cc, cd = (np.concatenate(v) for v in zip(*cut_sites))
+        _, near = depth_mm(cl, cc, cd)
+        uv = nominal(cl, cc, cd)[:, 1:3] - nominal([first], [int(cells[:, 1].min())], [1])[0, 1:3]
+        out["edges"] = sorted({str(v) for v in near})
+        out["region_mm"] = [round(float(v), 1) for v in (*uv.min(0), *uv.max(0))]
     if measured:
         out["sides"] = measured
     if margin is not None:
@@ -1822,32 +1863,66 @@ def _site_strength(line, cell, dot, xy, at_edge, image: np.ndarray, r: int, px_p
     return strong, base
 
 
-def edge_warning(cut: dict, side: str = "") -> str:
-    """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`), without --expect."""
+def edge_cut_certain(cut: dict) -> bool:
+    """Whether :func:`runs_to_edge`'s `cut` shows braille not inspected for certain: a line's cut dots or cells seen at
+    the edge, or whole dots within a scan's margin not read (the verdict 'incomplete', cause 'edge'); a line that only
+    ends near a side (``may_continue``) is not (the text may end there: a warning)."""
+    return bool(cut.get("lines") or cut.get("before") or cut.get("after") or cut.get("margin"))
+
+
+def edge_warning(cut: dict, side: str = "", scan: bool = True) -> str:
+    """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`), without --expect; `scan`:
+    a scan's words (the scanner's bed), else a camera photo's (its frame)."""
+    def lines_(v):
+        return f"line{'s' if len(v) > 1 else ''} {_ranges(v)}"
+
     said = []
+    certain = edge_cut_certain(cut)
     if cut["lines"]:
-        said.append(f"line{'s' if len(cut['lines']) > 1 else ''} {_ranges(cut['lines'])} "
-                    f"continue{'' if len(cut['lines']) > 1 else 's'} beyond it")
+        said.append(f"{lines_(cut['lines'])} run{'' if len(cut['lines']) > 1 else 's'} on beyond it (cut "
+                    f"{'cells or dots' if len(cut['lines']) > 1 else 'cell or dots'} seen at its "
+                    f"{' and '.join(cut.get('edges') or ['image'])} edge)")
     if cut["before"] or cut["after"]:
-        said.append("more lines may lie beyond it, " + " and ".join(
+        said.append("more lines lie beyond it (their cut dots seen), " + " and ".join(
             w for w, on in (("before the first line read", cut["before"]), ("after the last line read", cut["after"]))
             if on))
+    may = cut.get("may_continue") or []
     for m in cut.get("sides", ()):  # what was measured at a side the lines end at together or raggedly
         space = (f", {m['a_space_before']} more a cell (a word space) before it" if m["a_space_before"] else "")
         said.append(f"{m['lines']} of {m['of']} lines end within {m['within_mm']:.1f} mm of the image's {m['edge']} "
                     f"edge, where no next cell could be read whole{space} (the text's margin there "
-                    f"{m['text_margin_mm']:.1f} mm, on the other side {m['other_text_margin_mm']:.1f} mm): the scan "
-                    "may have cut the page there")
+                    f"{m['text_margin_mm']:.1f} mm, on the other side {m['other_text_margin_mm']:.1f} mm)"
+                    + (f": {lines_(may)} may continue beyond it (no cut dot seen: the {'page' if scan else 'sheet'}'s "
+                       f"text may end there, or the {'scan' if scan else 'photo'} may have cut it)" if may else ""))
     margin = cut.get("margin")
     if margin:  # whole dots the sheet finder's margin along a scan's border kept from the search
         n = margin["dots"]
-        said.append(f"{n} whole dot{'s' if n > 1 else ''} within the scan's {margin['margin_mm']:g} mm margin at its "
-                    f"{' and '.join(margin['edges'])} edge"
-                    + (f" (line{'s' if len(margin['lines']) > 1 else ''} {_ranges(margin['lines'])})"
-                       if margin["lines"] else "") + f" {'were' if n > 1 else 'was'} not read")
-    return (f"{side + ': ' if side else ''}the braille runs to the image's edge: {'; '.join(said)}: not inspected, "
-            "not reported missing; scan the whole page (is the page larger than the scanner's bed?) or photograph the "
-            "whole sheet, or give --expect (it counts the job's dots there)")
+        said.append(f"at least {n} whole dot{'s' if n > 1 else ''} within the scan's {margin['margin_mm']:g} mm margin "
+                    f"at its {' and '.join(margin['edges'])} edge"
+                    + (f" ({lines_(margin['lines'])})" if margin["lines"] else "")
+                    + f" {'were' if n > 1 else 'was'} not read"
+                    + ("" if cut["lines"] or cut["before"] or cut["after"] else
+                       " (the text may continue beyond the edge)"))
+    whole = "scan the whole page" if scan else "photograph the whole sheet"
+    room = f"with {EDGE_ROOM_MM:g} mm or more of paper round the text in the {'scan' if scan else 'frame'}"
+    if cut["lines"] or cut["before"] or cut["after"]:  # (the text goes on beyond the image: a page larger than the
+        # scanner's bed is the question then, not where no dot is seen beyond the edge: review 23)
+        todo = (f"{whole}{' (is the page larger than the scanner bed? then scan it in parts)' if scan else ''}, "
+                f"{room}")
+    elif margin:  # (whole dots inside the image, in the margin the sheet finder does not search)
+        todo = (f"scan it again {room} (the scan's {margin['margin_mm']:g} mm margin is not read), the whole page if "
+                "its text goes on beyond the edge")
+    else:
+        todo = f"if it does, {whole}, {room}"
+    return (f"{side + ': ' if side else ''}the braille runs to the image's edge: {'; '.join(said)}: "
+            + ("not inspected, not reported missing, so the sheet is not passed (verdict 'incomplete'; its violations, "
+               "if any, stand)" if certain else "what lies beyond the edge is not inspected nor reported missing")
+            + f"; {todo}; or give --expect (it counts the job's dots there)")
+
+
+#: the paper to leave round the text in a scan or a photo (mm): the sheet finder's margin along a scan's border
+#: (dots.sheet.SCAN_MARGIN_MM, 2.5 mm) is not searched, and a dot's radius more (review 23)
+EDGE_ROOM_MM = 3.0
 
 
 #: a job's dot not seen this near the image's edge (or its data's) is beyond it (a scanner bed's rim, 2.5 mm, a dot's

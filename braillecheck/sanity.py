@@ -60,13 +60,21 @@ def _MORE(threshold_pct: float, off: list) -> str:
             else f", more than {threshold_pct:g} %")
 
 
+#: the scale check's words where the flat check warned (a camera photo given --dpi / --px-per-mm N)
+_FLAT = ("the pitch changes across the sheet as well (the warning 'not a flat scan?'): a camera's photo read as a flat "
+         "scan has its pitches measured wrong by as much; calibrate the camera or lay the sheet flat on a scanner's "
+         "glass (that warning's advice) before the resolution given is in question")
+
+
 def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
-                mode: str = "camera") -> dict:
+                mode: str = "camera", not_flat: bool = False) -> dict:
     """Median pitches against each other and against the standard.
 
     measurements: measure/check output (kind, value_mm); profile: standards.Profile;
     mode: 'camera', 'scanner' or 'auto' (--px-per-mm auto: the scale read from the sheet; names what to check in the
-    warning).
+    warning); not_flat: an image given a scale whose pitch changes across the sheet as a camera photo's does
+    (:func:`~braillecheck.flat_check.flat_scan_check` warned: its advice stands, the warning here refers to it
+    rather than ask about the scanner's resolution: review 23, one tilt got two warnings with conflicting advice).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
     kind), outside_pct (per kind, how far its median lies outside the profile's tolerance, per cent of the nominal:
     0 inside it), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off
@@ -116,6 +124,10 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
                 "--plane-offset-mm), the camera zoomed, refocused or moved since calibrating, or the board's square "
                 "not what --square said" if mode == "camera" else "the scanner's resolution (--dpi / --px-per-mm)")
+        if not_flat and mode == "scanner":
+            what = ("the warning 'not a flat scan?' first (the pitch changes across the sheet: a camera's photo read "
+                    "as a flat scan has its pitches measured wrong by as much, before the resolution given is in "
+                    "question)")
         warning = (f"scale check: every pitch is {abs(uniform_pct):.1f} % {'longer' if uniform_pct > 0 else 'shorter'} "
                    f"than {profile.name}'s nominal alike ("
                    + ", ".join(f"{_LABEL[k]} {dev[k]:+.2f} %" for k in dev)
@@ -134,6 +146,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
+        if not_flat and mode == "scanner":  # (a photo read as a flat scan: the flat check's advice, not the dpi's)
+            what = f"{_FLAT}."
         warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,

@@ -210,7 +210,8 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
     if not n_unread:
         return None
     xy = np.concatenate(unread_px)
-    out.update(sites=int(n_all), unread_sites=int(n_unread), share_pct=round(100 * n_unread / max(n_all, 1), 1))
+    out.update(sites=int(n_all), unread_sites=int(n_unread), share_pct=round(100 * n_unread / max(n_all, 1), 1),
+               causes=["light"])  # (the paper at white or black, weak candidates; "edge": with_edge)
     out.update(_light(rect, sheet, xy, px_per_mm))
     return out
 
@@ -317,6 +318,32 @@ def _light(rect: np.ndarray, sheet: np.ndarray | None, xy_px: np.ndarray, px_per
         res["sheet_at_white_pct"] = round(100 * float(np.count_nonzero(rect[sheet] >= 1 - CLIP_WHITE_TOL)) / sheet_px,
                                           1)
     return res
+
+
+def with_edge(inc: dict | None, edge_cut: dict | None) -> dict | None:
+    """`inc` (:func:`unread_sites`, or None) with the braille seen cut at the image's edge added (`edge_cut`,
+    ``detection.edge_cut``: :func:`~braillecheck.pipeline.runs_to_edge` per side): a line's cut cells or dots seen
+    at the edge, a line beyond the first or last read, whole dots within a scan's margin not read. They are not
+    inspected as a glare's sites are not, so the sheet is incomplete (``causes``: ``light`` for the sites of
+    :func:`unread_sites`, ``edge`` for these; ``edge``: per side, the lines, the image's edges, the region in the
+    sheet frame, the margin's dots). A line that only ends near a side (``may_continue``: its text may end there) is
+    no cause: it is warned of."""
+    from .pipeline import edge_cut_certain
+
+    edge = {}
+    for side, c in (edge_cut or {}).items():
+        if edge_cut_certain(c):
+            m = c.get("margin") or {}
+            edge[side] = {"lines": c["lines"], "before": c["before"], "after": c["after"], "sites": c["sites"],
+                          "edges": sorted(set(c.get("edges", [])) | set(m.get("edges", []))),
+                          "region_mm": c.get("region_mm"), "margin_dots": int(m.get("dots", 0)),
+                          "margin_lines": m.get("lines", [])}
+    if not edge:
+        return inc
+    out = inc if inc else {"sides": {}, "unread_sites": 0, "causes": []}
+    out["causes"] = out["causes"] + ["edge"]
+    out["edge"] = edge
+    return out
 
 
 def message(inc: dict, both: bool = False) -> str:

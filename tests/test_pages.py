@@ -122,15 +122,27 @@ def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and "not inspected" in said[0] and "--expect" in said[0]
     read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    listed = set(cut["lines"]) | set(cut["may_continue"])
     if edge.startswith("right"):
-        # every line said is cut, and most of the cut ones are said (on main: none, no warning)
-        # (a line whose cell at the edge is a space, its text on beyond it, is said when the lines end together there)
+        # every line said cut is cut, and most of the cut ones are listed, cut or that may continue (on main: none,
+        # no warning) (a line whose cell at the edge is a space, its text on beyond it, may continue: the lines end
+        # together there; cut in the gap between two cells, no cut dot shows: they may continue)
         on_beyond = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()]
-        assert set(cut["lines"]) <= set(on_beyond) and len(cut["lines"]) >= 0.6 * len(runs) and len(runs) >= 4
+        assert set(cut["lines"]) <= set(on_beyond) and len(listed) >= 0.6 * len(runs) and len(runs) >= 4
         assert not cut["after"] and not cut["before"]
     else:  # line 4 is read in part (its top row: it runs on beyond the edge) or not at all (the line after the last)
         assert (cut["lines"] == [4] and read[-1] == 4) or (cut["after"] and not cut["lines"] and read[-1] == 3)
-    assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+    # braille seen cut is not inspected: the sheet is not passed (review 23: a glare's was incomplete, a cut one PASS)
+    if cut["lines"] or cut["after"]:
+        assert res.summary["verdict"] == "incomplete" and not res.passed
+        assert res.summary["incomplete"]["causes"] == ["edge"]
+        where = res.summary["incomplete"]["edge"]["recto"]["edges"]
+        assert where == ["right" if edge.startswith("right") else "bottom"]
+        assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+        assert "so the sheet is not passed (verdict 'incomplete'" in said[0]
+    else:  # (only lines that may continue: a warning, the verdict as read)
+        assert res.summary["verdict"] == "pass" and cut["may_continue"]
+        assert "may continue beyond the image's edge" in _edge_lines(res.summary)
 
 
 def test_a_whole_page_is_not_said_cut(cut_page):
@@ -138,6 +150,7 @@ def test_a_whole_page_is_not_said_cut(cut_page):
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(d / "page.png")
     assert "edge_cut" not in res.summary["detection"]
     assert not any("image's edge" in x for x in res.summary["warnings"]) and _edge_lines(res.summary) == ""
+    assert res.summary["verdict"] == "pass" and "incomplete" not in res.summary
 
 
 @pytest.fixture(scope="module")
@@ -161,11 +174,12 @@ def test_a_page_wider_than_the_bed_is_said_cut(wide_page, cut):
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
     said = res.summary["detection"]["edge_cut"]["recto"]
     read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
-    if cut.startswith("right"):  # every line runs on beyond the side
-        assert said["lines"] == list(range(1, 9)) and read == list(range(1, 9))
+    if cut.startswith("right"):  # every line runs on beyond the side (cut in the gap between two cells: they may)
+        assert sorted(said["lines"] + said["may_continue"]) == list(range(1, 9)) and read == list(range(1, 9))
     else:  # line 5, read in part, runs on beyond the bottom
         assert said["lines"] == [read[-1]] or said["after"]
-    assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+        assert "text runs beyond the image's edge" in _edge_lines(res.summary)
+        assert res.summary["verdict"] == "incomplete"
 
 
 # session 22's review (M1): a clean scan cropped 3-3.6 mm left of its first column was said cut ("lines 2-7 continue
@@ -189,12 +203,20 @@ def test_a_scan_cropped_close_left_of_its_text(cut_page, margin_mm):
     n = len(truth) - read
     assert cut["margin"]["dots"] == n and cut["margin"]["edges"] == ["left"]
     said = [w for w in res.summary["warnings"] if w.startswith("the braille runs to the image's edge")]
-    assert len(said) == 1 and f"{n} whole dot{'s' if n > 1 else ''} within the scan's 2.5 mm margin at its left" \
-        in said[0]
+    # (at least: a crop through the text leaves as few in the margin, the rest beyond the edge: review 23, DSBI M+1
+    # cut at 40 %, "3 dots" of 72 beyond it)
+    assert len(said) == 1 and f"at least {n} whole dot{'s' if n > 1 else ''} within the scan's 2.5 mm margin at its " \
+        "left" in said[0] and "3 mm or more of paper round the text" in said[0]
     assert set(cut["lines"]) <= {7}  # (line 7's first cell lies within a dot's diameter of the side at 1.5 mm)
     # (and the PASS / FAIL line says them: not "text runs beyond the image's edge" without a line beyond it)
-    assert _edge_lines(res.summary) == (f"{n} dot{'s' if n > 1 else ''} within the scan's margin not read"
-                                        if not cut["lines"] else "text runs beyond the image's edge (line 7)")
+    assert _edge_lines(res.summary) == (f"at least {n} dot{'s' if n > 1 else ''} within the scan's margin not read "
+                                        "(the text may continue beyond it)" if not cut["lines"] else
+                                        "text runs beyond the image's edge (line 7)")
+    if not cut["lines"]:  # (the page's bed is no question: the dots lie inside the image)
+        assert "scanner bed" not in said[0] and "scanner's bed" not in said[0]
+    # dots not read are braille not inspected: incomplete, as a glare's (review 23: PASS, exit 0)
+    assert res.summary["verdict"] == "incomplete" and res.summary["incomplete"]["causes"] == ["edge"]
+    assert res.summary["incomplete"]["edge"]["recto"]["margin_dots"] == n
 
 
 @pytest.fixture(scope="module")
@@ -232,9 +254,29 @@ def test_a_prose_page_cut_at_its_side_raggedly_is_said(prose_page, cut_mm):
     cut = res.summary["detection"]["edge_cut"]["recto"]
     beyond = truth[(truth["x_px"] - x0 < 0.75 * S_PX) | (truth["x_px"] - x0 > w - 0.75 * S_PX)]
     assert len(beyond) > 100 and beyond["line"].nunique() == 10
-    assert cut["lines"] == list(range(1, 11))  # every line runs on beyond the side (main: none said, or a subset)
+    # every line runs on beyond the side (main: none said, or a subset): cut, or that may continue
+    assert sorted(cut["lines"] + cut["may_continue"]) == list(range(1, 11))
     side = cut["sides"][0]
     assert side["edge"] == ("right" if cut_mm > 0 else "left") and side["of"] == 10 and side["lines"] >= 6
     said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and f"{side['lines']} of 10 lines end within" in said[0]
-    assert "the scan may have cut the page" in said[0]
+    assert not cut["may_continue"] or "or the scan may have cut it" in said[0]
+
+
+def test_a_photo_cut_by_the_frame_lists_only_the_lines_seen_cut():
+    """Review 23: the capture matrix's cut_by_edge (a camera's photo, the sheet's right side past the frame; seed 101,
+    truth: lines 2-4 have dots beyond it) was said "lines 1-7 continue beyond it" (the side rule's lines, 4 of them
+    wholly in the frame), with a scan's words. The lines seen cut are listed apart from those that may continue."""
+    from braillecheck import scenes as SC
+
+    sc = SC.render_condition(SC.condition_by_name("cut_by_edge"), seed=101)
+    t = pd.DataFrame(sc.truth["dots"])
+    truth = {int(v) + 1 for v in t.loc[~t["in_frame"], "line"].unique()}
+    res = SC.inspector_for(sc).inspect(sc.image, name="sheet")
+    cut = res.summary["detection"]["edge_cut"]["recto"]
+    assert cut["lines"] and set(cut["lines"]) <= truth, (cut, truth)  # (main: 1-7)
+    assert truth <= set(cut["lines"]) | set(cut["may_continue"])
+    assert cut["edges"] == ["right"] and res.summary["verdict"] == "incomplete"
+    said = [w for w in res.summary["warnings"] if w.startswith("the braille runs to the image's edge")]
+    assert len(said) == 1 and "may continue beyond it" in said[0] and "photograph the whole sheet" in said[0]
+    assert "scan" not in said[0].replace("--expect", ""), said[0]  # (a camera's photo has no scan)

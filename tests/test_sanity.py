@@ -90,6 +90,19 @@ def test_auto_scale_names_the_standard_not_a_scanner_setting():
     assert "is the scanner's resolution (--dpi / --px-per-mm) right?" in scan
 
 
+def test_a_photo_read_as_a_flat_scan_gets_the_flat_checks_advice_not_the_dpis():
+    """Review 23: one tilt (a camera's photo given --px-per-mm) got the scale check's "is the scanner's resolution
+    right?" beside the flat check's "not a flat scan? ... calibrate": where the flat check warns, the scale check refers
+    to it (its pitches, off and on, stay said)."""
+    p = load_profile("marburg-medium")
+    for meas in (_meas(0.8, 1.0), _meas(0.95, 0.95)):  # (proportions off; every pitch 5 % short alike)
+        plain = scale_check(meas, p, mode="scanner")["warning"]
+        said = scale_check(meas, p, mode="scanner", not_flat=True)["warning"]
+        assert plain and "scanner's resolution" in plain
+        assert said and "scanner's resolution" not in said and "not a flat scan?" in said, said
+        assert said.split(":")[1] == plain.split(":")[1]  # (the pitches measured, as before)
+
+
 def test_warning_reaches_summary_json_and_report(wrong):
     from braillecheck.report import build_report
 
