@@ -29,7 +29,8 @@ app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, ri
                   context_settings={"max_content_width": 120},
                   help="Braille print quality inspection: calibrate a camera, inspect sheets in millimetres, "
                        "report tolerance violations.\n\nExit codes: 0 every sheet passed; 1 a sheet has violations, is "
-                       "incomplete (part of its braille could not be read: a glare) or could not be read as braille, "
+                       "incomplete (part of its braille could not be read: a glare, or cut at the image's edge) or "
+                       "could not be read as braille, "
                        "or a calibration failed its checks; 2 bad input; 3 an "
                        "internal error (a bug: run with braillecheck --debug COMMAND ... and report it); 130 "
                        "interrupted.")

@@ -280,3 +280,28 @@ def test_a_photo_cut_by_the_frame_lists_only_the_lines_seen_cut():
     said = [w for w in res.summary["warnings"] if w.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and "may continue beyond it" in said[0] and "photograph the whole sheet" in said[0]
     assert "scan" not in said[0].replace("--expect", ""), said[0]  # (a camera's photo has no scan)
+
+
+def test_a_cut_scan_is_incomplete_through_the_batch_exit_code_and_report(cut_page, tmp_path):
+    """Review 23 (6): a glare's unread sites made a sheet incomplete (exit 1), braille cut at the image's edge left it
+    PASS (exit 0). A scan cut through cell 14's second column: state incomplete, exit 1, the line and the report say
+    why; the whole page beside it passes."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    d, truth, g = cut_page
+    path = tmp_path / "cut.png"
+    cv2.imwrite(str(path), g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + 3.2 * S_PX)])
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "braillecheck", "inspect", str(path), str(d / "page.png"), "--dpi",
+                           str(DPI), "--light", "top", "--out", str(out), "--report", str(tmp_path / "r.html")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 1, done.stderr
+    states = {Path(r["path"]).name: r["state"] for r in json.loads((out / "batch.json").read_text())["sheets"]}
+    assert states == {"cut.png": "incomplete", "page.png": "pass"}, states
+    line = [x for x in done.stdout.splitlines() + done.stderr.splitlines() if x.startswith("INCOMPLETE")]
+    assert line and "text runs beyond the image's edge (line" in line[0], done.stdout
+    assert "INCOMPLETE (braille cut at the image&#x27;s edge)" in (tmp_path / "r.html").read_text() or \
+        "INCOMPLETE (braille cut at the image's edge)" in (tmp_path / "r.html").read_text()
