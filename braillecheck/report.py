@@ -108,13 +108,11 @@ def find_records(items) -> list[dict]:
 
 def _verdict(summary: dict) -> str:
     """PASS, FAIL or INCOMPLETE (no violation in what was read, but lattice sites not read: braillecheck.unread), with
-    its cause (the light, braille cut at the image's edge: summary.json ``incomplete.causes``)."""
+    braille cut at the image's edge named (summary.json ``incomplete.causes``: ``edge``)."""
     if summary.get("verdict") != "incomplete":
         return "PASS" if summary["pass"] else "FAIL"
     causes = (summary.get("incomplete") or {}).get("causes") or []
-    words = [w for c, w in (("light", "sites the light hid"), ("edge", "braille cut at the image's edge"))
-             if c in causes]
-    return "INCOMPLETE" + (f" ({', '.join(words)})" if words else "")
+    return "INCOMPLETE" + (" (braille cut at the image's edge)" if "edge" in causes else "")
 
 
 def _record_of(folder: Path) -> dict:
