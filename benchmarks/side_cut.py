@@ -7,7 +7,8 @@ cut (``detection.edge_cut``: none should be; the text ends 5-8 mm from the scan'
 through its text at 60 % of its width, the left part kept and the right part kept (the text runs beyond the image's
 side on most lines): how many are said cut, and the lines said. Session 21: whole pages 0 of 50 said (M+2 recto and
 M+1 verso refused), crops 34 of 50 (19 before the side check); session 22: 0 and 39; session 23: 0 and 50 (6 by
-their dots within the scan's margin alone: said cut [])."""
+their dots within the scan's margin alone: said cut []); session 24: 0 and 50, the cut seen (cut dots or margin dots,
+the sheet incomplete, cause edge) on 46, the other 4 lines that may continue; no whole page incomplete."""
 from __future__ import annotations
 
 import argparse
