@@ -107,8 +107,12 @@ def find_records(items) -> list[dict]:
 
 
 def _verdict(summary: dict) -> str:
-    """PASS, FAIL or INCOMPLETE (no violation in what was read, but lattice sites not read: braillecheck.unread)."""
-    return "INCOMPLETE" if summary.get("verdict") == "incomplete" else "PASS" if summary["pass"] else "FAIL"
+    """PASS, FAIL or INCOMPLETE (no violation in what was read, but lattice sites not read: braillecheck.unread), with
+    braille cut at the image's edge named (summary.json ``incomplete.causes``: ``edge``)."""
+    if summary.get("verdict") != "incomplete":
+        return "PASS" if summary["pass"] else "FAIL"
+    causes = (summary.get("incomplete") or {}).get("causes") or []
+    return "INCOMPLETE" + (" (braille cut at the image's edge)" if "edge" in causes else "")
 
 
 def _record_of(folder: Path) -> dict:
