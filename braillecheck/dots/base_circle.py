@@ -14,7 +14,7 @@ import warnings
 import cv2
 import numpy as np
 
-from .filters import sample_patches, sample_patches_of
+from .filters import sample_patches
 
 
 def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: float, n_rays: int = 32,
@@ -85,11 +85,11 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     ray_x, ray_y = rs[None, :] * np.cos(theta)[:, None], rs[None, :] * np.sin(theta)[:, None]
     inner = int(np.count_nonzero(rs < radius_px * 0.25))
     for _ in range(iterations):
-        # (the signed and capped profiles at the same rays: the maps built once)
-        profiles, sg, cp = sample_patches_of((contrast_abs, None if pits is None else signed, capped), centres,
-                                             ray_x, ray_y, replicate=True, origin_px=origin_px)
+        profiles = sample_patches(contrast_abs, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
         profiles[:, :, :inner] = 0
         if pits is not None:
+            sg = None if signed is None else sample_patches(signed, centres, ray_x, ray_y, replicate=True,
+                                                            origin_px=origin_px)
             profiles = outer_lobes(profiles, rs, radius_px, pits, sg)
         r_half, r_steep, has_edge, peak, slope = _ray_edges(profiles, rs, step, slopes=True)
         ok = has_edge & (peak > 0)
@@ -107,10 +107,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
         ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
         ey = centres[:, 1, None] + r_half * np.sin(theta)[None, :]
         fitted, rr, n_in = robust_circles(ex, ey, ok)
-        noise: dict = {}  # (the paper's noise on these profiles, kept for the capped fit's weights)
         if px_per_mm is not None:
             off = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2]) - rr[:, None]
-            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits, noise)
+            weight = edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits)
             fitted, rr, n_in = robust_circles(ex, ey, ok, weight)
         dist = np.hypot(ex - fitted[:, 0:1], ey - fitted[:, 1:2])
         agree = ok & (np.abs(dist - rr[:, None]) < 1.0) & np.isfinite(r_steep)
@@ -120,11 +119,12 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
             correction = _rows_nanmedian(np.where(agree.any(1)[:, None], shift, 0.0))
         rr = rr + np.where(np.isfinite(correction), correction, 0.0)
         if capped is not None:  # the centre from the capped profiles' edge points; the radius as read
+            cp = sample_patches(capped, centres, ray_x, ray_y, replicate=True, origin_px=origin_px)
             cp[:, :, :inner] = 0
             if pits is not None:
                 cp = outer_lobes(cp, rs, radius_px, pits, sg)
             fitted = _capped_centres(cp, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope,
-                                     pits, fitted, noise)
+                                     pits, fitted)
         good = np.isfinite(rr)
         centres[good] = fitted[good]
         radii = rr
@@ -134,11 +134,9 @@ def ray_circles(contrast_abs: np.ndarray, centres_px: np.ndarray, radius_px: flo
     return centres, radii, inliers
 
 
-def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope, pits, fitted,
-                    noise=None):
+def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_mm, radius_px, slope, pits, fitted):
     """The circles' centres (N, 2) from the half-maximum edge points of the `capped` profiles (as :func:`ray_circles`
-    fits them, weighted where `px_per_mm` is given); `fitted` where such a fit fails. `noise`: :func:`edge_weights`'
-    cache of `profiles`' noise."""
+    fits them, weighted where `px_per_mm` is given); `fitted` where such a fit fails."""
     r_half, _, has_edge, peak = _ray_edges(capped, rs, step)
     ok = has_edge & (peak > 0) & ok_rays
     ex = centres[:, 0, None] + r_half * np.cos(theta)[None, :]
@@ -146,8 +144,7 @@ def _capped_centres(capped, profiles, rs, step, centres, theta, ok_rays, px_per_
     got, rr, _ = robust_circles(ex, ey, ok)
     if px_per_mm is not None:
         off = np.hypot(ex - got[:, 0:1], ey - got[:, 1:2]) - rr[:, None]
-        got, rr, _ = robust_circles(ex, ey, ok, edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits,
-                                                             noise))
+        got, rr, _ = robust_circles(ex, ey, ok, edge_weights(profiles, rs, radius_px, slope, ok, px_per_mm, off, pits))
     return np.where(np.isfinite(rr)[:, None] & np.isfinite(got), got, fitted)
 
 
@@ -192,8 +189,7 @@ def edge_variance_model(noise_var: np.ndarray, ok: np.ndarray, off_px: np.ndarra
 
 
 def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: np.ndarray, ok: np.ndarray,
-                 px_per_mm: float, off_px: np.ndarray | None = None, pits: np.ndarray | None = None,
-                 noise: dict | None = None) -> np.ndarray:
+                 px_per_mm: float, off_px: np.ndarray | None = None, pits: np.ndarray | None = None) -> np.ndarray:
     """Each ray's edge point's inverse variance (N, rays): 1 / ((s / g)^2 + f^2), normalised per dot.
 
     A noise s displaces a step's crossing by s / g, g the profile's slope there (`slope`, per pixel):
@@ -211,8 +207,7 @@ def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: 
     scatter does not follow 1 / g: weighted by the noise term alone, M+1's rays counted as 12 of 21 and 8 more
     of its paper's marks were placed). a and f are measured for each kind of dot on its own (`pits`: bumps and
     pits shade differently), so that a dot's weights do not depend on which other side is inspected with it.
-    Without `off_px`, a = 1 and f = EDGE_FLOOR_MM. `noise`, if given, keeps each kind's (s / g)^2 for another call
-    with the same `profiles`, `slope` and `pits` (a fit to other edge points of the same rays): computed once.
+    Without `off_px`, a = 1 and f = EDGE_FLOOR_MM.
     """
     w = np.zeros(ok.shape)
     if not len(profiles):
@@ -220,23 +215,18 @@ def edge_weights(profiles: np.ndarray, rs: np.ndarray, radius_px: float, slope: 
     far = rs > PAPER_REACH * radius_px
     floor_px = EDGE_FLOOR_MM * px_per_mm
     kinds = [np.ones(len(profiles), bool)] if pits is None else [~pits, pits]
-    for i, kind in enumerate(kinds):
+    for kind in kinds:
         if not kind.any():
             continue
         if not far.any():
             w[kind] = ok[kind]
             continue
-        noise_var = None if noise is None else noise.get(i)
-        if noise_var is None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                # (the far samples taken before the kind's rows: the same values, a fifth of the copy)
-                sigma = float(np.median(np.median(profiles[:, :, far][kind].reshape(int(kind.sum()), -1),
-                                                  axis=1))) / 0.674
-            # (a crossing is displaced by at most a radius: the rays reach 1.9)
-            noise_var = np.minimum((sigma / np.maximum(slope[kind], 1e-9)) ** 2, radius_px ** 2)
-            if noise is not None:
-                noise[i] = noise_var
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # (the far samples taken before the kind's rows: the same values, a fifth of the copy)
+            sigma = float(np.median(np.median(profiles[:, :, far][kind].reshape(int(kind.sum()), -1), axis=1))) / 0.674
+        # (a crossing is displaced by at most a radius: the rays reach 1.9)
+        noise_var = np.minimum((sigma / np.maximum(slope[kind], 1e-9)) ** 2, radius_px ** 2)
         gain, shape_var = edge_variance_model(noise_var, ok[kind], None if off_px is None else off_px[kind],
                                               floor_px ** 2)
         noise_var = gain * noise_var

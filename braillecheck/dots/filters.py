@@ -259,13 +259,6 @@ def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: 
     The pixel positions are summed in float64 straight into the float32 maps `sample` makes of
     them (the same values, without the float64 position arrays).
     """
-    return sample_patches_of((img,), centres_px, xx, yy, cubic, replicate, origin_px)[0]
-
-
-def sample_patches_of(imgs, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarray, cubic: bool = False,
-                      replicate: bool = False, origin_px: tuple[int, int] = (0, 0)) -> list:
-    """:func:`sample_patches` of each image of `imgs` (all of one shape; None gives None) at the same patches:
-    the maps built once (the same values as one call per image)."""
     n = len(centres_px)
     X2 = np.empty((n, xx.size), np.float32)
     Y2 = np.empty((n, yy.size), np.float32)
@@ -275,8 +268,7 @@ def sample_patches_of(imgs, centres_px: np.ndarray, xx: np.ndarray, yy: np.ndarr
         X2 -= np.float32(origin_px[0])
     if origin_px[1]:
         Y2 -= np.float32(origin_px[1])
-    return [None if img is None else _remap(img, X2, Y2, replicate, cubic).reshape((n,) + xx.shape).astype(np.float64)
-            for img in imgs]
+    return _remap(img, X2, Y2, replicate, cubic).reshape((n,) + xx.shape).astype(np.float64)
 
 
 def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False,
