@@ -107,6 +107,13 @@ def _skipped_note(skipped: list[Path]) -> str:
     return f"{len(skipped)} file(s) skipped, not read: {named}{more}"
 
 
+def _every_suffix_hint(folder: Path, images: list[Path]) -> str:
+    """The patterns (quoted, space-separated) that take every one of `images` under `folder`: ``folder/**/*.SUF``
+    for each suffix as spelt there, the commonest first ('**' matches the folder itself too)."""
+    suffixes = [s for s, _ in Counter(q.suffix for q in images).most_common()] or [".jpg"]
+    return " ".join(f"'{folder / '**' / ('*' + s)}'" for s in suffixes)
+
+
 def collect_images(items, what: str = "view", notes: list | None = None) -> list[Path]:
     """Expand files, folders and glob patterns into a sorted list of image files. What is left out or taken once
     (hidden files, subfolders' images not used, links looping, a file given twice) is said on stderr and, with
@@ -131,9 +138,10 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
                                                                                (q.is_symlink() and not q.exists())))
             below = [q for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file() and q.parent != p]
             deeper = len(below)
-            # the hint names the suffix the subfolders' images have most (a .png scan folder is not told *.jpg)
-            suffix = Counter(q.suffix for q in below).most_common(1)[0][0] if below else ".jpg"
-            hint = f"'{p / '**' / ('*' + suffix)}'"
+            # the hint takes every image of the folder and its subfolders: one '**' pattern per suffix as spelt there
+            # (a .png scan folder is not told *.jpg; '**/*.jpg' alone left the folder's own .JPG and .jpeg scans
+            # out, glob's suffixes being case-sensitive: new user 23)
+            hint = _every_suffix_hint(p, found + below)
             # a folder's other files (a PDF beside the scans, a raw file) are said, each with why, not skipped unsaid
             # (hidden ones, a desktop's .DS_Store, stay unsaid)
             skipped = sorted(q for q in p.iterdir() if q.suffix.lower() not in IMAGE_SUFFIXES
@@ -183,7 +191,8 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
         if deeper:
-            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} to include them")
+            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} in place of the folder to "
+                 "include them")
     seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)

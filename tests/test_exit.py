@@ -1,6 +1,7 @@
 """The program's exit (braillecheck.cli.run / _leave): no interpreter teardown, but nothing of the run lost:
 the exit code, piped output, atexit handlers and running threads (issue #17)."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -131,8 +132,9 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
         (tmp_path / "a" / "b" / name).write_bytes(b"x")
     with pytest.raises(BrailleCheckError, match="holds no images \\(3 in its subfolders") as exc:
         fileio.collect_images([tmp_path / "a"])
-    hint = str(exc.value).split("give ")[1].strip("')")
-    assert hint.endswith("*.png") and len(fileio.collect_images([hint])) == 2  # the suffix most of them have
+    hints = re.findall(r"'([^']+)'", str(exc.value).split("give ")[1])
+    # every suffix there, the commonest first (one pattern of the commonest took 2 of the 3)
+    assert hints[0].endswith("*.png") and len(fileio.collect_images(hints)) == 3, hints
     (tmp_path / "a" / "top.png").write_bytes(b"x")
     assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
     assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err
@@ -141,6 +143,21 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
     assert len(both) == 4 and "not used" not in capsys.readouterr().err
     fileio.collect_images([tmp_path / "a", str(tmp_path / "a" / "**" / "*.png")])  # the .jpg still not used
     assert "1 image(s) in its subfolders are not used" in capsys.readouterr().err
+
+
+def test_the_subfolder_hint_takes_the_folders_own_scans_of_every_suffix_spelling(tmp_path, capsys):
+    """New user 23: the hint 'batch/**/*.jpg' left out the folder's own 'Scan (1).JPG' and 'scan 2.jpeg' (glob's
+    suffixes are case-sensitive): the patterns it names take every image the folder and its subfolders hold."""
+    from braillecheck import fileio
+
+    (tmp_path / "batch" / "sub").mkdir(parents=True)
+    for name in ("Scan (1).JPG", "scan 2.jpeg", "sub/deep.jpg", "notes.txt"):
+        (tmp_path / "batch" / name).write_bytes(b"x")
+    assert len(fileio.collect_images([tmp_path / "batch"])) == 2
+    note = [x for x in capsys.readouterr().err.splitlines() if "subfolders are not used" in x]
+    assert len(note) == 1, note
+    hints = re.findall(r"'([^']+)'", note[0].split("give ")[1])
+    assert sorted(p.name for p in fileio.collect_images(hints)) == ["Scan (1).JPG", "deep.jpg", "scan 2.jpeg"], hints
 
 
 def test_a_scanner_share_every_input_accounted_for_once(tmp_path, capsys):
