@@ -35,6 +35,8 @@ app = typer.Typer(cls=PlainGroup, add_completion=False, no_args_is_help=True, ri
                        "interrupted.")
 
 _state = {"debug": False}
+#: --min-strength's default (DotOptions.min_strength)
+MIN_STRENGTH_DEFAULT = 0.4
 
 
 def _version(value: bool):
@@ -582,6 +584,26 @@ def _outside(items, paths, out, notes: list | None = None):
     return rest
 
 
+def _meaningless(detector: str, threshold: str, weighted: bool, min_strength: float, ink: bool, light: str) -> None:
+    """Refuses (exit 2) the dot options that cannot apply to any sheet with the others given (new user 23: they were
+    ignored unsaid). Those that may not apply to one sheet (--threshold on a sheet the auto detector reads as
+    embossed) are said on its stderr and summary.json (pipeline.Inspector._options_not_used)."""
+    given = [f"--threshold {threshold}"] * (threshold.strip().lower() != "otsu") + ["--weighted-centroid"] * weighted
+    if detector.strip().lower() == "matched" and given:
+        raise BrailleCheckError(f"{' and '.join(given)}: the threshold detector's, and --detector matched does not "
+                                "threshold; give --detector threshold (or leave them out)")
+    strength = "" if min_strength == MIN_STRENGTH_DEFAULT else f"--min-strength {min_strength:g}"
+    if strength and detector.strip().lower() == "threshold":
+        raise BrailleCheckError(f"{strength}: the matched detector's (a share of the sheet's typical dot), and "
+                                "--detector threshold does not use it; leave one of them out")
+    if strength and ink:
+        raise BrailleCheckError(f"{strength}: the matched detector's, and --ink dots are read by the threshold "
+                                "detector; leave one of them out")
+    if ink and light.strip().lower() != "auto":
+        raise BrailleCheckError(f"--light {light}: ink dots have no highlight and shadow, and --ink reads them by "
+                                "their darkness alone; leave --light out (or, for embossed dots, --ink)")
+
+
 # ----------------------------------------------------------------------------------- inspect
 
 @app.command(cls=PlainCommand)
@@ -595,8 +617,9 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
             threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
                                           "grey level (e.g. 0.5451)."),
-            min_strength: float = typer.Option(0.4, help="Matched detector: keep dots at least this strong, as a "
-                                               "share of the sheet's typical dot."),
+            min_strength: float = typer.Option(MIN_STRENGTH_DEFAULT, help="Matched detector: keep dots at least "
+                                               "this strong, as a share of the sheet's typical dot (above 0, at "
+                                               "most 0.9)."),
             min_dot_mm: float = typer.Option(0.5, help="Smallest dot diameter in mm; smaller objects are removed."),
             ink: bool = typer.Option(False, "--ink", metavar="", help="Ink-printed dots."),
             embossed: bool = typer.Option(False, "--embossed", metavar="",
@@ -639,16 +662,25 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     with _loading():  # pandas
         from .batch import run_batch
         from .fileio import collect_images
-        from .options import DotOptions, DotSettings, InspectSettings, Orientation, Side, parse_scale
+        from .options import (
+            MAX_MIN_STRENGTH,
+            MIN_STRENGTH_RANGE,
+            DotOptions,
+            DotSettings,
+            InspectSettings,
+            Orientation,
+            Side,
+            parse_scale,
+        )
         from .standards import load_profile
 
     if ink and embossed:
         raise BrailleCheckError("give only one of --ink and --embossed")
     if jobs < 1:
         raise BrailleCheckError(f"--jobs {jobs}: must be 1 or more")
-    if not 0 < min_strength <= 1:  # (above 1 the sheet's typical dot itself is dropped)
-        raise BrailleCheckError(f"--min-strength {min_strength:g}: out of its range, above 0 and at most 1 (a share "
-                                "of the sheet's typical dot; the default is 0.4)")
+    if not 0 < min_strength <= MAX_MIN_STRENGTH:  # (options.MAX_MIN_STRENGTH: measured)
+        raise BrailleCheckError(f"--min-strength {min_strength:g}: {MIN_STRENGTH_RANGE}")
+    _meaningless(detector, threshold, weighted, min_strength, ink, light)
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None:
             _check_creatable(p, opt)

@@ -17,7 +17,8 @@ FLAGS = {"calibration": "--calibration", "dpi": "--dpi", "px_per_mm": "--px-per-
          "min_strength": "--min-strength", "board": "--board", "square_mm": "--square",
          "radial_terms": "--radial", "reference": "--reference"}
 #: library settings that are a flag of their own on the command line
-FLAG_VALUES = {"mode='ink'": "--ink", "mode='embossed'": "--embossed", "shared_light=False": "--no-shared-light"}
+FLAG_VALUES = {"mode='ink'": "--ink", "mode='embossed'": "--embossed", "shared_light=False": "--no-shared-light",
+               "weighted_centroid=True": "--weighted-centroid"}
 #: the keys of a summary whose strings (or lists of strings) are messages
 MESSAGE_KEYS = ("notes", "warnings", "note", "reason", "why", "message")
 

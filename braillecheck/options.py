@@ -236,6 +236,16 @@ class Orientation:
         return self.quarter_turns is None
 
 
+#: the highest min_strength (a share of the sheet's typical dot, 1 being its median dot): above it a sound sheet's own
+#: dots fall under it (session 24, benchmarks/README.md: the nominal camera scene and a 200 dpi scan read all 362
+#: dots up to 0.9, 17 and 29 of them left to the weak-site pass at 0.95; at 0.99 they read 205 and 217, at 1 163
+#: and 165)
+MAX_MIN_STRENGTH = 0.9
+MIN_STRENGTH_RANGE = (f"out of its range, above 0 and at most {MAX_MIN_STRENGTH:g} (a share of the sheet's typical "
+                      f"dot, 1 its median dot: above {MAX_MIN_STRENGTH:g} a sound sheet's own dots are dropped, half "
+                      "of them at 1; the default is 0.4)")
+
+
 @dataclass
 class DotOptions:
     """How dots are detected, as a user gives it (strings); parsed into :class:`DotSettings`.
@@ -318,9 +328,8 @@ class DotSettings:
             value = getattr(opts, name)
             if not (value > 0 and math.isfinite(value)):
                 raise bad_value(name, value, "must be a positive, finite number of mm")
-        if not 0 < opts.min_strength <= 1:  # (above 1 the sheet's typical dot itself is dropped)
-            raise bad_value("min_strength", opts.min_strength, "out of its range, above 0 and at most 1 (a share of "
-                            "the sheet's typical dot; the default is 0.4)")
+        if not 0 < opts.min_strength <= MAX_MIN_STRENGTH:
+            raise bad_value("min_strength", opts.min_strength, MIN_STRENGTH_RANGE)
         return cls(mode=mode, detector=detector, threshold=Threshold.parse(opts.threshold),
                    light=Light.parse(opts.light), centre=CentreMethod.parse(opts.centre, "centre"),
                    min_dot_mm=float(opts.min_dot_mm), nominal_diameter_mm=float(opts.nominal_diameter_mm),

@@ -47,6 +47,10 @@ MIN_IMAGE_DOTS = 4
 #: weak candidates on empty lattice sites that the second pass did not read are warned from this many (fewer are
 #: said in summary.json's detection.weak_sites only)
 MIN_WEAK_WARNED = 3
+#: with min_strength raised and the weak-site pass skipped for print: said when the significant weak candidates on
+#: the lattice's empty sites are this share of the dots read or more (the nominal scenes at min_strength 0.99: 157
+#: of 205, review 23)
+DROPPED_SHARE = 0.1
 
 #: a view is looked at for the calibration's checkerboard (:meth:`Inspector._not_the_board`) when at least this
 #: many long straight lines of contrast were taken out of its detections (a board's squares make a dozen or more)
@@ -482,6 +486,8 @@ class Inspector:
         except InspectionFailed as exc:  # (the detector's refusals: a light too steep for the dots) named
             raise InspectionFailed(f"{name}: {exc}") from None
         diameters = later.get("diameters")
+        for said in self._options_not_used(info, kept):  # (new user 23: said once, not silently ignored)
+            info.setdefault("warnings", []).append(said)
 
         def diameters_in(frame: pd.DataFrame, rows=None) -> None:  # the later diameters into frame and info
             if diameters is not None:
@@ -635,9 +641,12 @@ class Inspector:
                     dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
+        dropped = None  # min_strength raised on a sheet said to carry print: significant weak candidates on sites
         printed = "print" in info and not info["print"].get("glare")  # (a clipped glare's dark is no print's)
         if worn is None and "weak" in kept and fits and printed:  # ink strokes: weak candidates on sites
             info["weak_sites"] = {"not_looked_at": "printed ink on the sheet (its strokes read as weak dots on sites)"}
+            if self.dot_settings.min_strength > DotOptions.min_strength:  # or the dots min_strength dropped?
+                dropped = self._dropped_by_min_strength(dots, kept, fits, rectifier.px_per_mm, info, low)
         elif worn is None and "weak" in kept and fits:  # weak candidates on empty sites (braillecheck.worn)
             from .worn import look_again
 
@@ -680,7 +689,7 @@ class Inspector:
         # the lattice's sites where no dot can be seen (a clipped glare, paper at black) or a weak candidate was not
         # read: the sheet is inspected in part only (verdict 'incomplete', said)
         weak_unread = (worn["dots"] if worn is not None and (low_found is None or not len(low_found))
-                       and len(worn["dots"]) >= MIN_WEAK_WARNED else None)
+                       and len(worn["dots"]) >= MIN_WEAK_WARNED else dropped)
         incomplete = unread_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
                                   weak_unread, even_light=self._scan,
                                   detections_px=found[["x_rect_px", "y_rect_px"]].to_numpy(float))
@@ -1037,6 +1046,60 @@ class Inspector:
             worn["failed"] = True
             return None
 
+    def _options_not_used(self, info: dict, kept: dict) -> list[str]:
+        """The dot options given that this sheet's detection did not use, each a warning: the threshold detector's
+        (threshold, weighted_centroid) where the matched detector read the dots, the matched detector's
+        (min_strength) where the threshold detector did, and mode='ink' on a sheet whose dots look embossed (read
+        as ink all the same, by their dark marks). Combinations meaningless before any image are refused by the
+        CLI (braillecheck.cli.inspect)."""
+        from .dots.detect import choose_mode
+        from .options import Mode
+
+        o, out = self.dot_options, []
+        if info.get("detector") == "matched":
+            given = [f"threshold={o.threshold}"] * (o.threshold != DotOptions.threshold) + [
+                "weighted_centroid=True"] * bool(o.weighted_centroid)
+            if given:
+                out.append(f"{' and '.join(given)} not used: the threshold detector's, and this sheet's dots were "
+                           "read as embossed, by the matched detector (their highlight and shadow); to threshold "
+                           "them give detector='threshold'")
+        elif info.get("detector") == "threshold" and o.min_strength != DotOptions.min_strength:
+            out.append(f"min_strength={o.min_strength:g} not used: the matched detector's, and this sheet's dots were "
+                       f"read by the threshold detector ({'as ink' if info.get('mode') == 'ink' else 'as given'})")
+        sample = kept.get("small_contrast")
+        if o.mode == "ink" and sample is not None and choose_mode(
+                sample[kept["small_sheet"]][::3], Mode.AUTO) is Mode.EMBOSSED:
+            out.append("mode='ink' given, but the dots look embossed (a highlight as strong as their shadow beside "
+                       "them, as bumps and pits show, where ink is only dark): read as ink all the same, by their dark "
+                       "marks (a bump's shaded wall, so the diameters are a wall's); if they are embossed, leave "
+                       "mode='ink' out (or give mode='embossed')")
+        return out
+
+    def _dropped_by_min_strength(self, dots: pd.DataFrame, kept: dict, fits, px_per_mm: float, info: dict,
+                                 low) -> list | None:
+        """With min_strength raised above its default on a sheet said to carry print (the weak-site pass skipped):
+        when many of the lattice's empty sites hold a candidate under min_strength that stands MIN_SIGMA noise
+        sigmas out, the warning (in `info`) and those candidates (:func:`braillecheck.worn.look_again`'s dots: the
+        sheet is incomplete for them, its sites not inspected), else None. Review 23: at min_strength 0.99 or 1
+        the nominal camera scene read 205 or 163 of its 362 dots, the dropped dots' shading was said as printed ink
+        (so the weak-site pass was skipped), and it PASSed with exit 0 and no word of the dots not read."""
+        from .worn import MIN_SIGMA, look_again
+
+        worn = look_again(dots, kept, list(fits), self.profile, px_per_mm, self.dot_settings.min_strength,
+                          info.get("light_vector"), (low or {}).get("shadow_mm"))
+        n, placed = len(worn["dots"]), int((dots["line"] >= 0).sum())
+        info["weak_sites"]["significant"] = n
+        if n < max(MIN_WEAK_WARNED, DROPPED_SHARE * placed):
+            return None
+        ms = self.dot_settings.min_strength
+        info.setdefault("warnings", []).append(
+            f"{n} of the lattice's empty sites hold a candidate under min_strength={ms:g} that stands {MIN_SIGMA:g}+ "
+            f"noise sigmas out ({placed} dots read): dots that min_strength dropped? They are not read (the sheet is "
+            "said to carry printed ink, so they are not looked at again) and the sheet is not passed: inspect it "
+            f"again with a lower min_strength (the default is {DotOptions.min_strength:g}; 1 is the sheet's median "
+            "dot, so near 1 half of a sound sheet's dots are dropped)")
+        return worn["dots"]
+
     def _worn_said(self, dots: pd.DataFrame, worn: dict, info: dict, px_per_mm: float) -> pd.DataFrame:
         """``detection.weak_sites`` and the warning for the weak dots on empty sites: those the second pass read
         (returned: dot_id, side, line, cell, dot, strength), or those it could not."""
@@ -1232,9 +1295,21 @@ class Inspector:
             # read as ink for want of a highlight (dots.light.steep_light_failed), and that reading did not hold
             why = (f"the light is {TOO_STEEP} for the dots' highlight (read as ink, by their shaded walls, as an "
                    f"embossed reading kept too few dots): {LOWER_LIGHT}")
-        if not why and info.get("detector") == "threshold" and threshold not in ("otsu", "adaptive"):
-            why = (f"the fixed threshold {threshold} may not suit this image: try threshold='otsu' (or "
-                   "threshold='adaptive'), or for embossed dots detector='matched'")
+        thresholded = info.get("detector") == "threshold" and TOO_STEEP not in (info.get("ink_check") or {}).get(
+            "read_as", "")  # (the threshold the user chose: not the steep light's fallback to an ink reading)
+        if thresholded and (threshold not in ("otsu", "adaptive") or self.dot_options.detector == "threshold"):
+            # the likely cause, said first (new user 23: detector='threshold' with threshold=0.5451 or 0.9 was refused
+            # as "all 362 detections read as pits ... check the light", or "no sheet found ... the calibration's
+            # scale is wrong")
+            fixed = threshold not in ("otsu", "adaptive")
+            cause = (f"the fixed threshold={threshold} is the likely cause (a grey level set for another image: on "
+                     "this one it takes too much or too little for dots): try threshold='otsu' (or "
+                     "threshold='adaptive')" if fixed else
+                     f"the threshold detector (detector='threshold', threshold='{threshold}') is the likely cause")
+            if info.get("mode") != "ink":  # an embossed sheet: its highlight and shadow are the matched detector's
+                cause += (", or for embossed dots" if fixed else ": embossed dots are read by their highlight and "
+                          "shadow:") + " leave detector='auto' (the matched detector)"
+            why = f"{cause}; other causes: {why}" if why else cause
         if not why and self.side == "recto" and self.dot_options.mode != "ink":
             # a few scattered detections and no lattice: most often a sheet whose dots are all pits
             why = PITS_ONLY_HINT

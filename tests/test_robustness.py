@@ -264,7 +264,7 @@ def test_two_jobs_give_the_same_results(capsys, scan, tmp_path):
     (["inspect", "{blocker}", "--dpi", "200", "--min-strength", "0"], "--min-strength"),
     # (5 was taken, then the sheet had no dots, the option unnamed; session 22)
     (["inspect", "{blocker}", "--dpi", "200", "--min-strength", "5"],
-     "--min-strength 5: out of its range, above 0 and at most 1"),
+     "--min-strength 5: out of its range, above 0 and at most 0.9"),
     (["inspect", "{blocker}", "--dpi", "200", "--expect", "{empty}"], "holds no braille"),  # was 'wrong job: 0 %'
     (["synth", "{tmp}/s", "--text", "{empty}"], "holds no braille"),
 ])

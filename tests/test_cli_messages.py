@@ -1,0 +1,119 @@
+"""The command line's messages and options (session 24, cli24): what new user 23 and review 23 found said wrongly
+or not at all. Each test fails on main 40b375b."""
+
+import dataclasses
+import json
+
+import pytest
+
+from braillecheck.cli import main
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def small_view(tmp_path_factory):
+    """Three lines of the nominal camera scene, its image and true calibration written (the messages do not depend
+    on the text's length: #17, a small sheet)."""
+    import cv2
+
+    from braillecheck import scenes as SC
+    from braillecheck import synth as S
+
+    root = tmp_path_factory.mktemp("small_view")
+    cond = dataclasses.replace(SC.condition_by_name("nominal"), text="\n".join(S.DEFAULT_TEXT.splitlines()[:3]))
+    scene = SC.render_condition(cond, seed=3)
+    cv2.imwrite(str(root / "sheet.png"), scene.image)
+    scene.camera_model().save(root / "cam.yaml")
+    return scene, root
+
+
+@pytest.mark.parametrize("value", ["0.99", "1"])
+def test_min_strength_near_the_median_dot_is_refused(capsys, tmp_path, value):
+    """Review 23 (HIGH): --min-strength 0.99 or 1 read 205 or 163 of the nominal scene's 362 dots and passed with exit
+    0. Measured (benchmarks/README.md, session 24): up to 0.9 every dot is read on the nominal camera and scan scenes;
+    above it a sound sheet's own dots are dropped. Refused, before any image is read."""
+    (tmp_path / "s.png").write_bytes(b"x")
+    code, _, err = run(capsys, "inspect", tmp_path / "s.png", "--dpi", "200", "--min-strength", value)
+    assert code == 2 and f"--min-strength {value}: out of its range, above 0 and at most 0.9" in err, err
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.options import DotOptions, DotSettings
+
+    with pytest.raises(BrailleCheckError, match="at most 0.9"):
+        DotSettings.parse(DotOptions(min_strength=float(value)))
+
+
+def test_dots_a_raised_min_strength_drops_make_the_sheet_incomplete_not_pass():
+    """The guard behind the range: dots dropped under min_strength whose shading is then said as printed ink (so the
+    weak-site pass is skipped) are counted on the lattice's empty sites; the sheet is incomplete, not passed, and
+    the warning names min_strength. (min_strength 0.99 set past the parse to stand for a sheet whose own dots fall
+    under a value in the range.)"""
+    from braillecheck import scenes as SC
+    from braillecheck.options import DotOptions
+
+    scene = SC.render_condition(SC.condition_by_name("nominal"), seed=101)  # (review 23's scene: its 362 dots)
+    ok = SC.inspector_for(scene, dot_options=DotOptions(min_strength=0.9)).inspect(scene.image, name="s")
+    assert len(ok.dots) == len(scene.truth["dots"]) and ok.summary["verdict"] == "pass"
+    insp = SC.inspector_for(scene)
+    insp.dot_settings = dataclasses.replace(insp.dot_settings, min_strength=0.99)
+    res = insp.inspect(scene.image, name="s")
+    assert len(res.dots) < 0.8 * len(scene.truth["dots"])  # (the dots dropped: what the guard is for)
+    assert res.summary["verdict"] == "incomplete" and not res.passed, res.summary["verdict"]
+    said = [w for w in res.summary["warnings"] if "min_strength=0.99" in w]
+    assert len(said) == 1 and "not passed" in said[0], res.summary["warnings"]
+    n = int(said[0].split(" of the lattice")[0])
+    assert n >= 0.8 * (len(scene.truth["dots"]) - len(res.dots)), (n, len(res.dots))
+
+
+@pytest.mark.parametrize("level", ["0.5451", "0.9"])
+def test_a_fixed_threshold_refusal_names_the_threshold_first(capsys, small_view, tmp_path, level):
+    """New user 23: --detector threshold --threshold 0.5451 was refused as "all detections read as pits ... check
+    --light", 0.9 as "no sheet found ... the calibration's scale is wrong". The threshold is named as the likely
+    cause, first, with what to try."""
+    _, root = small_view
+    code, _, err = run(capsys, "inspect", root / "sheet.png", "--calibration", root / "cam.yaml", "--detector",
+                       "threshold", "--threshold", level, "--out", tmp_path / "o")
+    assert code == 1, err
+    line = [x for x in err.splitlines() if "error:" in x]
+    assert len(line) == 1, err
+    cause = line[0].split(": ", 3)[-1]
+    assert f"the fixed --threshold {level} is the likely cause" in cause and "try --threshold otsu" in cause, cause
+    assert cause.index("--threshold") < min([cause.index(w) for w in ("--light", "calibrat") if w in cause] + [9999])
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--detector", "matched", "--threshold", "0.5"], "--threshold 0.5: the threshold detector's"),
+    (["--detector", "matched", "--weighted-centroid"], "--weighted-centroid: the threshold detector's"),
+    (["--detector", "threshold", "--min-strength", "0.6"], "--min-strength 0.6: the matched detector's"),
+    (["--ink", "--min-strength", "0.6"], "--min-strength 0.6: the matched detector's"),
+    (["--ink", "--light", "top"], "--light top: ink dots have no highlight and shadow"),
+])
+def test_options_that_cannot_apply_are_refused(capsys, tmp_path, args, message):
+    """New user 23: options the detection never uses were ignored unsaid; those meaningless with the others given
+    are refused at once (exit 2, one line)."""
+    (tmp_path / "s.png").write_bytes(b"x")
+    code, _, err = run(capsys, "inspect", tmp_path / "s.png", "--dpi", "200", *args)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_options_one_sheet_did_not_use_are_said_once(capsys, small_view, tmp_path):
+    """--threshold and --weighted-centroid on a sheet the auto detector reads as embossed, and --ink on embossed
+    dots: said once on stderr and in summary.json's warnings (they were ignored unsaid)."""
+    _, root = small_view
+    code, _, err = run(capsys, "inspect", root / "sheet.png", "--calibration", root / "cam.yaml", "--threshold",
+                       "0.5", "--weighted-centroid", "--out", tmp_path / "o")
+    assert code == 0, err
+    assert err.count("--threshold 0.5 and --weighted-centroid not used") == 1, err
+    warnings = json.loads((tmp_path / "o" / "sheet" / "summary.json").read_text())["warnings"]
+    assert sum("--threshold 0.5 and --weighted-centroid not used" in w for w in warnings) == 1, warnings
+    code, _, err = run(capsys, "inspect", root / "sheet.png", "--calibration", root / "cam.yaml", "--ink",
+                       "--out", tmp_path / "o2")
+    assert err.count("--ink given, but the dots look embossed") == 1, err
+    code, _, err = run(capsys, "inspect", root / "sheet.png", "--calibration", root / "cam.yaml", "--out",
+                       tmp_path / "o3")
+    assert "not used" not in err and "look embossed" not in err, err
