@@ -87,24 +87,33 @@ def _glob_once(pattern: str) -> list[str]:
 #: files a folder holds that are not read, and what to do with them (by suffix); any other suffix is "not an image"
 _NOT_READ = {
     ".pdf": "a PDF, not an image: export its pages as images (e.g. pdftoppm -r 300 -png FILE page) and give those",
-    ".heic": "HEIC is not read: save it as JPEG or PNG", ".heif": "HEIF is not read: save it as JPEG or PNG",
-    ".gif": "GIF is not read: save it as PNG",
-    **{raw: "a camera raw file: export it as TIFF, PNG or JPEG" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw",
-                                                                          ".orf", ".rw2", ".raf")},
+    **{heif: f"{heif[1:].upper()} is not read: save it as JPEG or PNG (e.g. heif-convert FILE out.jpg, or "
+             "magick FILE out.png; on a Mac sips -s format jpeg FILE --out out.jpg)" for heif in (".heic", ".heif")},
+    ".gif": "GIF is not read: save it as PNG (e.g. magick FILE out.png)",
+    **{raw: "a camera raw file, not read: export it as TIFF, PNG or JPEG (e.g. dcraw -T FILE, or darktable-cli "
+            "FILE out.tif)" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw", ".orf", ".rw2", ".raf")},
 }
 #: skipped files named one by one in a folder's note, then counted
 _SKIPPED_NAMED = 20
 
 
 def _skipped_note(skipped: list[Path]) -> str:
-    """Names each of a folder's files that are not read (`_SKIPPED_NAMED` at most, then a count), with the
-    reason."""
+    """A folder's files that are not read, grouped by the reason (each group's names, `_SKIPPED_NAMED` at most, then
+    a count, and its reason once: a DSBI folder's 20 annotation .txt files repeated one long reason 20 times, review
+    23)."""
     def why(q: Path) -> str:
         return _NOT_READ.get(q.suffix.lower(), f"not an image: only {', '.join(IMAGE_SUFFIXES)} are read")
 
-    named = "; ".join(f"{q.name} ({why(q)})" for q in skipped[:_SKIPPED_NAMED])
-    more = f"; and {len(skipped) - _SKIPPED_NAMED} more" if len(skipped) > _SKIPPED_NAMED else ""
-    return f"{len(skipped)} file(s) skipped, not read: {named}{more}"
+    groups: dict = {}
+    for q in skipped:
+        groups.setdefault(why(q), []).append(q.name)
+    parts = []
+    for reason, names in groups.items():
+        more = f" and {len(names) - _SKIPPED_NAMED} more" if len(names) > _SKIPPED_NAMED else ""
+        # (a command's FILE is the file's name where the group is one file)
+        parts.append(f"{', '.join(names[:_SKIPPED_NAMED])}{more} "
+                     f"({reason.replace('FILE', _quoted(names[0])) if len(names) == 1 else reason})")
+    return f"{len(skipped)} file(s) skipped, not read: {'; '.join(parts)}"
 
 
 def _every_suffix_hint(folder: Path, images: list[Path]) -> str:
@@ -313,6 +322,9 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
         kind = _known_not_image(data)
         if kind:  # (a PDF or an office file given by mistake: a new user was told "unknown format")
             raise BrailleCheckError(f"{p}: {kind}, not an image; {_EXPORT_ADVICE}")
+        if p.suffix.lower() in _NOT_READ:  # (a HEIC or a raw file named directly: the folder walker's advice; new user
+            # 23 was told "not a readable image" only)
+            raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', _quoted(p.name))}")
         raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
     if _looks_truncated(data, p):
         raise BrailleCheckError(f"{p}: image file is truncated")
@@ -412,6 +424,13 @@ def gray_of_array(image) -> np.ndarray:
 #: what to do with a document given where an image is asked for
 _EXPORT_ADVICE = ("scan or export the page as a PNG or TIFF image (300 dpi or finer for a scan) and give that "
                   "(e.g. `pdftoppm -r 300 -png file.pdf page`)")
+
+
+def _quoted(name: str) -> str:
+    """`name` as a shell word (quoted where it holds anything but letters, digits and ._-)."""
+    import shlex
+
+    return shlex.quote(name)
 
 
 def _known_not_image(data: bytes) -> str:

@@ -117,3 +117,30 @@ def test_options_one_sheet_did_not_use_are_said_once(capsys, small_view, tmp_pat
     code, _, err = run(capsys, "inspect", root / "sheet.png", "--calibration", root / "cam.yaml", "--out",
                        tmp_path / "o3")
     assert "not used" not in err and "look embossed" not in err, err
+
+
+@pytest.mark.parametrize("name,advice", [("photo.HEIC", "heif-convert photo.HEIC out.jpg"),
+                                         ("img.CR2", "dcraw -T img.CR2")])
+def test_a_heic_or_raw_file_named_directly_gets_the_folders_advice(capsys, tmp_path, name, advice):
+    """New user 23: a HEIC or CR2 file named directly was "not a readable image" with no advice; the folder walker
+    told what to do. Named directly: the same advice, with a command."""
+    (tmp_path / name).write_bytes(b"ftypheic not decodable")
+    code, _, err = run(capsys, "inspect", tmp_path / name, "--dpi", "200", "--out", tmp_path / "o")
+    assert code == 2 and "not a readable image" not in err and advice in err, err
+    assert ("save it as JPEG or PNG" if name.endswith("HEIC") else "export it as TIFF, PNG or JPEG") in err
+
+
+def test_a_folders_skipped_files_are_grouped_by_reason(tmp_path, capsys):
+    """Review 23 (9): a DSBI folder's note repeated "(not an image: only .png, .jpg, ... are read)" once per .txt
+    file, 20 times. Each reason is said once, after its files."""
+    from braillecheck.fileio import collect_images
+
+    (tmp_path / "page.jpg").write_bytes(b"x")
+    for i in range(25):
+        (tmp_path / f"page{i:02d}.txt").write_text("x")
+    (tmp_path / "scan 2.pdf").write_bytes(b"%PDF-1.4")
+    notes: list = []
+    collect_images([tmp_path], "sheet", notes=notes)
+    assert len(notes) == 1 and notes[0].count("not an image: only") == 1, notes
+    assert "26 file(s) skipped" in notes[0] and "page00.txt, page01.txt" in notes[0] and "and 5 more" in notes[0]
+    assert "pdftoppm -r 300 -png 'scan 2.pdf' page" in notes[0], notes
