@@ -742,7 +742,7 @@ class Inspector:
             measurements["ok"] = measurements["ok"].astype("boolean")
             measurements.loc[absolute, "ok"] = pd.NA  # neither in nor out of tolerance: not measured
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
-                            "auto" if self.auto_scale else "scanner")
+                            "auto" if self.auto_scale else "scanner", px_per_mm=rectifier.px_per_mm)
         flat = None
         if self.camera is None and not self.auto_scale:  # a camera's photo given a scale: said (session 22)
             from .flat_check import flat_scan_check
@@ -1351,8 +1351,14 @@ class Inspector:
         nominal = self.profile.dot_pitch_mm.nominal
         option = "--dpi" if param == "dpi" else "--px-per-mm"
 
-        def at(px_per_mm):
-            return (f"{option} {px_per_mm * 25.4:.0f}" if param == "dpi" else f"{option} {px_per_mm:.2f}")
+        def at(px_per_mm):  # (a resolution near a scanner's usual one named as that, with the px/mm: new user 23)
+            from .sanity import COMMON_DPI, COMMON_DPI_PCT
+
+            dpi = px_per_mm * 25.4
+            near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
+            if param == "dpi" and abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT:
+                return f"{option} {near} ({dpi:.0f} dpi as read, {px_per_mm:.2f} px/mm)"
+            return (f"{option} {dpi:.0f} ({px_per_mm:.2f} px/mm)" if param == "dpi" else f"{option} {px_per_mm:.2f}")
 
         xy = found[["plane_x_mm", "plane_y_mm"]].to_numpy() if "plane_x_mm" in found else np.zeros((0, 2))
         if "side" in found and len(xy):  # one kind's detections (review 21: an interpoint page's nearest neighbour is

@@ -54,6 +54,34 @@ _LABEL = {"dot_horizontal": "dot pitch across", "dot_vertical": "dot pitch down"
 MIN_N = 5
 
 
+#: a flatbed scanner's usual resolutions (dpi): the one a scan's pitches point to is named in the scale warning
+COMMON_DPI = (75, 100, 150, 200, 240, 300, 400, 600, 720, 800, 1200, 1600, 2400)
+#: a resolution the pitches point to within this share of a common one is named as that one (else as read)
+COMMON_DPI_PCT = 2.0
+
+
+def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
+    """On a scan given a scale (`px_per_mm`) whose pitches are all off alike (the same sign, within a tenth of their
+    median, or UNIFORM_SPREAD_PCT): the resolution they point to, to try (new user 23: --dpi 300 or 150 on a 200 dpi
+    scan was told to check the resolution, not which); else ''."""
+    d = np.array(list(dev.values()), float)
+    if px_per_mm is None or len(d) < 2 or not (np.all(d > 0) or np.all(d < 0)):
+        return ""
+    mid = float(np.median(d))
+    if float(d.max() - d.min()) > max(UNIFORM_SPREAD_PCT, 0.1 * abs(mid)):
+        return ""
+    ppm = px_per_mm * (1 + mid / 100)  # the measured mm are px / px_per_mm: the sheet's px per nominal mm
+    dpi = ppm * 25.4
+    near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
+    if abs(near / (px_per_mm * 25.4) - 1) * 100 <= COMMON_DPI_PCT:  # (the resolution given: not the scale's error)
+        return ""
+    if abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT:
+        return (f" The pitches point to {near} dpi ({near / 25.4:.2f} px/mm; {dpi:.0f} dpi as read) against the "
+                f"{px_per_mm * 25.4:.0f} dpi ({px_per_mm:.2f} px/mm) given: try --dpi {near}.")
+    return (f" The pitches point to about {dpi:.0f} dpi ({ppm:.2f} px/mm) against the {px_per_mm * 25.4:.0f} dpi "
+            f"({px_per_mm:.2f} px/mm) given: try --px-per-mm {ppm:.2f}.")
+
+
 def _MORE(threshold_pct: float, off: list) -> str:
     """The warning's clause after its problems: what more than the threshold means for them."""
     return (f", more than {threshold_pct:g} % off (a median pitch: from its nominal, and outside its tolerance)" if off
@@ -61,12 +89,13 @@ def _MORE(threshold_pct: float, off: list) -> str:
 
 
 def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
-                mode: str = "camera") -> dict:
+                mode: str = "camera", px_per_mm: float | None = None) -> dict:
     """Median pitches against each other and against the standard.
 
     measurements: measure/check output (kind, value_mm); profile: standards.Profile;
     mode: 'camera', 'scanner' or 'auto' (--px-per-mm auto: the scale read from the sheet; names what to check in the
-    warning).
+    warning); px_per_mm: a scan's scale as given (mode 'scanner'): the warning names the resolution the pitches
+    point to (:func:`_resolution_hint`).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
     kind), outside_pct (per kind, how far its median lies outside the profile's tolerance, per cent of the nominal:
     0 inside it), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off
@@ -134,7 +163,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
-        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what} "
+        hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" else ""
+        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what}{hint} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
             "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct,

@@ -144,3 +144,43 @@ def test_a_folders_skipped_files_are_grouped_by_reason(tmp_path, capsys):
     assert len(notes) == 1 and notes[0].count("not an image: only") == 1, notes
     assert "26 file(s) skipped" in notes[0] and "page00.txt, page01.txt" in notes[0] and "and 5 more" in notes[0]
     assert "pdftoppm -r 300 -png 'scan 2.pdf' page" in notes[0], notes
+
+
+@pytest.fixture(scope="module")
+def scan200(tmp_path_factory):
+    """Three lines of the default text, scanned at 200 dpi."""
+    from braillecheck import synth as S
+
+    root = tmp_path_factory.mktemp("scan200")
+    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
+                           seed=3)
+    return root / "page.png"
+
+
+@pytest.mark.parametrize("told", ["150", "180"])
+def test_a_wrong_dpi_is_told_the_resolution_the_pitches_point_to(capsys, scan200, tmp_path, told):
+    """New user 23: --dpi 150 on a 200 dpi scan got "is the scanner's resolution (--dpi / --px-per-mm) right?"
+    without the resolution to try. Named: the nearest common dpi with its px/mm."""
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", told, "--out", tmp_path / "o")
+    said = [x for x in err.splitlines() if "scale check" in x]
+    assert len(said) == 1 and "The pitches point to 200 dpi (7.87 px/mm" in said[0], err
+    assert f"against the {told} dpi" in said[0] and "try --dpi 200." in said[0], said
+
+
+def test_the_scale_check_names_no_resolution_where_the_pitches_disagree():
+    """Pitches off unlike each other (a sheet to another standard, a skewed scan) point to no one resolution."""
+    import pandas as pd
+
+    from braillecheck.sanity import scale_check
+    from braillecheck.standards import load_profile
+
+    rows = [(k, v) for k, v in (("dot_horizontal", 2.5 * 1.10), ("dot_vertical", 2.5 * 0.92), ("cell", 6.0 * 1.10),
+                                ("line", 10.0 * 0.92)) for _ in range(10)]
+    sc = scale_check(pd.DataFrame(rows, columns=["kind", "value_mm"]), load_profile("marburg-medium"),
+                     mode="scanner", px_per_mm=200 / 25.4)
+    assert sc["warning"] and "point to" not in sc["warning"], sc["warning"]
+    rows = [(k, v * 4 / 3) for k, v in (("dot_horizontal", 2.5), ("dot_vertical", 2.5), ("cell", 6.0),
+                                        ("line", 10.0)) for _ in range(10)]
+    sc = scale_check(pd.DataFrame(rows, columns=["kind", "value_mm"]), load_profile("marburg-medium"),
+                     mode="scanner", px_per_mm=150 / 25.4)
+    assert "point to 200 dpi (7.87 px/mm" in sc["warning"], sc["warning"]

@@ -304,7 +304,8 @@ def test_no_sheet_found_names_a_scale_far_off_too():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("told, says", [("300", "--dpi 201"), ("400", "Try --dpi 200"), ("100", "try --dpi 200")])
+@pytest.mark.parametrize("told, says", [("300", "--dpi 200 (201 dpi as read"), ("400", "Try --dpi 200"),
+                                        ("100", "try --dpi 200")])
 def test_a_scale_given_finer_than_the_scans_is_named(capsys, scan, tmp_path, told, says):
     """A 200 dpi scan told 300 or 400 dpi: its dots look 2/3 or 1/2 of their size and pitch. A new user was refused
     as 'pits only, try --side verso' or 'no lattice', the scale never named (the other way round, told 150 dpi, it
