@@ -239,18 +239,23 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     identity = rec.pop("identity", None)
     final = out / rec["id"]
     if not tmp:
-        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
-            # the sheet could not be inspected: an earlier run's result would pass for this one's
+        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier is None:
+            # the sheet could not be inspected: an earlier run's result is kept as it was (new user 23: a failed
+            # re-run, a wrong option, removed it), named as not this run's (batch.json lists the error, so the
+            # report shows this run's failure, not the earlier result)
+            if (final / "summary.json").is_file():
+                other = _other_input(final, rec.get("path"))
+                rec["earlier_outdir"] = str(final)
+                rec["reason"] += (f" ({final} holds an earlier run's result "
+                                  + (f"of another image ({other})" if other else "of this image")
+                                  + f", kept as it was (not this run's): `braillecheck report {final}` shows it)")
+        elif rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier:
+            # (this run's own first reading, which the error record replaces)
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
-            other = _other_input(final, rec.get("path"))
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
                 shutil.rmtree(stale, ignore_errors=True)
-                if earlier is None:
-                    rec["reason"] += (f" (the earlier result in {final}" + (f", of another image ({other})," if other
-                                                                             else "") + " was removed)")
-                elif earlier:
-                    rec["reason"] += f" ({earlier} in {final} was removed)"
+                rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
     other = _other_input(final, rec.get("path"), identity) if earlier is None else None

@@ -184,3 +184,18 @@ def test_the_scale_check_names_no_resolution_where_the_pitches_disagree():
     sc = scale_check(pd.DataFrame(rows, columns=["kind", "value_mm"]), load_profile("marburg-medium"),
                      mode="scanner", px_per_mm=150 / 25.4)
     assert "point to 200 dpi (7.87 px/mm" in sc["warning"], sc["warning"]
+
+
+def test_a_failed_rerun_keeps_the_earlier_result_as_it_was(capsys, scan200, tmp_path):
+    """New user 23: a re-run into the folder holding a sheet's result, refused (here a wrong --dpi), removed the
+    earlier result. It is kept as it was and named as not this run's; batch.json lists this run's error."""
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", out)
+    assert code == 0, err
+    before = {f.name: f.read_bytes() for f in (out / "page").iterdir() if f.is_file()}
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "400", "--out", out)
+    assert code in (1, 2) and "error" in err, err
+    assert {f.name: f.read_bytes() for f in (out / "page").iterdir() if f.is_file()} == before
+    assert f"{out / 'page'} holds an earlier run's result of this image, kept as it was" in err, err
+    sheet = json.loads((out / "batch.json").read_text())["sheets"][0]
+    assert sheet["state"] == "error" and sheet["earlier_outdir"] == str(out / "page"), sheet
