@@ -353,9 +353,15 @@ def _fmt_line(rec: dict) -> str:
     elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
         relative += f", {rec['edge_lines']} (see the warning): not inspected"
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
-        relative += f", {rec['unread_sites']} lattice sites could not be read (see the warning): not inspected"
-    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
-            f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
+        relative += (f", {_n(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
+                     "inspected")
+    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({_n(rec['dots'], 'dot')}, "
+            f"{_n(rec['violations'], 'violation')}, {_n(rec['findings'], 'finding')}{relative}) -> {rec['outdir']}")
+
+
+def _n(count, word: str) -> str:
+    """'1 violation', '2 violations' (review 9: "1 violations, 1 findings")."""
+    return f"{count} {word}{'' if count == 1 else 's'}"
 
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,

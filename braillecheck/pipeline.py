@@ -130,7 +130,8 @@ class InspectionResult:
 
     @property
     def passed(self) -> bool:
-        """True when the sheet has no violation."""
+        """True when the sheet passed: no violation and every lattice site read (an ``incomplete`` sheet, part of its
+        braille not inspected, is False with no violation: ``summary["verdict"]`` tells the three apart)."""
         return bool(self.summary["pass"])
 
 

@@ -327,8 +327,14 @@ def message(inc: dict, both: bool = False) -> str:
         from .pipeline import _ranges
 
         x0, y0, x1, y1 = s["region_mm"]
-        parts.append(f"{(side + ' ') if both else ''}line{'s' if len(lines) > 1 else ''} {_ranges(lines)}, cells "
-                     f"{s['cells'][0]}-{s['cells'][1]} (x {x0:.0f}-{x1:.0f} mm, y {y0:.0f}-{y1:.0f} mm)")
+
+        def span(a, b, unit=""):  # (review 23, 9: "cells 10-10", "x 54-54 mm")
+            return f"{a}{unit}" if a == b else f"{a}-{b}{unit}"
+
+        c0, c1 = s["cells"]
+        parts.append(f"{(side + ' ') if both else ''}line{'s' if len(lines) > 1 else ''} {_ranges(lines)}, "
+                     f"cell{'s' if c0 != c1 else ''} {span(c0, c1)} (x {span(f'{x0:.0f}', f'{x1:.0f}', ' mm')}, "
+                     f"y {span(f'{y0:.0f}', f'{y1:.0f}', ' mm')})")
     white = sum(s["at_white"] for s in inc["sides"].values())
     black = sum(s["at_black"] for s in inc["sides"].values())
     weak = sum(s["weak_unread"] for s in inc["sides"].values())
@@ -356,7 +362,9 @@ def message(inc: dict, both: bool = False) -> str:
     if weak:
         why.append(f"{weak} with a weak candidate that could not be read as a dot")
         todo.append("look at them, or check the sheet with --expect and the job")
-    return (f"incomplete: {inc['unread_sites']} lattice sites in {inc['share_pct']:.1f} % of the braille not inspected "
+    n = inc["unread_sites"]
+    return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} in {inc['share_pct']:.1f} % of the braille not "
+            "inspected "
             f"({'; '.join(parts)}): {'; '.join(why)}; a dot there, or a defect, cannot be seen, so the sheet is not "
             f"passed (verdict 'incomplete'; its violations, if any, stand): {'; '.join(todo)}, and photograph it "
             "again (see summary.json incomplete)")

@@ -199,3 +199,22 @@ def test_a_failed_rerun_keeps_the_earlier_result_as_it_was(capsys, scan200, tmp_
     assert f"{out / 'page'} holds an earlier run's result of this image, kept as it was" in err, err
     sheet = json.loads((out / "batch.json").read_text())["sheets"][0]
     assert sheet["state"] == "error" and sheet["earlier_outdir"] == str(out / "page"), sheet
+
+
+def test_counts_of_one_are_singular():
+    """Review 23 (9): "1 lattice sites", "cells 10-10", "x 54-54 mm"; new user 23: "1 violations, 1 findings"."""
+    from braillecheck.batch import _fmt_line
+    from braillecheck.pipeline import InspectionResult
+    from braillecheck.unread import message
+
+    inc = {"unread_sites": 1, "share_pct": 0.3, "clipped_white_pct": 0, "sheet_at_white_pct": 0,
+           "sides": {"recto": {"lines": [4], "cells": [10, 10], "region_mm": [54.2, 30.0, 54.4, 33.0], "at_white": 0,
+                               "at_black": 0, "weak_unread": 1}}}
+    said = message(inc)
+    assert said.startswith("incomplete: 1 lattice site in") and "line 4, cell 10 (x 54 mm, y 30-33 mm)" in said, said
+    rec = {"state": "fail", "path": "a.png", "seconds": 1.0, "dots": 1, "violations": 1, "findings": 1,
+           "outdir": "o/a", "unread_sites": 1}
+    line = _fmt_line(rec)
+    assert "(1 dot, 1 violation, 1 finding, 1 lattice site could not be read" in line, line
+    assert "(2 dots, 0 violations, 2 findings" in _fmt_line(dict(rec, dots=2, violations=0, findings=2))
+    assert "incomplete" in InspectionResult.passed.__doc__
