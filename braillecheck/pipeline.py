@@ -48,8 +48,8 @@ MIN_IMAGE_DOTS = 4
 #: said in summary.json's detection.weak_sites only)
 MIN_WEAK_WARNED = 3
 #: with min_strength raised and the weak-site pass skipped for print: said when the significant weak candidates on
-#: the lattice's empty sites are this share of the dots read or more (the nominal scenes at min_strength 0.99: 157
-#: of 205, review 23)
+#: the lattice's empty sites are this share of the dots read or more (the nominal camera scene at min_strength 0.99:
+#: 152 such candidates, 205 dots read; review 23)
 DROPPED_SHARE = 0.1
 
 #: a view is looked at for the calibration's checkerboard (:meth:`Inspector._not_the_board`) when at least this
@@ -1298,7 +1298,8 @@ class Inspector:
                    f"embossed reading kept too few dots): {LOWER_LIGHT}")
         thresholded = info.get("detector") == "threshold" and TOO_STEEP not in (info.get("ink_check") or {}).get(
             "read_as", "")  # (the threshold the user chose: not the steep light's fallback to an ink reading)
-        if thresholded and (threshold not in ("otsu", "adaptive") or self.dot_options.detector == "threshold"):
+        if thresholded and (threshold not in ("otsu", "adaptive") or (self.dot_options.detector == "threshold"
+                                                                        and info.get("mode") != "ink")):
             # the likely cause, said first (new user 23: detector='threshold' with threshold=0.5451 or 0.9 was refused
             # as "all 362 detections read as pits ... check the light", or "no sheet found ... the calibration's
             # scale is wrong")
