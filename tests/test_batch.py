@@ -246,19 +246,23 @@ def test_progress_bar_shows_the_time_left(scans, capsys, tmp_path, monkeypatch):
     assert "ETA" not in err and "1/1" not in err and "PASS" in stdout
 
 
-def test_a_sheet_that_fails_on_a_rerun_leaves_no_earlier_result_behind(scans, capsys, tmp_path):
+def test_a_sheet_that_fails_on_a_rerun_keeps_the_earlier_result_named_as_not_this_runs(scans, capsys, tmp_path):
+    """(It was removed, so that it would not pass for this run's; new user 23 lost a result so to a wrong option.
+    It is kept as it was, and the error and batch.json, which the report reads, name it as not this run's.)"""
     root, clean, _ = scans
     sheet = tmp_path / "in.png"
     sheet.write_bytes(clean.read_bytes())
     out = tmp_path / "o"
     code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
     assert code == 0 and (out / "in" / "dots.csv").is_file(), err
+    before = (out / "in" / "dots.csv").read_bytes()
     sheet.write_bytes((root / "white.png").read_bytes())  # the same file name, now nothing to read
     code, _, err = run(capsys, "inspect", sheet, "--dpi", 150, "--out", out)
-    assert code in (1, 2) and "removed" in err, err
-    assert not (out / "in").exists()
+    assert code in (1, 2) and "kept as it was (not this run's)" in err, err
+    assert (out / "in" / "dots.csv").read_bytes() == before
     batch = json.loads((out / "batch.json").read_text())
-    assert [s["state"] for s in batch["sheets"]] == ["error"]
+    assert [s["state"] for s in batch["sheets"]] == ["error"] and batch["sheets"][0]["earlier_outdir"] == str(
+        out / "in")
 
 
 def test_folders_made_for_a_failing_single_input_are_all_removed(scans, capsys, tmp_path):
@@ -350,7 +354,7 @@ def test_a_result_of_another_image_with_the_same_name_is_not_replaced_unsaid(sca
     assert summary["input_sha256"] == hashlib.sha256((day2 / "scan001.png").read_bytes()).hexdigest()
     (day1 / "scan001.png").write_bytes(b"not an image")
     code, _, err = run(capsys, "inspect", day1 / "scan001.png", "--dpi", 150, "--out", out)
-    assert code == 2 and f"of another image ({day2 / 'scan001.png'})" in err and not (out / "scan001").exists(), err
+    assert code == 2 and f"of another image ({day2 / 'scan001.png'})" in err and (out / "scan001").exists(), err
 
 
 def test_another_image_is_told_by_its_content_not_by_the_path_as_typed(scans, capsys, tmp_path, monkeypatch):
