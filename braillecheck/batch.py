@@ -239,18 +239,23 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     identity = rec.pop("identity", None)
     final = out / rec["id"]
     if not tmp:
-        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir():
-            # the sheet could not be inspected: an earlier run's result would pass for this one's
+        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier is None:
+            # the sheet could not be inspected: an earlier run's result is kept as it was (new user 23: a failed
+            # re-run, a wrong option, removed it), named as not this run's (batch.json lists the error, so the
+            # report shows this run's failure, not the earlier result)
+            if (final / "summary.json").is_file():
+                other = _other_input(final, rec.get("path"))
+                rec["earlier_outdir"] = str(final)
+                rec["reason"] += (f" ({final} holds an earlier run's result "
+                                  + (f"of another image ({other})" if other else "of this image")
+                                  + f", kept as it was (not this run's): `braillecheck report {final}` shows it)")
+        elif rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier:
+            # (this run's own first reading, which the error record replaces)
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
-            other = _other_input(final, rec.get("path"))
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
                 shutil.rmtree(stale, ignore_errors=True)
-                if earlier is None:
-                    rec["reason"] += (f" (the earlier result in {final}" + (f", of another image ({other})," if other
-                                                                             else "") + " was removed)")
-                elif earlier:
-                    rec["reason"] += f" ({earlier} in {final} was removed)"
+                rec["reason"] += f" ({earlier} in {final} was removed)"
         return
     old = None
     other = _other_input(final, rec.get("path"), identity) if earlier is None else None
@@ -356,9 +361,15 @@ def _fmt_line(rec: dict) -> str:
     elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
         relative += f", {rec['edge_lines']} (see the warning): not inspected"
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
-        relative += f", {rec['unread_sites']} lattice sites could not be read (see the warning): not inspected"
-    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({rec['dots']} dots, {rec['violations']} violations, "
-            f"{rec['findings']} findings{relative}) -> {rec['outdir']}")
+        relative += (f", {_n(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
+                     "inspected")
+    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({_n(rec['dots'], 'dot')}, "
+            f"{_n(rec['violations'], 'violation')}, {_n(rec['findings'], 'finding')}{relative}) -> {rec['outdir']}")
+
+
+def _n(count, word: str) -> str:
+    """'1 violation', '2 violations' (review 9: "1 violations, 1 findings")."""
+    return f"{count} {word}{'' if count == 1 else 's'}"
 
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,

@@ -87,24 +87,40 @@ def _glob_once(pattern: str) -> list[str]:
 #: files a folder holds that are not read, and what to do with them (by suffix); any other suffix is "not an image"
 _NOT_READ = {
     ".pdf": "a PDF, not an image: export its pages as images (e.g. pdftoppm -r 300 -png FILE page) and give those",
-    ".heic": "HEIC is not read: save it as JPEG or PNG", ".heif": "HEIF is not read: save it as JPEG or PNG",
-    ".gif": "GIF is not read: save it as PNG",
-    **{raw: "a camera raw file: export it as TIFF, PNG or JPEG" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw",
-                                                                          ".orf", ".rw2", ".raf")},
+    **{heif: f"{heif[1:].upper()} is not read: save it as JPEG or PNG (e.g. heif-convert FILE out.jpg, or "
+             "magick FILE out.png; on a Mac sips -s format jpeg FILE --out out.jpg)" for heif in (".heic", ".heif")},
+    ".gif": "GIF is not read: save it as PNG (e.g. magick FILE out.png)",
+    **{raw: "a camera raw file, not read: export it as TIFF, PNG or JPEG (e.g. dcraw -T FILE, or darktable-cli "
+            "FILE out.tif)" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw", ".orf", ".rw2", ".raf")},
 }
 #: skipped files named one by one in a folder's note, then counted
 _SKIPPED_NAMED = 20
 
 
 def _skipped_note(skipped: list[Path]) -> str:
-    """Names each of a folder's files that are not read (`_SKIPPED_NAMED` at most, then a count), with the
-    reason."""
+    """A folder's files that are not read, grouped by the reason (each group's names, `_SKIPPED_NAMED` at most, then
+    a count, and its reason once: a DSBI folder's 20 annotation .txt files repeated one long reason 20 times, review
+    23)."""
     def why(q: Path) -> str:
         return _NOT_READ.get(q.suffix.lower(), f"not an image: only {', '.join(IMAGE_SUFFIXES)} are read")
 
-    named = "; ".join(f"{q.name} ({why(q)})" for q in skipped[:_SKIPPED_NAMED])
-    more = f"; and {len(skipped) - _SKIPPED_NAMED} more" if len(skipped) > _SKIPPED_NAMED else ""
-    return f"{len(skipped)} file(s) skipped, not read: {named}{more}"
+    groups: dict = {}
+    for q in skipped:
+        groups.setdefault(why(q), []).append(q.name)
+    parts = []
+    for reason, names in groups.items():
+        more = f" and {len(names) - _SKIPPED_NAMED} more" if len(names) > _SKIPPED_NAMED else ""
+        # (a command's FILE is the file's name where the group is one file)
+        parts.append(f"{', '.join(names[:_SKIPPED_NAMED])}{more} "
+                     f"({reason.replace('FILE', _quoted(names[0])) if len(names) == 1 else reason})")
+    return f"{len(skipped)} file(s) skipped, not read: {'; '.join(parts)}"
+
+
+def _every_suffix_hint(folder: Path, images: list[Path]) -> str:
+    """The patterns (quoted, space-separated) that take every one of `images` under `folder`: ``folder/**/*.SUF``
+    for each suffix as spelt there, the commonest first ('**' matches the folder itself too)."""
+    suffixes = [s for s, _ in Counter(q.suffix for q in images).most_common()] or [".jpg"]
+    return " ".join(f"'{folder / '**' / ('*' + s)}'" for s in suffixes)
 
 
 def collect_images(items, what: str = "view", notes: list | None = None) -> list[Path]:
@@ -131,9 +147,10 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
                                                                                (q.is_symlink() and not q.exists())))
             below = [q for q in p.rglob("*") if q.suffix.lower() in IMAGE_SUFFIXES and q.is_file() and q.parent != p]
             deeper = len(below)
-            # the hint names the suffix the subfolders' images have most (a .png scan folder is not told *.jpg)
-            suffix = Counter(q.suffix for q in below).most_common(1)[0][0] if below else ".jpg"
-            hint = f"'{p / '**' / ('*' + suffix)}'"
+            # the hint takes every image of the folder and its subfolders: one '**' pattern per suffix as spelt there
+            # (a .png scan folder is not told *.jpg; '**/*.jpg' alone left the folder's own .JPG and .jpeg scans
+            # out, glob's suffixes being case-sensitive: new user 23)
+            hint = _every_suffix_hint(p, found + below)
             # a folder's other files (a PDF beside the scans, a raw file) are said, each with why, not skipped unsaid
             # (hidden ones, a desktop's .DS_Store, stay unsaid)
             skipped = sorted(q for q in p.iterdir() if q.suffix.lower() not in IMAGE_SUFFIXES
@@ -183,7 +200,8 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
         if deeper:
-            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} to include them")
+            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} in place of the folder to "
+                 "include them")
     seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)
@@ -304,6 +322,9 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
         kind = _known_not_image(data)
         if kind:  # (a PDF or an office file given by mistake: a new user was told "unknown format")
             raise BrailleCheckError(f"{p}: {kind}, not an image; {_EXPORT_ADVICE}")
+        if p.suffix.lower() in _NOT_READ:  # (a HEIC or a raw file named directly: the folder walker's advice; new user
+            # 23 was told "not a readable image" only)
+            raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', _quoted(p.name))}")
         raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
     if _looks_truncated(data, p):
         raise BrailleCheckError(f"{p}: image file is truncated")
@@ -403,6 +424,13 @@ def gray_of_array(image) -> np.ndarray:
 #: what to do with a document given where an image is asked for
 _EXPORT_ADVICE = ("scan or export the page as a PNG or TIFF image (300 dpi or finer for a scan) and give that "
                   "(e.g. `pdftoppm -r 300 -png file.pdf page`)")
+
+
+def _quoted(name: str) -> str:
+    """`name` as a shell word (quoted where it holds anything but letters, digits and ._-)."""
+    import shlex
+
+    return shlex.quote(name)
 
 
 def _known_not_image(data: bytes) -> str:
