@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -67,14 +68,53 @@ ELEVATION_DOTS = 6
 ELEVATION_NOTE_DEG = 3.0
 
 
-def _detect(rect, valid, px_per_mm, opts, light: str):
+def _detect(rect, valid, px_per_mm, opts, light: str, diameters: list | None = None):
+    """The dots' centres (N, 2) detected on one image under its light, rectified pixels; `diameters` gets the
+    (N,) base diameters (mm) that image reads, as one image's inspection (``inspect --light``) measures them."""
     from .dots import detect_dots
 
     o = dataclasses.replace(opts, light=light, mode="embossed", detector="matched", centre="circle")
     # (the centres register the views by their lean towards each light: read as the height fit models them, not
     # below the highlights' clipping level: test_height's turned scans' tall dots 0.02 -> 0.039 mm rms with it)
     found, _ = detect_dots(rect, valid, px_per_mm, o, sides=("recto",), ceiling=False)
+    if diameters is not None:
+        diameters.append(found["diameter_mm"].to_numpy(np.float64))
     return found[["x_rect_px", "y_rect_px"]].to_numpy(np.float64)
+
+
+#: a dot of the relit image takes an image's diameter from that image's detection within this share of the
+#: nominal dot radius (the centres lean towards each light by up to a few hundredths of a mm)
+DIAMETER_MATCH_RADII = 0.5
+
+
+#: fewest dots read on both the relit image and the images alone to measure the relit image's diameter bias
+RELIT_BIAS_MIN_DOTS = 10
+
+
+def image_diameters(points_px: list, diameters: list, centres_px: np.ndarray, px_per_mm: float,
+                    nominal_mm: float) -> tuple[np.ndarray, np.ndarray]:
+    """(the median diameter over the images, mm, NaN where no image measured it; how many images did) for the dots
+    at `centres_px` (N, 2, the first image's rectified pixels): each image's detections `points_px[k]` (in that frame)
+    with their diameters `diameters[k]`, matched to the nearest within DIAMETER_MATCH_RADII nominal radii.
+
+    The relit detection image (:func:`inspect_lit`) is shaded as no photo is (a 15 deg light without cast shadows,
+    the normals' own smoothing): its base circles read a nominal 1.45 mm dot 0.2 mm small. Each image alone is a
+    photo under one light, whose diameters the single-light path measures (new user 23's H3)."""
+    from scipy.spatial import cKDTree
+
+    n = len(centres_px)
+    got = np.full((len(points_px), n), np.nan)
+    for k, (pts, dia) in enumerate(zip(points_px, diameters)):
+        if not len(pts) or not n:
+            continue
+        dist, j = cKDTree(pts).query(centres_px)
+        near = dist <= DIAMETER_MATCH_RADII * nominal_mm / 2 * px_per_mm
+        got[k, near] = dia[j[near]]
+    seen = np.isfinite(got).sum(0)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(got, axis=0) if len(points_px) else np.full(n, np.nan)
+    return med, seen
 
 
 def register_dots(ref_px: np.ndarray, mov_px: np.ndarray, px_per_mm: float, turns_deg=(0,), centre=None,
@@ -190,13 +230,16 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     # --- registration / the sheet did not move
     opts = inspector.dot_options
     registration = []
-    ref = _detect(rects[0], valid, s, opts, lights[0].detector_light)
+    image_dia: list = []  # each image's diameters (one image's inspection), for the relit image's dots
+    ref = _detect(rects[0], valid, s, opts, lights[0].detector_light, image_dia)
+    image_pts = [ref]  # each image's detections in the first image's frame
     used_lights = [lights[0]]
     for k in range(1, len(rects)):
         lt = lights[k]
         if camera:
-            mov = _detect(rects[k], valid, s, opts, lt.detector_light)
+            mov = _detect(rects[k], valid, s, opts, lt.detector_light, image_dia)
             M, share, rms, turn = register_dots(ref, mov, s, (0,))
+            image_pts.append(mov)  # (the camera and the sheet stay put: the frame is the first image's)
             # how far the fitted motion moves the dots of the sheet
             moved = ref @ M[:, :2].T + M[:, 2] - ref
             worst = float(np.abs(np.hypot(*moved.T)).max() / s) if len(ref) else 0.0
@@ -207,9 +250,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
             registration.append({"image": labels[k], "matched_share": round(share, 4), "moved_mm": round(worst, 4)})
             used_lights.append(lt)
         else:
-            mov = _detect(rects[k], np.ones(rects[k].shape, bool), s, opts, lights[0].detector_light)
+            mov = _detect(rects[k], np.ones(rects[k].shape, bool), s, opts, lights[0].detector_light, image_dia)
             c = np.array([rects[k].shape[1] - 1, rects[k].shape[0] - 1]) / 2
             M, share, rms, turn = register_dots(ref, mov, s, (0, 90, 180, 270), centre=c)
+            image_pts.append(mov @ M[:, :2].T + M[:, 2])  # warped onto the first scan as the scan is below
             if share < 0.6 or rms > MAX_REGISTRATION_RMS_MM:
                 why = (f"only {share:.0%} of the dots matched" if share < 0.6 else
                        f"{share:.0%} matched, but {rms:.2f} mm rms after registration, above "
@@ -256,10 +300,27 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     ins.dot_options = dataclasses.replace(saved[0], light=f"{used_lights[0].azimuth_deg:g}", mode="embossed",
                                           min_strength=min(saved[0].min_strength, LIT_MIN_STRENGTH))
     ins.dot_settings = DotSettings.parse(ins.dot_options)
+    lit_info: dict = {}
+
+    def as_one_image(dots):  # the relit image's dots get the diameters the images themselves read
+        centres_px = rectifier.plane_to_rect_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
+        med, seen = image_diameters(image_pts, image_dia, centres_px, s, ins.profile.dot_diameter_mm.nominal)
+        relit_mm = dots["diameter_mm"].to_numpy(np.float64)
+        # a dot no image detects alone (a low dot, found on the relit image only) keeps its relit diameter, less the
+        # relit image's bias measured on the dots both read (their median difference)
+        both = np.isfinite(med) & np.isfinite(relit_mm)
+        bias = float(np.median(relit_mm[both] - med[both])) if both.sum() >= RELIT_BIAS_MIN_DOTS else None
+        lit_info.update(relit_median_mm=float(np.nanmedian(relit_mm)) if np.isfinite(relit_mm).any() else None,
+                        images_median_mm=float(np.nanmedian(med)) if np.isfinite(med).any() else None,
+                        relit_bias_mm=bias, from_relit=int((seen == 0).sum()))
+        dots["diameter_mm"] = np.where(np.isfinite(med), med, relit_mm - (bias or 0.0))
+
+    ins.__dict__["_lit_diameters"] = as_one_image
     try:
         res = ins.inspect(None, name=name, rectified=(relit, valid, rectifier, note))
     finally:
         ins.dot_options, ins.dot_settings = saved
+        ins.__dict__.pop("_lit_diameters", None)
     # --- the normals again, now that the dots are known (a light that leaves a pixel on a dot
     # dark is an attached shadow there, which tells which way the surface faces), and the map
     t = time.perf_counter()
@@ -343,6 +404,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
         "paper_rms_mm_median": (round(float(np.nanmedian(hd["paper_rms_mm"])), 5) if len(hd) else None),
         "image_shifts_mm": np.round(shifts, 4).tolist(),
         "fitted_dots": int((method == "fitted").sum()),
+        "diameters": dict(source="each image's own detection under its light, the median over the images (the relit "
+                                 "image's base circles are no photo's); a dot no image detects alone: its relit "
+                                 "diameter less the relit image's bias (relit_bias_mm)",
+                          **{k: (round(v, 4) if isinstance(v, float) else v) for k, v in lit_info.items()}),
         "elevation_offset_deg": None if elevation_offset is None else round(elevation_offset, 2),
         "timings_s": {"register": round(t_reg, 3), "normals_and_height_map": round(t_height, 3),
                       "fit": round(t_fit, 3),

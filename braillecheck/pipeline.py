@@ -633,6 +633,9 @@ class Inspector:
                 on = (dots["side"] == side).to_numpy()
                 dots.loc[on, "diameter_mm"] = dots.loc[on, "diameter_mm"].to_numpy() / curls[side].surface_scale(
                     dots.loc[on, ["plane_x_mm", "plane_y_mm"]].to_numpy())
+        lit_diameters = self.__dict__.get("_lit_diameters")  # inspect --lights: the diameters as the images read them
+        if lit_diameters is not None:
+            lit_diameters(dots)
         found, dots = (_with_noise(frame, noise, n_detected) for frame in (found, dots))
         worn = self.__dict__.get("_worn")  # the second pass of a sheet with weak dots on its lattice's empty sites
         printed = "print" in info and not info["print"].get("glare")  # (a clipped glare's dark is no print's)

@@ -76,6 +76,11 @@ DIAMETER_METHOD_MM = 0.032
 #: :data:`braillecheck.dots.clipped.CLIPPED_SHARE_MIN`, :mod:`braillecheck.dots.clipped`), measured on the
 #: rendered hot spot against truth: their rms error beyond that of the sheets' other dots (benchmarks/README.md).
 DIAMETER_CLIPPED_MM = 0.01
+#: A dot's diameter error beyond those where nearly all its edge rays are blinded (``clipped_share`` at least
+#: :data:`braillecheck.dots.clipped.CLIPPED_BLIND_SHARE`: the paper itself at the sensor's white in a glare, only the
+#: shadow side seen, its step to the paper cut at white, inwards): the rendered hot spot at 0.5-1.2 x the paper's
+#: white, seeds 1-3, those dots' error -0.040 to -0.058 mm mean, sd 0.028-0.044 (benchmarks/README.md, session 24)
+DIAMETER_BLIND_MM = 0.06
 #: A diameter's noise over its centre's (per axis): a circle through n edge points of noise s
 #: has centre noise s sqrt(2 / n) per axis and radius noise s / sqrt(n), so the diameter's is
 #: sqrt(2) times the centre's.
@@ -691,7 +696,8 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
     u = np.zeros(len(m))
     # the sheet's own spread of centres and diameters: only where a dot has no centre noise of its own
     info = {"k": K_COVERAGE, "fallback_centre_sigma_mm": {}, "pitch_sigma_mm": {}, "fallback_diameter_sigma_mm": {},
-            "diameter_method_mm": DIAMETER_METHOD_MM, "diameter_clipped_mm": DIAMETER_CLIPPED_MM}
+            "diameter_method_mm": DIAMETER_METHOD_MM, "diameter_clipped_mm": DIAMETER_CLIPPED_MM,
+            "diameter_blind_mm": DIAMETER_BLIND_MM}
     per_dot = {"centre_var_x_mm2", "centre_var_y_mm2", "centre_cov_xy_mm2"} <= set(dots.columns)
     if per_dot:
         d = dots.set_index("dot_id")
@@ -701,10 +707,12 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
         noise_var = (d["centre_noise_var_mm2"].to_numpy(dtype=float) if "centre_noise_var_mm2" in d.columns
                      else (C[:, 0, 0] + C[:, 1, 1]) / 2)
         P = d[["plane_x_mm", "plane_y_mm"]].to_numpy(dtype=float) if "plane_x_mm" in d.columns else None
-        from .dots.clipped import CLIPPED_SHARE_MIN
+        from .dots.clipped import CLIPPED_BLIND_SHARE, CLIPPED_SHARE_MIN
 
         clipped = (d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_SHARE_MIN if "clipped_share" in d.columns
                    else np.zeros(len(d), bool))
+        blind = (d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_BLIND_SHARE if "clipped_share" in d.columns
+                 else np.zeros(len(d), bool))
         ia = np.array([pos.get(int(i), -1) for i in m["id_a"]])
         ib = np.array([pos.get(int(i), -1) for i in m["id_b"]])
     sides = dots["side"].unique() if "side" in dots.columns else [None]
@@ -748,7 +756,7 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
                     uk = np.sqrt((C[a, 0, 0] + C[a, 1, 1]) / 2)
                 else:  # the edge points' noise (not the centre method's terms) and the diameter's method
                     uk = np.sqrt(DIAMETER_NOISE_FACTOR**2 * noise_var[a] + DIAMETER_METHOD_MM**2
-                                 + (DIAMETER_CLIPPED_MM * clipped[a]) ** 2)
+                                 + (DIAMETER_CLIPPED_MM * clipped[a]) ** 2 + (DIAMETER_BLIND_MM * blind[a]) ** 2)
                 fallback = sc if kind == "position" else math.hypot(sdia, DIAMETER_METHOD_MM)
                 u[k] = np.where(np.isfinite(uk), uk, fallback)
             elif k.any():

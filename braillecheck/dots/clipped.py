@@ -17,9 +17,13 @@ For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_
   circle's the smaller is kept (this one alone where the circle failed, from CLIP_MIN_SEEN_RAYS
   rays): clipping fails outwards (the blinded side's edge drifts into the noise of the bright
   paper, and the circle follows it: +0.46 mm on one rendered dot), and either estimate can fail
-  alone. A pit's lit facet is its far wall, inside its outline: where it clips, the circle takes the
-  facet's inner side for the edge and fails inwards (-0.4 mm under a 19 deg light), so a clipped
-  pit's radius is this one wherever CLIP_MIN_SEEN_RAYS rays see its edge;
+  alone. A bump with fewer than CLIP_MIN_SEEN_RAYS such rays (the paper itself at white in a glare: only its
+  shadow side's crescent is seen) has a circle fitted to blinded rays, which reads inwards (-0.2 to -0.34 mm on a
+  photo under a lamp's glare, new user 23): its radius is measured from every ray that sees the edge, the shadow
+  side's included (each direction's bias off), or not at all (its uncertainty widened: CLIPPED_BLIND_SHARE).
+  A pit's lit facet is its far wall, inside its outline: where it clips, the circle takes the facet's inner side
+  for the edge and fails inwards (-0.4 mm under a 19 deg light), so a clipped pit's radius is this one wherever
+  CLIP_MIN_SEEN_RAYS rays see its edge;
 * the clipped dots' radii are then shifted by their median's difference from the dots that are
   not clipped: that takes off the clipped highlight's outward reading (+0.02 mm on the rendered
   hot spot) and what keeping the smaller of two estimates takes. Only a difference clipping can
@@ -50,6 +54,10 @@ CLIP_HEADROOM = 0.10
 #: radius uses, outside its shadow: such a ray already reads the edge outwards, +0.035 mm on the rendered
 #: hot spot against +0.021 for the dots with none)
 CLIPPED_SHARE_MIN = 0.05
+#: a dot with at least this share of its edge rays blinded is read from its shadow side alone (the paper at white
+#: in a glare): its diameter reads inwards (the dark-to-paper step cut at white), its uncertainty widened by
+#: :data:`braillecheck.uncertainty.DIAMETER_BLIND_MM`
+CLIPPED_BLIND_SHARE = 0.8
 #: fewest dots that are not clipped to measure the directions' biases and the clipped dots' offset on
 CLIP_MIN_REFERENCE = 30
 #: fewest clipped dots for their median offset
@@ -159,7 +167,8 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     if shadow_dir is not None:
         cosang = np.cos(theta)[None, :] * shadow_dir[:, 0:1] + np.sin(theta)[None, :] * shadow_dir[:, 1:2]
         use = cosang < np.cos(np.radians(55.0))
-    blind = blinded_rays(image, centres_px, radius_px, theta) & use
+    blind_all = blinded_rays(image, centres_px, radius_px, theta)
+    blind = blind_all & use
     share = blind.sum(1) / np.maximum(use.sum(1), 1)
     clipped = share >= CLIPPED_SHARE_MIN
     if info is not None:
@@ -175,7 +184,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     if shadow_dir is not None:  # a pit (no cast shadow beyond it): its edge is its lit wall's, as for its circle
         profiles = outer_lobes(profiles, rs, radius_px, ~np.asarray(shadow_dir).any(axis=1))
     _, r_steep, has_edge, peak = _ray_edges(profiles, rs, step)
-    seen = use & has_edge & (peak > 0) & ~blind & np.isfinite(r_steep)
+    edge = has_edge & (peak > 0) & np.isfinite(r_steep)
+    seen = use & edge & ~blind
+    # every ray that sees the edge, the shadow side's included (its cast shadow's reach is the direction's bias)
+    seen_all = edge & ~blind_all
     for j, kind in enumerate(kinds):
         ref = kind & ~clipped & np.isfinite(radii)
         here = kind & clipped
@@ -191,6 +203,22 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         # a clipped dot whose circle failed (or left its seed) is measured from its centre where enough
         # rays see its edge (a dot much larger than its sheet's, in the hot spot: else no diameter at all)
         enough = ok.sum(1) >= CLIP_MIN_SEEN_RAYS
+        # a clipped bump whose edge is seen on too few rays outside its shadow (the paper itself at the sensor's
+        # white, a glare: only the shadow side's crescent is seen) has a base circle fitted to blinded rays,
+        # which reads inwards: its radius from every ray that sees the edge, the shadow side's included, each
+        # direction's bias off; NaN (not measured) where too few do
+        blind_dot = here & ~enough & (np.asarray(shadow_dir).any(axis=1) if shadow_dir is not None else False)
+        if blind_dot.any():
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                bias_all = np.nanmedian(np.where(seen_all & ref[:, None], r_steep - radii[:, None], np.nan), axis=0)
+                bias_all = np.where((seen_all & ref[:, None]).sum(0) >= CLIP_MIN_REFERENCE, bias_all, np.nan)
+                ok_all = seen_all & np.isfinite(bias_all)[None, :]
+                wide = np.nanmedian(np.where(ok_all, r_steep - bias_all[None, :], np.nan), axis=1)
+            wide = np.where(ok_all.sum(1) >= CLIP_MIN_SEEN_RAYS, wide, np.nan)
+            radii[blind_dot] = wide[blind_dot]
+            if info is not None:
+                info["blind"] = info.get("blind", 0) + int(blind_dot.sum())
         # a pit's lit facet is its far wall, inside its outline: clipped on nearly white paper, its step to the
         # paper is lost and its circle takes the facet's inner side (against the pit's shaded floor) for the
         # edge: clipping fails inwards there (-0.4 mm in diameter on capture_random seed 261's hot spot), and a
