@@ -17,7 +17,7 @@ For a dot with at least CLIPPED_SHARE_MIN of its edge rays blinded (:func:`clip_
   circle's the smaller is kept (this one alone where the circle failed, from CLIP_MIN_SEEN_RAYS
   rays): clipping fails outwards (the blinded side's edge drifts into the noise of the bright
   paper, and the circle follows it: +0.46 mm on one rendered dot), and either estimate can fail
-  alone. A bump with fewer than CLIP_MIN_SEEN_RAYS such rays (the paper itself at white in a glare: only its
+  alone. A bump with fewer than CLIP_MIN_SEEN_RAYS such rays on paper at white (a glare: only its
   shadow side's crescent is seen) has a circle fitted to blinded rays, which reads inwards (-0.2 to -0.34 mm on a
   photo under a lamp's glare, new user 23): its radius is measured from every ray that sees the edge, the shadow
   side's included (each direction's bias off), or not at all (its uncertainty widened: CLIPPED_BLIND_SHARE).
@@ -208,6 +208,10 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         # which reads inwards: its radius from every ray that sees the edge, the shadow side's included, each
         # direction's bias off; NaN (not measured) where too few do
         blind_dot = here & ~enough & (np.asarray(shadow_dir).any(axis=1) if shadow_dir is not None else False)
+        if blind_dot.any():  # (only where the paper round the dot is at white: a small dot's circle is its own)
+            at = np.flatnonzero(blind_dot)
+            ring = _rays(image, centres_px[at], rs[rs >= 1.35 * radius_px], theta)
+            blind_dot[at] = np.median(ring.reshape(len(at), -1), axis=1) >= 1.0 - CLIP_WHITE_TOL
         if blind_dot.any():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
