@@ -1,6 +1,6 @@
 """Dot detection on DSBI: real 200 dpi scans of double-sided embossed Braille.
 
-    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso] [--light top] [--min-strength S] [--pages N]
+    python benchmarks/dsbi.py [DSBI_FOLDER] [--side recto|verso|both] [--light top] [--min-strength S] [--pages N]
                               [--csv out.csv] [--detector threshold] [--crops DIR]
                               [--batch [--jobs N] [--no-shared-light]]
     python benchmarks/dsbi.py --cross-face
@@ -330,13 +330,12 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
         if verbose:
             print(f"warm-up (first call in the process, not counted): {time.perf_counter() - t:.2f} s")
     rows = []
+    scored = ("recto", "verso") if side == "both" else (side,)
     for k, (img, rec, ver) in enumerate(pages(folder)):
         if limit is not None and k >= limit:
             break
         im = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE)
         size = (im.shape[1], im.shape[0])
-        this = load_annotation(rec if side == "recto" else ver, size)
-        other = load_annotation(ver if side == "recto" else rec, size)
         t = time.perf_counter()
         rec_b = {}
         try:
@@ -346,17 +345,10 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
                     raise BrailleCheckError(res)
             else:
                 res = ins.inspect(img)
-            # dots the lattice could not place (line -1: stray marks, stains) are not reported as braille
-            placed = res.dots["line"].to_numpy() >= 0
-            all_det = res.dots[["x_px", "y_px"]].to_numpy()
-            det = all_det[placed]
-            measured = res.summary["measured"]
+            page_dots, measured = res.dots, res.summary["measured"]
             notes = _sign_notes(res.summary.get("detection", {}))
-            # dots.lean's measured lean of the centres with the dots' width (t; taken off at |t| >= 5)
-            lean = res.summary.get("detection", {}).get("centre_lean", {}).get(side, {})
-            notes.update(lean_t=lean.get("t"), lean_applied=lean.get("applied_mm_per_mm"))
         except BrailleCheckError as exc:
-            det, measured, all_det, placed = np.zeros((0, 2)), {}, np.zeros((0, 2)), np.zeros(0, bool)
+            page_dots, measured = None, {}
             notes = _sign_notes(getattr(exc, "detection", None) or {})  # how its light was found, where it says
             if verbose:
                 print(f"{img.name}: {exc}", file=sys.stderr)
@@ -365,57 +357,75 @@ def evaluate(folder: Path, side: str = "recto", limit: int | None = None, light:
             notes["light_sign"] = (rec_b.get("light") or {}).get("sign", "")  # borrowed: weak in the first pass
             notes["borrowed"] = bool((rec_b.get("shared_light") or {}).get("borrowed"))
             notes["light_deg"] = (rec_b.get("light") or {}).get("direction_deg")
-        tol = MATCH_MM * PX_PER_MM
-        m = match(det, this["xy"], tol)
-        tp = len(m)
-        unmatched = np.setdiff1d(np.arange(len(det)), m[:, 0] if len(m) else [])
-        wrong_side = len(match(det[unmatched], other["xy"], tol)) if len(unmatched) else 0
-        n_t = len(this["xy"])
-        prec = tp / len(det) if len(det) else (1.0 if n_t == 0 else 0.0)
-        rec_ = tp / n_t if n_t else (1.0 if len(det) == 0 else float("nan"))
-        # the same after registering the annotations onto the detections (rotation, translation and
-        # scale, cv2.estimateAffinePartial2D with LMedS over nearest pairs within 1.5 mm): separates
-        # the detector's errors from annotation grids that are shifted or turned against the page
-        reg_tp = tp
-        if tp >= 10 and n_t:
-            from scipy.spatial import cKDTree
+        for s_side in scored:  # (--side both: each side scored against its own annotation)
+            this = load_annotation(rec if s_side == "recto" else ver, size)
+            other = load_annotation(ver if s_side == "recto" else rec, size)
+            if page_dots is not None:
+                # dots the lattice could not place (line -1: stray marks, stains) are not reported as braille
+                d_side = page_dots if side != "both" else page_dots[page_dots["side"] == s_side]
+                placed = d_side["line"].to_numpy() >= 0
+                all_det = d_side[["x_px", "y_px"]].to_numpy()
+                det = all_det[placed]
+                # dots.lean's measured lean of the centres with the dots' width (t; taken off at |t| >= 5)
+                lean = res.summary.get("detection", {}).get("centre_lean", {}).get(s_side, {})
+                notes.update(lean_t=lean.get("t"), lean_applied=lean.get("applied_mm_per_mm"))
+            else:
+                det, all_det, placed = np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, bool)
+            m_side = {} if side == "both" else measured  # (summary.json's pitches are both sides' together)
+            tol = MATCH_MM * PX_PER_MM
+            m = match(det, this["xy"], tol)
+            tp = len(m)
+            unmatched = np.setdiff1d(np.arange(len(det)), m[:, 0] if len(m) else [])
+            wrong_side = len(match(det[unmatched], other["xy"], tol)) if len(unmatched) else 0
+            n_t = len(this["xy"])
+            prec = tp / len(det) if len(det) else (1.0 if n_t == 0 else 0.0)
+            rec_ = tp / n_t if n_t else (1.0 if len(det) == 0 else float("nan"))
+            # the same after registering the annotations onto the detections (rotation, translation and
+            # scale, cv2.estimateAffinePartial2D with LMedS over nearest pairs within 1.5 mm): separates
+            # the detector's errors from annotation grids that are shifted or turned against the page
+            reg_tp = tp
+            if tp >= 10 and n_t:
+                from scipy.spatial import cKDTree
 
-            d_nn, j_nn = cKDTree(det).query(this["xy"])
-            near = d_nn < 1.5 * PX_PER_MM
-            if near.sum() >= 10:
-                A, _ = cv2.estimateAffinePartial2D(this["xy"][near].astype(np.float32),
-                                                   det[j_nn[near]].astype(np.float32), method=cv2.LMEDS)
-                if A is not None:
-                    moved = this["xy"] @ A[:, :2].T + A[:, 2]
-                    reg_tp = len(match(det, moved, tol))
-        # the same after moving each annotation grid column and row onto its dots (register_grid_lines)
-        grid_tp = len(match(det, register_grid_lines(det, this, 1.0 * PX_PER_MM), tol)) if tp else 0
-        off = np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp else np.array([np.nan, np.nan])
-        left = breakdown(det, this["xy"], m, all_det)
-        row = {"page": img.stem, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec, "recall": rec_,
-               "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt,
-               "offset_x_mm": off[0], "offset_y_mm": off[1], "near_misses": len(left["near"]),
-               "missed_far": len(left["missed_far"]), "false_far": len(left["false_far"])}
-        row.update(notes)
-        if crops is not None:
-            ctx = (this["xy"], other["xy"], all_det, placed)
-            crops += [("near_miss", img, (this["xy"][j], det[i])) + ctx for i, j in left["near"]]
-            crops += [("missed_far", img, (this["xy"][j], None)) + ctx for j in left["missed_far"]]
-            crops += [("false_far", img, (None, det[i])) + ctx for i in left["false_far"]]
-        if this["grid"] is not None and measured:
-            g = grid_pitches_mm(this)
-            for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
-                if measured.get(kind):
-                    row[f"{kind}_mm"] = measured[kind]["median_mm"]
-                    row[f"{kind}_grid_mm"] = g[kind]
-        rows.append(row)
-        if verbose:
-            sign = notes.get("light_sign", "")
-            print(f"{img.stem:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
-                  f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} "
-                  f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
-                  f"{dt:.2f} s" + (" light's sign a guess -> borrowed the batch's" if notes.get("borrowed")
-                                   else f" light {sign}" if sign and sign != "decided" else ""))
+                d_nn, j_nn = cKDTree(det).query(this["xy"])
+                near = d_nn < 1.5 * PX_PER_MM
+                if near.sum() >= 10:
+                    A, _ = cv2.estimateAffinePartial2D(this["xy"][near].astype(np.float32),
+                                                       det[j_nn[near]].astype(np.float32), method=cv2.LMEDS)
+                    if A is not None:
+                        moved = this["xy"] @ A[:, :2].T + A[:, 2]
+                        reg_tp = len(match(det, moved, tol))
+            # the same after moving each annotation grid column and row onto its dots (register_grid_lines)
+            grid_tp = len(match(det, register_grid_lines(det, this, 1.0 * PX_PER_MM), tol)) if tp else 0
+            off = (np.median(det[m[:, 0]] - this["xy"][m[:, 1]], axis=0) / PX_PER_MM if tp
+                   else np.array([np.nan, np.nan]))
+            left = breakdown(det, this["xy"], m, all_det)
+            row = {"page": img.stem, "side": s_side, "truth": n_t, "detected": len(det), "tp": tp, "precision": prec,
+                   "recall": rec_,
+                   "other_side_as_this": wrong_side, "tp_registered": reg_tp, "tp_grid_lines": grid_tp, "seconds": dt,
+                   "offset_x_mm": off[0], "offset_y_mm": off[1], "near_misses": len(left["near"]),
+                   "missed_far": len(left["missed_far"]), "false_far": len(left["false_far"])}
+            row.update(notes)
+            if crops is not None:
+                ctx = (this["xy"], other["xy"], all_det, placed)
+                crops += [("near_miss", img, (this["xy"][j], det[i])) + ctx for i, j in left["near"]]
+                crops += [("missed_far", img, (this["xy"][j], None)) + ctx for j in left["missed_far"]]
+                crops += [("false_far", img, (None, det[i])) + ctx for i in left["false_far"]]
+            if this["grid"] is not None and m_side:
+                g = grid_pitches_mm(this)
+                for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+                    if m_side.get(kind):
+                        row[f"{kind}_mm"] = m_side[kind]["median_mm"]
+                        row[f"{kind}_grid_mm"] = g[kind]
+            rows.append(row)
+            if verbose:
+                sign = notes.get("light_sign", "")
+                tag = f"{img.stem} {s_side}" if side == "both" else img.stem
+                print(f"{tag:>10}: truth {n_t:5d} det {len(det):5d} P {prec * 100:6.2f} R {rec_ * 100:6.2f} "
+                      f"other-side-as-this {wrong_side:3d} registered R {reg_tp / max(n_t, 1) * 100:6.2f} "
+                      f"grid-lines R {grid_tp / max(n_t, 1) * 100:6.2f} offset ({off[0]:+.2f}, {off[1]:+.2f}) mm "
+                      f"{dt:.2f} s" + (" light's sign a guess -> borrowed the batch's" if notes.get("borrowed")
+                                       else f" light {sign}" if sign and sign != "decided" else ""))
     return rows
 
 
@@ -551,7 +561,9 @@ def main():
 
     ap = argparse.ArgumentParser()
     ap.add_argument("folder", nargs="?", default=str(DEFAULT))
-    ap.add_argument("--side", default="recto", choices=["recto", "verso"])
+    ap.add_argument("--side", default="recto", choices=["recto", "verso", "both"],
+                    help="both: each page inspected once with --side both (an interpoint sheet's bumps and pits "
+                         "together, as `braillecheck inspect --side both`), each side scored on its own annotation")
     ap.add_argument("--pages", type=int, default=None)
     ap.add_argument("--light", default="auto")
     ap.add_argument("--min-strength", type=float, default=None)
@@ -593,48 +605,55 @@ def main():
             cf.to_csv(a.csv, index=False)
         return
     crops = [] if a.crops else None
-    df = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops,
-                               detector=a.detector, batch=a.batch, jobs=a.jobs, shared_light=not a.no_shared_light))
-    tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
-    P, R = tp / det, tp / tru
-    print(f"\n{a.side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
-          f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {a.side}: "
-          f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), {df.seconds.max():.2f} s max")
-    if "borrowed" in df:
-        weak = df[df.light_sign.isin(["weak", "borrowed", "confirmed"])].page.tolist()
-        print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
-              f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}; confirmed by it: "
-              f"{', '.join(df[df.light_sign == 'confirmed'].page) or 'none'}")
-    if "glass_call" in df and (df.glass_call.fillna("") != "").any():  # one-kind pages: the scan's colour's call
-        g = df[df.glass_call.fillna("") != ""]
-        print("  the scan's colour on the one-kind pages: " + "; ".join(
-            f"{r.page} {r.glass_call}" + (" (turned the guess round)" if r.glass_turned is True else "")
-            + f", br_even_c {r.glass_br_even_c:+.3f}, br_disk {r.glass_br_disk:+.3f}" if r.glass_br_even_c is not None
-            and np.isfinite(r.glass_br_even_c) else f"{r.page} {r.glass_call}" for r in g.itertuples()))
-    tpr = df.tp_registered.sum()
-    Pr, Rr = tpr / det, tpr / tru
-    print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "
-          f"recall {Rr * 100:.2f} %, F1 {2 * Pr * Rr / (Pr + Rr) * 100:.2f} %")
-    tpg = df.tp_grid_lines.sum()
-    Pg, Rg = tpg / det, tpg / tru
-    print(f"  after moving each annotation grid line onto its dots: precision {Pg * 100:.2f} %, "
-          f"recall {Rg * 100:.2f} %, F1 {2 * Pg * Rg / (Pg + Rg) * 100:.2f} %")
-    nm, mf, ff = df.near_misses.sum(), df.missed_far.sum(), df.false_far.sum()
-    print(f"  left over by the raw match: {nm} near misses (a detection and an annotation 0.6-{NEAR_MM} mm apart, "
-          f"{nm / tru * 100:.2f} % of the annotations), {mf} annotations with no detection within {NEAR_MM} mm "
-          f"({mf / tru * 100:.2f} %), {ff} detections with no annotation within {NEAR_MM} mm ({ff / det * 100:.2f} %)")
-    for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
-        if f"{kind}_mm" in df:
-            d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
-            print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, "
-                  f"grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
-                  f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
-    both = df.detected + df.truth
-    worst = df.assign(f1=np.where(both > 0, 2 * df.tp / both.clip(lower=1), 1.0)).sort_values("f1").head(5)
-    print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines", "precision",
-                                    "recall", "other_side_as_this"]].to_string(index=False))
+    df = df_all = pd.DataFrame(evaluate(folder, a.side, a.pages, a.light, min_strength=a.min_strength, crops=crops,
+                                        detector=a.detector, batch=a.batch, jobs=a.jobs,
+                                        shared_light=not a.no_shared_light))
+    for s_side in (("recto", "verso") if a.side == "both" else (a.side,)):
+        if a.side == "both":
+            df = df_all[df_all.side == s_side]
+        tp, det, tru = df.tp.sum(), df.detected.sum(), df.truth.sum()
+        P, R = tp / det, tp / tru
+        print(f"\n{s_side}: {len(df)} pages, {tru} annotated dots, {det} detected: precision {P * 100:.2f} %, "
+              f"recall {R * 100:.2f} %, F1 {2 * P * R / (P + R) * 100:.2f} %; other side reported as {s_side}: "
+              f"{df.other_side_as_this.sum()}; {df.seconds.median():.2f} s per page (median), "
+              f"{df.seconds.max():.2f} s max")
+        if "borrowed" in df:
+            weak = df[df.light_sign.isin(["weak", "borrowed", "confirmed"])].page.tolist()
+            print(f"  pages whose light's sign was a guess: {', '.join(sorted(set(weak))) or 'none'}; borrowed the "
+                  f"batch's light: {', '.join(df[df.borrowed].page) or 'none'}; confirmed by it: "
+                  f"{', '.join(df[df.light_sign == 'confirmed'].page) or 'none'}")
+        if "glass_call" in df and (df.glass_call.fillna("") != "").any():  # one-kind pages: the scan's colour's call
+            g = df[df.glass_call.fillna("") != ""]
+            print("  the scan's colour on the one-kind pages: " + "; ".join(
+                f"{r.page} {r.glass_call}" + (" (turned the guess round)" if r.glass_turned is True else "")
+                + f", br_even_c {r.glass_br_even_c:+.3f}, br_disk {r.glass_br_disk:+.3f}"
+                if r.glass_br_even_c is not None and np.isfinite(r.glass_br_even_c) else f"{r.page} {r.glass_call}"
+                for r in g.itertuples()))
+        tpr = df.tp_registered.sum()
+        Pr, Rr = tpr / det, tpr / tru
+        print(f"  after registering each page's annotations onto its detections: precision {Pr * 100:.2f} %, "
+              f"recall {Rr * 100:.2f} %, F1 {2 * Pr * Rr / (Pr + Rr) * 100:.2f} %")
+        tpg = df.tp_grid_lines.sum()
+        Pg, Rg = tpg / det, tpg / tru
+        print(f"  after moving each annotation grid line onto its dots: precision {Pg * 100:.2f} %, "
+              f"recall {Rg * 100:.2f} %, F1 {2 * Pg * Rg / (Pg + Rg) * 100:.2f} %")
+        nm, mf, ff = df.near_misses.sum(), df.missed_far.sum(), df.false_far.sum()
+        print(f"  left over by the raw match: {nm} near misses (a detection and an annotation 0.6-{NEAR_MM} mm "
+              f"apart, {nm / tru * 100:.2f} % of the annotations), {mf} annotations with no detection within "
+              f"{NEAR_MM} mm ({mf / tru * 100:.2f} %), {ff} detections with no annotation within {NEAR_MM} mm "
+              f"({ff / det * 100:.2f} %)")
+        for kind in ("dot_horizontal", "dot_vertical", "cell", "line"):
+            if f"{kind}_mm" in df:
+                d = (df[f"{kind}_mm"] - df[f"{kind}_grid_mm"]).abs()
+                print(f"  {kind:15s} measured median {df[f'{kind}_mm'].median():.3f} mm, "
+                      f"grid {df[f'{kind}_grid_mm'].median():.3f} mm,"
+                      f" |difference| median {d.median():.3f} mm, max {d.max():.3f} mm")
+        both = df.detected + df.truth
+        worst = df.assign(f1=np.where(both > 0, 2 * df.tp / both.clip(lower=1), 1.0)).sort_values("f1").head(5)
+        print("worst pages:\n" + worst[["page", "truth", "detected", "tp", "tp_registered", "tp_grid_lines",
+                                        "precision", "recall", "other_side_as_this"]].to_string(index=False))
     if a.csv:
-        df.to_csv(a.csv, index=False)
+        df_all.to_csv(a.csv, index=False)
     if crops:
         write_crops(Path(a.crops), crops, a.side)
 

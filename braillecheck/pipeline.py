@@ -1011,11 +1011,11 @@ class Inspector:
         attribute `mark` (it writes what turned it); a failure's message starts with `why` and the light."""
         other = self.with_light(cue["light"])
         setattr(other, mark, cue)
-        worn = self.__dict__.get("_worn")
-        if worn is not None:  # the weak dots kept (worn's second pass): under the turned light bumps are pits
-            swap = {"recto": "verso", "verso": "recto"}
-            other._worn = dict(worn, dots=[dict(d, side=swap.get(d["side"], d["side"])) for d in worn["dots"]],
-                               sides={swap.get(k, k): v for k, v in worn["sides"].items()})
+        if self.__dict__.get("_worn") is not None:  # (worn's second pass turned: its weak dots were looked for
+            # under the wrong light, the verso's filtered by the shadows of the wrong side's dots cast the wrong way,
+            # their sites named on the wrong lattice: the turned sheet looks for its own, as with the light given)
+            other.__dict__.pop("_worn", None)
+            other.dot_settings = dataclasses.replace(other.dot_settings, weak_sites_px=None)
         try:
             return other.inspect(image, name, rectified)
         except InspectionFailed as exc:

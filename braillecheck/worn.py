@@ -189,27 +189,20 @@ def amplitude_sigma(contrast: np.ndarray, inside: np.ndarray, template: np.ndarr
 
 def in_bump_shadow(points_px: np.ndarray, bumps_px: np.ndarray, light_unit, shadow_mm: float | None,
                    radius_mm: float, px_per_mm: float) -> np.ndarray:
-    """Per point (N, 2 rectified pixels): whether a pit of base radius `radius_mm` centred there would touch a bump's
-    cast shadow: the bump's base (the same radius) swept away from the light (`light_unit`, towards it) out to
-    `shadow_mm` from its centre (:func:`braillecheck.dots.low_light.measure_shadow`'s; None: no shadow beyond the
-    base). The shadow's far end is a step from dark to the paper's light along the light, as a pit's shaded near wall
-    to its lit far wall is: a weak pit candidate there cannot be told from the shadow."""
-    from scipy.spatial import cKDTree
+    """Per point (N, 2 rectified pixels): whether a pit of base radius `radius_mm` centred there would straddle the end
+    of a bump's cast shadow: the bump's base (the same radius) swept away from the light (`light_unit`, towards it)
+    out to `shadow_mm` from its centre (:func:`braillecheck.dots.low_light.measure_shadow`'s; None: no shadow beyond
+    the base), the point beyond the end's centre along the light, within the base's radius of the shadow's axis, the
+    pit's base touching the end's (:func:`braillecheck.dots.low_light.in_swept_base`, ``end_only``; in pixels). The
+    shadow's far end is a step from dark to the paper's light along the light, as a pit's shaded near wall to its lit
+    far wall is: a weak pit candidate there cannot be told from the shadow. Beside the shadow or on the bump's lit side
+    a pit can (session 23's rule took the swept base in every direction: 4.9-5.5 % of a DSBI page's real pits, and
+    on math+4 a true one at 10 sigma, 1.32 mm beside a bump's axis, review 23)."""
+    from .dots.low_light import in_swept_base
 
-    P, B = (np.asarray(v, float).reshape(-1, 2) for v in (points_px, bumps_px))
-    out = np.zeros(len(P), bool)
-    u = -np.asarray(light_unit if light_unit is not None else (np.nan, np.nan), float)
-    if not len(P) or not len(B) or not np.isfinite(u).all() or np.hypot(*u) < 0.5:
-        return out
-    u = u / np.hypot(*u)
     a = radius_mm * px_per_mm
-    seg = max((shadow_mm or 0.0) * px_per_mm - a, 0.0)
-    for i, near in enumerate(cKDTree(B).query_ball_point(P, seg + 2 * a)):
-        if near:
-            v = P[i] - B[near]
-            t = np.clip(v @ u, 0.0, seg)
-            out[i] = bool((np.hypot(v[:, 0] - t * u[0], v[:, 1] - t * u[1]) < 2 * a).any())
-    return out
+    return in_swept_base(points_px, a, bumps_px, a, light_unit,
+                         None if shadow_mm is None else shadow_mm * px_per_mm, end_only=True)
 
 
 def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float, min_strength: float,
@@ -223,8 +216,9 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
     On an interpoint sheet a placed bump's cast shadow ends, away from the light, in a step from dark to the paper
     that the pits' template reads as a weak pit (`light_unit`: towards the light in the rectified frame; `shadow_mm`:
     the measured shadow's reach, :func:`in_bump_shadow`): the verso's weak candidates there are not read (counted,
-    ``in_bump_shadow``). capture_random seed 286 (curled, 28 deg): 4 such read as low pits 1.38-1.51 mm from a bump
-    opposite the light, 20 false violations."""
+    ``in_bump_shadow``; those on empty sites at :data:`MIN_SIGMA` or more listed, ``in_bump_shadow_sites``, and said,
+    ``in_bump_shadow_said``: a real pit there is not read either). capture_random seed 286 (curled, 28 deg): 4 such
+    read as low pits 1.38-1.51 mm from a bump opposite the light, 20 false violations."""
     weak = kept["weak"]
     factor = float(weak.get("factor", 1.0))
     templates = weak.get("templates")
@@ -245,33 +239,44 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
         cand_xy, cand_amp = weak["xy_px"][mine], weak["amplitude"][mine]
         info = {"empty_sites": int(len(sites)), "on_sites": 0}
         out["sides"][side] = info
+        shade = np.zeros(len(cand_xy), bool)
         if side == "verso" and "recto" in sides and len(cand_xy):  # pits: none where a bump's shadow ends
             bumps = dots[(dots["side"] == "recto") & (dots["line"] >= 0)][["x_rect_px", "y_rect_px"]].to_numpy(float)
             shade = in_bump_shadow(cand_xy, bumps, light_unit, shadow_mm, profile.dot_diameter_mm.nominal / 2,
                                    px_per_mm)
             if shade.any():
                 info["in_bump_shadow"] = int(shade.sum())
-                cand_xy, cand_amp = cand_xy[~shade], cand_amp[~shade]
         if not len(sites) or not len(cand_xy) or sign not in templates:
             continue
-        from scipy.spatial import cKDTree
-
-        d, j = cKDTree(cand_xy).query(sites[["x_rect_px", "y_rect_px"]].to_numpy(float))
-        near = d <= SITE_REACH_MM * px_per_mm
-        if not near.any():
+        s_sites, s_rows = _on_sites(sites, cand_xy, ~shade, SITE_REACH_MM * px_per_mm)
+        h_sites, h_rows = _on_sites(sites, cand_xy, shade, SITE_REACH_MM * px_per_mm)
+        if not len(s_rows) and not len(h_rows):
             continue
         sigma, n_patches = amplitude_sigma(contrast, inside, templates[sign], to_small(every),
                                            templates[sign].shape[0] // 2 + radius_px)
-        info.update(on_sites=int(near.sum()), amplitude_sigma=round(sigma, 5) if np.isfinite(sigma) else None,
+        info.update(on_sites=int(len(s_rows)), amplitude_sigma=round(sigma, 5) if np.isfinite(sigma) else None,
                     paper_patches=n_patches)
         if not np.isfinite(sigma) or sigma <= 0:
             info["note"] = (f"the amplitude's noise not measured ({n_patches} patches of bare paper, {MIN_PATCHES} "
                             "needed)")
             continue
-        s = sites[near].assign(x_weak_px=cand_xy[j[near], 0], y_weak_px=cand_xy[j[near], 1],
-                               strength=cand_amp[j[near]])
-        s = s.assign(sigmas=s["strength"] / sigma)
-        s = s.sort_values("sigmas", ascending=False).drop_duplicates(["x_weak_px", "y_weak_px"])
+        if len(h_rows):  # said, not read: a pit there, or the shadow's end (neither read nor told from the other)
+            hid = _significance(h_sites, h_rows, cand_xy, cand_amp, sigma)
+            hid = hid[hid["sigmas"] >= MIN_SIGMA]
+            if len(hid):
+                info["in_bump_shadow_significant"] = int(len(hid))
+                info["in_bump_shadow_sites"] = [dict(line=int(r.line), cell=int(r.cell), dot=int(r.dot),
+                                                     sigmas=round(float(r.sigmas), 1))
+                                                for r in hid.head(50).itertuples()]
+                info["in_bump_shadow_said"] = (
+                    f"{len(hid)} weak pit candidate{'s' if len(hid) > 1 else ''} on the verso's empty sites, "
+                    f"{MIN_SIGMA:g}+ noise sigmas out, where a bump's cast shadow ends (a step from dark to the "
+                    "paper along the light, as a pit's walls are): not read as dots, a pit there cannot be told from "
+                    "the shadow; if the job has pits there, check with --expect, or light the sheet steeper (a "
+                    "shorter shadow)")
+        if not len(s_rows):
+            continue
+        s = _significance(s_sites, s_rows, cand_xy, cand_amp, sigma)
         info["on_sites"] = int(len(s))
         info["sigmas_max"] = round(float(s["sigmas"].max()), 2)
         good = s[s["sigmas"] >= MIN_SIGMA]
@@ -285,6 +290,26 @@ def look_again(dots: pd.DataFrame, kept: dict, sides, profile, px_per_mm: float,
     if read and sum(map(len, read)) >= MIN_DOTS:
         out["read"] = np.concatenate(read)
     return out
+
+
+def _on_sites(sites: pd.DataFrame, cand_xy: np.ndarray, keep: np.ndarray, reach_px: float):
+    """The `sites` with a candidate of `cand_xy[keep]` within `reach_px` (the nearest), and those candidates' rows."""
+    from scipy.spatial import cKDTree
+
+    if not keep.any() or not len(sites):
+        return sites.iloc[:0], np.zeros(0, int)
+    d, j = cKDTree(cand_xy[keep]).query(sites[["x_rect_px", "y_rect_px"]].to_numpy(float))
+    near = d <= reach_px
+    return sites[near], np.flatnonzero(keep)[j[near]]
+
+
+def _significance(on: pd.DataFrame, rows: np.ndarray, cand_xy: np.ndarray, cand_amp: np.ndarray,
+                  sigma: float) -> pd.DataFrame:
+    """The sites `on` with their candidates (`rows`): x_weak_px, y_weak_px, strength and sigmas (strength over the
+    amplitude's noise), the strongest first, each candidate once."""
+    t = on.assign(x_weak_px=cand_xy[rows, 0], y_weak_px=cand_xy[rows, 1], strength=cand_amp[rows])
+    t = t.assign(sigmas=t["strength"] / sigma)
+    return t.sort_values("sigmas", ascending=False).drop_duplicates(["x_weak_px", "y_weak_px"])
 
 
 def recovered(dots: pd.DataFrame, worn: dict, px_per_mm: float) -> pd.DataFrame:

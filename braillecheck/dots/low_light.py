@@ -15,7 +15,8 @@ dot within the longest shadow, the image's profile away from the light (the pape
 shadow's its darkest at the base); the shadow ends where the profile climbs half-way back to the paper. The
 median over the dots is the sheet's L; the elevation is L(e) solved with the standard's nominal dot (its
 diameter, and its nominal height, or :data:`DEFAULT_HEIGHT_MM`). :func:`shadowed_dots` lists the dots whose base
-lies in a bump's shadow (the bump's base swept away from the light to L), and :func:`uncertain_diameters` gives
+lies in a bump's shadow (the bump's base swept away from the light to L, :func:`in_swept_base`, which
+:func:`braillecheck.worn.in_bump_shadow` uses for the pits at a shadow's end), and :func:`uncertain_diameters` gives
 their diameters status ``uncertain`` (not violations) where the light is too low; where the shadow passes the dot
 after the next (L > 2 pitches - a: about 7 deg), every diameter (on capture tuning scenes at 5 deg the dots in no
 shadow read +0.07 mm on an 11 px/mm camera view and +0.22 mm on a 200 dpi interpoint scan).
@@ -138,29 +139,60 @@ def measure_shadow(rect: np.ndarray, usable: np.ndarray, centres_px: np.ndarray,
             "height_assumed_mm": height_mm}
 
 
+def in_swept_base(points: np.ndarray, point_radii, bumps: np.ndarray, bump_radii, light_unit, shadow,
+                  end_only: bool = False, bump_ids: np.ndarray | None = None) -> np.ndarray:
+    """Per point (N, 2): whether a disc of `point_radii` centred there touches a bump's cast shadow: the bump's base
+    (`bump_radii`) swept away from the light (`light_unit`: towards it) out to `shadow` from the bump's centre. One
+    unit for every argument (mm or pixels: no conversion, so a point on a boundary stays on the side it is given on).
+
+    `end_only`: only where the shadow ends, its far edge a step from dark to the paper across the light: the point
+    beyond the end's centre (the base's last place on the sweep) along the light, within the bump's base radius of
+    the sweep's axis across it, and the disc touching the end's base (a pit's shaded near wall and lit far wall is
+    that step: :func:`braillecheck.worn.in_bump_shadow`). Off the end, beside the shadow or on the bump's lit side,
+    a disc touches the shadow only at its side, along the light, which no odd (along-the-light) template reads.
+    `bump_ids`: each bump's index among the points (a point is in no shadow of its own). False everywhere where the
+    light is unknown."""
+    from scipy.spatial import cKDTree
+
+    P, B = (np.asarray(v, float).reshape(-1, 2) for v in (points, bumps))
+    out = np.zeros(len(P), bool)
+    u = -np.asarray(light_unit if light_unit is not None else (np.nan, np.nan), float)
+    if not len(P) or not len(B) or not np.isfinite(u).all() or np.hypot(*u) < 0.5:
+        return out
+    u = u / np.hypot(*u)
+    rp = np.broadcast_to(np.asarray(point_radii, float), (len(P),))
+    rb = np.broadcast_to(np.asarray(bump_radii, float), (len(B),))
+    seg = np.maximum(float(shadow or 0.0) - rb, 0.0)
+    near = cKDTree(B).query_ball_point(P, float(seg.max() + rb.max() + rp.max()))
+    counts = np.fromiter((len(n) for n in near), int, len(near))
+    if not counts.sum():
+        return out
+    pi = np.repeat(np.arange(len(P)), counts)  # every (point, bump) pair within reach
+    bi = np.fromiter((j for n in near for j in n), int, int(counts.sum()))
+    if bump_ids is not None:
+        keep = np.asarray(bump_ids)[bi] != pi
+        pi, bi = pi[keep], bi[keep]
+    v = P[pi] - B[bi]
+    along = v @ u
+    if end_only:  # from the end's centre: beyond it, within the base's radius of the axis, the discs touching
+        t = along - seg[bi]
+        across = np.abs(v[:, 0] * u[1] - v[:, 1] * u[0])
+        hit = (t >= 0) & (across < rb[bi]) & (np.hypot(t, across) < rb[bi] + rp[pi])
+    else:
+        t = np.clip(along, 0.0, seg[bi])
+        hit = np.hypot(v[:, 0] - t * u[0], v[:, 1] - t * u[1]) < rb[bi] + rp[pi]
+    out[np.unique(pi[hit])] = True
+    return out
+
+
 def shadowed_dots(centres_mm: np.ndarray, radii_mm: np.ndarray, bumps: np.ndarray, light_unit,
                   shadow_mm: float) -> np.ndarray:
     """Per dot: whether its base lies in another bump's shadow (that bump's base swept away from the light out to
-    shadow_mm from its centre). Centres and the light in one frame (mm)."""
-    from scipy.spatial import cKDTree
-
-    u = -np.asarray(light_unit, float)
-    u = u / np.hypot(*u)
-    out = np.zeros(len(centres_mm), bool)
-    if not len(centres_mm):
-        return out
-    tree = cKDTree(centres_mm)
-    r_max = float(np.max(radii_mm))
-    for i in np.flatnonzero(bumps):
-        seg = max(shadow_mm - radii_mm[i], 0.0)
-        for j in tree.query_ball_point(centres_mm[i] + u * seg / 2, seg / 2 + radii_mm[i] + r_max):
-            if j == i:
-                continue
-            v = centres_mm[j] - centres_mm[i]
-            t = float(np.clip(v @ u, 0.0, seg))
-            if np.hypot(*(v - t * u)) < radii_mm[i] + radii_mm[j]:
-                out[j] = True
-    return out
+    shadow_mm from its centre, :func:`in_swept_base`). Centres and the light in one frame (mm)."""
+    centres = np.asarray(centres_mm, float).reshape(-1, 2)
+    radii = np.broadcast_to(np.asarray(radii_mm, float), (len(centres),))
+    ids = np.flatnonzero(np.asarray(bumps, bool))
+    return in_swept_base(centres, radii, centres[ids], radii[ids], light_unit, shadow_mm, bump_ids=ids)
 
 
 def warning(low: dict) -> str:
