@@ -698,6 +698,11 @@ class Inspector:
         incomplete = unread_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
                                   weak_unread, even_light=self._scan,
                                   detections_px=found[["x_rect_px", "y_rect_px"]].to_numpy(float))
+        if incomplete and dropped is not None and weak_unread is dropped:  # (the option's cause, not the light's)
+            incomplete["min_strength"] = self.dot_settings.min_strength
+            if not any(s_["at_white"] or s_["at_black"] or s_.get("shadow_unread") for s_ in
+                       incomplete["sides"].values()):
+                incomplete["causes"] = ["min_strength" if c == "light" else c for c in incomplete["causes"]]
         if incomplete:
             info.setdefault("warnings", []).append(unread_message(incomplete, self.side == "both"))
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
@@ -1100,6 +1105,10 @@ class Inspector:
 
         worn = look_again(dots, kept, list(fits), self.profile, px_per_mm, self.dot_settings.min_strength,
                           info.get("light_vector"), (low or {}).get("shadow_mm"))
+        # only the candidates the default min_strength reads as dots: a printed sheet's ink strokes stand out of the
+        # noise on empty sites too, weaker (review 24: a printed sheet at min_strength 0.5, all 149 dots read, had
+        # 17 significant candidates and was said incomplete)
+        worn["dots"] = [d for d in worn["dots"] if d["strength"] >= DotOptions.min_strength]
         n, placed = len(worn["dots"]), int((dots["line"] >= 0).sum())
         info["weak_sites"]["significant"] = n
         if n < max(MIN_WEAK_WARNED, DROPPED_SHARE * placed):

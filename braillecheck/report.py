@@ -112,7 +112,11 @@ def _verdict(summary: dict) -> str:
     if summary.get("verdict") != "incomplete":
         return "PASS" if summary["pass"] else "FAIL"
     causes = (summary.get("incomplete") or {}).get("causes") or []
-    return "INCOMPLETE" + (" (braille cut at the image's edge)" if "edge" in causes else "")
+    named = [w for c, w in (("edge", "braille cut at the image's edge"),
+                            ("min_strength", "dots --min-strength dropped")) if c in causes]
+    if named and "light" in causes:  # (with another cause named, the light's too: review 24)
+        named.append("sites the light hid")
+    return "INCOMPLETE" + (f" ({'; '.join(named)})" if named else "")
 
 
 def _record_of(folder: Path) -> dict:

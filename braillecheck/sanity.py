@@ -75,11 +75,16 @@ def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
     near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
     if abs(near / (px_per_mm * 25.4) - 1) * 100 <= COMMON_DPI_PCT:  # (the resolution given: not the scale's error)
         return ""
+    # (a condition, not an order: a sheet embossed 20 % large and scanned at the 200 dpi given points to 240 dpi, and
+    # --dpi 240 would pass it; review 24)
+    given = f"{px_per_mm * 25.4:.0f} dpi ({px_per_mm:.2f} px/mm)"
+    size = (f"; if it was scanned at the {px_per_mm * 25.4:.0f} dpi given, the braille itself is {abs(mid):.0f} % "
+            f"{'larger' if mid > 0 else 'smaller'} than the standard's")
     if abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT:
         return (f" The pitches point to {near} dpi ({near / 25.4:.2f} px/mm; {dpi:.0f} dpi as read) against the "
-                f"{px_per_mm * 25.4:.0f} dpi ({px_per_mm:.2f} px/mm) given: try --dpi {near}.")
-    return (f" The pitches point to about {dpi:.0f} dpi ({ppm:.2f} px/mm) against the {px_per_mm * 25.4:.0f} dpi "
-            f"({px_per_mm:.2f} px/mm) given: try --px-per-mm {ppm:.2f}.")
+                f"{given} given: if the scan was made at {near} dpi, give --dpi {near}{size}.")
+    return (f" The pitches point to about {dpi:.0f} dpi ({ppm:.2f} px/mm) against the {given} given: if that is the "
+            f"scan's resolution, give --px-per-mm {ppm:.2f}{size}.")
 
 
 def _MORE(threshold_pct: float, off: list) -> str:

@@ -386,12 +386,20 @@ def message(inc: dict, both: bool = False) -> str:
         if not white:
             todo.append("move the lamp so its reflection leaves the sheet, or light it through a diffuser, or lower "
                         "the exposure")
-    if weak:
+    ms = inc.get("min_strength")
+    if weak and ms is not None:  # (candidates a raised min_strength dropped: the option's cause, not the light's)
+        from .options import DotOptions
+
+        why.append(f"{weak} with a candidate that min_strength={ms:g} dropped, as strong as the default reads as a dot")
+        todo.append(f"inspect it again with a lower --min-strength (the default is {DotOptions.min_strength:g})")
+    elif weak:
         why.append(f"{weak} with a weak candidate that could not be read as a dot")
         todo.append("look at them, or check the sheet with --expect and the job")
     n = inc["unread_sites"]
+    again = "" if inc.get("causes") == ["min_strength"] else ", and photograph it again"
     return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} in {inc['share_pct']:.1f} % of the braille not "
             "inspected "
             f"({'; '.join(parts)}): {'; '.join(why)}; a dot there, or a defect, cannot be seen, so the sheet is not "
-            f"passed (verdict 'incomplete'; its violations, if any, stand): {'; '.join(todo)}, and photograph it "
-            "again (see summary.json incomplete)")
+            f"passed (verdict 'incomplete'; its violations, if any, stand): {'; '.join(todo)}{again} (see "
+            "summary.json incomplete)")
+

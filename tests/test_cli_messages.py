@@ -64,10 +64,31 @@ def test_dots_a_raised_min_strength_drops_make_the_sheet_incomplete_not_pass():
     res = insp.inspect(scene.image, name="s")
     assert len(res.dots) < 0.8 * len(scene.truth["dots"])  # (the dots dropped: what the guard is for)
     assert res.summary["verdict"] == "incomplete" and not res.passed, res.summary["verdict"]
-    said = [w for w in res.summary["warnings"] if "min_strength=0.99" in w]
+    said = [w for w in res.summary["warnings"] if "min_strength=0.99" in w and "of the lattice's empty sites" in w]
     assert len(said) == 1 and "not passed" in said[0], res.summary["warnings"]
     n = int(said[0].split(" of the lattice")[0])
     assert n >= 0.8 * (len(scene.truth["dots"]) - len(res.dots)), (n, len(res.dots))
+    # the cause is the option's, and so is the advice (review 24: it was the light's, "photograph it again")
+    assert res.summary["incomplete"]["causes"] == ["min_strength"], res.summary["incomplete"]["causes"]
+    inc = [w for w in res.summary["warnings"] if w.startswith("incomplete:")]
+    assert len(inc) == 1 and "lower --min-strength" in inc[0] and "photograph it again" not in inc[0], inc
+
+
+def test_a_printed_sheet_read_whole_at_a_raised_min_strength_is_not_incomplete():
+    """Review 24: a printed sheet at min_strength 0.5 (the value a user tries when 0.4 reads 7 ink strokes as dots)
+    read all its 149 dots, yet its ink strokes on empty sites, 6+ sigma out, were counted as dots min_strength
+    dropped and the sheet was said incomplete. Only candidates the default would read as dots count."""
+    from braillecheck import scenes as SC
+    from braillecheck import synth as S
+    from braillecheck.options import DotOptions
+
+    text = "\n".join(line[:8] for line in S.DEFAULT_TEXT.splitlines())
+    scene = SC.render_condition(SC.NOMINAL.replace(name="n", noise=0.0, print_contrast=0.3, text=text), seed=2)
+    res = SC.inspector_for(scene, dot_options=DotOptions(min_strength=0.5)).inspect(scene.image, name="p")
+    ev = SC.evaluate(scene, res)
+    assert ev["tp"] == ev["n_true"] and ev["stray"] == 0, ev  # (every dot read: nothing dropped)
+    assert res.summary.get("incomplete") is None, res.summary.get("incomplete")
+    assert not [w for w in res.summary["warnings"] if "min_strength=0.5" in w], res.summary["warnings"]
 
 
 @pytest.mark.parametrize("level", ["0.5451", "0.9"])
@@ -164,7 +185,7 @@ def test_a_wrong_dpi_is_told_the_resolution_the_pitches_point_to(capsys, scan200
     code, _, err = run(capsys, "inspect", scan200, "--dpi", told, "--out", tmp_path / "o")
     said = [x for x in err.splitlines() if "scale check" in x]
     assert len(said) == 1 and "The pitches point to 200 dpi (7.87 px/mm" in said[0], err
-    assert f"against the {told} dpi" in said[0] and "try --dpi 200." in said[0], said
+    assert f"against the {told} dpi" in said[0] and "give --dpi 200;" in said[0], said
 
 
 def test_the_scale_check_names_no_resolution_where_the_pitches_disagree():
@@ -184,6 +205,10 @@ def test_the_scale_check_names_no_resolution_where_the_pitches_disagree():
     sc = scale_check(pd.DataFrame(rows, columns=["kind", "value_mm"]), load_profile("marburg-medium"),
                      mode="scanner", px_per_mm=150 / 25.4)
     assert "point to 200 dpi (7.87 px/mm" in sc["warning"], sc["warning"]
+    # a condition, not an order (review 24: a sheet embossed 20 % large, scanned at the 200 dpi given, was told
+    # "try --dpi 240", which passes it): the other reading is said too
+    assert "if the scan was made at 200 dpi, give --dpi 200" in sc["warning"], sc["warning"]
+    assert "if it was scanned at the 150 dpi given, the braille itself is 33 % larger" in sc["warning"], sc["warning"]
 
 
 def test_a_failed_rerun_keeps_the_earlier_result_as_it_was(capsys, scan200, tmp_path):
