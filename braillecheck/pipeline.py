@@ -694,11 +694,13 @@ class Inspector:
         # the lattice's sites where no dot can be seen (a clipped glare, paper at black) or a weak candidate was not
         # read: the sheet is inspected in part only (verdict 'incomplete', said)
         weak_unread = (worn["dots"] if worn is not None and (low_found is None or not len(low_found))
-                       and len(worn["dots"]) >= MIN_WEAK_WARNED else dropped)
+                       and self._weak_said(worn) else dropped)
         incomplete = unread_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
                                   weak_unread, even_light=self._scan,
                                   detections_px=found[["x_rect_px", "y_rect_px"]].to_numpy(float))
-        if incomplete and dropped is not None and weak_unread is dropped:  # (the option's cause, not the light's)
+        raised = self.dot_settings.min_strength > DotOptions.min_strength
+        if incomplete and weak_unread is not None and raised and any(
+                d["strength"] >= DotOptions.min_strength for d in weak_unread):  # (the option's cause, not the light's)
             incomplete["min_strength"] = self.dot_settings.min_strength
             if not any(s_["at_white"] or s_["at_black"] or s_.get("shadow_unread") for s_ in
                        incomplete["sides"].values()):
@@ -817,6 +819,12 @@ class Inspector:
             if self.side == "both":
                 rows.insert(0, "side", side)
             measurements = pd.concat([measurements, rows], ignore_index=True) if len(rows) else measurements
+        if content and (content.get("outside_view") or {}).get("dots"):  # the job's dots not inspected: incomplete,
+            # as the same sheet's cut is without --expect (new user 24: a scan cut through its text, INCOMPLETE exit 1,
+            # PASSed with exit 0 given --expect, 151 of the job's dots not inspected)
+            from .unread import with_outside_view
+
+            incomplete = with_outside_view(incomplete, content["outside_view"])
         measurements["status"] = measurements["status"].fillna("violation")
         from .dots.clipped import withhold_large
 
@@ -1122,6 +1130,16 @@ class Inspector:
             "dot, so near 1 half of a sound sheet's dots are dropped)")
         return worn["dots"]
 
+    def _weak_said(self, worn: dict) -> bool:
+        """Whether the weak candidates on empty sites that the second pass did not read are warned of (and make the
+        sheet incomplete): from MIN_WEAK_WARNED of them, or from one as strong as the default min_strength reads as
+        a dot where min_strength was raised above it (new user 24: at min_strength 0.9 a real 0.9 mm dot, strength
+        0.73 at 50 sigma, was dropped and the sheet PASSed, said in summary.json only)."""
+        if len(worn["dots"]) >= MIN_WEAK_WARNED:
+            return True
+        return (self.dot_settings.min_strength > DotOptions.min_strength
+                and any(d["strength"] >= DotOptions.min_strength for d in worn["dots"]))
+
     def _worn_said(self, dots: pd.DataFrame, worn: dict, info: dict, px_per_mm: float) -> pd.DataFrame:
         """``detection.weak_sites`` and the warning for the weak dots on empty sites: those the second pass read
         (returned: dot_id, side, line, cell, dot, strength), or those it could not."""
@@ -1138,7 +1156,10 @@ class Inspector:
             said = unread_warning(worn)
             # (fewer than MIN_DOTS: in summary.json only; a warning there fired on 3 of 8 clean DSBI pages, two of
             # its three candidates no dot by the annotations; review 20)
-            if said and len(worn["dots"]) >= MIN_WEAK_WARNED:
+            if said and self._weak_said(worn):
+                if len(worn["dots"]) < MIN_WEAK_WARNED:  # (warned for the raised min_strength's sake)
+                    said += (f" (min_strength={self.dot_settings.min_strength:g} given: the default "
+                             f"{DotOptions.min_strength:g} reads {'them' if len(worn['dots']) > 1 else 'it'} as a dot)")
                 info.setdefault("warnings", []).append(said)
             elif said:
                 info["weak_sites"]["said"] = said
@@ -2178,7 +2199,8 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
     beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
     if not (inside or off):  # (also a summary without the split)
         return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "
-                f"missing; {whole} to check them")
+                f"missing, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand); {whole} "
+                "to check them")
     said = []
     if beyond:
         said.append(f"{beyond} lie beyond the image's edge ({whole})")
@@ -2190,7 +2212,8 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
         said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
                     "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "
                     "it on a plain background darker than the paper)")
-    return f"{head}: not checked, not reported missing: " + "; ".join(said)
+    return (f"{head}: not checked, not reported missing, so the sheet is not passed (verdict 'incomplete'; its "
+            "violations, if any, stand): " + "; ".join(said))
 
 
 def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | None:

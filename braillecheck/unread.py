@@ -403,3 +403,14 @@ def message(inc: dict, both: bool = False) -> str:
             f"passed (verdict 'incomplete'; its violations, if any, stand): {'; '.join(todo)}{again} (see "
             "summary.json incomplete)")
 
+
+def with_outside_view(inc: dict | None, outside_view: dict) -> dict:
+    """`inc` (or None) with the job's dots that were not inspected added (``content.outside_view`` of --expect: beyond
+    the image's edge, on paper the sheet finder left out, beyond the paper found): the sheet is incomplete for them
+    (``causes``: ``outside_view``), as for braille seen cut at the edge without --expect (:func:`with_edge`)."""
+    out = inc if inc else {"sides": {}, "unread_sites": 0, "causes": []}
+    if "outside_view" not in out["causes"]:
+        out["causes"] = out["causes"] + ["outside_view"]
+    out["outside_view"] = {k: outside_view[k] for k in ("dots", "cells", "lines", "beyond_image", "inside_paper",
+                                                        "beyond_paper") if k in outside_view}
+    return out

@@ -243,3 +243,25 @@ def test_counts_of_one_are_singular():
     assert "(1 dot, 1 violation, 1 finding, 1 lattice site could not be read" in line, line
     assert "(2 dots, 0 violations, 2 findings" in _fmt_line(dict(rec, dots=2, violations=0, findings=2))
     assert "incomplete" in InspectionResult.passed.__doc__
+
+
+def test_a_real_small_dot_a_raised_min_strength_drops_is_said_and_not_passed():
+    """New user 24: at --min-strength 0.9 (in the range) a real 0.9 mm dot (a defect: at the default a dot_diameter
+    violation) was dropped, fewer than 3 such candidates were said in summary.json only, and the sheet PASSed with
+    exit 0. One candidate as strong as the default reads as a dot is now warned of, the sheet incomplete, the cause
+    and the advice the option's."""
+    from braillecheck import scenes as SC
+    from braillecheck.options import DotOptions
+
+    cond = SC.NOMINAL.replace(name="small", defects=("undersized_dot:line=3,cell=0,dot=1,diameter_mm=0.8",),
+                              clean=False)
+    scene = SC.render_condition(cond, seed=101)
+    base = SC.inspector_for(scene).inspect(scene.image, name="s")
+    assert (base.violations["kind"] == "dot_diameter").any(), base.violations  # (the default reads it: a defect)
+    res = SC.inspector_for(scene, dot_options=DotOptions(min_strength=0.9)).inspect(scene.image, name="s")
+    if len(res.dots) == len(base.dots):  # (read at 0.9 all the same: nothing dropped, nothing to say)
+        pytest.skip("the undersized dot stands above min_strength 0.9 in this render")
+    assert res.summary["verdict"] != "pass" and not res.passed, res.summary["verdict"]
+    said = [w for w in res.summary["warnings"] if "min_strength=0.9 given" in w]
+    assert len(said) == 1, res.summary["warnings"]
+    assert res.summary["incomplete"]["causes"] == ["min_strength"], res.summary["incomplete"]

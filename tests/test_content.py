@@ -260,3 +260,31 @@ def test_the_job_beyond_a_scans_edge_says_scan_the_whole_page_not_photograph():
     assert "photograph the whole sheet" in outside_view_warning(out)
     split = dict(out, beyond_image=2, inside_paper=2)
     assert "beyond the image's edge (scan the whole page" in outside_view_warning(split, scan=True)
+
+
+def test_the_job_s_dots_not_inspected_make_the_sheet_incomplete_not_pass(job, tmp_path):
+    """New user 24: a scan cut through its text was INCOMPLETE (exit 1) without --expect, and PASSed (exit 0) with it,
+    42 % of the job's dots "not inspected: not checked". With --expect the job's dots not inspected make the sheet
+    incomplete too (cause 'outside_view'), and the report and batch line say so."""
+    import cv2
+    import numpy as np
+
+    from braillecheck.report import _verdict
+
+    img, truth = render(job, "cutclean")
+    page = cv2.imread(str(img))
+    cut_px = int(np.percentile(truth["x_px"], 30))
+    cv2.imwrite(str(tmp_path / "cut.png"), page[:, cut_px:])
+    res = Inspector(dpi=200, expect=job / "job.brf").inspect(tmp_path / "cut.png")
+    c = res.summary["content"]
+    assert c["match"] and c["outside_view"]["dots"] >= (truth["x_px"] < cut_px).sum(), c
+    assert not len(res.violations), res.violations
+    assert res.summary["verdict"] == "incomplete" and not res.passed, res.summary["verdict"]
+    inc = res.summary["incomplete"]
+    assert "outside_view" in inc["causes"] and inc["outside_view"]["dots"] == c["outside_view"]["dots"], inc
+    assert _verdict(res.summary) == "INCOMPLETE (the job's dots not inspected)"
+    said = [w for w in res.summary["warnings"] if "were not inspected" in w]
+    assert len(said) == 1 and "so the sheet is not passed" in said[0], said
+    # the whole page with --expect still passes
+    whole = Inspector(dpi=200, expect=job / "job.brf").inspect(img)
+    assert whole.summary["verdict"] == "pass" and "incomplete" not in whole.summary, whole.summary.get("incomplete")
