@@ -190,7 +190,6 @@ def trial(root: Path, seed: int, preset: str, n_views: int, ss: int):
 
 def hotspot(seeds) -> None:
     """Section 4: diameters of the clipped and the other dots of the matrix's hotspot condition."""
-    from scipy.spatial import cKDTree
 
     from braillecheck import scenes as SC
     from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
@@ -199,13 +198,7 @@ def hotspot(seeds) -> None:
     for seed in seeds:
         scene = SC.render_condition(SC.condition_by_name("hotspot"), seed=seed)
         res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
-        t = pd.DataFrame(scene.truth["dots"])
-        d = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
-        pairs = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())
-        rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[d["dot_id"]].to_numpy())
-        _, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
-        share = res.all_dots["clipped_share"].to_numpy()[k]
+        d, t, pairs, share = SC.matched_with_clipping(scene, res)
         m = res.measurements
         U = m[m["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]
         for i, j in pairs:

@@ -5,7 +5,6 @@ import time
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
 
 from braillecheck import scenes as SC
 from braillecheck.dots.clipped import CLIPPED_SHARE_MIN
@@ -22,13 +21,7 @@ for amp in amps:
         except Exception as exc:
             print(f"amp {amp} seed {seed}: refused: {str(exc)[:120]}", flush=True)
             continue
-        t = pd.DataFrame(scene.truth["dots"])
-        d = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
-        pairs = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())
-        rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[d["dot_id"]].to_numpy())
-        _, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
-        share = res.all_dots["clipped_share"].to_numpy()[k]
+        d, t, pairs, share = SC.matched_with_clipping(scene, res)
         m = res.measurements
         dm = m[m["kind"] == "dot_diameter"].set_index("id_a")
         nan = 0

@@ -874,6 +874,23 @@ def _cells_read(ds, ts, matches) -> tuple[int, int]:
     return ok, int(whole.sum())
 
 
+def matched_with_clipping(scene: Scene, result):
+    """The placed dots of `result` (an InspectionResult of `scene`) matched to the scene's true dots: ``(dots, truth,
+    pairs, clipped_share)``: the placed dots (index 0..n-1), the truth as a DataFrame, the (dot row, truth row) pairs
+    (:func:`_match`) and each placed dot's ``clipped_share`` (its edge rays blinded at white, from ``all_dots``, the
+    detection nearest its rectified centre). The diameter studies of a hot spot (tests, benchmarks) share it."""
+    import pandas as pd
+    from scipy.spatial import cKDTree
+
+    t = pd.DataFrame(scene.truth["dots"])
+    d = result.dots[result.dots["line"] >= 0].reset_index(drop=True)
+    pairs = _match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                   MATCH_MM * t["scale_px_per_mm"].to_numpy())
+    rect = result.rectifier.plane_to_rect_px(result.dot_plane.loc[d["dot_id"]].to_numpy())
+    _, k = cKDTree(result.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
+    return d, t, pairs, result.all_dots["clipped_share"].to_numpy()[k]
+
+
 def evaluate(scene: Scene, result) -> dict:
     """Score an InspectionResult against the scene's truth.
 

@@ -69,7 +69,6 @@ def test_glare_on_a_photo_reads_no_false_small_diameters(glared_sample):
 def test_rendered_hot_spot_blind_dots_within_their_uncertainty():
     """The capture matrix's hot spot at 0.7 x the paper's white: the dots whose edge rays are nearly all blinded
     (the paper at white) read inwards; their uncertainty says so (main: 56 % of them within U over seeds 1-3)."""
-    from scipy.spatial import cKDTree
 
     from braillecheck import scenes as SC
 
@@ -77,13 +76,7 @@ def test_rendered_hot_spot_blind_dots_within_their_uncertainty():
 
     scene = SC.render_condition(SC.condition_by_name("hotspot").replace(hotspot=0.7), seed=1)
     res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
-    t = pd.DataFrame(scene.truth["dots"])
-    d = res.dots[res.dots["line"] >= 0].reset_index(drop=True)
-    pairs = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                      SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())
-    rect = res.rectifier.plane_to_rect_px(res.dot_plane.loc[d["dot_id"]].to_numpy())
-    _, k = cKDTree(res.all_dots[["x_rect_px", "y_rect_px"]].to_numpy()).query(rect)
-    share = res.all_dots["clipped_share"].to_numpy()[k]
+    d, t, pairs, share = SC.matched_with_clipping(scene, res)
     m = res.measurements
     U = m[m["kind"] == "dot_diameter"].set_index("id_a")["uncertainty_mm"]
     rows = [(d.loc[i, "diameter_mm"] - t.loc[j, "diameter_mm"], U[d.loc[i, "dot_id"]]) for i, j in pairs
