@@ -239,7 +239,9 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
     identity = rec.pop("identity", None)
     final = out / rec["id"]
     if not tmp:
-        if rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier is None:
+        if rec.get("state") != "error" or rec.get("write_failed") or not final.is_dir():
+            return
+        if earlier is None:
             # the sheet could not be inspected: an earlier run's result is kept as it was (new user 23: a failed
             # re-run, a wrong option, removed it), named as not this run's (batch.json lists the error, so the
             # report shows this run's failure, not the earlier result)
@@ -249,8 +251,7 @@ def _commit(rec: dict, out: Path, earlier: str | None = None) -> None:
                 rec["reason"] += (f" ({final} holds an earlier run's result "
                                   + (f"of another image ({other})" if other else "of this image")
                                   + f", kept as it was (not this run's): `braillecheck report {final}` shows it)")
-        elif rec.get("state") == "error" and not rec.get("write_failed") and final.is_dir() and earlier:
-            # (this run's own first reading, which the error record replaces)
+        elif earlier:  # (this run's own first reading, which the error record replaces)
             stale = out / f".{rec['id']}.old-{uuid.uuid4().hex[:8]}"
             with contextlib.suppress(OSError):
                 os.replace(final, stale)
@@ -334,10 +335,7 @@ def _edge_lines(summary: dict) -> str:
     cut = (summary.get("detection") or {}).get("edge_cut") or {}
     if not cut:
         return ""
-    from .pipeline import _ranges
-
-    def lines_(v):
-        return f"line{'s' if len(v) > 1 else ''} {_ranges(v)}"
+    from .pipeline import _lines_word as lines_
 
     lines = sorted({n for c in cut.values() for n in c["lines"]})
     if lines or any(c.get("before") or c.get("after") for c in cut.values()):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import glob
 import os
+import shlex
 import struct
 import sys
 import tempfile
@@ -112,7 +113,7 @@ def _skipped_note(skipped: list[Path]) -> str:
         more = f" and {len(names) - _SKIPPED_NAMED} more" if len(names) > _SKIPPED_NAMED else ""
         # (a command's FILE is the file's name where the group is one file)
         parts.append(f"{', '.join(names[:_SKIPPED_NAMED])}{more} "
-                     f"({reason.replace('FILE', _quoted(names[0])) if len(names) == 1 else reason})")
+                     f"({reason.replace('FILE', shlex.quote(names[0])) if len(names) == 1 else reason})")
     return f"{len(skipped)} file(s) skipped, not read: {'; '.join(parts)}"
 
 
@@ -324,7 +325,7 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
             raise BrailleCheckError(f"{p}: {kind}, not an image; {_EXPORT_ADVICE}")
         if p.suffix.lower() in _NOT_READ:  # (a HEIC or a raw file named directly: the folder walker's advice; new user
             # 23 was told "not a readable image" only)
-            raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', _quoted(p.name))}")
+            raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', shlex.quote(p.name))}")
         raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
     if _looks_truncated(data, p):
         raise BrailleCheckError(f"{p}: image file is truncated")
@@ -424,13 +425,6 @@ def gray_of_array(image) -> np.ndarray:
 #: what to do with a document given where an image is asked for
 _EXPORT_ADVICE = ("scan or export the page as a PNG or TIFF image (300 dpi or finer for a scan) and give that "
                   "(e.g. `pdftoppm -r 300 -png file.pdf page`)")
-
-
-def _quoted(name: str) -> str:
-    """`name` as a shell word (quoted where it holds anything but letters, digits and ._-)."""
-    import shlex
-
-    return shlex.quote(name)
 
 
 def _known_not_image(data: bytes) -> str:

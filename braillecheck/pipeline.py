@@ -294,6 +294,11 @@ def _ranges(numbers) -> str:
     return ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
 
 
+def _lines_word(numbers) -> str:
+    """[2] -> 'line 2', [1, 2, 3, 5] -> 'lines 1-3, 5'."""
+    return f"line{'s' if len(numbers) > 1 else ''} {_ranges(numbers)}"
+
+
 class Inspector:
     """Inspects sheets against a standard; holds what they share (camera, rectification maps, profile).
 
@@ -698,9 +703,8 @@ class Inspector:
         incomplete = unread_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
                                   weak_unread, even_light=self._scan,
                                   detections_px=found[["x_rect_px", "y_rect_px"]].to_numpy(float))
-        raised = self.dot_settings.min_strength > DotOptions.min_strength
-        if incomplete and weak_unread is not None and raised and any(
-                d["strength"] >= DotOptions.min_strength for d in weak_unread):  # (the option's cause, not the light's)
+        if incomplete and weak_unread is not None and self._dropped_by_option(weak_unread):  # (the option's cause,
+            # not the light's)
             incomplete["min_strength"] = self.dot_settings.min_strength
             if not any(s_["at_white"] or s_["at_black"] or s_.get("shadow_unread") for s_ in
                        incomplete["sides"].values()):
@@ -1135,10 +1139,13 @@ class Inspector:
         sheet incomplete): from MIN_WEAK_WARNED of them, or from one as strong as the default min_strength reads as
         a dot where min_strength was raised above it (new user 24: at min_strength 0.9 a real 0.9 mm dot, strength
         0.73 at 50 sigma, was dropped and the sheet PASSed, said in summary.json only)."""
-        if len(worn["dots"]) >= MIN_WEAK_WARNED:
-            return True
+        return len(worn["dots"]) >= MIN_WEAK_WARNED or self._dropped_by_option(worn["dots"])
+
+    def _dropped_by_option(self, weak: list) -> bool:
+        """Whether min_strength is raised above its default and one of the `weak` candidates (worn's dots) is as strong
+        as the default reads as a dot: the option dropped it."""
         return (self.dot_settings.min_strength > DotOptions.min_strength
-                and any(d["strength"] >= DotOptions.min_strength for d in worn["dots"]))
+                and any(d["strength"] >= DotOptions.min_strength for d in weak))
 
     def _worn_said(self, dots: pd.DataFrame, worn: dict, info: dict, px_per_mm: float) -> pd.DataFrame:
         """``detection.weak_sites`` and the warning for the weak dots on empty sites: those the second pass read
@@ -1396,11 +1403,11 @@ class Inspector:
         option = "--dpi" if param == "dpi" else "--px-per-mm"
 
         def at(px_per_mm):  # (a resolution near a scanner's usual one named as that, with the px/mm: new user 23)
-            from .sanity import COMMON_DPI, COMMON_DPI_PCT
+            from .sanity import nearest_common_dpi
 
             dpi = px_per_mm * 25.4
-            near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
-            if param == "dpi" and abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT:
+            near = nearest_common_dpi(dpi)
+            if param == "dpi" and near is not None:
                 return f"{option} {near} ({dpi:.0f} dpi as read, {px_per_mm:.2f} px/mm)"
             return (f"{option} {dpi:.0f} ({px_per_mm:.2f} px/mm)" if param == "dpi" else f"{option} {px_per_mm:.2f}")
 
@@ -1989,9 +1996,7 @@ def edge_cut_certain(cut: dict) -> bool:
 def edge_warning(cut: dict, side: str = "", scan: bool = True) -> str:
     """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`), without --expect; `scan`:
     a scan's words (the scanner's bed), else a camera photo's (its frame)."""
-    def lines_(v):
-        return f"line{'s' if len(v) > 1 else ''} {_ranges(v)}"
-
+    lines_ = _lines_word
     said = []
     certain = edge_cut_certain(cut)
     if cut["lines"]:

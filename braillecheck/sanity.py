@@ -60,6 +60,12 @@ COMMON_DPI = (75, 100, 150, 200, 240, 300, 400, 600, 720, 800, 1200, 1600, 2400)
 COMMON_DPI_PCT = 2.0
 
 
+def nearest_common_dpi(dpi: float) -> int | None:
+    """The scanner's usual resolution (:data:`COMMON_DPI`) within COMMON_DPI_PCT of `dpi`, or None."""
+    near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
+    return near if abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT else None
+
+
 def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
     """On a scan given a scale (`px_per_mm`) whose pitches are all off alike (the same sign, within a tenth of their
     median, or UNIFORM_SPREAD_PCT): the resolution they point to, to try (new user 23: --dpi 300 or 150 on a 200 dpi
@@ -75,12 +81,13 @@ def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
     near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
     if abs(near / (px_per_mm * 25.4) - 1) * 100 <= COMMON_DPI_PCT:  # (the resolution given: not the scale's error)
         return ""
+    common = nearest_common_dpi(dpi)
     # (a condition, not an order: a sheet embossed 20 % large and scanned at the 200 dpi given points to 240 dpi, and
     # --dpi 240 would pass it; review 24)
     given = f"{px_per_mm * 25.4:.0f} dpi ({px_per_mm:.2f} px/mm)"
     size = (f"; if it was scanned at the {px_per_mm * 25.4:.0f} dpi given, the braille itself is {abs(mid):.0f} % "
             f"{'larger' if mid > 0 else 'smaller'} than the standard's")
-    if abs(near / dpi - 1) * 100 <= COMMON_DPI_PCT:
+    if common is not None:
         return (f" The pitches point to {near} dpi ({near / 25.4:.2f} px/mm; {dpi:.0f} dpi as read) against the "
                 f"{given} given: if the scan was made at {near} dpi, give --dpi {near}{size}.")
     return (f" The pitches point to about {dpi:.0f} dpi ({ppm:.2f} px/mm) against the {given} given: if that is the "
@@ -181,9 +188,9 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
-        hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" else ""
+        hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" and not not_flat else ""
         if not_flat and mode == "scanner":  # (a photo read as a flat scan: the flat check's advice, not the dpi's)
-            what, hint = f"{_FLAT}.", ""
+            what = f"{_FLAT}."
         warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what}{hint} "
                    f"Or is the sheet made to another standard than {profile.name}?")
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,

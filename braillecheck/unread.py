@@ -338,28 +338,32 @@ def with_edge(inc: dict | None, edge_cut: dict | None) -> dict | None:
                           "edges": sorted(set(c.get("edges", [])) | set(m.get("edges", []))),
                           "region_mm": c.get("region_mm"), "margin_dots": int(m.get("dots", 0)),
                           "margin_lines": m.get("lines", [])}
-    if not edge:
-        return inc
+    return _with_cause(inc, "edge", edge) if edge else inc
+
+
+def _with_cause(inc: dict | None, cause: str, detail: dict) -> dict:
+    """`inc` (an incomplete record, or None: a new one without unread sites) with `cause` among its causes (once)
+    and its `detail` under that key."""
     out = inc if inc else {"sides": {}, "unread_sites": 0, "causes": []}
-    out["causes"] = out["causes"] + ["edge"]
-    out["edge"] = edge
+    if cause not in out["causes"]:
+        out["causes"] = out["causes"] + [cause]
+    out[cause] = detail
     return out
 
 
 def message(inc: dict, both: bool = False) -> str:
     """The one warning of an incomplete sheet: how many sites, where, why (measured) and what to try."""
+    from .pipeline import _lines_word
+
+    def span(a, b, unit=""):  # (review 23, 9: "cells 10-10", "x 54-54 mm")
+        return f"{a}{unit}" if a == b else f"{a}-{b}{unit}"
+
     parts = []
     for side, s in inc["sides"].items():
         lines = s["lines"]
-        from .pipeline import _ranges
-
         x0, y0, x1, y1 = s["region_mm"]
-
-        def span(a, b, unit=""):  # (review 23, 9: "cells 10-10", "x 54-54 mm")
-            return f"{a}{unit}" if a == b else f"{a}-{b}{unit}"
-
         c0, c1 = s["cells"]
-        parts.append(f"{(side + ' ') if both else ''}line{'s' if len(lines) > 1 else ''} {_ranges(lines)}, "
+        parts.append(f"{(side + ' ') if both else ''}{_lines_word(lines)}, "
                      f"cell{'s' if c0 != c1 else ''} {span(c0, c1)} (x {span(f'{x0:.0f}', f'{x1:.0f}', ' mm')}, "
                      f"y {span(f'{y0:.0f}', f'{y1:.0f}', ' mm')})")
     white = sum(s["at_white"] for s in inc["sides"].values())
@@ -408,9 +412,5 @@ def with_outside_view(inc: dict | None, outside_view: dict) -> dict:
     """`inc` (or None) with the job's dots that were not inspected added (``content.outside_view`` of --expect: beyond
     the image's edge, on paper the sheet finder left out, beyond the paper found): the sheet is incomplete for them
     (``causes``: ``outside_view``), as for braille seen cut at the edge without --expect (:func:`with_edge`)."""
-    out = inc if inc else {"sides": {}, "unread_sites": 0, "causes": []}
-    if "outside_view" not in out["causes"]:
-        out["causes"] = out["causes"] + ["outside_view"]
-    out["outside_view"] = {k: outside_view[k] for k in ("dots", "cells", "lines", "beyond_image", "inside_paper",
-                                                        "beyond_paper") if k in outside_view}
-    return out
+    return _with_cause(inc, "outside_view", {k: outside_view[k] for k in (
+        "dots", "cells", "lines", "beyond_image", "inside_paper", "beyond_paper") if k in outside_view})

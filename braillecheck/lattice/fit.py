@@ -226,14 +226,6 @@ def robust_fit(pts: np.ndarray, uv: np.ndarray, u: np.ndarray, line, cell, colum
         by the fit: it keeps its first estimate and is listed in `undetermined`.
     """
     rotation_rad, cell_mm, dot_h_mm, line_mm, dot_v_mm = first
-
-    def residuals(p):
-        ox, oy, t, cell_p, dot_h, line_p, dot_v = p
-        uu = cell * cell_p + column * dot_h
-        vv = line * line_p + slot * dot_v
-        ct, st = np.cos(t), np.sin(t)
-        return np.concatenate([ox + ct * uu - st * vv - pts[:, 0], oy + st * uu + ct * vv - pts[:, 1]])
-
     v0 = np.median(uv[:, 1] - line * line_mm - slot * dot_v_mm)
     u0 = np.median(u - cell * cell_mm - column * dot_h_mm)
     c, s = np.cos(rotation_rad), np.sin(rotation_rad)
@@ -241,13 +233,27 @@ def robust_fit(pts: np.ndarray, uv: np.ndarray, u: np.ndarray, line, cell, colum
     spans = [True, True, True, cell.max() > 0, (column > 0).any(), line.max() > 0, (slot > 0).any()]
     x = _soft_l1_newton(pts, line, cell, column, slot, p0, np.array(spans), 0.05)
     if x is None:  # (not settled: scipy's trust region from the start)
-        x = least_squares(residuals, p0, loss="soft_l1", f_scale=0.05,
-                          x_scale=[1, 1, 0.001, 0.01, 0.01, 0.01, 0.01]).x
+        x = least_squares(lambda p: _lattice_residuals(p, pts, line, cell, column, slot)[0], p0, loss="soft_l1",
+                          f_scale=0.05, x_scale=_X_SCALE).x
     ox, oy, t, cell_mm, dot_h_mm, line_mm, dot_v_mm = np.where(spans, x, p0)
     undetermined = [k for k, ok in zip(("cell_pitch_mm", "dot_pitch_h_mm", "line_pitch_mm", "dot_pitch_v_mm"),
                                        spans[3:], strict=True) if not ok]
     return LatticeFit(np.array([ox, oy]), float(np.degrees(t)), float(dot_h_mm), float(dot_v_mm), float(cell_mm),
                       float(line_mm), int(line.max()) + 1, int(cell.max()) + 1, undetermined=undetermined)
+
+
+#: the lattice parameters' scales (origin mm, rotation rad, four pitches mm) for the fit's steps and tolerance
+_X_SCALE = np.array([1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])
+
+
+def _lattice_residuals(x, pts: np.ndarray, line, cell, column, slot):
+    """The ideal lattice `x` (origin x, y, rotation, cell pitch, dot pitch across, line pitch, dot pitch down) at each
+    dot less the dot (`pts`, mm): (2N,) residuals, x then y, and the lattice axes' uu, vv, cos, sin (the Jacobian's)."""
+    ox, oy, t, cell_p, dot_h, line_p, dot_v = x
+    uu = cell * cell_p + column * dot_h
+    vv = line * line_p + slot * dot_v
+    ct, st = np.cos(t), np.sin(t)
+    return np.concatenate([ox + ct * uu - st * vv - pts[:, 0], oy + st * uu + ct * vv - pts[:, 1]]), uu, vv, ct, st
 
 
 def _soft_l1_newton(pts: np.ndarray, line, cell, column, slot, p0: np.ndarray, free: np.ndarray, f_scale_mm: float,
@@ -261,14 +267,10 @@ def _soft_l1_newton(pts: np.ndarray, line, cell, column, slot, p0: np.ndarray, f
     rad / 1000)."""
     cell, column, line, slot = (np.asarray(a, float) for a in (cell, column, line, slot))
     zeros, ones = np.zeros(len(pts)), np.ones(len(pts))
-    scale = np.array([1, 1, 0.001, 0.01, 0.01, 0.01, 0.01])[free]
+    scale = _X_SCALE[free]
 
     def residuals(x):
-        ox, oy, t, cell_p, dot_h, line_p, dot_v = x
-        uu = cell * cell_p + column * dot_h
-        vv = line * line_p + slot * dot_v
-        ct, st = np.cos(t), np.sin(t)
-        return np.concatenate([ox + ct * uu - st * vv - pts[:, 0], oy + st * uu + ct * vv - pts[:, 1]]), uu, vv, ct, st
+        return _lattice_residuals(x, pts, line, cell, column, slot)
 
     def cost(r):
         return float(np.sum(np.sqrt(1 + (r / f_scale_mm) ** 2)))
@@ -283,7 +285,6 @@ def _soft_l1_newton(pts: np.ndarray, line, cell, column, slot, p0: np.ndarray, f
         z1 = 1 + (r / f_scale_mm) ** 2
         w = 1 / np.sqrt(z1)  # soft-L1's rho'(z), z = (r / f)^2: the gradient's weights
         g = J.T @ (w * r)
-        step = None
         for h in (w / z1, w):  # the Newton step's curvature rho'(z) + 2 z rho''(z) = (1 + z)^-1.5, then rho'(z)
             G = (J * h[:, None]).T @ J
             d = np.sqrt(np.diag(G))
