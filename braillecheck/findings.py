@@ -182,11 +182,15 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     thr = 0.5 * (pos_t[2] if pos_t else 0.2)  # an offset worth a finding: half the position tolerance
     # ---- content check: per dot, or the whole sheet being another job
     content = summary.get("content") or {}
-    for r in viol[viol["kind"] == "wrong_job"].itertuples():
+    # (the kinds absent from the table are skipped: a filtered frame and its itertuples cost ~1 ms each)
+    def rows_of(kind):
+        return viol[v_kind == kind].itertuples() if (v_kind == kind).any() else ()
+
+    for r in rows_of("wrong_job"):
         add("wrong_job", f"wrong job: only {100 * content.get('agreement', 0):.0f} % of the dots agree with "
             f"{content.get('expect', 'the job')} page {content.get('page', 1)} (60 % needed): another job's sheet, "
             "or the wrong --expect / --page", claims=[r.Index], x_mm=np.nan, y_mm=np.nan)
-    for r in viol[viol["kind"] == "mirrored"].itertuples():
+    for r in rows_of("mirrored"):
         from .content import MIRRORED_ADVICE
 
         add("mirrored", f"mirrored: the sheet's cells read as the job's mirrored (compared un-mirrored, "
@@ -194,18 +198,19 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             x_mm=np.nan, y_mm=np.nan)
     twice = {e["line"]: e.get("duplicate_of") for e in content.get("extra_lines") or []}
     after = {e["expected_line"]: e.get("after_line") for e in content.get("missing_lines") or []}
-    for r in viol[viol["kind"] == "missing_line"].itertuples():  # (its line is the job's: the sheet has none)
+    for r in rows_of("missing_line"):  # (its line is the job's: the sheet has none)
         where = "" if after.get(r.line) is None else f", after the sheet's line {after[r.line] + 1}"
         add("line_missing", f"line missing: the job's line {r.line + 1} is not on the sheet{where}",
             claims=[r.Index], line=r.line + 1, x_mm=np.nan, y_mm=np.nan)
-    for r in viol[viol["kind"] == "extra_line"].itertuples():
+    for r in rows_of("extra_line"):
         j = twice.get(r.line)
         what = (f"the job's line {j + 1} embossed twice (the line beside it is the same)" if j is not None
                 else "not in the job")
         add("line_extra", f"line more: the sheet's line {r.line + 1} is {what}", claims=[r.Index], line=r.line + 1,
             x_mm=np.nan, y_mm=np.nan)
     ideal = _Ideal(lat, meas)
-    for r in viol[viol["kind"].isin(["missing_dot", "extra_dot"])].itertuples():
+    dot_content = np.isin(v_kind, ["missing_dot", "extra_dot"])
+    for r in (viol[dot_content].itertuples() if dot_content.any() else ()):
         where = f"line {r.line + 1}, cell {r.cell + 1}, dot {r.dot_a}"
         x, y = ideal(r.line, r.cell, r.dot_a)
         if r.kind == "missing_dot":
@@ -215,8 +220,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             add("dot_extra", f"extra dot: {where} (printed, not in the job)", ids=[r.id_a] if r.id_a >= 0 else [],
                 claims=[r.Index], line=r.line + 1, cell=r.cell + 1, dot=r.dot_a)
     # ---- weak dots read on empty sites (braillecheck.worn): one finding per dot number of 3 or more (a worn pin)
-    low = viol[viol["kind"] == "low_dot"]
-    for dot, g in low.groupby("dot_a"):
+    low = viol[v_kind == "low_dot"] if (v_kind == "low_dot").any() else viol.iloc[:0]
+    for dot, g in (low.groupby("dot_a") if len(low) else ()):
         rows = [g] if len(g) >= 3 else [g.loc[[i]] for i in g.index]
         for r in rows:
             lo, hi = float(r["value_mm"].min()), float(r["value_mm"].max())
@@ -235,7 +240,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     col, row = (a["dot"] - 1) // 3, (a["dot"] - 1) % 3
     a["rx"] = a["x_mm"] - (a["cell"] * ideal.cp + col * ideal.dph)
     a["ry"] = a["y_mm"] - (a["line"] * ideal.lp + row * ideal.dpv)
-    per_cell = a.groupby(["line", "cell"])["rx"].agg(["median", "max", "min"])
+    by_cell = a.groupby(["line", "cell"])["rx"]  # (three reductions: agg of a list built frames it concatenated)
+    per_cell = pd.DataFrame({"median": by_cell.median(), "max": by_cell.max(), "min": by_cell.min()})
     ref_x = float(per_cell["median"].median())
     ref_y = float(a.groupby("line")["ry"].median().median())
     a_line, a_cell, a_id = a["line"].to_numpy(), a["cell"].to_numpy(), a["dot_id"].to_numpy()
@@ -269,13 +275,15 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
     # ---- a pitch off everywhere: scale (first: on a sheet made to another spacing, or scanned at another dpi,
     # the pitches fail by the scale, and the dots a little off their sites do not each claim their share)
     v_value = viol["value_mm"].to_numpy(float)
+    m_kind, m_value = meas["kind"].to_numpy(), meas["value_mm"].to_numpy(float)
     for kind in ("cell", "line", "dot_horizontal", "dot_vertical"):
         t = _tol(meas, kind)
-        vals = meas.loc[meas["kind"] == kind, "value_mm"]
+        vals = m_value[m_kind == kind]
         if t is None or len(vals) < 3:
             continue
         nom, lo, hi = t
-        med = float(vals.median())
+        vals = vals[~np.isnan(vals)]  # (as pandas' median: NaN skipped, NaN for none)
+        med = float(np.median(vals)) if len(vals) else float("nan")
         if lo <= med <= hi:
             continue
         high = med > hi
@@ -288,8 +296,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
             nominal_mm=nom)
     # ---- dot sizes: per dot, or the whole sheet
     t = _tol(meas, "dot_diameter")
-    dv = viol[viol["kind"] == "dot_diameter"]
-    n_meas = int((meas["kind"] == "dot_diameter").sum())
+    dv = viol[v_kind == "dot_diameter"]
+    n_meas = int((m_kind == "dot_diameter").sum())
     pitch_kinds = np.isin(v_kind, ["dot_horizontal", "dot_vertical", "cell", "line"])
     v_position = v_kind == "position"
     if t is not None and len(dv) >= max(10, 0.25 * n_meas):
@@ -303,7 +311,7 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
                     claims=list(sub.index), size_mm=med - nom, value_mm=med, nominal_mm=nom)
     elif t is not None:
         nom, lo, hi = t
-        for r in dv.itertuples():
+        for r in (dv.itertuples() if len(dv) else ()):
             cause, word = ("small_dot", "small") if r.value_mm < lo else ("large_dot", "large")
             mine = ((v_a == r.id_a) | (v_b == r.id_a)) & pitch_kinds
             off_site = (v_position & (v_a == r.id_a)).any()
@@ -382,6 +390,8 @@ def _side_findings(d, meas, viol, lat, side, summary, found, explained):
 
 def _leftovers(viol, explained, add, d=None):
     rest = viol[explained[viol.index.to_numpy()] == 0]
+    if not len(rest):  # (nothing left: no filter and groupby of an empty frame)
+        return
     rest = rest[~rest["kind"].isin(CONTENT_KINDS + CONTENT_LINE_KINDS)]
     for (kind, line), g in rest.groupby(["kind", "line"]):
         worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]
