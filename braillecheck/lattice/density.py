@@ -9,8 +9,17 @@ def density(values: np.ndarray, weights: np.ndarray, grid: np.ndarray, bandwidth
     """Weighted Gaussian kernel density of `values` at the points of `grid` (same units), unnormalised."""
     out = np.zeros_like(grid)
     for chunk in range(0, len(values), 4000):
+        # exp(-0.5 * (dv / bandwidth) ** 2) * weights in place: the same operations, without four fresh arrays
+        # (each one over glibc's mmap threshold, its pages faulted in again)
         dv = grid[:, None] - values[None, chunk:chunk + 4000]
-        out += (np.exp(-0.5 * (dv / bandwidth) ** 2) * weights[None, chunk:chunk + 4000]).sum(1)
+        if dv.dtype.kind != "f":  # (integer grids and values: the division made them float64)
+            dv = dv.astype(np.float64)
+        dv /= bandwidth
+        np.square(dv, out=dv)
+        dv *= -0.5
+        np.exp(dv, out=dv)
+        dv *= weights[None, chunk:chunk + 4000]
+        out += dv.sum(1)
     return out
 
 
