@@ -175,6 +175,12 @@ def viterbi_rows(centres_mm, dot_pitch_v_mm: float, line_pitch_mm: float, counts
     centres_mm = np.asarray(centres_mm, dtype=np.float64)
     cost = np.full((n, 3), np.inf)
     back = np.full((n, 3, 3), -1)  # previous row, previous slot, lines advanced
+    # the transitions of every row from its `lookback` previous rows depend on the gaps alone: all at once
+    # (elementwise, the same values as row by row), each row's the slice of its previous rows
+    prev = np.arange(n)[:, None] - np.arange(lookback, 0, -1)[None, :]  # (n, lookback), earliest first
+    c_all, m_all = _transitions((centres_mm[:, None] - centres_mm[np.maximum(prev, 0)]).ravel(), dot_pitch_v_mm,
+                                line_pitch_mm)
+    c_all, m_all = c_all.reshape(n, lookback, 3, 3), m_all.reshape(n, lookback, 3, 3)
     for k in range(n):
         cost[k, :] = before[k]  # the sequence may start here
         rows = np.arange(max(0, k - lookback), k)
@@ -182,14 +188,16 @@ def viterbi_rows(centres_mm, dot_pitch_v_mm: float, line_pitch_mm: float, counts
             continue
         # every (previous row j, its slot r1) -> (row k, slot r2) at once: transition()'s costs with
         # the same arithmetic, and of equal totals the first in (j, r1) order, as a loop would take
-        c, m = _transitions(centres_mm[k] - centres_mm[rows], dot_pitch_v_mm, line_pitch_mm)
+        c, m = c_all[k, lookback - len(rows):], m_all[k, lookback - len(rows):]
         total = (cost[rows][:, :, None] + c) + (before[k] - before[rows + 1])[:, None, None]  # (j, r1, r2)
-        for r2 in range(3):
-            t = total[:, :, r2].ravel()
-            i = int(np.argmin(t))
-            if t[i] < cost[k, r2]:
-                cost[k, r2] = t[i]
-                back[k, r2] = (rows[i // 3], i % 3, m[i // 3, i % 3, r2])
+        t = total.reshape(-1, 3)  # (j, r1) in order, per r2: the first of equal totals
+        i = np.argmin(t, 0)
+        best = t[i, np.arange(3)]
+        better = best < cost[k]
+        if better.any():
+            cost[k, better] = best[better]
+            r2 = np.flatnonzero(better)
+            back[k, r2, 0], back[k, r2, 1], back[k, r2, 2] = rows[i[r2] // 3], i[r2] % 3, m[i[r2] // 3, i[r2] % 3, r2]
     total = cost + (before[-1] - before[1:])[:, None]  # skip everything after the last labelled row
     k, slot = np.unravel_index(np.argmin(total), total.shape)
     lines = np.full(n, -1)
