@@ -76,10 +76,12 @@ DIAMETER_METHOD_MM = 0.032
 #: :data:`braillecheck.dots.clipped.CLIPPED_SHARE_MIN`, :mod:`braillecheck.dots.clipped`), measured on the
 #: rendered hot spot against truth: their rms error beyond that of the sheets' other dots (benchmarks/README.md).
 DIAMETER_CLIPPED_MM = 0.01
-#: A dot's diameter error beyond those where nearly all its edge rays are blinded (``clipped_share`` at least
-#: :data:`braillecheck.dots.clipped.CLIPPED_BLIND_SHARE`: the paper itself at the sensor's white in a glare, only the
-#: shadow side seen, its step to the paper cut at white, inwards): the rendered hot spot at 0.5-1.2 x the paper's
-#: white, seeds 1-3, those dots' error -0.040 to -0.058 mm mean, sd 0.028-0.044 (benchmarks/README.md, session 24)
+#: A dot's diameter error beyond those whose diameter was measured again without its lit side (``clipped_blind``,
+#: :func:`braillecheck.dots.clipped.clip_aware_radii`: too few rays see its edge outside its shadow, the paper round
+#: it at the sensor's white in a glare, its radius from every ray, the shadow side's step cut at white: inwards):
+#: the rendered hot spot at 0.5-1.2 x the paper's white, seeds 1-3, the dots with ``clipped_share`` >= 0.8 error
+#: -0.040 to -0.058 mm mean, sd 0.028-0.044 (benchmarks/README.md, session 24); a dot as clipped whose own circle
+#: gave its diameter is not widened (session 25)
 DIAMETER_BLIND_MM = 0.06
 #: A diameter's noise over its centre's (per axis): a circle through n edge points of noise s
 #: has centre noise s sqrt(2 / n) per axis and radius noise s / sqrt(n), so the diameter's is
@@ -711,7 +713,11 @@ def add_uncertainty(measurements: pd.DataFrame, dots: pd.DataFrame, camera=None,
 
         clipped = (d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_SHARE_MIN if "clipped_share" in d.columns
                    else np.zeros(len(d), bool))
-        blind = (d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_BLIND_SHARE if "clipped_share" in d.columns
+        # where the diameter was measured again without its lit side (dots.clipped.clip_aware_radii's blind
+        # remeasure, the paper round the dot at white), and only there: a dot as clipped whose own circle gave its
+        # diameter (paper below white) keeps its uncertainty (a table without the column: the blinded share)
+        blind = (d["clipped_blind"].to_numpy(dtype=bool) if "clipped_blind" in d.columns else
+                 d["clipped_share"].to_numpy(dtype=float) >= CLIPPED_BLIND_SHARE if "clipped_share" in d.columns
                  else np.zeros(len(d), bool))
         ia = np.array([pos.get(int(i), -1) for i in m["id_a"]])
         ib = np.array([pos.get(int(i), -1) for i in m["id_b"]])

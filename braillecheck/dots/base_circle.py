@@ -876,6 +876,7 @@ def refine_dots(contrast: np.ndarray, seeds_px: np.ndarray, response, light_unit
                 clipped["share"] = share[keep]
                 clipped["clipped_dots"] = int((share[keep] >= CLIPPED_SHARE_MIN).sum())  # of the dots kept, as counted
                 clipped["edge_share"] = clipped.get("edge_share", np.zeros(len(radii)))[keep]
+                clipped["blind_remeasured"] = clipped.get("blind_remeasured", np.zeros(len(radii), bool))[keep]
         return radii[keep]
 
     if later is not None:

@@ -55,8 +55,9 @@ CLIP_HEADROOM = 0.10
 #: hot spot against +0.021 for the dots with none)
 CLIPPED_SHARE_MIN = 0.05
 #: a dot with at least this share of its edge rays blinded is read from its shadow side alone (the paper at white
-#: in a glare): its diameter reads inwards (the dark-to-paper step cut at white), its uncertainty widened by
-#: :data:`braillecheck.uncertainty.DIAMETER_BLIND_MM`
+#: in a glare): its diameter reads inwards (the dark-to-paper step cut at white); where it was remeasured so (too few
+#: rays seeing its edge outside its shadow, :func:`clip_aware_radii`'s ``blind_remeasured``) its uncertainty is
+#: widened by :data:`braillecheck.uncertainty.DIAMETER_BLIND_MM`
 CLIPPED_BLIND_SHARE = 0.8
 #: fewest dots that are not clipped to measure the directions' biases and the clipped dots' offset on
 CLIP_MIN_REFERENCE = 30
@@ -147,7 +148,8 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
         Boolean masks of the dots measured together (bumps, pits).
     info : dict, optional
         Gets ``clipped_dots``, ``remeasured`` (the clipped dots whose radius from their centre was
-        the smaller) and ``offset_mm`` (per kind).
+        the smaller), ``offset_mm`` (per kind), ``blind`` (how many bumps were measured again from every ray,
+        their lit side blinded) and ``blind_remeasured`` ((N,) which).
 
     Returns
     -------
@@ -174,6 +176,9 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
     if info is not None:
         info.update(clipped_dots=int(clipped.sum()), remeasured=0, offset_mm={})
         info["edge_share"] = clipped_edge_share(image, centres_px, radius_px, theta, use)
+        # the dots whose radius was measured again from every ray, the shadow side's included (no lit side seen):
+        # uncertainty.DIAMETER_BLIND_MM widens those diameters' uncertainty, and only those
+        info["blind_remeasured"] = np.zeros(n, bool)
     if not clipped.any():
         return radii, share
     # every ray's steepest descent from the dot's centre
@@ -223,6 +228,7 @@ def clip_aware_radii(contrast_abs: np.ndarray, image: np.ndarray, centres_px: np
             radii[blind_dot] = wide[blind_dot]
             if info is not None:
                 info["blind"] = info.get("blind", 0) + int(blind_dot.sum())
+                info["blind_remeasured"] |= blind_dot
         # a pit's lit facet is its far wall, inside its outline: clipped on nearly white paper, its step to the
         # paper is lost and its circle takes the facet's inner side (against the pit's shaded floor) for the
         # edge: clipping fails inwards there (-0.4 mm in diameter on capture_random seed 261's hot spot), and a

@@ -83,9 +83,9 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         When given, the diameters are left to be measured later: ``later["diameters"]`` gets a
         :class:`LaterDiameters` whose :meth:`~LaterDiameters.measure` (in another thread, while the lattice is
         fitted to the centres) and :meth:`~LaterDiameters.fill` give the dots' ``diameter_mm``,
-        ``clipped_share`` and ``clipped_edge_share`` and `info`'s blur and clipping notes as without it (until
-        then NaN and 0). Nothing else in the table depends on them. ``later["covered"]`` gets the sheet finder's
-        patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`), if any.
+        ``clipped_share``, ``clipped_edge_share`` and ``clipped_blind`` and `info`'s blur and clipping notes as
+        without it (until then NaN, 0 and False). Nothing else in the table depends on them. ``later["covered"]``
+        gets the sheet finder's patches over the paper (:attr:`~braillecheck.dots.sheet.Sheet.covered`), if any.
 
     Returns
     -------
@@ -378,8 +378,9 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
         later["diameters"] = LaterDiameters(radii_later["radii"], clipped, info, len(centres), px_per_mm)
         later["diameters"].begin()  # (measured from now on, beside the rest of the detection)
         share = edge_share = np.zeros(len(centres))
+        blind = np.zeros(len(centres), bool)
     else:
-        share, edge_share = _clipped_notes(clipped, info, len(centres))
+        share, edge_share, blind = _clipped_notes(clipped, info, len(centres))
     # the side from the seed: the filter's peak is where its sign is clearest
     response = response[kept] if response is not None else -np.ones(len(centres))
     width = lateral.get("width_px", np.full(len(centres), np.nan))
@@ -394,6 +395,7 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
         circle_along = np.concatenate([circle_along, np.full((len(others_px), 2), np.nan)])
         share = np.concatenate([share, np.zeros(len(others_px))])
         edge_share = np.concatenate([edge_share, np.zeros(len(others_px))])
+        blind = np.concatenate([blind, np.zeros(len(others_px), bool)])
     dots = dot_table(centres, radii, response, contrast, px_per_mm, mode)
     if mode is Mode.INK and pits_only and steep_ink:  # the user says the sheet shows pits: its dark marks are theirs
         dots["side"] = "verso"
@@ -404,21 +406,24 @@ def _detect(rect, contrast, sheet, px_per_mm, settings, sides, info, factor, sma
     dots["x_circle_along_px"], dots["y_circle_along_px"] = circle_along[:, 0], circle_along[:, 1]
     dots["clipped_share"] = share  # edge rays blinded by clipping (dots.clipped; uncertainty widens with it)
     dots["clipped_edge_share"] = edge_share  # edge rays whose lit facet clips at white (dots.clipped.withhold_large)
+    dots["clipped_blind"] = blind  # remeasured from every ray, its lit side blinded (uncertainty.DIAMETER_BLIND_MM)
     # two detections of one side closer than a dot's diameter overlap on paper: one dot (and, under a
     # light as low as 17 deg on a sheet curled away from it, the far end of its long shadow, 1.1 mm off)
     return merge_close(dots, px_per_mm * max(settings.min_pitch_mm * 0.5, settings.nominal_diameter_mm))
 
 
-def _clipped_notes(clipped: dict, info: dict, n_dots: int) -> tuple[np.ndarray, np.ndarray]:
-    """The refined dots' clipped shares and edge shares out of `clipped`; its notes and warning into `info`."""
+def _clipped_notes(clipped: dict, info: dict, n_dots: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The refined dots' clipped shares, edge shares and blind remeasures out of `clipped`; its notes and warning
+    into `info`."""
     share = clipped.pop("share", np.zeros(n_dots))
     edge_share = clipped.pop("edge_share", np.zeros(n_dots))
+    blind = clipped.pop("blind_remeasured", np.zeros(n_dots, bool))
     if clipped:
         info["clipped"] = clipped
         over = clipping_warning(clipped, n_dots)
         if over:
             info.setdefault("warnings", []).append(over)
-    return share, edge_share
+    return share, edge_share, blind
 
 
 class LaterDiameters:
@@ -452,20 +457,22 @@ class LaterDiameters:
                 radii = self._radii_fn()
                 share = self._clipped.pop("share", np.zeros(self._n))
                 edge_share = self._clipped.pop("edge_share", np.zeros(self._n))
-                self._done = (radii, share, edge_share)
+                blind = self._clipped.pop("blind_remeasured", np.zeros(self._n, bool))
+                self._done = (radii, share, edge_share, blind)
             return self._done
 
     def columns(self, rows: np.ndarray) -> dict:
-        """The dots' diameter_mm, clipped_share and clipped_edge_share columns, for detections `rows` (the
-        detection table's row numbers)."""
-        radii, share, edge_share = self.measure()
+        """The dots' diameter_mm, clipped_share, clipped_edge_share and clipped_blind columns, for detections `rows`
+        (the detection table's row numbers)."""
+        radii, share, edge_share, blind = self.measure()
         r = self.rows[np.asarray(rows, int)]
         refined = r < self._n
         at = np.where(refined, r, 0)
         return {"diameter_mm": np.where(refined, radii[at] * 2 / self._px_per_mm, np.nan) if self._n else
                 np.full(len(r), np.nan),
                 "clipped_share": np.where(refined, share[at], 0.0) if self._n else np.zeros(len(r)),
-                "clipped_edge_share": np.where(refined, edge_share[at], 0.0) if self._n else np.zeros(len(r))}
+                "clipped_edge_share": np.where(refined, edge_share[at], 0.0) if self._n else np.zeros(len(r)),
+                "clipped_blind": np.where(refined, blind[at], False) if self._n else np.zeros(len(r), bool)}
 
     def fill(self, frame: pd.DataFrame, rows: np.ndarray) -> None:
         """Put the columns into `frame` (in place), whose rows are the detections `rows`."""
