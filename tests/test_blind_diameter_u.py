@@ -32,3 +32,17 @@ def test_blind_remeasured_diameters_within_their_uncertainty():
     assert b.sum() >= 50
     assert (u[b] > 0.12).all()  # widened: sqrt(0.068^2 + 0.12^2)
     assert (u[(s >= CLIPPED_SHARE_MIN) & ~b] < 0.1).all()  # measured from its own edge: not widened
+
+
+def test_clipped_dot_read_by_its_own_circle_keeps_its_uncertainty():
+    """The defects scene under the hot spot at 0.7 (review 24's glare_err.py): the undersized dot (0.9 mm true) lies
+    in the glare with nearly all its rays blinded, but the paper round it is not at white and its own circle read it
+    (0.979 mm): main widened its U to 0.138 mm all the same, so a dot up to 0.14 mm under the tolerance there read
+    `uncertain`; now its U is the unclipped one and it is a violation by more than it."""
+    scene = SC.render_condition(SC.condition_by_name("defects").replace(hotspot=0.7), seed=1)
+    res = SC.inspector_for(scene).inspect(scene.image, name="sheet")
+    m = res.measurements
+    row = m[(m["kind"] == "dot_diameter") & (m["line"] == 3) & (m["cell"] == 0) & (m["dot_a"] == 1)].iloc[0]
+    assert row["value_mm"] < 1.1
+    assert row["uncertainty_mm"] < 0.1, row["uncertainty_mm"]
+    assert row["status"] == "violation"
