@@ -1714,9 +1714,12 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
         read = pd.MultiIndex.from_arrays([line, cell, dot]).isin(
             pd.MultiIndex.from_frame(a[["line", "cell", "dot"]].astype(np.int64)))
         beyond &= ~read  # (a dot read there is no cut)
-        near = beyond & (depth_mm(line, cell, dot)[0] > 0)
+        r_px = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
+        # (and a site whose centre lies past the edge by less than a dot's radius: part of its disc lies inside, where
+        # a dot's shading shows or not; capture_random seed 23: a cell's empty dot-3 site 0.13 mm past the frame's
+        # side said the sheet incomplete, every true dot in the frame. A site farther out is not seen: cut)
+        near = beyond & ((depth_mm(line, cell, dot)[0] > 0) | _disc_partly_inside(xy_site, frame, r_px))
         if near.any():
-            r_px = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
             shows, base = _site_strength(line[near], cell[near], dot[near], xy_site[near], at_edge, image, r_px,
                                          px_per_mm, False)
             beyond[np.nonzero(near)[0][~(shows & (base > 0))]] = False
@@ -1925,6 +1928,17 @@ def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at
     said = sorted({int(v) for v in line[strong]})
     return {"dots": int(strong.sum()), "edges": sorted({str(v) for v in side[strong]}), "margin_mm": margin_mm,
             "lines": [v + 1 for v in said if v >= 0]}
+
+
+def _disc_partly_inside(xy: np.ndarray, frame: np.ndarray, r_px: int) -> np.ndarray:
+    """Whether each site's disc (`xy`, rectified pixels; radius `r_px`) has two of its columns or rows within `frame`'s
+    data at least (as :func:`_site_strength` needs to weigh its shading): a site just past the edge is seen in part."""
+    h, w = frame.shape
+    out = np.zeros(len(xy), bool)
+    for i, (x, y) in enumerate(np.asarray(xy, np.int64)):
+        patch = frame[max(0, y - r_px):max(0, min(h, y + r_px + 1)), max(0, x - r_px):max(0, min(w, x + r_px + 1))]
+        out[i] = int(patch.sum()) >= 2 * (2 * r_px + 1)
+    return out
 
 
 def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
