@@ -335,7 +335,10 @@ def _edge_lines(summary: dict) -> str:
     cut = (summary.get("detection") or {}).get("edge_cut") or {}
     if not cut:
         return ""
-    from .pipeline import _lines_word as lines_
+    from .pipeline import _from_1, _lines_word
+
+    def lines_(numbers):  # (summary.json's lines from 0, the line's from 1)
+        return _lines_word(_from_1(numbers))
 
     lines = sorted({n for c in cut.values() for n in c["lines"]})
     if lines or any(c.get("before") or c.get("after") for c in cut.values()):

@@ -273,7 +273,7 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
     if unseen:
         cells = sorted({(el, ec) for el, ec, _ in unseen})
         info["outside_view"] = {"dots": len(unseen), "cells": len(cells),
-                                "lines": sorted({el + 1 for el, _ in cells})}  # the job's lines, from 1
+                                "lines": sorted({int(el) for el, _ in cells})}  # the job's lines, from 0
         if places is not None:
             info["outside_view"].update({k: int(v) for k, v in zip(WHERE, places)})
     cols = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm",

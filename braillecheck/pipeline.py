@@ -295,8 +295,13 @@ def _ranges(numbers) -> str:
 
 
 def _lines_word(numbers) -> str:
-    """[2] -> 'line 2', [1, 2, 3, 5] -> 'lines 1-3, 5'."""
+    """[2] -> 'line 2', [1, 2, 3, 5] -> 'lines 1-3, 5' (the numbers as given: people's, from 1)."""
     return f"line{'s' if len(numbers) > 1 else ''} {_ranges(numbers)}"
+
+
+def _from_1(numbers) -> list:
+    """summary.json's lines or cells (from 0, as dots.csv) as people count them, from 1 (the messages')."""
+    return [int(v) + 1 for v in numbers]
 
 
 class Inspector:
@@ -912,6 +917,7 @@ class Inspector:
             summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         summary["verdict"] = "fail" if len(viol) else "pass"
+        summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             summary["incomplete"] = incomplete
             summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
@@ -1150,7 +1156,7 @@ class Inspector:
     def _worn_said(self, dots: pd.DataFrame, worn: dict, info: dict, px_per_mm: float) -> pd.DataFrame:
         """``detection.weak_sites`` and the warning for the weak dots on empty sites: those the second pass read
         (returned: dot_id, side, line, cell, dot, strength), or those it could not."""
-        from .worn import recovered, unread_warning, warning
+        from .worn import bump_shadow_warning, recovered, unread_warning, warning
 
         second = self.__dict__.get("_worn") is worn  # (else the first pass: its weak dots were not read)
         found = recovered(dots if second else dots.iloc[:0], worn, px_per_mm)
@@ -1170,6 +1176,9 @@ class Inspector:
                 info.setdefault("warnings", []).append(said)
             elif said:
                 info["weak_sites"]["said"] = said
+        hidden = bump_shadow_warning(worn, bool((info.get("sheet") or {}).get("scan")))
+        if hidden:  # (a verso pit candidate where a bump's shadow ends, not read: review 24, in summary.json only)
+            info.setdefault("warnings", []).append(hidden)
         return found
 
     def with_light(self, light: str) -> "Inspector":
@@ -1658,10 +1667,10 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     dots' shading). Text cut in the gap between two lines is not told from text that ends there (a whole page's text
     can end there: DSBI's pages, 5-8 mm from the scan's edge): that is not said.
 
-    Returns ``{"lines": the placed lines (1-based) whose cut is seen (a cell cut through, cut dots at the edge): they
-    run on beyond it, "before"/"after": whether a line before the first or after the last placed one lies there (its
+    Returns ``{"lines": the placed lines (0-based, as dots.csv) whose cut is seen (a cell cut through, cut dots at
+    the edge): they run on beyond it, "before"/"after": whether a line before the first or after the last placed one lies there (its
     cut dots seen), "sites": how many sites of those, "edges" and "region_mm" (where they are: the image's sides, the
-    sites' extent in the sheet frame, x0 y0 x1 y1), "may_continue": the lines (1-based) that only end near a side
+    sites' extent in the sheet frame, x0 y0 x1 y1), "may_continue": the lines (0-based) that only end near a side
     (:func:`_lines_end_at_side`: no cut dot seen, the text may continue beyond it or end there), "sides": what was
     measured there, "margin": whole dots within a scan's margin (:func:`_margin_dots`)}``, or None."""
     import cv2
@@ -1768,8 +1777,8 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     if not lines and not may and margin is None:
         return None
     lines = sorted(lines)
-    out = {"lines": [v + 1 for v in lines if first <= v <= last], "before": bool(lines) and lines[0] < first,
-           "after": bool(lines) and lines[-1] > last, "sites": n_sites, "may_continue": [v + 1 for v in may]}
+    out = {"lines": [v for v in lines if first <= v <= last], "before": bool(lines) and lines[0] < first,
+           "after": bool(lines) and lines[-1] > last, "sites": n_sites, "may_continue": may}
     if lines:  # where the cut is seen: the image's sides and the sites' extent in the sheet frame (dots.csv's
         # x_mm, y_mm: dot 1 of the first cell of the first line at 0)
         cl, cc, cd = (np.concatenate(v) for v in zip(*cut_sites))
@@ -1898,7 +1907,7 @@ def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at
     image and within the sheet finder's margin of it (and a radius), where the brightness varies as a dot's does
     (:func:`_site_strength`, against the places between the lines as near a left or right side, between the cells
     near the top or bottom), :data:`MARGIN_DOT_MIN` of them at least. Returns ``{"dots", "edges", "margin_mm",
-    "lines" (1-based)}`` or None."""
+    "lines" (0-based)}`` or None."""
     from .dots.sheet import SCAN_MARGIN_MM as margin_mm
     r_mm = p.dot_diameter_mm.nominal / 2
     beside = np.concatenate([np.stack([ends.index.to_numpy(), ends[c].to_numpy() + s], 1)
@@ -1927,7 +1936,7 @@ def _margin_dots(placed: pd.DataFrame, cells: np.ndarray, ends: pd.DataFrame, at
         return None
     said = sorted({int(v) for v in line[strong]})
     return {"dots": int(strong.sum()), "edges": sorted({str(v) for v in side[strong]}), "margin_mm": margin_mm,
-            "lines": [v + 1 for v in said if v >= 0]}
+            "lines": [v for v in said if v >= 0]}
 
 
 def _disc_partly_inside(xy: np.ndarray, frame: np.ndarray, r_px: int) -> np.ndarray:
@@ -2008,9 +2017,11 @@ def edge_cut_certain(cut: dict) -> bool:
 
 
 def edge_warning(cut: dict, side: str = "", scan: bool = True) -> str:
-    """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`), without --expect; `scan`:
-    a scan's words (the scanner's bed), else a camera photo's (its frame)."""
-    lines_ = _lines_word
+    """The warning for text that runs to the image's edge (:func:`runs_to_edge`'s `cut`, its lines from 0), without
+    --expect; `scan`: a scan's words (the scanner's bed), else a camera photo's (its frame). Its lines count from 1."""
+    def lines_(numbers):
+        return _lines_word(_from_1(numbers))
+
     said = []
     certain = edge_cut_certain(cut)
     if cut["lines"]:
@@ -2212,7 +2223,7 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
     each (`scan`: a scanner's image: the whole page scanned, not photographed)."""
     whole = ("scan the whole page (is the page larger than the scanner's bed? scan it in parts)" if scan
              else "photograph the whole sheet")
-    n, c, lines = out["dots"], out["cells"], out["lines"]
+    n, c, lines = out["dots"], out["cells"], _from_1(out["lines"])  # (its lines from 0, the warning's from 1)
     head = (f"{n} dot{'s' * (n != 1)} of the job ({c} cell{'s' * (c != 1)}, line{'s' * (len(lines) != 1)} "
             f"{_ranges(lines)}) {'were' if n != 1 else 'was'} not inspected")
     beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))

@@ -198,9 +198,9 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
         out["sides"][side] = {
             "sites": int(len(sites)), "unread_sites": int(len(u)), "at_white": white_n, "at_black": black_n,
             "weak_unread": int(unread_weak.sum()), "shadow_unread": int((shaded & ~unread_weak).sum()),
-            "lines": sorted({int(v) + 1 for v in u["line"]}),
+            "lines": sorted({int(v) for v in u["line"]}),  # (0-based, as dots.csv and content: review 24)
             "unread": u[["line", "cell", "dot"]].to_numpy(int).tolist()[:500],  # (0-based, as dots.csv)
-            "cells": [int(u["cell"].min()) + 1, int(u["cell"].max()) + 1],
+            "cells": [int(u["cell"].min()), int(u["cell"].max())],
             # the region in the sheet frame (dots.csv's x_mm, y_mm: the nominal lattice's, dot 1 of the first cell
             # of the first line at 0)
             "region_mm": [round(float(v), 1) for v in (
@@ -360,9 +360,9 @@ def message(inc: dict, both: bool = False) -> str:
 
     parts = []
     for side, s in inc["sides"].items():
-        lines = s["lines"]
+        lines = [v + 1 for v in s["lines"]]  # (summary.json's from 0, the message's from 1)
         x0, y0, x1, y1 = s["region_mm"]
-        c0, c1 = s["cells"]
+        c0, c1 = (v + 1 for v in s["cells"])
         parts.append(f"{(side + ' ') if both else ''}{_lines_word(lines)}, "
                      f"cell{'s' if c0 != c1 else ''} {span(c0, c1)} (x {span(f'{x0:.0f}', f'{x1:.0f}', ' mm')}, "
                      f"y {span(f'{y0:.0f}', f'{y1:.0f}', ' mm')})")

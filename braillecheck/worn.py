@@ -407,6 +407,27 @@ def warning(found: pd.DataFrame, worn: dict, profile, side_label: bool = False) 
             + (f"; {glare}" if n_clip else ""))
 
 
+def bump_shadow_warning(worn: dict, scan: bool = False) -> str | None:
+    """The one warning for the verso's pit candidates where a bump's cast shadow ends (:func:`look_again`'s
+    ``in_bump_shadow_said``), with where they lie and what to try, or None where none is significant (review 24: said
+    in summary.json only). The sites: line, cell from 1 as people count them."""
+    verso = (worn.get("sides") or {}).get("verso") or {}
+    if not verso.get("in_bump_shadow_said"):
+        return None
+    listed = verso.get("in_bump_shadow_sites") or []
+    n = int(verso.get("in_bump_shadow_significant", len(listed)))
+    where = ", ".join(f"line {d['line'] + 1} cell {d['cell'] + 1} dot {d['dot']}" for d in listed[:6])
+    where += ", ..." if n > len(listed[:6]) else ""
+    back = "scan" if scan else "photograph"
+    return (f"verso: {n} pit{'s' if n > 1 else ''} may be hidden where a recto bump's cast shadow ends ({where}): "
+            f"{'a weak candidate there, ' if n == 1 else 'weak candidates there, '}{MIN_SIGMA:g}+ noise sigmas out, "
+            "cannot be told from the shadow's end (a step from dark to the paper along the light, as a pit's walls "
+            "are): not read as dots, a pit there is not inspected; to see them, light the sheet from another side "
+            "or steeper (the shadows then fall elsewhere or shorter), or " + back + " the sheet's back and inspect "
+            "that image with --side verso (its pits are bumps there, no recto bump's shadow over them); --expect "
+            "checks the job's pits there (summary.json detection.weak_sites.sides.verso.in_bump_shadow_sites)")
+
+
 def unread_warning(worn: dict) -> str | None:
     """The weak candidates on sites that could not be read as dots (the second pass failed or placed none)."""
     n = len(worn["dots"])

@@ -71,3 +71,16 @@ def test_curled_interpoint_sheet_reads_no_low_pits_in_bump_shadows():
     assert ws.get("read_as_dots", 0) == 0 and verso["in_bump_shadow"] > 0, ws
     assert verso["in_bump_shadow_significant"] == len(verso["in_bump_shadow_sites"]) >= 1, verso
     assert "cannot be told from the shadow" in verso["in_bump_shadow_said"]
+    # review 24 (5): said where the user looks (stderr, the report's warnings), once, with what to try
+    said = [w for w in res.summary["warnings"] if "may be hidden where a recto bump's cast shadow ends" in w]
+    assert len(said) == 1 and said[0].startswith(f"verso: {verso['in_bump_shadow_significant']} pit"), said
+    assert "--side verso" in said[0] and "from another side" in said[0], said[0]
+    site = verso["in_bump_shadow_sites"][0]
+    assert f"line {site['line'] + 1} cell {site['cell'] + 1} dot {site['dot']}" in said[0]  # (from 1, as people)
+
+
+def test_no_hidden_pit_warning_without_a_significant_candidate():
+    from braillecheck.worn import bump_shadow_warning
+
+    assert bump_shadow_warning({"sides": {"verso": {"in_bump_shadow": 10}, "recto": {}}}) is None
+    assert bump_shadow_warning({"sides": {}}) is None

@@ -233,7 +233,7 @@ def test_counts_of_one_are_singular():
     from braillecheck.unread import message
 
     inc = {"unread_sites": 1, "share_pct": 0.3, "clipped_white_pct": 0, "sheet_at_white_pct": 0,
-           "sides": {"recto": {"lines": [4], "cells": [10, 10], "region_mm": [54.2, 30.0, 54.4, 33.0], "at_white": 0,
+           "sides": {"recto": {"lines": [3], "cells": [9, 9], "region_mm": [54.2, 30.0, 54.4, 33.0], "at_white": 0,
                                "at_black": 0, "weak_unread": 1}}}
     said = message(inc)
     assert said.startswith("incomplete: 1 lattice site in") and "line 4, cell 10 (x 54 mm, y 30-33 mm)" in said, said

@@ -278,6 +278,8 @@ def test_the_job_s_dots_not_inspected_make_the_sheet_incomplete_not_pass(job, tm
     res = Inspector(dpi=200, expect=job / "job.brf").inspect(tmp_path / "cut.png")
     c = res.summary["content"]
     assert c["match"] and c["outside_view"]["dots"] >= (truth["x_px"] < cut_px).sum(), c
+    # (new user 24: its lines count from 0, as content.cells, dots.csv and the truth do; main: from 1)
+    assert c["outside_view"]["lines"] == sorted(int(v) for v in truth.loc[truth["x_px"] < cut_px, "line"].unique())
     assert not len(res.violations), res.violations
     assert res.summary["verdict"] == "incomplete" and not res.passed, res.summary["verdict"]
     inc = res.summary["incomplete"]

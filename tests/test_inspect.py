@@ -275,6 +275,8 @@ def test_side_both_on_a_one_sided_sheet_measures_the_side_there_is(tmp_path):
 def test_one_side_is_measured_as_with_both(shallow_inspected):
     # only the inspected side's dots are refined at full resolution; the sides do not interact
     both = shallow_inspected["both"].dots
+    # (a clean interpoint sheet: no pit hidden in a bump's shadow is warned of, review 24)
+    assert not [w for w in shallow_inspected["both"].summary["warnings"] if "may be hidden where a recto bump" in w]
     for side in ("recto", "verso"):
         one = shallow_inspected[side].dots
         mine = both[both.side == side].drop(columns=["side", "dot_id"]).reset_index(drop=True)

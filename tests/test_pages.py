@@ -111,27 +111,28 @@ def test_text_cut_by_the_image_edge_is_said(cut_page, edge):
     cv2.imwrite(str(path), img)
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
     h, w = img.shape
-    # the truth: the lines (1-based, the top line is the first read) with dots beyond the image's edge or within a dot's
+    # the truth: the lines (0-based as summary.json's, the top line is the first read) with dots beyond the image's
+    # edge or within a dot's
     # diameter of it (not found whole) where the cell before lies wholly inside (the text runs up to the edge; a line
     # whose last cell before it is a space is not told from one that ends there)
     r = S_PX * 1.5
     beyond = (truth["x_px"] > w - r) | (truth["y_px"] > h - r)
-    runs = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()
+    runs = [line for line, g in truth.groupby("line") if beyond[g.index].any()
             and g.loc[~beyond[g.index], "cell"].max() >= g.loc[beyond[g.index], "cell"].min() - 1]
     cut = res.summary["detection"]["edge_cut"]["recto"]
     said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and "not inspected" in said[0] and "--expect" in said[0]
-    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique())
     listed = set(cut["lines"]) | set(cut["may_continue"])
     if edge.startswith("right"):
         # every line said cut is cut, and most of the cut ones are listed, cut or that may continue (on main: none,
         # no warning) (a line whose cell at the edge is a space, its text on beyond it, may continue: the lines end
         # together there; cut in the gap between two cells, no cut dot shows: they may continue)
-        on_beyond = [line + 1 for line, g in truth.groupby("line") if beyond[g.index].any()]
+        on_beyond = [line for line, g in truth.groupby("line") if beyond[g.index].any()]
         assert set(cut["lines"]) <= set(on_beyond) and len(listed) >= 0.6 * len(runs) and len(runs) >= 4
         assert not cut["after"] and not cut["before"]
     else:  # line 4 is read in part (its top row: it runs on beyond the edge) or not at all (the line after the last)
-        assert (cut["lines"] == [4] and read[-1] == 4) or (cut["after"] and not cut["lines"] and read[-1] == 3)
+        assert (cut["lines"] == [3] and read[-1] == 3) or (cut["after"] and not cut["lines"] and read[-1] == 2)
     # braille seen cut is not inspected: the sheet is not passed (review 23: a glare's was incomplete, a cut one PASS)
     if cut["lines"] or cut["after"]:
         assert res.summary["verdict"] == "incomplete" and not res.passed
@@ -151,6 +152,7 @@ def test_a_whole_page_is_not_said_cut(cut_page):
     assert "edge_cut" not in res.summary["detection"]
     assert not any("image's edge" in x for x in res.summary["warnings"]) and _edge_lines(res.summary) == ""
     assert res.summary["verdict"] == "pass" and "incomplete" not in res.summary
+    assert res.summary["counts"]["unread_sites"] == 0  # (new user 24: absent on a PASS, present when incomplete)
 
 
 @pytest.fixture(scope="module")
@@ -173,9 +175,9 @@ def test_a_page_wider_than_the_bed_is_said_cut(wide_page, cut):
     cv2.imwrite(str(path), img)
     res = Inspector(dpi=DPI, dot_options=DotOptions(light="top")).inspect(path)
     said = res.summary["detection"]["edge_cut"]["recto"]
-    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique() + 1)
+    read = sorted(res.dots.loc[res.dots["line"] >= 0, "line"].unique())
     if cut.startswith("right"):  # every line runs on beyond the side (cut in the gap between two cells: they may)
-        assert sorted(said["lines"] + said["may_continue"]) == list(range(1, 9)) and read == list(range(1, 9))
+        assert sorted(said["lines"] + said["may_continue"]) == list(range(8)) and read == list(range(8))
     else:  # line 5, read in part, runs on beyond the bottom
         assert said["lines"] == [read[-1]] or said["after"]
         assert "text runs beyond the image's edge" in _edge_lines(res.summary)
@@ -207,7 +209,7 @@ def test_a_scan_cropped_close_left_of_its_text(cut_page, margin_mm):
     # cut at 40 %, "3 dots" of 72 beyond it)
     assert len(said) == 1 and f"at least {n} whole dot{'s' if n > 1 else ''} within the scan's 2.5 mm margin at its " \
         "left" in said[0] and "3 mm or more of paper round the text" in said[0]
-    assert set(cut["lines"]) <= {7}  # (line 7's first cell lies within a dot's diameter of the side at 1.5 mm)
+    assert set(cut["lines"]) <= {6}  # (line 7's first cell lies within a dot's diameter of the side at 1.5 mm)
     # (and the PASS / FAIL line says them: not "text runs beyond the image's edge" without a line beyond it)
     assert _edge_lines(res.summary) == (f"at least {n} dot{'s' if n > 1 else ''} within the scan's margin not read "
                                         "(the text may continue beyond it)" if not cut["lines"] else
@@ -255,7 +257,7 @@ def test_a_prose_page_cut_at_its_side_raggedly_is_said(prose_page, cut_mm):
     beyond = truth[(truth["x_px"] - x0 < 0.75 * S_PX) | (truth["x_px"] - x0 > w - 0.75 * S_PX)]
     assert len(beyond) > 100 and beyond["line"].nunique() == 10
     # every line runs on beyond the side (main: none said, or a subset): cut, or that may continue
-    assert sorted(cut["lines"] + cut["may_continue"]) == list(range(1, 11))
+    assert sorted(cut["lines"] + cut["may_continue"]) == list(range(10))
     side = cut["sides"][0]
     assert side["edge"] == ("right" if cut_mm > 0 else "left") and side["of"] == 10 and side["lines"] >= 6
     said = [x for x in res.summary["warnings"] if x.startswith("the braille runs to the image's edge")]
@@ -265,21 +267,52 @@ def test_a_prose_page_cut_at_its_side_raggedly_is_said(prose_page, cut_mm):
 
 def test_a_photo_cut_by_the_frame_lists_only_the_lines_seen_cut():
     """Review 23: the capture matrix's cut_by_edge (a camera's photo, the sheet's right side past the frame; seed 101,
-    truth: lines 2-4 have dots beyond it) was said "lines 1-7 continue beyond it" (the side rule's lines, 4 of them
-    wholly in the frame), with a scan's words. The lines seen cut are listed apart from those that may continue."""
+    truth: lines 1-3 from 0 have dots beyond it) was said "lines 1-7 continue beyond it" (the side rule's lines, 4 of
+    them wholly in the frame), with a scan's words. The lines seen cut are listed apart from those that may continue.
+    Review 24: the seen-cut list is checked against the truth's lines whose cut dot shows in the frame (line 3's
+    dots lie wholly past it, its last cell inside: it may continue, as lines 5-6 that end there); new user 24:
+    summary.json's lines count from 0 as dots.csv and the truth do, the warning's from 1."""
     from braillecheck import scenes as SC
 
     sc = SC.render_condition(SC.condition_by_name("cut_by_edge"), seed=101)
     t = pd.DataFrame(sc.truth["dots"])
-    truth = {int(v) + 1 for v in t.loc[~t["in_frame"], "line"].unique()}
+    truth = {int(v) for v in t.loc[~t["in_frame"], "line"].unique()}
+    r_px = 0.75 * t["scale_px_per_mm"]  # (a dot's disc partly in the frame: its cut shows)
+    h, w = sc.image.shape[:2]
+    shows = ~t["in_frame"] & (t["x_px"] - r_px < w) & (t["y_px"] - r_px < h) & (t["x_px"] + r_px > 0) & (
+        t["y_px"] + r_px > 0)
+    seen = {int(v) for v in t.loc[shows, "line"].unique()}
+    assert seen == {1, 2} and truth == {1, 2, 3}
     res = SC.inspector_for(sc).inspect(sc.image, name="sheet")
     cut = res.summary["detection"]["edge_cut"]["recto"]
-    assert cut["lines"] and set(cut["lines"]) <= truth, (cut, truth)  # (main: 1-7)
-    assert truth <= set(cut["lines"]) | set(cut["may_continue"])
+    assert cut["lines"] == sorted(seen), (cut, seen)  # (main: [2, 3], from 1)
+    assert truth <= set(cut["lines"]) | set(cut["may_continue"]) and 0 not in cut["lines"]
+    assert res.summary["incomplete"]["edge"]["recto"]["lines"] == cut["lines"]
     assert cut["edges"] == ["right"] and res.summary["verdict"] == "incomplete"
     said = [w for w in res.summary["warnings"] if w.startswith("the braille runs to the image's edge")]
     assert len(said) == 1 and "may continue beyond it" in said[0] and "photograph the whole sheet" in said[0]
+    assert "lines 2-3 run on beyond it" in said[0], said[0]  # (people's lines, from 1)
     assert "scan" not in said[0].replace("--expect", ""), said[0]  # (a camera's photo has no scan)
+
+
+def test_an_empty_site_just_past_the_frame_is_no_cut():
+    """Session 24's note: capture_random's tuning seed 23 (upside down, every true dot in the frame) was incomplete,
+    cause edge: line 6's first cell has its empty dot-3 site 1.9 px past the frame's side (a dot's radius 10.6 px),
+    taken for a cut cell. Part of its disc shows: no dot's shading there, no cut."""
+    from braillecheck import scenes as SC
+
+    cond = SC.Condition(name="random_23", width_px=2400, height_px=1800, share=0.804, place="cut",
+                        rotation_deg=197.41, tilt_deg=(-4.06, -5.85), k1=-0.145, f_rel=1.1, background="mat",
+                        light_azimuth_deg=79.6, light_elevation_deg=23.0, ambient=0.3, gradient=1.04, vignetting=0.3,
+                        blur_px=0.6, noise=3.01, jpeg=88, tint="pink", fibres=0.048, texture=0.029,
+                        text="  ,BRAILLE ,QUALITY\n,A SAMPLE SHEET = MEA\nSUR+ DOT1 CELL & L9E\nPITCH$ 9 MILLIMETRES4\n"
+                             "#ABC #DEF #GHI ,XYZ\n=(_?W]#Y)=%[$+X!&;:4\n,EMBOSS] BY A TE/ PR\n")
+    sc = SC.render_condition(cond, seed=23)
+    assert all(d["in_frame"] for d in sc.truth["dots"])
+    res = SC.inspector_for(sc).inspect(sc.image, name="sheet")
+    cut = (res.summary["detection"].get("edge_cut") or {}).get("recto") or {}
+    assert not cut.get("lines") and res.summary["verdict"] == "pass", cut  # (main: lines [7], incomplete)
+    assert "incomplete" not in res.summary and res.summary["counts"]["unread_sites"] == 0
 
 
 def test_a_cut_scan_is_incomplete_through_the_batch_exit_code_and_report(cut_page, tmp_path):
