@@ -1667,11 +1667,11 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     dots' shading). Text cut in the gap between two lines is not told from text that ends there (a whole page's text
     can end there: DSBI's pages, 5-8 mm from the scan's edge): that is not said.
 
-    Returns ``{"lines": the placed lines (0-based, as dots.csv) whose cut is seen (a cell cut through, cut dots at
-    the edge): they run on beyond it, "before"/"after": whether a line before the first or after the last placed one
-    lies there (its cut dots seen), "sites": how many sites of those, "edges" and "region_mm" (where they are: the
-    image's sides, the sites' extent in the sheet frame, x0 y0 x1 y1), "may_continue": the lines (0-based) that only end near a side
-    (:func:`_lines_end_at_side`: no cut dot seen, the text may continue beyond it or end there), "sides": what was
+    Returns ``{"lines": the placed lines (0-based, as dots.csv) whose cut is seen (a cell cut through, cut dots at the
+    edge): they run on beyond it, "before"/"after": whether a line before the first or after the last placed one lies
+    there (its cut dots seen), "sites": how many sites of those, "edges" and "region_mm" (where they are: the image's
+    sides, the sites' extent in the sheet frame, x0 y0 x1 y1), "may_continue": the lines (0-based) that only end near a
+    side (:func:`_lines_end_at_side`: no cut dot seen, the text may continue beyond it or end there), "sides": what was
     measured there, "margin": whole dots within a scan's margin (:func:`_margin_dots`)}``, or None."""
     import cv2
 
