@@ -82,7 +82,7 @@ def main() -> None:
                 edge = "edge" in ((r.summary.get("incomplete") or {}).get("causes") or [])
                 incomplete += edge
                 print(f"{p.stem} {name}: {r.dots.loc[r.dots['line'] >= 0, 'line'].nunique()} lines read, said cut: "
-                      f"{lines}, may continue: {cut.get('may_continue')}, margin dots: "
+                      f"{lines}, may continue: {cut.get('may_continue')} (lines from 0), margin dots: "
                       f"{(cut.get('margin') or {}).get('dots', 0)}, verdict {r.summary.get('verdict')}"
                       f"{' (edge)' if edge else ''}", flush=True)
     print(f"half-page crops said cut: {said} of {crops}; the cut seen (cut dots or margin dots): {certain}; "
