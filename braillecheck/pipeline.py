@@ -1727,7 +1727,9 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
         # (and a site whose centre lies past the edge by less than a dot's radius: part of its disc lies inside, where
         # a dot's shading shows or not; capture_random seed 23: a cell's empty dot-3 site 0.13 mm past the frame's
         # side said the sheet incomplete, every true dot in the frame. A site farther out is not seen: cut)
-        near = beyond & ((depth_mm(line, cell, dot)[0] > 0) | _disc_partly_inside(xy_site, frame, r_px))
+        near = beyond & (depth_mm(line, cell, dot)[0] > 0)
+        past = np.nonzero(beyond & ~near)[0]  # (the few sites past the edge: 0-10)
+        near[past[_disc_partly_inside(xy_site[past], frame, r_px)]] = True
         if near.any():
             shows, base = _site_strength(line[near], cell[near], dot[near], xy_site[near], at_edge, image, r_px,
                                          px_per_mm, False)
