@@ -64,8 +64,8 @@ def report_section(sheet: dict) -> str:
     g = height_hist_png(dots, h.get("limits"), h.get("percentile_rules", []))
     if g:
         parts.append(f"<img alt='height histogram' src='{data_uri(g)}'>")
-    low = h.get("low_dots", [])
+    low = h.get("low_dots", [])  # (summary.json's lines and cells from 0, the report's from 1 as people count)
     parts.append(f"<p>{len(low)} dot(s) below {h.get('low_limit_mm', 0):g} mm"
-                 + (": " + ", ".join(f"line {d['line']} cell {d['cell']} dot {d['dot']} ({d['height_mm']:.3f} mm)"
-                                     for d in low[:200]) if low else "") + "</p>")
+                 + (": " + ", ".join(f"line {d['line'] + 1} cell {d['cell'] + 1} dot {d['dot']} "
+                                     f"({d['height_mm']:.3f} mm)" for d in low[:200]) if low else "") + "</p>")
     return "\n".join(parts)

@@ -338,3 +338,18 @@ def test_a_cut_scan_is_incomplete_through_the_batch_exit_code_and_report(cut_pag
     assert line and "text runs beyond the image's edge (line" in line[0], done.stdout
     assert "INCOMPLETE (braille cut at the image&#x27;s edge)" in (tmp_path / "r.html").read_text() or \
         "INCOMPLETE (braille cut at the image's edge)" in (tmp_path / "r.html").read_text()
+
+
+def test_the_reports_low_dots_count_lines_and_cells_from_1(monkeypatch):
+    """The report's height section said summary.json's low dots' lines and cells from 0 ("line 0 cell 3"), the
+    report's violation tables and findings from 1 (new user 24, 4: one rule for people's text)."""
+    from braillecheck import height_plots
+    from braillecheck.height_plots import report_section
+
+    monkeypatch.setattr(height_plots, "height_map_png", lambda *a, **k: None)  # (the text alone)
+    monkeypatch.setattr(height_plots, "height_hist_png", lambda *a, **k: None)
+    dots = pd.DataFrame({"height_mm": [0.1]})
+    sm = {"height": {"n": 1, "median_mm": 0.1, "min_mm": 0.1, "max_mm": 0.1, "low_limit_mm": 0.2,
+                     "low_dots": [{"dot_id": 0, "line": 0, "cell": 3, "dot": 2, "height_mm": 0.1}]}}
+    html = report_section({"dots": dots, "summary": sm})
+    assert "line 1 cell 4 dot 2 (0.100 mm)" in html, html
