@@ -8,13 +8,17 @@ import pytest
 
 from braillecheck import synth as S
 
+FOUR_LINES = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
+
 
 @pytest.mark.parametrize("dpi", [200.0, 254.0, 300.0])
 def test_undersized_dot_is_a_diameter_violation(dpi, tmp_path):
     from braillecheck.options import DotOptions
     from braillecheck.pipeline import Inspector
 
-    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[S.parse_defect("undersized_dot")])
+    # the first four lines of synth's sheet (the undersized dot is line 3's, its last): the scan's height, and with
+    # it the scan's pixels and the inspection's CPU, is 0.64 of the seven lines' (#17: the suite's time)
+    spec = S.SheetSpec(pages_text=FOUR_LINES, defects=[S.parse_defect("undersized_dot")])
     truth = S.render_scanner_sheet(tmp_path, "u", spec, dpi=dpi, seed=2)
     small = pd.DataFrame(truth["dots"]).query("diameter_mm < 1.2")
     assert len(small) == 1
