@@ -282,22 +282,27 @@ def test_a_photo_cut_by_the_frame_lists_only_the_lines_seen_cut():
     assert "scan" not in said[0].replace("--expect", ""), said[0]  # (a camera's photo has no scan)
 
 
-def test_a_cut_scan_is_incomplete_through_the_batch_exit_code_and_report(cut_page, tmp_path):
+def test_a_cut_scan_is_incomplete_through_the_batch_exit_code_and_report(cut_page, tmp_path, capsys):
     """Review 23 (6): a glare's unread sites made a sheet incomplete (exit 1), braille cut at the image's edge left it
     PASS (exit 0). A scan cut through cell 14's second column: state incomplete, exit 1, the line and the report say
-    why; the whole page beside it passes."""
+    why; the whole page beside it passes. (The command's entry point in this process, as test_cli's: the real
+    interpreter's exit codes and streams of `braillecheck inspect` are test_batch's and test_exit's subprocess tests;
+    a process of its own here was ~1 s of imports more, #17.)"""
     import json
-    import subprocess
-    import sys
     from pathlib import Path
+    from types import SimpleNamespace
+
+    from braillecheck.cli import main
 
     d, truth, g = cut_page
     path = tmp_path / "cut.png"
     cv2.imwrite(str(path), g[:, :int(truth.loc[truth["cell"] == 14, "x_px"].min() + 3.2 * S_PX)])
     out = tmp_path / "out"
-    done = subprocess.run([sys.executable, "-m", "braillecheck", "inspect", str(path), str(d / "page.png"), "--dpi",
-                           str(DPI), "--light", "top", "--out", str(out), "--report", str(tmp_path / "r.html")],
-                          capture_output=True, text=True, timeout=600)
+    with pytest.raises(SystemExit) as exc:
+        main(["inspect", str(path), str(d / "page.png"), "--dpi", str(DPI), "--light", "top", "--out", str(out),
+              "--report", str(tmp_path / "r.html")])
+    streams = capsys.readouterr()
+    done = SimpleNamespace(returncode=exc.value.code, stdout=streams.out, stderr=streams.err)
     assert done.returncode == 1, done.stderr
     states = {Path(r["path"]).name: r["state"] for r in json.loads((out / "batch.json").read_text())["sheets"]}
     assert states == {"cut.png": "incomplete", "page.png": "pass"}, states
