@@ -75,7 +75,10 @@ def test_light_at_20_deg_not_said_too_low(tmp_path):
 def test_interpoint_scan_at_5_deg_no_false_diameter_violations(tmp_path):
     """A clean interpoint sheet scanned under a 5 deg light (200 dpi): its shadows pass the dot after the next, every
     diameter is uncertain (main: 123 dot_diameter violations, bumps read up to 0.25 mm large), and it is said."""
-    t, img = _scan(tmp_path, "ip", 5.0, back=S.DEFAULT_BACK_TEXT, seed=1)
+    # the first four lines of each side (a scan 0.64 of the seven lines' height; main read false diameter violations
+    # on every line: #17, the suite's time)
+    four = ["".join(t.splitlines(keepends=True)[:4]) for t in (S.DEFAULT_TEXT, S.DEFAULT_BACK_TEXT)]
+    t, img = _scan(tmp_path, "ip", 5.0, back=four[1], text=four[0], seed=1)
     res = Inspector(dpi=200, side="both", dot_options=DotOptions(light="top")).inspect(img, name="ip")
     low = res.summary["detection"]["low_light"]
     assert low["too_low"] and low["past_second"] and low["elevation_deg"] <= 8.0
