@@ -28,18 +28,6 @@ import sys
 #: in the lattice's blocks and the edge rows: imported there on the first call, ~10-20 ms of CPU)
 LATE_MODULES = ("scipy.ndimage", "scipy.spatial", "pandas", "scipy.optimize")
 
-#: numpy's submodules that scipy's array-API layer (``scipy._lib.array_api_compat.numpy``, which every scipy
-#: module an inspection uses imports) loads only by ``from numpy import *`` over numpy's ``__all__``, and that
-#: nothing an inspection runs uses: :func:`preload` puts them in ``sys.modules`` as modules loaded on their first
-#: attribute (``importlib.util.LazyLoader``), so that the star import finds them there without running them
-#: (numpy.testing loads unittest and difflib, numpy.f2py its Fortran wrapper generator: 68 modules; the preload's
-#: scipy imports 1,613 -> 1,409 M instructions under callgrind, -12.6 %; issue #17). Any use of one, by
-#: scipy or anyone, loads it then, as numpy's own lazy attribute would have. numpy.fft is not among them
-#: (array_api_compat imports it by name, and lattice.columns calls it); nor pandas' numpy.ma, numpy.random,
-#: numpy.typing
-NUMPY_DEFERRED = ("numpy.testing", "numpy.f2py", "numpy.polynomial", "numpy.char", "numpy.rec", "numpy.strings",
-                  "numpy.ctypeslib")
-
 #: the GIL's switch interval while :func:`preload`'s thread imports (Python's default: 0.005 s)
 SWITCH_S = 0.0005
 
@@ -77,32 +65,6 @@ def csr_matvec():
     return product
 
 
-def defer(names=NUMPY_DEFERRED) -> list:
-    """Put each of `names` that is not loaded yet in ``sys.modules`` (and as its package's attribute) as a module
-    that loads on its first attribute asked for (:data:`NUMPY_DEFERRED`); returns those deferred. A name that
-    cannot be found is left alone (another numpy: its import then does what it does)."""
-    import importlib.util
-
-    done = []
-    for name in names:
-        package, _, child = name.rpartition(".")
-        if name in sys.modules or package not in sys.modules:
-            continue
-        try:
-            spec = importlib.util.find_spec(name)
-        except (ImportError, ValueError):  # pragma: no cover - another numpy
-            continue
-        if spec is None or spec.loader is None:  # pragma: no cover - another numpy
-            continue
-        spec.loader = importlib.util.LazyLoader(spec.loader)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)  # (lazy: only notes what to run on the first attribute)
-        setattr(sys.modules[package], child, module)
-        done.append(name)
-    return done
-
-
 def settled() -> None:
     """Wait for :func:`preload`'s imports to end, if they run. Called before importing, on the processing's thread,
     a package that imports scipy's modules in its own order (scikit-image, scipy.signal, scipy.fft): two threads
@@ -138,10 +100,6 @@ def preload(collect_after: bool = True, freeze: bool = False, then=None) -> None
         was = gc.isenabled() if collect_after else False
         gc.disable()
         try:
-            try:
-                defer()
-            except Exception:  # noqa: BLE001 - numpy's star import then loads them, as without
-                pass
             for name in LATE_MODULES:
                 try:
                     importlib.import_module(name)
