@@ -19,8 +19,10 @@ import pandas as pd
 from .braille import Page, cell_to_brf, cell_to_unicode
 
 #: where the job's dots not looked at lie (``seen.where``'s codes 0, 1, 2; ``content.outside_view``'s counts): beyond
-#: the image's edge, inside the photographed paper (something over it there), beyond the paper found
-WHERE = ("beyond_image", "inside_paper", "beyond_paper")
+#: the image's edge, inside the photographed paper (something over it there), beyond the paper found, on the lattice
+#: sites the light left unread (:func:`braillecheck.unread.unread_sites`: a glare, paper at black), on those a dark
+#: area hides (:func:`braillecheck.unread.hidden_sites`)
+WHERE = ("beyond_image", "inside_paper", "beyond_paper", "unread", "hidden")
 #: Below this share of agreeing dots (of the larger of the two dot counts) the sheet is the wrong job.
 MIN_AGREEMENT = 0.6
 
@@ -258,7 +260,8 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
             unseen_i = [i for i in np.nonzero(~looked)[0] if not found[i] and on[i][0] not in beyond]
             unseen = {on[i] for i in unseen_i}
             if unseen_i and hasattr(seen, "where"):  # where those sites lie: the image's edge, the paper, beyond
-                places = np.bincount(np.asarray(seen.where(sl[unseen_i], sc[unseen_i], sd[unseen_i])), minlength=3)
+                places = np.bincount(np.asarray(seen.where(sl[unseen_i], sc[unseen_i], sd[unseen_i])),
+                                     minlength=len(WHERE))
     # a job line past the sheet's first or last line, where the sheet was looked at: left out (the job's last
     # line when one before it was embossed twice, or the lines after the embosser stopped)
     pairs = [(j, None if j in beyond else i) for j, i in pairs]
@@ -275,7 +278,7 @@ def compare(dots: pd.DataFrame, expected: Page, seen=None) -> tuple[pd.DataFrame
         info["outside_view"] = {"dots": len(unseen), "cells": len(cells),
                                 "lines": sorted({el + 1 for el, _ in cells})}  # the job's lines, from 1
         if places is not None:
-            info["outside_view"].update({k: int(v) for k, v in zip(WHERE, places)})
+            info["outside_view"].update({k: int(v) for k, v in zip(WHERE, places) if k in WHERE[:3] or v})
     cols = ["kind", "line", "cell", "dot_a", "dot_b", "id_a", "id_b", "value_mm", "nominal_mm", "min_mm", "max_mm",
             "ok"]
     if reg.agreement < MIN_AGREEMENT:

@@ -711,6 +711,14 @@ class Inspector:
                 incomplete["causes"] = ["min_strength" if c == "light" else c for c in incomplete["causes"]]
         if incomplete:
             info.setdefault("warnings", []).append(unread_message(incomplete, self.side == "both"))
+        from .unread import hidden_message, hidden_sites, with_hidden
+
+        # the lattice running into a dark area over the sheet (a hand, a ruler, a shadow, a lid's band), the text
+        # going on there: its sites could not be read (new user 24: the right 38 % black, 232 of 362 dots, PASS)
+        hidden = hidden_sites(dots, list(fits), self.profile, rect, valid, rectifier.px_per_mm, incomplete)
+        if hidden:
+            info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both"))
+            incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
             for side in fits:
                 cut = runs_to_edge(dots[dots["side"] == side], valid, self.profile, rectifier.px_per_mm, rect)
@@ -778,13 +786,15 @@ class Inspector:
                             not_flat=flat is not None and flat["flat"] is False)
         content = None
         if self.expected is not None:
-            from .content import MIN_AGREEMENT, MIRRORED_ADVICE, compare, lines_out_of_step
+            from .content import MIN_AGREEMENT, MIRRORED_ADVICE, WHERE, compare, lines_out_of_step
 
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
             seen = self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid)
             if seen is not None and incomplete and side in incomplete["sides"]:  # (sites a glare hides: not looked at)
-                seen = _minus_unread(seen, incomplete["sides"][side]["unread"])
+                seen = _minus_unread(seen, incomplete["sides"][side]["unread"], WHERE.index("unread"))
+            if seen is not None and incomplete and side in (incomplete.get("hidden") or {}).get("sides", {}):
+                seen = _minus_unread(seen, incomplete["hidden"]["sides"][side]["hidden"], WHERE.index("hidden"))
             rows, content = compare(on_side, self.expected, seen=seen)
             if content.get("match") is False:  # another text's braille: where its dots would lie means nothing
                 content.pop("outside_view", None)
@@ -2054,10 +2064,12 @@ EDGE_MARGIN_MM = 5.0
 PAPER_PART_SHARE = 0.1
 
 
-def _minus_unread(seen, unread):
+def _minus_unread(seen, unread, code: int | None = None):
     """`seen` (:meth:`Inspector._sites_seen`) with the sites :mod:`braillecheck.unread` could not read taken out
     (`unread`: [line, cell, dot] as dots.csv): the job's dots there were not looked at (new user 23: under a 1.2 x
-    hot spot, 46 of 47 'missing_dot' violations of --expect lay on the sites summary.json said unread)."""
+    hot spot, 46 of 47 'missing_dot' violations of --expect lay on the sites summary.json said unread). With `code`
+    (:data:`~braillecheck.content.WHERE`'s), ``where`` tells those sites by it (the light's unread sites, a dark
+    area's hidden ones: new user 24, a glare's sites were advised as "a finger, a clip ... take it away")."""
     blocked = {tuple(int(v) for v in site) for site in unread}
 
     def looked_at(line, cell, dot):
@@ -2066,7 +2078,16 @@ def _minus_unread(seen, unread):
         return out
 
     if hasattr(seen, "where"):
-        looked_at.where = seen.where
+        if code is None:
+            looked_at.where = seen.where
+        else:
+            def where(line, cell, dot):
+                out = np.array(seen.where(line, cell, dot))
+                on = np.array([(int(a), int(b), int(c)) in blocked for a, b, c in zip(line, cell, dot)], bool)
+                out[on] = code
+                return out
+
+            looked_at.where = where
     return looked_at
 
 
@@ -2201,8 +2222,9 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
     n, c, lines = out["dots"], out["cells"], out["lines"]
     head = (f"{n} dot{'s' * (n != 1)} of the job ({c} cell{'s' * (c != 1)}, line{'s' * (len(lines) != 1)} "
             f"{_ranges(lines)}) {'were' if n != 1 else 'was'} not inspected")
-    beyond, inside, off = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper"))
-    if not (inside or off):  # (also a summary without the split)
+    beyond, inside, off, unread, hidden = (out.get(k, 0) for k in ("beyond_image", "inside_paper", "beyond_paper",
+                                                                    "unread", "hidden"))
+    if not (inside or off or unread or hidden):  # (also a summary without the split)
         return (f"{head}: they lie outside the inspected view, beyond the image's edge: not checked, not reported "
                 f"missing, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand); {whole} "
                 "to check them")
@@ -2213,6 +2235,12 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
         said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
                     "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "
                     "take it away (flatten a crease) and photograph the sheet again")
+    if unread:  # (new user 24: a measured glare's sites were advised as "a finger, a clip, ...; take it away")
+        said.append(f"{unread} lie on the lattice sites the light left unread (see the 'incomplete' warning: the "
+                    "paper at the sensor's white or black there, the cause and what to try measured)")
+    if hidden:
+        said.append(f"{hidden} lie where a dark area over the sheet hides the braille (see the 'incomplete' warning: "
+                    "light the whole sheet, take away what lies over it or shades it)")
     if off:
         said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
                     "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "

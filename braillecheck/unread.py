@@ -413,4 +413,282 @@ def with_outside_view(inc: dict | None, outside_view: dict) -> dict:
     the image's edge, on paper the sheet finder left out, beyond the paper found): the sheet is incomplete for them
     (``causes``: ``outside_view``), as for braille seen cut at the edge without --expect (:func:`with_edge`)."""
     return _with_cause(inc, "outside_view", {k: outside_view[k] for k in (
-        "dots", "cells", "lines", "beyond_image", "inside_paper", "beyond_paper") if k in outside_view})
+        "dots", "cells", "lines", "beyond_image", "inside_paper", "beyond_paper", "unread", "hidden") if k in outside_view})
+
+
+#: a dark area: the paper's level (:func:`paper_level`) under this share of its level at the dots read (a hand, a
+#: ruler, a shadow, a dark mat or a scanner lid's band over the sheet; a dot's shading falls with the light on it)
+DARK_SHARE = 0.5
+#: ... and where a dot's shading, the dots read's (their discs' brightest less darkest pixel, median) scaled by that
+#: level, would stand less than this many times the noise there (1.4826 MAD of the image less its level)
+HIDDEN_SIGMAS = 8.0
+#: the noise's floor (share of white): the 8-bit image's quantisation (1/255's rms, 0.29 of a level)
+NOISE_FLOOR = 0.3 / 255
+#: a placed dot this close to the dark area (mm, on the paper level's grid) is cut at its border (its disc reaches it)
+TOUCH_MM = 2.0
+#: a dot shows, not read, at the dark area's border where a site's disc's brightest pixel stands over the paper's
+#: level by this share of the dots read's highlight (a cut dot; a dark area's border only darkens)
+BORDER_DOT_SHARE = 0.4
+#: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
+SITES_IN_DARK = 0.5
+#: the lattice is followed into the dark area over at most this many cells (lines) past the text's last
+MAX_RUN = 60
+
+
+def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, profile, px_per_mm: float):
+    """Where no dot could be read (see :func:`hidden_sites`): (the mask on :func:`paper_level`'s grid, that grid's
+    px/mm, what was measured: the dots' level, their shading, the noise in the dark, the level under which it is
+    dark), or None where there is no such area."""
+    import cv2
+
+    placed = dots[dots["line"] >= 0]
+    if len(placed) < 12:
+        return None
+    level, ppm = paper_level(rect, px_per_mm)
+    f = ppm / px_per_mm
+    xy = placed[["x_rect_px", "y_rect_px"]].to_numpy(float)
+    gi = np.clip(np.rint(xy * f).astype(int), 0, [level.shape[1] - 1, level.shape[0] - 1])
+    ref = float(np.median(level[gi[:, 1], gi[:, 0]]))
+    if ref <= 0:
+        return None
+    dark0 = level < DARK_SHARE * ref
+    if valid is not None:
+        v = cv2.resize(valid.astype(np.uint8), (level.shape[1], level.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
+        dark0 &= cv2.erode(v.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # (no data: the image's edge, not dark)
+    if not dark0.any():
+        return None
+    radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
+    shading = float(np.median(_disc_max(rect, xy, radius_px) - _disc_min(rect, xy, radius_px)))
+    full = cv2.resize(level, (rect.shape[1], rect.shape[0]), interpolation=cv2.INTER_LINEAR)
+    dk = cv2.resize(dark0.astype(np.uint8), (rect.shape[1], rect.shape[0]), interpolation=cv2.INTER_NEAREST) > 0
+    r = (np.asarray(rect, np.float32) - full)[dk]
+    r = r[:: max(1, r.size // 200_000)]
+    noise = max(float(1.4826 * np.median(np.abs(r - np.median(r)))), NOISE_FLOOR)
+    under = min(DARK_SHARE, HIDDEN_SIGMAS * noise / max(shading, 1e-6)) * ref
+    dark = dark0 & (level < under)
+    if not dark.any():
+        return None
+    return dark, ppm, {"dots_level_pct": round(100 * ref, 1), "dot_shading_pct": round(100 * shading, 1),
+                       "noise_pct": round(100 * noise, 2), "dark_under_pct": round(100 * under, 1)}
+
+
+def _disc_max(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarray:
+    """The brightest pixel of each disc (0.0 for a disc beyond the image): a dot's highlight."""
+    return 1.0 - _disc_min(1.0 - np.asarray(rect, np.float32), xy_px, radius_px)
+
+
+def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float,
+                 unread: dict | None = None) -> dict | None:
+    """The lattice's sites hidden by a dark area over the sheet (``incomplete.hidden``), or None.
+
+    The dark area (:func:`dark_area`): the paper's level under :data:`DARK_SHARE` of the dots read's, and so dark
+    that a dot's shading, falling with the light, would stand under :data:`HIDDEN_SIGMAS` noise sigmas there; the
+    image's pixels without data are the image's edge, not dark. Each line of the lattice (a site's pixel from the
+    side's placed dots by an affine map) is followed from its last read cell (and from its first) into it, cell by
+    cell while :data:`SITES_IN_DARK` of a cell's sites lie in it (and the lines past the first and the last likewise):
+    those sites could hold dots nobody could see. They are *hidden* where the braille goes on there: dots read at the
+    dark area's border (within :data:`TOUCH_MM`: cut by it), other lines' cells read past where this one runs into
+    it, the lattice's empty sites inside the text in it, or the paper again beyond it. A dark table beside a sheet
+    with margins holds no site of the next cell: it is none of this."""
+    from .pipeline import site_model
+
+    found = dark_area(rect, valid, dots, profile, px_per_mm)
+    if found is None:
+        return None
+    import cv2
+
+    dark, ppm, measured = found
+    radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
+    full_level = cv2.resize(paper_level(rect, px_per_mm)[0], (rect.shape[1], rect.shape[0]),
+                            interpolation=cv2.INTER_LINEAR)
+
+    def _highlight(img, xy_px, r_px):
+        """Each disc's brightest pixel over the paper's level at its centre (a dot's highlight; a dark area's
+        border only darkens)."""
+        c = np.clip(np.rint(np.asarray(xy_px, float)).astype(int), 0, [img.shape[1] - 1, img.shape[0] - 1])
+        return _disc_max(img, xy_px, r_px) - full_level[c[:, 1], c[:, 0]]
+
+    placed_xy = dots.loc[dots["line"] >= 0, ["x_rect_px", "y_rect_px"]].to_numpy(float)
+    highlight = float(np.median(_highlight(rect, placed_xy, radius_px)))
+    measured["dot_highlight_pct"] = round(100 * highlight, 1)
+
+    gh, gw = dark.shape
+    near_px = cv2.distanceTransform((~dark).astype(np.uint8), cv2.DIST_L2, 3)  # (on the level grid)
+    light = np.ones(dark.shape, bool) if valid is None else cv2.resize(
+        valid.astype(np.uint8), (gw, gh), interpolation=cv2.INTER_NEAREST) > 0
+    paper = light & ~dark
+    labels = cv2.connectedComponents(cv2.dilate(dark.astype(np.uint8), np.ones((5, 5), np.uint8)), connectivity=8)[1]
+    dot_of = np.arange(1, 7)
+    sides_out = {}
+    for side in sides:
+        sd = dots[(dots["side"] == side) & (dots["line"] >= 0)]
+        model = site_model(sd, profile, linear=True)
+        if model is None:
+            continue
+        nominal, coef = model
+        blocked = {tuple(s) for s in ((unread or {}).get("sides", {}).get(side, {}).get("unread", []))}
+
+        def grid(line, cell, dot):
+            xy = nominal(line, cell, dot)[:, :coef.shape[0]] @ coef * (ppm / px_per_mm)
+            g = np.rint(xy).astype(int)
+            inside = (g[:, 0] >= 0) & (g[:, 0] < gw) & (g[:, 1] >= 0) & (g[:, 1] < gh)
+            return g, inside
+
+        def state(line, cells, first=False):
+            """Per cell of `line`: 1 in the dark, 2 on paper, 0 neither (beyond the image, no data); `first`: the
+            first cell is in the dark where any of its sites is."""
+            cells = np.asarray(cells, int)
+            ll, cc, dd = (np.repeat(line, 6 * len(cells)), np.repeat(cells, 6), np.tile(dot_of, len(cells)))
+            g, inside = grid(ll, cc, dd)
+            d = np.zeros(len(g), bool)
+            p = np.zeros(len(g), bool)
+            d[inside] = dark[g[inside, 1], g[inside, 0]]
+            p[inside] = paper[g[inside, 1], g[inside, 0]]
+            d, p = d.reshape(-1, 6).mean(1), p.reshape(-1, 6).mean(1)
+            st = np.where(d >= SITES_IN_DARK, 1, np.where(p >= SITES_IN_DARK, 2, 0))
+            if first and len(st) and (near_px[g[:6][inside[:6], 1], g[:6][inside[:6], 0]] <= TOUCH_MM * ppm).any():
+                st[0] = 1  # (the cell the dark's border cuts through, a site within TOUCH_MM of it: its sites too)
+            return st
+
+        L, C = sd["line"].to_numpy(int), sd["cell"].to_numpy(int)
+        xy = sd[["x_rect_px", "y_rect_px"]].to_numpy(float) * (ppm / px_per_mm)
+        g = np.clip(np.rint(xy).astype(int), 0, [gw - 1, gh - 1])
+        touching = near_px[g[:, 1], g[:, 0]] <= TOUCH_MM * ppm
+        hidden: set = set()
+        evidence: set = set()
+        proven: set = set()
+        pending: list = []
+
+        def labels_of(sites):
+            a_ = np.asarray(sites, int)
+            g_, in_ = grid(a_[:, 0], a_[:, 1], a_[:, 2])
+            return set(labels[g_[in_, 1], g_[in_, 0]].tolist()) - {0}
+
+        taken = set(zip(L.tolist(), C.tolist(), sd["dot"].to_numpy(int).tolist()))
+        c_lo, c_hi = int(C.min()), int(C.max())
+        ends = {int(line): (int(C[L == line].min()), int(C[L == line].max())) for line in np.unique(L)}
+
+        def shows(lines, cells):
+            """Whether a dot shows, not read, on a site of these cells (each line's): its disc's highlight
+            :data:`BORDER_DOT_SHARE` of the dots read's."""
+            ll, cc = np.repeat(np.asarray(lines, int), 6), np.repeat(np.asarray(cells, int), 6)
+            dd = np.tile(dot_of, len(np.atleast_1d(lines)))
+            xy_px = nominal(ll, cc, dd)[:, :coef.shape[0]] @ coef
+            free = ~np.array([(a_, b_, c_) in taken for a_, b_, c_ in zip(ll.tolist(), cc.tolist(), dd.tolist())])
+            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px) >= BORDER_DOT_SHARE
+                                        * highlight).any())
+
+        def follow(line, start, step, read_beyond, cut):
+            cells = start + step * np.arange(MAX_RUN)
+            st = state(line, cells, first=True)
+            run = int(np.argmax(st != 1)) if (st != 1).any() else MAX_RUN
+            if not run:
+                return
+            why = []
+            if cut or shows([line], [start]):
+                why.append("dots cut at its border")
+            if read_beyond:
+                why.append("other lines go on past it")
+            if run < MAX_RUN and st[run] == 2:
+                why.append("the paper beyond it")
+            sites = [(line, int(c), d) for c in cells[:run] for d in dot_of]
+            if why:
+                evidence.update(why)
+                hidden.update(sites)
+                proven.update(labels_of(sites))
+            else:  # (hidden too where another line runs into the same dark area with the braille seen going on)
+                pending.append(sites)
+
+        for line in range(int(L.min()), int(L.max()) + 1):
+            if line not in ends:  # an empty line inside the text: its sites across the side's cells
+                st = state(line, np.arange(c_lo, c_hi + 1))
+                if (st == 1).any():
+                    evidence.add("empty sites inside the text")
+                    hidden.update((line, int(c), d) for c, s in zip(range(c_lo, c_hi + 1), st) if s == 1
+                                  for d in dot_of)
+                continue
+            a, b = ends[line]
+            on = L == line
+            follow(line, b + 1, 1, c_hi > b, bool(touching[on & (C == b)].any()))
+            follow(line, a - 1, -1, c_lo < a, bool(touching[on & (C == a)].any()))
+            inner = np.arange(a + 1, b)  # the line's empty cells between read ones in the dark
+            read = set(C[on].tolist())
+            inner = np.array([c for c in inner if c not in read], int)
+            if len(inner):
+                st = state(line, inner)
+                if (st == 1).any():
+                    evidence.add("empty sites inside the text")
+                    hidden.update((line, int(c), d) for c in inner[st == 1] for d in dot_of)
+        for start, step, edge_line in ((int(L.max()) + 1, 1, int(L.max())), (int(L.min()) - 1, -1, int(L.min()))):
+            span = np.arange(c_lo, c_hi + 1)
+            cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span)
+            run = 0
+            while run < MAX_RUN:
+                st = state(start + step * run, np.arange(c_lo, c_hi + 1))
+                if (st == 1).mean() < SITES_IN_DARK:
+                    break
+                run += 1
+            after = state(start + step * run, np.arange(c_lo, c_hi + 1)) if run < MAX_RUN else np.zeros(1)
+            why = (["dots cut at its border"] if cut else []) + (
+                ["the paper beyond it"] if run and (after == 2).mean() >= SITES_IN_DARK else [])
+            if run and why:
+                evidence.update(why)
+                for k in range(run):
+                    st = state(start + step * k, np.arange(c_lo, c_hi + 1))
+                    hidden.update((start + step * k, c, d) for c, s in zip(range(c_lo, c_hi + 1), st) if s == 1
+                                  for d in dot_of)
+        for sites in pending:
+            if labels_of(sites) & proven:
+                hidden.update(sites)
+        hidden -= blocked
+        hidden -= taken
+        if not hidden:
+            continue
+        h = np.array(sorted(hidden), int)
+        from .worn import nominal_uv
+
+        uv = nominal_uv(profile)
+        u, v = uv(h[:, 0], h[:, 1], h[:, 2])
+        u0, v0 = uv(int(L.min()), c_lo, 1)
+        sides_out[side] = {
+            "sites": int(len(h)), "lines": sorted({int(x) + 1 for x in h[:, 0]}),
+            "cells": [int(h[:, 1].min()) + 1, int(h[:, 1].max()) + 1],
+            "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
+            "hidden": h.tolist()[:2000],  # (0-based, as dots.csv)
+            "evidence": sorted(evidence)}
+    if not sides_out:
+        return None
+    return {"sides": sides_out, "sites": int(sum(s["sites"] for s in sides_out.values())), **measured}
+
+
+def with_hidden(inc: dict | None, hidden: dict | None) -> dict | None:
+    """`inc` with the sites a dark area hides (:func:`hidden_sites`) added: cause ``hidden``, counted among the
+    unread sites."""
+    if not hidden:
+        return inc
+    out = _with_cause(inc, "hidden", hidden)
+    out["unread_sites"] = int(out.get("unread_sites", 0)) + hidden["sites"]
+    return out
+
+
+def hidden_message(hidden: dict, both: bool = False) -> str:
+    """The warning of the sites a dark area hides: where, what was measured, what to try."""
+    from .pipeline import _lines_word
+
+    parts = []
+    for side, s in hidden["sides"].items():
+        x0, y0, x1, y1 = s["region_mm"]
+        c0, c1 = s["cells"]
+        parts.append(f"{(side + ' ') if both else ''}{_lines_word(s['lines'])}, "
+                     f"cell{'s' if c0 != c1 else ''} {c0}{'' if c0 == c1 else f'-{c1}'} "
+                     f"(x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
+    ev = sorted({e for s in hidden["sides"].values() for e in s["evidence"]})
+    n = hidden["sites"]
+    return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by a dark area over the sheet "
+            f"({'; '.join(parts)}): the braille runs into it ({', '.join(ev)}), and there the paper is under "
+            f"{hidden['dark_under_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
+            f"%): too dark for a dot's shading ({hidden['dot_shading_pct']:.0f} % of white where they were read) to "
+            "show; a dot there, or a defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its "
+            "violations, if any, stand): light the whole sheet, take away what lies over it or casts the shadow (a "
+            "hand, a ruler, the camera's or a lamp's shadow, a lid or mat over the page), and photograph it again "
+            "(see summary.json incomplete.hidden)")
