@@ -122,6 +122,16 @@ class Condition:
     refusal_names: str = ""  # a right refusal's message names this (e.g. "light"), case-insensitive
     clean: bool = True  # the sheet is within the standard's tolerances (0 violations expected)
     text: str = S.DEFAULT_TEXT
+    # a dark area over part of the sheet (:func:`occlusion`; new user 24: a hand, a ruler, a shadow, a lid's band):
+    # "" none; right / left / top / bottom: from that side of the frame to its border; band: a stripe
+    # occluder_width_mm wide across the frame (a ruler, a shadow's band); blob: an ellipse occluder_width_mm across
+    # (a hand); its border at occluder_at of the text's extent (x; y for top / bottom)
+    occluder: str = ""
+    occluder_level: float = 0.0  # the share of the light left under it (0: a black object; 0.05-0.3: a shadow)
+    occluder_at: float = 0.6
+    occluder_width_mm: float = 30.0
+    occluder_snap: str = ""  # "dot": its border through a dot column's centre (dots cut); "gap": between two cells
+    occluder_soft_mm: float = 0.0  # its border's half-shadow (mm)
 
     def replace(self, **kw) -> "Condition":
         return dataclasses.replace(self, **kw)
@@ -701,6 +711,11 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     if cond.hotspot:
         sig = 0.12 * math.hypot(W, H)
         hot = cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2) / (2 * sig * sig))
+    occluded = None
+    if cond.occluder:
+        occluded = occlusion(cond, dots, (H, W), s)
+        rad = rad * occluded
+        hot = hot * occluded
     if cond.colour:
         # each channel: the grey radiance (light and shading) times the albedo's colour, the hot spot white
         chroma = _colours(cond, on_paper, bg_albedo, (r_, g_, b_))
@@ -721,7 +736,92 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         "defects": [{**df, "violation_kind": S.DEFECT_KINDS[df["kind"]][0]} for df in extra["defects"]],
         "sides": sorted({d["side"] for d in dots}),
     }
+    if occluded is not None:
+        truth["occluder"] = occluder_truth(dots, occluded, cond.occluder_level)
     return Scene(cond, img, truth, camera, on_paper)
+
+
+#: occluder kinds (:class:`Condition`'s ``occluder``)
+OCCLUDERS = ("right", "left", "top", "bottom", "band", "blob")
+
+
+def occlusion(cond, dots: list[dict], shape: tuple, px_per_mm: float) -> np.ndarray:
+    """The share of the light that reaches each pixel under `cond`'s occluder (float32, `shape`): 1 off it,
+    ``occluder_level`` under it, a linear half-shadow ``occluder_soft_mm`` wide at its border. Its border lies at
+    ``occluder_at`` of the text's extent (the dots' x_px, y_px), moved to the nearest dot column's centre
+    (``occluder_snap`` "dot") or midway between two cells' columns ("gap"). Also for a scan's image
+    (:func:`occlude`)."""
+    if cond.occluder not in OCCLUDERS:
+        raise BrailleCheckError(f"{cond.name}: occluder '{cond.occluder}' (use {', '.join(OCCLUDERS)})")
+    H, W = shape
+    xy = np.array([(d["x_px"], d["y_px"]) for d in dots if d.get("side", "recto") == "recto"], float)
+    vertical = cond.occluder in ("top", "bottom")
+    k = 1 if vertical else 0
+    lo, hi = xy[:, k].min(), xy[:, k].max()
+    at = lo + cond.occluder_at * (hi - lo)
+    if cond.occluder_snap and not vertical:  # on the text's middle line: its cells' dot columns (x_px)
+        rec = [d for d in dots if d.get("side", "recto") == "recto"]
+        mid_line = sorted({d["line"] for d in rec})[len({d["line"] for d in rec}) // 2]
+        col = {}
+        for d in rec:
+            if d["line"] == mid_line:
+                col.setdefault((d["cell"], (d["dot"] - 1) // 3), []).append(d["x_px"])
+        cells = sorted({c for c, _ in col})
+        if cond.occluder_snap == "dot":
+            xs = np.array([np.mean(v) for v in col.values()])
+        else:  # midway between a cell's right column and the next cell's left one (the next cell's x less 1 pitch)
+            xs = np.array([np.mean(col[(c, 1)] if (c, 1) in col else np.array(col[(c, 0)]) + 2.5 * px_per_mm)
+                           + 1.75 * px_per_mm for c in cells])
+        at = float(xs[np.argmin(np.abs(xs - at))])
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    half_w = cond.occluder_width_mm * px_per_mm / 2
+    if cond.occluder == "right":
+        dist = xx - at  # (> 0 under it)
+    elif cond.occluder == "left":
+        dist = at - xx
+    elif cond.occluder == "bottom":
+        dist = yy - at
+    elif cond.occluder == "top":
+        dist = at - yy
+    elif cond.occluder == "band":
+        dist = half_w - np.abs(xx - at)
+    else:  # blob: an ellipse, 1.4 times as tall as wide, its centre at `at` and the text's middle
+        cy = (xy[:, 1].min() + xy[:, 1].max()) / 2
+        dist = half_w * (1 - np.sqrt(((xx - at) / half_w) ** 2 + ((yy - cy) / (1.4 * half_w)) ** 2))
+    soft = max(cond.occluder_soft_mm * px_per_mm, 0.5)
+    t = np.clip(dist / (2 * soft) + 0.5, 0, 1).astype(np.float32)
+    return (1 - t * (1 - cond.occluder_level)).astype(np.float32)
+
+
+def occluder_truth(dots: list[dict], light: np.ndarray, level: float) -> dict:
+    """The occluder's truth: each recto dot's share of its light (at its centre), which dots it hides (under the
+    half-way level), how many, and their lines and cells (0-based) and region (the sheet frame, mm)."""
+    H, W = light.shape
+    hidden = []
+    for d in dots:
+        x, y = int(round(d["x_px"])), int(round(d["y_px"]))
+        on = light[min(max(y, 0), H - 1), min(max(x, 0), W - 1)]
+        d["occluded"] = bool(0 <= x < W and 0 <= y < H and on < (1 + level) / 2)
+        if d["occluded"]:
+            hidden.append(d)
+    out = {"level": float(level), "dots": len(hidden), "image_share": float((light < (1 + level) / 2).mean())}
+    if hidden:
+        out.update(lines=sorted({int(d["line"]) for d in hidden}), cells=[min(int(d["cell"]) for d in hidden),
+                                                                           max(int(d["cell"]) for d in hidden)],
+                   region_mm=[round(f(d[k] for d in hidden), 2) for f, k in ((min, "x_mm"), (min, "y_mm"),
+                                                                             (max, "x_mm"), (max, "y_mm"))])
+    return out
+
+
+def occlude(img: np.ndarray, dots: list[dict], cond, px_per_mm: float, rng=None) -> tuple[np.ndarray, dict]:
+    """A rendered 8-bit image (a scan's: its dots' x_px, y_px) with `cond`'s occluder over it (the image's light
+    scaled, its noise kept: a new noise draw added under it where `rng`), and the occluder's truth."""
+    light = occlusion(cond, dots, img.shape[:2], px_per_mm)
+    out = img.astype(np.float32) * (light if img.ndim == 2 else light[..., None])
+    if rng is not None:
+        out = out + rng.standard_normal(out.shape).astype(np.float32) * 0.8 * (1 - (light if img.ndim == 2
+                                                                                   else light[..., None]))
+    return np.clip(np.round(out), 0, 255).astype(np.uint8), occluder_truth(dots, light, cond.occluder_level)
 
 
 def _colours(cond: Condition, on_paper: np.ndarray, bg_albedo: np.ndarray, paper_rgb) -> np.ndarray:

@@ -419,8 +419,10 @@ def with_outside_view(inc: dict | None, outside_view: dict) -> dict:
 #: a dark area: the paper's level (:func:`paper_level`) under this share of its level at the dots read (a hand, a
 #: ruler, a shadow, a dark mat or a scanner lid's band over the sheet; a dot's shading falls with the light on it)
 DARK_SHARE = 0.5
-#: ... and where a dot's shading, the dots read's (their discs' brightest less darkest pixel, median) scaled by that
-#: level, would stand less than this many times the noise there (1.4826 MAD of the image less its level)
+#: summary.json says under which level a dot's shading, the dots read's (their discs' brightest less darkest pixel,
+#: median) scaled by the light left, would stand less than this many times the noise there (1.4826 MAD of the image
+#: less its level): ``shading_lost_under_pct``. The dark area is not cut to it: a shadow of 10 % of the light, well
+#: over it on the synthetic scenes, hid every dot from the detector all the same
 HIDDEN_SIGMAS = 8.0
 #: the noise's floor (share of white): the 8-bit image's quantisation (1/255's rms, 0.29 of a level)
 NOISE_FLOOR = 0.3 / 255
@@ -431,6 +433,8 @@ TOUCH_MM = 2.0
 BORDER_DOT_SHARE = 0.4
 #: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
 SITES_IN_DARK = 0.5
+#: a line ending this many cells or fewer before the dark area, another's braille going on into it, runs into it too
+MAX_GAP_CELLS = 3
 #: the lattice is followed into the dark area over at most this many cells (lines) past the text's last
 MAX_RUN = 60
 
@@ -464,12 +468,15 @@ def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, pr
     r = (np.asarray(rect, np.float32) - full)[dk]
     r = r[:: max(1, r.size // 200_000)]
     noise = max(float(1.4826 * np.median(np.abs(r - np.median(r)))), NOISE_FLOOR)
+    # (the dots' shading scaled by the light left there, against the noise there: under this level a dot would
+    # not stand out; a shadow above it that still hides dots from the detector is dark all the same: the lattice's
+    # lines are followed into what the detector read nothing in)
     under = min(DARK_SHARE, HIDDEN_SIGMAS * noise / max(shading, 1e-6)) * ref
-    dark = dark0 & (level < under)
-    if not dark.any():
-        return None
+    dark = dark0
     return dark, ppm, {"dots_level_pct": round(100 * ref, 1), "dot_shading_pct": round(100 * shading, 1),
-                       "noise_pct": round(100 * noise, 2), "dark_under_pct": round(100 * under, 1)}
+                       "noise_pct": round(100 * noise, 2), "dark_under_pct": round(100 * DARK_SHARE * ref, 1),
+                       "shading_lost_under_pct": round(100 * under, 1),
+                       "dark_level_pct": round(100 * float(np.median(level[dark0])), 1)}
 
 
 def _disc_max(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarray:
@@ -481,9 +488,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
                  unread: dict | None = None) -> dict | None:
     """The lattice's sites hidden by a dark area over the sheet (``incomplete.hidden``), or None.
 
-    The dark area (:func:`dark_area`): the paper's level under :data:`DARK_SHARE` of the dots read's, and so dark
-    that a dot's shading, falling with the light, would stand under :data:`HIDDEN_SIGMAS` noise sigmas there; the
-    image's pixels without data are the image's edge, not dark. Each line of the lattice (a site's pixel from the
+    The dark area (:func:`dark_area`): the paper's level under :data:`DARK_SHARE` of the dots read's; the image's
+    pixels without data are the image's edge, not dark. Where the detector read dots in it, the lattice runs on
+    through it and nothing is hidden. Each line of the lattice (a site's pixel from the
     side's placed dots by an affine map) is followed from its last read cell (and from its first) into it, cell by
     cell while :data:`SITES_IN_DARK` of a cell's sites lie in it (and the lines past the first and the last likewise):
     those sites could hold dots nobody could see. They are *hidden* where the braille goes on there: dots read at the
@@ -546,8 +553,10 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             p[inside] = paper[g[inside, 1], g[inside, 0]]
             d, p = d.reshape(-1, 6).mean(1), p.reshape(-1, 6).mean(1)
             st = np.where(d >= SITES_IN_DARK, 1, np.where(p >= SITES_IN_DARK, 2, 0))
-            if first and len(st) and (near_px[g[:6][inside[:6], 1], g[:6][inside[:6], 0]] <= TOUCH_MM * ppm).any():
-                st[0] = 1  # (the cell the dark's border cuts through, a site within TOUCH_MM of it: its sites too)
+            if (first and len(st) > 1 and st[1] == 1
+                    and (near_px[g[:6][inside[:6], 1], g[:6][inside[:6], 0]] <= TOUCH_MM * ppm).any()):
+                st[0] = 1  # (the cell the dark's border cuts through, a site within TOUCH_MM of it and the next cell
+                # in the dark: its sites too; a border along the line, the next cell on paper, is none)
             return st
 
         L, C = sd["line"].to_numpy(int), sd["cell"].to_numpy(int)
@@ -582,7 +591,14 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             cells = start + step * np.arange(MAX_RUN)
             st = state(line, cells, first=True)
             run = int(np.argmax(st != 1)) if (st != 1).any() else MAX_RUN
-            if not run:
+            if not run:  # (a line ending a word or two before it, read empty on paper: its run, if another's
+                # shows the braille going on into the same dark area)
+                skip = int(np.argmax(st != 2)) if (st != 2).any() else MAX_RUN
+                if 0 < skip <= MAX_GAP_CELLS and st[skip] == 1:
+                    rest = st[skip:]
+                    run = int(np.argmax(rest != 1)) if (rest != 1).any() else len(rest)
+                    pending.append((step, int(cells[skip]),
+                                    [(line, int(c), d) for c in cells[skip:skip + run] for d in dot_of]))
                 return
             why = []
             if cut or shows([line], [start]):
@@ -595,9 +611,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             if why:
                 evidence.update(why)
                 hidden.update(sites)
-                proven.update(labels_of(sites))
+                proven.update((step, lab, int(start)) for lab in labels_of(sites))
             else:  # (hidden too where another line runs into the same dark area with the braille seen going on)
-                pending.append(sites)
+                pending.append((step, int(start), sites))
 
         for line in range(int(L.min()), int(L.max()) + 1):
             if line not in ends:  # an empty line inside the text: its sites across the side's cells
@@ -622,23 +638,36 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         for start, step, edge_line in ((int(L.max()) + 1, 1, int(L.max())), (int(L.min()) - 1, -1, int(L.min()))):
             span = np.arange(c_lo, c_hi + 1)
             cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span)
-            run = 0
+            # (the line the dark's border cuts through, the next one in the dark: its cells with a site within
+            # TOUCH_MM of it too)
+            ll, cc = np.repeat(np.full(len(span), start), 6), np.repeat(span, 6)
+            g0, in0 = grid(ll, cc, np.tile(dot_of, len(span)))
+            near0 = np.zeros(len(g0), bool)
+            near0[in0] = near_px[g0[in0, 1], g0[in0, 0]] <= TOUCH_MM * ppm
+            near0 = near0.reshape(-1, 6).any(1)
+            partial = (near0.any() and (state(start, span) == 1).mean() < SITES_IN_DARK
+                       and (state(start + step, span) == 1).mean() >= SITES_IN_DARK)
+            run = 1 if partial else 0
             while run < MAX_RUN:
-                st = state(start + step * run, np.arange(c_lo, c_hi + 1))
+                st = state(start + step * run, span)
                 if (st == 1).mean() < SITES_IN_DARK:
                     break
                 run += 1
-            after = state(start + step * run, np.arange(c_lo, c_hi + 1)) if run < MAX_RUN else np.zeros(1)
+            after = state(start + step * run, span) if run < MAX_RUN else np.zeros(1)
             why = (["dots cut at its border"] if cut else []) + (
                 ["the paper beyond it"] if run and (after == 2).mean() >= SITES_IN_DARK else [])
             if run and why:
                 evidence.update(why)
                 for k in range(run):
-                    st = state(start + step * k, np.arange(c_lo, c_hi + 1))
+                    st = state(start + step * k, span)
+                    if k == 0 and partial:
+                        st = np.where(near0, 1, st)
                     hidden.update((start + step * k, c, d) for c, s in zip(range(c_lo, c_hi + 1), st) if s == 1
                                   for d in dot_of)
-        for sites in pending:
-            if labels_of(sites) & proven:
+        for step, start, sites in pending:  # (the same dark area, entered in the same direction, near where a line
+            # with its braille seen going on entered it)
+            if any(p_step == step and lab in labels_of(sites) and abs(p_start - start) <= MAX_GAP_CELLS
+                   for p_step, lab, p_start in proven):
                 hidden.update(sites)
         hidden -= blocked
         hidden -= taken
@@ -679,16 +708,21 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
     for side, s in hidden["sides"].items():
         x0, y0, x1, y1 = s["region_mm"]
         c0, c1 = s["cells"]
-        parts.append(f"{(side + ' ') if both else ''}{_lines_word(s['lines'])}, "
+        lines = s["lines"]
+        before = [n for n in lines if n < 1]  # (lines before the first read: the lattice's own numbering)
+        where = _lines_word([n for n in lines if n >= 1]) if len(before) < len(lines) else ""
+        if before:
+            where = (f"{where} and " if where else "") + (f"{len(before)} line{'s' if len(before) > 1 else ''} "
+                                                          "before line 1")
+        parts.append(f"{(side + ' ') if both else ''}{where}, "
                      f"cell{'s' if c0 != c1 else ''} {c0}{'' if c0 == c1 else f'-{c1}'} "
                      f"(x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
     ev = sorted({e for s in hidden["sides"].values() for e in s["evidence"]})
     n = hidden["sites"]
     return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by a dark area over the sheet "
-            f"({'; '.join(parts)}): the braille runs into it ({', '.join(ev)}), and there the paper is under "
-            f"{hidden['dark_under_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
-            f"%): too dark for a dot's shading ({hidden['dot_shading_pct']:.0f} % of white where they were read) to "
-            "show; a dot there, or a defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its "
+            f"({'; '.join(parts)}): the braille runs into it ({', '.join(ev)}), and there the image is at "
+            f"{hidden['dark_level_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
+            "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its "
             "violations, if any, stand): light the whole sheet, take away what lies over it or casts the shadow (a "
             "hand, a ruler, the camera's or a lamp's shadow, a lid or mat over the page), and photograph it again "
             "(see summary.json incomplete.hidden)")
