@@ -592,8 +592,9 @@ class Inspector:
             # a curled sheet: its surface fitted, the dots placed and measured along the paper
             surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
             if rectifier.camera is not None and not self.auto_scale:
-                curls[side], surface, refit = unroll_side(surface, assign, fit, rectifier.camera, side == "verso",
-                                                          self._prior(), turned_deg, info.get("light_vector"))
+                curls[side], surface, refit = unroll_side(
+                    surface, assign, fit, rectifier.camera, side == "verso", self._prior(), turned_deg,
+                    info.get("light_vector"), _highlight_clipped(rect, sel, self.profile, rectifier.px_per_mm))
                 if refit is not None:
                     assign, fit, xy = refit
                     # the centres' blend and lean measured again, on the unrolled paper (on the plane the
@@ -2062,6 +2063,18 @@ EDGE_MARGIN_MM = 5.0
 #: the sheet found's parts whose outline (convex hull) is the paper's: those of this share of the largest's area or more
 #: (a crease or a finger across the sheet cuts the paper found in two)
 PAPER_PART_SHARE = 0.1
+
+
+def _highlight_clipped(rect: np.ndarray, sel: pd.DataFrame, p, px_per_mm: float) -> np.ndarray:
+    """Per detection of `sel` (x_rect_px, y_rect_px): whether it lies on paper clipped at the sensor's white (a glare:
+    :data:`~braillecheck.unread.SEEN_ON_WHITE` of its disc, a nominal dot and
+    :data:`~braillecheck.unread.DISC_MARGIN_MM` round it, at white; a bright photo's dots' highlights alone clip on
+    every dot of the bundled sheets): its centre leans off the dot's (the cockle's fit leaves it out,
+    :func:`~braillecheck.lattice.curl.unroll_side`)."""
+    from .unread import DISC_MARGIN_MM, SEEN_ON_WHITE, _disc_shares
+
+    radius_px = (p.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
+    return _disc_shares(rect, sel[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)[0] >= SEEN_ON_WHITE
 
 
 def _minus_unread(seen, unread, code: int | None = None):

@@ -413,7 +413,8 @@ def with_outside_view(inc: dict | None, outside_view: dict) -> dict:
     the image's edge, on paper the sheet finder left out, beyond the paper found): the sheet is incomplete for them
     (``causes``: ``outside_view``), as for braille seen cut at the edge without --expect (:func:`with_edge`)."""
     return _with_cause(inc, "outside_view", {k: outside_view[k] for k in (
-        "dots", "cells", "lines", "beyond_image", "inside_paper", "beyond_paper", "unread", "hidden") if k in outside_view})
+        "dots", "cells", "lines", "beyond_image", "inside_paper", "beyond_paper", "unread", "hidden")
+        if k in outside_view})
 
 
 #: a dark area: the paper's level (:func:`paper_level`) under this share of its level at the dots read (a hand, a
@@ -527,11 +528,12 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
     labels = cv2.connectedComponents(cv2.dilate(dark.astype(np.uint8), np.ones((5, 5), np.uint8)), connectivity=8)[1]
     dot_of = np.arange(1, 7)
     sides_out = {}
-    for side in sides:
+
+    def one_side(side):  # (a side's lattice followed into the dark area: its sites hidden, or None)
         sd = dots[(dots["side"] == side) & (dots["line"] >= 0)]
         model = site_model(sd, profile, linear=True)
         if model is None:
-            continue
+            return None
         nominal, coef = model
         blocked = {tuple(s) for s in ((unread or {}).get("sides", {}).get(side, {}).get("unread", []))}
 
@@ -672,19 +674,24 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         hidden -= blocked
         hidden -= taken
         if not hidden:
-            continue
+            return None
         h = np.array(sorted(hidden), int)
         from .worn import nominal_uv
 
         uv = nominal_uv(profile)
         u, v = uv(h[:, 0], h[:, 1], h[:, 2])
         u0, v0 = uv(int(L.min()), c_lo, 1)
-        sides_out[side] = {
+        return {
             "sites": int(len(h)), "lines": sorted({int(x) + 1 for x in h[:, 0]}),
             "cells": [int(h[:, 1].min()) + 1, int(h[:, 1].max()) + 1],
             "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
             "hidden": h.tolist()[:2000],  # (0-based, as dots.csv)
             "evidence": sorted(evidence)}
+
+    for side in sides:
+        got = one_side(side)
+        if got:
+            sides_out[side] = got
     if not sides_out:
         return None
     return {"sides": sides_out, "sites": int(sum(s["sites"] for s in sides_out.values())), **measured}
@@ -722,7 +729,7 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
     return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by a dark area over the sheet "
             f"({'; '.join(parts)}): the braille runs into it ({', '.join(ev)}), and there the image is at "
             f"{hidden['dark_level_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
-            "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its "
-            "violations, if any, stand): light the whole sheet, take away what lies over it or casts the shadow (a "
-            "hand, a ruler, the camera's or a lamp's shadow, a lid or mat over the page), and photograph it again "
+            "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the "
+            "sheet is not passed (verdict 'incomplete'; its violations, if any, stand): light the whole sheet, take "
+            "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or mat over the page), and photograph it again "
             "(see summary.json incomplete.hidden)")

@@ -397,8 +397,13 @@ def _scatter_warning(residual_mm: float, n_dots: int, radius_mm: float | None) -
             f"take a new reference view: braillecheck calibrate --reference), or its pitches vary")
 
 
+#: the share of a side's placed dots with clipped highlights from which the cockle is fitted to the others
+#: (:func:`unroll_side`)
+CLIPPED_OUT_SHARE = 0.1
+
+
 def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, prior, turned_deg: int,
-                light_unit=None):
+                light_unit=None, clipped=None):
     """The curl stage of one side: fit the surface to its placed dots and, where a curl is found,
     place the dots again on the unrolled paper.
 
@@ -416,6 +421,12 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
         The turn the lattice found (kept when the dots are placed again).
     light_unit : array_like, optional
         The light's direction on the plane (:func:`fit_curl`'s: the centres' lean with the magnification).
+    clipped : numpy.ndarray, optional
+        (N,) bool: the detections whose highlights clip at the sensor's white (``clipped_share`` > 0). Their centres
+        lean off their dots' (the lit facet's edge cut at white): where they are :data:`CLIPPED_OUT_SHARE` of the
+        placed dots or more, the cockle is fitted to the others (:data:`~.cockle.MIN_DOTS` of them at least; new
+        user 24: under a hot spot, 181 of 351 dots clipped, their lattice residuals' 90th percentile 0.033 mm against
+        the others' 0.024, read as a cockle the field could not take off: "flatten the sheet under a glass plate").
 
     Returns
     -------
@@ -433,11 +444,16 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
     curl = fit_curl(P[placed], assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
                     assign["dot"].to_numpy()[placed], camera_centre_mm(camera), light_unit=light_unit)
     if not curl.found and placed.sum() >= MIN_DOTS:  # a flat sheet: cockled? (its residuals a smooth field)
+        from .cockle import MIN_DOTS as COCKLE_MIN_DOTS
         from .cockle import fit_cockle
 
-        A = _design(assign["line"].to_numpy()[placed], assign["cell"].to_numpy()[placed],
-                    assign["dot"].to_numpy()[placed])
-        ck = fit_cockle(P[placed], A, _lattice_residuals(P[placed], A), camera_centre_mm(camera))
+        on = placed
+        if clipped is not None:  # (the glare's clipped dots out of the cockle's fit: their centres lean)
+            clear = placed & ~np.asarray(clipped, bool)
+            if clipped[placed].mean() >= CLIPPED_OUT_SHARE and clear.sum() >= COCKLE_MIN_DOTS:
+                on = clear
+        A = _design(assign["line"].to_numpy()[on], assign["cell"].to_numpy()[on], assign["dot"].to_numpy()[on])
+        ck = fit_cockle(P[on], A, _lattice_residuals(P[on], A), camera_centre_mm(camera))
         curl.cockle = ck
         if ck.found or ck.warning:
             curl.warning = ck.warning
