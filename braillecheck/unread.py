@@ -731,5 +731,5 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
             f"{hidden['dark_level_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
             "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the "
             "sheet is not passed (verdict 'incomplete'; its violations, if any, stand): light the whole sheet, take "
-            "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or mat over the page), and photograph it again "
-            "(see summary.json incomplete.hidden)")
+            "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or "
+            "mat over the page), and photograph it again (see summary.json incomplete.hidden)")
