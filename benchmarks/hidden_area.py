@@ -165,10 +165,6 @@ def run_clean(task) -> dict:
 
 def clean_tasks(sets: list[str]) -> list:
     out = []
-    if "matrix" in sets:
-        out += [("matrix", c.name) for c in SC.capture_matrix()]
-    if "random" in sets:
-        out += [("random", s) for s in range(1, 61)]
     if "dsbi" in sets:
         from dsbi import DEFAULT
         from dsbi import pages as dsbi_pages
@@ -178,18 +174,32 @@ def clean_tasks(sets: list[str]) -> list:
             out += [(f"dsbi_{side}", p) for side in ("recto", "verso") for p in pages]
         else:
             print(f"no DSBI folder at {DEFAULT}: skipped")
+    if "matrix" in sets:
+        out += [("matrix", c.name) for c in SC.capture_matrix()]
+    if "random" in sets:
+        out += [("random", s) for s in range(1, 61)]
     if "demo" in sets:
         out += [("demo", (str(HERE.parent / "sample_data" / f"sheet-{n}.jpg"), "")) for n in ("clean", "defects")]
     return out
 
 
-def _map(fn, tasks, jobs):
+def _map(fn, tasks, jobs, echo=None):
+    """fn over tasks (in order), each result echoed as it comes."""
+    out = []
     if jobs > 1:
         from multiprocessing import Pool
 
         with Pool(jobs) as pool:
-            return pool.map(fn, tasks, chunksize=1)
-    return [fn(t) for t in tasks]
+            for r in pool.imap(fn, tasks, chunksize=1):
+                out.append(r)
+                if echo:
+                    echo(r)
+        return out
+    for t in tasks:
+        out.append(fn(t))
+        if echo:
+            echo(out[-1])
+    return out
 
 
 def main(argv=None) -> int:
@@ -203,12 +213,11 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     rows = []
     if a.draws:
-        rows = _map(run_occluded, list(range(a.first, a.first + a.draws)), a.jobs)
-        for r in rows:
-            print(f"seed {r['seed']:3d} {'scan ' if r['scan'] else 'photo'} {r['kind']:6s} level {r['level']:.2f} "
-                  f"snap {r['snap'] or '-':3s} soft {r['soft_mm']:.0f}: under {r['under']:3d}, unread "
-                  f"{r['unread_under']:3d} -> {r['said']:22s} region recall {r['region_recall']:.2f} precision "
-                  f"{r['region_precision']:.2f}", flush=True)
+        rows = _map(run_occluded, list(range(a.first, a.first + a.draws)), a.jobs, lambda r: print(
+            f"seed {r['seed']:3d} {'scan ' if r['scan'] else 'photo'} {r['kind']:6s} level {r['level']:.2f} "
+            f"snap {r['snap'] or '-':3s} soft {r['soft_mm']:.0f}: under {r['under']:3d}, unread "
+            f"{r['unread_under']:3d} -> {r['said']:22s} region recall {r['region_recall']:.2f} precision "
+            f"{r['region_precision']:.2f}", flush=True))
         need = [r for r in rows if r["unread_under"]]
         said_h = sum(r["said"] == "hidden" for r in need)
         other = sum(r["said"] not in ("hidden", "pass") for r in need)
@@ -230,7 +239,7 @@ def main(argv=None) -> int:
             if not a.calibration:
                 sys.exit("hidden_area.py: --clean demo needs --calibration (the demo's camera.yaml)")
             tasks = [t if t[0] != "demo" else ("demo", (t[1][0], a.calibration)) for t in tasks]
-        crow = _map(run_clean, tasks, a.jobs)
+        crow = _map(run_clean, tasks, a.jobs, lambda r: print(f"  {r['set']} {r['name']}: {r['said']}", flush=True))
         for kind in dict.fromkeys(r["set"] for r in crow):
             rs = [r for r in crow if r["set"] == kind]
             false = [r["name"] for r in rs if r["said"] == "hidden"]
