@@ -113,6 +113,7 @@ def _verdict(summary: dict) -> str:
         return "PASS" if summary["pass"] else "FAIL"
     causes = (summary.get("incomplete") or {}).get("causes") or []
     named = [w for c, w in (("edge", "braille cut at the image's edge"),
+                            ("hidden", "braille hidden by a dark area"),
                             ("outside_view", "the job's dots not inspected"),
                             ("min_strength", "dots --min-strength dropped")) if c in causes]
     if named and "light" in causes:  # (with another cause named, the light's too: review 24)
