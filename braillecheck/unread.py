@@ -372,16 +372,16 @@ def message(inc: dict, both: bool = False) -> str:
     lv = inc.get("paper_level_pct") or {}
     why, todo = [], []
     if white:
-        why.append(f"{white} where the paper is at the sensor's white ({inc.get('clipped_white_pct') or 0:.0f} % of the "
-                   f"paper round them clipped, {inc.get('sheet_at_white_pct') or 0:.0f} % of the sheet; the paper's "
+        why.append(f"{white} where the paper is at the sensor's white ({inc.get('clipped_white_pct') or 0:.0f} % of "
+                   f"the paper round them clipped, {inc.get('sheet_at_white_pct') or 0:.0f} % of the sheet; the paper's "
                    f"level falls from {lv.get('p95', 0):.0f} % of white to {lv.get('p5', 0):.0f} % over the sheet, "
                    "median " f"{lv.get('median', 0):.0f} %: a lamp's hot spot or over-exposure): a dot's highlight and "
                    "shadow are both cut at white there")
         todo.append("move the lamp so its reflection leaves the sheet, or light it through a diffuser, or lower the "
                     "exposure")
     if black:
-        why.append(f"{black} where the paper is at the sensor's black ({inc.get('clipped_black_pct') or 0:.0f} % of the "
-                   "paper round them): too dark for a dot's shading")
+        why.append(f"{black} where the paper is at the sensor's black ({inc.get('clipped_black_pct') or 0:.0f} % of "
+                   "the paper round them): too dark for a dot's shading")
         todo.append("light the sheet evenly or raise the exposure")
     shadow = sum(s.get("shadow_unread", 0) for s in inc["sides"].values())
     if shadow:
