@@ -373,7 +373,8 @@ def message(inc: dict, both: bool = False) -> str:
     why, todo = [], []
     if white:
         why.append(f"{white} where the paper is at the sensor's white ({inc.get('clipped_white_pct') or 0:.0f} % of "
-                   f"the paper round them clipped, {inc.get('sheet_at_white_pct') or 0:.0f} % of the sheet; the paper's "
+                   f"the paper round them clipped, {inc.get('sheet_at_white_pct') or 0:.0f} % of the sheet; the "
+                   "paper's "
                    f"level falls from {lv.get('p95', 0):.0f} % of white to {lv.get('p5', 0):.0f} % over the sheet, "
                    "median " f"{lv.get('median', 0):.0f} %: a lamp's hot spot or over-exposure): a dot's highlight and "
                    "shadow are both cut at white there")
