@@ -142,6 +142,9 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                unchecked_dots=int(((res.summary.get("content") or {}).get("outside_view") or {}).get("dots", 0)),
                # without --expect: the braille runs to the image's edge, the rest of the page not inspected (said too)
                edge_lines=_edge_lines(res.summary),
+               # dots whose base diameter could not be measured (a clipped glare): not checked, said on the line too
+               # (new user 24: a PASS with 43 of them said it on stderr and summary.json only)
+               unmeasured_diameters=int((res.summary.get("counts") or {}).get("diameters_not_measured", 0) or 0),
                # lattice sites not read (a clipped glare, paper at black): said on the line, state `incomplete`
                unread_sites=int((res.summary.get("incomplete") or {}).get("unread_sites", 0)),
                identity=identity)  # for _commit's other-image check (not kept in the record)
@@ -358,6 +361,9 @@ def _fmt_line(rec: dict) -> str:
         relative += f", {rec['unchecked_dots']} of the job's dots not inspected (see the warning): not checked"
     elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
         relative += f", {rec['edge_lines']} (see the warning): not inspected"
+    if rec.get("unmeasured_diameters"):  # nor of the diameters not measured (braillecheck.measure: too little edge)
+        n = rec["unmeasured_diameters"]
+        relative += f", {n} diameter{'s' if n != 1 else ''} not measured (see the warning): not checked"
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
         relative += (f", {_n(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
                      "inspected")
@@ -838,6 +844,22 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
             client.close()
 
 
+def kept_earlier(r: dict) -> Path | None:
+    """The folder of an earlier run's complete result that a record of this run not inspected (a re-run that failed:
+    ``error``, or one interrupted first) kept (``earlier_outdir``), or None. The report shows that result, marked as
+    an earlier run's (new user 24: it was left out of the HTML and the CSV, the sheet listed as error alone)."""
+    if r.get("state") not in ("error", "not_inspected") or r.get("outdir") or not r.get("earlier_outdir"):
+        return None
+    folder = Path(r["earlier_outdir"])
+    return folder if (folder / "summary.json").is_file() else None
+
+
+def rerun_said(r: dict) -> str:
+    """The words for a kept earlier result's sheet: what this run did with it."""
+    this = ("could not be inspected" if r["state"] == "error" else "was not reached (batch interrupted)")
+    return f"an earlier run's result, kept: this run's re-run {this}"
+
+
 def combined_violations(records) -> pd.DataFrame:
     """One table of every input: each violation with its sheet id, path and state, and one row (no
     kind) for a sheet with no violations, one that could not be inspected, or one not inspected."""
@@ -854,8 +876,17 @@ def combined_violations(records) -> pd.DataFrame:
         head = {"sheet": r["id"], "path": r["path"], "state": r["state"],
                 "reason": r.get("reason", "") if r["state"] in ("error", "not_inspected") else ""}
         v = None
-        if r.get("outdir") and (Path(r["outdir"]) / "violations.csv").is_file():
-            v = pd.read_csv(Path(r["outdir"]) / "violations.csv")
+        folder = Path(r["outdir"]) if r.get("outdir") else kept_earlier(r)
+        if folder is not None and folder != (Path(r["outdir"]) if r.get("outdir") else None):
+            # a failed re-run's kept earlier result: its rows, in its state, the reason saying whose they are
+            import json
+
+            sm = json.loads((folder / "summary.json").read_text())
+            head.update(state=sm.get("verdict") or ("pass" if sm.get("pass") else "fail"),
+                        reason=f"{rerun_said(r)} ({head['reason']}); these "
+                        f"rows: the earlier run's result in {folder}")
+        if folder is not None and (folder / "violations.csv").is_file():
+            v = pd.read_csv(folder / "violations.csv")
             cols += [c for c in v.columns if c not in cols]
         if v is None or v.empty:
             frames.append(pd.DataFrame([head]))

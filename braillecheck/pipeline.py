@@ -1378,8 +1378,9 @@ class Inspector:
                       f"{small:g}-{self.profile.dot_diameter_mm.max:g} mm: give a smaller one (the default is 0.5)")
             why = f"{option}; {why}" if why else option
         scale = self._scale_doubt(info, found, why, img, sides)
-        if scale:  # (appended: a scale given finer than the image's was refused as pits or no lattice, scale unnamed)
-            why = f"{why}; {scale}" if why else scale
+        if scale:  # (a scale given finer than the image's was refused as pits or no lattice, scale unnamed; said first,
+            # the other causes after it: new user 24, --dpi 300 on a 200 dpi scan led with "no braille sheet")
+            why = f"{scale}; other causes: {why}" if why else scale
         return f"; {why}" if why else ""
 
     def _scale_doubt(self, info: dict, found: pd.DataFrame, why: str, img: np.ndarray | None = None,
@@ -1408,8 +1409,15 @@ class Inspector:
             dpi = px_per_mm * 25.4
             near = nearest_common_dpi(dpi)
             if param == "dpi" and near is not None:
-                return f"{option} {near} ({dpi:.0f} dpi as read, {px_per_mm:.2f} px/mm)"
-            return (f"{option} {dpi:.0f} ({px_per_mm:.2f} px/mm)" if param == "dpi" else f"{option} {px_per_mm:.2f}")
+                return f"{option} {near} ({dpi:.0f} dpi as read, {px_per_mm:.2f} px/mm)" + other_standard(near)
+            return ((f"{option} {dpi:.0f} ({px_per_mm:.2f} px/mm)" if param == "dpi" else f"{option} {px_per_mm:.2f}")
+                    + other_standard(None))
+
+        def other_standard(near):  # (the scale read assumes the standard's pitches, as the scale check's warning says:
+            # new user 24 followed "Try --dpi 217" on a 200 dpi scan of a larger braille, and its pitches passed)
+            usual = "" if near is not None or param != "dpi" else " (that is no scanner's usual resolution)"
+            return (f"{usual}, or the sheet is made to another standard than {self.profile.name}: then give the "
+                    "scan's own resolution and that standard (--standard)")
 
         xy = found[["plane_x_mm", "plane_y_mm"]].to_numpy() if "plane_x_mm" in found else np.zeros((0, 2))
         if "side" in found and len(xy):  # one kind's detections (review 21: an interpoint page's nearest neighbour is

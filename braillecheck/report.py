@@ -328,7 +328,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     interrupted : bool, optional
         The batch was interrupted (default: any record is not_inspected).
     """
-    from .batch import combined_violations
+    from .batch import combined_violations, kept_earlier, rerun_said
 
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
     if not records:
@@ -337,6 +337,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir"):
             loaded[r["id"]] = _load(Path(r["outdir"]))
+        elif kept_earlier(r):  # a failed re-run's kept earlier result: shown, marked as an earlier run's
+            loaded[r["id"]] = _load(kept_earlier(r))
     sheets = list(loaded.values())
     if interrupted is None:
         interrupted = any(r["state"] == "not_inspected" for r in records)
@@ -410,6 +412,10 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
                      f"<span class='{cls}'>{_verdict(sm)}</span></h2>"
                      f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
+        if kept_earlier(r):
+            parts.append(f"<p class='error'>{html.escape(rerun_said(r))} ({html.escape(str(r.get('reason', '')))}); "
+                         f"what follows is the earlier run's result in <span class='path'>"
+                         f"{html.escape(str(kept_earlier(r)))}</span></p>")
         parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
                      f"explaining {len(s['violations'])} violation(s)</h3>" + _findings_table(s))
         parts += _content_block(sm)
@@ -524,9 +530,11 @@ def write_report(records, html_path=None, csv_path=None, title: str = "braillech
 
 def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None = None, lines_per_page: int = 70):
     """The PDF's pages as (heading, text lines, overlay PNG or None): what write_pdf draws."""
+    from .batch import kept_earlier, rerun_said
+
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
-    sheets = {r["id"]: _load(Path(r["outdir"])) for r in records
-              if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")}
+    sheets = {r["id"]: _load(Path(r["outdir"]) if r.get("outdir") else kept_earlier(r)) for r in records
+              if (r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")) or kept_earlier(r)}
     if not records:
         raise BrailleCheckError("no inspection results to report")
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -545,6 +553,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         s = sheets.get(r["id"])
         extra = (f"{s['summary']['counts']['violations']} violations, {len(s['findings'])} findings" if s
                  else str(r.get("reason", "")) if r["state"] == "error" else "")
+        if s and kept_earlier(r):
+            extra = f"{rerun_said(r)} ({r.get('reason', '')}); its {extra}"
         lines.append(f"{STATE_TEXT[r['state']]:<12} {r['id']}: {r['path']}  {extra}")
     lines.append("")
     lines.append("Calibration")
@@ -576,7 +586,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         sm = s["summary"]
         head = (f"{r['id']}: {_verdict(sm)} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
-        body = [f"input: {r['path']}"]
+        body = [f"input: {r['path']}"] + ([f"{rerun_said(r)} ({r.get('reason', '')}); below: the earlier run's "
+                                          f"result in {kept_earlier(r)}"] if kept_earlier(r) else [])
         body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
         body.append(f"findings ({len(s['findings'])}):")
         for f in s["findings"].itertuples():

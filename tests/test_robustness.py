@@ -316,6 +316,12 @@ def test_a_scale_given_finer_than_the_scans_is_named(capsys, scan, tmp_path, tol
     code, _, err = run(capsys, "inspect", scan / "good.png", "--dpi", told, "--out", tmp_path / "out")
     assert code == 1 and ("is the scale right" in err or "scale far off" in err) and says in err, err
     assert err.count("\n") == 1 and "Traceback" not in err
+    # the scale leads, before the other causes' advice (new user 24: --dpi 600 on a 300 dpi scan led with "--side
+    # verso ... --light"), and the scale read from the standard's pitches may be another standard's (the scale
+    # check's warning says so: a 200 dpi DSBI page told 300 was told "Try --dpi 217", which passed its pitches)
+    if "is the scale right" in err:
+        assert "--side verso" not in err or err.index("is the scale right") < err.index("--side verso"), err
+        assert "or the sheet is made to another standard than marburg-medium" in err, err
 
 
 @pytest.mark.parametrize("data, kind", [(b"%PDF-1.7\n%\xe2\xe3\xcf\xd3\n1 0 obj", "a PDF document"),

@@ -1,0 +1,80 @@
+"""The command line's messages and options (session 25, cli25): what new user 24 (its items 6-17) and review 24 (7)
+found said wrongly or not at all. Each test fails on main 667ab65."""
+
+import json
+
+import numpy as np
+import pytest
+
+from braillecheck.cli import main
+
+
+def run(capsys, *args):
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
+@pytest.fixture(scope="module")
+def scan200(tmp_path_factory):
+    """Three lines of the default text, scanned at 200 dpi; and the default text with a small dot, over-exposed (x1.35:
+    its highlights clipped, some dots' base diameters not measured, as test_clipped's)."""
+    import cv2
+
+    from braillecheck import synth as S
+
+    root = tmp_path_factory.mktemp("scan200_25")
+    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
+                           seed=3)
+    spec = S.SheetSpec(pages_text=S.DEFAULT_TEXT, defects=[  # (test_clipped's scene)
+        dict(kind="undersized_dot", line=3, cell=0, dot=1, diameter_mm=0.9)])
+    t = S.render_scanner_sheet(root, "small", spec, dpi=200, seed=2)
+    grey = cv2.imread(str(root / t["file"]), 0).astype(np.float32)
+    cv2.imwrite(str(root / "over.png"), np.clip(grey * 1.35, 0, 255).astype(np.uint8))
+    return root
+
+
+def test_diameters_not_measured_are_said_on_the_line_and_in_batch_json(capsys, scan200, tmp_path):
+    """New user 24 (6): a PASS with 43 dots' base diameters not measured (a glare) said it on stderr and in
+    summary.json only; the PASS line and batch.json were silent (batch.json's unchecked_dots counts --expect's
+    dots outside the view). Said on the line, counted in batch.json's unmeasured_diameters."""
+    out = tmp_path / "o"
+    code, stdout, err = run(capsys, "inspect", scan200 / "over.png", "--dpi", "200", "--light", "top", "--out", out)
+    n = json.loads((out / "over" / "summary.json").read_text())["counts"].get("diameters_not_measured", 0)
+    assert n >= 1, err
+    line = stdout.splitlines()[0]
+    assert f", {n} diameter{'s' if n > 1 else ''} not measured (see the warning): not checked" in line, line
+    assert json.loads((out / "batch.json").read_text())["sheets"][0]["unmeasured_diameters"] == n
+    code, stdout, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--light", "top", "--out",
+                            tmp_path / "o2")
+    assert code == 0 and "not measured" not in stdout, stdout
+    assert json.loads((tmp_path / "o2" / "batch.json").read_text())["sheets"][0]["unmeasured_diameters"] == 0
+
+
+def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path):
+    """New user 24 (8), review 24 (7): `report` after a failed re-run listed the sheet as error and left its kept
+    earlier result out of the HTML and the CSV (other earlier runs' folders were reported). Included, marked as an
+    earlier run's, the re-run's failure said."""
+    import pandas as pd
+
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--out", out)
+    assert code == 0, err
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "400", "--out", out)
+    assert code in (1, 2) and "kept as it was" in err, err
+    html, csv = tmp_path / "r.html", tmp_path / "r.csv"
+    code, stdout, err = run(capsys, "report", out, "--html", html, "--csv", csv)
+    assert code == 0, err
+    page = html.read_text()
+    assert "id='sheet-page'" in page, "the kept result's section is missing"
+    assert "an earlier run&#x27;s result, kept: this run&#x27;s re-run could not be inspected" in page
+    rows = pd.read_csv(csv)
+    assert len(rows) == 1 and rows["state"].iloc[0] == "pass", rows
+    assert "an earlier run's result, kept: this run's re-run could not be inspected" in rows["reason"].iloc[0]
+    assert str(out / "page") in rows["reason"].iloc[0]
+    from braillecheck.report import pdf_pages, find_records
+
+    pages = pdf_pages(find_records([out]))
+    assert any("page: PASS" in head and any("re-run could not be inspected" in t for t in body)
+               for head, body, _ in pages), [p[0] for p in pages]
