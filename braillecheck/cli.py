@@ -694,6 +694,18 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                ("the --out folder's violations.csv", Path(out) / "violations.csv"), ("--report", report),
                ("--pdf", pdf)]
     _check_distinct(outputs)
+    if lights is not None and light.strip().lower() != "auto":  # (new user 24: the first light was used, unsaid)
+        raise BrailleCheckError(f"--light {light}: with --lights each image's light is given there (the first "
+                                f"image's light is its first entry); leave --light out")
+    if lights is not None and ink:  # (new user 24: PASS, heights measured, --ink ignored)
+        raise BrailleCheckError("--ink: --lights measures embossed dots' heights from their shading, and ink dots "
+                                "have none; leave one of them out")
+    if not shared_light and (lights is not None or light.strip().lower() != "auto"):  # nothing to turn off: said once
+        # (new user 24: --no-shared-light with --light top was taken unsaid)
+        _err_line("braillecheck: note: --no-shared-light: nothing to turn off, "
+                  + ("--lights inspects one sheet" if lights is not None else
+                     f"the light is given (--light {light}) and no sheet borrows one")
+                  + " (the batch's light is lent only with --light auto)")
     if check_elevation and lights is None:
         raise BrailleCheckError("--check-elevation: measures the lights' elevation from the dots' heights; it "
                                 "needs --lights (several images of one sheet)")

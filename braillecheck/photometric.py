@@ -171,6 +171,36 @@ def register_dots(ref_px: np.ndarray, mov_px: np.ndarray, px_per_mm: float, turn
     return best
 
 
+#: an image whose shading points further than this from its --lights entry's direction is said to disagree with it
+#: (a named light's axis is measured within 20 deg of it elsewhere: dots.light.light_direction)
+LIGHT_DISAGREE_DEG = 45.0
+
+
+def _lights_disagree(rects, valid, px_per_mm: float, lights, labels, nominal_diameter_mm: float) -> str:
+    """Each image's light as its own shading shows it (the dots' axis, its sign by the majority of the dots: bumps)
+    against its --lights entry: the entries that disagree, named with the light their image shows, or ''. Only for
+    images whose dots show one clear axis (20 or more strong responses, coherence 0.5 or more)."""
+    from .dots import local_contrast
+    from .dots.light import light_direction
+
+    named = {0: "right", 90: "bottom", 180: "left", 270: "top"}
+    wrong = []
+    for i, (r, lt, lab) in enumerate(zip(rects, lights, labels)):
+        ev: dict = {}
+        u, _, _ = light_direction(local_contrast(r, valid, px_per_mm), px_per_mm, nominal_diameter_mm, "auto", ev)
+        if ev.get("peaks", 0) < 20 or ev.get("coherence", 0) < 0.5:
+            continue
+        seen = float(np.degrees(np.arctan2(u[1], u[0]))) % 360
+        if abs(_angle_diff(seen, lt.azimuth_deg)) > LIGHT_DISAGREE_DEG:
+            side = named.get(int(round(seen / 90)) * 90 % 360)
+            wrong.append(f"entry {i + 1} ({lt.label or f'{lt.azimuth_deg:g}'}) for {lab}, whose shading shows its "
+                         f"light from {seen:.0f} deg (about {side})")
+    if not wrong:
+        return ""
+    return (f"--lights {'; '.join(wrong)}: the wrong light makes its dots' shading lean another way, which reads as "
+            "a move; give each image's own light, in the images' order")
+
+
 def _angle_diff(a: float, b: float) -> float:
     return float((a - b + 180) % 360 - 180)
 
@@ -244,6 +274,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
             moved = ref @ M[:, :2].T + M[:, 2] - ref
             worst = float(np.abs(np.hypot(*moved.T)).max() / s) if len(ref) else 0.0
             if share < 0.8 or worst > MAX_MOVE_MM:
+                wrong = _lights_disagree(rects, valid, s, lights, labels, inspector.profile.dot_diameter_mm.nominal)
+                if wrong:  # (new user 24: one wrong --lights entry was blamed on the sheet or the camera moving)
+                    raise BrailleCheckError(f"{labels[k]}: the dots do not line up with {labels[0]}'s (moved by up to "
+                                            f"{worst:.2f} mm): {wrong}")
                 raise BrailleCheckError(f"{labels[k]}: the dots do not line up with {labels[0]}'s (moved by up to "
                                         f"{worst:.2f} mm, {share:.0%} of the dots matched): the sheet or the camera "
                                         "moved between shots; take the images again without touching either")

@@ -78,3 +78,56 @@ def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path)
     pages = pdf_pages(find_records([out]))
     assert any("page: PASS" in head and any("re-run could not be inspected" in t for t in body)
                for head, body, _ in pages), [p[0] for p in pages]
+
+
+@pytest.mark.slow
+def test_a_wrong_lights_entry_is_named_not_blamed_on_a_move(tmp_path_factory):
+    """New user 24 (9): --lights top,top,bottom,right for images lit top, left, bottom, right was refused as "the sheet
+    or the camera moved between shots (moved by up to 0.70 mm)". Each image's shading is tested against its entry:
+    the wrong entry is named, with the light its image shows."""
+    from braillecheck import synth as S
+    from braillecheck import synth_lit as SL
+    from braillecheck.errors import BrailleCheckError
+    from braillecheck.lights import parse_lights
+    from braillecheck.photometric import inspect_lit
+    from braillecheck.pipeline import Inspector
+
+    root = tmp_path_factory.mktemp("lit_camera25")  # (test_glare_diameters' lit_camera: one render in a session)
+    text = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
+    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
+    spec = S.SheetSpec(pages_text=text, dot_height_mm=0.3, height_jitter_mm=0.2,
+                       defects=[S.parse_defect(k) for k in defects])
+    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right"), seed=2)
+    truth["camera_model"].save(root / "camera.yaml")
+    files = [str(root / f) for f in truth["lit"]["files"]]
+    ins = Inspector(calibration=root / "camera.yaml")
+    with pytest.raises(BrailleCheckError) as exc:
+        inspect_lit(ins, files, parse_lights("top,top,bottom,right"))
+    said = str(exc.value)
+    assert "--lights entry 2 (top)" in said and "about left" in said and "moved between shots" not in said, said
+    assert "entry 1" not in said and "entry 3" not in said and "entry 4" not in said, said
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--lights", "top,bottom", "--light", "bottom"], "--light bottom: with --lights each image's light is given"),
+    (["--lights", "top,bottom", "--ink"], "--ink: --lights measures embossed dots' heights"),
+])
+def test_options_lights_does_not_use_are_refused(capsys, tmp_path, args, message):
+    """New user 24 (11): --lights with --light (the first light used, unsaid) or --ink (heights measured all the same)
+    were taken without a word; refused, one line, exit 2, before any image is read."""
+    for n in ("a.png", "b.png"):
+        (tmp_path / n).write_bytes(b"x")
+    code, _, err = run(capsys, "inspect", tmp_path / "a.png", tmp_path / "b.png", "--dpi", "200", *args,
+                       "--out", tmp_path / "o")
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_no_shared_light_with_a_given_light_is_said(capsys, scan200, tmp_path):
+    """New user 24 (11): --no-shared-light with --light top has nothing to turn off (only --light auto borrows the
+    batch's light): said once; without --light nothing is said."""
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--light", "top", "--no-shared-light",
+                       "--out", tmp_path / "o")
+    assert code == 0 and err.count("--no-shared-light: nothing to turn off") == 1, err
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--no-shared-light",
+                       "--out", tmp_path / "o2")
+    assert code == 0 and "--no-shared-light" not in err, err
