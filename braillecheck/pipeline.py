@@ -280,6 +280,35 @@ def _diameters_not_measured(dots: pd.DataFrame, info: dict, both: bool) -> tuple
                f"(diameter_mm empty in dots.csv){what}")
 
 
+def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prior, side: str,
+                       both: bool) -> str:
+    """A forced quarter turn (orientation=90 or 270) where the sheet's own orientation (the auto one,
+    :func:`~braillecheck.lattice.orientation.fit_oriented`: the other axis choice, clearly better by its TURN_MARGIN)
+    reads it otherwise: said first in the warnings (new user 24: --orientation 90 on an upright sheet, FAIL with 495
+    violations and the 8-dot braille, the scale check's and the sheet finder's warnings, no word of the orientation
+    given). The same axis turned by 180 deg is not contradicted (its lattice is the same: the rows' use decides it).
+    Returns the warning, or ''."""
+    from .lattice.orientation import fit_oriented, quarter_turn
+
+    if turned_deg % 180 != 90 or len(turned_xy_mm) < 6:
+        return ""
+    as_lies = quarter_turn(turned_xy_mm, -(turned_deg // 90))
+    try:
+        own, _, _, own_deg, _ = fit_oriented(as_lies, prior, "auto")
+    except BrailleCheckError:  # (InspectionFailed too: the sheet's own reading fits no lattice either)
+        return ""
+    if own_deg % 180 == turned_deg % 180:
+        return ""
+
+    def placed(a):
+        return float((a["line"] >= 0).mean()) if len(a) else 0.0
+
+    return (f"{side + ': ' if both else ''}orientation={turned_deg} was given, but the sheet reads "
+        + ("upright" if own_deg == 0 else f"turned by {own_deg} deg") + f" ({placed(own):.0%} of its dots placed in "
+        f"braille cells, against {placed(assigned):.0%} turned by {turned_deg} deg): drop it "
+        "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
+
+
 def _doubts_scale(why: str) -> bool:
     """Whether a refusal's cause (:meth:`Inspector._why`) doubts the scale given: the heavy print's clause is then left
     out (a plain sheet told 150 dpi at 300 read its dots' shading as print 60 % darker than the paper)."""
@@ -570,6 +599,9 @@ class Inspector:
                 if self.side != "both":
                     self._not_the_board(img, info, name, failing=True)
                     why = self._why(info, found, rect, valid, img, sides)
+                    if not orient.is_auto and not self.auto_scale:  # (new user 24: a forced turn, never named)
+                        why = (f"; orientation={orient.quarter_turns * 90} was given: if the sheet lies otherwise, "
+                               f"leave it out (orientation=auto finds the turn){why}")
                     heavy = heavy if heavy and not _doubts_scale(why) else ""
                     failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}"
                                               f"{'; ' + heavy if heavy else ''}{self._failed_calibration_clause()}")
@@ -588,6 +620,10 @@ class Inspector:
                 parts.append(sel)
                 continue
             orientation[side] = {"rotation_deg": turned_deg, "how": how}
+            doubt = _forced_turn_doubt(xy, turned_deg, assign, self._prior(), side, both=self.side == "both") if (
+                not orient.is_auto and not self.auto_scale) else ""
+            if doubt:  # (said first of the sheet's warnings: it explains the others)
+                orientation[side]["note"] = doubt
             sel = sel.reset_index(drop=True)
             # a curled sheet: its surface fitted, the dots placed and measured along the paper
             surface = sel[["plane_x_mm", "plane_y_mm"]].to_numpy()
@@ -901,7 +937,8 @@ class Inspector:
             summary["input_sha256"] = digest["sha256"]
         summary["orientation"] = orientation
         summary.update(uncertainty=uncertainty, scale_check=scale,
-                       warnings=[scale["warning"]] if scale["warning"] else [])
+                       warnings=[o["note"] for o in orientation.values() if o.get("note")]
+                       + ([scale["warning"]] if scale["warning"] else []))
         if flat is not None:
             summary["flat_scan_check"] = flat
             if flat["warning"]:

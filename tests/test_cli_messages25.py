@@ -131,3 +131,26 @@ def test_no_shared_light_with_a_given_light_is_said(capsys, scan200, tmp_path):
     code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--no-shared-light",
                        "--out", tmp_path / "o2")
     assert code == 0 and "--no-shared-light" not in err, err
+
+
+def test_a_forced_orientation_the_sheet_contradicts_is_said(capsys, scan200, tmp_path):
+    """New user 24 (10): --orientation 90 forced on an upright sheet FAILed with its pitches off, an 8-dot braille and a
+    scale check warning, no word of --orientation. Where the sheet's own reading is the other axis, the first
+    warning says the orientation given, and to drop it; the sheet turned by 90 deg and given its turn is not told
+    so."""
+    import cv2
+
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--orientation", "90", "--out",
+                       tmp_path / "o")
+    warned = [x for x in err.splitlines() if "warning" in x]
+    assert warned and "--orientation 90 was given, but the sheet reads upright" in warned[0], err
+    assert "drop it (--orientation auto finds the turn)" in warned[0], err
+    summary = json.loads((tmp_path / "o" / "page" / "summary.json").read_text())
+    assert summary["warnings"][0].startswith("--orientation 90 was given"), summary["warnings"]
+    cv2.imwrite(str(tmp_path / "turned.png"), np.rot90(cv2.imread(str(scan200 / "page.png"), 0)))
+    code, _, err = run(capsys, "inspect", tmp_path / "turned.png", "--dpi", "200", "--out", tmp_path / "o2")
+    turn = json.loads((tmp_path / "o2" / "turned" / "summary.json").read_text())["orientation"]["recto"]["rotation_deg"]
+    assert code == 0 and turn in (90, 270), err
+    code, _, err = run(capsys, "inspect", tmp_path / "turned.png", "--dpi", "200", "--orientation", turn, "--out",
+                       tmp_path / "o3")
+    assert code == 0 and "--orientation" not in err, err
