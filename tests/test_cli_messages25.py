@@ -73,7 +73,7 @@ def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path)
     assert len(rows) == 1 and rows["state"].iloc[0] == "pass", rows
     assert "an earlier run's result, kept: this run's re-run could not be inspected" in rows["reason"].iloc[0]
     assert str(out / "page") in rows["reason"].iloc[0]
-    from braillecheck.report import pdf_pages, find_records
+    from braillecheck.report import find_records, pdf_pages
 
     pages = pdf_pages(find_records([out]))
     assert any("page: PASS" in head and any("re-run could not be inspected" in t for t in body)
