@@ -455,6 +455,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             err(f"braillecheck: error: {rec['reason']}")
             if rec.get("traceback") and debug:
                 err(rec["traceback"].rstrip())
+            if len(paths) > 1:  # its line on stdout too, as every other input's (new user 24: a batch's log of 2
+                echo(_fmt_line(rec))  # lines ended "3 sheets: ..., 1 could not be inspected")
         else:
             echo(_fmt_line(rec))
         for w in rec.get("warnings", []):
@@ -563,7 +565,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     if borrow:
                         if ctx is not None:
                             ctx.update(task, total=len(paths) + len(borrow))
-                        err(f"braillecheck: note: {len(borrow)} sheet(s) with one kind of dot are inspected again with "
+                        err(f"braillecheck: note: {_n(len(borrow), 'sheet')} with one kind of dot "
+                            f"{'is' if len(borrow) == 1 else 'are'} inspected again with "
                             f"the light of {len(lending['lenders'])} sheets of this batch that decided it (from "
                             f"{lending['direction_deg']:.0f} deg in the image)")
                         run([(i, paths[i], ids[i], b["light"], b) for i, b in sorted(borrow.items())], relit)
@@ -592,7 +595,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
                     lending = _interrupted_first_pass(records, settings, shared_light, err)
                 n_done = sum(r["state"] != "not_inspected" for r in records)
-                echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected"
+                echo(f"stopped: {n_done} of {_n(len(paths), 'sheet')} done, {len(paths) - n_done} not inspected"
                      + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
                         if unlit else "")
                      + f" (interrupted after {time.perf_counter() - t_start:.1f} s)")
@@ -611,7 +614,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                              f"this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
-        echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail"
+        echo(f"{_n(len(paths), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail"
              + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
              + f", {counts['error']} could not be inspected"
              + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
@@ -631,7 +634,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
     if others and any(r["state"] in INSPECTED for r in records):  # said: `report OUT` shows them beside
-        err(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not part of this "
+        err(f"braillecheck: note: {out} also holds {_n(len(others), 'sheet folder')} of earlier runs, not part of this "
             f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
             f"them")
     for q in created:  # the folders this run made and left empty: removed, not left behind

@@ -21,6 +21,7 @@ from . import __version__
 from .cli_types import PlainCommand, PlainGroup
 from .errors import BrailleCheckError
 from .flags import FLAG_VALUES, FLAGS, as_flags  # noqa: F401 (the CLI's words for the library's)
+from .words import counted
 
 # rich_markup_mode=None: click's plain help. typer's rich help imports typer.rich_utils, which loads rich's
 # console, tables, markdown (markdown_it) and syntax highlighting (pygments) for every --help: 0.10-0.13 s
@@ -211,7 +212,7 @@ def synth(ctx: typer.Context,
                  and given[p.name] not in ("DEFAULT", "DEFAULT_MAP")]
         if clash:
             raise BrailleCheckError(f"--condition {condition}: renders the condition as the capture matrix defines "
-                                    f"it; {', '.join(clash)} do(es) not apply")
+                                    f"it; {', '.join(clash)} {'does' if len(clash) == 1 else 'do'} not apply")
         _check_creatable(outdir, "OUTDIR", folder=True)
         _said_replaced(outdir, _remove_earlier_scene(outdir))
         w = SC.write_scene(outdir, condition, seed=seed)
@@ -281,7 +282,8 @@ def synth(ctx: typer.Context,
             _err_line(f"rendering: {i}/{n} done ({label})")
 
     if piped:
-        _err_line(f"rendering {views} calibration views, a reference view and {len(sheets)} sheet(s) into {outdir}")
+        _err_line(f"rendering {views} calibration views, a reference view and {counted(len(sheets), 'sheet')} into "
+                  f"{outdir}")
     with _progress() as prog:
         task = prog.add_task("rendering", total=views + 1 + len(sheets), item="")
         truth = S.generate(outdir, seed=seed, preset=camera, width_px=w, height_px=h, n_views=views,
@@ -289,7 +291,7 @@ def synth(ctx: typer.Context,
                            sensor=S.SensorModel(jpeg_quality=jpeg), ss=supersample,
                            progress=lambda i, n, label: said(i, n, label, prog, task))
     n = sum(len(s["dots"]) for s in truth["sheets"])
-    _echo(f"wrote {views} views, a reference view and {len(sheets)} sheet(s) ({n} dots) to {outdir}; "
+    _echo(f"wrote {views} views, a reference view and {counted(len(sheets), 'sheet')} ({n} dots) to {outdir}; "
           f"truth in {outdir / 'truth.json'}")
     if views:
         cal = outdir / "camera.yaml"
@@ -498,7 +500,8 @@ def _remove_earlier_scene(outdir: Path) -> int:
 
 def _said_replaced(outdir: Path, n_files: int) -> None:
     if n_files:
-        _err_line(f"braillecheck: note: {outdir} held an earlier scene: its {n_files} file(s) were removed first")
+        _err_line(f"braillecheck: note: {outdir} held an earlier scene: its {counted(n_files, 'file')} "
+                  f"{'was' if n_files == 1 else 'were'} removed first")
 
 
 #: what each file option writes, by the suffixes that name it
@@ -561,7 +564,7 @@ def _outside(items, paths, out, notes: list | None = None):
         if not keep:
             raise BrailleCheckError(f"every image given lies in an earlier run's results inside the --out folder "
                                     f"{out}; give the sheets, or another --out")
-        said = f"skipped {len(paths) - len(keep)} image(s) of earlier results inside the --out folder {out}"
+        said = f"skipped {counted(len(paths) - len(keep), 'image')} of earlier results inside the --out folder {out}"
         _err_line(f"braillecheck: note: {said}")
         if notes is not None:
             notes.append(said)
@@ -577,8 +580,8 @@ def _outside(items, paths, out, notes: list | None = None):
         if not rest:
             raise BrailleCheckError("every image given lies in an earlier run's sheet folders (beside its "
                                     "summary.json and dots.csv); give the sheets")
-        said = (f"skipped {len(keep) - len(rest)} image(s) in earlier results' sheet folders (beside a summary.json "
-                "and dots.csv: overlays, not sheets); name one to inspect it")
+        said = (f"skipped {counted(len(keep) - len(rest), 'image')} in earlier results' sheet folders (beside a "
+                "summary.json and dots.csv: overlays, not sheets); name one to inspect it")
         _err_line(f"braillecheck: note: {said}")
         if notes is not None:
             notes.append(said)
@@ -807,15 +810,16 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
     records = find_records(results)
     earlier = [r["id"] for r in records if r.get("earlier_run")]
     if earlier:  # said: a second run into the same --out lists only its own sheets in batch.json
-        _err_line(f"braillecheck: note: {len(earlier)} sheet folder(s) of earlier runs, not in the last batch.json, "
-                  f"are reported too: {', '.join(map(str, earlier[:5]))}{' ...' if len(earlier) > 5 else ''} "
+        _err_line(f"braillecheck: note: {counted(len(earlier), 'sheet folder')} of earlier runs, not in the last "
+                  f"batch.json, {'is' if len(earlier) == 1 else 'are'} reported too: "
+                  f"{', '.join(map(str, earlier[:5]))}{' ...' if len(earlier) > 5 else ''} "
                   f"(remove them, or give the sheet folders to report, to leave them out)")
     _check_distinct([("--html", html_out), ("--csv", csv), ("--pdf", pdf)],
                     inputs=[("a batch listing", Path(r) / "batch.json") for r in results],
                     read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])
     meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
-    _echo(f"report of {len(records)} sheet(s): {html_out}" + (f", violations: {csv}" if csv else "")
+    _echo(f"report of {counted(len(records), 'sheet')}: {html_out}" + (f", violations: {csv}" if csv else "")
           + (f", PDF: {pdf}" if pdf else ""))
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import BrailleCheckError
+from .words import counted
 
 #: Refuse images with more pixels than this before decoding them (overridable
 #: with the environment variable BRAILLECHECK_MAX_PIXELS).
@@ -114,7 +115,7 @@ def _skipped_note(skipped: list[Path]) -> str:
         # (a command's FILE is the file's name where the group is one file)
         parts.append(f"{', '.join(names[:_SKIPPED_NAMED])}{more} "
                      f"({reason.replace('FILE', shlex.quote(names[0])) if len(names) == 1 else reason})")
-    return f"{len(skipped)} file(s) skipped, not read: {'; '.join(parts)}"
+    return f"{counted(len(skipped), 'file')} skipped, not read: {'; '.join(parts)}"
 
 
 def _every_suffix_hint(folder: Path, images: list[Path]) -> str:
@@ -122,6 +123,16 @@ def _every_suffix_hint(folder: Path, images: list[Path]) -> str:
     for each suffix as spelt there, the commonest first ('**' matches the folder itself too)."""
     suffixes = [s for s, _ in Counter(q.suffix for q in images).most_common()] or [".jpg"]
     return " ".join(f"'{folder / '**' / ('*' + s)}'" for s in suffixes)
+
+
+def _hidden_note(hidden: list[Path]) -> str:
+    """'1 hidden file skipped (._scan.png: a Mac's resource fork?); name it to inspect it'."""
+    names = ", ".join(q.name for q in hidden[:3]) + (" ..." if len(hidden) > 3 else "")
+    # (only '._' files are a Mac's resource forks: a '.hidden.jpg' may be a real image)
+    one = len(hidden) == 1
+    forks = (f": a Mac's resource fork{'' if one else 's'}?" if all(q.name.startswith("._") for q in hidden) else "")
+    return (f"{len(hidden)} hidden file{'' if one else 's'} skipped ({names}{forks}); name {'it' if one else 'one'} to "
+            "inspect it")
 
 
 def collect_images(items, what: str = "view", notes: list | None = None) -> list[Path]:
@@ -157,9 +168,10 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
             skipped = sorted(q for q in p.iterdir() if q.suffix.lower() not in IMAGE_SUFFIXES
                              and not q.name.startswith(".") and q.is_file())
             if not found:
+                mine = sorted(q for q in named if q.name.startswith("."))  # (new user 24: its hidden files unsaid)
                 raise BrailleCheckError(f"{p}: folder holds no images" + (
                     f" ({deeper} in its subfolders, which are not searched: give {hint})" if deeper else "") + (
-                    f" ({_skipped_note(skipped)})" if skipped else ""))
+                    f" ({_skipped_note(skipped)})" if skipped else "") + (f" ({_hidden_note(mine)})" if mine else ""))
             if skipped:
                 note(f"{p}: {_skipped_note(skipped)}")
             if deeper:  # said, not silently skipped (once every item is expanded: a glob given too may take them)
@@ -182,27 +194,26 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
                     found.append(Path(q))
             looped = len(files) - len(found)
             if looped:
-                note(f"{s}: {looped} match(es) were the same files again through linked folders (a folder linked "
-                     "inside itself?): each file used once")
+                note(f"{s}: {counted(looped, 'match', 'matches')} {'was' if looped == 1 else 'were'} the same files "
+                     "again through linked folders (a folder linked inside itself?): each file used once")
             found.sort()
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")
             out.extend(found)
         else:
-            if not p.exists():
+            if not p.exists() and not (what == "sheet" and p.is_symlink()):
+                # (a sheet's link whose file is gone: an input that cannot be read, accounted for as one and the rest
+                # inspected, as in a folder; new user 24: named, it refused the whole batch)
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
     if hidden:  # said, not silently skipped
-        names = ", ".join(q.name for q in hidden[:3]) + (" ..." if len(hidden) > 3 else "")
-        # (only '._' files are a Mac's resource forks: a '.hidden.jpg' may be a real image)
-        forks = ": a Mac's resource forks?" if all(q.name.startswith("._") for q in hidden) else ""
-        note(f"{len(hidden)} hidden file(s) skipped ({names}{forks}); name one to inspect it")
+        note(_hidden_note(hidden))
     taken = {os.path.abspath(q) for q in out}
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
         if deeper:
-            note(f"{p}: {deeper} image(s) in its subfolders are not used; give {hint} in place of the folder to "
-                 "include them")
+            note(f"{p}: {counted(deeper, 'image')} in its subfolders {'is' if deeper == 1 else 'are'} not used; give "
+                 f"{hint} in place of the folder to include them")
     seen, unique, twice = set(), [], []
     for p in out:
         key = os.path.abspath(p)
@@ -212,7 +223,7 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
         else:
             twice.append(p)
     if twice:  # said, not silently dropped
-        note(f"{len(twice)} {what}(s) given more than once, used once: "
+        note(f"{counted(len(twice), what)} given more than once, used once: "
              f"{', '.join(map(str, twice[:3]))}{' ...' if len(twice) > 3 else ''}")
     return unique
 

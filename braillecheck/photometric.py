@@ -230,7 +230,10 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
 
     t0 = time.perf_counter()
     if len(images) != len(lights):
-        raise BrailleCheckError(f"{len(images)} images but --lights has {len(lights)} entries: give one light "
+        from .words import counted
+
+        raise BrailleCheckError(f"{counted(len(images), 'image')} but --lights has "
+                                f"{counted(len(lights), 'entry', 'entries')}: give one light "
                                 "per image, in the same order")
     labels = names or [str(p) if isinstance(p, (str, Path)) else f"image {i + 1}" for i, p in enumerate(images)]
     imgs = []
@@ -497,7 +500,10 @@ def run_lit(paths, settings: InspectSettings, lights_spec: str, out, *, report=N
 
     lights = parse_lights(lights_spec)
     if len(paths) != len(lights):
-        raise BrailleCheckError(f"{len(paths)} images but --lights has {len(lights)} entries: with --lights the "
+        from .words import counted
+
+        raise BrailleCheckError(f"{counted(len(paths), 'image')} but --lights has "
+                                f"{counted(len(lights), 'entry', 'entries')}: with --lights the "
                                 "images are one sheet, one image per light, in the same order")
     err = err or (lambda m: print(m, file=sys.stderr))
     ins = settings.inspector()

@@ -393,7 +393,10 @@ class Inspector:
 
             pages = load_pages(expect)
             if not 1 <= page <= len(pages):
-                raise BrailleCheckError(f"{expect}: page={page} does not exist (the job has {len(pages)} page(s))",
+                from .words import counted
+
+                raise BrailleCheckError(f"{expect}: page={page} does not exist (the job has "
+                                        f"{counted(len(pages), 'page')})",
                                         param="page")
             self.expected = pages[page - 1]
             self._job_pages = pages

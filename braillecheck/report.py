@@ -26,6 +26,7 @@ from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes, sheet_map_png
 from .sanity import report_html, report_notes
 from .sheet_id import sheet_folders
+from .words import counted
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
@@ -309,7 +310,7 @@ def _meta_block(sheets, records, meta, generated) -> list[str]:
         exp = (first.get("content") or {}).get("expect")
         if exp:
             items.append(("expected content", f"{exp}, page {(first.get('content') or {}).get('page', 1)}"))
-    items.append(("inputs", f"{len(records)} file(s)"))
+    items.append(("inputs", counted(len(records), "file")))
     return ["<dl class='meta'>"] + [f"<dt>{html.escape(k)}</dt><dd>{html.escape(str(v))}</dd>" for k, v in items] + \
         ["</dl>"]
 
@@ -347,8 +348,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
              f"<style>{CSS}</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
     if interrupted:
-        parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of {len(records)} "
-                     "sheet(s) were not inspected. This report is incomplete.</p>")
+        parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of "
+                     f"{counted(len(records), 'sheet')} {'was' if counts['not_inspected'] == 1 else 'were'} not "
+                     "inspected. This report is incomplete.</p>")
     text = [f"<span class='pass'>{counts['pass']} pass</span>", f"<span class='fail'>{counts['fail']} fail</span>"]
     if counts["incomplete"]:  # (review 23: the headline counted 1 pass, 0 fail of 2 sheets, one incomplete)
         text.append(f"<span class='fail'>{counts['incomplete']} incomplete (part of the braille not read)</span>")
@@ -356,7 +358,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
         text.append(f"<span class='not_inspected'>{counts['not_inspected']} not inspected</span>")
-    parts.append(f"<p>{len(records)} sheet(s): " + ", ".join(text) + ".</p>")
+    parts.append(f"<p>{counted(len(records), 'sheet')}: " + ", ".join(text) + ".</p>")
     parts += _meta_block(sheets, records, meta, generated)
     rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
             "<th>violations</th></tr>"]
@@ -417,7 +419,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
                          f"what follows is the earlier run's result in <span class='path'>"
                          f"{html.escape(str(kept_earlier(r)))}</span></p>")
         parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
-                     f"explaining {len(s['violations'])} violation(s)</h3>" + _findings_table(s))
+                     f"explaining {counted(len(s['violations']), 'violation')}</h3>" + _findings_table(s))
         parts += _content_block(sm)
         if s["overlay"]:
             parts.append(f"<p>Overlay (numbers: findings above):</p><img alt='overlay of {html.escape(r['id'])}' "
@@ -437,7 +439,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         if det.get("light"):
             how.append(f"light: {det['light']}")
         stray = sm["counts"].get("unassigned_dots", 0)
-        how.append(f"{stray} detection(s) off the lattice (not measured; dots.csv: line -1, a reason)")
+        how.append(f"{counted(stray, 'detection')} off the lattice (not measured; dots.csv: line -1, a reason)")
         parts.append("<p>" + html.escape("; ".join(how)) + "</p>")
         for note in sm.get("notes", []):
             parts.append(f"<p>note: {html.escape(str(note))}</p>")
@@ -543,7 +545,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
              f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
-    lines.append(f"{len(records)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, "
+    lines.append(f"{counted(len(records), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail, "
                  + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
                  + f"{counts['error']} could not "
                  f"be inspected, {counts['not_inspected']} not inspected" + (" (BATCH INTERRUPTED: incomplete)"
@@ -591,7 +593,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
         body.append(f"findings ({len(s['findings'])}):")
         for f in s["findings"].itertuples():
-            body.append(f"  {f.finding:>3}. {f.description}  [{f.violations} violation(s)]")
+            body.append(f"  {f.finding:>3}. {f.description}  [{counted(f.violations, 'violation')}]")
         v = s["violations"]
         body.append("")
         body.append(f"violations ({len(v)}):")

@@ -151,8 +151,9 @@ def plan(records: list[dict], settings, enabled: bool = True) -> dict:
     if len(strong) < MIN_LENDERS:
         weakly = len(decided) - len(strong)
         from .dots.light import SIGN_CUE_MIN_DOTS
+        from .words import counted
 
-        out["reason"] = (f"{len(strong)} sheet(s) of this batch decided the light's sign (both kinds of dot, "
+        out["reason"] = (f"{counted(len(strong), 'sheet')} of this batch decided the light's sign (both kinds of dot, "
                          f"{SIGN_CUE_MIN_DOTS} strong ones each, the bumps' template {MIN_WIDTH_RATIO:g} times "
                          f"the pits' or wider"
                          + (f"; {weakly} more by a thinner margin" if weakly else "")

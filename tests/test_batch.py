@@ -92,7 +92,7 @@ def test_every_input_is_accounted_for_in_report_csv_and_json(scans, capsys, tmp_
     assert list(combined.columns) == ["sheet", "path", "state", "reason"] + own
     assert {"kind", "value_mm", "uncertainty_mm", "status"} <= set(own)
     page = (out / "qa.html").read_text()
-    assert "3 sheet(s)" in page and "1 pass" in page and "2 could not be inspected" in page
+    assert "3 sheets" in page and "1 pass" in page and "2 could not be inspected" in page
     for name in ("white.png", "not-an-image.png", "clean.png"):
         assert str(root / name) in page
     assert "not a readable image" in page
@@ -514,8 +514,8 @@ def test_what_the_inputs_left_out_is_in_batch_json_too(capsys, scans, tmp_path):
     code, _, err = run(capsys, "inspect", d, "--dpi", 150, "--out", tmp_path / "out")
     assert code == 0, err
     notes = json.loads((tmp_path / "out" / "batch.json").read_text())["input_notes"]
-    assert len(notes) == 2 and notes[0].startswith("1 hidden file(s) skipped (._a.png"), notes
-    assert "1 image(s) in its subfolders are not used" in notes[1] and all(n in err for n in notes), (notes, err)
+    assert len(notes) == 2 and notes[0].startswith("1 hidden file skipped (._a.png"), notes
+    assert "1 image in its subfolders is not used" in notes[1] and all(n in err for n in notes), (notes, err)
 
 
 def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, capsys):
@@ -526,7 +526,7 @@ def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, cap
     (tmp_path / ".hidden.png").write_bytes(b"x")
     notes = []
     collect_images([tmp_path], notes=notes)
-    assert notes[0].startswith("1 hidden file(s) skipped (.hidden.png)") and "resource fork" not in notes[0]
+    assert notes[0].startswith("1 hidden file skipped (.hidden.png)") and "resource fork" not in notes[0]
     (tmp_path / "._a.png").write_bytes(b"\x00\x05\x16\x07")
     notes = []
     collect_images([tmp_path], notes=notes)
@@ -544,7 +544,7 @@ def test_a_folders_pdf_and_other_files_are_said_skipped_with_why(tmp_path, capsy
     (tmp_path / ".DS_Store").write_bytes(b"x")  # a desktop's own file: unsaid
     notes = []
     assert collect_images([tmp_path], "sheet", notes=notes) == [tmp_path / "a.png"]
-    assert len(notes) == 1 and "2 file(s) skipped" in notes[0], notes
+    assert len(notes) == 1 and "2 files skipped" in notes[0], notes
     assert "scan 2.pdf (a PDF, not an image: export its pages as images" in notes[0]
     assert "notes.txt (not an image" in notes[0] and ".DS_Store" not in notes[0]
     assert notes[0] in capsys.readouterr().err

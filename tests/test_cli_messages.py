@@ -163,7 +163,7 @@ def test_a_folders_skipped_files_are_grouped_by_reason(tmp_path, capsys):
     notes: list = []
     collect_images([tmp_path], "sheet", notes=notes)
     assert len(notes) == 1 and notes[0].count("not an image: only") == 1, notes
-    assert "26 file(s) skipped" in notes[0] and "page00.txt, page01.txt" in notes[0] and "and 5 more" in notes[0]
+    assert "26 files skipped" in notes[0] and "page00.txt, page01.txt" in notes[0] and "and 5 more" in notes[0]
     assert "pdftoppm -r 300 -png 'scan 2.pdf' page" in notes[0], notes
 
 

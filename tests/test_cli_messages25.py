@@ -154,3 +154,59 @@ def test_a_forced_orientation_the_sheet_contradicts_is_said(capsys, scan200, tmp
     code, _, err = run(capsys, "inspect", tmp_path / "turned.png", "--dpi", "200", "--orientation", turn, "--out",
                        tmp_path / "o3")
     assert code == 0 and "--orientation" not in err, err
+
+
+def test_counts_of_one_are_said_without_s_in_brackets(capsys, scan200, tmp_path):
+    """New user 24 (12): "1 hidden file(s)", "1 image(s)", "the job has 1 page(s)", "1 images but --lights has 2
+    entries", "report of 1 sheet(s)". Counted words: singular for one, plural for more."""
+    from braillecheck.fileio import collect_images
+
+    folder = tmp_path / "f"
+    (folder / "sub").mkdir(parents=True)
+    (folder / "a.png").write_bytes(b"x")
+    (folder / "._a.png").write_bytes(b"x")
+    (folder / "sub" / "b.png").write_bytes(b"x")
+    (folder / "notes.txt").write_text("x")
+    notes: list = []
+    collect_images([folder, folder / "a.png"], "sheet", notes=notes)
+    said = " | ".join(notes)
+    assert "(s)" not in said and "1 hidden file skipped (._a.png: a Mac's resource fork?); name it" in said, said
+    assert "1 image in its subfolders is not used" in said and "1 file skipped, not read" in said, said
+    assert "1 sheet given more than once" in said, said
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--lights", "top,left",
+                       "--out", tmp_path / "o")
+    assert code == 2 and "1 image but --lights has 2 entries" in err, err
+    job = tmp_path / "job.brf"
+    job.write_text(",H5\n")
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--expect", job, "--page", "2",
+                       "--out", tmp_path / "o")
+    assert code == 2 and "(the job has 1 page)" in err, err
+    code, _, err = run(capsys, "inspect", scan200 / "page.png", "--dpi", "200", "--out", tmp_path / "o2")
+    code, stdout, err = run(capsys, "report", tmp_path / "o2", "--html", tmp_path / "r.html")
+    assert code == 0 and "report of 1 sheet:" in stdout, stdout
+    assert "<p>1 sheet: " in (tmp_path / "r.html").read_text()
+
+
+def test_a_batch_says_each_input_on_stdout_and_a_named_dead_link_as_in_a_folder(capsys, scan200, tmp_path):
+    """New user 24 (13, 14): an input that could not be inspected had no stdout line ("3 sheets: 0 pass, 2 fail, 1
+    could not be inspected" after 2 lines), and a link whose file is gone, named directly, refused the whole batch
+    (exit 2, nothing inspected) where in a folder it was noted and the rest ran. README: a link whose file is gone is
+    an input that could not be inspected; the rest are inspected and the exit code is the worst sheet's (2)."""
+    dead = tmp_path / "gone.png"
+    dead.symlink_to(tmp_path / "nowhere.png")
+    code, stdout, err = run(capsys, "inspect", dead, scan200 / "page.png", "--dpi", "200", "--out", tmp_path / "o")
+    assert code == 2, err
+    lines = stdout.splitlines()
+    assert any(x.startswith(f"ERROR {dead}: a link to ") and "which does not exist" in x for x in lines), stdout
+    assert any(x.startswith("PASS ") for x in lines) and "2 sheets: 1 pass, 0 fail, 1 could not be inspected" in stdout
+    sheets = json.loads((tmp_path / "o" / "batch.json").read_text())["sheets"]
+    assert [s["state"] for s in sheets] == ["error", "pass"], sheets
+
+
+def test_a_folder_of_hidden_files_only_says_they_were_skipped(capsys, tmp_path):
+    """New user 24 (15): a folder holding only a Mac's ._ file was "folder holds no images", the skipped file unsaid."""
+    (tmp_path / "hid").mkdir()
+    (tmp_path / "hid" / "._scan.png").write_bytes(b"x")
+    code, _, err = run(capsys, "inspect", tmp_path / "hid", "--dpi", "200", "--out", tmp_path / "o")
+    assert code == 2 and "folder holds no images (1 hidden file skipped (._scan.png" in err, err
+    assert len(err.strip().splitlines()) == 1, err

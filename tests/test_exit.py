@@ -137,12 +137,12 @@ def test_a_folder_whose_images_lie_in_subfolders_is_told_the_pattern_of_their_ow
     assert hints[0].endswith("*.png") and len(fileio.collect_images(hints)) == 3, hints
     (tmp_path / "a" / "top.png").write_bytes(b"x")
     assert fileio.collect_images([tmp_path / "a"]) == [tmp_path / "a" / "top.png"]
-    assert "3 image(s) in its subfolders are not used; give '" in capsys.readouterr().err
+    assert "3 images in its subfolders are not used; give '" in capsys.readouterr().err
     # the folder and the pattern together take every image: no note (a new user was told to give the glob given)
     both = fileio.collect_images([tmp_path / "a", str(tmp_path / "a" / "**" / "*")])
     assert len(both) == 4 and "not used" not in capsys.readouterr().err
     fileio.collect_images([tmp_path / "a", str(tmp_path / "a" / "**" / "*.png")])  # the .jpg still not used
-    assert "1 image(s) in its subfolders are not used" in capsys.readouterr().err
+    assert "1 image in its subfolders is not used" in capsys.readouterr().err
 
 
 def test_the_subfolder_hint_takes_the_folders_own_scans_of_every_suffix_spelling(tmp_path, capsys):
@@ -178,7 +178,7 @@ def test_a_scanner_share_every_input_accounted_for_once(tmp_path, capsys):
     os.symlink(d, d / "a" / "loop")
     assert fileio.collect_images([d]) == [d / "broken.png", d / "scan001.png"]
     err = capsys.readouterr().err
-    assert "1 hidden file(s) skipped (._scan001.png" in err, err
+    assert "1 hidden file skipped (._scan001.png" in err, err
     with pytest.raises(BrailleCheckError, match="a link to .*gone.png, which does not exist"):
         fileio.read_gray(d / "broken.png")
     found = fileio.collect_images([str(d / "**" / "*.png")])
@@ -218,6 +218,6 @@ def test_an_earlier_runs_overlays_are_not_taken_for_sheets(tmp_path, capsys):
     paths = fileio.collect_images([pattern])
     assert len(paths) == 2
     assert cli._outside([pattern], paths, tmp_path / "out") == [tmp_path / "scans" / "p1.png"]
-    assert "skipped 1 image(s) in earlier results' sheet folders" in capsys.readouterr().err
+    assert "skipped 1 image in earlier results' sheet folders" in capsys.readouterr().err
     named = tmp_path / "scans" / "results" / "p1" / "overlay.png"  # named on the command line: kept
     assert cli._outside([named], [named], tmp_path / "out") == [named]

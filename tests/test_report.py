@@ -69,7 +69,8 @@ def test_html_is_valid_complete_and_self_contained(report_dir):
         light = res.summary["detection"].get("light")  # embossed sheets only
         assert light is None or f"light: {html.escape(light)}" in page
         assert f"{res.summary['detection']['mode']} dots, {res.summary['detection']['detector']} detector" in page
-        assert f"{res.summary['counts']['unassigned_dots']} detection(s) off the lattice" in page
+        n = res.summary["counts"]["unassigned_dots"]
+        assert f"{n} detection{'' if n == 1 else 's'} off the lattice" in page
 
 
 def test_combined_csv_lists_every_sheet_and_every_violation(report_dir):

@@ -177,7 +177,7 @@ def test_the_plan_lends_only_consistent_evidence_from_a_fixed_rig():
     assert not p["lent"] and "--px-per-mm auto" in p["reason"]
     # one decided sheet is not enough; nor one decided by a thin margin
     p = plan([batch[0], _rec("b", "decided", 270.0, ratio=1.01), batch[2]], scan)
-    assert not p["lent"] and p["reason"].startswith("1 sheet(s)") and "thinner margin" in p["reason"]
+    assert not p["lent"] and p["reason"].startswith("1 sheet of") and "thinner margin" in p["reason"]
     assert p["decided"] == {"a": 268.0}, p  # batch.json names the sheet that did decide (it was empty)
     # a weak sheet whose own axis is across the batch's is not lit as they are
     p = plan(batch[:2] + [_rec("w", "weak", 180.0)], InspectSettings(calibration="camera.yaml"))
@@ -270,7 +270,7 @@ def test_an_interrupt_before_the_reinspection_says_the_first_reading_stands(scan
     out = tmp_path / "out"
     code, stdout, err = inspect(capsys, root, "two_a two_b pits", out, "--side", "both")
     assert code == 130, err
-    assert "3 of 3 sheet(s) done, 0 not inspected, 1 not inspected again with the batch's light" in stdout, stdout
+    assert "3 of 3 sheets done, 0 not inspected, 1 not inspected again with the batch's light" in stdout, stdout
     assert "pits.png: interrupted before its inspection with the batch's light" in err, err
     batch = json.loads((out / "batch.json").read_text())
     assert batch["interrupted"] and batch["shared_light"]["interrupted"] == ["pits"], batch["shared_light"]
