@@ -355,6 +355,19 @@ def inspect_lit(inspector, images, lights: list[Light], name: str | None = None,
     ins.__dict__["_lit_diameters"] = as_one_image
     try:
         res = ins.inspect(None, name=name, rectified=(relit, valid, rectifier, note))
+    except BrailleCheckError as exc:  # the relit image's light is the first --lights entry's, which the user gave as
+        # that, not as light= (new user 24: --side verso with --lights was told "under the light given (--light 270)")
+        first = f"the first --lights entry's light ({lights[0].label or f'{lights[0].azimuth_deg:g}'})"
+        given = f"{used_lights[0].azimuth_deg:g}"
+        why = (str(exc).replace(f"under the light given (light={given})", f"under {first}")
+               .replace(f"under the light given (--light {given})", f"under {first}")
+               .replace("check also light= (where the light comes from)", "check also --lights' entries")
+               .replace("check also --light (where the light comes from)", "check also --lights' entries"))
+        if why == str(exc):
+            raise
+        said = type(exc)(why)
+        said.__dict__.update(exc.__dict__)  # (its param, the detection a batch reads)
+        raise said from None
     finally:
         ins.dot_options, ins.dot_settings = saved
         ins.__dict__.pop("_lit_diameters", None)

@@ -84,7 +84,8 @@ def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path)
 def test_a_wrong_lights_entry_is_named_not_blamed_on_a_move(tmp_path_factory):
     """New user 24 (9): --lights top,top,bottom,right for images lit top, left, bottom, right was refused as "the sheet
     or the camera moved between shots (moved by up to 0.70 mm)". Each image's shading is tested against its entry:
-    the wrong entry is named, with the light its image shows."""
+    the wrong entry is named, with the light its image shows. (17): --side verso with --lights was told "under the
+    light given (--light 270)", no --light given."""
     from braillecheck import synth as S
     from braillecheck import synth_lit as SL
     from braillecheck.errors import BrailleCheckError
@@ -106,6 +107,13 @@ def test_a_wrong_lights_entry_is_named_not_blamed_on_a_move(tmp_path_factory):
     said = str(exc.value)
     assert "--lights entry 2 (top)" in said and "about left" in said and "moved between shots" not in said, said
     assert "entry 1" not in said and "entry 3" not in said and "entry 4" not in said, said
+    # (17) --side verso on its bumps: the light named is the first entry's, not a --light the user never gave
+    with pytest.raises(BrailleCheckError) as exc:
+        inspect_lit(Inspector(calibration=root / "camera.yaml", side="verso"), files,
+                    parse_lights("top,left,bottom,right"))
+    said = str(exc.value)
+    assert "under the first --lights entry's light (top)" in said and "light given" not in said, said
+    assert "light=" not in said and "check also --lights' entries" in said, said
 
 
 @pytest.mark.parametrize("args,message", [
