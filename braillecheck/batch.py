@@ -529,9 +529,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             records[i] = rec
             held.pop(i, None)
             relit_done.add(i)
-            say(rec, [shared["note"]])
-            if rec["state"] == "error":  # its first reading's line on stdout is void now
-                echo(_fmt_line(rec))
+            say(rec, [shared["note"]])  # (an error's line on stdout too: its first reading's line is void now)
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 

@@ -549,5 +549,5 @@ def test_a_folders_pdf_and_other_files_are_said_skipped_with_why(tmp_path, capsy
     assert "notes.txt (not an image" in notes[0] and ".DS_Store" not in notes[0]
     assert notes[0] in capsys.readouterr().err
     (tmp_path / "a.png").unlink()
-    with pytest.raises(BrailleCheckError, match=r"folder holds no images \(2 file\(s\) skipped.*scan 2.pdf \(a PDF"):
+    with pytest.raises(BrailleCheckError, match=r"folder holds no images \(2 files skipped.*scan 2.pdf \(a PDF"):
         collect_images([tmp_path], "sheet")

@@ -154,7 +154,7 @@ def test_the_subfolder_hint_takes_the_folders_own_scans_of_every_suffix_spelling
     for name in ("Scan (1).JPG", "scan 2.jpeg", "sub/deep.jpg", "notes.txt"):
         (tmp_path / "batch" / name).write_bytes(b"x")
     assert len(fileio.collect_images([tmp_path / "batch"])) == 2
-    note = [x for x in capsys.readouterr().err.splitlines() if "subfolders are not used" in x]
+    note = [x for x in capsys.readouterr().err.splitlines() if "in its subfolders is not used" in x]
     assert len(note) == 1, note
     hints = re.findall(r"'([^']+)'", note[0].split("give ")[1])
     assert sorted(p.name for p in fileio.collect_images(hints)) == ["Scan (1).JPG", "deep.jpg", "scan 2.jpeg"], hints
