@@ -142,6 +142,9 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                unchecked_dots=int(((res.summary.get("content") or {}).get("outside_view") or {}).get("dots", 0)),
                # without --expect: the braille runs to the image's edge, the rest of the page not inspected (said too)
                edge_lines=_edge_lines(res.summary),
+               # dots whose base diameter could not be measured (a clipped glare): not checked, said on the line too
+               # (new user 24: a PASS with 43 of them said it on stderr and summary.json only)
+               unmeasured_diameters=int((res.summary.get("counts") or {}).get("diameters_not_measured", 0) or 0),
                # lattice sites not read (a clipped glare, paper at black): said on the line, state `incomplete`
                unread_sites=int((res.summary.get("incomplete") or {}).get("unread_sites", 0)),
                identity=identity)  # for _commit's other-image check (not kept in the record)
@@ -361,6 +364,9 @@ def _fmt_line(rec: dict) -> str:
         relative += f", {rec['unchecked_dots']} of the job's dots not inspected (see the warning): not checked"
     elif rec.get("edge_lines"):  # nor of the text beyond the image's edge (no --expect to count it)
         relative += f", {rec['edge_lines']} (see the warning): not inspected"
+    if rec.get("unmeasured_diameters"):  # nor of the diameters not measured (braillecheck.measure: too little edge)
+        n = rec["unmeasured_diameters"]
+        relative += f", {n} diameter{'s' if n != 1 else ''} not measured (see the warning): not checked"
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
         relative += (f", {_n(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
                      "inspected")
@@ -452,6 +458,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             err(f"braillecheck: error: {rec['reason']}")
             if rec.get("traceback") and debug:
                 err(rec["traceback"].rstrip())
+            if len(paths) > 1:  # its line on stdout too, as every other input's (new user 24: a batch's log of 2
+                echo(_fmt_line(rec))  # lines ended "3 sheets: ..., 1 could not be inspected")
         else:
             echo(_fmt_line(rec))
         for w in rec.get("warnings", []):
@@ -524,9 +532,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             records[i] = rec
             held.pop(i, None)
             relit_done.add(i)
-            say(rec, [shared["note"]])
-            if rec["state"] == "error":  # its first reading's line on stdout is void now
-                echo(_fmt_line(rec))
+            say(rec, [shared["note"]])  # (an error's line on stdout too: its first reading's line is void now)
             if ctx is not None:
                 ctx.update(task, advance=1, item=Path(rec["path"]).name)
 
@@ -560,7 +566,8 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     if borrow:
                         if ctx is not None:
                             ctx.update(task, total=len(paths) + len(borrow))
-                        err(f"braillecheck: note: {len(borrow)} sheet(s) with one kind of dot are inspected again with "
+                        err(f"braillecheck: note: {_n(len(borrow), 'sheet')} with one kind of dot "
+                            f"{'is' if len(borrow) == 1 else 'are'} inspected again with "
                             f"the light of {len(lending['lenders'])} sheets of this batch that decided it (from "
                             f"{lending['direction_deg']:.0f} deg in the image)")
                         run([(i, paths[i], ids[i], b["light"], b) for i, b in sorted(borrow.items())], relit)
@@ -589,7 +596,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
                     lending = _interrupted_first_pass(records, settings, shared_light, err)
                 n_done = sum(r["state"] != "not_inspected" for r in records)
-                echo(f"stopped: {n_done} of {len(paths)} sheet(s) done, {len(paths) - n_done} not inspected"
+                echo(f"stopped: {n_done} of {_n(len(paths), 'sheet')} done, {len(paths) - n_done} not inspected"
                      + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
                         if unlit else "")
                      + f" (interrupted after {time.perf_counter() - t_start:.1f} s)")
@@ -608,7 +615,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                              f"this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
-        echo(f"{len(paths)} sheet(s): {counts['pass']} pass, {counts['fail']} fail"
+        echo(f"{_n(len(paths), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail"
              + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
              + f", {counts['error']} could not be inspected"
              + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
@@ -628,7 +635,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
     if others and any(r["state"] in INSPECTED for r in records):  # said: `report OUT` shows them beside
-        err(f"braillecheck: note: {out} also holds {len(others)} sheet folder(s) of earlier runs, not part of this "
+        err(f"braillecheck: note: {out} also holds {_n(len(others), 'sheet folder')} of earlier runs, not part of this "
             f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
             f"them")
     for q in created:  # the folders this run made and left empty: removed, not left behind
@@ -841,6 +848,22 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
             client.close()
 
 
+def kept_earlier(r: dict) -> Path | None:
+    """The folder of an earlier run's complete result that a record of this run not inspected (a re-run that failed:
+    ``error``, or one interrupted first) kept (``earlier_outdir``), or None. The report shows that result, marked as
+    an earlier run's (new user 24: it was left out of the HTML and the CSV, the sheet listed as error alone)."""
+    if r.get("state") not in ("error", "not_inspected") or r.get("outdir") or not r.get("earlier_outdir"):
+        return None
+    folder = Path(r["earlier_outdir"])
+    return folder if (folder / "summary.json").is_file() else None
+
+
+def rerun_said(r: dict) -> str:
+    """The words for a kept earlier result's sheet: what this run did with it."""
+    this = ("could not be inspected" if r["state"] == "error" else "was not reached (batch interrupted)")
+    return f"an earlier run's result, kept: this run's re-run {this}"
+
+
 def combined_violations(records) -> pd.DataFrame:
     """One table of every input: each violation with its sheet id, path and state, and one row (no
     kind) for a sheet with no violations, one that could not be inspected, or one not inspected."""
@@ -857,8 +880,17 @@ def combined_violations(records) -> pd.DataFrame:
         head = {"sheet": r["id"], "path": r["path"], "state": r["state"],
                 "reason": r.get("reason", "") if r["state"] in ("error", "not_inspected") else ""}
         v = None
-        if r.get("outdir") and (Path(r["outdir"]) / "violations.csv").is_file():
-            v = pd.read_csv(Path(r["outdir"]) / "violations.csv")
+        folder = Path(r["outdir"]) if r.get("outdir") else kept_earlier(r)
+        if folder is not None and folder != (Path(r["outdir"]) if r.get("outdir") else None):
+            # a failed re-run's kept earlier result: its rows, in its state, the reason saying whose they are
+            import json
+
+            sm = json.loads((folder / "summary.json").read_text())
+            head.update(state=sm.get("verdict") or ("pass" if sm.get("pass") else "fail"),
+                        reason=f"{rerun_said(r)} ({head['reason']}); these "
+                        f"rows: the earlier run's result in {folder}")
+        if folder is not None and (folder / "violations.csv").is_file():
+            v = pd.read_csv(folder / "violations.csv")
             cols += [c for c in v.columns if c not in cols]
         if v is None or v.empty:
             frames.append(pd.DataFrame([head]))

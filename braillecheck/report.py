@@ -26,6 +26,7 @@ from .fileio import write_csv, write_text
 from .plots import data_uri, figure, png_bytes, sheet_map_png
 from .sanity import report_html, report_notes
 from .sheet_id import sheet_folders
+from .words import counted
 
 _HIST = [("dot_horizontal", "dot pitch, horizontal"), ("dot_vertical", "dot pitch, vertical"),
          ("cell", "cell pitch"), ("line", "line pitch"), ("dot_diameter", "dot diameter")]
@@ -310,7 +311,7 @@ def _meta_block(sheets, records, meta, generated) -> list[str]:
         exp = (first.get("content") or {}).get("expect")
         if exp:
             items.append(("expected content", f"{exp}, page {(first.get('content') or {}).get('page', 1)}"))
-    items.append(("inputs", f"{len(records)} file(s)"))
+    items.append(("inputs", counted(len(records), "file")))
     return ["<dl class='meta'>"] + [f"<dt>{html.escape(k)}</dt><dd>{html.escape(str(v))}</dd>" for k, v in items] + \
         ["</dl>"]
 
@@ -329,7 +330,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     interrupted : bool, optional
         The batch was interrupted (default: any record is not_inspected).
     """
-    from .batch import combined_violations
+    from .batch import combined_violations, kept_earlier, rerun_said
 
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
     if not records:
@@ -338,6 +339,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir"):
             loaded[r["id"]] = _load(Path(r["outdir"]))
+        elif kept_earlier(r):  # a failed re-run's kept earlier result: shown, marked as an earlier run's
+            loaded[r["id"]] = _load(kept_earlier(r))
     sheets = list(loaded.values())
     if interrupted is None:
         interrupted = any(r["state"] == "not_inspected" for r in records)
@@ -346,8 +349,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
              f"<style>{CSS}</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
     if interrupted:
-        parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of {len(records)} "
-                     "sheet(s) were not inspected. This report is incomplete.</p>")
+        parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of "
+                     f"{counted(len(records), 'sheet')} {'was' if counts['not_inspected'] == 1 else 'were'} not "
+                     "inspected. This report is incomplete.</p>")
     text = [f"<span class='pass'>{counts['pass']} pass</span>", f"<span class='fail'>{counts['fail']} fail</span>"]
     if counts["incomplete"]:  # (review 23: the headline counted 1 pass, 0 fail of 2 sheets, one incomplete)
         text.append(f"<span class='fail'>{counts['incomplete']} incomplete (part of the braille not read)</span>")
@@ -355,7 +359,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
         text.append(f"<span class='not_inspected'>{counts['not_inspected']} not inspected</span>")
-    parts.append(f"<p>{len(records)} sheet(s): " + ", ".join(text) + ".</p>")
+    parts.append(f"<p>{counted(len(records), 'sheet')}: " + ", ".join(text) + ".</p>")
     parts += _meta_block(sheets, records, meta, generated)
     rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
             "<th>violations</th></tr>"]
@@ -411,8 +415,12 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
                      f"<span class='{cls}'>{_verdict(sm)}</span></h2>"
                      f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
+        if kept_earlier(r):
+            parts.append(f"<p class='error'>{html.escape(rerun_said(r))} ({html.escape(str(r.get('reason', '')))}); "
+                         f"what follows is the earlier run's result in <span class='path'>"
+                         f"{html.escape(str(kept_earlier(r)))}</span></p>")
         parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
-                     f"explaining {len(s['violations'])} violation(s)</h3>" + _findings_table(s))
+                     f"explaining {counted(len(s['violations']), 'violation')}</h3>" + _findings_table(s))
         parts += _content_block(sm)
         if s["overlay"]:
             parts.append(f"<p>Overlay (numbers: findings above):</p><img alt='overlay of {html.escape(r['id'])}' "
@@ -432,7 +440,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         if det.get("light"):
             how.append(f"light: {det['light']}")
         stray = sm["counts"].get("unassigned_dots", 0)
-        how.append(f"{stray} detection(s) off the lattice (not measured; dots.csv: line -1, a reason)")
+        how.append(f"{counted(stray, 'detection')} off the lattice (not measured; dots.csv: line -1, a reason)")
         parts.append("<p>" + html.escape("; ".join(how)) + "</p>")
         for note in sm.get("notes", []):
             parts.append(f"<p>note: {html.escape(str(note))}</p>")
@@ -525,9 +533,11 @@ def write_report(records, html_path=None, csv_path=None, title: str = "braillech
 
 def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None = None, lines_per_page: int = 70):
     """The PDF's pages as (heading, text lines, overlay PNG or None): what write_pdf draws."""
+    from .batch import kept_earlier, rerun_said
+
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
-    sheets = {r["id"]: _load(Path(r["outdir"])) for r in records
-              if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")}
+    sheets = {r["id"]: _load(Path(r["outdir"]) if r.get("outdir") else kept_earlier(r)) for r in records
+              if (r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")) or kept_earlier(r)}
     if not records:
         raise BrailleCheckError("no inspection results to report")
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -536,7 +546,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
              f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
-    lines.append(f"{len(records)} sheet(s): {counts['pass']} pass, {counts['fail']} fail, "
+    lines.append(f"{counted(len(records), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail, "
                  + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
                  + f"{counts['error']} could not "
                  f"be inspected, {counts['not_inspected']} not inspected" + (" (BATCH INTERRUPTED: incomplete)"
@@ -546,6 +556,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         s = sheets.get(r["id"])
         extra = (f"{s['summary']['counts']['violations']} violations, {len(s['findings'])} findings" if s
                  else str(r.get("reason", "")) if r["state"] == "error" else "")
+        if s and kept_earlier(r):
+            extra = f"{rerun_said(r)} ({r.get('reason', '')}); its {extra}"
         lines.append(f"{STATE_TEXT[r['state']]:<12} {r['id']}: {r['path']}  {extra}")
     lines.append("")
     lines.append("Calibration")
@@ -577,11 +589,12 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         sm = s["summary"]
         head = (f"{r['id']}: {_verdict(sm)} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
-        body = [f"input: {r['path']}"]
+        body = [f"input: {r['path']}"] + ([f"{rerun_said(r)} ({r.get('reason', '')}); below: the earlier run's "
+                                          f"result in {kept_earlier(r)}"] if kept_earlier(r) else [])
         body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
         body.append(f"findings ({len(s['findings'])}):")
         for f in s["findings"].itertuples():
-            body.append(f"  {f.finding:>3}. {f.description}  [{f.violations} violation(s)]")
+            body.append(f"  {f.finding:>3}. {f.description}  [{counted(f.violations, 'violation')}]")
         v = s["violations"]
         body.append("")
         body.append(f"violations ({len(v)}):")
