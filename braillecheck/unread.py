@@ -443,8 +443,8 @@ MAX_RUN = 60
 
 def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, profile, px_per_mm: float):
     """Where no dot could be read (see :func:`hidden_sites`): (the mask on :func:`paper_level`'s grid, that grid's
-    px/mm, what was measured: the dots' level, their shading, the noise in the dark, the level under which it is
-    dark), or None where there is no such area."""
+    px/mm, the paper's level at the image's pixels, what was measured: the dots' level, their shading, the noise in
+    the dark, the level under which it is dark), or None where there is no such area."""
     import cv2
 
     placed = dots[dots["line"] >= 0]
@@ -475,7 +475,7 @@ def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, pr
     # lines are followed into what the detector read nothing in)
     under = min(DARK_SHARE, HIDDEN_SIGMAS * noise / max(shading, 1e-6)) * ref
     dark = dark0
-    return dark, ppm, {"dots_level_pct": round(100 * ref, 1), "dot_shading_pct": round(100 * shading, 1),
+    return dark, ppm, full, {"dots_level_pct": round(100 * ref, 1), "dot_shading_pct": round(100 * shading, 1),
                        "noise_pct": round(100 * noise, 2), "dark_under_pct": round(100 * DARK_SHARE * ref, 1),
                        "shading_lost_under_pct": round(100 * under, 1),
                        "dark_level_pct": round(100 * float(np.median(level[dark0])), 1)}
@@ -506,10 +506,8 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         return None
     import cv2
 
-    dark, ppm, measured = found
+    dark, ppm, full_level, measured = found
     radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
-    full_level = cv2.resize(paper_level(rect, px_per_mm)[0], (rect.shape[1], rect.shape[0]),
-                            interpolation=cv2.INTER_LINEAR)
 
     def _highlight(img, xy_px, r_px):
         """Each disc's brightest pixel over the paper's level at its centre (a dot's highlight; a dark area's
@@ -683,8 +681,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         u, v = uv(h[:, 0], h[:, 1], h[:, 2])
         u0, v0 = uv(int(L.min()), c_lo, 1)
         return {
-            "sites": int(len(h)), "lines": sorted({int(x) + 1 for x in h[:, 0]}),
-            "cells": [int(h[:, 1].min()) + 1, int(h[:, 1].max()) + 1],
+            "sites": int(len(h)), "lines": sorted({int(x) for x in h[:, 0]}),  # (0-based, as dots.csv; lines
+            # before the first read are negative)
+            "cells": [int(h[:, 1].min()), int(h[:, 1].max())],
             "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
             "hidden": h.tolist()[:2000],  # (0-based, as dots.csv)
             "evidence": sorted(evidence)}
@@ -715,8 +714,8 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
     parts = []
     for side, s in hidden["sides"].items():
         x0, y0, x1, y1 = s["region_mm"]
-        c0, c1 = s["cells"]
-        lines = s["lines"]
+        c0, c1 = (v + 1 for v in s["cells"])  # (summary.json's from 0, the message's from 1)
+        lines = [v + 1 for v in s["lines"]]
         before = [n for n in lines if n < 1]  # (lines before the first read: the lattice's own numbering)
         where = _lines_word([n for n in lines if n >= 1]) if len(before) < len(lines) else ""
         if before:

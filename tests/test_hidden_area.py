@@ -67,6 +67,11 @@ def test_a_black_area_over_the_sheets_right_part_makes_it_incomplete_with_the_re
     said = [w for w in s["warnings"] if "hidden by a dark area" in w]
     assert said and "photograph it again" in said[0] and "light the whole sheet" in said[0]
     assert s["counts"]["unread_sites"] >= len(sites)
+    # summary.json's lines and cells count from 0, as the sites, dots.csv and the other causes (review 25)
+    h = s["incomplete"]["hidden"]["sides"]["recto"]
+    assert h["lines"] == sorted({a for a, _, _ in sites})
+    assert h["cells"] == [min(b for _, b, _ in sites), max(b for _, b, _ in sites)]
+    assert f"cells {h['cells'][0] + 1}-{h['cells'][1] + 1}" in said[0]
 
 
 def test_with_expect_the_jobs_dots_there_are_the_hidden_areas(nominal, tmp_path):
