@@ -970,7 +970,9 @@ class Inspector:
         summary["verdict"] = "fail" if len(viol) else "pass"
         summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
-            summary["incomplete"] = incomplete
+            from .unread import listed as listed_sites
+
+            summary["incomplete"] = listed_sites(incomplete)
             summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
             if not len(viol):
                 summary["pass"], summary["verdict"] = False, "incomplete"

@@ -199,7 +199,9 @@ def unread_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, sheet: np
             "sites": int(len(sites)), "unread_sites": int(len(u)), "at_white": white_n, "at_black": black_n,
             "weak_unread": int(unread_weak.sum()), "shadow_unread": int((shaded & ~unread_weak).sum()),
             "lines": sorted({int(v) for v in u["line"]}),  # (0-based, as dots.csv and content: review 24)
-            "unread": u[["line", "cell", "dot"]].to_numpy(int).tolist()[:500],  # (0-based, as dots.csv)
+            # (0-based, as dots.csv; every site here, for --expect's count: summary.json lists LISTED_SITES of them,
+            # :func:`listed`)
+            "unread": u[["line", "cell", "dot"]].to_numpy(int).tolist(),
             "cells": [int(u["cell"].min()), int(u["cell"].max())],
             # the region in the sheet frame (dots.csv's x_mm, y_mm: the nominal lattice's, dot 1 of the first cell
             # of the first line at 0)
@@ -685,7 +687,7 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             # before the first read are negative)
             "cells": [int(h[:, 1].min()), int(h[:, 1].max())],
             "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
-            "hidden": h.tolist()[:2000],  # (0-based, as dots.csv)
+            "hidden": h.tolist(),  # (0-based, as dots.csv; every site, summary.json's at most LISTED_SITES: listed)
             "evidence": sorted(evidence)}
 
     for side in sides:
@@ -704,6 +706,28 @@ def with_hidden(inc: dict | None, hidden: dict | None) -> dict | None:
         return inc
     out = _with_cause(inc, "hidden", hidden)
     out["unread_sites"] = int(out.get("unread_sites", 0)) + hidden["sites"]
+    return out
+
+
+#: summary.json lists at most this many sites of each side's ``unread`` and ``hidden`` (a sheet wholly under a dark
+#: area holds thousands); the counts and regions are of all of them, and so is --expect's count of the job's dots
+#: there (review 25: a 2000-site cap sent 644 of 1648 hidden job dots to "the sheet is smaller than the job's page")
+LISTED_SITES = {"unread": 500, "hidden": 2000}
+
+
+def listed(inc: dict | None) -> dict | None:
+    """`inc` as summary.json keeps it: each side's site lists cut to :data:`LISTED_SITES` (a copy; `inc` unchanged)."""
+    if not inc:
+        return inc
+    import copy
+
+    out = copy.copy(inc)
+    if "sides" in out:
+        out["sides"] = {k: {**v, "unread": v["unread"][:LISTED_SITES["unread"]]} if "unread" in v else v
+                        for k, v in out["sides"].items()}
+    if (out.get("hidden") or {}).get("sides"):
+        out["hidden"] = {**out["hidden"], "sides": {
+            k: {**v, "hidden": v["hidden"][:LISTED_SITES["hidden"]]} for k, v in out["hidden"]["sides"].items()}}
     return out
 
 

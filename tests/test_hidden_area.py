@@ -74,14 +74,21 @@ def test_a_black_area_over_the_sheets_right_part_makes_it_incomplete_with_the_re
     assert f"cells {h['cells'][0] + 1}-{h['cells'][1] + 1}" in said[0]
 
 
-def test_with_expect_the_jobs_dots_there_are_the_hidden_areas(nominal, tmp_path):
-    """Main: "lie beyond the paper found ... the sheet is smaller than the job's page". Now counted as hidden."""
+def test_with_expect_the_jobs_dots_there_are_the_hidden_areas(nominal, tmp_path, monkeypatch):
+    """Main: "lie beyond the paper found ... the sheet is smaller than the job's page". Now counted as hidden, all
+    of them, whatever summary.json lists (review 25: its 2000-site cap was taken for the hidden area, 644 of 1648
+    job dots sent to "the sheet is smaller"; here the list is cut to 20 of the ~470 sites)."""
+    from braillecheck import unread as U
+
+    monkeypatch.setattr(U, "LISTED_SITES", {"unread": 500, "hidden": 20})
     job = tmp_path / "job.brf"
     job.write_text(nominal.condition.text)
     img, beyond = _blacked(nominal)
     res = _inspect(nominal, img, expect=job)
     out = res.summary["content"]["outside_view"]
     assert out.get("hidden", 0) >= 0.9 * out["dots"] and out.get("beyond_paper", 0) == 0
+    h = res.summary["incomplete"]["hidden"]
+    assert len(h["sides"]["recto"]["hidden"]) == 20 and h["sites"] > 100 > 20
     said = [w for w in res.summary["warnings"] if "dots of the job" in w]
     assert said and "smaller than the job's page" not in said[0] and "dark area" in said[0]
     assert res.summary["verdict"] == "incomplete"
