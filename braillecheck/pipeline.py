@@ -719,13 +719,15 @@ class Inspector:
             if said:
                 info.setdefault("warnings", []).append(said)
         hidden = hidden_in_text(dots, valid, sheet, rectifier.px_per_mm)
+        left_out_said = None
         if hidden:
             info["hidden_in_text_mm2"] = hidden
-            info.setdefault("warnings", []).append(
+            left_out_said = (
                 f"{hidden:.0f} mm^2 within the braille's extent were left out of the sheet found (not paper to the "
                 "sheet finder: something over the paper there, a finger, a clip, a shadow, a stain): the dots there "
                 "are not inspected nor reported missing; take it away and photograph the sheet again (--expect counts "
                 "the job's dots there)")
+            info.setdefault("warnings", []).append(left_out_said)
         covered = covered_in_text(dots, later.get("covered"), rectifier.px_per_mm)
         if covered:
             area, step = covered
@@ -762,6 +764,10 @@ class Inspector:
         # going on there: its sites could not be read (new user 24: the right 38 % black, 232 of 362 dots, PASS)
         hidden = hidden_sites(dots, list(fits), self.profile, rect, valid, rectifier.px_per_mm, incomplete)
         if hidden:
+            if left_out_said in info.get("warnings", []):  # (one dark area, one warning: the paper the sheet
+                # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ...
+                # take it away", said the same with less: review 25, DSBI M+1 with its right 40 % black had both)
+                info["warnings"].remove(left_out_said)
             info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both"))
             incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
