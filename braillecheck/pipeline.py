@@ -768,7 +768,8 @@ class Inspector:
                 # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ...
                 # take it away", said the same with less: review 25, DSBI M+1 with its right 40 % black had both)
                 info["warnings"].remove(left_out_said)
-            info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both"))
+            info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both",
+                                                                  bool((info.get("sheet") or {}).get("scan"))))
             incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
             for side in fits:

@@ -465,6 +465,9 @@ def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, pr
         dark0 &= cv2.erode(v.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0  # (no data: the image's edge, not dark)
     if not dark0.any():
         return None
+    dark0 = _without_read_parts(dark0, gi, ppm)
+    if not dark0.any():
+        return None
     radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
     shading = float(np.median(_disc_max(rect, xy, radius_px) - _disc_min(rect, xy, radius_px)))
     full = cv2.resize(level, (rect.shape[1], rect.shape[0]), interpolation=cv2.INTER_LINEAR)
@@ -481,6 +484,40 @@ def dark_area(rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame, pr
                        "noise_pct": round(100 * noise, 2), "dark_under_pct": round(100 * DARK_SHARE * ref, 1),
                        "shading_lost_under_pct": round(100 * under, 1),
                        "dark_level_pct": round(100 * float(np.median(level[dark0])), 1)}
+
+
+#: a dark area's part is read, not hidden, where the dots placed in it (farther than TOUCH_MM inside) are at least
+#: this share of what the paper's density of placed dots within the text would put there (new user 25: a quarter of
+#: the bundled photo at 40 % of the light, all 362 dots read, was said to hide 72 sites)
+READ_DENSITY_SHARE = 0.5
+
+
+def _without_read_parts(dark: np.ndarray, gi: np.ndarray, ppm: float) -> np.ndarray:
+    """`dark` (the paper level's grid) less its connected parts in which the detector read the braille: their dots
+    placed deep inside at :data:`READ_DENSITY_SHARE` of the density of the dots placed on the paper, within the
+    placed dots' hull (`gi`: their grid cells). A shadow the dots are read through hides nothing."""
+    import cv2
+
+    n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
+    depth_mm = cv2.distanceTransform(dark.astype(np.uint8), cv2.DIST_L2, 3) / ppm
+    deep = depth_mm[gi[:, 1], gi[:, 0]] > TOUCH_MM
+    if n < 2 or not deep.any():
+        return dark
+    hull = np.zeros(dark.shape, np.uint8)
+    cv2.fillConvexPoly(hull, cv2.convexHull(gi.astype(np.int32)), 1)
+    hull = hull > 0
+    on_paper = ~dark[gi[:, 1], gi[:, 0]]
+    paper_mm2 = np.count_nonzero(hull & ~dark) / ppm ** 2
+    if paper_mm2 <= 0 or not on_paper.any():
+        return dark
+    density = on_paper.sum() / paper_mm2  # (placed dots per mm^2 of the text's paper)
+    out = dark.copy()
+    for k in np.unique(lab[gi[deep, 1], gi[deep, 0]]):
+        n_deep = int(np.count_nonzero(lab[gi[deep, 1], gi[deep, 0]] == k))
+        area_mm2 = np.count_nonzero((lab == k) & (depth_mm > TOUCH_MM) & hull) / ppm ** 2
+        if n_deep >= 3 and n_deep >= READ_DENSITY_SHARE * density * area_mm2:
+            out[lab == k] = False
+    return out
 
 
 def _disc_max(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarray:
@@ -731,8 +768,18 @@ def listed(inc: dict | None) -> dict | None:
     return out
 
 
-def hidden_message(hidden: dict, both: bool = False) -> str:
-    """The warning of the sites a dark area hides: where, what was measured, what to try."""
+def _cells_word(c0: int, c1: int) -> str:
+    """Cells `c0`-`c1` as people count them (from 1); those before the first cell read (0 or less) counted apart
+    (review 25: "cells -4-0")."""
+    if c0 >= 1:
+        return f"cell{'s' if c0 != c1 else ''} {c0}{'' if c0 == c1 else f'-{c1}'}"
+    before = min(c1, 0) - c0 + 1
+    said = f"{before} cell{'s' if before > 1 else ''} before cell 1"
+    return said if c1 < 1 else f"cell{'s' if c1 > 1 else ''} 1{'' if c1 == 1 else f'-{c1}'} and {said}"
+
+
+def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
+    """The warning of the sites a dark area hides: where, what was measured, what to try (`scan`: a scan's words)."""
     from .pipeline import _lines_word
 
     parts = []
@@ -746,7 +793,7 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
             where = (f"{where} and " if where else "") + (f"{len(before)} line{'s' if len(before) > 1 else ''} "
                                                           "before line 1")
         parts.append(f"{(side + ' ') if both else ''}{where}, "
-                     f"cell{'s' if c0 != c1 else ''} {c0}{'' if c0 == c1 else f'-{c1}'} "
+                     f"{_cells_word(c0, c1)} "
                      f"(x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
     ev = sorted({e for s in hidden["sides"].values() for e in s["evidence"]})
     n = hidden["sites"]
@@ -756,4 +803,5 @@ def hidden_message(hidden: dict, both: bool = False) -> str:
             "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the "
             "sheet is not passed (verdict 'incomplete'; its violations, if any, stand): light the whole sheet, take "
             "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or "
-            "mat over the page), and photograph it again (see summary.json incomplete.hidden)")
+            f"mat over the page), and {'scan' if scan else 'photograph'} it again (see summary.json "
+            "incomplete.hidden)")

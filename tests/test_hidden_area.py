@@ -115,7 +115,9 @@ def test_the_scenes_occluder_is_said_hidden(kw):
 
 
 def test_the_occluders_defaults_render_as_before():
-    """No occluder: the image is the condition's without the option (the held-out seeds render as before)."""
+    """No occluder: the truth holds no occluder entry, and the occluder's light map spans its level to full light
+    (that the images render bit for bit as before was checked against main's renders by hash at the merge, review
+    25's ident.py: not here, where main's renderer is not at hand)."""
     a = SC.render_condition(SC.NOMINAL.replace(name="x", width_px=400, height_px=300, share=1.0), seed=3)
     assert "occluder" not in a.truth
     light = SC.occlusion(SC.NOMINAL.replace(occluder="right", occluder_level=0.2), a.truth["dots"], (300, 400),
@@ -136,3 +138,31 @@ def test_a_glares_unread_sites_with_expect_name_the_glare_and_no_cockle(tmp_path
     said = [w for w in res.summary["warnings"] if "dots of the job" in w]
     assert said and "the light left unread" in said[0]
     assert not [w for w in res.summary["warnings"] if "cockled" in w or "deviate from the most regular" in w]
+
+
+def test_the_hidden_cells_before_the_first_read_are_counted_apart():
+    """Review 25: a dark area left of the text read said "cells -4-0"; people count from 1."""
+    from braillecheck.unread import _cells_word
+
+    assert [_cells_word(*a) for a in [(3, 3), (3, 7), (-4, 0), (-4, 5)]] == [
+        "cell 3", "cells 3-7", "5 cells before cell 1", "cells 1-5 and 5 cells before cell 1"]
+
+
+def test_a_shadow_the_dots_are_read_through_hides_nothing(nominal):
+    """New user 25: a quarter of the bundled photo at 40 % of the light, every one of its 362 dots read, was said to
+    hide 72 sites (its margin's and empty cells in the shadow): incomplete, exit 1. The detector reads the braille
+    there, so nothing is hidden; the same shadow at 10 % of the light still is (test_the_scenes_occluder_is_said)."""
+    import cv2
+
+    img = nominal.image.astype(np.float32)
+    h, w = img.shape[:2]
+    m = np.zeros((h, w), np.float32)
+    m[h // 2:, : w // 2] = 1
+    m = cv2.GaussianBlur(m, (0, 0), 15)
+    shade = 1 - 0.6 * m
+    img = (img * (shade[..., None] if img.ndim == 3 else shade)).astype(nominal.image.dtype)
+    res = _inspect(nominal, img)
+    t = pd.DataFrame(nominal.truth["dots"])
+    assert int((res.dots["line"] >= 0).sum()) == int((t["side"] == "recto").sum())  # (all read in the shadow)
+    assert "hidden" not in ((res.summary.get("incomplete") or {}).get("causes") or [])
+    assert res.summary["verdict"] == "pass"

@@ -319,8 +319,9 @@ def test_a_scale_given_finer_than_the_scans_is_named(capsys, scan, tmp_path, tol
     # the scale leads, before the other causes' advice (new user 24: --dpi 600 on a 300 dpi scan led with "--side
     # verso ... --light"), and the scale read from the standard's pitches may be another standard's (the scale
     # check's warning says so: a 200 dpi DSBI page told 300 was told "Try --dpi 217", which passed its pitches)
-    if "is the scale right" in err:
-        assert "--side verso" not in err or err.index("is the scale right") < err.index("--side verso"), err
+    scale_said = "is the scale right" if "is the scale right" in err else "scale far off"
+    assert "--side verso" not in err or err.index(scale_said) < err.index("--side verso"), err
+    if scale_said == "is the scale right":
         assert "or the sheet is made to another standard than marburg-medium" in err, err
 
 
