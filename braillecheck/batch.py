@@ -41,6 +41,7 @@ from .errors import BrailleCheckError
 from .lazy_pandas import pd
 from .options import InspectSettings
 from .sheet_id import sheet_ids
+from .words import counted  # ("1 violation", "2 violations": review 9)
 
 STATES = ("pass", "fail", "incomplete", "error", "not_inspected")
 #: the states of a sheet inspected (its folder holds its results): `incomplete`, no violation in what was read but
@@ -368,15 +369,11 @@ def _fmt_line(rec: dict) -> str:
         n = rec["unmeasured_diameters"]
         relative += f", {n} diameter{'s' if n != 1 else ''} not measured (see the warning): not checked"
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
-        relative += (f", {_n(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
+        relative += (f", {counted(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
                      "inspected")
-    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({_n(rec['dots'], 'dot')}, "
-            f"{_n(rec['violations'], 'violation')}, {_n(rec['findings'], 'finding')}{relative}) -> {rec['outdir']}")
-
-
-def _n(count, word: str) -> str:
-    """'1 violation', '2 violations' (review 9: "1 violations, 1 findings")."""
-    return f"{count} {word}{'' if count == 1 else 's'}"
+    return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({counted(rec['dots'], 'dot')}, "
+            f"{counted(rec['violations'], 'violation')}, {counted(rec['findings'], 'finding')}{relative}) -> "
+            f"{rec['outdir']}")
 
 
 def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, report=None, progress=None, echo=print,
@@ -566,7 +563,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                     if borrow:
                         if ctx is not None:
                             ctx.update(task, total=len(paths) + len(borrow))
-                        err(f"braillecheck: note: {_n(len(borrow), 'sheet')} with one kind of dot "
+                        err(f"braillecheck: note: {counted(len(borrow), 'sheet')} with one kind of dot "
                             f"{'is' if len(borrow) == 1 else 'are'} inspected again with "
                             f"the light of {len(lending['lenders'])} sheets of this batch that decided it (from "
                             f"{lending['direction_deg']:.0f} deg in the image)")
@@ -596,7 +593,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                 else:  # stopped in the first pass: the weak sheets never had the batch's light decided for them
                     lending = _interrupted_first_pass(records, settings, shared_light, err)
                 n_done = sum(r["state"] != "not_inspected" for r in records)
-                echo(f"stopped: {n_done} of {_n(len(paths), 'sheet')} done, {len(paths) - n_done} not inspected"
+                echo(f"stopped: {n_done} of {counted(len(paths), 'sheet')} done, {len(paths) - n_done} not inspected"
                      + (f", {len(unlit)} not inspected again with the batch's light (first readings kept)"
                         if unlit else "")
                      + f" (interrupted after {time.perf_counter() - t_start:.1f} s)")
@@ -615,7 +612,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
                              f"this run's): `braillecheck report {earlier}` shows it")
     counts = {s: sum(r["state"] == s for r in records) for s in STATES}
     if len(paths) > 1 or interrupted:
-        echo(f"{_n(len(paths), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail"
+        echo(f"{counted(len(paths), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail"
              + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
              + f", {counts['error']} could not be inspected"
              + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
@@ -635,9 +632,9 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
     if others and any(r["state"] in INSPECTED for r in records):  # said: `report OUT` shows them beside
-        err(f"braillecheck: note: {out} also holds {_n(len(others), 'sheet folder')} of earlier runs, not part of this "
-            f"one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` includes "
-            f"them")
+        err(f"braillecheck: note: {out} also holds {counted(len(others), 'sheet folder')} of earlier runs, not part of "
+            f"this one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` "
+            f"includes them")
     for q in created:  # the folders this run made and left empty: removed, not left behind
         try:
             q.rmdir()

@@ -339,8 +339,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir"):
             loaded[r["id"]] = _load(Path(r["outdir"]))
-        elif kept_earlier(r):  # a failed re-run's kept earlier result: shown, marked as an earlier run's
-            loaded[r["id"]] = _load(kept_earlier(r))
+        elif (earlier := kept_earlier(r)):  # a failed re-run's kept earlier result: shown, marked as an earlier run's
+            loaded[r["id"]] = _load(earlier)
     sheets = list(loaded.values())
     if interrupted is None:
         interrupted = any(r["state"] == "not_inspected" for r in records)
@@ -415,10 +415,10 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
                      f"<span class='{cls}'>{_verdict(sm)}</span></h2>"
                      f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
-        if kept_earlier(r):
+        if (earlier := kept_earlier(r)):
             parts.append(f"<p class='error'>{html.escape(rerun_said(r))} ({html.escape(str(r.get('reason', '')))}); "
                          f"what follows is the earlier run's result in <span class='path'>"
-                         f"{html.escape(str(kept_earlier(r)))}</span></p>")
+                         f"{html.escape(str(earlier))}</span></p>")
         parts.append(f"<h3>Findings ({len(s['findings']) if s['findings'] is not None else 0}), "
                      f"explaining {counted(len(s['violations']), 'violation')}</h3>" + _findings_table(s))
         parts += _content_block(sm)
@@ -536,8 +536,9 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     from .batch import kept_earlier, rerun_said
 
     records = [r if isinstance(r, dict) else _record_of(Path(r)) for r in records]
-    sheets = {r["id"]: _load(Path(r["outdir"]) if r.get("outdir") else kept_earlier(r)) for r in records
-              if (r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")) or kept_earlier(r)}
+    folders = {r["id"]: Path(r["outdir"]) if r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")
+               else kept_earlier(r) for r in records}
+    sheets = {k: _load(f) for k, f in folders.items() if f is not None}
     if not records:
         raise BrailleCheckError("no inspection results to report")
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -589,8 +590,9 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         sm = s["summary"]
         head = (f"{r['id']}: {_verdict(sm)} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
+        earlier = kept_earlier(r)
         body = [f"input: {r['path']}"] + ([f"{rerun_said(r)} ({r.get('reason', '')}); below: the earlier run's "
-                                          f"result in {kept_earlier(r)}"] if kept_earlier(r) else [])
+                                          f"result in {earlier}"] if earlier else [])
         body += [f"{kind}: {text}" if kind == "warning" else text for kind, text in report_notes(sm)]
         body.append(f"findings ({len(s['findings'])}):")
         for f in s["findings"].itertuples():

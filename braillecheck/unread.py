@@ -512,8 +512,7 @@ def _without_read_parts(dark: np.ndarray, gi: np.ndarray, ppm: float) -> np.ndar
         return dark
     density = on_paper.sum() / paper_mm2  # (placed dots per mm^2 of the text's paper)
     out = dark.copy()
-    for k in np.unique(lab[gi[deep, 1], gi[deep, 0]]):
-        n_deep = int(np.count_nonzero(lab[gi[deep, 1], gi[deep, 0]] == k))
+    for k, n_deep in zip(*np.unique(lab[gi[deep, 1], gi[deep, 0]], return_counts=True)):
         area_mm2 = np.count_nonzero((lab == k) & (depth_mm > TOUCH_MM) & hull) / ppm ** 2
         if n_deep >= 3 and n_deep >= READ_DENSITY_SHARE * density * area_mm2:
             out[lab == k] = False

@@ -422,9 +422,9 @@ def unroll_side(plane_xy_mm: np.ndarray, assign, fit, camera, mirrored: bool, pr
     light_unit : array_like, optional
         The light's direction on the plane (:func:`fit_curl`'s: the centres' lean with the magnification).
     clipped : numpy.ndarray, optional
-        (N,) bool: the detections whose highlights clip at the sensor's white (``clipped_share`` > 0). Their centres
-        lean off their dots' (the lit facet's edge cut at white): where they are :data:`CLIPPED_OUT_SHARE` of the
-        placed dots or more, the cockle is fitted to the others (:data:`~.cockle.MIN_DOTS` of them at least; new
+        (N,) bool: the detections on paper clipped at the sensor's white (``pipeline._highlight_clipped``). Their
+        centres lean off their dots' (the lit facet's edge cut at white): where they are :data:`CLIPPED_OUT_SHARE` of
+        the placed dots or more, the cockle is fitted to the others (:data:`~.cockle.MIN_DOTS` of them at least; new
         user 24: under a hot spot, 181 of 351 dots clipped, their lattice residuals' 90th percentile 0.033 mm against
         the others' 0.024, read as a cockle the field could not take off: "flatten the sheet under a glass plate").
 
