@@ -361,6 +361,17 @@ def inspected(calibrated, tmp_path_factory):
     return root, truth, _inspections(preset, tmp_path_factory)
 
 
+def run(capsys, *args):
+    """`braillecheck ARGS` in this process: its exit code, stdout and stderr (the CLI tests' one helper: seven test
+    files had their own copy)."""
+    from braillecheck.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(list(map(str, args)))
+    out = capsys.readouterr()
+    return exc.value.code, out.out, out.err
+
+
 def inspect_cli(capsys, *args):
     """`braillecheck inspect ARGS` in this process (no second interpreter's start-up): its exit code and stderr."""
     from types import SimpleNamespace

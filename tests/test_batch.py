@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run
 
 from braillecheck import synth as S
-from braillecheck.cli import main
 
 SHEET_FILES = {"dots.csv", "measurements.csv", "violations.csv", "findings.csv", "summary.json", "overlay.png"}
 SHORT_TEXT = ",A SAMPLE SHEET\nMEASUR+ DOTS\n#ABC #DEF\n"
@@ -35,13 +35,6 @@ def scans(tmp_path_factory):
     cv2.imwrite(str(root / "white.png"), np.full((200, 300), 230, np.uint8))
     (root / "not-an-image.png").write_text("this is not an image")
     return root, root / clean["file"], root / bad["file"]
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def test_sheet_ids_are_unique_and_derived_from_the_path():

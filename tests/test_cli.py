@@ -5,16 +5,9 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run
 
 from braillecheck import __version__
-from braillecheck.cli import main
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def test_version_and_help(capsys):

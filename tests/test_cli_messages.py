@@ -5,15 +5,7 @@ import dataclasses
 import json
 
 import pytest
-
-from braillecheck.cli import main
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
+from conftest import run
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,9 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run
 
 from braillecheck import synth as S
-from braillecheck.cli import main
 
 distributed = pytest.importorskip("distributed")
 
@@ -24,13 +24,6 @@ def cluster():
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
                                   silence_logs=40) as c:
         yield c
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 @pytest.mark.slow

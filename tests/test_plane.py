@@ -5,11 +5,10 @@ import copy
 
 import numpy as np
 import pytest
-from conftest import camera_truth
+from conftest import camera_truth, run
 
 from braillecheck.calibration import plane_only
 from braillecheck.camera import load_camera
-from braillecheck.cli import main
 from braillecheck.errors import BrailleCheckError
 
 ROS = """image_width: {w}
@@ -25,13 +24,6 @@ distortion_coefficients:
   cols: 5
   data: {D}
 """
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def _shifted_truth(truth, offset_mm):

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run
 from scipy.spatial import cKDTree
 
 from braillecheck import synth as S
-from braillecheck.cli import main
 from braillecheck.options import DotOptions, InspectSettings
 from braillecheck.shared_light import plan
 
@@ -40,13 +40,6 @@ def scans(tmp_path_factory):
         info = S.render_scanner_sheet(root, name, spec, dpi=DPI, seed=3)
         truth[name] = pd.DataFrame(info["dots"])
     return root, truth
-
-
-def run(capsys, *args):
-    with pytest.raises(SystemExit) as exc:
-        main(list(map(str, args)))
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def inspect(capsys, root: Path, names: str, out: Path, *options):
