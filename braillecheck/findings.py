@@ -393,14 +393,28 @@ def _leftovers(viol, explained, add, d=None):
     if not len(rest):  # (nothing left: no filter and groupby of an empty frame)
         return
     rest = rest[~rest["kind"].isin(CONTENT_KINDS + CONTENT_LINE_KINDS)]
-    for (kind, line), g in rest.groupby(["kind", "line"]):
-        worst = g.loc[(g["value_mm"] - g["nominal_mm"]).abs().idxmax()]
-        ids = set(g["id_a"]) | set(g["id_b"])
-        add("other", f"{_PITCH_LABEL.get(kind, kind)} out of tolerance in line {line + 1}: {len(g)} place(s), worst "
-            f"{worst['value_mm']:.3f} mm in cell {int(worst['cell']) + 1} (nominal {worst['nominal_mm']:.2f}, "
-            f"tolerance {worst['min_mm']:.2f}-{worst['max_mm']:.2f})", ids=ids, claims=list(g.index), line=line + 1,
-            cell=int(worst["cell"]) + 1, value_mm=float(worst["value_mm"]), nominal_mm=float(worst["nominal_mm"]),
-            size_mm=float(worst["value_mm"] - worst["nominal_mm"]))
+    # each (kind, line) group by its rows' positions, in groupby's order (its keys sorted), and its worst row by
+    # numpy: a frame per group and its idxmax cost ~1 ms each (the same rows: the first of the largest deviations,
+    # NaN skipped; a group of NaN deviations only goes through idxmax, as before)
+    groups = rest.groupby(["kind", "line"]).indices
+    dev = (rest["value_mm"] - rest["nominal_mm"]).abs().to_numpy(float)
+    value, nominal, cell, lo, hi, id_a, id_b = (rest[c].to_numpy() for c in (
+        "value_mm", "nominal_mm", "cell", "min_mm", "max_mm", "id_a", "id_b"))
+    labels = rest.index.to_numpy()
+    for (kind, line) in sorted(groups):
+        pos = groups[(kind, line)]
+        dv = dev[pos]
+        if np.isnan(dv).all():
+            g = rest.iloc[pos]
+            w = pos[g.index.get_loc((g["value_mm"] - g["nominal_mm"]).abs().idxmax())]
+        else:
+            w = pos[int(np.nanargmax(dv))]
+        ids = set(id_a[pos].tolist()) | set(id_b[pos].tolist())
+        add("other", f"{_PITCH_LABEL.get(kind, kind)} out of tolerance in line {line + 1}: {len(pos)} place(s), worst "
+            f"{value[w]:.3f} mm in cell {int(cell[w]) + 1} (nominal {nominal[w]:.2f}, "
+            f"tolerance {lo[w]:.2f}-{hi[w]:.2f})", ids=ids, claims=labels[pos].tolist(), line=line + 1,
+            cell=int(cell[w]) + 1, value_mm=float(value[w]), nominal_mm=float(nominal[w]),
+            size_mm=float(value[w] - nominal[w]))
 
 
 class _Ideal:

@@ -85,14 +85,19 @@ class PlacedDots:
         d2 += dy * dy
         kk = min(k, n)
         idx = np.argpartition(d2, kk - 1, axis=1)[:, :kk] if kk < n else np.broadcast_to(np.arange(n), d2.shape)
-        part = np.take_along_axis(d2, idx, 1)
+        rows = np.arange(len(xy))[:, None]  # (fancy indexing: take_along_axis's own overhead was a quarter of this)
+        part = d2[rows, idx]
         order = np.argsort(part, axis=1, kind="stable")
-        idx = np.take_along_axis(idx, order, 1)
-        dist = np.sqrt(np.take_along_axis(part, order, 1))
+        idx = idx[rows, order]
+        dist = np.sqrt(part[rows, order])
         if kk < k:
             dist = np.concatenate([dist, np.full((len(xy), k - kk), np.inf)], 1)
             idx = np.concatenate([idx, np.full((len(xy), k - kk), n)], 1)
         return dist, idx
+
+
+#: the local affine fit's ridge on its normal equations
+_RIDGE = 1e-9 * np.eye(3)
 
 
 def _tree_of(tree):
@@ -121,7 +126,7 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
             # one neighbour more: the fit's neighbours are the same later only if they and the
             # next one are at distinct distances (a tie may come back in another order)
             dist, idx = tree.query(xy[todo], k=kk + 1)
-            distinct = (np.diff(dist, axis=1) > 0).all(1)
+            distinct = (dist[:, 1:] > dist[:, :-1]).all(1)  # (np.diff's > 0, inf past the last dot as well)
             far_mm = dist[:, kk - 1]
             idx = np.ascontiguousarray(idx[:, :kk])
             if not distinct.all():  # (the tree's own order of equally near neighbours, as before)
@@ -133,7 +138,7 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
         P = placed_xy[idx] - xy[todo, None, :]  # centred on the point: its uv is the intercept
         Q = placed_uv[idx]
         X = np.concatenate([np.ones((len(todo), kk, 1)), P], 2)
-        Pc = P - P.mean(1, keepdims=True)
+        Pc = P - P.sum(1, keepdims=True) / kk  # (the mean, as np.mean computes it: without its own overhead)
         cov = np.einsum("nki,nkj->nij", Pc, Pc) / kk
         # the smaller eigenvalue of each 2 x 2 covariance in closed form; LAPACK's (eigvalsh) where
         # the closed form's rounding could put it on the other side of the bound
@@ -144,9 +149,9 @@ def local_affine(xy: np.ndarray, placed_xy: np.ndarray, placed_uv: np.ndarray, t
         unsure = np.abs(spread - bound) <= 1e-7 * (np.abs(a) + np.abs(c) + bound)
         if unsure.any():
             good[unsure] = np.linalg.eigvalsh(cov[unsure])[:, 0] > bound
-        XtX = np.einsum("nki,nkj->nij", X, X) + 1e-9 * np.eye(3)
+        XtX = np.einsum("nki,nkj->nij", X, X) + _RIDGE
         XtQ = np.einsum("nki,nkj->nij", X, Q)
-        sol = np.linalg.solve(XtX[good], XtQ[good])
+        sol = np.linalg.solve(XtX, XtQ) if good.all() else np.linalg.solve(XtX[good], XtQ[good])
         uv[todo[good]] = sol[:, 0, :]
         ok[todo[good]] = True
         if with_reach and kk == k * 2 ** level:  # (not cut to the placed count: the same later)
@@ -335,9 +340,15 @@ def follow(xy_mm: np.ndarray, seed: dict, pitches, dot_pitch_mm: float, snap_sha
             # a distance beyond the last wave's radius and every kept map's reach decides nothing
             # (the waves compare it with their radii, the kept maps with their reach): inf there
             cap_mm = max(WAVES[-1] * dot_pitch_mm, float(kept_reach[free].max())) * (1 + 1e-6)
-            dn = _nearest_mm(xy_mm[free], xy_mm[new_since], cap_mm)
-            near_mm[free] = np.minimum(near_mm[free], dn)
-            kept_reach[free[dn <= kept_reach[free] * (1 + 1e-9)]] = -np.inf
+            # so only the free dots in the new dots' box widened by the cap are measured (the rest are farther, in
+            # x or y, than the cap: they keep what they have; the box is 1e-6 wider than the cap against rounding)
+            new_xy = xy_mm[new_since]
+            lo, hi = new_xy.min(0) - cap_mm * (1 + 1e-6), new_xy.max(0) + cap_mm * (1 + 1e-6)
+            fx = xy_mm[free]
+            sub = free[(fx[:, 0] >= lo[0]) & (fx[:, 0] <= hi[0]) & (fx[:, 1] >= lo[1]) & (fx[:, 1] <= hi[1])]
+            dn = _nearest_mm(xy_mm[sub], new_xy, cap_mm)
+            near_mm[sub] = np.minimum(near_mm[sub], dn)
+            kept_reach[sub[dn <= kept_reach[sub] * (1 + 1e-9)]] = -np.inf
             new_since = []
         if tree_of != len(placed):  # the placed dots' tree, built again only once more are placed
             tree, tree_of = None, len(placed)
