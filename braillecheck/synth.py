@@ -713,12 +713,27 @@ def print_factor(cover: np.ndarray, contrast: float, colour: str = "black") -> n
     return 1 - cover[..., None] * (1 - ink)
 
 
+#: samples a texture is sampled at per call of map_coordinates (_sample_texture)
+_TEXTURE_CHUNK = 1 << 20
+
+
 def _sample_texture(tex, X, Y):
     from scipy.ndimage import map_coordinates
 
     grid, (x0, y0), res = tex
-    coords = np.stack([(Y - y0) / res, (X - x0) / res])
-    return map_coordinates(grid, coords.reshape(2, -1), order=1, mode="nearest").reshape(X.shape)
+    # in chunks of rows: each sample's value is its own (order 1, no prefilter), so the same floats as one call over
+    # all of them, without the (2, H, W) coordinates of a whole camera view's 17 M samples (277 MB) made and stacked
+    X, Y = np.asarray(X), np.asarray(Y)
+    if X.ndim < 2 or X.size <= _TEXTURE_CHUNK:
+        coords = np.stack([(Y - y0) / res, (X - x0) / res])
+        return map_coordinates(grid, coords.reshape(2, -1), order=1, mode="nearest").reshape(X.shape)
+    step = max(1, _TEXTURE_CHUNK // int(np.prod(X.shape[1:])))
+    parts = []
+    for i in range(0, X.shape[0], step):
+        xs, ys = X[i:i + step], Y[i:i + step]
+        coords = np.stack([(ys - y0) / res, (xs - x0) / res])
+        parts.append(map_coordinates(grid, coords.reshape(2, -1), order=1, mode="nearest").reshape(xs.shape))
+    return np.concatenate(parts)
 
 
 def _shade_dot(X, Y, cx, cy, radius, height, light, ambient, pit: bool):
@@ -831,10 +846,16 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
     """Radiance of paper, dots and pits at every sample; `boxes` bounds each dot in sample indices.
     `light`: unit vector towards the light in the plane frame (default: the spec's raking light);
     `albedo`: the paper's albedo at every sample (default: a new texture from rng)."""
-    ext = ((float(X[valid].min()) - 2, float(Y[valid].min()) - 2),
-           (float(X[valid].max()) + 2, float(Y[valid].max()) + 2))
-    X = np.where(valid, X, 0.0)
-    Y = np.where(valid, Y, 0.0)
+    # (a view whose every sample sees the plane, as a scan's and most camera views': X, Y as they are, and the
+    # extent's min and max over all of them, not over copies of the valid ones: the same floats, ~0.5 s less a view)
+    every = bool(valid.all())
+    if albedo is None:
+        Xv, Yv = (X, Y) if every else (X[valid], Y[valid])
+        ext = ((float(Xv.min()) - 2, float(Yv.min()) - 2), (float(Xv.max()) + 2, float(Yv.max()) + 2))
+        del Xv, Yv
+    if not every:
+        X = np.where(valid, X, 0.0)
+        Y = np.where(valid, Y, 0.0)
     if albedo is None:
         albedo = _sample_texture(_paper_texture(ext, rng, amp=spec.paper_texture), X, Y)
     if spec.print_contrast > 0:
@@ -874,7 +895,9 @@ def _shade_samples(X, Y, valid, spec: SheetSpec, dots: list[dict], boxes, sensor
         cast = _cast_by(X[y0:y1, x0:x1], Y[y0:y1, x0:x1], Z[y0:y1, x0:x1], d["plane_x_mm"], d["plane_y_mm"], d,
                         light)
         shade[y0:y1, x0:x1] = np.where(cast, spec.ambient, shade[y0:y1, x0:x1])
-    rad = np.where(valid, albedo * shade if ink is None else albedo * shade * ink, 0.3)
+    rad = albedo * shade if ink is None else albedo * shade * ink
+    if not every:
+        rad = np.where(valid, rad, 0.3)
     return _sensor(_downsample(rad, ss), sensor, rng)
 
 
