@@ -382,3 +382,28 @@ def inspect_cli(capsys, *args):
     with pytest.raises(SystemExit) as exc:
         main(["inspect", *map(str, args)])
     return SimpleNamespace(returncode=exc.value.code, stderr=capsys.readouterr().err)
+
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def bundled_camera(tmp_path_factory) -> Path:
+    """The bundled sample camera (calibration/views: 9 x 6 inner corners of 12 mm; calibration/reference.jpg)
+    calibrated, as a camera.yaml: once a session, in the folder pytest-xdist's workers share (a file lock: the
+    second worker reads the first's), for the tests whose input it is (test_findings' bundled sheets,
+    test_glare_diameters' glared sample: 4.6-4.9 s of CPU each, #17). test_calibration tests calibrate itself."""
+    from filelock import FileLock
+
+    from braillecheck.calibration import calibrate
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if _xdist() else base) / "bundled_camera"
+    with FileLock(str(root) + ".lock"):
+        path = root / "camera.yaml"
+        if not path.exists():
+            root.mkdir(parents=True, exist_ok=True)
+            cal = calibrate([REPO / "calibration" / "views"], (9, 6), 12.0,
+                            reference=REPO / "calibration" / "reference.jpg")
+            cal.camera.save(path)  # (written atomically)
+    return path

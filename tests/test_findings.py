@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -58,15 +59,14 @@ def test_four_injected_defects_are_four_findings_in_the_right_places(inspected):
 
 
 @pytest.fixture(scope="module")
-def bundled(tmp_path_factory):
-    """The bundled sample camera calibrated, and both bundled sheets inspected and written."""
-    from braillecheck.calibration import calibrate
+def bundled(tmp_path_factory, bundled_camera):
+    """The bundled sample camera calibrated (conftest's bundled_camera, once a session), and both bundled sheets
+    inspected and written."""
     from braillecheck.output import write_result
     from braillecheck.pipeline import Inspector
 
     tmp = tmp_path_factory.mktemp("bundled")
-    cal = calibrate([REPO / "calibration" / "views"], (9, 6), 12.0, reference=REPO / "calibration" / "reference.jpg")
-    cal.camera.save(tmp / "camera.yaml")
+    shutil.copy(bundled_camera, tmp / "camera.yaml")
     ins = Inspector(calibration=tmp / "camera.yaml", expect=REPO / "sample_data" / "sheet-clean.brf")
     res = {n: ins.inspect(REPO / "sample_data" / f"sheet-{n}.jpg", name=n) for n in ("clean", "defects")}
     for n, r in res.items():

@@ -38,16 +38,13 @@ def _diameter_errors(res, truth_dots: pd.DataFrame):
 
 
 @pytest.fixture(scope="module")
-def glared_sample(tmp_path_factory):
-    from braillecheck.calibration import calibrate
+def glared_sample(tmp_path_factory, bundled_camera):
     from braillecheck.options import DotOptions
     from braillecheck.pipeline import Inspector
 
     tmp = tmp_path_factory.mktemp("glare")
-    cal = calibrate([REPO / "calibration" / "views"], (9, 6), 12.0, reference=REPO / "calibration" / "reference.jpg")
-    cal.camera.save(tmp / "camera.yaml")
     img = _glared(REPO / "sample_data" / "sheet-clean.jpg", tmp / "lamp_0.7.jpg", 0.7)
-    res = Inspector(calibration=tmp / "camera.yaml", dot_options=DotOptions(light="top")).inspect(img)
+    res = Inspector(calibration=bundled_camera, dot_options=DotOptions(light="top")).inspect(img)
     truth = json.loads((REPO / "sample_data" / "truth.json").read_text())
     dots = pd.DataFrame(next(s for s in truth["sheets"] if s["file"] == "sheet-clean.jpg")["dots"])
     return res, dots[dots["side"] == "recto"]
