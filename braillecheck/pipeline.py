@@ -729,16 +729,18 @@ class Inspector:
                 "the job's dots there)")
             info.setdefault("warnings", []).append(left_out_said)
         covered = covered_in_text(dots, later.get("covered"), rectifier.px_per_mm)
+        covered_said = None
         if covered:
             area, step = covered
             info["covered_in_text_mm2"] = area
             kind = (f"{100 * (1 - np.exp(step)):.0f} % darker" if step < 0
                     else f"{100 * (np.exp(step) - 1):.0f} % brighter")
-            info.setdefault("warnings", []).append(
+            covered_said = (
                 f"{area:.0f} mm^2 within the braille's extent, {kind} than the paper, hold no dots: if something lies "
                 "on the sheet there (a coin, a clip, a label, a finger), its dots are not inspected nor reported "
                 "missing; take it away and photograph the sheet again (--expect counts the job's dots there); a "
                 "stain the dots show through needs nothing")
+            info.setdefault("warnings", []).append(covered_said)
 
         from .unread import message as unread_message
         from .unread import unread_sites
@@ -758,11 +760,19 @@ class Inspector:
                 incomplete["causes"] = ["min_strength" if c == "light" else c for c in incomplete["causes"]]
         if incomplete:
             info.setdefault("warnings", []).append(unread_message(incomplete, self.side == "both"))
-        from .unread import hidden_message, hidden_sites, with_hidden
+        from .unread import covered_message, covered_sites, hidden_message, hidden_sites, with_covered, with_hidden
 
         # the lattice running into a dark area over the sheet (a hand, a ruler, a shadow, a lid's band), the text
         # going on there: its sites could not be read (new user 24: the right 38 % black, 232 of 362 dots, PASS)
         hidden = hidden_sites(dots, list(fits), self.profile, rect, valid, rectifier.px_per_mm, incomplete)
+        # an object lying on the text (a label, a coin: new user 25, PASS with 6 / 10 dots under it, and with
+        # --expect those dots 'missing'): the sites under it hidden too, where the text goes on round it
+        on_text = covered_sites(dots, list(fits), self.profile, later.get("covered"), rectifier.px_per_mm, incomplete)
+        if on_text:
+            if covered_said in info.get("warnings", []):  # (the same object: its sites counted, not "if something")
+                info["warnings"].remove(covered_said)
+            info.setdefault("warnings", []).append(covered_message(on_text, self.side == "both",
+                                                                   bool((info.get("sheet") or {}).get("scan"))))
         if hidden:
             if left_out_said in info.get("warnings", []):  # (one dark area, one warning: the paper the sheet
                 # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ...
@@ -770,6 +780,8 @@ class Inspector:
                 info["warnings"].remove(left_out_said)
             info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both",
                                                                   bool((info.get("sheet") or {}).get("scan"))))
+        hidden = with_covered(hidden, on_text)
+        if hidden:
             incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
             for side in fits:
@@ -843,6 +855,11 @@ class Inspector:
             side = "recto" if self.side == "both" else self.side.value
             on_side = dots[dots["side"] == side]
             seen = self._sites_seen(on_side, valid & sheet, rectifier.px_per_mm, valid)
+            if seen is not None and not (self._scan and _highlight_clipped(rect, on_side, self.profile,
+                                                                           rectifier.px_per_mm).any()):
+                # (a job's dot is missing only where the paper round its site was seen: not at the sensor's white
+                # or black; on a scan a dot read on paper at white shows that one is seen on it: unread_sites)
+                seen = _minus_clipped(seen, rect, self.profile, rectifier.px_per_mm, WHERE.index("unread"))
             if seen is not None and incomplete and side in incomplete["sides"]:  # (sites a glare hides: not looked at)
                 seen = _minus_unread(seen, incomplete["sides"][side]["unread"], WHERE.index("unread"))
             if seen is not None and incomplete and side in (incomplete.get("hidden") or {}).get("sides", {}):
@@ -1548,6 +1565,7 @@ class Inspector:
 
         if frame is not None:
             seen.where = _site_places(nominal, coef, frame, inspected_raw, px_per_mm)
+        seen.site_px = lambda line, cell, dot: nominal(line, cell, dot)[:, :coef.shape[0]] @ coef
         return seen
 
     def _prior(self) -> LatticePrior:
@@ -2159,6 +2177,30 @@ def _highlight_clipped(rect: np.ndarray, sel: pd.DataFrame, p, px_per_mm: float)
 
     radius_px = (p.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
     return _disc_shares(rect, sel[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)[0] >= SEEN_ON_WHITE
+
+
+def _minus_clipped(seen, rect: np.ndarray, p, px_per_mm: float, code: int):
+    """`seen` (:meth:`Inspector._sites_seen`) less the sites where the image cannot show a dot
+    (:func:`~braillecheck.unread.clipped_at`: the paper round them at the sensor's white or black), ``where`` telling
+    them by `code`: a job's dot not found there is unread, not missing (new user 25: 8 / 18 'missing_dot' rows
+    under a hot spot, each dot's patch 93-100 % at 255, beside the sites unread_sites said unread)."""
+    from .unread import clipped_at
+
+    def looked_at(line, cell, dot):
+        out = np.array(seen(line, cell, dot), bool)
+        if out.any():
+            out[out] = ~clipped_at(rect, seen.site_px(line, cell, dot)[out], p, px_per_mm)
+        return out
+
+    if hasattr(seen, "where"):
+        def where(line, cell, dot):
+            out = np.array(seen.where(line, cell, dot))
+            inside = np.array(seen(line, cell, dot), bool)  # (looked at but clipped: the light's)
+            out[inside] = code
+            return out
+
+        looked_at.where = where
+    return looked_at
 
 
 def _minus_unread(seen, unread, code: int | None = None):

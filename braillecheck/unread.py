@@ -804,3 +804,170 @@ def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
             "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or "
             f"mat over the page), and {'scan' if scan else 'photograph'} it again (see summary.json "
             "incomplete.hidden)")
+
+
+#: an object lying on the text (:func:`covered_sites`): a detection this far (mm) inside its outline is a dot read
+#: through it (a stain, not an object; its rim's edge makes strays: pipeline's COVER_RIM_MM)
+COVER_CORE_MM = 1.5
+
+
+def clipped_at(rect: np.ndarray, xy_px: np.ndarray, profile, px_per_mm: float) -> np.ndarray:
+    """Per site (`xy_px`, rectified pixels): whether the image cannot show a dot there: its disc (a nominal dot and
+    :data:`DISC_MARGIN_MM` round it) :data:`ON_WHITE_SHARE` at the sensor's white or :data:`DISC_SHARE` at its black.
+    A job's dot not found there is not seen to be missing (new user 25: under a 1.2 x hot spot 8 printed dots, each
+    one's patch 93-100 % at 255, were 'missing_dot' rows of --expect)."""
+    radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
+    white, black = _disc_shares(rect, np.asarray(xy_px, float).reshape(-1, 2), radius_px)
+    return (white >= ON_WHITE_SHARE) | (black >= DISC_SHARE)
+
+
+def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_per_mm: float,
+                  unread: dict | None = None) -> dict | None:
+    """The lattice's sites hidden by an object lying on the text (a label, a coin, a clip: ``incomplete.hidden``'s
+    form, its ``covered`` the objects), or None.
+
+    `covered`: the sheet finder's patches inside the paper whose level differs from the paper's
+    (:attr:`~braillecheck.dots.sheet.Sheet.covered`, by :data:`~braillecheck.dots.sheet.COVER_LOG` or more, brighter
+    or darker: its outline on the rectified grid). A patch hides the braille where
+
+    * no detection lies :data:`COVER_CORE_MM` or more inside its outline (a stain the dots show through holds them),
+    * lattice sites of the side's extent lie in it or within a site's disc of it (a nominal dot and
+      :data:`DISC_MARGIN_MM` round it: the dot covered in part), not read, and
+    * the text goes on round it: on a line through it dots are read on both sides of it (cells before and after),
+      or in a cell through it on lines above and below it.
+
+    Those sites (the side's lattice, :func:`_sites`, less the light's unread ones in `unread`) are hidden: a dot
+    there, or a defect, cannot be seen. Blank cells and lines of clean paper are no patch: nothing is said there."""
+    import cv2
+
+    if not covered:
+        return None
+    placed = dots[dots["line"] >= 0]
+    if len(placed) < 12:
+        return None
+    all_xy = dots[["x_rect_px", "y_rect_px"]].to_numpy(float)
+    rim = max(1, int(round(COVER_CORE_MM * px_per_mm)))
+    disc = int(np.ceil((profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm))
+    site_tables = {side: _sites(dots[(dots["side"] == side) & (dots["line"] >= 0)], profile) for side in sides}
+    per_side: dict = {}
+    objects = []
+    for patch in covered:
+        outline = np.asarray(patch["outline_px"], np.int32)
+        x0, y0 = outline.min(0) - 1 - disc
+        x1, y1 = outline.max(0) + 2 + disc
+        shape = (int(y1 - y0), int(x1 - x0))
+        inside = cv2.fillPoly(np.zeros(shape, np.uint8), [outline - [x0, y0]], 1)
+        core = cv2.erode(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rim + 1,) * 2))
+        reach = cv2.dilate(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * disc + 1,) * 2),
+                           borderType=cv2.BORDER_CONSTANT, borderValue=0)  # (a site whose disc it covers in part)
+
+        def within(xy, mask):
+            ij = np.rint(np.asarray(xy, float) - [x0, y0]).astype(np.int64)
+            ok = (ij[:, 0] >= 0) & (ij[:, 0] < shape[1]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[0])
+            out = np.zeros(len(ij), bool)
+            out[ok] = mask[ij[ok, 1], ij[ok, 0]] > 0
+            return out
+
+        if within(all_xy, core).any():  # (dots read through it: a stain, or a print's patch)
+            continue
+        n_obj = 0
+        for side, sites in site_tables.items():
+            if sites is None:
+                continue
+            sd = placed[placed["side"] == side]
+            under = within(sites[["x_rect_px", "y_rect_px"]].to_numpy(), reach) & ~sites["taken"].to_numpy()
+            if not under.any():
+                continue
+            blocked = {tuple(s) for s in ((unread or {}).get("sides", {}).get(side, {}).get("unread", []))}
+            u = sites[under]
+            L, C = sd["line"].to_numpy(int), sd["cell"].to_numpy(int)
+            why = []
+            for line, g in u.groupby("line"):  # the text read before and after it along a line through it
+                c = C[L == line]
+                if len(c) and c.min() < g["cell"].min() and c.max() > g["cell"].max():
+                    why.append("lines read on both sides of it")
+                    break
+            for cell, g in u.groupby("cell"):  # and above and below it in a cell through it
+                ln = L[C == cell]
+                if len(ln) and ln.min() < g["line"].min() and ln.max() > g["line"].max():
+                    why.append("lines read above and below it")
+                    break
+            if not why:
+                continue
+            hid = [(int(a), int(b), int(c)) for a, b, c in u[["line", "cell", "dot"]].to_numpy(int)
+                   if (int(a), int(b), int(c)) not in blocked]
+            if not hid:
+                continue
+            got = per_side.setdefault(side, {"hidden": set(), "evidence": set(), "extent": sites})
+            got["hidden"].update(hid)
+            got["evidence"].update(why)
+            n_obj += len(hid)
+        if n_obj:
+            step = float(patch["step_log"])
+            objects.append({"area_mm2": float(patch["area_mm2"]), "sites": n_obj,
+                            "level_pct": round(100 * float(np.exp(step)), 1),  # (its level, of the paper's)
+                            "kind": "brighter" if step > 0 else "darker"})
+    if not per_side:
+        return None
+    from .worn import nominal_uv
+
+    uv = nominal_uv(profile)
+    sides_out = {}
+    for side, got in per_side.items():
+        h = np.array(sorted(got["hidden"]), int)
+        ext = got["extent"]
+        u, v = uv(h[:, 0], h[:, 1], h[:, 2])
+        u0, v0 = uv(int(ext["line"].min()), int(ext["cell"].min()), 1)
+        sides_out[side] = {
+            "sites": int(len(h)), "lines": sorted({int(x) for x in h[:, 0]}),  # (0-based, as dots.csv)
+            "cells": [int(h[:, 1].min()), int(h[:, 1].max())],
+            "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
+            "hidden": h.tolist(),
+            "evidence": sorted(got["evidence"] | {"no dot read in it", "its level unlike the paper's"})}
+    return {"sides": sides_out, "sites": int(sum(s["sites"] for s in sides_out.values())), "covered": objects}
+
+
+def with_covered(hidden: dict | None, covered: dict | None) -> dict | None:
+    """`hidden` (:func:`hidden_sites`, or None) with the sites an object on the text hides (:func:`covered_sites`)
+    added, per side (a site once), its ``covered`` kept: ``incomplete.hidden`` for both (cause ``hidden``)."""
+    if not covered:
+        return hidden
+    if not hidden:
+        return covered
+    out = {**hidden, "sides": dict(hidden["sides"]), "covered": covered["covered"]}
+    for side, c in covered["sides"].items():
+        s = out["sides"].get(side)
+        if s is None:
+            out["sides"][side] = c
+            continue
+        h = sorted({tuple(x) for x in s["hidden"]} | {tuple(x) for x in c["hidden"]})
+        out["sides"][side] = {
+            "sites": len(h), "lines": sorted({x[0] for x in h}),
+            "cells": [min(x[1] for x in h), max(x[1] for x in h)],
+            "region_mm": [min(s["region_mm"][0], c["region_mm"][0]), min(s["region_mm"][1], c["region_mm"][1]),
+                          max(s["region_mm"][2], c["region_mm"][2]), max(s["region_mm"][3], c["region_mm"][3])],
+            "hidden": [list(x) for x in h], "evidence": sorted(set(s["evidence"]) | set(c["evidence"]))}
+    out["sites"] = int(sum(s["sites"] for s in out["sides"].values()))
+    return out
+
+
+def covered_message(covered: dict, both: bool = False, scan: bool = False) -> str:
+    """The warning of the sites an object on the text hides (:func:`covered_sites`): where, what was measured, what
+    to try."""
+    from .pipeline import _lines_word
+
+    parts = []
+    for side, s in covered["sides"].items():
+        x0, y0, x1, y1 = s["region_mm"]
+        c0, c1 = (v + 1 for v in s["cells"])  # (summary.json's from 0, the message's from 1)
+        parts.append(f"{(side + ' ') if both else ''}{_lines_word([v + 1 for v in s['lines']])}, "
+                     f"{_cells_word(c0, c1)} (x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
+    objs = "; ".join(f"{o['area_mm2']:.0f} mm^2 at {o['level_pct']:.0f} % of the paper's level" for o in
+                     covered["covered"])
+    ev = sorted({e for s in covered["sides"].values() for e in s["evidence"]})
+    n = covered["sites"]
+    return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by something lying on the sheet "
+            f"({'; '.join(parts)}): the braille runs under it ({', '.join(ev)}; {objs}); a dot there, or a defect, "
+            "cannot be seen, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand): take "
+            f"away what lies on it (a label, a coin, a clip, a finger) and {'scan' if scan else 'photograph'} it "
+            "again (see summary.json incomplete.hidden)")
