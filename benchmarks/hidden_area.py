@@ -1,6 +1,7 @@
 """Braille hidden by a dark area over part of the sheet (new user 24 HIGH 3): said, and only where it is.
 
-    python benchmarks/hidden_area.py [--draws N] [--clean matrix,dsbi,demo,random] [--jobs J] [--csv out.csv]
+    python benchmarks/hidden_area.py [--draws N] [--objects N] [--clean matrix,dsbi,demo,random] [--jobs J]
+                                     [--csv out.csv]
 
 Occluded scenes (``--draws``): capture_random-like draws of scenes.Condition's ``occluder`` (right, left, top,
 bottom, band, blob; the light left under it 0-0.3; its border through a dot column or between two cells, hard or
@@ -10,6 +11,9 @@ scenes.MATCH_MM): a draw with any is one the sheet must not PASS silently. Per d
 cause ``hidden``), said otherwise (another incomplete cause, a refusal, a failure), or silent (PASS); the region's
 accuracy: the share of those true dots whose lattice site is among the sites said hidden (the lattice's line and
 cell offset to the truth's from the matched dots), and the said sites' share that lie under the occluder.
+
+Objects on the text (``--objects``, session 26): a label (a rectangle) or a coin (a disc) of scenes' OBJECTS,
+bright, grey or dark, each draw inspected without and with the job (--expect: every missing_dot row is false).
 
 Clean sets (``--clean``; false ``hidden`` on each): the capture matrix's 48 conditions at seed 101, capture_random's
 tuning seeds 1-60, DSBI's pages (recto and verso, --light top: side_cut's whole pages too), the demo's sheets.
@@ -50,6 +54,66 @@ def occluded_condition(seed: int):
         background=str(rng.choice(SC.BACKGROUNDS)))
     return base.replace(name=f"occluded_{seed}", occluder=kind, occluder_level=level, occluder_snap=snap,
                         occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_width_mm=round(width, 1)), scan
+
+
+def object_condition(seed: int):
+    """(the condition, scan or photo) of object draw `seed` (session 26: scenes' OBJECTS, a label or a coin lying on
+    the text; its own generator, the occluder draws unchanged): its surface bright (1.1-1.3 of the paper's level: a
+    white label), grey (0.5-0.8: a coin) or dark (0.2-0.35), 10-30 mm across, anywhere over the text."""
+    rng = np.random.default_rng([26, 1, seed])
+    kind = str(rng.choice(SC.OBJECTS))
+    level = float(rng.choice([rng.uniform(1.1, 1.3), rng.uniform(0.5, 0.8), rng.uniform(0.2, 0.35)]))
+    width = float(rng.uniform(10, 30))
+    height = float(rng.uniform(0.4, 0.8) * width)
+    at, at_y = float(rng.uniform(0.2, 0.8)), float(rng.uniform(0.15, 0.85))
+    soft = float(rng.choice([0.0, 0.0, 0.3, 1.0]))
+    scan = bool(rng.random() < 0.35)
+    base = SC.NOMINAL if scan else SC.NOMINAL.replace(
+        rotation_deg=round(float(rng.uniform(-10, 10)), 1), light_azimuth_deg=round(float(rng.uniform(0, 360)), 0),
+        light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
+        background=str(rng.choice(SC.BACKGROUNDS)))
+    return base.replace(name=f"object_{seed}", occluder=kind, occluder_level=round(level, 2),
+                        occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
+                        occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan
+
+
+def run_object(task) -> dict:
+    """One object draw (`task`: seed, with the job or not): what was said, and with the job the missing_dot rows
+    (every one false: the scene's sheet has every dot) and the job's dots said hidden or unread."""
+    import tempfile
+
+    from braillecheck import synth as S
+    from braillecheck.pipeline import Inspector
+
+    seed, expect = task
+    cond, scan = object_condition(seed)
+    c0 = time.process_time()
+    with tempfile.TemporaryDirectory() as tmp:
+        job = None
+        if expect:
+            job = Path(tmp) / "job.brf"
+            job.write_text(S.DEFAULT_TEXT)
+        if scan:
+            img, _, occ = _scan_scene(cond, seed)
+            ins = Inspector(dpi=200, expect=job)
+        else:
+            scene = SC.render_condition(cond, seed=seed)
+            img, occ = scene.image, scene.truth["occluder"]
+            ins = SC.inspector_for(scene, expect=job)
+        try:
+            res = ins.inspect(img, name="sheet")
+        except BrailleCheckError as exc:
+            res = exc
+    said, _ = _said(res)
+    row = dict(seed=seed, expect=expect, kind=cond.occluder, scan=scan, level=cond.occluder_level,
+               width_mm=cond.occluder_width_mm, under=occ["dots"], said=said, missing=0, job_hidden=0)
+    if not isinstance(res, Exception):
+        v = res.violations
+        row["missing"] = int((v["kind"] == "missing_dot").sum()) if "kind" in v else 0
+        ov = (res.summary.get("content") or {}).get("outside_view") or {}
+        row["job_hidden"] = int(ov.get("hidden", 0)) + int(ov.get("unread", 0))
+    row["cpu_s"] = round(time.process_time() - c0, 1)
+    return row
 
 
 def _scan_scene(cond, seed: int):
@@ -206,6 +270,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--draws", type=int, default=40)
     ap.add_argument("--first", type=int, default=1)
+    ap.add_argument("--objects", type=int, default=0, help="object draws (a label or a coin on the text), each "
+                    "inspected without and with the job (--expect)")
     ap.add_argument("--clean", default="", help="comma-separated: matrix, random, dsbi, demo")
     ap.add_argument("--calibration", default=None, help="the demo's camera.yaml (for --clean demo)")
     ap.add_argument("--jobs", type=int, default=1)
@@ -232,6 +298,23 @@ def main(argv=None) -> int:
         none = [r for r in rows if not r["unread_under"]]
         print(f"draws with every dot under the occluder read (or none under it): {len(none)}, said hidden "
               f"{sum(r['said'] == 'hidden' for r in none)}")
+    if a.objects:
+        orows = _map(run_object, [(s_, e) for s_ in range(a.first, a.first + a.objects) for e in (False, True)],
+                     a.jobs, lambda r: print(
+                         f"object {r['seed']:3d} {'expect' if r['expect'] else 'alone ':6s} "
+                         f"{'scan ' if r['scan'] else 'photo'} {r['kind']:5s} level {r['level']:.2f} width "
+                         f"{r['width_mm']:4.1f} mm: under {r['under']:3d} -> {r['said']:22s} missing {r['missing']:3d} "
+                         f"job dots hidden/unread {r['job_hidden']:3d}", flush=True))
+        for expect in (False, True):
+            for kind in SC.OBJECTS:
+                rs = [r for r in orows if r["expect"] == expect and r["kind"] == kind and r["under"]]
+                print(f"objects {kind} {'with the job' if expect else 'alone'}: {len(rs)} draws with dots under it; "
+                      f"said hidden {sum(r['said'] == 'hidden' for r in rs)}, incomplete otherwise "
+                      f"{sum(r['said'].startswith('incomplete') for r in rs)}, silent PASS "
+                      f"{sum(r['said'] == 'pass' for r in rs)}, FAIL {sum(r['said'] == 'fail' for r in rs)}, refused "
+                      f"{sum(r['said'] == 'refused' for r in rs)}; false missing_dot rows "
+                      f"{sum(r['missing'] for r in rs)} in {sum(r['missing'] > 0 for r in rs)} draws", flush=True)
+        rows += orows
     if a.clean:
         sets = a.clean.split(",")
         tasks = clean_tasks(sets)

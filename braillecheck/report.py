@@ -113,8 +113,11 @@ def _verdict(summary: dict) -> str:
     if summary.get("verdict") != "incomplete":
         return "PASS" if summary["pass"] else "FAIL"
     causes = (summary.get("incomplete") or {}).get("causes") or []
+    hid = (summary.get("incomplete") or {}).get("hidden") or {}  # (a dark area's, an object's on the text: session 26)
+    by = " and ".join((["a dark area"] if "dark_level_pct" in hid or not hid.get("covered") else [])
+                      + (["an object on the sheet"] if hid.get("covered") else []))
     named = [w for c, w in (("edge", "braille cut at the image's edge"),
-                            ("hidden", "braille hidden by a dark area"),
+                            ("hidden", f"braille hidden by {by}"),
                             ("outside_view", "the job's dots not inspected"),
                             ("min_strength", "dots --min-strength dropped")) if c in causes]
     if named and "light" in causes:  # (with another cause named, the light's too: review 24)

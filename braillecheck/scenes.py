@@ -132,6 +132,13 @@ class Condition:
     occluder_width_mm: float = 30.0
     occluder_snap: str = ""  # "dot": its border through a dot column's centre (dots cut); "gap": between two cells
     occluder_soft_mm: float = 0.0  # its border's half-shadow (mm)
+    # an object lying on the text (:data:`OBJECTS`, session 26: new user 25's label and coin): "label" a rectangle
+    # occluder_width_mm wide and occluder_height_mm tall (0: 0.55 of its width), "coin" a disc occluder_width_mm
+    # across; its centre at occluder_at of the text's x extent and occluder_at_y of its y extent; occluder_level its
+    # surface's level as a share of the paper's (1.2: a white label brighter than the paper; 0.6: a grey coin): it
+    # replaces the paper and the dots under it (no shading), its edge anti-aliased over occluder_soft_mm
+    occluder_height_mm: float = 0.0
+    occluder_at_y: float = 0.5
 
     def replace(self, **kw) -> "Condition":
         return dataclasses.replace(self, **kw)
@@ -141,6 +148,8 @@ class Condition:
         d.pop("text")
         if not d["cockle_mm"]:  # (a flat sheet's truth as before cockle was an option)
             d.pop("cockle_mm"), d.pop("cockle_period_mm")
+        if d["occluder"] not in OBJECTS:  # (the truth as before objects on the text were an option)
+            d.pop("occluder_height_mm"), d.pop("occluder_at_y")
         return d
 
 
@@ -712,7 +721,12 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         sig = 0.12 * math.hypot(W, H)
         hot = cond.hotspot * PAPER_ALBEDO * np.exp(-((xx - 0.38 * W) ** 2 + (yy - 0.42 * H) ** 2) / (2 * sig * sig))
     occluded = None
-    if cond.occluder:
+    if cond.occluder in OBJECTS:  # an object on the text: its own surface (the paper's median radiance times its
+        # level) over the paper and the dots; a lamp's hot spot reflects off it as off the paper
+        cover = object_cover(cond, dots, (H, W), s)
+        rad = rad * (1 - cover) + cover * (cond.occluder_level * float(np.median(rad[on_paper])))
+        occluded = 1 - cover
+    elif cond.occluder:
         occluded = occlusion(cond, dots, (H, W), s)
         rad = rad * occluded
         hot = hot * occluded
@@ -737,12 +751,37 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         "sides": sorted({d["side"] for d in dots}),
     }
     if occluded is not None:
-        truth["occluder"] = occluder_truth(dots, occluded, cond.occluder_level)
+        truth["occluder"] = (occluder_truth(dots, occluded, 0.0) | {"level": float(cond.occluder_level)}
+                             if cond.occluder in OBJECTS else occluder_truth(dots, occluded, cond.occluder_level))
     return Scene(cond, img, truth, camera, on_paper)
 
 
 #: occluder kinds (:class:`Condition`'s ``occluder``)
 OCCLUDERS = ("right", "left", "top", "bottom", "band", "blob")
+#: objects lying on the text (:class:`Condition`'s ``occluder`` too: :func:`object_cover`)
+OBJECTS = ("label", "coin")
+
+
+def object_cover(cond, dots: list[dict], shape: tuple, px_per_mm: float) -> np.ndarray:
+    """The share of each pixel (float32, `shape`) that `cond`'s object on the text covers (:data:`OBJECTS`): a
+    label (a rectangle ``occluder_width_mm`` by ``occluder_height_mm``) or a coin (a disc ``occluder_width_mm``
+    across), centred at ``occluder_at`` / ``occluder_at_y`` of the text's extent (the recto dots' x_px, y_px), its
+    edge linear over ``occluder_soft_mm`` (at least a pixel)."""
+    if cond.occluder not in OBJECTS:
+        raise BrailleCheckError(f"{cond.name}: occluder '{cond.occluder}' is no object (use {', '.join(OBJECTS)})")
+    H, W = shape
+    xy = np.array([(d["x_px"], d["y_px"]) for d in dots if d.get("side", "recto") == "recto"], float)
+    (x0, y0), (x1, y1) = xy.min(0), xy.max(0)
+    cx, cy = x0 + cond.occluder_at * (x1 - x0), y0 + cond.occluder_at_y * (y1 - y0)
+    yy, xx = np.mgrid[0:H, 0:W].astype(np.float32)
+    half_w = cond.occluder_width_mm * px_per_mm / 2
+    if cond.occluder == "label":
+        half_h = (cond.occluder_height_mm or 0.55 * cond.occluder_width_mm) * px_per_mm / 2
+        dist = np.minimum(half_w - np.abs(xx - cx), half_h - np.abs(yy - cy))
+    else:
+        dist = half_w - np.hypot(xx - cx, yy - cy)
+    soft = max(cond.occluder_soft_mm * px_per_mm, 0.5)
+    return np.clip(dist / (2 * soft) + 0.5, 0, 1).astype(np.float32)
 
 
 def occlusion(cond, dots: list[dict], shape: tuple, px_per_mm: float) -> np.ndarray:
@@ -815,7 +854,16 @@ def occluder_truth(dots: list[dict], light: np.ndarray, level: float) -> dict:
 
 def occlude(img: np.ndarray, dots: list[dict], cond, px_per_mm: float, rng=None) -> tuple[np.ndarray, dict]:
     """A rendered 8-bit image (a scan's: its dots' x_px, y_px) with `cond`'s occluder over it (the image's light
-    scaled, its noise kept: a new noise draw added under it where `rng`), and the occluder's truth."""
+    scaled, its noise kept: a new noise draw added under it where `rng`), and the occluder's truth. An object on the
+    text (:data:`OBJECTS`) replaces the image under it by its level times the image's median (the page's paper)."""
+    if cond.occluder in OBJECTS:
+        cover = object_cover(cond, dots, img.shape[:2], px_per_mm)
+        c = cover if img.ndim == 2 else cover[..., None]
+        out = img.astype(np.float32) * (1 - c) + c * (cond.occluder_level * float(np.median(img)))
+        if rng is not None:
+            out = out + rng.standard_normal(out.shape).astype(np.float32) * 0.8 * c
+        truth = occluder_truth(dots, 1 - cover, 0.0) | {"level": float(cond.occluder_level)}
+        return np.clip(np.round(out), 0, 255).astype(np.uint8), truth
     light = occlusion(cond, dots, img.shape[:2], px_per_mm)
     out = img.astype(np.float32) * (light if img.ndim == 2 else light[..., None])
     if rng is not None:

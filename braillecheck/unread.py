@@ -861,7 +861,7 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
         reach = cv2.dilate(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * disc + 1,) * 2),
                            borderType=cv2.BORDER_CONSTANT, borderValue=0)  # (a site whose disc it covers in part)
 
-        def within(xy, mask):
+        def within(xy, mask, x0=x0, y0=y0, shape=shape):
             ij = np.rint(np.asarray(xy, float) - [x0, y0]).astype(np.int64)
             ok = (ij[:, 0] >= 0) & (ij[:, 0] < shape[1]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[0])
             out = np.zeros(len(ij), bool)
