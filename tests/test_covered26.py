@@ -88,7 +88,7 @@ def test_an_object_on_the_text_hides_its_sites(on_text):
 
 
 def test_with_expect_the_jobs_dots_under_an_object_are_hidden_not_missing(on_text, tmp_path):
-    """Main: FAIL with a missing_dot row per dot under it, outside_view null. Now incomplete, no missing_dot, the
+    """Main: FAIL with a missing_dot row per dot under it (label 5, coin 15), outside_view null. Now incomplete, no missing_dot, the
     job's dots under it counted as hidden in outside_view."""
     res = _inspect(on_text, expect=_job(tmp_path))
     under = len(_unread_under(res, on_text))
@@ -101,8 +101,9 @@ def test_with_expect_the_jobs_dots_under_an_object_are_hidden_not_missing(on_tex
 
 @pytest.mark.parametrize("hot", [1.2, 3.0])
 def test_a_glares_invisible_dots_are_unread_not_missing_with_expect(tmp_path, hot):
-    """Main: under the project's own hot spot (1.2 x white: 2 rows; 3 x: more) printed dots invisible at full white
-    were missing_dot rows. Now none: they are counted in outside_view.unread, the sheet incomplete."""
+    """Main: under the project's hot spot at 3 x white 7 printed dots invisible at full white were missing_dot rows
+    of the nominal scene (at 1.2 x none here: a guard; 8 on the bundled photo). Now none: they are counted in
+    outside_view.unread, the sheet incomplete."""
     scene = SC.render_condition(SC.NOMINAL.replace(name=f"hot{hot}", hotspot=hot), seed=101)
     res = _inspect(scene, expect=_job(tmp_path))
     assert _missing(res) == 0
