@@ -2378,8 +2378,8 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
         said.append(f"{unread} lie on the lattice sites the light left unread (see the 'incomplete' warning: the "
                     "paper at the sensor's white or black there, the cause and what to try measured)")
     if hidden:
-        said.append(f"{hidden} lie where a dark area over the sheet hides the braille (see the 'incomplete' warning: "
-                    "light the whole sheet, take away what lies over it or shades it)")
+        said.append(f"{hidden} lie where a dark area over the sheet, or something lying on it, hides the braille (see "
+                    "the 'incomplete' warning: light the whole sheet, take away what lies over it or shades it)")
     if off:
         said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
                     "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "

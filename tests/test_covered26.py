@@ -88,8 +88,8 @@ def test_an_object_on_the_text_hides_its_sites(on_text):
 
 
 def test_with_expect_the_jobs_dots_under_an_object_are_hidden_not_missing(on_text, tmp_path):
-    """Main: FAIL with a missing_dot row per dot under it (label 5, coin 15), outside_view null. Now incomplete, no missing_dot, the
-    job's dots under it counted as hidden in outside_view."""
+    """Main: FAIL with a missing_dot row per dot under it (label 5, coin 15), outside_view null. Now incomplete, no
+    missing_dot, the job's dots under it counted as hidden in outside_view."""
     res = _inspect(on_text, expect=_job(tmp_path))
     under = len(_unread_under(res, on_text))
     assert under >= 4
