@@ -166,3 +166,16 @@ def test_clipped_at_is_the_sensors_white_or_black():
     rect[:30, 50:] = 0.0
     assert clipped_at(rect, np.array([[20.0, 50.0], [75.0, 60.0], [75.0, 13.0]]), p, 10.0).tolist() == [
         True, False, True]
+
+
+def test_the_reports_verdict_names_an_object_on_the_sheet():
+    """The report's INCOMPLETE names what hides the braille: a dark area (as before), an object, or both."""
+    from braillecheck.report import _verdict
+
+    def s(hidden):
+        return {"verdict": "incomplete", "pass": False, "incomplete": {"causes": ["hidden"], "hidden": hidden}}
+
+    assert _verdict(s({"sites": 3, "dark_level_pct": 5.0})) == "INCOMPLETE (braille hidden by a dark area)"
+    assert _verdict(s({"sites": 3, "covered": [{}]})) == "INCOMPLETE (braille hidden by an object on the sheet)"
+    assert _verdict(s({"sites": 3, "dark_level_pct": 5.0, "covered": [{}]})) == (
+        "INCOMPLETE (braille hidden by a dark area and an object on the sheet)")
