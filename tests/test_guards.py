@@ -140,11 +140,13 @@ def test_a_coin_wholly_inside_the_text_is_said_and_a_stain_the_dots_show_through
     img = scene.image.astype(np.float32)
     img = np.where(m, 130.0, img) if what == "coin" else np.where(m, 0.7 * img, img)
     res = SC.inspector_for(scene).inspect(img.astype(np.uint8), name="sheet")
-    said = [w for w in res.summary["warnings"] if "hold no dots" in w]
+    said = [w for w in res.summary["warnings"] if "hold no dots" in w or "lying on the sheet" in w]
     if what == "coin":
         area = res.summary["detection"].get("covered_in_text_mm2", 0.0)
         assert 0.8 * np.pi * 12.0 ** 2 <= area <= 1.05 * np.pi * 12.0 ** 2, area
-        assert len(said) == 1 and "darker than the paper" in said[0], res.summary["warnings"]
+        # (session 26: its sites counted as hidden, the sheet incomplete; the warning says so, once)
+        assert len(said) == 1 and "hidden by something lying on the sheet" in said[0], res.summary["warnings"]
+        assert res.summary["verdict"] == "incomplete" and res.summary["incomplete"]["hidden"]["covered"]
     else:
         ev = SC.evaluate(scene, res)
         assert ev["recall"] > 0.99, ev["recall"]  # (its dots were read through it)
