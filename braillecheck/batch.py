@@ -148,6 +148,8 @@ def _inspect_one(path: str, sheet_id: str, out: str, meta: dict | None = None, d
                unmeasured_diameters=int((res.summary.get("counts") or {}).get("diameters_not_measured", 0) or 0),
                # lattice sites not read (a clipped glare, paper at black): said on the line, state `incomplete`
                unread_sites=int((res.summary.get("incomplete") or {}).get("unread_sites", 0)),
+               # a scan's scale given as a number that the scale check doubts: the violations measured at it (said)
+               scale_doubtful=bool((res.summary.get("scale_check") or {}).get("doubtful")),
                identity=identity)  # for _commit's other-image check (not kept in the record)
     return rec
 
@@ -371,8 +373,10 @@ def _fmt_line(rec: dict) -> str:
     if rec.get("unread_sites"):  # nor of the lattice sites a glare (or black paper) hid (braillecheck.unread)
         relative += (f", {counted(rec['unread_sites'], 'lattice site')} could not be read (see the warning): not "
                      "inspected")
+    doubt = (" measured at a doubtful scale (see the scale check's warning)" if rec.get("scale_doubtful")
+             and rec["violations"] else "")
     return (f"{rec['state'].upper()}  {rec['path']}  {t}  ({counted(rec['dots'], 'dot')}, "
-            f"{counted(rec['violations'], 'violation')}, {counted(rec['findings'], 'finding')}{relative}) -> "
+            f"{counted(rec['violations'], 'violation')}{doubt}, {counted(rec['findings'], 'finding')}{relative}) -> "
             f"{rec['outdir']}")
 
 

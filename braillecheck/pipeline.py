@@ -835,7 +835,10 @@ class Inspector:
         # (where the flat check warns, the scale check refers to it: one cause, one piece of advice; review 23)
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
                             "auto" if self.auto_scale else "scanner", px_per_mm=rectifier.px_per_mm,
-                            not_flat=flat is not None and flat["flat"] is False)
+                            not_flat=flat is not None and flat["flat"] is False,
+                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
+        if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and img is not None and self.camera is None:
+            self._scale_read_again(scale, img, sides)
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, WHERE, compare, lines_out_of_step
@@ -975,6 +978,8 @@ class Inspector:
             summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         summary["verdict"] = "fail" if len(viol) else "pass"
+        if scale["doubtful"]:  # every size measured (pitches, diameters) depends on the scale the check doubts
+            summary["counts"]["violations_scale_doubtful"] = int(len(viol))
         summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             from .unread import listed as listed_sites
@@ -1515,6 +1520,24 @@ class Inspector:
                 f"dpi), {ratio:.2f} times the scale given ({option} {value:g})" + (": try " if far_off else
                                                                                   f": {SCALE_DOUBTED} Try ")
                 + at(auto["px_per_mm"]))
+
+    def _scale_read_again(self, scale: dict, img: np.ndarray, sides) -> None:
+        """A sheet whose scale check warned and whose pitches disagree kind by kind (the dots read wrong at the scale
+        given: M+5 told 600 dpi at 200): read once more at the scale read from the sheet (--px-per-mm auto's search,
+        as a refused sheet's :meth:`_scale_doubt`), and the scale it reads at said in the warning, in a refusal's
+        words (new user 25: a wrong --dpi got the scale to try only when the sheet was refused)."""
+        from .sanity import is_given_scale, reads_at
+
+        try:
+            _, _, _, auto = self._auto_plane(img, list(sides), "")
+        except Exception:  # noqa: BLE001 (a hint's search: whatever it meets, the warning stands as it is)
+            return
+        if is_given_scale(auto["px_per_mm"], self.px_per_mm):
+            return
+        scale["reads_at_px_per_mm"] = float(auto["px_per_mm"])
+        said = reads_at(auto["px_per_mm"], self._scale_given, self.profile.name)
+        scale["warning"] = scale["warning"].replace(
+            f" Or is the sheet made to another standard than {self.profile.name}?", f" {said[0].upper()}{said[1:]}.")
 
     def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,
                     frame: np.ndarray | None = None):

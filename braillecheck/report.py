@@ -110,8 +110,10 @@ def find_records(items) -> list[dict]:
 def _verdict(summary: dict) -> str:
     """PASS, FAIL or INCOMPLETE (no violation in what was read, but lattice sites not read: braillecheck.unread), with
     braille cut at the image's edge named (summary.json ``incomplete.causes``: ``edge``)."""
-    if summary.get("verdict") != "incomplete":
-        return "PASS" if summary["pass"] else "FAIL"
+    if summary.get("verdict") != "incomplete":  # (a FAIL measured at a scale the scale check doubts: said, new user 25)
+        doubt = " (at a doubtful scale: see the scale check's warning)" if (summary.get("counts") or {}).get(
+            "violations_scale_doubtful") else ""
+        return "PASS" if summary["pass"] else "FAIL" + doubt
     causes = (summary.get("incomplete") or {}).get("causes") or []
     named = [w for c, w in (("edge", "braille cut at the image's edge"),
                             ("hidden", "braille hidden by a dark area"),

@@ -94,6 +94,54 @@ def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
             f"scan's resolution, give --px-per-mm {ppm:.2f}{size}.")
 
 
+#: the kinds' scales (their medians over their nominals) within this share of each other: the sheet's pitches are
+#: read right and only their scale is off, so the scale the sheet reads at is said from its dot pitch (as
+#: --px-per-mm auto reads it); further apart (M+5 told 600 dpi at 200: dot pitch -13 %, line pitch -27 %) the dots
+#: were read wrong at that scale and the sheet is read again at its own (:func:`reads_at`, the pipeline)
+KINDS_AGREE_PCT = 8.0
+
+
+def dot_pitch_scale(dev: dict) -> float | None:
+    """The sheet's scale over the scale given, from its dot pitch's median (across and down), where every kind's median
+    agrees with it within :data:`KINDS_AGREE_PCT` (the pitches read right, their scale off); else None."""
+    dots = [dev[k] for k in ("dot_horizontal", "dot_vertical") if k in dev]
+    if not dots or len(dev) < 2:
+        return None
+    scales = np.array([1 + d / 100 for d in dev.values()])
+    ratio = 1 + float(np.mean(dots)) / 100
+    return ratio if float(np.abs(scales / ratio - 1).max()) * 100 <= KINDS_AGREE_PCT else None
+
+
+def is_given_scale(px_per_mm_read: float, px_per_mm_given: float) -> bool:
+    """Whether a scale read from the sheet names the resolution given (the scanner's usual one nearest to it is the
+    one given, within COMMON_DPI_PCT): then the pitches' error is not the scale's."""
+    dpi = px_per_mm_read * 25.4
+    near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
+    return abs(near / (px_per_mm_given * 25.4) - 1) * 100 <= COMMON_DPI_PCT
+
+
+def reads_at(px_per_mm_read: float, given: tuple, profile_name: str) -> str:
+    """The scale check's and a refusal's words for a sheet that reads as braille at `px_per_mm_read` against the scale
+    `given` (('dpi' or 'px_per_mm', value)): 'the sheet reads as braille at about 8.90 px/mm (226 dpi), 1.13 times
+    the scale given (--dpi 200): try --dpi 226 (...), or the sheet is made to another standard ...' (new user 25: a
+    wrong --dpi got it only when the sheet was refused)."""
+    param, value = given[0], float(given[1])
+    option = "--dpi" if param == "dpi" else "--px-per-mm"
+    given_ppm = value / 25.4 if param == "dpi" else value
+    dpi = px_per_mm_read * 25.4
+    near = nearest_common_dpi(dpi)
+    if param == "dpi" and near is not None:
+        try_ = f"{option} {near} ({dpi:.0f} dpi as read, {px_per_mm_read:.2f} px/mm)"
+    elif param == "dpi":
+        try_ = f"{option} {dpi:.0f} ({px_per_mm_read:.2f} px/mm) (that is no scanner's usual resolution)"
+    else:
+        try_ = f"{option} {px_per_mm_read:.2f}"
+    return (f"the sheet reads as braille at about {px_per_mm_read:.2f} px/mm ({dpi:.0f} dpi), "
+            f"{px_per_mm_read / given_ppm:.2f} times the scale given ({option} {value:g}): try {try_}, or the sheet "
+            f"is made to another standard than {profile_name}: then give the scan's own resolution and that standard "
+            "(--standard)")
+
+
 def _MORE(threshold_pct: float, off: list) -> str:
     """The warning's clause after its problems: what more than the threshold means for them."""
     return (f", more than {threshold_pct:g} % off (a median pitch: from its nominal, and outside its tolerance)" if off
@@ -107,7 +155,8 @@ _FLAT = ("the pitch changes across the sheet as well (the warning 'not a flat sc
 
 
 def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
-                mode: str = "camera", not_flat: bool = False, px_per_mm: float | None = None) -> dict:
+                mode: str = "camera", not_flat: bool = False, px_per_mm: float | None = None,
+                given: tuple | None = None) -> dict:
     """Median pitches against each other and against the standard.
 
     measurements: measure/check output (kind, value_mm); profile: standards.Profile;
@@ -116,11 +165,15 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     (:func:`~braillecheck.flat_check.flat_scan_check` warned: its advice stands, the warning here refers to it
     rather than ask about the scanner's resolution: review 23, one tilt got two warnings with conflicting advice);
     px_per_mm: a scan's scale as given (mode 'scanner'): the warning names the resolution the pitches point to
-    (:func:`_resolution_hint`), unless not_flat (a photo's pitches point to no scanner's resolution).
+    (:func:`_resolution_hint`), unless not_flat (a photo's pitches point to no scanner's resolution); given: that scale
+    as the user gave it (('dpi' or 'px_per_mm', value)): where the pitches are not all off alike, the scale the sheet
+    reads at from its dot pitch (:func:`dot_pitch_scale`, :func:`reads_at`), or ``reads_at`` None in the result
+    where its kinds disagree (the pipeline then reads the sheet again at its own scale).
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
     kind), outside_pct (per kind, how far its median lies outside the profile's tolerance, per cent of the nominal:
     0 inside it), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off
-    alike, see UNIFORM_PCT; else None), warning (None or one line).
+    alike, see UNIFORM_PCT; else None), warning (None or one line), doubtful (a scan's scale given as a number, and
+    warned: every size measured depends on it), reads_at_px_per_mm (the sheet's scale, where said; else None).
 
     A kind is off where its median is outside its tolerance and more than `threshold_pct` from its nominal
     (newuser22: an ADA sign at 6.6 mm cell pitch, inside ada-2010's 6.121-7.620 mm but -3.9 % from the nominal 6.871,
@@ -161,6 +214,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                and (np.all(d > 0) or np.all(d < 0)) and float(d.max() - d.min()) <= UNIFORM_SPREAD_PCT)
     uniform_pct = float(np.median(d)) if uniform else None
     warning = None
+    reads_at_ppm = None
     inch = uniform and abs(uniform_pct - INCH_PCT) <= UNIFORM_SPREAD_PCT
     if uniform and not problems:
         what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
@@ -189,13 +243,21 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                 "the reference board lay; --plane-offset-mm)?" if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
         hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" and not not_flat else ""
+        ratio_read = dot_pitch_scale(dev) if mode == "scanner" and not not_flat and given and px_per_mm else None
+        if hint:  # (the pitches, all off alike, point to a resolution: it is said)
+            reads_at_ppm = px_per_mm * (1 + float(np.median(list(dev.values()))) / 100)
+        elif ratio_read is not None and not is_given_scale(px_per_mm * ratio_read, px_per_mm):
+            reads_at_ppm = px_per_mm * ratio_read  # (the same words as a refused sheet's: new user 25, M3)
+            said = reads_at(reads_at_ppm, given, profile.name)
+            hint = f" {said[0].upper()}{said[1:]}."
         if not_flat and mode == "scanner":  # (a photo read as a flat scan: the flat check's advice, not the dpi's)
             what = f"{_FLAT}."
-        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what}{hint} "
-                   f"Or is the sheet made to another standard than {profile.name}?")
+        warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what}{hint}"
+                   + ("" if reads_at_ppm else f" Or is the sheet made to another standard than {profile.name}?"))
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
             "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct,
-            "warning": warning}
+            "warning": warning, "doubtful": bool(warning) and mode == "scanner" and not not_flat,
+            "reads_at_px_per_mm": reads_at_ppm}
 
 
 def report_notes(summary: dict) -> list[tuple[str, str]]:
