@@ -620,9 +620,17 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              + (f", {counts['incomplete']} incomplete" if counts["incomplete"] else "")
              + f", {counts['error']} could not be inspected"
              + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
-    batch = {"interrupted": interrupted, "counts": counts, "meta": meta, "settings": _settings_json(settings),
+    # the batch's record: an earlier batch.json's sheets that this run did not inspect again kept, each marked with
+    # the run it came from (new user 25: a failed re-run of one sheet left batch.json listing that one alone)
+    run_no, kept = _earlier_runs(out, ids)
+    for rec in records:
+        rec["run"] = run_no
+    listed = kept + records
+    batch = {"interrupted": interrupted, "counts": {s: sum(r["state"] == s for r in listed) for s in STATES},
+             "run": run_no, "this_run": {"run": run_no, "counts": counts, "sheets": [r["id"] for r in records]},
+             "meta": meta, "settings": _settings_json(settings),
              "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None,
-             "input_notes": list(input_notes or []), "sheets": records}
+             "input_notes": list(input_notes or []), "sheets": listed}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
     if (len(paths) > 1 or interrupted or any(r["state"] in INSPECTED for r in records)
@@ -631,14 +639,15 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
 
         with written_together():  # the two flushed to the disk together
             write_text(out / "batch.json", json_text(batch) + "\n")
-            write_csv(out / "violations.csv", combined_violations(records))
+            write_csv(out / "violations.csv", combined_violations(listed))
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
+    others += [r["id"] for r in kept if r["id"] not in others]  # (an earlier run's error too: listed, no folder)
     if others and any(r["state"] in INSPECTED for r in records):  # said: `report OUT` shows them beside
-        err(f"braillecheck: note: {out} also holds {counted(len(others), 'sheet folder')} of earlier runs, not part of "
-            f"this one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; `braillecheck report {out}` "
-            f"includes them")
+        err(f"braillecheck: note: {out} also holds {counted(len(others), 'sheet')} of earlier runs, not part of "
+            f"this one: {', '.join(others[:5])}{' ...' if len(others) > 5 else ''}; batch.json keeps them (each "
+            f"with its run; this is run {run_no}) and `braillecheck report {out}` includes them")
     for q in created:  # the folders this run made and left empty: removed, not left behind
         try:
             q.rmdir()
@@ -847,6 +856,25 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
     finally:
         if own:
             client.close()
+
+
+def _earlier_runs(out: Path, ids) -> tuple[int, list]:
+    """This run's number in `out` and the sheets an earlier batch.json there lists that this run's `ids` do not (each
+    with the run it came from: ``run``, 1 where that batch.json had none); (1, []) without a readable one."""
+    import json
+
+    try:
+        before = json.loads((Path(out) / "batch.json").read_text())
+        sheets = [dict(r) for r in before.get("sheets", []) if isinstance(r, dict) and "id" in r]
+    except (OSError, ValueError, AttributeError):
+        return 1, []
+    last = int(before.get("run") or 1) if isinstance(before.get("run", 1), int) else 1
+    kept = []
+    for r in sheets:
+        if r["id"] not in ids:
+            r.setdefault("run", last)
+            kept.append(r)
+    return last + 1, kept
 
 
 def kept_earlier(r: dict) -> Path | None:

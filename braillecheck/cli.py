@@ -814,6 +814,11 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
                   f"batch.json, {'is' if len(earlier) == 1 else 'are'} reported too: "
                   f"{', '.join(map(str, earlier[:5]))}{' ...' if len(earlier) > 5 else ''} "
                   f"(remove them, or give the sheet folders to report, to leave them out)")
+    kept = [f"{r['id']} (run {r['kept_run']})" for r in records if r.get("kept_run")]
+    if kept:  # (batch.json keeps an earlier run's sheets that a re-run did not inspect again: new user 25)
+        _err_line(f"braillecheck: note: {counted(len(kept), 'sheet')} of earlier runs into the same folder, which "
+                  f"batch.json keeps, {'is' if len(kept) == 1 else 'are'} reported too: {', '.join(kept[:5])}"
+                  f"{' ...' if len(kept) > 5 else ''} (give the sheet folders to report to leave them out)")
     _check_distinct([("--html", html_out), ("--csv", csv), ("--pdf", pdf)],
                     inputs=[("a batch listing", Path(r) / "batch.json") for r in results],
                     read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])

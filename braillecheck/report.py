@@ -95,6 +95,8 @@ def find_records(items) -> list[dict]:
             listed = set()
             for r in batch.get("sheets", []):
                 r = dict(r)
+                if isinstance(r.get("run"), int) and isinstance(batch.get("run"), int) and r["run"] < batch["run"]:
+                    r["kept_run"] = r["run"]  # an earlier run's sheet, which batch.json keeps (new user 25)
                 if r.get("state") in ("pass", "fail", "incomplete"):
                     r["outdir"] = str(p / r["id"])
                 listed.add(str(r.get("id")))
@@ -122,6 +124,22 @@ def _verdict(summary: dict) -> str:
     if named and "light" in causes:  # (with another cause named, the light's too: review 24)
         named.append("sites the light hid")
     return "INCOMPLETE" + (f" ({'; '.join(named)})" if named else "")
+
+
+def _shown_state(r: dict, loaded: dict | None) -> str:
+    """The state a record is shown in: its own, or a failed (or interrupted) re-run's kept earlier result's verdict
+    (:func:`~braillecheck.batch.kept_earlier`: its row, section and CSV rows show that result)."""
+    from .batch import kept_earlier
+
+    if loaded is None or r.get("state") not in ("error", "not_inspected") or not kept_earlier(r):
+        return r["state"]
+    sm = loaded["summary"]
+    return sm.get("verdict") or ("pass" if sm.get("pass") else "fail")
+
+
+def _run_said(r: dict, escape=str) -> str:
+    """' (run 1, an earlier run into this folder)' for a sheet batch.json keeps from an earlier run, else ''."""
+    return escape(f" (run {r['kept_run']}, an earlier run into this folder)") if r.get("kept_run") else ""
 
 
 def _record_of(folder: Path) -> dict:
@@ -349,7 +367,10 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              f"<style>{CSS}</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
-    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
+    # (a failed re-run's kept earlier result counted as shown, by the earlier run's verdict: new user 25, the
+    # header said "could not be inspected" of the sheet its row and section showed as FAIL)
+    shown = {r["id"]: _shown_state(r, loaded.get(r["id"])) for r in records}
+    counts = {k: sum(shown[r["id"]] == k for r in records) for k in STATE_TEXT}
     if interrupted:
         parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of "
                      f"{counted(len(records), 'sheet')} {'was' if counts['not_inspected'] == 1 else 'were'} not "
@@ -361,15 +382,20 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
         text.append(f"<span class='not_inspected'>{counts['not_inspected']} not inspected</span>")
-    parts.append(f"<p>{counted(len(records), 'sheet')}: " + ", ".join(text) + ".</p>")
+    kept = [r["id"] for r in records if shown[r["id"]] != r["state"]]
+    parts.append(f"<p>{counted(len(records), 'sheet')}: " + ", ".join(text)
+                 + (f"; counted by an earlier run's result, kept (this run's re-run could not be inspected or was not "
+                    f"reached): {html.escape(', '.join(kept[:5]))}{' ...' if len(kept) > 5 else ''}" if kept else "")
+                 + ".</p>")
     parts += _meta_block(sheets, records, meta, generated)
     rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
             "<th>violations</th></tr>"]
     for r in records:
         s = loaded.get(r["id"])
-        st = r["state"]
+        st = shown[r["id"]]
         cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}"
-                                              if st == "error" or r.get("earlier_outdir") else "")
+                                              if r["state"] in ("error", "not_inspected") or r.get("earlier_outdir")
+                                              else "") + _run_said(r, html.escape)
         link = f"<a href='#sheet-{html.escape(r['id'])}'>{html.escape(r['id'])}</a>" if s else html.escape(r["id"])
         n = (s["summary"]["counts"]["dots"], len(s["findings"]) if s["findings"] is not None else "",
              s["summary"]["counts"]["violations"]) if s else ("", "", "")
@@ -548,7 +574,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     lines = [f"date: {generated}", f"braillecheck {__version__}",
              f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
-    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
+    counts = {k: sum(_shown_state(r, sheets.get(r["id"])) == k for r in records) for k in STATE_TEXT}
     lines.append(f"{counted(len(records), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail, "
                  + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
                  + f"{counts['error']} could not "
@@ -561,7 +587,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
                  else str(r.get("reason", "")) if r["state"] == "error" else "")
         if s and kept_earlier(r):
             extra = f"{rerun_said(r)} ({r.get('reason', '')}); its {extra}"
-        lines.append(f"{STATE_TEXT[r['state']]:<12} {r['id']}: {r['path']}  {extra}")
+        lines.append(f"{STATE_TEXT[_shown_state(r, s)]:<12} {r['id']}: {r['path']}  {extra}{_run_said(r)}")
     lines.append("")
     lines.append("Calibration")
     if first:

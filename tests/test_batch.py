@@ -310,8 +310,9 @@ def test_a_failed_sheet_is_named_by_its_path_and_a_fixed_threshold_is_named_as_t
 
 
 def test_earlier_runs_sheet_folders_in_the_same_out_are_said_by_inspect_and_report(scans, capsys, tmp_path):
-    """A second run into the same --out lists only its own sheets in batch.json; the first run's sheet
-    folder stays and `report` shows it: both say so (new user: 125 stale violations in the CSV unsaid)."""
+    """A second run into the same --out keeps the first run's sheet in batch.json (its run marked, session 26); the
+    first run's sheet folder stays and `report` shows it: both say so (new user: 125 stale violations in the CSV
+    unsaid)."""
     _, clean, _ = scans
     a, b = tmp_path / "a.png", tmp_path / "b.png"
     a.write_bytes(clean.read_bytes())

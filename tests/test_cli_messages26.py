@@ -67,3 +67,52 @@ def test_a_wrong_dpi_that_fails_the_sheet_says_the_scale_on_every_channel(capsys
     html = (tmp_path / "r.html").read_text()
     assert "FAIL (at a doubtful scale: see the scale check&#x27;s warning)" in html or \
            "FAIL (at a doubtful scale: see the scale check's warning)" in html
+
+
+@pytest.fixture(scope="module")
+def scan200(tmp_path_factory):
+    """Three lines of the default text, scanned at 200 dpi."""
+    from braillecheck import synth as S
+
+    root = tmp_path_factory.mktemp("scan200_26")
+    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
+                           seed=3)
+    return root / "page.png"
+
+
+def test_a_failed_rerun_keeps_the_batchs_record_and_the_report_agrees_with_itself(capsys, scan200, tmp_path):
+    """New user 25 (M4): a first run of 4 inputs (one a broken link's error), then a re-run of one that failed:
+    batch.json listed the 1 input alone; `report` showed 3 sheets (the broken link's error gone, two through a note)
+    and its header counted the re-run's sheet as "could not be inspected" while its row, section and CSV showed the
+    earlier result. batch.json keeps the earlier entries, each with its run; the report's header counts as its rows."""
+    import pandas as pd
+
+    scans = tmp_path / "scans"
+    scans.mkdir()
+    for n in ("scan001", "scan002", "scan003"):
+        (scans / f"{n}.png").write_bytes(scan200.read_bytes())
+    (scans / "scan004.png").symlink_to(scans / "gone.png")
+    out = tmp_path / "out1"
+    code, _, err = run(capsys, "inspect", scans, "--dpi", "200", "--out", out)
+    assert code == 2, err
+    assert len(json.loads((out / "batch.json").read_text())["sheets"]) == 4
+    (scans / "scan003.png").write_bytes(b"not an image")
+    code, _, err = run(capsys, "inspect", scans / "scan003.png", "--dpi", "200", "--out", out)
+    assert code == 2 and "kept as it was" in err, err
+    batch = json.loads((out / "batch.json").read_text())
+    runs = {r["id"]: (r["run"], r["state"]) for r in batch["sheets"]}
+    assert runs == {"scan001": (1, "pass"), "scan002": (1, "pass"), "scan004": (1, "error"),
+                    "scan003": (2, "error")}, runs
+    assert batch["run"] == 2 and batch["this_run"]["sheets"] == ["scan003"] and batch["counts"]["error"] == 2, batch
+    html, csv = tmp_path / "r.html", tmp_path / "r.csv"
+    code, _, err = run(capsys, "report", out, "--html", html, "--csv", csv)
+    assert code == 0 and "3 sheets of earlier runs into the same folder, which batch.json keeps" in err, err
+    page = html.read_text()
+    # the header as the rows: scan003 shown (and counted) by its kept earlier PASS, the broken link's error kept
+    assert "4 sheets: <span class='pass'>3 pass</span>" in page and "1 could not be inspected</span>; counted by an " \
+           "earlier run's result, kept (this run's re-run could not be inspected or was not reached): scan003." in page
+    assert "<td class='pass'>PASS: " in page  # (scan003's row: the kept result's state, the re-run's error after it)
+    assert "scan004" in page and "(run 1, an earlier run into this folder)" in page
+    rows = pd.read_csv(csv)
+    assert sorted(rows["sheet"]) == ["scan001", "scan002", "scan003", "scan004"], rows
+    assert dict(zip(rows["sheet"], rows["state"]))["scan003"] == "pass"
