@@ -286,17 +286,23 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
     :func:`~braillecheck.lattice.orientation.fit_oriented`: the other axis choice, clearly better by its TURN_MARGIN)
     reads it otherwise: said first in the warnings (new user 24: --orientation 90 on an upright sheet, FAIL with 495
     violations and the 8-dot braille, the scale check's and the sheet finder's warnings, no word of the orientation
-    given). The same axis turned by 180 deg is not contradicted (its lattice is the same: the rows' use decides it).
-    Returns the warning, or ''."""
+    given). The same axis turned by 180 deg (a forced 180 on a sheet that reads upright, or 0 on one that reads
+    upside down) is contradicted where the auto orientation (the rows' use and the lines' margins,
+    :func:`~braillecheck.lattice.orientation.upside_down`) reads the other way and the cells say so as well: they read
+    mirrored as turned (:func:`~braillecheck.dots.sign.reading_cues`' score -WEAK_SCORE or less) and as printed in the
+    sheet's own reading (review 25 F6: --orientation 180 on an upright sheet renumbered its findings from the other
+    corner with the light-sign warning alone). Returns the warning, or ''."""
     from .lattice.orientation import fit_oriented, quarter_turn
 
-    if turned_deg % 180 != 90 or len(turned_xy_mm) < 6:
+    if len(turned_xy_mm) < 6:
         return ""
     as_lies = quarter_turn(turned_xy_mm, -(turned_deg // 90))
     try:
-        own, _, _, own_deg, _ = fit_oriented(as_lies, prior, "auto")
+        own, _, _, own_deg, own_how = fit_oriented(as_lies, prior, "auto")
     except BrailleCheckError:  # (InspectionFailed too: the sheet's own reading fits no lattice either)
         return ""
+    if turned_deg % 180 == 0:
+        return _forced_half_turn_doubt(turned_deg, assigned, own, own_deg, own_how, side, both)
     if own_deg % 180 == turned_deg % 180:
         return ""
 
@@ -307,6 +313,25 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
         + ("upright" if own_deg == 0 else f"turned by {own_deg} deg") + f" ({placed(own):.0%} of its dots placed in "
         f"braille cells, against {placed(assigned):.0%} turned by {turned_deg} deg): drop it "
         "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
+
+
+def _forced_half_turn_doubt(turned_deg: int, assigned, own, own_deg: int, own_how: str, side: str,
+                            both: bool) -> str:
+    """:func:`_forced_turn_doubt` for a forced 0 or 180 deg: the warning where the sheet's own reading (`own`, turned
+    by `own_deg`, `own_how` its rows' and margins' words) is the other half turn and its cells read as printed, the
+    forced reading's mirrored; else ''."""
+    from .dots.sign import WEAK_SCORE, reading_cues
+
+    if own_deg != (turned_deg + 180) % 360 or not len(assigned) or not len(own):
+        return ""
+    forced, mine = reading_cues(assigned[["line", "cell", "dot"]]), reading_cues(own[["line", "cell", "dot"]])
+    if forced["score"] > -WEAK_SCORE or mine["score"] < WEAK_SCORE:
+        return ""
+    return (f"{side + ': ' if both else ''}orientation={turned_deg} was given, but the sheet reads "
+            + ("upright" if own_deg == 0 else "turned by 180 deg") + f" ({own_how}; its cells read as printed so, "
+            f"score {mine['score']:+.1f} over {mine['cells']} cells, and mirrored turned by {turned_deg} deg, score "
+            f"{forced['score']:+.1f}): drop it (orientation=auto finds the turn); the warnings and findings below are "
+            "of the turned reading, their lines and cells counted from the other corner")
 
 
 def _doubts_scale(why: str) -> bool:

@@ -116,3 +116,26 @@ def test_a_failed_rerun_keeps_the_batchs_record_and_the_report_agrees_with_itsel
     rows = pd.read_csv(csv)
     assert sorted(rows["sheet"]) == ["scan001", "scan002", "scan003", "scan004"], rows
     assert dict(zip(rows["sheet"], rows["state"]))["scan003"] == "pass"
+
+
+def test_a_forced_half_turn_that_the_sheet_contradicts_is_said_first():
+    """Review 25 (F6): --orientation 180 on a sheet that reads upright mirrored its findings (lines and cells counted
+    from the other corner) with the light-sign warning alone. Said first, with the cells' and rows' evidence; a sheet
+    that lies upside down told 180, or read as it lies, is not warned; one that lies upside down told 0 is."""
+    import numpy as np
+
+    from braillecheck import scenes as SC
+
+    sc = SC.render_condition(SC.condition_by_name("defects"), seed=101)
+    res = SC.inspector_for(sc, orientation=180).inspect(sc.image, name="d")
+    first = res.summary["warnings"][0]
+    assert first.startswith("orientation=180 was given, but the sheet reads upright (top row ") and \
+        "its cells read as printed so, score +" in first and "mirrored turned by 180 deg, score -" in first, first
+    upright = SC.inspector_for(sc, orientation=0).inspect(sc.image, name="d")
+    assert not [w for w in upright.summary["warnings"] if "was given" in w], upright.summary["warnings"]
+    turned = np.ascontiguousarray(np.rot90(sc.image, 2))
+    told0 = SC.inspector_for(sc, orientation=0).inspect(turned, name="d")
+    assert told0.summary["warnings"][0].startswith("orientation=0 was given, but the sheet reads turned by 180 deg"), \
+        told0.summary["warnings"][:2]
+    told180 = SC.inspector_for(sc, orientation=180).inspect(turned, name="d")
+    assert not [w for w in told180.summary["warnings"] if "was given" in w], told180.summary["warnings"]
