@@ -546,6 +546,25 @@ def _check_creatable(path: Path, option: str, folder: bool = False):
                                 f"({exc.strerror or exc})") from None
 
 
+def _say_folder_made(path, option: str, out=None) -> None:
+    """A file option's folder that does not exist is made when the file is written: said on stderr, unless it is the
+    --out folder `out` (or inside it), which the run makes anyway (new user 25: --report /nonexist/dir/q.html made
+    /nonexist/dir unsaid)."""
+    folder = Path(path).parent
+    if folder.exists():
+        return
+    if out is not None:
+        root = Path(out).resolve()
+        here = folder.resolve()
+        if here == root or root in here.parents:
+            return
+    missing = folder
+    while not missing.parent.exists() and missing.parent != missing:
+        missing = missing.parent
+    _err_line(f"braillecheck: note: {option} {path}: its folder {folder} does not exist: it is created"
+              + (f" (from {missing})" if missing != folder else ""))
+
+
 def _outside(items, paths, out, notes: list | None = None):
     """The inputs less the images of an earlier run's results inside the --out folder (a sheet folder's
     overlay and crops, which a folder or a '**' pattern would collect); an image named on the command
@@ -688,6 +707,7 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None:
             _check_creatable(p, opt)
+            _say_folder_made(p, opt, out)
     _check_creatable(out, "--out", folder=True)
     for opt, p in (("--report", report), ("--pdf", pdf)):
         if p is not None and Path(p).resolve() == Path(out).resolve():
@@ -823,6 +843,9 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
                     inputs=[("a batch listing", Path(r) / "batch.json") for r in results],
                     read_folders=[("the sheet folder", Path(r["outdir"])) for r in records if r.get("outdir")])
     meta = {k: v for k, v in (("job", job), ("operator", operator)) if v}
+    for opt, p in (("--html", html_out), ("--csv", csv), ("--pdf", pdf)):
+        if p is not None:
+            _say_folder_made(p, opt)
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
     _echo(f"report of {counted(len(records), 'sheet')}: {html_out}" + (f", violations: {csv}" if csv else "")
           + (f", PDF: {pdf}" if pdf else ""))

@@ -58,10 +58,11 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
     return None
 
 
-def _glob_once(pattern: str) -> list[str]:
+def _glob_once(pattern: str, again: list | None = None) -> list[str]:
     """``glob.glob(pattern, recursive=True)``, with each folder under a ``**`` searched once, by its real path:
     glob follows every linked folder and finds a folder linked inside itself at every depth, and two links back
-    up a tree make 2^40 paths (new user 20: the command hung)."""
+    up a tree make 2^40 paths (new user 20: the command hung). `again` gets the linked folders not searched again
+    (the note says them: new user 25, 123 glob paths taken as 3 files unsaid)."""
     parts = Path(pattern).parts
     if "**" not in parts:
         return glob.glob(pattern, recursive=True)
@@ -75,6 +76,8 @@ def _glob_once(pattern: str) -> list[str]:
             real = os.path.realpath(folder)
             if real in seen:
                 dirs[:] = []
+                if again is not None:
+                    again.append(folder)
                 continue
             seen.add(real)
             dirs.sort()
@@ -178,8 +181,9 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
                 unused_below.append((p, below, hint))
             out.extend(found)
         elif not p.exists() and any(ch in s for ch in "*?["):  # an existing file is itself, brackets or not
+            again: list = []
             try:
-                matched = _glob_once(s)
+                matched = _glob_once(s, again)
             except OSError as exc:  # (a path too long to search)
                 raise BrailleCheckError(f"{s}: the pattern could not be searched: {exc.strerror or exc}") from None
             # a folder linked inside itself makes '**' find each file again at every depth of the loop (a sweep: ids
@@ -196,6 +200,11 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
             if looped:
                 note(f"{s}: {counted(looped, 'match', 'matches')} {'was' if looped == 1 else 'were'} the same files "
                      "again through linked folders (a folder linked inside itself?): each file used once")
+            elif again:  # (the folders searched once: their files would have come again through the links)
+                links = ", ".join(again[:3]) + (" ..." if len(again) > 3 else "")
+                note(f"{s}: {counted(len(again), 'linked folder')} ({links}) {'leads' if len(again) == 1 else 'lead'} "
+                     "to a folder searched already (a folder linked inside "
+                     "itself?): searched once, each file used once")
             found.sort()
             if not found:
                 raise BrailleCheckError(f"{s}: pattern matches no file")
@@ -206,8 +215,9 @@ def collect_images(items, what: str = "view", notes: list | None = None) -> list
                 # inspected, as in a folder; new user 24: named, it refused the whole batch)
                 raise BrailleCheckError(f"{p}: no such {what} file")
             out.append(p)
-    if hidden:  # said, not silently skipped
-        note(_hidden_note(hidden))
+    if hidden:  # said, not silently skipped; led by their folders, as the other notes are (new user 25)
+        folders = sorted({str(q.parent) for q in hidden})
+        note(f"{', '.join(folders[:3])}{' ...' if len(folders) > 3 else ''}: {_hidden_note(hidden)}")
     taken = {os.path.abspath(q) for q in out}
     for p, below, hint in unused_below:
         deeper = sum(os.path.abspath(q) not in taken for q in below)
@@ -333,7 +343,10 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
     if img is None:
         kind = _known_not_image(data)
         if kind:  # (a PDF or an office file given by mistake: a new user was told "unknown format")
-            raise BrailleCheckError(f"{p}: {kind}, not an image; {_EXPORT_ADVICE}")
+            # (the file's own name in the command, as the folder's note has it: new user 25, "file.pdf")
+            advice = _EXPORT_ADVICE.replace("file.pdf", shlex.quote(p.name)) if kind == "a PDF document" else (
+                _EXPORT_ADVICE)
+            raise BrailleCheckError(f"{p}: {kind}, not an image; {advice}")
         if p.suffix.lower() in _NOT_READ:  # (a HEIC or a raw file named directly: the folder walker's advice; new user
             # 23 was told "not a readable image" only)
             raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', shlex.quote(p.name))}")

@@ -2374,20 +2374,24 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
                 f"missing, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand); {whole} "
                 "to check them")
     said = []
+
+    def _lie(k):  # (new user 25: "1 lie inside the photographed paper")
+        return f"{k} {'lies' if k == 1 else 'lie'}"
+
     if beyond:
-        said.append(f"{beyond} lie beyond the image's edge ({whole})")
+        said.append(f"{_lie(beyond)} beyond the image's edge ({whole})")
     if inside:
-        said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
+        said.append(f"{_lie(inside)} inside the photographed paper, on a part of it the sheet finder left out: "
                     "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "
                     "take it away (flatten a crease) and photograph the sheet again")
     if unread:  # (new user 24: a measured glare's sites were advised as "a finger, a clip, ...; take it away")
-        said.append(f"{unread} lie on the lattice sites the light left unread (see the 'incomplete' warning: the "
+        said.append(f"{_lie(unread)} on the lattice sites the light left unread (see the 'incomplete' warning: the "
                     "paper at the sensor's white or black there, the cause and what to try measured)")
     if hidden:
-        said.append(f"{hidden} lie where a dark area over the sheet hides the braille (see the 'incomplete' warning: "
+        said.append(f"{_lie(hidden)} where a dark area over the sheet hides the braille (see the 'incomplete' warning: "
                     "light the whole sheet, take away what lies over it or shades it)")
     if off:
-        said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
+        said.append(f"{_lie(off)} beyond the paper found, away from the image's edge: the sheet is smaller than the "
                     "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "
                     "it on a plain background darker than the paper)")
     return (f"{head}: not checked, not reported missing, so the sheet is not passed (verdict 'incomplete'; its "

@@ -355,8 +355,6 @@ def _with_cause(inc: dict | None, cause: str, detail: dict) -> dict:
 
 def message(inc: dict, both: bool = False) -> str:
     """The one warning of an incomplete sheet: how many sites, where, why (measured) and what to try."""
-    from .pipeline import _lines_word
-
     def span(a, b, unit=""):  # (review 23, 9: "cells 10-10", "x 54-54 mm")
         return f"{a}{unit}" if a == b else f"{a}-{b}{unit}"
 
@@ -365,8 +363,9 @@ def message(inc: dict, both: bool = False) -> str:
         lines = [v + 1 for v in s["lines"]]  # (summary.json's from 0, the message's from 1)
         x0, y0, x1, y1 = s["region_mm"]
         c0, c1 = (v + 1 for v in s["cells"])
-        parts.append(f"{(side + ' ') if both else ''}{_lines_word(lines)}, "
-                     f"cell{'s' if c0 != c1 else ''} {span(c0, c1)} (x {span(f'{x0:.0f}', f'{x1:.0f}', ' mm')}, "
+        # (lines and cells before the first read counted apart: new user 25, "cells -2-11")
+        parts.append(f"{(side + ' ') if both else ''}{_lines_said(lines)}, "
+                     f"{_cells_word(c0, c1)} (x {span(f'{x0:.0f}', f'{x1:.0f}', ' mm')}, "
                      f"y {span(f'{y0:.0f}', f'{y1:.0f}', ' mm')})")
     white = sum(s["at_white"] for s in inc["sides"].values())
     black = sum(s["at_black"] for s in inc["sides"].values())
@@ -777,20 +776,25 @@ def _cells_word(c0: int, c1: int) -> str:
     return said if c1 < 1 else f"cell{'s' if c1 > 1 else ''} 1{'' if c1 == 1 else f'-{c1}'} and {said}"
 
 
-def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
-    """The warning of the sites a dark area hides: where, what was measured, what to try (`scan`: a scan's words)."""
+def _lines_said(lines) -> str:
+    """Lines as people count them (from 1); those before the first line read (0 or less: the lattice's own numbering)
+    counted apart, as :func:`_cells_word` does cells."""
     from .pipeline import _lines_word
 
+    before = [n for n in lines if n < 1]
+    where = _lines_word([n for n in lines if n >= 1]) if len(before) < len(lines) else ""
+    if before:
+        where = (f"{where} and " if where else "") + f"{len(before)} line{'s' if len(before) > 1 else ''} before line 1"
+    return where
+
+
+def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
+    """The warning of the sites a dark area hides: where, what was measured, what to try (`scan`: a scan's words)."""
     parts = []
     for side, s in hidden["sides"].items():
         x0, y0, x1, y1 = s["region_mm"]
         c0, c1 = (v + 1 for v in s["cells"])  # (summary.json's from 0, the message's from 1)
-        lines = [v + 1 for v in s["lines"]]
-        before = [n for n in lines if n < 1]  # (lines before the first read: the lattice's own numbering)
-        where = _lines_word([n for n in lines if n >= 1]) if len(before) < len(lines) else ""
-        if before:
-            where = (f"{where} and " if where else "") + (f"{len(before)} line{'s' if len(before) > 1 else ''} "
-                                                          "before line 1")
+        where = _lines_said([v + 1 for v in s["lines"]])
         parts.append(f"{(side + ' ') if both else ''}{where}, "
                      f"{_cells_word(c0, c1)} "
                      f"(x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")

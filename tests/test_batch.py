@@ -508,7 +508,7 @@ def test_what_the_inputs_left_out_is_in_batch_json_too(capsys, scans, tmp_path):
     code, _, err = run(capsys, "inspect", d, "--dpi", 150, "--out", tmp_path / "out")
     assert code == 0, err
     notes = json.loads((tmp_path / "out" / "batch.json").read_text())["input_notes"]
-    assert len(notes) == 2 and notes[0].startswith("1 hidden file skipped (._a.png"), notes
+    assert len(notes) == 2 and notes[0].startswith(f"{d}: 1 hidden file skipped (._a.png"), notes
     assert "1 image in its subfolders is not used" in notes[1] and all(n in err for n in notes), (notes, err)
 
 
@@ -520,7 +520,7 @@ def test_a_hidden_image_that_is_no_resource_fork_is_not_called_one(tmp_path, cap
     (tmp_path / ".hidden.png").write_bytes(b"x")
     notes = []
     collect_images([tmp_path], notes=notes)
-    assert notes[0].startswith("1 hidden file skipped (.hidden.png)") and "resource fork" not in notes[0]
+    assert notes[0].startswith(f"{tmp_path}: 1 hidden file skipped (.hidden.png)") and "resource fork" not in notes[0]
     (tmp_path / "._a.png").write_bytes(b"\x00\x05\x16\x07")
     notes = []
     collect_images([tmp_path], notes=notes)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 
 import pytest
-
 from conftest import run
 
 #: DSBI page M+5's scan: 200 dpi, its braille larger than marburg-medium's (it reads as braille at about 226 dpi)
@@ -139,3 +138,64 @@ def test_a_forced_half_turn_that_the_sheet_contradicts_is_said_first():
         told0.summary["warnings"][:2]
     told180 = SC.inspector_for(sc, orientation=180).inspect(turned, name="d")
     assert not [w for w in told180.summary["warnings"] if "was given" in w], told180.summary["warnings"]
+
+
+def test_unread_sites_before_the_first_cell_and_one_dot_are_worded_as_people_count():
+    """New user 25 (L2): "cells -2-11" in an incomplete sheet's warning (the unread sites' message kept the lattice's
+    own numbers; the hidden area's counts them apart since session 25), and "1 lie inside the photographed paper"."""
+    from braillecheck.pipeline import outside_view_warning
+    from braillecheck.unread import message
+
+    inc = {"sides": {"recto": {"lines": [-1, 0, 1], "region_mm": [10.0, 20.0, 80.0, 40.0], "cells": [-3, 10],
+                               "at_white": 12, "at_black": 0, "weak_unread": 0}},
+           "paper_level_pct": {"p95": 100, "p5": 60, "median": 90}, "clipped_white_pct": 50, "sheet_at_white_pct": 5,
+           "unread_sites": 12, "share_pct": 3.0, "causes": ["light"]}
+    said = message(inc)
+    assert "(lines 1-2 and 1 line before line 1, cells 1-11 and 3 cells before cell 1 (x 10-80 mm" in said, said
+    assert "cells -" not in said and "lines -" not in said, said
+    w = outside_view_warning({"dots": 3, "cells": 2, "lines": [0], "beyond_image": 2, "inside_paper": 1})
+    assert "2 lie beyond the image's edge" in w and "1 lies inside the photographed paper" in w, w
+
+
+def test_a_folder_linked_inside_itself_and_a_hidden_file_are_noted_with_their_folder(tmp_path):
+    """New user 25 (L3): files taken once through a folder linked inside itself (123 glob paths, 3 files) got no note,
+    though README says so; the hidden-file note lacked the folder the other notes lead with."""
+    import glob
+
+    from braillecheck.fileio import collect_images
+
+    for n in ("a", "b", "c"):
+        (tmp_path / f"{n}.png").write_bytes(b"x")
+    (tmp_path / "self").symlink_to(tmp_path)
+    pattern = str(tmp_path / "**" / "*.png")
+    assert len(glob.glob(pattern, recursive=True)) > 3
+    notes: list = []
+    assert len(collect_images([pattern], "sheet", notes)) == 3
+    assert notes == [f"{pattern}: 1 linked folder ({tmp_path / 'self'}) leads to a folder searched already (a folder "
+                     "linked inside itself?): searched once, each file used once"], notes
+    (tmp_path / "._a.png").write_bytes(b"\x00\x05\x16\x07")
+    notes = []
+    collect_images([tmp_path], "sheet", notes)
+    assert notes == [f"{tmp_path}: 1 hidden file skipped (._a.png: a Mac's resource fork?); name it to inspect it"]
+
+
+def test_a_pdf_named_directly_is_advised_by_its_name(capsys, tmp_path):
+    """New user 25 (L4): a folder's note named the PDF in its pdftoppm command; named directly it was 'file.pdf'."""
+    (tmp_path / "page 5.pdf").write_bytes(b"%PDF-1.4\n")
+    code, _, err = run(capsys, "inspect", tmp_path / "page 5.pdf", "--dpi", "200", "--out", tmp_path / "o")
+    assert code == 2 and "`pdftoppm -r 300 -png 'page 5.pdf' page`" in err and "file.pdf" not in err, err
+
+
+def test_a_report_whose_folder_does_not_exist_is_said_to_be_created(capsys, scan200, tmp_path):
+    """New user 25 (L5): --report /nonexist/dir/q.html made /nonexist/dir unsaid. Said on stderr, one line (the
+    --out folder's own files, made by the run anyway, are not)."""
+    report = tmp_path / "no" / "dir" / "q.html"
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", tmp_path / "o", "--report", report,
+                       "--pdf", tmp_path / "o" / "q.pdf")
+    assert code == 0 and report.is_file(), err
+    said = [x for x in err.splitlines() if "does not exist" in x]
+    assert said == [f"braillecheck: note: --report {report}: its folder {report.parent} does not exist: it is "
+                    f"created (from {tmp_path / 'no'})"], err
+    html = tmp_path / "later" / "r.html"
+    code, _, err = run(capsys, "report", tmp_path / "o", "--html", html)
+    assert code == 0 and f"--html {html}: its folder {html.parent} does not exist: it is created" in err, err
