@@ -96,20 +96,21 @@ def _resolution_hint(dev: dict, px_per_mm: float | None) -> str:
 
 #: the kinds' scales (their medians over their nominals) within this share of each other: the sheet's pitches are
 #: read right and only their scale is off, so the scale the sheet reads at is said from its dot pitch (as
-#: --px-per-mm auto reads it); further apart (M+5 told 600 dpi at 200: dot pitch -13 %, line pitch -27 %) the dots
-#: were read wrong at that scale and the sheet is read again at its own (:func:`reads_at`, the pipeline)
+#: --px-per-mm auto reads it); further apart (M+5 told 600 dpi at 200: dot pitch -13 %, line pitch -27 %) the
+#: pipeline decides: from the dot pitch still where the dots lie on the lattice (DSBI's pages at their 200 dpi: another
+#: standard's proportions), else read again at the sheet's own scale (:func:`reads_at`)
 KINDS_AGREE_PCT = 8.0
 
 
-def dot_pitch_scale(dev: dict) -> float | None:
+def dot_pitch_scale(dev: dict, agree_pct: float | None = KINDS_AGREE_PCT) -> float | None:
     """The sheet's scale over the scale given, from its dot pitch's median (across and down), where every kind's median
-    agrees with it within :data:`KINDS_AGREE_PCT` (the pitches read right, their scale off); else None."""
+    agrees with it within `agree_pct` (the pitches read right, their scale off; None: not asked); else None."""
     dots = [dev[k] for k in ("dot_horizontal", "dot_vertical") if k in dev]
     if not dots or len(dev) < 2:
         return None
     scales = np.array([1 + d / 100 for d in dev.values()])
     ratio = 1 + float(np.mean(dots)) / 100
-    return ratio if float(np.abs(scales / ratio - 1).max()) * 100 <= KINDS_AGREE_PCT else None
+    return ratio if agree_pct is None or float(np.abs(scales / ratio - 1).max()) * 100 <= agree_pct else None
 
 
 def is_given_scale(px_per_mm_read: float, px_per_mm_given: float) -> bool:
