@@ -860,7 +860,8 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
 
 def _earlier_runs(out: Path, ids) -> tuple[int, list]:
     """This run's number in `out` and the sheets an earlier batch.json there lists that this run's `ids` do not (each
-    with the run it came from: ``run``, 1 where that batch.json had none); (1, []) without a readable one."""
+    with the run it came from: ``run``, 1 where that batch.json had none; an inspected one only while its folder holds
+    its result); (1, []) without a readable one."""
     import json
 
     try:
@@ -870,8 +871,9 @@ def _earlier_runs(out: Path, ids) -> tuple[int, list]:
         return 1, []
     last = int(before.get("run") or 1) if isinstance(before.get("run", 1), int) else 1
     kept = []
-    for r in sheets:
-        if r["id"] not in ids:
+    for r in sheets:  # (an inspected sheet whose folder was removed since: no longer the batch's)
+        if r["id"] not in ids and (r.get("state") not in INSPECTED
+                                   or (Path(out) / str(r["id"]) / "summary.json").is_file()):
             r.setdefault("run", last)
             kept.append(r)
     return last + 1, kept
