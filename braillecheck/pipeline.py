@@ -287,17 +287,23 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
     :func:`~braillecheck.lattice.orientation.fit_oriented`: the other axis choice, clearly better by its TURN_MARGIN)
     reads it otherwise: said first in the warnings (new user 24: --orientation 90 on an upright sheet, FAIL with 495
     violations and the 8-dot braille, the scale check's and the sheet finder's warnings, no word of the orientation
-    given). The same axis turned by 180 deg is not contradicted (its lattice is the same: the rows' use decides it).
-    Returns the warning, or ''."""
+    given). The same axis turned by 180 deg (a forced 180 on a sheet that reads upright, or 0 on one that reads
+    upside down) is contradicted where the auto orientation (the rows' use and the lines' margins,
+    :func:`~braillecheck.lattice.orientation.upside_down`) reads the other way and the cells say so as well: they read
+    mirrored as turned (:func:`~braillecheck.dots.sign.reading_cues`' score -WEAK_SCORE or less) and as printed in the
+    sheet's own reading (review 25 F6: --orientation 180 on an upright sheet renumbered its findings from the other
+    corner with the light-sign warning alone). Returns the warning, or ''."""
     from .lattice.orientation import fit_oriented, quarter_turn
 
-    if turned_deg % 180 != 90 or len(turned_xy_mm) < 6:
+    if len(turned_xy_mm) < 6:
         return ""
     as_lies = quarter_turn(turned_xy_mm, -(turned_deg // 90))
     try:
-        own, _, _, own_deg, _ = fit_oriented(as_lies, prior, "auto")
+        own, _, _, own_deg, own_how = fit_oriented(as_lies, prior, "auto")
     except BrailleCheckError:  # (InspectionFailed too: the sheet's own reading fits no lattice either)
         return ""
+    if turned_deg % 180 == 0:
+        return _forced_half_turn_doubt(turned_deg, assigned, own, own_deg, own_how, side, both)
     if own_deg % 180 == turned_deg % 180:
         return ""
 
@@ -308,6 +314,25 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
         + ("upright" if own_deg == 0 else f"turned by {own_deg} deg") + f" ({placed(own):.0%} of its dots placed in "
         f"braille cells, against {placed(assigned):.0%} turned by {turned_deg} deg): drop it "
         "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
+
+
+def _forced_half_turn_doubt(turned_deg: int, assigned, own, own_deg: int, own_how: str, side: str,
+                            both: bool) -> str:
+    """:func:`_forced_turn_doubt` for a forced 0 or 180 deg: the warning where the sheet's own reading (`own`, turned
+    by `own_deg`, `own_how` its rows' and margins' words) is the other half turn and its cells read as printed, the
+    forced reading's mirrored; else ''."""
+    from .dots.sign import WEAK_SCORE, reading_cues
+
+    if own_deg != (turned_deg + 180) % 360 or not len(assigned) or not len(own):
+        return ""
+    forced, mine = reading_cues(assigned[["line", "cell", "dot"]]), reading_cues(own[["line", "cell", "dot"]])
+    if forced["score"] > -WEAK_SCORE or mine["score"] < WEAK_SCORE:
+        return ""
+    return (f"{side + ': ' if both else ''}orientation={turned_deg} was given, but the sheet reads "
+            + ("upright" if own_deg == 0 else "turned by 180 deg") + f" ({own_how}; its cells read as printed so, "
+            f"score {mine['score']:+.1f} over {mine['cells']} cells, and mirrored turned by {turned_deg} deg, score "
+            f"{forced['score']:+.1f}): drop it (orientation=auto finds the turn); the warnings and findings below are "
+            "of the turned reading, their lines and cells counted from the other corner")
 
 
 def _doubts_scale(why: str) -> bool:
@@ -849,7 +874,10 @@ class Inspector:
         # (where the flat check warns, the scale check refers to it: one cause, one piece of advice; review 23)
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
                             "auto" if self.auto_scale else "scanner", px_per_mm=rectifier.px_per_mm,
-                            not_flat=flat is not None and flat["flat"] is False)
+                            not_flat=flat is not None and flat["flat"] is False,
+                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
+        if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and self.camera is None:
+            self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, WHERE, compare, lines_out_of_step
@@ -994,6 +1022,8 @@ class Inspector:
             summary["counts"]["uncertain_low_light"] = int(low["uncertain"])
         summary["counts"]["withheld"] = int((measurements["status"] == "withheld").sum())
         summary["verdict"] = "fail" if len(viol) else "pass"
+        if scale["doubtful"]:  # every size measured (pitches, diameters) depends on the scale the check doubts
+            summary["counts"]["violations_scale_doubtful"] = int(len(viol))
         summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             from .unread import listed as listed_sites
@@ -1534,6 +1564,34 @@ class Inspector:
                 f"dpi), {ratio:.2f} times the scale given ({option} {value:g})" + (": try " if far_off else
                                                                                   f": {SCALE_DOUBTED} Try ")
                 + at(auto["px_per_mm"]))
+
+    def _scale_read_again(self, scale: dict, img: np.ndarray | None, sides, off_share: float) -> None:
+        """A sheet whose scale check warned and whose pitches disagree kind by kind: the scale it reads at said in the
+        warning, in a refused sheet's words (new user 25: a wrong --dpi got the scale to try only when the sheet was
+        refused). Where its dots lie on the lattice (`off_share`, the detections left off it, within
+        :data:`OFF_LATTICE_SHARE`: a sheet to another standard's proportions, DSBI's pages at their 200 dpi) from its
+        dot pitch, as --px-per-mm auto reads it; else (the dots read wrong at the scale given: M+5 told 600 dpi at 200,
+        39 % off the lattice) the sheet is read once more at the scale read from it (--px-per-mm auto's search, as a
+        refused sheet's :meth:`_scale_doubt`; it costs about as much as reading the sheet)."""
+        from .sanity import dot_pitch_scale, is_given_scale, reads_at
+
+        ratio = dot_pitch_scale(scale["deviation_pct"], None) if off_share <= OFF_LATTICE_SHARE else None
+        if ratio is not None:
+            read_ppm = self.px_per_mm * ratio
+        elif img is None:
+            return
+        else:
+            try:
+                _, _, _, auto = self._auto_plane(img, list(sides), "")
+            except Exception:  # noqa: BLE001 (a hint's search: whatever it meets, the warning stands as it is)
+                return
+            read_ppm = float(auto["px_per_mm"])
+        if is_given_scale(read_ppm, self.px_per_mm):
+            return
+        scale["reads_at_px_per_mm"] = read_ppm
+        said = reads_at(read_ppm, self._scale_given, self.profile.name)
+        scale["warning"] = scale["warning"].replace(
+            f" Or is the sheet made to another standard than {self.profile.name}?", f" {said[0].upper()}{said[1:]}.")
 
     def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,
                     frame: np.ndarray | None = None):
@@ -2370,20 +2428,24 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
                 f"missing, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand); {whole} "
                 "to check them")
     said = []
+
+    def _lie(k):  # (new user 25: "1 lie inside the photographed paper")
+        return f"{k} {'lies' if k == 1 else 'lie'}"
+
     if beyond:
-        said.append(f"{beyond} lie beyond the image's edge ({whole})")
+        said.append(f"{_lie(beyond)} beyond the image's edge ({whole})")
     if inside:
-        said.append(f"{inside} lie inside the photographed paper, on a part of it the sheet finder left out: "
+        said.append(f"{_lie(inside)} inside the photographed paper, on a part of it the sheet finder left out: "
                     "something lay over the paper there or hid it (a finger, a clip, a crease's shadow, a stain); "
                     "take it away (flatten a crease) and photograph the sheet again")
     if unread:  # (new user 24: a measured glare's sites were advised as "a finger, a clip, ...; take it away")
-        said.append(f"{unread} lie on the lattice sites the light left unread (see the 'incomplete' warning: the "
+        said.append(f"{_lie(unread)} on the lattice sites the light left unread (see the 'incomplete' warning: the "
                     "paper at the sensor's white or black there, the cause and what to try measured)")
     if hidden:
-        said.append(f"{hidden} lie where a dark area over the sheet, or something lying on it, hides the braille (see "
-                    "the 'incomplete' warning: light the whole sheet, take away what lies over it or shades it)")
+        said.append(f"{_lie(hidden)} where a dark area over the sheet, or something lying on it, hides the braille "
+                    "(see the 'incomplete' warning: light the whole sheet, take away what lies over it or shades it)")
     if off:
-        said.append(f"{off} lie beyond the paper found, away from the image's edge: the sheet is smaller than the "
+        said.append(f"{_lie(off)} beyond the paper found, away from the image's edge: the sheet is smaller than the "
                     "job's page (the wrong --page, or a sheet cut), or part of the paper was not found (photograph "
                     "it on a plain background darker than the paper)")
     return (f"{head}: not checked, not reported missing, so the sheet is not passed (verdict 'incomplete'; its "
