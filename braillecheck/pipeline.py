@@ -1821,7 +1821,7 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
                 cols, probe = np.unique(text[:, 1]), (end, end + step)
             for at in probe:
                 probe_sites = sites(np.full(len(cols), at), cols)
-                shown = _dots_at_edge(*probe_sites, at_edge, image, p, px_per_mm)
+                shown = _dots_at_edge(*probe_sites, at_edge, image, p, px_per_mm, frame=frame)
                 lines |= shown
                 n_sites += 6 * len(shown)
                 if shown:
@@ -1831,8 +1831,12 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
         # the last whole cell and PASSed unsaid)
         ends = ends_of(text)
         for col, step in (("max", 1), ("min", -1)):
-            next_sites = sites(ends.index.to_numpy(), ends[col].to_numpy() + step)
-            side_lines = _dots_at_edge(*next_sites, at_edge, image, p, px_per_mm, between_lines=True)
+            # (and the cell after that: a line that ends a word space short of the side, its next word cut there; new
+            # user 25: the bundled photo cropped through cell 18, line 3's cut dots after its space not seen)
+            next_sites = tuple(np.concatenate(v) for v in zip(
+                sites(ends.index.to_numpy(), ends[col].to_numpy() + step),
+                sites(ends.index.to_numpy(), ends[col].to_numpy() + 2 * step)))
+            side_lines = _dots_at_edge(*next_sites, at_edge, image, p, px_per_mm, between_lines=True, frame=frame)
             lines |= side_lines
             n_sites += 6 * len(side_lines)
             if side_lines:
@@ -1841,14 +1845,17 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     measured: list = []
     ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm, depth_mm, measured, edge_px is None)
     may = sorted(ended - lines)
+    follow = _lines_end_at_edge(text, cells, first, last, lines, at_edge, depth_mm, p, px_per_mm, edge_px is None)
     margin = None
     if image is not None and edge_px is None:  # a scan: whole dots within the sheet finder's margin, not read
         margin = _margin_dots(a, cells, ends_of(cells), at_edge, depth_mm, image, p, px_per_mm)
-    if not lines and not may and margin is None:
+    if not lines and not may and margin is None and not follow:
         return None
     lines = sorted(lines)
     out = {"lines": [v for v in lines if first <= v <= last], "before": bool(lines) and lines[0] < first,
            "after": bool(lines) and lines[-1] > last, "sites": n_sites, "may_continue": may}
+    if follow:
+        out["may_follow"] = follow
     if lines:  # where the cut is seen: the image's sides and the sites' extent in the sheet frame (dots.csv's
         # x_mm, y_mm: dot 1 of the first cell of the first line at 0)
         cl, cc, cd = (np.concatenate(v) for v in zip(*cut_sites))
@@ -1897,6 +1904,41 @@ EDGE_SIDE_LINES = 3
 #: whole page's ragged right side, a line ending where the next word did not fit, has a third to a half of its lines
 #: within a cell of its longest: short of the share, and its margin keeps them from the side)
 EDGE_SIDE_REACH = 2
+
+
+def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: int, seen: set, at_edge, depth_mm, p,
+                       px_per_mm: float, scan: bool = False) -> list:
+    """The text cut in the gap before its first or after its last line (`text`: the long lines' cells, `cells`: every
+    placed line's, `first`,
+    `last`: the placed lines, `seen`: the lines seen cut): the next line's nearest row (dots 1 and 4 after the last,
+    3 and 6 before the first) at the text's columns lies beyond the image's edge or within a nominal dot diameter of
+    it (a scan's: within :data:`EDGE_SIDE_MM`, the sheet finder's margin and a radius) at :data:`EDGE_SIDE_SHARE` of
+    them: no line could be read whole there, no cut dot can show in a gap, so more lines may follow beyond it (the
+    text may end there too: a warning, as a side's lines that may continue; new user 25: the bundled photo cropped
+    in the gap below line 5, 235 of 362 dots, PASSed unsaid). Returns a dict a side (``at``: "before" or "after",
+    ``edge``: the image's side, ``line``: the line read nearest it (0-based), ``within_mm``: its outer row's
+    distance to the edge) for each such side, an empty list if none."""
+    if not len(text):
+        return []
+    cols = np.unique(text[:, 1])
+    reach_px = (EDGE_SIDE_MM if scan else p.dot_diameter_mm.nominal) * px_per_mm
+    out = []
+    for end, step, row, outer in ((first, -1, (3, 6), (1, 4)), (last, 1, (1, 4), (3, 6))):
+        if end + step in seen or end in seen:  # (its cut dots seen: said so)
+            continue
+        line = np.full(2 * len(cols), end + step)
+        near, _, _ = at_edge(line, np.repeat(cols, 2), np.tile(row, len(cols)), reach_px)
+        if near.mean() < EDGE_SIDE_SHARE:
+            continue
+        own = np.unique(cells[cells[:, 0] == end, 1])
+        if not len(own):
+            continue
+        depth, side = depth_mm(np.full(2 * len(own), end), np.repeat(own, 2), np.tile(outer, len(own)))
+        names, counts = np.unique(depth_mm(line, np.repeat(cols, 2), np.tile(row, len(cols)))[1][near],
+                                  return_counts=True)
+        out.append({"at": "before" if step < 0 else "after", "edge": str(names[np.argmax(counts)]),
+                    "line": int(end), "within_mm": round(float(np.median(depth)), 1)})
+    return out
 
 
 def _lines_end_at_side(ends: pd.DataFrame, at_edge, p, px_per_mm: float, depth_mm=None,
@@ -2020,17 +2062,23 @@ def _disc_partly_inside(xy: np.ndarray, frame: np.ndarray, r_px: int) -> np.ndar
     return out
 
 
-def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False) -> set:
+def _dots_at_edge(line, cell, dot, at_edge, image: np.ndarray, p, px_per_mm: float, between_lines: bool = False,
+                  frame: np.ndarray | None = None) -> set:
     """The lines of the sites (`line`, `cell`, `dot`: a line not read) that the image's edge cuts through where dots
     show there (:data:`EDGE_DOT_MM`, :data:`EDGE_DOT_RATIO`, :data:`EDGE_DOT_SHARE`, :data:`EDGE_DOT_MIN`); an empty
     set if none. The sites are weighed against places where no dot is as near the edge: midway between the cells on
     their row, or with `between_lines` (a cell beyond a line's end, at the image's side) midway between the lines at
-    the same distance from the edge, where a scan's shaded rim along its side shows as much (DSBI math+4, math+6)."""
+    the same distance from the edge, where a scan's shaded rim along its side shows as much (DSBI math+4, math+6).
+    With `frame` (the rectified pixels with data) only the sites whose disc lies partly within it are weighed
+    (:func:`_disc_partly_inside`): a site wholly past a photo's frame cannot show its dot (new user 25: the bundled
+    photo cropped through cell 18, 5 of its 21 sites at the edge showing cut dots, 5 of 39 with those past it)."""
     r = max(1, int(round(p.dot_diameter_mm.nominal / 2 * px_per_mm)))
     near, xy, inside = at_edge(line, cell, dot, (EDGE_SIDE_MM if between_lines else EDGE_DOT_MM) * px_per_mm)
     h, w = image.shape
     # (beyond the edge by less than a dot's radius: part of its disc lies inside)
     close = near & (np.minimum.reduce([xy[:, 0] + r, w - 1 - xy[:, 0] + r, xy[:, 1] + r, h - 1 - xy[:, 1] + r]) >= 0)
+    if frame is not None and close.any():
+        close[np.nonzero(close)[0][~_disc_partly_inside(xy[close], frame, r)]] = False
     if close.sum() < 3:
         return set()
 
@@ -2110,6 +2158,13 @@ def edge_warning(cut: dict, side: str = "", scan: bool = True) -> str:
                     f"{m['text_margin_mm']:.1f} mm, on the other side {m['other_text_margin_mm']:.1f} mm)"
                     + (f": {lines_(may)} may continue beyond it (no cut dot seen: the {'page' if scan else 'sheet'}'s "
                        f"text may end there, or the {'scan' if scan else 'photo'} may have cut it)" if may else ""))
+    for f in cut.get("may_follow", ()):  # the text's first or last line near the top or bottom: cut in a gap?
+        said.append(f"the {'first' if f['at'] == 'before' else 'last'} line read (line {f['line'] + 1}) ends within "
+                    f"{f['within_mm']:.1f} mm of the image's {f['edge']} edge, where no line "
+                    f"{'before' if f['at'] == 'before' else 'after'} it could be read whole: more lines may lie beyond "
+                    f"it (no cut dot seen, as none shows where the edge runs between two lines: the "
+                    f"{'page' if scan else 'sheet'}'s text may end there, or the {'scan' if scan else 'photo'} may "
+                    "have cut it)")
     margin = cut.get("margin")
     if margin:  # whole dots the sheet finder's margin along a scan's border kept from the search
         n = margin["dots"]
