@@ -1845,7 +1845,7 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     measured: list = []
     ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm, depth_mm, measured, edge_px is None)
     may = sorted(ended - lines)
-    follow = _lines_end_at_edge(text, cells, first, last, lines, at_edge, depth_mm, p, px_per_mm, edge_px is None)
+    follow = _lines_end_at_edge(text, cells, first, last, lines, at_edge, depth_mm, p, px_per_mm)
     margin = None
     if image is not None and edge_px is None:  # a scan: whole dots within the sheet finder's margin, not read
         margin = _margin_dots(a, cells, ends_of(cells), at_edge, depth_mm, image, p, px_per_mm)
@@ -1907,13 +1907,14 @@ EDGE_SIDE_REACH = 2
 
 
 def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: int, seen: set, at_edge, depth_mm, p,
-                       px_per_mm: float, scan: bool = False) -> list:
+                       px_per_mm: float) -> list:
     """The text cut in the gap before its first or after its last line (`text`: the long lines' cells, `cells`: every
     placed line's, `first`,
     `last`: the placed lines, `seen`: the lines seen cut): the next line's nearest row (dots 1 and 4 after the last,
-    3 and 6 before the first) at the text's columns lies beyond the image's edge or within a nominal dot diameter of
-    it (a scan's: within :data:`EDGE_SIDE_MM`, the sheet finder's margin and a radius) at :data:`EDGE_SIDE_SHARE` of
-    them: no line could be read whole there, no cut dot can show in a gap, so more lines may follow beyond it (the
+    3 and 6 before the first) at the text's columns lies beyond the image's edge (the frame's, a photo's) at
+    :data:`EDGE_SIDE_SHARE` of them: the edge runs in the gap after the line read, where no cut dot can show, so more
+    lines may follow beyond it (not within a dot's diameter inside, as a side's next cell: DSBI M+4's first line 7.3 mm
+    from the scan's top, a line before it 2.3 mm inside, would be said; a cut through that row shows its dots; the
     text may end there too: a warning, as a side's lines that may continue; new user 25: the bundled photo cropped
     in the gap below line 5, 235 of 362 dots, PASSed unsaid). Returns a dict a side (``at``: "before" or "after",
     ``edge``: the image's side, ``line``: the line read nearest it (0-based), ``within_mm``: its outer row's
@@ -1921,7 +1922,7 @@ def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: in
     if not len(text):
         return []
     cols = np.unique(text[:, 1])
-    reach_px = (EDGE_SIDE_MM if scan else p.dot_diameter_mm.nominal) * px_per_mm
+    reach_px = 0.5  # (beyond the edge: outside the image, or off a photo's frame, whose inside lies 1 px or more in)
     out = []
     for end, step, row, outer in ((first, -1, (3, 6), (1, 4)), (last, 1, (1, 4), (3, 6))):
         if end + step in seen or end in seen:  # (its cut dots seen: said so)
