@@ -1845,7 +1845,7 @@ def runs_to_edge(side_dots: pd.DataFrame, frame: np.ndarray, p, px_per_mm: float
     measured: list = []
     ended = _lines_end_at_side(ends_of(text), at_edge, p, px_per_mm, depth_mm, measured, edge_px is None)
     may = sorted(ended - lines)
-    follow = _lines_end_at_edge(text, cells, first, last, lines, at_edge, depth_mm, p, px_per_mm)
+    follow = _lines_end_at_edge(text, lines, at_edge, depth_mm)
     margin = None
     if image is not None and edge_px is None:  # a scan: whole dots within the sheet finder's margin, not read
         margin = _margin_dots(a, cells, ends_of(cells), at_edge, depth_mm, image, p, px_per_mm)
@@ -1906,11 +1906,10 @@ EDGE_SIDE_LINES = 3
 EDGE_SIDE_REACH = 2
 
 
-def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: int, seen: set, at_edge, depth_mm, p,
-                       px_per_mm: float) -> list:
-    """The text cut in the gap before its first or after its last line (`text`: the long lines' cells, `cells`: every
-    placed line's, `first`,
-    `last`: the placed lines, `seen`: the lines seen cut): the next line's nearest row (dots 1 and 4 after the last,
+def _lines_end_at_edge(text: np.ndarray, seen: set, at_edge, depth_mm) -> list:
+    """The text cut in the gap before its first or after its last long line (`text`: the cells of the lines of
+    :data:`EDGE_LINE_CELLS` or more, not a stray mark placed on a line of its own: DSBI M+8's 3 mm from the scan's top
+    was said; `seen`: the lines seen cut): the next line's nearest row (dots 1 and 4 after the last,
     3 and 6 before the first) at the text's columns lies beyond the image's edge (the frame's, a photo's) at
     :data:`EDGE_SIDE_SHARE` of them: the edge runs in the gap after the line read, where no cut dot can show, so more
     lines may follow beyond it (not within a dot's diameter inside, as a side's next cell: DSBI M+4's first line 7.3 mm
@@ -1921,6 +1920,7 @@ def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: in
     distance to the edge) for each such side, an empty list if none."""
     if not len(text):
         return []
+    first, last = int(text[:, 0].min()), int(text[:, 0].max())
     cols = np.unique(text[:, 1])
     reach_px = 0.5  # (beyond the edge: outside the image, or off a photo's frame, whose inside lies 1 px or more in)
     out = []
@@ -1931,9 +1931,7 @@ def _lines_end_at_edge(text: np.ndarray, cells: np.ndarray, first: int, last: in
         near, _, _ = at_edge(line, np.repeat(cols, 2), np.tile(row, len(cols)), reach_px)
         if near.mean() < EDGE_SIDE_SHARE:
             continue
-        own = np.unique(cells[cells[:, 0] == end, 1])
-        if not len(own):
-            continue
+        own = np.unique(text[text[:, 0] == end, 1])
         depth, side = depth_mm(np.full(2 * len(own), end), np.repeat(own, 2), np.tile(outer, len(own)))
         names, counts = np.unique(depth_mm(line, np.repeat(cols, 2), np.tile(row, len(cols)))[1][near],
                                   return_counts=True)
