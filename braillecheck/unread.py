@@ -435,6 +435,8 @@ TOUCH_MM = 2.0
 #: a dot shows, not read, at the dark area's border where a site's disc's brightest pixel stands over the paper's
 #: level by this share of the dots read's highlight (a cut dot; a dark area's border only darkens)
 BORDER_DOT_SHARE = 0.4
+#: ... at this many of the placed cells' sites near its border at least (:func:`hidden_sites`)
+BORDER_DOTS_MIN = 2
 #: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
 SITES_IN_DARK = 0.5
 #: a line ending this many cells or fewer before the dark area, another's braille going on into it, runs into it too
@@ -654,6 +656,22 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             else:  # (hidden too where another line runs into the same dark area with the braille seen going on)
                 pending.append((step, int(start), sites))
 
+        # the placed cells' sites on the paper whose disc reaches the dark area's border (within TOUCH_MM of it), no dot
+        # read there, where a dot shows: cut by its border, or too near it for the detector's support (review 25: a
+        # lid's band 0.8 mm above the first row, its 16 dots unread, PASS)
+        pc = np.unique(np.stack([L, C], 1), axis=0)
+        bl, bc, bd = np.repeat(pc[:, 0], 6), np.repeat(pc[:, 1], 6), np.tile(dot_of, len(pc))
+        bg, b_in = grid(bl, bc, bd)
+        at_border = np.zeros(len(bl), bool)
+        at_border[b_in] = (near_px[bg[b_in, 1], bg[b_in, 0]] <= TOUCH_MM * ppm) & ~dark[bg[b_in, 1], bg[b_in, 0]]
+        at_border &= ~np.array([s_ in taken for s_ in zip(bl.tolist(), bc.tolist(), bd.tolist())], bool)
+        if at_border.any():
+            b_xy = nominal(bl[at_border], bc[at_border], bd[at_border])[:, :coef.shape[0]] @ coef
+            show = _highlight(rect, b_xy, radius_px) >= BORDER_DOT_SHARE * highlight
+            if show.sum() >= BORDER_DOTS_MIN:
+                evidence.add("dots cut at its border")
+                hidden.update(zip(bl[at_border][show].tolist(), bc[at_border][show].tolist(),
+                                  bd[at_border][show].tolist()))
         for line in range(int(L.min()), int(L.max()) + 1):
             if line not in ends:  # an empty line inside the text: its sites across the side's cells
                 st = state(line, np.arange(c_lo, c_hi + 1))

@@ -786,6 +786,9 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * m + 1,) * 2),
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    if scan:  # a dark band from the scan's border (a lid's band, a ruler, the bed beyond the page): the paper read up
+        # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread, PASS)
+        full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor)
     share = area / max(valid_px, 1)
     warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
     beside_why = ""
@@ -811,6 +814,54 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     return Sheet(full if scan else valid & full, True, share, solidity, paper_level, background,
                  scan=scan, colour=chroma is not None, warning=warning, parts=parts, beside=beside_why, cut=cut,
                  covered=covered, second=second_why, second_mm2=second_mm2)
+
+
+#: a scan's dark band (:func:`_up_to_dark_bands`): pixels under this share of the paper's level ...
+SCAN_DARK_SHARE = 0.5
+#: ... in a part at least this thick (mm: over a dot's shadow, a printed stroke, a scan's shaded rim of a column or two)
+SCAN_DARK_BAND_MM = 2.0
+#: ... this long at least (mm: a lid's band along the page, a ruler across it; not a dark corner of a scan, DSBI's
+#: 2-5 mm in 8 of its 20 train pages) ...
+SCAN_DARK_LONG_MM = 20.0
+#: ... reaching the image's border: the paper is searched up to this near it (mm; the band's border is a clean step, a
+#: dot whose disc is on the paper is read whole, 0.75 mm from it)
+SCAN_DARK_MARGIN_MM = 0.3
+
+
+def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, paper_level: float, px_per_mm: float,
+                      margin_px: int) -> np.ndarray:
+    """A scan's sheet mask (`mask`, full resolution) searched up to a dark band reaching the image's border (a lid's
+    band, a ruler across the page, the black bed beyond it): the band's pixels (under :data:`SCAN_DARK_SHARE` of the
+    paper's level, in parts :data:`SCAN_DARK_BAND_MM` thick) and :data:`SCAN_DARK_MARGIN_MM` round them left out;
+    the paper within the sheet's margin (`margin_px`, the sheet finder's erosion on the full grid) of such a band,
+    next to the sheet's `region` (work grid), and no nearer the image's own border than that margin, taken in. The
+    sheet finder's work grid (1 px/mm) and margin (2.5 mm) otherwise left the first row of dots out (and a band
+    thinner than its smoothing window in). Without such a band `mask` is returned as it is."""
+    h, w = img.shape
+    dark = (np.asarray(img) < SCAN_DARK_SHARE * paper_level).astype(np.uint8)
+    k = max(3, int(round(SCAN_DARK_BAND_MM * px_per_mm)))
+    band = cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
+                            borderValue=0)  # (as thick within the image: not a scan's rim, DSBI math+2's 1.4 mm)
+    if not band.any():
+        return mask
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
+    x0, y0 = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
+    x1, y1 = x0 + stats[1:, cv2.CC_STAT_WIDTH], y0 + stats[1:, cv2.CC_STAT_HEIGHT]
+    long_px = SCAN_DARK_LONG_MM * px_per_mm
+    at_border = np.flatnonzero(((x0 == 0) | (y0 == 0) | (x1 == w) | (y1 == h))
+                               & (np.maximum(x1 - x0, y1 - y0) >= long_px)) + 1
+    if not len(at_border):
+        return mask
+    band = np.isin(labels, at_border).astype(np.uint8)
+    # (each pixel's distance to the band, px)
+    to_band = cv2.distanceTransform(1 - band, cv2.DIST_L2, 3)
+    off = int(round(SCAN_DARK_MARGIN_MM * px_per_mm))
+    inner = np.zeros((h, w), bool)
+    inner[margin_px:h - margin_px, margin_px:w - margin_px] = True
+    near_region = cv2.resize(cv2.dilate(region.astype(np.uint8), np.ones((5, 5), np.uint8)), (w, h),
+                             interpolation=cv2.INTER_NEAREST) > 0
+    taken = near_region & inner & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
+    return (mask | taken) & (to_band > off)
 
 
 def _covered(holes: np.ndarray, median: np.ndarray, paper: np.ndarray, work_px_per_mm: float,
