@@ -789,6 +789,11 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if scan:  # a dark band from the scan's border (a lid's band, a ruler, the bed beyond the page): the paper read up
         # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread, PASS)
         full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor)
+    dark_patches = [c for c in covered if c["step_log"] <= np.log(SCAN_DARK_SHARE)]
+    if dark_patches:  # a dark patch lying inside the paper (a black blob, a hand's end, a phone): left out, the paper
+        # read up to it (review 25: a 40 mm black blob in the middle was searched as paper and taken for print, 1 dot
+        # found, refused as under no raking light)
+        full = _without_dark_patches(img, full, dark_patches, paper_level, px_per_mm)
     share = area / max(valid_px, 1)
     warning = _unsure(region, log, median, chroma is not None) if not scan and share >= WHOLE_VIEW_SHARE else ""
     beside_why = ""
@@ -838,10 +843,7 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     sheet finder's work grid (1 px/mm) and margin (2.5 mm) otherwise left the first row of dots out (and a band
     thinner than its smoothing window in). Without such a band `mask` is returned as it is."""
     h, w = img.shape
-    dark = (np.asarray(img) < SCAN_DARK_SHARE * paper_level).astype(np.uint8)
-    k = max(3, int(round(SCAN_DARK_BAND_MM * px_per_mm)))
-    band = cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
-                            borderValue=0)  # (as thick within the image: not a scan's rim, DSBI math+2's 1.4 mm)
+    band = _dark_parts(img, paper_level, px_per_mm)
     if not band.any():
         return mask
     n, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
@@ -862,6 +864,34 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
                              interpolation=cv2.INTER_NEAREST) > 0
     taken = near_region & inner & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
     return (mask | taken) & (to_band > off)
+
+
+def _dark_parts(img: np.ndarray, paper_level: float, px_per_mm: float) -> np.ndarray:
+    """The image's pixels under :data:`SCAN_DARK_SHARE` of the paper's level in parts :data:`SCAN_DARK_BAND_MM` thick
+    (not a dot's shadow, a printed stroke, a scan's rim), uint8."""
+    dark = (np.asarray(img) < SCAN_DARK_SHARE * paper_level).astype(np.uint8)
+    k = max(3, int(round(SCAN_DARK_BAND_MM * px_per_mm)))
+    # (as thick within the image: not a scan's rim, DSBI math+2's 1.4 mm)
+    return cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
+                            borderValue=0)
+
+
+def _without_dark_patches(img: np.ndarray, mask: np.ndarray, patches: list, paper_level: float,
+                          px_per_mm: float) -> np.ndarray:
+    """`mask` without the dark patches (:attr:`Sheet.covered`'s, under :data:`SCAN_DARK_SHARE` of the paper) that the
+    fill of the sheet's holes took in: their dark parts (:func:`_dark_parts`, within 2 mm of each outline) and
+    :data:`SCAN_DARK_MARGIN_MM` round them."""
+    h, w = img.shape
+    near = np.zeros((h, w), np.uint8)
+    for c in patches:
+        cv2.fillPoly(near, [np.asarray(c["outline_px"], np.int32).reshape(-1, 1, 2)], 1)
+    r = max(1, int(round(2.0 * px_per_mm)))
+    near = cv2.dilate(near, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    patch = _dark_parts(img, paper_level, px_per_mm) & near
+    if not patch.any():
+        return mask
+    to_patch = cv2.distanceTransform(1 - patch, cv2.DIST_L2, 3)
+    return mask & (to_patch > int(round(SCAN_DARK_MARGIN_MM * px_per_mm)))
 
 
 def _covered(holes: np.ndarray, median: np.ndarray, paper: np.ndarray, work_px_per_mm: float,
