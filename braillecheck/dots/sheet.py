@@ -787,7 +787,7 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
                        borderType=cv2.BORDER_CONSTANT, borderValue=0 if scan else 1) > 0
     full = cv2.resize(shrunk.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
     if scan:  # a dark band from the scan's border (a lid's band, a ruler, the bed beyond the page): the paper read up
-        # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread, PASS)
+        # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread)
         full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor)
     dark_patches = [c for c in covered if c["step_log"] <= np.log(SCAN_DARK_SHARE)]
     if dark_patches:  # a dark patch lying inside the paper (a black blob, a hand's end, a phone): left out, the paper
