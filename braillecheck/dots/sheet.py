@@ -825,8 +825,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
 SCAN_DARK_SHARE = 0.5
 #: ... in a part at least this thick (mm: over a dot's shadow, a printed stroke, a scan's shaded rim of a column or two)
 SCAN_DARK_BAND_MM = 2.0
-#: ... this long at least (mm: a lid's band along the page, a ruler across it; not a dark corner of a scan, DSBI's
-#: 2-5 mm in 8 of its 20 train pages) ...
+#: ... this long at least (mm: a lid's band along the page, a ruler across it; not a scan's dark corner: none of DSBI's
+#: 26 pages has such a band, its corners' and rims' dark parts 2-29 mm long and at most 1.4 mm thick) ...
 SCAN_DARK_LONG_MM = 20.0
 #: ... reaching the image's border: the paper is searched up to this near it (mm; the band's border is a clean step, a
 #: dot whose disc is on the paper is read whole, 0.75 mm from it)
