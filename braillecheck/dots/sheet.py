@@ -828,6 +828,8 @@ SCAN_DARK_BAND_MM = 2.0
 #: ... this long at least (mm: a lid's band along the page, a ruler across it; not a scan's dark corner: none of DSBI's
 #: 26 pages has such a band, its corners' and rims' dark parts 2-29 mm long and at most 1.4 mm thick) ...
 SCAN_DARK_LONG_MM = 20.0
+#: ... the paper taken in next to it is at least this share of the paper's level (over a dot's size, 1.5 mm)
+BAND_PAPER_SHARE = 0.8
 #: ... reaching the image's border: the paper is searched up to this near it (mm; the band's border is a clean step, a
 #: dot whose disc is on the paper is read whole, 0.75 mm from it)
 SCAN_DARK_MARGIN_MM = 0.3
@@ -860,9 +862,14 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     off = int(round(SCAN_DARK_MARGIN_MM * px_per_mm))
     inner = np.zeros((h, w), bool)
     inner[margin_px:h - margin_px, margin_px:w - margin_px] = True
-    near_region = cv2.resize(cv2.dilate(region.astype(np.uint8), np.ones((5, 5), np.uint8)), (w, h),
+    # (the region's work pixels and one more round them: it stops a work pixel or so short of the band's border)
+    near_region = cv2.resize(cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)), (w, h),
                              interpolation=cv2.INTER_NEAREST) > 0
-    taken = near_region & inner & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
+    # (paper: as bright as the paper over a dot's size, a dot's shadow with its highlight; not a grained desk's
+    # lighter streaks beside a photo's sheet taken as a scan)
+    k = max(3, int(round(1.5 * px_per_mm)) | 1)
+    paper = cv2.blur(np.asarray(img, np.float32), (k, k)) >= BAND_PAPER_SHARE * paper_level
+    taken = near_region & inner & paper & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
     return (mask | taken) & (to_band > off)
 
 
