@@ -862,13 +862,15 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     off = int(round(SCAN_DARK_MARGIN_MM * px_per_mm))
     inner = np.zeros((h, w), bool)
     inner[margin_px:h - margin_px, margin_px:w - margin_px] = True
-    # (the region's work pixels and one more round them: it stops a work pixel or so short of the band's border)
-    near_region = cv2.resize(cv2.dilate(region.astype(np.uint8), np.ones((3, 3), np.uint8)), (w, h),
+    # (the region's work pixels and two more round them: it stops a work pixel or two short of the band's border)
+    near_region = cv2.resize(cv2.dilate(region.astype(np.uint8), np.ones((5, 5), np.uint8)), (w, h),
                              interpolation=cv2.INTER_NEAREST) > 0
     # (paper: as bright as the paper over a dot's size, a dot's shadow with its highlight; not a grained desk's
     # lighter streaks beside a photo's sheet taken as a scan)
     k = max(3, int(round(1.5 * px_per_mm)) | 1)
-    paper = cv2.blur(np.asarray(img, np.float32), (k, k)) >= BAND_PAPER_SHARE * paper_level
+    off_band = (1 - band).astype(np.float32)  # (the band's own pixels left out of the mean)
+    mean = cv2.blur(np.asarray(img, np.float32) * off_band, (k, k)) / np.maximum(cv2.blur(off_band, (k, k)), 1e-6)
+    paper = mean >= BAND_PAPER_SHARE * paper_level
     taken = near_region & inner & paper & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
     return (mask | taken) & (to_band > off)
 
