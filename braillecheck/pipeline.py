@@ -785,8 +785,9 @@ class Inspector:
             if not any(s_["at_white"] or s_["at_black"] or s_.get("shadow_unread") for s_ in
                        incomplete["sides"].values()):
                 incomplete["causes"] = ["min_strength" if c == "light" else c for c in incomplete["causes"]]
-        if incomplete:
-            info.setdefault("warnings", []).append(unread_message(incomplete, self.side == "both"))
+        unread_said = unread_message(incomplete, self.side == "both") if incomplete else None
+        if unread_said:
+            info.setdefault("warnings", []).append(unread_said)
         from .unread import covered_message, covered_sites, hidden_message, hidden_sites, with_covered, with_hidden
 
         # the lattice running into a dark area over the sheet (a hand, a ruler, a shadow, a lid's band), the text
@@ -795,19 +796,30 @@ class Inspector:
         # an object lying on the text (a label, a coin: new user 25, PASS with 6 / 10 dots under it, and with
         # --expect those dots 'missing'): the sites under it hidden too, where the text goes on round it
         on_text = covered_sites(dots, list(fits), self.profile, later.get("covered"), rectifier.px_per_mm, incomplete)
+        scan = bool((info.get("sheet") or {}).get("scan"))
+        dark_said = None
         if on_text:
             if covered_said in info.get("warnings", []):  # (the same object: its sites counted, not "if something")
                 info["warnings"].remove(covered_said)
-            info.setdefault("warnings", []).append(covered_message(on_text, self.side == "both",
-                                                                   bool((info.get("sheet") or {}).get("scan"))))
+            # (an object that is also a dark area, a black blob on the text: one warning for both, its sites once,
+            # not "hidden by something lying on the sheet" and "hidden by a dark area" for the same sites)
+            dark_said = covered_message(with_covered(hidden, on_text), self.side == "both", scan)
         if hidden:
             if left_out_said in info.get("warnings", []):  # (one dark area, one warning: the paper the sheet
                 # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ...
                 # take it away", said the same with less: review 25, DSBI M+1 with its right 40 % black had both)
                 info["warnings"].remove(left_out_said)
-            info.setdefault("warnings", []).append(hidden_message(hidden, self.side == "both",
-                                                                  bool((info.get("sheet") or {}).get("scan"))))
+            dark_said = dark_said or hidden_message(hidden, self.side == "both", scan)
         hidden = with_covered(hidden, on_text)
+        if dark_said:
+            black_in = _black_within(incomplete, hidden, self.profile)
+            if black_in and unread_said in info.get("warnings", []):  # (the light's unread sites all at the
+                # sensor's black within the same area: said with it, counted apart in incomplete.unread)
+                info["warnings"].remove(unread_said)
+                dark_said = dark_said.replace(
+                    "): the braille runs",
+                    f"), and {black_in} more in it at the sensor's black (incomplete.unread): the braille runs", 1)
+            info.setdefault("warnings", []).append(dark_said)
         if hidden:
             incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
@@ -2291,6 +2303,27 @@ def _highlight_clipped(rect: np.ndarray, sel: pd.DataFrame, p, px_per_mm: float)
 
     radius_px = (p.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
     return _disc_shares(rect, sel[["x_rect_px", "y_rect_px"]].to_numpy(float), radius_px)[0] >= SEEN_ON_WHITE
+
+
+def _black_within(unread: dict | None, hidden: dict | None, p) -> int:
+    """The count of the light's unread sites (:func:`~braillecheck.unread.unread_sites`) when every one of them is at
+    the sensor's black and each side's lie within a cell pitch of that side's hidden region (the same dark area,
+    :func:`~braillecheck.unread.hidden_sites` / ``covered_sites``); 0 otherwise (a glare, weak dots, a shadow, or
+    black elsewhere: said on their own)."""
+    if not unread or not hidden or not unread.get("sides"):
+        return 0
+    reach_mm = float(p.cell_pitch_mm.nominal)
+    n = 0
+    for side, s in unread["sides"].items():
+        h = (hidden.get("sides") or {}).get(side)
+        if (h is None or s.get("at_white") or s.get("weak_unread") or s.get("shadow_unread")
+                or s.get("at_black", 0) != s.get("unread_sites", -1)):
+            return 0
+        (ux0, uy0, ux1, uy1), (hx0, hy0, hx1, hy1) = s["region_mm"], h["region_mm"]
+        if ux0 < hx0 - reach_mm or uy0 < hy0 - reach_mm or ux1 > hx1 + reach_mm or uy1 > hy1 + reach_mm:
+            return 0
+        n += int(s["unread_sites"])
+    return n
 
 
 def _minus_clipped(seen, rect: np.ndarray, p, px_per_mm: float, code: int):

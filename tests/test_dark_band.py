@@ -109,3 +109,10 @@ def test_a_black_blob_on_the_photo_leaves_the_dots_round_it_read():
     assert len(matched) >= 0.95 * (len(t) - under)
     assert res.summary["verdict"] == "incomplete"
     assert "hidden" in res.summary["incomplete"]["causes"]
+    # one dark object, one warning (the covered patch, the dark area and the light's sites at black in it were said
+    # three times for it: review of session 26), every site under it counted in it
+    said = [w for w in res.summary["warnings"] if w.startswith("incomplete:")]
+    assert len(said) == 1, said
+    inc = res.summary["incomplete"]
+    assert f"{inc['hidden']['sites']} lattice sites hidden" in said[0]
+    assert f"{inc['unread_sites'] - inc['hidden']['sites']} more in it at the sensor's black" in said[0]
