@@ -121,6 +121,12 @@ def is_given_scale(px_per_mm_read: float, px_per_mm_given: float) -> bool:
     return abs(near / (px_per_mm_given * 25.4) - 1) * 100 <= COMMON_DPI_PCT
 
 
+#: braille's standards differ in their dot pitch by up to about this share of each other (2.0-2.9 mm; the bundled
+#: profiles' 2.34-2.5 mm): a usual resolution given, a scale read within it is likelier another standard's braille than
+#: a wrong resolution (:func:`reads_at`)
+STANDARDS_SPREAD = 0.2
+
+
 def reads_at(px_per_mm_read: float, given: tuple, profile_name: str) -> str:
     """The scale check's and a refusal's words for a sheet that reads as braille at `px_per_mm_read` against the scale
     `given` (('dpi' or 'px_per_mm', value)): 'the sheet reads as braille at about 8.90 px/mm (226 dpi), 1.13 times
@@ -137,8 +143,16 @@ def reads_at(px_per_mm_read: float, given: tuple, profile_name: str) -> str:
         try_ = f"{option} {dpi:.0f} ({px_per_mm_read:.2f} px/mm) (that is no scanner's usual resolution)"
     else:
         try_ = f"{option} {px_per_mm_read:.2f}"
-    return (f"the sheet reads as braille at about {px_per_mm_read:.2f} px/mm ({dpi:.0f} dpi), "
-            f"{px_per_mm_read / given_ppm:.2f} times the scale given ({option} {value:g}): try {try_}, or the sheet "
+    read = (f"the sheet reads as braille at about {px_per_mm_read:.2f} px/mm ({dpi:.0f} dpi), "
+            f"{px_per_mm_read / given_ppm:.2f} times the scale given ({option} {value:g})")
+    if (param == "dpi" and near is None and nearest_common_dpi(value) == round(value)
+            and abs(px_per_mm_read / given_ppm - 1) <= STANDARDS_SPREAD):
+        # a usual resolution given and none read: the standard is the likelier cause, said first (DSBI's 200 dpi
+        # pages, their braille larger than marburg-medium's, were told "try --dpi 228" first: review of session 26)
+        return (f"{read}, and {dpi:.0f} dpi is no scanner's usual resolution while {value:g} dpi is one: the sheet is "
+                f"likelier made to another standard than {profile_name} (give that standard: --standard); if the "
+                f"scan's resolution is not {value:g} dpi, try {option} {dpi:.0f}")
+    return (f"{read}: try {try_}, or the sheet "
             f"is made to another standard than {profile_name}: then give the scan's own resolution and that standard "
             "(--standard)")
 

@@ -199,3 +199,16 @@ def test_a_report_whose_folder_does_not_exist_is_said_to_be_created(capsys, scan
     html = tmp_path / "later" / "r.html"
     code, _, err = run(capsys, "report", tmp_path / "o", "--html", html)
     assert code == 0 and f"--html {html}: its folder {html.parent} does not exist: it is created" in err, err
+
+
+def test_a_usual_resolution_read_as_another_standards_braille_leads_with_the_standard():
+    """DSBI's pages at their own 200 dpi read at about 228 dpi (their braille 14 % larger than marburg-medium's):
+    told "try --dpi 228" first, no scanner's resolution; a scan given 300 dpi that reads at 227 (0.76 times: no
+    standard's braille is so far from another's) is told the resolution first."""
+    from braillecheck.sanity import reads_at
+
+    own = reads_at(8.97, ("dpi", 200), "marburg-medium")
+    assert "likelier made to another standard than marburg-medium" in own
+    assert own.index("another standard") < own.index("try --dpi 228")
+    wrong = reads_at(8.92, ("dpi", 300), "marburg-medium")
+    assert "likelier" not in wrong and wrong.index("try --dpi 227") < wrong.index("another standard")
