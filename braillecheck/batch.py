@@ -354,7 +354,12 @@ def _edge_lines(summary: dict) -> str:
         return (f"at least {n} dot{'s' if n > 1 else ''} within the scan's margin not read (the text may continue "
                 "beyond it)")
     may = sorted({n for c in cut.values() for n in c.get("may_continue", ())})
-    return f"{lines_(may)} may continue beyond the image's edge" if may else ""
+    said = [f"{lines_(may)} may continue beyond the image's edge"] if may else []
+    follow = sorted({(f["at"], f["edge"]) for c in cut.values() for f in c.get("may_follow", ())})
+    if follow:  # (the text cut in a gap between lines: said in summary.json and the warning, not here: cut26's note)
+        said.append(" and ".join(f"more lines may lie {'before the first' if at == 'before' else 'after the last'} "
+                                 f"line, beyond the image's {edge} edge" for at, edge in follow))
+    return "; ".join(said)
 
 
 def _fmt_line(rec: dict) -> str:

@@ -61,3 +61,6 @@ def test_a_photo_cropped_in_the_gap_after_a_line_says_more_may_follow(whole, tmp
     assert len(said) == 1
     assert "the last line read (line 5)" in said[0] and "more lines may lie beyond it" in said[0]
     assert "photograph the whole sheet" in said[0]
+    from braillecheck.batch import _edge_lines  # (the PASS line says it too, not only summary.json and the warning)
+
+    assert "more lines may lie after the last line, beyond the image's bottom edge" in _edge_lines(res.summary)
