@@ -768,9 +768,6 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                  check_elevation=check_elevation))
     phase: dict = {}  # how far run_batch got, for what an interrupt left
     one_process = jobs == 1 and not dask
-    from .heap import keep_freed
-
-    keep_freed()  # before the first sheet's arrays: freed ones kept for the next (braillecheck.heap, issue #17)
     if one_process:  # the first sheet read (decoded) in a thread while the pipeline's modules load
         from .fileio import prefetch_gray
 

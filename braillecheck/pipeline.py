@@ -25,7 +25,6 @@ from .dots.diagnose import SCALE_FAR_OFF
 from .dots.sign import cells_sign_note, face_evidence, light_name, two_face_evidence
 from .errors import BrailleCheckError, InspectionFailed, no_plane_error
 from .fileio import gray_of_array, read_gray, refuse_bilevel
-from .heap import keep_freed
 from .lattice import LatticePrior, fit_oriented
 from .lattice.cockle import cockle_message
 from .lattice.curl import curl_message, unroll_side
@@ -501,7 +500,6 @@ class Inspector:
         BrailleCheckError
             The image cannot be read or does not fit the calibration.
         """
-        keep_freed()  # (once per process: the arrays freed kept for the next, the same results; braillecheck.heap)
         t0 = time.perf_counter()
         timings = {}
         digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
