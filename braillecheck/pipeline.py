@@ -888,6 +888,12 @@ class Inspector:
                             given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
         if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and self.camera is None:
             self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
+            from .sanity import scale_doubt
+
+            # (doubted only where another scale was read, and not as another standard's braille at the scale given:
+            # review 26, every DSBI page at its own 200 dpi was "violations measured at a doubtful scale")
+            read_ppm = scale["reads_at_px_per_mm"]
+            scale["doubtful"] = read_ppm is not None and scale_doubt(read_ppm, self._scale_given) != "standard"
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, WHERE, compare, lines_out_of_step

@@ -127,11 +127,28 @@ def is_given_scale(px_per_mm_read: float, px_per_mm_given: float) -> bool:
 STANDARDS_SPREAD = 0.2
 
 
+def scale_doubt(px_per_mm_read: float, given: tuple) -> str:
+    """What a scale read from the sheet (`px_per_mm_read`) says of the scale `given` (('dpi' or 'px_per_mm', value)):
+    'standard' (a usual resolution given, none read, within :data:`STANDARDS_SPREAD`: the sheet is likelier made to
+    another standard, the scale right), 'either' (within the spread otherwise: another standard, or the scale off,
+    cannot be told apart: a scan at 254 dpi read at 278) or 'scale' (beyond the spread: the scale given is off)."""
+    param, value = given[0], float(given[1])
+    given_ppm = value / 25.4 if param == "dpi" else value
+    if abs(px_per_mm_read / given_ppm - 1) > STANDARDS_SPREAD:
+        return "scale"
+    if (param == "dpi" and nearest_common_dpi(px_per_mm_read * 25.4) is None
+            and nearest_common_dpi(value) == round(value)):
+        return "standard"
+    return "either"
+
+
 def reads_at(px_per_mm_read: float, given: tuple, profile_name: str) -> str:
     """The scale check's and a refusal's words for a sheet that reads as braille at `px_per_mm_read` against the scale
-    `given` (('dpi' or 'px_per_mm', value)): 'the sheet reads as braille at about 8.90 px/mm (226 dpi), 1.13 times
-    the scale given (--dpi 200): try --dpi 226 (...), or the sheet is made to another standard ...' (new user 25: a
-    wrong --dpi got it only when the sheet was refused)."""
+    `given` (('dpi' or 'px_per_mm', value)), by :func:`scale_doubt`: 'the sheet reads as braille at about 8.90 px/mm
+    (226 dpi), 0.76 times the scale given (--dpi 300): try --dpi 226 (...), or the sheet is made to another standard
+    ...' (new user 25: a wrong --dpi got it only when the sheet was refused); the other standard first where it is the
+    likelier cause, both alike where they cannot be told apart (review 26: DSBI's own 200 dpi told "try --dpi 228",
+    a true 254 dpi "try --dpi 278")."""
     param, value = given[0], float(given[1])
     option = "--dpi" if param == "dpi" else "--px-per-mm"
     given_ppm = value / 25.4 if param == "dpi" else value
@@ -145,13 +162,15 @@ def reads_at(px_per_mm_read: float, given: tuple, profile_name: str) -> str:
         try_ = f"{option} {px_per_mm_read:.2f}"
     read = (f"the sheet reads as braille at about {px_per_mm_read:.2f} px/mm ({dpi:.0f} dpi), "
             f"{px_per_mm_read / given_ppm:.2f} times the scale given ({option} {value:g})")
-    if (param == "dpi" and near is None and nearest_common_dpi(value) == round(value)
-            and abs(px_per_mm_read / given_ppm - 1) <= STANDARDS_SPREAD):
-        # a usual resolution given and none read: the standard is the likelier cause, said first (DSBI's 200 dpi
-        # pages, their braille larger than marburg-medium's, were told "try --dpi 228" first: review of session 26)
+    kind = scale_doubt(px_per_mm_read, given)
+    if kind == "standard":  # (DSBI's 200 dpi pages, their braille larger than marburg-medium's)
         return (f"{read}, and {dpi:.0f} dpi is no scanner's usual resolution while {value:g} dpi is one: the sheet is "
                 f"likelier made to another standard than {profile_name} (give that standard: --standard); if the "
                 f"scan's resolution is not {value:g} dpi, try {option} {dpi:.0f}")
+    if kind == "either":  # (braille's standards differ by as much: which of the two cannot be read from the pitches)
+        return (f"{read}, within the spread of braille's standards: either the sheet is made to another standard than "
+                f"{profile_name} (then the scale given is right: give that standard, --standard) or the scale given is "
+                f"off (then try {try_})")
     return (f"{read}: try {try_}, or the sheet "
             f"is made to another standard than {profile_name}: then give the scan's own resolution and that standard "
             "(--standard)")
@@ -271,7 +290,10 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                    + ("" if reads_at_ppm else f" Or is the sheet made to another standard than {profile.name}?"))
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
             "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct,
-            "warning": warning, "doubtful": bool(warning) and mode == "scanner" and not not_flat,
+            # (doubted: a scan's scale given as a number, its warning's scale read unless the pipeline reads it
+            # again, and not likelier another standard's braille at the scale given: review 26, DSBI's own 200 dpi)
+            "warning": warning, "doubtful": bool(warning) and mode == "scanner" and not not_flat and (
+                reads_at_ppm is None or given is None or scale_doubt(reads_at_ppm, given) != "standard"),
             "reads_at_px_per_mm": reads_at_ppm}
 
 

@@ -212,3 +212,34 @@ def test_a_usual_resolution_read_as_another_standards_braille_leads_with_the_sta
     assert own.index("another standard") < own.index("try --dpi 228")
     wrong = reads_at(8.92, ("dpi", 300), "marburg-medium")
     assert "likelier" not in wrong and wrong.index("try --dpi 227") < wrong.index("another standard")
+
+
+def test_a_scale_within_braille_standards_spread_is_not_told_to_change_alone():
+    """Review 26: a true 254 dpi scan of braille 10 % larger than marburg-medium's (read at 278 dpi) was told "try
+    --dpi 278" as the fix; within braille's spread of standards the two causes are said alike, and a scale far off
+    still leads with the scale."""
+    from braillecheck.sanity import reads_at, scale_doubt
+
+    assert scale_doubt(8.97, ("dpi", 200)) == "standard"  # (DSBI's own 200 dpi, read at 228: no usual resolution)
+    assert scale_doubt(10.96, ("dpi", 254)) == "either" and scale_doubt(10.96, ("px_per_mm", 10)) == "either"
+    assert scale_doubt(8.92, ("dpi", 600)) == "scale" and scale_doubt(8.92, ("dpi", 300)) == "scale"
+    said = reads_at(10.96, ("px_per_mm", 10), "marburg-medium")
+    assert "either the sheet is made to another standard than marburg-medium (then the scale given is right" in said
+    assert said.index("another standard") < said.index("try --px-per-mm 10.96")
+
+
+def test_a_page_at_its_own_resolution_is_not_marked_at_a_doubtful_scale(capsys, tmp_path, shared_datasets):
+    """Review 26: every DSBI page at its own 200 dpi (braille larger than marburg-medium's) was marked "violations
+    measured at a doubtful scale", counts.violations_scale_doubtful and the report's verdict: the scale given is
+    right, the standard is not; its scale check still warns, leading with the standard."""
+    page = shared_datasets / "dsbi-train" / M5[0] / M5[1]
+    if not page.exists():
+        pytest.skip("../shared/datasets/dsbi-train not present")
+    out = tmp_path / "o"
+    code, stdout, err = run(capsys, "inspect", page, "--dpi", "200", "--light", "top", "--out", out)
+    assert code == 1, err
+    assert "doubtful scale" not in stdout, stdout
+    summary = json.loads((out / "M+5" / "summary.json").read_text())
+    sc = summary["scale_check"]
+    assert not sc["doubtful"] and "violations_scale_doubtful" not in summary["counts"]
+    assert sc["warning"] and "made to another standard than marburg-medium" in sc["warning"]
