@@ -627,11 +627,14 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              + (f", {counts['not_inspected']} not inspected (interrupted)" if interrupted else ""))
     # the batch's record: an earlier batch.json's sheets that this run did not inspect again kept, each marked with
     # the run it came from (new user 25: a failed re-run of one sheet left batch.json listing that one alone)
-    run_no, kept = _earlier_runs(out, ids)
+    run_no, kept = _earlier_runs(out, ids, records, err)
     for rec in records:
         rec["run"] = run_no
     listed = kept + records
-    batch = {"interrupted": interrupted, "counts": {s: sum(r["state"] == s for r in listed) for s in STATES},
+    # `counts`: this run's sheets (as before session 26: a gate on counts.fail sees this run's failures alone, review 26
+    # F4); `counts_all`: every sheet listed, earlier runs' too; `settings`: this run's (a kept sheet has its run's own)
+    batch = {"interrupted": interrupted, "counts": counts,
+             "counts_all": {s: sum(r["state"] == s for r in listed) for s in STATES},
              "run": run_no, "this_run": {"run": run_no, "counts": counts, "sheets": [r["id"] for r in records]},
              "meta": meta, "settings": _settings_json(settings),
              "shared_light": {k: v for k, v in lending.items() if k != "to"} if lending else None,
@@ -863,10 +866,17 @@ def _run_dask(address, tasks, out, meta, debug, settings, finished):
             client.close()
 
 
-def _earlier_runs(out: Path, ids) -> tuple[int, list]:
+def _earlier_runs(out: Path, ids, records=(), err=None) -> tuple[int, list]:
     """This run's number in `out` and the sheets an earlier batch.json there lists that this run's `ids` do not (each
-    with the run it came from: ``run``, 1 where that batch.json had none; an inspected one only while its folder holds
-    its result); (1, []) without a readable one."""
+    with the run it came from: ``run``, 1 where that batch.json had none, and that run's ``settings``; an inspected
+    one only while its folder holds its result); (1, []) without a readable one.
+
+    An earlier sheet of one of this run's inputs (`records`) under another id (run 1 gave d1/s.jpg and d2/s.jpg, ids
+    d1-s and d2-s; run 2 d1/s.jpg alone, id s: review 26 F3, batch.json listed and counted that image twice) is not
+    kept: the same resolved path, or the same content (its summary.json's ``input_sha256``), is the same image. Its
+    folder is removed where this run inspected the image (its result replaces it); where this run could not
+    (``error``, ``not_inspected``), the folder stays and is this run's record's kept earlier result
+    (``earlier_outdir``: the report shows it, named as such). Said on `err`."""
     import json
 
     try:
@@ -875,13 +885,65 @@ def _earlier_runs(out: Path, ids) -> tuple[int, list]:
     except (OSError, ValueError, AttributeError):
         return 1, []
     last = int(before.get("run") or 1) if isinstance(before.get("run", 1), int) else 1
+    mine = {}  # this run's inputs: resolved path and content -> the record
+    for rec in records:
+        ident = _identity(rec["path"]) if rec.get("path") else {}
+        for key in (ident.get("input_path"), ident.get("input_sha256")):
+            if key:
+                mine.setdefault(key, rec)
     kept = []
     for r in sheets:  # (an inspected sheet whose folder was removed since: no longer the batch's)
-        if r["id"] not in ids and (r.get("state") not in INSPECTED
-                                   or (Path(out) / str(r["id"]) / "summary.json").is_file()):
-            r.setdefault("run", last)
-            kept.append(r)
+        folder = Path(out) / str(r["id"])
+        if r["id"] in ids or (r.get("state") in INSPECTED and not (folder / "summary.json").is_file()):
+            continue
+        rec = _same_input(r, folder, mine)
+        if rec is not None:
+            _superseded(r, rec, folder, err)
+            continue
+        r.setdefault("run", last)
+        r.setdefault("settings", before.get("settings"))  # (the run's own; batch.json's `settings`: this run's)
+        kept.append(r)
     return last + 1, kept
+
+
+def _same_input(r: dict, folder: Path, mine: dict) -> dict | None:
+    """This run's record of the image that an earlier run's sheet `r` (its folder `folder`) inspected, or None."""
+    import json
+
+    keys = []
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        sm = json.loads((folder / "summary.json").read_text())
+        keys += [sm.get("input_sha256"), sm.get("input_path")]
+    if r.get("path"):
+        with contextlib.suppress(OSError, ValueError):
+            keys.append(str(Path(r["path"]).resolve()))
+    return next((mine[k] for k in keys if k and k in mine), None)
+
+
+def _superseded(r: dict, rec: dict, folder: Path, err) -> None:
+    """Earlier sheet `r`, the image this run's `rec` is of: its folder removed where `rec` was inspected, else kept
+    as `rec`'s earlier result; said."""
+    say = err or (lambda _m: None)
+    if not (folder / "summary.json").is_file() or folder == Path(rec.get("outdir") or ""):
+        say(f"braillecheck: note: {rec['path']}: batch.json's sheet {r['id']} of run {r.get('run', 1)} is the same "
+            f"image, now sheet {rec['id']}: listed once, as this run's")
+        return
+    if rec["state"] in INSPECTED:
+        stale = folder.parent / f".{r['id']}.old-{uuid.uuid4().hex[:8]}"
+        with contextlib.suppress(OSError):
+            os.replace(folder, stale)
+            shutil.rmtree(stale, ignore_errors=True)
+        say(f"braillecheck: note: {rec['path']}: {folder} held an earlier run's result of the same image (sheet "
+            f"{r['id']}, run {r.get('run', 1)}), removed: this run's, {rec.get('outdir')}, replaces it (batch.json "
+            "lists the image once)")
+        return
+    if not rec.get("earlier_outdir"):
+        say(f"braillecheck: note: {rec['path']}: {folder} holds an earlier run's result of the same image (sheet "
+            f"{r['id']}, run {r.get('run', 1)}), kept as this sheet's earlier result (this run could not inspect it)")
+        rec["earlier_outdir"] = str(folder)
+        rec["reason"] = (rec.get("reason") or "") + (
+            f" ({folder} holds an earlier run's result of this image, as sheet {r['id']}, kept as it was (not this "
+            f"run's): `braillecheck report {folder}` shows it)")
 
 
 def kept_earlier(r: dict) -> Path | None:
@@ -922,9 +984,10 @@ def combined_violations(records) -> pd.DataFrame:
             import json
 
             sm = json.loads((folder / "summary.json").read_text())
-            head.update(state=sm.get("verdict") or ("pass" if sm.get("pass") else "fail"),
-                        reason=f"{rerun_said(r)} ({head['reason']}); these "
-                        f"rows: the earlier run's result in {folder}")
+            # (the state this run's, as batch.json counts it: new user 26; the earlier verdict said in the reason)
+            verdict = sm.get("verdict") or ("pass" if sm.get("pass") else "fail")
+            head.update(reason=f"{rerun_said(r)} ({head['reason']}); these rows: the earlier run's result "
+                        f"({verdict}) in {folder}")
         if folder is not None and (folder / "violations.csv").is_file():
             v = pd.read_csv(folder / "violations.csv")
             cols += [c for c in v.columns if c not in cols]

@@ -151,6 +151,21 @@ def _image_kind(data: bytes) -> str:
     return ""
 
 
+#: control bytes a text braille file holds (tab, line feed, carriage return, form feed; DOS's end-of-file mark)
+_TEXT_CONTROLS = frozenset(b"\t\n\r\x0c\x1a")
+
+
+def _binary_said(raw: bytes) -> str:
+    """What makes `raw` a binary file, not text ('binary: a zip archive (a Word .docx, an .odt), byte 0x03 at 3'), or
+    '' for text (no control byte but those of text files)."""
+    at = next((i for i, b in enumerate(raw) if (b < 0x20 and b not in _TEXT_CONTROLS) or b == 0x7F), None)
+    if at is None:
+        return ""
+    what = ("a zip archive, as a Word .docx or an .odt is; " if raw[:2] == b"PK" else
+            "a Word .doc or another OLE file; " if raw[:4] == b"\xd0\xcf\x11\xe0" else "")
+    return f"binary: {what}byte 0x{raw[at]:02x} at offset {at}"
+
+
 def load_pages(path: str | Path) -> list[Page]:
     """Load a braille job: .brf, .pef or a text file of Unicode braille."""
     p = Path(path)
@@ -163,6 +178,10 @@ def load_pages(path: str | Path) -> list[Page]:
     if kind:  # (a new user's PDF was read as BRF: "character '¬' is not North American ASCII braille")
         raise BrailleCheckError(f"{p}: {kind}, not a braille job; give the job's BRF, PEF or Unicode braille file "
                                 "(the file the embosser was sent)")
+    binary = _binary_said(raw)
+    if binary:  # (new user 26: a Word file gave "character '\\x03' is not North American ASCII braille", no hint)
+        raise BrailleCheckError(f"{p}: not a BRF or text file ({binary}); export the job as BRF (or PEF, or Unicode "
+                                "braille text) from the braille translator, the file the embosser was sent")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -99,6 +99,10 @@ def find_records(items) -> list[dict]:
                     r["kept_run"] = r["run"]  # an earlier run's sheet, which batch.json keeps (new user 25)
                 if r.get("state") in ("pass", "fail", "incomplete"):
                     r["outdir"] = str(p / r["id"])
+                if r.get("earlier_outdir"):  # (a failed re-run's kept earlier result: that folder, in this one;
+                    # under another id where an earlier run named the same image otherwise: review 26 F3)
+                    r["earlier_outdir"] = str(p / Path(r["earlier_outdir"]).name)
+                    listed.add(Path(r["earlier_outdir"]).name)
                 listed.add(str(r.get("id")))
                 records.append(r)
             # sheet folders of earlier runs into the same --out, which the last batch.json does not list
@@ -118,8 +122,11 @@ def _verdict(summary: dict) -> str:
         return "PASS" if summary["pass"] else "FAIL" + doubt
     causes = (summary.get("incomplete") or {}).get("causes") or []
     hid = (summary.get("incomplete") or {}).get("hidden") or {}  # (a dark area's, an object's on the text: session 26)
-    by = " and ".join((["a dark area"] if "dark_level_pct" in hid or not hid.get("covered") else [])
-                      + (["an object on the sheet"] if hid.get("covered") else []))
+    objects = hid.get("covered") or []
+    # (a dark object, a coin: the dark area's sites are the object's, said as one object, as stderr says: review 26 F5)
+    dark_own = "dark_level_pct" in hid and int(hid.get("sites") or 0) > sum(int(o.get("sites") or 0) for o in objects)
+    by = " and ".join((["a dark area"] if dark_own or not objects else [])
+                      + (["an object on the sheet"] if objects else []))
     named = [w for c, w in (("edge", "braille cut at the image's edge"),
                             ("hidden", f"braille hidden by {by}"),
                             ("outside_view", "the job's dots not inspected"),
@@ -130,14 +137,33 @@ def _verdict(summary: dict) -> str:
 
 
 def _shown_state(r: dict, loaded: dict | None) -> str:
-    """The state a record is shown in: its own, or a failed (or interrupted) re-run's kept earlier result's verdict
-    (:func:`~braillecheck.batch.kept_earlier`: its row, section and CSV rows show that result)."""
+    """The state a record is shown and counted in: its own, as batch.json counts it and the exit code says (new user
+    26: a failed re-run's sheet was counted by its kept earlier result's FAIL in the report, as an error in
+    batch.json). A kept earlier result (:func:`~braillecheck.batch.kept_earlier`) is named beside it:
+    :func:`_kept_said`."""
+    return r["state"]
+
+
+def _state_said(r: dict, loaded: dict | None) -> str:
+    """A summary row's state: an inspected sheet's verdict as its section says it (:func:`_verdict`: INCOMPLETE with
+    its cause, new user 26: the table said "part of the braille not read" of a sheet its section said "braille cut at
+    the image's edge"), else the state's words."""
+    if loaded is not None and r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir"):
+        return _verdict(loaded["summary"])
+    return STATE_TEXT[r["state"]]
+
+
+def _kept_said(r: dict, loaded: dict | None) -> str:
+    """'; the dots, findings and violations shown: an earlier run's result (FAIL, of IMAGE), kept' for a failed (or
+    interrupted) re-run's record whose earlier result the report shows, else ''."""
     from .batch import kept_earlier
 
     if loaded is None or r.get("state") not in ("error", "not_inspected") or not kept_earlier(r):
-        return r["state"]
+        return ""
     sm = loaded["summary"]
-    return sm.get("verdict") or ("pass" if sm.get("pass") else "fail")
+    typed = sm.get("input") or (sm.get("meta") or {}).get("input")
+    of = f", of {typed}" if typed and str(typed) != str(r.get("path")) else ""
+    return f"; the numbers shown: an earlier run's result ({_verdict(sm)}{of}), kept"
 
 
 def _run_said(r: dict, escape=str) -> str:
@@ -385,10 +411,11 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
         text.append(f"<span class='not_inspected'>{counts['not_inspected']} not inspected</span>")
-    kept = [r["id"] for r in records if shown[r["id"]] != r["state"]]
+    kept = [r["id"] for r in records if _kept_said(r, loaded.get(r["id"]))]
     parts.append(f"<p>{counted(len(records), 'sheet')}: " + ", ".join(text)
-                 + (f"; counted by an earlier run's result, kept (this run's re-run could not be inspected or was not "
-                    f"reached): {html.escape(', '.join(kept[:5]))}{' ...' if len(kept) > 5 else ''}" if kept else "")
+                 + (f"; shown with an earlier run's result, kept (this run's re-run could not be inspected or was not "
+                    f"reached), counted as this run's: {html.escape(', '.join(kept[:5]))}"
+                    f"{' ...' if len(kept) > 5 else ''}" if kept else "")
                  + ".</p>")
     parts += _meta_block(sheets, records, meta, generated)
     rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
@@ -396,9 +423,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     for r in records:
         s = loaded.get(r["id"])
         st = shown[r["id"]]
-        cell = html.escape(STATE_TEXT[st]) + (f": {html.escape(str(r.get('reason', '')))}"
+        cell = html.escape(_state_said(r, s)) + (f": {html.escape(str(r.get('reason', '')))}"
                                               if r["state"] in ("error", "not_inspected") or r.get("earlier_outdir")
-                                              else "") + _run_said(r, html.escape)
+                                              else "") + html.escape(_kept_said(r, s)) + _run_said(r, html.escape)
         link = f"<a href='#sheet-{html.escape(r['id'])}'>{html.escape(r['id'])}</a>" if s else html.escape(r["id"])
         n = (s["summary"]["counts"]["dots"], len(s["findings"]) if s["findings"] is not None else "",
              s["summary"]["counts"]["violations"]) if s else ("", "", "")
@@ -443,7 +470,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
             continue
         sm = s["summary"]
         cls = "pass" if sm["pass"] else "fail"
-        parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} "
+        kept_now = (f"<span class='{r['state']}'>{html.escape(STATE_TEXT[r['state']])}</span>; an earlier run's "
+                    "result, kept: " if kept_earlier(r) else "")  # (this run's state first, as the header counts it)
+        parts.append(f"<section id='sheet-{html.escape(r['id'])}'><h2>{html.escape(r['id'])} {kept_now}"
                      f"<span class='{cls}'>{_verdict(sm)}</span></h2>"
                      f"<p>input: <span class='path'>{html.escape(r['path'])}</span></p>")
         if (earlier := kept_earlier(r)):
@@ -589,8 +618,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         extra = (f"{s['summary']['counts']['violations']} violations, {len(s['findings'])} findings" if s
                  else str(r.get("reason", "")) if r["state"] == "error" else "")
         if s and kept_earlier(r):
-            extra = f"{rerun_said(r)} ({r.get('reason', '')}); its {extra}"
-        lines.append(f"{STATE_TEXT[_shown_state(r, s)]:<12} {r['id']}: {r['path']}  {extra}{_run_said(r)}")
+            extra = f"{r.get('reason', '')}{_kept_said(r, s)}: its {extra}"
+        lines.append(f"{_state_said(r, s):<12} {r['id']}: {r['path']}  {extra}{_run_said(r)}")
     lines.append("")
     lines.append("Calibration")
     if first:
@@ -619,7 +648,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
         if s is None:
             continue
         sm = s["summary"]
-        head = (f"{r['id']}: {_verdict(sm)} "
+        now = STATE_TEXT[r["state"]] + "; an earlier run's result, kept: " if kept_earlier(r) else ""
+        head = (f"{r['id']}: {now}{_verdict(sm)} "
                 f"({sm['counts']['violations']} violations, standard {sm['standard']})")
         earlier = kept_earlier(r)
         body = [f"input: {r['path']}"] + ([f"{rerun_said(r)} ({r.get('reason', '')}); below: the earlier run's "

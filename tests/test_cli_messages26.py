@@ -102,19 +102,23 @@ def test_a_failed_rerun_keeps_the_batchs_record_and_the_report_agrees_with_itsel
     runs = {r["id"]: (r["run"], r["state"]) for r in batch["sheets"]}
     assert runs == {"scan001": (1, "pass"), "scan002": (1, "pass"), "scan004": (1, "error"),
                     "scan003": (2, "error")}, runs
-    assert batch["run"] == 2 and batch["this_run"]["sheets"] == ["scan003"] and batch["counts"]["error"] == 2, batch
+    assert batch["run"] == 2 and batch["this_run"]["sheets"] == ["scan003"] and batch["counts_all"]["error"] == 2, batch
+    assert batch["counts"] == batch["this_run"]["counts"] and batch["counts"]["error"] == 1, batch  # (review 26 F4)
     html, csv = tmp_path / "r.html", tmp_path / "r.csv"
     code, _, err = run(capsys, "report", out, "--html", html, "--csv", csv)
     assert code == 0 and "3 sheets of earlier runs into the same folder, which batch.json keeps" in err, err
     page = html.read_text()
-    # the header as the rows: scan003 shown (and counted) by its kept earlier PASS, the broken link's error kept
-    assert "4 sheets: <span class='pass'>3 pass</span>" in page and "1 could not be inspected</span>; counted by an " \
-           "earlier run's result, kept (this run's re-run could not be inspected or was not reached): scan003." in page
-    assert "<td class='pass'>PASS: " in page  # (scan003's row: the kept result's state, the re-run's error after it)
+    # the header as the rows and batch.json: scan003 counted as this run's error (new user 26: batch.json said error,
+    # the report fail), shown with its kept earlier PASS named as such; the broken link's error kept
+    assert "4 sheets: <span class='pass'>2 pass</span>" in page and "2 could not be inspected</span>; shown with an " \
+           "earlier run's result, kept (this run's re-run could not be inspected or was not reached), counted as " \
+           "this run's: scan003." in page
+    assert "<td class='error'>could not be inspected: " in page and "the numbers shown: an earlier run&#x27;s " \
+           "result (PASS), kept" in page
     assert "scan004" in page and "(run 1, an earlier run into this folder)" in page
     rows = pd.read_csv(csv)
     assert sorted(rows["sheet"]) == ["scan001", "scan002", "scan003", "scan004"], rows
-    assert dict(zip(rows["sheet"], rows["state"]))["scan003"] == "pass"
+    assert dict(zip(rows["sheet"], rows["state"]))["scan003"] == "error"
 
 
 def test_a_forced_half_turn_that_the_sheet_contradicts_is_said_first():
