@@ -873,7 +873,8 @@ def _earlier_runs(out: Path, ids, records=(), err=None) -> tuple[int, list]:
 
     An earlier sheet of one of this run's inputs (`records`) under another id (run 1 gave d1/s.jpg and d2/s.jpg, ids
     d1-s and d2-s; run 2 d1/s.jpg alone, id s: review 26 F3, batch.json listed and counted that image twice) is not
-    kept: the same resolved path, or the same content (its summary.json's ``input_sha256``), is the same image. Its
+    kept: the same resolved path is the same image, unless both contents are known and differ (a scanner that wrote
+    another page to the same file since: that earlier entry stays); a copy elsewhere is another input. Its
     folder is removed where this run inspected the image (its result replaces it); where this run could not
     (``error``, ``not_inspected``), the folder stays and is this run's record's kept earlier result
     (``earlier_outdir``: the report shows it, named as such). Said on `err`."""
@@ -885,12 +886,11 @@ def _earlier_runs(out: Path, ids, records=(), err=None) -> tuple[int, list]:
     except (OSError, ValueError, AttributeError):
         return 1, []
     last = int(before.get("run") or 1) if isinstance(before.get("run", 1), int) else 1
-    mine = {}  # this run's inputs: resolved path and content -> the record
+    mine = {}  # this run's inputs: resolved path -> (the record, its content's SHA-256)
     for rec in records:
         ident = _identity(rec["path"]) if rec.get("path") else {}
-        for key in (ident.get("input_path"), ident.get("input_sha256")):
-            if key:
-                mine.setdefault(key, rec)
+        if ident.get("input_path"):
+            mine.setdefault(ident["input_path"], (rec, ident.get("input_sha256")))
     kept = []
     for r in sheets:  # (an inspected sheet whose folder was removed since: no longer the batch's)
         folder = Path(out) / str(r["id"])
@@ -910,14 +910,19 @@ def _same_input(r: dict, folder: Path, mine: dict) -> dict | None:
     """This run's record of the image that an earlier run's sheet `r` (its folder `folder`) inspected, or None."""
     import json
 
-    keys = []
+    keys, sha = [], None
     with contextlib.suppress(OSError, ValueError, AttributeError):
         sm = json.loads((folder / "summary.json").read_text())
-        keys += [sm.get("input_sha256"), sm.get("input_path")]
+        keys.append(sm.get("input_path"))
+        sha = sm.get("input_sha256")
     if r.get("path"):
         with contextlib.suppress(OSError, ValueError):
             keys.append(str(Path(r["path"]).resolve()))
-    return next((mine[k] for k in keys if k and k in mine), None)
+    for k in keys:
+        if k and k in mine:
+            rec, now = mine[k]
+            return None if sha and now and sha != now else rec
+    return None
 
 
 def _superseded(r: dict, rec: dict, folder: Path, err) -> None:

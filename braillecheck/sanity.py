@@ -252,8 +252,9 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     inch = uniform and abs(uniform_pct - INCH_PCT) <= UNIFORM_SPREAD_PCT
     if uniform and not problems:
         what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
-                "calibrate again with `braillecheck calibrate --plane-offset-mm`), the camera zoomed, refocused or moved since "
-                "calibrating, or the board's square not what calibrate's --square said" if mode == "camera" else "the scanner's resolution (--dpi / --px-per-mm)")
+                "calibrate again with `braillecheck calibrate --plane-offset-mm`), the camera zoomed, refocused or "
+                "moved since calibrating, or the board's square not what calibrate's --square said" if mode == "camera"
+                else "the scanner's resolution (--dpi / --px-per-mm)")
         if not_flat and mode == "scanner":
             what = ("the warning 'not a flat scan?' first (the pitch changes across the sheet: a camera's photo read "
                     "as a flat scan has its pitches measured wrong by as much, before the resolution given is in "
@@ -274,7 +275,8 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                    "to measure the sheet's sizes")
     elif problems:
         what = ("is this calibration for this camera and set-up (same camera, lens, focus, resolution; sheet where "
-                "the reference board lay, or `braillecheck calibrate --plane-offset-mm` given its height)?" if mode == "camera" else
+                "the reference board lay, or `braillecheck calibrate --plane-offset-mm` given its height)?"
+                if mode == "camera" else
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
         hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" and not not_flat else ""
         ratio_read = dot_pitch_scale(dev) if mode == "scanner" and not not_flat and given and px_per_mm else None

@@ -62,13 +62,15 @@ def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path)
     assert "id='sheet-page'" in page, "the kept result's section is missing"
     assert "an earlier run&#x27;s result, kept: this run&#x27;s re-run could not be inspected" in page
     rows = pd.read_csv(csv)
-    assert len(rows) == 1 and rows["state"].iloc[0] == "pass", rows
+    # (in this run's state, as batch.json counts it; the earlier result's verdict in the reason: new user 26)
+    assert len(rows) == 1 and rows["state"].iloc[0] == "error" and "(pass)" in rows["reason"].iloc[0], rows
     assert "an earlier run's result, kept: this run's re-run could not be inspected" in rows["reason"].iloc[0]
     assert str(out / "page") in rows["reason"].iloc[0]
     from braillecheck.report import find_records, pdf_pages
 
     pages = pdf_pages(find_records([out]))
-    assert any("page: PASS" in head and any("re-run could not be inspected" in t for t in body)
+    kept_head = "page: could not be inspected; an earlier run's result, kept: PASS"
+    assert any(kept_head in head and any("re-run could not be inspected" in t for t in body)
                for head, body, _ in pages), [p[0] for p in pages]
 
 

@@ -1,6 +1,7 @@
-"""Session 26, the batch record and messages (review 26 F3-F5, new user 26 items 3, 4, 10, 11): an image listed twice in
-batch.json under two ids, batch.json's counts of earlier runs, a failed re-run's state in the report, a dark object's
-verdict, an option named for the wrong command, the summary table's INCOMPLETE wording, a binary file given as the job."""
+"""Session 26, the batch record and messages (review 26 F3-F5, new user 26 items 3, 4, 10, 11): an image listed twice
+in batch.json under two ids, batch.json's counts of earlier runs, a failed re-run's state in the report, a dark
+object's verdict, an option named for the wrong command, the summary table's INCOMPLETE wording, a binary file
+given as the job."""
 
 from __future__ import annotations
 
@@ -61,7 +62,7 @@ def test_batch_json_counts_are_this_runs_and_counts_all_every_sheet(capsys, scan
     import cv2
 
     shutil.copy(scan200, scans / "a.png")
-    # (the same pixels in other bytes: another file, not the same image's earlier entry, which is dropped: F3)
+    # (another file: its own sheet)
     cv2.imwrite(str(scans / "b.png"), cv2.imread(str(scan200)), [cv2.IMWRITE_PNG_COMPRESSION, 1])
     out = tmp_path / "out"
     code, _, err = run(capsys, "inspect", scans / "a.png", "--dpi", "200", "--out", out, "--standard", "ada-2010")
@@ -141,8 +142,8 @@ def test_the_scale_checks_options_are_named_with_their_command(across):
     from braillecheck.sanity import scale_check
     from braillecheck.standards import load_profile
 
-    meas = pd.DataFrame([(k, v * across) for k, v in (("dot_horizontal", 2.5), ("dot_vertical", 2.5), ("cell", 6.0),
-                                                       ("line", 10.0)) for _ in range(10)], columns=["kind", "value_mm"])
+    nominal_mm = (("dot_horizontal", 2.5), ("dot_vertical", 2.5), ("cell", 6.0), ("line", 10.0))
+    meas = pd.DataFrame([(k, v * across) for k, v in nominal_mm for _ in range(10)], columns=["kind", "value_mm"])
     said = scale_check(meas, load_profile("marburg-medium"), mode="camera")["warning"]
     assert said and "braillecheck calibrate --plane-offset-mm" in said, said
     mine = _inspect_options()
