@@ -795,6 +795,9 @@ class Inspector:
         # --expect those dots 'missing'): the sites under it hidden too, where the text goes on round it
         on_text = covered_sites(dots, list(fits), self.profile, later.get("covered"), rectifier.px_per_mm, incomplete)
         scan = bool((info.get("sheet") or {}).get("scan"))
+        from .unread import rim_dots
+
+        at_rim = rim_dots(hidden, on_text)  # (dots read it cuts: not measured, withheld below)
         dark_said = None
         if on_text:
             if covered_said in info.get("warnings", []):  # (the same object: its sites counted, not "if something")
@@ -809,6 +812,12 @@ class Inspector:
                 info["warnings"].remove(left_out_said)
             dark_said = dark_said or hidden_message(hidden, self.side == "both", scan)
         hidden = with_covered(hidden, on_text)
+        if dark_said and at_rim:
+            n_rim = len(at_rim)
+            dark_said = dark_said.replace(
+                "its violations, if any, stand)",
+                f"its violations, if any, stand; the {n_rim} dot{'s' if n_rim != 1 else ''} read at its rim, cut by "
+                "it, not measured: status withheld)", 1)
         if dark_said:
             black_in = _black_within(incomplete, hidden, self.profile)
             if black_in and unread_said in info.get("warnings", []):  # (the light's unread sites all at the
@@ -994,6 +1003,11 @@ class Inspector:
             measurements, n_print = withhold_on_print(measurements, dots)
             if n_print:
                 info.setdefault("print", {})["withheld"] = n_print
+        if at_rim:  # dots an object on the text or a dark area cuts: no size, no place (unread.withhold_at_rim)
+            from .unread import withhold_at_rim
+
+            measurements, n_rim_rows = withhold_at_rim(measurements, at_rim)
+            info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows}
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)

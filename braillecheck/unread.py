@@ -434,6 +434,12 @@ TOUCH_MM = 2.0
 #: a dot shows, not read, at the dark area's border where a site's disc's brightest pixel stands over the paper's
 #: level by this share of the dots read's highlight (a cut dot; a dark area's border only darkens)
 BORDER_DOT_SHARE = 0.4
+#: ... and over this quantile of the same measure at the text's empty sites away from the dark area (the paper's
+#: texture: a disc's brightest of its many pixels; a verso dot's pit): :func:`hidden_sites`
+EMPTY_SHOWN_Q = 0.99
+#: ... of the pixels this far (px of the rectified image) or farther from any in the dark: the interpolation's
+#: ringing at a black border (a cubic's, a Lanczos': two pixels) is no dot
+BORDER_PX = 2
 #: ... at this many of the placed cells' sites near its border at least (:func:`hidden_sites`)
 BORDER_DOTS_MIN = 2
 #: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
@@ -525,6 +531,34 @@ def _disc_max(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarr
     return 1.0 - _disc_min(1.0 - np.asarray(rect, np.float32), xy_px, radius_px)
 
 
+def _over_paper_round(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np.ndarray) -> np.ndarray:
+    """Each disc's brightest pixel over the paper round it: the median of its ring (one to two radii out), both of
+    the pixels `paper` holds (the paper, not the dark area nor its border's pixels: a site straddling a dark border,
+    its centre in the dark, has its disc's paper part over the dark level at its centre, though no dot is there; the
+    rectified image's interpolation rings at a black border, its first paper row 10 % over the paper; new user 26:
+    a lid's band 6.4 mm above the first row, 114 sites 'cut at its border'). 0.0 for a disc beyond the image or
+    without such paper."""
+    r = int(np.ceil(2 * radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    d2 = xx * xx + yy * yy
+    disc, ring = d2 <= radius_px * radius_px, (d2 > radius_px * radius_px) & (d2 <= 4 * radius_px * radius_px)
+    h, w = rect.shape[:2]
+    out = np.zeros(len(xy_px))
+    c = np.rint(np.asarray(xy_px, float).reshape(-1, 2)).astype(np.int64)
+    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
+    if ok.any():
+        iy, ix = c[ok, 1, None] + yy.ravel()[None], c[ok, 0, None] + xx.ravel()[None]
+        v = np.where(paper[iy, ix], np.asarray(rect, np.float32)[iy, ix], np.nan)
+        a = np.where(disc.ravel()[None], v, np.nan)
+        b = np.where(ring.ravel()[None], v, np.nan)
+        has = np.isfinite(a).any(1) & (np.isfinite(b).sum(1) >= 3)
+        val = np.zeros(len(a))
+        if has.any():
+            val[has] = np.nanmax(a[has], axis=1) - np.nanmedian(b[has], axis=1)
+        out[ok] = val
+    return out
+
+
 def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float,
                  unread: dict | None = None) -> dict | None:
     """The lattice's sites hidden by a dark area over the sheet (``incomplete.hidden``), or None.
@@ -548,14 +582,32 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
     dark, ppm, full_level, measured = found
     radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
 
-    def _highlight(img, xy_px, r_px):
+    def _highlight(img, xy_px, r_px, local=False):
         """Each disc's brightest pixel over the paper's level at its centre (a dot's highlight; a dark area's
-        border only darkens)."""
+        border only darkens); `local`: and over the paper round it (:func:`_over_paper_round`), the less of the two
+        (an empty site whose disc reaches from the dark onto the paper shows no dot)."""
         c = np.clip(np.rint(np.asarray(xy_px, float)).astype(int), 0, [img.shape[1] - 1, img.shape[0] - 1])
-        return _disc_max(img, xy_px, r_px) - full_level[c[:, 1], c[:, 0]]
+        out = _disc_max(img, xy_px, r_px) - full_level[c[:, 1], c[:, 0]]
+        if local:
+            big = out >= BORDER_DOT_SHARE * highlight
+            if big.any():
+                out[big] = np.minimum(out[big], _over_paper_round(img, np.asarray(xy_px, float)[big], r_px,
+                                                                  paper_px()))
+        return out
 
     placed_xy = dots.loc[dots["line"] >= 0, ["x_rect_px", "y_rect_px"]].to_numpy(float)
     highlight = float(np.median(_highlight(rect, placed_xy, radius_px)))
+    floor = measured["dots_level_pct"] / 100 * DARK_SHARE  # (the dark area's level: paper over it)
+    paper_cache: list = []
+
+    def paper_px():
+        """The rectified image's pixels on paper, over `floor`, BORDER_PX or more from any under it (a black
+        border's interpolation's ringing out)."""
+        if not paper_cache:
+            k = 2 * BORDER_PX + 1
+            paper_cache.append(cv2.erode((np.asarray(rect, np.float32) >= floor).astype(np.uint8),
+                                         np.ones((k, k), np.uint8)) > 0)
+        return paper_cache[0]
     measured["dot_highlight_pct"] = round(100 * highlight, 1)
 
     gh, gw = dark.shape
@@ -614,6 +666,22 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             return set(labels[g_[in_, 1], g_[in_, 0]].tolist()) - {0}
 
         taken = set(zip(L.tolist(), C.tolist(), sd["dot"].to_numpy(int).tolist()))
+        # a dot shows where its highlight over the paper round it is BORDER_DOT_SHARE of the dots read's and over
+        # what the text's empty sites away from the dark show (EMPTY_SHOWN_Q of them: the paper's texture, a verso
+        # dot; new user 26: a 200 dpi scan's paper read 0.42 of the dots' highlight at one of a line's 180 sites)
+        pc_ = np.unique(np.stack([L, C], 1), axis=0)
+        el, ec, ed = np.repeat(pc_[:, 0], 6), np.repeat(pc_[:, 1], 6), np.tile(dot_of, len(pc_))
+        eg, e_in = grid(el, ec, ed)
+        e_far = np.zeros(len(el), bool)
+        e_far[e_in] = near_px[eg[e_in, 1], eg[e_in, 0]] > 2 * TOUCH_MM * ppm
+        e_far &= ~np.array([s_ in taken for s_ in zip(el.tolist(), ec.tolist(), ed.tolist())], bool)
+        shown = BORDER_DOT_SHARE * highlight
+        if e_far.sum() >= 20:
+            e_xy = nominal(el[e_far], ec[e_far], ed[e_far])[:, :coef.shape[0]] @ coef
+            e_xy = e_xy[:: max(1, len(e_xy) // 2000)]
+            shown = max(shown, float(np.quantile(_over_paper_round(rect, e_xy, radius_px, paper_px()),
+                                                 EMPTY_SHOWN_Q)))
+        measured.setdefault("dot_shown_over_pct", {})[side] = round(100 * shown, 1)
         c_lo, c_hi = int(C.min()), int(C.max())
         ends = {int(line): (int(C[L == line].min()), int(C[L == line].max())) for line in np.unique(L)}
 
@@ -624,8 +692,11 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             dd = np.tile(dot_of, len(np.atleast_1d(lines)))
             xy_px = nominal(ll, cc, dd)[:, :coef.shape[0]] @ coef
             free = ~np.array([(a_, b_, c_) in taken for a_, b_, c_ in zip(ll.tolist(), cc.tolist(), dd.tolist())])
-            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px) >= BORDER_DOT_SHARE
-                                        * highlight).any())
+            g_, in_ = grid(ll, cc, dd)  # (only a site at the dark's border, within TOUCH_MM of it, is cut by it: a
+            # verso dot's or the paper's texture 2.3 mm below a lid's band is no dot cut; new user 26, scan_lid50)
+            free[in_] &= near_px[g_[in_, 1], g_[in_, 0]] <= TOUCH_MM * ppm
+            free[~in_] = False
+            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px, local=True) >= shown).any())
 
         def follow(line, start, step, read_beyond, cut):
             cells = start + step * np.arange(MAX_RUN)
@@ -666,9 +737,11 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         at_border &= ~np.array([s_ in taken for s_ in zip(bl.tolist(), bc.tolist(), bd.tolist())], bool)
         if at_border.any():
             b_xy = nominal(bl[at_border], bc[at_border], bd[at_border])[:, :coef.shape[0]] @ coef
-            show = _highlight(rect, b_xy, radius_px) >= BORDER_DOT_SHARE * highlight
-            if show.sum() >= BORDER_DOTS_MIN:
+            show = _highlight(rect, b_xy, radius_px, local=True) >= shown
+            if show.sum() >= BORDER_DOTS_MIN:  # (so shown, the border's sites where a dot shows as the dots read's
+                # highlight does are its: a dot's ring in the dark holds less paper to stand over)
                 evidence.add("dots cut at its border")
+                show = _highlight(rect, b_xy, radius_px) >= BORDER_DOT_SHARE * highlight
                 hidden.update(zip(bl[at_border][show].tolist(), bc[at_border][show].tolist(),
                                   bd[at_border][show].tolist()))
         for line in range(int(L.min()), int(L.max()) + 1):
@@ -729,6 +802,7 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         hidden -= taken
         if not hidden:
             return None
+        rim = near_px[g[:, 1], g[:, 0]] <= (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM + OUTLINE_MM) * ppm
         h = np.array(sorted(hidden), int)
         from .worn import nominal_uv
 
@@ -741,7 +815,8 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             "cells": [int(h[:, 1].min()), int(h[:, 1].max())],
             "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
             "hidden": h.tolist(),  # (0-based, as dots.csv; every site, summary.json's at most LISTED_SITES: listed)
-            "evidence": sorted(evidence)}
+            "evidence": sorted(evidence),
+            "rim_dot_ids": _ids(sd[rim])}  # (the dots read it cuts: withheld)
 
     for side in sides:
         got = one_side(side)
@@ -828,6 +903,11 @@ def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
             "incomplete.hidden)")
 
 
+#: a dot read whose disc (:data:`DISC_MARGIN_MM` round a nominal dot) comes this near (mm) an object's outline or a
+#: dark area that hides sites is cut by it: neither its size nor its place is measured (status ``withheld``; new
+#: user 26: three dots 117-120 px from a 115 px coin's centre read as small_dot violations, verdict fail); the
+#: outline's own blur (the sheet finder's patch, the paper level's grid)
+OUTLINE_MM = 0.5
 #: an object lying on the text (:func:`covered_sites`): a detection this far (mm) inside its outline is a dot read
 #: through it (a stain, not an object; its rim's edge makes strays: pipeline's COVER_RIM_MM)
 COVER_CORE_MM = 1.5
@@ -870,6 +950,7 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
     all_xy = dots[["x_rect_px", "y_rect_px"]].to_numpy(float)
     rim = max(1, int(round(COVER_CORE_MM * px_per_mm)))
     disc = int(np.ceil((profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm))
+    edge = int(np.ceil(OUTLINE_MM * px_per_mm))  # (the outline's own blur: its edge's pixels either side)
     site_tables = {side: _sites(dots[(dots["side"] == side) & (dots["line"] >= 0)], profile) for side in sides}
     per_side: dict = {}
     objects = []
@@ -882,6 +963,8 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
         core = cv2.erode(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * rim + 1,) * 2))
         reach = cv2.dilate(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * disc + 1,) * 2),
                            borderType=cv2.BORDER_CONSTANT, borderValue=0)  # (a site whose disc it covers in part)
+        reach_rim = cv2.dilate(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * (disc + edge) + 1,) * 2),
+                               borderType=cv2.BORDER_CONSTANT, borderValue=0)  # (a dot read whose disc it cuts)
 
         def within(xy, mask, x0=x0, y0=y0, shape=shape):
             ij = np.rint(np.asarray(xy, float) - [x0, y0]).astype(np.int64)
@@ -893,6 +976,7 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
         if within(all_xy, core).any():  # (dots read through it: a stain, or a print's patch)
             continue
         n_obj = 0
+        rim_of = within(placed[["x_rect_px", "y_rect_px"]].to_numpy(float), reach_rim)
         for side, sites in site_tables.items():
             if sites is None:
                 continue
@@ -923,6 +1007,7 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
             got = per_side.setdefault(side, {"hidden": set(), "evidence": set(), "extent": sites})
             got["hidden"].update(hid)
             got["evidence"].update(why)
+            got.setdefault("rim", set()).update(_ids(placed[rim_of & (placed["side"] == side).to_numpy()]))
             n_obj += len(hid)
         if n_obj:
             step = float(patch["step_log"])
@@ -945,7 +1030,8 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
             "cells": [int(h[:, 1].min()), int(h[:, 1].max())],
             "region_mm": [round(float(x), 1) for x in (u.min() - u0, v.min() - v0, u.max() - u0, v.max() - v0)],
             "hidden": h.tolist(),
-            "evidence": sorted(got["evidence"] | {"no dot read in it", "its level unlike the paper's"})}
+            "evidence": sorted(got["evidence"] | {"no dot read in it", "its level unlike the paper's"}),
+            "rim_dot_ids": sorted(got.get("rim", ()))}
     return {"sides": sides_out, "sites": int(sum(s["sites"] for s in sides_out.values())), "covered": objects}
 
 
@@ -968,7 +1054,8 @@ def with_covered(hidden: dict | None, covered: dict | None) -> dict | None:
             "cells": [min(x[1] for x in h), max(x[1] for x in h)],
             "region_mm": [min(s["region_mm"][0], c["region_mm"][0]), min(s["region_mm"][1], c["region_mm"][1]),
                           max(s["region_mm"][2], c["region_mm"][2]), max(s["region_mm"][3], c["region_mm"][3])],
-            "hidden": [list(x) for x in h], "evidence": sorted(set(s["evidence"]) | set(c["evidence"]))}
+            "hidden": [list(x) for x in h], "evidence": sorted(set(s["evidence"]) | set(c["evidence"])),
+            "rim_dot_ids": sorted(set(s.get("rim_dot_ids", ())) | set(c.get("rim_dot_ids", ())))}
     out["sites"] = int(sum(s["sites"] for s in out["sides"].values()))
     return out
 
@@ -993,3 +1080,38 @@ def covered_message(covered: dict, both: bool = False, scan: bool = False) -> st
             "cannot be seen, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand): take "
             f"away what lies on it (a label, a coin, a clip, a finger) and {'scan' if scan else 'photograph'} it "
             "again (see summary.json incomplete.hidden)")
+
+
+def _ids(dots: pd.DataFrame) -> list:
+    """The dots' ``dot_id`` (their index where there is none)."""
+    return sorted(int(i) for i in (dots["dot_id"] if "dot_id" in dots.columns else dots.index))
+
+
+def rim_dots(*found: dict | None) -> set:
+    """The dots read that an object on the text or a dark area hiding sites cuts (``rim_dot_ids`` of
+    :func:`hidden_sites` / :func:`covered_sites`, popped from them: their disc within :data:`OUTLINE_MM` of its
+    outline)."""
+    ids: set = set()
+    for f in found:
+        for s in (f or {}).get("sides", {}).values():
+            ids.update(s.pop("rim_dot_ids", ()))
+    return ids
+
+
+def withhold_at_rim(measurements: pd.DataFrame, ids: set) -> tuple[pd.DataFrame, int]:
+    """Every measurement row with one of the dots `ids` (:func:`rim_dots`: its diameter, its pitches, its place)
+    not a violation: status ``withheld`` (ok NA): part of the dot is not seen, what is seen of it is no measure of
+    the embosser. Returns (measurements, rows withheld)."""
+    if not ids or not len(measurements):
+        return measurements, 0
+    held = measurements["id_a"].isin(ids).to_numpy()
+    if "id_b" in measurements.columns:
+        held = held | measurements["id_b"].isin(ids).to_numpy()
+    held = held & ~measurements["status"].isin(["not_measured"]).to_numpy()
+    if not held.any():
+        return measurements, 0
+    m = measurements.copy()
+    m.loc[held, "status"] = "withheld"
+    m["ok"] = m["ok"].astype("boolean")
+    m.loc[held, "ok"] = pd.NA
+    return m, int(held.sum())
