@@ -434,12 +434,12 @@ TOUCH_MM = 2.0
 #: a dot shows, not read, at the dark area's border where a site's disc's brightest pixel stands over the paper's
 #: level by this share of the dots read's highlight (a cut dot; a dark area's border only darkens)
 BORDER_DOT_SHARE = 0.4
-#: ... and over this quantile of the same measure at the text's empty sites away from the dark area (the paper's
-#: texture: a disc's brightest of its many pixels; a verso dot's pit): :func:`hidden_sites`
-EMPTY_SHOWN_Q = 0.99
 #: ... of the pixels this far (px of the rectified image) or farther from any in the dark: the interpolation's
 #: ringing at a black border (a cubic's, a Lanczos': two pixels) is no dot
 BORDER_PX = 2
+#: ... a site farther from it than its disc's reach counts within TOUCH_MM where the paper there is under this share
+#: of the dots read's level: the dark area's half-shadow (a soft shadow's edge), not the paper beside a hard band
+PENUMBRA_SHARE = 0.9
 #: ... at this many of the placed cells' sites near its border at least (:func:`hidden_sites`)
 BORDER_DOTS_MIN = 2
 #: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
@@ -598,6 +598,8 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
     placed_xy = dots.loc[dots["line"] >= 0, ["x_rect_px", "y_rect_px"]].to_numpy(float)
     highlight = float(np.median(_highlight(rect, placed_xy, radius_px)))
     floor = measured["dots_level_pct"] / 100 * DARK_SHARE  # (the dark area's level: paper over it)
+    reach_mm = profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM + OUTLINE_MM  # (a disc cut by the dark's border)
+    ref_level = measured["dots_level_pct"] / 100
     paper_cache: list = []
 
     def paper_px():
@@ -666,37 +668,27 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             return set(labels[g_[in_, 1], g_[in_, 0]].tolist()) - {0}
 
         taken = set(zip(L.tolist(), C.tolist(), sd["dot"].to_numpy(int).tolist()))
-        # a dot shows where its highlight over the paper round it is BORDER_DOT_SHARE of the dots read's and over
-        # what the text's empty sites away from the dark show (EMPTY_SHOWN_Q of them: the paper's texture, a verso
-        # dot; new user 26: a 200 dpi scan's paper read 0.42 of the dots' highlight at one of a line's 180 sites)
-        pc_ = np.unique(np.stack([L, C], 1), axis=0)
-        el, ec, ed = np.repeat(pc_[:, 0], 6), np.repeat(pc_[:, 1], 6), np.tile(dot_of, len(pc_))
-        eg, e_in = grid(el, ec, ed)
-        e_far = np.zeros(len(el), bool)
-        e_far[e_in] = near_px[eg[e_in, 1], eg[e_in, 0]] > 2 * TOUCH_MM * ppm
-        e_far &= ~np.array([s_ in taken for s_ in zip(el.tolist(), ec.tolist(), ed.tolist())], bool)
-        shown = BORDER_DOT_SHARE * highlight
-        if e_far.sum() >= 20:
-            e_xy = nominal(el[e_far], ec[e_far], ed[e_far])[:, :coef.shape[0]] @ coef
-            e_xy = e_xy[:: max(1, len(e_xy) // 2000)]
-            shown = max(shown, float(np.quantile(_over_paper_round(rect, e_xy, radius_px, paper_px()),
-                                                 EMPTY_SHOWN_Q)))
-        measured.setdefault("dot_shown_over_pct", {})[side] = round(100 * shown, 1)
+        shown = BORDER_DOT_SHARE * highlight  # (a dot shows: its highlight this share of the dots read's)
         c_lo, c_hi = int(C.min()), int(C.max())
         ends = {int(line): (int(C[L == line].min()), int(C[L == line].max())) for line in np.unique(L)}
 
-        def shows(lines, cells):
-            """Whether a dot shows, not read, on a site of these cells (each line's): its disc's highlight
-            :data:`BORDER_DOT_SHARE` of the dots read's."""
+        def shows(lines, cells, need=1):
+            """Whether a dot shows, not read, on `need` sites of these cells (each line's) or more: its disc's
+            highlight, over the paper round it, :data:`BORDER_DOT_SHARE` of the dots read's, its disc reaching the
+            dark area."""
             ll, cc = np.repeat(np.asarray(lines, int), 6), np.repeat(np.asarray(cells, int), 6)
             dd = np.tile(dot_of, len(np.atleast_1d(lines)))
             xy_px = nominal(ll, cc, dd)[:, :coef.shape[0]] @ coef
             free = ~np.array([(a_, b_, c_) in taken for a_, b_, c_ in zip(ll.tolist(), cc.tolist(), dd.tolist())])
-            g_, in_ = grid(ll, cc, dd)  # (only a site at the dark's border, within TOUCH_MM of it, is cut by it: a
-            # verso dot's or the paper's texture 2.3 mm below a lid's band is no dot cut; new user 26, scan_lid50)
-            free[in_] &= near_px[g_[in_, 1], g_[in_, 0]] <= TOUCH_MM * ppm
+            g_, in_ = grid(ll, cc, dd)  # (only a site whose disc reaches the dark is cut by it, or one within
+            # TOUCH_MM of it in its half-shadow: the paper's texture 1.3-2.3 mm below a lid's band, on paper at its
+            # full level, is no dot cut; new user 26, scan_lid50: 114 sites hidden)
+            near_ = near_px[g_[in_, 1], g_[in_, 0]]
+            c_ = np.clip(np.rint(xy_px[in_]).astype(int), 0, [full_level.shape[1] - 1, full_level.shape[0] - 1])
+            free[in_] &= (near_ <= reach_mm * ppm) | ((near_ <= TOUCH_MM * ppm)
+                                                     & (full_level[c_[:, 1], c_[:, 0]] < PENUMBRA_SHARE * ref_level))
             free[~in_] = False
-            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px, local=True) >= shown).any())
+            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px, local=True) >= shown).sum() >= need)
 
         def follow(line, start, step, read_beyond, cut):
             cells = start + step * np.arange(MAX_RUN)
@@ -737,11 +729,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         at_border &= ~np.array([s_ in taken for s_ in zip(bl.tolist(), bc.tolist(), bd.tolist())], bool)
         if at_border.any():
             b_xy = nominal(bl[at_border], bc[at_border], bd[at_border])[:, :coef.shape[0]] @ coef
-            show = _highlight(rect, b_xy, radius_px, local=True) >= shown
-            if show.sum() >= BORDER_DOTS_MIN:  # (so shown, the border's sites where a dot shows as the dots read's
-                # highlight does are its: a dot's ring in the dark holds less paper to stand over)
+            show = _highlight(rect, b_xy, radius_px) >= shown
+            if show.sum() >= BORDER_DOTS_MIN:
                 evidence.add("dots cut at its border")
-                show = _highlight(rect, b_xy, radius_px) >= BORDER_DOT_SHARE * highlight
                 hidden.update(zip(bl[at_border][show].tolist(), bc[at_border][show].tolist(),
                                   bd[at_border][show].tolist()))
         for line in range(int(L.min()), int(L.max()) + 1):
@@ -766,7 +756,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
                     hidden.update((line, int(c), d) for c in inner[st == 1] for d in dot_of)
         for start, step, edge_line in ((int(L.max()) + 1, 1, int(L.max())), (int(L.min()) - 1, -1, int(L.min()))):
             span = np.arange(c_lo, c_hi + 1)
-            cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span)
+            # (a line's span of sites: BORDER_DOTS_MIN of them, as at the border of the placed cells; one site of
+            # 180 at the threshold is the paper's texture: new user 26, a DSBI page under a black lid's band)
+            cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span, BORDER_DOTS_MIN)
             # (the line the dark's border cuts through, the next one in the dark: its cells with a site within
             # TOUCH_MM of it too)
             ll, cc = np.repeat(np.full(len(span), start), 6), np.repeat(span, 6)
