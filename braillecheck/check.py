@@ -103,6 +103,12 @@ def withhold_on_print(measurements: pd.DataFrame, dots: pd.DataFrame) -> tuple[p
         return measurements, 0
     held = ((measurements["kind"] == "dot_diameter").to_numpy() & measurements["id_a"].isin(set(on.tolist())).to_numpy()
             & (measurements["status"] == "violation").to_numpy())
+    return withheld(measurements, held)
+
+
+def withheld(measurements: pd.DataFrame, held: np.ndarray) -> tuple[pd.DataFrame, int]:
+    """`measurements` with the rows `held` (a boolean mask) status ``withheld`` and ok NA (neither in nor out: the
+    measurement cannot tell). Returns (measurements, the rows withheld); the same frame where none is."""
     if not held.any():
         return measurements, 0
     m = measurements.copy()

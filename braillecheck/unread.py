@@ -1099,11 +1099,6 @@ def withhold_at_rim(measurements: pd.DataFrame, ids: set) -> tuple[pd.DataFrame,
     held = measurements["id_a"].isin(ids).to_numpy()
     if "id_b" in measurements.columns:
         held = held | measurements["id_b"].isin(ids).to_numpy()
-    held = held & ~measurements["status"].isin(["not_measured"]).to_numpy()
-    if not held.any():
-        return measurements, 0
-    m = measurements.copy()
-    m.loc[held, "status"] = "withheld"
-    m["ok"] = m["ok"].astype("boolean")
-    m.loc[held, "ok"] = pd.NA
-    return m, int(held.sum())
+    from .check import withheld
+
+    return withheld(measurements, held & ~measurements["status"].isin(["not_measured"]).to_numpy())

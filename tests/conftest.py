@@ -407,3 +407,19 @@ def bundled_camera(tmp_path_factory) -> Path:
                             reference=REPO / "calibration" / "reference.jpg")
             cal.camera.save(path)  # (written atomically)
     return path
+
+
+def lattice_offset(res, scene) -> tuple[int, int]:
+    """The inspected lattice's (line, cell) numbering offset to a rendered scene's truth, from the dots matched (the
+    most common difference): what a test adds to the truth's line and cell to compare them with summary.json's."""
+    from collections import Counter
+
+    from braillecheck import scenes as SC
+
+    t = pd.DataFrame(scene.truth["dots"])
+    d = res.dots[res.dots["line"] >= 0]
+    c = Counter()
+    for i, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy()):
+        c[(int(d["line"].iloc[i]) - int(t["line"].iloc[j]), int(d["cell"].iloc[i]) - int(t["cell"].iloc[j]))] += 1
+    return c.most_common(1)[0][0]

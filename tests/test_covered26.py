@@ -8,11 +8,10 @@ rows of --expect; a job's dot is missing only where the paper round its site was
 
 from __future__ import annotations
 
-from collections import Counter
-
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import lattice_offset
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -22,15 +21,6 @@ def _inspect(scene, **kw):
     return SC.inspector_for(scene, **kw).inspect(scene.image, name="sheet")
 
 
-def _offset(res, scene):
-    """The lattice's (line, cell) offset to the truth's, from the dots matched."""
-    t = pd.DataFrame(scene.truth["dots"])
-    d = res.dots[res.dots["line"] >= 0]
-    c = Counter()
-    for i, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy()):
-        c[(int(d["line"].iloc[i]) - int(t["line"].iloc[j]), int(d["cell"].iloc[i]) - int(t["cell"].iloc[j]))] += 1
-    return c.most_common(1)[0][0]
 
 
 def _unread_under(res, scene) -> pd.DataFrame:
@@ -74,7 +64,7 @@ def test_an_object_on_the_text_hides_its_sites(on_text):
     assert len(under) >= 4
     assert s["verdict"] == "incomplete" and "hidden" in s["incomplete"]["causes"]
     h = s["incomplete"]["hidden"]
-    dl, dc = _offset(res, on_text)
+    dl, dc = lattice_offset(res, on_text)
     sites = {tuple(map(int, x)) for x in h["sides"]["recto"]["hidden"]}
     assert all((int(a) + dl, int(b) + dc, int(c)) in sites for a, b, c in under[["line", "cell", "dot"]].to_numpy())
     assert h["covered"] and h["covered"][0]["sites"] > 0

@@ -7,11 +7,10 @@ no such area. Also new user 24 MEDIUM 5: the job's dots on a measured glare's un
 
 from __future__ import annotations
 
-from collections import Counter
-
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import lattice_offset
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -36,15 +35,6 @@ def _hidden_sites(res) -> set:
     return {tuple(map(int, s)) for s in h["sides"].get("recto", {}).get("hidden", [])}
 
 
-def _offset(res, scene):
-    """The lattice's (line, cell) offset to the truth's, from the dots matched."""
-    t = pd.DataFrame(scene.truth["dots"])
-    d = res.dots[res.dots["line"] >= 0]
-    c = Counter()
-    for i, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                          SC.MATCH_MM * t["scale_px_per_mm"].to_numpy()):
-        c[(int(d["line"].iloc[i]) - int(t["line"].iloc[j]), int(d["cell"].iloc[i]) - int(t["cell"].iloc[j]))] += 1
-    return c.most_common(1)[0][0]
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +50,7 @@ def test_a_black_area_over_the_sheets_right_part_makes_it_incomplete_with_the_re
     s = res.summary
     assert s["verdict"] == "incomplete" and not s["pass"]
     assert "hidden" in s["incomplete"]["causes"]
-    dl, dc = _offset(res, nominal)
+    dl, dc = lattice_offset(res, nominal)
     sites = _hidden_sites(res)
     hit = [(int(a) + dl, int(b) + dc, int(c)) in sites for a, b, c in beyond[["line", "cell", "dot"]].to_numpy()]
     assert len(hit) > 100 and np.mean(hit) >= 0.9
