@@ -915,7 +915,9 @@ def _same_input(r: dict, folder: Path, mine: dict) -> dict | None:
         sm = json.loads((folder / "summary.json").read_text())
         keys.append(sm.get("input_path"))
         sha = sm.get("input_sha256")
-    if r.get("path"):
+    if not any(keys) and r.get("path") and Path(r["path"]).is_absolute():
+        # (batch.json's path as typed: a relative one names another file from another folder, so only an absolute
+        # one stands in for summary.json's: late review 26, a re-run from B/ removed A/s.jpg's result for B/s.jpg)
         with contextlib.suppress(OSError, ValueError):
             keys.append(str(Path(r["path"]).resolve()))
     for k in keys:

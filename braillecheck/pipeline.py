@@ -896,13 +896,15 @@ class Inspector:
                             not_flat=flat is not None and flat["flat"] is False,
                             given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
         if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and self.camera is None:
-            self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
+            read = self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
             from .sanity import scale_doubt
 
             # (doubted only where another scale was read, and not as another standard's braille at the scale given:
-            # review 26, every DSBI page at its own 200 dpi was "violations measured at a doubtful scale")
+            # review 26, every DSBI page at its own 200 dpi was "violations measured at a doubtful scale"; a scale
+            # that could not be read again leaves the doubt standing)
             read_ppm = scale["reads_at_px_per_mm"]
-            scale["doubtful"] = read_ppm is not None and scale_doubt(read_ppm, self._scale_given) != "standard"
+            if read:
+                scale["doubtful"] = read_ppm is not None and scale_doubt(read_ppm, self._scale_given) != "standard"
         content = None
         if self.expected is not None:
             from .content import MIN_AGREEMENT, MIRRORED_ADVICE, WHERE, compare, lines_out_of_step
@@ -1595,33 +1597,35 @@ class Inspector:
                                                                                   f": {SCALE_DOUBTED} Try ")
                 + at(auto["px_per_mm"]))
 
-    def _scale_read_again(self, scale: dict, img: np.ndarray | None, sides, off_share: float) -> None:
+    def _scale_read_again(self, scale: dict, img: np.ndarray | None, sides, off_share: float) -> bool:
         """A sheet whose scale check warned and whose pitches disagree kind by kind: the scale it reads at said in the
         warning, in a refused sheet's words (new user 25: a wrong --dpi got the scale to try only when the sheet was
         refused). Where its dots lie on the lattice (`off_share`, the detections left off it, within
         :data:`OFF_LATTICE_SHARE`: a sheet to another standard's proportions, DSBI's pages at their 200 dpi) from its
         dot pitch, as --px-per-mm auto reads it; else (the dots read wrong at the scale given: M+5 told 600 dpi at 200,
         39 % off the lattice) the sheet is read once more at the scale read from it (--px-per-mm auto's search, as a
-        refused sheet's :meth:`_scale_doubt`; it costs about as much as reading the sheet)."""
+        refused sheet's :meth:`_scale_doubt`; it costs about as much as reading the sheet). Returns whether
+        the scale was read (the scale given's, or another)."""
         from .sanity import dot_pitch_scale, is_given_scale, reads_at
 
         ratio = dot_pitch_scale(scale["deviation_pct"], None) if off_share <= OFF_LATTICE_SHARE else None
         if ratio is not None:
             read_ppm = self.px_per_mm * ratio
         elif img is None:
-            return
+            return False
         else:
             try:
                 _, _, _, auto = self._auto_plane(img, list(sides), "")
             except Exception:  # noqa: BLE001 (a hint's search: whatever it meets, the warning stands as it is)
-                return
+                return False
             read_ppm = float(auto["px_per_mm"])
         if is_given_scale(read_ppm, self.px_per_mm):
-            return
+            return True
         scale["reads_at_px_per_mm"] = read_ppm
         said = reads_at(read_ppm, self._scale_given, self.profile.name)
         scale["warning"] = scale["warning"].replace(
             f" Or is the sheet made to another standard than {self.profile.name}?", f" {said[0].upper()}{said[1:]}.")
+        return True
 
     def _sites_seen(self, side_dots: pd.DataFrame, inspected: np.ndarray, px_per_mm: float,
                     frame: np.ndarray | None = None):

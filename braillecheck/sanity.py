@@ -134,10 +134,10 @@ def scale_doubt(px_per_mm_read: float, given: tuple) -> str:
     cannot be told apart: a scan at 254 dpi read at 278) or 'scale' (beyond the spread: the scale given is off)."""
     param, value = given[0], float(given[1])
     given_ppm = value / 25.4 if param == "dpi" else value
-    if abs(px_per_mm_read / given_ppm - 1) > STANDARDS_SPREAD:
+    if abs(px_per_mm_read / given_ppm - 1) > STANDARDS_SPREAD + 1e-9:
         return "scale"
-    if (param == "dpi" and nearest_common_dpi(px_per_mm_read * 25.4) is None
-            and nearest_common_dpi(value) == round(value)):
+    if (param == "dpi" and value == round(value) and nearest_common_dpi(px_per_mm_read * 25.4) is None
+            and nearest_common_dpi(value) == value):
         return "standard"
     return "either"
 

@@ -173,3 +173,28 @@ def test_a_binary_job_file_is_said_to_be_no_brf(capsys, scan200, tmp_path):
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "not a BRF or text file (binary: a zip archive, as a Word .docx or an .odt is" in err, err
     assert "export the job as BRF" in err and "North American" not in err, err
+
+
+def test_a_rerun_from_another_folder_keeps_an_earlier_result_of_another_file(tmp_path, monkeypatch):
+    """Late review 26: batch.json keeps a sheet's path as typed ("s.jpg"); a re-run from another folder holding another
+    s.jpg resolved it there, took the earlier sheet (of A/s.jpg, its summary.json says) for this run's image and
+    removed its folder. summary.json's input_path decides; a relative path as typed never does."""
+    import json as _json
+
+    from braillecheck import batch
+
+    (tmp_path / "A").mkdir()
+    (tmp_path / "B").mkdir()
+    for d in ("A", "B"):
+        (tmp_path / d / "s.jpg").write_bytes(b"same bytes")
+    out = tmp_path / "o"
+    (out / "A-s").mkdir(parents=True)
+    (out / "A-s" / "summary.json").write_text(_json.dumps({"input_path": str((tmp_path / "A" / "s.jpg").resolve())}))
+    (out / "batch.json").write_text(_json.dumps({"run": 1, "sheets": [{"id": "A-s", "path": "s.jpg",
+                                                                       "state": "pass"}]}))
+    monkeypatch.chdir(tmp_path / "B")
+    said = []
+    _, kept = batch._earlier_runs(out, {"s"}, [{"id": "s", "path": "s.jpg", "state": "pass", "outdir": str(out / "s")}],
+                                  said.append)
+    assert [r["id"] for r in kept] == ["A-s"], (kept, said)
+    assert (out / "A-s" / "summary.json").is_file() and not any("removed" in m for m in said), said
