@@ -798,35 +798,26 @@ class Inspector:
         from .unread import rim_dots
 
         at_rim = rim_dots(hidden, on_text)  # (dots read it cuts: not measured, withheld below)
-        dark_said = None
-        if on_text:
-            if covered_said in info.get("warnings", []):  # (the same object: its sites counted, not "if something")
-                info["warnings"].remove(covered_said)
+        merged = with_covered(hidden, on_text)
+        # (the light's unread sites all at the sensor's black within the same area: said with it, counted apart in
+        # incomplete.unread)
+        black = _black_within(incomplete, merged, self.profile) if unread_said in info.get("warnings", []) else 0
+        if on_text and covered_said in info.get("warnings", []):  # (the same object: its sites counted, not "if
+            # something")
+            info["warnings"].remove(covered_said)
+        if hidden and left_out_said in info.get("warnings", []):  # (one dark area, one warning: the paper the sheet
+            # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ... take it
+            # away", said the same with less: review 25, DSBI M+1 with its right 40 % black had both)
+            info["warnings"].remove(left_out_said)
+        if merged:
             # (an object that is also a dark area, a black blob on the text: one warning for both, its sites once,
             # not "hidden by something lying on the sheet" and "hidden by a dark area" for the same sites)
-            dark_said = covered_message(with_covered(hidden, on_text), self.side == "both", scan)
-        if hidden:
-            if left_out_said in info.get("warnings", []):  # (one dark area, one warning: the paper the sheet
-                # finder left out within the text is that area; its own warning, "a finger, a clip, a shadow ...
-                # take it away", said the same with less: review 25, DSBI M+1 with its right 40 % black had both)
-                info["warnings"].remove(left_out_said)
-            dark_said = dark_said or hidden_message(hidden, self.side == "both", scan)
-        hidden = with_covered(hidden, on_text)
-        if dark_said and at_rim:
-            n_rim = len(at_rim)
-            dark_said = dark_said.replace(
-                "its violations, if any, stand)",
-                f"its violations, if any, stand; the {n_rim} dot{'s' if n_rim != 1 else ''} read at its rim, cut by "
-                "it, not measured: status withheld)", 1)
-        if dark_said:
-            black_in = _black_within(incomplete, hidden, self.profile)
-            if black_in and unread_said in info.get("warnings", []):  # (the light's unread sites all at the
-                # sensor's black within the same area: said with it, counted apart in incomplete.unread)
+            said = covered_message if on_text else hidden_message
+            if black:
                 info["warnings"].remove(unread_said)
-                dark_said = dark_said.replace(
-                    "): the braille runs",
-                    f"), and {black_in} more in it at the sensor's black (incomplete.unread): the braille runs", 1)
-            info.setdefault("warnings", []).append(dark_said)
+            info.setdefault("warnings", []).append(said(merged, self.side == "both", scan, rim_dots=len(at_rim),
+                                                        black=black))
+        hidden = merged
         if hidden:
             incomplete = with_hidden(incomplete, hidden)
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
@@ -2355,21 +2346,13 @@ def _minus_clipped(seen, rect: np.ndarray, p, px_per_mm: float, code: int):
     under a hot spot, each dot's patch 93-100 % at 255, beside the sites unread_sites said unread)."""
     from .unread import clipped_at
 
-    def looked_at(line, cell, dot):
+    def blocked(line, cell, dot):
         out = np.array(seen(line, cell, dot), bool)
         if out.any():
-            out[out] = ~clipped_at(rect, seen.site_px(line, cell, dot)[out], p, px_per_mm)
+            out[out] = clipped_at(rect, seen.site_px(line, cell, dot)[out], p, px_per_mm)
         return out
 
-    if hasattr(seen, "where"):
-        def where(line, cell, dot):
-            out = np.array(seen.where(line, cell, dot))
-            inside = np.array(seen(line, cell, dot), bool)  # (looked at but clipped: the light's)
-            out[inside] = code
-            return out
-
-        looked_at.where = where
-    return looked_at
+    return _minus_sites(seen, blocked, code)
 
 
 def _minus_unread(seen, unread, code: int | None = None):
@@ -2378,12 +2361,20 @@ def _minus_unread(seen, unread, code: int | None = None):
     hot spot, 46 of 47 'missing_dot' violations of --expect lay on the sites summary.json said unread). With `code`
     (:data:`~braillecheck.content.WHERE`'s), ``where`` tells those sites by it (the light's unread sites, a dark
     area's hidden ones: new user 24, a glare's sites were advised as "a finger, a clip ... take it away")."""
-    blocked = {tuple(int(v) for v in site) for site in unread}
+    listed = {tuple(int(v) for v in site) for site in unread}
 
+    def blocked(line, cell, dot):
+        return np.array([(int(a), int(b), int(c)) in listed for a, b, c in zip(line, cell, dot)], bool)
+
+    return _minus_sites(seen, blocked, code)
+
+
+def _minus_sites(seen, blocked, code: int | None = None):
+    """`seen` (:meth:`Inspector._sites_seen`, or one of these wrappers) with the sites `blocked(line, cell, dot)` (a
+    boolean per site) not looked at; with `code` (:data:`~braillecheck.content.WHERE`'s) its ``where`` tells them by
+    it, else ``where`` is `seen`'s."""
     def looked_at(line, cell, dot):
-        out = np.array(seen(line, cell, dot), bool)
-        out &= np.array([(int(a), int(b), int(c)) not in blocked for a, b, c in zip(line, cell, dot)], bool)
-        return out
+        return np.array(seen(line, cell, dot), bool) & ~blocked(line, cell, dot)
 
     if hasattr(seen, "where"):
         if code is None:
@@ -2391,8 +2382,7 @@ def _minus_unread(seen, unread, code: int | None = None):
         else:
             def where(line, cell, dot):
                 out = np.array(seen.where(line, cell, dot))
-                on = np.array([(int(a), int(b), int(c)) in blocked for a, b, c in zip(line, cell, dot)], bool)
-                out[on] = code
+                out[blocked(line, cell, dot)] = code
                 return out
 
             looked_at.where = where

@@ -136,14 +136,6 @@ def _verdict(summary: dict) -> str:
     return "INCOMPLETE" + (f" ({'; '.join(named)})" if named else "")
 
 
-def _shown_state(r: dict, loaded: dict | None) -> str:
-    """The state a record is shown and counted in: its own, as batch.json counts it and the exit code says (new user
-    26: a failed re-run's sheet was counted by its kept earlier result's FAIL in the report, as an error in
-    batch.json). A kept earlier result (:func:`~braillecheck.batch.kept_earlier`) is named beside it:
-    :func:`_kept_said`."""
-    return r["state"]
-
-
 def _state_said(r: dict, loaded: dict | None) -> str:
     """A summary row's state: an inspected sheet's verdict as its section says it (:func:`_verdict`: INCOMPLETE with
     its cause, new user 26: the table said "part of the braille not read" of a sheet its section said "braille cut at
@@ -396,10 +388,9 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
     generated = _dt.datetime.now().astimezone().isoformat(timespec="seconds")
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
              f"<style>{CSS}</style></head><body>", f"<h1>{html.escape(title)}</h1>"]
-    # (a failed re-run's kept earlier result counted as shown, by the earlier run's verdict: new user 25, the
-    # header said "could not be inspected" of the sheet its row and section showed as FAIL)
-    shown = {r["id"]: _shown_state(r, loaded.get(r["id"])) for r in records}
-    counts = {k: sum(shown[r["id"]] == k for r in records) for k in STATE_TEXT}
+    # (each sheet counted in its own state, as batch.json counts it and the exit code says: a failed re-run's kept
+    # earlier result is named beside it, _kept_said; new user 26)
+    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
     if interrupted:
         parts.append(f"<p class='banner'>The batch was interrupted: {counts['not_inspected']} of "
                      f"{counted(len(records), 'sheet')} {'was' if counts['not_inspected'] == 1 else 'were'} not "
@@ -422,7 +413,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
             "<th>violations</th></tr>"]
     for r in records:
         s = loaded.get(r["id"])
-        st = shown[r["id"]]
+        st = r["state"]
         cell = html.escape(_state_said(r, s)) + (f": {html.escape(str(r.get('reason', '')))}"
                                               if r["state"] in ("error", "not_inspected") or r.get("earlier_outdir")
                                               else "") + html.escape(_kept_said(r, s)) + _run_said(r, html.escape)
@@ -606,7 +597,7 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
     lines = [f"date: {generated}", f"braillecheck {__version__}",
              f"job: {(meta or {}).get('job') or first.get('meta', {}).get('job') or '(not given)'}",
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
-    counts = {k: sum(_shown_state(r, sheets.get(r["id"])) == k for r in records) for k in STATE_TEXT}
+    counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
     lines.append(f"{counted(len(records), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail, "
                  + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
                  + f"{counts['error']} could not "

@@ -873,26 +873,41 @@ def _lines_said(lines) -> str:
     return where
 
 
-def hidden_message(hidden: dict, both: bool = False, scan: bool = False) -> str:
-    """The warning of the sites a dark area hides: where, what was measured, what to try (`scan`: a scan's words)."""
+def _where_parts(sides: dict, both: bool) -> str:
+    """Each side's hidden sites as the warnings say them: lines and cells from 1 (those before the first read counted
+    apart), and their region in the sheet frame."""
     parts = []
-    for side, s in hidden["sides"].items():
+    for side, s in sides.items():
         x0, y0, x1, y1 = s["region_mm"]
         c0, c1 = (v + 1 for v in s["cells"])  # (summary.json's from 0, the message's from 1)
-        where = _lines_said([v + 1 for v in s["lines"]])
-        parts.append(f"{(side + ' ') if both else ''}{where}, "
-                     f"{_cells_word(c0, c1)} "
-                     f"(x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
+        parts.append(f"{(side + ' ') if both else ''}{_lines_said([v + 1 for v in s['lines']])}, "
+                     f"{_cells_word(c0, c1)} (x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
+    return "; ".join(parts)
+
+
+def _also(rim_dots: int, black: int) -> tuple[str, str]:
+    """The clauses a hidden area's warning adds: the `black` light's unread sites at the sensor's black within it
+    (counted in incomplete.unread) after its sites, the `rim_dots` dots read that it cuts (withheld) after its
+    verdict."""
+    return ((f", and {black} more in it at the sensor's black (incomplete.unread)" if black else ""),
+            (f"; the {rim_dots} dot{'s' if rim_dots != 1 else ''} read at its rim, cut by it, not measured: status "
+             "withheld" if rim_dots else ""))
+
+
+def hidden_message(hidden: dict, both: bool = False, scan: bool = False, rim_dots: int = 0, black: int = 0) -> str:
+    """The warning of the sites a dark area hides: where, what was measured, what to try (`scan`: a scan's words;
+    `rim_dots`, `black`: :func:`_also`)."""
     ev = sorted({e for s in hidden["sides"].values() for e in s["evidence"]})
     n = hidden["sites"]
+    more, rim = _also(rim_dots, black)
     return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by a dark area over the sheet "
-            f"({'; '.join(parts)}): the braille runs into it ({', '.join(ev)}), and there the image is at "
-            f"{hidden['dark_level_pct']:.0f} % of white (the dots read lie on paper at {hidden['dots_level_pct']:.0f} "
-            "%) and no dot was read in it: too dark, or not paper; a dot there, or a defect, cannot be seen, so the "
-            "sheet is not passed (verdict 'incomplete'; its violations, if any, stand): light the whole sheet, take "
-            "away what lies over it or casts the shadow (a hand, a ruler, the camera's or a lamp's shadow, a lid or "
-            f"mat over the page), and {'scan' if scan else 'photograph'} it again (see summary.json "
-            "incomplete.hidden)")
+            f"({_where_parts(hidden['sides'], both)}){more}: the braille runs into it ({', '.join(ev)}), and there the "
+            f"image is at {hidden['dark_level_pct']:.0f} % of white (the dots read lie on paper at "
+            f"{hidden['dots_level_pct']:.0f} %) and no dot was read in it: too dark, or not paper; a dot there, or a "
+            f"defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its violations, if any, "
+            f"stand{rim}): light the whole sheet, take away what lies over it or casts the shadow (a hand, a ruler, "
+            "the camera's or a lamp's shadow, a lid or mat over the page), and "
+            f"{'scan' if scan else 'photograph'} it again (see summary.json incomplete.hidden)")
 
 
 #: a dot read whose disc (:data:`DISC_MARGIN_MM` round a nominal dot) comes this near (mm) an object's outline or a
@@ -1052,26 +1067,20 @@ def with_covered(hidden: dict | None, covered: dict | None) -> dict | None:
     return out
 
 
-def covered_message(covered: dict, both: bool = False, scan: bool = False) -> str:
+def covered_message(covered: dict, both: bool = False, scan: bool = False, rim_dots: int = 0,
+                    black: int = 0) -> str:
     """The warning of the sites an object on the text hides (:func:`covered_sites`): where, what was measured, what
-    to try."""
-    from .pipeline import _lines_word
-
-    parts = []
-    for side, s in covered["sides"].items():
-        x0, y0, x1, y1 = s["region_mm"]
-        c0, c1 = (v + 1 for v in s["cells"])  # (summary.json's from 0, the message's from 1)
-        parts.append(f"{(side + ' ') if both else ''}{_lines_word([v + 1 for v in s['lines']])}, "
-                     f"{_cells_word(c0, c1)} (x {x0:.0f} to {x1:.0f} mm, y {y0:.0f} to {y1:.0f} mm)")
+    to try (`rim_dots`, `black`: :func:`_also`)."""
     objs = "; ".join(f"{o['area_mm2']:.0f} mm^2 at {o['level_pct']:.0f} % of the paper's level" for o in
                      covered["covered"])
     ev = sorted({e for s in covered["sides"].values() for e in s["evidence"]})
     n = covered["sites"]
+    more, rim = _also(rim_dots, black)
     return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} hidden by something lying on the sheet "
-            f"({'; '.join(parts)}): the braille runs under it ({', '.join(ev)}; {objs}); a dot there, or a defect, "
-            "cannot be seen, so the sheet is not passed (verdict 'incomplete'; its violations, if any, stand): take "
-            f"away what lies on it (a label, a coin, a clip, a finger) and {'scan' if scan else 'photograph'} it "
-            "again (see summary.json incomplete.hidden)")
+            f"({_where_parts(covered['sides'], both)}){more}: the braille runs under it ({', '.join(ev)}; {objs}); a "
+            "dot there, or a defect, cannot be seen, so the sheet is not passed (verdict 'incomplete'; its "
+            f"violations, if any, stand{rim}): take away what lies on it (a label, a coin, a clip, a finger) and "
+            f"{'scan' if scan else 'photograph'} it again (see summary.json incomplete.hidden)")
 
 
 def _ids(dots: pd.DataFrame) -> list:
