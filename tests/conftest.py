@@ -423,3 +423,12 @@ def lattice_offset(res, scene) -> tuple[int, int]:
                           SC.MATCH_MM * t["scale_px_per_mm"].to_numpy()):
         c[(int(d["line"].iloc[i]) - int(t["line"].iloc[j]), int(d["cell"].iloc[i]) - int(t["cell"].iloc[j]))] += 1
     return c.most_common(1)[0][0]
+
+
+@pytest.fixture(scope="session")
+def scan200(tmp_path_factory):
+    """Three lines of the default text, scanned at 200 dpi (test_cli_messages, test_cli_messages26)."""
+    root = tmp_path_factory.mktemp("scan200")
+    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
+                           seed=3)
+    return root / "page.png"

@@ -159,17 +159,6 @@ def test_a_folders_skipped_files_are_grouped_by_reason(tmp_path, capsys):
     assert "pdftoppm -r 300 -png 'scan 2.pdf' page" in notes[0], notes
 
 
-@pytest.fixture(scope="module")
-def scan200(tmp_path_factory):
-    """Three lines of the default text, scanned at 200 dpi."""
-    from braillecheck import synth as S
-
-    root = tmp_path_factory.mktemp("scan200")
-    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
-                           seed=3)
-    return root / "page.png"
-
-
 @pytest.mark.parametrize("told", ["150", "180"])
 def test_a_wrong_dpi_is_told_the_resolution_the_pitches_point_to(capsys, scan200, tmp_path, told):
     """New user 23: --dpi 150 on a 200 dpi scan got "is the scanner's resolution (--dpi / --px-per-mm) right?"

@@ -68,17 +68,6 @@ def test_a_wrong_dpi_that_fails_the_sheet_says_the_scale_on_every_channel(capsys
            "FAIL (at a doubtful scale: see the scale check's warning)" in html
 
 
-@pytest.fixture(scope="module")
-def scan200(tmp_path_factory):
-    """Three lines of the default text, scanned at 200 dpi."""
-    from braillecheck import synth as S
-
-    root = tmp_path_factory.mktemp("scan200_26")
-    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
-                           seed=3)
-    return root / "page.png"
-
-
 def test_a_failed_rerun_keeps_the_batchs_record_and_the_report_agrees_with_itself(capsys, scan200, tmp_path):
     """New user 25 (M4): a first run of 4 inputs (one a broken link's error), then a re-run of one that failed:
     batch.json listed the 1 input alone; `report` showed 3 sheets (the broken link's error gone, two through a note)
