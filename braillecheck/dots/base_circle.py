@@ -353,7 +353,14 @@ def _ray_edges(profiles: np.ndarray, rs: np.ndarray, step: float, slopes: bool =
     the steepest descent between the peak and 1.5 px beyond that crossing (sub-sample, by a
     parabola), whether the profile falls below half its peak at all, and the peak value; with
     `slopes` also the steepest descent's slope (profile units per pixel, >= 0).
+
+    A block of dots at a time (2^17 samples, 1 MB a float64 array: every ray's numbers are its own, the same
+    bit for bit; the dozen temporaries of a whole DSBI page's rays were 2-16 MB each, fresh each call, #17).
     """
+    block = max(1, (1 << 17) // max(profiles.shape[1] * profiles.shape[2], 1))
+    if len(profiles) > block:
+        parts = [_ray_edges(profiles[a:a + block], rs, step, slopes) for a in range(0, len(profiles), block)]
+        return tuple(np.concatenate(x) for x in zip(*parts))
     j_max = profiles.argmax(axis=2)
     peak = _at(profiles, j_max)
     half = peak / 2
