@@ -257,31 +257,18 @@ def sample_patches(img: np.ndarray, centres_px: np.ndarray, xx: np.ndarray, yy: 
     origin_px)``: a patch of offsets (xx, yy) around each of the (N, 2) centres, (N,) + xx.shape float64.
 
     The pixel positions are summed in float64 straight into the float32 maps `sample` makes of
-    them (the same values, without the float64 position arrays), a block of 2^17
-    samples at a time into maps made once, each block remapped and written into the float64 result
-    (every sample is the same sum and the same remap of it: the same values bit for bit, without the
-    whole maps' and the float32 samples' arrays: on a DSBI page the templates' 5,000 patches were
-    three fresh 15 MB arrays beside the 31 MB result, their pages faulted in again each call, #17).
+    them (the same values, without the float64 position arrays).
     """
     n = len(centres_px)
-    m = xx.size
-    out = np.empty((n, m), np.float64)
-    rows = max(1, min(n, (1 << 17) // max(m, 1)))  # (the block's candidates)
-    X2 = np.empty((rows, m), np.float32)
-    Y2 = np.empty((rows, m), np.float32)
-    src = np.ascontiguousarray(img, dtype=np.float32)  # (once, not a block at a time)
-    xs, ys = xx.reshape(1, -1), yy.reshape(1, -1)
-    for a in range(0, n, rows):
-        b = min(n, a + rows)
-        X, Y = X2[:b - a], Y2[:b - a]
-        np.add(centres_px[a:b, 0, None], xs, out=X, casting="unsafe")
-        np.add(centres_px[a:b, 1, None], ys, out=Y, casting="unsafe")
-        if origin_px[0]:
-            X -= np.float32(origin_px[0])
-        if origin_px[1]:
-            Y -= np.float32(origin_px[1])
-        out[a:b] = _remap(src, X, Y, replicate, cubic)
-    return out.reshape((n,) + xx.shape)
+    X2 = np.empty((n, xx.size), np.float32)
+    Y2 = np.empty((n, yy.size), np.float32)
+    np.add(centres_px[:, 0, None], xx.reshape(1, -1), out=X2, casting="unsafe")
+    np.add(centres_px[:, 1, None], yy.reshape(1, -1), out=Y2, casting="unsafe")
+    if origin_px[0]:
+        X2 -= np.float32(origin_px[0])
+    if origin_px[1]:
+        Y2 -= np.float32(origin_px[1])
+    return _remap(img, X2, Y2, replicate, cubic).reshape((n,) + xx.shape).astype(np.float64)
 
 
 def sample(img: np.ndarray, X: np.ndarray, Y: np.ndarray, replicate: bool = False, cubic: bool = False,
