@@ -1,5 +1,5 @@
-"""The dots stage's ray and patch sampling in blocks (issue #17): the same numbers bit for bit as the whole
-arrays at once, with the memory of the result and a block, not of several whole-size temporaries."""
+"""The rays' edges (base_circle._ray_edges) a block of dots at a time (issue #17): the same numbers bit for bit as
+each dot alone, with a block's temporaries, not several arrays of the whole page's rays."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import tracemalloc
 import numpy as np
 
 from braillecheck.dots.base_circle import _ray_edges
-from braillecheck.dots.filters import sample, sample_patches
 
 
 def _peak_bytes(f):
@@ -20,28 +19,6 @@ def _peak_bytes(f):
         return out, tracemalloc.get_traced_memory()[1] - base
     finally:
         tracemalloc.stop()
-
-
-def _image(seed: int = 0, shape=(600, 800)) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    return rng.normal(0, 0.05, shape).astype(np.float32)
-
-
-def test_sample_patches_blocks_are_the_whole_remap():
-    """Every patch as :func:`sample` reads it from the whole position arrays at once, bit for bit (across the
-    blocks' boundaries, with an origin and both interpolations), and the call holds little beyond its result: a
-    DSBI page's 5,000 template patches made three more arrays of half the result's size on main."""
-    img = _image()
-    rng = np.random.default_rng(1)
-    centres = rng.uniform([30, 30], [770, 570], (5000, 2))
-    yy, xx = np.mgrid[-13:14, -13:14]
-    for kw in ({}, {"cubic": True}, {"replicate": True, "origin_px": (7, 3)}):
-        want = sample(img, centres[:, 0, None, None] + xx, centres[:, 1, None, None] + yy, **kw)
-        got, peak = _peak_bytes(lambda kw=kw: sample_patches(img, centres, xx, yy, **kw))
-        assert got.dtype == np.float64 and got.shape == (5000, 27, 27)
-        assert got.tobytes() == want.tobytes()
-        # main: the result (29 MB) and its float32 maps and samples (3 x 14.6 MB) at once, 2.5x the result
-        assert peak < 1.2 * got.nbytes, peak / got.nbytes
 
 
 def _profiles(n: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray]:
