@@ -73,6 +73,12 @@ SCALE_DOUBT_MIN_DOTS = 12
 SCALE_DOUBT_IN = (0.95, 1.1)
 #: ... or that the sheet reads as braille at a scale this share or more off the one given
 SCALE_DOUBT_RATIO = 0.15
+#: a refused sheet's scale search (:meth:`Inspector._scale_doubt`) is screened first on the image reduced to this share
+#: of its width and height (a quarter of the pixels); the full-size search, whose scale the refusal words, runs only
+#: where the screen reads the sheet as braille at a scale :data:`SCALE_SCREEN_RATIO` or more off the one given (M+2,
+#: refused at its own 200 dpi: the full search read the page 9 times at other scales, 4 s, to say nothing)
+SCALE_SCREEN_SHARE = 0.5
+SCALE_SCREEN_RATIO = 0.10
 #: ... and the question its refusal then asks (:func:`_doubts_scale` looks for it)
 SCALE_DOUBTED = "is the scale right?"
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
@@ -1576,8 +1582,18 @@ class Inspector:
                         f"{self.profile.name}'s, at about {at(self.px_per_mm * spacing_mm / nominal)}")
         if img is None or why.startswith(("the image is blank", "over-exposed")):
             return ""
-        try:  # (only a refused sheet: the search costs about as much as reading the sheet)
-            _, _, _, auto = self._auto_plane(img, sides or list(self.side.sides()), "")
+        sides = sides or list(self.side.sides())
+        try:  # (a screen at a quarter of the pixels: the full search costs several readings of the sheet)
+            import cv2
+
+            small = cv2.resize(img, None, fx=SCALE_SCREEN_SHARE, fy=SCALE_SCREEN_SHARE, interpolation=cv2.INTER_AREA)
+            _, _, _, screen = self._auto_plane(small, sides, "")
+        except Exception:  # noqa: BLE001 (no lattice at any scale in the screen: the full search is not run)
+            return ""
+        if abs(screen["px_per_mm"] / SCALE_SCREEN_SHARE / self.px_per_mm - 1) < SCALE_SCREEN_RATIO:
+            return ""
+        try:  # (only a refused sheet whose screen doubts the scale: the search costs several readings of the sheet)
+            _, _, _, auto = self._auto_plane(img, sides, "")
         except Exception:  # noqa: BLE001 (a doubt's search: whatever it meets, the sheet's own refusal stands)
             return ""
         ratio = auto["px_per_mm"] / self.px_per_mm
