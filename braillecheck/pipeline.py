@@ -1538,7 +1538,8 @@ class Inspector:
         has its dots 1.67 mm apart (braille's 1.8-3.4 mm): said from the detections' spacing. Told 600 dpi at 300 the
         detector, looking for dots twice their size, finds few dots or other things at braille-like spacings: with
         the scan's image `img` the sheet is read once more at the scale read from the sheet (--px-per-mm auto's
-        search, only for a sheet refused). Both were refused as pits or no lattice, the scale never named (new user
+        search, only for a sheet refused, and only where its screen at :data:`SCALE_SCREEN_SHARE` of the image's size
+        reads the sheet at another scale). Both were refused as pits or no lattice, the scale never named (new user
         20)."""
         given = info.get("scale_given")
         if (not given or given[0] not in ("dpi", "px_per_mm") or not isinstance(given[1], (int, float))
