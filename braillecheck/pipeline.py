@@ -73,6 +73,12 @@ SCALE_DOUBT_MIN_DOTS = 12
 SCALE_DOUBT_IN = (0.95, 1.1)
 #: ... or that the sheet reads as braille at a scale this share or more off the one given
 SCALE_DOUBT_RATIO = 0.15
+#: a refused sheet's scale search (:meth:`Inspector._scale_doubt`) is screened first on the image reduced to this share
+#: of its width and height (a quarter of the pixels); the full-size search, whose scale the refusal words, runs only
+#: where the screen reads the sheet as braille at a scale :data:`SCALE_SCREEN_RATIO` or more off the one given (M+2,
+#: refused at its own 200 dpi: the full search read the page 9 times at other scales, 4 s, to say nothing)
+SCALE_SCREEN_SHARE = 0.5
+SCALE_SCREEN_RATIO = 0.10
 #: ... and the question its refusal then asks (:func:`_doubts_scale` looks for it)
 SCALE_DOUBTED = "is the scale right?"
 #: a sheet whose detections are of the other kind but for this share (pits where bumps were asked for) is told so
@@ -1532,7 +1538,8 @@ class Inspector:
         has its dots 1.67 mm apart (braille's 1.8-3.4 mm): said from the detections' spacing. Told 600 dpi at 300 the
         detector, looking for dots twice their size, finds few dots or other things at braille-like spacings: with
         the scan's image `img` the sheet is read once more at the scale read from the sheet (--px-per-mm auto's
-        search, only for a sheet refused). Both were refused as pits or no lattice, the scale never named (new user
+        search, only for a sheet refused, and only where its screen at :data:`SCALE_SCREEN_SHARE` of the image's size
+        reads the sheet at another scale). Both were refused as pits or no lattice, the scale never named (new user
         20)."""
         given = info.get("scale_given")
         if (not given or given[0] not in ("dpi", "px_per_mm") or not isinstance(given[1], (int, float))
@@ -1576,8 +1583,18 @@ class Inspector:
                         f"{self.profile.name}'s, at about {at(self.px_per_mm * spacing_mm / nominal)}")
         if img is None or why.startswith(("the image is blank", "over-exposed")):
             return ""
-        try:  # (only a refused sheet: the search costs about as much as reading the sheet)
-            _, _, _, auto = self._auto_plane(img, sides or list(self.side.sides()), "")
+        sides = sides or list(self.side.sides())
+        try:  # (a screen at a quarter of the pixels: the full search costs several readings of the sheet)
+            import cv2
+
+            small = cv2.resize(img, None, fx=SCALE_SCREEN_SHARE, fy=SCALE_SCREEN_SHARE, interpolation=cv2.INTER_AREA)
+            _, _, _, screen = self._auto_plane(small, sides, "")
+        except Exception:  # noqa: BLE001 (no lattice at any scale in the screen: the full search is not run)
+            return ""
+        if abs(screen["px_per_mm"] / SCALE_SCREEN_SHARE / self.px_per_mm - 1) < SCALE_SCREEN_RATIO:
+            return ""
+        try:  # (only a refused sheet whose screen doubts the scale: the search costs several readings of the sheet)
+            _, _, _, auto = self._auto_plane(img, sides, "")
         except Exception:  # noqa: BLE001 (a doubt's search: whatever it meets, the sheet's own refusal stands)
             return ""
         ratio = auto["px_per_mm"] / self.px_per_mm
