@@ -442,6 +442,16 @@ BORDER_PX = 2
 PENUMBRA_SHARE = 0.9
 #: ... at this many of the placed cells' sites near its border at least (:func:`hidden_sites`)
 BORDER_DOTS_MIN = 2
+#: ... and this share of the sites the border cuts (:func:`hidden_sites`' reaches: a line's row along it) at least:
+#: braille fills 30-50 % of a line's sites, a row of it along the border a quarter or more; the paper's texture at the
+#: threshold beside a hard black band is a few in a hundred (DSBI OPD+1 under a lid's band 6 mm above its first row:
+#: 2 of the 133 sites of the line before the first, 180 sites said hidden; session 27)
+CUT_SITES_SHARE = 0.1
+#: the line before the text's first (after its last) is no line of it under a dark band where this share of its sites
+#: or more lie on the paper clear of the band (a row of its cells: 1/3), no dot read there, no dot cut by the band's
+#: border: the band lies in the page's margin (DSBI M+1 under a black band 4 mm wide 6 mm above its first row: 84
+#: sites hidden, 'the paper beyond it'; session 27)
+BLANK_ROW_SHARE = 0.3
 #: a line (or cell) of the lattice runs into the dark area where at least this share of its next cell's sites lie in it
 SITES_IN_DARK = 0.5
 #: a line ending this many cells or fewer before the dark area, another's braille going on into it, runs into it too
@@ -559,6 +569,31 @@ def _over_paper_round(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, pap
     return out
 
 
+def _ring_level(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np.ndarray) -> np.ndarray:
+    """The paper's own level round each disc: the median of its ring's pixels (one to two radii out) that `paper`
+    holds (over the dark area's level, off its border's ringing); 0.0 without such paper or beyond the image. Unlike
+    :func:`paper_level`'s 6-mm median, it is not pulled down beside a hard black band (a scan's lid, a ruler): the
+    paper there is at its full level, where a soft shadow's half-shadow is darker."""
+    r = int(np.ceil(2 * radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    d2 = xx * xx + yy * yy
+    ring = (d2 > radius_px * radius_px) & (d2 <= 4 * radius_px * radius_px)
+    oy, ox = yy[ring], xx[ring]
+    h, w = rect.shape[:2]
+    out = np.zeros(len(xy_px))
+    c = np.rint(np.asarray(xy_px, float).reshape(-1, 2)).astype(np.int64)
+    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
+    if ok.any():
+        iy, ix = c[ok, 1, None] + oy[None], c[ok, 0, None] + ox[None]
+        v = np.where(paper[iy, ix], np.asarray(rect, np.float32)[iy, ix], np.nan)
+        has = np.isfinite(v).sum(1) >= 3
+        val = np.zeros(len(v))
+        if has.any():
+            val[has] = np.nanmedian(v[has], axis=1)
+        out[ok] = val
+    return out
+
+
 def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float,
                  unread: dict | None = None) -> dict | None:
     """The lattice's sites hidden by a dark area over the sheet (``incomplete.hidden``), or None.
@@ -656,7 +691,6 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         L, C = sd["line"].to_numpy(int), sd["cell"].to_numpy(int)
         xy = sd[["x_rect_px", "y_rect_px"]].to_numpy(float) * (ppm / px_per_mm)
         g = np.clip(np.rint(xy).astype(int), 0, [gw - 1, gh - 1])
-        touching = near_px[g[:, 1], g[:, 0]] <= TOUCH_MM * ppm
         hidden: set = set()
         evidence: set = set()
         proven: set = set()
@@ -672,10 +706,27 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         c_lo, c_hi = int(C.min()), int(C.max())
         ends = {int(line): (int(C[L == line].min()), int(C[L == line].max())) for line in np.unique(L)}
 
-        def shows(lines, cells, need=1):
-            """Whether a dot shows, not read, on `need` sites of these cells (each line's) or more: its disc's
-            highlight, over the paper round it, :data:`BORDER_DOT_SHARE` of the dots read's, its disc reaching the
-            dark area."""
+        def reaches(xy_px, near_):
+            """Whether each site (`xy_px`, `near_` its distance to the dark area on the level grid) is cut by the dark
+            area's border: its disc, with the detector's margin, reaches it, or it lies within TOUCH_MM of it in its
+            half-shadow, the paper round it (:func:`_ring_level`) under PENUMBRA_SHARE of the dots read's level. Beside
+            a hard black band the level grid's 6-mm median is pulled down, the paper is not (new user 26: a lid's band
+            6 mm above a DSBI page's first row, 180-552 sites 'cut at its border', the paper's texture 1.75 mm from
+            it taken for dots)."""
+            out = near_ <= reach_mm * ppm
+            soft = ~out & (near_ <= TOUCH_MM * ppm)
+            if soft.any():
+                out[soft] = _ring_level(rect, np.asarray(xy_px, float)[soft], radius_px,
+                                        paper_px()) < PENUMBRA_SHARE * ref_level
+            return out
+
+        # (the dots read that the dark area's border cuts)
+        touching = reaches(sd[["x_rect_px", "y_rect_px"]].to_numpy(float), near_px[g[:, 1], g[:, 0]])
+
+        def shows(lines, cells, need=1, share=0.0):
+            """Whether a dot shows, not read, on `need` sites of these cells (each line's) or more, and `share` of
+            those whose disc reaches the dark area (:func:`reaches`): its disc's highlight, over the paper round it,
+            :data:`BORDER_DOT_SHARE` of the dots read's."""
             ll, cc = np.repeat(np.asarray(lines, int), 6), np.repeat(np.asarray(cells, int), 6)
             dd = np.tile(dot_of, len(np.atleast_1d(lines)))
             xy_px = nominal(ll, cc, dd)[:, :coef.shape[0]] @ coef
@@ -683,12 +734,20 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             g_, in_ = grid(ll, cc, dd)  # (only a site whose disc reaches the dark is cut by it, or one within
             # TOUCH_MM of it in its half-shadow: the paper's texture 1.3-2.3 mm below a lid's band, on paper at its
             # full level, is no dot cut; new user 26, scan_lid50: 114 sites hidden)
-            near_ = near_px[g_[in_, 1], g_[in_, 0]]
-            c_ = np.clip(np.rint(xy_px[in_]).astype(int), 0, [full_level.shape[1] - 1, full_level.shape[0] - 1])
-            free[in_] &= (near_ <= reach_mm * ppm) | ((near_ <= TOUCH_MM * ppm)
-                                                     & (full_level[c_[:, 1], c_[:, 0]] < PENUMBRA_SHARE * ref_level))
+            free[in_] &= reaches(xy_px[in_], near_px[g_[in_, 1], g_[in_, 0]])
             free[~in_] = False
-            return bool(free.any() and (_highlight(rect, xy_px[free], radius_px, local=True) >= shown).sum() >= need)
+            n_free = int(free.sum())
+            return bool(n_free and (_highlight(rect, xy_px[free], radius_px, local=True) >= shown).sum()
+                        >= max(need, share * n_free))
+
+        def seen_blank(line, cells):
+            """Whether :data:`BLANK_ROW_SHARE` of the sites of `line`'s `cells` or more lie on the paper with their
+            discs clear of the dark area (a dot there would have been read: none was, the line beyond the text)."""
+            ll, cc = np.repeat(np.full(len(cells), line), 6), np.repeat(np.asarray(cells, int), 6)
+            g_, in_ = grid(ll, cc, np.tile(dot_of, len(cells)))
+            seen = np.zeros(len(g_), bool)
+            seen[in_] = paper[g_[in_, 1], g_[in_, 0]] & (near_px[g_[in_, 1], g_[in_, 0]] > reach_mm * ppm)
+            return bool(seen.mean() >= BLANK_ROW_SHARE)
 
         def follow(line, start, step, read_beyond, cut):
             cells = start + step * np.arange(MAX_RUN)
@@ -730,7 +789,7 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
         if at_border.any():
             b_xy = nominal(bl[at_border], bc[at_border], bd[at_border])[:, :coef.shape[0]] @ coef
             show = _highlight(rect, b_xy, radius_px) >= shown
-            if show.sum() >= BORDER_DOTS_MIN:
+            if show.sum() >= max(BORDER_DOTS_MIN, CUT_SITES_SHARE * len(show)):
                 evidence.add("dots cut at its border")
                 hidden.update(zip(bl[at_border][show].tolist(), bc[at_border][show].tolist(),
                                   bd[at_border][show].tolist()))
@@ -758,7 +817,8 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             span = np.arange(c_lo, c_hi + 1)
             # (a line's span of sites: BORDER_DOTS_MIN of them, as at the border of the placed cells; one site of
             # 180 at the threshold is the paper's texture: new user 26, a DSBI page under a black lid's band)
-            cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span, BORDER_DOTS_MIN)
+            cut = bool(touching[L == edge_line].any()) or shows(np.full(len(span), start), span, BORDER_DOTS_MIN,
+                                                                CUT_SITES_SHARE)
             # (the line the dark's border cuts through, the next one in the dark: its cells with a site within
             # TOUCH_MM of it too)
             ll, cc = np.repeat(np.full(len(span), start), 6), np.repeat(span, 6)
@@ -777,6 +837,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             after = state(start + step * run, span) if run < MAX_RUN else np.zeros(1)
             why = (["dots cut at its border"] if cut else []) + (
                 ["the paper beyond it"] if run and (after == 2).mean() >= SITES_IN_DARK else [])
+            if why and not cut and seen_blank(start, span):  # (the next line's rows on the paper, clear of the dark,
+                # hold no dot: no line of the text lies there, the band is in the page's margin)
+                why = []
             if run and why:
                 evidence.update(why)
                 for k in range(run):
