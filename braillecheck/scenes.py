@@ -279,6 +279,13 @@ class _Geometry:
         sa, ca, sb, cb = np.sin(k * a + p), np.cos(k * a + p), np.sin(k * b + q), np.cos(k * b + q)
         return A * sa * sb, A * k * ca * sb, A * k * sa * cb
 
+    def height_only(self, a, b):
+        """:meth:`height`'s height alone, the same floats (without the slopes' two sines and cosines: the ray's
+        fixed point in :meth:`intersect` takes it six times over every pixel, #17)."""
+        A, L, p, q = self.cockle
+        k = 2 * math.pi / L
+        return A * np.sin(k * a + p) * np.sin(k * b + q)
+
     def to_plane3(self, a, b, c):
         """Sheet-local (a, b, c) -> table-plane frame 3D points (..., 3)."""
         return a[..., None] * self.a_hat + b[..., None] * self.b_hat + c[..., None] * self.c_hat
@@ -288,7 +295,7 @@ class _Geometry:
         s = np.asarray(x_mm, float) - self.centre[0]
         b = np.asarray(y_mm, float) - self.centre[1]
         if self.Rc is None:
-            return s, b, (self.height(s, b)[0] if self.cockle else np.zeros_like(s)), np.zeros_like(s)
+            return s, b, (self.height_only(s, b) if self.cockle else np.zeros_like(s)), np.zeros_like(s)
         phi = s / self.Rc
         return self.Rc * np.sin(phi), b, self.Rc * (1 - np.cos(phi)), phi
 
@@ -325,7 +332,7 @@ class _Geometry:
             # slope times the ray's lean, < 0.1, is its rate of convergence)
             t = tt
             for _ in range(6):
-                t = (self.height(o[0] + t * da, o[1] + t * db)[0] - o[2]) / dc
+                t = (self.height_only(o[0] + t * da, o[1] + t * db) - o[2]) / dc
             return o[0] + t * da + self.centre[0], o[1] + t * db + self.centre[1], np.zeros_like(ta), table_ok, (ta, tb)
         if self.Rc is None:
             return ta + self.centre[0], tb + self.centre[1], np.zeros_like(ta), table_ok, (ta, tb)
@@ -519,6 +526,26 @@ def _may_reach(box, d: dict, z_min: float, shadow: float, light) -> bool:
     return not (box[1] < x0 - a or box[0] > x1 + a or box[3] < y0 - a or box[2] > y1 + a)
 
 
+def _bilinear(grids, gy, gx) -> list:
+    """Each of `grids` (2-D float64) at the points (`gy`, `gx`) (rows, columns; every point inside the grid's
+    first and last rows and columns: no edge mode), linearly interpolated: the same floats as
+    ``scipy.ndimage.map_coordinates(grid, (gy, gx), order=1)`` (its weights ``1 - t`` and ``1 - (1 - t)``, its
+    sum ``(v * wy) * wx`` over the four neighbours in row-major order) without its generic per-sample spline
+    loop, both grids' weights and indices once (#17, the renders)."""
+    fy, fx = np.floor(gy), np.floor(gx)
+    wy0, wx0 = 1.0 - (gy - fy), 1.0 - (gx - fx)
+    wy1, wx1 = 1.0 - wy0, 1.0 - wx0
+    iy, ix = fy.astype(np.intp), fx.astype(np.intp)
+    out = []
+    for g in grids:
+        v = 0.0 + g[iy, ix] * wy0 * wx0
+        v += g[iy, ix + 1] * wy0 * wx1
+        v += g[iy + 1, ix] * wy1 * wx0
+        v += g[iy + 1, ix + 1] * wy1 * wx1
+        out.append(v)
+    return out
+
+
 def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     """Render one capture condition. Returns the 8-bit grey image and its truth.
 
@@ -635,8 +662,6 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
     pdy = geo.project_sheet(camera, xy + [0.0, 0.05])
     scale = np.maximum(np.linalg.norm(pdx - px, axis=1), np.linalg.norm(pdy - px, axis=1)) / 0.05
     offs = (np.arange(ss) + 0.5) / ss - 0.5
-    from scipy.ndimage import map_coordinates
-
     el_r = math.radians(cond.light_elevation_deg)
     # every dot's box (its base and cast shadow); each pixel is shaded once, by the dot whose box it lies deepest in,
     # with every dot whose box reaches it: a neighbour's shadow on a dot is tested at that dot's height
@@ -675,9 +700,7 @@ def render_condition(cond: Condition, seed: int = 0, ss: int = 3) -> Scene:
         iy, ix = iy + y0, ix + x0
         gy = np.repeat(iy[:, None] + offs[None, :], ss, axis=1)  # sub-sample (a, b) of a pixel at column a * ss + b
         gx = np.tile(ix[:, None] + offs[None, :], (1, ss))
-        coords = np.stack([gy.ravel(), gx.ravel()])
-        sx = map_coordinates(X, coords, order=1).reshape(gx.shape)
-        sy = map_coordinates(Y, coords, order=1).reshape(gx.shape)
+        sx, sy = _bilinear((X, Y), gy, gx)
         near = [dots[ids[j]] for j in tree.query_ball_point(px[k], math.sqrt(2) * (rp + rp_max))]
         if cond.ink:
             val = np.ones(sx.shape)
