@@ -432,3 +432,29 @@ def scan200(tmp_path_factory):
     S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
                            seed=3)
     return root / "page.png"
+
+
+#: the four lines of the default text the lit camera views are of (test_height's CAMERA_TEXT)
+LIT_CAMERA_TEXT = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
+
+
+@pytest.fixture(scope="session")
+def lit_camera_views(tmp_path_factory):
+    """One sheet (:data:`LIT_CAMERA_TEXT`, 0.3 mm dots with 0.2 mm of jitter, a low dot, a dot that barely rose on
+    line 1, a flat dot) in a bench camera's view under five lights, top, left, bottom, right, and right again with
+    the sheet moved by 0.3 mm (``moved``): (folder, truth), the exact camera saved as folder/camera.yaml. Images 1-4
+    are the same pixels as a render of the first four lights alone (each image draws from the scene's generator in
+    turn: the fifth comes after them), so test_height (all five), test_glare_diameters and test_cli_messages25 (the
+    first four) share one render a session instead of two (3.5-4.9 s of CPU each, #17)."""
+    from braillecheck import synth_lit as SL
+    from braillecheck.lights import parse_lights
+
+    root = tmp_path_factory.mktemp("lit_camera")
+    # the defects where synth puts them, but the missing height on line 1 (synth's is on line 5)
+    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
+    spec = S.SheetSpec(pages_text=LIT_CAMERA_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
+                       defects=[S.parse_defect(k) for k in defects])
+    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
+                                 moved={4: (0.3, 0.0)})
+    truth["camera_model"].save(root / "camera.yaml")
+    return root, truth

@@ -75,26 +75,20 @@ def test_a_failed_reruns_kept_result_is_in_the_report(capsys, scan200, tmp_path)
 
 
 @pytest.mark.slow
-def test_a_wrong_lights_entry_is_named_not_blamed_on_a_move(tmp_path_factory):
+def test_a_wrong_lights_entry_is_named_not_blamed_on_a_move(lit_camera_views):
     """New user 24 (9): --lights top,top,bottom,right for images lit top, left, bottom, right was refused as "the sheet
     or the camera moved between shots (moved by up to 0.70 mm)". Each image's shading is tested against its entry:
     the wrong entry is named, with the light its image shows. (17): --side verso with --lights was told "under the
     light given (--light 270)", no --light given."""
-    from braillecheck import synth as S
-    from braillecheck import synth_lit as SL
     from braillecheck.errors import BrailleCheckError
     from braillecheck.lights import parse_lights
     from braillecheck.photometric import inspect_lit
     from braillecheck.pipeline import Inspector
 
-    root = tmp_path_factory.mktemp("lit_camera25")  # (test_glare_diameters' lit_camera: one render in a session)
-    text = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
-    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
-    spec = S.SheetSpec(pages_text=text, dot_height_mm=0.3, height_jitter_mm=0.2,
-                       defects=[S.parse_defect(k) for k in defects])
-    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right"), seed=2)
-    truth["camera_model"].save(root / "camera.yaml")
-    files = [str(root / f) for f in truth["lit"]["files"]]
+    # the first four of conftest's lit camera views (test_height's, test_glare_diameters'): the sheet lying still
+    # under the lights top, left, bottom, right
+    root, truth = lit_camera_views
+    files = [str(root / f) for f in truth["lit"]["files"]][:4]
     ins = Inspector(calibration=root / "camera.yaml")
     with pytest.raises(BrailleCheckError) as exc:
         inspect_lit(ins, files, parse_lights("top,top,bottom,right"))

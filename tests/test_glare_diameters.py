@@ -8,7 +8,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from braillecheck import synth as S
 from braillecheck.lights import parse_lights
 
 REPO = Path(__file__).parents[1]
@@ -107,14 +106,7 @@ def test_lights_diameters_as_one_image_reads_them(lit_camera, monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def lit_camera(tmp_path_factory):
-    from braillecheck import synth_lit as SL
-
-    root = tmp_path_factory.mktemp("lit_camera")
-    text = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])  # (test_height's CAMERA_TEXT)
-    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
-    spec = S.SheetSpec(pages_text=text, dot_height_mm=0.3, height_jitter_mm=0.2,
-                       defects=[S.parse_defect(k) for k in defects])
-    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right"), seed=2)
-    truth["camera_model"].save(root / "camera.yaml")
-    return root, truth
+def lit_camera(lit_camera_views):
+    """test_height's lit camera views (conftest's session render): the first four images are the sheet lying still
+    under the lights top, left, bottom, right."""
+    return lit_camera_views

@@ -222,23 +222,12 @@ def test_cli_bad_input_exit_2(lit_scan, tmp_path, capsys):
 #: The camera scene's text: the first four lines of synth's sheet (187 dots, 52 domes of 0.4 mm or more). The cap
 #: fit's CPU goes with the dots it fits: on all seven lines (362 dots) inspect_lit took 22.3 s of CPU, here 14.5 s,
 #: and the heights' rms error is the same (0.0073 / 0.0064 mm on the domes / tall domes, 0.0067 / 0.0060 here).
-CAMERA_TEXT = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
-
-
 @pytest.fixture(scope="module")
-def lit_camera(tmp_path_factory):
-    from braillecheck import synth_lit as SL
-
-    root = tmp_path_factory.mktemp("lit_camera")
-    # the defects where synth puts them, but the missing height on line 1 (synth's is on line 5)
-    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
-    spec = S.SheetSpec(pages_text=CAMERA_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
-                       defects=[S.parse_defect(k) for k in defects])
-    # a fifth image: the sheet moved by 0.3 mm, lit from the right again
-    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
-                                 moved={4: (0.3, 0.0)})
-    truth["camera_model"].save(root / "camera.yaml")
-    return root, truth
+def lit_camera(lit_camera_views):
+    """The four lines in a camera's view under the lights top, left, bottom, right and a fifth image lit from the
+    right again with the sheet moved by 0.3 mm (conftest's session render, which test_glare_diameters and
+    test_cli_messages25 share)."""
+    return lit_camera_views
 
 
 @pytest.mark.slow
