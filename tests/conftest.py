@@ -445,16 +445,27 @@ def lit_camera_views(tmp_path_factory):
     the sheet moved by 0.3 mm (``moved``): (folder, truth), the exact camera saved as folder/camera.yaml. Images 1-4
     are the same pixels as a render of the first four lights alone (each image draws from the scene's generator in
     turn: the fifth comes after them), so test_height (all five), test_glare_diameters and test_cli_messages25 (the
-    first four) share one render a session instead of two (3.5-4.9 s of CPU each, #17)."""
+    first four) share one render a session instead of three (3.5-4.9 s of CPU each, #17): under pytest-xdist in the
+    folder the workers share, under a file lock (the second worker loads the first's), as :func:`bundled_camera`."""
+    import pickle
+
+    from filelock import FileLock
+
     from braillecheck import synth_lit as SL
     from braillecheck.lights import parse_lights
 
-    root = tmp_path_factory.mktemp("lit_camera")
-    # the defects where synth puts them, but the missing height on line 1 (synth's is on line 5)
-    defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
-    spec = S.SheetSpec(pages_text=LIT_CAMERA_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
-                       defects=[S.parse_defect(k) for k in defects])
-    truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
-                                 moved={4: (0.3, 0.0)})
-    truth["camera_model"].save(root / "camera.yaml")
-    return root, truth
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if _xdist() else base) / "lit_camera_views"
+    with FileLock(str(root) + ".lock"):
+        done = root / "truth.pickle"
+        if not done.exists():
+            root.mkdir(parents=True, exist_ok=True)
+            # the defects where synth puts them, but the missing height on line 1 (synth's is on line 5)
+            defects = ("low_dot", "missing_height:line=1,cell=1,dot=1,height_mm=0.07", "flat_dot")
+            spec = S.SheetSpec(pages_text=LIT_CAMERA_TEXT, dot_height_mm=0.3, height_jitter_mm=0.2,
+                               defects=[S.parse_defect(k) for k in defects])
+            truth = SL.render_lit_camera(root, spec, parse_lights("top,left,bottom,right,right"), seed=2,
+                                         moved={4: (0.3, 0.0)})
+            truth["camera_model"].save(root / "camera.yaml")
+            _write_pickle(done, truth)
+        return root, pickle.loads(done.read_bytes())
