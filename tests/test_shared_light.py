@@ -19,6 +19,10 @@ from braillecheck.options import DotOptions, InspectSettings
 from braillecheck.shared_light import plan
 
 DPI = 150
+#: the sheets' first four lines (of seven): the light is decided, lent and refused on them as on the whole
+#: page, in 0.67 of its pixels and 370 of its 705 dots (#17: each test inspects three sheets)
+FRONT = "".join(S.DEFAULT_TEXT.splitlines(keepends=True)[:4])
+BACK = "".join(S.DEFAULT_BACK_TEXT.splitlines(keepends=True)[:4])
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +33,10 @@ def scans(tmp_path_factory):
     sheet's bottom, which is the image's top."""
     root = tmp_path_factory.mktemp("shared-light")
     specs = {
-        "two_a": S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_BACK_TEXT, light="top"),
-        "two_b": S.SheetSpec(pages_text=S.DEFAULT_BACK_TEXT, back_text=S.DEFAULT_TEXT, light="top",
-                             rotation_deg=-1.0),
-        "two_lit_below": S.SheetSpec(pages_text=S.DEFAULT_TEXT, back_text=S.DEFAULT_BACK_TEXT, light="bottom"),
-        "pits": S.SheetSpec(pages_text="", back_text=S.DEFAULT_TEXT, light="bottom", rotation_deg=181.0),
+        "two_a": S.SheetSpec(pages_text=FRONT, back_text=BACK, light="top"),
+        "two_b": S.SheetSpec(pages_text=BACK, back_text=FRONT, light="top", rotation_deg=-1.0),
+        "two_lit_below": S.SheetSpec(pages_text=FRONT, back_text=BACK, light="bottom"),
+        "pits": S.SheetSpec(pages_text="", back_text=FRONT, light="bottom", rotation_deg=181.0),
     }
     truth = {}
     for name, spec in specs.items():
@@ -305,7 +308,7 @@ def test_a_sheet_whose_own_reading_contradicts_the_batchs_light_keeps_it_and_say
     reading stands, as --no-shared-light gives it: FAIL with the displaced dot, one line, and the refusal said."""
     root, _ = scans
     info = S.render_scanner_sheet(tmp_path, "moved", S.SheetSpec(
-        pages_text=S.DEFAULT_TEXT, light="bottom",
+        pages_text=FRONT, light="bottom",
         defects=[dict(kind="displaced_dot", line=1, cell=4, dot=1, dx_mm=0.35, dy_mm=0.0)]), dpi=DPI, seed=3)
     out = tmp_path / "out"
     code, stdout, err = run(capsys, "inspect", root / "two_a.png", root / "two_b.png", tmp_path / "moved.png",
