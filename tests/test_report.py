@@ -172,13 +172,13 @@ def test_chromium_renders_the_report_and_it_fits_a4(report_dir, tmp_path):
 @ONE_CAMERA
 def test_pdf_report(report_dir, tmp_path, capsys):
     from braillecheck.cli import main
-    from braillecheck.report import MAX_VIOLATION_ROWS, pdf_pages
+    from braillecheck.report import MAX_VIOLATION_ROWS, pdf_pages, write_pdf
 
     out, results = report_dir
-    with pytest.raises(SystemExit) as e:
-        main(["report", str(out), "--html", str(tmp_path / "r.html"), "--pdf", str(tmp_path / "r.pdf"),
-              "--job", "order 4711", "--operator", "A. Tester"])
-    assert e.value.code == 0
+    # every sheet's PDF as `report --pdf` writes it (write_report's write_pdf); the command itself (its exit code,
+    # --pdf, --job, --operator) on the one-sheet report below: its HTML of every sheet, which report_dir has
+    # written, was ~3 s of CPU again here (#17)
+    write_pdf(find_results([out]), tmp_path / "r.pdf", meta={"job": "order 4711", "operator": "A. Tester"})
     data = (tmp_path / "r.pdf").read_bytes()
     assert data.startswith(b"%PDF") and data.count(b"/Type /Page") >= 1 + len(results)
     # what the pages say: every finding, the violation count with what was cut, calibration and standard
@@ -220,6 +220,8 @@ def test_pdf_report(report_dir, tmp_path, capsys):
     assert "have no glyph in the PDF's fonts" in err and "作業" in err and "Ł" not in err.split("(")[-1], err
     data = (tmp_path / "u.pdf").read_bytes()
     assert b"DejaVu" in data and b"/Helvetica" not in data
+    assert data.startswith(b"%PDF") and len(re.findall(rb"/Type\s*/Page[^s]", data)) >= 2  # the summary, the sheet
+    assert (tmp_path / "u.html").is_file()
     if shutil.which("pdftotext"):
         shown = subprocess.run(["pdftotext", str(tmp_path / "u.pdf"), "-"], capture_output=True, text=True).stdout
         assert "Auftrag Łódź →" in shown and "operator: Łukasz" in shown, shown[:400]
