@@ -17,8 +17,11 @@ def _inspected(**kw):
 
 
 def test_the_renderer_prints_dark_strokes_and_leaves_the_rest_of_the_scene_as_it_was():
-    plain = SC.render_condition(SC.NOMINAL.replace(name="n", noise=0.0), seed=2)
-    printed = SC.render_condition(SC.NOMINAL.replace(name="n", noise=0.0, print_contrast=0.3), seed=2)
+    # (an 800 x 600 frame, the sheet at the nominal share: the same checks pixel by pixel, a quarter of the pixels;
+    # the strokes 6.9 % of the paper at either size, #17)
+    small = dict(name="n", noise=0.0, width_px=800, height_px=600)
+    plain = SC.render_condition(SC.NOMINAL.replace(**small), seed=2)
+    printed = SC.render_condition(SC.NOMINAL.replace(**small, print_contrast=0.3), seed=2)
     diff = printed.image.astype(float) - plain.image.astype(float)
     assert plain.truth["dots"] == printed.truth["dots"]
     assert diff.max() <= 1  # ink only darkens
