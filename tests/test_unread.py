@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 
 import pandas as pd
+import pytest
 from scipy.spatial import cKDTree
 
 from braillecheck import scenes as SC
@@ -86,11 +87,41 @@ def test_a_hot_spot_that_leaves_every_dot_seen_is_complete():
     assert "incomplete" not in res.summary and res.summary["verdict"] == "pass" and res.passed
 
 
-def test_interpoint_hot_spot_0_5_every_dot_read():
+@pytest.fixture(scope="module")
+def interpoint_hot_spot_0_5():
+    """The interpoint sheet under a 0.5 x hot spot, inspected once for the two tests that read it (#17: each had
+    the same render and inspection, ~7 s of CPU, this one and test_turned_weak_sites.py's)."""
+    return _run(SC.NOMINAL.replace(name="ipl5", interpoint=True, hotspot=0.5))
+
+
+def test_interpoint_hot_spot_0_5_every_dot_read(interpoint_hot_spot_0_5):
     """Main: 680 of 705 dots, 25 weak candidates 'could not be read' (the second pass kept them, then the sheet's
     cells turned the light round and the turned pass dropped them), PASS. Now all are read, no site unread."""
-    scene, res, ev = _run(SC.NOMINAL.replace(name="ipl5", interpoint=True, hotspot=0.5))
+    scene, res, ev = interpoint_hot_spot_0_5
     assert ev["recall"] >= 0.99 and ev["precision"] >= 0.99
     assert "incomplete" not in res.summary
     weak = res.summary["detection"].get("weak_sites") or {}
     assert weak.get("read_as_dots", 0) == len(weak.get("dots", []))
+
+
+def test_turned_sheet_names_its_weak_dots_on_its_own_lattice(interpoint_hot_spot_0_5):
+    """(Was tests/test_turned_weak_sites.py.) A sheet whose auto light its cells turn round after braillecheck.worn's
+    second pass looks for its weak dots again under the turned light (pipeline.Inspector._inspected_again), as with
+    the right light given: the first pass's were looked for under the wrong light, the verso's filtered by the
+    bump-shadow rule with the wrong side's dots and the light reversed, their sites named on the wrong pass's lattice.
+
+    The interpoint sheet under a 0.5 hot spot: 25 weak dots read, the light turned round by the cells after the weak
+    dots' pass. Main listed them (summary.json weak_sites.dots) at sites of the first pass's lattice (recto line 2
+    cell 13 dot 5 where the turned sheet's dot is line 2 cell 7 dot 2): 11 of the 25 at sites that hold no dot in
+    dots.csv; and it counted 111 'in_bump_shadow' candidates of the bumps' side. Now each is at the site of its dot
+    in dots.csv, as with --light top given; the shadow rule is on the verso's pits."""
+    scene, res, ev = interpoint_hot_spot_0_5
+    det = res.summary["detection"]
+    assert (det.get("light_sign_cells") or {}).get("turned") is True, det.get("light_sign_cells")
+    assert ev["recall"] >= 0.99 and ev["precision"] >= 0.99
+    ws = det["weak_sites"]
+    assert ws["read_as_dots"] == len(ws["dots"]) >= 20
+    taken = set(map(tuple, res.dots[["side", "line", "cell", "dot"]].itertuples(index=False)))
+    named = [(w["side"], w["line"], w["cell"], w["dot"]) for w in ws["dots"]]
+    assert all(k in taken for k in named), [k for k in named if k not in taken]
+    assert "in_bump_shadow" not in ws["sides"].get("recto", {}), ws["sides"]
