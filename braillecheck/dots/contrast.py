@@ -76,7 +76,7 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     small8 = np.clip(small / max(fill * 2, 1e-6) * 255, 0, 255).astype(np.uint8)
     background8 = cv2.medianBlur(small8, k)
     background = background8.astype(np.float32) / 255 * max(fill * 2, 1e-6)
-    background = cv2.GaussianBlur(background, (0, 0), k / 4)
+    background = _step_kept(background, cv2.GaussianBlur(background, (0, 0), k / 4), px_per_mm / factor)
     background = cv2.resize(background, (work.shape[1], work.shape[0]), interpolation=cv2.INTER_LINEAR)
     # work / max(background, 1e-4) - 1, in place (the same operations, without the temporaries)
     np.maximum(background, 1e-4, out=background)
@@ -86,3 +86,24 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     if not whole:
         out[~valid] = 0.0
     return out.astype(np.float32, copy=False)
+
+
+#: where the smoothed paper level departs from the median's by more than this share of it, the light steps (a
+#: shadow's hard edge): the median, which keeps a step, is taken there (fully at twice the share)
+STEP_SHARE = 0.02
+
+
+def _step_kept(median_level: np.ndarray, smooth_level: np.ndarray, px_per_mm: float) -> np.ndarray:
+    """The paper level: `smooth_level` (the median's Gaussian) where the light is smooth, the median itself where
+    the light steps (session 27: a shadow's hard edge across the text). The Gaussian spreads a step over its sigma
+    (1.5 mm), and beside the edge the paper was divided by a level half-way between the lit and the shaded one: on
+    the lit side the paper read as bright and the dots' shadows faded, on the shaded side the paper read dark and
+    the dots' highlights were lost (8 of 362 dots along an edge at 45 % of the light). A median keeps a straight
+    step where it is; a smooth gradient (vignetting, the lamp's fall-off) is the same in both."""
+    share = np.abs(smooth_level / np.maximum(median_level, 1e-4) - 1.0)
+    w = np.clip(share / STEP_SHARE - 1.0, 0.0, 1.0)
+    if not w.any():
+        return smooth_level
+    # the step's reach: the median where the smooth level departs from it anywhere within a millimetre
+    w = cv2.dilate(w, np.ones((3, 3), np.uint8), iterations=max(1, int(round(px_per_mm))))
+    return (smooth_level + w * (median_level - smooth_level)).astype(np.float32)
