@@ -820,6 +820,16 @@ class Inspector:
         hidden = merged
         if hidden:
             incomplete = with_hidden(incomplete, hidden)
+        from .unread import shadow_edge_message, shadow_edge_sites, with_shadow_edge
+
+        # a shadow's hard edge across the text (new user 26: a hand's, a phone's at 45 % of the light): the dots it
+        # crosses withheld, its empty sites not read, the sheet incomplete (cause 'shadow_edge'), said
+        shadow_edge = shadow_edge_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
+                                        incomplete)
+        at_edge = rim_dots(shadow_edge)
+        if shadow_edge:
+            incomplete = with_shadow_edge(incomplete, shadow_edge)
+            info.setdefault("warnings", []).append(shadow_edge_message(shadow_edge, self.side == "both", scan))
         if self.expected is None:  # (with --expect, content.outside_view counts the job's dots beyond the edge)
             for side in fits:
                 cut = runs_to_edge(dots[dots["side"] == side], valid, self.profile, rectifier.px_per_mm, rect)
@@ -912,6 +922,8 @@ class Inspector:
                 seen = _minus_unread(seen, incomplete["sides"][side]["unread"], WHERE.index("unread"))
             if seen is not None and incomplete and side in (incomplete.get("hidden") or {}).get("sides", {}):
                 seen = _minus_unread(seen, incomplete["hidden"]["sides"][side]["hidden"], WHERE.index("hidden"))
+            if seen is not None and incomplete and side in (incomplete.get("shadow_edge") or {}).get("sides", {}):
+                seen = _minus_unread(seen, incomplete["shadow_edge"]["sides"][side]["unread"], WHERE.index("unread"))
             rows, content = compare(on_side, self.expected, seen=seen)
             if content.get("match") is False:  # another text's braille: where its dots would lie means nothing
                 content.pop("outside_view", None)
@@ -1001,6 +1013,11 @@ class Inspector:
 
             measurements, n_rim_rows = withhold_at_rim(measurements, at_rim)
             info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows}
+        if at_edge:  # dots a shadow's edge crosses: no size, no place (unread.shadow_edge_sites)
+            from .unread import withhold_at_rim
+
+            measurements, n_edge_rows = withhold_at_rim(measurements, at_edge)
+            info["shadow_edge_withheld"] = {"dots": len(at_edge), "rows": n_edge_rows}
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)
@@ -2539,7 +2556,8 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
                     "take it away (flatten a crease) and photograph the sheet again")
     if unread:  # (new user 24: a measured glare's sites were advised as "a finger, a clip, ...; take it away")
         said.append(f"{_lie(unread)} on the lattice sites the light left unread (see the 'incomplete' warning: the "
-                    "paper at the sensor's white or black there, the cause and what to try measured)")
+                    "paper at the sensor's white or black there, or a shadow's edge across them, the cause and what to "
+                    "try measured)")
     if hidden:
         said.append(f"{_lie(hidden)} where a dark area over the sheet, or something lying on it, hides the braille "
                     "(see the 'incomplete' warning: light the whole sheet, take away what lies over it or shades it)")

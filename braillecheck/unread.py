@@ -1111,3 +1111,151 @@ def withhold_at_rim(measurements: pd.DataFrame, ids: set) -> tuple[pd.DataFrame,
     from .check import withheld
 
     return withheld(measurements, held & ~measurements["status"].isin(["not_measured"]).to_numpy())
+
+
+# -- session 27: a shadow's hard edge across the text ------------------------------------------------------------------
+#: the light steps where the paper's level (:func:`paper_level`) changes by more than this ratio across
+#: :data:`EDGE_SPAN_MM` (a hand's, a phone's shadow: 30-70 % of the light left under it, its edge sharp): a smooth
+#: fall-off (vignetting, the lamp's) changes it by under 1 % over a millimetre, a 3 mm half-shadow by 10-25 %
+EDGE_RATIO = 0.75
+#: ... measured across this distance (mm; the level's grid is 0.5 mm)
+EDGE_SPAN_MM = 1.0
+#: ... and is hard: at least this share of the step (in log) across EDGE_WIDE_MM is seen across EDGE_SPAN_MM
+#: (a straight hard edge: all of it; a half-shadow 2 mm wide or a 1.5 mm sigma blur: under half: the paper's level
+#: follows those, and the dots on them read as elsewhere)
+EDGE_HARD_SHARE = 0.6
+#: ... the wider span (mm)
+EDGE_WIDE_MM = 3.0
+#: ... a step to under this share of the light is a dark area's border (:func:`hidden_sites`), not a shadow the
+#: dots are read through
+EDGE_LIGHT_LEFT = 0.2
+#: a site whose disc (the nominal dot's base and :data:`DISC_MARGIN_MM` round it) the step crosses: its dot's shading
+#: is lit on one side and shaded on the other, its base edge and centre no measure of the embosser (new user 26: a
+#: 45 % shadow's edge through a dot column, 4 diameters 0.1-0.2 mm off, a dot_vertical 0.1 mm)
+EDGE_CROSS_MM = DISC_MARGIN_MM
+
+
+def light_steps(rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float):
+    """Where the light steps (see :data:`EDGE_RATIO`): (a mask on :func:`paper_level`'s grid of the pixels within
+    half :data:`EDGE_SPAN_MM` of a step, that grid's px/mm, the light left on the step's dark side as a share of its
+    lit side at each of them), or None where there is none."""
+    import cv2
+
+    level, ppm = paper_level(rect, px_per_mm)
+    ok = level > 2 / 255
+    if valid is not None:  # (the image's edge and the paper's are no step of the light)
+        ok &= cv2.resize(valid.astype(np.float32), (level.shape[1], level.shape[0]),
+                         interpolation=cv2.INTER_AREA) > 0.99
+    log = np.log(np.maximum(level, 1 / 255))
+
+    def across(span_mm):  # the level's least ratio across span_mm along x or y (1 where it is not seen whole)
+        s = max(1, int(round(span_mm / 2 * ppm)))
+        ratio = np.ones(level.shape, np.float32)
+        for axis in (0, 1):
+            a, b = np.roll(log, s, axis), np.roll(log, -s, axis)
+            both = ok & np.roll(ok, s, axis) & np.roll(ok, -s, axis)
+            inner = np.zeros(level.shape, bool)
+            sl = [slice(None), slice(None)]
+            sl[axis] = slice(s, level.shape[axis] - s)
+            inner[tuple(sl)] = True  # (np.roll wraps round: not across the image's border)
+            ratio = np.where(both & inner, np.minimum(ratio, np.exp(-np.abs(a - b))), ratio)
+        return ratio
+
+    ratio, wide = across(EDGE_SPAN_MM), across(EDGE_WIDE_MM)
+    # a hard edge: most of the step within EDGE_SPAN_MM (a half-shadow's ramp, which the paper's level follows, is
+    # spread over the wider span)
+    step = (ratio < EDGE_RATIO) & (ratio >= EDGE_LIGHT_LEFT) & (np.log(ratio) <= EDGE_HARD_SHARE * np.log(wide))
+    if not step.any():
+        return None
+    return step, ppm, ratio
+
+
+def shadow_edge_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None,
+                      px_per_mm: float, inc: dict | None = None) -> dict | None:
+    """The lattice's sites a shadow's hard edge crosses (:func:`light_steps`; their disc within
+    :data:`EDGE_CROSS_MM` of the step): a dot read there is not measured (its id in ``rim_dot_ids``, as
+    :func:`rim_dots` takes them: withheld), an empty one is not read (a dot there may be lost in the step's
+    contrast), and neither is inspected: the sheet is incomplete, cause ``shadow_edge`` (:func:`with_shadow_edge`).
+    Sites `inc` already counts (unread, hidden) are left to it. Per side: the sites (0-based line, cell, dot),
+    how many of them hold a dot read, the lines, cells, region (mm); and the light left under the shadow (share of
+    the lit side's). None where no site is crossed."""
+    from scipy.ndimage import distance_transform_edt
+
+    placed = dots[dots["line"] >= 0]
+    if len(placed) < 12:
+        return None
+    steps = light_steps(rect, valid, px_per_mm)
+    if steps is None:
+        return None
+    step, ppm, ratio = steps
+    dist_mm = distance_transform_edt(~step) / ppm
+    reach_mm = profile.dot_diameter_mm.nominal / 2 + EDGE_CROSS_MM
+    taken_already = set()
+    for key, lst in (("sides", "unread"), ("hidden", "hidden")):
+        src = inc if key == "sides" else (inc or {}).get("hidden")
+        for side, s in ((src or {}).get("sides") or {}).items():
+            taken_already.update((side, *map(int, t)) for t in s.get(lst, []))
+    out, n, left = {"sides": {}}, 0, []
+    h, w = step.shape
+    for side in sides:
+        sd = dots[dots["side"] == side] if "side" in dots.columns else dots
+        sites = _sites(sd, profile)
+        if sites is None:
+            continue
+        gx = np.clip(np.rint(sites["x_rect_px"].to_numpy(float) * ppm / px_per_mm).astype(int), 0, w - 1)
+        gy = np.clip(np.rint(sites["y_rect_px"].to_numpy(float) * ppm / px_per_mm).astype(int), 0, h - 1)
+        crossed = dist_mm[gy, gx] <= reach_mm
+        if not crossed.any():
+            continue
+        keys = sites[["line", "cell", "dot"]].to_numpy(int)
+        crossed &= np.array([(side, *map(int, k)) not in taken_already for k in keys], bool)
+        if not crossed.any():
+            continue
+        c = sites[crossed]
+        on = {tuple(k) for k in c[["line", "cell", "dot"]].to_numpy(int).tolist()}
+        rd = sd[sd["line"] >= 0]
+        ids = _ids(rd[[tuple(k) in on for k in rd[["line", "cell", "dot"]].to_numpy(int).tolist()]])
+        u0, v0 = sites["u_mm"].min(), sites["v_mm"].min()
+        left.append(float(np.median(ratio[step])))
+        out["sides"][side] = {
+            "sites": int(len(c)), "read": int(c["taken"].sum()), "empty": int((~c["taken"]).sum()),
+            "lines": sorted({int(v) for v in c["line"]}), "cells": [int(c["cell"].min()), int(c["cell"].max())],
+            "unread": c[["line", "cell", "dot"]].to_numpy(int).tolist(),
+            "region_mm": [round(float(x), 1) for x in (c["u_mm"].min() - u0, c["v_mm"].min() - v0,
+                                                       c["u_mm"].max() - u0, c["v_mm"].max() - v0)],
+            "rim_dot_ids": ids}
+        n += len(c)
+    if not n:
+        return None
+    out.update(sites=int(n), light_left_pct=round(100 * min(left), 0) if left else None,
+               ratio_under=EDGE_RATIO, span_mm=EDGE_SPAN_MM)
+    return out
+
+
+def with_shadow_edge(inc: dict | None, edge: dict | None) -> dict | None:
+    """`inc` with the sites a shadow's edge crosses (:func:`shadow_edge_sites`) added: cause ``shadow_edge``,
+    counted among the unread sites (the rim dots' ids popped first: :func:`rim_dots`)."""
+    if not edge:
+        return inc
+    out = _with_cause(inc, "shadow_edge", edge)
+    out["unread_sites"] = int(out.get("unread_sites", 0)) + edge["sites"]
+    return out
+
+
+def shadow_edge_message(edge: dict, both: bool = False, scan: bool = False) -> str:
+    """The one warning of a shadow's edge across the text: the sites, where, the light measured, what to try."""
+    read = sum(s["read"] for s in edge["sides"].values())
+    empty = sum(s["empty"] for s in edge["sides"].values())
+    n = edge["sites"]
+    left = edge.get("light_left_pct")
+    what = (f"{read} dot{'s' if read != 1 else ''} read there not measured (withheld)" if read else "")
+    if empty:
+        what += ("; " if what else "") + f"{empty} empty site{'s' if empty != 1 else ''} not read"
+    todo = ("take away what casts it (the lid not closed, a hand) and scan it again" if scan else
+            "light the sheet evenly: move what casts it (a hand, a phone, the camera's stand) out of the light, "
+            "and photograph it again")
+    step = f"; the light steps to {left:.0f} % across it" if left is not None else ""
+    return (f"incomplete: {n} lattice site{'s' if n != 1 else ''} crossed by a shadow's edge "
+            f"({_where_parts(edge['sides'], both)}{step}): {what}: a dot the edge crosses is lit on one side "
+            "and shaded on the other, its size and place no measure of the embosser, so the sheet is not passed "
+            f"(verdict 'incomplete'; its violations, if any, stand): {todo} (see summary.json incomplete.shadow_edge)")
