@@ -1,7 +1,7 @@
 """Braille hidden by a dark area over part of the sheet (new user 24 HIGH 3): said, and only where it is.
 
-    python benchmarks/hidden_area.py [--draws N] [--objects N] [--clean matrix,dsbi,demo,random] [--jobs J]
-                                     [--csv out.csv]
+    python benchmarks/hidden_area.py [--draws N] [--objects N] [--shadows N] [--clean matrix,dsbi,demo,random]
+                                     [--jobs J] [--csv out.csv]
 
 Occluded scenes (``--draws``): capture_random-like draws of scenes.Condition's ``occluder`` (right, left, top,
 bottom, band, blob; the light left under it 0-0.3; its border through a dot column or between two cells, hard or
@@ -14,6 +14,10 @@ cell offset to the truth's from the matched dots), and the said sites' share tha
 
 Objects on the text (``--objects``, session 26): a label (a rectangle) or a coin (a disc) of scenes' OBJECTS,
 bright, grey or dark, each draw inspected without and with the job (--expect: every missing_dot row is false).
+
+Shadows (``--shadows``, session 27): a shadow the dots are read through (scenes' OCCLUDERS at 30-70 % of the
+light, its edge hard or soft, the light from the capture matrix's sides; photos and scans): the true dots placed,
+the violations (every one false), the verdict and what is said (``shadow_edge``: its edge's sites withheld).
 
 Clean sets (``--clean``; false ``hidden`` on each): the capture matrix's 48 conditions at seed 101, capture_random's
 tuning seeds 1-60, DSBI's pages (recto and verso, --light top: side_cut's whole pages too), the demo's sheets.
@@ -75,6 +79,75 @@ def object_condition(seed: int):
     return base.replace(name=f"object_{seed}", occluder=kind, occluder_level=round(level, 2),
                         occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
                         occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan
+
+
+#: the capture matrix's light azimuths (scenes.capture_matrix: the nominal's 0 and its light_* conditions')
+SHADOW_AZIMUTHS_DEG = (0.0, 40.0, 90.0, 120.0, 150.0, 180.0, 200.0, 250.0)
+
+
+def shadow_condition(seed: int):
+    """(the condition, scan or photo) of shadow draw `seed` (session 27, new user 26: a shadow the dots are read
+    through, its edge across the text; its own generator, the other draws unchanged): scenes' OCCLUDERS at 30-70 %
+    of the light, its border hard or soft (0-3 mm), through a dot column, between two cells or anywhere, the light
+    from the capture matrix's sides."""
+    rng = np.random.default_rng([27, 1, seed])
+    kind = str(rng.choice(SC.OCCLUDERS))
+    level = float(rng.uniform(0.3, 0.7))
+    soft = float(rng.choice([0.0, 0.0, 0.5, 1.0, 3.0]))
+    at = float(rng.uniform(0.3, 0.7))
+    snap = str(rng.choice(["dot", "gap", ""]))
+    scan = bool(rng.random() < 0.3)
+    base = SC.NOMINAL if scan else SC.NOMINAL.replace(
+        rotation_deg=round(float(rng.uniform(-10, 10)), 1),
+        light_azimuth_deg=float(rng.choice(SHADOW_AZIMUTHS_DEG)),
+        light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
+        background=str(rng.choice(SC.BACKGROUNDS)))
+    return base.replace(name=f"shadow_{seed}", occluder=kind, occluder_level=round(level, 2), occluder_snap=snap,
+                        occluder_soft_mm=soft, occluder_at=round(at, 3),
+                        occluder_width_mm=round(float(rng.uniform(15, 40)), 1)), scan
+
+
+def run_shadow(seed: int) -> dict:
+    """One shadow draw: the true dots placed (matched within scenes.MATCH_MM), detections off them, the violations
+    (every one false: the scene's sheet is clean), the verdict and its causes, the sites said unread."""
+    import pandas as pd
+
+    from braillecheck.pipeline import Inspector
+
+    cond, scan = shadow_condition(seed)
+    c0 = time.process_time()
+    if scan:
+        img, dots, _ = _scan_scene(cond, seed)
+        ins, scale = Inspector(dpi=200), 200 / 25.4
+    else:
+        scene = SC.render_condition(cond, seed=seed)
+        img, dots, ins, scale = scene.image, scene.truth["dots"], SC.inspector_for(scene), None
+    t = pd.DataFrame(dots)
+    t = t[t["side"] == "recto"].reset_index(drop=True)
+    if "scale_px_per_mm" not in t:
+        t["scale_px_per_mm"] = scale
+    row = dict(seed=seed, kind=cond.occluder, scan=scan, level=cond.occluder_level, soft_mm=cond.occluder_soft_mm,
+               snap=cond.occluder_snap, azimuth_deg=cond.light_azimuth_deg, truth=len(t), placed=0, extra=0,
+               false_violations=0, violation_kinds="", said="refused", causes="", unread_sites=0)
+    try:
+        res = ins.inspect(img, name="sheet")
+    except BrailleCheckError as exc:
+        row["said"] = "refused: " + str(exc)[:60]
+        row["cpu_s"] = round(time.process_time() - c0, 1)
+        return row
+    d = res.dots[res.dots["line"] >= 0]
+    if "side" in d:
+        d = d[d["side"] == "recto"]
+    m = SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                  SC.MATCH_MM * t["scale_px_per_mm"].to_numpy(float))
+    v = res.violations
+    inc = res.summary.get("incomplete") or {}
+    row.update(placed=len(m), extra=len(d) - len(m), false_violations=len(v),
+               violation_kinds="+".join(sorted(set(v["kind"]))) if len(v) else "",
+               said=str(res.summary.get("verdict")), causes="+".join(inc.get("causes") or []),
+               unread_sites=int(res.summary["counts"].get("unread_sites", 0)),
+               cpu_s=round(time.process_time() - c0, 1))
+    return row
 
 
 def run_object(task) -> dict:
@@ -272,6 +345,8 @@ def main(argv=None) -> int:
     ap.add_argument("--first", type=int, default=1)
     ap.add_argument("--objects", type=int, default=0, help="object draws (a label or a coin on the text), each "
                     "inspected without and with the job (--expect)")
+    ap.add_argument("--shadows", type=int, default=0, help="shadow draws (session 27: 30-70 %% of the light left, "
+                    "its edge across the text, hard or soft): dots placed, false violations, what is said")
     ap.add_argument("--clean", default="", help="comma-separated: matrix, random, dsbi, demo")
     ap.add_argument("--calibration", default=None, help="the demo's camera.yaml (for --clean demo)")
     ap.add_argument("--jobs", type=int, default=1)
@@ -315,6 +390,22 @@ def main(argv=None) -> int:
                       f"{sum(r['said'] == 'refused' for r in rs)}; false missing_dot rows "
                       f"{sum(r['missing'] for r in rs)} in {sum(r['missing'] > 0 for r in rs)} draws", flush=True)
         rows += orows
+    if a.shadows:
+        srows = _map(run_shadow, list(range(a.first, a.first + a.shadows)), a.jobs, lambda r: print(
+            f"shadow {r['seed']:3d} {'scan ' if r['scan'] else 'photo'} {r['kind']:6s} level {r['level']:.2f} soft "
+            f"{r['soft_mm']:.1f} snap {r['snap'] or '-':3s} light {r['azimuth_deg']:3.0f}: placed {r['placed']:3d} of "
+            f"{r['truth']:3d} (+{r['extra']} off), false violations {r['false_violations']:2d} "
+            f"{r['violation_kinds']:14s} -> {r['said']} {r['causes']} ({r['unread_sites']} sites unread)",
+            flush=True))
+        ok = [r for r in srows if not r["said"].startswith("refused")]
+        lost = [r for r in ok if r["placed"] < r["truth"]]
+        print(f"shadows: {len(srows)} draws, refused {len(srows) - len(ok)}; true dots placed "
+              f"{sum(r['placed'] for r in ok)} of {sum(r['truth'] for r in ok)}; draws with dots lost {len(lost)} "
+              f"(silent PASS among them {sum(r['said'] == 'pass' for r in lost)}); draws with a false violation "
+              f"{sum(r['false_violations'] > 0 for r in ok)} ({sum(r['false_violations'] for r in ok)} rows); "
+              f"verdicts {dict(Counter(r['said'] for r in ok))}; said shadow_edge "
+              f"{sum('shadow_edge' in r['causes'] for r in ok)}", flush=True)
+        rows += srows
     if a.clean:
         sets = a.clean.split(",")
         tasks = clean_tasks(sets)
