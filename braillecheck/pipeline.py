@@ -1039,6 +1039,10 @@ class Inspector:
                 rows["uncertainty_mm"] = np.nan
                 rows["status"] = decide(rows)
                 rows = withhold_clipped(rows, low_found)
+                if at_edge:  # (a weak dot on a shadow's edge: its strength is the step's, not its height)
+                    from .unread import withhold_at_rim
+
+                    rows, _ = withhold_at_rim(rows, at_edge)
                 if self.side == "both":
                     rows.insert(0, "side", low_found["side"].to_numpy())
                 measurements = pd.concat([measurements, rows], ignore_index=True)

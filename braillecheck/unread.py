@@ -1117,22 +1117,29 @@ def withhold_at_rim(measurements: pd.DataFrame, ids: set) -> tuple[pd.DataFrame,
 #: the light steps where the paper's level (:func:`paper_level`) changes by more than this ratio across
 #: :data:`EDGE_SPAN_MM` (a hand's, a phone's shadow: 30-70 % of the light left under it, its edge sharp): a smooth
 #: fall-off (vignetting, the lamp's) changes it by under 1 % over a millimetre, a 3 mm half-shadow by 10-25 %
-EDGE_RATIO = 0.75
-#: ... measured across this distance (mm; the level's grid is 0.5 mm)
-EDGE_SPAN_MM = 1.0
+EDGE_RATIO = 0.7
+#: ... measured across this distance (mm; the level's grid is 0.5 mm, and a hard edge spreads over two of its pixels:
+#: the rectification's interpolation, the grid's area average)
+EDGE_SPAN_MM = 2.0
 #: ... and is hard: at least this share of the step (in log) across EDGE_WIDE_MM is seen across EDGE_SPAN_MM
-#: (a straight hard edge: all of it; a half-shadow 2 mm wide or a 1.5 mm sigma blur: under half: the paper's level
-#: follows those, and the dots on them read as elsewhere)
-EDGE_HARD_SHARE = 0.6
+#: (a hard edge: 0.95-1; the bundled photo's edge blurred by a 1.5 mm sigma: 0.73, a 3 mm half-shadow's ramp: 0.5;
+#: the paper's level follows those, and the dots on them read as elsewhere)
+EDGE_HARD_SHARE = 0.85
 #: ... the wider span (mm)
-EDGE_WIDE_MM = 3.0
+EDGE_WIDE_MM = 4.0
+#: ... and runs this far at least (mm: a shadow's edge crosses the text; a speck of the paper's level is no edge)
+EDGE_MIN_LENGTH_MM = 3.0
+#: ... reaching over the pixels round it whose level changes across EDGE_SPAN_MM by more than this ratio
+EDGE_REACH_RATIO = 0.9
 #: ... a step to under this share of the light is a dark area's border (:func:`hidden_sites`), not a shadow the
 #: dots are read through
 EDGE_LIGHT_LEFT = 0.2
-#: a site whose disc (the nominal dot's base and :data:`DISC_MARGIN_MM` round it) the step crosses: its dot's shading
-#: is lit on one side and shaded on the other, its base edge and centre no measure of the embosser (new user 26: a
-#: 45 % shadow's edge through a dot column, 4 diameters 0.1-0.2 mm off, a dot_vertical 0.1 mm)
-EDGE_CROSS_MM = DISC_MARGIN_MM
+#: a site whose base disc (the nominal dot's, and this much round it, mm) reaches the step's pixels (those within
+#: half EDGE_SPAN_MM of it, EDGE_REACH_RATIO: so a dot within about its radius and a millimetre of the edge): its dot's shading is lit
+#: on one side and shaded on the other, its base edge and centre no measure of the embosser (new user 26: a 45 %
+#: shadow's edge through a dot column, 4 diameters 0.1-0.2 mm off, a dot_vertical 0.1 mm; a draw at 64 %, a dot 1.2
+#: mm from the edge read 2.0 mm across)
+EDGE_CROSS_MM = 0.0
 
 
 def light_steps(rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float):
@@ -1167,6 +1174,19 @@ def light_steps(rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float):
     step = (ratio < EDGE_RATIO) & (ratio >= EDGE_LIGHT_LEFT) & (np.log(ratio) <= EDGE_HARD_SHARE * np.log(wide))
     if not step.any():
         return None
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(step.view(np.uint8), connectivity=8)
+    long_ = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= EDGE_MIN_LENGTH_MM * ppm
+    long_[0] = False
+    step = long_[lab]
+    if not step.any():
+        return None
+    # the step's reach: the pixels round it whose span still sees part of it (a step just over EDGE_RATIO is seen
+    # whole by a few pixels only; a dot beside them is on it all the same)
+    n, lab = cv2.connectedComponents((ratio < EDGE_REACH_RATIO).view(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[np.unique(lab[step])] = True
+    keep[0] = False
+    step = keep[lab]
     return step, ppm, ratio
 
 
