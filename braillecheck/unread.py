@@ -1135,10 +1135,10 @@ EDGE_REACH_RATIO = 0.9
 #: dots are read through
 EDGE_LIGHT_LEFT = 0.2
 #: a site whose base disc (the nominal dot's, and this much round it, mm) reaches the step's pixels (those within
-#: half EDGE_SPAN_MM of it, EDGE_REACH_RATIO: so a dot within about its radius and a millimetre of the edge): its dot's shading is lit
-#: on one side and shaded on the other, its base edge and centre no measure of the embosser (new user 26: a 45 %
-#: shadow's edge through a dot column, 4 diameters 0.1-0.2 mm off, a dot_vertical 0.1 mm; a draw at 64 %, a dot 1.2
-#: mm from the edge read 2.0 mm across)
+#: half EDGE_SPAN_MM of it, EDGE_REACH_RATIO: so a dot within about its radius and a millimetre of the edge): its
+#: dot's shading is lit on one side and shaded on the other, its base edge and centre no measure of the embosser (new
+#: user 26: a 45 % shadow's edge through a dot column, 4 diameters 0.1-0.2 mm off, a dot_vertical 0.1 mm; a draw at
+#: 64 %, a dot 1.2 mm from the edge read 2.0 mm across)
 EDGE_CROSS_MM = 0.0
 
 
