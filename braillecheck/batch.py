@@ -895,15 +895,34 @@ def _earlier_runs(out: Path, ids, records=(), err=None) -> tuple[int, list]:
     for r in sheets:  # (an inspected sheet whose folder was removed since: no longer the batch's)
         folder = Path(out) / str(r["id"])
         if r["id"] in ids or (r.get("state") in INSPECTED and not (folder / "summary.json").is_file()):
+            _earlier_kept_dropped(r, Path(out), ids, mine, err)
             continue
         rec = _same_input(r, folder, mine)
         if rec is not None:
             _superseded(r, rec, folder, err)
+            _earlier_kept_dropped(r, Path(out), ids, mine, err)
             continue
         r.setdefault("run", last)
         r.setdefault("settings", before.get("settings"))  # (the run's own; batch.json's `settings`: this run's)
         kept.append(r)
     return last + 1, kept
+
+
+def _earlier_kept_dropped(r: dict, out: Path, ids, mine: dict, err) -> None:
+    """Earlier sheet `r`, no longer listed (this run's record replaces it), kept an older run's result of its image
+    in another folder (``earlier_outdir``: a failed re-run's): that folder is the image's as `r`'s was, superseded by
+    this run's record of the same image as `r` would be (removed where this run inspected it, else kept as its
+    earlier result). Late review 26 L1: three runs into one --out, the second failing under other ids, left run 1's
+    folder listed by no record."""
+    if not r.get("earlier_outdir"):
+        return
+    folder = out / Path(r["earlier_outdir"]).name
+    if folder.name == str(r["id"]) or folder.name in ids or not (folder / "summary.json").is_file():
+        return  # (a folder of this run's: its own record's)
+    older = {"id": folder.name, "run": None}
+    rec = _same_input(older, folder, mine)
+    if rec is not None:
+        _superseded(older, rec, folder, err)
 
 
 def _same_input(r: dict, folder: Path, mine: dict) -> dict | None:
@@ -941,16 +960,22 @@ def _superseded(r: dict, rec: dict, folder: Path, err) -> None:
             os.replace(folder, stale)
             shutil.rmtree(stale, ignore_errors=True)
         say(f"braillecheck: note: {rec['path']}: {folder} held an earlier run's result of the same image (sheet "
-            f"{r['id']}, run {r.get('run', 1)}), removed: this run's, {rec.get('outdir')}, replaces it (batch.json "
+            f"{r['id']}{_of_run(r)}), removed: this run's, {rec.get('outdir')}, replaces it (batch.json "
             "lists the image once)")
         return
     if not rec.get("earlier_outdir"):
         say(f"braillecheck: note: {rec['path']}: {folder} holds an earlier run's result of the same image (sheet "
-            f"{r['id']}, run {r.get('run', 1)}), kept as this sheet's earlier result (this run could not inspect it)")
+            f"{r['id']}{_of_run(r)}), kept as this sheet's earlier result (this run could not inspect it)")
         rec["earlier_outdir"] = str(folder)
         rec["reason"] = (rec.get("reason") or "") + (
             f" ({folder} holds an earlier run's result of this image, as sheet {r['id']}, kept as it was (not this "
             f"run's): `braillecheck report {folder}` shows it)")
+
+
+def _of_run(r: dict) -> str:
+    """', run 2' for an earlier sheet's run (1 where its batch.json had none), '' where not known (a folder an
+    earlier record kept)."""
+    return "" if "run" in r and r["run"] is None else f", run {r.get('run', 1)}"
 
 
 def kept_earlier(r: dict) -> Path | None:

@@ -611,7 +611,7 @@ def _meaningless(detector: str, threshold: str, weighted: bool, min_strength: fl
     """Refuses (exit 2) the dot options that cannot apply to any sheet with the others given (new user 23: they were
     ignored unsaid). Those that may not apply to one sheet (--threshold on a sheet the auto detector reads as
     embossed) are said on its stderr and summary.json (pipeline.Inspector._options_not_used)."""
-    given = [f"--threshold {threshold}"] * (threshold.strip().lower() != "otsu") + ["--weighted-centroid"] * weighted
+    given = [f"--threshold {threshold}"] * (threshold is not None) + ["--weighted-centroid"] * weighted
     if detector.strip().lower() == "matched" and given:
         raise BrailleCheckError(f"{' and '.join(given)}: the threshold detector's, and --detector matched does not "
                                 "threshold; give --detector threshold (or leave them out)")
@@ -638,8 +638,8 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
                                                     "nominal pitches (reads; absolute pitches not measured)."),
             standard: str = typer.Option("marburg-medium", help="Standard profile name or a YAML file."),
             out: Path = typer.Option(Path("braillecheck-out"), help="Output folder (one sub-folder per sheet)."),
-            threshold: str = typer.Option("otsu", help="Threshold detector (and ink): otsu, adaptive or a fixed "
-                                          "grey level (e.g. 0.5451)."),
+            threshold: Optional[str] = typer.Option(None, help="Threshold detector (and ink): otsu (the default), "
+                                                    "adaptive or a fixed grey level (e.g. 0.5451)."),
             min_strength: float = typer.Option(MIN_STRENGTH_DEFAULT, help="Matched detector: keep dots at least "
                                                "this strong, as a share of the sheet's typical dot (above 0, at "
                                                "most 0.9)."),

@@ -256,8 +256,9 @@ class DotOptions:
         ``auto``, ``embossed`` or ``ink``.
     detector : str
         ``auto`` (matched for embossed dots, threshold for ink), ``matched`` or ``threshold``.
-    threshold : str
-        The threshold detector's ``otsu``, ``adaptive`` or a fixed grey level in (0, 1).
+    threshold : str or None
+        The threshold detector's ``otsu``, ``adaptive`` or a fixed grey level in (0, 1); None (the default):
+        ``otsu``, not given (a value given, ``otsu`` too, is said where the sheet's detector does not use it).
     min_dot_mm : float
         Smallest dot diameter considered a dot, mm.
     nominal_diameter_mm : float
@@ -277,7 +278,7 @@ class DotOptions:
 
     mode: str = "auto"
     detector: str = "auto"
-    threshold: str = "otsu"
+    threshold: str | None = None
     min_dot_mm: float = 0.5
     nominal_diameter_mm: float = 1.45
     min_pitch_mm: float = 2.0
@@ -330,7 +331,8 @@ class DotSettings:
                 raise bad_value(name, value, "must be a positive, finite number of mm")
         if not 0 < opts.min_strength <= MAX_MIN_STRENGTH:
             raise bad_value("min_strength", opts.min_strength, MIN_STRENGTH_RANGE)
-        return cls(mode=mode, detector=detector, threshold=Threshold.parse(opts.threshold),
+        return cls(mode=mode, detector=detector, threshold=Threshold.parse(
+            "otsu" if opts.threshold is None else opts.threshold),
                    light=Light.parse(opts.light), centre=CentreMethod.parse(opts.centre, "centre"),
                    min_dot_mm=float(opts.min_dot_mm), nominal_diameter_mm=float(opts.nominal_diameter_mm),
                    min_pitch_mm=float(opts.min_pitch_mm), weighted_centroid=bool(opts.weighted_centroid),

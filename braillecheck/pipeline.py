@@ -405,8 +405,11 @@ class Inspector:
         self.px_per_mm = px_per_mm
         self.profile = standard if isinstance(standard, Profile) else load_profile(standard)
         # a copy: the caller's options stay as they were
-        self.dot_options = dataclasses.replace(dot_options or DotOptions(),
-                                               nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
+        given = dot_options or DotOptions()
+        #: a threshold given (otsu too: new user 26 item 9), said where the sheet's detector does not use it
+        self._threshold_given = given.threshold is not None
+        self.dot_options = dataclasses.replace(given, nominal_diameter_mm=self.profile.dot_diameter_mm.nominal,
+                                               threshold="otsu" if given.threshold is None else given.threshold)
         self.dot_settings = DotSettings.parse(self.dot_options)
         if px_per_mm is not None and not self.auto_scale:
             param, value = self._scale_given
@@ -1225,7 +1228,7 @@ class Inspector:
 
         o, out = self.dot_options, []
         if info.get("detector") == "matched":
-            given = [f"threshold={o.threshold}"] * (o.threshold != DotOptions.threshold) + [
+            given = [f"threshold={o.threshold}"] * self._threshold_given + [
                 "weighted_centroid=True"] * bool(o.weighted_centroid)
             if given:
                 out.append(f"{' and '.join(given)} not used: the threshold detector's, and this sheet's dots were "

@@ -1,0 +1,66 @@
+"""Session 27, the command line's messages and records (new user 26 items 5, 8, 9, 11; late review 26 L1, L2, L4;
+the report of a re-run folder): a camera file turned 180 deg, a forced --orientation 90, an explicit --threshold otsu
+unused, the rim dots withheld in summary.json, UTF-16 and Ctrl-Z job files, an orphan earlier folder after three runs,
+the report of every sheet batch.json keeps, the report's incomplete count's wording."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from conftest import run
+
+
+@pytest.fixture(scope="module")
+def scan200(tmp_path_factory):
+    """Three lines of the default text, scanned at 200 dpi, and the same sheet's left 60 % (its lines cut)."""
+    import cv2
+
+    from braillecheck import synth as S
+
+    root = tmp_path_factory.mktemp("scan200_cli27")
+    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
+                           seed=3)
+    im = cv2.imread(str(root / "page.png"))
+    cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
+    return root / "page.png"
+
+
+def test_three_runs_leave_no_earlier_folder_unlisted(capsys, scan200, tmp_path):
+    """Late review 26 L1: run 1 inspects d1/s.png alone (id s); run 2 d1/s.png and d2/s.png (ids d1-s, d2-s), which
+    fail (--min-dot-mm 5): d1-s's record keeps s as its earlier result; run 3 inspects both: d1-s's result replaces
+    run 2's record, and s, run 1's result of the same image, was left in the folder, listed by no record (the report
+    showed it as a folder of an earlier run beside d1-s). It is removed, said, as a superseded result is."""
+    for d in ("d1", "d2"):
+        (tmp_path / d).mkdir()
+    shutil.copy(scan200, tmp_path / "d1" / "s.png")
+    shutil.copy(scan200.parent / "crop.png", tmp_path / "d2" / "s.png")
+    out = tmp_path / "out"
+    both = (tmp_path / "d1" / "s.png", tmp_path / "d2" / "s.png")
+    code, _, err = run(capsys, "inspect", both[0], "--dpi", "200", "--out", out)
+    assert code == 0 and (out / "s").is_dir(), err
+    code, _, err = run(capsys, "inspect", *both, "--dpi", "200", "--min-dot-mm", "5", "--out", out)
+    batch = json.loads((out / "batch.json").read_text())
+    by_id = {r["id"]: r for r in batch["sheets"]}
+    assert by_id["d1-s"]["state"] == "error" and by_id["d1-s"].get("earlier_outdir", "").endswith("s"), batch
+    code, _, err = run(capsys, "inspect", *both, "--dpi", "200", "--out", out)
+    batch = json.loads((out / "batch.json").read_text())
+    assert sorted(r["id"] for r in batch["sheets"]) == ["d1-s", "d2-s"], batch["sheets"]
+    assert not (out / "s").exists(), (sorted(p.name for p in out.iterdir()), err)
+    assert "held an earlier run's result of the same image (sheet s" in err, err
+
+
+def test_an_explicit_threshold_otsu_unused_is_said(capsys, scan200, tmp_path):
+    """New user 26 item 9: --threshold adaptive on an embossed sheet (read by the matched detector) was said unused,
+    --threshold otsu, the default's value, was not: a value given is said, whatever it is; none given, nothing."""
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--threshold", "otsu", "--out", tmp_path / "a")
+    assert code == 0 and "--threshold otsu not used: the threshold detector's" in err, err
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", tmp_path / "b")
+    assert code == 0 and "not used" not in err, err
+    summary = json.loads((tmp_path / "a" / "page" / "summary.json").read_text())
+    assert any("threshold=otsu not used" in w or "--threshold otsu not used" in w for w in summary["warnings"]) or \
+        "--threshold otsu not used" in json.dumps(summary), summary.get("warnings")
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--threshold", "otsu", "--detector", "matched",
+                       "--out", tmp_path / "c")
+    assert code == 2 and "--threshold otsu: the threshold detector's" in err, err
