@@ -128,8 +128,8 @@ def looks_like_print(path: str | Path) -> bool:
     (upper, or lower as many embossers' files), so a plain-English .txt given as the job reads as braille of
     another text (session 20's sweep: "wrong job", and a warning of the job's dots beyond the image's edge)."""
     try:
-        text = Path(path).read_bytes().decode("utf-8", "replace")
-    except OSError:
+        text = _job_text(Path(path).read_bytes(), Path(path))
+    except (OSError, BrailleCheckError):
         return False
     if any(0x2800 <= ord(ch) <= 0x28FF for ch in text) or text.lstrip().startswith(("<?xml", "<pef")):
         return False
@@ -166,6 +166,51 @@ def _binary_said(raw: bytes) -> str:
     return f"binary: {what}byte 0x{raw[at]:02x} at offset {at}"
 
 
+#: byte order marks of the Unicode encodings other than UTF-8 (a text editor's "Unicode" is UTF-16 LE), longest first
+_BOMS = ((b"\xff\xfe\x00\x00", "utf-32-le", "UTF-32"), (b"\x00\x00\xfe\xff", "utf-32-be", "UTF-32"),
+         (b"\xff\xfe", "utf-16-le", "UTF-16"), (b"\xfe\xff", "utf-16-be", "UTF-16"))
+#: DOS's end-of-file mark (Ctrl-Z), which many braille editors write at a BRF's end
+EOF_MARK = "\x1a"
+SAVE_AS = "save it as ASCII (a BRF) or UTF-8 text"
+
+
+def _unmarked_utf16(raw: bytes, p: Path) -> None:
+    """Refuses UTF-16 text without its byte order mark (every other byte NUL), naming it."""
+    pairs = raw[: len(raw) // 2 * 2]
+    if len(pairs) >= 4 and (pairs[1::2].count(0) == len(pairs) // 2 or pairs[0::2].count(0) == len(pairs) // 2):
+        raise BrailleCheckError(f"{p}: looks like UTF-16 text without its byte order mark (every other byte 0): "
+                                f"{SAVE_AS}")
+
+
+def _job_text(raw: bytes, p: Path) -> str:
+    """A job file's text: UTF-16 / UTF-32 with a byte order mark read as such (late review 26 L4: a UTF-16 file was
+    refused as "binary: byte 0x01"), else UTF-8, else Latin-1; one without its mark (every other byte NUL) refused
+    naming the encoding. Ends at a Ctrl-Z (0x1A, DOS's end-of-file mark, which braille editors write: it was "not
+    North American ASCII braille"); text after one is refused, not dropped unsaid."""
+    for bom, codec, name in _BOMS:
+        if raw.startswith(bom):
+            try:
+                text = raw[len(bom):].decode(codec)
+            except UnicodeDecodeError as exc:
+                raise BrailleCheckError(f"{p}: {name} text (its byte order mark) that does not decode at byte "
+                                        f"{exc.start + len(bom)}: {SAVE_AS}") from None
+            break
+    else:
+        _unmarked_utf16(raw, p)
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            text = raw.decode("latin-1")
+    text = text.lstrip("\ufeff")
+    if EOF_MARK in text:
+        text, after = text.split(EOF_MARK, 1)
+        if after.strip(EOF_MARK + " \t\r\n\f"):
+            line = text.replace("\r\n", "\n").replace("\r", "\n").count("\n") + 1
+            raise BrailleCheckError(f"{p}: a Ctrl-Z (0x1A, DOS's end-of-file mark) on line {line}, and text after "
+                                    "it: the file ends there for DOS programs; remove the mark (or what follows it)")
+    return text
+
+
 def load_pages(path: str | Path) -> list[Page]:
     """Load a braille job: .brf, .pef or a text file of Unicode braille."""
     p = Path(path)
@@ -178,15 +223,14 @@ def load_pages(path: str | Path) -> list[Page]:
     if kind:  # (a new user's PDF was read as BRF: "character '¬' is not North American ASCII braille")
         raise BrailleCheckError(f"{p}: {kind}, not a braille job; give the job's BRF, PEF or Unicode braille file "
                                 "(the file the embosser was sent)")
-    binary = _binary_said(raw)
+    unicode = any(raw.startswith(bom) for bom, _, _ in _BOMS)
+    if not unicode:
+        _unmarked_utf16(raw, p)
+    binary = "" if unicode else _binary_said(raw)
     if binary:  # (new user 26: a Word file gave "character '\\x03' is not North American ASCII braille", no hint)
         raise BrailleCheckError(f"{p}: not a BRF or text file ({binary}); export the job as BRF (or PEF, or Unicode "
                                 "braille text) from the braille translator, the file the embosser was sent")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    text = text.lstrip("\ufeff")
+    text = _job_text(raw, p)
     suffix = p.suffix.lower()
     if suffix == ".pef" or text.lstrip().startswith("<?xml") or text.lstrip().startswith("<pef"):
         pages = parse_pef(text, str(p))

@@ -9,7 +9,7 @@ import json
 import shutil
 
 import pytest
-from conftest import run
+from conftest import REPO, run
 
 
 @pytest.fixture(scope="module")
@@ -64,3 +64,31 @@ def test_an_explicit_threshold_otsu_unused_is_said(capsys, scan200, tmp_path):
     code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--threshold", "otsu", "--detector", "matched",
                        "--out", tmp_path / "c")
     assert code == 2 and "--threshold otsu: the threshold detector's" in err, err
+
+
+def test_a_utf16_job_is_read_and_a_ctrl_z_end_accepted(capsys, tmp_path):
+    """Late review 26 L4: a UTF-16 job file (a text editor's "Unicode") was refused as "binary: byte 0x01", a BRF ending
+    in Ctrl-Z (0x1A, DOS's end-of-file mark, which braille editors write) as "character '\\x1a' is not North American
+    ASCII braille". Both read as the same job as their ASCII / UTF-8 copy; UTF-16 without its byte order mark, and
+    text after a Ctrl-Z, refused naming it (exit 2)."""
+    from braillecheck.braille import load_pages
+
+    brf, uni = "ABC ,HELLO\n#A\fXYZ\n", "\u2801\u2803\u2809 \u2813\n"
+    (tmp_path / "a.brf").write_text(brf)
+    (tmp_path / "a.txt").write_text(uni, encoding="utf-8")
+    (tmp_path / "eof.brf").write_bytes(brf.encode() + b"\x1a")
+    (tmp_path / "eof2.brf").write_bytes(brf.replace("\n", "\r\n").encode() + b"\x1a\r\n\x1a")
+    (tmp_path / "u16.brf").write_bytes(b"\xff\xfe" + brf.encode("utf-16-le"))
+    (tmp_path / "u16.txt").write_bytes(b"\xff\xfe" + uni.encode("utf-16-le"))
+    (tmp_path / "u16be.txt").write_bytes(b"\xfe\xff" + uni.encode("utf-16-be"))
+    want_brf, want_uni = load_pages(tmp_path / "a.brf"), load_pages(tmp_path / "a.txt")
+    for name in ("eof.brf", "eof2.brf", "u16.brf"):
+        assert load_pages(tmp_path / name) == want_brf, name
+    for name in ("u16.txt", "u16be.txt"):
+        assert load_pages(tmp_path / name) == want_uni, name
+    (tmp_path / "nobom.brf").write_bytes(brf.encode("utf-16-le"))
+    (tmp_path / "mid.brf").write_bytes(b"ABC\n\x1aXYZ\n")
+    for name, said in (("nobom.brf", "UTF-16 text without its byte order mark"), ("mid.brf", "a Ctrl-Z (0x1A")):
+        code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--dpi", "200", "--expect", tmp_path / name,
+                           "--out", tmp_path / "o")
+        assert code == 2 and said in err and err.count("\n") == 1, err
