@@ -1002,8 +1002,12 @@ class Inspector:
         if at_rim:  # dots an object on the text or a dark area cuts: no size, no place (unread.withhold_at_rim)
             from .unread import withhold_at_rim
 
+            held_before = int((measurements["status"] == "withheld").sum()) if len(measurements) else 0
             measurements, n_rim_rows = withhold_at_rim(measurements, at_rim)
-            info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows}
+            # (`only_rim`: the rows withheld for the rim alone, not already for a clipped edge or print: the report
+            # says each count once)
+            info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows, "only_rim": int(
+                (measurements["status"] == "withheld").sum()) - held_before if n_rim_rows else 0}
         from .check import unresolved_diameters
 
         measurements, n_unresolved = unresolved_diameters(measurements)
@@ -1051,11 +1055,17 @@ class Inspector:
         if scale["doubtful"]:  # every size measured (pitches, diameters) depends on the scale the check doubts
             summary["counts"]["violations_scale_doubtful"] = int(len(viol))
         summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
+        # the dots read at the rim of a dark area or an object, cut by it, withheld (late review 26 L2: said on
+        # stderr only): counted beside the unread sites, and in the incomplete section with the hidden sites
+        rim = info.get("rim_dots_withheld") or {}
+        summary["counts"]["rim_dots_withheld"] = int(rim.get("dots", 0))
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             from .unread import listed as listed_sites
 
             summary["incomplete"] = listed_sites(incomplete)
             summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
+            if rim:
+                summary["incomplete"]["rim_dots_withheld"] = dict(rim)
             if not len(viol):
                 summary["pass"], summary["verdict"] = False, "incomplete"
         if self.auto_scale:

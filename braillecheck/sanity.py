@@ -318,6 +318,15 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
         out.append(("uncertain", f"{n} measurement(s) uncertain: {where}; see the status column of measurements.csv"))
     n = summary.get("counts", {}).get("withheld", 0)
     n_print = min(n, (summary.get("detection", {}).get("print") or {}).get("withheld", 0))
+    rim = (summary.get("incomplete") or {}).get("rim_dots_withheld") or {}
+    n_rim = min(n - n_print, int(rim.get("only_rim", rim.get("rows", 0)) or 0))
+    if n_rim:  # (late review 26 L2: said as clipped edges' diameters)
+        out.append(("withheld", f"{n_rim} measurement(s) withheld (diameters, pitches and places) of the "
+                                f"{rim.get('dots', 0)} dot(s) read at the rim of what hides part of the braille "
+                                "(the incomplete warning above), cut by it: not measured, neither violations nor "
+                                "passes (status withheld in measurements.csv; summary.json "
+                                "incomplete.rim_dots_withheld)"))
+    n -= n_rim
     if n - n_print:
         out.append(("withheld", f"{n - n_print} dot diameter(s) withheld: over the tolerance by less than a clipped "
                                 "edge's bias, so not reported as violations (status withheld in measurements.csv; the "

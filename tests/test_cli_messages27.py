@@ -5,7 +5,9 @@ the report of every sheet batch.json keeps, the report's incomplete count's word
 
 from __future__ import annotations
 
+import html
 import json
+import re
 import shutil
 
 import pytest
@@ -92,3 +94,32 @@ def test_a_utf16_job_is_read_and_a_ctrl_z_end_accepted(capsys, tmp_path):
         code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--dpi", "200", "--expect", tmp_path / name,
                            "--out", tmp_path / "o")
         assert code == 2 and said in err and err.count("\n") == 1, err
+
+
+def test_rim_dots_withheld_are_in_summary_json_and_the_report(capsys, bundled_camera, tmp_path):
+    """Late review 26 L2: the dots read at a coin's rim (cut by it, their rows withheld) were said on stderr only;
+    summary.json had them under detection, not with the unread counts, and the report said their 20 rows as "dot
+    diameter(s) withheld: over the tolerance by less than a clipped edge's bias". counts.rim_dots_withheld and
+    incomplete.rim_dots_withheld hold them (the dots of the rows withheld, as measurements.csv has them), and the report
+    says them as the rim's."""
+    import cv2
+    import pandas as pd
+
+    img = cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg"))
+    cv2.circle(img, (900, 600), 115, (150, 150, 150), -1, lineType=cv2.LINE_AA)  # (new user 26's coin.png)
+    cv2.imwrite(str(tmp_path / "coin.png"), img)
+    out = tmp_path / "o"
+    code, _, err = run(capsys, "inspect", tmp_path / "coin.png", "--calibration", bundled_camera, "--light", "top",
+                       "--out", out, "--report", tmp_path / "qa.html")
+    s = json.loads((out / "coin" / "summary.json").read_text())
+    m = pd.read_csv(out / "coin" / "measurements.csv")
+    held = m[m["status"] == "withheld"]
+    sized = set(held.loc[held["kind"] == "dot_diameter", "id_a"])  # (the rim dots' own rows; pitches pair them)
+    n = s["counts"]["rim_dots_withheld"]
+    assert s["verdict"] == "incomplete" and len(held) and n >= len(sized) >= 1, (err, s["counts"])
+    assert s["incomplete"]["rim_dots_withheld"]["dots"] == n and s["incomplete"]["rim_dots_withheld"]["rows"] == len(
+        held), s["incomplete"]["rim_dots_withheld"]
+    assert f"the {n} dots read at its rim, cut by it, not measured" in err, err
+    page = html.unescape(re.sub("<[^>]+>", "", (tmp_path / "qa.html").read_text()))
+    assert f"{len(held)} measurement(s) withheld (diameters, pitches and places) of the {n} dot(s) read at " \
+           "the rim" in page and "clipped edge" not in page
