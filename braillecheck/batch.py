@@ -641,6 +641,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
              "input_notes": list(input_notes or []), "sheets": listed}
     # batch.json and the combined CSV for every run (one left by an earlier run would describe another run),
     # except a single input that could not be inspected into an --out folder this run made: that writes nothing
+    shown = records  # the report's sheets: every sheet batch.json lists, earlier runs' marked with theirs
     if (len(paths) > 1 or interrupted or any(r["state"] in INSPECTED for r in records)
             or not (created or records[0].get("write_failed"))):
         from .fileio import json_text, write_csv, write_text, written_together
@@ -648,6 +649,10 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         with written_together():  # the two flushed to the disk together
             write_text(out / "batch.json", json_text(batch) + "\n")
             write_csv(out / "violations.csv", combined_violations(listed))
+        if (report or pdf) and kept:  # (as `braillecheck report OUT` shows them, and counts_all counts them)
+            from .report import find_records
+
+            shown = find_records([out])
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []
@@ -665,7 +670,7 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
         from .report import write_report
 
         phase["at"] = "report"
-        write_report(records, report, None, meta=meta, interrupted=interrupted, pdf_path=pdf)
+        write_report(shown, report, None, meta=meta, interrupted=interrupted, pdf_path=pdf)
         if report:
             echo(f"report: {report}")
         if pdf:

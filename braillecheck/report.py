@@ -158,6 +158,33 @@ def _kept_said(r: dict, loaded: dict | None) -> str:
     return f"; the numbers shown: an earlier run's result ({_verdict(sm)}{of}), kept"
 
 
+def _incomplete_causes(records, loaded: dict) -> str:
+    """The incomplete sheets' causes as their sections say them (:func:`_verdict`), for the headline's count: 'braille
+    cut at the image's edge' where every one has that cause, '2 braille cut at the image's edge; 1 braille hidden by an
+    object on the sheet' where they differ; 'part of the braille not read' where none is named (new user 26 item 11:
+    the count said that of sheets whose sections said "braille cut at the image's edge")."""
+    from collections import Counter
+
+    said = Counter()
+    for r in records:
+        if r.get("state") == "incomplete":
+            s = loaded.get(r["id"])
+            v = _verdict(s["summary"]) if s is not None else ""
+            said[v[len("INCOMPLETE ("):-1] if v.startswith("INCOMPLETE (") else "part of the braille not read"] += 1
+    if len(said) == 1:
+        return next(iter(said))
+    return "; ".join(f"{n} {cause}" for cause, n in said.most_common())
+
+
+def _earlier_runs_said(records) -> str:
+    """'; of earlier runs into this folder (batch.json keeps them): 2, each marked with its run' ('' where none)."""
+    kept = sum(bool(r.get("kept_run")) for r in records)
+    orphans = sum(bool(r.get("earlier_run")) for r in records)
+    said = ([f"{kept} of earlier runs into this folder (batch.json keeps them), each marked with its run"] * bool(kept)
+            + [f"{orphans} from folders of earlier runs that batch.json does not list"] * bool(orphans))
+    return f"; {', and '.join(said)}" if said else ""
+
+
 def _run_said(r: dict, escape=str) -> str:
     """' (run 1, an earlier run into this folder)' for a sheet batch.json keeps from an earlier run, else ''."""
     return escape(f" (run {r['kept_run']}, an earlier run into this folder)") if r.get("kept_run") else ""
@@ -397,7 +424,8 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
                      "inspected. This report is incomplete.</p>")
     text = [f"<span class='pass'>{counts['pass']} pass</span>", f"<span class='fail'>{counts['fail']} fail</span>"]
     if counts["incomplete"]:  # (review 23: the headline counted 1 pass, 0 fail of 2 sheets, one incomplete)
-        text.append(f"<span class='fail'>{counts['incomplete']} incomplete (part of the braille not read)</span>")
+        text.append(f"<span class='fail'>{counts['incomplete']} incomplete "
+                    f"({html.escape(_incomplete_causes(records, loaded))})</span>")
     if counts["error"]:
         text.append(f"<span class='error'>{counts['error']} could not be inspected</span>")
     if counts["not_inspected"]:
@@ -407,7 +435,7 @@ def build_report(records, title: str = "braillecheck QA report", *, meta: dict |
                  + (f"; shown with an earlier run's result, kept (this run's re-run could not be inspected or was not "
                     f"reached), counted as this run's: {html.escape(', '.join(kept[:5]))}"
                     f"{' ...' if len(kept) > 5 else ''}" if kept else "")
-                 + ".</p>")
+                 + html.escape(_earlier_runs_said(records)) + ".</p>")
     parts += _meta_block(sheets, records, meta, generated)
     rows = ["<table class='t summary'><tr><th>sheet</th><th>input</th><th>state</th><th>dots</th><th>findings</th>"
             "<th>violations</th></tr>"]
@@ -599,7 +627,8 @@ def pdf_pages(records, title: str = "braillecheck QA report", meta: dict | None 
              f"operator: {(meta or {}).get('operator') or first.get('meta', {}).get('operator') or '(not given)'}", ""]
     counts = {k: sum(r["state"] == k for r in records) for k in STATE_TEXT}
     lines.append(f"{counted(len(records), 'sheet')}: {counts['pass']} pass, {counts['fail']} fail, "
-                 + (f"{counts['incomplete']} incomplete, " if counts["incomplete"] else "")
+                 + (f"{counts['incomplete']} incomplete ({_incomplete_causes(records, sheets)}), "
+                    if counts["incomplete"] else "")
                  + f"{counts['error']} could not "
                  f"be inspected, {counts['not_inspected']} not inspected" + (" (BATCH INTERRUPTED: incomplete)"
                                                                              if counts["not_inspected"] else ""))

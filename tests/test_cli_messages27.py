@@ -123,3 +123,26 @@ def test_rim_dots_withheld_are_in_summary_json_and_the_report(capsys, bundled_ca
     page = html.unescape(re.sub("<[^>]+>", "", (tmp_path / "qa.html").read_text()))
     assert f"{len(held)} measurement(s) withheld (diameters, pitches and places) of the {n} dot(s) read at " \
            "the rim" in page and "clipped edge" not in page
+
+
+def test_the_report_of_a_rerun_folder_shows_every_sheet_and_its_incomplete_cause(capsys, scan200, tmp_path):
+    """A second run into the same --out with --report: batch.json keeps run 1's sheet (counts_all counts it), the
+    report listed run 2's sheet alone. It shows every sheet batch.json lists, the earlier run's marked with its run,
+    as `braillecheck report OUT` does; and its headline's incomplete count says the sheets' cause as their rows and
+    sections do (new user 26 item 11: "1 incomplete (part of the braille not read)" beside "INCOMPLETE (braille cut
+    at the image's edge)")."""
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", out)
+    assert code == 0, err
+    code, _, err = run(capsys, "inspect", scan200.parent / "crop.png", "--dpi", "200", "--out", out, "--report",
+                       tmp_path / "qa.html", "--pdf", tmp_path / "qa.pdf")
+    batch = json.loads((out / "batch.json").read_text())
+    assert sum(batch["counts_all"].values()) == 2 and sorted(r["id"] for r in batch["sheets"]) == ["crop", "page"]
+    text = html.unescape(re.sub("<[^>]+>", "", (tmp_path / "qa.html").read_text()))
+    assert "2 sheets: 1 pass, 0 fail, 1 incomplete (braille cut at the image's edge); 1 of earlier runs into this " \
+           "folder" in text, text[:600]
+    assert "PASS (run 1, an earlier run into this folder)" in text and "part of the braille not read" not in text
+    from braillecheck.report import find_records, pdf_pages
+
+    lines = [t for _, body, _ in pdf_pages(find_records([out])) for t in body]
+    assert any("1 incomplete (braille cut at the image's edge)" in t for t in lines), lines[:8]
