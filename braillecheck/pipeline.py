@@ -315,6 +315,15 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
         "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
 
 
+def _contradicted_turn(orientation: dict, orient, side: str | None = None) -> int | None:
+    """The orientation given (deg) where :func:`_forced_turn_doubt` said the sheet (`side`'s, or any side's) reads
+    otherwise, else None: the warnings that turn explains (the scale check's pitches, detections off the lattice as
+    8-dot braille) say it as their cause instead of the calibration's or 8-dot braille (new user 26 item 8)."""
+    if orient.is_auto or not any(o.get("note") for s, o in orientation.items() if side is None or s == side):
+        return None
+    return orient.quarter_turns * 90
+
+
 def _forced_half_turn_doubt(turned_deg: int, assigned, own, own_deg: int, own_how: str, side: str,
                             both: bool) -> str:
     """:func:`_forced_turn_doubt` for a forced 0 or 180 deg: the warning where the sheet's own reading (`own`, turned
@@ -743,7 +752,8 @@ class Inspector:
         dots["dot_id"] = np.arange(len(dots))
         low_found = self._worn_said(dots, worn, info, rectifier.px_per_mm) if worn is not None else None
         for side in fits:  # detections left off the lattice are neither measured nor checked: said past a share
-            said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "")
+            said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "",
+                                       forced_turn=_contradicted_turn(orientation, orient, side))
             if said:
                 info.setdefault("warnings", []).append(said)
         hidden = hidden_in_text(dots, valid, sheet, rectifier.px_per_mm)
@@ -888,7 +898,8 @@ class Inspector:
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
                             "auto" if self.auto_scale else "scanner", px_per_mm=rectifier.px_per_mm,
                             not_flat=flat is not None and flat["flat"] is False,
-                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
+                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None,
+                            forced_turn=_contradicted_turn(orientation, orient))
         if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and self.camera is None:
             read = self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
             from .sanity import scale_doubt
@@ -2564,10 +2575,11 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
             "violations, if any, stand): " + "; ".join(said))
 
 
-def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | None:
+def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "", forced_turn: int | None = None) -> str | None:
     """The warning for a side whose detections are left off its lattice beyond :data:`OFF_LATTICE_SHARE` (and
     :data:`OFF_LATTICE_MIN`), with what they may be and what to try; None below. Those in a fourth dot row under
-    their line's cells (:data:`FOURTH_ROW_SHARE` of them or more) are said as 8-dot braille's dots 7 and 8."""
+    their line's cells (:data:`FOURTH_ROW_SHARE` of them or more) are said as 8-dot braille's dots 7 and 8.
+    `forced_turn`: an orientation given that the sheet contradicts (:func:`_contradicted_turn`): said as its cause."""
     n = len(side_dots)
     off = (side_dots["line"] < 0).to_numpy()
     n_off = int(off.sum())
@@ -2576,6 +2588,9 @@ def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | N
     where = f"{side}: " if side else ""
     head = (f"{where}{n_off} of {n} detections ({n_off / n:.1%}) lie off the braille's lattice: they are not "
             "measured and not checked")
+    if forced_turn is not None:  # (new user 26 item 8: "8-dot braille" of an upright sheet read turned by 90 deg)
+        return (f"{head}: off the lattice as the orientation given reads it (orientation={forced_turn}, which the "
+                "sheet contradicts: the warning above); drop it before reading them as anything else")
     # a fourth row: each off detection's height below the top row of the nearest line above it, in dot pitches
     placed = side_dots[~off]
     pitch_v = float(fit.dot_pitch_v_mm) if np.isfinite(fit.dot_pitch_v_mm) and fit.dot_pitch_v_mm > 0 else np.nan

@@ -190,7 +190,7 @@ _FLAT = ("the pitch changes across the sheet as well (the warning 'not a flat sc
 
 def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = SCALE_CHECK_PCT,
                 mode: str = "camera", not_flat: bool = False, px_per_mm: float | None = None,
-                given: tuple | None = None) -> dict:
+                given: tuple | None = None, forced_turn: int | None = None) -> dict:
     """Median pitches against each other and against the standard.
 
     measurements: measure/check output (kind, value_mm); profile: standards.Profile;
@@ -202,7 +202,9 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     (:func:`_resolution_hint`), unless not_flat (a photo's pitches point to no scanner's resolution); given: that scale
     as the user gave it (('dpi' or 'px_per_mm', value)): where the pitches are not all off alike, the scale the sheet
     reads at from its dot pitch (:func:`dot_pitch_scale`, :func:`reads_at`), or ``reads_at`` None in the result
-    where its kinds disagree (the pipeline then reads the sheet again at its own scale).
+    where its kinds disagree (the pipeline then reads the sheet again at its own scale); forced_turn: the orientation
+    given (deg) where the sheet reads otherwise (pipeline._forced_turn_doubt warned): the pitches off are said as the
+    turned reading's, not as the calibration's, the scanner's or the standard's (new user 26 item 8), and not doubtful.
     Returns a dict: ok, threshold_pct, medians_mm, deviation_pct (median / nominal - 1, per
     kind), outside_pct (per kind, how far its median lies outside the profile's tolerance, per cent of the nominal:
     0 inside it), across_down_pct (across / down - 1), uniform_pct (the median deviation when every kind is off
@@ -290,11 +292,18 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
             what = f"{_FLAT}."
         warning = (f"scale check: {'; '.join(problems)}{_MORE(threshold_pct, off)}: {what}{hint}"
                    + ("" if reads_at_ppm else f" Or is the sheet made to another standard than {profile.name}?"))
+    if warning and forced_turn is not None and (problems or uniform):
+        warning = (f"scale check: {'; '.join(problems) or 'every pitch off alike'}{_MORE(threshold_pct, off)}: as "
+                   f"the orientation given reads them (orientation={forced_turn}, which the sheet contradicts: the "
+                   "warning above), its lines, cells and dots taken for each other's; not a question of the "
+                   "calibration, the scale or the standard before the orientation is dropped")
+        reads_at_ppm = None
     return {"ok": warning is None, "threshold_pct": float(threshold_pct), "medians_mm": med,
             "deviation_pct": dev, "outside_pct": outside, "across_down_pct": ratio, "uniform_pct": uniform_pct,
             # (doubted: a scan's scale given as a number, its warning's scale read unless the pipeline reads it
             # again, and not likelier another standard's braille at the scale given: review 26, DSBI's own 200 dpi)
             "warning": warning, "doubtful": bool(warning) and mode == "scanner" and not not_flat and (
+                forced_turn is None) and (
                 reads_at_ppm is None or given is None or scale_doubt(reads_at_ppm, given) != "standard"),
             "reads_at_px_per_mm": reads_at_ppm}
 

@@ -146,3 +146,19 @@ def test_the_report_of_a_rerun_folder_shows_every_sheet_and_its_incomplete_cause
 
     lines = [t for _, body, _ in pdf_pages(find_records([out])) for t in body]
     assert any("1 incomplete (braille cut at the image's edge)" in t for t in lines), lines[:8]
+
+
+def test_a_forced_quarter_turn_is_the_cause_its_follow_on_warnings_say(capsys, bundled_camera, tmp_path):
+    """New user 26 item 8: --orientation 90 on the bundled photo, which reads upright: the forced turn was said first,
+    and then the scale check asked "is this calibration for this camera and set-up?" and 74 detections were "8-dot
+    braille's dots 7 and 8". Both now name the orientation given as their cause, not the calibration or 8-dot
+    braille."""
+    code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--calibration", bundled_camera,
+                       "--light", "top", "--orientation", "90", "--out", tmp_path / "o")
+    warnings = [w for w in err.splitlines() if "warning:" in w]
+    assert "--orientation 90 was given, but the sheet reads upright" in warnings[0], err
+    scale = next(w for w in warnings if "scale check:" in w)
+    assert "as the orientation given reads them (--orientation 90" in scale and "calibration for" not in scale, scale
+    assert "8-dot" not in err and "off the lattice as the orientation given reads it" in err, err
+    s = json.loads((tmp_path / "o" / "sheet-clean" / "summary.json").read_text())
+    assert s["warnings"][0].startswith("--orientation 90 was given") and not s["scale_check"]["doubtful"], s["warnings"]
