@@ -315,6 +315,19 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
         "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
 
 
+#: the lattice's scatter warning (:func:`braillecheck.lattice.curl._scatter_warning`), which a half-turned camera file
+#: sets off (the calibration's plane applied to the image turned)
+SCATTER_SAID = "the dots scatter by "
+
+
+def _scatter_of(summary: dict, any_warning: bool = True) -> float | None:
+    """The largest side's flat residual (mm) where a side's lattice scatter warning is set (`any_warning` False:
+    every side's, warned or not), else None."""
+    sides = [v for v in (summary.get("surface") or {}).values() if isinstance(v, dict)
+             and v.get("residual_flat_mm") is not None and (not any_warning or SCATTER_SAID in (v.get("warning") or ""))]
+    return max(float(v["residual_flat_mm"]) for v in sides) if sides else None
+
+
 def _contradicted_turn(orientation: dict, orient, side: str | None = None) -> int | None:
     """The orientation given (deg) where :func:`_forced_turn_doubt` said the sheet (`side`'s, or any side's) reads
     otherwise, else None: the warnings that turn explains (the scale check's pitches, detections off the lattice as
@@ -512,6 +525,8 @@ class Inspector:
         BrailleCheckError
             The image cannot be read or does not fit the calibration.
         """
+        if self._half_turn_applies(image, rectified):  # (a camera file turned 180 deg against its calibration)
+            return self._inspect_half_turn_checked(image, name)
         t0 = time.perf_counter()
         timings = {}
         digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
@@ -1336,6 +1351,79 @@ class Inspector:
         if hidden:  # (a verso pit candidate where a bump's shadow ends, not read: review 24, in summary.json only)
             info.setdefault("warnings", []).append(hidden)
         return found
+
+    def _half_turn_applies(self, image, rectified) -> bool:
+        """Whether this inspection checks a camera image for a half turn against its calibration (the outermost call
+        only: not the second passes, a turned light's or worn's, nor the check's own)."""
+        return (self.camera is not None and rectified is None and not self.auto_scale
+                and not self.__dict__.get("_half_turn_checking") and isinstance(image, (str, Path, np.ndarray)))
+
+    def _inspect_half_turn_checked(self, image, name):
+        """:meth:`inspect`, and where a camera image reads as a sheet that does not lie flat on the calibration's
+        plane (the lattice's scatter warning) or is refused for its light's sign under the light given, the image
+        turned back by 180 deg is inspected too: where that reads flat, the image is said to be turned against its
+        calibration (new user 26 item 5: a camera file turned 180 deg, as a viewer applying the photo's
+        orientation tag writes it, was refused as "light from another side" with --light top and FAILed with 142
+        violations blamed on flatness or a moved camera with --light bottom; a quarter turn is caught by the
+        image's size, :meth:`rectifier_for`). The result or the refusal as it lies, the turn said first."""
+        self._half_turn_checking = True
+        try:
+            try:
+                first = self.inspect(image, name)
+            except InspectionFailed as exc:
+                if ONE_KIND_CAUSE not in str(exc) or self.dot_settings.light.is_auto:
+                    raise
+                said = self._half_turn_said(image, None)
+                if not said:
+                    raise
+                text = str(exc)
+                label = name or (Path(image).stem if isinstance(image, (str, Path)) else "sheet")
+                head = f"{label}: " if text.startswith(f"{label}: ") else ""
+                failed = InspectionFailed(f"{head}{text[len(head):].split(';')[0]} as the image lies: {said}")
+                failed.detection = getattr(exc, "detection", None)
+                raise failed from None
+            scatter = _scatter_of(first.summary)
+            if scatter is None:
+                return first
+            said = self._half_turn_said(image, (scatter, len(first.dots)))
+            if said:
+                warnings = first.summary.setdefault("warnings", [])
+                warnings[:] = [said] + [w for w in warnings if SCATTER_SAID not in w]
+                first.summary["turned_file"] = {"turned_deg": 180, "scatter_as_it_lies_mm": round(scatter, 4)}
+            return first
+        finally:
+            self.__dict__.pop("_half_turn_checking", None)
+
+    def _half_turn_said(self, image, first: tuple | None) -> str:
+        """The warning that the image is turned by 180 deg against its calibration, where the image turned back
+        reads flat (no scatter warning; `first`: the scatter and the dots as it lies, None for a refusal), with the
+        light turned with it or as given; else ''."""
+        img = read_gray(image, "sheet image") if isinstance(image, (str, Path)) else gray_of_array(image)
+        back = np.ascontiguousarray(img[::-1, ::-1])
+        light = self.dot_settings.light
+        v = (light.named_direction if light.name != "angle" else
+             (np.cos(np.radians(light.angle_deg)), np.sin(np.radians(light.angle_deg))))
+        tries = [("the light turned with it", self.with_light(light_name(-np.asarray(v, float))))] if v else []
+        for how, other in tries + [("the light as given" if v else "the light found", self)]:
+            try:
+                res = other.inspect(back)
+            except (InspectionFailed, BrailleCheckError):
+                continue
+            back_scatter = _scatter_of(res.summary, any_warning=False)
+            if back_scatter is None or _scatter_of(res.summary) is not None or (
+                    first is not None and len(res.dots) < 0.9 * first[1]):
+                continue
+            light_given = other.dot_settings.light
+            as_lies = f", against {first[0]:.3f} mm as it lies" if first is not None else ""
+            return (f"the image looks turned by 180 deg against its calibration ({self.camera.source or 'the camera'}"
+                    f" is for the camera's own frame): turned back, its {len(res.dots)} dots lie flat on the "
+                    f"calibration's plane (scatter {back_scatter:.3f} mm{as_lies}) with {how} (light="
+                    f"{light_given}); a viewer or an app that applied the photo's orientation tag, or rotated it, "
+                    "turned it: inspect the file the camera wrote, in its sensor's frame, or turn this one back by "
+                    "180 deg (orientation=180 does not: it turns the sheet's reading, after the calibration's "
+                    "undistortion and plane)" + ("; the verdict and the warnings below are of the image as it lies"
+                                                 if first is not None else ""))
+        return ""
 
     def with_light(self, light: str) -> "Inspector":
         """This Inspector with another `light` (``top``, an angle...): the same profile, camera and

@@ -162,3 +162,27 @@ def test_a_forced_quarter_turn_is_the_cause_its_follow_on_warnings_say(capsys, b
     assert "8-dot" not in err and "off the lattice as the orientation given reads it" in err, err
     s = json.loads((tmp_path / "o" / "sheet-clean" / "summary.json").read_text())
     assert s["warnings"][0].startswith("--orientation 90 was given") and not s["scale_check"]["doubtful"], s["warnings"]
+
+
+@pytest.mark.parametrize("light", ["top", "bottom"])
+def test_a_camera_file_turned_180_deg_is_said_turned(capsys, bundled_camera, tmp_path, light):
+    """New user 26 item 5: the bundled photo turned 180 deg (as a viewer applying the EXIF orientation tag writes it),
+    inspected with its calibration: --light top (the light in the camera's frame) refused "... light from another
+    side", --light bottom (as the file shows it) FAILed with 142 violations, the warning blaming flatness, a tilt or a
+    moved camera. Both name the turn (the image turned back reads flat on the calibration's plane), first, and say to
+    turn the file back; not the light or the flatness."""
+    import cv2
+
+    img = cv2.rotate(cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg")), cv2.ROTATE_180)
+    cv2.imwrite(str(tmp_path / "rot180.png"), img)
+    code, out, err = run(capsys, "inspect", tmp_path / "rot180.png", "--calibration", bundled_camera, "--light", light,
+                         "--out", tmp_path / "o")
+    said = "the image looks turned by 180 deg against its calibration"
+    first = next(line for line in err.splitlines() if "error:" in line or "warning:" in line)
+    assert said in first and "turn this one back by 180 deg" in first, err
+    assert "light from another side" not in err and "does not lie flat" not in err, err
+    if light == "bottom":
+        s = json.loads((tmp_path / "o" / "rot180" / "summary.json").read_text())
+        assert s["warnings"][0].startswith(said) and s["turned_file"]["turned_deg"] == 180, s["warnings"][:2]
+    else:
+        assert code == 1 and "turned back, its 362 dots lie flat" in err, err
