@@ -323,8 +323,8 @@ SCATTER_SAID = "the dots scatter by "
 def _scatter_of(summary: dict, any_warning: bool = True) -> float | None:
     """The largest side's flat residual (mm) where a side's lattice scatter warning is set (`any_warning` False:
     every side's, warned or not), else None."""
-    sides = [v for v in (summary.get("surface") or {}).values() if isinstance(v, dict)
-             and v.get("residual_flat_mm") is not None and (not any_warning or SCATTER_SAID in (v.get("warning") or ""))]
+    sides = [v for v in (summary.get("surface") or {}).values() if isinstance(v, dict) and v.get(
+        "residual_flat_mm") is not None and (not any_warning or SCATTER_SAID in (v.get("warning") or ""))]
     return max(float(v["residual_flat_mm"]) for v in sides) if sides else None
 
 

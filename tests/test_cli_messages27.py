@@ -90,9 +90,10 @@ def test_a_utf16_job_is_read_and_a_ctrl_z_end_accepted(capsys, tmp_path):
         assert load_pages(tmp_path / name) == want_uni, name
     (tmp_path / "nobom.brf").write_bytes(brf.encode("utf-16-le"))
     (tmp_path / "mid.brf").write_bytes(b"ABC\n\x1aXYZ\n")
-    for name, said in (("nobom.brf", "UTF-16 text without its byte order mark"), ("mid.brf", "a Ctrl-Z (0x1A")):
-        code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--dpi", "200", "--expect", tmp_path / name,
-                           "--out", tmp_path / "o")
+    for name, said in (("nobom.brf", "UTF-16 text without its byte order mark"),
+                       ("mid.brf", "a Ctrl-Z (0x1A")):
+        code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--dpi", "200", "--expect",
+                           tmp_path / name, "--out", tmp_path / "o")
         assert code == 2 and said in err and err.count("\n") == 1, err
 
 
