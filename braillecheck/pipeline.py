@@ -1366,33 +1366,31 @@ class Inspector:
         orientation tag writes it, was refused as "light from another side" with --light top and FAILed with 142
         violations blamed on flatness or a moved camera with --light bottom; a quarter turn is caught by the
         image's size, :meth:`rectifier_for`). The result or the refusal as it lies, the turn said first."""
-        self._half_turn_checking = True
+        checked = copy.copy(self)  # (marked on a copy, which shares the rectification maps: a Dask worker's
+        checked._half_turn_checking = True  # threads share one Inspector)
         try:
-            try:
-                first = self.inspect(image, name)
-            except InspectionFailed as exc:
-                if ONE_KIND_CAUSE not in str(exc) or self.dot_settings.light.is_auto:
-                    raise
-                said = self._half_turn_said(image, None)
-                if not said:
-                    raise
-                text = str(exc)
-                label = name or (Path(image).stem if isinstance(image, (str, Path)) else "sheet")
-                head = f"{label}: " if text.startswith(f"{label}: ") else ""
-                failed = InspectionFailed(f"{head}{text[len(head):].split(';')[0]} as the image lies: {said}")
-                failed.detection = getattr(exc, "detection", None)
-                raise failed from None
-            scatter = _scatter_of(first.summary)
-            if scatter is None:
-                return first
-            said = self._half_turn_said(image, (scatter, len(first.dots)))
-            if said:
-                warnings = first.summary.setdefault("warnings", [])
-                warnings[:] = [said] + [w for w in warnings if SCATTER_SAID not in w]
-                first.summary["turned_file"] = {"turned_deg": 180, "scatter_as_it_lies_mm": round(scatter, 4)}
+            first = checked.inspect(image, name)
+        except InspectionFailed as exc:
+            if ONE_KIND_CAUSE not in str(exc) or self.dot_settings.light.is_auto:
+                raise
+            said = checked._half_turn_said(image, None)
+            if not said:
+                raise
+            text = str(exc)
+            label = name or (Path(image).stem if isinstance(image, (str, Path)) else "sheet")
+            head = f"{label}: " if text.startswith(f"{label}: ") else ""
+            failed = InspectionFailed(f"{head}{text[len(head):].split(';')[0]} as the image lies: {said}")
+            failed.detection = getattr(exc, "detection", None)
+            raise failed from None
+        scatter = _scatter_of(first.summary)
+        if scatter is None:
             return first
-        finally:
-            self.__dict__.pop("_half_turn_checking", None)
+        said = checked._half_turn_said(image, (scatter, len(first.dots)))
+        if said:
+            warnings = first.summary.setdefault("warnings", [])
+            warnings[:] = [said] + [w for w in warnings if SCATTER_SAID not in w]
+            first.summary["turned_file"] = {"turned_deg": 180, "scatter_as_it_lies_mm": round(scatter, 4)}
+        return first
 
     def _half_turn_said(self, image, first: tuple | None) -> str:
         """The warning that the image is turned by 180 deg against its calibration, where the image turned back
