@@ -15,29 +15,26 @@ from conftest import REPO, run
 
 
 @pytest.fixture(scope="module")
-def scan200(tmp_path_factory):
-    """Three lines of the default text, scanned at 200 dpi, and the same sheet's left 60 % (its lines cut)."""
+def scan(scan200, tmp_path_factory):
+    """conftest's 200 dpi three-line scan, with the same sheet's left 60 % (its lines cut) beside it as crop.png."""
     import cv2
 
-    from braillecheck import synth as S
-
     root = tmp_path_factory.mktemp("scan200_cli27")
-    S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
-                           seed=3)
-    im = cv2.imread(str(root / "page.png"))
+    shutil.copy(scan200, root / "page.png")
+    im = cv2.imread(str(scan200))
     cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
     return root / "page.png"
 
 
-def test_three_runs_leave_no_earlier_folder_unlisted(capsys, scan200, tmp_path):
+def test_three_runs_leave_no_earlier_folder_unlisted(capsys, scan, tmp_path):
     """Late review 26 L1: run 1 inspects d1/s.png alone (id s); run 2 d1/s.png and d2/s.png (ids d1-s, d2-s), which
     fail (--min-dot-mm 5): d1-s's record keeps s as its earlier result; run 3 inspects both: d1-s's result replaces
     run 2's record, and s, run 1's result of the same image, was left in the folder, listed by no record (the report
     showed it as a folder of an earlier run beside d1-s). It is removed, said, as a superseded result is."""
     for d in ("d1", "d2"):
         (tmp_path / d).mkdir()
-    shutil.copy(scan200, tmp_path / "d1" / "s.png")
-    shutil.copy(scan200.parent / "crop.png", tmp_path / "d2" / "s.png")
+    shutil.copy(scan, tmp_path / "d1" / "s.png")
+    shutil.copy(scan.parent / "crop.png", tmp_path / "d2" / "s.png")
     out = tmp_path / "out"
     both = (tmp_path / "d1" / "s.png", tmp_path / "d2" / "s.png")
     code, _, err = run(capsys, "inspect", both[0], "--dpi", "200", "--out", out)
@@ -53,17 +50,17 @@ def test_three_runs_leave_no_earlier_folder_unlisted(capsys, scan200, tmp_path):
     assert "held an earlier run's result of the same image (sheet s" in err, err
 
 
-def test_an_explicit_threshold_otsu_unused_is_said(capsys, scan200, tmp_path):
+def test_an_explicit_threshold_otsu_unused_is_said(capsys, scan, tmp_path):
     """New user 26 item 9: --threshold adaptive on an embossed sheet (read by the matched detector) was said unused,
     --threshold otsu, the default's value, was not: a value given is said, whatever it is; none given, nothing."""
-    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--threshold", "otsu", "--out", tmp_path / "a")
+    code, _, err = run(capsys, "inspect", scan, "--dpi", "200", "--threshold", "otsu", "--out", tmp_path / "a")
     assert code == 0 and "--threshold otsu not used: the threshold detector's" in err, err
-    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", tmp_path / "b")
+    code, _, err = run(capsys, "inspect", scan, "--dpi", "200", "--out", tmp_path / "b")
     assert code == 0 and "not used" not in err, err
     summary = json.loads((tmp_path / "a" / "page" / "summary.json").read_text())
     assert any("threshold=otsu not used" in w or "--threshold otsu not used" in w for w in summary["warnings"]) or \
         "--threshold otsu not used" in json.dumps(summary), summary.get("warnings")
-    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--threshold", "otsu", "--detector", "matched",
+    code, _, err = run(capsys, "inspect", scan, "--dpi", "200", "--threshold", "otsu", "--detector", "matched",
                        "--out", tmp_path / "c")
     assert code == 2 and "--threshold otsu: the threshold detector's" in err, err
 
@@ -126,16 +123,16 @@ def test_rim_dots_withheld_are_in_summary_json_and_the_report(capsys, bundled_ca
            "the rim" in page and "clipped edge" not in page
 
 
-def test_the_report_of_a_rerun_folder_shows_every_sheet_and_its_incomplete_cause(capsys, scan200, tmp_path):
+def test_the_report_of_a_rerun_folder_shows_every_sheet_and_its_incomplete_cause(capsys, scan, tmp_path):
     """A second run into the same --out with --report: batch.json keeps run 1's sheet (counts_all counts it), the
     report listed run 2's sheet alone. It shows every sheet batch.json lists, the earlier run's marked with its run,
     as `braillecheck report OUT` does; and its headline's incomplete count says the sheets' cause as their rows and
     sections do (new user 26 item 11: "1 incomplete (part of the braille not read)" beside "INCOMPLETE (braille cut
     at the image's edge)")."""
     out = tmp_path / "out"
-    code, _, err = run(capsys, "inspect", scan200, "--dpi", "200", "--out", out)
+    code, _, err = run(capsys, "inspect", scan, "--dpi", "200", "--out", out)
     assert code == 0, err
-    code, _, err = run(capsys, "inspect", scan200.parent / "crop.png", "--dpi", "200", "--out", out, "--report",
+    code, _, err = run(capsys, "inspect", scan.parent / "crop.png", "--dpi", "200", "--out", out, "--report",
                        tmp_path / "qa.html", "--pdf", tmp_path / "qa.pdf")
     batch = json.loads((out / "batch.json").read_text())
     assert sum(batch["counts_all"].values()) == 2 and sorted(r["id"] for r in batch["sheets"]) == ["crop", "page"]
