@@ -101,7 +101,8 @@ def test_a_failed_rerun_keeps_the_batchs_record_and_the_report_agrees_with_itsel
     # the report fail), shown with its kept earlier PASS named as such; the broken link's error kept
     assert "4 sheets: <span class='pass'>2 pass</span>" in page and "2 could not be inspected</span>; shown with an " \
            "earlier run's result, kept (this run's re-run could not be inspected or was not reached), counted as " \
-           "this run's: scan003." in page
+           "this run's: scan003; 3 of earlier runs into this folder (batch.json keeps them), each marked with its " \
+           "run." in page
     assert "<td class='error'>could not be inspected: " in page and "the numbers shown: an earlier run&#x27;s " \
            "result (PASS), kept" in page
     assert "scan004" in page and "(run 1, an earlier run into this folder)" in page
@@ -127,7 +128,9 @@ def test_a_forced_half_turn_that_the_sheet_contradicts_is_said_first():
     assert not [w for w in upright.summary["warnings"] if "was given" in w], upright.summary["warnings"]
     turned = np.ascontiguousarray(np.rot90(sc.image, 2))
     told0 = SC.inspector_for(sc, orientation=0).inspect(turned, name="d")
-    assert told0.summary["warnings"][0].startswith("orientation=0 was given, but the sheet reads turned by 180 deg"), \
+    # (the camera image turned: a turned file too, said first since session 27, then the orientation given)
+    said = [w for w in told0.summary["warnings"] if not w.startswith("the image looks turned by 180 deg against")]
+    assert said[0].startswith("orientation=0 was given, but the sheet reads turned by 180 deg"), \
         told0.summary["warnings"][:2]
     told180 = SC.inspector_for(sc, orientation=180).inspect(turned, name="d")
     assert not [w for w in told180.summary["warnings"] if "was given" in w], told180.summary["warnings"]
