@@ -353,8 +353,10 @@ def test_a_failed_sheet_is_told_its_likelier_cause(bundled, tmp_path, case):
     if case == "over-exposed":
         assert "over-exposed: 55 % of the view is at the sensor's white" in msg and "lower the exposure" in msg, msg
     else:
-        assert "all 362 detections read as pits under the light given (light=top)" in msg, msg
-        assert "side='verso'" in msg and FILLS_VIEW_CAUSE not in msg, msg
+        # (a camera image turned round is a file turned against its calibration: said as such since session 27,
+        # new user 26 item 5, not the light's side)
+        assert "the image looks turned by 180 deg against its calibration" in msg, msg
+        assert "turn this one back by 180 deg" in msg and FILLS_VIEW_CAUSE not in msg, msg
         # (the light or the side is the cause: the finder's doubt about the paper's edge is beside the point there,
         # a new user's --light bottom had both in one long line; it stays in the detection's warnings)
         assert "the sheet finder is unsure" not in msg, msg
