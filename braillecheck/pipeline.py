@@ -321,6 +321,28 @@ def _forced_turn_doubt(turned_xy_mm: np.ndarray, turned_deg: int, assigned, prio
         "(orientation=auto finds the turn); the warnings and violations below are of the turned reading")
 
 
+#: the lattice's scatter warning (:func:`braillecheck.lattice.curl._scatter_warning`), which a half-turned camera file
+#: sets off (the calibration's plane applied to the image turned)
+SCATTER_SAID = "the dots scatter by "
+
+
+def _scatter_of(summary: dict, any_warning: bool = True) -> float | None:
+    """The largest side's flat residual (mm) where a side's lattice scatter warning is set (`any_warning` False:
+    every side's, warned or not), else None."""
+    sides = [v for v in (summary.get("surface") or {}).values() if isinstance(v, dict) and v.get(
+        "residual_flat_mm") is not None and (not any_warning or SCATTER_SAID in (v.get("warning") or ""))]
+    return max(float(v["residual_flat_mm"]) for v in sides) if sides else None
+
+
+def _contradicted_turn(orientation: dict, orient, side: str | None = None) -> int | None:
+    """The orientation given (deg) where :func:`_forced_turn_doubt` said the sheet (`side`'s, or any side's) reads
+    otherwise, else None: the warnings that turn explains (the scale check's pitches, detections off the lattice as
+    8-dot braille) say it as their cause instead of the calibration's or 8-dot braille (new user 26 item 8)."""
+    if orient.is_auto or not any(o.get("note") for s, o in orientation.items() if side is None or s == side):
+        return None
+    return orient.quarter_turns * 90
+
+
 def _forced_half_turn_doubt(turned_deg: int, assigned, own, own_deg: int, own_how: str, side: str,
                             both: bool) -> str:
     """:func:`_forced_turn_doubt` for a forced 0 or 180 deg: the warning where the sheet's own reading (`own`, turned
@@ -411,8 +433,11 @@ class Inspector:
         self.px_per_mm = px_per_mm
         self.profile = standard if isinstance(standard, Profile) else load_profile(standard)
         # a copy: the caller's options stay as they were
-        self.dot_options = dataclasses.replace(dot_options or DotOptions(),
-                                               nominal_diameter_mm=self.profile.dot_diameter_mm.nominal)
+        given = dot_options or DotOptions()
+        #: a threshold given (otsu too: new user 26 item 9), said where the sheet's detector does not use it
+        self._threshold_given = given.threshold is not None
+        self.dot_options = dataclasses.replace(given, nominal_diameter_mm=self.profile.dot_diameter_mm.nominal,
+                                               threshold="otsu" if given.threshold is None else given.threshold)
         self.dot_settings = DotSettings.parse(self.dot_options)
         if px_per_mm is not None and not self.auto_scale:
             param, value = self._scale_given
@@ -506,6 +531,8 @@ class Inspector:
         BrailleCheckError
             The image cannot be read or does not fit the calibration.
         """
+        if self._half_turn_applies(image, rectified):  # (a camera file turned 180 deg against its calibration)
+            return self._inspect_half_turn_checked(image, name)
         t0 = time.perf_counter()
         timings = {}
         digest = {}  # the SHA-256 of the bytes read (summary.json input_sha256: which image this result is of)
@@ -746,7 +773,8 @@ class Inspector:
         dots["dot_id"] = np.arange(len(dots))
         low_found = self._worn_said(dots, worn, info, rectifier.px_per_mm) if worn is not None else None
         for side in fits:  # detections left off the lattice are neither measured nor checked: said past a share
-            said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "")
+            said = off_lattice_warning(dots[dots["side"] == side], fits[side], side if self.side == "both" else "",
+                                       forced_turn=_contradicted_turn(orientation, orient, side))
             if said:
                 info.setdefault("warnings", []).append(said)
         hidden = hidden_in_text(dots, valid, sheet, rectifier.px_per_mm)
@@ -901,7 +929,8 @@ class Inspector:
         scale = scale_check(measurements, self.profile, mode="camera" if rectifier.camera is not None else
                             "auto" if self.auto_scale else "scanner", px_per_mm=rectifier.px_per_mm,
                             not_flat=flat is not None and flat["flat"] is False,
-                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None)
+                            given=self._scale_given if isinstance(self._scale_given[1], (int, float)) else None,
+                            forced_turn=_contradicted_turn(orientation, orient))
         if scale["doubtful"] and scale["reads_at_px_per_mm"] is None and self.camera is None:
             read = self._scale_read_again(scale, img, sides, float((dots["line"] < 0).mean()) if len(dots) else 1.0)
             from .sanity import scale_doubt
@@ -1017,8 +1046,12 @@ class Inspector:
         if at_rim:  # dots an object on the text or a dark area cuts: no size, no place (unread.withhold_at_rim)
             from .unread import withhold_at_rim
 
+            held_before = int((measurements["status"] == "withheld").sum()) if len(measurements) else 0
             measurements, n_rim_rows = withhold_at_rim(measurements, at_rim)
-            info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows}
+            # (`only_rim`: the rows withheld for the rim alone, not already for a clipped edge or print: the report
+            # says each count once)
+            info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows, "only_rim": int(
+                (measurements["status"] == "withheld").sum()) - held_before if n_rim_rows else 0}
         if at_edge:  # dots a shadow's edge crosses: no size, no place (unread.shadow_edge_sites)
             from .unread import withhold_at_rim
 
@@ -1075,11 +1108,17 @@ class Inspector:
         if scale["doubtful"]:  # every size measured (pitches, diameters) depends on the scale the check doubts
             summary["counts"]["violations_scale_doubtful"] = int(len(viol))
         summary["counts"]["unread_sites"] = 0  # (on every sheet, a PASS too: new user 24)
+        # the dots read at the rim of a dark area or an object, cut by it, withheld (late review 26 L2: said on
+        # stderr only): counted beside the unread sites, and in the incomplete section with the hidden sites
+        rim = info.get("rim_dots_withheld") or {}
+        summary["counts"]["rim_dots_withheld"] = int(rim.get("dots", 0))
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             from .unread import listed as listed_sites
 
             summary["incomplete"] = listed_sites(incomplete)
             summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
+            if rim:
+                summary["incomplete"]["rim_dots_withheld"] = dict(rim)
             if not len(viol):
                 summary["pass"], summary["verdict"] = False, "incomplete"
         if self.auto_scale:
@@ -1252,7 +1291,7 @@ class Inspector:
 
         o, out = self.dot_options, []
         if info.get("detector") == "matched":
-            given = [f"threshold={o.threshold}"] * (o.threshold != DotOptions.threshold) + [
+            given = [f"threshold={o.threshold}"] * self._threshold_given + [
                 "weighted_centroid=True"] * bool(o.weighted_centroid)
             if given:
                 out.append(f"{' and '.join(given)} not used: the threshold detector's, and this sheet's dots were "
@@ -1339,6 +1378,77 @@ class Inspector:
         if hidden:  # (a verso pit candidate where a bump's shadow ends, not read: review 24, in summary.json only)
             info.setdefault("warnings", []).append(hidden)
         return found
+
+    def _half_turn_applies(self, image, rectified) -> bool:
+        """Whether this inspection checks a camera image for a half turn against its calibration (the outermost call
+        only: not the second passes, a turned light's or worn's, nor the check's own)."""
+        return (self.camera is not None and rectified is None and not self.auto_scale
+                and not self.__dict__.get("_half_turn_checking") and isinstance(image, (str, Path, np.ndarray)))
+
+    def _inspect_half_turn_checked(self, image, name):
+        """:meth:`inspect`, and where a camera image reads as a sheet that does not lie flat on the calibration's
+        plane (the lattice's scatter warning) or is refused for its light's sign under the light given, the image
+        turned back by 180 deg is inspected too: where that reads flat, the image is said to be turned against its
+        calibration (new user 26 item 5: a camera file turned 180 deg, as a viewer applying the photo's
+        orientation tag writes it, was refused as "light from another side" with --light top and FAILed with 142
+        violations blamed on flatness or a moved camera with --light bottom; a quarter turn is caught by the
+        image's size, :meth:`rectifier_for`). The result or the refusal as it lies, the turn said first."""
+        checked = copy.copy(self)  # (marked on a copy, which shares the rectification maps: a Dask worker's
+        checked._half_turn_checking = True  # threads share one Inspector)
+        try:
+            first = checked.inspect(image, name)
+        except InspectionFailed as exc:
+            if ONE_KIND_CAUSE not in str(exc) or self.dot_settings.light.is_auto:
+                raise
+            said = checked._half_turn_said(image, None)
+            if not said:
+                raise
+            text = str(exc)
+            label = name or (Path(image).stem if isinstance(image, (str, Path)) else "sheet")
+            head = f"{label}: " if text.startswith(f"{label}: ") else ""
+            failed = InspectionFailed(f"{head}{text[len(head):].split(';')[0]} as the image lies: {said}")
+            failed.detection = getattr(exc, "detection", None)
+            raise failed from None
+        scatter = _scatter_of(first.summary)
+        if scatter is None:
+            return first
+        said = checked._half_turn_said(image, (scatter, len(first.dots)))
+        if said:
+            warnings = first.summary.setdefault("warnings", [])
+            warnings[:] = [said] + [w for w in warnings if SCATTER_SAID not in w]
+            first.summary["turned_file"] = {"turned_deg": 180, "scatter_as_it_lies_mm": round(scatter, 4)}
+        return first
+
+    def _half_turn_said(self, image, first: tuple | None) -> str:
+        """The warning that the image is turned by 180 deg against its calibration, where the image turned back
+        reads flat (no scatter warning; `first`: the scatter and the dots as it lies, None for a refusal), with the
+        light turned with it or as given; else ''."""
+        img = read_gray(image, "sheet image") if isinstance(image, (str, Path)) else gray_of_array(image)
+        back = np.ascontiguousarray(img[::-1, ::-1])
+        light = self.dot_settings.light
+        v = (light.named_direction if light.name != "angle" else
+             (np.cos(np.radians(light.angle_deg)), np.sin(np.radians(light.angle_deg))))
+        tries = [("the light turned with it", self.with_light(light_name(-np.asarray(v, float))))] if v else []
+        for how, other in tries + [("the light as given" if v else "the light found", self)]:
+            try:
+                res = other.inspect(back)
+            except (InspectionFailed, BrailleCheckError):
+                continue
+            back_scatter = _scatter_of(res.summary, any_warning=False)
+            if back_scatter is None or _scatter_of(res.summary) is not None or (
+                    first is not None and len(res.dots) < 0.9 * first[1]):
+                continue
+            light_given = other.dot_settings.light
+            as_lies = f", against {first[0]:.3f} mm as it lies" if first is not None else ""
+            return (f"the image looks turned by 180 deg against its calibration ({self.camera.source or 'the camera'}"
+                    f" is for the camera's own frame): turned back, its {len(res.dots)} dots lie flat on the "
+                    f"calibration's plane (scatter {back_scatter:.3f} mm{as_lies}) with {how} (light="
+                    f"{light_given}); a viewer or an app that applied the photo's orientation tag, or rotated it, "
+                    "turned it: inspect the file the camera wrote, in its sensor's frame, or turn this one back by "
+                    "180 deg (orientation=180 does not: it turns the sheet's reading, after the calibration's "
+                    "undistortion and plane)" + ("; the verdict and the warnings below are of the image as it lies"
+                                                 if first is not None else ""))
+        return ""
 
     def with_light(self, light: str) -> "Inspector":
         """This Inspector with another `light` (``top``, an angle...): the same profile, camera and
@@ -2590,10 +2700,11 @@ def outside_view_warning(out: dict, scan: bool = False) -> str:
             "violations, if any, stand): " + "; ".join(said))
 
 
-def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | None:
+def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "", forced_turn: int | None = None) -> str | None:
     """The warning for a side whose detections are left off its lattice beyond :data:`OFF_LATTICE_SHARE` (and
     :data:`OFF_LATTICE_MIN`), with what they may be and what to try; None below. Those in a fourth dot row under
-    their line's cells (:data:`FOURTH_ROW_SHARE` of them or more) are said as 8-dot braille's dots 7 and 8."""
+    their line's cells (:data:`FOURTH_ROW_SHARE` of them or more) are said as 8-dot braille's dots 7 and 8.
+    `forced_turn`: an orientation given that the sheet contradicts (:func:`_contradicted_turn`): said as its cause."""
     n = len(side_dots)
     off = (side_dots["line"] < 0).to_numpy()
     n_off = int(off.sum())
@@ -2602,6 +2713,9 @@ def off_lattice_warning(side_dots: pd.DataFrame, fit, side: str = "") -> str | N
     where = f"{side}: " if side else ""
     head = (f"{where}{n_off} of {n} detections ({n_off / n:.1%}) lie off the braille's lattice: they are not "
             "measured and not checked")
+    if forced_turn is not None:  # (new user 26 item 8: "8-dot braille" of an upright sheet read turned by 90 deg)
+        return (f"{head}: off the lattice as the orientation given reads it (orientation={forced_turn}, which the "
+                "sheet contradicts: the warning above); drop it before reading them as anything else")
     # a fourth row: each off detection's height below the top row of the nearest line above it, in dot pitches
     placed = side_dots[~off]
     pitch_v = float(fit.dot_pitch_v_mm) if np.isfinite(fit.dot_pitch_v_mm) and fit.dot_pitch_v_mm > 0 else np.nan
