@@ -1112,6 +1112,8 @@ class Inspector:
         # stderr only): counted beside the unread sites, and in the incomplete section with the hidden sites
         rim = info.get("rim_dots_withheld") or {}
         summary["counts"]["rim_dots_withheld"] = int(rim.get("dots", 0))
+        edge_held = info.get("shadow_edge_withheld") or {}  # (the dots a shadow's edge crosses, likewise)
+        summary["counts"]["shadow_edge_withheld"] = int(edge_held.get("dots", 0))
         if incomplete:  # not a plain PASS: what was read passes, but part of the braille could not be seen
             from .unread import listed as listed_sites
 
@@ -1119,6 +1121,8 @@ class Inspector:
             summary["counts"]["unread_sites"] = incomplete.get("unread_sites", 0)
             if rim:
                 summary["incomplete"]["rim_dots_withheld"] = dict(rim)
+            if edge_held:
+                summary["incomplete"]["shadow_edge_withheld"] = dict(edge_held)
             if not len(viol):
                 summary["pass"], summary["verdict"] = False, "incomplete"
         if self.auto_scale:

@@ -129,6 +129,7 @@ def _verdict(summary: dict) -> str:
                       + (["an object on the sheet"] if objects else []))
     named = [w for c, w in (("edge", "braille cut at the image's edge"),
                             ("hidden", f"braille hidden by {by}"),
+                            ("shadow_edge", "braille crossed by a shadow's edge"),
                             ("outside_view", "the job's dots not inspected"),
                             ("min_strength", "dots --min-strength dropped")) if c in causes]
     if named and "light" in causes:  # (with another cause named, the light's too: review 24)

@@ -47,6 +47,11 @@ def test_a_shadows_hard_edge_loses_no_dot_reads_no_false_violation_and_is_said(s
     assert said and "light the sheet evenly" in said[0] and "move what casts it" in said[0]
     # the sites said lie at the edge: each within a dot's reach of the occluder's border in the truth
     assert edge["sides"]["recto"]["sites"] == edge["sites"]
+    # the dots withheld there counted where the other withheld counts are, and the report names the cause
+    assert s["counts"]["shadow_edge_withheld"] == edge["sides"]["recto"]["read"]
+    from braillecheck.report import _verdict
+
+    assert "shadow's edge" in _verdict(s)
 
 
 def test_with_expect_no_dot_is_missing_at_a_shadows_edge(tmp_path):
