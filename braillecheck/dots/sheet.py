@@ -789,6 +789,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     if scan:  # a dark band from the scan's border (a lid's band, a ruler, the bed beyond the page): the paper read up
         # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread)
         full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor)
+    else:
+        full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor, valid=valid)
     dark_patches = [c for c in covered if c["step_log"] <= np.log(SCAN_DARK_SHARE)]
     if dark_patches:  # a dark patch lying inside the paper (a black blob, a hand's end, a phone): left out, the paper
         # read up to it (review 25: a 40 mm black blob in the middle was searched as paper and taken for print, 1 dot
@@ -836,7 +838,7 @@ SCAN_DARK_MARGIN_MM = 0.3
 
 
 def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, paper_level: float, px_per_mm: float,
-                      margin_px: int) -> np.ndarray:
+                      margin_px: int, valid: np.ndarray | None = None) -> np.ndarray:
     """A scan's sheet mask (`mask`, full resolution) searched up to a dark band reaching the image's border (a lid's
     band, a ruler across the page, the black bed beyond it): the band's pixels (under :data:`SCAN_DARK_SHARE` of the
     paper's level, in parts :data:`SCAN_DARK_BAND_MM` thick) and :data:`SCAN_DARK_MARGIN_MM` round them left out;
@@ -845,15 +847,19 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     sheet finder's work grid (1 px/mm) and margin (2.5 mm) otherwise left the first row of dots out (and a band
     thinner than its smoothing window in). Without such a band `mask` is returned as it is."""
     h, w = img.shape
-    band = _dark_parts(img, paper_level, px_per_mm)
+    band = _dark_parts(img, paper_level, px_per_mm, valid)
     if not band.any():
         return mask
     n, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
     x0, y0 = stats[1:, cv2.CC_STAT_LEFT], stats[1:, cv2.CC_STAT_TOP]
     x1, y1 = x0 + stats[1:, cv2.CC_STAT_WIDTH], y0 + stats[1:, cv2.CC_STAT_HEIGHT]
     long_px = SCAN_DARK_LONG_MM * px_per_mm
-    at_border = np.flatnonzero(((x0 == 0) | (y0 == 0) | (x1 == w) | (y1 == h))
-                               & (np.maximum(x1 - x0, y1 - y0) >= long_px)) + 1
+    reach = (x0 == 0) | (y0 == 0) | (x1 == w) | (y1 == h)
+    if valid is not None:  # (a camera view: the border of its data, a pixel or two in from the frame's)
+        rim = cv2.dilate((~valid).astype(np.uint8), np.ones((5, 5), np.uint8), borderType=cv2.BORDER_CONSTANT,
+                         borderValue=1) > 0
+        reach |= np.bincount(labels[rim].ravel(), minlength=n)[1:] > 0
+    at_border = np.flatnonzero(reach & (np.maximum(x1 - x0, y1 - y0) >= long_px)) + 1
     if not len(at_border):
         return mask
     band = np.isin(labels, at_border).astype(np.uint8)
@@ -871,14 +877,18 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     off_band = (1 - band).astype(np.float32)  # (the band's own pixels left out of the mean)
     mean = cv2.blur(np.asarray(img, np.float32) * off_band, (k, k)) / np.maximum(cv2.blur(off_band, (k, k)), 1e-6)
     paper = mean >= BAND_PAPER_SHARE * paper_level
-    taken = near_region & inner & paper & (to_band > off) & (to_band <= margin_px + 2 * px_per_mm)
+    # (a camera view's sheet region stops farther from the band where dots lie by it, its edge band up to a smoothing
+    # window wide: a sweep, a black area left of the text 2 mm off its first column, 1-3 dots a line unread there)
+    reach_px = margin_px + (2.0 if valid is None else SMOOTH_MM) * px_per_mm
+    taken = near_region & inner & paper & (to_band > off) & (to_band <= reach_px)
     return (mask | taken) & (to_band > off)
 
 
-def _dark_parts(img: np.ndarray, paper_level: float, px_per_mm: float) -> np.ndarray:
+def _dark_parts(img: np.ndarray, paper_level: float, px_per_mm: float, valid: np.ndarray | None = None) -> np.ndarray:
     """The image's pixels under :data:`SCAN_DARK_SHARE` of the paper's level in parts :data:`SCAN_DARK_BAND_MM` thick
     (not a dot's shadow, a printed stroke, a scan's rim), uint8."""
-    dark = (np.asarray(img) < SCAN_DARK_SHARE * paper_level).astype(np.uint8)
+    dark = np.asarray(img) < SCAN_DARK_SHARE * paper_level
+    dark = (dark if valid is None else dark & valid).astype(np.uint8)
     k = max(3, int(round(SCAN_DARK_BAND_MM * px_per_mm)))
     # (as thick within the image: not a scan's rim, DSBI math+2's 1.4 mm)
     return cv2.morphologyEx(dark, cv2.MORPH_OPEN, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT,
