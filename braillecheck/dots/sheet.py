@@ -832,6 +832,9 @@ SCAN_DARK_BAND_MM = 2.0
 SCAN_DARK_LONG_MM = 20.0
 #: ... the paper taken in next to it is at least this share of the paper's level (over a dot's size, 1.5 mm)
 BAND_PAPER_SHARE = 0.8
+#: ... in a camera view (its light uneven, a dark area's border soft: a half-shadow 1-3 mm wide; the paper taken only
+#: next to the sheet's region) ...
+CAMERA_BAND_PAPER_SHARE = 0.6
 #: ... reaching the image's border: the paper is searched up to this near it (mm; the band's border is a clean step, a
 #: dot whose disc is on the paper is read whole, 0.75 mm from it)
 SCAN_DARK_MARGIN_MM = 0.3
@@ -845,7 +848,13 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     the paper within the sheet's margin (`margin_px`, the sheet finder's erosion on the full grid) of such a band,
     next to the sheet's `region` (work grid), and no nearer the image's own border than that margin, taken in. The
     sheet finder's work grid (1 px/mm) and margin (2.5 mm) otherwise left the first row of dots out (and a band
-    thinner than its smoothing window in). Without such a band `mask` is returned as it is."""
+    thinner than its smoothing window in). Without such a band `mask` is returned as it is.
+
+    With `valid` (a camera view: the pixels that carry data) the band is a dark part reaching the data's border (a lid,
+    a hand's or a book's dark edge across the view, the dark table round the sheet: the paper's own edge over a dark
+    table is searched up to as well), its pixels without data
+    left out of it, and the paper is taken up to :data:`SMOOTH_MM` beyond the margin (the region stops farther from
+    the band where dots lie by it)."""
     h, w = img.shape
     band = _dark_parts(img, paper_level, px_per_mm, valid)
     if not band.any():
@@ -876,7 +885,7 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     k = max(3, int(round(1.5 * px_per_mm)) | 1)
     off_band = (1 - band).astype(np.float32)  # (the band's own pixels left out of the mean)
     mean = cv2.blur(np.asarray(img, np.float32) * off_band, (k, k)) / np.maximum(cv2.blur(off_band, (k, k)), 1e-6)
-    paper = mean >= BAND_PAPER_SHARE * paper_level
+    paper = mean >= (BAND_PAPER_SHARE if valid is None else CAMERA_BAND_PAPER_SHARE) * paper_level
     # (a camera view's sheet region stops farther from the band where dots lie by it, its edge band up to a smoothing
     # window wide: a sweep, a black area left of the text 2 mm off its first column, 1-3 dots a line unread there)
     reach_px = margin_px + (2.0 if valid is None else SMOOTH_MM) * px_per_mm
