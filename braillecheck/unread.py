@@ -770,6 +770,12 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             if run < MAX_RUN and st[run] == 2:
                 why.append("the paper beyond it")
             sites = [(line, int(c), d) for c in cells[:run] for d in dot_of]
+            # (and the line's end cell's own sites whose disc reaches the dark, the cell its border cuts through: its
+            # dots on the paper read up to it since session 27 in a camera view, the rest of the cell was left out,
+            # 'beyond the paper found')
+            g_end, in_end = grid(np.full(6, line), np.full(6, start - step), dot_of)
+            in_end[in_end] = near_px[g_end[in_end, 1], g_end[in_end, 0]] <= reach_mm * ppm
+            sites += [(line, int(start - step), int(d)) for d in dot_of[in_end]]
             if why:
                 evidence.update(why)
                 hidden.update(sites)

@@ -857,6 +857,8 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     the band where dots lie by it)."""
     h, w = img.shape
     band = _dark_parts(img, paper_level, px_per_mm, valid)
+    if valid is not None:  # (a camera view: the sheet's region is paper however dark, a shadow the sheet finder joined)
+        band &= ~(cv2.resize(region.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0)
     if not band.any():
         return mask
     n, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
