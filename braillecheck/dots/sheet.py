@@ -790,7 +790,8 @@ def find_sheet(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
         # to it, at full resolution (review 25: a lid's band 0.8-1.5 mm above the first row, 19 of 362 dots unread)
         full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor)
     else:
-        full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor, valid=valid)
+        full = _up_to_dark_bands(img, full, region, paper_level, px_per_mm, m * factor, valid=valid,
+                                 table_level=background)
     dark_patches = [c for c in covered if c["step_log"] <= np.log(SCAN_DARK_SHARE)]
     if dark_patches:  # a dark patch lying inside the paper (a black blob, a hand's end, a phone): left out, the paper
         # read up to it (review 25: a 40 mm black blob in the middle was searched as paper and taken for print, 1 dot
@@ -832,6 +833,8 @@ SCAN_DARK_BAND_MM = 2.0
 SCAN_DARK_LONG_MM = 20.0
 #: ... the paper taken in next to it is at least this share of the paper's level (over a dot's size, 1.5 mm)
 BAND_PAPER_SHARE = 0.8
+#: ... in a camera view: darker than the table round the sheet (the median outside it) by this factor at least
+TABLE_FACTOR = 2.0
 #: ... in a camera view (its light uneven, a dark area's border soft: a half-shadow 1-3 mm wide; the paper taken only
 #: next to the sheet's region) ...
 CAMERA_BAND_PAPER_SHARE = 0.6
@@ -841,7 +844,8 @@ SCAN_DARK_MARGIN_MM = 0.3
 
 
 def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, paper_level: float, px_per_mm: float,
-                      margin_px: int, valid: np.ndarray | None = None) -> np.ndarray:
+                      margin_px: int, valid: np.ndarray | None = None,
+                      table_level: float = float("nan")) -> np.ndarray:
     """A scan's sheet mask (`mask`, full resolution) searched up to a dark band reaching the image's border (a lid's
     band, a ruler across the page, the black bed beyond it): the band's pixels (under :data:`SCAN_DARK_SHARE` of the
     paper's level, in parts :data:`SCAN_DARK_BAND_MM` thick) and :data:`SCAN_DARK_MARGIN_MM` round them left out;
@@ -859,6 +863,9 @@ def _up_to_dark_bands(img: np.ndarray, mask: np.ndarray, region: np.ndarray, pap
     band = _dark_parts(img, paper_level, px_per_mm, valid)
     if valid is not None:  # (a camera view: the sheet's region is paper however dark, a shadow the sheet finder joined)
         band &= ~(cv2.resize(region.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST) > 0)
+        if np.isfinite(table_level) and table_level > 0:  # (the table round the sheet, at its own level, is no band:
+            # the paper's own edge keeps the margin; an object over the view is darker than the table by TABLE_FACTOR)
+            band &= (np.asarray(img) < table_level / TABLE_FACTOR).astype(np.uint8)
     if not band.any():
         return mask
     n, labels, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
