@@ -824,7 +824,9 @@ class Inspector:
 
         # the lattice running into a dark area over the sheet (a hand, a ruler, a shadow, a lid's band), the text
         # going on there: its sites could not be read (new user 24: the right 38 % black, 232 of 362 dots, PASS)
-        hidden = hidden_sites(dots, list(fits), self.profile, rect, valid, rectifier.px_per_mm, incomplete)
+        band_notes: list = []  # (a band over the rows of the line before the first read, not said hidden)
+        hidden = hidden_sites(dots, list(fits), self.profile, rect, valid, rectifier.px_per_mm, incomplete,
+                              notes=band_notes)
         # an object lying on the text (a label, a coin: new user 25, PASS with 6 / 10 dots under it, and with
         # --expect those dots 'missing'): the sites under it hidden too, where the text goes on round it
         on_text = covered_sites(dots, list(fits), self.profile, later.get("covered"), rectifier.px_per_mm, incomplete)
@@ -852,6 +854,10 @@ class Inspector:
             info.setdefault("warnings", []).append(said(merged, self.side == "both", scan, rim_dots=len(at_rim),
                                                         black=black))
         hidden = merged
+        if band_notes and not hidden:
+            from .unread import band_note_message
+
+            info.setdefault("warnings", []).append(band_note_message(band_notes, self.side == "both", scan))
         if hidden:
             incomplete = with_hidden(incomplete, hidden)
         from .unread import shadow_edge_message, shadow_edge_sites, with_shadow_edge

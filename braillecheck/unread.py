@@ -442,6 +442,9 @@ BORDER_PX = 2
 PENUMBRA_SHARE = 0.9
 #: ... at this many of the placed cells' sites near its border at least (:func:`hidden_sites`)
 BORDER_DOTS_MIN = 2
+#: a line before the text's first (after its last) not said hidden with this share of its sites or more under a dark
+#: band (a row of its cells): said as a band the braille may run into (:func:`band_note_message`; review 27, H1)
+UNDER_BAND_SHARE = 0.3
 #: ... and this share of the sites the border cuts (:func:`hidden_sites`' reaches: a line's row along it) at least:
 #: braille fills 30-50 % of a line's sites, a row of it along the border a quarter or more; the paper's texture at the
 #: threshold beside a hard black band is a few in a hundred (DSBI OPD+1 under a lid's band 6 mm above its first row:
@@ -595,7 +598,7 @@ def _ring_level(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np
 
 
 def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float,
-                 unread: dict | None = None) -> dict | None:
+                 unread: dict | None = None, notes: list | None = None) -> dict | None:
     """The lattice's sites hidden by a dark area over the sheet (``incomplete.hidden``), or None.
 
     The dark area (:func:`dark_area`): the paper's level under :data:`DARK_SHARE` of the dots read's; the image's
@@ -615,6 +618,9 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
     import cv2
 
     dark, ppm, full_level, measured = found
+    dark = _without_read_shade(dark, rect, valid, dots, px_per_mm, measured["dots_level_pct"] / 100)
+    if not dark.any():
+        return None
     radius_px = (profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM) * px_per_mm
 
     def _highlight(img, xy_px, r_px, local=False):
@@ -840,6 +846,18 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
             if why and not cut and seen_blank(start, span):  # (the next line's rows on the paper, clear of the dark,
                 # hold no dot: no line of the text lies there, the band is in the page's margin)
                 why = []
+            if not (run and why) and notes is not None:
+                # (the band's border within the next line's predicted rows, or the line wholly under it: its rows
+                # seen blank on the paper are no proof of a margin, a line of a-j holds no dot 3 or 6; review 27,
+                # H1: 27-29 dots under a band 1.0-1.25 mm below such a line's row 2, PASS and nothing said)
+                ll, cc = np.repeat(np.full(len(span), start), 6), np.repeat(span, 6)
+                gn, inn = grid(ll, cc, np.tile(dot_of, len(span)))
+                in_dark = np.zeros(len(gn), bool)
+                in_dark[inn] = dark[gn[inn, 1], gn[inn, 0]]
+                if in_dark.mean() >= UNDER_BAND_SHARE:
+                    notes.append({"side": side, "line": int(start), "before": step < 0,
+                                  "rows_under_pct": round(100 * float(in_dark.mean()), 0),
+                                  "cells": [c_lo, c_hi]})
             if run and why:
                 evidence.update(why)
                 for k in range(run):
@@ -971,6 +989,22 @@ def hidden_message(hidden: dict, both: bool = False, scan: bool = False, rim_dot
             f"stand{rim}): light the whole sheet, take away what lies over it or casts the shadow (a hand, a ruler, "
             "the camera's or a lamp's shadow, a lid or mat over the page), and "
             f"{'scan' if scan else 'photograph'} it again (see summary.json incomplete.hidden)")
+
+
+def band_note_message(notes: list, both: bool = False, scan: bool = False) -> str:
+    """The warning of a dark band over the predicted rows of the line before the first read (after the last) that is
+    not said hidden (:func:`hidden_sites`' `notes`): its rows seen on the paper blank, the rest under the band; the
+    sheet is passed on what was read, what to try said."""
+    n = notes[0]
+    where = ("before the first line read" if n["before"] else "after the last line read")
+    sides = sorted({x["side"] for x in notes})
+    side = f" ({', '.join(sides)})" if both else ""
+    return (f"a dark band over the sheet covers {n['rows_under_pct']:.0f} % of the sites of the line {where}{side} "
+            f"(cells {n['cells'][0] + 1}-{n['cells'][1] + 1}): the braille may run into it: its rows seen on the "
+            "paper hold no dot, which a margin shows but so does a line of dots 1, 2, 4, 5 only (a-j), so dots under "
+            f"the band cannot be ruled out; the verdict is of the lines read: "
+            f"{'open the lid fully or move what lies over the page (a ruler, a mat) and scan' if scan else 'take away what lies over the page or casts the shadow and photograph'}"
+            " it again to be sure (see summary.json incomplete.hidden: none said)")
 
 
 #: a dot read whose disc (:data:`DISC_MARGIN_MM` round a nominal dot) comes this near (mm) an object's outline or a
@@ -1253,6 +1287,51 @@ def light_steps(rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float):
     return step, ppm, ratio
 
 
+#: a dark area's part lies in a shadow the dots are read through where this share of it or more does
+#: (:func:`_without_read_shade`)
+IN_SHADE_SHARE = 0.9
+
+
+def _without_read_shade(dark: np.ndarray, rect: np.ndarray, valid: np.ndarray | None, dots: pd.DataFrame,
+                        px_per_mm: float, ref: float) -> np.ndarray:
+    """`dark` (:func:`dark_area`'s mask) less its parts in a shadow the dots are read through: the paper under
+    EDGE_RATIO of `ref` (the dots read's level) and over EDGE_LIGHT_LEFT of it, bordered by a step of the light
+    (:func:`light_steps`), the detector's dots placed in it (:func:`_without_read_parts`); the part's own level over
+    EDGE_LIGHT_LEFT of `ref`. Its empty sites past the lines' ends are no braille hidden (review 27, M2: a hard shadow's
+    edge at 50 % of the light, every dot read, its level round the dark share, 156 sites 'hidden' past the lines'
+    ends in cells 20-25; at 45 % and 60 % none)."""
+    import cv2
+
+    steps = light_steps(rect, valid, px_per_mm)
+    if steps is None:
+        return dark
+    step = steps[0]
+    level, ppm = paper_level(rect, px_per_mm)
+    if step.shape != dark.shape or level.shape != dark.shape:
+        return dark
+    shade = (level < EDGE_RATIO * ref) & (level >= EDGE_LIGHT_LEFT * ref)
+    n, lab = cv2.connectedComponents(shade.astype(np.uint8), connectivity=8)
+    by_step = np.zeros(n, bool)
+    by_step[np.unique(lab[cv2.dilate(step.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0])] = True
+    by_step[0] = False
+    shade = by_step[lab]
+    if not shade.any():
+        return dark
+    placed = dots[dots["line"] >= 0]
+    gi = np.clip(np.rint(placed[["x_rect_px", "y_rect_px"]].to_numpy(float) * (ppm / px_per_mm)).astype(int), 0,
+                 [level.shape[1] - 1, level.shape[0] - 1])
+    read = shade & ~_without_read_parts(shade, gi, ppm)
+    if not read.any():
+        return dark
+    n, lab = cv2.connectedComponents(dark.astype(np.uint8), connectivity=8)
+    out = dark.copy()
+    for k in range(1, n):
+        part = lab == k
+        if read[part].mean() >= IN_SHADE_SHARE and np.median(level[part]) >= EDGE_LIGHT_LEFT * ref:
+            out[part] = False
+    return out
+
+
 def shadow_edge_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None,
                       px_per_mm: float, inc: dict | None = None) -> dict | None:
     """The lattice's sites a shadow's hard edge crosses (:func:`light_steps`; their disc within
@@ -1317,11 +1396,14 @@ def shadow_edge_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, vali
 
 def with_shadow_edge(inc: dict | None, edge: dict | None) -> dict | None:
     """`inc` with the sites a shadow's edge crosses (:func:`shadow_edge_sites`) added: cause ``shadow_edge``,
-    counted among the unread sites (the rim dots' ids popped first: :func:`rim_dots`)."""
+    its empty ones counted among the unread sites; its sites holding a dot read are no unread site: the dot was read
+    and is withheld (counts.shadow_edge_withheld; its id popped first: :func:`rim_dots`. Review 27, L1: 31 unread for
+    15 empty sites)."""
     if not edge:
         return inc
     out = _with_cause(inc, "shadow_edge", edge)
-    out["unread_sites"] = int(out.get("unread_sites", 0)) + edge["sites"]
+    empty = sum(int(s.get("empty", 0)) for s in edge.get("sides", {}).values())
+    out["unread_sites"] = int(out.get("unread_sites", 0)) + empty
     return out
 
 

@@ -42,7 +42,11 @@ def test_a_shadows_hard_edge_loses_no_dot_reads_no_false_violation_and_is_said(s
     assert s["verdict"] == "incomplete" and not s["pass"]
     assert "shadow_edge" in s["incomplete"]["causes"]
     edge = s["incomplete"]["shadow_edge"]
-    assert 0 < edge["sites"] <= s["counts"]["unread_sites"]
+    assert edge["sites"] > 0
+    # (its empty sites are unread sites, its dots read withheld, not unread: review 27, L1)
+    assert edge["sides"]["recto"]["empty"] <= s["counts"]["unread_sites"]
+    if s["incomplete"]["causes"] == ["shadow_edge"]:
+        assert s["counts"]["unread_sites"] == edge["sides"]["recto"]["empty"]
     said = [w for w in s["warnings"] if "shadow's edge" in w]
     assert said and "light the sheet evenly" in said[0] and "move what casts it" in said[0]
     # the sites said lie at the edge: each within a dot's reach of the occluder's border in the truth
