@@ -999,12 +999,13 @@ def band_note_message(notes: list, both: bool = False, scan: bool = False) -> st
     where = ("before the first line read" if n["before"] else "after the last line read")
     sides = sorted({x["side"] for x in notes})
     side = f" ({', '.join(sides)})" if both else ""
+    todo = ("open the lid fully or move what lies over the page (a ruler, a mat) and scan" if scan else
+            "take away what lies over the page or casts the shadow and photograph")
     return (f"a dark band over the sheet covers {n['rows_under_pct']:.0f} % of the sites of the line {where}{side} "
-            f"(cells {n['cells'][0] + 1}-{n['cells'][1] + 1}): the braille may run into it: its rows seen on the "
-            "paper hold no dot, which a margin shows but so does a line of dots 1, 2, 4, 5 only (a-j), so dots under "
-            f"the band cannot be ruled out; the verdict is of the lines read: "
-            f"{'open the lid fully or move what lies over the page (a ruler, a mat) and scan' if scan else 'take away what lies over the page or casts the shadow and photograph'}"
-            " it again to be sure (see summary.json incomplete.hidden: none said)")
+            f"(cells {n['cells'][0] + 1}-{n['cells'][1] + 1}): the braille may run into it: no dot was read on the "
+            "paper beside its border, which a page's margin shows but so does a line of dots 1, 2, 4, 5 only (a-j) "
+            f"with its rows 1-2 under the band, so dots under it cannot be ruled out; the verdict is of the lines "
+            f"read: {todo} it again to be sure (see summary.json incomplete.hidden: none said)")
 
 
 #: a dot read whose disc (:data:`DISC_MARGIN_MM` round a nominal dot) comes this near (mm) an object's outline or a
