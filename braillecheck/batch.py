@@ -650,9 +650,18 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             write_text(out / "batch.json", json_text(batch) + "\n")
             write_csv(out / "violations.csv", combined_violations(listed))
         if (report or pdf) and kept:  # (as `braillecheck report OUT` shows them, and counts_all counts them)
-            from .report import find_records
+            from .report import find_records, left_out_unreadable
 
-            shown = find_records([out])
+            # an earlier run's damaged folder is left out, said, not a refusal of the report after inspecting
+            # (review 27 M4: exit 2, no report, this run's own FAIL lost)
+            unreadable = []
+            shown, _ = left_out_unreadable(find_records([out], unreadable), set(ids))
+            shown += [{"id": f.name, "path": str(f), "state": "error", "left_out": True,
+                       "reason": f"an earlier run's folder, left out of this report: {why.split(': ', 1)[-1]}; "
+                                 f"inspect its image again into this folder, or remove {f}"} for f, why in unreadable]
+            for r in shown:
+                if r.get("left_out"):
+                    err(f"braillecheck: warning: {out / r['id']}: {r['reason']}")
     from .sheet_id import sheet_folders
 
     others = [q.name for q in sheet_folders(out) if q.name not in ids] if out.is_dir() else []

@@ -81,9 +81,11 @@ def find_results(items) -> list[Path]:
     return out
 
 
-def find_records(items) -> list[dict]:
+def find_records(items, unreadable: list | None = None) -> list[dict]:
     """Sheet records of the given result folders: from a batch's batch.json where there is one (so sheets
-    that could not be inspected or were not inspected are listed too), else one per folder."""
+    that could not be inspected or were not inspected are listed too), else one per folder. `unreadable`: a list
+    that a batch's earlier-run folder whose summary.json cannot be read is added to (its folder and why) instead of
+    refusing the whole report (review 27 M4)."""
     records = []
     for it in items:
         p = Path(it)
@@ -106,7 +108,15 @@ def find_records(items) -> list[dict]:
                 listed.add(str(r.get("id")))
                 records.append(r)
             # sheet folders of earlier runs into the same --out, which the last batch.json does not list
-            records += [dict(_record_of(f), earlier_run=True) for f in find_results([p]) if Path(f).name not in listed]
+            for f in find_results([p]):
+                if Path(f).name in listed:
+                    continue
+                try:
+                    records.append(dict(_record_of(f), earlier_run=True))
+                except BrailleCheckError as exc:
+                    if unreadable is None:
+                        raise
+                    unreadable.append((Path(f), str(exc)))
             continue
         for f in find_results([p]):
             records.append(_record_of(f))
@@ -200,6 +210,33 @@ def _record_of(folder: Path) -> dict:
     return {"id": s.get("sheet", folder.name), "path": s.get("input", str(folder)),
             "state": s.get("verdict") or ("pass" if s["pass"] else "fail"), "outdir": str(folder),
             "exit_code": 0 if s["pass"] else 1}
+
+
+def left_out_unreadable(records: list[dict], own: set) -> tuple[list[dict], list[tuple[str, str]]]:
+    """`records` (:func:`find_records` of a batch's --out) with every sheet of an earlier run (id not in `own`, or a
+    re-run's kept earlier result) whose folder's results cannot be read made an ``error`` record that says it, and
+    the (id, why) of each: ``inspect --report`` reports this run's sheets and says the damaged earlier one left out,
+    instead of refusing the report after inspecting (review 27 M4). (Each earlier folder is read here once more.)"""
+    from .batch import kept_earlier
+
+    kept, left = [], []
+    for r in records:
+        inspected = r.get("state") in ("pass", "fail", "incomplete") and r.get("outdir")
+        folder = Path(r["outdir"]) if inspected else kept_earlier(r)
+        if folder is None or (inspected and r.get("id") in own):
+            kept.append(r)
+            continue
+        try:
+            _load(folder)
+        except BrailleCheckError as exc:
+            why = (f"an earlier run's result, left out of this report: {str(exc).split(': ', 1)[-1]}; inspect "
+                   f"its image again into this folder, or remove {folder}")
+            left.append((str(r.get("id")), why))
+            r = dict(r, reason=why, outdir=None, earlier_outdir=None, left_out=True)
+            if inspected:
+                r["state"] = "error"
+        kept.append(r)
+    return kept, left
 
 
 def _load(folder: Path) -> dict:

@@ -1,0 +1,45 @@
+"""Session 27, the review's fixes (c): `inspect --report` into an --out holding an earlier run's damaged folder
+(review 27 M4), a forced --orientation 90's follow-on warnings (M5), the half-turn check of a refused camera sheet (L2)."""
+
+from __future__ import annotations
+
+import html
+import json
+import re
+import shutil
+
+import pytest
+from conftest import REPO, run
+
+
+@pytest.fixture(scope="module")
+def scan(scan200, tmp_path_factory):
+    """conftest's 200 dpi scan, and its left 60 % as crop.png."""
+    import cv2
+
+    root = tmp_path_factory.mktemp("scan200_fixc27")
+    shutil.copy(scan200, root / "page.png")
+    im = cv2.imread(str(scan200))
+    cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
+    return root / "page.png"
+
+
+def test_report_leaves_out_a_damaged_earlier_folder_and_keeps_the_runs_exit_code(capsys, scan, tmp_path):
+    """Review 27 M4: run 1's summary.json truncated, run 2 into the same --out with --report exited 2 after
+    inspecting ("incomplete or unreadable inspection results"), no report written, its own exit code lost. Now the
+    report is written with run 2's sheet, the damaged earlier one said left out on stderr and in the report, and the
+    exit code is the run's own."""
+    out = tmp_path / "out"
+    code, _, err = run(capsys, "inspect", scan, "--dpi", "200", "--out", out)
+    assert code == 0, err
+    summary = out / "page" / "summary.json"
+    summary.write_text(summary.read_text()[:80])
+    code, _, err = run(capsys, "inspect", scan.parent / "crop.png", "--dpi", "200", "--out", out, "--report",
+                       tmp_path / "qa.html", "--pdf", tmp_path / "qa.pdf")
+    batch = json.loads((out / "batch.json").read_text())
+    own = next(r for r in batch["sheets"] if r["id"] == "crop")
+    assert code == own["exit_code"] != 2, err
+    assert "error:" not in err and f"{out / 'page'}: an earlier run's result, left out of this report" in err, err
+    text = html.unescape(re.sub("<[^>]+>", "", (tmp_path / "qa.html").read_text()))
+    assert "an earlier run's result, left out of this report: incomplete or unreadable inspection results" in text
+    assert "crop" in text and (tmp_path / "qa.pdf").is_file()
