@@ -879,7 +879,11 @@ class Inspector:
         unsure = info.pop("sheet_unsure", None)
         if unsure:  # the whole view searched as the sheet: it matters where something off the braille was found
             off = int((dots["line"] < 0).sum()) + int((info.get("not_braille") or {}).get("dots", 0))
-            if off:
+            if off and _contradicted_turn(orientation, orient) is not None:  # (off the lattice as the turn given
+                # reads it, said by the off-lattice warning: not a question of where the paper is; review 27 M5)
+                info["sheet"]["unsure"] = (unsure + f" ({off} detections off the braille's lattice as the orientation "
+                                           "given reads it, which the sheet contradicts: no warning)")
+            elif off:
                 info.setdefault("warnings", []).append(f"{unsure} ({off} detections off the braille's lattice)")
             else:  # a view the paper fills, or a plain desk: said in summary.json, not warned
                 info["sheet"]["unsure"] = unsure + " (every detection on the braille's lattice: no warning)"
@@ -893,7 +897,8 @@ class Inspector:
                 if cue["turn"]:
                     return self._turned_by_cells(image, name, rectified, dict(cue, light=light_name(-here)))
                 cells_sign_note(info, cue, light_name(here), False)
-        face_evidence(dots, info)  # a guessed light sign: what the cells' reading direction says
+        # a guessed light sign: what the cells' reading direction says (of a forced turn's reading, said as its)
+        face_evidence(dots, info, forced_turn=_contradicted_turn(orientation, orient, "recto"))
         glass_weak_clause(info)  # and why the scan's colour did not tell it
         px = rectifier.plane_to_input_px(dots[["plane_x_mm", "plane_y_mm"]].to_numpy())
         dots["x_px"], dots["y_px"] = px[:, 0], px[:, 1]

@@ -43,3 +43,20 @@ def test_report_leaves_out_a_damaged_earlier_folder_and_keeps_the_runs_exit_code
     text = html.unescape(re.sub("<[^>]+>", "", (tmp_path / "qa.html").read_text()))
     assert "an earlier run's result, left out of this report: incomplete or unreadable inspection results" in text
     assert "crop" in text and (tmp_path / "qa.pdf").is_file()
+
+
+def test_a_forced_quarter_turn_is_the_cause_of_the_sheet_finders_doubt_and_the_mirrored_cells(
+        capsys, bundled_camera, tmp_path):
+    """Review 27 M5: --orientation 90 on the bundled photo (which reads upright), the light guessed: after the forced
+    turn's warning came "the sheet finder is unsure ... (74 detections off the braille's lattice)" (the detections
+    off the lattice of the turned reading, not something beside the paper) and "its cells read mirrored ... inspect
+    them with --side verso" (the turned reading's cells, not a sheet's back: wrong advice). Neither is said so now:
+    the mirrored cells are the orientation given's reading, and summary.json keeps the sheet finder's note."""
+    code, _, err = run(capsys, "inspect", REPO / "sample_data" / "sheet-clean.jpg", "--calibration", bundled_camera,
+                       "--orientation", "90", "--out", tmp_path / "o")
+    warnings = [w for w in err.splitlines() if "warning:" in w]
+    assert "--orientation 90 was given, but the sheet reads upright" in warnings[0], err
+    assert "sheet finder is unsure" not in err and "--side verso" not in err, err
+    assert "cells read mirrored (score" in err and "as the orientation given reads them (--orientation 90" in err, err
+    s = json.loads((tmp_path / "o" / "sheet-clean" / "summary.json").read_text())
+    assert "as the orientation given reads it" in s["detection"]["sheet"]["unsure"], s["detection"]["sheet"]

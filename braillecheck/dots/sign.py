@@ -85,7 +85,7 @@ def light_name(light_unit) -> str:
     return f"{angle_deg:.0f}"
 
 
-def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
+def face_evidence(dots: pd.DataFrame, info: dict, forced_turn: int | None = None) -> dict | None:
     """What the cells say about the face, where the light's sign was a guess; updates `info`.
 
     Only for a sheet whose sign the detector called weak (``info["light_sign"] == "weak"``: one kind
@@ -100,6 +100,9 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
         The sheet's dots with ``side``, ``line``, ``cell``, ``dot`` (after the lattice).
     info : dict
         The detector's notes (``light_sign``, ``light_vector``, ``warnings``).
+    forced_turn : int, optional
+        An orientation given (deg) that the sheet contradicts (``pipeline._contradicted_turn``): cells read mirrored
+        are then said as that turn's reading, not as a sheet seen from its back.
 
     Returns
     -------
@@ -119,7 +122,12 @@ def face_evidence(dots: pd.DataFrame, info: dict) -> dict | None:
     here = to_image @ np.asarray(info["light_vector"], float)
     other = light_name(-here)
     me = light_name(here)
-    if cues["score"] <= -WEAK_SCORE:
+    if cues["score"] <= -WEAK_SCORE and forced_turn is not None:  # (review 27 M5: not a sheet's back)
+        reading = "mirrored"
+        says = (f"but its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells) as the "
+                f"orientation given reads them (orientation={forced_turn}, which the sheet contradicts: the warning "
+                f"above): drop it before reading them as a sheet seen from its back; give light={me} to be sure")
+    elif cues["score"] <= -WEAK_SCORE:
         reading = "mirrored"
         says = (f"but its cells read mirrored (score {cues['score']:+.1f} over {cues['cells']} cells), as a sheet seen "
                 f"from its back does (or a page of right-aligned text): if these are the pits of a sheet seen from "
