@@ -334,6 +334,43 @@ def _scatter_of(summary: dict, any_warning: bool = True) -> float | None:
     return max(float(v["residual_flat_mm"]) for v in sides) if sides else None
 
 
+class _SurfaceRead(Exception):
+    """Raised by :meth:`Inspector.inspect` of an Inspector marked ``_surface_only`` (the half-turn check's turned-back
+    reading) once the lattice and the paper's surface are fitted: the surfaces (summary.json ``surface``'s form) and
+    the dots' count are all that check reads; the rest of the inspection (measurements, findings, the sanity checks)
+    is not run (review 27 L2: ~2 s of CPU on every refused camera sheet with a light given)."""
+
+    def __init__(self, surface: dict, n_dots: int):
+        super().__init__("surface read")
+        self.surface, self.n_dots = surface, n_dots
+
+
+def _flat_on_plane(plane_xy_mm: np.ndarray | None, prior) -> bool:
+    """Whether detections (their plane places, mm; a refusal's, for the light's sign) sit on a braille lattice on the
+    calibration's plane as flat as a sheet read (no scatter warning: :func:`~braillecheck.lattice.curl.fit_curl`'s
+    flat residual, mirrored as a sheet's back), in one lattice fit: a camera file turned 180 deg against its
+    calibration scatters (the bundled photo turned: 0.80 mm against 0.016 mm turned back). False where no lattice
+    fits them or none are given (the turned-back check then runs)."""
+    from .lattice.curl import MIN_DOTS as CURL_MIN_DOTS
+    from .lattice.curl import _design, _lattice_residuals, _robust_scale, _scatter_warning
+
+    if plane_xy_mm is None or len(plane_xy_mm) < CURL_MIN_DOTS:
+        return False
+    xy = np.asarray(plane_xy_mm, float)
+    for mirror in ((-1.0, 1.0), (1.0, 1.0)):  # (pits: a sheet's back, read mirrored; or bumps under a turned light)
+        try:
+            assign, _, _, _, _ = fit_oriented(xy * mirror, prior, "auto")
+        except InspectionFailed:
+            continue
+        on = (assign["line"] >= 0).to_numpy()
+        if on.sum() < CURL_MIN_DOTS:  # (too few to tell its scatter)
+            continue
+        a = assign[on]
+        r = _lattice_residuals(xy[on] * mirror, _design(a["line"].to_numpy(), a["cell"].to_numpy(), a["dot"].to_numpy()))
+        return _scatter_warning(_robust_scale(np.hypot(*r.T)), int(on.sum()), None) is None
+    return False
+
+
 def _contradicted_turn(orientation: dict, orient, side: str | None = None) -> int | None:
     """The orientation given (deg) where :func:`_forced_turn_doubt` said the sheet (`side`'s, or any side's) reads
     otherwise, else None: the warnings that turn explains (the scale check's pitches, detections off the lattice as
@@ -672,6 +709,8 @@ class Inspector:
                     failed = InspectionFailed(f"{name}: {exc}{why}{_unsure_clause(info, why)}{_low_clause(info)}"
                                               f"{'; ' + heavy if heavy else ''}{self._failed_calibration_clause()}")
                     failed.detection = info  # how the dots were found (a batch reads the light from it)
+                    if self.__dict__.get("_half_turn_checking"):  # (its detections' plane places: a turn's evidence)
+                        failed.plane_xy_mm = found[["plane_x_mm", "plane_y_mm"]].to_numpy()
                     raise failed from None
                 # --side both on a sheet with one side only: that side's detections (stains, if
                 # any) are kept, unassigned, and the other side is measured
@@ -739,6 +778,8 @@ class Inspector:
             failed = InspectionFailed(f"{name}: {heavy}")
             failed.detection = info
             raise failed
+        if self.__dict__.get("_surface_only") and curls:  # (the half-turn check: the surfaces are all it reads)
+            raise _SurfaceRead({side: c.as_dict() for side, c in curls.items()}, sum(len(p) for p in parts))
         dots = pd.concat(parts, ignore_index=True)
         noise = noise_job.result()
         if diameters is not None:
@@ -1409,13 +1450,18 @@ class Inspector:
         except InspectionFailed as exc:
             if ONE_KIND_CAUSE not in str(exc) or self.dot_settings.light.is_auto:
                 raise
+            # (the turned-back reading only where the detections as the image lies do not sit flat on the
+            # calibration's plane: a sheet's back lit as given sits flat, review 27 L2)
+            if _flat_on_plane(getattr(exc, "plane_xy_mm", None), self._prior()):
+                raise
             said = checked._half_turn_said(image, None)
             if not said:
                 raise
             text = str(exc)
             label = name or (Path(image).stem if isinstance(image, (str, Path)) else "sheet")
             head = f"{label}: " if text.startswith(f"{label}: ") else ""
-            failed = InspectionFailed(f"{head}{text[len(head):].split(';')[0]} as the image lies: {said}")
+            # (the turn first, then the refusal as it lies in full: review 27 L2, it was cut at its first ';')
+            failed = InspectionFailed(f"{head}{said}; as the image lies: {text[len(head):]}")
             failed.detection = getattr(exc, "detection", None)
             raise failed from None
         scatter = _scatter_of(first.summary)
@@ -1437,20 +1483,28 @@ class Inspector:
         light = self.dot_settings.light
         v = (light.named_direction if light.name != "angle" else
              (np.cos(np.radians(light.angle_deg)), np.sin(np.radians(light.angle_deg))))
-        tries = [("the light turned with it", self.with_light(light_name(-np.asarray(v, float))))] if v else []
+        # (a refusal for the light's sign, `first` None: the image and the light turned together keep every dot's
+        # sign, refused again; only the light as given can read the turned-back image otherwise: review 27 L2)
+        tries = [("the light turned with it", self.with_light(light_name(-np.asarray(v, float))))] if (
+            v and first is not None) else []
         for how, other in tries + [("the light as given" if v else "the light found", self)]:
+            probe = copy.copy(other)  # (read up to the paper's surface only: its scatter is what is checked)
+            probe._surface_only = True
             try:
-                res = other.inspect(back)
+                res = probe.inspect(back)
+                summary, n_dots = res.summary, len(res.dots)
+            except _SurfaceRead as read:
+                summary, n_dots = {"surface": read.surface}, read.n_dots
             except (InspectionFailed, BrailleCheckError):
                 continue
-            back_scatter = _scatter_of(res.summary, any_warning=False)
-            if back_scatter is None or _scatter_of(res.summary) is not None or (
-                    first is not None and len(res.dots) < 0.9 * first[1]):
+            back_scatter = _scatter_of(summary, any_warning=False)
+            if back_scatter is None or _scatter_of(summary) is not None or (
+                    first is not None and n_dots < 0.9 * first[1]):
                 continue
             light_given = other.dot_settings.light
             as_lies = f", against {first[0]:.3f} mm as it lies" if first is not None else ""
             return (f"the image looks turned by 180 deg against its calibration ({self.camera.source or 'the camera'}"
-                    f" is for the camera's own frame): turned back, its {len(res.dots)} dots lie flat on the "
+                    f" is for the camera's own frame): turned back, its {n_dots} dots lie flat on the "
                     f"calibration's plane (scatter {back_scatter:.3f} mm{as_lies}) with {how} (light="
                     f"{light_given}); a viewer or an app that applied the photo's orientation tag, or rotated it, "
                     "turned it: inspect the file the camera wrote, in its sensor's frame, or turn this one back by "

@@ -60,3 +60,33 @@ def test_a_forced_quarter_turn_is_the_cause_of_the_sheet_finders_doubt_and_the_m
     assert "cells read mirrored (score" in err and "as the orientation given reads them (--orientation 90" in err, err
     s = json.loads((tmp_path / "o" / "sheet-clean" / "summary.json").read_text())
     assert "as the orientation given reads it" in s["detection"]["sheet"]["unsure"], s["detection"]["sheet"]
+
+
+def test_a_refused_sheets_back_is_not_read_again_turned_and_a_turned_files_refusal_is_said_whole(
+        monkeypatch, capsys, bundled_camera, tmp_path):
+    """Review 27 L2: every camera sheet refused for its light's sign under a light given was inspected twice more,
+    turned back by 180 deg (~2 s of CPU: capture scene back_face with light=top, 0.7 s on main, 2.8 s on int27, the
+    same refusal). Its detections sit flat on the calibration's plane as it lies: no turned-back reading now (the
+    same refusal). The bundled photo turned 180 deg with --light top still is said turned, and its refusal as it lies
+    is kept whole (it was cut at its first ';')."""
+    import cv2
+
+    from braillecheck import pipeline
+    from braillecheck import scenes as SC
+    from braillecheck.dots import DotOptions
+    from braillecheck.errors import InspectionFailed
+
+    calls = []
+    said = pipeline.Inspector._half_turn_said
+    monkeypatch.setattr(pipeline.Inspector, "_half_turn_said", lambda self, *a: calls.append(1) or said(self, *a))
+    sc = SC.render_condition(SC.condition_by_name("back_face"), seed=101)
+    with pytest.raises(InspectionFailed, match="all [0-9]+ detections read as pits under the light given") as exc:
+        SC.inspector_for(sc, side="recto", dot_options=DotOptions(light="top")).inspect(sc.image, name="bf")
+    assert not calls and "turned by 180" not in str(exc.value), str(exc.value)
+    img = cv2.rotate(cv2.imread(str(REPO / "sample_data" / "sheet-clean.jpg")), cv2.ROTATE_180)
+    cv2.imwrite(str(tmp_path / "rot180.png"), img)
+    code, _, err = run(capsys, "inspect", tmp_path / "rot180.png", "--calibration", bundled_camera, "--light", "top",
+                       "--out", tmp_path / "o")
+    assert calls and code == 1 and "the image looks turned by 180 deg against its calibration" in err, err
+    assert "as the image lies: no recto dots found on the sheet; all 362 detections read as pits" in err, err
+    assert "(a one-sided sheet seen from its back), try --side verso" in err, err
