@@ -366,7 +366,8 @@ def _flat_on_plane(plane_xy_mm: np.ndarray | None, prior) -> bool:
         if on.sum() < CURL_MIN_DOTS:  # (too few to tell its scatter)
             continue
         a = assign[on]
-        r = _lattice_residuals(xy[on] * mirror, _design(a["line"].to_numpy(), a["cell"].to_numpy(), a["dot"].to_numpy()))
+        design = _design(a["line"].to_numpy(), a["cell"].to_numpy(), a["dot"].to_numpy())
+        r = _lattice_residuals(xy[on] * mirror, design)
         return _scatter_warning(_robust_scale(np.hypot(*r.T)), int(on.sum()), None) is None
     return False
 

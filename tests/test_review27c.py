@@ -1,5 +1,6 @@
 """Session 27, the review's fixes (c): `inspect --report` into an --out holding an earlier run's damaged folder
-(review 27 M4), a forced --orientation 90's follow-on warnings (M5), the half-turn check of a refused camera sheet (L2)."""
+(review 27 M4), a forced --orientation 90's follow-on warnings (M5), the half-turn check of a refused camera sheet
+(L2)."""
 
 from __future__ import annotations
 
