@@ -1947,7 +1947,8 @@ def heavy_print_refusal(info: dict) -> str | None:
 def _low_clause(info: dict) -> str:
     """A refusal's clause where the dots' shadows say the light is too low (dots.low_light)."""
     low = info.get("low_light") or {}
-    if not low.get("too_low"):
+    if not low.get("too_low") or (info.get("sheet") or {}).get("scan"):  # (a scanner's lamp is fixed: "raise the
+        # light" is no advice for it; review 27 M3: a DSBI page's refusal told to raise it to 20-45 deg)
         return ""
     from .dots.low_light import RAISE
 

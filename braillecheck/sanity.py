@@ -336,6 +336,15 @@ def report_notes(summary: dict) -> list[tuple[str, str]]:
                                 "passes (status withheld in measurements.csv; summary.json "
                                 "incomplete.rim_dots_withheld)"))
     n -= n_rim
+    edge = (summary.get("incomplete") or {}).get("shadow_edge_withheld") or {}
+    n_edge = min(n - n_print, int(edge.get("rows", 0) or 0))
+    if n_edge:  # (review 27 M1: said as clipped edges' diameters)
+        out.append(("withheld", f"{n_edge} measurement(s) withheld (diameters, pitches and places) of the "
+                                f"{edge.get('dots', 0)} dot(s) a shadow's edge crosses (the incomplete warning "
+                                "above): lit on one side and shaded on the other, not measured, neither violations "
+                                "nor passes (status withheld in measurements.csv; summary.json "
+                                "incomplete.shadow_edge_withheld)"))
+    n -= n_edge
     if n - n_print:
         out.append(("withheld", f"{n - n_print} dot diameter(s) withheld: over the tolerance by less than a clipped "
                                 "edge's bias, so not reported as violations (status withheld in measurements.csv; the "

@@ -91,6 +91,11 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
 #: where the smoothed paper level departs from the median's by more than this share of it, the light steps (a
 #: shadow's hard edge): the median, which keeps a step, is taken there (fully at twice the share)
 STEP_SHARE = 0.02
+#: ... and only where the departure holds a step of the light as a shadow's edge is (:func:`_hard_step`) running this
+#: far at least (mm): a hand's, a phone's shadow crosses two lines of braille and more; a printed mark's or a stain's
+#: border is shorter (review 27 M3: DSBI M+2's ink marks, 5-18 mm at the scales the dots stage tries; the median taken
+#: there changed its dots and its refusal)
+STEP_MIN_LENGTH_MM = 20.0
 
 
 def _step_kept(median_level: np.ndarray, smooth_level: np.ndarray, px_per_mm: float) -> np.ndarray:
@@ -104,6 +109,44 @@ def _step_kept(median_level: np.ndarray, smooth_level: np.ndarray, px_per_mm: fl
     w = np.clip(share / STEP_SHARE - 1.0, 0.0, 1.0)
     if not w.any():
         return smooth_level
+    # only where the departure holds a shadow's edge (review 27 M3: a scan's local texture departs by 2 % too, on 3.4 %
+    # of DSBI M+1's grid, and the median taken there changed M+2's dots and its refusal)
+    n, lab = cv2.connectedComponents((w > 0).view(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[np.unique(lab[_hard_step(median_level, px_per_mm)])] = True
+    keep[0] = False
+    w = np.where(keep[lab], w, 0.0).astype(np.float32)
+    if not w.any():
+        return smooth_level
     # the step's reach: the median where the smooth level departs from it anywhere within a millimetre
     w = cv2.dilate(w, np.ones((3, 3), np.uint8), iterations=max(1, int(round(px_per_mm))))
     return (smooth_level + w * (median_level - smooth_level)).astype(np.float32)
+
+
+def _hard_step(level: np.ndarray, px_per_mm: float) -> np.ndarray:
+    """Where `level` (a paper level at `px_per_mm`) steps as a shadow's edge does, by the criteria of
+    :func:`~braillecheck.unread.light_steps` (its EDGE_* constants): to under EDGE_RATIO of the light (not under
+    EDGE_LIGHT_LEFT) across EDGE_SPAN_MM along x or y, most of the step across EDGE_WIDE_MM (a hard edge), running
+    :data:`STEP_MIN_LENGTH_MM` at least (unread's EDGE_MIN_LENGTH_MM, 3 mm, says a shadow's edge the lattice's
+    sites meet; here the paper level of the whole view is changed). A boolean mask of `level`'s shape."""
+    from ..unread import EDGE_HARD_SHARE, EDGE_LIGHT_LEFT, EDGE_RATIO, EDGE_SPAN_MM, EDGE_WIDE_MM
+
+    log = np.log(np.maximum(level, 1 / 255))
+
+    def across(span_mm):  # the level's least ratio across span_mm along x or y (1 where it is not seen whole)
+        s = max(1, int(round(span_mm / 2 * px_per_mm)))
+        ratio = np.ones(level.shape, np.float32)
+        if level.shape[0] > 2 * s:
+            ratio[s:-s] = np.exp(-np.abs(log[2 * s:] - log[:-2 * s]))
+        if level.shape[1] > 2 * s:
+            ratio[:, s:-s] = np.minimum(ratio[:, s:-s], np.exp(-np.abs(log[:, 2 * s:] - log[:, :-2 * s])))
+        return ratio
+
+    ratio, wide = across(EDGE_SPAN_MM), across(EDGE_WIDE_MM)
+    step = (ratio < EDGE_RATIO) & (ratio >= EDGE_LIGHT_LEFT) & (np.log(ratio) <= EDGE_HARD_SHARE * np.log(wide))
+    if not step.any():
+        return step
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(step.view(np.uint8), connectivity=8)
+    long_ = np.hypot(stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]) >= STEP_MIN_LENGTH_MM * px_per_mm
+    long_[0] = False
+    return long_[lab]
