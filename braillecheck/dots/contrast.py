@@ -126,10 +126,11 @@ def _step_kept(median_level: np.ndarray, smooth_level: np.ndarray, px_per_mm: fl
 def _hard_step(level: np.ndarray, px_per_mm: float) -> np.ndarray:
     """Where `level` (a paper level at `px_per_mm`) steps as a shadow's edge does, by the criteria of
     :func:`~braillecheck.unread.light_steps` (its EDGE_* constants): to under EDGE_RATIO of the light (not under
-    EDGE_LIGHT_LEFT) across EDGE_SPAN_MM along x or y, most of the step across EDGE_WIDE_MM (a hard edge), running
+    EDGE_LIGHT_LEFT) across EDGE_WIDE_MM along x or y (not EDGE_HARD_SHARE: a 3 mm half-shadow's ramp, which unread
+    leaves to the dots, is read better on the median too: hidden_area.py's shadow draw 11, 2 dots lost), running
     :data:`STEP_MIN_LENGTH_MM` at least (unread's EDGE_MIN_LENGTH_MM, 3 mm, says a shadow's edge the lattice's
     sites meet; here the paper level of the whole view is changed). A boolean mask of `level`'s shape."""
-    from ..unread import EDGE_HARD_SHARE, EDGE_LIGHT_LEFT, EDGE_RATIO, EDGE_SPAN_MM, EDGE_WIDE_MM
+    from ..unread import EDGE_LIGHT_LEFT, EDGE_RATIO, EDGE_WIDE_MM
 
     log = np.log(np.maximum(level, 1 / 255))
 
@@ -142,8 +143,8 @@ def _hard_step(level: np.ndarray, px_per_mm: float) -> np.ndarray:
             ratio[:, s:-s] = np.minimum(ratio[:, s:-s], np.exp(-np.abs(log[:, 2 * s:] - log[:, :-2 * s])))
         return ratio
 
-    ratio, wide = across(EDGE_SPAN_MM), across(EDGE_WIDE_MM)
-    step = (ratio < EDGE_RATIO) & (ratio >= EDGE_LIGHT_LEFT) & (np.log(ratio) <= EDGE_HARD_SHARE * np.log(wide))
+    wide = across(EDGE_WIDE_MM)
+    step = (wide < EDGE_RATIO) & (wide >= EDGE_LIGHT_LEFT)
     if not step.any():
         return step
     n, lab, stats, _ = cv2.connectedComponentsWithStats(step.view(np.uint8), connectivity=8)
