@@ -811,9 +811,24 @@ def inspect(sheets: List[str] = typer.Argument(..., help="Sheet images: files, f
 
 # ------------------------------------------------------------------------------------ report
 
+def _default_report_html(results: List[Path]) -> Path:
+    """`braillecheck report RESULTS` without --html (new user 27: the re-run error's `braillecheck report
+    out/scan_001_copy` failed "Missing option '--html'"): RESULTS/report.html for a batch's folder, and beside a
+    sheet's folder (it holds a summary.json; the report writes nothing into a folder it reads) RESULTS-report.html;
+    more than one RESULTS: refused, naming --html."""
+    if len(results) != 1:
+        raise BrailleCheckError(f"{len(results)} results folders given: name the report to write, --html FILE.html")
+    folder = Path(results[0])
+    if (folder / "summary.json").is_file():
+        return folder.parent / f"{folder.resolve().name}-report.html"
+    return folder / "report.html"
+
+
 @app.command(cls=PlainCommand)
 def report(results: List[Path] = typer.Argument(..., help="Inspection output folders, or their parent."),
-           html_out: Path = typer.Option(..., "--html", help="The self-contained HTML report to write."),
+           html_out: Optional[Path] = typer.Option(
+               None, "--html", help="The self-contained HTML report to write [default: RESULTS/report.html for a "
+               "batch's folder, RESULTS-report.html beside a sheet's folder]."),
            csv: Optional[Path] = typer.Option(None, help="One combined CSV of all violations, with the sheet name."),
            title: str = typer.Option("braillecheck QA report", help="Title of the report."),
            pdf: Optional[Path] = typer.Option(None, help="Also write the report as an A4 PDF."),
@@ -823,6 +838,9 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
     """Write a self-contained HTML QA report (and a combined CSV) from inspection results."""
     from .report import find_records, write_report
 
+    default_html = html_out is None
+    if default_html:
+        html_out = _default_report_html(results)
     for opt, p in (("--html", html_out), ("--csv", csv), ("--pdf", pdf)):
         if p is not None:
             _check_suffix(p, opt)
@@ -847,7 +865,8 @@ def report(results: List[Path] = typer.Argument(..., help="Inspection output fol
         if p is not None:
             _say_folder_made(p, opt)
     write_report(records, html_out, csv, title, meta=meta or None, pdf_path=pdf)
-    _echo(f"report of {counted(len(records), 'sheet')}: {html_out}" + (f", violations: {csv}" if csv else "")
+    _echo(f"report of {counted(len(records), 'sheet')}: {html_out}" + (" (no --html given)" if default_html else "")
+          + (f", violations: {csv}" if csv else "")
           + (f", PDF: {pdf}" if pdf else ""))
 
 

@@ -98,6 +98,9 @@ _NOT_READ = {
     **{raw: "a camera raw file, not read: export it as TIFF, PNG or JPEG (e.g. dcraw -T FILE, or darktable-cli "
             "FILE out.tif)" for raw in (".dng", ".cr2", ".cr3", ".nef", ".arw", ".orf", ".rw2", ".raf")},
 }
+#: a file whose name's suffix is no image's: the folder's note and a file named directly say it alike (new user 27:
+#: notes.txt named directly was "not a readable image (unknown format or corrupt data)")
+NOT_AN_IMAGE = f"not an image: only {', '.join(IMAGE_SUFFIXES)} are read"
 #: skipped files named one by one in a folder's note, then counted
 _SKIPPED_NAMED = 20
 
@@ -107,7 +110,7 @@ def _skipped_note(skipped: list[Path]) -> str:
     a count, and its reason once: a DSBI folder's 20 annotation .txt files repeated one long reason 20 times, review
     23)."""
     def why(q: Path) -> str:
-        return _NOT_READ.get(q.suffix.lower(), f"not an image: only {', '.join(IMAGE_SUFFIXES)} are read")
+        return _NOT_READ.get(q.suffix.lower(), NOT_AN_IMAGE)
 
     groups: dict = {}
     for q in skipped:
@@ -350,6 +353,8 @@ def _read_gray(path: str | os.PathLike, what: str = "image", digest: dict | None
         if p.suffix.lower() in _NOT_READ:  # (a HEIC or a raw file named directly: the folder walker's advice; new user
             # 23 was told "not a readable image" only)
             raise BrailleCheckError(f"{p}: {_NOT_READ[p.suffix.lower()].replace('FILE', shlex.quote(p.name))}")
+        if p.suffix.lower() not in IMAGE_SUFFIXES:  # (as the folder's note says it)
+            raise BrailleCheckError(f"{p}: {NOT_AN_IMAGE}")
         raise BrailleCheckError(f"{p}: not a readable image (unknown format or corrupt data)")
     if _looks_truncated(data, p):
         raise BrailleCheckError(f"{p}: image file is truncated")
