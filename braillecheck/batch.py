@@ -464,8 +464,11 @@ def run_batch(paths, settings: InspectSettings, out: Path, *, jobs: int = 1, rep
             err(f"braillecheck: error: {rec['reason']}")
             if rec.get("traceback") and debug:
                 err(rec["traceback"].rstrip())
-            if len(paths) > 1:  # its line on stdout too, as every other input's (new user 24: a batch's log of 2
-                echo(_fmt_line(rec))  # lines ended "3 sheets: ..., 1 could not be inspected")
+            if len(paths) > 1 or report or pdf or rec.get("earlier_outdir"):  # its line on stdout too, as every
+                # other input's (new user 24: a batch's log of 2 lines ended "3 sheets: ..., 1 could not be
+                # inspected"), and a single input's where stdout says more of its run (new user 27: a failed re-run
+                # printed only "report: qa2.html", its error on stderr alone)
+                echo(_fmt_line(rec))
         else:
             echo(_fmt_line(rec))
         for w in rec.get("warnings", []):

@@ -114,8 +114,13 @@ def dot_pitch_scale(dev: dict, agree_pct: float | None = KINDS_AGREE_PCT) -> flo
 
 
 def is_given_scale(px_per_mm_read: float, px_per_mm_given: float) -> bool:
-    """Whether a scale read from the sheet names the resolution given (the scanner's usual one nearest to it is the
-    one given, within COMMON_DPI_PCT): then the pitches' error is not the scale's."""
+    """Whether a scale read from the sheet names the resolution given: it lies within COMMON_DPI_PCT of it (the
+    reading's own uncertainty: new user 27, DSBI's math+2 at 200 dpi given --dpi 220 read at 219 dpi, 1.00 times the
+    scale given, was told "try --dpi 219" and its violations marked at a doubtful scale, 220 dpi being no scanner's
+    usual resolution), or the scanner's usual one nearest to it is the one given, within COMMON_DPI_PCT: then the
+    pitches' error is not the scale's."""
+    if abs(px_per_mm_read / px_per_mm_given - 1) * 100 <= COMMON_DPI_PCT:
+        return True
     dpi = px_per_mm_read * 25.4
     near = min(COMMON_DPI, key=lambda c: abs(c / dpi - 1))
     return abs(near / (px_per_mm_given * 25.4) - 1) * 100 <= COMMON_DPI_PCT
@@ -251,6 +256,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
     uniform_pct = float(np.median(d)) if uniform else None
     warning = None
     reads_at_ppm = None
+    given_read = False  # (the dot pitch read at the scale given, within its uncertainty: the scale not in doubt)
     inch = uniform and abs(uniform_pct - INCH_PCT) <= UNIFORM_SPREAD_PCT
     if uniform and not problems:
         what = ("the sheet lifted off the plane where the reference board lay (a book, a clipboard: "
@@ -282,9 +288,15 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
                 "is the scanner's resolution (--dpi / --px-per-mm) right?")
         hint = _resolution_hint(dev, px_per_mm) if mode == "scanner" and not not_flat else ""
         ratio_read = dot_pitch_scale(dev) if mode == "scanner" and not not_flat and given and px_per_mm else None
+        given_read = not hint and ratio_read is not None and is_given_scale(px_per_mm * ratio_read, px_per_mm)
+        if given_read:  # (the dot pitch reads at the scale given: no doubt of it, no other --dpi to try; new user 27)
+            option = "--dpi" if given[0] == "dpi" else "--px-per-mm"
+            what = (f"the dot pitch reads at the scale given (the sheet reads as braille at about "
+                    f"{px_per_mm * ratio_read:.2f} px/mm, {ratio_read:.2f} times {option} {float(given[1]):g}): the "
+                    "pitches off are the sheet's own, not the scale's.")
         if hint:  # (the pitches, all off alike, point to a resolution: it is said)
             reads_at_ppm = px_per_mm * (1 + float(np.median(list(dev.values()))) / 100)
-        elif ratio_read is not None and not is_given_scale(px_per_mm * ratio_read, px_per_mm):
+        elif ratio_read is not None and not given_read:
             reads_at_ppm = px_per_mm * ratio_read  # (the same words as a refused sheet's: new user 25, M3)
             said = reads_at(reads_at_ppm, given, profile.name)
             hint = f" {said[0].upper()}{said[1:]}."
@@ -303,7 +315,7 @@ def scale_check(measurements: pd.DataFrame, profile, *, threshold_pct: float = S
             # (doubted: a scan's scale given as a number, its warning's scale read unless the pipeline reads it
             # again, and not likelier another standard's braille at the scale given: review 26, DSBI's own 200 dpi)
             "warning": warning, "doubtful": bool(warning) and mode == "scanner" and not not_flat and (
-                forced_turn is None) and (
+                forced_turn is None) and not given_read and (
                 reads_at_ppm is None or given is None or scale_doubt(reads_at_ppm, given) != "standard"),
             "reads_at_px_per_mm": reads_at_ppm}
 
