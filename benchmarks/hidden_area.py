@@ -1,7 +1,7 @@
 """Braille hidden by a dark area over part of the sheet (new user 24 HIGH 3): said, and only where it is.
 
-    python benchmarks/hidden_area.py [--draws N] [--objects N] [--shadows N] [--clean matrix,dsbi,demo,random]
-                                     [--jobs J] [--csv out.csv]
+    python benchmarks/hidden_area.py [--draws N] [--objects N] [--corners N] [--shadows N]
+                                     [--clean matrix,dsbi,demo,random] [--jobs J] [--csv out.csv]
 
 Occluded scenes (``--draws``): capture_random-like draws of scenes.Condition's ``occluder`` (right, left, top,
 bottom, band, blob; the light left under it 0-0.3; its border through a dot column or between two cells, hard or
@@ -14,6 +14,9 @@ cell offset to the truth's from the matched dots), and the said sites' share tha
 
 Objects on the text (``--objects``, session 26): a label (a rectangle) or a coin (a disc) of scenes' OBJECTS,
 bright, grey or dark, each draw inspected without and with the job (--expect: every missing_dot row is false).
+
+Corners (``--corners``, session 27, new user 27): the same objects over the text's corner or side, 0.5-0.9 of
+the paper's level (a hand, a coin) or a white label, without and with the job.
 
 Shadows (``--shadows``, session 27): a shadow the dots are read through (scenes' OCCLUDERS at 30-70 % of the
 light, its edge hard or soft, the light from the capture matrix's sides; photos and scans): the true dots placed,
@@ -60,10 +63,12 @@ def occluded_condition(seed: int):
                         occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_width_mm=round(width, 1)), scan
 
 
-def object_condition(seed: int):
+def object_condition(seed: int, corner: bool = False):
     """(the condition, scan or photo) of object draw `seed` (session 26: scenes' OBJECTS, a label or a coin lying on
     the text; its own generator, the occluder draws unchanged): its surface bright (1.1-1.3 of the paper's level: a
     white label), grey (0.5-0.8: a coin) or dark (0.2-0.35), 10-30 mm across, anywhere over the text."""
+    if corner:
+        return corner_condition(seed)
     rng = np.random.default_rng([26, 1, seed])
     kind = str(rng.choice(SC.OBJECTS))
     level = float(rng.choice([rng.uniform(1.1, 1.3), rng.uniform(0.5, 0.8), rng.uniform(0.2, 0.35)]))
@@ -78,6 +83,33 @@ def object_condition(seed: int):
         background=str(rng.choice(SC.BACKGROUNDS)))
     return base.replace(name=f"object_{seed}", occluder=kind, occluder_level=round(level, 2),
                         occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
+                        occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan
+
+
+def corner_condition(seed: int):
+    """(the condition, scan or photo) of corner draw `seed` (session 27, new user 27 HIGH 1: an object over the
+    text's corner or side; its own generator, the other draws unchanged): a label or a coin, 0.5-0.9 of the paper's
+    level (a hand, a coin) or 1.1-1.3 (a white label), 12-26 mm across, centred at one of the text's four corners or
+    on one of its four sides (the other coordinate 0.3-0.7 of the text's extent)."""
+    rng = np.random.default_rng([27, 3, seed])
+    kind = str(rng.choice(SC.OBJECTS))
+    level = float(rng.choice([rng.uniform(0.5, 0.9), rng.uniform(0.5, 0.9), rng.uniform(1.1, 1.3)]))
+    width = float(rng.uniform(12, 26))
+    height = float(rng.uniform(0.5, 0.9) * width)
+    ends = lambda: float(rng.choice([rng.uniform(0.0, 0.05), rng.uniform(0.95, 1.0)]))  # noqa: E731
+    if rng.random() < 0.6:
+        at, at_y = ends(), ends()
+    elif rng.random() < 0.5:
+        at, at_y = ends(), float(rng.uniform(0.3, 0.7))
+    else:
+        at, at_y = float(rng.uniform(0.3, 0.7)), ends()
+    scan = bool(rng.random() < 0.35)
+    base = SC.NOMINAL if scan else SC.NOMINAL.replace(
+        rotation_deg=round(float(rng.uniform(-10, 10)), 1), light_azimuth_deg=round(float(rng.uniform(0, 360)), 0),
+        light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
+        background=str(rng.choice(SC.BACKGROUNDS)))
+    return base.replace(name=f"corner_{seed}", occluder=kind, occluder_level=round(level, 2),
+                        occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
                         occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan
 
 
@@ -158,8 +190,8 @@ def run_object(task) -> dict:
     from braillecheck import synth as S
     from braillecheck.pipeline import Inspector
 
-    seed, expect = task
-    cond, scan = object_condition(seed)
+    seed, expect, *corner = task
+    cond, scan = object_condition(seed, bool(corner and corner[0]))
     c0 = time.process_time()
     with tempfile.TemporaryDirectory() as tmp:
         job = None
@@ -345,6 +377,8 @@ def main(argv=None) -> int:
     ap.add_argument("--first", type=int, default=1)
     ap.add_argument("--objects", type=int, default=0, help="object draws (a label or a coin on the text), each "
                     "inspected without and with the job (--expect)")
+    ap.add_argument("--corners", type=int, default=0, help="corner draws (session 27: a label or a coin over the "
+                    "text's corner or side, 0.5-0.9 or 1.1-1.3 of the paper), each without and with the job")
     ap.add_argument("--shadows", type=int, default=0, help="shadow draws (session 27: 30-70 %% of the light left, "
                     "its edge across the text, hard or soft): dots placed, false violations, what is said")
     ap.add_argument("--clean", default="", help="comma-separated: matrix, random, dsbi, demo")
@@ -390,6 +424,22 @@ def main(argv=None) -> int:
                       f"{sum(r['said'] == 'refused' for r in rs)}; false missing_dot rows "
                       f"{sum(r['missing'] for r in rs)} in {sum(r['missing'] > 0 for r in rs)} draws", flush=True)
         rows += orows
+    if a.corners:
+        crows = _map(run_object, [(s_, e, True) for s_ in range(a.first, a.first + a.corners) for e in (False, True)],
+                     a.jobs, lambda r: print(
+                         f"corner {r['seed']:3d} {'expect' if r['expect'] else 'alone ':6s} "
+                         f"{'scan ' if r['scan'] else 'photo'} {r['kind']:5s} level {r['level']:.2f} width "
+                         f"{r['width_mm']:4.1f} mm: under {r['under']:3d} -> {r['said']:22s} missing {r['missing']:3d} "
+                         f"job dots hidden/unread {r['job_hidden']:3d}", flush=True))
+        for expect in (False, True):
+            rs = [r for r in crows if r["expect"] == expect and r["under"]]
+            print(f"corners {'with the job' if expect else 'alone'}: {len(rs)} draws with dots under it; said hidden "
+                  f"{sum(r['said'] == 'hidden' for r in rs)}, incomplete otherwise "
+                  f"{sum(r['said'].startswith('incomplete') for r in rs)}, silent PASS "
+                  f"{sum(r['said'] == 'pass' for r in rs)}, FAIL {sum(r['said'] == 'fail' for r in rs)}; false "
+                  f"missing_dot rows {sum(r['missing'] for r in rs)} in {sum(r['missing'] > 0 for r in rs)} draws",
+                  flush=True)
+        rows += crows
     if a.shadows:
         srows = _map(run_shadow, list(range(a.first, a.first + a.shadows)), a.jobs, lambda r: print(
             f"shadow {r['seed']:3d} {'scan ' if r['scan'] else 'photo'} {r['kind']:6s} level {r['level']:.2f} soft "

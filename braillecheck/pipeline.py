@@ -832,6 +832,9 @@ class Inspector:
         from .unread import rim_dots
 
         at_rim = rim_dots(hidden, on_text)  # (dots read it cuts: not measured, withheld below)
+        from .unread import object_outlines
+
+        outlines = object_outlines(on_text)  # (its rim its own edge, not a shadow's: unread.shadow_edge_sites)
         merged = with_covered(hidden, on_text)
         # (the light's unread sites all at the sensor's black within the same area: said with it, counted apart in
         # incomplete.unread)
@@ -859,7 +862,7 @@ class Inspector:
         # a shadow's hard edge across the text (new user 26: a hand's, a phone's at 45 % of the light): the dots it
         # crosses withheld, its empty sites not read, the sheet incomplete (cause 'shadow_edge'), said
         shadow_edge = shadow_edge_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
-                                        incomplete)
+                                        incomplete, objects=outlines)
         at_edge = rim_dots(shadow_edge)
         if shadow_edge:
             incomplete = with_shadow_edge(incomplete, shadow_edge)

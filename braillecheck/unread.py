@@ -993,6 +993,23 @@ def clipped_at(rect: np.ndarray, xy_px: np.ndarray, profile, px_per_mm: float) -
     return (white >= ON_WHITE_SHARE) | (black >= DISC_SHARE)
 
 
+def _corner_reach(u: pd.DataFrame, L: np.ndarray, C: np.ndarray, centre_in: np.ndarray) -> list:
+    """Why the object's unread sites `u` (line, cell) are the text's where it lies over the text's corner or side:
+    the text read beside it reaches under it both ways, a line through it read before or after it and a cell through
+    it read on lines above or below it (the lattice's extent, its lines' lengths and the lines beside it, runs on
+    under it), and the centre of one of those sites lies inside its outline (`centre_in`; an object beside the
+    text, its outline within a disc of the text's last sites, hides none). [] otherwise. `L`, `C`: the side's dots
+    read (line, cell). (New user 27: a hand over the text's bottom-right corner, 33 of 362 dots under it, PASS.)"""
+    if not centre_in.any():
+        return []
+    along = any(len(c) and (c.min() < g["cell"].min() or c.max() > g["cell"].max())
+                for line, g in u.groupby("line") for c in [C[L == line]])
+    across = any(len(ln) and (ln.min() < g["line"].min() or ln.max() > g["line"].max())
+                 for cell, g in u.groupby("cell") for ln in [L[C == cell]])
+    return ["the text read beside it reaching under it (its lines' length, the lines beside it)"] \
+        if along and across else []
+
+
 def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_per_mm: float,
                   unread: dict | None = None) -> dict | None:
     """The lattice's sites hidden by an object lying on the text (a label, a coin, a clip: ``incomplete.hidden``'s
@@ -1008,8 +1025,11 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
     * the text goes on round it: on a line through it dots are read on both sides of it (cells before and after),
       or in a cell through it on lines above and below it.
 
+    * or, over the text's corner or side, the text read beside it reaches under it (:func:`_corner_reach`).
+
     Those sites (the side's lattice, :func:`_sites`, less the light's unread ones in `unread`) are hidden: a dot
-    there, or a defect, cannot be seen. Blank cells and lines of clean paper are no patch: nothing is said there."""
+    there, or a defect, cannot be seen. Blank cells and lines of clean paper are no patch: nothing is said there.
+    Each object's ``outline_px`` is for :func:`object_outlines` to pop (its rim is no shadow's edge)."""
     import cv2
 
     if not covered:
@@ -1068,6 +1088,8 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
                 if len(ln) and ln.min() < g["line"].min() and ln.max() > g["line"].max():
                     why.append("lines read above and below it")
                     break
+            if not why:  # (an object over the text's corner or side: session 27, new user 27 HIGH 1)
+                why = _corner_reach(u, L, C, within(u[["x_rect_px", "y_rect_px"]].to_numpy(), inside))
             if not why:
                 continue
             hid = [(int(a), int(b), int(c)) for a, b, c in u[["line", "cell", "dot"]].to_numpy(int)
@@ -1081,7 +1103,7 @@ def covered_sites(dots: pd.DataFrame, sides, profile, covered: list | None, px_p
             n_obj += len(hid)
         if n_obj:
             step = float(patch["step_log"])
-            objects.append({"area_mm2": float(patch["area_mm2"]), "sites": n_obj,
+            objects.append({"area_mm2": float(patch["area_mm2"]), "sites": n_obj, "outline_px": outline,
                             "level_pct": round(100 * float(np.exp(step)), 1),  # (its level, of the paper's)
                             "kind": "brighter" if step > 0 else "darker"})
     if not per_side:
@@ -1160,6 +1182,12 @@ def rim_dots(*found: dict | None) -> set:
         for s in (f or {}).get("sides", {}).values():
             ids.update(s.pop("rim_dot_ids", ()))
     return ids
+
+
+def object_outlines(covered: dict | None) -> list:
+    """The outlines (rectified pixels) of the objects :func:`covered_sites` found hiding sites, popped from its
+    ``covered`` (not written to summary.json): :func:`shadow_edge_sites` leaves their rims to them."""
+    return [o.pop("outline_px") for o in (covered or {}).get("covered", []) if "outline_px" in o]
 
 
 def withhold_at_rim(measurements: pd.DataFrame, ids: set) -> tuple[pd.DataFrame, int]:
@@ -1254,12 +1282,15 @@ def light_steps(rect: np.ndarray, valid: np.ndarray | None, px_per_mm: float):
 
 
 def shadow_edge_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np.ndarray | None,
-                      px_per_mm: float, inc: dict | None = None) -> dict | None:
+                      px_per_mm: float, inc: dict | None = None, objects: list | None = None) -> dict | None:
     """The lattice's sites a shadow's hard edge crosses (:func:`light_steps`; their disc within
     :data:`EDGE_CROSS_MM` of the step): a dot read there is not measured (its id in ``rim_dot_ids``, as
     :func:`rim_dots` takes them: withheld), an empty one is not read (a dot there may be lost in the step's
     contrast), and neither is inspected: the sheet is incomplete, cause ``shadow_edge`` (:func:`with_shadow_edge`).
-    Sites `inc` already counts (unread, hidden) are left to it. Per side: the sites (0-based line, cell, dot),
+    Sites `inc` already counts (unread, hidden) are left to it, and so is the rim of an object on the text
+    (`objects`: :func:`object_outlines`; its level's step within :data:`EDGE_WIDE_MM` of its outline is its edge,
+    not a shadow's: new user 27, a grey coin's rim said both an object's and a shadow's edge). Per side: the sites
+    (0-based line, cell, dot),
     how many of them hold a dot read, the lines, cells, region (mm); and the light left under the shadow (share of
     the lit side's). None where no site is crossed."""
     from scipy.ndimage import distance_transform_edt
@@ -1271,6 +1302,16 @@ def shadow_edge_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, vali
     if steps is None:
         return None
     step, ppm, ratio = steps
+    if objects:  # (an object's rim is its own edge: said with it, cause 'hidden')
+        import cv2
+
+        own = np.zeros(step.shape, np.uint8)
+        cv2.fillPoly(own, [np.rint(np.asarray(o, float) * ppm / px_per_mm).astype(np.int32) for o in objects], 1)
+        r = max(1, int(np.ceil(EDGE_WIDE_MM * ppm)))
+        own = cv2.dilate(own, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+        step = step & (own == 0)
+        if not step.any():
+            return None
     dist_mm = distance_transform_edt(~step) / ppm
     reach_mm = profile.dot_diameter_mm.nominal / 2 + EDGE_CROSS_MM
     taken_already = set()
