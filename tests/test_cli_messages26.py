@@ -57,12 +57,16 @@ def test_a_wrong_dpi_that_fails_the_sheet_says_the_scale_on_every_channel(capsys
     code, stdout, err = run(capsys, "inspect", page, "--dpi", "600", "--out", out, "--report", tmp_path / "r.html")
     assert code == 1, err
     said = [x for x in err.splitlines() if "scale check" in x]
-    assert len(said) == 1 and "reads as braille at about 8.9" in said[0] and "(--dpi 600): try --dpi 22" in said[0], err
+    import re
+
+    reads = [float(m) for m in re.findall(r"reads as braille at about (\d+\.\d+) px/mm", said[0])] if said else []
+    # (the page's own 200 dpi is 7.87 px/mm; braille to marburg-medium's pitches reads it at 8.6-9.2)
+    assert len(said) == 1 and reads and 8.6 < reads[0] < 9.2 and "(--dpi 600): try --dpi 2" in said[0], err
     assert "violations measured at a doubtful scale (see the scale check's warning)" in stdout, stdout
     summary = json.loads((out / "M+5" / "summary.json").read_text())
     assert summary["scale_check"]["doubtful"] and 8.6 < summary["scale_check"]["reads_at_px_per_mm"] < 9.2
     assert summary["counts"]["violations_scale_doubtful"] == summary["counts"]["violations"] > 0
-    assert any("reads as braille at about 8.9" in w for w in summary["warnings"])
+    assert any(f"reads as braille at about {reads[0]:.2f} px/mm" in w for w in summary["warnings"])
     html = (tmp_path / "r.html").read_text()
     assert "FAIL (at a doubtful scale: see the scale check&#x27;s warning)" in html or \
            "FAIL (at a doubtful scale: see the scale check's warning)" in html

@@ -32,7 +32,8 @@ def paper_mask(img: np.ndarray, valid: np.ndarray, px_per_mm: float, margin_mm: 
     return find_sheet(img, valid, px_per_mm, margin_mm).mask
 
 
-def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_mm: float = 6.0) -> np.ndarray:
+def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_mm: float = 6.0,
+                   steps: bool = True) -> np.ndarray:
     """Relative deviation from the local paper level: ``img / background - 1`` (0 on paper).
 
     Parameters
@@ -46,6 +47,8 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     window_mm : float
         Width of the median window that estimates the paper level (dots cover well under
         half of any such window).
+    steps : bool
+        Keep a hard step of the light (a shadow's edge, :func:`_step_kept`) in the paper level; False on a scan.
 
     Returns
     -------
@@ -76,7 +79,10 @@ def local_contrast(img: np.ndarray, valid: np.ndarray, px_per_mm: float, window_
     small8 = np.clip(small / max(fill * 2, 1e-6) * 255, 0, 255).astype(np.uint8)
     background8 = cv2.medianBlur(small8, k)
     background = background8.astype(np.float32) / 255 * max(fill * 2, 1e-6)
-    background = _step_kept(background, cv2.GaussianBlur(background, (0, 0), k / 4), px_per_mm / factor)
+    smooth = cv2.GaussianBlur(background, (0, 0), k / 4)
+    # (`steps` False on a scan: the scanner's lamp moves with its sensor, no shadow's edge falls across the page, and
+    # at a wrong --dpi a page's ink marks read as steps: DSBI M+5 at --dpi 600 lost its lattice, refused not FAILed)
+    background = _step_kept(background, smooth, px_per_mm / factor) if steps else smooth
     background = cv2.resize(background, (work.shape[1], work.shape[0]), interpolation=cv2.INTER_LINEAR)
     # work / max(background, 1e-4) - 1, in place (the same operations, without the temporaries)
     np.maximum(background, 1e-4, out=background)

@@ -114,7 +114,7 @@ def detect_dots(rect: np.ndarray, valid: np.ndarray, px_per_mm: float,
         later["covered"] = found.covered
     if found.second:  # another sheet (a facing page) with braille in the view, not inspected
         info.setdefault("warnings", []).append(found.second)
-    contrast = local_contrast(rect, sheet, px_per_mm)
+    contrast = local_contrast(rect, sheet, px_per_mm, steps=not found.scan)  # (a shadow's edge: camera views)
     # candidates are found on a copy at about DETECT_PX_PER_MM, of the sheet's bounding box
     factor = detection_factor(px_per_mm)
     small_px_per_mm = px_per_mm / factor
