@@ -899,6 +899,10 @@ class Inspector:
             info.setdefault("warnings", []).append(said(merged, self.side == "both", scan, rim_dots=len(at_rim),
                                                         black=black))
         hidden = merged
+        # (a scan's band before the first line read only: on a camera view the dark beyond the paper's own edge is
+        # the table, and a sheet with a margin under a line pitch got the note with nothing over it; below the last
+        # line the note's reasoning, a line of a-j with its rows 1-2 under the band, does not hold: late review 27)
+        band_notes = [n for n in band_notes if n["before"]] if scan else []
         if band_notes and not hidden:
             from .unread import band_note_message
 

@@ -425,12 +425,40 @@ def lattice_offset(res, scene) -> tuple[int, int]:
     return c.most_common(1)[0][0]
 
 
+def unread_under(res, scene) -> pd.DataFrame:
+    """The truth's dots under a scene's occluder that no detection matched (one under its rim may be read: no hidden
+    site): test_covered26, test_hand27."""
+    from braillecheck import scenes as SC
+
+    t = pd.DataFrame(scene.truth["dots"])
+    d = res.dots[res.dots["line"] >= 0]
+    read = np.zeros(len(t), bool)
+    read[[j for _, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
+                                   SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())]] = True
+    return t[t["occluded"].to_numpy(bool) & ~read]
+
+
 @pytest.fixture(scope="session")
 def scan200(tmp_path_factory):
     """Three lines of the default text, scanned at 200 dpi (test_cli_messages, test_cli_messages26)."""
     root = tmp_path_factory.mktemp("scan200")
     S.render_scanner_sheet(root, "page", S.SheetSpec(pages_text="\n".join(S.DEFAULT_TEXT.splitlines()[:3])), dpi=200,
                            seed=3)
+    return root / "page.png"
+
+
+@pytest.fixture(scope="module")
+def scan200_and_crop(scan200, tmp_path_factory):
+    """conftest's 200 dpi three-line scan copied as page.png, with the same sheet's left 60 % (its lines cut) beside
+    it as crop.png (test_cli_messages27, test_review27c): page.png's path."""
+    import shutil
+
+    import cv2
+
+    root = tmp_path_factory.mktemp("scan200_crop")
+    shutil.copy(scan200, root / "page.png")
+    im = cv2.imread(str(scan200))
+    cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
     return root / "page.png"
 
 

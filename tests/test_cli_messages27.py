@@ -15,15 +15,9 @@ from conftest import REPO, run
 
 
 @pytest.fixture(scope="module")
-def scan(scan200, tmp_path_factory):
-    """conftest's 200 dpi three-line scan, with the same sheet's left 60 % (its lines cut) beside it as crop.png."""
-    import cv2
-
-    root = tmp_path_factory.mktemp("scan200_cli27")
-    shutil.copy(scan200, root / "page.png")
-    im = cv2.imread(str(scan200))
-    cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
-    return root / "page.png"
+def scan(scan200_and_crop):
+    """conftest's 200 dpi scan as page.png, its left 60 % as crop.png beside it."""
+    return scan200_and_crop
 
 
 def test_three_runs_leave_no_earlier_folder_unlisted(capsys, scan, tmp_path):

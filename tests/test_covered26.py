@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import lattice_offset
+from conftest import lattice_offset, unread_under
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -19,18 +19,6 @@ from braillecheck import synth as S
 
 def _inspect(scene, **kw):
     return SC.inspector_for(scene, **kw).inspect(scene.image, name="sheet")
-
-
-
-
-def _unread_under(res, scene) -> pd.DataFrame:
-    """The truth's dots under the object that no detection matched (one under its rim may be read: no hidden site)."""
-    t = pd.DataFrame(scene.truth["dots"])
-    d = res.dots[res.dots["line"] >= 0]
-    read = np.zeros(len(t), bool)
-    read[[j for _, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                                   SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())]] = True
-    return t[t["occluded"].to_numpy(bool) & ~read]
 
 
 def _missing(res) -> int:
@@ -60,7 +48,7 @@ def test_an_object_on_the_text_hides_its_sites(on_text):
     said hidden, the sites 0-based in summary.json and 1-based in the warning."""
     res = _inspect(on_text)
     s = res.summary
-    under = _unread_under(res, on_text)
+    under = unread_under(res, on_text)
     assert len(under) >= 4
     assert s["verdict"] == "incomplete" and "hidden" in s["incomplete"]["causes"]
     h = s["incomplete"]["hidden"]
@@ -81,7 +69,7 @@ def test_with_expect_the_jobs_dots_under_an_object_are_hidden_not_missing(on_tex
     """Main: FAIL with a missing_dot row per dot under it (label 5, coin 15), outside_view null. Now incomplete, no
     missing_dot, the job's dots under it counted as hidden in outside_view."""
     res = _inspect(on_text, expect=_job(tmp_path))
-    under = len(_unread_under(res, on_text))
+    under = len(unread_under(res, on_text))
     assert under >= 4
     assert _missing(res) == 0
     out = res.summary["content"]["outside_view"]

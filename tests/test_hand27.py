@@ -8,9 +8,9 @@ coin was said hidden AND 9 sites "crossed by a shadow's edge": its rim is its ow
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 import pytest
+from conftest import unread_under
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -18,15 +18,6 @@ from braillecheck import synth as S
 
 def _inspect(scene, **kw):
     return SC.inspector_for(scene, **kw).inspect(scene.image, name="sheet")
-
-
-def _unread_under(res, scene) -> pd.DataFrame:
-    t = pd.DataFrame(scene.truth["dots"])
-    d = res.dots[res.dots["line"] >= 0]
-    read = np.zeros(len(t), bool)
-    read[[j for _, j in SC._match(d[["x_px", "y_px"]].to_numpy(), t[["x_px", "y_px"]].to_numpy(),
-                                   SC.MATCH_MM * t["scale_px_per_mm"].to_numpy())]] = True
-    return t[t["occluded"].to_numpy(bool) & ~read]
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +33,7 @@ def test_an_object_over_the_texts_corner_is_said(corner_label):
     under it not read on a site said hidden, the evidence the text read beside it."""
     res = _inspect(corner_label)
     s = res.summary
-    under = _unread_under(res, corner_label)
+    under = unread_under(res, corner_label)
     assert len(under) >= 3
     assert s["verdict"] == "incomplete" and "hidden" in s["incomplete"]["causes"]
     side = s["incomplete"]["hidden"]["sides"]["recto"]
@@ -62,7 +53,7 @@ def test_with_expect_the_jobs_dots_under_a_corner_object_are_hidden_not_missing(
     res = _inspect(corner_label, expect=job)
     v = res.violations
     assert int((v["kind"] == "missing_dot").sum()) == 0
-    assert res.summary["content"]["outside_view"].get("hidden", 0) >= len(_unread_under(res, corner_label))
+    assert res.summary["content"]["outside_view"].get("hidden", 0) >= len(unread_under(res, corner_label))
     assert res.summary["verdict"] == "incomplete"
 
 

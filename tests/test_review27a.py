@@ -93,3 +93,16 @@ def test_a_shadow_edges_read_dots_are_withheld_not_unread(shaded_photo):
     assert s["counts"]["shadow_edge_withheld"] == read
     said = [w for w in s["warnings"] if "shadow's edge" in w][0]
     assert f"{read} dots read there not measured (withheld)" in said and f"{empty} empty sites not read" in said
+
+
+def test_a_camera_sheet_with_a_margin_under_a_line_pitch_gets_no_band_note(monkeypatch):
+    """Late review 27 H1: the note 'the braille may run into it' fired on a clean camera view whose paper ends 9.5 mm
+    past the text (the dark table beyond the paper's own edge taken for a band over the sheet's next line): PASS
+    with a warning to take away what lies over the page. The note is a scan's band's, before its first line."""
+    from braillecheck import scenes as SC
+
+    monkeypatch.setattr(SC, "PAPER_SIZE_MM", (150.0, 84.0))
+    scene = SC.render_condition(SC.NOMINAL, seed=101)
+    s = SC.inspector_for(scene).inspect(scene.image, name="paper84").summary
+    assert s["verdict"] == "pass", s.get("incomplete")
+    assert not [w for w in s["warnings"] if "may run into it" in w], s["warnings"]

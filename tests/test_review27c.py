@@ -7,22 +7,15 @@ from __future__ import annotations
 import html
 import json
 import re
-import shutil
 
 import pytest
 from conftest import REPO, run
 
 
 @pytest.fixture(scope="module")
-def scan(scan200, tmp_path_factory):
-    """conftest's 200 dpi scan, and its left 60 % as crop.png."""
-    import cv2
-
-    root = tmp_path_factory.mktemp("scan200_fixc27")
-    shutil.copy(scan200, root / "page.png")
-    im = cv2.imread(str(scan200))
-    cv2.imwrite(str(root / "crop.png"), im[:, :int(im.shape[1] * 0.6)])
-    return root / "page.png"
+def scan(scan200_and_crop):
+    """conftest's 200 dpi scan as page.png, its left 60 % as crop.png beside it."""
+    return scan200_and_crop
 
 
 def test_report_leaves_out_a_damaged_earlier_folder_and_keeps_the_runs_exit_code(capsys, scan, tmp_path):
