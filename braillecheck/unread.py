@@ -1043,7 +1043,10 @@ def _corner_reach(u: pd.DataFrame, L: np.ndarray, C: np.ndarray, centre_in: np.n
     read (line, cell). (New user 27: a hand over the text's bottom-right corner, 33 of 362 dots under it, PASS.)"""
     if not centre_in.any():
         return []
+    # (along: on a line through it, the text read up to it, within a cell of its sites: an object on a short line's
+    # blank tail, cells past the line's last word, lies on the text's end, not its corner; late review 27 M1)
     along = any(len(c) and (c.min() < g["cell"].min() or c.max() > g["cell"].max())
+                and np.abs(c[:, None] - g["cell"].to_numpy()[None, :]).min() <= 1
                 for line, g in u.groupby("line") for c in [C[L == line]])
     across = any(len(ln) and (ln.min() < g["line"].min() or ln.max() > g["line"].max())
                  for cell, g in u.groupby("cell") for ln in [L[C == cell]])

@@ -70,11 +70,16 @@ def test_covered_sites_corner_and_beside_the_text():
                  y_rect_px=100 + 100 * ln + 25 * ((d - 1) % 3)) for ln in range(4) for c in range(8) for d in (1, 2, 4)]
     dots = pd.DataFrame(rows)
     box = lambda x0, y0, x1, y1: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]  # noqa: E731
-    corner = {"area_mm2": 200.0, "step_log": -0.25, "outline_px": box(440, 370, 640, 500)}
-    gone = (dots["line"] == 3) & dots["cell"].isin([6, 7])
+    corner = {"area_mm2": 400.0, "step_log": -0.25, "outline_px": box(440, 270, 640, 500)}
+    gone = dots["line"].isin([2, 3]) & dots["cell"].isin([6, 7])
     got = covered_sites(dots[~gone].reset_index(drop=True), ["recto"], p, [corner], ppm)
-    assert got and got["sides"]["recto"]["lines"] == [3] and got["sides"]["recto"]["cells"] == [6, 7]
-    assert got["sites"] == 12
+    assert got and got["sides"]["recto"]["lines"] == [2, 3] and got["sides"]["recto"]["cells"] == [6, 7]
+    assert got["sites"] == 24
+    # a short last line (its text ends at cell 3) with an object on its blank tail (cells 6-7): the text's end, not
+    # its corner (late review 27 M1: 12 sites said hidden)
+    short = (dots["line"] == 3) & (dots["cell"] >= 4)
+    tail = {"area_mm2": 200.0, "step_log": -0.25, "outline_px": box(440, 370, 640, 500)}
+    assert covered_sites(dots[~short].reset_index(drop=True), ["recto"], p, [tail], ppm) is None
     for far in (box(580, 100, 700, 400), box(100, 480, 600, 560)):  # (beside the text, below it)
         patch = {"area_mm2": 200.0, "step_log": -0.25, "outline_px": far}
         assert covered_sites(dots, ["recto"], p, [patch], ppm) is None
