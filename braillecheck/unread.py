@@ -448,8 +448,10 @@ UNDER_BAND_SHARE = 0.3
 #: ... and this share of the sites the border cuts (:func:`hidden_sites`' reaches: a line's row along it) at least:
 #: braille fills 30-50 % of a line's sites, a row of it along the border a quarter or more; the paper's texture at the
 #: threshold beside a hard black band is a few in a hundred (DSBI OPD+1 under a lid's band 6 mm above its first row:
-#: 2 of the 133 sites of the line before the first, 180 sites said hidden; session 27)
-CUT_SITES_SHARE = 0.1
+#: 2 of the 133 sites of the line before the first, 180 sites said hidden; session 27); 3 %, twice that: in a soft
+#: border's half-shadow a line's dots show dimmer, and at 10 % a band at 10 % of the light with a 3 mm soft border over
+#: whole lines went unsaid (hidden_area.py seed 101: 225 dots under it, PASS; late in session 27, set on that seed)
+CUT_SITES_SHARE = 0.03
 #: the line before the text's first (after its last) is no line of it under a dark band where this share of its sites
 #: or more lie on the paper clear of the band (a row of its cells: 1/3), no dot read there, no dot cut by the band's
 #: border: the band lies in the page's margin (DSBI M+1 under a black band 4 mm wide 6 mm above its first row: 84
