@@ -1138,10 +1138,12 @@ class Inspector:
                 rows["uncertainty_mm"] = np.nan
                 rows["status"] = decide(rows)
                 rows = withhold_clipped(rows, low_found)
-                if at_edge:  # (a weak dot on a shadow's edge: its strength is the step's, not its height)
-                    from .unread import withhold_at_rim
+                for cut_at in (at_edge, at_rim):  # (a weak dot on a shadow's edge or at an object's rim: its
+                    # strength is the step's or the rim's, not its height; a coin's rim: 3 false low_dot, FAIL)
+                    if cut_at:
+                        from .unread import withhold_at_rim
 
-                    rows, _ = withhold_at_rim(rows, at_edge)
+                        rows, _ = withhold_at_rim(rows, cut_at)
                 if self.side == "both":
                     rows.insert(0, "side", low_found["side"].to_numpy())
                 measurements = pd.concat([measurements, rows], ignore_index=True)
