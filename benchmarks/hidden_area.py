@@ -54,14 +54,21 @@ def occluded_condition(seed: int):
     soft = float(rng.choice([0.0, 0.0, 1.0, 3.0]))
     at = float(rng.uniform(0.3, 0.7))
     width = float(rng.uniform(15, 40))
+    base, scan = _scan_or_photo(rng)
+    return base.replace(name=f"occluded_{seed}", occluder=kind, occluder_level=level, occluder_snap=snap,
+                        occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_width_mm=round(width, 1)), scan
+
+
+
+def _scan_or_photo(rng):
+    """(the base condition, scan or not) of an object or corner draw: a scan a third of the time (35 %), else a photo
+    turned, lit, noisy and on a background of its own."""
     scan = bool(rng.random() < 0.35)
     base = SC.NOMINAL if scan else SC.NOMINAL.replace(
         rotation_deg=round(float(rng.uniform(-10, 10)), 1), light_azimuth_deg=round(float(rng.uniform(0, 360)), 0),
         light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
         background=str(rng.choice(SC.BACKGROUNDS)))
-    return base.replace(name=f"occluded_{seed}", occluder=kind, occluder_level=level, occluder_snap=snap,
-                        occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_width_mm=round(width, 1)), scan
-
+    return base, scan
 
 def object_condition(seed: int, corner: bool = False):
     """(the condition, scan or photo) of object draw `seed` (session 26: scenes' OBJECTS, a label or a coin lying on
@@ -76,11 +83,7 @@ def object_condition(seed: int, corner: bool = False):
     height = float(rng.uniform(0.4, 0.8) * width)
     at, at_y = float(rng.uniform(0.2, 0.8)), float(rng.uniform(0.15, 0.85))
     soft = float(rng.choice([0.0, 0.0, 0.3, 1.0]))
-    scan = bool(rng.random() < 0.35)
-    base = SC.NOMINAL if scan else SC.NOMINAL.replace(
-        rotation_deg=round(float(rng.uniform(-10, 10)), 1), light_azimuth_deg=round(float(rng.uniform(0, 360)), 0),
-        light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
-        background=str(rng.choice(SC.BACKGROUNDS)))
+    base, scan = _scan_or_photo(rng)
     return base.replace(name=f"object_{seed}", occluder=kind, occluder_level=round(level, 2),
                         occluder_soft_mm=soft, occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
                         occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan
@@ -103,11 +106,7 @@ def corner_condition(seed: int):
         at, at_y = ends(), float(rng.uniform(0.3, 0.7))
     else:
         at, at_y = float(rng.uniform(0.3, 0.7)), ends()
-    scan = bool(rng.random() < 0.35)
-    base = SC.NOMINAL if scan else SC.NOMINAL.replace(
-        rotation_deg=round(float(rng.uniform(-10, 10)), 1), light_azimuth_deg=round(float(rng.uniform(0, 360)), 0),
-        light_elevation_deg=round(float(rng.uniform(25, 50)), 0), noise=round(float(rng.uniform(1, 3)), 1),
-        background=str(rng.choice(SC.BACKGROUNDS)))
+    base, scan = _scan_or_photo(rng)
     return base.replace(name=f"corner_{seed}", occluder=kind, occluder_level=round(level, 2),
                         occluder_at=round(at, 3), occluder_at_y=round(at_y, 3),
                         occluder_width_mm=round(width, 1), occluder_height_mm=round(height, 1)), scan

@@ -862,7 +862,20 @@ class Inspector:
         unread_said = unread_message(incomplete, self.side == "both") if incomplete else None
         if unread_said:
             info.setdefault("warnings", []).append(unread_said)
-        from .unread import covered_message, covered_sites, hidden_message, hidden_sites, with_covered, with_hidden
+        from .unread import (
+            covered_message,
+            covered_sites,
+            hidden_message,
+            hidden_sites,
+            object_outlines,
+            rim_dots,
+            shadow_edge_message,
+            shadow_edge_sites,
+            with_covered,
+            with_hidden,
+            with_shadow_edge,
+            withhold_at_rim,
+        )
 
         # the lattice running into a dark area over the sheet (a hand, a ruler, a shadow, a lid's band), the text
         # going on there: its sites could not be read (new user 24: the right 38 % black, 232 of 362 dots, PASS)
@@ -873,11 +886,7 @@ class Inspector:
         # --expect those dots 'missing'): the sites under it hidden too, where the text goes on round it
         on_text = covered_sites(dots, list(fits), self.profile, later.get("covered"), rectifier.px_per_mm, incomplete)
         scan = bool((info.get("sheet") or {}).get("scan"))
-        from .unread import rim_dots
-
         at_rim = rim_dots(hidden, on_text)  # (dots read it cuts: not measured, withheld below)
-        from .unread import object_outlines
-
         outlines = object_outlines(on_text)  # (its rim its own edge, not a shadow's: unread.shadow_edge_sites)
         merged = with_covered(hidden, on_text)
         # (the light's unread sites all at the sensor's black within the same area: said with it, counted apart in
@@ -909,8 +918,6 @@ class Inspector:
             info.setdefault("warnings", []).append(band_note_message(band_notes, self.side == "both", scan))
         if hidden:
             incomplete = with_hidden(incomplete, hidden)
-        from .unread import shadow_edge_message, shadow_edge_sites, with_shadow_edge
-
         # a shadow's hard edge across the text (new user 26: a hand's, a phone's at 45 % of the light): the dots it
         # crosses withheld, its empty sites not read, the sheet incomplete (cause 'shadow_edge'), said
         shadow_edge = shadow_edge_sites(dots, list(fits), self.profile, rect, valid & sheet, rectifier.px_per_mm,
@@ -1104,8 +1111,6 @@ class Inspector:
             if n_print:
                 info.setdefault("print", {})["withheld"] = n_print
         if at_rim:  # dots an object on the text or a dark area cuts: no size, no place (unread.withhold_at_rim)
-            from .unread import withhold_at_rim
-
             held_before = int((measurements["status"] == "withheld").sum()) if len(measurements) else 0
             measurements, n_rim_rows = withhold_at_rim(measurements, at_rim)
             # (`only_rim`: the rows withheld for the rim alone, not already for a clipped edge or print: the report
@@ -1113,8 +1118,6 @@ class Inspector:
             info["rim_dots_withheld"] = {"dots": len(at_rim), "rows": n_rim_rows, "only_rim": int(
                 (measurements["status"] == "withheld").sum()) - held_before if n_rim_rows else 0}
         if at_edge:  # dots a shadow's edge crosses: no size, no place (unread.shadow_edge_sites)
-            from .unread import withhold_at_rim
-
             measurements, n_edge_rows = withhold_at_rim(measurements, at_edge)
             info["shadow_edge_withheld"] = {"dots": len(at_edge), "rows": n_edge_rows}
         from .check import unresolved_diameters
@@ -1141,8 +1144,6 @@ class Inspector:
                 for cut_at in (at_edge, at_rim):  # (a weak dot on a shadow's edge or at an object's rim: its
                     # strength is the step's or the rim's, not its height; a coin's rim: 3 false low_dot, FAIL)
                     if cut_at:
-                        from .unread import withhold_at_rim
-
                         rows, _ = withhold_at_rim(rows, cut_at)
                 if self.side == "both":
                     rows.insert(0, "side", low_found["side"].to_numpy())

@@ -26,6 +26,8 @@ sites is *incomplete*: its verdict is not PASS (``summary.json`` ``verdict: "inc
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .lazy_pandas import pd
@@ -546,6 +548,24 @@ def _disc_max(rect: np.ndarray, xy_px: np.ndarray, radius_px: float) -> np.ndarr
     return 1.0 - _disc_min(1.0 - np.asarray(rect, np.float32), xy_px, radius_px)
 
 
+def _window_on_paper(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np.ndarray):
+    """The pixels of each disc's window (two radii round its centre) that `paper` holds, NaN elsewhere: (the discs
+    whose window lies in the image, their values (one row a disc), the disc's and the ring's (one to two radii out)
+    masks of a row); the rows None where no window lies in the image."""
+    r = int(np.ceil(2 * radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    d2 = (xx * xx + yy * yy).ravel()
+    disc, ring = d2 <= radius_px * radius_px, (d2 > radius_px * radius_px) & (d2 <= 4 * radius_px * radius_px)
+    h, w = rect.shape[:2]
+    c = np.rint(np.asarray(xy_px, float).reshape(-1, 2)).astype(np.int64)
+    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
+    if not ok.any():
+        return ok, None, disc, ring
+    iy, ix = c[ok, 1, None] + yy.ravel()[None], c[ok, 0, None] + xx.ravel()[None]
+    # (the window's pixels cast, not the whole image: each call copied the rectified frame to float32)
+    return ok, np.where(paper[iy, ix], np.asarray(rect)[iy, ix].astype(np.float32), np.nan), disc, ring
+
+
 def _over_paper_round(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np.ndarray) -> np.ndarray:
     """Each disc's brightest pixel over the paper round it: the median of its ring (one to two radii out), both of
     the pixels `paper` holds (the paper, not the dark area nor its border's pixels: a site straddling a dark border,
@@ -553,19 +573,11 @@ def _over_paper_round(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, pap
     rectified image's interpolation rings at a black border, its first paper row 10 % over the paper; new user 26:
     a lid's band 6.4 mm above the first row, 114 sites 'cut at its border'). 0.0 for a disc beyond the image or
     without such paper."""
-    r = int(np.ceil(2 * radius_px))
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    d2 = xx * xx + yy * yy
-    disc, ring = d2 <= radius_px * radius_px, (d2 > radius_px * radius_px) & (d2 <= 4 * radius_px * radius_px)
-    h, w = rect.shape[:2]
     out = np.zeros(len(xy_px))
-    c = np.rint(np.asarray(xy_px, float).reshape(-1, 2)).astype(np.int64)
-    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
-    if ok.any():
-        iy, ix = c[ok, 1, None] + yy.ravel()[None], c[ok, 0, None] + xx.ravel()[None]
-        v = np.where(paper[iy, ix], np.asarray(rect, np.float32)[iy, ix], np.nan)
-        a = np.where(disc.ravel()[None], v, np.nan)
-        b = np.where(ring.ravel()[None], v, np.nan)
+    ok, v, disc, ring = _window_on_paper(rect, xy_px, radius_px, paper)
+    if v is not None:
+        a = np.where(disc[None], v, np.nan)
+        b = np.where(ring[None], v, np.nan)
         has = np.isfinite(a).any(1) & (np.isfinite(b).sum(1) >= 3)
         val = np.zeros(len(a))
         if has.any():
@@ -579,18 +591,10 @@ def _ring_level(rect: np.ndarray, xy_px: np.ndarray, radius_px: float, paper: np
     holds (over the dark area's level, off its border's ringing); 0.0 without such paper or beyond the image. Unlike
     :func:`paper_level`'s 6-mm median, it is not pulled down beside a hard black band (a scan's lid, a ruler): the
     paper there is at its full level, where a soft shadow's half-shadow is darker."""
-    r = int(np.ceil(2 * radius_px))
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    d2 = xx * xx + yy * yy
-    ring = (d2 > radius_px * radius_px) & (d2 <= 4 * radius_px * radius_px)
-    oy, ox = yy[ring], xx[ring]
-    h, w = rect.shape[:2]
     out = np.zeros(len(xy_px))
-    c = np.rint(np.asarray(xy_px, float).reshape(-1, 2)).astype(np.int64)
-    ok = (c[:, 0] - r >= 0) & (c[:, 0] + r < w) & (c[:, 1] - r >= 0) & (c[:, 1] + r < h)
-    if ok.any():
-        iy, ix = c[ok, 1, None] + oy[None], c[ok, 0, None] + ox[None]
-        v = np.where(paper[iy, ix], np.asarray(rect, np.float32)[iy, ix], np.nan)
+    ok, v, _, ring = _window_on_paper(rect, xy_px, radius_px, paper)
+    if v is not None:
+        v = v[:, ring]
         has = np.isfinite(v).sum(1) >= 3
         val = np.zeros(len(v))
         if has.any():
@@ -643,16 +647,13 @@ def hidden_sites(dots: pd.DataFrame, sides, profile, rect: np.ndarray, valid: np
     floor = measured["dots_level_pct"] / 100 * DARK_SHARE  # (the dark area's level: paper over it)
     reach_mm = profile.dot_diameter_mm.nominal / 2 + DISC_MARGIN_MM + OUTLINE_MM  # (a disc cut by the dark's border)
     ref_level = measured["dots_level_pct"] / 100
-    paper_cache: list = []
 
+    @functools.cache
     def paper_px():
         """The rectified image's pixels on paper, over `floor`, BORDER_PX or more from any under it (a black
-        border's interpolation's ringing out)."""
-        if not paper_cache:
-            k = 2 * BORDER_PX + 1
-            paper_cache.append(cv2.erode((np.asarray(rect, np.float32) >= floor).astype(np.uint8),
-                                         np.ones((k, k), np.uint8)) > 0)
-        return paper_cache[0]
+        border's interpolation's ringing out); made once, where asked for."""
+        k = 2 * BORDER_PX + 1
+        return cv2.erode((np.asarray(rect, np.float32) >= floor).astype(np.uint8), np.ones((k, k), np.uint8)) > 0
     measured["dot_highlight_pct"] = round(100 * highlight, 1)
 
     gh, gw = dark.shape

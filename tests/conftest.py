@@ -438,6 +438,19 @@ def unread_under(res, scene) -> pd.DataFrame:
     return t[t["occluded"].to_numpy(bool) & ~read]
 
 
+def lattice_4x8() -> pd.DataFrame:
+    """covered_sites' unit cases' dots: 4 lines of 8 cells (dots 1, 2, 4), cells 60 px apart, lines 100 px, at 10
+    px/mm (test_covered26, test_hand27)."""
+    return pd.DataFrame([dict(side="recto", line=ln, cell=c, dot=d, x_rect_px=100 + 60 * c + 25 * ((d - 1) // 3),
+                              y_rect_px=100 + 100 * ln + 25 * ((d - 1) % 3))
+                         for ln in range(4) for c in range(8) for d in (1, 2, 4)])
+
+
+def box_px(x0, y0, x1, y1) -> list:
+    """A rectangle's outline (px), as the sheet finder gives a patch's ``outline_px``."""
+    return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+
+
 @pytest.fixture(scope="session")
 def scan200(tmp_path_factory):
     """Three lines of the default text, scanned at 200 dpi (test_cli_messages, test_cli_messages26)."""

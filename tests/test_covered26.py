@@ -9,9 +9,8 @@ rows of --expect; a job's dot is missing only where the paper round its site was
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
 import pytest
-from conftest import lattice_offset, unread_under
+from conftest import box_px, lattice_4x8, lattice_offset, unread_under
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -118,10 +117,7 @@ def test_a_patch_holding_dots_or_beside_the_text_hides_nothing():
 
     p = Inspector(dpi=200).profile
     ppm = 10.0
-    rows = [dict(side="recto", line=ln, cell=c, dot=d, x_rect_px=100 + 60 * c + 25 * ((d - 1) // 3),
-                 y_rect_px=100 + 100 * ln + 25 * ((d - 1) % 3)) for ln in range(4) for c in range(8) for d in (1, 2, 4)]
-    dots = pd.DataFrame(rows)
-    box = lambda x0, y0, x1, y1: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]  # noqa: E731
+    dots, box = lattice_4x8(), box_px
     # over cells 3-4 of line 1, their dots read inside it: a stain
     stain = {"area_mm2": 100.0, "step_log": -0.3, "outline_px": box(270, 180, 400, 260)}
     assert covered_sites(dots, ["recto"], p, [stain], ppm) is None

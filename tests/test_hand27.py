@@ -8,9 +8,8 @@ coin was said hidden AND 9 sites "crossed by a shadow's edge": its rim is its ow
 
 from __future__ import annotations
 
-import pandas as pd
 import pytest
-from conftest import unread_under
+from conftest import box_px, lattice_4x8, unread_under
 
 from braillecheck import scenes as SC
 from braillecheck import synth as S
@@ -66,10 +65,7 @@ def test_covered_sites_corner_and_beside_the_text():
 
     p = Inspector(dpi=200).profile
     ppm = 10.0
-    rows = [dict(side="recto", line=ln, cell=c, dot=d, x_rect_px=100 + 60 * c + 25 * ((d - 1) // 3),
-                 y_rect_px=100 + 100 * ln + 25 * ((d - 1) % 3)) for ln in range(4) for c in range(8) for d in (1, 2, 4)]
-    dots = pd.DataFrame(rows)
-    box = lambda x0, y0, x1, y1: [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]  # noqa: E731
+    dots, box = lattice_4x8(), box_px
     corner = {"area_mm2": 400.0, "step_log": -0.25, "outline_px": box(440, 270, 640, 500)}
     gone = dots["line"].isin([2, 3]) & dots["cell"].isin([6, 7])
     got = covered_sites(dots[~gone].reset_index(drop=True), ["recto"], p, [corner], ppm)
